@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import numba
 
-#: Decorator for compiled kernels. ``cache=True`` stores machine code next to the sources
+#: Decorator for compiled kernels. ``error_model="numpy"``: a division by zero gives inf or NaN
+#: (IEEE arithmetic, as in the C code generated from the same kernels) instead of raising. ``cache=True`` stores machine code next to the sources
 #: (or in ``NUMBA_CACHE_DIR``) so that only the first process pays the compile time.
-njit = numba.njit(cache=True, nogil=True)
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 #: Decorator for batch kernels that loop over many states with ``numba.prange``.
-njit_parallel = numba.njit(cache=True, nogil=True, parallel=True)
+njit_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 prange = numba.prange

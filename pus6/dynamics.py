@@ -38,7 +38,7 @@ import numpy as np
 from ._jit import njit, njit_parallel, prange
 from . import vec3
 from .kinematics import _LAYOUT, leg_accelerations, leg_jacobian_row, leg_pose, leg_rates, packed_row, rail_axis
-from .kinematics import twist_map, twist_map_bias
+from .kinematics import slider_positions, twist_map, twist_map_bias
 from .rotations import matrix_from_euler_xyz
 from .small_linalg import matmul, matvec, matvec_transposed, solve
 
@@ -49,6 +49,7 @@ __all__ = [
     "forward_dynamics_batch",
     "inverse_dynamics_batch",
     "mass_matrix_batch",
+    "rk4_step",
     "integrate_held",
     "lumped_uncertainty",
     "kinetic_energy",
@@ -200,17 +201,18 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
             b_t[k] += along_rail * row[k]
             g_t[k] -= weight_along_rail * row[k]
 
-    # Payload: rigid on the platform, centre of mass c = R c^p, own inertia about c.
-    if m_pay > 0.0 or np.any(packed[_IPAY : _IPAY + 9] != 0.0):
-        c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
-        I_c = matmul(matmul(R, packed[_IPAY : _IPAY + 9].reshape((3, 3))), R.T)
-        _add_point_mass_gram(M_t, m_pay, c_w)
-        M_t[3:6, 3:6] += I_c
-        _add_joint_force(b_t, c_w, vec3.scale(m_pay, vec3.cross(w, vec3.cross(w, c_w))))
-        gyro = vec3.cross(w, vec3.matvec(I_c, w))
-        for k in range(3):
-            b_t[3 + k] += gyro[k]
-        _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
+    # Payload: rigid on the platform, centre of mass c = R c^p, own inertia about c. Always
+    # evaluated (a zero payload adds exact zeros): no branch on a computed value, so that
+    # pus6.codegen can generate this kernel.
+    c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
+    I_c = matmul(matmul(R, packed[_IPAY : _IPAY + 9].reshape((3, 3))), R.T)
+    _add_point_mass_gram(M_t, m_pay, c_w)
+    M_t[3:6, 3:6] += I_c
+    _add_joint_force(b_t, c_w, vec3.scale(m_pay, vec3.cross(w, vec3.cross(w, c_w))))
+    gyro = vec3.cross(w, vec3.matvec(I_c, w))
+    for k in range(3):
+        b_t[3 + k] += gyro[k]
+    _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
 
     M = matmul(T.T, matmul(M_t, T))
     c = matvec_transposed(T, matvec(M_t, twist_map_bias(x, x_dot, exact)) + b_t)
@@ -266,6 +268,45 @@ def inverse_dynamics(x, x_dot, x_ddot, wrench, packed, exact, scale):
 
 
 @njit
+def rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt):
+    """One classical RK4 step of length ``dt`` (s) under constant ``tau`` and ``wrench``.
+
+    Parameters
+    ----------
+    x, x_dot : numpy.ndarray, shape (6,)
+        State at the start (m, rad; m/s, rad/s).
+    tau, wrench : numpy.ndarray, shape (6,)
+        Actuator forces (N) and external wrench (N, N m), held.
+    packed, exact, scale
+        As in :func:`forward_dynamics`.
+    dt : float
+        Step length (s).
+
+    Returns
+    -------
+    x, x_dot : numpy.ndarray, shape (6,)
+        State at the end; not finite if a stage met an unreachable or singular pose.
+    stages : numpy.ndarray, shape (4, 6)
+        The poses at which the four stages evaluated the dynamics (for error reports).
+    """
+    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+    x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
+    a2 = forward_dynamics(x2, v2, tau, wrench, packed, exact, scale)
+    x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
+    a3 = forward_dynamics(x3, v3, tau, wrench, packed, exact, scale)
+    x4, v4 = x + dt * v3, x_dot + dt * a3
+    a4 = forward_dynamics(x4, v4, tau, wrench, packed, exact, scale)
+    x_next = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
+    v_next = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    stages = np.empty((4, 6))
+    stages[0] = x
+    stages[1] = x2
+    stages[2] = x3
+    stages[3] = x4
+    return x_next, v_next, stages
+
+
+@njit
 def integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, substeps):
     """Advance the state by ``duration`` (s) under constant ``tau`` and ``wrench`` (classical RK4).
 
@@ -280,34 +321,25 @@ def integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, subste
     duration : float
         Interval length (s).
     substeps : int
-        Number of RK4 steps.
+        Number of RK4 steps (:func:`rk4_step`).
 
     Returns
     -------
     x, x_dot : numpy.ndarray
-        State at the end, or at the RK4 stage where the dynamics failed.
+        State at the end or, if a step failed, the first stage pose of that step that is not
+        reachable (the step's start pose if every stage pose is), with the step's start rate.
     failed : bool
-        True if a stage met an unreachable or singular pose (its pose is returned).
+        True if a stage met an unreachable or singular pose.
     """
     dt = duration / substeps
     for _ in range(substeps):
-        a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
-        if not np.isfinite(a1).all():
+        x_next, v_next, stages = rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt)
+        if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
+            for k in range(4):
+                if not np.isfinite(slider_positions(stages[k], packed)).all():
+                    return stages[k].copy(), x_dot, True
             return x, x_dot, True
-        x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
-        a2 = forward_dynamics(x2, v2, tau, wrench, packed, exact, scale)
-        if not np.isfinite(a2).all():
-            return x2, v2, True
-        x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
-        a3 = forward_dynamics(x3, v3, tau, wrench, packed, exact, scale)
-        if not np.isfinite(a3).all():
-            return x3, v3, True
-        x4, v4 = x + dt * v3, x_dot + dt * a3
-        a4 = forward_dynamics(x4, v4, tau, wrench, packed, exact, scale)
-        if not np.isfinite(a4).all():
-            return x4, v4, True
-        x = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
-        x_dot = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        x, x_dot = x_next, v_next
     return x, x_dot, False
 
 

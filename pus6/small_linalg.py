@@ -12,13 +12,22 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import njit
+from . import scalar_ops
 
-__all__ = ["solve", "matmul", "matvec", "matvec_transposed"]
+__all__ = ["solve", "singular_values", "condition_number", "matmul", "matvec", "matvec_transposed"]
+
+#: Jacobi sweeps of :func:`condition_number`.
+CONDITION_SWEEPS = 8
 
 
 @njit
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve ``A x = b`` by Gaussian elimination with partial pivoting.
+
+    The pivot search is written as a chain of compare-and-swap steps (row ``k`` is exchanged
+    with every later row whose entry in column ``k`` is larger in magnitude), so that the same
+    code runs on floats and on the symbolic scalars of :mod:`pus6.codegen`. It selects the
+    same pivot as the textbook search (the first entry of largest magnitude).
 
     Parameters
     ----------
@@ -35,19 +44,18 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     n = A.shape[0]
     M = A.copy()
     x = b.copy()
+    smallest_pivot = np.inf
     for k in range(n):
-        pivot = k
-        largest = abs(M[k, k])
         for i in range(k + 1, n):
-            if abs(M[i, k]) > largest:
-                largest = abs(M[i, k])
-                pivot = i
-        if largest == 0.0:
-            return np.full(n, np.nan)
-        if pivot != k:
+            swap = abs(M[i, k]) > abs(M[k, k])
             for j in range(k, n):
-                M[k, j], M[pivot, j] = M[pivot, j], M[k, j]
-            x[k], x[pivot] = x[pivot], x[k]
+                upper, lower = M[k, j], M[i, j]
+                M[k, j] = scalar_ops.select(swap, lower, upper)
+                M[i, j] = scalar_ops.select(swap, upper, lower)
+            upper, lower = x[k], x[i]
+            x[k] = scalar_ops.select(swap, lower, upper)
+            x[i] = scalar_ops.select(swap, upper, lower)
+        smallest_pivot = scalar_ops.minimum(abs(M[k, k]), smallest_pivot)
         for i in range(k + 1, n):
             factor = M[i, k] / M[k, k]
             for j in range(k + 1, n):
@@ -58,7 +66,76 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         for j in range(k + 1, n):
             acc -= M[k, j] * x[j]
         x[k] = acc / M[k, k]
+    for k in range(n):
+        x[k] = scalar_ops.select(smallest_pivot == 0.0, np.nan, x[k])
     return x
+
+
+@njit
+def singular_values(A: np.ndarray, sweeps: int) -> np.ndarray:
+    """Singular values of a square matrix by one-sided (Hestenes) Jacobi rotations.
+
+    Each sweep orthogonalises every pair of columns ``(p, q)`` of a working copy by a plane
+    rotation; the column norms converge quadratically to the singular values, each with a
+    relative error of a few ulps times the condition number of ``A`` (Demmel & Veselić 1992).
+    A fixed number of sweeps (no convergence test) keeps the code free of data-dependent
+    loops, so that :mod:`pus6.codegen` can generate it; a rotation whose columns are already
+    orthogonal (``c_p . c_q = 0``) is the identity.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n, n)
+    sweeps : int
+        Number of sweeps over all ``n (n - 1) / 2`` column pairs (8 reach full precision
+        for the 6x6 Jacobians of this mechanism; ``tests/test_small_linalg.py``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The singular values, in no particular order.
+    """
+    n = A.shape[0]
+    U = A.copy()
+    for _ in range(sweeps):
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for r in range(n):
+                    alpha += U[r, p] * U[r, p]
+                    beta += U[r, q] * U[r, q]
+                    gamma += U[r, p] * U[r, q]
+                rotate = gamma != 0.0
+                zeta = (beta - alpha) / (2.0 * scalar_ops.select(rotate, gamma, 1.0))
+                t = scalar_ops.copysign(1.0, zeta) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                t = scalar_ops.select(rotate, t, 0.0)
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                for r in range(n):
+                    up, uq = U[r, p], U[r, q]
+                    U[r, p] = c * up - s * uq
+                    U[r, q] = s * up + c * uq
+    sigma = np.empty(n)
+    for p in range(n):
+        acc = 0.0
+        for r in range(n):
+            acc += U[r, p] * U[r, p]
+        sigma[p] = np.sqrt(acc)
+    return sigma
+
+
+@njit
+def condition_number(A: np.ndarray) -> float:
+    """2-norm condition number ``sigma_max / sigma_min`` of a square matrix (-), from
+    :func:`singular_values` with 8 sweeps; inf for a singular matrix."""
+    sigma = singular_values(A, CONDITION_SWEEPS)
+    largest = sigma[0]
+    smallest = sigma[0]
+    for k in range(1, sigma.shape[0]):
+        largest = scalar_ops.maximum(sigma[k], largest)
+        smallest = scalar_ops.minimum(sigma[k], smallest)
+    return largest / smallest
 
 
 @njit
