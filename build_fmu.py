@@ -37,8 +37,9 @@ HERE = Path(__file__).resolve().parent
 #: FMU name -> slave script in fmu_src/ (the class inside gives the model identifier).
 FMUS = {"plant": "plant.py", "controller": "controller.py", "scenario": "scenario.py"}
 
-#: pythonfmu model options written into modelDescription.xml.
-OPTIONS = {"needsExecutionTool": True, "canHandleVariableCommunicationStepSize": True, "canGetAndSetFMUstate": False}
+#: pythonfmu model options written into modelDescription.xml (canHandleVariableCommunicationStepSize
+#: comes from each slave class's ``variable_step``).
+OPTIONS = {"needsExecutionTool": True, "canGetAndSetFMUstate": False}
 
 
 def source_tag(root: Path = HERE) -> str:

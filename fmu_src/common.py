@@ -51,10 +51,13 @@ class Pus6Slave(Fmi2Slave):
 
     #: The paper's Section 5.2 experiment at the default communication step (docs/fmu.md).
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=50.0, step_size=1e-3)
+    #: ``canHandleVariableCommunicationStepSize``: False for a slave that only steps at its period.
+    variable_step = True
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
+        self._depends_on: dict[str, tuple[str, ...]] = {}  # output element -> input arrays it feeds through
         self._arrays: list[str] = []
         self._ready = False
 
@@ -68,6 +71,7 @@ class Pus6Slave(Fmi2Slave):
         unit: str = "",
         description: str = "",
         compute: Callable[[], np.ndarray] | None = None,
+        depends_on: tuple[str, ...] = (),
     ) -> None:
         """Create attribute ``name`` (a float array or a float) and register its elements.
 
@@ -85,6 +89,9 @@ class Pus6Slave(Fmi2Slave):
         compute : callable, optional
             For an output that depends directly on the current inputs: a function returning
             the whole array, called when the variable is read (the attribute is not used).
+        depends_on : tuple of str
+            For an output: the input arrays it depends on directly (direct feedthrough); the
+            ``dependencies`` written into ``ModelStructure/Outputs`` (default: none).
         """
         array = np.array(value, dtype=float)
         setattr(self, name, array if array.shape else float(array))
@@ -104,6 +111,8 @@ class Pus6Slave(Fmi2Slave):
             )
             if unit:
                 self._units[element] = unit
+            if causality == Fmi2Causality.output:
+                self._depends_on[element] = tuple(depends_on)
 
     def declare_integer(self, name: str, value: int, description: str, variability=Fmi2Variability.fixed) -> None:
         """A scalar Integer parameter ``name`` (an int attribute)."""
@@ -114,15 +123,26 @@ class Pus6Slave(Fmi2Slave):
 
     # ------------------------------------------------------------------ XML
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
-        """pythonfmu's XML plus units and ``ModelStructure/InitialUnknowns``.
+        """pythonfmu's XML plus units, output ``dependencies`` and ``ModelStructure/InitialUnknowns``.
 
         pythonfmu 0.7.0 writes no InitialUnknowns, which ``fmpy.validation`` rejects; every
-        output of these FMUs is an initial unknown (computed in initialisation mode).
+        output of these FMUs is an initial unknown (computed in initialisation mode). Without
+        ``dependencies`` an output would depend on every input (FMI 2.0 section 2.2.8), a
+        false algebraic loop for tools; each output lists the inputs named in ``depends_on``.
+        ``canHandleVariableCommunicationStepSize`` is :attr:`variable_step`.
         """
         root = super().to_xml(model_options)
         _add_units(root, self._units)
+        root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", str(self.variable_step).lower())
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")
+        variables = list(root.find("ModelVariables"))
+        for unknown in [] if outputs is None else outputs.findall("Unknown"):
+            arrays = self._depends_on[variables[int(unknown.get("index")) - 1].get("name")]
+            unknown.set("dependencies", " ".join(
+                str(i + 1) for i, v in enumerate(variables)
+                if v.get("causality") == "input" and v.get("name").split("[", 1)[0] in arrays
+            ))
         if outputs is not None and structure.find("InitialUnknowns") is None:
             unknowns = SubElement(structure, "InitialUnknowns")
             for unknown in outputs.findall("Unknown"):

@@ -62,6 +62,9 @@ KINDS = (
 class Pus6Controller(Pus6Slave):
     """Sampled controller of the 6-PUS mechanism (nominal model inside)."""
 
+    #: The digital design holds only at its ``period``: any other step is discarded.
+    variable_step = False
+
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self.description = "ADE-NFTSM and baseline controllers for the 6-PUS mechanism (pus6), FMI 2.0 CS"

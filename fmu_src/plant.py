@@ -43,7 +43,7 @@ class Pus6Plant(Pus6Slave):
         self.declare(
             "dq", np.zeros(6), O, continuous, "",
             "true lumped uncertainty, Eq. 31 (m/s2, rad/s2), at the current state and inputs",
-            compute=self.lumped_uncertainty,
+            compute=self.lumped_uncertainty, depends_on=("tau", "wrench"),
         )
         self.declare("d", np.zeros(6), O, continuous, "m", "slider positions")
         self.declare("d_dot", np.zeros(6), O, continuous, "m/s", "slider rates", compute=self.slider_rates)

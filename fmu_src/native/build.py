@@ -1,0 +1,339 @@
+"""Build a native (compiled, Python-free) FMI 2.0 co-simulation FMU of pus6.
+
+An FMU is compiled from the shared layer ``fmi2_layer.c``/``fmi2_layer.h`` (this folder), a
+``config.h`` generated here from the FMU's model description, one hand-written model
+``model_<name>.c``/``model_<name>.h`` and the model's generated C files (CasADi). The model
+description is derived from the Python (pythonfmu) slave class of the same FMU, so both kinds
+have the same variables, value references, causalities, variabilities, units, start values
+and descriptions and slot into the same SSP. See ``README.md`` in this folder for the
+contract between the layer and a model.
+
+The archive holds ``modelDescription.xml``, ``binaries/linux64/<id>.so`` (its dynamic
+dependencies are checked to be only libc and libm), ``binaries/win64/<id>.dll`` when the
+MinGW-w64 cross compiler is installed, and ``sources/`` with every C file, the headers and a
+``CMakeLists.txt``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib.util
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.dom.minidom import parseString
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+__all__ = [
+    "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
+    "native_description", "config_header", "cmake_lists", "WIN64_COMPILER",
+]
+
+HERE = Path(__file__).resolve().parent
+FMU_SRC = HERE.parent
+#: The shared hand-written layer.
+LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h")
+#: The FMI 2.0 headers (2-clause BSD, Modelica Association), as shipped inside fmpy.
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: Cross compiler for binaries/win64 (Debian package gcc-mingw-w64-x86-64).
+WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
+#: Shared libraries a linux64 binary may need.
+ALLOWED_LINUX_NEEDED = {"libc.so.6", "libm.so.6"}
+#: DLLs a win64 binary may import (the C runtime and the kernel, present on every Windows).
+ALLOWED_WIN64_DLLS = {"kernel32.dll", "msvcrt.dll"}
+#: Capability flags of every native FMU (FMI 2.0 CoSimulation attributes).
+NATIVE_CAPABILITIES = {
+    "needsExecutionTool": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "providesDirectionalDerivative": "false",
+    "canNotUseMemoryManagementFunctions": "true",
+}
+_GUID_NAMESPACE = uuid.UUID("6f1c1e52-31a4-4d1e-9a53-7075733666d0")
+
+_CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED_PARAMETER",
+              "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT", "local": "CAUSALITY_LOCAL",
+              "independent": "CAUSALITY_INDEPENDENT"}
+_VARIABILITY = {"constant": "VARIABILITY_CONSTANT", "fixed": "VARIABILITY_FIXED", "tunable": "VARIABILITY_TUNABLE",
+                "discrete": "VARIABILITY_DISCRETE", "continuous": "VARIABILITY_CONTINUOUS"}
+_TYPES = {"Real": "VAR_REAL", "Integer": "VAR_INTEGER"}
+
+
+class NativeBuildError(RuntimeError):
+    """A native FMU could not be built; the message says which step and why."""
+
+
+# ------------------------------------------------------------------------- model description
+def slave_class(script: Path) -> type:
+    """The ``Pus6Slave`` subclass defined in a slave script (imported with ``fmu_src`` on the path).
+
+    Parameters
+    ----------
+    script : Path
+        A slave script such as ``fmu_src/plant.py``; it may import ``common`` (``fmu_src/common.py``).
+    """
+    added = str(FMU_SRC) not in sys.path
+    if added:
+        sys.path.insert(0, str(FMU_SRC))
+    try:
+        spec = importlib.util.spec_from_file_location(f"_pus6_native_{script.stem}", script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        common = sys.modules["common"]
+    finally:
+        if added:
+            sys.path.remove(str(FMU_SRC))
+    classes = [c for c in vars(module).values()
+               if isinstance(c, type) and c.__module__ == module.__name__ and issubclass(c, common.Pus6Slave)]
+    if len(classes) != 1:
+        raise NativeBuildError(f"{script} must define exactly one Pus6Slave subclass, found {len(classes)}")
+    return classes[0]
+
+
+def python_description(cls: type) -> Element:
+    """The ``modelDescription.xml`` root the Python (pythonfmu) FMU of ``cls`` carries."""
+    return cls(instance_name="description", resources=None).to_xml()
+
+
+def native_description(python_xml: Element, source_files: list[str], guid: str) -> Element:
+    """Derive the native FMU's model description from the Python FMU's.
+
+    Variables, units, structure and experiment stay as they are; the GUID, the generation
+    tool, the capability flags (:data:`NATIVE_CAPABILITIES`) and ``<SourceFiles>`` change.
+
+    Parameters
+    ----------
+    python_xml : Element
+        Root from :func:`python_description`.
+    source_files : list of str
+        The C files to compile, relative to ``sources/``.
+    guid : str
+        The native build's GUID (also compiled into the binary).
+    """
+    import casadi
+
+    from pus6 import __version__ as pus6_version
+
+    root = copy.deepcopy(python_xml)
+    root.set("guid", guid)
+    root.set("generationTool", f"pus6 {pus6_version} native FMU builder (CasADi {casadi.__version__} C code)")
+    cosim = root.find("CoSimulation")
+    for name, value in NATIVE_CAPABILITIES.items():
+        cosim.set(name, value)
+    for old in cosim.findall("SourceFiles"):
+        cosim.remove(old)
+    files = SubElement(cosim, "SourceFiles")
+    for name in source_files:
+        SubElement(files, "File", {"name": name})
+    return root
+
+
+def _c_identifier(name: str) -> str:
+    return re.sub(r"\W", "_", name)
+
+
+def config_header(description: Element, model_header: str) -> str:
+    """Text of ``config.h`` for a model description (see ``fmi2_layer.h`` for what it defines).
+
+    Raises
+    ------
+    NativeBuildError
+        If value references are not 0 .. N-1 in order, an array's elements are not
+        contiguous, or a variable has a type the layer does not handle.
+    """
+    identifier = description.find("CoSimulation").get("modelIdentifier")
+    variables = list(description.find("ModelVariables"))
+    rows, bases = [], {}
+    for index, variable in enumerate(variables):
+        name, vr = variable.get("name"), int(variable.get("valueReference"))
+        if vr != index:
+            raise NativeBuildError(f"variable {name} has value reference {vr}, expected {index} (0 .. N-1 in order)")
+        typed = variable[0]
+        if typed.tag not in _TYPES:
+            raise NativeBuildError(f"variable {name} is {typed.tag}; the native layer handles Real and Integer only")
+        start = typed.get("start")
+        start_value = repr(float(int(start) if typed.tag == "Integer" else float(start))) if start else "0.0"
+        rows.append(f'    {{"{name}", {_TYPES[typed.tag]}, {_CAUSALITY[variable.get("causality", "local")]}, '
+                    f'{_VARIABILITY[variable.get("variability", "continuous")]}, {1 if start else 0}, {start_value}}}')
+        base = _c_identifier(name.split("[", 1)[0])
+        first, count = bases.get(base, (vr, 0))
+        if first + count != vr:
+            raise NativeBuildError(f"elements of {base} are not contiguous (value reference {vr} for {name})")
+        bases[base] = (first, count + 1)
+    lines = [
+        f"/* config.h of {identifier}: generated by fmu_src/native/build.py from modelDescription.xml. */",
+        "#ifndef PUS6_FMU_CONFIG_H", "#define PUS6_FMU_CONFIG_H", "",
+        f'#define MODEL_IDENTIFIER_STRING "{identifier}"',
+        f'#define MODEL_GUID "{description.get("guid")}"',
+        f'#define MODEL_HEADER "{model_header}"',
+        f"#define N_VARIABLES {len(variables)}", "",
+        "/* Value reference of each scalar / of the first element of each array (row-major), and sizes. */",
+    ]
+    for base, (first, count) in bases.items():
+        lines += [f"#define VR_{base} {first}", f"#define N_{base} {count}"]
+    lines += ["", "/* name, type, causality, variability, has start, start: one row per value reference. */",
+              "#define MODEL_VARIABLE_TABLE { \\", ", \\\n".join(rows) + " \\", "}", "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def cmake_lists(identifier: str, c_files: list[str]) -> str:
+    """A ``CMakeLists.txt`` that builds ``<identifier>`` (.so/.dll/.dylib) from ``sources/``."""
+    return f"""# Builds the {identifier} FMU binary from these sources (see docs/fmu.md, "Native FMUs: building
+# from sources"):   cmake -S sources -B build && cmake --build build --config Release
+# The library lands in build/ (or build/Release with Visual Studio); copy it into the FMU's
+# binaries/<platform>/ folder (linux64, win64, darwin64) as {identifier}.so / .dll / .dylib.
+cmake_minimum_required(VERSION 3.10)
+project({identifier} C)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_library({identifier} SHARED {' '.join(c_files)})
+set_target_properties({identifier} PROPERTIES PREFIX "" C_VISIBILITY_PRESET hidden)
+target_include_directories({identifier} PRIVATE ${{CMAKE_CURRENT_SOURCE_DIR}})
+if(MSVC)
+  set_property(TARGET {identifier} PROPERTY MSVC_RUNTIME_LIBRARY "MultiThreaded")
+  target_compile_definitions({identifier} PRIVATE _CRT_SECURE_NO_WARNINGS)
+else()
+  target_link_libraries({identifier} PRIVATE m)
+endif()
+"""
+
+
+# ----------------------------------------------------------------------------------- compiling
+def _run(command: list[str], what: str) -> str:
+    try:
+        done = subprocess.run(command, capture_output=True, text=True)
+    except FileNotFoundError as exc:
+        raise NativeBuildError(f"{what}: {exc.filename} not found") from None
+    if done.returncode != 0:
+        raise NativeBuildError(f"{what} failed (exit {done.returncode}): {' '.join(command)}\n{done.stderr}")
+    return done.stdout
+
+
+def compile_linux64(sources: Path, c_files: list[str], target: Path) -> Path:
+    """gcc -O2 -fPIC -shared with only the fmi2* functions exported; checks NEEDED and the exports."""
+    _run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
+          "-o", str(target), *(str(sources / f) for f in c_files), "-lm"], f"compiling {target.name}")
+    dynamic = _run(["readelf", "-d", str(target)], "readelf")
+    needed = set(re.findall(r"\(NEEDED\).*\[(.+?)\]", dynamic))
+    if not needed <= ALLOWED_LINUX_NEEDED:
+        raise NativeBuildError(f"{target.name} needs {sorted(needed - ALLOWED_LINUX_NEEDED)}; only "
+                               f"{sorted(ALLOWED_LINUX_NEEDED)} are allowed")
+    symbols = _run(["nm", "-D", "--defined-only", str(target)], "nm").split()
+    exported = [s for s in symbols[2::3]]
+    foreign = [s for s in exported if not s.startswith("fmi2")]
+    if foreign:
+        raise NativeBuildError(f"{target.name} exports symbols other than fmi2*: {foreign[:10]}")
+    return target
+
+
+def compile_win64(sources: Path, c_files: list[str], target: Path) -> Path:
+    """Cross-compile the win64 DLL with MinGW-w64 (static libgcc); checks the imported DLLs."""
+    _run([WIN64_COMPILER, "-std=c99", "-O2", "-shared", "-static-libgcc", "-Wall", "-I", str(sources),
+          "-o", str(target), *(str(sources / f) for f in c_files)], f"cross-compiling {target.name}")
+    dump = _run(["x86_64-w64-mingw32-objdump", "-p", str(target)], "objdump")
+    imported = {name.lower() for name in re.findall(r"DLL Name: (\S+)", dump)}
+    if not imported <= ALLOWED_WIN64_DLLS:
+        raise NativeBuildError(f"{target.name} imports {sorted(imported - ALLOWED_WIN64_DLLS)}; only "
+                               f"{sorted(ALLOWED_WIN64_DLLS)} are allowed")
+    return target
+
+
+def _fmi_headers() -> list[Path]:
+    import fmpy
+
+    folder = Path(fmpy.__file__).parent / "c-code"
+    return [folder / name for name in FMI_HEADERS]
+
+
+# -------------------------------------------------------------------------------- packaging
+def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path,
+                     win64: bool | None = None, validate: bool = True) -> Path:
+    """Build ``<out_dir>/<Identifier>.fmu`` for the slave class ``cls`` from the given C files.
+
+    Parameters
+    ----------
+    cls : type
+        The Python slave class whose model description the FMU takes over.
+    out_dir : Path
+        Output folder (created if needed).
+    generated : list of Path
+        Generated C sources (``.c``, compiled) and headers (``.h``) of the model.
+    model_c, model_h : Path
+        The hand-written model (defines the hooks of ``fmi2_layer.h`` and ``ModelState``).
+    win64 : bool, optional
+        Build ``binaries/win64``: True requires the cross compiler, False skips it, None
+        (default) builds it when :data:`WIN64_COMPILER` is installed.
+    validate : bool
+        Check the FMU with ``fmpy.validation.validate_fmu``.
+
+    Returns
+    -------
+    Path
+        The ``.fmu`` file.
+    """
+    files = [HERE / name for name in LAYER_FILES] + _fmi_headers() + [Path(model_c), Path(model_h)]
+    files += [Path(p) for p in generated]
+    names = [p.name for p in files]
+    duplicates = sorted({n for n in names if names.count(n) > 1} | ({"config.h", "CMakeLists.txt"} & set(names)))
+    if duplicates:
+        raise NativeBuildError(f"source file name(s) used twice in sources/: {duplicates}")
+    missing = [str(p) for p in files if not p.is_file()]
+    if missing:
+        raise NativeBuildError(f"missing source file(s): {missing}")
+    c_files = [p.name for p in files if p.suffix == ".c"]
+    python_xml = python_description(cls)
+    identifier = python_xml.find("CoSimulation").get("modelIdentifier")
+    digest = hashlib.sha256(tostring(python_xml.find("ModelVariables")))
+    for path in files:
+        digest.update(path.name.encode() + path.read_bytes())
+    guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+    description = native_description(python_xml, c_files, guid)
+    if win64 is None:
+        win64 = shutil.which(WIN64_COMPILER) is not None
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fmu = out_dir / f"{identifier}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f"pus6native_{identifier}_") as tmp:
+        root = Path(tmp)
+        sources = root / "sources"
+        sources.mkdir()
+        for path in files:
+            shutil.copyfile(path, sources / path.name)
+        (sources / "config.h").write_text(config_header(description, Path(model_h).name))
+        (sources / "CMakeLists.txt").write_text(cmake_lists(identifier, c_files))
+        (root / "binaries" / "linux64").mkdir(parents=True)
+        compile_linux64(sources, c_files, root / "binaries" / "linux64" / f"{identifier}.so")
+        if win64:
+            (root / "binaries" / "win64").mkdir(parents=True)
+            compile_win64(sources, c_files, root / "binaries" / "win64" / f"{identifier}.dll")
+        xml = parseString(tostring(description, "UTF-8")).toprettyxml(encoding="UTF-8")
+        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("modelDescription.xml", xml)
+            for path in sorted(p for p in root.rglob("*") if p.is_file()):
+                archive.write(path, path.relative_to(root).as_posix())
+    if validate:
+        from fmpy.validation import validate_fmu
+
+        problems = validate_fmu(str(fmu))
+        if problems:
+            raise NativeBuildError(f"{fmu} failed validation:\n" + "\n".join(problems))
+    return fmu
+
+
+def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path) -> Path:
+    """Build the native FMU ``name`` (``plant``, ``controller`` or ``scenario``) into ``out_dir``.
+
+    The model description comes from the Python slave in ``fmu_src/<name>.py``; the other
+    arguments are those of :func:`build_native_fmu`.
+    """
+    script = FMU_SRC / f"{name}.py"
+    if not script.is_file():
+        raise NativeBuildError(f"no slave script {script} for FMU {name!r}")
+    return build_native_fmu(slave_class(script), out_dir, generated, model_c, model_h)

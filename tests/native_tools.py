@@ -1,0 +1,123 @@
+"""Test-side helpers for native FMUs: load an instance with fmpy, call FMI functions and keep the
+return status and the log, find the foreign hosts, build and run the C host of tests/native_host.c.
+
+Nothing here comes from pus6's own co-simulation master (pus6/cosim.py): the tests drive the FMI
+functions one by one through fmpy's ctypes bindings.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+from fmpy.logging import addLoggerProxy
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The foreign FMI hosts of ../shared (fmusim, fmuCheck.linux64); absent on a plain clone.
+FMI_HOSTS = ROOT.parent / "shared" / "tools" / "fmi-hosts"
+NATIVE_HOST_SOURCE = Path(__file__).resolve().parent / "native_host.c"
+
+OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+
+
+class Instance:
+    """One FMI 2.0 co-simulation instance of an FMU, driven call by call.
+
+    ``messages`` collects ``(status, text)`` of every logger call; :meth:`call` returns the
+    status of an FMI call instead of raising.
+    """
+
+    def __init__(self, fmu: Path, name: str = "instance", logging_on: bool = False, guid: str | None = None) -> None:
+        self.description = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+        self._dir = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="pus6_native_test_"))
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self._callbacks))
+        self.slave = FMU2Slave(guid=guid or self.description.guid, unzipDirectory=self._dir,
+                               modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
+        self.slave.instantiate(loggingOn=logging_on, callbacks=self._callbacks)
+
+    def _log(self, env, instance, status, category, message) -> None:
+        self.messages.append((status, message.decode("utf-8", "replace")))
+
+    def call(self, function: str, *args) -> int:
+        """Status of ``self.slave.<function>(*args)`` (fmpy raises for statuses worse than warning)."""
+        try:
+            getattr(self.slave, function)(*args)
+        except FMICallException as exc:
+            return int(exc.status)
+        return OK
+
+    def errors(self) -> list[str]:
+        return [text for status, text in self.messages if status >= ERROR]
+
+    def initialise(self, parameters: dict[str, float | int] | None = None) -> None:
+        """setupExperiment, the parameters (by name), enter and exit initialisation mode."""
+        self.slave.setupExperiment(startTime=0.0)
+        self.set(parameters or {})
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+
+    def set(self, values: dict[str, float | int]) -> None:
+        """Set variables by name: Python ints as Integer, everything else as Real."""
+        for name, value in values.items():
+            if isinstance(value, int) and not isinstance(value, bool):
+                self.slave.setInteger([self.vr[name]], [value])
+            else:
+                self.slave.setReal([self.vr[name]], [value])
+
+    def get(self, *names: str) -> list[float]:
+        return self.slave.getReal([self.vr[n] for n in names])
+
+    def all_values(self) -> tuple[list[float], list[int]]:
+        """Every Real and every Integer variable, in value-reference order."""
+        reals = [v.valueReference for v in self.description.modelVariables if v.type == "Real"]
+        ints = [v.valueReference for v in self.description.modelVariables if v.type == "Integer"]
+        return self.slave.getReal(reals), self.slave.getInteger(ints)
+
+    def close(self) -> None:
+        self.slave.freeInstance()
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+def build_native_host(out_dir: Path) -> Path:
+    """Compile tests/native_host.c (with fmpy's FMI 2.0 headers) into ``out_dir``."""
+    import fmpy
+
+    exe = out_dir / "native_host"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o", str(exe),
+                    str(NATIVE_HOST_SOURCE), "-ldl"], check=True)
+    return exe
+
+
+def unpack(fmu: Path, folder: Path) -> Path:
+    """Unzip ``fmu`` into ``folder`` and return it."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    return folder
+
+
+DUMMY = Path(__file__).resolve().parent / "native_dummy"
+
+
+def build_dummy(out_dir: Path) -> Path:
+    """The layer's test FMU Pus6Integrator (tests/native_dummy) built natively into ``out_dir``."""
+    from fmu_src.native.build import build_native_fmu, slave_class
+
+    return build_native_fmu(slave_class(DUMMY / "dummy_slave.py"), out_dir, [], DUMMY / "model_dummy.c",
+                            DUMMY / "model_dummy.h")
