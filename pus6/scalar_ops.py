@@ -17,13 +17,25 @@ import math
 
 from ._jit import njit
 
-__all__ = ["select", "copysign", "maximum", "minimum"]
+__all__ = ["select", "both", "is_finite", "copysign", "maximum", "minimum"]
 
 
 @njit
 def select(condition, if_true, if_false):
     """``if_true`` where ``condition`` holds, else ``if_false`` (both already evaluated)."""
     return if_true if condition else if_false
+
+
+@njit
+def both(a, b):
+    """Logical ``a and b`` of two conditions (both evaluated)."""
+    return a and b
+
+
+@njit
+def is_finite(v):
+    """Whether ``v`` is finite, by arithmetic: ``v - v`` is 0 for a finite ``v`` and NaN otherwise."""
+    return v - v == 0.0
 
 
 @njit

@@ -30,7 +30,7 @@ KERNEL_MODULES = (
     "pus6.rotations",
     "pus6.kinematics",
     "pus6.dynamics",
-    "pus6.control.digital_kernels",
+    "pus6.control.kernels",
 )
 
 
@@ -168,7 +168,17 @@ def _minimum(a, b):
     return _select(a < b, a, b)
 
 
-_SCALAR_OPS = {"select": _select, "copysign": _lift(casadi.copysign), "maximum": _maximum, "minimum": _minimum}
+def _both(a, b):
+    if not isinstance(a, Sym) and not isinstance(b, Sym):
+        return a and b
+    return Sym(casadi.logic_and(_unwrap(a), _unwrap(b)))
+
+
+def _is_finite(v):
+    return v - v == 0.0
+
+
+_SCALAR_OPS = {"select": _select, "both": _both, "is_finite": _is_finite, "copysign": _lift(casadi.copysign), "maximum": _maximum, "minimum": _minimum}
 
 
 @contextlib.contextmanager

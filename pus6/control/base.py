@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from ..errors import InputError
 from ..mechanism import Mechanism
 from ._validation import ArrayFieldsEq, gain_text, positive_scalar, vector
+from . import kernels
 
 __all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference"]
 
@@ -140,6 +141,14 @@ class NominalModel:
         unreachable or singular poses."""
         d = self.mechanism.dynamics_terms(x, x_dot)
         return d.mass, d.coriolis + d.gravity, d.jacobian
+
+    def digital_forces(self, x, x_dot, x_d_ddot, w_eq, w, q) -> tuple[np.ndarray, np.ndarray]:
+        """``tau`` and its three parts (N) of the digital ADE-NFTSM
+        (:func:`pus6.control.kernels.digital_forces`), after the mechanism's pose checks."""
+        mech = self.mechanism
+        x = mech._pose(x)
+        args = (np.ascontiguousarray(v, dtype=float) for v in (x_dot, x_d_ddot, w_eq, w, q))
+        return kernels.digital_forces(x, *args, mech._packed, mech._exact, mech._scale)
 
     @staticmethod
     def forces(J: np.ndarray, generalised: np.ndarray) -> np.ndarray:

@@ -58,9 +58,10 @@ from .._jit import njit
 from ..errors import InputError, ParameterError
 from ..mechanism import Mechanism
 from ._validation import ArrayFieldsEq, axis_gain, positive_scalar
+from . import kernels
 from .base import Controller, ControllerOutput
 from .functions import fal, sig
-from .nftsm import AdeNftsm, AdeNftsmParameters, surface
+from .nftsm import AdeNftsm, AdeNftsmParameters
 
 __all__ = ["DigitalAdeNftsm", "DigitalAdeNftsmParameters", "design_gains", "implicit_reaching"]
 
@@ -106,25 +107,15 @@ def design_gains(
     zeta = axis_gain("damping", damping)
     base = base if base is not None else AdeNftsmParameters()
     g0 = base.r2 * base.phi2
-    b = h * g0 + 0.5 * h * h
-    a = np.exp(-2.0 * zeta * omega * h)
-    total = np.empty(6)
+    k3, k2, K = np.empty(6), np.empty(6), np.empty(6)
     for i in range(6):
-        if zeta[i] < 1.0:
-            total[i] = 2.0 * math.exp(-zeta[i] * omega[i] * h) * math.cos(omega[i] * math.sqrt(1.0 - zeta[i] ** 2) * h)
-        else:
-            r = math.sqrt(zeta[i] ** 2 - 1.0)
-            total[i] = math.exp(-omega[i] * (zeta[i] - r) * h) + math.exp(-omega[i] * (zeta[i] + r) * h)
-    K = (1.0 / a - 1.0) / (h * g0)
-    k3 = K - base.k4 * base.delta ** (base.k1 - 1.0)
+        k3[i], k2[i], K[i] = kernels.pole_placement(h, omega[i], zeta[i], g0[i], base.k1[i], base.k4[i], base.delta[i])
     if np.any(k3 <= 0.0):
         raise ParameterError(
             f"poles at bandwidth {omega.tolist()} rad/s, damping {zeta.tolist()} need a linear reaching gain "
             f"K = {K.tolist()} below k4 delta^(k1-1) = {(base.k4 * base.delta ** (base.k1 - 1.0)).tolist()}: "
             f"k3 would be {k3.tolist()} (<= 0); raise the damping or lower k4"
         )
-    c = (1.0 + a - total) / b
-    k2 = c / (h * g0)
     return base.replace(k3=k3, k2=k2)
 
 
@@ -203,7 +194,7 @@ def implicit_reaching(s: np.ndarray, hg: np.ndarray, k1, k3, k4, delta) -> np.nd
     numpy.ndarray, shape (6,)
         ``sigma`` (m, rad).
     """
-    return _implicit_reaching(*(_axis_array(v) for v in (s, hg, k1, k3, k4, delta)))
+    return kernels.reaching_target(*(_axis_array(v) for v in (s, hg, k1, k3, k4, delta)))
 
 
 def _axis_array(value) -> np.ndarray:
@@ -211,73 +202,6 @@ def _axis_array(value) -> np.ndarray:
     if isinstance(value, np.ndarray) and value.shape == (6,) and value.dtype == np.float64:
         return value if value.flags.c_contiguous else np.ascontiguousarray(value)  # the common, cheap case
     return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (6,)))
-
-
-@njit
-def _implicit_reaching(s, hg, k1, k3, k4, delta):
-    """Kernel of :func:`implicit_reaching`, axis by axis."""
-    sigma = np.empty(6)
-    for i in range(6):
-        A = 1.0 + hg[i] * k3[i]
-        B = hg[i] * k4[i]
-        value = s[i] / (A + B * delta[i] ** (k1[i] - 1.0))
-        if abs(value) > delta[i]:
-            # |sigma| > delta: A u + B u^k1 = |s| with u = |sigma|. The left side is concave and
-            # increasing, so Newton from u = delta (left of the root) increases monotonically.
-            target = abs(s[i])
-            u = delta[i]
-            for _ in range(60):
-                u_new = u - (A * u + B * u ** k1[i] - target) / (A + B * k1[i] * u ** (k1[i] - 1.0))
-                converged = abs(u_new - u) <= 1e-15 + 1e-13 * u_new
-                u = u_new
-                if converged:
-                    break
-            value = math.copysign(u, s[i])
-        sigma[i] = value
-    return sigma
-
-
-@njit
-def _surface_ahead(e1, e2, h, w, r1, r2, phi1, phi2):
-    """One axis: the surface one hold interval ahead under constant error acceleration ``w``
-    (exact ZOH step of the double integrator) and its derivative ``d s+ / d w``."""
-    E1 = e1 + h * e2 + 0.5 * h * h * w
-    E2 = e2 + h * w
-    s_next = E1 + r1 * math.copysign(abs(E1) ** phi1, E1) + r2 * math.copysign(abs(E2) ** phi2, E2)
-    slope = 0.5 * h * h * (1.0 + r1 * phi1 * abs(E1) ** (phi1 - 1.0)) + h * r2 * phi2 * abs(E2) ** (phi2 - 1.0)
-    return s_next, slope
-
-
-@njit
-def _acceleration_for(e1, e2, h, target, r1, r2, phi1, phi2):
-    """Error accelerations ``w`` (6,) whose predicted surfaces equal ``target``.
-
-    ``s+(w)`` is continuous and strictly increasing in ``w`` on each axis: safeguarded
-    Newton (bisection inside the current bracket when a Newton step leaves it)."""
-    w_out = np.empty(6)
-    for i in range(6):
-        s0, d0 = _surface_ahead(e1[i], e2[i], h, 0.0, r1[i], r2[i], phi1[i], phi2[i])
-        w = (target[i] - s0) / d0
-        lo, hi = -np.inf, np.inf
-        tol = 1e-15 + 1e-11 * (abs(target[i]) + abs(e1[i]) + h * abs(e2[i]))
-        for _ in range(100):
-            s_next, slope = _surface_ahead(e1[i], e2[i], h, w, r1[i], r2[i], phi1[i], phi2[i])
-            r = s_next - target[i]
-            if abs(r) <= tol:
-                break
-            if r < 0.0:
-                lo = max(lo, w)
-            elif r > 0.0:
-                hi = min(hi, w)
-            step = w - r / slope
-            if np.isfinite(step) and lo < step < hi:
-                w = step
-            elif np.isfinite(lo) and np.isfinite(hi):
-                w = 0.5 * (lo + hi)
-            else:
-                w = step
-        w_out[i] = w
-    return w_out
 
 
 class DigitalAdeNftsm(Controller):
@@ -344,35 +268,34 @@ class DigitalAdeNftsm(Controller):
             )
         state, x, x_dot = self._check(state, x, x_dot, ref)
         p = cfg.gains
+        r1, r2, phi1, phi2, k1, k2, k3, k4, delta = (
+            _axis_array(v) for v in (p.r1, p.r2, p.phi1, p.phi2, p.k1, p.k2, p.k3, p.k4, p.delta)
+        )
         e1 = x - ref.x_d
         e2 = x_dot - ref.x_d_dot
-        s, rho, gamma = surface(p, e1, e2)
+        s, rho, gamma = kernels.surface(e1, e2, r1, r2, phi1, phi2)
         hg = h * gamma
 
-        update = h * p.k2 * gamma * s
-        q = state + update if cfg.implicit_estimate else state
-        next_state = q if cfg.implicit_estimate else state + update
+        q = kernels.estimate_update(state, s, gamma, h, k2) if cfg.implicit_estimate else state
+        next_state = q if cfg.implicit_estimate else kernels.estimate_update(state, s, gamma, h, k2)
 
         if cfg.implicit_reaching:
-            s_target = implicit_reaching(s, hg, p.k1, p.k3, p.k4, p.delta)
+            s_target = kernels.reaching_target(s, hg, k1, k3, k4, delta)
         else:
-            s_target = s - hg * (p.k3 * s + p.k4 * fal(s, p.k1, p.delta))
+            s_target = s - hg * (k3 * s + k4 * fal(s, k1, delta))
 
         if cfg.predict:
-            surface_gains = [_axis_array(v) for v in (p.r1, p.r2, p.phi1, p.phi2)]
-            w_eq = _acceleration_for(e1, e2, h, s, *surface_gains)
-            w = _acceleration_for(e1, e2, h, s_target, *surface_gains)
+            w_eq = kernels.acceleration_for(e1, e2, h, s, r1, r2, phi1, phi2)
+            w = kernels.acceleration_for(e1, e2, h, s_target, r1, r2, phi1, phi2)
         else:
-            w_eq = -sig(e2, 2.0 - p.phi2) * rho / (p.r2 * p.phi2)
+            w_eq = -sig(e2, 2.0 - phi2) * rho / (r2 * phi2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 v = np.where(hg > 0.0, (s_target - s) / np.where(hg > 0.0, hg, 1.0), 0.0)
             w = w_eq + v
 
-        M0, b0, J = self.nominal.terms(x, x_dot)
-        rhs = np.column_stack((M0 @ (ref.x_d_ddot + w_eq) + b0, M0 @ (w - w_eq), -(M0 @ q)))
-        parts = self.nominal.forces(J, rhs)
+        tau, parts = self.nominal.digital_forces(x, x_dot, ref.x_d_ddot, w_eq, w, q)
         out = ControllerOutput(
-            tau=parts.sum(axis=1),
+            tau=tau,
             s=s,
             dq_hat=np.array(q, dtype=float),
             e1=e1,

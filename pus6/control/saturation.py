@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from ._validation import axis_gain
 from .base import Controller, ControllerOutput
+from . import kernels
 
 __all__ = ["ForceLimited", "clip_forces"]
 
@@ -25,8 +26,8 @@ def clip_forces(out: ControllerOutput, limit: np.ndarray) -> ControllerOutput:
     """``out`` with ``tau`` clipped to ``[-limit, limit]`` (N) per actuator; keeps the
     unclipped forces in ``tau_unsaturated`` and flags the clipped actuators."""
     raw = out.tau_unsaturated
-    tau = np.clip(raw, -limit, limit)
-    return dataclasses.replace(out, tau=tau, tau_unsaturated=raw, saturated=np.abs(raw) > limit)
+    tau, clipped = kernels.clip_forces(np.ascontiguousarray(raw, dtype=float), np.ascontiguousarray(limit, dtype=float))
+    return dataclasses.replace(out, tau=tau, tau_unsaturated=raw, saturated=clipped > 0.0)
 
 
 class ForceLimited(Controller):

@@ -1,0 +1,311 @@
+"""Compiled kernels of the control laws, generic over the scalar type.
+
+The controller classes of :mod:`pus6.control` validate their inputs and call these
+functions; the native controller FMU's C code is generated from the same functions by
+:mod:`pus6.codegen` (they are written with :mod:`pus6.scalar_ops` instead of branches on
+computed values, see there). Gains arrive as float arrays of the six pose axes.
+
+The two iterations of the digital ADE-NFTSM (the implicit reaching law and the
+one-step-ahead acceleration, :mod:`pus6.control.digital`) are split into a start value and
+one Newton step (``*_start``, ``*_newton_step``); the loops around them (:func:`reaching_target`,
+:func:`acceleration_for`) stop at the first converged step or after a fixed maximum, and
+the generated C runs the same loop around the generated step, so both stop at the same
+iterate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import scalar_ops
+from .._jit import njit
+from ..dynamics import dynamics_terms
+from ..small_linalg import matvec, solve
+
+__all__ = [
+    "signed_power",
+    "surface",
+    "reaching_start",
+    "reaching_newton_step",
+    "reaching_finish",
+    "reaching_target",
+    "acceleration_start",
+    "acceleration_newton_step",
+    "acceleration_for",
+    "surface_ahead",
+    "estimate_update",
+    "model_forces",
+    "pole_placement",
+    "digital_forces",
+    "clip_forces",
+    "REACHING_ITERATIONS",
+    "ACCELERATION_ITERATIONS",
+]
+
+#: Most Newton steps of the implicit reaching law per axis.
+REACHING_ITERATIONS = 60
+#: Most safeguarded Newton steps of the one-step-ahead acceleration per axis.
+ACCELERATION_ITERATIONS = 100
+
+
+@njit
+def signed_power(v, a):
+    """``sig^a(v) = |v|^a sign(v)`` of a scalar (``sig^a(0) = 0``)."""
+    return scalar_ops.copysign(abs(v) ** a, v)
+
+
+@njit
+def surface(e1, e2, r1, r2, phi1, phi2):
+    """Sliding variable and its partial derivatives on the six axes (Eq. 36).
+
+    Parameters
+    ----------
+    e1, e2 : numpy.ndarray, shape (6,)
+        Pose error (m, rad) and rate error (m/s, rad/s).
+    r1, r2, phi1, phi2 : numpy.ndarray, shape (6,)
+        Surface gains (:class:`pus6.control.AdeNftsmParameters`).
+
+    Returns
+    -------
+    s : numpy.ndarray
+        ``e1 + r1 sig^phi1(e1) + r2 sig^phi2(e2)`` (m, rad).
+    rho : numpy.ndarray
+        ``ds/de1 = 1 + r1 phi1 |e1|^(phi1-1)`` (-).
+    gamma : numpy.ndarray
+        ``ds/de2 = r2 phi2 |e2|^(phi2-1)`` (s).
+    """
+    s = np.empty(6)
+    rho = np.empty(6)
+    gamma = np.empty(6)
+    for i in range(6):
+        s[i] = e1[i] + r1[i] * signed_power(e1[i], phi1[i]) + r2[i] * signed_power(e2[i], phi2[i])
+        rho[i] = 1.0 + r1[i] * phi1[i] * abs(e1[i]) ** (phi1[i] - 1.0)
+        gamma[i] = r2[i] * phi2[i] * abs(e2[i]) ** (phi2[i] - 1.0)
+    return s, rho, gamma
+
+
+# ---------------------------------------------------------------------- implicit reaching law
+@njit
+def reaching_start(s, hg, k1, k3, k4, delta):
+    """One axis of ``sigma + hg (k3 sigma + k4 fal(sigma)) = s``: the linear-zone solution.
+
+    Returns
+    -------
+    value : float
+        ``s / (A + B delta^(k1-1))``, the solution if ``|value| <= delta``.
+    a, b : float
+        ``A = 1 + hg k3`` and ``B = hg k4``.
+    outside : bool
+        ``|value| > delta``: the solution lies outside the linear zone and Newton's method on
+        ``A u + B u^k1 = |s|`` from ``u = delta`` (left of the root, so the iterates increase
+        monotonically) finds ``u = |sigma|``.
+    u, target : float
+        Newton's start ``delta`` and right side ``|s|``.
+    """
+    a = 1.0 + hg * k3
+    b = hg * k4
+    value = s / (a + b * delta ** (k1 - 1.0))
+    return value, a, b, abs(value) > delta, delta, abs(s)
+
+
+@njit
+def reaching_finish(value, u, s, outside):
+    """``sigma``: the linear-zone ``value``, or ``u`` with the sign of ``s`` when ``outside``."""
+    return scalar_ops.select(outside, scalar_ops.copysign(u, s), value)
+
+
+@njit
+def reaching_newton_step(u, a, b, k1, target):
+    """One Newton step on ``a u + b u^k1 = target`` (concave increasing left side, ``u > 0``).
+
+    Returns the next iterate and whether it has converged (step below ``1e-15 + 1e-13 u``).
+    """
+    u_new = u - (a * u + b * u**k1 - target) / (a + b * k1 * u ** (k1 - 1.0))
+    return u_new, abs(u_new - u) <= 1e-15 + 1e-13 * u_new
+
+
+@njit
+def reaching_target(s, hg, k1, k3, k4, delta):
+    """Solve the implicit reaching law on the six axes (see :func:`reaching_start`).
+
+    The left side is odd and strictly increasing, so the solution is unique, has the sign of
+    ``s`` and ``|sigma| <= |s|``. Units of the surface (m, rad).
+    """
+    sigma = np.empty(6)
+    for i in range(6):
+        value, a, b, outside, u, target = reaching_start(s[i], hg[i], k1[i], k3[i], k4[i], delta[i])
+        if outside:
+            for _ in range(REACHING_ITERATIONS):
+                u, converged = reaching_newton_step(u, a, b, k1[i], target)
+                if converged:
+                    break
+        sigma[i] = reaching_finish(value, u, s[i], outside)
+    return sigma
+
+
+# ---------------------------------------------------------------------- one-step-ahead acceleration
+@njit
+def surface_ahead(e1, e2, h, w, r1, r2, phi1, phi2):
+    """One axis: the surface one hold interval ``h`` (s) ahead under constant error
+    acceleration ``w`` (exact ZOH step of the double integrator) and ``d s+ / d w``."""
+    E1 = e1 + h * e2 + 0.5 * h * h * w
+    E2 = e2 + h * w
+    s_next = E1 + r1 * signed_power(E1, phi1) + r2 * signed_power(E2, phi2)
+    slope = 0.5 * h * h * (1.0 + r1 * phi1 * abs(E1) ** (phi1 - 1.0)) + h * r2 * phi2 * abs(E2) ** (phi2 - 1.0)
+    return s_next, slope
+
+
+@njit
+def acceleration_start(e1, e2, h, target, r1, r2, phi1, phi2):
+    """One axis: the first Newton iterate from ``w = 0``, the tolerance on ``|s+ - target|`` and
+    the initial bracket ``(-inf, inf)``."""
+    s0, d0 = surface_ahead(e1, e2, h, 0.0, r1, r2, phi1, phi2)
+    tol = 1e-15 + 1e-11 * (abs(target) + abs(e1) + h * abs(e2))
+    return (target - s0) / d0, tol, -np.inf, np.inf
+
+
+@njit
+def acceleration_newton_step(w, lo, hi, e1, e2, h, target, tol, r1, r2, phi1, phi2):
+    """One safeguarded Newton step on ``s+(w) = target`` (``s+`` increasing in ``w``).
+
+    ``[lo, hi]`` brackets the root (infinite ends until known); a Newton step that leaves the
+    bracket is replaced by bisection once both ends are finite.
+
+    Returns
+    -------
+    w, lo, hi : float
+        Next iterate and bracket (unchanged when converged).
+    converged : bool
+        ``|s+(w) - target| <= tol`` at the given ``w``.
+    """
+    s_next, slope = surface_ahead(e1, e2, h, w, r1, r2, phi1, phi2)
+    r = s_next - target
+    converged = abs(r) <= tol
+    lo_new = scalar_ops.select(r < 0.0, scalar_ops.maximum(lo, w), lo)
+    hi_new = scalar_ops.select(r > 0.0, scalar_ops.minimum(hi, w), hi)
+    step = w - r / slope
+    inside = scalar_ops.both(scalar_ops.is_finite(step), scalar_ops.both(lo_new < step, step < hi_new))
+    bracketed = scalar_ops.both(scalar_ops.is_finite(lo_new), scalar_ops.is_finite(hi_new))
+    w_new = scalar_ops.select(inside, step, scalar_ops.select(bracketed, 0.5 * (lo_new + hi_new), step))
+    return (
+        scalar_ops.select(converged, w, w_new),
+        scalar_ops.select(converged, lo, lo_new),
+        scalar_ops.select(converged, hi, hi_new),
+        converged,
+    )
+
+
+@njit
+def acceleration_for(e1, e2, h, target, r1, r2, phi1, phi2):
+    """Error accelerations ``w`` (6,) (m/s^2, rad/s^2) whose predicted surfaces equal ``target``."""
+    w_out = np.empty(6)
+    for i in range(6):
+        w, tol, lo, hi = acceleration_start(e1[i], e2[i], h, target[i], r1[i], r2[i], phi1[i], phi2[i])
+        for _ in range(ACCELERATION_ITERATIONS):
+            w, lo, hi, converged = acceleration_newton_step(
+                w, lo, hi, e1[i], e2[i], h, target[i], tol, r1[i], r2[i], phi1[i], phi2[i]
+            )
+            if converged:
+                break
+        w_out[i] = w
+    return w_out
+
+
+# ---------------------------------------------------------------------- digital design and output
+@njit
+def pole_placement(h, omega, zeta, g0, k1, k4, delta):
+    """One axis of :func:`pus6.control.design_gains`: ``k3`` and ``k2`` that put the digital
+    ``(s, dq_hat)`` poles at ``exp(lambda h)`` of continuous poles of natural frequency
+    ``omega`` (rad/s) and damping ``zeta``; ``g0 = r2 phi2``, ``h`` in s.
+
+    Returns
+    -------
+    k3, k2 : float
+        The gains (``k3 <= 0`` means the poles cannot be placed with this ``k4``).
+    K : float
+        The total linear reaching gain ``k3 + k4 delta^(k1-1)``.
+    """
+    b = h * g0 + 0.5 * h * h
+    a = np.exp(-2.0 * zeta * omega * h)
+    complex_pair = 2.0 * np.exp(-zeta * omega * h) * np.cos(omega * np.sqrt(1.0 - zeta * zeta) * h)
+    r = np.sqrt(zeta * zeta - 1.0)
+    real_pair = np.exp(-omega * (zeta - r) * h) + np.exp(-omega * (zeta + r) * h)
+    total = scalar_ops.select(zeta < 1.0, complex_pair, real_pair)
+    K = (1.0 / a - 1.0) / (h * g0)
+    k3 = K - k4 * delta ** (k1 - 1.0)
+    c = (1.0 + a - total) / b
+    return k3, c / (h * g0), K
+
+
+@njit
+def digital_forces(x, x_dot, x_d_ddot, w_eq, w, q, packed, exact, scale):
+    """Forces of the digital ADE-NFTSM (N): ``tau = tau1 + tau2 + tau3`` and the three parts.
+
+    ``tau1 = J^-T (M0 (x_d_ddot + w_eq) + b0)`` (equivalent control), ``tau2 = J^-T M0 (w - w_eq)``
+    (reaching), ``tau3 = -J^-T M0 q`` (estimate); accelerations in m/s^2, rad/s^2.
+    """
+    columns = np.empty((6, 3))
+    for i in range(6):
+        columns[i, 0] = x_d_ddot[i] + w_eq[i]
+        columns[i, 1] = w[i] - w_eq[i]
+        columns[i, 2] = -q[i]
+    parts = model_forces(x, x_dot, columns, True, packed, exact, scale)
+    tau = np.empty(6)
+    for i in range(6):
+        tau[i] = parts[i, 0] + parts[i, 1] + parts[i, 2]
+    return tau, parts
+
+
+@njit
+def clip_forces(tau, limit):
+    """``tau`` clipped to ``[-limit, limit]`` per actuator (N) and which were clipped."""
+    out = np.empty(6)
+    clipped = np.empty(6)
+    for i in range(6):
+        out[i] = scalar_ops.minimum(scalar_ops.maximum(tau[i], -limit[i]), limit[i])
+        clipped[i] = scalar_ops.select(abs(tau[i]) > limit[i], 1.0, 0.0)
+    return out, clipped
+
+
+# ---------------------------------------------------------------------- shared by the laws
+@njit
+def estimate_update(state, s, gamma, h, k2):
+    """Backward-Euler step of Eq. 45: ``state + h k2 gamma s`` on the six axes."""
+    out = np.empty(6)
+    for i in range(6):
+        out[i] = state[i] + h * k2[i] * gamma[i] * s[i]
+    return out
+
+
+@njit
+def model_forces(x, x_dot, accelerations, offset, packed, exact, scale):
+    """Actuator forces of ``tau = J^-T (M0 a_k [+ b0 for k = 0])`` for columns ``a_k`` (N).
+
+    Parameters
+    ----------
+    x, x_dot : numpy.ndarray, shape (6,)
+        Measured state (m, rad; m/s, rad/s).
+    accelerations : numpy.ndarray, shape (6, n)
+        Pose accelerations (m/s^2, rad/s^2), one per force component.
+    offset : bool
+        Whether the first component also carries ``b0 = C0 x_dot + G0`` (the equivalent control).
+    packed, exact, scale
+        The controller's model (:func:`pus6.kinematics.pack_parameters`, Euler-rate map and
+        ``[1 + eps_M, 1 + eps_C, 1 + eps_G]``, normally ones).
+
+    Returns
+    -------
+    numpy.ndarray, shape (6, n)
+        ``J^-T`` applied to each generalised force (solved with ``J^T``, never inverted).
+    """
+    M, c, g, J, _, _ = dynamics_terms(x, x_dot, packed, exact)
+    Jt = J.T.copy()
+    n = accelerations.shape[1]
+    out = np.empty((6, n))
+    for k in range(n):
+        column = accelerations[:, k].copy()
+        generalised = matvec(scale[0] * M, column)
+        if offset and k == 0:
+            generalised = generalised + (scale[1] * c + scale[2] * g)
+        out[:, k] = solve(Jt, generalised)
+    return out
