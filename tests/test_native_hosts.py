@@ -1,0 +1,170 @@
+"""Native FMUs in hosts pus6 did not write, in a C host under valgrind, built from sources/, and as
+a win64 DLL under wine; all on the layer's test model Pus6Integrator (tests/native_dummy).
+
+The foreign hosts (fmusim, fmuCheck.linux64) run with an empty environment: a native FMU needs
+no LD_PRELOAD, no PYTHONPATH, nothing.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from native_tools import FMI_HOSTS, build_dummy, build_native_host, unpack
+
+X0 = np.array([0.5, -0.25])
+GAIN = 2.0
+U = (0.3, -0.1)
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    return build_dummy(tmp_path_factory.mktemp("native_dummy_hosts"))
+
+
+def _host(name: str) -> Path:
+    path = FMI_HOSTS / name
+    if not path.is_file():
+        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
+    return path
+
+
+def _analytic(t: np.ndarray) -> dict[str, np.ndarray]:
+    out = {}
+    for i in range(2):
+        out[f"x[{i + 1}]"] = X0[i] + GAIN * U[i] * t
+        out[f"y[{i + 1}]"] = out[f"x[{i + 1}]"] + U[i]
+    return out
+
+
+def test_fmu_compliance_checker_reports_nothing(fmu, tmp_path):
+    checker = _host("fmuCheck.linux64")
+    for args in (["-k", "xml"], ["-l", "3", "-k", "cs", "-s", "2", "-h", "0.001", "-o", str(tmp_path / "out.csv")]):
+        done = subprocess.run([str(checker), *args, str(fmu)], capture_output=True, text=True, env={}, cwd=tmp_path)
+        report = done.stdout + done.stderr
+        assert done.returncode == 0, report
+        assert re.search(r"Checker reported:\s+0 Warning\(s\)\s+0 Error\(s\)", report), report
+        assert "0 warning(s) and error(s)" in report, report
+
+
+def test_fmusim_runs_it_with_inputs_from_csv(fmu, tmp_path):
+    fmusim = _host("fmusim")
+    inputs = tmp_path / "in.csv"
+    inputs.write_text(f"time,u[1],u[2]\n0,{U[0]},{U[1]}\n2,{U[0]},{U[1]}\n")
+    out = tmp_path / "out.csv"
+    done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.001",
+                           "--input-file", str(inputs), "--output-file", str(out), "--logging-on", str(fmu)],
+                          capture_output=True, text=True, env={}, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "[error]" not in (done.stdout + done.stderr).lower() and "warning" not in done.stderr.lower()
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["time"]) for r in rows])
+    assert len(t) == 2001 and t[-1] == pytest.approx(2.0)
+    for name, expected in _analytic(t).items():
+        np.testing.assert_allclose([float(r[name]) for r in rows], expected, rtol=1e-12, atol=1e-14)
+
+
+def test_c_host_under_valgrind(fmu, tmp_path):
+    """Four instances, FMU states taken, serialised, restored and replayed: no invalid access, no leak."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind)")
+    host = build_native_host(tmp_path)
+    folder = unpack(fmu, tmp_path / "fmu")
+    md = read_model_description(str(fmu))
+    vrs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"]
+    done = subprocess.run([valgrind, "-q", "--leak-check=full", "--error-exitcode=1", str(host),
+                           str(folder / "binaries" / "linux64" / "Pus6Integrator.so"), md.guid, "4", "200", "0.001",
+                           *vrs], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "ERROR SUMMARY" not in done.stderr and "definitely lost" not in done.stderr, done.stderr
+    assert [float(v) for v in done.stdout.split()] == [0.5, -0.25, 0.5, -0.25]  # inputs 0: x = x0, y = x
+
+
+def _simulate_in_child(fmu: Path, env: dict[str, str] | None = None) -> np.ndarray:
+    """x[1](t) of an fmpy simulation with u = U in a fresh interpreter (returns t, x[1] rows)."""
+    code = (
+        "import sys, numpy as np\n"
+        "from fmpy import simulate_fmu\n"
+        f"u = np.array([(0.0, {U[0]}, {U[1]}), (1.0, {U[0]}, {U[1]})], "
+        "dtype=[('time', float), ('u[1]', float), ('u[2]', float)])\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.01, input=u, output=['x[1]'])\n"
+        "print(' '.join(repr(float(v)) for v in r['x[1]']))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, env=env,
+                          timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return np.array([float(v) for v in done.stdout.strip().splitlines()[-1].split()])
+
+
+def test_binary_built_from_sources_with_cmake_and_fmpy_matches(fmu, tmp_path):
+    """The sources/ folder alone builds a working binary: plain CMake, and fmpy's build_platform_binary."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed")
+    folder = unpack(fmu, tmp_path / "fmu")
+    shutil.rmtree(folder / "binaries")
+    build = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(folder / "sources"), "-B", str(build)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
+    library = build / "Pus6Integrator.so"
+    assert library.is_file()
+    (folder / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copy(library, folder / "binaries" / "linux64")
+    rebuilt = tmp_path / "cmake.fmu"
+    _zip(folder, rebuilt)
+
+    from fmpy.build import build_platform_binary
+
+    fmpy_folder = unpack(fmu, tmp_path / "fmpy")
+    shutil.rmtree(fmpy_folder / "binaries")
+    (tmp_path / "fmpy_build").mkdir()
+    build_platform_binary(fmpy_folder, build_dir=tmp_path / "fmpy_build")
+    fmpy_built = tmp_path / "fmpy.fmu"
+    _zip(fmpy_folder, fmpy_built)
+
+    t = np.arange(101) * 0.01
+    expected = X0[0] + GAIN * U[0] * t
+    for candidate in (rebuilt, fmpy_built):
+        np.testing.assert_allclose(_simulate_in_child(candidate), expected, rtol=1e-12)
+
+
+def _zip(folder: Path, target: Path) -> None:
+    with zipfile.ZipFile(target, "w") as archive:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(folder).as_posix())
+
+
+def _wine64() -> str | None:
+    return shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if os.access(p, os.X_OK)), None)
+
+
+def test_win64_dll_runs_under_wine_through_fmpy_remoting(fmu, tmp_path):
+    """The cross-compiled DLL, hosted by fmpy on linux through wine64 (fmpy.util.add_remoting)."""
+    wine = _wine64()
+    if wine is None:
+        pytest.skip("wine64 is not installed (apt-get install wine64)")
+    with zipfile.ZipFile(fmu) as archive:
+        if "binaries/win64/Pus6Integrator.dll" not in archive.namelist():
+            pytest.skip("the FMU has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
+    folder = unpack(fmu, tmp_path / "fmu")
+    shutil.rmtree(folder / "binaries" / "linux64")  # only the DLL remains
+    windows_only = tmp_path / "win64.fmu"
+    _zip(folder, windows_only)
+    from fmpy.util import add_remoting
+
+    add_remoting(str(windows_only), "linux64", "win64")
+    env = dict(os.environ, PATH=f"{Path(wine).parent}{os.pathsep}{os.environ.get('PATH', '')}", WINEDEBUG="-all")
+    t = np.arange(101) * 0.01
+    np.testing.assert_allclose(_simulate_in_child(windows_only, env), X0[0] + GAIN * U[0] * t, rtol=1e-12)
