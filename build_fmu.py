@@ -2,7 +2,11 @@
 
 Usage::
 
-    python build_fmu.py [--out build/fmu] [--fmus plant,controller,scenario] [--no-validate]
+    python build_fmu.py [--kind python|native] [--out DIR] [--fmus plant,controller,scenario] [--no-validate]
+
+``--kind python`` (default, into ``build/fmu``) builds the pythonfmu FMUs described below;
+``--kind native`` (into ``build/fmu-native``) the compiled, Python-free FMUs of
+``fmu_src/native`` (same variables, see ``fmu_src/native/README.md``).
 
 Each FMU bundles a copy of the ``pus6`` package it was built from, renamed ``pus6_<tag>``
 where the tag is a hash of the sources, and its slave script and the shared adapter module
@@ -230,7 +234,10 @@ def write_variable_docs(path: Path, fmus: dict[str, Path]) -> Path:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=HERE / "build" / "fmu", help="output folder (default build/fmu)")
+    parser.add_argument("--kind", choices=("python", "native"), default="python",
+                        help="pythonfmu FMUs (default) or native compiled ones")
+    parser.add_argument("--out", type=Path,
+                        help="output folder (default build/fmu; build/fmu-native with --kind native)")
     parser.add_argument(
         "--fmus", default=",".join(FMUS), help=f"comma-separated FMUs to build (default {','.join(FMUS)})"
     )
@@ -241,7 +248,17 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(names) - set(FMUS)
     if unknown:
         parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}; choose from {', '.join(FMUS)}")
-    built = build(args.out, names, validate=not args.no_validate)
+    if args.kind == "native":
+        from fmu_src.native.build import NativeBuildError, build_native_all
+
+        args.out = args.out or HERE / "build" / "fmu-native"
+        try:
+            built = build_native_all(args.out, names, validate=not args.no_validate)
+        except NativeBuildError as exc:
+            raise SystemExit(f"native FMU build failed: {exc}") from None
+    else:
+        args.out = args.out or HERE / "build" / "fmu"
+        built = build(args.out, names, validate=not args.no_validate)
     if set(FMUS) <= set(names):
         write_ssp(args.out, dict(zip(names, built)))
     if args.docs is not None:

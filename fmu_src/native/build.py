@@ -327,7 +327,8 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
     return fmu
 
 
-def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path) -> Path:
+def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path,
+                 win64: bool | None = None, validate: bool = True) -> Path:
     """Build the native FMU ``name`` (``plant``, ``controller`` or ``scenario``) into ``out_dir``.
 
     The model description comes from the Python slave in ``fmu_src/<name>.py``; the other
@@ -336,4 +337,40 @@ def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path,
     script = FMU_SRC / f"{name}.py"
     if not script.is_file():
         raise NativeBuildError(f"no slave script {script} for FMU {name!r}")
-    return build_native_fmu(slave_class(script), out_dir, generated, model_c, model_h)
+    return build_native_fmu(slave_class(script), out_dir, generated, model_c, model_h, win64, validate)
+
+
+def model_sources(name: str) -> tuple[Path, Path]:
+    """The hand-written model of FMU ``name``: ``fmu_src/native/model_<name>.c`` and ``.h``."""
+    return HERE / f"model_{name}.c", HERE / f"model_{name}.h"
+
+
+def build_native_all(out_dir: Path, names: list[str], validate: bool = True) -> list[Path]:
+    """Generate the C code (``pus6.codegen.generate``) and build the native FMUs ``names``.
+
+    ``pus6.codegen.generate(name, folder)`` writes the generated C files of FMU ``name``
+    into ``folder`` and returns their paths; the model is :func:`model_sources`.
+    """
+    import time
+
+    from pus6 import codegen
+
+    generate = getattr(codegen, "generate", None)
+    if generate is None:
+        raise NativeBuildError("pus6.codegen.generate(name, folder) is not available: the code generator is missing")
+    built = []
+    with tempfile.TemporaryDirectory(prefix="pus6native_generated_") as tmp:
+        for name in names:
+            start = time.perf_counter()
+            model_c, model_h = model_sources(name)
+            if not (model_c.is_file() and model_h.is_file()):
+                raise NativeBuildError(f"no native model for {name!r}: {model_c} and {model_h} are needed")
+            folder = Path(tmp) / name
+            folder.mkdir()
+            generated = [Path(p) for p in generate(name, folder)]
+            fmu = build_native(name, out_dir, generated, model_c, model_h, validate=validate)
+            with zipfile.ZipFile(fmu) as archive:
+                platforms = sorted({n.split("/")[1] for n in archive.namelist() if n.startswith("binaries/")})
+            print(f"built {fmu} ({', '.join(platforms)}) in {time.perf_counter() - start:.1f} s")
+            built.append(fmu)
+    return built
