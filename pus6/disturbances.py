@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import scalar_ops
 from .errors import InputError, Pus6Error, ScenarioError
 from .tables import indexed_names, read_csv
 
@@ -176,7 +177,8 @@ class StepDisturbance(Disturbance):
             raise InputError(f"step end ({end!r} s) must be after its start ({start!r} s)")
 
     def __call__(self, t: float) -> np.ndarray:
-        return self.value.copy() if self.start < t < self.end else np.zeros(6)
+        inside = scalar_ops.both(self.start < t, t < self.end)  # no branch: pus6.codegen evaluates it on a symbol
+        return np.array([scalar_ops.select(inside, v, 0.0) for v in self.value])
 
     @property
     def step_times(self) -> tuple[float, ...]:
@@ -235,9 +237,13 @@ class CsvDisturbance(Disturbance):
             raise problem(f"need at least 2 samples, got {time.size if time.ndim == 1 else time.shape}")
         if wrench.shape != (time.size, 6):
             raise problem(f"wrench must have shape ({time.size}, 6), got {wrench.shape}")
-        bad = np.flatnonzero(~(np.isfinite(time) & np.isfinite(wrench).all(axis=1)))
+        finite = np.column_stack((np.isfinite(time), np.isfinite(wrench)))
+        bad = np.flatnonzero(~finite.all(axis=1))
         if bad.size:
-            raise problem(f"{where(bad[0])} contains NaN or inf")
+            row = int(bad[0])
+            column = ["time", *WRENCH_COLUMNS][int(np.flatnonzero(~finite[row])[0])]
+            value = time[row] if column == "time" else wrench[row, WRENCH_COLUMNS.index(column)]
+            raise problem(f"column {column}: value {value} at {where(row)} is not finite")
         back = np.flatnonzero(np.diff(time) <= 0)
         if back.size:
             k = int(back[0])

@@ -31,8 +31,10 @@ from numpy.typing import ArrayLike
 
 from .control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from .errors import InputError, Pus6Error
+from .interrupt import interrupted_reason
 from .mechanism import Mechanism
 from .tables import indexed_names
+from .validation import check_vector
 from .trajectories import Trajectory
 
 __all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "Observer"]
@@ -110,11 +112,18 @@ class SimulationResult:
 class _Recorder:
     """Preallocated storage for the recorded signals; passes each sample to an optional observer."""
 
-    def __init__(self, n: int, observer: Observer | None = None) -> None:
+    def __init__(self, n: int, observer: Observer | None = None, stop: Callable[[], bool] | None = None) -> None:
         self.time = np.full(n, np.nan)
         self.signals = {name: np.full((n, 6), np.nan) for name in SIGNALS}
         self.count = 0
         self.observer = observer
+        self.stop = stop
+
+    def interrupted(self) -> str:
+        """The failure text if a stop was requested (:mod:`pus6.interrupt`), else ``""``."""
+        if self.stop is None or not self.stop():
+            return ""
+        return interrupted_reason(float(self.time[self.count - 1]) if self.count else None)
 
     def add(self, t: float, **values: np.ndarray) -> None:
         k = self.count
@@ -176,6 +185,7 @@ def simulate(
     divergence_limit: float = DIVERGENCE_LIMIT,
     progress: Progress | None = None,
     observer: Observer | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop from ``t = 0`` to ``duration``.
 
@@ -214,6 +224,10 @@ def simulate(
     observer : callable, optional
         ``observer(t, values)`` after each recorded sample: time (s) and the sample's values
         by signal name (each (6,), views into the record: copy to keep), e.g. to stream a run into a viewer.
+    stop : callable, optional
+        Polled between samples (e.g. a :class:`pus6.interrupt.StopRequest`); once it returns
+        True the run ends with ``stable = False`` and ``failure = "interrupted at t = ... s"``
+        (the last sample recorded).
 
     Returns
     -------
@@ -235,11 +249,11 @@ def simulate(
             substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
         return _simulate_sampled(
             plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
-            progress, _Recorder(n_samples + 1, observer),
+            progress, _Recorder(n_samples + 1, observer, stop),
         )
     return _simulate_continuous(
         plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, integrator, integration_step, rtol,
-        atol, divergence_limit, progress, _Recorder(n_samples + 1, observer),
+        atol, divergence_limit, progress, _Recorder(n_samples + 1, observer, stop),
     )
 
 
@@ -278,6 +292,9 @@ def _simulate_sampled(
     failure = ""
     report_every = max(1, n_samples // 100)
     for k in range(n_samples + 1):
+        failure = recorder.interrupted()
+        if failure:
+            break
         t = k * h
         ref = _reference(trajectory, t)
         try:
@@ -339,6 +356,9 @@ def _simulate_continuous(
                 break
         if failure or k >= n_samples:
             break
+        failure = recorder.interrupted()
+        if failure:
+            break
         if progress is not None:
             progress(k / n_samples)
         stop = min(n_samples, k + chunk)
@@ -392,7 +412,4 @@ def _positive(name: str, value: float) -> float:
 
 
 def _vector6(name: str, value: ArrayLike) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (6,) or not np.isfinite(arr).all():
-        raise InputError(f"{name} must be a finite array of shape (6,), got {value!r}")
-    return arr.copy()
+    return check_vector(name, value).copy()

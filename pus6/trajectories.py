@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError, ScenarioError
 from .tables import indexed_names, read_csv, write_csv
+from .validation import check_vector
 
 __all__ = [
     "TrajectorySample",
@@ -191,12 +192,7 @@ class Trajectory(abc.ABC):
 
 def _pose_vector(name: str, value: ArrayLike) -> np.ndarray:
     """A finite float vector of shape (6,), or InputError naming the argument."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (6,):
-        raise InputError(f"{name} must have shape (6,), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InputError(f"{name} contains NaN or inf: {arr.tolist()}")
-    return arr
+    return check_vector(name, value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -263,11 +259,19 @@ class AffineSinusoidTrajectory(Trajectory):
         self.offset = _pose_vector("offset", offset)
         self.rate = np.zeros(6) if rate is None else _pose_vector("rate", rate)
         self.sinusoids = tuple(sinusoids)
+        self._prepare(
+            np.array([s.omega for s in self.sinusoids]),
+            np.array([s.phase for s in self.sinusoids]),
+            np.array([s.amplitude for s in self.sinusoids]).reshape(-1, 6),
+        )
+
+    def _prepare(self, omegas: np.ndarray, phases: np.ndarray, amplitudes: np.ndarray) -> None:
+        """Store the sinusoids' frequencies (K,), phases (K,) and amplitudes (K, 6) as the
+        arrays :meth:`_combine` uses (also called by :mod:`pus6.codegen` with symbols)."""
         # Term k contributes sin(angle_k) A_k to x, cos(angle_k) omega_k A_k to x_dot and
         # -sin(angle_k) omega_k^2 A_k to x_ddot; the three amplitude matrices are (K, 6).
-        self._omegas = np.array([s.omega for s in self.sinusoids])
-        self._phases = np.array([s.phase for s in self.sinusoids])
-        amplitudes = np.array([s.amplitude for s in self.sinusoids]).reshape(-1, 6)
+        self._omegas = omegas
+        self._phases = phases
         self._gains = (amplitudes, self._omegas[:, None] * amplitudes, -(self._omegas**2)[:, None] * amplitudes)
 
     def __repr__(self) -> str:

@@ -6,3 +6,8 @@ The kernels of :mod:`pus6.kinematics`, :mod:`pus6.dynamics`, :mod:`pus6.small_li
 dependency-free C99. Nothing here knows about FMI: ``fmu_src/native`` wraps the generated
 functions into FMUs. Run ``python -m pus6.codegen --help``.
 """
+
+
+from .writer import generate, generate_all
+
+__all__ = ["generate", "generate_all"]

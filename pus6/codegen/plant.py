@@ -16,16 +16,13 @@ import numpy
 from .. import dynamics, kinematics
 from ..parameters import MechanismParameters
 from ..small_linalg import condition_number
-from .symbolic import symbolic_kernels, symbols, vector
+from .symbolic import function, symbolic_kernels, symbols, vector
 
 __all__ = ["MECHANISM_FIELDS", "mechanism_size", "plant_functions", "symbolic_packed"]
 
-#: Mechanism parameters in the order the FMUs declare them (fmu_src/common.py).
-MECHANISM_FIELDS = (
-    "rail_points", "platform_joints", "rail_axis", "link_length", "platform_mass", "platform_inertia",
-    "slider_mass", "link_mass", "link_inertia_transverse", "link_inertia_axial", "gravity", "home_pose",
-    "payload_mass", "payload_inertia", "payload_com", "stroke_min", "stroke_max",
-)
+#: Mechanism parameters in the order of the dataclass fields, the order in which the FMUs
+#: declare them (``tests/test_codegen.py`` checks that the two agree).
+MECHANISM_FIELDS = tuple(field.name for field in dataclasses.fields(MechanismParameters))
 
 
 def _shape(field: str) -> tuple[int, ...]:
@@ -84,11 +81,11 @@ def plant_functions(exact: bool) -> list[casadi.Function]:
         radicand, transmission, _ = kinematics.configuration_measures(x, packed)
     inputs = [*syms, mech_sym, eps_sym]
     in_names = [*names, "mechanism", "eps"]
-    step = casadi.Function(
+    step = function(
         f"plant_step_{tag}", [*inputs, dt_sym], [vector(x_next), vector(v_next)], [*in_names, "dt"],
         ["x_next", "x_dot_next"],
     )
-    outputs = casadi.Function(
+    outputs = function(
         f"plant_outputs_{tag}", inputs,
         [vector(d), vector(d_dot), vector(dq), vector(condition), vector(radicand), vector(transmission)],
         in_names, ["d", "d_dot", "dq", "jacobian_condition", "radicand", "transmission"],

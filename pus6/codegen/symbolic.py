@@ -22,7 +22,7 @@ from collections.abc import Iterator, Sequence
 import casadi
 import numpy
 
-__all__ = ["Sym", "SymbolicNumpy", "symbolic_kernels", "symbols", "vector", "KERNEL_MODULES"]
+__all__ = ["Sym", "SymbolicNumpy", "symbolic_kernels", "symbols", "vector", "function", "KERNEL_MODULES"]
 
 #: Modules whose ``np`` is replaced while kernels are evaluated symbolically.
 KERNEL_MODULES = (
@@ -224,3 +224,10 @@ def vector(values: Sequence | numpy.ndarray | float) -> casadi.SX:
     """A column ``SX`` of a kernel result (array of symbols and floats, or a scalar)."""
     flat = numpy.ravel(numpy.asarray(values, dtype=object))
     return casadi.vertcat(*[v.sx if isinstance(v, Sym) else casadi.SX(float(v)) for v in flat])
+
+
+def function(name: str, inputs: Sequence, outputs: Sequence, input_names: Sequence[str],
+             output_names: Sequence[str]) -> casadi.Function:
+    """A CasADi function with common subexpressions merged (the same operation on the same
+    operands is computed once, which leaves every value unchanged)."""
+    return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names), {"cse": True})

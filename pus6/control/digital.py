@@ -271,13 +271,11 @@ class DigitalAdeNftsm(Controller):
         r1, r2, phi1, phi2, k1, k2, k3, k4, delta = (
             _axis_array(v) for v in (p.r1, p.r2, p.phi1, p.phi2, p.k1, p.k2, p.k3, p.k4, p.delta)
         )
-        e1 = x - ref.x_d
-        e2 = x_dot - ref.x_d_dot
-        s, rho, gamma = kernels.surface(e1, e2, r1, r2, phi1, phi2)
-        hg = h * gamma
-
-        q = kernels.estimate_update(state, s, gamma, h, k2) if cfg.implicit_estimate else state
-        next_state = q if cfg.implicit_estimate else kernels.estimate_update(state, s, gamma, h, k2)
+        e1, e2, s, rho, gamma, hg, updated = kernels.digital_errors(
+            state, x, x_dot, ref.x_d, ref.x_d_dot, h, r1, r2, phi1, phi2, k2
+        )
+        q = updated if cfg.implicit_estimate else state
+        next_state = updated
 
         if cfg.implicit_reaching:
             s_target = kernels.reaching_target(s, hg, k1, k3, k4, delta)

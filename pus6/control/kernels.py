@@ -25,6 +25,7 @@ from ..small_linalg import matvec, solve
 __all__ = [
     "signed_power",
     "surface",
+    "digital_errors",
     "reaching_start",
     "reaching_newton_step",
     "reaching_finish",
@@ -82,6 +83,29 @@ def surface(e1, e2, r1, r2, phi1, phi2):
         rho[i] = 1.0 + r1[i] * phi1[i] * abs(e1[i]) ** (phi1[i] - 1.0)
         gamma[i] = r2[i] * phi2[i] * abs(e2[i]) ** (phi2[i] - 1.0)
     return s, rho, gamma
+
+
+@njit
+def digital_errors(state, x, x_dot, x_d, x_d_dot, h, r1, r2, phi1, phi2, k2):
+    """The first part of a digital ADE-NFTSM sample (:meth:`pus6.control.DigitalAdeNftsm.sample`).
+
+    Returns
+    -------
+    e1, e2 : numpy.ndarray, shape (6,)
+        Pose and rate errors (m, rad; m/s, rad/s).
+    s, rho, gamma : numpy.ndarray, shape (6,)
+        :func:`surface`.
+    hg : numpy.ndarray, shape (6,)
+        ``h gamma`` (s^2).
+    updated : numpy.ndarray, shape (6,)
+        The estimate ``state`` after one backward-Euler step with the current surface,
+        :func:`estimate_update` (m/s^2, rad/s^2).
+    """
+    e1 = x - x_d
+    e2 = x_dot - x_d_dot
+    s, rho, gamma = surface(e1, e2, r1, r2, phi1, phi2)
+    hg = h * gamma
+    return e1, e2, s, rho, gamma, hg, estimate_update(state, s, gamma, h, k2)
 
 
 # ---------------------------------------------------------------------- implicit reaching law
@@ -227,8 +251,10 @@ def pole_placement(h, omega, zeta, g0, k1, k4, delta):
     """
     b = h * g0 + 0.5 * h * h
     a = np.exp(-2.0 * zeta * omega * h)
-    complex_pair = 2.0 * np.exp(-zeta * omega * h) * np.cos(omega * np.sqrt(1.0 - zeta * zeta) * h)
-    r = np.sqrt(zeta * zeta - 1.0)
+    # Both pole pairs are evaluated (no branch); the square roots are clamped at 0 so that the
+    # unused one stays finite.
+    complex_pair = 2.0 * np.exp(-zeta * omega * h) * np.cos(omega * np.sqrt(scalar_ops.maximum(1.0 - zeta * zeta, 0.0)) * h)
+    r = np.sqrt(scalar_ops.maximum(zeta * zeta - 1.0, 0.0))
     real_pair = np.exp(-omega * (zeta - r) * h) + np.exp(-omega * (zeta + r) * h)
     total = scalar_ops.select(zeta < 1.0, complex_pair, real_pair)
     K = (1.0 / a - 1.0) / (h * g0)

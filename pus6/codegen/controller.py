@@ -1,0 +1,101 @@
+"""The functions of the native controller FMU (digital ADE-NFTSM), built from pus6's kernels.
+
+The C model runs them in the order of :meth:`pus6.control.DigitalAdeNftsm.sample` (all
+three digital ingredients on, the FMU's design): ``digital_design`` once at initialisation
+(:func:`pus6.control.design_gains`), then per sample ``digital_errors``, per axis the
+implicit reaching law (``reaching_start``, up to :data:`~pus6.control.kernels.REACHING_ITERATIONS`
+``reaching_newton_step`` calls while not converged, ``reaching_finish``), per axis the two
+one-step-ahead accelerations (``acceleration_start`` and up to
+:data:`~pus6.control.kernels.ACCELERATION_ITERATIONS` ``acceleration_newton_step`` calls),
+``digital_forces_<map>`` and ``clip_forces``: the loops of
+:func:`pus6.control.kernels.reaching_target` and :func:`~pus6.control.kernels.acceleration_for`
+with the same exits, around generated steps.
+"""
+
+from __future__ import annotations
+
+import casadi
+import numpy
+
+from ..control import kernels
+from .plant import mechanism_size, symbolic_packed
+from .symbolic import function, symbolic_kernels, symbols, vector
+
+__all__ = ["controller_functions"]
+
+
+def _function(name: str, inputs: dict[str, int], body) -> casadi.Function:
+    """A CasADi function of named vector inputs (sizes) whose outputs ``body`` computes."""
+    syms, values = zip(*(symbols(n, size) for n, size in inputs.items()))
+    with symbolic_kernels():
+        outputs = body(*(v if len(v) > 1 else v[0] for v in values))
+    names = list(outputs)
+    return function(name, list(syms), [vector(outputs[n]) for n in names], list(inputs), names)
+
+
+def _per_axis(scalar_function, *arrays):
+    """``function`` of scalars applied on the six axes; a tuple of (6,) object arrays."""
+    results = [scalar_function(*(a[i] for a in arrays)) for i in range(6)]
+    return tuple(numpy.array([r[k] for r in results], dtype=object) for k in range(len(results[0])))
+
+
+def controller_functions() -> list[casadi.Function]:
+    """The generated functions of the digital ADE-NFTSM (see the module docstring)."""
+    six = 6
+    functions = [
+        _function(
+            "digital_design",
+            {"h": 1, "bandwidth": six, "damping": six, "r2": six, "phi2": six, "k1": six, "k4": six, "delta": six},
+            lambda h, omega, zeta, r2, phi2, k1, k4, delta: dict(
+                zip(("k3", "k2", "K"), _per_axis(lambda *a: kernels.pole_placement(h, *a), omega, zeta, r2 * phi2, k1, k4, delta))
+            ),
+        ),
+        _function(
+            "digital_errors",
+            {"state": six, "x": six, "x_dot": six, "x_d": six, "x_d_dot": six, "h": 1,
+             "r1": six, "r2": six, "phi1": six, "phi2": six, "k2": six},
+            lambda *a: dict(zip(("e1", "e2", "s", "rho", "gamma", "hg", "q"), kernels.digital_errors(*a))),
+        ),
+        _function(
+            "reaching_start", {"s": 1, "hg": 1, "k1": 1, "k3": 1, "k4": 1, "delta": 1},
+            lambda *a: dict(zip(("value", "a", "b", "outside", "u", "target"), kernels.reaching_start(*a))),
+        ),
+        _function(
+            "reaching_newton_step", {"u": 1, "a": 1, "b": 1, "k1": 1, "target": 1},
+            lambda *a: dict(zip(("u_next", "converged"), kernels.reaching_newton_step(*a))),
+        ),
+        _function(
+            "reaching_finish", {"value": 1, "u": 1, "s": 1, "outside": 1},
+            lambda value, u, s, outside: {"sigma": kernels.reaching_finish(value, u, s, outside != 0.0)},
+        ),
+        _function(
+            "acceleration_start",
+            {"e1": 1, "e2": 1, "h": 1, "target": 1, "r1": 1, "r2": 1, "phi1": 1, "phi2": 1},
+            lambda *a: dict(zip(("w", "tol", "lo", "hi"), kernels.acceleration_start(*a))),
+        ),
+        _function(
+            "acceleration_newton_step",
+            {"w": 1, "lo": 1, "hi": 1, "e1": 1, "e2": 1, "h": 1, "target": 1, "tol": 1,
+             "r1": 1, "r2": 1, "phi1": 1, "phi2": 1},
+            lambda *a: dict(zip(("w_next", "lo_next", "hi_next", "converged"), kernels.acceleration_newton_step(*a))),
+        ),
+        _function(
+            "clip_forces", {"tau": six, "limit": six},
+            lambda tau, limit: dict(zip(("tau_clipped", "clipped"), kernels.clip_forces(tau, limit))),
+        ),
+    ]
+    for exact in (True, False):
+        functions.append(
+            _function(
+                f"digital_forces_{'exact' if exact else 'paper'}",
+                {"x": six, "x_dot": six, "x_d_ddot": six, "w_eq": six, "w": six, "q": six,
+                 "mechanism": mechanism_size()},
+                lambda x, x_dot, x_d_ddot, w_eq, w, q, mech, exact=exact: dict(
+                    zip(("tau", "parts"), kernels.digital_forces(
+                        x, x_dot, x_d_ddot, w_eq, w, q, symbolic_packed(mech), exact,
+                        numpy.array([1.0, 1.0, 1.0], dtype=object),
+                    ))
+                ),
+            )
+        )
+    return functions
