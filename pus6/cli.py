@@ -4,7 +4,8 @@ Each subcommand has one ``_add_<name>_command`` function that registers its pars
 ``handler`` to the function that runs it; :data:`_COMMANDS` lists them. A handler takes the
 parsed arguments and returns the exit status. Errors pus6 raises on purpose (bad files,
 unreachable poses, ...) and failures to write output become a one-line message on stderr
-and exit status 2, without a traceback.
+and exit status 2, without a traceback. Output folders are checked before the work starts
+and never overwritten silently (:mod:`pus6.folders`, option ``--overwrite``).
 
 Subcommands:
 
@@ -13,6 +14,9 @@ Subcommands:
 * ``run``: a closed-loop scenario (built-in ``paper-case1``/``paper-case2`` of Section 5.2,
   or a TOML file): a results folder (:mod:`pus6.results`) and a metrics table next to the
   paper's reported numbers. Exit status 1 when the run stopped early (results still written).
+  Ctrl+C (SIGINT) or SIGTERM stops the run cleanly between two samples (:mod:`pus6.interrupt`):
+  the results up to the last sample are written and the exit status is 130 (SIGINT) or 143
+  (SIGTERM), ``128 +`` the signal number as in the shell.
 
 Installed command plugins (:mod:`pus6.plugins`, entry-point group ``pus6.cli``) add further
 subcommands, and options and observers of ``run``: e.g. the browser viewer's ``view``,
@@ -23,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import datetime
 import math
 import sys
 import time
@@ -36,12 +39,14 @@ from matplotlib.figure import Figure
 
 from . import __version__, plots
 from .errors import InputError, Pus6Error
+from .folders import new_default_folder, prepare_folder, remove_if_empty
+from .interrupt import INTERRUPTED, StopRequest, exit_status
 from .mechanism import Mechanism
-from .metrics import comparison_rows
+from .metrics import comparison_rows, paper_comparable
 from .parameters import MechanismParameters
 from .plugins import CliExtension, RunObserver, load_plugins
-from .results import save_run
-from .scenario import CONTROLLER_KINDS, MODES, builtin_scenarios, load_scenario
+from .results import RESULT_FILES, save_run
+from .scenario import CONTROLLER_KINDS, MODES, Scenario, builtin_scenarios, load_scenario
 from .section51 import (
     MIRROR_PAIRS,
     InverseDynamicsResult,
@@ -50,6 +55,7 @@ from .section51 import (
     paper_inverse_dynamics,
     time_grid,
 )
+from .simulation import SimulationResult
 from .trajectories import CsvTrajectory
 
 __all__ = ["main", "build_parser"]
@@ -58,6 +64,8 @@ __all__ = ["main", "build_parser"]
 EXIT_USAGE = 2
 #: Exit status of ``run`` when the simulation stopped early (diverged, singular, ...).
 EXIT_UNSTABLE = 1
+#: Exit status after Ctrl+C outside a run's sample loop (a run itself returns 128 + signal).
+EXIT_INTERRUPTED = exit_status(2)
 
 #: Defaults of ``inverse-dynamics`` for the paper's trajectories (s).
 PAPER_DURATION = 10.0
@@ -75,7 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on an error in the input (message on stderr).
+        Exit status: 0 on success, 2 on an error in the input (message on stderr), 130 or
+        143 after Ctrl+C or SIGTERM.
     """
     args = build_parser().parse_args(argv)
     try:
@@ -83,6 +92,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (Pus6Error, OSError) as exc:
         print(f"pus6 {args.command}: error: {exc}", file=sys.stderr)
         status = EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"pus6 {args.command}: interrupted", file=sys.stderr)
+        status = EXIT_INTERRUPTED
     if getattr(args, "fmu", False):
         # pythonfmu 0.7.0 can abort the process at interpreter exit (a use-after-free in its
         # finalizePythonInterpreter destructor) after the work is done: leave without it.
@@ -144,8 +156,26 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
-def _default_output_folder(command: str) -> Path:
-    return Path("results") / f"{command}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+def _add_output_options(parser: argparse.ArgumentParser, default: str) -> None:
+    """``--out`` and ``--overwrite``; read back by :func:`_output_folder`."""
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help=f"output folder (created if needed; refused if it already holds results); default {default}",
+    )
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="with --out: delete the results already in the folder (only pus6's files) and write the new ones",
+    )
+
+
+def _output_folder(args: argparse.Namespace, stem: str, patterns: Sequence[str]) -> tuple[Path, bool]:
+    """The checked output folder of a command (before its work) and whether it was created now."""
+    if args.out is None:
+        return new_default_folder("results", stem), True
+    return prepare_folder(args.out, patterns, overwrite=args.overwrite)
 
 
 class _ProgressBar:
@@ -229,22 +259,29 @@ def _add_inverse_dynamics_command(commands: argparse._SubParsersAction) -> None:
         metavar="SECONDS",
         help=f"sample step (s); default {PAPER_DT:g} for the paper, the file's own sample times otherwise",
     )
-    parser.add_argument(
-        "--out",
-        type=Path,
-        metavar="DIR",
-        help="output folder (created if needed); default results/inverse-dynamics-<date>-<time>",
-    )
+    _add_output_options(parser, "results/inverse-dynamics-<date>-<time>")
     _add_mechanism_options(parser)
     parser.set_defaults(handler=_run_inverse_dynamics)
+
+
+#: Files ``inverse-dynamics`` writes (glob patterns), replaced with ``--overwrite``.
+INVERSE_DYNAMICS_FILES = (
+    "trajectory-[1-4].csv", "fig3-*.png", "fig4-*.png", "*-inverse-dynamics.csv", "*-driving-force.png",
+)
 
 
 def _run_inverse_dynamics(args: argparse.Namespace) -> int:
     mechanism = _mechanism(args)
     study = _paper_study if args.trajectory is None else _file_study
-    results, figures, symmetry = study(mechanism, args)
-    out = args.out if args.out is not None else _default_output_folder(args.command)
-    out.mkdir(parents=True, exist_ok=True)
+    trajectory = None if args.trajectory is None else CsvTrajectory.from_file(args.trajectory)
+    times = _study_times(trajectory, args.duration, args.dt)
+    out, created = _output_folder(args, args.command, INVERSE_DYNAMICS_FILES)
+    try:
+        results, figures, symmetry = study(mechanism, trajectory, times)
+    except BaseException:
+        if created:
+            remove_if_empty(out)
+        raise
     for stem, result in results.items():
         result.to_csv(out / f"{stem}.csv")
     for file_name, figure in figures.items():
@@ -257,9 +294,9 @@ def _run_inverse_dynamics(args: argparse.Namespace) -> int:
 _Study = tuple[dict[str, InverseDynamicsResult], dict[str, Figure], dict[tuple[int, int], float]]
 
 
-def _paper_study(mechanism: Mechanism, args: argparse.Namespace) -> _Study:
+def _paper_study(mechanism: Mechanism, trajectory: None, times: np.ndarray) -> _Study:
     """Section 5.1: results by CSV stem, Figures 3 and 4 by file name, mirror symmetry errors (N)."""
-    results = paper_inverse_dynamics(mechanism, time_grid(args.duration or PAPER_DURATION, args.dt or PAPER_DT))
+    results = paper_inverse_dynamics(mechanism, times)
     figures = {
         "fig3-driving-force-rotation.png": plots.paper_figure3(results),
         "fig4-driving-force-translation.png": plots.paper_figure4(results),
@@ -268,22 +305,40 @@ def _paper_study(mechanism: Mechanism, args: argparse.Namespace) -> _Study:
     return {f"trajectory-{n}": result for n, result in results.items()}, figures, symmetry
 
 
-def _file_study(mechanism: Mechanism, args: argparse.Namespace) -> _Study:
+def _file_study(mechanism: Mechanism, trajectory: CsvTrajectory, times: np.ndarray) -> _Study:
     """A user's trajectory file: its result, its driving-force figure, no symmetry to measure."""
-    trajectory = CsvTrajectory.from_file(args.trajectory)
-    result = inverse_dynamics_along(mechanism, trajectory, _file_times(trajectory, args.duration, args.dt))
-    stem = args.trajectory.stem
+    result = inverse_dynamics_along(mechanism, trajectory, times)
+    stem = Path(trajectory.name).stem
     figure = plots.driving_force_figure([result], f"Driving force along {trajectory.name}")
     return {f"{stem}-inverse-dynamics": result}, {f"{stem}-driving-force.png": figure}, {}
 
 
-def _file_times(trajectory: CsvTrajectory, duration: float | None, dt: float | None) -> np.ndarray:
-    """Sample times for a file trajectory: its own samples, or a uniform grid with ``dt`` (s)."""
-    start, end = trajectory.time_span
-    if dt is None:
+def _study_times(trajectory: CsvTrajectory | None, duration: float | None, dt: float | None) -> np.ndarray:
+    """Sample times (s): for the paper's trajectories a grid of ``dt`` over ``duration``; for
+    a file its own samples, or a uniform grid with ``dt``, over its span or ``duration``.
+
+    Raises
+    ------
+    InputError
+        If ``duration`` goes beyond the file's last sample or ``dt`` is larger than the duration.
+    """
+    if trajectory is None:
+        start, span = 0.0, duration or PAPER_DURATION
+    else:
+        start, end = trajectory.time_span
+        span = end - start if duration is None else duration
+        if span > (end - start) * (1.0 + 1e-12):
+            raise InputError(
+                f"--duration {duration:g} s goes beyond the trajectory file {trajectory.name}, which covers "
+                f"t in [{start:g}, {end:g}] s ({end - start:g} s)"
+            )
+    step = PAPER_DT if dt is None and trajectory is None else dt
+    if step is not None and step > span * (1.0 + 1e-12):
+        raise InputError(f"the step --dt {step:g} s is larger than the duration {span:g} s")
+    if trajectory is not None and dt is None:
         times = trajectory.sample_times
-        return times if duration is None else times[times <= start + duration]
-    return time_grid(end - start if duration is None else duration, dt, start=start)
+        return times[times <= start + span * (1.0 + 1e-12)]
+    return time_grid(span, step, start=start)
 
 
 def _summary(results: Sequence[InverseDynamicsResult], symmetry: Mapping[tuple[int, int], float]) -> str:
@@ -310,7 +365,8 @@ def _add_run_command(commands: argparse._SubParsersAction) -> None:
         "timeseries.csv (one row per sample), metrics.json, scenario.toml (the scenario as run) and PNG "
         "figures (disturbance estimate, trajectory, tracking error, forces), prints the folder and a metrics "
         "table next to the paper's reported numbers. Exit status 1 if the run stopped early (diverged, "
-        "singular pose); the results up to that point are still written.",
+        "singular pose); the results up to that point are still written. Ctrl+C or SIGTERM stops the run "
+        "between two samples, writes the results up to the last one and exits with 130 (SIGINT) or 143 (SIGTERM).",
     )
     parser.add_argument(
         "scenario",
@@ -332,12 +388,7 @@ def _add_run_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--duration", type=_positive_seconds, metavar="SECONDS", help="simulated time (s); default: the scenario's"
     )
-    parser.add_argument(
-        "--out",
-        type=Path,
-        metavar="DIR",
-        help="results folder (created if needed); default results/<scenario>-<controller>-<date>-<time>",
-    )
+    _add_output_options(parser, "results/<scenario>-<controller>-<date>-<time>")
     parser.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.add_argument(
@@ -362,31 +413,57 @@ def _run_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario).with_overrides(
         controller=args.controller, step=args.step, mode=args.mode, duration=args.duration
     )
-    out = args.out if args.out is not None else _default_output_folder(f"{scenario.name}-{scenario.controller_kind}")
+    if args.fmu and scenario.mode != "sampled":
+        raise InputError("--fmu runs a sampled co-simulation; drop --mode continuous")
+    out, created = _output_folder(args, f"{scenario.name}-{scenario.controller_kind}", RESULT_FILES)
     progress = None if args.quiet else _ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
-    observers = [observer for factory in args.run_observers if (observer := factory(args, scenario)) is not None]
-    try:
-        if args.fmu:
-            if scenario.mode != "sampled":
-                raise InputError("--fmu runs a sampled co-simulation; drop --mode continuous")
-            from .cosim import cosimulate
-
-            result = cosimulate(scenario, fmu_dir=args.fmu_dir, coupling=args.coupling, progress=progress)
-        else:
-            result = scenario.run(progress=progress, observer=_fan_out(observers))
-        if progress is not None and result.stable:
-            progress(1.0)
-    finally:
-        if progress is not None:
-            progress.close()
-    metrics = save_run(out, scenario, result, with_plots=not args.no_plots)
+    with StopRequest() as stop:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
+        try:
+            observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
+            result = _simulate(args, scenario, progress, observers, stop)
+        except BaseException:
+            if created:
+                remove_if_empty(out)
+            raise
+        finally:
+            if progress is not None:
+                progress.close()
+        if stop() and result.time.size == 0:
+            if created:
+                remove_if_empty(out)
+            print(f"pus6 run: {stop.signal.name}: {result.failure}; nothing written", file=sys.stderr)
+            return stop.exit_status
+        metrics = save_run(out, scenario, result, with_plots=not args.no_plots)
     print(_metrics_table(metrics))
     print(f"results: {out}")
+    if stop():
+        what = result.failure if result.failure.startswith(INTERRUPTED) else "received after the run"
+        print(f"pus6 run: {stop.signal.name}: {what}; results up to then in {out}", file=sys.stderr)
+        return stop.exit_status
     if not result.stable:
-        print(f"pus6 run: warning: the run stopped early: {result.failure}", file=sys.stderr)
+        print(f"pus6 run: warning: the run stopped early: {metrics['failure']}", file=sys.stderr)
     for observer in observers:
         observer.finish(result, out)
     return 0 if result.stable else EXIT_UNSTABLE
+
+
+def _simulate(
+    args: argparse.Namespace,
+    scenario: Scenario,
+    progress: _ProgressBar | None,
+    observers: Sequence[RunObserver],
+    stop: StopRequest,
+) -> SimulationResult:
+    """The run in-process or, with ``--fmu``, through the FMUs; ``stop`` is polled between samples."""
+    if args.fmu:
+        from .cosim import cosimulate
+
+        result = cosimulate(scenario, fmu_dir=args.fmu_dir, coupling=args.coupling, progress=progress, stop=stop)
+    else:
+        result = scenario.run(progress=progress, observer=_fan_out(observers), stop=stop)
+    if progress is not None and result.stable:
+        progress(1.0)
+    return result
 
 
 def _fan_out(observers: Sequence[RunObserver]) -> Callable[[float, Mapping[str, np.ndarray]], None] | None:
@@ -402,17 +479,23 @@ def _fan_out(observers: Sequence[RunObserver]) -> Callable[[float, Mapping[str, 
 
 
 def _metrics_table(metrics: Mapping[str, Any]) -> str:
-    """The run's headline metrics (as written by :func:`pus6.results.save_run`) next to the
-    paper's reported values."""
-    status = "stable" if metrics["stable"] else f"STOPPED EARLY: {metrics['failure']}"
+    """The run's headline metrics (as written by :func:`pus6.results.save_run`), next to the
+    paper's reported values when the run is one of the paper's (:func:`pus6.metrics.paper_comparable`)."""
+    samples, last = metrics["samples"], metrics["duration_s"]
+    if metrics["stable"]:
+        status = f"{last:g} s simulated ({samples} samples), stable"
+    elif samples:
+        status = f"STOPPED EARLY after the sample at t = {last:g} s ({samples} samples): {metrics['failure']}"
+    else:
+        status = f"STOPPED EARLY before the first sample: {metrics['failure']}"
     scenario_name = metrics["scenario"]
+    with_paper = paper_comparable(metrics)
     lines = [
-        f"{scenario_name}: {metrics['controller_kind']}, {metrics['mode']} h = {metrics['step_s']:g} s, "
-        f"{metrics['duration_s']:g} s simulated ({metrics['samples']} samples), {status}",
-        f"{'metric':<30} {'this run':>12} {'paper':>12}",
+        f"{scenario_name}: {metrics['controller_kind']}, {metrics['mode']} h = {metrics['step_s']:g} s, {status}",
+        f"{'metric':<30} {'this run':>12}" + (f" {'paper':>12}" if with_paper else ""),
     ]
     for label, value, paper in comparison_rows(dict(metrics), scenario_name):
-        lines.append(f"{label:<30} {_cell(value):>12} {_cell(paper):>12}")
+        lines.append(f"{label:<30} {_cell(value):>12}" + (f" {_cell(paper):>12}" if with_paper else ""))
     return "\n".join(lines)
 
 

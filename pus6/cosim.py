@@ -34,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import InputError, Pus6Error
+from .interrupt import interrupted_reason
 from .scenario import CONTROLLER_KINDS, Scenario
 from .simulation import SIGNALS, SimulationResult, _check_divergence
 
@@ -236,6 +237,7 @@ def cosimulate(
     coupling: Coupling = "gauss-seidel",
     progress: Callable[[float], None] | None = None,
     divergence_limit: float = 0.1,
+    stop: Callable[[], bool] | None = None,
 ) -> SimulationResult:
     """Run ``scenario`` through the three FMUs at communication step ``step``.
 
@@ -256,6 +258,10 @@ def cosimulate(
         Called with the completed fraction (0..1) from time to time.
     divergence_limit : float
         Largest pose error (m or rad) before the run counts as diverged.
+    stop : callable, optional
+        Polled between communication steps, never during an FMU call (e.g. a
+        :class:`pus6.interrupt.StopRequest`); True ends the run with ``stable = False`` and
+        ``failure = "interrupted at t = ... s"`` (the last sample recorded).
 
     Returns
     -------
@@ -276,13 +282,15 @@ def cosimulate(
             units[role] = FmuInstance(folder / FMU_FILES[role], role)
             units[role].set_parameters(parameters[role])
             units[role].initialise(0.0)
-        return _master_loop(units, h, n, coupling, progress, divergence_limit, repr(scenario.controller(step=h)))
+        return _master_loop(
+            units, h, n, coupling, progress, divergence_limit, repr(scenario.controller(step=h)), stop
+        )
     finally:
         for unit in units.values():
             unit.close()
 
 
-def _master_loop(units, h, n, coupling, progress, limit, controller_name) -> SimulationResult:
+def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=None) -> SimulationResult:
     plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
     doubles = lambda k: (ctypes.c_double * k)()  # noqa: E731
     plant_state = plant.references(_names("x") + _names("x_dot") + _names("d"))
@@ -303,6 +311,9 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name) -> Sim
     count = 0
     report_every = max(1, n // 100)
     for k in range(n + 1):
+        if stop is not None and stop():
+            failure = interrupted_reason(float(time[count - 1]) if count else None)
+            break
         t = k * h
         plant.get(plant_state, state)
         scenario.get(reference, ref)

@@ -49,6 +49,13 @@ axis ``j`` (positions ``j = 1..3`` in m, angles ``j = 4..6`` in rad):
 ``estimate_settling_time_s``
     The largest entry of ``estimate_settling_times_s`` (s); ``null`` when there are no steps
     or any entry is ``null``.
+``force_limit_N``
+    The actuator force limit per actuator (N) given to :func:`compute_metrics`, ``null``
+    without one (an infinite entry is written as ``null`` too).
+``saturated_fraction``, ``saturated_fraction_per_actuator``
+    Fraction of the samples (0..1) in which at least one actuator (or actuator ``i``) is at
+    its force limit, ``|tau_ki| >= (1 - 1e-9) limit_i``; 0 without a limit. When a run that
+    stopped early was saturated, ``failure`` ends with the fraction (the likely cause).
 
 :data:`PAPER_REPORTED` holds the values Niu et al. report for Section 5.2 (SPEC.md §6), keyed
 by scenario name, with the same keys, for :func:`comparison_rows`.
@@ -60,10 +67,19 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .simulation import SimulationResult
 
-__all__ = ["compute_metrics", "settling_times", "comparison_rows", "PAPER_REPORTED", "SETTLING_FRACTION"]
+__all__ = [
+    "compute_metrics",
+    "settling_times",
+    "comparison_rows",
+    "paper_comparable",
+    "PAPER_REPORTED",
+    "PAPER_DURATION_S",
+    "SETTLING_FRACTION",
+]
 
 #: Settling band: fraction of the step of ``dq`` the estimation error must stay below.
 SETTLING_FRACTION = 0.10
@@ -93,6 +109,11 @@ PAPER_REPORTED: dict[str, dict[str, float]] = {
         "estimate_settling_time_s": 0.5,
     },
 }
+
+#: Duration of the paper's Section 5.2 runs (s); other durations are not compared with it.
+PAPER_DURATION_S = 50.0
+#: A force within this relative distance of its limit counts as saturated (-).
+SATURATION_TOLERANCE = 1e-9
 
 #: Metrics shown by :func:`comparison_rows`: key and label with unit.
 COMPARED: tuple[tuple[str, str], ...] = (
@@ -151,7 +172,9 @@ def settling_times(
     return out
 
 
-def compute_metrics(result: SimulationResult, step_times: Sequence[float] = ()) -> dict[str, Any]:
+def compute_metrics(
+    result: SimulationResult, step_times: Sequence[float] = (), force_limit: ArrayLike | None = None
+) -> dict[str, Any]:
     """The metrics of the module docstring for one run.
 
     Parameters
@@ -161,6 +184,8 @@ def compute_metrics(result: SimulationResult, step_times: Sequence[float] = ()) 
     step_times : sequence of float
         Times (s) at which the disturbance jumps (e.g. ``scenario.step_times``); those not
         strictly inside the recorded span are ignored.
+    force_limit : float or array_like, shape (6,), optional
+        The actuator force limit the controller applied (N), for the saturation metrics.
 
     Returns
     -------
@@ -169,14 +194,27 @@ def compute_metrics(result: SimulationResult, step_times: Sequence[float] = ()) 
         first sample has ``samples = 0`` and None for every signal metric.
     """
     time = result.time
+    limit = None if force_limit is None else np.broadcast_to(np.asarray(force_limit, dtype=float), (6,))
+    saturated = (
+        np.zeros((time.size, 6), dtype=bool)
+        if limit is None
+        else np.abs(result.signals["tau"]) >= (1.0 - SATURATION_TOLERANCE) * limit
+    )
+    any_saturated = float(saturated.any(axis=1).mean()) if time.size else 0.0
+    failure = result.failure
+    if failure and any_saturated > 0.0:
+        failure += f" (actuators at their force limit in {100.0 * any_saturated:.3g} % of the samples)"
     summary = {
         "duration_s": float(time[-1] - time[0]) if time.size else 0.0,
         "samples": int(time.size),
         "stable": bool(result.stable),
-        "failure": result.failure,
+        "failure": failure,
         "mode": result.mode,
         "step_s": float(result.step),
         "controller": result.controller,
+        "force_limit_N": None if limit is None else limit.tolist(),
+        "saturated_fraction": any_saturated,
+        "saturated_fraction_per_actuator": saturated.mean(axis=0).tolist() if time.size else [0.0] * 6,
     }
     if time.size == 0:
         return {**summary, **dict.fromkeys(SIGNAL_METRICS), "disturbance_steps_s": [], "estimate_settling_times_s": []}
@@ -201,6 +239,16 @@ def compute_metrics(result: SimulationResult, step_times: Sequence[float] = ()) 
         "estimate_settling_times_s": settling,
         "estimate_settling_time_s": max(finite) if steps and len(finite) == len(settling) else None,
     }
+
+
+def paper_comparable(metrics: dict[str, Any]) -> bool:
+    """Whether a run's metrics can stand next to the paper's numbers: a scenario of
+    :data:`PAPER_REPORTED` that ran its whole :data:`PAPER_DURATION_S`."""
+    return (
+        metrics.get("scenario") in PAPER_REPORTED
+        and bool(metrics.get("stable"))
+        and abs(float(metrics.get("duration_s", 0.0)) - PAPER_DURATION_S) <= 1e-9 * PAPER_DURATION_S
+    )
 
 
 def comparison_rows(metrics: dict[str, Any], scenario_name: str) -> list[tuple[str, Any, Any]]:

@@ -5,7 +5,8 @@ rails along ``s = [0, 1, 0]``). The paper prints Table 1 in a frame whose ``Z`` 
 vertical; :func:`table_to_world` applies the cyclic map ``(x, y, z) = (Y, Z, X)``.
 
 The dataclass is frozen; :meth:`MechanismParameters.replace` returns a modified copy and
-re-validates it. Parameters can be saved to and loaded from TOML files.
+re-validates it. Two parameter sets are equal (``==``, and equal hashes) when every field is
+equal. Parameters can be saved to and loaded from TOML files.
 """
 
 from __future__ import annotations
@@ -134,7 +135,7 @@ class MechanismParameters:
 
     def __post_init__(self) -> None:
         for name, shape in _ARRAY_SHAPES.items():
-            value = np.array(getattr(self, name), dtype=float)
+            value = _real_array(name, getattr(self, name))
             if value.shape != shape:
                 raise ParameterError(f"parameter {name!r} must have shape {shape}, got {value.shape}")
             if not np.all(np.isfinite(value)):
@@ -142,12 +143,19 @@ class MechanismParameters:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         for name in _scalar_names():
-            try:
-                value = float(getattr(self, name))
-            except (TypeError, ValueError):
-                raise ParameterError(f"parameter {name!r} must be a number, got {getattr(self, name)!r}") from None
-            object.__setattr__(self, name, value)
+            raw = getattr(self, name)
+            if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.integer, np.floating)):
+                raise ParameterError(f"parameter {name!r} must be a real number, got {type(raw).__name__} {raw!r}")
+            object.__setattr__(self, name, float(raw))
         self._validate()
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, MechanismParameters):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    def __hash__(self) -> int:
+        return hash(tuple(np.asarray(getattr(self, f.name)).tobytes() for f in dataclasses.fields(self)))
 
     # ------------------------------------------------------------------ validation
     def _validate(self) -> None:
@@ -250,10 +258,12 @@ class MechanismParameters:
         source : str
             Name of the origin (a file name) used in error messages.
         """
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(data) - names
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = set(data) - set(names)
         if unknown:
-            raise ParameterError(f"{source}: unknown parameter key(s): {', '.join(sorted(unknown))}")
+            raise ParameterError(
+                f"{source}: unknown parameter key(s): {', '.join(sorted(unknown))}; expected any of: {', '.join(names)}"
+            )
         try:
             return cls.paper().replace(**data)
         except ParameterError as exc:
@@ -282,6 +292,14 @@ class MechanismParameters:
     def to_toml(self, path: str | Path) -> None:
         """Write the parameters to a TOML file that :meth:`from_toml` reads back exactly."""
         Path(path).write_text(tomli_w.dumps({"mechanism": self.to_dict()}))
+
+
+def _real_array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a new float array; booleans, complex numbers and text are refused."""
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iuf":
+        raise ParameterError(f"parameter {name!r} must hold real numbers, got {raw.dtype} values: {value!r}")
+    return np.array(raw, dtype=float)
 
 
 def _scalar_names() -> list[str]:

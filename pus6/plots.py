@@ -45,6 +45,7 @@ __all__ = [
     "tracking_error_figure",
     "controller_force_figure",
     "closed_loop_figures",
+    "CLOSED_LOOP_FIGURES",
 ]
 
 #: Size of one panel (width, height) in inches.
@@ -95,7 +96,9 @@ def driving_force_figure(results: Sequence[InverseDynamicsResult], title: str) -
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("driving force τ (N)")
     handles = [Line2D([], [], **motor_style(m)) for m in range(1, 7)]
-    figure.legend(handles, [f"motor {m}" for m in range(1, 7)], loc="outside lower center", ncols=6)
+    # One row of six entries needs two panels' width; a single panel gets two rows of three.
+    columns = 6 if len(results) > 1 else 3
+    figure.legend(handles, [f"motor {m}" for m in range(1, 7)], loc="outside lower center", ncols=columns)
     figure.suptitle(title)
     return figure
 
@@ -211,17 +214,18 @@ def _comparison_panels(
     title: str,
     step_times: Sequence[float],
     reference: tuple[str, str, dict[str, str]],
-    measured: tuple[str, str, dict[str, str]],
+    measured: tuple[str, str, dict[str, str]] | None,
     ylabel: Callable[[str, str, str], str],
 ) -> Figure:
     """One panel per pose axis with two signals of ``result`` drawn over each other.
 
-    ``reference`` and ``measured`` are ``(signal name, legend label, line style)``;
+    ``reference`` and ``measured`` are ``(signal name, legend label, line style)``
+    (``measured`` None: the reference alone);
     ``ylabel(symbol, unit, rate unit)`` gives each panel's axis label from :data:`_AXES`.
     """
     figure, axes = _pose_panels(title)
     for j, ax in enumerate(axes):
-        for name, label, style in (reference, measured):
+        for name, label, style in (reference, measured) if measured is not None else (reference,):
             _plot(ax, result.time, result.signals[name][:, j], label=label, **style)
         _mark_steps(ax, step_times)
         ax.set_ylabel(ylabel(*_AXES[j]))
@@ -231,7 +235,8 @@ def _comparison_panels(
 
 def disturbance_estimate_figure(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> Figure:
     """True lumped uncertainty ``dq`` (Eq. 31) and the controller's estimate ``dq_hat``, per
-    pose axis (the paper's Figures 5 and 9).
+    pose axis (the paper's Figures 5 and 9). A controller without an estimator (its
+    ``dq_hat`` is zero throughout) gets no estimate line, and the legend says so.
 
     Parameters
     ----------
@@ -242,12 +247,13 @@ def disturbance_estimate_figure(result: SimulationResult, title: str, step_times
     step_times : sequence of float
         Disturbance step times (s), drawn as dotted vertical lines.
     """
+    has_estimate = bool(np.any(result.signals["dq_hat"]))
     return _comparison_panels(
         result,
         title,
         step_times,
-        ("dq", "Δq (true)", {"color": "C0"}),
-        ("dq_hat", "Δq̂ (estimate)", {"color": "C3", "linestyle": "--"}),
+        ("dq", "Δq (true)" if has_estimate else "Δq (true); this controller has no estimate Δq̂", {"color": "C0"}),
+        ("dq_hat", "Δq̂ (estimate)", {"color": "C3", "linestyle": "--"}) if has_estimate else None,
         lambda symbol, _, acceleration: f"Δq, {symbol} axis ({acceleration})",
     )
 
@@ -296,12 +302,16 @@ def controller_force_figure(result: SimulationResult, title: str, step_times: Se
     return figure
 
 
+#: The closed-loop figures by PNG file name: the function that draws it and what it shows.
+CLOSED_LOOP_FIGURES: dict[str, tuple[Callable[..., Figure], str]] = {
+    "disturbance-estimate.png": (disturbance_estimate_figure, "lumped uncertainty Δq and estimate Δq̂"),
+    "trajectory.png": (tracking_figure, "desired and actual pose"),
+    "tracking-error.png": (tracking_error_figure, "tracking error"),
+    "forces.png": (controller_force_figure, "actuator forces"),
+}
+
+
 def closed_loop_figures(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> dict[str, Figure]:
-    """The four closed-loop figures by PNG file name, titled ``"<title>: <what>"``."""
-    makers = {
-        "disturbance-estimate.png": (disturbance_estimate_figure, "lumped uncertainty Δq and estimate Δq̂"),
-        "trajectory.png": (tracking_figure, "desired and actual pose"),
-        "tracking-error.png": (tracking_error_figure, "tracking error"),
-        "forces.png": (controller_force_figure, "actuator forces"),
-    }
-    return {name: make(result, f"{title}: {what}", step_times) for name, (make, what) in makers.items()}
+    """The four closed-loop figures (:data:`CLOSED_LOOP_FIGURES`) by PNG file name, titled
+    ``"<title>: <what>"``."""
+    return {name: make(result, f"{title}: {what}", step_times) for name, (make, what) in CLOSED_LOOP_FIGURES.items()}

@@ -7,8 +7,13 @@ A results folder holds
   :data:`pus6.simulation.SIGNALS`);
 * ``metrics.json`` – :func:`pus6.metrics.compute_metrics` of the run, with ``scenario`` (the
   scenario name) and ``controller_kind`` (e.g. ``"digital-ade-nftsm"``);
-* ``scenario.toml`` – the scenario as run, overrides applied (:meth:`pus6.scenario.Scenario.to_toml`);
+* ``scenario.toml`` – the scenario as run, overrides applied (:meth:`pus6.scenario.Scenario.to_toml`),
+  self-contained: the CSV files it reads are copied beside it (``input-trajectory.csv``,
+  ``input-disturbance-<n>.csv``, :meth:`pus6.scenario.Scenario.input_files`) and named by
+  relative paths, so the folder can be moved and run again (``pus6 run <folder>/scenario.toml``);
 * PNG figures (:func:`pus6.plots.closed_loop_figures`).
+
+:data:`RESULT_FILES` are the glob patterns of these files (what ``--overwrite`` replaces).
 
 :func:`save_run` writes one from a scenario and its result; :func:`write_results` is the
 lower-level writer; :func:`load_results` reads a folder back (about 1 s for 50,001 rows).
@@ -33,12 +38,16 @@ from .scenario import Scenario
 from .simulation import SimulationResult
 from .tables import write_csv
 
-__all__ = ["RunResults", "write_results", "save_run", "load_results", "TIMESERIES", "METRICS", "SCENARIO"]
+__all__ = [
+    "RunResults", "write_results", "save_run", "load_results", "TIMESERIES", "METRICS", "SCENARIO", "RESULT_FILES",
+]
 
 #: File names inside a results folder.
 TIMESERIES = "timeseries.csv"
 METRICS = "metrics.json"
 SCENARIO = "scenario.toml"
+#: Glob patterns of every file :func:`save_run` may write (copied inputs are ``input-*.csv``).
+RESULT_FILES = (TIMESERIES, METRICS, SCENARIO, "input-*.csv", *plots.CLOSED_LOOP_FIGURES)
 
 _INDEXED = re.compile(r"(.+)\[(\d+)\]")
 
@@ -140,13 +149,15 @@ def save_run(
     metrics = {
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
-        **compute_metrics(result, scenario.step_times),
+        **compute_metrics(result, scenario.step_times, scenario.force_limit),
     }
     figures = None
     if with_plots and result.time.size:
         title = f"{scenario.name}, {scenario.controller_kind}, {result.mode} h = {result.step:g} s"
         figures = plots.closed_loop_figures(result, title, metrics["disturbance_steps_s"])
-    write_results(folder, result, metrics, scenario.to_toml(), figures)
+    folder = write_results(folder, result, metrics, scenario.to_toml(inputs_beside=True), figures)
+    for name, content in scenario.input_files().items():
+        (folder / name).write_bytes(content)
     return metrics
 
 

@@ -262,6 +262,7 @@ def _read_payload(table: ConfigTable) -> tuple[dict[str, Any], bool]:
     if table.has("com"):
         fields["payload_com"] = table.vector("com", 3)
     known = table.boolean("known", True)
+    table.allow("mass", "inertia", "com")  # optional keys: name them all in an unknown-key message
     table.finish()
     return fields, known
 
@@ -287,7 +288,9 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     mechanism = root.table("mechanism", {})
     euler_rates = mechanism.string("euler_rates", "exact", choices=("exact", "paper"))
     fields = {k: v for k, v in mechanism.data.items() if k != "euler_rates"}
-    mechanism.allow(*fields)
+    known = _field_names(MechanismParameters)
+    mechanism.allow(*known)
+    mechanism.finish()  # an unknown key: named with every valid key of the table
     try:
         params = MechanismParameters.from_dict(fields, source=f"{root.source}: key 'mechanism'")
     except ParameterError as exc:
@@ -342,6 +345,28 @@ class _Settings:
     mode: str
     step: float
     data: dict[str, Any]
+    inputs: dict[str, bytes]
+
+
+#: Name of the copy of the trajectory CSV file in a results folder.
+TRAJECTORY_COPY = "input-trajectory.csv"
+
+
+def _disturbance_copy(n: int) -> str:
+    """Name of the copy of the CSV file of the ``n``-th (1-based) disturbance table."""
+    return f"input-disturbance-{n}.csv"
+
+
+def _input_copies(data: dict[str, Any]) -> dict[str, tuple[dict[str, Any], str]]:
+    """The tables of ``data`` (normalised: disturbances as a list) that read a CSV file, by the
+    name of its copy in a results folder: ``(table, absolute path)``."""
+    found = {}
+    if data["trajectory"].get("kind") == "csv":
+        found[TRAJECTORY_COPY] = (data["trajectory"], data["trajectory"]["file"])
+    for n, table in enumerate(data.get("disturbance", []), start=1):
+        if table.get("kind") == "csv":
+            found[_disturbance_copy(n)] = (table, table["file"])
+    return found
 
 
 def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settings:
@@ -377,6 +402,12 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
     normalised["trajectory"] = trajectory_config
     if disturbance_configs:
         normalised["disturbance"] = disturbance_configs
+    inputs = {}
+    for copy_name, (_, path) in _input_copies(normalised).items():
+        try:
+            inputs[copy_name] = Path(path).read_bytes()
+        except OSError as exc:
+            raise ScenarioError(f"{source}: cannot read {path} again: {exc.strerror or exc}") from None
     return _Settings(
         name,
         description,
@@ -395,6 +426,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
         mode,
         step,
         _plain(normalised),
+        inputs,
     )
 
 
@@ -443,9 +475,11 @@ class Scenario:
 
     def _check_consistency(self, root: ConfigTable) -> None:
         """Checks across tables: whole steps, spans covering the run, buildable controllers,
-        a reachable start pose."""
+        a reachable start pose the actuators can hold."""
         s = self._s
         n = round(s.duration / s.step)
+        if s.step > s.duration * (1.0 + 1e-12):
+            raise root.error("duration", f"the step {s.step:g} s is larger than the duration {s.duration:g} s")
         if n < 1 or abs(n * s.step - s.duration) > 1e-9 * max(1.0, s.duration):
             raise root.error("duration", f"{s.duration:g} s is not a whole number of steps of {s.step:g} s")
         for key, (start, end) in (("trajectory", s.trajectory.time_span), ("disturbance", s.disturbance.time_span)):
@@ -457,8 +491,28 @@ class Scenario:
             with root.table("controller", {}).checking(kind):
                 self.controller(kind)
         start_key = "trajectory" if s.x0 is None else "initial.x"
+        start = s.trajectory.evaluate(0.0).x if s.x0 is None else s.x0
         with root.checking(start_key):
-            self.plant().inverse_kinematics(s.trajectory.evaluate(0.0).x if s.x0 is None else s.x0)
+            self.plant().inverse_kinematics(start)
+        if s.force_limit is not None:
+            self._check_holding(root, start)
+
+    def _check_holding(self, root: ConfigTable, pose: np.ndarray) -> None:
+        """Refuse a force limit below the force that holds the plant (payload included) still
+        against gravity at ``pose``: such a run could only fall."""
+        limit = np.broadcast_to(np.asarray(self._s.force_limit, dtype=float), (6,))
+        with root.checking("controller.force_limit"):
+            hold = np.abs(self.plant().inverse_dynamics(pose, np.zeros(6), np.zeros(6)))
+        short = np.flatnonzero(hold > limit)
+        if short.size:
+            i = int(short[np.argmax(hold[short] - limit[short])])
+            mass = self._s.plant_params.payload_mass
+            load = f"with the payload of {mass:g} kg " if mass > 0 else ""
+            raise root.error(
+                "controller.force_limit",
+                f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose, "
+                f"more than its force limit {limit[i]:g} N: the actuators cannot carry this load",
+            )
 
     # ------------------------------------------------------------------ settings
     @property
@@ -591,7 +645,11 @@ class Scenario:
         return self._s.disturbance
 
     def run(
-        self, progress: Progress | None = None, observer: Observer | None = None, **overrides: Any
+        self,
+        progress: Progress | None = None,
+        observer: Observer | None = None,
+        stop: Callable[[], bool] | None = None,
+        **overrides: Any,
     ) -> SimulationResult:
         """Simulate the scenario (:func:`pus6.simulation.simulate`).
 
@@ -601,6 +659,9 @@ class Scenario:
             Called with the completed fraction (0..1) from time to time.
         observer : callable, optional
             Called with each recorded sample (:data:`pus6.simulation.Observer`).
+        stop : callable, optional
+            Polled between samples; True ends the run early (e.g. a
+            :class:`pus6.interrupt.StopRequest`).
         **overrides
             ``controller``, ``step``, ``mode``, ``duration`` as in :meth:`with_overrides`.
         """
@@ -618,16 +679,34 @@ class Scenario:
             step=scenario.step,
             progress=progress,
             observer=observer,
+            stop=stop,
         )
 
     # ------------------------------------------------------------------ output
-    def to_toml(self) -> str:
-        """The scenario as TOML text, overrides applied and file paths absolute; reading it
-        back gives the same scenario."""
+    def input_files(self) -> dict[str, bytes]:
+        """The CSV files the scenario reads (trajectory, disturbances), as read, by the name of
+        their copy in a results folder: ``input-trajectory.csv`` and ``input-disturbance-<n>.csv``
+        for the ``n``-th ``[[disturbance]]`` table."""
+        return dict(self._s.inputs)
+
+    def to_toml(self, inputs_beside: bool = False) -> str:
+        """The scenario as TOML text, overrides applied; reading it back gives the same scenario.
+
+        Parameters
+        ----------
+        inputs_beside : bool
+            Name the CSV files by the relative names of their copies (:meth:`input_files`),
+            for a TOML file written beside those copies; default: their absolute paths.
+        """
         header = [f"# pus6 scenario {self.name!r}, from {self.source}"]
         if self.overrides:
             header.append("# overrides: " + ", ".join(f"{k} = {v}" for k, v in self.overrides.items()))
-        return "\n".join(header) + "\n" + dumps(self._s.data)
+        data = copy.deepcopy(self._s.data)
+        if inputs_beside:
+            for name, (table, path) in _input_copies(data).items():
+                table["file"] = name
+                header.append(f"# {name}: a copy of {path}")
+        return "\n".join(header) + "\n" + dumps(data)
 
     def __repr__(self) -> str:
         return (

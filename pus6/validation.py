@@ -1,6 +1,8 @@
 """Argument checks shared by the library's public functions: shapes and finiteness.
 
-Each raises :class:`pus6.errors.InputError` (a ``ValueError``) naming the argument.
+Each raises :class:`pus6.errors.InputError` (a ``ValueError``) naming the argument. Only real
+numbers pass: booleans, complex numbers and text are refused rather than converted (numpy
+would turn ``True`` into 1.0 and drop an imaginary part with only a warning).
 """
 
 from __future__ import annotations
@@ -15,8 +17,42 @@ from .errors import InputError
 __all__ = ["check_vector", "check_batch"]
 
 
+#: numpy dtype kinds of real numbers: signed and unsigned integers, floats.
+_REAL_KINDS = "iuf"
+
+
+def _real_kind(value: ArrayLike) -> bool:
+    """Whether ``value`` holds only real numbers (a bool inside a list of floats counts as not:
+    numpy would give a float array)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in _REAL_KINDS
+    if isinstance(value, (list, tuple)) and any(isinstance(v, (bool, np.bool_)) for v in value):
+        return False
+    try:
+        kind = np.asarray(value).dtype.kind
+    except (TypeError, ValueError):  # ragged nesting
+        return False
+    return kind in _REAL_KINDS and all(_real_kind(v) for v in value if isinstance(v, (list, tuple)))
+
+
+def _not_real(name: str, value: ArrayLike, shape: str) -> InputError:
+    kinds = {"b": "booleans", "c": "complex numbers", "U": "text", "S": "bytes"}
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        what, small = "a ragged array", False
+    else:
+        mixed_bool = isinstance(value, (list, tuple)) and arr.dtype.kind in _REAL_KINDS
+        what = "booleans" if mixed_bool else kinds.get(arr.dtype.kind, "non-numeric values")
+        small = arr.size <= 12
+    shown = f": {value!r}" if small else ""
+    return InputError(f"{name} must be an array of real numbers of shape {shape}, got {what}{shown}")
+
+
 def check_vector(name: str, value: ArrayLike, length: int = 6) -> np.ndarray:
-    """Check one argument: a finite float vector of the given length."""
+    """Check one argument: a finite vector of real numbers of the given length, as floats."""
+    if not _real_kind(value):
+        raise _not_real(name, value, f"({length},)")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -31,7 +67,9 @@ def check_vector(name: str, value: ArrayLike, length: int = 6) -> np.ndarray:
 
 
 def check_batch(name: str, value: ArrayLike) -> np.ndarray:
-    """Check a batch argument: a finite float array of shape (N, 6), C-contiguous."""
+    """Check a batch argument: a finite array of real numbers of shape (N, 6), as C-contiguous floats."""
+    if not _real_kind(value):
+        raise _not_real(name, value, "(N, 6)")
     try:
         arr = np.ascontiguousarray(value, dtype=float)
     except (TypeError, ValueError):

@@ -37,8 +37,8 @@ def test_short_paper_case1_run_writes_the_results_folder(tmp_path, capsys):
     assert (scenario.name, scenario.duration, scenario.controller_kind) == ("paper-case1", 0.2, "digital-ade-nftsm")
 
     table = captured.out
-    assert "this run" in table and "paper" in table
-    assert "max |position error| (m)" in table and "0.0045" in table and "0.001" in table
+    assert "this run" in table and "max |position error| (m)" in table
+    assert "paper" not in table.splitlines()[1]  # 0.2 s is not the paper's 50 s run: nothing to compare
     assert f"results: {out}" in table
     assert "100%" in captured.err  # progress on stderr
 

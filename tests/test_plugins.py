@@ -66,7 +66,10 @@ def test_plugins_add_commands_options_and_run_observers(monkeypatch, tmp_path, c
     assert cli.main(["run", "paper-case1", "--duration", "0.005", "--out", str(out), "--no-plots", "--quiet"]) == 0
     assert events == []
     assert (
-        cli.main(["run", "paper-case1", "--duration", "0.005", "--out", str(out), "--no-plots", "--quiet", "--watch"])
+        cli.main(
+            ["run", "paper-case1", "--duration", "0.005", "--out", str(out), "--overwrite", "--no-plots", "--quiet",
+             "--watch"]
+        )
         == 0
     )
     assert [kind for kind, _ in events] == ["sample"] * 6 + ["finish"]

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from pus6 import Pus6Error
 from pus6.plugins import CliExtension, RunObserver
+from pus6.results import METRICS, SCENARIO, TIMESERIES
 from pus6.scenario import Scenario
 
 from .errors import ViewerError
@@ -118,6 +119,9 @@ def _viewer_modules_missing(exc: ImportError) -> ViewerError:
 
 def run_view(args: argparse.Namespace) -> int:
     """Handler of ``pus6 view``: serve until Ctrl+C, or export."""
+    if args.results.is_file():
+        hint = f", here {args.results.parent}" if args.results.name in (TIMESERIES, METRICS, SCENARIO) else ""
+        raise ViewerError(f"{args.results} is a file, not a results folder (pass the folder pus6 run wrote{hint})")
     try:
         from .app import serve_results
     except ImportError as exc:
