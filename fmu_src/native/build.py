@@ -32,13 +32,13 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 __all__ = [
     "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
-    "native_description", "config_header", "cmake_lists", "WIN64_COMPILER",
+    "native_description", "config_header", "cmake_lists", "model_sources", "build_native_all", "WIN64_COMPILER",
 ]
 
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE.parent
 #: The shared hand-written layer.
-LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h")
+LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h", "casadi_call.h")
 #: The FMI 2.0 headers (2-clause BSD, Modelica Association), as shipped inside fmpy.
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: Cross compiler for binaries/win64 (Debian package gcc-mingw-w64-x86-64).
@@ -226,8 +226,7 @@ def compile_linux64(sources: Path, c_files: list[str], target: Path) -> Path:
         raise NativeBuildError(f"{target.name} needs {sorted(needed - ALLOWED_LINUX_NEEDED)}; only "
                                f"{sorted(ALLOWED_LINUX_NEEDED)} are allowed")
     symbols = _run(["nm", "-D", "--defined-only", str(target)], "nm").split()
-    exported = [s for s in symbols[2::3]]
-    foreign = [s for s in exported if not s.startswith("fmi2")]
+    foreign = [s for s in symbols[2::3] if not s.startswith("fmi2")]  # lines: address, type, name
     if foreign:
         raise NativeBuildError(f"{target.name} exports symbols other than fmi2*: {foreign[:10]}")
     return target

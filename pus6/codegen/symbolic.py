@@ -31,6 +31,7 @@ KERNEL_MODULES = (
     "pus6.kinematics",
     "pus6.dynamics",
     "pus6.control.kernels",
+    "pus6.conditioning",
 )
 
 

@@ -71,7 +71,9 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
         result = subprocess.run(command, env=env, capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
-        return [out / f"{n}_generated.{ext}" for n in names for ext in ("c", "h")]
+        return [out / f"{n}_generated.{ext}" for n in names for ext in ("c", "h")] + (
+            [out / "plant_constants.h"] if "plant" in names else []
+        )
     import casadi
 
     paths = []
@@ -83,6 +85,11 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
             generator.add(function)
         generator.generate(str(out) + os.sep)
         paths += [out / f"{name}_generated.c", out / f"{name}_generated.h"]
+        if name == "plant":
+            from .plant import constants_header
+
+            (out / "plant_constants.h").write_text(constants_header())
+            paths.append(out / "plant_constants.h")
     return paths
 
 
