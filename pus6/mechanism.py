@@ -25,7 +25,7 @@ from . import dynamics as _dyn
 from . import kinematics as _kin
 from .errors import ConvergenceError, InputError, ParameterError, SingularConfigurationError, UnreachablePoseError
 from .parameters import MechanismParameters
-from .validation import check_batch, check_vector
+from .validation import check_batch, check_vector, format_values
 
 __all__ = ["Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates"]
 
@@ -177,7 +177,7 @@ class Mechanism:
         bad = np.flatnonzero(~(radicand >= 0.0))
         if bad.size:
             raise UnreachablePoseError(
-                f"pose {x.tolist()} is unreachable: leg(s) {', '.join(str(i + 1) for i in bad)} "
+                f"pose {format_values(x)} is unreachable: leg(s) {', '.join(str(i + 1) for i in bad)} "
                 f"would need a link longer than {self.params.link_length} m",
                 pose=x,
                 legs=bad + 1,
@@ -185,14 +185,14 @@ class Mechanism:
         weak = np.flatnonzero(np.abs(transmission) < TRANSMISSION_TOLERANCE)
         if weak.size:
             raise SingularConfigurationError(
-                f"pose {x.tolist()} is singular: link(s) {', '.join(str(i + 1) for i in weak)} "
+                f"pose {format_values(x)} is singular: link(s) {', '.join(str(i + 1) for i in weak)} "
                 f"perpendicular to the rail (|e.s| = {np.abs(transmission[weak]).tolist()})",
                 pose=x,
                 reason="leg",
             )
         if self._exact and abs(cos_beta) < EULER_TOLERANCE:
             raise SingularConfigurationError(
-                f"pose {x.tolist()} is at the Euler-angle singularity cos(beta) = {cos_beta:.3g}",
+                f"pose {format_values(x)} is at the Euler-angle singularity cos(beta) = {cos_beta:.3g}",
                 pose=x,
                 reason="euler",
             )
@@ -206,7 +206,7 @@ class Mechanism:
         outside = np.flatnonzero((d < self.params.stroke_min) | (d > self.params.stroke_max))
         if outside.size:
             raise UnreachablePoseError(
-                f"pose {x.tolist()} needs slider(s) {', '.join(str(i + 1) for i in outside)} at "
+                f"pose {format_values(x)} needs slider(s) {', '.join(str(i + 1) for i in outside)} at "
                 f"{d[outside].round(6).tolist()} m, outside the stroke "
                 f"[{self.params.stroke_min}, {self.params.stroke_max}] m",
                 pose=x,
@@ -488,7 +488,7 @@ class Mechanism:
         if failed or _kin.state_status(x_end, self._packed, self._exact, TRANSMISSION_TOLERANCE, EULER_TOLERANCE):
             self._raise_for_pose(x_end)
             raise SingularConfigurationError(
-                f"the dynamics failed at pose {x_end.tolist()} (mass matrix or Jacobian singular)",
+                f"the dynamics failed at pose {format_values(x_end)} (mass matrix or Jacobian singular)",
                 pose=x_end, reason="mass",
             )
         return x_end, x_dot_end

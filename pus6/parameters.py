@@ -23,6 +23,7 @@ import numpy as np
 import tomli_w
 
 from .errors import ParameterError
+from .validation import format_values
 
 __all__ = ["MechanismParameters", "TABLE1_MM", "table_to_world", "STANDARD_GRAVITY"]
 
@@ -196,7 +197,7 @@ class MechanismParameters:
         bad = np.flatnonzero(radicand < 0)
         if bad.size:
             raise ParameterError(
-                f"leg(s) {', '.join(str(i + 1) for i in bad)} cannot reach the home pose {pose.tolist()}: "
+                f"leg(s) {', '.join(str(i + 1) for i in bad)} cannot reach the home pose {format_values(pose)}: "
                 f"the joint is {np.sqrt(across2[bad]).round(6).tolist()} m from the rail axis, "
                 f"more than the link length {self.link_length} m"
             )

@@ -14,7 +14,13 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError
 
-__all__ = ["check_vector", "check_batch"]
+__all__ = ["check_vector", "check_batch", "format_values"]
+
+
+def format_values(values: ArrayLike, digits: int = 6) -> str:
+    """``values`` as ``[a, b, ...]`` with ``digits`` significant digits, for messages
+    (e.g. a pose: ``[0.182163, 0.420023, 1.01501e-05, 0, 0, 0]``)."""
+    return "[" + ", ".join(f"{float(v):.{digits}g}" for v in np.ravel(values)) + "]"
 
 
 #: numpy dtype kinds of real numbers: signed and unsigned integers, floats.

@@ -50,7 +50,7 @@ def test_unreachable_pose_names_the_legs_and_pose(mech, params, x):
         np.testing.assert_array_equal(info.value.pose, x)
         message = str(info.value)
         assert all(str(i) in message for i in expected)
-        assert f"{x[0]}" in message  # the pose is quoted
+        assert "pose [" + ", ".join(f"{v:.6g}" for v in x) + "]" in message  # quoted, 6 digits
     # reach_margin reports the same legs as negative, without raising.
     assert tuple(int(i) + 1 for i in np.flatnonzero(mech.reach_margin(x) < 0)) == expected
 

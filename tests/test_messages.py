@@ -161,3 +161,12 @@ def test_the_stop_time_and_the_simulated_time_agree(tmp_path, capsys):
     assert float(match.group(1)) == pytest.approx(last)
     assert float(match.group(4)) == pytest.approx(last + 0.01)  # found at the next sample, not recorded
     assert " s simulated" not in status
+
+
+def test_poses_in_messages_have_six_significant_digits():
+    from pus6 import Mechanism, UnreachablePoseError
+
+    pose = [0.1821634612783468, 0.42002294849876376, 1.0150087376441036e-05, 0.0003276643399770409, 0.0, 0.0]
+    with pytest.raises(UnreachablePoseError) as info:
+        Mechanism.paper().inverse_kinematics(pose)
+    assert str(info.value).startswith("pose [0.182163, 0.420023, 1.01501e-05, 0.000327664, 0, 0] is unreachable")

@@ -389,7 +389,7 @@ MALFORMED = [
     (
         "mechanism-key",
         MINIMAL + "[mechanism]\nlink_lenght = 0.3\n",
-        r"key 'mechanism': unknown parameter key\(s\): link_lenght",
+        r"key 'mechanism.link_lenght': unknown key; expected one of: euler_rates, gravity, ",
     ),
     (
         "mechanism-value",
