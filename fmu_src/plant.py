@@ -69,6 +69,7 @@ class Pus6Plant(Pus6Slave):
         self.check_finite("tau", "wrench")
         substeps = max(1, math.ceil(step_size / self.max_step - 1e-9))
         x, x_dot = self.plant.integrate_held(self.x, self.x_dot, self.tau, self.wrench, step_size, substeps)
+        self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)
 
     def _set_state(self, x: np.ndarray, x_dot: np.ndarray) -> None:

@@ -11,6 +11,7 @@ Start with :class:`Mechanism`::
 from .errors import (
     ConvergenceError,
     InputError,
+    NearSingularWarning,
     ParameterError,
     Pus6Error,
     ScenarioError,
@@ -34,4 +35,5 @@ __all__ = [
     "SingularConfigurationError",
     "ConvergenceError",
     "ScenarioError",
+    "NearSingularWarning",
 ]

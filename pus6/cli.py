@@ -237,8 +237,9 @@ def _add_inverse_dynamics_command(commands: argparse._SubParsersAction) -> None:
         help="actuator forces along trajectories (the paper's Section 5.1, Figures 3 and 4)",
         description="Compute the actuator forces (gravity only, no external force) along the paper's four "
         "Section 5.1 trajectories, or along a trajectory from a CSV file. Writes one CSV per trajectory "
-        "(columns time, x[1..6], d[1..6], tau[1..6]) and PNG figures, and prints max |tau| per motor and the "
-        "measured mirror symmetry (motors 1<->2, 3<->6, 4<->5) of trajectories (1)/(2) and (3)/(4).",
+        "(columns time, x[1..6], d[1..6], condition, tau[1..6]) and PNG figures, and prints max |tau| per motor and the "
+        "measured mirror symmetry (motors 1<->2, 3<->6, 4<->5) of trajectories (1)/(2) and (3)/(4). Samples beyond "
+        "the condition limit (near a singularity, docs/conventions.md) get no forces (NaN) and exit status 1.",
     )
     parser.add_argument(
         "--trajectory",
@@ -288,7 +289,7 @@ def _run_inverse_dynamics(args: argparse.Namespace) -> int:
         plots.save_figure(figure, out / file_name)
     print(_summary(list(results.values()), symmetry))
     print(f"wrote {len(results) + len(figures)} files to {out}")
-    return 0
+    return EXIT_UNSTABLE if any(result.singular.any() for result in results.values()) else 0
 
 
 _Study = tuple[dict[str, InverseDynamicsResult], dict[str, Figure], dict[tuple[int, int], float]]
@@ -351,7 +352,27 @@ def _summary(results: Sequence[InverseDynamicsResult], symmetry: Mapping[tuple[i
         lines.append(f"{result.name:<{width}}" + "".join(f" {value:9.3f}" for value in result.max_abs_tau))
     for (a, b), error in symmetry.items():
         lines.append(f"mirror symmetry: max |tau({a}) - swap(tau({b}))| = {error:.3g} N (motors 1<->2, 3<->6, 4<->5)")
+    lines.extend(_conditioning_lines(result) for result in results if result.singular.any() or result.near_singular.any())
     return "\n".join(lines)
+
+
+def _conditioning_lines(result: InverseDynamicsResult) -> str:
+    """Where a trajectory comes near a singularity: samples beyond the warning threshold and the limit."""
+
+    def span(mask: np.ndarray) -> str:
+        times = result.time[mask]
+        return f"{int(mask.sum())} sample(s), t = {times[0]:.6g} .. {times[-1]:.6g} s"
+
+    worst = int(np.nanargmax(result.condition)) if np.isfinite(result.condition).any() else 0
+    parts = [f"trajectory {result.name}: worst condition number kappa = {result.condition[worst]:.4g} at t = "
+             f"{result.time[worst]:.6g} s"]
+    if result.near_singular.any():
+        parts.append(f"near-singular (kappa > {result.condition_warning:g}) at {span(result.near_singular)}")
+    if result.singular.any():
+        parts.append(
+            f"SINGULAR (kappa > {result.condition_limit:g}) at {span(result.singular)}: forces not computed (NaN in the CSV)"
+        )
+    return "; ".join(parts)
 
 
 # ---------------------------------------------------------------------- run

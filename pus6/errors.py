@@ -15,6 +15,7 @@ __all__ = [
     "SingularConfigurationError",
     "ConvergenceError",
     "ScenarioError",
+    "NearSingularWarning",
 ]
 
 
@@ -55,13 +56,17 @@ class SingularConfigurationError(Pus6Error, ValueError):
     pose : numpy.ndarray
         The pose at which the singularity was detected (m, rad).
     reason : str
-        What is singular (``"euler"``, ``"leg"``, ``"jacobian"`` or ``"mass"``).
+        What is singular (``"euler"``, ``"leg"``, ``"jacobian"``, ``"mass"``, or ``"condition"``:
+        the condition number beyond its limit, :mod:`pus6.conditioning`).
+    condition : float or None
+        The condition number ``kappa`` (-) when ``reason == "condition"``.
     """
 
-    def __init__(self, message: str, pose, reason: str) -> None:
+    def __init__(self, message: str, pose, reason: str, condition: float | None = None) -> None:
         super().__init__(message)
         self.pose = pose
         self.reason = reason
+        self.condition = condition
 
 
 class ConvergenceError(Pus6Error, RuntimeError):
@@ -70,3 +75,8 @@ class ConvergenceError(Pus6Error, RuntimeError):
 
 class ScenarioError(Pus6Error, ValueError):
     """A malformed scenario or trajectory file; the message names the file, key and problem."""
+
+
+class NearSingularWarning(UserWarning):
+    """A pose beyond the warning threshold of the condition number (:mod:`pus6.conditioning`):
+    the results are still computed, but the actuator forces may be large."""

@@ -16,18 +16,28 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import conditioning as _cond
 from . import dynamics as _dyn
+from . import forward_kinematics as _fk
 from . import kinematics as _kin
-from .errors import ConvergenceError, InputError, ParameterError, SingularConfigurationError, UnreachablePoseError
+from .errors import (
+    ConvergenceError,
+    InputError,
+    NearSingularWarning,
+    ParameterError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+)
 from .parameters import MechanismParameters
 from .validation import check_batch, check_vector, format_values
 
-__all__ = ["Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates"]
+__all__ = ["Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates", "Conditioning"]
 
 EulerRates = Literal["exact", "paper"]
 
@@ -79,12 +89,39 @@ class ForwardKinematicsResult:
         ``max |IK(x) - d|`` (m).
     converged : bool
         Whether ``residual <= tol``.
+    path_steps : int
+        Continuation steps in slider space (:mod:`pus6.forward_kinematics`); 0 when Newton
+        from the guess converged.
     """
 
     x: np.ndarray
     iterations: int
     residual: float
     converged: bool
+    path_steps: int = 0
+
+
+class Conditioning(NamedTuple):
+    """How close a pose is to a singularity (:meth:`Mechanism.conditioning`).
+
+    Attributes
+    ----------
+    condition : float
+        ``kappa``, the condition number of the homogenised twist Jacobian (-),
+        :mod:`pus6.conditioning`; NaN for an unreachable pose.
+    status : int
+        :data:`~pus6.conditioning.CONDITION_OK`, ``CONDITION_NEAR_SINGULAR`` (beyond the
+        warning threshold) or ``CONDITION_SINGULAR`` (beyond the hard limit).
+    weakest_leg : int
+        1-based number of the leg with the smallest ``|e_i . s|``.
+    transmission : float
+        That smallest ``|e_i . s|`` (-).
+    """
+
+    condition: float
+    status: int
+    weakest_leg: int
+    transmission: float
 
 
 class DynamicsTerms(NamedTuple):
@@ -129,6 +166,11 @@ class Mechanism:
     model_error : ModelError, optional
         Relative error applied to ``M``, ``C x_dot`` and ``G``; the true plant of
         Section 5.2 uses 5 % on each, the controller's nominal model none.
+    condition_warning, condition_limit : float
+        Thresholds on the condition number ``kappa`` (-) of :mod:`pus6.conditioning`: beyond
+        the warning :meth:`jacobian`, :meth:`inverse_dynamics` and :meth:`forward_dynamics`
+        emit a :class:`~pus6.errors.NearSingularWarning`, beyond the limit they raise
+        :class:`~pus6.errors.SingularConfigurationError`. ``inf`` disables a check.
     """
 
     def __init__(
@@ -136,15 +178,26 @@ class Mechanism:
         params: MechanismParameters | None = None,
         euler_rates: EulerRates = "exact",
         model_error: ModelError | None = None,
+        condition_warning: float = _cond.CONDITION_WARNING,
+        condition_limit: float = _cond.CONDITION_LIMIT,
     ) -> None:
         if euler_rates not in ("exact", "paper"):
             raise ParameterError(f"euler_rates must be 'exact' or 'paper', got {euler_rates!r}")
+        condition_warning, condition_limit = float(condition_warning), float(condition_limit)
+        if not (1.0 <= condition_warning <= condition_limit):
+            raise ParameterError(
+                f"condition thresholds must satisfy 1 <= condition_warning <= condition_limit, "
+                f"got {condition_warning}, {condition_limit}"
+            )
+        self.condition_warning = condition_warning
+        self.condition_limit = condition_limit
         self.params = params if params is not None else MechanismParameters.paper()
         self.euler_rates: EulerRates = euler_rates
         self.model_error = model_error if model_error is not None else ModelError()
         self._packed = _kin.pack_parameters(self.params)
         self._exact = euler_rates == "exact"
         self._scale = self.model_error.scale
+        self._length = _cond.characteristic_length(self.params)
 
     @classmethod
     def paper(cls, euler_rates: EulerRates = "exact", model_error: ModelError | None = None) -> Mechanism:
@@ -153,11 +206,15 @@ class Mechanism:
 
     def with_model_error(self, eps_M: float = 0.0, eps_C: float = 0.0, eps_G: float = 0.0) -> Mechanism:
         """A copy of this mechanism whose dynamics carry the given relative modelling error."""
-        return Mechanism(self.params, self.euler_rates, ModelError(eps_M, eps_C, eps_G))
+        return Mechanism(
+            self.params, self.euler_rates, ModelError(eps_M, eps_C, eps_G), self.condition_warning, self.condition_limit
+        )
 
     def nominal(self) -> Mechanism:
         """A copy without modelling error (the controller's model)."""
-        return Mechanism(self.params, self.euler_rates)
+        return Mechanism(
+            self.params, self.euler_rates, condition_warning=self.condition_warning, condition_limit=self.condition_limit
+        )
 
     def __repr__(self) -> str:
         return f"Mechanism(euler_rates={self.euler_rates!r}, model_error={self.model_error})"
@@ -226,6 +283,54 @@ class Mechanism:
             except SingularConfigurationError as exc:
                 raise SingularConfigurationError(f"{name}[{row}]: {exc}", pose=exc.pose, reason=exc.reason) from None
 
+    def _conditioning(self, x: np.ndarray, kappa: float) -> Conditioning:
+        transmission = np.abs(_kin.configuration_measures(x, self._packed)[1])
+        leg = int(np.argmin(transmission))
+        status = _cond.classify_condition(kappa, self.condition_warning, self.condition_limit)
+        return Conditioning(float(kappa), int(status), leg + 1, float(transmission[leg]))
+
+    def _judge(self, x: np.ndarray, report: Conditioning, prefix: str = "", stacklevel: int = 4) -> None:
+        """Raise beyond the hard limit, warn beyond the warning threshold."""
+        if report.status == _cond.CONDITION_OK:
+            return
+        where = (
+            f"{prefix}pose {np.array2string(x, precision=6, separator=', ')} has condition number "
+            f"kappa = {report.condition:.4g}"
+        )
+        leg = f"leg {report.weakest_leg} has the smallest |e.s| = {report.transmission:.3g}"
+        if report.status == _cond.CONDITION_SINGULAR:
+            raise SingularConfigurationError(
+                f"{where}, beyond the limit {self.condition_limit:g} (near-singular; {leg})",
+                pose=x,
+                reason="condition",
+                condition=report.condition,
+            )
+        warnings.warn(
+            f"{where}, beyond the warning threshold {self.condition_warning:g} ({leg}); "
+            f"actuator forces may be large",
+            NearSingularWarning,
+            stacklevel=stacklevel,
+        )
+
+    def _check_conditioning(self, x: np.ndarray) -> None:
+        kappa = _cond.pose_condition(x, self._packed, self._length)
+        if _cond.classify_condition(kappa, self.condition_warning, self.condition_limit) != _cond.CONDITION_OK:
+            self._judge(x, self._conditioning(x, kappa))
+
+    def _check_conditioning_batch(self, xs: np.ndarray) -> None:
+        """Raise for the first row beyond the hard limit; one warning for the rows beyond the threshold."""
+        kappa = _cond.pose_condition_batch(xs, self._packed, self._length)
+        beyond = ~(kappa <= self.condition_limit)
+        if beyond.any():
+            row = int(np.flatnonzero(beyond)[0])
+            self._judge(xs[row], self._conditioning(xs[row], kappa[row]), prefix=f"xs[{row}]: ")
+        near = kappa > self.condition_warning
+        if near.any():
+            row = int(np.argmax(kappa))
+            self._judge(
+                xs[row], self._conditioning(xs[row], kappa[row]), prefix=f"{int(near.sum())} row(s) near-singular, worst xs[{row}]: "
+            )
+
     def _batch_states(self, xs: ArrayLike, **others: ArrayLike | None) -> list[np.ndarray]:
         """Validate a batch of poses and the arrays that go with it (same shape (N, 6))."""
         xs = check_batch("xs", xs)
@@ -279,8 +384,13 @@ class Mechanism:
         }
 
     def jacobian(self, x: ArrayLike) -> np.ndarray:
-        """Jacobian ``J`` (6, 6) with ``d_dot = J @ x_dot`` in the chosen Euler-rate map."""
+        """Jacobian ``J`` (6, 6) with ``d_dot = J @ x_dot`` in the chosen Euler-rate map.
+
+        Raises :class:`~pus6.errors.SingularConfigurationError` beyond :attr:`condition_limit`
+        and warns beyond :attr:`condition_warning` (:meth:`conditioning`).
+        """
         x = self._pose(x)
+        self._check_conditioning(x)
         return _kin.jacobian(x, self._packed, self._exact)
 
     def twist_jacobian(self, x: ArrayLike) -> np.ndarray:
@@ -307,47 +417,69 @@ class Mechanism:
         max_iter: int = 50,
         full_output: bool = False,
     ) -> np.ndarray | ForwardKinematicsResult:
-        """Pose from slider positions by Newton's method on the inverse kinematics.
+        """Pose from slider positions: Newton's method on the inverse kinematics, globalised by
+        continuation in slider space (:mod:`pus6.forward_kinematics`).
+
+        Without a guess, the branch of the home pose is followed along the straight slider
+        path from ``IK(home)`` to ``d``: the result is the pose in the home pose's assembly mode.
+        With a guess, plain Newton from the guess comes first (2-4 steps from a nearby pose,
+        e.g. the last one); if it fails, the guess's branch and then the home pose's are followed.
 
         Parameters
         ----------
         d : array_like, shape (6,)
             Slider positions (m).
         guess : array_like, shape (6,), optional
-            Starting pose (m, rad); default the home pose. A nearby pose (the last one)
-            converges in 2–4 steps.
+            Starting pose (m, rad); default the home pose.
         tol : float
             Tolerance on ``max |IK(x) - d|`` (m).
         max_iter : int
-            Maximum Newton steps.
+            Maximum Newton steps of one solve (from the guess, or at one continuation step).
         full_output : bool
             Return a :class:`ForwardKinematicsResult` instead of the pose.
 
         Raises
         ------
         ConvergenceError
-            If Newton's method does not reach ``tol`` in ``max_iter`` steps (the message gives
-            the residual), e.g. for slider positions that no pose produces.
+            If no pose on those branches has the slider positions ``d``; the message gives the
+            reason (the path leaves the workspace or meets a singularity) and how far it got.
         """
         d = check_vector("d", d)
         if not (math.isfinite(tol) and tol > 0):
             raise InputError(f"tol must be a positive finite number (m), got {tol}")
         if int(max_iter) < 1:
             raise InputError(f"max_iter must be at least 1, got {max_iter}")
-        start = self.params.home_pose if guess is None else self._pose(guess, "guess")
-        x, iterations, residual = _kin.forward_kinematics_newton(
-            d, np.array(start, dtype=float), self._packed, float(tol), int(max_iter)
-        )
-        converged = bool(np.isfinite(residual) and residual <= tol)
-        if not converged:
-            raise ConvergenceError(
-                f"forward kinematics did not converge for d = {d.tolist()}: residual {residual:.3g} m "
-                f"after {iterations} Newton steps (tol {tol:g} m); are these slider positions reachable?"
+        starts = [np.array(self.params.home_pose, dtype=float)]
+        if guess is not None:
+            start = self._pose(guess, "guess")
+            x, iterations, residual = _kin.forward_kinematics_newton(
+                d, start, self._packed, float(tol), int(max_iter)
             )
+            if np.isfinite(residual) and residual <= tol:
+                return self._fk_result(d, x, int(iterations), 0, full_output)
+            starts.insert(0, start)
+        failures = []
+        for start in starts:
+            x, status, reached, steps, iterations = _fk.continuation(d, start, self._packed, float(tol), int(max_iter))
+            if status == _fk.FK_OK:
+                return self._fk_result(d, x, int(iterations), int(steps), full_output)
+            residual = np.max(np.abs(_kin.slider_positions(x, self._packed) - d))
+            failures.append(
+                f"from {np.array2string(start, precision=6, separator=', ')}: {_fk.FK_REASONS[status]} "
+                f"after {100 * reached:.4g} % of the path (residual {residual:.3g} m there)"
+            )
+        raise ConvergenceError(
+            f"forward kinematics did not converge: no pose for d = {np.array2string(d, precision=6, separator=', ')} m "
+            f"(tol {tol:g} m) by continuation in slider space {'; '.join(failures)}; are these slider positions "
+            f"reachable in this assembly mode?"
+        )
+
+    def _fk_result(self, d: np.ndarray, x: np.ndarray, iterations: int, steps: int, full_output: bool):
         self._check_pose(x)
-        if full_output:
-            return ForwardKinematicsResult(x=x, iterations=int(iterations), residual=float(residual), converged=True)
-        return x
+        if not full_output:
+            return x
+        residual = float(np.max(np.abs(_kin.slider_positions(x, self._packed) - d)))
+        return ForwardKinematicsResult(x=x, iterations=iterations, residual=residual, converged=True, path_steps=steps)
 
     # ------------------------------------------------------------------ singularity and reach
     def condition_number(self, x: ArrayLike) -> float:
@@ -356,6 +488,26 @@ class Mechanism:
         The twist Jacobian mixes m and rad columns; it is evaluated as it stands (SI units).
         """
         return float(np.linalg.cond(self.twist_jacobian(x)))
+
+    def conditioning(self, x: ArrayLike) -> Conditioning:
+        """The condition number ``kappa`` of :mod:`pus6.conditioning` at ``x``, its status against
+        this mechanism's thresholds and the leg with the smallest ``|e_i . s|`` (no warning, no error
+        for a near-singular pose)."""
+        x = self._pose(x)
+        return self._conditioning(x, _cond.pose_condition(x, self._packed, self._length))
+
+    def check_conditioning(self, x: ArrayLike) -> Conditioning:
+        """:meth:`conditioning`, raising :class:`~pus6.errors.SingularConfigurationError` beyond
+        :attr:`condition_limit` and warning (:class:`~pus6.errors.NearSingularWarning`) beyond
+        :attr:`condition_warning`."""
+        x = self._pose(x)
+        report = self._conditioning(x, _cond.pose_condition(x, self._packed, self._length))
+        self._judge(x, report, stacklevel=3)
+        return report
+
+    def conditioning_batch(self, xs: ArrayLike) -> np.ndarray:
+        """``kappa`` (-) of every row of ``xs`` (N, 6); NaN for an unreachable pose, no checks."""
+        return _cond.pose_condition_batch(check_batch("xs", xs), self._packed, self._length)
 
     def transmission(self, x: ArrayLike) -> np.ndarray:
         """``e_i . s`` per leg (-): 1 when a link is parallel to its rail, 0 at the leg singularity."""
@@ -419,8 +571,15 @@ class Mechanism:
             Pose (m, rad), rate (m/s, rad/s), acceleration (m/s^2, rad/s^2).
         wrench : array_like, shape (6,), optional
             External force (N) and moment (N m) acting at P, world frame.
+
+        Raises
+        ------
+        SingularConfigurationError
+            Beyond :attr:`condition_limit` (a :class:`~pus6.errors.NearSingularWarning` beyond
+            :attr:`condition_warning`), see :meth:`conditioning`.
         """
         x = self._pose(x)
+        self._check_conditioning(x)
         w = np.zeros(6) if wrench is None else check_vector("wrench", wrench)
         return _dyn.inverse_dynamics(
             x, check_vector("x_dot", x_dot), check_vector("x_ddot", x_ddot), w, self._packed, self._exact, self._scale
@@ -439,8 +598,15 @@ class Mechanism:
             Actuator forces along the rails (N).
         wrench : array_like, shape (6,), optional
             External force (N) and moment (N m) acting at P, world frame.
+
+        Raises
+        ------
+        SingularConfigurationError
+            Beyond :attr:`condition_limit` (a :class:`~pus6.errors.NearSingularWarning` beyond
+            :attr:`condition_warning`), see :meth:`conditioning`.
         """
         x = self._pose(x)
+        self._check_conditioning(x)
         w = np.zeros(6) if wrench is None else check_vector("wrench", wrench)
         return _dyn.forward_dynamics(
             x, check_vector("x_dot", x_dot), check_vector("tau", tau), w, self._packed, self._exact, self._scale
@@ -536,8 +702,9 @@ class Mechanism:
         return d
 
     def jacobian_batch(self, xs: ArrayLike) -> np.ndarray:
-        """Jacobians for poses ``xs`` (N, 6); returns (N, 6, 6)."""
+        """Jacobians for poses ``xs`` (N, 6); returns (N, 6, 6); conditioning checked as in :meth:`jacobian`."""
         (xs,) = self._batch_states(xs)
+        self._check_conditioning_batch(xs)
         return _kin.jacobian_batch(xs, self._packed, self._exact)
 
     def mass_matrix_batch(self, xs: ArrayLike) -> np.ndarray:
@@ -550,6 +717,7 @@ class Mechanism:
     ) -> np.ndarray:
         """:meth:`inverse_dynamics` for N states; every argument of shape (N, 6); returns (N, 6)."""
         xs, x_dots, x_ddots, wrenches = self._batch_states(xs, x_dots=x_dots, x_ddots=x_ddots, wrenches=wrenches)
+        self._check_conditioning_batch(xs)
         return _dyn.inverse_dynamics_batch(xs, x_dots, x_ddots, wrenches, self._packed, self._exact, self._scale)
 
     def forward_dynamics_batch(
@@ -557,4 +725,5 @@ class Mechanism:
     ) -> np.ndarray:
         """:meth:`forward_dynamics` for N states; every argument of shape (N, 6); returns (N, 6)."""
         xs, x_dots, taus, wrenches = self._batch_states(xs, x_dots=x_dots, taus=taus, wrenches=wrenches)
+        self._check_conditioning_batch(xs)
         return _dyn.forward_dynamics_batch(xs, x_dots, taus, wrenches, self._packed, self._exact, self._scale)

@@ -28,6 +28,13 @@ axis ``j`` (positions ``j = 1..3`` in m, angles ``j = 4..6`` in rad):
     axes (rad), i.e. the root mean square of all coordinates together.
 ``max_abs_force_N``, ``max_abs_force_per_actuator_N``
     ``max |tau_ki|`` over samples and actuators (N), and per actuator ``i = 1..6`` (N).
+``max_condition``, ``max_condition_time_s``
+    The largest condition number ``kappa`` (-) of the plant's pose in the run
+    (:mod:`pus6.conditioning`; a pose that stopped the run included) and its time (s);
+    ``null`` when the simulator did not record it.
+``near_singular_fraction``
+    Fraction of the samples (0..1) beyond the plant's warning threshold of ``kappa``
+    (``Mechanism.condition_warning``); ``null`` when not recorded.
 ``force_total_variation_N``
     ``sum_{k=1}^{N-1} sum_{i=1}^{6} |tau_ki - tau_(k-1)i|`` (N): the total variation of the
     commanded forces summed over the six actuators, a measure of chattering. It grows with the
@@ -212,6 +219,11 @@ def compute_metrics(
         "mode": result.mode,
         "step_s": float(result.step),
         "controller": result.controller,
+        "max_condition": _finite_or_none(result.max_condition),
+        "max_condition_time_s": result.max_condition_time,
+        "near_singular_fraction": (
+            None if result.near_singular_samples is None else result.near_singular_samples / max(time.size, 1)
+        ),
         "force_limit_N": None if limit is None else limit.tolist(),
         "saturated_fraction": any_saturated,
         "saturated_fraction_per_actuator": saturated.mean(axis=0).tolist() if time.size else [0.0] * 6,
@@ -239,6 +251,11 @@ def compute_metrics(
         "estimate_settling_times_s": settling,
         "estimate_settling_time_s": max(finite) if steps and len(finite) == len(settling) else None,
     }
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    """A float for JSON: None for a missing or non-finite (NaN, inf) value."""
+    return None if value is None or not np.isfinite(value) else float(value)
 
 
 def paper_comparable(metrics: dict[str, Any]) -> bool:

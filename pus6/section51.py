@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from . import trajectories
-from .errors import InputError, SingularConfigurationError, UnreachablePoseError
+from .errors import InputError, NearSingularWarning, SingularConfigurationError, UnreachablePoseError
 from .mechanism import Mechanism
 from .tables import write_csv
 from .trajectories import Trajectory
@@ -65,7 +66,11 @@ class InverseDynamicsResult:
     d : numpy.ndarray, shape (N, 6)
         Slider positions along the rails (m).
     tau : numpy.ndarray, shape (N, 6)
-        Actuator forces along the rails (N).
+        Actuator forces along the rails (N); NaN at the samples beyond the condition limit.
+    condition : numpy.ndarray, shape (N,)
+        Condition number ``kappa`` (-) of each pose (:mod:`pus6.conditioning`).
+    condition_warning, condition_limit : float
+        The mechanism's thresholds on ``kappa`` when the result was computed.
     """
 
     name: str
@@ -74,18 +79,35 @@ class InverseDynamicsResult:
     x: np.ndarray
     d: np.ndarray
     tau: np.ndarray
+    condition: np.ndarray
+    condition_warning: float
+    condition_limit: float
+
+    @property
+    def singular(self) -> np.ndarray:
+        """Mask (N,) of the samples beyond the condition limit (no forces computed)."""
+        return ~(self.condition <= self.condition_limit)
+
+    @property
+    def near_singular(self) -> np.ndarray:
+        """Mask (N,) of the samples beyond the warning threshold but within the limit."""
+        return (self.condition > self.condition_warning) & ~self.singular
 
     @property
     def max_abs_tau(self) -> np.ndarray:
-        """Largest ``|tau_j|`` over time for each motor j (N), shape (6,)."""
-        return np.abs(self.tau).max(axis=0)
+        """Largest ``|tau_j|`` over time for each motor j (N), shape (6,), over the samples within
+        the condition limit (NaN if there are none)."""
+        inside = self.tau[~self.singular]
+        return np.abs(inside).max(axis=0) if inside.size else np.full(6, np.nan)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write columns ``time, x[1]..x[6], d[1]..d[6], tau[1]..tau[6]`` (s, m, rad, N).
+        """Write columns ``time, x[1]..x[6], d[1]..d[6], condition, tau[1]..tau[6]`` (s, m, rad, -, N).
 
         The file is also a valid trajectory file for :meth:`pus6.trajectories.CsvTrajectory.from_file`.
         """
-        return write_csv(path, {"time": self.time, "x": self.x, "d": self.d, "tau": self.tau})
+        return write_csv(
+            path, {"time": self.time, "x": self.x, "d": self.d, "condition": self.condition, "tau": self.tau}
+        )
 
 
 def time_grid(duration: float, dt: float, start: float = 0.0) -> np.ndarray:
@@ -129,12 +151,16 @@ def inverse_dynamics_along(mechanism: Mechanism, trajectory: Trajectory, times: 
     Returns
     -------
     InverseDynamicsResult
+        With NaN forces at the samples whose condition number exceeds the mechanism's
+        ``condition_limit`` (:attr:`InverseDynamicsResult.singular`); no warning is emitted for
+        the near-singular ones (:attr:`InverseDynamicsResult.near_singular` lists them).
 
     Raises
     ------
     UnreachablePoseError, SingularConfigurationError
         If the trajectory passes through a pose the mechanism cannot reach (or a slider leaves
-        its stroke) or a singular one; the message gives the trajectory and the time.
+        its stroke) or one where a link is perpendicular to its rail; the message gives the
+        trajectory and the time.
     InputError
         If ``times`` is not a non-empty 1-D array of finite times within the time span.
     """
@@ -143,8 +169,17 @@ def inverse_dynamics_along(mechanism: Mechanism, trajectory: Trajectory, times: 
         raise InputError(f"times must be a non-empty 1-D array, got shape {times.shape}")
     x, x_dot, x_ddot = trajectory.evaluate(times)
     d = _checked_slider_positions(mechanism, trajectory, times, x)
-    tau = mechanism.inverse_dynamics_batch(x, x_dot, x_ddot)
-    return InverseDynamicsResult(trajectory.name, trajectory.label, times, x, d, tau)
+    condition = mechanism.conditioning_batch(x)
+    inside = condition <= mechanism.condition_limit
+    tau = np.full_like(x, np.nan)
+    if inside.any():
+        with warnings.catch_warnings():  # reported through the result's near_singular mask
+            warnings.simplefilter("ignore", NearSingularWarning)
+            tau[inside] = mechanism.inverse_dynamics_batch(x[inside], x_dot[inside], x_ddot[inside])
+    return InverseDynamicsResult(
+        trajectory.name, trajectory.label, times, x, d, tau, condition, mechanism.condition_warning,
+        mechanism.condition_limit,
+    )
 
 
 def _checked_slider_positions(
@@ -186,7 +221,8 @@ def paper_inverse_dynamics(mechanism: Mechanism, times: ArrayLike) -> dict[int, 
 def mirror_symmetry_error(result: InverseDynamicsResult, mirror: InverseDynamicsResult) -> float:
     """``max |tau(result) - swap(tau(mirror))|`` (N), the motors swapped 1<->2, 3<->6, 4<->5.
 
-    Zero, up to rounding, when the two motions are mirror images in the plane ``x = 0``.
+    Zero, up to rounding, when the two motions are mirror images in the plane ``x = 0``. Samples
+    without forces (beyond the condition limit) in either are skipped; NaN if none is left.
 
     Parameters
     ----------
@@ -195,4 +231,6 @@ def mirror_symmetry_error(result: InverseDynamicsResult, mirror: InverseDynamics
     """
     if result.time.shape != mirror.time.shape or not np.array_equal(result.time, mirror.time):
         raise InputError(f"trajectories {result.name} and {mirror.name} are not sampled at the same times")
-    return float(np.abs(result.tau - mirror.tau[:, MIRROR_MOTOR_PERMUTATION]).max())
+    difference = np.abs(result.tau - mirror.tau[:, MIRROR_MOTOR_PERMUTATION])
+    computed = np.isfinite(difference).all(axis=1)  # forces are NaN beyond the condition limit
+    return float(difference[computed].max()) if computed.any() else math.nan

@@ -15,7 +15,8 @@ run records, per sample: time, pose, rate, reference, slider positions, actuator
 the estimate ``dq_hat``, the true lumped uncertainty ``dq`` (Eq. 31), the wrench and the
 sliding variable ``s``.
 
-A run that leaves the workspace, meets a singular configuration, produces NaN, or whose
+A run that leaves the workspace, meets a singular configuration (including a condition
+number beyond the plant's ``condition_limit``, :mod:`pus6.conditioning`), produces NaN, or whose
 pose error exceeds ``divergence_limit`` stops early with ``result.stable = False`` and the
 reason in ``result.failure``; the samples up to that point are kept.
 """
@@ -23,6 +24,7 @@ reason in ``result.failure``; the samples up to that point are kept.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Literal
 
@@ -30,9 +32,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .control import Controller, ControllerOutput, Reference, lumped_uncertainty
-from .errors import InputError, Pus6Error
+from .errors import InputError, NearSingularWarning, Pus6Error
 from .interrupt import interrupted_reason
-from .mechanism import Mechanism
+from .mechanism import Conditioning, Mechanism
 from .tables import indexed_names
 from .validation import check_vector
 from .trajectories import Trajectory
@@ -84,6 +86,13 @@ class SimulationResult:
         False if the run stopped early (see :attr:`failure`).
     failure : str
         Why the run stopped early; empty when it completed.
+    max_condition, max_condition_time : float or None
+        The largest condition number ``kappa`` (-, :mod:`pus6.conditioning`) of the plant's
+        pose over the samples (including a pose that stopped the run) and the time (s) of that
+        sample (for a pose met between two records in continuous mode, of the last record); None
+        when not recorded (e.g. by a co-simulation master).
+    near_singular_samples : int or None
+        Samples whose ``kappa`` exceeded the plant's warning threshold (``condition_warning``).
     """
 
     time: np.ndarray
@@ -93,6 +102,9 @@ class SimulationResult:
     controller: str
     stable: bool = True
     failure: str = ""
+    max_condition: float | None = None
+    max_condition_time: float | None = None
+    near_singular_samples: int | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         signals = self.__dict__.get("signals", {})
@@ -118,6 +130,22 @@ class _Recorder:
         self.count = 0
         self.observer = observer
         self.stop = stop
+        self.max_condition: float | None = None
+        self.max_condition_time: float | None = None
+        self.near_singular = 0
+
+    def note_condition(self, t: float, report: Conditioning) -> None:
+        """Keep the worst condition number and count the near-singular samples."""
+        kappa = report.condition
+        if self.max_condition is None or not kappa <= self.max_condition:  # NaN (unreachable) counts as worst
+            self.max_condition, self.max_condition_time = kappa, t
+        self.near_singular += report.status != 0
+
+    def note_stop(self, exc: Pus6Error) -> None:
+        """Keep the condition number of a pose beyond the limit met between two records."""
+        kappa = getattr(exc, "condition", None)
+        if kappa is not None and (self.max_condition is None or not kappa <= self.max_condition):
+            self.max_condition = kappa
 
     def interrupted(self) -> str:
         """The failure text if a stop was requested (:mod:`pus6.interrupt`), else ``""``."""
@@ -144,6 +172,9 @@ class _Recorder:
             controller=repr(controller),
             stable=not failure,
             failure=failure,
+            max_condition=self.max_condition,
+            max_condition_time=self.max_condition_time,
+            near_singular_samples=self.near_singular,
         )
 
 
@@ -244,17 +275,29 @@ def simulate(
     ref0 = _reference(trajectory, 0.0)
     x = ref0.x_d.copy() if x0 is None else _vector6("x0", x0)
     x_dot = ref0.x_d_dot.copy() if x_dot0 is None else _vector6("x_dot0", x_dot0)
-    if mode == "sampled":
-        if substeps is None:
-            substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
-        return _simulate_sampled(
-            plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
-            progress, _Recorder(n_samples + 1, observer, stop),
+    recorder = _Recorder(n_samples + 1, observer, stop)
+    with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
+        warnings.simplefilter("ignore", NearSingularWarning)
+        if mode == "sampled":
+            if substeps is None:
+                substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
+            result = _simulate_sampled(
+                plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
+                progress, recorder,
+            )
+        else:
+            result = _simulate_continuous(
+                plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, integrator, integration_step,
+                rtol, atol, divergence_limit, progress, recorder,
+            )
+    if result.near_singular_samples:
+        warnings.warn(
+            f"{result.near_singular_samples} sample(s) beyond the warning threshold kappa > {plant.condition_warning:g} "
+            f"of the condition number (worst {result.max_condition:.4g} at t = {result.max_condition_time:.6g} s)",
+            NearSingularWarning,
+            stacklevel=2,
         )
-    return _simulate_continuous(
-        plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, integrator, integration_step, rtol,
-        atol, divergence_limit, progress, _Recorder(n_samples + 1, observer, stop),
-    )
+    return result
 
 
 def _record(
@@ -268,6 +311,7 @@ def _record(
     out: ControllerOutput,
     wrench: np.ndarray,
 ) -> None:
+    recorder.note_condition(t, plant.conditioning(x))
     x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
     recorder.add(
         t,
@@ -366,6 +410,7 @@ def _simulate_continuous(
             states = _integrate_chunk(rhs, z, k, stop, step, inner, rtol, atol)
         except Pus6Error as exc:
             failure = f"stopped between t = {k * step:.6g} s and {stop * step:.6g} s: {exc}"
+            recorder.note_stop(exc)
             break
         k = stop
     return recorder.result("continuous", step, controller, failure)

@@ -60,7 +60,8 @@ def assert_paper_outputs(folder: Path, rows: int) -> None:
             assert path.read_bytes()[:8] == PNG_SIGNATURE
         else:
             lines = path.read_text().splitlines()
-            assert lines[0].split(",") == ["time", *indexed_names("x"), *indexed_names("d"), *indexed_names("tau")]
+            header = ["time", *indexed_names("x"), *indexed_names("d"), "condition", *indexed_names("tau")]
+            assert lines[0].split(",") == header
             assert len(lines) == rows + 1
 
 

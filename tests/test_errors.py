@@ -120,7 +120,12 @@ def test_leg_perpendicular_to_rail_is_singular(mech, params):
     near = _pose_at_leg_singularity(params, 1e-6 * params.link_length**2)
     assert mech.transmission(near)[leg - 1] == pytest.approx(1e-3, rel=1e-3)
     assert mech.condition_number(near) > 100 * mech.condition_number(HOME)
-    assert np.abs(mech.jacobian(near)[leg - 1]).max() > 500  # d_dot = e.v_a / (e.s) blows up
+    unchecked = Mechanism(params, condition_warning=np.inf, condition_limit=np.inf)
+    assert np.abs(unchecked.jacobian(near)[leg - 1]).max() > 500  # d_dot = e.v_a / (e.s) blows up
+    # ... which is beyond the default conditioning limit (pus6.conditioning).
+    with pytest.raises(SingularConfigurationError, match=rf"leg {leg} has the smallest") as info:
+        mech.jacobian(near)
+    assert info.value.reason == "condition" and info.value.condition > mech.condition_limit
 
 
 # ---------------------------------------------------------------------------- bad inputs

@@ -98,9 +98,9 @@ def test_result_csv_has_named_columns_and_reads_back_as_a_trajectory(paper_resul
     result = paper_results[1]
     path = result.to_csv(tmp_path / "trajectory-1.csv")
     header = path.read_text().splitlines()[0].split(",")
-    assert header == ["time", *indexed_names("x"), *indexed_names("d"), *indexed_names("tau")]
+    assert header == ["time", *indexed_names("x"), *indexed_names("d"), "condition", *indexed_names("tau")]
     table = np.loadtxt(path, delimiter=",", skiprows=1)
-    np.testing.assert_array_equal(table, np.column_stack([result.time, result.x, result.d, result.tau]))
+    np.testing.assert_array_equal(table, np.column_stack([result.time, result.x, result.d, result.condition, result.tau]))
     np.testing.assert_array_equal(CsvTrajectory.from_file(path).evaluate(result.time[:-1]).x, result.x[:-1])
 
 
