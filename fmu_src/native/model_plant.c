@@ -29,16 +29,15 @@ static double eps_vector(ModelInstance *m, int k) {
     return m->data.real[k == 0 ? VR_eps_M : k == 1 ? VR_eps_C : VR_eps_G];
 }
 
-/* Slider positions and health measures of pose x (the generated plant_outputs). */
+/* Slider positions and health measures of pose x (the generated plant_pose). */
 typedef struct {
-    double d[6], d_dot[6], dq[6], condition, kappa, radicand[6], transmission[6];
-} PlantOutputs;
+    double d[6], kappa, radicand[6], transmission[6];
+} PoseMeasures;
 
-static int evaluate_outputs(ModelInstance *m, const double *x, const double *x_dot, PlantOutputs *o) {
-    double eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
-    const double *in[] = {x, x_dot, R(tau), R(wrench), R(rail_points), eps};
-    double *out[] = {o->d, o->d_dot, o->dq, &o->condition, &o->kappa, o->radicand, o->transmission};
-    return m->data.state.exact ? PUS6_CALL(plant_outputs_exact, in, out) : PUS6_CALL(plant_outputs_paper, in, out);
+static int evaluate_pose(ModelInstance *m, const double *x, PoseMeasures *p) {
+    const double *in[] = {x, R(rail_points)};
+    double *out[] = {p->d, &p->kappa, p->radicand, p->transmission};
+    return PUS6_CALL(plant_pose, in, out);
 }
 
 static void format_pose(const double *x, char *text, size_t size) {
@@ -47,7 +46,7 @@ static void format_pose(const double *x, char *text, size_t size) {
 
 /* The checks of pus6.Mechanism at a pose: 0 if it is valid, else a message in `why`. */
 static int check_pose(ModelInstance *m, const double *x, const double *x_dot, char *why, size_t size) {
-    PlantOutputs o;
+    PoseMeasures o;
     char pose[200];
     int i;
     format_pose(x, pose, sizeof pose);
@@ -58,8 +57,8 @@ static int check_pose(ModelInstance *m, const double *x, const double *x_dot, ch
             return 1;
         }
     }
-    if (evaluate_outputs(m, x, x_dot, &o) != 0) {
-        snprintf(why, size, "internal error: generated plant_outputs failed");
+    if (evaluate_pose(m, x, &o) != 0) {
+        snprintf(why, size, "internal error: generated plant_pose failed");
         return 1;
     }
     for (i = 0; i < 6; i++) {
@@ -221,12 +220,9 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
 }
 
 void model_update_outputs(ModelInstance *m) {
-    PlantOutputs o;
-    int i;
-    if (evaluate_outputs(m, R(x), R(x_dot), &o) != 0) return;
-    for (i = 0; i < 6; i++) {
-        m->data.real[VR_d_dot + i] = o.d_dot[i];
-        m->data.real[VR_dq + i] = o.dq[i];
-    }
-    *R(jacobian_condition) = o.condition;
+    double eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
+    const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
+    double *out[] = {R(d_dot), R(dq), R(jacobian_condition)};
+    if (m->data.state.exact) PUS6_CALL(plant_outputs_exact, in, out);
+    else PUS6_CALL(plant_outputs_paper, in, out);
 }

@@ -71,21 +71,26 @@ def constants_header() -> str:
     return "\n".join([*lines, "#endif", ""])
 
 
-def plant_functions(exact: bool) -> list[casadi.Function]:
-    """``plant_step`` (one RK4 step) and ``plant_outputs`` for one Euler-rate map.
+def plant_functions() -> list[casadi.Function]:
+    """The plant's generated functions, for both Euler-rate maps (``<map>`` ``exact`` or ``paper``).
 
     Returns
     -------
     list of casadi.Function
-        ``plant_step_<map>(x, x_dot, tau, wrench, mechanism, eps, dt) -> (x_next, x_dot_next)``
-        (:func:`pus6.dynamics.rk4_step`; not finite when a stage fails) and
-        ``plant_outputs_<map>(x, x_dot, tau, wrench, mechanism, eps) -> (d, d_dot, dq,
-        jacobian_condition, kappa, radicand, transmission)``: slider positions (m) and rates
-        (m/s), the lumped uncertainty of Eq. 31 against the nominal model (m/s^2, rad/s^2),
-        cond(J_inv) (:func:`pus6.small_linalg.condition_number`), the homogenised condition
-        number of :mod:`pus6.conditioning`, ``l^2 - |r_perp|^2`` (m^2) and
-        ``e_i . s`` per leg, with ``<map>`` ``exact`` or ``paper``.
+        ``plant_step_<map>(x, x_dot, tau, wrench, mechanism, eps, dt) -> (x_next, x_dot_next)``:
+        :func:`pus6.dynamics.rk4_step` (not finite when a stage fails);
+        ``plant_pose(x, mechanism) -> (d, kappa, radicand, transmission)``: slider
+        positions (m), the homogenised condition number of :mod:`pus6.conditioning`,
+        ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s`` per leg (the pose checks);
+        ``plant_outputs_<map>(x, x_dot, tau, wrench, mechanism, eps) -> (d_dot, dq,
+        jacobian_condition)``: slider rates (m/s), the lumped uncertainty of Eq. 31 against
+        the nominal model (m/s^2, rad/s^2) and cond(J_inv) (:func:`pus6.small_linalg.condition_number`).
     """
+    return [*_map_functions(True), *_map_functions(False)]
+
+
+def _map_functions(exact: bool) -> list[casadi.Function]:
+    """:func:`plant_functions` of one map (the pose function, which needs no map, with ``exact``)."""
     tag = "exact" if exact else "paper"
     names = ("x", "x_dot", "tau", "wrench")
     syms, vals = zip(*(symbols(n, 6) for n in names))
@@ -112,10 +117,12 @@ def plant_functions(exact: bool) -> list[casadi.Function]:
         f"plant_step_{tag}", [*inputs, dt_sym], [vector(x_next), vector(v_next)], [*in_names, "dt"],
         ["x_next", "x_dot_next"],
     )
-    outputs = function(
-        f"plant_outputs_{tag}", inputs,
-        [vector(d), vector(d_dot), vector(dq), vector(condition), vector(kappa), vector(radicand),
-         vector(transmission)],
-        in_names, ["d", "d_dot", "dq", "jacobian_condition", "kappa", "radicand", "transmission"],
+    pose = function(
+        "plant_pose", [syms[0], mech_sym], [vector(d), vector(kappa), vector(radicand), vector(transmission)],
+        ["x", "mechanism"], ["d", "kappa", "radicand", "transmission"],
     )
-    return [step, outputs]
+    outputs = function(
+        f"plant_outputs_{tag}", inputs, [vector(d_dot), vector(dq), vector(condition)],
+        in_names, ["d_dot", "dq", "jacobian_condition"],
+    )
+    return [step, pose, outputs] if exact else [step, outputs]

@@ -24,7 +24,7 @@ __all__ = ["main", "generate", "generate_all", "FUNCTIONS"]
 def _plant():
     from .plant import plant_functions
 
-    return [*plant_functions(True), *plant_functions(False)]
+    return plant_functions()
 
 
 def _controller():

@@ -1,0 +1,204 @@
+"""The generated C code's functions equal pus6's compiled kernels (pus6.codegen).
+
+The generated functions are evaluated by CasADi (the same operations the generated C runs,
+in the same order) in a child process, on 1,000 random states per function, and compared
+with the numba kernels of the library in this process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pus6 import MechanismParameters, dynamics, kinematics
+from pus6.conditioning import characteristic_length, pose_condition
+from pus6.control import kernels
+from pus6.scenario import load_scenario
+from pus6.small_linalg import condition_number
+
+pytest.importorskip("casadi")
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+N = 1000
+HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
+RNG = np.random.default_rng(20261215)
+
+
+def _mechanism_vector(params: MechanismParameters) -> np.ndarray:
+    from pus6.codegen.plant import MECHANISM_FIELDS
+
+    values = np.concatenate([np.ravel(getattr(params, f)) for f in MECHANISM_FIELDS])
+    return np.where(np.isinf(values), np.sign(values) * 1e3, values)
+
+
+PARAMS = MechanismParameters.paper().replace(payload_mass=2.0, payload_com=[0.01, 0.02, -0.01],
+                                             payload_inertia=np.diag([0.02, 0.03, 0.01]))
+PACKED = kinematics.pack_parameters(PARAMS)
+MECH = _mechanism_vector(PARAMS)
+
+
+def _states(n: int) -> tuple[np.ndarray, np.ndarray]:
+    x = HOME + RNG.uniform(-1, 1, (n, 6)) * [0.05, 0.04, 0.05, 0.2, 0.2, 0.2]
+    return x, RNG.normal(0.0, 0.3, (n, 6))
+
+
+@pytest.fixture(scope="module")
+def evaluate(tmp_path_factory):
+    """``evaluate({name: inputs (N, k)}) -> {name: outputs (N, m)}`` through the generated functions."""
+    folder = tmp_path_factory.mktemp("codegen")
+
+    def run(inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        np.savez(folder / "in.npz", **inputs)
+        env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
+        subprocess.run([sys.executable, str(HERE / "codegen_eval.py"), str(folder / "in.npz"), str(folder / "out.npz")],
+                       check=True, env=env, cwd=ROOT)
+        return dict(np.load(folder / "out.npz"))
+
+    return run
+
+
+def _relative(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300 + np.abs(b).max(axis=0))))
+
+
+def test_generated_plant_equals_the_kernels(evaluate):
+    x, v = _states(N)
+    tau = RNG.normal(11.6, 5.0, (N, 6))
+    wrench = RNG.normal(0.0, 3.0, (N, 6))
+    eps = RNG.uniform(-0.1, 0.1, (N, 3))
+    dt = RNG.uniform(1e-4, 1e-3, (N, 1))
+    mech = np.tile(MECH, (N, 1))
+    out = evaluate({
+        "plant_step_exact": np.hstack([x, v, tau, wrench, mech, eps, dt]),
+        "plant_step_paper": np.hstack([x, v, tau, wrench, mech, eps, dt]),
+        "plant_pose": np.hstack([x, mech]),
+        "plant_outputs_exact": np.hstack([x, v, tau, wrench, mech, eps]),
+    })
+    length = characteristic_length(PARAMS)
+    for exact, name in ((True, "plant_step_exact"), (False, "plant_step_paper")):
+        ref = np.array([np.concatenate(dynamics.rk4_step(x[n], v[n], tau[n], wrench[n], PACKED, exact, 1 + eps[n],
+                                                          dt[n, 0])[:2]) for n in range(N)])
+        assert _relative(out[name], ref) <= 1e-12
+    pose = np.array([np.concatenate([
+        kinematics.slider_positions(x[n], PACKED), [pose_condition(x[n], PACKED, length)],
+        *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
+    assert _relative(out["plant_pose"], pose) <= 1e-12
+    rates = []
+    for n in range(N):
+        scale = 1 + eps[n]
+        x_ddot = dynamics.forward_dynamics(x[n], v[n], tau[n], wrench[n], PACKED, True, scale)
+        dq = dynamics.lumped_uncertainty(x[n], v[n], x_ddot, wrench[n], PACKED, scale, PACKED, np.ones(3), True)
+        d_dot = kinematics.jacobian(x[n], PACKED, True) @ v[n]
+        rates.append(np.concatenate([d_dot, dq, [condition_number(kinematics.twist_jacobian(x[n], PACKED))]]))
+    assert _relative(out["plant_outputs_exact"], np.array(rates)) <= 1e-12
+
+
+def test_generated_controller_steps_equal_the_kernels(evaluate):
+    x, v = _states(N)
+    x_d, v_d = _states(N)
+    a_d = RNG.normal(0.0, 0.5, (N, 6))
+    state = RNG.normal(0.0, 2.0, (N, 6))
+    gains = [np.full(6, g) for g in (1.5, 0.09, 2.0, 1.001)]
+    k1, k2, k3, k4, delta = np.full(6, 0.5), np.full(6, 7.4e5), np.full(6, 1305.0), np.ones(6), np.full(6, 0.01)
+    h = 1e-3
+    w_eq, w, q = (RNG.normal(0.0, 1.0, (N, 6)) for _ in range(3))
+    errors_in = np.hstack([state, x, v, x_d, v_d, np.full((N, 1), h), *[np.tile(g, (N, 1)) for g in gains],
+                           np.tile(k2, (N, 1))])
+    scalar_s = RNG.normal(0.0, 0.05, (N, 1))
+    hg = RNG.uniform(1e-6, 1e-3, (N, 1))
+    u = RNG.uniform(0.01, 0.2, (N, 1))
+    out = evaluate({
+        "digital_errors": errors_in,
+        "digital_forces_exact": np.hstack([x, v, a_d, w_eq, w, q, np.tile(MECH, (N, 1))]),
+        "reaching_start": np.hstack([scalar_s, hg, np.full((N, 1), 0.5), np.full((N, 1), 1305.0), np.ones((N, 1)),
+                                     np.full((N, 1), 0.01)]),
+        "reaching_newton_step": np.hstack([u, 1 + hg * 1305.0, hg, np.full((N, 1), 0.5), np.abs(scalar_s)]),
+        "acceleration_newton_step": np.hstack([RNG.normal(0, 1, (N, 1)), np.full((N, 1), -np.inf),
+                                               np.full((N, 1), np.inf), x[:, :1] - x_d[:, :1], v[:, :1] - v_d[:, :1],
+                                               np.full((N, 1), h), scalar_s, np.full((N, 1), 1e-13),
+                                               *[np.full((N, 1), g[0]) for g in gains]]),
+    })
+    ref = np.array([np.concatenate(kernels.digital_errors(state[n], x[n], v[n], x_d[n], v_d[n], h, *gains, k2))
+                    for n in range(N)])
+    assert _relative(out["digital_errors"], ref) <= 1e-12
+    ones = np.ones(3)
+    ref = np.array([np.concatenate([t, p.ravel()]) for t, p in (
+        kernels.digital_forces(x[n], v[n], a_d[n], w_eq[n], w[n], q[n], PACKED, True, ones) for n in range(N))])
+    assert _relative(out["digital_forces_exact"], ref) <= 1e-12
+    ref = np.array([kernels.reaching_start(scalar_s[n, 0], hg[n, 0], 0.5, 1305.0, 1.0, 0.01) for n in range(N)],
+                   dtype=float)
+    assert _relative(out["reaching_start"], ref) <= 1e-12
+    ref = np.array([kernels.reaching_newton_step(u[n, 0], 1 + hg[n, 0] * 1305.0, hg[n, 0], 0.5, abs(scalar_s[n, 0]))
+                    for n in range(N)], dtype=float)
+    assert _relative(out["reaching_newton_step"], ref) <= 1e-12
+
+
+def test_generated_scenarios_equal_the_trajectories(evaluate):
+    times = RNG.uniform(0.0, 50.0, (N, 1))
+    out = evaluate({"scenario_case1": times, "scenario_case2": times})
+    for case in (1, 2):
+        scenario = load_scenario(f"paper-case{case}")
+        trajectory, disturbance = scenario.trajectory(), scenario.disturbance()
+        ref = np.array([np.concatenate([*trajectory.evaluate(t), disturbance(t)]) for t in times[:, 0]])
+        assert _relative(out[f"scenario_case{case}"], ref) <= 1e-12
+
+
+def test_newton_loops_converge_before_their_limits():
+    """The loops the C models run around the generated steps stop at convergence, well before the
+    fixed maximum: so a fixed maximum never truncates them (checked on 1,000 random samples)."""
+    x, v = _states(N)
+    x_d, v_d = _states(N)
+    r1, r2, phi1, phi2 = (np.full(6, g) for g in (1.5, 0.09, 2.0, 1.001))
+    worst = {"reaching": 0, "acceleration": 0}
+    for n in range(N):
+        e1, e2 = (x[n] - x_d[n]) * 0.05, (v[n] - v_d[n]) * 0.05
+        s, _, gamma = kernels.surface(e1, e2, r1, r2, phi1, phi2)
+        for i in range(6):
+            value, a, b, outside, u, target = kernels.reaching_start(s[i], 1e-3 * gamma[i], 0.5, 1305.0, 1.0, 0.01)
+            count = 0
+            while outside:
+                u, converged = kernels.reaching_newton_step(u, a, b, 0.5, target)
+                count += 1
+                if converged or count == kernels.REACHING_ITERATIONS:
+                    assert converged
+                    break
+            worst["reaching"] = max(worst["reaching"], count)
+            w, tol, lo, hi = kernels.acceleration_start(e1[i], e2[i], 1e-3, s[i], r1[i], r2[i], phi1[i], phi2[i])
+            for count in range(1, kernels.ACCELERATION_ITERATIONS + 1):
+                w, lo, hi, converged = kernels.acceleration_newton_step(w, lo, hi, e1[i], e2[i], 1e-3, s[i], tol,
+                                                                        r1[i], r2[i], phi1[i], phi2[i])
+                if converged:
+                    break
+            assert converged
+            worst["acceleration"] = max(worst["acceleration"], count)
+    assert worst["reaching"] < kernels.REACHING_ITERATIONS // 2
+    assert worst["acceleration"] < kernels.ACCELERATION_ITERATIONS // 2
+
+
+def test_the_c_models_use_the_kernels_constants_and_the_fmu_parameter_order():
+    from fmu_src.common import MECHANISM_FIELDS as FMU_ORDER
+
+    from pus6.codegen.plant import MECHANISM_FIELDS
+
+    assert tuple(FMU_ORDER) == MECHANISM_FIELDS == tuple(f.name for f in dataclasses.fields(MechanismParameters))
+    text = (ROOT / "fmu_src" / "native" / "model_controller.c").read_text()
+    for name in ("REACHING_ITERATIONS", "ACCELERATION_ITERATIONS"):
+        assert int(re.search(rf"#define {name} (\d+)", text).group(1)) == getattr(kernels, name)
+
+
+def test_symbolic_evaluation_refuses_compiled_kernels():
+    from pus6.codegen.symbolic import symbolic_kernels
+
+    if os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        pytest.skip("this process runs the kernels uncompiled")
+    with pytest.raises(RuntimeError, match="NUMBA_DISABLE_JIT"):
+        with symbolic_kernels():
+            pass
