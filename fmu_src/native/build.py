@@ -26,6 +26,7 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
@@ -244,6 +245,21 @@ def compile_win64(sources: Path, c_files: list[str], target: Path) -> Path:
     return target
 
 
+def _support_headers(models: list[Path], known: set[str]) -> list[Path]:
+    """Hand-written headers the model files include (``#include "x.h"``) from their own folder or
+    this one, that are not among the ``known`` file names (e.g. ``casadi_call.h``)."""
+    found: list[Path] = []
+    for model in filter(Path.is_file, models):
+        for name in re.findall(r'^\s*#\s*include\s+"([^"]+)"', model.read_text(), flags=re.MULTILINE):
+            if name in known or name == "config.h" or any(p.name == name for p in found):
+                continue
+            for folder in (model.parent, HERE):
+                if (folder / name).is_file():
+                    found.append(folder / name)
+                    break
+    return found
+
+
 def _fmi_headers() -> list[Path]:
     import fmpy
 
@@ -279,6 +295,7 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
     """
     files = [HERE / name for name in LAYER_FILES] + _fmi_headers() + [Path(model_c), Path(model_h)]
     files += [Path(p) for p in generated]
+    files += _support_headers([Path(model_c), Path(model_h)], {p.name for p in files})
     names = [p.name for p in files]
     duplicates = sorted({n for n in names if names.count(n) > 1} | ({"config.h", "CMakeLists.txt"} & set(names)))
     if duplicates:
@@ -307,11 +324,15 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
             shutil.copyfile(path, sources / path.name)
         (sources / "config.h").write_text(config_header(description, Path(model_h).name))
         (sources / "CMakeLists.txt").write_text(cmake_lists(identifier, c_files))
-        (root / "binaries" / "linux64").mkdir(parents=True)
-        compile_linux64(sources, c_files, root / "binaries" / "linux64" / f"{identifier}.so")
-        if win64:
-            (root / "binaries" / "win64").mkdir(parents=True)
-            compile_win64(sources, c_files, root / "binaries" / "win64" / f"{identifier}.dll")
+        jobs = [(compile_linux64, "linux64", ".so")] + ([(compile_win64, "win64", ".dll")] if win64 else [])
+        with ThreadPoolExecutor(len(jobs)) as pool:  # the two compilers run side by side
+            futures = []
+            for compile_, platform, suffix in jobs:
+                (root / "binaries" / platform).mkdir(parents=True)
+                futures.append(pool.submit(compile_, sources, c_files, root / "binaries" / platform /
+                                           f"{identifier}{suffix}"))
+            for future in futures:
+                future.result()
         xml = parseString(tostring(description, "UTF-8")).toprettyxml(encoding="UTF-8")
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
             archive.writestr("modelDescription.xml", xml)
