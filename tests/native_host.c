@@ -3,10 +3,10 @@
  * of the native FMUs: dlopen the binary, run several instances side by side, take, serialise,
  * restore and replay an FMU state, free everything.
  *
- *   native_host LIB.so GUID INSTANCES STEPS H [VR ...]
+ *   native_host LIB.so GUID INSTANCES STEPS H [VR | VR=VALUE ...]
  *
- * Every instance is set up at t = 0 and stepped STEPS times by H seconds; the Real variables VR
- * are read after every step. Halfway through, instance 0's state is taken, serialised and
+ * Every instance is set up at t = 0 (the Real variables VR=VALUE set in initialisation mode) and
+ * stepped STEPS times by H seconds; the Real variables VR are read after every step. Halfway through, instance 0's state is taken, serialised and
  * deserialised into instance 1 (if any); 10 steps are replayed from the restored state and must
  * give bit-identical values. Prints the final values of instance 0. Exit code 0 on success.
  */
@@ -40,7 +40,9 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 int main(int argc, char **argv) {
     void *lib;
     fmi2Component c[MAX_INSTANCES] = {0};
-    fmi2ValueReference vr[MAX_VR];
+    fmi2ValueReference vr[MAX_VR], set_vr[MAX_VR];
+    fmi2Real set_value[MAX_VR];
+    int nset = 0;
     fmi2Real values[MAX_VR], replay[MAX_VR];
     fmi2FMUstate state = NULL, copy = NULL;
     fmi2Byte *bytes = NULL;
@@ -57,12 +59,21 @@ int main(int argc, char **argv) {
     n = atoi(argv[3]);
     steps = atoi(argv[4]);
     h = atof(argv[5]);
-    nvr = argc - 6;
-    if (n < 1 || n > MAX_INSTANCES || nvr > MAX_VR || steps < 20) {
+    nvr = 0;
+    for (i = 6; i < argc && nvr < MAX_VR && nset < MAX_VR; i++) {
+        char *end;
+        unsigned long ref = strtoul(argv[i], &end, 10);
+        if (*end == '=') {
+            set_vr[nset] = (fmi2ValueReference)ref;
+            set_value[nset++] = atof(end + 1);
+        } else {
+            vr[nvr++] = (fmi2ValueReference)ref;
+        }
+    }
+    if (n < 1 || n > MAX_INSTANCES || i < argc || steps < 20) {
         fprintf(stderr, "1..%d instances, at most %d value references, at least 20 steps\n", MAX_INSTANCES, MAX_VR);
         return 2;
     }
-    for (i = 0; i < nvr; i++) vr[i] = (fmi2ValueReference)strtoul(argv[6 + i], NULL, 10);
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (lib == NULL) {
         fprintf(stderr, "dlopen: %s\n", dlerror());
@@ -73,7 +84,7 @@ int main(int argc, char **argv) {
         LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2GetFMUstate)
         LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate) LOAD(fmi2SerializedFMUstateSize)
         LOAD(fmi2SerializeFMUstate) LOAD(fmi2DeSerializeFMUstate) LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
-        LOAD(fmi2Reset)
+        LOAD(fmi2Reset) LOAD(fmi2SetReal)
 
         for (i = 0; i < n; i++) {
             snprintf(name, sizeof name, "instance%d", i);
@@ -85,6 +96,7 @@ int main(int argc, char **argv) {
             }
             CHECK(fmi2SetupExperiment(c[i], fmi2False, 0.0, 0.0, fmi2False, 0.0));
             CHECK(fmi2EnterInitializationMode(c[i]));
+            CHECK(fmi2SetReal(c[i], set_vr, (size_t)nset, set_value));
             CHECK(fmi2ExitInitializationMode(c[i]));
         }
         for (k = 0; k < steps; k++) {

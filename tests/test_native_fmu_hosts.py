@@ -1,0 +1,169 @@
+"""pus6's three native FMUs in hosts pus6 did not write (fmuCheck.linux64, fmusim; empty
+environment), in the C host of tests/native_host.c under valgrind, and the plant's win64 DLL
+under wine through fmpy's remoting.
+
+The plant is driven with the constant forces that hold the platform at rest at home (the
+library's inverse dynamics), so every run stays in the workspace and the expected state is
+known: the home pose, at rest (to 1e-6: the open-loop equilibrium is unstable and round-off
+grows to ~2e-8 rad in 2 s; without the forces the platform would fall 19 m).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from native_tools import FMI_HOSTS, build_native_host, unpack
+from pus6 import Mechanism
+
+FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
+HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
+#: fmuCheck warns on the last step of every FMU with canHandleVariableCommunicationStepSize="false"
+#: (FMUComplianceChecker's fmi2_cs_sim.c: `if (tnext > tend - 1e-3*hstep)` and no way to shorten
+#: the step): a message about the checker's own loop, not a problem of the FMU (docs/fmu.md).
+FIXED_STEP_NOTICE = ("FMU does not support variable communication stepsize. "
+                     "Stepsize may not be altered to reach stopTime exactly.")
+
+
+def _host(name: str) -> Path:
+    path = FMI_HOSTS / name
+    if not path.is_file():
+        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
+    return path
+
+
+def _holding_forces() -> np.ndarray:
+    return Mechanism.paper().inverse_dynamics(HOME, np.zeros(6), np.zeros(6))
+
+
+def _plant_inputs(path: Path, stop: float) -> Path:
+    tau = _holding_forces()
+    header = "time," + ",".join(f"tau[{i}]" for i in range(1, 7))
+    rows = [",".join(repr(float(v)) for v in (t, *tau)) for t in (0.0, stop)]
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def _checker_warnings(report: str) -> list[str]:
+    return re.findall(r"\[WARNING\]\[FMUCHK\] (.*)", report)
+
+
+@pytest.mark.parametrize("identifier", FMUS)
+def test_fmu_compliance_checker(native_fmu_dir, identifier, tmp_path):
+    checker = _host("fmuCheck.linux64")
+    fmu = native_fmu_dir / f"{identifier}.fmu"
+    inputs = ["-i", str(_plant_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
+    for args in (["-k", "xml"], ["-k", "cs", "-s", "2", "-h", "0.001", *inputs, "-o", str(tmp_path / "out.csv")]):
+        done = subprocess.run([str(checker), *args, str(fmu)], capture_output=True, text=True, env={}, cwd=tmp_path)
+        report = done.stdout + done.stderr
+        assert done.returncode == 0, report[-3000:]
+        assert "Simulation finished successfully" in report or args[1] == "xml", report[-3000:]
+        assert re.search(r"FMU reported:\s+0 warning\(s\) and error\(s\)", report), report[-3000:]
+        assert re.search(r"\s0 Error\(s\)", report), report[-3000:]
+        warnings = _checker_warnings(report)
+        if identifier == "Pus6Controller" and args[1] == "cs":
+            assert warnings and set(warnings) == {FIXED_STEP_NOTICE}, warnings
+        else:
+            assert warnings == [], warnings
+    if identifier == "Pus6Plant":
+        with (tmp_path / "out.csv").open() as f:
+            last = list(csv.DictReader(f))[-1]
+        np.testing.assert_allclose([float(last[f"x[{i}]"]) for i in range(1, 7)], HOME, atol=1e-6)
+
+
+@pytest.mark.parametrize("identifier", FMUS)
+def test_fmusim(native_fmu_dir, identifier, tmp_path):
+    fmusim = _host("fmusim")
+    fmu = native_fmu_dir / f"{identifier}.fmu"
+    inputs = ["--input-file", str(_plant_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
+    out = tmp_path / "out.csv"
+    done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.001",
+                           *inputs, "--output-file", str(out), "--logging-on", str(fmu)],
+                          capture_output=True, text=True, env={}, cwd=tmp_path)
+    report = done.stdout + done.stderr
+    assert done.returncode == 0, report[-3000:]
+    assert not re.search(r"error|warning|discard", report, re.IGNORECASE), report[-3000:]
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[-1]["time"]) == pytest.approx(2.0)
+    if identifier == "Pus6Plant":
+        np.testing.assert_allclose([float(rows[-1][f"x[{i}]"]) for i in range(1, 7)], HOME, atol=1e-6)
+
+
+@pytest.mark.parametrize("identifier", FMUS)
+def test_c_host_under_valgrind(native_fmu_dir, identifier, tmp_path):
+    """Three instances side by side, an FMU state serialised and replayed: no invalid access, no leak."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind)")
+    fmu = native_fmu_dir / f"{identifier}.fmu"
+    host = build_native_host(tmp_path)
+    folder = unpack(fmu, tmp_path / "fmu")
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"][:64]
+    settings = []
+    if identifier == "Pus6Plant":
+        settings = [f"{vr[f'tau[{i + 1}]']}={value!r}" for i, value in enumerate(map(float, _holding_forces()))]
+    done = subprocess.run([valgrind, "-q", "--leak-check=full", "--error-exitcode=1", str(host),
+                           str(folder / "binaries" / "linux64" / f"{identifier}.so"), md.guid, "3", "100", "0.001",
+                           *settings, *outputs], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    values = [float(v) for v in done.stdout.split()]
+    assert len(values) == len(outputs) and np.isfinite(values).all()
+
+
+def _wine64() -> str | None:
+    return shutil.which("wine64") or ("/usr/lib/wine/wine64" if os.access("/usr/lib/wine/wine64", os.X_OK) else None)
+
+
+def _plant_run(fmu: Path, env: dict[str, str] | None = None) -> list[float]:
+    """x_dot and x after 0.1 s of the plant from rest at home with 1 N more on slider 1 (fresh interpreter)."""
+    tau = _holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])
+    start = {f"tau[{i + 1}]": float(v) for i, v in enumerate(tau)}
+    code = (
+        "import sys\n"
+        "from fmpy import simulate_fmu\n"
+        f"r = simulate_fmu(sys.argv[1], stop_time=0.1, step_size=0.001, output_interval=0.001, start_values={start!r},"
+        " output=[f'x[{i}]' for i in range(1, 7)] + [f'x_dot[{i}]' for i in range(1, 7)])\n"
+        "print(' '.join(repr(float(v)) for v in r[-1].tolist()[1:]))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, env=env,
+                          timeout=900)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return [float(v) for v in done.stdout.strip().splitlines()[-1].split()]
+
+
+def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp_path):
+    wine = _wine64()
+    if wine is None:
+        pytest.skip("wine64 is not installed (apt-get install wine64)")
+    fmu = native_fmu_dir / "Pus6Plant.fmu"
+    with zipfile.ZipFile(fmu) as archive:
+        if "binaries/win64/Pus6Plant.dll" not in archive.namelist():
+            pytest.skip("the plant FMU has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
+    folder = unpack(fmu, tmp_path / "fmu")
+    shutil.rmtree(folder / "binaries" / "linux64")
+    windows_only = tmp_path / "Pus6Plant.fmu"
+    with zipfile.ZipFile(windows_only, "w") as archive:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(folder).as_posix())
+    from fmpy.util import add_remoting
+
+    add_remoting(str(windows_only), "linux64", "win64")
+    env = dict(os.environ, PATH=f"{Path(wine).parent}{os.pathsep}{os.environ.get('PATH', '')}", WINEDEBUG="-all")
+    linux = np.array(_plant_run(fmu))
+    windows = np.array(_plant_run(windows_only, env))
+    assert np.abs(linux[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
+    np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-15)
