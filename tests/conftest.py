@@ -6,6 +6,10 @@ map, finite differences), so that the tests compare pus6 against a second comput
 
 from __future__ import annotations
 
+import ctypes
+import os
+import shutil
+
 import numpy as np
 import pytest
 
@@ -133,6 +137,49 @@ def fd_jacobian(f, x, h: float = 1e-5) -> np.ndarray:
     return np.column_stack([derivative(f, x, np.eye(len(x))[j], h) for j in range(len(x))])
 
 
+# ---------------------------------------------------------------------------- system packages
+#: Debian packages that some tests need (``./run setup`` installs them when run as root), each
+#: with what shows that it is usable: a shared library (soname) or an executable (name or path).
+SYSTEM_PACKAGES: dict[str, tuple[str, str]] = {
+    "chromium": ("executable", os.environ.get("PUS6_CHROMIUM", "/usr/bin/chromium")),
+    "libtbb12": ("library", "libtbb.so.12"),
+    "gcc-mingw-w64-x86-64": ("executable", "x86_64-w64-mingw32-gcc"),
+    "wine64": ("executable", "/usr/lib/wine/wine64"),
+    "wine": ("executable", "wine"),
+    "valgrind": ("executable", "valgrind"),
+}
+#: Comma-separated packages the tests treat as absent: what a machine without them would see.
+ABSENT_PACKAGES_ENV = "PUS6_TEST_ABSENT"
+
+
+def missing_system_package(package: str) -> str | None:
+    """``None`` when the Debian ``package`` is usable here, else a one-line skip reason naming it.
+
+    Parameters
+    ----------
+    package : str
+        A key of :data:`SYSTEM_PACKAGES`.
+    """
+    kind, probe = SYSTEM_PACKAGES[package]
+    if package not in os.environ.get(ABSENT_PACKAGES_ENV, "").split(","):
+        if kind == "library":
+            try:
+                ctypes.CDLL(probe)
+                return None
+            except OSError:
+                pass
+        elif shutil.which(probe):
+            return None
+    what = "shared library" if kind == "library" else "program"
+    return f"needs Debian package {package} ({what} {probe} not found; ./run setup installs it as root)"
+
+
+def needs_system_package(package: str) -> pytest.MarkDecorator:
+    """A ``skipif`` mark that skips, with the reason naming ``package``, when it is missing."""
+    reason = missing_system_package(package)
+    return pytest.mark.skipif(reason is not None, reason=reason or "")
+
+
 # ---------------------------------------------------------------------------- pythonfmu exit crash
 # pythonfmu 0.7.0's finalizePythonInterpreter (a destructor of the FMU's shared library) reads
 # freed memory when the interpreter exits and can abort the process (rc 134) after all tests
@@ -158,3 +205,55 @@ def pytest_unconfigure(config):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_EXIT_STATUS[0])
+
+
+# ---------------------------------------------------------------------------- FMUs
+@pytest.fixture(scope="session")
+def python_fmu_dir():
+    """The pythonfmu FMUs and the SSP of the current sources, built once per source version."""
+    import tempfile
+    from pathlib import Path
+
+    import build_fmu
+
+    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-{build_fmu.source_tag()}"
+    if not (out / "pus6_loop.ssp").is_file():
+        staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
+        built = build_fmu.build(staging)
+        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, built)))
+        try:
+            staging.rename(out)
+        except OSError:  # built concurrently by another process
+            shutil.rmtree(staging, ignore_errors=True)
+    return out
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir():
+    """The native FMUs and SSP of the current sources (build_fmu.py --kind native), built once per
+    source version into the temporary folder and reused by later sessions."""
+    import tempfile
+    from pathlib import Path
+
+    import build_fmu
+    from fmu_src.native.build import NativeBuildError, build_native_all
+
+    import hashlib
+
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256(build_fmu.source_tag().encode())
+    for path in sorted(p for p in (root / "fmu_src" / "native").rglob("*") if p.suffix in (".py", ".c", ".h")):
+        digest.update(path.name.encode() + path.read_bytes())
+    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-native-{digest.hexdigest()[:10]}"
+    if not (out / "pus6_loop.ssp").is_file():
+        staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
+        try:
+            built = build_native_all(staging, list(build_fmu.FMUS))
+        except NativeBuildError as exc:
+            pytest.fail(f"native FMU build failed: {exc}")
+        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, built)))
+        try:
+            staging.rename(out)
+        except OSError:  # built concurrently by another process
+            shutil.rmtree(staging, ignore_errors=True)
+    return out

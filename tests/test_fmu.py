@@ -25,6 +25,8 @@ import pus6
 from pus6.cosim import FMU_FILES, CoSimulationError, FmuInstance, cosimulate
 from pus6.scenario import load_scenario
 
+from conftest import needs_system_package
+
 REPO = Path(__file__).resolve().parent.parent
 HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
 
@@ -41,18 +43,9 @@ def _no_cyclic_gc_after_fmus():
 
 
 @pytest.fixture(scope="session")
-def fmu_dir() -> Path:
-    """The FMUs and the SSP of the current sources, built once per source version."""
-    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-{build_fmu.source_tag()}"
-    if not (out / "pus6_loop.ssp").is_file():
-        staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
-        built = build_fmu.build(staging)
-        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, built)))
-        try:
-            staging.rename(out)
-        except OSError:  # built concurrently by another process
-            shutil.rmtree(staging, ignore_errors=True)
-    return out
+def fmu_dir(python_fmu_dir) -> Path:
+    """The FMUs and the SSP of the current sources (tests/conftest.py)."""
+    return python_fmu_dir
 
 
 def _plant(fmu_dir: Path, name: str = "plant", **parameters) -> FmuInstance:
@@ -188,6 +181,7 @@ os._exit(0)  # pythonfmu's exit crash, see conftest.py
 """
 
 
+@needs_system_package("libtbb12")
 def test_ecos_runs_the_ssp_and_matches_our_jacobi_master(fmu_dir):
     """ecos (C++ engine, fixed-step Jacobi) in a child process: it segfaults, rather than
     reporting, when an FMU fails to load, and that must not take the test session down."""

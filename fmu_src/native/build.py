@@ -218,8 +218,8 @@ def _run(command: list[str], what: str) -> str:
 
 
 def compile_linux64(sources: Path, c_files: list[str], target: Path) -> Path:
-    """gcc -O2 -fPIC -shared with only the fmi2* functions exported; checks NEEDED and the exports."""
-    _run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
+    """gcc -O1 -fPIC -shared with only the fmi2* functions exported; checks NEEDED and the exports."""
+    _run(["gcc", "-std=c99", "-O1", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
           "-o", str(target), *(str(sources / f) for f in c_files), "-lm"], f"compiling {target.name}")
     dynamic = _run(["readelf", "-d", str(target)], "readelf")
     needed = set(re.findall(r"\(NEEDED\).*\[(.+?)\]", dynamic))
@@ -235,7 +235,7 @@ def compile_linux64(sources: Path, c_files: list[str], target: Path) -> Path:
 
 def compile_win64(sources: Path, c_files: list[str], target: Path) -> Path:
     """Cross-compile the win64 DLL with MinGW-w64 (static libgcc); checks the imported DLLs."""
-    _run([WIN64_COMPILER, "-std=c99", "-O2", "-shared", "-static-libgcc", "-Wall", "-I", str(sources),
+    _run([WIN64_COMPILER, "-std=c99", "-O1", "-shared", "-static-libgcc", "-Wall", "-I", str(sources),
           "-o", str(target), *(str(sources / f) for f in c_files)], f"cross-compiling {target.name}")
     dump = _run(["x86_64-w64-mingw32-objdump", "-p", str(target)], "objdump")
     imported = {name.lower() for name in re.findall(r"DLL Name: (\S+)", dump)}

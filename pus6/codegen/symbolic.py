@@ -229,6 +229,9 @@ def vector(values: Sequence | numpy.ndarray | float) -> casadi.SX:
 
 def function(name: str, inputs: Sequence, outputs: Sequence, input_names: Sequence[str],
              output_names: Sequence[str]) -> casadi.Function:
-    """A CasADi function with common subexpressions merged (the same operation on the same
-    operands is computed once, which leaves every value unchanged)."""
-    return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names), {"cse": True})
+    """A CasADi function of the recorded graph as it stands.
+
+    CasADi's common-subexpression elimination (option ``cse``) is not used: it changed results
+    in the last bits (1.6e-14 N in a controller force), and the C compiler merges the repeated
+    subexpressions of the generated code itself without changing any value."""
+    return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names))

@@ -1,0 +1,250 @@
+"""The native (compiled) FMUs: self-contained, same interface as the Python FMUs, same results
+as the library, errors the standard's way.
+
+Built once per source version by the ``native_fmu_dir`` fixture (tests/conftest.py); the
+Python FMUs they are compared with by ``fmu_dir`` (tests/test_fmu.py's fixture, repeated here
+so that this module does not load pythonfmu FMUs).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from native_tools import DISCARD, ERROR, OK, Instance
+from pus6 import Mechanism
+from pus6.cosim import cosimulate
+from pus6.metrics import compute_metrics
+from pus6.scenario import load_scenario
+
+FMUS = {"plant": "Pus6Plant", "controller": "Pus6Controller", "scenario": "Pus6Scenario"}
+HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
+
+
+def _names(name: str) -> list[str]:
+    return [f"{name}[{i}]" for i in range(1, 7)]
+
+
+def _vector(instance: Instance, name: str) -> np.ndarray:
+    return np.array(instance.get(*_names(name)))
+
+
+def _set_vector(instance: Instance, name: str, values) -> None:
+    instance.set(dict(zip(_names(name), map(float, values))))
+
+
+@pytest.fixture()
+def plant(native_fmu_dir):
+    instance = Instance(native_fmu_dir / "Pus6Plant.fmu", "plant")
+    yield instance
+    instance.close()
+
+
+# ---------------------------------------------------------------------------- self-contained
+@pytest.mark.parametrize("name", list(FMUS))
+def test_binary_needs_only_libc_and_libm_and_sources_are_declared(native_fmu_dir, name, tmp_path):
+    fmu = native_fmu_dir / f"{FMUS[name]}.fmu"
+    with zipfile.ZipFile(fmu) as archive:
+        files = archive.namelist()
+        archive.extractall(tmp_path)
+    assert f"binaries/linux64/{FMUS[name]}.so" in files
+    assert not [f for f in files if f.endswith(".py")], "a native FMU carries no Python"
+    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "binaries/linux64" / f"{FMUS[name]}.so")],
+                             capture_output=True, text=True, check=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in dynamic.splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libc.so.6", "libm.so.6"}, needed
+    declared = set(read_model_description(str(fmu)).buildConfigurations[0].sourceFileSets[0].sourceFiles)
+    sources = {Path(f).name for f in files if f.startswith("sources/") and f.endswith(".c")}
+    assert declared == sources and f"model_{name}.c" in sources and f"{name}_generated.c" in sources
+
+
+@pytest.mark.parametrize("name", list(FMUS))
+def test_same_variables_as_the_python_fmu(native_fmu_dir, python_fmu_dir, name):
+    native = read_model_description(str(native_fmu_dir / f"{FMUS[name]}.fmu"))
+    python = read_model_description(str(python_fmu_dir / f"{FMUS[name]}.fmu"))
+
+    def table(description):
+        return [(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, v.description)
+                for v in description.modelVariables]
+
+    assert table(native) == table(python)
+    assert native.coSimulation.needsExecutionTool is False
+    assert native.coSimulation.canGetAndSetFMUstate and native.coSimulation.canSerializeFMUstate
+    assert native.coSimulation.canHandleVariableCommunicationStepSize is (name != "controller")
+    assert native.guid != python.guid
+
+
+def test_only_the_plant_dq_has_direct_feedthrough(native_fmu_dir):
+    for name, identifier in FMUS.items():
+        description = read_model_description(str(native_fmu_dir / f"{identifier}.fmu"))
+        for unknown in description.outputs:
+            feedthrough = {v.name.split("[")[0] for v in unknown.dependencies}
+            if name == "plant" and unknown.variable.name.startswith("dq["):
+                assert feedthrough == {"tau", "wrench"}, unknown.variable.name
+            else:
+                assert feedthrough == set(), unknown.variable.name
+
+
+# ---------------------------------------------------------------------------- equivalence
+def test_plant_open_loop_equals_the_library_over_2_s(plant):
+    """Near the equilibrium under held forces (a slowly varying input), the native plant and
+    pus6.Mechanism.integrate_held agree to 1e-10 relative on the whole state for 2 s."""
+    eps = {"eps_M": 0.05, "eps_C": 0.05, "eps_G": 0.05}
+    x_dot0 = [0.0, 0.001, 0.0, 0.0, 0.0005, 0.0]
+    plant.initialise({**eps, **dict(zip(_names("x_dot0"), x_dot0))})
+    library = Mechanism.paper().with_model_error(0.05, 0.05, 0.05)
+    x, v = np.array(HOME), np.array(x_dot0)
+    hold = library.inverse_dynamics(x, np.zeros(6), np.zeros(6))
+    h, worst = 1e-3, 0.0
+    for k in range(2000):
+        tau = hold + 0.002 * np.sin(np.arange(6) + 3.0 * k * h)
+        wrench = np.array([0.005, 0.005, 0.005, 1e-4, 1e-4, 1e-4]) * np.sin(0.5 * k * h)
+        _set_vector(plant, "tau", tau)
+        _set_vector(plant, "wrench", wrench)
+        assert plant.call("doStep", k * h, h) == OK
+        x, v = library.integrate_held(x, v, tau, wrench, h, 4)
+        state = np.concatenate([_vector(plant, "x"), _vector(plant, "x_dot")])
+        ref = np.concatenate([x, v])
+        worst = max(worst, float(np.max(np.abs(state - ref) / np.maximum(np.abs(ref), 1e-3))))
+    assert worst <= 1e-10
+    assert np.abs(x - HOME).max() > 1e-4, "the test must move the platform"
+    assert plant.errors() == []
+    x_ddot = library.forward_dynamics(x, v, tau, wrench)
+    dq = library.lumped_uncertainty(Mechanism.paper(), x, v, x_ddot, wrench)
+    np.testing.assert_allclose(_vector(plant, "dq"), dq, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(_vector(plant, "d_dot"), library.slider_velocities(x, v), rtol=1e-10, atol=1e-14)
+    assert plant.get("jacobian_condition")[0] == pytest.approx(library.condition_number(x), rel=1e-12)
+
+
+@pytest.mark.parametrize("case, duration", [("paper-case1", 2.0), ("paper-case2", 6.5)])
+def test_closed_loop_through_native_fmus_equals_in_process(native_fmu_dir, case, duration):
+    scenario = load_scenario(case)
+    fmu = cosimulate(scenario, duration=duration, fmu_dir=native_fmu_dir)
+    ref = scenario.run(duration=duration)
+    assert fmu.stable and ref.stable
+    np.testing.assert_array_equal(fmu.time, ref.time)
+    assert np.abs(fmu.signals["x"] - ref.signals["x"]).max() <= 1e-8
+    for name in ("x_dot", "d", "tau", "dq_hat", "dq", "s", "x_d", "wrench"):
+        scale = np.abs(ref.signals[name]).max()
+        assert np.abs(fmu.signals[name] - ref.signals[name]).max() <= 1e-6 * scale, name
+
+
+@pytest.mark.parametrize("case", ["paper-case1", "paper-case2"])
+def test_50_s_metrics_agree_with_in_process_to_3_digits(native_fmu_dir, case):
+    scenario = load_scenario(case)
+    steps = scenario.disturbance().step_times
+    native = compute_metrics(cosimulate(scenario, fmu_dir=native_fmu_dir), steps)
+    ref = compute_metrics(scenario.run(), steps)
+    assert native["stable"] and ref["stable"]
+    for key in ("max_abs_position_error_m", "max_abs_angle_error_rad", "rms_position_error_m", "rms_angle_error_rad",
+                "max_abs_force_N", "force_total_variation_N"):
+        assert native[key] == pytest.approx(ref[key], rel=5e-4), key
+
+
+# ---------------------------------------------------------------------------- errors
+def test_nan_input_is_refused_with_the_variable_named(plant):
+    plant.initialise()
+    status = plant.call("setReal", [plant.vr["tau[3]"]], [float("nan")])
+    assert status == ERROR
+    assert any("tau[3]" in text and "nan" in text.lower() for text in plant.errors())
+
+
+def test_bad_parameter_is_an_error_naming_it(plant):
+    plant.slave.setupExperiment(startTime=0.0)
+    plant.set({"platform_mass": -1.0})
+    plant.slave.enterInitializationMode()
+    assert plant.call("exitInitializationMode") == ERROR
+    assert any("platform_mass" in text and "-1" in text for text in plant.errors())
+
+
+def test_unreachable_initial_pose_is_an_error(plant):
+    plant.slave.setupExperiment(startTime=0.0)
+    plant.set({"x0[1]": 0.5})
+    plant.slave.enterInitializationMode()
+    assert plant.call("exitInitializationMode") == ERROR
+    assert any("x0" in text and "cannot reach" in text for text in plant.errors())
+
+
+def test_leaving_the_workspace_fails_the_step_and_reset_gives_a_fresh_instance(plant, native_fmu_dir):
+    fresh = Instance(native_fmu_dir / "Pus6Plant.fmu", "fresh")
+    try:
+        for unit in (fresh, plant):
+            unit.slave.setupExperiment(startTime=0.0)
+            unit.slave.enterInitializationMode()
+        values_fresh = fresh.all_values()
+    finally:
+        fresh.close()
+    plant.slave.exitInitializationMode()
+    _set_vector(plant, "tau", [400.0, -400.0, 400.0, -400.0, 400.0, -400.0])
+    statuses = [plant.call("doStep", k * 1e-3, 1e-3) for k in range(400)]
+    assert ERROR in statuses
+    assert any("Pus6Plant step" in text and "pose" in text for text in plant.errors())
+    assert plant.call("reset") == OK
+    plant.slave.setupExperiment(startTime=0.0)
+    plant.slave.enterInitializationMode()
+    assert plant.all_values() == values_fresh
+    plant.slave.exitInitializationMode()
+    assert plant.call("doStep", 0.0, 1e-3) == OK
+
+
+def test_two_instances_in_one_process_are_independent(native_fmu_dir):
+    first = Instance(native_fmu_dir / "Pus6Plant.fmu", "first")
+    second = Instance(native_fmu_dir / "Pus6Plant.fmu", "second")
+    try:
+        first.initialise()
+        second.initialise({"gravity[2]": -4.0})
+        for unit in (first, second):
+            assert unit.call("doStep", 0.0, 0.01) == OK  # free fall with tau = 0
+        drop = [HOME[1] - _vector(unit, "x")[1] for unit in (first, second)]
+        assert drop[0] == pytest.approx(0.5 * 9.80665 * 0.01**2, rel=1e-6)
+        assert drop[1] == pytest.approx(0.5 * 4.0 * 0.01**2, rel=1e-6)
+    finally:
+        first.close()
+        second.close()
+
+
+def test_fmu_state_rollback_repeats_a_step_exactly(plant):
+    plant.initialise()
+    _set_vector(plant, "tau", [12.0, 11.0, 12.5, 11.5, 12.0, 11.0])
+    state = plant.slave.getFMUstate()
+    plant.slave.doStep(0.0, 1e-3)
+    after = _vector(plant, "x")
+    serialized = plant.slave.serializeFMUstate(plant.slave.getFMUstate())
+    plant.slave.setFMUstate(state)
+    assert np.array_equal(_vector(plant, "x"), HOME)
+    plant.slave.doStep(0.0, 1e-3)
+    assert np.array_equal(_vector(plant, "x"), after)
+    plant.slave.doStep(1e-3, 1e-3)
+    plant.slave.setFMUstate(plant.slave.deSerializeFMUstate(serialized))
+    assert np.array_equal(_vector(plant, "x"), after)
+    plant.slave.freeFMUstate(state)
+
+
+def test_controller_refuses_another_step_size(native_fmu_dir):
+    controller = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
+    try:
+        controller.initialise()
+        _set_vector(controller, "x", HOME)
+        _set_vector(controller, "x_d", HOME)
+        assert controller.call("doStep", 0.0, 1e-3) == OK
+        assert controller.call("doStep", 1e-3, 2e-3) == ERROR
+        assert any("period" in text and "0.002" in text for text in controller.errors())
+    finally:
+        controller.close()
+
+
+def test_controller_bad_gain_names_it(native_fmu_dir):
+    controller = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
+    try:
+        controller.slave.setupExperiment(startTime=0.0)
+        controller.set({"digital_phi2[4]": 2.5})
+        controller.slave.enterInitializationMode()
+        assert controller.call("exitInitializationMode") == ERROR
+        assert any("digital_phi2[4]" in text and "2.5" in text for text in controller.errors())
+    finally:
+        controller.close()
