@@ -131,7 +131,7 @@ def test_sum_span_is_the_intersection():
         ([HEADER, "0,0,0,0,0,0,0", "1,0,0,zero,0,0,0"], r"line 3, column wrench\[3\]: not a number"),
         ([HEADER, "0,0,0,0,0,0,0", "1,0,0,0"], r"line 3: expected 7 values, got 4"),
         ([HEADER, "0,0,0,0,0,0,0", "1,0,0,0,0,0,0", "1,0,0,0,0,0,0"], r"time must increase strictly.*line 4.*line 3"),
-        ([HEADER, "0,0,0,0,0,0,0", "1,0,nan,0,0,0,0"], r"line 3 contains NaN or inf"),
+        ([HEADER, "0,0,0,0,0,0,0", "1,0,nan,0,0,0,0"], r"column wrench\[2\]: value nan at line 3 is not finite"),
         ([HEADER, "0,0,0,0,0,0,0"], r"need at least 2 samples, got 1"),
         ([HEADER + ",time", "0,0,0,0,0,0,0,0"], r"duplicate column\(s\) time"),
         (["", "  "], r"disturbance file is empty"),

@@ -170,3 +170,17 @@ def test_poses_in_messages_have_six_significant_digits():
     with pytest.raises(UnreachablePoseError) as info:
         Mechanism.paper().inverse_kinematics(pose)
     assert str(info.value).startswith("pose [0.182163, 0.420023, 1.01501e-05, 0.000327664, 0, 0] is unreachable")
+
+
+def test_the_paper_column_is_shown_only_for_the_paper_cases_over_their_50_s():
+    from pus6.cli import _metrics_table
+
+    base = {
+        "scenario": "paper-case1", "controller_kind": "digital-ade-nftsm", "mode": "sampled", "step_s": 0.001,
+        "samples": 50001, "duration_s": 50.0, "stable": True, "failure": "", "max_abs_position_error_m": 6.4e-5,
+    }
+    header = lambda metrics: _metrics_table(metrics).splitlines()[1]  # noqa: E731
+    assert header(base).split() == ["metric", "this", "run", "paper"]
+    assert "0.0045" in _metrics_table(base)
+    for change in ({"duration_s": 10.0}, {"scenario": "mine"}, {"stable": False, "failure": "diverged"}):
+        assert "paper" not in header({**base, **change}), change
