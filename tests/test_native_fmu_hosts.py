@@ -167,3 +167,32 @@ def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp
     windows = np.array(_plant_run(windows_only, env))
     assert np.abs(linux[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
     np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-15)
+
+
+# ---------------------------------------------------------------------------- the native SSP
+def _ssp_parameters():
+    import build_fmu
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    values = [(f"{role}.{name}", value) for role, table in build_fmu.SSP_PARAMETERS.items()
+              for name, value in table.items()]
+    return ParameterSet(name="p", parameters=[
+        Parameter(name=n, type="Integer" if isinstance(v, int) else "Real", value=str(v)) for n, v in values])
+
+
+def test_native_ssp_in_fmpy_matches_pus6s_jacobi_master(native_fmu_dir):
+    """fmpy's simulate_ssp (a Jacobi master; it ignores the SSD's .ssv, so the parameters are passed)
+    on the native SSP gives pus6's own Jacobi co-simulation of the same FMUs, one row later."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    from pus6.cosim import cosimulate
+    from pus6.scenario import load_scenario
+
+    result = simulate_ssp(str(native_fmu_dir / "pus6_loop.ssp"), stop_time=0.5, step_size=1e-3,
+                          parameter_set=_ssp_parameters())
+    x_ssp = np.column_stack([result[f"plant.x[{i}]"] for i in range(1, 7)])
+    ours = cosimulate(load_scenario("paper-case1"), duration=0.5, fmu_dir=native_fmu_dir, coupling="jacobi")
+    n = len(x_ssp) - 1
+    assert np.abs(ours.x[:, 4]).max() > 1e-3  # the loop moved: a real comparison
+    # fmpy accumulates time as t += h: tiny offsets in the reference reach ~1e-9 m in 0.5 s.
+    np.testing.assert_allclose(x_ssp[:n], ours.x[1 : n + 1], rtol=0, atol=1e-7)
