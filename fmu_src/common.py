@@ -57,6 +57,7 @@ class Pus6Slave(Fmi2Slave):
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
+        self._starts: dict[str, float] = {}
         self._depends_on: dict[str, tuple[str, ...]] = {}  # output element -> input arrays it feeds through
         self._arrays: list[str] = []
         self._ready = False
@@ -111,6 +112,8 @@ class Pus6Slave(Fmi2Slave):
             )
             if unit:
                 self._units[element] = unit
+            if compute is None and causality != Fmi2Causality.output:
+                self._starts[element] = float(array[index])
             if causality == Fmi2Causality.output:
                 self._depends_on[element] = tuple(depends_on)
 
@@ -133,6 +136,13 @@ class Pus6Slave(Fmi2Slave):
         """
         root = super().to_xml(model_options)
         _add_units(root, self._units)
+        # pythonfmu writes start values with limited precision (0.12827000000000002 became
+        # 0.12827); write every Real start exactly (repr round-trips a double).
+        for variable in root.iter("ScalarVariable"):
+            start = self._starts.get(variable.get("name"))
+            real = variable.find("Real")
+            if start is not None and real is not None and real.get("start") is not None:
+                real.set("start", repr(start))
         root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", str(self.variable_step).lower())
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

@@ -79,6 +79,17 @@ def test_same_variables_as_the_python_fmu(native_fmu_dir, python_fmu_dir, name):
     assert native.guid != python.guid
 
 
+def test_start_values_are_the_library_values_exactly(native_fmu_dir):
+    from pus6 import MechanismParameters
+
+    start = {v.name: v.start for v in read_model_description(str(native_fmu_dir / "Pus6Plant.fmu")).modelVariables}
+    paper = MechanismParameters.paper()
+    for field in ("rail_points", "platform_joints", "platform_inertia", "link_inertia_transverse", "gravity"):
+        values = np.ravel(getattr(paper, field))
+        names = [field] if np.ndim(getattr(paper, field)) == 0 else [n for n in start if n.startswith(field + "[")]
+        assert [float(start[n]) for n in names] == values.tolist(), field
+
+
 def test_only_the_plant_dq_has_direct_feedthrough(native_fmu_dir):
     for name, identifier in FMUS.items():
         description = read_model_description(str(native_fmu_dir / f"{identifier}.fmu"))
@@ -92,18 +103,19 @@ def test_only_the_plant_dq_has_direct_feedthrough(native_fmu_dir):
 
 # ---------------------------------------------------------------------------- equivalence
 def test_plant_open_loop_equals_the_library_over_2_s(plant):
-    """Near the equilibrium under held forces (a slowly varying input), the native plant and
-    pus6.Mechanism.integrate_held agree to 1e-10 relative on the whole state for 2 s."""
+    """From the equilibrium at home with a vertical velocity, under the holding forces plus a
+    vertical oscillation (open loop: the mechanism's toppling modes stay unexcited), the native
+    plant and pus6.Mechanism.integrate_held agree to 1e-10 relative on the whole state for 2 s."""
     eps = {"eps_M": 0.05, "eps_C": 0.05, "eps_G": 0.05}
-    x_dot0 = [0.0, 0.001, 0.0, 0.0, 0.0005, 0.0]
+    x_dot0 = [0.0, 0.002, 0.0, 0.0, 0.0, 0.0]
     plant.initialise({**eps, **dict(zip(_names("x_dot0"), x_dot0))})
     library = Mechanism.paper().with_model_error(0.05, 0.05, 0.05)
     x, v = np.array(HOME), np.array(x_dot0)
     hold = library.inverse_dynamics(x, np.zeros(6), np.zeros(6))
     h, worst = 1e-3, 0.0
     for k in range(2000):
-        tau = hold + 0.002 * np.sin(np.arange(6) + 3.0 * k * h)
-        wrench = np.array([0.005, 0.005, 0.005, 1e-4, 1e-4, 1e-4]) * np.sin(0.5 * k * h)
+        tau = hold + 0.5 * np.sin(3.0 * k * h)
+        wrench = np.array([0.0, 0.2, 0.0, 0.0, 0.0, 0.0]) * np.sin(0.5 * k * h)
         _set_vector(plant, "tau", tau)
         _set_vector(plant, "wrench", wrench)
         assert plant.call("doStep", k * h, h) == OK
@@ -170,26 +182,29 @@ def test_unreachable_initial_pose_is_an_error(plant):
     assert any("x0" in text and "cannot reach" in text for text in plant.errors())
 
 
-def test_leaving_the_workspace_fails_the_step_and_reset_gives_a_fresh_instance(plant, native_fmu_dir):
+def test_leaving_the_workspace_fails_the_step_and_reset_gives_a_fresh_instance(native_fmu_dir):
     fresh = Instance(native_fmu_dir / "Pus6Plant.fmu", "fresh")
     try:
-        for unit in (fresh, plant):
-            unit.slave.setupExperiment(startTime=0.0)
-            unit.slave.enterInitializationMode()
+        fresh.slave.setupExperiment(startTime=0.0)
+        fresh.slave.enterInitializationMode()
         values_fresh = fresh.all_values()
     finally:
         fresh.close()
-    plant.slave.exitInitializationMode()
-    _set_vector(plant, "tau", [400.0, -400.0, 400.0, -400.0, 400.0, -400.0])
-    statuses = [plant.call("doStep", k * 1e-3, 1e-3) for k in range(400)]
-    assert ERROR in statuses
-    assert any("Pus6Plant step" in text and "pose" in text for text in plant.errors())
-    assert plant.call("reset") == OK
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.slave.enterInitializationMode()
-    assert plant.all_values() == values_fresh
-    plant.slave.exitInitializationMode()
-    assert plant.call("doStep", 0.0, 1e-3) == OK
+    plant = Instance(native_fmu_dir / "Pus6Plant.fmu", "plant")  # created last: fmpy's logger proxy is per process
+    try:
+        plant.initialise()
+        _set_vector(plant, "tau", [400.0, -400.0, 400.0, -400.0, 400.0, -400.0])
+        statuses = [plant.call("doStep", k * 1e-3, 1e-3) for k in range(400)]
+        assert ERROR in statuses
+        assert any("Pus6Plant step" in text and "pose" in text for text in plant.errors())
+        assert plant.call("reset") == OK
+        plant.slave.setupExperiment(startTime=0.0)
+        plant.slave.enterInitializationMode()
+        assert plant.all_values() == values_fresh
+        plant.slave.exitInitializationMode()
+        assert plant.call("doStep", 0.0, 1e-3) == OK
+    finally:
+        plant.close()
 
 
 def test_two_instances_in_one_process_are_independent(native_fmu_dir):
