@@ -86,7 +86,7 @@ def test_generated_plant_equals_the_kernels(evaluate):
     for exact, name in ((True, "plant_step_exact"), (False, "plant_step_paper")):
         ref = np.array([np.concatenate(dynamics.rk4_step(x[n], v[n], tau[n], wrench[n], PACKED, exact, 1 + eps[n],
                                                           dt[n, 0])[:2]) for n in range(N)])
-        assert _relative(out[name], ref) <= 1e-12
+        assert np.array_equal(out[name], ref), _relative(out[name], ref)  # bit for bit
     pose = np.array([np.concatenate([
         kinematics.slider_positions(x[n], PACKED), [pose_condition(x[n], PACKED, length)],
         *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
@@ -128,17 +128,48 @@ def test_generated_controller_steps_equal_the_kernels(evaluate):
     })
     ref = np.array([np.concatenate(kernels.digital_errors(state[n], x[n], v[n], x_d[n], v_d[n], h, *gains, k2))
                     for n in range(N)])
-    assert _relative(out["digital_errors"], ref) <= 1e-12
+    assert np.array_equal(out["digital_errors"], ref)
     ones = np.ones(3)
     ref = np.array([np.concatenate([t, p.ravel()]) for t, p in (
         kernels.digital_forces(x[n], v[n], a_d[n], w_eq[n], w[n], q[n], PACKED, True, ones) for n in range(N))])
-    assert _relative(out["digital_forces_exact"], ref) <= 1e-12
+    assert np.array_equal(out["digital_forces_exact"], ref)
     ref = np.array([kernels.reaching_start(scalar_s[n, 0], hg[n, 0], 0.5, 1305.0, 1.0, 0.01) for n in range(N)],
                    dtype=float)
     assert _relative(out["reaching_start"], ref) <= 1e-12
     ref = np.array([kernels.reaching_newton_step(u[n, 0], 1 + hg[n, 0] * 1305.0, hg[n, 0], 0.5, abs(scalar_s[n, 0]))
                     for n in range(N)], dtype=float)
     assert _relative(out["reaching_newton_step"], ref) <= 1e-12
+
+
+def _gains(low: float, high: float) -> np.ndarray:
+    """Random gains in [low, high], one per axis and state (N, 6)."""
+    return RNG.uniform(low, high, (N, 6))
+
+
+def test_generated_continuous_laws_equal_the_kernels(evaluate):
+    """kinds 1-4 of the native controller: nftsm_law, computed_torque_law, smc_law (both Euler-rate
+    maps) and euler_step, on random states, references and gains."""
+    x, v = _states(N)
+    x_d, v_d = _states(N)
+    signals = [x, v, x_d, v_d, RNG.normal(0.0, 0.5, (N, 6))]
+    nftsm = [RNG.normal(0.0, 2.0, (N, 6)), _gains(0.5, 3.0), _gains(0.02, 0.2), _gains(1.6, 2.5), _gains(1.001, 1.5),
+             _gains(0.2, 0.9), _gains(0.0, 1e6), _gains(0.5, 2000.0), _gains(0.1, 2.0), _gains(0.001, 0.05)]
+    pd = [_gains(100.0, 2000.0), _gains(10.0, 100.0)]
+    smc = [_gains(1.0, 20.0), _gains(1.0, 30.0), _gains(0.01, 0.5), _gains(0.0, 10.0)]
+    mech = np.tile(MECH, (N, 1))
+    laws = {"nftsm_law": nftsm, "computed_torque_law": pd, "smc_law": smc}
+    inputs = {f"{law}_{suffix}": np.hstack([*signals, *gains, mech])
+              for law, gains in laws.items() for suffix in ("exact", "paper")}
+    state, derivative, h = RNG.normal(0.0, 2.0, (N, 6)), RNG.normal(0.0, 1e3, (N, 6)), RNG.uniform(1e-4, 1e-2, (N, 1))
+    out = evaluate({**inputs, "euler_step": np.hstack([state, derivative, h])})
+    ones = np.ones(3)
+    for law, gains in laws.items():
+        for exact, suffix in ((True, "exact"), (False, "paper")):
+            ref = np.array([np.concatenate([np.ravel(r) for r in getattr(kernels, law)(
+                *(a[n] for a in signals), *(g[n] for g in gains), PACKED, exact, ones)]) for n in range(N)])
+            assert _relative(out[f"{law}_{suffix}"], ref) <= 1e-12, (law, suffix)
+    ref = np.array([kernels.euler_step(state[n], derivative[n], h[n, 0]) for n in range(N)])
+    assert _relative(out["euler_step"], ref) <= 1e-12
 
 
 def test_generated_scenarios_equal_the_trajectories(evaluate):

@@ -229,9 +229,15 @@ def vector(values: Sequence | numpy.ndarray | float) -> casadi.SX:
 
 def function(name: str, inputs: Sequence, outputs: Sequence, input_names: Sequence[str],
              output_names: Sequence[str]) -> casadi.Function:
-    """A CasADi function of the recorded graph as it stands.
+    """A CasADi function of the recorded graph with common subexpressions merged.
 
-    CasADi's common-subexpression elimination (option ``cse``) is not used: it changed results
-    in the last bits (1.6e-14 N in a controller force), and the C compiler merges the repeated
-    subexpressions of the generated code itself without changing any value."""
-    return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names))
+    The merge (option ``cse``) rebuilds the graph; it runs with CasADi's on-the-fly
+    simplification off, like the recording, because with it on the rebuilt graph rounds
+    differently ((1/y)*x becomes x/y): off, every value stays bit for bit the kernel's
+    (``tests/test_codegen.py``)."""
+    simplifying = casadi.GlobalOptions.getSimplificationOnTheFly()
+    try:
+        casadi.GlobalOptions.setSimplificationOnTheFly(False)
+        return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names), {"cse": True})
+    finally:
+        casadi.GlobalOptions.setSimplificationOnTheFly(simplifying)
