@@ -147,8 +147,8 @@ def _gains(low: float, high: float) -> np.ndarray:
 
 
 def test_generated_continuous_laws_equal_the_kernels(evaluate):
-    """kinds 1-4 of the native controller: nftsm_law, computed_torque_law, smc_law (both Euler-rate
-    maps) and euler_step, on random states, references and gains."""
+    """Kinds 1-4 of the native controller: nftsm_law, computed_torque_law, smc_law (both Euler-rate
+    maps) and euler_step, bit for bit on random states, references and gains."""
     x, v = _states(N)
     x_d, v_d = _states(N)
     signals = [x, v, x_d, v_d, RNG.normal(0.0, 0.5, (N, 6))]
@@ -167,9 +167,9 @@ def test_generated_continuous_laws_equal_the_kernels(evaluate):
         for exact, suffix in ((True, "exact"), (False, "paper")):
             ref = np.array([np.concatenate([np.ravel(r) for r in getattr(kernels, law)(
                 *(a[n] for a in signals), *(g[n] for g in gains), PACKED, exact, ones)]) for n in range(N)])
-            assert _relative(out[f"{law}_{suffix}"], ref) <= 1e-12, (law, suffix)
+            assert np.array_equal(out[f"{law}_{suffix}"], ref), (law, suffix, _relative(out[f"{law}_{suffix}"], ref))
     ref = np.array([kernels.euler_step(state[n], derivative[n], h[n, 0]) for n in range(N)])
-    assert _relative(out["euler_step"], ref) <= 1e-12
+    assert np.array_equal(out["euler_step"], ref)
 
 
 def test_generated_scenarios_equal_the_trajectories(evaluate):

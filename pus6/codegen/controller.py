@@ -1,7 +1,8 @@
-"""The functions of the native controller FMU (digital ADE-NFTSM), built from pus6's kernels.
+"""The functions of the native controller FMU, built from pus6's kernels.
 
-The C model runs them in the order of :meth:`pus6.control.DigitalAdeNftsm.sample` (all
-three digital ingredients on, the FMU's design): ``digital_design`` once at initialisation
+The digital ADE-NFTSM (``controller_kind`` 0): the C model runs them in the order of
+:meth:`pus6.control.DigitalAdeNftsm.sample` (all three digital ingredients on, the FMU's
+design): ``digital_design`` once at initialisation
 (:func:`pus6.control.design_gains`), then per sample ``digital_errors``, per axis the
 implicit reaching law (``reaching_start``, up to :data:`~pus6.control.kernels.REACHING_ITERATIONS`
 ``reaching_newton_step`` calls while not converged, ``reaching_finish``), per axis the two
@@ -10,6 +11,12 @@ one-step-ahead accelerations (``acceleration_start`` and up to
 ``digital_forces_<map>`` and ``clip_forces``: the loops of
 :func:`pus6.control.kernels.reaching_target` and :func:`~pus6.control.kernels.acceleration_for`
 with the same exits, around generated steps.
+
+The continuous designs (kinds 1 to 4) are one generated function each per Euler-rate map,
+``<law>_exact`` and ``<law>_paper`` of :func:`pus6.control.kernels.nftsm_law` (kinds 1 and
+2; the NFTSM with a zero estimate and ``k2 = 0``), :func:`~pus6.control.kernels.computed_torque_law`
+and :func:`~pus6.control.kernels.smc_law`, followed by ``clip_forces``; kind 1 advances its
+estimate with ``euler_step`` (:meth:`pus6.control.Controller.sample`).
 """
 
 from __future__ import annotations
@@ -84,7 +91,14 @@ def controller_functions() -> list[casadi.Function]:
             lambda tau, limit: dict(zip(("tau_clipped", "clipped"), kernels.clip_forces(tau, limit))),
         ),
     ]
+    functions.append(
+        _function(
+            "euler_step", {"state": six, "derivative": six, "h": 1},
+            lambda state, derivative, h: {"next_state": kernels.euler_step(state, derivative, h)},
+        )
+    )
     for exact in (True, False):
+        functions += _continuous_laws(exact)
         functions.append(
             _function(
                 f"digital_forces_{'exact' if exact else 'paper'}",
@@ -98,4 +112,31 @@ def controller_functions() -> list[casadi.Function]:
                 ),
             )
         )
+    return functions
+
+
+#: Inputs of every continuous law: the measured state and the reference.
+_SIGNALS = {"x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6}
+_OUTPUTS = ("tau", "parts", "s", "e1", "e2")
+#: Continuous law -> its further inputs (6-vectors, before the model) and its outputs.
+_LAWS = {
+    "nftsm_law": (("dq_hat", "r1", "r2", "phi1", "phi2", "k1", "k2", "k3", "k4", "delta"), _OUTPUTS + ("derivative",)),
+    "computed_torque_law": (("kp", "kd"), _OUTPUTS),
+    "smc_law": (("lam", "K", "phi", "eta"), _OUTPUTS),
+}
+
+
+def _continuous_laws(exact: bool) -> list[casadi.Function]:
+    """The kernels of :data:`_LAWS` for one Euler-rate map (suffix ``_exact`` or ``_paper``), on
+    the model ``mechanism`` without modelling error."""
+    functions = []
+    for law, (names, outputs) in _LAWS.items():
+
+        def body(*args, kernel=getattr(kernels, law), outputs=outputs):
+            *signals, mech = args
+            ones = numpy.array([1.0, 1.0, 1.0], dtype=object)
+            return dict(zip(outputs, kernel(*signals, symbolic_packed(mech), exact, ones)))
+
+        inputs = {**_SIGNALS, **dict.fromkeys(names, 6), "mechanism": mechanism_size()}
+        functions.append(_function(f"{law}_{'exact' if exact else 'paper'}", inputs, body))
     return functions

@@ -120,7 +120,8 @@ class ControllerOutput:
 
 
 class NominalModel:
-    """The controller's view of the mechanism: ``M0``, ``C0 x_dot + G0`` and ``J``.
+    """The controller's view of the mechanism: the model arguments of the control kernels
+    (:mod:`pus6.control.kernels`), which apply ``J^-T`` to ``M0 a + C0 x_dot + G0``.
 
     Parameters
     ----------
@@ -134,27 +135,19 @@ class NominalModel:
             raise InputError(f"the controller model must be a pus6.Mechanism, got {type(mechanism).__name__}")
         self.mechanism = mechanism
 
-    def terms(self, x: np.ndarray, x_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(M0 (6, 6), b0 = C0 x_dot + G0 (6,) in N / N m, J (6, 6))`` at ``(x, x_dot)``.
-
-        One kernel call (:meth:`Mechanism.dynamics_terms`); raises the mechanism's errors for
-        unreachable or singular poses."""
-        d = self.mechanism.dynamics_terms(x, x_dot)
-        return d.mass, d.coriolis + d.gravity, d.jacobian
+    def arguments(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
+        """The pose ``x`` after the mechanism's pose checks (unreachable or singular poses raise
+        its errors) and the model arguments of the control kernels: ``packed``, ``exact`` and
+        ``scale`` (:func:`pus6.control.kernels.model_forces`)."""
+        mech = self.mechanism
+        return mech._pose(x), mech._packed, mech._exact, mech._scale
 
     def digital_forces(self, x, x_dot, x_d_ddot, w_eq, w, q) -> tuple[np.ndarray, np.ndarray]:
         """``tau`` and its three parts (N) of the digital ADE-NFTSM
         (:func:`pus6.control.kernels.digital_forces`), after the mechanism's pose checks."""
-        mech = self.mechanism
-        x = mech._pose(x)
+        x, packed, exact, scale = self.arguments(x)
         args = (np.ascontiguousarray(v, dtype=float) for v in (x_dot, x_d_ddot, w_eq, w, q))
-        return kernels.digital_forces(x, *args, mech._packed, mech._exact, mech._scale)
-
-    @staticmethod
-    def forces(J: np.ndarray, generalised: np.ndarray) -> np.ndarray:
-        """Actuator forces ``J^-T f`` (N) for generalised forces ``f`` (N, N m); solves with
-        ``J^T`` (several right-hand sides allowed as columns), never forms an inverse."""
-        return np.linalg.solve(J.T, generalised)
+        return kernels.digital_forces(x, *args, packed, exact, scale)
 
 
 class Controller(ABC):
@@ -236,7 +229,8 @@ class Controller(ABC):
         """
         h = positive_scalar("h", h)
         out, dstate = self.evaluate(t, state, x, x_dot, ref)
-        return out, np.asarray(state, dtype=float) + h * dstate
+        state = np.ascontiguousarray(state, dtype=float)
+        return out, kernels.euler_step(state, np.ascontiguousarray(dstate, dtype=float), h)
 
     # ------------------------------------------------------------------ helpers
     def with_force_limit(self, limit: ArrayLike) -> Controller:

@@ -2,7 +2,8 @@
 layer. Both use the nominal model for feedback linearisation; neither has internal state.
 
 Both are of the form ``tau = J^-T [M0 (x_d_ddot + v) + C0 x_dot + G0]`` with an outer law
-``v`` (m/s^2, rad/s^2); under the true plant ``e2_dot = v + dq``.
+``v`` (m/s^2, rad/s^2); under the true plant ``e2_dot = v + dq``. The laws are the kernels
+:func:`pus6.control.kernels.computed_torque_law` and :func:`~pus6.control.kernels.smc_law`.
 """
 
 from __future__ import annotations
@@ -16,15 +17,15 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from ..mechanism import Mechanism
 from ._validation import ArrayFieldsEq, axis_gain
+from . import kernels
 from .base import Controller, ControllerOutput
-from .functions import sat
 
 __all__ = ["BoundaryLayerSmc", "BoundaryLayerSmcParameters", "ComputedTorquePD", "ComputedTorqueParameters"]
 
 
 class _FeedbackLinearising(Controller):
-    """Common part of the baselines: ``tau = J^-T [M0 (x_d_ddot + v) + C0 x_dot + G0]`` with
-    the outer law ``v = v_0 + v_1`` of :meth:`_outer` and no internal state."""
+    """Common part of the baselines: ``tau = J^-T [M0 (x_d_ddot + v_0) + C0 x_dot + G0] + J^-T M0 v_1``
+    from the kernel of :meth:`_law`, and no internal state."""
 
     n_states = 0
     #: Names of the two force components: ``J^-T [M0 (x_d_ddot + v_0) + C0 x_dot + G0]`` and
@@ -32,19 +33,17 @@ class _FeedbackLinearising(Controller):
     _COMPONENTS: tuple[str, str]
 
     @abstractmethod
-    def _outer(self, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(s, v_0, v_1)`` for pose error ``e1`` (m, rad) and rate error ``e2`` (m/s, rad/s):
-        the published error measure and the two parts of the outer law (m/s^2, rad/s^2)."""
+    def _law(self, x, x_dot, ref, packed, exact, scale):
+        """The law's kernel (:mod:`pus6.control.kernels`) at the checked state: ``(tau, parts,
+        s, e1, e2)`` with the two force components as the columns of ``parts`` (N) and the
+        published error measure ``s``."""
 
     def evaluate(self, t, state, x, x_dot, ref):
         state, x, x_dot = self._check(state, x, x_dot, ref)
-        e1 = x - ref.x_d
-        e2 = x_dot - ref.x_d_dot
-        s, v0, v1 = self._outer(e1, e2)
-        M0, b0, J = self.nominal.terms(x, x_dot)
-        parts = self.nominal.forces(J, np.column_stack((M0 @ (ref.x_d_ddot + v0) + b0, M0 @ v1)))
+        x, packed, exact, scale = self.nominal.arguments(x)
+        tau, parts, s, e1, e2 = self._law(x, x_dot, ref, packed, exact, scale)
         out = ControllerOutput(
-            tau=parts.sum(axis=1),
+            tau=tau,
             s=s,
             dq_hat=np.zeros(6),
             e1=e1,
@@ -107,9 +106,11 @@ class ComputedTorquePD(_FeedbackLinearising):
         if not isinstance(self.params, ComputedTorqueParameters):
             raise ParameterError(f"params must be ComputedTorqueParameters, got {type(self.params).__name__}")
 
-    def _outer(self, e1, e2):
+    def _law(self, x, x_dot, ref, packed, exact, scale):
         p = self.params
-        return e2 + (p.kp / p.kd) * e1, np.zeros(6), -p.kp * e1 - p.kd * e2
+        return kernels.computed_torque_law(
+            x, x_dot, ref.x_d, ref.x_d_dot, ref.x_d_ddot, p.kp, p.kd, packed, exact, scale
+        )
 
     def __repr__(self) -> str:
         return self._gains_repr(self.params, ("kp", "kd"))
@@ -173,10 +174,11 @@ class BoundaryLayerSmc(_FeedbackLinearising):
         if not isinstance(self.params, BoundaryLayerSmcParameters):
             raise ParameterError(f"params must be BoundaryLayerSmcParameters, got {type(self.params).__name__}")
 
-    def _outer(self, e1, e2):
+    def _law(self, x, x_dot, ref, packed, exact, scale):
         p = self.params
-        s = e2 + p.lam * e1
-        return s, -p.lam * e2, -p.eta * s - p.K * sat(s / p.phi)
+        return kernels.smc_law(
+            x, x_dot, ref.x_d, ref.x_d_dot, ref.x_d_ddot, p.lam, p.K, p.phi, p.eta, packed, exact, scale
+        )
 
     def __repr__(self) -> str:
         return self._gains_repr(self.params, ("lam", "K", "phi", "eta"))

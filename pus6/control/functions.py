@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["fal", "fal_slope", "sat", "sig"]
+__all__ = ["fal", "sat", "sig"]
 
 
 def sig(v: ArrayLike, a: ArrayLike) -> np.ndarray:
@@ -50,17 +50,6 @@ def fal(s: ArrayLike, k1: ArrayLike, delta: ArrayLike) -> np.ndarray:
     s = np.asarray(s, dtype=float)
     inside = np.abs(s) <= delta
     return np.where(inside, s * np.asarray(delta, dtype=float) ** (np.asarray(k1) - 1.0), sig(s, k1))
-
-
-def fal_slope(s: ArrayLike, k1: ArrayLike, delta: ArrayLike) -> np.ndarray:
-    """Derivative ``d fal / ds`` (1/unit^(1-k1)): ``delta^(k1-1)`` inside the linear zone,
-    ``k1 |s|^(k1-1)`` outside."""
-    s = np.asarray(s, dtype=float)
-    a = np.abs(s)
-    inside = a <= delta
-    safe = np.where(inside, 1.0, a)
-    k1 = np.asarray(k1, dtype=float)
-    return np.where(inside, np.asarray(delta, dtype=float) ** (k1 - 1.0), k1 * safe ** (k1 - 1.0))
 
 
 def sat(v: ArrayLike) -> np.ndarray:

@@ -5,6 +5,11 @@ functions; the native controller FMU's C code is generated from the same functio
 :mod:`pus6.codegen` (they are written with :mod:`pus6.scalar_ops` instead of branches on
 computed values, see there). Gains arrive as float arrays of the six pose axes.
 
+The continuous laws (:func:`nftsm_law` for the ADE-NFTSM and the NFTSM,
+:func:`computed_torque_law`, :func:`smc_law`) return the forces, their components, the
+published error measure ``s`` and the internal-state derivative; their zero-order hold is
+:func:`euler_step` (:meth:`pus6.control.Controller.sample`).
+
 The two iterations of the digital ADE-NFTSM (the implicit reaching law and the
 one-step-ahead acceleration, :mod:`pus6.control.digital`) are split into a start value and
 one Newton step (``*_start``, ``*_newton_step``); the loops around them (:func:`reaching_target`,
@@ -39,6 +44,11 @@ __all__ = [
     "pole_placement",
     "digital_forces",
     "clip_forces",
+    "fal",
+    "nftsm_law",
+    "computed_torque_law",
+    "smc_law",
+    "euler_step",
     "REACHING_ITERATIONS",
     "ACCELERATION_ITERATIONS",
 ]
@@ -334,4 +344,139 @@ def model_forces(x, x_dot, accelerations, offset, packed, exact, scale):
         if offset and k == 0:
             generalised = generalised + (scale[1] * c + scale[2] * g)
         out[:, k] = solve(Jt, generalised)
+    return out
+
+
+# ---------------------------------------------------------------------- continuous laws
+@njit
+def fal(s, k1, delta):
+    """Power reaching function of Eq. 43 on one axis: ``sig^k1(s)`` outside the linear zone
+    ``|s| <= delta``, ``s delta^(k1-1)`` inside (see :func:`pus6.control.fal`)."""
+    return scalar_ops.select(abs(s) <= delta, s * delta ** (k1 - 1.0), signed_power(s, k1))
+
+
+@njit
+def nftsm_law(
+    x, x_dot, x_d, x_d_dot, x_d_ddot, dq_hat, r1, r2, phi1, phi2, k1, k2, k3, k4, delta, packed, exact, scale
+):
+    """The continuous NFTSM and ADE-NFTSM (:mod:`pus6.control.nftsm`, Eqs. 36-45).
+
+    Parameters
+    ----------
+    x, x_dot : numpy.ndarray, shape (6,)
+        Measured pose (m, rad) and rate (m/s, rad/s).
+    x_d, x_d_dot, x_d_ddot : numpy.ndarray, shape (6,)
+        Reference pose, rate and acceleration (m, rad; m/s, rad/s; m/s^2, rad/s^2).
+    dq_hat : numpy.ndarray, shape (6,)
+        Disturbance estimate (m/s^2, rad/s^2); zeros for the NFTSM.
+    r1, r2, phi1, phi2, k1, k2, k3, k4, delta : numpy.ndarray, shape (6,)
+        Gains (:class:`pus6.control.AdeNftsmParameters`); ``k2 = 0`` for the NFTSM.
+    packed, exact, scale
+        The controller's model (:func:`model_forces`).
+
+    Returns
+    -------
+    tau : numpy.ndarray, shape (6,)
+        ``tau1 + tau2 + tau3`` (N).
+    parts : numpy.ndarray, shape (6, 3)
+        ``tau1 = J^-T (M0 (x_d_ddot + w_eq) + b0)`` with
+        ``w_eq = -sig^(2-phi2)(e2) rho / (r2 phi2)`` (Eq. 41), ``tau2 = J^-T M0 v`` with
+        ``v = -(k3 s + k4 fal(s))`` (Eq. 42) and ``tau3 = -J^-T M0 dq_hat`` (Eq. 44) (N).
+    s, e1, e2 : numpy.ndarray, shape (6,)
+        Surface (m, rad), pose and rate errors.
+    derivative : numpy.ndarray, shape (6,)
+        ``d dq_hat / dt = k2 gamma s`` (Eq. 45) (m/s^3, rad/s^3).
+    """
+    e1 = x - x_d
+    e2 = x_dot - x_d_dot
+    s, rho, gamma = surface(e1, e2, r1, r2, phi1, phi2)
+    columns = np.empty((6, 3))
+    derivative = np.empty(6)
+    for i in range(6):
+        w_eq = -signed_power(e2[i], 2.0 - phi2[i]) * rho[i] / (r2[i] * phi2[i])
+        columns[i, 0] = x_d_ddot[i] + w_eq
+        columns[i, 1] = -(k3[i] * s[i] + k4[i] * fal(s[i], k1[i], delta[i]))
+        columns[i, 2] = -dq_hat[i]
+        derivative[i] = k2[i] * (gamma[i] * s[i])
+    parts = model_forces(x, x_dot, columns, True, packed, exact, scale)
+    tau = np.empty(6)
+    for i in range(6):
+        tau[i] = parts[i, 0] + parts[i, 1] + parts[i, 2]
+    return tau, parts, s, e1, e2, derivative
+
+
+@njit
+def _feedback_linearising(x, x_dot, x_d_ddot, v0, v1, packed, exact, scale):
+    """``tau = J^-T [M0 (x_d_ddot + v0) + b0] + J^-T M0 v1`` (N) and its two parts (6, 2)."""
+    columns = np.empty((6, 2))
+    for i in range(6):
+        columns[i, 0] = x_d_ddot[i] + v0[i]
+        columns[i, 1] = v1[i]
+    parts = model_forces(x, x_dot, columns, True, packed, exact, scale)
+    tau = np.empty(6)
+    for i in range(6):
+        tau[i] = parts[i, 0] + parts[i, 1]
+    return tau, parts
+
+
+@njit
+def computed_torque_law(x, x_dot, x_d, x_d_dot, x_d_ddot, kp, kd, packed, exact, scale):
+    """Computed-torque PD (:class:`pus6.control.ComputedTorquePD`): ``v = -kp e1 - kd e2``.
+
+    Returns
+    -------
+    tau : numpy.ndarray, shape (6,)
+        ``J^-T [M0 (x_d_ddot + v) + b0]`` (N).
+    parts : numpy.ndarray, shape (6, 2)
+        ``"feedforward"`` ``J^-T (M0 x_d_ddot + b0)`` and ``"feedback"`` ``J^-T M0 v`` (N).
+    s, e1, e2 : numpy.ndarray, shape (6,)
+        Error measure ``e2 + (kp/kd) e1`` (m/s, rad/s), pose and rate errors.
+    """
+    e1 = x - x_d
+    e2 = x_dot - x_d_dot
+    s = np.empty(6)
+    v0 = np.zeros(6)
+    v1 = np.empty(6)
+    for i in range(6):
+        s[i] = e2[i] + (kp[i] / kd[i]) * e1[i]
+        v1[i] = -kp[i] * e1[i] - kd[i] * e2[i]
+    tau, parts = _feedback_linearising(x, x_dot, x_d_ddot, v0, v1, packed, exact, scale)
+    return tau, parts, s, e1, e2
+
+
+@njit
+def smc_law(x, x_dot, x_d, x_d_dot, x_d_ddot, lam, K, phi, eta, packed, exact, scale):
+    """Boundary-layer sliding mode (:class:`pus6.control.BoundaryLayerSmc`): ``s = e2 + lam e1``,
+    ``v = -lam e2 - eta s - K sat(s / phi)``.
+
+    Returns
+    -------
+    tau : numpy.ndarray, shape (6,)
+        ``J^-T [M0 (x_d_ddot + v) + b0]`` (N).
+    parts : numpy.ndarray, shape (6, 2)
+        ``"equivalent"`` ``J^-T (M0 (x_d_ddot - lam e2) + b0)`` and ``"switching"``
+        ``J^-T M0 (-eta s - K sat(s / phi))`` (N).
+    s, e1, e2 : numpy.ndarray, shape (6,)
+        Surface (m/s, rad/s), pose and rate errors.
+    """
+    e1 = x - x_d
+    e2 = x_dot - x_d_dot
+    s = np.empty(6)
+    v0 = np.empty(6)
+    v1 = np.empty(6)
+    for i in range(6):
+        s[i] = e2[i] + lam[i] * e1[i]
+        v0[i] = -lam[i] * e2[i]
+        saturated = scalar_ops.minimum(scalar_ops.maximum(s[i] / phi[i], -1.0), 1.0)
+        v1[i] = -eta[i] * s[i] - K[i] * saturated
+    tau, parts = _feedback_linearising(x, x_dot, x_d_ddot, v0, v1, packed, exact, scale)
+    return tau, parts, s, e1, e2
+
+
+@njit
+def euler_step(state, derivative, h):
+    """The zero-order hold's explicit-Euler step of an internal state: ``state + h derivative``."""
+    out = np.empty(state.shape[0])
+    for i in range(state.shape[0]):
+        out[i] = state[i] + h * derivative[i]
     return out

@@ -20,7 +20,8 @@ With the true plant ``x_ddot = M0^-1 (J^T tau - C0 x_dot - G0) + dq`` this gives
 ``gamma ~ r2 phi2``) the pair ``(s, dq_hat)`` is a second-order mode with
 ``omega^2 = k2 (r2 phi2)^2`` and ``2 zeta omega = r2 phi2 (k3 + k4 delta^(k1-1))``: for the
 paper's gains 80 rad/s (12.8 Hz) and ``zeta ~ 0.006``. ``J^-T`` is applied by solving with
-``J^T``.
+``J^T``. Both controllers evaluate :func:`pus6.control.kernels.nftsm_law` (the native
+controller FMU's C code is generated from it).
 """
 
 from __future__ import annotations
@@ -33,10 +34,15 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from ..mechanism import Mechanism
 from ._validation import ArrayFieldsEq, axis_gain
+from . import kernels
 from .base import Controller, ControllerOutput
-from .functions import abs_power, fal, sig
+from .functions import abs_power, sig
 
 __all__ = ["AdeNftsm", "AdeNftsmParameters", "Nftsm", "NftsmParameters", "surface"]
+
+#: ``k2 = 0`` of the NFTSM (no estimate), read-only like the validated gains.
+_NO_ADAPTATION = np.zeros(6)
+_NO_ADAPTATION.setflags(write=False)
 
 
 def _validate_nftsm(p) -> None:
@@ -205,18 +211,15 @@ class Nftsm(Controller):
         if not isinstance(self.params, (NftsmParameters, AdeNftsmParameters)):
             raise ParameterError(f"params must be NftsmParameters, got {type(self.params).__name__}")
 
-    def _law(self, x, x_dot, ref, dq_hat):
-        """The common algebra of the continuous law. Returns output and ``gamma ⊙ s``."""
+    def _law(self, x, x_dot, ref, dq_hat, k2):
+        """The continuous law (:func:`pus6.control.kernels.nftsm_law`) with estimate ``dq_hat``
+        and adaptation gain ``k2``. Returns the output and ``d dq_hat / dt``."""
         p = self.params
-        e1 = x - ref.x_d
-        e2 = x_dot - ref.x_d_dot
-        s, rho, gamma = surface(p, e1, e2)
-        M0, b0, J = self.nominal.terms(x, x_dot)
-        w_eq = -sig(e2, 2.0 - p.phi2) * rho / (p.r2 * p.phi2)
-        v_reach = -(p.k3 * s + p.k4 * fal(s, p.k1, p.delta))
-        rhs = np.column_stack((M0 @ (ref.x_d_ddot + w_eq) + b0, M0 @ v_reach, -(M0 @ dq_hat)))
-        parts = self.nominal.forces(J, rhs)
-        tau = parts.sum(axis=1)
+        x, packed, exact, scale = self.nominal.arguments(x)
+        tau, parts, s, e1, e2, derivative = kernels.nftsm_law(
+            x, x_dot, ref.x_d, ref.x_d_dot, ref.x_d_ddot, dq_hat,
+            p.r1, p.r2, p.phi1, p.phi2, p.k1, k2, p.k3, p.k4, p.delta, packed, exact, scale,
+        )
         out = ControllerOutput(
             tau=tau,
             s=s,
@@ -225,11 +228,11 @@ class Nftsm(Controller):
             e2=e2,
             components={"equivalent": parts[:, 0], "reaching": parts[:, 1], "estimate": parts[:, 2]},
         )
-        return out, gamma * s
+        return out, derivative
 
     def evaluate(self, t, state, x, x_dot, ref):
         state, x, x_dot = self._check(state, x, x_dot, ref)
-        out, _ = self._law(x, x_dot, ref, np.zeros(6))
+        out, _ = self._law(x, x_dot, ref, np.zeros(6), _NO_ADAPTATION)
         return out, np.zeros(0)
 
     def __repr__(self) -> str:
@@ -266,5 +269,4 @@ class AdeNftsm(Nftsm):
 
     def evaluate(self, t, state, x, x_dot, ref):
         state, x, x_dot = self._check(state, x, x_dot, ref)
-        out, gamma_s = self._law(x, x_dot, ref, state)
-        return out, self.params.k2 * gamma_s
+        return self._law(x, x_dot, ref, state, self.params.k2)
