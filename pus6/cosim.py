@@ -60,6 +60,10 @@ def _names(prefix: str) -> list[str]:
     return [f"{prefix}[{i}]" for i in range(1, 7)]
 
 
+#: fmi2Warning: statuses above it are failures.
+_WARNING = 1
+
+
 class FmuInstance:
     """One FMU instance with a logger that keeps its messages, and fast real I/O.
 
@@ -98,6 +102,10 @@ class FmuInstance:
             instanceName=instance_name,
         )
         self._call("fmi2Instantiate", lambda: self.slave.instantiate(loggingOn=True, callbacks=self._callbacks))
+        # The per-step calls go straight to the FMU's functions (fmpy set their ctypes signatures
+        # when it bound them), without fmpy's per-call Python wrapper: a few µs per call.
+        dll = self.slave.dll
+        self._get_real, self._set_real, self._do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
 
     def _log(self, env, instance, status, category, message) -> None:
         label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
@@ -139,15 +147,24 @@ class FmuInstance:
 
     def get(self, refs: ctypes.Array, out: ctypes.Array) -> None:
         """Read reals into the preallocated ``out``."""
-        self._call("fmi2GetReal", lambda: self.slave.fmi2GetReal(self.slave.component, refs, len(refs), out))
+        if self._get_real(self.slave.component, refs, len(refs), out) > _WARNING:
+            self._fail("fmi2GetReal")
 
     def set(self, refs: ctypes.Array, values: ctypes.Array) -> None:
         """Write reals from the preallocated ``values``."""
-        self._call("fmi2SetReal", lambda: self.slave.fmi2SetReal(self.slave.component, refs, len(refs), values))
+        if self._set_real(self.slave.component, refs, len(refs), values) > _WARNING:
+            self._fail("fmi2SetReal")
 
     def step(self, t: float, h: float) -> None:
         """``fmi2DoStep`` from ``t`` (s) by ``h`` (s)."""
-        self._call(f"doStep at t = {t:.9g} s", lambda: self.slave.fmi2DoStep(self.slave.component, t, h, 1))
+        if self._do_step(self.slave.component, t, h, 1) > _WARNING:
+            self._fail(f"doStep at t = {t:.9g} s")
+
+    def _fail(self, what: str) -> None:
+        """Raise :class:`CoSimulationError` for a failed call, with the last messages of the FMU's log."""
+        errors = [m for m in self.messages if not m.startswith("[OK]")][-3:]
+        detail = ("; FMU log: " + " | ".join(line.splitlines()[0] for line in errors)) if errors else ""
+        raise CoSimulationError(f"{self.name}: {what} failed{detail}")
 
     def close(self) -> None:
         """Terminate and free the instance, and remove the unzipped files.
