@@ -1,16 +1,21 @@
 /*
- * model_controller.c -- the native Pus6Controller FMU: the digital ADE-NFTSM.
+ * model_controller.c -- the native Pus6Controller FMU: every controller_kind of the Python FMU.
  *
- * The law of pus6.control.DigitalAdeNftsm.sample (all three digital ingredients on, gains
- * from pus6.control.design_gains), with every formula in C generated from
- * pus6.control.kernels (controller_generated.c, see pus6/codegen/controller.py). Written here
- * by hand: the parameter checks with messages (those of pus6's gain validation), and the
- * two Newton loops around the generated steps, which stop at the same iterate as
- * pus6.control.kernels.reaching_target and acceleration_for (same maximum counts, same exit
- * on convergence).
+ * Kind 0, the digital ADE-NFTSM: the law of pus6.control.DigitalAdeNftsm.sample (all three
+ * digital ingredients on, gains from pus6.control.design_gains). Kinds 1-4, the continuous
+ * designs held by the zero-order hold (pus6.control.Controller.sample): 1 ADE-NFTSM (estimate
+ * advanced by one explicit-Euler step), 2 NFTSM, 3 computed-torque PD, 4 boundary-layer SMC.
+ * Every kind may carry the force limit (pus6.control.ForceLimited). Every formula in C is
+ * generated from pus6.control.kernels (controller_generated.c, see pus6/codegen/controller.py).
+ * Written here by hand: the parameter checks with messages (those of pus6's gain validation,
+ * in the same order), the dispatch on the kind, and the two Newton loops of kind 0 around the
+ * generated steps, which stop at the same iterate as pus6.control.kernels.reaching_target and
+ * acceleration_for (same maximum counts, same exit on convergence).
  */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "fmi2_layer.h"
 #include "casadi_call.h"
@@ -19,44 +24,112 @@
 /* pus6.control.kernels.REACHING_ITERATIONS and ACCELERATION_ITERATIONS (checked by the tests). */
 #define REACHING_ITERATIONS 60
 #define ACCELERATION_ITERATIONS 100
-/* controller_kind of the digital ADE-NFTSM (fmu_src/controller.py KINDS). */
-#define KIND_DIGITAL 0
+/* controller_kind (fmu_src/controller.py KINDS). */
+enum { KIND_DIGITAL, KIND_ADE, KIND_NFTSM, KIND_PD, KIND_SMC, N_KINDS };
 
 #define R(name) (m->data.real + VR_##name)
 
 /* ---------------------------------------------------------------------- parameters */
-static int axis_range(ModelInstance *m, const char *name, const double *v, double lower, double upper) {
+/* One check of pus6's gain validation (pus6.control._validation.axis_gain and the NFTSM's
+ * phi1 > phi2) on a 6-vector parameter: every element in (lower, upper), [lower, upper) when
+ * lower_inclusive; or, when `other` is set, every element greater than that of `other`. */
+typedef struct {
+    const char *name;   /* FMU parameter, e.g. "ade_r1" */
+    int vr;             /* value reference of its first element */
+    double lower, upper;
+    int lower_inclusive;
+    const char *other;  /* NULL, or the parameter this one must exceed */
+    int other_vr;
+} GainRule;
+
+#define GAIN(name, lower, upper) {#name, VR_##name, lower, upper, 0, NULL, 0}
+#define GAIN_NONNEGATIVE(name) {#name, VR_##name, 0.0, INFINITY, 1, NULL, 0}
+#define GAIN_ABOVE(name, other) {#name, VR_##name, 0.0, 0.0, 0, #other, VR_##other}
+/* The surface and reaching gains of pus6.control.nftsm._validate_nftsm, in its order. */
+#define NFTSM_GAINS(p)                                                                                          \
+    GAIN(p##_r1, 0.0, INFINITY), GAIN(p##_r2, 0.0, INFINITY), GAIN(p##_phi2, 1.0, 2.0), GAIN(p##_phi1, 1.0, INFINITY), \
+        GAIN_ABOVE(p##_phi1, p##_phi2), GAIN(p##_k1, 0.0, 1.0), GAIN(p##_delta, 0.0, 1.0)
+
+/* Kind 0: AdeNftsmParameters without k2 and k3 (the pole placement gives them); after the period,
+ * the design of pus6.control.design_gains. */
+static const GainRule DIGITAL_RULES[] = {NFTSM_GAINS(digital), GAIN(digital_k4, 0.0, INFINITY)};
+static const GainRule DESIGN_RULES[] = {GAIN(digital_bandwidth, 0.0, INFINITY), GAIN(digital_damping, 0.0, INFINITY)};
+/* AdeNftsmParameters. */
+static const GainRule ADE_RULES[] = {NFTSM_GAINS(ade), GAIN(ade_k3, 0.0, INFINITY), GAIN(ade_k4, 0.0, INFINITY),
+                                     GAIN(ade_k2, 0.0, INFINITY)};
+/* NftsmParameters. */
+static const GainRule NFTSM_RULES[] = {NFTSM_GAINS(nftsm), GAIN(nftsm_k3, 0.0, INFINITY), GAIN(nftsm_k4, 0.0, INFINITY)};
+/* ComputedTorqueParameters. */
+static const GainRule PD_RULES[] = {GAIN(pd_kp, 0.0, INFINITY), GAIN(pd_kd, 0.0, INFINITY)};
+/* BoundaryLayerSmcParameters. */
+static const GainRule SMC_RULES[] = {GAIN(smc_lam, 0.0, INFINITY), GAIN(smc_K, 0.0, INFINITY), GAIN(smc_phi, 0.0, INFINITY),
+                                     GAIN_NONNEGATIVE(smc_eta)};
+
+#define COUNT(array) ((int)(sizeof(array) / sizeof((array)[0])))
+static const struct {
+    const GainRule *rules;
+    int n;
+} KIND_RULES[N_KINDS] = {{DIGITAL_RULES, COUNT(DIGITAL_RULES)}, {ADE_RULES, COUNT(ADE_RULES)},
+                         {NFTSM_RULES, COUNT(NFTSM_RULES)}, {PD_RULES, COUNT(PD_RULES)}, {SMC_RULES, COUNT(SMC_RULES)}};
+
+/* `v` as Python's repr writes a float (the shortest digits that read back as `v`, exponent
+ * form below 1e-4 and from 1e16), as pus6's messages show values. */
+static const char *float_text(char *text, size_t size, double v) {
+    char digits[40];
+    int p, exponent, decimals;
+    if (!isfinite(v)) {
+        snprintf(text, size, "%s", isnan(v) ? "nan" : v > 0.0 ? "inf" : "-inf");
+        return text;
+    }
+    for (p = 1; p < 17; p++) {
+        snprintf(digits, sizeof digits, "%.*e", p - 1, v);
+        if (strtod(digits, NULL) == v) break;
+    }
+    snprintf(digits, sizeof digits, "%.*e", p - 1, v);
+    exponent = atoi(strchr(digits, 'e') + 1);
+    if (exponent < -4 || exponent >= 16) {
+        snprintf(text, size, "%s", digits);
+        return text;
+    }
+    decimals = p - 1 - exponent;
+    if (decimals > 0)
+        snprintf(text, size, "%.*f", decimals, v);
+    else
+        snprintf(text, size, "%.0f.0", v); /* a whole number: Python writes "900.0" */
+    return text;
+}
+
+static int check_rule(ModelInstance *m, const GainRule *rule) {
+    const double *v = m->data.real + rule->vr;
+    char value[40], other[40];
     int i;
     for (i = 0; i < 6; i++) {
-        if (!(v[i] > lower && v[i] < upper)) {
-            if (isinf(upper))
-                log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be > %g, got %.17g", name, i + 1, lower, v[i]);
-            else
-                log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be in (%g, %g), got %.17g", name, i + 1,
-                            lower, upper, v[i]);
+        if (rule->other) {
+            double w = m->data.real[rule->other_vr + i];
+            if (v[i] > w) continue;
+            log_message(m, fmi2Error, "logStatusError",
+                        "phi1 must be greater than phi2 on every axis (non-singular fast terminal surface); "
+                        "%s[%d] = %s <= %s[%d] = %s", rule->name, i + 1, float_text(value, sizeof value, v[i]), rule->other,
+                        i + 1, float_text(other, sizeof other, w));
             return 1;
         }
+        if (rule->lower_inclusive ? v[i] >= rule->lower : v[i] > rule->lower) {
+            if (v[i] < rule->upper) continue;
+            log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be < %g, got %s", rule->name, i + 1,
+                        rule->upper, float_text(value, sizeof value, v[i]));
+        } else {
+            log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be %s %g, got %s", rule->name, i + 1,
+                        rule->lower_inclusive ? ">=" : ">", rule->lower, float_text(value, sizeof value, v[i]));
+        }
+        return 1;
     }
     return 0;
 }
 
-static int check_gains(ModelInstance *m) {
-    int i;
-    if (axis_range(m, "digital_r1", R(digital_r1), 0.0, INFINITY) || axis_range(m, "digital_r2", R(digital_r2), 0.0, INFINITY) ||
-        axis_range(m, "digital_phi2", R(digital_phi2), 1.0, 2.0) || axis_range(m, "digital_phi1", R(digital_phi1), 1.0, INFINITY) ||
-        axis_range(m, "digital_k1", R(digital_k1), 0.0, 1.0) || axis_range(m, "digital_delta", R(digital_delta), 0.0, 1.0) ||
-        axis_range(m, "digital_k4", R(digital_k4), 0.0, INFINITY) ||
-        axis_range(m, "digital_bandwidth", R(digital_bandwidth), 0.0, INFINITY) ||
-        axis_range(m, "digital_damping", R(digital_damping), 0.0, INFINITY))
-        return 1;
-    for (i = 0; i < 6; i++) {
-        if (!(R(digital_phi1)[i] > R(digital_phi2)[i])) {
-            log_message(m, fmi2Error, "logStatusError",
-                        "phi1 must be greater than phi2 on every axis (non-singular fast terminal surface); axis %d has "
-                        "digital_phi1 = %.17g <= digital_phi2 = %.17g", i, R(digital_phi1)[i], R(digital_phi2)[i]);
-            return 1;
-        }
-    }
+static int check_rules(ModelInstance *m, const GainRule *rules, int n) {
+    int k;
+    for (k = 0; k < n; k++)
+        if (check_rule(m, &rules[k])) return 1;
     return 0;
 }
 
@@ -111,37 +184,18 @@ static int acceleration(ModelInstance *m, const double *e1, const double *e2, do
     return 0;
 }
 
-/* ---------------------------------------------------------------------- hooks */
-fmi2Status model_initialise(ModelInstance *m) {
-    int kind = m->data.integer[VR_controller_kind], euler = m->data.integer[VR_euler_rates], i;
+/* ---------------------------------------------------------------------- kind 0 */
+/* The pole placement of pus6.control.DigitalAdeNftsmParameters.for_period (after the gains). */
+static fmi2Status digital_initialise(ModelInstance *m) {
     double K[6];
-    if (kind < 0 || kind > 4) {
-        log_message(m, fmi2Error, "logStatusError", "parameter controller_kind must be 0..4, got %d", kind);
-        return fmi2Error;
-    }
-    if (kind != KIND_DIGITAL) {
-        log_message(m, fmi2Error, "logStatusError",
-                    "parameter controller_kind = %d: the native controller FMU implements the digital ADE-NFTSM "
-                    "(controller_kind = 0) only; use the Python FMU (build_fmu.py --kind python) for the other kinds", kind);
-        return fmi2Error;
-    }
-    if (euler != 0 && euler != 1) {
-        log_message(m, fmi2Error, "logStatusError", "parameter euler_rates must be 0 (exact) or 1 (paper), got %d", euler);
-        return fmi2Error;
-    }
+    int i;
+    char text[40];
     if (!(*R(period) > 0.0)) {
-        log_message(m, fmi2Error, "logStatusError", "parameter period must be positive, got %.17g", *R(period));
+        log_message(m, fmi2Error, "logStatusError", "parameter period must be positive, got %s",
+                    float_text(text, sizeof text, *R(period)));
         return fmi2Error;
     }
-    for (i = 0; i < 6; i++) {
-        double limit = R(force_limit)[i];
-        if (!(limit >= 0.0)) {
-            log_message(m, fmi2Error, "logStatusError", "parameter force_limit[%d] must be >= 0 (0 = none), got %.17g", i + 1, limit);
-            return fmi2Error;
-        }
-        m->data.state.limit[i] = limit > 0.0 ? limit : INFINITY;
-    }
-    if (check_gains(m)) return fmi2Error;
+    if (check_rules(m, DESIGN_RULES, COUNT(DESIGN_RULES))) return fmi2Error;
     {
         const double *in[] = {R(period), R(digital_bandwidth), R(digital_damping), R(digital_r2), R(digital_phi2),
                               R(digital_k1), R(digital_k4), R(digital_delta)};
@@ -156,17 +210,14 @@ fmi2Status model_initialise(ModelInstance *m) {
                         i + 1, R(digital_bandwidth)[i], i + 1, R(digital_damping)[i], K[i], m->data.state.k3[i]);
             return fmi2Error;
         }
-        m->data.state.estimate[i] = 0.0;
-        R(tau)[i] = R(dq_hat)[i] = R(s)[i] = 0.0;
     }
-    m->data.state.exact = euler == 0;
     return fmi2OK;
 }
 
-fmi2Status model_do_step(ModelInstance *m, double t, double h) {
-    double e1[6], e2[6], s[6], rho[6], gamma[6], hg[6], q[6], sigma[6], w_eq[6], w[6], tau[6], parts[18], clipped[6];
+/* pus6.control.DigitalAdeNftsm.sample: tau (before the limit) and the estimate it used. */
+static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau, double *s, double *q) {
+    double e1[6], e2[6], rho[6], gamma[6], hg[6], sigma[6], w_eq[6], w[6], parts[18];
     double period = *R(period);
-    int i;
     if (!(fabs(h - period) <= 1e-9 * fmax(fabs(h), fabs(period)))) {
         log_message(m, fmi2Error, "logStatusError",
                     "Pus6Controller step at t = %.9g s: the digital ADE-NFTSM was designed for h = %g s (parameter "
@@ -184,28 +235,104 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     {
         const double *in[] = {R(x), R(x_dot), R(x_d_ddot), w_eq, w, q, R(rail_points)};
         double *out[] = {tau, parts};
-        int failed = m->data.state.exact ? PUS6_CALL(digital_forces_exact, in, out) : PUS6_CALL(digital_forces_paper, in, out);
-        for (i = 0; i < 6; i++) failed |= !isfinite(tau[i]);
-        if (failed) {
-            const double *x = R(x);
-            log_message(m, fmi2Error, "logStatusError",
-                        "Pus6Controller step at t = %.9g s: the controller's model is unreachable or singular at the "
-                        "measured pose [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]", t, x[0], x[1], x[2], x[3], x[4], x[5]);
+        if (m->data.state.exact ? PUS6_CALL(digital_forces_exact, in, out) : PUS6_CALL(digital_forces_paper, in, out))
+            return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------------- kinds 1-4 */
+/* The continuous laws of pus6.control (nftsm.py, baselines.py) at the sample: tau (before the
+ * limit), s and the estimate they used; kind 1 then advances its estimate by h times its
+ * derivative (pus6.control.Controller.sample). Any step size, as the Python FMU. */
+static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, double *s, double *q) {
+    static const double zeros[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    double parts[18], e1[6], e2[6], derivative[6];
+    int kind = m->data.state.kind, exact = m->data.state.exact, i, failed;
+    for (i = 0; i < 6; i++) q[i] = m->data.state.estimate[i];
+    if (kind == KIND_ADE || kind == KIND_NFTSM) {
+        int ade = kind == KIND_ADE;
+        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), q,
+                              ade ? R(ade_r1) : R(nftsm_r1), ade ? R(ade_r2) : R(nftsm_r2),
+                              ade ? R(ade_phi1) : R(nftsm_phi1), ade ? R(ade_phi2) : R(nftsm_phi2),
+                              ade ? R(ade_k1) : R(nftsm_k1), ade ? R(ade_k2) : zeros, ade ? R(ade_k3) : R(nftsm_k3),
+                              ade ? R(ade_k4) : R(nftsm_k4), ade ? R(ade_delta) : R(nftsm_delta), R(rail_points)};
+        double *out[] = {tau, parts, s, e1, e2, derivative};
+        failed = exact ? PUS6_CALL(nftsm_law_exact, in, out) : PUS6_CALL(nftsm_law_paper, in, out);
+        if (!failed && ade) {
+            const double *in_step[] = {q, derivative, &h};
+            double *out_step[] = {m->data.state.estimate};
+            failed = PUS6_CALL(euler_step, in_step, out_step);
+        }
+    } else if (kind == KIND_PD) {
+        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), R(pd_kp), R(pd_kd), R(rail_points)};
+        double *out[] = {tau, parts, s, e1, e2};
+        failed = exact ? PUS6_CALL(computed_torque_law_exact, in, out) : PUS6_CALL(computed_torque_law_paper, in, out);
+    } else {
+        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), R(smc_lam), R(smc_K), R(smc_phi),
+                              R(smc_eta), R(rail_points)};
+        double *out[] = {tau, parts, s, e1, e2};
+        failed = exact ? PUS6_CALL(smc_law_exact, in, out) : PUS6_CALL(smc_law_paper, in, out);
+    }
+    return failed ? fmi2Error : fmi2OK;
+}
+
+/* ---------------------------------------------------------------------- hooks */
+fmi2Status model_initialise(ModelInstance *m) {
+    int kind = m->data.integer[VR_controller_kind], euler = m->data.integer[VR_euler_rates], i;
+    if (kind < 0 || kind >= N_KINDS) {
+        log_message(m, fmi2Error, "logStatusError", "parameter controller_kind must be 0..%d, got %d", N_KINDS - 1, kind);
+        return fmi2Error;
+    }
+    if (euler != 0 && euler != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter euler_rates must be 0 (exact) or 1 (paper), got %d", euler);
+        return fmi2Error;
+    }
+    if (check_rules(m, KIND_RULES[kind].rules, KIND_RULES[kind].n)) return fmi2Error;
+    if (kind == KIND_DIGITAL && digital_initialise(m) != fmi2OK) return fmi2Error;
+    for (i = 0; i < 6; i++) {
+        double limit = R(force_limit)[i];
+        char text[40];
+        if (!(limit >= 0.0)) {
+            log_message(m, fmi2Error, "logStatusError", "parameter force_limit[%d] must be >= 0 (0 = none), got %s", i + 1,
+                        float_text(text, sizeof text, limit));
             return fmi2Error;
         }
+        m->data.state.limit[i] = limit > 0.0 ? limit : INFINITY;
+        m->data.state.estimate[i] = 0.0;
+        R(tau)[i] = R(dq_hat)[i] = R(s)[i] = 0.0;
+    }
+    m->data.state.exact = euler == 0;
+    m->data.state.kind = kind;
+    return fmi2OK;
+}
+
+fmi2Status model_do_step(ModelInstance *m, double t, double h) {
+    double tau[6], s[6], q[6], limited[6], clipped[6];
+    int i, failed = 0;
+    fmi2Status status =
+        m->data.state.kind == KIND_DIGITAL ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
+    if (status != fmi2OK) return status;
+    for (i = 0; i < 6; i++) failed |= !isfinite(tau[i]);
+    if (failed) {
+        const double *x = R(x);
+        log_message(m, fmi2Error, "logStatusError",
+                    "Pus6Controller step at t = %.9g s: the controller's model is unreachable or singular at the "
+                    "measured pose [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]", t, x[0], x[1], x[2], x[3], x[4], x[5]);
+        return fmi2Error;
     }
     {
-        double limited[6];
         const double *in[] = {tau, m->data.state.limit};
         double *out[] = {limited, clipped};
         if (PUS6_CALL(clip_forces, in, out)) return fmi2Error;
-        for (i = 0; i < 6; i++) {
-            R(tau)[i] = limited[i];
-            R(dq_hat)[i] = q[i];
-            R(s)[i] = s[i];
-            m->data.state.estimate[i] = q[i];
-        }
     }
+    for (i = 0; i < 6; i++) {
+        R(tau)[i] = limited[i];
+        R(dq_hat)[i] = q[i];
+        R(s)[i] = s[i];
+    }
+    if (m->data.state.kind == KIND_DIGITAL)
+        for (i = 0; i < 6; i++) m->data.state.estimate[i] = q[i];
     return fmi2OK;
 }
 

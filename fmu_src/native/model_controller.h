@@ -3,10 +3,12 @@
 #define MODEL_CONTROLLER_H
 
 typedef struct {
-    double estimate[6]; /* dq_hat after the last sample (m/s2, rad/s2): the internal state */
-    double k3[6], k2[6];/* gains from the pole placement at initialisation */
+    double estimate[6]; /* dq_hat (m/s2, rad/s2), the internal state of kinds 0 and 1 (zeros otherwise):
+                           kind 0 after the last sample, kind 1 for the next one */
+    double k3[6], k2[6];/* kind 0: gains from the pole placement at initialisation */
     double limit[6];    /* force limits (N); inf = none */
     int exact;          /* 1: exact Euler-rate map, 0: the paper's */
+    int kind;           /* controller_kind (fmu_src/controller.py KINDS) */
 } ModelState;
 
 #endif
