@@ -4,7 +4,7 @@ One viewer serves a synthetic results folder (known motion, constant 1 mm error,
 platform is drawn fully red under the translucent violet ghost) for the first tests; further
 tests run a live ``pus6 run --view`` and open an HTML export from ``file://``. Every check on
 the 3D view is made on pixels of the canvas region, not on the DOM. Skipped (with the reason)
-only when Chromium is not installed; CI installs it.
+only when Chromium is not installed; ``./run setup`` installs it.
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ import numpy as np
 import pytest
 from playwright.sync_api import sync_playwright
 
+from conftest import needs_system_package
+
 from viewer.browser import (
-    CHROMIUM,
     ViewerProcess,
     colour_mask,
     launch,
@@ -30,9 +31,7 @@ from viewer.browser import (
 )
 from viewer.demo import write_synthetic_results
 
-pytestmark = pytest.mark.skipif(
-    not CHROMIUM.exists(), reason=f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium)"
-)
+pytestmark = needs_system_package("chromium")
 
 PUS6 = [sys.executable, "-m", "pus6"]
 #: The red platform seen through the violet ghost, lit (RGB bounds).
