@@ -5,6 +5,12 @@
 # placed once in a persistent cache folder (PUS6_FMU_CACHE, default ~/.cache/pus6/fmu) and
 # imported from there: numba then keeps its compiled kernels between runs instead of
 # recompiling them from every fresh unzip folder.
+#
+# It also does two things pythonfmu 0.7.0 does not (docs/fmu.md, "Python FMUs: requirements"):
+# it says on stderr why the FMU cannot start when a package is missing (pythonfmu drops the
+# message unless logging is on), and it makes the host's exit safe (see _pus6_safe_exit).
+import ctypes as _ctypes
+import importlib as _importlib
 import os as _os
 import pathlib as _pathlib
 import shutil as _shutil
@@ -12,6 +18,8 @@ import sys as _sys
 import tempfile as _tempfile
 
 PUS6_PACKAGE = "__PUS6_PACKAGE__"
+#: Third-party packages the FMU imports from the Python it runs in (docs/fmu.md).
+PUS6_FMU_REQUIRES = ("numpy", "numba", "tomli_w") + (("tomli",) if _sys.version_info < (3, 11) else ())
 
 
 def _pus6_cache_root() -> _pathlib.Path:
@@ -33,7 +41,69 @@ def _pus6_cache_root() -> _pathlib.Path:
         return bundled.parent  # read-only home: use the bundled copy (kernels recompile per process)
 
 
+def _pus6_import_or_say_why() -> None:
+    """Import the FMU's dependencies and its pus6 copy; on failure write the reason to stderr.
+
+    pythonfmu reports a failed ``fmi2Instantiate`` only through the FMI logger, and only when
+    the host turned logging on; otherwise the host sees a bare NULL. The exception is raised
+    again, so that pythonfmu still fails the instantiation (and logs it when logging is on).
+    """
+    for name in (*PUS6_FMU_REQUIRES, PUS6_PACKAGE):
+        try:
+            _importlib.import_module(name)
+        except BaseException as exc:
+            script = _pathlib.Path(__file__).name
+            message = (
+                f"pus6 FMU ({script}): cannot start: {type(exc).__name__}: {exc}. "
+                f"The FMU runs in the Python of {_sys.prefix} (version {_sys.version.split()[0]}), which must "
+                f"import {', '.join(PUS6_FMU_REQUIRES)} (set PYTHONPATH to the site-packages that has them; "
+                f"see docs/fmu.md)\n"
+            )
+            _os.write(2, message.encode())
+            raise
+
+
+def _pus6_safe_exit() -> None:
+    """Make the process exit of a host that loaded this FMU's library clean (Linux).
+
+    pythonfmu 0.7.0 keeps the interpreter state in a static ``std::shared_ptr`` of the FMU's
+    library and releases it twice at exit: once in its C++ static destructor (an exit handler
+    of the process) and again in the library's ``__attribute__((destructor))``
+    ``finalizePythonInterpreter``, which runs later and decrements a count in the freed block.
+    When the block sits in a malloc free list that write corrupts the heap, and the next
+    ``free`` (often libgfortran's exit handler, from numpy) aborts the host with rc 134.
+
+    Here the library is pinned (``RTLD_NODELETE``: a host's ``dlclose`` never unmaps it, and
+    the interpreter is never finalised under the feet of a later FMU) and its exported
+    ``finalizePythonInterpreter`` is registered with ``on_exit``. Exit handlers run last in,
+    first out, so at exit this runs before the static destructor: the pointer is released
+    once, cleanly (in a host that started the interpreter for the FMU, the interpreter is
+    finalised there, in pythonfmu's own thread, while every library is still loaded), and the
+    two later releases find it empty. No Python code runs at exit.
+    """
+    if not _sys.platform.startswith("linux"):
+        return
+    binaries = _pathlib.Path(__file__).resolve().parent.parent / "binaries" / "linux64"
+    guard = _sys.modules.setdefault("_pus6_fmu_exit_guard", type(_sys)("_pus6_fmu_exit_guard"))
+    done = guard.__dict__.setdefault("libraries", set())
+    mode = _os.RTLD_NOLOAD | _os.RTLD_NODELETE | _os.RTLD_NOW
+    for path in sorted(binaries.glob("*.so")):
+        if str(path) in done:
+            continue
+        try:
+            library = _ctypes.CDLL(str(path), mode=mode)  # only if a host loaded it (not at build time)
+            finalize = _ctypes.cast(library.finalizePythonInterpreter, _ctypes.c_void_p)
+            on_exit = _ctypes.CDLL(None).on_exit
+        except (OSError, AttributeError):
+            continue
+        on_exit.argtypes = (_ctypes.c_void_p, _ctypes.c_void_p)
+        if on_exit(finalize, None) == 0:
+            done.add(str(path))
+
+
+_pus6_safe_exit()
 if PUS6_PACKAGE not in _sys.modules:
     _root = str(_pus6_cache_root())
     if _root not in _sys.path:
         _sys.path.insert(0, _root)
+_pus6_import_or_say_why()

@@ -1,0 +1,155 @@
+"""The Python plant FMU in FMI hosts that pus6 did not write: fmusim (the FMI reference
+simulator) and the FMU Compliance Checker, both C programs in ``../shared/tools/fmi-hosts``,
+and fmpy's command line, a Python host.
+
+Each C host loads the FMU's ``binaries/linux64`` library with this Python's ``libpython``
+preloaded and the virtual environment's site-packages on ``PYTHONPATH`` (docs/fmu.md). The
+tests check that the host exits with status 0 every time (pythonfmu 0.7.0 used to abort it
+with rc 134 in about half the runs; the FMU's bootstrap now prevents that), that a package
+the FMU needs is named on stderr when it is missing even with logging off, and that scipy is
+not among the packages the FMU needs.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import build_fmu
+
+REPO = Path(__file__).resolve().parent.parent
+HOSTS = REPO.parent / "shared" / "tools" / "fmi-hosts"
+#: Runs of each host in the exit test (each run is a fresh process).
+RUNS = 4
+STOP = 0.5  # s
+STEP = 1e-3  # s
+
+
+def _libpython() -> Path | None:
+    name, libdir = sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LIBDIR")
+    for folder in (libdir, sysconfig.get_config_var("LIBPL")):
+        if name and folder and (Path(folder) / name).is_file():
+            return Path(folder) / name
+    return None
+
+
+LIBPYTHON = _libpython()
+if not HOSTS.is_dir():
+    HOSTS_MISSING = f"the FMI hosts are not at {HOSTS} (../shared/tools/fmi-hosts)"
+elif LIBPYTHON is None:
+    HOSTS_MISSING = (f"this Python has no shared {sysconfig.get_config_var('INSTSONAME')} to preload "
+                     f"(Debian: libpython{sys.version_info.major}.{sys.version_info.minor}; else --enable-shared)")
+else:
+    HOSTS_MISSING = None
+needs_hosts = pytest.mark.skipif(HOSTS_MISSING is not None, reason=HOSTS_MISSING or "")
+#: The C hosts; each needs the shared FMI hosts and a libpython to preload.
+C_HOSTS = [pytest.param(name, marks=needs_hosts) for name in ("fmusim", "fmuCheck")]
+
+
+@pytest.fixture(scope="module")
+def plant_fmu() -> Path:
+    """The Python plant FMU of the current sources, built (in a child process) once per version."""
+    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-hosts-{build_fmu.source_tag()}"
+    fmu = out / "Pus6Plant.fmu"
+    if not fmu.is_file():
+        staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
+        completed = subprocess.run(
+            [sys.executable, str(REPO / "build_fmu.py"), "--out", str(staging), "--fmus", "plant", "--no-validate"],
+            capture_output=True, text=True, timeout=300,
+        )
+        assert completed.returncode == 0, completed.stderr[-2000:]
+        try:
+            staging.rename(out)
+        except OSError:  # built concurrently by another process
+            shutil.rmtree(staging, ignore_errors=True)
+    return fmu
+
+
+def _host_env(blocked: tuple[str, ...] = (), folder: Path | None = None) -> dict[str, str]:
+    """The environment of a non-Python host; ``blocked`` packages fail to import (in ``folder``)."""
+    path = [sysconfig.get_paths()["purelib"]]
+    if blocked:
+        for name in blocked:
+            (folder / name).mkdir(parents=True, exist_ok=True)
+            (folder / name / "__init__.py").write_text(f"raise ImportError('{name} is hidden by the test')\n")
+        path.insert(0, str(folder))
+    return dict(os.environ, LD_PRELOAD=str(LIBPYTHON), PYTHONPATH=os.pathsep.join(path))
+
+
+def _fmusim(fmu: Path, out: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(HOSTS / "fmusim"), "--interface-type", "cs", "--stop-time", str(STOP), "--output-interval", str(STEP),
+         "--output-file", str(out), str(fmu)],
+        cwd=out.parent, env=env, capture_output=True, text=True, timeout=300,
+    )
+
+
+def _fmucheck(fmu: Path, out: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(HOSTS / "fmuCheck.linux64"), "-k", "cs", "-s", str(STOP), "-h", str(STEP), "-o", str(out), str(fmu)],
+        cwd=out.parent, env=env, capture_output=True, text=True, timeout=300,
+    )
+
+
+def _fmpy(fmu: Path, out: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    """fmpy's command line: a Python host, the FMU runs in its interpreter."""
+    return subprocess.run(
+        [sys.executable, "-c", "import sys; from fmpy.cli import main; sys.exit(main())", "simulate",
+         str(fmu), "--stop-time", str(STOP), "--output-interval", str(STEP), "--output-file", str(out)],
+        cwd=out.parent, env=env, capture_output=True, text=True, timeout=300,
+    )
+
+
+HOST_COMMANDS = {"fmusim": _fmusim, "fmuCheck": _fmucheck, "fmpy": _fmpy}
+
+
+def _pose_height(path: Path) -> np.ndarray:
+    """Column ``x[2]`` (m) of a host's CSV output."""
+    with path.open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    header = [name.strip().strip('"') for name in rows[0]]
+    column = header.index("x[2]")
+    return np.array([float(row[column]) for row in rows[1:]])
+
+
+@pytest.mark.parametrize("host", [*C_HOSTS, "fmpy"])
+def test_the_host_exits_cleanly_every_time(plant_fmu, tmp_path, host):
+    env = os.environ.copy() if host == "fmpy" else _host_env()
+    statuses = []
+    for run in range(RUNS):
+        out = tmp_path / f"run{run}.csv"
+        completed = HOST_COMMANDS[host](plant_fmu, out, env)
+        statuses.append(completed.returncode)
+        assert completed.returncode == 0, (statuses, completed.stderr[-2000:])
+        height = _pose_height(out)
+        # The plant starts at home (y = 0.42 m) and, with no actuator force, falls under gravity.
+        assert len(height) == round(STOP / STEP) + 1 and height[0] == pytest.approx(0.42)
+        assert height[-1] < height[0]
+    assert statuses == [0] * RUNS
+
+
+@pytest.mark.parametrize("host", C_HOSTS)
+def test_a_missing_package_is_named_on_stderr_with_logging_off(plant_fmu, tmp_path, host):
+    completed = HOST_COMMANDS[host](plant_fmu, tmp_path / "out.csv", _host_env(("tomli_w",), tmp_path / "blocked"))
+    assert completed.returncode != 0
+    lines = [line for line in completed.stderr.splitlines() if "pus6 FMU" in line]
+    assert len(lines) == 1, completed.stderr[-2000:]
+    assert "cannot start: ImportError: tomli_w is hidden by the test" in lines[0]
+    assert "numpy, numba, tomli_w" in lines[0] and "the Python of " in lines[0]
+
+
+@needs_hosts
+def test_scipy_is_not_needed(plant_fmu, tmp_path):
+    with_scipy = _fmusim(plant_fmu, tmp_path / "with.csv", _host_env())
+    without = _fmusim(plant_fmu, tmp_path / "without.csv", _host_env(("scipy",), tmp_path / "blocked"))
+    assert with_scipy.returncode == 0 and without.returncode == 0, without.stderr[-2000:]
+    np.testing.assert_array_equal(_pose_height(tmp_path / "without.csv"), _pose_height(tmp_path / "with.csv"))
