@@ -255,6 +255,7 @@ def cosimulate(
     progress: Callable[[float], None] | None = None,
     divergence_limit: float = 0.1,
     stop: Callable[[], bool] | None = None,
+    parameters: dict[str, dict[str, float | int]] | None = None,
 ) -> SimulationResult:
     """Run ``scenario`` through the three FMUs at communication step ``step``.
 
@@ -279,6 +280,9 @@ def cosimulate(
         Polled between communication steps, never during an FMU call (e.g. a
         :class:`pus6.interrupt.StopRequest`); True ends the run with ``stable = False`` and
         ``failure = "interrupted at t = ... s"`` (the last sample recorded).
+    parameters : dict, optional
+        More FMU parameters by role (``"plant"``, ``"controller"``, ``"scenario"``) and name,
+        set after those of the scenario, e.g. ``{"plant": {"max_step": 1e-3}}``.
 
     Returns
     -------
@@ -292,7 +296,11 @@ def cosimulate(
     if not (h > 0 and n >= 1 and abs(n * h - end) <= 1e-9 * max(1.0, end)):
         raise InputError(f"duration {end} s must be a positive whole number of steps of {h} s")
     folder = Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR
-    parameters = fmu_parameters(scenario, h)
+    extra = parameters or {}
+    unknown = sorted(set(extra) - set(FMU_FILES))
+    if unknown:
+        raise InputError(f"parameters for unknown FMU role(s) {unknown}; the roles are {sorted(FMU_FILES)}")
+    parameters = {role: {**values, **extra.get(role, {})} for role, values in fmu_parameters(scenario, h).items()}
     units: dict[str, FmuInstance] = {}
     try:
         for role in ("scenario", "controller", "plant"):

@@ -291,13 +291,28 @@ static void refresh_outputs(ModelInstance *m) {
     }
 }
 
+/* Whether reading these value references needs model_update_outputs: a model whose header
+ * defines MODEL_COMPUTED_OUTPUT(vr) (true for the outputs it computes when read) has them
+ * computed only when one of them is read; otherwise any read refreshes. */
+static int reads_computed_output(const fmi2ValueReference vr[], size_t nvr) {
+#ifdef MODEL_COMPUTED_OUTPUT
+    size_t i;
+    for (i = 0; i < nvr; i++)
+        if (MODEL_COMPUTED_OUTPUT(vr[i])) return 1;
+    return 0;
+#else
+    (void)vr;
+    return nvr > 0;
+#endif
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     ModelInstance *m = (ModelInstance *)c;
     size_t i;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetReal", GET_STATES)) return fmi2Error;
     if (!check_references(m, "fmi2GetReal", vr, nvr, VAR_REAL)) return fmi2Error;
-    refresh_outputs(m);
+    if (reads_computed_output(vr, nvr)) refresh_outputs(m);
     for (i = 0; i < nvr; i++) value[i] = m->data.real[vr[i]];
     return fmi2OK;
 }
@@ -308,7 +323,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetInteger", GET_STATES)) return fmi2Error;
     if (!check_references(m, "fmi2GetInteger", vr, nvr, VAR_INTEGER)) return fmi2Error;
-    refresh_outputs(m);
+    if (reads_computed_output(vr, nvr)) refresh_outputs(m);
     for (i = 0; i < nvr; i++) value[i] = m->data.integer[vr[i]];
     return fmi2OK;
 }
