@@ -441,7 +441,9 @@ def _run_scenario(args: argparse.Namespace) -> int:
     with StopRequest() as stop:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
         try:
             observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
+            started = time.perf_counter()
             result = _simulate(args, scenario, progress, observers, stop)
+            wall = time.perf_counter() - started
         except BaseException:
             if created:
                 remove_if_empty(out)
@@ -456,6 +458,9 @@ def _run_scenario(args: argparse.Namespace) -> int:
             return stop.exit_status
         metrics = save_run(out, scenario, result, with_plots=not args.no_plots)
     print(_metrics_table(metrics))
+    simulated = float(result.time[-1] - result.time[0]) if result.time.size > 1 else 0.0
+    where = "through the FMUs in " + str(args.fmu_dir or "build/fmu") if args.fmu else "in-process"
+    print(f"real-time factor: {simulated / wall:.1f}x ({simulated:g} s simulated in {wall:.2f} s wall, {where})")
     print(f"results: {out}")
     if stop():
         what = result.failure if result.failure.startswith(INTERRUPTED) else "received after the run"
