@@ -182,18 +182,21 @@ os._exit(0)  # pythonfmu's exit crash, see conftest.py
 
 
 @needs_system_package("libtbb12")
-def test_ecos_runs_the_ssp_and_matches_our_jacobi_master(fmu_dir):
+@pytest.mark.parametrize("kind", ["python", "native"])
+def test_ecos_runs_the_ssp_and_matches_our_jacobi_master(kind, request):
     """ecos (C++ engine, fixed-step Jacobi) in a child process: it segfaults, rather than
-    reporting, when an FMU fails to load, and that must not take the test session down."""
+    reporting, when an FMU fails to load, and that must not take the test session down. The
+    same SSP with either kind of FMU."""
     pytest.importorskip("ecospy", reason="ecospy is installed by the test extra")
+    folder = request.getfixturevalue("fmu_dir" if kind == "python" else "native_fmu_dir")
     steps = 300
     completed = subprocess.run(
-        [sys.executable, "-c", ECOS_SCRIPT, str(fmu_dir / "pus6_loop.ssp"), build_fmu.SSP_PARAMETER_SET, str(steps)],
+        [sys.executable, "-c", ECOS_SCRIPT, str(folder / "pus6_loop.ssp"), build_fmu.SSP_PARAMETER_SET, str(steps)],
         capture_output=True, text=True, timeout=300,
     )
     assert completed.returncode == 0, completed.stderr[-2000:]
     rows = np.array(json.loads(completed.stdout.strip().splitlines()[-1]))
-    ours = _jacobi_reference(fmu_dir, 0.3)
+    ours = _jacobi_reference(folder, 0.3)
     np.testing.assert_allclose(rows[:-1], ours.x[1:steps], rtol=0, atol=1e-12)
 
 
