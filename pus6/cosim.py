@@ -315,6 +315,14 @@ def cosimulate(
             unit.close()
 
 
+#: Where each recorded signal sits in a row of the master's record: (first column, buffer, offset).
+#: The buffers are the plant state (x, x_dot, d), the reference (x_d, x_d_dot, x_d_ddot,
+#: wrench), the plant inputs (tau, wrench), the controller outputs (tau, dq_hat, s) and dq.
+_RECORD = {"x": 0, "x_dot": 6, "d": 12, "x_d": 18, "x_d_dot": 24, "x_d_ddot": 30, "wrench": 36, "tau": 42,
+           "dq_hat": 48, "s": 54, "dq": 60}
+assert set(_RECORD) == set(SIGNALS), "the master records every signal of pus6.simulation"
+
+
 def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=None) -> SimulationResult:
     plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
     doubles = lambda k: (ctypes.c_double * k)()  # noqa: E731
@@ -322,35 +330,30 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
     plant_inputs = plant.references(_names("tau") + _names("wrench"))
     plant_dq = plant.references(_names("dq"))
     reference = scenario.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot") + _names("wrench"))
-    ctrl_inputs = controller.references(
-        _names("x") + _names("x_dot") + _names("x_d") + _names("x_d_dot") + _names("x_d_ddot")
-    )
+    ctrl_state = controller.references(_names("x") + _names("x_dot"))
+    ctrl_reference = controller.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot"))
     ctrl_outputs = controller.references(_names("tau") + _names("dq_hat") + _names("s"))
-    state, ref, c_in, c_out, p_in, dq = doubles(18), doubles(24), doubles(30), doubles(18), doubles(12), doubles(6)
-    state_np, ref_np, c_in_np, c_out_np, p_in_np, dq_np = (
-        np.ctypeslib.as_array(b) for b in (state, ref, c_in, c_out, p_in, dq)
-    )
-    time = np.empty(n + 1)
-    signals = {name: np.empty((n + 1, 6)) for name in SIGNALS}
+    state, ref, c_out, p_in, dq = doubles(18), doubles(24), doubles(18), doubles(12), doubles(6)
+    state_np, ref_np, c_out_np, p_in_np, dq_np = (np.ctypeslib.as_array(b) for b in (state, ref, c_out, p_in, dq))
+    record = np.empty((n + 1, 66))
     failure = ""
     count = 0
     report_every = max(1, n // 100)
     for k in range(n + 1):
         if stop is not None and stop():
-            failure = interrupted_reason(float(time[count - 1]) if count else None)
+            failure = interrupted_reason(float((count - 1) * h) if count else None)
             break
         t = k * h
         plant.get(plant_state, state)
         scenario.get(reference, ref)
-        failure = _check_divergence(t, state_np[0:6], ref_np[0:6], limit)
-        if failure:
+        if not np.abs(state_np[0:6] - ref_np[0:6]).max() <= limit:  # also NaN
+            failure = _check_divergence(t, state_np[0:6], ref_np[0:6], limit)
             break
-        c_in_np[0:12] = state_np[0:12]
-        c_in_np[12:30] = ref_np[0:18]
         p_in_np[6:12] = ref_np[18:24]
         if coupling == "jacobi":
             p_in_np[0:6] = c_out_np[0:6]  # forces from the previous communication point
-        controller.set(ctrl_inputs, c_in)
+        controller.set(ctrl_state, state)  # the first 12 of x, x_dot, d
+        controller.set(ctrl_reference, ref)  # the first 18 of x_d, x_d_dot, x_d_ddot, wrench
         try:
             controller.step(t, h)
         except CoSimulationError as exc:
@@ -361,14 +364,12 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
             p_in_np[0:6] = c_out_np[0:6]
         plant.set(plant_inputs, p_in)
         plant.get(plant_dq, dq)
-        time[k] = t
-        for name, values in (
-            ("x", state_np[0:6]), ("x_dot", state_np[6:12]), ("d", state_np[12:18]),
-            ("x_d", ref_np[0:6]), ("x_d_dot", ref_np[6:12]), ("x_d_ddot", ref_np[12:18]),
-            ("wrench", ref_np[18:24]), ("tau", p_in_np[0:6]), ("dq_hat", c_out_np[6:12]), ("s", c_out_np[12:18]),
-            ("dq", dq_np),
-        ):
-            signals[name][k] = values
+        row = record[k]
+        row[0:18] = state_np
+        row[18:42] = ref_np
+        row[42:48] = p_in_np[0:6]
+        row[48:60] = c_out_np[6:18]
+        row[60:66] = dq_np
         count = k + 1
         if k < n:
             try:
@@ -380,8 +381,8 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
         if progress is not None and k % report_every == 0:
             progress(k / n)
     return SimulationResult(
-        time=time[:count].copy(),
-        signals={name: values[:count].copy() for name, values in signals.items()},
+        time=np.arange(count) * h,
+        signals={name: record[:count, column : column + 6].copy() for name, column in _RECORD.items()},
         mode=f"fmu-{coupling}",
         step=h,
         controller=controller_name,

@@ -17,7 +17,7 @@ from . import scalar_ops
 __all__ = ["solve", "singular_values", "condition_number", "matmul", "matvec", "matvec_transposed"]
 
 #: Jacobi sweeps of :func:`condition_number`.
-CONDITION_SWEEPS = 8
+CONDITION_SWEEPS = 6
 
 
 @njit
@@ -86,7 +86,7 @@ def singular_values(A: np.ndarray, sweeps: int) -> np.ndarray:
     ----------
     A : numpy.ndarray, shape (n, n)
     sweeps : int
-        Number of sweeps over all ``n (n - 1) / 2`` column pairs (8 reach full precision
+        Number of sweeps over all ``n (n - 1) / 2`` column pairs (6 reach full precision
         for the 6x6 Jacobians of this mechanism; ``tests/test_small_linalg.py``).
 
     Returns
@@ -128,7 +128,7 @@ def singular_values(A: np.ndarray, sweeps: int) -> np.ndarray:
 @njit
 def condition_number(A: np.ndarray) -> float:
     """2-norm condition number ``sigma_max / sigma_min`` of a square matrix (-), from
-    :func:`singular_values` with 8 sweeps; inf for a singular matrix."""
+    :func:`singular_values` with :data:`CONDITION_SWEEPS` sweeps; inf for a singular matrix."""
     sigma = singular_values(A, CONDITION_SWEEPS)
     largest = sigma[0]
     smallest = sigma[0]

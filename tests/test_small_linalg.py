@@ -42,3 +42,26 @@ def test_products_match_numpy():
     np.testing.assert_allclose(matmul(A, B), A @ B, rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(matvec(A, v), A @ v, rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(matvec_transposed(A, w), A.T @ w, rtol=1e-13, atol=1e-14)
+
+
+def test_jacobi_singular_values_match_lapack():
+    """One-sided Jacobi with CONDITION_SWEEPS fixed sweeps against LAPACK's SVD, on random 6x6
+    matrices and on the mechanism's homogenised Jacobians up to condition numbers of 1e3."""
+    from pus6 import Mechanism
+    from pus6.small_linalg import CONDITION_SWEEPS, condition_number, singular_values
+
+    rng = np.random.default_rng(7)
+    mech = Mechanism.paper()
+    matrices = [rng.normal(size=(6, 6)) for _ in range(500)]
+    for _ in range(1500):
+        x = np.array([0, 0.42, 0, 0, 0, 0]) + rng.uniform(-1, 1, 6) * [0.15, 0.1, 0.15, 0.5, 0.5, 0.5]
+        J = mech.twist_jacobian(x) if np.all(mech.reach_margin(x) > 0) else None
+        if J is not None and np.linalg.cond(J) < 1e3:
+            matrices.append(J)
+    assert len(matrices) > 1000
+    for A in matrices:
+        reference = np.linalg.svd(A, compute_uv=False)
+        ours = np.sort(singular_values(A, CONDITION_SWEEPS))[::-1]
+        cond = reference[0] / reference[-1]
+        np.testing.assert_allclose(ours, reference, rtol=50 * cond * np.finfo(float).eps)
+        assert condition_number(A) == pytest.approx(cond, rel=50 * cond * np.finfo(float).eps)
