@@ -208,52 +208,53 @@ def pytest_unconfigure(config):
 
 
 # ---------------------------------------------------------------------------- FMUs
-@pytest.fixture(scope="session")
-def python_fmu_dir():
-    """The pythonfmu FMUs and the SSP of the current sources, built once per source version."""
+def _fmus_once(name: str, build) -> "Path":
+    """The folder ``<tmp>/<name>`` holding FMUs and their SSP, made by ``build(folder)`` (which
+    returns the three FMU paths) unless an earlier session already did. Built in a staging
+    folder and renamed, so a crashed or concurrent build never leaves a half folder."""
     import tempfile
     from pathlib import Path
 
     import build_fmu
 
-    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-{build_fmu.source_tag()}"
+    out = Path(tempfile.gettempdir()) / name
     if not (out / "pus6_loop.ssp").is_file():
         staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
-        built = build_fmu.build(staging)
-        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, built)))
+        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, build(staging))))
         try:
             staging.rename(out)
         except OSError:  # built concurrently by another process
             shutil.rmtree(staging, ignore_errors=True)
     return out
+
+
+@pytest.fixture(scope="session")
+def python_fmu_dir():
+    """The pythonfmu FMUs and the SSP of the current sources, built once per source version."""
+    import build_fmu
+
+    return _fmus_once(f"pus6-test-fmu-{build_fmu.source_tag()}", build_fmu.build)
 
 
 @pytest.fixture(scope="session")
 def native_fmu_dir():
     """The native FMUs and SSP of the current sources (build_fmu.py --kind native), built once per
-    source version into the temporary folder and reused by later sessions."""
-    import tempfile
+    version of the sources (pus6/, fmu_src/ and the C files of fmu_src/native)."""
+    import hashlib
     from pathlib import Path
 
     import build_fmu
     from fmu_src.native.build import NativeBuildError, build_native_all
 
-    import hashlib
-
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256(build_fmu.source_tag().encode())
     for path in sorted(p for p in (root / "fmu_src" / "native").rglob("*") if p.suffix in (".py", ".c", ".h")):
         digest.update(path.name.encode() + path.read_bytes())
-    out = Path(tempfile.gettempdir()) / f"pus6-test-fmu-native-{digest.hexdigest()[:10]}"
-    if not (out / "pus6_loop.ssp").is_file():
-        staging = Path(tempfile.mkdtemp(prefix=out.name + "-", dir=out.parent))
+
+    def build(folder):
         try:
-            built = build_native_all(staging, list(build_fmu.FMUS))
+            return build_native_all(folder, list(build_fmu.FMUS))
         except NativeBuildError as exc:
             pytest.fail(f"native FMU build failed: {exc}")
-        build_fmu.write_ssp(staging, dict(zip(build_fmu.FMUS, built)))
-        try:
-            staging.rename(out)
-        except OSError:  # built concurrently by another process
-            shutil.rmtree(staging, ignore_errors=True)
-    return out
+
+    return _fmus_once(f"pus6-test-fmu-native-{digest.hexdigest()[:10]}", build)
