@@ -263,3 +263,18 @@ def test_controller_bad_gain_names_it(native_fmu_dir):
         assert any("digital_phi2[4]" in text and "2.5" in text for text in controller.errors())
     finally:
         controller.close()
+
+
+def test_fmpy_simulate_fmu_runs_the_native_plant(native_fmu_dir):
+    """fmpy's own simulator (not pus6's master) with the holding forces as input: the platform
+    stays at home, as pus6.Mechanism says it must."""
+    from fmpy import simulate_fmu
+
+    hold = Mechanism.paper().inverse_dynamics(HOME, np.zeros(6), np.zeros(6))
+    signals = np.array([(0.0, *hold), (1.0, *hold)], dtype=[("time", float)] + [(f"tau[{i}]", float) for i in range(1, 7)])
+    result = simulate_fmu(str(native_fmu_dir / "Pus6Plant.fmu"), stop_time=1.0, output_interval=1e-3, input=signals,
+                          output=["x[2]", "d[1]", "dq[2]"])
+    assert len(result) == 1001
+    assert np.abs(result["x[2]"] - HOME[1]).max() < 1e-12
+    assert result["d[1]"][-1] == pytest.approx(Mechanism.paper().inverse_kinematics(HOME)[0], rel=1e-12)
+    assert np.abs(result["dq[2]"]).max() < 1e-9  # no modelling error: the nominal model explains everything
