@@ -121,3 +121,37 @@ def build_dummy(out_dir: Path) -> Path:
 
     return build_native_fmu(slave_class(DUMMY / "dummy_slave.py"), out_dir, [], DUMMY / "model_dummy.c",
                             DUMMY / "model_dummy.h")
+
+
+def run_python(code: str, *args: str, env: dict[str, str] | None = None, timeout: float = 300.0) -> str:
+    """stdout of ``python -c code args`` in its own process group, killed as a group (wine servers
+    included) if it outlives ``timeout`` seconds; raises AssertionError with its output on failure."""
+    import os
+    import signal
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=env, start_new_session=True)
+    try:
+        out, err = child.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(child.pid, signal.SIGKILL)
+        out, err = child.communicate()
+        raise AssertionError(f"child still running after {timeout:g} s, killed:\n{out[-2000:]}{err[-2000:]}") from None
+    assert child.returncode == 0, out[-2000:] + err[-2000:]
+    return out
+
+
+class wine_lock:
+    """Serialise fmpy's wine remoting across processes: its client and server meet on a fixed
+    localhost TCP port, so two concurrent sessions (two test runs) would connect crosswise."""
+
+    def __enter__(self):
+        import fcntl
+
+        self._file = open(Path(tempfile.gettempdir()) / "pus6-wine-remoting.lock", "w")
+        fcntl.flock(self._file, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._file.close()

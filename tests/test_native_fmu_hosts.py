@@ -15,7 +15,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -23,7 +22,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import FMI_HOSTS, build_native_host, unpack
+from native_tools import FMI_HOSTS, build_native_host, run_python, unpack, wine_lock
 from pus6 import Mechanism
 
 FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
@@ -138,10 +137,8 @@ def _plant_run(fmu: Path, env: dict[str, str] | None = None) -> list[float]:
         " output=[f'x[{i}]' for i in range(1, 7)] + [f'x_dot[{i}]' for i in range(1, 7)])\n"
         "print(' '.join(repr(float(v)) for v in r[-1].tolist()[1:]))\n"
     )
-    done = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, env=env,
-                          timeout=900)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    return [float(v) for v in done.stdout.strip().splitlines()[-1].split()]
+    out = run_python(code, str(fmu), env=env, timeout=300)
+    return [float(v) for v in out.strip().splitlines()[-1].split()]
 
 
 def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp_path):
@@ -164,7 +161,8 @@ def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp
     add_remoting(str(windows_only), "linux64", "win64")
     env = dict(os.environ, PATH=f"{Path(wine).parent}{os.pathsep}{os.environ.get('PATH', '')}", WINEDEBUG="-all")
     linux = np.array(_plant_run(fmu))
-    windows = np.array(_plant_run(windows_only, env))
+    with wine_lock():
+        windows = np.array(_plant_run(windows_only, env))
     assert np.abs(linux[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
     np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-15)
 

@@ -12,7 +12,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import FMI_HOSTS, build_dummy, build_native_host, unpack
+from native_tools import FMI_HOSTS, build_dummy, build_native_host, run_python, unpack, wine_lock
 
 X0 = np.array([0.5, -0.25])
 GAIN = 2.0
@@ -102,10 +101,8 @@ def _simulate_in_child(fmu: Path, env: dict[str, str] | None = None) -> np.ndarr
         "r = simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.01, input=u, output=['x[1]'])\n"
         "print(' '.join(repr(float(v)) for v in r['x[1]']))\n"
     )
-    done = subprocess.run([sys.executable, "-c", code, str(fmu)], capture_output=True, text=True, env=env,
-                          timeout=600)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    return np.array([float(v) for v in done.stdout.strip().splitlines()[-1].split()])
+    out = run_python(code, str(fmu), env=env, timeout=300)
+    return np.array([float(v) for v in out.strip().splitlines()[-1].split()])
 
 
 def test_binary_built_from_sources_with_cmake_and_fmpy_matches(fmu, tmp_path):
@@ -167,4 +164,6 @@ def test_win64_dll_runs_under_wine_through_fmpy_remoting(fmu, tmp_path):
     add_remoting(str(windows_only), "linux64", "win64")
     env = dict(os.environ, PATH=f"{Path(wine).parent}{os.pathsep}{os.environ.get('PATH', '')}", WINEDEBUG="-all")
     t = np.arange(101) * 0.01
-    np.testing.assert_allclose(_simulate_in_child(windows_only, env), X0[0] + GAIN * U[0] * t, rtol=1e-12)
+    with wine_lock():
+        x = _simulate_in_child(windows_only, env)
+    np.testing.assert_allclose(x, X0[0] + GAIN * U[0] * t, rtol=1e-12)
