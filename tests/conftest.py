@@ -180,10 +180,12 @@ def needs_system_package(package: str) -> pytest.MarkDecorator:
     return pytest.mark.skipif(reason is not None, reason=reason or "")
 
 
-# ---------------------------------------------------------------------------- pythonfmu exit crash
-# pythonfmu 0.7.0's finalizePythonInterpreter (a destructor of the FMU's shared library) reads
-# freed memory when the interpreter exits and can abort the process (rc 134) after all tests
-# passed. Once the session is over, leave with os._exit and pytest's own exit status.
+# ---------------------------------------------------------------------------- pythonfmu at exit
+# The FMUs of this tree no longer abort the process at exit (fmu_src/bootstrap.py,
+# tests/test_fmu_hosts.py), but pythonfmu 0.7.0 leaves objects behind that are unsafe for the
+# cyclic garbage collector (tests/test_fmu.py), and the interpreter's finalisation collects
+# once more whatever gc.disable() says. Once the session is over, leave with os._exit and
+# pytest's own exit status.
 _EXIT_STATUS: list[int] = []
 
 
@@ -202,8 +204,12 @@ def pytest_unconfigure(config):
         import os
         import sys
 
-        sys.stdout.flush()
-        sys.stderr.flush()
+        # os._exit drops unflushed buffers: flush pytest's own writer (the summary and closing
+        # line) and every standard stream, whichever objects they are by now.
+        config.get_terminal_writer().flush()
+        for stream in (sys.stdout, sys.stderr, sys.__stdout__, sys.__stderr__):
+            if stream is not None:
+                stream.flush()
         os._exit(_EXIT_STATUS[0])
 
 
