@@ -144,7 +144,7 @@ def run_python(code: str, *args: str, env: dict[str, str] | None = None, timeout
 
 class wine_lock:
     """Serialise fmpy's wine remoting across processes: its client and server meet on a fixed
-    localhost TCP port, so two concurrent sessions (two test runs) would connect crosswise."""
+    localhost TCP port: of two concurrent sessions (two test runs) one fails or hangs."""
 
     def __enter__(self):
         import fcntl
