@@ -138,7 +138,7 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[tuple[str
                          ("fmusim, plant alone, max_step 1 ms", ["--start-value", "max_step", repr(H)])):
         command = [str(FMUSIM), "--interface-type", "cs", "--stop-time", repr(duration), "--output-interval", repr(H),
                    "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
-                   *extra, str(native / "Pus6Plant.fmu")]
+                   *extra, str((native / "Pus6Plant.fmu").resolve())]
         start = time.perf_counter()
         subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
         wall = time.perf_counter() - start
