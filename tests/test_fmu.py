@@ -308,3 +308,15 @@ def test_pus6_run_fmu_writes_results(fmu_dir, tmp_path):
     assert completed.returncode == 0, completed.stderr
     assert "fmu-gauss-seidel" in completed.stdout
     assert (out / "timeseries.csv").is_file() and (out / "metrics.json").is_file()
+
+
+def test_python_plant_stops_beyond_the_conditioning_limit(fmu_dir):
+    """A step that starts at a pose beyond pus6.conditioning's limit fails with the reason."""
+    plant = FmuInstance(fmu_dir / FMU_FILES["plant"], "plant")
+    try:
+        plant.set_parameters({"x0[1]": 0.18208385612227534})  # kappa = 1500 > 1000, still reachable
+        plant.initialise(0.0)
+        with pytest.raises(CoSimulationError, match="SingularConfigurationError"):
+            plant.step(0.0, 1e-3)
+    finally:
+        plant.close()

@@ -278,3 +278,20 @@ def test_fmpy_simulate_fmu_runs_the_native_plant(native_fmu_dir):
     assert np.abs(result["x[2]"] - HOME[1]).max() < 1e-12
     assert result["d[1]"][-1] == pytest.approx(Mechanism.paper().inverse_kinematics(HOME)[0], rel=1e-12)
     assert np.abs(result["dq[2]"]).max() < 1e-9  # no modelling error: the nominal model explains everything
+
+
+#: A reachable pose beyond the conditioning limit of pus6.conditioning (kappa = 1500 > 1000): the
+#: platform 0.182 m to the side, within 1e-7 m of the reach limit.
+BEYOND_CONDITIONING_LIMIT = 0.18208385612227534
+
+
+def test_initial_pose_beyond_the_conditioning_limit_is_an_error(plant):
+    from pus6.conditioning import CONDITION_LIMIT
+
+    x0 = [BEYOND_CONDITIONING_LIMIT, 0.42, 0.0, 0.0, 0.0, 0.0]
+    assert Mechanism.paper().conditioning(x0).condition > CONDITION_LIMIT
+    plant.slave.setupExperiment(startTime=0.0)
+    plant.set({"x0[1]": x0[0]})
+    plant.slave.enterInitializationMode()
+    assert plant.call("exitInitializationMode") == ERROR
+    assert any("conditioning limit" in text and "x0" in text for text in plant.errors())
