@@ -20,6 +20,9 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     # kind = "waypoints": times = [N >= 4 numbers, s], poses = [[6 numbers] x N] (cubic spline)
     # kind = "csv": file = "path.csv" (relative to the scenario file; columns time, x[1..6],
     #     optionally x_dot[1..6], x_ddot[1..6])
+    # kind = "gait": pelvic gait (docs/gait.md): speed, population, age | stride_time | cadence,
+    #     centre, ramp_strides, [trajectory.<axis>] mean/amplitude/phase (deg, mm),
+    #     [[trajectory.harmonics]]; or file = "cycle.csv" (one measured cycle)
 
     [disturbance]                 # or several [[disturbance]] tables, which are summed
     kind = "sinusoid"             # amplitude = [6], omega = rad/s, phase = 0, offset = [6]
@@ -111,6 +114,7 @@ from .disturbances import (
     SumDisturbance,
 )
 from .errors import ParameterError, ScenarioError
+from .gait import read_gait_table
 from .mechanism import Mechanism, ModelError
 from .parameters import MechanismParameters
 from .simulation import Observer, Progress, SimulationResult, simulate
@@ -177,7 +181,7 @@ CONTROLLER_KINDS: dict[str, _ControllerKind] = {
     ),
 }
 
-_TRAJECTORY_KINDS = ("paper-section52", "sinusoid", "waypoints", "csv")
+_TRAJECTORY_KINDS = ("paper-section52", "sinusoid", "waypoints", "csv", "gait")
 _DISTURBANCE_KINDS = ("none", "sinusoid", "step", "csv")
 
 
@@ -202,6 +206,10 @@ def _read_trajectory(table: ConfigTable, base_dir: Path) -> tuple[Trajectory, di
             times = table.array("times", (-1,))
             poses = table.array("poses", (times.size, 6))
             trajectory = CsvTrajectory(times, poses, name="waypoints")
+        elif kind == "gait":
+            trajectory, path = read_gait_table(table, lambda reader: _read_file(table, base_dir, reader))
+            if path is not None:
+                config["file"] = path
         else:
             trajectory, config["file"] = _read_file(table, base_dir, CsvTrajectory.from_file)
     table.finish()
@@ -361,7 +369,7 @@ def _input_copies(data: dict[str, Any]) -> dict[str, tuple[dict[str, Any], str]]
     """The tables of ``data`` (normalised: disturbances as a list) that read a CSV file, by the
     name of its copy in a results folder: ``(table, absolute path)``."""
     found = {}
-    if data["trajectory"].get("kind") == "csv":
+    if data["trajectory"].get("kind") in ("csv", "gait") and "file" in data["trajectory"]:
         found[TRAJECTORY_COPY] = (data["trajectory"], data["trajectory"]["file"])
     for n, table in enumerate(data.get("disturbance", []), start=1):
         if table.get("kind") == "csv":
