@@ -618,7 +618,8 @@ def _run_workspace(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
     summary: dict[str, Any] = {"maps": [m.summary() for m in maps], "seconds": seconds,
-                               "stroke": [mechanism.params.stroke_min, mechanism.params.stroke_max],
+                               "stroke": [v if math.isfinite(v) else None  # None: unbounded
+                                          for v in (mechanism.params.stroke_min, mechanism.params.stroke_max)],
                                "condition_limit": mechanism.condition_limit}
     for workspace_map in maps:
         write_csv(out / f"map-{workspace_map.name}.csv", workspace_map.columns())
@@ -626,7 +627,7 @@ def _run_workspace(args: argparse.Namespace) -> int:
     if along is not None:
         summary["scenario"] = {"name": scenario.name, **along.summary()}
         write_csv(out / f"margins-{scenario.name}.csv", along.columns())
-    (out / "workspace-summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    (out / "workspace-summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     print(_workspace_table(summary))
     print(f"{sum(m.size for m in maps)} poses in {len(maps)} maps of {points} x {points} in {seconds:.2f} s")
     print(f"results: {out}")
@@ -648,7 +649,9 @@ def _workspace_table(summary: Mapping[str, Any]) -> str:
     along = summary.get("scenario")
     if along is not None:
         def at(key: str) -> str:
-            return "-" if along[key] is None else f"{along[key]:.4g} at t = {along[key + '_time_s']:.4g} s"
+            if along[key] is None:
+                return "none (unbounded or unreachable)"
+            return f"{along[key]:.4g} at t = {along[key + '_time_s']:.4g} s"
 
         lines.append(f"scenario {along['name']} ({along['samples']} samples): min reach margin (m) {at('min_reach_margin')}; "
                      f"min stroke margin (m) {at('min_stroke_margin')}; max kappa {at('max_kappa')} "

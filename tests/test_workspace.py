@@ -126,7 +126,7 @@ def test_cli_writes_maps_and_refuses_a_folder_holding_them(tmp_path, capsys):
     assert len([n for n in names if n.startswith("map-tilt-obliquity")]) == 6
     assert "margins-paper-case1.csv" in names
     summary = json.loads((out / "workspace-summary.json").read_text())
-    assert summary["maps"][0]["points"] == [11, 11]
+    assert summary["maps"][0]["points"] == [11, 11] and summary["stroke"] == [None, None]  # unbounded
     assert summary["scenario"]["counts"]["unreachable"] == 0
     rows = (out / "map-vertical-lateral.csv").read_text().splitlines()
     assert len(rows) == 1 + 11 * 11 and rows[0].startswith("x[1],")
@@ -147,3 +147,14 @@ def test_cli_bad_arguments_give_one_line_naming_the_value(tmp_path, capsys, opti
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and value in err[0]
     assert not out.exists()
+
+
+def test_cli_stroke_option_shrinks_the_inside_share(tmp_path):
+    shares = []
+    for extra in ([], ["--stroke", "0,0.2"]):
+        out = tmp_path / f"maps{len(extra)}"
+        assert main(["workspace", "--out", str(out), "--points", "21", "--quiet", *extra]) == 0
+        summary = json.loads((out / "workspace-summary.json").read_text())
+        shares.append(summary["maps"][0]["fractions"])
+    assert shares[1]["inside"] < shares[0]["inside"]
+    assert shares[0]["beyond stroke"] == 0 < shares[1]["beyond stroke"]
