@@ -34,6 +34,7 @@ from ._config import ConfigTable
 from .errors import InputError, ScenarioError
 from .tables import read_csv
 from .trajectories import Trajectory, TrajectorySample
+from .validation import check_vector
 
 __all__ = [
     "AXES",
@@ -192,7 +193,8 @@ class GaitTrajectory(Trajectory):
         self.name = name
         self.stride_time = _positive("stride_time", stride_time, "s")
         self.mean = np.asarray(_finite_vector("mean", mean), dtype=float)
-        ramp = float(ramp_strides)
+        numeric = isinstance(ramp_strides, (int, float, np.floating)) and not isinstance(ramp_strides, bool)
+        ramp = float(ramp_strides) if numeric else math.nan
         if not (math.isfinite(ramp) and ramp >= 0):
             raise InputError(f"gait ramp_strides must be a finite number >= 0, got {ramp_strides!r}")
         self.ramp_strides = ramp
@@ -334,8 +336,6 @@ def _positive(name: str, value: Any, unit: str) -> float:
 
 
 def _finite_vector(name: str, value: ArrayLike, length: int = 6) -> np.ndarray:
-    from .validation import check_vector
-
     return check_vector(f"gait {name}", value, length)
 
 

@@ -215,6 +215,7 @@ def test_closure_tolerance_accepts_a_small_mismatch(tmp_path: Path):
         (lambda: GaitTrajectory("1", np.zeros(6)), "stride_time must be a number, got '1'"),
         (lambda: GaitTrajectory(1.0, np.zeros(5)), "gait mean"),
         (lambda: GaitTrajectory(1.0, np.zeros(6), ramp_strides=-1), "ramp_strides must be .* >= 0, got -1"),
+        (lambda: GaitTrajectory(1.0, np.zeros(6), ramp_strides="2"), "ramp_strides must be .* >= 0, got '2'"),
         (lambda: GaitHarmonic("pitch", 1, 0.1), "axis must be one of lateral.*got 'pitch'"),
         (lambda: GaitHarmonic("tilt", 0, 0.1), "order must be an integer >= 1, got 0"),
         (lambda: GaitHarmonic("tilt", 1.5, 0.1), "order must be an integer >= 1, got 1.5"),
@@ -308,3 +309,15 @@ def test_scenario_gait_errors_name_file_key_and_value(tmp_path: Path, body: str,
 
 def test_axes_follow_the_pose_order_of_the_conventions():
     assert AXES == ("lateral", "vertical", "anteroposterior", "tilt", "rotation", "obliquity")
+
+
+def test_scenario_gait_round_trips_through_its_toml(tmp_path: Path):
+    sampled_cycle(tmp_path)
+    times = np.linspace(0.0, 4.0, 401)
+    parametric = 'speed = "slow"\npopulation = "cp"\nage = 4\n[trajectory.rotation]\namplitude = 6\n'
+    for body in (parametric, 'file = "cycle.csv"\n'):
+        first = load_scenario(gait_scenario(tmp_path, body))
+        again = tmp_path / "again.toml"
+        again.write_text(first.to_toml())
+        expected = first.trajectory().evaluate(times).x
+        np.testing.assert_array_equal(load_scenario(again).trajectory().evaluate(times).x, expected)
