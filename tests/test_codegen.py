@@ -79,7 +79,7 @@ def test_generated_plant_equals_the_kernels(evaluate):
     out = evaluate({
         "plant_step_exact": np.hstack([x, v, tau, wrench, mech, eps, dt]),
         "plant_step_paper": np.hstack([x, v, tau, wrench, mech, eps, dt]),
-        "plant_pose": np.hstack([x, mech]),
+        "pose_measures": np.hstack([x, mech]),
         "plant_outputs_exact": np.hstack([x, v, tau, wrench, mech, eps]),
     })
     length = characteristic_length(PARAMS)
@@ -90,7 +90,7 @@ def test_generated_plant_equals_the_kernels(evaluate):
     pose = np.array([np.concatenate([
         kinematics.slider_positions(x[n], PACKED), [pose_condition(x[n], PACKED, length)],
         *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
-    assert _relative(out["plant_pose"], pose) <= 1e-12
+    assert _relative(out["pose_measures"], pose) <= 1e-12
     rates = []
     for n in range(N):
         scale = 1 + eps[n]

@@ -295,3 +295,26 @@ def test_initial_pose_beyond_the_conditioning_limit_is_an_error(plant):
     plant.slave.enterInitializationMode()
     assert plant.call("exitInitializationMode") == ERROR
     assert any("conditioning limit" in text and "x0" in text for text in plant.errors())
+
+
+def test_controller_checks_its_nominal_model_and_the_measured_pose(native_fmu_dir):
+    """The controller's mechanism parameters are validated like pus6.MechanismParameters, and a
+    measured pose the nominal model cannot reach is an error naming it (as pus6.Mechanism raises)."""
+    bad = Instance(native_fmu_dir / "Pus6Controller.fmu", "bad")
+    try:
+        bad.slave.setupExperiment(startTime=0.0)
+        bad.set({"link_mass": 0.0})
+        bad.slave.enterInitializationMode()
+        assert bad.call("exitInitializationMode") == ERROR
+        assert any("link_mass" in text for text in bad.errors())
+    finally:
+        bad.close()
+    controller = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
+    try:
+        controller.initialise()
+        _set_vector(controller, "x", [0.5, 0.42, 0.0, 0.0, 0.0, 0.0])
+        _set_vector(controller, "x_d", HOME)
+        assert controller.call("doStep", 0.0, 1e-3) == ERROR
+        assert any("measured state" in text and "cannot reach" in text for text in controller.errors())
+    finally:
+        controller.close()

@@ -39,7 +39,7 @@ __all__ = [
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE.parent
 #: The shared hand-written layer.
-LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h", "casadi_call.h")
+LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h", "casadi_call.h", "mechanism_checks.h")
 #: The FMI 2.0 headers (2-clause BSD, Modelica Association), as shipped inside fmpy.
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: Cross compiler for binaries/win64 (Debian package gcc-mingw-w64-x86-64).

@@ -20,6 +20,8 @@
 #include "fmi2_layer.h"
 #include "casadi_call.h"
 #include "controller_generated.h"
+#include "mechanism_constants.h"
+#include "mechanism_checks.h"
 
 /* pus6.control.kernels.REACHING_ITERATIONS and ACCELERATION_ITERATIONS (checked by the tests). */
 #define REACHING_ITERATIONS 60
@@ -288,6 +290,15 @@ fmi2Status model_initialise(ModelInstance *m) {
         log_message(m, fmi2Error, "logStatusError", "parameter euler_rates must be 0 (exact) or 1 (paper), got %d", euler);
         return fmi2Error;
     }
+    if (check_mechanism_parameters(m)) return fmi2Error;  /* the nominal model, as pus6.Mechanism does */
+    {
+        char why[512];
+        const double zero[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        if (check_pose(m, R(home_pose), zero, euler == 0, 0, why, sizeof why)) {
+            log_message(m, fmi2Error, "logStatusError", "parameter home_pose: %s", why);
+            return fmi2Error;
+        }
+    }
     if (check_rules(m, KIND_RULES[kind].rules, KIND_RULES[kind].n)) return fmi2Error;
     if (kind == KIND_DIGITAL && digital_initialise(m) != fmi2OK) return fmi2Error;
     for (i = 0; i < 6; i++) {
@@ -310,7 +321,13 @@ fmi2Status model_initialise(ModelInstance *m) {
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     double tau[6], s[6], q[6], limited[6], clipped[6];
     int i, failed = 0;
-    fmi2Status status =
+    char why[512];
+    fmi2Status status;
+    if (check_pose(m, R(x), R(x_dot), m->data.state.exact, 0, why, sizeof why)) {
+        log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: measured state: %s", t, why);
+        return fmi2Error;
+    }
+    status =
         m->data.state.kind == KIND_DIGITAL ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
     if (status != fmi2OK) return status;
     for (i = 0; i < 6; i++) failed |= !isfinite(tau[i]);

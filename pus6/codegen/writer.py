@@ -29,8 +29,9 @@ def _plant():
 
 def _controller():
     from .controller import controller_functions
+    from .plant import pose_function
 
-    return controller_functions()
+    return [*controller_functions(), pose_function()]
 
 
 def _scenario():
@@ -38,6 +39,9 @@ def _scenario():
 
     return scenario_functions()
 
+
+#: FMUs whose C model checks poses: they get ``mechanism_constants.h`` (pus6's limits).
+WITH_CONSTANTS = {"plant", "controller"}
 
 #: FMU name -> the functions its C model calls.
 FUNCTIONS: dict[str, Callable[[], list]] = {"plant": _plant, "controller": _controller, "scenario": _scenario}
@@ -72,7 +76,7 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
         if result.returncode != 0:
             raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
         return [out / f"{n}_generated.{ext}" for n in names for ext in ("c", "h")] + (
-            [out / "plant_constants.h"] if "plant" in names else []
+            [out / "mechanism_constants.h"] if set(names) & WITH_CONSTANTS else []
         )
     import casadi
 
@@ -85,11 +89,11 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
             generator.add(function)
         generator.generate(str(out) + os.sep)
         paths += [out / f"{name}_generated.c", out / f"{name}_generated.h"]
-        if name == "plant":
+        if name in WITH_CONSTANTS:
             from .plant import constants_header
 
-            (out / "plant_constants.h").write_text(constants_header())
-            paths.append(out / "plant_constants.h")
+            (out / "mechanism_constants.h").write_text(constants_header())
+            paths.append(out / "mechanism_constants.h")
     return paths
 
 

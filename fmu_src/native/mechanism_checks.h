@@ -1,0 +1,155 @@
+/*
+ * mechanism_checks.h -- the checks of pus6.Mechanism and pus6.MechanismParameters shared by the
+ * native plant and controller FMUs (both carry the mechanism parameters, with the same names).
+ *
+ * check_mechanism_parameters: the rules of pus6.MechanismParameters, with messages naming the
+ * parameter and its value. check_pose: reach, leg and Euler singularity, conditioning limit
+ * (pus6.conditioning) and stroke of a pose, from the generated function pose_measures
+ * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
+ * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
+ * casadi_call.h, mechanism_constants.h and their generated header; a model that records the slider positions
+ * defines PUS6_STORE_SLIDER_POSITIONS(m, d) before including it.
+ */
+#ifndef PUS6_MECHANISM_CHECKS_H
+#define PUS6_MECHANISM_CHECKS_H
+
+#include <math.h>
+#include <stdio.h>
+
+#ifndef PUS6_STORE_SLIDER_POSITIONS
+#define PUS6_STORE_SLIDER_POSITIONS(m, d) ((void)(m), (void)(d))
+#endif
+
+/* FMU start value that stands for an unbounded stroke (fmu_src/common.py UNBOUNDED_STROKE). */
+#define UNBOUNDED_STROKE 1e3
+
+#define PUS6_R(name) (m->data.real + VR_##name)
+
+/* Slider positions and health measures of pose x (the generated pose_measures). */
+typedef struct {
+    double d[6], kappa, radicand[6], transmission[6];
+} PoseMeasures;
+
+static int pus6_evaluate_pose(ModelInstance *m, const double *x, PoseMeasures *p) {
+    const double *in[] = {x, PUS6_R(rail_points)};
+    double *out[] = {p->d, &p->kappa, p->radicand, p->transmission};
+    return PUS6_CALL(pose_measures, in, out);
+}
+
+static void pus6_format_pose(const double *x, char *text, size_t size) {
+    snprintf(text, size, "[%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]", x[0], x[1], x[2], x[3], x[4], x[5]);
+}
+
+/* The checks of pus6.Mechanism at a pose: 0 if it is valid, else a message in `why`. */
+/* 0 if pose x (with rate x_dot) passes, else a message in `why`. Always: finite state, reach,
+ * leg and (exact map) Euler singularity, as pus6.Mechanism's pose check; with `limits` also the
+ * conditioning limit and the stroke, as the plant's step (pus6.Mechanism.integrate_held and
+ * inverse_kinematics). */
+static int check_pose(ModelInstance *m, const double *x, const double *x_dot, int exact, int limits, char *why,
+                      size_t size) {
+    PoseMeasures o;
+    char pose[200];
+    int i;
+    pus6_format_pose(x, pose, sizeof pose);
+    for (i = 0; i < 6; i++) {
+        if (!isfinite(x[i]) || !isfinite(x_dot[i])) {
+            snprintf(why, size, "the state is not finite at pose %s (x[%d] = %g, x_dot[%d] = %g)", pose, i + 1, x[i],
+                     i + 1, x_dot[i]);
+            return 1;
+        }
+    }
+    if (pus6_evaluate_pose(m, x, &o) != 0) {
+        snprintf(why, size, "internal error: generated pose_measures failed");
+        return 1;
+    }
+    for (i = 0; i < 6; i++) {
+        if (!(o.radicand[i] >= 0.0)) {
+            snprintf(why, size, "leg %d cannot reach pose %s (l^2 - |r_perp|^2 = %.6g m^2)", i + 1, pose, o.radicand[i]);
+            return 1;
+        }
+    }
+    for (i = 0; i < 6; i++) {
+        if (fabs(o.transmission[i]) < PUS6_TRANSMISSION_TOLERANCE) {
+            snprintf(why, size, "leg %d is singular at pose %s (e.s = %.3g)", i + 1, pose, o.transmission[i]);
+            return 1;
+        }
+    }
+    if (exact && fabs(cos(x[4])) < PUS6_EULER_TOLERANCE) {
+        snprintf(why, size, "the Euler-rate map is singular at pose %s (cos(beta) = %.3g)", pose, cos(x[4]));
+        return 1;
+    }
+    if (!limits) return 0;
+    if (!(o.kappa <= PUS6_CONDITION_LIMIT)) {
+        snprintf(why, size, "pose %s is beyond the conditioning limit: condition number %.4g > %g", pose, o.kappa,
+                 PUS6_CONDITION_LIMIT);
+        return 1;
+    }
+    for (i = 0; i < 6; i++) {
+        double lo = *PUS6_R(stroke_min), hi = *PUS6_R(stroke_max);
+        if ((fabs(lo) < UNBOUNDED_STROKE && o.d[i] < lo) || (fabs(hi) < UNBOUNDED_STROKE && o.d[i] > hi)) {
+            snprintf(why, size, "slider %d leaves its stroke [%g, %g] m at pose %s (d = %.6g m)", i + 1, lo, hi, pose,
+                     o.d[i]);
+            return 1;
+        }
+    }
+    PUS6_STORE_SLIDER_POSITIONS(m, o.d);
+    return 0;
+}
+
+/* ---------------------------------------------------------------------- parameters */
+static int positive(ModelInstance *m, const char *name, double value, int strict) {
+    if (strict ? value > 0.0 : value >= 0.0) return 0;
+    log_message(m, fmi2Error, "logStatusError", "parameter %s must be %s and finite, got %.17g", name,
+                strict ? "positive" : "non-negative", value);
+    return 1;
+}
+
+/* Symmetric, and positive definite (strict) or semi-definite: every principal minor. */
+static int inertia(ModelInstance *m, const char *name, const double *I, int strict) {
+    double scale = 1.0, minor2[3], det;
+    int r, c;
+    for (r = 0; r < 9; r++) scale = fmax(scale, fabs(I[r]));
+    for (r = 0; r < 3; r++)
+        for (c = 0; c < 3; c++)
+            if (fabs(I[3 * r + c] - I[3 * c + r]) > 1e-12 * scale) {
+                log_message(m, fmi2Error, "logStatusError", "parameter %s must be symmetric: [%d,%d] = %.17g but [%d,%d] = %.17g",
+                            name, r + 1, c + 1, I[3 * r + c], c + 1, r + 1, I[3 * c + r]);
+                return 1;
+            }
+    minor2[0] = I[0] * I[4] - I[1] * I[3];
+    minor2[1] = I[0] * I[8] - I[2] * I[6];
+    minor2[2] = I[4] * I[8] - I[5] * I[7];
+    det = I[0] * minor2[2] - I[1] * (I[3] * I[8] - I[5] * I[6]) + I[2] * (I[3] * I[7] - I[4] * I[6]);
+    if (strict ? !(I[0] > 0 && minor2[0] > 0 && det > 0)
+               : !(I[0] >= 0 && I[4] >= 0 && I[8] >= 0 && minor2[0] >= 0 && minor2[1] >= 0 && minor2[2] >= 0 && det >= 0)) {
+        log_message(m, fmi2Error, "logStatusError", "parameter %s must be positive %sdefinite, got [[%g, %g, %g], [%g, %g, %g], [%g, %g, %g]]",
+                    name, strict ? "" : "semi-", I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8]);
+        return 1;
+    }
+    return 0;
+}
+
+/* The checks of pus6.MechanismParameters on the FMU's mechanism parameters (the reach of the
+ * home pose is checked with check_pose). */
+static int check_mechanism_parameters(ModelInstance *m) {
+    const double *s = PUS6_R(rail_axis);
+    double norm = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+    if (positive(m, "link_length", *PUS6_R(link_length), 1) || positive(m, "platform_mass", *PUS6_R(platform_mass), 1) ||
+        positive(m, "slider_mass", *PUS6_R(slider_mass), 1) || positive(m, "link_mass", *PUS6_R(link_mass), 1) ||
+        positive(m, "link_inertia_transverse", *PUS6_R(link_inertia_transverse), 1) ||
+        positive(m, "link_inertia_axial", *PUS6_R(link_inertia_axial), 0) || positive(m, "payload_mass", *PUS6_R(payload_mass), 0) ||
+        inertia(m, "platform_inertia", PUS6_R(platform_inertia), 1) || inertia(m, "payload_inertia", PUS6_R(payload_inertia), 0))
+        return 1;
+    if (fabs(norm - 1.0) > 1e-9) {
+        log_message(m, fmi2Error, "logStatusError", "parameter rail_axis must be a unit vector, got norm %.17g", norm);
+        return 1;
+    }
+    if (!(*PUS6_R(stroke_min) < *PUS6_R(stroke_max))) {
+        log_message(m, fmi2Error, "logStatusError", "stroke limits must satisfy stroke_min < stroke_max, got %g, %g",
+                    *PUS6_R(stroke_min), *PUS6_R(stroke_max));
+        return 1;
+    }
+    return 0;
+}
+
+#endif
