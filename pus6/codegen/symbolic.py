@@ -59,22 +59,30 @@ class Sym:
     def __init__(self, sx) -> None:
         self.sx = sx
 
-    def _binary(function, reflected=False):  # noqa: N805 - a factory used in the class body
+    def _binary(function, reflected=False, identity=None):  # noqa: N805 - a factory used in the class body
         def method(self, other):
             if isinstance(other, numpy.ndarray):
                 return NotImplemented
+            if identity is not None and not isinstance(other, Sym):
+                shortcut = identity(float(other))
+                if shortcut is not None:
+                    return self if shortcut == "self" else shortcut
             other = other.sx if isinstance(other, Sym) else other
             return Sym(function(other, self.sx) if reflected else function(self.sx, other))
 
         return method
 
-    __add__ = _binary(lambda a, b: a + b)
-    __radd__ = _binary(lambda a, b: a + b, True)
-    __sub__ = _binary(lambda a, b: a - b)
+    # Operations with the constants 0 and 1 that the kernels' zero-initialised arrays and
+    # identity matrices bring are not recorded: x + 0, x - 0, x * 1, x / 1 are x and x * 0 is
+    # 0 (for finite x; only the sign of a zero result can differ), so the generated code does
+    # not spend instructions on them.
+    __add__ = _binary(lambda a, b: a + b, identity=lambda c: "self" if c == 0.0 else None)
+    __radd__ = _binary(lambda a, b: a + b, True, identity=lambda c: "self" if c == 0.0 else None)
+    __sub__ = _binary(lambda a, b: a - b, identity=lambda c: "self" if c == 0.0 else None)
     __rsub__ = _binary(lambda a, b: a - b, True)
-    __mul__ = _binary(lambda a, b: a * b)
-    __rmul__ = _binary(lambda a, b: a * b, True)
-    __truediv__ = _binary(lambda a, b: a / b)
+    __mul__ = _binary(lambda a, b: a * b, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None))
+    __rmul__ = _binary(lambda a, b: a * b, True, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None))
+    __truediv__ = _binary(lambda a, b: a / b, identity=lambda c: "self" if c == 1.0 else None)
     __rtruediv__ = _binary(lambda a, b: a / b, True)
     __pow__ = _binary(lambda a, b: a**b)
     __rpow__ = _binary(lambda a, b: a**b, True)
