@@ -10,7 +10,16 @@
  * deserialised into instance 1 (if any); 10 steps are replayed from the restored state and must
  * give bit-identical values. Prints the final values of instance 0. Exit code 0 on success.
  */
+#ifdef _WIN32
+/* The win64 build (MinGW-w64) runs the FMU's DLL under wine in the tests. */
+#include <windows.h>
+#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define dlsym(lib, name) ((void *)GetProcAddress((HMODULE)(lib), name))
+#define dlclose(lib) FreeLibrary((HMODULE)(lib))
+#define dlerror() "LoadLibrary failed"
+#else
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>

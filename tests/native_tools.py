@@ -103,6 +103,20 @@ def build_native_host(out_dir: Path) -> Path:
     return exe
 
 
+def build_native_host_win64(out_dir: Path) -> Path | None:
+    """tests/native_host.c cross-compiled for win64 (MinGW-w64) into ``out_dir``; None without the compiler."""
+    import fmpy
+
+    compiler = shutil.which("x86_64-w64-mingw32-gcc")
+    if compiler is None:
+        return None
+    exe = out_dir / "native_host.exe"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([compiler, "-std=c99", "-O1", "-D__USE_MINGW_ANSI_STDIO=1", "-I", str(headers), "-o", str(exe),
+                    str(NATIVE_HOST_SOURCE), "-static-libgcc"], check=True)
+    return exe
+
+
 def unpack(fmu: Path, folder: Path) -> Path:
     """Unzip ``fmu`` into ``folder`` and return it."""
     import zipfile

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import FMI_HOSTS, build_native_host, run_python, unpack, wine_lock
+from native_tools import FMI_HOSTS, build_native_host, build_native_host_win64, unpack
 from pus6 import Mechanism
 
 FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
@@ -126,45 +126,36 @@ def _wine64() -> str | None:
     return shutil.which("wine64") or ("/usr/lib/wine/wine64" if os.access("/usr/lib/wine/wine64", os.X_OK) else None)
 
 
-def _plant_run(fmu: Path, env: dict[str, str] | None = None) -> list[float]:
-    """x_dot and x after 0.1 s of the plant from rest at home with 1 N more on slider 1 (fresh interpreter)."""
-    tau = _holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])
-    start = {f"tau[{i + 1}]": float(v) for i, v in enumerate(tau)}
-    code = (
-        "import sys\n"
-        "from fmpy import simulate_fmu\n"
-        f"r = simulate_fmu(sys.argv[1], stop_time=0.1, step_size=0.001, output_interval=0.001, start_values={start!r},"
-        " output=[f'x[{i}]' for i in range(1, 7)] + [f'x_dot[{i}]' for i in range(1, 7)])\n"
-        "print(' '.join(repr(float(v)) for v in r[-1].tolist()[1:]))\n"
-    )
-    out = run_python(code, str(fmu), env=env, timeout=300)
-    return [float(v) for v in out.strip().splitlines()[-1].split()]
-
-
 def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp_path):
+    """The cross-compiled DLL run by the C host (tests/native_host.c, cross-compiled too) under
+    wine64, against the linux binary in the same host: the same values. (No fmpy remoting here:
+    its client and server meet on one fixed TCP port, which concurrent runs share.)"""
     wine = _wine64()
     if wine is None:
-        pytest.skip("wine64 is not installed (apt-get install wine64)")
+        pytest.skip("needs Debian package wine64 (./run setup installs it as root)")
     fmu = native_fmu_dir / "Pus6Plant.fmu"
     with zipfile.ZipFile(fmu) as archive:
         if "binaries/win64/Pus6Plant.dll" not in archive.namelist():
             pytest.skip("the plant FMU has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
+    windows_host = build_native_host_win64(tmp_path)
+    if windows_host is None:
+        pytest.skip("needs Debian package gcc-mingw-w64-x86-64 for the win64 host")
     folder = unpack(fmu, tmp_path / "fmu")
-    shutil.rmtree(folder / "binaries" / "linux64")
-    windows_only = tmp_path / "Pus6Plant.fmu"
-    with zipfile.ZipFile(windows_only, "w") as archive:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file():
-                archive.write(path, path.relative_to(folder).as_posix())
-    from fmpy.util import add_remoting
-
-    add_remoting(str(windows_only), "linux64", "win64")
-    env = dict(os.environ, PATH=f"{Path(wine).parent}{os.pathsep}{os.environ.get('PATH', '')}", WINEDEBUG="-all")
-    linux = np.array(_plant_run(fmu))
-    with wine_lock():
-        windows = np.array(_plant_run(windows_only, env))
-    assert np.abs(linux[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
-    np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-15)
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    tau = _holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])  # 1 N more on slider 1: the platform moves
+    args = [md.guid, "2", "100", "0.001", *(f"{vr[f'tau[{i + 1}]']}={float(v)!r}" for i, v in enumerate(tau)),
+            *(str(vr[f"{name}[{i}]"]) for name in ("x", "x_dot") for i in range(1, 7))]
+    linux = subprocess.run([str(build_native_host(tmp_path)), str(folder / "binaries/linux64/Pus6Plant.so"), *args],
+                           capture_output=True, text=True, timeout=300)
+    assert linux.returncode == 0, linux.stderr[-2000:]
+    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wineprefix"))
+    windows = subprocess.run([wine, str(windows_host), "Pus6Plant.dll", *args], capture_output=True, text=True,
+                             timeout=600, env=env, cwd=folder / "binaries" / "win64")
+    assert windows.returncode == 0, windows.stdout[-2000:] + windows.stderr[-2000:]
+    ours, theirs = (np.array([float(v) for v in run.stdout.split()]) for run in (linux, windows))
+    assert np.abs(ours[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
+    np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-15)
 
 
 # ---------------------------------------------------------------------------- the native SSP
