@@ -70,6 +70,14 @@ class Instance:
         self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
 
+    def try_initialise(self, parameters: dict[str, float | int]) -> int:
+        """setupExperiment, the parameters, enter initialisation mode; the status of
+        fmi2ExitInitializationMode (for tests of bad parameters)."""
+        self.slave.setupExperiment(startTime=0.0)
+        self.set(parameters)
+        self.slave.enterInitializationMode()
+        return self.call("exitInitializationMode")
+
     def set(self, values: dict[str, float | int]) -> None:
         """Set variables by name: Python ints as Integer, everything else as Real."""
         for name, value in values.items():

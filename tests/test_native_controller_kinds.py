@@ -137,10 +137,7 @@ def test_refused_values_are_written_as_pus6_writes_them(native_fmu_dir):
 def test_unknown_kind_is_refused(native_fmu_dir):
     unit = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
     try:
-        unit.slave.setupExperiment(startTime=0.0)
-        unit.set({"controller_kind": 5})
-        unit.slave.enterInitializationMode()
-        assert unit.call("exitInitializationMode") == ERROR
+        assert unit.try_initialise({"controller_kind": 5}) == ERROR
         assert any("controller_kind" in text and "5" in text for text in unit.errors())
     finally:
         unit.close()

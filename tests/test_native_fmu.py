@@ -167,18 +167,12 @@ def test_nan_input_is_refused_with_the_variable_named(plant):
 
 
 def test_bad_parameter_is_an_error_naming_it(plant):
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.set({"platform_mass": -1.0})
-    plant.slave.enterInitializationMode()
-    assert plant.call("exitInitializationMode") == ERROR
+    assert plant.try_initialise({"platform_mass": -1.0}) == ERROR
     assert any("platform_mass" in text and "-1" in text for text in plant.errors())
 
 
 def test_unreachable_initial_pose_is_an_error(plant):
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.set({"x0[1]": 0.5})
-    plant.slave.enterInitializationMode()
-    assert plant.call("exitInitializationMode") == ERROR
+    assert plant.try_initialise({"x0[1]": 0.5}) == ERROR
     assert any("x0" in text and "cannot reach" in text for text in plant.errors())
 
 
@@ -256,10 +250,7 @@ def test_controller_refuses_another_step_size(native_fmu_dir):
 def test_controller_bad_gain_names_it(native_fmu_dir):
     controller = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
     try:
-        controller.slave.setupExperiment(startTime=0.0)
-        controller.set({"digital_phi2[4]": 2.5})
-        controller.slave.enterInitializationMode()
-        assert controller.call("exitInitializationMode") == ERROR
+        assert controller.try_initialise({"digital_phi2[4]": 2.5}) == ERROR
         assert any("digital_phi2[4]" in text and "2.5" in text for text in controller.errors())
     finally:
         controller.close()
@@ -290,10 +281,7 @@ def test_initial_pose_beyond_the_conditioning_limit_is_an_error(plant):
 
     x0 = [BEYOND_CONDITIONING_LIMIT, 0.42, 0.0, 0.0, 0.0, 0.0]
     assert Mechanism.paper().conditioning(x0).condition > CONDITION_LIMIT
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.set({"x0[1]": x0[0]})
-    plant.slave.enterInitializationMode()
-    assert plant.call("exitInitializationMode") == ERROR
+    assert plant.try_initialise({"x0[1]": x0[0]}) == ERROR
     assert any("conditioning limit" in text and "x0" in text for text in plant.errors())
 
 
@@ -302,10 +290,7 @@ def test_controller_checks_its_nominal_model_and_the_measured_pose(native_fmu_di
     measured pose the nominal model cannot reach is an error naming it (as pus6.Mechanism raises)."""
     bad = Instance(native_fmu_dir / "Pus6Controller.fmu", "bad")
     try:
-        bad.slave.setupExperiment(startTime=0.0)
-        bad.set({"link_mass": 0.0})
-        bad.slave.enterInitializationMode()
-        assert bad.call("exitInitializationMode") == ERROR
+        assert bad.try_initialise({"link_mass": 0.0}) == ERROR
         assert any("link_mass" in text for text in bad.errors())
     finally:
         bad.close()
