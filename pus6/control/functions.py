@@ -26,11 +26,6 @@ def sig(v: ArrayLike, a: ArrayLike) -> np.ndarray:
     return np.sign(v) * np.abs(v) ** a
 
 
-def abs_power(v: ArrayLike, a: ArrayLike) -> np.ndarray:
-    """``|v|^a`` with the convention ``0^0 = 1`` (numpy's), for ``a >= 0``."""
-    return np.abs(np.asarray(v, dtype=float)) ** a
-
-
 def fal(s: ArrayLike, k1: ArrayLike, delta: ArrayLike) -> np.ndarray:
     """Power reaching function of Eq. 43 (SPEC.md §5).
 

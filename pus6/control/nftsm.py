@@ -36,7 +36,6 @@ from ..mechanism import Mechanism
 from ._validation import ArrayFieldsEq, axis_gain
 from . import kernels
 from .base import Controller, ControllerOutput
-from .functions import abs_power, sig
 
 __all__ = ["AdeNftsm", "AdeNftsmParameters", "Nftsm", "NftsmParameters", "surface"]
 
@@ -166,7 +165,7 @@ class NftsmParameters(ArrayFieldsEq):
 
 
 def surface(p, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sliding variable and its partial derivatives.
+    """Sliding variable and its partial derivatives (:func:`pus6.control.kernels.surface` row by row).
 
     Parameters
     ----------
@@ -184,10 +183,11 @@ def surface(p, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     gamma : numpy.ndarray
         ``ds/de2 = r2 phi2 |e2|^(phi2-1)`` (s).
     """
-    s = e1 + p.r1 * sig(e1, p.phi1) + p.r2 * sig(e2, p.phi2)
-    rho = 1.0 + p.r1 * p.phi1 * abs_power(e1, p.phi1 - 1.0)
-    gamma = p.r2 * p.phi2 * abs_power(e2, p.phi2 - 1.0)
-    return s, rho, gamma
+    e1, e2 = np.broadcast_arrays(np.asarray(e1, dtype=float), np.asarray(e2, dtype=float))
+    gains = [np.ascontiguousarray(np.broadcast_to(np.asarray(g, dtype=float), (6,))) for g in (p.r1, p.r2, p.phi1, p.phi2)]
+    rows = [kernels.surface(np.ascontiguousarray(a), np.ascontiguousarray(b), *gains)
+            for a, b in zip(e1.reshape(-1, 6), e2.reshape(-1, 6))]
+    return tuple(np.array([row[k] for row in rows]).reshape(e1.shape) for k in range(3))
 
 
 class Nftsm(Controller):
