@@ -39,8 +39,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import __version__, plots
+from .clinical_metrics import axis_keys
 from .errors import InputError, Pus6Error
 from .folders import new_default_folder, prepare_folder, remove_if_empty
+from .gait import ANGLE_AXES, AXES
 from .interrupt import INTERRUPTED, StopRequest, exit_status
 from .mechanism import Mechanism
 from .metrics import comparison_rows, paper_comparable
@@ -523,7 +525,27 @@ def _metrics_table(metrics: Mapping[str, Any]) -> str:
     ]
     for label, value, paper in comparison_rows(dict(metrics), scenario_name):
         lines.append(f"{label:<30} {_cell(value):>12}" + (f" {_cell(paper):>12}" if with_paper else ""))
+    lines += [f"{label:<34} {_cell(value):>8}" for label, value in _clinical_rows(metrics)]
     return "\n".join(lines)
+
+
+def _clinical_rows(metrics: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """Rows ``(label with unit, value)`` of the clinical metrics (:mod:`pus6.clinical_metrics`)
+    present in ``metrics``: errors per clinical axis, gait phase lags, actuator peaks."""
+    rows = [
+        (f"max |error| {axis} ({key.rsplit('_', 1)[1]})", metrics[key])
+        for axis, (key, _) in zip(AXES, axis_keys("max_abs_error"))
+        if key in metrics
+    ]
+    rows += [
+        (f"phase lag {angle} (% cycle)", metrics[f"phase_lag_{angle}_percent"])
+        for angle in ANGLE_AXES
+        if f"phase_lag_{angle}_percent" in metrics
+    ]
+    for key, label in (("peak_slider_speed_m_s", "peak slider speed (m/s)"), ("peak_force_ratio", "peak |force| / limit")):
+        if metrics.get(key) is not None:
+            rows.append((label, metrics[key]))
+    return rows
 
 
 def _cell(value: Any) -> str:

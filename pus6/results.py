@@ -5,7 +5,8 @@ A results folder holds
 * ``timeseries.csv`` – one row per sample: ``time`` (s) and the columns ``x[1]`` ...
   ``s[6]`` of :meth:`pus6.simulation.SimulationResult.columns` (units in
   :data:`pus6.simulation.SIGNALS`);
-* ``metrics.json`` – :func:`pus6.metrics.compute_metrics` of the run, with ``scenario`` (the
+* ``metrics.json`` – :func:`pus6.metrics.compute_metrics` and
+  :func:`pus6.clinical_metrics.clinical_metrics` of the run, with ``scenario`` (the
   scenario name) and ``controller_kind`` (e.g. ``"digital-ade-nftsm"``);
 * ``scenario.toml`` – the scenario as run, overrides applied (:meth:`pus6.scenario.Scenario.to_toml`),
   self-contained: the CSV files it reads are copied beside it (``input-trajectory.csv``,
@@ -32,6 +33,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import plots
+from .clinical_metrics import clinical_metrics
 from .errors import InputError
 from .metrics import compute_metrics
 from .scenario import Scenario
@@ -150,6 +152,7 @@ def save_run(
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
         **compute_metrics(result, scenario.step_times, scenario.force_limit),
+        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit),
     }
     figures = None
     if with_plots and result.time.size:
