@@ -162,18 +162,3 @@ def run_python(code: str, *args: str, env: dict[str, str] | None = None, timeout
         raise AssertionError(f"child still running after {timeout:g} s, killed:\n{out[-2000:]}{err[-2000:]}") from None
     assert child.returncode == 0, out[-2000:] + err[-2000:]
     return out
-
-
-class wine_lock:
-    """Serialise fmpy's wine remoting across processes: its client and server meet on a fixed
-    localhost TCP port: of two concurrent sessions (two test runs) one fails or hangs."""
-
-    def __enter__(self):
-        import fcntl
-
-        self._file = open(Path(tempfile.gettempdir()) / "pus6-wine-remoting.lock", "w")
-        fcntl.flock(self._file, fcntl.LOCK_EX)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._file.close()
