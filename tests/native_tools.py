@@ -11,6 +11,7 @@ import ctypes
 import shutil
 import subprocess
 import tempfile
+import zipfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -123,6 +124,36 @@ def build_native_host_win64(out_dir: Path) -> Path | None:
     subprocess.run([compiler, "-std=c99", "-O1", "-D__USE_MINGW_ANSI_STDIO=1", "-I", str(headers), "-o", str(exe),
                     str(NATIVE_HOST_SOURCE), "-static-libgcc"], check=True)
     return exe
+
+
+def run_linux_and_win64(fmu: Path, args: list[str], tmp_path: Path):
+    """The values printed by tests/native_host.c for ``fmu``'s linux64 binary and, under wine64, for
+    its win64 DLL (the host cross-compiled too), with the same ``args`` (GUID onwards). Skips with
+    a reason naming the Debian package when wine64 or MinGW-w64 is missing."""
+    import os
+
+    import numpy as np
+    import pytest
+
+    wine = shutil.which("wine64") or ("/usr/lib/wine/wine64" if os.access("/usr/lib/wine/wine64", os.X_OK) else None)
+    if wine is None:
+        pytest.skip("needs Debian package wine64 (./run setup installs it as root)")
+    identifier = fmu.stem
+    with zipfile.ZipFile(fmu) as archive:
+        if f"binaries/win64/{identifier}.dll" not in archive.namelist():
+            pytest.skip(f"{fmu.name} has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
+    windows_host = build_native_host_win64(tmp_path)
+    if windows_host is None:
+        pytest.skip("needs Debian package gcc-mingw-w64-x86-64 for the win64 host")
+    folder = unpack(fmu, tmp_path / "fmu")
+    linux = subprocess.run([str(build_native_host(tmp_path)), str(folder / "binaries" / "linux64" / f"{identifier}.so"),
+                            *args], capture_output=True, text=True, timeout=300)
+    assert linux.returncode == 0, linux.stderr[-2000:]
+    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wineprefix"))
+    windows = subprocess.run([wine, str(windows_host), f"{identifier}.dll", *args], capture_output=True, text=True,
+                             timeout=600, env=env, cwd=folder / "binaries" / "win64")
+    assert windows.returncode == 0, windows.stdout[-2000:] + windows.stderr[-2000:]
+    return tuple(np.array([float(v) for v in run.stdout.split()]) for run in (linux, windows))
 
 
 def unpack(fmu: Path, folder: Path) -> Path:

@@ -107,7 +107,7 @@ def test_generated_controller_steps_equal_the_kernels(evaluate):
     a_d = RNG.normal(0.0, 0.5, (N, 6))
     state = RNG.normal(0.0, 2.0, (N, 6))
     gains = [np.full(6, g) for g in (1.5, 0.09, 2.0, 1.001)]
-    k1, k2, k3, k4, delta = np.full(6, 0.5), np.full(6, 7.4e5), np.full(6, 1305.0), np.ones(6), np.full(6, 0.01)
+    k2 = np.full(6, 7.4e5)
     h = 1e-3
     w_eq, w, q = (RNG.normal(0.0, 1.0, (N, 6)) for _ in range(3))
     errors_in = np.hstack([state, x, v, x_d, v_d, np.full((N, 1), h), *[np.tile(g, (N, 1)) for g in gains],

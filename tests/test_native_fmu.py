@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import DISCARD, ERROR, OK, Instance
+from native_tools import ERROR, OK, Instance
 from pus6 import Mechanism
 from pus6.cosim import cosimulate
 from pus6.metrics import compute_metrics

@@ -11,18 +11,16 @@ grows to ~2e-8 rad in 2 s; without the forces the platform would fall 19 m).
 from __future__ import annotations
 
 import csv
-import os
 import re
 import shutil
 import subprocess
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import FMI_HOSTS, build_native_host, build_native_host_win64, unpack
+from native_tools import FMI_HOSTS, build_native_host, run_linux_and_win64, unpack
 from pus6 import Mechanism
 
 FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
@@ -122,38 +120,17 @@ def test_c_host_under_valgrind(native_fmu_dir, identifier, tmp_path):
     assert len(values) == len(outputs) and np.isfinite(values).all()
 
 
-def _wine64() -> str | None:
-    return shutil.which("wine64") or ("/usr/lib/wine/wine64" if os.access("/usr/lib/wine/wine64", os.X_OK) else None)
-
-
 def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp_path):
     """The cross-compiled DLL run by the C host (tests/native_host.c, cross-compiled too) under
     wine64, against the linux binary in the same host: the same values. (No fmpy remoting here:
     its client and server meet on one fixed TCP port, which concurrent runs share.)"""
-    wine = _wine64()
-    if wine is None:
-        pytest.skip("needs Debian package wine64 (./run setup installs it as root)")
     fmu = native_fmu_dir / "Pus6Plant.fmu"
-    with zipfile.ZipFile(fmu) as archive:
-        if "binaries/win64/Pus6Plant.dll" not in archive.namelist():
-            pytest.skip("the plant FMU has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
-    windows_host = build_native_host_win64(tmp_path)
-    if windows_host is None:
-        pytest.skip("needs Debian package gcc-mingw-w64-x86-64 for the win64 host")
-    folder = unpack(fmu, tmp_path / "fmu")
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     tau = _holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])  # 1 N more on slider 1: the platform moves
     args = [md.guid, "2", "100", "0.001", *(f"{vr[f'tau[{i + 1}]']}={float(v)!r}" for i, v in enumerate(tau)),
             *(str(vr[f"{name}[{i}]"]) for name in ("x", "x_dot") for i in range(1, 7))]
-    linux = subprocess.run([str(build_native_host(tmp_path)), str(folder / "binaries/linux64/Pus6Plant.so"), *args],
-                           capture_output=True, text=True, timeout=300)
-    assert linux.returncode == 0, linux.stderr[-2000:]
-    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wineprefix"))
-    windows = subprocess.run([wine, str(windows_host), "Pus6Plant.dll", *args], capture_output=True, text=True,
-                             timeout=600, env=env, cwd=folder / "binaries" / "win64")
-    assert windows.returncode == 0, windows.stdout[-2000:] + windows.stderr[-2000:]
-    ours, theirs = (np.array([float(v) for v in run.stdout.split()]) for run in (linux, windows))
+    ours, theirs = run_linux_and_win64(fmu, args, tmp_path)
     assert np.abs(ours[:6] - HOME).max() > 1e-6  # the extra force moved it: a real comparison
     np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-15)
 

@@ -8,7 +8,6 @@ no LD_PRELOAD, no PYTHONPATH, nothing.
 from __future__ import annotations
 
 import csv
-import os
 import re
 import shutil
 import subprocess
@@ -19,7 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from native_tools import FMI_HOSTS, build_dummy, build_native_host, build_native_host_win64, run_python, unpack
+from native_tools import FMI_HOSTS, build_dummy, build_native_host, run_linux_and_win64, run_python, unpack
 
 X0 = np.array([0.5, -0.25])
 GAIN = 2.0
@@ -143,38 +142,17 @@ def _zip(folder: Path, target: Path) -> None:
                 archive.write(path, path.relative_to(folder).as_posix())
 
 
-def _wine64() -> str | None:
-    return shutil.which("wine64") or next((p for p in ("/usr/lib/wine/wine64",) if os.access(p, os.X_OK)), None)
-
-
 def test_win64_dll_runs_under_wine_in_the_c_host(fmu, tmp_path):
     """The cross-compiled DLL in pus6's C host, cross-compiled too, under wine64: the linux
     binary's values in the same host and the closed form. (fmpy's remoting, which hosts a win64
     FMU from linux Python, meets its wine server on one fixed TCP port and hung in test runs:
     docs/fmu.md.)"""
-    wine = _wine64()
-    if wine is None:
-        pytest.skip("needs Debian package wine64 (./run setup installs it as root)")
-    with zipfile.ZipFile(fmu) as archive:
-        if "binaries/win64/Pus6Integrator.dll" not in archive.namelist():
-            pytest.skip("the FMU has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
-    windows_host = build_native_host_win64(tmp_path)
-    if windows_host is None:
-        pytest.skip("needs Debian package gcc-mingw-w64-x86-64 for the win64 host")
-    folder = unpack(fmu, tmp_path / "fmu")
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     steps, h = 200, 0.001
     args = [md.guid, "2", str(steps), repr(h), f"{vr['u[1]']}={U[0]!r}", f"{vr['u[2]']}={U[1]!r}",
             *(str(vr[name]) for name in ("x[1]", "x[2]"))]
-    linux = subprocess.run([str(build_native_host(tmp_path)), str(folder / "binaries/linux64/Pus6Integrator.so"),
-                            *args], capture_output=True, text=True, timeout=300)
-    assert linux.returncode == 0, linux.stderr[-2000:]
-    env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wineprefix"))
-    windows = subprocess.run([wine, str(windows_host), "Pus6Integrator.dll", *args], capture_output=True, text=True,
-                             timeout=600, env=env, cwd=folder / "binaries" / "win64")
-    assert windows.returncode == 0, windows.stdout[-2000:] + windows.stderr[-2000:]
-    ours, theirs = (np.array([float(v) for v in run.stdout.split()]) for run in (linux, windows))
+    ours, theirs = run_linux_and_win64(fmu, args, tmp_path)
     np.testing.assert_allclose(theirs, ours, rtol=1e-12)
     t_end = (steps // 2 + 1 + 10) * h  # the host prints instance 0 after replaying 10 steps from halfway
     np.testing.assert_allclose(theirs, X0 + GAIN * np.array(U) * t_end, rtol=1e-12)
