@@ -165,23 +165,8 @@ class NftsmParameters(ArrayFieldsEq):
 
 
 def surface(p, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sliding variable and its partial derivatives (:func:`pus6.control.kernels.surface` row by row).
-
-    Parameters
-    ----------
-    p : AdeNftsmParameters or NftsmParameters
-        Gains (``r1, r2, phi1, phi2`` are used).
-    e1, e2 : numpy.ndarray, shape (6,) or (..., 6)
-        Pose error (m, rad) and rate error (m/s, rad/s).
-
-    Returns
-    -------
-    s : numpy.ndarray
-        ``e1 + r1 sig^phi1(e1) + r2 sig^phi2(e2)`` (m, rad).
-    rho : numpy.ndarray
-        ``ds/de1 = 1 + r1 phi1 |e1|^(phi1-1)`` (-).
-    gamma : numpy.ndarray
-        ``ds/de2 = r2 phi2 |e2|^(phi2-1)`` (s).
+    """:func:`pus6.control.kernels.surface` (``s``, ``rho``, ``gamma``; see there) with the gains
+    of ``p`` (``r1, r2, phi1, phi2``), for errors ``e1``, ``e2`` of shape (6,) or (..., 6).
     """
     e1, e2 = np.broadcast_arrays(np.asarray(e1, dtype=float), np.asarray(e2, dtype=float))
     gains = [np.ascontiguousarray(np.broadcast_to(np.asarray(g, dtype=float), (6,))) for g in (p.r1, p.r2, p.phi1, p.phi2)]
