@@ -41,7 +41,7 @@ from matplotlib.figure import Figure
 from . import __version__, plots
 from .clinical_metrics import axis_keys
 from .errors import InputError, Pus6Error
-from .folders import new_default_folder, prepare_folder, remove_if_empty
+from .folders import new_default_folder, prepare_folder, remove_if_empty, removed_on_failure
 from .gait import ANGLE_AXES, AXES
 from .interrupt import INTERRUPTED, StopRequest, exit_status
 from .mechanism import Mechanism
@@ -280,12 +280,8 @@ def _run_inverse_dynamics(args: argparse.Namespace) -> int:
     trajectory = None if args.trajectory is None else CsvTrajectory.from_file(args.trajectory)
     times = _study_times(trajectory, args.duration, args.dt)
     out, created = _output_folder(args, args.command, INVERSE_DYNAMICS_FILES)
-    try:
+    with removed_on_failure(out, created):
         results, figures, symmetry = study(mechanism, trajectory, times)
-    except BaseException:
-        if created:
-            remove_if_empty(out)
-        raise
     for stem, result in results.items():
         result.to_csv(out / f"{stem}.csv")
     for file_name, figure in figures.items():
@@ -443,14 +439,11 @@ def _run_scenario(args: argparse.Namespace) -> int:
     progress = None if args.quiet else _ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
     with StopRequest() as stop:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
         try:
-            observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
-            started = time.perf_counter()
-            result = _simulate(args, scenario, progress, observers, stop)
-            wall = time.perf_counter() - started
-        except BaseException:
-            if created:
-                remove_if_empty(out)
-            raise
+            with removed_on_failure(out, created):
+                observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
+                started = time.perf_counter()
+                result = _simulate(args, scenario, progress, observers, stop)
+                wall = time.perf_counter() - started
         finally:
             if progress is not None:
                 progress.close()
@@ -621,21 +614,18 @@ def _run_workspace(args: argparse.Namespace) -> int:
     out, created = _output_folder(args, "workspace", WORKSPACE_FILES)
     progress = None if args.quiet else _ProgressBar("workspace maps")
     try:
-        started = time.perf_counter()
-        maps = ws.standard_maps(mechanism, around, points=points, progress=progress)
-        seconds = time.perf_counter() - started
-        along = None
-        if scenario is not None:
-            plant = scenario.plant()
-            if args.stroke is not None:
-                plant = Mechanism(plant.params.replace(stroke_min=mechanism.params.stroke_min,
-                                                       stroke_max=mechanism.params.stroke_max))
-            times = np.arange(0.0, scenario.duration + 0.5 * scenario.step, scenario.step)
-            along = ws.trajectory_margins(plant, scenario.trajectory(), times)
-    except BaseException:
-        if created:
-            remove_if_empty(out)
-        raise
+        with removed_on_failure(out, created):
+            started = time.perf_counter()
+            maps = ws.standard_maps(mechanism, around, points=points, progress=progress)
+            seconds = time.perf_counter() - started
+            along = None
+            if scenario is not None:
+                plant = scenario.plant()
+                if args.stroke is not None:
+                    plant = Mechanism(plant.params.replace(stroke_min=mechanism.params.stroke_min,
+                                                           stroke_max=mechanism.params.stroke_max))
+                times = np.arange(0.0, scenario.duration + 0.5 * scenario.step, scenario.step)
+                along = ws.trajectory_margins(plant, scenario.trajectory(), times)
     finally:
         if progress is not None:
             progress.close()

@@ -14,15 +14,16 @@ folder.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["prepare_folder", "new_default_folder", "matching_files", "remove_if_empty"]
+__all__ = ["prepare_folder", "new_default_folder", "matching_files", "remove_if_empty", "removed_on_failure"]
 
 
 def matching_files(folder: Path, patterns: Sequence[str]) -> list[Path]:
@@ -136,3 +137,22 @@ def remove_if_empty(folder: Path) -> None:
         os.rmdir(folder)
     except OSError:
         pass
+
+
+@contextlib.contextmanager
+def removed_on_failure(folder: Path, created: bool) -> Iterator[Path]:
+    """Remove ``folder`` again if the block fails (or is interrupted) and left it empty.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder prepared for the block.
+    created : bool
+        Whether the command created it (a folder that existed before is never removed).
+    """
+    try:
+        yield folder
+    except BaseException:
+        if created:
+            remove_if_empty(folder)
+        raise
