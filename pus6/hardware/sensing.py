@@ -1,0 +1,279 @@
+"""Realistic sensing: what a sampled controller of the 6-PUS platform actually sees.
+
+The real robot measures only its six slider positions, with incremental encoders. The chain
+modelled here (docs/sensing.md) is, per sample ``k`` of period ``h``:
+
+1. **encoders** (:class:`Encoders`): the true slider positions plus optional white Gaussian
+   noise (std ``noise_std``, m; a numpy ``Generator`` seeded with ``seed``), rounded to whole
+   counts of ``resolution`` (m per count);
+2. **computation delay** (``delay_samples = N``): the controller at sample ``k`` uses the
+   reading of sample ``k - N`` (before ``t = 0`` the first reading);
+3. **pose** by the forward kinematics of the controller's model: Newton's method from the
+   previous estimate (:meth:`pus6.Mechanism.forward_kinematics` with a guess, which falls back
+   to continuation in slider space); a reading without a pose stops the run with the reason;
+4. **rate** by a filtered backward difference of the pose (:func:`sensing_kernels.rate_filter_step`):
+   a first-order low-pass of corner ``cutoff`` (Hz), backward-Euler discretised, on
+   ``(x_k - x_(k-1)) / h``.
+
+``ideal = True`` (the default) is exact state feedback: the controller gets the true pose and
+rate, as in every run before sensing existed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ConvergenceError, ParameterError
+from ..mechanism import Mechanism
+from ..validation import check_vector
+from . import sensing_kernels as _kernels
+
+__all__ = [
+    "SensingParameters",
+    "Encoders",
+    "PoseEstimator",
+    "Sensing",
+    "rate_response",
+    "DEFAULT_RESOLUTION",
+    "DEFAULT_NOISE_STD",
+    "DEFAULT_DELAY_SAMPLES",
+    "DEFAULT_CUTOFF",
+    "FK_TOLERANCE",
+    "FK_ITERATIONS",
+]
+
+#: Encoder resolution (m per count): 1 um, the issue's realistic sensing (a 1 um linear scale).
+DEFAULT_RESOLUTION = 1e-6
+#: Encoder noise (m): none; an incremental encoder reports whole counts (docs/sensing.md).
+DEFAULT_NOISE_STD = 0.0
+#: Computation delay (samples): the controller uses the reading of the previous sample.
+DEFAULT_DELAY_SAMPLES = 1
+#: Corner frequency (Hz) of the rate filter (docs/sensing.md: lag and noise against cutoff).
+DEFAULT_CUTOFF = 100.0
+#: Forward-kinematics tolerance on ``max |IK(x) - d|`` (m) and most Newton steps per sample.
+FK_TOLERANCE = 1e-12
+FK_ITERATIONS = 50
+
+
+@dataclasses.dataclass(frozen=True)
+class SensingParameters:
+    """What the controller sees (module docstring).
+
+    Parameters
+    ----------
+    ideal : bool
+        True: exact state feedback (the other fields are not used).
+    resolution : float
+        Encoder resolution (m per count), >= 0; 0 means no quantisation.
+    noise_std : float
+        Standard deviation of the encoder noise (m), >= 0, added before the quantisation.
+    seed : int
+        Seed of the noise generator (``numpy.random.default_rng``), >= 0.
+    delay_samples : int
+        Computation delay ``N`` (samples), >= 0.
+    cutoff : float
+        Corner frequency of the rate filter (Hz), > 0.
+    """
+
+    ideal: bool = True
+    resolution: float = DEFAULT_RESOLUTION
+    noise_std: float = DEFAULT_NOISE_STD
+    seed: int = 0
+    delay_samples: int = DEFAULT_DELAY_SAMPLES
+    cutoff: float = DEFAULT_CUTOFF
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.ideal, (bool, np.bool_)):
+            raise ParameterError(f"sensing ideal must be true or false, got {self.ideal!r}")
+        for name in ("resolution", "noise_std"):
+            value = getattr(self, name)
+            if not (_is_real(value) and math.isfinite(value) and value >= 0):
+                raise ParameterError(f"sensing {name} must be a finite number >= 0 (m), got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not (_is_real(self.cutoff) and math.isfinite(self.cutoff) and self.cutoff > 0):
+            raise ParameterError(f"sensing cutoff must be a finite number > 0 (Hz), got {self.cutoff!r}")
+        object.__setattr__(self, "cutoff", float(self.cutoff))
+        for name in ("seed", "delay_samples"):
+            value = getattr(self, name)
+            if not (_is_whole(value) and value >= 0):
+                raise ParameterError(f"sensing {name} must be a whole number >= 0, got {value!r}")
+            object.__setattr__(self, name, int(value))
+
+    @classmethod
+    def realistic(cls, **changes) -> SensingParameters:
+        """Encoder feedback with the defaults (1 um counts, no noise, one sample of delay,
+        100 Hz rate filter), ``changes`` applied."""
+        return cls(ideal=False, **changes)
+
+    def filter_gain(self, h: float) -> float:
+        """Gain ``g`` of the rate filter at the sampling period ``h`` (s)."""
+        return float(_kernels.filter_gain(self.cutoff, float(h)))
+
+    def rate_phase_lag(self, frequency: float, h: float) -> float:
+        """Phase lag (rad) of the rate estimate behind the true rate of a sinusoid of
+        ``frequency`` (Hz) at the sampling period ``h`` (s), delay included (:func:`rate_response`)."""
+        return rate_response(frequency, h, self.filter_gain(h), self.delay_samples)[1]
+
+    def pose_phase_lag(self, frequency: float, h: float) -> float:
+        """Phase lag (rad) of the measured pose behind the true pose at ``frequency`` (Hz): the
+        delay ``N h`` only."""
+        return 2.0 * math.pi * frequency * h * self.delay_samples
+
+    def build(self, plant: Mechanism, model: Mechanism, h: float) -> Sensing:
+        """The sensing chain of a sampled run: encoders on ``plant``'s sliders, pose and rate
+        estimated with ``model`` (the controller's) at period ``h`` (s)."""
+        if self.ideal:
+            raise ParameterError("ideal sensing has no sensing chain: the controller gets the true state")
+        return Sensing(
+            Encoders(plant, self.resolution, self.noise_std, self.seed),
+            PoseEstimator(model, h, self.delay_samples, self.cutoff),
+        )
+
+
+def rate_response(frequency: float, h: float, gain: float, delay_samples: int = 0) -> tuple[float, float]:
+    """Gain (-) and phase lag (rad) of the rate estimate relative to the true rate for a
+    sinusoidal pose of ``frequency`` (Hz): the exact frequency response of
+    ``g (1 - z^-1) / h / (1 - (1 - g) z^-1) * z^-N`` against the derivative ``j w``.
+
+    With ``theta = w h``: the difference lags by ``theta / 2`` with gain
+    ``sin(theta/2) / (theta/2)``; the filter by ``atan2((1 - g) sin theta, 1 - (1 - g) cos theta)``
+    with gain ``g / |1 - (1 - g) e^(-j theta)|``; the delay by ``N theta``.
+    """
+    theta = 2.0 * math.pi * frequency * h
+    a = 1.0 - gain
+    filter_lag = math.atan2(a * math.sin(theta), 1.0 - a * math.cos(theta))
+    filter_gain = gain / math.hypot(1.0 - a * math.cos(theta), a * math.sin(theta))
+    difference_gain = math.sin(theta / 2.0) / (theta / 2.0) if theta > 0 else 1.0
+    return difference_gain * filter_gain, theta / 2.0 + filter_lag + delay_samples * theta
+
+
+class Encoders:
+    """Slider encoders on a mechanism: true positions + noise, rounded to whole counts.
+
+    Parameters
+    ----------
+    plant : Mechanism
+        The true mechanism whose sliders are measured.
+    resolution : float
+        m per count (0: no quantisation).
+    noise_std : float
+        Noise standard deviation (m), drawn from ``numpy.random.default_rng(seed)``.
+    seed : int
+    """
+
+    def __init__(self, plant: Mechanism, resolution: float, noise_std: float, seed: int) -> None:
+        self.plant = plant
+        self.resolution = float(resolution)
+        self.noise_std = float(noise_std)
+        self._rng = np.random.default_rng(seed)
+
+    def quantise(self, d: ArrayLike) -> np.ndarray:
+        """``d`` (m) rounded to the nearest count, halves up: ``floor(d / res + 1/2) res``."""
+        d = np.asarray(d, dtype=float)
+        if self.resolution == 0.0:
+            return d.copy()
+        return np.floor(d / self.resolution + 0.5) * self.resolution
+
+    def read_positions(self, d: ArrayLike) -> np.ndarray:
+        """Reading (m) of true slider positions ``d`` (m): noise added, then quantised."""
+        d = check_vector("d", d)
+        if self.noise_std > 0.0:
+            d = d + self._rng.normal(0.0, self.noise_std, 6)
+        return self.quantise(d)
+
+    def read(self, x: ArrayLike) -> np.ndarray:
+        """Reading (m) of the plant at pose ``x`` (m, rad)."""
+        return self.read_positions(self.plant.inverse_kinematics(x))
+
+
+class PoseEstimator:
+    """Encoder readings -> delayed pose and rate, as the controller computes them.
+
+    Parameters
+    ----------
+    model : Mechanism
+        The controller's mechanism model (its geometry gives the forward kinematics).
+    h : float
+        Sampling period (s).
+    delay_samples : int
+        Readings used ``N`` samples late.
+    cutoff : float
+        Rate-filter corner (Hz).
+
+    Notes
+    -----
+    The first call of :meth:`update` starts the estimator: the delay line is filled with that
+    reading, the pose is found from the model's home pose, and the rate estimate is the
+    ``rate0`` given to :meth:`reset` (zero by default: a start from rest).
+    """
+
+    def __init__(self, model: Mechanism, h: float, delay_samples: int, cutoff: float) -> None:
+        self.model = model
+        self.h = float(h)
+        self.delay_samples = int(delay_samples)
+        self.gain = float(_kernels.filter_gain(float(cutoff), self.h))
+        self.reset()
+
+    def reset(self, rate0: ArrayLike | None = None) -> None:
+        """Forget every reading; the next :meth:`update` starts with rate estimate ``rate0``
+        (m/s, rad/s; default zero)."""
+        self._rate0 = np.zeros(6) if rate0 is None else check_vector("rate0", rate0).copy()
+        self._readings: list[np.ndarray] = []
+        self._pose: np.ndarray | None = None
+        self._rate = self._rate0.copy()
+
+    def update(self, d: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Take the reading ``d`` (m) of this sample; return the pose (m, rad) and rate
+        (m/s, rad/s) the controller uses now (from the reading ``delay_samples`` ago).
+
+        Raises
+        ------
+        ConvergenceError
+            If the forward kinematics finds no pose for the delayed reading.
+        """
+        d = check_vector("d", d).copy()
+        if not self._readings:
+            self._readings = [d] * (self.delay_samples + 1)
+        else:
+            self._readings = [*self._readings[1:], d]
+        used = self._readings[0]
+        pose = self._forward_kinematics(used)
+        if self._pose is not None:
+            self._rate = _kernels.rate_filter_step(pose, self._pose, self._rate, self.gain, self.h)
+        self._pose = pose
+        return pose.copy(), self._rate.copy()
+
+    def _forward_kinematics(self, d: np.ndarray) -> np.ndarray:
+        guess = self.model.params.home_pose if self._pose is None else self._pose
+        try:
+            return self.model.forward_kinematics(d, guess=guess, tol=FK_TOLERANCE, max_iter=FK_ITERATIONS)
+        except ConvergenceError as exc:
+            raise ConvergenceError(f"sensing: the encoder readings give no pose: {exc}") from None
+
+
+class Sensing:
+    """Encoders and pose estimator of one sampled run (:meth:`SensingParameters.build`)."""
+
+    def __init__(self, encoders: Encoders, estimator: PoseEstimator) -> None:
+        self.encoders = encoders
+        self.estimator = estimator
+
+    def start(self, x_dot0: ArrayLike | None = None) -> None:
+        """Reset the estimator; its first rate estimate is ``x_dot0`` (default zero)."""
+        self.estimator.reset(x_dot0)
+
+    def measure(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Read the encoders at the true pose ``x``; the pose and rate the controller uses."""
+        return self.estimator.update(self.encoders.read(x))
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_whole(value) -> bool:
+    return _is_real(value) and math.isfinite(value) and float(value) == int(value)
