@@ -41,7 +41,8 @@ from .simulation import SimulationResult
 from .tables import write_csv
 
 __all__ = [
-    "RunResults", "write_results", "save_run", "load_results", "TIMESERIES", "METRICS", "SCENARIO", "RESULT_FILES",
+    "RunResults", "write_results", "save_run", "run_metrics", "load_results",
+    "TIMESERIES", "METRICS", "SCENARIO", "RESULT_FILES",
 ]
 
 #: File names inside a results folder.
@@ -148,12 +149,7 @@ def save_run(
     dict
         The metrics written to ``metrics.json``.
     """
-    metrics = {
-        "scenario": scenario.name,
-        "controller_kind": scenario.controller_kind,
-        **compute_metrics(result, scenario.step_times, scenario.force_limit),
-        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit),
-    }
+    metrics = run_metrics(scenario, result)
     figures = None
     if with_plots and result.time.size:
         title = f"{scenario.name}, {scenario.controller_kind}, {result.mode} h = {result.step:g} s"
@@ -162,6 +158,18 @@ def save_run(
     for name, content in scenario.input_files().items():
         (folder / name).write_bytes(content)
     return metrics
+
+
+def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
+    """The metrics of a scenario's run as :func:`save_run` writes them to ``metrics.json``:
+    ``scenario``, ``controller_kind``, :func:`pus6.metrics.compute_metrics` and
+    :func:`pus6.clinical_metrics.clinical_metrics` (without writing anything)."""
+    return {
+        "scenario": scenario.name,
+        "controller_kind": scenario.controller_kind,
+        **compute_metrics(result, scenario.step_times, scenario.force_limit),
+        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit),
+    }
 
 
 def _json_ready(value: Any) -> Any:
