@@ -1,6 +1,8 @@
-"""Hardware between the controller and the mechanism: what the controller measures
-(:mod:`pus6.hardware.sensing`) and what the drives apply (:mod:`pus6.hardware.actuation`).
+"""The robot's hardware as the controller meets it: sensing (encoders, pose and rate
+estimation, delay) and actuation (force limit, current-loop lag, speed limiter, end stops,
+rail friction)."""
 
-Keep this file free of imports: :mod:`pus6.simulation` imports the sub-modules, which import
-:mod:`pus6.mechanism`; importing them here could close an import cycle.
-"""
+from .actuation import Actuation
+from .sensing import Encoders, PoseEstimator, Sensing, SensingParameters
+
+__all__ = ["Actuation", "Encoders", "PoseEstimator", "Sensing", "SensingParameters"]

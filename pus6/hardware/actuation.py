@@ -1,0 +1,338 @@
+"""Actuators between the controller's force command and the sliders (docs/actuation.md).
+
+The controller commands a force ``u_i`` (N) per slider, held between samples. The drive and
+the rail turn it into the force that acts on the slider:
+
+1. **saturation**: ``u_s = clip(u, -F_max, F_max)`` (the drive's peak-current limit);
+2. **current loop**: a first-order lag ``T f' = u_s - f`` with ``T = 1 / (2 pi f_bw)``,
+   solved exactly over each sample (``u_s`` is held), ``f(t_k + t) = u_s + (f_k - u_s)
+   exp(-t / T)``; no lag when the bandwidth is infinite;
+3. **speed limiter**: a proportional speed regulator that overrides the force near the speed
+   limit, ``F = clip(f, K_v (-v_max - d_dot), K_v (v_max - d_dot))``, then clipped to
+   ``+-F_max`` again (it brakes with at most the peak force);
+4. **friction** at the rail: ``F_fric = -(F_c tanh(d_dot / v_s) + b d_dot)``.
+
+The slider feels ``F + F_fric``. Between two samples the state ``(x, x_dot)`` and the two
+energy integrals (work of ``F`` and energy dissipated by friction, per actuator) are advanced
+by classical RK4 with the drive force, the speed limiter and the friction evaluated at every
+stage (:func:`advance`); the lag state is known in closed form at every stage time. The
+slider end stops ``stroke_min``, ``stroke_max`` are checked after every substep: reaching one
+stops the run (:class:`EndStopError`).
+
+Between samples the integrator uses substeps of at most :data:`MAX_SUBSTEP` and at most the
+fastest time constant of the friction and speed-limiter terms on the lightest body a drive
+moves, the slider itself (:meth:`Actuation.substeps`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ParameterError, UnreachablePoseError
+from ..mechanism import Mechanism
+from ..validation import format_values
+
+__all__ = ["Actuation", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "MAX_SUBSTEP"]
+
+#: Signals recorded by a simulation with actuation (each (N, 6)), besides
+#: :data:`pus6.simulation.SIGNALS`, with their units.
+ACTUATION_SIGNALS: dict[str, str] = {
+    "tau_applied": "drive force on the slider after saturation, current-loop lag and speed limiter (N)",
+    "friction": "rail friction force on the slider, opposing its motion (N)",
+    "d_dot": "slider velocities (m/s)",
+    "speed_limited": "1 where the speed limiter reduced the drive force at the sample, else 0 (-)",
+    "actuator_work": "work of the drive force on the slider since t = 0 (J)",
+    "friction_loss": "energy dissipated by rail friction since t = 0 (J)",
+}
+
+#: Longest RK4 substep between samples (s), as for the ideal actuators.
+MAX_SUBSTEP = 2.5e-4
+
+
+class EndStopError(UnreachablePoseError):
+    """A slider reached one of its end stops (``stroke_min``, ``stroke_max``)."""
+
+
+def _per_actuator(name: str, value: ArrayLike, *, positive: bool, allow_inf: bool) -> np.ndarray:
+    """``value`` broadcast to (6,), checked: finite (or +inf if allowed) and > 0 (or >= 0)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"actuation {name} must be a number or 6 numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(6, float(arr))
+    if arr.shape != (6,):
+        raise ParameterError(f"actuation {name} must be a number or 6 numbers, got shape {arr.shape}")
+    bad = np.isnan(arr) | (arr == -np.inf) | (~np.isfinite(arr) & (not allow_inf)) | (arr <= 0 if positive else arr < 0)
+    if bad.any():
+        need = "> 0" if positive else ">= 0"
+        raise ParameterError(
+            f"actuation {name} must be {need}{' (inf: none)' if allow_inf else ' and finite'} for every actuator, "
+            f"got {arr.tolist()}"
+        )
+    arr.setflags(write=False)
+    return arr
+
+
+def _positive_scalar(name: str, value: float, *, allow_inf: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"actuation {name} must be a positive number, got {value!r}") from None
+    if not (v > 0 and (allow_inf or math.isfinite(v))):
+        raise ParameterError(f"actuation {name} must be a positive{'' if allow_inf else ' finite'} number, got {value!r}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Actuation:
+    """Limits, current-loop bandwidth and rail friction of the six linear drives.
+
+    Every field defaults to the ideal actuator in that respect (no limit, no lag, no
+    friction); per-actuator fields take one number or six.
+
+    Parameters
+    ----------
+    force_limit : float or array_like, shape (6,)
+        Peak drive force ``F_max`` (N), > 0; ``inf`` for none.
+    speed_limit : float or array_like, shape (6,)
+        Slider speed limit ``v_max`` (m/s), > 0; ``inf`` for none.
+    speed_limit_gain : float
+        Gain ``K_v`` (N s/m) of the drive's speed limiter: beyond the limit it brakes with
+        ``K_v`` times the excess speed; a load ``F`` pushing the slider beyond the limit holds
+        it ``F / K_v`` above it.
+    stroke_min, stroke_max : float
+        End stops of the slider coordinate ``d_i`` (m); reaching one stops the run.
+    current_loop_bandwidth : float
+        Bandwidth ``f_bw`` (Hz) of the drive's force (current) loop, > 0; the lag's time constant
+        is ``1 / (2 pi f_bw)``. ``inf`` (default): the force follows the command at once.
+    coulomb_friction : float or array_like, shape (6,)
+        Coulomb friction force ``F_c`` of each rail and screw (N), >= 0.
+    viscous_friction : float or array_like, shape (6,)
+        Viscous friction coefficient ``b`` (N s/m), >= 0.
+    friction_velocity : float
+        Velocity scale ``v_s`` (m/s) of the regularised sign ``tanh(d_dot / v_s)`` of the
+        Coulomb term, > 0.
+
+    Raises
+    ------
+    ParameterError
+        Naming the field and the bad value.
+    """
+
+    force_limit: float | np.ndarray = math.inf
+    speed_limit: float | np.ndarray = math.inf
+    speed_limit_gain: float = 2000.0
+    stroke_min: float = -math.inf
+    stroke_max: float = math.inf
+    current_loop_bandwidth: float = math.inf
+    coulomb_friction: float | np.ndarray = 0.0
+    viscous_friction: float | np.ndarray = 0.0
+    friction_velocity: float = 1e-3
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "force_limit", _per_actuator("force_limit", self.force_limit, positive=True, allow_inf=True))
+        set_(self, "speed_limit", _per_actuator("speed_limit", self.speed_limit, positive=True, allow_inf=True))
+        set_(self, "coulomb_friction", _per_actuator("coulomb_friction", self.coulomb_friction, positive=False, allow_inf=False))
+        set_(self, "viscous_friction", _per_actuator("viscous_friction", self.viscous_friction, positive=False, allow_inf=False))
+        set_(self, "speed_limit_gain", _positive_scalar("speed_limit_gain", self.speed_limit_gain))
+        set_(self, "friction_velocity", _positive_scalar("friction_velocity", self.friction_velocity))
+        set_(self, "current_loop_bandwidth", _positive_scalar("current_loop_bandwidth", self.current_loop_bandwidth, allow_inf=True))
+        lo, hi = float(self.stroke_min), float(self.stroke_max)
+        if math.isnan(lo) or math.isnan(hi) or not lo < hi:
+            raise ParameterError(f"actuation stroke limits must satisfy stroke_min < stroke_max, got {lo}, {hi}")
+        set_(self, "stroke_min", lo)
+        set_(self, "stroke_max", hi)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def time_constant(self) -> float:
+        """Current-loop time constant ``T = 1 / (2 pi f_bw)`` (s); 0 without a lag."""
+        return 0.0 if math.isinf(self.current_loop_bandwidth) else 1.0 / (2.0 * math.pi * self.current_loop_bandwidth)
+
+    @property
+    def has_speed_limit(self) -> bool:
+        return bool(np.isfinite(self.speed_limit).any())
+
+    def substeps(self, plant: Mechanism, h: float) -> int:
+        """RK4 substeps per sample period ``h`` (s): each at most :data:`MAX_SUBSTEP` and at most
+        the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
+        and speed-limiter terms, with ``m_b`` the slider mass (the lightest body a drive moves:
+        every slider-space mass matrix is at least ``m_b I``)."""
+        mass = plant.params.slider_mass
+        dt = MAX_SUBSTEP
+        if self.coulomb_friction.max() > 0:
+            dt = min(dt, mass * self.friction_velocity / float(self.coulomb_friction.max()))
+        if self.viscous_friction.max() > 0:
+            dt = min(dt, mass / float(self.viscous_friction.max()))
+        if self.has_speed_limit:
+            dt = min(dt, mass / self.speed_limit_gain)
+        return max(1, int(math.ceil(h / dt - 1e-9)))
+
+    # ------------------------------------------------------------------ force chain
+    def saturate(self, command: np.ndarray) -> np.ndarray:
+        """The command clipped to the peak force (N)."""
+        return np.clip(command, -self.force_limit, self.force_limit)
+
+    def lagged(self, start: np.ndarray, target: np.ndarray, elapsed: float) -> np.ndarray:
+        """Current-loop output ``elapsed`` (s) after a sample where it was ``start`` (N), under
+        the held saturated command ``target`` (N): the exact solution of the first-order lag."""
+        T = self.time_constant
+        if T == 0.0:
+            return target
+        return target + (start - target) * math.exp(-elapsed / T)
+
+    def drive_force(self, lagged: np.ndarray, d_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Drive force on the slider (N) after the speed limiter, and where the limiter acted."""
+        if not self.has_speed_limit:
+            return lagged, np.zeros(6, dtype=bool)
+        gain = self.speed_limit_gain
+        upper = gain * (self.speed_limit - d_dot)
+        lower = gain * (-self.speed_limit - d_dot)
+        limited_force = np.minimum(np.maximum(lagged, lower), upper)
+        return np.clip(limited_force, -self.force_limit, self.force_limit), limited_force != lagged
+
+    def friction(self, d_dot: np.ndarray) -> np.ndarray:
+        """Rail friction force on the sliders (N): ``-(F_c tanh(d_dot / v_s) + b d_dot)``."""
+        return -(self.coulomb_friction * np.tanh(d_dot / self.friction_velocity) + self.viscous_friction * d_dot)
+
+    def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
+        """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
+        low = np.flatnonzero(d <= self.stroke_min)
+        high = np.flatnonzero(d >= self.stroke_max)
+        if low.size or high.size:
+            legs = np.concatenate((low, high))
+            parts = [f"slider {i + 1} reached its lower end stop {self.stroke_min:g} m (d = {d[i]:.7g} m)" for i in low]
+            parts += [f"slider {i + 1} reached its upper end stop {self.stroke_max:g} m (d = {d[i]:.7g} m)" for i in high]
+            raise EndStopError(f"{'; '.join(parts)}{when} at pose {format_values(x)}", pose=x, legs=legs + 1)
+
+    def __repr__(self) -> str:
+        fields = []
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value = float(value[0]) if np.all(value == value[0]) else value.tolist()
+            if value != f.default:
+                fields.append(f"{f.name}={value}")
+        return f"Actuation({', '.join(fields)})"
+
+
+@dataclasses.dataclass(frozen=True)
+class DriveState:
+    """What the drives carry from one sample to the next.
+
+    Attributes
+    ----------
+    lag : numpy.ndarray, shape (6,)
+        Current-loop output at the sample (N), before the speed limiter.
+    work : numpy.ndarray, shape (6,)
+        Work of the drive force on each slider since ``t = 0`` (J).
+    loss : numpy.ndarray, shape (6,)
+        Energy dissipated by each rail's friction since ``t = 0`` (J), >= 0.
+    """
+
+    lag: np.ndarray
+    work: np.ndarray
+    loss: np.ndarray
+
+    @classmethod
+    def start(cls, actuation: Actuation, command: np.ndarray) -> DriveState:
+        """The state at ``t = 0``: the current loop already delivers the first (saturated)
+        command (the drives held the platform before the run started)."""
+        return cls(actuation.saturate(np.asarray(command, dtype=float)), np.zeros(6), np.zeros(6))
+
+
+def at_sample(
+    plant: Mechanism, actuation: Actuation, x: np.ndarray, x_dot: np.ndarray, drive: DriveState
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The net slider force (N) at a sample instant and the :data:`ACTUATION_SIGNALS` there."""
+    d_dot = plant.jacobian(x) @ x_dot
+    force, limited = actuation.drive_force(drive.lag, d_dot)
+    friction = actuation.friction(d_dot)
+    signals = {
+        "tau_applied": force,
+        "friction": friction,
+        "d_dot": d_dot,
+        "speed_limited": limited.astype(float),
+        "actuator_work": drive.work,
+        "friction_loss": drive.loss,
+    }
+    return force + friction, signals
+
+
+def advance(
+    plant: Mechanism,
+    actuation: Actuation,
+    x: np.ndarray,
+    x_dot: np.ndarray,
+    drive: DriveState,
+    command: np.ndarray,
+    wrench: np.ndarray,
+    duration: float,
+    substeps: int,
+) -> tuple[np.ndarray, np.ndarray, DriveState]:
+    """Advance the plant and the drives over one sample under a held command (RK4).
+
+    Parameters
+    ----------
+    plant : Mechanism
+        The true mechanism.
+    actuation : Actuation
+        The drives.
+    x, x_dot : numpy.ndarray, shape (6,)
+        State at the sample (m, rad; m/s, rad/s).
+    drive : DriveState
+        Drive state at the sample.
+    command : numpy.ndarray, shape (6,)
+        The controller's force command held over the interval (N).
+    wrench : numpy.ndarray, shape (6,)
+        External wrench held over the interval (N, N m).
+    duration : float
+        The sample period (s).
+    substeps : int
+        RK4 steps (see :meth:`Actuation.substeps`).
+
+    Returns
+    -------
+    x, x_dot : numpy.ndarray
+        State at the end of the interval.
+    drive : DriveState
+        Drive state at the end of the interval.
+
+    Raises
+    ------
+    EndStopError
+        A slider reached an end stop at the end of a substep.
+    UnreachablePoseError, SingularConfigurationError
+        From the mechanism, for a stage pose out of reach or beyond the conditioning limit.
+    """
+    target = actuation.saturate(np.asarray(command, dtype=float))
+    start = drive.lag
+
+    def rates(elapsed: float, q: np.ndarray, v: np.ndarray):
+        d_dot = plant.jacobian(q) @ v
+        force = actuation.drive_force(actuation.lagged(start, target, elapsed), d_dot)[0]
+        friction = actuation.friction(d_dot)
+        a = plant.forward_dynamics(q, v, force + friction, wrench)
+        return v, a, force * d_dot, -friction * d_dot
+
+    dt = duration / substeps
+    work, loss = drive.work.copy(), drive.loss.copy()
+    for n in range(substeps):
+        t0 = n * dt
+        v1, a1, p1, l1 = rates(t0, x, x_dot)
+        v2, a2, p2, l2 = rates(t0 + 0.5 * dt, x + 0.5 * dt * v1, x_dot + 0.5 * dt * a1)
+        v3, a3, p3, l3 = rates(t0 + 0.5 * dt, x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2)
+        v4, a4, p4, l4 = rates(t0 + dt, x + dt * v3, x_dot + dt * a3)
+        x = x + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+        x_dot = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        work = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
+        loss = loss + dt / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4)
+        if math.isfinite(actuation.stroke_min) or math.isfinite(actuation.stroke_max):
+            actuation.check_stroke(x, plant.inverse_kinematics(x), f" {(t0 + dt) * 1e3:.4g} ms after the sample")
+    return x, x_dot, DriveState(actuation.lagged(start, target, duration), work, loss)
