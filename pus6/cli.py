@@ -17,6 +17,8 @@ Subcommands:
   Ctrl+C (SIGINT) or SIGTERM stops the run cleanly between two samples (:mod:`pus6.interrupt`):
   the results up to the last sample are written and the exit status is 130 (SIGINT) or 143
   (SIGTERM), ``128 +`` the signal number as in the shell.
+* ``sweep``: a scenario over axes of parameters on a dask cluster, into one results table
+  (:mod:`pus6.sweeps`, docs/sweeps.md).
 
 Installed command plugins (:mod:`pus6.plugins`, entry-point group ``pus6.cli``) add further
 subcommands, and options and observers of ``run``: e.g. the browser viewer's ``view``,
@@ -672,7 +674,15 @@ def _workspace_table(summary: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+# ---------------------------------------------------------------------- sweep
+def _add_sweep_command(commands: argparse._SubParsersAction) -> None:
+    """``pus6 sweep`` (:mod:`pus6.sweeps.cli`; imported here so dask loads only when it is used)."""
+    from .sweeps.cli import add_sweep_command
+
+    add_sweep_command(commands)
+
+
 #: Functions that register the subcommands, in the order ``pus6 --help`` lists them.
 _COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    _add_inverse_dynamics_command, _add_run_command, _add_workspace_command,
+    _add_inverse_dynamics_command, _add_run_command, _add_workspace_command, _add_sweep_command,
 )

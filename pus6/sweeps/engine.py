@@ -1,0 +1,242 @@
+"""Running a sweep on dask.distributed: points out to the workers, rows back into the table.
+
+:func:`run_sweep` resolves every point in the client (:func:`pus6.sweeps.points.resolve`,
+about 1 ms each), records the invalid ones as rows at once, skips the points already in the
+table with ``resume``, and sends the rest to the cluster as futures of
+:func:`pus6.sweeps.runner.run_point`. At most :data:`IN_FLIGHT_PER_THREAD` tasks per worker
+thread are outstanding, so a stop request ends the sweep quickly and a cluster's memory holds
+few tasks. Each row is journalled the moment its future completes (``distributed.as_completed``),
+so killing the client loses no finished run. A future that fails (a worker that died, a task
+that could not be unpickled) is a row with status ``error``.
+
+The cluster is a :class:`distributed.LocalCluster` of worker processes (one thread each:
+pythonfmu FMUs share one interpreter per process) unless the address of a running scheduler
+is given; its workers must import the same pus6 and see the same files (scenario inputs,
+FMUs, ``--keep-runs`` folder).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, ScenarioError
+from .points import ResolvedPoint, base_data, expand, resolve
+from .runner import Engine, PointTask, run_point
+from .spec import SweepSpec
+from .table import ResultsTable, make_row
+
+__all__ = ["run_sweep", "SweepOutcome", "dask_client", "RUNS_FOLDER", "IN_FLIGHT_PER_THREAD"]
+
+#: Subfolder of the kept results folders (``--keep-runs``): ``runs/<point hash>/``.
+RUNS_FOLDER = "runs"
+#: Outstanding tasks per worker thread.
+IN_FLIGHT_PER_THREAD = 2
+#: How often (s) the client checks for a stop request while it waits for rows.
+POLL_INTERVAL = 0.1
+
+#: Called with (rows finished in this session, of which failed, rows to run in this session).
+Progress = Callable[[int, int, int], None]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepOutcome:
+    """What a sweep did.
+
+    Attributes
+    ----------
+    points : int
+        Points of the sweep.
+    skipped : int
+        Points already in the table (``resume``).
+    run : int
+        Rows added in this session (invalid points included).
+    failed : int
+        Of those, rows whose status is not ``ok``.
+    interrupted : bool
+        A stop request ended the sweep before every point had its row.
+    seconds : float
+        Wall time of the session (s), cluster start included.
+    workers : int
+        Worker threads of the cluster (0 when nothing was sent).
+    table : ResultsTable
+    """
+
+    points: int
+    skipped: int
+    run: int
+    failed: int
+    interrupted: bool
+    seconds: float
+    workers: int
+    table: ResultsTable
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new LocalCluster of
+    ``workers`` single-threaded worker processes (default: the CPU count); closed at the end."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"cannot connect to the dask scheduler at {scheduler}: {exc}") from None
+        with client:
+            yield client
+        return
+    count = workers or os.cpu_count() or 1
+    with LocalCluster(
+        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster, Client(cluster) as client:
+        yield client
+
+
+def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[list[ResolvedPoint], list[PointTask]]:
+    """Every resolved point, and the tasks of the valid ones.
+
+    Raises
+    ------
+    ScenarioError
+        If the base scenario with the overrides is invalid, or no point is valid (a key the
+        scenario rejects on every point): the first point's message, which names the key.
+    """
+    base = spec.base()
+    data = base_data(base)
+    resolved = [resolve(base, data, point, engine.name) for point in expand(spec)]
+    if all(point.error for point in resolved):
+        raise ScenarioError(f"{spec.source}: no point of the sweep is a valid scenario; point 0: {resolved[0].error}")
+    tasks = [
+        PointTask(p.point.index, p.point.values, p.point_hash, p.scenario_toml, p.seed, engine,
+                  "" if keep_runs is None else str(keep_runs / p.point_hash))
+        for p in resolved if not p.error
+    ]
+    return resolved, tasks
+
+
+def _failed_future_row(task: PointTask, future: Any) -> dict[str, Any]:
+    try:
+        exc = future.exception()
+        reason = f"{type(exc).__name__}: {exc}"
+    except Exception as problem:  # noqa: BLE001 - the reason itself could not be fetched
+        reason = f"the task failed and its error could not be fetched: {problem}"
+    return make_row(task.values, task.index, task.point_hash, "error", reason, seed=task.seed)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    keep_runs: bool = False,
+    engine: Engine = Engine(),
+    progress: Progress | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> SweepOutcome:
+    """Run every point of ``spec`` not yet in the table of folder ``out``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out : pathlib.Path
+        Existing output folder (the table, and ``runs/`` with ``keep_runs``).
+    scheduler : str, optional
+        Address of a running dask scheduler (``tcp://host:8786``); default a LocalCluster.
+    workers : int, optional
+        Worker processes of the LocalCluster; default the CPU count.
+    resume : bool
+        Keep the rows already in ``out`` and run only the other points; without it the
+        folder's table must be empty.
+    keep_runs : bool
+        Write each run's results folder to ``out/runs/<point hash>/`` (no figures).
+    engine : Engine
+        In-process (default) or through the FMUs.
+    progress : callable, optional
+        :data:`Progress`, after each row.
+    stop : callable, optional
+        Polled while waiting; True stops submitting, cancels the outstanding runs and returns.
+
+    Returns
+    -------
+    SweepOutcome
+    """
+    started = time.perf_counter()
+    table = ResultsTable(out, spec.axis_keys).load()
+    if table.rows and not resume:
+        raise InputError(f"{out} already holds {len(table.rows)} rows of a sweep; pass --resume to continue it")
+    runs = out / RUNS_FOLDER if keep_runs else None
+    resolved, tasks = _tasks(spec, engine, runs)
+    done = table.hashes
+    new_invalid = [p for p in resolved if p.error and p.point_hash not in done]
+    todo = [task for task in tasks if task.point_hash not in done]
+    total = len(new_invalid) + len(todo)
+    counts = {"run": 0, "failed": 0}
+
+    def record(row: dict[str, Any]) -> None:
+        table.append(row)
+        counts["run"] += 1
+        counts["failed"] += row["status"] != "ok"
+        table.write(force=False)
+        if progress is not None:
+            progress(counts["run"], counts["failed"], total)
+
+    for point in new_invalid:
+        record(make_row(point.point.values, point.point.index, point.point_hash, "invalid", point.error,
+                        seed=point.seed))
+    interrupted, threads = False, 0
+    if todo:
+        if runs is not None:
+            runs.mkdir(exist_ok=True)
+        with dask_client(scheduler, workers) as client:
+            threads = sum(client.nthreads().values()) or 1
+            interrupted = _run_tasks(client, todo, IN_FLIGHT_PER_THREAD * threads, record, stop)
+    table.write()
+    return SweepOutcome(len(resolved), len(resolved) - total, counts["run"], counts["failed"], interrupted,
+                        time.perf_counter() - started, threads, table)
+
+
+def _run_tasks(
+    client: Any,
+    tasks: list[PointTask],
+    window: int,
+    record: Callable[[dict[str, Any]], None],
+    stop: Callable[[], bool] | None,
+) -> bool:
+    """Submit ``tasks`` at most ``window`` at a time and record each row as it arrives;
+    True if ``stop`` ended it early (the outstanding futures cancelled)."""
+    from distributed import as_completed
+
+    pending = iter(tasks)
+    by_future: dict[Any, PointTask] = {}
+    finished = as_completed()
+
+    def submit(count: int) -> None:
+        for task in itertools.islice(pending, max(count, 0)):
+            future = client.submit(run_point, task, key=f"pus6-point-{task.index}-{task.point_hash}", pure=False)
+            by_future[future] = task
+            finished.add(future)
+
+    submit(window)
+    while by_future:
+        if stop is not None and stop():
+            client.cancel(list(by_future))
+            return True
+        batch = finished.next_batch(block=False)
+        if not batch:
+            time.sleep(POLL_INTERVAL)
+            continue
+        for future in batch:
+            task = by_future.pop(future)
+            record(future.result() if future.status == "finished" else _failed_future_row(task, future))
+        submit(window - len(by_future))
+    return False
