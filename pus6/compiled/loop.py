@@ -1,0 +1,185 @@
+"""The sampled closed loop of :func:`pus6.simulation.simulate` as one compiled function.
+
+:func:`run_samples` runs samples ``k0 .. k1 - 1`` of a sampled run entirely in numba: the
+digital ADE-NFTSM sample (:meth:`pus6.control.DigitalAdeNftsm.sample`, composed of the
+same kernels of :mod:`pus6.control.kernels`), the optional force limit
+(:func:`~pus6.control.kernels.clip_forces`), the record of the sample (the plant's condition
+number, acceleration, slider positions and the lumped uncertainty of Eq. 31, the kernels of
+:meth:`pus6.Mechanism.conditioning`, ``forward_dynamics``, ``inverse_kinematics`` and
+``lumped_uncertainty``) and the plant between samples (:func:`pus6.dynamics.integrate_held`).
+Every formula is one of those kernels; this module only calls them in the order of the
+Python loop (``pus6.simulation._simulate_sampled``).
+
+The reference and the disturbance wrench at the sample times come in as arrays (evaluated
+by the Python objects themselves, :mod:`pus6.compiled.runner`), the signals go out into the
+preallocated record.
+
+Errors: wherever the Python loop would raise (a pose that is unreachable, singular or
+beyond the condition-number limit, a slider outside its stroke, a value that is not finite,
+an RK4 step that fails) or stop (divergence), :func:`run_samples` stops *before* that
+sample and returns its index with the state at its start. The caller then runs that sample
+with the Python loop, which words the failure exactly as it always does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import njit
+from ..conditioning import CONDITION_SINGULAR, classify_condition, pose_condition
+from ..control import kernels
+from ..dynamics import forward_dynamics, integrate_held, lumped_uncertainty
+from ..kinematics import STATUS_OK, slider_positions, state_status
+from ..simulation import SIGNALS
+
+__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER"]
+
+#: :func:`run_samples` results: all samples of the chunk done, or stopped before a sample
+#: that the Python loop must run (it fails or stops there).
+RAN_THROUGH = 0
+HAND_OVER = 1
+
+# Positions of the recorded signals in the ``record`` tuple (the order of SIGNALS).
+_NAMES = tuple(SIGNALS)
+_X, _X_DOT, _X_D, _X_D_DOT, _X_D_DDOT = (_NAMES.index(n) for n in ("x", "x_dot", "x_d", "x_d_dot", "x_d_ddot"))
+_D, _TAU, _DQ_HAT, _DQ, _WRENCH, _S = (_NAMES.index(n) for n in ("d", "tau", "dq_hat", "dq", "wrench", "s"))
+
+
+@njit
+def _finite(v) -> bool:
+    for i in range(v.shape[0]):
+        if not np.isfinite(v[i]):
+            return False
+    return True
+
+
+@njit
+def _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, packed, exact, scale):
+    """:meth:`pus6.control.DigitalAdeNftsm.sample` with ``predict`` and ``implicit_reaching``:
+    ``tau`` (N), ``s``, the estimate used (``dq_hat``) and the next internal state."""
+    r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
+    e1, e2, s, rho, gamma, hg, updated = kernels.digital_errors(state, x, x_dot, x_d, x_d_dot, h, r1, r2, phi1, phi2, k2)
+    q = updated if implicit_estimate else state
+    s_target = kernels.reaching_target(s, hg, k1, k3, k4, delta)
+    w_eq = kernels.acceleration_for(e1, e2, h, s, r1, r2, phi1, phi2)
+    w = kernels.acceleration_for(e1, e2, h, s_target, r1, r2, phi1, phi2)
+    tau, _ = kernels.digital_forces(x, x_dot, x_d_ddot, w_eq, w, q, packed, exact, scale)
+    return tau, s, q, updated
+
+
+@njit
+def _pose_ok(x, packed, exact, tolerances) -> bool:
+    return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
+
+
+@njit
+def run_samples(
+    k0, k1, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches, times, record, kappas,
+    plant, model, exact, tolerances, gains, implicit_estimate, force_limit, limited,
+):
+    """Run samples ``k0 .. k1 - 1`` of a sampled run (see the module docstring).
+
+    Parameters
+    ----------
+    k0, k1 : int
+        First sample and one past the last one of this chunk; ``k1 <= n_samples + 1``.
+    n_samples : int
+        Number of hold intervals of the whole run (its last sample is ``n_samples``).
+    h : float
+        Sampling period (s).
+    substeps : int
+        RK4 steps per hold interval.
+    divergence_limit : float
+        Largest pose error (m or rad).
+    x, x_dot : numpy.ndarray, shape (6,)
+        State at sample ``k0`` (m, rad; m/s, rad/s).
+    state : numpy.ndarray, shape (6,)
+        The controller's estimate at sample ``k0`` (m/s^2, rad/s^2).
+    reference : tuple of three numpy.ndarray, shape (k1 - k0, 6)
+        ``x_d``, ``x_d_dot``, ``x_d_ddot`` at the chunk's samples.
+    wrenches : numpy.ndarray, shape (k1 - k0, 6)
+        External wrench at the chunk's samples (N, N m).
+    times : numpy.ndarray, shape (n_samples + 1,)
+        Recorded sample times (s), written at rows ``k0 .. k1 - 1``.
+    record : tuple of numpy.ndarray, shape (n_samples + 1, 6)
+        The recorded signals in the order of :data:`pus6.simulation.SIGNALS`.
+    kappas : numpy.ndarray, shape (n_samples + 1,)
+        The plant's condition number at each recorded sample (-).
+    plant, model : tuple
+        ``(packed, scale)`` of the plant (with its modelling error) and of the controller's model.
+    exact : bool
+        Euler-rate map of both.
+    tolerances : numpy.ndarray, shape (7,)
+        ``[transmission, euler, warning, limit, stroke_min, stroke_max, length]``: the
+        tolerances of the pose checks (-), the plant's condition-number warning and limit (-),
+        its stroke (m) and its characteristic length (m, :mod:`pus6.conditioning`).
+    gains : tuple of nine numpy.ndarray, shape (6,)
+        ``r1, r2, phi1, phi2, k1, k2, k3, k4, delta`` of the digital ADE-NFTSM.
+    implicit_estimate : bool
+        Backward-Euler update of the estimate used at the sample.
+    force_limit : numpy.ndarray, shape (6,)
+        Actuator force limit (N), applied when ``limited``.
+    limited : bool
+        Whether the controller clips its forces.
+
+    Returns
+    -------
+    k : int
+        ``k1`` or the sample to hand over.
+    status : int
+        :data:`RAN_THROUGH` or :data:`HAND_OVER`.
+    x, x_dot, state : numpy.ndarray
+        State at sample ``k``.
+    """
+    plant_packed, plant_scale = plant
+    model_packed, model_scale = model
+    warning, limit, stroke_min, stroke_max, length = (
+        tolerances[2], tolerances[3], tolerances[4], tolerances[5], tolerances[6]
+    )
+    x_ref, v_ref, a_ref = reference
+    for k in range(k0, k1):
+        j = k - k0
+        t = k * h
+        x_d, x_d_dot, x_d_ddot, wrench = x_ref[j], v_ref[j], a_ref[j], wrenches[j]
+        if not (_finite(x) and _finite(x_dot) and _finite(state) and _finite(wrench)):
+            return k, HAND_OVER, x, x_dot, state
+        if not (_finite(x_d) and _finite(x_d_dot) and _finite(x_d_ddot)):
+            return k, HAND_OVER, x, x_dot, state
+        if np.max(np.abs(x - x_d)) > divergence_limit:
+            return k, HAND_OVER, x, x_dot, state
+        if not (_pose_ok(x, model_packed, exact, tolerances) and _pose_ok(x, plant_packed, exact, tolerances)):
+            return k, HAND_OVER, x, x_dot, state
+        tau, s, q, next_state = _digital_sample(
+            state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, model_packed, exact, model_scale
+        )
+        if limited:
+            tau, _ = kernels.clip_forces(tau, force_limit)
+        kappa = pose_condition(x, plant_packed, length)
+        if not _finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
+            return k, HAND_OVER, x, x_dot, state
+        x_ddot = forward_dynamics(x, x_dot, tau, wrench, plant_packed, exact, plant_scale)
+        d = slider_positions(x, plant_packed)
+        if not _finite(x_ddot) or np.any(d < stroke_min) or np.any(d > stroke_max):
+            return k, HAND_OVER, x, x_dot, state
+        dq = lumped_uncertainty(x, x_dot, x_ddot, wrench, plant_packed, plant_scale, model_packed, model_scale, exact)
+        if k < n_samples:
+            x_next, x_dot_next, failed = integrate_held(x, x_dot, tau, wrench, plant_packed, exact, plant_scale, h, substeps)
+            if failed or not _pose_ok(x_next, plant_packed, exact, tolerances):
+                return k, HAND_OVER, x, x_dot, state
+        else:
+            x_next, x_dot_next = x, x_dot
+        times[k] = t
+        kappas[k] = kappa
+        record[_X][k] = x
+        record[_X_DOT][k] = x_dot
+        record[_X_D][k] = x_d
+        record[_X_D_DOT][k] = x_d_dot
+        record[_X_D_DDOT][k] = x_d_ddot
+        record[_D][k] = d
+        record[_TAU][k] = tau
+        record[_DQ_HAT][k] = q
+        record[_DQ][k] = dq
+        record[_WRENCH][k] = wrench
+        record[_S][k] = s
+        x, x_dot, state = x_next, x_dot_next, next_state
+    return k1, RAN_THROUGH, x, x_dot, state

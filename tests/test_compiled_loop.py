@@ -1,0 +1,178 @@
+"""The compiled loop (pus6.compiled) against the Python loop of pus6.simulation: same samples
+to 1e-9 (m, rad and the other signals' units), same stop reasons, same condition statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pus6 import Mechanism
+from pus6.compiled import choose_loop, compiled_case
+from pus6.compiled.runner import chunk_samples
+from pus6.control import ComputedTorquePD, DigitalAdeNftsm, DigitalAdeNftsmParameters
+from pus6.disturbances import CsvDisturbance, SinusoidDisturbance, StepDisturbance, SumDisturbance
+from pus6.errors import InputError
+from pus6.interrupt import StopRequest
+from pus6.scenario import Scenario, load_scenario
+from pus6.simulation import SIGNALS, simulate
+from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
+
+TOLERANCE = 1e-9
+
+
+def _both(scenario: Scenario, **kwargs):
+    return scenario.run(loop="python", **kwargs), scenario.run(loop="compiled", **kwargs)
+
+
+def _assert_same(python, compiled) -> None:
+    assert python.loop == "python" and compiled.loop == "compiled"
+    assert compiled.time.shape == python.time.shape
+    np.testing.assert_array_equal(compiled.time, python.time)
+    for name in SIGNALS:
+        scale = max(1.0, float(np.max(np.abs(python.signals[name])))) if python.time.size else 1.0
+        np.testing.assert_allclose(compiled.signals[name], python.signals[name], rtol=0, atol=TOLERANCE * scale, err_msg=name)
+    assert compiled.stable == python.stable and compiled.failure == python.failure
+    assert compiled.max_condition == pytest.approx(python.max_condition, rel=1e-12)
+    assert compiled.max_condition_time == python.max_condition_time
+    assert compiled.near_singular_samples == python.near_singular_samples
+    assert compiled.controller == python.controller
+
+
+@pytest.mark.parametrize("name, duration", [("paper-case1", 50.0), ("paper-case2", 12.0)])
+def test_paper_cases_match_the_python_loop(name, duration):
+    python, compiled = _both(load_scenario(name).with_overrides(duration=duration))
+    assert python.stable and python.time.size == round(duration / 1e-3) + 1
+    _assert_same(python, compiled)
+    # the poses within 1e-9 m / rad in absolute terms too
+    assert np.max(np.abs(compiled.signals["x"] - python.signals["x"])) <= TOLERANCE
+
+
+def _scenario(body: str, duration: float = 1.0, tmp_path=None) -> Scenario:
+    head = f'name = "t"\nduration = {duration}\n'
+    return Scenario.from_text(head + body, base_dir=tmp_path)
+
+
+GAIT = '[trajectory]\nkind = "gait"\nstride_time = 0.6\nramp_strides = 1\n'
+
+
+def test_gait_with_a_summed_csv_and_step_disturbance_and_a_force_limit(tmp_path):
+    times = np.linspace(0.0, 2.0, 21)
+    wrench = np.column_stack([3.0 * np.sin(times), np.cos(times), times, 0.01 * times, np.zeros(21), -0.02 * times])
+    lines = ["time," + ",".join(f"wrench[{j}]" for j in range(1, 7))]
+    lines += [",".join(repr(float(v)) for v in (t, *w)) for t, w in zip(times, wrench)]
+    (tmp_path / "wrench.csv").write_text("\n".join(lines) + "\n")
+    body = (
+        GAIT
+        + '[[disturbance]]\nkind = "csv"\nfile = "wrench.csv"\n'
+        + '[[disturbance]]\nkind = "step"\nvalue = [2, 0, -2, 0, 0.1, 0]\nstart = 0.4\nend = 0.9\n'
+        + '[controller]\nkind = "digital-ade-nftsm"\nforce_limit = 400.0\n'
+        + '[model_error]\neps_M = 0.1\n'
+    )
+    python, compiled = _both(_scenario(body, 1.5, tmp_path))
+    assert python.stable
+    _assert_same(python, compiled)
+
+
+def test_a_diverging_run_stops_at_the_same_sample_for_the_same_reason():
+    body = (
+        '[trajectory]\nkind = "paper-section52"\n'
+        '[disturbance]\nkind = "step"\nvalue = [0, 0, 3000, 0, 0, 0]\nstart = 0.2\n'
+    )
+    python, compiled = _both(_scenario(body, 2.0))
+    assert not python.stable and "divergence limit" in python.failure
+    assert 0.2 < python.time[-1] < 2.0
+    _assert_same(python, compiled)
+
+
+@pytest.mark.filterwarnings("ignore::pus6.errors.NearSingularWarning")
+def test_a_run_into_a_singular_pose_stops_at_the_same_sample_for_the_same_reason():
+    # Section 5.1 trajectory (1) reaches the singular configuration after about 10.6 s.
+    body = '[trajectory]\nkind = "sinusoid"\noffset = [0, 0.42, 0, 0, 0, 0]\nrate = [0, 0, 0, 0, -0.1, -0.1]\n'
+    python, compiled = _both(_scenario(body, 12.0))
+    assert not python.stable and python.failure.startswith("stopped at t = ")
+    assert 9.0 < python.time[-1] < 12.0
+    _assert_same(python, compiled)
+
+
+def test_a_stop_request_ends_the_compiled_run_between_chunks():
+    scenario = load_scenario("paper-case1").with_overrides(duration=2.0)
+    chunk = chunk_samples(2001)
+    polls = []
+
+    def stop() -> bool:
+        polls.append(len(polls))
+        return len(polls) > 3  # the fourth poll asks to stop
+
+    compiled = scenario.run(loop="compiled", stop=stop)
+    assert compiled.time.size == 3 * chunk and not compiled.stable
+    assert compiled.failure == f"interrupted at t = {compiled.time[-1]:.6g} s"
+    full = scenario.run(loop="python")
+    np.testing.assert_allclose(compiled.signals["x"], full.signals["x"][: 3 * chunk], rtol=0, atol=TOLERANCE)
+
+
+def test_a_stop_before_the_first_sample_records_nothing():
+    stop = StopRequest()
+    stop.request()
+    result = load_scenario("paper-case1").with_overrides(duration=0.1).run(loop="compiled", stop=stop)
+    assert result.time.size == 0 and result.failure == "interrupted before the first sample"
+
+
+def test_the_observer_and_progress_see_every_sample():
+    scenario = load_scenario("paper-case2").with_overrides(duration=0.5)
+    seen, fractions = [], []
+    result = scenario.run(loop="compiled", observer=lambda t, v: seen.append((t, v["x"].copy())), progress=fractions.append)
+    assert [t for t, _ in seen] == result.time.tolist()
+    np.testing.assert_array_equal(np.array([x for _, x in seen]), result.signals["x"])
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+
+
+def test_auto_falls_back_and_compiled_names_what_it_lacks():
+    scenario = load_scenario("paper-case1").with_overrides(duration=0.05, controller="computed-torque")
+    assert scenario.run().loop == "python"
+    with pytest.raises(InputError, match="does not support controller ComputedTorquePD"):
+        scenario.run(loop="compiled")
+    assert load_scenario("paper-case1").with_overrides(duration=0.05).run().loop == "compiled"
+    with pytest.raises(InputError, match="does not support continuous mode"):
+        load_scenario("paper-case1").with_overrides(duration=0.05, mode="continuous").run(loop="compiled")
+    with pytest.raises(InputError, match="loop must be one of"):
+        load_scenario("paper-case1").with_overrides(duration=0.05).run(loop="numba")
+
+
+def test_unsupported_digital_variants_are_named():
+    plant = Mechanism.paper()
+    ablated = DigitalAdeNftsmParameters.for_period(1e-3)
+    import dataclasses
+
+    for switch in ("predict", "implicit_reaching"):
+        controller = DigitalAdeNftsm(plant, params=dataclasses.replace(ablated, **{switch: False}))
+        assert compiled_case(plant, controller, 1e-3) == f"DigitalAdeNftsm with {switch}=False"
+    controller = DigitalAdeNftsm(plant, period=1e-3)
+    assert "design period" in compiled_case(plant, controller, 2e-3)
+    assert choose_loop("auto", plant, ComputedTorquePD(plant), 1e-3, {}) is None
+    assert compiled_case(plant, controller, 1e-3, {"sensing": True}) == "sensing"
+
+
+def test_explicit_estimate_matches_too():
+    plant = Mechanism.paper().with_model_error(0.05, 0.05, 0.05)
+    params = DigitalAdeNftsmParameters.for_period(1e-3)
+    import dataclasses
+
+    controller = DigitalAdeNftsm(plant.nominal(), params=dataclasses.replace(params, implicit_estimate=False))
+    trajectory = AffineSinusoidTrajectory(
+        [0, 0.42, 0, 0, 0, 0], sinusoids=[Sinusoid([0.01, 0, 0.02, 0.05, 0, 0.03], 2.0), Sinusoid([0, 0.01, 0, 0, 0.1, 0], 3.0, 0.5)]
+    )
+    disturbance = SumDisturbance([SinusoidDisturbance([5, 5, 5, 0.1, 0.1, 0.1], 0.5), StepDisturbance([0, 5, 0, 0, 0, 0], 0.3, 0.6)])
+    runs = [
+        simulate(plant, controller, trajectory, 1.0, disturbance=disturbance, loop=loop) for loop in ("python", "compiled")
+    ]
+    _assert_same(*runs)
+
+
+def test_a_disturbance_that_fails_mid_run_is_reported_as_by_the_python_loop():
+    plant = Mechanism.paper()
+    controller = DigitalAdeNftsm(plant, period=1e-3)
+    short = CsvDisturbance([0.0, 0.25], np.zeros((2, 6)))  # defined up to 0.25 s only
+    trajectory = AffineSinusoidTrajectory([0, 0.42, 0, 0, 0, 0])
+    runs = [simulate(plant, controller, trajectory, 0.5, disturbance=short, loop=loop) for loop in ("python", "compiled")]
+    assert runs[0].failure.startswith("stopped at t = 0.251 s") and runs[0].time.size == 251
+    _assert_same(*runs)
