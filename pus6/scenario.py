@@ -55,6 +55,15 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     [controller.digital-ade-nftsm]    # gains of one kind (any kinds may be given; the one
     bandwidth = 80.0                  # that runs uses its own table, else its defaults)
 
+    [sensing]                     # what the controller sees (docs/sensing.md); default ideal
+    ideal = false                 # true (alone): exact state feedback; false: slider encoders
+    resolution = 1e-6             # m per count (0 = no quantisation)
+    noise_std = 0.0               # m, encoder noise before the quantisation
+    seed = 0                      # of the noise generator
+    delay_samples = 1             # the controller uses the reading N samples old
+    cutoff = 100.0                # Hz, low-pass of the rate's backward difference
+                                  # (needs mode = "sampled")
+
     [simulation]
     mode = "sampled"              # or "continuous" (digital-ade-nftsm then runs its h -> 0
                                   # limit: the continuous law with the gains designed for step)
@@ -115,6 +124,7 @@ from .disturbances import (
 )
 from .errors import ParameterError, ScenarioError
 from .gait import read_gait_table
+from .hardware.sensing import SensingParameters
 from .mechanism import Mechanism, ModelError
 from .parameters import MechanismParameters
 from .simulation import Observer, Progress, SimulationResult, simulate
@@ -319,6 +329,33 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     return plant_params, plant_params if known else params, euler_rates, model_error
 
 
+#: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
+_SENSING_NUMBERS = ("resolution", "noise_std", "cutoff")
+_SENSING_COUNTS = ("seed", "delay_samples")
+
+
+def _read_sensing(table: ConfigTable) -> SensingParameters:
+    """``[sensing]``: absent or ``ideal = true`` alone is exact state feedback; any other key
+    (without ``ideal``, or with ``ideal = false``) is encoder feedback with those values."""
+    given = [key for key in (*_SENSING_NUMBERS, *_SENSING_COUNTS) if table.has(key)]
+    ideal = table.boolean("ideal", not given)
+    if ideal and given:
+        raise table.error(given[0], "ideal = true is exact state feedback and takes no encoder settings")
+    values: dict[str, Any] = {key: table.number(key) for key in _SENSING_NUMBERS if table.has(key)}
+    for key in _SENSING_COUNTS:
+        if table.has(key):
+            value = table.raw(key)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise table.error(key, f"expected a whole number, got {value!r}")
+            values[key] = value
+    table.allow(*_SENSING_NUMBERS, *_SENSING_COUNTS)
+    table.finish()
+    for key, value in values.items():
+        with table.checking(key):
+            SensingParameters(ideal=False, **{key: value})
+    return SensingParameters(ideal=ideal, **values)
+
+
 def _plain(value: Any) -> Any:
     """``value`` with numpy arrays and scalars turned into lists and floats (for TOML)."""
     if isinstance(value, np.ndarray):
@@ -354,6 +391,7 @@ class _Settings:
     step: float
     data: dict[str, Any]
     inputs: dict[str, bytes]
+    sensing: SensingParameters = SensingParameters()
 
 
 #: Name of the copy of the trajectory CSV file in a results folder.
@@ -400,6 +438,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
     gains = _read_gains(controller)
     controller.finish()
 
+    sensing = _read_sensing(root.table("sensing", {}))
     simulation = root.table("simulation", {})
     mode = simulation.string("mode", DEFAULT_MODE, choices=MODES)
     step = simulation.number("step", DEFAULT_STEP, positive=True)
@@ -435,6 +474,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
         step,
         _plain(normalised),
         inputs,
+        sensing=sensing,
     )
 
 
@@ -495,6 +535,8 @@ class Scenario:
                 raise root.error(
                     key, f"defined for t in [{start:g}, {end:g}] s, not for the whole run [0, {s.duration:g}] s"
                 )
+        if not s.sensing.ideal and s.mode != "sampled":
+            raise root.error("sensing", f"encoder feedback (ideal = false) needs simulation mode 'sampled', not {s.mode!r}")
         for kind in dict.fromkeys((s.controller_kind, *s.gains)):
             with root.table("controller", {}).checking(kind):
                 self.controller(kind)
@@ -551,6 +593,11 @@ class Scenario:
     def step(self) -> float:
         """Sampling period ``h`` (sampled) or recording step (continuous) (s)."""
         return self._s.step
+
+    @property
+    def sensing(self) -> SensingParameters:
+        """What the controller sees (``[sensing]``, :mod:`pus6.hardware.sensing`)."""
+        return self._s.sensing
 
     @property
     def initial_state(self) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -688,6 +735,7 @@ class Scenario:
             progress=progress,
             observer=observer,
             stop=stop,
+            sensing=scenario.sensing,
         )
 
     # ------------------------------------------------------------------ output

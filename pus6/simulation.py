@@ -33,13 +33,14 @@ from numpy.typing import ArrayLike
 
 from .control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from .errors import InputError, NearSingularWarning, Pus6Error
+from .hardware.sensing import Sensing, SensingParameters
 from .interrupt import interrupted_reason
 from .mechanism import Conditioning, Mechanism
 from .tables import indexed_names
 from .validation import check_vector
 from .trajectories import Trajectory
 
-__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "Observer"]
+__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer"]
 
 Mode = Literal["continuous", "sampled"]
 Disturbance = Callable[[float], np.ndarray]
@@ -62,6 +63,14 @@ SIGNALS: dict[str, str] = {
     "s": "sliding variable (m, rad)",
 }
 
+#: Recorded besides :data:`SIGNALS` when the controller sees encoders (``sensing``, not ideal):
+#: what it was given, so that an error splits into tracking (``x_meas - x_d``) and sensing
+#: (``x_meas - x``).
+MEASURED_SIGNALS: dict[str, str] = {
+    "x_meas": "pose the controller used (m, rad)",
+    "x_dot_meas": "pose rate the controller used (m/s, rad/s)",
+}
+
 #: Default pose-error bound (m or rad) beyond which a run counts as diverged.
 DIVERGENCE_LIMIT = 0.1
 
@@ -75,7 +84,8 @@ class SimulationResult:
     time : numpy.ndarray, shape (N,)
         Sample times (s).
     signals : dict of str to numpy.ndarray
-        Each entry of :data:`SIGNALS`, shape (N, 6).
+        Each entry of :data:`SIGNALS`, shape (N, 6); with realistic sensing also those of
+        :data:`MEASURED_SIGNALS`.
     mode : str
         ``"continuous"`` or ``"sampled"``.
     step : float
@@ -115,7 +125,7 @@ class SimulationResult:
     def columns(self) -> dict[str, np.ndarray]:
         """Columns for a CSV table: ``time``, then ``x[1]`` ... ``s[6]`` (see :mod:`pus6.tables`)."""
         out = {"time": self.time}
-        for name in SIGNALS:
+        for name in (*SIGNALS, *(name for name in MEASURED_SIGNALS if name in self.signals)):
             for j, column in enumerate(indexed_names(name)):
                 out[column] = self.signals[name][:, j]
         return out
@@ -124,9 +134,12 @@ class SimulationResult:
 class _Recorder:
     """Preallocated storage for the recorded signals; passes each sample to an optional observer."""
 
-    def __init__(self, n: int, observer: Observer | None = None, stop: Callable[[], bool] | None = None) -> None:
+    def __init__(
+        self, n: int, observer: Observer | None = None, stop: Callable[[], bool] | None = None, measured: bool = False
+    ) -> None:
         self.time = np.full(n, np.nan)
-        self.signals = {name: np.full((n, 6), np.nan) for name in SIGNALS}
+        names = (*SIGNALS, *MEASURED_SIGNALS) if measured else SIGNALS
+        self.signals = {name: np.full((n, 6), np.nan) for name in names}
         self.count = 0
         self.observer = observer
         self.stop = stop
@@ -217,6 +230,7 @@ def simulate(
     progress: Progress | None = None,
     observer: Observer | None = None,
     stop: Callable[[], bool] | None = None,
+    sensing: SensingParameters | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop from ``t = 0`` to ``duration``.
 
@@ -259,6 +273,11 @@ def simulate(
         Polled between samples (e.g. a :class:`pus6.interrupt.StopRequest`); once it returns
         True the run ends with ``stable = False`` and ``failure = "interrupted at t = ... s"``
         (the last sample recorded).
+    sensing : SensingParameters, optional
+        What the controller sees (:mod:`pus6.hardware.sensing`); default (None) or ideal: the
+        true state. Otherwise (sampled mode only) the pose and rate estimated from the
+        encoders, recorded as :data:`MEASURED_SIGNALS`; the estimator starts with the rate
+        ``x_dot0``. A reading without a pose stops the run (``stable = False``).
 
     Returns
     -------
@@ -275,7 +294,14 @@ def simulate(
     ref0 = _reference(trajectory, 0.0)
     x = ref0.x_d.copy() if x0 is None else _vector6("x0", x0)
     x_dot = ref0.x_d_dot.copy() if x_dot0 is None else _vector6("x_dot0", x_dot0)
-    recorder = _Recorder(n_samples + 1, observer, stop)
+    if sensing is not None and not isinstance(sensing, SensingParameters):
+        raise InputError(f"sensing must be a pus6.hardware.SensingParameters or None, got {type(sensing).__name__}")
+    chain = None if sensing is None or sensing.ideal else sensing.build(plant, controller.model, step)
+    if chain is not None:
+        if mode != "sampled":
+            raise InputError("sensing by encoders (ideal = false) needs mode = 'sampled': the controller samples them")
+        chain.start(x_dot)
+    recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None)
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
         if mode == "sampled":
@@ -283,7 +309,7 @@ def simulate(
                 substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
             result = _simulate_sampled(
                 plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
-                progress, recorder,
+                progress, recorder, chain,
             )
         else:
             result = _simulate_continuous(
@@ -310,6 +336,7 @@ def _record(
     ref: Reference,
     out: ControllerOutput,
     wrench: np.ndarray,
+    **measured: np.ndarray,
 ) -> None:
     recorder.note_condition(t, plant.conditioning(x))
     x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
@@ -326,11 +353,13 @@ def _record(
         dq=lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench),
         wrench=wrench,
         s=out.s,
+        **measured,
     )
 
 
 def _simulate_sampled(
-    plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, substeps, limit, progress, recorder
+    plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, substeps, limit, progress, recorder,
+    sensing: Sensing | None = None,
 ) -> SimulationResult:
     state = controller.initial_state()
     failure = ""
@@ -346,8 +375,13 @@ def _simulate_sampled(
             if failure:
                 break
             wrench = np.asarray(disturbance(t), dtype=float)
-            out, state = controller.sample(t, state, x, x_dot, ref, h)
-            _record(recorder, plant, controller, t, x, x_dot, ref, out, wrench)
+            if sensing is None:
+                out, state = controller.sample(t, state, x, x_dot, ref, h)
+                _record(recorder, plant, controller, t, x, x_dot, ref, out, wrench)
+            else:
+                x_meas, x_dot_meas = sensing.measure(x)
+                out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
+                _record(recorder, plant, controller, t, x, x_dot, ref, out, wrench, x_meas=x_meas, x_dot_meas=x_dot_meas)
             if k < n_samples:
                 x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench, h, substeps)
         except Pus6Error as exc:

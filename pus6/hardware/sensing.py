@@ -206,9 +206,11 @@ class PoseEstimator:
 
     Notes
     -----
-    The first call of :meth:`update` starts the estimator: the delay line is filled with that
-    reading, the pose is found from the model's home pose, and the rate estimate is the
-    ``rate0`` given to :meth:`reset` (zero by default: a start from rest).
+    The first call of :meth:`update` starts the estimator: the pose of that reading is found
+    from the model's home pose, and the rate estimate is the ``rate0`` given to :meth:`reset`
+    (zero by default: a start from rest). Until the first reading comes out of the delay line
+    (``delay_samples`` samples later) the controller gets that pose and ``rate0``; the filter
+    starts with the second reading out of the line.
     """
 
     def __init__(self, model: Mechanism, h: float, delay_samples: int, cutoff: float) -> None:
@@ -236,16 +238,15 @@ class PoseEstimator:
             If the forward kinematics finds no pose for the delayed reading.
         """
         d = check_vector("d", d).copy()
-        if not self._readings:
-            self._readings = [d] * (self.delay_samples + 1)
-        else:
-            self._readings = [*self._readings[1:], d]
-        used = self._readings[0]
-        pose = self._forward_kinematics(used)
-        if self._pose is not None:
+        if self._pose is None:
+            self._pose = self._forward_kinematics(d)
+        self._readings.append(d)
+        if len(self._readings) > self.delay_samples + 1:
+            del self._readings[0]
+            pose = self._forward_kinematics(self._readings[0])
             self._rate = _kernels.rate_filter_step(pose, self._pose, self._rate, self.gain, self.h)
-        self._pose = pose
-        return pose.copy(), self._rate.copy()
+            self._pose = pose
+        return self._pose.copy(), self._rate.copy()
 
     def _forward_kinematics(self, d: np.ndarray) -> np.ndarray:
         guess = self.model.params.home_pose if self._pose is None else self._pose
