@@ -1,0 +1,375 @@
+"""pus6 sweep: sweep files, points, the table, and runs on a LocalCluster and on a real dask cluster.
+
+The cluster tests use very short runs (0.2 s of paper case 1) so that the whole file stays
+within a few tens of seconds; most of that is starting dask worker processes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pus6.cli import main
+from pus6.errors import InputError, ScenarioError
+from pus6.scenario import load_scenario
+from pus6.sweeps.engine import run_sweep
+from pus6.sweeps.keys import set_key
+from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve
+from pus6.sweeps.runner import Engine, PointTask, run_point
+from pus6.sweeps.spec import apply_values, sweep_from_text
+from pus6.sweeps.table import CSV, JOURNAL, PARQUET, ResultsTable, read_table
+
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+VENV_BIN = Path(sys.executable).parent
+REPO = Path(__file__).resolve().parent.parent
+
+#: The issue's example sweep, with a short duration.
+EXAMPLE = """
+scenario = "paper-case1"
+[overrides]
+duration = 0.2
+[[axis]]
+key = "model_error.eps_M"
+values = [0.0, 0.1]
+[[axis]]
+key = "simulation.step"
+values = [0.001, 0.002]
+"""
+
+#: Columns whose values depend on where and how fast a run went, not on the run.
+UNSTABLE_COLUMNS = {"point_wall_time_s", "worker"}
+
+
+def _write(folder: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def _by_hash(rows: list[dict]) -> dict[str, dict]:
+    return {row["point_hash"]: {k: v for k, v in row.items() if k not in UNSTABLE_COLUMNS} for row in rows}
+
+
+# ---------------------------------------------------------------------- sweep files and points
+def test_grid_points_are_the_product_with_the_last_axis_fastest():
+    spec = sweep_from_text(EXAMPLE)
+    points = expand(spec)
+    assert [p.values for p in points] == [
+        {"model_error.eps_M": 0.0, "simulation.step": 0.001},
+        {"model_error.eps_M": 0.0, "simulation.step": 0.002},
+        {"model_error.eps_M": 0.1, "simulation.step": 0.001},
+        {"model_error.eps_M": 0.1, "simulation.step": 0.002},
+    ]
+    assert [p.index for p in points] == [0, 1, 2, 3]
+
+
+def test_linspace_random_and_zipped_axes():
+    spec = sweep_from_text("""
+scenario = "paper-case1"
+[[axis]]
+key = "controller.digital-ade-nftsm.bandwidth"
+linspace = [40.0, 120.0, 5]
+[[axis]]
+key = "payload.mass"
+distribution = "uniform"
+low = 0.0
+high = 45.0
+samples = 3
+seed = 7
+zip = "load"
+[[axis]]
+key = "sensing.seed"
+distribution = "integers"
+low = 1
+high = 1000
+samples = 3
+seed = 8
+zip = "load"
+""")
+    assert axis_values(spec.axes[0]) == pytest.approx([40.0, 60.0, 80.0, 100.0, 120.0])
+    masses = axis_values(spec.axes[1])
+    assert masses == pytest.approx(list(np.random.default_rng(7).uniform(0.0, 45.0, 3)))
+    assert all(0.0 <= m <= 45.0 for m in masses)
+    seeds = axis_values(spec.axes[2])
+    assert all(isinstance(s, int) and 1 <= s <= 1000 for s in seeds)
+    points = expand(spec)
+    assert len(points) == 5 * 3  # the zipped pair counts as one axis of 3
+    pairs = {(p.values["payload.mass"], p.values["sensing.seed"]) for p in points}
+    assert pairs == set(zip(masses, seeds))
+    assert expand(sweep_from_text(spec.text)) == points  # the same file gives the same draws
+
+
+@pytest.mark.parametrize(
+    ("body", "named"),
+    [
+        ('[[axis]]\nkey = "duration"\nvaluez = [1.0]', "axis[1]"),
+        ('[[axis]]\nkey = "duration"\nvalues = [1.0]\nvaluez = 2', "axis[1].valuez"),
+        ('[[axis]]\nkey = "duration"\nlinspace = [0.0, 1.0, 2.5]', "axis[1].linspace"),
+        ('[[axis]]\nkey = "model_error..eps_M"\nvalues = [0.1]', "model_error..eps_M"),
+        ('[[axis]]\nkey = "payload.mass"\ndistribution = "uniform"\nlow = 2.0\nhigh = 1.0\nsamples = 2',
+         "axis[1].high"),
+        ('[[axis]]\nkey = "payload.mass"\ndistribution = "gamma"\nsamples = 2', "axis[1].distribution"),
+        ('[[axis]]\nkey = "a"\nvalues = [1, 2]\nzip = "z"\n[[axis]]\nkey = "b"\nvalues = [1]\nzip = "z"',
+         "axis[2].zip"),
+        ('[[axis]]\nkey = "status"\nvalues = [1]', "axis[1].key"),
+        ('[[axis]]\nkey = "duration"\nvalues = [1.0]\n[plots]\nstability = ["duration", "nope"]',
+         "plots.stability"),
+    ],
+)
+def test_spec_errors_name_the_bad_key(body, named):
+    with pytest.raises(ScenarioError) as caught:
+        sweep_from_text('scenario = "paper-case1"\n' + body, "bad.toml")
+    assert named in str(caught.value)
+    assert "bad.toml" in str(caught.value)
+
+
+def test_a_bad_override_is_named_before_anything_runs(tmp_path):
+    spec = sweep_from_text(EXAMPLE.replace("duration = 0.2", "duration = 0.2\nmodel_error.eps_Q = 0.1"), "s.toml")
+    with pytest.raises(ScenarioError, match=r"s\.toml: \[overrides\].*model_error\.eps_Q.*unknown key"):
+        spec.base()
+
+
+def test_an_axis_key_no_point_accepts_refuses_the_sweep(tmp_path, capsys):
+    path = _write(tmp_path, EXAMPLE.replace('"model_error.eps_M"', '"model_error.eps_X"'))
+    status = main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    assert status == 2
+    message = capsys.readouterr().err
+    assert "no point of the sweep is a valid scenario" in message and "model_error.eps_X" in message
+    assert not (tmp_path / "out").exists()  # refused before a folder or a cluster was made
+
+
+def test_set_key_creates_tables_and_indexes_arrays():
+    data = {"disturbance": [{"kind": "step"}, {"kind": "sinusoid", "omega": 1.0}], "initial": {"x": [0.0] * 6}}
+    set_key(data, "payload.mass", 3.0)
+    set_key(data, "disturbance[2].omega", 2.5)
+    set_key(data, "initial.x[2]", 0.42)
+    assert data["payload"] == {"mass": 3.0}
+    assert data["disturbance"][1]["omega"] == 2.5 and data["initial"]["x"][1] == 0.42
+    with pytest.raises(InputError, match=r"disturbance has 2 element\(s\), no element \[3\]"):
+        set_key(data, "disturbance[3].omega", 1.0)
+    with pytest.raises(InputError, match="payload.mass is not a table"):
+        set_key(data, "payload.mass.value", 1.0)
+
+
+def test_point_hash_follows_the_resolved_scenario_and_the_engine():
+    spec = sweep_from_text(EXAMPLE)
+    base = spec.base()
+    data = base_data(base)
+    points = expand(spec)
+    first, again = resolve(base, data, points[0], "in-process"), resolve(base, data, points[0], "in-process")
+    assert first.point_hash == again.point_hash
+    assert len({resolve(base, data, p, "in-process").point_hash for p in points}) == 4
+    assert resolve(base, data, points[0], "fmu-native").point_hash != first.point_hash
+    # The same scenario reached through an override or an axis has the same hash.
+    via_override = sweep_from_text(EXAMPLE.replace("duration = 0.2", "duration = 0.2\nsimulation.step = 0.001"))
+    other = resolve(via_override.base(), base_data(via_override.base()), points[0], "in-process")
+    assert other.point_hash == first.point_hash
+
+
+# ---------------------------------------------------------------------- one point on a worker
+def _task(values: dict, index: int = 0) -> PointTask:
+    base = load_scenario("paper-case1").with_overrides(duration=0.2)
+    point = resolve(base, base_data(base), Point(index, values), "in-process")
+    return PointTask(index, values, point.point_hash, point.scenario_toml, point.seed, Engine())
+
+
+def test_a_point_row_holds_the_metrics_of_the_run():
+    row = run_point(_task({"model_error.eps_M": 0.1}))
+    assert row["status"] == "ok" and row["stop_reason"] == "" and row["worker"] == "local"
+    # Independently: the same run through Scenario.run and the error from the recorded signals.
+    result = apply_values(load_scenario("paper-case1").with_overrides(duration=0.2), {"model_error.eps_M": 0.1}).run()
+    error = np.abs(result.signals["x"] - result.signals["x_d"])
+    assert row["max_abs_position_error_m"] == pytest.approx(error[:, :3].max(), rel=1e-12)
+    assert row["max_abs_force_N"] == pytest.approx(np.abs(result.signals["tau"]).max(), rel=1e-12)
+    assert row["samples"] == result.time.size == 201
+    assert row["model_error.eps_M"] == 0.1 and row["point_wall_time_s"] > 0
+
+
+def test_a_diverging_point_is_a_row_with_its_reason():
+    row = run_point(_task({"controller.kind": "computed-torque", "controller.computed-torque.kp": 1e8}))
+    assert row["status"] == "unstable"
+    assert "divergence limit" in row["stop_reason"] and row["stable"] is False
+    assert row["duration_s"] < 0.2
+
+
+def test_a_point_the_worker_cannot_read_is_an_invalid_row():
+    task = PointTask(3, {"a": 1}, "h", "duration = [", None, Engine())
+    row = run_point(task)
+    assert row["status"] == "invalid" and "not valid TOML" in row["stop_reason"] and row["point"] == 3
+
+
+# ---------------------------------------------------------------------- the table
+def test_the_journal_survives_a_line_cut_short(tmp_path):
+    table = ResultsTable(tmp_path, ["k"])
+    for n in range(3):
+        table.append({"k": n, "point": n, "point_hash": f"h{n}", "status": "ok", "m": [1.0, n]})
+    with open(tmp_path / JOURNAL, "a") as journal:
+        journal.write('{"k": 9, "point": 9, "point_ha')  # the kill came in the middle of a line
+    table.write()
+    again = ResultsTable(tmp_path, ["k"]).load()
+    assert again.hashes == {"h0", "h1", "h2"}
+    assert read_table(tmp_path / PARQUET)[2]["m"] == [1.0, 2.0]
+    assert (tmp_path / CSV).read_text().splitlines()[0].split(",")[:4] == ["k", "point", "point_hash", "status"]
+
+
+# ---------------------------------------------------------------------- on clusters
+@pytest.fixture(scope="module")
+def local_table(tmp_path_factory):
+    """The example sweep run by `pus6 sweep` on a LocalCluster of 2 workers: (its folder, the sweep file)."""
+    folder = tmp_path_factory.mktemp("local")
+    path = _write(folder, EXAMPLE)
+    status = main(["sweep", str(path), "--out", str(folder / "out"), "--workers", "2", "--quiet"])
+    assert status == 0
+    return folder / "out", path
+
+
+def test_local_cluster_table_has_a_column_per_axis_and_metric(local_table):
+    out, _ = local_table
+    rows = read_table(out / PARQUET)
+    assert len(rows) == 4 and [row["point"] for row in rows] == [0, 1, 2, 3]
+    assert {(r["model_error.eps_M"], r["simulation.step"]) for r in rows} == {
+        (0.0, 0.001), (0.0, 0.002), (0.1, 0.001), (0.1, 0.002)
+    }
+    names = list(rows[0])
+    for column in ("status", "stop_reason", "point_wall_time_s", "worker", "seed", "point_hash",
+                   "max_abs_position_error_m", "rms_angle_error_rad", "max_abs_error_per_axis", "step_s"):
+        assert column in names
+    assert all(row["status"] == "ok" for row in rows)
+    assert [row["step_s"] for row in rows] == [r["simulation.step"] for r in rows]  # the axis reached the run
+    assert len({row["worker"] for row in rows}) == 2  # both workers ran points
+    csv_lines = (out / CSV).read_text().splitlines()
+    assert len(csv_lines) == 5 and csv_lines[0].startswith("model_error.eps_M,simulation.step,point,")
+    assert sorted(p.name for p in out.glob("*.png")) == [
+        "sweep-model_error_eps_M.png", "sweep-simulation_step.png", "sweep-stability.png"
+    ]
+
+
+def _free_scheduler(tmp_path: Path) -> tuple[subprocess.Popen, list[subprocess.Popen], str]:
+    """A `dask scheduler` on a port the OS picks and two `dask worker` processes."""
+    scheduler_file = tmp_path / "scheduler.json"
+    common = dict(cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    scheduler = subprocess.Popen(
+        [str(VENV_BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+         "--scheduler-file", str(scheduler_file)], **common)
+    deadline = time.monotonic() + 60
+    while not scheduler_file.is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert scheduler_file.is_file(), "the dask scheduler did not start within 60 s"
+    workers = [
+        subprocess.Popen([str(VENV_BIN / "dask"), "worker", "--scheduler-file", str(scheduler_file), "--nthreads",
+                          "1", "--no-dashboard", "--name", f"test-worker-{n}", "--death-timeout", "60"], **common)
+        for n in range(2)
+    ]
+    from distributed import Client
+
+    address = json.loads(scheduler_file.read_text())["address"]
+    with Client(address, timeout="30s") as client:
+        client.wait_for_workers(2, timeout=60)
+    return scheduler, workers, address
+
+
+def _stop(processes: list[subprocess.Popen]) -> None:
+    for process in processes:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGTERM)
+    for process in processes:
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=10)
+
+
+def test_a_real_dask_cluster_gives_the_same_table(local_table, tmp_path):
+    out, path = local_table
+    scheduler, workers, address = _free_scheduler(tmp_path)
+    try:
+        status = main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", address, "--quiet",
+                       "--no-plots"])
+    finally:
+        _stop([*workers, scheduler])
+    assert status == 0
+    local, remote = _by_hash(read_table(out / PARQUET)), _by_hash(read_table(tmp_path / "out" / PARQUET))
+    assert set(local) == set(remote) and len(local) == 4
+    for point_hash, row in local.items():
+        assert remote[point_hash] == row, point_hash
+    assert {row["worker"] for row in read_table(tmp_path / "out" / PARQUET)} != {
+        row["worker"] for row in read_table(out / PARQUET)
+    }
+
+
+def test_failed_points_are_rows_with_their_reasons(tmp_path):
+    path = _write(tmp_path, """
+scenario = "paper-case1"
+[overrides]
+duration = 0.2
+controller.kind = "computed-torque"
+[[axis]]
+key = "controller.computed-torque.kp"
+values = [1e8, 400.0]
+[[axis]]
+key = "simulation.step"
+values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
+""")
+    spec = sweep_from_text(path.read_text(), str(path))
+    outcome = run_sweep(spec, tmp_path, workers=1)
+    rows = {(r["controller.computed-torque.kp"], r["simulation.step"]): r for r in outcome.table.rows}
+    assert outcome.run == 4 and outcome.failed == 3 and not outcome.interrupted
+    assert rows[(1e8, 0.001)]["status"] == "unstable" and "divergence" in rows[(1e8, 0.001)]["stop_reason"]
+    assert rows[(400.0, 0.001)]["status"] == "ok"
+    for kp in (1e8, 400.0):
+        invalid = rows[(kp, 0.003)]
+        assert invalid["status"] == "invalid" and "not a whole number of steps" in invalid["stop_reason"]
+        assert "max_abs_position_error_m" not in invalid
+    assert len(read_table(tmp_path / PARQUET)) == 4
+
+
+def test_resume_after_a_kill_loses_no_finished_run(tmp_path):
+    path = _write(tmp_path, """
+scenario = "paper-case1"
+[overrides]
+duration = 0.5
+[[axis]]
+key = "model_error.eps_M"
+linspace = [-0.2, 0.2, 8]
+""")
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(
+        [str(VENV_BIN / "pus6"), "sweep", str(path), "--out", str(out), "--workers", "1", "--quiet", "--no-plots"],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+    )
+    journal = out / JOURNAL
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and sweep.poll() is None:
+            if journal.is_file() and len(journal.read_text().splitlines()) >= 2:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(sweep.pid, signal.SIGKILL)  # the sweep, its cluster and its workers: nothing left to tidy up
+        sweep.wait(timeout=20)
+    before = ResultsTable(out, ["model_error.eps_M"]).load().rows
+    assert 2 <= len(before) < 8, f"the kill came too late to test anything ({len(before)} rows)"
+    status = main(["sweep", str(path), "--out", str(out), "--resume", "--workers", "1", "--quiet", "--no-plots"])
+    assert status == 0
+    after = read_table(out / PARQUET)
+    assert sorted(row["point"] for row in after) == list(range(8))
+    assert all(row["status"] == "ok" for row in after)
+    finished_before = _by_hash(before)
+    for point_hash, row in _by_hash(after).items():
+        if point_hash in finished_before:
+            assert row == finished_before[point_hash]
+    assert len(ResultsTable(out, ["model_error.eps_M"]).load().rows) == 8  # each point journalled once
+    assert [row["model_error.eps_M"] for row in after] == pytest.approx(list(np.linspace(-0.2, 0.2, 8)))
+    assert not math.isnan(after[-1]["max_abs_position_error_m"])
