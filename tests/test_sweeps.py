@@ -335,7 +335,10 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
     assert len(read_table(tmp_path / PARQUET)) == 4
 
 
-def test_resume_after_a_kill_loses_no_finished_run(tmp_path):
+@pytest.mark.parametrize("stop_signal", [signal.SIGKILL, signal.SIGINT])
+def test_resume_after_a_kill_loses_no_finished_run(tmp_path, stop_signal):
+    """SIGKILL to the sweep's process group (a crash: cluster and workers die with it), or
+    SIGINT to it (Ctrl+C in a terminal: the sweep stops submitting and keeps its table)."""
     path = _write(tmp_path, """
 scenario = "paper-case1"
 [overrides]
@@ -357,8 +360,9 @@ linspace = [-0.2, 0.2, 8]
                 break
             time.sleep(0.05)
     finally:
-        os.killpg(sweep.pid, signal.SIGKILL)  # the sweep, its cluster and its workers: nothing left to tidy up
-        sweep.wait(timeout=20)
+        os.killpg(sweep.pid, stop_signal)
+        status = sweep.wait(timeout=60)
+    assert status == (-signal.SIGKILL if stop_signal == signal.SIGKILL else 130), sweep.stderr.read().decode()
     before = ResultsTable(out, ["model_error.eps_M"]).load().rows
     assert 2 <= len(before) < 8, f"the kill came too late to test anything ({len(before)} rows)"
     status = main(["sweep", str(path), "--out", str(out), "--resume", "--workers", "1", "--quiet", "--no-plots"])

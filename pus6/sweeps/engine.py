@@ -22,6 +22,8 @@ import dataclasses
 import itertools
 import logging
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -94,10 +96,28 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             yield client
         return
     count = workers or os.cpu_count() or 1
-    with LocalCluster(
-        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-    ) as cluster, Client(cluster) as client:
+    with _children_ignore_sigint():
+        cluster = LocalCluster(
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        )
+    with cluster, Client(cluster) as client:
         yield client
+
+
+@contextlib.contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Ignore SIGINT while worker processes start, so that they inherit the ignored signal:
+    Ctrl+C in a terminal goes to the whole process group, and only the client should act on
+    it (stop submitting, keep the table) while the workers finish or are shut down cleanly.
+    A Ctrl+C during the cluster's start is therefore ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[list[ResolvedPoint], list[PointTask]]:
