@@ -17,19 +17,33 @@ from viser import transforms
 
 from pus6 import Mechanism, MechanismParameters
 from pus6.cli import main as pus6_main
+from pus6.results import load_results
 from pus6.scenario import load_scenario
-from viewer.app import ViewerApp
+from viewer.app import ViewerApp, title_html
 from viewer.bodies import BODIES, body_poses, rotation_between, static_poses
 from viewer.decimate import envelope, evenly_spaced
 from viewer.demo import write_synthetic_results
-from viewer.errors import MeshError
-from viewer.export import export_html
+from viewer.errors import MeshError, ViewerError
+from viewer.events import disturbance_intervals, gait_phase, supervisor_stops
+from viewer.export import export_html, frame_times
 from viewer.live import LiveViewer
 from viewer.manifest import DEFAULT_MANIFEST, MeshEntry, load_meshes, read_manifest, write_manifest
 from viewer.meshgen import generate_meshes
-from viewer.overlay import ErrorScale, error_colour, format_angle, format_length, nice_number
+from viewer.overlay import (
+    ARROW_MIN_LENGTH,
+    ErrorScale,
+    arrow_shown,
+    error_colour,
+    exaggerated_pose,
+    format_angle,
+    format_length,
+    nice_number,
+)
+from viewer.panels import FULL_RESOLUTION_POINTS, runs_table
 from viewer.player import Player
-from viewer.recording import Recording, open_results
+from viewer.recording import Recording, Run, open_results, open_run
+from viewer.scene import RAIL_MARGIN, rail_top, trimmed_rail
+from viewer.signals import chart_signals, display_unit
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 
@@ -165,11 +179,54 @@ def test_envelope_keeps_every_peak():
 def test_scales_colours_and_readouts():
     assert [nice_number(v) for v in (1562.0, 1.0, 3.3)] == [1000.0, 1.0, 2.0]
     assert [nice_number(v, up=True) for v in (6.4e-5, 1.0, 3.3)] == pytest.approx([1e-4, 1.0, 5.0])
-    scale = ErrorScale.for_max_error(6.4e-5)
-    assert (scale.magnification, scale.colour_limit) == pytest.approx((2000.0, 1e-4))
-    assert "x2000" in scale.legend() and "100 µm" in scale.legend()
+    scale = ErrorScale.for_max_error(6.4e-5)  # 0.08 m / 64 µm = 1250 -> 1000
+    assert (scale.exaggeration, scale.colour_limit) == pytest.approx((1000.0, 1e-4))
+    assert "x1000" in scale.legend() and "100 µm" in scale.legend()
+    # A large angle error caps k: 0.25 rad / 0.01 rad = 25 -> 20.
+    assert ErrorScale.for_max_error(6.4e-5, 0.01).exaggeration == 20.0
+    assert scale.with_exaggeration(5.0).exaggeration == 5.0 and scale.with_exaggeration(5.0).colour_limit == 1e-4
+    with pytest.raises(ValueError, match="positive"):
+        scale.with_exaggeration(0.0)
     assert error_colour(0.0, 1.0) == (60, 190, 90) and error_colour(5.0, 1.0) == (220, 40, 40)
     assert (format_length(0.0123), format_length(1.2e-5), format_angle(4.5e-5)) == ("12.3 mm", "12 µm", "45 µrad")
+    assert (format_length(8.72e-9), format_length(-4e-7), format_angle(4.1e-8)) == ("8.72 nm", "-400 nm", "41 nrad")
+    assert format_length(0.0) == "0 m" and format_length(9.9996e-4) == "1 mm"
+
+
+def test_exaggerated_pose_and_arrow_threshold():
+    x_d = HOME + np.array([0.01, 0.0, -0.02, 0.1, 0.0, 0.0])
+    error = np.array([3e-5, -1e-5, 2e-5, 1e-4, -2e-4, 5e-5])
+    np.testing.assert_allclose(exaggerated_pose(x_d + error, x_d, 200.0), x_d + 200.0 * error)
+    np.testing.assert_allclose(exaggerated_pose(np.tile(x_d + error, (3, 1)), np.tile(x_d, (3, 1)), 1.0), np.tile(x_d + error, (3, 1)))
+    # The arrow is drawn only when k |e_p| reaches the threshold (round-off errors draw nothing).
+    assert not arrow_shown(1e-12, 1000.0)
+    assert arrow_shown(ARROW_MIN_LENGTH / 100.0, 100.0) and not arrow_shown(0.99 * ARROW_MIN_LENGTH / 100.0, 100.0)
+
+
+def test_saddle_rises_front_to_back_along_z(meshes):
+    """docs/conventions.md: x lateral, +z the front; the saddle's ends rise along z, its sides fall along x."""
+    top = meshes["platform"].vertices
+    saddle = top[top[:, 1] > 0.012]  # above the disc and the joint balls
+    ends = saddle[(np.abs(saddle[:, 2]) > 0.8 * np.abs(saddle[:, 2]).max()) & (np.abs(saddle[:, 0]) < 0.01)]
+    sides = saddle[(np.abs(saddle[:, 0]) > 0.8 * np.abs(saddle[:, 0]).max()) & (np.abs(saddle[:, 2]) < 0.01)]
+    middle = saddle[(np.abs(saddle[:, 0]) < 0.01) & (np.abs(saddle[:, 2]) < 0.01)]
+    assert ends[:, 1].max() > middle[:, 1].max() + 0.02  # rises 30 mm towards front and back
+    assert sides[:, 1].max() < middle[:, 1].max()  # falls towards the sides
+    assert np.ptp(saddle[:, 2]) > np.ptp(saddle[:, 0])  # longer front to back
+
+
+def test_rails_cover_the_stroke_the_run_uses(meshes):
+    mech = Mechanism.paper()
+    poses = np.tile(HOME, (5, 1))
+    poses[:, 1] += np.linspace(0.0, 0.3, 5)  # climbs 0.3 m
+    top = rail_top(mech, poses)
+    highest = (mech.joint_positions(poses[-1])["sliders"] - mech.params.rail_points) @ mech.params.rail_axis
+    assert top == pytest.approx(highest.max() + RAIL_MARGIN)
+    rail = trimmed_rail(meshes["rail_1"], top)
+    assert rail.vertices[:, 1].max() == pytest.approx(top, abs=1e-6)
+    assert rail.vertices[:, 1].min() == pytest.approx(meshes["rail_1"].vertices[:, 1].min(), abs=1e-7)  # the foot stays
+    with pytest.raises(ValueError, match="below the rail's foot"):
+        trimmed_rail(meshes["rail_1"], -1.0)
 
 
 # ---------------------------------------------------------------------- recordings and the player
@@ -190,15 +247,69 @@ def test_open_results_uses_the_runs_mechanism(tmp_path):
     assert note == "" and len(recording) == 11 and recording.name == "paper-case1 digital-ade-nftsm"
 
 
+def test_events_from_the_scenario_and_the_metrics(synthetic):
+    run = open_run(synthetic)
+    assert disturbance_intervals(run) == [] and supervisor_stops(run.metrics) == []
+    run.metrics["disturbance_steps_s"] = [0.2, 0.4, 0.9]
+    assert disturbance_intervals(run) == [(0.2, 0.4), (0.9, 1.0)]
+    stops = {"supervisor_stops_s": [0.7], "supervisor_events": [{"t": 0.3, "kind": "hold"}, {"time_s": None}]}
+    assert supervisor_stops(stops) == [0.3, 0.7]
+    assert gait_phase(2.75, 1.1) == pytest.approx(50.0)
+
+
+def test_units_and_the_runs_table(synthetic):
+    assert display_unit("m", 3e-4) == (1e6, "µm") and display_unit("rad", 0.02) == (1e3, "mrad")
+    assert display_unit("N", 300.0) == (1.0, "N") and display_unit("m", 0.0) == (1.0, "m")
+    run = open_run(synthetic)
+    paper = Run(run.recording, run.mechanism, {"scenario": "paper-case1", "stable": True, "duration_s": 50.0, "max_abs_position_error_m": 1e-4})
+    table = runs_table([paper, run])
+    assert "| metric | run 1 | run 2 | paper |" in table and "| 0.0001 | – | 0.0045 |" in table
+    short = Run(run.recording, run.mechanism, {**paper.metrics, "duration_s": 7.0})
+    assert "paper |" not in runs_table([short]) and "50-s runs only" in runs_table([short])
+    assert "document.title='pus6: a \\'b\\''" in title_html("pus6: a 'b'").replace("&#x27;", "'")
+
 def test_a_growing_recording_keeps_consistent_snapshots():
     recording = Recording("live", capacity=2)
     for k in range(5):
-        recording.append(0.1 * k, HOME + k, HOME, np.full(6, k))
+        recording.append(0.1 * k, {"x": HOME + k, "x_d": HOME, "tau": np.full(6, k), "d": np.full(6, -k)})
     snapshot = recording.snapshot()
     assert len(snapshot) == 5 and recording.end == pytest.approx(0.4)
     assert snapshot.x.shape == snapshot.tau.shape == (5, 6) and not snapshot.x.flags.writeable
     assert recording.sample(3).tau[0] == 3.0
+    assert "d" in recording.available and recording.signal("d")[4, 0] == -4.0
+    with pytest.raises(ViewerError, match="no signal 'dq'"):
+        recording.signal("dq")
 
+
+def test_typed_times_snap_to_the_nearest_sample():
+    time_ = np.arange(12_001) * 1e-3  # 5.1 is stored as 5.1000000000000005 here
+    assert time_[5100] > 5.1
+    recording = Recording.from_arrays("r", time_, np.tile(HOME, (len(time_), 1)), np.tile(HOME, (len(time_), 1)), np.zeros((len(time_), 6)))
+    assert recording.index_at(5.1) == 5099  # the floor lookup misses it
+    snapped = [recording.nearest_index(t) for t in np.round(time_[1:-1], 3)]
+    np.testing.assert_array_equal(snapped, np.arange(1, len(time_) - 1))
+    assert recording.nearest_index(5.1004) == 5100 and recording.nearest_index(5.1006) == 5101
+    player = Player(recording, lambda index: None)
+    player.seek(5.1)
+    assert player.time == time_[5100]
+    player.step(-2)
+    assert player.time == time_[5098] and not player.playing
+
+
+def test_other_signals_are_read_from_the_folder_on_demand(tmp_path):
+    out = tmp_path / "run"
+    assert pus6_main(["run", "paper-case2", "--duration", "5.2", "--out", str(out), "--no-plots", "--quiet"]) == 0
+    run = open_run(out)
+    assert {"d", "dq", "dq_hat", "s"} <= set(run.recording.available)
+    np.testing.assert_allclose(run.recording.signal("dq"), load_results(out, signals=("dq",)).signals["dq"])
+    signals = chart_signals(run)
+    assert {"Δq vs Δq̂ x", "sliding variable s", "slider stroke d", "slider speed", "actuator forces"} <= set(signals)
+    speed = signals["slider speed"].values(run)
+    d = run.recording.signal("d")
+    np.testing.assert_allclose(speed[1:-1], (d[2:] - d[:-2]) / (2 * 1e-3), rtol=1e-6, atol=1e-9)
+    gait_names = chart_signals(run, gait=True)["angle error"].labels
+    assert gait_names == ("tilt", "rotation", "obliquity")
+    assert disturbance_intervals(run) == [(5.0, 5.2)]  # the scenario's 5 N step from 5 s to 6 s, clipped
 
 def test_player_plays_pauses_seeks_and_loops():
     time_ = np.arange(201) * 0.01
@@ -230,14 +341,46 @@ def test_player_plays_pauses_seeks_and_loops():
 
 # ---------------------------------------------------------------------- app, live mode, export
 def test_viewer_app_shows_samples(synthetic, meshes):
-    recording, mechanism, _ = open_results(synthetic)
-    app = ViewerApp(recording, mechanism, meshes, port=0, step=0.01)
+    run = open_run(synthetic)
+    app = ViewerApp([run], meshes, port=0, step=0.01)
     try:
         assert app.url.startswith("http://127.0.0.1:")
-        app.player.seek(0.5)
+        session = app.open_session()
+        session.seek(0.5)
         time.sleep(0.3)
-        np.testing.assert_allclose(app.platform_centre(), recording.sample(50).x[:3])
-        assert app.timeline._readout.content.startswith("**t = 0.500 s** of 1.000 s")
+        np.testing.assert_allclose(session.platform_centre(), run.recording.sample(50).x[:3])
+        assert session.timeline.readout.content.startswith("**t = 0.500 s** of 1.000 s")
+        layer = session.scene.layers[0]
+        sample = run.recording.sample(50)
+        k = session.scene.scale.exaggeration
+        np.testing.assert_allclose(layer.platform.position, sample.x_d[:3] + k * sample.position_error, atol=1e-6)
+        session.set_exaggeration(7.0)
+        time.sleep(0.3)
+        np.testing.assert_allclose(layer.platform.position, sample.x_d[:3] + 7.0 * sample.position_error, atol=1e-6)
+        session.add_bookmark()
+        assert session.bookmarks.options == ("0.500 s",)
+        session.seek(app.peak_time)
+        assert session.player.time == pytest.approx(app.peak_time)
+    finally:
+        app.close()
+
+
+def test_chart_windows_are_full_resolution(tmp_path, meshes):
+    folder = write_synthetic_results(tmp_path / "long", duration=20.0, step=1e-3)
+    run = open_run(folder)
+    app = ViewerApp([run, open_run(folder)], meshes, port=0, step=1e-3)
+    try:
+        charts = app.open_session().charts
+        time_, columns, full = charts._series_data("position error", (0.0, 20.0))
+        assert not full and len(time_) == 1200 and len(columns) == 2
+        time_, columns, full = charts._series_data("position error", (5.0, 7.0))
+        assert full and len(time_) == 2001 <= FULL_RESOLUTION_POINTS
+        error = run.recording.snapshot().x - run.recording.snapshot().x_d
+        np.testing.assert_array_equal(columns[0], error[5000:7001, :3])
+        charts.window.value = "2 s"
+        charts._window_changed()
+        plot = charts._slots[0]["plot"]
+        assert len(plot.data[0]) == 2001 + 4  # the samples and the cursor's four points
     finally:
         app.close()
 
@@ -247,21 +390,34 @@ def test_live_viewer_follows_the_run(capsys):
     live = LiveViewer(scenario, DEFAULT_MANIFEST, port=0)
     try:
         assert "watch the run at http://127.0.0.1:" in capsys.readouterr().out
+        session = live.app.open_session()
         result = scenario.run(observer=live.sample)
         assert len(live.recording) == len(result.time) == 51
         time.sleep(0.8)  # a player tick and an overview refresh
-        assert live.app.player.time == pytest.approx(0.05)
-        np.testing.assert_allclose(live.app.platform_centre(), result.signals["x"][-1, :3])
+        assert session.player.time == pytest.approx(0.05)
+        np.testing.assert_allclose(session.platform_centre(), result.signals["x"][-1, :3])
+        np.testing.assert_allclose(live.recording.signal("dq_hat"), result.signals["dq_hat"])
     finally:
         live.app.close()
 
 
 def test_export_writes_one_standalone_html_file(synthetic, meshes, tmp_path):
-    recording, mechanism, _ = open_results(synthetic)
-    summary = export_html(recording, mechanism, meshes, tmp_path / "run.html", fps=10.0)
+    run = open_run(synthetic)
+    summary = export_html(run, meshes, tmp_path / "run.html", fps=10.0)
     assert summary.frames == 11 and summary.size == (tmp_path / "run.html").stat().st_size
     html = (tmp_path / "run.html").read_text()
     assert "window.__VISER_EMBED_DATA__" in html and "http://127.0.0.1" not in html
+    assert 'id="pus6-charts"' in html and "data:image/png;base64," in html  # the charts travel with it
+
+
+def test_export_frames_land_on_samples(synthetic):
+    run = open_run(synthetic)
+    times = frame_times(run, fps=7.0)  # 1/7 s is not a multiple of the 10-ms step
+    samples = run.recording.snapshot().time
+    assert np.isin(times, samples).all() and len(times) == 8
+    np.testing.assert_allclose(times, np.arange(8) / 7.0, atol=0.005)
+    with pytest.raises(ViewerError, match="frame rate must be positive"):
+        frame_times(run, 0.0)
 
 
 # ---------------------------------------------------------------------- commands

@@ -28,10 +28,12 @@ __all__ = ["register", "main"]
 
 VIEW_DESCRIPTION = (
     "Show a results folder of `pus6 run` in the browser: the mechanism moving as recorded (bodies posed by "
-    "pus6's kinematics), a ghost of the desired pose, trails of the desired and actual platform centre, the "
-    "error made visible (platform colour, magnified error arrow, labels), a timeline (play/pause, scrub, speed, "
-    "loop), uPlot charts of the errors and forces, and camera presets. Prints the URL to open. With --export, "
-    "writes one standalone HTML recording that plays from file:// instead."
+    "pus6's kinematics), a ghost of the desired pose, an exaggerated platform at the desired pose plus k times "
+    "the error (k adjustable), the magnified error trail and arrow, a timeline per browser tab (play/pause, "
+    "frame steps, scrub, speed, loop; Space, arrow keys, Home/End), charts of chosen signals, events and "
+    "bookmarks, and camera presets. Prints the URL to open. With --export, "
+    "writes one standalone HTML recording that plays from file:// instead; with --video, an MP4 of the 3D view. "
+    "Several folders are compared on one timeline."
 )
 EXIT_USAGE = 2
 
@@ -82,7 +84,13 @@ def register(cli: CliExtension) -> None:
 
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``pus6 view`` (shared with ``python -m viewer``)."""
-    parser.add_argument("results", type=Path, metavar="RESULTS_DIR", help="a results folder written by pus6 run")
+    parser.add_argument(
+        "results",
+        type=Path,
+        nargs="+",
+        metavar="RESULTS_DIR",
+        help="a results folder written by pus6 run; several: compare them on one timeline (the first sets it)",
+    )
     parser.add_argument(
         "--meshes",
         type=Path,
@@ -95,7 +103,17 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if busy; 0: any)")
     parser.add_argument("--export", type=Path, metavar="FILE.html", help="write a standalone HTML recording and exit")
     parser.add_argument(
-        "--export-fps", type=float, default=25.0, metavar="FPS", help="frames per second of run time in the export (25)"
+        "--export-fps",
+        type=float,
+        default=25.0,
+        metavar="FPS",
+        help="frames per second of run time in the export or the video (25)",
+    )
+    parser.add_argument(
+        "--video",
+        type=Path,
+        metavar="FILE.mp4",
+        help="write a video of the 3D view with the error overlay (rendered in headless Chromium) and exit",
     )
 
 
@@ -119,9 +137,12 @@ def _viewer_modules_missing(exc: ImportError) -> ViewerError:
 
 def run_view(args: argparse.Namespace) -> int:
     """Handler of ``pus6 view``: serve until Ctrl+C, or export."""
-    if args.results.is_file():
-        hint = f", here {args.results.parent}" if args.results.name in (TIMESERIES, METRICS, SCENARIO) else ""
-        raise ViewerError(f"{args.results} is a file, not a results folder (pass the folder pus6 run wrote{hint})")
+    for folder in args.results:
+        if folder.is_file():
+            hint = f", here {folder.parent}" if folder.name in (TIMESERIES, METRICS, SCENARIO) else ""
+            raise ViewerError(f"{folder} is a file, not a results folder (pass the folder pus6 run wrote{hint})")
+    if args.export is not None and args.video is not None:
+        raise ViewerError("--export and --video each write a file and exit: pass one of them")
     try:
         from .app import serve_results
     except ImportError as exc:
@@ -133,6 +154,7 @@ def run_view(args: argparse.Namespace) -> int:
         port=args.port,
         export=args.export,
         export_fps=args.export_fps,
+        video=args.video,
     )
     if app is not None:
         app.wait()

@@ -2,14 +2,17 @@
 
 :class:`LiveViewer` is a :class:`pus6.plugins.RunObserver`: it starts the viewer before the
 simulation on an empty, growing :class:`~viewer.recording.Recording`, appends every sample
-the simulation records (called from the simulation's thread), and, when the run is over and
-its results folder written, keeps serving the complete run until Ctrl+C. The viewer follows
-the newest sample until the user pauses, plays or scrubs ("Follow live run" returns to it).
+the simulation records (every signal, so the charts can show them; called from the
+simulation's thread), and, when the run is over and its results folder written, keeps
+serving the complete run until Ctrl+C. Each tab follows the newest sample until the user
+pauses, plays or scrubs ("Follow live run" returns to it). With ``wait``, the simulation
+starts only once a tab is ready (its panel built, its first frame shown and its camera
+reported), so the tab shows the run from its first sample. The rails are drawn for the
+desired trajectory of the scenario.
 """
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -18,9 +21,9 @@ import numpy as np
 from pus6.scenario import Scenario
 from pus6.simulation import SimulationResult
 
-from .app import ViewerApp
+from .app import RAIL_POSES, ViewerApp
 from .manifest import load_meshes, read_manifest
-from .recording import Recording
+from .recording import Recording, Run
 
 __all__ = ["LiveViewer"]
 
@@ -32,13 +35,13 @@ class LiveViewer:
     ----------
     scenario : pus6.scenario.Scenario
         The scenario about to run (its plant poses the bodies; its duration and step size the
-        recording).
+        recording; its trajectory the rail height).
     manifest : str or pathlib.Path
         Mesh manifest.
     host, port
         As for :class:`viewer.app.ViewerApp`.
     wait : bool
-        Return only once a browser has connected, so that it sees the run from its start.
+        Return only once a browser tab is ready, so that it sees the run from its first sample.
     """
 
     def __init__(
@@ -47,25 +50,27 @@ class LiveViewer:
         meshes = load_meshes(read_manifest(manifest))
         capacity = round(scenario.duration / scenario.step) + 1
         self.recording = Recording(f"{scenario.name} {scenario.controller_kind} (live)", capacity)
+        plant = scenario.plant()
+        times = np.linspace(0.0, scenario.duration, RAIL_POSES)
+        desired = scenario.trajectory().evaluate(times).x
+        self.run = Run(self.recording, plant, scenario=scenario)
         self.app = ViewerApp(
-            self.recording, scenario.plant(), meshes, host=host, port=port, step=scenario.step, live=True
+            [self.run], meshes, host=host, port=port, step=scenario.step, live=True, rail_poses=desired
         )
         print(f"pus6 run --view: watch the run at {self.app.url}", flush=True)
         if wait:
-            connected = threading.Event()
-            self.app.server.on_client_connect(lambda _: connected.set())
-            print("pus6 run --view: waiting for a browser to connect", flush=True)
-            connected.wait()
+            print("pus6 run --view: waiting for a browser tab to be ready", flush=True)
+            self.app.ready.wait()
 
     def sample(self, t: float, values: Mapping[str, np.ndarray]) -> None:
-        """Append one recorded sample (time in s; ``x``, ``x_d``, ``tau`` used)."""
-        self.recording.append(t, values["x"], values["x_d"], values["tau"])
+        """Append one recorded sample (time in s; every signal given)."""
+        self.recording.append(t, values)
 
     def finish(self, result: SimulationResult, folder: Path) -> None:
         """Show the whole run (its result, if nothing was streamed) and serve it until Ctrl+C."""
         if not len(self.recording):  # a run that streamed nothing (e.g. through the FMUs): show its result
             for k, t in enumerate(result.time):
-                self.recording.append(t, result.signals["x"][k], result.signals["x_d"][k], result.signals["tau"][k])
+                self.recording.append(t, {name: values[k] for name, values in result.signals.items()})
         self.app.refresh_overview()
         print(
             f"pus6 run --view: the run is over ({folder}); still serving it at {self.app.url} (Ctrl+C to stop)",

@@ -11,7 +11,9 @@ on the 20 bodies of :mod:`viewer.bodies`:
   origin), turned like its rail;
 * ``link.stl`` – a rod of the link length ``l`` between two joint balls, along local ``y``;
 * ``platform.stl`` – a disc through the S-joint centres, with the joint balls and a simple
-  saddle-shaped pelvis support on top (platform frame; the saddle rises along local ``x``).
+  saddle-shaped pelvis support on top (platform frame; the saddle rises towards the front and
+  back, local ``z``, and falls towards the sides, local ``x``: docs/conventions.md, ``x`` lateral
+  and ``+z`` the front).
 
 Dimensions not in the parameters (plate and rod sizes) are fixed design choices in metres
 below; the rail length defaults to the stroke limit, or to 2.75 m when the stroke is
@@ -183,11 +185,12 @@ def _platform(params: MechanismParameters) -> trimesh.Trimesh:
 
 def _saddle(length: float, width: float, bottom: float) -> trimesh.Trimesh:
     """A pelvis-support saddle: a solid on a flat bottom whose top rises towards the front and
-    back (local ``x``, by 30 mm) and falls towards the sides (local ``z``, by 10 mm)."""
-    u = np.linspace(-0.5 * length, 0.5 * length, 25)
-    v = np.linspace(-0.5 * width, 0.5 * width, 17)
+    back (local ``z``, anteroposterior, by 30 mm) and falls towards the sides (local ``x``,
+    lateral, by 10 mm)."""
+    u = np.linspace(-0.5 * width, 0.5 * width, 17)
+    v = np.linspace(-0.5 * length, 0.5 * length, 25)
     U, V = np.meshgrid(u, v, indexing="ij")
-    top = bottom + 0.016 + 0.030 * (2 * U / length) ** 2 - 0.010 * (2 * V / width) ** 2
+    top = bottom + 0.016 + 0.030 * (2 * V / length) ** 2 - 0.010 * (2 * U / width) ** 2
     return _heightfield_solid(U, V, top, bottom)
 
 

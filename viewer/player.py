@@ -82,11 +82,23 @@ class Player:
         (self.pause if self._playing else self.play)()
 
     def seek(self, t: float) -> None:
-        """Jump to time ``t`` (s), clipped to the recording; leaves live following."""
+        """Jump to the sample nearest to time ``t`` (s) (a typed 5.1 lands on the sample at 5.1
+        even if it is stored as 5.1000000001); leaves live following."""
+        if not len(self.recording):
+            return
+        index = self.recording.nearest_index(float(t))
         with self._lock:
-            self._time = min(max(float(t), self.recording.start), self.recording.end)
+            self._time = self.recording.sample(index).t
             self.follow_live = False
             self._redraw = True
+
+    def step(self, frames: int) -> None:
+        """Pause and move ``frames`` samples forward (negative: back), clipped to the recording."""
+        if not len(self.recording):
+            return
+        index = self.recording.nearest_index(self._time) + int(frames)
+        self.pause()
+        self.seek(self.recording.sample(min(max(index, 0), len(self.recording) - 1)).t)
 
     def redraw(self) -> None:
         """Show the current sample again at the next tick (e.g. after the scales changed)."""

@@ -1,31 +1,38 @@
-"""What the viewer plays: the recorded pose, desired pose and actuator forces of a run.
+"""What the viewer plays: the recorded signals of a run, and the run's context.
 
-* :class:`Recording` – time (s), ``x`` and ``x_d`` (m, rad) and ``tau`` (N), one row per
-  sample; either complete (read from a results folder) or growing (a live run appends to it
-  from the simulation thread while the viewer reads it).
-* :func:`open_results` – a results folder (:func:`pus6.results.load_results`, only the
-  signals the viewer needs) and the mechanism of the run (its ``scenario.toml``: geometry,
-  payload), which poses the bodies.
+* :class:`Recording` – time (s) and signals (``x``, ``x_d`` (m, rad) and ``tau`` (N) always,
+  any other recorded signal on demand), one row per sample; either complete (read from a
+  results folder; further signals are read from it when a chart asks for them, at full
+  resolution) or growing (a live run appends every signal it records from the simulation
+  thread while the viewer reads it).
+* :class:`Run` – a recording with its mechanism, metrics and scenario, and the events in it
+  (:mod:`viewer.events`).
+* :func:`open_run` / :func:`open_results` – read a results folder
+  (:func:`pus6.results.load_results`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import threading
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from pus6 import Mechanism, Pus6Error
-from pus6.results import load_results
+from pus6.results import TIMESERIES, load_results
 from pus6.scenario import Scenario
 
 from .errors import ViewerError
 
-__all__ = ["Recording", "Sample", "Snapshot", "open_results", "SIGNALS"]
+__all__ = ["Recording", "Sample", "Snapshot", "Run", "open_run", "open_results", "SIGNALS"]
 
-#: Signals of a results folder the viewer uses.
+#: Signals every recording holds.
 SIGNALS = ("x", "x_d", "tau")
+
+Loader = Callable[[str], np.ndarray]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,9 +77,17 @@ class Snapshot:
     def __len__(self) -> int:
         return len(self.time)
 
+    def position_errors(self) -> np.ndarray:
+        """``|p - p_d|`` per sample (m), shape (N,)."""
+        return np.linalg.norm(self.x[:, :3] - self.x_d[:, :3], axis=1)
+
     def max_position_error(self) -> float:
         """Largest ``|p - p_d|`` (m); 0 when empty."""
-        return float(np.linalg.norm(self.x[:, :3] - self.x_d[:, :3], axis=1).max()) if len(self) else 0.0
+        return float(self.position_errors().max()) if len(self) else 0.0
+
+    def max_angle_error(self) -> float:
+        """Largest ``|angles - desired|`` (rad); 0 when empty."""
+        return float(np.linalg.norm(self.x[:, 3:] - self.x_d[:, 3:], axis=1).max()) if len(self) else 0.0
 
 
 class Recording:
@@ -88,42 +103,100 @@ class Recording:
 
     def __init__(self, name: str, capacity: int = 1024) -> None:
         self.name = name
-        self._data = {"time": np.full(max(capacity, 1), np.nan)}
-        self._data.update({signal: np.full((max(capacity, 1), 6), np.nan) for signal in SIGNALS})
+        self._capacity = max(capacity, 1)
+        self._data: dict[str, np.ndarray] = {"time": np.full(self._capacity, np.nan)}
+        self._data.update({signal: np.full((self._capacity, 6), np.nan) for signal in SIGNALS})
         self._count = 0
         self._lock = threading.Lock()
+        self._loader: Loader | None = None
+        self._available: tuple[str, ...] = SIGNALS
 
     @classmethod
-    def from_arrays(cls, name: str, time: np.ndarray, x: np.ndarray, x_d: np.ndarray, tau: np.ndarray) -> Recording:
-        """A complete recording from arrays (N,) and (N, 6) each."""
+    def from_arrays(
+        cls,
+        name: str,
+        time: np.ndarray,
+        x: np.ndarray,
+        x_d: np.ndarray,
+        tau: np.ndarray,
+        available: tuple[str, ...] = SIGNALS,
+        loader: Loader | None = None,
+    ) -> Recording:
+        """A complete recording from arrays (N,) and (N, 6) each.
+
+        Parameters
+        ----------
+        available : tuple of str
+            Every signal the run has (``loader`` reads those not given here).
+        loader : callable, optional
+            ``loader(name)`` returns the full-resolution signal ``name``, (N, k).
+        """
         recording = cls(name, capacity=len(time))
         recording._data = {"time": np.asarray(time, dtype=float), "x": x, "x_d": x_d, "tau": tau}
         recording._count = len(time)
+        recording._loader = loader
+        recording._available = tuple(dict.fromkeys((*SIGNALS, *available)))
         return recording
 
-    def append(self, t: float, x: np.ndarray, x_d: np.ndarray, tau: np.ndarray) -> None:
-        """Add one sample at the end (time in s, the rest (6,) each)."""
+    def append(self, t: float, values: Mapping[str, np.ndarray]) -> None:
+        """Add one sample at the end: time (s) and signals by name (``x``, ``x_d``, ``tau`` at
+        least; every other signal given is kept too)."""
         with self._lock:
             k = self._count
+            for name, value in values.items():
+                if name not in self._data:
+                    if k:  # a signal that appears late is not kept: it would have a gap
+                        continue
+                    self._data[name] = np.full((self._data["time"].shape[0], np.size(value)), np.nan)
             if k == self._data["time"].shape[0]:
                 self._data = {
                     name: np.concatenate([arr, np.full_like(arr, np.nan)]) for name, arr in self._data.items()
                 }
-            for name, value in (("time", t), ("x", x), ("x_d", x_d), ("tau", tau)):
-                self._data[name][k] = value
+            self._data["time"][k] = t
+            for name, arr in self._data.items():
+                if name != "time" and name in values:
+                    arr[k] = values[name]
             self._count = k + 1
+            self._available = tuple(name for name in self._data if name != "time")
 
     def __len__(self) -> int:
         return self._count
+
+    @property
+    def available(self) -> tuple[str, ...]:
+        """Names of the signals this recording has (held or readable)."""
+        return self._available
 
     def snapshot(self) -> Snapshot:
         """The samples so far (read-only views; later appends do not change them)."""
         with self._lock:
             n = self._count
-            views = {name: arr[:n] for name, arr in self._data.items()}
+            views = {name: self._data[name][:n] for name in ("time", *SIGNALS)}
         for view in views.values():
             view.flags.writeable = False
         return Snapshot(**views)
+
+    def signal(self, name: str) -> np.ndarray:
+        """Every sample so far of signal ``name`` at full resolution, (N, k).
+
+        Raises
+        ------
+        ViewerError
+            If the run has no such signal.
+        """
+        with self._lock:
+            n = self._count
+            held = self._data.get(name)
+        if held is None:
+            if name not in self._available or self._loader is None:
+                raise ViewerError(f"the run has no signal {name!r}; it has {', '.join(self._available)}")
+            held = np.asarray(self._loader(name), dtype=float)
+            held = held.reshape(len(held), -1)
+            with self._lock:
+                self._data[name] = held
+        view = held[:n]
+        view.flags.writeable = False
+        return view
 
     @property
     def start(self) -> float:
@@ -136,57 +209,120 @@ class Recording:
         with self._lock:
             return float(self._data["time"][self._count - 1]) if self._count else 0.0
 
+    def _times(self) -> np.ndarray:
+        with self._lock:
+            return self._data["time"][: self._count]
+
     def index_at(self, t: float) -> int:
         """Index of the last sample at or before ``t`` (s), clipped to the recording."""
-        with self._lock:
-            time = self._data["time"][: self._count]
+        time = self._times()
         return int(np.clip(np.searchsorted(time, t, side="right") - 1, 0, max(len(time) - 1, 0)))
+
+    def nearest_index(self, t: float) -> int:
+        """Index of the sample nearest to ``t`` (s) (the earlier one on a tie), clipped."""
+        time = self._times()
+        if not len(time):
+            return 0
+        right = int(np.clip(np.searchsorted(time, t), 0, len(time) - 1))
+        left = max(right - 1, 0)
+        return left if abs(t - time[left]) <= abs(time[right] - t) else right
 
     def sample(self, index: int) -> Sample:
         """The sample at ``index`` (copies)."""
         with self._lock:
-            data = {name: arr[index].copy() for name, arr in self._data.items()}
+            data = {name: self._data[name][index].copy() for name in ("time", *SIGNALS)}
         return Sample(float(data["time"]), data["x"], data["x_d"], data["tau"])
 
 
-def open_results(folder: str | Path) -> tuple[Recording, Mechanism, str]:
-    """Read a results folder for the viewer.
+@dataclasses.dataclass(eq=False)
+class Run:
+    """A run the viewer shows: its samples and its context.
+
+    Attributes
+    ----------
+    recording : Recording
+        The samples.
+    mechanism : pus6.Mechanism
+        Poses the bodies (the run's plant, or the paper's mechanism).
+    metrics : dict
+        ``metrics.json`` (empty for a live run until it ends).
+    scenario : pus6.scenario.Scenario or None
+        The scenario as run, when its ``scenario.toml`` could be rebuilt.
+    note : str
+        Why the paper's mechanism is drawn, or ``""``.
+    """
+
+    recording: Recording
+    mechanism: Mechanism
+    metrics: dict[str, Any] = dataclasses.field(default_factory=dict)
+    scenario: Scenario | None = None
+    note: str = ""
+
+    @property
+    def name(self) -> str:
+        """The recording's name."""
+        return self.recording.name
+
+
+def _signal_names(folder: Path) -> tuple[str, ...] | None:
+    """Signal names in the header of ``timeseries.csv`` (None when there is no such file)."""
+    path = folder / TIMESERIES
+    if not path.is_file():
+        return None
+    with path.open() as handle:
+        header = handle.readline().strip().split(",")
+    return tuple(dict.fromkeys(column.split("[")[0] for column in header if "[" in column))
+
+
+def open_run(folder: str | Path) -> Run:
+    """Read a results folder for the viewer (``x``, ``x_d``, ``tau`` now, other signals on demand).
 
     Parameters
     ----------
     folder : str or pathlib.Path
         A folder written by ``pus6 run`` (or :func:`pus6.results.write_results`).
 
-    Returns
-    -------
-    recording : Recording
-        Complete, named after the scenario and controller.
-    mechanism : pus6.Mechanism
-        The run's plant from ``scenario.toml``; the paper's mechanism if the folder has none
-        or it cannot be rebuilt.
-    note : str
-        Why the paper's mechanism is used, or ``""``.
-
     Raises
     ------
     ViewerError
-        If the folder does not exist; :class:`pus6.InputError` if it is not a results folder.
+        If the folder does not exist or holds no samples; :class:`pus6.InputError` if it is not
+        a results folder.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise ViewerError(f"results folder not found: {folder}")
-    run = load_results(folder, signals=SIGNALS)
+    names = _signal_names(folder)
+    run = load_results(folder, signals=SIGNALS if names is not None else None)
     if len(run.time) == 0:
         raise ViewerError(f"{folder}: the results hold no samples")
     name = (
         " ".join(str(run.metrics[key]) for key in ("scenario", "controller_kind") if key in run.metrics) or folder.name
     )
     signals = run.signals
-    recording = Recording.from_arrays(name, run.time, signals["x"], signals["x_d"], signals["tau"])
-    mechanism, note = Mechanism.paper(), "the folder has no scenario.toml"
+
+    def loader(signal: str) -> np.ndarray:
+        return signals[signal] if signal in signals else load_results(folder, signals=(signal,)).signals[signal]
+
+    recording = Recording.from_arrays(
+        name,
+        run.time,
+        signals["x"],
+        signals["x_d"],
+        signals["tau"],
+        available=names if names is not None else tuple(signals),
+        loader=loader,
+    )
+    mechanism, note, scenario = Mechanism.paper(), "the folder has no scenario.toml", None
     if run.scenario_text:
         try:
-            mechanism, note = Scenario.from_text(run.scenario_text, source=str(folder / "scenario.toml")).plant(), ""
+            scenario = Scenario.from_text(run.scenario_text, source=str(folder / "scenario.toml"), base_dir=folder)
+            mechanism, note = scenario.plant(), ""
         except Pus6Error as exc:
             note = f"its scenario.toml cannot be rebuilt ({exc})"
-    return recording, mechanism, note
+    return Run(recording, mechanism, dict(run.metrics), scenario, note)
+
+
+def open_results(folder: str | Path) -> tuple[Recording, Mechanism, str]:
+    """:func:`open_run` as ``(recording, mechanism, note)``."""
+    run = open_run(folder)
+    return run.recording, run.mechanism, run.note

@@ -1,0 +1,82 @@
+"""Events of a run the viewer marks on its timeline and charts, and the gait phase.
+
+* :func:`disturbance_intervals` – the ``[[disturbance]]`` tables of the run's scenario with a
+  ``start`` and an ``end`` (s); or, without a scenario, pairs of ``disturbance_steps_s`` of its
+  metrics;
+* :func:`supervisor_stops` – times (s) at which a safety supervisor stopped or held the
+  platform, from ``metrics.json`` when the run has them (keys ``supervisor_stops_s``, or
+  ``supervisor_events`` entries with a time ``t``/``time_s``); none otherwise;
+* :func:`peak_error_time` – the time of the largest position error;
+* :func:`gait_stride_time` and :func:`gait_phase` – for a gait trajectory, its stride time and
+  the phase (% of the cycle) at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from .manifest import tomllib
+from .recording import Run
+
+__all__ = ["disturbance_intervals", "supervisor_stops", "peak_error_time", "gait_stride_time", "gait_phase"]
+
+
+def _number(value: Any) -> float | None:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def disturbance_intervals(run: Run) -> list[tuple[float, float]]:
+    """Intervals ``(start, end)`` (s) during which an external disturbance acts, clipped to the run."""
+    intervals: list[tuple[float, float]] = []
+    tables: Iterable[Mapping[str, Any]] = ()
+    if run.scenario is not None:
+        data = tomllib.loads(run.scenario.to_toml())
+        found = data.get("disturbance", ())
+        tables = [found] if isinstance(found, dict) else found
+    for table in tables:
+        start, end = _number(table.get("start")), _number(table.get("end"))
+        if start is not None:
+            intervals.append((start, end if end is not None else run.recording.end))
+    if not intervals:
+        steps = sorted(t for t in map(_number, run.metrics.get("disturbance_steps_s") or ()) if t is not None)
+        intervals = [(steps[k], steps[k + 1] if k + 1 < len(steps) else run.recording.end) for k in range(0, len(steps), 2)]
+    start, end = run.recording.start, run.recording.end
+    return [(max(a, start), min(b, end)) for a, b in intervals if b > start and a < end]
+
+
+def supervisor_stops(metrics: Mapping[str, Any]) -> list[float]:
+    """Times (s) of supervisor stops recorded in the metrics; an empty list when there are none."""
+    times = [_number(t) for t in metrics.get("supervisor_stops_s") or ()]
+    for event in metrics.get("supervisor_events") or ():
+        if isinstance(event, Mapping):
+            times.append(_number(event.get("t", event.get("time_s"))))
+    return sorted(t for t in times if t is not None)
+
+
+def peak_error_time(run: Run) -> float:
+    """Time (s) of the largest position error norm of the run."""
+    snapshot = run.recording.snapshot()
+    return float(snapshot.time[int(np.argmax(snapshot.position_errors()))]) if len(snapshot) else 0.0
+
+
+def gait_stride_time(run: Run) -> float | None:
+    """Stride time (s) of a gait trajectory, or None for other trajectories."""
+    if run.scenario is None:
+        return None
+    trajectory = run.scenario.trajectory()
+    from pus6.gait import GaitTrajectory
+
+    return float(trajectory.stride_time) if isinstance(trajectory, GaitTrajectory) else None
+
+
+def gait_phase(t: float, stride_time: float) -> float:
+    """Phase of the gait cycle at ``t`` (s), in % (0 at each cycle start)."""
+    return 100.0 * ((t / stride_time) % 1.0)

@@ -1,0 +1,267 @@
+"""One browser tab's view of the runs: its own scene, panel, clock and camera.
+
+Each client that connects gets a :class:`Session` (per-tab playback): the scene is built on
+``client.scene``, the panel on ``client.gui``, a :class:`~viewer.player.Player` of its own
+and the client's own camera, so two reviewers on one server do not move each other's view.
+Keyboard shortcuts (viser commands, per client): Space play/pause, ← → one sample back and
+forward, Home/End the first and last sample. The events folder jumps to the peak error,
+keeps bookmarks and lists the disturbance intervals and supervisor stops.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import viser
+
+from .decimate import evenly_spaced
+from .events import gait_phase
+from .overlay import ErrorScale, format_angle, format_length
+from .panels import CAMERA_PRESETS, RUN_COLOURS, Charts, Timeline, on_value, readout, runs_table
+from .player import Player
+from .recording import Sample
+from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene
+
+if TYPE_CHECKING:
+    from .app import ViewerApp
+
+__all__ = ["Session", "label_text", "TRAIL_POINTS", "OVERVIEW_PERIOD", "CURSOR_PERIOD", "DEFAULT_CHARTS"]
+
+#: Points of each trail.
+TRAIL_POINTS = 2000
+#: While a live run grows, trails, charts and scales are redrawn this often (s).
+OVERVIEW_PERIOD = 0.5
+#: While playing, the chart cursors are redrawn this often (s).
+CURSOR_PERIOD = 0.25
+#: The charts shown at the start.
+DEFAULT_CHARTS = ("position error", "angle error", "actuator forces")
+
+
+class Session:
+    """The viewer in one tab (or, with ``client=None``, on the server's own scene and GUI: the
+    tests and the benchmark use that without a browser).
+
+    Parameters
+    ----------
+    app : ViewerApp
+        The runs, meshes and settings.
+    client : viser.ClientHandle, optional
+        The tab; None: draw on ``app.server`` (every client; no camera control).
+    """
+
+    def __init__(self, app: ViewerApp, client: viser.ClientHandle | None) -> None:
+        self.app = app
+        self.client = client
+        target = client if client is not None else app.server
+        runs = app.runs
+        primary = runs[0]
+        snapshot = primary.recording.snapshot()
+        self._scale = ErrorScale.for_max_error(snapshot.max_position_error(), snapshot.max_angle_error())
+        colours = RUN_COLOURS[: len(runs)] if len(runs) > 1 else ()
+        self.scene = MechanismScene(
+            target.scene, target.atomic, primary.mechanism, app.meshes, self._scale, app.rail_height, colours
+        )
+        gui = target.gui
+        self.player = Player(primary.recording, self._show, follow_live=app.live)
+        marks = sorted({t for interval in app.intervals for t in interval} | set(app.stops))
+        self.timeline = Timeline(
+            gui,
+            primary.recording.start,
+            primary.recording.end,
+            app.step,
+            marks,
+            self._scale.exaggeration,
+            live=app.live,
+            follow_live=app.live,
+        )
+        with gui.add_folder("Events"):
+            self.peak = gui.add_button("Jump to peak |e_p|", icon=viser.Icon.ARROW_BIG_UP_LINES)
+            self.bookmark = gui.add_button("Bookmark this time", icon=viser.Icon.BOOKMARK)
+            self.bookmarks = gui.add_dropdown("Bookmarks", options=["–"], initial_value="–")
+            self.events = gui.add_markdown(self._events_text())
+        with gui.add_folder("Runs"):
+            self.runs = gui.add_markdown(runs_table(runs))
+        self.charts = Charts(gui, runs, app.signals, DEFAULT_CHARTS, app.intervals, app.stops)
+        self._wire(gui)
+        self._current = None
+        self._overview = (-1, -math.inf)
+        self._cursor_at = -math.inf
+        self._camera_placed = False
+        self.refresh_overview()
+        self.player.start()
+        if client is not None:
+            threading.Thread(target=self._await_camera, name="viewer-camera", daemon=True).start()
+
+    def _await_camera(self, timeout: float = 120.0) -> None:
+        """Redraw once the tab has reported its camera, so that the first frame places it."""
+        deadline = time.monotonic() + timeout
+        while not self._camera_placed and time.monotonic() < deadline:
+            try:
+                self.client.camera.position
+            except AssertionError:  # viser: not reported yet
+                time.sleep(0.1)
+                continue
+            self.player.redraw()
+            return
+
+    # ------------------------------------------------------------------ wiring
+    def _wire(self, gui: viser.GuiApi) -> None:
+        player, timeline = self.player, self.timeline
+        timeline.play.on_click(lambda _: self.toggle())
+        steps = {"start": lambda: self.seek(-math.inf), "end": lambda: self.seek(math.inf)}
+        steps.update({"-1 frame": lambda: player.step(-1), "+1 frame": lambda: player.step(1)})
+        timeline.steps.on_click(lambda _: steps[timeline.steps.value]())
+        on_value(timeline.slider, lambda: self.seek(timeline.slider.value))
+        timeline.speed.on_update(lambda _: setattr(player, "speed", float(timeline.speed.value.rstrip("x"))))
+        timeline.loop.on_update(lambda _: setattr(player, "loop", timeline.loop.value))
+        on_value(timeline.live, lambda: setattr(player, "follow_live", timeline.live.value))
+        timeline.view.on_click(lambda _: self.apply_preset(timeline.view.value))
+        timeline.exaggeration.on_update(lambda _: self.set_exaggeration(timeline.k))
+        for layer, box in timeline.layers.items():
+            box.on_update(lambda _, layer=layer, box=box: self.scene.set_visible(layer, box.value))
+        self.peak.on_click(lambda _: self.seek(self.app.peak_time))
+        self.bookmark.on_click(lambda _: self.add_bookmark())
+        on_value(self.bookmarks, self._bookmark_chosen)
+        keys = (
+            ("Play / pause", "space", self.toggle),
+            ("One sample back", "arrowleft", lambda: player.step(-1)),
+            ("One sample forward", "arrowright", lambda: player.step(1)),
+            ("First sample", "home", lambda: self.seek(-math.inf)),
+            ("Last sample", "end", lambda: self.seek(math.inf)),
+        )
+        for label, key, action in keys:
+            gui.add_command(label, hotkey=key).on_trigger(lambda _, action=action: action())
+
+    def _events_text(self) -> str:
+        lines = [f"disturbance {a:g} s to {b:g} s" for a, b in self.app.intervals]
+        lines += [f"supervisor stop at {t:g} s" for t in self.app.stops]
+        lines.append(f"peak \\|e_p\\| at {self.app.peak_time:.3f} s")
+        return "  \n".join(lines)
+
+    # ------------------------------------------------------------------ actions
+    def toggle(self) -> None:
+        """Play if paused, pause if playing."""
+        self.player.toggle()
+        self.timeline.show_state(self.player.playing, self.player.follow_live)
+
+    def seek(self, t: float) -> None:
+        """Jump to the sample nearest to ``t`` (s); ±inf: the first or last sample."""
+        recording = self.player.recording
+        self.player.seek(min(max(t, recording.start), recording.end))
+        self.timeline.show_state(self.player.playing, self.player.follow_live)
+
+    def add_bookmark(self) -> None:
+        """Remember the current time in the bookmarks list."""
+        label = f"{self.player.time:.3f} s"
+        options = [o for o in self.bookmarks.options if o != "–"]
+        self.bookmarks.options = sorted({*options, label}, key=lambda o: float(o.split()[0]))
+        self.bookmarks.value = label
+
+    def _bookmark_chosen(self) -> None:
+        if self.bookmarks.value != "–":
+            self.seek(float(self.bookmarks.value.split()[0]))
+
+    def set_exaggeration(self, k: float) -> None:
+        """Draw the error ``k`` times larger (exaggerated platform, trail, arrow)."""
+        self._scale = self._scale.with_exaggeration(k)
+        self.scene.scale = self._scale
+        self.player.redraw()
+
+    def apply_preset(self, preset: str) -> None:
+        """Put this tab's camera at a preset around the current platform centre."""
+        if self.client is None:
+            return
+        target = self.platform_centre()
+        with self.client.atomic():
+            self.client.camera.position = target + np.asarray(CAMERA_PRESETS[preset])
+            self.client.camera.look_at = target
+
+    def platform_centre(self) -> np.ndarray:
+        """Centre of the platform shown now (m); the home position before the first sample."""
+        return self.app.home.copy() if self._current is None else self._current.x[:3].copy()
+
+    # ------------------------------------------------------------------ frames
+    def refresh_overview(self) -> None:
+        """Redraw what depends on the whole recordings: trails, charts, scales, slider end."""
+        recordings = [run.recording for run in self.app.runs]
+        snapshot = recordings[0].snapshot()
+        keep = evenly_spaced(len(snapshot), TRAIL_POINTS)
+        times = snapshot.time[keep]
+        actuals = [snapshot.x[keep, :3]]
+        for recording in recordings[1:]:
+            other = recording.snapshot()
+            actuals.append(np.column_stack([np.interp(times, other.time, other.x[:, j]) for j in range(3)]))
+        self.scene.set_trails(snapshot.x_d[keep, :3], actuals)
+        largest = snapshot.max_position_error()
+        if not self._scale.covers(largest):
+            self._scale = ErrorScale.for_max_error(largest, snapshot.max_angle_error())
+            self.scene.scale = self._scale
+        if len(snapshot):
+            self.timeline.set_end(float(snapshot.time[-1]))
+            self.charts.refresh()
+        self._overview = (len(snapshot), time.perf_counter())
+        self._cursor_at = -math.inf
+        self.player.redraw()
+
+    def _show(self, index: int) -> None:
+        runs = self.app.runs
+        recording = runs[0].recording
+        sample = recording.sample(index)
+        self._current = sample
+        now = time.perf_counter()
+        if len(recording) != self._overview[0] and now - self._overview[1] >= OVERVIEW_PERIOD:
+            self.refresh_overview()
+        others = tuple(run.recording.sample(run.recording.nearest_index(sample.t)) for run in runs[1:])
+        self.scene.show(sample, others)
+        phase = gait_phase(sample.t, self.app.stride_time) if self.app.stride_time else None
+        text = readout((sample, *others), [f"run {k + 1}" for k in range(len(runs))], recording.end, phase)
+        self.scene.set_readout(label_text(sample, others, phase))
+        self.timeline.show(sample.t, text)
+        self.timeline.show_state(self.player.playing, self.player.follow_live)
+        moving = self.player.playing or self.player.follow_live
+        if not moving or now - self._cursor_at >= CURSOR_PERIOD:
+            self.charts.set_cursor(sample.t)
+            self._cursor_at = now
+        if self.client is not None:
+            self._frame_camera(sample.x[:3])
+
+    def _frame_camera(self, centre: np.ndarray) -> None:
+        """Place the camera once the tab has reported it (then the page is ready), and follow."""
+        camera = self.client.camera
+        try:
+            offset = camera.position - camera.look_at
+        except AssertionError:  # viser: the tab has not sent its camera yet
+            return
+        if not self._camera_placed:
+            offset = OVERVIEW_OFFSET + LOOK_BELOW
+        if self._camera_placed and not self.timeline.follow.value:
+            return
+        look = centre - LOOK_BELOW
+        with self.client.atomic():
+            camera.position = look + offset
+            camera.look_at = look
+        if not self._camera_placed:
+            self._camera_placed = True
+            self.app.ready.set()
+
+    def close(self) -> None:
+        """Stop this tab's clock."""
+        self.player.stop()
+
+
+def label_text(sample: Sample, others: Sequence[Sample] = (), phase: float | None = None, decimals: int = 3) -> str:
+    """The 3D label beside the platform: time (``decimals`` after the point, and the gait
+    phase) and the errors of each run."""
+    lines = [f"t = {sample.t:.{decimals}f} s" + (f"  ({phase:.0f} % of the gait cycle)" if phase is not None else "")]
+    for k, s in enumerate((sample, *others)):
+        prefix = f"run {k + 1}: " if others else ""
+        lines.append(
+            f"{prefix}|e_p| = {format_length(float(np.linalg.norm(s.position_error)))}, "
+            f"|e_ang| = {format_angle(float(np.linalg.norm(s.angle_error)))}"
+        )
+    return "\n".join(lines)

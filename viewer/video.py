@@ -1,0 +1,110 @@
+"""Videos of the 3D view (``pus6 view RESULTS_DIR --video run.mp4``), for sharing with clinicians.
+
+The run is served by a private :class:`~viewer.app.ViewerApp` on a free local port and opened
+in Debian's headless Chromium (:mod:`viewer.browser`); for each frame the tab's session shows
+the recorded sample nearest to the frame's time (as the HTML export does), and once the
+browser has drawn it (two animation frames after the scene update arrived) the 3D canvas is
+screenshotted, the error overlay included (exaggerated platform, trails, arrow, labels).
+The frames are encoded to H.264 with imageio and the ffmpeg that ``imageio-ffmpeg`` bundles.
+Software WebGL makes this about 5-10 frames per second on two cores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from .app import ViewerApp, sample_step
+from .browser import launch, open_page
+from .errors import ViewerError
+from .export import ExportSummary, frame_times
+from .manifest import BodyMesh
+from .recording import Run
+
+__all__ = ["write_video", "VIDEO_SIZE"]
+
+#: Browser viewport (px); the video is the canvas part (the panel is docked on the right).
+VIDEO_SIZE = (1280, 720)
+_DRAWN = "() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(() => done(true))))"
+
+
+def _canvas_box(page) -> dict[str, float]:
+    box = page.evaluate(
+        "() => { const c = [...document.querySelectorAll('canvas')].sort((a, b) => "
+        "b.width * b.height - a.width * a.height)[0]; const r = c.getBoundingClientRect(); "
+        "return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
+    )
+    # Even sizes for H.264 (yuv420p).
+    return {**box, "width": 2 * int(box["width"] // 2), "height": 2 * int(box["height"] // 2)}
+
+
+def write_video(
+    runs: Sequence[Run], meshes: dict[str, BodyMesh], path: str | Path, fps: float = 25.0, timeout: float = 90.0
+) -> ExportSummary:
+    """Render the run (compared runs included) frame by frame in headless Chromium into a video.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs, as for :class:`~viewer.app.ViewerApp`.
+    meshes : dict of str to BodyMesh
+        One per body.
+    path : str or pathlib.Path
+        The video file (``.mp4``; its folder must exist).
+    fps : float
+        Frames per second of run time; the video plays at this rate (real time).
+    timeout : float
+        Seconds to wait for the browser's first rendered frame.
+
+    Raises
+    ------
+    ViewerError
+        If ``fps`` is not positive, the recording is empty, or Chromium or imageio-ffmpeg is missing.
+    """
+    times = frame_times(runs[0], fps)
+    try:
+        import imageio.v2 as imageio
+        from playwright.sync_api import sync_playwright
+    except ImportError as exc:
+        raise ViewerError(f"a video needs imageio, imageio-ffmpeg and playwright: pip install 'pus6[viewer]' ({exc})")
+    path = Path(path)
+    app = ViewerApp(runs, meshes, port=0, step=sample_step(runs[0].recording))
+    try:
+        with sync_playwright() as playwright:
+            try:
+                browser = launch(playwright)
+            except Exception as exc:  # Playwright's error when the executable is missing
+                raise ViewerError(f"a video needs Debian's chromium (apt-get install chromium): {exc}") from None
+            page = open_page(browser, app.url, *VIDEO_SIZE)
+            if not app.ready.wait(timeout):
+                raise ViewerError(f"the browser did not draw the viewer within {timeout:g} s")
+            session = next(iter(app.sessions.values()))
+            session.player.stop()  # frames are shown one by one below, not by the clock
+            box = _canvas_box(page)
+            writer = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=2)
+            started = time.perf_counter()
+            try:
+                for k, t in enumerate(times):
+                    session._show(runs[0].recording.nearest_index(t))
+                    session.client.flush()
+                    page.evaluate(_DRAWN)
+                    page.evaluate(_DRAWN)
+                    shot = page.screenshot(clip=box)
+                    writer.append_data(np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")))
+                    if k % 25 == 0 or k == len(times) - 1:
+                        rate = (k + 1) / max(time.perf_counter() - started, 1e-9)
+                        print(f"\rpus6 view: video frame {k + 1}/{len(times)} ({rate:.1f} frames/s)", end="", file=sys.stderr)
+            finally:
+                writer.close()
+                print(file=sys.stderr)
+            browser.close()
+    finally:
+        app.close()
+    return ExportSummary(path=path, size=path.stat().st_size, frames=len(times))
