@@ -64,6 +64,17 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     cutoff = 100.0                # Hz, low-pass of the rate's backward difference
                                   # (needs mode = "sampled")
 
+    [actuation]                   # the drives (docs/actuation.md; needs mode = "sampled");
+    force_limit = 300.0           # N, peak drive force (a number or 6); each key left out
+    speed_limit = 0.5             # m/s          is ideal in that respect
+    speed_limit_gain = 2000.0     # N s/m, the speed limiter's braking gain
+    stroke_min = -0.05            # m, end stops of d_i: reaching one stops the run
+    stroke_max = 0.35
+    current_loop_bandwidth = 500.0    # Hz, first-order force lag (default none)
+    coulomb_friction = 8.0        # N (a number or 6)
+    viscous_friction = 30.0       # N s/m (a number or 6)
+    friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
+
     [simulation]
     mode = "sampled"              # or "continuous" (digital-ade-nftsm then runs its h -> 0
                                   # limit: the continuous law with the gains designed for step)
@@ -124,6 +135,7 @@ from .disturbances import (
 )
 from .errors import ParameterError, ScenarioError
 from .gait import read_gait_table
+from .hardware.actuation import Actuation
 from .hardware.sensing import SensingParameters
 from .mechanism import Mechanism, ModelError
 from .parameters import MechanismParameters
@@ -356,6 +368,27 @@ def _read_sensing(table: ConfigTable) -> SensingParameters:
     return SensingParameters(ideal=ideal, **values)
 
 
+#: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
+_ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction")
+_ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity")
+
+
+def _read_actuation(table: ConfigTable | None) -> Actuation | None:
+    """``[actuation]``: None when absent (ideal actuators); every key left out is ideal."""
+    if table is None:
+        return None
+    values: dict[str, Any] = {key: table.gain(key) for key in _ACTUATION_GAINS if table.has(key)}
+    values.update({key: table.number(key) for key in _ACTUATION_NUMBERS if table.has(key)})
+    table.allow(*_ACTUATION_GAINS, *_ACTUATION_NUMBERS)
+    table.finish()
+    for key, value in values.items():
+        if key not in ("stroke_min", "stroke_max"):
+            with table.checking(key):
+                Actuation(**{key: value})
+    with table.checking("stroke_min" if "stroke_min" in values else "stroke_max"):
+        return Actuation(**values)
+
+
 def _plain(value: Any) -> Any:
     """``value`` with numpy arrays and scalars turned into lists and floats (for TOML)."""
     if isinstance(value, np.ndarray):
@@ -392,6 +425,7 @@ class _Settings:
     data: dict[str, Any]
     inputs: dict[str, bytes]
     sensing: SensingParameters = SensingParameters()
+    actuation: Actuation | None = None
 
 
 #: Name of the copy of the trajectory CSV file in a results folder.
@@ -439,6 +473,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
     controller.finish()
 
     sensing = _read_sensing(root.table("sensing", {}))
+    actuation = _read_actuation(root.table("actuation") if root.has("actuation") else None)
     simulation = root.table("simulation", {})
     mode = simulation.string("mode", DEFAULT_MODE, choices=MODES)
     step = simulation.number("step", DEFAULT_STEP, positive=True)
@@ -475,6 +510,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
         _plain(normalised),
         inputs,
         sensing=sensing,
+        actuation=actuation,
     )
 
 
@@ -537,6 +573,10 @@ class Scenario:
                 )
         if not s.sensing.ideal and s.mode != "sampled":
             raise root.error("sensing", f"encoder feedback (ideal = false) needs simulation mode 'sampled', not {s.mode!r}")
+        if s.actuation is not None and s.mode != "sampled":
+            raise root.error(
+                "actuation", f"the drives hold a sampled force command: needs simulation mode 'sampled', not {s.mode!r}"
+            )
         for kind in dict.fromkeys((s.controller_kind, *s.gains)):
             with root.table("controller", {}).checking(kind):
                 self.controller(kind)
@@ -544,14 +584,19 @@ class Scenario:
         start = s.trajectory.evaluate(0.0).x if s.x0 is None else s.x0
         with root.checking(start_key):
             self.plant().inverse_kinematics(start)
+        if s.actuation is not None:
+            with root.checking("actuation"):
+                s.actuation.check_stroke(start, self.plant().inverse_kinematics(start), f" at the start ({start_key})")
         if s.force_limit is not None:
-            self._check_holding(root, start)
+            self._check_holding(root, start, s.force_limit, "controller.force_limit")
+        if s.actuation is not None and np.isfinite(s.actuation.force_limit).any():
+            self._check_holding(root, start, s.actuation.force_limit, "actuation.force_limit")
 
-    def _check_holding(self, root: ConfigTable, pose: np.ndarray) -> None:
-        """Refuse a force limit below the force that holds the plant (payload included) still
-        against gravity at ``pose``: such a run could only fall."""
-        limit = np.broadcast_to(np.asarray(self._s.force_limit, dtype=float), (6,))
-        with root.checking("controller.force_limit"):
+    def _check_holding(self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str) -> None:
+        """Refuse a force limit (N, at ``key``) below the force that holds the plant (payload
+        included) still against gravity at ``pose``: such a run could only fall."""
+        limit = np.broadcast_to(np.asarray(force_limit, dtype=float), (6,))
+        with root.checking(key):
             hold = np.abs(self.plant().inverse_dynamics(pose, np.zeros(6), np.zeros(6)))
         short = np.flatnonzero(hold > limit)
         if short.size:
@@ -559,7 +604,7 @@ class Scenario:
             mass = self._s.plant_params.payload_mass
             load = f"with the payload of {mass:g} kg " if mass > 0 else ""
             raise root.error(
-                "controller.force_limit",
+                key,
                 f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose, "
                 f"more than its force limit {limit[i]:g} N: the actuators cannot carry this load",
             )
@@ -593,6 +638,11 @@ class Scenario:
     def step(self) -> float:
         """Sampling period ``h`` (sampled) or recording step (continuous) (s)."""
         return self._s.step
+
+    @property
+    def actuation(self) -> Actuation | None:
+        """The drives (``[actuation]``, :mod:`pus6.hardware.actuation`); None: ideal actuators."""
+        return self._s.actuation
 
     @property
     def sensing(self) -> SensingParameters:
@@ -736,6 +786,7 @@ class Scenario:
             observer=observer,
             stop=stop,
             sensing=scenario.sensing,
+            actuation=scenario.actuation,
         )
 
     # ------------------------------------------------------------------ output

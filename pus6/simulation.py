@@ -36,6 +36,7 @@ from .errors import InputError, NearSingularWarning, Pus6Error
 from .hardware.sensing import Sensing, SensingParameters
 from .interrupt import interrupted_reason
 from .mechanism import Conditioning, Mechanism
+from .safety import Supervised, SupervisorEvent
 from .tables import indexed_names
 from .validation import check_vector
 from .trajectories import Trajectory
@@ -103,6 +104,12 @@ class SimulationResult:
         when not recorded (e.g. by a co-simulation master).
     near_singular_samples : int or None
         Samples whose ``kappa`` exceeded the plant's warning threshold (``condition_warning``).
+    supervised : bool
+        Whether the controller ran under the safety supervisor (:mod:`pus6.safety`).
+    supervisor_event : SupervisorEvent or None
+        Why and when the supervisor tripped and braked to rest; None if it did not (a trip is
+        not a failure: the run goes on, tracking the stop). The recorded ``x_d`` signals are
+        the reference the controller tracked, the stopping reference after a trip.
     """
 
     time: np.ndarray
@@ -115,6 +122,8 @@ class SimulationResult:
     max_condition: float | None = None
     max_condition_time: float | None = None
     near_singular_samples: int | None = None
+    supervised: bool = False
+    supervisor_event: SupervisorEvent | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         signals = self.__dict__.get("signals", {})
@@ -290,6 +299,8 @@ def simulate(
         raise InputError(f"duration {duration} s is not a whole number of steps of {step} s")
     if mode not in ("sampled", "continuous"):
         raise InputError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
+    if mode == "continuous" and controller.sampled_only:
+        raise InputError(f"{controller!r} has only a sampled form: run it with mode = 'sampled'")
     disturbance = disturbance or _no_wrench
     ref0 = _reference(trajectory, 0.0)
     x = ref0.x_d.copy() if x0 is None else _vector6("x0", x0)
@@ -371,17 +382,19 @@ def _simulate_sampled(
         t = k * h
         ref = _reference(trajectory, t)
         try:
-            failure = _check_divergence(t, x, ref.x_d, limit)
+            failure = _check_divergence(t, x, controller.tracked_reference(t, state, ref).x_d, limit)
             if failure:
                 break
             wrench = np.asarray(disturbance(t), dtype=float)
             if sensing is None:
                 out, state = controller.sample(t, state, x, x_dot, ref, h)
-                _record(recorder, plant, controller, t, x, x_dot, ref, out, wrench)
+                tracked = controller.tracked_reference(t, state, ref)  # a supervisor's stop after a trip
+                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench)
             else:
                 x_meas, x_dot_meas = sensing.measure(x)
                 out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
-                _record(recorder, plant, controller, t, x, x_dot, ref, out, wrench, x_meas=x_meas, x_dot_meas=x_dot_meas)
+                tracked = controller.tracked_reference(t, state, ref)
+                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, x_meas=x_meas, x_dot_meas=x_dot_meas)
             if k < n_samples:
                 x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench, h, substeps)
         except Pus6Error as exc:
@@ -389,7 +402,10 @@ def _simulate_sampled(
             break
         if progress is not None and k % report_every == 0:
             progress(k / n_samples)
-    return recorder.result("sampled", h, controller, failure)
+    result = recorder.result("sampled", h, controller, failure)
+    if isinstance(controller, Supervised):
+        result.supervised, result.supervisor_event = True, controller.event(state)
+    return result
 
 
 def _simulate_continuous(
