@@ -40,6 +40,10 @@ axis ``j`` (positions ``j = 1..3`` in m, angles ``j = 4..6`` in rad):
     commanded forces summed over the six actuators, a measure of chattering. It grows with the
     number of samples for a noisy signal and tends to the integral of ``|d tau/dt|`` for a
     smooth one, so compare runs at the same step.
+``supervisor_tripped``, ``supervisor_reason``, ``supervisor_time_s``, ``supervisor_message``
+    Only for a run under the safety supervisor (:mod:`pus6.safety`): whether it tripped, the
+    reason (``estop``, ``workspace``, ``stroke``, ``rate``, ``force``, ``condition``), the
+    sample time of the trip (s) and the sentence that says it all (None / ``""`` if no trip).
 ``disturbance_steps_s``
     The disturbance step times ``t_s`` (s) strictly inside the recorded time span.
 ``estimate_settling_times_s``
@@ -76,6 +80,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .safety import supervisor_metrics
 from .simulation import SimulationResult
 
 __all__ = [
@@ -227,6 +232,7 @@ def compute_metrics(
         "force_limit_N": None if limit is None else limit.tolist(),
         "saturated_fraction": any_saturated,
         "saturated_fraction_per_actuator": saturated.mean(axis=0).tolist() if time.size else [0.0] * 6,
+        **supervisor_metrics(result.supervisor_event, result.supervised),
     }
     if time.size == 0:
         return {**summary, **dict.fromkeys(SIGNAL_METRICS), "disturbance_steps_s": [], "estimate_settling_times_s": []}

@@ -64,16 +64,14 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     cutoff = 100.0                # Hz, low-pass of the rate's backward difference
                                   # (needs mode = "sampled")
 
-    [actuation]                   # the drives (docs/actuation.md; needs mode = "sampled");
-    force_limit = 300.0           # N, peak drive force (a number or 6); each key left out
-    speed_limit = 0.5             # m/s          is ideal in that respect
-    speed_limit_gain = 2000.0     # N s/m, the speed limiter's braking gain
-    stroke_min = -0.05            # m, end stops of d_i: reaching one stops the run
-    stroke_max = 0.35
-    current_loop_bandwidth = 500.0    # Hz, first-order force lag (default none)
-    coulomb_friction = 8.0        # N (a number or 6)
-    viscous_friction = 30.0       # N s/m (a number or 6)
-    friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
+    [supervisor]                  # safety supervisor (docs/safety.md; needs mode = "sampled"):
+    pose_max = [inf, 0.50, inf, inf, inf, inf]   # m, rad: workspace box (default unbounded)
+    rate_max = [0.5, 0.5, 0.5, 2.0, 2.0, 2.0]    # m/s, rad/s
+    force_max = 1000.0            # N, largest force demand (a number or 6)
+    condition_max = 100.0         # largest kappa (default the warning threshold)
+    deceleration = [5, 5, 5, 10, 10, 10]         # m/s^2, rad/s^2 of the stop
+    estop_time = 12.0             # s, the e-stop is pressed (default never)
+    # also pose_min, pose_margin, stroke_min, stroke_max, stroke_margin (docs/safety.md)
 
     [simulation]
     mode = "sampled"              # or "continuous" (digital-ade-nftsm then runs its h -> 0
@@ -135,10 +133,10 @@ from .disturbances import (
 )
 from .errors import ParameterError, ScenarioError
 from .gait import read_gait_table
-from .hardware.actuation import Actuation
 from .hardware.sensing import SensingParameters
 from .mechanism import Mechanism, ModelError
 from .parameters import MechanismParameters
+from .safety import Supervised, SupervisorLimits
 from .simulation import Observer, Progress, SimulationResult, simulate
 from .tables import read_input_text
 from .trajectories import AffineSinusoidTrajectory, CsvTrajectory, Sinusoid, Trajectory, paper_section52
@@ -341,6 +339,39 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     return plant_params, plant_params if known else params, euler_rates, model_error
 
 
+#: ``[supervisor]`` keys: the workspace box (numbers or 6, infinite allowed), the other
+#: per-axis limits (a number or 6) and single numbers; the fields of :class:`SupervisorLimits`.
+_SUPERVISOR_BOX = ("pose_min", "pose_max")
+_SUPERVISOR_GAINS = ("pose_margin", "rate_max", "force_max", "deceleration")
+_SUPERVISOR_NUMBERS = ("stroke_min", "stroke_max", "stroke_margin", "condition_max", "estop_time")
+
+
+def _read_supervisor(table: ConfigTable | None) -> dict[str, Any] | None:
+    """``[supervisor]``: None when absent (no supervisor), else the limits given (the others
+    take their defaults, :meth:`Scenario.supervisor_limits`)."""
+    if table is None:
+        return None
+    values: dict[str, Any] = {}
+    for key in _SUPERVISOR_BOX:
+        if table.has(key):
+            value = table.raw(key)
+            items = value if isinstance(value, list) else [value]
+            bad = [v for v in items if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v)]
+            if bad or len(items) not in (1, 6):
+                raise table.error(key, f"expected a number or 6 numbers (inf for no bound), got {value!r}")
+            values[key] = np.array(items, dtype=float) if isinstance(value, list) else float(value)
+    values.update({key: table.gain(key) for key in _SUPERVISOR_GAINS if table.has(key)})
+    values.update({key: table.number(key) for key in _SUPERVISOR_NUMBERS if table.has(key)})
+    table.allow(*_SUPERVISOR_BOX, *_SUPERVISOR_GAINS, *_SUPERVISOR_NUMBERS)
+    table.finish()
+    for key, value in values.items():
+        with table.checking(key):
+            SupervisorLimits(**{key: value})
+    with table.checking():
+        SupervisorLimits(**values)
+    return values
+
+
 #: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
 _SENSING_NUMBERS = ("resolution", "noise_std", "cutoff")
 _SENSING_COUNTS = ("seed", "delay_samples")
@@ -366,27 +397,6 @@ def _read_sensing(table: ConfigTable) -> SensingParameters:
         with table.checking(key):
             SensingParameters(ideal=False, **{key: value})
     return SensingParameters(ideal=ideal, **values)
-
-
-#: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
-_ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction")
-_ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity")
-
-
-def _read_actuation(table: ConfigTable | None) -> Actuation | None:
-    """``[actuation]``: None when absent (ideal actuators); every key left out is ideal."""
-    if table is None:
-        return None
-    values: dict[str, Any] = {key: table.gain(key) for key in _ACTUATION_GAINS if table.has(key)}
-    values.update({key: table.number(key) for key in _ACTUATION_NUMBERS if table.has(key)})
-    table.allow(*_ACTUATION_GAINS, *_ACTUATION_NUMBERS)
-    table.finish()
-    for key, value in values.items():
-        if key not in ("stroke_min", "stroke_max"):
-            with table.checking(key):
-                Actuation(**{key: value})
-    with table.checking("stroke_min" if "stroke_min" in values else "stroke_max"):
-        return Actuation(**values)
 
 
 def _plain(value: Any) -> Any:
@@ -425,7 +435,7 @@ class _Settings:
     data: dict[str, Any]
     inputs: dict[str, bytes]
     sensing: SensingParameters = SensingParameters()
-    actuation: Actuation | None = None
+    supervisor: dict[str, Any] | None = None
 
 
 #: Name of the copy of the trajectory CSV file in a results folder.
@@ -473,7 +483,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
     controller.finish()
 
     sensing = _read_sensing(root.table("sensing", {}))
-    actuation = _read_actuation(root.table("actuation") if root.has("actuation") else None)
+    supervisor = _read_supervisor(root.table("supervisor") if root.has("supervisor") else None)
     simulation = root.table("simulation", {})
     mode = simulation.string("mode", DEFAULT_MODE, choices=MODES)
     step = simulation.number("step", DEFAULT_STEP, positive=True)
@@ -510,7 +520,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
         _plain(normalised),
         inputs,
         sensing=sensing,
-        actuation=actuation,
+        supervisor=supervisor,
     )
 
 
@@ -573,10 +583,13 @@ class Scenario:
                 )
         if not s.sensing.ideal and s.mode != "sampled":
             raise root.error("sensing", f"encoder feedback (ideal = false) needs simulation mode 'sampled', not {s.mode!r}")
-        if s.actuation is not None and s.mode != "sampled":
+        if s.supervisor is not None and s.mode != "sampled":
             raise root.error(
-                "actuation", f"the drives hold a sampled force command: needs simulation mode 'sampled', not {s.mode!r}"
+                "supervisor", f"the supervisor acts at the samples: needs simulation mode 'sampled', not {s.mode!r}"
             )
+        if s.supervisor is not None:
+            with root.checking("supervisor"):
+                self.supervisor_limits()
         for kind in dict.fromkeys((s.controller_kind, *s.gains)):
             with root.table("controller", {}).checking(kind):
                 self.controller(kind)
@@ -584,19 +597,14 @@ class Scenario:
         start = s.trajectory.evaluate(0.0).x if s.x0 is None else s.x0
         with root.checking(start_key):
             self.plant().inverse_kinematics(start)
-        if s.actuation is not None:
-            with root.checking("actuation"):
-                s.actuation.check_stroke(start, self.plant().inverse_kinematics(start), f" at the start ({start_key})")
         if s.force_limit is not None:
-            self._check_holding(root, start, s.force_limit, "controller.force_limit")
-        if s.actuation is not None and np.isfinite(s.actuation.force_limit).any():
-            self._check_holding(root, start, s.actuation.force_limit, "actuation.force_limit")
+            self._check_holding(root, start)
 
-    def _check_holding(self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str) -> None:
-        """Refuse a force limit (N, at ``key``) below the force that holds the plant (payload
-        included) still against gravity at ``pose``: such a run could only fall."""
-        limit = np.broadcast_to(np.asarray(force_limit, dtype=float), (6,))
-        with root.checking(key):
+    def _check_holding(self, root: ConfigTable, pose: np.ndarray) -> None:
+        """Refuse a force limit below the force that holds the plant (payload included) still
+        against gravity at ``pose``: such a run could only fall."""
+        limit = np.broadcast_to(np.asarray(self._s.force_limit, dtype=float), (6,))
+        with root.checking("controller.force_limit"):
             hold = np.abs(self.plant().inverse_dynamics(pose, np.zeros(6), np.zeros(6)))
         short = np.flatnonzero(hold > limit)
         if short.size:
@@ -604,7 +612,7 @@ class Scenario:
             mass = self._s.plant_params.payload_mass
             load = f"with the payload of {mass:g} kg " if mass > 0 else ""
             raise root.error(
-                key,
+                "controller.force_limit",
                 f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose, "
                 f"more than its force limit {limit[i]:g} N: the actuators cannot carry this load",
             )
@@ -638,11 +646,6 @@ class Scenario:
     def step(self) -> float:
         """Sampling period ``h`` (sampled) or recording step (continuous) (s)."""
         return self._s.step
-
-    @property
-    def actuation(self) -> Actuation | None:
-        """The drives (``[actuation]``, :mod:`pus6.hardware.actuation`); None: ideal actuators."""
-        return self._s.actuation
 
     @property
     def sensing(self) -> SensingParameters:
@@ -730,7 +733,18 @@ class Scenario:
         with ConfigTable(self.data, self.source, "controller").checking(kind):
             built = CONTROLLER_KINDS[kind].build(self.model(), self.step if step is None else step, gains)
         limit = self._s.force_limit
-        return built if limit is None else built.with_force_limit(limit)
+        built = built if limit is None else built.with_force_limit(limit)
+        limits = self.supervisor_limits()
+        return built if limits is None else Supervised(built, limits)
+
+    def supervisor_limits(self) -> SupervisorLimits | None:
+        """The safety supervisor's limits (``[supervisor]``, :mod:`pus6.safety`); None without one.
+
+        Limits not given take their defaults: the stroke of the model's mechanism and its
+        conditioning warning threshold."""
+        if self._s.supervisor is None:
+            return None
+        return SupervisorLimits.for_mechanism(self.model(), **self._s.supervisor)
 
     def gains(self, kind: str | None = None) -> dict[str, Any]:
         """The gains table given for controller ``kind`` (default the scenario's); empty if none."""
@@ -786,7 +800,6 @@ class Scenario:
             observer=observer,
             stop=stop,
             sensing=scenario.sensing,
-            actuation=scenario.actuation,
         )
 
     # ------------------------------------------------------------------ output

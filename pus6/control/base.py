@@ -165,6 +165,8 @@ class Controller(ABC):
     """
 
     n_states: int = 0
+    #: True for a layer that only has a sampled form (the safety supervisor, :mod:`pus6.safety`).
+    sampled_only: bool = False
 
     def __init__(self, model: Mechanism) -> None:
         self.nominal = NominalModel(model)
@@ -231,6 +233,12 @@ class Controller(ABC):
         out, dstate = self.evaluate(t, state, x, x_dot, ref)
         state = np.ascontiguousarray(state, dtype=float)
         return out, kernels.euler_step(state, np.ascontiguousarray(dstate, dtype=float), h)
+
+    def tracked_reference(self, t: float, state: np.ndarray, ref: Reference) -> Reference:
+        """The reference this controller tracks at ``t`` (s) when given ``ref``, for a state that
+        records what happened up to ``t``: ``ref`` itself, except for a layer that replaces it
+        (the safety supervisor's stopping reference after a trip, :mod:`pus6.safety`)."""
+        return ref
 
     # ------------------------------------------------------------------ helpers
     def with_force_limit(self, limit: ArrayLike) -> Controller:

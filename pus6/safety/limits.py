@@ -1,0 +1,167 @@
+"""The limits of the safety supervisor and their defaults (docs/safety.md).
+
+:class:`SupervisorLimits` holds every bound the supervisor checks and the deceleration of its
+stop; :meth:`SupervisorLimits.for_mechanism` fills the mechanism-dependent defaults (the
+slider stroke and the conditioning warning threshold of the mechanism).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import ParameterError
+from ..mechanism import Mechanism
+
+__all__ = [
+    "SupervisorLimits",
+    "DEFAULT_POSE_MARGIN",
+    "DEFAULT_RATE_MAX",
+    "DEFAULT_FORCE_MAX",
+    "DEFAULT_DECELERATION",
+    "DEFAULT_STROKE_MARGIN",
+]
+
+#: Allowance kept inside the workspace box for the tracking error while braking: 1 mm, 0.2 deg.
+DEFAULT_POSE_MARGIN = (1e-3, 1e-3, 1e-3, math.radians(0.2), math.radians(0.2), math.radians(0.2))
+#: Pose-rate limits: 0.5 m/s and 2 rad/s (115 deg/s), about twice the fastest gait motion.
+DEFAULT_RATE_MAX = (0.5, 0.5, 0.5, 2.0, 2.0, 2.0)
+#: Actuator force limit (N): the rating of a compact linear actuator (docs/conventions.md).
+DEFAULT_FORCE_MAX = 1000.0
+#: Deceleration limits of the stop: 5 m/s^2 and 10 rad/s^2, the accelerations gait already asks.
+DEFAULT_DECELERATION = (5.0, 5.0, 5.0, 10.0, 10.0, 10.0)
+#: Allowance kept inside the slider stroke (m).
+DEFAULT_STROKE_MARGIN = 1e-3
+
+
+def _axes(name: str, value: ArrayLike, *, positive: bool, finite: bool) -> np.ndarray:
+    """``value`` broadcast to a read-only (6,) float array, checked."""
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number or 6 numbers, got {value!r}") from None
+    for i, v in enumerate(arr):
+        bad = math.isnan(v) or (finite and not math.isfinite(v)) or (positive and not v > 0) or (not positive and v < 0)
+        if bad:
+            need = "a positive finite number" if positive else "a finite number >= 0" if finite else "a number"
+            raise ParameterError(f"{name}[{i + 1}] must be {need}, got {v}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _scalar(name: str, value: float, *, lower: float = -math.inf, finite: bool = True) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if math.isnan(v) or (finite and not math.isfinite(v)) or not v >= lower:
+        raise ParameterError(f"{name} must be {'a finite ' if finite else 'a '}number >= {lower:g}, got {v}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SupervisorLimits:
+    """What the safety supervisor checks, and how it stops (units SI; axes ``px .. gamma``).
+
+    Parameters
+    ----------
+    pose_min, pose_max : float or array_like, shape (6,)
+        Workspace box of the pose (m, rad); ``-inf`` / ``inf`` for no bound (default).
+    pose_margin : float or array_like, shape (6,)
+        Allowance (m, rad) kept inside the box: the supervisor trips when a checked pose comes
+        closer than this to a face, so the tracking error while braking stays inside.
+    rate_max : float or array_like, shape (6,)
+        Largest pose rate ``|x_dot_i|`` (m/s, rad/s).
+    force_max : float or array_like, shape (6,)
+        Largest actuator force demand ``|tau_i|`` (N).
+    stroke_min, stroke_max : float
+        Slider stroke (m); infinite for none. :meth:`for_mechanism` takes the mechanism's.
+    stroke_margin : float
+        Allowance kept inside the stroke (m).
+    condition_max : float
+        Largest homogenised condition number ``kappa`` (-) (:mod:`pus6.conditioning`).
+    deceleration : float or array_like, shape (6,)
+        Deceleration limits of the stop (m/s^2, rad/s^2), > 0.
+    estop_time : float or None
+        Time (s) at which the e-stop is pressed; None: never (an e-stop callable may be given
+        to :class:`~pus6.safety.Supervised` instead).
+
+    Raises
+    ------
+    ParameterError
+        Naming the limit and the bad value (also for ``pose_min > pose_max - 2 margin`` on an
+        axis: an empty box).
+    """
+
+    pose_min: np.ndarray = dataclasses.field(default_factory=lambda: np.full(6, -np.inf))
+    pose_max: np.ndarray = dataclasses.field(default_factory=lambda: np.full(6, np.inf))
+    pose_margin: np.ndarray = DEFAULT_POSE_MARGIN
+    rate_max: np.ndarray = DEFAULT_RATE_MAX
+    force_max: np.ndarray = DEFAULT_FORCE_MAX
+    stroke_min: float = -math.inf
+    stroke_max: float = math.inf
+    stroke_margin: float = DEFAULT_STROKE_MARGIN
+    condition_max: float = 100.0
+    deceleration: np.ndarray = DEFAULT_DECELERATION
+    estop_time: float | None = None
+
+    def __post_init__(self) -> None:
+        setattr_ = object.__setattr__
+        for name in ("pose_min", "pose_max"):
+            setattr_(self, name, self._box(name))
+        setattr_(self, "pose_margin", _axes("pose_margin", self.pose_margin, positive=False, finite=True))
+        for name in ("rate_max", "force_max", "deceleration"):
+            setattr_(self, name, _axes(name, getattr(self, name), positive=True, finite=True))
+        setattr_(self, "stroke_min", _scalar("stroke_min", self.stroke_min, finite=False))
+        setattr_(self, "stroke_max", _scalar("stroke_max", self.stroke_max, finite=False))
+        setattr_(self, "stroke_margin", _scalar("stroke_margin", self.stroke_margin, lower=0.0))
+        setattr_(self, "condition_max", _scalar("condition_max", self.condition_max, lower=1.0))
+        if self.estop_time is not None:
+            setattr_(self, "estop_time", _scalar("estop_time", self.estop_time, lower=0.0))
+        inner = self.pose_max - self.pose_margin - (self.pose_min + self.pose_margin)
+        for i in np.flatnonzero(~(inner > 0)):
+            raise ParameterError(
+                f"the workspace box is empty on axis {i + 1}: pose_min[{i + 1}] = {self.pose_min[i]:g}, "
+                f"pose_max[{i + 1}] = {self.pose_max[i]:g} with pose_margin[{i + 1}] = {self.pose_margin[i]:g}"
+            )
+        if not self.stroke_max - self.stroke_margin > self.stroke_min + self.stroke_margin:
+            raise ParameterError(
+                f"the stroke is empty: stroke_min = {self.stroke_min:g} m, stroke_max = {self.stroke_max:g} m "
+                f"with stroke_margin = {self.stroke_margin:g} m"
+            )
+
+    def _box(self, name: str) -> np.ndarray:
+        """``pose_min`` or ``pose_max`` as a checked (6,) array (infinite entries allowed)."""
+        try:
+            arr = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (6,)).copy()
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name} must be a number or 6 numbers, got {getattr(self, name)!r}") from None
+        for i in np.flatnonzero(np.isnan(arr)):
+            raise ParameterError(f"{name}[{i + 1}] must be a number, got nan")
+        arr.setflags(write=False)
+        return arr
+
+    @classmethod
+    def for_mechanism(cls, mechanism: Mechanism, **values) -> SupervisorLimits:
+        """Limits with the defaults that depend on the mechanism: its slider stroke and its
+        conditioning warning threshold (``condition_warning``, 100 by default); ``values``
+        override any field."""
+        if not isinstance(mechanism, Mechanism):
+            raise ParameterError(f"mechanism must be a pus6.Mechanism, got {type(mechanism).__name__}")
+        defaults = {
+            "stroke_min": mechanism.params.stroke_min,
+            "stroke_max": mechanism.params.stroke_max,
+            "condition_max": mechanism.condition_warning,
+        }
+        return cls(**{**defaults, **values})
+
+    def as_dict(self) -> dict[str, object]:
+        """The fields as plain floats and lists (for records and TOML)."""
+        out: dict[str, object] = {}
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            out[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
+        return out

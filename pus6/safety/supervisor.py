@@ -1,0 +1,276 @@
+"""The safety supervisor: a layer around any controller that stops the platform safely.
+
+``Supervised(controller, limits)`` is itself a :class:`~pus6.control.Controller`. At every
+sample it checks, in this order of priority, the e-stop, the workspace box of the pose, the
+slider stroke, the pose-rate limits, the actuator forces of the previous sample and the
+conditioning of the pose (:func:`pus6.safety.kernels.supervise`). The workspace, stroke and
+conditioning checks look at the pose now *and* at the pose where the platform would come to
+rest if the supervisor tripped one sample later (:func:`~pus6.safety.kernels.lookahead_stop`),
+so a trip always leaves the room to stop (docs/safety.md). On a violation it latches, and from
+then on the wrapped controller tracks the stopping reference from the measured pose and rate
+to rest (:func:`~pus6.safety.kernels.stopping_reference`) and holds the final pose.
+
+Its internal state is the wrapped controller's followed by the supervisor's status
+(:data:`~pus6.safety.kernels.STATUS_SIZE` values), so a run is a pure function of the state as
+for every controller. Until it trips the supervisor is transparent: the wrapped controller
+gets the very reference it was given and its output passes unchanged (bit for bit).
+
+The supervisor is a sampled-data layer: :meth:`Supervised.sample` only (a continuous-time
+evaluation raises :class:`~pus6.errors.InputError`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .. import kinematics as _kin
+from .._jit import njit
+from ..conditioning import pose_condition
+from ..control import Controller, ControllerOutput, Reference
+from ..errors import InputError, ParameterError
+from . import kernels as _k
+from .limits import SupervisorLimits
+
+__all__ = ["Supervised", "SupervisorEvent", "REASONS", "supervisor_metrics"]
+
+#: Reason code -> name (:mod:`pus6.safety.kernels`).
+REASONS: dict[int, str] = {
+    _k.REASON_ESTOP: "estop",
+    _k.REASON_WORKSPACE: "workspace",
+    _k.REASON_STROKE: "stroke",
+    _k.REASON_RATE: "rate",
+    _k.REASON_FORCE: "force",
+    _k.REASON_CONDITION: "condition",
+}
+_AXES = ("px", "py", "pz", "alpha", "beta", "gamma")
+
+
+@dataclasses.dataclass(frozen=True)
+class SupervisorEvent:
+    """Why and when the supervisor tripped.
+
+    Attributes
+    ----------
+    reason : str
+        One of :data:`REASONS`' names.
+    time : float
+        Sample time of the trip (s).
+    index : int
+        1-based axis (workspace, rate), leg (stroke) or actuator (force); 0 for the e-stop
+        and the conditioning.
+    value : float
+        The offending value (m, rad, m/s, rad/s, N or -; the e-stop input for an e-stop).
+    limit : float
+        The bound it crossed (the margin included), NaN for the e-stop.
+    pose, rate : tuple of float
+        Measured pose (m, rad) and rate (m/s, rad/s) at the trip.
+    stop_time : float
+        Duration ``T`` of the stop (s).
+    rest_pose : tuple of float
+        Where the stopping reference comes to rest (m, rad).
+    message : str
+        All of it in one sentence.
+    """
+
+    reason: str
+    time: float
+    index: int
+    value: float
+    limit: float
+    pose: tuple[float, ...]
+    rate: tuple[float, ...]
+    stop_time: float
+    rest_pose: tuple[float, ...]
+    message: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values."""
+        return dataclasses.asdict(self)
+
+
+def supervisor_metrics(event: SupervisorEvent | None, supervised: bool) -> dict[str, Any]:
+    """Metrics of a run's supervisor: ``supervisor_tripped``, ``supervisor_reason``,
+    ``supervisor_time_s`` and ``supervisor_message`` (empty for a run without one)."""
+    if not supervised:
+        return {}
+    return {
+        "supervisor_tripped": event is not None,
+        "supervisor_reason": None if event is None else event.reason,
+        "supervisor_time_s": None if event is None else event.time,
+        "supervisor_message": "" if event is None else event.message,
+    }
+
+
+def _limit_of(limits: SupervisorLimits, reason: int, index: int, value: float) -> float:
+    """The bound that ``value`` crossed, margin included."""
+    i = index - 1
+    if reason == _k.REASON_WORKSPACE:
+        low, high = limits.pose_min[i] + limits.pose_margin[i], limits.pose_max[i] - limits.pose_margin[i]
+    elif reason == _k.REASON_STROKE:
+        low, high = limits.stroke_min + limits.stroke_margin, limits.stroke_max - limits.stroke_margin
+    elif reason == _k.REASON_RATE:
+        low, high = -limits.rate_max[i], limits.rate_max[i]
+    elif reason == _k.REASON_FORCE:
+        low, high = -limits.force_max[i], limits.force_max[i]
+    elif reason == _k.REASON_CONDITION:
+        return float(limits.condition_max)
+    else:
+        return float("nan")
+    return float(low if value < low else high)
+
+
+def _describe(reason: int, index: int, value: float, limit: float, time: float) -> str:
+    what = {
+        _k.REASON_ESTOP: "e-stop pressed",
+        _k.REASON_WORKSPACE: f"pose axis {index} ({_AXES[index - 1] if index else '?'}) at {value:.6g} "
+        f"(now or where a stop would end) beyond the workspace limit {limit:.6g} (margin included)",
+        _k.REASON_STROKE: f"slider {index} at {value:.6g} m (now or where a stop would end) beyond the stroke "
+        f"limit {limit:.6g} m (margin included)",
+        _k.REASON_RATE: f"pose rate axis {index} ({_AXES[index - 1] if index else '?'}) {value:.6g} beyond the "
+        f"limit {limit:.6g}",
+        _k.REASON_FORCE: f"actuator {index} force demand {value:.6g} N beyond the limit {limit:.6g} N",
+        _k.REASON_CONDITION: f"condition number {value:.6g} (now or where a stop would end) beyond the limit "
+        f"{limit:.6g}",
+    }[reason]
+    return f"supervisor tripped at t = {time:.6g} s: {what}; braking to rest"
+
+
+@njit
+def _supervise_sample(
+    status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, length, pose_min, pose_max, pose_margin,
+    rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max, deceleration,
+):
+    """One compiled call of a sample: :func:`~pus6.safety.kernels.lookahead_stop`, the slider
+    positions and ``kappa`` at the pose and at the stopping pose (the model's kinematics), and
+    :func:`~pus6.safety.kernels.supervise` (the native FMU calls the same steps in this order)."""
+    x_next, x_stop = _k.lookahead_stop(x, x_dot, x_d_ddot, h, deceleration)
+    d_now = _kin.slider_positions(x, packed)
+    d_stop = _kin.slider_positions(x_stop, packed)
+    kappa_now = pose_condition(x, packed, length)
+    kappa_stop = pose_condition(x_stop, packed, length)
+    return _k.supervise(
+        status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, d_now, d_stop, kappa_now, kappa_stop,
+        pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max,
+        deceleration,
+    )
+
+
+class Supervised(Controller):
+    """A controller under the safety supervisor (see the module docstring).
+
+    Parameters
+    ----------
+    inner : Controller
+        The controller to supervise (any controller of :mod:`pus6.control`, force limit
+        included).
+    limits : SupervisorLimits, optional
+        Default :meth:`SupervisorLimits.for_mechanism` of the controller's model.
+    estop : callable, optional
+        ``estop(t) -> bool``: whether the e-stop is pressed at time ``t`` (s); combined (or)
+        with ``limits.estop_time``.
+    """
+
+    def __init__(
+        self, inner: Controller, limits: SupervisorLimits | None = None, estop: Callable[[float], bool] | None = None
+    ) -> None:
+        if not isinstance(inner, Controller):
+            raise ParameterError(f"inner must be a pus6.control.Controller, got {type(inner).__name__}")
+        if isinstance(inner, Supervised):
+            raise ParameterError("the controller is already supervised")
+        if limits is None:
+            limits = SupervisorLimits.for_mechanism(inner.model)
+        if not isinstance(limits, SupervisorLimits):
+            raise ParameterError(f"limits must be pus6.safety.SupervisorLimits, got {type(limits).__name__}")
+        if estop is not None and not callable(estop):
+            raise ParameterError(f"estop must be a callable estop(t) -> bool, got {type(estop).__name__}")
+        self.inner = inner
+        self.limits = limits
+        self.estop = estop
+        self.nominal = inner.nominal
+        self.n_states = inner.n_states + _k.STATUS_SIZE
+        self._n_inner = inner.n_states
+        model = inner.model
+        self._packed, self._length = model._packed, model._length
+        lim = limits
+        self._stroke = (float(lim.stroke_min), float(lim.stroke_max), float(lim.stroke_margin))
+        self._arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (
+            lim.pose_min, lim.pose_max, lim.pose_margin, lim.rate_max, lim.force_max))
+        self._deceleration = np.ascontiguousarray(lim.deceleration, dtype=float)
+
+    sampled_only = True
+
+    # ------------------------------------------------------------------ contract
+    def initial_state(self) -> np.ndarray:
+        return np.concatenate((self.inner.initial_state(), np.zeros(_k.STATUS_SIZE)))
+
+    def evaluate(self, t, state, x, x_dot, ref):
+        raise InputError("the safety supervisor is a sampled-data layer: run it with mode = 'sampled'")
+
+    def estop_pressed(self, t: float) -> bool:
+        """Whether the e-stop is pressed at ``t`` (s): ``limits.estop_time`` reached or ``estop(t)``."""
+        at = self.limits.estop_time
+        return (at is not None and t >= at - 1e-12) or (self.estop is not None and bool(self.estop(t)))
+
+    def sample(self, t, state, x, x_dot, ref, h):
+        state, x, x_dot = self._check(state, x, x_dot, ref)
+        status = state[self._n_inner :]
+        new_status, tracked = self.supervise(t, status, x, x_dot, ref, h)
+        out, inner_next = self.inner.sample(t, state[: self._n_inner], x, x_dot, tracked, h)
+        new_status[_k.ST_FORCE : _k.ST_FORCE + 6] = out.tau_unsaturated
+        return out, np.concatenate((inner_next, new_status))
+
+    def supervise(
+        self, t: float, status: np.ndarray, x: np.ndarray, x_dot: np.ndarray, ref: Reference, h: float
+    ) -> tuple[np.ndarray, Reference]:
+        """One sample of the supervisor alone: the new status and the reference to track."""
+        new_status, x_d, x_d_dot, x_d_ddot = _supervise_sample(
+            np.ascontiguousarray(status, dtype=float), float(t), x, x_dot, ref.x_d, ref.x_d_dot, ref.x_d_ddot,
+            float(h), 1.0 if self.estop_pressed(t) else 0.0, self._packed, self._length,
+            *self._arrays, *self._stroke, float(self.limits.condition_max), self._deceleration,
+        )
+        tracked = ref if new_status[_k.ST_TRIPPED] < 0.5 else Reference(x_d, x_d_dot, x_d_ddot)
+        return new_status, tracked
+
+    def tracked_reference(self, t: float, state: np.ndarray, ref: Reference) -> Reference:
+        """``ref`` until the trip recorded in ``state``, then the stopping reference at ``t``."""
+        status = np.asarray(state, dtype=float)[self._n_inner :]
+        if status[_k.ST_TRIPPED] < 0.5:
+            return ref
+        x_d, x_d_dot, x_d_ddot = _k.stopping_reference(
+            float(t) - status[_k.ST_TIME], status[_k.ST_POSE : _k.ST_RATE].copy(),
+            status[_k.ST_RATE : _k.ST_FORCE].copy(), status[_k.ST_DURATION],
+        )
+        return Reference(x_d, x_d_dot, x_d_ddot)
+
+    # ------------------------------------------------------------------ records
+    def event(self, state: np.ndarray) -> SupervisorEvent | None:
+        """The trip recorded in ``state`` (the controller state of a run), None if none."""
+        status = np.asarray(state, dtype=float)[self._n_inner :]
+        if status.size != _k.STATUS_SIZE:
+            raise InputError(f"state must have {self.n_states} entries, got {np.size(state)}")
+        if status[_k.ST_TRIPPED] < 0.5:
+            return None
+        reason, index = int(round(status[_k.ST_REASON])), int(round(status[_k.ST_INDEX]))
+        value, time = float(status[_k.ST_VALUE]), float(status[_k.ST_TIME])
+        limit = _limit_of(self.limits, reason, index, value)
+        pose, rate = status[_k.ST_POSE : _k.ST_RATE], status[_k.ST_RATE : _k.ST_FORCE]
+        duration = float(status[_k.ST_DURATION])
+        return SupervisorEvent(
+            reason=REASONS[reason],
+            time=time,
+            index=index,
+            value=value,
+            limit=limit,
+            pose=tuple(pose.tolist()),
+            rate=tuple(rate.tolist()),
+            stop_time=duration,
+            rest_pose=tuple((pose + 0.5 * duration * rate).tolist()),
+            message=_describe(reason, index, value, limit, time),
+        )
+
+    def __repr__(self) -> str:
+        return f"Supervised({self.inner!r})"

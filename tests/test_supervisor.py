@@ -1,0 +1,341 @@
+"""The safety supervisor (pus6.safety): each limit trips it with the right reason and time, the
+pose stays in the workspace all the way to rest, it holds there, and untripped it is transparent."""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+import pytest
+
+from pus6 import Mechanism
+from pus6.conditioning import pose_condition
+from pus6.control import DigitalAdeNftsm, Reference
+from pus6.disturbances import StepDisturbance
+from pus6.errors import InputError, ParameterError, ScenarioError
+from pus6.safety import Supervised, SupervisorLimits
+from pus6.safety import kernels as sk
+from pus6.scenario import Scenario
+from pus6.simulation import simulate
+from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
+
+H = 1e-3
+HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
+INF6 = np.full(6, np.inf)
+#: The reference runs use the Python loop (the compiled one agrees to rounding, not bit for bit).
+PYTHON_LOOP = {"loop": "python"} if "loop" in inspect.signature(simulate).parameters else {}
+
+
+@pytest.fixture(scope="module")
+def mechanism() -> Mechanism:
+    return Mechanism.paper()
+
+
+def _run(mechanism, trajectory, duration, limits=None, estop=None, controller=None, **kwargs):
+    inner = controller or DigitalAdeNftsm(mechanism, period=H)
+    sup = Supervised(inner, limits or SupervisorLimits.for_mechanism(mechanism), estop=estop)
+    return simulate(mechanism, sup, trajectory, duration, step=H, **kwargs), sup
+
+
+def _line(rate, offset=HOME) -> AffineSinusoidTrajectory:
+    """Constant-rate motion from ``offset`` (m, rad; rate m/s, rad/s)."""
+    return AffineSinusoidTrajectory(offset, rate, [])
+
+
+def _box(axis: int, high: float) -> np.ndarray:
+    out = INF6.copy()
+    out[axis] = high
+    return out
+
+
+def _assert_rest_and_hold(result, event, settle=0.1):
+    """After the stop (plus ``settle`` s for the tracking error to decay) the platform is still
+    at the stop's rest pose, and its rate keeps decaying towards 0."""
+    v0 = np.abs(event.rate).max()
+    settled = result.time >= event.time + event.stop_time + settle
+    assert settled.sum() >= 100
+    speeds = np.abs(result.x_dot[settled]).max(axis=1)
+    assert speeds.max() <= 1e-4 * v0 + 1e-9
+    assert speeds[-1] <= 0.5 * speeds[0] + 1e-12
+    assert np.abs(result.x[settled] - np.array(event.rest_pose)).max() <= 2e-5
+
+
+# ---------------------------------------------------------------------- the stopping profile
+def test_stopping_profile_is_smooth_bounded_and_straight():
+    x0 = np.array([0.01, 0.43, -0.02, 0.05, 0.1, -0.03])
+    v0 = np.array([0.2, -0.3, 0.05, 1.5, -0.4, 0.0])
+    decel = np.array([5.0, 5.0, 5.0, 10.0, 10.0, 10.0])
+    T = sk.stopping_time(v0, decel)
+    assert T == pytest.approx(1.5 * 1.5 / 10.0)  # axis 4 limits: 1.5 rad/s at 10 rad/s^2
+    ts = np.linspace(0.0, 1.2 * T, 2401)
+    refs = [sk.stopping_reference(t, x0, v0, T) for t in ts]
+    xs, vs, accs = (np.array([r[k] for r in refs]) for k in range(3))
+    # Starts at the trip state with zero acceleration, ends at rest at x0 + v0 T / 2.
+    np.testing.assert_array_equal(xs[0], x0)
+    np.testing.assert_array_equal(vs[0], v0)
+    np.testing.assert_array_equal(accs[0], 0.0)
+    np.testing.assert_allclose(xs[-1], x0 + 0.5 * T * v0, rtol=0, atol=1e-15)
+    assert np.abs(vs[ts >= T]).max() == 0.0 and np.abs(accs[ts >= T]).max() == 0.0
+    # Rates and accelerations are the derivatives of the pose and the rate (central differences).
+    dt = ts[1] - ts[0]
+    inner = slice(1, -1)
+    np.testing.assert_allclose((xs[2:] - xs[:-2]) / (2 * dt), vs[inner], atol=1e-6)
+    np.testing.assert_allclose((vs[2:] - vs[:-2]) / (2 * dt), accs[inner], atol=2e-3 * decel.max())
+    # Deceleration within its limit on every axis, reached on the limiting one at u = 1/2.
+    assert np.all(np.abs(accs) <= decel * (1 + 1e-12))
+    assert np.abs(accs[:, 3]).max() == pytest.approx(10.0, rel=1e-5)
+    # The path is the straight line x0 + v0 s, monotone per axis (never overshoots the rest pose).
+    s = (xs - x0)[:, 3] / v0[3]
+    np.testing.assert_allclose(xs - x0, np.outer(s, v0), atol=1e-15)
+    assert np.all(np.diff(s) >= 0)
+
+
+def test_stopping_profile_at_rest_holds_the_pose():
+    x0 = HOME + 0.01
+    x, v, a = sk.stopping_reference(0.3, x0, np.zeros(6), sk.stopping_time(np.zeros(6), np.ones(6)))
+    np.testing.assert_array_equal(x, x0)
+    assert not v.any() and not a.any()
+
+
+# ---------------------------------------------------------------------- each limit trips it
+@pytest.mark.parametrize(("axis", "speed", "limit"), [(1, 0.45, 0.48), (4, 1.8, 0.35)])
+def test_workspace_trip_heading_for_the_limit_stays_inside(mechanism, axis, speed, limit):
+    """Straight for a face of the box at nearly the rate limit: the trip comes early enough that
+    the pose never crosses the face (nor the margin, beyond the tracking error) on the way to
+    rest, and the platform then holds still."""
+    rate = np.zeros(6)
+    rate[axis] = speed
+    limits = SupervisorLimits.for_mechanism(mechanism, pose_max=_box(axis, limit))
+    result, _ = _run(mechanism, _line(rate), 0.6, limits)
+    event = result.supervisor_event
+    assert result.stable and event is not None
+    assert (event.reason, event.index) == ("workspace", axis + 1)
+    margin, decel = limits.pose_margin[axis], limits.deceleration[axis]
+    # Expected trip: the first sample at which the stop from one sample ahead would end beyond
+    # the margin (constant rate: x + v h + 0.75 v^2 / a).
+    stop = 0.75 * speed**2 / decel
+    t_expected = (limit - margin - stop - speed * H - HOME[axis]) / speed
+    assert abs(event.time - t_expected) <= 1.5 * H
+    assert event.pose[axis] <= limit - margin - stop + 1e-6  # tripped a whole stop before the face
+    peak = result.x[:, axis].max()
+    assert peak <= limit - margin + 1e-5  # the margin is all but untouched
+    assert np.all(result.x[:, axis] <= limit)
+    assert peak == pytest.approx(event.rest_pose[axis], abs=1e-5)
+    _assert_rest_and_hold(result, event)
+
+
+def test_workspace_trip_without_lookahead_would_leave(mechanism):
+    """The same approach checked on the current pose only would stop beyond the face: the
+    stopping distance (here 30 mm) is what the look-ahead buys."""
+    speed, decel = 0.45, 5.0
+    assert 0.75 * speed**2 / decel > 0.03
+    # At the trip the current pose is still more than the stopping distance from the face.
+    limits = SupervisorLimits.for_mechanism(mechanism, pose_max=_box(1, 0.48))
+    result, _ = _run(mechanism, _line([0, speed, 0, 0, 0, 0]), 0.3, limits)
+    assert 0.48 - result.supervisor_event.pose[1] > 0.75 * speed**2 / decel
+
+
+def test_rate_trip(mechanism):
+    """beta = A (1 - cos w t): rate A w sin(w t) crosses rate_max = 0.5 rad/s at asin(0.5 / A w) / w."""
+    A, w = 0.2, 5.0
+    amp = np.zeros(6)
+    amp[4] = A
+    trajectory = AffineSinusoidTrajectory(HOME + amp, None, [Sinusoid(-amp, w, math.pi / 2)])
+    limits = SupervisorLimits.for_mechanism(mechanism, rate_max=[0.5, 0.5, 0.5, 0.5, 0.5, 0.5])
+    result, _ = _run(mechanism, trajectory, 0.6, limits)
+    event = result.supervisor_event
+    assert (event.reason, event.index) == ("rate", 5)
+    t_cross = math.asin(0.5 / (A * w)) / w
+    assert t_cross <= event.time <= t_cross + 2 * H
+    assert event.value > 0.5 and event.limit == 0.5
+    _assert_rest_and_hold(result, event)
+
+
+def test_force_trip_one_sample_after_the_demand(mechanism):
+    """A disturbance step raises the forces; the supervisor trips at the sample after the first
+    demand beyond force_max (it checks the forces held on the previous interval), and until then
+    the run is the unsupervised one bit for bit."""
+    disturbance = StepDisturbance([0, -40.0, 0, 0, 0, 0], 0.2)
+    trajectory = _line(np.zeros(6))
+    plain = simulate(mechanism, DigitalAdeNftsm(mechanism, period=H), trajectory, 0.5, step=H,
+                     disturbance=disturbance, **PYTHON_LOOP)
+    quiet = np.abs(plain.tau[plain.time < 0.2]).max()
+    force_max = quiet + 5.0
+    beyond = np.flatnonzero((np.abs(plain.tau) > force_max).any(axis=1))
+    assert beyond.size and plain.time[beyond[0]] > 0.2
+    k = int(beyond[0])
+    limits = SupervisorLimits.for_mechanism(mechanism, force_max=force_max)
+    result, _ = _run(mechanism, trajectory, 0.5, limits, disturbance=disturbance)
+    event = result.supervisor_event
+    assert event.reason == "force"
+    assert event.time == pytest.approx(plain.time[k] + H, abs=1e-12)
+    actuator = int(np.flatnonzero(np.abs(plain.tau[k]) > force_max)[0])
+    assert event.index == actuator + 1 and event.value == plain.tau[k, actuator]
+    before = result.time <= plain.time[k]
+    np.testing.assert_array_equal(result.tau[before], plain.tau[: before.sum()])
+    np.testing.assert_array_equal(result.x[before], plain.x[: before.sum()])
+
+
+def test_condition_trip_keeps_the_stop_below_the_limit(mechanism):
+    """Lateral motion raises kappa (5.3 at home); the supervisor trips on kappa at the predicted
+    stopping pose and the whole stop stays below condition_max."""
+    kappa_max = 6.0
+    limits = SupervisorLimits.for_mechanism(mechanism, condition_max=kappa_max)
+    result, sup = _run(mechanism, _line([0.3, 0, 0, 0, 0, 0]), 0.8, limits)
+    event = result.supervisor_event
+    assert event.reason == "condition" and event.index == 0
+    assert event.value > kappa_max
+    kappas = np.array([pose_condition(x, mechanism._packed, mechanism._length) for x in result.x])
+    assert kappas.max() <= kappa_max
+    assert kappas[result.time < event.time].max() < kappa_max
+    # Independently: at the sample before the trip the look-ahead stop was still acceptable.
+    k = int(np.flatnonzero(result.time == event.time)[0])
+    _, x_stop = sk.lookahead_stop(result.x[k], result.x_dot[k], np.zeros(6), H, limits.deceleration)
+    assert pose_condition(x_stop, mechanism._packed, mechanism._length) > kappa_max
+    _, x_stop = sk.lookahead_stop(result.x[k - 1], result.x_dot[k - 1], np.zeros(6), H, limits.deceleration)
+    assert pose_condition(x_stop, mechanism._packed, mechanism._length) <= kappa_max
+    _assert_rest_and_hold(result, event)
+
+
+def test_stroke_trip(mechanism):
+    """Climbing along the rails: the sliders follow; the stroke (0.1 m at home) trips it before
+    any slider passes stroke_max - margin."""
+    limits = SupervisorLimits.for_mechanism(mechanism, stroke_max=0.13)
+    result, _ = _run(mechanism, _line([0, 0.2, 0, 0, 0, 0]), 0.5, limits)
+    event = result.supervisor_event
+    assert event.reason == "stroke" and 1 <= event.index <= 6
+    assert result.d.max() <= 0.13 - limits.stroke_margin + 1e-5
+    _assert_rest_and_hold(result, event)
+
+
+@pytest.mark.parametrize("how", ["time", "callable"])
+def test_estop_trip_at_its_time(mechanism, how):
+    """The e-stop trips at the first sample at or after it is pressed, mid-motion, and the stop
+    obeys its deceleration limit."""
+    moving = AffineSinusoidTrajectory(HOME, None, [Sinusoid([0.02, 0, 0, 0, 0.1, 0], 4.0)])
+    if how == "time":
+        limits, estop = SupervisorLimits.for_mechanism(mechanism, estop_time=0.3), None
+    else:
+        limits, estop = SupervisorLimits.for_mechanism(mechanism), (lambda t: t >= 0.3)
+    result, _ = _run(mechanism, moving, 0.8, limits, estop=estop)
+    event = result.supervisor_event
+    assert event.reason == "estop" and event.time == pytest.approx(0.3, abs=1e-12)
+    assert np.abs(event.rate).max() > 0.05  # it was moving
+    after = result.time >= event.time
+    assert np.all(np.abs(result.x_d_ddot[after]) <= limits.deceleration * (1 + 1e-9))
+    np.testing.assert_array_equal(result.x_d[after][0], event.pose)
+    _assert_rest_and_hold(result, event, settle=0.2)  # the reference acceleration jumped to 0 at the trip
+
+
+def test_priority_and_latch(mechanism):
+    """With the e-stop and a rate violation at once the e-stop is reported; later violations
+    do not change the recorded trip."""
+    sup = Supervised(DigitalAdeNftsm(mechanism, period=H), SupervisorLimits.for_mechanism(
+        mechanism, rate_max=0.01, estop_time=0.0))
+    state = sup.initial_state()
+    ref = Reference.hold(HOME)
+    fast = np.array([0, 0.02, 0, 0, 0, 0])
+    _, state = sup.sample(0.0, state, HOME, fast, ref, H)
+    first = sup.event(state)
+    assert first.reason == "estop" and first.time == 0.0
+    _, state = sup.sample(H, state, HOME + 1e-4, 10 * fast, ref, H)
+    later = sup.event(state)
+    assert (later.reason, later.time, later.pose, later.rate, later.message) == (
+        first.reason, first.time, first.pose, first.rate, first.message)
+
+
+# ---------------------------------------------------------------------- transparency
+def test_untripped_supervisor_is_bitwise_transparent(mechanism):
+    trajectory = AffineSinusoidTrajectory(HOME, [0, 0.05, 0, 0, 0, 0], [Sinusoid([0, 0, 0, 0, 0.15, 0], 1.0)])
+    inner = DigitalAdeNftsm(mechanism, period=H)
+    plain = simulate(mechanism, inner, trajectory, 0.5, step=H, **PYTHON_LOOP)
+    result, _ = _run(mechanism, trajectory, 0.5, controller=inner)
+    assert result.supervised and result.supervisor_event is None
+    for name in ("x", "x_dot", "x_d", "tau", "dq_hat", "s"):
+        np.testing.assert_array_equal(result.signals[name], plain.signals[name])
+    assert result.controller.startswith("Supervised(DigitalAdeNftsm(")
+
+
+def test_continuous_mode_is_refused(mechanism):
+    with pytest.raises(InputError, match="sampled"):
+        _run(mechanism, _line(np.zeros(6)), 0.1, mode="continuous")
+
+
+# ---------------------------------------------------------------------- limits and scenarios
+@pytest.mark.parametrize(
+    ("values", "match"),
+    [
+        ({"rate_max": [1, 1, 1, 0, 1, 1]}, r"rate_max\[4\]"),
+        ({"deceleration": -1.0}, r"deceleration\[1\]"),
+        ({"force_max": math.inf}, r"force_max\[1\]"),
+        ({"pose_margin": -0.1}, r"pose_margin\[1\]"),
+        ({"pose_min": 0.5, "pose_max": 0.4}, "empty on axis 1"),
+        ({"condition_max": 0.5}, "condition_max"),
+        ({"stroke_min": 0.2, "stroke_max": 0.1}, "stroke is empty"),
+        ({"estop_time": -1.0}, "estop_time"),
+        ({"pose_max": [1, 2, 3]}, "pose_max"),
+    ],
+)
+def test_limits_are_validated(values, match):
+    with pytest.raises(ParameterError, match=match):
+        SupervisorLimits(**values)
+
+
+def test_default_limits_from_the_mechanism():
+    mech = Mechanism(Mechanism.paper().params.replace(stroke_min=-0.05, stroke_max=0.3), condition_warning=50.0)
+    limits = SupervisorLimits.for_mechanism(mech)
+    assert (limits.stroke_min, limits.stroke_max, limits.condition_max) == (-0.05, 0.3, 50.0)
+    assert np.all(np.isinf(limits.pose_max))
+
+
+SCENARIO = """
+duration = 0.4
+[trajectory]
+kind = "sinusoid"
+offset = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
+rate = [0.0, 0.3, 0.0, 0.0, 0.0, 0.0]
+[supervisor]
+pose_max = [inf, 0.45, inf, inf, inf, inf]
+deceleration = [5, 5, 5, 10, 10, 10]
+force_max = 800.0
+"""
+
+
+def test_scenario_supervisor_table_runs_and_round_trips():
+    scenario = Scenario.from_text(SCENARIO)
+    limits = scenario.supervisor_limits()
+    assert limits.pose_max[1] == 0.45 and limits.force_max[0] == 800.0
+    assert isinstance(scenario.controller(), Supervised)
+    again = Scenario.from_text(scenario.to_toml())
+    np.testing.assert_array_equal(again.supervisor_limits().pose_max, limits.pose_max)
+    result = scenario.run()
+    assert result.supervisor_event.reason == "workspace"
+    assert result.x[:, 1].max() <= 0.45
+    from pus6.metrics import compute_metrics
+
+    metrics = compute_metrics(result)
+    assert metrics["supervisor_tripped"] is True and metrics["supervisor_reason"] == "workspace"
+    assert metrics["supervisor_time_s"] == result.supervisor_event.time
+    assert "workspace" in metrics["supervisor_message"]
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ("[supervisor]\nrate_limit = 1.0\n", r"supervisor.rate_limit.*unknown key.*rate_max"),
+        ("[supervisor]\nrate_max = -1.0\n", r"supervisor.rate_max.*rate_max\[1\]"),
+        ("[supervisor]\npose_max = [1, 2]\n", r"supervisor.pose_max.*6 numbers"),
+        ("[supervisor]\n[simulation]\nmode = \"continuous\"\n", r"supervisor.*sampled"),
+    ],
+)
+def test_scenario_supervisor_errors(table, match):
+    text = SCENARIO.split("[supervisor]")[0] + table
+    with pytest.raises(ScenarioError, match=match):
+        Scenario.from_text(text)
+
+
+def test_scenario_without_supervisor_is_unsupervised():
+    scenario = Scenario.from_text(SCENARIO.split("[supervisor]")[0])
+    assert scenario.supervisor_limits() is None
+    assert not isinstance(scenario.controller(), Supervised)
