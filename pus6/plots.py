@@ -165,6 +165,11 @@ _AXES = (
 def thin(time: np.ndarray, values: np.ndarray, limit: int = DRAW_POINTS) -> tuple[np.ndarray, np.ndarray]:
     """At most about ``limit`` points of one curve, keeping each bucket's minimum and maximum.
 
+    The samples are cut into ``limit // 2`` buckets of equal length (the last may be shorter);
+    each keeps its smallest and largest value (a NaN counts as both), in time order, so that
+    every peak and the envelope of a fast oscillation survive. The first and last samples are
+    always kept.
+
     Parameters
     ----------
     time, values : numpy.ndarray, shape (N,)
@@ -180,12 +185,15 @@ def thin(time: np.ndarray, values: np.ndarray, limit: int = DRAW_POINTS) -> tupl
     n = time.size
     if n <= limit:
         return time, values
-    edges = np.linspace(0, n, max(1, limit // 2) + 1).astype(int)
-    keep = set()
-    for a, b in zip(edges[:-1], edges[1:]):
-        block = values[a:b]
-        keep.update((a + int(np.argmin(block)), a + int(np.argmax(block))))
-    index = np.array(sorted(keep | {0, n - 1}))
+    size = -(-n // max(1, limit // 2))  # bucket length, rounded up
+    full = n // size
+    starts = np.arange(0, n, size)
+    blocks = values[: full * size].reshape(full, size)
+    picked = [starts[:full] + np.argmin(blocks, axis=1), starts[:full] + np.argmax(blocks, axis=1), [0, n - 1]]
+    if full * size < n:
+        tail = values[full * size :]
+        picked.append(full * size + np.array([np.argmin(tail), np.argmax(tail)]))
+    index = np.unique(np.concatenate(picked))
     return time[index], values[index]
 
 

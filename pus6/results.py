@@ -35,6 +35,7 @@ from matplotlib.figure import Figure
 from . import plots
 from .clinical_metrics import clinical_metrics
 from .errors import InputError
+from .hardware.actuation_metrics import actuation_metrics
 from .metrics import compute_metrics
 from .scenario import Scenario
 from .simulation import SimulationResult
@@ -163,12 +164,16 @@ def save_run(
 def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     """The metrics of a scenario's run as :func:`save_run` writes them to ``metrics.json``:
     ``scenario``, ``controller_kind``, :func:`pus6.metrics.compute_metrics` and
-    :func:`pus6.clinical_metrics.clinical_metrics` (without writing anything)."""
+    :func:`pus6.clinical_metrics.clinical_metrics` and, with ``[actuation]``,
+    :func:`pus6.hardware.actuation_metrics.actuation_metrics` (without writing anything)."""
+    actuation = scenario.actuation
+    speed_limit = None if actuation is None or not actuation.has_speed_limit else actuation.speed_limit
     return {
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
         **compute_metrics(result, scenario.step_times, scenario.force_limit),
-        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit),
+        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit, speed_limit),
+        **actuation_metrics(result, actuation),
     }
 
 

@@ -64,6 +64,17 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     cutoff = 100.0                # Hz, low-pass of the rate's backward difference
                                   # (needs mode = "sampled")
 
+    [actuation]                   # the drives (docs/actuation.md; needs mode = "sampled");
+    force_limit = 300.0           # N, peak drive force (a number or 6); each key left out
+    speed_limit = 0.5             # m/s          is ideal in that respect
+    speed_limit_gain = 2000.0     # N s/m, the speed limiter's braking gain
+    stroke_min = -0.05            # m, end stops of d_i: reaching one stops the run
+    stroke_max = 0.35
+    current_loop_bandwidth = 500.0    # Hz, first-order force lag (default none)
+    coulomb_friction = 8.0        # N (a number or 6)
+    viscous_friction = 30.0       # N s/m (a number or 6)
+    friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
+
     [supervisor]                  # safety supervisor (docs/safety.md; needs mode = "sampled"):
     pose_max = [inf, 0.50, inf, inf, inf, inf]   # m, rad: workspace box (default unbounded)
     rate_max = [0.5, 0.5, 0.5, 2.0, 2.0, 2.0]    # m/s, rad/s
@@ -133,6 +144,7 @@ from .disturbances import (
 )
 from .errors import ParameterError, ScenarioError
 from .gait import read_gait_table
+from .hardware.actuation import Actuation
 from .hardware.sensing import SensingParameters
 from .mechanism import Mechanism, ModelError
 from .parameters import MechanismParameters
@@ -339,6 +351,33 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     return plant_params, plant_params if known else params, euler_rates, model_error
 
 
+#: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
+_SENSING_NUMBERS = ("resolution", "noise_std", "cutoff")
+_SENSING_COUNTS = ("seed", "delay_samples")
+
+
+def _read_sensing(table: ConfigTable) -> SensingParameters:
+    """``[sensing]``: absent or ``ideal = true`` alone is exact state feedback; any other key
+    (without ``ideal``, or with ``ideal = false``) is encoder feedback with those values."""
+    given = [key for key in (*_SENSING_NUMBERS, *_SENSING_COUNTS) if table.has(key)]
+    ideal = table.boolean("ideal", not given)
+    if ideal and given:
+        raise table.error(given[0], "ideal = true is exact state feedback and takes no encoder settings")
+    values: dict[str, Any] = {key: table.number(key) for key in _SENSING_NUMBERS if table.has(key)}
+    for key in _SENSING_COUNTS:
+        if table.has(key):
+            value = table.raw(key)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise table.error(key, f"expected a whole number, got {value!r}")
+            values[key] = value
+    table.allow(*_SENSING_NUMBERS, *_SENSING_COUNTS)
+    table.finish()
+    for key, value in values.items():
+        with table.checking(key):
+            SensingParameters(ideal=False, **{key: value})
+    return SensingParameters(ideal=ideal, **values)
+
+
 #: ``[supervisor]`` keys: the workspace box (numbers or 6, infinite allowed), the other
 #: per-axis limits (a number or 6) and single numbers; the fields of :class:`SupervisorLimits`.
 _SUPERVISOR_BOX = ("pose_min", "pose_max")
@@ -372,31 +411,25 @@ def _read_supervisor(table: ConfigTable | None) -> dict[str, Any] | None:
     return values
 
 
-#: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
-_SENSING_NUMBERS = ("resolution", "noise_std", "cutoff")
-_SENSING_COUNTS = ("seed", "delay_samples")
+#: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
+_ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction")
+_ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity")
 
 
-def _read_sensing(table: ConfigTable) -> SensingParameters:
-    """``[sensing]``: absent or ``ideal = true`` alone is exact state feedback; any other key
-    (without ``ideal``, or with ``ideal = false``) is encoder feedback with those values."""
-    given = [key for key in (*_SENSING_NUMBERS, *_SENSING_COUNTS) if table.has(key)]
-    ideal = table.boolean("ideal", not given)
-    if ideal and given:
-        raise table.error(given[0], "ideal = true is exact state feedback and takes no encoder settings")
-    values: dict[str, Any] = {key: table.number(key) for key in _SENSING_NUMBERS if table.has(key)}
-    for key in _SENSING_COUNTS:
-        if table.has(key):
-            value = table.raw(key)
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise table.error(key, f"expected a whole number, got {value!r}")
-            values[key] = value
-    table.allow(*_SENSING_NUMBERS, *_SENSING_COUNTS)
+def _read_actuation(table: ConfigTable | None) -> Actuation | None:
+    """``[actuation]``: None when absent (ideal actuators); every key left out is ideal."""
+    if table is None:
+        return None
+    values: dict[str, Any] = {key: table.gain(key) for key in _ACTUATION_GAINS if table.has(key)}
+    values.update({key: table.number(key) for key in _ACTUATION_NUMBERS if table.has(key)})
+    table.allow(*_ACTUATION_GAINS, *_ACTUATION_NUMBERS)
     table.finish()
     for key, value in values.items():
-        with table.checking(key):
-            SensingParameters(ideal=False, **{key: value})
-    return SensingParameters(ideal=ideal, **values)
+        if key not in ("stroke_min", "stroke_max"):
+            with table.checking(key):
+                Actuation(**{key: value})
+    with table.checking("stroke_min" if "stroke_min" in values else "stroke_max"):
+        return Actuation(**values)
 
 
 def _plain(value: Any) -> Any:
@@ -435,6 +468,7 @@ class _Settings:
     data: dict[str, Any]
     inputs: dict[str, bytes]
     sensing: SensingParameters = SensingParameters()
+    actuation: Actuation | None = None
     supervisor: dict[str, Any] | None = None
 
 
@@ -483,6 +517,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
     controller.finish()
 
     sensing = _read_sensing(root.table("sensing", {}))
+    actuation = _read_actuation(root.table("actuation") if root.has("actuation") else None)
     supervisor = _read_supervisor(root.table("supervisor") if root.has("supervisor") else None)
     simulation = root.table("simulation", {})
     mode = simulation.string("mode", DEFAULT_MODE, choices=MODES)
@@ -520,6 +555,7 @@ def _read_settings(data: dict[str, Any], source: str, base_dir: Path) -> _Settin
         _plain(normalised),
         inputs,
         sensing=sensing,
+        actuation=actuation,
         supervisor=supervisor,
     )
 
@@ -583,6 +619,10 @@ class Scenario:
                 )
         if not s.sensing.ideal and s.mode != "sampled":
             raise root.error("sensing", f"encoder feedback (ideal = false) needs simulation mode 'sampled', not {s.mode!r}")
+        if s.actuation is not None and s.mode != "sampled":
+            raise root.error(
+                "actuation", f"the drives hold a sampled force command: needs simulation mode 'sampled', not {s.mode!r}"
+            )
         if s.supervisor is not None and s.mode != "sampled":
             raise root.error(
                 "supervisor", f"the supervisor acts at the samples: needs simulation mode 'sampled', not {s.mode!r}"
@@ -597,14 +637,19 @@ class Scenario:
         start = s.trajectory.evaluate(0.0).x if s.x0 is None else s.x0
         with root.checking(start_key):
             self.plant().inverse_kinematics(start)
+        if s.actuation is not None:
+            with root.checking("actuation"):
+                s.actuation.check_stroke(start, self.plant().inverse_kinematics(start), f" at the start ({start_key})")
         if s.force_limit is not None:
-            self._check_holding(root, start)
+            self._check_holding(root, start, s.force_limit, "controller.force_limit")
+        if s.actuation is not None and np.isfinite(s.actuation.force_limit).any():
+            self._check_holding(root, start, s.actuation.force_limit, "actuation.force_limit")
 
-    def _check_holding(self, root: ConfigTable, pose: np.ndarray) -> None:
-        """Refuse a force limit below the force that holds the plant (payload included) still
-        against gravity at ``pose``: such a run could only fall."""
-        limit = np.broadcast_to(np.asarray(self._s.force_limit, dtype=float), (6,))
-        with root.checking("controller.force_limit"):
+    def _check_holding(self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str) -> None:
+        """Refuse a force limit (N, at ``key``) below the force that holds the plant (payload
+        included) still against gravity at ``pose``: such a run could only fall."""
+        limit = np.broadcast_to(np.asarray(force_limit, dtype=float), (6,))
+        with root.checking(key):
             hold = np.abs(self.plant().inverse_dynamics(pose, np.zeros(6), np.zeros(6)))
         short = np.flatnonzero(hold > limit)
         if short.size:
@@ -612,7 +657,7 @@ class Scenario:
             mass = self._s.plant_params.payload_mass
             load = f"with the payload of {mass:g} kg " if mass > 0 else ""
             raise root.error(
-                "controller.force_limit",
+                key,
                 f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose, "
                 f"more than its force limit {limit[i]:g} N: the actuators cannot carry this load",
             )
@@ -646,6 +691,11 @@ class Scenario:
     def step(self) -> float:
         """Sampling period ``h`` (sampled) or recording step (continuous) (s)."""
         return self._s.step
+
+    @property
+    def actuation(self) -> Actuation | None:
+        """The drives (``[actuation]``, :mod:`pus6.hardware.actuation`); None: ideal actuators."""
+        return self._s.actuation
 
     @property
     def sensing(self) -> SensingParameters:
@@ -740,11 +790,17 @@ class Scenario:
     def supervisor_limits(self) -> SupervisorLimits | None:
         """The safety supervisor's limits (``[supervisor]``, :mod:`pus6.safety`); None without one.
 
-        Limits not given take their defaults: the stroke of the model's mechanism and its
-        conditioning warning threshold."""
+        Limits not given take their defaults: the stroke of the model's mechanism, narrowed to
+        the drives' end stops of ``[actuation]``, and its conditioning warning threshold."""
         if self._s.supervisor is None:
             return None
-        return SupervisorLimits.for_mechanism(self.model(), **self._s.supervisor)
+        model = self.model()
+        stroke_min, stroke_max = model.params.stroke_min, model.params.stroke_max
+        if self._s.actuation is not None:
+            stroke_min = max(stroke_min, self._s.actuation.stroke_min)
+            stroke_max = min(stroke_max, self._s.actuation.stroke_max)
+        values = {"stroke_min": stroke_min, "stroke_max": stroke_max, **self._s.supervisor}
+        return SupervisorLimits.for_mechanism(model, **values)
 
     def gains(self, kind: str | None = None) -> dict[str, Any]:
         """The gains table given for controller ``kind`` (default the scenario's); empty if none."""
@@ -768,6 +824,7 @@ class Scenario:
         progress: Progress | None = None,
         observer: Observer | None = None,
         stop: Callable[[], bool] | None = None,
+        loop: str = "auto",
         **overrides: Any,
     ) -> SimulationResult:
         """Simulate the scenario (:func:`pus6.simulation.simulate`).
@@ -781,6 +838,8 @@ class Scenario:
         stop : callable, optional
             Polled between samples; True ends the run early (e.g. a
             :class:`pus6.interrupt.StopRequest`).
+        loop : {"auto", "python", "compiled"}
+            Which loop runs a sampled run (:func:`pus6.simulation.simulate`, :mod:`pus6.compiled`).
         **overrides
             ``controller``, ``step``, ``mode``, ``duration`` as in :meth:`with_overrides`.
         """
@@ -800,6 +859,8 @@ class Scenario:
             observer=observer,
             stop=stop,
             sensing=scenario.sensing,
+            actuation=scenario.actuation,
+            loop=loop,
         )
 
     # ------------------------------------------------------------------ output

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 
 from .control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from .errors import InputError, NearSingularWarning, Pus6Error
+from .hardware.actuation import ACTUATION_SIGNALS, Actuation, Drives
 from .hardware.sensing import Sensing, SensingParameters
 from .interrupt import interrupted_reason
 from .mechanism import Conditioning, Mechanism
@@ -134,7 +135,7 @@ class SimulationResult:
     def columns(self) -> dict[str, np.ndarray]:
         """Columns for a CSV table: ``time``, then ``x[1]`` ... ``s[6]`` (see :mod:`pus6.tables`)."""
         out = {"time": self.time}
-        for name in (*SIGNALS, *(name for name in MEASURED_SIGNALS if name in self.signals)):
+        for name in (*SIGNALS, *(name for name in (*MEASURED_SIGNALS, *ACTUATION_SIGNALS) if name in self.signals)):
             for j, column in enumerate(indexed_names(name)):
                 out[column] = self.signals[name][:, j]
         return out
@@ -144,10 +145,15 @@ class _Recorder:
     """Preallocated storage for the recorded signals; passes each sample to an optional observer."""
 
     def __init__(
-        self, n: int, observer: Observer | None = None, stop: Callable[[], bool] | None = None, measured: bool = False
+        self,
+        n: int,
+        observer: Observer | None = None,
+        stop: Callable[[], bool] | None = None,
+        measured: bool = False,
+        actuated: bool = False,
     ) -> None:
         self.time = np.full(n, np.nan)
-        names = (*SIGNALS, *MEASURED_SIGNALS) if measured else SIGNALS
+        names = (*SIGNALS, *(MEASURED_SIGNALS if measured else ()), *(ACTUATION_SIGNALS if actuated else ()))
         self.signals = {name: np.full((n, 6), np.nan) for name in names}
         self.count = 0
         self.observer = observer
@@ -240,6 +246,7 @@ def simulate(
     observer: Observer | None = None,
     stop: Callable[[], bool] | None = None,
     sensing: SensingParameters | None = None,
+    actuation: Actuation | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop from ``t = 0`` to ``duration``.
 
@@ -287,6 +294,13 @@ def simulate(
         true state. Otherwise (sampled mode only) the pose and rate estimated from the
         encoders, recorded as :data:`MEASURED_SIGNALS`; the estimator starts with the rate
         ``x_dot0``. A reading without a pose stops the run (``stable = False``).
+    actuation : pus6.hardware.Actuation, optional
+        The drives between the commanded forces ``tau`` and the sliders (sampled mode only;
+        docs/actuation.md): force limit, current-loop lag, speed limiter, end stops, rail
+        friction. Recorded as :data:`pus6.hardware.actuation.ACTUATION_SIGNALS`; ``dq`` is then
+        the uncertainty the controller faces, ``x_ddot - M0^-1 (J^T tau - C0 x_dot - G0)``, with
+        the drives' effects in it. ``substeps`` defaults to :meth:`~pus6.hardware.Actuation.substeps`.
+        Default None: ideal actuators (the plant feels ``tau``).
 
     Returns
     -------
@@ -312,7 +326,10 @@ def simulate(
         if mode != "sampled":
             raise InputError("sensing by encoders (ideal = false) needs mode = 'sampled': the controller samples them")
         chain.start(x_dot)
-    recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None)
+    if actuation is not None and mode != "sampled":
+        raise InputError("actuation needs mode = 'sampled': the drives hold the sampled force command")
+    drives = None if actuation is None else Drives(plant, actuation, step, substeps)
+    recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
         if mode == "sampled":
@@ -320,7 +337,7 @@ def simulate(
                 substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
             result = _simulate_sampled(
                 plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
-                progress, recorder, chain,
+                progress, recorder, chain, drives,
             )
         else:
             result = _simulate_continuous(
@@ -347,10 +364,18 @@ def _record(
     ref: Reference,
     out: ControllerOutput,
     wrench: np.ndarray,
+    drives: Drives | None = None,
     **measured: np.ndarray,
 ) -> None:
     recorder.note_condition(t, plant.conditioning(x))
-    x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
+    if drives is None:
+        x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
+        dq = lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench)
+    else:  # the plant feels the drives' net force; dq holds what the controller must compensate
+        applied, actuation_signals = drives.at_sample(x, x_dot, out.tau)
+        x_ddot = plant.forward_dynamics(x, x_dot, applied, wrench)
+        dq = x_ddot - controller.model.forward_dynamics(x, x_dot, out.tau)
+        measured = {**measured, **actuation_signals}
     recorder.add(
         t,
         x=x,
@@ -361,7 +386,7 @@ def _record(
         d=plant.inverse_kinematics(x),
         tau=out.tau,
         dq_hat=out.dq_hat,
-        dq=lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench),
+        dq=dq,
         wrench=wrench,
         s=out.s,
         **measured,
@@ -371,6 +396,7 @@ def _record(
 def _simulate_sampled(
     plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, substeps, limit, progress, recorder,
     sensing: Sensing | None = None,
+    drives: Drives | None = None,
 ) -> SimulationResult:
     state = controller.initial_state()
     failure = ""
@@ -389,14 +415,20 @@ def _simulate_sampled(
             if sensing is None:
                 out, state = controller.sample(t, state, x, x_dot, ref, h)
                 tracked = controller.tracked_reference(t, state, ref)  # a supervisor's stop after a trip
-                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench)
+                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives)
             else:
                 x_meas, x_dot_meas = sensing.measure(x)
                 out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
                 tracked = controller.tracked_reference(t, state, ref)
-                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, x_meas=x_meas, x_dot_meas=x_dot_meas)
+                _record(
+                    recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives, x_meas=x_meas,
+                    x_dot_meas=x_dot_meas,
+                )
             if k < n_samples:
-                x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench, h, substeps)
+                if drives is None:
+                    x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench, h, substeps)
+                else:
+                    x, x_dot = drives.advance(x, x_dot, out.tau, wrench, h)
         except Pus6Error as exc:
             failure = f"stopped at t = {t:.6g} s: {exc}"
             break

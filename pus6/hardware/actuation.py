@@ -36,7 +36,9 @@ from ..errors import ParameterError, UnreachablePoseError
 from ..mechanism import Mechanism
 from ..validation import format_values
 
-__all__ = ["Actuation", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "MAX_SUBSTEP"]
+__all__ = [
+    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "MAX_SUBSTEP",
+]
 
 #: Signals recorded by a simulation with actuation (each (N, 6)), besides
 #: :data:`pus6.simulation.SIGNALS`, with their units.
@@ -67,7 +69,8 @@ def _per_actuator(name: str, value: ArrayLike, *, positive: bool, allow_inf: boo
         arr = np.full(6, float(arr))
     if arr.shape != (6,):
         raise ParameterError(f"actuation {name} must be a number or 6 numbers, got shape {arr.shape}")
-    bad = np.isnan(arr) | (arr == -np.inf) | (~np.isfinite(arr) & (not allow_inf)) | (arr <= 0 if positive else arr < 0)
+    out_of_range = arr <= 0 if positive else arr < 0
+    bad = np.isnan(arr) | out_of_range | (np.isinf(arr) & (not allow_inf))
     if bad.any():
         need = "> 0" if positive else ">= 0"
         raise ParameterError(
@@ -84,7 +87,8 @@ def _positive_scalar(name: str, value: float, *, allow_inf: bool = False) -> flo
     except (TypeError, ValueError):
         raise ParameterError(f"actuation {name} must be a positive number, got {value!r}") from None
     if not (v > 0 and (allow_inf or math.isfinite(v))):
-        raise ParameterError(f"actuation {name} must be a positive{'' if allow_inf else ' finite'} number, got {value!r}")
+        kind = "positive" if allow_inf else "positive finite"
+        raise ParameterError(f"actuation {name} must be a {kind} number, got {value!r}")
     return v
 
 
@@ -138,11 +142,12 @@ class Actuation:
         set_ = object.__setattr__
         set_(self, "force_limit", _per_actuator("force_limit", self.force_limit, positive=True, allow_inf=True))
         set_(self, "speed_limit", _per_actuator("speed_limit", self.speed_limit, positive=True, allow_inf=True))
-        set_(self, "coulomb_friction", _per_actuator("coulomb_friction", self.coulomb_friction, positive=False, allow_inf=False))
-        set_(self, "viscous_friction", _per_actuator("viscous_friction", self.viscous_friction, positive=False, allow_inf=False))
+        for name in ("coulomb_friction", "viscous_friction"):
+            set_(self, name, _per_actuator(name, getattr(self, name), positive=False, allow_inf=False))
         set_(self, "speed_limit_gain", _positive_scalar("speed_limit_gain", self.speed_limit_gain))
         set_(self, "friction_velocity", _positive_scalar("friction_velocity", self.friction_velocity))
-        set_(self, "current_loop_bandwidth", _positive_scalar("current_loop_bandwidth", self.current_loop_bandwidth, allow_inf=True))
+        bandwidth = _positive_scalar("current_loop_bandwidth", self.current_loop_bandwidth, allow_inf=True)
+        set_(self, "current_loop_bandwidth", bandwidth)
         lo, hi = float(self.stroke_min), float(self.stroke_max)
         if math.isnan(lo) or math.isnan(hi) or not lo < hi:
             raise ParameterError(f"actuation stroke limits must satisfy stroke_min < stroke_max, got {lo}, {hi}")
@@ -185,6 +190,8 @@ class Actuation:
         T = self.time_constant
         if T == 0.0:
             return target
+        if elapsed == 0.0:
+            return start
         return target + (start - target) * math.exp(-elapsed / T)
 
     def drive_force(self, lagged: np.ndarray, d_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -208,7 +215,9 @@ class Actuation:
         if low.size or high.size:
             legs = np.concatenate((low, high))
             parts = [f"slider {i + 1} reached its lower end stop {self.stroke_min:g} m (d = {d[i]:.7g} m)" for i in low]
-            parts += [f"slider {i + 1} reached its upper end stop {self.stroke_max:g} m (d = {d[i]:.7g} m)" for i in high]
+            parts += [
+                f"slider {i + 1} reached its upper end stop {self.stroke_max:g} m (d = {d[i]:.7g} m)" for i in high
+            ]
             raise EndStopError(f"{'; '.join(parts)}{when} at pose {format_values(x)}", pose=x, legs=legs + 1)
 
     def __repr__(self) -> str:
@@ -248,11 +257,13 @@ class DriveState:
 
 
 def at_sample(
-    plant: Mechanism, actuation: Actuation, x: np.ndarray, x_dot: np.ndarray, drive: DriveState
+    plant: Mechanism, actuation: Actuation, x: np.ndarray, x_dot: np.ndarray, drive: DriveState, command: np.ndarray
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The net slider force (N) at a sample instant and the :data:`ACTUATION_SIGNALS` there."""
+    """The net slider force (N) just after a sample instant, when the new ``command`` (N) is held,
+    and the :data:`ACTUATION_SIGNALS` there (the values that start the interval)."""
     d_dot = plant.jacobian(x) @ x_dot
-    force, limited = actuation.drive_force(drive.lag, d_dot)
+    lagged = actuation.lagged(drive.lag, actuation.saturate(np.asarray(command, dtype=float)), 0.0)
+    force, limited = actuation.drive_force(lagged, d_dot)
     friction = actuation.friction(d_dot)
     signals = {
         "tau_applied": force,
@@ -336,3 +347,48 @@ def advance(
         if math.isfinite(actuation.stroke_min) or math.isfinite(actuation.stroke_max):
             actuation.check_stroke(x, plant.inverse_kinematics(x), f" {(t0 + dt) * 1e3:.4g} ms after the sample")
     return x, x_dot, DriveState(actuation.lagged(start, target, duration), work, loss)
+
+
+class Drives:
+    """The six drives of one simulation run: the actuation, its substeps and its state.
+
+    Parameters
+    ----------
+    plant : Mechanism
+        The true mechanism.
+    actuation : Actuation
+        The drives' limits, lag and friction.
+    h : float
+        Sample period (s).
+    substeps : int, optional
+        RK4 steps per sample; default :meth:`Actuation.substeps`.
+    """
+
+    def __init__(self, plant: Mechanism, actuation: Actuation, h: float, substeps: int | None = None) -> None:
+        if not isinstance(actuation, Actuation):
+            raise ParameterError(f"actuation must be a pus6.hardware.Actuation, got {type(actuation).__name__}")
+        self.plant = plant
+        self.actuation = actuation
+        self.substeps = actuation.substeps(plant, h) if substeps is None else int(substeps)
+        self.state: DriveState | None = None
+
+    def at_sample(
+        self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Net slider force (N) and :data:`ACTUATION_SIGNALS` at a sample with this command
+        (the first call starts the drives, :meth:`DriveState.start`)."""
+        if self.state is None:
+            self.actuation.check_stroke(x, self.plant.inverse_kinematics(x), " at the start")
+            self.state = DriveState.start(self.actuation, command)
+        return at_sample(self.plant, self.actuation, x, x_dot, self.state, command)
+
+    def advance(
+        self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The state one sample period ``h`` (s) later under the held command (:func:`advance`)."""
+        if self.state is None:
+            raise RuntimeError("Drives.at_sample must be called at a sample before advance")
+        x, x_dot, self.state = advance(
+            self.plant, self.actuation, x, x_dot, self.state, command, wrench, h, self.substeps
+        )
+        return x, x_dot
