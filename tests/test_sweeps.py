@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -377,3 +378,15 @@ linspace = [-0.2, 0.2, 8]
     assert len(ResultsTable(out, ["model_error.eps_M"]).load().rows) == 8  # each point journalled once
     assert [row["model_error.eps_M"] for row in after] == pytest.approx(list(np.linspace(-0.2, 0.2, 8)))
     assert not math.isnan(after[-1]["max_abs_position_error_m"])
+
+
+def test_the_sweep_files_of_the_repository_and_the_docs_read():
+    for path in sorted((REPO / "studies" / "sweeps").glob("*.toml")):
+        spec = sweep_from_text(path.read_text(), str(path), path.parent)
+        assert expand(spec), path
+    blocks = re.findall(r"```toml\n(.*?)```", (REPO / "docs" / "sweeps.md").read_text(), flags=re.DOTALL)
+    first = sweep_from_text(blocks[0])
+    assert [len(axis_values(a)) for a in first.axes] == [2, 2] and first.overrides["duration"] == 1.0
+    assert first.overrides["disturbance[2].omega"] == 1.0  # a quoted dotted key with an index stays one key
+    more = sweep_from_text('scenario = "paper-case1"\n' + blocks[1])
+    assert len(expand(more)) == 5 * 20
