@@ -10,9 +10,9 @@ import pytest
 from scipy.optimize import brentq
 
 from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Reference
-from pus6.errors import InputError, ParameterError, ScenarioError
+from pus6.errors import InputError, ParameterError, ScenarioError, SingularConfigurationError, UnreachablePoseError
 from pus6.hardware import Actuation
-from pus6.hardware.actuation import ACTUATION_SIGNALS, EndStopError
+from pus6.hardware.actuation import ACTUATION_SIGNALS, DriveState, EndStopError, advance
 from pus6.hardware.actuation_metrics import actuation_metrics
 from pus6.mechanism import Mechanism
 from pus6.results import run_metrics
@@ -102,6 +102,56 @@ def test_substeps_resolve_the_fastest_drive_term():
     assert act.substeps(plant, 1e-3) == math.ceil(1e-3 / tau)
 
 
+def _python_advance(plant, act, x, x_dot, start, target, wrench, h, substeps):
+    """An independent RK4 of the same interval from Mechanism's public methods."""
+
+    def rates(elapsed, q, v):
+        d_dot = plant.jacobian(q) @ v
+        force = act.drive_force(act.lagged(start, target, elapsed), d_dot)[0]
+        rail = act.friction(d_dot)
+        return v, plant.forward_dynamics(q, v, force + rail, wrench), force * d_dot, -rail * d_dot
+
+    dt, y = h / substeps, [x, x_dot, np.zeros(6), np.zeros(6)]
+    for n in range(substeps):
+        t0 = n * dt
+        k1 = rates(t0, y[0], y[1])
+        k2 = rates(t0 + dt / 2, y[0] + dt / 2 * k1[0], y[1] + dt / 2 * k1[1])
+        k3 = rates(t0 + dt / 2, y[0] + dt / 2 * k2[0], y[1] + dt / 2 * k2[1])
+        k4 = rates(t0 + dt, y[0] + dt * k3[0], y[1] + dt * k3[1])
+        y = [y[j] + dt / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]) for j in range(4)]
+    return y
+
+
+def test_compiled_interval_agrees_with_an_independent_python_rk4():
+    plant = Mechanism.paper()
+    act = Actuation(force_limit=40.0, speed_limit=0.05, speed_limit_gain=800.0, current_loop_bandwidth=150.0,
+                    coulomb_friction=[3.0, 4, 5, 6, 7, 8], viscous_friction=25.0, friction_velocity=2e-3)
+    x = HOME + np.array([0.01, 0.02, -0.01, 0.05, -0.1, 0.08])
+    x_dot = np.array([0.05, -0.08, 0.03, 0.4, -0.2, 0.3])
+    drive = DriveState(np.array([10.0, 12, 14, 9, 11, 13]), np.zeros(6), np.zeros(6))
+    command = np.array([60.0, -20, 15, 5, 30, -50])  # two beyond the 40 N peak force
+    wrench = np.array([1.0, -2, 0.5, 0.1, 0, -0.1])
+    x1, v1, after = advance(plant, act, x, x_dot, drive, command, wrench, 1e-3, 7)
+    ref = _python_advance(plant, act, x, x_dot, drive.lag, act.saturate(command), wrench, 1e-3, 7)
+    np.testing.assert_allclose(x1, ref[0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(v1, ref[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(after.work, ref[2], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(after.loss, ref[3], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(after.lag, act.saturate(command) + (drive.lag - act.saturate(command))
+                               * math.exp(-1e-3 * 2 * math.pi * 150.0), rtol=1e-14)
+
+
+def test_leaving_the_workspace_between_samples_names_the_pose():
+    """0.5 mm inside the lateral reach limit (0.18208 m), moving out at 20 m/s: the first RK4 stage
+    pose is beyond it."""
+    plant = Mechanism.paper()
+    x = HOME + np.array([0.1815, 0, 0, 0, 0, 0])
+    drive = DriveState(_hold(), np.zeros(6), np.zeros(6))
+    with pytest.raises((UnreachablePoseError, SingularConfigurationError), match=r"pose \[0\.18"):
+        advance(plant, Actuation(coulomb_friction=1.0), x, np.array([20.0, 0, 0, 0, 0, 0]), drive, _hold(),
+                np.zeros(6), 1e-3, 4)
+
+
 # ---------------------------------------------------------------------- ideal cases
 def _paper_run(duration, **kwargs):
     scenario = load_scenario("paper-case1").with_overrides(duration=duration)
@@ -153,7 +203,8 @@ def _tracking_run(actuation, substeps, duration=0.3):
     )
     result = simulate(plant, ComputedTorquePD(plant), trajectory, duration, actuation=actuation, substeps=substeps)
     assert result.stable, result.failure
-    balance = result.actuator_work.sum(axis=1) - result.friction_loss.sum(axis=1) - (_energy(plant, result) - _energy(plant, result)[0])
+    energy = _energy(plant, result)
+    balance = result.actuator_work.sum(axis=1) - result.friction_loss.sum(axis=1) - (energy - energy[0])
     return result, float(np.abs(balance).max())
 
 

@@ -32,9 +32,10 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ParameterError, UnreachablePoseError
+from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
 from ..mechanism import Mechanism
 from ..validation import format_values
+from . import actuation_kernels as _kernels
 
 __all__ = [
     "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "MAX_SUBSTEP",
@@ -187,26 +188,25 @@ class Actuation:
     def lagged(self, start: np.ndarray, target: np.ndarray, elapsed: float) -> np.ndarray:
         """Current-loop output ``elapsed`` (s) after a sample where it was ``start`` (N), under
         the held saturated command ``target`` (N): the exact solution of the first-order lag."""
-        T = self.time_constant
-        if T == 0.0:
-            return target
-        if elapsed == 0.0:
-            return start
-        return target + (start - target) * math.exp(-elapsed / T)
+        return _kernels.lagged(_array(start), _array(target), float(elapsed), self.time_constant)
 
     def drive_force(self, lagged: np.ndarray, d_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Drive force on the slider (N) after the speed limiter, and where the limiter acted."""
-        if not self.has_speed_limit:
-            return lagged, np.zeros(6, dtype=bool)
-        gain = self.speed_limit_gain
-        upper = gain * (self.speed_limit - d_dot)
-        lower = gain * (-self.speed_limit - d_dot)
-        limited_force = np.minimum(np.maximum(lagged, lower), upper)
-        return np.clip(limited_force, -self.force_limit, self.force_limit), limited_force != lagged
+        force, limited = _kernels.drive_force(
+            _array(lagged), _array(d_dot), self.force_limit, self.speed_limit, self.speed_limit_gain
+        )
+        return force, limited > 0.0
 
     def friction(self, d_dot: np.ndarray) -> np.ndarray:
         """Rail friction force on the sliders (N): ``-(F_c tanh(d_dot / v_s) + b d_dot)``."""
-        return -(self.coulomb_friction * np.tanh(d_dot / self.friction_velocity) + self.viscous_friction * d_dot)
+        return _kernels.friction(_array(d_dot), self.coulomb_friction, self.viscous_friction, self.friction_velocity)
+
+    def kernel_arguments(self) -> tuple:
+        """``(T, F_max, v_max, K_v, F_c, b, v_s)`` for :func:`pus6.hardware.actuation_kernels.advance`."""
+        return (
+            self.time_constant, self.force_limit, self.speed_limit, self.speed_limit_gain, self.coulomb_friction,
+            self.viscous_friction, self.friction_velocity,
+        )
 
     def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
         """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
@@ -322,31 +322,27 @@ def advance(
     UnreachablePoseError, SingularConfigurationError
         From the mechanism, for a stage pose out of reach or beyond the conditioning limit.
     """
-    target = actuation.saturate(np.asarray(command, dtype=float))
-    start = drive.lag
+    target = _array(actuation.saturate(np.asarray(command, dtype=float)))
+    x_end, x_dot_end, work, loss, status, done = _kernels.advance(
+        _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
+        int(substeps), actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max),
+        plant._packed, plant._exact, plant._scale,
+    )
+    if status == _kernels.STATUS_END_STOP:
+        when = f" {done * duration / substeps * 1e3:.4g} ms after the sample"
+        actuation.check_stroke(x_end, plant.inverse_kinematics(x_end), when)
+    if status == _kernels.STATUS_POSE:
+        plant.jacobian(x_end)  # raises for an unreachable or singular pose, naming it
+        raise SingularConfigurationError(
+            f"the dynamics failed at pose {format_values(x_end)} (mass matrix or Jacobian singular)",
+            pose=x_end, reason="mass",
+        )
+    return x_end, x_dot_end, DriveState(actuation.lagged(drive.lag, target, duration), work, loss)
 
-    def rates(elapsed: float, q: np.ndarray, v: np.ndarray):
-        d_dot = plant.jacobian(q) @ v
-        force = actuation.drive_force(actuation.lagged(start, target, elapsed), d_dot)[0]
-        friction = actuation.friction(d_dot)
-        a = plant.forward_dynamics(q, v, force + friction, wrench)
-        return v, a, force * d_dot, -friction * d_dot
 
-    dt = duration / substeps
-    work, loss = drive.work.copy(), drive.loss.copy()
-    for n in range(substeps):
-        t0 = n * dt
-        v1, a1, p1, l1 = rates(t0, x, x_dot)
-        v2, a2, p2, l2 = rates(t0 + 0.5 * dt, x + 0.5 * dt * v1, x_dot + 0.5 * dt * a1)
-        v3, a3, p3, l3 = rates(t0 + 0.5 * dt, x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2)
-        v4, a4, p4, l4 = rates(t0 + dt, x + dt * v3, x_dot + dt * a3)
-        x = x + dt / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
-        x_dot = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        work = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
-        loss = loss + dt / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4)
-        if math.isfinite(actuation.stroke_min) or math.isfinite(actuation.stroke_max):
-            actuation.check_stroke(x, plant.inverse_kinematics(x), f" {(t0 + dt) * 1e3:.4g} ms after the sample")
-    return x, x_dot, DriveState(actuation.lagged(start, target, duration), work, loss)
+def _array(value: ArrayLike) -> np.ndarray:
+    """A contiguous float array (what the kernels take)."""
+    return np.ascontiguousarray(value, dtype=float)
 
 
 class Drives:
