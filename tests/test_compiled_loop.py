@@ -3,6 +3,8 @@ to 1e-9 (m, rad and the other signals' units), same stop reasons, same condition
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -176,3 +178,25 @@ def test_a_disturbance_that_fails_mid_run_is_reported_as_by_the_python_loop():
     runs = [simulate(plant, controller, trajectory, 0.5, disturbance=short, loop=loop) for loop in ("python", "compiled")]
     assert runs[0].failure.startswith("stopped at t = 0.251 s") and runs[0].time.size == 251
     _assert_same(*runs)
+
+
+def test_pus6_run_loop_and_format_options(tmp_path, capsys):
+    from pus6.cli import main
+    from pus6.results import load_results
+
+    out = tmp_path / "run"
+    args = ["run", "paper-case1", "--duration", "0.2", "--no-plots", "--quiet"]
+    assert main([*args, "--out", str(out), "--loop", "python", "--format", "parquet"]) == 0
+    printed = capsys.readouterr().out
+    assert "in-process, python loop" in printed and "results written in" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "scenario.toml", "timeseries.parquet"]
+    metrics = load_results(out).metrics
+    assert metrics["loop"] == "python" and 0 < metrics["wall_time_s"] < 60
+    assert main([*args, "--out", str(tmp_path / "again"), "--loop", "compiled"]) == 0
+    assert json.loads((tmp_path / "again" / "metrics.json").read_text())["loop"] == "compiled"
+    np.testing.assert_allclose(
+        load_results(tmp_path / "again").signals["x"], load_results(out).signals["x"], rtol=0, atol=TOLERANCE
+    )
+    status = main([*args, "--out", str(tmp_path / "ct"), "--loop", "compiled", "--controller", "computed-torque"])
+    assert status != 0
+    assert "loop='compiled' does not support controller ComputedTorquePD" in capsys.readouterr().err

@@ -1,0 +1,201 @@
+"""Benchmark of the in-process closed loop and of writing its results folder.
+
+Prints, side by side in one run:
+
+1. **The loop**: ``paper-case1`` (50 s at h = 1 ms, 50,001 samples) through the Python loop and the
+   compiled loop (:mod:`pus6.compiled`): wall time, CPU time of this process, real-time factor,
+   microseconds per sample, the speed-up, and the largest difference of the poses (m, rad).
+2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
+   (no Python dispatch), with their share of the sample.
+3. **First compile**: the compiled loop's first call in a fresh process with an empty numba cache
+   (every kernel compiled) and with the cache filled (``cache=True``: loaded from disk).
+4. **Writing the results folder**: the time series as CSV with the former writer
+   (:func:`pus6.tables.write_csv`, ``repr`` per value), as CSV with pyarrow's writer and as
+   Parquet (:mod:`pus6.storage`); the four figures; the whole :func:`pus6.results.save_run`.
+
+Targets (issue 11): the 50-s run in at most 1 s (50x real time), and writing the folder faster
+than simulating. On the shared 2-core machine, numbers under load are pessimistic; the CPU
+times say how much of a wall time was this process. Run with
+``python benchmarks/bench_loop.py [--duration 50] [--skip-compile]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import numba  # noqa: E402
+
+from pus6 import plots  # noqa: E402
+from pus6.compiled import compiled_case  # noqa: E402
+from pus6.conditioning import pose_condition  # noqa: E402
+from pus6.control import kernels  # noqa: E402
+from pus6.dynamics import forward_dynamics, integrate_held, lumped_uncertainty  # noqa: E402
+from pus6.kinematics import slider_positions, state_status  # noqa: E402
+from pus6.results import run_metrics, save_run  # noqa: E402
+from pus6.scenario import load_scenario  # noqa: E402
+from pus6.storage import write_timeseries  # noqa: E402
+from pus6.tables import write_csv  # noqa: E402
+
+
+def timed(function, *args, **kwargs):
+    """``(result, wall s, cpu s)`` of one call."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = function(*args, **kwargs)
+    return out, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def loop_table(duration: float):
+    scenario = load_scenario("paper-case1").with_overrides(duration=duration)
+    scenario.run(loop="compiled", duration=min(duration, 0.01))  # compile or load from cache first
+    runs = {loop: timed(scenario.run, loop=loop) for loop in ("python", "compiled")}
+    samples = runs["python"][0].time.size
+    print(f"\n1. paper-case1, {duration:g} s at h = 1 ms ({samples} samples)")
+    print(f"{'loop':<10} {'wall (s)':>9} {'cpu (s)':>8} {'RT (x)':>7} {'us/sample':>10} {'wall_time_s':>12}")
+    for loop, (result, wall, cpu) in runs.items():
+        print(
+            f"{loop:<10} {wall:>9.3f} {cpu:>8.3f} {duration / wall:>7.1f} {1e6 * wall / samples:>10.1f}"
+            f" {result.wall_time_s:>12.3f}"
+        )
+    (python, wall_p, _), (compiled, wall_c, _) = runs["python"], runs["compiled"]
+    dx = np.max(np.abs(python.signals["x"] - compiled.signals["x"]))
+    print(f"speed-up {wall_p / wall_c:.1f}x; max |x_python - x_compiled| = {dx:.3g} (m, rad); target: <= 1 s (50x RT)")
+    return scenario, compiled
+
+
+@numba.njit
+def _repeat_integrate(n, x, v, tau, w, packed, exact, scale, h, substeps):
+    acc = 0.0
+    for _ in range(n):
+        acc += integrate_held(x, v, tau, w, packed, exact, scale, h, substeps)[0][0]
+    return acc
+
+
+@numba.njit
+def _repeat_controller(n, state, x, v, x_d, v_d, a_d, h, gains, packed, exact, scale):
+    r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
+    acc = 0.0
+    for _ in range(n):
+        e1, e2, s, rho, gamma, hg, updated = kernels.digital_errors(state, x, v, x_d, v_d, h, r1, r2, phi1, phi2, k2)
+        target = kernels.reaching_target(s, hg, k1, k3, k4, delta)
+        w_eq = kernels.acceleration_for(e1, e2, h, s, r1, r2, phi1, phi2)
+        w = kernels.acceleration_for(e1, e2, h, target, r1, r2, phi1, phi2)
+        acc += kernels.digital_forces(x, v, a_d, w_eq, w, updated, packed, exact, scale)[0][0]
+    return acc
+
+
+@numba.njit
+def _repeat_record(n, x, v, tau, w, plant_packed, plant_scale, model_packed, model_scale, exact, length):
+    acc = 0.0
+    for _ in range(n):
+        acc += pose_condition(x, plant_packed, length)
+        a = forward_dynamics(x, v, tau, w, plant_packed, exact, plant_scale)
+        acc += slider_positions(x, plant_packed)[0]
+        acc += lumped_uncertainty(x, v, a, w, plant_packed, plant_scale, model_packed, model_scale, exact)[0]
+        acc += state_status(x, plant_packed, exact, 1e-6, 1e-6) + state_status(x, model_packed, exact, 1e-6, 1e-6)
+    return acc
+
+
+def breakdown_table(scenario, result, per_sample_s: float, repeats: int = 2000) -> None:
+    case = compiled_case(scenario.plant(), scenario.controller(), scenario.step)
+    k = result.time.size // 2
+    sig = {name: np.ascontiguousarray(values[k]) for name, values in result.signals.items()}
+    (plant_packed, plant_scale), (model_packed, model_scale) = case.plant, case.model
+    parts = {
+        "plant: integrate_held (4 RK4 steps, 16 dynamics)": (
+            _repeat_integrate, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, case.exact, plant_scale,
+                                scenario.step, 4),
+        ),
+        "controller: digital ADE-NFTSM sample": (
+            _repeat_controller, (sig["dq_hat"], sig["x"], sig["x_dot"], sig["x_d"], sig["x_d_dot"], sig["x_d_ddot"],
+                                 scenario.step, case.gains, model_packed, case.exact, model_scale),
+        ),
+        "record: kappa, x_ddot, d, dq, pose checks": (
+            _repeat_record, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, plant_scale, model_packed,
+                             model_scale, case.exact, float(case.tolerances[6])),
+        ),
+    }
+    print(f"\n2. one compiled sample ({1e6 * per_sample_s:.1f} us measured above), kernel by kernel")
+    total = 0.0
+    for label, (function, args) in parts.items():
+        function(1, *args)
+        best = min(timed(function, repeats, *args)[1] for _ in range(3)) / repeats
+        total += best
+        print(f"{label:<52} {1e6 * best:>7.1f} us  {100 * best / per_sample_s:>5.1f} %")
+    print(f"{'sum of the kernels':<52} {1e6 * total:>7.1f} us  {100 * total / per_sample_s:>5.1f} %")
+
+
+_FIRST_CALL = (
+    "import time; from pus6.scenario import load_scenario; s = load_scenario('paper-case1');"
+    "t = time.perf_counter(); s.run(loop='compiled', duration=0.01); print(time.perf_counter() - t)"
+)
+
+
+def compile_table() -> None:
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        calls = [
+            float(subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True,
+                                 check=True).stdout.split()[-1])
+            for _ in range(2)
+        ]
+    print("\n3. the compiled loop's first call (0.01-s run) in a fresh process")
+    print(f"empty numba cache (every kernel compiled): {calls[0]:7.2f} s")
+    print(f"filled cache (loaded from disk):           {calls[1]:7.2f} s")
+
+
+def writing_table(scenario, result) -> None:
+    columns = result.columns()
+    metrics = run_metrics(scenario, result)
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        rows = {
+            "CSV, former writer (repr per value)": timed(write_csv, folder / "old.csv", columns)[1:],
+            "CSV, pyarrow writer (pus6.storage)": timed(write_timeseries, folder / "new.csv", columns)[1:],
+            "Parquet (pus6.storage)": timed(write_timeseries, folder / "t.parquet", columns, "parquet")[1:],
+        }
+        sizes = {label: (folder / name).stat().st_size for label, name in
+                 zip(rows, ("old.csv", "new.csv", "t.parquet"))}
+
+        def figures():
+            for name, figure in plots.closed_loop_figures(result, "bench", metrics["disturbance_steps_s"]).items():
+                plots.save_figure(figure, folder / name)
+
+        rows["four figures (thinned to 4000 points per curve)"] = timed(figures)[1:]
+        for fmt in ("csv", "parquet"):
+            for with_plots in (False, True):
+                label = f"save_run, {fmt}{', figures' if with_plots else ''}"
+                rows[label] = timed(save_run, folder / label.replace(", ", "-"), scenario, result, with_plots, fmt)[1:]
+    print(f"\n4. writing the results folder of that run ({result.time.size} rows, {len(columns)} columns)")
+    print(f"{'what':<50} {'wall (s)':>9} {'cpu (s)':>8} {'size (MB)':>10}")
+    for label, (wall, cpu) in rows.items():
+        size = f"{sizes[label] / 1e6:>10.1f}" if label in sizes else ""
+        print(f"{label:<50} {wall:>9.3f} {cpu:>8.3f} {size}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=50.0, help="simulated time of paper-case1 (s), default 50")
+    parser.add_argument("--skip-compile", action="store_true", help="skip the first-compile measurement (slow)")
+    args = parser.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    scenario, compiled = loop_table(args.duration)
+    breakdown_table(scenario, compiled, compiled.wall_time_s / compiled.time.size)
+    writing_table(scenario, compiled)
+    if not args.skip_compile:
+        compile_table()
+    print(f"\nload average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
