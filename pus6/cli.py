@@ -50,6 +50,7 @@ from .mechanism import Mechanism
 from .metrics import comparison_rows, paper_comparable
 from .parameters import MechanismParameters
 from .plugins import CliExtension, RunObserver, load_plugins
+from .compiled import LOOPS
 from .results import RESULT_FILES, save_run
 from .scenario import CONTROLLER_KINDS, MODES, Scenario, builtin_scenarios, load_scenario
 from .section51 import (
@@ -61,6 +62,7 @@ from .section51 import (
     time_grid,
 )
 from .simulation import SimulationResult
+from .storage import FORMATS
 from .trajectories import CsvTrajectory
 
 __all__ = ["main", "build_parser"]
@@ -412,6 +414,19 @@ def _add_run_command(commands: argparse._SubParsersAction) -> None:
     )
     _add_output_options(parser, "results/<scenario>-<controller>-<date>-<time>")
     parser.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    parser.add_argument(
+        "--loop",
+        choices=LOOPS,
+        default="auto",
+        help="in-process sampled loop: compiled (numba, pus6.compiled; an error naming what the run needs that it "
+        "lacks), python, or auto (default: compiled when it supports the run, else python)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=FORMATS,
+        default="csv",
+        help="time-series file: timeseries.csv (default, any CSV reader) or timeseries.parquet (smaller, faster)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.add_argument(
         "--fmu",
@@ -437,6 +452,8 @@ def _run_scenario(args: argparse.Namespace) -> int:
     )
     if args.fmu and scenario.mode != "sampled":
         raise InputError("--fmu runs a sampled co-simulation; drop --mode continuous")
+    if args.fmu and args.loop != "auto":
+        raise InputError(f"--loop {args.loop} chooses the in-process loop; drop it with --fmu")
     out, created = _output_folder(args, f"{scenario.name}-{scenario.controller_kind}", RESULT_FILES)
     progress = None if args.quiet else _ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
     with StopRequest() as stop:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
@@ -454,11 +471,16 @@ def _run_scenario(args: argparse.Namespace) -> int:
                 remove_if_empty(out)
             print(f"pus6 run: {stop.signal.name}: {result.failure}; nothing written", file=sys.stderr)
             return stop.exit_status
-        metrics = save_run(out, scenario, result, with_plots=not args.no_plots)
+        if result.wall_time_s is None:  # a co-simulation master does not time itself
+            result.wall_time_s = wall
+        started = time.perf_counter()
+        metrics = save_run(out, scenario, result, with_plots=not args.no_plots, format=args.format)
+        written = time.perf_counter() - started
     print(_metrics_table(metrics))
     simulated = float(result.time[-1] - result.time[0]) if result.time.size > 1 else 0.0
-    where = "through the FMUs in " + str(args.fmu_dir or "build/fmu") if args.fmu else "in-process"
+    where = "through the FMUs in " + str(args.fmu_dir or "build/fmu") if args.fmu else f"in-process, {result.loop} loop"
     print(f"real-time factor: {simulated / wall:.1f}x ({simulated:g} s simulated in {wall:.2f} s wall, {where})")
+    print(f"results written in {written:.2f} s ({args.format}{'' if args.no_plots else ', figures'})")
     print(f"results: {out}")
     if stop():
         what = result.failure if result.failure.startswith(INTERRUPTED) else "received after the run"
@@ -484,7 +506,7 @@ def _simulate(
 
         result = cosimulate(scenario, fmu_dir=args.fmu_dir, coupling=args.coupling, progress=progress, stop=stop)
     else:
-        result = scenario.run(progress=progress, observer=_fan_out(observers), stop=stop)
+        result = scenario.run(progress=progress, observer=_fan_out(observers), stop=stop, loop=args.loop)
     if progress is not None and result.stable:
         progress(1.0)
     return result

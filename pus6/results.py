@@ -4,7 +4,8 @@ A results folder holds
 
 * ``timeseries.csv`` – one row per sample: ``time`` (s) and the columns ``x[1]`` ...
   ``s[6]`` of :meth:`pus6.simulation.SimulationResult.columns` (units in
-  :data:`pus6.simulation.SIGNALS`);
+  :data:`pus6.simulation.SIGNALS`); or the same table as ``timeseries.parquet`` with
+  ``format="parquet"`` (:mod:`pus6.storage.timeseries`);
 * ``metrics.json`` – :func:`pus6.metrics.compute_metrics` and
   :func:`pus6.clinical_metrics.clinical_metrics` of the run, with ``scenario`` (the
   scenario name) and ``controller_kind`` (e.g. ``"digital-ade-nftsm"``);
@@ -39,7 +40,7 @@ from .hardware.actuation_metrics import actuation_metrics
 from .metrics import compute_metrics
 from .scenario import Scenario
 from .simulation import SimulationResult
-from .tables import write_csv
+from .storage import TIMESERIES_FILES, read_parquet_columns, write_timeseries
 
 __all__ = [
     "RunResults", "write_results", "save_run", "run_metrics", "load_results",
@@ -47,11 +48,12 @@ __all__ = [
 ]
 
 #: File names inside a results folder.
-TIMESERIES = "timeseries.csv"
+TIMESERIES = TIMESERIES_FILES["csv"]
+TIMESERIES_PARQUET = TIMESERIES_FILES["parquet"]
 METRICS = "metrics.json"
 SCENARIO = "scenario.toml"
 #: Glob patterns of every file :func:`save_run` may write (copied inputs are ``input-*.csv``).
-RESULT_FILES = (TIMESERIES, METRICS, SCENARIO, "input-*.csv", *plots.CLOSED_LOOP_FIGURES)
+RESULT_FILES = (TIMESERIES, TIMESERIES_PARQUET, METRICS, SCENARIO, "input-*.csv", *plots.CLOSED_LOOP_FIGURES)
 
 _INDEXED = re.compile(r"(.+)\[(\d+)\]")
 
@@ -98,6 +100,7 @@ def write_results(
     metrics: Mapping[str, Any],
     scenario_text: str,
     figures: Mapping[str, Figure] | None = None,
+    format: str = "csv",
 ) -> Path:
     """Write a results folder (created if needed; files in it are overwritten).
 
@@ -113,6 +116,9 @@ def write_results(
         TOML text of the scenario as run.
     figures : mapping of str to Figure, optional
         Figures by file name (e.g. ``"forces.png"``).
+    format : {"csv", "parquet"}
+        Time series as ``timeseries.csv`` or ``timeseries.parquet`` (the other one, if the
+        folder has it, is removed so that it cannot be read instead).
 
     Returns
     -------
@@ -121,7 +127,10 @@ def write_results(
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    write_csv(folder / TIMESERIES, result.columns())
+    write_timeseries(folder / TIMESERIES_FILES.get(format, TIMESERIES), result.columns(), format)
+    for other, name in TIMESERIES_FILES.items():
+        if other != format:
+            (folder / name).unlink(missing_ok=True)
     (folder / METRICS).write_text(json.dumps(_json_ready(metrics), indent=2, allow_nan=False) + "\n")
     (folder / SCENARIO).write_text(scenario_text)
     for name, figure in (figures or {}).items():
@@ -130,7 +139,7 @@ def write_results(
 
 
 def save_run(
-    folder: str | Path, scenario: Scenario, result: SimulationResult, with_plots: bool = True
+    folder: str | Path, scenario: Scenario, result: SimulationResult, with_plots: bool = True, format: str = "csv"
 ) -> dict[str, Any]:
     """Compute the metrics of a scenario's run and write its results folder.
 
@@ -144,6 +153,8 @@ def save_run(
         The run.
     with_plots : bool
         Also draw and write the closed-loop figures.
+    format : {"csv", "parquet"}
+        Format of the time series (:func:`write_results`).
 
     Returns
     -------
@@ -155,7 +166,7 @@ def save_run(
     if with_plots and result.time.size:
         title = f"{scenario.name}, {scenario.controller_kind}, {result.mode} h = {result.step:g} s"
         figures = plots.closed_loop_figures(result, title, metrics["disturbance_steps_s"])
-    folder = write_results(folder, result, metrics, scenario.to_toml(inputs_beside=True), figures)
+    folder = write_results(folder, result, metrics, scenario.to_toml(inputs_beside=True), figures, format)
     for name, content in scenario.input_files().items():
         (folder / name).write_bytes(content)
     return metrics
@@ -165,12 +176,16 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     """The metrics of a scenario's run as :func:`save_run` writes them to ``metrics.json``:
     ``scenario``, ``controller_kind``, :func:`pus6.metrics.compute_metrics` and
     :func:`pus6.clinical_metrics.clinical_metrics` and, with ``[actuation]``,
-    :func:`pus6.hardware.actuation_metrics.actuation_metrics` (without writing anything)."""
+    :func:`pus6.hardware.actuation_metrics.actuation_metrics`, and which ``loop`` ran the
+    simulation in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
+    (without writing anything)."""
     actuation = scenario.actuation
     speed_limit = None if actuation is None or not actuation.has_speed_limit else actuation.speed_limit
     return {
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
+        "loop": result.loop,
+        "wall_time_s": result.wall_time_s,
         **compute_metrics(result, scenario.step_times, scenario.force_limit),
         **clinical_metrics(result, scenario.trajectory(), scenario.force_limit, speed_limit),
         **actuation_metrics(result, actuation),
@@ -210,7 +225,10 @@ def load_results(folder: str | Path, signals: Collection[str] | None = None) -> 
         signal is not in it.
     """
     folder = Path(folder)
-    time, signals = _read_timeseries(folder / TIMESERIES, signals)
+    if not (folder / TIMESERIES).is_file() and (folder / TIMESERIES_PARQUET).is_file():
+        time, signals = _read_parquet_timeseries(folder / TIMESERIES_PARQUET, signals)
+    else:
+        time, signals = _read_timeseries(folder / TIMESERIES, signals)
     try:
         metrics = json.loads((folder / METRICS).read_text())
     except FileNotFoundError:
@@ -270,6 +288,25 @@ def _read_timeseries(
         signals[name] = table[:, first : first + width]
         first += width
     return table[:, 0], signals
+
+
+def _read_parquet_timeseries(
+    path: Path, wanted: Collection[str] | None = None
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """:func:`_read_timeseries` of a Parquet table (:mod:`pus6.storage.timeseries`)."""
+    import pyarrow.parquet as pq
+
+    header = pq.read_schema(path).names
+    if "time" not in header:
+        raise InputError(f"{path}: expected a 'time' column, got {header}")
+    groups = _column_groups(path, header)
+    missing = sorted(set(wanted or ()) - set(groups))
+    if missing:
+        raise InputError(f"{path}: no signal(s) {', '.join(missing)}; the file has {', '.join(groups)}")
+    names = [name for name in groups if wanted is None or name in wanted]
+    columns = read_parquet_columns(path, ["time", *(header[c] for name in names for c in groups[name])])
+    signals = {name: np.column_stack([columns[header[c]] for c in groups[name]]) for name in names}
+    return columns["time"], signals
 
 
 def _column_groups(path: Path, header: list[str]) -> dict[str, list[int]]:

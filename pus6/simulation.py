@@ -24,6 +24,7 @@ reason in ``result.failure``; the samples up to that point are kept.
 from __future__ import annotations
 
 import dataclasses
+import time
 import warnings
 from collections.abc import Callable, Mapping
 from typing import Literal
@@ -45,6 +46,8 @@ from .trajectories import Trajectory
 __all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer"]
 
 Mode = Literal["continuous", "sampled"]
+#: Which implementation runs a sampled run (:mod:`pus6.compiled`).
+Loop = Literal["auto", "python", "compiled"]
 Disturbance = Callable[[float], np.ndarray]
 Progress = Callable[[float], None]
 #: Called once per recorded sample with its time (s) and its values (each (6,), :data:`SIGNALS`).
@@ -111,6 +114,11 @@ class SimulationResult:
         Why and when the supervisor tripped and braked to rest; None if it did not (a trip is
         not a failure: the run goes on, tracking the stop). The recorded ``x_d`` signals are
         the reference the controller tracked, the stopping reference after a trip.
+    loop : str
+        ``"python"`` or ``"compiled"``: the loop that ran (:func:`simulate`'s ``loop``); empty
+        when not known (e.g. a co-simulation master or a results folder read back).
+    wall_time_s : float or None
+        Wall-clock time (s) of the simulation itself (no writing, no metrics).
     """
 
     time: np.ndarray
@@ -125,6 +133,8 @@ class SimulationResult:
     near_singular_samples: int | None = None
     supervised: bool = False
     supervisor_event: SupervisorEvent | None = None
+    loop: str = ""
+    wall_time_s: float | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         signals = self.__dict__.get("signals", {})
@@ -247,6 +257,7 @@ def simulate(
     stop: Callable[[], bool] | None = None,
     sensing: SensingParameters | None = None,
     actuation: Actuation | None = None,
+    loop: Loop = "auto",
 ) -> SimulationResult:
     """Simulate the closed loop from ``t = 0`` to ``duration``.
 
@@ -301,6 +312,11 @@ def simulate(
         the uncertainty the controller faces, ``x_ddot - M0^-1 (J^T tau - C0 x_dot - G0)``, with
         the drives' effects in it. ``substeps`` defaults to :meth:`~pus6.hardware.Actuation.substeps`.
         Default None: ideal actuators (the plant feels ``tau``).
+    loop : {"auto", "python", "compiled"}
+        Sampled mode: ``"compiled"`` runs the whole loop in numba (:mod:`pus6.compiled`, same
+        results to rounding, many times faster) and raises :class:`~pus6.errors.InputError`
+        naming what a run has that it does not support; ``"python"`` the loop here;
+        ``"auto"`` (default) the compiled loop when it supports the run, else this one.
 
     Returns
     -------
@@ -330,20 +346,39 @@ def simulate(
         raise InputError("actuation needs mode = 'sampled': the drives hold the sampled force command")
     drives = None if actuation is None else Drives(plant, actuation, step, substeps)
     recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
+    from .compiled import choose_loop, run_compiled
+
+    compiled = choose_loop(
+        loop, plant, controller, step,
+        {"continuous mode": mode != "sampled", "sensing": chain is not None, "actuation": drives is not None},
+    )
+    started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
         if mode == "sampled":
             if substeps is None:
                 substeps = max(1, int(np.ceil(step / 2.5e-4 - 1e-9)))
-            result = _simulate_sampled(
-                plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
-                progress, recorder, chain, drives,
-            )
+
+            def python_loop(start: int = 0, x=x, x_dot=x_dot, state: np.ndarray | None = None) -> SimulationResult:
+                return _simulate_sampled(
+                    plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps),
+                    divergence_limit, progress, recorder, chain, drives, start=start, state=state,
+                )
+
+            if compiled is None:
+                result = python_loop()
+            else:
+                result = run_compiled(
+                    compiled, trajectory, disturbance, x, x_dot, n_samples, step, int(substeps), divergence_limit,
+                    progress, recorder, controller, python_loop,
+                )
         else:
             result = _simulate_continuous(
                 plant, controller, trajectory, disturbance, x, x_dot, n_samples, step, integrator, integration_step,
                 rtol, atol, divergence_limit, progress, recorder,
             )
+    result.loop = "python" if compiled is None else "compiled"
+    result.wall_time_s = time.perf_counter() - started
     if result.near_singular_samples:
         warnings.warn(
             f"{result.near_singular_samples} sample(s) beyond the warning threshold kappa > {plant.condition_warning:g} "
@@ -397,11 +432,16 @@ def _simulate_sampled(
     plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, substeps, limit, progress, recorder,
     sensing: Sensing | None = None,
     drives: Drives | None = None,
+    *,
+    start: int = 0,
+    state: np.ndarray | None = None,
 ) -> SimulationResult:
-    state = controller.initial_state()
+    """The sampled loop from sample ``start`` (state ``x``, ``x_dot`` and the controller's
+    ``state`` there, default its initial state) to the end."""
+    state = controller.initial_state() if state is None else state
     failure = ""
     report_every = max(1, n_samples // 100)
-    for k in range(n_samples + 1):
+    for k in range(start, n_samples + 1):
         failure = recorder.interrupted()
         if failure:
             break
