@@ -24,7 +24,7 @@ import numpy as np
 from . import kinematics as _kin
 from ._jit import njit, njit_parallel, prange
 from .parameters import MechanismParameters
-from .small_linalg import condition_number
+from .small_linalg import condition_number, frobenius_norm, inverse
 
 __all__ = [
     "CONDITION_WARNING",
@@ -32,9 +32,13 @@ __all__ = [
     "CONDITION_OK",
     "CONDITION_NEAR_SINGULAR",
     "CONDITION_SINGULAR",
+    "BOUND_MARGIN",
     "characteristic_length",
     "classify_condition",
+    "condition_bound",
+    "condition_within",
     "homogenised_condition",
+    "homogenised_jacobian",
     "pose_condition",
     "pose_condition_batch",
 ]
@@ -45,6 +49,11 @@ CONDITION_WARNING = 100.0
 #: Above this ``kappa`` a pose counts as singular: the dynamics raise and simulations stop
 #: (actuator forces about 100 times those at home; forward kinematics no longer meets 1e-9).
 CONDITION_LIMIT = 1000.0
+
+#: :func:`condition_within` trusts the cheap bound alone when it is at most this fraction of the
+#: threshold: far more than the rounding of the bound (relative ~kappa * 1e-16), so the decision
+#: is that of ``kappa`` itself.
+BOUND_MARGIN = 0.5
 
 #: Results of :func:`classify_condition`.
 CONDITION_OK = 0
@@ -69,13 +78,43 @@ def classify_condition(kappa: float, warning: float, limit: float) -> int:
 
 
 @njit
-def homogenised_condition(J_inv: np.ndarray, length: float) -> float:
-    """``kappa = cond_2(J_inv diag(1, 1, 1, 1/L, 1/L, 1/L))`` (-) for ``length = L`` (m)."""
+def homogenised_jacobian(J_inv: np.ndarray, length: float) -> np.ndarray:
+    """``J~ = J_inv diag(1, 1, 1, 1/L, 1/L, 1/L)`` (-) for ``length = L`` (m)."""
     scaled = J_inv.copy()
     for i in range(6):
         for k in range(3, 6):
             scaled[i, k] = J_inv[i, k] / length
-    return condition_number(scaled)
+    return scaled
+
+
+@njit
+def homogenised_condition(J_inv: np.ndarray, length: float) -> float:
+    """``kappa = cond_2(J_inv diag(1, 1, 1, 1/L, 1/L, 1/L))`` (-) for ``length = L`` (m)."""
+    return condition_number(homogenised_jacobian(J_inv, length))
+
+
+@njit
+def condition_bound(J_inv: np.ndarray, length: float) -> float:
+    """``||J~||_F ||J~^-1||_F`` (-): an upper bound of ``kappa`` at a tenth of its cost.
+
+    ``sigma_max <= ||J~||_F`` and ``1 / sigma_min = ||J~^-1||_2 <= ||J~^-1||_F``, so
+    ``kappa <= bound``; and ``||A||_F <= sqrt(6) ||A||_2`` gives ``bound <= 6 kappa``. One
+    elimination (:func:`pus6.small_linalg.inverse`) instead of the Jacobi sweeps of
+    :func:`homogenised_condition`. NaN if ``J~`` is exactly singular.
+    """
+    scaled = homogenised_jacobian(J_inv, length)
+    return frobenius_norm(scaled) * frobenius_norm(inverse(scaled))
+
+
+@njit
+def condition_within(J_inv: np.ndarray, length: float, threshold: float) -> bool:
+    """Whether ``kappa <= threshold`` (False for NaN), from :func:`condition_bound` when that is
+    at most ``BOUND_MARGIN * threshold``, else from ``kappa`` (:func:`homogenised_condition`).
+    The answer is always that of ``kappa``; the bound only spares the singular values far from
+    the threshold (the native plant FMU checks every step this way)."""
+    if condition_bound(J_inv, length) <= BOUND_MARGIN * threshold:
+        return True
+    return homogenised_condition(J_inv, length) <= threshold
 
 
 @njit

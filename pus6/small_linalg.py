@@ -14,7 +14,8 @@ import numpy as np
 from ._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "singular_values", "condition_number", "matmul", "matvec", "matvec_transposed"]
+__all__ = ["solve", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul", "matvec",
+           "matvec_transposed"]
 
 #: Jacobi sweeps of :func:`condition_number`.
 CONDITION_SWEEPS = 6
@@ -69,6 +70,64 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     for k in range(n):
         x[k] = scalar_ops.select(smallest_pivot == 0.0, np.nan, x[k])
     return x
+
+
+@njit
+def inverse(A: np.ndarray) -> np.ndarray:
+    """``A^-1`` by Gaussian elimination with the partial pivoting of :func:`solve`, all columns at once.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n, n)
+        Matrix (not modified).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n)
+        The inverse; all NaN if ``A`` is exactly singular (a zero pivot).
+    """
+    n = A.shape[0]
+    M = A.copy()
+    X = np.eye(n)
+    smallest_pivot = np.inf
+    for k in range(n):
+        for i in range(k + 1, n):
+            swap = abs(M[i, k]) > abs(M[k, k])
+            for j in range(k, n):
+                upper, lower = M[k, j], M[i, j]
+                M[k, j] = scalar_ops.select(swap, lower, upper)
+                M[i, j] = scalar_ops.select(swap, upper, lower)
+            for j in range(n):
+                upper, lower = X[k, j], X[i, j]
+                X[k, j] = scalar_ops.select(swap, lower, upper)
+                X[i, j] = scalar_ops.select(swap, upper, lower)
+        smallest_pivot = scalar_ops.minimum(abs(M[k, k]), smallest_pivot)
+        for i in range(k + 1, n):
+            factor = M[i, k] / M[k, k]
+            for j in range(k + 1, n):
+                M[i, j] -= factor * M[k, j]
+            for j in range(n):
+                X[i, j] -= factor * X[k, j]
+    for c in range(n):
+        for k in range(n - 1, -1, -1):
+            acc = X[k, c]
+            for j in range(k + 1, n):
+                acc -= M[k, j] * X[j, c]
+            X[k, c] = acc / M[k, k]
+    for k in range(n):
+        for c in range(n):
+            X[k, c] = scalar_ops.select(smallest_pivot == 0.0, np.nan, X[k, c])
+    return X
+
+
+@njit
+def frobenius_norm(A: np.ndarray) -> float:
+    """``sqrt(sum_ij A_ij^2)`` of a matrix (its unit), an upper bound of its 2-norm ``sigma_max``."""
+    acc = 0.0
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            acc += A[i, j] * A[i, j]
+    return np.sqrt(acc)
 
 
 @njit

@@ -174,3 +174,76 @@ def test_inverse_dynamics_command_reports_the_samples_beyond_the_limits(tmp_path
     table = np.genfromtxt(tmp_path / "out" / "trajectory-2.csv", delimiter=",", names=True)
     beyond = table["condition"] > CONDITION_LIMIT
     assert beyond.any() and np.isnan(table["tau1"][beyond]).all() and np.isfinite(table["tau1"][~beyond]).all()
+
+
+def _poses_towards_singularity(n: int) -> np.ndarray:
+    """Poses of trajectory (2) from 9 s to its singularity near 10.64 s (kappa from ~10 to beyond 1e4),
+    each jittered a little: a continuum through both thresholds."""
+    rng = np.random.default_rng(11)
+    times = np.sort(rng.uniform(9.0, 10.7, n))
+    x = TRAJECTORY_2.evaluate(times)[0]
+    return x + rng.normal(0.0, 1e-4, x.shape)
+
+
+def test_condition_bound_brackets_kappa_on_poses_up_to_singular():
+    """kappa <= ||J~||_F ||J~^-1||_F <= 6 kappa (norm inequalities), on 2,000 poses through the thresholds."""
+    from pus6 import kinematics
+    from pus6.conditioning import condition_bound, homogenised_condition
+
+    packed, length = kinematics.pack_parameters(MECH.params), characteristic_length(MECH.params)
+    poses = _poses_towards_singularity(2000)
+    kappa, bound = [], []
+    for x in poses:
+        radicand, _, _ = kinematics.configuration_measures(x, packed)
+        if np.all(radicand >= 0):
+            J_inv = kinematics.twist_jacobian(x, packed)
+            kappa.append(homogenised_condition(J_inv, length))
+            bound.append(condition_bound(J_inv, length))
+    kappa, bound = np.array(kappa), np.array(bound)
+    assert kappa.min() < 50 and kappa.max() > 1e4, "the poses must span both thresholds"
+    assert np.all(bound >= kappa * (1 - 1e-12)) and np.all(bound <= 6 * kappa * (1 + 1e-12))
+
+
+def test_condition_bound_on_matrices_of_any_condition():
+    """The bound on random 6x6 matrices U diag(s) V^T with kappa from 1 to 1e10, and NaN when singular;
+    the inverse it is built on against LAPACK's."""
+    from pus6.conditioning import condition_bound
+    from pus6.small_linalg import inverse
+
+    rng = np.random.default_rng(5)
+    for target in np.logspace(0, 10, 400):
+        U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        V, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        s = np.exp(rng.uniform(0, np.log(target), 6))
+        s[:2] = [1.0, target]
+        A = U @ np.diag(s) @ V.T
+        kappa, bound = np.linalg.cond(A), condition_bound(A, 1.0)
+        assert kappa * (1 - 1e-6) <= bound <= 6 * kappa * (1 + 1e-6), (target, kappa, bound)
+        if target <= 1e6:  # the elimination's inverse, against LAPACK's, to a few ulps times kappa
+            np.testing.assert_allclose(inverse(A), np.linalg.inv(A), rtol=0, atol=1e-13 * kappa * np.abs(np.linalg.inv(A)).max())
+    assert np.isnan(condition_bound(np.ones((6, 6)), 1.0))
+
+
+def test_condition_within_decides_as_kappa_itself():
+    """condition_within (bound first, kappa only when needed) gives kappa's own answer at both thresholds,
+    on 3,000 poses up to singular and exactly at thresholds set to the poses' kappa."""
+    from pus6 import kinematics
+    from pus6.conditioning import condition_bound, condition_within, homogenised_condition
+
+    packed, length = kinematics.pack_parameters(MECH.params), characteristic_length(MECH.params)
+    rng = np.random.default_rng(3)
+    spread = [0.05, 0.04, 0.05, 0.3, 0.3, 0.3]
+    poses = np.vstack([_poses_towards_singularity(2000), HOME + rng.uniform(-1, 1, (1000, 6)) * spread])
+    skipped = 0
+    for x in poses:
+        radicand, _, _ = kinematics.configuration_measures(x, packed)
+        if not np.all(radicand >= 0):
+            continue
+        J_inv = kinematics.twist_jacobian(x, packed)
+        kappa = homogenised_condition(J_inv, length)
+        for threshold in (CONDITION_WARNING, CONDITION_LIMIT, kappa, np.nextafter(kappa, 0.0)):
+            assert condition_within(J_inv, length, threshold) == (kappa <= threshold), (x, kappa, threshold)
+        skipped += condition_bound(J_inv, length) <= 0.5 * CONDITION_LIMIT
+    assert skipped > 1000, "the bound must spare the singular values at most poses"
+    singular = np.ones((6, 6))
+    assert not condition_within(singular, 1.0, CONDITION_LIMIT)
