@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from pus6 import MechanismParameters, dynamics, kinematics
-from pus6.conditioning import characteristic_length, pose_condition
+from pus6.conditioning import characteristic_length, condition_bound, pose_condition
 from pus6.control import kernels
 from pus6.scenario import load_scenario
 from pus6.small_linalg import condition_number
@@ -80,7 +80,10 @@ def test_generated_plant_equals_the_kernels(evaluate):
         "plant_step_exact": np.hstack([x, v, tau, wrench, mech, eps, dt]),
         "plant_step_paper": np.hstack([x, v, tau, wrench, mech, eps, dt]),
         "pose_measures": np.hstack([x, mech]),
-        "plant_outputs_exact": np.hstack([x, v, tau, wrench, mech, eps]),
+        "pose_condition": np.hstack([x, mech]),
+        **{f"plant_dq_{tag}": np.hstack([x, v, tau, wrench, mech, eps]) for tag in ("exact", "paper")},
+        **{f"plant_d_dot_{tag}": np.hstack([x, v, mech]) for tag in ("exact", "paper")},
+        "plant_condition": np.hstack([x, mech]),
     })
     length = characteristic_length(PARAMS)
     for exact, name in ((True, "plant_step_exact"), (False, "plant_step_paper")):
@@ -88,17 +91,23 @@ def test_generated_plant_equals_the_kernels(evaluate):
                                                           dt[n, 0])[:2]) for n in range(N)])
         assert np.array_equal(out[name], ref), _relative(out[name], ref)  # bit for bit
     pose = np.array([np.concatenate([
-        kinematics.slider_positions(x[n], PACKED), [pose_condition(x[n], PACKED, length)],
+        kinematics.slider_positions(x[n], PACKED), [condition_bound(kinematics.twist_jacobian(x[n], PACKED), length)],
         *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
     assert _relative(out["pose_measures"], pose) <= 1e-12
-    rates = []
-    for n in range(N):
-        scale = 1 + eps[n]
-        x_ddot = dynamics.forward_dynamics(x[n], v[n], tau[n], wrench[n], PACKED, True, scale)
-        dq = dynamics.lumped_uncertainty(x[n], v[n], x_ddot, wrench[n], PACKED, scale, PACKED, np.ones(3), True)
-        d_dot = kinematics.jacobian(x[n], PACKED, True) @ v[n]
-        rates.append(np.concatenate([d_dot, dq, [condition_number(kinematics.twist_jacobian(x[n], PACKED))]]))
-    assert _relative(out["plant_outputs_exact"], np.array(rates)) <= 1e-12
+    kappa = np.array([pose_condition(x[n], PACKED, length) for n in range(N)])
+    assert _relative(out["pose_condition"][:, 0], kappa) <= 1e-12
+    for exact, tag in ((True, "exact"), (False, "paper")):
+        dq, d_dot = [], []
+        for n in range(N):
+            scale = 1 + eps[n]
+            x_ddot = dynamics.forward_dynamics(x[n], v[n], tau[n], wrench[n], PACKED, exact, scale)
+            dq.append(dynamics.lumped_uncertainty(x[n], v[n], x_ddot, wrench[n], PACKED, scale, PACKED, np.ones(3),
+                                                  exact))
+            d_dot.append(kinematics.jacobian(x[n], PACKED, exact) @ v[n])
+        assert _relative(out[f"plant_dq_{tag}"], np.array(dq)) <= 1e-12, tag
+        assert _relative(out[f"plant_d_dot_{tag}"], np.array(d_dot)) <= 1e-12, tag
+    condition = [condition_number(kinematics.twist_jacobian(x[n], PACKED)) for n in range(N)]
+    assert _relative(out["plant_condition"][:, 0], np.array(condition)) <= 1e-12
 
 
 def test_generated_controller_steps_equal_the_kernels(evaluate):

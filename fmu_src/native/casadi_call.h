@@ -25,11 +25,13 @@ static int pus6_call(pus6_generated f, pus6_generated_work work, const double *c
     long long sz_arg, sz_res, sz_iw, sz_w;
     int k;
     work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    if (sz_arg > PUS6_MAX_ARGS || sz_res > PUS6_MAX_ARGS || sz_iw > PUS6_MAX_WORK || sz_w > PUS6_MAX_WORK) return -1;
-    for (k = 0; k < PUS6_MAX_ARGS; k++) {
-        arg[k] = k < n_in ? in[k] : 0;
-        res[k] = k < n_out ? out[k] : 0;
-    }
+    if (sz_arg > PUS6_MAX_ARGS || sz_res > PUS6_MAX_ARGS || sz_iw > PUS6_MAX_WORK || sz_w > PUS6_MAX_WORK ||
+        n_in > sz_arg || n_out > sz_res)
+        return -1;
+    /* Slots beyond the function's own inputs and outputs are scratch space of the generated code
+     * (it writes them before it reads them): only the first n_in and n_out are set. */
+    for (k = 0; k < n_in; k++) arg[k] = in[k];
+    for (k = 0; k < n_out; k++) res[k] = out[k];
     return f(arg, res, iw, w, 0);
 }
 

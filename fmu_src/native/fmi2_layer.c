@@ -284,26 +284,37 @@ static int settable(ModelInstance *m, const char *function, fmi2ValueReference v
     return 0;
 }
 
-static void refresh_outputs(ModelInstance *m) {
-    if (m->data.initialised && !m->outputs_valid) {
-        model_update_outputs(m);
-        m->outputs_valid = 1;
-    }
-}
-
-/* Whether reading these value references needs model_update_outputs: a model whose header
- * defines MODEL_COMPUTED_OUTPUT(vr) (true for the outputs it computes when read) has them
- * computed only when one of them is read; otherwise any read refreshes. */
-static int reads_computed_output(const fmi2ValueReference vr[], size_t nvr) {
-#ifdef MODEL_COMPUTED_OUTPUT
+/* The groups of outputs computed when read that a get of these value references needs. A model
+ * whose header defines MODEL_OUTPUT_GROUP(vr) (a bit per group, 0 for a stored variable) has
+ * each group computed only when one of its outputs is read (model_update_output_groups); one
+ * that defines MODEL_COMPUTED_OUTPUT(vr) has all of them computed when any is read
+ * (model_update_outputs); otherwise any read refreshes. */
+static unsigned computed_groups(const fmi2ValueReference vr[], size_t nvr) {
+    unsigned groups = 0;
     size_t i;
+#if defined(MODEL_OUTPUT_GROUP)
+    for (i = 0; i < nvr; i++) groups |= MODEL_OUTPUT_GROUP(vr[i]);
+#elif defined(MODEL_COMPUTED_OUTPUT)
     for (i = 0; i < nvr; i++)
-        if (MODEL_COMPUTED_OUTPUT(vr[i])) return 1;
-    return 0;
+        if (MODEL_COMPUTED_OUTPUT(vr[i])) groups = 1u;
 #else
     (void)vr;
-    return nvr > 0;
+    (void)i;
+    groups = nvr > 0 ? 1u : 0u;
 #endif
+    return groups;
+}
+
+static void refresh_outputs(ModelInstance *m, unsigned groups) {
+    unsigned missing = groups & ~m->outputs_valid;
+    if (m->data.initialised && missing) {
+#if defined(MODEL_OUTPUT_GROUP)
+        model_update_output_groups(m, missing);
+#else
+        model_update_outputs(m);
+#endif
+        m->outputs_valid |= missing;
+    }
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
@@ -312,7 +323,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetReal", GET_STATES)) return fmi2Error;
     if (!check_references(m, "fmi2GetReal", vr, nvr, VAR_REAL)) return fmi2Error;
-    if (reads_computed_output(vr, nvr)) refresh_outputs(m);
+    refresh_outputs(m, computed_groups(vr, nvr));
     for (i = 0; i < nvr; i++) value[i] = m->data.real[vr[i]];
     return fmi2OK;
 }
@@ -323,7 +334,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetInteger", GET_STATES)) return fmi2Error;
     if (!check_references(m, "fmi2GetInteger", vr, nvr, VAR_INTEGER)) return fmi2Error;
-    if (reads_computed_output(vr, nvr)) refresh_outputs(m);
+    refresh_outputs(m, computed_groups(vr, nvr));
     for (i = 0; i < nvr; i++) value[i] = m->data.integer[vr[i]];
     return fmi2OK;
 }

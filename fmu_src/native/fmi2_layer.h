@@ -64,7 +64,7 @@ typedef struct {
 /* One FMU instance. Only `data` is part of an FMU state; the rest belongs to the instance. */
 typedef struct ModelInstance {
     ModelData data;
-    int outputs_valid;       /* 0: model_update_outputs runs before the next get */
+    unsigned outputs_valid;  /* groups of computed outputs that are up to date (0: none) */
     Phase phase;
     int logging_on;          /* fmi2SetDebugLogging / loggingOn: OK-level messages are sent */
     char *instance_name;
@@ -88,6 +88,11 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h);
  * m->data.real. Called before a get when inputs, parameters or the state changed since the
  * last call, and only once the instance is initialised. */
 void model_update_outputs(ModelInstance *m);
+
+/* With MODEL_OUTPUT_GROUP(vr) defined in the model header: compute the groups of lazily
+ * evaluated outputs in `groups` (bits of MODEL_OUTPUT_GROUP), called instead of
+ * model_update_outputs when a get reads an output of a group that is not up to date. */
+void model_update_output_groups(ModelInstance *m, unsigned groups);
 
 /* ---- services of the layer for models -------------------------------------------------------- */
 

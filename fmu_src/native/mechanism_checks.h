@@ -4,7 +4,8 @@
  *
  * check_mechanism_parameters: the rules of pus6.MechanismParameters, with messages naming the
  * parameter and its value. check_pose: reach, leg and Euler singularity, conditioning limit
- * (pus6.conditioning) and stroke of a pose, from the generated function pose_measures
+ * (pus6.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
+ * and pose_condition
  * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
  * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
  * casadi_call.h, mechanism_constants.h and their generated header; a model that records the slider positions
@@ -27,13 +28,25 @@
 
 /* Slider positions and health measures of pose x (the generated pose_measures). */
 typedef struct {
-    double d[6], kappa, radicand[6], transmission[6];
+    double d[6], kappa_bound, radicand[6], transmission[6];
 } PoseMeasures;
 
 static int pus6_evaluate_pose(ModelInstance *m, const double *x, PoseMeasures *p) {
     const double *in[] = {x, PUS6_R(rail_points)};
-    double *out[] = {p->d, &p->kappa, p->radicand, p->transmission};
+    double *out[] = {p->d, &p->kappa_bound, p->radicand, p->transmission};
     return PUS6_CALL(pose_measures, in, out);
+}
+
+/* pus6.conditioning.condition_within(J_inv, L, PUS6_CONDITION_LIMIT): 1 if kappa <= the limit.
+ * The cheap bound decides alone when it is clearly below the limit; otherwise the homogenised
+ * condition number itself (generated pose_condition) does, and is stored in *kappa. */
+static int pus6_condition_within(ModelInstance *m, const double *x, const PoseMeasures *p, double *kappa) {
+    const double *in[] = {x, PUS6_R(rail_points)};
+    double *out[] = {kappa};
+    *kappa = p->kappa_bound;
+    if (p->kappa_bound <= PUS6_BOUND_MARGIN * PUS6_CONDITION_LIMIT) return 1;
+    if (PUS6_CALL(pose_condition, in, out) != 0) *kappa = NAN;
+    return *kappa <= PUS6_CONDITION_LIMIT;
 }
 
 static void pus6_format_pose(const double *x, char *text, size_t size) {
@@ -48,11 +61,12 @@ static void pus6_format_pose(const double *x, char *text, size_t size) {
 static int check_pose(ModelInstance *m, const double *x, const double *x_dot, int exact, int limits, char *why,
                       size_t size) {
     PoseMeasures o;
-    char pose[200];
+    double kappa;
+    char pose[200];  /* the pose as text, written only for a message (snprintf costs more than the checks) */
     int i;
-    pus6_format_pose(x, pose, sizeof pose);
     for (i = 0; i < 6; i++) {
         if (!isfinite(x[i]) || !isfinite(x_dot[i])) {
+            pus6_format_pose(x, pose, sizeof pose);
             snprintf(why, size, "the state is not finite at pose %s (x[%d] = %g, x_dot[%d] = %g)", pose, i + 1, x[i],
                      i + 1, x_dot[i]);
             return 1;
@@ -64,29 +78,34 @@ static int check_pose(ModelInstance *m, const double *x, const double *x_dot, in
     }
     for (i = 0; i < 6; i++) {
         if (!(o.radicand[i] >= 0.0)) {
+            pus6_format_pose(x, pose, sizeof pose);
             snprintf(why, size, "leg %d cannot reach pose %s (l^2 - |r_perp|^2 = %.6g m^2)", i + 1, pose, o.radicand[i]);
             return 1;
         }
     }
     for (i = 0; i < 6; i++) {
         if (fabs(o.transmission[i]) < PUS6_TRANSMISSION_TOLERANCE) {
+            pus6_format_pose(x, pose, sizeof pose);
             snprintf(why, size, "leg %d is singular at pose %s (e.s = %.3g)", i + 1, pose, o.transmission[i]);
             return 1;
         }
     }
     if (exact && fabs(cos(x[4])) < PUS6_EULER_TOLERANCE) {
+        pus6_format_pose(x, pose, sizeof pose);
         snprintf(why, size, "the Euler-rate map is singular at pose %s (cos(beta) = %.3g)", pose, cos(x[4]));
         return 1;
     }
     if (!limits) return 0;
-    if (!(o.kappa <= PUS6_CONDITION_LIMIT)) {
-        snprintf(why, size, "pose %s is beyond the conditioning limit: condition number %.4g > %g", pose, o.kappa,
+    if (!pus6_condition_within(m, x, &o, &kappa)) {
+        pus6_format_pose(x, pose, sizeof pose);
+        snprintf(why, size, "pose %s is beyond the conditioning limit: condition number %.4g > %g", pose, kappa,
                  PUS6_CONDITION_LIMIT);
         return 1;
     }
     for (i = 0; i < 6; i++) {
         double lo = *PUS6_R(stroke_min), hi = *PUS6_R(stroke_max);
         if ((fabs(lo) < UNBOUNDED_STROKE && o.d[i] < lo) || (fabs(hi) < UNBOUNDED_STROKE && o.d[i] > hi)) {
+            pus6_format_pose(x, pose, sizeof pose);
             snprintf(why, size, "slider %d leaves its stroke [%g, %g] m at pose %s (d = %.6g m)", i + 1, lo, hi, pose,
                      o.d[i]);
             return 1;

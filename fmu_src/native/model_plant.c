@@ -5,7 +5,8 @@
  * (plant_generated.c, see pus6/codegen/plant.py): between communication points the state is
  * advanced by ceil(h / max_step) steps of pus6.dynamics.rk4_step under the held tau and
  * wrench (Mechanism.integrate_held); the outputs d_dot, dq and jacobian_condition are
- * evaluated when read (dq depends directly on the inputs tau and wrench). What is written
+ * evaluated when read, each group only when one of its outputs is read (dq depends directly
+ * on the inputs tau and wrench). What is written
  * here by hand is the FMU's bookkeeping: parameter checks with messages (mirroring
  * pus6.MechanismParameters and the Python FMU), the substep loop and the pose checks of
  * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke).
@@ -109,10 +110,24 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     return fmi2OK;
 }
 
-void model_update_outputs(ModelInstance *m) {
+void model_update_output_groups(ModelInstance *m, unsigned groups) {
     double eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
-    const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
-    double *out[] = {R(d_dot), R(dq), R(jacobian_condition)};
-    if (m->data.state.exact) PUS6_CALL(plant_outputs_exact, in, out);
-    else PUS6_CALL(plant_outputs_paper, in, out);
+    int exact = m->data.state.exact;
+    if (groups & PLANT_D_DOT) {
+        const double *in[] = {R(x), R(x_dot), R(rail_points)};
+        double *out[] = {R(d_dot)};
+        if (exact) PUS6_CALL(plant_d_dot_exact, in, out);
+        else PUS6_CALL(plant_d_dot_paper, in, out);
+    }
+    if (groups & PLANT_DQ) {
+        const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
+        double *out[] = {R(dq)};
+        if (exact) PUS6_CALL(plant_dq_exact, in, out);
+        else PUS6_CALL(plant_dq_paper, in, out);
+    }
+    if (groups & PLANT_CONDITION) {
+        const double *in[] = {R(x), R(rail_points)};
+        double *out[] = {R(jacobian_condition)};
+        PUS6_CALL(plant_condition, in, out);
+    }
 }

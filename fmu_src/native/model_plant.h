@@ -6,9 +6,14 @@ typedef struct {
     int exact;          /* 1: exact Euler-rate map (euler_rates = 0), 0: the paper's (1) */
 } ModelState;
 
-/* The outputs model_update_outputs computes when they are read (fmi2_layer.c): d_dot, dq and
- * jacobian_condition. The state outputs x, x_dot and d are stored by every step. */
+/* The outputs computed when they are read (fmi2_layer.c), in three groups that are computed
+ * only when one of their outputs is read: d_dot, dq and jacobian_condition. The state outputs
+ * x, x_dot and d are stored by every step. */
 #define PUS6_IN(vr, name) ((vr) >= VR_##name && (vr) < VR_##name + N_##name)
-#define MODEL_COMPUTED_OUTPUT(vr) (PUS6_IN(vr, d_dot) || PUS6_IN(vr, dq) || (vr) == VR_jacobian_condition)
+#define PLANT_D_DOT 1u
+#define PLANT_DQ 2u
+#define PLANT_CONDITION 4u
+#define MODEL_OUTPUT_GROUP(vr) \
+    (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : PUS6_IN(vr, dq) ? PLANT_DQ : (vr) == VR_jacobian_condition ? PLANT_CONDITION : 0u)
 
 #endif

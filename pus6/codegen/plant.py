@@ -8,18 +8,21 @@ modelling errors ``eps = [eps_M, eps_C, eps_G]``, the state and the held inputs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 
 import casadi
 import numpy
 
 from .. import dynamics, kinematics
 from ..parameters import MechanismParameters
-from ..conditioning import homogenised_condition
+from ..conditioning import condition_bound, homogenised_condition
 from ..small_linalg import condition_number
-from .symbolic import SymbolicNumpy, function, symbolic_kernels, symbols, vector
+from .symbolic import Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
-__all__ = ["MECHANISM_FIELDS", "constants_header", "mechanism_size", "plant_functions", "pose_function", "symbolic_packed"]
+__all__ = ["MECHANISM_FIELDS", "constants_header", "mechanism_size", "plant_functions", "pose_condition_function",
+           "pose_function", "symbolic_packed"]
 
 #: Mechanism parameters in the order of the dataclass fields, the order in which the FMUs
 #: declare them (``tests/test_codegen.py`` checks that the two agree).
@@ -57,6 +60,43 @@ def _characteristic_length(packed: numpy.ndarray):
     return total / 6.0
 
 
+def _forward_dynamics_function(exact: bool, packed_size: int) -> casadi.Function:
+    """:func:`pus6.dynamics.forward_dynamics` of one map as a function that callers do not inline.
+
+    ``fd_<map>(x, x_dot, tau, wrench, packed, scale) -> x_ddot``. The RK4 step calls it four
+    times: each call runs one small block of code (it stays in the instruction cache) instead of
+    four inlined copies, and computes exactly the same operations.
+    """
+    tag = "exact" if exact else "paper"
+    syms, vals = zip(*(symbols(n, 6) for n in ("x", "x_dot", "tau", "wrench")))
+    packed_sym, packed = symbols("packed", packed_size)
+    scale_sym, scale = symbols("scale", 3)
+    with symbolic_kernels():
+        x_ddot = dynamics.forward_dynamics(*vals, packed, exact, scale)
+    return casadi.Function(
+        f"fd_{tag}", [*syms, packed_sym, scale_sym], [vector(x_ddot)],
+        ["x", "x_dot", "tau", "wrench", "packed", "scale"], ["x_ddot"], {"never_inline": True},
+    )
+
+
+@contextlib.contextmanager
+def _called_forward_dynamics(fd: casadi.Function, exact: bool) -> Iterator[None]:
+    """Within this context :func:`pus6.dynamics.forward_dynamics` (of map ``exact``) is a call of ``fd``."""
+    original = dynamics.forward_dynamics
+
+    def call(x, x_dot, tau, wrench, packed, exact_, scale):
+        if exact_ != exact:
+            raise ValueError(f"forward dynamics called with exact = {exact_}, generated for exact = {exact}")
+        result = fd(vector(x), vector(x_dot), vector(tau), vector(wrench), vector(packed), vector(scale))
+        return numpy.array([Sym(result[k]) for k in range(6)], dtype=object)
+
+    dynamics.forward_dynamics = call
+    try:
+        yield
+    finally:
+        dynamics.forward_dynamics = original
+
+
 def constants_header() -> str:
     """C macros of the limits the native plant enforces, from pus6's constants."""
     from .. import conditioning, mechanism
@@ -66,7 +106,8 @@ def constants_header() -> str:
     for name, value in (("TRANSMISSION_TOLERANCE", mechanism.TRANSMISSION_TOLERANCE),
                         ("EULER_TOLERANCE", mechanism.EULER_TOLERANCE),
                         ("CONDITION_WARNING", conditioning.CONDITION_WARNING),
-                        ("CONDITION_LIMIT", conditioning.CONDITION_LIMIT)):
+                        ("CONDITION_LIMIT", conditioning.CONDITION_LIMIT),
+                        ("BOUND_MARGIN", conditioning.BOUND_MARGIN)):
         lines.append(f"#define PUS6_{name} {float(value)!r}")
     return "\n".join([*lines, "#endif", ""])
 
@@ -78,13 +119,19 @@ def plant_functions() -> list[casadi.Function]:
     -------
     list of casadi.Function
         ``plant_step_<map>(x, x_dot, tau, wrench, mechanism, eps, dt) -> (x_next, x_dot_next)``:
-        :func:`pus6.dynamics.rk4_step` (not finite when a stage fails);
-        ``pose_measures(x, mechanism) -> (d, kappa, radicand, transmission)``: slider
-        positions (m), the homogenised condition number of :mod:`pus6.conditioning`,
-        ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s`` per leg (the pose checks);
-        ``plant_outputs_<map>(x, x_dot, tau, wrench, mechanism, eps) -> (d_dot, dq,
-        jacobian_condition)``: slider rates (m/s), the lumped uncertainty of Eq. 31 against
-        the nominal model (m/s^2, rad/s^2) and cond(J_inv) (:func:`pus6.small_linalg.condition_number`).
+        :func:`pus6.dynamics.rk4_step` (not finite when a stage fails), calling ``fd_<map>``
+        (:func:`_forward_dynamics_function`) for its four stages;
+        ``pose_measures(x, mechanism) -> (d, kappa_bound, radicand, transmission)``: slider
+        positions (m), the cheap upper bound of the homogenised condition number
+        (:func:`pus6.conditioning.condition_bound`), ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s``
+        per leg (the pose checks); ``pose_condition(x, mechanism) -> kappa``, the homogenised
+        condition number itself, which the checks need only when the bound is not clearly
+        below the limit (:func:`pus6.conditioning.condition_within`);
+        the outputs the FMU computes when they are read, one function per group:
+        ``plant_d_dot_<map>(x, x_dot, mechanism) -> d_dot``, slider rates (m/s);
+        ``plant_dq_<map>(x, x_dot, tau, wrench, mechanism, eps) -> dq``, the lumped uncertainty
+        of Eq. 31 against the nominal model (m/s^2, rad/s^2); ``plant_condition(x, mechanism)
+        -> jacobian_condition``, cond(J_inv) (:func:`pus6.small_linalg.condition_number`).
     """
     return [*_map_functions(True), *_map_functions(False)]
 
@@ -92,6 +139,11 @@ def plant_functions() -> list[casadi.Function]:
 def pose_function() -> casadi.Function:
     """``pose_measures`` alone (the controller checks the measured pose with it too)."""
     return next(f for f in _map_functions(True) if f.name() == "pose_measures")
+
+
+def pose_condition_function() -> casadi.Function:
+    """``pose_condition`` alone (the pose check of the controller, like the plant's, may need it)."""
+    return next(f for f in _map_functions(True) if f.name() == "pose_condition")
 
 
 def _map_functions(exact: bool) -> list[casadi.Function]:
@@ -107,14 +159,16 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         packed = symbolic_packed(mech)
         scale = numpy.array([1.0 + eps[0], 1.0 + eps[1], 1.0 + eps[2]], dtype=object)
         ones = numpy.array([1.0, 1.0, 1.0], dtype=object)
-        x_next, v_next, _ = dynamics.rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt[0])
+        with _called_forward_dynamics(_forward_dynamics_function(exact, len(packed)), exact):
+            x_next, v_next, _ = dynamics.rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt[0])
         x_ddot = dynamics.forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
         dq = dynamics.lumped_uncertainty(x, x_dot, x_ddot, wrench, packed, scale, packed, ones, exact)
         d = kinematics.slider_positions(x, packed)
         d_dot = kinematics.jacobian(x, packed, exact).dot(x_dot)
         J_inv = kinematics.twist_jacobian(x, packed)
         condition = condition_number(J_inv)
-        kappa = homogenised_condition(J_inv, _characteristic_length(packed))
+        length = _characteristic_length(packed)
+        kappa, bound = homogenised_condition(J_inv, length), condition_bound(J_inv, length)
         radicand, transmission, _ = kinematics.configuration_measures(x, packed)
     inputs = [*syms, mech_sym, eps_sym]
     in_names = [*names, "mechanism", "eps"]
@@ -123,11 +177,14 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         ["x_next", "x_dot_next"],
     )
     pose = function(
-        "pose_measures", [syms[0], mech_sym], [vector(d), vector(kappa), vector(radicand), vector(transmission)],
-        ["x", "mechanism"], ["d", "kappa", "radicand", "transmission"],
+        "pose_measures", [syms[0], mech_sym], [vector(d), vector(bound), vector(radicand), vector(transmission)],
+        ["x", "mechanism"], ["d", "kappa_bound", "radicand", "transmission"],
     )
-    outputs = function(
-        f"plant_outputs_{tag}", inputs, [vector(d_dot), vector(dq), vector(condition)],
-        in_names, ["d_dot", "dq", "jacobian_condition"],
-    )
-    return [step, pose, outputs] if exact else [step, outputs]
+    pose_kappa = function("pose_condition", [syms[0], mech_sym], [vector(kappa)], ["x", "mechanism"], ["kappa"])
+    # The outputs computed when read, one function per group: reading one group computes nothing of the others.
+    rates = function(f"plant_d_dot_{tag}", [syms[0], syms[1], mech_sym], [vector(d_dot)], ["x", "x_dot", "mechanism"],
+                     ["d_dot"])
+    uncertainty = function(f"plant_dq_{tag}", inputs, [vector(dq)], in_names, ["dq"])
+    jacobian_condition = function("plant_condition", [syms[0], mech_sym], [vector(condition)], ["x", "mechanism"],
+                                  ["jacobian_condition"])
+    return [step, pose, pose_kappa, rates, uncertainty, jacobian_condition] if exact else [step, rates, uncertainty]

@@ -29,9 +29,9 @@ def _plant():
 
 def _controller():
     from .controller import controller_functions
-    from .plant import pose_function
+    from .plant import pose_condition_function, pose_function
 
-    return [*controller_functions(), pose_function()]
+    return [*controller_functions(), pose_function(), pose_condition_function()]
 
 
 def _scenario():
