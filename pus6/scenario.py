@@ -61,7 +61,7 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     noise_std = 0.0               # m, encoder noise before the quantisation
     seed = 0                      # of the noise generator
     delay_samples = 1             # the controller uses the reading N samples old
-    cutoff = 100.0                # Hz, low-pass of the rate's backward difference
+    cutoff = 200.0                # Hz, low-pass of the rate's backward difference
                                   # (needs mode = "sampled")
 
     [actuation]                   # the drives (docs/actuation.md; needs mode = "sampled");

@@ -131,7 +131,7 @@ def test_rate_is_exact_on_a_ramp_after_settling(mech):
     poses = np.asarray(mech.params.home_pose) + np.outer(k * H, v)
     estimator = PoseEstimator(mech, H, 0, 100.0)
     rates = np.array([estimator.update(mech.inverse_kinematics(x))[1] for x in poses])
-    # the filter pole (1 - g) = 0.61 per sample: after 100 samples the start is forgotten;
+    # the filter pole (1 - g) = 0.61 per sample (100 Hz): after 100 samples the start is forgotten;
     # what remains is the FK tolerance / h
     assert np.allclose(rates[100:], v, rtol=0, atol=1e-8)
     assert np.abs(rates[5] - v).max() > 1e-3  # it did have to settle (started at rest)
@@ -154,9 +154,9 @@ def test_rate_gain_and_phase_lag_match_the_frequency_response(mech, frequency, d
     assert gain == pytest.approx(want_gain, abs=1e-6)
     assert lag == pytest.approx(want_lag, abs=1e-6)
     assert params.rate_phase_lag(frequency, H) == want_lag
-    # the documented numbers (docs/sensing.md): 100 Hz filter, h = 1 ms
+    # the documented numbers (docs/sensing.md): 200 Hz filter, h = 1 ms
     lag_percent = 100 * want_lag / (2 * math.pi)
-    assert lag_percent == pytest.approx({(1.0, 0): 0.209, (1.0, 1): 0.309, (2.0, 0): 0.418, (2.0, 1): 0.618}[frequency, delay],
+    assert lag_percent == pytest.approx({(1.0, 0): 0.130, (1.0, 1): 0.230, (2.0, 0): 0.259, (2.0, 1): 0.459}[frequency, delay],
                                         abs=0.001)
 
 

@@ -53,7 +53,7 @@ DEFAULT_NOISE_STD = 0.0
 #: Computation delay (samples): the controller uses the reading of the previous sample.
 DEFAULT_DELAY_SAMPLES = 1
 #: Corner frequency (Hz) of the rate filter (docs/sensing.md: lag and noise against cutoff).
-DEFAULT_CUTOFF = 100.0
+DEFAULT_CUTOFF = 200.0
 #: Forward-kinematics tolerance on ``max |IK(x) - d|`` (m) and most Newton steps per sample.
 FK_TOLERANCE = 1e-12
 FK_ITERATIONS = 50
@@ -106,7 +106,7 @@ class SensingParameters:
     @classmethod
     def realistic(cls, **changes) -> SensingParameters:
         """Encoder feedback with the defaults (1 um counts, no noise, one sample of delay,
-        100 Hz rate filter), ``changes`` applied."""
+        200 Hz rate filter), ``changes`` applied."""
         return cls(ideal=False, **changes)
 
     def filter_gain(self, h: float) -> float:
