@@ -3,6 +3,7 @@ to 1e-9 (m, rad and the other signals' units), same stop reasons, same condition
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -143,8 +144,6 @@ def test_auto_falls_back_and_compiled_names_what_it_lacks():
 def test_unsupported_digital_variants_are_named():
     plant = Mechanism.paper()
     ablated = DigitalAdeNftsmParameters.for_period(1e-3)
-    import dataclasses
-
     for switch in ("predict", "implicit_reaching"):
         controller = DigitalAdeNftsm(plant, params=dataclasses.replace(ablated, **{switch: False}))
         assert compiled_case(plant, controller, 1e-3) == f"DigitalAdeNftsm with {switch}=False"
@@ -157,8 +156,6 @@ def test_unsupported_digital_variants_are_named():
 def test_explicit_estimate_matches_too():
     plant = Mechanism.paper().with_model_error(0.05, 0.05, 0.05)
     params = DigitalAdeNftsmParameters.for_period(1e-3)
-    import dataclasses
-
     controller = DigitalAdeNftsm(plant.nominal(), params=dataclasses.replace(params, implicit_estimate=False))
     trajectory = AffineSinusoidTrajectory(
         [0, 0.42, 0, 0, 0, 0], sinusoids=[Sinusoid([0.01, 0, 0.02, 0.05, 0, 0.03], 2.0), Sinusoid([0, 0.01, 0, 0, 0.1, 0], 3.0, 0.5)]

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..control import Controller
 from ..errors import Pus6Error
 from ..simulation import SIGNALS, Disturbance, Progress, SimulationResult, _Recorder
 from ..trajectories import Trajectory
@@ -54,7 +55,7 @@ def run_compiled(
     divergence_limit: float,
     progress: Progress | None,
     recorder: _Recorder,
-    controller_repr: object,
+    controller: Controller,
     handover: Handover,
 ) -> SimulationResult:
     """A sampled run through the compiled loop (see the module docstring).
@@ -81,8 +82,8 @@ def run_compiled(
         Called with the completed fraction after each chunk.
     recorder : _Recorder
         The run's record (its observer and stop request are used).
-    controller_repr : Controller
-        The controller, for the result's ``controller`` text.
+    controller : Controller
+        The run's controller, for the result's ``controller`` text.
     handover : Handover
         The Python loop from a given sample.
 
@@ -101,7 +102,7 @@ def run_compiled(
     while k < total:
         failure = recorder.interrupted()
         if failure:
-            return recorder.result("sampled", h, controller_repr, failure)
+            return recorder.result("sampled", h, controller, failure)
         end = min(total, k + chunk)
         try:
             sample = trajectory.evaluate(np.arange(k, end) * h)
@@ -121,7 +122,7 @@ def run_compiled(
         if status == HAND_OVER or reached < end:
             return handover(reached, x, x_dot, state)
         k = reached
-    return recorder.result("sampled", h, controller_repr, "")
+    return recorder.result("sampled", h, controller, "")
 
 
 def _wrenches(disturbance: Disturbance, k0: int, k1: int, h: float) -> np.ndarray:
