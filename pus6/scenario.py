@@ -3,8 +3,9 @@
 A :class:`Scenario` names the desired trajectory, the external disturbance, the modelling
 error, the payload and other mechanism changes, the initial state, the duration, the
 controller and the simulation mode. :func:`load_scenario` reads it from a file or from a
-built-in name (``paper-case1``, ``paper-case2``: the paper's Section 5.2, SPEC.md §6; see
-:func:`builtin_scenarios`); :meth:`Scenario.run` simulates it with
+built-in name (``paper-case1``, ``paper-case2``: the paper's Section 5.2, SPEC.md §6;
+``gait-td-7y``, ``gait-cp-7y``, ``gait-fast-12y``: children's pelvic gait with encoders and
+drives, docs/gait-scenarios.md; see :func:`builtin_scenarios`); :meth:`Scenario.run` simulates it with
 :func:`pus6.simulation.simulate`.
 
 TOML schema (SI units; every table but ``[trajectory]`` is optional)::
@@ -41,6 +42,8 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     inertia = [[...], [...], [...]]   # kg m^2 about its COM, platform frame (or 3 diagonal values)
     com = [0.0, 0.05, 0.0]        # m, from P, platform frame
     known = true                  # false: the controller's model omits this payload
+    # known_fraction = 0.8        # or: the model carries this fraction of its mass and inertia
+                                  # (0.8: unknown to the controller by 20 %)
 
     [mechanism]                   # any MechanismParameters field (e.g. stroke_max = 0.5), and
     euler_rates = "exact"         # "exact" or "paper"
@@ -290,8 +293,9 @@ def _read_file(table: ConfigTable, base_dir: Path, reader: Callable[[Path], Any]
         raise table.error("file", str(exc)) from None
 
 
-def _read_payload(table: ConfigTable) -> tuple[dict[str, Any], bool]:
-    """MechanismParameters payload fields from ``[payload]`` and whether the model knows it."""
+def _read_payload(table: ConfigTable) -> tuple[dict[str, Any], float]:
+    """MechanismParameters payload fields from ``[payload]`` and the fraction of its mass and
+    inertia the controller's model carries (1: known, 0: unknown)."""
     fields: dict[str, Any] = {}
     if table.has("mass"):
         fields["payload_mass"] = table.number("mass")
@@ -302,9 +306,14 @@ def _read_payload(table: ConfigTable) -> tuple[dict[str, Any], bool]:
     if table.has("com"):
         fields["payload_com"] = table.vector("com", 3)
     known = table.boolean("known", True)
+    if table.has("known") and table.has("known_fraction"):
+        raise table.error("known_fraction", "give either known or known_fraction, not both")
+    fraction = table.number("known_fraction", 1.0 if known else 0.0)
+    if fraction < 0.0:
+        raise table.error("known_fraction", f"must be >= 0, got {fraction}")
     table.allow("mass", "inertia", "com")  # optional keys: name them all in an unknown-key message
     table.finish()
-    return fields, known
+    return fields, fraction
 
 
 def _read_gains(table: ConfigTable) -> dict[str, dict[str, Any]]:
@@ -337,7 +346,7 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
         raise ScenarioError(str(exc)) from None
 
     payload_table = root.table("payload", {})
-    payload, known = _read_payload(payload_table)
+    payload, fraction = _read_payload(payload_table)
     clash = sorted(set(payload) & set(fields))
     if clash:
         raise mechanism.error(clash[0], "the payload is also given in [payload]; give it in one place")
@@ -348,7 +357,17 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     with errors.checking():
         model_error = ModelError(*(errors.number(k, 0.0) for k in ("eps_M", "eps_C", "eps_G")))
     errors.finish()
-    return plant_params, plant_params if known else params, euler_rates, model_error
+    if fraction == 1.0:
+        model_params = plant_params
+    elif fraction == 0.0:
+        model_params = params
+    else:
+        with payload_table.checking("known_fraction"):
+            model_params = plant_params.replace(
+                payload_mass=fraction * plant_params.payload_mass,
+                payload_inertia=fraction * plant_params.payload_inertia,
+            )
+    return plant_params, model_params, euler_rates, model_error
 
 
 #: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
@@ -768,7 +787,7 @@ class Scenario:
         return Mechanism(self._s.plant_params, euler_rates=self._s.euler_rates, model_error=self._s.model_error)
 
     def model(self) -> Mechanism:
-        """The controller's nominal model (no modelling error; the payload only if known)."""
+        """The controller's nominal model (no modelling error; the payload as far as known)."""
         return Mechanism(self._s.model_params, euler_rates=self._s.euler_rates)
 
     def controller(self, kind: str | None = None, step: float | None = None) -> Controller:
