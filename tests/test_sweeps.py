@@ -49,7 +49,7 @@ values = [0.001, 0.002]
 """
 
 #: Columns whose values depend on where and how fast a run went, not on the run.
-UNSTABLE_COLUMNS = {"point_wall_time_s", "worker"}
+UNSTABLE_COLUMNS = {"point_wall_time_s", "wall_time_s", "worker"}  # wall_time_s: metrics.json (pus6.results)
 
 
 def _write(folder: Path, text: str, name: str = "sweep.toml") -> Path:
@@ -390,3 +390,23 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
     assert first.overrides["disturbance[2].omega"] == 1.0  # a quoted dotted key with an index stays one key
     more = sweep_from_text('scenario = "paper-case1"\n' + blocks[1])
     assert len(expand(more)) == 5 * 20
+
+
+# pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile in each worker
+# (about a minute on the 2-core machine): kept out of the default run.
+@pytest.mark.parametrize("kind", ["native", pytest.param("python", marks=pytest.mark.slow)])
+def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, request, kind):
+    fmu_dir = request.getfixturevalue(f"{kind}_fmu_dir")
+    out, path = local_table
+    status = main(["sweep", str(path), "--out", str(tmp_path / "fmu"), "--fmu", kind, "--fmu-dir", str(fmu_dir),
+                   "--workers", "1", "--quiet", "--no-plots"])
+    assert status == 0
+    in_process = {row["point"]: row for row in read_table(out / PARQUET)}
+    through = read_table(tmp_path / "fmu" / PARQUET)
+    assert len(through) == 4
+    assert all(row["status"] == "ok" for row in through), [row["stop_reason"] for row in through]
+    for row in through:
+        reference = in_process[row["point"]]
+        assert row["point_hash"] != reference["point_hash"]  # the engine is part of the hash
+        for metric in ("max_abs_position_error_m", "max_abs_angle_error_rad", "max_abs_force_N"):
+            assert row[metric] == pytest.approx(reference[metric], rel=1e-6), (row["point"], metric)

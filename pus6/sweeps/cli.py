@@ -61,7 +61,9 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
                         help="worker processes of the LocalCluster (default: the number of CPUs)")
     parser.add_argument("--keep-runs", action="store_true",
                         help=f"keep each run's results folder in DIR/{RUNS_FOLDER}/<point hash>/ (no figures)")
-    parser.add_argument("--fmu", choices=("python", "native"),
+    # dest: not "fmu", which makes pus6.cli.main leave with os._exit (pythonfmu in this process);
+    # the FMUs of a sweep run in the worker processes.
+    parser.add_argument("--fmu", dest="fmu_kind", choices=("python", "native"),
                         help="run each point through the pythonfmu or native FMUs (paper cases, sampled mode)")
     parser.add_argument("--fmu-dir", type=Path, metavar="DIR",
                         help="with --fmu: folder holding the FMUs; default: build them once into DIR/fmu-<kind>")
@@ -92,7 +94,7 @@ def _output_folder(args: argparse.Namespace, spec: SweepSpec) -> tuple[Path, boo
 
 def _engine(args: argparse.Namespace, spec: SweepSpec, out: Path) -> Engine:
     """The in-process engine, or the FMU engine with the FMUs checked (or built) before the sweep."""
-    if args.fmu is None:
+    if args.fmu_kind is None:
         if args.fmu_dir is not None:
             raise InputError("--fmu-dir needs --fmu python or --fmu native")
         return Engine()
@@ -102,14 +104,14 @@ def _engine(args: argparse.Namespace, spec: SweepSpec, out: Path) -> Engine:
     if base.mode != "sampled":
         raise InputError("--fmu runs a sampled co-simulation; the sweep's scenario is in continuous mode")
     fmu_parameters(base, base.step)  # a scenario the FMUs cannot express: refused before the sweep
-    folder = args.fmu_dir if args.fmu_dir is not None else out / f"fmu-{args.fmu}"
+    folder = args.fmu_dir if args.fmu_dir is not None else out / f"fmu-{args.fmu_kind}"
     missing = [name for name in FMU_FILES.values() if not (folder / name).is_file()]
     if missing and args.fmu_dir is not None:
         raise InputError(f"--fmu-dir {folder} lacks {', '.join(missing)}; build them with "
-                         f"`python build_fmu.py --kind {args.fmu} --out {folder}`")
+                         f"`python build_fmu.py --kind {args.fmu_kind} --out {folder}`")
     if missing:
-        _build_fmus(args.fmu, folder)
-    return Engine(fmu=args.fmu, fmu_dir=str(folder.resolve()))
+        _build_fmus(args.fmu_kind, folder)
+    return Engine(fmu=args.fmu_kind, fmu_dir=str(folder.resolve()))
 
 
 def _build_fmus(kind: str, folder: Path) -> None:
