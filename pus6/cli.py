@@ -548,7 +548,8 @@ def _metrics_table(metrics: Mapping[str, Any]) -> str:
 
 def _clinical_rows(metrics: Mapping[str, Any]) -> list[tuple[str, Any]]:
     """Rows ``(label with unit, value)`` of the clinical metrics (:mod:`pus6.clinical_metrics`)
-    present in ``metrics``: errors per clinical axis, gait phase lags, actuator peaks."""
+    present in ``metrics``: errors per clinical axis, gait phase lags, actuator peaks (and the
+    drives' saturation and friction, :mod:`pus6.hardware.actuation_metrics`)."""
     rows = [
         (f"max |error| {axis} ({key.rsplit('_', 1)[1]})", metrics[key])
         for axis, (key, _) in zip(AXES, axis_keys("max_abs_error"))
@@ -559,7 +560,15 @@ def _clinical_rows(metrics: Mapping[str, Any]) -> list[tuple[str, Any]]:
         for angle in ANGLE_AXES
         if f"phase_lag_{angle}_percent" in metrics
     ]
-    for key, label in (("peak_slider_speed_m_s", "peak slider speed (m/s)"), ("peak_force_ratio", "peak |force| / limit")):
+    for key, label in (
+        ("peak_slider_speed_m_s", "peak slider speed (m/s)"),
+        ("peak_slider_speed_ratio", "peak slider speed / limit"),
+        ("peak_force_ratio", "peak |force| / limit"),
+        ("drive_saturated_fraction", "drives saturated (fraction)"),  # the rest: with [actuation]
+        ("speed_limited_fraction", "speed-limited (fraction)"),
+        ("friction_force_rms_N", "friction force rms (N)"),
+        ("friction_energy_J", "friction energy (J)"),
+    ):
         if metrics.get(key) is not None:
             rows.append((label, metrics[key]))
     return rows
