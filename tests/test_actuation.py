@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from pus6.cli import _metrics_table
 from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Reference
 from pus6.errors import InputError, ParameterError, ScenarioError, SingularConfigurationError, UnreachablePoseError
 from pus6.hardware import Actuation
@@ -339,6 +340,8 @@ def test_closed_loop_paper_case1_with_realistic_drives_is_stable():
     assert metrics["slider_speed_limit_m_s"] == [0.5] * 6  # passed to the clinical metrics
     # the controller's estimate takes up the friction: dq includes the drives' effects
     assert np.abs(result.dq).max() > 0.1
+    table = _metrics_table(metrics)  # what pus6 run prints
+    assert "friction energy (J)" in table and "drives saturated (fraction)" in table
 
 
 def test_metrics_of_known_signals():
