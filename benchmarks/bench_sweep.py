@@ -57,7 +57,7 @@ def throughput(workers: int, runs: int, duration: float) -> tuple[float, float]:
     """Runs per second and wall time on a started, warmed LocalCluster of ``workers`` processes."""
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster:
         timed_sweep(sweep_text(2 * workers, 0.05, seed=99), scheduler=cluster.scheduler_address)  # warm-up
         seconds, rows = timed_sweep(sweep_text(runs, duration, seed=2), scheduler=cluster.scheduler_address)

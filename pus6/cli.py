@@ -18,7 +18,8 @@ Subcommands:
   the results up to the last sample are written and the exit status is 130 (SIGINT) or 143
   (SIGTERM), ``128 +`` the signal number as in the shell.
 * ``sweep``: a scenario over axes of parameters on a dask cluster, into one results table
-  (:mod:`pus6.sweeps`, docs/sweeps.md).
+  (:mod:`pus6.sweeps`, docs/sweeps.md); ``tune``: a search of controller design parameters on
+  the same machinery, robust over perturbed plants, with its Pareto front.
 
 Installed command plugins (:mod:`pus6.plugins`, entry-point group ``pus6.cli``) add further
 subcommands, and options and observers of ``run``: e.g. the browser viewer's ``view``,
@@ -713,7 +714,14 @@ def _add_sweep_command(commands: argparse._SubParsersAction) -> None:
     add_sweep_command(commands)
 
 
+def _add_tune_command(commands: argparse._SubParsersAction) -> None:
+    """``pus6 tune`` (:mod:`pus6.sweeps.tune_cli`)."""
+    from .sweeps.tune_cli import add_tune_command
+
+    add_tune_command(commands)
+
+
 #: Functions that register the subcommands, in the order ``pus6 --help`` lists them.
 _COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    _add_inverse_dynamics_command, _add_run_command, _add_workspace_command, _add_sweep_command,
+    _add_inverse_dynamics_command, _add_run_command, _add_workspace_command, _add_sweep_command, _add_tune_command,
 )

@@ -410,3 +410,58 @@ def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path
         assert row["point_hash"] != reference["point_hash"]  # the engine is part of the hash
         for metric in ("max_abs_position_error_m", "max_abs_angle_error_rad", "max_abs_force_N"):
             assert row[metric] == pytest.approx(reference[metric], rel=1e-6), (row["point"], metric)
+
+
+# ---------------------------------------------------------------------- tuning
+def test_design_and_plant_samples_stay_in_their_ranges():
+    from pus6.sweeps.tune import DESIGN_SPACES, design_points, plant_points
+
+    designs = design_points("digital-ade-nftsm", 0.001, 40, seed=3)
+    assert designs[0] == {} and len(designs) == 41
+    for parameter in DESIGN_SPACES["digital-ade-nftsm"]:
+        low, high = parameter.bounds(0.001)
+        values = np.array([d[parameter.name] for d in designs[1:]])
+        assert values.min() >= low and values.max() <= high
+        # Latin hypercube: one sample in each of the 40 strata (of the log for scale parameters).
+        unit = (np.log(values / low) / np.log(high / low)) if parameter.log else (values - low) / (high - low)
+        assert sorted(np.floor(unit * 40).astype(int)) == list(range(40))
+    assert DESIGN_SPACES["digital-ade-nftsm"][0].bounds(0.01) == (20.0, 80.0)  # bandwidth capped at 0.8 / h
+    plants = plant_points(20, 0.3, seed=4)
+    assert plants[0] == {} and all(abs(v) <= 0.3 for p in plants[1:] for v in p.values())
+
+
+def test_pareto_front_keeps_the_feasible_non_dominated_designs():
+    from pus6.sweeps.tune import Design, pareto_front
+
+    def design(index, error, variation, failed=0):
+        d = Design(index, {}, runs=2, failed=failed)
+        d.scores.update(error=error, force_variation=variation)
+        return d
+
+    designs = [design(0, 1.0, 50.0), design(1, 0.5, 60.0), design(2, 0.6, 70.0), design(3, 0.1, 10.0, failed=1),
+               design(4, 2.0, 40.0), design(5, 1.0, 50.0)]
+    front = pareto_front(designs)
+    assert [d.index for d in front] == [1, 0, 5, 4]  # 2 is dominated by 1; 3 is unstable on a plant
+
+
+def test_tune_scores_each_design_by_its_worst_run(tmp_path, capsys):
+    status = main(["tune", "paper-case1", "--trials", "2", "--plants", "1", "--duration", "0.2", "--workers", "1",
+                   "--out", str(tmp_path), "--quiet"])
+    assert status == 0
+    assert "Pareto front" in capsys.readouterr().out
+    import csv
+
+    designs = list(csv.DictReader(open(tmp_path / "designs.csv")))
+    assert [d["design"] for d in designs] == ["0", "1", "2"]
+    assert [float(designs[0][k]) for k in ("bandwidth", "damping", "r1", "r2")] == [80.0, 0.7, 1.5, 0.09]
+    rows = read_table(tmp_path / "1-paper-case1" / PARQUET)
+    assert len(rows) == 3 * 2
+    assert {r["model_error.eps_M"] for r in rows[:2]} == {0.05, rows[1]["model_error.eps_M"]}  # own plant first
+    for d in designs:
+        own = [r for r in rows if r["point"] // 2 == int(d["design"])]
+        assert {r["controller.digital-ade-nftsm.bandwidth"] for r in own} == {float(d["bandwidth"])}
+        worst = max(max(r["max_abs_position_error_m"], r["max_abs_angle_error_rad"]) * 1e3 for r in own)
+        assert float(d["error_mm_or_mrad"]) == pytest.approx(worst, rel=1e-12)
+        assert d["feasible"] == str(all(r["status"] == "ok" for r in own)).lower()
+    front = list(csv.DictReader(open(tmp_path / "pareto.csv")))
+    assert front and {f["design"] for f in front} <= {d["design"] for d in designs if d["feasible"] == "true"}

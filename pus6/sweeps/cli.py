@@ -132,9 +132,15 @@ class _SweepProgress:
     def __init__(self) -> None:
         from ..cli import _ProgressBar
 
-        self.bar = _ProgressBar("sweep")
+        self._new_bar = lambda: _ProgressBar("sweep")
+        self.bar = self._new_bar()
+        self._finished = 0
 
     def __call__(self, finished: int, failed: int, total: int) -> None:
+        if finished < self._finished:  # the next sweep of several (pus6 tune): a bar of its own
+            self.bar.close()
+            self.bar = self._new_bar()
+        self._finished = finished
         self.bar.label = f"sweep: {finished}/{total} runs, {failed} failed"
         self.bar(finished / total if total else 1.0)
 
