@@ -7,26 +7,36 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    and µs to read the plant's ``dq`` after new inputs (direct feedthrough, computed when read);
 2. **pus6's fmpy master** (:func:`pus6.cosim.cosimulate`, Gauss-Seidel) – the closed loop
    through the native FMUs, through the pythonfmu FMUs, and in-process
-   (:meth:`pus6.scenario.Scenario.run`): real-time factor = simulated time / wall time, and the
-   ratio native / pythonfmu;
-3. **a C host** – fmusim (the FMI standard's reference simulator, ../shared/tools/fmi-hosts)
-   running the native plant alone under its holding forces for 3 s, recording one variable
-   (open loop the platform's equilibrium is unstable: round-off makes it topple after about 4 s).
+   (:meth:`pus6.scenario.Scenario.run`): real-time factor = simulated time / wall time of the
+   stepping loop (from the master's first progress report to its end; the one-off loading of
+   the FMUs is shown apart), and the ratio native / pythonfmu;
+3. **C hosts** – pus6's own C master (``benchmarks/c_loop_master.c``: the same loop and record
+   as pus6's master, no Python) over the three native FMUs, and fmusim (the FMI standard's
+   reference simulator, ../shared/tools/fmi-hosts) running the native plant alone under its
+   holding forces for 3 s, recording one variable (open loop the platform's equilibrium is
+   unstable: round-off makes it topple after about 4 s).
 
-Targets of the native-FMU issue: >= 30x real time and >= 10x the pythonfmu FMUs in pus6's
-master; >= 100x real time in a C host. Run with ``./run bench`` or
-``python benchmarks/bench_native_fmu.py [--duration 10] [--fmu-dir DIR] [--python-fmu-dir DIR]``.
+Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
+the load average at the start and the end: on a shared machine the wall-clock factors are
+pessimistic (the CPU-time ones are what the same run gets on a quiet machine, roughly).
+
+Targets of the native-FMU issue (item 8), printed with PASS/MISS at the end: >= 30x real time
+and >= 10x the pythonfmu FMUs in pus6's master; >= 100x real time in a C host. Run with
+``./run bench`` or ``python benchmarks/bench_native_fmu.py [--duration 10] [--fmu-dir DIR]
+[--python-fmu-dir DIR] [--no-python]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +44,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))  # build_fmu.py and fmu_src live at the repository root
+sys.path.insert(0, str(HERE))  # c_loop_master.py
 
 import build_fmu  # noqa: E402
+from c_loop_master import build_c_loop_master, run_c_loop  # noqa: E402
 from pus6 import Mechanism  # noqa: E402
 from pus6.cosim import FMU_FILES, FmuInstance, _names, cosimulate, fmu_parameters  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
@@ -66,8 +78,8 @@ def python_fmus(folder: Path | None, scratch: Path) -> Path:
     return out
 
 
-def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float]]:
-    """µs per doStep of each native FMU at the paper-case1 parameters (best of 3 runs)."""
+def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float, float]]:
+    """(label, wall µs, CPU µs) per doStep of each native FMU at the paper-case1 parameters (best of 3 runs)."""
     parameters = fmu_parameters(load_scenario("paper-case1"), H)
     hold = Mechanism.paper().with_model_error(0.05, 0.05, 0.05).inverse_dynamics(
         [0.0, 0.42, 0.0, 0.0, 0.0, 0.0], np.zeros(6), np.zeros(6))
@@ -85,48 +97,88 @@ def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float]]:
         if role == "controller":
             home = (ctypes.c_double * 12)(0.0, 0.42, 0.0, 0.0, 0.0, 0.0, 0.0, 0.42, 0.0, 0.0, 0.0, 0.0)
             unit.set(unit.references(_names("x") + _names("x_d")), home)
-        best, initial = np.inf, unit.slave.getFMUstate()  # each run from the initial state (FMU state)
+        best, best_cpu, initial = np.inf, np.inf, unit.slave.getFMUstate()  # each run from the initial state
         for _ in range(3):
             unit.slave.setFMUstate(initial)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             for k in range(repeats):
                 unit.step(k * H, H)
             best = min(best, (time.perf_counter() - start) / repeats)
+            best_cpu = min(best_cpu, (time.thread_time() - cpu) / repeats)
         unit.slave.freeFMUstate(initial)
-        rows.append((f"doStep {label}", best * 1e6))
+        rows.append((f"doStep {label}", best * 1e6, best_cpu * 1e6))
         if role == "plant" and "max_step" not in extra:
             tau_refs, dq_refs = unit.references(_names("tau")), unit.references(_names("dq"))
             tau, dq = (ctypes.c_double * 6)(*hold), (ctypes.c_double * 6)()
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             for _ in range(repeats):
                 unit.set(tau_refs, tau)
                 unit.get(dq_refs, dq)
-            rows.append(("set tau + get dq (plant, computed when read)", (time.perf_counter() - start) / repeats * 1e6))
+            rows.append(("set tau + get dq (plant, computed when read)", (time.perf_counter() - start) / repeats * 1e6,
+                         (time.thread_time() - cpu) / repeats * 1e6))
         unit.close()
     return rows
 
 
-def closed_loop(native: Path, python: Path | None, duration: float) -> list[tuple[str, float, float]]:
-    """(label, wall s, real-time factor) of paper-case1 over ``duration`` s, one after another."""
+@dataclass
+class Run:
+    """One timed run: simulated seconds, wall seconds of the loop, CPU seconds, setup wall seconds."""
+
+    label: str
+    simulated: float
+    wall: float
+    cpu: float
+    setup: float = 0.0
+
+    @property
+    def factor(self) -> float:
+        """Real-time factor (simulated / wall)."""
+        return self.simulated / self.wall
+
+    @property
+    def cpu_factor(self) -> float:
+        """Simulated / CPU seconds."""
+        return self.simulated / self.cpu
+
+
+def closed_loop(native: Path, python: Path | None, duration: float) -> list[Run]:
+    """paper-case1 over ``duration`` s in pus6's master (native, native max_step = h, pythonfmu) and in-process."""
     scenario = load_scenario("paper-case1")
-    runs = [("native FMUs, pus6 master", lambda: cosimulate(scenario, duration=duration, fmu_dir=native)),
-            ("native FMUs, plant max_step = h", lambda: cosimulate(scenario, duration=duration, fmu_dir=native,
-                                                                  parameters={"plant": {"max_step": H}})),
-            ("in-process (Scenario.run)", lambda: scenario.run(duration=duration))]
+    runs = [("native FMUs, pus6 master", native, None),
+            ("native FMUs, plant max_step = h, pus6 master", native, {"plant": {"max_step": H}})]
     if python is not None:
-        runs.insert(2, ("pythonfmu FMUs, pus6 master", lambda: cosimulate(scenario, duration=duration, fmu_dir=python)))
+        runs.append(("pythonfmu FMUs, pus6 master", python, None))
     rows = []
-    for label, run in runs:
+    for label, folder, extra in runs:
+        marks: list[tuple[float, float]] = []
         start = time.perf_counter()
-        result = run()
-        wall = time.perf_counter() - start
+        result = cosimulate(scenario, duration=duration, fmu_dir=folder, parameters=extra,
+                            progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
+        end, cpu_end = time.perf_counter(), time.process_time()
         assert result.stable, (label, result.failure)
-        rows.append((label, wall, duration / wall))
+        # The loop from its first report (after step 0) to the end; loading and initialising before it.
+        rows.append(Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start))
+    start, cpu = time.perf_counter(), time.process_time()
+    result = scenario.run(duration=duration)
+    rows.append(Run("in-process (Scenario.run)", duration, time.perf_counter() - start, time.process_time() - cpu))
+    assert result.stable
     return rows
 
 
-def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[tuple[str, float, float]]:
-    """(label, wall s, real-time factor) of the native plant alone in fmusim, holding forces."""
+def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
+    """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step = h."""
+    exe = build_c_loop_master(scratch)
+    scenario = load_scenario("paper-case1")
+    rows = []
+    for label, extra in (("C master, native FMUs", None), ("C master, native FMUs, plant max_step = h", {"plant": {"max_step": H}})):
+        result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
+        assert not result.failure, (label, result.failure)
+        rows.append(Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds))
+    return rows
+
+
+def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
+    """The native plant alone in fmusim under holding forces (wall includes fmusim's loading of the FMU)."""
     if not FMUSIM.is_file():
         return []
     hold = Mechanism.paper().inverse_dynamics([0.0, 0.42, 0.0, 0.0, 0.0, 0.0], np.zeros(6), np.zeros(6))
@@ -139,11 +191,30 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[tuple[str
         command = [str(FMUSIM), "--interface-type", "cs", "--stop-time", repr(duration), "--output-interval", repr(H),
                    "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
                    *extra, str((native / "Pus6Plant.fmu").resolve())]
-        start = time.perf_counter()
+        start, children = time.perf_counter(), os.times()
         subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
-        wall = time.perf_counter() - start
-        rows.append((label, wall, duration / wall))
+        wall, after = time.perf_counter() - start, os.times()
+        cpu = (after.children_user - children.children_user) + (after.children_system - children.children_system)
+        rows.append(Run(label, duration, wall, max(cpu, 1e-9)))
     return rows
+
+
+def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, str]]:
+    """(target, measured, required, unit) of issue 8, item 8."""
+    by_label = {run.label: run for run in loop}
+    native = by_label["native FMUs, pus6 master"]
+    rows = [("native FMUs in pus6's master, x real time", native.factor, 30.0, "x")]
+    if "pythonfmu FMUs, pus6 master" in by_label:
+        rows.append(("native / pythonfmu in pus6's master", native.factor / by_label["pythonfmu FMUs, pus6 master"].factor,
+                     10.0, "x"))
+    default_hosts = [run for run in hosts if "max_step" not in run.label]
+    for run in default_hosts:
+        rows.append((f"{run.label}, x real time", run.factor, 100.0, "x"))
+    return rows
+
+
+def _load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
 def main() -> None:
@@ -157,29 +228,27 @@ def main() -> None:
     try:
         native = native_fmus(args.fmu_dir, scratch)
         python = None if args.no_python else python_fmus(args.python_fmu_dir, scratch)
-        print(f"Native FMUs ({native}); paper-case1, h = {H * 1e3:g} ms")
-        print(f"\n{'per call':<52} {'µs':>8}")
-        for label, us in per_call(native):
-            print(f"{label:<52} {us:8.1f}")
+        start_load = _load()
+        print(f"Native FMUs ({native}); paper-case1, h = {H * 1e3:g} ms; load average {start_load} (2 cores)")
+        print(f"\n{'per call (best of 3)':<52} {'µs':>8} {'µs CPU':>8}")
+        for label, us, cpu_us in per_call(native):
+            print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
         loop = closed_loop(native, python, args.duration)
-        host = fmusim_plant(native, FMUSIM_DURATION, scratch)
-        print(f"\n{'closed loop / host (' + format(args.duration, 'g') + f' s; fmusim {FMUSIM_DURATION:g} s)':<52} {'wall s':>8} "
-              f"{'x real time':>12} {'µs/step':>8}")
-        for label, wall, factor in [*loop, *host]:
-            simulated = FMUSIM_DURATION if label.startswith("fmusim") else args.duration
-            print(f"{label:<52} {wall:8.2f} {factor:12.1f} {wall / (simulated / H) * 1e6:8.1f}")
-        factors = {label: factor for label, _, factor in loop}
-        if python is not None:
-            ratio = factors["native FMUs, pus6 master"] / factors["pythonfmu FMUs, pus6 master"]
-            print(f"\nnative / pythonfmu in pus6's master: {ratio:.1f}x (target >= 10x)")
-        print(f"native in pus6's master: {factors['native FMUs, pus6 master']:.1f}x real time (target >= 30x)")
-        if host:
-            print(f"C host (fmusim, plant alone): {max(f for _, _, f in host):.1f}x real time at best (target >= 100x)")
+        hosts = [*c_master(native, args.duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
+        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s; fmusim {FMUSIM_DURATION:g} s, plant alone)':<52} "
+              f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
+        for run in [*loop, *hosts]:
+            print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
+                  f"{run.cpu_factor:10.1f} {run.setup:8.2f}")
+        print(f"\nload average at the end {_load()} (at the start {start_load}): above ~1 the wall-clock factors are "
+              "pessimistic")
+        print(f"\n{'target (issue 8, item 8)':<60} {'measured':>9} {'required':>9}")
+        for label, measured, required, unit in targets(loop, hosts):
+            verdict = "PASS" if measured >= required else "MISS"
+            print(f"{label:<60} {measured:8.1f}{unit} {'>= ' + format(required, 'g') + unit:>9}  {verdict}")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     sys.stdout.flush()
-    import os
-
     os._exit(0)  # pythonfmu FMUs may abort the interpreter at exit (docs/fmu.md)
 
 

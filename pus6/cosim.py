@@ -64,6 +64,28 @@ def _names(prefix: str) -> list[str]:
 _WARNING = 1
 
 
+_DO_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
+class RawFunctions:
+    """``fmi2GetReal``, ``fmi2SetReal`` and ``fmi2DoStep`` of one instance for the master's loop.
+
+    ``get(component, refs, n, values)`` and ``set(...)`` take ctypes objects only
+    (``component`` a ``c_void_p``, ``refs`` and ``values`` arrays or ``c_void_p`` addresses,
+    ``n`` a ``c_size_t``) and convert nothing: the fastest call ctypes has (measured in
+    ``benchmarks/bench_native_fmu.py``). ``step(component, t, h, 1)`` takes Python numbers.
+    """
+
+    __slots__ = ("component", "get", "set", "step")
+
+    def __init__(self, component: int, dll: ctypes.CDLL) -> None:
+        self.component = ctypes.c_void_p(component)
+        library = ctypes.CDLL(dll._name, handle=dll._handle)  # the loaded library, without fmpy's signatures
+        self.get, self.set = library.fmi2GetReal, library.fmi2SetReal
+        self.get.restype = self.set.restype = ctypes.c_int
+        self.step = _DO_STEP(ctypes.cast(dll.fmi2DoStep, ctypes.c_void_p).value)
+
+
 class FmuInstance:
     """One FMU instance with a logger that keeps its messages, and fast real I/O.
 
@@ -106,6 +128,9 @@ class FmuInstance:
         # when it bound them), without fmpy's per-call Python wrapper: a few µs per call.
         dll = self.slave.dll
         self._get_real, self._set_real, self._do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
+        #: The same three functions taking plain addresses (int) for the component, the value
+        #: references and the values: the master's loop passes addresses into its record.
+        self.raw = RawFunctions(self.slave.component, dll)
 
     def _log(self, env, instance, status, category, message) -> None:
         label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
@@ -160,11 +185,15 @@ class FmuInstance:
         if self._do_step(self.slave.component, t, h, 1) > _WARNING:
             self._fail(f"doStep at t = {t:.9g} s")
 
-    def _fail(self, what: str) -> None:
-        """Raise :class:`CoSimulationError` for a failed call, with the last messages of the FMU's log."""
+    def _failure(self, what: str) -> str:
+        """Message for a failed call, with the last messages of the FMU's log."""
         errors = [m for m in self.messages if not m.startswith("[OK]")][-3:]
         detail = ("; FMU log: " + " | ".join(line.splitlines()[0] for line in errors)) if errors else ""
-        raise CoSimulationError(f"{self.name}: {what} failed{detail}")
+        return f"{self.name}: {what} failed{detail}"
+
+    def _fail(self, what: str) -> None:
+        """Raise :class:`CoSimulationError` for a failed call (:meth:`_failure`)."""
+        raise CoSimulationError(self._failure(what))
 
     def close(self) -> None:
         """Terminate and free the instance, and remove the unzipped files.
@@ -208,6 +237,12 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
         other than the paper cases).
     """
     case = SCENARIO_CASES.get(scenario.name)
+    if scenario.supervisor_limits() is not None:
+        raise InputError(
+            f"scenario {scenario.name!r} has a [supervisor] table: this master does not drive the controller FMU's "
+            "supervisor (parameter supervisor = 1, the supervisor_* limits and the estop input, docs/safety.md); "
+            "use the in-process simulator"
+        )
     if case is None:
         raise InputError(
             f"scenario {scenario.name!r} cannot run through the FMUs: the scenario FMU knows the paper cases "
@@ -323,63 +358,99 @@ _RECORD = {"x": 0, "x_dot": 6, "d": 12, "x_d": 18, "x_d_dot": 24, "x_d_ddot": 30
 assert set(_RECORD) == set(SIGNALS), "the master records every signal of pus6.simulation"
 
 
+#: Steps between the master's divergence checks (it checks the recorded rows in blocks).
+_CHECK_EVERY = 128
+_ROW_BYTES = 66 * 8
+
+
+def _first_divergence(record: np.ndarray, start: int, stop: int, limit: float) -> int | None:
+    """First row in ``record[start:stop]`` whose pose error exceeds ``limit`` (or is NaN), else None."""
+    error = np.abs(record[start:stop, 0:6] - record[start:stop, 18:24]).max(axis=1)
+    bad = np.flatnonzero(~(error <= limit))
+    return start + int(bad[0]) if bad.size else None
+
+
 def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=None) -> SimulationResult:
+    """The fixed-step loop: each FMU reads and writes the rows of ``record`` in place.
+
+    Per communication point ``t_k`` the FMUs write straight into row ``k`` of the record (plant
+    state, reference, controller outputs, dq) and read their inputs from it: ten FMI calls, no
+    copies and no allocation. The divergence test runs on blocks of recorded rows; the first
+    diverged row ends the result exactly where a test at every step would have ended it.
+    """
     plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
-    doubles = lambda k: (ctypes.c_double * k)()  # noqa: E731
-    plant_state = plant.references(_names("x") + _names("x_dot") + _names("d"))
-    plant_inputs = plant.references(_names("tau") + _names("wrench"))
-    plant_dq = plant.references(_names("dq"))
-    reference = scenario.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot") + _names("wrench"))
-    ctrl_state = controller.references(_names("x") + _names("x_dot"))
-    ctrl_reference = controller.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot"))
-    ctrl_outputs = controller.references(_names("tau") + _names("dq_hat") + _names("s"))
-    state, ref, c_out, p_in, dq = doubles(18), doubles(24), doubles(18), doubles(12), doubles(6)
-    state_np, ref_np, c_out_np, p_in_np, dq_np = (np.ctypeslib.as_array(b) for b in (state, ref, c_out, p_in, dq))
+    refs = {
+        "plant_state": plant.references(_names("x") + _names("x_dot") + _names("d")),  # -> columns 0:18
+        "plant_inputs": plant.references(_names("wrench") + _names("tau")),  # <- columns 36:48
+        "plant_dq": plant.references(_names("dq")),  # -> columns 60:66
+        "reference": scenario.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot") + _names("wrench")),
+        "ctrl_state": controller.references(_names("x") + _names("x_dot")),  # <- columns 0:12
+        "ctrl_reference": controller.references(_names("x_d") + _names("x_d_dot") + _names("x_d_ddot")),  # <- 18:36
+        "ctrl_outputs": controller.references(_names("tau") + _names("dq_hat") + _names("s")),  # -> columns 42:60
+    }
+    p, c, sc = plant.raw, controller.raw, scenario.raw
+    pc, cc, scc = p.component, c.component, sc.component
+    r_state, r_inputs, r_dq, r_ref, r_c_state, r_c_ref, r_c_out = refs.values()
+    n6, n12, n18, n24 = (ctypes.c_size_t(k) for k in (6, 12, 18, 24))
     record = np.empty((n + 1, 66))
+    base = record.ctypes.data
+    # Addresses in the current row: columns 0 (x, x_dot, d), 18 (reference), 36 (wrench, tau), 42 (controller
+    # outputs) and 60 (dq); moved to the next row at every step.
+    at0, at18, at36, at42, at60 = (ctypes.c_void_p() for _ in range(5))
+    held, fresh = np.zeros(6), np.empty(6)  # jacobi: the forces of the previous communication point
     failure = ""
-    count = 0
+    count = checked = read = 0  # rows recorded, rows checked for divergence, rows holding state and reference
     report_every = max(1, n // 100)
     for k in range(n + 1):
         if stop is not None and stop():
             failure = interrupted_reason(float((count - 1) * h) if count else None)
             break
         t = k * h
-        plant.get(plant_state, state)
-        scenario.get(reference, ref)
-        if not np.abs(state_np[0:6] - ref_np[0:6]).max() <= limit:  # also NaN
-            failure = _check_divergence(t, state_np[0:6], ref_np[0:6], limit)
+        row = base + k * _ROW_BYTES
+        at0.value, at18.value, at36.value, at42.value, at60.value = row, row + 144, row + 288, row + 336, row + 480
+        if p.get(pc, r_state, n18, at0) > _WARNING:
+            plant._fail("fmi2GetReal")
+        if sc.get(scc, r_ref, n24, at18) > _WARNING:
+            scenario._fail("fmi2GetReal")
+        read = k + 1
+        if c.set(cc, r_c_state, n12, at0) > _WARNING:
+            controller._fail("fmi2SetReal")
+        if c.set(cc, r_c_ref, n18, at18) > _WARNING:
+            controller._fail("fmi2SetReal")
+        if c.step(cc, t, h, 1) > _WARNING:
+            failure = controller._failure(f"doStep at t = {t:.9g} s")
+            count = k
             break
-        p_in_np[6:12] = ref_np[18:24]
+        if c.get(cc, r_c_out, n18, at42) > _WARNING:
+            controller._fail("fmi2GetReal")
         if coupling == "jacobi":
-            p_in_np[0:6] = c_out_np[0:6]  # forces from the previous communication point
-        controller.set(ctrl_state, state)  # the first 12 of x, x_dot, d
-        controller.set(ctrl_reference, ref)  # the first 18 of x_d, x_d_dot, x_d_ddot, wrench
-        try:
-            controller.step(t, h)
-        except CoSimulationError as exc:
-            failure = str(exc)
-            break
-        controller.get(ctrl_outputs, c_out)
-        if coupling == "gauss-seidel":
-            p_in_np[0:6] = c_out_np[0:6]
-        plant.set(plant_inputs, p_in)
-        plant.get(plant_dq, dq)
-        row = record[k]
-        row[0:18] = state_np
-        row[18:42] = ref_np
-        row[42:48] = p_in_np[0:6]
-        row[48:60] = c_out_np[6:18]
-        row[60:66] = dq_np
+            fresh[:] = record[k, 42:48]
+            record[k, 42:48] = held
+            held[:] = fresh
+        if p.set(pc, r_inputs, n12, at36) > _WARNING:
+            plant._fail("fmi2SetReal")
+        if p.get(pc, r_dq, n6, at60) > _WARNING:
+            plant._fail("fmi2GetReal")
         count = k + 1
         if k < n:
-            try:
-                plant.step(t, h)
-                scenario.step(t, h)
-            except CoSimulationError as exc:
-                failure = str(exc)
+            if p.step(pc, t, h, 1) > _WARNING:
+                failure = plant._failure(f"doStep at t = {t:.9g} s")
                 break
+            if sc.step(scc, t, h, 1) > _WARNING:
+                failure = scenario._failure(f"doStep at t = {t:.9g} s")
+                break
+        if count - checked >= _CHECK_EVERY:
+            diverged = _first_divergence(record, checked, count, limit)
+            if diverged is not None:
+                break
+            checked = count
         if progress is not None and k % report_every == 0:
             progress(k / n)
+    # Every row read is checked (a failed controller step has read row `count`, not recorded).
+    diverged = _first_divergence(record, checked, read, limit) if read > checked else None
+    if diverged is not None:
+        count = diverged
+        failure = _check_divergence(diverged * h, record[diverged, 0:6], record[diverged, 18:24], limit)
     return SimulationResult(
         time=np.arange(count) * h,
         signals={name: record[:count, column : column + 6].copy() for name, column in _RECORD.items()},

@@ -73,6 +73,15 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit
+def _exchange_rows(M: np.ndarray, k: int, i: int, swap, start: int) -> None:
+    """Exchange rows ``k`` and ``i`` of ``M`` from column ``start`` on where ``swap`` holds (branch-free)."""
+    for j in range(start, M.shape[1]):
+        upper, lower = M[k, j], M[i, j]
+        M[k, j] = scalar_ops.select(swap, lower, upper)
+        M[i, j] = scalar_ops.select(swap, upper, lower)
+
+
+@njit
 def inverse(A: np.ndarray) -> np.ndarray:
     """``A^-1`` by Gaussian elimination with the partial pivoting of :func:`solve`, all columns at once.
 
@@ -93,14 +102,8 @@ def inverse(A: np.ndarray) -> np.ndarray:
     for k in range(n):
         for i in range(k + 1, n):
             swap = abs(M[i, k]) > abs(M[k, k])
-            for j in range(k, n):
-                upper, lower = M[k, j], M[i, j]
-                M[k, j] = scalar_ops.select(swap, lower, upper)
-                M[i, j] = scalar_ops.select(swap, upper, lower)
-            for j in range(n):
-                upper, lower = X[k, j], X[i, j]
-                X[k, j] = scalar_ops.select(swap, lower, upper)
-                X[i, j] = scalar_ops.select(swap, upper, lower)
+            _exchange_rows(M, k, i, swap, k)
+            _exchange_rows(X, k, i, swap, 0)
         smallest_pivot = scalar_ops.minimum(abs(M[k, k]), smallest_pivot)
         for i in range(k + 1, n):
             factor = M[i, k] / M[k, k]

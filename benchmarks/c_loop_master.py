@@ -1,0 +1,103 @@
+"""Build and run benchmarks/c_loop_master.c: pus6's closed loop over the native FMUs in a C master.
+
+:func:`run_c_loop` writes the setup file the C master reads (the FMUs' libraries and GUIDs, the
+parameters of :func:`pus6.cosim.fmu_parameters`, the value references of the signal groups),
+runs it and returns the recorded signals with the same names as a
+:class:`pus6.simulation.SimulationResult`, and the wall time of the loop alone.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pus6.cosim import _RECORD, FMU_FILES, _names, fmu_parameters
+from pus6.scenario import Scenario
+
+SOURCE = Path(__file__).resolve().parent / "c_loop_master.c"
+
+#: Signal groups of the C master: (role, variable prefixes), in the order of its record columns.
+GROUPS = {
+    "plant_state": ("plant", ("x", "x_dot", "d")),
+    "reference": ("scenario", ("x_d", "x_d_dot", "x_d_ddot", "wrench")),
+    "ctrl_state": ("controller", ("x", "x_dot")),
+    "ctrl_reference": ("controller", ("x_d", "x_d_dot", "x_d_ddot")),
+    "ctrl_outputs": ("controller", ("tau", "dq_hat", "s")),
+    "plant_inputs": ("plant", ("wrench", "tau")),
+    "plant_dq": ("plant", ("dq",)),
+}
+
+
+@dataclass
+class CLoopRun:
+    """What the C master recorded: ``time`` (s), ``signals`` by name (N, 6), wall times of the loop and of
+    the setup, CPU time of the loop (s)."""
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    loop_seconds: float
+    setup_seconds: float
+    cpu_seconds: float
+    failure: str
+
+
+def build_c_loop_master(out_dir: Path) -> Path:
+    """Compile the C master (gcc -O2, fmpy's FMI 2.0 headers) into ``out_dir``."""
+    import fmpy
+
+    exe = Path(out_dir) / "c_loop_master"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o", str(exe),
+                    str(SOURCE), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def run_c_loop(exe: Path, fmu_dir: Path, scenario: Scenario, duration: float, step: float = 1e-3,
+               parameters: dict[str, dict[str, float | int]] | None = None, divergence_limit: float = 0.1) -> CLoopRun:
+    """Run ``scenario`` for ``duration`` s at ``step`` s through the native FMUs in ``fmu_dir``.
+
+    ``parameters`` adds FMU parameters by role, as :func:`pus6.cosim.cosimulate`'s.
+    """
+    from fmpy import read_model_description
+
+    steps = int(round(duration / step))
+    values = fmu_parameters(scenario, step)
+    for role, extra in (parameters or {}).items():
+        values[role] = {**values[role], **extra}
+    work = Path(tempfile.mkdtemp(prefix="pus6_c_loop_"))
+    try:
+        lines, variables = [], {}
+        for role in ("scenario", "controller", "plant"):
+            fmu = Path(fmu_dir) / FMU_FILES[role]
+            description = read_model_description(str(fmu))
+            identifier = description.coSimulation.modelIdentifier
+            with zipfile.ZipFile(fmu) as archive:
+                archive.extract(f"binaries/linux64/{identifier}.so", work / role)
+            variables[role] = {v.name: v for v in description.modelVariables}
+            lines.append(f"fmu {role} {work / role / 'binaries' / 'linux64' / f'{identifier}.so'} {description.guid}")
+            for name, value in values[role].items():
+                variable = variables[role][name]
+                kind = "integer" if variable.type == "Integer" else "real"
+                lines.append(f"{kind} {role} {variable.valueReference} {float(value)!r}")
+        for group, (role, prefixes) in GROUPS.items():
+            refs = [variables[role][n].valueReference for prefix in prefixes for n in _names(prefix)]
+            lines.append(f"refs {group} {len(refs)} {' '.join(map(str, refs))}")
+        (work / "setup.txt").write_text("\n".join(lines) + "\n")
+        done = subprocess.run([str(exe), str(work / "setup.txt"), str(steps), repr(step), repr(divergence_limit),
+                               str(work / "record.csv")], capture_output=True, text=True)
+        if done.returncode not in (0, 1):
+            raise RuntimeError(f"c_loop_master failed (exit {done.returncode}): {done.stderr[-2000:]}")
+        report = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+        timing = report["rows"].split()
+        record = np.loadtxt(work / "record.csv", delimiter=",", skiprows=1, ndmin=2)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    signals = {name: record[:, 1 + column : 7 + column] for name, column in _RECORD.items()}
+    return CLoopRun(time=record[:, 0], signals=signals, loop_seconds=float(timing[2]), setup_seconds=float(timing[4]),
+                    cpu_seconds=float(timing[6]), failure=report.get("failure", ""))
