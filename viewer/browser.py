@@ -8,8 +8,8 @@ SwiftShader (software), so a first frame takes seconds: wait for pixels, not for
   until it prints its URL, stopped on exit;
 * :func:`launch`, :func:`open_page` – the browser and a page on the viewer, with viser's
   "software WebGL" notification closed;
-* :func:`scene_pixels`, :func:`colour_mask`, :func:`wait_for_pixels` – screenshots of the 3D
-  region (left of the GUI panel) as arrays and colour tests on them;
+* :func:`canvas_box`, :func:`scene_pixels`, :func:`colour_mask`, :func:`wait_for_pixels` – the
+  3D canvas's box (left of the docked GUI panel), its screenshots as arrays and colour tests;
 * :func:`readout_time`, :func:`plot_cursor_times` – the time the viewer's readout shows, and
   where the cursors of its uPlot charts are (from the page's uPlot objects).
 """
@@ -40,6 +40,7 @@ __all__ = [
     "wait_for_pixels",
     "readout_time",
     "plot_cursor_times",
+    "canvas_box",
     "PANEL_WIDTH",
 ]
 
@@ -56,9 +57,9 @@ LAUNCH_ARGS = (
     "--disable-sync",
     "--enable-unsafe-swiftshader",
 )
-#: Width (px) of viser's GUI panel ("large", as the viewer sets it) at the right edge, with its margin:
-#: left out of scene screenshots.
-PANEL_WIDTH = 410
+#: Width (px) left out at the right edge of scene screenshots: None: the viewer's canvas box
+#: (its panel is docked and does not cover the canvas); 0: the whole page (an HTML export).
+PANEL_WIDTH = None
 _URL = re.compile(r"http://[\w.\-]+:\d+")
 _TIME = re.compile(r"t = (-?\d+\.\d+) s of")
 
@@ -148,10 +149,25 @@ def open_page(browser, url: str, width: int = 1280, height: int = 800):
     return page
 
 
-def scene_pixels(page, panel_width: int = PANEL_WIDTH) -> np.ndarray:
-    """Screenshot of the 3D region (the viewport left of the GUI panel), (H, W, 3) uint8."""
-    size = page.viewport_size
-    clip = {"x": 0, "y": 0, "width": size["width"] - panel_width, "height": size["height"]}
+def canvas_box(page) -> dict[str, float]:
+    """Box (px) of the page's largest canvas, the 3D view: ``x``, ``y``, ``width``, ``height``
+    (even sizes, as video encoders want)."""
+    box = page.evaluate(
+        "() => { const c = [...document.querySelectorAll('canvas')].sort((a, b) => "
+        "b.clientWidth * b.clientHeight - a.clientWidth * a.clientHeight)[0]; const r = c.getBoundingClientRect(); "
+        "return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
+    )
+    return {**box, "width": 2 * int(box["width"] // 2), "height": 2 * int(box["height"] // 2)}
+
+
+def scene_pixels(page, panel_width: int | None = PANEL_WIDTH) -> np.ndarray:
+    """Screenshot of the 3D region, (H, W, 3) uint8: the canvas box (``panel_width=None``), or
+    the viewport without ``panel_width`` px at its right edge."""
+    if panel_width is None:
+        clip = canvas_box(page)
+    else:
+        size = page.viewport_size
+        clip = {"x": 0, "y": 0, "width": size["width"] - panel_width, "height": size["height"]}
     return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB"))
 
 
@@ -161,7 +177,7 @@ def colour_mask(image: np.ndarray, low: Sequence[int], high: Sequence[int]) -> n
 
 
 def wait_for_pixels(
-    page, test: Callable[[np.ndarray], bool], timeout: float = 60.0, panel_width: int = PANEL_WIDTH
+    page, test: Callable[[np.ndarray], bool], timeout: float = 60.0, panel_width: int | None = PANEL_WIDTH
 ) -> np.ndarray:
     """Poll scene screenshots until ``test(image)`` holds; returns that image, or raises
     AssertionError after ``timeout`` s."""

@@ -106,7 +106,10 @@ class Session:
             except AssertionError:  # viser: not reported yet
                 time.sleep(0.1)
                 continue
-            self.player.redraw()
+            if len(self.player.recording):
+                self.player.redraw()  # the first frame places the camera
+            else:  # a live run that has not started: frame the home pose now
+                self._frame_camera(self.app.home)
             return
 
     # ------------------------------------------------------------------ wiring
@@ -123,7 +126,7 @@ class Session:
         timeline.view.on_click(lambda _: self.apply_preset(timeline.view.value))
         timeline.exaggeration.on_update(lambda _: self.set_exaggeration(timeline.k))
         for layer, box in timeline.layers.items():
-            box.on_update(lambda _, layer=layer, box=box: self.scene.set_visible(layer, box.value))
+            box.on_update(lambda _, layer=layer, box=box: self._show_layer(layer, box.value))
         self.peak.on_click(lambda _: self.seek(self.app.peak_time))
         self.bookmark.on_click(lambda _: self.add_bookmark())
         on_value(self.bookmarks, self._bookmark_chosen)
@@ -154,6 +157,10 @@ class Session:
         recording = self.player.recording
         self.player.seek(min(max(t, recording.start), recording.end))
         self.timeline.show_state(self.player.playing, self.player.follow_live)
+
+    def _show_layer(self, layer: str, visible: bool) -> None:
+        self.scene.set_visible(layer, visible)
+        self.player.redraw()  # the arrow comes back with the next frame
 
     def add_bookmark(self) -> None:
         """Remember the current time in the bookmarks list."""

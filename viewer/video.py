@@ -22,7 +22,7 @@ import numpy as np
 from PIL import Image
 
 from .app import ViewerApp, sample_step
-from .browser import launch, open_page
+from .browser import canvas_box, launch, open_page
 from .errors import ViewerError
 from .export import ExportSummary, frame_times
 from .manifest import BodyMesh
@@ -33,16 +33,6 @@ __all__ = ["write_video", "VIDEO_SIZE"]
 #: Browser viewport (px); the video is the canvas part (the panel is docked on the right).
 VIDEO_SIZE = (1280, 720)
 _DRAWN = "() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(() => done(true))))"
-
-
-def _canvas_box(page) -> dict[str, float]:
-    box = page.evaluate(
-        "() => { const c = [...document.querySelectorAll('canvas')].sort((a, b) => "
-        "b.width * b.height - a.width * a.height)[0]; const r = c.getBoundingClientRect(); "
-        "return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
-    )
-    # Even sizes for H.264 (yuv420p).
-    return {**box, "width": 2 * int(box["width"] // 2), "height": 2 * int(box["height"] // 2)}
 
 
 def write_video(
@@ -87,7 +77,7 @@ def write_video(
                 raise ViewerError(f"the browser did not draw the viewer within {timeout:g} s")
             session = next(iter(app.sessions.values()))
             session.player.stop()  # frames are shown one by one below, not by the clock
-            box = _canvas_box(page)
+            box = canvas_box(page)
             writer = imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=2)
             started = time.perf_counter()
             try:
