@@ -11,6 +11,12 @@ time, 2 NFTSM, 3 computed-torque PD, 4 boundary-layer SMC), the gains of each ki
 6-vectors named ``<prefix>_<gain>`` (defaults as in :mod:`pus6.control`), ``force_limit``
 (N, 0 = none), ``period`` (the sampling period the digital design is made for; doStep must
 use it), and the nominal mechanism parameters. All control laws come from ``pus6``.
+
+Safety supervisor (docs/safety.md): ``supervisor = 1`` wraps the law in
+:class:`pus6.safety.Supervised` with the limits ``supervisor_<limit>`` and the e-stop input
+``estop`` (pressed when > 0.5); outputs ``supervisor_state``, ``trip_reason``, ``trip_time``,
+``trip_index``, ``trip_value`` and the reference the law tracked, ``x_d_used``, ``x_d_dot_used``,
+``x_d_ddot_used`` (the inputs until a trip, then the stop).
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ from pus6.control import (
     Reference,
 )
 from pus6.control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
+from pus6.safety import Supervised, SupervisorLimits
+from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
 from pus6.scenario import CONTROLLER_KINDS
 
 from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
@@ -59,6 +67,41 @@ KINDS = (
 )
 
 
+#: Supervisor parameters ``supervisor_<field>`` (fields of :class:`pus6.safety.SupervisorLimits`)
+#: -> (unit, description); 6-vectors, then scalars. The stroke is the mechanism's
+#: (``stroke_min``, ``stroke_max``), as :meth:`SupervisorLimits.for_mechanism` takes it.
+SUPERVISOR_VECTORS = {
+    "pose_min": ("", "workspace box, lower bounds (m, rad; -1e6 = none)"),
+    "pose_max": ("", "workspace box, upper bounds (m, rad; 1e6 = none)"),
+    "pose_margin": ("", "allowance kept inside the box (m, rad)"),
+    "rate_max": ("", "largest |pose rate| (m/s, rad/s)"),
+    "force_max": ("N", "largest |force demand| per actuator"),
+    "deceleration": ("", "deceleration limits of the stop (m/s2, rad/s2)"),
+}
+SUPERVISOR_SCALARS = {
+    "stroke_margin": ("m", "allowance kept inside the slider stroke"),
+    "condition_max": ("", "largest condition number kappa"),
+}
+#: Outputs of the supervisor (pus6.safety.kernels.supervisor_outputs), in that order.
+SUPERVISOR_OUTPUTS = {
+    "supervisor_state": ("", "0 off, 1 monitoring, 2 braking, 3 holding at rest"),
+    "trip_reason": ("", "0 none, 1 e-stop, 2 workspace, 3 stroke, 4 rate, 5 force, 6 conditioning"),
+    "trip_time": ("s", "sample time of the trip (0 before one)"),
+    "trip_index": ("", "axis, leg or actuator (1-6) of the trip; 0 for e-stop and conditioning"),
+    "trip_value": ("", "the value that tripped it (m, rad, m/s, rad/s, N or -)"),
+}
+#: The box bound that means "none" (m, rad).
+UNBOUNDED_POSE = 1e6
+
+
+def _supervisor_defaults() -> dict[str, np.ndarray | float]:
+    """Start values of the supervisor parameters: pus6's defaults (the box unbounded)."""
+    limits = SupervisorLimits()
+    values = {name: np.array(getattr(limits, name), dtype=float) for name in SUPERVISOR_VECTORS}
+    values["pose_min"], values["pose_max"] = np.full(6, -UNBOUNDED_POSE), np.full(6, UNBOUNDED_POSE)
+    return {**values, **{name: float(getattr(limits, name)) for name in SUPERVISOR_SCALARS}}
+
+
 class Pus6Controller(Pus6Slave):
     """Sampled controller of the 6-PUS mechanism (nominal model inside)."""
 
@@ -86,8 +129,50 @@ class Pus6Controller(Pus6Slave):
         self.declare("tau", np.zeros(6), O, continuous, "N", "actuator forces, held until the next step")
         self.declare("dq_hat", np.zeros(6), O, continuous, "", "estimated lumped uncertainty (m/s2, rad/s2)")
         self.declare("s", np.zeros(6), O, continuous, "", "sliding variable (m, rad)")
+        self._declare_supervisor()
         self.controller: Controller | None = None
         self.state = np.zeros(0)
+
+    def _declare_supervisor(self) -> None:
+        """The safety supervisor's switch, limits, e-stop input and outputs (docs/safety.md)."""
+        P, fixed = Fmi2Causality.parameter, Fmi2Variability.fixed
+        self.declare_integer("supervisor", 0, "safety supervisor: 0 off, 1 on (docs/safety.md)")
+        defaults = _supervisor_defaults()
+        for name, (unit, text) in {**SUPERVISOR_VECTORS, **SUPERVISOR_SCALARS}.items():
+            self.declare(f"supervisor_{name}", defaults[name], P, fixed, unit, f"supervisor: {text}")
+        self.declare("estop", 0.0, Fmi2Causality.input, Fmi2Variability.discrete, "",
+                     "e-stop (supervisor 1): pressed when > 0.5; latches the supervisor")
+        for name, (unit, text) in SUPERVISOR_OUTPUTS.items():
+            self.declare(name, 0.0, Fmi2Causality.output, Fmi2Variability.discrete, unit, text)
+        for name, text in (("x_d_used", "pose (m, rad)"), ("x_d_dot_used", "rate (m/s, rad/s)"),
+                           ("x_d_ddot_used", "acceleration (m/s2, rad/s2)")):
+            self.declare(name, np.zeros(6), Fmi2Causality.output, Fmi2Variability.continuous, "",
+                         f"reference {text} the law tracked: the input, or the supervisor's stop after a trip")
+
+    def _supervised(self, controller: Controller, model: Mechanism) -> Controller:
+        """``controller`` under the supervisor with the FMU's limits (``supervisor = 1``)."""
+        if self.supervisor not in (0, 1):
+            raise ValueError(f"parameter supervisor must be 0 (off) or 1 (on), got {self.supervisor}")
+        if self.supervisor == 0:
+            return controller
+        values = {name: np.array(getattr(self, f"supervisor_{name}")) for name in SUPERVISOR_VECTORS}
+        values.update({name: float(getattr(self, f"supervisor_{name}")) for name in SUPERVISOR_SCALARS})
+        try:
+            limits = SupervisorLimits.for_mechanism(model, **values)
+        except ValueError as exc:
+            raise ValueError(f"supervisor parameters: {exc}") from None
+        return Supervised(controller, limits, estop=lambda t: self.estop > 0.5)
+
+    def _report_supervisor(self, t: float, reference: Reference) -> None:
+        """The supervisor outputs and the tracked reference after the step at ``t`` (s)."""
+        tracked = self.controller.tracked_reference(t, self.state, reference)
+        self.x_d_used[:] = tracked.x_d
+        self.x_d_dot_used[:] = tracked.x_d_dot
+        self.x_d_ddot_used[:] = tracked.x_d_ddot
+        if self.supervisor == 1:
+            values = supervisor_outputs(self.state[-STATUS_SIZE:], t)
+            for name, value in zip(SUPERVISOR_OUTPUTS, values):
+                setattr(self, name, float(value))
 
     def initialise(self) -> None:
         if not 0 <= self.controller_kind < len(KINDS):
@@ -103,7 +188,10 @@ class Pus6Controller(Pus6Slave):
             raise ValueError(f"parameter force_limit must be >= 0 (0 = none), got {limit.tolist()}")
         if np.any(limit > 0):
             controller = controller.with_force_limit(np.where(limit > 0, limit, np.inf))
+        controller = self._supervised(controller, model)
         self.controller = controller
+        for name in SUPERVISOR_OUTPUTS:
+            setattr(self, name, 0.0)
         self.state = controller.initial_state()
 
     def step(self, current_time: float, step_size: float) -> None:
@@ -115,3 +203,4 @@ class Pus6Controller(Pus6Slave):
         self.tau[:] = out.tau
         self.dq_hat[:] = out.dq_hat
         self.s[:] = out.s
+        self._report_supervisor(current_time, reference)

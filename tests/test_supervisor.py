@@ -3,7 +3,6 @@ pose stays in the workspace all the way to rest, it holds there, and untripped i
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -23,8 +22,6 @@ from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
 H = 1e-3
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 INF6 = np.full(6, np.inf)
-#: The reference runs use the Python loop (the compiled one agrees to rounding, not bit for bit).
-PYTHON_LOOP = {"loop": "python"} if "loop" in inspect.signature(simulate).parameters else {}
 
 
 @pytest.fixture(scope="module")
@@ -159,7 +156,7 @@ def test_force_trip_one_sample_after_the_demand(mechanism):
     disturbance = StepDisturbance([0, -40.0, 0, 0, 0, 0], 0.2)
     trajectory = _line(np.zeros(6))
     plain = simulate(mechanism, DigitalAdeNftsm(mechanism, period=H), trajectory, 0.5, step=H,
-                     disturbance=disturbance, **PYTHON_LOOP)
+                     disturbance=disturbance, loop="python")  # compiled: equal to rounding only
     quiet = np.abs(plain.tau[plain.time < 0.2]).max()
     force_max = quiet + 5.0
     beyond = np.flatnonzero((np.abs(plain.tau) > force_max).any(axis=1))
@@ -249,7 +246,7 @@ def test_priority_and_latch(mechanism):
 def test_untripped_supervisor_is_bitwise_transparent(mechanism):
     trajectory = AffineSinusoidTrajectory(HOME, [0, 0.05, 0, 0, 0, 0], [Sinusoid([0, 0, 0, 0, 0.15, 0], 1.0)])
     inner = DigitalAdeNftsm(mechanism, period=H)
-    plain = simulate(mechanism, inner, trajectory, 0.5, step=H, **PYTHON_LOOP)
+    plain = simulate(mechanism, inner, trajectory, 0.5, step=H, loop="python")  # compiled: equal to rounding only
     result, _ = _run(mechanism, trajectory, 0.5, controller=inner)
     assert result.supervised and result.supervisor_event is None
     for name in ("x", "x_dot", "x_d", "tau", "dq_hat", "s"):
@@ -339,3 +336,12 @@ def test_scenario_without_supervisor_is_unsupervised():
     scenario = Scenario.from_text(SCENARIO.split("[supervisor]")[0])
     assert scenario.supervisor_limits() is None
     assert not isinstance(scenario.controller(), Supervised)
+
+
+def test_cosimulation_refuses_a_supervised_scenario():
+    """pus6's FMU master does not drive the controller FMU's supervisor: it says so instead of
+    running the scenario without it."""
+    from pus6.cosim import fmu_parameters
+
+    with pytest.raises(InputError, match=r"\[supervisor\].*in-process"):
+        fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)

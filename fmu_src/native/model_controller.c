@@ -11,6 +11,13 @@
  * in the same order), the dispatch on the kind, and the two Newton loops of kind 0 around the
  * generated steps, which stop at the same iterate as pus6.control.kernels.reaching_target and
  * acceleration_for (same maximum counts, same exit on convergence).
+ *
+ * Safety supervisor (parameter supervisor = 1, pus6.safety.Supervised, docs/safety.md): before
+ * the law, the generated lookahead_stop, pose_measures at the measured pose and at the stopping
+ * pose, and supervise (the checks, the latched trip, the reference to track); the law tracks the
+ * outputs x_d_used, x_d_dot_used, x_d_ddot_used (the reference inputs until a trip, then the
+ * stop); after it the forces before the limit go into the status for the next step's force
+ * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
  */
 #include <math.h>
 #include <stdio.h>
@@ -227,7 +234,7 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
         return fmi2Error;
     }
     {
-        const double *in[] = {m->data.state.estimate, R(x), R(x_dot), R(x_d), R(x_d_dot), &h, R(digital_r1), R(digital_r2),
+        const double *in[] = {m->data.state.estimate, R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), &h, R(digital_r1), R(digital_r2),
                               R(digital_phi1), R(digital_phi2), m->data.state.k2};
         double *out[] = {e1, e2, s, rho, gamma, hg, q};
         if (PUS6_CALL(digital_errors, in, out)) return fmi2Error;
@@ -235,7 +242,7 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
     if (reaching(m, s, hg, sigma) || acceleration(m, e1, e2, h, s, w_eq) || acceleration(m, e1, e2, h, sigma, w))
         return fmi2Error;
     {
-        const double *in[] = {R(x), R(x_dot), R(x_d_ddot), w_eq, w, q, R(rail_points)};
+        const double *in[] = {R(x), R(x_dot), R(x_d_ddot_used), w_eq, w, q, R(rail_points)};
         double *out[] = {tau, parts};
         if (m->data.state.exact ? PUS6_CALL(digital_forces_exact, in, out) : PUS6_CALL(digital_forces_paper, in, out))
             return fmi2Error;
@@ -254,7 +261,7 @@ static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, doubl
     for (i = 0; i < 6; i++) q[i] = m->data.state.estimate[i];
     if (kind == KIND_ADE || kind == KIND_NFTSM) {
         int ade = kind == KIND_ADE;
-        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), q,
+        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), q,
                               ade ? R(ade_r1) : R(nftsm_r1), ade ? R(ade_r2) : R(nftsm_r2),
                               ade ? R(ade_phi1) : R(nftsm_phi1), ade ? R(ade_phi2) : R(nftsm_phi2),
                               ade ? R(ade_k1) : R(nftsm_k1), ade ? R(ade_k2) : zeros, ade ? R(ade_k3) : R(nftsm_k3),
@@ -267,16 +274,140 @@ static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, doubl
             failed = PUS6_CALL(euler_step, in_step, out_step);
         }
     } else if (kind == KIND_PD) {
-        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), R(pd_kp), R(pd_kd), R(rail_points)};
+        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(pd_kp), R(pd_kd), R(rail_points)};
         double *out[] = {tau, parts, s, e1, e2};
         failed = exact ? PUS6_CALL(computed_torque_law_exact, in, out) : PUS6_CALL(computed_torque_law_paper, in, out);
     } else {
-        const double *in[] = {R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot), R(smc_lam), R(smc_K), R(smc_phi),
+        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(smc_lam), R(smc_K), R(smc_phi),
                               R(smc_eta), R(rail_points)};
         double *out[] = {tau, parts, s, e1, e2};
         failed = exact ? PUS6_CALL(smc_law_exact, in, out) : PUS6_CALL(smc_law_paper, in, out);
     }
     return failed ? fmi2Error : fmi2OK;
+}
+
+/* ---------------------------------------------------------------------- safety supervisor */
+#define SUP_RV(name) R(supervisor_##name)
+/* The checks of pus6.safety.SupervisorLimits, in its order and with its messages (prefixed as
+ * the Python FMU prefixes them); the stroke is the mechanism's. 0 if the limits are valid. */
+static int check_supervisor(ModelInstance *m) {
+    static const struct {
+        const char *name;
+        int vr, positive;
+    } VECTORS[] = {{"pose_margin", VR_supervisor_pose_margin, 0}, {"rate_max", VR_supervisor_rate_max, 1},
+                   {"force_max", VR_supervisor_force_max, 1}, {"deceleration", VR_supervisor_deceleration, 1}};
+    const char *prefix = "supervisor parameters: ";
+    char text[40];
+    int i, k;
+    for (i = 0; i < 6; i++) {
+        if (isnan(SUP_RV(pose_min)[i]) || isnan(SUP_RV(pose_max)[i])) {
+            log_message(m, fmi2Error, "logStatusError", "%s%s[%d] must be a number, got nan", prefix,
+                        isnan(SUP_RV(pose_min)[i]) ? "pose_min" : "pose_max", i + 1);
+            return 1;
+        }
+    }
+    for (k = 0; k < COUNT(VECTORS); k++) {
+        for (i = 0; i < 6; i++) {
+            double v = m->data.real[VECTORS[k].vr + i];
+            if (isfinite(v) && (VECTORS[k].positive ? v > 0.0 : v >= 0.0)) continue;
+            log_message(m, fmi2Error, "logStatusError", "%s%s[%d] must be %s, got %s", prefix, VECTORS[k].name, i + 1,
+                        VECTORS[k].positive ? "a positive finite number" : "a finite number >= 0",
+                        float_text(text, sizeof text, v));
+            return 1;
+        }
+    }
+    if (!(isfinite(*SUP_RV(stroke_margin)) && *SUP_RV(stroke_margin) >= 0.0)) {
+        log_message(m, fmi2Error, "logStatusError", "%sstroke_margin must be a finite number >= 0, got %s", prefix,
+                    float_text(text, sizeof text, *SUP_RV(stroke_margin)));
+        return 1;
+    }
+    if (!(isfinite(*SUP_RV(condition_max)) && *SUP_RV(condition_max) >= 1.0)) {
+        log_message(m, fmi2Error, "logStatusError", "%scondition_max must be a finite number >= 1, got %s", prefix,
+                    float_text(text, sizeof text, *SUP_RV(condition_max)));
+        return 1;
+    }
+    for (i = 0; i < 6; i++) {
+        double margin = SUP_RV(pose_margin)[i];
+        if (SUP_RV(pose_max)[i] - margin - (SUP_RV(pose_min)[i] + margin) > 0.0) continue;
+        log_message(m, fmi2Error, "logStatusError",
+                    "%sthe workspace box is empty on axis %d: pose_min[%d] = %g, pose_max[%d] = %g with "
+                    "pose_margin[%d] = %g", prefix, i + 1, i + 1, SUP_RV(pose_min)[i], i + 1, SUP_RV(pose_max)[i], i + 1,
+                    margin);
+        return 1;
+    }
+    if (!(*R(stroke_max) - *SUP_RV(stroke_margin) > *R(stroke_min) + *SUP_RV(stroke_margin))) {
+        log_message(m, fmi2Error, "logStatusError",
+                    "%sthe stroke is empty: stroke_min = %g m, stroke_max = %g m with stroke_margin = %g m", prefix,
+                    *R(stroke_min), *R(stroke_max), *SUP_RV(stroke_margin));
+        return 1;
+    }
+    return 0;
+}
+
+/* pus6.safety.Supervised.supervise: the new status in `next` and the reference the law tracks in
+ * the outputs x_d_used, x_d_dot_used, x_d_ddot_used (a copy of the reference inputs when off). */
+static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *next) {
+    double x_next[6], x_stop[6], estop, d_now[6], d_stop[6], kappa_now, kappa_stop;
+    int i;
+    if (!m->data.state.supervised) {
+        for (i = 0; i < 6; i++) {
+            R(x_d_used)[i] = R(x_d)[i];
+            R(x_d_dot_used)[i] = R(x_d_dot)[i];
+            R(x_d_ddot_used)[i] = R(x_d_ddot)[i];
+        }
+        return fmi2OK;
+    }
+    {
+        const double *in[] = {R(x), R(x_dot), R(x_d_ddot), &h, SUP_RV(deceleration)};
+        double *out[] = {x_next, x_stop};
+        if (PUS6_CALL(lookahead_stop, in, out)) return fmi2Error;
+    }
+    {
+        const double *in_now[] = {R(x), R(rail_points)}, *in_stop[] = {x_stop, R(rail_points)};
+        double *out_now[] = {d_now, &kappa_now}, *out_stop[] = {d_stop, &kappa_stop};
+        if (PUS6_CALL(supervisor_pose, in_now, out_now) || PUS6_CALL(supervisor_pose, in_stop, out_stop))
+            return fmi2Error;
+    }
+    estop = *R(estop) > 0.5 ? 1.0 : 0.0;
+    {
+        const double *in[] = {m->data.state.supervisor, &t, R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot),
+                              &estop, x_next, x_stop, d_now, d_stop, &kappa_now, &kappa_stop, SUP_RV(pose_min),
+                              SUP_RV(pose_max), SUP_RV(pose_margin), SUP_RV(rate_max), SUP_RV(force_max), R(stroke_min),
+                              R(stroke_max), SUP_RV(stroke_margin), SUP_RV(condition_max), SUP_RV(deceleration)};
+        double *out[] = {next, R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used)};
+        if (PUS6_CALL(supervise, in, out)) return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* After a successful step: keep the status with this step's forces (before the limit) and
+ * report it (pus6.safety.kernels.supervisor_outputs). */
+static fmi2Status supervisor_finish(ModelInstance *m, double t, double *next, const double *tau) {
+    int i;
+    if (!m->data.state.supervised) return fmi2OK;
+    for (i = 0; i < 6; i++) next[SUPERVISOR_FORCE + i] = tau[i];
+    for (i = 0; i < SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = next[i];
+    {
+        const double *in[] = {m->data.state.supervisor, &t};
+        double *out[] = {R(supervisor_state), R(trip_reason), R(trip_time), R(trip_index), R(trip_value)};
+        if (PUS6_CALL(supervisor_outputs, in, out)) return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* Parameter supervisor and its limits; a clear status and outputs. */
+static fmi2Status supervisor_initialise(ModelInstance *m) {
+    int supervisor = m->data.integer[VR_supervisor], i;
+    if (supervisor != 0 && supervisor != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter supervisor must be 0 (off) or 1 (on), got %d", supervisor);
+        return fmi2Error;
+    }
+    if (supervisor && check_supervisor(m)) return fmi2Error;
+    m->data.state.supervised = supervisor;
+    for (i = 0; i < SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = 0.0;
+    *R(supervisor_state) = *R(trip_reason) = *R(trip_time) = *R(trip_index) = *R(trip_value) = 0.0;
+    for (i = 0; i < 6; i++) R(x_d_used)[i] = R(x_d_dot_used)[i] = R(x_d_ddot_used)[i] = 0.0;
+    return fmi2OK;
 }
 
 /* ---------------------------------------------------------------------- hooks */
@@ -313,13 +444,14 @@ fmi2Status model_initialise(ModelInstance *m) {
         m->data.state.estimate[i] = 0.0;
         R(tau)[i] = R(dq_hat)[i] = R(s)[i] = 0.0;
     }
+    if (supervisor_initialise(m) != fmi2OK) return fmi2Error;
     m->data.state.exact = euler == 0;
     m->data.state.kind = kind;
     return fmi2OK;
 }
 
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
-    double tau[6], s[6], q[6], limited[6], clipped[6];
+    double tau[6], s[6], q[6], limited[6], clipped[6], next[SUPERVISOR_STATUS_SIZE];
     int i, failed = 0;
     char why[512];
     fmi2Status status;
@@ -327,6 +459,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: measured state: %s", t, why);
         return fmi2Error;
     }
+    if (supervise_step(m, t, h, next) != fmi2OK) return fmi2Error;
     status =
         m->data.state.kind == KIND_DIGITAL ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
     if (status != fmi2OK) return status;
@@ -348,6 +481,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         R(dq_hat)[i] = q[i];
         R(s)[i] = s[i];
     }
+    if (supervisor_finish(m, t, next, tau) != fmi2OK) return fmi2Error;
     if (m->data.state.kind == KIND_DIGITAL)
         for (i = 0; i < 6; i++) m->data.state.estimate[i] = q[i];
     return fmi2OK;

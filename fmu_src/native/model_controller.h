@@ -2,6 +2,11 @@
 #ifndef MODEL_CONTROLLER_H
 #define MODEL_CONTROLLER_H
 
+/* pus6.safety.kernels.STATUS_SIZE: the safety supervisor's status (checked by the tests). */
+#define SUPERVISOR_STATUS_SIZE 24
+/* pus6.safety.kernels.ST_FORCE: where the status keeps the forces of the last step. */
+#define SUPERVISOR_FORCE 18
+
 typedef struct {
     double estimate[6]; /* dq_hat (m/s2, rad/s2), the internal state of kinds 0 and 1 (zeros otherwise):
                            kind 0 after the last sample, kind 1 for the next one */
@@ -9,6 +14,8 @@ typedef struct {
     double limit[6];    /* force limits (N); inf = none */
     int exact;          /* 1: exact Euler-rate map, 0: the paper's */
     int kind;           /* controller_kind (fmu_src/controller.py KINDS) */
+    int supervised;     /* parameter supervisor: 1 on */
+    double supervisor[SUPERVISOR_STATUS_SIZE]; /* its status after the last step (pus6.safety.kernels) */
 } ModelState;
 
 #endif

@@ -24,8 +24,11 @@ from __future__ import annotations
 import casadi
 import numpy
 
+from .. import kinematics
+from ..conditioning import homogenised_condition
 from ..control import kernels
-from .plant import mechanism_size, symbolic_packed
+from ..safety import kernels as safety_kernels
+from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
 
 __all__ = ["controller_functions"]
@@ -91,6 +94,7 @@ def controller_functions() -> list[casadi.Function]:
             lambda tau, limit: dict(zip(("tau_clipped", "clipped"), kernels.clip_forces(tau, limit))),
         ),
     ]
+    functions += _supervisor_functions()
     functions.append(
         _function(
             "euler_step", {"state": six, "derivative": six, "h": 1},
@@ -113,6 +117,45 @@ def controller_functions() -> list[casadi.Function]:
             )
         )
     return functions
+
+
+#: Inputs of :func:`pus6.safety.kernels.supervise` (sizes), in its order.
+_SUPERVISE_INPUTS = {
+    "status": safety_kernels.STATUS_SIZE, "t": 1, "x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6,
+    "estop": 1, "x_next": 6, "x_stop": 6, "d_now": 6, "d_stop": 6, "kappa_now": 1, "kappa_stop": 1,
+    "pose_min": 6, "pose_max": 6, "pose_margin": 6, "rate_max": 6, "force_max": 6, "stroke_min": 1, "stroke_max": 1,
+    "stroke_margin": 1, "condition_max": 1, "deceleration": 6,
+}
+
+
+def _supervisor_functions() -> list[casadi.Function]:
+    """The safety supervisor (:mod:`pus6.safety.kernels`): ``supervisor_pose`` (slider positions
+    and ``kappa`` of a pose, :func:`pus6.kinematics.slider_positions` and
+    :func:`pus6.conditioning.homogenised_condition`), ``lookahead_stop``, ``supervise`` and
+    ``supervisor_outputs``; the C model calls them in the order of :class:`pus6.safety.Supervised`
+    (``supervisor_pose`` at the measured pose and at the stopping pose)."""
+    six = 6
+
+    def pose(x, mech):
+        packed = symbolic_packed(mech)
+        kappa = homogenised_condition(kinematics.twist_jacobian(x, packed), _characteristic_length(packed))
+        return {"d": kinematics.slider_positions(x, packed), "kappa": kappa}
+
+    return [
+        _function("supervisor_pose", {"x": six, "mechanism": mechanism_size()}, pose),
+        _function(
+            "lookahead_stop", {"x": six, "x_dot": six, "x_d_ddot": six, "h": 1, "deceleration": six},
+            lambda *a: dict(zip(("x_next", "x_stop"), safety_kernels.lookahead_stop(*a))),
+        ),
+        _function(
+            "supervise", _SUPERVISE_INPUTS,
+            lambda *a: dict(zip(("status_next", "ref_x", "ref_x_dot", "ref_x_ddot"), safety_kernels.supervise(*a))),
+        ),
+        _function(
+            "supervisor_outputs", {"status": safety_kernels.STATUS_SIZE, "t": 1},
+            lambda *a: dict(zip(("mode", "reason", "time", "index", "value"), safety_kernels.supervisor_outputs(*a))),
+        ),
+    ]
 
 
 #: Inputs of every continuous law: the measured state and the reference.

@@ -32,6 +32,7 @@ KERNEL_MODULES = (
     "pus6.dynamics",
     "pus6.control.kernels",
     "pus6.conditioning",
+    "pus6.safety.kernels",
 )
 
 

@@ -52,6 +52,11 @@ __all__ = [
     "stopping_reference",
     "lookahead_stop",
     "supervise",
+    "supervisor_outputs",
+    "MODE_OFF",
+    "MODE_MONITORING",
+    "MODE_BRAKING",
+    "MODE_HOLDING",
 ]
 
 #: Status layout: tripped (0/1), reason code, index (1-based axis, leg or actuator; 0 if none),
@@ -69,6 +74,10 @@ REASON_STROKE = 3
 REASON_RATE = 4
 REASON_FORCE = 5
 REASON_CONDITION = 6
+
+#: Supervisor states of :func:`supervisor_outputs`: off (no supervisor), monitoring (not
+#: tripped), braking (tripped, the stop under way), holding (the stop ended; holding the pose).
+MODE_OFF, MODE_MONITORING, MODE_BRAKING, MODE_HOLDING = 0, 1, 2, 3
 
 #: Steepest slope of the velocity shape ``p(u) = 1 - 3u^2 + 2u^3`` (at ``u = 1/2``).
 PEAK_SLOPE = 1.5
@@ -285,3 +294,16 @@ def supervise(
         ref_v[i] = scalar_ops.select(active, stop_v[i], x_d_dot[i])
         ref_a[i] = scalar_ops.select(active, stop_a[i], x_d_ddot[i])
     return out, ref_x, ref_v, ref_a
+
+
+@njit
+def supervisor_outputs(status, t):
+    """What the supervisor reports at time ``t`` (s) after a sample: its state (``MODE_*``: 1
+    monitoring, 2 braking, 3 holding), the reason code, the trip time (s; 0 before a trip),
+    the index and the offending value (see :func:`supervise`)."""
+    tripped = status[ST_TRIPPED] > 0.5
+    braking = t - status[ST_TIME] < status[ST_DURATION]
+    mode = scalar_ops.select(
+        tripped, scalar_ops.select(braking, float(MODE_BRAKING), float(MODE_HOLDING)), float(MODE_MONITORING)
+    )
+    return mode, status[ST_REASON], status[ST_TIME], status[ST_INDEX], status[ST_VALUE]

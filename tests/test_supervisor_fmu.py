@@ -1,0 +1,183 @@
+"""The safety supervisor in the controller FMU (both kinds) and in the generated C.
+
+The generated functions equal the kernels of :mod:`pus6.safety.kernels` (CasADi's evaluation of
+the graphs the C runs). The FMUs replay the measured states of an in-process supervised run
+(tests/test_supervisor.py's set-up) sample by sample: they must trip at the same sample for the
+same reason and then command the same forces and track the same stopping reference.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pus6 import Mechanism, kinematics
+from pus6.conditioning import characteristic_length, pose_condition
+from pus6.control import DigitalAdeNftsm
+from pus6.cosim import FMU_FILES, CoSimulationError, FmuInstance
+from pus6.safety import REASONS, Supervised, SupervisorLimits
+from pus6.safety import kernels as sk
+from pus6.simulation import simulate
+from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
+
+from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the fixture)
+
+ROOT = Path(__file__).resolve().parent.parent
+H = 1e-3
+HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
+CODES = {name: code for code, name in REASONS.items()}
+
+
+# ---------------------------------------------------------------------- generated C = kernels
+def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
+    n = 400
+    x = HOME + RNG.uniform(-1, 1, (n, 6)) * [0.05, 0.04, 0.05, 0.2, 0.2, 0.2]
+    v = RNG.normal(0.0, 0.3, (n, 6))
+    a = RNG.normal(0.0, 2.0, (n, 6))
+    decel = RNG.uniform(1.0, 10.0, (n, 6))
+    h = np.full((n, 1), H)
+    status = np.zeros((n, sk.STATUS_SIZE))
+    tripped = RNG.random(n) < 0.5  # half the rows already tripped, at earlier times
+    status[tripped, sk.ST_TRIPPED] = 1.0
+    status[tripped, sk.ST_REASON] = RNG.integers(1, 7, tripped.sum())
+    status[tripped, sk.ST_TIME] = RNG.uniform(0.0, 0.2, tripped.sum())
+    status[tripped, sk.ST_DURATION] = RNG.uniform(0.01, 0.3, tripped.sum())
+    status[:, sk.ST_POSE : sk.ST_RATE] = x + 0.01
+    status[:, sk.ST_RATE : sk.ST_FORCE] = v
+    status[:, sk.ST_FORCE:] = RNG.normal(0.0, 40.0, (n, 6))
+    t = RNG.uniform(0.2, 0.4, (n, 1))
+    estop = (RNG.random((n, 1)) < 0.1).astype(float)
+    x_next, x_stop = zip(*(sk.lookahead_stop(x[k], v[k], a[k], H, decel[k]) for k in range(n)))
+    x_next, x_stop = np.array(x_next), np.array(x_stop)
+    length = characteristic_length(PARAMS)
+    d_stop = np.array([kinematics.slider_positions(p, PACKED) for p in x_stop])
+    d_now = np.array([kinematics.slider_positions(p, PACKED) for p in x])
+    k_now = np.array([[pose_condition(p, PACKED, length)] for p in x])
+    k_stop = np.array([[pose_condition(p, PACKED, length)] for p in x_stop])
+    # Limits that some rows violate and some do not, on every check.
+    pose_min, pose_max = HOME - [0.06, 0.06, 0.06, 0.3, 0.3, 0.3], HOME + [0.04, 0.05, 0.04, 0.2, 0.25, 0.2]
+    margin, rate_max, force_max = np.full(6, 1e-3), np.full(6, 0.5), np.full(6, 80.0)
+    limits = [np.tile(pose_min, (n, 1)), np.tile(pose_max, (n, 1)), np.tile(margin, (n, 1)), np.tile(rate_max, (n, 1)),
+              np.tile(force_max, (n, 1)), np.full((n, 1), 0.06), np.full((n, 1), 0.14), np.full((n, 1), 1e-3),
+              np.full((n, 1), 7.0), decel]
+    ref = [x - 0.001, v * 0.9, a]
+    out = evaluate({
+        "supervisor_pose": np.hstack([x, np.tile(MECH, (n, 1))]),
+        "lookahead_stop": np.hstack([x, v, a, h, decel]),
+        "supervise": np.hstack([status, t, x, v, *ref, estop, x_next, x_stop, d_now, d_stop, k_now, k_stop, *limits]),
+        "supervisor_outputs": np.hstack([status, t]),
+    })
+    np.testing.assert_array_equal(out["lookahead_stop"], np.hstack([x_next, x_stop]))
+    pose = np.hstack([d_now, k_now])
+    assert np.max(np.abs(out["supervisor_pose"] - pose) / np.maximum(np.abs(pose), 1.0)) <= 1e-12
+    expected = []
+    for k in range(n):
+        args = [status[k], t[k, 0], x[k], v[k], *(r[k] for r in ref), estop[k, 0], x_next[k], x_stop[k], d_now[k],
+                d_stop[k], k_now[k, 0], k_stop[k, 0]] + [lim[k] if lim.shape[1] == 6 else lim[k, 0] for lim in limits]
+        expected.append(np.concatenate(sk.supervise(*args)))
+    expected = np.array(expected)
+    np.testing.assert_array_equal(out["supervise"], expected)
+    reasons = expected[:, sk.ST_REASON]
+    assert set(np.unique(reasons[~tripped]).astype(int)) >= {0, 1, 2, 4, 5}  # the rows exercise the checks
+    outputs = np.array([sk.supervisor_outputs(status[k], t[k, 0]) for k in range(n)])
+    np.testing.assert_array_equal(out["supervisor_outputs"], outputs)
+
+
+def test_c_model_uses_the_kernels_status_layout():
+    header = (ROOT / "fmu_src" / "native" / "model_controller.h").read_text()
+    assert f"#define SUPERVISOR_STATUS_SIZE {sk.STATUS_SIZE}\n" in header
+    assert f"#define SUPERVISOR_FORCE {sk.ST_FORCE}\n" in header
+
+
+# ---------------------------------------------------------------------- the FMUs replay a run
+def _case(kind: str):
+    """(trajectory, limits, FMU parameters, estop time) of one trip case."""
+    mech = Mechanism.paper()
+    if kind == "workspace":
+        box = np.full(6, np.inf)
+        box[1] = 0.48
+        limits = SupervisorLimits.for_mechanism(mech, pose_max=box)
+        return AffineSinusoidTrajectory(HOME, [0, 0.45, 0, 0, 0, 0], []), limits, {"supervisor_pose_max[2]": 0.48}, None
+    if kind == "estop":
+        limits = SupervisorLimits.for_mechanism(mech, estop_time=0.15)
+        moving = AffineSinusoidTrajectory(HOME, None, [Sinusoid([0.02, 0, 0, 0, 0.1, 0], 4.0)])
+        return moving, limits, {}, 0.15
+    limits = SupervisorLimits.for_mechanism(mech, condition_max=6.0)  # "condition"
+    return AffineSinusoidTrajectory(HOME, [0.3, 0, 0, 0, 0, 0], []), limits, {"supervisor_condition_max": 6.0}, None
+
+
+def _in_process(kind: str):
+    trajectory, limits, _, _ = _case(kind)
+    mech = Mechanism.paper()
+    sup = Supervised(DigitalAdeNftsm(mech, period=H), limits)
+    duration = 0.8 if kind == "condition" else 0.4  # kappa rises slowly from 5.3 at home
+    return simulate(mech, sup, trajectory, duration, step=H, loop="python"), trajectory
+
+
+def _replay(fmu: Path, kind: str, result, trajectory) -> dict[str, np.ndarray]:
+    _, _, parameters, estop_time = _case(kind)
+    unit = FmuInstance(fmu, f"supervisor-{kind}")
+    try:
+        unit.set_parameters({"supervisor": 1, "period": H, **parameters})
+        unit.initialise()
+        names = {name: [f"{name}[{i}]" for i in range(1, 7)] for name in ("x", "x_dot", "x_d", "x_d_dot", "x_d_ddot")}
+        inputs = unit.references([n for group in names.values() for n in group] + ["estop"])
+        outputs_names = ["tau[%d]" % i for i in range(1, 7)] + [f"x_d_used[{i}]" for i in range(1, 7)] + [
+            "supervisor_state", "trip_reason", "trip_time", "trip_index", "trip_value"]
+        outputs = unit.references(outputs_names)
+        values, got = (ctypes.c_double * len(inputs))(), (ctypes.c_double * len(outputs))()
+        rows = []
+        for k, t in enumerate(result.time):
+            sample = trajectory.evaluate(float(t))
+            pressed = 1.0 if estop_time is not None and t >= estop_time - 1e-12 else 0.0
+            values[:] = [*result.x[k], *result.x_dot[k], *sample.x, *sample.x_dot, *sample.x_ddot, pressed]
+            unit.set(inputs, values)
+            unit.step(float(t), H)
+            unit.get(outputs, got)
+            rows.append(list(got))
+    finally:
+        unit.close()
+    rows = np.array(rows)
+    return {"tau": rows[:, :6], "x_d": rows[:, 6:12], "state": rows[:, 12], "reason": rows[:, 13],
+            "time": rows[:, 14], "index": rows[:, 15], "value": rows[:, 16]}
+
+
+@pytest.fixture(scope="module")
+def controller_fmus(request) -> dict[str, Path]:
+    """The controller FMU of each kind (the session's builds, tests/conftest.py)."""
+    return {"python": request.getfixturevalue("python_fmu_dir") / FMU_FILES["controller"],
+            "native": request.getfixturevalue("native_fmu_dir") / FMU_FILES["controller"]}
+
+
+@pytest.mark.parametrize("fmu_kind", ["native", "python"])
+@pytest.mark.parametrize("case", ["workspace", "estop", "condition"])
+def test_fmu_trips_as_in_process(controller_fmus, fmu_kind, case):
+    result, trajectory = _in_process(case)
+    event = result.supervisor_event
+    assert event is not None and event.reason == case
+    fmu = _replay(controller_fmus[fmu_kind], case, result, trajectory)
+    k = int(np.flatnonzero(result.time == event.time)[0])
+    # Monitoring until the trip sample, then braking, then holding; the trip recorded as in-process.
+    assert np.all(fmu["state"][:k] == sk.MODE_MONITORING)
+    assert fmu["state"][k] == sk.MODE_BRAKING and fmu["state"][-1] == sk.MODE_HOLDING
+    assert np.all(fmu["reason"][k:] == CODES[case]) and np.all(fmu["reason"][:k] == 0)
+    assert np.all(fmu["time"][k:] == event.time) and np.all(fmu["index"][k:] == event.index)
+    assert fmu["value"][-1] == pytest.approx(event.value, rel=1e-12)
+    # The same forces and the same tracked reference, before and after the trip.
+    scale = np.abs(result.tau).max()
+    assert np.abs(fmu["tau"] - result.tau).max() <= 1e-9 * scale
+    assert np.abs(fmu["x_d"] - result.x_d).max() <= 1e-12
+
+
+@pytest.mark.parametrize("fmu_kind", ["native", "python"])
+def test_fmu_refuses_bad_supervisor_limits(controller_fmus, fmu_kind):
+    unit = FmuInstance(controller_fmus[fmu_kind], "bad-limits")
+    try:
+        unit.set_parameters({"supervisor": 1, "supervisor_rate_max[4]": 0.0})
+        with pytest.raises(CoSimulationError, match=r"supervisor parameters: rate_max\[4\] must be a positive finite"):
+            unit.initialise()
+    finally:
+        unit.close()
