@@ -243,12 +243,6 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
             "supervisor (parameter supervisor = 1, the supervisor_* limits and the estop input, docs/safety.md); "
             "use the in-process simulator"
         )
-    if scenario.supervisor_limits() is not None:
-        raise InputError(
-            f"scenario {scenario.name!r} has a [supervisor] table: this master does not drive the controller FMU's "
-            "supervisor (parameter supervisor = 1, the supervisor_* limits and the estop input, docs/safety.md); "
-            "use the in-process simulator"
-        )
     if case is None:
         raise InputError(
             f"scenario {scenario.name!r} cannot run through the FMUs: the scenario FMU knows the paper cases "
