@@ -129,11 +129,27 @@ def test_the_observer_and_progress_see_every_sample():
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
 
 
+@pytest.mark.parametrize("kind", ["ade-nftsm", "nftsm", "computed-torque", "smc"])
+def test_the_other_controller_kinds_match_the_python_loop(kind):
+    # The plain zero-order hold of the continuous ADE-NFTSM diverges at h = 1 ms (docs/sampling.md):
+    # its run is a diverging one, the others track.
+    scenario = load_scenario("paper-case2").with_overrides(duration=6.0, controller=kind)
+    python, compiled = _both(scenario)
+    assert python.stable == (kind != "ade-nftsm"), python.failure
+    _assert_same(python, compiled)
+
+
+class _OwnLaw(ComputedTorquePD):
+    """A controller pus6 does not know (a subclass): the compiled loop cannot run it."""
+
+
 def test_auto_falls_back_and_compiled_names_what_it_lacks():
-    scenario = load_scenario("paper-case1").with_overrides(duration=0.05, controller="computed-torque")
-    assert scenario.run().loop == "python"
-    with pytest.raises(InputError, match="does not support controller ComputedTorquePD"):
-        scenario.run(loop="compiled")
+    plant = Mechanism.paper()
+    trajectory = AffineSinusoidTrajectory([0, 0.42, 0, 0, 0, 0])
+    own = _OwnLaw(plant)
+    assert simulate(plant, own, trajectory, 0.05).loop == "python"
+    with pytest.raises(InputError, match="does not support controller _OwnLaw"):
+        simulate(plant, own, trajectory, 0.05, loop="compiled")
     assert load_scenario("paper-case1").with_overrides(duration=0.05).run().loop == "compiled"
     with pytest.raises(InputError, match="does not support continuous mode"):
         load_scenario("paper-case1").with_overrides(duration=0.05, mode="continuous").run(loop="compiled")
@@ -149,7 +165,7 @@ def test_unsupported_digital_variants_are_named():
         assert compiled_case(plant, controller, 1e-3) == f"DigitalAdeNftsm with {switch}=False"
     controller = DigitalAdeNftsm(plant, period=1e-3)
     assert "design period" in compiled_case(plant, controller, 2e-3)
-    assert choose_loop("auto", plant, ComputedTorquePD(plant), 1e-3, {}) is None
+    assert choose_loop("auto", plant, _OwnLaw(plant), 1e-3, {}) is None
     assert compiled_case(plant, controller, 1e-3, {"sensing": True}) == "sensing"
 
 
@@ -194,6 +210,6 @@ def test_pus6_run_loop_and_format_options(tmp_path, capsys):
     np.testing.assert_allclose(
         load_results(tmp_path / "again").signals["x"], load_results(out).signals["x"], rtol=0, atol=TOLERANCE
     )
-    status = main([*args, "--out", str(tmp_path / "ct"), "--loop", "compiled", "--controller", "computed-torque"])
+    status = main([*args, "--out", str(tmp_path / "ct"), "--loop", "compiled", "--mode", "continuous"])
     assert status != 0
-    assert "loop='compiled' does not support controller ComputedTorquePD" in capsys.readouterr().err
+    assert "loop='compiled' does not support continuous mode" in capsys.readouterr().err

@@ -11,10 +11,12 @@ work between the kernel calls. docs/performance.md gives the numbers.
 * :mod:`pus6.compiled.loop` – the compiled samples;
 * :mod:`pus6.compiled.runner` – chunks, reference and wrench samples, stop requests, progress.
 
-Supported: sampled mode, the digital ADE-NFTSM (with or without a force limit) at its design
-period, any trajectory and any disturbance (evaluated by their own Python code at the sample
-times, one chunk at a time). Not supported, and so run by the Python loop under ``"auto"``:
-other controllers and wrappers (e.g. the safety supervisor), sensing, actuation, continuous mode.
+Supported: sampled mode with every controller kind of pus6 (the digital ADE-NFTSM at its design
+period, and the zero-order hold of the ADE-NFTSM, NFTSM, computed-torque PD and SMC laws), with or
+without a force limit, any trajectory and any disturbance (evaluated by their own Python code at
+the sample times, one chunk at a time). Not supported, and so run by the Python loop under
+``"auto"``: other controllers and wrappers (e.g. the safety supervisor), the digital law's
+ablation switches ``predict`` and ``implicit_reaching`` off, sensing, actuation, continuous mode.
 """
 
 from __future__ import annotations

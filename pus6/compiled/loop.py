@@ -1,8 +1,11 @@
 """The sampled closed loop of :func:`pus6.simulation.simulate` as one compiled function.
 
 :func:`run_samples` runs samples ``k0 .. k1 - 1`` of a sampled run entirely in numba: the
-digital ADE-NFTSM sample (:meth:`pus6.control.DigitalAdeNftsm.sample`, composed of the
-same kernels of :mod:`pus6.control.kernels`), the optional force limit
+controller's sample (:meth:`pus6.control.DigitalAdeNftsm.sample`, composed of the same kernels
+of :mod:`pus6.control.kernels`, or the zero-order hold of a continuous law,
+:meth:`pus6.control.Controller.sample`: :func:`~pus6.control.kernels.nftsm_law`,
+:func:`~pus6.control.kernels.computed_torque_law` or :func:`~pus6.control.kernels.smc_law` and
+:func:`~pus6.control.kernels.euler_step`), the optional force limit
 (:func:`~pus6.control.kernels.clip_forces`), the record of the sample (the plant's condition
 number, acceleration, slider positions and the lumped uncertainty of Eq. 31, the kernels of
 :meth:`pus6.Mechanism.conditioning`, ``forward_dynamics``, ``inverse_kinematics`` and
@@ -32,12 +35,16 @@ from ..dynamics import forward_dynamics, integrate_held, lumped_uncertainty
 from ..kinematics import STATUS_OK, slider_positions, state_status
 from ..simulation import SIGNALS
 
-__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER"]
+__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER", "DIGITAL", "NFTSM", "COMPUTED_TORQUE", "SMC"]
 
 #: :func:`run_samples` results: all samples of the chunk done, or stopped before a sample
 #: that the Python loop must run (it fails or stops there).
 RAN_THROUGH = 0
 HAND_OVER = 1
+
+#: Control laws of :func:`run_samples` (``law``): the digital ADE-NFTSM; the continuous
+#: ADE-NFTSM or NFTSM (``nftsm_law``, with or without the estimate); computed-torque PD; SMC.
+DIGITAL, NFTSM, COMPUTED_TORQUE, SMC = 0, 1, 2, 3
 
 # Positions of the recorded signals in the ``record`` tuple (the order of SIGNALS).
 _NAMES = tuple(SIGNALS)
@@ -68,6 +75,30 @@ def _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_
 
 
 @njit
+def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale):
+    """One controller sample (``law`` of :data:`DIGITAL` ...): ``tau`` (N), ``s``, the estimate
+    it used (``dq_hat``, zeros without one) and the next internal state. ``flag``: the digital
+    law's ``implicit_estimate``, or whether the NFTSM law carries the adaptive estimate (ADE-NFTSM)."""
+    if law == DIGITAL:
+        return _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale)
+    no_estimate = np.zeros(6)
+    if law == NFTSM:  # Controller.sample: the continuous law, its state advanced by euler_step
+        r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
+        dq_hat = state if flag else no_estimate
+        tau, _, s, _, _, derivative = kernels.nftsm_law(
+            x, x_dot, x_d, x_d_dot, x_d_ddot, dq_hat, r1, r2, phi1, phi2, k1, k2, k3, k4, delta, packed, exact, scale
+        )
+        return tau, s, dq_hat.copy(), kernels.euler_step(state, derivative, h) if flag else state
+    if law == COMPUTED_TORQUE:
+        tau, _, s, _, _ = kernels.computed_torque_law(x, x_dot, x_d, x_d_dot, x_d_ddot, gains[0], gains[1], packed, exact, scale)
+    else:
+        tau, _, s, _, _ = kernels.smc_law(
+            x, x_dot, x_d, x_d_dot, x_d_ddot, gains[0], gains[1], gains[2], gains[3], packed, exact, scale
+        )
+    return tau, s, no_estimate, state
+
+
+@njit
 def _pose_ok(x, packed, exact, tolerances) -> bool:
     return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
 
@@ -75,7 +106,7 @@ def _pose_ok(x, packed, exact, tolerances) -> bool:
 @njit
 def run_samples(
     k0, k1, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches, times, record, kappas,
-    plant, model, exact, tolerances, gains, implicit_estimate, force_limit, limited,
+    plant, model, exact, tolerances, law, gains, flag, force_limit, limited,
 ):
     """Run samples ``k0 .. k1 - 1`` of a sampled run (see the module docstring).
 
@@ -94,7 +125,8 @@ def run_samples(
     x, x_dot : numpy.ndarray, shape (6,)
         State at sample ``k0`` (m, rad; m/s, rad/s).
     state : numpy.ndarray, shape (6,)
-        The controller's estimate at sample ``k0`` (m/s^2, rad/s^2).
+        The controller's estimate at sample ``k0`` (m/s^2, rad/s^2); zeros for a controller
+        without internal state.
     reference : tuple of three numpy.ndarray, shape (k1 - k0, 6)
         ``x_d``, ``x_d_dot``, ``x_d_ddot`` at the chunk's samples.
     wrenches : numpy.ndarray, shape (k1 - k0, 6)
@@ -113,10 +145,13 @@ def run_samples(
         ``[transmission, euler, warning, limit, stroke_min, stroke_max, length]``: the
         tolerances of the pose checks (-), the plant's condition-number warning and limit (-),
         its stroke (m) and its characteristic length (m, :mod:`pus6.conditioning`).
+    law : int
+        :data:`DIGITAL`, :data:`NFTSM`, :data:`COMPUTED_TORQUE` or :data:`SMC`.
     gains : tuple of nine numpy.ndarray, shape (6,)
-        ``r1, r2, phi1, phi2, k1, k2, k3, k4, delta`` of the digital ADE-NFTSM.
-    implicit_estimate : bool
-        Backward-Euler update of the estimate used at the sample.
+        ``r1, r2, phi1, phi2, k1, k2, k3, k4, delta`` of the (digital) ADE-NFTSM and NFTSM,
+        ``kp, kd`` of computed torque, ``lam, K, phi, eta`` of SMC, then zeros.
+    flag : bool
+        Digital law: ``implicit_estimate``; NFTSM law: whether it has the adaptive estimate.
     force_limit : numpy.ndarray, shape (6,)
         Actuator force limit (N), applied when ``limited``.
     limited : bool
@@ -149,8 +184,8 @@ def run_samples(
             return k, HAND_OVER, x, x_dot, state
         if not (_pose_ok(x, model_packed, exact, tolerances) and _pose_ok(x, plant_packed, exact, tolerances)):
             return k, HAND_OVER, x, x_dot, state
-        tau, s, q, next_state = _digital_sample(
-            state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, model_packed, exact, model_scale
+        tau, s, q, next_state = _controller_sample(
+            law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale
         )
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)

@@ -107,20 +107,20 @@ def run_compiled(
         try:
             sample = trajectory.evaluate(np.arange(k, end) * h)
         except Pus6Error:
-            return handover(k, x, x_dot, state)  # the Python loop raises it at its sample
+            return handover(k, x, x_dot, state[: case.n_states])  # the Python loop raises it at its sample
         wrenches = _wrenches(disturbance, k, end, h)
         stop = k + wrenches.shape[0]
         reference = tuple(np.ascontiguousarray(v[: stop - k]) for v in sample)
         reached, status, x, x_dot, state = run_samples(
             k, stop, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches,
-            recorder.time, record, kappas, case.plant, case.model, case.exact, case.tolerances, case.gains,
-            case.implicit_estimate, case.force_limit, case.limited,
+            recorder.time, record, kappas, case.plant, case.model, case.exact, case.tolerances, case.law,
+            case.gains, case.flag, case.force_limit, case.limited,
         )
         _note_samples(recorder, kappas, k, reached, warning)
         if progress is not None:
             progress(max(0, reached - 1) / max(1, n_samples))
         if status == HAND_OVER or reached < end:
-            return handover(reached, x, x_dot, state)
+            return handover(reached, x, x_dot, state[: case.n_states])
         k = reached
     return recorder.result("sampled", h, controller, "")
 
