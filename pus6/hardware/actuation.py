@@ -163,6 +163,7 @@ class Actuation:
 
     @property
     def has_speed_limit(self) -> bool:
+        """Whether any actuator has a finite speed limit."""
         return bool(np.isfinite(self.speed_limit).any())
 
     def substeps(self, plant: Mechanism, h: float) -> int:
