@@ -293,6 +293,10 @@ def test_speed_limit_is_never_exceeded_beyond_load_over_gain(push):
     assert speed.max() > 0.95 * limit  # the limit was reached ...
     assert speed.max() <= limit + 1.5 * np.abs(hold).max() / gain  # ... and held
     assert actuation_metrics(result, act)["speed_limited_fraction"] > 0.5
+    # at the limit the regulator gives exactly the force the motion needs, K_v (+-v_max - d_dot)
+    # = F_needed: the steady speed is +-v_max - F_needed / K_v (gravity resists up, helps down)
+    needed = Mechanism.paper().inverse_dynamics(result.x[-1], result.x_dot[-1], np.zeros(6))
+    np.testing.assert_allclose(result.d_dot[-1], math.copysign(limit, push) - needed / gain, rtol=1e-6)
     free = _open_loop(Actuation(), lambda t: hold + push, 0.12)
     assert np.abs(free.d_dot).max() > 5 * limit  # without the limiter it would run away
 
