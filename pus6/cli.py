@@ -541,6 +541,8 @@ def _metrics_table(metrics: Mapping[str, Any]) -> str:
         f"{scenario_name}: {metrics['controller_kind']}, {metrics['mode']} h = {metrics['step_s']:g} s, {status}",
         f"{'metric':<30} {'this run':>12}" + (f" {'paper':>12}" if with_paper else ""),
     ]
+    if "supervisor_tripped" in metrics:  # a run under the safety supervisor (docs/safety.md)
+        lines.insert(1, f"supervisor: {metrics['supervisor_message'] if metrics['supervisor_tripped'] else 'no trip'}")
     for label, value, paper in comparison_rows(dict(metrics), scenario_name):
         lines.append(f"{label:<30} {_cell(value):>12}" + (f" {_cell(paper):>12}" if with_paper else ""))
     lines += [f"{label:<34} {_cell(value):>8}" for label, value in _clinical_rows(metrics)]

@@ -345,3 +345,38 @@ def test_cosimulation_refuses_a_supervised_scenario():
 
     with pytest.raises(InputError, match=r"\[supervisor\].*in-process"):
         fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)
+
+
+def test_default_limits_let_a_gait_scenario_run():
+    """The defaults are above what children's gait asks (gait-td-7y: encoders, drives, 20 %
+    unknown payload): no trip in 2 s; the stroke defaults to the drives' end stops."""
+    import copy
+
+    from pus6.scenario import load_scenario
+
+    base = load_scenario("gait-td-7y").with_overrides(duration=2.0)
+    data = copy.deepcopy(base.data)
+    data["supervisor"] = {}
+    scenario = Scenario(data, base.source, base.base_dir, base.text, base.overrides)
+    limits = scenario.supervisor_limits()
+    assert (limits.stroke_min, limits.stroke_max) == (scenario.actuation.stroke_min, scenario.actuation.stroke_max)
+    result = scenario.run()
+    assert result.stable and result.supervised and result.supervisor_event is None
+
+
+def test_pus6_run_reports_the_trip(tmp_path):
+    """``pus6 run`` prints the trip and writes it to metrics.json; the run counts as stable."""
+    import json
+    import subprocess
+    import sys
+
+    scenario = tmp_path / "supervised.toml"
+    scenario.write_text(SCENARIO)
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "pus6", "run", str(scenario), "--out", str(out), "--no-plots",
+                           "--quiet"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "supervisor: supervisor tripped at t = " in done.stdout and "workspace limit 0.449" in done.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["supervisor_tripped"] is True and metrics["supervisor_reason"] == "workspace"
+    assert metrics["stable"] is True
