@@ -6,9 +6,10 @@ Run with ``./run bench`` (or ``python benchmarks/bench_viewer.py [--results DIR]
   ready (recording read, meshes loaded, server up, scene and first frame sent): measured in
   this process (the viewer's own work) and from launching ``pus6 view`` to its URL line
   (interpreter start and imports included);
-* the pose updates the server sends per second while playing at speed 1 (each one a full
-  frame: every body, ghost, overlay and readout), with a headless Chromium connected when
-  Debian's chromium is installed, and the cost of one frame.
+* the pose updates a tab's session sends per second while playing at speed 1 (each one a
+  full frame: every body, ghost, exaggerated platform, overlay and readout): a session on the
+  server's own scene (no browser), and the session of a headless Chromium tab when Debian's
+  chromium is installed; and the cost of one frame.
 
 Targets of the viewer issue: ready in <= 3 s, >= 30 poses per second. Without ``--results``
 a synthetic 50-s folder is written first (:mod:`viewer.demo`). Numbers on a shared 2-core
@@ -29,7 +30,8 @@ from viewer.app import ViewerApp, sample_step, serve_results
 from viewer.browser import CHROMIUM, launch, open_page
 from viewer.demo import write_synthetic_results
 from viewer.manifest import DEFAULT_MANIFEST, load_meshes, read_manifest
-from viewer.recording import open_results
+from viewer.recording import open_run
+from viewer.session import Session
 
 PLAY_SECONDS = 5.0
 
@@ -58,29 +60,29 @@ def command_open(folder: Path) -> float:
         process.wait()
 
 
-def poses_per_second(app: ViewerApp, seconds: float = PLAY_SECONDS) -> float:
-    """Frames the player shows per second while playing at speed 1."""
-    app.player.seek(app.recording.start)
-    app.player.play()
-    frames, start = app.player.frames, time.perf_counter()
+def poses_per_second(session: Session, seconds: float = PLAY_SECONDS) -> float:
+    """Frames a session's player shows per second while playing at speed 1."""
+    player = session.player
+    player.seek(player.recording.start)
+    player.play()
+    frames, start = player.frames, time.perf_counter()
     time.sleep(seconds)
-    rate = (app.player.frames - frames) / (time.perf_counter() - start)
-    app.player.pause()
+    rate = (player.frames - frames) / (time.perf_counter() - start)
+    player.pause()
     return rate
 
 
 def frame_cost(folder: Path, frames: int = 500) -> float:
     """Seconds per frame of the viewer's per-frame work (pose, scene, readout), no client."""
-    recording, mechanism, _ = open_results(folder)
-    app = ViewerApp(
-        recording, mechanism, load_meshes(read_manifest(DEFAULT_MANIFEST)), port=0, step=sample_step(recording)
-    )
-    app.player.stop()
+    run = open_run(folder)
+    app = ViewerApp([run], load_meshes(read_manifest(DEFAULT_MANIFEST)), port=0, step=sample_step(run.recording))
+    session = app.open_session()
+    session.player.stop()
     try:
-        step = len(recording) // frames
+        step = len(run.recording) // frames
         start = time.perf_counter()
         for k in range(frames):
-            app._show(k * step)
+            session._show(k * step)
         return (time.perf_counter() - start) / frames
     finally:
         app.close()
@@ -97,20 +99,24 @@ def main(argv: list[str] | None = None) -> None:
             folder = write_synthetic_results(Path(tmp) / "synthetic-50s", duration=50.0, step=1e-3, period=5.0)
         command_open(folder)  # warm the file cache and numba's cache once
         seconds, app = in_process_open(folder)
-        print(f"results folder: {folder} ({len(app.recording)} rows)")
+        print(f"results folder: {folder} ({len(app.runs[0].recording)} rows)")
         print(f"open until ready, in process           {seconds:6.2f} s   (target <= 3 s)")
         print(
             f"open until ready, `pus6 view` launch   {command_open(folder):6.2f} s   (interpreter and imports included)"
         )
         try:
-            print(f"poses per second, no browser            {poses_per_second(app):6.1f}     (target >= 30)")
+            server_session = app.open_session()
+            print(f"poses per second, no browser            {poses_per_second(server_session):6.1f}     (target >= 30)")
+            server_session.close()
             if CHROMIUM.exists():
                 from playwright.sync_api import sync_playwright
 
                 with sync_playwright() as playwright:
                     browser = launch(playwright)
                     open_page(browser, app.url)
-                    print(f"poses per second, Chromium connected    {poses_per_second(app):6.1f}     (target >= 30)")
+                    app.ready.wait(60.0)
+                    tab = next(s for s in app.sessions.values() if s.client is not None)
+                    print(f"poses per second, Chromium connected    {poses_per_second(tab):6.1f}     (target >= 30)")
                     browser.close()
             else:
                 print(f"poses per second, Chromium connected    skipped: no {CHROMIUM}")

@@ -254,6 +254,8 @@ def test_events_from_the_scenario_and_the_metrics(synthetic):
     assert disturbance_intervals(run) == [(0.2, 0.4), (0.9, 1.0)]
     stops = {"supervisor_stops_s": [0.7], "supervisor_events": [{"t": 0.3, "kind": "hold"}, {"time_s": None}]}
     assert supervisor_stops(stops) == [0.3, 0.7]
+    tripped = {"supervisor_tripped": True, "supervisor_time_s": 0.45, "supervisor_reason": "stroke"}
+    assert supervisor_stops(tripped) == [0.45] and supervisor_stops({**tripped, "supervisor_tripped": False}) == []
     assert gait_phase(2.75, 1.1) == pytest.approx(50.0)
 
 
@@ -455,3 +457,41 @@ def test_meshes_command_writes_a_manifest(tmp_path, capsys):
     assert "manifest.toml" in capsys.readouterr().out
     rails = load_meshes(read_manifest(tmp_path / "m"))["rail_1"].vertices
     assert rails[:, 1].max() == pytest.approx(0.6, abs=1e-6)
+
+
+GAIT_SCENARIO = """
+name = "gait-test"
+duration = 0.3
+
+[trajectory]
+kind = "gait"
+age = 7
+
+[controller]
+kind = "digital-ade-nftsm"
+
+[simulation]
+mode = "sampled"
+step = 0.001
+"""
+
+
+def test_gait_runs_show_the_phase_and_clinical_names(tmp_path, meshes):
+    (tmp_path / "gait.toml").write_text(GAIT_SCENARIO)
+    out = tmp_path / "run"
+    assert pus6_main(["run", str(tmp_path / "gait.toml"), "--out", str(out), "--no-plots", "--quiet"]) == 0
+    run = open_run(out)
+    app = ViewerApp([run], meshes, port=0, step=1e-3)
+    try:
+        stride = app.stride_time
+        assert stride == pytest.approx(run.scenario.trajectory().stride_time) and stride > 0.5
+        session = app.open_session()
+        session.seek(0.25)
+        time.sleep(0.3)
+        phase = 100.0 * 0.25 / stride
+        assert f"gait phase {phase:.0f} %" in session.timeline.readout.content
+        assert app.signals["angle error"].labels == ("tilt", "rotation", "obliquity")
+        assert app.signals["position error"].labels == ("lateral", "vertical", "anteroposterior")
+        assert "tilt" in session.charts._slots[1]["legend"].content  # the second chart: angle error
+    finally:
+        app.close()

@@ -3,9 +3,10 @@
 * :func:`disturbance_intervals` – the ``[[disturbance]]`` tables of the run's scenario with a
   ``start`` and an ``end`` (s); or, without a scenario, pairs of ``disturbance_steps_s`` of its
   metrics;
-* :func:`supervisor_stops` – times (s) at which a safety supervisor stopped or held the
-  platform, from ``metrics.json`` when the run has them (keys ``supervisor_stops_s``, or
-  ``supervisor_events`` entries with a time ``t``/``time_s``); none otherwise;
+* :func:`supervisor_stops` – times (s) at which a safety supervisor tripped (then it brakes and
+  holds the platform until the end of the run), from ``metrics.json`` when the run has them
+  (``supervisor_tripped`` with ``supervisor_time_s`` as :mod:`pus6.safety` writes them, or lists
+  ``supervisor_stops_s`` / ``supervisor_events`` entries with a time ``t`` or ``time_s``); none otherwise;
 * :func:`peak_error_time` – the time of the largest position error;
 * :func:`gait_stride_time` and :func:`gait_phase` – for a gait trajectory, its stride time and
   the phase (% of the cycle) at a time.
@@ -55,6 +56,8 @@ def disturbance_intervals(run: Run) -> list[tuple[float, float]]:
 def supervisor_stops(metrics: Mapping[str, Any]) -> list[float]:
     """Times (s) of supervisor stops recorded in the metrics; an empty list when there are none."""
     times = [_number(t) for t in metrics.get("supervisor_stops_s") or ()]
+    if metrics.get("supervisor_tripped"):
+        times.append(_number(metrics.get("supervisor_time_s")))
     for event in metrics.get("supervisor_events") or ():
         if isinstance(event, Mapping):
             times.append(_number(event.get("t", event.get("time_s"))))

@@ -331,7 +331,7 @@ class Charts:
             data.append(_interval_band(times, self._intervals))
             series.append({"label": "disturbance", "stroke": "rgba(0,0,0,0)", "fill": EVENT_FILL, "scale": "band", "points": {"show": False}})
         if self._stops:
-            data.append(_interval_band(times, [(s - 0.005 * (span[1] - span[0]), s + 0.005 * (span[1] - span[0])) for s in self._stops]))
+            data.append(_interval_band(times, [(stop, span[1]) for stop in self._stops]))
             series.append({"label": "supervisor stop", "stroke": "rgba(0,0,0,0)", "fill": STOP_FILL, "scale": "band", "points": {"show": False}})
         cursor = np.full(times.shape, -1.0)
         cursor[at : at + 4] = (-1.0, 1.0, 1.0, -1.0)

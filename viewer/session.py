@@ -142,7 +142,8 @@ class Session:
 
     def _events_text(self) -> str:
         lines = [f"disturbance {a:g} s to {b:g} s" for a, b in self.app.intervals]
-        lines += [f"supervisor stop at {t:g} s" for t in self.app.stops]
+        reason = self.app.runs[0].metrics.get("supervisor_reason")
+        lines += [f"supervisor stop at {t:g} s" + (f" ({reason})" if reason else "") for t in self.app.stops]
         lines.append(f"peak \\|e_p\\| at {self.app.peak_time:.3f} s")
         return "  \n".join(lines)
 
