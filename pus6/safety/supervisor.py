@@ -30,7 +30,7 @@ import numpy as np
 from .. import kinematics as _kin
 from .._jit import njit
 from ..conditioning import pose_condition
-from ..control import Controller, ControllerOutput, Reference
+from ..control import Controller, Reference
 from ..errors import InputError, ParameterError
 from . import kernels as _k
 from .limits import SupervisorLimits
@@ -174,6 +174,8 @@ class Supervised(Controller):
         with ``limits.estop_time``.
     """
 
+    sampled_only = True
+
     def __init__(
         self, inner: Controller, limits: SupervisorLimits | None = None, estop: Callable[[float], bool] | None = None
     ) -> None:
@@ -200,8 +202,6 @@ class Supervised(Controller):
         self._arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (
             lim.pose_min, lim.pose_max, lim.pose_margin, lim.rate_max, lim.force_max))
         self._deceleration = np.ascontiguousarray(lim.deceleration, dtype=float)
-
-    sampled_only = True
 
     # ------------------------------------------------------------------ contract
     def initial_state(self) -> np.ndarray:
