@@ -36,7 +36,7 @@ from matplotlib.figure import Figure
 from . import plots
 from .clinical_metrics import clinical_metrics
 from .errors import InputError
-from .hardware.actuation_metrics import actuation_metrics
+from .hardware.actuation_metrics import actuation_metrics, effective_force_limit
 from .metrics import compute_metrics
 from .scenario import Scenario
 from .simulation import SimulationResult
@@ -175,19 +175,22 @@ def save_run(
 def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     """The metrics of a scenario's run as :func:`save_run` writes them to ``metrics.json``:
     ``scenario``, ``controller_kind``, :func:`pus6.metrics.compute_metrics` and
-    :func:`pus6.clinical_metrics.clinical_metrics` and, with ``[actuation]``,
+    :func:`pus6.clinical_metrics.clinical_metrics` (forces against the limit that binds, the
+    controller's or the drives', :func:`~pus6.hardware.actuation_metrics.effective_force_limit`)
+    and, with ``[actuation]``,
     :func:`pus6.hardware.actuation_metrics.actuation_metrics`, and which ``loop`` ran the
     simulation in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
     (without writing anything)."""
     actuation = scenario.actuation
     speed_limit = None if actuation is None or not actuation.has_speed_limit else actuation.speed_limit
+    force_limit = effective_force_limit(scenario.force_limit, actuation)
     return {
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
         "loop": result.loop,
         "wall_time_s": result.wall_time_s,
         **compute_metrics(result, scenario.step_times, scenario.force_limit),
-        **clinical_metrics(result, scenario.trajectory(), scenario.force_limit, speed_limit),
+        **clinical_metrics(result, scenario.trajectory(), force_limit, speed_limit),
         **actuation_metrics(result, actuation),
     }
 

@@ -14,7 +14,7 @@ from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Referen
 from pus6.errors import InputError, ParameterError, ScenarioError, SingularConfigurationError, UnreachablePoseError
 from pus6.hardware import Actuation
 from pus6.hardware.actuation import ACTUATION_SIGNALS, DriveState, EndStopError, advance
-from pus6.hardware.actuation_metrics import actuation_metrics
+from pus6.hardware.actuation_metrics import actuation_metrics, effective_force_limit
 from pus6.mechanism import Mechanism
 from pus6.results import run_metrics
 from pus6.scenario import BUILTIN_DIR, Scenario, load_scenario
@@ -372,6 +372,14 @@ def test_metrics_of_known_signals():
     assert actuation_metrics(result, None) == {}
     unlimited = actuation_metrics(result, Actuation())
     assert unlimited["speed_limit_m_s"] == [None] * 6 and unlimited["max_slider_speed_excess_m_s"] is None
+
+
+def test_effective_force_limit_is_the_smaller_one():
+    drives = Actuation(force_limit=[100.0, 200, 300, 400, 500, 600])
+    np.testing.assert_array_equal(effective_force_limit(250.0, drives), [100, 200, 250, 250, 250, 250])
+    np.testing.assert_array_equal(effective_force_limit(None, drives), drives.force_limit)
+    np.testing.assert_array_equal(effective_force_limit(250.0, Actuation()), np.full(6, 250.0))
+    assert effective_force_limit(None, Actuation()) is None and effective_force_limit(None, None) is None
 
 
 # ---------------------------------------------------------------------- the [actuation] table

@@ -54,6 +54,8 @@ def test_gait_builtin_runs_a_short_stretch_stably(name):
     assert max(metrics[f"max_abs_error_{a}_deg"] for a in ("rotation", "obliquity")) < 0.2
     assert metrics["max_abs_error_tilt_deg"] < 0.3
     assert metrics["drive_saturated_fraction"] == 0.0
+    # forces against the limit that binds, the drives' 300 N peak (no controller limit here)
+    assert metrics["peak_force_ratio"] == pytest.approx(np.abs(result.tau).max() / 300.0, rel=1e-12)
     actuation = scenario.actuation
     assert actuation.stroke_min + 0.05 < result.d.min() and result.d.max() < actuation.stroke_max - 0.05
     assert "x_meas" in result.signals and "tau_applied" in result.signals

@@ -36,11 +36,21 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..simulation import SimulationResult
 from .actuation import Actuation
 
-__all__ = ["actuation_metrics"]
+__all__ = ["actuation_metrics", "effective_force_limit"]
+
+
+def effective_force_limit(controller_limit: ArrayLike | None, actuation: Actuation | None) -> np.ndarray | None:
+    """The force limit per actuator (N) that binds: the smaller of the controller's own
+    (``[controller] force_limit``) and the drives' peak force; None when neither is finite."""
+    limits = [np.broadcast_to(np.asarray(controller_limit, dtype=float), (6,))] if controller_limit is not None else []
+    if actuation is not None and np.isfinite(actuation.force_limit).any():
+        limits.append(actuation.force_limit)
+    return np.minimum.reduce(limits) if limits else None
 
 
 def _limits(values: np.ndarray) -> list[float | None]:
