@@ -122,6 +122,20 @@ def test_workspace_trip_heading_for_the_limit_stays_inside(mechanism, axis, spee
     _assert_rest_and_hold(result, event)
 
 
+@pytest.mark.parametrize("delay", [1, 3])
+def test_workspace_trip_with_encoders_stays_inside(mechanism, delay):
+    """The supervisor sees what the controller sees: encoder poses (1 um) ``delay`` samples old
+    and filtered rates. The margin (1 mm) covers the stale look-ahead: the pose stays inside
+    pose_max - margin on the way to rest."""
+    from pus6.hardware.sensing import SensingParameters
+
+    limits = SupervisorLimits.for_mechanism(mechanism, pose_max=_box(1, 0.48))
+    sensing = SensingParameters(ideal=False, resolution=1e-6, delay_samples=delay)
+    result, _ = _run(mechanism, _line([0, 0.45, 0, 0, 0, 0]), 0.4, limits, sensing=sensing)
+    assert result.stable and result.supervisor_event.reason == "workspace"
+    assert result.x[:, 1].max() <= 0.48 - limits.pose_margin[1]
+
+
 def test_workspace_trip_without_lookahead_would_leave(mechanism):
     """The same approach checked on the current pose only would stop beyond the face: the
     stopping distance (here 30 mm) is what the look-ahead buys."""
