@@ -381,9 +381,11 @@ linspace = [-0.2, 0.2, 8]
 
 
 def test_the_sweep_files_of_the_repository_and_the_docs_read():
+    from pus6.sweeps.engine import _tasks
+
     for path in sorted((REPO / "studies" / "sweeps").glob("*.toml")):
-        spec = sweep_from_text(path.read_text(), str(path), path.parent)
-        assert expand(spec), path
+        resolved, tasks = _tasks(sweep_from_text(path.read_text(), str(path), path.parent), Engine(), None)
+        assert tasks and len(tasks) == len(resolved), [p.error for p in resolved if p.error][:1]  # every point valid
     blocks = re.findall(r"```toml\n(.*?)```", (REPO / "docs" / "sweeps.md").read_text(), flags=re.DOTALL)
     first = sweep_from_text(blocks[0])
     assert [len(axis_values(a)) for a in first.axes] == [2, 2] and first.overrides["duration"] == 1.0
@@ -392,11 +394,11 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
     assert len(expand(more)) == 5 * 20
 
 
-# pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile in each worker
-# (about a minute on the 2-core machine): kept out of the default run.
-@pytest.mark.parametrize("kind", ["native", pytest.param("python", marks=pytest.mark.slow)])
-def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, request, kind):
-    fmu_dir = request.getfixturevalue(f"{kind}_fmu_dir")
+# Native FMUs only: the pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile
+# in each worker (1-2 min), and in workers spawned from pytest their later points fail inside
+# pythonfmu (docs/sweeps.md, "Through the FMUs").
+def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, native_fmu_dir):
+    kind, fmu_dir = "native", native_fmu_dir
     out, path = local_table
     status = main(["sweep", str(path), "--out", str(tmp_path / "fmu"), "--fmu", kind, "--fmu-dir", str(fmu_dir),
                    "--workers", "1", "--quiet", "--no-plots"])
@@ -465,3 +467,34 @@ def test_tune_scores_each_design_by_its_worst_run(tmp_path, capsys):
         assert d["feasible"] == str(all(r["status"] == "ok" for r in own)).lower()
     front = list(csv.DictReader(open(tmp_path / "pareto.csv")))
     assert front and {f["design"] for f in front} <= {d["design"] for d in designs if d["feasible"] == "true"}
+
+
+def test_the_base_scenario_can_be_an_axis(tmp_path):
+    scenario_file = tmp_path / "slow.toml"
+    scenario_file.write_text(load_scenario("paper-case1").to_toml().replace('name = "paper-case1"', 'name = "slow"'))
+    spec = sweep_from_text("""
+[overrides]
+duration = 0.2
+[[axis]]
+key = "scenario"
+values = ["paper-case2", "slow.toml"]
+[[axis]]
+key = "model_error.eps_M"
+values = [0.0, 0.2]
+""", str(tmp_path / "s.toml"), tmp_path)
+    assert spec.scenarios == ("paper-case2", str(scenario_file.resolve()))
+    from pus6.sweeps.engine import _tasks
+
+    resolved, tasks = _tasks(spec, Engine(), None)
+    assert len(tasks) == 4 and not any(p.error for p in resolved)
+    names = [load_scenario_text(task.scenario_toml).name for task in tasks]
+    assert names == ["paper-case2", "paper-case2", "slow", "slow"]
+    assert len({task.point_hash for task in tasks}) == 4
+    with pytest.raises(ScenarioError, match="key 'scenario'.*give one"):
+        sweep_from_text('scenario = "paper-case1"\n[[axis]]\nkey = "scenario"\nvalues = ["paper-case2"]')
+
+
+def load_scenario_text(text: str):
+    from pus6.scenario import Scenario
+
+    return Scenario.from_text(text)

@@ -100,10 +100,11 @@ def _engine(args: argparse.Namespace, spec: SweepSpec, out: Path) -> Engine:
         return Engine()
     from ..cosim import FMU_FILES, fmu_parameters
 
-    base = spec.base()
-    if base.mode != "sampled":
-        raise InputError("--fmu runs a sampled co-simulation; the sweep's scenario is in continuous mode")
-    fmu_parameters(base, base.step)  # a scenario the FMUs cannot express: refused before the sweep
+    for scenario in spec.scenarios:
+        base = spec.base(scenario)
+        if base.mode != "sampled":
+            raise InputError(f"--fmu runs a sampled co-simulation; the scenario {base.name} is in continuous mode")
+        fmu_parameters(base, base.step)  # a scenario the FMUs cannot express: refused before the sweep
     folder = args.fmu_dir if args.fmu_dir is not None else out / f"fmu-{args.fmu_kind}"
     missing = [name for name in FMU_FILES.values() if not (folder / name).is_file()]
     if missing and args.fmu_dir is not None:
@@ -164,7 +165,8 @@ def _run(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep)
     if args.scheduler is not None and args.workers is not None:
         raise InputError("--workers sizes the LocalCluster; with --scheduler the cluster's own workers run")
-    spec.base()  # the base scenario and the overrides are checked before a folder is made
+    for scenario in spec.scenarios:  # the base scenarios and the overrides are checked before a folder is made
+        spec.base(scenario)
     out, created = _output_folder(args, spec)
     try:
         engine = _engine(args, spec, out)

@@ -32,7 +32,7 @@ from typing import Any
 from ..errors import InputError, ScenarioError
 from .points import ResolvedPoint, base_data, expand, resolve
 from .runner import Engine, PointTask, run_point
-from .spec import SweepSpec
+from .spec import SCENARIO_AXIS, SweepSpec
 from .table import ResultsTable, make_row
 
 __all__ = ["run_sweep", "SweepOutcome", "dask_client", "RUNS_FOLDER", "IN_FLIGHT_PER_THREAD"]
@@ -126,12 +126,17 @@ def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[lis
     Raises
     ------
     ScenarioError
-        If the base scenario with the overrides is invalid, or no point is valid (a key the
+        If a base scenario with the overrides is invalid, or no point is valid (a key the
         scenario rejects on every point): the first point's message, which names the key.
     """
-    base = spec.base()
-    data = base_data(base)
-    resolved = [resolve(base, data, point, engine.name) for point in expand(spec)]
+    bases = {}
+    resolved = []
+    for point in expand(spec):
+        name = point.values.get(SCENARIO_AXIS, spec.scenario)
+        if name not in bases:
+            base = spec.base(name)
+            bases[name] = (base, base_data(base))
+        resolved.append(resolve(*bases[name], point, engine.name))
     if all(point.error for point in resolved):
         raise ScenarioError(f"{spec.source}: no point of the sweep is a valid scenario; point 0: {resolved[0].error}")
     tasks = [

@@ -21,7 +21,7 @@ from .._config import dumps
 from ..errors import Pus6Error
 from ..scenario import Scenario
 from .keys import set_key
-from .spec import AxisSpec, SweepSpec
+from .spec import SCENARIO_AXIS, AxisSpec, SweepSpec
 
 try:
     import tomllib
@@ -147,7 +147,8 @@ def base_data(base: Scenario) -> dict[str, Any]:
 
 
 def resolve(base: Scenario, data: dict[str, Any], point: Point, engine: str) -> ResolvedPoint:
-    """Apply ``point`` to the base scenario (``data`` from :func:`base_data`) and check it.
+    """Apply ``point`` to its base scenario (``data`` from :func:`base_data`; the value of a
+    ``scenario`` axis names the base and is not set as a key) and check it.
 
     An invalid scenario (a key the schema rejects, an impossible value) is not an error here:
     it comes back with ``error`` set, to become a row of the table.
@@ -156,7 +157,8 @@ def resolve(base: Scenario, data: dict[str, Any], point: Point, engine: str) -> 
     changed = copy.deepcopy(data)
     try:
         for key, value in values.items():
-            set_key(changed, key, value)
+            if key != SCENARIO_AXIS:  # the base itself, already chosen
+                set_key(changed, key, value)
         scenario = Scenario(changed, base.source, base.base_dir, base.text, {**base.overrides, **values})
     except Pus6Error as exc:
         text = dumps(changed)

@@ -30,6 +30,10 @@ Format (docs/sweeps.md)::
     values = [0.001, 0.002]
     zip = "h"
 
+    [[axis]]                       # the base scenario itself may be an axis (then the
+    key = "scenario"               # top-level `scenario` may be left out)
+    values = ["paper-case1", "paper-case2", "gait-td-7y"]
+
     [plots]
     stability = ["model_error.eps_M", "simulation.step"]   # axes of the stability map
 
@@ -56,7 +60,7 @@ from ..scenario import Scenario, load_scenario
 from ..tables import read_input_text
 from .keys import check_key, set_key
 
-__all__ = ["AxisSpec", "SweepSpec", "load_sweep", "sweep_from_text", "DISTRIBUTIONS", "FIXED_COLUMNS"]
+__all__ = ["AxisSpec", "SweepSpec", "load_sweep", "sweep_from_text", "DISTRIBUTIONS", "FIXED_COLUMNS", "SCENARIO_AXIS"]
 
 #: Random distributions of an axis and their parameters.
 DISTRIBUTIONS: dict[str, tuple[str, str]] = {
@@ -65,6 +69,8 @@ DISTRIBUTIONS: dict[str, tuple[str, str]] = {
     "normal": ("mean", "std"),
     "integers": ("low", "high"),
 }
+#: Key of the axis over base scenarios (built-in names or files, like the top-level ``scenario``).
+SCENARIO_AXIS = "scenario"
 #: Columns of the results table besides the axes and the metrics (:mod:`pus6.sweeps.table`).
 FIXED_COLUMNS = ("point", "point_hash", "status", "stop_reason", "point_wall_time_s", "worker", "seed")
 
@@ -119,7 +125,8 @@ class SweepSpec:
     name : str
         Sweep name (default output folder).
     scenario : str
-        Built-in scenario name or absolute path of the scenario file.
+        Built-in scenario name or absolute path of the scenario file; the first value of the
+        ``scenario`` axis when there is one.
     overrides : dict of str to value
         Fixed changes by dotted key.
     axes : tuple of AxisSpec
@@ -143,15 +150,24 @@ class SweepSpec:
     def axis_keys(self) -> tuple[str, ...]:
         return tuple(axis.key for axis in self.axes)
 
-    def base(self) -> Scenario:
-        """The base scenario with the overrides applied.
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """The base scenarios: the values of the ``scenario`` axis, or the top-level one."""
+        for axis in self.axes:
+            if axis.key == SCENARIO_AXIS:
+                return tuple(axis.values)
+        return (self.scenario,)
+
+    def base(self, scenario: str | None = None) -> Scenario:
+        """The base scenario (default :attr:`scenario`, else one of :attr:`scenarios`) with the
+        overrides applied.
 
         Raises
         ------
         ScenarioError
             Naming the sweep file and the scenario's own message (which names the key).
         """
-        scenario = load_scenario(self.scenario)
+        scenario = load_scenario(self.scenario if scenario is None else scenario)
         try:
             return apply_values(scenario, self.overrides)
         except (ScenarioError, InputError) as exc:
@@ -290,12 +306,6 @@ def sweep_from_text(text: str, source: str = "<text>", base_dir: str | Path | No
     default_name = Path(source).stem if source.endswith(".toml") else "sweep"
     name = root.string("name", default_name)
     root.string("description", "")
-    scenario = root.string("scenario")
-    candidate = Path(base_dir or ".") / scenario
-    if scenario.endswith(".toml") or candidate.is_file():
-        if not candidate.is_file():
-            raise root.error("scenario", f"no scenario file {candidate}")
-        scenario = str(candidate.resolve())
     overrides = _flatten(root.table("overrides", {}).data)
     for key in overrides:
         with root.checking(f"overrides.{key}"):
@@ -304,9 +314,38 @@ def sweep_from_text(text: str, source: str = "<text>", base_dir: str | Path | No
     if not axes:
         raise root.error("axis", "a sweep needs at least one [[axis]] table")
     _check_axes(root, axes)
+    axes = [_scenario_axis(root, n, axis, base_dir) for n, axis in enumerate(axes, start=1)]
+    scenarios = [axis.values for axis in axes if axis.key == SCENARIO_AXIS]
+    if scenarios:
+        root.allow("scenario")
+        if root.has("scenario"):
+            raise root.error("scenario", "the base scenario is also an [[axis]] with key 'scenario'; give one")
+        scenario = scenarios[0][0]
+    else:
+        scenario = _scenario_source(root, "scenario", root.string("scenario"), base_dir)
     stability = _read_plots(root, axes)
     root.finish()
     return SweepSpec(name, scenario, overrides, tuple(axes), stability, source, text)
+
+
+def _scenario_source(root: ConfigTable, key: str, scenario: str, base_dir: str | Path | None) -> str:
+    """A built-in name as it is, a scenario file as an absolute path (relative to ``base_dir``)."""
+    candidate = Path(base_dir or ".") / scenario
+    if scenario.endswith(".toml") or candidate.is_file():
+        if not candidate.is_file():
+            raise root.error(key, f"no scenario file {candidate}")
+        return str(candidate.resolve())
+    return scenario
+
+
+def _scenario_axis(root: ConfigTable, n: int, axis: AxisSpec, base_dir: str | Path | None) -> AxisSpec:
+    """The ``scenario`` axis with its files resolved; other axes as they are."""
+    if axis.key != SCENARIO_AXIS:
+        return axis
+    key = f"axis[{n}].values"
+    if axis.kind != "values" or not all(isinstance(v, str) for v in axis.values):
+        raise root.error(key, "the scenario axis takes values: built-in scenario names or scenario files")
+    return dataclasses.replace(axis, values=tuple(_scenario_source(root, key, v, base_dir) for v in axis.values))
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
