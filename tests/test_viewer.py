@@ -375,7 +375,7 @@ def test_chart_windows_are_full_resolution(tmp_path, meshes):
         charts = app.open_session().charts
         time_, columns, full = charts._series_data("position error", (0.0, 20.0))
         assert not full and len(time_) == 1200 and len(columns) == 2
-        time_, columns, full = charts._series_data("position error", (5.0, 7.0))
+        time_, columns, full = charts._slice("position error", (5.0, 7.0))
         assert full and len(time_) == 2001 <= FULL_RESOLUTION_POINTS
         error = run.recording.snapshot().x - run.recording.snapshot().x_d
         np.testing.assert_array_equal(columns[0], error[5000:7001, :3])

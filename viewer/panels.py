@@ -207,7 +207,7 @@ class Charts:
         self._signals = signals
         self._intervals = list(intervals)
         self._stops = list(stops)
-        self._cache: dict[tuple[int, str], np.ndarray] = {}
+        self._cache: dict[tuple[int, str], object] = {}
         self._window: float | None = None
         self._slots: list[dict] = []
         self._t = runs[0].recording.start
@@ -271,7 +271,16 @@ class Charts:
         return start, min(start + self._window, recording.end)
 
     def _series_data(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
-        """Times and per run its (M, k) values over ``span``; whether at full resolution."""
+        """Times and per run its (M, k) values over ``span``; whether at full resolution (the
+        whole run's decimation is kept until :meth:`refresh`)."""
+        if self._window is None:
+            key = (-1, f"whole run: {title}")
+            if key not in self._cache:
+                self._cache[key] = self._slice(title, span)
+            return self._cache[key]
+        return self._slice(title, span)
+
+    def _slice(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
         base = self._runs[0].recording.snapshot().time
         lo, hi = np.searchsorted(base, span[0]), np.searchsorted(base, span[1], side="right")
         time = base[lo:hi]
