@@ -13,7 +13,7 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
 3. **C hosts** – pus6's own C master (``benchmarks/c_loop_master.c``: the same loop and record
    as pus6's master, no Python) over the three native FMUs, and fmusim (the FMI standard's
    reference simulator, ../shared/tools/fmi-hosts) running the native plant alone under its
-   holding forces for 3 s, recording one variable (open loop the platform's equilibrium is
+   holding forces, five runs of 3 s each, recording one variable (open loop the platform's equilibrium is
    unstable: round-off makes it topple after about 4 s).
 
 Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
@@ -56,6 +56,8 @@ FMUSIM = ROOT.parent / "shared" / "tools" / "fmi-hosts" / "fmusim"
 H = 1e-3
 #: Simulated time of the fmusim run (s): the open-loop plant stays near its equilibrium this long.
 FMUSIM_DURATION = 3.0
+#: fmusim runs per setting (wall and CPU time summed over them).
+FMUSIM_REPEATS = 5
 
 
 def native_fmus(folder: Path | None, scratch: Path) -> Path:
@@ -192,24 +194,25 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
                    "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
                    *extra, str((native / "Pus6Plant.fmu").resolve())]
         start, children = time.perf_counter(), os.times()
-        subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
+        for _ in range(FMUSIM_REPEATS):  # the CPU time of children is counted in clock ticks (10 ms)
+            subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
         wall, after = time.perf_counter() - start, os.times()
         cpu = (after.children_user - children.children_user) + (after.children_system - children.children_system)
-        rows.append(Run(label, duration, wall, max(cpu, 1e-9)))
+        rows.append(Run(label, FMUSIM_REPEATS * duration, wall, max(cpu, 1e-9)))
     return rows
 
 
-def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, str]]:
-    """(target, measured, required, unit) of issue 8, item 8."""
+def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, float]]:
+    """(target, measured from wall time, measured from CPU time, required) of issue 8, item 8."""
     by_label = {run.label: run for run in loop}
     native = by_label["native FMUs, pus6 master"]
-    rows = [("native FMUs in pus6's master, x real time", native.factor, 30.0, "x")]
-    if "pythonfmu FMUs, pus6 master" in by_label:
-        rows.append(("native / pythonfmu in pus6's master", native.factor / by_label["pythonfmu FMUs, pus6 master"].factor,
-                     10.0, "x"))
-    default_hosts = [run for run in hosts if "max_step" not in run.label]
-    for run in default_hosts:
-        rows.append((f"{run.label}, x real time", run.factor, 100.0, "x"))
+    rows = [("native FMUs in pus6's master, x real time", native.factor, native.cpu_factor, 30.0)]
+    python = by_label.get("pythonfmu FMUs, pus6 master")
+    if python is not None:
+        rows.append(("native / pythonfmu in pus6's master", native.factor / python.factor,
+                     native.cpu_factor / python.cpu_factor, 10.0))
+    for run in hosts:
+        rows.append((f"{run.label}, x real time", run.factor, run.cpu_factor, 100.0))
     return rows
 
 
@@ -235,17 +238,19 @@ def main() -> None:
             print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
         loop = closed_loop(native, python, args.duration)
         hosts = [*c_master(native, args.duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
-        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s; fmusim {FMUSIM_DURATION:g} s, plant alone)':<52} "
+        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s; fmusim {FMUSIM_REPEATS} x {FMUSIM_DURATION:g} s, plant alone)':<52} "
               f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
         for run in [*loop, *hosts]:
             print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
                   f"{run.cpu_factor:10.1f} {run.setup:8.2f}")
         print(f"\nload average at the end {_load()} (at the start {start_load}): above ~1 the wall-clock factors are "
               "pessimistic")
-        print(f"\n{'target (issue 8, item 8)':<60} {'measured':>9} {'required':>9}")
-        for label, measured, required, unit in targets(loop, hosts):
-            verdict = "PASS" if measured >= required else "MISS"
-            print(f"{label:<60} {measured:8.1f}{unit} {'>= ' + format(required, 'g') + unit:>9}  {verdict}")
+        print(f"\n{'target (issue 8, item 8)':<60} {'wall':>8} {'CPU':>8} {'required':>9}  verdict (wall, CPU)")
+        for label, measured, cpu_measured, required in targets(loop, hosts):
+            verdicts = ", ".join("PASS" if value >= required else "MISS" for value in (measured, cpu_measured))
+            print(f"{label:<60} {measured:7.1f}x {cpu_measured:7.1f}x {'>= ' + format(required, 'g') + 'x':>9}  {verdicts}")
+        print("(the CPU column divides by the CPU time the run used: what the same run reaches on an idle machine, "
+              "roughly; the default max_step is 0.25 ms, the max_step = h rows show the 1-substep option)")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     sys.stdout.flush()

@@ -401,51 +401,55 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
     failure = ""
     count = checked = read = 0  # rows recorded, rows checked for divergence, rows holding state and reference
     report_every = max(1, n // 100)
-    for k in range(n + 1):
-        if stop is not None and stop():
-            failure = interrupted_reason(float((count - 1) * h) if count else None)
-            break
-        t = k * h
-        row = base + k * _ROW_BYTES
-        at0.value, at18.value, at36.value, at42.value, at60.value = row, row + 144, row + 288, row + 336, row + 480
-        if p.get(pc, r_state, n18, at0) > _WARNING:
-            plant._fail("fmi2GetReal")
-        if sc.get(scc, r_ref, n24, at18) > _WARNING:
-            scenario._fail("fmi2GetReal")
-        read = k + 1
-        if c.set(cc, r_c_state, n12, at0) > _WARNING:
-            controller._fail("fmi2SetReal")
-        if c.set(cc, r_c_ref, n18, at18) > _WARNING:
-            controller._fail("fmi2SetReal")
-        if c.step(cc, t, h, 1) > _WARNING:
-            failure = controller._failure(f"doStep at t = {t:.9g} s")
-            count = k
-            break
-        if c.get(cc, r_c_out, n18, at42) > _WARNING:
-            controller._fail("fmi2GetReal")
-        if coupling == "jacobi":
-            fresh[:] = record[k, 42:48]
-            record[k, 42:48] = held
-            held[:] = fresh
-        if p.set(pc, r_inputs, n12, at36) > _WARNING:
-            plant._fail("fmi2SetReal")
-        if p.get(pc, r_dq, n6, at60) > _WARNING:
-            plant._fail("fmi2GetReal")
-        count = k + 1
-        if k < n:
-            if p.step(pc, t, h, 1) > _WARNING:
-                failure = plant._failure(f"doStep at t = {t:.9g} s")
+    try:
+        for k in range(n + 1):
+            if stop is not None and stop():
+                failure = interrupted_reason(float((count - 1) * h) if count else None)
                 break
-            if sc.step(scc, t, h, 1) > _WARNING:
-                failure = scenario._failure(f"doStep at t = {t:.9g} s")
+            t = k * h
+            row = base + k * _ROW_BYTES
+            at0.value, at18.value, at36.value, at42.value, at60.value = row, row + 144, row + 288, row + 336, row + 480
+            if p.get(pc, r_state, n18, at0) > _WARNING:
+                plant._fail("fmi2GetReal")
+            if sc.get(scc, r_ref, n24, at18) > _WARNING:
+                scenario._fail("fmi2GetReal")
+            read = k + 1
+            if c.set(cc, r_c_state, n12, at0) > _WARNING:
+                controller._fail("fmi2SetReal")
+            if c.set(cc, r_c_ref, n18, at18) > _WARNING:
+                controller._fail("fmi2SetReal")
+            if c.step(cc, t, h, 1) > _WARNING:
+                failure = controller._failure(f"doStep at t = {t:.9g} s")
+                count = k
                 break
-        if count - checked >= _CHECK_EVERY:
-            diverged = _first_divergence(record, checked, count, limit)
-            if diverged is not None:
-                break
-            checked = count
-        if progress is not None and k % report_every == 0:
-            progress(k / n)
+            if c.get(cc, r_c_out, n18, at42) > _WARNING:
+                controller._fail("fmi2GetReal")
+            if coupling == "jacobi":
+                fresh[:] = record[k, 42:48]
+                record[k, 42:48] = held
+                held[:] = fresh
+            if p.set(pc, r_inputs, n12, at36) > _WARNING:
+                plant._fail("fmi2SetReal")
+            if p.get(pc, r_dq, n6, at60) > _WARNING:
+                plant._fail("fmi2GetReal")
+            count = k + 1
+            if k < n:
+                if p.step(pc, t, h, 1) > _WARNING:
+                    failure = plant._failure(f"doStep at t = {t:.9g} s")
+                    break
+                if sc.step(scc, t, h, 1) > _WARNING:
+                    failure = scenario._failure(f"doStep at t = {t:.9g} s")
+                    break
+            if count - checked >= _CHECK_EVERY:
+                diverged = _first_divergence(record, checked, count, limit)
+                if diverged is not None:
+                    break
+                checked = count
+            if progress is not None and k % report_every == 0:
+                progress(k / n)
+    except CoSimulationError:  # a failed get or set: a divergence before it is the result to report
+        if _first_divergence(record, checked, read, limit) is None:
+            raise
     # Every row read is checked (a failed controller step has read row `count`, not recorded).
     diverged = _first_divergence(record, checked, read, limit) if read > checked else None
     if diverged is not None:
