@@ -265,7 +265,8 @@ def test_units_and_the_runs_table(synthetic):
     run = open_run(synthetic)
     paper = Run(run.recording, run.mechanism, {"scenario": "paper-case1", "stable": True, "duration_s": 50.0, "max_abs_position_error_m": 1e-4})
     table = runs_table([paper, run])
-    assert "| metric | run 1 | run 2 | paper |" in table and "| 0.0001 | – | 0.0045 |" in table
+    assert "| metric | run 1 | run 2 | paper |" in table
+    assert "| max \\|position error\\| (m) | 0.0001 | – | 0.0045 |" in table  # bars escaped in a table cell
     short = Run(run.recording, run.mechanism, {**paper.metrics, "duration_s": 7.0})
     assert "paper |" not in runs_table([short]) and "50-s runs only" in runs_table([short])
     assert "document.title='pus6: a \\'b\\''" in title_html("pus6: a 'b'").replace("&#x27;", "'")

@@ -398,7 +398,7 @@ def runs_table(runs: Sequence[Run]) -> str:
         values = [run.metrics.get(key) for run in runs]
         if all(value is None for value in values):
             continue
-        cells = [label, *("–" if v is None else f"{v:.4g}" for v in values)]
+        cells = [label.replace("|", "\\|"), *("–" if v is None else f"{v:.4g}" for v in values)]
         if paper:
             cells.append(f"{paper[key]:g}" if key in paper else "–")
         lines.append("| " + " | ".join(cells) + " |")
