@@ -116,7 +116,8 @@ class Design:
             return
         duration = row["duration_s"] or math.nan
         score = {
-            "error": max(row["max_abs_position_error_m"] / _POSITION_SCALE, row["max_abs_angle_error_rad"] / _ANGLE_SCALE),
+            "error": max(row["max_abs_position_error_m"] / _POSITION_SCALE,
+                         row["max_abs_angle_error_rad"] / _ANGLE_SCALE),
             "force_variation": row["force_total_variation_N"] / duration,
             "saturation": row["saturated_fraction"] or 0.0,
         }
@@ -137,9 +138,10 @@ def design_points(controller: str, step: float, count: int, seed: int) -> list[d
         values = {}
         for u, parameter in zip(row, space):
             low, high = parameter.bounds(step)
-            values[parameter.name] = float(
-                math.exp(math.log(low) + u * (math.log(high) - math.log(low))) if parameter.log else low + u * (high - low)
-            )
+            if parameter.log:
+                values[parameter.name] = float(math.exp(math.log(low) + u * (math.log(high) - math.log(low))))
+            else:
+                values[parameter.name] = float(low + u * (high - low))
         designs.append(values)
     return designs
 
@@ -195,7 +197,8 @@ def pareto_front(designs: Sequence[Design]) -> list[Design]:
     feasible = [d for d in designs if d.feasible]
 
     def dominates(a: Design, b: Design) -> bool:
-        return all(a.scores[k] <= b.scores[k] for k in OBJECTIVES) and any(a.scores[k] < b.scores[k] for k in OBJECTIVES)
+        no_worse = all(a.scores[k] <= b.scores[k] for k in OBJECTIVES)
+        return no_worse and any(a.scores[k] < b.scores[k] for k in OBJECTIVES)
 
     front = [d for d in feasible if not any(dominates(other, d) for other in feasible if other is not d)]
     return sorted(front, key=lambda d: d.scores["error"])

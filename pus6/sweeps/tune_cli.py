@@ -80,7 +80,8 @@ def _front_table(front: Sequence[Design], names: Sequence[str]) -> str:
     lines = [header]
     for d in front:
         lines.append(f"{d.index:>6} " + " ".join(f"{d.values[n]:>10.4g}" for n in names)
-                     + f" {d.scores['error']:>9.4g} {d.scores['force_variation']:>10.4g} {d.scores['saturation']:>9.3g}")
+                     + f" {d.scores['error']:>9.4g} {d.scores['force_variation']:>10.4g}"
+                     + f" {d.scores['saturation']:>9.3g}")
     return "\n".join(lines)
 
 
