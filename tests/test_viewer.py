@@ -197,7 +197,8 @@ def test_exaggerated_pose_and_arrow_threshold():
     x_d = HOME + np.array([0.01, 0.0, -0.02, 0.1, 0.0, 0.0])
     error = np.array([3e-5, -1e-5, 2e-5, 1e-4, -2e-4, 5e-5])
     np.testing.assert_allclose(exaggerated_pose(x_d + error, x_d, 200.0), x_d + 200.0 * error)
-    np.testing.assert_allclose(exaggerated_pose(np.tile(x_d + error, (3, 1)), np.tile(x_d, (3, 1)), 1.0), np.tile(x_d + error, (3, 1)))
+    rows = np.tile(x_d, (3, 1))
+    np.testing.assert_allclose(exaggerated_pose(rows + error, rows, 1.0), rows + error)
     # The arrow is drawn only when k |e_p| reaches the threshold (round-off errors draw nothing).
     assert not arrow_shown(1e-12, 1000.0)
     assert arrow_shown(ARROW_MIN_LENGTH / 100.0, 100.0) and not arrow_shown(0.99 * ARROW_MIN_LENGTH / 100.0, 100.0)
@@ -263,7 +264,8 @@ def test_units_and_the_runs_table(synthetic):
     assert display_unit("m", 3e-4) == (1e6, "µm") and display_unit("rad", 0.02) == (1e3, "mrad")
     assert display_unit("N", 300.0) == (1.0, "N") and display_unit("m", 0.0) == (1.0, "m")
     run = open_run(synthetic)
-    paper = Run(run.recording, run.mechanism, {"scenario": "paper-case1", "stable": True, "duration_s": 50.0, "max_abs_position_error_m": 1e-4})
+    metrics = {"scenario": "paper-case1", "stable": True, "duration_s": 50.0, "max_abs_position_error_m": 1e-4}
+    paper = Run(run.recording, run.mechanism, metrics)
     table = runs_table([paper, run])
     assert "| metric | run 1 | run 2 | paper |" in table
     assert "| max \\|position error\\| (m) | 0.0001 | – | 0.0045 |" in table  # bars escaped in a table cell
@@ -287,7 +289,8 @@ def test_a_growing_recording_keeps_consistent_snapshots():
 def test_typed_times_snap_to_the_nearest_sample():
     time_ = np.arange(12_001) * 1e-3  # 5.1 is stored as 5.1000000000000005 here
     assert time_[5100] > 5.1
-    recording = Recording.from_arrays("r", time_, np.tile(HOME, (len(time_), 1)), np.tile(HOME, (len(time_), 1)), np.zeros((len(time_), 6)))
+    poses = np.tile(HOME, (len(time_), 1))
+    recording = Recording.from_arrays("r", time_, poses, poses, np.zeros((len(time_), 6)))
     assert recording.index_at(5.1) == 5099  # the floor lookup misses it
     snapped = [recording.nearest_index(t) for t in np.round(time_[1:-1], 3)]
     np.testing.assert_array_equal(snapped, np.arange(1, len(time_) - 1))
@@ -306,7 +309,8 @@ def test_other_signals_are_read_from_the_folder_on_demand(tmp_path):
     assert {"d", "dq", "dq_hat", "s"} <= set(run.recording.available)
     np.testing.assert_allclose(run.recording.signal("dq"), load_results(out, signals=("dq",)).signals["dq"])
     signals = chart_signals(run)
-    assert {"Δq vs Δq̂ x", "sliding variable s", "slider stroke d", "slider speed", "actuator forces"} <= set(signals)
+    expected = {"Δq vs Δq̂ x", "sliding variable s", "slider stroke d", "slider speed", "actuator forces"}
+    assert expected <= set(signals)
     speed = signals["slider speed"].values(run)
     d = run.recording.signal("d")
     np.testing.assert_allclose(speed[1:-1], (d[2:] - d[:-2]) / (2 * 1e-3), rtol=1e-6, atol=1e-9)

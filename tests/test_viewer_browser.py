@@ -124,7 +124,8 @@ def browser():
 @pytest.fixture(scope="module")
 def case2(tmp_path_factory):
     out = tmp_path_factory.mktemp("viewer") / "case2"
-    command = [*PUS6, "run", "paper-case2", "--duration", str(CASE2_SECONDS), "--out", str(out), "--no-plots", "--quiet"]
+    command = [*PUS6, "run", "paper-case2", "--duration", str(CASE2_SECONDS), "--out", str(out), "--no-plots"]
+    command.append("--quiet")
     subprocess.run(command, check=True, capture_output=True, timeout=300)
     return out
 
@@ -293,7 +294,10 @@ def test_video_decodes_with_the_expected_frame_count(case2, tmp_path):
 
     out = tmp_path / "run.mp4"
     done = subprocess.run(
-        [*PUS6, "view", str(case2), "--video", str(out), "--export-fps", "4"], capture_output=True, text=True, timeout=300
+        [*PUS6, "view", str(case2), "--video", str(out), "--export-fps", "4"],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
     expected = len(frame_times(open_run(case2), 4.0))
@@ -305,7 +309,7 @@ def test_video_decodes_with_the_expected_frame_count(case2, tmp_path):
         assert colour_mask(frame, SLIDER_LOW, SLIDER_HIGH).sum() >= 50
 
 
-def test_live_run_streams_into_the_viewer_from_its_first_sample(browser, tmp_path):
+def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
     command = [
         *PUS6,
         "run",
@@ -322,18 +326,20 @@ def test_live_run_streams_into_the_viewer_from_its_first_sample(browser, tmp_pat
         "--view-wait",
     ]
     with ViewerProcess(command, timeout=120) as viewer:
+        viewer.wait_for_line(lambda line: "waiting for a browser tab" in line, timeout=60)
+        time.sleep(2.0)
+        assert not any("ready; simulating" in line for line in viewer.output), "the run started without a tab"
         page = browser.new_page(viewport={"width": 1280, "height": 800})
         page.goto(viewer.url)
+        # The run starts once the tab is ready (its panel built and its camera reported, i.e. the
+        # canvas is up), not as soon as it connects: then it sees the run from its start.
+        viewer.wait_for_line(lambda line: "ready; simulating" in line, timeout=90)
         seen = [wait_for_time(page, lambda t: True, timeout=60)]
         while not any("the run is over" in line for line in viewer.output):
             seen.append(readout_time(page))
             time.sleep(0.1)
         progress = {t for t in seen if t is not None and t < 10.0}
         assert len(progress) >= 2, f"no progress seen during the run: {seen}"
-        # The run starts once the tab is ready (not merely connected, when the canvas is still pale
-        # for seconds), and the run simulates a few times faster than real time: the first
-        # readout polled comes early in the 10-s run.
-        assert seen[0] < 2.5, f"the tab missed the start of the run: first time seen {seen[0]} s"
         assert wait_for_time(page, lambda t: t == 10.0) == 10.0
         wait_for_pixels(page, lambda image: colour_mask(image, SLIDER_LOW, SLIDER_HIGH).sum() >= 100)
         page.close()

@@ -48,7 +48,8 @@ def disturbance_intervals(run: Run) -> list[tuple[float, float]]:
             intervals.append((start, end if end is not None else run.recording.end))
     if not intervals:
         steps = sorted(t for t in map(_number, run.metrics.get("disturbance_steps_s") or ()) if t is not None)
-        intervals = [(steps[k], steps[k + 1] if k + 1 < len(steps) else run.recording.end) for k in range(0, len(steps), 2)]
+        ends = [*steps[1::2], run.recording.end]  # an unpaired last step lasts to the end
+        intervals = list(zip(steps[::2], ends))
     start, end = run.recording.start, run.recording.end
     return [(max(a, start), min(b, end)) for a, b in intervals if b > start and a < end]
 

@@ -61,6 +61,7 @@ class LiveViewer:
         if wait:
             print("pus6 run --view: waiting for a browser tab to be ready", flush=True)
             self.app.ready.wait()
+            print("pus6 run --view: a browser tab is ready; simulating", flush=True)
 
     def sample(self, t: float, values: Mapping[str, np.ndarray]) -> None:
         """Append one recorded sample (time in s; every signal given)."""

@@ -58,6 +58,9 @@ STOP_FILL = "rgba(200, 0, 0, 0.25)"
 #: Line styles of the runs in the charts (uPlot dash patterns, px).
 RUN_DASHES = ((), (6.0, 4.0), (2.0, 3.0), (10.0, 3.0, 2.0, 3.0), (1.0, 1.0))
 STEP_OPTIONS = ("start", "-1 frame", "+1 frame", "end")
+_NO_POINTS = {"points": {"show": False}}
+#: A shaded band: an invisible line on the [0, 1] scale "band", filled below.
+_BAND = {"stroke": "rgba(0,0,0,0)", "scale": "band", **_NO_POINTS}
 
 
 def _speed_label(speed: float) -> str:
@@ -122,7 +125,7 @@ class Timeline:
                 hint="the exaggerated platform sits at x_d + k (x - x_d), like an FEA deformation scale",
             )
             self.layers = {
-                layer: gui.add_checkbox(f"Show {layer}", initial_value=True) for layer in LAYERS
+                layer: gui.add_checkbox(f"Show {layer}", initial_value=shown) for layer, shown in LAYERS.items()
             }
             self.readout = gui.add_markdown("")
 
@@ -267,7 +270,8 @@ class Charts:
         recording = self._runs[0].recording
         if self._window is None:
             return recording.start, recording.end
-        start = min(max(self._t - self._window / 2, recording.start), max(recording.end - self._window, recording.start))
+        latest = max(recording.end - self._window, recording.start)
+        start = min(max(self._t - self._window / 2, recording.start), latest)
         return start, min(start + self._window, recording.end)
 
     def _series_data(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
@@ -329,23 +333,23 @@ class Charts:
                 column = factor * values[:, j]
                 here = float(np.interp(t, time, column))
                 data.append(np.insert(column, at, [here] * 4))
-                entry = {"label": label, "stroke": SERIES_COLOURS[j % 6], "width": 1.25, "points": {"show": False}}
+                entry = {"label": label, "stroke": SERIES_COLOURS[j % 6], "width": 1.25, **_NO_POINTS}
                 if RUN_DASHES[k % len(RUN_DASHES)]:
                     entry["dash"] = list(RUN_DASHES[k % len(RUN_DASHES)])
                 series.append(entry)
         for label, value in signal.limits:
             data.append(np.full(times.shape, factor * value))
-            series.append({"label": label, "stroke": LIMIT_COLOUR, "width": 1.0, "dash": [4.0, 4.0], "points": {"show": False}})
+            series.append({"label": label, "stroke": LIMIT_COLOUR, "width": 1.0, "dash": [4.0, 4.0], **_NO_POINTS})
         if self._intervals:
             data.append(_interval_band(times, self._intervals))
-            series.append({"label": "disturbance", "stroke": "rgba(0,0,0,0)", "fill": EVENT_FILL, "scale": "band", "points": {"show": False}})
+            series.append({"label": "disturbance", "fill": EVENT_FILL, **_BAND})
         if self._stops:
             data.append(_interval_band(times, [(stop, span[1]) for stop in self._stops]))
-            series.append({"label": "supervisor stop", "stroke": "rgba(0,0,0,0)", "fill": STOP_FILL, "scale": "band", "points": {"show": False}})
+            series.append({"label": "supervisor stop", "fill": STOP_FILL, **_BAND})
         cursor = np.full(times.shape, -1.0)
         cursor[at : at + 4] = (-1.0, 1.0, 1.0, -1.0)
         data.append(cursor)
-        series.append({"label": "now", "stroke": "#000000", "width": 1.5, "scale": "cursor", "points": {"show": False}})
+        series.append({"label": "now", "stroke": "#000000", "width": 1.5, "scale": "cursor", **_NO_POINTS})
         plot = slot["plot"]
         if slot["title"] != (title, unit, span if self._window is not None else None, len(self._runs)):
             plot.title = f"{title} ({unit})" if unit else title
@@ -379,7 +383,9 @@ class Charts:
                 for j, label in enumerate(signal.labels)
             ]
             parts.append(prefix + " · ".join(items))
-        limits = " · ".join(f"{html.escape(label)} {factor * value:.4g} {html.escape(unit)}" for label, value in signal.limits)
+        limits = " · ".join(
+            f"{html.escape(label)} {factor * value:.4g} {html.escape(unit)}" for label, value in signal.limits
+        )
         note = "full resolution" if full else f"{PLOT_BUCKETS} min/max buckets"
         body = "<br>".join(parts) + (f"<br>limits: {limits}" if limits else "")
         return (

@@ -66,8 +66,12 @@ LOOK_BELOW = np.array([0.0, 0.12, 0.0])
 #: Rail drawn beyond the highest slider position of the run (m).
 RAIL_MARGIN = 0.08
 ROOT = "/world"
-#: Layers that can be shown or hidden: the mechanism, the desired pose, the exaggerated error.
-LAYERS = ("mechanism", "desired", "exaggerated")
+#: Layers that can be shown or hidden, and whether each is shown at the start: the mechanism
+#: (but its platform), the platform at the recorded pose (hidden by default: at errors of
+#: micrometres it coincides with the desired ghost and would hide the exaggerated platform,
+#: as an FEA post-processor draws the deformed shape, not the real one), the desired pose,
+#: the exaggerated error.
+LAYERS = {"mechanism": True, "actual platform": False, "desired": True, "exaggerated": True}
 
 Atomic = Callable[[], AbstractContextManager]
 
@@ -243,16 +247,16 @@ class MechanismScene:
         floor = float(meshes["base"].vertices[:, 1].min())
         scene.add_grid(f"{ROOT}/floor", width=1.0, height=1.0, plane="xz", cell_size=0.1, position=(0.0, floor, 0.0))
         self._bodies = {name: _add_mesh(scene, f"{ROOT}/mechanism/{name}", meshes[name]) for name in MOVING}
+        self._bodies["platform"].visible = LAYERS["actual platform"]
         self._ghost = _add_mesh(
             scene, f"{ROOT}/desired/platform", meshes["platform"], colour=GHOST_COLOUR, opacity=GHOST_OPACITY
         )
         self._desired_trail = scene.add_line_segments(
             f"{ROOT}/desired/trail", np.zeros((1, 2, 3)), GHOST_COLOUR, thickness=3.0, thickness_units="screen"
         )
-        self.layers = [ErrorLayer(scene, f"{ROOT}/exaggerated/run1", meshes["platform"], colours[0] if colours else None)]
-        self.layers += [
-            ErrorLayer(scene, f"{ROOT}/exaggerated/run{k + 2}", meshes["platform"], colour)
-            for k, colour in enumerate(colours[1:])
+        self.layers = [
+            ErrorLayer(scene, f"{ROOT}/exaggerated/run{k + 1}", meshes["platform"], colour)
+            for k, colour in enumerate(colours or (None,))
         ]
         self._labels = scene.add_frame(f"{ROOT}/labels", show_axes=False)
         self._readout = scene.add_label(f"{ROOT}/labels/readout", "", position=LABEL_OFFSET, anchor="bottom-left")
@@ -291,8 +295,11 @@ class MechanismScene:
     def set_visible(self, layer: str, visible: bool) -> None:
         """Show or hide one of :data:`LAYERS`."""
         if layer == "mechanism":
-            for handle in (*self._static, *self._bodies.values()):
-                handle.visible = visible
+            for name, handle in (*((None, h) for h in self._static), *self._bodies.items()):
+                if name != "platform":
+                    handle.visible = visible
+        elif layer == "actual platform":
+            self._bodies["platform"].visible = visible
         elif layer == "desired":
             self._ghost.visible = self._desired_trail.visible = visible
         elif layer == "exaggerated":

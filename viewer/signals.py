@@ -102,7 +102,7 @@ def chart_signals(run: Run, gait: bool = False) -> dict[str, ChartSignal]:
                     f"Δq vs Δq̂ {axis}",
                     unit,
                     ("Δq", "Δq̂"),
-                    lambda r, k=k: np.column_stack([r.recording.signal("dq")[:, k], r.recording.signal("dq_hat")[:, k]]),
+                    lambda r, k=k: np.column_stack([r.recording.signal(name)[:, k] for name in ("dq", "dq_hat")]),
                 )
             )
     if "s" in available:
@@ -112,7 +112,9 @@ def chart_signals(run: Run, gait: bool = False) -> dict[str, ChartSignal]:
         force_limit = run.scenario.force_limit
     legs = tuple(f"leg {i}" for i in range(1, 7))
     out.append(
-        ChartSignal("actuator forces", "N", legs, lambda r: r.recording.snapshot().tau, _limit_pair("limit", force_limit))
+        ChartSignal(
+            "actuator forces", "N", legs, lambda r: r.recording.snapshot().tau, _limit_pair("limit", force_limit)
+        )
     )
     if "d" in available:
         strokes = tuple(

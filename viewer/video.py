@@ -90,7 +90,8 @@ def write_video(
                     writer.append_data(np.asarray(Image.open(io.BytesIO(shot)).convert("RGB")))
                     if k % 25 == 0 or k == len(times) - 1:
                         rate = (k + 1) / max(time.perf_counter() - started, 1e-9)
-                        print(f"\rpus6 view: video frame {k + 1}/{len(times)} ({rate:.1f} frames/s)", end="", file=sys.stderr)
+                        progress = f"\rpus6 view: video frame {k + 1}/{len(times)} ({rate:.1f} frames/s)"
+                        print(progress, end="", file=sys.stderr)
             finally:
                 writer.close()
                 print(file=sys.stderr)
