@@ -1,0 +1,584 @@
+"""The robustness study: the digital ADE-NFTSM against the baselines over modelling error,
+unknown payload, sampling period and sensing noise, on the paper cases and the gait presets.
+
+The grids are the sweep files in ``studies/robustness/`` (the ``pus6 sweep`` format, so each
+one can also be run alone: ``pus6 sweep studies/robustness/paper-step.toml``). This script runs
+every one of them with :func:`pus6.sweeps.engine.run_sweep` on one dask LocalCluster
+(``--workers``, default 2), each into its own folder of ``--cache`` (default
+``build/robustness-study/<sweep name>/``) with ``resume=True``: every finished run is journalled
+at once, so an interrupted study continues where it stopped and a repeated one only redraws.
+
+Writes into ``--docs`` (default ``docs/``):
+
+* ``robustness.md`` (generated; the top says so): the settings and grids, the measured wall
+  time, what the maps show (stability boundaries, where each controller fails and why, with
+  the numbers), and one table per sweep;
+* ``robustness.csv``: one row per run of every sweep (sweep, scenario, controller, the axis
+  values, status, errors, peak force, failure);
+* ``img/robustness-<sweep>-stability.png``: the stability map of each sweep over its two
+  axes (controller x axis value, per scenario; payload x period per controller);
+* ``img/robustness-<sweep>-error.png``: the worst position and angle errors against the
+  sweep's axis, one line per controller, one panel column per scenario.
+
+Run ``./run study robustness`` or ``python studies/robustness_study.py [--workers N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pus6.sweeps.engine import Progress  # noqa: E402
+from pus6.sweeps.spec import SweepSpec, load_sweep  # noqa: E402
+
+SWEEPS_DIR = ROOT / "studies" / "robustness"
+#: The sweeps in the order they run and appear in the document (cheap paper-case ones first).
+SWEEPS = ("paper-model-error", "paper-payload", "paper-step", "paper-payload-step", "paper-noise",
+          "gait-model-error", "gait-payload", "gait-step", "gait-noise")
+PROPOSED = "digital-ade-nftsm"
+CONTROLLER = "controller.kind"
+SCENARIO = "scenario"
+#: Sessions' wall time per sweep (s), kept in the cache so the document states the whole cost.
+TIMING_FILE = "timing.json"
+
+
+def sweep_specs(folder: Path = SWEEPS_DIR) -> dict[str, SweepSpec]:
+    """The study's sweep files, read and checked, by sweep name (:data:`SWEEPS` order)."""
+    return {name: load_sweep(folder / f"{name}.toml") for name in SWEEPS}
+
+
+def _progress(name: str, started: float, entry: dict[str, float], save: Callable[[], None]) -> Progress:
+    """Progress on stderr after each row; the sweep's timing ``entry`` (wall s and runs summed
+    over the sessions) brought up to date and saved, so a killed session still counts."""
+    wall, runs = entry["wall_s"], entry["runs"]
+
+    def report(done: int, failed: int, total: int) -> None:
+        elapsed = time.perf_counter() - started
+        entry["wall_s"], entry["runs"] = wall + elapsed, runs + done
+        save()
+        left = elapsed / done * (total - done) if done else math.nan
+        print(f"\r  {name}: {done}/{total} runs, {failed} not stable, {elapsed:.0f} s, ~{left:.0f} s left",
+              end="", file=sys.stderr, flush=True)
+    return report
+
+
+def missing_points(spec: SweepSpec, out: Path) -> int:
+    """How many points of ``spec`` have no row yet in the table of folder ``out``."""
+    from pus6.sweeps.engine import _tasks  # noqa: PLC2701 - the engine's own point resolution
+    from pus6.sweeps.runner import Engine
+    from pus6.sweeps.table import ResultsTable
+
+    done = ResultsTable(out, spec.axis_keys).load().hashes if out.is_dir() else set()
+    resolved, _ = _tasks(spec, Engine(), None)
+    return sum(point.point_hash not in done for point in resolved)
+
+
+def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int) -> dict[str, dict[str, float]]:
+    """Run every sweep into ``cache/<name>`` (resumed), on one LocalCluster started only if
+    some point is still missing; the timing record (wall time summed over sessions, runs)."""
+    from pus6.sweeps.engine import dask_client, run_sweep
+
+    cache.mkdir(parents=True, exist_ok=True)
+    timing_path = cache / TIMING_FILE
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {}
+
+    def save() -> None:
+        timing_path.with_suffix(".tmp").write_text(json.dumps(timing, indent=1))
+        timing_path.with_suffix(".tmp").replace(timing_path)
+
+    if not any(missing_points(spec, cache / name) for name, spec in specs.items()):
+        return timing
+    with dask_client(None, workers) as client:
+        address = client.scheduler.address
+        for name, spec in specs.items():
+            out = cache / name
+            out.mkdir(exist_ok=True)
+            entry = timing.setdefault(name, {"wall_s": 0.0, "runs": 0})
+            started = time.perf_counter()
+            outcome = run_sweep(spec, out, scheduler=address, resume=True,
+                                progress=_progress(name, started, entry, save))
+            print(f"\n  {name}: {outcome.points} points, {outcome.skipped} cached, {outcome.run} run "
+                  f"({outcome.failed} not stable) in {outcome.seconds:.0f} s", file=sys.stderr)
+    return timing
+
+
+# ------------------------------------------------------------------------------------ reductions
+def current_rows(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The rows of ``rows`` that belong to the points of ``spec`` as it is now (a cache folder
+    may hold rows of points an earlier version of the file had), in point order."""
+    from pus6.sweeps.engine import _tasks  # noqa: PLC2701 - the engine's own point resolution
+    from pus6.sweeps.runner import Engine
+
+    resolved, _ = _tasks(spec, Engine(), None)
+    wanted = {p.point_hash: p.point.index for p in resolved}
+    kept = {row["point_hash"]: dict(row, point=wanted[row["point_hash"]]) for row in rows
+            if row["point_hash"] in wanted}
+    return sorted(kept.values(), key=lambda row: row["point"])
+
+
+def varied_axes(spec: SweepSpec) -> list[str]:
+    """The axis keys of ``spec`` other than the scenario, its zipped duration and the controller."""
+    return [key for key in spec.axis_keys if key not in (SCENARIO, "duration", CONTROLLER)]
+
+
+def perturbation(row: Mapping[str, Any], axes: Sequence[str]) -> str:
+    """Label of a row's point along the sweep's varied axes: ``M -30 %`` for a model-error
+    plant (the one non-zero error; ``nominal`` when all are 0), otherwise the values with units."""
+    errors = [key for key in axes if key.startswith("model_error.")]
+    if errors:
+        nonzero = [key for key in errors if row[key] != 0]
+        if not nonzero:
+            return "nominal"
+        return " ".join(f"{key[-1]} {100 * row[key]:+.0f} %" for key in nonzero)
+    parts = []
+    for key in axes:
+        value = row[key]
+        if key == "payload.mass":
+            parts.append(f"{value:g} kg")
+        elif key == "simulation.step":
+            parts.append(f"{1e3 * value:g} ms")
+        elif key == "sensing.seed":
+            parts.append(f"seed {value}")
+        else:
+            parts.append(f"{key} = {value}")
+    return ", ".join(parts)
+
+
+def scenario_of(spec: SweepSpec, row: Mapping[str, Any]) -> str:
+    """The base scenario's name of a row."""
+    return Path(str(row.get(SCENARIO, spec.scenario))).stem
+
+
+def outcome(row: Mapping[str, Any]) -> dict[str, Any]:
+    """The numbers of one row the study reports: status, worst position error (mm), worst
+    angle error (deg), peak commanded force (N) and the reason a run failed (one line)."""
+    position, angle = row.get("max_abs_position_error_m"), row.get("max_abs_angle_error_rad")
+    reason = " ".join(str(row.get("stop_reason") or "").split())
+    return {
+        "status": row["status"],
+        "position_mm": None if position is None else 1e3 * position,
+        "angle_deg": None if angle is None else math.degrees(angle),
+        "force_N": row.get("max_abs_force_N"),
+        "saturated": row.get("drive_saturated_fraction", row.get("saturated_fraction")),
+        "reason": reason,
+    }
+
+
+def failure_kind(reason: str) -> str:
+    """A short name of why a run stopped (from its stop reason)."""
+    text = reason.lower()
+    for needle, kind in (("diverg", "diverged"), ("singular", "singular pose"), ("condition", "ill-conditioned"),
+                         ("stroke", "slider out of stroke"), ("finite", "non-finite state"),
+                         ("sensing", "sensing lost the pose"), ("force limit", "force limit"),
+                         ("unreachable", "pose unreachable")):
+        if needle in text:
+            return kind
+    return reason[:60] or "not stable"
+
+
+def stop_time(reason: str) -> float | None:
+    """The time (s) in a stop reason ``stopped at t = 1.234 s: ...``, None if there is none."""
+    marker = "t = "
+    if marker not in reason:
+        return None
+    try:
+        return float(reason.split(marker, 1)[1].split()[0])
+    except ValueError:
+        return None
+
+
+Grid = dict[str, dict[str, dict[str, dict[str, Any]]]]
+
+
+def grid(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> tuple[Grid, list[str], list[str]]:
+    """``grid[scenario][controller][label]`` = :func:`outcome`, with the controllers and the
+    point labels in sweep order (for the two-axis sweep the label holds both values)."""
+    axes = varied_axes(spec)
+    out: Grid = {}
+    controllers: dict[str, None] = {}
+    labels: dict[str, None] = {}
+    for row in rows:
+        label = perturbation(row, axes)
+        controller = row.get(CONTROLLER, "")
+        out.setdefault(scenario_of(spec, row), {}).setdefault(controller, {})[label] = outcome(row)
+        controllers[controller] = None
+        labels[label] = None
+    return out, list(controllers), list(labels)
+
+
+def stable_values(cells: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Labels of the stable cells of one controller, in order."""
+    return [label for label, cell in cells.items() if cell["status"] == "ok"]
+
+
+def worst(cells: Mapping[str, Mapping[str, Any]], field: str) -> float | None:
+    """Largest ``field`` over the stable cells (None if none is stable)."""
+    values = [cell[field] for cell in cells.values() if cell["status"] == "ok" and cell[field] is not None]
+    return max(values) if values else None
+
+
+def wins(table: Grid, field: str = "position_mm") -> dict[str, tuple[int, int]]:
+    """Per controller: at how many (scenario, point) pairs it is stable with the smallest
+    ``field`` of the stable controllers, and at how many pairs any controller is stable."""
+    counts: dict[str, list[int]] = {}
+    for by_controller in table.values():
+        labels = dict.fromkeys(label for cells in by_controller.values() for label in cells)
+        for label in labels:
+            candidates = [(cells[label][field], c) for c, cells in by_controller.items()
+                          if label in cells and cells[label]["status"] == "ok" and cells[label][field] is not None]
+            for c in by_controller:
+                counts.setdefault(c, [0, 0])
+            if not candidates:
+                continue
+            best = min(candidates)[1]
+            for c in by_controller:
+                counts[c][1] += 1
+            counts[best][0] += 1
+    return {c: (n[0], n[1]) for c, n in counts.items()}
+
+
+# ---------------------------------------------------------------------------------------- figures
+STATUS_COLOURS = {"ok": "#b7e1b0", "unstable": "#f4a6a0", "invalid": "#cccccc", "error": "#999999"}
+
+
+def _cell_text(cell: Mapping[str, Any]) -> str:
+    if cell["status"] == "ok":
+        return f"{cell['position_mm']:.2g}"
+    if cell["status"] == "unstable":
+        at = stop_time(cell["reason"])
+        return "✗" if at is None else f"✗{at:.2g}s"
+    return cell["status"][:3]
+
+
+def _status_image(ax: Any, rows: Sequence[str], columns: Sequence[str], cells: Mapping[tuple[str, str], Any]) -> None:
+    """Coloured cells (status) annotated with the worst position error (mm) or the stop time."""
+    from matplotlib.colors import to_rgb
+
+    image = [[to_rgb(STATUS_COLOURS.get(cells[(r, c)]["status"], "white")) if (r, c) in cells else (1, 1, 1)
+              for c in columns] for r in rows]
+    ax.imshow(image, aspect="auto")
+    for i, r in enumerate(rows):
+        for j, c in enumerate(columns):
+            if (r, c) in cells:
+                ax.text(j, i, _cell_text(cells[(r, c)]), ha="center", va="center", fontsize=6.5)
+    ax.set_xticks(range(len(columns)), columns, rotation=45, ha="right", fontsize=7)
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
+
+
+def stability_map(name: str, table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> Any:
+    """Per scenario, controller x point: green stable (worst position error in mm written),
+    red stopped (✗ and the stop time), grey invalid."""
+    from matplotlib.figure import Figure
+
+    scenarios = list(table)
+    figure = Figure(figsize=(max(6.0, 0.55 * len(labels) + 2.5), 1.0 + 1.35 * len(scenarios)), layout="constrained")
+    axes = figure.subplots(len(scenarios), 1, squeeze=False)[:, 0]
+    for ax, scenario in zip(axes, scenarios):
+        cells = {(c, label): cell for c, by_label in table[scenario].items() for label, cell in by_label.items()}
+        _status_image(ax, controllers, labels, cells)
+        ax.set_title(scenario, fontsize=9)
+    figure.suptitle(f"{name}: stable (green, worst position error in mm) / stopped (red, ✗ stop time) / invalid (grey)",
+                    fontsize=9)
+    return figure
+
+
+def pair_map(name: str, spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> Any:
+    """The two-axis sweep: one map per controller over its two varied axes."""
+    from matplotlib.figure import Figure
+
+    key_y, key_x = varied_axes(spec)
+    controllers = list(dict.fromkeys(row[CONTROLLER] for row in rows))
+    ys = [perturbation({key_y: v}, [key_y]) for v in dict.fromkeys(row[key_y] for row in rows)]
+    xs = [perturbation({key_x: v}, [key_x]) for v in dict.fromkeys(row[key_x] for row in rows)]
+    figure = Figure(figsize=(3.2 * len(controllers), 3.0), layout="constrained")
+    axes = figure.subplots(1, len(controllers), squeeze=False)[0]
+    for ax, controller in zip(axes, controllers):
+        cells = {(perturbation(row, [key_y]), perturbation(row, [key_x])): outcome(row)
+                 for row in rows if row[CONTROLLER] == controller}
+        _status_image(ax, ys, xs, cells)
+        ax.set_title(controller, fontsize=9)
+        ax.set_xlabel(f"{key_x}", fontsize=8)
+    axes[0].set_ylabel(f"{key_y} (unknown)", fontsize=8)
+    figure.suptitle(f"{name} ({scenario_of(spec, rows[0])}): stable (green, worst position error in mm) / "
+                    "stopped (red, ✗ stop time)", fontsize=9)
+    return figure
+
+
+def error_figure(name: str, table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> Any:
+    """Worst position (mm) and angle (deg) error against the sweep's points, a line per
+    controller (stable runs only), a column per scenario; log scale."""
+    from matplotlib.figure import Figure
+
+    scenarios = list(table)
+    figure = Figure(figsize=(max(7.0, 3.6 * len(scenarios)), 5.4), layout="constrained")
+    axes = figure.subplots(2, len(scenarios), squeeze=False, sharex=True)
+    positions = range(len(labels))
+    for j, scenario in enumerate(scenarios):
+        for controller in controllers:
+            cells = table[scenario].get(controller, {})
+            for i, field in enumerate(("position_mm", "angle_deg")):
+                ys = [cells[label][field] if label in cells and cells[label]["status"] == "ok" else math.nan
+                      for label in labels]
+                axes[i, j].plot(positions, ys, marker="o", ms=3, lw=1.2, label=controller)
+        axes[0, j].set_title(scenario, fontsize=9)
+        for i, unit in enumerate(("max |position error| (mm)", "max |angle error| (deg)")):
+            axes[i, j].set_yscale("log")
+            axes[i, j].grid(alpha=0.3, which="both")
+            if j == 0:
+                axes[i, j].set_ylabel(unit, fontsize=8)
+        axes[1, j].set_xticks(list(positions), labels, rotation=45, ha="right", fontsize=7)
+    axes[0, 0].legend(fontsize=7)
+    figure.suptitle(f"{name}: worst errors of the stable runs (gaps: the run stopped or was invalid)", fontsize=9)
+    return figure
+
+
+# ---------------------------------------------------------------------------------------- document
+def _fmt(value: float | None, spec: str = ".3g") -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def markdown_table(table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> list[str]:
+    """One table per scenario: a line per point, a column per controller with the worst
+    position error (mm) / angle error (deg), or ✗ and why the run stopped."""
+    lines = []
+    for scenario, by_controller in table.items():
+        lines += [f"**{scenario}** (max |position error| mm / max |angle error| deg)", "",
+                  "| point | " + " | ".join(controllers) + " |", "|---|" + "---|" * len(controllers)]
+        for label in labels:
+            cells = []
+            for controller in controllers:
+                cell = by_controller.get(controller, {}).get(label)
+                if cell is None:
+                    cells.append("")
+                elif cell["status"] == "ok":
+                    cells.append(f"{cell['position_mm']:.3g} / {cell['angle_deg']:.3g}")
+                else:
+                    at = stop_time(cell["reason"])
+                    when = "" if at is None else f" at {at:g} s"
+                    cells.append(f"✗ {cell['status']}: {failure_kind(cell['reason'])}{when}")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def findings(table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> list[str]:
+    """Per scenario and controller: where it is stable, its worst errors there, and how it
+    compares with the digital ADE-NFTSM; then who has the smallest error how often."""
+    lines = []
+    for scenario, by_controller in table.items():
+        parts = []
+        reference = by_controller.get(PROPOSED, {})
+        for controller in controllers:
+            cells = by_controller.get(controller, {})
+            stable = stable_values(cells)
+            failed = [label for label in cells if label not in stable]
+            text = f"{controller} stable at {len(stable)}/{len(cells)}"
+            if failed:
+                kinds = sorted({failure_kind(cells[label]['reason']) for label in failed
+                                if cells[label]["status"] == "unstable"})
+                text += f" (stops at {', '.join(failed)}{': ' + ', '.join(kinds) if kinds else ''})"
+            text += f", worst {_fmt(worst(cells, 'position_mm'))} mm / {_fmt(worst(cells, 'angle_deg'))} deg"
+            if controller != PROPOSED:
+                common = [label for label in stable if reference.get(label, {}).get("status") == "ok"]
+                ratios = [cells[label]["position_mm"] / reference[label]["position_mm"] for label in common
+                          if reference[label]["position_mm"]]
+                if ratios:
+                    text += f", {min(ratios):.2g}–{max(ratios):.2g}× the digital ADE-NFTSM's position error"
+            parts.append(text)
+        lines.append(f"- **{scenario}**: " + "; ".join(parts) + ".")
+    counts = wins(table)
+    lines.append("- Smallest worst position error among the stable controllers: "
+                 + ", ".join(f"{c} at {n}/{total}" for c, (n, total) in counts.items()) + " points.")
+    return lines
+
+
+def write_csv(path: Path, reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]]) -> int:
+    """One row per run of every sweep; the number of rows."""
+    count = 0
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["sweep", "scenario", "controller", "point", "status", "max_position_error_mm",
+                         "max_angle_error_deg", "max_force_N", "saturated_fraction", "stop_reason"])
+        for name, (spec, rows) in reduced.items():
+            axes = varied_axes(spec)
+            for row in rows:
+                cell = outcome(row)
+                writer.writerow([name, scenario_of(spec, row), row.get(CONTROLLER, ""), perturbation(row, axes),
+                                 cell["status"], _fmt(cell["position_mm"], ".6g"), _fmt(cell["angle_deg"], ".6g"),
+                                 _fmt(cell["force_N"], ".6g"), _fmt(cell["saturated"], ".4g"), cell["reason"]])
+                count += 1
+    return count
+
+
+#: What each sweep varies, for the document (the grids themselves are read from the files).
+DESCRIPTIONS = {
+    "paper-model-error": "modelling error of M, C or G alone (the other two 0), −30 … +30 %",
+    "paper-payload": "point payload at P unknown to the controller (`known_fraction = 0`), 0 … 45 kg, "
+                     "with the cases' 5 % modelling error",
+    "paper-step": "sampling period h = 0.5 … 20 ms (the digital ADE-NFTSM designed for each h); "
+                  "the paper's continuous `ade-nftsm` under a zero-order hold included",
+    "paper-payload-step": "unknown payload × sampling period together (paper case 1)",
+    "paper-noise": "slider encoders (1 µm counts, one sample of delay, 200 Hz rate filter) with 5 µm white "
+                   "noise, four noise seeds",
+    "gait-model-error": "modelling error of M, C or G alone at −30 % and +30 %",
+    "gait-payload": "the presets' payload (10 kg box) set to 0 … 45 kg and wholly unknown (`known_fraction = 0`)",
+    "gait-step": "sampling period h = 0.5, 2, 5, 20 ms (1 ms: the nominal point of gait-model-error)",
+    "gait-noise": "the presets' encoders with 5 µm white noise before the 1 µm quantisation, two seeds",
+}
+
+
+def _grid_text(spec: SweepSpec) -> str:
+    """The scenarios, controllers and points of a sweep, as the document lists them."""
+    from pus6.sweeps.points import expand
+
+    points = expand(spec)
+    axes = varied_axes(spec)
+    scenarios = dict.fromkeys(Path(str(p.values.get(SCENARIO, spec.scenario))).stem for p in points)
+    controllers = dict.fromkeys(str(p.values.get(CONTROLLER, "")) for p in points)
+    if len(axes) == 2:
+        labels = " × ".join("{" + ", ".join(dict.fromkeys(perturbation(p.values, [key]) for p in points)) + "}"
+                            for key in axes)
+    else:
+        labels = ", ".join(dict.fromkeys(perturbation(p.values, axes) for p in points))
+    return f"{', '.join(scenarios)} × {', '.join(controllers)} × {labels}"
+
+
+def _durations(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
+    found = {}
+    for row in rows:
+        if row.get("duration_s") is not None:
+            found.setdefault(scenario_of(spec, row), row["duration_s"])
+    return ", ".join(f"{scenario} {seconds:g} s" for scenario, seconds in found.items())
+
+
+def settings_table(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]],
+                   timing: Mapping[str, Mapping[str, float]]) -> list[str]:
+    """The sweeps: what varies, the grid, durations, runs, failures and the wall time."""
+    lines = ["| sweep file | varies | scenarios × controllers × points | simulated time per run | runs | not stable | wall time (s) |",
+             "|---|---|---|---|---|---|---|"]
+    for name, (spec, rows) in reduced.items():
+        failed = sum(row["status"] != "ok" for row in rows)
+        wall = timing.get(name, {}).get("wall_s")
+        lines.append(f"| [{name}.toml](../studies/robustness/{name}.toml) | {DESCRIPTIONS.get(name, '')} "
+                     f"| {_grid_text(spec)} | {_durations(spec, rows)} | {len(rows)} | {failed} | {_fmt(wall, '.0f')} |")
+    return lines
+
+
+def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timing: Mapping[str, Mapping[str, float]],
+             workers: int, sections: Mapping[str, list[str]]) -> str:
+    """docs/robustness.md."""
+    runs = sum(len(rows) for _, rows in reduced.values())
+    wall = sum(entry.get("wall_s", 0.0) for entry in timing.values())
+    worker = sum(row.get("point_wall_time_s") or 0.0 for _, rows in reduced.values() for row in rows)
+    lines = [
+        "# Robustness: the digital ADE-NFTSM against the baselines",
+        "",
+        "*Generated by `./run study robustness` (`studies/robustness_study.py` over the sweep files in "
+        "[studies/robustness/](../studies/robustness/)); do not edit by hand — change the sweep files or the "
+        "script and run it again.*",
+        "",
+        f"{runs} runs in {len(reduced)} sweeps ([robustness.csv](robustness.csv): one row per run). Each sweep runs "
+        "its scenarios with `pus6.sweeps.engine.run_sweep` on one dask LocalCluster of "
+        f"{workers} worker processes, resumed from `build/robustness-study/<sweep>/` (every finished run is "
+        f"journalled). Measured: **{wall / 60:.1f} min of wall time** for all the simulations (summed over the "
+        f"sessions that ran them), {worker / 60:.1f} min of worker time, on the project's 2-core machine shared with "
+        "other jobs (load average 10–20 during the study: an idle machine is several times faster).",
+        "",
+        "Controllers: `digital-ade-nftsm` (the proposed digital redesign, gains designed for the period h) against "
+        "the baselines `nftsm`, `computed-torque` and `smc` (their continuous laws under a zero-order hold with "
+        "an explicit-Euler estimate, [comparison.md](comparison.md)). The paper's continuous `ade-nftsm` is "
+        "unstable under a plain hold for h ≥ 10⁻⁴ s ([sampling.md](sampling.md)); it appears only on the h axis "
+        "of the paper cases, where it shows exactly that. Runs are short to fit the study in the CPU budget: "
+        "paper case 1 5 s, paper case 2 8 s (its 5 N step acts for 5 s < t < 6 s), gait presets 4 s (their "
+        "two-stride ramp and about two strides). Errors are max |x − x_d| over the whole run "
+        "(position: worst of the three axes, mm; angle: worst of the three, deg). A run is *stable* when it "
+        "reaches its end; it is stopped (✗) when the pose error exceeds 0.1 m or rad (diverged), the pose "
+        "becomes singular or unreachable, a slider leaves its stroke or the sensing loses the pose; *invalid* "
+        "points are scenarios the reader refuses (e.g. a payload the drives' force limit cannot hold).",
+        "",
+        "The paper cases use exact state feedback and ideal actuators (the paper's setting; except the noise "
+        "sweep); the gait presets keep their encoders (1 µm, one sample of delay), drives (300 N force limit, "
+        "0.5 m/s, 500 rad/s current loop, friction) and payload (10 kg, unknown by 20 %) unless the sweep "
+        "changes them ([gait-scenarios.md](gait-scenarios.md)).",
+        "",
+        "## Sweeps",
+        "",
+        *settings_table(reduced, timing),
+        "",
+    ]
+    for name, (spec, rows) in reduced.items():
+        lines += sections[name]
+    return "\n".join(lines) + "\n"
+
+
+def sweep_section(name: str, spec: SweepSpec, rows: Sequence[Mapping[str, Any]], folder: Path) -> list[str]:
+    """Figures (written into ``folder``) and the markdown section of one sweep."""
+    import matplotlib.pyplot as plt
+
+    from pus6.plots import save_figure
+
+    lines = [f"## {name}: {DESCRIPTIONS.get(name, '')}", ""]
+    if len(varied_axes(spec)) == 2:
+        save_figure(pair_map(name, spec, rows), folder / f"robustness-{name}-stability.png", dpi=100)
+        table, controllers, labels = grid(spec, rows)
+        lines += [f"![stability map]({'img'}/robustness-{name}-stability.png)", "", *findings(table, controllers, labels),
+                  ""]
+    else:
+        table, controllers, labels = grid(spec, rows)
+        save_figure(stability_map(name, table, controllers, labels), folder / f"robustness-{name}-stability.png",
+                    dpi=100)
+        save_figure(error_figure(name, table, controllers, labels), folder / f"robustness-{name}-error.png", dpi=100)
+        lines += [f"![stability map](img/robustness-{name}-stability.png)", "",
+                  f"![errors](img/robustness-{name}-error.png)", "", *findings(table, controllers, labels), ""]
+    plt.close("all")
+    lines += ["<details><summary>Numbers per run</summary>", "", *markdown_table(table, controllers, labels),
+              "</details>", ""]
+    return lines
+
+
+def reduce_cache(specs: Mapping[str, SweepSpec], cache: Path) -> dict[str, tuple[SweepSpec, list[dict[str, Any]]]]:
+    """Each sweep's rows of its current points, from its cache folder."""
+    from pus6.sweeps.table import ResultsTable
+
+    return {name: (spec, current_rows(spec, ResultsTable(cache / name, spec.axis_keys).load().rows))
+            for name, spec in specs.items()}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--workers", type=int, default=2, help="dask worker processes (default 2)")
+    parser.add_argument("--cache", type=Path, default=ROOT / "build" / "robustness-study",
+                        help="folder of the sweeps' tables, resumed (default build/robustness-study)")
+    parser.add_argument("--docs", type=Path, default=ROOT / "docs", help="where robustness.md and the figures go")
+    args = parser.parse_args(argv)
+    if args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    specs = sweep_specs()
+    timing = execute(specs, args.cache, args.workers)
+    reduced = reduce_cache(specs, args.cache)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    images = args.docs / "img"
+    images.mkdir(parents=True, exist_ok=True)
+    sections = {name: sweep_section(name, spec, rows, images) for name, (spec, rows) in reduced.items()}
+    count = write_csv(args.docs / "robustness.csv", reduced)
+    doc = args.docs / "robustness.md"
+    doc.write_text(document(reduced, timing, args.workers, sections))
+    print(f"wrote {doc}, {args.docs / 'robustness.csv'} ({count} runs) and the figures in {images}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
