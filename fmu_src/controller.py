@@ -17,11 +17,21 @@ Safety supervisor (docs/safety.md): ``supervisor = 1`` wraps the law in
 ``estop`` (pressed when > 0.5); outputs ``supervisor_state``, ``trip_reason``, ``trip_time``,
 ``trip_index``, ``trip_value`` and the reference the law tracked, ``x_d_used``, ``x_d_dot_used``,
 ``x_d_ddot_used`` (the inputs until a trip, then the stop).
+
+Feedback (docs/sensing.md): ``feedback = 0`` (default) uses the state inputs ``x``, ``x_dot``;
+``feedback = 1`` the slider encoder readings ``d_meas`` (m, as the encoders report them:
+quantisation and noise are the master's): the reading ``delay_samples`` steps old gives the
+pose by the forward kinematics of the nominal model (Newton from the previous pose; here with
+the library's continuation as fallback) and the rate by the filtered backward difference of
+corner ``rate_cutoff`` (Hz) (:class:`pus6.hardware.PoseEstimator`); ``x_dot`` is read once,
+at the first step, as the estimator's start rate. Outputs ``x_meas``, ``x_dot_meas``: the
+pose and rate the law used.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability
@@ -36,6 +46,8 @@ from pus6.control import (
     Reference,
 )
 from pus6.control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
+from pus6.hardware import PoseEstimator
+from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
 from pus6.scenario import CONTROLLER_KINDS
@@ -65,6 +77,10 @@ KINDS = (
     ("computed-torque", "pd", _defaults(ComputedTorqueParameters)),
     ("smc", "smc", _defaults(BoundaryLayerSmcParameters)),
 )
+#: ``feedback``: the state inputs or the encoder readings.
+FEEDBACK_STATE, FEEDBACK_ENCODERS = 0, 1
+#: Longest computation delay (samples) the FMUs buffer (the native one has a fixed-size line).
+MAX_DELAY_SAMPLES = 100
 
 
 #: Supervisor parameters ``supervisor_<field>`` (fields of :class:`pus6.safety.SupervisorLimits`)
@@ -122,16 +138,25 @@ class Pus6Controller(Pus6Slave):
         self.declare("force_limit", np.zeros(6), P, fixed, "N", "actuator force limits (0 = no limit)")
         declare_mechanism_parameters(self)
         self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates")
+        self.declare_integer("feedback", FEEDBACK_STATE, "feedback: 0 state inputs x, x_dot; 1 encoder readings d_meas")
+        self.declare_integer("delay_samples", DEFAULT_DELAY_SAMPLES,
+                             f"feedback 1: the reading used is this many steps old (0..{MAX_DELAY_SAMPLES})")
+        self.declare("rate_cutoff", DEFAULT_CUTOFF, P, fixed, "", "feedback 1: corner of the rate filter (Hz)")
         for name, text in (("x", "measured pose (m, rad)"), ("x_dot", "measured pose rate (m/s, rad/s)"),
                            ("x_d", "desired pose (m, rad)"), ("x_d_dot", "desired pose rate (m/s, rad/s)"),
                            ("x_d_ddot", "desired pose acceleration (m/s2, rad/s2)")):
             self.declare(name, np.zeros(6), I, continuous, "", text)
+        self.declare("d_meas", np.zeros(6), I, continuous, "m", "encoder readings of the slider positions (feedback 1)")
         self.declare("tau", np.zeros(6), O, continuous, "N", "actuator forces, held until the next step")
         self.declare("dq_hat", np.zeros(6), O, continuous, "", "estimated lumped uncertainty (m/s2, rad/s2)")
         self.declare("s", np.zeros(6), O, continuous, "", "sliding variable (m, rad)")
         self._declare_supervisor()
+        self.declare("x_meas", np.zeros(6), O, continuous, "", "pose the law used (m, rad)")
+        self.declare("x_dot_meas", np.zeros(6), O, continuous, "", "pose rate the law used (m/s, rad/s)")
         self.controller: Controller | None = None
         self.state = np.zeros(0)
+        self.estimator: PoseEstimator | None = None
+        self.started = False
 
     def _declare_supervisor(self) -> None:
         """The safety supervisor's switch, limits, e-stop input and outputs (docs/safety.md)."""
@@ -193,13 +218,41 @@ class Pus6Controller(Pus6Slave):
         for name in SUPERVISOR_OUTPUTS:
             setattr(self, name, 0.0)
         self.state = controller.initial_state()
+        self.estimator = self._estimator(model)
+        self.started = False
+
+    def _estimator(self, model: Mechanism) -> PoseEstimator | None:
+        """The pose and rate estimator of ``feedback = 1`` (None for the state inputs)."""
+        if self.feedback not in (FEEDBACK_STATE, FEEDBACK_ENCODERS):
+            raise ValueError(f"parameter feedback must be 0 (state) or 1 (encoders), got {self.feedback}")
+        if not 0 <= self.delay_samples <= MAX_DELAY_SAMPLES:
+            raise ValueError(f"parameter delay_samples must be 0..{MAX_DELAY_SAMPLES}, got {self.delay_samples}")
+        if not (math.isfinite(self.rate_cutoff) and self.rate_cutoff > 0):
+            raise ValueError(f"parameter rate_cutoff must be a finite number > 0 (Hz), got {self.rate_cutoff!r}")
+        if self.feedback == FEEDBACK_STATE:
+            return None
+        return PoseEstimator(model, self.period, self.delay_samples, self.rate_cutoff)
+
+    def _feedback(self, step_size: float) -> tuple[np.ndarray, np.ndarray]:
+        """The pose and rate the law uses at this step (state inputs or encoder estimate)."""
+        if self.estimator is None:
+            return np.array(self.x), np.array(self.x_dot)
+        if abs(step_size - self.period) > 1e-9 * max(step_size, self.period):
+            raise ValueError(f"feedback 1 estimates rates at the period {self.period:g} s, stepped with {step_size:g} s")
+        if not self.started:
+            self.check_finite("x_dot")
+            self.estimator.reset(np.array(self.x_dot))
+            self.started = True
+        return self.estimator.update(np.array(self.d_meas))
 
     def step(self, current_time: float, step_size: float) -> None:
-        self.check_finite("x", "x_dot", "x_d", "x_d_dot", "x_d_ddot")
+        measured = ("x", "x_dot") if self.estimator is None else ("d_meas",)
+        self.check_finite(*measured, "x_d", "x_d_dot", "x_d_ddot")
         reference = Reference(np.array(self.x_d), np.array(self.x_d_dot), np.array(self.x_d_ddot))
-        out, self.state = self.controller.sample(
-            current_time, self.state, np.array(self.x), np.array(self.x_dot), reference, step_size
-        )
+        x, x_dot = self._feedback(step_size)
+        out, self.state = self.controller.sample(current_time, self.state, x, x_dot, reference, step_size)
+        self.x_meas[:] = x
+        self.x_dot_meas[:] = x_dot
         self.tau[:] = out.tau
         self.dq_hat[:] = out.dq_hat
         self.s[:] = out.s

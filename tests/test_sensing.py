@@ -11,6 +11,8 @@ the true state N samples earlier, and ideal sensing against a loop written out h
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,9 +23,10 @@ from pus6.control import Reference
 from pus6.errors import ConvergenceError, InputError, ParameterError, ScenarioError
 from pus6.hardware import Encoders, PoseEstimator, SensingParameters
 from pus6.hardware import sensing_kernels as sk
-from pus6.hardware.sensing import rate_response
+from pus6.hardware.sensing import FK_ITERATIONS, FK_TOLERANCE, rate_response
 from pus6.scenario import Scenario, load_scenario
 from pus6.simulation import MEASURED_SIGNALS, SIGNALS, simulate
+from test_codegen import MECH, PACKED, evaluate  # noqa: F401 - evaluate: the fixture for generated functions
 
 H = 1e-3
 
@@ -306,3 +309,40 @@ def test_encoder_feedback_refuses_the_continuous_mode_in_a_scenario(case1):
     scenario = Scenario.from_text(case1.to_toml() + "\n[sensing]\nideal = false\n")
     with pytest.raises(ScenarioError, match="key 'sensing': encoder feedback .* needs simulation mode 'sampled'"):
         scenario.with_overrides(mode="continuous")
+
+
+# ---------------------------------------------------------------------- generated C (native FMU)
+def test_generated_sensing_functions_equal_the_kernels(evaluate):
+    """The functions the native controller FMU calls give the kernels' bits (CasADi's evaluation
+    of the recorded graphs, as the generated C runs them)."""
+    rng = np.random.default_rng(17)
+    n = 300
+    home = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
+    x = home + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.04, 0.05, 0.2, 0.2, 0.2]
+    d = np.array([kin.slider_positions(home + rng.uniform(-1, 1, 6) * 0.02, PACKED) for _ in range(n)])
+    x_prev, rate = x + rng.normal(0, 1e-4, (n, 6)), rng.normal(0, 0.1, (n, 6))
+    cutoff, h = rng.uniform(10.0, 1000.0, (n, 1)), rng.uniform(1e-4, 1e-2, (n, 1))
+    gain = np.array([[sk.filter_gain(c, hh)] for c, hh in zip(cutoff[:, 0], h[:, 0])])
+    out = evaluate({
+        "fk_newton_step": np.hstack([x, d, np.tile(MECH, (n, 1))]),
+        "filter_gain": np.hstack([cutoff, h]),
+        "rate_filter_step": np.hstack([x, x_prev, rate, gain, h]),
+    })
+    ref = np.array([np.concatenate([step[0], [step[1]]]) for step in (sk.fk_newton_step(x[k], d[k], PACKED)
+                                                                     for k in range(n))])
+    assert np.array_equal(out["fk_newton_step"], ref)
+    assert np.array_equal(out["filter_gain"], gain)
+    ref = np.array([sk.rate_filter_step(x[k], x_prev[k], rate[k], gain[k, 0], h[k, 0]) for k in range(n)])
+    assert np.array_equal(out["rate_filter_step"], ref)
+
+
+def test_the_native_controller_uses_the_sensing_constants():
+    root = Path(__file__).resolve().parent.parent
+    native = root / "fmu_src" / "native"
+    source = (native / "model_controller.c").read_text()
+    assert int(re.search(r"#define FK_ITERATIONS (\d+)", source).group(1)) == FK_ITERATIONS
+    assert float(re.search(r"#define FK_TOLERANCE (\S+)", source).group(1)) == FK_TOLERANCE
+    header = (native / "model_controller.h").read_text()
+    python_fmu = (root / "fmu_src" / "controller.py").read_text()
+    limit = int(re.search(r"^MAX_DELAY_SAMPLES = (\d+)$", python_fmu, re.MULTILINE).group(1))
+    assert int(re.search(r"#define MAX_DELAY_SAMPLES (\d+)", header).group(1)) == limit

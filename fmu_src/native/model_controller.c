@@ -12,6 +12,14 @@
  * generated steps, which stop at the same iterate as pus6.control.kernels.reaching_target and
  * acceleration_for (same maximum counts, same exit on convergence).
  *
+ * Feedback (parameter feedback): 0 the state inputs x, x_dot; 1 the encoder readings d_meas, as
+ * pus6.hardware.PoseEstimator: a delay line of delay_samples steps, the pose by the generated
+ * Newton step of pus6.hardware.sensing_kernels repeated with the exits of
+ * pus6.kinematics.forward_kinematics_newton (from the previous pose; no continuation fallback
+ * here: a reading Newton cannot place fails the step), the rate by the generated filtered
+ * backward difference. Every law reads the pose and rate it uses from the outputs x_meas and
+ * x_dot_meas.
+ *
  * Safety supervisor (parameter supervisor = 1, pus6.safety.Supervised, docs/safety.md): before
  * the law, the generated lookahead_stop, pose_measures at the measured pose and at the stopping
  * pose, and supervise (the checks, the latched trip, the reference to track); the law tracks the
@@ -33,6 +41,9 @@
 /* pus6.control.kernels.REACHING_ITERATIONS and ACCELERATION_ITERATIONS (checked by the tests). */
 #define REACHING_ITERATIONS 60
 #define ACCELERATION_ITERATIONS 100
+/* pus6.hardware.sensing.FK_ITERATIONS and FK_TOLERANCE (checked by the tests). */
+#define FK_ITERATIONS 50
+#define FK_TOLERANCE 1e-12
 /* controller_kind (fmu_src/controller.py KINDS). */
 enum { KIND_DIGITAL, KIND_ADE, KIND_NFTSM, KIND_PD, KIND_SMC, N_KINDS };
 
@@ -234,7 +245,7 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
         return fmi2Error;
     }
     {
-        const double *in[] = {m->data.state.estimate, R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), &h, R(digital_r1), R(digital_r2),
+        const double *in[] = {m->data.state.estimate, R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), &h, R(digital_r1), R(digital_r2),
                               R(digital_phi1), R(digital_phi2), m->data.state.k2};
         double *out[] = {e1, e2, s, rho, gamma, hg, q};
         if (PUS6_CALL(digital_errors, in, out)) return fmi2Error;
@@ -242,7 +253,7 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
     if (reaching(m, s, hg, sigma) || acceleration(m, e1, e2, h, s, w_eq) || acceleration(m, e1, e2, h, sigma, w))
         return fmi2Error;
     {
-        const double *in[] = {R(x), R(x_dot), R(x_d_ddot_used), w_eq, w, q, R(rail_points)};
+        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_ddot_used), w_eq, w, q, R(rail_points)};
         double *out[] = {tau, parts};
         if (m->data.state.exact ? PUS6_CALL(digital_forces_exact, in, out) : PUS6_CALL(digital_forces_paper, in, out))
             return fmi2Error;
@@ -261,7 +272,7 @@ static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, doubl
     for (i = 0; i < 6; i++) q[i] = m->data.state.estimate[i];
     if (kind == KIND_ADE || kind == KIND_NFTSM) {
         int ade = kind == KIND_ADE;
-        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), q,
+        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), q,
                               ade ? R(ade_r1) : R(nftsm_r1), ade ? R(ade_r2) : R(nftsm_r2),
                               ade ? R(ade_phi1) : R(nftsm_phi1), ade ? R(ade_phi2) : R(nftsm_phi2),
                               ade ? R(ade_k1) : R(nftsm_k1), ade ? R(ade_k2) : zeros, ade ? R(ade_k3) : R(nftsm_k3),
@@ -274,16 +285,124 @@ static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, doubl
             failed = PUS6_CALL(euler_step, in_step, out_step);
         }
     } else if (kind == KIND_PD) {
-        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(pd_kp), R(pd_kd), R(rail_points)};
+        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(pd_kp), R(pd_kd), R(rail_points)};
         double *out[] = {tau, parts, s, e1, e2};
         failed = exact ? PUS6_CALL(computed_torque_law_exact, in, out) : PUS6_CALL(computed_torque_law_paper, in, out);
     } else {
-        const double *in[] = {R(x), R(x_dot), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(smc_lam), R(smc_K), R(smc_phi),
+        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(smc_lam), R(smc_K), R(smc_phi),
                               R(smc_eta), R(rail_points)};
         double *out[] = {tau, parts, s, e1, e2};
         failed = exact ? PUS6_CALL(smc_law_exact, in, out) : PUS6_CALL(smc_law_paper, in, out);
     }
     return failed ? fmi2Error : fmi2OK;
+}
+
+/* ---------------------------------------------------------------------- feedback 1 */
+/* The parameters of feedback 1 as fmu_src/controller.py checks them; the rate filter's gain. */
+static fmi2Status encoders_initialise(ModelInstance *m) {
+    ModelState *st = &m->data.state;
+    int feedback = m->data.integer[VR_feedback], delay = m->data.integer[VR_delay_samples];
+    double cutoff = *R(rate_cutoff);
+    char text[40];
+    if (feedback != 0 && feedback != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter feedback must be 0 (state) or 1 (encoders), got %d",
+                    feedback);
+        return fmi2Error;
+    }
+    if (delay < 0 || delay > MAX_DELAY_SAMPLES) {
+        log_message(m, fmi2Error, "logStatusError", "parameter delay_samples must be 0..%d, got %d", MAX_DELAY_SAMPLES,
+                    delay);
+        return fmi2Error;
+    }
+    if (!(isfinite(cutoff) && cutoff > 0.0)) {
+        log_message(m, fmi2Error, "logStatusError", "parameter rate_cutoff must be a finite number > 0 (Hz), got %s",
+                    float_text(text, sizeof text, cutoff));
+        return fmi2Error;
+    }
+    st->encoders = feedback == 1;
+    st->delay = delay;
+    st->started = st->head = st->count = 0;
+    {
+        const double *in[] = {&cutoff, R(period)};
+        double *out[] = {&st->gain};
+        if (PUS6_CALL(filter_gain, in, out)) return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* pus6.hardware.sensing.PoseEstimator._forward_kinematics without its continuation fallback:
+ * Newton from `guess` with the exits of pus6.kinematics.forward_kinematics_newton. */
+static fmi2Status forward_kinematics(ModelInstance *m, double t, const double *d, const double *guess, double *pose) {
+    double x[6], x_next[6], residual = INFINITY;
+    int i, it;
+    for (i = 0; i < 6; i++) x[i] = guess[i];
+    for (it = 0; it <= FK_ITERATIONS; it++) {
+        const double *in[] = {x, d, R(rail_points)};
+        double *out[] = {x_next, &residual};
+        if (PUS6_CALL(fk_newton_step, in, out)) return fmi2Error;
+        if (!isfinite(residual) || residual <= FK_TOLERANCE || it == FK_ITERATIONS) break;
+        for (i = 0; i < 6; i++) x[i] = x_next[i];
+    }
+    if (!(residual <= FK_TOLERANCE)) {
+        log_message(m, fmi2Error, "logStatusError",
+                    "Pus6Controller step at t = %.9g s: sensing: the encoder readings give no pose: Newton's method "
+                    "from the previous pose %s (residual %g m after %d steps; this FMU has no continuation fallback)",
+                    t, isfinite(residual) ? "did not converge" : "left the workspace", residual, it);
+        return fmi2Error;
+    }
+    for (i = 0; i < 6; i++) pose[i] = x[i];
+    return fmi2OK;
+}
+
+/* pus6.hardware.PoseEstimator.update with the reading d_meas: x_meas and x_dot_meas. */
+static fmi2Status estimate(ModelInstance *m, double t, double h) {
+    ModelState *st = &m->data.state;
+    int capacity = st->delay + 1, full = st->count == capacity, i, slot;
+    double period = *R(period);
+    if (!(fabs(h - period) <= 1e-9 * fmax(h, period))) {
+        log_message(m, fmi2Error, "logStatusError",
+                    "Pus6Controller step at t = %.9g s: feedback 1 estimates rates at the period %g s, stepped with %g s",
+                    t, period, h);
+        return fmi2Error;
+    }
+    for (i = 0; i < 6; i++) {
+        if (!isfinite(R(d_meas)[i]) || (!st->started && !isfinite(R(x_dot)[i]))) {
+            int reading = !isfinite(R(d_meas)[i]);
+            log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: input %s[%d] is %g", t,
+                        reading ? "d_meas" : "x_dot", i + 1, reading ? R(d_meas)[i] : R(x_dot)[i]);
+            return fmi2Error;
+        }
+    }
+    if (!st->started) {
+        if (forward_kinematics(m, t, R(d_meas), R(home_pose), st->pose) != fmi2OK) return fmi2Error;
+        for (i = 0; i < 6; i++) st->rate[i] = R(x_dot)[i];
+        st->started = 1;
+    }
+    if (full) { /* the oldest reading leaves the line */
+        st->head = (st->head + 1) % capacity;
+        st->count--;
+    }
+    slot = (st->head + st->count) % capacity;
+    for (i = 0; i < 6; i++) st->readings[slot][i] = R(d_meas)[i];
+    st->count++;
+    if (full) { /* the pose and rate of the reading of delay_samples steps ago */
+        double pose[6], rate[6];
+        if (forward_kinematics(m, t, st->readings[st->head], st->pose, pose) != fmi2OK) return fmi2Error;
+        {
+            const double *in[] = {pose, st->pose, st->rate, &st->gain, &period};
+            double *out[] = {rate};
+            if (PUS6_CALL(rate_filter_step, in, out)) return fmi2Error;
+        }
+        for (i = 0; i < 6; i++) {
+            st->pose[i] = pose[i];
+            st->rate[i] = rate[i];
+        }
+    }
+    for (i = 0; i < 6; i++) {
+        R(x_meas)[i] = st->pose[i];
+        R(x_dot_meas)[i] = st->rate[i];
+    }
+    return fmi2OK;
 }
 
 /* ---------------------------------------------------------------------- safety supervisor */
@@ -358,19 +477,19 @@ static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *n
         return fmi2OK;
     }
     {
-        const double *in[] = {R(x), R(x_dot), R(x_d_ddot), &h, SUP_RV(deceleration)};
+        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_ddot), &h, SUP_RV(deceleration)};
         double *out[] = {x_next, x_stop};
         if (PUS6_CALL(lookahead_stop, in, out)) return fmi2Error;
     }
     {
-        const double *in_now[] = {R(x), R(rail_points)}, *in_stop[] = {x_stop, R(rail_points)};
+        const double *in_now[] = {R(x_meas), R(rail_points)}, *in_stop[] = {x_stop, R(rail_points)};
         double *out_now[] = {d_now, &kappa_now}, *out_stop[] = {d_stop, &kappa_stop};
         if (PUS6_CALL(supervisor_pose, in_now, out_now) || PUS6_CALL(supervisor_pose, in_stop, out_stop))
             return fmi2Error;
     }
     estop = *R(estop) > 0.5 ? 1.0 : 0.0;
     {
-        const double *in[] = {m->data.state.supervisor, &t, R(x), R(x_dot), R(x_d), R(x_d_dot), R(x_d_ddot),
+        const double *in[] = {m->data.state.supervisor, &t, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot), R(x_d_ddot),
                               &estop, x_next, x_stop, d_now, d_stop, &kappa_now, &kappa_stop, SUP_RV(pose_min),
                               SUP_RV(pose_max), SUP_RV(pose_margin), SUP_RV(rate_max), SUP_RV(force_max), R(stroke_min),
                               R(stroke_max), SUP_RV(stroke_margin), SUP_RV(condition_max), SUP_RV(deceleration)};
@@ -442,9 +561,10 @@ fmi2Status model_initialise(ModelInstance *m) {
         }
         m->data.state.limit[i] = limit > 0.0 ? limit : INFINITY;
         m->data.state.estimate[i] = 0.0;
-        R(tau)[i] = R(dq_hat)[i] = R(s)[i] = 0.0;
+        R(tau)[i] = R(dq_hat)[i] = R(s)[i] = R(x_meas)[i] = R(x_dot_meas)[i] = 0.0;
     }
     if (supervisor_initialise(m) != fmi2OK) return fmi2Error;
+    if (encoders_initialise(m) != fmi2OK) return fmi2Error;
     m->data.state.exact = euler == 0;
     m->data.state.kind = kind;
     return fmi2OK;
@@ -455,7 +575,15 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     int i, failed = 0;
     char why[512];
     fmi2Status status;
-    if (check_pose(m, R(x), R(x_dot), m->data.state.exact, 0, why, sizeof why)) {
+    if (m->data.state.encoders) {
+        if (estimate(m, t, h) != fmi2OK) return fmi2Error;
+    } else {
+        for (i = 0; i < 6; i++) {
+            R(x_meas)[i] = R(x)[i];
+            R(x_dot_meas)[i] = R(x_dot)[i];
+        }
+    }
+    if (check_pose(m, R(x_meas), R(x_dot_meas), m->data.state.exact, 0, why, sizeof why)) {
         log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: measured state: %s", t, why);
         return fmi2Error;
     }
@@ -465,7 +593,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     if (status != fmi2OK) return status;
     for (i = 0; i < 6; i++) failed |= !isfinite(tau[i]);
     if (failed) {
-        const double *x = R(x);
+        const double *x = R(x_meas);
         log_message(m, fmi2Error, "logStatusError",
                     "Pus6Controller step at t = %.9g s: the controller's model is unreachable or singular at the "
                     "measured pose [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]", t, x[0], x[1], x[2], x[3], x[4], x[5]);

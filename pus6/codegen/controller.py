@@ -17,6 +17,10 @@ The continuous designs (kinds 1 to 4) are one generated function each per Euler-
 2; the NFTSM with a zero estimate and ``k2 = 0``), :func:`~pus6.control.kernels.computed_torque_law`
 and :func:`~pus6.control.kernels.smc_law`, followed by ``clip_forces``; kind 1 advances its
 estimate with ``euler_step`` (:meth:`pus6.control.Controller.sample`).
+
+Encoder feedback (``feedback`` 1, :mod:`pus6.hardware.sensing_kernels`): ``fk_newton_step``
+(the C loop repeats it with the exits of :func:`pus6.kinematics.forward_kinematics_newton`),
+``filter_gain`` once at initialisation and ``rate_filter_step`` per sample.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy
 from .. import kinematics
 from ..conditioning import homogenised_condition
 from ..control import kernels
+from ..hardware import sensing_kernels
 from ..safety import kernels as safety_kernels
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
@@ -94,6 +99,7 @@ def controller_functions() -> list[casadi.Function]:
             lambda tau, limit: dict(zip(("tau_clipped", "clipped"), kernels.clip_forces(tau, limit))),
         ),
     ]
+    functions += _sensing_functions()
     functions += _supervisor_functions()
     functions.append(
         _function(
@@ -117,6 +123,25 @@ def controller_functions() -> list[casadi.Function]:
             )
         )
     return functions
+
+
+def _sensing_functions() -> list[casadi.Function]:
+    """The kernels of the encoder feedback (:mod:`pus6.hardware.sensing_kernels`)."""
+    six = 6
+    return [
+        _function(
+            "fk_newton_step", {"x": six, "d": six, "mechanism": mechanism_size()},
+            lambda x, d, mech: dict(zip(("x_next", "residual"), sensing_kernels.fk_newton_step(x, d, symbolic_packed(mech)))),
+        ),
+        _function(
+            "filter_gain", {"cutoff": 1, "h": 1},
+            lambda cutoff, h: {"gain": sensing_kernels.filter_gain(cutoff, h)},
+        ),
+        _function(
+            "rate_filter_step", {"x": six, "x_prev": six, "rate_prev": six, "gain": 1, "h": 1},
+            lambda *a: {"rate": sensing_kernels.rate_filter_step(*a)},
+        ),
+    ]
 
 
 #: Inputs of :func:`pus6.safety.kernels.supervise` (sizes), in its order.
