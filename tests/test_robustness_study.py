@@ -12,7 +12,9 @@ from pathlib import Path
 import pytest
 
 from pus6.scenario import Scenario
-from pus6.sweeps.points import base_data, expand, resolve
+from pus6.sweeps.engine import _tasks
+from pus6.sweeps.points import expand
+from pus6.sweeps.runner import Engine
 from pus6.sweeps.spec import SCENARIO_AXIS, load_sweep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
@@ -24,19 +26,14 @@ GAIT = {"gait-td-7y", "gait-cp-7y", "gait-fast-12y"}
 
 
 def _resolved(name: str) -> list[tuple[dict, Scenario]]:
-    """Every point of a study sweep with its resolved scenario (read back from its TOML)."""
+    """Every point of a study sweep with its resolved scenario (read back from its TOML), as
+    the sweep engine resolves them."""
     spec = load_sweep(study.SWEEPS_DIR / f"{name}.toml")
-    bases: dict[str, tuple] = {}
-    out = []
-    for point in expand(spec):
-        base_name = point.values.get(SCENARIO_AXIS, spec.scenario)
-        if base_name not in bases:
-            base = spec.base(base_name)
-            bases[base_name] = (base, base_data(base))
-        resolved = resolve(*bases[base_name], point, "in-process")
-        assert resolved.error == "", f"{name} point {point.index}: {resolved.error}"
-        out.append((point.values, Scenario.from_text(resolved.scenario_toml, source=f"{name} {point.index}")))
-    return out
+    resolved, _ = _tasks(spec, Engine(), None)
+    assert len(resolved) == len(expand(spec))
+    for point in resolved:
+        assert point.error == "", f"{name} point {point.point.index}: {point.error}"
+    return [(p.point.values, Scenario.from_text(p.scenario_toml, source=f"{name} {p.point.index}")) for p in resolved]
 
 
 @pytest.fixture(scope="module")
@@ -167,9 +164,6 @@ def test_grid_findings_and_wins_from_rows():
 
 def test_current_rows_keep_only_the_points_of_the_file_as_it_is(tmp_path):
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
-    from pus6.sweeps.engine import _tasks
-    from pus6.sweeps.runner import Engine
-
     resolved, _ = _tasks(spec, Engine(), None)
     rows = [_row("smc", 0.0, h=resolved[3].point_hash, point=99), _row("smc", 7.5, h="0123456789abcdef", point=1),
             _row("smc", 0.0, h=resolved[1].point_hash, point=98)]
