@@ -248,6 +248,12 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
             f"scenario {scenario.name!r} cannot run through the FMUs: the scenario FMU knows the paper cases "
             f"{', '.join(SCENARIO_CASES)} (or its own sinusoid/step settings); use the in-process simulator"
         )
+    if not scenario.sensing.ideal:
+        raise InputError(
+            f"scenario {scenario.name!r} has encoder feedback ([sensing] ideal = false): this master passes the "
+            "plant's state, not encoder readings, to the controller FMU (its feedback = 1 and d_meas inputs, "
+            "docs/sensing.md); use the in-process simulator"
+        )
     plant, model = scenario.plant(), scenario.model()
     x0, x_dot0 = scenario.initial_state
     ref = scenario.trajectory().evaluate(0.0)
