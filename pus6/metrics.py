@@ -28,6 +28,10 @@ axis ``j`` (positions ``j = 1..3`` in m, angles ``j = 4..6`` in rad):
     axes (rad), i.e. the root mean square of all coordinates together.
 ``max_abs_force_N``, ``max_abs_force_per_actuator_N``
     ``max |tau_ki|`` over samples and actuators (N), and per actuator ``i = 1..6`` (N).
+``max_abs_sensing_error_per_axis``, ``max_abs_tracking_error_per_axis``
+    With encoder feedback (docs/sensing.md): ``max_k |x_meas - x|`` (what the sensing got
+    wrong) and ``max_k |x_meas - x_d|`` (what the controller left of the error it saw) per
+    axis (m, rad); ``null`` with exact state feedback.
 ``max_condition``, ``max_condition_time_s``
     The largest condition number ``kappa`` (-) of the plant's pose in the run
     (:mod:`pus6.conditioning`; a pose that stopped the run included) and its time (s);
@@ -110,6 +114,8 @@ SIGNAL_METRICS = (
     "max_abs_force_per_actuator_N",
     "force_total_variation_N",
     "estimate_settling_time_s",
+    "max_abs_sensing_error_per_axis",
+    "max_abs_tracking_error_per_axis",
 )
 
 #: Results reported by the paper for Section 5.2 (Simulink, sampled every 0.01 s), SPEC.md §6.
@@ -256,6 +262,18 @@ def compute_metrics(
         "disturbance_steps_s": steps,
         "estimate_settling_times_s": settling,
         "estimate_settling_time_s": max(finite) if steps and len(finite) == len(settling) else None,
+        **_sensing_metrics(result.signals),
+    }
+
+
+def _sensing_metrics(signals: dict[str, np.ndarray]) -> dict[str, list[float] | None]:
+    """Sensing and tracking parts of the error (module docstring); None without ``x_meas``."""
+    if "x_meas" not in signals:
+        return {"max_abs_sensing_error_per_axis": None, "max_abs_tracking_error_per_axis": None}
+    x_meas = signals["x_meas"]
+    return {
+        "max_abs_sensing_error_per_axis": np.abs(x_meas - signals["x"]).max(axis=0).tolist(),
+        "max_abs_tracking_error_per_axis": np.abs(x_meas - signals["x_d"]).max(axis=0).tolist(),
     }
 
 

@@ -24,6 +24,7 @@ from pus6.errors import ConvergenceError, InputError, ParameterError, ScenarioEr
 from pus6.hardware import Encoders, PoseEstimator, SensingParameters
 from pus6.hardware import sensing_kernels as sk
 from pus6.hardware.sensing import FK_ITERATIONS, FK_TOLERANCE, rate_response
+from pus6.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.simulation import MEASURED_SIGNALS, SIGNALS, simulate
 from test_codegen import MECH, PACKED, evaluate  # noqa: F401 - evaluate: the fixture for generated functions
@@ -239,9 +240,12 @@ def test_encoder_feedback_on_paper_case1_is_stable_worse_than_ideal_and_bounded(
     assert error["realistic"][4] > 1.5 * error["ideal"][4]
     assert np.all(error["realistic"][:3] < 0.1e-3) and np.all(error["realistic"][3:] < 0.5e-3)
     assert np.all(error["noisy"][:3] < 0.1e-3) and np.all(error["noisy"][3:] < 0.5e-3)
-    # sensing error (x_meas - x) and tracking error (x_meas - x_d) add up to the error
-    split = (realistic.x_meas - realistic.x) + (realistic.x - realistic.x_d)
-    assert np.allclose(split, realistic.x_meas - realistic.x_d, rtol=0, atol=1e-15)
+    # the metrics split the error into sensing (x_meas - x) and tracking (x_meas - x_d)
+    metrics = compute_metrics(realistic)
+    assert metrics["max_abs_sensing_error_per_axis"] == np.abs(realistic.x_meas - realistic.x).max(axis=0).tolist()
+    assert metrics["max_abs_tracking_error_per_axis"] == np.abs(realistic.x_meas - realistic.x_d).max(axis=0).tolist()
+    assert metrics["max_abs_sensing_error_per_axis"][4] == pytest.approx(0.15 * H, rel=0.2)  # beta rate x delay
+    assert compute_metrics(ideal)["max_abs_sensing_error_per_axis"] is None
 
 
 def test_sensing_needs_the_sampled_mode_and_a_parameters_object(case1):
