@@ -29,6 +29,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -151,7 +152,7 @@ def perturbation(row: Mapping[str, Any], axes: Sequence[str]) -> str:
             parts.append(f"seed {value}")
         else:
             parts.append(f"{key} = {value}")
-    return ", ".join(parts)
+    return " / ".join(parts)
 
 
 def scenario_of(spec: SweepSpec, row: Mapping[str, Any]) -> str:
@@ -174,10 +175,18 @@ def outcome(row: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+#: Names of the pose coordinates, as the divergence check numbers them (1-based).
+POSE_NAMES = ("px", "py", "pz", "α", "β", "γ")
+
+
 def failure_kind(reason: str) -> str:
-    """A short name of why a run stopped (from its stop reason)."""
+    """A short name of why a run stopped (from its stop reason), with the pose coordinate
+    that diverged first (``diverged in β``)."""
     text = reason.lower()
-    for needle, kind in (("diverg", "diverged"), ("singular", "singular pose"), ("condition", "ill-conditioned"),
+    if "divergence limit" in text:
+        axis = re.search(r"on axis (\d)", text)
+        return "diverged" + (f" in {POSE_NAMES[int(axis.group(1)) - 1]}" if axis else "")
+    for needle, kind in (("singular", "singular pose"), ("condition", "ill-conditioned"),
                          ("stroke", "slider out of stroke"), ("finite", "non-finite state"),
                          ("sensing", "sensing lost the pose"), ("force limit", "force limit"),
                          ("unreachable", "pose unreachable")):
@@ -402,6 +411,86 @@ def findings(table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> 
     return lines
 
 
+def stable_counts(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]]) -> list[str]:
+    """Markdown table: per controller and sweep, stable runs / runs (invalid points left out)."""
+    controllers = list(dict.fromkeys(row.get(CONTROLLER, "") for _, rows in reduced.values() for row in rows))
+    lines = ["| controller | " + " | ".join(reduced) + " |", "|---|" + "---|" * len(reduced)]
+    for controller in controllers:
+        cells = []
+        for _, rows in reduced.values():
+            own = [row for row in rows if row.get(CONTROLLER) == controller and row["status"] != "invalid"]
+            cells.append(f"{sum(row['status'] == 'ok' for row in own)}/{len(own)}" if own else "")
+        lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def boundary(values: Sequence[float], stable: Sequence[bool]) -> tuple[float | None, float | None]:
+    """Stability boundary along an increasing axis: the largest value up to which every run is
+    stable (None if the first is not) and the first value that is not (None if all are)."""
+    last_stable = None
+    for value, ok in sorted(zip(values, stable)):
+        if not ok:
+            return last_stable, value
+        last_stable = value
+    return last_stable, None
+
+
+def boundary_table(spec: SweepSpec, rows: Sequence[Mapping[str, Any]], key: str, unit: str, scale: float,
+                   group_key: str | None = None) -> list[str]:
+    """Markdown table of :func:`boundary` along ``key`` (values times ``scale`` in ``unit``)
+    per controller (rows) and scenario, or value of ``group_key`` (columns)."""
+    def group(row: Mapping[str, Any]) -> str:
+        return scenario_of(spec, row) if group_key is None else perturbation(row, [group_key])
+
+    groups = list(dict.fromkeys(group(row) for row in rows))
+    controllers = list(dict.fromkeys(row.get(CONTROLLER, "") for row in rows))
+    lines = [f"| stable up to ({unit}) | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
+    for controller in controllers:
+        cells = []
+        for name in groups:
+            own = [row for row in rows if row.get(CONTROLLER) == controller and group(row) == name
+                   and row["status"] != "invalid"]
+            last, first = boundary([row[key] for row in own], [row["status"] == "ok" for row in own])
+            if last is None:
+                cells.append(f"none (stops at {first * scale:g})" if first is not None else "–")
+            elif first is None:
+                cells.append(f"{last * scale:g} (whole range)")
+            else:
+                cells.append(f"{last * scale:g} (stops at {first * scale:g})")
+        lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+    return lines
+
+
+Reduced = Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]]
+
+
+def digital_not_best(reduced: Reduced) -> list[str]:
+    """Every point where the digital ADE-NFTSM is not the best: it stopped while a baseline
+    ran, or a baseline's worst position error is smaller (lines for the document)."""
+    lines = []
+    for name, (spec, rows) in reduced.items():
+        table, _, _ = grid(spec, rows)
+        for scenario, by_controller in table.items():
+            own = by_controller.get(PROPOSED, {})
+            for label, cell in own.items():
+                others = {c: cells[label] for c, cells in by_controller.items()
+                          if c != PROPOSED and label in cells and cells[label]["status"] == "ok"}
+                if not others:
+                    continue
+                best = min(others, key=lambda c: others[c]["position_mm"])
+                theirs = others[best]
+                if cell["status"] != "ok" and cell["status"] != "invalid":
+                    lines.append(f"- {name}, {scenario}, {label}: {PROPOSED} stopped ({failure_kind(cell['reason'])}) "
+                                 f"while {', '.join(others)} ran ({best}: {theirs['position_mm']:.3g} mm / "
+                                 f"{theirs['angle_deg']:.3g} deg)")
+                elif cell["status"] == "ok" and theirs["position_mm"] < cell["position_mm"]:
+                    lines.append(f"- {name}, {scenario}, {label}: {best} {theirs['position_mm']:.3g} mm / "
+                                 f"{theirs['angle_deg']:.3g} deg against {PROPOSED} {cell['position_mm']:.3g} mm / "
+                                 f"{cell['angle_deg']:.3g} deg")
+    return lines or [f"- nowhere in these grids: at every point {PROPOSED} is stable wherever a baseline is, "
+                     "with the smallest worst position error."]
+
+
 def write_csv(path: Path, reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]]) -> int:
     """One row per run of every sweep; the number of rows."""
     count = 0
@@ -474,6 +563,10 @@ def settings_table(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]]
     return lines
 
 
+#: What the maps show, written from the numbers of the sweeps below (change it with them).
+INTERPRETATION: tuple[str, ...] = ()
+
+
 def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timing: Mapping[str, Mapping[str, float]],
              workers: int, sections: Mapping[str, list[str]]) -> str:
     """docs/robustness.md."""
@@ -515,10 +608,27 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         "",
         *settings_table(reduced, timing),
         "",
+        "## Stable runs per controller and sweep",
+        "",
+        *stable_counts(reduced),
+        "",
+        *INTERPRETATION,
+        "",
+        f"### Where {PROPOSED} is not the best",
+        "",
+        "Points where it stopped while a baseline kept running, or where a stable baseline had the smaller "
+        "worst position error:",
+        "",
+        *digital_not_best(reduced),
+        "",
     ]
     for name, (spec, rows) in reduced.items():
         lines += sections[name]
     return "\n".join(lines) + "\n"
+
+
+#: Axes whose stability boundary is tabulated: unit and scale of the values shown.
+BOUNDARY_UNITS = {"payload.mass": ("kg", 1.0), "simulation.step": ("ms", 1e3)}
 
 
 def sweep_section(name: str, spec: SweepSpec, rows: Sequence[Mapping[str, Any]], folder: Path) -> list[str]:
@@ -528,18 +638,26 @@ def sweep_section(name: str, spec: SweepSpec, rows: Sequence[Mapping[str, Any]],
     from pus6.plots import save_figure
 
     lines = [f"## {name}: {DESCRIPTIONS.get(name, '')}", ""]
-    if len(varied_axes(spec)) == 2:
+    axes = varied_axes(spec)
+    bounds = {key: BOUNDARY_UNITS[key] for key in axes if key in BOUNDARY_UNITS}
+    if len(axes) == 2:
         save_figure(pair_map(name, spec, rows), folder / f"robustness-{name}-stability.png", dpi=100)
         table, controllers, labels = grid(spec, rows)
-        lines += [f"![stability map]({'img'}/robustness-{name}-stability.png)", "", *findings(table, controllers, labels),
-                  ""]
+        key, other = axes
+        lines += [f"![stability map](img/robustness-{name}-stability.png)", "",
+                  f"Stability boundary in {key} (unknown) at each {other}:", "",
+                  *boundary_table(spec, rows, key, *BOUNDARY_UNITS[key], group_key=other), "",
+                  *findings(table, controllers, labels), ""]
     else:
         table, controllers, labels = grid(spec, rows)
         save_figure(stability_map(name, table, controllers, labels), folder / f"robustness-{name}-stability.png",
                     dpi=100)
         save_figure(error_figure(name, table, controllers, labels), folder / f"robustness-{name}-error.png", dpi=100)
         lines += [f"![stability map](img/robustness-{name}-stability.png)", "",
-                  f"![errors](img/robustness-{name}-error.png)", "", *findings(table, controllers, labels), ""]
+                  f"![errors](img/robustness-{name}-error.png)", ""]
+        for key, (unit, scale) in bounds.items():
+            lines += [f"Stability boundary in {key}:", "", *boundary_table(spec, rows, key, unit, scale), ""]
+        lines += [*findings(table, controllers, labels), ""]
     plt.close("all")
     lines += ["<details><summary>Numbers per run</summary>", "", *markdown_table(table, controllers, labels),
               "</details>", ""]

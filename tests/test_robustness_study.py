@@ -123,14 +123,15 @@ def test_perturbation_labels():
     assert study.perturbation(row, axes) == "C -30 %"
     assert study.perturbation(dict.fromkeys(axes, 0.0), axes) == "nominal"
     assert study.perturbation({"payload.mass": 22.5, "simulation.step": 0.0005},
-                              ["payload.mass", "simulation.step"]) == "22.5 kg, 0.5 ms"
+                              ["payload.mass", "simulation.step"]) == "22.5 kg / 0.5 ms"
     assert study.perturbation({"sensing.seed": 3}, ["sensing.seed"]) == "seed 3"
 
 
 def test_failure_kind_and_stop_time_read_the_stop_reason():
-    reason = "stopped at t = 1.234 s: the pose error 0.12 exceeds the divergence limit: diverged"
+    reason = "pose error 0.101 on axis 5 exceeded the divergence limit 0.1 at t = 1.234 s"  # pus6.simulation
     assert study.stop_time(reason) == pytest.approx(1.234)
-    assert study.failure_kind(reason) == "diverged"
+    assert study.failure_kind(reason) == "diverged in β"
+    assert study.failure_kind("the slider 3 left its stroke at t = 2 s") == "slider out of stroke"
     assert study.stop_time("no time here") is None
     assert study.failure_kind("") == "not stable"
 
@@ -145,7 +146,7 @@ def _row(controller: str, mass: float, status: str = "ok", position: float | Non
 def test_grid_findings_and_wins_from_rows():
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
     rows = [_row("digital-ade-nftsm", 0.0, position=1e-5), _row("nftsm", 0.0, position=2e-3),
-            _row("digital-ade-nftsm", 45.0, "unstable", None, reason="stopped at t = 0.5 s: diverged"),
+            _row("digital-ade-nftsm", 45.0, "unstable", None, reason="pose error 0.1 on axis 2 exceeded the divergence limit 0.1 at t = 0.5 s"),
             _row("nftsm", 45.0, position=4e-3)]
     table, controllers, labels = study.grid(spec, rows)
     assert controllers == ["digital-ade-nftsm", "nftsm"] and labels == ["0 kg", "45 kg"]
@@ -156,10 +157,10 @@ def test_grid_findings_and_wins_from_rows():
     # nftsm is the only stable controller at 45 kg, the digital law the better one at 0 kg
     assert study.wins(table) == {"digital-ade-nftsm": (1, 2), "nftsm": (1, 2)}
     text = "\n".join(study.findings(table, controllers, labels))
-    assert "digital-ade-nftsm stable at 1/2 (stops at 45 kg: diverged)" in text
+    assert "digital-ade-nftsm stable at 1/2 (stops at 45 kg: diverged in py)" in text
     assert "2e+02–2e+02× the digital ADE-NFTSM's position error" in text
     lines = study.markdown_table(table, controllers, labels)
-    assert "| 45 kg | ✗ unstable: diverged at 0.5 s | 4 / 0.1 |" in lines
+    assert "| 45 kg | ✗ unstable: diverged in py at 0.5 s | 4 / 0.1 |" in lines
 
 
 def test_current_rows_keep_only_the_points_of_the_file_as_it_is(tmp_path):
@@ -186,3 +187,34 @@ def test_sweep_files_are_plain_toml_with_a_run_comment():
         data = tomllib.loads(path.read_text())
         assert data["name"] == path.stem
         assert path.read_text().startswith("# Robustness study")
+
+
+def test_boundary_is_the_last_value_of_the_stable_run_from_the_start():
+    assert study.boundary([45.0, 0.0, 15.0, 30.0], [False, True, True, False]) == (15.0, 30.0)
+    assert study.boundary([0.0, 15.0], [True, True]) == (15.0, None)
+    assert study.boundary([0.0, 15.0], [False, True]) == (None, 0.0)
+
+
+def test_boundary_and_count_tables():
+    spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
+    rows = [_row("smc", 0.0), _row("smc", 15.0), _row("smc", 30.0, "unstable", None), _row("nftsm", 0.0, "unstable", None),
+            _row("nftsm", 45.0, "invalid", None)]
+    lines = study.boundary_table(spec, rows, "payload.mass", "kg", 1.0)
+    assert lines[2] == "| smc | 15 (stops at 30) |" and lines[3] == "| nftsm | none (stops at 0) |"
+    counts = study.stable_counts({"paper-payload": (spec, rows)})
+    assert counts[2:] == ["| smc | 2/3 |", "| nftsm | 0/1 |"]  # the invalid point is no run
+
+
+def test_digital_not_best_lists_the_points_a_baseline_wins():
+    spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
+    rows = [_row("digital-ade-nftsm", 0.0, position=1e-5), _row("nftsm", 0.0, position=2e-3),
+            _row("digital-ade-nftsm", 15.0, position=3e-3), _row("nftsm", 15.0, position=2e-3),
+            _row("digital-ade-nftsm", 45.0, "unstable", None, reason="pose error 0.1 on axis 4 exceeded the "
+                 "divergence limit 0.1 at t = 1 s"), _row("nftsm", 45.0, position=4e-3)]
+    lines = study.digital_not_best({"paper-payload": (spec, rows)})
+    assert lines == [
+        "- paper-payload, paper-case1, 15 kg: nftsm 2 mm / 0.1 deg against digital-ade-nftsm 3 mm / 0.1 deg",
+        "- paper-payload, paper-case1, 45 kg: digital-ade-nftsm stopped (diverged in α) while nftsm ran "
+        "(nftsm: 4 mm / 0.1 deg)",
+    ]
+    assert "nowhere" in study.digital_not_best({"paper-payload": (spec, rows[:2])})[0]
