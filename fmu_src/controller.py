@@ -186,7 +186,12 @@ class Pus6Controller(Pus6Slave):
             limits = SupervisorLimits.for_mechanism(model, **values)
         except ValueError as exc:
             raise ValueError(f"supervisor parameters: {exc}") from None
-        return Supervised(controller, limits, estop=lambda t: self.estop > 0.5)
+        return Supervised(controller, limits, estop=self._estop_pressed)
+
+    def _estop_pressed(self, t: float) -> bool:
+        """The e-stop input at this step (a NaN is refused, as the native FMU refuses it)."""
+        self.check_finite("estop")
+        return self.estop > 0.5
 
     def _report_supervisor(self, t: float, reference: Reference) -> None:
         """The supervisor outputs and the tracked reference after the step at ``t`` (s)."""

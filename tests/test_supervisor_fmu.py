@@ -9,6 +9,7 @@ same reason and then command the same forces and track the same stopping referen
 from __future__ import annotations
 
 import ctypes
+import math
 from pathlib import Path
 
 import numpy as np
@@ -179,5 +180,22 @@ def test_fmu_refuses_bad_supervisor_limits(controller_fmus, fmu_kind):
         unit.set_parameters({"supervisor": 1, "supervisor_rate_max[4]": 0.0})
         with pytest.raises(CoSimulationError, match=r"supervisor parameters: rate_max\[4\] must be a positive finite"):
             unit.initialise()
+    finally:
+        unit.close()
+
+
+@pytest.mark.parametrize("fmu_kind", ["native", "python"])
+def test_fmu_refuses_a_nan_estop(controller_fmus, fmu_kind):
+    """A NaN on the e-stop input (a broken signal) is an error of the step (native: of fmi2SetReal),
+    never a released e-stop."""
+    unit = FmuInstance(controller_fmus[fmu_kind], "estop-nan")
+    try:
+        unit.set_parameters({"supervisor": 1, "period": H})
+        unit.initialise()
+        names = [f"{n}[{i}]" for n in ("x", "x_d") for i in range(1, 7)] + ["estop"]
+        inputs = unit.references(names)
+        with pytest.raises(CoSimulationError, match=r"estop.*nan"):
+            unit.set(inputs, (ctypes.c_double * len(names))(*HOME, *HOME, math.nan))
+            unit.step(0.0, H)
     finally:
         unit.close()
