@@ -39,6 +39,7 @@ from viewer.demo import write_synthetic_results
 from viewer.export import frame_times
 from viewer.overlay import ErrorScale
 from viewer.panels import CAMERA_PRESETS
+from viewer.scene import LOOK_BELOW
 from viewer.recording import open_run
 
 pytestmark = needs_system_package("chromium")
@@ -169,6 +170,32 @@ def test_platform_stays_in_the_free_canvas_with_the_default_camera(page):
         set_checkbox(page, "Show desired", True)
 
 
+def green(image: np.ndarray) -> np.ndarray:
+    """The exaggerated platform at zero error (green), lit."""
+    rgb = image.astype(int)
+    return (rgb[..., 1] >= 110) & (rgb[..., 1] - rgb[..., 0] >= 50) & (rgb[..., 1] - rgb[..., 2] >= 30)
+
+
+def test_every_camera_preset_sees_the_platform_unobstructed(page):
+    press(page, "Home")  # t = 0: no error, the exaggerated platform is green at the recorded pose
+    assert wait_for_time(page, lambda t: t == 0.0) == 0.0
+    set_checkbox(page, "Show desired", False)  # the translucent ghost would tint it
+    try:
+        for preset in ("front", "side", "top"):
+            page.get_by_role("button", name=preset, exact=True).click()
+            time.sleep(1.0)
+            set_checkbox(page, "Show mechanism", False)
+            alone = wait_for_pixels(page, lambda image: green(image).sum() >= MIN_PIXELS)
+            set_checkbox(page, "Show mechanism", True)
+            time.sleep(1.0)
+            seen = green(scene_pixels(page)).sum()
+            hidden = green(alone).sum()
+            assert seen >= 0.9 * hidden, f"{preset}: the mechanism hides the platform ({seen} of {hidden} px)"
+    finally:
+        set_checkbox(page, "Show desired", True)
+        set_checkbox(page, "Show mechanism", True)
+
+
 def test_exaggerated_platform_is_displaced_by_k_times_the_error(page, case2):
     run = open_run(case2)
     snapshot = run.recording.snapshot()
@@ -182,9 +209,10 @@ def test_exaggerated_platform_is_displaced_by_k_times_the_error(page, case2):
     assert wait_for_time(page, lambda t: t == peak) == peak
     error = snapshot.x[index, :3] - snapshot.x_d[index, :3]
     # Look along the larger horizontal error component: from +z (front: screen right = +x) or
-    # from +x (side: screen right = -z); screen up is +y in both.
+    # from +x (side: screen right = -z). The presets look down at an angle θ: screen up is
+    # cos θ along +y minus sin θ along the direction towards the camera.
     side = abs(error[2]) > abs(error[0])
-    horizontal = -error[2] if side else error[0]
+    horizontal, towards = (-error[2], error[0]) if side else (error[0], error[2])
     page.get_by_role("button", name="side" if side else "front", exact=True).click()
     try:
         set_checkbox(page, "Show mechanism", False)
@@ -202,10 +230,12 @@ def test_exaggerated_platform_is_displaced_by_k_times_the_error(page, case2):
         choose(page, f"x{k:g}", f"x{default:g}")
     # Pixels per metre at the platform: the canvas height over viser's default vertical field of
     # view, at the preset's distance from the platform centre.
-    distance = np.linalg.norm(CAMERA_PRESETS["side" if side else "front"])
-    scale = 0.5 * canvas_box(page)["height"] / np.tan(0.5 * VISER_FOV) / distance
+    offset = np.asarray(CAMERA_PRESETS["side" if side else "front"]) - LOOK_BELOW  # camera - platform centre
+    theta = np.arctan2(offset[1], np.hypot(offset[0], offset[2]))
+    scale = 0.5 * canvas_box(page)["height"] / np.tan(0.5 * VISER_FOV) / np.linalg.norm(offset)
     shift = centroid(exaggerated) - centroid(desired)
-    expected = scale * k * np.array([horizontal, -error[1]])
+    up = np.cos(theta) * error[1] - np.sin(theta) * towards
+    expected = scale * k * np.array([horizontal, -up])
     assert np.linalg.norm(expected) > 40, f"the test needs a visible displacement, got {expected} px"
     np.testing.assert_allclose(shift, expected, atol=0.2 * np.linalg.norm(expected) + 3)
 

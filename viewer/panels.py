@@ -47,8 +47,10 @@ PLOT_BUCKETS = 600
 FULL_RESOLUTION_POINTS = 4000
 #: Chart time windows (s) around the current time; None: the whole run.
 WINDOWS = {"whole run": None, "10 s": 10.0, "2 s": 2.0, "0.5 s": 0.5}
-#: Camera offsets from the platform centre (m) of the presets; world ``y`` is up, the front is ``+z``.
-CAMERA_PRESETS = {"front": (0.0, 0.12, 0.95), "side": (0.95, 0.12, 0.0), "top": (0.0, 1.0, 0.02)}
+#: Camera offsets (m) of the presets from the point they look at (12 cm below the platform
+#: centre, as "follow" does); world ``y`` is up, the front is ``+z``. Front and side look down
+#: at about 30°, so that the links (attached under the platform) do not hide it.
+CAMERA_PRESETS = {"front": (0.0, 0.55, 0.9), "side": (0.9, 0.55, 0.0), "top": (0.0, 1.1, 0.02)}
 #: Colours of the runs compared (RGB): the first run, then the others.
 RUN_COLOURS = ((220, 40, 40), (30, 110, 230), (20, 160, 80), (230, 140, 20), (140, 60, 200))
 SERIES_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")

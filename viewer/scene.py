@@ -6,7 +6,8 @@ What it shows (everything below one root node, ``/world``):
   each mesh sent once and then moved by pose updates only (``position``/``wxyz``), grouped
   per frame in one atomic update; the bodies are posed by pus6's kinematics
   (:mod:`viewer.bodies`); the rails are drawn from their foot up to the highest slider
-  position the run reaches plus :data:`RAIL_MARGIN` (not over the whole 2.8-m guide);
+  position the run reaches plus :data:`RAIL_MARGIN` (not over the whole 2.8-m guide), and
+  translucent (:data:`RAIL_OPACITY`), so that they never hide the platform;
 * a translucent violet ghost of the platform at the desired pose ``x_d`` and the trail of
   the desired platform centre;
 * the error at a readable scale (:class:`ErrorLayer`, one per run): an "exaggerated actual"
@@ -65,6 +66,10 @@ OVERVIEW_OFFSET = np.array([0.55, 0.22, 0.75])
 LOOK_BELOW = np.array([0.0, 0.12, 0.0])
 #: Rail drawn beyond the highest slider position of the run (m).
 RAIL_MARGIN = 0.08
+#: Opacity of the rails: over a climbing run they rise far above the platform, and the front
+#: rails (legs 1 and 2) stand between the front camera and the platform; translucent, they
+#: never hide it.
+RAIL_OPACITY = 0.4
 ROOT = "/world"
 #: Layers that can be shown or hidden, and whether each is shown at the start: the mechanism
 #: (but its platform), the platform at the recorded pose (hidden by default: at errors of
@@ -239,10 +244,15 @@ class MechanismScene:
         for name in BODIES:
             if name not in MOVING:
                 mesh = meshes[name]
-                if name.startswith("rail_") and rail_height is not None:
-                    mesh = trimmed_rail(mesh, rail_height)
+                opacity = None
+                if name.startswith("rail_"):
+                    opacity = RAIL_OPACITY
+                    if rail_height is not None:
+                        mesh = trimmed_rail(mesh, rail_height)
                 self._static.append(
-                    _add_mesh(scene, f"{ROOT}/mechanism/{name}", mesh, fixed.position[name], fixed.wxyz[name])
+                    _add_mesh(
+                        scene, f"{ROOT}/mechanism/{name}", mesh, fixed.position[name], fixed.wxyz[name], opacity=opacity
+                    )
                 )
         floor = float(meshes["base"].vertices[:, 1].min())
         scene.add_grid(f"{ROOT}/floor", width=1.0, height=1.0, plane="xz", cell_size=0.1, position=(0.0, floor, 0.0))

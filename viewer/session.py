@@ -184,10 +184,10 @@ class Session:
         """Put this tab's camera at a preset around the current platform centre."""
         if self.client is None:
             return
-        target = self.platform_centre()
+        look = self.platform_centre() - LOOK_BELOW
         with self.client.atomic():
-            self.client.camera.position = target + np.asarray(CAMERA_PRESETS[preset])
-            self.client.camera.look_at = target
+            self.client.camera.position = look + np.asarray(CAMERA_PRESETS[preset])
+            self.client.camera.look_at = look
 
     def platform_centre(self) -> np.ndarray:
         """Centre of the platform shown now (m); the home position before the first sample."""
