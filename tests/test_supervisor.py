@@ -268,6 +268,16 @@ def test_untripped_supervisor_is_bitwise_transparent(mechanism):
     assert result.controller.startswith("Supervised(DigitalAdeNftsm(")
 
 
+def test_supervisor_stays_the_outer_layer(mechanism):
+    sup = Supervised(DigitalAdeNftsm(mechanism, period=H))
+    with pytest.raises(ParameterError, match="outermost"):
+        sup.with_force_limit(100.0)
+    with pytest.raises(ParameterError, match="already supervised"):
+        Supervised(sup)
+    limited = Supervised(DigitalAdeNftsm(mechanism, period=H).with_force_limit(100.0))
+    assert limited.n_states == 6 + sk.STATUS_SIZE
+
+
 def test_continuous_mode_is_refused(mechanism):
     with pytest.raises(InputError, match="sampled"):
         _run(mechanism, _line(np.zeros(6)), 0.1, mode="continuous")

@@ -246,6 +246,14 @@ class Supervised(Controller):
         )
         return Reference(x_d, x_d_dot, x_d_ddot)
 
+    def with_force_limit(self, limit):
+        """Refused: the supervisor is the outermost layer (the simulation reads its trip and its
+        stopping reference); limit the wrapped controller, ``Supervised(ctrl.with_force_limit(l))``."""
+        raise ParameterError(
+            "the supervisor must stay the outermost layer: limit the forces of the wrapped controller, "
+            "Supervised(controller.with_force_limit(limit), limits)"
+        )
+
     # ------------------------------------------------------------------ records
     def event(self, state: np.ndarray) -> SupervisorEvent | None:
         """The trip recorded in ``state`` (the controller state of a run), None if none."""
