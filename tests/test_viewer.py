@@ -450,6 +450,14 @@ def test_view_reports_a_missing_results_folder(tmp_path, capsys):
     assert done.returncode == 2 and "results folder not found" in done.stderr
 
 
+def test_view_rejects_export_with_video_and_files_among_folders(synthetic, tmp_path, capsys):
+    args = ["view", str(synthetic), "--export", str(tmp_path / "a.html"), "--video", str(tmp_path / "a.mp4")]
+    assert pus6_main(args) == 2
+    assert "--export and --video each write a file and exit" in capsys.readouterr().err
+    assert pus6_main(["view", str(synthetic), str(synthetic / "metrics.json")]) == 2
+    assert "metrics.json is a file, not a results folder" in capsys.readouterr().err
+
+
 def test_view_reports_a_bad_mesh_before_serving(synthetic, tmp_path, capsys):
     manifest = _manifest_with(tmp_path, "slider_2", "lost.stl")
     assert pus6_main(["view", str(synthetic), "--meshes", manifest]) == 2

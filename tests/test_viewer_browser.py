@@ -337,6 +337,10 @@ def test_video_decodes_with_the_expected_frame_count(case2, tmp_path):
     # The frames show the mechanism: orange sliders in the first and the last frame.
     for frame in (frames[0], frames[-1]):
         assert colour_mask(frame, SLIDER_LOW, SLIDER_HIGH).sum() >= 50
+    # Each frame is drawn for its own sample: consecutive frames differ (the labels' time at
+    # least, the platform climbs 5 cm/s), and the last differs from the first.
+    changes = np.abs(np.diff(frames.astype(np.int16), axis=0)).reshape(len(frames) - 1, -1).max(axis=1)
+    assert (changes > 40).mean() > 0.9, f"frames repeat: {changes}"
 
 
 def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
