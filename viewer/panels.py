@@ -266,7 +266,7 @@ class Charts:
 
     def _rebuild(self, slot: dict) -> None:
         slot["title"] = None  # set_cursor redraws it
-        self.set_cursor(self._t, force=True)
+        self.set_cursor(self._t)
 
     def _span(self) -> tuple[float, float]:
         recording = self._runs[0].recording
@@ -308,7 +308,7 @@ class Charts:
         return time, columns, full
 
     # ------------------------------------------------------------------ drawing
-    def set_cursor(self, t: float, force: bool = False) -> None:
+    def set_cursor(self, t: float) -> None:
         """Redraw the charts with the time cursor at ``t`` (s) and the legends' values at ``t``."""
         self._t = t
         for slot in self._slots:

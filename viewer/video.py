@@ -11,7 +11,6 @@ Software WebGL makes this about 5-10 frames per second on two cores.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import sys
 import time
