@@ -81,6 +81,7 @@ def test_generated_plant_equals_the_kernels(evaluate):
         "plant_step_paper": np.hstack([x, v, tau, wrench, mech, eps, dt]),
         "pose_measures": np.hstack([x, mech]),
         "pose_condition": np.hstack([x, mech]),
+        "pose_reach": np.hstack([x, mech]),
         **{f"plant_dq_{tag}": np.hstack([x, v, tau, wrench, mech, eps]) for tag in ("exact", "paper")},
         **{f"plant_d_dot_{tag}": np.hstack([x, v, mech]) for tag in ("exact", "paper")},
         "plant_condition": np.hstack([x, mech]),
@@ -94,6 +95,8 @@ def test_generated_plant_equals_the_kernels(evaluate):
         kinematics.slider_positions(x[n], PACKED), [condition_bound(kinematics.twist_jacobian(x[n], PACKED), length)],
         *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
     assert _relative(out["pose_measures"], pose) <= 1e-12
+    reach = np.array([np.concatenate(kinematics.configuration_measures(x[n], PACKED)[:2]) for n in range(N)])
+    assert _relative(out["pose_reach"], reach) <= 1e-12
     kappa = np.array([pose_condition(x[n], PACKED, length) for n in range(N)])
     assert _relative(out["pose_condition"][:, 0], kappa) <= 1e-12
     for exact, tag in ((True, "exact"), (False, "paper")):

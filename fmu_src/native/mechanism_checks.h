@@ -5,7 +5,7 @@
  * check_mechanism_parameters: the rules of pus6.MechanismParameters, with messages naming the
  * parameter and its value. check_pose: reach, leg and Euler singularity, conditioning limit
  * (pus6.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
- * and pose_condition
+ * and pose_condition (pose_reach alone without the limits)
  * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
  * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
  * casadi_call.h, mechanism_constants.h and their generated header; a model that records the slider positions
@@ -35,6 +35,13 @@ static int pus6_evaluate_pose(ModelInstance *m, const double *x, PoseMeasures *p
     const double *in[] = {x, PUS6_R(rail_points)};
     double *out[] = {p->d, &p->kappa_bound, p->radicand, p->transmission};
     return PUS6_CALL(pose_measures, in, out);
+}
+
+/* The reach and leg measures alone (the checks without the limits need no more). */
+static int pus6_evaluate_reach(ModelInstance *m, const double *x, PoseMeasures *p) {
+    const double *in[] = {x, PUS6_R(rail_points)};
+    double *out[] = {p->radicand, p->transmission};
+    return PUS6_CALL(pose_reach, in, out);
 }
 
 /* pus6.conditioning.condition_within(J_inv, L, PUS6_CONDITION_LIMIT): 1 if kappa <= the limit.
@@ -72,8 +79,8 @@ static int check_pose(ModelInstance *m, const double *x, const double *x_dot, in
             return 1;
         }
     }
-    if (pus6_evaluate_pose(m, x, &o) != 0) {
-        snprintf(why, size, "internal error: generated pose_measures failed");
+    if ((limits ? pus6_evaluate_pose(m, x, &o) : pus6_evaluate_reach(m, x, &o)) != 0) {
+        snprintf(why, size, "internal error: generated %s failed", limits ? "pose_measures" : "pose_reach");
         return 1;
     }
     for (i = 0; i < 6; i++) {

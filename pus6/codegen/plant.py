@@ -21,8 +21,8 @@ from ..conditioning import condition_bound, homogenised_condition
 from ..small_linalg import condition_number
 from .symbolic import Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
-__all__ = ["MECHANISM_FIELDS", "constants_header", "mechanism_size", "plant_functions", "pose_condition_function",
-           "pose_function", "symbolic_packed"]
+__all__ = ["MECHANISM_FIELDS", "constants_header", "mechanism_size", "plant_functions", "pose_check_functions",
+           "symbolic_packed"]
 
 #: Mechanism parameters in the order of the dataclass fields, the order in which the FMUs
 #: declare them (``tests/test_codegen.py`` checks that the two agree).
@@ -126,7 +126,9 @@ def plant_functions() -> list[casadi.Function]:
         (:func:`pus6.conditioning.condition_bound`), ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s``
         per leg (the pose checks); ``pose_condition(x, mechanism) -> kappa``, the homogenised
         condition number itself, which the checks need only when the bound is not clearly
-        below the limit (:func:`pus6.conditioning.condition_within`);
+        below the limit (:func:`pus6.conditioning.condition_within`); ``pose_reach(x,
+        mechanism) -> (radicand, transmission)``, the reach and leg measures alone (the checks
+        without the limits);
         the outputs the FMU computes when they are read, one function per group:
         ``plant_d_dot_<map>(x, x_dot, mechanism) -> d_dot``, slider rates (m/s);
         ``plant_dq_<map>(x, x_dot, tau, wrench, mechanism, eps) -> dq``, the lumped uncertainty
@@ -136,14 +138,10 @@ def plant_functions() -> list[casadi.Function]:
     return [*_map_functions(True), *_map_functions(False)]
 
 
-def pose_function() -> casadi.Function:
-    """``pose_measures`` alone (the controller checks the measured pose with it too)."""
-    return next(f for f in _map_functions(True) if f.name() == "pose_measures")
-
-
-def pose_condition_function() -> casadi.Function:
-    """``pose_condition`` alone (the pose check of the controller, like the plant's, may need it)."""
-    return next(f for f in _map_functions(True) if f.name() == "pose_condition")
+def pose_check_functions() -> list[casadi.Function]:
+    """``pose_measures``, ``pose_condition`` and ``pose_reach``: what the pose checks of
+    ``fmu_src/native/mechanism_checks.h`` call (the controller's too)."""
+    return [f for f in _map_functions(True) if f.name() in ("pose_measures", "pose_condition", "pose_reach")]
 
 
 def _map_functions(exact: bool) -> list[casadi.Function]:
@@ -181,10 +179,12 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         ["x", "mechanism"], ["d", "kappa_bound", "radicand", "transmission"],
     )
     pose_kappa = function("pose_condition", [syms[0], mech_sym], [vector(kappa)], ["x", "mechanism"], ["kappa"])
+    reach = function("pose_reach", [syms[0], mech_sym], [vector(radicand), vector(transmission)], ["x", "mechanism"],
+                     ["radicand", "transmission"])
     # The outputs computed when read, one function per group: reading one group computes nothing of the others.
     rates = function(f"plant_d_dot_{tag}", [syms[0], syms[1], mech_sym], [vector(d_dot)], ["x", "x_dot", "mechanism"],
                      ["d_dot"])
     uncertainty = function(f"plant_dq_{tag}", inputs, [vector(dq)], in_names, ["dq"])
     jacobian_condition = function("plant_condition", [syms[0], mech_sym], [vector(condition)], ["x", "mechanism"],
                                   ["jacobian_condition"])
-    return [step, pose, pose_kappa, rates, uncertainty, jacobian_condition] if exact else [step, rates, uncertainty]
+    return [step, pose, pose_kappa, reach, rates, uncertainty, jacobian_condition] if exact else [step, rates, uncertainty]

@@ -29,9 +29,9 @@ def _plant():
 
 def _controller():
     from .controller import controller_functions
-    from .plant import pose_condition_function, pose_function
+    from .plant import pose_check_functions
 
-    return [*controller_functions(), pose_function(), pose_condition_function()]
+    return [*controller_functions(), *pose_check_functions()]
 
 
 def _scenario():
