@@ -72,6 +72,7 @@ def main() -> None:
     parser.add_argument("--scaling-runs", type=int, default=16, help="points per 1-/2-worker measurement (default 16)")
     args = parser.parse_args()
     cpus = os.cpu_count() or 1
+    print(f"load average before: {os.getloadavg()[0]:.1f} on {cpus} CPUs (numbers are pessimistic above ~0.5 per CPU)")
 
     seconds, rows = timed_sweep(sweep_text(args.runs, args.duration, seed=1), workers=cpus)
     ok = sum(row["status"] == "ok" for row in rows)
@@ -84,6 +85,7 @@ def main() -> None:
     two, two_s = throughput(2, args.scaling_runs, args.duration)
     print(f"throughput ({args.scaling_runs} runs of {args.duration:g} s, warmed cluster): 1 worker {one:.3f} runs/s "
           f"({one_s:.1f} s), 2 workers {two:.3f} runs/s ({two_s:.1f} s): ratio {two / one:.2f}x (target >= 1.8x)")
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

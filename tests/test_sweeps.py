@@ -390,8 +390,9 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
     first = sweep_from_text(blocks[0])
     assert [len(axis_values(a)) for a in first.axes] == [2, 2] and first.overrides["duration"] == 1.0
     assert first.overrides["disturbance[2].omega"] == 1.0  # a quoted dotted key with an index stays one key
-    more = sweep_from_text('scenario = "paper-case1"\n' + blocks[1])
-    assert len(expand(more)) == 5 * 20
+    more = sweep_from_text(blocks[1])  # its scenario axis stands for the top-level scenario
+    assert more.scenarios == ("paper-case1", "paper-case2", "gait-td-7y")
+    assert len(expand(more)) == 5 * 20 * 3
 
 
 # Native FMUs only: the pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile

@@ -251,17 +251,21 @@ def _run_tasks(
             by_future[future] = task
             finished.add(future)
 
+    def collect(batch: list[Any]) -> None:
+        for future in batch:
+            task = by_future.pop(future)
+            record(future.result() if future.status == "finished" else _failed_future_row(task, future))
+
     submit(window)
     while by_future:
         if stop is not None and stop():
+            collect(finished.next_batch(block=False))  # runs that finished meanwhile keep their rows
             client.cancel(list(by_future))
             return True
         batch = finished.next_batch(block=False)
         if not batch:
             time.sleep(POLL_INTERVAL)
             continue
-        for future in batch:
-            task = by_future.pop(future)
-            record(future.result() if future.status == "finished" else _failed_future_row(task, future))
+        collect(batch)
         submit(window - len(by_future))
     return False
