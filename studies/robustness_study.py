@@ -39,6 +39,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from pus6.parameters import MechanismParameters  # noqa: E402
 from pus6.sweeps.engine import Progress  # noqa: E402
 from pus6.sweeps.spec import SweepSpec, load_sweep  # noqa: E402
 
@@ -290,14 +291,14 @@ def stability_map(name: str, table: Grid, controllers: Sequence[str], labels: Se
     from matplotlib.figure import Figure
 
     scenarios = list(table)
-    figure = Figure(figsize=(max(6.0, 0.55 * len(labels) + 2.5), 1.0 + 1.35 * len(scenarios)), layout="constrained")
+    figure = Figure(figsize=(max(6.5, 0.55 * len(labels) + 2.5), 1.2 + 1.35 * len(scenarios)), layout="constrained")
     axes = figure.subplots(len(scenarios), 1, squeeze=False)[:, 0]
     for ax, scenario in zip(axes, scenarios):
         cells = {(c, label): cell for c, by_label in table[scenario].items() for label, cell in by_label.items()}
         _status_image(ax, controllers, labels, cells)
         ax.set_title(scenario, fontsize=9)
-    figure.suptitle(f"{name}: stable (green, worst position error in mm) / stopped (red, ✗ stop time) / invalid (grey)",
-                    fontsize=9)
+    figure.suptitle(f"{name}: stable (green, worst position error in mm)\nstopped (red, ✗ and the stop time), "
+                    "invalid (grey)", fontsize=9)
     return figure
 
 
@@ -519,10 +520,13 @@ DESCRIPTIONS = {
     "paper-payload-step": "unknown payload × sampling period together (paper case 1)",
     "paper-noise": "slider encoders (1 µm counts, one sample of delay, 200 Hz rate filter) with 5 µm white "
                    "noise, four noise seeds",
-    "gait-model-error": "modelling error of M, C or G alone at −30 % and +30 %",
-    "gait-payload": "the presets' payload (10 kg box) set to 0 … 45 kg and wholly unknown (`known_fraction = 0`)",
-    "gait-step": "sampling period h = 0.5, 2, 5, 20 ms (1 ms: the nominal point of gait-model-error)",
-    "gait-noise": "the presets' encoders with 5 µm white noise before the 1 µm quantisation, two seeds",
+    "gait-model-error": "modelling error of M, C or G alone at −30 % and +30 % (the two 7-year-old presets)",
+    "gait-payload": "the presets' payload (a box of 10 kg, 17.6 kg for gait-fast-12y) set to 0 … 45 kg and wholly "
+                    "unknown (`known_fraction = 0`)",
+    "gait-step": "sampling period h = 2 and 20 ms (1 ms: the nominal point of gait-model-error; 0.5 ms only on "
+                 "the paper cases, for the CPU budget)",
+    "gait-noise": "the presets' encoders with 5 µm white noise before the 1 µm quantisation, two seeds "
+                  "(gait-td-7y, gait-fast-12y)",
 }
 
 
@@ -553,18 +557,201 @@ def _durations(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
 def settings_table(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]],
                    timing: Mapping[str, Mapping[str, float]]) -> list[str]:
     """The sweeps: what varies, the grid, durations, runs, failures and the wall time."""
-    lines = ["| sweep file | varies | scenarios × controllers × points | simulated time per run | runs | not stable | wall time (s) |",
+    lines = ["| sweep file | varies | scenarios × controllers × points | simulated time per run | runs | not stable "
+             "| wall time (s) |",
              "|---|---|---|---|---|---|---|"]
     for name, (spec, rows) in reduced.items():
         failed = sum(row["status"] != "ok" for row in rows)
         wall = timing.get(name, {}).get("wall_s")
         lines.append(f"| [{name}.toml](../studies/robustness/{name}.toml) | {DESCRIPTIONS.get(name, '')} "
-                     f"| {_grid_text(spec)} | {_durations(spec, rows)} | {len(rows)} | {failed} | {_fmt(wall, '.0f')} |")
+                     f"| {_grid_text(spec)} | {_durations(spec, rows)} | {len(rows)} | {failed} "
+                     f"| {_fmt(wall, '.0f')} |")
     return lines
 
 
-#: What the maps show, written from the numbers of the sweeps below (change it with them).
-INTERPRETATION: tuple[str, ...] = ()
+BASELINES = ("nftsm", "computed-torque", "smc")
+
+
+def cell_of(reduced: Reduced, sweep: str, scenario: str, controller: str, label: str) -> dict[str, Any] | None:
+    """:func:`outcome` of one point of one sweep, None if the study has no such run."""
+    if sweep not in reduced:
+        return None
+    spec, rows = reduced[sweep]
+    return grid(spec, rows)[0].get(scenario, {}).get(controller, {}).get(label)
+
+
+def span(reduced: Reduced, sweeps: Sequence[str], scenario: str, controllers: Sequence[str],
+         field: str = "position_mm") -> tuple[float, float] | None:
+    """Smallest and largest ``field`` over the stable runs of ``controllers`` on ``scenario`` in
+    ``sweeps``; None without any."""
+    values = []
+    for sweep in sweeps:
+        if sweep in reduced:
+            spec, rows = reduced[sweep]
+            table = grid(spec, rows)[0].get(scenario, {})
+            values += [cell[field] for c in controllers for cell in table.get(c, {}).values()
+                       if cell["status"] == "ok" and cell[field] is not None]
+    return (min(values), max(values)) if values else None
+
+
+def ratio_range(reduced: Reduced, sweep: str, controllers: Sequence[str]) -> str:
+    """Range of the worst position error of ``controllers`` over that of the digital ADE-NFTSM,
+    at the points of ``sweep`` where both are stable (``5.5–35``), ``–`` without any."""
+    if sweep not in reduced:
+        return "–"
+    spec, rows = reduced[sweep]
+    ratios = []
+    for by_controller in grid(spec, rows)[0].values():
+        own = by_controller.get(PROPOSED, {})
+        for c in controllers:
+            for label, cell in by_controller.get(c, {}).items():
+                mine = own.get(label)
+                if cell["status"] == "ok" and mine is not None and mine["status"] == "ok" and mine["position_mm"]:
+                    ratios.append(cell["position_mm"] / mine["position_mm"])
+    return f"{min(ratios):.2g}–{max(ratios):.2g}" if ratios else "–"
+
+
+def _v(cell: Mapping[str, Any] | None, field: str = "position_mm", spec: str = ".3g") -> str:
+    """A cell's number, or why it has none."""
+    if cell is None:
+        return "–"
+    if cell["status"] != "ok":
+        at = stop_time(cell["reason"])
+        return f"✗ ({failure_kind(cell['reason'])}{'' if at is None else f' at {at:g} s'})"
+    return format(cell[field], spec)
+
+
+def _range(pair: tuple[float, float] | None, spec: str = ".3g") -> str:
+    return "–" if pair is None else f"{pair[0]:{spec}}–{pair[1]:{spec}}"
+
+
+def interpretation(reduced: Reduced) -> list[str]:
+    """What the maps show, in words, every number read from the runs."""
+    c1, c2 = "paper-case1", "paper-case2"
+    d = PROPOSED
+
+    def at(sweep: str, scenario: str, controller: str, label: str, field: str = "position_mm") -> str:
+        return _v(cell_of(reduced, sweep, scenario, controller, label), field)
+
+    paper_sweeps = ("paper-step", "paper-noise")
+    moving = MechanismParameters.paper().total_mass
+    lines = [
+        "## What the maps show",
+        "",
+        "**Paper cases: the baselines' error is the disturbance's.** Wherever they are stable, nftsm, "
+        "computed-torque and smc keep a worst position error of "
+        f"{_range(span(reduced, paper_sweeps, c1, BASELINES))} mm on case 1 and "
+        f"{_range(span(reduced, paper_sweeps, c2, BASELINES))} mm on case 2 whatever the period or the noise "
+        "(and the M or C error; a G error of −30 % raises it to "
+        f"{_range(span(reduced, ['paper-model-error'], c1, BASELINES))} mm): it is the response of their fixed gains to the external wrench (5 N at 0.5 rad/s, "
+        "largest on px near t = π s), which none of them estimates. The digital ADE-NFTSM estimates and cancels it; "
+        f"its worst error over the same sweeps is {_range(span(reduced, paper_sweeps, c1, [d]))} mm (case 1) and "
+        f"{_range(span(reduced, paper_sweeps, c2, [d]))} mm (case 2).",
+        "",
+        "**Modelling error.** No controller loses stability for M, C or G wrong by up to ±30 %. M and C errors "
+        f"leave every error as it is (digital ADE-NFTSM, case 1: {at('paper-model-error', c1, d, 'nominal')} mm "
+        f"nominal, {at('paper-model-error', c1, d, 'M -30 %')} / {at('paper-model-error', c1, d, 'M +30 %')} mm "
+        f"at M −30 / +30 %, {at('paper-model-error', c1, d, 'C -30 %')} / {at('paper-model-error', c1, d, 'C +30 %')} "
+        "mm at C −30 / +30 %): on this slow trajectory (angular acceleration at most 0.15 rad/s², rates "
+        "0.05 m/s and 0.15 rad/s) the terms M ẍ and C ẋ are small forces, and so are their errors. Gravity is what shows: an error of G is a "
+        "standing force the estimate must first build up, so the digital law's start transient grows to "
+        f"{at('paper-model-error', c1, d, 'G -30 %')} / {at('paper-model-error', c1, d, 'G +30 %')} mm at "
+        f"G −30 / +30 % (case 1), still below the baselines' "
+        f"{_range(span(reduced, ['paper-model-error'], c1, BASELINES))} mm.",
+        "",
+        f"**Unknown payload (the hardest axis).** The paper mechanism's moving parts weigh {moving:.1f} kg, so 15 kg "
+        f"unknown is a model off by a factor of {(15 + moving) / moving:.1f} in mass and a {15 * 9.81:.0f} N weight "
+        "nobody compensates. "
+        f"At 15 kg only {d} and nftsm stay stable (case 1: {at('paper-payload', c1, d, '15 kg')} mm and "
+        f"{at('paper-payload', c1, 'nftsm', '15 kg')} mm); computed-torque and smc leave the 0.1 m/rad band: "
+        f"{at('paper-payload', c1, 'computed-torque', '15 kg')} and {at('paper-payload', c1, 'smc', '15 kg')} — "
+        "their robust terms are sized for disturbances of a few newtons. At 30 kg only the digital ADE-NFTSM runs "
+        f"({at('paper-payload', c1, d, '30 kg')} mm); at 45 kg it too fails, "
+        f"{at('paper-payload', c1, d, '45 kg')} on case 1: a slow growth in tilt after seconds, not an "
+        "immediate sag — the loop designed for the nominal mass loses its margin when the true mass is "
+        f"{(45 + moving) / moving:.1f} times larger.",
+        "",
+        "**Sampling period.** The paper's continuous ADE-NFTSM under a zero-order hold diverges at every h of "
+        f"the grid ({at('paper-step', c1, 'ade-nftsm', '0.5 ms')} at 0.5 ms, {at('paper-step', c1, 'ade-nftsm', '20 ms')} "
+        "at 20 ms), as [sampling.md](sampling.md) predicts. The digital redesign is stable over 0.5–20 ms; its error "
+        f"grows with h from {at('paper-step', c1, d, '0.5 ms')} to {at('paper-step', c1, d, '20 ms')} mm (case 1) and "
+        f"from {at('paper-step', c2, d, '0.5 ms')} to {at('paper-step', c2, d, '20 ms')} mm (case 2, with its 5 N step). At h = 20 ms on case 2 its advantage has nearly gone: "
+        f"nftsm {at('paper-step', c2, 'nftsm', '20 ms')} mm, smc {at('paper-step', c2, 'smc', '20 ms')} mm. "
+        "The baselines hardly notice h: their closed-loop bandwidths are far below 1/h even at 20 ms.",
+        "",
+        "**Payload and period together** (paper case 1): the digital law's payload boundary shrinks with h — "
+        f"22.5 kg unknown runs up to 10 ms ({at('paper-payload-step', c1, d, '22.5 kg / 10 ms')} mm) and fails at "
+        f"20 ms ({at('paper-payload-step', c1, d, '22.5 kg / 20 ms')}); the baselines fail at 22.5 kg at every h.",
+        "",
+        "**Encoder noise** (5 µm white noise, 1 µm counts, one sample of delay): every controller stays stable for "
+        "every seed and the seeds barely matter. For the digital ADE-NFTSM the angle error rises from "
+        f"{at('paper-step', c1, d, '1 ms', 'angle_deg')} deg (exact feedback, 1 ms) to "
+        f"{_range(span(reduced, ['paper-noise'], c1, [d], 'angle_deg'))} deg (case 1), from the encoder chain "
+        "(counts, noise, one sample of delay) rather than from the seed; its position error stays "
+        f"{_range(span(reduced, ['paper-noise'], c1, [d]))} mm.",
+        "",
+    ]
+    return lines + gait_interpretation(reduced)
+
+
+def bound_text(reduced: Reduced, sweep: str, scenario: str, controller: str, key: str, unit: str,
+               scale: float = 1.0) -> str:
+    """:func:`boundary` of one controller on one scenario in words: ``up to 22.5 kg (stops at 45)``."""
+    if sweep not in reduced:
+        return "–"
+    spec, rows = reduced[sweep]
+    own = [row for row in rows if row.get(CONTROLLER) == controller and scenario_of(spec, row) == scenario
+           and row["status"] != "invalid"]
+    if not own:
+        return "–"
+    last, first = boundary([row[key] for row in own], [row["status"] == "ok" for row in own])
+    if last is None:
+        return f"not even at {first * scale:g} {unit}"
+    if first is None:
+        return f"over the whole range (to {last * scale:g} {unit})"
+    return f"up to {last * scale:g} {unit} (stops at {first * scale:g} {unit})"
+
+
+def gait_interpretation(reduced: Reduced) -> list[str]:
+    """The gait part of :func:`interpretation`."""
+    d = PROPOSED
+    presets = list(dict.fromkeys(scenario_of(spec, row) for name, (spec, rows) in reduced.items()
+                                 if name.startswith("gait-") for row in rows))
+
+    def at(sweep: str, scenario: str, controller: str, label: str, field: str = "position_mm") -> str:
+        return _v(cell_of(reduced, sweep, scenario, controller, label), field)
+
+    td, me = "gait-td-7y", "gait-model-error"
+    payload = "; ".join(
+        f"{preset}: " + ", ".join(f"{c} {bound_text(reduced, 'gait-payload', preset, c, 'payload.mass', 'kg')}"
+                                  for c in (d, *BASELINES))
+        for preset in presets)
+    step = "; ".join(
+        f"{preset}: " + ", ".join(f"{c} {at('gait-step', preset, c, '20 ms')}" for c in (d, *BASELINES))
+        for preset in presets)
+    return [
+        "**Gait presets** (encoders with one sample of delay, drives with a 300 N limit and friction, payload "
+        "unknown by 20 %). Modelling error: the digital ADE-NFTSM stays at "
+        f"{_range(span(reduced, [me], td, [d]))} mm on gait-td-7y and "
+        f"{_range(span(reduced, [me], 'gait-cp-7y', [d]))} mm on gait-cp-7y over every plant; here M matters a "
+        f"little (gait-td-7y {at(me, td, d, 'M -30 %')} / {at(me, td, d, 'M +30 %')} mm at M −30 / +30 % against "
+        f"{at(me, td, d, 'nominal')} nominal: the gait's accelerations are larger than the paper case's) and G "
+        f"not at all ({at(me, td, d, 'G -30 %')} / {at(me, td, d, 'G +30 %')} mm: the run starts at rest and the "
+        "gait ramps in over two strides, which leaves the estimate time to take up a weight error). The baselines' "
+        f"errors are {ratio_range(reduced, me, BASELINES)}× the digital law's, and they do "
+        f"feel G: smc {at(me, td, 'smc', 'nominal')} mm nominal, {at(me, td, 'smc', 'G +30 %')} mm at G +30 %; "
+        f"nftsm {at(me, td, 'nftsm', 'nominal')} → {at(me, td, 'nftsm', 'G +30 %')} mm.",
+        "",
+        f"Unknown payload on the gait presets — stable {payload}.",
+        "",
+        f"Sampling period 20 ms on the gait presets (worst position error, mm) — {step}.",
+        "",
+        "Encoder noise on the gait presets: see the gait-noise section; "
+        f"gait-td-7y, {d}: {_range(span(reduced, ['gait-noise'], td, [d]))} mm and "
+        f"{_range(span(reduced, ['gait-noise'], td, [d], 'angle_deg'))} deg with 5 µm noise against "
+        f"{at(me, td, d, 'nominal')} mm and {at(me, td, d, 'nominal', 'angle_deg')} deg without.",
+        "",
+    ]
 
 
 def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timing: Mapping[str, Mapping[str, float]],
@@ -592,8 +779,8 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         "an explicit-Euler estimate, [comparison.md](comparison.md)). The paper's continuous `ade-nftsm` is "
         "unstable under a plain hold for h ≥ 10⁻⁴ s ([sampling.md](sampling.md)); it appears only on the h axis "
         "of the paper cases, where it shows exactly that. Runs are short to fit the study in the CPU budget: "
-        "paper case 1 5 s, paper case 2 8 s (its 5 N step acts for 5 s < t < 6 s), gait presets 4 s (their "
-        "two-stride ramp and about two strides). Errors are max |x − x_d| over the whole run "
+        "paper case 1 5 s, paper case 2 8 s (its 5 N step acts for 5 s < t < 6 s), gait presets 3 s (their "
+        "two-stride ramp and about one stride). Errors are max |x − x_d| over the whole run "
         "(position: worst of the three axes, mm; angle: worst of the three, deg). A run is *stable* when it "
         "reaches its end; it is stopped (✗) when the pose error exceeds 0.1 m or rad (diverged), the pose "
         "becomes singular or unreachable, a slider leaves its stroke or the sensing loses the pose; *invalid* "
@@ -601,8 +788,8 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         "",
         "The paper cases use exact state feedback and ideal actuators (the paper's setting; except the noise "
         "sweep); the gait presets keep their encoders (1 µm, one sample of delay), drives (300 N force limit, "
-        "0.5 m/s, 500 rad/s current loop, friction) and payload (10 kg, unknown by 20 %) unless the sweep "
-        "changes them ([gait-scenarios.md](gait-scenarios.md)).",
+        "0.5 m/s, 500 rad/s current loop, friction) and payload (10 kg, 17.6 kg for gait-fast-12y, unknown by 20 %) "
+        "unless the sweep changes them ([gait-scenarios.md](gait-scenarios.md)).",
         "",
         "## Sweeps",
         "",
@@ -612,7 +799,7 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         "",
         *stable_counts(reduced),
         "",
-        *INTERPRETATION,
+        *interpretation(reduced),
         "",
         f"### Where {PROPOSED} is not the best",
         "",

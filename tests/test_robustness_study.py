@@ -53,7 +53,8 @@ def test_every_point_is_a_valid_scenario_with_the_proposed_controller_and_the_ba
     for name, entries in points.items():
         kinds = {scenario.controller_kind for _, scenario in entries}
         assert study.PROPOSED in kinds and BASELINES <= kinds, name
-        bases = {values.get(SCENARIO_AXIS, load_sweep(study.SWEEPS_DIR / f"{name}.toml").scenario) for values, _ in entries}
+        default = load_sweep(study.SWEEPS_DIR / f"{name}.toml").scenario
+        bases = {values.get(SCENARIO_AXIS, default) for values, _ in entries}
         assert bases <= (PAPER if name.startswith("paper-") else GAIT), name
     # The paper's continuous design only where it adds information: the h axis of the paper cases.
     with_ade = {name for name, entries in points.items() if any(s.controller_kind == "ade-nftsm" for _, s in entries)}
@@ -95,7 +96,7 @@ def test_the_payload_is_unknown_to_the_controller_and_spans_0_to_45_kg(points, n
 def test_the_sampling_period_spans_its_range(points, name):
     steps = {scenario.step for _, scenario in points[name]}
     assert max(steps) == 0.02
-    assert min(steps) <= (0.001 if name == "paper-payload-step" else 0.0005)
+    assert min(steps) <= {"paper-step": 0.0005, "paper-payload-step": 0.001, "gait-step": 0.002}[name]
     for _, scenario in points[name]:
         samples = scenario.duration / scenario.step
         assert abs(samples - round(samples)) < 1e-9  # whole samples in every run
@@ -139,14 +140,16 @@ def test_failure_kind_and_stop_time_read_the_stop_reason():
 def _row(controller: str, mass: float, status: str = "ok", position: float | None = 1e-3, **extra) -> dict:
     return {"scenario": "paper-case1", "controller.kind": controller, "payload.mass": mass, "status": status,
             "stop_reason": extra.pop("reason", ""), "max_abs_position_error_m": position,
-            "max_abs_angle_error_rad": None if position is None else math.radians(0.1), "point_hash": extra.pop("h", ""),
+            "max_abs_angle_error_rad": None if position is None else math.radians(0.1),
+            "point_hash": extra.pop("h", ""),
             **extra}
 
 
 def test_grid_findings_and_wins_from_rows():
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
     rows = [_row("digital-ade-nftsm", 0.0, position=1e-5), _row("nftsm", 0.0, position=2e-3),
-            _row("digital-ade-nftsm", 45.0, "unstable", None, reason="pose error 0.1 on axis 2 exceeded the divergence limit 0.1 at t = 0.5 s"),
+            _row("digital-ade-nftsm", 45.0, "unstable", None,
+                 reason="pose error 0.1 on axis 2 exceeded the divergence limit 0.1 at t = 0.5 s"),
             _row("nftsm", 45.0, position=4e-3)]
     table, controllers, labels = study.grid(spec, rows)
     assert controllers == ["digital-ade-nftsm", "nftsm"] and labels == ["0 kg", "45 kg"]
@@ -197,7 +200,8 @@ def test_boundary_is_the_last_value_of_the_stable_run_from_the_start():
 
 def test_boundary_and_count_tables():
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
-    rows = [_row("smc", 0.0), _row("smc", 15.0), _row("smc", 30.0, "unstable", None), _row("nftsm", 0.0, "unstable", None),
+    rows = [_row("smc", 0.0), _row("smc", 15.0), _row("smc", 30.0, "unstable", None),
+            _row("nftsm", 0.0, "unstable", None),
             _row("nftsm", 45.0, "invalid", None)]
     lines = study.boundary_table(spec, rows, "payload.mass", "kg", 1.0)
     assert lines[2] == "| smc | 15 (stops at 30) |" and lines[3] == "| nftsm | none (stops at 0) |"
@@ -218,3 +222,18 @@ def test_digital_not_best_lists_the_points_a_baseline_wins():
         "(nftsm: 4 mm / 0.1 deg)",
     ]
     assert "nowhere" in study.digital_not_best({"paper-payload": (spec, rows[:2])})[0]
+
+
+def test_ratio_range_and_bound_text():
+    spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
+    rows = [_row("digital-ade-nftsm", 0.0, position=1e-3), _row("nftsm", 0.0, position=5e-3),
+            _row("digital-ade-nftsm", 15.0, position=2e-3), _row("nftsm", 15.0, position=3e-2),
+            _row("digital-ade-nftsm", 30.0, "unstable", None), _row("nftsm", 30.0, position=1e-2)]
+    reduced = {"paper-payload": (spec, rows)}
+    assert study.ratio_range(reduced, "paper-payload", ["nftsm"]) == "5–15"  # 30 kg: the digital law stopped
+    assert study.bound_text(reduced, "paper-payload", "paper-case1", "digital-ade-nftsm", "payload.mass", "kg") \
+        == "up to 15 kg (stops at 30 kg)"
+    assert study.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
+        == "over the whole range (to 30 kg)"
+    assert study.cell_of(reduced, "paper-payload", "paper-case1", "nftsm", "15 kg")["position_mm"] == pytest.approx(30)
+    assert study.span(reduced, ["paper-payload"], "paper-case1", ["nftsm"]) == pytest.approx((5.0, 30.0))
