@@ -40,8 +40,8 @@ __all__ = ["run_sweep", "SweepOutcome", "dask_client", "RUNS_FOLDER", "IN_FLIGHT
 #: Subfolder of the kept results folders (``--keep-runs``): ``runs/<point hash>/``.
 RUNS_FOLDER = "runs"
 #: Outstanding tasks per worker thread.
-IN_FLIGHT_PER_THREAD = 2
-#: How often (s) the client checks for a stop request while it waits for rows.
+IN_FLIGHT_PER_THREAD = 4
+#: Longest time (s) between two checks for a stop request while the client waits for rows.
 POLL_INTERVAL = 0.1
 
 #: Called with (rows finished in this session, of which failed, rows to run in this session).
@@ -239,7 +239,7 @@ def _run_tasks(
 ) -> bool:
     """Submit ``tasks`` at most ``window`` at a time and record each row as it arrives;
     True if ``stop`` ended it early (the outstanding futures cancelled)."""
-    from distributed import as_completed
+    from distributed import as_completed, wait
 
     pending = iter(tasks)
     by_future: dict[Any, PointTask] = {}
@@ -264,7 +264,10 @@ def _run_tasks(
             return True
         batch = finished.next_batch(block=False)
         if not batch:
-            time.sleep(POLL_INTERVAL)
+            try:  # wakes as soon as a run finishes, at the latest after POLL_INTERVAL to look at `stop`
+                wait(list(by_future), timeout=POLL_INTERVAL, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                pass
             continue
         collect(batch)
         submit(window - len(by_future))
