@@ -5,7 +5,9 @@ The three FMUs built by ``build_fmu.py`` (``Pus6Scenario``, ``Pus6Controller``,
 a :class:`~pus6.scenario.Scenario`, and stepped with preallocated value-reference and value
 arrays (no allocation per step on the FMI side). The result is the same
 :class:`~pus6.simulation.SimulationResult` as the in-process simulator's, so the same
-results folder, metrics and plots follow.
+results folder, metrics and plots follow. Trajectories the scenario FMU does not know (gait)
+are evaluated by the master itself; encoder feedback and the safety supervisor are passed to the
+controller FMU by the master (:class:`HardwareIO`; docs/fmu.md, "What pus6's master passes").
 
 Coupling schemes (``coupling=``):
 
@@ -33,8 +35,12 @@ from typing import Literal
 
 import numpy as np
 
+from .control import Controller, lumped_uncertainty
 from .errors import InputError, Pus6Error
+from .hardware.sensing import Encoders
 from .interrupt import interrupted_reason
+from .safety import Supervised, SupervisorEvent
+from .safety import kernels as safety_kernels
 from .scenario import CONTROLLER_KINDS, Scenario
 from .simulation import SIGNALS, SimulationResult, _check_divergence
 
@@ -233,26 +239,15 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
     Raises
     ------
     InputError
-        If the scenario uses something the FMUs cannot express (a trajectory or disturbance
-        other than the paper cases).
+        If the scenario uses something the FMUs cannot express: ``[actuation]`` (the drives), or
+        a supervisor stroke other than the model's. (A trajectory other than the paper cases
+        gives no scenario parameters: :func:`cosimulate` then evaluates it itself.)
     """
     case = SCENARIO_CASES.get(scenario.name)
-    if scenario.supervisor_limits() is not None:
+    if scenario.actuation is not None:
         raise InputError(
-            f"scenario {scenario.name!r} has a [supervisor] table: this master does not drive the controller FMU's "
-            "supervisor (parameter supervisor = 1, the supervisor_* limits and the estop input, docs/safety.md); "
-            "use the in-process simulator"
-        )
-    if case is None:
-        raise InputError(
-            f"scenario {scenario.name!r} cannot run through the FMUs: the scenario FMU knows the paper cases "
-            f"{', '.join(SCENARIO_CASES)} (or its own sinusoid/step settings); use the in-process simulator"
-        )
-    if not scenario.sensing.ideal:
-        raise InputError(
-            f"scenario {scenario.name!r} has encoder feedback ([sensing] ideal = false): this master passes the "
-            "plant's state, not encoder readings, to the controller FMU (its feedback = 1 and d_meas inputs, "
-            "docs/sensing.md); use the in-process simulator"
+            f"scenario {scenario.name!r} has an [actuation] table: the drives (current loop, speed limiter, friction, "
+            "end stops) are not in the FMUs; use the in-process simulator, or leave out [actuation] (ideal actuators)"
         )
     plant, model = scenario.plant(), scenario.model()
     x0, x_dot0 = scenario.initial_state
@@ -278,7 +273,44 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
     if scenario.force_limit is not None:
         limit = np.broadcast_to(np.asarray(scenario.force_limit, dtype=float), (6,))
         controller_values.update(_vector_parameters("force_limit", np.where(np.isfinite(limit), limit, 0.0)))
-    return {"plant": plant_values, "controller": controller_values, "scenario": {"case": case}}
+    controller_values.update(_sensing_parameters(scenario) | _supervisor_parameters(scenario))
+    return {"plant": plant_values, "controller": controller_values, "scenario": {} if case is None else {"case": case}}
+
+
+def _sensing_parameters(scenario: Scenario) -> dict[str, float | int]:
+    """Controller FMU parameters of ``[sensing]``: encoder feedback (the master passes ``d_meas``)."""
+    sensing = scenario.sensing
+    if sensing.ideal:
+        return {}
+    return {"feedback": 1, "delay_samples": sensing.delay_samples, "rate_cutoff": sensing.cutoff}
+
+
+def _supervisor_parameters(scenario: Scenario) -> dict[str, float | int]:
+    """Controller FMU parameters of ``[supervisor]``: ``supervisor = 1`` and its limits (an
+    unbounded side of the workspace box as the FMU's -1e6 / 1e6)."""
+    limits = scenario.supervisor_limits()
+    if limits is None:
+        return {}
+    model = scenario.model().params
+    if (limits.stroke_min, limits.stroke_max) != (model.stroke_min, model.stroke_max):
+        raise InputError(
+            f"scenario {scenario.name!r}: the supervisor's stroke [{limits.stroke_min:g}, {limits.stroke_max:g}] m "
+            f"differs from the model's [{model.stroke_min:g}, {model.stroke_max:g}] m; the controller FMU supervises "
+            "the stroke of its mechanism parameters (stroke_min, stroke_max): set those instead"
+        )
+    values: dict[str, float | int] = {"supervisor": 1}
+    for name in ("pose_min", "pose_max"):
+        bound = np.clip(getattr(limits, name), -_UNBOUNDED_POSE, _UNBOUNDED_POSE)
+        values.update(_vector_parameters(f"supervisor_{name}", bound))
+    for name in ("pose_margin", "rate_max", "force_max", "deceleration"):
+        values.update(_vector_parameters(f"supervisor_{name}", getattr(limits, name)))
+    values["supervisor_stroke_margin"] = limits.stroke_margin
+    values["supervisor_condition_max"] = limits.condition_max
+    return values
+
+
+#: The controller FMU's workspace bound for "none" (m, rad; fmu_src/controller.py).
+_UNBOUNDED_POSE = 1e6
 
 
 #: Controller kind -> prefix of its gain parameters in the controller FMU (fmu_src/controller.py).
@@ -303,8 +335,10 @@ def cosimulate(
     Parameters
     ----------
     scenario : Scenario
-        A paper case (``paper-case1`` or ``paper-case2``), possibly with a different
-        controller kind, gains or modelling error.
+        A paper case (``paper-case1`` or ``paper-case2``: the scenario FMU gives the reference)
+        or any other trajectory (the master evaluates it, :class:`ReferenceSource`), with any
+        controller kind, gains, modelling error, payload, ``[sensing]`` (the master passes the
+        encoder readings) and ``[supervisor]`` (:class:`HardwareIO`); not ``[actuation]``.
     step : float, optional
         Communication step ``h`` (s); default the scenario's step.
     duration : float, optional
@@ -345,15 +379,42 @@ def cosimulate(
     units: dict[str, FmuInstance] = {}
     try:
         for role in ("scenario", "controller", "plant"):
+            if role == "scenario" and "case" not in parameters[role]:  # a trajectory the scenario FMU lacks
+                if extra.get(role):
+                    raise InputError(f"scenario {scenario.name!r} runs without the scenario FMU: no parameters for it")
+                units[role] = ReferenceSource(scenario, h)
+                continue
             units[role] = FmuInstance(folder / FMU_FILES[role], role)
             units[role].set_parameters(parameters[role])
             units[role].initialise(0.0)
-        return _master_loop(
-            units, h, n, coupling, progress, divergence_limit, repr(scenario.controller(step=h)), stop
-        )
+        controller = scenario.controller(step=h)
+        hardware = None
+        if not scenario.sensing.ideal or isinstance(controller, Supervised):
+            hardware = HardwareIO(scenario, units["controller"], n)
+        result = _master_loop(units, h, n, coupling, progress, divergence_limit, repr(controller), stop, hardware)
+        if hardware is not None:
+            hardware.finish(result, controller)
+        plant, model = scenario.plant(), scenario.model()
+        if plant.params != model.params:
+            _uncertainty_against_the_model(result, plant, model)
+        return result
     finally:
         for unit in units.values():
             unit.close()
+
+
+def _uncertainty_against_the_model(result: SimulationResult, plant, model) -> None:
+    """Replace ``result``'s ``dq`` by the lumped uncertainty (Eq. 31) against the controller's model.
+
+    The plant FMU's ``dq`` output is taken against the plant's own parameters (it only knows the
+    modelling error ``eps_*``); when the controller's model has other parameters (e.g. a payload it
+    knows in part), the master computes ``dq`` from the recorded state, forces and wrench as the
+    in-process simulation does (:func:`pus6.control.lumped_uncertainty`).
+    """
+    x, x_dot, tau, wrench, dq = (result.signals[name] for name in ("x", "x_dot", "tau", "wrench", "dq"))
+    for k in range(result.time.size):
+        x_ddot = plant.forward_dynamics(x[k], x_dot[k], tau[k], wrench[k])
+        dq[k] = lumped_uncertainty(plant, model, x[k], x_dot[k], x_ddot, wrench[k])
 
 
 #: Where each recorded signal sits in a row of the master's record: (first column, buffer, offset).
@@ -376,13 +437,17 @@ def _first_divergence(record: np.ndarray, start: int, stop: int, limit: float) -
     return start + int(bad[0]) if bad.size else None
 
 
-def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=None) -> SimulationResult:
+def _master_loop(
+    units, h, n, coupling, progress, limit, controller_name, stop=None, hardware: HardwareIO | None = None
+) -> SimulationResult:
     """The fixed-step loop: each FMU reads and writes the rows of ``record`` in place.
 
     Per communication point ``t_k`` the FMUs write straight into row ``k`` of the record (plant
     state, reference, controller outputs, dq) and read their inputs from it: ten FMI calls, no
     copies and no allocation. The divergence test runs on blocks of recorded rows; the first
     diverged row ends the result exactly where a test at every step would have ended it.
+    With ``hardware`` (encoders, supervisor) the master also sets ``d_meas`` and ``estop`` before
+    each controller step and reads the measured pose and supervisor outputs after it.
     """
     plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
     refs = {
@@ -424,12 +489,16 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
                 controller._fail("fmi2SetReal")
             if c.set(cc, r_c_ref, n18, at18) > _WARNING:
                 controller._fail("fmi2SetReal")
+            if hardware is not None:  # encoder readings and e-stop (HardwareIO)
+                hardware.before_step(t, record[k])
             if c.step(cc, t, h, 1) > _WARNING:
                 failure = controller._failure(f"doStep at t = {t:.9g} s")
                 count = k
                 break
             if c.get(cc, r_c_out, n18, at42) > _WARNING:
                 controller._fail("fmi2GetReal")
+            if hardware is not None:
+                hardware.after_step(k, record[k])
             if coupling == "jacobi":
                 fresh[:] = record[k, 42:48]
                 record[k, 42:48] = held
@@ -470,3 +539,139 @@ def _master_loop(units, h, n, coupling, progress, limit, controller_name, stop=N
         stable=not failure,
         failure=failure,
     )
+
+
+class ReferenceSource:
+    """The scenario role played by the master itself, for trajectories the scenario FMU does not
+    know (gait, files, ...): the scenario's trajectory and disturbance evaluated in Python at
+    ``t_k = k h``, exactly where the in-process simulation evaluates them.
+
+    It offers what :func:`_master_loop` uses of an :class:`FmuInstance`: ``raw.get`` writes the 24
+    values ``x_d, x_d_dot, x_d_ddot, wrench`` to the address given, ``raw.step`` moves to the next
+    communication point.
+    """
+
+    def __init__(self, scenario: Scenario, h: float) -> None:
+        self.name = "scenario (pus6's trajectory, evaluated by the master)"
+        self.messages: list[str] = []
+        self._trajectory, self._disturbance, self._h = scenario.trajectory(), scenario.disturbance(), float(h)
+        self._k = 0
+        self._values = np.empty(24)
+        self.raw = self
+        self.component = None
+
+    def references(self, names: Sequence[str]) -> None:
+        """No value references: :meth:`get` always writes the 24 reference values."""
+        return None
+
+    def get(self, component, refs, n, out: ctypes.c_void_p) -> int:
+        """Write the reference and the wrench at the current communication point to ``out``."""
+        t = self._k * self._h
+        sample = self._trajectory.evaluate(t)
+        values = self._values
+        values[0:6], values[6:12], values[12:18] = sample.x, sample.x_dot, sample.x_ddot
+        values[18:24] = self._disturbance(t)
+        ctypes.memmove(out.value, values.ctypes.data, 24 * 8)
+        return 0
+
+    def step(self, component, t: float, h: float, no_set_fmu_state_prior: int) -> int:
+        """Move to the next communication point."""
+        self._k += 1
+        return 0
+
+    def _failure(self, what: str) -> str:
+        return f"{self.name}: {what} failed"
+
+    def _fail(self, what: str) -> None:
+        raise CoSimulationError(self._failure(what))
+
+    def close(self) -> None:
+        """Nothing to free."""
+
+
+#: The controller FMU's supervisor outputs (fmu_src/controller.py), in this order.
+_SUPERVISOR_OUTPUTS = ["supervisor_state", "trip_reason", "trip_time", "trip_index", "trip_value"]
+#: Controller outputs the master records with sensing or the supervisor, in this order.
+_HARDWARE_OUTPUTS = [*_names("x_meas"), *_names("x_dot_meas"), *_SUPERVISOR_OUTPUTS]
+
+
+class HardwareIO:
+    """Encoder readings and the e-stop into the controller FMU, its measured pose and supervisor
+    outputs out: the master's work for ``[sensing] ideal = false`` and ``[supervisor]``.
+
+    The encoders are the library's (:class:`pus6.hardware.Encoders` on the scenario's plant, its
+    resolution, noise and seed), fed with the plant FMU's slider positions ``d``: the same readings,
+    noise sequence included, as the in-process run. The e-stop input is 1 from the scenario's
+    ``estop_time`` on (:meth:`pus6.safety.Supervised.estop_pressed`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : FmuInstance
+        The controller FMU, initialised with :func:`fmu_parameters`.
+    n : int
+        Communication steps of the run.
+    """
+
+    def __init__(self, scenario: Scenario, controller: FmuInstance, n: int) -> None:
+        sensing, limits = scenario.sensing, scenario.supervisor_limits()
+        self.controller = controller
+        self.encoders = None if sensing.ideal else Encoders(
+            scenario.plant(), sensing.resolution, sensing.noise_std, sensing.seed
+        )
+        self.supervised = limits is not None
+        self.estop_time = None if limits is None else limits.estop_time
+        self._d_meas, self._reading = controller.references(_names("d_meas")), (ctypes.c_double * 6)()
+        self._estop, self._pressed = controller.references(["estop"]), (ctypes.c_double * 1)()
+        self._outputs = controller.references(_HARDWARE_OUTPUTS)
+        self._got = (ctypes.c_double * len(_HARDWARE_OUTPUTS))()
+        self._tracked = controller.references(_names("x_d_used") + _names("x_d_dot_used") + _names("x_d_ddot_used"))
+        self._tracked_values = (ctypes.c_double * 18)()
+        #: Per communication point: x_meas, x_dot_meas and the supervisor outputs.
+        self.record = np.zeros((n + 1, len(_HARDWARE_OUTPUTS)))
+
+    def before_step(self, t: float, row: np.ndarray) -> None:
+        """Set ``d_meas`` (the encoders reading ``row``'s slider positions) and the e-stop at ``t`` (s)."""
+        if self.encoders is not None:
+            self._reading[:] = self.encoders.read_positions(row[12:18]).tolist()
+            self.controller.set(self._d_meas, self._reading)
+        if self.supervised:
+            self._pressed[0] = 1.0 if self.estop_time is not None and t >= self.estop_time - 1e-12 else 0.0
+            self.controller.set(self._estop, self._pressed)
+
+    def after_step(self, k: int, row: np.ndarray) -> None:
+        """Record the controller's outputs of step ``k``; with the supervisor, the reference it
+        tracked replaces the reference in ``row`` (the stop after a trip, as recorded in-process)."""
+        self.controller.get(self._outputs, self._got)
+        self.record[k] = self._got
+        if self.supervised:
+            self.controller.get(self._tracked, self._tracked_values)
+            row[18:36] = self._tracked_values
+
+    def finish(self, result: SimulationResult, supervised: Controller) -> None:
+        """Add the measured signals and the supervisor's trip to ``result`` (``supervised``: the
+        scenario's controller, a :class:`~pus6.safety.Supervised` when the scenario has one)."""
+        count = result.time.size
+        if self.encoders is not None:
+            result.signals["x_meas"] = self.record[:count, 0:6].copy()
+            result.signals["x_dot_meas"] = self.record[:count, 6:12].copy()
+        if self.supervised:
+            result.supervised, result.supervisor_event = True, self.event(supervised, count)
+
+    def event(self, supervised: Supervised, count: int) -> SupervisorEvent | None:
+        """The trip in the first ``count`` rows from the FMU's outputs, as :meth:`Supervised.event`
+        gives it in-process: the reason, time, index and value are the FMU's; the pose and rate are
+        those the law used at the trip sample, and the stop time follows from that rate."""
+        reasons = self.record[:count, 13]
+        tripped = np.flatnonzero(reasons > 0.5)
+        if tripped.size == 0:
+            return None
+        row = self.record[tripped[0]]
+        status = np.zeros(safety_kernels.STATUS_SIZE)
+        status[safety_kernels.ST_TRIPPED] = 1.0
+        status[[safety_kernels.ST_REASON, safety_kernels.ST_TIME, safety_kernels.ST_INDEX,
+                safety_kernels.ST_VALUE]] = row[13:17]
+        status[safety_kernels.ST_POSE : safety_kernels.ST_RATE] = row[0:6]
+        status[safety_kernels.ST_RATE : safety_kernels.ST_FORCE] = row[6:12]
+        status[safety_kernels.ST_DURATION] = safety_kernels.stopping_time(row[6:12], supervised.limits.deceleration)
+        return supervised.event(np.concatenate((np.zeros(supervised.n_states - status.size), status)))

@@ -104,10 +104,3 @@ def test_controller_fmu_with_encoder_feedback_equals_the_in_process_loop(kind, c
     # and the sensing did act: the pose the law used is the true pose two samples earlier, roughly
     assert np.abs(run["x_meas"] - run["x"]).max() > 1e-5
 
-
-def test_the_fmu_master_refuses_encoder_feedback_instead_of_ignoring_it(case1):
-    from pus6.errors import InputError
-
-    scenario = Scenario.from_text(case1.to_toml() + "\n[sensing]\nideal = false\n")
-    with pytest.raises(InputError, match=r"encoder feedback \(\[sensing\] ideal = false\).*in-process simulator"):
-        fmu_parameters(scenario, scenario.step)

@@ -362,13 +362,16 @@ def test_scenario_without_supervisor_is_unsupervised():
     assert not isinstance(scenario.controller(), Supervised)
 
 
-def test_cosimulation_refuses_a_supervised_scenario():
-    """pus6's FMU master does not drive the controller FMU's supervisor: it says so instead of
-    running the scenario without it."""
+def test_cosimulation_passes_the_supervisor_limits_to_the_controller_fmu():
+    """pus6's FMU master switches the controller FMU's supervisor on with the scenario's limits
+    (trips through the FMUs against in-process runs: tests/test_cosim_clinic.py)."""
     from pus6.cosim import fmu_parameters
 
-    with pytest.raises(InputError, match=r"\[supervisor\].*in-process"):
-        fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)
+    controller = fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)["controller"]
+    assert controller["supervisor"] == 1
+    assert controller["supervisor_pose_max[2]"] == 0.45 and controller["supervisor_pose_max[1]"] == 1e6
+    assert [controller[f"supervisor_force_max[{i}]"] for i in range(1, 7)] == [800.0] * 6
+    assert controller["supervisor_deceleration[4]"] == 10.0
 
 
 def test_default_limits_let_a_gait_scenario_run():
