@@ -519,12 +519,11 @@ DESCRIPTIONS = {
                   "the paper's continuous `ade-nftsm` under a zero-order hold included",
     "paper-payload-step": "unknown payload × sampling period together (paper case 1)",
     "paper-noise": "slider encoders (1 µm counts, one sample of delay, 200 Hz rate filter) with 5 µm white "
-                   "noise, four noise seeds",
+                   "noise, three noise seeds",
     "gait-model-error": "modelling error of M, C or G alone at −30 % and +30 % (the two 7-year-old presets)",
-    "gait-payload": "the presets' payload (a box of 10 kg, 17.6 kg for gait-fast-12y) set to 0 … 45 kg and wholly "
-                    "unknown (`known_fraction = 0`)",
-    "gait-step": "sampling period h = 2 and 20 ms (1 ms: the nominal point of gait-model-error; 0.5 ms only on "
-                 "the paper cases, for the CPU budget)",
+    "gait-payload": "the presets' payload replaced by a point mass of 0 … 45 kg at their payload's centre of "
+                    "mass (10 cm above P, 12.4 cm in gait-fast-12y), wholly unknown (`known_fraction = 0`)",
+    "gait-step": "sampling period h = 0.5, 2 and 20 ms (1 ms: the nominal point of gait-model-error)",
     "gait-noise": "the presets' encoders with 5 µm white noise before the 1 µm quantisation, two seeds "
                   "(gait-td-7y, gait-fast-12y)",
 }
@@ -642,8 +641,8 @@ def interpretation(reduced: Reduced) -> list[str]:
         "computed-torque and smc keep a worst position error of "
         f"{_range(span(reduced, paper_sweeps, c1, BASELINES))} mm on case 1 and "
         f"{_range(span(reduced, paper_sweeps, c2, BASELINES))} mm on case 2 whatever the period or the noise "
-        "(and the M or C error; a G error of −30 % raises it to "
-        f"{_range(span(reduced, ['paper-model-error'], c1, BASELINES))} mm): it is the response of their fixed gains to the external wrench (5 N at 0.5 rad/s, "
+        "(and the M or C error; a G error of −30 % raises it to up to "
+        f"{(span(reduced, ['paper-model-error'], c1, BASELINES) or (math.nan, math.nan))[1]:.3g} mm): it is the response of their fixed gains to the external wrench (5 N at 0.5 rad/s, "
         "largest on px near t = π s), which none of them estimates. The digital ADE-NFTSM estimates and cancels it; "
         f"its worst error over the same sweeps is {_range(span(reduced, paper_sweeps, c1, [d]))} mm (case 1) and "
         f"{_range(span(reduced, paper_sweeps, c2, [d]))} mm (case 2).",
@@ -709,14 +708,20 @@ def bound_text(reduced: Reduced, sweep: str, scenario: str, controller: str, key
         return f"not even at {first * scale:g} {unit}"
     if first is None:
         return f"over the whole range (to {last * scale:g} {unit})"
+    if last == min(row[key] for row in own):
+        return f"only at {last * scale:g} {unit} (stops at {first * scale:g} {unit})"
     return f"up to {last * scale:g} {unit} (stops at {first * scale:g} {unit})"
 
 
 def gait_interpretation(reduced: Reduced) -> list[str]:
     """The gait part of :func:`interpretation`."""
     d = PROPOSED
-    presets = list(dict.fromkeys(scenario_of(spec, row) for name, (spec, rows) in reduced.items()
-                                 if name.startswith("gait-") for row in rows))
+
+    def presets(sweep: str) -> list[str]:
+        if sweep not in reduced:
+            return []
+        spec, rows = reduced[sweep]
+        return list(dict.fromkeys(scenario_of(spec, row) for row in rows))
 
     def at(sweep: str, scenario: str, controller: str, label: str, field: str = "position_mm") -> str:
         return _v(cell_of(reduced, sweep, scenario, controller, label), field)
@@ -725,10 +730,10 @@ def gait_interpretation(reduced: Reduced) -> list[str]:
     payload = "; ".join(
         f"{preset}: " + ", ".join(f"{c} {bound_text(reduced, 'gait-payload', preset, c, 'payload.mass', 'kg')}"
                                   for c in (d, *BASELINES))
-        for preset in presets)
+        for preset in presets("gait-payload"))
     step = "; ".join(
         f"{preset}: " + ", ".join(f"{c} {at('gait-step', preset, c, '20 ms')}" for c in (d, *BASELINES))
-        for preset in presets)
+        for preset in presets("gait-step"))
     return [
         "**Gait presets** (encoders with one sample of delay, drives with a 300 N limit and friction, payload "
         "unknown by 20 %). Modelling error: the digital ADE-NFTSM stays at "
@@ -742,16 +747,30 @@ def gait_interpretation(reduced: Reduced) -> list[str]:
         f"feel G: smc {at(me, td, 'smc', 'nominal')} mm nominal, {at(me, td, 'smc', 'G +30 %')} mm at G +30 %; "
         f"nftsm {at(me, td, 'nftsm', 'nominal')} → {at(me, td, 'nftsm', 'G +30 %')} mm.",
         "",
-        f"Unknown payload on the gait presets — stable {payload}.",
+        f"Unknown payload on the gait presets (a point mass at the payload's centre of mass, 10–12.4 cm above P, "
+        f"so it also loads the tilt axes) — stable {payload}.",
         "",
-        f"Sampling period 20 ms on the gait presets (worst position error, mm) — {step}.",
+        f"Sampling period 20 ms on the gait presets (worst position error, mm) — {step}. Unlike the paper cases "
+        "(exact feedback), the gait presets measure through encoders with one sample of delay, which the digital "
+        "design does not model: at h = 20 ms its bandwidth is capped to 0.8/h = 40 rad/s "
+        "(`DigitalAdeNftsmParameters.for_period`) and the delay of one period adds ω h = 0.8 rad (46°) of phase "
+        "lag there, on top of the hold's 0.4 rad; at 2 ms it is 80 rad/s × 2 ms = 0.16 rad. This is where the "
+        "digital ADE-NFTSM is not the best: a slower controller that tolerates the lag keeps running where it "
+        "stops (list below).",
         "",
-        "Encoder noise on the gait presets: see the gait-noise section; "
+        "Encoder noise: "
         f"gait-td-7y, {d}: {_range(span(reduced, ['gait-noise'], td, [d]))} mm and "
         f"{_range(span(reduced, ['gait-noise'], td, [d], 'angle_deg'))} deg with 5 µm noise against "
         f"{at(me, td, d, 'nominal')} mm and {at(me, td, d, 'nominal', 'angle_deg')} deg without.",
         "",
     ]
+
+
+def loop_cost(reduced: Reduced, loop: str) -> str:
+    """Range of the worker time (s) of the runs that reached their end in ``loop``."""
+    times = [row["point_wall_time_s"] for _, rows in reduced.values() for row in rows
+             if row["status"] == "ok" and row.get("loop") == loop and row.get("point_wall_time_s") is not None]
+    return _range((min(times), max(times)), ".0f") if times else "–"
 
 
 def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timing: Mapping[str, Mapping[str, float]],
@@ -771,8 +790,12 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         "its scenarios with `pus6.sweeps.engine.run_sweep` on one dask LocalCluster of "
         f"{workers} worker processes, resumed from `build/robustness-study/<sweep>/` (every finished run is "
         f"journalled). Measured: **{wall / 60:.1f} min of wall time** for all the simulations (summed over the "
-        f"sessions that ran them), {worker / 60:.1f} min of worker time, on the project's 2-core machine shared with "
-        "other jobs (load average 10–20 during the study: an idle machine is several times faster).",
+        "sessions that ran them, including runs of earlier versions of the grids that the files no longer hold), "
+        f"{worker / 60:.1f} min of worker time for the runs shown, on the project's 2-core machine shared with "
+        "other jobs (load average 7–20 during the study: an idle machine is several times faster). The study was "
+        f"designed for 25 min here; a run that reached its end cost {loop_cost(reduced, 'python')} s of worker time "
+        "in the Python loop (every gait run, and the paper cases with encoders) and "
+        f"{loop_cost(reduced, 'compiled')} s in the compiled loop (the other paper-case runs) under this load.",
         "",
         "Controllers: `digital-ade-nftsm` (the proposed digital redesign, gains designed for the period h) against "
         "the baselines `nftsm`, `computed-torque` and `smc` (their continuous laws under a zero-order hold with "

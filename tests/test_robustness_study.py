@@ -96,7 +96,7 @@ def test_the_payload_is_unknown_to_the_controller_and_spans_0_to_45_kg(points, n
 def test_the_sampling_period_spans_its_range(points, name):
     steps = {scenario.step for _, scenario in points[name]}
     assert max(steps) == 0.02
-    assert min(steps) <= {"paper-step": 0.0005, "paper-payload-step": 0.001, "gait-step": 0.002}[name]
+    assert min(steps) <= {"paper-step": 0.0005, "paper-payload-step": 0.001, "gait-step": 0.0005}[name]
     for _, scenario in points[name]:
         samples = scenario.duration / scenario.step
         assert abs(samples - round(samples)) < 1e-9  # whole samples in every run
@@ -235,5 +235,8 @@ def test_ratio_range_and_bound_text():
         == "up to 15 kg (stops at 30 kg)"
     assert study.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
         == "over the whole range (to 30 kg)"
-    assert study.cell_of(reduced, "paper-payload", "paper-case1", "nftsm", "15 kg")["position_mm"] == pytest.approx(30)
-    assert study.span(reduced, ["paper-payload"], "paper-case1", ["nftsm"]) == pytest.approx((5.0, 30.0))
+    rows[3]["status"] = "unstable"  # nftsm at 15 kg
+    assert study.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
+        == "only at 0 kg (stops at 15 kg)"
+    assert study.cell_of(reduced, "paper-payload", "paper-case1", "nftsm", "30 kg")["position_mm"] == pytest.approx(10)
+    assert study.span(reduced, ["paper-payload"], "paper-case1", ["nftsm"]) == pytest.approx((5.0, 10.0))
