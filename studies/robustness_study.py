@@ -381,6 +381,15 @@ def markdown_table(table: Grid, controllers: Sequence[str], labels: Sequence[str
     return lines
 
 
+def ratio_text(low: float, high: float) -> str:
+    """A range of ratios with two significant digits (whole numbers from 100): ``7.2–130``, or
+    one number when both ends print alike."""
+    def number(x: float) -> str:
+        return f"{x:.0f}" if x >= 100 else f"{x:.2g}"
+
+    return number(low) if number(low) == number(high) else f"{number(low)}–{number(high)}"
+
+
 def findings(table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> list[str]:
     """Per scenario and controller: where it is stable, its worst errors there, and how it
     compares with the digital ADE-NFTSM; then who has the smallest error how often."""
@@ -403,7 +412,7 @@ def findings(table: Grid, controllers: Sequence[str], labels: Sequence[str]) -> 
                 ratios = [cells[label]["position_mm"] / reference[label]["position_mm"] for label in common
                           if reference[label]["position_mm"]]
                 if ratios:
-                    text += f", {min(ratios):.2g}–{max(ratios):.2g}× the digital ADE-NFTSM's position error"
+                    text += f", {ratio_text(min(ratios), max(ratios))}× the digital ADE-NFTSM's position error"
             parts.append(text)
         lines.append(f"- **{scenario}**: " + "; ".join(parts) + ".")
     counts = wins(table)
@@ -607,7 +616,7 @@ def ratio_range(reduced: Reduced, sweep: str, controllers: Sequence[str]) -> str
                 mine = own.get(label)
                 if cell["status"] == "ok" and mine is not None and mine["status"] == "ok" and mine["position_mm"]:
                     ratios.append(cell["position_mm"] / mine["position_mm"])
-    return f"{min(ratios):.2g}–{max(ratios):.2g}" if ratios else "–"
+    return ratio_text(min(ratios), max(ratios)) if ratios else "–"
 
 
 def _v(cell: Mapping[str, Any] | None, field: str = "position_mm", spec: str = ".3g") -> str:

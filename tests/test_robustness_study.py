@@ -161,7 +161,8 @@ def test_grid_findings_and_wins_from_rows():
     assert study.wins(table) == {"digital-ade-nftsm": (1, 2), "nftsm": (1, 2)}
     text = "\n".join(study.findings(table, controllers, labels))
     assert "digital-ade-nftsm stable at 1/2 (stops at 45 kg: diverged in py)" in text
-    assert "2e+02–2e+02× the digital ADE-NFTSM's position error" in text
+    assert ", 200× the digital ADE-NFTSM's position error" in text
+    assert study.ratio_text(7.23, 131.4) == "7.2–131" and study.ratio_text(8.31, 8.29) == "8.3"
     lines = study.markdown_table(table, controllers, labels)
     assert "| 45 kg | ✗ unstable: diverged in py at 0.5 s | 4 / 0.1 |" in lines
 
