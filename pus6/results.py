@@ -257,6 +257,18 @@ def load_results(folder: str | Path, signals: Collection[str] | None = None) -> 
     )
 
 
+def _wanted_signals(
+    path: Path, header: list[str], wanted: Collection[str] | None
+) -> tuple[dict[str, list[int]], list[str]]:
+    """The file's signal groups (name to column indices) and the names to read (all, or those
+    ``wanted``); an InputError naming the signals ``wanted`` that the file lacks."""
+    groups = _column_groups(path, header)
+    missing = sorted(set(wanted or ()) - set(groups))
+    if missing:
+        raise InputError(f"{path}: no signal(s) {', '.join(missing)}; the file has {', '.join(groups)}")
+    return groups, [name for name in groups if wanted is None or name in wanted]
+
+
 def _read_timeseries(
     path: Path, wanted: Collection[str] | None = None
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -267,11 +279,7 @@ def _read_timeseries(
             header = handle.readline().strip().split(",")
             if "time" not in header:
                 raise InputError(f"{path}: expected a header with a 'time' column, got {header}")
-            groups = _column_groups(path, header)
-            missing = sorted(set(wanted or ()) - set(groups))
-            if missing:
-                raise InputError(f"{path}: no signal(s) {', '.join(missing)}; the file has {', '.join(groups)}")
-            names = [name for name in groups if wanted is None or name in wanted]
+            groups, names = _wanted_signals(path, header, wanted)
             columns = [header.index("time")] + [column for name in names for column in groups[name]]
             # Reading every column checks the row length; a selection converts only its columns.
             table = np.loadtxt(handle, delimiter=",", ndmin=2, usecols=None if wanted is None else columns)
@@ -302,11 +310,7 @@ def _read_parquet_timeseries(
     header = pq.read_schema(path).names
     if "time" not in header:
         raise InputError(f"{path}: expected a 'time' column, got {header}")
-    groups = _column_groups(path, header)
-    missing = sorted(set(wanted or ()) - set(groups))
-    if missing:
-        raise InputError(f"{path}: no signal(s) {', '.join(missing)}; the file has {', '.join(groups)}")
-    names = [name for name in groups if wanted is None or name in wanted]
+    groups, names = _wanted_signals(path, header, wanted)
     columns = read_parquet_columns(path, ["time", *(header[c] for name in names for c in groups[name])])
     signals = {name: np.column_stack([columns[header[c]] for c in groups[name]]) for name in names}
     return columns["time"], signals
