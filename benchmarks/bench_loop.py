@@ -7,6 +7,8 @@ Prints, side by side in one run:
    microseconds per sample, the speed-up, and the largest difference of the poses (m, rad).
 2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
    (no Python dispatch), with their share of the sample.
+   Then the dynamics kernels alone: microseconds per call of ``dynamics_terms``,
+   ``forward_dynamics`` and ``rk4_step``, wall and CPU, each in its own compiled loop.
 3. **First compile**: the compiled loop's first call in a fresh process with an empty numba cache
    (every kernel compiled) and with the cache filled (``cache=True``: loaded from disk).
 4. **Writing the results folder**: the time series as CSV with the former writer
@@ -40,7 +42,7 @@ from pus6 import plots  # noqa: E402
 from pus6.compiled import compiled_case  # noqa: E402
 from pus6.conditioning import pose_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
-from pus6.dynamics import forward_dynamics, integrate_held, lumped_uncertainty  # noqa: E402
+from pus6.dynamics import dynamics_terms, forward_dynamics, integrate_held, lumped_uncertainty, rk4_step  # noqa: E402
 from pus6.kinematics import slider_positions, state_status  # noqa: E402
 from pus6.results import run_metrics, save_run  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
@@ -104,6 +106,50 @@ def _repeat_record(n, x, v, tau, w, plant_packed, plant_scale, model_packed, mod
         acc += lumped_uncertainty(x, v, a, w, plant_packed, plant_scale, model_packed, model_scale, exact)[0]
         acc += state_status(x, plant_packed, exact, 1e-6, 1e-6) + state_status(x, model_packed, exact, 1e-6, 1e-6)
     return acc
+
+
+@numba.njit
+def _repeat_terms(n, x, v, packed, exact):
+    acc = 0.0
+    for _ in range(n):
+        acc += dynamics_terms(x, v, packed, exact)[0][0, 0]
+    return acc
+
+
+@numba.njit
+def _repeat_forward(n, x, v, tau, w, packed, exact, scale):
+    acc = 0.0
+    for _ in range(n):
+        acc += forward_dynamics(x, v, tau, w, packed, exact, scale)[0]
+    return acc
+
+
+@numba.njit
+def _repeat_rk4(n, x, v, tau, w, packed, exact, scale, dt):
+    acc = 0.0
+    for _ in range(n):
+        acc += rk4_step(x, v, tau, w, packed, exact, scale, dt)[0][0]
+    return acc
+
+
+def kernel_table(scenario, result, repeats: int = 20000) -> None:
+    """Microseconds per call of the dynamics kernels (best of 5, wall and CPU time)."""
+    case = compiled_case(scenario.plant(), scenario.controller(), scenario.step)
+    k = result.time.size // 2
+    x, v, tau, w = (np.ascontiguousarray(result.signals[n][k]) for n in ("x", "x_dot", "tau", "wrench"))
+    packed, scale = case.plant
+    parts = {
+        "dynamics_terms": (_repeat_terms, (x, v, packed, case.exact)),
+        "forward_dynamics": (_repeat_forward, (x, v, tau, w, packed, case.exact, scale)),
+        "rk4_step (4 forward_dynamics)": (_repeat_rk4, (x, v, tau, w, packed, case.exact, scale, scenario.step / 4)),
+    }
+    print(f"\n   dynamics kernels, each in its own compiled loop ({repeats} calls, best of 5)")
+    print(f"   {'kernel':<32} {'wall (us)':>10} {'cpu (us)':>9}")
+    for label, (function, args) in parts.items():
+        function(1, *args)
+        runs = [timed(function, repeats, *args)[1:] for _ in range(5)]
+        wall, cpu = min(r[0] for r in runs) / repeats, min(r[1] for r in runs) / repeats
+        print(f"   {label:<32} {1e6 * wall:>10.2f} {1e6 * cpu:>9.2f}")
 
 
 def breakdown_table(scenario, result, per_sample_s: float, repeats: int = 2000) -> None:
@@ -191,6 +237,7 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     scenario, compiled = loop_table(args.duration)
     breakdown_table(scenario, compiled, compiled.wall_time_s / compiled.time.size)
+    kernel_table(scenario, compiled)
     writing_table(scenario, compiled)
     if not args.skip_compile:
         compile_table()

@@ -38,12 +38,15 @@ import numpy as np
 from ._jit import njit, njit_parallel, prange
 from . import vec3
 from .kinematics import _LAYOUT, leg_accelerations, leg_jacobian_row, leg_pose, leg_rates, packed_row, rail_axis
-from .kinematics import slider_positions, twist_map, twist_map_bias
-from .rotations import matrix_from_euler_xyz
-from .small_linalg import matmul, matvec, matvec_transposed, solve
+from .kinematics import slider_positions, twist_map_bias_into, twist_map_into
+from .rotations import matrix_from_euler_xyz, matrix_from_euler_xyz_into
+from .small_linalg import matmul_into, matvec, matvec_into, matvec_transposed, matvec_transposed_into, solve
+from .small_linalg import solve_in_place
 
 __all__ = [
     "dynamics_terms",
+    "dynamics_terms_into",
+    "TERMS_WORK_SIZE",
     "inverse_dynamics",
     "forward_dynamics",
     "forward_dynamics_batch",
@@ -51,6 +54,7 @@ __all__ = [
     "mass_matrix_batch",
     "rk4_step",
     "integrate_held",
+    "all_finite",
     "lumped_uncertainty",
     "kinetic_energy",
     "potential_energy",
@@ -135,6 +139,57 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
     d : numpy.ndarray, shape (6,)
         Slider positions (m); NaN marks an unreachable leg.
     """
+    M = np.empty((6, 6))
+    c = np.empty(6)
+    g = np.empty(6)
+    J = np.empty((6, 6))
+    T = np.empty((6, 6))
+    d = np.empty(6)
+    dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, np.empty(TERMS_WORK_SIZE))
+    return M, c, g, J, T, d
+
+
+# Work array of dynamics_terms_into: (offset, rows, columns) of each intermediate.
+_W_MT = (0, 6, 6)  # M_t, mass matrix in twist coordinates
+_W_BT = (36, 6, 1)  # b_t
+_W_GT = (42, 6, 1)  # g_t
+_W_JINV = (48, 6, 6)  # J_inv
+_W_R = (84, 3, 3)  # R
+_W_RI = (93, 3, 3)  # R I^p (either body)
+_W_IO = (102, 3, 3)  # platform inertia in the world frame
+_W_IC = (111, 3, 3)  # payload inertia in the world frame
+_W_TWIST = (120, 6, 1)  # [v_p; omega]
+_W_ROW = (126, 6, 1)  # row i of J_inv
+_W_RAIL = (132, 6, 1)  # J_a,i^T s = [s; a_i x s]
+_W_MTT = (138, 6, 6)  # M_t T
+_W_BIAS = (174, 6, 1)  # dT/dt x_dot
+_W_ED = (180, 3, 3)  # dE/dt
+_W_SUM = (189, 6, 1)  # M_t dT/dt x_dot + b_t
+#: Length of the work array of :func:`dynamics_terms_into`.
+TERMS_WORK_SIZE = 195
+
+
+@njit
+def _matrix(work, part):
+    """The ``(offset, rows, columns)`` part of a flat work array as a (rows, columns) view."""
+    start, rows, columns = part
+    return work[start : start + rows * columns].reshape((rows, columns))
+
+
+@njit
+def _vector(work, part):
+    """The ``(offset, rows, 1)`` part of a flat work array as a vector view."""
+    start, rows, _ = part
+    return work[start : start + rows]
+
+
+@njit
+def dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, work) -> None:
+    """:func:`dynamics_terms` written into ``M, c, g, J, T, d`` (shapes as its results).
+
+    :func:`dynamics_terms` calls this. Nothing is allocated: every intermediate lives in
+    ``work``, a float array of :data:`TERMS_WORK_SIZE` entries that must not overlap the outputs.
+    """
     s = rail_axis(packed)
     gravity = packed_row(packed, _G, 0)
     m_p = packed[_MP]
@@ -143,22 +198,31 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
     m_pay = packed[_MPAY]
     length = packed[_L]
 
-    R = matrix_from_euler_xyz(x[3:6])
+    R = _matrix(work, _W_R)
+    matrix_from_euler_xyz_into(x[3:6], R)
     position = (x[0], x[1], x[2])
-    T = twist_map(x, exact)
-    twist = matvec(T, x_dot)
+    twist_map_into(x, exact, T)
+    twist = _vector(work, _W_TWIST)
+    matvec_into(T, x_dot, twist)
     v = (twist[0], twist[1], twist[2])
     w = (twist[3], twist[4], twist[5])
     zero = (0.0, 0.0, 0.0)
 
-    M_t = np.zeros((6, 6))
-    b_t = np.zeros(6)
-    g_t = np.zeros(6)
-    J_inv = np.empty((6, 6))
-    d = np.empty(6)
+    M_t = _matrix(work, _W_MT)
+    b_t = _vector(work, _W_BT)
+    g_t = _vector(work, _W_GT)
+    J_inv = _matrix(work, _W_JINV)
+    for r in range(6):
+        b_t[r] = 0.0
+        g_t[r] = 0.0
+        for q in range(6):
+            M_t[r, q] = 0.0
 
     # Platform about its centre of mass P.
-    I_o = matmul(matmul(R, packed[_IP : _IP + 9].reshape((3, 3))), R.T)
+    R_I = _matrix(work, _W_RI)
+    I_o = _matrix(work, _W_IO)
+    matmul_into(R, packed[_IP : _IP + 9].reshape((3, 3)), R_I)
+    matmul_into(R_I, R.T, I_o)
     for k in range(3):
         M_t[k, k] = m_p
         g_t[k] = -m_p * gravity[k]
@@ -174,8 +238,8 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
     coef_c = 0.25 * m_l + transverse
     weight_along_rail = (m_b + 0.5 * m_l) * vec3.dot(s, gravity)
     link_weight = vec3.scale(-0.5 * m_l, gravity)
-    row = np.empty(6)
-    rail = np.empty(6)
+    row = _vector(work, _W_ROW)
+    rail = _vector(work, _W_RAIL)
     for i in range(6):
         a, d_i, e, _ = leg_pose(R, position, packed, i)
         d[i] = d_i
@@ -205,19 +269,51 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
     # evaluated (a zero payload adds exact zeros): no branch on a computed value, so that
     # pus6.codegen can generate this kernel.
     c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
-    I_c = matmul(matmul(R, packed[_IPAY : _IPAY + 9].reshape((3, 3))), R.T)
+    I_c = _matrix(work, _W_IC)
+    matmul_into(R, packed[_IPAY : _IPAY + 9].reshape((3, 3)), R_I)
+    matmul_into(R_I, R.T, I_c)
     _add_point_mass_gram(M_t, m_pay, c_w)
-    M_t[3:6, 3:6] += I_c
+    for r in range(3):
+        for q in range(3):
+            M_t[3 + r, 3 + q] += I_c[r, q]
     _add_joint_force(b_t, c_w, vec3.scale(m_pay, vec3.cross(w, vec3.cross(w, c_w))))
     gyro = vec3.cross(w, vec3.matvec(I_c, w))
     for k in range(3):
         b_t[3 + k] += gyro[k]
     _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
 
-    M = matmul(T.T, matmul(M_t, T))
-    c = matvec_transposed(T, matvec(M_t, twist_map_bias(x, x_dot, exact)) + b_t)
-    g = matvec_transposed(T, g_t)
-    return M, c, g, matmul(J_inv, T), T, d
+    M_t_T = _matrix(work, _W_MTT)
+    matmul_into(M_t, T, M_t_T)
+    matmul_into(T.T, M_t_T, M)
+    bias = _vector(work, _W_BIAS)
+    twist_map_bias_into(x, x_dot, exact, bias, _matrix(work, _W_ED))
+    total = _vector(work, _W_SUM)
+    matvec_into(M_t, bias, total)
+    for k in range(6):
+        total[k] += b_t[k]
+    matvec_transposed_into(T, total, c)
+    matvec_transposed_into(T, g_t, g)
+    matmul_into(J_inv, T, J)
+
+
+# A flat work array holding the results of dynamics_terms_into, then its work array, then more.
+_T_M = (0, 6, 6)
+_T_C = (36, 6, 1)
+_T_G = (42, 6, 1)
+_T_J = (48, 6, 6)
+_T_T = (84, 6, 6)
+_T_D = (120, 6, 1)
+_T_SIZE = 126 + TERMS_WORK_SIZE
+_FD_ACTUATED = (_T_SIZE, 6, 1)  # J^T tau
+_FD_EXTERNAL = (_T_SIZE + 6, 6, 1)  # T^T [f; n]
+_FD_WORK_SIZE = _T_SIZE + 12
+
+
+@njit
+def _terms_views(work):
+    """``M, c, g, J, T, d`` and the work array of :func:`dynamics_terms_into`, as views of ``work``."""
+    return (_matrix(work, _T_M), _vector(work, _T_C), _vector(work, _T_G), _matrix(work, _T_J), _matrix(work, _T_T),
+            _vector(work, _T_D), work[126:_T_SIZE])
 
 
 @njit
@@ -250,9 +346,21 @@ def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
     numpy.ndarray, shape (6,)
         ``x_ddot`` (m/s^2, rad/s^2); NaN if the pose is unreachable.
     """
-    M, c, g, J, T, _ = dynamics_terms(x, x_dot, packed, exact)
-    rhs = matvec_transposed(J, tau) + _external_generalised_force(T, wrench) - scale[1] * c - scale[2] * g
-    return solve(scale[0] * M, rhs)
+    work = np.empty(_FD_WORK_SIZE)
+    M, c, g, J, T, d, terms_work = _terms_views(work)
+    dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, terms_work)
+    actuated = _vector(work, _FD_ACTUATED)
+    external = _vector(work, _FD_EXTERNAL)
+    matvec_transposed_into(J, tau, actuated)
+    matvec_transposed_into(T, wrench, external)
+    rhs = np.empty(6)
+    for k in range(6):
+        rhs[k] = actuated[k] + external[k] - scale[1] * c[k] - scale[2] * g[k]
+    for r in range(6):
+        for q in range(6):
+            M[r, q] = scale[0] * M[r, q]
+    solve_in_place(M, rhs)
+    return rhs
 
 
 @njit
@@ -265,6 +373,15 @@ def inverse_dynamics(x, x_dot, x_ddot, wrench, packed, exact, scale):
     M, c, g, J, T, _ = dynamics_terms(x, x_dot, packed, exact)
     rhs = scale[0] * matvec(M, x_ddot) + scale[1] * c + scale[2] * g - _external_generalised_force(T, wrench)
     return solve(J.T, rhs)
+
+
+@njit
+def all_finite(v) -> bool:
+    """Whether every entry of the vector ``v`` is finite (without temporary arrays)."""
+    for k in range(v.shape[0]):
+        if not np.isfinite(v[k]):
+            return False
+    return True
 
 
 @njit
@@ -289,20 +406,32 @@ def rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt):
     stages : numpy.ndarray, shape (4, 6)
         The poses at which the four stages evaluated the dynamics (for error reports).
     """
-    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
-    x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
-    a2 = forward_dynamics(x2, v2, tau, wrench, packed, exact, scale)
-    x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
-    a3 = forward_dynamics(x3, v3, tau, wrench, packed, exact, scale)
-    x4, v4 = x + dt * v3, x_dot + dt * a3
-    a4 = forward_dynamics(x4, v4, tau, wrench, packed, exact, scale)
-    x_next = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
-    v_next = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     stages = np.empty((4, 6))
-    stages[0] = x
-    stages[1] = x2
-    stages[2] = x3
-    stages[3] = x4
+    rates = np.empty((3, 6))
+    x_next = np.empty(6)
+    v_next = np.empty(6)
+    half = 0.5 * dt
+    x2, x3, x4 = stages[1], stages[2], stages[3]
+    v2, v3, v4 = rates[0], rates[1], rates[2]
+    for k in range(6):
+        stages[0, k] = x[k]
+    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+    for k in range(6):
+        x2[k] = x[k] + half * x_dot[k]
+        v2[k] = x_dot[k] + half * a1[k]
+    a2 = forward_dynamics(x2, v2, tau, wrench, packed, exact, scale)
+    for k in range(6):
+        x3[k] = x[k] + half * v2[k]
+        v3[k] = x_dot[k] + half * a2[k]
+    a3 = forward_dynamics(x3, v3, tau, wrench, packed, exact, scale)
+    for k in range(6):
+        x4[k] = x[k] + dt * v3[k]
+        v4[k] = x_dot[k] + dt * a3[k]
+    a4 = forward_dynamics(x4, v4, tau, wrench, packed, exact, scale)
+    sixth = dt / 6.0
+    for k in range(6):
+        x_next[k] = x[k] + sixth * (x_dot[k] + 2.0 * v2[k] + 2.0 * v3[k] + v4[k])
+        v_next[k] = x_dot[k] + sixth * (a1[k] + 2.0 * a2[k] + 2.0 * a3[k] + a4[k])
     return x_next, v_next, stages
 
 
@@ -334,9 +463,9 @@ def integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, subste
     dt = duration / substeps
     for _ in range(substeps):
         x_next, v_next, stages = rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt)
-        if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
+        if not (all_finite(x_next) and all_finite(v_next)):
             for k in range(4):
-                if not np.isfinite(slider_positions(stages[k], packed)).all():
+                if not all_finite(slider_positions(stages[k], packed)):
                     return stages[k].copy(), x_dot, True
             return x, x_dot, True
         x, x_dot = x_next, v_next
@@ -350,16 +479,32 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
     ``dM = M - M0`` etc.: the plant's terms (its parameters and modelling-error scale) minus
     the model's. Units: m/s^2, rad/s^2.
     """
-    M, c, g, _, T, _ = dynamics_terms(x, x_dot, packed_plant, exact)
-    M0, c0, g0, _, _, _ = dynamics_terms(x, x_dot, packed_model, exact)
-    M0 = scale_model[0] * M0
-    rhs = (
-        _external_generalised_force(T, wrench)
-        - matvec(scale_plant[0] * M - M0, x_ddot)
-        - (scale_plant[1] * c - scale_model[1] * c0)
-        - (scale_plant[2] * g - scale_model[2] * g0)
-    )
-    return solve(M0, rhs)
+    work = np.empty(2 * _T_SIZE + 48)
+    M, c, g, J, T, d, terms_work = _terms_views(work[0:_T_SIZE])
+    dynamics_terms_into(x, x_dot, packed_plant, exact, M, c, g, J, T, d, terms_work)
+    M0, c0, g0, J0, T0, d0, terms_work = _terms_views(work[_T_SIZE : 2 * _T_SIZE])
+    dynamics_terms_into(x, x_dot, packed_model, exact, M0, c0, g0, J0, T0, d0, terms_work)
+    external = work[2 * _T_SIZE : 2 * _T_SIZE + 6]
+    inertial = work[2 * _T_SIZE + 6 : 2 * _T_SIZE + 12]
+    difference = work[2 * _T_SIZE + 12 : 2 * _T_SIZE + 48].reshape((6, 6))
+    for r in range(6):
+        for q in range(6):
+            M0[r, q] = scale_model[0] * M0[r, q]
+    for r in range(6):
+        for q in range(6):
+            difference[r, q] = scale_plant[0] * M[r, q] - M0[r, q]
+    matvec_transposed_into(T, wrench, external)
+    matvec_into(difference, x_ddot, inertial)
+    rhs = np.empty(6)
+    for k in range(6):
+        rhs[k] = (
+            external[k]
+            - inertial[k]
+            - (scale_plant[1] * c[k] - scale_model[1] * c0[k])
+            - (scale_plant[2] * g[k] - scale_model[2] * g0[k])
+        )
+    solve_in_place(M0, rhs)
+    return rhs
 
 
 @njit

@@ -20,8 +20,8 @@ import numpy as np
 from ._jit import njit, njit_parallel, prange
 from .parameters import MechanismParameters
 from . import vec3
-from .rotations import euler_rate_matrix, euler_rate_matrix_derivative, matrix_from_euler_xyz
-from .small_linalg import matmul, matvec, solve
+from .rotations import euler_rate_matrix_derivative_into, euler_rate_matrix_into, matrix_from_euler_xyz
+from .small_linalg import matmul, matvec, matvec_into, solve
 
 __all__ = [
     "pack_parameters",
@@ -33,7 +33,9 @@ __all__ = [
     "slider_positions",
     "twist_jacobian",
     "twist_map",
+    "twist_map_into",
     "twist_map_bias",
+    "twist_map_bias_into",
     "jacobian",
     "slider_accelerations",
     "configuration_measures",
@@ -271,19 +273,38 @@ def twist_jacobian(x: np.ndarray, packed: np.ndarray) -> np.ndarray:
 def twist_map(x: np.ndarray, exact: bool) -> np.ndarray:
     """Matrix ``T(x)`` with ``[v_p; omega] = T(x) x_dot``: ``blockdiag(I, E)`` or, for the
     paper's approximation (``exact=False``), the identity."""
-    T = np.eye(6)
-    if exact:
-        T[3:6, 3:6] = euler_rate_matrix(x[3:6])
+    T = np.empty((6, 6))
+    twist_map_into(x, exact, T)
     return T
+
+
+@njit
+def twist_map_into(x: np.ndarray, exact: bool, T: np.ndarray) -> None:
+    """:func:`twist_map` written into ``T`` (6, 6), every entry (no allocation)."""
+    for r in range(6):
+        for c in range(6):
+            T[r, c] = 0.0
+        T[r, r] = 1.0
+    if exact:
+        euler_rate_matrix_into(x[3:6], T[3:6, 3:6])
 
 
 @njit
 def twist_map_bias(x: np.ndarray, x_dot: np.ndarray, exact: bool) -> np.ndarray:
     """Velocity-product part of the twist rate, ``dT/dt @ x_dot`` (zero for the paper map)."""
-    out = np.zeros(6)
-    if exact:
-        out[3:6] = matvec(euler_rate_matrix_derivative(x[3:6], x_dot[3:6]), x_dot[3:6])
+    out = np.empty(6)
+    twist_map_bias_into(x, x_dot, exact, out, np.empty((3, 3)))
     return out
+
+
+@njit
+def twist_map_bias_into(x: np.ndarray, x_dot: np.ndarray, exact: bool, out: np.ndarray, work: np.ndarray) -> None:
+    """:func:`twist_map_bias` written into ``out`` (6,); ``work`` (3, 3) holds ``dE/dt``."""
+    for k in range(6):
+        out[k] = 0.0
+    if exact:
+        euler_rate_matrix_derivative_into(x[3:6], x_dot[3:6], work)
+        matvec_into(work, x_dot[3:6], out[3:6])
 
 
 @njit

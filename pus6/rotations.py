@@ -12,8 +12,11 @@ from ._jit import njit
 
 __all__ = [
     "matrix_from_euler_xyz",
+    "matrix_from_euler_xyz_into",
     "euler_rate_matrix",
+    "euler_rate_matrix_into",
     "euler_rate_matrix_derivative",
+    "euler_rate_matrix_derivative_into",
     "skew",
 ]
 
@@ -32,10 +35,17 @@ def matrix_from_euler_xyz(angles: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (3, 3)
         Maps platform-frame vectors to the world frame.
     """
+    R = np.empty((3, 3))
+    matrix_from_euler_xyz_into(angles, R)
+    return R
+
+
+@njit
+def matrix_from_euler_xyz_into(angles: np.ndarray, R: np.ndarray) -> None:
+    """:func:`matrix_from_euler_xyz` written into ``R`` (3, 3) (no allocation)."""
     ca, sa = np.cos(angles[0]), np.sin(angles[0])
     cb, sb = np.cos(angles[1]), np.sin(angles[1])
     cg, sg = np.cos(angles[2]), np.sin(angles[2])
-    R = np.empty((3, 3))
     R[0, 0] = cb * cg
     R[0, 1] = -cb * sg
     R[0, 2] = sb
@@ -45,7 +55,6 @@ def matrix_from_euler_xyz(angles: np.ndarray) -> np.ndarray:
     R[2, 0] = sa * sg - ca * sb * cg
     R[2, 1] = sa * cg + ca * sb * sg
     R[2, 2] = ca * cb
-    return R
 
 
 @njit
@@ -63,16 +72,25 @@ def euler_rate_matrix(angles: np.ndarray) -> np.ndarray:
         ``[[1, 0, sin b], [0, cos a, -sin a cos b], [0, sin a, cos a cos b]]``; singular at
         ``cos(beta) = 0``.
     """
+    E = np.empty((3, 3))
+    euler_rate_matrix_into(angles, E)
+    return E
+
+
+@njit
+def euler_rate_matrix_into(angles: np.ndarray, E: np.ndarray) -> None:
+    """:func:`euler_rate_matrix` written into ``E`` (3, 3), zeros included (no allocation)."""
     ca, sa = np.cos(angles[0]), np.sin(angles[0])
     cb, sb = np.cos(angles[1]), np.sin(angles[1])
-    E = np.zeros((3, 3))
     E[0, 0] = 1.0
+    E[0, 1] = 0.0
     E[0, 2] = sb
+    E[1, 0] = 0.0
     E[1, 1] = ca
     E[1, 2] = -sa * cb
+    E[2, 0] = 0.0
     E[2, 1] = sa
     E[2, 2] = ca * cb
-    return E
 
 
 @njit
@@ -92,16 +110,25 @@ def euler_rate_matrix_derivative(angles: np.ndarray, rates: np.ndarray) -> np.nd
         ``dE/dt`` (1/s); ``dE/dt @ rates`` is the velocity-product part of the angular
         acceleration.
     """
+    Ed = np.empty((3, 3))
+    euler_rate_matrix_derivative_into(angles, rates, Ed)
+    return Ed
+
+
+@njit
+def euler_rate_matrix_derivative_into(angles: np.ndarray, rates: np.ndarray, Ed: np.ndarray) -> None:
+    """:func:`euler_rate_matrix_derivative` written into ``Ed`` (3, 3), zeros included (no allocation)."""
     ca, sa = np.cos(angles[0]), np.sin(angles[0])
     cb, sb = np.cos(angles[1]), np.sin(angles[1])
     ad, bd = rates[0], rates[1]
-    Ed = np.zeros((3, 3))
+    for r in range(3):
+        Ed[r, 0] = 0.0
+    Ed[0, 1] = 0.0
     Ed[0, 2] = cb * bd
     Ed[1, 1] = -sa * ad
     Ed[1, 2] = -ca * cb * ad + sa * sb * bd
     Ed[2, 1] = ca * ad
     Ed[2, 2] = -sa * cb * ad - ca * sb * bd
-    return Ed
 
 
 @njit

@@ -14,8 +14,8 @@ import numpy as np
 from ._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul", "matvec",
-           "matvec_transposed"]
+__all__ = ["solve", "solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
+           "matmul_into", "matvec", "matvec_into", "matvec_transposed", "matvec_transposed_into"]
 
 #: Jacobi sweeps of :func:`condition_number`.
 CONDITION_SWEEPS = 6
@@ -23,12 +23,7 @@ CONDITION_SWEEPS = 6
 
 @njit
 def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``A x = b`` by Gaussian elimination with partial pivoting.
-
-    The pivot search is written as a chain of compare-and-swap steps (row ``k`` is exchanged
-    with every later row whose entry in column ``k`` is larger in magnitude), so that the same
-    code runs on floats and on the symbolic scalars of :mod:`pus6.codegen`. It selects the
-    same pivot as the textbook search (the first entry of largest magnitude).
+    """Solve ``A x = b`` by Gaussian elimination with partial pivoting (:func:`solve_in_place` on copies).
 
     Parameters
     ----------
@@ -42,9 +37,30 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (n,)
         The solution; all NaN if ``A`` is exactly singular (a zero pivot).
     """
-    n = A.shape[0]
-    M = A.copy()
     x = b.copy()
+    solve_in_place(A.copy(), x)
+    return x
+
+
+@njit
+def solve_in_place(M: np.ndarray, x: np.ndarray) -> None:
+    """Solve ``M y = x`` in place: ``x`` becomes the solution ``y``, ``M`` is overwritten.
+
+    The pivot search is written as a chain of compare-and-swap steps (row ``k`` is exchanged
+    with every later row whose entry in column ``k`` is larger in magnitude), so that the same
+    code runs on floats and on the symbolic scalars of :mod:`pus6.codegen`. It selects the
+    same pivot as the textbook search (the first entry of largest magnitude). No allocation:
+    the compiled kernels call it on their work arrays.
+
+    Parameters
+    ----------
+    M : numpy.ndarray, shape (n, n)
+        Matrix; left holding its eliminated (upper-triangular) form.
+    x : numpy.ndarray, shape (n,)
+        Right-hand side on entry, the solution on return; all NaN if ``M`` is exactly
+        singular (a zero pivot).
+    """
+    n = M.shape[0]
     smallest_pivot = np.inf
     for k in range(n):
         for i in range(k + 1, n):
@@ -69,7 +85,6 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
         x[k] = acc / M[k, k]
     for k in range(n):
         x[k] = scalar_ops.select(smallest_pivot == 0.0, np.nan, x[k])
-    return x
 
 
 @njit
@@ -203,37 +218,60 @@ def condition_number(A: np.ndarray) -> float:
 @njit
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A @ B`` for small dense matrices (no BLAS call: no threads, no call overhead)."""
+    C = np.empty((A.shape[0], B.shape[1]))
+    matmul_into(A, B, C)
+    return C
+
+
+@njit
+def matmul_into(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
+    """``C = A @ B`` written into ``C`` (n, p), which must not overlap ``A`` or ``B``."""
     n, m = A.shape
     p = B.shape[1]
-    C = np.zeros((n, p))
+    for i in range(n):
+        for j in range(p):
+            C[i, j] = 0.0
     for i in range(n):
         for k in range(m):
             a = A[i, k]
             for j in range(p):
                 C[i, j] += a * B[k, j]
-    return C
 
 
 @njit
 def matvec(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A @ b`` for a small dense matrix and a vector."""
+    out = np.empty(A.shape[0])
+    matvec_into(A, b, out)
+    return out
+
+
+@njit
+def matvec_into(A: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = A @ b`` written into ``out``, which must not overlap ``b``."""
     n, m = A.shape
-    out = np.zeros(n)
     for i in range(n):
         acc = 0.0
         for k in range(m):
             acc += A[i, k] * b[k]
         out[i] = acc
-    return out
 
 
 @njit
 def matvec_transposed(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A.T @ b`` without forming the transpose."""
+    out = np.empty(A.shape[1])
+    matvec_transposed_into(A, b, out)
+    return out
+
+
+@njit
+def matvec_transposed_into(A: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = A.T @ b`` written into ``out``, which must not overlap ``b``."""
     n, m = A.shape
-    out = np.zeros(m)
+    for j in range(m):
+        out[j] = 0.0
     for k in range(n):
         bk = b[k]
         for j in range(m):
             out[j] += A[k, j] * bk
-    return out

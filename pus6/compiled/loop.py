@@ -31,7 +31,7 @@ import numpy as np
 from .._jit import njit
 from ..conditioning import CONDITION_SINGULAR, classify_condition, pose_condition
 from ..control import kernels
-from ..dynamics import forward_dynamics, integrate_held, lumped_uncertainty
+from ..dynamics import all_finite, forward_dynamics, integrate_held, lumped_uncertainty
 from ..kinematics import STATUS_OK, slider_positions, state_status
 from ..simulation import SIGNALS
 
@@ -53,11 +53,21 @@ _D, _TAU, _DQ_HAT, _DQ, _WRENCH, _S = (_NAMES.index(n) for n in ("d", "tau", "dq
 
 
 @njit
-def _finite(v) -> bool:
-    for i in range(v.shape[0]):
-        if not np.isfinite(v[i]):
-            return False
-    return True
+def _exceeds(x, x_d, limit) -> bool:
+    """Whether ``max |x - x_d| > limit`` (no temporary arrays; both finite here)."""
+    for i in range(x.shape[0]):
+        if abs(x[i] - x_d[i]) > limit:
+            return True
+    return False
+
+
+@njit
+def _outside(d, lower, upper) -> bool:
+    """Whether a slider position is below ``lower`` or above ``upper`` (NaN is neither, as in numpy)."""
+    for i in range(d.shape[0]):
+        if d[i] < lower or d[i] > upper:
+            return True
+    return False
 
 
 @njit
@@ -176,11 +186,11 @@ def run_samples(
         j = k - k0
         t = k * h
         x_d, x_d_dot, x_d_ddot, wrench = x_ref[j], v_ref[j], a_ref[j], wrenches[j]
-        if not (_finite(x) and _finite(x_dot) and _finite(state) and _finite(wrench)):
+        if not (all_finite(x) and all_finite(x_dot) and all_finite(state) and all_finite(wrench)):
             return k, HAND_OVER, x, x_dot, state
-        if not (_finite(x_d) and _finite(x_d_dot) and _finite(x_d_ddot)):
+        if not (all_finite(x_d) and all_finite(x_d_dot) and all_finite(x_d_ddot)):
             return k, HAND_OVER, x, x_dot, state
-        if np.max(np.abs(x - x_d)) > divergence_limit:
+        if _exceeds(x, x_d, divergence_limit):
             return k, HAND_OVER, x, x_dot, state
         if not (_pose_ok(x, model_packed, exact, tolerances) and _pose_ok(x, plant_packed, exact, tolerances)):
             return k, HAND_OVER, x, x_dot, state
@@ -190,11 +200,11 @@ def run_samples(
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)
         kappa = pose_condition(x, plant_packed, length)
-        if not _finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
+        if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
         x_ddot = forward_dynamics(x, x_dot, tau, wrench, plant_packed, exact, plant_scale)
         d = slider_positions(x, plant_packed)
-        if not _finite(x_ddot) or np.any(d < stroke_min) or np.any(d > stroke_max):
+        if not all_finite(x_ddot) or _outside(d, stroke_min, stroke_max):
             return k, HAND_OVER, x, x_dot, state
         dq = lumped_uncertainty(x, x_dot, x_ddot, wrench, plant_packed, plant_scale, model_packed, model_scale, exact)
         if k < n_samples:
