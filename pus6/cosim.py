@@ -42,7 +42,7 @@ from .interrupt import interrupted_reason
 from .safety import Supervised, SupervisorEvent
 from .safety import kernels as safety_kernels
 from .scenario import CONTROLLER_KINDS, Scenario
-from .simulation import SIGNALS, SimulationResult, _check_divergence
+from .simulation import SimulationResult, _check_divergence
 
 __all__ = ["CoSimulationError", "FmuInstance", "cosimulate", "fmu_parameters", "DEFAULT_FMU_DIR", "FMU_FILES"]
 
@@ -422,7 +422,6 @@ def _uncertainty_against_the_model(result: SimulationResult, plant, model) -> No
 #: wrench), the plant inputs (tau, wrench), the controller outputs (tau, dq_hat, s) and dq.
 _RECORD = {"x": 0, "x_dot": 6, "d": 12, "x_d": 18, "x_d_dot": 24, "x_d_ddot": 30, "wrench": 36, "tau": 42,
            "dq_hat": 48, "s": 54, "dq": 60}
-assert set(_RECORD) == set(SIGNALS), "the master records every signal of pus6.simulation"
 
 
 #: Steps between the master's divergence checks (it checks the recorded rows in blocks).

@@ -146,3 +146,12 @@ def test_the_master_refuses_the_drives_and_another_stroke(gait):
     narrowed = _changed(gait, supervisor={"stroke_min": 0.0, "stroke_max": 0.3})
     with pytest.raises(InputError, match=r"supervisor's stroke .* differs from the model's"):
         fmu_parameters(narrowed, 1e-3)
+
+
+def test_the_master_records_every_signal_of_the_simulation_in_its_own_columns():
+    from pus6.cosim import _RECORD
+    from pus6.simulation import SIGNALS
+
+    assert set(_RECORD) == set(SIGNALS)
+    starts = sorted(_RECORD.values())
+    assert starts == [6 * k for k in range(len(starts))]  # six columns each, none shared
