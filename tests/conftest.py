@@ -7,6 +7,7 @@ map, finite differences), so that the tests compare pus6 against a second comput
 from __future__ import annotations
 
 import ctypes
+import gc
 import os
 import shutil
 
@@ -264,3 +265,12 @@ def native_fmu_dir():
             pytest.fail(f"native FMU build failed: {exc}")
 
     return _fmus_once(f"pus6-test-fmu-native-{digest.hexdigest()[:10]}", build)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _collect_garbage_between_modules():
+    """Collect each test module's garbage (FMU hosts, browsers, clusters, compiled kernels) when
+    it ends, rather than whenever a later module's allocations trigger the collector: one CI
+    run crashed in the collector while numba compiled a parallel kernel in the last module."""
+    yield
+    gc.collect()
