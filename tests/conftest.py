@@ -191,9 +191,18 @@ _EXIT_STATUS: list[int] = []
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """Run the FMU tests last: after pythonfmu FMUs were loaded the process is fragile (see
-    tests/test_fmu.py), so nothing else should run in it afterwards."""
-    items.sort(key=lambda item: item.path.name == "test_fmu.py")
+    """Run the tests that use the pythonfmu FMUs (the ``python_fmu_dir`` fixture) last, test_fmu.py
+    at the very end: after pythonfmu FMUs were loaded in this process it is fragile (see
+    :func:`python_fmu_dir`), so nothing else should run in it afterwards."""
+    items.sort(key=lambda item: (_uses_pythonfmu(item), item.path.name == "test_fmu.py"))
+
+
+def _uses_pythonfmu(item: pytest.Item) -> bool:
+    """Whether a test asks for the pythonfmu FMUs: the fixture itself, or a parameter ``"python"``
+    (tests of both FMU kinds that look the fixture up by name)."""
+    callspec = getattr(item, "callspec", None)
+    params = callspec.params.values() if callspec is not None else ()
+    return "python_fmu_dir" in item.fixturenames or any(isinstance(v, str) and v == "python" for v in params)
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -237,9 +246,19 @@ def _fmus_once(name: str, build) -> "Path":
 
 @pytest.fixture(scope="session")
 def python_fmu_dir():
-    """The pythonfmu FMUs and the SSP of the current sources, built once per source version."""
+    """The pythonfmu FMUs and the SSP of the current sources, built once per source version.
+
+    pythonfmu 0.7.0 leaves objects behind when its FMUs are freed in this process that crash
+    Python's cyclic garbage collector later (seen in unrelated tests run after them, e.g. during a
+    numba compile or an import). The tests that use these FMUs run last
+    (:func:`pytest_collection_modifyitems`), and from the first of them on the cyclic collector is
+    off for the rest of the session; reference counting still frees everything else, and the
+    session ends with os._exit (:func:`pytest_unconfigure`).
+    """
     import build_fmu
 
+    gc.collect()
+    gc.disable()
     return _fmus_once(f"pus6-test-fmu-{build_fmu.source_tag()}", build_fmu.build)
 
 
@@ -273,4 +292,5 @@ def _collect_garbage_between_modules():
     it ends, rather than whenever a later module's allocations trigger the collector: one CI
     run crashed in the collector while numba compiled a parallel kernel in the last module."""
     yield
-    gc.collect()
+    if gc.isenabled():  # off once the pythonfmu FMUs were used (python_fmu_dir)
+        gc.collect()

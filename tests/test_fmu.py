@@ -7,7 +7,6 @@ this interpreter; ``conftest.py`` leaves pytest with ``os._exit`` to dodge its e
 
 from __future__ import annotations
 
-import gc
 import json
 import math
 import os
@@ -29,17 +28,6 @@ from conftest import needs_system_package
 
 REPO = Path(__file__).resolve().parent.parent
 HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _no_cyclic_gc_after_fmus():
-    """pythonfmu 0.7.0 leaves objects behind when its FMUs are freed that crash Python's cyclic
-    garbage collector later in the process (seen in unrelated tests run after these). These
-    tests run last (conftest.py) and switch the cyclic collector off for the rest of the
-    session; reference counting still frees everything else. The session ends with os._exit."""
-    gc.collect()
-    gc.disable()
-    yield
 
 
 @pytest.fixture(scope="session")
