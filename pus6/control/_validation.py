@@ -73,14 +73,16 @@ def axis_gain(
     return arr
 
 
-def positive_scalar(name: str, value: float) -> float:
-    """Validate a strictly positive finite scalar (e.g. a sampling period in s)."""
+def positive_scalar(name: str, value: float, *, allow_inf: bool = False) -> float:
+    """Validate a strictly positive scalar (e.g. a sampling period in s), finite unless
+    ``allow_inf`` (e.g. an ideal, infinitely fast current loop)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise ParameterError(f"{name} must be a positive number, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
+    if not (v > 0.0 and (allow_inf or np.isfinite(v))):
+        kind = "positive" if allow_inf else "positive finite"
+        raise ParameterError(f"{name} must be a {kind} number, got {value!r}")
     return v
 
 

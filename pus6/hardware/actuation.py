@@ -32,6 +32,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..control._validation import positive_scalar
 from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
 from ..mechanism import Mechanism
 from ..validation import format_values
@@ -80,17 +81,6 @@ def _per_actuator(name: str, value: ArrayLike, *, positive: bool, allow_inf: boo
         )
     arr.setflags(write=False)
     return arr
-
-
-def _positive_scalar(name: str, value: float, *, allow_inf: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"actuation {name} must be a positive number, got {value!r}") from None
-    if not (v > 0 and (allow_inf or math.isfinite(v))):
-        kind = "positive" if allow_inf else "positive finite"
-        raise ParameterError(f"actuation {name} must be a {kind} number, got {value!r}")
-    return v
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -145,9 +135,9 @@ class Actuation:
         set_(self, "speed_limit", _per_actuator("speed_limit", self.speed_limit, positive=True, allow_inf=True))
         for name in ("coulomb_friction", "viscous_friction"):
             set_(self, name, _per_actuator(name, getattr(self, name), positive=False, allow_inf=False))
-        set_(self, "speed_limit_gain", _positive_scalar("speed_limit_gain", self.speed_limit_gain))
-        set_(self, "friction_velocity", _positive_scalar("friction_velocity", self.friction_velocity))
-        bandwidth = _positive_scalar("current_loop_bandwidth", self.current_loop_bandwidth, allow_inf=True)
+        set_(self, "speed_limit_gain", positive_scalar("actuation speed_limit_gain", self.speed_limit_gain))
+        set_(self, "friction_velocity", positive_scalar("actuation friction_velocity", self.friction_velocity))
+        bandwidth = positive_scalar("actuation current_loop_bandwidth", self.current_loop_bandwidth, allow_inf=True)
         set_(self, "current_loop_bandwidth", bandwidth)
         lo, hi = float(self.stroke_min), float(self.stroke_max)
         if math.isnan(lo) or math.isnan(hi) or not lo < hi:
