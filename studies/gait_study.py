@@ -205,6 +205,11 @@ def worst_lag(row: dict[str, Any]) -> float | None:
     return None if any(v is None for v in values) else max(abs(v) for v in values)
 
 
+def _missing_as_inf(value: float | None) -> float:
+    """``value``, or inf when it is missing (a zero error stays zero)."""
+    return math.inf if value is None else value
+
+
 def _fmt(value: float | None, spec: str) -> str:
     return "–" if value is None else format(value, spec)
 
@@ -251,7 +256,7 @@ def target_check(rows: dict[RunSpec, dict[str, Any]]) -> tuple[list[str], bool]:
     for other in CONTROLLERS[1:]:
         base = rows[dataclasses.replace(key, controller=other)]
         better = base["stable"] is False or all(
-            (worst(row, unit) or math.inf) < (worst(base, unit) or math.inf) for unit in ("mm", "deg")
+            _missing_as_inf(worst(row, unit)) < _missing_as_inf(worst(base, unit)) for unit in ("mm", "deg")
         )
         checks.append((f"better than {other} (worst mm {_fmt(worst(row, 'mm'), '.3f')} vs "
                        f"{_fmt(worst(base, 'mm'), '.3f')}, worst deg {_fmt(worst(row, 'deg'), '.4f')} vs "
