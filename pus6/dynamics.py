@@ -38,15 +38,17 @@ import numpy as np
 from ._jit import njit, njit_parallel, prange
 from . import vec3
 from .kinematics import _LAYOUT, leg_accelerations, leg_jacobian_row, leg_pose, leg_rates, packed_row, rail_axis
-from .kinematics import slider_positions, twist_map_bias_into, twist_map_into
+from .kinematics import slider_positions, twist_map_bias_into, twist_map_into, twist_map_solve_into
 from .rotations import matrix_from_euler_xyz, matrix_from_euler_xyz_into
 from .small_linalg import matmul_into, matvec, matvec_into, matvec_transposed, matvec_transposed_into, solve
-from .small_linalg import solve_in_place
+from .small_linalg import cholesky_solve_in_place
 
 __all__ = [
     "dynamics_terms",
     "dynamics_terms_into",
     "TERMS_WORK_SIZE",
+    "twist_terms_into",
+    "TWIST_WORK_SIZE",
     "inverse_dynamics",
     "forward_dynamics",
     "forward_dynamics_batch",
@@ -74,11 +76,11 @@ _MPAY = _LAYOUT["payload_mass"][0]
 
 
 @njit
-def _add_outer(M, k, p, q):
-    """``M += k (p q^T + q p^T)`` for 6-vectors ``p``, ``q`` (symmetric rank-2 update)."""
+def _add_outer_lower(M, p, q):
+    """``M += p q^T + q p^T`` for 6-vectors ``p``, ``q``, lower triangle only (symmetric rank-2 update)."""
     for r in range(6):
-        for c in range(6):
-            M[r, c] += k * (p[r] * q[c] + q[r] * p[c])
+        for c in range(r + 1):
+            M[r, c] += p[r] * q[c] + q[r] * p[c]
 
 
 @njit
@@ -91,8 +93,8 @@ def _add_joint_force(out, a, y):
 
 
 @njit
-def _add_point_mass_gram(M, k, c):
-    """``M += k J_c^T J_c`` with ``J_c = [I, -c~]``: a point mass ``k`` at ``c`` from P.
+def _add_point_mass_gram_lower(M, k, c):
+    """``M += k J_c^T J_c`` with ``J_c = [I, -c~]``: a point mass ``k`` at ``c`` from P, lower triangle only.
 
     ``J_c^T J_c = [[I, -c~], [c~, |c|^2 I - c c^T]]``.
     """
@@ -100,13 +102,19 @@ def _add_point_mass_gram(M, k, c):
     for r in range(3):
         M[r, r] += k
         M[3 + r, 3 + r] += k * cc
-        for q in range(3):
+        for q in range(r + 1):
             M[3 + r, 3 + q] -= k * c[r] * c[q]
-    # c~ = [[0, -cz, cy], [cz, 0, -cx], [-cy, cx, 0]] in the lower-left block, -c~ upper-right.
+    # c~ = [[0, -cz, cy], [cz, 0, -cx], [-cy, cx, 0]] in the lower-left block.
     for r, q, sign, comp in ((0, 1, -1.0, 2), (0, 2, 1.0, 1), (1, 0, 1.0, 2), (1, 2, -1.0, 0), (2, 0, -1.0, 1), (2, 1, 1.0, 0)):
-        entry = sign * k * c[comp]
-        M[3 + r, q] += entry
-        M[r, 3 + q] -= entry
+        M[3 + r, q] += sign * k * c[comp]
+
+
+@njit
+def _mirror_lower(M):
+    """Copy the lower triangle of the square ``M`` onto its upper triangle."""
+    for r in range(M.shape[0]):
+        for c in range(r):
+            M[c, r] = M[r, c]
 
 
 @njit
@@ -149,24 +157,29 @@ def dynamics_terms(x: np.ndarray, x_dot: np.ndarray, packed: np.ndarray, exact: 
     return M, c, g, J, T, d
 
 
-# Work array of dynamics_terms_into: (offset, rows, columns) of each intermediate.
+# Work array of twist_terms_into: (offset, rows, columns) of each intermediate.
+_V_R = (0, 3, 3)  # R
+_V_RI = (9, 3, 3)  # R I^p (either body)
+_V_IO = (18, 3, 3)  # platform inertia in the world frame
+_V_IC = (27, 3, 3)  # payload inertia in the world frame
+_V_TWIST = (36, 6, 1)  # [v_p; omega]
+_V_ROW = (42, 6, 1)  # row i of J_inv
+_V_RAIL = (48, 6, 1)  # J_a,i^T s = [s; a_i x s], then u of the rank-2 update
+#: Length of the work array of :func:`twist_terms_into`.
+TWIST_WORK_SIZE = 54
+
+# Work array of dynamics_terms_into: the twist-coordinate terms, then the pose-coordinate intermediates.
 _W_MT = (0, 6, 6)  # M_t, mass matrix in twist coordinates
 _W_BT = (36, 6, 1)  # b_t
 _W_GT = (42, 6, 1)  # g_t
 _W_JINV = (48, 6, 6)  # J_inv
-_W_R = (84, 3, 3)  # R
-_W_RI = (93, 3, 3)  # R I^p (either body)
-_W_IO = (102, 3, 3)  # platform inertia in the world frame
-_W_IC = (111, 3, 3)  # payload inertia in the world frame
-_W_TWIST = (120, 6, 1)  # [v_p; omega]
-_W_ROW = (126, 6, 1)  # row i of J_inv
-_W_RAIL = (132, 6, 1)  # J_a,i^T s = [s; a_i x s]
-_W_MTT = (138, 6, 6)  # M_t T
-_W_BIAS = (174, 6, 1)  # dT/dt x_dot
-_W_ED = (180, 3, 3)  # dE/dt
-_W_SUM = (189, 6, 1)  # M_t dT/dt x_dot + b_t
+_W_TWIST_WORK = (84, TWIST_WORK_SIZE, 1)  # work of twist_terms_into
+_W_MTT = (84 + TWIST_WORK_SIZE, 6, 6)  # M_t T
+_W_BIAS = (120 + TWIST_WORK_SIZE, 6, 1)  # dT/dt x_dot
+_W_ED = (126 + TWIST_WORK_SIZE, 3, 3)  # dE/dt
+_W_SUM = (135 + TWIST_WORK_SIZE, 6, 1)  # M_t dT/dt x_dot + b_t
 #: Length of the work array of :func:`dynamics_terms_into`.
-TERMS_WORK_SIZE = 195
+TERMS_WORK_SIZE = 141 + TWIST_WORK_SIZE
 
 
 @njit
@@ -190,98 +203,11 @@ def dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, work) -> None
     :func:`dynamics_terms` calls this. Nothing is allocated: every intermediate lives in
     ``work``, a float array of :data:`TERMS_WORK_SIZE` entries that must not overlap the outputs.
     """
-    s = rail_axis(packed)
-    gravity = packed_row(packed, _G, 0)
-    m_p = packed[_MP]
-    m_b = packed[_MB]
-    m_l = packed[_ML]
-    m_pay = packed[_MPAY]
-    length = packed[_L]
-
-    R = _matrix(work, _W_R)
-    matrix_from_euler_xyz_into(x[3:6], R)
-    position = (x[0], x[1], x[2])
-    twist_map_into(x, exact, T)
-    twist = _vector(work, _W_TWIST)
-    matvec_into(T, x_dot, twist)
-    v = (twist[0], twist[1], twist[2])
-    w = (twist[3], twist[4], twist[5])
-    zero = (0.0, 0.0, 0.0)
-
     M_t = _matrix(work, _W_MT)
     b_t = _vector(work, _W_BT)
     g_t = _vector(work, _W_GT)
     J_inv = _matrix(work, _W_JINV)
-    for r in range(6):
-        b_t[r] = 0.0
-        g_t[r] = 0.0
-        for q in range(6):
-            M_t[r, q] = 0.0
-
-    # Platform about its centre of mass P.
-    R_I = _matrix(work, _W_RI)
-    I_o = _matrix(work, _W_IO)
-    matmul_into(R, packed[_IP : _IP + 9].reshape((3, 3)), R_I)
-    matmul_into(R_I, R.T, I_o)
-    for k in range(3):
-        M_t[k, k] = m_p
-        g_t[k] = -m_p * gravity[k]
-    M_t[3:6, 3:6] = I_o
-    gyro = vec3.cross(w, vec3.matvec(I_o, w))
-    for k in range(3):
-        b_t[3 + k] = gyro[k]
-
-    # Sliders and links, leg by leg in compact form (module docstring).
-    transverse = packed[_ILT] / (length * length)
-    coef_a = m_b + 0.25 * m_l + transverse
-    coef_b = 0.25 * m_l - transverse
-    coef_c = 0.25 * m_l + transverse
-    weight_along_rail = (m_b + 0.5 * m_l) * vec3.dot(s, gravity)
-    link_weight = vec3.scale(-0.5 * m_l, gravity)
-    row = _vector(work, _W_ROW)
-    rail = _vector(work, _W_RAIL)
-    for i in range(6):
-        a, d_i, e, _ = leg_pose(R, position, packed, i)
-        d[i] = d_i
-        linear, angular = leg_jacobian_row(a, e, packed)
-        a_cross_s = vec3.cross(a, s)
-        for k in range(3):
-            row[k] = linear[k]
-            row[3 + k] = angular[k]
-            rail[k] = s[k]
-            rail[3 + k] = a_cross_s[k]
-        J_inv[i] = row
-        # M_t += A J_inv,i^T J_inv,i + B (J_inv,i^T s^T J_a,i + transpose); C J_a^T J_a below.
-        _add_outer(M_t, 0.5 * coef_a, row, row)
-        _add_outer(M_t, coef_b, row, rail)
-        _add_point_mass_gram(M_t, coef_c, a)
-
-        u = leg_rates(a, e, packed, v, w)[2]
-        acc_a, d_ddot = leg_accelerations(a, e, packed, u, w, zero, zero)
-        _add_joint_force(b_t, a, vec3.add(vec3.scale(coef_b * d_ddot, s), vec3.scale(coef_c, acc_a)))
-        _add_joint_force(g_t, a, link_weight)
-        along_rail = coef_a * d_ddot + coef_b * vec3.dot(s, acc_a)
-        for k in range(6):
-            b_t[k] += along_rail * row[k]
-            g_t[k] -= weight_along_rail * row[k]
-
-    # Payload: rigid on the platform, centre of mass c = R c^p, own inertia about c. Always
-    # evaluated (a zero payload adds exact zeros): no branch on a computed value, so that
-    # pus6.codegen can generate this kernel.
-    c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
-    I_c = _matrix(work, _W_IC)
-    matmul_into(R, packed[_IPAY : _IPAY + 9].reshape((3, 3)), R_I)
-    matmul_into(R_I, R.T, I_c)
-    _add_point_mass_gram(M_t, m_pay, c_w)
-    for r in range(3):
-        for q in range(3):
-            M_t[3 + r, 3 + q] += I_c[r, q]
-    _add_joint_force(b_t, c_w, vec3.scale(m_pay, vec3.cross(w, vec3.cross(w, c_w))))
-    gyro = vec3.cross(w, vec3.matvec(I_c, w))
-    for k in range(3):
-        b_t[3 + k] += gyro[k]
-    _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
-
+    twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, _vector(work, _W_TWIST_WORK))
     M_t_T = _matrix(work, _W_MTT)
     matmul_into(M_t, T, M_t_T)
     matmul_into(T.T, M_t_T, M)
@@ -296,35 +222,157 @@ def dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, work) -> None
     matmul_into(J_inv, T, J)
 
 
-# A flat work array holding the results of dynamics_terms_into, then its work array, then more.
-_T_M = (0, 6, 6)
-_T_C = (36, 6, 1)
-_T_G = (42, 6, 1)
-_T_J = (48, 6, 6)
-_T_T = (84, 6, 6)
-_T_D = (120, 6, 1)
-_T_SIZE = 126 + TERMS_WORK_SIZE
-_FD_ACTUATED = (_T_SIZE, 6, 1)  # J^T tau
-_FD_EXTERNAL = (_T_SIZE + 6, 6, 1)  # T^T [f; n]
-_FD_WORK_SIZE = _T_SIZE + 12
+@njit
+def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) -> None:
+    """The dynamics in twist coordinates ``t = [v_p; omega] = T x_dot`` (module docstring).
+
+    ``M_t t_dot + b_t + g_t = J_inv^T tau + [f; n]`` with ``t_dot = T x_ddot + dT/dt x_dot``.
+
+    Parameters
+    ----------
+    x, x_dot, packed, exact
+        As in :func:`dynamics_terms`.
+    M_t : numpy.ndarray, shape (6, 6)
+        Out: mass matrix in twist coordinates (kg, kg m, kg m^2 blocks), symmetric.
+    b_t, g_t : numpy.ndarray, shape (6,)
+        Out: velocity-product and gravity terms (N, N m).
+    J_inv : numpy.ndarray, shape (6, 6)
+        Out: inverse Jacobian, ``d_dot = J_inv t`` (m/m, m/rad).
+    T : numpy.ndarray, shape (6, 6)
+        Out: the twist map (:func:`pus6.kinematics.twist_map`).
+    d : numpy.ndarray, shape (6,)
+        Out: slider positions (m); NaN marks an unreachable leg.
+    work : numpy.ndarray, shape (TWIST_WORK_SIZE,)
+        Scratch space (:data:`TWIST_WORK_SIZE`), not overlapping the outputs.
+    """
+    s = rail_axis(packed)
+    gravity = packed_row(packed, _G, 0)
+    m_p = packed[_MP]
+    m_b = packed[_MB]
+    m_l = packed[_ML]
+    m_pay = packed[_MPAY]
+    length = packed[_L]
+
+    R = _matrix(work, _V_R)
+    matrix_from_euler_xyz_into(x[3:6], R)
+    position = (x[0], x[1], x[2])
+    twist_map_into(x, exact, T)
+    twist = _vector(work, _V_TWIST)
+    matvec_into(T, x_dot, twist)
+    v = (twist[0], twist[1], twist[2])
+    w = (twist[3], twist[4], twist[5])
+    zero = (0.0, 0.0, 0.0)
+
+    for r in range(6):
+        b_t[r] = 0.0
+        g_t[r] = 0.0
+        for q in range(6):
+            M_t[r, q] = 0.0
+
+    # Platform about its centre of mass P.
+    R_I = _matrix(work, _V_RI)
+    I_o = _matrix(work, _V_IO)
+    matmul_into(R, packed[_IP : _IP + 9].reshape((3, 3)), R_I)
+    matmul_into(R_I, R.T, I_o)
+    for k in range(3):
+        M_t[k, k] = m_p
+        g_t[k] = -m_p * gravity[k]
+    for r in range(3):
+        for q in range(r + 1):
+            M_t[3 + r, 3 + q] = I_o[r, q]
+    gyro = vec3.cross(w, vec3.matvec(I_o, w))
+    for k in range(3):
+        b_t[3 + k] = gyro[k]
+
+    # Sliders and links, leg by leg in compact form (module docstring).
+    transverse = packed[_ILT] / (length * length)
+    coef_a = m_b + 0.25 * m_l + transverse
+    coef_b = 0.25 * m_l - transverse
+    coef_c = 0.25 * m_l + transverse
+    weight_along_rail = (m_b + 0.5 * m_l) * vec3.dot(s, gravity)
+    link_weight = vec3.scale(-0.5 * m_l, gravity)
+    row = _vector(work, _V_ROW)
+    rail = _vector(work, _V_RAIL)
+    for i in range(6):
+        a, d_i, e, _ = leg_pose(R, position, packed, i)
+        d[i] = d_i
+        linear, angular = leg_jacobian_row(a, e, packed)
+        a_cross_s = vec3.cross(a, s)
+        for k in range(3):
+            row[k] = linear[k]
+            row[3 + k] = angular[k]
+            rail[k] = s[k]
+            rail[3 + k] = a_cross_s[k]
+        J_inv[i] = row
+        # M_t += A J_inv,i^T J_inv,i + B (J_inv,i^T s^T J_a,i + transpose) + C J_a^T J_a, the first
+        # two as one rank-2 update r u^T + u r^T with u = A r / 2 + B [s; a x s].
+        for k in range(6):
+            rail[k] = 0.5 * coef_a * row[k] + coef_b * rail[k]
+        _add_outer_lower(M_t, row, rail)
+        _add_point_mass_gram_lower(M_t, coef_c, a)
+
+        u = leg_rates(a, e, packed, v, w)[2]
+        acc_a, d_ddot = leg_accelerations(a, e, packed, u, w, zero, zero)
+        _add_joint_force(b_t, a, vec3.add(vec3.scale(coef_b * d_ddot, s), vec3.scale(coef_c, acc_a)))
+        _add_joint_force(g_t, a, link_weight)
+        along_rail = coef_a * d_ddot + coef_b * vec3.dot(s, acc_a)
+        for k in range(6):
+            b_t[k] += along_rail * row[k]
+            g_t[k] -= weight_along_rail * row[k]
+
+    # Payload: rigid on the platform, centre of mass c = R c^p, own inertia about c. Always
+    # evaluated (a zero payload adds exact zeros): no branch on a computed value, so that
+    # pus6.codegen can generate this kernel.
+    c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
+    I_c = _matrix(work, _V_IC)
+    matmul_into(R, packed[_IPAY : _IPAY + 9].reshape((3, 3)), R_I)
+    matmul_into(R_I, R.T, I_c)
+    _add_point_mass_gram_lower(M_t, m_pay, c_w)
+    for r in range(3):
+        for q in range(r + 1):
+            M_t[3 + r, 3 + q] += I_c[r, q]
+    _add_joint_force(b_t, c_w, vec3.scale(m_pay, vec3.cross(w, vec3.cross(w, c_w))))
+    gyro = vec3.cross(w, vec3.matvec(I_c, w))
+    for k in range(3):
+        b_t[3 + k] += gyro[k]
+    _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
+    _mirror_lower(M_t)  # every update above wrote the lower triangle only
+
+
+# A flat work array holding the results of twist_terms_into, dT/dt x_dot, then their work arrays.
+_F_MT = (0, 6, 6)  # M_t
+_F_BT = (36, 6, 1)  # b_t
+_F_GT = (42, 6, 1)  # g_t
+_F_JINV = (48, 6, 6)  # J_inv
+_F_T = (84, 6, 6)  # T
+_F_D = (120, 6, 1)  # d
+_F_BIAS = (126, 6, 1)  # dT/dt x_dot
+_F_ED = (132, 3, 3)  # dE/dt
+_F_WORK = (141, TWIST_WORK_SIZE, 1)  # work of twist_terms_into
+_F_SIZE = 141 + TWIST_WORK_SIZE
 
 
 @njit
-def _terms_views(work):
-    """``M, c, g, J, T, d`` and the work array of :func:`dynamics_terms_into`, as views of ``work``."""
-    return (_matrix(work, _T_M), _vector(work, _T_C), _vector(work, _T_G), _matrix(work, _T_J), _matrix(work, _T_T),
-            _vector(work, _T_D), work[126:_T_SIZE])
-
-
-@njit
-def _external_generalised_force(T: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-    """``F_ext = T^T [f; n]`` for a wrench at P in the world frame (N, N m)."""
-    return matvec_transposed(T, wrench)
+def _twist_terms(x, x_dot, packed, exact, work):
+    """:func:`twist_terms_into` and ``dT/dt x_dot`` into views of ``work`` (``_F_SIZE`` entries):
+    ``M_t, b_t, g_t, J_inv, T, bias``."""
+    M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
+    J_inv, T, bias = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS)
+    twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, _vector(work, _F_D), _vector(work, _F_WORK))
+    twist_map_bias_into(x, x_dot, exact, bias, _matrix(work, _F_ED))
+    return M_t, b_t, g_t, J_inv, T, bias
 
 
 @njit
 def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
     """Pose acceleration ``x_ddot = M^-1 (J^T tau + F_ext - C x_dot - G)`` with model scaling.
+
+    Solved in twist coordinates, without forming ``M``: multiplying Eq. 28 (with the scaling
+    of Eq. 29) by ``T^-T`` gives ``(1 + eps_M) M_t (T x_ddot) = J_inv^T tau + [f; n]
+    - (1 + eps_C) (M_t dT/dt x_dot + b_t) - (1 + eps_G) g_t``: a Cholesky solve with the
+    symmetric positive definite ``M_t``, then ``x_ddot = T^-1 (T x_ddot)`` in closed form
+    (:func:`pus6.kinematics.twist_map_solve_into`). The same equation as in pose coordinates
+    (``tests/test_dynamics.py`` holds the two equal), in about half the operations.
 
     Parameters
     ----------
@@ -346,20 +394,18 @@ def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
     numpy.ndarray, shape (6,)
         ``x_ddot`` (m/s^2, rad/s^2); NaN if the pose is unreachable.
     """
-    work = np.empty(_FD_WORK_SIZE)
-    M, c, g, J, T, d, terms_work = _terms_views(work)
-    dynamics_terms_into(x, x_dot, packed, exact, M, c, g, J, T, d, terms_work)
-    actuated = _vector(work, _FD_ACTUATED)
-    external = _vector(work, _FD_EXTERNAL)
-    matvec_transposed_into(J, tau, actuated)
-    matvec_transposed_into(T, wrench, external)
+    work = np.empty(_F_SIZE)
+    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed, exact, work)
     rhs = np.empty(6)
     for k in range(6):
-        rhs[k] = actuated[k] + external[k] - scale[1] * c[k] - scale[2] * g[k]
-    for r in range(6):
-        for q in range(6):
-            M[r, q] = scale[0] * M[r, q]
-    solve_in_place(M, rhs)
+        actuated = 0.0
+        inertial = 0.0
+        for i in range(6):
+            actuated += J_inv[i, k] * tau[i]
+            inertial += M_t[k, i] * bias[i]
+        rhs[k] = (actuated + wrench[k] - scale[1] * (inertial + b_t[k]) - scale[2] * g_t[k]) / scale[0]
+    cholesky_solve_in_place(M_t, rhs)
+    twist_map_solve_into(x, rhs, exact, rhs)
     return rhs
 
 
@@ -371,7 +417,7 @@ def inverse_dynamics(x, x_dot, x_ddot, wrench, packed, exact, scale):
     ``tau``. Solves with ``J^T``; no inverse is formed.
     """
     M, c, g, J, T, _ = dynamics_terms(x, x_dot, packed, exact)
-    rhs = scale[0] * matvec(M, x_ddot) + scale[1] * c + scale[2] * g - _external_generalised_force(T, wrench)
+    rhs = scale[0] * matvec(M, x_ddot) + scale[1] * c + scale[2] * g - matvec_transposed(T, wrench)
     return solve(J.T, rhs)
 
 
@@ -477,33 +523,27 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
     """``dq = M0^-1 (F_ext - dM x_ddot - dC x_dot - dG)`` (Eq. 31) between a plant and a model.
 
     ``dM = M - M0`` etc.: the plant's terms (its parameters and modelling-error scale) minus
-    the model's. Units: m/s^2, rad/s^2.
+    the model's. Units: m/s^2, rad/s^2. Solved in twist coordinates as in
+    :func:`forward_dynamics`: ``M0_t (T dq) = [f; n] - dM_t (T x_ddot) - (dM_t dT/dt x_dot + db_t) - dg_t``
+    with every plant term scaled by the plant's ``scale`` and every model term by the model's.
     """
-    work = np.empty(2 * _T_SIZE + 48)
-    M, c, g, J, T, d, terms_work = _terms_views(work[0:_T_SIZE])
-    dynamics_terms_into(x, x_dot, packed_plant, exact, M, c, g, J, T, d, terms_work)
-    M0, c0, g0, J0, T0, d0, terms_work = _terms_views(work[_T_SIZE : 2 * _T_SIZE])
-    dynamics_terms_into(x, x_dot, packed_model, exact, M0, c0, g0, J0, T0, d0, terms_work)
-    external = work[2 * _T_SIZE : 2 * _T_SIZE + 6]
-    inertial = work[2 * _T_SIZE + 6 : 2 * _T_SIZE + 12]
-    difference = work[2 * _T_SIZE + 12 : 2 * _T_SIZE + 48].reshape((6, 6))
-    for r in range(6):
-        for q in range(6):
-            M0[r, q] = scale_model[0] * M0[r, q]
-    for r in range(6):
-        for q in range(6):
-            difference[r, q] = scale_plant[0] * M[r, q] - M0[r, q]
-    matvec_transposed_into(T, wrench, external)
-    matvec_into(difference, x_ddot, inertial)
+    work = np.empty(2 * _F_SIZE + 6)
+    M_t, b_t, g_t, _, T, bias = _twist_terms(x, x_dot, packed_plant, exact, work[0:_F_SIZE])
+    M0_t, b0_t, g0_t, _, _, _ = _twist_terms(x, x_dot, packed_model, exact, work[_F_SIZE : 2 * _F_SIZE])
+    twist_rate = work[2 * _F_SIZE : 2 * _F_SIZE + 6]
+    matvec_into(T, x_ddot, twist_rate)
     rhs = np.empty(6)
     for k in range(6):
-        rhs[k] = (
-            external[k]
-            - inertial[k]
-            - (scale_plant[1] * c[k] - scale_model[1] * c0[k])
-            - (scale_plant[2] * g[k] - scale_model[2] * g0[k])
-        )
-    solve_in_place(M0, rhs)
+        inertial = 0.0
+        velocity = 0.0
+        for i in range(6):
+            inertial += (scale_plant[0] * M_t[k, i] - scale_model[0] * M0_t[k, i]) * twist_rate[i]
+            velocity += (scale_plant[1] * M_t[k, i] - scale_model[1] * M0_t[k, i]) * bias[i]
+        velocity += scale_plant[1] * b_t[k] - scale_model[1] * b0_t[k]
+        gravity = scale_plant[2] * g_t[k] - scale_model[2] * g0_t[k]
+        rhs[k] = (wrench[k] - inertial - velocity - gravity) / scale_model[0]
+    cholesky_solve_in_place(M0_t, rhs)
+    twist_map_solve_into(x, rhs, exact, rhs)
     return rhs
 
 

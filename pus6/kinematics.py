@@ -20,7 +20,8 @@ import numpy as np
 from ._jit import njit, njit_parallel, prange
 from .parameters import MechanismParameters
 from . import vec3
-from .rotations import euler_rate_matrix_derivative_into, euler_rate_matrix_into, matrix_from_euler_xyz
+from .rotations import euler_rate_matrix_derivative_into, euler_rate_matrix_into, euler_rates_from_angular_into
+from .rotations import matrix_from_euler_xyz
 from .small_linalg import matmul, matvec, matvec_into, solve
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "twist_map_into",
     "twist_map_bias",
     "twist_map_bias_into",
+    "twist_map_solve_into",
     "jacobian",
     "slider_accelerations",
     "configuration_measures",
@@ -287,6 +289,20 @@ def twist_map_into(x: np.ndarray, exact: bool, T: np.ndarray) -> None:
         T[r, r] = 1.0
     if exact:
         euler_rate_matrix_into(x[3:6], T[3:6, 3:6])
+
+
+@njit
+def twist_map_solve_into(x: np.ndarray, twist: np.ndarray, exact: bool, out: np.ndarray) -> None:
+    """Solve ``T(x) out = twist`` (:func:`twist_map`) in closed form, into ``out`` (6,).
+
+    The translational part is the same; the rotational one is :func:`pus6.rotations.euler_rates_from_angular_into`
+    for the exact map and the same for the paper's. Works on rates and on accelerations
+    alike; ``out`` may be ``twist``. Not finite at the Euler singularity ``cos(beta) = 0``.
+    """
+    for k in range(6):
+        out[k] = twist[k]
+    if exact:
+        euler_rates_from_angular_into(x[3:6], twist[3:6], out[3:6])
 
 
 @njit

@@ -15,6 +15,7 @@ __all__ = [
     "matrix_from_euler_xyz_into",
     "euler_rate_matrix",
     "euler_rate_matrix_into",
+    "euler_rates_from_angular_into",
     "euler_rate_matrix_derivative",
     "euler_rate_matrix_derivative_into",
     "skew",
@@ -91,6 +92,22 @@ def euler_rate_matrix_into(angles: np.ndarray, E: np.ndarray) -> None:
     E[2, 0] = 0.0
     E[2, 1] = sa
     E[2, 2] = ca * cb
+
+
+@njit
+def euler_rates_from_angular_into(angles: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
+    """Solve ``E(angles) out = omega`` (:func:`euler_rate_matrix`) in closed form, into ``out`` (3,).
+
+    ``det E = cos(beta)`` and ``E^-1 = [[cb, sa sb, -ca sb], [0, ca cb, sa cb], [0, -sa, ca]] / cb``.
+    Used both for rates (rad/s from rad/s) and accelerations (rad/s^2 from rad/s^2). At the
+    Euler singularity ``cos(beta) = 0`` the result is not finite. ``out`` may be ``omega``.
+    """
+    ca, sa = np.cos(angles[0]), np.sin(angles[0])
+    cb, sb = np.cos(angles[1]), np.sin(angles[1])
+    w0, w1, w2 = omega[0], omega[1], omega[2]
+    out[0] = w0 + sb * (sa * w1 - ca * w2) / cb
+    out[1] = ca * w1 + sa * w2
+    out[2] = (ca * w2 - sa * w1) / cb
 
 
 @njit

@@ -14,7 +14,7 @@ import numpy as np
 from ._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
+__all__ = ["solve", "solve_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
            "matmul_into", "matvec", "matvec_into", "matvec_transposed", "matvec_transposed_into"]
 
 #: Jacobi sweeps of :func:`condition_number`.
@@ -85,6 +85,53 @@ def solve_in_place(M: np.ndarray, x: np.ndarray) -> None:
         x[k] = acc / M[k, k]
     for k in range(n):
         x[k] = scalar_ops.select(smallest_pivot == 0.0, np.nan, x[k])
+
+
+@njit
+def cholesky_solve_in_place(A: np.ndarray, x: np.ndarray) -> None:
+    """Solve ``A y = x`` for a symmetric positive definite ``A`` by Cholesky, in place.
+
+    Only the lower triangle of ``A`` is read; it is overwritten by the factor ``L``
+    (``A = L L^T``), the upper triangle is left as it was. No pivoting and no branch on a
+    computed value (the same code runs on floats and on the symbolic scalars of
+    :mod:`pus6.codegen`); half the operations of :func:`solve_in_place`. For a mass matrix
+    Cholesky without pivoting is backward stable.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n, n)
+        Symmetric positive definite matrix (lower triangle used).
+    x : numpy.ndarray, shape (n,)
+        Right-hand side on entry, the solution on return; all NaN if ``A`` is not positive
+        definite (a pivot that is not positive, or NaN).
+    """
+    n = A.shape[0]
+    smallest_pivot = np.inf
+    for k in range(n):
+        diagonal = A[k, k]
+        for j in range(k):
+            diagonal -= A[k, j] * A[k, j]
+        smallest_pivot = scalar_ops.minimum(diagonal, smallest_pivot)
+        pivot = np.sqrt(diagonal)
+        A[k, k] = pivot
+        for i in range(k + 1, n):
+            acc = A[i, k]
+            for j in range(k):
+                acc -= A[i, j] * A[k, j]
+            A[i, k] = acc / pivot
+    for k in range(n):  # L z = x
+        acc = x[k]
+        for j in range(k):
+            acc -= A[k, j] * x[j]
+        x[k] = acc / A[k, k]
+    for k in range(n - 1, -1, -1):  # L^T y = z
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= A[j, k] * x[j]
+        x[k] = acc / A[k, k]
+    positive = smallest_pivot > 0.0
+    for k in range(n):
+        x[k] = scalar_ops.select(positive, x[k], np.nan)
 
 
 @njit

@@ -395,6 +395,44 @@ def test_model_error_changes_forward_and_inverse_dynamics(mech):
     assert plant.forward_dynamics(HOME, np.zeros(6), hold)[1] == pytest.approx(-(0.1 / 1.05) * G0, rel=1e-9)
 
 
+@pytest.mark.parametrize("which", ["mech", "mech_paper", "mech_payload"])
+def test_forward_dynamics_in_twist_coordinates_equals_the_pose_coordinate_solve(which, request):
+    """forward_dynamics solves in twist coordinates (Cholesky of M_t, then T^-1); on 1,000 random
+    states, forces and wrenches, with modelling error, it equals the textbook pose-coordinate form
+    x_ddot = ((1+eM) M)^-1 (J^T tau + T^T w - (1+eC) C x_dot - (1+eG) G), LAPACK-solved, to 1e-12
+    relative. Angles up to 0.6 rad reach kappa ~ 1e3 and cos(beta) ~ 0.8."""
+    nominal = request.getfixturevalue(which)
+    plant = nominal.with_model_error(0.2, -0.3, 0.1)
+    rng = np.random.default_rng(31)
+    worst = 0.0
+    for x, xd in zip(random_poses(rng, 1000, dp=0.03, da=0.6), random_rates(rng, 1000)):
+        if not np.all(np.isfinite(nominal.inverse_kinematics(x))):
+            continue
+        tau, w = rng.uniform(-200, 200, 6), rng.uniform(-20, 20, 6)
+        M, C, G, J = nominal.mass_matrix(x), nominal.coriolis(x, xd), nominal.gravity(x), nominal.jacobian(x)
+        expected = np.linalg.solve(1.2 * M, J.T @ tau + nominal.external_force(x, w) - 0.7 * C - 1.1 * G)
+        got = plant.forward_dynamics(x, xd, tau, w)
+        worst = max(worst, np.abs(got - expected).max() / np.abs(expected).max())
+    assert worst < 1e-12
+
+
+def test_euler_rates_from_angular_inverts_the_rate_map():
+    """E(angles) (E^-1 omega) = omega (closed-form inverse), in place too; not finite at cos(beta) = 0."""
+    from pus6.rotations import euler_rate_matrix, euler_rates_from_angular_into
+
+    rng = np.random.default_rng(32)
+    for angles, omega in zip(rng.uniform(-1.4, 1.4, (200, 3)), rng.normal(size=(200, 3))):
+        rates = np.empty(3)
+        euler_rates_from_angular_into(angles, omega, rates)
+        np.testing.assert_allclose(euler_rate_matrix(angles) @ rates, omega, rtol=0, atol=1e-12 * np.abs(rates).max())
+        in_place = omega.copy()
+        euler_rates_from_angular_into(angles, in_place, in_place)
+        assert np.array_equal(in_place, rates)
+    singular = np.empty(3)
+    euler_rates_from_angular_into(np.array([0.3, np.pi / 2, 0.0]), np.array([0.0, 1.0, 1.0]), singular)
+    assert not np.isfinite(singular).all() or np.abs(singular).max() > 1e12
+
+
 # ---------------------------------------------------------------------------- batches
 @pytest.mark.parametrize("which", ["mech", "mech_paper", "mech_payload"])
 def test_dynamics_batches_equal_single_calls(which, request):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pus6.small_linalg import matmul, matvec, matvec_transposed, solve
+from pus6.small_linalg import cholesky_solve_in_place, matmul, matvec, matvec_transposed, solve
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -22,6 +22,30 @@ def test_solve_needs_pivoting():
 
 def test_solve_singular_gives_nan():
     assert np.isnan(solve(np.ones((3, 3)), np.ones(3))).all()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_cholesky_solve_matches_numpy_and_reads_only_the_lower_triangle(seed):
+    rng = np.random.default_rng(seed)
+    B = rng.normal(size=(6, 6))
+    A = B @ B.T + 0.1 * np.eye(6)
+    b = rng.normal(size=6)
+    lower_only = np.tril(A) + np.triu(np.full((6, 6), 7.0), 1)  # garbage above the diagonal
+    y = b.copy()
+    cholesky_solve_in_place(lower_only, y)
+    np.testing.assert_allclose(y, np.linalg.solve(A, b), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(np.tril(lower_only), np.linalg.cholesky(A), rtol=1e-12, atol=1e-14)
+    assert np.all(np.triu(lower_only, 1) == np.triu(np.full((6, 6), 7.0), 1))
+
+
+@pytest.mark.parametrize("matrix", [np.diag([1.0, 2.0, 0.0]), np.diag([1.0, -2.0, 3.0]),
+                                    np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+                                    np.diag([1.0, np.nan, 1.0])])
+def test_cholesky_solve_not_positive_definite_gives_nan(matrix):
+    """A zero, negative or NaN pivot (singular, indefinite, NaN) makes every entry NaN."""
+    y = np.ones(3)
+    cholesky_solve_in_place(matrix.copy(), y)
+    assert np.isnan(y).all()
 
 
 def test_solve_leaves_inputs_unchanged():

@@ -73,7 +73,7 @@ def _forward_dynamics_function(exact: bool, packed_size: int) -> casadi.Function
     scale_sym, scale = symbols("scale", 3)
     with symbolic_kernels():
         x_ddot = dynamics.forward_dynamics(*vals, packed, exact, scale)
-    return casadi.Function(
+    return function(
         f"fd_{tag}", [*syms, packed_sym, scale_sym], [vector(x_ddot)],
         ["x", "x_dot", "tau", "wrench", "packed", "scale"], ["x_ddot"], {"never_inline": True},
     )

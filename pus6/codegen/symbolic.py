@@ -237,16 +237,17 @@ def vector(values: Sequence | numpy.ndarray | float) -> casadi.SX:
 
 
 def function(name: str, inputs: Sequence, outputs: Sequence, input_names: Sequence[str],
-             output_names: Sequence[str]) -> casadi.Function:
+             output_names: Sequence[str], options: dict | None = None) -> casadi.Function:
     """A CasADi function of the recorded graph with common subexpressions merged.
 
     The merge (option ``cse``) rebuilds the graph; it runs with CasADi's on-the-fly
     simplification off, like the recording, because with it on the rebuilt graph rounds
     differently ((1/y)*x becomes x/y): off, every value stays bit for bit the kernel's
-    (``tests/test_codegen.py``)."""
+    (``tests/test_codegen.py``). ``options`` adds CasADi function options (e.g. ``never_inline``)."""
     simplifying = casadi.GlobalOptions.getSimplificationOnTheFly()
     try:
         casadi.GlobalOptions.setSimplificationOnTheFly(False)
-        return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names), {"cse": True})
+        return casadi.Function(name, list(inputs), list(outputs), list(input_names), list(output_names),
+                               {"cse": True, **(options or {})})
     finally:
         casadi.GlobalOptions.setSimplificationOnTheFly(simplifying)
