@@ -40,8 +40,8 @@ from . import vec3
 from .kinematics import _LAYOUT, leg_accelerations, leg_jacobian_row, leg_pose, leg_rates, packed_row, rail_axis
 from .kinematics import slider_positions, twist_map_bias_into, twist_map_into, twist_map_solve_into
 from .rotations import matrix_from_euler_xyz, matrix_from_euler_xyz_into
-from .small_linalg import matmul_into, matvec, matvec_into, matvec_transposed, matvec_transposed_into, solve
-from .small_linalg import cholesky_solve_in_place
+from .small_linalg import matmul_into, matvec, matvec_into, matvec_transposed_into
+from .small_linalg import cholesky_solve_in_place, solve_columns_in_place
 
 __all__ = [
     "dynamics_terms",
@@ -50,6 +50,7 @@ __all__ = [
     "twist_terms_into",
     "TWIST_WORK_SIZE",
     "inverse_dynamics",
+    "actuator_forces",
     "forward_dynamics",
     "forward_dynamics_batch",
     "inverse_dynamics_batch",
@@ -414,11 +415,70 @@ def inverse_dynamics(x, x_dot, x_ddot, wrench, packed, exact, scale):
     """Actuator forces ``tau = J^-T (M x_ddot + C x_dot + G - F_ext)`` (N), with model scaling.
 
     Arguments as in :func:`forward_dynamics`, with ``x_ddot`` (m/s^2, rad/s^2) in place of
-    ``tau``. Solves with ``J^T``; no inverse is formed.
+    ``tau``: :func:`actuator_forces` of one column.
     """
-    M, c, g, J, T, _ = dynamics_terms(x, x_dot, packed, exact)
-    rhs = scale[0] * matvec(M, x_ddot) + scale[1] * c + scale[2] * g - matvec_transposed(T, wrench)
-    return solve(J.T, rhs)
+    column = np.empty((6, 1))
+    for k in range(6):
+        column[k, 0] = x_ddot[k]
+    return actuator_forces(x, x_dot, column, wrench, True, packed, exact, scale)[:, 0]
+
+
+@njit
+def actuator_forces(x, x_dot, accelerations, wrench, offset, packed, exact, scale):
+    """Actuator forces ``tau_k = J^-T ((1+eps_M) M a_k + b)`` (N) for several accelerations ``a_k``.
+
+    ``b = (1+eps_C) C x_dot + (1+eps_G) G - F_ext`` is added for the first column only, and
+    only with ``offset``. Solved in twist coordinates, where ``J^-T T^T = J_inv^-T``:
+    ``J_inv^T tau_k = (1+eps_M) M_t (T a_k) [+ (1+eps_C) (M_t dT/dt x_dot + b_t) + (1+eps_G) g_t - [f; n]]``,
+    with one elimination of ``J_inv^T`` for all columns (solved, never inverted).
+
+    Parameters
+    ----------
+    x, x_dot : numpy.ndarray, shape (6,)
+        State (m, rad; m/s, rad/s).
+    accelerations : numpy.ndarray, shape (6, n)
+        Pose accelerations (m/s^2, rad/s^2), one per column.
+    wrench : numpy.ndarray, shape (6,)
+        External force (N) and moment (N m) at P, world frame (used with ``offset``).
+    offset : bool
+        Whether the first column carries ``b``.
+    packed, exact, scale
+        As in :func:`forward_dynamics`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6, n)
+        The forces, one column per acceleration; NaN where the pose is unreachable or
+        singular.
+    """
+    work = np.empty(_F_SIZE + 6)
+    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed, exact, work[0:_F_SIZE])
+    twist_rate = work[_F_SIZE : _F_SIZE + 6]
+    n = accelerations.shape[1]
+    out = np.empty((6, n))
+    for k in range(n):
+        for r in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += T[r, c] * accelerations[c, k]
+            twist_rate[r] = acc
+        for r in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += M_t[r, c] * twist_rate[c]
+            out[r, k] = scale[0] * acc
+    if offset and n > 0:
+        for r in range(6):
+            inertial = 0.0
+            for c in range(6):
+                inertial += M_t[r, c] * bias[c]
+            out[r, 0] += scale[1] * (inertial + b_t[r]) + scale[2] * g_t[r] - wrench[r]
+    transposed = np.empty((6, 6))
+    for r in range(6):
+        for c in range(6):
+            transposed[r, c] = J_inv[c, r]
+    solve_columns_in_place(transposed, out)
+    return out
 
 
 @njit

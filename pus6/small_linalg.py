@@ -14,7 +14,7 @@ import numpy as np
 from ._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "solve_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
+__all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
            "matmul_into", "matvec", "matvec_into", "matvec_transposed", "matvec_transposed_into"]
 
 #: Jacobi sweeps of :func:`condition_number`.
@@ -46,11 +46,7 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 def solve_in_place(M: np.ndarray, x: np.ndarray) -> None:
     """Solve ``M y = x`` in place: ``x`` becomes the solution ``y``, ``M`` is overwritten.
 
-    The pivot search is written as a chain of compare-and-swap steps (row ``k`` is exchanged
-    with every later row whose entry in column ``k`` is larger in magnitude), so that the same
-    code runs on floats and on the symbolic scalars of :mod:`pus6.codegen`. It selects the
-    same pivot as the textbook search (the first entry of largest magnitude). No allocation:
-    the compiled kernels call it on their work arrays.
+    :func:`solve_columns_in_place` with one column. ``x`` must be contiguous.
 
     Parameters
     ----------
@@ -60,31 +56,51 @@ def solve_in_place(M: np.ndarray, x: np.ndarray) -> None:
         Right-hand side on entry, the solution on return; all NaN if ``M`` is exactly
         singular (a zero pivot).
     """
+    solve_columns_in_place(M, x.reshape((x.shape[0], 1)))
+
+
+@njit
+def solve_columns_in_place(M: np.ndarray, X: np.ndarray) -> None:
+    """Solve ``M Y = X`` for several right-hand sides in place (Gaussian elimination with partial pivoting).
+
+    The pivot search is written as a chain of compare-and-swap steps (row ``k`` is exchanged
+    with every later row whose entry in column ``k`` is larger in magnitude), so that the same
+    code runs on floats and on the symbolic scalars of :mod:`pus6.codegen`. It selects the
+    same pivot as the textbook search (the first entry of largest magnitude). No allocation:
+    the compiled kernels call it on their work arrays. One elimination serves every column.
+
+    Parameters
+    ----------
+    M : numpy.ndarray, shape (n, n)
+        Matrix; left holding its eliminated (upper-triangular) form.
+    X : numpy.ndarray, shape (n, m)
+        Right-hand sides on entry, the solutions on return; all NaN if ``M`` is exactly
+        singular (a zero pivot).
+    """
     n = M.shape[0]
+    m = X.shape[1]
     smallest_pivot = np.inf
     for k in range(n):
         for i in range(k + 1, n):
             swap = abs(M[i, k]) > abs(M[k, k])
-            for j in range(k, n):
-                upper, lower = M[k, j], M[i, j]
-                M[k, j] = scalar_ops.select(swap, lower, upper)
-                M[i, j] = scalar_ops.select(swap, upper, lower)
-            upper, lower = x[k], x[i]
-            x[k] = scalar_ops.select(swap, lower, upper)
-            x[i] = scalar_ops.select(swap, upper, lower)
+            _exchange_rows(M, k, i, swap, k)
+            _exchange_rows(X, k, i, swap, 0)
         smallest_pivot = scalar_ops.minimum(abs(M[k, k]), smallest_pivot)
         for i in range(k + 1, n):
             factor = M[i, k] / M[k, k]
             for j in range(k + 1, n):
                 M[i, j] -= factor * M[k, j]
-            x[i] -= factor * x[k]
-    for k in range(n - 1, -1, -1):
-        acc = x[k]
-        for j in range(k + 1, n):
-            acc -= M[k, j] * x[j]
-        x[k] = acc / M[k, k]
+            for c in range(m):
+                X[i, c] -= factor * X[k, c]
+    for c in range(m):
+        for k in range(n - 1, -1, -1):
+            acc = X[k, c]
+            for j in range(k + 1, n):
+                acc -= M[k, j] * X[j, c]
+            X[k, c] = acc / M[k, k]
     for k in range(n):
-        x[k] = scalar_ops.select(smallest_pivot == 0.0, np.nan, x[k])
+        for c in range(m):
+            X[k, c] = scalar_ops.select(smallest_pivot == 0.0, np.nan, X[k, c])
 
 
 @njit
@@ -157,31 +173,8 @@ def inverse(A: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (n, n)
         The inverse; all NaN if ``A`` is exactly singular (a zero pivot).
     """
-    n = A.shape[0]
-    M = A.copy()
-    X = np.eye(n)
-    smallest_pivot = np.inf
-    for k in range(n):
-        for i in range(k + 1, n):
-            swap = abs(M[i, k]) > abs(M[k, k])
-            _exchange_rows(M, k, i, swap, k)
-            _exchange_rows(X, k, i, swap, 0)
-        smallest_pivot = scalar_ops.minimum(abs(M[k, k]), smallest_pivot)
-        for i in range(k + 1, n):
-            factor = M[i, k] / M[k, k]
-            for j in range(k + 1, n):
-                M[i, j] -= factor * M[k, j]
-            for j in range(n):
-                X[i, j] -= factor * X[k, j]
-    for c in range(n):
-        for k in range(n - 1, -1, -1):
-            acc = X[k, c]
-            for j in range(k + 1, n):
-                acc -= M[k, j] * X[j, c]
-            X[k, c] = acc / M[k, k]
-    for k in range(n):
-        for c in range(n):
-            X[k, c] = scalar_ops.select(smallest_pivot == 0.0, np.nan, X[k, c])
+    X = np.eye(A.shape[0])
+    solve_columns_in_place(A.copy(), X)
     return X
 
 

@@ -24,8 +24,7 @@ import numpy as np
 
 from .. import scalar_ops
 from .._jit import njit
-from ..dynamics import dynamics_terms
-from ..small_linalg import matvec, solve
+from ..dynamics import actuator_forces
 
 __all__ = [
     "signed_power",
@@ -334,17 +333,7 @@ def model_forces(x, x_dot, accelerations, offset, packed, exact, scale):
     numpy.ndarray, shape (6, n)
         ``J^-T`` applied to each generalised force (solved with ``J^T``, never inverted).
     """
-    M, c, g, J, _, _ = dynamics_terms(x, x_dot, packed, exact)
-    Jt = J.T.copy()
-    n = accelerations.shape[1]
-    out = np.empty((6, n))
-    for k in range(n):
-        column = accelerations[:, k].copy()
-        generalised = matvec(scale[0] * M, column)
-        if offset and k == 0:
-            generalised = generalised + (scale[1] * c + scale[2] * g)
-        out[:, k] = solve(Jt, generalised)
-    return out
+    return actuator_forces(x, x_dot, accelerations, np.zeros(6), offset, packed, exact, scale)
 
 
 # ---------------------------------------------------------------------- continuous laws
