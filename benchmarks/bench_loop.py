@@ -42,10 +42,11 @@ from pus6 import plots  # noqa: E402
 from pus6.compiled import compiled_case  # noqa: E402
 from pus6.conditioning import pose_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
-from pus6.dynamics import dynamics_terms, forward_dynamics, integrate_held, lumped_uncertainty, rk4_step  # noqa: E402
+from pus6.dynamics import acceleration_and_uncertainty, dynamics_terms, forward_dynamics, integrate_held_from, rk4_step  # noqa: E402
 from pus6.kinematics import slider_positions, state_status  # noqa: E402
 from pus6.results import run_metrics, save_run  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
+from pus6.simulation import rk4_substeps  # noqa: E402
 from pus6.storage import write_timeseries  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
 
@@ -76,10 +77,10 @@ def loop_table(duration: float):
 
 
 @numba.njit
-def _repeat_integrate(n, x, v, tau, w, packed, exact, scale, h, substeps):
+def _repeat_integrate(n, x, v, a, tau, w, packed, exact, scale, h, substeps):
     acc = 0.0
     for _ in range(n):
-        acc += integrate_held(x, v, tau, w, packed, exact, scale, h, substeps)[0][0]
+        acc += integrate_held_from(x, v, a, tau, w, packed, exact, scale, h, substeps)[0][0]
     return acc
 
 
@@ -101,10 +102,9 @@ def _repeat_record(n, x, v, tau, w, plant_packed, plant_scale, model_packed, mod
     acc = 0.0
     for _ in range(n):
         acc += pose_condition(x, plant_packed, length)
-        a = forward_dynamics(x, v, tau, w, plant_packed, exact, plant_scale)
+        acc += acceleration_and_uncertainty(x, v, tau, w, plant_packed, plant_scale, model_packed, model_scale, exact)[1][0]
         acc += slider_positions(x, plant_packed)[0]
-        acc += lumped_uncertainty(x, v, a, w, plant_packed, plant_scale, model_packed, model_scale, exact)[0]
-        acc += state_status(x, plant_packed, exact, 1e-6, 1e-6) + state_status(x, model_packed, exact, 1e-6, 1e-6)
+        acc += state_status(x, plant_packed, exact, 1e-6, 1e-6)
     return acc
 
 
@@ -141,7 +141,7 @@ def kernel_table(scenario, result, repeats: int = 20000) -> None:
     parts = {
         "dynamics_terms": (_repeat_terms, (x, v, packed, case.exact)),
         "forward_dynamics": (_repeat_forward, (x, v, tau, w, packed, case.exact, scale)),
-        "rk4_step (4 forward_dynamics)": (_repeat_rk4, (x, v, tau, w, packed, case.exact, scale, scenario.step / 4)),
+        "rk4_step (4 forward_dynamics)": (_repeat_rk4, (x, v, tau, w, packed, case.exact, scale, scenario.step)),
     }
     print(f"\n   dynamics kernels, each in its own compiled loop ({repeats} calls, best of 5)")
     print(f"   {'kernel':<32} {'wall (us)':>10} {'cpu (us)':>9}")
@@ -157,16 +157,18 @@ def breakdown_table(scenario, result, per_sample_s: float, repeats: int = 2000) 
     k = result.time.size // 2
     sig = {name: np.ascontiguousarray(values[k]) for name, values in result.signals.items()}
     (plant_packed, plant_scale), (model_packed, model_scale) = case.plant, case.model
+    substeps = rk4_substeps(scenario.step)
+    x_ddot = forward_dynamics(sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, case.exact, plant_scale)
     parts = {
-        "plant: integrate_held (4 RK4 steps, 16 dynamics)": (
-            _repeat_integrate, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, case.exact, plant_scale,
-                                scenario.step, 4),
+        f"plant: integrate_held_from ({substeps} RK4 step(s), {4 * substeps - 1} dynamics)": (
+            _repeat_integrate, (sig["x"], sig["x_dot"], x_ddot, sig["tau"], sig["wrench"], plant_packed, case.exact,
+                                plant_scale, scenario.step, substeps),
         ),
         "controller: digital ADE-NFTSM sample": (
             _repeat_controller, (sig["dq_hat"], sig["x"], sig["x_dot"], sig["x_d"], sig["x_d_dot"], sig["x_d_ddot"],
                                  scenario.step, case.gains, model_packed, case.exact, model_scale),
         ),
-        "record: kappa, x_ddot, d, dq, pose checks": (
+        "record: kappa, x_ddot and dq, d, pose check": (
             _repeat_record, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, plant_scale, model_packed,
                              model_scale, case.exact, float(case.tolerances[6])),
         ),

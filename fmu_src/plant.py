@@ -18,6 +18,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
+from pus6.simulation import MAX_RK4_STEP, rk4_substeps
 
 from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 
@@ -34,7 +35,7 @@ class Pus6Plant(Pus6Slave):
             self.declare(name, 0.0, P, fixed, "1", f"relative modelling error of the {text} (Eq. 29)")
         self.declare("x0", MechanismParameters.paper().home_pose, P, fixed, "", "initial pose (m, rad)")
         self.declare("x_dot0", np.zeros(6), P, fixed, "", "initial pose rate (m/s, rad/s)")
-        self.declare("max_step", 2.5e-4, P, fixed, "s", "largest RK4 step inside a communication step")
+        self.declare("max_step", MAX_RK4_STEP, P, fixed, "s", "largest RK4 step inside a communication step")
         self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates")
         self.declare("tau", np.zeros(6), I, continuous, "N", "actuator forces along the rails")
         self.declare("wrench", np.zeros(6), I, continuous, "", "external force (N) and moment (N m) at P")
@@ -67,7 +68,7 @@ class Pus6Plant(Pus6Slave):
 
     def step(self, current_time: float, step_size: float) -> None:
         self.check_finite("tau", "wrench")
-        substeps = max(1, math.ceil(step_size / self.max_step - 1e-9))
+        substeps = rk4_substeps(step_size, self.max_step)
         x, x_dot = self.plant.integrate_held(self.x, self.x_dot, self.tau, self.wrench, step_size, substeps)
         self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)

@@ -357,7 +357,7 @@ def cosimulate(
         ``failure = "interrupted at t = ... s"`` (the last sample recorded).
     parameters : dict, optional
         More FMU parameters by role (``"plant"``, ``"controller"``, ``"scenario"``) and name,
-        set after those of the scenario, e.g. ``{"plant": {"max_step": 1e-3}}``.
+        set after those of the scenario, e.g. ``{"plant": {"max_step": 2.5e-4}}``.
 
     Returns
     -------

@@ -56,9 +56,12 @@ __all__ = [
     "inverse_dynamics_batch",
     "mass_matrix_batch",
     "rk4_step",
+    "rk4_step_from",
     "integrate_held",
+    "integrate_held_from",
     "all_finite",
     "lumped_uncertainty",
+    "acceleration_and_uncertainty",
     "kinetic_energy",
     "potential_energy",
 ]
@@ -396,18 +399,25 @@ def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
         ``x_ddot`` (m/s^2, rad/s^2); NaN if the pose is unreachable.
     """
     work = np.empty(_F_SIZE)
-    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed, exact, work)
+    M_t, b_t, g_t, J_inv, _, bias = _twist_terms(x, x_dot, packed, exact, work)
     rhs = np.empty(6)
+    _acceleration_from_terms(M_t, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale, rhs)
+    return rhs
+
+
+@njit
+def _acceleration_from_terms(M_t, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale, out) -> None:
+    """The solve of :func:`forward_dynamics` from the twist-coordinate terms, into ``out`` (6,).
+    Overwrites ``M_t`` (its Cholesky factor)."""
     for k in range(6):
         actuated = 0.0
         inertial = 0.0
         for i in range(6):
             actuated += J_inv[i, k] * tau[i]
             inertial += M_t[k, i] * bias[i]
-        rhs[k] = (actuated + wrench[k] - scale[1] * (inertial + b_t[k]) - scale[2] * g_t[k]) / scale[0]
-    cholesky_solve_in_place(M_t, rhs)
-    twist_map_solve_into(x, rhs, exact, rhs)
-    return rhs
+        out[k] = (actuated + wrench[k] - scale[1] * (inertial + b_t[k]) - scale[2] * g_t[k]) / scale[0]
+    cholesky_solve_in_place(M_t, out)
+    twist_map_solve_into(x, out, exact, out)
 
 
 @njit
@@ -512,6 +522,14 @@ def rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt):
     stages : numpy.ndarray, shape (4, 6)
         The poses at which the four stages evaluated the dynamics (for error reports).
     """
+    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+    return rk4_step_from(x, x_dot, a1, tau, wrench, packed, exact, scale, dt)
+
+
+@njit
+def rk4_step_from(x, x_dot, a1, tau, wrench, packed, exact, scale, dt):
+    """:func:`rk4_step` with the first stage's acceleration ``a1 = forward_dynamics(x, x_dot, ...)``
+    (m/s^2, rad/s^2) already known (the sampled loop records it)."""
     stages = np.empty((4, 6))
     rates = np.empty((3, 6))
     x_next = np.empty(6)
@@ -521,7 +539,6 @@ def rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt):
     v2, v3, v4 = rates[0], rates[1], rates[2]
     for k in range(6):
         stages[0, k] = x[k]
-    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
     for k in range(6):
         x2[k] = x[k] + half * x_dot[k]
         v2[k] = x_dot[k] + half * a1[k]
@@ -566,9 +583,20 @@ def integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, subste
     failed : bool
         True if a stage met an unreachable or singular pose.
     """
+    a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+    return integrate_held_from(x, x_dot, a1, tau, wrench, packed, exact, scale, duration, substeps)
+
+
+@njit
+def integrate_held_from(x, x_dot, x_ddot, tau, wrench, packed, exact, scale, duration, substeps):
+    """:func:`integrate_held` with the acceleration at the start ``x_ddot = forward_dynamics(x, x_dot, ...)``
+    (m/s^2, rad/s^2) already known; returns the same."""
     dt = duration / substeps
-    for _ in range(substeps):
-        x_next, v_next, stages = rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt)
+    a1 = x_ddot
+    for step in range(substeps):
+        if step > 0:
+            a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+        x_next, v_next, stages = rk4_step_from(x, x_dot, a1, tau, wrench, packed, exact, scale, dt)
         if not (all_finite(x_next) and all_finite(v_next)):
             for k in range(4):
                 if not all_finite(slider_positions(stages[k], packed)):
@@ -587,12 +615,47 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
     :func:`forward_dynamics`: ``M0_t (T dq) = [f; n] - dM_t (T x_ddot) - (dM_t dT/dt x_dot + db_t) - dg_t``
     with every plant term scaled by the plant's ``scale`` and every model term by the model's.
     """
-    work = np.empty(2 * _F_SIZE + 6)
+    work = np.empty(2 * _F_SIZE)
     M_t, b_t, g_t, _, T, bias = _twist_terms(x, x_dot, packed_plant, exact, work[0:_F_SIZE])
-    M0_t, b0_t, g0_t, _, _, _ = _twist_terms(x, x_dot, packed_model, exact, work[_F_SIZE : 2 * _F_SIZE])
-    twist_rate = work[2 * _F_SIZE : 2 * _F_SIZE + 6]
-    matvec_into(T, x_ddot, twist_rate)
     rhs = np.empty(6)
+    _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
+                            exact, work[_F_SIZE : 2 * _F_SIZE], rhs)
+    return rhs
+
+
+@njit
+def acceleration_and_uncertainty(x, x_dot, tau, wrench, packed_plant, scale_plant, packed_model, scale_model, exact):
+    """:func:`forward_dynamics` of the plant and :func:`lumped_uncertainty` against the model at
+    one state, the plant's dynamics terms computed once (what the sampled loop records).
+
+    Returns
+    -------
+    x_ddot, dq : numpy.ndarray, shape (6,)
+        The plant's acceleration and the lumped uncertainty (m/s^2, rad/s^2), the same values
+        as the two functions give.
+    """
+    work = np.empty(2 * _F_SIZE + 36)
+    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed_plant, exact, work[0:_F_SIZE])
+    factor = work[2 * _F_SIZE : 2 * _F_SIZE + 36].reshape((6, 6))
+    for r in range(6):
+        for c in range(6):
+            factor[r, c] = M_t[r, c]
+    x_ddot = np.empty(6)
+    _acceleration_from_terms(factor, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale_plant, x_ddot)
+    dq = np.empty(6)
+    _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
+                            exact, work[_F_SIZE : 2 * _F_SIZE], dq)
+    return x_ddot, dq
+
+
+@njit
+def _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
+                            exact, work, out) -> None:
+    """The rest of :func:`lumped_uncertainty` from the plant's twist-coordinate terms, into ``out``
+    (6,); ``work`` (``_F_SIZE``) receives the model's terms."""
+    M0_t, b0_t, g0_t, _, _, _ = _twist_terms(x, x_dot, packed_model, exact, work)
+    twist_rate = np.empty(6)
+    matvec_into(T, x_ddot, twist_rate)
     for k in range(6):
         inertial = 0.0
         velocity = 0.0
@@ -601,10 +664,9 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
             velocity += (scale_plant[1] * M_t[k, i] - scale_model[1] * M0_t[k, i]) * bias[i]
         velocity += scale_plant[1] * b_t[k] - scale_model[1] * b0_t[k]
         gravity = scale_plant[2] * g_t[k] - scale_model[2] * g0_t[k]
-        rhs[k] = (wrench[k] - inertial - velocity - gravity) / scale_model[0]
-    cholesky_solve_in_place(M0_t, rhs)
-    twist_map_solve_into(x, rhs, exact, rhs)
-    return rhs
+        out[k] = (wrench[k] - inertial - velocity - gravity) / scale_model[0]
+    cholesky_solve_in_place(M0_t, out)
+    twist_map_solve_into(x, out, exact, out)
 
 
 @njit

@@ -97,7 +97,7 @@ def test_force_chain_pieces():
 
 def test_substeps_resolve_the_fastest_drive_term():
     plant = Mechanism.paper()
-    assert Actuation().substeps(plant, 1e-3) == 4  # as the ideal actuators (0.25 ms)
+    assert Actuation().substeps(plant, 1e-3) == 4  # its own cap MAX_SUBSTEP (0.25 ms)
     act = Actuation(coulomb_friction=8.0, friction_velocity=1e-3)
     tau = plant.params.slider_mass * 1e-3 / 8.0
     assert act.substeps(plant, 1e-3) == math.ceil(1e-3 / tau)

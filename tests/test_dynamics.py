@@ -416,6 +416,22 @@ def test_forward_dynamics_in_twist_coordinates_equals_the_pose_coordinate_solve(
     assert worst < 1e-12
 
 
+def test_acceleration_and_uncertainty_equal_the_two_kernels_bit_for_bit(mech, mech_payload):
+    """The sampled loops' shared-terms kernel gives exactly forward_dynamics and lumped_uncertainty."""
+    from pus6.dynamics import acceleration_and_uncertainty, forward_dynamics, lumped_uncertainty
+
+    plant = mech_payload.with_model_error(0.1, -0.2, 0.05)
+    (pp, ps), (mp, ms) = (plant._packed, plant._scale), (mech._packed, mech._scale)
+    rng = np.random.default_rng(33)
+    for x, xd in zip(random_poses(rng, 50), random_rates(rng, 50)):
+        tau, w = rng.uniform(-50, 50, 6), rng.uniform(-5, 5, 6)
+        x_ddot, dq = acceleration_and_uncertainty(x, xd, tau, w, pp, ps, mp, ms, True)
+        expected = forward_dynamics(x, xd, tau, w, pp, True, ps)
+        assert np.array_equal(x_ddot, expected)
+        assert np.array_equal(dq, lumped_uncertainty(x, xd, expected, w, pp, ps, mp, ms, True))
+        assert np.abs(dq).max() > 1e-3  # the plant and the model differ
+
+
 def test_euler_rates_from_angular_inverts_the_rate_map():
     """E(angles) (E^-1 omega) = omega (closed-form inverse), in place too; not finite at cos(beta) = 0."""
     from pus6.rotations import euler_rate_matrix, euler_rates_from_angular_into

@@ -36,7 +36,7 @@ def c_master(tmp_path_factory):
     return build_c_loop_master(tmp_path_factory.mktemp("c_master"))
 
 
-@pytest.mark.parametrize("extra", [None, {"plant": {"max_step": 1e-3}}])
+@pytest.mark.parametrize("extra", [None, {"plant": {"max_step": 2.5e-4}}])
 def test_c_master_equals_pus6_master_bit_for_bit(native_fmu_dir, c_master, extra):
     scenario = load_scenario("paper-case2")
     c_run = run_c_loop(c_master, native_fmu_dir, scenario, 2.0, 1e-3, parameters=extra)

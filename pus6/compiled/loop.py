@@ -31,7 +31,7 @@ import numpy as np
 from .._jit import njit
 from ..conditioning import CONDITION_SINGULAR, classify_condition, pose_condition
 from ..control import kernels
-from ..dynamics import all_finite, forward_dynamics, integrate_held, lumped_uncertainty
+from ..dynamics import acceleration_and_uncertainty, all_finite, integrate_held_from
 from ..kinematics import STATUS_OK, slider_positions, state_status
 from ..simulation import SIGNALS
 
@@ -109,6 +109,17 @@ def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, f
 
 
 @njit
+def _same(a, b) -> bool:
+    """Whether two parameter vectors are equal entry by entry."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@njit
 def _pose_ok(x, packed, exact, tolerances) -> bool:
     return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
 
@@ -182,6 +193,9 @@ def run_samples(
         tolerances[2], tolerances[3], tolerances[4], tolerances[5], tolerances[6]
     )
     x_ref, v_ref, a_ref = reference
+    # The plant's check of a sample's pose is the check of the previous step's end: done there,
+    # except at the chunk's first sample. The model's is the same check when its geometry is.
+    same_geometry = _same(model_packed, plant_packed)
     for k in range(k0, k1):
         j = k - k0
         t = k * h
@@ -192,7 +206,9 @@ def run_samples(
             return k, HAND_OVER, x, x_dot, state
         if _exceeds(x, x_d, divergence_limit):
             return k, HAND_OVER, x, x_dot, state
-        if not (_pose_ok(x, model_packed, exact, tolerances) and _pose_ok(x, plant_packed, exact, tolerances)):
+        if k == k0 and not _pose_ok(x, plant_packed, exact, tolerances):
+            return k, HAND_OVER, x, x_dot, state
+        if not same_geometry and not _pose_ok(x, model_packed, exact, tolerances):
             return k, HAND_OVER, x, x_dot, state
         tau, s, q, next_state = _controller_sample(
             law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale
@@ -202,13 +218,16 @@ def run_samples(
         kappa = pose_condition(x, plant_packed, length)
         if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
-        x_ddot = forward_dynamics(x, x_dot, tau, wrench, plant_packed, exact, plant_scale)
+        x_ddot, dq = acceleration_and_uncertainty(
+            x, x_dot, tau, wrench, plant_packed, plant_scale, model_packed, model_scale, exact
+        )
         d = slider_positions(x, plant_packed)
         if not all_finite(x_ddot) or _outside(d, stroke_min, stroke_max):
             return k, HAND_OVER, x, x_dot, state
-        dq = lumped_uncertainty(x, x_dot, x_ddot, wrench, plant_packed, plant_scale, model_packed, model_scale, exact)
         if k < n_samples:
-            x_next, x_dot_next, failed = integrate_held(x, x_dot, tau, wrench, plant_packed, exact, plant_scale, h, substeps)
+            x_next, x_dot_next, failed = integrate_held_from(
+                x, x_dot, x_ddot, tau, wrench, plant_packed, exact, plant_scale, h, substeps
+            )
             if failed or not _pose_ok(x_next, plant_packed, exact, tolerances):
                 return k, HAND_OVER, x, x_dot, state
         else:

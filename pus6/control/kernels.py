@@ -28,6 +28,7 @@ from ..dynamics import actuator_forces
 
 __all__ = [
     "signed_power",
+    "power_and_slope",
     "surface",
     "digital_errors",
     "reaching_start",
@@ -65,6 +66,17 @@ def signed_power(v, a):
 
 
 @njit
+def power_and_slope(v, a):
+    """``(sig^a(v), |v|^(a-1))`` of a scalar for ``a > 1``, with one power: ``sig^a(v) = v |v|^(a-1)``.
+
+    The surfaces and their slopes need both; one ``pow`` instead of two (the powers are most
+    of a digital controller sample's cost).
+    """
+    slope = abs(v) ** (a - 1.0)
+    return v * slope, slope
+
+
+@njit
 def surface(e1, e2, r1, r2, phi1, phi2):
     """Sliding variable and its partial derivatives on the six axes (Eq. 36).
 
@@ -88,9 +100,11 @@ def surface(e1, e2, r1, r2, phi1, phi2):
     rho = np.empty(6)
     gamma = np.empty(6)
     for i in range(6):
-        s[i] = e1[i] + r1[i] * signed_power(e1[i], phi1[i]) + r2[i] * signed_power(e2[i], phi2[i])
-        rho[i] = 1.0 + r1[i] * phi1[i] * abs(e1[i]) ** (phi1[i] - 1.0)
-        gamma[i] = r2[i] * phi2[i] * abs(e2[i]) ** (phi2[i] - 1.0)
+        power1, slope1 = power_and_slope(e1[i], phi1[i])
+        power2, slope2 = power_and_slope(e2[i], phi2[i])
+        s[i] = e1[i] + r1[i] * power1 + r2[i] * power2
+        rho[i] = 1.0 + r1[i] * phi1[i] * slope1
+        gamma[i] = r2[i] * phi2[i] * slope2
     return s, rho, gamma
 
 
@@ -153,7 +167,8 @@ def reaching_newton_step(u, a, b, k1, target):
 
     Returns the next iterate and whether it has converged (step below ``1e-15 + 1e-13 u``).
     """
-    u_new = u - (a * u + b * u**k1 - target) / (a + b * k1 * u ** (k1 - 1.0))
+    slope = u ** (k1 - 1.0)  # u^k1 = u u^(k1-1): one power
+    u_new = u - (a * u + b * u * slope - target) / (a + b * k1 * slope)
     return u_new, abs(u_new - u) <= 1e-15 + 1e-13 * u_new
 
 
@@ -183,8 +198,10 @@ def surface_ahead(e1, e2, h, w, r1, r2, phi1, phi2):
     acceleration ``w`` (exact ZOH step of the double integrator) and ``d s+ / d w``."""
     E1 = e1 + h * e2 + 0.5 * h * h * w
     E2 = e2 + h * w
-    s_next = E1 + r1 * signed_power(E1, phi1) + r2 * signed_power(E2, phi2)
-    slope = 0.5 * h * h * (1.0 + r1 * phi1 * abs(E1) ** (phi1 - 1.0)) + h * r2 * phi2 * abs(E2) ** (phi2 - 1.0)
+    power1, slope1 = power_and_slope(E1, phi1)
+    power2, slope2 = power_and_slope(E2, phi2)
+    s_next = E1 + r1 * power1 + r2 * power2
+    slope = 0.5 * h * h * (1.0 + r1 * phi1 * slope1) + h * r2 * phi2 * slope2
     return s_next, slope
 
 

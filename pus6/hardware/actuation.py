@@ -53,7 +53,10 @@ ACTUATION_SIGNALS: dict[str, str] = {
     "friction_loss": "energy dissipated by rail friction since t = 0 (J)",
 }
 
-#: Longest RK4 substep between samples (s), as for the ideal actuators.
+#: Longest RK4 substep between samples with the drive model (s). Finer than the 1 ms of ideal
+#: actuators (:data:`pus6.simulation.MAX_RK4_STEP`): the speed limiter and the force clip are
+#: only piecewise smooth, and the drive model's checks (docs/actuation.md: power balance, creep
+#: speed, limiter) were made at this step.
 MAX_SUBSTEP = 2.5e-4
 
 
