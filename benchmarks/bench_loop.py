@@ -42,11 +42,13 @@ from pus6 import plots  # noqa: E402
 from pus6.compiled import compiled_case  # noqa: E402
 from pus6.conditioning import pose_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
-from pus6.dynamics import acceleration_and_uncertainty, dynamics_terms, forward_dynamics, integrate_held_from, rk4_step  # noqa: E402
+from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics, integrate_held_from  # noqa: E402
+from pus6.dynamics import rk4_step, twist_terms, uncertainty_from_terms  # noqa: E402
+from pus6.conditioning import homogenised_condition  # noqa: E402
 from pus6.kinematics import slider_positions, state_status  # noqa: E402
 from pus6.results import run_metrics, save_run  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
-from pus6.simulation import rk4_substeps  # noqa: E402
+from pus6.dynamics import rk4_substeps  # noqa: E402
 from pus6.storage import write_timeseries  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
 
@@ -100,10 +102,13 @@ def _repeat_controller(n, state, x, v, x_d, v_d, a_d, h, gains, packed, exact, s
 @numba.njit
 def _repeat_record(n, x, v, tau, w, plant_packed, plant_scale, model_packed, model_scale, exact, length):
     acc = 0.0
+    work, model_work = np.empty(TWIST_TERMS_SIZE), np.empty(TWIST_TERMS_SIZE)
+    model_terms = twist_terms(x, v, model_packed, exact, model_work)  # the controller's, shared
     for _ in range(n):
-        acc += pose_condition(x, plant_packed, length)
-        acc += acceleration_and_uncertainty(x, v, tau, w, plant_packed, plant_scale, model_packed, model_scale, exact)[1][0]
-        acc += slider_positions(x, plant_packed)[0]
+        terms = twist_terms(x, v, plant_packed, exact, work)
+        acc += homogenised_condition(terms[3], length)
+        a = acceleration_from_terms(terms, x, tau, w, exact, plant_scale)
+        acc += uncertainty_from_terms(terms, model_terms, x, a, w, plant_scale, model_scale, exact)[0]
         acc += state_status(x, plant_packed, exact, 1e-6, 1e-6)
     return acc
 
@@ -168,7 +173,7 @@ def breakdown_table(scenario, result, per_sample_s: float, repeats: int = 2000) 
             _repeat_controller, (sig["dq_hat"], sig["x"], sig["x_dot"], sig["x_d"], sig["x_d_dot"], sig["x_d_ddot"],
                                  scenario.step, case.gains, model_packed, case.exact, model_scale),
         ),
-        "record: kappa, x_ddot and dq, d, pose check": (
+        "record: plant terms, kappa, x_ddot, dq, pose check": (
             _repeat_record, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, plant_scale, model_packed,
                              model_scale, case.exact, float(case.tolerances[6])),
         ),

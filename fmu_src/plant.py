@@ -18,7 +18,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
-from pus6.simulation import MAX_RK4_STEP, rk4_substeps
+from pus6.dynamics import MAX_RK4_STEP, rk4_substeps
 
 from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 

@@ -33,6 +33,8 @@ Modelling error (Eq. 29) scales the three terms: ``(1 + eps_M) M``, ``(1 + eps_C
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._jit import njit, njit_parallel, prange
@@ -55,16 +57,36 @@ __all__ = [
     "forward_dynamics_batch",
     "inverse_dynamics_batch",
     "mass_matrix_batch",
+    "MAX_RK4_STEP",
+    "rk4_substeps",
     "rk4_step",
     "rk4_step_from",
     "integrate_held",
     "integrate_held_from",
     "all_finite",
     "lumped_uncertainty",
-    "acceleration_and_uncertainty",
+    "twist_terms",
+    "TWIST_TERMS_SIZE",
+    "acceleration_from_terms",
+    "forces_from_terms",
+    "uncertainty_from_terms",
     "kinetic_energy",
     "potential_energy",
 ]
+
+#: Longest RK4 step of the plant between two samples (s), with ideal actuators: one step per
+#: sample at h = 1 ms. Measured (docs/fmu.md, Speed): open loop, 0.3 s at 1 ms differs from
+#: 1/64 ms by 4e-11 rad (fourth order: 2e-13 at 0.25 ms); in closed loop (paper case 1) 1, 2, 4,
+#: 8 and 32 steps per sample all differ from 16 by 2-5e-9 m, the loop's amplification of
+#: round-off, against tracking errors of 6e-5 m. The plant FMUs' ``max_step`` and the drive model's
+#: substeps (:meth:`pus6.hardware.actuation.Actuation.substeps`) start from it.
+MAX_RK4_STEP = 1e-3
+
+
+def rk4_substeps(step: float, max_step: float = MAX_RK4_STEP) -> int:
+    """RK4 steps per sample period ``step`` (s) so that each is at most ``max_step`` (s); at least 1."""
+    return max(1, math.ceil(step / max_step - 1e-9))
+
 
 _G = _LAYOUT["gravity"][0]
 _IP = _LAYOUT["platform_inertia"][0]
@@ -356,15 +378,46 @@ _F_WORK = (141, TWIST_WORK_SIZE, 1)  # work of twist_terms_into
 _F_SIZE = 141 + TWIST_WORK_SIZE
 
 
+#: Length of the work array of :func:`twist_terms`.
+TWIST_TERMS_SIZE = _F_SIZE
+
+
 @njit
-def _twist_terms(x, x_dot, packed, exact, work):
-    """:func:`twist_terms_into` and ``dT/dt x_dot`` into views of ``work`` (``_F_SIZE`` entries):
-    ``M_t, b_t, g_t, J_inv, T, bias``."""
+def twist_terms(x, x_dot, packed, exact, work):
+    """The dynamics terms in twist coordinates at one state, as views of ``work``.
+
+    :func:`twist_terms_into` and ``dT/dt x_dot``: what :func:`forward_dynamics`,
+    :func:`lumped_uncertainty` and :func:`actuator_forces` start from. The sampled loop computes
+    them once per sample and passes them to the ``*_from_terms`` functions.
+
+    Parameters
+    ----------
+    x, x_dot, packed, exact
+        As in :func:`dynamics_terms`.
+    work : numpy.ndarray, shape (TWIST_TERMS_SIZE,)
+        Holds the results (:data:`TWIST_TERMS_SIZE`).
+
+    Returns
+    -------
+    tuple
+        ``(M_t, b_t, g_t, J_inv, T, bias, d)``: :func:`twist_terms_into`'s outputs and
+        ``bias = dT/dt x_dot`` (rad/s^2 in the rotational part).
+    """
     M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
-    J_inv, T, bias = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS)
-    twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, _vector(work, _F_D), _vector(work, _F_WORK))
+    J_inv, T, bias, d = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS), _vector(work, _F_D)
+    twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, _vector(work, _F_WORK))
     twist_map_bias_into(x, x_dot, exact, bias, _matrix(work, _F_ED))
-    return M_t, b_t, g_t, J_inv, T, bias
+    return M_t, b_t, g_t, J_inv, T, bias, d
+
+
+@njit
+def _copy_matrix(A):
+    """A C-contiguous copy of the (6, 6) matrix ``A`` (element by element, for the symbolic evaluation too)."""
+    out = np.empty((6, 6))
+    for r in range(6):
+        for c in range(6):
+            out[r, c] = A[r, c]
+    return out
 
 
 @njit
@@ -398,17 +451,14 @@ def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
     numpy.ndarray, shape (6,)
         ``x_ddot`` (m/s^2, rad/s^2); NaN if the pose is unreachable.
     """
-    work = np.empty(_F_SIZE)
-    M_t, b_t, g_t, J_inv, _, bias = _twist_terms(x, x_dot, packed, exact, work)
-    rhs = np.empty(6)
-    _acceleration_from_terms(M_t, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale, rhs)
-    return rhs
+    return acceleration_from_terms(twist_terms(x, x_dot, packed, exact, np.empty(_F_SIZE)), x, tau, wrench, exact, scale)
 
 
 @njit
-def _acceleration_from_terms(M_t, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale, out) -> None:
-    """The solve of :func:`forward_dynamics` from the twist-coordinate terms, into ``out`` (6,).
-    Overwrites ``M_t`` (its Cholesky factor)."""
+def acceleration_from_terms(terms, x, tau, wrench, exact, scale):
+    """:func:`forward_dynamics` from the :func:`twist_terms` at ``x`` (not modified): ``x_ddot`` (6,)."""
+    M_t, b_t, g_t, J_inv, _, bias, _ = terms
+    out = np.empty(6)
     for k in range(6):
         actuated = 0.0
         inertial = 0.0
@@ -416,8 +466,9 @@ def _acceleration_from_terms(M_t, b_t, g_t, J_inv, bias, x, tau, wrench, exact, 
             actuated += J_inv[i, k] * tau[i]
             inertial += M_t[k, i] * bias[i]
         out[k] = (actuated + wrench[k] - scale[1] * (inertial + b_t[k]) - scale[2] * g_t[k]) / scale[0]
-    cholesky_solve_in_place(M_t, out)
+    cholesky_solve_in_place(_copy_matrix(M_t), out)
     twist_map_solve_into(x, out, exact, out)
+    return out
 
 
 @njit
@@ -461,9 +512,15 @@ def actuator_forces(x, x_dot, accelerations, wrench, offset, packed, exact, scal
         The forces, one column per acceleration; NaN where the pose is unreachable or
         singular.
     """
-    work = np.empty(_F_SIZE + 6)
-    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed, exact, work[0:_F_SIZE])
-    twist_rate = work[_F_SIZE : _F_SIZE + 6]
+    terms = twist_terms(x, x_dot, packed, exact, np.empty(_F_SIZE))
+    return forces_from_terms(terms, accelerations, wrench, offset, scale)
+
+
+@njit
+def forces_from_terms(terms, accelerations, wrench, offset, scale):
+    """:func:`actuator_forces` from the :func:`twist_terms` at the state (not modified): (6, n) forces (N)."""
+    M_t, b_t, g_t, J_inv, T, bias, _ = terms
+    twist_rate = np.empty(6)
     n = accelerations.shape[1]
     out = np.empty((6, n))
     for k in range(n):
@@ -615,47 +672,20 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
     :func:`forward_dynamics`: ``M0_t (T dq) = [f; n] - dM_t (T x_ddot) - (dM_t dT/dt x_dot + db_t) - dg_t``
     with every plant term scaled by the plant's ``scale`` and every model term by the model's.
     """
-    work = np.empty(2 * _F_SIZE)
-    M_t, b_t, g_t, _, T, bias = _twist_terms(x, x_dot, packed_plant, exact, work[0:_F_SIZE])
-    rhs = np.empty(6)
-    _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
-                            exact, work[_F_SIZE : 2 * _F_SIZE], rhs)
-    return rhs
+    plant_terms = twist_terms(x, x_dot, packed_plant, exact, np.empty(_F_SIZE))
+    model_terms = twist_terms(x, x_dot, packed_model, exact, np.empty(_F_SIZE))
+    return uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, scale_plant, scale_model, exact)
 
 
 @njit
-def acceleration_and_uncertainty(x, x_dot, tau, wrench, packed_plant, scale_plant, packed_model, scale_model, exact):
-    """:func:`forward_dynamics` of the plant and :func:`lumped_uncertainty` against the model at
-    one state, the plant's dynamics terms computed once (what the sampled loop records).
-
-    Returns
-    -------
-    x_ddot, dq : numpy.ndarray, shape (6,)
-        The plant's acceleration and the lumped uncertainty (m/s^2, rad/s^2), the same values
-        as the two functions give.
-    """
-    work = np.empty(2 * _F_SIZE + 36)
-    M_t, b_t, g_t, J_inv, T, bias = _twist_terms(x, x_dot, packed_plant, exact, work[0:_F_SIZE])
-    factor = work[2 * _F_SIZE : 2 * _F_SIZE + 36].reshape((6, 6))
-    for r in range(6):
-        for c in range(6):
-            factor[r, c] = M_t[r, c]
-    x_ddot = np.empty(6)
-    _acceleration_from_terms(factor, b_t, g_t, J_inv, bias, x, tau, wrench, exact, scale_plant, x_ddot)
-    dq = np.empty(6)
-    _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
-                            exact, work[_F_SIZE : 2 * _F_SIZE], dq)
-    return x_ddot, dq
-
-
-@njit
-def _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, scale_plant, packed_model, scale_model,
-                            exact, work, out) -> None:
-    """The rest of :func:`lumped_uncertainty` from the plant's twist-coordinate terms, into ``out``
-    (6,); ``work`` (``_F_SIZE``) receives the model's terms."""
-    M0_t, b0_t, g0_t, _, _, _ = _twist_terms(x, x_dot, packed_model, exact, work)
+def uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, scale_plant, scale_model, exact):
+    """:func:`lumped_uncertainty` from the plant's and the model's :func:`twist_terms` at ``x``
+    (neither modified): ``dq`` (6,) (m/s^2, rad/s^2)."""
+    M_t, b_t, g_t, _, T, bias, _ = plant_terms
+    M0_t, b0_t, g0_t, _, _, _, _ = model_terms
     twist_rate = np.empty(6)
     matvec_into(T, x_ddot, twist_rate)
+    out = np.empty(6)
     for k in range(6):
         inertial = 0.0
         velocity = 0.0
@@ -665,8 +695,9 @@ def _uncertainty_from_terms(M_t, b_t, g_t, T, bias, x, x_dot, x_ddot, wrench, sc
         velocity += scale_plant[1] * b_t[k] - scale_model[1] * b0_t[k]
         gravity = scale_plant[2] * g_t[k] - scale_model[2] * g0_t[k]
         out[k] = (wrench[k] - inertial - velocity - gravity) / scale_model[0]
-    cholesky_solve_in_place(M0_t, out)
+    cholesky_solve_in_place(_copy_matrix(M0_t), out)
     twist_map_solve_into(x, out, exact, out)
+    return out
 
 
 @njit

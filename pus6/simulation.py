@@ -24,7 +24,6 @@ reason in ``result.failure``; the samples up to that point are kept.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 import warnings
 from collections.abc import Callable, Mapping
@@ -34,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .control import Controller, ControllerOutput, Reference, lumped_uncertainty
+from .dynamics import rk4_substeps
 from .errors import InputError, NearSingularWarning, Pus6Error
 from .hardware.actuation import ACTUATION_SIGNALS, Actuation, Drives
 from .hardware.sensing import Sensing, SensingParameters
@@ -44,7 +44,7 @@ from .tables import indexed_names
 from .validation import check_vector
 from .trajectories import Trajectory
 
-__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer", "MAX_RK4_STEP", "rk4_substeps"]
+__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer"]
 
 Mode = Literal["continuous", "sampled"]
 #: Which implementation runs a sampled run (:mod:`pus6.compiled`).
@@ -80,17 +80,6 @@ MEASURED_SIGNALS: dict[str, str] = {
 #: Default pose-error bound (m or rad) beyond which a run counts as diverged.
 DIVERGENCE_LIMIT = 0.1
 
-#: Longest RK4 step of the plant between two samples (s), with ideal actuators: one step per
-#: sample at h = 1 ms. Measured (docs/fmu.md, Speed): open loop, 0.3 s at 1 ms differs from
-#: 1/64 ms by 4e-11 rad (fourth order: 2e-13 at 0.25 ms); in closed loop (paper case 1) 1, 2, 4,
-#: 8 and 32 steps per sample all differ from 16 by 2-5e-9 m, the loop's amplification of
-#: round-off, against tracking errors of 6e-5 m. The plant FMUs' ``max_step`` defaults to it.
-MAX_RK4_STEP = 1e-3
-
-
-def rk4_substeps(step: float, max_step: float = MAX_RK4_STEP) -> int:
-    """RK4 steps per sample period ``step`` (s) so that each is at most ``max_step`` (s); at least 1."""
-    return max(1, math.ceil(step / max_step - 1e-9))
 
 
 @dataclasses.dataclass
@@ -293,8 +282,8 @@ def simulate(
     step : float
         Sampled mode: the sampling period ``h`` (s). Continuous mode: the recording step (s).
     substeps : int, optional
-        Sampled mode: RK4 steps of the plant per sample; default :func:`rk4_substeps`
-        (each at most :data:`MAX_RK4_STEP`, 1 ms).
+        Sampled mode: RK4 steps of the plant per sample; default
+        :func:`pus6.dynamics.rk4_substeps` (each at most :data:`pus6.dynamics.MAX_RK4_STEP`, 1 ms).
     integrator : {"scipy", "rk4"}
         Continuous mode: adaptive ``solve_ivp`` (DOP853, ``rtol``, ``atol``) or fixed-step RK4.
     integration_step : float, optional

@@ -45,6 +45,7 @@ from pus6.control import AdeNftsmParameters, DigitalAdeNftsmParameters
 from pus6.control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
 from pus6.metrics import PAPER_REPORTED, compute_metrics
 from pus6.scenario import CONTROLLER_KINDS, Scenario, load_scenario
+from pus6.dynamics import MAX_RK4_STEP
 from pus6.simulation import SimulationResult
 
 REPO = Path(__file__).resolve().parent.parent
@@ -509,7 +510,8 @@ def render_sampling(plan: Plan, meta: dict[str, Any], runs: dict[str, dict[str, 
         "5 % error on M, C and G), either in continuous time (controller state integrated with the plant by "
         f"DOP853, rtol 1e-8, recorded every {CONTINUOUS_RECORDING * 1e3:g} ms) or sampled with a plain zero-order "
         "hold at period h: forces held over each period, the estimate advanced by one explicit-Euler step "
-        "(`Controller.sample`), plant integrated by RK4 with substeps of at most 0.25 ms. A run stops early when "
+        f"(`Controller.sample`), plant integrated by RK4 with substeps of at most {MAX_RK4_STEP * 1e3:g} ms. A run "
+        "stops early when "
         "the pose error exceeds 0.1 m or rad (the simulator's divergence check).",
         "",
         f"Run lengths: {plan.duration:g} s for the continuous reference and for h = "
@@ -699,7 +701,8 @@ def render_comparison(plan: Plan, meta: dict[str, Any], runs: dict[str, dict[str
         f"Every controller kind of `pus6 run` on both cases, {plan.duration:g} s each (requested; an unstable run "
         "stops early at the simulator's divergence check, 0.1 m or rad), in three settings: the continuous-time "
         f"loop (DOP853, rtol 1e-8, recorded every {CONTINUOUS_RECORDING * 1e3:g} ms) and sampled with a zero-order "
-        "hold at h = 1 ms and 10 ms (plant integrated by RK4, substeps ≤ 0.25 ms). Plant with 5 % error on M, C, "
+        f"hold at h = 1 ms and 10 ms (plant integrated by RK4, substeps ≤ {MAX_RK4_STEP * 1e3:g} ms). Plant with 5 % "
+        "error on M, C, "
         "G; controllers use the nominal model.",
         "",
         "* `digital-ade-nftsm` is designed for its period h (gains by pole placement, [control.md](control.md)). Its "

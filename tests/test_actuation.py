@@ -11,6 +11,7 @@ from scipy.optimize import brentq
 
 from pus6.cli import _metrics_table
 from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Reference
+from pus6.dynamics import rk4_substeps
 from pus6.errors import InputError, ParameterError, ScenarioError, SingularConfigurationError, UnreachablePoseError
 from pus6.hardware import Actuation
 from pus6.hardware.actuation import ACTUATION_SIGNALS, DriveState, EndStopError, advance
@@ -97,7 +98,8 @@ def test_force_chain_pieces():
 
 def test_substeps_resolve_the_fastest_drive_term():
     plant = Mechanism.paper()
-    assert Actuation().substeps(plant, 1e-3) == 4  # its own cap MAX_SUBSTEP (0.25 ms)
+    assert Actuation().substeps(plant, 1e-3) == 1  # as the ideal actuators (MAX_RK4_STEP, 1 ms)
+    assert Actuation().substeps(plant, 1e-2) == 10
     act = Actuation(coulomb_friction=8.0, friction_velocity=1e-3)
     tau = plant.params.slider_mass * 1e-3 / 8.0
     assert act.substeps(plant, 1e-3) == math.ceil(1e-3 / tau)
@@ -177,7 +179,7 @@ def test_no_actuation_is_bitwise_the_plain_zero_order_hold_loop():
         xs.append(x)
         taus.append(out.tau)
         if k < 100:
-            x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench(t), 1e-3, 4)
+            x, x_dot = plant.integrate_held(x, x_dot, out.tau, wrench(t), 1e-3, rk4_substeps(1e-3))
     assert np.array_equal(result.x, np.array(xs))
     assert np.array_equal(result.tau, np.array(taus))
     assert set(result.signals) == set(SIGNALS)

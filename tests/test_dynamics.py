@@ -416,19 +416,31 @@ def test_forward_dynamics_in_twist_coordinates_equals_the_pose_coordinate_solve(
     assert worst < 1e-12
 
 
-def test_acceleration_and_uncertainty_equal_the_two_kernels_bit_for_bit(mech, mech_payload):
-    """The sampled loops' shared-terms kernel gives exactly forward_dynamics and lumped_uncertainty."""
-    from pus6.dynamics import acceleration_and_uncertainty, forward_dynamics, lumped_uncertainty
+def test_from_terms_kernels_equal_the_kernels_bit_for_bit(mech, mech_payload):
+    """The sampled loop's shared twist_terms give exactly forward_dynamics, lumped_uncertainty,
+    actuator_forces, slider_positions and pose_condition, and are not modified by their users."""
+    from pus6.conditioning import homogenised_condition, pose_condition
+    from pus6.dynamics import (TWIST_TERMS_SIZE, acceleration_from_terms, actuator_forces, forces_from_terms,
+                               forward_dynamics, lumped_uncertainty, twist_terms, uncertainty_from_terms)
+    from pus6.kinematics import slider_positions
 
     plant = mech_payload.with_model_error(0.1, -0.2, 0.05)
     (pp, ps), (mp, ms) = (plant._packed, plant._scale), (mech._packed, mech._scale)
     rng = np.random.default_rng(33)
     for x, xd in zip(random_poses(rng, 50), random_rates(rng, 50)):
-        tau, w = rng.uniform(-50, 50, 6), rng.uniform(-5, 5, 6)
-        x_ddot, dq = acceleration_and_uncertainty(x, xd, tau, w, pp, ps, mp, ms, True)
-        expected = forward_dynamics(x, xd, tau, w, pp, True, ps)
-        assert np.array_equal(x_ddot, expected)
-        assert np.array_equal(dq, lumped_uncertainty(x, xd, expected, w, pp, ps, mp, ms, True))
+        tau, w, columns = rng.uniform(-50, 50, 6), rng.uniform(-5, 5, 6), rng.uniform(-2, 2, (6, 3))
+        plant_terms = twist_terms(x, xd, pp, True, np.empty(TWIST_TERMS_SIZE))
+        model_terms = twist_terms(x, xd, mp, True, np.empty(TWIST_TERMS_SIZE))
+        before = [t.copy() for t in (*plant_terms, *model_terms)]
+        x_ddot = acceleration_from_terms(plant_terms, x, tau, w, True, ps)
+        assert np.array_equal(x_ddot, forward_dynamics(x, xd, tau, w, pp, True, ps))
+        dq = uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, w, ps, ms, True)
+        assert np.array_equal(dq, lumped_uncertainty(x, xd, x_ddot, w, pp, ps, mp, ms, True))
+        forces = forces_from_terms(model_terms, columns, w, True, ms)
+        assert np.array_equal(forces, actuator_forces(x, xd, columns, w, True, mp, True, ms))
+        assert np.array_equal(plant_terms[6], slider_positions(x, pp))
+        assert homogenised_condition(plant_terms[3], plant._length) == pose_condition(x, pp, plant._length)
+        assert all(np.array_equal(t, b) for t, b in zip((*plant_terms, *model_terms), before))
         assert np.abs(dq).max() > 1e-3  # the plant and the model differ
 
 

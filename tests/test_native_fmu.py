@@ -19,6 +19,7 @@ from fmpy import read_model_description
 from native_tools import ERROR, OK, Instance
 from pus6 import Mechanism
 from pus6.cosim import cosimulate
+from pus6.dynamics import rk4_substeps
 from pus6.metrics import compute_metrics
 from pus6.scenario import load_scenario
 
@@ -119,7 +120,7 @@ def test_plant_open_loop_equals_the_library_over_2_s(plant):
         _set_vector(plant, "tau", tau)
         _set_vector(plant, "wrench", wrench)
         assert plant.call("doStep", k * h, h) == OK
-        x, v = library.integrate_held(x, v, tau, wrench, h, 4)
+        x, v = library.integrate_held(x, v, tau, wrench, h, rk4_substeps(h))
         state = np.concatenate([_vector(plant, "x"), _vector(plant, "x_dot")])
         ref = np.concatenate([x, v])
         worst = max(worst, float(np.max(np.abs(state - ref) / np.maximum(np.abs(ref), 1e-3))))

@@ -20,6 +20,7 @@ import pytest
 from pus6 import Mechanism
 from pus6 import kinematics as kin
 from pus6.control import Reference
+from pus6.dynamics import rk4_substeps
 from pus6.errors import ConvergenceError, InputError, ParameterError, ScenarioError
 from pus6.hardware import Encoders, PoseEstimator, SensingParameters
 from pus6.hardware import sensing_kernels as sk
@@ -209,7 +210,7 @@ def test_ideal_sensing_is_the_exact_state_feedback_loop(case1):
         sample = trajectory.evaluate(t)
         ref = Reference(sample.x, sample.x_dot, sample.x_ddot)
         out, state = controller.sample(t, state, x, x_dot, ref, H)
-        x, x_dot = plant.integrate_held(x, x_dot, out.tau, case1.disturbance()(t), H, 4)
+        x, x_dot = plant.integrate_held(x, x_dot, out.tau, case1.disturbance()(t), H, rk4_substeps(H))
 
 
 def test_recorded_measurements_are_the_quantised_readings_of_n_samples_ago(case1):

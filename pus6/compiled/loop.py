@@ -29,10 +29,11 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
-from ..conditioning import CONDITION_SINGULAR, classify_condition, pose_condition
+from ..conditioning import CONDITION_SINGULAR, classify_condition, homogenised_condition
 from ..control import kernels
-from ..dynamics import acceleration_and_uncertainty, all_finite, integrate_held_from
-from ..kinematics import STATUS_OK, slider_positions, state_status
+from ..dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, all_finite, integrate_held_from, twist_terms
+from ..dynamics import uncertainty_from_terms
+from ..kinematics import STATUS_OK, state_status
 from ..simulation import SIGNALS
 
 __all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER", "DIGITAL", "NFTSM", "COMPUTED_TORQUE", "SMC"]
@@ -71,26 +72,28 @@ def _outside(d, lower, upper) -> bool:
 
 
 @njit
-def _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, packed, exact, scale):
+def _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, terms, scale):
     """:meth:`pus6.control.DigitalAdeNftsm.sample` with ``predict`` and ``implicit_reaching``:
-    ``tau`` (N), ``s``, the estimate used (``dq_hat``) and the next internal state."""
+    ``tau`` (N), ``s``, the estimate used (``dq_hat``) and the next internal state. ``terms``:
+    the model's :func:`pus6.dynamics.twist_terms` at the measured state."""
     r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
     e1, e2, s, rho, gamma, hg, updated = kernels.digital_errors(state, x, x_dot, x_d, x_d_dot, h, r1, r2, phi1, phi2, k2)
     q = updated if implicit_estimate else state
     s_target = kernels.reaching_target(s, hg, k1, k3, k4, delta)
     w_eq = kernels.acceleration_for(e1, e2, h, s, r1, r2, phi1, phi2)
     w = kernels.acceleration_for(e1, e2, h, s_target, r1, r2, phi1, phi2)
-    tau, _ = kernels.digital_forces(x, x_dot, x_d_ddot, w_eq, w, q, packed, exact, scale)
+    tau, _ = kernels.digital_forces_from_terms(terms, x_d_ddot, w_eq, w, q, scale)
     return tau, s, q, updated
 
 
 @njit
-def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale):
+def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale, terms):
     """One controller sample (``law`` of :data:`DIGITAL` ...): ``tau`` (N), ``s``, the estimate
     it used (``dq_hat``, zeros without one) and the next internal state. ``flag``: the digital
-    law's ``implicit_estimate``, or whether the NFTSM law carries the adaptive estimate (ADE-NFTSM)."""
+    law's ``implicit_estimate``, or whether the NFTSM law carries the adaptive estimate (ADE-NFTSM).
+    ``terms``: the model's :func:`pus6.dynamics.twist_terms` at ``x``, ``x_dot`` (the digital law uses them)."""
     if law == DIGITAL:
-        return _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale)
+        return _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, terms, scale)
     no_estimate = np.zeros(6)
     if law == NFTSM:  # Controller.sample: the continuous law, its state advanced by euler_step
         r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
@@ -196,6 +199,8 @@ def run_samples(
     # The plant's check of a sample's pose is the check of the previous step's end: done there,
     # except at the chunk's first sample. The model's is the same check when its geometry is.
     same_geometry = _same(model_packed, plant_packed)
+    model_work = np.empty(TWIST_TERMS_SIZE)
+    plant_work = np.empty(TWIST_TERMS_SIZE)
     for k in range(k0, k1):
         j = k - k0
         t = k * h
@@ -210,20 +215,21 @@ def run_samples(
             return k, HAND_OVER, x, x_dot, state
         if not same_geometry and not _pose_ok(x, model_packed, exact, tolerances):
             return k, HAND_OVER, x, x_dot, state
+        model_terms = twist_terms(x, x_dot, model_packed, exact, model_work)
         tau, s, q, next_state = _controller_sample(
-            law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale
+            law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale, model_terms
         )
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)
-        kappa = pose_condition(x, plant_packed, length)
+        plant_terms = twist_terms(x, x_dot, plant_packed, exact, plant_work)
+        kappa = homogenised_condition(plant_terms[3], length)  # pose_condition from the terms' J_inv
         if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
-        x_ddot, dq = acceleration_and_uncertainty(
-            x, x_dot, tau, wrench, plant_packed, plant_scale, model_packed, model_scale, exact
-        )
-        d = slider_positions(x, plant_packed)
+        x_ddot = acceleration_from_terms(plant_terms, x, tau, wrench, exact, plant_scale)
+        d = plant_terms[6]
         if not all_finite(x_ddot) or _outside(d, stroke_min, stroke_max):
             return k, HAND_OVER, x, x_dot, state
+        dq = uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
         if k < n_samples:
             x_next, x_dot_next, failed = integrate_held_from(
                 x, x_dot, x_ddot, tau, wrench, plant_packed, exact, plant_scale, h, substeps

@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import scalar_ops
 from .._jit import njit
-from ..dynamics import actuator_forces
+from ..dynamics import TWIST_TERMS_SIZE, actuator_forces, forces_from_terms, twist_terms
 
 __all__ = [
     "signed_power",
@@ -41,6 +41,7 @@ __all__ = [
     "surface_ahead",
     "estimate_update",
     "model_forces",
+    "digital_forces_from_terms",
     "pole_placement",
     "digital_forces",
     "clip_forces",
@@ -296,12 +297,19 @@ def digital_forces(x, x_dot, x_d_ddot, w_eq, w, q, packed, exact, scale):
     ``tau1 = J^-T (M0 (x_d_ddot + w_eq) + b0)`` (equivalent control), ``tau2 = J^-T M0 (w - w_eq)``
     (reaching), ``tau3 = -J^-T M0 q`` (estimate); accelerations in m/s^2, rad/s^2.
     """
+    terms = twist_terms(x, x_dot, packed, exact, np.empty(TWIST_TERMS_SIZE))
+    return digital_forces_from_terms(terms, x_d_ddot, w_eq, w, q, scale)
+
+
+@njit
+def digital_forces_from_terms(terms, x_d_ddot, w_eq, w, q, scale):
+    """:func:`digital_forces` from the model's :func:`pus6.dynamics.twist_terms` at the measured state."""
     columns = np.empty((6, 3))
     for i in range(6):
         columns[i, 0] = x_d_ddot[i] + w_eq[i]
         columns[i, 1] = w[i] - w_eq[i]
         columns[i, 2] = -q[i]
-    parts = model_forces(x, x_dot, columns, True, packed, exact, scale)
+    parts = forces_from_terms(terms, columns, np.zeros(6), True, scale)
     tau = np.empty(6)
     for i in range(6):
         tau[i] = parts[i, 0] + parts[i, 1] + parts[i, 2]

@@ -19,8 +19,8 @@ stage (:func:`advance`); the lag state is known in closed form at every stage ti
 slider end stops ``stroke_min``, ``stroke_max`` are checked after every substep: reaching one
 stops the run (:class:`EndStopError`).
 
-Between samples the integrator uses substeps of at most :data:`MAX_SUBSTEP` and at most the
-fastest time constant of the friction and speed-limiter terms on the lightest body a drive
+Between samples the integrator uses substeps of at most :data:`pus6.dynamics.MAX_RK4_STEP` and at most
+the fastest time constant of the friction and speed-limiter terms on the lightest body a drive
 moves, the slider itself (:meth:`Actuation.substeps`).
 """
 
@@ -33,13 +33,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..control._validation import positive_scalar
+from ..dynamics import MAX_RK4_STEP, rk4_substeps
 from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
 from ..mechanism import Mechanism
 from ..validation import format_values
 from . import actuation_kernels as _kernels
 
 __all__ = [
-    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "MAX_SUBSTEP",
+    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS",
 ]
 
 #: Signals recorded by a simulation with actuation (each (N, 6)), besides
@@ -53,11 +54,6 @@ ACTUATION_SIGNALS: dict[str, str] = {
     "friction_loss": "energy dissipated by rail friction since t = 0 (J)",
 }
 
-#: Longest RK4 substep between samples with the drive model (s). Finer than the 1 ms of ideal
-#: actuators (:data:`pus6.simulation.MAX_RK4_STEP`): the speed limiter and the force clip are
-#: only piecewise smooth, and the drive model's checks (docs/actuation.md: power balance, creep
-#: speed, limiter) were made at this step.
-MAX_SUBSTEP = 2.5e-4
 
 
 class EndStopError(UnreachablePoseError):
@@ -160,19 +156,20 @@ class Actuation:
         return bool(np.isfinite(self.speed_limit).any())
 
     def substeps(self, plant: Mechanism, h: float) -> int:
-        """RK4 substeps per sample period ``h`` (s): each at most :data:`MAX_SUBSTEP` and at most
+        """RK4 substeps per sample period ``h`` (s): each at most :data:`pus6.dynamics.MAX_RK4_STEP`
+        (as for ideal actuators) and at most
         the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
         and speed-limiter terms, with ``m_b`` the slider mass (the lightest body a drive moves:
         every slider-space mass matrix is at least ``m_b I``)."""
         mass = plant.params.slider_mass
-        dt = MAX_SUBSTEP
+        dt = MAX_RK4_STEP
         if self.coulomb_friction.max() > 0:
             dt = min(dt, mass * self.friction_velocity / float(self.coulomb_friction.max()))
         if self.viscous_friction.max() > 0:
             dt = min(dt, mass / float(self.viscous_friction.max()))
         if self.has_speed_limit:
             dt = min(dt, mass / self.speed_limit_gain)
-        return max(1, int(math.ceil(h / dt - 1e-9)))
+        return rk4_substeps(h, dt)
 
     # ------------------------------------------------------------------ force chain
     def saturate(self, command: np.ndarray) -> np.ndarray:
