@@ -91,6 +91,13 @@ class Disturbance(abc.ABC):
     def __call__(self, t: float) -> np.ndarray:
         """Wrench ``[f (N); n (N m)]`` at P, world frame, at time ``t`` (s); shape (6,)."""
 
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        """The wrench at each of ``times`` (s), shape (N, 6): the same numbers, bit for bit, as
+        calling the disturbance at each time (the compiled loop takes a chunk of samples at
+        once). Raises as the call does where the wrench is not defined. Subclasses replace this
+        per-time loop with array arithmetic."""
+        return np.array([np.asarray(self(float(t)), dtype=float) for t in times]).reshape(len(times), 6)
+
     @property
     def step_times(self) -> tuple[float, ...]:
         """Times (s) at which the wrench jumps, increasing; none by default."""
@@ -120,6 +127,9 @@ class NoDisturbance(Disturbance):
     def __call__(self, t: float) -> np.ndarray:
         return np.zeros(6)
 
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        return np.zeros((len(times), 6))
+
     @property
     def label(self) -> str:
         return "none"
@@ -148,6 +158,11 @@ class SinusoidDisturbance(Disturbance):
 
     def __call__(self, t: float) -> np.ndarray:
         return self.offset + self.amplitude * math.sin(self.omega * t + self.phase)
+
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        # math.sin per time, as the call (numpy's sin may round differently)
+        sines = np.array([math.sin(self.omega * float(t) + self.phase) for t in times])
+        return self.offset + self.amplitude * sines[:, None]
 
     @property
     def label(self) -> str:
@@ -179,6 +194,11 @@ class StepDisturbance(Disturbance):
     def __call__(self, t: float) -> np.ndarray:
         inside = scalar_ops.both(self.start < t, t < self.end)  # no branch: pus6.codegen evaluates it on a symbol
         return np.array([scalar_ops.select(inside, v, 0.0) for v in self.value])
+
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        times = np.asarray(times, dtype=float)
+        inside = (self.start < times) & (times < self.end)
+        return np.where(inside[:, None], self.value, 0.0)
 
     @property
     def step_times(self) -> tuple[float, ...]:
@@ -278,6 +298,17 @@ class CsvDisturbance(Disturbance):
         u = (t - t0) / (t1 - t0)
         return (1.0 - u) * self.wrench[k - 1] + u * self.wrench[k]
 
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        times = np.asarray(times, dtype=float)
+        start, end = self.time_span
+        outside = ~((start <= times) & (times <= end))
+        if outside.any():
+            self(float(times[np.argmax(outside)]))  # raises, naming the first time outside
+        k = np.minimum(np.searchsorted(self.time, times, side="right"), self.time.size - 1)
+        t0, t1 = self.time[k - 1], self.time[k]
+        u = ((times - t0) / (t1 - t0))[:, None]
+        return (1.0 - u) * self.wrench[k - 1] + u * self.wrench[k]
+
     @property
     def time_span(self) -> tuple[float, float]:
         return (float(self.time[0]), float(self.time[-1]))
@@ -307,6 +338,12 @@ class SumDisturbance(Disturbance):
         total = np.zeros(6)
         for part in self.parts:
             total += part(t)
+        return total
+
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        total = np.zeros((len(times), 6))
+        for part in self.parts:
+            total += part.at_times(times)
         return total
 
     @property

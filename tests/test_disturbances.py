@@ -155,3 +155,25 @@ def test_arrays_raise_input_errors_naming_rows():
         CsvDisturbance([0.0, 1.0, 1.0], np.zeros((3, 6)))
     with pytest.raises(InputError, match=r"wrench must have shape \(2, 6\)"):
         CsvDisturbance([0.0, 1.0], np.zeros((2, 3)))
+
+
+def test_at_times_equals_the_calls_bit_for_bit():
+    """Every kind's array evaluation (what the compiled loop uses) gives exactly the calls' numbers;
+    outside a sample table's span it raises as the call does."""
+    rng = np.random.default_rng(5)
+    table = CsvDisturbance(np.array([0.0, 0.7, 2.0, 5.0]), rng.normal(size=(4, 6)))
+    kinds = [
+        NoDisturbance(),
+        SinusoidDisturbance(rng.normal(size=6), 0.5, phase=0.3, offset=rng.normal(size=6)),
+        StepDisturbance(rng.normal(size=6), 1.0, 3.0),
+        table,
+    ]
+    kinds.append(SumDisturbance(kinds))
+    times = np.arange(0, 5001) * 1e-3
+    for d in kinds:
+        expected = np.array([d(t) for t in times])
+        got = d.at_times(times)
+        assert got.shape == (times.size, 6) and np.array_equal(got, expected), d
+    assert np.any(kinds[2].at_times(times) != 0.0) and np.any(kinds[2].at_times(times) == 0.0)
+    with pytest.raises(InputError, match=r"got t = 5.001 s"):
+        table.at_times(np.array([4.0, 5.001]))

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .. import disturbances
 from ..control import Controller
 from ..errors import Pus6Error
 from ..simulation import SIGNALS, Disturbance, Progress, SimulationResult, _Recorder
@@ -129,6 +130,11 @@ def _wrenches(disturbance: Disturbance, k0: int, k1: int, h: float) -> np.ndarra
     """The wrenches (N, N m) at samples ``k0 .. k1 - 1``, shape (k1 - k0, 6), cut short before
     the first sample whose wrench cannot be evaluated or is not 6 numbers (the Python loop
     meets that sample and reports it as it does)."""
+    if isinstance(disturbance, disturbances.Disturbance):
+        try:
+            return np.ascontiguousarray(disturbance.at_times(np.arange(k0, k1) * h), dtype=float)
+        except Exception:  # noqa: BLE001 - some sample fails: find it one time at a time below
+            pass
     out = np.empty((k1 - k0, 6))
     for j, k in enumerate(range(k0, k1)):
         try:
