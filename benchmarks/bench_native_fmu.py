@@ -3,7 +3,8 @@
 Measured in one run, on the same machine, with the same scenario (paper-case1, h = 1 ms):
 
 1. **per call** – µs per ``fmi2DoStep`` of each native FMU (the plant with its default
-   ``max_step`` = 0.25 ms, i.e. 4 RK4 substeps per step, and with ``max_step`` = h, 1 substep),
+   ``max_step`` = 1 ms = h, one RK4 step per step, and with ``max_step`` = 0.25 ms, the former
+   default, 4 substeps),
    and µs to read the plant's ``dq`` after new inputs (direct feedthrough, computed when read);
 2. **pus6's fmpy master** (:func:`pus6.cosim.cosimulate`, Gauss-Seidel) – the closed loop
    through the native FMUs, through the pythonfmu FMUs, and in-process
@@ -54,8 +55,12 @@ from pus6.scenario import load_scenario  # noqa: E402
 
 FMUSIM = ROOT.parent / "shared" / "tools" / "fmi-hosts" / "fmusim"
 H = 1e-3
+#: The plant's former default max_step (s): 4 RK4 substeps per 1-ms step, measured for comparison.
+FINE_STEP = 2.5e-4
 #: Simulated time of the fmusim run (s): the open-loop plant stays near its equilibrium this long.
 FMUSIM_DURATION = 3.0
+#: Repeats of each closed-loop run; the fastest is shown.
+REPEATS = 3
 #: fmusim runs per setting (wall and CPU time summed over them).
 FMUSIM_REPEATS = 5
 
@@ -86,8 +91,9 @@ def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float, float]
     hold = Mechanism.paper().with_model_error(0.05, 0.05, 0.05).inverse_dynamics(
         [0.0, 0.42, 0.0, 0.0, 0.0, 0.0], np.zeros(6), np.zeros(6))
     rows = []
-    cases = (("plant, max_step 0.25 ms (4 RK4 substeps)", "plant", {"x_dot0[2]": 0.0, "x_dot0[5]": 0.0}),
-             ("plant, max_step 1 ms (1 RK4 substep)", "plant", {"x_dot0[2]": 0.0, "x_dot0[5]": 0.0, "max_step": H}),
+    cases = (("plant, default max_step 1 ms (1 RK4 step)", "plant", {"x_dot0[2]": 0.0, "x_dot0[5]": 0.0}),
+             ("plant, max_step 0.25 ms (4 RK4 substeps)", "plant",
+              {"x_dot0[2]": 0.0, "x_dot0[5]": 0.0, "max_step": FINE_STEP}),
              ("controller (digital ADE-NFTSM)", "controller", {}),
              ("scenario (paper case 1)", "scenario", {}))
     for label, role, extra in cases:
@@ -144,38 +150,53 @@ class Run:
 
 
 def closed_loop(native: Path, python: Path | None, duration: float) -> list[Run]:
-    """paper-case1 over ``duration`` s in pus6's master (native, native max_step = h, pythonfmu) and in-process."""
+    """paper-case1 over ``duration`` s in pus6's master (native, native max_step 0.25 ms, pythonfmu) and in-process."""
     scenario = load_scenario("paper-case1")
     runs = [("native FMUs, pus6 master", native, None),
-            ("native FMUs, plant max_step = h, pus6 master", native, {"plant": {"max_step": H}})]
+            ("native FMUs, plant max_step 0.25 ms, pus6 master", native, {"plant": {"max_step": FINE_STEP}})]
     if python is not None:
         runs.append(("pythonfmu FMUs, pus6 master", python, None))
     rows = []
     for label, folder, extra in runs:
-        marks: list[tuple[float, float]] = []
-        start = time.perf_counter()
-        result = cosimulate(scenario, duration=duration, fmu_dir=folder, parameters=extra,
-                            progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
-        end, cpu_end = time.perf_counter(), time.process_time()
-        assert result.stable, (label, result.failure)
-        # The loop from its first report (after step 0) to the end; loading and initialising before it.
-        rows.append(Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start))
-    start, cpu = time.perf_counter(), time.process_time()
-    result = scenario.run(duration=duration)
-    rows.append(Run("in-process (Scenario.run)", duration, time.perf_counter() - start, time.process_time() - cpu))
-    assert result.stable
+        repeats = []
+        for _ in range(REPEATS):
+            marks: list[tuple[float, float]] = []
+            start = time.perf_counter()
+            result = cosimulate(scenario, duration=duration, fmu_dir=folder, parameters=extra,
+                                progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
+            end, cpu_end = time.perf_counter(), time.process_time()
+            assert result.stable, (label, result.failure)
+            # The loop from its first report (after step 0) to the end; loading and initialising before it.
+            repeats.append(Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start))
+        rows.append(_best(repeats))
+    repeats = []
+    for _ in range(REPEATS):
+        start, cpu = time.perf_counter(), time.process_time()
+        result = scenario.run(duration=duration)
+        repeats.append(Run("in-process (Scenario.run)", duration, time.perf_counter() - start, time.process_time() - cpu))
+        assert result.stable
+    rows.append(_best(repeats))
     return rows
 
 
+def _best(repeats: list[Run]) -> Run:
+    """The repeat with the shortest wall time (the machine's noise only ever adds time)."""
+    return min(repeats, key=lambda run: run.wall)
+
+
 def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
-    """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step = h."""
+    """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step 0.25 ms."""
     exe = build_c_loop_master(scratch)
     scenario = load_scenario("paper-case1")
     rows = []
-    for label, extra in (("C master, native FMUs", None), ("C master, native FMUs, plant max_step = h", {"plant": {"max_step": H}})):
-        result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
-        assert not result.failure, (label, result.failure)
-        rows.append(Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds))
+    for label, extra in (("C master, native FMUs", None),
+                         ("C master, native FMUs, plant max_step 0.25 ms", {"plant": {"max_step": FINE_STEP}})):
+        repeats = []
+        for _ in range(REPEATS):
+            result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
+            assert not result.failure, (label, result.failure)
+            repeats.append(Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds))
+        rows.append(_best(repeats))
     return rows
 
 
@@ -188,8 +209,8 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
     inputs.write_text("time," + ",".join(f"tau[{i}]" for i in range(1, 7)) + "\n"
                       + "\n".join(",".join(repr(float(v)) for v in (t, *hold)) for t in (0.0, duration)) + "\n")
     rows = []
-    for label, extra in (("fmusim, plant alone, max_step 0.25 ms", []),
-                         ("fmusim, plant alone, max_step 1 ms", ["--start-value", "max_step", repr(H)])):
+    for label, extra in (("fmusim, plant alone, default max_step 1 ms", []),
+                         ("fmusim, plant alone, max_step 0.25 ms", ["--start-value", "max_step", repr(FINE_STEP)])):
         command = [str(FMUSIM), "--interface-type", "cs", "--stop-time", repr(duration), "--output-interval", repr(H),
                    "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
                    *extra, str((native / "Pus6Plant.fmu").resolve())]
@@ -238,7 +259,7 @@ def main() -> None:
             print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
         loop = closed_loop(native, python, args.duration)
         hosts = [*c_master(native, args.duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
-        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s; fmusim {FMUSIM_REPEATS} x {FMUSIM_DURATION:g} s, plant alone)':<52} "
+        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s, best of {REPEATS}; fmusim {FMUSIM_REPEATS} x {FMUSIM_DURATION:g} s, plant alone)':<52} "
               f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
         for run in [*loop, *hosts]:
             print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
@@ -250,7 +271,7 @@ def main() -> None:
             verdicts = ", ".join("PASS" if value >= required else "MISS" for value in (measured, cpu_measured))
             print(f"{label:<60} {measured:7.1f}x {cpu_measured:7.1f}x {'>= ' + format(required, 'g') + 'x':>9}  {verdicts}")
         print("(the CPU column divides by the CPU time the run used: what the same run reaches on an idle machine, "
-              "roughly; the default max_step is 0.25 ms, the max_step = h rows show the 1-substep option)")
+              "roughly; the default max_step is 1 ms = h, the 0.25-ms rows show the former default of 4 substeps)")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     sys.stdout.flush()
