@@ -1,6 +1,6 @@
 """Benchmark of ``pus6 sweep`` (pus6/sweeps): a Monte Carlo sweep of paper case 1 on a LocalCluster.
 
-Run with ``python benchmarks/bench_sweep.py [--runs 200] [--duration 10] [--scaling-runs 16]``.
+Run with ``python benchmarks/bench_sweep.py [--runs 200] [--duration 10] [--scaling-runs 48]``.
 
 1. ``--runs`` points of paper case 1 cut to ``--duration`` s (the mass error ``eps_M`` drawn
    uniformly in [-0.3, 0.3]) on a LocalCluster of one worker process per CPU: the wall time
@@ -53,13 +53,22 @@ def timed_sweep(text: str, **options) -> tuple[float, list[dict]]:
         return seconds, outcome.table.rows
 
 
+def _warm_up() -> None:
+    """Load pus6 and its compiled kernels in this (worker) process: one short compiled run."""
+    from pus6.scenario import load_scenario
+
+    load_scenario("paper-case1").run(duration=0.05)
+
+
 def throughput(workers: int, runs: int, duration: float) -> tuple[float, float]:
     """Runs per second and wall time on a started, warmed LocalCluster of ``workers`` processes."""
-    from distributed import LocalCluster
+    from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster:
-        timed_sweep(sweep_text(2 * workers, 0.05, seed=99), scheduler=cluster.scheduler_address)  # warm-up
+        with Client(cluster) as client:
+            client.run(_warm_up)  # on every worker: a sweep's tasks may all land on the first one
+        timed_sweep(sweep_text(2 * workers, 0.05, seed=99), scheduler=cluster.scheduler_address)  # and the sweep path
         seconds, rows = timed_sweep(sweep_text(runs, duration, seed=2), scheduler=cluster.scheduler_address)
     assert all(row["status"] == "ok" for row in rows), "a benchmark run failed"
     return runs / seconds, seconds
@@ -69,7 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200, help="points of the full sweep (default 200)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per point (default 10)")
-    parser.add_argument("--scaling-runs", type=int, default=16, help="points per 1-/2-worker measurement (default 16)")
+    parser.add_argument("--scaling-runs", type=int, default=48, help="points per 1-/2-worker measurement (default 48)")
     args = parser.parse_args()
     cpus = os.cpu_count() or 1
     print(f"load average before: {os.getloadavg()[0]:.1f} on {cpus} CPUs (numbers are pessimistic above ~0.5 per CPU)")
