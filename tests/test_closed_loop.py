@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from pus6.control import AdeNftsm, design_gains
+from pus6.dynamics import MAX_RK4_STEP, rk4_substeps
 from pus6.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.simulation import SimulationResult, simulate
@@ -125,6 +126,33 @@ def test_sampled_plant_integration_converges_with_substeps(case1, which):
     assert all(r.stable for r in runs)
     differences = [max_difference(a, b) for a, b in itertools.pairwise(runs)]
     np.testing.assert_allclose(orders(differences), 4.0, atol=0.3)
+
+
+def test_the_default_rk4_step_is_converged(case1):
+    """The default plant step (one RK4 step per 1-ms sample): open loop over 0.3 s under
+    unbalanced forces (a 0.2 m / rad excursion), the error against 64 steps per sample is below
+    1e-10 and falls 16-fold per halving (fourth order); in closed loop 1 and 4 steps per sample
+    differ by less than 1e-8 m, the size of the loop's round-off amplification."""
+    assert MAX_RK4_STEP == 1e-3 and rk4_substeps(1e-3) == 1 and rk4_substeps(1e-2) == 10
+    assert rk4_substeps(1e-3, 2.5e-4) == 4 and rk4_substeps(1.0000000001e-3) == 1
+    plant = case1.plant()
+    x0, _ = case1.initial_state
+    tau = plant.inverse_dynamics(x0, np.zeros(6), np.zeros(6)) + np.array([1.0, -0.5, 0.5, 0.2, -0.4, 0.6])
+
+    def open_loop(substeps: int) -> np.ndarray:
+        x, v = np.array(x0, dtype=float), np.array([0.01, -0.005, 0.0, 0.05, 0.02, -0.05])
+        for _ in range(300):
+            x, v = plant.integrate_held(x, v, tau, np.zeros(6), 1e-3, substeps)
+        return x
+
+    reference = open_loop(64)
+    errors = [np.abs(open_loop(n) - reference).max() for n in (1, 2, 4)]
+    assert np.abs(reference - x0).max() > 0.1 and errors[0] < 1e-10
+    np.testing.assert_allclose(orders(errors), 4.0, atol=0.3)
+    default = run(case1, case1.controller(), mode="sampled", step=1e-3)
+    fine = run(case1, case1.controller(), mode="sampled", step=1e-3, substeps=4)
+    assert default.stable and fine.stable
+    assert 0.0 < max_difference(default, fine) < 1e-8
 
 
 def test_a_diverging_run_is_reported_unstable_with_its_reason(case1):
