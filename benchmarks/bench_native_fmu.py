@@ -15,7 +15,8 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    as pus6's master, no Python) over the three native FMUs, and fmusim (the FMI standard's
    reference simulator, ../shared/tools/fmi-hosts) running the native plant alone under its
    holding forces, five runs of 3 s each, recording one variable (open loop the platform's equilibrium is
-   unstable: round-off makes it topple after about 4 s).
+   unstable: round-off makes it topple after about 4 s); the loading of the FMU, timed as the
+   same runs stopped after one step, is subtracted and shown as setup.
 
 Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
 the load average at the start and the end: on a shared machine the wall-clock factors are
@@ -62,7 +63,7 @@ FMUSIM_DURATION = 3.0
 #: Repeats of each closed-loop run; the fastest is shown.
 REPEATS = 3
 #: fmusim runs per setting (wall and CPU time summed over them).
-FMUSIM_REPEATS = 5
+FMUSIM_REPEATS = 10
 
 
 def native_fmus(folder: Path | None, scratch: Path) -> Path:
@@ -201,7 +202,9 @@ def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
 
 
 def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
-    """The native plant alone in fmusim under holding forces (wall includes fmusim's loading of the FMU)."""
+    """The native plant alone in fmusim under holding forces. fmusim reports no times of its own:
+    the loading of the FMU (unpacking, parsing, instantiating) is the time of the same command
+    stopped after one step, subtracted as the setup of the other rows is."""
     if not FMUSIM.is_file():
         return []
     hold = Mechanism.paper().inverse_dynamics([0.0, 0.42, 0.0, 0.0, 0.0, 0.0], np.zeros(6), np.zeros(6))
@@ -211,16 +214,24 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
     rows = []
     for label, extra in (("fmusim, plant alone, default max_step 1 ms", []),
                          ("fmusim, plant alone, max_step 0.25 ms", ["--start-value", "max_step", repr(FINE_STEP)])):
-        command = [str(FMUSIM), "--interface-type", "cs", "--stop-time", repr(duration), "--output-interval", repr(H),
-                   "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
-                   *extra, str((native / "Pus6Plant.fmu").resolve())]
-        start, children = time.perf_counter(), os.times()
-        for _ in range(FMUSIM_REPEATS):  # the CPU time of children is counted in clock ticks (10 ms)
-            subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
-        wall, after = time.perf_counter() - start, os.times()
-        cpu = (after.children_user - children.children_user) + (after.children_system - children.children_system)
-        rows.append(Run(label, FMUSIM_REPEATS * duration, wall, max(cpu, 1e-9)))
+        def command(stop: float) -> list[str]:
+            return [str(FMUSIM), "--interface-type", "cs", "--stop-time", repr(stop), "--output-interval", repr(H),
+                    "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
+                    *extra, str((native / "Pus6Plant.fmu").resolve())]
+
+        (wall, cpu), (setup_wall, setup_cpu) = (_fmusim_times(command(stop), scratch) for stop in (duration, H))
+        rows.append(Run(label, FMUSIM_REPEATS * (duration - H), wall - setup_wall, max(cpu - setup_cpu, 1e-9),
+                        setup_wall / FMUSIM_REPEATS))
     return rows
+
+
+def _fmusim_times(command: list[str], scratch: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of :data:`FMUSIM_REPEATS` runs of an fmusim command, no environment set."""
+    start, children = time.perf_counter(), os.times()
+    for _ in range(FMUSIM_REPEATS):  # the CPU time of children is counted in clock ticks (10 ms)
+        subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
+    wall, after = time.perf_counter() - start, os.times()
+    return wall, (after.children_user - children.children_user) + (after.children_system - children.children_system)
 
 
 def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, float]]:
