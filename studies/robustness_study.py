@@ -29,6 +29,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -800,11 +801,11 @@ def document(reduced: Mapping[str, tuple[SweepSpec, list[dict[str, Any]]]], timi
         f"{workers} worker processes, resumed from `build/robustness-study/<sweep>/` (every finished run is "
         f"journalled). Measured: **{wall / 60:.1f} min of wall time** for all the simulations (summed over the "
         "sessions that ran them, including runs of earlier versions of the grids that the files no longer hold), "
-        f"{worker / 60:.1f} min of worker time for the runs shown, on the project's 2-core machine shared with "
-        "other jobs (load average 7–20 during the study: an idle machine is several times faster). The study was "
-        f"designed for 25 min here; a run that reached its end cost {loop_cost(reduced, 'python')} s of worker time "
+        f"{worker / 60:.1f} min of worker time for the runs shown, on the project's 2-core machine (load average "
+        f"{os.getloadavg()[2]:.1f} over the 15 min before the tables were written; a loaded machine is several times "
+        f"slower). A run that reached its end cost {loop_cost(reduced, 'python')} s of worker time "
         "in the Python loop (every gait run, and the paper cases with encoders) and "
-        f"{loop_cost(reduced, 'compiled')} s in the compiled loop (the other paper-case runs) under this load.",
+        f"{loop_cost(reduced, 'compiled')} s in the compiled loop (the other paper-case runs).",
         "",
         "Controllers: `digital-ade-nftsm` (the proposed digital redesign, gains designed for the period h) against "
         "the baselines `nftsm`, `computed-torque` and `smc` (their continuous laws under a zero-order hold with "
