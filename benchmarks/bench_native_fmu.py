@@ -15,8 +15,9 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    as pus6's master, no Python) over the three native FMUs, and fmusim (the FMI standard's
    reference simulator, ../shared/tools/fmi-hosts) running the native plant alone under its
    holding forces, five runs of 3 s each, recording one variable (open loop the platform's equilibrium is
-   unstable: round-off makes it topple after about 4 s); the loading of the FMU, timed as the
-   same runs stopped after one step, is subtracted and shown as setup.
+   unstable: round-off makes it topple after about 4 s), the fastest of ten runs; the loading of
+   the FMU, timed as the fastest of ten runs stopped after one step, is subtracted and shown as
+   setup.
 
 Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
 the load average at the start and the end: on a shared machine the wall-clock factors are
@@ -220,18 +221,22 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
                     *extra, str((native / "Pus6Plant.fmu").resolve())]
 
         (wall, cpu), (setup_wall, setup_cpu) = (_fmusim_times(command(stop), scratch) for stop in (duration, H))
-        rows.append(Run(label, FMUSIM_REPEATS * (duration - H), wall - setup_wall, max(cpu - setup_cpu, 1e-9),
-                        setup_wall / FMUSIM_REPEATS))
+        rows.append(Run(label, duration - H, wall - setup_wall, max(cpu - setup_cpu, 1e-9), setup_wall))
     return rows
 
 
 def _fmusim_times(command: list[str], scratch: Path) -> tuple[float, float]:
-    """Wall and CPU time (s) of :data:`FMUSIM_REPEATS` runs of an fmusim command, no environment set."""
-    start, children = time.perf_counter(), os.times()
-    for _ in range(FMUSIM_REPEATS):  # the CPU time of children is counted in clock ticks (10 ms)
+    """Wall time (s) of the fastest of :data:`FMUSIM_REPEATS` runs of an fmusim command (no environment
+    set), and the mean CPU time of a run (the CPU time of children is counted in clock ticks of 10 ms)."""
+    walls = []
+    children = os.times()
+    for _ in range(FMUSIM_REPEATS):
+        start = time.perf_counter()
         subprocess.run(command, check=True, capture_output=True, env={}, cwd=scratch)
-    wall, after = time.perf_counter() - start, os.times()
-    return wall, (after.children_user - children.children_user) + (after.children_system - children.children_system)
+        walls.append(time.perf_counter() - start)
+    after = os.times()
+    cpu = (after.children_user - children.children_user) + (after.children_system - children.children_system)
+    return min(walls), cpu / FMUSIM_REPEATS
 
 
 def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, float]]:
@@ -270,7 +275,7 @@ def main() -> None:
             print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
         loop = closed_loop(native, python, args.duration)
         hosts = [*c_master(native, args.duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
-        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s, best of {REPEATS}; fmusim {FMUSIM_REPEATS} x {FMUSIM_DURATION:g} s, plant alone)':<52} "
+        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s, best of {REPEATS}; fmusim {FMUSIM_DURATION:g} s, best of {FMUSIM_REPEATS}, plant alone)':<52} "
               f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
         for run in [*loop, *hosts]:
             print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
