@@ -2,10 +2,10 @@
 
 Prints, side by side in one run,
 
-* one sample period of the plant under ideal actuators (``Mechanism.integrate_held``, 4 RK4
-  steps) and under the drives (``actuation.advance``) with the substeps their rule gives: the
-  example drives of docs/actuation.md (12 substeps, set by the Coulomb friction's
-  regularisation) and the same drives without Coulomb friction (4 substeps);
+* one sample period of the plant under ideal actuators (``Mechanism.integrate_held``, the
+  default RK4 steps, one per 1-ms sample) and under the drives (``actuation.advance``) with the
+  substeps their rule gives: the example drives of docs/actuation.md (12 substeps, set by the
+  Coulomb friction's regularisation) and the same drives without Coulomb friction (3 substeps);
 * whole sampled runs of paper-case1 with ideal actuators and with the example drives
   (real-time factors).
 
@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from pus6.dynamics import rk4_substeps
 from pus6.hardware import Actuation
 from pus6.hardware.actuation import DriveState, advance
 from pus6.scenario import load_scenario
@@ -49,8 +50,9 @@ def main() -> None:
     hold = plant.inverse_dynamics(x, x_dot, np.zeros(6))
     wrench = np.zeros(6)
 
-    rows = [("ideal (integrate_held, 4 substeps)", _per_call(lambda: plant.integrate_held(x, x_dot, hold, wrench, h, 4),
-                                                            args.samples))]
+    ideal_steps = rk4_substeps(h)
+    rows = [(f"ideal (integrate_held, {ideal_steps} substep(s))",
+             _per_call(lambda: plant.integrate_held(x, x_dot, hold, wrench, h, ideal_steps), args.samples))]
     for label, act in (("example drives", Actuation(**EXAMPLE)),
                        ("example drives without Coulomb", Actuation(**{**EXAMPLE, "coulomb_friction": 0.0}))):
         n = act.substeps(plant, h)
