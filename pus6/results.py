@@ -27,6 +27,7 @@ import dataclasses
 import json
 import re
 from collections.abc import Collection, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,7 @@ from .hardware.actuation_metrics import actuation_metrics, effective_force_limit
 from .metrics import compute_metrics
 from .scenario import Scenario
 from .simulation import SimulationResult
-from .storage import TIMESERIES_FILES, read_parquet_columns, write_timeseries
+from .storage import FORMATS, TIMESERIES_FILES, read_parquet_columns, write_timeseries
 
 __all__ = [
     "RunResults", "write_results", "save_run", "run_metrics", "load_results",
@@ -125,16 +126,25 @@ def write_results(
     pathlib.Path
         The folder.
     """
+    if format not in FORMATS:  # refused before anything is written
+        raise InputError(f"time-series format must be one of {', '.join(FORMATS)}, got {format!r}")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    write_timeseries(folder / TIMESERIES_FILES.get(format, TIMESERIES), result.columns(), format)
-    for other, name in TIMESERIES_FILES.items():
-        if other != format:
-            (folder / name).unlink(missing_ok=True)
-    (folder / METRICS).write_text(json.dumps(_json_ready(metrics), indent=2, allow_nan=False) + "\n")
-    (folder / SCENARIO).write_text(scenario_text)
-    for name, figure in (figures or {}).items():
-        plots.save_figure(figure, folder / name)
+    # The time series is written on a thread while the figures are drawn here: pyarrow's writer
+    # releases the GIL, so the two overlap. The table is always finished (and its error raised)
+    # before this function returns, whatever happens to the figures.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        table = pool.submit(write_timeseries, folder / TIMESERIES_FILES.get(format, TIMESERIES), result.columns(), format)
+        try:
+            for other, name in TIMESERIES_FILES.items():
+                if other != format:
+                    (folder / name).unlink(missing_ok=True)
+            (folder / METRICS).write_text(json.dumps(_json_ready(metrics), indent=2, allow_nan=False) + "\n")
+            (folder / SCENARIO).write_text(scenario_text)
+            for name, figure in (figures or {}).items():
+                plots.save_figure(figure, folder / name)
+        finally:
+            table.result()
     return folder
 
 

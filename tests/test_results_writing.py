@@ -70,6 +70,24 @@ def test_a_results_folder_reads_back_the_same_in_both_formats(tmp_path):
     assert (parquet_folder / TIMESERIES).is_file() and not (parquet_folder / TIMESERIES_PARQUET).exists()
 
 
+def test_a_failing_figure_still_leaves_the_whole_time_series(tmp_path):
+    """The table is written on a thread while the figures draw: a figure that fails raises its own
+    error, and the time series is complete when it does."""
+    from matplotlib.figure import Figure
+
+    class Broken(Figure):
+        def savefig(self, *args, **kwargs):
+            raise RuntimeError("figure failed")
+
+    result = load_scenario("paper-case2").with_overrides(duration=0.2).run()
+    with pytest.raises(RuntimeError, match="figure failed"):
+        write_results(tmp_path, result, {"stable": True}, "", {"broken.png": Broken()})
+    np.testing.assert_array_equal(load_results(tmp_path).signals["x"], result.signals["x"])
+    with pytest.raises(InputError, match="got 'xlsx'"):
+        write_results(tmp_path / "refused", result, {"stable": True}, "", format="xlsx")
+    assert not (tmp_path / "refused").exists()
+
+
 def test_thinning_keeps_every_bucket_extreme_and_a_one_sample_spike():
     time = np.linspace(0.0, 50.0, 50001)
     values = np.sin(40.0 * time)
