@@ -39,6 +39,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,48 +159,49 @@ def closed_loop(native: Path, python: Path | None, duration: float) -> list[Run]
             ("native FMUs, plant max_step 0.25 ms, pus6 master", native, {"plant": {"max_step": FINE_STEP}})]
     if python is not None:
         runs.append(("pythonfmu FMUs, pus6 master", python, None))
-    rows = []
-    for label, folder, extra in runs:
-        repeats = []
-        for _ in range(REPEATS):
-            marks: list[tuple[float, float]] = []
-            start = time.perf_counter()
-            result = cosimulate(scenario, duration=duration, fmu_dir=folder, parameters=extra,
-                                progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
-            end, cpu_end = time.perf_counter(), time.process_time()
-            assert result.stable, (label, result.failure)
-            # The loop from its first report (after step 0) to the end; loading and initialising before it.
-            repeats.append(Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start))
-        rows.append(_best(repeats))
-    repeats = []
-    for _ in range(REPEATS):
-        start, cpu = time.perf_counter(), time.process_time()
-        result = scenario.run(duration=duration)
-        repeats.append(Run("in-process (Scenario.run)", duration, time.perf_counter() - start, time.process_time() - cpu))
-        assert result.stable
-    rows.append(_best(repeats))
+    rows = [_best(lambda: _master_run(scenario, label, folder, extra, duration)) for label, folder, extra in runs]
+    rows.append(_best(lambda: _in_process_run(scenario, duration)))
     return rows
 
 
-def _best(repeats: list[Run]) -> Run:
-    """The repeat with the shortest wall time (the machine's noise only ever adds time)."""
-    return min(repeats, key=lambda run: run.wall)
+def _master_run(scenario, label: str, folder: Path, extra: dict | None, duration: float) -> Run:
+    """One run of pus6's fmpy master: the loop from its first report (after step 0) to the end;
+    loading and initialising before it are the setup."""
+    marks: list[tuple[float, float]] = []
+    start = time.perf_counter()
+    result = cosimulate(scenario, duration=duration, fmu_dir=folder, parameters=extra,
+                        progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
+    end, cpu_end = time.perf_counter(), time.process_time()
+    assert result.stable, (label, result.failure)
+    return Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start)
+
+
+def _in_process_run(scenario, duration: float) -> Run:
+    """One in-process run (:meth:`pus6.scenario.Scenario.run`)."""
+    start, cpu = time.perf_counter(), time.process_time()
+    result = scenario.run(duration=duration)
+    assert result.stable
+    return Run("in-process (Scenario.run)", duration, time.perf_counter() - start, time.process_time() - cpu)
+
+
+def _best(measure: Callable[[], Run]) -> Run:
+    """The fastest of :data:`REPEATS` runs of ``measure`` (the machine's noise only ever adds time)."""
+    return min((measure() for _ in range(REPEATS)), key=lambda run: run.wall)
 
 
 def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
     """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step 0.25 ms."""
     exe = build_c_loop_master(scratch)
     scenario = load_scenario("paper-case1")
-    rows = []
-    for label, extra in (("C master, native FMUs", None),
-                         ("C master, native FMUs, plant max_step 0.25 ms", {"plant": {"max_step": FINE_STEP}})):
-        repeats = []
-        for _ in range(REPEATS):
-            result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
-            assert not result.failure, (label, result.failure)
-            repeats.append(Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds))
-        rows.append(_best(repeats))
-    return rows
+
+    def run(label: str, extra: dict | None) -> Run:
+        result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
+        assert not result.failure, (label, result.failure)
+        return Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds)
+
+    return [_best(lambda: run(label, extra)) for label, extra in
+            (("C master, native FMUs", None),
+             ("C master, native FMUs, plant max_step 0.25 ms", {"plant": {"max_step": FINE_STEP}}))]
 
 
 def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:

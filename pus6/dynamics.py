@@ -375,11 +375,8 @@ _F_D = (120, 6, 1)  # d
 _F_BIAS = (126, 6, 1)  # dT/dt x_dot
 _F_ED = (132, 3, 3)  # dE/dt
 _F_WORK = (141, TWIST_WORK_SIZE, 1)  # work of twist_terms_into
-_F_SIZE = 141 + TWIST_WORK_SIZE
-
-
 #: Length of the work array of :func:`twist_terms`.
-TWIST_TERMS_SIZE = _F_SIZE
+TWIST_TERMS_SIZE = 141 + TWIST_WORK_SIZE
 
 
 @njit
@@ -408,16 +405,6 @@ def twist_terms(x, x_dot, packed, exact, work):
     twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, _vector(work, _F_WORK))
     twist_map_bias_into(x, x_dot, exact, bias, _matrix(work, _F_ED))
     return M_t, b_t, g_t, J_inv, T, bias, d
-
-
-@njit
-def _copy_matrix(A):
-    """A C-contiguous copy of the (6, 6) matrix ``A`` (element by element, for the symbolic evaluation too)."""
-    out = np.empty((6, 6))
-    for r in range(6):
-        for c in range(6):
-            out[r, c] = A[r, c]
-    return out
 
 
 @njit
@@ -451,7 +438,8 @@ def forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale):
     numpy.ndarray, shape (6,)
         ``x_ddot`` (m/s^2, rad/s^2); NaN if the pose is unreachable.
     """
-    return acceleration_from_terms(twist_terms(x, x_dot, packed, exact, np.empty(_F_SIZE)), x, tau, wrench, exact, scale)
+    terms = twist_terms(x, x_dot, packed, exact, np.empty(TWIST_TERMS_SIZE))
+    return acceleration_from_terms(terms, x, tau, wrench, exact, scale)
 
 
 @njit
@@ -466,7 +454,7 @@ def acceleration_from_terms(terms, x, tau, wrench, exact, scale):
             actuated += J_inv[i, k] * tau[i]
             inertial += M_t[k, i] * bias[i]
         out[k] = (actuated + wrench[k] - scale[1] * (inertial + b_t[k]) - scale[2] * g_t[k]) / scale[0]
-    cholesky_solve_in_place(_copy_matrix(M_t), out)
+    cholesky_solve_in_place(M_t.copy(), out)
     twist_map_solve_into(x, out, exact, out)
     return out
 
@@ -512,7 +500,7 @@ def actuator_forces(x, x_dot, accelerations, wrench, offset, packed, exact, scal
         The forces, one column per acceleration; NaN where the pose is unreachable or
         singular.
     """
-    terms = twist_terms(x, x_dot, packed, exact, np.empty(_F_SIZE))
+    terms = twist_terms(x, x_dot, packed, exact, np.empty(TWIST_TERMS_SIZE))
     return forces_from_terms(terms, accelerations, wrench, offset, scale)
 
 
@@ -540,11 +528,7 @@ def forces_from_terms(terms, accelerations, wrench, offset, scale):
             for c in range(6):
                 inertial += M_t[r, c] * bias[c]
             out[r, 0] += scale[1] * (inertial + b_t[r]) + scale[2] * g_t[r] - wrench[r]
-    transposed = np.empty((6, 6))
-    for r in range(6):
-        for c in range(6):
-            transposed[r, c] = J_inv[c, r]
-    solve_columns_in_place(transposed, out)
+    solve_columns_in_place(J_inv.T.copy(), out)
     return out
 
 
@@ -672,8 +656,8 @@ def lumped_uncertainty(x, x_dot, x_ddot, wrench, packed_plant, scale_plant, pack
     :func:`forward_dynamics`: ``M0_t (T dq) = [f; n] - dM_t (T x_ddot) - (dM_t dT/dt x_dot + db_t) - dg_t``
     with every plant term scaled by the plant's ``scale`` and every model term by the model's.
     """
-    plant_terms = twist_terms(x, x_dot, packed_plant, exact, np.empty(_F_SIZE))
-    model_terms = twist_terms(x, x_dot, packed_model, exact, np.empty(_F_SIZE))
+    plant_terms = twist_terms(x, x_dot, packed_plant, exact, np.empty(TWIST_TERMS_SIZE))
+    model_terms = twist_terms(x, x_dot, packed_model, exact, np.empty(TWIST_TERMS_SIZE))
     return uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, scale_plant, scale_model, exact)
 
 
@@ -695,7 +679,7 @@ def uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, scale_pl
         velocity += scale_plant[1] * b_t[k] - scale_model[1] * b0_t[k]
         gravity = scale_plant[2] * g_t[k] - scale_model[2] * g0_t[k]
         out[k] = (wrench[k] - inertial - velocity - gravity) / scale_model[0]
-    cholesky_solve_in_place(_copy_matrix(M0_t), out)
+    cholesky_solve_in_place(M0_t.copy(), out)
     twist_map_solve_into(x, out, exact, out)
     return out
 

@@ -134,7 +134,7 @@ def write_results(
     # releases the GIL, so the two overlap. The table is always finished (and its error raised)
     # before this function returns, whatever happens to the figures.
     with ThreadPoolExecutor(max_workers=1) as pool:
-        table = pool.submit(write_timeseries, folder / TIMESERIES_FILES.get(format, TIMESERIES), result.columns(), format)
+        table = pool.submit(write_timeseries, folder / TIMESERIES_FILES[format], result.columns(), format)
         try:
             for other, name in TIMESERIES_FILES.items():
                 if other != format:

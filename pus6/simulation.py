@@ -81,7 +81,6 @@ MEASURED_SIGNALS: dict[str, str] = {
 DIVERGENCE_LIMIT = 0.1
 
 
-
 @dataclasses.dataclass
 class SimulationResult:
     """Recorded closed-loop signals, one row per sample.

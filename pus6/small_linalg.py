@@ -14,8 +14,9 @@ import numpy as np
 from ._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm", "singular_values", "condition_number", "matmul",
-           "matmul_into", "matvec", "matvec_into", "matvec_transposed", "matvec_transposed_into"]
+__all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm",
+           "singular_values", "condition_number", "matmul", "matmul_into", "matvec", "matvec_into", "matvec_transposed",
+           "matvec_transposed_into"]
 
 #: Jacobi sweeps of :func:`condition_number`.
 CONDITION_SWEEPS = 6

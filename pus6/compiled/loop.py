@@ -112,17 +112,6 @@ def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, f
 
 
 @njit
-def _same(a, b) -> bool:
-    """Whether two parameter vectors are equal entry by entry."""
-    if a.shape[0] != b.shape[0]:
-        return False
-    for i in range(a.shape[0]):
-        if a[i] != b[i]:
-            return False
-    return True
-
-
-@njit
 def _pose_ok(x, packed, exact, tolerances) -> bool:
     return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
 
@@ -198,7 +187,7 @@ def run_samples(
     x_ref, v_ref, a_ref = reference
     # The plant's check of a sample's pose is the check of the previous step's end: done there,
     # except at the chunk's first sample. The model's is the same check when its geometry is.
-    same_geometry = _same(model_packed, plant_packed)
+    same_geometry = np.array_equal(model_packed, plant_packed)
     model_work = np.empty(TWIST_TERMS_SIZE)
     plant_work = np.empty(TWIST_TERMS_SIZE)
     for k in range(k0, k1):
