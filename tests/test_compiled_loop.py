@@ -18,6 +18,7 @@ from pus6.errors import InputError
 from pus6.interrupt import StopRequest
 from pus6.scenario import Scenario, load_scenario
 from pus6.simulation import SIGNALS, simulate
+from pus6.sweeps.spec import apply_values
 from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
 
 TOLERANCE = 1e-9
@@ -48,6 +49,23 @@ def test_paper_cases_match_the_python_loop(name, duration):
     _assert_same(python, compiled)
     # the poses within 1e-9 m / rad in absolute terms too
     assert np.max(np.abs(compiled.signals["x"] - python.signals["x"])) <= TOLERANCE
+
+
+def test_an_unknown_payload_plant_matches_the_python_loop():
+    """Plant and model differ in their inertia (the compiled loop computes the plant's own
+    terms); with a known payload they are equal and it shares the model's."""
+    base = load_scenario("paper-case1").with_overrides(duration=3.0)
+    unknown = apply_values(base, {"payload.mass": 20.0, "payload.known": False})
+    case = compiled_case(unknown.plant(), unknown.controller(), unknown.step)
+    assert not np.array_equal(case.plant[0], case.model[0])
+    python, compiled = _both(unknown)
+    assert python.stable
+    _assert_same(python, compiled)
+    known = apply_values(base, {"payload.mass": 20.0})
+    case = compiled_case(known.plant(), known.controller(), known.step)
+    assert np.array_equal(case.plant[0], case.model[0])
+    # the payload's unknown weight shows in the lumped uncertainty (Eq. 31), not a known one's
+    assert np.max(np.abs(python.signals["dq"][:, 1])) > 5 * np.max(np.abs(known.run(loop="compiled").signals["dq"][:, 1]))
 
 
 def _scenario(body: str, duration: float = 1.0, tmp_path=None) -> Scenario:

@@ -210,7 +210,8 @@ def run_samples(
         )
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)
-        plant_terms = twist_terms(x, x_dot, plant_packed, exact, plant_work)
+        # The terms depend on the geometry and inertia (``packed``) alone, not on ``scale``.
+        plant_terms = model_terms if same_geometry else twist_terms(x, x_dot, plant_packed, exact, plant_work)
         kappa = homogenised_condition(plant_terms[3], length)  # pose_condition from the terms' J_inv
         if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
