@@ -13,7 +13,9 @@ Prints, side by side in one run:
    (every kernel compiled) and with the cache filled (``cache=True``: loaded from disk).
 4. **Writing the results folder**: the time series as CSV with the former writer
    (:func:`pus6.tables.write_csv`, ``repr`` per value), as CSV with pyarrow's writer and as
-   Parquet (:mod:`pus6.storage`); the four figures; the whole :func:`pus6.results.save_run`.
+   Parquet (:mod:`pus6.storage`); the four figures drawn one after the other and with every
+   other one in a helper process (:mod:`pus6.figure_writer`); the whole :func:`pus6.results.save_run`,
+   each as a fraction of the simulation's own wall time.
 
 Targets (issue 11): the 50-s run in at most 1 s (50x real time), and writing the folder faster
 than simulating. On the shared 2-core machine, numbers under load are pessimistic; the CPU
@@ -42,6 +44,7 @@ from pus6 import plots  # noqa: E402
 from pus6.compiled import compiled_case  # noqa: E402
 from pus6.conditioning import pose_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
+from pus6.figure_writer import figure_helper, write_figure  # noqa: E402
 from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics, integrate_held_from  # noqa: E402
 from pus6.dynamics import rk4_step, twist_terms, uncertainty_from_terms  # noqa: E402
 from pus6.conditioning import homogenised_condition  # noqa: E402
@@ -220,20 +223,26 @@ def writing_table(scenario, result) -> None:
         sizes = {label: (folder / name).stat().st_size for label, name in
                  zip(rows, ("old.csv", "new.csv", "t.parquet"))}
 
-        def figures():
-            for name, figure in plots.closed_loop_figures(result, "bench", metrics["disturbance_steps_s"]).items():
-                plots.save_figure(figure, folder / name)
+        makers = plots.closed_loop_figure_makers(result, "bench", metrics["disturbance_steps_s"])
 
-        rows["four figures (thinned to 4000 points per curve)"] = timed(figures)[1:]
+        def figures(parallel: bool) -> None:
+            with figure_helper(folder, makers, parallel) as mine:
+                for name in mine:
+                    write_figure(folder, name, makers[name])
+
+        rows["four figures, one after the other"] = timed(figures, False)[1:]
+        rows["four figures, every other one in a helper process"] = timed(figures, True)[1:]
         for fmt in ("csv", "parquet"):
             for with_plots in (False, True):
                 label = f"save_run, {fmt}{', figures' if with_plots else ''}"
                 rows[label] = timed(save_run, folder / label.replace(", ", "-"), scenario, result, with_plots, fmt)[1:]
     print(f"\n4. writing the results folder of that run ({result.time.size} rows, {len(columns)} columns)")
-    print(f"{'what':<50} {'wall (s)':>9} {'cpu (s)':>8} {'size (MB)':>10}")
+    print(f"   the simulation's wall_time_s: {result.wall_time_s:.3f} s (target: every save_run row below it)")
+    print(f"{'what':<50} {'wall (s)':>9} {'cpu (s)':>8} {'size (MB)':>10} {'/ simulating':>12}")
     for label, (wall, cpu) in rows.items():
-        size = f"{sizes[label] / 1e6:>10.1f}" if label in sizes else ""
-        print(f"{label:<50} {wall:>9.3f} {cpu:>8.3f} {size}")
+        size = f"{sizes[label] / 1e6:>10.1f}" if label in sizes else f"{'':>10}"
+        print(f"{label:<50} {wall:>9.3f} {cpu:>8.3f} {size} {wall / result.wall_time_s:>12.2f}")
+    print("   (cpu: this process only; the helper's time is not in it)")
 
 
 def main() -> None:

@@ -23,6 +23,7 @@ the solid curve of a colour in one panel matches the dashed curve of that colour
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -45,6 +46,7 @@ __all__ = [
     "tracking_error_figure",
     "controller_force_figure",
     "closed_loop_figures",
+    "closed_loop_figure_makers",
     "CLOSED_LOOP_FIGURES",
 ]
 
@@ -208,14 +210,56 @@ def _mark_steps(ax: Axes, step_times: Sequence[float]) -> None:
         ax.axvline(t, color="0.5", linestyle=":", linewidth=0.9)
 
 
+#: Margins of the closed-loop figures (inches): left (y tick labels and label), right, bottom
+#: (x tick labels and label), top (title and the top panels' offset text), and the gaps between
+#: columns (the right column's y tick labels and label) and between rows (offset texts).
+_MARGINS = {"left": 0.95, "right": 0.2, "bottom": 0.6, "top": 0.75, "column_gap": 1.05, "row_gap": 0.3}
+
+
+def _panel_grid(size: tuple[float, float], rows: int, columns: int) -> tuple[Figure, np.ndarray]:
+    """A figure of ``rows`` x ``columns`` panels sharing their time axis, placed by the fixed
+    :data:`_MARGINS` instead of a layout engine.
+
+    matplotlib's constrained layout measures every label in two extra drawing passes: a third
+    of the time of writing a run's figures. Fixed margins in inches fit the labels these figures
+    have (``tests/test_plot_layout.py`` checks that nothing is cut off or overlaps).
+    """
+    width, height = size
+    m = _MARGINS
+    panel_width = (width - m["left"] - m["right"] - (columns - 1) * m["column_gap"]) / columns
+    panel_height = (height - m["bottom"] - m["top"] - (rows - 1) * m["row_gap"]) / rows
+    figure = Figure(figsize=size)
+    axes = figure.subplots(
+        rows, columns, sharex=True, squeeze=False,
+        gridspec_kw={
+            "left": m["left"] / width, "right": 1.0 - m["right"] / width,
+            "bottom": m["bottom"] / height, "top": 1.0 - m["top"] / height,
+            "wspace": m["column_gap"] / panel_width, "hspace": m["row_gap"] / panel_height,
+        },
+    )
+    return figure, axes
+
+
+def _suptitle(figure: Figure, title: str) -> None:
+    """The title, centred in the top margin."""
+    figure.suptitle(title, y=1.0 - 0.3 * _MARGINS["top"] / figure.get_figheight(), va="center")
+
+
+def _legend_above(ax: Axes, columns: int) -> None:
+    """The panel's legend in one row above its top right corner, clear of the curves (a fixed
+    place: matplotlib's ``loc="best"`` tests every candidate place against every point drawn)."""
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncols=columns, frameon=False,
+              borderaxespad=0.1, borderpad=0.1, handlelength=2.5)
+
+
 def _pose_panels(title: str) -> tuple[Figure, np.ndarray]:
-    figure = Figure(figsize=(11.0, 8.0), layout="constrained")
-    axes = figure.subplots(3, 2, sharex=True).T.ravel()  # left column positions, right column angles
+    figure, axes = _panel_grid((11.0, 8.0), 3, 2)
+    axes = axes.T.ravel()  # left column positions, right column angles
     for ax in axes:
         ax.grid(True, alpha=0.3)
     for ax in axes[[2, 5]]:
         ax.set_xlabel("time t (s)")
-    figure.suptitle(title)
+    _suptitle(figure, title)
     return figure, axes
 
 
@@ -239,7 +283,7 @@ def _comparison_panels(
             _plot(ax, result.time, result.signals[name][:, j], label=label, **style)
         _mark_steps(ax, step_times)
         ax.set_ylabel(ylabel(*_AXES[j]))
-    axes[0].legend(loc="best", fontsize=8)
+    _legend_above(axes[0], 2)
     return figure
 
 
@@ -282,8 +326,8 @@ def tracking_figure(result: SimulationResult, title: str, step_times: Sequence[f
 
 def tracking_error_figure(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> Figure:
     """Tracking error ``x - x_d``: positions in mm, angles in mrad (the paper's Figures 7 and 11)."""
-    figure = Figure(figsize=(11.0, 6.5), layout="constrained")
-    axes = figure.subplots(2, 1, sharex=True)
+    figure, axes = _panel_grid((11.0, 6.5), 2, 1)
+    axes = axes[:, 0]
     error = result.signals["x"] - result.signals["x_d"]
     for ax, columns, unit, kind in ((axes[0], range(3), "mm", "position"), (axes[1], range(3, 6), "mrad", "angle")):
         for j in columns:
@@ -291,24 +335,24 @@ def tracking_error_figure(result: SimulationResult, title: str, step_times: Sequ
         _mark_steps(ax, step_times)
         ax.set_ylabel(f"{kind} error ({unit})")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8, ncols=3)
+        _legend_above(ax, 3)
     axes[1].set_xlabel("time t (s)")
-    figure.suptitle(title)
+    _suptitle(figure, title)
     return figure
 
 
 def controller_force_figure(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> Figure:
     """Actuator forces ``tau`` of motors 1-6 (the paper's Figures 8 and 12)."""
-    figure = Figure(figsize=(11.0, 5.0), layout="constrained")
-    ax = figure.subplots()
+    figure, axes = _panel_grid((11.0, 5.0), 1, 1)
+    ax = axes[0, 0]
     for j in range(6):
         _plot(ax, result.time, result.signals["tau"][:, j], label=f"motor {j + 1}", **motor_style(j + 1))
     _mark_steps(ax, step_times)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("actuator force τ (N)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, ncols=3)
-    figure.suptitle(title)
+    _legend_above(ax, 6)
+    _suptitle(figure, title)
     return figure
 
 
@@ -321,7 +365,19 @@ CLOSED_LOOP_FIGURES: dict[str, tuple[Callable[..., Figure], str]] = {
 }
 
 
-def closed_loop_figures(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> dict[str, Figure]:
+def closed_loop_figure_makers(
+    result: SimulationResult, title: str, step_times: Sequence[float] = ()
+) -> dict[str, Callable[[], Figure]]:
     """The four closed-loop figures (:data:`CLOSED_LOOP_FIGURES`) by PNG file name, titled
-    ``"<title>: <what>"``."""
-    return {name: make(result, f"{title}: {what}", step_times) for name, (make, what) in CLOSED_LOOP_FIGURES.items()}
+    ``"<title>: <what>"``, each as a function of no arguments that draws it (so that the
+    process that writes a figure draws it, :mod:`pus6.figure_writer`): two six-panel figures,
+    then the two-panel and the one-panel one, so that every other one makes an even split."""
+    return {
+        name: functools.partial(make, result, f"{title}: {what}", step_times)
+        for name, (make, what) in CLOSED_LOOP_FIGURES.items()
+    }
+
+
+def closed_loop_figures(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> dict[str, Figure]:
+    """The four closed-loop figures drawn (:func:`closed_loop_figure_makers`)."""
+    return {name: make() for name, make in closed_loop_figure_makers(result, title, step_times).items()}

@@ -32,11 +32,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from . import plots
 from .clinical_metrics import clinical_metrics
 from .errors import InputError
+from .figure_writer import FigureSource, figure_helper, write_figure
 from .hardware.actuation_metrics import actuation_metrics, effective_force_limit
 from .metrics import compute_metrics
 from .scenario import Scenario
@@ -100,7 +100,7 @@ def write_results(
     result: SimulationResult,
     metrics: Mapping[str, Any],
     scenario_text: str,
-    figures: Mapping[str, Figure] | None = None,
+    figures: Mapping[str, FigureSource] | None = None,
     format: str = "csv",
 ) -> Path:
     """Write a results folder (created if needed; files in it are overwritten).
@@ -115,8 +115,10 @@ def write_results(
         JSON-serialisable metrics; NaN or infinite values are written as ``null``.
     scenario_text : str
         TOML text of the scenario as run.
-    figures : mapping of str to Figure, optional
-        Figures by file name (e.g. ``"forces.png"``).
+    figures : mapping of str to Figure or callable, optional
+        Figures by file name (e.g. ``"forces.png"``), each a Figure or a function of no
+        arguments that draws it (:func:`pus6.figure_writer.figure_helper`: half of them are
+        drawn and written by a helper process, every other one).
     format : {"csv", "parquet"}
         Time series as ``timeseries.csv`` or ``timeseries.parquet`` (the other one, if the
         folder has it, is removed so that it cannot be read instead).
@@ -133,7 +135,10 @@ def write_results(
     # The time series is written on a thread while the figures are drawn here: pyarrow's writer
     # releases the GIL, so the two overlap. The table is always finished (and its error raised)
     # before this function returns, whatever happens to the figures.
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    # Every other figure is drawn by a forked helper process (pus6.figure_writer), started
+    # before the thread below, the rest here.
+    figures = figures or {}
+    with figure_helper(folder, figures) as mine, ThreadPoolExecutor(max_workers=1) as pool:
         table = pool.submit(write_timeseries, folder / TIMESERIES_FILES[format], result.columns(), format)
         try:
             for other, name in TIMESERIES_FILES.items():
@@ -141,8 +146,8 @@ def write_results(
                     (folder / name).unlink(missing_ok=True)
             (folder / METRICS).write_text(json.dumps(_json_ready(metrics), indent=2, allow_nan=False) + "\n")
             (folder / SCENARIO).write_text(scenario_text)
-            for name, figure in (figures or {}).items():
-                plots.save_figure(figure, folder / name)
+            for name in mine:
+                write_figure(folder, name, figures[name])
         finally:
             table.result()
     return folder
@@ -175,7 +180,7 @@ def save_run(
     figures = None
     if with_plots and result.time.size:
         title = f"{scenario.name}, {scenario.controller_kind}, {result.mode} h = {result.step:g} s"
-        figures = plots.closed_loop_figures(result, title, metrics["disturbance_steps_s"])
+        figures = plots.closed_loop_figure_makers(result, title, metrics["disturbance_steps_s"])
     folder = write_results(folder, result, metrics, scenario.to_toml(inputs_beside=True), figures, format)
     for name, content in scenario.input_files().items():
         (folder / name).write_bytes(content)

@@ -53,3 +53,33 @@ def test_a_controller_without_an_estimate_draws_no_estimate_line(runs):
     assert "Δq̂ (estimate)" not in labels
     assert "Δq (true); this controller has no estimate Δq̂" in labels
     assert sum(len(ax.get_lines()) for ax in without.axes) == 6  # the true Δq alone, one per axis (no steps inside)
+
+
+def _text_boxes(figure):
+    """Each panel's extent with everything it draws (tick labels, labels, offset text, legend)
+    and the title's, in display pixels, after drawing the figure."""
+    FigureCanvasAgg(figure)
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    boxes = {f"panel {n}": ax.get_tightbbox(renderer) for n, ax in enumerate(figure.axes)}
+    boxes["title"] = figure._suptitle.get_window_extent(renderer)
+    return boxes
+
+
+@pytest.mark.parametrize("kind", ["digital-ade-nftsm", "computed-torque"])
+def test_the_fixed_margins_cut_nothing_off_and_nothing_overlaps(runs, kind):
+    """The closed-loop figures are placed by fixed margins (no layout engine): every panel's
+    labels, offset text and legend and the title lie inside the figure, and no two of them
+    overlap, for short and long runs (labels such as ``-0.00025`` and offsets such as ``1e-5``)."""
+    long_run = load_scenario("paper-case1").with_overrides(duration=5.0).run(loop="compiled")
+    for result in (runs[kind], long_run):
+        for name, figure in plots.closed_loop_figures(result, "paper-case1, digital-ade-nftsm, sampled h = 0.001 s").items():
+            boxes = _text_boxes(figure)
+            frame = figure.bbox
+            for label, box in boxes.items():
+                assert box.x0 >= frame.x0 - 0.5 and box.x1 <= frame.x1 + 0.5, (name, label)
+                assert box.y0 >= frame.y0 - 0.5 and box.y1 <= frame.y1 + 0.5, (name, label)
+            labels = list(boxes)
+            for i, first in enumerate(labels):
+                for second in labels[i + 1 :]:
+                    assert not boxes[first].overlaps(boxes[second]), (name, first, second)

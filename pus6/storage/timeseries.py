@@ -9,8 +9,8 @@ as :meth:`pus6.simulation.SimulationResult.columns` names them), float64, one ro
   ``repr`` per value took 4-5 s. Any CSV reader reads it; :func:`pus6.results.load_results`
   and the viewer do.
 * **Parquet** (``timeseries.parquet``): the columns as they are in memory (no text), with
-  Snappy compression: faster to write and to read, about half the size, and readable by pandas,
-  polars, DuckDB, Arrow in any language. :func:`pus6.results.load_results` (and so the viewer)
+  Snappy compression and no dictionary encoding: about 0.1 s to write the same run, 21 MB (two
+  fifths of the CSV), and readable by pandas, polars, DuckDB, Arrow in any language. :func:`pus6.results.load_results` (and so the viewer)
   reads it when a folder has no CSV.
 
 docs/performance.md has the measured times (``benchmarks/bench_loop.py``).
@@ -66,7 +66,9 @@ def write_timeseries(path: str | Path, columns: Mapping[str, np.ndarray], format
     table = pa.table(arrays)
     path = Path(path)
     if format == "parquet":
-        pq.write_table(table, path)
+        # No dictionary encoding: sampled floats hardly repeat, and trying costs two thirds of the
+        # write (0.36 -> 0.12 s for a 50-s run) for a larger file (26.1 -> 21.2 MB).
+        pq.write_table(table, path, use_dictionary=False)
         return path
     with path.open("wb") as handle:
         # pyarrow quotes header names; the header is written here so that it reads time,x[1],...
