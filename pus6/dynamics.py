@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from ._jit import njit, njit_parallel, prange
 from . import vec3
@@ -210,9 +211,13 @@ TERMS_WORK_SIZE = 141 + TWIST_WORK_SIZE
 
 @njit
 def _matrix(work, part):
-    """The ``(offset, rows, columns)`` part of a flat work array as a (rows, columns) view."""
+    """The ``(offset, rows, columns)`` part of a flat work array as a (rows, columns) view.
+
+    By strides (``as_strided``, about 1 ns) rather than ``reshape``, which numba delegates to a
+    C helper (about 35 ns; some 40 views per closed-loop sample)."""
     start, rows, columns = part
-    return work[start : start + rows * columns].reshape((rows, columns))
+    item = work.strides[0]
+    return as_strided(work[start : start + rows * columns], shape=(rows, columns), strides=(columns * item, item))
 
 
 @njit
@@ -298,7 +303,7 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
     # Platform about its centre of mass P.
     R_I = _matrix(work, _V_RI)
     I_o = _matrix(work, _V_IO)
-    matmul_into(R, packed[_IP : _IP + 9].reshape((3, 3)), R_I)
+    matmul_into(R, _matrix(packed, (_IP, 3, 3)), R_I)
     matmul_into(R_I, R.T, I_o)
     for k in range(3):
         M_t[k, k] = m_p
@@ -351,7 +356,7 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
     # pus6.codegen can generate this kernel.
     c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
     I_c = _matrix(work, _V_IC)
-    matmul_into(R, packed[_IPAY : _IPAY + 9].reshape((3, 3)), R_I)
+    matmul_into(R, _matrix(packed, (_IPAY, 3, 3)), R_I)
     matmul_into(R_I, R.T, I_c)
     _add_point_mass_gram_lower(M_t, m_pay, c_w)
     for r in range(3):
