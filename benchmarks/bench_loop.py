@@ -42,16 +42,14 @@ import numba  # noqa: E402
 
 from pus6 import plots  # noqa: E402
 from pus6.compiled import compiled_case  # noqa: E402
-from pus6.conditioning import pose_condition  # noqa: E402
-from pus6.control import kernels  # noqa: E402
-from pus6.figure_writer import figure_helper, write_figure  # noqa: E402
-from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics, integrate_held_from  # noqa: E402
-from pus6.dynamics import rk4_step, twist_terms, uncertainty_from_terms  # noqa: E402
 from pus6.conditioning import homogenised_condition  # noqa: E402
-from pus6.kinematics import slider_positions, state_status  # noqa: E402
+from pus6.control import kernels  # noqa: E402
+from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics  # noqa: E402
+from pus6.dynamics import integrate_held_from, rk4_step, rk4_substeps, twist_terms, uncertainty_from_terms  # noqa: E402
+from pus6.figure_writer import figure_helper, write_figure  # noqa: E402
+from pus6.kinematics import state_status  # noqa: E402
 from pus6.results import run_metrics, save_run  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
-from pus6.dynamics import rk4_substeps  # noqa: E402
 from pus6.storage import write_timeseries  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
 

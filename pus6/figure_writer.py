@@ -1,4 +1,4 @@
-"""Writing several figures at once, half of them in a forked helper process.
+"""Writing several figures at once, every other one in a forked helper process.
 
 matplotlib draws a figure in one thread, and the time goes to its artists (ticks, labels,
 lines), not to the data: the four closed-loop figures of a run take longer than simulating it.
@@ -6,8 +6,8 @@ lines), not to the data: the four closed-loop figures of a run take longer than 
 purpose while this process draws the rest, so the two cores of a small machine share
 the work. The child inherits the run's arrays (no copying), draws and writes its PNG files,
 and ends; if it fails in any way (an exception, a signal, a crash), this process draws its
-figures itself afterwards, so the files are written and a genuine error is raised here with its
-own traceback. Nothing is written twice and nothing is left half done by the split.
+figures itself afterwards (again, if it had written some), so the files are complete and a
+genuine error is raised here with its own traceback.
 
 The helper is used where forking is safe and useful: on Linux, with at least two figures and
 two CPUs, and when this process runs no other Python thread (a fork copies only the calling

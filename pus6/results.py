@@ -117,8 +117,8 @@ def write_results(
         TOML text of the scenario as run.
     figures : mapping of str to Figure or callable, optional
         Figures by file name (e.g. ``"forces.png"``), each a Figure or a function of no
-        arguments that draws it (:func:`pus6.figure_writer.figure_helper`: half of them are
-        drawn and written by a helper process, every other one).
+        arguments that draws it (every other one is drawn and written by a helper process,
+        :func:`pus6.figure_writer.figure_helper`).
     format : {"csv", "parquet"}
         Time series as ``timeseries.csv`` or ``timeseries.parquet`` (the other one, if the
         folder has it, is removed so that it cannot be read instead).
@@ -132,11 +132,10 @@ def write_results(
         raise InputError(f"time-series format must be one of {', '.join(FORMATS)}, got {format!r}")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    # The time series is written on a thread while the figures are drawn here: pyarrow's writer
-    # releases the GIL, so the two overlap. The table is always finished (and its error raised)
-    # before this function returns, whatever happens to the figures.
-    # Every other figure is drawn by a forked helper process (pus6.figure_writer), started
-    # before the thread below, the rest here.
+    # Every other figure is drawn by a forked helper process (pus6.figure_writer, started before
+    # the thread below), the rest here while the time series is written on a thread (pyarrow's
+    # writer releases the GIL). The table is always finished (and its error raised) before this
+    # function returns, whatever happens to the figures.
     figures = figures or {}
     with figure_helper(folder, figures) as mine, ThreadPoolExecutor(max_workers=1) as pool:
         table = pool.submit(write_timeseries, folder / TIMESERIES_FILES[format], result.columns(), format)

@@ -65,7 +65,8 @@ def test_an_unknown_payload_plant_matches_the_python_loop():
     case = compiled_case(known.plant(), known.controller(), known.step)
     assert np.array_equal(case.plant[0], case.model[0])
     # the payload's unknown weight shows in the lumped uncertainty (Eq. 31), not a known one's
-    assert np.max(np.abs(python.signals["dq"][:, 1])) > 5 * np.max(np.abs(known.run(loop="compiled").signals["dq"][:, 1]))
+    known_dq = known.run(loop="compiled").signals["dq"][:, 1]
+    assert np.max(np.abs(python.signals["dq"][:, 1])) > 5 * np.max(np.abs(known_dq))
 
 
 def _scenario(body: str, duration: float = 1.0, tmp_path=None) -> Scenario:

@@ -16,6 +16,8 @@ from pus6.scenario import load_scenario
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="os.fork: the helper exists on Linux only")
 
+PARENT = os.getpid()
+
 
 def _drawn_by(pid_file: Path, fail_in_child: bool = False):
     """A figure maker that notes the process that draws it (and fails there if asked)."""
@@ -30,9 +32,6 @@ def _drawn_by(pid_file: Path, fail_in_child: bool = False):
         return figure
 
     return make
-
-
-PARENT = os.getpid()
 
 
 def _write_all(folder: Path, figures, parallel: bool = True) -> None:

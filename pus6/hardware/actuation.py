@@ -55,7 +55,6 @@ ACTUATION_SIGNALS: dict[str, str] = {
 }
 
 
-
 class EndStopError(UnreachablePoseError):
     """A slider reached one of its end stops (``stroke_min``, ``stroke_max``)."""
 
@@ -157,8 +156,7 @@ class Actuation:
 
     def substeps(self, plant: Mechanism, h: float) -> int:
         """RK4 substeps per sample period ``h`` (s): each at most :data:`pus6.dynamics.MAX_RK4_STEP`
-        (as for ideal actuators) and at most
-        the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
+        (as for ideal actuators) and at most the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
         and speed-limiter terms, with ``m_b`` the slider mass (the lightest body a drive moves:
         every slider-space mass matrix is at least ``m_b I``)."""
         mass = plant.params.slider_mass

@@ -10,8 +10,8 @@ as :meth:`pus6.simulation.SimulationResult.columns` names them), float64, one ro
   and the viewer do.
 * **Parquet** (``timeseries.parquet``): the columns as they are in memory (no text), with
   Snappy compression and no dictionary encoding: about 0.1 s to write the same run, 21 MB (two
-  fifths of the CSV), and readable by pandas, polars, DuckDB, Arrow in any language. :func:`pus6.results.load_results` (and so the viewer)
-  reads it when a folder has no CSV.
+  fifths of the CSV), and readable by pandas, polars, DuckDB, Arrow in any language.
+  :func:`pus6.results.load_results` (and so the viewer) reads it when a folder has no CSV.
 
 docs/performance.md has the measured times (``benchmarks/bench_loop.py``).
 """
