@@ -3,8 +3,9 @@
 Prints, side by side in one run:
 
 1. **The loop**: ``paper-case1`` (50 s at h = 1 ms, 50,001 samples) through the Python loop and the
-   compiled loop (:mod:`pus6.compiled`): wall time, CPU time of this process, real-time factor,
-   microseconds per sample, the speed-up, and the largest difference of the poses (m, rad).
+   compiled loop (:mod:`pus6.compiled`) with its generated C kernels (:mod:`pus6.compiled.native`)
+   and with its numba kernels: wall time, CPU time of this process, real-time factor,
+   microseconds per sample, the speed-ups, and the largest differences of the poses (m, rad).
 2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
    (no Python dispatch), with their share of the sample.
    Then the dynamics kernels alone: microseconds per call of ``dynamics_terms``,
@@ -41,7 +42,8 @@ sys.path.insert(0, str(HERE.parent))
 import numba  # noqa: E402
 
 from pus6 import plots  # noqa: E402
-from pus6.compiled import compiled_case  # noqa: E402
+from pus6.compiled import adapter, compiled_case  # noqa: E402
+from pus6.compiled.native import NO_KERNELS  # noqa: E402
 from pus6.conditioning import homogenised_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
 from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics  # noqa: E402
@@ -61,21 +63,44 @@ def timed(function, *args, **kwargs):
     return out, time.perf_counter() - wall, time.process_time() - cpu
 
 
-def loop_table(duration: float):
+def _numba_kernels_run(scenario, **options):
+    """``scenario.run(loop="compiled")`` with the loop's numba kernels instead of the generated C."""
+    saved = adapter._native_kernels
+    adapter._native_kernels = lambda exact: NO_KERNELS
+    try:
+        return scenario.run(loop="compiled", **options)
+    finally:
+        adapter._native_kernels = saved
+
+
+def loop_table(duration: float, rounds: int = 3):
+    """The Python loop once; the compiled loop with its generated C kernels and with its numba
+    kernels, alternating, ``rounds`` times each (best wall time shown)."""
     scenario = load_scenario("paper-case1").with_overrides(duration=duration)
     scenario.run(loop="compiled", duration=min(duration, 0.01))  # compile or load from cache first
-    runs = {loop: timed(scenario.run, loop=loop) for loop in ("python", "compiled")}
+    _numba_kernels_run(scenario, duration=min(duration, 0.01))
+    runs = {"python": timed(scenario.run, loop="python")}
+    variants = {"compiled, C": lambda: scenario.run(loop="compiled"), "compiled, numba": lambda: _numba_kernels_run(scenario)}
+    for _ in range(rounds):
+        for name, run in variants.items():
+            measured = timed(run)
+            if name not in runs or measured[1] < runs[name][1]:
+                runs[name] = measured
     samples = runs["python"][0].time.size
-    print(f"\n1. paper-case1, {duration:g} s at h = 1 ms ({samples} samples)")
-    print(f"{'loop':<10} {'wall (s)':>9} {'cpu (s)':>8} {'RT (x)':>7} {'us/sample':>10} {'wall_time_s':>12}")
+    print(f"\n1. paper-case1, {duration:g} s at h = 1 ms ({samples} samples); compiled: best of {rounds}, alternating")
+    print(f"{'loop':<16} {'kernels':<12} {'wall (s)':>9} {'cpu (s)':>8} {'RT (x)':>7} {'us/sample':>10} {'wall_time_s':>12}")
     for loop, (result, wall, cpu) in runs.items():
         print(
-            f"{loop:<10} {wall:>9.3f} {cpu:>8.3f} {duration / wall:>7.1f} {1e6 * wall / samples:>10.1f}"
-            f" {result.wall_time_s:>12.3f}"
+            f"{loop:<16} {result.loop_kernels or '-':<12} {wall:>9.3f} {cpu:>8.3f} {duration / wall:>7.1f}"
+            f" {1e6 * wall / samples:>10.1f} {result.wall_time_s:>12.3f}"
         )
-    (python, wall_p, _), (compiled, wall_c, _) = runs["python"], runs["compiled"]
+    python, wall_p = runs["python"][0], runs["python"][1]
+    compiled, wall_c = runs["compiled, C"][0], runs["compiled, C"][1]
+    numba_kernels, wall_n = runs["compiled, numba"][0], runs["compiled, numba"][1]
     dx = np.max(np.abs(python.signals["x"] - compiled.signals["x"]))
-    print(f"speed-up {wall_p / wall_c:.1f}x; max |x_python - x_compiled| = {dx:.3g} (m, rad); target: <= 1 s (50x RT)")
+    dn = np.max(np.abs(numba_kernels.signals["x"] - compiled.signals["x"]))
+    print(f"speed-up {wall_p / wall_c:.1f}x over python, {wall_n / wall_c:.2f}x over the numba kernels; "
+          f"max |x_python - x_compiled| = {dx:.3g}, |x_numba - x_C| = {dn:.3g} (m, rad); target: <= 1 s (50x RT)")
     return scenario, compiled
 
 

@@ -68,6 +68,8 @@ __all__ = [
     "lumped_uncertainty",
     "twist_terms",
     "TWIST_TERMS_SIZE",
+    "TWIST_TERMS_RESULTS",
+    "twist_terms_views",
     "acceleration_from_terms",
     "forces_from_terms",
     "uncertainty_from_terms",
@@ -382,6 +384,18 @@ _F_ED = (132, 3, 3)  # dE/dt
 _F_WORK = (141, TWIST_WORK_SIZE, 1)  # work of twist_terms_into
 #: Length of the work array of :func:`twist_terms`.
 TWIST_TERMS_SIZE = 141 + TWIST_WORK_SIZE
+#: Entries of that work array holding the results (``work[:TWIST_TERMS_RESULTS]``).
+TWIST_TERMS_RESULTS = 132
+
+
+@njit
+def twist_terms_views(work):
+    """The results of :func:`twist_terms` as views of its work array, ``(M_t, b_t, g_t, J_inv, T,
+    bias, d)``: what the sampled loop takes when the generated C (:mod:`pus6.compiled.native`)
+    wrote them there."""
+    M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
+    J_inv, T, bias, d = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS), _vector(work, _F_D)
+    return M_t, b_t, g_t, J_inv, T, bias, d
 
 
 @njit
@@ -405,8 +419,7 @@ def twist_terms(x, x_dot, packed, exact, work):
         ``(M_t, b_t, g_t, J_inv, T, bias, d)``: :func:`twist_terms_into`'s outputs and
         ``bias = dT/dt x_dot`` (rad/s^2 in the rotational part).
     """
-    M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
-    J_inv, T, bias, d = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS), _vector(work, _F_D)
+    M_t, b_t, g_t, J_inv, T, bias, d = twist_terms_views(work)
     twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, _vector(work, _F_WORK))
     twist_map_bias_into(x, x_dot, exact, bias, _matrix(work, _F_ED))
     return M_t, b_t, g_t, J_inv, T, bias, d

@@ -193,7 +193,7 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     controller's or the drives', :func:`~pus6.hardware.actuation_metrics.effective_force_limit`)
     and, with ``[actuation]``,
     :func:`pus6.hardware.actuation_metrics.actuation_metrics`, and which ``loop`` ran the
-    simulation in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
+    simulation (with which ``loop_kernels`` for the compiled loop: ``"generated C"`` or ``"numba"``) in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
     (without writing anything)."""
     actuation = scenario.actuation
     speed_limit = None if actuation is None or not actuation.has_speed_limit else actuation.speed_limit
@@ -202,6 +202,7 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
         "scenario": scenario.name,
         "controller_kind": scenario.controller_kind,
         "loop": result.loop,
+        "loop_kernels": result.loop_kernels,
         "wall_time_s": result.wall_time_s,
         **compute_metrics(result, scenario.step_times, scenario.force_limit),
         **clinical_metrics(result, scenario.trajectory(), force_limit, speed_limit),

@@ -118,6 +118,9 @@ class SimulationResult:
     loop : str
         ``"python"`` or ``"compiled"``: the loop that ran (:func:`simulate`'s ``loop``); empty
         when not known (e.g. a co-simulation master or a results folder read back).
+    loop_kernels : str
+        The compiled loop's dynamics: ``"generated C"`` (:mod:`pus6.compiled.native`) or
+        ``"numba"`` (where no C compiler is at hand); empty for the Python loop.
     wall_time_s : float or None
         Wall-clock time (s) of the simulation itself (no writing, no metrics).
     """
@@ -135,6 +138,7 @@ class SimulationResult:
     supervised: bool = False
     supervisor_event: SupervisorEvent | None = None
     loop: str = ""
+    loop_kernels: str = ""
     wall_time_s: float | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -379,6 +383,7 @@ def simulate(
                 rtol, atol, divergence_limit, progress, recorder,
             )
     result.loop = "python" if compiled is None else "compiled"
+    result.loop_kernels = "" if compiled is None else compiled.kernels
     result.wall_time_s = time.perf_counter() - started
     if result.near_singular_samples:
         warnings.warn(

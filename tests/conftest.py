@@ -140,8 +140,11 @@ def fd_jacobian(f, x, h: float = 1e-5) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- system packages
 #: Debian packages that some tests need (``./run setup`` installs them when run as root), each
-#: with what shows that it is usable: a shared library (soname) or an executable (name or path).
+#: with what shows that it is usable: a shared library (soname), an executable (name or path) or
+#: a file (path).
 SYSTEM_PACKAGES: dict[str, tuple[str, str]] = {
+    "gcc": ("executable", "gcc"),
+    "libc6-dev": ("file", "/usr/include/stdio.h"),
     "chromium": ("executable", os.environ.get("PUS6_CHROMIUM", "/usr/bin/chromium")),
     "libtbb12": ("library", "libtbb.so.12"),
     "gcc-mingw-w64-x86-64": ("executable", "x86_64-w64-mingw32-gcc"),
@@ -169,9 +172,12 @@ def missing_system_package(package: str) -> str | None:
                 return None
             except OSError:
                 pass
+        elif kind == "file":
+            if os.path.isfile(probe):
+                return None
         elif shutil.which(probe):
             return None
-    what = "shared library" if kind == "library" else "program"
+    what = {"library": "shared library", "file": "file"}.get(kind, "program")
     return f"needs Debian package {package} ({what} {probe} not found; ./run setup installs it as root)"
 
 

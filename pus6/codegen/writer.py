@@ -2,10 +2,10 @@
 
 Usage::
 
-    python -m pus6.codegen --out DIR [--fmus plant,controller,scenario]
+    python -m pus6.codegen --out DIR [--fmus plant,controller,scenario,loop]
 
-For each FMU it writes ``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no
-dependencies but libm). The kernels must run as plain Python for the symbolic evaluation,
+For each FMU (and ``loop``, the C kernels of the compiled in-process loop) it writes
+``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no dependencies but libm). The kernels must run as plain Python for the symbolic evaluation,
 so the command re-runs itself with ``NUMBA_DISABLE_JIT=1`` when that is not set.
 """
 
@@ -40,11 +40,19 @@ def _scenario():
     return scenario_functions()
 
 
+def _loop():
+    from .loop import loop_functions
+
+    return loop_functions()
+
+
 #: FMUs whose C model checks poses: they get ``mechanism_constants.h`` (pus6's limits).
 WITH_CONSTANTS = {"plant", "controller"}
 
-#: FMU name -> the functions its C model calls.
-FUNCTIONS: dict[str, Callable[[], list]] = {"plant": _plant, "controller": _controller, "scenario": _scenario}
+#: FMU name -> the functions its C model calls; ``loop``: the compiled loop's (:mod:`pus6.codegen.loop`).
+FUNCTIONS: dict[str, Callable[[], list]] = {
+    "plant": _plant, "controller": _controller, "scenario": _scenario, "loop": _loop,
+}
 
 
 def generate(name: str, out: Path) -> list[Path]:

@@ -31,10 +31,11 @@ import numpy as np
 from .._jit import njit
 from ..conditioning import CONDITION_SINGULAR, classify_condition, homogenised_condition
 from ..control import kernels
-from ..dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, all_finite, integrate_held_from, twist_terms
-from ..dynamics import uncertainty_from_terms
+from ..dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, all_finite, forward_dynamics, integrate_held_from
+from ..dynamics import twist_terms, twist_terms_views, uncertainty_from_terms
 from ..kinematics import STATUS_OK, state_status
 from ..simulation import SIGNALS
+from . import c_call
 
 __all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER", "DIGITAL", "NFTSM", "COMPUTED_TORQUE", "SMC"]
 
@@ -112,6 +113,33 @@ def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, f
 
 
 @njit
+def _terms(x, x_dot, packed, exact, work, address, buffers):
+    """:func:`pus6.dynamics.twist_terms` by the generated C at ``address``, or in numba if it is 0."""
+    if address == 0:
+        return twist_terms(x, x_dot, packed, exact, work)
+    c_call.terms_into(address, x, x_dot, packed, work, buffers)
+    return twist_terms_views(work)
+
+
+@njit
+def _integrate(x, x_dot, x_ddot, tau, wrench, packed, exact, scale, duration, substeps, address, buffers):
+    """:func:`pus6.dynamics.integrate_held_from` with its RK4 steps by the generated C at ``address``
+    (numba if it is 0): ``(x, x_dot, failed)``; the state is that at the end unless ``failed``."""
+    if address == 0:
+        return integrate_held_from(x, x_dot, x_ddot, tau, wrench, packed, exact, scale, duration, substeps)
+    dt = duration / substeps
+    a1 = x_ddot
+    for step in range(substeps):
+        if step > 0:
+            a1 = forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
+        x_next, x_dot_next = c_call.held_step(address, x, x_dot, a1, tau, wrench, packed, scale, dt, buffers)
+        if not (all_finite(x_next) and all_finite(x_dot_next)):
+            return x, x_dot, True
+        x, x_dot = x_next, x_dot_next
+    return x, x_dot, False
+
+
+@njit
 def _pose_ok(x, packed, exact, tolerances) -> bool:
     return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
 
@@ -119,7 +147,7 @@ def _pose_ok(x, packed, exact, tolerances) -> bool:
 @njit
 def run_samples(
     k0, k1, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches, times, record, kappas,
-    plant, model, exact, tolerances, law, gains, flag, force_limit, limited,
+    plant, model, exact, tolerances, law, gains, flag, force_limit, limited, native,
 ):
     """Run samples ``k0 .. k1 - 1`` of a sampled run (see the module docstring).
 
@@ -169,6 +197,10 @@ def run_samples(
         Actuator force limit (N), applied when ``limited``.
     limited : bool
         Whether the controller clips its forces.
+    native : numpy.ndarray of int64, shape (2,)
+        Addresses of the generated C kernels ``loop_terms`` and ``loop_held_step`` of the map
+        ``exact`` (:meth:`pus6.compiled.native.NativeKernels.addresses`), or zeros for the
+        numba kernels (the same results).
 
     Returns
     -------
@@ -190,6 +222,8 @@ def run_samples(
     same_geometry = np.array_equal(model_packed, plant_packed)
     model_work = np.empty(TWIST_TERMS_SIZE)
     plant_work = np.empty(TWIST_TERMS_SIZE)
+    terms_kernel, step_kernel = native[0], native[1]
+    buffers = c_call.call_buffers()
     for k in range(k0, k1):
         j = k - k0
         t = k * h
@@ -204,14 +238,16 @@ def run_samples(
             return k, HAND_OVER, x, x_dot, state
         if not same_geometry and not _pose_ok(x, model_packed, exact, tolerances):
             return k, HAND_OVER, x, x_dot, state
-        model_terms = twist_terms(x, x_dot, model_packed, exact, model_work)
+        model_terms = _terms(x, x_dot, model_packed, exact, model_work, terms_kernel, buffers)
         tau, s, q, next_state = _controller_sample(
             law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale, model_terms
         )
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)
         # The terms depend on the geometry and inertia (``packed``) alone, not on ``scale``.
-        plant_terms = model_terms if same_geometry else twist_terms(x, x_dot, plant_packed, exact, plant_work)
+        plant_terms = (
+            model_terms if same_geometry else _terms(x, x_dot, plant_packed, exact, plant_work, terms_kernel, buffers)
+        )
         kappa = homogenised_condition(plant_terms[3], length)  # pose_condition from the terms' J_inv
         if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
@@ -221,8 +257,8 @@ def run_samples(
             return k, HAND_OVER, x, x_dot, state
         dq = uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
         if k < n_samples:
-            x_next, x_dot_next, failed = integrate_held_from(
-                x, x_dot, x_ddot, tau, wrench, plant_packed, exact, plant_scale, h, substeps
+            x_next, x_dot_next, failed = _integrate(
+                x, x_dot, x_ddot, tau, wrench, plant_packed, exact, plant_scale, h, substeps, step_kernel, buffers
             )
             if failed or not _pose_ok(x_next, plant_packed, exact, tolerances):
                 return k, HAND_OVER, x, x_dot, state

@@ -115,7 +115,7 @@ def run_compiled(
         reached, status, x, x_dot, state = run_samples(
             k, stop, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches,
             recorder.time, record, kappas, case.plant, case.model, case.exact, case.tolerances, case.law,
-            case.gains, case.flag, case.force_limit, case.limited,
+            case.gains, case.flag, case.force_limit, case.limited, case.native,
         )
         _note_samples(recorder, kappas, k, reached, warning)
         if progress is not None:

@@ -1,0 +1,67 @@
+"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6.compiled.native`).
+
+Built symbolically from the same kernels the loop otherwise calls in numba, with the operations
+in the same order, so the generated C gives the same bits (``tests/test_native_kernels.py``):
+
+* ``loop_terms_<map>(x, x_dot, packed) -> terms``: :func:`pus6.dynamics.twist_terms`, its seven
+  results flattened row by row into one vector laid out as the first
+  :data:`pus6.dynamics.TWIST_TERMS_RESULTS` entries of its work array, so that the loop takes
+  the same views of it (:func:`pus6.dynamics.twist_terms_views`);
+* ``loop_held_step_<map>(x, x_dot, x_ddot, tau, wrench, packed, scale, dt) -> (x_next,
+  x_dot_next)``: :func:`pus6.dynamics.rk4_step_from`, one RK4 step from a known first-stage
+  acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages.
+
+``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
+its Jacobi rounds run faster as numba's loop than as generated straight-line code.
+"""
+
+from __future__ import annotations
+
+import casadi
+import numpy
+
+from .. import dynamics
+from ..kinematics import pack_parameters
+from ..parameters import MechanismParameters
+from .plant import _called_forward_dynamics, _forward_dynamics_function
+from .symbolic import function, symbolic_kernels, symbols, vector
+
+__all__ = ["loop_functions", "packed_size"]
+
+
+def packed_size() -> int:
+    """Length of :func:`pus6.kinematics.pack_parameters`' vector (the same for every mechanism)."""
+    return len(pack_parameters(MechanismParameters.paper()))
+
+
+def loop_functions() -> list[casadi.Function]:
+    """``loop_terms_<map>`` and ``loop_held_step_<map>`` of both maps (module docstring)."""
+    functions = []
+    for exact in (True, False):
+        functions += _map_functions(exact)
+    return functions
+
+
+def _map_functions(exact: bool) -> list[casadi.Function]:
+    tag = "exact" if exact else "paper"
+    size = packed_size()
+    (x_sym, x), (v_sym, v) = symbols("x", 6), symbols("x_dot", 6)
+    packed_sym, packed = symbols("packed", size)
+    with symbolic_kernels():
+        work = numpy.empty(dynamics.TWIST_TERMS_SIZE, dtype=object)
+        dynamics.twist_terms(x, v, packed, exact, work)
+    terms = function(
+        f"loop_terms_{tag}", [x_sym, v_sym, packed_sym], [vector(work[: dynamics.TWIST_TERMS_RESULTS])],
+        ["x", "x_dot", "packed"], ["terms"],
+    )
+    names = ("x_ddot", "tau", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    scale_sym, scale = symbols("scale", 3)
+    dt_sym, dt = symbols("dt", 1)
+    with symbolic_kernels(), _called_forward_dynamics(_forward_dynamics_function(exact, size), exact):
+        x_next, v_next, _ = dynamics.rk4_step_from(x, v, *vals, packed, exact, scale, dt[0])
+    step = function(
+        f"loop_held_step_{tag}", [x_sym, v_sym, *syms, packed_sym, scale_sym, dt_sym], [vector(x_next), vector(v_next)],
+        ["x", "x_dot", *names, "packed", "scale", "dt"], ["x_next", "x_dot_next"],
+    )
+    return [terms, step]

@@ -1,0 +1,129 @@
+"""The compiled loop's generated C kernels (pus6.compiled.native, pus6.codegen.loop): the same bits
+as the numba kernels they are generated from, the same runs, and the numba kernels where no C
+compiler is at hand."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from pus6 import dynamics
+from pus6.compiled import adapter, c_call
+from pus6.compiled.native import NO_KERNELS, native_kernels, unavailable_reason
+from pus6.scenario import load_scenario
+from pus6.simulation import SIGNALS
+from pus6.sweeps.spec import apply_values
+
+from conftest import HOME, needs_system_package, random_poses, random_rates
+
+pytestmark = [needs_system_package("gcc"), needs_system_package("libc6-dev")]
+
+
+@pytest.fixture(scope="module")
+def kernels():
+    built = native_kernels()
+    assert built is not None, unavailable_reason()
+    return built
+
+
+def _mechanisms():
+    """Plant ``(packed, scale, exact)`` of both Euler-rate maps, one with a payload and model error."""
+    base = load_scenario("paper-case1")
+    heavy = apply_values(base, {"payload.mass": 30.0, "model_error.eps_M": 0.2, "model_error.eps_C": -0.1})
+    plants = [base.plant(), heavy.plant(), apply_values(base, {"mechanism.euler_rates": "paper"}).plant()]
+    return [(p._packed, p._scale, bool(p._exact)) for p in plants]
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_generated_terms_and_rk4_step_equal_the_numba_kernels_bit_for_bit(kernels, index):
+    packed, scale, exact = _mechanisms()[index]
+    terms_address, step_address = kernels.addresses(exact)
+    rng = np.random.default_rng(index)
+    buffers = c_call.call_buffers()
+    ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
+    for x, x_dot in zip(HOME + random_poses(rng, 200), random_rates(rng, 200)):
+        tau, wrench = rng.normal(0.0, 200.0, 6), rng.normal(0.0, 5.0, 6)
+        c_call.terms_into(terms_address, x, x_dot, packed, ours, buffers)
+        terms = dynamics.twist_terms(x, x_dot, packed, exact, theirs)
+        assert np.isfinite(theirs[: dynamics.TWIST_TERMS_RESULTS]).all()
+        np.testing.assert_array_equal(ours[: dynamics.TWIST_TERMS_RESULTS], theirs[: dynamics.TWIST_TERMS_RESULTS])
+        x_ddot = dynamics.acceleration_from_terms(terms, x, tau, wrench, exact, scale)
+        x_next, x_dot_next = c_call.held_step(step_address, x, x_dot, x_ddot, tau, wrench, packed, scale, 1e-3, buffers)
+        expected_x, expected_x_dot, failed = dynamics.integrate_held_from(
+            x, x_dot, x_ddot, tau, wrench, packed, exact, scale, 1e-3, 1
+        )
+        assert not failed
+        np.testing.assert_array_equal(x_next, expected_x)
+        np.testing.assert_array_equal(x_dot_next, expected_x_dot)
+
+
+def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
+    packed, scale, exact = _mechanisms()[0]
+    x, x_dot = HOME.copy(), np.array([0.0, 0.0, 400.0, 0.0, 0.0, 0.0])  # 0.2 m in 0.5 ms
+    x_next, x_dot_next = c_call.held_step(kernels.addresses(exact)[1], x, x_dot, np.zeros(6), np.zeros(6), np.zeros(6),
+                                          packed, scale, 1e-3, c_call.call_buffers())
+    assert not (np.isfinite(x_next).all() and np.isfinite(x_dot_next).all())
+    assert dynamics.integrate_held_from(x, x_dot, np.zeros(6), np.zeros(6), np.zeros(6), packed, exact, scale, 1e-3, 1)[2]
+
+
+@pytest.mark.parametrize("overrides", [
+    {},  # shared plant and model terms
+    {"payload.mass": 20.0, "payload.known": False, "simulation.step": 0.002},  # the plant's own terms, two RK4 steps
+    {"mechanism.euler_rates": "paper"},
+])
+def test_the_loop_with_generated_kernels_equals_it_with_numba_kernels_bit_for_bit(kernels, monkeypatch, overrides):
+    scenario = apply_values(load_scenario("paper-case1").with_overrides(duration=2.0), overrides)
+    generated = scenario.run(loop="compiled")
+    monkeypatch.setattr(adapter, "_native_kernels", lambda exact: NO_KERNELS)
+    numba = scenario.run(loop="compiled")
+    assert (generated.loop_kernels, numba.loop_kernels) == ("generated C", "numba")
+    assert generated.stable and generated.time.size == numba.time.size > 900
+    for name in SIGNALS:
+        np.testing.assert_array_equal(generated.signals[name], numba.signals[name], err_msg=name)
+
+
+def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path):
+    """A fresh cache folder and no compiler: the reason is logged once, the run gives the same
+    numbers, metrics.json names the kernels."""
+    script = textwrap.dedent(f"""
+        import json, logging, numpy as np
+        logging.basicConfig()
+        from pus6.compiled.native import native_kernels, unavailable_reason
+        from pus6.scenario import load_scenario
+        from pus6.results import save_run
+        assert native_kernels() is None
+        scenario = load_scenario("paper-case1").with_overrides(duration=0.2)
+        result = scenario.run()
+        save_run({str(tmp_path / "run")!r}, scenario, result, with_plots=False)
+        print(json.dumps({{"reason": unavailable_reason(), "x": result.signals["x"][-1].tolist()}}))
+    """)
+    env = {**os.environ, "CC": str(tmp_path / "no-such-cc"), "PUS6_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    said = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "no-such-cc" in said["reason"] and said["reason"] in done.stderr
+    assert done.stderr.count("runs its numba kernels") == 1
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert (metrics["loop"], metrics["loop_kernels"]) == ("compiled", "numba")
+    expected = load_scenario("paper-case1").with_overrides(duration=0.2).run()
+    assert expected.loop_kernels == "generated C"
+    np.testing.assert_array_equal(said["x"], expected.signals["x"][-1])
+
+
+def test_the_library_is_built_once_per_source_version(tmp_path):
+    """A second process loads the cached library instead of building it again."""
+    script = "from pus6.compiled.native import native_kernels; print(native_kernels().path)"
+    env = {**os.environ, "PUS6_CACHE_DIR": str(tmp_path)}
+    first = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    path = first.stdout.strip()
+    stamp = os.stat(path).st_mtime_ns
+    second = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
+    assert second.stdout.strip() == path and os.stat(path).st_mtime_ns == stamp
+    assert [p.name for p in tmp_path.iterdir()] == [os.path.basename(os.path.dirname(path))]  # no staging left
