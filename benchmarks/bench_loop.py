@@ -42,8 +42,7 @@ sys.path.insert(0, str(HERE.parent))
 import numba  # noqa: E402
 
 from pus6 import plots  # noqa: E402
-from pus6.compiled import adapter, compiled_case  # noqa: E402
-from pus6.compiled.native import NO_KERNELS  # noqa: E402
+from pus6.compiled import compiled_case, native  # noqa: E402
 from pus6.conditioning import homogenised_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
 from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics  # noqa: E402
@@ -65,12 +64,12 @@ def timed(function, *args, **kwargs):
 
 def _numba_kernels_run(scenario, **options):
     """``scenario.run(loop="compiled")`` with the loop's numba kernels instead of the generated C."""
-    saved = adapter._native_kernels
-    adapter._native_kernels = lambda exact: NO_KERNELS
+    saved = native.native_kernels
+    native.native_kernels = lambda: None
     try:
         return scenario.run(loop="compiled", **options)
     finally:
-        adapter._native_kernels = saved
+        native.native_kernels = saved
 
 
 def loop_table(duration: float, rounds: int = 3):

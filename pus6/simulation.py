@@ -352,6 +352,7 @@ def simulate(
     drives = None if actuation is None else Drives(plant, actuation, step, substeps)
     recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
     from .compiled import choose_loop, run_compiled
+    from .compiled.native import kernels_name as native_kernels_name
 
     compiled = choose_loop(
         loop, plant, controller, step,
@@ -383,7 +384,7 @@ def simulate(
                 rtol, atol, divergence_limit, progress, recorder,
             )
     result.loop = "python" if compiled is None else "compiled"
-    result.loop_kernels = "" if compiled is None else compiled.kernels
+    result.loop_kernels = "" if compiled is None else native_kernels_name()
     result.wall_time_s = time.perf_counter() - started
     if result.near_singular_samples:
         warnings.warn(

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from pus6 import dynamics
-from pus6.compiled import adapter, c_call
-from pus6.compiled.native import NO_KERNELS, native_kernels, unavailable_reason
+from pus6.compiled import c_call, native
+from pus6.compiled.native import native_kernels, unavailable_reason
 from pus6.scenario import load_scenario
 from pus6.simulation import SIGNALS
 from pus6.sweeps.spec import apply_values
@@ -33,27 +33,38 @@ def kernels():
 
 
 def _mechanisms():
-    """Plant ``(packed, scale, exact)`` of both Euler-rate maps, one with a payload and model error."""
+    """``(plant, model)`` as ``(packed, scale)`` and the Euler-rate map: both maps, and a plant with
+    an unknown payload and modelling error."""
     base = load_scenario("paper-case1")
-    heavy = apply_values(base, {"payload.mass": 30.0, "model_error.eps_M": 0.2, "model_error.eps_C": -0.1})
-    plants = [base.plant(), heavy.plant(), apply_values(base, {"mechanism.euler_rates": "paper"}).plant()]
-    return [(p._packed, p._scale, bool(p._exact)) for p in plants]
+    heavy = apply_values(base, {"payload.mass": 30.0, "payload.known": False, "model_error.eps_M": 0.2,
+                                "model_error.eps_C": -0.1})
+    cases = [base, heavy, apply_values(base, {"mechanism.euler_rates": "paper"})]
+    pairs = [(case.plant(), case.controller().model) for case in cases]
+    return [((p._packed, p._scale), (m._packed, m._scale), bool(p._exact)) for p, m in pairs]
 
 
 @pytest.mark.parametrize("index", range(3))
-def test_generated_terms_and_rk4_step_equal_the_numba_kernels_bit_for_bit(kernels, index):
-    packed, scale, exact = _mechanisms()[index]
-    terms_address, step_address = kernels.addresses(exact)
+def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
+    (packed, scale), (model_packed, model_scale), exact = _mechanisms()[index]
+    terms_address, step_address, record_address = kernels.addresses(exact)
     rng = np.random.default_rng(index)
     buffers = c_call.call_buffers()
     ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
+    model_ours, model_theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
     for x, x_dot in zip(HOME + random_poses(rng, 200), random_rates(rng, 200)):
         tau, wrench = rng.normal(0.0, 200.0, 6), rng.normal(0.0, 5.0, 6)
         c_call.terms_into(terms_address, x, x_dot, packed, ours, buffers)
         terms = dynamics.twist_terms(x, x_dot, packed, exact, theirs)
         assert np.isfinite(theirs[: dynamics.TWIST_TERMS_RESULTS]).all()
         np.testing.assert_array_equal(ours[: dynamics.TWIST_TERMS_RESULTS], theirs[: dynamics.TWIST_TERMS_RESULTS])
+        c_call.terms_into(terms_address, x, x_dot, model_packed, model_ours, buffers)
+        model_terms = dynamics.twist_terms(x, x_dot, model_packed, exact, model_theirs)
         x_ddot = dynamics.acceleration_from_terms(terms, x, tau, wrench, exact, scale)
+        dq = dynamics.uncertainty_from_terms(terms, model_terms, x, x_ddot, wrench, scale, model_scale, exact)
+        assert np.isfinite(dq).all()
+        record = c_call.record(record_address, ours, model_ours, x, tau, wrench, scale, model_scale, buffers)
+        np.testing.assert_array_equal(record[0], x_ddot)
+        np.testing.assert_array_equal(record[1], dq)
         x_next, x_dot_next = c_call.held_step(step_address, x, x_dot, x_ddot, tau, wrench, packed, scale, 1e-3, buffers)
         expected_x, expected_x_dot, failed = dynamics.integrate_held_from(
             x, x_dot, x_ddot, tau, wrench, packed, exact, scale, 1e-3, 1
@@ -64,7 +75,7 @@ def test_generated_terms_and_rk4_step_equal_the_numba_kernels_bit_for_bit(kernel
 
 
 def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
-    packed, scale, exact = _mechanisms()[0]
+    (packed, scale), _, exact = _mechanisms()[0]
     x, x_dot = HOME.copy(), np.array([0.0, 0.0, 400.0, 0.0, 0.0, 0.0])  # 0.2 m in 0.5 ms
     x_next, x_dot_next = c_call.held_step(kernels.addresses(exact)[1], x, x_dot, np.zeros(6), np.zeros(6), np.zeros(6),
                                           packed, scale, 1e-3, c_call.call_buffers())
@@ -80,7 +91,7 @@ def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
 def test_the_loop_with_generated_kernels_equals_it_with_numba_kernels_bit_for_bit(kernels, monkeypatch, overrides):
     scenario = apply_values(load_scenario("paper-case1").with_overrides(duration=2.0), overrides)
     generated = scenario.run(loop="compiled")
-    monkeypatch.setattr(adapter, "_native_kernels", lambda exact: NO_KERNELS)
+    monkeypatch.setattr(native, "native_kernels", lambda: None)
     numba = scenario.run(loop="compiled")
     assert (generated.loop_kernels, numba.loop_kernels) == ("generated C", "numba")
     assert generated.stable and generated.time.size == numba.time.size > 900

@@ -9,7 +9,10 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
   the same views of it (:func:`pus6.dynamics.twist_terms_views`);
 * ``loop_held_step_<map>(x, x_dot, x_ddot, tau, wrench, packed, scale, dt) -> (x_next,
   x_dot_next)``: :func:`pus6.dynamics.rk4_step_from`, one RK4 step from a known first-stage
-  acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages.
+  acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages;
+* ``loop_record_<map>(plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale) ->
+  (x_ddot, dq)``: :func:`pus6.dynamics.acceleration_from_terms` of the plant and
+  :func:`pus6.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors.
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -35,7 +38,8 @@ def packed_size() -> int:
 
 
 def loop_functions() -> list[casadi.Function]:
-    """``loop_terms_<map>`` and ``loop_held_step_<map>`` of both maps (module docstring)."""
+    """``loop_terms_<map>``, ``loop_held_step_<map>`` and ``loop_record_<map>`` of both maps
+    (module docstring)."""
     functions = []
     for exact in (True, False):
         functions += _map_functions(exact)
@@ -64,4 +68,27 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         f"loop_held_step_{tag}", [x_sym, v_sym, *syms, packed_sym, scale_sym, dt_sym], [vector(x_next), vector(v_next)],
         ["x", "x_dot", *names, "packed", "scale", "dt"], ["x_next", "x_dot_next"],
     )
-    return [terms, step]
+    return [terms, step, _record_function(exact, tag)]
+
+
+def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
+    """A ``loop_terms`` vector as a symbolic input and the views :func:`pus6.dynamics.twist_terms`
+    returns of it."""
+    sym, values = symbols(name, dynamics.TWIST_TERMS_RESULTS)
+    work = numpy.concatenate([values, numpy.empty(dynamics.TWIST_TERMS_SIZE - values.size, dtype=object)])
+    return sym, dynamics.twist_terms_views(work)
+
+
+def _record_function(exact: bool, tag: str) -> casadi.Function:
+    names = ("x", "tau", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    x, tau, wrench = vals
+    (plant_scale_sym, plant_scale), (model_scale_sym, model_scale) = symbols("plant_scale", 3), symbols("model_scale", 3)
+    with symbolic_kernels():
+        (plant_sym, plant), (model_sym, model) = _terms_input("plant_terms"), _terms_input("model_terms")
+        x_ddot = dynamics.acceleration_from_terms(plant, x, tau, wrench, exact, plant_scale)
+        dq = dynamics.uncertainty_from_terms(plant, model, x, x_ddot, wrench, plant_scale, model_scale, exact)
+    return function(
+        f"loop_record_{tag}", [plant_sym, model_sym, *syms, plant_scale_sym, model_scale_sym], [vector(x_ddot), vector(dq)],
+        ["plant_terms", "model_terms", *names, "plant_scale", "model_scale"], ["x_ddot", "dq"],
+    )

@@ -9,7 +9,10 @@ work between the kernel calls. docs/performance.md gives the numbers.
 
 * :mod:`pus6.compiled.adapter` – which runs are supported and their plant and controller as arrays;
 * :mod:`pus6.compiled.loop` – the compiled samples;
-* :mod:`pus6.compiled.runner` – chunks, reference and wrench samples, stop requests, progress.
+* :mod:`pus6.compiled.runner` – chunks, reference and wrench samples, stop requests, progress;
+* :mod:`pus6.compiled.native` and :mod:`pus6.compiled.c_call` – the plant's RK4 step and the
+  dynamics terms as C generated from the same kernels (:mod:`pus6.codegen.loop`), built once and
+  called from the loop; same bits as the numba kernels, which run where no C compiler is at hand.
 
 Supported: sampled mode with every controller kind of pus6 (the digital ADE-NFTSM at its design
 period, and the zero-order hold of the ADE-NFTSM, NFTSM, computed-torque PD and SMC laws), with or

@@ -30,7 +30,6 @@ from ..control.digital import _axis_array
 from ..control.nftsm import _NO_ADAPTATION
 from ..mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
 from .loop import COMPUTED_TORQUE, DIGITAL, NFTSM, SMC
-from .native import NO_KERNELS, native_kernels
 
 __all__ = ["CompiledCase", "compiled_case"]
 
@@ -63,9 +62,6 @@ class CompiledCase:
         The controller's internal state at ``t = 0``; zeros for a controller without one.
     n_states : int
         The length of the controller's own state (6 or 0).
-    native : numpy.ndarray of int64, shape (2,)
-        The generated C kernels of the loop for this map (:mod:`pus6.compiled.native`), zeros
-        where the numba kernels run.
     """
 
     plant: tuple[np.ndarray, np.ndarray]
@@ -79,12 +75,6 @@ class CompiledCase:
     limited: bool
     initial_state: np.ndarray
     n_states: int
-    native: np.ndarray
-
-    @property
-    def kernels(self) -> str:
-        """``"generated C"`` or ``"numba"``: what computes the dynamics of the loop."""
-        return "generated C" if self.native.any() else "numba"
 
 
 def compiled_case(
@@ -140,13 +130,7 @@ def compiled_case(
         limited=limited,
         initial_state=np.ascontiguousarray(controller.initial_state(), dtype=float) if inner.n_states else np.zeros(6),
         n_states=int(inner.n_states),
-        native=_native_kernels(bool(plant._exact)),
     )
-
-
-def _native_kernels(exact: bool) -> np.ndarray:
-    kernels = native_kernels()
-    return NO_KERNELS if kernels is None else kernels.addresses(exact)
 
 
 def _law(controller: Controller, step: float) -> tuple[int, tuple, bool] | str:

@@ -3,7 +3,7 @@
 A CasADi function has the C signature ``int f(const double **arg, double **res, long long *iw,
 double *w, int mem)``. :func:`_call` emits a call through a function pointer given as an integer
 at run time, so the numba code that uses it stays cacheable (no address is baked into it).
-:func:`terms_into` and :func:`held_step` fill the pointer table and call; ``buffers`` is
+:func:`terms_into`, :func:`held_step` and :func:`record` fill the pointer table and call; ``buffers`` is
 :func:`call_buffers`: the pointer table (inputs in its first :data:`POINTER_SLOTS` entries,
 outputs in the next), CasADi's work array and a one-entry array for a scalar input.
 """
@@ -17,7 +17,7 @@ from numba.extending import intrinsic
 
 from .._jit import njit
 
-__all__ = ["POINTER_SLOTS", "WORK_SIZE", "call_buffers", "terms_into", "held_step"]
+__all__ = ["POINTER_SLOTS", "WORK_SIZE", "call_buffers", "terms_into", "held_step", "record"]
 
 #: Input (and output) pointers a generated function may use, nested calls included.
 POINTER_SLOTS = 32
@@ -89,3 +89,23 @@ def held_step(address, x, x_dot, x_ddot, tau, wrench, packed, scale, dt, buffers
     pointers[POINTER_SLOTS + 1] = x_dot_next.ctypes.data
     _run(address, buffers)
     return x_next, x_dot_next
+
+
+@njit
+def record(address, plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale, buffers):
+    """``loop_record_<map>``: ``(x_ddot, dq)`` from the two ``loop_terms`` vectors (the work
+    arrays :func:`terms_into` wrote)."""
+    pointers = buffers[0]
+    x_ddot = np.empty(6)
+    dq = np.empty(6)
+    pointers[0] = plant_terms.ctypes.data
+    pointers[1] = model_terms.ctypes.data
+    pointers[2] = x.ctypes.data
+    pointers[3] = tau.ctypes.data
+    pointers[4] = wrench.ctypes.data
+    pointers[5] = plant_scale.ctypes.data
+    pointers[6] = model_scale.ctypes.data
+    pointers[POINTER_SLOTS] = x_ddot.ctypes.data
+    pointers[POINTER_SLOTS + 1] = dq.ctypes.data
+    _run(address, buffers)
+    return x_ddot, dq

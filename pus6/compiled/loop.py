@@ -11,7 +11,9 @@ number, acceleration, slider positions and the lumped uncertainty of Eq. 31, the
 :meth:`pus6.Mechanism.conditioning`, ``forward_dynamics``, ``inverse_kinematics`` and
 ``lumped_uncertainty``) and the plant between samples (:func:`pus6.dynamics.integrate_held`).
 Every formula is one of those kernels; this module only calls them in the order of the
-Python loop (``pus6.simulation._simulate_sampled``).
+Python loop (``pus6.simulation._simulate_sampled``). The twist-coordinate terms, the RK4 step,
+the plant's acceleration and the lumped uncertainty run as the C generated from them (:mod:`pus6.compiled.native`, the same
+operations and bits) when the caller passes their addresses.
 
 The reference and the disturbance wrench at the sample times come in as arrays (evaluated
 by the Python objects themselves, :mod:`pus6.compiled.runner`), the signals go out into the
@@ -140,6 +142,18 @@ def _integrate(x, x_dot, x_ddot, tau, wrench, packed, exact, scale, duration, su
 
 
 @njit
+def _acceleration_and_uncertainty(plant_terms, model_terms, plant_work, model_work, x, tau, wrench, exact, plant_scale,
+                                  model_scale, address, buffers):
+    """The plant's ``x_ddot`` (:func:`pus6.dynamics.acceleration_from_terms`) and ``dq`` against the
+    model (:func:`pus6.dynamics.uncertainty_from_terms`), by the generated C at ``address`` from
+    the work arrays holding the terms, or in numba if it is 0."""
+    if address == 0:
+        x_ddot = acceleration_from_terms(plant_terms, x, tau, wrench, exact, plant_scale)
+        return x_ddot, uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
+    return c_call.record(address, plant_work, model_work, x, tau, wrench, plant_scale, model_scale, buffers)
+
+
+@njit
 def _pose_ok(x, packed, exact, tolerances) -> bool:
     return state_status(x, packed, exact, tolerances[0], tolerances[1]) == STATUS_OK
 
@@ -197,8 +211,8 @@ def run_samples(
         Actuator force limit (N), applied when ``limited``.
     limited : bool
         Whether the controller clips its forces.
-    native : numpy.ndarray of int64, shape (2,)
-        Addresses of the generated C kernels ``loop_terms`` and ``loop_held_step`` of the map
+    native : numpy.ndarray of int64, shape (3,)
+        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step`` and ``loop_record`` of the map
         ``exact`` (:meth:`pus6.compiled.native.NativeKernels.addresses`), or zeros for the
         numba kernels (the same results).
 
@@ -222,7 +236,7 @@ def run_samples(
     same_geometry = np.array_equal(model_packed, plant_packed)
     model_work = np.empty(TWIST_TERMS_SIZE)
     plant_work = np.empty(TWIST_TERMS_SIZE)
-    terms_kernel, step_kernel = native[0], native[1]
+    terms_kernel, step_kernel, record_kernel = native[0], native[1], native[2]
     buffers = c_call.call_buffers()
     for k in range(k0, k1):
         j = k - k0
@@ -251,11 +265,13 @@ def run_samples(
         kappa = homogenised_condition(plant_terms[3], length)  # pose_condition from the terms' J_inv
         if not all_finite(tau) or classify_condition(kappa, warning, limit) == CONDITION_SINGULAR:
             return k, HAND_OVER, x, x_dot, state
-        x_ddot = acceleration_from_terms(plant_terms, x, tau, wrench, exact, plant_scale)
+        x_ddot, dq = _acceleration_and_uncertainty(
+            plant_terms, model_terms, model_work if same_geometry else plant_work, model_work, x, tau, wrench, exact,
+            plant_scale, model_scale, record_kernel, buffers,
+        )
         d = plant_terms[6]
         if not all_finite(x_ddot) or _outside(d, stroke_min, stroke_max):
             return k, HAND_OVER, x, x_dot, state
-        dq = uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
         if k < n_samples:
             x_next, x_dot_next, failed = _integrate(
                 x, x_dot, x_ddot, tau, wrench, plant_packed, exact, plant_scale, h, substeps, step_kernel, buffers

@@ -1,7 +1,7 @@
 """The compiled loop's generated C kernels: written, compiled and loaded once per source version.
 
-The plant's RK4 step and the twist-coordinate terms of the dynamics take most of a compiled
-sample. :mod:`pus6.codegen.loop` generates them as C from the very kernels the loop otherwise
+The plant's RK4 step, the twist-coordinate terms of the dynamics and the plant's acceleration
+and lumped uncertainty from them take half of a compiled sample in numba. :mod:`pus6.codegen.loop` generates them as C from the very kernels the loop otherwise
 calls in numba (same operations, same bits); here that C is compiled with the system's C
 compiler into a shared library, kept in a cache folder named by a hash of pus6's sources and
 the CasADi version, and loaded with ctypes. :mod:`pus6.compiled.c_call` calls its functions
@@ -33,12 +33,13 @@ import numpy as np
 
 from .c_call import POINTER_SLOTS, WORK_SIZE
 
-__all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "NO_KERNELS", "LIBRARY"]
+__all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "kernels_name", "NO_KERNELS",
+           "LIBRARY"]
 
 #: The library's file name in its cache folder.
 LIBRARY = "libpus6loop.so"
 #: Generated functions, per Euler-rate map, in the order of :meth:`NativeKernels.addresses`.
-KERNELS = ("loop_terms", "loop_held_step")
+KERNELS = ("loop_terms", "loop_held_step", "loop_record")
 #: ``addresses`` for the loop when the numba kernels run.
 NO_KERNELS = np.zeros(len(KERNELS), dtype=np.int64)
 
@@ -68,6 +69,19 @@ def native_kernels() -> NativeKernels | None:
     cannot be had (:func:`unavailable_reason` says why)."""
     kernels, _ = _load()
     return kernels
+
+
+def kernel_addresses(exact: bool) -> np.ndarray:
+    """What :func:`pus6.compiled.loop.run_samples` takes as ``native`` in this process: the
+    addresses of :data:`KERNELS` for the map ``exact``, or :data:`NO_KERNELS`. Only valid in
+    the process that asked (never store or send them)."""
+    kernels = native_kernels()
+    return NO_KERNELS if kernels is None else kernels.addresses(exact)
+
+
+def kernels_name() -> str:
+    """``"generated C"`` or ``"numba"``: what computes the compiled loop's dynamics here."""
+    return "numba" if native_kernels() is None else "generated C"
 
 
 def unavailable_reason() -> str:
@@ -119,6 +133,9 @@ def _built_library() -> Path:
             staging.rename(folder)
         except OSError:  # built at the same time by another process: keep theirs
             pass
+        for stale in root.glob("loop-kernels-*"):  # earlier source versions' libraries
+            if stale != folder and "-" not in stale.name[len("loop-kernels-"):]:
+                shutil.rmtree(stale, ignore_errors=True)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return folder / LIBRARY

@@ -24,6 +24,7 @@ from ..control import Controller
 from ..errors import Pus6Error
 from ..simulation import SIGNALS, Disturbance, Progress, SimulationResult, _Recorder
 from ..trajectories import Trajectory
+from . import native
 from .adapter import CompiledCase
 from .loop import HAND_OVER, run_samples
 
@@ -99,6 +100,7 @@ def run_compiled(
     state = case.initial_state.copy()
     x, x_dot = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(x_dot, dtype=float)
     chunk = chunk_samples(total)
+    kernels = native.kernel_addresses(case.exact)
     k = 0
     while k < total:
         failure = recorder.interrupted()
@@ -115,7 +117,7 @@ def run_compiled(
         reached, status, x, x_dot, state = run_samples(
             k, stop, n_samples, h, substeps, divergence_limit, x, x_dot, state, reference, wrenches,
             recorder.time, record, kappas, case.plant, case.model, case.exact, case.tolerances, case.law,
-            case.gains, case.flag, case.force_limit, case.limited, case.native,
+            case.gains, case.flag, case.force_limit, case.limited, kernels,
         )
         _note_samples(recorder, kappas, k, reached, warning)
         if progress is not None:
