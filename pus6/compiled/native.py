@@ -4,7 +4,7 @@ The plant's RK4 step, the twist-coordinate terms of the dynamics and the plant's
 and lumped uncertainty from them take half of a compiled sample in numba. :mod:`pus6.codegen.loop` generates them as C from the very kernels the loop otherwise
 calls in numba (same operations, same bits); here that C is compiled with the system's C
 compiler into a shared library, kept in a cache folder named by a hash of pus6's sources and
-the CasADi version, and loaded with ctypes. :mod:`pus6.compiled.c_call` calls its functions
+the installed CasADi, and loaded with ctypes. :mod:`pus6.compiled.c_call` calls its functions
 from the numba loop by address.
 
 Where the kernels cannot be had (no C compiler, no CasADi, a failed build, or
@@ -21,6 +21,7 @@ import ctypes
 import functools
 import getpass
 import hashlib
+import importlib.util
 import logging
 import os
 import shutil
@@ -106,9 +107,11 @@ def _load() -> tuple[NativeKernels | None, str]:
 
 def _built_library() -> Path:
     """The cached library of this source version, compiled into the cache folder if missing."""
-    import casadi  # ImportError: no CasADi, no generated kernels
-
-    digest = hashlib.sha256(casadi.__version__.encode())
+    casadi = importlib.util.find_spec("casadi")  # not imported: 0.2 s, only needed to build
+    if casadi is None or casadi.origin is None:
+        raise ImportError("CasADi is not installed")
+    installed = os.stat(casadi.origin)  # a new CasADi, a new library
+    digest = hashlib.sha256(f"{casadi.origin} {installed.st_size} {installed.st_mtime_ns}".encode())
     for source in sorted(_PACKAGE.rglob("*.py")):
         digest.update(str(source.relative_to(_PACKAGE)).encode() + source.read_bytes())
     root = _cache_root()
