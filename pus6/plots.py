@@ -24,6 +24,7 @@ the solid curve of a colour in one panel matches the dashed curve of that colour
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -142,12 +143,19 @@ def save_figure(figure: Figure, path: str | Path, dpi: int = 150) -> Path:
     Returns
     -------
     pathlib.Path
-        The path written.
+        The path written: complete, or (if writing fails or is interrupted) not there or as it was
+        before.
     """
     path = Path(path)
     # zlib level 1 instead of Pillow's 6: a fifth less time for the figures of a run, files 14 % larger.
     options = {"pil_kwargs": {"compress_level": 1}} if path.suffix.lower() == ".png" else {}
-    figure.savefig(path, dpi=dpi, **options)
+    # Written beside it and renamed: an interrupted write (a second Ctrl+C) leaves no truncated file.
+    partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        figure.savefig(partial, dpi=dpi, format=path.suffix.lstrip(".").lower() or "png", **options)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
     return path
 
 

@@ -107,3 +107,31 @@ def test_with_another_thread_running_everything_is_drawn_here(tmp_path):
 def test_the_switch_turns_the_helper_off(monkeypatch):
     monkeypatch.setenv("PUS6_FIGURE_PROCESSES", "1")
     assert not helper_allowed()
+
+
+def test_an_interrupted_write_leaves_the_earlier_file_and_no_partial_one(tmp_path, monkeypatch):
+    """A figure is written beside its name and renamed: a write stopped half-way (a second Ctrl+C,
+    here a KeyboardInterrupt from inside the PNG writer after some bytes) keeps what was there."""
+    figure = Figure(figsize=(2, 2))
+    figure.subplots().plot([0, 1], [1, 0])
+    path = plots.save_figure(figure, tmp_path / "plot.png")
+    before = path.read_bytes()
+    assert before.startswith(b"\x89PNG")
+
+    original = Figure.savefig
+
+    def interrupted(self, target, **options):
+        original(self, target, **options)
+        with open(target, "r+b") as partial:
+            partial.truncate(100)  # what an interrupted write leaves
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    figure.subplots().plot([0, 1], [0, 1])
+    with pytest.raises(KeyboardInterrupt):
+        plots.save_figure(figure, path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["plot.png"]
+    with pytest.raises(KeyboardInterrupt):
+        plots.save_figure(figure, tmp_path / "new.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.png"]
