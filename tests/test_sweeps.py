@@ -211,6 +211,41 @@ def test_a_point_the_worker_cannot_read_is_an_invalid_row():
 
 
 # ---------------------------------------------------------------------- the table
+def test_a_table_that_is_slow_to_write_is_rewritten_less_often(tmp_path, monkeypatch):
+    """While the sweep runs the table is rewritten at most every second, and after a rewrite
+    that took t seconds not before t / REWRITE_SHARE: a large table does not eat the sweep."""
+    from pus6.sweeps import table as table_module
+
+    clock = [100.0]
+    written = []
+    original = table_module._write_csv
+
+    def slow_csv(path, names, rows):
+        original(path, names, rows)
+        written.append(len(rows))
+        clock[0] += 0.2 if len(rows) > 1 else 0.01  # the second table is slow to write
+
+    monkeypatch.setattr(table_module.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(table_module, "_write_csv", slow_csv)
+    table = ResultsTable(tmp_path, ["k"])
+
+    def add_and_write(n, after):
+        clock[0] += after
+        table.append({"k": n, "point": n, "point_hash": f"h{n}", "status": "ok"})
+        table.write(force=False)
+
+    add_and_write(0, 0.0)  # the first: written (took 0.01 s, so the wait stays 1 s)
+    add_and_write(1, 0.5)  # too soon
+    add_and_write(2, 0.6)  # a second after the first: written, in 0.2 s
+    add_and_write(3, 1.5)  # 1.5 s later: the 0.2-s rewrite asks for 4 s
+    add_and_write(4, 2.6)  # 4.1 s later: written
+    assert written == [1, 3, 5]
+    assert table_module.REWRITE_SHARE * 4.0 == pytest.approx(0.2)
+    table.append({"k": 5, "point": 5, "point_hash": "h5", "status": "ok"})
+    table.write()  # the end of a sweep writes whatever the wait
+    assert written == [1, 3, 5, 6] and len(read_table(tmp_path / PARQUET)) == 6
+
+
 def test_the_journal_survives_a_line_cut_short(tmp_path):
     table = ResultsTable(tmp_path, ["k"])
     for n in range(3):

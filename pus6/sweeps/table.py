@@ -8,7 +8,9 @@ Files in the sweep's folder:
     short by the kill is ignored when the journal is read back (``--resume``).
 ``results.parquet``, ``results.csv``
     The table built from the journal, rewritten (atomically: a temporary file renamed) as
-    rows arrive, at most every :data:`REWRITE_INTERVAL` seconds, and at the end.
+    rows arrive, at most every :data:`REWRITE_INTERVAL` seconds (and at most
+    :data:`REWRITE_SHARE` of the time: a large table that takes long to write is rewritten less
+    often), and at the end.
 
 Columns (:func:`columns`): one per axis, named by its dotted key; then ``point`` (number in
 the sweep's expansion order), ``point_hash`` (:func:`pus6.sweeps.points.point_hash`),
@@ -46,6 +48,9 @@ TABLE_FILES = (JOURNAL, PARQUET, CSV)
 STATUSES = ("ok", "unstable", "invalid", "error")
 #: Least time (s) between two rewrites of the Parquet and CSV files while rows arrive.
 REWRITE_INTERVAL = 1.0
+#: Largest share of the sweep's time spent rewriting the table while it runs: after a rewrite
+#: that took ``t`` seconds the next waits at least ``t / REWRITE_SHARE``.
+REWRITE_SHARE = 0.05
 
 
 def make_row(
@@ -112,6 +117,7 @@ class ResultsTable:
         self.axis_keys = tuple(axis_keys)
         self.rows: list[dict[str, Any]] = []
         self._written_at = -math.inf
+        self._interval = REWRITE_INTERVAL
         self._dirty = False
 
     @property
@@ -143,15 +149,18 @@ class ResultsTable:
 
     def write(self, force: bool = True) -> None:
         """Rewrite ``results.parquet`` and ``results.csv`` from the rows (if any row is new;
-        ``force=False``: also only if :data:`REWRITE_INTERVAL` has passed)."""
+        ``force=False``: also only if :data:`REWRITE_INTERVAL`, or the longer wait that
+        :data:`REWRITE_SHARE` asks after a slow rewrite, has passed)."""
         now = time.monotonic()
-        if not self._dirty or (not force and now - self._written_at < REWRITE_INTERVAL):
+        if not self._dirty or (not force and now - self._written_at < self._interval):
             return
         names = columns(self.axis_keys, self.rows)
         ordered = sorted(self.rows, key=lambda row: row["point"])
         _replace_atomically(self.folder / PARQUET, lambda path: _write_parquet(path, names, ordered))
         _replace_atomically(self.folder / CSV, lambda path: _write_csv(path, names, ordered))
-        self._written_at, self._dirty = now, False
+        finished = time.monotonic()
+        self._written_at, self._dirty = finished, False
+        self._interval = max(REWRITE_INTERVAL, (finished - now) / REWRITE_SHARE)
 
 
 def _arrow_column(values: list[Any]) -> Any:
