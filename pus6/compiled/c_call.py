@@ -70,42 +70,34 @@ def terms_into(address, x, x_dot, packed, out, buffers) -> None:
 
 
 @njit
+def _seven_inputs_two_results(address, buffers, a0, a1, a2, a3, a4, a5, a6):
+    """Call a function of (at least) seven array inputs and two 6-vector results."""
+    pointers = buffers[0]
+    for slot, array in enumerate((a0, a1, a2, a3, a4)):  # same type: a homogeneous tuple
+        pointers[slot] = array.ctypes.data
+    pointers[5] = a5.ctypes.data
+    pointers[6] = a6.ctypes.data
+    first = np.empty(6)
+    second = np.empty(6)
+    pointers[POINTER_SLOTS] = first.ctypes.data
+    pointers[POINTER_SLOTS + 1] = second.ctypes.data
+    _run(address, buffers)
+    return first, second
+
+
+@njit
 def held_step(address, x, x_dot, x_ddot, tau, wrench, packed, scale, dt, buffers):
     """``loop_held_step_<map>``: :func:`pus6.dynamics.rk4_step_from`'s ``(x_next, x_dot_next)``
     (not finite if a stage failed); ``dt`` in s."""
     pointers, _, scalar = buffers
-    x_next = np.empty(6)
-    x_dot_next = np.empty(6)
     scalar[0] = dt
-    pointers[0] = x.ctypes.data
-    pointers[1] = x_dot.ctypes.data
-    pointers[2] = x_ddot.ctypes.data
-    pointers[3] = tau.ctypes.data
-    pointers[4] = wrench.ctypes.data
-    pointers[5] = packed.ctypes.data
-    pointers[6] = scale.ctypes.data
     pointers[7] = scalar.ctypes.data
-    pointers[POINTER_SLOTS] = x_next.ctypes.data
-    pointers[POINTER_SLOTS + 1] = x_dot_next.ctypes.data
-    _run(address, buffers)
-    return x_next, x_dot_next
+    return _seven_inputs_two_results(address, buffers, x, x_dot, x_ddot, tau, wrench, packed, scale)
 
 
 @njit
 def record(address, plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale, buffers):
     """``loop_record_<map>``: ``(x_ddot, dq)`` from the two ``loop_terms`` vectors (the work
     arrays :func:`terms_into` wrote)."""
-    pointers = buffers[0]
-    x_ddot = np.empty(6)
-    dq = np.empty(6)
-    pointers[0] = plant_terms.ctypes.data
-    pointers[1] = model_terms.ctypes.data
-    pointers[2] = x.ctypes.data
-    pointers[3] = tau.ctypes.data
-    pointers[4] = wrench.ctypes.data
-    pointers[5] = plant_scale.ctypes.data
-    pointers[6] = model_scale.ctypes.data
-    pointers[POINTER_SLOTS] = x_ddot.ctypes.data
-    pointers[POINTER_SLOTS + 1] = dq.ctypes.data
-    _run(address, buffers)
-    return x_ddot, dq
+    return _seven_inputs_two_results(address, buffers, plant_terms, model_terms, x, tau, wrench, plant_scale,
+                                     model_scale)
