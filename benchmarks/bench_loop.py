@@ -79,7 +79,10 @@ def loop_table(duration: float, rounds: int = 3):
     scenario.run(loop="compiled", duration=min(duration, 0.01))  # compile or load from cache first
     _numba_kernels_run(scenario, duration=min(duration, 0.01))
     runs = {"python": timed(scenario.run, loop="python")}
-    variants = {"compiled, C": lambda: scenario.run(loop="compiled"), "compiled, numba": lambda: _numba_kernels_run(scenario)}
+    variants = {
+        "compiled, C": lambda: scenario.run(loop="compiled"),
+        "compiled, numba": lambda: _numba_kernels_run(scenario),
+    }
     for _ in range(rounds):
         for name, run in variants.items():
             measured = timed(run)
@@ -87,7 +90,8 @@ def loop_table(duration: float, rounds: int = 3):
                 runs[name] = measured
     samples = runs["python"][0].time.size
     print(f"\n1. paper-case1, {duration:g} s at h = 1 ms ({samples} samples); compiled: best of {rounds}, alternating")
-    print(f"{'loop':<16} {'kernels':<12} {'wall (s)':>9} {'cpu (s)':>8} {'RT (x)':>7} {'us/sample':>10} {'wall_time_s':>12}")
+    print(f"{'loop':<16} {'kernels':<12} {'wall (s)':>9} {'cpu (s)':>8} {'RT (x)':>7} {'us/sample':>10}"
+          f" {'wall_time_s':>12}")
     for loop, (result, wall, cpu) in runs.items():
         print(
             f"{loop:<16} {result.loop_kernels or '-':<12} {wall:>9.3f} {cpu:>8.3f} {duration / wall:>7.1f}"

@@ -80,7 +80,8 @@ def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
     x_next, x_dot_next = c_call.held_step(kernels.addresses(exact)[1], x, x_dot, np.zeros(6), np.zeros(6), np.zeros(6),
                                           packed, scale, 1e-3, c_call.call_buffers())
     assert not (np.isfinite(x_next).all() and np.isfinite(x_dot_next).all())
-    assert dynamics.integrate_held_from(x, x_dot, np.zeros(6), np.zeros(6), np.zeros(6), packed, exact, scale, 1e-3, 1)[2]
+    zero = np.zeros(6)
+    assert dynamics.integrate_held_from(x, x_dot, zero, zero, zero, packed, exact, scale, 1e-3, 1)[2]
 
 
 @pytest.mark.parametrize("overrides", [

@@ -83,12 +83,14 @@ def _record_function(exact: bool, tag: str) -> casadi.Function:
     names = ("x", "tau", "wrench")
     syms, vals = zip(*(symbols(n, 6) for n in names))
     x, tau, wrench = vals
-    (plant_scale_sym, plant_scale), (model_scale_sym, model_scale) = symbols("plant_scale", 3), symbols("model_scale", 3)
+    plant_scale_sym, plant_scale = symbols("plant_scale", 3)
+    model_scale_sym, model_scale = symbols("model_scale", 3)
     with symbolic_kernels():
         (plant_sym, plant), (model_sym, model) = _terms_input("plant_terms"), _terms_input("model_terms")
         x_ddot = dynamics.acceleration_from_terms(plant, x, tau, wrench, exact, plant_scale)
         dq = dynamics.uncertainty_from_terms(plant, model, x, x_ddot, wrench, plant_scale, model_scale, exact)
     return function(
-        f"loop_record_{tag}", [plant_sym, model_sym, *syms, plant_scale_sym, model_scale_sym], [vector(x_ddot), vector(dq)],
+        f"loop_record_{tag}", [plant_sym, model_sym, *syms, plant_scale_sym, model_scale_sym],
+        [vector(x_ddot), vector(dq)],
         ["plant_terms", "model_terms", *names, "plant_scale", "model_scale"], ["x_ddot", "dq"],
     )

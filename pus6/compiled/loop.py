@@ -12,8 +12,8 @@ number, acceleration, slider positions and the lumped uncertainty of Eq. 31, the
 ``lumped_uncertainty``) and the plant between samples (:func:`pus6.dynamics.integrate_held`).
 Every formula is one of those kernels; this module only calls them in the order of the
 Python loop (``pus6.simulation._simulate_sampled``). The twist-coordinate terms, the RK4 step,
-the plant's acceleration and the lumped uncertainty run as the C generated from them (:mod:`pus6.compiled.native`, the same
-operations and bits) when the caller passes their addresses.
+the plant's acceleration and the lumped uncertainty run as the C generated from them
+(:mod:`pus6.compiled.native`, the same operations and bits) when the caller passes their addresses.
 
 The reference and the disturbance wrench at the sample times come in as arrays (evaluated
 by the Python objects themselves, :mod:`pus6.compiled.runner`), the signals go out into the
@@ -149,7 +149,8 @@ def _acceleration_and_uncertainty(plant_terms, model_terms, plant_work, model_wo
     the work arrays holding the terms, or in numba if it is 0."""
     if address == 0:
         x_ddot = acceleration_from_terms(plant_terms, x, tau, wrench, exact, plant_scale)
-        return x_ddot, uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
+        dq = uncertainty_from_terms(plant_terms, model_terms, x, x_ddot, wrench, plant_scale, model_scale, exact)
+        return x_ddot, dq
     return c_call.record(address, plant_work, model_work, x, tau, wrench, plant_scale, model_scale, buffers)
 
 
@@ -212,8 +213,8 @@ def run_samples(
     limited : bool
         Whether the controller clips its forces.
     native : numpy.ndarray of int64, shape (3,)
-        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step`` and ``loop_record`` of the map
-        ``exact`` (:meth:`pus6.compiled.native.NativeKernels.addresses`), or zeros for the
+        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step`` and
+        ``loop_record`` of the map ``exact`` (:meth:`pus6.compiled.native.NativeKernels.addresses`), or zeros for the
         numba kernels (the same results).
 
     Returns

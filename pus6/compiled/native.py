@@ -1,8 +1,9 @@
 """The compiled loop's generated C kernels: written, compiled and loaded once per source version.
 
 The plant's RK4 step, the twist-coordinate terms of the dynamics and the plant's acceleration
-and lumped uncertainty from them take half of a compiled sample in numba. :mod:`pus6.codegen.loop` generates them as C from the very kernels the loop otherwise
-calls in numba (same operations, same bits); here that C is compiled with the system's C
+and lumped uncertainty from them take half of a compiled sample in numba.
+:mod:`pus6.codegen.loop` generates them as C from the very kernels the loop otherwise calls in
+numba (same operations, same bits); here that C is compiled with the system's C
 compiler into a shared library, kept in a cache folder named by a hash of pus6's sources and
 the installed CasADi, and loaded with ctypes. :mod:`pus6.compiled.c_call` calls its functions
 from the numba loop by address.
