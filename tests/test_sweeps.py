@@ -212,8 +212,8 @@ def test_a_point_the_worker_cannot_read_is_an_invalid_row():
 
 # ---------------------------------------------------------------------- the table
 def test_a_table_that_is_slow_to_write_is_rewritten_less_often(tmp_path, monkeypatch):
-    """While the sweep runs the table is rewritten at most every second, and after a rewrite
-    that took t seconds not before t / REWRITE_SHARE: a large table does not eat the sweep."""
+    """While the sweep runs the table is rewritten at most every REWRITE_INTERVAL, and after a
+    rewrite that took t seconds not before t / REWRITE_SHARE: a large table does not eat the sweep."""
     from pus6.sweeps import table as table_module
 
     clock = [100.0]
@@ -227,6 +227,7 @@ def test_a_table_that_is_slow_to_write_is_rewritten_less_often(tmp_path, monkeyp
 
     monkeypatch.setattr(table_module.time, "monotonic", lambda: clock[0])
     monkeypatch.setattr(table_module, "_write_csv", slow_csv)
+    monkeypatch.setattr(table_module, "REWRITE_INTERVAL", 1.0)  # the shortest wait, 5 s by default
     table = ResultsTable(tmp_path, ["k"])
 
     def add_and_write(n, after):

@@ -47,7 +47,10 @@ TABLE_FILES = (JOURNAL, PARQUET, CSV)
 #: point whose scenario is rejected, a run that raised or whose worker died.
 STATUSES = ("ok", "unstable", "invalid", "error")
 #: Least time (s) between two rewrites of the Parquet and CSV files while rows arrive.
-REWRITE_INTERVAL = 1.0
+#: Shortest wait (s) between two rewrites of the table while the sweep runs (the journal is
+#: current at every row; each rewrite writes every row, about 40 ms for 50 rows: once a second
+#: took a tenth of the client's CPU in a sweep of short runs, docs/sweeps.md).
+REWRITE_INTERVAL = 5.0
 #: Largest share of the sweep's time spent rewriting the table while it runs: after a rewrite
 #: that took ``t`` seconds the next waits at least ``t / REWRITE_SHARE``.
 REWRITE_SHARE = 0.05
