@@ -18,12 +18,27 @@ import contextlib
 import datetime
 import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["prepare_folder", "new_default_folder", "matching_files", "remove_if_empty", "removed_on_failure"]
+__all__ = ["prepare_folder", "new_default_folder", "matching_files", "remove_if_empty", "removed_on_failure",
+           "replace_atomically"]
+
+
+def replace_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """Call ``write(temporary)`` for a temporary file beside ``path``, then rename it to ``path``.
+
+    A write that fails or is interrupted (Ctrl+C) leaves ``path`` as it was, or absent, and no
+    temporary file: a reader never sees a file half written.
+    """
+    temporary = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        write(temporary)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def matching_files(folder: Path, patterns: Sequence[str]) -> list[Path]:

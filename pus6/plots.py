@@ -24,7 +24,6 @@ the solid curve of a colour in one panel matches the dashed curve of that colour
 from __future__ import annotations
 
 import functools
-import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -33,6 +32,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from .folders import replace_atomically
 from .section51 import MIRROR_MOTOR_PERMUTATION, InverseDynamicsResult
 from .simulation import SimulationResult
 
@@ -150,12 +150,8 @@ def save_figure(figure: Figure, path: str | Path, dpi: int = 150) -> Path:
     # zlib level 1 instead of Pillow's 6: a fifth less time for the figures of a run, files 14 % larger.
     options = {"pil_kwargs": {"compress_level": 1}} if path.suffix.lower() == ".png" else {}
     # Written beside it and renamed: an interrupted write (a second Ctrl+C) leaves no truncated file.
-    partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    try:
-        figure.savefig(partial, dpi=dpi, format=path.suffix.lstrip(".").lower() or "png", **options)
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
+    file_format = path.suffix.lstrip(".").lower() or "png"
+    replace_atomically(path, lambda partial: figure.savefig(partial, dpi=dpi, format=file_format, **options))
     return path
 
 

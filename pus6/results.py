@@ -193,7 +193,8 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     controller's or the drives', :func:`~pus6.hardware.actuation_metrics.effective_force_limit`)
     and, with ``[actuation]``,
     :func:`pus6.hardware.actuation_metrics.actuation_metrics`, and which ``loop`` ran the
-    simulation (with which ``loop_kernels`` for the compiled loop: ``"generated C"`` or ``"numba"``) in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
+    simulation (for the compiled loop, with which ``loop_kernels``: ``"generated C"`` or
+    ``"numba"``) in how many seconds of wall-clock time (``wall_time_s``, None when unknown)
     (without writing anything)."""
     actuation = scenario.actuation
     speed_limit = None if actuation is None or not actuation.has_speed_limit else actuation.speed_limit

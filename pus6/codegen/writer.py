@@ -5,8 +5,9 @@ Usage::
     python -m pus6.codegen --out DIR [--fmus plant,controller,scenario,loop]
 
 For each FMU (and ``loop``, the C kernels of the compiled in-process loop) it writes
-``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no dependencies but libm). The kernels must run as plain Python for the symbolic evaluation,
-so the command re-runs itself with ``NUMBA_DISABLE_JIT=1`` when that is not set.
+``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no dependencies but libm). The
+kernels must run as plain Python for the symbolic evaluation, so the command re-runs itself
+with ``NUMBA_DISABLE_JIT=1`` when that is not set.
 """
 
 from __future__ import annotations

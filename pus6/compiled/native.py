@@ -137,7 +137,9 @@ def _built_library() -> Path:
             staging.rename(folder)
         except OSError:  # built at the same time by another process: keep theirs
             pass
-        for stale in root.glob("loop-kernels-*"):  # earlier source versions' libraries
+        # Remove earlier source versions' libraries; a staging folder (a "-" after the hash) may
+        # be another process's build under way.
+        for stale in root.glob("loop-kernels-*"):
             if stale != folder and "-" not in stale.name[len("loop-kernels-"):]:
                 shutil.rmtree(stale, ignore_errors=True)
     finally:

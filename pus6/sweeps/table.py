@@ -34,6 +34,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..folders import replace_atomically
 from .spec import FIXED_COLUMNS
 
 __all__ = ["ResultsTable", "make_row", "columns", "read_table", "STATUSES", "JOURNAL", "PARQUET", "CSV", "TABLE_FILES"]
@@ -46,7 +47,6 @@ TABLE_FILES = (JOURNAL, PARQUET, CSV)
 #: ``status`` values: a stable run, a run that stopped early (diverged, singular, ...), a
 #: point whose scenario is rejected, a run that raised or whose worker died.
 STATUSES = ("ok", "unstable", "invalid", "error")
-#: Least time (s) between two rewrites of the Parquet and CSV files while rows arrive.
 #: Shortest wait (s) between two rewrites of the table while the sweep runs (the journal is
 #: current at every row; each rewrite writes every row, about 40 ms for 50 rows: once a second
 #: took a tenth of the client's CPU in a sweep of short runs, docs/sweeps.md).
@@ -84,12 +84,6 @@ def columns(axis_keys: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> list
     for row in rows:
         names.update(dict.fromkeys(row))
     return list(names)
-
-
-def _replace_atomically(path: Path, write: Any) -> None:
-    temporary = path.with_name(f".{path.name}.tmp")
-    write(temporary)
-    os.replace(temporary, path)
 
 
 def _csv_cell(value: Any) -> str:
@@ -159,8 +153,8 @@ class ResultsTable:
             return
         names = columns(self.axis_keys, self.rows)
         ordered = sorted(self.rows, key=lambda row: row["point"])
-        _replace_atomically(self.folder / PARQUET, lambda path: _write_parquet(path, names, ordered))
-        _replace_atomically(self.folder / CSV, lambda path: _write_csv(path, names, ordered))
+        replace_atomically(self.folder / PARQUET, lambda path: _write_parquet(path, names, ordered))
+        replace_atomically(self.folder / CSV, lambda path: _write_csv(path, names, ordered))
         finished = time.monotonic()
         self._written_at, self._dirty = finished, False
         self._interval = max(REWRITE_INTERVAL, (finished - now) / REWRITE_SHARE)
