@@ -12,6 +12,7 @@ equal. Parameters can be saved to and loaded from TOML files.
 from __future__ import annotations
 
 import dataclasses
+import functools
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -204,8 +205,10 @@ class MechanismParameters:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
+    @functools.cache
     def paper(cls) -> MechanismParameters:
-        """Parameters of Niu et al. (2025), Table 1 and Section 5.1, mapped per SPEC.md §1–2."""
+        """Parameters of Niu et al. (2025), Table 1 and Section 5.1, mapped per SPEC.md §1–2
+        (built once: the parameters are frozen, their arrays read-only)."""
         B = table_to_world(TABLE1_MM[:, 0:3]) / 1000.0
         A = table_to_world(TABLE1_MM[:, 3:6]) / 1000.0
         home = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])

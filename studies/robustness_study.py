@@ -77,13 +77,12 @@ def _progress(name: str, started: float, entry: dict[str, float], save: Callable
 
 def missing_points(spec: SweepSpec, out: Path) -> int:
     """How many points of ``spec`` have no row yet in the table of folder ``out``."""
-    from pus6.sweeps.engine import _tasks  # noqa: PLC2701 - the engine's own point resolution
+    from pus6.sweeps.points import resolved_points
     from pus6.sweeps.runner import Engine
     from pus6.sweeps.table import ResultsTable
 
     done = ResultsTable(out, spec.axis_keys).load().hashes if out.is_dir() else set()
-    resolved, _ = _tasks(spec, Engine(), None)
-    return sum(point.point_hash not in done for point in resolved)
+    return sum(point.point_hash not in done for point in resolved_points(spec, Engine().name))
 
 
 def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int) -> dict[str, dict[str, float]]:
@@ -119,11 +118,10 @@ def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int) -> dict[s
 def current_rows(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """The rows of ``rows`` that belong to the points of ``spec`` as it is now (a cache folder
     may hold rows of points an earlier version of the file had), in point order."""
-    from pus6.sweeps.engine import _tasks  # noqa: PLC2701 - the engine's own point resolution
+    from pus6.sweeps.points import resolved_points
     from pus6.sweeps.runner import Engine
 
-    resolved, _ = _tasks(spec, Engine(), None)
-    wanted = {p.point_hash: p.point.index for p in resolved}
+    wanted = {p.point_hash: p.point.index for p in resolved_points(spec, Engine().name)}
     kept = {row["point_hash"]: dict(row, point=wanted[row["point_hash"]]) for row in rows
             if row["point_hash"] in wanted}
     return sorted(kept.values(), key=lambda row: row["point"])

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from pus6.scenario import Scenario
-from pus6.sweeps.engine import _tasks
+from pus6.sweeps.points import resolved_points
 from pus6.sweeps.points import expand
 from pus6.sweeps.runner import Engine
 from pus6.sweeps.spec import SCENARIO_AXIS, load_sweep
@@ -29,7 +29,7 @@ def _resolved(name: str) -> list[tuple[dict, Scenario]]:
     """Every point of a study sweep with its resolved scenario (read back from its TOML), as
     the sweep engine resolves them."""
     spec = load_sweep(study.SWEEPS_DIR / f"{name}.toml")
-    resolved, _ = _tasks(spec, Engine(), None)
+    resolved = list(resolved_points(spec, Engine().name))
     assert len(resolved) == len(expand(spec))
     for point in resolved:
         assert point.error == "", f"{name} point {point.point.index}: {point.error}"
@@ -169,7 +169,7 @@ def test_grid_findings_and_wins_from_rows():
 
 def test_current_rows_keep_only_the_points_of_the_file_as_it_is(tmp_path):
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
-    resolved, _ = _tasks(spec, Engine(), None)
+    resolved = list(resolved_points(spec, Engine().name))
     rows = [_row("smc", 0.0, h=resolved[3].point_hash, point=99), _row("smc", 7.5, h="0123456789abcdef", point=1),
             _row("smc", 0.0, h=resolved[1].point_hash, point=98)]
     kept = study.current_rows(spec, rows)

@@ -22,9 +22,10 @@ import pytest
 from pus6.cli import main
 from pus6.errors import InputError, ScenarioError
 from pus6.scenario import load_scenario
-from pus6.sweeps.engine import run_sweep
+from pus6.sweeps.dispatch import BATCH_SECONDS, IN_FLIGHT_PER_THREAD, MAX_BATCH, batch_size, run_tasks
+from pus6.sweeps.engine import local_cluster, run_sweep
 from pus6.sweeps.keys import set_key
-from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve
+from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve, resolved_points
 from pus6.sweeps.runner import Engine, PointTask, run_point
 from pus6.sweeps.spec import apply_values, sweep_from_text
 from pus6.sweeps.table import CSV, JOURNAL, PARQUET, ResultsTable, read_table
@@ -372,6 +373,74 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
     assert len(read_table(tmp_path / PARQUET)) == 4
 
 
+
+def test_batch_sizes_follow_the_point_time_and_shrink_at_the_end():
+    assert batch_size(None, 200, 2) == 1  # no row back yet
+    assert batch_size(0.17, 200, 2) == int(BATCH_SECONDS / 0.17)  # about BATCH_SECONDS of work
+    assert batch_size(2.0, 200, 2) == 1  # long points go alone
+    assert batch_size(1e-4, 10_000, 2) == MAX_BATCH
+    assert [batch_size(0.01, left, 2) for left in (80, 40, 16, 8, 7, 1)] == [10, 5, 2, 1, 1, 1]
+
+
+class _CountingClient:
+    """A dask client that counts the tasks submitted through it."""
+
+    def __init__(self, client):
+        self.client, self.tasks = client, []
+
+    def submit(self, function, batch, *args, **kwargs):
+        self.tasks.append(len(batch))
+        return self.client.submit(function, batch, *args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self.client, name)
+
+
+def _short_point_tasks(count: int, duration: float = 0.05, keep: Path | None = None) -> list[PointTask]:
+    spec = sweep_from_text(f"""
+scenario = "paper-case1"
+[overrides]
+duration = {duration}
+[[axis]]
+key = "model_error.eps_M"
+linspace = [-0.2, 0.2, {count}]
+""")
+    return [PointTask(p.point.index, p.point.values, p.point_hash, p.scenario_toml, p.seed, Engine(),
+                      "" if keep is None else str(keep / p.point_hash))
+            for p in resolved_points(spec, Engine().name)]
+
+
+def test_short_points_go_in_batches_and_each_has_one_row():
+    from distributed import Client
+
+    tasks = _short_point_tasks(60)
+    rows = []
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        counting = _CountingClient(client)
+        assert not run_tasks(counting, tasks, 1, rows.append)
+    assert sorted(row["point"] for row in rows) == list(range(60))
+    assert all(row["status"] == "ok" for row in rows)
+    assert sum(counting.tasks) == 60 and len(counting.tasks) < 30  # one task for several points
+    assert counting.tasks[:IN_FLIGHT_PER_THREAD] == [1] * IN_FLIGHT_PER_THREAD  # before any point time is known
+    assert max(counting.tasks) > 1 and counting.tasks[-1] == 1
+
+
+def test_a_stop_keeps_the_row_of_every_finished_run(tmp_path):
+    """Stopped half-way, the sweep records every point a worker finished: each run folder
+    written (--keep-runs) has its row, and no point is run after the stop."""
+    from distributed import Client
+
+    tasks = _short_point_tasks(80, keep=tmp_path)
+    rows = []
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert run_tasks(client, tasks, 1, rows.append, stop=lambda: len(rows) >= 20)
+        time.sleep(1.0)  # a point still running on the worker would write its folder now
+    kept = {path.parent.name for path in tmp_path.glob("*/metrics.json")}
+    recorded = {row["point_hash"] for row in rows}
+    assert 20 <= len(rows) < 80 and len(recorded) == len(rows)
+    assert kept == recorded
+
+
 @pytest.mark.parametrize("stop_signal", [signal.SIGKILL, signal.SIGINT])
 def test_resume_after_a_kill_loses_no_finished_run(tmp_path, stop_signal):
     """SIGKILL to the sweep's process group (a crash: cluster and workers die with it), or
@@ -417,11 +486,9 @@ linspace = [-0.2, 0.2, 8]
 
 
 def test_the_sweep_files_of_the_repository_and_the_docs_read():
-    from pus6.sweeps.engine import _tasks
-
     for path in sorted((REPO / "studies" / "sweeps").glob("*.toml")):
-        resolved, tasks = _tasks(sweep_from_text(path.read_text(), str(path), path.parent), Engine(), None)
-        assert tasks and len(tasks) == len(resolved), [p.error for p in resolved if p.error][:1]  # every point valid
+        resolved = list(resolved_points(sweep_from_text(path.read_text(), str(path), path.parent), Engine().name))
+        assert resolved and not any(p.error for p in resolved), [p.error for p in resolved if p.error][:1]
     blocks = re.findall(r"```toml\n(.*?)```", (REPO / "docs" / "sweeps.md").read_text(), flags=re.DOTALL)
     first = sweep_from_text(blocks[0])
     assert [len(axis_values(a)) for a in first.axes] == [2, 2] and first.overrides["duration"] == 1.0
@@ -520,13 +587,11 @@ key = "model_error.eps_M"
 values = [0.0, 0.2]
 """, str(tmp_path / "s.toml"), tmp_path)
     assert spec.scenarios == ("paper-case2", str(scenario_file.resolve()))
-    from pus6.sweeps.engine import _tasks
-
-    resolved, tasks = _tasks(spec, Engine(), None)
-    assert len(tasks) == 4 and not any(p.error for p in resolved)
-    names = [load_scenario_text(task.scenario_toml).name for task in tasks]
+    resolved = list(resolved_points(spec, Engine().name))
+    assert len(resolved) == 4 and not any(p.error for p in resolved)
+    names = [load_scenario_text(p.scenario_toml).name for p in resolved]
     assert names == ["paper-case2", "paper-case2", "slow", "slow"]
-    assert len({task.point_hash for task in tasks}) == 4
+    assert len({p.point_hash for p in resolved}) == 4
     with pytest.raises(ScenarioError, match="key 'scenario'.*give one"):
         sweep_from_text('scenario = "paper-case1"\n[[axis]]\nkey = "scenario"\nvalues = ["paper-case2"]')
 

@@ -4,7 +4,8 @@ Registered by :mod:`pus6.cli`. The output folder holds ``sweep.toml`` (the sweep
 given), the table (:mod:`pus6.sweeps.table`), the summary figures
 (:mod:`pus6.sweeps.plots`), ``runs/<point hash>/`` with ``--keep-runs`` and, with ``--fmu``
 and no ``--fmu-dir``, the FMUs built for the sweep (``fmu-python/`` or ``fmu-native/``).
-Ctrl+C (or SIGTERM) stops submitting runs, cancels the outstanding ones and keeps the table;
+Ctrl+C (or SIGTERM) stops submitting runs, lets short runs in progress finish (at most 5 s;
+longer ones are cancelled) and keeps the table;
 ``--resume`` on the same folder runs the rest. Exit status 0 when every point has its row
 (failed runs included: they are rows), 130/143 after a stop request.
 """

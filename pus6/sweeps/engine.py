@@ -1,13 +1,13 @@
 """Running a sweep on dask.distributed: points out to the workers, rows back into the table.
 
 :func:`run_sweep` resolves every point in the client (:func:`pus6.sweeps.points.resolve`,
-about 1 ms each), records the invalid ones as rows at once, skips the points already in the
-table with ``resume``, and sends the rest to the cluster as futures of
-:func:`pus6.sweeps.runner.run_point`. At most :data:`IN_FLIGHT_PER_THREAD` tasks per worker
-thread are outstanding, so a stop request ends the sweep quickly and a cluster's memory holds
-few tasks. Each row is journalled the moment its future completes (``distributed.as_completed``),
-so killing the client loses no finished run. A future that fails (a worker that died, a task
-that could not be unpickled) is a row with status ``error``.
+2-4 ms each), records the invalid ones as rows at once, skips the points already in the
+table with ``resume``, and sends the rest to the cluster (:func:`pus6.sweeps.dispatch.run_tasks`:
+short points in batches, at most a few tasks per worker thread outstanding, so a stop request
+ends the sweep quickly and a cluster's memory holds few tasks). Each row is journalled the
+moment its task completes, so killing the client loses no run whose row has come back. A
+task that fails (a worker that died, a task that could not be unpickled) gives its points
+rows with status ``error``.
 
 The cluster is a :class:`distributed.LocalCluster` of worker processes (one thread each:
 pythonfmu FMUs share one interpreter per process) unless the address of a running scheduler
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import itertools
 import logging
 import os
 import signal
@@ -30,19 +29,28 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ScenarioError
-from .points import ResolvedPoint, base_data, expand, resolve
-from .runner import Engine, PointTask, run_point
-from .spec import SCENARIO_AXIS, SweepSpec
+from .points import ResolvedPoint, resolved_points
+from .dispatch import run_tasks
+from .runner import Engine, PointTask
+from .spec import SweepSpec
 from .table import ResultsTable, make_row
 
-__all__ = ["run_sweep", "SweepOutcome", "dask_client", "RUNS_FOLDER", "IN_FLIGHT_PER_THREAD"]
+__all__ = ["run_sweep", "SweepOutcome", "dask_client", "local_cluster", "LOCAL_CLUSTER_CONFIG", "RUNS_FOLDER"]
 
 #: Subfolder of the kept results folders (``--keep-runs``): ``runs/<point hash>/``.
 RUNS_FOLDER = "runs"
-#: Outstanding tasks per worker thread.
-IN_FLIGHT_PER_THREAD = 4
-#: Longest time (s) between two checks for a stop request while the client waits for rows.
-POLL_INTERVAL = 0.1
+#: dask settings of the LocalCluster that pus6 starts: its workers share the machine's cores
+#: with the runs, and its scheduler and nannies the client's process, so their housekeeping is
+#: cut to what a sweep needs. Off: each worker's statistical profiler of its own threads (every
+#: 10 ms; the dashboard's profile page), which took 7 % of a worker's time from the runs.
+#: Rarer than dask's 20 ms and 0.5 s: the event-loop health tick (it only warns about a loop
+#: blocked for seconds) and the CPU / memory / network sampling shown on the dashboard; idle,
+#: the client process of a 2-worker cluster then spends 2-3 % of a core instead of 5-6 %.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "100ms",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 #: Called with (rows finished in this session, of which failed, rows to run in this session).
 Progress = Callable[[int, int, int], None]
@@ -83,9 +91,9 @@ class SweepOutcome:
 
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new LocalCluster of
-    ``workers`` single-threaded worker processes (default: the CPU count); closed at the end."""
-    from distributed import Client, LocalCluster
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new
+    :func:`local_cluster` of ``workers`` processes (default: the CPU count); closed at the end."""
+    from distributed import Client
 
     if scheduler is not None:
         try:
@@ -95,13 +103,25 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         with client:
             yield client
         return
-    count = workers or os.cpu_count() or 1
-    with _children_ignore_sigint():
-        cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
-        )
-    with cluster, Client(cluster) as client:
+    with local_cluster(workers) as cluster, Client(cluster) as client:
         yield client
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int | None = None) -> Iterator[Any]:
+    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes (default:
+    the CPU count) with :data:`LOCAL_CLUSTER_CONFIG`, which ignore Ctrl+C (the client handles
+    it); closed at the end."""
+    import dask
+    from distributed import LocalCluster
+
+    count = workers or os.cpu_count() or 1
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        with _children_ignore_sigint():
+            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
+        with cluster:
+            yield cluster
 
 
 @contextlib.contextmanager
@@ -129,14 +149,7 @@ def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[lis
         If a base scenario with the overrides is invalid, or no point is valid (a key the
         scenario rejects on every point): the first point's message, which names the key.
     """
-    bases = {}
-    resolved = []
-    for point in expand(spec):
-        name = point.values.get(SCENARIO_AXIS, spec.scenario)
-        if name not in bases:
-            base = spec.base(name)
-            bases[name] = (base, base_data(base))
-        resolved.append(resolve(*bases[name], point, engine.name))
+    resolved = list(resolved_points(spec, engine.name))
     if all(point.error for point in resolved):
         raise ScenarioError(f"{spec.source}: no point of the sweep is a valid scenario; point 0: {resolved[0].error}")
     tasks = [
@@ -145,15 +158,6 @@ def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[lis
         for p in resolved if not p.error
     ]
     return resolved, tasks
-
-
-def _failed_future_row(task: PointTask, future: Any) -> dict[str, Any]:
-    try:
-        exc = future.exception()
-        reason = f"{type(exc).__name__}: {exc}"
-    except Exception as problem:  # noqa: BLE001 - the reason itself could not be fetched
-        reason = f"the task failed and its error could not be fetched: {problem}"
-    return make_row(task.values, task.index, task.point_hash, "error", reason, seed=task.seed)
 
 
 def run_sweep(
@@ -189,7 +193,8 @@ def run_sweep(
     progress : callable, optional
         :data:`Progress`, after each row.
     stop : callable, optional
-        Polled while waiting; True stops submitting, cancels the outstanding runs and returns.
+        Polled while waiting; True stops submitting and returns after the runs in progress
+        are recorded or cancelled (:mod:`pus6.sweeps.dispatch`).
 
     Returns
     -------
@@ -224,51 +229,7 @@ def run_sweep(
             runs.mkdir(exist_ok=True)
         with dask_client(scheduler, workers) as client:
             threads = sum(client.nthreads().values()) or 1
-            interrupted = _run_tasks(client, todo, IN_FLIGHT_PER_THREAD * threads, record, stop)
+            interrupted = run_tasks(client, todo, threads, record, stop)
     table.write()
     return SweepOutcome(len(resolved), len(resolved) - total, counts["run"], counts["failed"], interrupted,
                         time.perf_counter() - started, threads, table)
-
-
-def _run_tasks(
-    client: Any,
-    tasks: list[PointTask],
-    window: int,
-    record: Callable[[dict[str, Any]], None],
-    stop: Callable[[], bool] | None,
-) -> bool:
-    """Submit ``tasks`` at most ``window`` at a time and record each row as it arrives;
-    True if ``stop`` ended it early (the outstanding futures cancelled)."""
-    from distributed import as_completed, wait
-
-    pending = iter(tasks)
-    by_future: dict[Any, PointTask] = {}
-    finished = as_completed()
-
-    def submit(count: int) -> None:
-        for task in itertools.islice(pending, max(count, 0)):
-            future = client.submit(run_point, task, key=f"pus6-point-{task.index}-{task.point_hash}", pure=False)
-            by_future[future] = task
-            finished.add(future)
-
-    def collect(batch: list[Any]) -> None:
-        for future in batch:
-            task = by_future.pop(future)
-            record(future.result() if future.status == "finished" else _failed_future_row(task, future))
-
-    submit(window)
-    while by_future:
-        if stop is not None and stop():
-            collect(finished.next_batch(block=False))  # runs that finished meanwhile keep their rows
-            client.cancel(list(by_future))
-            return True
-        batch = finished.next_batch(block=False)
-        if not batch:
-            try:  # wakes as soon as a run finishes, at the latest after POLL_INTERVAL to look at `stop`
-                wait(list(by_future), timeout=POLL_INTERVAL, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                pass
-            continue
-        collect(batch)
-        submit(window - len(by_future))
-    return False

@@ -4,7 +4,8 @@
 axis's own seed, so a sweep file always gives the same points); :func:`expand` forms the
 points, the Cartesian product of the axes with zipped axes (same ``zip`` label) moving
 together. :func:`resolve` applies a point to the base scenario and names it by the hash of
-the resolved scenario (:func:`point_hash`), which is how ``--resume`` recognises a point.
+the resolved scenario (:func:`point_hash`), which is how ``--resume`` recognises a point;
+:func:`resolved_points` resolves a sweep's points one by one as they are asked for.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import copy
 import dataclasses
 import hashlib
 import itertools
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -28,7 +30,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-__all__ = ["Point", "ResolvedPoint", "axis_values", "expand", "resolve", "point_hash", "scenario_seed"]
+__all__ = ["Point", "ResolvedPoint", "axis_values", "expand", "resolve", "resolved_points", "point_hash",
+           "scenario_seed"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,3 +168,22 @@ def resolve(base: Scenario, data: dict[str, Any], point: Point, engine: str) -> 
         return ResolvedPoint(point, point_hash(text, engine), "", scenario_seed(changed), str(exc))
     text = scenario.to_toml()
     return ResolvedPoint(point, point_hash(text, engine), text, scenario_seed(changed))
+
+
+def resolved_points(spec: SweepSpec, engine: str) -> Iterator[ResolvedPoint]:
+    """Every point of ``spec`` resolved (:func:`resolve`), in point order, each one only when
+    it is asked for (a few ms each); the base scenarios are read first, once each.
+
+    Raises
+    ------
+    ScenarioError
+        If a base scenario with the sweep's overrides is invalid (before the first point).
+    """
+    points = expand(spec)
+    bases: dict[str, tuple[Scenario, dict[str, Any]]] = {}
+    for point in points:
+        name = point.values.get(SCENARIO_AXIS, spec.scenario)
+        if name not in bases:
+            base = spec.base(name)
+            bases[name] = (base, base_data(base))
+    return (resolve(*bases[point.values.get(SCENARIO_AXIS, spec.scenario)], point, engine) for point in points)

@@ -1,6 +1,7 @@
 """One point of a sweep on a worker: scenario text in, one table row out, never an exception.
 
-:func:`run_point` is the task sent to the dask workers. It reads the point's resolved
+:func:`run_point` runs one point on a dask worker (:func:`run_points`, the task sent to the
+workers, runs a batch of them one after the other). It reads the point's resolved
 scenario from its TOML text, simulates it in-process (:meth:`pus6.scenario.Scenario.run`,
 the loop of ``pus6 run``) or through the FMUs (:func:`pus6.cosim.cosimulate`), and returns
 the row of :func:`pus6.sweeps.table.make_row` with the metrics of ``metrics.json``
@@ -15,12 +16,13 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 from ..errors import ScenarioError
 from .table import make_row
 
-__all__ = ["Engine", "PointTask", "run_point", "worker_name"]
+__all__ = ["Engine", "PointTask", "run_point", "run_points", "worker_name"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,3 +115,28 @@ def run_point(task: PointTask) -> dict[str, Any]:
     status = "ok" if metrics["stable"] else "unstable"
     return make_row(**row, status=status, stop_reason=metrics["failure"], wall_time=time.perf_counter() - started,
                     metrics=metrics)
+
+
+def _stop_is_set(event_name: str) -> bool:
+    """True if the ``distributed.Event`` named ``event_name`` is set (False without a name,
+    outside a dask worker, or when the scheduler cannot be asked)."""
+    if not event_name:
+        return False
+    try:
+        from distributed import Event
+
+        return bool(Event(event_name).is_set())
+    except (ImportError, ValueError, RuntimeError, OSError, TimeoutError):
+        return False
+
+
+def run_points(tasks: Sequence[PointTask], stop_event: str = "") -> list[dict[str, Any]]:
+    """The rows of ``tasks`` simulated one after the other (:func:`run_point`); before each
+    point, a set ``distributed.Event`` named ``stop_event`` (the client's stop request) ends
+    the batch: the rows of the points run so far come back, the other points have none."""
+    rows = []
+    for task in tasks:
+        if _stop_is_set(stop_event):
+            break
+        rows.append(run_point(task))
+    return rows
