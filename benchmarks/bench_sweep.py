@@ -1,6 +1,6 @@
 """Benchmark of ``pus6 sweep`` (pus6/sweeps): a Monte Carlo sweep of paper case 1 on a LocalCluster.
 
-Run with ``python benchmarks/bench_sweep.py [--runs 200] [--duration 10] [--scaling-runs 48] [--pairs 3]
+Run with ``python benchmarks/bench_sweep.py [--runs 200] [--duration 10] [--scaling-runs 96] [--pairs 3]
 [--short-runs 192]``.
 
 1. ``--runs`` points of paper case 1 cut to ``--duration`` s (the mass error ``eps_M`` drawn
@@ -110,7 +110,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200, help="points of the full sweep (default 200)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per point (default 10)")
-    parser.add_argument("--scaling-runs", type=int, default=48, help="points per 1-/2-worker measurement (default 48)")
+    parser.add_argument("--scaling-runs", type=int, default=96, help="points per 1-/2-worker measurement (default 96)")
     parser.add_argument("--pairs", type=int, default=3, help="1-/2-worker measurement pairs, alternating (default 3)")
     parser.add_argument("--short-runs", type=int, default=192,
                         help="0.01-s points per batches / single-point measurement (default 192; 0: skip)")

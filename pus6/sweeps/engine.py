@@ -43,13 +43,19 @@ RUNS_FOLDER = "runs"
 #: with the runs, and its scheduler and nannies the client's process, so their housekeeping is
 #: cut to what a sweep needs. Off: each worker's statistical profiler of its own threads (every
 #: 10 ms; the dashboard's profile page), which took 7 % of a worker's time from the runs.
-#: Rarer than dask's 20 ms and 0.5 s: the event-loop health tick (it only warns about a loop
-#: blocked for seconds) and the CPU / memory / network sampling shown on the dashboard; idle,
-#: the client process of a 2-worker cluster then spends 2-3 % of a core instead of 5-6 %.
+#: Rarer than dask's defaults: the event-loop health tick (20 ms; it only warns about a loop
+#: blocked for seconds), the CPU / memory / network sampling shown on the dashboard (0.5 s),
+#: the memory checks of the workers and nannies (0.1 s; a worker over its memory limit is still
+#: stopped within half a second) and the clients' refresh of the scheduler's description (2 s;
+#: each worker holds a client for the stop event). With them, 96 runs of 10 s on 2 workers went
+#: at 12.0 runs/s instead of 10.5-11.5, the client process using 0.66-0.70 s of CPU instead of
+#: 0.85-0.90 s (benchmarks/bench_sweep.py, alternating).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "100ms",
     "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.client.scheduler-info-interval": "10s",
 }
 
 #: Called with (rows finished in this session, of which failed, rows to run in this session).
