@@ -205,9 +205,13 @@ class _ProgressBar:
         self.fraction = 0.0
         self._drawn_at = -math.inf  # s since start (terminal)
         self._written: float | None = None  # fraction of the last line written (elsewhere)
+        self.seconds_left: float | None = None
 
-    def __call__(self, fraction: float) -> None:
+    def __call__(self, fraction: float, seconds_left: float | None = None) -> None:
+        """Show ``fraction`` done; ``seconds_left`` (s) the caller's estimate of the time left
+        (NaN: none yet), by default the elapsed time extrapolated over the fraction."""
         self.fraction = min(max(float(fraction), 0.0), 1.0)
+        self.seconds_left = seconds_left
         if self.tty:
             now = time.monotonic() - self.start
             if now - self._drawn_at >= self.REDRAW_INTERVAL:
@@ -233,7 +237,11 @@ class _ProgressBar:
         fraction = self.fraction
         filled = round(self.WIDTH * fraction)
         elapsed = time.monotonic() - self.start
-        left = f", ~{elapsed * (1.0 - fraction) / fraction:.0f} s left" if 0.0 < fraction < 1.0 else ""
+        seconds_left = self.seconds_left
+        if seconds_left is None and 0.0 < fraction:
+            seconds_left = elapsed * (1.0 - fraction) / fraction
+        left = f", ~{seconds_left:.0f} s left" if fraction < 1.0 and seconds_left is not None and math.isfinite(
+            seconds_left) else ""
         bar = "#" * filled + "." * (self.WIDTH - filled)
         return f"{self.label} [{bar}] {100.0 * fraction:3.0f}% {elapsed:.1f} s elapsed{left}"
 

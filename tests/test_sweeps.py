@@ -374,6 +374,24 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
 
 
 
+def test_the_time_left_counts_from_the_first_row(monkeypatch, capsys):
+    """A sweep's first row comes after the cluster's start; the estimate of the time left
+    follows the rate of the rows since then, not the time since the bar appeared."""
+    from pus6.sweeps.cli import _SweepProgress
+
+    clock = [100.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    progress = _SweepProgress()
+    clock[0] += 50.0  # the cluster starts
+    progress(1, 0, 100)
+    clock[0] += 10.0  # 50 rows in 10 s: 49 more take 9.8 s
+    progress(51, 1, 100)
+    progress.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert "s left" not in lines[0]  # no rate yet
+    assert "sweep: 51/100 runs, 1 failed" in lines[-1] and "~10 s left" in lines[-1], lines
+
+
 def test_batch_sizes_follow_the_point_time_and_shrink_at_the_end():
     assert batch_size(None, 200, 2) == 1  # no row back yet
     assert batch_size(0.17, 200, 2) == int(BATCH_SECONDS / 0.17)  # about BATCH_SECONDS of work

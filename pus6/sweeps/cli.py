@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import math
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -129,7 +131,9 @@ def _build_fmus(kind: str, folder: Path) -> None:
 
 
 class _SweepProgress:
-    """The progress bar of ``pus6 run`` with the count of runs done and failed as its label."""
+    """The progress bar of ``pus6 run`` with the count of runs done and failed as its label, and
+    the time left from the rate of the rows since the first one (the cluster's start and the
+    first runs' loading of the compiled kernels do not count)."""
 
     def __init__(self) -> None:
         from ..cli import _ProgressBar
@@ -137,14 +141,21 @@ class _SweepProgress:
         self._new_bar = lambda: _ProgressBar("sweep")
         self.bar = self._new_bar()
         self._finished = 0
+        self._first: tuple[float, int] | None = None  # (time, rows) at the first row of this bar
 
     def __call__(self, finished: int, failed: int, total: int) -> None:
         if finished < self._finished:  # the next sweep of several (pus6 tune): a bar of its own
             self.bar.close()
             self.bar = self._new_bar()
+            self._first = None
         self._finished = finished
+        now = time.monotonic()
+        if self._first is None:
+            self._first = (now, finished)
+        since, rows = now - self._first[0], finished - self._first[1]
+        left = since / rows * (total - finished) if rows > 0 else math.nan
         self.bar.label = f"sweep: {finished}/{total} runs, {failed} failed"
-        self.bar(finished / total if total else 1.0)
+        self.bar(finished / total if total else 1.0, left)
 
     def close(self) -> None:
         self.bar.close()
