@@ -103,7 +103,8 @@ def batches_against_single_points(runs: int) -> None:
             results[name].append((runs / seconds, (time.process_time() - cpu) / runs * 1e3))
     dispatch.MAX_BATCH = batch_limit
     for name, values in results.items():
-        print(f"  {name:>13}: " + ", ".join(f"{rate:.1f} runs/s (client {cpu:.1f} ms CPU/point)" for rate, cpu in values))
+        measured = (f"{rate:.1f} runs/s (client {cpu:.1f} ms CPU/point)" for rate, cpu in values)
+        print(f"  {name:>13}: " + ", ".join(measured))
 
 
 def main() -> None:
@@ -125,14 +126,15 @@ def main() -> None:
           f"of {cpus} workers: {seconds:.1f} s wall incl. cluster start ({ok} ok), target <= 120 s for 200 x 10 s")
     print(f"  per point on its worker: {point:.2f} s mean, real-time factor {args.duration / point:.1f}x")
 
-    print(f"throughput ({args.scaling_runs} runs of {args.duration:g} s, warmed cluster, {args.pairs} pairs alternating):")
+    print(f"throughput ({args.scaling_runs} runs of {args.duration:g} s, warmed cluster, "
+          f"{args.pairs} pairs alternating):")
     ratios = []
     for pair in range(args.pairs):
         one, one_s = throughput(1, args.scaling_runs, args.duration)
         two, two_s = throughput(2, args.scaling_runs, args.duration)
         ratios.append(two / one)
-        print(f"  pair {pair + 1}: 1 worker {one:.3f} runs/s ({one_s:.1f} s), 2 workers {two:.3f} runs/s ({two_s:.1f} s): "
-              f"ratio {two / one:.2f}x")
+        print(f"  pair {pair + 1}: 1 worker {one:.3f} runs/s ({one_s:.1f} s), "
+              f"2 workers {two:.3f} runs/s ({two_s:.1f} s): ratio {two / one:.2f}x")
     print(f"  ratio: median {statistics.median(ratios):.2f}x (min {min(ratios):.2f}x, max {max(ratios):.2f}x), "
           f"target >= 1.8x")
     if args.short_runs:

@@ -112,8 +112,8 @@ def run_tasks(
                 return
             left -= len(batch)
             first = batch[0]
-            future = client.submit(run_points, batch, stop_event.name, key=f"pus6-points-{first.index}-{first.point_hash}",
-                                   pure=False)
+            key = f"pus6-points-{first.index}-{first.point_hash}"
+            future = client.submit(run_points, batch, stop_event.name, key=key, pure=False)
             by_future[future] = batch
             finished.add(future)
 
