@@ -103,7 +103,12 @@ def _pus6_safe_exit() -> None:
 
 _pus6_safe_exit()
 if PUS6_PACKAGE not in _sys.modules:
+    # First on the path even when the path already holds it further down (a process that built
+    # or loaded these FMUs passes its path on to the processes it spawns, e.g. dask workers):
+    # pythonfmu puts the FMU's resources folder first, which also holds the package, and a copy
+    # imported from there disappears with the unzip folder when the FMU is freed.
     _root = str(_pus6_cache_root())
-    if _root not in _sys.path:
-        _sys.path.insert(0, _root)
+    if _root in _sys.path:
+        _sys.path.remove(_root)
+    _sys.path.insert(0, _root)
 _pus6_import_or_say_why()

@@ -519,8 +519,9 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
 # Native FMUs only: the pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile
 # in each worker (1-2 min), and in workers spawned from pytest their later points fail inside
 # pythonfmu (docs/sweeps.md, "Through the FMUs").
-def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, native_fmu_dir):
-    kind, fmu_dir = "native", native_fmu_dir
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, request, kind):
+    fmu_dir = request.getfixturevalue(f"{kind}_fmu_dir")
     out, path = local_table
     status = main(["sweep", str(path), "--out", str(tmp_path / "fmu"), "--fmu", kind, "--fmu-dir", str(fmu_dir),
                    "--workers", "1", "--quiet", "--no-plots"])
