@@ -2,9 +2,10 @@
 #
 # The FMU carries its own copy of pus6 as the package PUS6_PACKAGE (pus6_<tag>, the tag a hash
 # of the sources), so it never uses a pus6 the host or another FMU imported. That copy is
-# placed once in a persistent cache folder (PUS6_FMU_CACHE, default ~/.cache/pus6/fmu) and
-# imported from there: numba then keeps its compiled kernels between runs instead of
-# recompiling them from every fresh unzip folder.
+# placed once in a persistent cache folder (PUS6_FMU_CACHE, default ~/.cache/pus6/fmu; the
+# temporary folder where that cannot be written) and imported from there: numba then keeps its
+# compiled kernels between runs instead of recompiling them from every fresh unzip folder, and
+# the copy outlives the unzip folder of the FMU that imported it.
 #
 # It also does two things pythonfmu 0.7.0 does not (docs/fmu.md, "Python FMUs: requirements"):
 # it says on stderr why the FMU cannot start when a package is missing (pythonfmu drops the
@@ -23,22 +24,29 @@ PUS6_FMU_REQUIRES = ("numpy", "numba", "tomli_w") + (("tomli",) if _sys.version_
 
 
 def _pus6_cache_root() -> _pathlib.Path:
-    default = _pathlib.Path.home() / ".cache" / "pus6" / "fmu"
-    root = _pathlib.Path(_os.environ.get("PUS6_FMU_CACHE", default)) / PUS6_PACKAGE
+    """The folder of this FMU's lasting pus6 copy (made on first use): in ``PUS6_FMU_CACHE``
+    (default ``~/.cache/pus6/fmu``), else, where that cannot be written (a read-only home), in
+    the temporary folder; the bundled copy if neither can be (that one goes with the unzip
+    folder, so another FMU loaded in the process after this one is freed finds it gone)."""
     bundled = _pathlib.Path(__file__).resolve().parent / PUS6_PACKAGE
-    if (root / PUS6_PACKAGE / "__init__.py").exists():
-        return root
-    try:
-        root.parent.mkdir(parents=True, exist_ok=True)
-        staging = _pathlib.Path(_tempfile.mkdtemp(prefix=PUS6_PACKAGE, dir=root.parent))
-        _shutil.copytree(bundled, staging / PUS6_PACKAGE)
+    default = _pathlib.Path.home() / ".cache" / "pus6" / "fmu"
+    for base in (_pathlib.Path(_os.environ.get("PUS6_FMU_CACHE", default)),
+                 _pathlib.Path(_tempfile.gettempdir()) / "pus6-fmu-cache"):
+        root = base / PUS6_PACKAGE
+        if (root / PUS6_PACKAGE / "__init__.py").exists():
+            return root
         try:
-            staging.rename(root)  # atomic: a concurrent FMU either wins or finds it complete
+            root.parent.mkdir(parents=True, exist_ok=True)
+            staging = _pathlib.Path(_tempfile.mkdtemp(prefix=PUS6_PACKAGE, dir=root.parent))
+            _shutil.copytree(bundled, staging / PUS6_PACKAGE)
+            try:
+                staging.rename(root)  # atomic: a concurrent FMU either wins or finds it complete
+            except OSError:
+                _shutil.rmtree(staging, ignore_errors=True)
+            return root
         except OSError:
-            _shutil.rmtree(staging, ignore_errors=True)
-        return root
-    except OSError:
-        return bundled.parent  # read-only home: use the bundled copy (kernels recompile per process)
+            continue
+    return bundled.parent
 
 
 def _pus6_import_or_say_why() -> None:

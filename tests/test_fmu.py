@@ -105,6 +105,31 @@ def test_fmus_from_different_sources_stay_separate_in_one_process(fmu_dir, tmp_p
         theirs.close()
 
 
+def test_without_a_writable_cache_folder_the_fmus_cache_in_the_temporary_folder(fmu_dir, tmp_path):
+    """Where the cache folder cannot be made (``PUS6_FMU_CACHE`` under a file here; a read-only
+    home on a cluster), the FMU's pus6 copy goes to the temporary folder, so that it outlives
+    the FMU's unzip folder: FMUs loaded one after the other in one process all run. (Numba
+    off: the kernels would compile in the fresh cache.)"""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    program = (
+        "import sys\n"
+        "from pus6.cosim import cosimulate\n"
+        "from pus6.scenario import load_scenario\n"
+        "scenario = load_scenario('paper-case1').with_overrides(duration=0.003)\n"
+        "print([cosimulate(scenario, fmu_dir=sys.argv[1]).time.size for _ in range(2)])\n"
+    )
+    completed = subprocess.run(
+        [sys.executable, "-c", program, str(fmu_dir)], capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PUS6_FMU_CACHE": str(blocker / "cache"), "NUMBA_DISABLE_JIT": "1",
+             "TMPDIR": str(tmp_path)},
+    )
+    assert completed.returncode == 0, completed.stderr[-3000:]
+    assert completed.stdout.strip() == "[4, 4]"
+    tag = build_fmu.source_tag()
+    assert (tmp_path / "pus6-fmu-cache" / f"pus6_{tag}" / f"pus6_{tag}" / "scenarios" / "paper-case1.toml").is_file()
+
+
 # ---------------------------------------------------------------------------- equivalence
 @pytest.mark.parametrize("case", ["paper-case1", "paper-case2"])
 def test_cosimulation_equals_in_process_sampled_simulation(fmu_dir, case):
