@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ScenarioError
-from .points import ResolvedPoint, resolved_points
 from .dispatch import run_tasks
+from .points import ResolvedPoint, resolved_points
 from .runner import Engine, PointTask
 from .spec import SweepSpec
 from .table import ResultsTable, make_row
