@@ -237,11 +237,10 @@ class _ProgressBar:
         fraction = self.fraction
         filled = round(self.WIDTH * fraction)
         elapsed = time.monotonic() - self.start
-        seconds_left = self.seconds_left
-        if seconds_left is None and 0.0 < fraction:
-            seconds_left = elapsed * (1.0 - fraction) / fraction
-        left = f", ~{seconds_left:.0f} s left" if fraction < 1.0 and seconds_left is not None and math.isfinite(
-            seconds_left) else ""
+        estimate = self.seconds_left
+        if estimate is None:
+            estimate = elapsed * (1.0 - fraction) / fraction if fraction > 0.0 else math.nan
+        left = f", ~{estimate:.0f} s left" if fraction < 1.0 and math.isfinite(estimate) else ""
         bar = "#" * filled + "." * (self.WIDTH - filled)
         return f"{self.label} [{bar}] {100.0 * fraction:3.0f}% {elapsed:.1f} s elapsed{left}"
 

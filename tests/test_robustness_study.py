@@ -12,8 +12,7 @@ from pathlib import Path
 import pytest
 
 from pus6.scenario import Scenario
-from pus6.sweeps.points import resolved_points
-from pus6.sweeps.points import expand
+from pus6.sweeps.points import expand, resolved_points
 from pus6.sweeps.runner import Engine
 from pus6.sweeps.spec import SCENARIO_AXIS, load_sweep
 

@@ -23,7 +23,7 @@ from pus6.cli import main
 from pus6.errors import InputError, ScenarioError
 from pus6.scenario import load_scenario
 from pus6.sweeps.dispatch import BATCH_SECONDS, IN_FLIGHT_PER_THREAD, MAX_BATCH, batch_size, run_tasks
-from pus6.sweeps.engine import local_cluster, run_sweep
+from pus6.sweeps.engine import _tasks, local_cluster, run_sweep
 from pus6.sweeps.keys import set_key
 from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve, resolved_points
 from pus6.sweeps.runner import Engine, PointTask, run_point
@@ -373,7 +373,6 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
     assert len(read_table(tmp_path / PARQUET)) == 4
 
 
-
 def test_the_time_left_counts_from_the_first_row(monkeypatch, capsys):
     """A sweep's first row comes after the cluster's start; the estimate of the time left
     follows the rate of the rows since then, not the time since the bar appeared."""
@@ -423,9 +422,7 @@ duration = {duration}
 key = "model_error.eps_M"
 linspace = [-0.2, 0.2, {count}]
 """)
-    return [PointTask(p.point.index, p.point.values, p.point_hash, p.scenario_toml, p.seed, Engine(),
-                      "" if keep is None else str(keep / p.point_hash))
-            for p in resolved_points(spec, Engine().name)]
+    return _tasks(spec, Engine(), keep)[1]
 
 
 def test_short_points_go_in_batches_and_each_has_one_row():
@@ -516,9 +513,8 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
     assert len(expand(more)) == 5 * 20 * 3
 
 
-# Native FMUs only: the pythonfmu FMUs carry their own copy of pus6, whose numba kernels compile
-# in each worker (1-2 min), and in workers spawned from pytest their later points fail inside
-# pythonfmu (docs/sweeps.md, "Through the FMUs").
+# Both kinds: the pythonfmu FMUs run in workers spawned by this process, which built or loaded
+# them (the case fmu_src/bootstrap.py puts the FMU's cache folder first on sys.path for).
 @pytest.mark.parametrize("kind", ["native", "python"])
 def test_points_through_the_fmus_match_the_in_process_runs(local_table, tmp_path, request, kind):
     fmu_dir = request.getfixturevalue(f"{kind}_fmu_dir")
