@@ -20,11 +20,11 @@ import time
 
 import numpy as np
 
-from pus6.dynamics import rk4_substeps
 from pus6.hardware import Actuation
 from pus6.hardware.actuation import DriveState, advance
+from pus6.model.dynamics import rk4_substeps
 from pus6.scenario import load_scenario
-from pus6.simulation import simulate
+from pus6.sim.simulation import simulate
 
 EXAMPLE = dict(force_limit=300.0, speed_limit=0.5, current_loop_bandwidth=500.0, coulomb_friction=8.0,
                viscous_friction=30.0)

@@ -3,7 +3,7 @@
 Prints, side by side in one run:
 
 1. **The loop**: ``paper-case1`` (50 s at h = 1 ms, 50,001 samples) through the Python loop and the
-   compiled loop (:mod:`pus6.compiled`) with its generated C kernels (:mod:`pus6.compiled.native`)
+   compiled loop (:mod:`pus6.sim.compiled`) with its generated C kernels (:mod:`pus6.sim.compiled.native`)
    and with its numba kernels: wall time, CPU time of this process, real-time factor,
    microseconds per sample, the speed-ups, and the largest differences of the poses (m, rad).
 2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
@@ -14,8 +14,8 @@ Prints, side by side in one run:
    (every kernel compiled) and with the cache filled (``cache=True``: loaded from disk).
 4. **Writing the results folder**: the time series as CSV with the former writer
    (:func:`pus6.tables.write_csv`, ``repr`` per value), as CSV with pyarrow's writer and as
-   Parquet (:mod:`pus6.storage`); the four figures drawn one after the other and with every
-   other one in a helper process (:mod:`pus6.figure_writer`); the whole :func:`pus6.results.save_run`,
+   Parquet (:mod:`pus6.results.timeseries`); the four figures drawn one after the other and with every
+   other one in a helper process (:mod:`pus6.results.figure_writer`); the whole :func:`pus6.results.save_run`,
    each as a fraction of the simulation's own wall time.
 
 Targets (issue 11): the 50-s run in at most 1 s (50x real time), and writing the folder faster
@@ -41,17 +41,29 @@ sys.path.insert(0, str(HERE.parent))
 
 import numba  # noqa: E402
 
-from pus6 import plots  # noqa: E402
-from pus6.compiled import compiled_case, native  # noqa: E402
-from pus6.conditioning import homogenised_condition  # noqa: E402
 from pus6.control import kernels  # noqa: E402
-from pus6.dynamics import TWIST_TERMS_SIZE, acceleration_from_terms, dynamics_terms, forward_dynamics  # noqa: E402
-from pus6.dynamics import integrate_held_from, rk4_step, rk4_substeps, twist_terms, uncertainty_from_terms  # noqa: E402
-from pus6.figure_writer import figure_helper, write_figure  # noqa: E402
-from pus6.kinematics import state_status  # noqa: E402
-from pus6.results import run_metrics, save_run  # noqa: E402
+from pus6.model.conditioning import homogenised_condition  # noqa: E402
+from pus6.model.dynamics import (  # noqa: E402
+    TWIST_TERMS_SIZE,
+    acceleration_from_terms,
+    dynamics_terms,
+    forward_dynamics,
+    integrate_held_from,
+    rk4_step,
+    rk4_substeps,
+    twist_terms,
+    uncertainty_from_terms,
+)  # noqa: E402
+from pus6.model.kinematics import state_status  # noqa: E402
+from pus6.results import (  # noqa: E402
+    plots,  # noqa: E402
+    run_metrics,
+    save_run,
+)
+from pus6.results.figure_writer import figure_helper, write_figure  # noqa: E402
+from pus6.results.timeseries import write_timeseries  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
-from pus6.storage import write_timeseries  # noqa: E402
+from pus6.sim.compiled import compiled_case, native  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
 
 
@@ -243,8 +255,8 @@ def writing_table(scenario, result) -> None:
         folder = Path(folder)
         rows = {
             "CSV, former writer (repr per value)": timed(write_csv, folder / "old.csv", columns)[1:],
-            "CSV, pyarrow writer (pus6.storage)": timed(write_timeseries, folder / "new.csv", columns)[1:],
-            "Parquet (pus6.storage)": timed(write_timeseries, folder / "t.parquet", columns, "parquet")[1:],
+            "CSV, pyarrow writer (pus6.results.timeseries)": timed(write_timeseries, folder / "new.csv", columns)[1:],
+            "Parquet (pus6.results.timeseries)": timed(write_timeseries, folder / "t.parquet", columns, "parquet")[1:],
         }
         sizes = {label: (folder / name).stat().st_size for label, name in
                  zip(rows, ("old.csv", "new.csv", "t.parquet"))}

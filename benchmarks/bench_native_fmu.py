@@ -6,7 +6,7 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    ``max_step`` = 1 ms = h, one RK4 step per step, and with ``max_step`` = 0.25 ms, the former
    default, 4 substeps),
    and µs to read the plant's ``dq`` after new inputs (direct feedthrough, computed when read);
-2. **pus6's fmpy master** (:func:`pus6.cosim.cosimulate`, Gauss-Seidel) – the closed loop
+2. **pus6's fmpy master** (:func:`pus6.fmi.cosim.cosimulate`, Gauss-Seidel) – the closed loop
    through the native FMUs, through the pythonfmu FMUs, and in-process
    (:meth:`pus6.scenario.Scenario.run`): real-time factor = simulated time / wall time of the
    stepping loop (from the master's first progress report to its end; the one-off loading of
@@ -50,10 +50,11 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))  # build_fmu.py and fmu_src live at the repository root
 sys.path.insert(0, str(HERE))  # c_loop_master.py
 
-import build_fmu  # noqa: E402
 from c_loop_master import build_c_loop_master, run_c_loop  # noqa: E402
+
+import build_fmu  # noqa: E402
 from pus6 import Mechanism  # noqa: E402
-from pus6.cosim import FMU_FILES, FmuInstance, _names, cosimulate, fmu_parameters  # noqa: E402
+from pus6.fmi.cosim import FMU_FILES, FmuInstance, _names, cosimulate, fmu_parameters  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
 
 FMUSIM = ROOT.parent / "shared" / "tools" / "fmi-hosts" / "fmusim"

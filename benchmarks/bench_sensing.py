@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
-from pus6 import kinematics
 from pus6.control import Reference
 from pus6.hardware import Encoders, PoseEstimator, SensingParameters
+from pus6.model import kinematics
 from pus6.scenario import load_scenario
 
 
@@ -75,7 +75,7 @@ def main() -> None:
 
 
 def _run(scenario, duration, sensing):
-    from pus6.simulation import simulate
+    from pus6.sim.simulation import simulate
 
     x0, x_dot0 = scenario.initial_state
     return simulate(scenario.plant(), scenario.controller(), scenario.trajectory(), duration,

@@ -20,7 +20,7 @@ import numpy as np
 from pus6.control import Reference
 from pus6.safety import Supervised
 from pus6.scenario import load_scenario
-from pus6.simulation import simulate
+from pus6.sim.simulation import simulate
 
 
 def best_run(plant, controller, trajectory, duration: float, repeats: int, loop: str) -> float:

@@ -1,4 +1,4 @@
-"""Benchmark of the workspace maps (pus6/workspace.py): seconds for a map of 10^6 poses.
+"""Benchmark of the workspace maps (pus6/sim/workspace.py): seconds for a map of 10^6 poses.
 
 Run with ``python benchmarks/bench_workspace.py [--points N]``. Builds the vertical x lateral
 and one tilt x obliquity map of ``N x N`` poses (default 1000 x 1000 = 10^6) around home and
@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from pus6 import Mechanism
-from pus6 import workspace as ws
+from pus6.sim import workspace as ws
 
 
 def best_seconds(mech: Mechanism, axes: tuple[str, str], half_widths: tuple[float, float], points: int,

@@ -1,9 +1,9 @@
 """Build and run benchmarks/c_loop_master.c: pus6's closed loop over the native FMUs in a C master.
 
 :func:`run_c_loop` writes the setup file the C master reads (the FMUs' libraries and GUIDs, the
-parameters of :func:`pus6.cosim.fmu_parameters`, the value references of the signal groups),
+parameters of :func:`pus6.fmi.cosim.fmu_parameters`, the value references of the signal groups),
 runs it and returns the recorded signals with the same names as a
-:class:`pus6.simulation.SimulationResult`, and the wall time of the loop alone.
+:class:`pus6.sim.simulation.SimulationResult`, and the wall time of the loop alone.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pus6.cosim import _RECORD, FMU_FILES, _names, fmu_parameters
+from pus6.fmi.cosim import _RECORD, FMU_FILES, _names, fmu_parameters
 from pus6.scenario import Scenario
 
 SOURCE = Path(__file__).resolve().parent / "c_loop_master.c"
@@ -62,7 +62,7 @@ def run_c_loop(exe: Path, fmu_dir: Path, scenario: Scenario, duration: float, st
                parameters: dict[str, dict[str, float | int]] | None = None, divergence_limit: float = 0.1) -> CLoopRun:
     """Run ``scenario`` for ``duration`` s at ``step`` s through the native FMUs in ``fmu_dir``.
 
-    ``parameters`` adds FMU parameters by role, as :func:`pus6.cosim.cosimulate`'s.
+    ``parameters`` adds FMU parameters by role, as :func:`pus6.fmi.cosim.cosimulate`'s.
     """
     from fmpy import read_model_description
 

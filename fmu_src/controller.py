@@ -34,6 +34,7 @@ import dataclasses
 import math
 
 import numpy as np
+from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism
@@ -51,8 +52,6 @@ from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
 from pus6.scenario import CONTROLLER_KINDS
-
-from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 
 
 def _defaults(cls: type, skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:

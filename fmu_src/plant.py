@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
-from pus6.dynamics import MAX_RK4_STEP, rk4_substeps
+from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
 
-from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
 
 class Pus6Plant(Pus6Slave):
     """The 6-PUS mechanism with modelling error, integrated between communication points."""

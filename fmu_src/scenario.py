@@ -3,22 +3,21 @@
 Outputs ``x_d``, ``x_d_dot``, ``x_d_ddot`` (the desired motion) and ``wrench`` (force N at
 P, moment N m, world frame) at the current communication point, so that the loop closes in
 tools without signal blocks. ``case`` selects the paper's Section 5.2 case 1 or 2 (the
-trajectory and wrench of ``pus6/scenarios/paper-case*.toml``) or, with ``case = 0``, a
+trajectory and wrench of ``pus6/scenario/builtin/paper-case*.toml``) or, with ``case = 0``, a
 trajectory ``offset + rate t + amplitude sin(omega t + phase)`` per axis and a wrench
 ``wrench_amplitude sin(wrench_omega t) + step_value`` (the step on ``step_start < t <
-step_end``). Everything is evaluated by ``pus6.trajectories`` and ``pus6.disturbances``.
+step_end``). Everything is evaluated by ``pus6.inputs.trajectories`` and ``pus6.inputs.disturbances``.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from common import Pus6Slave
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
-from pus6.disturbances import SinusoidDisturbance, StepDisturbance, SumDisturbance
+from pus6.inputs.disturbances import SinusoidDisturbance, StepDisturbance, SumDisturbance
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.scenario import load_scenario
-from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
-
-from common import Pus6Slave
 
 #: case parameter -> built-in scenario.
 CASES = {1: "paper-case1", 2: "paper-case2"}

@@ -18,8 +18,8 @@ from .errors import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
-from .mechanism import ForwardKinematicsResult, Mechanism, ModelError
-from .parameters import MechanismParameters
+from .model.mechanism import ForwardKinematicsResult, Mechanism, ModelError
+from .model.parameters import MechanismParameters
 
 __version__ = "0.1.0"
 

@@ -1,6 +1,6 @@
 """The one place where pus6 chooses its compiler: numba's ``njit`` with on-disk caching.
 
-The kernels in :mod:`pus6.kinematics` and :mod:`pus6.dynamics` are plain numpy code that
+The kernels in :mod:`pus6.model.kinematics` and :mod:`pus6.model.dynamics` are plain numpy code that
 numba compiles. Set the environment variable ``NUMBA_DISABLE_JIT=1`` to run the very same
 code as ordinary Python (for debugging or coverage); results are identical, only slower.
 """

@@ -57,7 +57,7 @@ class SingularConfigurationError(Pus6Error, ValueError):
         The pose at which the singularity was detected (m, rad).
     reason : str
         What is singular (``"euler"``, ``"leg"``, ``"jacobian"``, ``"mass"``, or ``"condition"``:
-        the condition number beyond its limit, :mod:`pus6.conditioning`).
+        the condition number beyond its limit, :mod:`pus6.model.conditioning`).
     condition : float or None
         The condition number ``kappa`` (-) when ``reason == "condition"``.
     """
@@ -78,5 +78,5 @@ class ScenarioError(Pus6Error, ValueError):
 
 
 class NearSingularWarning(UserWarning):
-    """A pose beyond the warning threshold of the condition number (:mod:`pus6.conditioning`):
+    """A pose beyond the warning threshold of the condition number (:mod:`pus6.model.conditioning`):
     the results are still computed, but the actuator forces may be large."""

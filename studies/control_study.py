@@ -2,7 +2,7 @@
 
 Run with ``./run study`` (or ``python studies/control_study.py``). It simulates the paper's
 Section 5.2 cases (``paper-case1``, ``paper-case2``) with the production code only
-(:mod:`pus6.scenario`, :mod:`pus6.simulation` through ``Scenario.run``, :mod:`pus6.metrics`)
+(:mod:`pus6.scenario`, :mod:`pus6.sim.simulation` through ``Scenario.run``, :mod:`pus6.results.metrics`)
 and writes, into ``docs/`` by default:
 
 * ``sampling.md`` / ``sampling.csv``: max position and angle error and stability of the
@@ -43,10 +43,10 @@ import numpy as np
 import pus6
 from pus6.control import AdeNftsmParameters, DigitalAdeNftsmParameters
 from pus6.control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
-from pus6.metrics import PAPER_REPORTED, compute_metrics
+from pus6.model.dynamics import MAX_RK4_STEP
+from pus6.results.metrics import PAPER_REPORTED, compute_metrics
 from pus6.scenario import CONTROLLER_KINDS, Scenario, load_scenario
-from pus6.dynamics import MAX_RK4_STEP
-from pus6.simulation import SimulationResult
+from pus6.sim.simulation import SimulationResult
 
 REPO = Path(__file__).resolve().parent.parent
 DATA_FILE = "control-study.json"
@@ -261,7 +261,7 @@ def execute(plan: Plan, log: Callable[[str], None]) -> list[dict[str, Any]]:
 
 
 def record(run: RunSpec, scenario: Scenario, result: SimulationResult, wall: float, window: float) -> dict[str, Any]:
-    """The data kept of one run: settings, :func:`pus6.metrics.compute_metrics`, envelopes and
+    """The data kept of one run: settings, :func:`pus6.results.metrics.compute_metrics`, envelopes and
     wall time (s)."""
     return {
         "key": run.key,
@@ -740,7 +740,7 @@ def render_comparison(plan: Plan, meta: dict[str, Any], runs: dict[str, dict[str
     lines += [
         "## Definitions",
         "",
-        "From `pus6.metrics.compute_metrics` (all samples of the run, e = x − x_d): max errors are the largest "
+        "From `pus6.results.metrics.compute_metrics` (all samples of the run, e = x − x_d): max errors are the largest "
         "|e_j| over time and over the three position (m) or angle (rad) axes; RMS errors are taken over time "
         "and the three axes together; max abs force is the largest |τ_i| over time and actuators; the force "
         "total variation Σ_k Σ_i |τ_i(t_k) − τ_i(t_k−1)| measures chattering and is taken on the recording "

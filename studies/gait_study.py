@@ -387,7 +387,7 @@ def study_section(rows: dict[RunSpec, dict[str, Any]], duration: float, wall: fl
         "(the others came from the cache). "
         "Numbers per run in [gait-study.csv](gait-study.csv). Errors are max |x − x_d| over the whole run "
         "(ramp included); lag is the largest |phase lag| of tilt, rotation and obliquity at their dominant "
-        "harmonic (% of the gait cycle, `pus6.clinical_metrics`); saturated is the share of samples with a drive "
+        "harmonic (% of the gait cycle, `pus6.results.clinical_metrics`); saturated is the share of samples with a drive "
         "at its force limit.",
         "",
         "### Targets (digital ADE-NFTSM, gait-td-7y, encoders, payload unknown by 20 %)",

@@ -40,7 +40,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pus6.parameters import MechanismParameters  # noqa: E402
+from pus6.model.parameters import MechanismParameters  # noqa: E402
 from pus6.sweeps.engine import Progress  # noqa: E402
 from pus6.sweeps.spec import SweepSpec, load_sweep  # noqa: E402
 
@@ -853,7 +853,7 @@ def sweep_section(name: str, spec: SweepSpec, rows: Sequence[Mapping[str, Any]],
     """Figures (written into ``folder``) and the markdown section of one sweep."""
     import matplotlib.pyplot as plt
 
-    from pus6.plots import save_figure
+    from pus6.results.plots import save_figure
 
     lines = [f"## {name}: {DESCRIPTIONS.get(name, '')}", ""]
     axes = varied_axes(spec)

@@ -216,7 +216,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    if _EXIT_STATUS and "pus6.cosim" in __import__("sys").modules:
+    if _EXIT_STATUS and "pus6.fmi.cosim" in __import__("sys").modules:
         import os
         import sys
 

@@ -1,7 +1,7 @@
 """Test-side helpers for native FMUs: load an instance with fmpy, call FMI functions and keep the
 return status and the log, find the foreign hosts, build and run the C host of tests/native_host.c.
 
-Nothing here comes from pus6's own co-simulation master (pus6/cosim.py): the tests drive the FMI
+Nothing here comes from pus6's own co-simulation master (pus6/fmi/cosim.py): the tests drive the FMI
 functions one by one through fmpy's ctypes bindings.
 """
 
@@ -16,8 +16,15 @@ from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
 from fmpy.logging import addLoggerProxy
 
 ROOT = Path(__file__).resolve().parent.parent

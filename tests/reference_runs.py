@@ -21,7 +21,7 @@ import numpy as np
 
 from pus6 import Mechanism
 from pus6.scenario import load_scenario
-from pus6.section51 import paper_inverse_dynamics, time_grid
+from pus6.sim.section51 import paper_inverse_dynamics, time_grid
 
 #: Where the fingerprints are kept.
 REFERENCE_FILE = Path(__file__).with_name("data") / "reference_runs.json"
@@ -71,7 +71,7 @@ def run(scenario_name: str, loop: str, kind: str | None, duration: float | None,
     scenario = scenario.with_overrides(controller=kind, duration=duration)
     if loop in ("auto", "compiled", "python"):
         return scenario.run(loop=loop)
-    from pus6.cosim import cosimulate  # the FMU master needs fmpy (an optional dependency)
+    from pus6.fmi.cosim import cosimulate  # the FMU master needs fmpy (an optional dependency)
 
     return cosimulate(scenario, fmu_dir=fmu_dirs[loop])
 

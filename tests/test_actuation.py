@@ -9,18 +9,24 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pus6.cli import _metrics_table
+from pus6.cli.main import _metrics_table
 from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Reference
-from pus6.dynamics import rk4_substeps
-from pus6.errors import InputError, ParameterError, ScenarioError, SingularConfigurationError, UnreachablePoseError
+from pus6.errors import (
+    InputError,
+    ParameterError,
+    ScenarioError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+)
 from pus6.hardware import Actuation
 from pus6.hardware.actuation import ACTUATION_SIGNALS, DriveState, EndStopError, advance
-from pus6.hardware.actuation_metrics import actuation_metrics, effective_force_limit
-from pus6.mechanism import Mechanism
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.model.dynamics import rk4_substeps
+from pus6.model.mechanism import Mechanism
 from pus6.results import run_metrics
+from pus6.results.actuation_metrics import actuation_metrics, effective_force_limit
 from pus6.scenario import BUILTIN_DIR, Scenario, load_scenario
-from pus6.simulation import SIGNALS, SimulationResult, simulate
-from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.sim.simulation import SIGNALS, SimulationResult, simulate
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 

@@ -12,8 +12,8 @@ import pytest
 
 import pus6
 from pus6.cli import build_parser, main
+from pus6.inputs.trajectories import paper_section52
 from pus6.tables import indexed_names
-from pus6.trajectories import paper_section52
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PAPER_OUTPUTS = [

@@ -1,4 +1,4 @@
-"""Tests of pus6.clinical_metrics: per-axis errors in mm and degrees, the gait phase lag, the
+"""Tests of pus6.results.clinical_metrics: per-axis errors in mm and degrees, the gait phase lag, the
 per-stride statistics, the actuator peaks against their limits, and a real gait run."""
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from pus6.cli import main
-from pus6.clinical_metrics import clinical_metrics
 from pus6.errors import InputError
-from pus6.gait import GaitTrajectory, gait_preset
+from pus6.inputs.gait import GaitTrajectory, gait_preset
 from pus6.results import load_results
+from pus6.results.clinical_metrics import clinical_metrics
 from pus6.scenario import load_scenario
-from pus6.simulation import SIGNALS, SimulationResult
+from pus6.sim.simulation import SIGNALS, SimulationResult
 
 STEP = 1e-3
 

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of the paper's case 1 (pus6.scenario, pus6.simulation): stability
+"""Closed-loop simulation of the paper's case 1 (pus6.scenario, pus6.sim.simulation): stability
 over a short window, convergence of both integrators, the sampled loop tending to the
 continuous one as h -> 0, and how a diverging run is reported.
 
@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from pus6.control import AdeNftsm, design_gains
-from pus6.dynamics import MAX_RK4_STEP, rk4_substeps
-from pus6.metrics import compute_metrics
+from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
+from pus6.results.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import SimulationResult, simulate
+from pus6.sim.simulation import SimulationResult, simulate
 
 #: Simulated time of every run here (s).
 WINDOW = 0.5

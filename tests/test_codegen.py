@@ -17,11 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pus6 import MechanismParameters, dynamics, kinematics
-from pus6.conditioning import characteristic_length, condition_bound, pose_condition
+from pus6 import MechanismParameters
 from pus6.control import kernels
+from pus6.model import dynamics, kinematics
+from pus6.model.conditioning import characteristic_length, condition_bound, pose_condition
+from pus6.model.small_linalg import condition_number
 from pus6.scenario import load_scenario
-from pus6.small_linalg import condition_number
 
 pytest.importorskip("casadi")
 
@@ -228,7 +229,6 @@ def test_newton_loops_converge_before_their_limits():
 
 def test_the_c_models_use_the_kernels_constants_and_the_fmu_parameter_order():
     from fmu_src.common import MECHANISM_FIELDS as FMU_ORDER
-
     from pus6.codegen.plant import MECHANISM_FIELDS
 
     assert tuple(FMU_ORDER) == MECHANISM_FIELDS == tuple(f.name for f in dataclasses.fields(MechanismParameters))

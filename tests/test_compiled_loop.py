@@ -1,4 +1,4 @@
-"""The compiled loop (pus6.compiled) against the Python loop of pus6.simulation: same samples
+"""The compiled loop (pus6.sim.compiled) against the Python loop of pus6.sim.simulation: same samples
 to 1e-9 (m, rad and the other signals' units), same stop reasons, same condition statistics."""
 
 from __future__ import annotations
@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 from pus6 import Mechanism
-from pus6.compiled import choose_loop, compiled_case
-from pus6.compiled.runner import chunk_samples
 from pus6.control import ComputedTorquePD, DigitalAdeNftsm, DigitalAdeNftsmParameters
-from pus6.disturbances import CsvDisturbance, SinusoidDisturbance, StepDisturbance, SumDisturbance
 from pus6.errors import InputError
-from pus6.interrupt import StopRequest
+from pus6.inputs.disturbances import CsvDisturbance, SinusoidDisturbance, StepDisturbance, SumDisturbance
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import SIGNALS, simulate
+from pus6.sim.compiled import choose_loop, compiled_case
+from pus6.sim.compiled.runner import chunk_samples
+from pus6.sim.interrupt import StopRequest
+from pus6.sim.simulation import SIGNALS, simulate
 from pus6.sweeps.spec import apply_values
-from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
 
 TOLERANCE = 1e-9
 

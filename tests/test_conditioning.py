@@ -1,4 +1,4 @@
-"""Singular and near-singular poses are caught (issue 9, item 4): pus6.conditioning and its users."""
+"""Singular and near-singular poses are caught (issue 9, item 4): pus6.model.conditioning and its users."""
 
 from __future__ import annotations
 
@@ -10,7 +10,10 @@ import pytest
 
 from pus6 import Mechanism, MechanismParameters, ParameterError, SingularConfigurationError
 from pus6.cli import main
-from pus6.conditioning import (
+from pus6.control import ComputedTorquePD
+from pus6.errors import NearSingularWarning
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, paper_section51
+from pus6.model.conditioning import (
     CONDITION_LIMIT,
     CONDITION_NEAR_SINGULAR,
     CONDITION_OK,
@@ -19,12 +22,9 @@ from pus6.conditioning import (
     characteristic_length,
     classify_condition,
 )
-from pus6.control import ComputedTorquePD
-from pus6.errors import NearSingularWarning
-from pus6.metrics import compute_metrics
-from pus6.section51 import inverse_dynamics_along, time_grid
-from pus6.simulation import simulate
-from pus6.trajectories import AffineSinusoidTrajectory, paper_section51
+from pus6.results.metrics import compute_metrics
+from pus6.sim.section51 import inverse_dynamics_along, time_grid
+from pus6.sim.simulation import simulate
 
 Z = np.zeros(6)
 MECH = Mechanism.paper()
@@ -187,8 +187,8 @@ def _poses_towards_singularity(n: int) -> np.ndarray:
 
 def test_condition_bound_brackets_kappa_on_poses_up_to_singular():
     """kappa <= ||J~||_F ||J~^-1||_F <= 6 kappa (norm inequalities), on 2,000 poses through the thresholds."""
-    from pus6 import kinematics
-    from pus6.conditioning import condition_bound, homogenised_condition
+    from pus6.model import kinematics
+    from pus6.model.conditioning import condition_bound, homogenised_condition
 
     packed, length = kinematics.pack_parameters(MECH.params), characteristic_length(MECH.params)
     poses = _poses_towards_singularity(2000)
@@ -207,8 +207,8 @@ def test_condition_bound_brackets_kappa_on_poses_up_to_singular():
 def test_condition_bound_on_matrices_of_any_condition():
     """The bound on random 6x6 matrices U diag(s) V^T with kappa from 1 to 1e10, and NaN when singular;
     the inverse it is built on against LAPACK's."""
-    from pus6.conditioning import condition_bound
-    from pus6.small_linalg import inverse
+    from pus6.model.conditioning import condition_bound
+    from pus6.model.small_linalg import inverse
 
     rng = np.random.default_rng(5)
     for target in np.logspace(0, 10, 400):
@@ -227,8 +227,8 @@ def test_condition_bound_on_matrices_of_any_condition():
 def test_condition_within_decides_as_kappa_itself():
     """condition_within (bound first, kappa only when needed) gives kappa's own answer at both thresholds,
     on 3,000 poses up to singular and exactly at thresholds set to the poses' kappa."""
-    from pus6 import kinematics
-    from pus6.conditioning import condition_bound, condition_within, homogenised_condition
+    from pus6.model import kinematics
+    from pus6.model.conditioning import condition_bound, condition_within, homogenised_condition
 
     packed, length = kinematics.pack_parameters(MECH.params), characteristic_length(MECH.params)
     rng = np.random.default_rng(3)

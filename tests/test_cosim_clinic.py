@@ -1,4 +1,4 @@
-"""pus6's fmpy master (:func:`pus6.cosim.cosimulate`) with encoder feedback and the safety supervisor.
+"""pus6's fmpy master (:func:`pus6.fmi.cosim.cosimulate`) with encoder feedback and the safety supervisor.
 
 The clinic's gait scenarios use slider encoders; the master reads the plant FMU's slider positions,
 passes them through the library's encoders into the controller FMU's ``d_meas`` and evaluates the
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import tomli_w
 
-from pus6.cosim import cosimulate, fmu_parameters
 from pus6.errors import InputError
+from pus6.fmi.cosim import cosimulate, fmu_parameters
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import simulate
+from pus6.sim.simulation import simulate
 
 INF = float("inf")
 
@@ -149,8 +149,8 @@ def test_the_master_refuses_the_drives_and_another_stroke(gait):
 
 
 def test_the_master_records_every_signal_of_the_simulation_in_its_own_columns():
-    from pus6.cosim import _RECORD
-    from pus6.simulation import SIGNALS
+    from pus6.fmi.cosim import _RECORD
+    from pus6.sim.simulation import SIGNALS
 
     assert set(_RECORD) == set(SIGNALS)
     starts = sorted(_RECORD.values())

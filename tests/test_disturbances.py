@@ -1,4 +1,4 @@
-"""Tests of pus6.disturbances: values, step times, spans, CSV files and their errors."""
+"""Tests of pus6.inputs.disturbances: values, step times, spans, CSV files and their errors."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pus6.disturbances import (
+from pus6.errors import InputError, ScenarioError
+from pus6.inputs.disturbances import (
     CsvDisturbance,
     NoDisturbance,
     SinusoidDisturbance,
     StepDisturbance,
     SumDisturbance,
 )
-from pus6.errors import InputError, ScenarioError
 
 TIMES = np.linspace(0.0, 12.0, 97)
 HEADER = "time,wrench[1],wrench[2],wrench[3],wrench[4],wrench[5],wrench[6]"

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 from conftest import (
     G0,
     HOME,
@@ -19,6 +17,7 @@ from conftest import (
     twist_map,
     vee,
 )
+from scipy.integrate import solve_ivp
 
 
 # ---------------------------------------------------------------------------- direct body sums (test-only)
@@ -419,10 +418,18 @@ def test_forward_dynamics_in_twist_coordinates_equals_the_pose_coordinate_solve(
 def test_from_terms_kernels_equal_the_kernels_bit_for_bit(mech, mech_payload):
     """The sampled loop's shared twist_terms give exactly forward_dynamics, lumped_uncertainty,
     actuator_forces, slider_positions and pose_condition, and are not modified by their users."""
-    from pus6.conditioning import homogenised_condition, pose_condition
-    from pus6.dynamics import (TWIST_TERMS_SIZE, acceleration_from_terms, actuator_forces, forces_from_terms,
-                               forward_dynamics, lumped_uncertainty, twist_terms, uncertainty_from_terms)
-    from pus6.kinematics import slider_positions
+    from pus6.model.conditioning import homogenised_condition, pose_condition
+    from pus6.model.dynamics import (
+        TWIST_TERMS_SIZE,
+        acceleration_from_terms,
+        actuator_forces,
+        forces_from_terms,
+        forward_dynamics,
+        lumped_uncertainty,
+        twist_terms,
+        uncertainty_from_terms,
+    )
+    from pus6.model.kinematics import slider_positions
 
     plant = mech_payload.with_model_error(0.1, -0.2, 0.05)
     (pp, ps), (mp, ms) = (plant._packed, plant._scale), (mech._packed, mech._scale)
@@ -446,7 +453,7 @@ def test_from_terms_kernels_equal_the_kernels_bit_for_bit(mech, mech_payload):
 
 def test_euler_rates_from_angular_inverts_the_rate_map():
     """E(angles) (E^-1 omega) = omega (closed-form inverse), in place too; not finite at cos(beta) = 0."""
-    from pus6.rotations import euler_rate_matrix, euler_rates_from_angular_into
+    from pus6.model.rotations import euler_rate_matrix, euler_rates_from_angular_into
 
     rng = np.random.default_rng(32)
     for angles, omega in zip(rng.uniform(-1.4, 1.4, (200, 3)), rng.normal(size=(200, 3))):

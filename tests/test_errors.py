@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import HOME, radicands
 
 from pus6 import (
     ConvergenceError,
@@ -18,8 +19,6 @@ from pus6 import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
-
-from conftest import HOME, radicands
 
 Z = np.zeros(6)
 
@@ -122,7 +121,7 @@ def test_leg_perpendicular_to_rail_is_singular(mech, params):
     assert mech.condition_number(near) > 100 * mech.condition_number(HOME)
     unchecked = Mechanism(params, condition_warning=np.inf, condition_limit=np.inf)
     assert np.abs(unchecked.jacobian(near)[leg - 1]).max() > 500  # d_dot = e.v_a / (e.s) blows up
-    # ... which is beyond the default conditioning limit (pus6.conditioning).
+    # ... which is beyond the default conditioning limit (pus6.model.conditioning).
     with pytest.raises(SingularConfigurationError, match=rf"leg {leg} has the smallest") as info:
         mech.jacobian(near)
     assert info.value.reason == "condition" and info.value.condition > mech.condition_limit

@@ -1,4 +1,4 @@
-"""pus6.figure_writer: every other figure drawn in a forked helper process, the same files as when
+"""pus6.results.figure_writer: every other figure drawn in a forked helper process, the same files as when
 drawn here, and every failure of the helper made good by this process."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from matplotlib.figure import Figure
 
-from pus6 import plots
-from pus6.figure_writer import figure_helper, helper_allowed, write_figure
+from pus6.results import plots
+from pus6.results.figure_writer import figure_helper, helper_allowed, write_figure
 from pus6.scenario import load_scenario
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="os.fork: the helper exists on Linux only")

@@ -18,13 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import needs_system_package
 
 import build_fmu
 import pus6
-from pus6.cosim import FMU_FILES, CoSimulationError, FmuInstance, cosimulate
+from pus6.fmi.cosim import FMU_FILES, CoSimulationError, FmuInstance, cosimulate
 from pus6.scenario import load_scenario
-
-from conftest import needs_system_package
 
 REPO = Path(__file__).resolve().parent.parent
 HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
@@ -73,7 +72,7 @@ def test_fmu_bundles_and_uses_its_own_pus6(fmu_dir):
 
     tag = build_fmu.source_tag()
     names = zipfile.ZipFile(fmu_dir / FMU_FILES["plant"]).namelist()
-    assert f"resources/pus6_{tag}/mechanism.py" in names
+    assert f"resources/pus6_{tag}/model/mechanism.py" in names
     unit = _plant(fmu_dir)
     try:
         unit.initialise()
@@ -89,7 +88,7 @@ def test_fmus_from_different_sources_stay_separate_in_one_process(fmu_dir, tmp_p
     other = tmp_path / "other"
     for folder in ("pus6", "fmu_src"):
         shutil.copytree(REPO / folder, other / folder, ignore=shutil.ignore_patterns("__pycache__"))
-    parameters = other / "pus6" / "parameters.py"
+    parameters = other / "pus6" / "model" / "parameters.py"
     parameters.write_text(parameters.read_text().replace("STANDARD_GRAVITY = 9.80665", "STANDARD_GRAVITY = 4.0"))
     (plant_other,) = build_fmu.build(tmp_path / "out", ["plant"], validate=False, root=other)
     ours, theirs = _plant(fmu_dir, "ours"), FmuInstance(plant_other, "theirs")
@@ -114,7 +113,7 @@ def test_without_a_writable_cache_folder_the_fmus_cache_in_the_temporary_folder(
     blocker.write_text("")
     program = (
         "import sys\n"
-        "from pus6.cosim import cosimulate\n"
+        "from pus6.fmi.cosim import cosimulate\n"
         "from pus6.scenario import load_scenario\n"
         "scenario = load_scenario('paper-case1').with_overrides(duration=0.003)\n"
         "print([cosimulate(scenario, fmu_dir=sys.argv[1]).time.size for _ in range(2)])\n"
@@ -127,7 +126,7 @@ def test_without_a_writable_cache_folder_the_fmus_cache_in_the_temporary_folder(
     assert completed.returncode == 0, completed.stderr[-3000:]
     assert completed.stdout.strip() == "[4, 4]"
     tag = build_fmu.source_tag()
-    assert (tmp_path / "pus6-fmu-cache" / f"pus6_{tag}" / f"pus6_{tag}" / "scenarios" / "paper-case1.toml").is_file()
+    assert (tmp_path / "pus6-fmu-cache" / f"pus6_{tag}" / f"pus6_{tag}" / "scenario" / "builtin" / "paper-case1.toml").is_file()
 
 
 # ---------------------------------------------------------------------------- equivalence
@@ -324,7 +323,7 @@ def test_pus6_run_fmu_writes_results(fmu_dir, tmp_path):
 
 
 def test_python_plant_stops_beyond_the_conditioning_limit(fmu_dir):
-    """A step that starts at a pose beyond pus6.conditioning's limit fails with the reason."""
+    """A step that starts at a pose beyond pus6.model.conditioning's limit fails with the reason."""
     plant = FmuInstance(fmu_dir / FMU_FILES["plant"], "plant")
     try:
         plant.set_parameters({"x0[1]": 0.18208385612227534})  # kappa = 1500 > 1000, still reachable

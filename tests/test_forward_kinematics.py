@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from pus6 import ConvergenceError, Mechanism
-from pus6 import forward_kinematics as fk
-from pus6 import kinematics as kin
-from pus6.conditioning import CONDITION_LIMIT
+from pus6.model import forward_kinematics as fk
+from pus6.model import kinematics as kin
+from pus6.model.conditioning import CONDITION_LIMIT
 
 #: Stroke limits of the test mechanism (m): they cut off part of the rail travel.
 STROKE = (-0.05, 0.5)

@@ -1,4 +1,4 @@
-"""Gait trajectories (pus6.gait): derivatives, amplitudes and periods, ramp, presets, CSV cycles, errors."""
+"""Gait trajectories (pus6.inputs.gait): derivatives, amplitudes and periods, ramp, presets, CSV cycles, errors."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pus6.errors import InputError, ScenarioError
-from pus6.gait import (
+from pus6.inputs.gait import (
     AXES,
     CLOSURE_TOLERANCE,
     GaitHarmonic,

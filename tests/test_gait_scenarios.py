@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pus6.errors import ScenarioError
-from pus6.gait import GaitTrajectory, stride_time_for
 from pus6.hardware import Actuation
+from pus6.inputs.gait import GaitTrajectory, stride_time_for
 from pus6.results import run_metrics
 from pus6.scenario import BUILTIN_DIR, Scenario, builtin_scenarios, load_scenario
 

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_fmu import fmu_dir  # noqa: F401 (fixture: the FMUs of the current sources, built once)
 
-from pus6.interrupt import StopRequest, exit_status, interrupted_reason
 from pus6.results import load_results
 from pus6.scenario import load_scenario
-from test_fmu import fmu_dir  # noqa: F401 (fixture: the FMUs of the current sources, built once)
+from pus6.sim.interrupt import StopRequest, exit_status, interrupted_reason
 
 REPO = Path(__file__).resolve().parent.parent
 FIGURES = {"disturbance-estimate.png", "forces.png", "tracking-error.png", "trajectory.png"}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import HOME, derivative, euler_E, random_poses, random_rates, rotation, twist_map
 
 

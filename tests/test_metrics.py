@@ -1,4 +1,4 @@
-"""Tests of pus6.metrics on synthetic results whose metrics are known in closed form."""
+"""Tests of pus6.results.metrics on synthetic results whose metrics are known in closed form."""
 
 from __future__ import annotations
 
@@ -8,8 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from pus6.metrics import PAPER_REPORTED, SIGNAL_METRICS, comparison_rows, compute_metrics, settling_times
-from pus6.simulation import SIGNALS, SimulationResult
+from pus6.results.metrics import (
+    PAPER_REPORTED,
+    SIGNAL_METRICS,
+    comparison_rows,
+    compute_metrics,
+    settling_times,
+)
+from pus6.sim.simulation import SIGNALS, SimulationResult
 
 DT = 1.0 / 400.0
 

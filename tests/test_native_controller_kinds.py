@@ -14,11 +14,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from native_tools import ERROR, OK, Instance
+
 from pus6 import Mechanism, ParameterError
 from pus6.control import Reference
-from pus6.cosim import CONTROLLER_KIND_INDEX, cosimulate
+from pus6.fmi.cosim import CONTROLLER_KIND_INDEX, cosimulate
 from pus6.scenario import CONTROLLER_KINDS, Scenario, load_scenario
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])

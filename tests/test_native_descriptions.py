@@ -15,9 +15,9 @@ from xml.etree import ElementTree
 
 import pytest
 from fmpy.validation import validate_fmu
+from native_tools import DUMMY, FMI_HOSTS
 
 from fmu_src.native.build import FMU_SRC, build_native_fmu, python_description, slave_class
-from native_tools import DUMMY, FMI_HOSTS
 
 NAMES = ("plant", "controller", "scenario")
 

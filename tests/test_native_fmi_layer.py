@@ -16,6 +16,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
+from native_tools import DISCARD, DUMMY, ERROR, OK, Instance, build_dummy
 
 from fmu_src.native.build import (
     ALLOWED_LINUX_NEEDED,
@@ -25,7 +26,6 @@ from fmu_src.native.build import (
     python_description,
     slave_class,
 )
-from native_tools import DISCARD, DUMMY, ERROR, OK, Instance, build_dummy
 
 X0 = np.array([0.5, -0.25])
 GAIN = 2.0

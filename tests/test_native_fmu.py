@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-
 from native_tools import ERROR, OK, Instance
+
 from pus6 import Mechanism
-from pus6.cosim import cosimulate
-from pus6.dynamics import rk4_substeps
-from pus6.metrics import compute_metrics
+from pus6.fmi.cosim import cosimulate
+from pus6.model.dynamics import rk4_substeps
+from pus6.results.metrics import compute_metrics
 from pus6.scenario import load_scenario
 
 FMUS = {"plant": "Pus6Plant", "controller": "Pus6Controller", "scenario": "Pus6Scenario"}
@@ -272,13 +272,13 @@ def test_fmpy_simulate_fmu_runs_the_native_plant(native_fmu_dir):
     assert np.abs(result["dq[2]"]).max() < 1e-9  # no modelling error: the nominal model explains everything
 
 
-#: A reachable pose beyond the conditioning limit of pus6.conditioning (kappa = 1500 > 1000): the
+#: A reachable pose beyond the conditioning limit of pus6.model.conditioning (kappa = 1500 > 1000): the
 #: platform 0.182 m to the side, within 1e-7 m of the reach limit.
 BEYOND_CONDITIONING_LIMIT = 0.18208385612227534
 
 
 def test_initial_pose_beyond_the_conditioning_limit_is_an_error(plant):
-    from pus6.conditioning import CONDITION_LIMIT
+    from pus6.model.conditioning import CONDITION_LIMIT
 
     x0 = [BEYOND_CONDITIONING_LIMIT, 0.42, 0.0, 0.0, 0.0, 0.0]
     assert Mechanism.paper().conditioning(x0).condition > CONDITION_LIMIT

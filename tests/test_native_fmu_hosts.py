@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-
 from native_tools import FMI_HOSTS, build_native_host, run_linux_and_win64, unpack
+
 from pus6 import Mechanism
 
 FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
@@ -137,8 +137,9 @@ def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp
 
 # ---------------------------------------------------------------------------- the native SSP
 def _ssp_parameters():
-    import build_fmu
     from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    import build_fmu
 
     values = [(f"{role}.{name}", value) for role, table in build_fmu.SSP_PARAMETERS.items()
               for name, value in table.items()]
@@ -151,7 +152,7 @@ def test_native_ssp_in_fmpy_matches_pus6s_jacobi_master(native_fmu_dir):
     on the native SSP gives pus6's own Jacobi co-simulation of the same FMUs, one row later."""
     from fmpy.ssp.simulation import simulate_ssp
 
-    from pus6.cosim import cosimulate
+    from pus6.fmi.cosim import cosimulate
     from pus6.scenario import load_scenario
 
     result = simulate_ssp(str(native_fmu_dir / "pus6_loop.ssp"), stop_time=0.5, step_size=1e-3,

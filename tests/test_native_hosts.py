@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-
 from native_tools import FMI_HOSTS, build_dummy, build_native_host, run_linux_and_win64, run_python, unpack
 
 X0 = np.array([0.5, -0.25])

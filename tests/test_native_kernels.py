@@ -1,4 +1,4 @@
-"""The compiled loop's generated C kernels (pus6.compiled.native, pus6.codegen.loop): the same bits
+"""The compiled loop's generated C kernels (pus6.sim.compiled.native, pus6.codegen.loop): the same bits
 as the numba kernels they are generated from, the same runs, and the numba kernels where no C
 compiler is at hand."""
 
@@ -12,15 +12,14 @@ import textwrap
 
 import numpy as np
 import pytest
-
-from pus6 import dynamics
-from pus6.compiled import c_call, native
-from pus6.compiled.native import native_kernels, unavailable_reason
-from pus6.scenario import load_scenario
-from pus6.simulation import SIGNALS
-from pus6.sweeps.spec import apply_values
-
 from conftest import HOME, needs_system_package, random_poses, random_rates
+
+from pus6.model import dynamics
+from pus6.scenario import load_scenario
+from pus6.sim.compiled import c_call, native
+from pus6.sim.compiled.native import native_kernels, unavailable_reason
+from pus6.sim.simulation import SIGNALS
+from pus6.sweeps.spec import apply_values
 
 pytestmark = [needs_system_package("gcc"), needs_system_package("libc6-dev")]
 
@@ -106,7 +105,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
     script = textwrap.dedent(f"""
         import json, logging, numpy as np
         logging.basicConfig()
-        from pus6.compiled.native import native_kernels, unavailable_reason
+        from pus6.sim.compiled.native import native_kernels, unavailable_reason
         from pus6.scenario import load_scenario
         from pus6.results import save_run
         assert native_kernels() is None
@@ -130,7 +129,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
 
 def test_the_library_is_built_once_per_source_version(tmp_path):
     """A second process loads the cached library instead of building it again."""
-    script = "from pus6.compiled.native import native_kernels; print(native_kernels().path)"
+    script = "from pus6.sim.compiled.native import native_kernels; print(native_kernels().path)"
     env = {**os.environ, "PUS6_CACHE_DIR": str(tmp_path)}
     first = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from native_tools import Instance
+
 from pus6 import Mechanism
-from pus6.cosim import cosimulate
+from pus6.fmi.cosim import cosimulate
 from pus6.scenario import load_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))

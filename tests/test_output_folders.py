@@ -10,8 +10,8 @@ import pytest
 
 from pus6 import InputError
 from pus6.cli import main
-from pus6.folders import new_default_folder, prepare_folder
 from pus6.results import RESULT_FILES
+from pus6.results.folders import new_default_folder, prepare_folder
 
 RUN = ["run", "paper-case2", "--controller", "computed-torque", "--duration", "0.02"]
 
@@ -44,7 +44,7 @@ def test_an_unwritable_folder_is_refused(tmp_path, monkeypatch):
         raise PermissionError(13, "Permission denied")
 
     # The probe file is the check (root passes os.access on any folder); deny it as a read-only disc would.
-    monkeypatch.setattr("pus6.folders.tempfile.TemporaryFile", denied)
+    monkeypatch.setattr("pus6.results.folders.tempfile.TemporaryFile", denied)
     with pytest.raises(InputError, match=r"output folder .* is not writable: permission denied"):
         prepare_folder(tmp_path, RESULT_FILES)
 
@@ -111,7 +111,7 @@ def test_two_runs_without_out_in_the_same_second_get_two_folders(tmp_path, monke
         def now(cls, tz=None):
             return cls(2025, 3, 1, 12, 0, 0)
 
-    monkeypatch.setattr("pus6.folders.datetime.datetime", FrozenClock)
+    monkeypatch.setattr("pus6.results.folders.datetime.datetime", FrozenClock)
     monkeypatch.chdir(tmp_path)
     for _ in range(2):
         assert main([*RUN, "--quiet", "--no-plots"]) == 0

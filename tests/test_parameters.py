@@ -7,10 +7,9 @@ import re
 
 import numpy as np
 import pytest
+from conftest import G0, HOME, PAYLOAD
 
 from pus6 import Mechanism, MechanismParameters, ParameterError
-
-from conftest import G0, HOME, PAYLOAD
 
 
 def _fields(p: MechanismParameters) -> dict:

@@ -5,9 +5,10 @@ from __future__ import annotations
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from pus6 import Mechanism, plots
+from pus6 import Mechanism
+from pus6.results import plots
 from pus6.scenario import load_scenario
-from pus6.section51 import paper_inverse_dynamics, time_grid
+from pus6.sim.section51 import paper_inverse_dynamics, time_grid
 
 
 @pytest.fixture(scope="module")

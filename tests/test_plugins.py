@@ -1,6 +1,6 @@
 """The plugin seam of the pus6 command line and the simulation observer (no viewer involved).
 
-* every recorded sample reaches the ``observer`` of :func:`pus6.simulation.simulate`;
+* every recorded sample reaches the ``observer`` of :func:`pus6.sim.simulation.simulate`;
 * ``pus6.cli`` loads ``pus6.cli`` entry points: a plugin adds a subcommand, an option and an
   observer of ``pus6 run``; a broken plugin is reported and skipped;
 * imports point one way: no module of pus6 imports the viewer.
@@ -56,7 +56,7 @@ def test_plugins_add_commands_options_and_run_observers(monkeypatch, tmp_path, c
         raise RuntimeError("cannot register")
 
     plugins = [_EntryPoint("demo", register), _EntryPoint("broken", broken)]
-    monkeypatch.setattr(pus6.plugins, "entry_points", lambda group: plugins if group == "pus6.cli" else [])
+    monkeypatch.setattr(pus6.cli.plugins, "entry_points", lambda group: plugins if group == "pus6.cli" else [])
     assert cli.main(["hello"]) == 0
     captured = capsys.readouterr()
     assert "hello from a plugin" in captured.out

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from reference_runs import REFERENCE_FILE, RUNS, fingerprint, run, section51_fingerprint
 
 REFERENCE = json.loads(REFERENCE_FILE.read_text())

@@ -8,12 +8,12 @@ import time
 import numpy as np
 import pytest
 
-from pus6.disturbances import CsvDisturbance
 from pus6.errors import InputError
-from pus6.plots import closed_loop_figures, thin
+from pus6.inputs.disturbances import CsvDisturbance
 from pus6.results import METRICS, SCENARIO, TIMESERIES, load_results, save_run, write_results
+from pus6.results.plots import closed_loop_figures, thin
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import SIGNALS, SimulationResult
+from pus6.sim.simulation import SIGNALS, SimulationResult
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

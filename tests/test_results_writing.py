@@ -1,4 +1,4 @@
-"""Writing results fast: the CSV and Parquet time series (pus6.storage), results folders in both
+"""Writing results fast: the CSV and Parquet time series (pus6.results.timeseries), results folders in both
 formats read back alike, and the min/max thinning of long curves for the figures."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from pus6.errors import InputError
-from pus6.plots import thin
 from pus6.results import TIMESERIES, TIMESERIES_PARQUET, load_results, write_results
+from pus6.results.plots import thin
+from pus6.results.timeseries import read_parquet_columns, write_timeseries
 from pus6.scenario import load_scenario
-from pus6.storage import read_parquet_columns, write_timeseries
 
 
 def _awkward_columns(n: int = 500) -> dict[str, np.ndarray]:

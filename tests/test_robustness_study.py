@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import math
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from pus6.scenario import Scenario
 from pus6.sweeps.points import expand, resolved_points
@@ -128,7 +128,7 @@ def test_perturbation_labels():
 
 
 def test_failure_kind_and_stop_time_read_the_stop_reason():
-    reason = "pose error 0.101 on axis 5 exceeded the divergence limit 0.1 at t = 1.234 s"  # pus6.simulation
+    reason = "pose error 0.101 on axis 5 exceeded the divergence limit 0.1 at t = 1.234 s"  # pus6.sim.simulation
     assert study.stop_time(reason) == pytest.approx(1.234)
     assert study.failure_kind(reason) == "diverged in β"
     assert study.failure_kind("the slider 3 left its stroke at t = 2 s") == "slider out of stroke"

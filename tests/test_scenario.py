@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from pus6.control import ComputedTorquePD, DigitalAdeNftsm, ForceLimited
-from pus6.disturbances import CsvDisturbance, StepDisturbance, SumDisturbance
 from pus6.errors import ScenarioError
+from pus6.inputs.disturbances import CsvDisturbance, StepDisturbance, SumDisturbance
+from pus6.inputs.trajectories import paper_section52
 from pus6.scenario import Scenario, builtin_scenarios, load_scenario
-from pus6.simulation import SimulationResult
-from pus6.trajectories import paper_section52
+from pus6.sim.simulation import SimulationResult
 
 HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
 TIMES = np.linspace(0.0, 50.0, 23)

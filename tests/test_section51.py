@@ -1,4 +1,4 @@
-"""Tests of pus6.section51: inverse dynamics along trajectories and the paper's mirror symmetry."""
+"""Tests of pus6.sim.section51: inverse dynamics along trajectories and the paper's mirror symmetry."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import pytest
 
 from pus6 import Mechanism, UnreachablePoseError
 from pus6.errors import InputError
-from pus6.section51 import (
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, CsvTrajectory, Sinusoid
+from pus6.sim.section51 import (
     MIRROR_MOTOR_PERMUTATION,
     MIRROR_PAIRS,
     inverse_dynamics_along,
@@ -16,7 +17,6 @@ from pus6.section51 import (
     time_grid,
 )
 from pus6.tables import indexed_names
-from pus6.trajectories import AffineSinusoidTrajectory, CsvTrajectory, Sinusoid
 
 #: Mirror in the plane x = 0 acting on a pose: px, beta and gamma change sign.
 MIRROR_SIGNS = np.array([-1.0, 1.0, 1.0, 1.0, -1.0, -1.0])

@@ -16,19 +16,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_codegen import MECH, PACKED, evaluate  # noqa: F401 - evaluate: the fixture for generated functions
 
 from pus6 import Mechanism
-from pus6 import kinematics as kin
 from pus6.control import Reference
-from pus6.dynamics import rk4_substeps
 from pus6.errors import ConvergenceError, InputError, ParameterError, ScenarioError
 from pus6.hardware import Encoders, PoseEstimator, SensingParameters
 from pus6.hardware import sensing_kernels as sk
 from pus6.hardware.sensing import FK_ITERATIONS, FK_TOLERANCE, rate_response
-from pus6.metrics import compute_metrics
+from pus6.model import kinematics as kin
+from pus6.model.dynamics import rk4_substeps
+from pus6.results.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import MEASURED_SIGNALS, SIGNALS, simulate
-from test_codegen import MECH, PACKED, evaluate  # noqa: F401 - evaluate: the fixture for generated functions
+from pus6.sim.simulation import MEASURED_SIGNALS, SIGNALS, simulate
 
 H = 1e-3
 

@@ -16,10 +16,10 @@ import ctypes
 import numpy as np
 import pytest
 
-from pus6.cosim import FMU_FILES, FmuInstance, fmu_parameters
+from pus6.fmi.cosim import FMU_FILES, FmuInstance, fmu_parameters
 from pus6.hardware import Encoders, SensingParameters
 from pus6.scenario import Scenario, load_scenario
-from pus6.simulation import simulate
+from pus6.sim.simulation import simulate
 
 DURATION = 0.5
 SENSING = SensingParameters.realistic(resolution=1e-6, noise_std=5e-7, seed=3, delay_samples=2, cutoff=150.0)

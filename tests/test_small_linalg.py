@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pus6.small_linalg import cholesky_solve_in_place, matmul, matvec, matvec_transposed, solve
+from pus6.model.small_linalg import cholesky_solve_in_place, matmul, matvec, matvec_transposed, solve
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -72,7 +72,7 @@ def test_jacobi_singular_values_match_lapack():
     """One-sided Jacobi with CONDITION_SWEEPS fixed sweeps against LAPACK's SVD, on random 6x6
     matrices and on the mechanism's homogenised Jacobians up to condition numbers of 1e3."""
     from pus6 import Mechanism
-    from pus6.small_linalg import CONDITION_SWEEPS, condition_number, singular_values
+    from pus6.model.small_linalg import CONDITION_SWEEPS, condition_number, singular_values
 
     rng = np.random.default_rng(7)
     mech = Mechanism.paper()

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from pus6 import Mechanism
-from pus6.conditioning import pose_condition
 from pus6.control import DigitalAdeNftsm, Reference
-from pus6.disturbances import StepDisturbance
 from pus6.errors import InputError, ParameterError, ScenarioError
+from pus6.inputs.disturbances import StepDisturbance
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.model.conditioning import pose_condition
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety import kernels as sk
 from pus6.scenario import Scenario
-from pus6.simulation import simulate
-from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.sim.simulation import simulate
 
 H = 1e-3
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
@@ -333,7 +333,7 @@ def test_scenario_supervisor_table_runs_and_round_trips():
     result = scenario.run()
     assert result.supervisor_event.reason == "workspace"
     assert result.x[:, 1].max() <= 0.45
-    from pus6.metrics import compute_metrics
+    from pus6.results.metrics import compute_metrics
 
     metrics = compute_metrics(result)
     assert metrics["supervisor_tripped"] is True and metrics["supervisor_reason"] == "workspace"
@@ -365,7 +365,7 @@ def test_scenario_without_supervisor_is_unsupervised():
 def test_cosimulation_passes_the_supervisor_limits_to_the_controller_fmu():
     """pus6's FMU master switches the controller FMU's supervisor on with the scenario's limits
     (trips through the FMUs against in-process runs: tests/test_cosim_clinic.py)."""
-    from pus6.cosim import fmu_parameters
+    from pus6.fmi.cosim import fmu_parameters
 
     controller = fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)["controller"]
     assert controller["supervisor"] == 1

@@ -14,17 +14,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the fixture)
 
-from pus6 import Mechanism, kinematics
-from pus6.conditioning import characteristic_length, pose_condition
+from pus6 import Mechanism
 from pus6.control import DigitalAdeNftsm
-from pus6.cosim import FMU_FILES, CoSimulationError, FmuInstance
+from pus6.fmi.cosim import FMU_FILES, CoSimulationError, FmuInstance
+from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.model import kinematics
+from pus6.model.conditioning import characteristic_length, pose_condition
 from pus6.safety import REASONS, Supervised, SupervisorLimits
 from pus6.safety import kernels as sk
-from pus6.simulation import simulate
-from pus6.trajectories import AffineSinusoidTrajectory, Sinusoid
-
-from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the fixture)
+from pus6.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 H = 1e-3

@@ -376,7 +376,7 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
 def test_the_time_left_counts_from_the_first_row(monkeypatch, capsys):
     """A sweep's first row comes after the cluster's start; the estimate of the time left
     follows the rate of the rows since then, not the time since the bar appeared."""
-    from pus6.sweeps.cli import _SweepProgress
+    from pus6.cli.sweep import _SweepProgress
 
     clock = [100.0]
     monkeypatch.setattr(time, "monotonic", lambda: clock[0])

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import ABSENT_PACKAGES_ENV, SYSTEM_PACKAGES, missing_system_package
 
 REPO = Path(__file__).resolve().parent.parent

@@ -1,4 +1,4 @@
-"""Tests of pus6.trajectories: paper trajectories, analytic derivatives, CSV files and their errors."""
+"""Tests of pus6.inputs.trajectories: paper trajectories, analytic derivatives, CSV files and their errors."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from pus6.errors import InputError, ScenarioError
-from pus6.tables import indexed_names
-from pus6.trajectories import (
+from pus6.inputs.trajectories import (
     MIN_SAMPLES,
     AffineSinusoidTrajectory,
     CsvTrajectory,
@@ -17,6 +16,7 @@ from pus6.trajectories import (
     paper_section51,
     paper_section52,
 )
+from pus6.tables import indexed_names
 
 TIMES = np.linspace(0.0, 10.0, 41)
 

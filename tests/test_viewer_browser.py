@@ -18,10 +18,9 @@ import time
 
 import numpy as np
 import pytest
+from conftest import needs_system_package
 from playwright.sync_api import sync_playwright
 from scipy import ndimage
-
-from conftest import needs_system_package
 
 from pus6.results import load_results
 from viewer.browser import (
@@ -39,8 +38,8 @@ from viewer.demo import write_synthetic_results
 from viewer.export import frame_times
 from viewer.overlay import ErrorScale
 from viewer.panels import CAMERA_PRESETS
-from viewer.scene import LOOK_BELOW
 from viewer.recording import open_run
+from viewer.scene import LOOK_BELOW
 
 pytestmark = needs_system_package("chromium")
 

@@ -1,4 +1,4 @@
-"""Workspace and singularity maps (pus6/workspace.py) and the ``pus6 workspace`` command."""
+"""Workspace and singularity maps (pus6/sim/workspace.py) and the ``pus6 workspace`` command."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from pus6 import Mechanism
-from pus6 import workspace as ws
 from pus6.cli import main
-from pus6.trajectories import CsvTrajectory
+from pus6.inputs.trajectories import CsvTrajectory
+from pus6.sim import workspace as ws
 
 #: The lateral reach limit at home height and zero angles (docs/conventions.md): 0.18208 m.
 LATERAL_REACH = 0.18208

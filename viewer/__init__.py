@@ -1,7 +1,7 @@
 """Browser viewer of pus6 runs, built on viser (``pus6 view``, ``pus6 run --view``, ``pus6 meshes``).
 
 It depends on pus6 and plugs its commands into the ``pus6`` command line through the entry
-point group ``pus6.cli`` (:mod:`pus6.plugins`); pus6 never imports it. Modules, one job each:
+point group ``pus6.cli`` (:mod:`pus6.cli.plugins`); pus6 never imports it. Modules, one job each:
 
 * :mod:`viewer.cli` – the commands (``view``, ``meshes``, ``run --view``) and ``python -m viewer``;
 * :mod:`viewer.app` – the running viewer: server, scene, GUI panel and player tied together;

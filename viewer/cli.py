@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from pus6 import Pus6Error
-from pus6.plugins import CliExtension, RunObserver
+from pus6.cli.plugins import CliExtension, RunObserver
 from pus6.results import METRICS, SCENARIO, TIMESERIES
 from pus6.scenario import Scenario
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from pus6 import MechanismParameters
 from pus6.results import write_results
-from pus6.simulation import SIGNALS, SimulationResult
+from pus6.sim.simulation import SIGNALS, SimulationResult
 
 __all__ = ["write_synthetic_results"]
 

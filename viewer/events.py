@@ -76,7 +76,7 @@ def gait_stride_time(run: Run) -> float | None:
     if run.scenario is None:
         return None
     trajectory = run.scenario.trajectory()
-    from pus6.gait import GaitTrajectory
+    from pus6.inputs.gait import GaitTrajectory
 
     return float(trajectory.stride_time) if isinstance(trajectory, GaitTrajectory) else None
 

@@ -25,8 +25,8 @@ import numpy as np
 
 from .app import start_server, stop_server
 from .decimate import envelope, evenly_spaced
-from .events import disturbance_intervals, gait_phase, gait_stride_time
 from .errors import ViewerError
+from .events import disturbance_intervals, gait_phase, gait_stride_time
 from .manifest import BodyMesh
 from .overlay import ErrorScale
 from .panels import PLOT_BUCKETS, runs_table

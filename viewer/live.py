@@ -1,6 +1,6 @@
 """Live mode: ``pus6 run SCENARIO --view`` streams the running simulation into the viewer.
 
-:class:`LiveViewer` is a :class:`pus6.plugins.RunObserver`: it starts the viewer before the
+:class:`LiveViewer` is a :class:`pus6.cli.plugins.RunObserver`: it starts the viewer before the
 simulation on an empty, growing :class:`~viewer.recording.Recording`, appends every sample
 the simulation records (every signal, so the charts can show them; called from the
 simulation's thread), and, when the run is over and its results folder written, keeps
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from pus6.scenario import Scenario
-from pus6.simulation import SimulationResult
+from pus6.sim.simulation import SimulationResult
 
 from .app import RAIL_POSES, ViewerApp
 from .manifest import load_meshes, read_manifest

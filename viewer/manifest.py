@@ -33,7 +33,7 @@ except ModuleNotFoundError:  # Python 3.10
 import numpy as np
 import tomli_w
 
-from pus6.rotations import matrix_from_euler_xyz
+from pus6.model.rotations import matrix_from_euler_xyz
 
 from .bodies import BODIES
 from .errors import MeshError

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import viser
 
-from pus6.metrics import COMPARED, PAPER_REPORTED, paper_comparable
+from pus6.results.metrics import COMPARED, PAPER_REPORTED, paper_comparable
 
 from .decimate import envelope
 from .overlay import EXAGGERATIONS, format_angle, format_length

@@ -34,7 +34,7 @@ import viser
 from viser import transforms
 
 from pus6 import Mechanism
-from pus6.rotations import matrix_from_euler_xyz
+from pus6.model.rotations import matrix_from_euler_xyz
 
 from .bodies import BODIES, MOVING, body_poses, static_poses
 from .manifest import BodyMesh

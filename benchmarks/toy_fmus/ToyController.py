@@ -1,7 +1,6 @@
 """Toy controller: PD with acceleration feed-forward."""
 
 from pythonfmu import Fmi2Causality
-
 from toy_common import ToySlave
 
 

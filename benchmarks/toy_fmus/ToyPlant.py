@@ -2,7 +2,6 @@
 
 import numpy as np
 from pythonfmu import Fmi2Causality
-
 from toy_common import ToySlave
 
 

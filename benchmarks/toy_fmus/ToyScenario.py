@@ -3,7 +3,6 @@
 import math
 
 from pythonfmu import Fmi2Causality
-
 from toy_common import ToySlave
 
 

@@ -4,7 +4,7 @@
  *
  * check_mechanism_parameters: the rules of pus6.MechanismParameters, with messages naming the
  * parameter and its value. check_pose: reach, leg and Euler singularity, conditioning limit
- * (pus6.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
+ * (pus6.model.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
  * and pose_condition (pose_reach alone without the limits)
  * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
  * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
@@ -44,7 +44,7 @@ static int pus6_evaluate_reach(ModelInstance *m, const double *x, PoseMeasures *
     return PUS6_CALL(pose_reach, in, out);
 }
 
-/* pus6.conditioning.condition_within(J_inv, L, PUS6_CONDITION_LIMIT): 1 if kappa <= the limit.
+/* pus6.model.conditioning.condition_within(J_inv, L, PUS6_CONDITION_LIMIT): 1 if kappa <= the limit.
  * The cheap bound decides alone when it is clearly below the limit; otherwise the homogenised
  * condition number itself (generated pose_condition) does, and is stored in *kappa. */
 static int pus6_condition_within(ModelInstance *m, const double *x, const PoseMeasures *p, double *kappa) {

@@ -15,7 +15,7 @@
  * Feedback (parameter feedback): 0 the state inputs x, x_dot; 1 the encoder readings d_meas, as
  * pus6.hardware.PoseEstimator: a delay line of delay_samples steps, the pose by the generated
  * Newton step of pus6.hardware.sensing_kernels repeated with the exits of
- * pus6.kinematics.forward_kinematics_newton (from the previous pose; no continuation fallback
+ * pus6.model.kinematics.forward_kinematics_newton (from the previous pose; no continuation fallback
  * here: a reading Newton cannot place fails the step), the rate by the generated filtered
  * backward difference. Every law reads the pose and rate it uses from the outputs x_meas and
  * x_dot_meas.
@@ -331,7 +331,7 @@ static fmi2Status encoders_initialise(ModelInstance *m) {
 }
 
 /* pus6.hardware.sensing.PoseEstimator._forward_kinematics without its continuation fallback:
- * Newton from `guess` with the exits of pus6.kinematics.forward_kinematics_newton. */
+ * Newton from `guess` with the exits of pus6.model.kinematics.forward_kinematics_newton. */
 static fmi2Status forward_kinematics(ModelInstance *m, double t, const double *d, const double *guess, double *pose) {
     double x[6], x_next[6], residual = INFINITY;
     int i, it;

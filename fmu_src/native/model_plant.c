@@ -3,7 +3,7 @@
  *
  * The same model as fmu_src/plant.py, with the physics in C generated from pus6's kernels
  * (plant_generated.c, see pus6/codegen/plant.py): between communication points the state is
- * advanced by ceil(h / max_step) steps of pus6.dynamics.rk4_step under the held tau and
+ * advanced by ceil(h / max_step) steps of pus6.model.dynamics.rk4_step under the held tau and
  * wrench (Mechanism.integrate_held); the outputs d_dot, dq and jacobian_condition are
  * evaluated when read, each group only when one of its outputs is read (dq depends directly
  * on the inputs tau and wrench). What is written

@@ -3,7 +3,7 @@
  *
  * As fmu_src/scenario.py: case 1 and 2 are the built-in scenarios paper-case1/2, case 0 the
  * custom sinusoid-plus-step setting; the values come from scenario_generated.c, generated from
- * pus6.trajectories and pus6.disturbances (pus6/codegen/scenario.py). The outputs are
+ * pus6.inputs.trajectories and pus6.inputs.disturbances (pus6/codegen/scenario.py). The outputs are
  * evaluated at each communication point t_k = k h, computed as k * h (the time the in-process
  * simulator uses) when t + h is within 1e-9 h of it.
  */

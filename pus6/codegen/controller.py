@@ -19,7 +19,7 @@ and :func:`~pus6.control.kernels.smc_law`, followed by ``clip_forces``; kind 1 a
 estimate with ``euler_step`` (:meth:`pus6.control.Controller.sample`).
 
 Encoder feedback (``feedback`` 1, :mod:`pus6.hardware.sensing_kernels`): ``fk_newton_step``
-(the C loop repeats it with the exits of :func:`pus6.kinematics.forward_kinematics_newton`),
+(the C loop repeats it with the exits of :func:`pus6.model.kinematics.forward_kinematics_newton`),
 ``filter_gain`` once at initialisation and ``rate_filter_step`` per sample.
 """
 
@@ -28,10 +28,10 @@ from __future__ import annotations
 import casadi
 import numpy
 
-from .. import kinematics
-from ..conditioning import homogenised_condition
 from ..control import kernels
 from ..hardware import sensing_kernels
+from ..model import kinematics
+from ..model.conditioning import homogenised_condition
 from ..safety import kernels as safety_kernels
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
@@ -155,8 +155,8 @@ _SUPERVISE_INPUTS = {
 
 def _supervisor_functions() -> list[casadi.Function]:
     """The safety supervisor (:mod:`pus6.safety.kernels`): ``supervisor_pose`` (slider positions
-    and ``kappa`` of a pose, :func:`pus6.kinematics.slider_positions` and
-    :func:`pus6.conditioning.homogenised_condition`), ``lookahead_stop``, ``supervise`` and
+    and ``kappa`` of a pose, :func:`pus6.model.kinematics.slider_positions` and
+    :func:`pus6.model.conditioning.homogenised_condition`), ``lookahead_stop``, ``supervise`` and
     ``supervisor_outputs``; the C model calls them in the order of :class:`pus6.safety.Supervised`
     (``supervisor_pose`` at the measured pose and at the stopping pose)."""
     six = 6

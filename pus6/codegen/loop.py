@@ -1,18 +1,18 @@
-"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6.compiled.native`).
+"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6.sim.compiled.native`).
 
 Built symbolically from the same kernels the loop otherwise calls in numba, with the operations
 in the same order, so the generated C gives the same bits (``tests/test_native_kernels.py``):
 
-* ``loop_terms_<map>(x, x_dot, packed) -> terms``: :func:`pus6.dynamics.twist_terms`, its seven
+* ``loop_terms_<map>(x, x_dot, packed) -> terms``: :func:`pus6.model.dynamics.twist_terms`, its seven
   results flattened row by row into one vector laid out as the first
-  :data:`pus6.dynamics.TWIST_TERMS_RESULTS` entries of its work array, so that the loop takes
-  the same views of it (:func:`pus6.dynamics.twist_terms_views`);
+  :data:`pus6.model.dynamics.TWIST_TERMS_RESULTS` entries of its work array, so that the loop takes
+  the same views of it (:func:`pus6.model.dynamics.twist_terms_views`);
 * ``loop_held_step_<map>(x, x_dot, x_ddot, tau, wrench, packed, scale, dt) -> (x_next,
-  x_dot_next)``: :func:`pus6.dynamics.rk4_step_from`, one RK4 step from a known first-stage
+  x_dot_next)``: :func:`pus6.model.dynamics.rk4_step_from`, one RK4 step from a known first-stage
   acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages;
 * ``loop_record_<map>(plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale) ->
-  (x_ddot, dq)``: :func:`pus6.dynamics.acceleration_from_terms` of the plant and
-  :func:`pus6.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors.
+  (x_ddot, dq)``: :func:`pus6.model.dynamics.acceleration_from_terms` of the plant and
+  :func:`pus6.model.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors.
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -23,9 +23,9 @@ from __future__ import annotations
 import casadi
 import numpy
 
-from .. import dynamics
-from ..kinematics import pack_parameters
-from ..parameters import MechanismParameters
+from ..model import dynamics
+from ..model.kinematics import pack_parameters
+from ..model.parameters import MechanismParameters
 from .plant import _called_forward_dynamics, _forward_dynamics_function
 from .symbolic import function, symbolic_kernels, symbols, vector
 
@@ -33,7 +33,7 @@ __all__ = ["loop_functions", "packed_size"]
 
 
 def packed_size() -> int:
-    """Length of :func:`pus6.kinematics.pack_parameters`' vector (the same for every mechanism)."""
+    """Length of :func:`pus6.model.kinematics.pack_parameters`' vector (the same for every mechanism)."""
     return len(pack_parameters(MechanismParameters.paper()))
 
 
@@ -72,7 +72,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
-    """A ``loop_terms`` vector as a symbolic input and the views :func:`pus6.dynamics.twist_terms`
+    """A ``loop_terms`` vector as a symbolic input and the views :func:`pus6.model.dynamics.twist_terms`
     returns of it."""
     sym, values = symbols(name, dynamics.TWIST_TERMS_RESULTS)
     work = numpy.concatenate([values, numpy.empty(dynamics.TWIST_TERMS_SIZE - values.size, dtype=object)])

@@ -3,8 +3,8 @@
 ``scenario_case1`` and ``scenario_case2`` evaluate the built-in scenarios ``paper-case1`` and
 ``paper-case2`` (their trajectory and disturbance objects, as ``pus6 run`` loads them);
 ``scenario_custom`` the FMU's custom setting (``case = 0`` in ``fmu_src/scenario.py``): an
-:class:`~pus6.trajectories.AffineSinusoidTrajectory` with one sinusoid per axis and the sum of
-a :class:`~pus6.disturbances.SinusoidDisturbance` and a :class:`~pus6.disturbances.StepDisturbance`,
+:class:`~pus6.inputs.trajectories.AffineSinusoidTrajectory` with one sinusoid per axis and the sum of
+a :class:`~pus6.inputs.disturbances.SinusoidDisturbance` and a :class:`~pus6.inputs.disturbances.StepDisturbance`,
 whose parameters are inputs of the generated function. Each returns ``x_d, x_d_dot, x_d_ddot,
 wrench`` at ``t``.
 """
@@ -18,9 +18,9 @@ import types
 import casadi
 import numpy
 
-from .. import disturbances, trajectories
+from ..inputs import disturbances, trajectories
 from ..scenario import load_scenario
-from .symbolic import function, Sym, SymbolicNumpy, symbolic_kernels, symbols, vector
+from .symbolic import Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
 __all__ = ["scenario_functions"]
 

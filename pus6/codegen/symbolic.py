@@ -1,12 +1,12 @@
 """Symbolic evaluation of pus6's kernels: numpy and the scalar choices on CasADi ``SX``.
 
-The kernels are numba code written against ``np`` and :mod:`pus6.scalar_ops`. With
+The kernels are numba code written against ``np`` and :mod:`pus6.model.scalar_ops`. With
 ``NUMBA_DISABLE_JIT=1`` numba leaves them plain Python functions, and Python's arithmetic
 works on CasADi's symbolic scalars; what does not is creating float arrays (a float array
 cannot hold a symbol), math functions that only know floats, and choices by ``if`` on a
 computed value. :func:`symbolic_kernels` therefore points the kernel modules' ``np`` at
 :class:`SymbolicNumpy` (arrays of dtype object, math from CasADi) and the functions of
-:mod:`pus6.scalar_ops` at CasADi's ``if_else`` and ``copysign``, evaluates, and restores
+:mod:`pus6.model.scalar_ops` at CasADi's ``if_else`` and ``copysign``, evaluates, and restores
 both. Evaluating a kernel on symbolic inputs then records its expression graph, operation
 by operation in the order the compiled kernel executes them, and CasADi writes it as C.
 """
@@ -26,12 +26,12 @@ __all__ = ["Sym", "SymbolicNumpy", "symbolic_kernels", "symbols", "vector", "fun
 
 #: Modules whose ``np`` is replaced while kernels are evaluated symbolically.
 KERNEL_MODULES = (
-    "pus6.small_linalg",
-    "pus6.rotations",
-    "pus6.kinematics",
-    "pus6.dynamics",
+    "pus6.model.small_linalg",
+    "pus6.model.rotations",
+    "pus6.model.kinematics",
+    "pus6.model.dynamics",
     "pus6.control.kernels",
-    "pus6.conditioning",
+    "pus6.model.conditioning",
     "pus6.safety.kernels",
 )
 
@@ -106,7 +106,7 @@ class Sym:
         return Sym(casadi.fabs(self.sx))
 
     def __bool__(self) -> bool:
-        raise TypeError("a kernel branched on a computed value; use pus6.scalar_ops.select")
+        raise TypeError("a kernel branched on a computed value; use pus6.model.scalar_ops.select")
 
     def __float__(self) -> float:
         raise TypeError("a symbolic scalar has no float value")
@@ -202,7 +202,7 @@ def symbolic_kernels() -> Iterator[None]:
     """
     if os.environ.get("NUMBA_DISABLE_JIT") != "1":
         raise RuntimeError("symbolic evaluation needs the plain-Python kernels: set NUMBA_DISABLE_JIT=1")
-    scalar_ops = importlib.import_module("pus6.scalar_ops")
+    scalar_ops = importlib.import_module("pus6.model.scalar_ops")
     saved_ops = {name: getattr(scalar_ops, name) for name in _SCALAR_OPS}
     modules = [importlib.import_module(name) for name in KERNEL_MODULES]
     saved_np = [module.np for module in modules]

@@ -23,7 +23,12 @@ Examples
 """
 
 from .base import Controller, ControllerOutput, NominalModel, Reference
-from .baselines import BoundaryLayerSmc, BoundaryLayerSmcParameters, ComputedTorqueParameters, ComputedTorquePD
+from .baselines import (
+    BoundaryLayerSmc,
+    BoundaryLayerSmcParameters,
+    ComputedTorqueParameters,
+    ComputedTorquePD,
+)
 from .digital import DigitalAdeNftsm, DigitalAdeNftsmParameters, design_gains, implicit_reaching
 from .functions import fal, sat, sig
 from .nftsm import AdeNftsm, AdeNftsmParameters, Nftsm, NftsmParameters, surface

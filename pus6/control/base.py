@@ -29,9 +29,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
-from ..mechanism import Mechanism
-from ._validation import ArrayFieldsEq, gain_text, positive_scalar, vector
+from ..model.mechanism import Mechanism
 from . import kernels
+from ._validation import ArrayFieldsEq, gain_text, positive_scalar, vector
 
 __all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference"]
 

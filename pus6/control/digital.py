@@ -56,9 +56,9 @@ import numpy as np
 
 from .._jit import njit
 from ..errors import InputError, ParameterError
-from ..mechanism import Mechanism
-from ._validation import ArrayFieldsEq, axis_gain, positive_scalar
+from ..model.mechanism import Mechanism
 from . import kernels
+from ._validation import ArrayFieldsEq, axis_gain, positive_scalar
 from .base import Controller, ControllerOutput
 from .functions import fal, sig
 from .nftsm import AdeNftsm, AdeNftsmParameters

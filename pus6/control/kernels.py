@@ -2,7 +2,7 @@
 
 The controller classes of :mod:`pus6.control` validate their inputs and call these
 functions; the native controller FMU's C code is generated from the same functions by
-:mod:`pus6.codegen` (they are written with :mod:`pus6.scalar_ops` instead of branches on
+:mod:`pus6.codegen` (they are written with :mod:`pus6.model.scalar_ops` instead of branches on
 computed values, see there). Gains arrive as float arrays of the six pose axes.
 
 The continuous laws (:func:`nftsm_law` for the ADE-NFTSM and the NFTSM,
@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import scalar_ops
 from .._jit import njit
-from ..dynamics import TWIST_TERMS_SIZE, actuator_forces, forces_from_terms, twist_terms
+from ..model import scalar_ops
+from ..model.dynamics import TWIST_TERMS_SIZE, actuator_forces, forces_from_terms, twist_terms
 
 __all__ = [
     "signed_power",
@@ -303,7 +303,7 @@ def digital_forces(x, x_dot, x_d_ddot, w_eq, w, q, packed, exact, scale):
 
 @njit
 def digital_forces_from_terms(terms, x_d_ddot, w_eq, w, q, scale):
-    """:func:`digital_forces` from the model's :func:`pus6.dynamics.twist_terms` at the measured state."""
+    """:func:`digital_forces` from the model's :func:`pus6.model.dynamics.twist_terms` at the measured state."""
     columns = np.empty((6, 3))
     for i in range(6):
         columns[i, 0] = x_d_ddot[i] + w_eq[i]
@@ -350,7 +350,7 @@ def model_forces(x, x_dot, accelerations, offset, packed, exact, scale):
     offset : bool
         Whether the first component also carries ``b0 = C0 x_dot + G0`` (the equivalent control).
     packed, exact, scale
-        The controller's model (:func:`pus6.kinematics.pack_parameters`, Euler-rate map and
+        The controller's model (:func:`pus6.model.kinematics.pack_parameters`, Euler-rate map and
         ``[1 + eps_M, 1 + eps_C, 1 + eps_G]``, normally ones).
 
     Returns

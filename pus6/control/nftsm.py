@@ -32,9 +32,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
-from ..mechanism import Mechanism
-from ._validation import ArrayFieldsEq, axis_gain
+from ..model.mechanism import Mechanism
 from . import kernels
+from ._validation import ArrayFieldsEq, axis_gain
 from .base import Controller, ControllerOutput
 
 __all__ = ["AdeNftsm", "AdeNftsmParameters", "Nftsm", "NftsmParameters", "surface"]

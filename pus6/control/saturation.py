@@ -15,9 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from . import kernels
 from ._validation import axis_gain
 from .base import Controller, ControllerOutput
-from . import kernels
 
 __all__ = ["ForceLimited", "clip_forces"]
 

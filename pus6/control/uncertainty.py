@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..mechanism import Mechanism
+from ..model.mechanism import Mechanism
 
 __all__ = ["lumped_uncertainty"]
 

@@ -19,7 +19,7 @@ stage (:func:`advance`); the lag state is known in closed form at every stage ti
 slider end stops ``stroke_min``, ``stroke_max`` are checked after every substep: reaching one
 stops the run (:class:`EndStopError`).
 
-Between samples the integrator uses substeps of at most :data:`pus6.dynamics.MAX_RK4_STEP` and at most
+Between samples the integrator uses substeps of at most :data:`pus6.model.dynamics.MAX_RK4_STEP` and at most
 the fastest time constant of the friction and speed-limiter terms on the lightest body a drive
 moves, the slider itself (:meth:`Actuation.substeps`).
 """
@@ -33,9 +33,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..control._validation import positive_scalar
-from ..dynamics import MAX_RK4_STEP, rk4_substeps
 from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
-from ..mechanism import Mechanism
+from ..model.dynamics import MAX_RK4_STEP, rk4_substeps
+from ..model.mechanism import Mechanism
 from ..validation import format_values
 from . import actuation_kernels as _kernels
 
@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 #: Signals recorded by a simulation with actuation (each (N, 6)), besides
-#: :data:`pus6.simulation.SIGNALS`, with their units.
+#: :data:`pus6.sim.simulation.SIGNALS`, with their units.
 ACTUATION_SIGNALS: dict[str, str] = {
     "tau_applied": "drive force on the slider after saturation, current-loop lag and speed limiter (N)",
     "friction": "rail friction force on the slider, opposing its motion (N)",
@@ -155,7 +155,7 @@ class Actuation:
         return bool(np.isfinite(self.speed_limit).any())
 
     def substeps(self, plant: Mechanism, h: float) -> int:
-        """RK4 substeps per sample period ``h`` (s): each at most :data:`pus6.dynamics.MAX_RK4_STEP`
+        """RK4 substeps per sample period ``h`` (s): each at most :data:`pus6.model.dynamics.MAX_RK4_STEP`
         (as for ideal actuators) and at most the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
         and speed-limiter terms, with ``m_b`` the slider mass (the lightest body a drive moves:
         every slider-space mass matrix is at least ``m_b I``)."""

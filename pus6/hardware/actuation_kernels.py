@@ -7,8 +7,8 @@ the force chain lives here once. Per actuator (arrays of 6):
 * :func:`drive_force`: the speed limiter and the peak force on the lagged force;
 * :func:`friction`: the regularised Coulomb plus viscous rail friction;
 * :func:`advance`: RK4 substeps of ``(x, x_dot)`` and of the two energy integrals under the
-  drives, with the plant's own kernels (:func:`pus6.kinematics.jacobian`,
-  :func:`pus6.dynamics.forward_dynamics`).
+  drives, with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
+  :func:`pus6.model.dynamics.forward_dynamics`).
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ import math
 
 import numpy as np
 
-from .. import dynamics as _dyn
-from .. import kinematics as _kin
 from .._jit import njit
-from ..small_linalg import matvec
+from ..model import dynamics as _dyn
+from ..model import kinematics as _kin
+from ..model.small_linalg import matvec
 
 __all__ = ["lagged", "drive_force", "friction", "advance", "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP"]
 
@@ -103,7 +103,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     stroke : tuple of float
         ``(stroke_min, stroke_max)`` end stops (m).
     packed, exact, scale
-        The plant, as in :func:`pus6.dynamics.forward_dynamics`.
+        The plant, as in :func:`pus6.model.dynamics.forward_dynamics`.
 
     Returns
     -------

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConvergenceError, ParameterError
-from ..mechanism import Mechanism
+from ..model.mechanism import Mechanism
 from ..validation import check_vector
 from . import sensing_kernels as _kernels
 

@@ -5,7 +5,7 @@ numba compiles it for :mod:`pus6.hardware.sensing` and :mod:`pus6.codegen` evalu
 same functions on symbolic scalars for the native controller FMU (``controller_generated.c``).
 
 * :func:`fk_newton_step`: one step of the Newton iteration on the inverse kinematics that
-  :func:`pus6.kinematics.forward_kinematics_newton` (and so :meth:`pus6.Mechanism.forward_kinematics`
+  :func:`pus6.model.kinematics.forward_kinematics_newton` (and so :meth:`pus6.Mechanism.forward_kinematics`
   from a guess) runs; a loop over it with the same exits stops at the same iterate
   (:func:`fk_newton`, ``tests/test_sensing.py``).
 * :func:`filter_gain` and :func:`rate_filter_step`: the filtered backward difference that
@@ -18,10 +18,10 @@ import math
 
 import numpy as np
 
-from .. import kinematics as _kin
-from .. import scalar_ops
 from .._jit import njit
-from ..small_linalg import solve
+from ..model import kinematics as _kin
+from ..model import scalar_ops
+from ..model.small_linalg import solve
 
 __all__ = ["fk_newton_step", "fk_newton", "filter_gain", "rate_filter_step"]
 
@@ -37,7 +37,7 @@ def fk_newton_step(x, d, packed):
     d : numpy.ndarray, shape (6,)
         Slider positions (m).
     packed : numpy.ndarray
-        :func:`pus6.kinematics.pack_parameters`.
+        :func:`pus6.model.kinematics.pack_parameters`.
 
     Returns
     -------
@@ -61,7 +61,7 @@ def fk_newton_step(x, d, packed):
 @njit
 def fk_newton(d, guess, packed, tol, max_iter):
     """:func:`fk_newton_step` repeated with the exits of
-    :func:`pus6.kinematics.forward_kinematics_newton`: the first iterate whose residual is at
+    :func:`pus6.model.kinematics.forward_kinematics_newton`: the first iterate whose residual is at
     most ``tol`` (m), or not finite, or the iterate after ``max_iter`` steps.
 
     Returns

@@ -2,7 +2,7 @@
 
 :class:`pus6.safety.Supervised` validates its inputs and calls these functions; the native
 controller FMU's C code is generated from the same functions by :mod:`pus6.codegen` (every
-choice on a computed value goes through :mod:`pus6.scalar_ops`, never an ``if``). Limits
+choice on a computed value goes through :mod:`pus6.model.scalar_ops`, never an ``if``). Limits
 arrive as float arrays of the six pose axes (or legs, or actuators).
 
 The supervisor's memory is one float vector, the *status* (layout :data:`STATUS_SIZE`,
@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import scalar_ops
 from .._jit import njit
+from ..model import scalar_ops
 
 __all__ = [
     "STATUS_SIZE",

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
-from ..mechanism import Mechanism
+from ..model.mechanism import Mechanism
 
 __all__ = [
     "SupervisorLimits",
@@ -82,7 +82,7 @@ class SupervisorLimits:
     stroke_margin : float
         Allowance kept inside the stroke (m).
     condition_max : float
-        Largest homogenised condition number ``kappa`` (-) (:mod:`pus6.conditioning`).
+        Largest homogenised condition number ``kappa`` (-) (:mod:`pus6.model.conditioning`).
     deceleration : float or array_like, shape (6,)
         Deceleration limits of the stop (m/s^2, rad/s^2), > 0.
     estop_time : float or None

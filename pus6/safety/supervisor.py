@@ -27,11 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import kinematics as _kin
 from .._jit import njit
-from ..conditioning import pose_condition
 from ..control import Controller, Reference
 from ..errors import InputError, ParameterError
+from ..model import kinematics as _kin
+from ..model.conditioning import pose_condition
 from . import kernels as _k
 from .limits import SupervisorLimits
 

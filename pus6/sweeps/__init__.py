@@ -7,7 +7,7 @@
 * :mod:`~pus6.sweeps.table`: the results table (journal, Parquet, CSV);
 * :mod:`~pus6.sweeps.engine`: the cluster, the futures, resume and stop;
 * :mod:`~pus6.sweeps.plots`: summary figures of a table;
-* :mod:`~pus6.sweeps.cli`: the ``pus6 sweep`` command.
+* :mod:`~pus6.cli.sweep`: the ``pus6 sweep`` command.
 
 See docs/sweeps.md.
 """

@@ -18,7 +18,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ..plots import save_figure
+from ..results.plots import save_figure
 from .spec import FIXED_COLUMNS, SweepSpec
 
 __all__ = ["metric_figure", "stability_figure", "save_summary_figures", "varying_metrics"]

@@ -3,7 +3,7 @@
 :func:`run_point` runs one point on a dask worker (:func:`run_points`, the task sent to the
 workers, runs a batch of them one after the other). It reads the point's resolved
 scenario from its TOML text, simulates it in-process (:meth:`pus6.scenario.Scenario.run`,
-the loop of ``pus6 run``) or through the FMUs (:func:`pus6.cosim.cosimulate`), and returns
+the loop of ``pus6 run``) or through the FMUs (:func:`pus6.fmi.cosim.cosimulate`), and returns
 the row of :func:`pus6.sweeps.table.make_row` with the metrics of ``metrics.json``
 (:func:`pus6.results.run_metrics`). A run that stops early is a row with status
 ``unstable`` and its failure; a scenario the reader rejects is ``invalid``; any other
@@ -87,7 +87,7 @@ def worker_name() -> str:
 def _simulate(scenario: Any, engine: Engine) -> Any:
     if engine.fmu is None:
         return scenario.run()
-    from ..cosim import cosimulate
+    from ..fmi.cosim import cosimulate
 
     return cosimulate(scenario, fmu_dir=engine.fmu_dir)
 

@@ -34,7 +34,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..folders import replace_atomically
+from ..results.folders import replace_atomically
 from .spec import FIXED_COLUMNS
 
 __all__ = ["ResultsTable", "make_row", "columns", "read_table", "STATUSES", "JOURNAL", "PARQUET", "CSV", "TABLE_FILES"]

@@ -9,9 +9,8 @@ is ``model_dummy.c``. It exercises every part of the layer without the pus6 phys
 from __future__ import annotations
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Variability
-
 from common import Pus6Slave
+from pythonfmu import Fmi2Causality, Fmi2Variability
 
 
 class Pus6Integrator(Pus6Slave):

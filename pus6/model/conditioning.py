@@ -1,0 +1,132 @@
+"""How close a pose is to a singularity, and the limits pus6 enforces (docs/conventions.md).
+
+The measure is the 2-norm condition number ``kappa`` of the *homogenised* twist Jacobian
+
+    J~ = J_inv diag(1, 1, 1, 1/L, 1/L, 1/L),     d_dot = J~ [v_p; L omega],
+
+with ``L`` the characteristic length of the platform (the mean distance of its joints from P,
+0.08 m for the paper's mechanism). Both columns blocks are then dimensionless, so ``kappa``
+does not depend on the unit of length, unlike ``cond(J_inv)`` (:meth:`pus6.Mechanism.condition_number`).
+``kappa`` grows without bound at both kinds of singularity of the mechanism: a link
+perpendicular to its rail (``e_i . s -> 0``, a row of ``J~`` blows up: slider speeds) and
+link lines that become linearly dependent (``J~`` loses rank: actuator forces). Since every
+row of ``J~`` has norm >= 1, ``sigma_max >= 1`` and the actuator forces that balance a
+platform wrench ``w~ = [f; n / L]`` (N) obey ``|tau| <= |w~| / sigma_min <= kappa |w~|``.
+
+:data:`CONDITION_WARNING` and :data:`CONDITION_LIMIT` are the two thresholds, in this one
+place; :func:`classify_condition` is the whole decision, small enough to mirror in C.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import njit, njit_parallel, prange
+from . import kinematics as _kin
+from .parameters import MechanismParameters
+from .small_linalg import condition_number, frobenius_norm, inverse
+
+__all__ = [
+    "CONDITION_WARNING",
+    "CONDITION_LIMIT",
+    "CONDITION_OK",
+    "CONDITION_NEAR_SINGULAR",
+    "CONDITION_SINGULAR",
+    "BOUND_MARGIN",
+    "characteristic_length",
+    "classify_condition",
+    "condition_bound",
+    "condition_within",
+    "homogenised_condition",
+    "homogenised_jacobian",
+    "pose_condition",
+    "pose_condition_batch",
+]
+
+#: Above this ``kappa`` a pose is near-singular: a warning (a given load needs actuator forces
+#: about 10 times those at home, at most ``kappa / kappa_home = 19``). Derivation in docs/conventions.md.
+CONDITION_WARNING = 100.0
+#: Above this ``kappa`` a pose counts as singular: the dynamics raise and simulations stop
+#: (actuator forces about 100 times those at home; forward kinematics no longer meets 1e-9).
+CONDITION_LIMIT = 1000.0
+
+#: :func:`condition_within` trusts the cheap bound alone when it is at most this fraction of the
+#: threshold: far more than the rounding of the bound (relative ~kappa * 1e-16), so the decision
+#: is that of ``kappa`` itself.
+BOUND_MARGIN = 0.5
+
+#: Results of :func:`classify_condition`.
+CONDITION_OK = 0
+CONDITION_NEAR_SINGULAR = 1
+CONDITION_SINGULAR = 2
+
+
+def characteristic_length(params: MechanismParameters) -> float:
+    """Mean distance of the platform joints from P, ``mean_i |a_i^p|`` (m)."""
+    return float(np.mean(np.linalg.norm(params.platform_joints, axis=1)))
+
+
+@njit
+def classify_condition(kappa: float, warning: float, limit: float) -> int:
+    """``CONDITION_SINGULAR`` if ``kappa > limit`` or NaN, ``CONDITION_NEAR_SINGULAR`` if
+    ``kappa > warning``, else ``CONDITION_OK``."""
+    if not kappa <= limit:
+        return CONDITION_SINGULAR
+    if kappa > warning:
+        return CONDITION_NEAR_SINGULAR
+    return CONDITION_OK
+
+
+@njit
+def homogenised_jacobian(J_inv: np.ndarray, length: float) -> np.ndarray:
+    """``J~ = J_inv diag(1, 1, 1, 1/L, 1/L, 1/L)`` (-) for ``length = L`` (m)."""
+    scaled = J_inv.copy()
+    for i in range(6):
+        for k in range(3, 6):
+            scaled[i, k] = J_inv[i, k] / length
+    return scaled
+
+
+@njit
+def homogenised_condition(J_inv: np.ndarray, length: float) -> float:
+    """``kappa = cond_2(J_inv diag(1, 1, 1, 1/L, 1/L, 1/L))`` (-) for ``length = L`` (m)."""
+    return condition_number(homogenised_jacobian(J_inv, length))
+
+
+@njit
+def condition_bound(J_inv: np.ndarray, length: float) -> float:
+    """``||J~||_F ||J~^-1||_F`` (-): an upper bound of ``kappa`` at a tenth of its cost.
+
+    ``sigma_max <= ||J~||_F`` and ``1 / sigma_min = ||J~^-1||_2 <= ||J~^-1||_F``, so
+    ``kappa <= bound``; and ``||A||_F <= sqrt(6) ||A||_2`` gives ``bound <= 6 kappa``. One
+    elimination (:func:`pus6.model.small_linalg.inverse`) instead of the Jacobi sweeps of
+    :func:`homogenised_condition`. NaN if ``J~`` is exactly singular.
+    """
+    scaled = homogenised_jacobian(J_inv, length)
+    return frobenius_norm(scaled) * frobenius_norm(inverse(scaled))
+
+
+@njit
+def condition_within(J_inv: np.ndarray, length: float, threshold: float) -> bool:
+    """Whether ``kappa <= threshold`` (False for NaN), from :func:`condition_bound` when that is
+    at most ``BOUND_MARGIN * threshold``, else from ``kappa`` (:func:`homogenised_condition`).
+    The answer is always that of ``kappa``; the bound only spares the singular values far from
+    the threshold (the native plant FMU checks every step this way)."""
+    if condition_bound(J_inv, length) <= BOUND_MARGIN * threshold:
+        return True
+    return homogenised_condition(J_inv, length) <= threshold
+
+
+@njit
+def pose_condition(x: np.ndarray, packed: np.ndarray, length: float) -> float:
+    """``kappa`` (-) at pose ``x`` (m, rad); NaN if a leg cannot reach ``x``."""
+    return homogenised_condition(_kin.twist_jacobian(x, packed), length)
+
+
+@njit_parallel
+def pose_condition_batch(xs: np.ndarray, packed: np.ndarray, length: float) -> np.ndarray:
+    """:func:`pose_condition` for poses ``xs`` of shape (N, 6); returns (N,)."""
+    out = np.empty(xs.shape[0])
+    for n in prange(xs.shape[0]):
+        out[n] = pose_condition(xs[n], packed, length)
+    return out
