@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
+import gait_plan as plan  # noqa: E402
+import gait_render as render  # noqa: E402
 import gait_study as study  # noqa: E402
 
 
@@ -45,30 +47,30 @@ def test_no_traces_without_a_whole_cycle():
 
 def _row(mm: float, deg: float, lag: float = 0.5, saturated: float = 0.0) -> dict:
     row = {"stable": True, "failure": "", "saturated_fraction": saturated}
-    for axis, unit in study.AXES:
+    for axis, unit in plan.AXES:
         row[f"max_{axis}_{unit}"] = mm if unit == "mm" else deg
-    for angle in study.ANGLES:
+    for angle in plan.ANGLES:
         row[f"lag_{angle}_percent"] = lag
     return row
 
 
 def _rows(proposed: dict) -> dict:
-    key = study.RunSpec("gait-td-7y", study.PROPOSED, "encoders", "unknown")
-    rows = {dataclasses.replace(key, controller=c): _row(5.0, 1.0) for c in study.CONTROLLERS}
+    key = plan.RunSpec("gait-td-7y", plan.PROPOSED, "encoders", "unknown")
+    rows = {dataclasses.replace(key, controller=c): _row(5.0, 1.0) for c in plan.CONTROLLERS}
     rows[key] = proposed
     return rows
 
 
 def test_target_check_passes_and_misses_on_each_target():
-    assert study.target_check(_rows(_row(0.5, 0.1)))[1] is True
+    assert render.target_check(_rows(_row(0.5, 0.1)))[1] is True
     for bad in (_row(1.2, 0.1), _row(0.5, 0.25), _row(0.5, 0.1, lag=-1.5), _row(0.5, 0.1, saturated=0.01),
                 _row(6.0, 0.1)):
-        lines, ok = study.target_check(_rows(bad))
+        lines, ok = render.target_check(_rows(bad))
         assert ok is False and any(line.startswith("- MISS") for line in lines)
 
 
 def test_the_section_is_replaced_not_appended_twice():
     document = "# Gait\n\ntext\n"
-    once = study.replace_section(document, f"{study.BEGIN}\nA\n{study.END}")
-    twice = study.replace_section(once, f"{study.BEGIN}\nB\n{study.END}")
-    assert twice.count(study.BEGIN) == 1 and "B" in twice and "\nA\n" not in twice and twice.startswith("# Gait")
+    once = render.replace_section(document, f"{render.BEGIN}\nA\n{render.END}")
+    twice = render.replace_section(once, f"{render.BEGIN}\nB\n{render.END}")
+    assert twice.count(render.BEGIN) == 1 and "B" in twice and "\nA\n" not in twice and twice.startswith("# Gait")

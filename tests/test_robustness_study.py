@@ -17,6 +17,8 @@ from pus6.sweeps.runner import Engine
 from pus6.sweeps.spec import SCENARIO_AXIS, load_sweep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
+import robustness_reduce as reduce  # noqa: E402
+import robustness_render as render  # noqa: E402
 import robustness_study as study  # noqa: E402
 
 BASELINES = {"nftsm", "computed-torque", "smc"}
@@ -51,7 +53,7 @@ def test_the_study_runs_every_sweep_file_of_its_folder():
 def test_every_point_is_a_valid_scenario_with_the_proposed_controller_and_the_baselines(points):
     for name, entries in points.items():
         kinds = {scenario.controller_kind for _, scenario in entries}
-        assert study.PROPOSED in kinds and BASELINES <= kinds, name
+        assert reduce.PROPOSED in kinds and BASELINES <= kinds, name
         default = load_sweep(study.SWEEPS_DIR / f"{name}.toml").scenario
         bases = {values.get(SCENARIO_AXIS, default) for values, _ in entries}
         assert bases <= (PAPER if name.startswith("paper-") else GAIT), name
@@ -120,20 +122,20 @@ def test_other_sweeps_of_the_paper_cases_keep_exact_feedback(points):
 def test_perturbation_labels():
     axes = ["model_error.eps_M", "model_error.eps_C", "model_error.eps_G"]
     row = {"model_error.eps_M": 0.0, "model_error.eps_C": -0.3, "model_error.eps_G": 0.0}
-    assert study.perturbation(row, axes) == "C -30 %"
-    assert study.perturbation(dict.fromkeys(axes, 0.0), axes) == "nominal"
-    assert study.perturbation({"payload.mass": 22.5, "simulation.step": 0.0005},
+    assert reduce.perturbation(row, axes) == "C -30 %"
+    assert reduce.perturbation(dict.fromkeys(axes, 0.0), axes) == "nominal"
+    assert reduce.perturbation({"payload.mass": 22.5, "simulation.step": 0.0005},
                               ["payload.mass", "simulation.step"]) == "22.5 kg / 0.5 ms"
-    assert study.perturbation({"sensing.seed": 3}, ["sensing.seed"]) == "seed 3"
+    assert reduce.perturbation({"sensing.seed": 3}, ["sensing.seed"]) == "seed 3"
 
 
 def test_failure_kind_and_stop_time_read_the_stop_reason():
     reason = "pose error 0.101 on axis 5 exceeded the divergence limit 0.1 at t = 1.234 s"  # pus6.sim.simulation
-    assert study.stop_time(reason) == pytest.approx(1.234)
-    assert study.failure_kind(reason) == "diverged in β"
-    assert study.failure_kind("the slider 3 left its stroke at t = 2 s") == "slider out of stroke"
-    assert study.stop_time("no time here") is None
-    assert study.failure_kind("") == "not stable"
+    assert reduce.stop_time(reason) == pytest.approx(1.234)
+    assert reduce.failure_kind(reason) == "diverged in β"
+    assert reduce.failure_kind("the slider 3 left its stroke at t = 2 s") == "slider out of stroke"
+    assert reduce.stop_time("no time here") is None
+    assert reduce.failure_kind("") == "not stable"
 
 
 def _row(controller: str, mass: float, status: str = "ok", position: float | None = 1e-3, **extra) -> dict:
@@ -150,19 +152,19 @@ def test_grid_findings_and_wins_from_rows():
             _row("digital-ade-nftsm", 45.0, "unstable", None,
                  reason="pose error 0.1 on axis 2 exceeded the divergence limit 0.1 at t = 0.5 s"),
             _row("nftsm", 45.0, position=4e-3)]
-    table, controllers, labels = study.grid(spec, rows)
+    table, controllers, labels = reduce.grid(spec, rows)
     assert controllers == ["digital-ade-nftsm", "nftsm"] and labels == ["0 kg", "45 kg"]
     cell = table["paper-case1"]["nftsm"]["45 kg"]
     assert cell["position_mm"] == pytest.approx(4.0) and cell["angle_deg"] == pytest.approx(0.1)
-    assert study.stable_values(table["paper-case1"]["digital-ade-nftsm"]) == ["0 kg"]
-    assert study.worst(table["paper-case1"]["nftsm"], "position_mm") == pytest.approx(4.0)
+    assert reduce.stable_values(table["paper-case1"]["digital-ade-nftsm"]) == ["0 kg"]
+    assert reduce.worst(table["paper-case1"]["nftsm"], "position_mm") == pytest.approx(4.0)
     # nftsm is the only stable controller at 45 kg, the digital law the better one at 0 kg
-    assert study.wins(table) == {"digital-ade-nftsm": (1, 2), "nftsm": (1, 2)}
-    text = "\n".join(study.findings(table, controllers, labels))
+    assert reduce.wins(table) == {"digital-ade-nftsm": (1, 2), "nftsm": (1, 2)}
+    text = "\n".join(render.findings(table, controllers, labels))
     assert "digital-ade-nftsm stable at 1/2 (stops at 45 kg: diverged in py)" in text
     assert ", 200× the digital ADE-NFTSM's position error" in text
-    assert study.ratio_text(7.23, 131.4) == "7.2–131" and study.ratio_text(8.31, 8.29) == "8.3"
-    lines = study.markdown_table(table, controllers, labels)
+    assert render.ratio_text(7.23, 131.4) == "7.2–131" and render.ratio_text(8.31, 8.29) == "8.3"
+    lines = render.markdown_table(table, controllers, labels)
     assert "| 45 kg | ✗ unstable: diverged in py at 0.5 s | 4 / 0.1 |" in lines
 
 
@@ -171,7 +173,7 @@ def test_current_rows_keep_only_the_points_of_the_file_as_it_is(tmp_path):
     resolved = list(resolved_points(spec, Engine().name))
     rows = [_row("smc", 0.0, h=resolved[3].point_hash, point=99), _row("smc", 7.5, h="0123456789abcdef", point=1),
             _row("smc", 0.0, h=resolved[1].point_hash, point=98)]
-    kept = study.current_rows(spec, rows)
+    kept = reduce.current_rows(spec, rows)
     assert [row["point"] for row in kept] == [1, 3]  # renumbered by the file, the stale point dropped
     assert study.missing_points(spec, tmp_path / "absent") == len(resolved)
 
@@ -179,7 +181,7 @@ def test_current_rows_keep_only_the_points_of_the_file_as_it_is(tmp_path):
 def test_csv_has_one_row_per_run(tmp_path):
     spec = load_sweep(study.SWEEPS_DIR / "paper-payload.toml")
     rows = [_row("smc", 0.0), _row("smc", 15.0, "unstable", None, reason="stopped at t = 2 s: singular pose")]
-    count = study.write_csv(tmp_path / "r.csv", {"paper-payload": (spec, rows)})
+    count = render.write_csv(tmp_path / "r.csv", {"paper-payload": (spec, rows)})
     text = (tmp_path / "r.csv").read_text().splitlines()
     assert count == 2 and len(text) == 3
     assert text[2].startswith("paper-payload,paper-case1,smc,15 kg,unstable,–,–")
@@ -193,9 +195,9 @@ def test_sweep_files_are_plain_toml_with_a_run_comment():
 
 
 def test_boundary_is_the_last_value_of_the_stable_run_from_the_start():
-    assert study.boundary([45.0, 0.0, 15.0, 30.0], [False, True, True, False]) == (15.0, 30.0)
-    assert study.boundary([0.0, 15.0], [True, True]) == (15.0, None)
-    assert study.boundary([0.0, 15.0], [False, True]) == (None, 0.0)
+    assert reduce.boundary([45.0, 0.0, 15.0, 30.0], [False, True, True, False]) == (15.0, 30.0)
+    assert reduce.boundary([0.0, 15.0], [True, True]) == (15.0, None)
+    assert reduce.boundary([0.0, 15.0], [False, True]) == (None, 0.0)
 
 
 def test_boundary_and_count_tables():
@@ -203,9 +205,9 @@ def test_boundary_and_count_tables():
     rows = [_row("smc", 0.0), _row("smc", 15.0), _row("smc", 30.0, "unstable", None),
             _row("nftsm", 0.0, "unstable", None),
             _row("nftsm", 45.0, "invalid", None)]
-    lines = study.boundary_table(spec, rows, "payload.mass", "kg", 1.0)
+    lines = render.boundary_table(spec, rows, "payload.mass", "kg", 1.0)
     assert lines[2] == "| smc | 15 (stops at 30) |" and lines[3] == "| nftsm | none (stops at 0) |"
-    counts = study.stable_counts({"paper-payload": (spec, rows)})
+    counts = render.stable_counts({"paper-payload": (spec, rows)})
     assert counts[2:] == ["| smc | 2/3 |", "| nftsm | 0/1 |"]  # the invalid point is no run
 
 
@@ -215,13 +217,13 @@ def test_digital_not_best_lists_the_points_a_baseline_wins():
             _row("digital-ade-nftsm", 15.0, position=3e-3), _row("nftsm", 15.0, position=2e-3),
             _row("digital-ade-nftsm", 45.0, "unstable", None, reason="pose error 0.1 on axis 4 exceeded the "
                  "divergence limit 0.1 at t = 1 s"), _row("nftsm", 45.0, position=4e-3)]
-    lines = study.digital_not_best({"paper-payload": (spec, rows)})
+    lines = render.digital_not_best({"paper-payload": (spec, rows)})
     assert lines == [
         "- paper-payload, paper-case1, 15 kg: nftsm 2 mm / 0.1 deg against digital-ade-nftsm 3 mm / 0.1 deg",
         "- paper-payload, paper-case1, 45 kg: digital-ade-nftsm stopped (diverged in α) while nftsm ran "
         "(nftsm: 4 mm / 0.1 deg)",
     ]
-    assert "nowhere" in study.digital_not_best({"paper-payload": (spec, rows[:2])})[0]
+    assert "nowhere" in render.digital_not_best({"paper-payload": (spec, rows[:2])})[0]
 
 
 def test_ratio_range_and_bound_text():
@@ -230,13 +232,13 @@ def test_ratio_range_and_bound_text():
             _row("digital-ade-nftsm", 15.0, position=2e-3), _row("nftsm", 15.0, position=3e-2),
             _row("digital-ade-nftsm", 30.0, "unstable", None), _row("nftsm", 30.0, position=1e-2)]
     reduced = {"paper-payload": (spec, rows)}
-    assert study.ratio_range(reduced, "paper-payload", ["nftsm"]) == "5–15"  # 30 kg: the digital law stopped
-    assert study.bound_text(reduced, "paper-payload", "paper-case1", "digital-ade-nftsm", "payload.mass", "kg") \
+    assert render.ratio_range(reduced, "paper-payload", ["nftsm"]) == "5–15"  # 30 kg: the digital law stopped
+    assert render.bound_text(reduced, "paper-payload", "paper-case1", "digital-ade-nftsm", "payload.mass", "kg") \
         == "up to 15 kg (stops at 30 kg)"
-    assert study.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
+    assert render.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
         == "over the whole range (to 30 kg)"
     rows[3]["status"] = "unstable"  # nftsm at 15 kg
-    assert study.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
+    assert render.bound_text(reduced, "paper-payload", "paper-case1", "nftsm", "payload.mass", "kg") \
         == "only at 0 kg (stops at 15 kg)"
-    assert study.cell_of(reduced, "paper-payload", "paper-case1", "nftsm", "30 kg")["position_mm"] == pytest.approx(10)
-    assert study.span(reduced, ["paper-payload"], "paper-case1", ["nftsm"]) == pytest.approx((5.0, 10.0))
+    assert reduce.cell_of(reduced, "paper-payload", "paper-case1", "nftsm", "30 kg")["position_mm"] == pytest.approx(10)
+    assert reduce.span(reduced, ["paper-payload"], "paper-case1", ["nftsm"]) == pytest.approx((5.0, 10.0))
