@@ -26,11 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from viewer.app import ViewerApp, sample_step, serve_results
+from viewer.app import ViewerApp, sample_step
 from viewer.browser import CHROMIUM, launch, open_page
 from viewer.demo import write_synthetic_results
 from viewer.manifest import DEFAULT_MANIFEST, load_meshes, read_manifest
 from viewer.recording import open_run
+from viewer.serve import serve_results
 from viewer.session import Session
 
 PLAY_SECONDS = 5.0

@@ -5,6 +5,8 @@ point group ``pus6.cli`` (:mod:`pus6.cli.plugins`); pus6 never imports it. Modul
 
 * :mod:`viewer.cli` – the commands (``view``, ``meshes``, ``run --view``) and ``python -m viewer``;
 * :mod:`viewer.app` – the running viewer: server, scene, GUI panel and player tied together;
+* :mod:`viewer.serve` – opening results folders: serve them, or write an export or a video;
+* :mod:`viewer.server` – starting and stopping a viser server quietly;
 * :mod:`viewer.scene` – the 3D scene: meshes, ghost of the desired pose, trails, error overlay;
 * :mod:`viewer.panels` – the GUI: timeline and readout, uPlot charts, camera presets;
 * :mod:`viewer.player` – the playback clock (play/pause, seek, speed, loop) on its own thread;

@@ -10,41 +10,27 @@ does not cover, and the browser tab is titled with the run.
 
 from __future__ import annotations
 
-import contextlib
 import html
-import io
 import threading
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import viser
 
 from .decimate import evenly_spaced
 from .events import disturbance_intervals, gait_stride_time, peak_error_time, supervisor_stops
-from .manifest import BodyMesh, load_meshes, read_manifest
-from .recording import Recording, Run, open_run
+from .manifest import BodyMesh
+from .recording import Recording, Run
 from .scene import rail_top
+from .server import start_server, stop_server
 from .session import Session
 from .signals import chart_signals
 
-__all__ = ["ViewerApp", "serve_results", "start_server", "stop_server", "sample_step", "RAIL_POSES"]
+__all__ = ["ViewerApp", "sample_step", "title_html", "RAIL_POSES"]
 
 #: Poses sampled to find the rail height a run needs.
 RAIL_POSES = 200
-
-
-def start_server(host: str, port: int, label: str) -> viser.ViserServer:
-    """A viser server, without the banner viser prints (the viewer prints its own URL line)."""
-    with contextlib.redirect_stdout(io.StringIO()):
-        return viser.ViserServer(host=host, port=port, label=label, verbose=False)
-
-
-def stop_server(server: viser.ViserServer) -> None:
-    """Stop a server without viser's "Server stopped" line."""
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
 
 
 def title_html(title: str) -> str:
@@ -169,66 +155,3 @@ class ViewerApp:
             session.close()
         stop_server(self.server)
 
-
-def serve_results(
-    folders: str | Path | Sequence[str | Path],
-    manifest: str | Path,
-    *,
-    host: str = "127.0.0.1",
-    port: int = 8080,
-    export: str | Path | None = None,
-    export_fps: float = 25.0,
-    video: str | Path | None = None,
-) -> ViewerApp | None:
-    """Open results folders: serve them (returns the running app) or export them (returns None).
-
-    Parameters
-    ----------
-    folders : str, pathlib.Path or sequence of them
-        The results folder, or several to compare (the first sets the timeline).
-    manifest : str or pathlib.Path
-        The mesh manifest (or a folder holding ``manifest.toml``).
-    host, port
-        As for :class:`ViewerApp`.
-    export : str or pathlib.Path, optional
-        Write a standalone HTML recording (of the first run) there instead of serving.
-    export_fps : float
-        Frames per second of the exported recording or video.
-    video : str or pathlib.Path, optional
-        Write a video of the 3D view (of the first run) there instead of serving.
-    """
-    started = time.perf_counter()
-    folders = [folders] if isinstance(folders, (str, Path)) else list(folders)
-    runs = [open_run(folder) for folder in folders]
-    for run, folder in zip(runs, folders):
-        if run.note:
-            print(f"pus6 view: note: {folder}: drawing the paper's mechanism: {run.note}")
-    meshes = load_meshes(read_manifest(manifest))
-    if export is not None:
-        from .export import export_html
-
-        summary = export_html(runs[0], meshes, export, fps=export_fps)
-        print(
-            f"pus6 view: wrote {summary.path} ({summary.frames} frames at {export_fps:g} fps, "
-            f"{summary.size / 1e6:.1f} MB) in {time.perf_counter() - started:.1f} s; it plays from file:// "
-            "without a server"
-        )
-        return None
-    if video is not None:
-        from .video import write_video
-
-        summary = write_video(runs, meshes, video, fps=export_fps)
-        print(
-            f"pus6 view: wrote {summary.path} ({summary.frames} frames at {export_fps:g} fps, "
-            f"{summary.size / 1e6:.1f} MB) in {time.perf_counter() - started:.1f} s"
-        )
-        return None
-    app = ViewerApp(runs, meshes, host=host, port=port, step=sample_step(runs[0].recording))
-    for run in runs:
-        recording = run.recording
-        print(
-            f"pus6 view: {recording.name}: {len(recording)} samples, {recording.end - recording.start:g} s"
-        )
-    print(f"pus6 view: ready in {time.perf_counter() - started:.2f} s")
-    print(f"pus6 view: open {app.url} in a browser (Ctrl+C to stop)", flush=True)
-    return app

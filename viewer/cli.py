@@ -17,12 +17,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from pus6 import Pus6Error
+from pus6 import MechanismParameters, Pus6Error
 from pus6.cli.plugins import CliExtension, RunObserver
 from pus6.results import METRICS, SCENARIO, TIMESERIES
 from pus6.scenario import Scenario
 
 from .errors import ViewerError
+from .manifest import DEFAULT_MANIFEST
 
 __all__ = ["register", "main"]
 
@@ -119,8 +120,6 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _manifest(path: Path | None) -> Path:
     """The manifest to use: ``path``, or the default one, with a hint when that is missing."""
-    from .manifest import DEFAULT_MANIFEST
-
     if path is not None:
         return path
     if not DEFAULT_MANIFEST.is_file():
@@ -144,7 +143,7 @@ def run_view(args: argparse.Namespace) -> int:
     if args.export is not None and args.video is not None:
         raise ViewerError("--export and --video each write a file and exit: pass one of them")
     try:
-        from .app import serve_results
+        from .serve import serve_results  # viser, trimesh: optional (pus6[viewer])
     except ImportError as exc:
         raise _viewer_modules_missing(exc) from None
     app = serve_results(
@@ -164,12 +163,9 @@ def run_view(args: argparse.Namespace) -> int:
 def run_meshes(args: argparse.Namespace) -> int:
     """Handler of ``pus6 meshes``."""
     try:
-        from .manifest import DEFAULT_MANIFEST
-        from .meshgen import generate_meshes
+        from .meshgen import generate_meshes  # trimesh, viser: optional (pus6[viewer])
     except ImportError as exc:
         raise _viewer_modules_missing(exc) from None
-    from pus6 import MechanismParameters
-
     params = MechanismParameters.from_toml(args.params) if args.params else MechanismParameters.paper()
     out = args.out if args.out is not None else DEFAULT_MANIFEST.parent
     try:
@@ -185,7 +181,7 @@ def live_observer(args: argparse.Namespace, scenario: Scenario) -> RunObserver |
     if not args.view:
         return None
     try:
-        from .live import LiveViewer
+        from .live import LiveViewer  # viser: optional (pus6[viewer]), heavy to import
     except ImportError as exc:
         raise _viewer_modules_missing(exc) from None
     return LiveViewer(

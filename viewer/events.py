@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from pus6.inputs.gait import GaitTrajectory
+
 from .manifest import tomllib
 from .recording import Run
 
@@ -76,8 +78,6 @@ def gait_stride_time(run: Run) -> float | None:
     if run.scenario is None:
         return None
     trajectory = run.scenario.trajectory()
-    from pus6.inputs.gait import GaitTrajectory
-
     return float(trajectory.stride_time) if isinstance(trajectory, GaitTrajectory) else None
 
 

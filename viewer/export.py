@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .app import start_server, stop_server
 from .decimate import envelope, evenly_spaced
 from .errors import ViewerError
 from .events import disturbance_intervals, gait_phase, gait_stride_time
@@ -32,6 +31,7 @@ from .overlay import ErrorScale
 from .panels import PLOT_BUCKETS, runs_table
 from .recording import Run
 from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene, rail_top
+from .server import start_server, stop_server
 from .session import TRAIL_POINTS, label_text
 from .signals import chart_signals, display_unit
 
@@ -65,7 +65,7 @@ def frame_times(run: Run, fps: float) -> np.ndarray:
 
 def charts_png(run: Run, width: float = 7.0) -> bytes:
     """PNG of the export's charts (:data:`EXPORT_CHARTS`), disturbance intervals shaded."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # matplotlib: heavy, only the charts need it
 
     signals = chart_signals(run, gait=gait_stride_time(run) is not None)
     intervals = disturbance_intervals(run)

@@ -14,23 +14,22 @@ import math
 import threading
 import time
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import viser
 
 from .decimate import evenly_spaced
 from .events import gait_phase
+from .manifest import BodyMesh
 from .overlay import ErrorScale, format_angle, format_length
 from .panels import CAMERA_PRESETS, RUN_COLOURS, Charts, Timeline, on_value, readout, runs_table
 from .player import Player
-from .recording import Sample
+from .recording import Run, Sample
 from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene
+from .signals import ChartSignal
 
-if TYPE_CHECKING:
-    from .app import ViewerApp
-
-__all__ = ["Session", "label_text", "TRAIL_POINTS", "OVERVIEW_PERIOD", "CURSOR_PERIOD", "DEFAULT_CHARTS"]
+__all__ = ["Session", "SharedView", "label_text", "TRAIL_POINTS", "OVERVIEW_PERIOD", "CURSOR_PERIOD", "DEFAULT_CHARTS"]
 
 #: Points of each trail.
 TRAIL_POINTS = 2000
@@ -42,19 +41,67 @@ CURSOR_PERIOD = 0.25
 DEFAULT_CHARTS = ("position error", "angle error", "actuator forces")
 
 
+class SharedView(Protocol):
+    """What every session of a viewer shares and reads: :class:`viewer.app.ViewerApp` is one.
+
+    Attributes
+    ----------
+    runs : list of Run
+        The runs shown; the first sets the timeline.
+    meshes : dict of str to BodyMesh
+        One per body.
+    server : viser.ViserServer
+        The server (a session without a client draws on its own scene and GUI).
+    step : float
+        Time-slider step (s).
+    live : bool
+        Follow the newest sample while the recording grows.
+    home : numpy.ndarray
+        Home position of the platform (m), shape (3,).
+    rail_height : float or None
+        Height of the rails above their points ``B_i`` (m); None: the rail mesh as it is.
+    intervals : list of (float, float)
+        Disturbance intervals (s).
+    stops : list of float
+        Times of supervisor stops (s).
+    peak_time : float
+        Time of the peak position error (s).
+    stride_time : float or None
+        Gait stride time (s); None if the run is not a gait.
+    signals : dict of str to ChartSignal
+        The signals the charts offer.
+    ready : threading.Event
+        Set once a tab has its panel, its first frame and its camera.
+    """
+
+    runs: list[Run]
+    meshes: dict[str, BodyMesh]
+    server: viser.ViserServer
+    step: float
+    live: bool
+    home: np.ndarray
+    rail_height: float | None
+    intervals: list[tuple[float, float]]
+    stops: list[float]
+    peak_time: float
+    stride_time: float | None
+    signals: dict[str, ChartSignal]
+    ready: threading.Event
+
+
 class Session:
     """The viewer in one tab (or, with ``client=None``, on the server's own scene and GUI: the
     tests and the benchmark use that without a browser).
 
     Parameters
     ----------
-    app : ViewerApp
-        The runs, meshes and settings.
+    app : SharedView
+        The runs, meshes and settings (the :class:`viewer.app.ViewerApp` of the tab).
     client : viser.ClientHandle, optional
         The tab; None: draw on ``app.server`` (every client; no camera control).
     """
 
-    def __init__(self, app: ViewerApp, client: viser.ClientHandle | None) -> None:
+    def __init__(self, app: SharedView, client: viser.ClientHandle | None) -> None:
         self.app = app
         self.client = client
         target = client if client is not None else app.server

@@ -59,8 +59,8 @@ def write_video(
     """
     times = frame_times(runs[0], fps)
     try:
-        import imageio.v2 as imageio
-        from playwright.sync_api import sync_playwright
+        import imageio.v2 as imageio  # imageio: optional (pus6[viewer]), only a video needs it
+        from playwright.sync_api import sync_playwright  # playwright: optional (pus6[viewer])
     except ImportError as exc:
         raise ViewerError(f"a video needs imageio, imageio-ffmpeg and playwright: pip install 'pus6[viewer]' ({exc})")
     path = Path(path)
