@@ -31,6 +31,7 @@ import tempfile
 import time
 import zipfile
 from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, tostring
 
 # Imported up front: a pus6 FMU loaded later in this process imports the copy of pythonfmu
 # it carries, which has no binaries to build with; the builder must be this installed one.
@@ -102,7 +103,7 @@ def build(out: Path, names: list[str] | None = None, validate: bool = True, root
             built.append(Path(fmu))
             print(f"built {fmu} (pus6 tag {tag}) in {time.perf_counter() - start:.1f} s")
     if validate:
-        from fmpy.validation import validate_fmu
+        from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
 
         for fmu in built:
             problems = validate_fmu(str(fmu))
@@ -141,7 +142,7 @@ _SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 
 def _connectors(fmu: Path) -> list[tuple[str, str, str]]:
     """(name, kind, type) of the inputs, outputs and parameters of an FMU."""
-    from fmpy import read_model_description
+    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
 
     out = []
     for v in read_model_description(str(fmu)).modelVariables:
@@ -152,8 +153,6 @@ def _connectors(fmu: Path) -> list[tuple[str, str, str]]:
 
 def write_ssp(out: Path, fmus: dict[str, Path]) -> Path:
     """Write ``pus6_loop.ssp``: the three FMUs, their connections and the case-1 parameters."""
-    from xml.etree.ElementTree import Element, SubElement, tostring
-
     root = Element("ssd:SystemStructureDescription", {
         "xmlns:ssc": _SSC, "xmlns:ssd": _SSD, "xmlns:ssv": _SSV, "name": "pus6_loop", "version": "1.0",
     })
@@ -192,8 +191,6 @@ def write_ssp(out: Path, fmus: dict[str, Path]) -> Path:
 
 
 def _ssv(values: dict[str, float | int], fmu: Path) -> str:
-    from xml.etree.ElementTree import Element, SubElement, tostring
-
     types = {name: type_ for name, _, type_ in _connectors(fmu)}
     root = Element("ssv:ParameterSet", {"xmlns:ssc": _SSC, "xmlns:ssv": _SSV, "version": "1.0",
                                         "name": SSP_PARAMETER_SET})
@@ -206,7 +203,7 @@ def _ssv(values: dict[str, float | int], fmu: Path) -> str:
 
 def write_variable_docs(path: Path, fmus: dict[str, Path]) -> Path:
     """Write a markdown table of every variable of every FMU (name, causality, unit, start, text)."""
-    from fmpy import read_model_description
+    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
 
     lines = [
         "# FMU variables",
@@ -249,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}; choose from {', '.join(FMUS)}")
     if args.kind == "native":
-        from fmu_src.native.build import NativeBuildError, build_native_all
+        from fmu_src.native.build import NativeBuildError, build_native_all  # casadi: heavy, native kind only
 
         args.out = args.out or HERE / "build" / "fmu-native"
         try:

@@ -2,7 +2,7 @@
 
 Runs paper-case1 at h = 1 ms and 10 ms three ways and prints one table:
 
-* **pus6 FMUs** – the three FMUs of ``build_fmu.py`` driven by :func:`pus6.fmi.cosim.cosimulate`;
+* **pus6 FMUs** – the three FMUs of ``build_fmu.py`` driven by :func:`pus6.fmi.master.cosimulate`;
 * **toy FMUs** – trivial pythonfmu slaves with the same variables (double integrators, a PD
   law, a closed-form reference) driven by the same master loop: the FMI floor;
 * **in-process** – :meth:`pus6.scenario.Scenario.run`, no FMI at all.
@@ -25,7 +25,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # build_fmu.py lives at the repository root
 
 import build_fmu  # noqa: E402
-from pus6.fmi.cosim import FmuInstance, _master_loop, cosimulate  # noqa: E402
+from pus6.fmi import FmuInstance, cosimulate  # noqa: E402
+from pus6.fmi.master import _master_loop  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
 
 TOYS = {"plant": "ToyPlant.py", "controller": "ToyController.py", "scenario": "ToyScenario.py"}
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{h:7g} pus6/toy FMU wall-time ratio {walls['pus6 FMUs'] / walls['toy FMUs']:.2f}")
     print("targets: pus6 FMUs >= 10x real time at h = 0.001 s, and within 2x of the toy FMUs")
     sys.stdout.flush()
-    os._exit(0)  # pythonfmu 0.7.0 can abort at interpreter exit (see pus6.fmi.cosim)
+    os._exit(0)  # pythonfmu 0.7.0 can abort at interpreter exit (see pus6.fmi.master)
 
 
 if __name__ == "__main__":

@@ -212,7 +212,7 @@ def breakdown_table(scenario, result, per_sample_s: float, repeats: int = 2000) 
         ),
         "controller: digital ADE-NFTSM sample": (
             _repeat_controller, (sig["dq_hat"], sig["x"], sig["x_dot"], sig["x_d"], sig["x_d_dot"], sig["x_d_ddot"],
-                                 scenario.step, case.gains, model_packed, case.exact, model_scale),
+                                 scenario.step, tuple(case.gains), model_packed, case.exact, model_scale),
         ),
         "record: plant terms, kappa, x_ddot, dq, pose check": (
             _repeat_record, (sig["x"], sig["x_dot"], sig["tau"], sig["wrench"], plant_packed, plant_scale, model_packed,

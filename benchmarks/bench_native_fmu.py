@@ -6,7 +6,7 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    ``max_step`` = 1 ms = h, one RK4 step per step, and with ``max_step`` = 0.25 ms, the former
    default, 4 substeps),
    and µs to read the plant's ``dq`` after new inputs (direct feedthrough, computed when read);
-2. **pus6's fmpy master** (:func:`pus6.fmi.cosim.cosimulate`, Gauss-Seidel) – the closed loop
+2. **pus6's fmpy master** (:func:`pus6.fmi.master.cosimulate`, Gauss-Seidel) – the closed loop
    through the native FMUs, through the pythonfmu FMUs, and in-process
    (:meth:`pus6.scenario.Scenario.run`): real-time factor = simulated time / wall time of the
    stepping loop (from the master's first progress report to its end; the one-off loading of
@@ -54,8 +54,9 @@ from c_loop_master import build_c_loop_master, run_c_loop  # noqa: E402
 
 import build_fmu  # noqa: E402
 from pus6 import Mechanism  # noqa: E402
-from pus6.fmi.cosim import FMU_FILES, FmuInstance, _names, cosimulate, fmu_parameters  # noqa: E402
+from pus6.fmi import FMU_FILES, FmuInstance, cosimulate, fmu_parameters  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
+from pus6.tables import indexed_names  # noqa: E402
 
 FMUSIM = ROOT.parent / "shared" / "tools" / "fmi-hosts" / "fmusim"
 H = 1e-3
@@ -105,10 +106,10 @@ def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float, float]
         unit.set_parameters({**parameters[role], **extra})
         unit.initialise(0.0)
         if role == "plant":
-            unit.set(unit.references(_names("tau")), (ctypes.c_double * 6)(*hold))
+            unit.set(unit.references(indexed_names("tau")), (ctypes.c_double * 6)(*hold))
         if role == "controller":
             home = (ctypes.c_double * 12)(0.0, 0.42, 0.0, 0.0, 0.0, 0.0, 0.0, 0.42, 0.0, 0.0, 0.0, 0.0)
-            unit.set(unit.references(_names("x") + _names("x_d")), home)
+            unit.set(unit.references(indexed_names("x") + indexed_names("x_d")), home)
         best, best_cpu, initial = np.inf, np.inf, unit.slave.getFMUstate()  # each run from the initial state
         for _ in range(3):
             unit.slave.setFMUstate(initial)
@@ -120,7 +121,7 @@ def per_call(folder: Path, repeats: int = 2000) -> list[tuple[str, float, float]
         unit.slave.freeFMUstate(initial)
         rows.append((f"doStep {label}", best * 1e6, best_cpu * 1e6))
         if role == "plant" and "max_step" not in extra:
-            tau_refs, dq_refs = unit.references(_names("tau")), unit.references(_names("dq"))
+            tau_refs, dq_refs = unit.references(indexed_names("tau")), unit.references(indexed_names("dq"))
             tau, dq = (ctypes.c_double * 6)(*hold), (ctypes.c_double * 6)()
             start, cpu = time.perf_counter(), time.thread_time()
             for _ in range(repeats):

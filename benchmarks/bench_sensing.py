@@ -51,7 +51,8 @@ def main() -> None:
     readings = [encoders.read(x) for x in poses]
     estimator = PoseEstimator(model, h, 1, 200.0)
     estimate_us = _per_call(lambda k: estimator.update(readings[k]), args.samples)
-    steps = [kinematics.forward_kinematics_newton(readings[k], poses[k - 1], model._packed, 1e-12, 50)[1]
+    packed = model.kernel_data().packed
+    steps = [kinematics.forward_kinematics_newton(readings[k], poses[k - 1], packed, 1e-12, 50)[1]
              for k in range(1, args.samples)]
     controller = scenario.controller()
     state = controller.initial_state()

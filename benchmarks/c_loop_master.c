@@ -1,6 +1,6 @@
 /*
  * c_loop_master.c -- pus6's closed loop (scenario -> controller -> plant) run by a small C master
- * over the three native FMUs: the loop of pus6.fmi.cosim._master_loop (Gauss-Seidel) without Python,
+ * over the three native FMUs: the loop of pus6.fmi.master._master_loop (Gauss-Seidel) without Python,
  * to measure the real-time factor the FMUs reach in a C host.
  *
  *   c_loop_master SETUP STEPS H LIMIT OUT.csv
@@ -10,7 +10,7 @@
  *   real ROLE VR VALUE             a Real parameter, set before initialisation
  *   integer ROLE VR VALUE          an Integer parameter
  *   refs GROUP N VR1 ... VRN       the value references of one signal group (names below)
- * The groups and the columns of the record they fill or read (as pus6.fmi.cosim._RECORD):
+ * The groups and the columns of the record they fill or read (as pus6.fmi.master.RECORD_COLUMNS):
  *   plant_state (x, x_dot, d: 0-17), reference (x_d, x_d_dot, x_d_ddot, wrench: 18-41),
  *   ctrl_state (x, x_dot <- 0-11), ctrl_reference (<- 18-35), ctrl_outputs (tau, dq_hat, s: 42-59),
  *   plant_inputs (wrench, tau <- 36-47), plant_dq (dq: 60-65).

@@ -1,7 +1,7 @@
 """Build and run benchmarks/c_loop_master.c: pus6's closed loop over the native FMUs in a C master.
 
 :func:`run_c_loop` writes the setup file the C master reads (the FMUs' libraries and GUIDs, the
-parameters of :func:`pus6.fmi.cosim.fmu_parameters`, the value references of the signal groups),
+parameters of :func:`pus6.fmi.parameters.fmu_parameters`, the value references of the signal groups),
 runs it and returns the recorded signals with the same names as a
 :class:`pus6.sim.simulation.SimulationResult`, and the wall time of the loop alone.
 """
@@ -17,8 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pus6.fmi.cosim import _RECORD, FMU_FILES, _names, fmu_parameters
+from pus6.fmi import FMU_FILES, fmu_parameters
+from pus6.fmi.master import RECORD_COLUMNS
 from pus6.scenario import Scenario
+from pus6.tables import indexed_names
 
 SOURCE = Path(__file__).resolve().parent / "c_loop_master.c"
 
@@ -62,7 +64,7 @@ def run_c_loop(exe: Path, fmu_dir: Path, scenario: Scenario, duration: float, st
                parameters: dict[str, dict[str, float | int]] | None = None, divergence_limit: float = 0.1) -> CLoopRun:
     """Run ``scenario`` for ``duration`` s at ``step`` s through the native FMUs in ``fmu_dir``.
 
-    ``parameters`` adds FMU parameters by role, as :func:`pus6.fmi.cosim.cosimulate`'s.
+    ``parameters`` adds FMU parameters by role, as :func:`pus6.fmi.master.cosimulate`'s.
     """
     from fmpy import read_model_description
 
@@ -86,7 +88,7 @@ def run_c_loop(exe: Path, fmu_dir: Path, scenario: Scenario, duration: float, st
                 kind = "integer" if variable.type == "Integer" else "real"
                 lines.append(f"{kind} {role} {variable.valueReference} {float(value)!r}")
         for group, (role, prefixes) in GROUPS.items():
-            refs = [variables[role][n].valueReference for prefix in prefixes for n in _names(prefix)]
+            refs = [variables[role][n].valueReference for prefix in prefixes for n in indexed_names(prefix)]
             lines.append(f"refs {group} {len(refs)} {' '.join(map(str, refs))}")
         (work / "setup.txt").write_text("\n".join(lines) + "\n")
         done = subprocess.run([str(exe), str(work / "setup.txt"), str(steps), repr(step), repr(divergence_limit),
@@ -98,6 +100,6 @@ def run_c_loop(exe: Path, fmu_dir: Path, scenario: Scenario, duration: float, st
         record = np.loadtxt(work / "record.csv", delimiter=",", skiprows=1, ndmin=2)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    signals = {name: record[:, 1 + column : 7 + column] for name, column in _RECORD.items()}
+    signals = {name: record[:, 1 + column : 7 + column] for name, column in RECORD_COLUMNS.items()}
     return CLoopRun(time=record[:, 0], signals=signals, loop_seconds=float(timing[2]), setup_seconds=float(timing[4]),
                     cpu_seconds=float(timing[6]), failure=report.get("failure", ""))

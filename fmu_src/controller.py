@@ -6,9 +6,10 @@ publishes the forces to hold on ``[t, t + h)`` (zero-order hold): a master that 
 controller before the plant (Gauss-Seidel) applies them without delay. Outputs: ``tau``
 (N), the estimate ``dq_hat`` and the sliding variable ``s``.
 
-Parameters: ``controller_kind`` (0 digital ADE-NFTSM, 1 ADE-NFTSM as designed in continuous
-time, 2 NFTSM, 3 computed-torque PD, 4 boundary-layer SMC), the gains of each kind as
-6-vectors named ``<prefix>_<gain>`` (defaults as in :mod:`pus6.control`), ``force_limit``
+Parameters: ``controller_kind`` (the law ID of a kind of :data:`pus6.control.registry.CONTROLLER_KINDS`:
+0 digital ADE-NFTSM, 1 ADE-NFTSM as designed in continuous time, 2 NFTSM, 3 computed-torque PD,
+4 boundary-layer SMC, then any kind registered), the gains of each kind as 6-vectors named
+``<prefix>_<gain>`` (its FMU gains and their defaults in the registry), ``force_limit``
 (N, 0 = none), ``period`` (the sampling period the digital design is made for; doStep must
 use it), and the nominal mechanism parameters. All control laws come from ``pus6``.
 
@@ -30,7 +31,6 @@ pose and rate the law used.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -38,44 +38,14 @@ from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism
-from pus6.control import (
-    AdeNftsmParameters,
-    BoundaryLayerSmcParameters,
-    ComputedTorqueParameters,
-    Controller,
-    NftsmParameters,
-    Reference,
-)
-from pus6.control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
+from pus6.control import Controller, Reference
+from pus6.control.registry import CONTROLLER_KINDS
+from pus6.fmi.parameters import NO_FORCE_LIMIT
 from pus6.hardware import PoseEstimator
 from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
-from pus6.scenario import CONTROLLER_KINDS
 
-
-def _defaults(cls: type, skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """Default gains of a parameter dataclass as 6-vectors."""
-    return {
-        f.name: np.broadcast_to(np.asarray(f.default, dtype=float), (6,)).copy()
-        for f in dataclasses.fields(cls)
-        if f.name not in skip
-    }
-
-
-#: controller_kind -> (pus6 kind name, FMU parameter prefix, default gains).
-KINDS = (
-    (
-        "digital-ade-nftsm",
-        "digital",
-        {**_defaults(AdeNftsmParameters, skip=("k2", "k3")), "bandwidth": np.full(6, DEFAULT_BANDWIDTH),
-         "damping": np.full(6, DEFAULT_DAMPING)},
-    ),
-    ("ade-nftsm", "ade", _defaults(AdeNftsmParameters)),
-    ("nftsm", "nftsm", _defaults(NftsmParameters)),
-    ("computed-torque", "pd", _defaults(ComputedTorqueParameters)),
-    ("smc", "smc", _defaults(BoundaryLayerSmcParameters)),
-)
 #: ``feedback``: the state inputs or the encoder readings.
 FEEDBACK_STATE, FEEDBACK_ENCODERS = 0, 1
 #: Longest computation delay (samples) the FMUs buffer (the native one has a fixed-size line).
@@ -128,13 +98,14 @@ class Pus6Controller(Pus6Slave):
         self.description = "ADE-NFTSM and baseline controllers for the 6-PUS mechanism (pus6), FMI 2.0 CS"
         P, I, O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
         fixed, continuous = Fmi2Variability.fixed, Fmi2Variability.continuous
-        kinds = ", ".join(f"{i} {name}" for i, (name, _, _) in enumerate(KINDS))
+        kinds = ", ".join(f"{CONTROLLER_KINDS.law_id(name)} {name}" for name in CONTROLLER_KINDS)
         self.declare_integer("controller_kind", 0, f"controller: {kinds}")
-        for name, prefix, gains in KINDS:
-            for gain, value in gains.items():
-                self.declare(f"{prefix}_{gain}", value, P, fixed, "", f"{name} gain {gain} per axis")
+        for kind in CONTROLLER_KINDS.values():
+            for gain, value in kind.fmu_defaults().items():
+                self.declare(f"{kind.prefix}_{gain}", value, P, fixed, "", f"{kind.name} gain {gain} per axis")
         self.declare("period", 1e-3, P, fixed, "s", "sampling period of the digital design (= communication step)")
-        self.declare("force_limit", np.zeros(6), P, fixed, "N", "actuator force limits (0 = no limit)")
+        self.declare("force_limit", np.full(6, NO_FORCE_LIMIT), P, fixed, "N",
+                     f"actuator force limits ({NO_FORCE_LIMIT:g} = no limit)")
         declare_mechanism_parameters(self)
         self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates")
         self.declare_integer("feedback", FEEDBACK_STATE, "feedback: 0 state inputs x, x_dot; 1 encoder readings d_meas")
@@ -204,19 +175,22 @@ class Pus6Controller(Pus6Slave):
                 setattr(self, name, float(value))
 
     def initialise(self) -> None:
-        if not 0 <= self.controller_kind < len(KINDS):
-            raise ValueError(f"parameter controller_kind must be 0..{len(KINDS) - 1}, got {self.controller_kind}")
+        if not 0 <= self.controller_kind < len(CONTROLLER_KINDS):
+            raise ValueError(
+                f"parameter controller_kind must be 0..{len(CONTROLLER_KINDS) - 1}, got {self.controller_kind}"
+            )
         if self.euler_rates not in (0, 1):
             raise ValueError(f"parameter euler_rates must be 0 (exact) or 1 (paper), got {self.euler_rates}")
-        kind, prefix, gains = KINDS[self.controller_kind]
+        kind = CONTROLLER_KINDS.by_law_id(self.controller_kind)
         model = Mechanism(mechanism_parameters_of(self), euler_rates="exact" if self.euler_rates == 0 else "paper")
-        values = {gain: np.array(getattr(self, f"{prefix}_{gain}")) for gain in gains}
-        controller = CONTROLLER_KINDS[kind].build(model, self.period, values)
+        values = {gain: np.array(getattr(self, f"{kind.prefix}_{gain}")) for gain in kind.fmu_gains}
+        controller = kind.build(model, self.period, values)
         limit = np.array(self.force_limit)
         if np.any(limit < 0) or not np.isfinite(limit).all():
-            raise ValueError(f"parameter force_limit must be >= 0 (0 = none), got {limit.tolist()}")
-        if np.any(limit > 0):
-            controller = controller.with_force_limit(np.where(limit > 0, limit, np.inf))
+            raise ValueError(f"parameter force_limit must be >= 0 ({NO_FORCE_LIMIT:g} = none), got {limit.tolist()}")
+        unlimited = limit == NO_FORCE_LIMIT
+        if not unlimited.all():
+            controller = controller.with_force_limit(np.where(unlimited, np.inf, limit))
         controller = self._supervised(controller, model)
         self.controller = controller
         for name in SUPERVISOR_OUTPUTS:

@@ -7,6 +7,8 @@ code as ordinary Python (for debugging or coverage); results are identical, only
 
 from __future__ import annotations
 
+import functools
+
 import numba
 
 #: Decorator for compiled kernels. ``error_model="numpy"``: a division by zero gives inf or NaN
@@ -18,3 +20,12 @@ njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 njit_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 prange = numba.prange
+
+
+@functools.cache
+def first_class(function, signature):
+    """``function`` (a function decorated with :data:`njit`, or a plain one) compiled for exactly
+    ``signature`` (a numba signature): a value that compiled code takes as an argument and calls
+    (numba's first-class functions), so one compiled caller serves every function of that
+    signature. Compiled once per process (and cached on disk)."""
+    return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(getattr(function, "py_func", function))

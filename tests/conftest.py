@@ -216,7 +216,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_unconfigure(config):
-    if _EXIT_STATUS and "pus6.fmi.cosim" in __import__("sys").modules:
+    if _EXIT_STATUS and "fmpy" in __import__("sys").modules:  # FMUs are loaded in-process through fmpy
         import os
         import sys
 

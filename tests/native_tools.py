@@ -1,7 +1,7 @@
 """Test-side helpers for native FMUs: load an instance with fmpy, call FMI functions and keep the
 return status and the log, find the foreign hosts, build and run the C host of tests/native_host.c.
 
-Nothing here comes from pus6's own co-simulation master (pus6/fmi/cosim.py): the tests drive the FMI
+Nothing here comes from pus6's own co-simulation master (pus6/fmi/master.py): the tests drive the FMI
 functions one by one through fmpy's ctypes bindings.
 """
 

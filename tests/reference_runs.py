@@ -71,7 +71,7 @@ def run(scenario_name: str, loop: str, kind: str | None, duration: float | None,
     scenario = scenario.with_overrides(controller=kind, duration=duration)
     if loop in ("auto", "compiled", "python"):
         return scenario.run(loop=loop)
-    from pus6.fmi.cosim import cosimulate  # the FMU master needs fmpy (an optional dependency)
+    from pus6.fmi import cosimulate  # the FMU master needs fmpy (an optional dependency)
 
     return cosimulate(scenario, fmu_dir=fmu_dirs[loop])
 

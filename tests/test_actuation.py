@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pus6.cli.main import _metrics_table
+from pus6.cli.run import _metrics_table
 from pus6.control import ComputedTorquePD, Controller, ControllerOutput, Reference
 from pus6.errors import (
     InputError,

@@ -232,9 +232,13 @@ def test_the_c_models_use_the_kernels_constants_and_the_fmu_parameter_order():
     from pus6.codegen.plant import MECHANISM_FIELDS
 
     assert tuple(FMU_ORDER) == MECHANISM_FIELDS == tuple(f.name for f in dataclasses.fields(MechanismParameters))
+    from pus6.codegen.headers import controller_config_header
+
     text = (ROOT / "fmu_src" / "native" / "model_controller.c").read_text()
+    header = controller_config_header()  # generated into the controller FMU's sources
     for name in ("REACHING_ITERATIONS", "ACCELERATION_ITERATIONS"):
-        assert int(re.search(rf"#define {name} (\d+)", text).group(1)) == getattr(kernels, name)
+        assert int(re.search(rf"#define PUS6_{name} (\d+)", header).group(1)) == getattr(kernels, name)
+        assert f"PUS6_{name}" in text and not re.search(rf"#define \w*{name}", text)
 
 
 def test_symbolic_evaluation_refuses_compiled_kernels():

@@ -1,4 +1,4 @@
-"""pus6's fmpy master (:func:`pus6.fmi.cosim.cosimulate`) with encoder feedback and the safety supervisor.
+"""pus6's fmpy master (:func:`pus6.fmi.master.cosimulate`) with encoder feedback and the safety supervisor.
 
 The clinic's gait scenarios use slider encoders; the master reads the plant FMU's slider positions,
 passes them through the library's encoders into the controller FMU's ``d_meas`` and evaluates the
@@ -16,7 +16,7 @@ import pytest
 import tomli_w
 
 from pus6.errors import InputError
-from pus6.fmi.cosim import cosimulate, fmu_parameters
+from pus6.fmi import cosimulate, fmu_parameters
 from pus6.scenario import Scenario, load_scenario
 from pus6.sim.simulation import simulate
 
@@ -140,6 +140,21 @@ def test_fmu_parameters_of_sensing_and_supervisor():
     assert "feedback" not in plain and "supervisor" not in plain
 
 
+def test_the_force_limit_reads_straight_through_to_the_controller_fmu():
+    """``[controller] force_limit`` -> :meth:`Scenario.cosimulation_setup` (N, inf for none) -> the
+    controller FMU's ``force_limit[i]``, with no limit as :data:`~pus6.fmi.parameters.NO_FORCE_LIMIT`."""
+    from pus6.fmi.parameters import NO_FORCE_LIMIT
+
+    case1 = load_scenario("paper-case1")
+    limited = _changed(case1, controller={"force_limit": [30.0, 31.0, 32.0, 33.0, 34.0, 35.0]})
+    assert np.array_equal(limited.cosimulation_setup().force_limit, [30.0, 31.0, 32.0, 33.0, 34.0, 35.0])
+    controller = fmu_parameters(limited, limited.step)["controller"]
+    assert [controller[f"force_limit[{i}]"] for i in range(1, 7)] == [30.0, 31.0, 32.0, 33.0, 34.0, 35.0]
+    assert np.array_equal(case1.cosimulation_setup().force_limit, np.full(6, INF))
+    controller = fmu_parameters(case1, case1.step)["controller"]
+    assert [controller[f"force_limit[{i}]"] for i in range(1, 7)] == [NO_FORCE_LIMIT] * 6
+
+
 def test_the_master_refuses_the_drives_and_another_stroke(gait):
     with pytest.raises(InputError, match=r"\[actuation\].*not in the FMUs"):
         fmu_parameters(load_scenario("gait-td-7y"), 1e-3)
@@ -149,9 +164,9 @@ def test_the_master_refuses_the_drives_and_another_stroke(gait):
 
 
 def test_the_master_records_every_signal_of_the_simulation_in_its_own_columns():
-    from pus6.fmi.cosim import _RECORD
+    from pus6.fmi.master import RECORD_COLUMNS
     from pus6.sim.simulation import SIGNALS
 
-    assert set(_RECORD) == set(SIGNALS)
-    starts = sorted(_RECORD.values())
+    assert set(RECORD_COLUMNS) == set(SIGNALS)
+    starts = sorted(RECORD_COLUMNS.values())
     assert starts == [6 * k for k in range(len(starts))]  # six columns each, none shared

@@ -432,7 +432,8 @@ def test_from_terms_kernels_equal_the_kernels_bit_for_bit(mech, mech_payload):
     from pus6.model.kinematics import slider_positions
 
     plant = mech_payload.with_model_error(0.1, -0.2, 0.05)
-    (pp, ps), (mp, ms) = (plant._packed, plant._scale), (mech._packed, mech._scale)
+    plant_kernel, model_kernel = plant.kernel_data(), mech.kernel_data()
+    (pp, ps), (mp, ms) = (plant_kernel.packed, plant_kernel.scale), (model_kernel.packed, model_kernel.scale)
     rng = np.random.default_rng(33)
     for x, xd in zip(random_poses(rng, 50), random_rates(rng, 50)):
         tau, w, columns = rng.uniform(-50, 50, 6), rng.uniform(-5, 5, 6), rng.uniform(-2, 2, (6, 3))
@@ -446,7 +447,8 @@ def test_from_terms_kernels_equal_the_kernels_bit_for_bit(mech, mech_payload):
         forces = forces_from_terms(model_terms, columns, w, True, ms)
         assert np.array_equal(forces, actuator_forces(x, xd, columns, w, True, mp, True, ms))
         assert np.array_equal(plant_terms[6], slider_positions(x, pp))
-        assert homogenised_condition(plant_terms[3], plant._length) == pose_condition(x, pp, plant._length)
+        length = plant_kernel.length
+        assert homogenised_condition(plant_terms[3], length) == pose_condition(x, pp, length)
         assert all(np.array_equal(t, b) for t, b in zip((*plant_terms, *model_terms), before))
         assert np.abs(dq).max() > 1e-3  # the plant and the model differ
 

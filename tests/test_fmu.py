@@ -22,7 +22,7 @@ from conftest import needs_system_package
 
 import build_fmu
 import pus6
-from pus6.fmi.cosim import FMU_FILES, CoSimulationError, FmuInstance, cosimulate
+from pus6.fmi import FMU_FILES, CoSimulationError, FmuInstance, cosimulate
 from pus6.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parent.parent
@@ -113,7 +113,7 @@ def test_without_a_writable_cache_folder_the_fmus_cache_in_the_temporary_folder(
     blocker.write_text("")
     program = (
         "import sys\n"
-        "from pus6.fmi.cosim import cosimulate\n"
+        "from pus6.fmi import cosimulate\n"
         "from pus6.scenario import load_scenario\n"
         "scenario = load_scenario('paper-case1').with_overrides(duration=0.003)\n"
         "print([cosimulate(scenario, fmu_dir=sys.argv[1]).time.size for _ in range(2)])\n"

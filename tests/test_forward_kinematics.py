@@ -19,6 +19,7 @@ from pus6.model.conditioning import CONDITION_LIMIT
 #: Stroke limits of the test mechanism (m): they cut off part of the rail travel.
 STROKE = (-0.05, 0.5)
 MECH = Mechanism(Mechanism.paper().params.replace(stroke_min=STROKE[0], stroke_max=STROKE[1]))
+PACKED = MECH.kernel_data().packed
 HOME = MECH.params.home_pose
 SEGMENT_POINTS = 32
 
@@ -31,7 +32,7 @@ def _sample(n: int, angle: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     xs[:, :3] = rng.uniform(-0.2, 0.2, (n, 3)) + HOME[:3]
     xs[:, 1] = rng.uniform(0.2, 0.7, n)
     xs[:, 3:] = rng.uniform(-angle, angle, (n, 3))
-    d = kin.slider_positions_batch(xs, MECH._packed)
+    d = kin.slider_positions_batch(xs, PACKED)
     keep = np.isfinite(d).all(axis=1) & (d >= STROKE[0]).all(axis=1) & (d <= STROKE[1]).all(axis=1)
     xs, d = xs[keep], d[keep]
     regular = MECH.conditioning_batch(xs) <= CONDITION_LIMIT
@@ -42,14 +43,14 @@ def _in_home_mode(xs: np.ndarray) -> np.ndarray:
     """Whether the pose segment from home to each pose stays reachable without a sign change of det J."""
     lam = np.arange(1, SEGMENT_POINTS + 1) / SEGMENT_POINTS
     path = (HOME + lam[None, :, None] * (xs - HOME)[:, None, :]).reshape(-1, 6)
-    reachable = np.isfinite(kin.slider_positions_batch(path, MECH._packed)).all(axis=1)
-    sign = np.sign(np.linalg.det(kin.jacobian_batch(path, MECH._packed, True)))
+    reachable = np.isfinite(kin.slider_positions_batch(path, PACKED)).all(axis=1)
+    sign = np.sign(np.linalg.det(kin.jacobian_batch(path, PACKED, True)))
     home_sign = np.sign(np.linalg.det(MECH.jacobian(HOME)))
     return (reachable & (sign == home_sign)).reshape(xs.shape[0], SEGMENT_POINTS).all(axis=1)
 
 
 def _round_trip(xs: np.ndarray, d: np.ndarray):
-    x_back, status, reached = fk.continuation_batch(d, HOME, MECH._packed, 1e-12, 50)
+    x_back, status, reached = fk.continuation_batch(d, HOME, PACKED, 1e-12, 50)
     error = np.abs(x_back - xs).max(axis=1)
     return x_back, status, reached, error
 
@@ -90,7 +91,7 @@ def test_large_rotations_report_every_failure_with_a_reason():
     certified = _in_home_mode(xs)
     x_back, status, reached, error = _round_trip(xs[certified], d[certified])
     ok = status == fk.FK_OK
-    residual = np.abs(kin.slider_positions_batch(x_back[ok], MECH._packed) - d[certified][ok]).max(axis=1)
+    residual = np.abs(kin.slider_positions_batch(x_back[ok], PACKED) - d[certified][ok]).max(axis=1)
     assert residual.max() <= 1e-12
     assert set(np.unique(status[~ok])) <= {fk.FK_LEFT_WORKSPACE, fk.FK_SINGULAR_PATH}
     assert np.all(reached[~ok] < 1.0)
@@ -102,7 +103,7 @@ def test_guess_is_used_first_and_a_failing_newton_falls_back_to_continuation():
     d = MECH.inverse_kinematics(x)
     near = MECH.forward_kinematics(d, guess=x + 1e-3, full_output=True)
     assert near.path_steps == 0 and np.abs(near.x - x).max() < 1e-9
-    assert not kin.forward_kinematics_newton(d, HOME.copy(), MECH._packed, 1e-12, 50)[2] <= 1e-12  # plain Newton fails
+    assert not kin.forward_kinematics_newton(d, HOME.copy(), PACKED, 1e-12, 50)[2] <= 1e-12  # plain Newton fails
     far = MECH.forward_kinematics(d, guess=HOME, full_output=True)
     assert far.path_steps > 0 and np.abs(far.x - x).max() < 1e-9
 

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import HOME, derivative, euler_E, random_poses, random_rates, rotation, twist_map
+
+from pus6 import Mechanism, ModelError
+from pus6.model.conditioning import characteristic_length
+from pus6.model.kinematics import pack_parameters, slider_positions
 
 
 def test_home_slider_positions_are_100_mm(mech):
@@ -192,3 +198,18 @@ def test_kinematics_batches_equal_single_calls(mech, mech_paper):
         for n, x in enumerate(xs):
             np.testing.assert_allclose(d[n], mech.inverse_kinematics(x), rtol=0, atol=1e-15)
             np.testing.assert_allclose(J[n], m.jacobian(x), rtol=0, atol=1e-14)
+
+
+def test_kernel_data_is_the_mechanisms_own_frozen_view(params):
+    """``Mechanism.kernel_data()``: what the compiled kernels take, as the mechanism's own objects
+    (the same arrays on every call, no copies), in a record that cannot be rebound."""
+    mech = Mechanism(params, euler_rates="paper", model_error=ModelError(0.1, -0.2, 0.05))
+    kernel = mech.kernel_data()
+    assert mech.kernel_data() is kernel and mech.kernel_data().packed is kernel.packed
+    assert np.array_equal(kernel.packed, pack_parameters(params))
+    assert kernel.exact is False and Mechanism(params).kernel_data().exact is True
+    assert np.array_equal(kernel.scale, [1.1, 0.8, 1.05])
+    assert kernel.length == characteristic_length(params)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        kernel.packed = np.zeros(3)
+    assert np.array_equal(slider_positions(HOME, kernel.packed), mech.inverse_kinematics(HOME))

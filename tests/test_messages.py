@@ -12,7 +12,7 @@ import pytest
 
 from pus6 import ScenarioError
 from pus6.cli import main
-from pus6.fmi.cosim import fmu_parameters
+from pus6.fmi import fmu_parameters
 from pus6.inputs.disturbances import CsvDisturbance
 from pus6.results import load_results
 from pus6.results.metrics import compute_metrics
@@ -173,7 +173,7 @@ def test_poses_in_messages_have_six_significant_digits():
 
 
 def test_the_paper_column_is_shown_only_for_the_paper_cases_over_their_50_s():
-    from pus6.cli.main import _metrics_table
+    from pus6.cli.run import _metrics_table
 
     base = {
         "scenario": "paper-case1", "controller_kind": "digital-ade-nftsm", "mode": "sampled", "step_s": 0.001,

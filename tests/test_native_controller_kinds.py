@@ -18,12 +18,13 @@ from native_tools import ERROR, OK, Instance
 
 from pus6 import Mechanism, ParameterError
 from pus6.control import Reference
-from pus6.fmi.cosim import CONTROLLER_KIND_INDEX, cosimulate
+from pus6.fmi import cosimulate
+from pus6.fmi.parameters import CONTROLLER_KIND_INDEX
 from pus6.scenario import CONTROLLER_KINDS, Scenario, load_scenario
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 CONTINUOUS = ["ade-nftsm", "nftsm", "computed-torque", "smc"]
-#: Controller kind -> prefix of its gains in the controller FMU (fmu_src/controller.py KINDS).
+#: Controller kind -> prefix of its gains in the controller FMU (pus6.control.registry).
 PREFIX = {"ade-nftsm": "ade", "nftsm": "nftsm", "computed-torque": "pd", "smc": "smc"}
 #: Force limits (N) that clip in the first 2 s of case 1 and keep the loop stable: just below the
 #: largest force (21.1-21.2 N; ~212 N for the ADE-NFTSM, whose continuous design is unstable when

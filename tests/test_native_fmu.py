@@ -18,7 +18,7 @@ from fmpy import read_model_description
 from native_tools import ERROR, OK, Instance
 
 from pus6 import Mechanism
-from pus6.fmi.cosim import cosimulate
+from pus6.fmi import cosimulate
 from pus6.model.dynamics import rk4_substeps
 from pus6.results.metrics import compute_metrics
 from pus6.scenario import load_scenario
@@ -170,6 +170,54 @@ def test_nan_input_is_refused_with_the_variable_named(plant):
 def test_bad_parameter_is_an_error_naming_it(plant):
     assert plant.try_initialise({"platform_mass": -1.0}) == ERROR
     assert any("platform_mass" in text and "-1" in text for text in plant.errors())
+
+
+#: FMU parameter changes that break one rule of pus6.MechanismParameters each (the native FMUs check
+#: them from the generated mechanism_rules.h), with a word the refusal names. (A value that is not
+#: finite never gets that far: fmi2SetReal refuses it.)
+MECHANISM_CASES = [
+    ({"link_inertia_transverse": 0.0}, "link_inertia_transverse"),
+    ({"payload_mass": -3.0}, "payload_mass"),
+    ({"platform_inertia[1,2]": 5e-4}, "symmetric"),
+    ({"platform_inertia[2,2]": -6.62e-3}, "platform_inertia"),
+    ({"platform_inertia[1,1]": 1e-3, "platform_inertia[2,2]": 1e-3, "platform_inertia[3,3]": 5e-3}, "triangle"),
+    ({"payload_inertia[1,1]": -1e-3}, "payload_inertia"),
+    ({"rail_axis[2]": 2.0}, "unit vector"),
+    ({"stroke_min": 0.2, "stroke_max": 0.1}, "stroke_min < stroke_max"),
+]
+
+
+def _replaced(changes: dict[str, float]):
+    """pus6.MechanismParameters.paper() with the FMU parameter ``changes`` (``name[i,j]``, 1-based)."""
+    from pus6 import MechanismParameters
+
+    paper = MechanismParameters.paper()
+    fields: dict[str, object] = {}
+    for name, value in changes.items():
+        field, _, index = name.partition("[")
+        if not index:
+            fields[field] = value
+            continue
+        array = np.array(fields.get(field, getattr(paper, field)), dtype=float)
+        array[tuple(int(i) - 1 for i in index.rstrip("]").split(","))] = value
+        fields[field] = array
+    return paper.replace(**fields)
+
+
+@pytest.mark.parametrize("changes, word", MECHANISM_CASES)
+def test_the_mechanism_rules_refuse_what_pus6_refuses(native_fmu_dir, changes, word):
+    """Both native FMUs refuse each broken rule of pus6.MechanismParameters, naming it, as pus6 does."""
+    from pus6 import ParameterError
+
+    with pytest.raises(ParameterError, match=word):
+        _replaced(changes)
+    for identifier in ("Pus6Plant", "Pus6Controller"):
+        unit = Instance(native_fmu_dir / f"{identifier}.fmu", identifier)
+        try:
+            assert unit.try_initialise(changes) == ERROR
+            assert any(word in text for text in unit.errors()), (identifier, unit.errors())
+        finally:
+            unit.close()
 
 
 def test_unreachable_initial_pose_is_an_error(plant):

@@ -152,7 +152,7 @@ def test_native_ssp_in_fmpy_matches_pus6s_jacobi_master(native_fmu_dir):
     on the native SSP gives pus6's own Jacobi co-simulation of the same FMUs, one row later."""
     from fmpy.ssp.simulation import simulate_ssp
 
-    from pus6.fmi.cosim import cosimulate
+    from pus6.fmi import cosimulate
     from pus6.scenario import load_scenario
 
     result = simulate_ssp(str(native_fmu_dir / "pus6_loop.ssp"), stop_time=0.5, step_size=1e-3,

@@ -39,7 +39,8 @@ def _mechanisms():
                                 "model_error.eps_C": -0.1})
     cases = [base, heavy, apply_values(base, {"mechanism.euler_rates": "paper"})]
     pairs = [(case.plant(), case.controller().model) for case in cases]
-    return [((p._packed, p._scale), (m._packed, m._scale), bool(p._exact)) for p, m in pairs]
+    kernels = [(p.kernel_data(), m.kernel_data()) for p, m in pairs]
+    return [((p.packed, p.scale), (m.packed, m.scale), bool(p.exact)) for p, m in kernels]
 
 
 @pytest.mark.parametrize("index", range(3))

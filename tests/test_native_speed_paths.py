@@ -16,7 +16,7 @@ import pytest
 from native_tools import Instance
 
 from pus6 import Mechanism
-from pus6.fmi.cosim import cosimulate
+from pus6.fmi import cosimulate
 from pus6.scenario import load_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))

@@ -287,6 +287,26 @@ def test_digital_gains_given_directly(tmp_path):
     assert gains.k2[0] == 5.0e5 and gains.k3[0] == 900.0
 
 
+def test_the_cosimulation_setup_holds_the_run_in_one_record(tmp_path):
+    """:meth:`Scenario.cosimulation_setup`: everything a co-simulation master needs, for its step;
+    the start state is the reference at t = 0 where the scenario gives none."""
+    s = load(
+        tmp_path,
+        MINIMAL + "[initial]\nx_dot = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0]\n"
+        "[controller]\nkind = \"computed-torque\"\nforce_limit = 150.0\n[controller.computed-torque]\nkd = 20.0\n",
+    )
+    setup = s.cosimulation_setup(2e-3)
+    assert (setup.name, setup.step, setup.controller_kind) == (s.name, 2e-3, "computed-torque")
+    assert setup.gains == {"kd": 20.0}
+    np.testing.assert_array_equal(setup.x0, HOME)
+    np.testing.assert_array_equal(setup.x_dot0, [0.0, 0.01, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(setup.force_limit, np.full(6, 150.0))
+    assert isinstance(setup.controller, ForceLimited) and isinstance(setup.controller.inner, ComputedTorquePD)
+    assert setup.plant.params == s.plant().params and setup.model.params == s.model().params
+    assert setup.supervisor is None and setup.actuation is None and setup.sensing.ideal
+    assert s.cosimulation_setup().step == s.step == 1e-3
+
+
 def test_run_simulates_the_scenario(tmp_path):
     result = load_scenario("paper-case1").run(duration=0.01)
     assert isinstance(result, SimulationResult) and result.stable

@@ -104,7 +104,7 @@ def test_noise_has_its_statistics_and_a_seed_reproduces_it(mech):
 
 
 def test_newton_step_kernel_repeats_the_library_forward_kinematics_bit_for_bit(mech):
-    packed = mech._packed
+    packed = mech.kernel_data().packed
     for x in _poses(mech, 50, seed=5):
         d = mech.inverse_kinematics(x)
         guess = x + np.array([1e-3, -2e-3, 1e-3, 0.01, -0.02, 0.01])
@@ -344,9 +344,14 @@ def test_generated_sensing_functions_equal_the_kernels(evaluate):
 def test_the_native_controller_uses_the_sensing_constants():
     root = Path(__file__).resolve().parent.parent
     native = root / "fmu_src" / "native"
+    from pus6.codegen.headers import controller_config_header
+
     source = (native / "model_controller.c").read_text()
-    assert int(re.search(r"#define FK_ITERATIONS (\d+)", source).group(1)) == FK_ITERATIONS
-    assert float(re.search(r"#define FK_TOLERANCE (\S+)", source).group(1)) == FK_TOLERANCE
+    generated = controller_config_header()  # generated into the controller FMU's sources
+    assert int(re.search(r"#define PUS6_FK_ITERATIONS (\d+)", generated).group(1)) == FK_ITERATIONS
+    assert float(re.search(r"#define PUS6_FK_TOLERANCE (\S+)", generated).group(1)) == FK_TOLERANCE
+    assert "PUS6_FK_ITERATIONS" in source and "PUS6_FK_TOLERANCE" in source
+    assert not re.search(r"#define \w*FK_(ITERATIONS|TOLERANCE)", source)
     header = (native / "model_controller.h").read_text()
     python_fmu = (root / "fmu_src" / "controller.py").read_text()
     limit = int(re.search(r"^MAX_DELAY_SAMPLES = (\d+)$", python_fmu, re.MULTILINE).group(1))

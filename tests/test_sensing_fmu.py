@@ -16,7 +16,7 @@ import ctypes
 import numpy as np
 import pytest
 
-from pus6.fmi.cosim import FMU_FILES, FmuInstance, fmu_parameters
+from pus6.fmi import FMU_FILES, FmuInstance, fmu_parameters
 from pus6.hardware import Encoders, SensingParameters
 from pus6.scenario import Scenario, load_scenario
 from pus6.sim.simulation import simulate

@@ -197,15 +197,16 @@ def test_condition_trip_keeps_the_stop_below_the_limit(mechanism):
     event = result.supervisor_event
     assert event.reason == "condition" and event.index == 0
     assert event.value > kappa_max
-    kappas = np.array([pose_condition(x, mechanism._packed, mechanism._length) for x in result.x])
+    kernel = mechanism.kernel_data()
+    kappas = np.array([pose_condition(x, kernel.packed, kernel.length) for x in result.x])
     assert kappas.max() <= kappa_max
     assert kappas[result.time < event.time].max() < kappa_max
     # Independently: at the sample before the trip the look-ahead stop was still acceptable.
     k = int(np.flatnonzero(result.time == event.time)[0])
     _, x_stop = sk.lookahead_stop(result.x[k], result.x_dot[k], np.zeros(6), H, limits.deceleration)
-    assert pose_condition(x_stop, mechanism._packed, mechanism._length) > kappa_max
+    assert pose_condition(x_stop, kernel.packed, kernel.length) > kappa_max
     _, x_stop = sk.lookahead_stop(result.x[k - 1], result.x_dot[k - 1], np.zeros(6), H, limits.deceleration)
-    assert pose_condition(x_stop, mechanism._packed, mechanism._length) <= kappa_max
+    assert pose_condition(x_stop, kernel.packed, kernel.length) <= kappa_max
     _assert_rest_and_hold(result, event)
 
 
@@ -365,7 +366,7 @@ def test_scenario_without_supervisor_is_unsupervised():
 def test_cosimulation_passes_the_supervisor_limits_to_the_controller_fmu():
     """pus6's FMU master switches the controller FMU's supervisor on with the scenario's limits
     (trips through the FMUs against in-process runs: tests/test_cosim_clinic.py)."""
-    from pus6.fmi.cosim import fmu_parameters
+    from pus6.fmi import fmu_parameters
 
     controller = fmu_parameters(Scenario.from_text(SCENARIO), 1e-3)["controller"]
     assert controller["supervisor"] == 1

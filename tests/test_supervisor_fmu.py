@@ -18,7 +18,7 @@ from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the 
 
 from pus6 import Mechanism
 from pus6.control import DigitalAdeNftsm
-from pus6.fmi.cosim import FMU_FILES, CoSimulationError, FmuInstance
+from pus6.fmi import FMU_FILES, CoSimulationError, FmuInstance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.model import kinematics
 from pus6.model.conditioning import characteristic_length, pose_condition

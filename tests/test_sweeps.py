@@ -376,11 +376,11 @@ values = [0.001, 0.003]   # 0.2 s is not a whole number of 3-ms steps
 def test_the_time_left_counts_from_the_first_row(monkeypatch, capsys):
     """A sweep's first row comes after the cluster's start; the estimate of the time left
     follows the rate of the rows since then, not the time since the bar appeared."""
-    from pus6.cli.sweep import _SweepProgress
+    from pus6.cli.progress import SweepProgress
 
     clock = [100.0]
     monkeypatch.setattr(time, "monotonic", lambda: clock[0])
-    progress = _SweepProgress()
+    progress = SweepProgress()
     clock[0] += 50.0  # the cluster starts
     progress(1, 0, 100)
     clock[0] += 10.0  # 50 rows in 10 s: 49 more take 9.8 s

@@ -24,12 +24,16 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
+
+from pus6 import __version__ as pus6_version
+from pus6 import codegen
 
 __all__ = [
     "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
@@ -117,9 +121,7 @@ def native_description(python_xml: Element, source_files: list[str], guid: str) 
     guid : str
         The native build's GUID (also compiled into the binary).
     """
-    import casadi
-
-    from pus6 import __version__ as pus6_version
+    import casadi  # casadi: its version goes into the description; 0.2 s to import, only here
 
     root = copy.deepcopy(python_xml)
     root.set("guid", guid)
@@ -261,7 +263,7 @@ def _support_headers(models: list[Path], known: set[str]) -> list[Path]:
 
 
 def _fmi_headers() -> list[Path]:
-    import fmpy
+    import fmpy  # fmpy: optional (pus6[fmu]), the FMI headers it ships
 
     folder = Path(fmpy.__file__).parent / "c-code"
     return [folder / name for name in FMI_HEADERS]
@@ -339,7 +341,7 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
             for path in sorted(p for p in root.rglob("*") if p.is_file()):
                 archive.write(path, path.relative_to(root).as_posix())
     if validate:
-        from fmpy.validation import validate_fmu
+        from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
 
         problems = validate_fmu(str(fmu))
         if problems:
@@ -371,10 +373,6 @@ def build_native_all(out_dir: Path, names: list[str], validate: bool = True) -> 
     ``pus6.codegen.generate(name, folder)`` writes the generated C files of FMU ``name``
     into ``folder`` and returns their paths; the model is :func:`model_sources`.
     """
-    import time
-
-    from pus6 import codegen
-
     generate = getattr(codegen, "generate", None)
     if generate is None:
         raise NativeBuildError("pus6.codegen.generate(name, folder) is not available: the code generator is missing")

@@ -2,13 +2,14 @@
  * mechanism_checks.h -- the checks of pus6.Mechanism and pus6.MechanismParameters shared by the
  * native plant and controller FMUs (both carry the mechanism parameters, with the same names).
  *
- * check_mechanism_parameters: the rules of pus6.MechanismParameters, with messages naming the
- * parameter and its value. check_pose: reach, leg and Euler singularity, conditioning limit
+ * check_mechanism_parameters: the rules of pus6.MechanismParameters, a loop over the table of
+ * the generated mechanism_rules.h (pus6/codegen/headers.py), with messages naming the parameter
+ * and its value. check_pose: reach, leg and Euler singularity, conditioning limit
  * (pus6.model.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
  * and pose_condition (pose_reach alone without the limits)
  * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
  * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
- * casadi_call.h, mechanism_constants.h and their generated header; a model that records the slider positions
+ * casadi_call.h, mechanism_constants.h, mechanism_rules.h and their generated header; a model that records the slider positions
  * defines PUS6_STORE_SLIDER_POSITIONS(m, d) before including it.
  */
 #ifndef PUS6_MECHANISM_CHECKS_H
@@ -123,58 +124,86 @@ static int check_pose(ModelInstance *m, const double *x, const double *x_dot, in
 }
 
 /* ---------------------------------------------------------------------- parameters */
-static int positive(ModelInstance *m, const char *name, double value, int strict) {
-    if (strict ? value > 0.0 : value >= 0.0) return 0;
-    log_message(m, fmi2Error, "logStatusError", "parameter %s must be %s and finite, got %.17g", name,
-                strict ? "positive" : "non-negative", value);
-    return 1;
+/* Symmetric 3x3 matrix `A` (row-major) positive definite (strict: the leading principal minors > 0) or
+ * positive semi-definite (every principal minor >= 0), Sylvester's criterion. */
+static int pus6_definite(const double *A, int strict) {
+    double minor2[3], det;
+    minor2[0] = A[0] * A[4] - A[1] * A[3];
+    minor2[1] = A[0] * A[8] - A[2] * A[6];
+    minor2[2] = A[4] * A[8] - A[5] * A[7];
+    det = A[0] * minor2[2] - A[1] * (A[3] * A[8] - A[5] * A[6]) + A[2] * (A[3] * A[7] - A[4] * A[6]);
+    if (strict) return A[0] > 0 && minor2[0] > 0 && det > 0;
+    return A[0] >= 0 && A[4] >= 0 && A[8] >= 0 && minor2[0] >= 0 && minor2[1] >= 0 && minor2[2] >= 0 && det >= 0;
 }
 
-/* Symmetric, and positive definite (strict) or semi-definite: every principal minor. */
-static int inertia(ModelInstance *m, const char *name, const double *I, int strict) {
-    double scale = 1.0, minor2[3], det;
+/* An inertia matrix, as pus6.model.parameters checks one: symmetric, positive (semi-)definite, and its principal
+ * moments meet the triangle inequality (largest <= sum of the others, i.e. (tr/2) E - I semi-definite). */
+static int pus6_check_inertia(ModelInstance *m, const char *name, const double *I, int strict) {
+    double scale = 1.0, half_trace, slack[9];
     int r, c;
     for (r = 0; r < 9; r++) scale = fmax(scale, fabs(I[r]));
     for (r = 0; r < 3; r++)
         for (c = 0; c < 3; c++)
-            if (fabs(I[3 * r + c] - I[3 * c + r]) > 1e-12 * scale) {
+            if (fabs(I[3 * r + c] - I[3 * c + r]) > PUS6_SYMMETRY_TOLERANCE * scale) {
                 log_message(m, fmi2Error, "logStatusError", "parameter %s must be symmetric: [%d,%d] = %.17g but [%d,%d] = %.17g",
                             name, r + 1, c + 1, I[3 * r + c], c + 1, r + 1, I[3 * c + r]);
                 return 1;
             }
-    minor2[0] = I[0] * I[4] - I[1] * I[3];
-    minor2[1] = I[0] * I[8] - I[2] * I[6];
-    minor2[2] = I[4] * I[8] - I[5] * I[7];
-    det = I[0] * minor2[2] - I[1] * (I[3] * I[8] - I[5] * I[6]) + I[2] * (I[3] * I[7] - I[4] * I[6]);
-    if (strict ? !(I[0] > 0 && minor2[0] > 0 && det > 0)
-               : !(I[0] >= 0 && I[4] >= 0 && I[8] >= 0 && minor2[0] >= 0 && minor2[1] >= 0 && minor2[2] >= 0 && det >= 0)) {
-        log_message(m, fmi2Error, "logStatusError", "parameter %s must be positive %sdefinite, got [[%g, %g, %g], [%g, %g, %g], [%g, %g, %g]]",
-                    name, strict ? "" : "semi-", I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8]);
+    half_trace = 0.5 * (I[0] + I[4] + I[8] + PUS6_TRIANGLE_TOLERANCE * scale);
+    for (r = 0; r < 9; r++) slack[r] = (r % 4 == 0 ? half_trace : 0.0) - I[r];
+    if (!pus6_definite(I, strict)) {
+        log_message(m, fmi2Error, "logStatusError", "parameter %s must be positive %sdefinite, got [[%g, %g, %g], [%g, %g, %g], "
+                    "[%g, %g, %g]]", name, strict ? "" : "semi-", I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8]);
+        return 1;
+    }
+    if (!pus6_definite(slack, 0)) {
+        log_message(m, fmi2Error, "logStatusError", "parameter %s violates the triangle inequality of principal moments, got "
+                    "[[%g, %g, %g], [%g, %g, %g], [%g, %g, %g]]", name, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8]);
         return 1;
     }
     return 0;
 }
 
-/* The checks of pus6.MechanismParameters on the FMU's mechanism parameters (the reach of the
+/* One rule of mechanism_rules.h (pus6.model.parameters.MECHANISM_RULES): 0 if the
+ * FMU's parameter meets it, else 1 with pus6's message naming the parameter and its value. */
+static int pus6_check_mechanism_rule(ModelInstance *m, const Pus6MechanismRule *rule) {
+    const double *v = m->data.real + rule->vr;
+    double norm = 0.0;
+    int i;
+    switch (rule->demand) {
+    case PUS6_DEMAND_POSITIVE:
+    case PUS6_DEMAND_NON_NEGATIVE:
+        if (isfinite(*v) && (rule->demand == PUS6_DEMAND_POSITIVE ? *v > 0.0 : *v >= 0.0)) return 0;
+        log_message(m, fmi2Error, "logStatusError", "parameter %s must be %s and finite, got %.17g", rule->name,
+                    rule->demand == PUS6_DEMAND_POSITIVE ? "positive" : "non-negative", *v);
+        return 1;
+    case PUS6_DEMAND_POSITIVE_DEFINITE:
+    case PUS6_DEMAND_POSITIVE_SEMI_DEFINITE:
+        return pus6_check_inertia(m, rule->name, v, rule->demand == PUS6_DEMAND_POSITIVE_DEFINITE);
+    case PUS6_DEMAND_UNIT_VECTOR:
+        for (i = 0; i < rule->size; i++) norm += v[i] * v[i];
+        norm = sqrt(norm);
+        if (fabs(norm - 1.0) <= PUS6_UNIT_TOLERANCE) return 0;
+        log_message(m, fmi2Error, "logStatusError", "parameter %s must be a unit vector, got norm %.17g", rule->name, norm);
+        return 1;
+    case PUS6_DEMAND_BELOW:
+        if (*v < m->data.real[rule->other_vr]) return 0;
+        log_message(m, fmi2Error, "logStatusError", "%s must satisfy %s < %s, got %g, %g", rule->subject, rule->name,
+                    rule->other, *v, m->data.real[rule->other_vr]);
+        return 1;
+    default:
+        log_message(m, fmi2Error, "logStatusError", "internal error: parameter %s has an unknown rule %d", rule->name,
+                    rule->demand);
+        return 1;
+    }
+}
+
+/* The checks of pus6.MechanismParameters on the FMU's mechanism parameters, in pus6's order (the reach of the
  * home pose is checked with check_pose). */
 static int check_mechanism_parameters(ModelInstance *m) {
-    const double *s = PUS6_R(rail_axis);
-    double norm = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
-    if (positive(m, "link_length", *PUS6_R(link_length), 1) || positive(m, "platform_mass", *PUS6_R(platform_mass), 1) ||
-        positive(m, "slider_mass", *PUS6_R(slider_mass), 1) || positive(m, "link_mass", *PUS6_R(link_mass), 1) ||
-        positive(m, "link_inertia_transverse", *PUS6_R(link_inertia_transverse), 1) ||
-        positive(m, "link_inertia_axial", *PUS6_R(link_inertia_axial), 0) || positive(m, "payload_mass", *PUS6_R(payload_mass), 0) ||
-        inertia(m, "platform_inertia", PUS6_R(platform_inertia), 1) || inertia(m, "payload_inertia", PUS6_R(payload_inertia), 0))
-        return 1;
-    if (fabs(norm - 1.0) > 1e-9) {
-        log_message(m, fmi2Error, "logStatusError", "parameter rail_axis must be a unit vector, got norm %.17g", norm);
-        return 1;
-    }
-    if (!(*PUS6_R(stroke_min) < *PUS6_R(stroke_max))) {
-        log_message(m, fmi2Error, "logStatusError", "stroke limits must satisfy stroke_min < stroke_max, got %g, %g",
-                    *PUS6_R(stroke_min), *PUS6_R(stroke_max));
-        return 1;
-    }
+    int k;
+    for (k = 0; k < PUS6_N_MECHANISM_RULES; k++)
+        if (pus6_check_mechanism_rule(m, &PUS6_MECHANISM_RULES[k])) return 1;
     return 0;
 }
 

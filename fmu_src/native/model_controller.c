@@ -1,16 +1,20 @@
 /*
  * model_controller.c -- the native Pus6Controller FMU: every controller_kind of the Python FMU.
  *
- * Kind 0, the digital ADE-NFTSM: the law of pus6.control.DigitalAdeNftsm.sample (all three
- * digital ingredients on, gains from pus6.control.design_gains). Kinds 1-4, the continuous
- * designs held by the zero-order hold (pus6.control.Controller.sample): 1 ADE-NFTSM (estimate
- * advanced by one explicit-Euler step), 2 NFTSM, 3 computed-torque PD, 4 boundary-layer SMC.
- * Every kind may carry the force limit (pus6.control.ForceLimited). Every formula in C is
- * generated from pus6.control.kernels (controller_generated.c, see pus6/codegen/controller.py).
- * Written here by hand: the parameter checks with messages (those of pus6's gain validation,
- * in the same order), the dispatch on the kind, and the two Newton loops of kind 0 around the
- * generated steps, which stop at the same iterate as pus6.control.kernels.reaching_target and
- * acceleration_for (same maximum counts, same exit on convergence).
+ * The kinds are those of pus6.control.registry.CONTROLLER_KINDS, in its order, as the generated
+ * controller_config.h lists them (pus6/codegen/headers.py): each with the rules of its gain
+ * parameters and, but for the digital ADE-NFTSM, its continuous law. The digital ADE-NFTSM
+ * (PUS6_KIND_DIGITAL_ADE_NFTSM): the law of pus6.control.DigitalAdeNftsm.sample (all three digital
+ * ingredients on, gains from pus6.control.design_gains). Every other kind: its continuous law held
+ * by the zero-order hold (pus6.control.Controller.sample), an adaptive one's estimate advanced by
+ * one explicit-Euler step. Every kind may carry the force limit (pus6.control.ForceLimited).
+ * Every formula in C is generated from pus6's kernels (controller_generated.c, see
+ * pus6/codegen/controller.py), every rule, limit and table from its Python definitions
+ * (controller_config.h, mechanism_rules.h). Written here by hand: the loops over those tables (the
+ * gain checks with pus6's messages, the call of a kind's law), and the two Newton loops of the
+ * digital law around the generated steps, which stop at the same iterate as
+ * pus6.control.kernels.reaching_target and acceleration_for (same maximum counts, same exit on
+ * convergence).
  *
  * Feedback (parameter feedback): 0 the state inputs x, x_dot; 1 the encoder readings d_meas, as
  * pus6.hardware.PoseEstimator: a delay line of delay_samples steps, the pose by the generated
@@ -36,62 +40,14 @@
 #include "casadi_call.h"
 #include "controller_generated.h"
 #include "mechanism_constants.h"
+#include "mechanism_rules.h"
 #include "mechanism_checks.h"
-
-/* pus6.control.kernels.REACHING_ITERATIONS and ACCELERATION_ITERATIONS (checked by the tests). */
-#define REACHING_ITERATIONS 60
-#define ACCELERATION_ITERATIONS 100
-/* pus6.hardware.sensing.FK_ITERATIONS and FK_TOLERANCE (checked by the tests). */
-#define FK_ITERATIONS 50
-#define FK_TOLERANCE 1e-12
-/* controller_kind (fmu_src/controller.py KINDS). */
-enum { KIND_DIGITAL, KIND_ADE, KIND_NFTSM, KIND_PD, KIND_SMC, N_KINDS };
+#include "controller_config.h"
 
 #define R(name) (m->data.real + VR_##name)
+#define COUNT(array) ((int)(sizeof(array) / sizeof((array)[0])))
 
 /* ---------------------------------------------------------------------- parameters */
-/* One check of pus6's gain validation (pus6.control._validation.axis_gain and the NFTSM's
- * phi1 > phi2) on a 6-vector parameter: every element in (lower, upper), [lower, upper) when
- * lower_inclusive; or, when `other` is set, every element greater than that of `other`. */
-typedef struct {
-    const char *name;   /* FMU parameter, e.g. "ade_r1" */
-    int vr;             /* value reference of its first element */
-    double lower, upper;
-    int lower_inclusive;
-    const char *other;  /* NULL, or the parameter this one must exceed */
-    int other_vr;
-} GainRule;
-
-#define GAIN(name, lower, upper) {#name, VR_##name, lower, upper, 0, NULL, 0}
-#define GAIN_NONNEGATIVE(name) {#name, VR_##name, 0.0, INFINITY, 1, NULL, 0}
-#define GAIN_ABOVE(name, other) {#name, VR_##name, 0.0, 0.0, 0, #other, VR_##other}
-/* The surface and reaching gains of pus6.control.nftsm._validate_nftsm, in its order. */
-#define NFTSM_GAINS(p)                                                                                          \
-    GAIN(p##_r1, 0.0, INFINITY), GAIN(p##_r2, 0.0, INFINITY), GAIN(p##_phi2, 1.0, 2.0), GAIN(p##_phi1, 1.0, INFINITY), \
-        GAIN_ABOVE(p##_phi1, p##_phi2), GAIN(p##_k1, 0.0, 1.0), GAIN(p##_delta, 0.0, 1.0)
-
-/* Kind 0: AdeNftsmParameters without k2 and k3 (the pole placement gives them); after the period,
- * the design of pus6.control.design_gains. */
-static const GainRule DIGITAL_RULES[] = {NFTSM_GAINS(digital), GAIN(digital_k4, 0.0, INFINITY)};
-static const GainRule DESIGN_RULES[] = {GAIN(digital_bandwidth, 0.0, INFINITY), GAIN(digital_damping, 0.0, INFINITY)};
-/* AdeNftsmParameters. */
-static const GainRule ADE_RULES[] = {NFTSM_GAINS(ade), GAIN(ade_k3, 0.0, INFINITY), GAIN(ade_k4, 0.0, INFINITY),
-                                     GAIN(ade_k2, 0.0, INFINITY)};
-/* NftsmParameters. */
-static const GainRule NFTSM_RULES[] = {NFTSM_GAINS(nftsm), GAIN(nftsm_k3, 0.0, INFINITY), GAIN(nftsm_k4, 0.0, INFINITY)};
-/* ComputedTorqueParameters. */
-static const GainRule PD_RULES[] = {GAIN(pd_kp, 0.0, INFINITY), GAIN(pd_kd, 0.0, INFINITY)};
-/* BoundaryLayerSmcParameters. */
-static const GainRule SMC_RULES[] = {GAIN(smc_lam, 0.0, INFINITY), GAIN(smc_K, 0.0, INFINITY), GAIN(smc_phi, 0.0, INFINITY),
-                                     GAIN_NONNEGATIVE(smc_eta)};
-
-#define COUNT(array) ((int)(sizeof(array) / sizeof((array)[0])))
-static const struct {
-    const GainRule *rules;
-    int n;
-} KIND_RULES[N_KINDS] = {{DIGITAL_RULES, COUNT(DIGITAL_RULES)}, {ADE_RULES, COUNT(ADE_RULES)},
-                         {NFTSM_RULES, COUNT(NFTSM_RULES)}, {PD_RULES, COUNT(PD_RULES)}, {SMC_RULES, COUNT(SMC_RULES)}};
-
 /* `v` as Python's repr writes a float (the shortest digits that read back as `v`, exponent
  * form below 1e-4 and from 1e16), as pus6's messages show values. */
 static const char *float_text(char *text, size_t size, double v) {
@@ -119,34 +75,43 @@ static const char *float_text(char *text, size_t size, double v) {
     return text;
 }
 
-static int check_rule(ModelInstance *m, const GainRule *rule) {
+/* One rule of pus6's gain validation (Pus6GainRule of controller_config.h): every element finite and within
+ * the bounds, then, with `other`, greater than that parameter's element; pus6's message for the first that
+ * is not. 0 if all are. */
+static int check_rule(ModelInstance *m, const Pus6GainRule *rule) {
     const double *v = m->data.real + rule->vr;
     char value[40], other[40];
     int i;
     for (i = 0; i < 6; i++) {
-        if (rule->other) {
-            double w = m->data.real[rule->other_vr + i];
-            if (v[i] > w) continue;
-            log_message(m, fmi2Error, "logStatusError",
-                        "phi1 must be greater than phi2 on every axis (non-singular fast terminal surface); "
-                        "%s[%d] = %s <= %s[%d] = %s", rule->name, i + 1, float_text(value, sizeof value, v[i]), rule->other,
-                        i + 1, float_text(other, sizeof other, w));
+        float_text(value, sizeof value, v[i]);
+        if (!isfinite(v[i])) {
+            log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be finite, got %s", rule->name, i + 1,
+                        value);
             return 1;
         }
-        if (rule->lower_inclusive ? v[i] >= rule->lower : v[i] > rule->lower) {
-            if (v[i] < rule->upper) continue;
-            log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be < %g, got %s", rule->name, i + 1,
-                        rule->upper, float_text(value, sizeof value, v[i]));
-        } else {
+        if (!(rule->lower_inclusive ? v[i] >= rule->lower : v[i] > rule->lower)) {
             log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be %s %g, got %s", rule->name, i + 1,
-                        rule->lower_inclusive ? ">=" : ">", rule->lower, float_text(value, sizeof value, v[i]));
+                        rule->lower_inclusive ? ">=" : ">", rule->lower, value);
+            return 1;
         }
+        if (!(rule->upper_inclusive ? v[i] <= rule->upper : v[i] < rule->upper)) {
+            log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be %s %g, got %s", rule->name, i + 1,
+                        rule->upper_inclusive ? "<=" : "<", rule->upper, value);
+            return 1;
+        }
+    }
+    for (i = 0; rule->other && i < 6; i++) {
+        double w = m->data.real[rule->other_vr + i];
+        if (v[i] > w) continue;
+        log_message(m, fmi2Error, "logStatusError", "%s must be greater than %s on every axis (%s); %s[%d] = %s <= %s[%d] = %s",
+                    rule->gain, rule->other_gain, rule->why, rule->name, i + 1, float_text(value, sizeof value, v[i]),
+                    rule->other, i + 1, float_text(other, sizeof other, w));
         return 1;
     }
     return 0;
 }
 
-static int check_rules(ModelInstance *m, const GainRule *rules, int n) {
+static int check_rules(ModelInstance *m, const Pus6GainRule *rules, int n) {
     int k;
     for (k = 0; k < n; k++)
         if (check_rule(m, &rules[k])) return 1;
@@ -163,7 +128,7 @@ static int reaching(ModelInstance *m, const double *s, const double *hg, double 
         double *out_start[] = {&value, &a, &b, &outside, &u, &target};
         if (PUS6_CALL(reaching_start, in_start, out_start)) return 1;
         if (outside != 0.0) {
-            for (it = 0; it < REACHING_ITERATIONS; it++) {
+            for (it = 0; it < PUS6_REACHING_ITERATIONS; it++) {
                 double u_next;
                 const double *in[] = {&u, &a, &b, &R(digital_k1)[i], &target};
                 double *out[] = {&u_next, &converged};
@@ -189,7 +154,7 @@ static int acceleration(ModelInstance *m, const double *e1, const double *e2, do
         const double *in_start[] = {&e1[i], &e2[i], &h, &target[i], gains[0], gains[1], gains[2], gains[3]};
         double *out_start[] = {&w, &tol, &lo, &hi};
         if (PUS6_CALL(acceleration_start, in_start, out_start)) return 1;
-        for (it = 0; it < ACCELERATION_ITERATIONS; it++) {
+        for (it = 0; it < PUS6_ACCELERATION_ITERATIONS; it++) {
             double w_next, lo_next, hi_next;
             const double *in[] = {&w, &lo, &hi, &e1[i], &e2[i], &h, &target[i], &tol, gains[0], gains[1], gains[2], gains[3]};
             double *out[] = {&w_next, &lo_next, &hi_next, &converged};
@@ -204,8 +169,9 @@ static int acceleration(ModelInstance *m, const double *e1, const double *e2, do
     return 0;
 }
 
-/* ---------------------------------------------------------------------- kind 0 */
-/* The pole placement of pus6.control.DigitalAdeNftsmParameters.for_period (after the gains). */
+/* ---------------------------------------------------------------------- the digital ADE-NFTSM */
+/* The pole placement of pus6.control.DigitalAdeNftsmParameters.for_period (after the gains and the
+ * design values, checked by the kind's rules). */
 static fmi2Status digital_initialise(ModelInstance *m) {
     double K[6];
     int i;
@@ -215,7 +181,6 @@ static fmi2Status digital_initialise(ModelInstance *m) {
                     float_text(text, sizeof text, *R(period)));
         return fmi2Error;
     }
-    if (check_rules(m, DESIGN_RULES, COUNT(DESIGN_RULES))) return fmi2Error;
     {
         const double *in[] = {R(period), R(digital_bandwidth), R(digital_damping), R(digital_r2), R(digital_phi2),
                               R(digital_k1), R(digital_k4), R(digital_delta)};
@@ -261,38 +226,38 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
     return fmi2OK;
 }
 
-/* ---------------------------------------------------------------------- kinds 1-4 */
-/* The continuous laws of pus6.control (nftsm.py, baselines.py) at the sample: tau (before the
- * limit), s and the estimate they used; kind 1 then advances its estimate by h times its
- * derivative (pus6.control.Controller.sample). Any step size, as the Python FMU. */
+/* ---------------------------------------------------------------------- the continuous laws */
+/* The kind's continuous law (Pus6Law of controller_config.h) at the sample: tau (before the limit), s and
+ * the estimate it used; an adaptive law then advances its estimate by h times its derivative
+ * (pus6.control.Controller.sample). Any step size, as the Python FMU. */
 static fmi2Status continuous_step(ModelInstance *m, double h, double *tau, double *s, double *q) {
-    static const double zeros[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    double parts[18], e1[6], e2[6], derivative[6];
-    int kind = m->data.state.kind, exact = m->data.state.exact, i, failed;
+    const Pus6Law *law = PUS6_KINDS[m->data.state.kind].law;
+    const double *in[5 + 1 + PUS6_MAX_LAW_GAINS + 1];
+    double fixed[PUS6_MAX_LAW_GAINS][6], derivative[6];
+    double *out[] = {tau, NULL, s, NULL, NULL, derivative}; /* tau, parts, s, e1, e2[, derivative] */
+    int n = 0, n_out = law->estimate ? 6 : 5, i, k, failed;
     for (i = 0; i < 6; i++) q[i] = m->data.state.estimate[i];
-    if (kind == KIND_ADE || kind == KIND_NFTSM) {
-        int ade = kind == KIND_ADE;
-        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), q,
-                              ade ? R(ade_r1) : R(nftsm_r1), ade ? R(ade_r2) : R(nftsm_r2),
-                              ade ? R(ade_phi1) : R(nftsm_phi1), ade ? R(ade_phi2) : R(nftsm_phi2),
-                              ade ? R(ade_k1) : R(nftsm_k1), ade ? R(ade_k2) : zeros, ade ? R(ade_k3) : R(nftsm_k3),
-                              ade ? R(ade_k4) : R(nftsm_k4), ade ? R(ade_delta) : R(nftsm_delta), R(rail_points)};
-        double *out[] = {tau, parts, s, e1, e2, derivative};
-        failed = exact ? PUS6_CALL(nftsm_law_exact, in, out) : PUS6_CALL(nftsm_law_paper, in, out);
-        if (!failed && ade) {
-            const double *in_step[] = {q, derivative, &h};
-            double *out_step[] = {m->data.state.estimate};
-            failed = PUS6_CALL(euler_step, in_step, out_step);
+    in[n++] = R(x_meas);
+    in[n++] = R(x_dot_meas);
+    in[n++] = R(x_d_used);
+    in[n++] = R(x_d_dot_used);
+    in[n++] = R(x_d_ddot_used);
+    if (law->estimate) in[n++] = q;
+    for (k = 0; k < law->n_gains; k++) {
+        if (law->gains[k].vr >= 0) {
+            in[n++] = m->data.real + law->gains[k].vr;
+        } else {
+            for (i = 0; i < 6; i++) fixed[k][i] = law->gains[k].value;
+            in[n++] = fixed[k];
         }
-    } else if (kind == KIND_PD) {
-        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(pd_kp), R(pd_kd), R(rail_points)};
-        double *out[] = {tau, parts, s, e1, e2};
-        failed = exact ? PUS6_CALL(computed_torque_law_exact, in, out) : PUS6_CALL(computed_torque_law_paper, in, out);
-    } else {
-        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used), R(smc_lam), R(smc_K), R(smc_phi),
-                              R(smc_eta), R(rail_points)};
-        double *out[] = {tau, parts, s, e1, e2};
-        failed = exact ? PUS6_CALL(smc_law_exact, in, out) : PUS6_CALL(smc_law_paper, in, out);
+    }
+    in[n++] = R(rail_points);
+    failed = m->data.state.exact ? pus6_call(law->exact, law->exact_work, in, n, out, n_out)
+                                 : pus6_call(law->paper, law->paper_work, in, n, out, n_out);
+    if (!failed && law->adaptive) {
+        const double *in_step[] = {q, derivative, &h};
+        double *out_step[] = {m->data.state.estimate};
+        failed = PUS6_CALL(euler_step, in_step, out_step);
     }
     return failed ? fmi2Error : fmi2OK;
 }
@@ -336,14 +301,14 @@ static fmi2Status forward_kinematics(ModelInstance *m, double t, const double *d
     double x[6], x_next[6], residual = INFINITY;
     int i, it;
     for (i = 0; i < 6; i++) x[i] = guess[i];
-    for (it = 0; it <= FK_ITERATIONS; it++) {
+    for (it = 0; it <= PUS6_FK_ITERATIONS; it++) {
         const double *in[] = {x, d, R(rail_points)};
         double *out[] = {x_next, &residual};
         if (PUS6_CALL(fk_newton_step, in, out)) return fmi2Error;
-        if (!isfinite(residual) || residual <= FK_TOLERANCE || it == FK_ITERATIONS) break;
+        if (!isfinite(residual) || residual <= PUS6_FK_TOLERANCE || it == PUS6_FK_ITERATIONS) break;
         for (i = 0; i < 6; i++) x[i] = x_next[i];
     }
-    if (!(residual <= FK_TOLERANCE)) {
+    if (!(residual <= PUS6_FK_TOLERANCE)) {
         log_message(m, fmi2Error, "logStatusError",
                     "Pus6Controller step at t = %.9g s: sensing: the encoder readings give no pose: Newton's method "
                     "from the previous pose %s (residual %g m after %d steps; this FMU has no continuation fallback)",
@@ -532,8 +497,9 @@ static fmi2Status supervisor_initialise(ModelInstance *m) {
 /* ---------------------------------------------------------------------- hooks */
 fmi2Status model_initialise(ModelInstance *m) {
     int kind = m->data.integer[VR_controller_kind], euler = m->data.integer[VR_euler_rates], i;
-    if (kind < 0 || kind >= N_KINDS) {
-        log_message(m, fmi2Error, "logStatusError", "parameter controller_kind must be 0..%d, got %d", N_KINDS - 1, kind);
+    if (kind < 0 || kind >= PUS6_N_KINDS) {
+        log_message(m, fmi2Error, "logStatusError", "parameter controller_kind must be 0..%d, got %d", PUS6_N_KINDS - 1,
+                    kind);
         return fmi2Error;
     }
     if (euler != 0 && euler != 1) {
@@ -549,8 +515,8 @@ fmi2Status model_initialise(ModelInstance *m) {
             return fmi2Error;
         }
     }
-    if (check_rules(m, KIND_RULES[kind].rules, KIND_RULES[kind].n)) return fmi2Error;
-    if (kind == KIND_DIGITAL && digital_initialise(m) != fmi2OK) return fmi2Error;
+    if (check_rules(m, PUS6_KINDS[kind].rules, PUS6_KINDS[kind].n_rules)) return fmi2Error;
+    if (kind == PUS6_KIND_DIGITAL_ADE_NFTSM && digital_initialise(m) != fmi2OK) return fmi2Error;
     for (i = 0; i < 6; i++) {
         double limit = R(force_limit)[i];
         char text[40];
@@ -589,7 +555,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     }
     if (supervise_step(m, t, h, next) != fmi2OK) return fmi2Error;
     status =
-        m->data.state.kind == KIND_DIGITAL ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
+        m->data.state.kind == PUS6_KIND_DIGITAL_ADE_NFTSM ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
     if (status != fmi2OK) return status;
     for (i = 0; i < 6; i++) failed |= !isfinite(tau[i]);
     if (failed) {
@@ -610,7 +576,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         R(s)[i] = s[i];
     }
     if (supervisor_finish(m, t, next, tau) != fmi2OK) return fmi2Error;
-    if (m->data.state.kind == KIND_DIGITAL)
+    if (m->data.state.kind == PUS6_KIND_DIGITAL_ADE_NFTSM)
         for (i = 0; i < 6; i++) m->data.state.estimate[i] = q[i];
     return fmi2OK;
 }

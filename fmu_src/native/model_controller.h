@@ -11,12 +11,13 @@
 #define SUPERVISOR_FORCE 18
 
 typedef struct {
-    double estimate[6]; /* dq_hat (m/s2, rad/s2), the internal state of kinds 0 and 1 (zeros otherwise):
-                           kind 0 after the last sample, kind 1 for the next one */
-    double k3[6], k2[6];/* kind 0: gains from the pole placement at initialisation */
+    double estimate[6]; /* dq_hat (m/s2, rad/s2), the internal state of the digital ADE-NFTSM and of an
+                           adaptive continuous law (zeros otherwise): the digital law's after the last
+                           sample, an adaptive law's for the next one */
+    double k3[6], k2[6];/* digital ADE-NFTSM: gains from the pole placement at initialisation */
     double limit[6];    /* force limits (N); inf = none */
     int exact;          /* 1: exact Euler-rate map, 0: the paper's */
-    int kind;           /* controller_kind (fmu_src/controller.py KINDS) */
+    int kind;           /* controller_kind: a law ID of controller_config.h (pus6.control.registry) */
     int supervised;     /* parameter supervisor: 1 on */
     double supervisor[SUPERVISOR_STATUS_SIZE]; /* its status after the last step (pus6.safety.kernels) */
     /* feedback 1 (encoders, pus6.hardware.PoseEstimator): the delay line of the last

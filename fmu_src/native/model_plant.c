@@ -7,8 +7,8 @@
  * wrench (Mechanism.integrate_held); the outputs d_dot, dq and jacobian_condition are
  * evaluated when read, each group only when one of its outputs is read (dq depends directly
  * on the inputs tau and wrench). What is written
- * here by hand is the FMU's bookkeeping: parameter checks with messages (mirroring
- * pus6.MechanismParameters and the Python FMU), the substep loop and the pose checks of
+ * here by hand is the FMU's bookkeeping: parameter checks with messages (those of
+ * pus6.MechanismParameters from the generated mechanism_rules.h), the substep loop and the pose checks of
  * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke).
  */
 #include <math.h>
@@ -17,6 +17,7 @@
 #include "fmi2_layer.h"
 #include "casadi_call.h"
 #include "mechanism_constants.h"
+#include "mechanism_rules.h"
 #include "plant_generated.h"
 /* check_pose stores the slider positions d of a valid pose (an output of the plant). */
 #define PUS6_STORE_SLIDER_POSITIONS(m, d) \

@@ -14,20 +14,22 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import math
 import subprocess
 import sys
-import time
 from collections import Counter
 from pathlib import Path
 
 from ..errors import InputError
+from ..fmi import FMU_FILES, fmu_parameters
 from ..results.folders import prepare_folder, remove_if_empty
 from ..sim.interrupt import StopRequest
 from ..sweeps.engine import RUNS_FOLDER, SweepOutcome, run_sweep
+from ..sweeps.plots import save_summary_figures
 from ..sweeps.runner import Engine
 from ..sweeps.spec import SweepSpec, load_sweep
 from ..sweeps.table import CSV, JOURNAL, PARQUET, TABLE_FILES
+from .common import positive_int
+from .progress import SweepProgress
 
 __all__ = ["add_sweep_command", "SWEEP_FILES"]
 
@@ -60,7 +62,7 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
                         help="keep the rows already in --out and run only the points not in them (by point hash)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="address of a running dask scheduler, e.g. tcp://host:8786 (default: a LocalCluster)")
-    parser.add_argument("--workers", type=_positive_int, metavar="N",
+    parser.add_argument("--workers", type=positive_int, metavar="N",
                         help="worker processes of the LocalCluster (default: the number of CPUs)")
     parser.add_argument("--keep-runs", action="store_true",
                         help=f"keep each run's results folder in DIR/{RUNS_FOLDER}/<point hash>/ (no figures)")
@@ -73,16 +75,6 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-plots", action="store_true", help="do not draw the summary figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(handler=_run)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
 
 
 def _output_folder(args: argparse.Namespace, spec: SweepSpec) -> tuple[Path, bool]:
@@ -101,8 +93,6 @@ def _engine(args: argparse.Namespace, spec: SweepSpec, out: Path) -> Engine:
         if args.fmu_dir is not None:
             raise InputError("--fmu-dir needs --fmu python or --fmu native")
         return Engine()
-    from ..fmi.cosim import FMU_FILES, fmu_parameters
-
     for scenario in spec.scenarios:
         base = spec.base(scenario)
         if base.mode != "sampled":
@@ -130,37 +120,6 @@ def _build_fmus(kind: str, folder: Path) -> None:
         raise InputError(f"building the {kind} FMUs failed: " + " | ".join(tail))
 
 
-class _SweepProgress:
-    """The progress bar of ``pus6 run`` with the count of runs done and failed as its label, and
-    the time left from the rate of the rows since the first one (the cluster's start and the
-    first runs' loading of the compiled kernels do not count)."""
-
-    def __init__(self) -> None:
-        from .main import _ProgressBar
-
-        self._new_bar = lambda: _ProgressBar("sweep")
-        self.bar = self._new_bar()
-        self._finished = 0
-        self._first: tuple[float, int] | None = None  # (time, rows) at the first row of this bar
-
-    def __call__(self, finished: int, failed: int, total: int) -> None:
-        if finished < self._finished:  # the next sweep of several (pus6 tune): a bar of its own
-            self.bar.close()
-            self.bar = self._new_bar()
-            self._first = None
-        self._finished = finished
-        now = time.monotonic()
-        if self._first is None:
-            self._first = (now, finished)
-        since, rows = now - self._first[0], finished - self._first[1]
-        left = since / rows * (total - finished) if rows > 0 else math.nan
-        self.bar.label = f"sweep: {finished}/{total} runs, {failed} failed"
-        self.bar(finished / total if total else 1.0, left)
-
-    def close(self) -> None:
-        self.bar.close()
-
-
 def _summary(outcome: SweepOutcome, out: Path) -> str:
     statuses = Counter(row["status"] for row in outcome.table.rows)
     rate = f", {outcome.run / outcome.seconds:.2f} runs/s" if outcome.run and outcome.seconds > 0 else ""
@@ -183,7 +142,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         engine = _engine(args, spec, out)
         (out / SWEEP_COPY).write_text(spec.text)
-        progress = None if args.quiet else _SweepProgress()
+        progress = None if args.quiet else SweepProgress()
         with StopRequest() as stop:
             try:
                 outcome = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
@@ -197,8 +156,6 @@ def _run(args: argparse.Namespace) -> int:
             remove_if_empty(out)
         raise
     if not args.no_plots and outcome.table.rows:
-        from ..sweeps.plots import save_summary_figures
-
         figures = save_summary_figures(outcome.table.rows, spec, out)
         print(f"figures: {', '.join(path.name for path in figures)}")
     print(_summary(outcome, out))

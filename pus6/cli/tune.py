@@ -20,7 +20,8 @@ from ..errors import InputError
 from ..results.folders import prepare_folder
 from ..sim.interrupt import StopRequest
 from ..sweeps.tune import DESIGN_SPACES, OBJECTIVES, Design, pareto_front, tune
-from .sweep import _positive_int, _SweepProgress
+from .common import positive_int
+from .progress import SweepProgress
 
 __all__ = ["add_tune_command", "TUNE_FILES"]
 
@@ -46,7 +47,7 @@ def add_tune_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="built-in scenario names or TOML files")
     parser.add_argument("--controller", choices=tuple(DESIGN_SPACES), default="digital-ade-nftsm",
                         help="controller kind to tune (default digital-ade-nftsm)")
-    parser.add_argument("--trials", type=_positive_int, default=16, help="designs sampled besides the defaults "
+    parser.add_argument("--trials", type=positive_int, default=16, help="designs sampled besides the defaults "
                         "(default 16)")
     parser.add_argument("--plants", type=int, default=4, help="perturbed plants besides each scenario's own "
                         "(default 4)")
@@ -59,7 +60,7 @@ def add_tune_command(commands: argparse._SubParsersAction) -> None:
                         "results/tune-<controller>-<date>-<time>")
     parser.add_argument("--resume", action="store_true", help="continue a tuning in --out (finished runs are kept)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="address of a running dask scheduler")
-    parser.add_argument("--workers", type=_positive_int, metavar="N", help="LocalCluster worker processes "
+    parser.add_argument("--workers", type=positive_int, metavar="N", help="LocalCluster worker processes "
                         "(default: the number of CPUs)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(handler=_run)
@@ -93,7 +94,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plants < 0:
         raise InputError(f"--plants must be >= 0, got {args.plants}")
     out, _ = prepare_folder(args.out, () if args.resume else TUNE_FILES)
-    progress = None if args.quiet else _SweepProgress()
+    progress = None if args.quiet else SweepProgress()
     with StopRequest() as stop:
         try:
             designs, outcomes = tune(args.scenarios, args.controller, out, trials=args.trials, plants=args.plants,

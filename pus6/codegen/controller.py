@@ -12,11 +12,14 @@ one-step-ahead accelerations (``acceleration_start`` and up to
 :func:`pus6.control.kernels.reaching_target` and :func:`~pus6.control.kernels.acceleration_for`
 with the same exits, around generated steps.
 
-The continuous designs (kinds 1 to 4) are one generated function each per Euler-rate map,
-``<law>_exact`` and ``<law>_paper`` of :func:`pus6.control.kernels.nftsm_law` (kinds 1 and
-2; the NFTSM with a zero estimate and ``k2 = 0``), :func:`~pus6.control.kernels.computed_torque_law`
-and :func:`~pus6.control.kernels.smc_law`, followed by ``clip_forces``; kind 1 advances its
-estimate with ``euler_step`` (:meth:`pus6.control.Controller.sample`).
+The continuous designs (kinds 1 to 4 and any kind registered later, each with its
+:class:`~pus6.control.registry.ContinuousLaw`) are one generated function per law and Euler-rate
+map, ``<law>_exact`` and ``<law>_paper`` (:func:`continuous_laws`: :func:`pus6.control.kernels.nftsm_law`
+for kinds 1 and 2, the NFTSM with a zero estimate and ``k2 = 0``,
+:func:`~pus6.control.kernels.computed_torque_law` and :func:`~pus6.control.kernels.smc_law`),
+followed by ``clip_forces``; an adaptive law (kind 1) advances its estimate with ``euler_step``
+(:meth:`pus6.control.Controller.sample`). ``controller_config.h`` (:mod:`pus6.codegen.headers`)
+tells the C model which law each kind calls with which gains.
 
 Encoder feedback (``feedback`` 1, :mod:`pus6.hardware.sensing_kernels`): ``fk_newton_step``
 (the C loop repeats it with the exits of :func:`pus6.model.kinematics.forward_kinematics_newton`),
@@ -29,6 +32,7 @@ import casadi
 import numpy
 
 from ..control import kernels
+from ..control.registry import CONTROLLER_KINDS, ContinuousLaw
 from ..hardware import sensing_kernels
 from ..model import kinematics
 from ..model.conditioning import homogenised_condition
@@ -36,13 +40,14 @@ from ..safety import kernels as safety_kernels
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
 
-__all__ = ["controller_functions"]
+__all__ = ["controller_functions", "continuous_laws"]
 
 
-def _function(name: str, inputs: dict[str, int], body) -> casadi.Function:
-    """A CasADi function of named vector inputs (sizes) whose outputs ``body`` computes."""
+def _function(name: str, inputs: dict[str, int], body, *modules: str) -> casadi.Function:
+    """A CasADi function of named vector inputs (sizes) whose outputs ``body`` computes; ``modules``:
+    kernel modules beyond :data:`~pus6.codegen.symbolic.KERNEL_MODULES` that ``body`` calls."""
     syms, values = zip(*(symbols(n, size) for n, size in inputs.items()))
-    with symbolic_kernels():
+    with symbolic_kernels(modules):
         outputs = body(*(v if len(v) > 1 else v[0] for v in values))
     names = list(outputs)
     return function(name, list(syms), [vector(outputs[n]) for n in names], list(inputs), names)
@@ -183,28 +188,37 @@ def _supervisor_functions() -> list[casadi.Function]:
     ]
 
 
-#: Inputs of every continuous law: the measured state and the reference.
-_SIGNALS = {"x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6}
-_OUTPUTS = ("tau", "parts", "s", "e1", "e2")
-#: Continuous law -> its further inputs (6-vectors, before the model) and its outputs.
-_LAWS = {
-    "nftsm_law": (("dq_hat", "r1", "r2", "phi1", "phi2", "k1", "k2", "k3", "k4", "delta"), _OUTPUTS + ("derivative",)),
-    "computed_torque_law": (("kp", "kd"), _OUTPUTS),
-    "smc_law": (("lam", "K", "phi", "eta"), _OUTPUTS),
-}
+def continuous_laws() -> dict[str, ContinuousLaw]:
+    """The continuous laws of the registered controller kinds by kernel name, in registry order
+    (kinds sharing a kernel, the ADE-NFTSM and the NFTSM, share its generated functions).
+
+    Raises
+    ------
+    ValueError
+        If two kinds have different kernels of the same name.
+    """
+    laws: dict[str, ContinuousLaw] = {}
+    for kind in CONTROLLER_KINDS.values():
+        if kind.law is None:
+            continue
+        name = kind.law.kernel.__name__
+        if name in laws and laws[name].kernel is not kind.law.kernel:
+            raise ValueError(f"controller kind {kind.name!r}: another kind's law kernel is also called {name!r}")
+        laws.setdefault(name, kind.law)
+    return laws
 
 
 def _continuous_laws(exact: bool) -> list[casadi.Function]:
-    """The kernels of :data:`_LAWS` for one Euler-rate map (suffix ``_exact`` or ``_paper``), on
-    the model ``mechanism`` without modelling error."""
+    """``<kernel>_exact`` or ``<kernel>_paper`` of every continuous law (:func:`continuous_laws`),
+    on the model ``mechanism`` without modelling error."""
     functions = []
-    for law, (names, outputs) in _LAWS.items():
+    for name, law in continuous_laws().items():
 
-        def body(*args, kernel=getattr(kernels, law), outputs=outputs):
+        def body(*args, law=law):
             *signals, mech = args
             ones = numpy.array([1.0, 1.0, 1.0], dtype=object)
-            return dict(zip(outputs, kernel(*signals, symbolic_packed(mech), exact, ones)))
+            return dict(zip(law.outputs, law.kernel(*signals, symbolic_packed(mech), exact, ones)))
 
-        inputs = {**_SIGNALS, **dict.fromkeys(names, 6), "mechanism": mechanism_size()}
-        functions.append(_function(f"{law}_{'exact' if exact else 'paper'}", inputs, body))
+        inputs = {**dict.fromkeys(law.inputs, 6), "mechanism": mechanism_size()}
+        functions.append(_function(f"{name}_{'exact' if exact else 'paper'}", inputs, body, law.kernel.__module__))
     return functions

@@ -192,8 +192,10 @@ _SCALAR_OPS = {"select": _select, "both": _both, "is_finite": _is_finite, "copys
 
 
 @contextlib.contextmanager
-def symbolic_kernels() -> Iterator[None]:
-    """Within this context the kernels of :data:`KERNEL_MODULES` evaluate on ``SX`` scalars.
+def symbolic_kernels(modules: Sequence[str] = ()) -> Iterator[None]:
+    """Within this context the kernels of :data:`KERNEL_MODULES` and ``modules`` (e.g. the module of
+    a controller kind's law added to :data:`pus6.control.registry.CONTROLLER_KINDS`) evaluate on
+    ``SX`` scalars.
 
     Raises
     ------
@@ -204,7 +206,7 @@ def symbolic_kernels() -> Iterator[None]:
         raise RuntimeError("symbolic evaluation needs the plain-Python kernels: set NUMBA_DISABLE_JIT=1")
     scalar_ops = importlib.import_module("pus6.model.scalar_ops")
     saved_ops = {name: getattr(scalar_ops, name) for name in _SCALAR_OPS}
-    modules = [importlib.import_module(name) for name in KERNEL_MODULES]
+    modules = [importlib.import_module(name) for name in dict.fromkeys((*KERNEL_MODULES, *modules))]
     saved_np = [module.np for module in modules]
     simplifying = casadi.GlobalOptions.getSimplificationOnTheFly()
     try:

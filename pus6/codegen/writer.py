@@ -5,9 +5,12 @@ Usage::
     python -m pus6.codegen --out DIR [--fmus plant,controller,scenario,loop]
 
 For each FMU (and ``loop``, the C kernels of the compiled in-process loop) it writes
-``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no dependencies but libm). The
-kernels must run as plain Python for the symbolic evaluation, so the command re-runs itself
-with ``NUMBA_DISABLE_JIT=1`` when that is not set.
+``DIR/<fmu>_generated.c`` and ``DIR/<fmu>_generated.h`` (C99, no dependencies but libm), and the
+headers of :data:`HEADERS` (pus6's constants, rules and controller kinds). The kernels must run as
+plain Python for the symbolic evaluation, so the command re-runs itself with
+``NUMBA_DISABLE_JIT=1`` when that is not set; ``--kinds module:name,...`` has that process register
+the controller kinds added to :data:`pus6.control.registry.CONTROLLER_KINDS` in this one
+(:meth:`~pus6.control.registry.ControllerKinds.register_from`).
 """
 
 from __future__ import annotations
@@ -19,40 +22,34 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import casadi
+
+from ..control.registry import CONTROLLER_KINDS
+from .controller import controller_functions
+from .headers import controller_config_header, mechanism_rules_header
+from .loop import loop_functions
+from .plant import constants_header, plant_functions, pose_check_functions
+from .scenario import scenario_functions
+
 __all__ = ["main", "generate", "generate_all", "FUNCTIONS"]
 
 
-def _plant():
-    from .plant import plant_functions
-
-    return plant_functions()
-
-
-def _controller():
-    from .controller import controller_functions
-    from .plant import pose_check_functions
-
+def _controller() -> list:
     return [*controller_functions(), *pose_check_functions()]
 
 
-def _scenario():
-    from .scenario import scenario_functions
-
-    return scenario_functions()
-
-
-def _loop():
-    from .loop import loop_functions
-
-    return loop_functions()
-
-
-#: FMUs whose C model checks poses: they get ``mechanism_constants.h`` (pus6's limits).
-WITH_CONSTANTS = {"plant", "controller"}
+#: FMU name -> the headers written for its C model from pus6's Python definitions: file name ->
+#: its text. The models that check poses get pus6's limits and the mechanism's rules; the
+#: controller its kinds (:mod:`pus6.codegen.headers`).
+HEADERS: dict[str, dict[str, Callable[[], str]]] = {
+    "plant": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header},
+    "controller": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header,
+                   "controller_config.h": controller_config_header},
+}
 
 #: FMU name -> the functions its C model calls; ``loop``: the compiled loop's (:mod:`pus6.codegen.loop`).
 FUNCTIONS: dict[str, Callable[[], list]] = {
-    "plant": _plant, "controller": _controller, "scenario": _scenario, "loop": _loop,
+    "plant": plant_functions, "controller": _controller, "scenario": scenario_functions, "loop": loop_functions,
 }
 
 
@@ -78,17 +75,10 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
     unknown = [n for n in names if n not in FUNCTIONS]
     if unknown:
         raise ValueError(f"unknown FMU name(s) {unknown}; choose from {list(FUNCTIONS)}")
+    headers = {header: text for n in names for header, text in HEADERS.get(n, {}).items()}
     if os.environ.get("NUMBA_DISABLE_JIT") != "1":
-        env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-        command = [sys.executable, "-m", "pus6.codegen", "--out", str(out), "--fmus", ",".join(names)]
-        result = subprocess.run(command, env=env, capture_output=True, text=True)
-        if result.returncode != 0:
-            raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
-        return [out / f"{n}_generated.{ext}" for n in names for ext in ("c", "h")] + (
-            [out / "mechanism_constants.h"] if set(names) & WITH_CONSTANTS else []
-        )
-    import casadi
-
+        _generate_in_child(out, names)
+        return [out / f"{n}_generated.{ext}" for n in names for ext in ("c", "h")] + [out / h for h in headers]
     paths = []
     for name in names:
         generator = casadi.CodeGenerator(
@@ -98,12 +88,31 @@ def generate_all(out: Path, names: Sequence[str]) -> list[Path]:
             generator.add(function)
         generator.generate(str(out) + os.sep)
         paths += [out / f"{name}_generated.c", out / f"{name}_generated.h"]
-        if name in WITH_CONSTANTS:
-            from .plant import constants_header
-
-            (out / "mechanism_constants.h").write_text(constants_header())
-            paths.append(out / "mechanism_constants.h")
+    for header, text in headers.items():
+        (out / header).write_text(text())
+        paths.append(out / header)
     return paths
+
+
+def _generate_in_child(out: Path, names: Sequence[str]) -> None:
+    """``python -m pus6.codegen`` for ``names`` in a child process with ``NUMBA_DISABLE_JIT=1``, which
+    registers the controller kinds added in this process (their modules on its ``PYTHONPATH``)."""
+    added = CONTROLLER_KINDS.extensions()
+    sources = [f"{kind.sample.__module__}:{kind.name}" for kind in added]
+    roots = dict.fromkeys(str(_import_root(kind.sample.__module__)) for kind in added)
+    path = os.pathsep.join([*roots, *filter(None, [os.environ.get("PYTHONPATH")])])
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", **({"PYTHONPATH": path} if path else {})}
+    command = [sys.executable, "-m", "pus6.codegen", "--out", str(out), "--fmus", ",".join(names)]
+    command += ["--kinds", ",".join(sources)] if sources else []
+    result = subprocess.run(command, env=env, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
+
+
+def _import_root(module: str) -> Path:
+    """The folder from which ``module`` (imported in this process) is imported by its name."""
+    file = Path(sys.modules[module].__file__).resolve()
+    return file.parents[module.count(".") + (file.name == "__init__.py")]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -116,9 +125,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--fmus", default=",".join(FUNCTIONS), help=f"comma-separated FMU names (default {','.join(FUNCTIONS)})"
     )
+    parser.add_argument("--kinds", default="", help="controller kinds to register first: comma-separated module:name")
     args = parser.parse_args(argv)
     names = [n.strip() for n in args.fmus.split(",") if n.strip()]
     try:
+        for source in filter(None, (s.strip() for s in args.kinds.split(","))):
+            module, _, name = source.partition(":")
+            CONTROLLER_KINDS.register_from(module, name)
         for path in generate_all(args.out, names):
             print(path)
     except (ValueError, RuntimeError) as exc:

@@ -9,6 +9,9 @@ zero-order hold at period ``h``). Controllers use the nominal mechanism model.
 * Baselines: :class:`ComputedTorquePD`, :class:`BoundaryLayerSmc`, :class:`Nftsm`.
 * :class:`ForceLimited` – per-actuator force saturation around any controller.
 * :func:`lumped_uncertainty` – the true ``dq`` of Eq. 31 that the estimate tracks.
+* :mod:`pus6.control.registry` – the controller kinds (``CONTROLLER_KINDS``): what the scenario
+  reader, the compiled loop (:mod:`pus6.control.sampled`), the code generator and the FMUs know of
+  each kind.
 
 Examples
 --------
@@ -22,7 +25,7 @@ Examples
 (6,)
 """
 
-from .base import Controller, ControllerOutput, NominalModel, Reference
+from .base import Controller, ControllerOutput, ForceLimited, NominalModel, Reference
 from .baselines import (
     BoundaryLayerSmc,
     BoundaryLayerSmcParameters,
@@ -32,7 +35,6 @@ from .baselines import (
 from .digital import DigitalAdeNftsm, DigitalAdeNftsmParameters, design_gains, implicit_reaching
 from .functions import fal, sat, sig
 from .nftsm import AdeNftsm, AdeNftsmParameters, Nftsm, NftsmParameters, surface
-from .saturation import ForceLimited
 from .uncertainty import lumped_uncertainty
 
 __all__ = [

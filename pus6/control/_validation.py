@@ -8,6 +8,8 @@ parameter and the offending value.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -73,6 +75,65 @@ def axis_gain(
     return arr
 
 
+@dataclasses.dataclass(frozen=True)
+class GainRule:
+    """The bounds one gain must meet on every axis: the data of a parameter class's checks.
+
+    The parameter classes check their gains with :func:`check_gains` over their ``RULES``; the
+    native controller FMU gets the same rules as generated C tables
+    (:mod:`pus6.codegen.headers`), so both refuse the same values with the same wording.
+
+    Attributes
+    ----------
+    name : str
+        The gain (a field of the parameter class).
+    lower, upper : float or None
+        Bounds (the gain's unit); ``None`` for none. By default the gain must be > 0.
+    lower_inclusive, upper_inclusive : bool
+        Whether the bounds themselves are allowed.
+    above : str or None
+        Another gain, checked before this one, that this one must exceed on every axis.
+    why : str
+        Why it must exceed ``above`` (shown in the message).
+    """
+
+    name: str
+    lower: float | None = 0.0
+    upper: float | None = None
+    lower_inclusive: bool = False
+    upper_inclusive: bool = False
+    above: str | None = None
+    why: str = ""
+
+    def check(self, value: ArrayLike, other: np.ndarray | None = None) -> np.ndarray:
+        """``value`` validated (:func:`axis_gain`) and, with ``above``, compared with ``other``
+        (that gain, already validated); a read-only array of shape (6,)."""
+        arr = axis_gain(self.name, value, lower=self.lower, upper=self.upper, lower_inclusive=self.lower_inclusive,
+                        upper_inclusive=self.upper_inclusive)
+        if self.above is not None:
+            bad = np.flatnonzero(arr <= other)
+            if bad.size:
+                raise ParameterError(
+                    f"{self.name} must be greater than {self.above} on every axis ({self.why}); "
+                    f"axis {bad.tolist()} has {self.name} = {arr[bad].tolist()} <= {self.above} = {other[bad].tolist()}"
+                )
+        return arr
+
+
+def check_gains(params: object, rules: tuple[GainRule, ...]) -> None:
+    """Validate the gains of a frozen parameter dataclass by ``rules``, in their order, and
+    replace each by its read-only (6,) array.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first gain that breaks its rule and its value.
+    """
+    for rule in rules:
+        other = getattr(params, rule.above) if rule.above is not None else None
+        object.__setattr__(params, rule.name, rule.check(getattr(params, rule.name), other))
+
+
 def positive_scalar(name: str, value: float, *, allow_inf: bool = False) -> float:
     """Validate a strictly positive scalar (e.g. a sampling period in s), finite unless
     ``allow_inf`` (e.g. an ideal, infinitely fast current loop)."""
@@ -93,8 +154,6 @@ class ArrayFieldsEq:
     __hash__ = None  # type: ignore[assignment]
 
     def __eq__(self, other: object) -> bool:
-        import dataclasses
-
         if type(other) is not type(self):
             return NotImplemented
         for f in dataclasses.fields(self):

@@ -16,7 +16,8 @@ zero-order hold of the continuous design with one explicit-Euler step of the int
 state (``state + h * derivative``); a digital controller overrides it.
 
 Controllers use a *model* of the mechanism (normally the nominal one, without modelling
-error, ``Mechanism.nominal()``) through :class:`NominalModel`.
+error, ``Mechanism.nominal()``) through :class:`NominalModel`. :class:`ForceLimited` (what
+:meth:`Controller.with_force_limit` returns) clips any controller's forces per actuator.
 """
 
 from __future__ import annotations
@@ -28,12 +29,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 from ..model.mechanism import Mechanism
 from . import kernels
-from ._validation import ArrayFieldsEq, gain_text, positive_scalar, vector
+from ._validation import ArrayFieldsEq, axis_gain, gain_text, positive_scalar, vector
 
-__all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference"]
+__all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference", "ForceLimited", "clip_forces"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -134,13 +135,14 @@ class NominalModel:
         if not isinstance(mechanism, Mechanism):
             raise InputError(f"the controller model must be a pus6.Mechanism, got {type(mechanism).__name__}")
         self.mechanism = mechanism
+        self._kernel = mechanism.kernel_data()
 
     def arguments(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
         """The pose ``x`` after the mechanism's pose checks (unreachable or singular poses raise
         its errors) and the model arguments of the control kernels: ``packed``, ``exact`` and
-        ``scale`` (:func:`pus6.control.kernels.model_forces`)."""
-        mech = self.mechanism
-        return mech._pose(x), mech._packed, mech._exact, mech._scale
+        ``scale`` (:func:`pus6.control.kernels.model_forces`, :meth:`Mechanism.kernel_data`)."""
+        kernel = self._kernel
+        return self.mechanism._pose(x), kernel.packed, kernel.exact, kernel.scale
 
     def digital_forces(self, x, x_dot, x_d_ddot, w_eq, w, q) -> tuple[np.ndarray, np.ndarray]:
         """``tau`` and its three parts (N) of the digital ADE-NFTSM
@@ -243,8 +245,6 @@ class Controller(ABC):
     # ------------------------------------------------------------------ helpers
     def with_force_limit(self, limit: ArrayLike) -> Controller:
         """This controller with per-actuator force saturation ``|tau_i| <= limit_i`` (N)."""
-        from .saturation import ForceLimited
-
         return ForceLimited(self, limit)
 
     def _gains_repr(self, params: object, names: Sequence[str], *leading: str) -> str:
@@ -259,3 +259,52 @@ class Controller(ABC):
         if not isinstance(ref, Reference):
             raise InputError(f"ref must be a pus6.control.Reference, got {type(ref).__name__}")
         return state, vector("x", x), vector("x_dot", x_dot)
+
+
+# ---------------------------------------------------------------------- force saturation
+def clip_forces(out: ControllerOutput, limit: np.ndarray) -> ControllerOutput:
+    """``out`` with ``tau`` clipped to ``[-limit, limit]`` (N) per actuator; keeps the
+    unclipped forces in ``tau_unsaturated`` and flags the clipped actuators."""
+    raw = out.tau_unsaturated
+    tau, clipped = kernels.clip_forces(np.ascontiguousarray(raw, dtype=float), np.ascontiguousarray(limit, dtype=float))
+    return dataclasses.replace(out, tau=tau, tau_unsaturated=raw, saturated=clipped > 0.0)
+
+
+class ForceLimited(Controller):
+    """A controller with per-actuator force saturation (:meth:`Controller.with_force_limit`).
+
+    It clips the forces to ``|tau_i| <= limit_i`` (N) in both the continuous and the sampled
+    form. The wrapped controller's internal state evolves as without the limit (no
+    anti-windup): an adaptive estimate keeps integrating while an actuator is saturated,
+    which is the honest behaviour of the published law; the outputs report which actuators
+    are saturated.
+
+    Parameters
+    ----------
+    inner : Controller
+        The controller to limit (any controller of this package).
+    limit : float or array_like, shape (6,)
+        Force limit per actuator (N), > 0.
+    """
+
+    def __init__(self, inner: Controller, limit: ArrayLike) -> None:
+        if not isinstance(inner, Controller):
+            raise ParameterError(f"inner must be a pus6.control.Controller, got {type(inner).__name__}")
+        self.inner = inner
+        self.limit = axis_gain("limit", limit)
+        self.nominal = inner.nominal
+        self.n_states = inner.n_states
+
+    def initial_state(self) -> np.ndarray:
+        return self.inner.initial_state()
+
+    def evaluate(self, t, state, x, x_dot, ref):
+        out, dstate = self.inner.evaluate(t, state, x, x_dot, ref)
+        return clip_forces(out, self.limit), dstate
+
+    def sample(self, t, state, x, x_dot, ref, h):
+        out, nxt = self.inner.sample(t, state, x, x_dot, ref, h)
+        return clip_forces(out, self.limit), nxt
+
+    def __repr__(self) -> str:
+        return f"ForceLimited({self.inner!r}, limit={self.limit.tolist()})"

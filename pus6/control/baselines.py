@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from abc import abstractmethod
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,7 +18,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from ..model.mechanism import Mechanism
 from . import kernels
-from ._validation import ArrayFieldsEq, axis_gain
+from ._validation import ArrayFieldsEq, GainRule, axis_gain, check_gains
 from .base import Controller, ControllerOutput
 
 __all__ = ["BoundaryLayerSmc", "BoundaryLayerSmcParameters", "ComputedTorquePD", "ComputedTorqueParameters"]
@@ -71,9 +72,11 @@ class ComputedTorqueParameters(ArrayFieldsEq):
     kp: ArrayLike = 900.0
     kd: ArrayLike = 60.0
 
+    #: The checks of the gains, in order (:func:`pus6.control._validation.check_gains`).
+    RULES: ClassVar[tuple[GainRule, ...]] = (GainRule("kp"), GainRule("kd"))
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "kp", axis_gain("kp", self.kp))
-        object.__setattr__(self, "kd", axis_gain("kd", self.kd))
+        check_gains(self, self.RULES)
 
     @classmethod
     def from_bandwidth(cls, omega: float, zeta: float = 1.0) -> ComputedTorqueParameters:
@@ -144,11 +147,13 @@ class BoundaryLayerSmcParameters(ArrayFieldsEq):
     phi: ArrayLike = (0.05, 0.05, 0.05, 0.2, 0.2, 0.2)
     eta: ArrayLike = 0.0
 
+    #: The checks of the gains, in order (:func:`pus6.control._validation.check_gains`).
+    RULES: ClassVar[tuple[GainRule, ...]] = (
+        GainRule("lam"), GainRule("K"), GainRule("phi"), GainRule("eta", lower_inclusive=True)
+    )
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lam", axis_gain("lam", self.lam))
-        object.__setattr__(self, "K", axis_gain("K", self.K))
-        object.__setattr__(self, "phi", axis_gain("phi", self.phi))
-        object.__setattr__(self, "eta", axis_gain("eta", self.eta, lower_inclusive=True))
+        check_gains(self, self.RULES)
 
 
 class BoundaryLayerSmc(_FeedbackLinearising):

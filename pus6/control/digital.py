@@ -54,22 +54,25 @@ import math
 
 import numpy as np
 
-from .._jit import njit
 from ..errors import InputError, ParameterError
 from ..model.mechanism import Mechanism
 from . import kernels
-from ._validation import ArrayFieldsEq, axis_gain, positive_scalar
+from ._validation import ArrayFieldsEq, GainRule, positive_scalar
 from .base import Controller, ControllerOutput
 from .functions import fal, sig
 from .nftsm import AdeNftsm, AdeNftsmParameters
 
-__all__ = ["DigitalAdeNftsm", "DigitalAdeNftsmParameters", "design_gains", "implicit_reaching"]
+__all__ = ["DigitalAdeNftsm", "DigitalAdeNftsmParameters", "design_gains", "digital_from_gains", "implicit_reaching"]
 
 #: Default closed-loop natural frequency of the (s, dq_hat) mode (rad/s): the paper's
 #: k2 = 8e5 gives sqrt(k2) r2 phi2 = 80.6 rad/s; the digital design keeps that speed.
 DEFAULT_BANDWIDTH = 80.0
 #: Default damping ratio of that mode (the paper's gains give 0.006).
 DEFAULT_DAMPING = 0.7
+#: Checks of the pole placement's design values (:func:`design_gains`), in order.
+DESIGN_RULES = (GainRule("bandwidth"), GainRule("damping"))
+#: The ablation switches of :class:`DigitalAdeNftsmParameters` (all True in the recommended design).
+SWITCHES = ("predict", "implicit_reaching", "implicit_estimate")
 
 
 def design_gains(
@@ -103,8 +106,7 @@ def design_gains(
         If the requested poles need ``k3 <= 0`` (lower ``k4`` or raise the damping).
     """
     h = positive_scalar("period", period)
-    omega = axis_gain("bandwidth", bandwidth)
-    zeta = axis_gain("damping", damping)
+    omega, zeta = (rule.check(value) for rule, value in zip(DESIGN_RULES, (bandwidth, damping)))
     base = base if base is not None else AdeNftsmParameters()
     g0 = base.r2 * base.phi2
     k3, k2, K = np.empty(6), np.empty(6), np.empty(6)
@@ -152,7 +154,7 @@ class DigitalAdeNftsmParameters(ArrayFieldsEq):
         object.__setattr__(self, "period", positive_scalar("period", self.period))
         if not isinstance(self.gains, AdeNftsmParameters):
             raise ParameterError(f"gains must be AdeNftsmParameters, got {type(self.gains).__name__}")
-        for name in ("predict", "implicit_reaching", "implicit_estimate"):
+        for name in SWITCHES:
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
@@ -305,6 +307,30 @@ class DigitalAdeNftsm(Controller):
     def __repr__(self) -> str:
         cfg = self.params
         off = [
-            f"{name}=False" for name in ("predict", "implicit_reaching", "implicit_estimate") if not getattr(cfg, name)
+            f"{name}=False" for name in SWITCHES if not getattr(cfg, name)
         ]
         return self._gains_repr(cfg.gains, ("k3", "k2"), f"period={self.period:g}", *off)
+
+
+def digital_from_gains(model: Mechanism, period: float, gains: dict) -> DigitalAdeNftsm:
+    """A digital ADE-NFTSM for ``period`` (s) from a gains table (the ``[controller.digital-ade-nftsm]``
+    table of a scenario): :class:`AdeNftsmParameters` fields, the :data:`SWITCHES` and the design
+    values ``bandwidth`` (rad/s) and ``damping``. The pole placement (:meth:`DigitalAdeNftsmParameters.for_period`)
+    gives ``k2`` and ``k3`` unless they are given themselves.
+
+    Raises
+    ------
+    ParameterError
+        For an invalid gain, or ``k2``/``k3`` given together with ``bandwidth``/``damping``.
+    """
+    gains = dict(gains)
+    switches = {k: gains.pop(k) for k in SWITCHES if k in gains}
+    design = {rule.name: gains.pop(rule.name) for rule in DESIGN_RULES if rule.name in gains}
+    if "k2" in gains or "k3" in gains:
+        if design:
+            raise ParameterError("give either k2 and k3 or bandwidth and damping, not both")
+        params = DigitalAdeNftsmParameters(period=period, gains=AdeNftsmParameters(**gains), **switches)
+    else:
+        params = DigitalAdeNftsmParameters.for_period(period, base=AdeNftsmParameters(**gains), **design)
+        params = dataclasses.replace(params, **switches)
+    return DigitalAdeNftsm(model, params=params)

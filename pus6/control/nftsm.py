@@ -27,6 +27,7 @@ controller FMU's C code is generated from it).
 from __future__ import annotations
 
 import dataclasses
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,7 +35,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError
 from ..model.mechanism import Mechanism
 from . import kernels
-from ._validation import ArrayFieldsEq, axis_gain
+from ._validation import ArrayFieldsEq, GainRule, check_gains
 from .base import Controller, ControllerOutput
 
 __all__ = ["AdeNftsm", "AdeNftsmParameters", "Nftsm", "NftsmParameters", "surface"]
@@ -44,23 +45,15 @@ _NO_ADAPTATION = np.zeros(6)
 _NO_ADAPTATION.setflags(write=False)
 
 
-def _validate_nftsm(p) -> None:
-    """Validate and normalise the surface and reaching-law gains of a parameter object."""
-    setattr_ = object.__setattr__
-    setattr_(p, "r1", axis_gain("r1", p.r1))
-    setattr_(p, "r2", axis_gain("r2", p.r2))
-    setattr_(p, "phi2", axis_gain("phi2", p.phi2, lower=1.0, upper=2.0))
-    setattr_(p, "phi1", axis_gain("phi1", p.phi1, lower=1.0))
-    bad = np.flatnonzero(p.phi1 <= p.phi2)
-    if bad.size:
-        raise ParameterError(
-            f"phi1 must be greater than phi2 on every axis (non-singular fast terminal surface); "
-            f"axis {bad.tolist()} has phi1 = {p.phi1[bad].tolist()} <= phi2 = {p.phi2[bad].tolist()}"
-        )
-    setattr_(p, "k1", axis_gain("k1", p.k1, lower=0.0, upper=1.0))
-    setattr_(p, "delta", axis_gain("delta", p.delta, lower=0.0, upper=1.0))
-    setattr_(p, "k3", axis_gain("k3", p.k3))
-    setattr_(p, "k4", axis_gain("k4", p.k4))
+#: Checks of the surface and ``fal`` gains, in their order (the reaching gains follow).
+SURFACE_RULES = (
+    GainRule("r1"),
+    GainRule("r2"),
+    GainRule("phi2", lower=1.0, upper=2.0),
+    GainRule("phi1", lower=1.0, above="phi2", why="non-singular fast terminal surface"),
+    GainRule("k1", lower=0.0, upper=1.0),
+    GainRule("delta", lower=0.0, upper=1.0),
+)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -106,9 +99,11 @@ class AdeNftsmParameters(ArrayFieldsEq):
     k4: ArrayLike = 1.0
     delta: ArrayLike = 0.01
 
+    #: The checks of the gains, in order (:func:`pus6.control._validation.check_gains`).
+    RULES: ClassVar[tuple[GainRule, ...]] = (*SURFACE_RULES, GainRule("k3"), GainRule("k4"), GainRule("k2"))
+
     def __post_init__(self) -> None:
-        _validate_nftsm(self)
-        object.__setattr__(self, "k2", axis_gain("k2", self.k2))
+        check_gains(self, self.RULES)
 
     @classmethod
     def paper(cls) -> AdeNftsmParameters:
@@ -151,8 +146,11 @@ class NftsmParameters(ArrayFieldsEq):
     k4: ArrayLike = 1.0
     delta: ArrayLike = 0.01
 
+    #: The checks of the gains, in order (:func:`pus6.control._validation.check_gains`).
+    RULES: ClassVar[tuple[GainRule, ...]] = (*SURFACE_RULES, GainRule("k3"), GainRule("k4"))
+
     def __post_init__(self) -> None:
-        _validate_nftsm(self)
+        check_gains(self, self.RULES)
 
     @classmethod
     def paper(cls) -> NftsmParameters:

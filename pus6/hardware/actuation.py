@@ -312,10 +312,11 @@ def advance(
         From the mechanism, for a stage pose out of reach or beyond the conditioning limit.
     """
     target = _array(actuation.saturate(np.asarray(command, dtype=float)))
+    kernel = plant.kernel_data()
     x_end, x_dot_end, work, loss, status, done = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
         int(substeps), actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max),
-        plant._packed, plant._exact, plant._scale,
+        kernel.packed, kernel.exact, kernel.scale,
     )
     if status == _kernels.STATUS_END_STOP:
         when = f" {done * duration / substeps * 1e3:.4g} ms after the sample"

@@ -295,31 +295,46 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
     work : numpy.ndarray, shape (TWIST_WORK_SIZE,)
         Scratch space (:data:`TWIST_WORK_SIZE`), not overlapping the outputs.
     """
-    s = rail_axis(packed)
     gravity = packed_row(packed, _G, 0)
-    m_p = packed[_MP]
-    m_b = packed[_MB]
-    m_l = packed[_ML]
-    m_pay = packed[_MPAY]
-    length = packed[_L]
-
     R = _matrix(work, _V_R)
     matrix_from_euler_xyz_into(x[3:6], R)
-    position = (x[0], x[1], x[2])
     twist_map_into(x, exact, T)
     twist = _vector(work, _V_TWIST)
     matvec_into(T, x_dot, twist)
     v = (twist[0], twist[1], twist[2])
     w = (twist[3], twist[4], twist[5])
-    zero = (0.0, 0.0, 0.0)
-
     for r in range(6):
         b_t[r] = 0.0
         g_t[r] = 0.0
         for q in range(6):
             M_t[r, q] = 0.0
+    _set_platform_terms(M_t, b_t, g_t, packed, gravity, R, w, work)
+    _add_leg_terms(M_t, b_t, g_t, J_inv, d, packed, gravity, R, (x[0], x[1], x[2]), v, w, work)
+    _add_payload_terms(M_t, b_t, g_t, packed, gravity, R, w, work)
+    _mirror_lower(M_t)  # every update above wrote the lower triangle only
 
-    # Platform about its centre of mass P.
+
+@njit
+def _set_platform_terms(M_t, b_t, g_t, packed, gravity, R, w, work) -> None:
+    """The platform about its centre of mass P, written into the zeroed ``M_t`` (lower
+    triangle), ``b_t`` and ``g_t`` of :func:`twist_terms_into`.
+
+    Parameters
+    ----------
+    M_t, b_t, g_t
+        Out, as in :func:`twist_terms_into` (zero before the call).
+    packed : numpy.ndarray
+        Mechanism parameters (:func:`pus6.model.kinematics.pack_parameters`).
+    gravity : tuple of 3 float
+        Gravitational acceleration (m/s^2).
+    R : numpy.ndarray, shape (3, 3)
+        Platform orientation.
+    w : tuple of 3 float
+        Angular velocity of the platform (rad/s).
+    work : numpy.ndarray
+        The work array of :func:`twist_terms_into` (its platform-inertia parts).
+    """
+    m_p = packed[_MP]
     R_I = _matrix(work, _V_RI)
     I_o = _matrix(work, _V_IO)
     matmul_into(R, _matrix(packed, (_IP, 3, 3)), R_I)
@@ -334,7 +349,29 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
     for k in range(3):
         b_t[3 + k] = gyro[k]
 
-    # Sliders and links, leg by leg in compact form (module docstring).
+
+@njit
+def _add_leg_terms(M_t, b_t, g_t, J_inv, d, packed, gravity, R, position, v, w, work) -> None:
+    """Sliders and links, leg by leg in compact form (module docstring), added to ``M_t``
+    (lower triangle), ``b_t`` and ``g_t``; the rows of ``J_inv`` and the slider positions ``d``
+    written on the way.
+
+    Parameters
+    ----------
+    M_t, b_t, g_t, J_inv, d
+        Out, as in :func:`twist_terms_into`.
+    packed, gravity, R, w, work
+        As in :func:`_set_platform_terms` (the leg parts of ``work``).
+    position : tuple of 3 float
+        Platform position (m).
+    v : tuple of 3 float
+        Platform velocity (m/s).
+    """
+    s = rail_axis(packed)
+    m_b = packed[_MB]
+    m_l = packed[_ML]
+    length = packed[_L]
+    zero = (0.0, 0.0, 0.0)
     transverse = packed[_ILT] / (length * length)
     coef_a = m_b + 0.25 * m_l + transverse
     coef_b = 0.25 * m_l - transverse
@@ -370,10 +407,18 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
             b_t[k] += along_rail * row[k]
             g_t[k] -= weight_along_rail * row[k]
 
-    # Payload: rigid on the platform, centre of mass c = R c^p, own inertia about c. Always
-    # evaluated (a zero payload adds exact zeros): no branch on a computed value, so that
-    # pus6.codegen can generate this kernel.
+
+@njit
+def _add_payload_terms(M_t, b_t, g_t, packed, gravity, R, w, work) -> None:
+    """The payload, rigid on the platform, added to ``M_t`` (lower triangle), ``b_t`` and ``g_t``.
+
+    Its centre of mass is ``c = R c^p``, its own inertia about ``c``. Always evaluated (a zero
+    payload adds exact zeros): no branch on a computed value, so that pus6.codegen can
+    generate this kernel. Arguments as in :func:`_set_platform_terms` (the payload parts of ``work``).
+    """
+    m_pay = packed[_MPAY]
     c_w = vec3.matvec(R, packed_row(packed, _CPAY, 0))
+    R_I = _matrix(work, _V_RI)
     I_c = _matrix(work, _V_IC)
     matmul_into(R, _matrix(packed, (_IPAY, 3, 3)), R_I)
     matmul_into(R_I, R.T, I_c)
@@ -386,7 +431,6 @@ def twist_terms_into(x, x_dot, packed, exact, M_t, b_t, g_t, J_inv, T, d, work) 
     for k in range(3):
         b_t[3 + k] += gyro[k]
     _add_joint_force(g_t, c_w, vec3.scale(-m_pay, gravity))
-    _mirror_lower(M_t)  # every update above wrote the lower triangle only
 
 
 # A flat work array holding the results of twist_terms_into, dT/dt x_dot, then their work arrays.

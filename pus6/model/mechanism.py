@@ -37,7 +37,9 @@ from . import forward_kinematics as _fk
 from . import kinematics as _kin
 from .parameters import MechanismParameters
 
-__all__ = ["Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates", "Conditioning"]
+__all__ = [
+    "Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates", "Conditioning", "KernelData",
+]
 
 EulerRates = Literal["exact", "paper"]
 
@@ -153,6 +155,34 @@ class DynamicsTerms(NamedTuple):
         return self.coriolis + self.gravity
 
 
+@dataclasses.dataclass(frozen=True)
+class KernelData:
+    """What the compiled kernels need of a mechanism: :meth:`Mechanism.kernel_data`.
+
+    The kernels of :mod:`pus6.model`, :mod:`pus6.control.kernels`, :mod:`pus6.safety`,
+    :mod:`pus6.hardware` and the compiled loop (:mod:`pus6.sim.compiled`) take these arguments.
+    The arrays are the mechanism's own, not copies: read them, never write into them.
+
+    Attributes
+    ----------
+    packed : numpy.ndarray
+        Geometry, masses and inertias packed into one vector (m, kg, kg m^2):
+        :func:`pus6.model.kinematics.pack_parameters` of :attr:`Mechanism.params`.
+    exact : bool
+        The Euler-rate map: True for ``euler_rates = "exact"``, False for the paper's map.
+    scale : numpy.ndarray, shape (3,)
+        ``[1 + eps_M, 1 + eps_C, 1 + eps_G]`` (-), the modelling error (:attr:`ModelError.scale`).
+    length : float
+        Characteristic length (m) that homogenises the twist Jacobian for the condition number
+        (:func:`pus6.model.conditioning.characteristic_length`).
+    """
+
+    packed: np.ndarray
+    exact: bool
+    scale: np.ndarray
+    length: float
+
+
 class Mechanism:
     """Kinematic and dynamic model of the 6-PUS mechanism (SPEC.md §1–4).
 
@@ -194,10 +224,15 @@ class Mechanism:
         self.params = params if params is not None else MechanismParameters.paper()
         self.euler_rates: EulerRates = euler_rates
         self.model_error = model_error if model_error is not None else ModelError()
-        self._packed = _kin.pack_parameters(self.params)
-        self._exact = euler_rates == "exact"
-        self._scale = self.model_error.scale
-        self._length = _cond.characteristic_length(self.params)
+        self._kernel = KernelData(
+            _kin.pack_parameters(self.params),
+            euler_rates == "exact",
+            self.model_error.scale,
+            _cond.characteristic_length(self.params),
+        )
+        # The same objects under short names for this class's own kernel calls.
+        kernel = self._kernel
+        self._packed, self._exact, self._scale, self._length = kernel.packed, kernel.exact, kernel.scale, kernel.length
 
     @classmethod
     def paper(cls, euler_rates: EulerRates = "exact", model_error: ModelError | None = None) -> Mechanism:
@@ -215,6 +250,12 @@ class Mechanism:
         return Mechanism(
             self.params, self.euler_rates, condition_warning=self.condition_warning, condition_limit=self.condition_limit
         )
+
+    def kernel_data(self) -> KernelData:
+        """The arguments the compiled kernels take for this mechanism (:class:`KernelData`): the
+        packed parameters, the Euler-rate map, the modelling-error scale and the characteristic
+        length, as the mechanism's own objects (no copies)."""
+        return self._kernel
 
     def __repr__(self) -> str:
         return f"Mechanism(euler_rates={self.euler_rates!r}, model_error={self.model_error})"

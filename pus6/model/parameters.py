@@ -26,8 +26,10 @@ import tomli_w
 
 from ..errors import ParameterError
 from ..validation import format_values
+from .rotations import matrix_from_euler_xyz
 
-__all__ = ["MechanismParameters", "TABLE1_MM", "table_to_world", "STANDARD_GRAVITY"]
+__all__ = ["MechanismParameters", "TABLE1_MM", "table_to_world", "STANDARD_GRAVITY", "FieldRule", "MECHANISM_RULES",
+           "ARRAY_SHAPES", "DEMANDS", "UNIT_TOLERANCE", "SYMMETRY_TOLERANCE", "TRIANGLE_TOLERANCE"]
 
 #: Standard gravity (m/s^2). The paper prints 9.087, a digit swap of 9.807 (SPEC.md §2).
 STANDARD_GRAVITY = 9.80665
@@ -63,7 +65,8 @@ def table_to_world(points_table: np.ndarray) -> np.ndarray:
     return p[..., [1, 2, 0]]
 
 
-_ARRAY_SHAPES: dict[str, tuple[int, ...]] = {
+#: Shapes of the array fields; every element must be finite.
+ARRAY_SHAPES: dict[str, tuple[int, ...]] = {
     "rail_points": (6, 3),
     "platform_joints": (6, 3),
     "rail_axis": (3,),
@@ -73,6 +76,79 @@ _ARRAY_SHAPES: dict[str, tuple[int, ...]] = {
     "payload_inertia": (3, 3),
     "payload_com": (3,),
 }
+
+
+#: Largest deviation of a unit vector's norm from 1 (-).
+UNIT_TOLERANCE = 1e-9
+#: Largest asymmetry of an inertia matrix, relative to its largest entry (at least 1 kg m^2).
+SYMMETRY_TOLERANCE = 1e-12
+#: Allowance of the triangle inequality of principal moments, relative to the largest (at least 1 kg m^2).
+TRIANGLE_TOLERANCE = 1e-12
+
+#: What a :class:`FieldRule` demands of its field (see there).
+DEMANDS = ("positive", "non-negative", "positive definite", "positive semi-definite", "unit vector", "below")
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldRule:
+    """One check of :class:`MechanismParameters` on one field, as data: pus6 checks the parameters by
+    :data:`MECHANISM_RULES`, and the native FMUs, which carry the same parameters, by the C table
+    generated from them (:mod:`pus6.codegen.headers`).
+
+    Attributes
+    ----------
+    field : str
+        The field checked.
+    demand : str
+        One of :data:`DEMANDS`: ``"positive"`` or ``"non-negative"`` (a finite number > 0 or >= 0);
+        ``"positive definite"`` or ``"positive semi-definite"`` (an inertia matrix: symmetric within
+        :data:`SYMMETRY_TOLERANCE`, principal moments > 0 or >= 0 that meet the triangle inequality);
+        ``"unit vector"`` (norm 1 within :data:`UNIT_TOLERANCE`); ``"below"`` (less than ``other``).
+    other : str
+        The field that ``"below"`` compares with.
+    subject : str
+        What the message of ``"below"`` calls the pair.
+    """
+
+    field: str
+    demand: str
+    other: str = ""
+    subject: str = ""
+
+    def __post_init__(self) -> None:
+        if self.demand not in DEMANDS:
+            raise ValueError(f"rule of {self.field!r}: unknown demand {self.demand!r}; expected one of {DEMANDS}")
+
+    def check(self, params: MechanismParameters) -> None:
+        """Raise :class:`~pus6.errors.ParameterError` naming the field and its value unless
+        ``params`` meets this rule."""
+        name, value = self.field, getattr(params, self.field)
+        if self.demand in ("positive", "non-negative"):
+            if not (np.isfinite(value) and (value > 0 if self.demand == "positive" else value >= 0)):
+                raise ParameterError(f"parameter {name!r} must be {self.demand} and finite, got {value}")
+        elif self.demand.endswith("definite"):
+            _check_inertia(name, value, strict=self.demand == "positive definite")
+        elif self.demand == "unit vector":
+            norm = float(np.linalg.norm(value))
+            if abs(norm - 1.0) > UNIT_TOLERANCE:
+                raise ParameterError(f"parameter {name!r} must be a unit vector, got norm {norm}")
+        elif not value < getattr(params, self.other):
+            raise ParameterError(
+                f"{self.subject} must satisfy {name} < {self.other}, got {value}, {getattr(params, self.other)}"
+            )
+
+
+#: The checks of :class:`MechanismParameters` beyond the shapes and finiteness of its arrays
+#: (:data:`ARRAY_SHAPES`), in their order; the reach of the home pose follows them.
+MECHANISM_RULES = (
+    *(FieldRule(name, "positive") for name in ("link_length", "platform_mass", "slider_mass", "link_mass",
+                                               "link_inertia_transverse")),
+    *(FieldRule(name, "non-negative") for name in ("link_inertia_axial", "payload_mass")),
+    FieldRule("platform_inertia", "positive definite"),
+    FieldRule("payload_inertia", "positive semi-definite"),
+    FieldRule("rail_axis", "unit vector"),
+    FieldRule("stroke_min", "below", other="stroke_max", subject="stroke limits"),
+)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -137,7 +213,7 @@ class MechanismParameters:
     stroke_max: float = np.inf
 
     def __post_init__(self) -> None:
-        for name, shape in _ARRAY_SHAPES.items():
+        for name, shape in ARRAY_SHAPES.items():
             value = _real_array(name, getattr(self, name))
             if value.shape != shape:
                 raise ParameterError(f"parameter {name!r} must have shape {shape}, got {value.shape}")
@@ -162,35 +238,12 @@ class MechanismParameters:
 
     # ------------------------------------------------------------------ validation
     def _validate(self) -> None:
-        for name in ("link_length", "platform_mass", "slider_mass", "link_mass"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ParameterError(f"parameter {name!r} must be positive and finite, got {value}")
-        for name in ("link_inertia_transverse", "link_inertia_axial", "payload_mass"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ParameterError(f"parameter {name!r} must be non-negative and finite, got {value}")
-        if self.link_inertia_transverse <= 0:
-            raise ParameterError(
-                f"parameter 'link_inertia_transverse' must be positive, got {self.link_inertia_transverse}"
-            )
-        _check_inertia("platform_inertia", self.platform_inertia, strict=True)
-        _check_inertia("payload_inertia", self.payload_inertia, strict=False)
-        norm = float(np.linalg.norm(self.rail_axis))
-        if abs(norm - 1.0) > 1e-9:
-            raise ParameterError(f"parameter 'rail_axis' must be a unit vector, got norm {norm}")
-        if np.isnan(self.stroke_min) or np.isnan(self.stroke_max) or not self.stroke_min < self.stroke_max:
-            raise ParameterError(
-                f"stroke limits must satisfy stroke_min < stroke_max, got {self.stroke_min}, {self.stroke_max}"
-            )
-        if not np.all(np.isfinite(self.gravity)):
-            raise ParameterError(f"parameter 'gravity' must be finite, got {self.gravity.tolist()}")
+        for rule in MECHANISM_RULES:
+            rule.check(self)
         self._check_home_reachable()
 
     def _check_home_reachable(self) -> None:
-        # Closed-form reach test at the home pose (SPEC.md §3), kept local to avoid an import cycle.
-        from .rotations import matrix_from_euler_xyz
-
+        # Closed-form reach test at the home pose (SPEC.md §3).
         pose = self.home_pose
         r = pose[:3] + self.platform_joints @ matrix_from_euler_xyz(pose[3:]).T - self.rail_points
         along = r @ self.rail_axis
@@ -308,18 +361,18 @@ def _real_array(name: str, value: Any) -> np.ndarray:
 
 
 def _scalar_names() -> list[str]:
-    return [f.name for f in dataclasses.fields(MechanismParameters) if f.name not in _ARRAY_SHAPES]
+    return [f.name for f in dataclasses.fields(MechanismParameters) if f.name not in ARRAY_SHAPES]
 
 
 def _check_inertia(name: str, inertia: np.ndarray, strict: bool) -> None:
-    if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
+    if not np.allclose(inertia, inertia.T, rtol=0, atol=SYMMETRY_TOLERANCE * max(1.0, np.abs(inertia).max())):
         raise ParameterError(f"parameter {name!r} must be symmetric, got {inertia.tolist()}")
     eig = np.linalg.eigvalsh(inertia)
     if (strict and eig.min() <= 0) or (not strict and eig.min() < -1e-15):
         kind = "positive definite" if strict else "positive semi-definite"
         raise ParameterError(f"parameter {name!r} must be {kind}, eigenvalues {eig.tolist()}")
     # Triangle inequality of principal moments (a physical rigid body).
-    if eig.max() > eig.sum() - eig.max() + 1e-12 * max(1.0, eig.max()):
+    if eig.max() > eig.sum() - eig.max() + TRIANGLE_TOLERANCE * max(1.0, eig.max()):
         raise ParameterError(
             f"parameter {name!r} violates the triangle inequality of principal moments: {eig.tolist()}"
         )

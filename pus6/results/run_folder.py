@@ -321,7 +321,7 @@ def _read_parquet_timeseries(
     path: Path, wanted: Collection[str] | None = None
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """:func:`_read_timeseries` of a Parquet table (:mod:`pus6.results.timeseries`)."""
-    import pyarrow.parquet as pq
+    import pyarrow.parquet as pq  # pyarrow: loaded only when Parquet is read or written
 
     header = pq.read_schema(path).names
     if "time" not in header:

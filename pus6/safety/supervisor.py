@@ -196,7 +196,8 @@ class Supervised(Controller):
         self.n_states = inner.n_states + _k.STATUS_SIZE
         self._n_inner = inner.n_states
         model = inner.model
-        self._packed, self._length = model._packed, model._length
+        kernel = model.kernel_data()
+        self._packed, self._length = kernel.packed, kernel.length
         lim = limits
         self._stroke = (float(lim.stroke_min), float(lim.stroke_max), float(lim.stroke_margin))
         self._arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (

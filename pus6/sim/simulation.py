@@ -23,10 +23,9 @@ reason in ``result.failure``; the samples up to that point are kept.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -34,192 +33,31 @@ from numpy.typing import ArrayLike
 
 from ..control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from ..errors import InputError, NearSingularWarning, Pus6Error
-from ..hardware.actuation import ACTUATION_SIGNALS, Actuation, Drives
+from ..hardware.actuation import Actuation, Drives
 from ..hardware.sensing import Sensing, SensingParameters
 from ..inputs.trajectories import Trajectory
 from ..model.dynamics import rk4_substeps
-from ..model.mechanism import Conditioning, Mechanism
-from ..safety import Supervised, SupervisorEvent
-from ..tables import indexed_names
+from ..model.mechanism import Mechanism
+from ..safety import Supervised
 from ..validation import check_vector
-from .interrupt import interrupted_reason
+from .compiled import choose_loop, run_compiled
+from .compiled.native import kernels_name as native_kernels_name
+from .recording import (
+    DIVERGENCE_LIMIT,
+    MEASURED_SIGNALS,
+    SIGNALS,
+    Disturbance,
+    Loop,
+    Mode,
+    Observer,
+    Progress,
+    Recorder,
+    SimulationResult,
+    check_divergence,
+)
 
-__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer"]
-
-Mode = Literal["continuous", "sampled"]
-#: Which implementation runs a sampled run (:mod:`pus6.sim.compiled`).
-Loop = Literal["auto", "python", "compiled"]
-Disturbance = Callable[[float], np.ndarray]
-Progress = Callable[[float], None]
-#: Called once per recorded sample with its time (s) and its values (each (6,), :data:`SIGNALS`).
-Observer = Callable[[float, Mapping[str, np.ndarray]], None]
-
-#: Recorded vector signals (each (N, 6)), in CSV column order, with their units.
-SIGNALS: dict[str, str] = {
-    "x": "pose (m, rad)",
-    "x_dot": "pose rate (m/s, rad/s)",
-    "x_d": "desired pose (m, rad)",
-    "x_d_dot": "desired pose rate (m/s, rad/s)",
-    "x_d_ddot": "desired pose acceleration (m/s^2, rad/s^2)",
-    "d": "slider positions (m)",
-    "tau": "actuator forces (N)",
-    "dq_hat": "estimated lumped uncertainty (m/s^2, rad/s^2)",
-    "dq": "true lumped uncertainty, Eq. 31 (m/s^2, rad/s^2)",
-    "wrench": "external force (N) and moment (N m) at P, world frame",
-    "s": "sliding variable (m, rad)",
-}
-
-#: Recorded besides :data:`SIGNALS` when the controller sees encoders (``sensing``, not ideal):
-#: what it was given, so that an error splits into tracking (``x_meas - x_d``) and sensing
-#: (``x_meas - x``).
-MEASURED_SIGNALS: dict[str, str] = {
-    "x_meas": "pose the controller used (m, rad)",
-    "x_dot_meas": "pose rate the controller used (m/s, rad/s)",
-}
-
-#: Default pose-error bound (m or rad) beyond which a run counts as diverged.
-DIVERGENCE_LIMIT = 0.1
-
-
-@dataclasses.dataclass
-class SimulationResult:
-    """Recorded closed-loop signals, one row per sample.
-
-    Attributes
-    ----------
-    time : numpy.ndarray, shape (N,)
-        Sample times (s).
-    signals : dict of str to numpy.ndarray
-        Each entry of :data:`SIGNALS`, shape (N, 6); with realistic sensing also those of
-        :data:`MEASURED_SIGNALS`.
-    mode : str
-        ``"continuous"`` or ``"sampled"``.
-    step : float
-        Sampling period ``h`` (sampled) or recording step (continuous) (s).
-    controller : str
-        ``repr`` of the controller.
-    stable : bool
-        False if the run stopped early (see :attr:`failure`).
-    failure : str
-        Why the run stopped early; empty when it completed.
-    max_condition, max_condition_time : float or None
-        The largest condition number ``kappa`` (-, :mod:`pus6.model.conditioning`) of the plant's
-        pose over the samples (including a pose that stopped the run) and the time (s) of that
-        sample (for a pose met between two records in continuous mode, of the last record); None
-        when not recorded (e.g. by a co-simulation master).
-    near_singular_samples : int or None
-        Samples whose ``kappa`` exceeded the plant's warning threshold (``condition_warning``).
-    supervised : bool
-        Whether the controller ran under the safety supervisor (:mod:`pus6.safety`).
-    supervisor_event : SupervisorEvent or None
-        Why and when the supervisor tripped and braked to rest; None if it did not (a trip is
-        not a failure: the run goes on, tracking the stop). The recorded ``x_d`` signals are
-        the reference the controller tracked, the stopping reference after a trip.
-    loop : str
-        ``"python"`` or ``"compiled"``: the loop that ran (:func:`simulate`'s ``loop``); empty
-        when not known (e.g. a co-simulation master or a results folder read back).
-    loop_kernels : str
-        The compiled loop's dynamics: ``"generated C"`` (:mod:`pus6.sim.compiled.native`) or
-        ``"numba"`` (where no C compiler is at hand); empty for the Python loop.
-    wall_time_s : float or None
-        Wall-clock time (s) of the simulation itself (no writing, no metrics).
-    """
-
-    time: np.ndarray
-    signals: dict[str, np.ndarray]
-    mode: str
-    step: float
-    controller: str
-    stable: bool = True
-    failure: str = ""
-    max_condition: float | None = None
-    max_condition_time: float | None = None
-    near_singular_samples: int | None = None
-    supervised: bool = False
-    supervisor_event: SupervisorEvent | None = None
-    loop: str = ""
-    loop_kernels: str = ""
-    wall_time_s: float | None = None
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        signals = self.__dict__.get("signals", {})
-        if name in signals:
-            return signals[name]
-        raise AttributeError(name)
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Columns for a CSV table: ``time``, then ``x[1]`` ... ``s[6]`` (see :mod:`pus6.tables`)."""
-        out = {"time": self.time}
-        for name in (*SIGNALS, *(name for name in (*MEASURED_SIGNALS, *ACTUATION_SIGNALS) if name in self.signals)):
-            for j, column in enumerate(indexed_names(name)):
-                out[column] = self.signals[name][:, j]
-        return out
-
-
-class _Recorder:
-    """Preallocated storage for the recorded signals; passes each sample to an optional observer."""
-
-    def __init__(
-        self,
-        n: int,
-        observer: Observer | None = None,
-        stop: Callable[[], bool] | None = None,
-        measured: bool = False,
-        actuated: bool = False,
-    ) -> None:
-        self.time = np.full(n, np.nan)
-        names = (*SIGNALS, *(MEASURED_SIGNALS if measured else ()), *(ACTUATION_SIGNALS if actuated else ()))
-        self.signals = {name: np.full((n, 6), np.nan) for name in names}
-        self.count = 0
-        self.observer = observer
-        self.stop = stop
-        self.max_condition: float | None = None
-        self.max_condition_time: float | None = None
-        self.near_singular = 0
-
-    def note_condition(self, t: float, report: Conditioning) -> None:
-        """Keep the worst condition number and count the near-singular samples."""
-        kappa = report.condition
-        if self.max_condition is None or not kappa <= self.max_condition:  # NaN (unreachable) counts as worst
-            self.max_condition, self.max_condition_time = kappa, t
-        self.near_singular += report.status != 0
-
-    def note_stop(self, exc: Pus6Error) -> None:
-        """Keep the condition number of a pose beyond the limit met between two records."""
-        kappa = getattr(exc, "condition", None)
-        if kappa is not None and (self.max_condition is None or not kappa <= self.max_condition):
-            self.max_condition = kappa
-
-    def interrupted(self) -> str:
-        """The failure text if a stop was requested (:mod:`pus6.sim.interrupt`), else ``""``."""
-        if self.stop is None or not self.stop():
-            return ""
-        return interrupted_reason(float(self.time[self.count - 1]) if self.count else None)
-
-    def add(self, t: float, **values: np.ndarray) -> None:
-        k = self.count
-        self.time[k] = t
-        for name, value in values.items():
-            self.signals[name][k] = value
-        self.count += 1
-        if self.observer is not None:
-            self.observer(t, {name: arr[k] for name, arr in self.signals.items()})
-
-    def result(self, mode: str, step: float, controller: Controller, failure: str) -> SimulationResult:
-        n = self.count
-        return SimulationResult(
-            time=self.time[:n].copy(),
-            signals={name: arr[:n].copy() for name, arr in self.signals.items()},
-            mode=mode,
-            step=step,
-            controller=repr(controller),
-            stable=not failure,
-            failure=failure,
-            max_condition=self.max_condition,
-            max_condition_time=self.max_condition_time,
-            near_singular_samples=self.near_singular,
-        )
-
+#: The recording's names, also importable from here (where :func:`simulate` is).
+__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer", "Progress"]
 
 def _reference(trajectory: Trajectory, t: float) -> Reference:
     sample = trajectory.evaluate(t)
@@ -228,16 +66,6 @@ def _reference(trajectory: Trajectory, t: float) -> Reference:
 
 def _no_wrench(t: float) -> np.ndarray:
     return np.zeros(6)
-
-
-def _check_divergence(t: float, x: np.ndarray, x_d: np.ndarray, limit: float) -> str:
-    error = np.abs(x - x_d)
-    if not np.isfinite(x).all():
-        return f"state became non-finite at t = {t:.6g} s"
-    if error.max() > limit:
-        axis = int(np.argmax(error)) + 1
-        return f"pose error {error.max():.3g} on axis {axis} exceeded the divergence limit {limit} at t = {t:.6g} s"
-    return ""
 
 
 def simulate(
@@ -327,11 +155,7 @@ def simulate(
     -------
     SimulationResult
     """
-    duration = _positive("duration", duration)
-    step = _positive("step", step)
-    n_samples = int(round(duration / step))
-    if abs(n_samples * step - duration) > 1e-9 * max(1.0, duration):
-        raise InputError(f"duration {duration} s is not a whole number of steps of {step} s")
+    duration, step, n_samples = _sample_grid(duration, step)
     if mode not in ("sampled", "continuous"):
         raise InputError(f"mode must be 'sampled' or 'continuous', got {mode!r}")
     if mode == "continuous" and controller.sampled_only:
@@ -340,20 +164,8 @@ def simulate(
     ref0 = _reference(trajectory, 0.0)
     x = ref0.x_d.copy() if x0 is None else _vector6("x0", x0)
     x_dot = ref0.x_d_dot.copy() if x_dot0 is None else _vector6("x_dot0", x_dot0)
-    if sensing is not None and not isinstance(sensing, SensingParameters):
-        raise InputError(f"sensing must be a pus6.hardware.SensingParameters or None, got {type(sensing).__name__}")
-    chain = None if sensing is None or sensing.ideal else sensing.build(plant, controller.model, step)
-    if chain is not None:
-        if mode != "sampled":
-            raise InputError("sensing by encoders (ideal = false) needs mode = 'sampled': the controller samples them")
-        chain.start(x_dot)
-    if actuation is not None and mode != "sampled":
-        raise InputError("actuation needs mode = 'sampled': the drives hold the sampled force command")
-    drives = None if actuation is None else Drives(plant, actuation, step, substeps)
-    recorder = _Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
-    from .compiled import choose_loop, run_compiled
-    from .compiled.native import kernels_name as native_kernels_name
-
+    chain, drives = _hardware(plant, controller, mode, step, substeps, x_dot, sensing, actuation)
+    recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
     compiled = choose_loop(
         loop, plant, controller, step,
         {"continuous mode": mode != "sampled", "sensing": chain is not None, "actuation": drives is not None},
@@ -387,17 +199,55 @@ def simulate(
     result.loop_kernels = "" if compiled is None else native_kernels_name()
     result.wall_time_s = time.perf_counter() - started
     if result.near_singular_samples:
-        warnings.warn(
-            f"{result.near_singular_samples} sample(s) beyond the warning threshold kappa > {plant.condition_warning:g} "
-            f"of the condition number (worst {result.max_condition:.4g} at t = {result.max_condition_time:.6g} s)",
-            NearSingularWarning,
-            stacklevel=2,
-        )
+        _warn_near_singular(result, plant)
     return result
 
 
+def _sample_grid(duration: float, step: float) -> tuple[float, float, int]:
+    """The checked ``duration`` and ``step`` (s) and the number of steps in the run."""
+    duration = _positive("duration", duration)
+    step = _positive("step", step)
+    n_samples = int(round(duration / step))
+    if abs(n_samples * step - duration) > 1e-9 * max(1.0, duration):
+        raise InputError(f"duration {duration} s is not a whole number of steps of {step} s")
+    return duration, step, n_samples
+
+
+def _hardware(
+    plant: Mechanism,
+    controller: Controller,
+    mode: str,
+    step: float,
+    substeps: int | None,
+    x_dot: np.ndarray,
+    sensing: SensingParameters | None,
+    actuation: Actuation | None,
+) -> tuple[Sensing | None, Drives | None]:
+    """The encoder chain (started at the rate ``x_dot``) and the drives of a run, None where ideal."""
+    if sensing is not None and not isinstance(sensing, SensingParameters):
+        raise InputError(f"sensing must be a pus6.hardware.SensingParameters or None, got {type(sensing).__name__}")
+    chain = None if sensing is None or sensing.ideal else sensing.build(plant, controller.model, step)
+    if chain is not None:
+        if mode != "sampled":
+            raise InputError("sensing by encoders (ideal = false) needs mode = 'sampled': the controller samples them")
+        chain.start(x_dot)
+    if actuation is not None and mode != "sampled":
+        raise InputError("actuation needs mode = 'sampled': the drives hold the sampled force command")
+    return chain, None if actuation is None else Drives(plant, actuation, step, substeps)
+
+
+def _warn_near_singular(result: SimulationResult, plant: Mechanism) -> None:
+    """One warning, at :func:`simulate`'s caller, for the run's samples beyond the warning threshold."""
+    warnings.warn(
+        f"{result.near_singular_samples} sample(s) beyond the warning threshold kappa > {plant.condition_warning:g} "
+        f"of the condition number (worst {result.max_condition:.4g} at t = {result.max_condition_time:.6g} s)",
+        NearSingularWarning,
+        stacklevel=3,
+    )
+
+
 def _record(
-    recorder: _Recorder,
+    recorder: Recorder,
     plant: Mechanism,
     controller: Controller,
     t: float,
@@ -455,7 +305,7 @@ def _simulate_sampled(
         t = k * h
         ref = _reference(trajectory, t)
         try:
-            failure = _check_divergence(t, x, controller.tracked_reference(t, state, ref).x_d, limit)
+            failure = check_divergence(t, x, controller.tracked_reference(t, state, ref).x_d, limit)
             if failure:
                 break
             wrench = np.asarray(disturbance(t), dtype=float)
@@ -519,7 +369,7 @@ def _simulate_continuous(
             q, q_dot, c = z[:6], z[6:12], z[12 : 12 + n_ctrl]
             ref = _reference(trajectory, t)
             try:
-                failure = _check_divergence(t, q, ref.x_d, limit)
+                failure = check_divergence(t, q, ref.x_d, limit)
                 if failure:
                     break
                 out = controller.output(t, c, q, q_dot, ref)
@@ -566,7 +416,7 @@ def _integrate_chunk(rhs, z: np.ndarray, start: int, stop: int, step: float, inn
                 z = z + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             states.append((float(t_end), z))
         return states
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import solve_ivp  # scipy: loaded only by the runs that need it
 
     sol = solve_ivp(rhs, (start * step, stop * step), z, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
     if not sol.success:

@@ -95,7 +95,7 @@ def run_tasks(
 ) -> bool:
     """Run ``tasks`` on the cluster of ``client`` (``threads`` worker threads) and ``record``
     each row as it arrives (module docstring); True if ``stop`` ended it early."""
-    from distributed import Event, as_completed, wait
+    from distributed import Event, as_completed, wait  # distributed: loaded only by sweeps
 
     stop_event = Event(f"pus6-sweep-stop-{uuid.uuid4().hex}", client=client)
     pending: Iterator[PointTask] = iter(tasks)
@@ -152,7 +152,7 @@ def _stop(client: Any, stop_event: Any, by_future: dict[Any, tuple[PointTask, ..
     """Set the stop event; if points take less than half of :data:`STOP_GRACE`, wait that
     long for the tasks to return the points they finished (or are on) and record those rows;
     cancel what is left."""
-    from distributed import wait
+    from distributed import wait  # distributed: loaded only by sweeps
 
     stop_event.set()
     if point_s is not None and 2 * point_s < STOP_GRACE:

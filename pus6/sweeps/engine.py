@@ -99,7 +99,7 @@ class SweepOutcome:
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
     """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new
     :func:`local_cluster` of ``workers`` processes (default: the CPU count); closed at the end."""
-    from distributed import Client
+    from distributed import Client  # distributed: loaded only by sweeps
 
     if scheduler is not None:
         try:
@@ -118,7 +118,7 @@ def local_cluster(workers: int | None = None) -> Iterator[Any]:
     """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes (default:
     the CPU count) with :data:`LOCAL_CLUSTER_CONFIG`, which ignore Ctrl+C (the client handles
     it); closed at the end."""
-    import dask
+    import dask  # dask: loaded only by sweeps
     from distributed import LocalCluster
 
     count = workers or os.cpu_count() or 1

@@ -3,7 +3,7 @@
 :func:`run_point` runs one point on a dask worker (:func:`run_points`, the task sent to the
 workers, runs a batch of them one after the other). It reads the point's resolved
 scenario from its TOML text, simulates it in-process (:meth:`pus6.scenario.Scenario.run`,
-the loop of ``pus6 run``) or through the FMUs (:func:`pus6.fmi.cosim.cosimulate`), and returns
+the loop of ``pus6 run``) or through the FMUs (:func:`pus6.fmi.master.cosimulate`), and returns
 the row of :func:`pus6.sweeps.table.make_row` with the metrics of ``metrics.json``
 (:func:`pus6.results.run_metrics`). A run that stops early is a row with status
 ``unstable`` and its failure; a scenario the reader rejects is ``invalid``; any other
@@ -20,6 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
+from ..fmi import cosimulate
+from ..results import run_metrics, save_run
+from ..scenario import Scenario
 from .table import make_row
 
 __all__ = ["Engine", "PointTask", "run_point", "run_points", "worker_name"]
@@ -77,7 +80,7 @@ class PointTask:
 def worker_name() -> str:
     """The address of the dask worker running the caller, ``"local"`` outside a worker."""
     try:
-        from distributed import get_worker
+        from distributed import get_worker  # distributed: only inside a dask worker
 
         return str(get_worker().address)
     except (ImportError, ValueError):
@@ -87,8 +90,6 @@ def worker_name() -> str:
 def _simulate(scenario: Any, engine: Engine) -> Any:
     if engine.fmu is None:
         return scenario.run()
-    from ..fmi.cosim import cosimulate
-
     return cosimulate(scenario, fmu_dir=engine.fmu_dir)
 
 
@@ -98,9 +99,6 @@ def run_point(task: PointTask) -> dict[str, Any]:
     row = dict(values=task.values, point=task.index, point_hash=task.point_hash, worker=worker_name(),
                seed=task.seed)
     try:
-        from ..results import run_metrics, save_run
-        from ..scenario import Scenario
-
         scenario = Scenario.from_text(task.scenario_toml, source=f"sweep point {task.index}")
         result = _simulate(scenario, task.engine)
         if task.keep_dir:
@@ -123,7 +121,7 @@ def _stop_is_set(event_name: str) -> bool:
     if not event_name:
         return False
     try:
-        from distributed import Event
+        from distributed import Event  # distributed: only inside a dask worker
 
         return bool(Event(event_name).is_set())
     except (ImportError, ValueError, RuntimeError, OSError, TimeoutError):

@@ -162,7 +162,7 @@ class ResultsTable:
 
 def _arrow_column(values: list[Any]) -> Any:
     """A pyarrow array of one column; a column whose values share no type becomes JSON text."""
-    import pyarrow as pa
+    import pyarrow as pa  # pyarrow: loaded only when Parquet is read or written
 
     try:
         return pa.array(values)
@@ -171,7 +171,7 @@ def _arrow_column(values: list[Any]) -> Any:
 
 
 def _write_parquet(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
-    import pyarrow as pa
+    import pyarrow as pa  # pyarrow: loaded only when Parquet is read or written
     import pyarrow.parquet as pq
 
     table = pa.table({name: _arrow_column([row.get(name) for row in rows]) for name in names})
@@ -188,6 +188,6 @@ def _write_csv(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
     """The rows of a sweep's ``results.parquet`` (as written by :class:`ResultsTable`)."""
-    import pyarrow.parquet as pq
+    import pyarrow.parquet as pq  # pyarrow: loaded only when Parquet is read or written
 
     return pq.read_table(path).to_pylist()

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from .._config import dumps
+from ..control import AdeNftsmParameters
+from ..control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
 from ..errors import InputError
 from ..scenario import load_scenario
 from .engine import SweepOutcome, run_sweep
@@ -127,7 +129,7 @@ class Design:
 
 def design_points(controller: str, step: float, count: int, seed: int) -> list[dict[str, float]]:
     """The defaults (``{}``) and ``count`` Latin-hypercube samples of the controller's design space."""
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # scipy: loaded only by the runs that need it
 
     space = DESIGN_SPACES.get(controller)
     if space is None:
@@ -174,9 +176,6 @@ def _sweep_text(scenario: str, controller: str, duration: float | None, designs:
 
 def _scenario_defaults(scenario: Any, controller: str) -> tuple[dict[str, float], dict[str, float]]:
     """The design values the scenario's controller uses now, and its own modelling error."""
-    from ..control import AdeNftsmParameters
-    from ..control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
-
     gains = scenario.gains(controller)
     fallback = {"bandwidth": min(DEFAULT_BANDWIDTH, 0.8 / scenario.step), "damping": DEFAULT_DAMPING}
     defaults = {}

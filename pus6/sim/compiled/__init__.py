@@ -14,8 +14,10 @@ work between the kernel calls. docs/performance.md gives the numbers.
   dynamics terms as C generated from the same kernels (:mod:`pus6.codegen.loop`), built once and
   called from the loop; same bits as the numba kernels, which run where no C compiler is at hand.
 
-Supported: sampled mode with every controller kind of pus6 (the digital ADE-NFTSM at its design
-period, and the zero-order hold of the ADE-NFTSM, NFTSM, computed-torque PD and SMC laws), with or
+Supported: sampled mode with every controller kind of :data:`pus6.control.registry.CONTROLLER_KINDS`
+(the digital ADE-NFTSM at its design period, the zero-order hold of the ADE-NFTSM, NFTSM,
+computed-torque PD and SMC laws, and any kind registered later: the loop calls the kind's sampled
+form, :mod:`pus6.control.sampled`, as a first-class function), with or
 without a force limit, any trajectory and any disturbance (evaluated by their own Python code at
 the sample times, one chunk at a time). Not supported, and so run by the Python loop under
 ``"auto"``: other controllers and wrappers (e.g. the safety supervisor), the digital law's

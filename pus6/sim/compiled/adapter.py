@@ -5,39 +5,32 @@
 phrase why the run needs the Python loop. Trajectories and disturbances need no adapter: the
 runner evaluates any of them at the sample times with their own Python code.
 
-Supported: sampled mode with plant and model on the same Euler-rate map, and these controllers,
-each optionally with a force limit (:class:`pus6.control.ForceLimited`):
-
-* the digital ADE-NFTSM (:class:`pus6.control.DigitalAdeNftsm`) with its one-step-ahead
-  equivalent control and implicit reaching law (the design of
-  :meth:`~pus6.control.DigitalAdeNftsmParameters.for_period`; ``implicit_estimate`` either
-  way), sampled at its design period;
-* the zero-order hold of the continuous laws: :class:`~pus6.control.AdeNftsm`,
-  :class:`~pus6.control.Nftsm`, :class:`~pus6.control.ComputedTorquePD` and
-  :class:`~pus6.control.BoundaryLayerSmc`.
+Supported: sampled mode with plant and model on the same Euler-rate map, and the controller of
+any kind of :data:`pus6.control.registry.CONTROLLER_KINDS` (its class exactly), optionally with a
+force limit (:class:`pus6.control.ForceLimited`), as far as its kind's compiled arguments allow
+(:meth:`~pus6.control.registry.ControllerKind.compiled_arguments`): the digital ADE-NFTSM
+(:class:`pus6.control.DigitalAdeNftsm`) with its one-step-ahead equivalent control and implicit
+reaching law (the design of :meth:`~pus6.control.DigitalAdeNftsmParameters.for_period`;
+``implicit_estimate`` either way), sampled at its design period; the zero-order hold of the
+continuous laws (:class:`~pus6.control.AdeNftsm`, :class:`~pus6.control.Nftsm`,
+:class:`~pus6.control.ComputedTorquePD`, :class:`~pus6.control.BoundaryLayerSmc` and any kind
+registered later). The loop calls the kind's sampled form (:mod:`pus6.control.sampled`) as a
+first-class function value: one compiled loop for every kind.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 
 import numpy as np
 
-from ...control import (
-    AdeNftsm,
-    BoundaryLayerSmc,
-    ComputedTorquePD,
-    Controller,
-    DigitalAdeNftsm,
-    ForceLimited,
-    Nftsm,
-)
+from ..._jit import first_class
+from ...control import Controller, ForceLimited
 from ...control.digital import _axis_array
-from ...control.nftsm import _NO_ADAPTATION
+from ...control.registry import CONTROLLER_KINDS
+from ...control.sampled import SAMPLE_SIGNATURE
 from ...model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
-from .loop import COMPUTED_TORQUE, DIGITAL, NFTSM, SMC
 
 __all__ = ["CompiledCase", "compiled_case"]
 
@@ -56,12 +49,13 @@ class CompiledCase:
     tolerances : numpy.ndarray, shape (7,)
         Pose-check tolerances, condition-number thresholds, stroke (m) and characteristic
         length (m) of the plant (:func:`~pus6.sim.compiled.loop.run_samples`).
-    law : int
-        The control law (:data:`pus6.sim.compiled.loop.DIGITAL` ...).
-    gains : tuple of nine numpy.ndarray, shape (6,)
-        The law's gains (:func:`pus6.sim.compiled.loop.run_samples`).
+    law : tuple of one function
+        The controller kind's sampled form (:attr:`pus6.control.registry.ControllerKind.sample`),
+        compiled as a first-class function of :data:`pus6.control.sampled.SAMPLE_SIGNATURE`.
+    gains : numpy.ndarray, shape (n, 6)
+        The law's gains, one per row (:meth:`pus6.control.registry.ControllerKind.compiled_arguments`).
     flag : bool
-        The digital law's ``implicit_estimate``; the NFTSM law's adaptive estimate (ADE-NFTSM).
+        The law's switch (the digital law's ``implicit_estimate``; the ADE-NFTSM's adaptive estimate).
     force_limit : numpy.ndarray, shape (6,)
         Force limit (N); ``inf`` without one.
     limited : bool
@@ -76,8 +70,8 @@ class CompiledCase:
     model: tuple[np.ndarray, np.ndarray]
     exact: bool
     tolerances: np.ndarray
-    law: int
-    gains: tuple[np.ndarray, ...]
+    law: tuple
+    gains: np.ndarray
     flag: bool
     force_limit: np.ndarray
     limited: bool
@@ -118,21 +112,21 @@ def compiled_case(
     model = controller.model
     if model.euler_rates != plant.euler_rates:
         return "plant and model with different Euler-rate maps"
-    p = plant.params
+    p, plant_kernel, model_kernel = plant.params, plant.kernel_data(), model.kernel_data()
     tolerances = np.array(
         [
             TRANSMISSION_TOLERANCE, EULER_TOLERANCE, plant.condition_warning, plant.condition_limit,
-            p.stroke_min, p.stroke_max, plant._length,
+            p.stroke_min, p.stroke_max, plant_kernel.length,
         ],
         dtype=float,
     )
     return CompiledCase(
-        plant=(plant._packed, plant._scale),
-        model=(model._packed, model._scale),
-        exact=bool(plant._exact),
+        plant=(plant_kernel.packed, plant_kernel.scale),
+        model=(model_kernel.packed, model_kernel.scale),
+        exact=bool(plant_kernel.exact),
         tolerances=tolerances,
         law=law[0],
-        gains=tuple(_axis_array(v) for v in law[1]) + tuple(np.zeros(6) for _ in range(9 - len(law[1]))),
+        gains=law[1],
         flag=law[2],
         force_limit=_axis_array(controller.limit) if limited else np.full(6, np.inf),
         limited=limited,
@@ -141,30 +135,14 @@ def compiled_case(
     )
 
 
-def _law(controller: Controller, step: float) -> tuple[int, tuple, bool] | str:
+def _law(controller: Controller, step: float) -> tuple[tuple, np.ndarray, bool] | str:
     """``(law, gains, flag)`` of :func:`pus6.sim.compiled.loop.run_samples` for a controller (not
-    wrapped), or why it is not supported."""
-    kind = type(controller)
-    if kind is DigitalAdeNftsm:
-        params = controller.params
-        for switch in ("predict", "implicit_reaching"):
-            if not getattr(params, switch):
-                return f"DigitalAdeNftsm with {switch}=False"
-        if not math.isclose(float(step), params.period, rel_tol=1e-9, abs_tol=0.0):
-            return f"a step {step:g} s other than the controller's design period {params.period:g} s"
-        return DIGITAL, _nftsm_gains(params.gains, params.gains.k2), bool(params.implicit_estimate)
-    if kind is AdeNftsm:
-        return NFTSM, _nftsm_gains(controller.params, controller.params.k2), True
-    if kind is Nftsm:
-        return NFTSM, _nftsm_gains(controller.params, _NO_ADAPTATION), False
-    if kind is ComputedTorquePD:
-        return COMPUTED_TORQUE, (controller.params.kp, controller.params.kd), False
-    if kind is BoundaryLayerSmc:
-        p = controller.params
-        return SMC, (p.lam, p.K, p.phi, p.eta), False
-    return f"controller {kind.__name__} (not one of pus6.control's controllers, possibly wrapped)"
-
-
-def _nftsm_gains(p, k2) -> tuple:
-    """``r1, r2, phi1, phi2, k1, k2, k3, k4, delta`` of (ADE-)NFTSM gains, with ``k2`` given."""
-    return (p.r1, p.r2, p.phi1, p.phi2, p.k1, k2, p.k3, p.k4, p.delta)
+    wrapped) of a registered kind, or why it is not supported."""
+    kind = CONTROLLER_KINDS.kind_of(controller)
+    if kind is None:
+        return f"controller {type(controller).__name__} (not one of pus6.control's controllers, possibly wrapped)"
+    arguments = kind.compiled_arguments(controller, step)
+    if isinstance(arguments, str):
+        return arguments
+    gains, flag = arguments
+    return (first_class(kind.sample, SAMPLE_SIGNATURE),), gains, bool(flag)

@@ -1,11 +1,10 @@
 """The sampled closed loop of :func:`pus6.sim.simulation.simulate` as one compiled function.
 
 :func:`run_samples` runs samples ``k0 .. k1 - 1`` of a sampled run entirely in numba: the
-controller's sample (:meth:`pus6.control.DigitalAdeNftsm.sample`, composed of the same kernels
+controller's sample (its kind's sampled form, :mod:`pus6.control.sampled`, passed in as a
+first-class function: :meth:`pus6.control.DigitalAdeNftsm.sample` composed of the same kernels
 of :mod:`pus6.control.kernels`, or the zero-order hold of a continuous law,
-:meth:`pus6.control.Controller.sample`: :func:`~pus6.control.kernels.nftsm_law`,
-:func:`~pus6.control.kernels.computed_torque_law` or :func:`~pus6.control.kernels.smc_law` and
-:func:`~pus6.control.kernels.euler_step`), the optional force limit
+:meth:`pus6.control.Controller.sample`), the optional force limit
 (:func:`~pus6.control.kernels.clip_forces`), the record of the sample (the plant's condition
 number, acceleration, slider positions and the lumped uncertainty of Eq. 31, the kernels of
 :meth:`pus6.Mechanism.conditioning`, ``forward_dynamics``, ``inverse_kinematics`` and
@@ -44,19 +43,15 @@ from ...model.dynamics import (
     uncertainty_from_terms,
 )
 from ...model.kinematics import STATUS_OK, state_status
-from ..simulation import SIGNALS
+from ..recording import SIGNALS
 from . import c_call
 
-__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER", "DIGITAL", "NFTSM", "COMPUTED_TORQUE", "SMC"]
+__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER"]
 
 #: :func:`run_samples` results: all samples of the chunk done, or stopped before a sample
 #: that the Python loop must run (it fails or stops there).
 RAN_THROUGH = 0
 HAND_OVER = 1
-
-#: Control laws of :func:`run_samples` (``law``): the digital ADE-NFTSM; the continuous
-#: ADE-NFTSM or NFTSM (``nftsm_law``, with or without the estimate); computed-torque PD; SMC.
-DIGITAL, NFTSM, COMPUTED_TORQUE, SMC = 0, 1, 2, 3
 
 # Positions of the recorded signals in the ``record`` tuple (the order of SIGNALS).
 _NAMES = tuple(SIGNALS)
@@ -80,46 +75,6 @@ def _outside(d, lower, upper) -> bool:
         if d[i] < lower or d[i] > upper:
             return True
     return False
-
-
-@njit
-def _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, implicit_estimate, terms, scale):
-    """:meth:`pus6.control.DigitalAdeNftsm.sample` with ``predict`` and ``implicit_reaching``:
-    ``tau`` (N), ``s``, the estimate used (``dq_hat``) and the next internal state. ``terms``:
-    the model's :func:`pus6.model.dynamics.twist_terms` at the measured state."""
-    r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
-    e1, e2, s, rho, gamma, hg, updated = kernels.digital_errors(state, x, x_dot, x_d, x_d_dot, h, r1, r2, phi1, phi2, k2)
-    q = updated if implicit_estimate else state
-    s_target = kernels.reaching_target(s, hg, k1, k3, k4, delta)
-    w_eq = kernels.acceleration_for(e1, e2, h, s, r1, r2, phi1, phi2)
-    w = kernels.acceleration_for(e1, e2, h, s_target, r1, r2, phi1, phi2)
-    tau, _ = kernels.digital_forces_from_terms(terms, x_d_ddot, w_eq, w, q, scale)
-    return tau, s, q, updated
-
-
-@njit
-def _controller_sample(law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale, terms):
-    """One controller sample (``law`` of :data:`DIGITAL` ...): ``tau`` (N), ``s``, the estimate
-    it used (``dq_hat``, zeros without one) and the next internal state. ``flag``: the digital
-    law's ``implicit_estimate``, or whether the NFTSM law carries the adaptive estimate (ADE-NFTSM).
-    ``terms``: the model's :func:`pus6.model.dynamics.twist_terms` at ``x``, ``x_dot`` (the digital law uses them)."""
-    if law == DIGITAL:
-        return _digital_sample(state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, terms, scale)
-    no_estimate = np.zeros(6)
-    if law == NFTSM:  # Controller.sample: the continuous law, its state advanced by euler_step
-        r1, r2, phi1, phi2, k1, k2, k3, k4, delta = gains
-        dq_hat = state if flag else no_estimate
-        tau, _, s, _, _, derivative = kernels.nftsm_law(
-            x, x_dot, x_d, x_d_dot, x_d_ddot, dq_hat, r1, r2, phi1, phi2, k1, k2, k3, k4, delta, packed, exact, scale
-        )
-        return tau, s, dq_hat.copy(), kernels.euler_step(state, derivative, h) if flag else state
-    if law == COMPUTED_TORQUE:
-        tau, _, s, _, _ = kernels.computed_torque_law(x, x_dot, x_d, x_d_dot, x_d_ddot, gains[0], gains[1], packed, exact, scale)
-    else:
-        tau, _, s, _, _ = kernels.smc_law(
-            x, x_dot, x_d, x_d_dot, x_d_ddot, gains[0], gains[1], gains[2], gains[3], packed, exact, scale
-        )
-    return tau, s, no_estimate, state
 
 
 @njit
@@ -209,13 +164,14 @@ def run_samples(
         ``[transmission, euler, warning, limit, stroke_min, stroke_max, length]``: the
         tolerances of the pose checks (-), the plant's condition-number warning and limit (-),
         its stroke (m) and its characteristic length (m, :mod:`pus6.model.conditioning`).
-    law : int
-        :data:`DIGITAL`, :data:`NFTSM`, :data:`COMPUTED_TORQUE` or :data:`SMC`.
-    gains : tuple of nine numpy.ndarray, shape (6,)
-        ``r1, r2, phi1, phi2, k1, k2, k3, k4, delta`` of the (digital) ADE-NFTSM and NFTSM,
-        ``kp, kd`` of computed torque, ``lam, K, phi, eta`` of SMC, then zeros.
+    law : tuple of one function
+        The controller's sampled form, a first-class function of
+        :data:`pus6.control.sampled.SAMPLE_SIGNATURE` (its kind's
+        :attr:`~pus6.control.registry.ControllerKind.sample`), called once per sample.
+    gains : numpy.ndarray, shape (n, 6)
+        Its gains, one per row.
     flag : bool
-        Digital law: ``implicit_estimate``; NFTSM law: whether it has the adaptive estimate.
+        Its switch (the digital law's ``implicit_estimate``, the ADE-NFTSM's adaptive estimate).
     force_limit : numpy.ndarray, shape (6,)
         Actuator force limit (N), applied when ``limited``.
     limited : bool
@@ -240,6 +196,7 @@ def run_samples(
         tolerances[2], tolerances[3], tolerances[4], tolerances[5], tolerances[6]
     )
     x_ref, v_ref, a_ref = reference
+    sample = law[0]
     # The plant's check of a sample's pose is the check of the previous step's end: done there,
     # except at the chunk's first sample. The model's is the same check when its geometry is.
     same_geometry = np.array_equal(model_packed, plant_packed)
@@ -262,8 +219,8 @@ def run_samples(
         if not same_geometry and not _pose_ok(x, model_packed, exact, tolerances):
             return k, HAND_OVER, x, x_dot, state
         model_terms = _terms(x, x_dot, model_packed, exact, model_work, terms_kernel, buffers)
-        tau, s, q, next_state = _controller_sample(
-            law, state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale, model_terms
+        tau, s, q, next_state = sample(
+            state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, model_packed, exact, model_scale, model_work
         )
         if limited:
             tau, _ = kernels.clip_forces(tau, force_limit)

@@ -27,6 +27,7 @@ import logging
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -122,11 +123,9 @@ def _built_library() -> Path:
     compiler = os.environ.get("CC", "cc")
     if shutil.which(compiler) is None:
         raise RuntimeError(f"no C compiler {compiler!r} found (set CC)")
-    from ...codegen import generate
-
     staging = Path(tempfile.mkdtemp(prefix=folder.name + "-", dir=root))
     try:
-        source = next(p for p in generate("loop", staging) if p.suffix == ".c")
+        source = _generated_loop_source(staging)
         # -ffp-contract=off: no fused multiply-adds, so that every operation rounds as in numba.
         command = [compiler, "-std=c99", "-O1", "-ffp-contract=off", "-fPIC", "-shared", "-o",
                    str(staging / LIBRARY), str(source), "-lm"]
@@ -145,6 +144,20 @@ def _built_library() -> Path:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return folder / LIBRARY
+
+
+def _generated_loop_source(folder: Path) -> Path:
+    """Write the C of the loop kernels into ``folder`` and return the ``.c`` file's path.
+
+    The code generator (:mod:`pus6.codegen`, ``loop``) sits above the loops, beside the FMUs, and
+    evaluates the kernels as plain Python: it runs as its own command in a child process, as it
+    would for the FMUs, and this module depends on the C it writes, not on its code.
+    """
+    command = [sys.executable, "-m", "pus6.codegen", "--out", str(folder), "--fmus", "loop"]
+    result = subprocess.run(command, env={**os.environ, "NUMBA_DISABLE_JIT": "1"}, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
+    return folder / "loop_generated.c"
 
 
 def _cache_root() -> Path:

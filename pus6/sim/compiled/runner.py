@@ -15,18 +15,24 @@ are found and worded exactly as without the compiled loop.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 
 import numpy as np
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from ...control import Controller
 from ...errors import Pus6Error
 from ...inputs import disturbances
 from ...inputs.trajectories import Trajectory
-from ..simulation import SIGNALS, Disturbance, Progress, SimulationResult, _Recorder
+from ..recording import SIGNALS, Disturbance, Progress, Recorder, SimulationResult
 from . import native
 from .adapter import CompiledCase
 from .loop import HAND_OVER, run_samples
+
+# numba calls the call of a first-class function (the kind's sample function, CompiledCase.law)
+# "experimental" on every run_samples call; the feature is what the loop is built on.
+warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=r"numba\b")
 
 __all__ = ["run_compiled", "chunk_samples", "Handover", "CHUNK_LIMIT"]
 
@@ -56,7 +62,7 @@ def run_compiled(
     substeps: int,
     divergence_limit: float,
     progress: Progress | None,
-    recorder: _Recorder,
+    recorder: Recorder,
     controller: Controller,
     handover: Handover,
 ) -> SimulationResult:
@@ -82,7 +88,7 @@ def run_compiled(
         Largest pose error (m or rad).
     progress : callable, optional
         Called with the completed fraction after each chunk.
-    recorder : _Recorder
+    recorder : Recorder
         The run's record (its observer and stop request are used).
     controller : Controller
         The run's controller, for the result's ``controller`` text.
@@ -149,9 +155,9 @@ def _wrenches(disturbance: Disturbance, k0: int, k1: int, h: float) -> np.ndarra
     return out
 
 
-def _note_samples(recorder: _Recorder, kappas: np.ndarray, k0: int, k1: int, warning: float) -> None:
+def _note_samples(recorder: Recorder, kappas: np.ndarray, k0: int, k1: int, warning: float) -> None:
     """Samples ``k0 .. k1 - 1`` were recorded: the recorder's count, worst condition number and
-    near-singular count as :meth:`_Recorder.note_condition` keeps them, and the observer."""
+    near-singular count as :meth:`Recorder.note_condition` keeps them, and the observer."""
     recorder.count = k1
     block = kappas[k0:k1]
     if block.size:
