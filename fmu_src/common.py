@@ -22,6 +22,7 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variabili
 from pythonfmu.enums import Fmi2Status
 
 from pus6 import MechanismParameters
+from pus6.model.parameters import UNBOUNDED_STROKE
 
 __all__ = ["Pus6Slave", "element_names", "declare_mechanism_parameters", "mechanism_parameters_of"]
 
@@ -267,9 +268,6 @@ MECHANISM_FIELDS = {
     "stroke_min": ("m", "lower slider stroke limit (-1e3 = unbounded)"),
     "stroke_max": ("m", "upper slider stroke limit (1e3 = unbounded)"),
 }
-
-#: FMU start value standing for an unbounded stroke (m): FMI start values must be finite.
-UNBOUNDED_STROKE = 1e3
 
 
 def declare_mechanism_parameters(slave: Pus6Slave) -> None:

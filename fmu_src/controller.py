@@ -39,17 +39,16 @@ from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism
 from pus6.control import Controller, Reference
+from pus6.control.base import NO_FORCE_LIMIT
 from pus6.control.registry import CONTROLLER_KINDS
-from pus6.fmi.parameters import NO_FORCE_LIMIT
 from pus6.hardware import PoseEstimator
-from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES
+from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES, MAX_DELAY_SAMPLES
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
+from pus6.safety.limits import UNBOUNDED_POSE
 
 #: ``feedback``: the state inputs or the encoder readings.
 FEEDBACK_STATE, FEEDBACK_ENCODERS = 0, 1
-#: Longest computation delay (samples) the FMUs buffer (the native one has a fixed-size line).
-MAX_DELAY_SAMPLES = 100
 
 
 #: Supervisor parameters ``supervisor_<field>`` (fields of :class:`pus6.safety.SupervisorLimits`)
@@ -75,8 +74,6 @@ SUPERVISOR_OUTPUTS = {
     "trip_index": ("", "axis, leg or actuator (1-6) of the trip; 0 for e-stop and conditioning"),
     "trip_value": ("", "the value that tripped it (m, rad, m/s, rad/s, N or -)"),
 }
-#: The box bound that means "none" (m, rad).
-UNBOUNDED_POSE = 1e6
 
 
 def _supervisor_defaults() -> dict[str, np.ndarray | float]:

@@ -241,6 +241,49 @@ def test_the_c_models_use_the_kernels_constants_and_the_fmu_parameter_order():
         assert f"PUS6_{name}" in text and not re.search(rf"#define \w*{name}", text)
 
 
+def test_the_controller_c_copies_no_python_constant_or_supervisor_rule():
+    """The native controller's C holds none of pus6's constants or supervisor rules by hand: the
+    generated headers hold them, from their single definition in pus6."""
+    from pus6.codegen.headers import (SUPERVISOR_PARAMETERS, controller_config_header, controller_constants_header,
+                                      mechanism_rules_header)
+    from pus6.control.base import NO_FORCE_LIMIT
+    from pus6.hardware.sensing import MAX_DELAY_SAMPLES
+    from pus6.model.parameters import UNBOUNDED_STROKE
+    from pus6.safety import kernels as safety_kernels
+    from pus6.safety.limits import LIMIT_RULES
+
+    native = ROOT / "fmu_src" / "native"
+    c_text = {name: (native / name).read_text()
+              for name in ("model_controller.c", "model_controller.h", "mechanism_checks.h", "model_plant.c")}
+    for name, text in c_text.items():  # no macro of these, nor the bare values the C wrote
+        assert not re.search(r"#define \w*(MAX_DELAY_SAMPLES|SUPERVISOR_STATUS_SIZE|SUPERVISOR_FORCE|UNBOUNDED_STROKE|"
+                             r"NO_FORCE_LIMIT)\b", text), name
+        assert "1e3" not in text and "0 = none" not in text, name
+        assert not re.search(r"must be (a positive finite number|a finite number >= [01]|a number)", text), name
+    controller = c_text["model_controller.c"]
+    assert "limit > 0.0 ? limit : INFINITY" not in controller and "PUS6_NO_FORCE_LIMIT" in controller
+    assert "PUS6_SUPERVISOR_RULES[k]" in controller and "PUS6_UNBOUNDED_STROKE" in c_text["mechanism_checks.h"]
+    constants = controller_constants_header()
+    for macro, value in (("MAX_DELAY_SAMPLES", MAX_DELAY_SAMPLES), ("SUPERVISOR_STATUS_SIZE", safety_kernels.STATUS_SIZE),
+                         ("SUPERVISOR_FORCE", safety_kernels.ST_FORCE), ("NO_FORCE_LIMIT", NO_FORCE_LIMIT)):
+        assert float(re.search(rf"#define PUS6_{macro} (\S+)\n", constants).group(1)) == value
+    assert f"#define PUS6_UNBOUNDED_STROKE {UNBOUNDED_STROKE!r}\n" in mechanism_rules_header()
+    # one row per supervisor parameter of the Python FMU, each with the rule's bound and message
+    from fmu_src.native.build import slave_class
+
+    slave = slave_class(ROOT / "fmu_src" / "controller.py").__init__.__globals__  # the slave script's names
+    assert set(SUPERVISOR_PARAMETERS) == {*slave["SUPERVISOR_VECTORS"], *slave["SUPERVISOR_SCALARS"]}
+    config = controller_config_header()
+    rows = re.findall(r'^    \{"(\w+)", VR_supervisor_\1, N_supervisor_\1, ([01]), (\S+), ([01]), ([01]), "([^"]+)"\}',
+                      config, re.MULTILINE)
+    rules = {rule.field: rule for rule in LIMIT_RULES}
+    assert [r[0] for r in rows] == list(SUPERVISOR_PARAMETERS)
+    for field, axes, lower, strict, finite, need in rows:
+        rule = rules[field]
+        assert (int(axes), int(strict), int(finite), need) == (rule.axes, rule.strict, rule.finite, rule.need)
+        assert (float(lower) if lower != "-INFINITY" else -np.inf) == rule.lower
+
+
 def test_symbolic_evaluation_refuses_compiled_kernels():
     from pus6.codegen.symbolic import symbolic_kernels
 

@@ -352,7 +352,12 @@ def test_the_native_controller_uses_the_sensing_constants():
     assert float(re.search(r"#define PUS6_FK_TOLERANCE (\S+)", generated).group(1)) == FK_TOLERANCE
     assert "PUS6_FK_ITERATIONS" in source and "PUS6_FK_TOLERANCE" in source
     assert not re.search(r"#define \w*FK_(ITERATIONS|TOLERANCE)", source)
+    from pus6.codegen.headers import controller_constants_header
+    from pus6.hardware.sensing import MAX_DELAY_SAMPLES
+
+    constants = controller_constants_header()  # included by model_controller.h for the delay line
+    assert int(re.search(r"#define PUS6_MAX_DELAY_SAMPLES (\d+)", constants).group(1)) == MAX_DELAY_SAMPLES
     header = (native / "model_controller.h").read_text()
-    python_fmu = (root / "fmu_src" / "controller.py").read_text()
-    limit = int(re.search(r"^MAX_DELAY_SAMPLES = (\d+)$", python_fmu, re.MULTILINE).group(1))
-    assert int(re.search(r"#define MAX_DELAY_SAMPLES (\d+)", header).group(1)) == limit
+    assert "readings[PUS6_MAX_DELAY_SAMPLES + 1][6]" in header and "PUS6_MAX_DELAY_SAMPLES" in source
+    python_fmu = (root / "fmu_src" / "controller.py").read_text()  # the Python FMU imports the same limit
+    assert "MAX_DELAY_SAMPLES" in python_fmu and not re.search(r"^MAX_DELAY_SAMPLES =", python_fmu, re.MULTILINE)

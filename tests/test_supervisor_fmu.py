@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -88,9 +89,15 @@ def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
 
 
 def test_c_model_uses_the_kernels_status_layout():
-    header = (ROOT / "fmu_src" / "native" / "model_controller.h").read_text()
-    assert f"#define SUPERVISOR_STATUS_SIZE {sk.STATUS_SIZE}\n" in header
-    assert f"#define SUPERVISOR_FORCE {sk.ST_FORCE}\n" in header
+    from pus6.codegen.headers import controller_constants_header
+
+    header = controller_constants_header()  # generated into the controller FMU's sources
+    assert f"#define PUS6_SUPERVISOR_STATUS_SIZE {sk.STATUS_SIZE}\n" in header
+    assert f"#define PUS6_SUPERVISOR_FORCE {sk.ST_FORCE}\n" in header
+    state = (ROOT / "fmu_src" / "native" / "model_controller.h").read_text()
+    source = (ROOT / "fmu_src" / "native" / "model_controller.c").read_text()
+    assert "double supervisor[PUS6_SUPERVISOR_STATUS_SIZE];" in state
+    assert "next[PUS6_SUPERVISOR_FORCE + i] = tau[i];" in source
 
 
 # ---------------------------------------------------------------------- the FMUs replay a run
@@ -179,6 +186,30 @@ def test_fmu_refuses_bad_supervisor_limits(controller_fmus, fmu_kind):
     try:
         unit.set_parameters({"supervisor": 1, "supervisor_rate_max[4]": 0.0})
         with pytest.raises(CoSimulationError, match=r"supervisor parameters: rate_max\[4\] must be a positive finite"):
+            unit.initialise()
+    finally:
+        unit.close()
+
+
+@pytest.mark.parametrize("fmu_kind", ["native", "python"])
+@pytest.mark.parametrize(("values", "message"), [
+    ({"supervisor_pose_margin[2]": -1.0}, "supervisor parameters: pose_margin[2] must be a finite number >= 0, got -1.0"),
+    ({"supervisor_force_max[6]": -2.5}, "supervisor parameters: force_max[6] must be a positive finite number, got -2.5"),
+    ({"supervisor_deceleration[1]": 0.0}, "supervisor parameters: deceleration[1] must be a positive finite number, got 0.0"),
+    ({"supervisor_stroke_margin": -0.5}, "supervisor parameters: stroke_margin must be a finite number >= 0, got -0.5"),
+    ({"supervisor_condition_max": 0.5}, "supervisor parameters: condition_max must be a finite number >= 1, got 0.5"),
+    ({"supervisor_pose_min[3]": 0.25, "supervisor_pose_max[3]": 0.25},
+     "supervisor parameters: the workspace box is empty on axis 3: pose_min[3] = 0.25, pose_max[3] = 0.25 with "
+     "pose_margin[3] = 0.001"),
+    ({"supervisor": 0, "force_limit[2]": -1.0}, "must be >= 0 (0 = none), got "),
+])
+def test_both_fmus_refuse_bad_limits_with_pus6_s_messages(controller_fmus, fmu_kind, values, message):
+    """The rules of pus6.safety.limits.LIMIT_RULES (generated into the native C) and the force-limit
+    encoding refuse a bad parameter with the message of the Python FMU, which is pus6's."""
+    unit = FmuInstance(controller_fmus[fmu_kind], "bad-limit")
+    try:
+        unit.set_parameters({"supervisor": 1, **values})
+        with pytest.raises(CoSimulationError, match=re.escape(message)):
             unit.initialise()
     finally:
         unit.close()

@@ -22,9 +22,6 @@
 #define PUS6_STORE_SLIDER_POSITIONS(m, d) ((void)(m), (void)(d))
 #endif
 
-/* FMU start value that stands for an unbounded stroke (fmu_src/common.py UNBOUNDED_STROKE). */
-#define UNBOUNDED_STROKE 1e3
-
 #define PUS6_R(name) (m->data.real + VR_##name)
 
 /* Slider positions and health measures of pose x (the generated pose_measures). */
@@ -112,7 +109,7 @@ static int check_pose(ModelInstance *m, const double *x, const double *x_dot, in
     }
     for (i = 0; i < 6; i++) {
         double lo = *PUS6_R(stroke_min), hi = *PUS6_R(stroke_max);
-        if ((fabs(lo) < UNBOUNDED_STROKE && o.d[i] < lo) || (fabs(hi) < UNBOUNDED_STROKE && o.d[i] > hi)) {
+        if ((fabs(lo) < PUS6_UNBOUNDED_STROKE && o.d[i] < lo) || (fabs(hi) < PUS6_UNBOUNDED_STROKE && o.d[i] > hi)) {
             pus6_format_pose(x, pose, sizeof pose);
             snprintf(why, size, "slider %d leaves its stroke [%g, %g] m at pose %s (d = %.6g m)", i + 1, lo, hi, pose,
                      o.d[i]);

@@ -45,7 +45,6 @@
 #include "controller_config.h"
 
 #define R(name) (m->data.real + VR_##name)
-#define COUNT(array) ((int)(sizeof(array) / sizeof((array)[0])))
 
 /* ---------------------------------------------------------------------- parameters */
 /* `v` as Python's repr writes a float (the shortest digits that read back as `v`, exponent
@@ -274,8 +273,8 @@ static fmi2Status encoders_initialise(ModelInstance *m) {
                     feedback);
         return fmi2Error;
     }
-    if (delay < 0 || delay > MAX_DELAY_SAMPLES) {
-        log_message(m, fmi2Error, "logStatusError", "parameter delay_samples must be 0..%d, got %d", MAX_DELAY_SAMPLES,
+    if (delay < 0 || delay > PUS6_MAX_DELAY_SAMPLES) {
+        log_message(m, fmi2Error, "logStatusError", "parameter delay_samples must be 0..%d, got %d", PUS6_MAX_DELAY_SAMPLES,
                     delay);
         return fmi2Error;
     }
@@ -373,42 +372,24 @@ static fmi2Status estimate(ModelInstance *m, double t, double h) {
 /* ---------------------------------------------------------------------- safety supervisor */
 #define SUP_RV(name) R(supervisor_##name)
 /* The checks of pus6.safety.SupervisorLimits, in its order and with its messages (prefixed as
- * the Python FMU prefixes them); the stroke is the mechanism's. 0 if the limits are valid. */
+ * the Python FMU prefixes them): its LIMIT_RULES (the generated PUS6_SUPERVISOR_RULES of
+ * controller_config.h), then the empty box and the empty stroke (the mechanism's). 0 if valid. */
 static int check_supervisor(ModelInstance *m) {
-    static const struct {
-        const char *name;
-        int vr, positive;
-    } VECTORS[] = {{"pose_margin", VR_supervisor_pose_margin, 0}, {"rate_max", VR_supervisor_rate_max, 1},
-                   {"force_max", VR_supervisor_force_max, 1}, {"deceleration", VR_supervisor_deceleration, 1}};
     const char *prefix = "supervisor parameters: ";
-    char text[40];
+    char text[40], index[16];
     int i, k;
-    for (i = 0; i < 6; i++) {
-        if (isnan(SUP_RV(pose_min)[i]) || isnan(SUP_RV(pose_max)[i])) {
-            log_message(m, fmi2Error, "logStatusError", "%s%s[%d] must be a number, got nan", prefix,
-                        isnan(SUP_RV(pose_min)[i]) ? "pose_min" : "pose_max", i + 1);
+    for (k = 0; k < PUS6_N_SUPERVISOR_RULES; k++) {
+        const Pus6LimitRule *rule = &PUS6_SUPERVISOR_RULES[k];
+        for (i = 0; i < rule->size; i++) {
+            double v = m->data.real[rule->vr + i];
+            if (!isnan(v) && (!rule->finite || isfinite(v)) && (rule->strict ? v > rule->lower : v >= rule->lower))
+                continue;
+            if (rule->axes) snprintf(index, sizeof index, "[%d]", i + 1);
+            else index[0] = '\0';
+            log_message(m, fmi2Error, "logStatusError", "%s%s%s must be %s, got %s", prefix, rule->name, index,
+                        rule->need, float_text(text, sizeof text, v));
             return 1;
         }
-    }
-    for (k = 0; k < COUNT(VECTORS); k++) {
-        for (i = 0; i < 6; i++) {
-            double v = m->data.real[VECTORS[k].vr + i];
-            if (isfinite(v) && (VECTORS[k].positive ? v > 0.0 : v >= 0.0)) continue;
-            log_message(m, fmi2Error, "logStatusError", "%s%s[%d] must be %s, got %s", prefix, VECTORS[k].name, i + 1,
-                        VECTORS[k].positive ? "a positive finite number" : "a finite number >= 0",
-                        float_text(text, sizeof text, v));
-            return 1;
-        }
-    }
-    if (!(isfinite(*SUP_RV(stroke_margin)) && *SUP_RV(stroke_margin) >= 0.0)) {
-        log_message(m, fmi2Error, "logStatusError", "%sstroke_margin must be a finite number >= 0, got %s", prefix,
-                    float_text(text, sizeof text, *SUP_RV(stroke_margin)));
-        return 1;
-    }
-    if (!(isfinite(*SUP_RV(condition_max)) && *SUP_RV(condition_max) >= 1.0)) {
-        log_message(m, fmi2Error, "logStatusError", "%scondition_max must be a finite number >= 1, got %s", prefix,
-                    float_text(text, sizeof text, *SUP_RV(condition_max)));
-        return 1;
     }
     for (i = 0; i < 6; i++) {
         double margin = SUP_RV(pose_margin)[i];
@@ -469,8 +450,8 @@ static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *n
 static fmi2Status supervisor_finish(ModelInstance *m, double t, double *next, const double *tau) {
     int i;
     if (!m->data.state.supervised) return fmi2OK;
-    for (i = 0; i < 6; i++) next[SUPERVISOR_FORCE + i] = tau[i];
-    for (i = 0; i < SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = next[i];
+    for (i = 0; i < 6; i++) next[PUS6_SUPERVISOR_FORCE + i] = tau[i];
+    for (i = 0; i < PUS6_SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = next[i];
     {
         const double *in[] = {m->data.state.supervisor, &t};
         double *out[] = {R(supervisor_state), R(trip_reason), R(trip_time), R(trip_index), R(trip_value)};
@@ -488,7 +469,7 @@ static fmi2Status supervisor_initialise(ModelInstance *m) {
     }
     if (supervisor && check_supervisor(m)) return fmi2Error;
     m->data.state.supervised = supervisor;
-    for (i = 0; i < SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = 0.0;
+    for (i = 0; i < PUS6_SUPERVISOR_STATUS_SIZE; i++) m->data.state.supervisor[i] = 0.0;
     *R(supervisor_state) = *R(trip_reason) = *R(trip_time) = *R(trip_index) = *R(trip_value) = 0.0;
     for (i = 0; i < 6; i++) R(x_d_used)[i] = R(x_d_dot_used)[i] = R(x_d_ddot_used)[i] = 0.0;
     return fmi2OK;
@@ -521,11 +502,11 @@ fmi2Status model_initialise(ModelInstance *m) {
         double limit = R(force_limit)[i];
         char text[40];
         if (!(limit >= 0.0)) {
-            log_message(m, fmi2Error, "logStatusError", "parameter force_limit[%d] must be >= 0 (0 = none), got %s", i + 1,
-                        float_text(text, sizeof text, limit));
+            log_message(m, fmi2Error, "logStatusError", "parameter force_limit[%d] must be >= 0 (%g = none), got %s", i + 1,
+                        PUS6_NO_FORCE_LIMIT, float_text(text, sizeof text, limit));
             return fmi2Error;
         }
-        m->data.state.limit[i] = limit > 0.0 ? limit : INFINITY;
+        m->data.state.limit[i] = limit == PUS6_NO_FORCE_LIMIT ? INFINITY : limit;
         m->data.state.estimate[i] = 0.0;
         R(tau)[i] = R(dq_hat)[i] = R(s)[i] = R(x_meas)[i] = R(x_dot_meas)[i] = 0.0;
     }
@@ -537,7 +518,7 @@ fmi2Status model_initialise(ModelInstance *m) {
 }
 
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
-    double tau[6], s[6], q[6], limited[6], clipped[6], next[SUPERVISOR_STATUS_SIZE];
+    double tau[6], s[6], q[6], limited[6], clipped[6], next[PUS6_SUPERVISOR_STATUS_SIZE];
     int i, failed = 0;
     char why[512];
     fmi2Status status;

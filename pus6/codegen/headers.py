@@ -2,18 +2,24 @@
 
 * ``mechanism_rules.h`` (plant and controller FMUs): the checks of
   :class:`pus6.model.parameters.MechanismParameters` (:data:`~pus6.model.parameters.MECHANISM_RULES`)
-  as a table, with their tolerances; ``fmu_src/native/mechanism_checks.h`` loops over it (the
-  finiteness of every value the FMI layer checks when it is set).
+  as a table, with their tolerances and the FMU value of an unbounded stroke
+  (:data:`~pus6.model.parameters.UNBOUNDED_STROKE`); ``fmu_src/native/mechanism_checks.h`` loops over
+  it (the finiteness of every value the FMI layer checks when it is set).
+* ``controller_constants.h`` (controller FMU, included by ``model_controller.h`` for its state): the
+  longest delay line (:data:`pus6.hardware.sensing.MAX_DELAY_SAMPLES`), the supervisor's status layout
+  (:data:`pus6.safety.kernels.STATUS_SIZE`, :data:`~pus6.safety.kernels.ST_FORCE`) and the force limit
+  that means none (:data:`pus6.control.base.NO_FORCE_LIMIT`).
 * ``controller_config.h`` (controller FMU): the iteration limits of the Newton loops the C model
   runs around generated steps (:data:`pus6.control.kernels.REACHING_ITERATIONS`,
   :data:`~pus6.control.kernels.ACCELERATION_ITERATIONS`, :data:`pus6.hardware.sensing.FK_ITERATIONS`,
   :data:`~pus6.hardware.sensing.FK_TOLERANCE`) and the controller kinds of
   :data:`pus6.control.registry.CONTROLLER_KINDS`: their law IDs (``controller_kind``), the rules of
   their FMU gains (:class:`~pus6.control.registry.GainRule`) and, for a kind with a continuous law,
-  its generated functions and where each of its gains comes from. ``fmu_src/native/model_controller.c``
-  loops over these tables.
+  its generated functions and where each of its gains comes from; and the rules of the supervisor
+  parameters ``supervisor_<field>`` (:data:`pus6.safety.limits.LIMIT_RULES` of the limits the FMU takes
+  as parameters). ``fmu_src/native/model_controller.c`` loops over these tables.
 
-Both refer to the FMU's value references (``VR_<name>`` and ``N_<name>`` of the ``config.h`` that
+``mechanism_rules.h`` and ``controller_config.h`` refer to the FMU's value references (``VR_<name>`` and ``N_<name>`` of the ``config.h`` that
 ``fmu_src/native/build.py`` writes from the model description) and are included after it.
 """
 
@@ -22,15 +28,30 @@ from __future__ import annotations
 import math
 
 from ..control import kernels
+from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
-from ..model.parameters import DEMANDS, MECHANISM_RULES, SYMMETRY_TOLERANCE, TRIANGLE_TOLERANCE, UNIT_TOLERANCE
+from ..model.parameters import (
+    DEMANDS,
+    MECHANISM_RULES,
+    SYMMETRY_TOLERANCE,
+    TRIANGLE_TOLERANCE,
+    UNBOUNDED_STROKE,
+    UNIT_TOLERANCE,
+)
+from ..safety import kernels as safety_kernels
+from ..safety.limits import LIMIT_RULES
 from .controller import continuous_laws
 
-__all__ = ["mechanism_rules_header", "controller_config_header", "kind_macro", "DIGITAL_KIND"]
+__all__ = ["mechanism_rules_header", "controller_config_header", "controller_constants_header", "kind_macro",
+           "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
 
 #: The kind whose law the C model writes itself around generated steps (it has no continuous law).
 DIGITAL_KIND = "digital-ade-nftsm"
+#: The fields of :class:`pus6.safety.SupervisorLimits` the controller FMU takes as parameters
+#: ``supervisor_<field>``: not the stroke (the mechanism's, as ``SupervisorLimits.for_mechanism``
+#: takes it) nor the e-stop time (the FMU has an ``estop`` input).
+SUPERVISOR_PARAMETERS = tuple(r.field for r in LIMIT_RULES if r.field not in ("stroke_min", "stroke_max", "estop_time"))
 
 
 def _c_name(text: str) -> str:
@@ -70,6 +91,8 @@ def mechanism_rules_header() -> str:
         f"#define PUS6_UNIT_TOLERANCE {UNIT_TOLERANCE!r}",
         f"#define PUS6_SYMMETRY_TOLERANCE {SYMMETRY_TOLERANCE!r}",
         f"#define PUS6_TRIANGLE_TOLERANCE {TRIANGLE_TOLERANCE!r}",
+        "/* pus6.model.parameters.UNBOUNDED_STROKE: the FMU value (m) of an unbounded stroke (|value| >= it: none). */",
+        f"#define PUS6_UNBOUNDED_STROKE {UNBOUNDED_STROKE!r}",
         "",
         "/* What a rule demands (pus6.model.parameters.DEMANDS). */",
         "enum { " + ", ".join(f"PUS6_DEMAND_{_c_name(d)}" for d in DEMANDS) + " };",
@@ -154,6 +177,17 @@ _CONTROLLER_TYPES = (
     "    Pus6LawGain gains[PUS6_MAX_LAW_GAINS];",
     "} Pus6Law;",
     "",
+    "/* A rule of pus6.safety.limits.LIMIT_RULES on the FMU parameter `name` (`size` elements from value",
+    " * reference vr; `axes`: a 6-vector, named [i] in messages): every element a number, finite when `finite`,",
+    " * >= lower (> lower when `strict`); else the message says it must be `need`. */",
+    "typedef struct {",
+    "    const char *name;",
+    "    int vr, size, axes;",
+    "    double lower;",
+    "    int strict, finite;",
+    "    const char *need;",
+    "} Pus6LimitRule;",
+    "",
     "/* A kind: the rules of its FMU gains in pus6's order, and its continuous law (NULL: the digital ADE-NFTSM). */",
     "typedef struct {",
     "    const Pus6GainRule *rules;",
@@ -161,6 +195,17 @@ _CONTROLLER_TYPES = (
     "    const Pus6Law *law;",
     "} Pus6Kind;",
 )
+
+
+def _limit_rows() -> list[str]:
+    """The ``Pus6LimitRule`` initialisers of the supervisor parameters ``supervisor_<field>``."""
+    rules = {rule.field: rule for rule in LIMIT_RULES}
+    rows = []
+    for field in SUPERVISOR_PARAMETERS:
+        rule, name = rules[field], f"supervisor_{field}"
+        rows.append(f'    {{"{field}", VR_{name}, N_{name}, {int(rule.axes)}, {_c_number(rule.lower, -math.inf)}, '
+                    f'{int(rule.strict)}, {int(rule.finite)}, {_c_string(rule.need)}}}')
+    return rows
 
 
 def controller_config_header() -> str:
@@ -206,4 +251,22 @@ def controller_config_header() -> str:
         law = f"&PUS6_LAW_{_c_name(kind.name)}" if kind.law is not None else "NULL"
         entries.append(f"    {{{rules}, {len(kind.rules)}, {law}}}")
     body += ["", "static const Pus6Kind PUS6_KINDS[PUS6_N_KINDS] = {", ",\n".join(entries), "};"]
+    body += ["", "/* pus6.safety.limits.LIMIT_RULES of the supervisor parameters (SUPERVISOR_PARAMETERS), in order. */",
+             "static const Pus6LimitRule PUS6_SUPERVISOR_RULES[] = {", ",\n".join(_limit_rows()), "};",
+             f"#define PUS6_N_SUPERVISOR_RULES {len(SUPERVISOR_PARAMETERS)}"]
     return _header("controller_config.h", "PUS6_CONTROLLER_CONFIG_H", "pus6.control.registry and its constants", body)
+
+
+def controller_constants_header() -> str:
+    """Text of ``controller_constants.h`` (see the module docstring): macros only, since the FMI layer
+    includes it too (through ``model_controller.h``)."""
+    body = [
+        "/* pus6.hardware.sensing.MAX_DELAY_SAMPLES: the longest computation delay (samples) of feedback 1. */",
+        f"#define PUS6_MAX_DELAY_SAMPLES {sensing.MAX_DELAY_SAMPLES}",
+        "/* pus6.safety.kernels: the size of the supervisor's status and where it keeps the last forces. */",
+        f"#define PUS6_SUPERVISOR_STATUS_SIZE {safety_kernels.STATUS_SIZE}",
+        f"#define PUS6_SUPERVISOR_FORCE {safety_kernels.ST_FORCE}",
+        "/* pus6.control.base.NO_FORCE_LIMIT: the force_limit[i] (N) that means none. */",
+        f"#define PUS6_NO_FORCE_LIMIT {NO_FORCE_LIMIT!r}",
+    ]
+    return _header("controller_constants.h", "PUS6_CONTROLLER_CONSTANTS_H", "pus6's constants", body)

@@ -26,7 +26,7 @@ import casadi
 
 from ..control.registry import CONTROLLER_KINDS
 from .controller import controller_functions
-from .headers import controller_config_header, mechanism_rules_header
+from .headers import controller_config_header, controller_constants_header, mechanism_rules_header
 from .loop import loop_functions
 from .plant import constants_header, plant_functions, pose_check_functions
 from .scenario import scenario_functions
@@ -44,7 +44,7 @@ def _controller() -> list:
 HEADERS: dict[str, dict[str, Callable[[], str]]] = {
     "plant": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header},
     "controller": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header,
-                   "controller_config.h": controller_config_header},
+                   "controller_config.h": controller_config_header, "controller_constants.h": controller_constants_header},
 }
 
 #: FMU name -> the functions its C model calls; ``loop``: the compiled loop's (:mod:`pus6.codegen.loop`).

@@ -34,7 +34,13 @@ from ..model.mechanism import Mechanism
 from . import kernels
 from ._validation import ArrayFieldsEq, axis_gain, gain_text, positive_scalar, vector
 
-__all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference", "ForceLimited", "clip_forces"]
+__all__ = ["Controller", "ControllerOutput", "NominalModel", "Reference", "ForceLimited", "clip_forces", "NO_FORCE_LIMIT"]
+
+#: The controller FMUs' ``force_limit[i]`` (N) of an actuator without a force limit. An FMU
+#: parameter cannot hold infinity, so "no limit" is 0: the controller FMUs refuse a negative limit
+#: and read 0 back as none (:class:`ForceLimited` with an infinite limit; fmu_src/controller.py,
+#: fmu_src/native/model_controller.c through the generated controller_constants.h).
+NO_FORCE_LIMIT = 0.0
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

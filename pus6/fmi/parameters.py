@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS
 from ..errors import InputError
 from ..model.parameters import MechanismParameters
 from ..safety import SupervisorLimits
+from ..safety.limits import UNBOUNDED_POSE
 from ..scenario import CoSimulationSetup, Scenario
 
 __all__ = ["fmu_parameters", "setup_parameters", "NO_FORCE_LIMIT", "CONTROLLER_KIND_INDEX", "SCENARIO_CASES"]
@@ -25,14 +27,6 @@ __all__ = ["fmu_parameters", "setup_parameters", "NO_FORCE_LIMIT", "CONTROLLER_K
 CONTROLLER_KIND_INDEX = CONTROLLER_KINDS.law_ids
 #: Built-in scenario -> value of the scenario FMU's ``case`` parameter.
 SCENARIO_CASES = {"paper-case1": 1, "paper-case2": 2}
-
-#: The controller FMU's ``force_limit[i]`` (N) of an actuator without a force limit. An FMU
-#: parameter cannot hold infinity, so "no limit" is 0: the controller FMUs refuse a negative limit
-#: and read 0 back as none (fmu_src/controller.py; fmu_src/native/model_controller.c).
-NO_FORCE_LIMIT = 0.0
-
-#: The controller FMU's workspace bound for "none" (m, rad; fmu_src/controller.py).
-_UNBOUNDED_POSE = 1e6
 
 
 
@@ -121,7 +115,7 @@ def _supervisor_parameters(name: str, limits: SupervisorLimits, model: Mechanism
         )
     values: dict[str, float | int] = {"supervisor": 1}
     for key in ("pose_min", "pose_max"):
-        bound = np.clip(getattr(limits, key), -_UNBOUNDED_POSE, _UNBOUNDED_POSE)
+        bound = np.clip(getattr(limits, key), -UNBOUNDED_POSE, UNBOUNDED_POSE)
         values.update(_vector_parameters(f"supervisor_{key}", bound))
     for key in ("pose_margin", "rate_max", "force_max", "deceleration"):
         values.update(_vector_parameters(f"supervisor_{key}", getattr(limits, key)))

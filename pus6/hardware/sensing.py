@@ -44,6 +44,7 @@ __all__ = [
     "DEFAULT_CUTOFF",
     "FK_TOLERANCE",
     "FK_ITERATIONS",
+    "MAX_DELAY_SAMPLES",
 ]
 
 #: Encoder resolution (m per count): 1 um, the issue's realistic sensing (a 1 um linear scale).
@@ -52,6 +53,9 @@ DEFAULT_RESOLUTION = 1e-6
 DEFAULT_NOISE_STD = 0.0
 #: Computation delay (samples): the controller uses the reading of the previous sample.
 DEFAULT_DELAY_SAMPLES = 1
+#: Longest computation delay (samples) the controller FMUs buffer (the native one keeps a
+#: fixed-size delay line of this many + 1 readings, generated into controller_constants.h).
+MAX_DELAY_SAMPLES = 100
 #: Corner frequency (Hz) of the rate filter (docs/sensing.md: lag and noise against cutoff).
 DEFAULT_CUTOFF = 200.0
 #: Forward-kinematics tolerance on ``max |IK(x) - d|`` (m) and most Newton steps per sample.

@@ -29,10 +29,15 @@ from ..validation import format_values
 from .rotations import matrix_from_euler_xyz
 
 __all__ = ["MechanismParameters", "TABLE1_MM", "table_to_world", "STANDARD_GRAVITY", "FieldRule", "MECHANISM_RULES",
-           "ARRAY_SHAPES", "DEMANDS", "UNIT_TOLERANCE", "SYMMETRY_TOLERANCE", "TRIANGLE_TOLERANCE"]
+           "ARRAY_SHAPES", "DEMANDS", "UNIT_TOLERANCE", "SYMMETRY_TOLERANCE", "TRIANGLE_TOLERANCE", "UNBOUNDED_STROKE"]
 
 #: Standard gravity (m/s^2). The paper prints 9.087, a digit swap of 9.807 (SPEC.md §2).
 STANDARD_GRAVITY = 9.80665
+
+#: FMU start value (m) standing for an unbounded stroke ``stroke_min = -inf`` / ``stroke_max = inf``:
+#: FMI start values must be finite; the FMUs read ``|value| >= UNBOUNDED_STROKE`` as none
+#: (fmu_src/common.py, and the native FMUs through the generated mechanism_rules.h).
+UNBOUNDED_STROKE = 1e3
 
 #: Table 1 of the paper in its own frame (X, Y, Z), millimetres:
 #: columns xB, yB, zB, xA, yA, zA for legs 1..6.

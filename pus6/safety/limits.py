@@ -18,6 +18,8 @@ from ..model.mechanism import Mechanism
 
 __all__ = [
     "SupervisorLimits",
+    "LimitRule",
+    "LIMIT_RULES",
     "DEFAULT_POSE_MARGIN",
     "DEFAULT_RATE_MAX",
     "DEFAULT_FORCE_MAX",
@@ -35,31 +37,96 @@ DEFAULT_FORCE_MAX = 1000.0
 DEFAULT_DECELERATION = (5.0, 5.0, 5.0, 10.0, 10.0, 10.0)
 #: Allowance kept inside the slider stroke (m).
 DEFAULT_STROKE_MARGIN = 1e-3
+#: The workspace bound (m, rad) that stands for "no bound" in the controller FMUs' ``supervisor_pose_min``
+#: / ``supervisor_pose_max`` parameters (an FMU variable cannot start at inf).
+UNBOUNDED_POSE = 1e6
 
 
-def _axes(name: str, value: ArrayLike, *, positive: bool, finite: bool) -> np.ndarray:
-    """``value`` broadcast to a read-only (6,) float array, checked."""
-    try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or 6 numbers, got {value!r}") from None
-    for i, v in enumerate(arr):
-        bad = math.isnan(v) or (finite and not math.isfinite(v)) or (positive and not v > 0) or (not positive and v < 0)
-        if bad:
-            need = "a positive finite number" if positive else "a finite number >= 0" if finite else "a number"
-            raise ParameterError(f"{name}[{i + 1}] must be {need}, got {v}")
-    arr.setflags(write=False)
-    return arr
+@dataclasses.dataclass(frozen=True)
+class LimitRule:
+    """The check of one field of :class:`SupervisorLimits`: every element a number (not NaN),
+    ``>= lower`` (``> lower`` when ``strict``) and finite when ``finite``.
+
+    Parameters
+    ----------
+    field : str
+        The field's name.
+    axes : bool
+        A 6-vector (one value per axis ``px .. gamma``; a single number is broadcast) or a scalar.
+    lower : float
+        The bound (in the field's unit); ``-inf`` for none.
+    strict : bool
+        The bound itself is refused.
+    finite : bool
+        Infinite values are refused.
+    optional : bool
+        None is allowed (and kept).
+    """
+
+    field: str
+    axes: bool
+    lower: float = -math.inf
+    strict: bool = False
+    finite: bool = True
+    optional: bool = False
+
+    @property
+    def need(self) -> str:
+        """What the error message says the value must be, e.g. ``"a finite number >= 0"``
+        (a scalar's message names its bound even when it is ``-inf``)."""
+        if self.strict and self.lower == 0.0 and self.finite:
+            return "a positive finite number"
+        shown = not (self.axes and self.lower == -math.inf)
+        bound = f" {'>' if self.strict else '>='} {self.lower:g}" if shown else ""
+        return f"a {'finite ' if self.finite else ''}number{bound}"
+
+    def refuses(self, value: float) -> bool:
+        """Whether one element ``value`` breaks the rule."""
+        within = value > self.lower if self.strict else value >= self.lower
+        return math.isnan(value) or (self.finite and not math.isfinite(value)) or not within
+
+    def checked(self, value: ArrayLike) -> np.ndarray | float:
+        """``value`` as a read-only (6,) float array (``axes``) or a float, checked.
+
+        Raises
+        ------
+        ParameterError
+            Naming the field, the element and the bad value.
+        """
+        if not self.axes:
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"{self.field} must be a number, got {value!r}") from None
+            if self.refuses(v):
+                raise ParameterError(f"{self.field} must be {self.need}, got {v}")
+            return v
+        try:
+            arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+        except (TypeError, ValueError):
+            raise ParameterError(f"{self.field} must be a number or 6 numbers, got {value!r}") from None
+        for i, v in enumerate(arr):
+            if self.refuses(v):
+                raise ParameterError(f"{self.field}[{i + 1}] must be {self.need}, got {v}")
+        arr.setflags(write=False)
+        return arr
 
 
-def _scalar(name: str, value: float, *, lower: float = -math.inf, finite: bool = True) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if math.isnan(v) or (finite and not math.isfinite(v)) or not v >= lower:
-        raise ParameterError(f"{name} must be {'a finite ' if finite else 'a '}number >= {lower:g}, got {v}")
-    return v
+#: The rules of the fields of :class:`SupervisorLimits`, in their order;
+#: the native controller FMU checks its ``supervisor_<field>`` parameters with them (pus6.codegen.headers).
+LIMIT_RULES: tuple[LimitRule, ...] = (
+    LimitRule("pose_min", axes=True, finite=False),
+    LimitRule("pose_max", axes=True, finite=False),
+    LimitRule("pose_margin", axes=True, lower=0.0),
+    LimitRule("rate_max", axes=True, lower=0.0, strict=True),
+    LimitRule("force_max", axes=True, lower=0.0, strict=True),
+    LimitRule("deceleration", axes=True, lower=0.0, strict=True),
+    LimitRule("stroke_min", axes=False, finite=False),
+    LimitRule("stroke_max", axes=False, finite=False),
+    LimitRule("stroke_margin", axes=False, lower=0.0),
+    LimitRule("condition_max", axes=False, lower=1.0),
+    LimitRule("estop_time", axes=False, lower=0.0, optional=True),
+)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -109,18 +176,9 @@ class SupervisorLimits:
     estop_time: float | None = None
 
     def __post_init__(self) -> None:
-        setattr_ = object.__setattr__
-        for name in ("pose_min", "pose_max"):
-            setattr_(self, name, self._box(name))
-        setattr_(self, "pose_margin", _axes("pose_margin", self.pose_margin, positive=False, finite=True))
-        for name in ("rate_max", "force_max", "deceleration"):
-            setattr_(self, name, _axes(name, getattr(self, name), positive=True, finite=True))
-        setattr_(self, "stroke_min", _scalar("stroke_min", self.stroke_min, finite=False))
-        setattr_(self, "stroke_max", _scalar("stroke_max", self.stroke_max, finite=False))
-        setattr_(self, "stroke_margin", _scalar("stroke_margin", self.stroke_margin, lower=0.0))
-        setattr_(self, "condition_max", _scalar("condition_max", self.condition_max, lower=1.0))
-        if self.estop_time is not None:
-            setattr_(self, "estop_time", _scalar("estop_time", self.estop_time, lower=0.0))
+        for rule in LIMIT_RULES:
+            if not (rule.optional and getattr(self, rule.field) is None):
+                object.__setattr__(self, rule.field, rule.checked(getattr(self, rule.field)))
         inner = self.pose_max - self.pose_margin - (self.pose_min + self.pose_margin)
         for i in np.flatnonzero(~(inner > 0)):
             raise ParameterError(
@@ -132,17 +190,6 @@ class SupervisorLimits:
                 f"the stroke is empty: stroke_min = {self.stroke_min:g} m, stroke_max = {self.stroke_max:g} m "
                 f"with stroke_margin = {self.stroke_margin:g} m"
             )
-
-    def _box(self, name: str) -> np.ndarray:
-        """``pose_min`` or ``pose_max`` as a checked (6,) array (infinite entries allowed)."""
-        try:
-            arr = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (6,)).copy()
-        except (TypeError, ValueError):
-            raise ParameterError(f"{name} must be a number or 6 numbers, got {getattr(self, name)!r}") from None
-        for i in np.flatnonzero(np.isnan(arr)):
-            raise ParameterError(f"{name}[{i + 1}] must be a number, got nan")
-        arr.setflags(write=False)
-        return arr
 
     @classmethod
     def for_mechanism(cls, mechanism: Mechanism, **values) -> SupervisorLimits:
