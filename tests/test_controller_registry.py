@@ -25,7 +25,6 @@ from pus6.control import kernels
 from pus6.control.registry import CONTROLLER_KINDS, ContinuousLaw, GainRule
 from pus6.errors import InputError
 from pus6.fmi.master import cosimulate
-from pus6.fmi.parameters import CONTROLLER_KIND_INDEX
 from pus6.hardware import sensing
 from pus6.model.parameters import MECHANISM_RULES, SYMMETRY_TOLERANCE, TRIANGLE_TOLERANCE, UNIT_TOLERANCE
 from pus6.scenario import CONTROLLER_KINDS as SCENARIO_KINDS
@@ -60,7 +59,7 @@ def test_the_builtin_kinds_keep_their_names_order_law_ids_and_prefixes():
     assert SCENARIO_KINDS is CONTROLLER_KINDS
     assert list(CONTROLLER_KINDS) == list(BUILTIN)
     assert {name: kind.prefix for name, kind in CONTROLLER_KINDS.items()} == BUILTIN
-    assert dict(CONTROLLER_KIND_INDEX) == {name: i for i, name in enumerate(BUILTIN)}
+    assert {name: CONTROLLER_KINDS.law_id(name) for name in CONTROLLER_KINDS} == {n: i for i, n in enumerate(BUILTIN)}
     assert [CONTROLLER_KINDS.by_law_id(i).name for i in range(5)] == list(BUILTIN)
     assert CONTROLLER_KINDS.extensions() == ()
     digital = CONTROLLER_KINDS["digital-ade-nftsm"]
@@ -162,7 +161,7 @@ def test_the_hand_written_c_keeps_no_copy_of_pythons_facts():
 def test_a_registered_kind_is_read_from_a_scenario_with_its_gains_table(toy_kind):
     controller = _toy_scenario(kp=900.0).controller()
     assert isinstance(controller, toy.ToyP) and controller.params.kp.tolist() == [900.0] * 6
-    assert CONTROLLER_KINDS.law_id("toy-p") == 5 == CONTROLLER_KIND_INDEX["toy-p"]
+    assert CONTROLLER_KINDS.law_id("toy-p") == 5
     with pytest.raises(ScenarioError, match=r"controller\.toy-p.*kp must be > 0 on every axis, got -1"):
         _toy_scenario(kp=-1.0)
     text = 'name = "t"\nduration = 0.1\n[trajectory]\nkind = "paper-section52"\n[controller]\nkind = "toy-p"\n'

@@ -19,7 +19,6 @@ from native_tools import ERROR, OK, Instance
 from pus6 import Mechanism, ParameterError
 from pus6.control import Reference
 from pus6.fmi import cosimulate
-from pus6.fmi.parameters import CONTROLLER_KIND_INDEX
 from pus6.scenario import CONTROLLER_KINDS, Scenario, load_scenario
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
@@ -77,7 +76,7 @@ def _controller(native_fmu_dir, kind: str, parameters: dict[str, float | int]) -
     """A native controller of ``kind`` with ``parameters``; the status of exitInitializationMode."""
     unit = Instance(native_fmu_dir / "Pus6Controller.fmu", "controller")
     unit.slave.setupExperiment(startTime=0.0)
-    unit.set({"controller_kind": CONTROLLER_KIND_INDEX[kind], **parameters})
+    unit.set({"controller_kind": CONTROLLER_KINDS.law_id(kind), **parameters})
     unit.slave.enterInitializationMode()
     return unit, unit.call("exitInitializationMode")
 

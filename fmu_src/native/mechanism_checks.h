@@ -7,7 +7,7 @@
  * and its value. check_pose: reach, leg and Euler singularity, conditioning limit
  * (pus6.model.conditioning.condition_within) and stroke of a pose, from the generated functions pose_measures
  * and pose_condition (pose_reach alone without the limits)
- * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (generated from pus6's
+ * (pus6/codegen/plant.py) and the limits in mechanism_constants.h (pus6/codegen/headers.py, from pus6's
  * constants). Included by model_plant.c and model_controller.c after fmi2_layer.h,
  * casadi_call.h, mechanism_constants.h, mechanism_rules.h and their generated header; a model that records the slider positions
  * defines PUS6_STORE_SLIDER_POSITIONS(m, d) before including it.

@@ -1,5 +1,9 @@
 """C headers of the native FMUs written from pus6's Python definitions: no hand-kept copy in C.
 
+* ``mechanism_constants.h`` (plant and controller FMUs): the limits of a pose the native FMUs enforce
+  (:data:`pus6.model.mechanism.TRANSMISSION_TOLERANCE`, :data:`~pus6.model.mechanism.EULER_TOLERANCE`,
+  :data:`pus6.model.conditioning.CONDITION_WARNING`, :data:`~pus6.model.conditioning.CONDITION_LIMIT`,
+  :data:`~pus6.model.conditioning.BOUND_MARGIN`) as macros.
 * ``mechanism_rules.h`` (plant and controller FMUs): the checks of
   :class:`pus6.model.parameters.MechanismParameters` (:data:`~pus6.model.parameters.MECHANISM_RULES`)
   as a table, with their tolerances and the FMU value of an unbounded stroke
@@ -31,6 +35,7 @@ from ..control import kernels
 from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
+from ..model import conditioning, mechanism
 from ..model.parameters import (
     DEMANDS,
     MECHANISM_RULES,
@@ -43,7 +48,7 @@ from ..safety import kernels as safety_kernels
 from ..safety.limits import LIMIT_RULES
 from .controller import continuous_laws
 
-__all__ = ["mechanism_rules_header", "controller_config_header", "controller_constants_header", "kind_macro",
+__all__ = ["mechanism_constants_header", "mechanism_rules_header", "controller_config_header", "controller_constants_header", "kind_macro",
            "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
 
 #: The kind whose law the C model writes itself around generated steps (it has no continuous law).
@@ -77,6 +82,15 @@ def _header(name: str, guard: str, what: str, body: list[str]) -> str:
         f"#ifndef {guard}", f"#define {guard}", "", "#include <math.h>", "#include <stddef.h>", "", *body,
         "", "#endif", "",
     ])
+
+
+def mechanism_constants_header() -> str:
+    """Text of ``mechanism_constants.h`` (see the module docstring)."""
+    limits = (("TRANSMISSION_TOLERANCE", mechanism.TRANSMISSION_TOLERANCE), ("EULER_TOLERANCE", mechanism.EULER_TOLERANCE),
+              ("CONDITION_WARNING", conditioning.CONDITION_WARNING), ("CONDITION_LIMIT", conditioning.CONDITION_LIMIT),
+              ("BOUND_MARGIN", conditioning.BOUND_MARGIN))
+    body = [f"#define PUS6_{name} {float(value)!r}" for name, value in limits]
+    return _header("mechanism_constants.h", "MECHANISM_CONSTANTS_H", "pus6's limits of a pose", body)
 
 
 def mechanism_rules_header() -> str:

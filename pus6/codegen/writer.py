@@ -26,9 +26,14 @@ import casadi
 
 from ..control.registry import CONTROLLER_KINDS
 from .controller import controller_functions
-from .headers import controller_config_header, controller_constants_header, mechanism_rules_header
+from .headers import (
+    controller_config_header,
+    controller_constants_header,
+    mechanism_constants_header,
+    mechanism_rules_header,
+)
 from .loop import loop_functions
-from .plant import constants_header, plant_functions, pose_check_functions
+from .plant import plant_functions, pose_check_functions
 from .scenario import scenario_functions
 
 __all__ = ["main", "generate", "generate_all", "FUNCTIONS"]
@@ -42,8 +47,8 @@ def _controller() -> list:
 #: its text. The models that check poses get pus6's limits and the mechanism's rules; the
 #: controller its kinds (:mod:`pus6.codegen.headers`).
 HEADERS: dict[str, dict[str, Callable[[], str]]] = {
-    "plant": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header},
-    "controller": {"mechanism_constants.h": constants_header, "mechanism_rules.h": mechanism_rules_header,
+    "plant": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header},
+    "controller": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header,
                    "controller_config.h": controller_config_header, "controller_constants.h": controller_constants_header},
 }
 

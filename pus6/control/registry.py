@@ -237,11 +237,6 @@ class ControllerKinds(Mapping[str, ControllerKind]):
         """The law ID of kind ``name`` (its position)."""
         return list(self._kinds).index(name)
 
-    @property
-    def law_ids(self) -> Mapping[str, int]:
-        """Kind name -> law ID, a live view (kinds registered later are in it)."""
-        return _LawIds(self)
-
     def by_law_id(self, law_id: int) -> ControllerKind:
         """The kind of law ID ``law_id`` (0 .. ``len(self) - 1``)."""
         return list(self._kinds.values())[law_id]
@@ -253,24 +248,6 @@ class ControllerKinds(Mapping[str, ControllerKind]):
     def extensions(self) -> tuple[ControllerKind, ...]:
         """The kinds added after the built-in ones, in order."""
         return tuple(k for name, k in self._kinds.items() if name not in self._builtin)
-
-
-class _LawIds(Mapping[str, int]):
-    """:attr:`ControllerKinds.law_ids`."""
-
-    def __init__(self, kinds: ControllerKinds) -> None:
-        self._kinds = kinds
-
-    def __getitem__(self, name: str) -> int:
-        if name not in self._kinds:
-            raise KeyError(name)
-        return self._kinds.law_id(name)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._kinds)
-
-    def __len__(self) -> int:
-        return len(self._kinds)
 
 
 def _check_kind(kind: ControllerKind, others) -> None:

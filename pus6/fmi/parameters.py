@@ -20,14 +20,10 @@ from ..safety import SupervisorLimits
 from ..safety.limits import UNBOUNDED_POSE
 from ..scenario import CoSimulationSetup, Scenario
 
-__all__ = ["fmu_parameters", "setup_parameters", "NO_FORCE_LIMIT", "CONTROLLER_KIND_INDEX", "SCENARIO_CASES"]
+__all__ = ["fmu_parameters", "setup_parameters", "NO_FORCE_LIMIT", "SCENARIO_CASES"]
 
-#: Controller kind -> value of the controller FMU's ``controller_kind`` parameter (its law ID in
-#: :data:`pus6.control.registry.CONTROLLER_KINDS`; a live view).
-CONTROLLER_KIND_INDEX = CONTROLLER_KINDS.law_ids
 #: Built-in scenario -> value of the scenario FMU's ``case`` parameter.
 SCENARIO_CASES = {"paper-case1": 1, "paper-case2": 2}
-
 
 
 def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float | int]]:
@@ -80,7 +76,7 @@ def _controller_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
     model, kind = setup.model, setup.controller_kind
     values: dict[str, float | int] = {
         **_mechanism_parameters(model.params),
-        "controller_kind": CONTROLLER_KIND_INDEX[kind],
+        "controller_kind": CONTROLLER_KINDS.law_id(kind),
         "period": setup.step,
         "euler_rates": int(model.euler_rates == "paper"),
     }
