@@ -159,6 +159,14 @@ class ConfigTable:
             raise self.error(name, f"expected a table, got {_type_name(value)} {value!r}")
         return ConfigTable(value, self.source, self.key(name))
 
+    def optional_table(self, name: str) -> ConfigTable | None:
+        """The sub-table ``name``, or None if absent (a section whose absence means "none", not
+        an empty table); known either way, so an unknown-key message names it."""
+        if not self.has(name):
+            self.allow(name)
+            return None
+        return self.table(name)
+
     def tables(self, name: str) -> list[ConfigTable]:
         """A table or an array of tables (``[name]`` or ``[[name]]``) as a list; empty if absent."""
         value = self.raw(name, [])

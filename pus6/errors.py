@@ -15,7 +15,11 @@ __all__ = [
     "SingularConfigurationError",
     "ConvergenceError",
     "ScenarioError",
+    "OutputWriteError",
     "NearSingularWarning",
+    "ScenarioWarning",
+    "StaleLockWarning",
+    "UnverifiedResultsWarning",
 ]
 
 
@@ -77,6 +81,26 @@ class ScenarioError(Pus6Error, ValueError):
     """A malformed scenario or trajectory file; the message names the file, key and problem."""
 
 
+class OutputWriteError(Pus6Error, OSError):
+    """Writing an output file failed (a full disk, a lost mount, no permission): the message names
+    the file and the free space of its file system; ``errno`` is the operating system's."""
+
+
 class NearSingularWarning(UserWarning):
     """A pose beyond the warning threshold of the condition number (:mod:`pus6.model.conditioning`):
     the results are still computed, but the actuator forces may be large."""
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario that runs but not as its author may think (a payload the default force limit
+    cannot hold, :mod:`pus6.scenario.model`); the message names the file, the key and what to give."""
+
+
+class StaleLockWarning(UserWarning):
+    """An output folder's lock left by a process that no longer runs (or an unreadable one) was
+    replaced (:func:`pus6.results.folder_lock.locked_folder`)."""
+
+
+class UnverifiedResultsWarning(UserWarning):
+    """A results folder was read without checking its files: its ``metrics.json`` has no record
+    of them (written before pus6 kept one, :mod:`pus6.results.file_record`)."""

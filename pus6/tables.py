@@ -108,6 +108,21 @@ def read_input_text(path: str | Path, what: str) -> str:
         raise ScenarioError(f"{path}: cannot read {what}: {exc}") from None
 
 
+#: Delimiters of other CSV dialects (semicolons, from a spreadsheet that writes decimal commas;
+#: tabs), with the words a message names them by.
+_OTHER_DELIMITERS = {";": "';'", "\t": "a tab"}
+
+
+def _check_delimiter(path: Path, what: str, header: list[str]) -> None:
+    """Raise for a header read as one cell that holds another delimiter: the file is not
+    comma-separated (said so, rather than every column reported missing)."""
+    if len(header) != 1:
+        return
+    for delimiter, named in _OTHER_DELIMITERS.items():
+        if delimiter in header[0]:
+            raise ScenarioError(f"{path}: {what} uses {named} as the delimiter; pus6 reads comma-separated values")
+
+
 def read_csv(
     path: str | Path, required: Sequence[str], what: str = "table", optional: Sequence[Sequence[str]] = ()
 ) -> tuple[dict[str, np.ndarray], list[int]]:
@@ -138,9 +153,10 @@ def read_csv(
     Raises
     ------
     ScenarioError
-        If the file is missing or unreadable, empty, lacks or duplicates a column it reads,
-        has an optional group only in part, a row of the wrong length or a cell that is not a
-        number. The message names the file, the line and the column.
+        If the file is missing or unreadable, empty, separates its header with ``;`` or tabs
+        instead of commas (named as such), lacks or duplicates a column it reads, has an optional
+        group only in part, a row of the wrong length or a cell that is not a number. The message
+        names the file, the line and the column.
     """
     path = Path(path)
     text = read_input_text(path, what)
@@ -149,6 +165,7 @@ def read_csv(
     if not rows:
         raise ScenarioError(f"{path}: {what} is empty; expected a header line naming {', '.join(required)}")
     header = [cell.strip() for cell in rows[0][1]]
+    _check_delimiter(path, what, header)
     wanted = list(required)
     for group in optional:
         present = [name for name in group if name in header]

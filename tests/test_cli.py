@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,7 @@ PAPER_OUTPUTS = [
     *(f"trajectory-{n}.csv" for n in range(1, 5)),
     "fig3-driving-force-rotation.png",
     "fig4-driving-force-translation.png",
+    "inverse-dynamics-summary.json",  # written last, with the record of the other files
 ]
 #: A short run keeps the tests fast; the physics is tested in test_section51.py.
 SHORT_RUN = ["--duration", "0.5", "--dt", "0.1"]
@@ -56,7 +58,9 @@ def assert_paper_outputs(folder: Path, rows: int) -> None:
     assert sorted(p.name for p in folder.iterdir()) == sorted(PAPER_OUTPUTS)
     for name in PAPER_OUTPUTS:
         path = folder / name
-        if name.endswith(".png"):
+        if name.endswith(".json"):
+            assert json.loads(path.read_text())["complete"] is True
+        elif name.endswith(".png"):
             assert path.read_bytes()[:8] == PNG_SIGNATURE
         else:
             lines = path.read_text().splitlines()
@@ -92,7 +96,9 @@ def test_user_trajectory_file(tmp_path, capsys):
     source = paper_section52().to_csv(tmp_path / "wave.csv", np.linspace(0.0, 1.0, 11), derivatives=False)
     out = tmp_path / "id"
     assert main(["inverse-dynamics", "--trajectory", str(source), "--dt", "0.05", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["wave-driving-force.png", "wave-inverse-dynamics.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "inverse-dynamics-summary.json", "wave-driving-force.png", "wave-inverse-dynamics.csv"
+    ]
     assert len((out / "wave-inverse-dynamics.csv").read_text().splitlines()) == 21 + 1
     printed = capsys.readouterr().out
     assert "wave.csv" in printed and "mirror symmetry" not in printed

@@ -135,8 +135,9 @@ def test_sum_span_is_the_intersection():
         ([HEADER, "0,0,0,0,0,0,0"], r"need at least 2 samples, got 1"),
         ([HEADER + ",time", "0,0,0,0,0,0,0,0"], r"duplicate column\(s\) time"),
         (["", "  "], r"disturbance file is empty"),
+        ([HEADER.replace(",", "\t"), "0\t0\t0\t0\t0\t0\t0"], r"disturbance file uses a tab as the delimiter"),
     ],
-    ids=["missing-column", "not-a-number", "short-row", "time-repeats", "nan", "one-row", "duplicate", "empty"],
+    ids=["missing-column", "not-a-number", "short-row", "time-repeats", "nan", "one-row", "duplicate", "empty", "tabs"],
 )
 def test_malformed_csv_names_file_line_and_column(tmp_path, lines, message):
     path = write(tmp_path / "bad.csv", lines)

@@ -186,6 +186,7 @@ def test_cycle_file_in_seconds_sets_the_stride_time(tmp_path: Path):
         ("cycle,tilt\n0,1\n0.3,2\n0.6,3\n0.9,1\n", "column cycle must run from 0 to 1, got 0 to 0.9"),
         ("cycle,tilt\n0,1\n0.3,2\n0.6,3\n1,4\n", "line 5, column tilt: the last row must close the cycle.*by 3 deg"),
         ("cycle,tilt\n0,1\n0.3,x\n0.6,3\n1,1\n", "line 3, column tilt: not a number"),
+        ("cycle;tilt\n0;1\n0.3;2\n0.6;3\n1;1\n", "gait cycle file uses ';' as the delimiter; pus6 reads comma"),
     ],
 )
 def test_cycle_file_errors_name_the_file_and_the_problem(tmp_path: Path, text: str, message: str):

@@ -16,7 +16,7 @@ from pus6.fmi import fmu_parameters
 from pus6.inputs.disturbances import CsvDisturbance
 from pus6.results import load_results
 from pus6.results.metrics import compute_metrics
-from pus6.scenario import Scenario
+from pus6.scenario import Scenario, reader
 
 BASE = 'duration = 1.0\n[trajectory]\nkind = "paper-section52"\n'
 
@@ -47,6 +47,32 @@ def test_an_unknown_key_lists_every_valid_key_of_its_table(table, expected):
     assert set(expected) <= set(listed)
     if "[mechanism]" in table:  # every MechanismParameters field, and euler_rates
         assert len(listed) == 18
+
+
+def _schema_sections() -> set[str]:
+    """The top-level keys and tables of the TOML schema in :mod:`pus6.scenario.reader`'s docstring."""
+    schema = reader.__doc__.split("TOML schema", 1)[1]
+    keys = set(re.findall(r"^    ([a-z_]+) = ", schema.split("\n    [", 1)[0], re.MULTILINE))  # before the first table
+    return keys | set(re.findall(r"^    \[\[?([a-z_]+)\]\]?", schema, re.MULTILINE))
+
+
+def test_an_unknown_top_level_key_lists_every_section_the_reader_accepts():
+    """The list comes from the readers, not a second list: the optional [actuation] and [supervisor]
+    included (issue 20, item 7), and every section of the schema, each accepted when given."""
+    sections = _schema_sections()
+    assert {"actuation", "supervisor", "trajectory", "duration", "payload", "simulation"} <= sections
+    with pytest.raises(ScenarioError, match="unknown key; expected one of: ") as info:
+        Scenario.from_text("sumulation = 1\n" + BASE, "s.toml")
+    assert str(info.value).startswith("s.toml: key 'sumulation': ")
+    assert set(str(info.value).split("expected one of: ")[1].split(", ")) == sections
+
+
+def test_an_unknown_key_of_a_gait_table_lists_its_file_key():
+    """``file`` (a measured cycle) is the alternative to the parametric keys, so it is listed with them."""
+    with pytest.raises(ScenarioError, match="unknown key; expected one of: ") as info:
+        Scenario.from_text('duration = 1.0\n[trajectory]\nkind = "gait"\nstride = 1.0\n', "s.toml")
+    listed = str(info.value).split("expected one of: ")[1].split(", ")
+    assert {"file", "age", "cadence", "stride_time", "harmonics", "tilt", "centre"} <= set(listed)
 
 
 # ---------------------------------------------------------------------------- saturation

@@ -81,7 +81,7 @@ def test_inverse_dynamics_refuses_its_own_old_results_and_overwrite_replaces_the
     args = ["inverse-dynamics", "--duration", "0.1", "--out", str(out)]
     assert main(args) == 0
     written = sorted(p.name for p in out.iterdir())
-    assert len(written) == 6
+    assert len(written) == 7  # four CSV files, two figures, the summary
     capsys.readouterr()
     assert main(args) == 2
     assert "already holds results (fig3-driving-force-rotation.png" in _error(capsys)

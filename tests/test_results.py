@@ -67,7 +67,10 @@ def test_timeseries_header_and_rows(tmp_path):
 
 def test_non_finite_metrics_become_null(tmp_path):
     write_results(tmp_path, random_result(3), {"a": float("nan"), "b": [1.0, float("inf")]}, "")
-    assert json.loads((tmp_path / METRICS).read_text()) == {"a": None, "b": [1.0, None]}
+    written = json.loads((tmp_path / METRICS).read_text())
+    assert set(written) == {"a", "b", "files", "complete"}  # the metrics, then the record of the files
+    assert (written["a"], written["b"]) == (None, [1.0, None])
+    assert load_results(tmp_path).metrics == {"a": None, "b": [1.0, None]}
 
 
 def test_loading_50001_rows_is_fast(tmp_path):
@@ -90,9 +93,16 @@ def test_missing_or_malformed_folders_raise(tmp_path):
         load_results(tmp_path)
     (tmp_path / METRICS).write_text("{}")
     (tmp_path / TIMESERIES).write_text("time,x[1],x[3]\n0.0,1.0,2.0\n")
-    with pytest.raises(InputError, match=r"columns of x are not x\[1\] ... x\[2\]"):
+    with pytest.raises(InputError, match=r"columns x\[2\], x\[4\], x\[5\], x\[6\] are missing; expected x\[1\] ... x\[6\]"):
         load_results(tmp_path)
-    (tmp_path / TIMESERIES).write_text("time,x[1]\n0.0,one\n")
+    full = ",".join(f"x[{j}]" for j in range(1, 7))
+    (tmp_path / TIMESERIES).write_text(f"time,{full.replace('x[2]', 'x[7]')}\n0.0,1,2,3,4,5,6\n")
+    with pytest.raises(InputError, match=r"column x\[2\] is missing; expected x\[1\] ... x\[6\]"):
+        load_results(tmp_path)
+    (tmp_path / TIMESERIES).write_text(f"time,{full},x[6]\n0.0,1,2,3,4,5,6,7\n")
+    with pytest.raises(InputError, match=r"unexpected or repeated column\(s\) x\[6\]"):
+        load_results(tmp_path)
+    (tmp_path / TIMESERIES).write_text(f"time,{full}\n0.0,one,2,3,4,5,6\n")
     with pytest.raises(InputError, match=r"timeseries.csv: malformed table"):
         load_results(tmp_path)
 

@@ -70,9 +70,10 @@ def test_a_results_folder_reads_back_the_same_in_both_formats(tmp_path):
     assert (parquet_folder / TIMESERIES).is_file() and not (parquet_folder / TIMESERIES_PARQUET).exists()
 
 
-def test_a_failing_figure_still_leaves_the_whole_time_series(tmp_path):
+def test_a_failing_figure_raises_its_error_after_the_table_and_leaves_nothing(tmp_path):
     """The table is written on a thread while the figures draw: a figure that fails raises its own
-    error, and the time series is complete when it does."""
+    error once the table is finished, and the folder is complete or nothing (issue 20): the table
+    and every other file written are removed again, and no metrics.json claims a result."""
     from matplotlib.figure import Figure
 
     class Broken(Figure):
@@ -80,9 +81,13 @@ def test_a_failing_figure_still_leaves_the_whole_time_series(tmp_path):
             raise RuntimeError("figure failed")
 
     result = load_scenario("paper-case2").with_overrides(duration=0.2).run()
+    write_results(tmp_path, result, {"stable": True}, "")
+    np.testing.assert_array_equal(load_results(tmp_path).signals["x"], result.signals["x"])
     with pytest.raises(RuntimeError, match="figure failed"):
         write_results(tmp_path, result, {"stable": True}, "", {"broken.png": Broken()})
-    np.testing.assert_array_equal(load_results(tmp_path).signals["x"], result.signals["x"])
+    assert list(tmp_path.iterdir()) == []  # no table, half written or whole, and no thread writing one after
+    with pytest.raises(InputError, match="timeseries.csv is missing"):
+        load_results(tmp_path)
     with pytest.raises(InputError, match="got 'xlsx'"):
         write_results(tmp_path / "refused", result, {"stable": True}, "", format="xlsx")
     assert not (tmp_path / "refused").exists()

@@ -3,16 +3,24 @@ the TOML copy, and one ScenarioError (naming file and key) per kind of malformed
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from pus6 import Mechanism, MechanismParameters
 from pus6.control import ComputedTorquePD, DigitalAdeNftsm, ForceLimited
-from pus6.errors import ScenarioError
+from pus6.errors import ScenarioError, ScenarioWarning
+from pus6.fmi import fmu_parameters
+from pus6.hardware.actuation import RATED_FORCE
 from pus6.inputs.disturbances import CsvDisturbance, StepDisturbance, SumDisturbance
 from pus6.inputs.trajectories import paper_section52
+from pus6.results.metrics import compute_metrics
 from pus6.scenario import Scenario, builtin_scenarios, load_scenario
 from pus6.sim.simulation import SimulationResult
 
@@ -93,6 +101,15 @@ def test_overrides_change_the_run_settings():
     assert s.step_times == ()  # the steps at 5 and 6 s are after the end
     assert s.overrides == {"controller": "computed-torque", "step": 0.002, "mode": "continuous", "duration": 1.0}
     assert load_scenario("paper-case2").with_overrides().duration == 50.0
+
+
+def test_a_file_without_name_keeps_its_file_name_under_overrides(tmp_path):
+    text = (Path(load_scenario("paper-case1").source).read_text()).replace('name = "paper-case1"', "")
+    assert "name =" not in text.split("[")[0]
+    (tmp_path / "heavy.toml").write_text(text)
+    scenario = load_scenario(tmp_path / "heavy.toml")
+    assert scenario.name == "heavy"
+    assert scenario.with_overrides(duration=0.2).name == "heavy"
 
 
 def test_inconsistent_overrides_are_named():
@@ -305,6 +322,80 @@ def test_the_cosimulation_setup_holds_the_run_in_one_record(tmp_path):
     assert setup.plant.params == s.plant().params and setup.model.params == s.model().params
     assert setup.supervisor is None and setup.actuation is None and setup.sensing.ideal
     assert s.cosimulation_setup().step == s.step == 1e-3
+
+
+# ---------------------------------------------------------------- the default force limit
+HEAVY = MINIMAL + "[payload]\nmass = 1000.0\n"
+
+
+def test_a_payload_the_default_force_limit_cannot_hold_warns_and_the_limit_applies():
+    """Issue 20, item 7: a 1000 kg payload ran "stable" at 1,646 N with no word. A payload (or
+    drives) without a force limit gets the drives' rating RATED_FORCE, a warning says that it cannot
+    hold the load, and the limit reaches the controller, the FMUs' parameters and the metrics."""
+    hold = Mechanism(MechanismParameters.paper().replace(payload_mass=1000.0)).inverse_dynamics(HOME, [0] * 6, [0] * 6)
+    with pytest.warns(ScenarioWarning) as record:
+        s = Scenario.from_text(HEAVY, "heavy.toml")
+    (warning,) = record
+    message = str(warning.message)
+    assert message.startswith("heavy.toml: key 'controller.force_limit': actuator ")
+    assert f"must push {np.abs(hold).max():.4g} N to hold the platform with the payload of 1000 kg still" in message
+    assert f"more than the default force limit {RATED_FORCE:g} N" in message and "docs/actuation.md" in message
+    assert s.force_limit == RATED_FORCE == 300.0
+    controller = s.controller()
+    assert isinstance(controller, ForceLimited) and np.all(controller.limit == RATED_FORCE)
+    np.testing.assert_array_equal(s.cosimulation_setup().force_limit, np.full(6, RATED_FORCE))
+    parameters = fmu_parameters(s, 1e-3)["controller"]
+    assert [parameters[f"force_limit[{i}]"] for i in range(1, 7)] == [RATED_FORCE] * 6
+    assert "# [controller] force_limit: 300 N by default" in s.to_toml()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        result = s.run(duration=0.5)  # once, for the scenario as read: the overrides change no load
+    assert not result.stable and np.abs(result.tau).max() <= RATED_FORCE  # it falls; nothing claims otherwise
+    assert compute_metrics(result, (), s.force_limit)["force_limit_N"] == [RATED_FORCE] * 6
+
+
+def test_the_default_force_limit_is_the_drives_rating_and_an_explicit_one_is_kept():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        drives = Scenario.from_text(MINIMAL + "[actuation]\nforce_limit = 250.0\n[payload]\nmass = 5.0\n")
+        np.testing.assert_array_equal(drives.force_limit, np.full(6, 250.0))  # [actuation] force_limit
+        np.testing.assert_array_equal(drives.cosimulation_setup().force_limit, np.full(6, 250.0))
+        friction = Scenario.from_text(MINIMAL + "[actuation]\ncoulomb_friction = 8.0\n")
+        assert friction.force_limit == RATED_FORCE  # drives without a rating in the file: the default rating
+        for extra in ("[actuation]\nforce_limit = 250.0\n", "[payload]\nmass = 5.0\n", ""):
+            kept = Scenario.from_text(MINIMAL + extra + "[controller]\nforce_limit = 40.0\n")
+            assert kept.force_limit == 40.0 and np.all(kept.controller().limit == 40.0)
+            assert "by default" not in kept.to_toml()
+        assert Scenario.from_text(MINIMAL).force_limit is None  # no drives, no payload: ideal actuators
+        assert "by default" not in Scenario.from_text(MINIMAL).to_toml()
+    with pytest.raises(ScenarioError, match="key 'controller.force_limit': actuator .* more than its force limit 40 N"):
+        Scenario.from_text(HEAVY + "[controller]\nforce_limit = 40.0\n")  # an explicit limit is still refused
+
+
+def test_builtins_keep_their_force_limits_and_warn_nothing():
+    """The paper cases have neither drives nor a payload (no limit, as in the paper); the gait presets
+    take their drives' 300 N, and without the drives (as the FMU reference runs) the same default."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        for name in builtin_scenarios():
+            s = load_scenario(name)
+            if name.startswith("paper"):
+                assert s.force_limit is None and not isinstance(s.controller(), ForceLimited)
+                np.testing.assert_array_equal(s.cosimulation_setup().force_limit, np.full(6, np.inf))
+            else:
+                np.testing.assert_array_equal(s.force_limit, s.actuation.force_limit)
+                np.testing.assert_array_equal(s.cosimulation_setup().force_limit, np.full(6, 300.0))
+                ideal = Scenario({k: v for k, v in s.data.items() if k != "actuation"}, s.source, s.base_dir)
+                assert ideal.force_limit == RATED_FORCE
+
+
+def test_the_force_limit_warning_reaches_the_command_line(tmp_path):
+    path = scenario_file(tmp_path, HEAVY)
+    command = [sys.executable, "-m", "pus6", "run", str(path), "--duration", "0.2", "--out", str(tmp_path / "out")]
+    done = subprocess.run([*command, "--quiet", "--no-plots"], capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 1, done.stderr  # the platform falls: the run stops early
+    assert "ScenarioWarning: " in done.stderr and "more than the default force limit 300 N" in done.stderr
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text())["force_limit_N"] == [300.0] * 6
 
 
 def test_run_simulates_the_scenario(tmp_path):

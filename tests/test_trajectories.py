@@ -213,6 +213,21 @@ def test_malformed_csv_names_file_column_and_problem(tmp_path, header, rows, mes
     assert str(path) in str(info.value)
 
 
+@pytest.mark.parametrize("delimiter, named", [(";", "';'"), ("\t", "a tab")], ids=["semicolon", "tab"])
+def test_a_csv_with_another_delimiter_is_named_as_such(tmp_path, delimiter, named):
+    """A file written with ``;`` (a spreadsheet's European CSV) or tabs is reported by its delimiter,
+    not as a file whose every column is missing (issue 20, item 7)."""
+    path = write_table(tmp_path / "semi.csv", X_HEADER, good_rows())
+    path.write_text(path.read_text().replace(",", delimiter))
+    with pytest.raises(ScenarioError) as info:
+        CsvTrajectory.from_file(path)
+    assert str(info.value) == f"{path}: trajectory file uses {named} as the delimiter; pus6 reads comma-separated values"
+    decimal_commas = path.read_text().replace(".", ",")  # "0,42;..." as a German spreadsheet writes it
+    path.write_text(decimal_commas)
+    with pytest.raises(ScenarioError, match=f"uses {named} as the delimiter"):
+        CsvTrajectory.from_file(path)
+
+
 def test_missing_and_empty_files_are_reported(tmp_path):
     with pytest.raises(ScenarioError, match=r"nowhere.csv: trajectory file not found"):
         CsvTrajectory.from_file(tmp_path / "nowhere.csv")

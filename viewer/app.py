@@ -5,7 +5,8 @@ others are compared with it), the meshes, the signals the charts offer, the even
 rail height of the run. Each browser tab that connects gets its own
 :class:`~viewer.session.Session` (scene, panel, clock and camera of its own); the main panel
 is docked to the right edge, so the 3D canvas is only the part of the window the panel
-does not cover, and the browser tab is titled with the run.
+does not cover, and the browser tab is titled with the run (a run read with ``--force`` whose
+files do not match its ``metrics.json`` is labelled unverified at the top of the panel).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import viser
 from .decimate import evenly_spaced
 from .events import disturbance_intervals, gait_stride_time, peak_error_time, supervisor_stops
 from .manifest import BodyMesh
+from .panels import unverified_label
 from .recording import Recording, Run
 from .scene import rail_top
 from .server import start_server, stop_server
@@ -98,6 +100,9 @@ class ViewerApp:
         gui.configure_theme(control_width="large", show_share_button=False)
         gui.main_panel.dock_right()
         gui.add_html(title_html(title))
+        for run in self.runs:
+            if run.unverified:
+                gui.add_html(unverified_label(run))
         self.sessions: dict[int, Session] = {}
         #: Set once a tab has its panel, its first frame and its camera (the page is ready).
         self.ready = threading.Event()

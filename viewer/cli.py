@@ -116,6 +116,12 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE.mp4",
         help="write a video of the 3D view with the error overlay (rendered in headless Chromium) and exit",
     )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="show a folder whose files do not match its metrics.json too (a run written incompletely or changed "
+        "since), labelled unverified",
+    )
 
 
 def _manifest(path: Path | None) -> Path:
@@ -154,6 +160,7 @@ def run_view(args: argparse.Namespace) -> int:
         export=args.export,
         export_fps=args.export_fps,
         video=args.video,
+        force=args.force,
     )
     if app is not None:
         app.wait()

@@ -28,7 +28,7 @@ from .errors import ViewerError
 from .events import disturbance_intervals, gait_phase, gait_stride_time
 from .manifest import BodyMesh
 from .overlay import ErrorScale
-from .panels import PLOT_BUCKETS, runs_table
+from .panels import PLOT_BUCKETS, runs_table, unverified_label
 from .recording import Run
 from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene, rail_top
 from .server import start_server, stop_server
@@ -99,7 +99,7 @@ def _charts_panel(run: Run) -> str:
         '<details id="pus6-charts" open style="position:fixed;top:8px;right:8px;z-index:1000;max-width:46vw;'
         "max-height:92vh;overflow:auto;background:rgba(255,255,255,0.95);border:1px solid #ccc;border-radius:6px;"
         'padding:6px;font:12px sans-serif"><summary>Charts and metrics: '
-        f"{html.escape(run.name)}</summary>"
+        f"{html.escape(run.name)}</summary>{unverified_label(run)}"
         f'<img alt="charts of the run" style="width:100%" src="data:image/png;base64,{image}">'
         f'<pre style="white-space:pre-wrap">{table}</pre></details>'
     )

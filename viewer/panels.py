@@ -10,7 +10,8 @@
   intervals and supervisor stops shaded, and a time window: the whole run (peak-preserving
   decimation) or a window around the current time at full resolution;
 * :func:`runs_table` – the metrics of each run side by side, with the paper's numbers where
-  they apply.
+  they apply; :func:`unverified_label` – the label of a run whose files do not match its
+  ``metrics.json`` (shown with ``--force``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ __all__ = [
     "Timeline",
     "Charts",
     "runs_table",
+    "unverified_label",
     "PLOT_BUCKETS",
     "CAMERA_PRESETS",
     "WINDOWS",
@@ -415,6 +417,16 @@ def runs_table(runs: Sequence[Run]) -> str:
         "  \n(the paper's numbers apply to complete 50-s runs only)"
     )
     return names + "\n\n" + "\n".join(lines) + note
+
+
+def unverified_label(run: Run) -> str:
+    """HTML of a small red label saying that ``run`` is unverified, and why; ``""`` for a verified run."""
+    if not run.unverified:
+        return ""
+    return (
+        '<div class="pus6-unverified" style="color:#b00020;font:12px sans-serif;margin:2px 0">'
+        f"<b>Unverified run</b> {html.escape(run.name)}: {html.escape(run.unverified)}</div>"
+    )
 
 
 def on_value(handle, callback: Callable[[], None]) -> None:

@@ -8,13 +8,15 @@
 * :class:`Run` – a recording with its mechanism, metrics and scenario, and the events in it
   (:mod:`viewer.events`).
 * :func:`open_run` / :func:`open_results` – read a results folder
-  (:func:`pus6.results.load_results`).
+  (:func:`pus6.results.load_results`, which checks its files against ``metrics.json``; with
+  ``force`` a folder that does not match is read too, and its run is named "unverified").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import threading
+import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from pus6 import Mechanism, Pus6Error
+from pus6.errors import UnverifiedResultsWarning
 from pus6.results import TIMESERIES, load_results
 from pus6.scenario import Scenario
 
@@ -250,6 +253,9 @@ class Run:
         The scenario as run, when its ``scenario.toml`` could be rebuilt.
     note : str
         Why the paper's mechanism is drawn, or ``""``.
+    unverified : str
+        Why the folder's files could not be verified against its ``metrics.json``
+        (:attr:`pus6.results.RunResults.unverified`), or ``""``; the viewer labels such a run.
     """
 
     recording: Recording
@@ -257,6 +263,7 @@ class Run:
     metrics: dict[str, Any] = dataclasses.field(default_factory=dict)
     scenario: Scenario | None = None
     note: str = ""
+    unverified: str = ""
 
     @property
     def name(self) -> str:
@@ -274,34 +281,41 @@ def _signal_names(folder: Path) -> tuple[str, ...] | None:
     return tuple(dict.fromkeys(column.split("[")[0] for column in header if "[" in column))
 
 
-def open_run(folder: str | Path) -> Run:
+def open_run(folder: str | Path, force: bool = False) -> Run:
     """Read a results folder for the viewer (``x``, ``x_d``, ``tau`` now, other signals on demand).
 
     Parameters
     ----------
     folder : str or pathlib.Path
         A folder written by ``pus6 run`` (or :func:`pus6.results.write_results`).
+    force : bool
+        Read it even if its files do not match its ``metrics.json`` (:func:`pus6.results.load_results`);
+        the run's name then ends in "[unverified]" and :attr:`Run.unverified` says why.
 
     Raises
     ------
     ViewerError
         If the folder does not exist or holds no samples; :class:`pus6.InputError` if it is not
-        a results folder.
+        a results folder, or (without ``force``) if its files do not match its ``metrics.json``.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise ViewerError(f"results folder not found: {folder}")
     names = _signal_names(folder)
-    run = load_results(folder, signals=SIGNALS if names is not None else None)
+    with warnings.catch_warnings():  # an old folder without a record of its files: labelled below instead
+        warnings.simplefilter("ignore", UnverifiedResultsWarning)
+        run = load_results(folder, signals=SIGNALS if names is not None else None, force=force)
     if len(run.time) == 0:
         raise ViewerError(f"{folder}: the results hold no samples")
     name = (
         " ".join(str(run.metrics[key]) for key in ("scenario", "controller_kind") if key in run.metrics) or folder.name
     )
+    if run.unverified:
+        name += " [unverified]"
     signals = run.signals
 
-    def loader(signal: str) -> np.ndarray:
-        return signals[signal] if signal in signals else load_results(folder, signals=(signal,)).signals[signal]
+    def loader(signal: str) -> np.ndarray:  # the folder was checked (or accepted unverified) when opened
+        return signals[signal] if signal in signals else load_results(folder, (signal,), force=True).signals[signal]
 
     recording = Recording.from_arrays(
         name,
@@ -319,7 +333,7 @@ def open_run(folder: str | Path) -> Run:
             mechanism, note = scenario.plant(), ""
         except Pus6Error as exc:
             note = f"its scenario.toml cannot be rebuilt ({exc})"
-    return Run(recording, mechanism, dict(run.metrics), scenario, note)
+    return Run(recording, mechanism, dict(run.metrics), scenario, note, run.unverified)
 
 
 def open_results(folder: str | Path) -> tuple[Recording, Mechanism, str]:

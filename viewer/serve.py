@@ -28,6 +28,7 @@ def serve_results(
     export: str | Path | None = None,
     export_fps: float = 25.0,
     video: str | Path | None = None,
+    force: bool = False,
 ) -> ViewerApp | None:
     """Open results folders: serve them (returns the running app) or export them (returns None).
 
@@ -45,11 +46,16 @@ def serve_results(
         Frames per second of the exported recording or video.
     video : str or pathlib.Path, optional
         Write a video of the 3D view (of the first run) there instead of serving.
+    force : bool
+        Show folders whose files do not match their ``metrics.json`` too, labelled unverified
+        (:func:`viewer.recording.open_run`).
     """
     started = time.perf_counter()
     folders = [folders] if isinstance(folders, (str, Path)) else list(folders)
-    runs = [open_run(folder) for folder in folders]
+    runs = [open_run(folder, force=force) for folder in folders]
     for run, folder in zip(runs, folders):
+        if run.unverified:
+            print(f"pus6 view: warning: {folder}: showing an unverified run: {run.unverified}")
         if run.note:
             print(f"pus6 view: note: {folder}: drawing the paper's mechanism: {run.note}")
     meshes = load_meshes(read_manifest(manifest))

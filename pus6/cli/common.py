@@ -8,16 +8,19 @@ here (:func:`add_mechanism_options`, :func:`add_output_options`) and read back b
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+import contextlib
+import sys
+import warnings
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, StaleLockWarning
 from ..model.mechanism import Mechanism
 from ..model.parameters import MechanismParameters
-from ..results.folders import new_default_folder, prepare_folder
+from ..results.folders import exclusive_folder, new_default_folder
 from ..sim.interrupt import exit_status
 
 __all__ = [
@@ -93,8 +96,14 @@ def add_output_options(parser: argparse.ArgumentParser, default: str) -> None:
     )
 
 
-def output_folder(args: argparse.Namespace, stem: str, patterns: Sequence[str]) -> tuple[Path, bool]:
-    """The checked output folder of a command (before its work) and whether it was created now.
+@contextlib.contextmanager
+def output_folder(args: argparse.Namespace, stem: str, patterns: Sequence[str]) -> Iterator[Path]:
+    """The checked output folder of a command, locked for the ``with`` block (its work and its writing).
+
+    :func:`pus6.results.folders.exclusive_folder`: a folder another command is writing is refused
+    at once, its old results only deleted (``--overwrite``) once locked; a stale lock replaced is
+    reported as ``pus6 <command>: warning: ...`` on stderr; a folder created for the command and
+    left empty is removed at the end.
 
     Parameters
     ----------
@@ -104,10 +113,23 @@ def output_folder(args: argparse.Namespace, stem: str, patterns: Sequence[str]) 
         Name of the default folder ``results/<stem>-<date>-<time>`` when there is no ``--out``.
     patterns : sequence of str
         Glob patterns of the files the command writes (deleted first with ``--overwrite``).
+
+    Yields
+    ------
+    pathlib.Path
+        The folder.
     """
-    if args.out is None:
-        return new_default_folder("results", stem), True
-    return prepare_folder(args.out, patterns, overwrite=args.overwrite)
+    created = args.out is None
+    folder = new_default_folder("results", stem) if created else args.out
+    with contextlib.ExitStack() as stack:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", StaleLockWarning)
+            out = stack.enter_context(
+                exclusive_folder(folder, patterns, f"pus6 {args.command}", overwrite=args.overwrite, created=created)
+            )
+        for warning in caught:
+            print(f"pus6 {args.command}: warning: {warning.message}", file=sys.stderr)
+        yield out
 
 
 def numbers(option: str, text: str, count: int) -> np.ndarray:

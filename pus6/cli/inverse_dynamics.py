@@ -1,9 +1,12 @@
 """The ``pus6 inverse-dynamics`` command: actuator forces along the paper's Section 5.1 trajectories or a file.
 
 Writes one CSV per trajectory (:meth:`pus6.sim.section51.InverseDynamicsResult.to_csv`), the
-paper's Figures 3 and 4 (or a driving-force figure for a file) and prints max |tau| per motor,
-the measured mirror symmetry and where a trajectory comes near a singularity. Exit status 1
-when a sample is beyond the condition limit (its forces are NaN).
+paper's Figures 3 and 4 (or a driving-force figure for a file) and, last,
+``inverse-dynamics-summary.json`` (max |tau| per motor, the mirror symmetry, the samples beyond
+the condition limit, and the record of the other files: complete or nothing,
+:mod:`pus6.results.file_record`), and prints max |tau| per motor, the measured mirror symmetry
+and where a trajectory comes near a singularity. Exit status 1 when a sample is beyond the
+condition limit (its forces are NaN).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from ..errors import InputError
 from ..inputs.trajectories import CsvTrajectory
 from ..model.mechanism import Mechanism
 from ..results import plots
-from ..results.folders import removed_on_failure
+from ..results.file_record import FolderWrites, complete_or_nothing
 from ..sim.section51 import (
     MIRROR_PAIRS,
     InverseDynamicsResult,
@@ -37,7 +40,8 @@ from .common import (
     positive_seconds,
 )
 
-__all__ = ["add_inverse_dynamics_command", "INVERSE_DYNAMICS_FILES", "PAPER_DURATION", "PAPER_DT"]
+__all__ = ["add_inverse_dynamics_command", "INVERSE_DYNAMICS_FILES", "INVERSE_DYNAMICS_SUMMARY", "PAPER_DURATION",
+           "PAPER_DT"]
 
 #: Defaults of ``inverse-dynamics`` for the paper's trajectories (s).
 PAPER_DURATION = 10.0
@@ -79,9 +83,12 @@ def add_inverse_dynamics_command(commands: argparse._SubParsersAction) -> None:
     parser.set_defaults(handler=_run)
 
 
+#: The summary ``inverse-dynamics`` writes last, with the record of its other files.
+INVERSE_DYNAMICS_SUMMARY = "inverse-dynamics-summary.json"
 #: Files ``inverse-dynamics`` writes (glob patterns), replaced with ``--overwrite``.
 INVERSE_DYNAMICS_FILES = (
     "trajectory-[1-4].csv", "fig3-*.png", "fig4-*.png", "*-inverse-dynamics.csv", "*-driving-force.png",
+    INVERSE_DYNAMICS_SUMMARY,
 )
 
 
@@ -91,19 +98,35 @@ def _run(args: argparse.Namespace) -> int:
     study = _paper_study if args.trajectory is None else _file_study
     trajectory = None if args.trajectory is None else CsvTrajectory.from_file(args.trajectory)
     times = _study_times(trajectory, args.duration, args.dt)
-    out, created = output_folder(args, args.command, INVERSE_DYNAMICS_FILES)
-    with removed_on_failure(out, created):
+    with output_folder(args, args.command, INVERSE_DYNAMICS_FILES) as out:
         results, figures, symmetry = study(mechanism, trajectory, times)
-    for stem, result in results.items():
-        result.to_csv(out / f"{stem}.csv")
-    for file_name, figure in figures.items():
-        plots.save_figure(figure, out / file_name)
+        with complete_or_nothing(out, INVERSE_DYNAMICS_SUMMARY) as writes:
+            _write_study(writes, results, figures, symmetry)
     print(_summary(list(results.values()), symmetry))
-    print(f"wrote {len(results) + len(figures)} files to {out}")
+    print(f"wrote {len(writes.files)} files to {out}")
     return EXIT_UNSTABLE if any(result.singular.any() for result in results.values()) else 0
 
 
 _Study = tuple[dict[str, InverseDynamicsResult], dict[str, Figure], dict[tuple[int, int], float]]
+
+
+def _write_study(
+    writes: FolderWrites,
+    results: Mapping[str, InverseDynamicsResult],
+    figures: Mapping[str, Figure],
+    symmetry: Mapping[tuple[int, int], float],
+) -> None:
+    """The CSV files and figures of a study, then its summary with the record of them."""
+    for stem, result in results.items():
+        writes.write(f"{stem}.csv", result.to_csv, rows=result.time.size)
+    for file_name, figure in figures.items():
+        plots.save_figure(figure, writes.folder / file_name)
+        writes.add(file_name)
+    writes.finish(INVERSE_DYNAMICS_SUMMARY, {
+        "max_abs_tau_N": {stem: result.max_abs_tau.tolist() for stem, result in results.items()},
+        "singular_samples": {stem: int(result.singular.sum()) for stem, result in results.items()},
+        "mirror_symmetry_error_N": {f"{a}-{b}": error for (a, b), error in symmetry.items()},
+    })
 
 
 def _paper_study(mechanism: Mechanism, trajectory: None, times: np.ndarray) -> _Study:

@@ -24,7 +24,6 @@ from ..fmi import cosimulate
 from ..inputs.gait import ANGLE_AXES, AXES
 from ..results import RESULT_FILES, save_run
 from ..results.clinical_metrics import axis_keys
-from ..results.folders import remove_if_empty, removed_on_failure
 from ..results.metrics import comparison_rows, paper_comparable
 from ..results.timeseries import FORMATS
 from ..scenario import CONTROLLER_KINDS, MODES, Scenario, builtin_scenarios, load_scenario
@@ -115,21 +114,18 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError("--fmu runs a sampled co-simulation; drop --mode continuous")
     if args.fmu and args.loop != "auto":
         raise InputError(f"--loop {args.loop} chooses the in-process loop; drop it with --fmu")
-    out, created = output_folder(args, f"{scenario.name}-{scenario.controller_kind}", RESULT_FILES)
-    progress = None if args.quiet else ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
-    with StopRequest() as stop:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
-        try:
-            with removed_on_failure(out, created):
-                observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
-                started = time.perf_counter()
-                result = _simulate(args, scenario, progress, observers, stop)
-                wall = time.perf_counter() - started
+    # The folder is locked from before the run until its results are written (a second run into it fails at once).
+    with output_folder(args, f"{scenario.name}-{scenario.controller_kind}", RESULT_FILES) as out, StopRequest() as stop:
+        progress = None if args.quiet else ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
+        try:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
+            observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
+            started = time.perf_counter()
+            result = _simulate(args, scenario, progress, observers, stop)
+            wall = time.perf_counter() - started
         finally:
             if progress is not None:
                 progress.close()
         if stop() and result.time.size == 0:
-            if created:
-                remove_if_empty(out)
             print(f"pus6 run: {stop.signal.name}: {result.failure}; nothing written", file=sys.stderr)
             return stop.exit_status
         if result.wall_time_s is None:  # a co-simulation master does not time itself

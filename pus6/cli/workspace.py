@@ -1,17 +1,18 @@
 """The ``pus6 workspace`` command: workspace and singularity maps in gait-relevant sub-spaces.
 
 Classifies the poses of grids around a centre pose (:mod:`pus6.sim.workspace`, docs/workspace.md)
-and writes ``map-<name>.csv``, ``map-<name>.png`` and ``workspace-summary.json``; with
+and writes ``map-<name>.csv``, ``map-<name>.png`` and, last, ``workspace-summary.json`` (with the
+record of the other files: complete or nothing, :mod:`pus6.results.file_record`); with
 ``--scenario`` also the margins along that scenario's trajectory (``margins-<scenario>.csv``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import functools
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from ..errors import InputError
 from ..model.mechanism import Mechanism
 from ..model.parameters import MechanismParameters
 from ..results import plots
-from ..results.folders import removed_on_failure
+from ..results.file_record import FolderWrites, complete_or_nothing
 from ..results.workspace_plots import workspace_figure
 from ..scenario import Scenario, load_scenario
 from ..sim import workspace as ws
@@ -31,8 +32,10 @@ from .progress import ProgressBar
 
 __all__ = ["add_workspace_command", "WORKSPACE_FILES"]
 
+#: The summary ``workspace`` writes last, with the record of its other files.
+WORKSPACE_SUMMARY = "workspace-summary.json"
 #: Files ``workspace`` writes (glob patterns), replaced with ``--overwrite``.
-WORKSPACE_FILES = ("map-*.csv", "map-*.png", "margins-*.csv", "workspace-summary.json")
+WORKSPACE_FILES = ("map-*.csv", "map-*.png", "margins-*.csv", WORKSPACE_SUMMARY)
 
 
 def add_workspace_command(commands: argparse._SubParsersAction) -> None:
@@ -83,10 +86,9 @@ def _workspace_inputs(args: argparse.Namespace) -> tuple[Mechanism, np.ndarray, 
 def _run(args: argparse.Namespace) -> int:
     """Run ``pus6 workspace``: the maps (and margins), their files and the printed summary; the exit status."""
     mechanism, around, points, scenario = _workspace_inputs(args)
-    out, created = output_folder(args, "workspace", WORKSPACE_FILES)
-    progress = None if args.quiet else ProgressBar("workspace maps")
-    try:
-        with removed_on_failure(out, created):
+    with output_folder(args, "workspace", WORKSPACE_FILES) as out:
+        progress = None if args.quiet else ProgressBar("workspace maps")
+        try:
             started = time.perf_counter()
             maps = ws.standard_maps(mechanism, around, points=points, progress=progress)
             seconds = time.perf_counter() - started
@@ -98,24 +100,41 @@ def _run(args: argparse.Namespace) -> int:
                                                            stroke_max=mechanism.params.stroke_max))
                 times = np.arange(0.0, scenario.duration + 0.5 * scenario.step, scenario.step)
                 along = ws.trajectory_margins(plant, scenario.trajectory(), times)
-    finally:
-        if progress is not None:
-            progress.close()
-    summary: dict[str, Any] = {"maps": [m.summary() for m in maps], "seconds": seconds,
-                               "stroke": [v if math.isfinite(v) else None  # None: unbounded
-                                          for v in (mechanism.params.stroke_min, mechanism.params.stroke_max)],
-                               "condition_limit": mechanism.condition_limit}
-    for workspace_map in maps:
-        write_csv(out / f"map-{workspace_map.name}.csv", workspace_map.columns())
-        plots.save_figure(workspace_figure(workspace_map), out / f"map-{workspace_map.name}.png")
-    if along is not None:
-        summary["scenario"] = {"name": scenario.name, **along.summary()}
-        write_csv(out / f"margins-{scenario.name}.csv", along.columns())
-    (out / "workspace-summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+        finally:
+            if progress is not None:
+                progress.close()
+        summary: dict[str, Any] = {"maps": [m.summary() for m in maps], "seconds": seconds,
+                                   "stroke": [v if math.isfinite(v) else None  # None: unbounded
+                                              for v in (mechanism.params.stroke_min, mechanism.params.stroke_max)],
+                                   "condition_limit": mechanism.condition_limit}
+        if along is not None:
+            summary["scenario"] = {"name": scenario.name, **along.summary()}
+        with complete_or_nothing(out, WORKSPACE_SUMMARY) as writes:
+            _write_maps(writes, maps, None if along is None else (scenario.name, along), summary)
     print(_workspace_table(summary))
     print(f"{sum(m.size for m in maps)} poses in {len(maps)} maps of {points} x {points} in {seconds:.2f} s")
     print(f"results: {out}")
     return 0
+
+
+def _write_maps(
+    writes: FolderWrites,
+    maps: Sequence[ws.WorkspaceMap],
+    along: tuple[str, ws.TrajectoryMargins] | None,
+    summary: Mapping[str, Any],
+) -> None:
+    """Each map's CSV file and figure, the scenario's margins (``along``: its name and margins),
+    then the summary with the record of them."""
+    for workspace_map in maps:
+        table = functools.partial(write_csv, columns=workspace_map.columns())
+        writes.write(f"map-{workspace_map.name}.csv", table, rows=workspace_map.size)
+        plots.save_figure(workspace_figure(workspace_map), writes.folder / f"map-{workspace_map.name}.png")
+        writes.add(f"map-{workspace_map.name}.png")
+    if along is not None:
+        name, margins = along
+        table = functools.partial(write_csv, columns=margins.columns())
+        writes.write(f"margins-{name}.csv", table, rows=margins.time.size)
+    writes.finish(WORKSPACE_SUMMARY, summary)
 
 
 def _workspace_table(summary: Mapping[str, Any]) -> str:

@@ -40,8 +40,14 @@ from ..validation import format_values
 from . import actuation_kernels as _kernels
 
 __all__ = [
-    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS",
+    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "RATED_FORCE",
 ]
+
+#: Peak force (N) of the example drive of docs/actuation.md (a compact ball-screw actuator with a
+#: servo drive, the built-in gait scenarios' ``[actuation] force_limit``): the drives' rating a
+#: scenario with drives or a payload but no force limit of its own is limited to
+#: (:mod:`pus6.scenario.reader`).
+RATED_FORCE = 300.0
 
 #: Signals recorded by a simulation with actuation (each (N, 6)), besides
 #: :data:`pus6.sim.simulation.SIGNALS`, with their units.

@@ -488,7 +488,7 @@ def read_gait_table(
     elif table.has("cadence"):
         stride_time = 120.0 / table.number("cadence", positive=True)  # steps/min, two steps a stride
     age = table.number("age") if table.has("age") else None
-    table.allow("stride_time", "cadence", "age")
+    table.allow("stride_time", "cadence", "age", "file")  # file: a measured cycle instead of the keys below
     if age is not None and not AGE_RANGE[0] <= age <= AGE_RANGE[1]:
         low, high = AGE_RANGE
         raise table.error("age", f"expected years in [{low:g}, {high:g}] (the stride-time table), got {age:g}")

@@ -9,7 +9,11 @@ results). :func:`new_default_folder` creates a fresh, unique folder for a run wi
 folder.
 
 "Files of the command" are the names matching the command's glob patterns (for ``pus6 run``
-:data:`pus6.results.RESULT_FILES`); files of other names in the folder are left alone.
+:data:`pus6.results.RESULT_FILES`); files of other names in the folder (and its lock file
+``.pus6.lock``) are left alone. :func:`exclusive_folder` does what :func:`prepare_folder` does
+while holding the folder's lock (:mod:`pus6.results.folder_lock`) for the whole command, taken
+before anything is deleted. :func:`replace_atomically` writes one file complete or not at all,
+and names the file and the free space of its file system when writing fails.
 """
 
 from __future__ import annotations
@@ -17,28 +21,57 @@ from __future__ import annotations
 import contextlib
 import datetime
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, OutputWriteError
+from .folder_lock import locked_folder
 
-__all__ = ["prepare_folder", "new_default_folder", "matching_files", "remove_if_empty", "removed_on_failure",
-           "replace_atomically"]
+__all__ = ["prepare_folder", "exclusive_folder", "new_default_folder", "matching_files", "remove_if_empty",
+           "replace_atomically", "write_failure"]
 
 
 def replace_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """Call ``write(temporary)`` for a temporary file beside ``path``, then rename it to ``path``.
 
     A write that fails or is interrupted (Ctrl+C) leaves ``path`` as it was, or absent, and no
-    temporary file: a reader never sees a file half written.
+    temporary file: a reader never sees a file half written. An OSError is raised as the
+    :class:`~pus6.errors.OutputWriteError` of :func:`write_failure` (naming ``path`` and the free space).
     """
     temporary = path.with_name(f".{path.name}.partial-{os.getpid()}")
     try:
-        write(temporary)
-        os.replace(temporary, path)
+        try:
+            write(temporary)
+            os.replace(temporary, path)
+        except OSError as exc:  # named while the partial file still takes its space
+            raise write_failure(path, exc) from exc
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def write_failure(path: Path, exc: OSError) -> OutputWriteError:
+    """The error to raise when writing ``path`` failed with ``exc``: one line naming the file, the
+    reason and the free space of its file system (``exc`` itself if it is one already)."""
+    if isinstance(exc, OutputWriteError):
+        return exc
+    try:
+        usage = shutil.disk_usage(path.parent)
+        space = f"{_amount(usage.free)} free of {_amount(usage.total)} on its file system"
+    except OSError:
+        space = "free space unknown"
+    error = OutputWriteError(f"cannot write {path}: {_reason(exc)} ({space})")
+    error.errno = exc.errno
+    return error
+
+
+def _amount(size: int) -> str:
+    """A size in bytes as text: ``512 bytes``, ``1.9 MB``, ``12.3 GB``."""
+    for scale, unit in ((1e12, "TB"), (1e9, "GB"), (1e6, "MB"), (1e3, "kB")):
+        if size >= scale:
+            return f"{size / scale:.1f} {unit}"
+    return f"{size} bytes"
 
 
 def matching_files(folder: Path, patterns: Sequence[str]) -> list[Path]:
@@ -87,15 +120,73 @@ def prepare_folder(folder: str | Path, patterns: Sequence[str], overwrite: bool 
         matching files and ``overwrite`` is False.
     """
     folder = Path(folder)
+    created = _create(folder)
+    _check_writable(folder)
+    _clear(folder, patterns, overwrite)
+    return folder, created
+
+
+@contextlib.contextmanager
+def exclusive_folder(
+    folder: str | Path, patterns: Sequence[str], command: str, overwrite: bool = False, created: bool = False
+) -> Iterator[Path]:
+    """:func:`prepare_folder` under the folder's lock, held for the ``with`` block.
+
+    The folder is created and checked, then locked (:func:`pus6.results.folder_lock.locked_folder`),
+    and only then are its old results refused or deleted: a second command into a folder being
+    written fails at once and deletes nothing. When the block ends the lock is removed and a
+    folder created for the command that is left empty is removed too.
+
+    Parameters
+    ----------
+    folder : str or pathlib.Path
+        The folder the user named (or a new default folder, with ``created``).
+    patterns : sequence of str
+        Glob patterns of the files the command writes.
+    command : str
+        The command, e.g. ``"pus6 run"`` (named to a second writer).
+    overwrite : bool
+        Delete the matching files already in the folder instead of refusing it.
+    created : bool
+        The caller created the folder for this command (:func:`new_default_folder`).
+
+    Yields
+    ------
+    pathlib.Path
+        The folder, locked, existing, writable and without old results.
+
+    Raises
+    ------
+    InputError
+        As :func:`prepare_folder`, or if another process holds the folder.
+    """
+    folder = Path(folder)
+    created = _create(folder) or created
+    try:
+        _check_writable(folder)
+        with locked_folder(folder, command):
+            _clear(folder, patterns, overwrite)
+            yield folder
+    finally:
+        if created:
+            remove_if_empty(folder)
+
+
+def _create(folder: Path) -> bool:
+    """Create ``folder`` unless it exists; whether this did. InputError for a file or a failure."""
     if folder.exists() and not folder.is_dir():
         raise InputError(f"output folder {folder} is an existing file, not a folder; choose another --out")
-    created = not folder.exists()
-    if created:
-        try:
-            folder.mkdir(parents=True)
-        except OSError as exc:
-            raise InputError(f"cannot create the output folder {folder}: {_reason(exc)}") from None
-    _check_writable(folder)
+    if folder.exists():
+        return False
+    try:
+        folder.mkdir(parents=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder {folder}: {_reason(exc)}") from None
+    return True
+
+
+def _clear(folder: Path, patterns: Sequence[str], overwrite: bool) -> None:
+    """Refuse ``folder`` if it holds files matching ``patterns`` (unless ``overwrite``: delete them)."""
     old = matching_files(folder, patterns)
     if old and not overwrite:
         shown = ", ".join(path.name for path in old[:4]) + (f" and {len(old) - 4} more" if len(old) > 4 else "")
@@ -108,7 +199,6 @@ def prepare_folder(folder: str | Path, patterns: Sequence[str], overwrite: bool 
             path.unlink()
         except OSError as exc:
             raise InputError(f"cannot remove the old result {path}: {_reason(exc)}") from None
-    return folder, created
 
 
 def new_default_folder(parent: str | Path, stem: str, now: datetime.datetime | None = None) -> Path:
@@ -152,22 +242,3 @@ def remove_if_empty(folder: Path) -> None:
         os.rmdir(folder)
     except OSError:
         pass
-
-
-@contextlib.contextmanager
-def removed_on_failure(folder: Path, created: bool) -> Iterator[Path]:
-    """Remove ``folder`` again if the block fails (or is interrupted) and left it empty.
-
-    Parameters
-    ----------
-    folder : Path
-        The results folder prepared for the block.
-    created : bool
-        Whether the command created it (a folder that existed before is never removed).
-    """
-    try:
-        yield folder
-    except BaseException:
-        if created:
-            remove_if_empty(folder)
-        raise

@@ -17,8 +17,15 @@ A results folder holds
 
 :data:`RESULT_FILES` are the glob patterns of these files (what ``--overwrite`` replaces).
 
+A folder is written complete or not at all (:mod:`pus6.results.file_record`): every file
+through a temporary file renamed into place, ``metrics.json`` last, with a record of the others
+(``"files"``: the size in bytes, SHA-256 and, for the time series, the rows of each) and
+``"complete": true``. If writing fails (a full disk), the error names the file and the free
+space and the files written are removed again.
+
 :func:`save_run` writes one from a scenario and its result; :func:`write_results` is the
-lower-level writer; :func:`load_results` reads a folder back (about 1 s for 50,001 rows).
+lower-level writer; :func:`load_results` reads a folder back (about 1 s for 50,001 rows) after
+checking its files against the record, and refuses a folder that does not match it.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import warnings
 from collections.abc import Collection, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -33,13 +41,14 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, UnverifiedResultsWarning
 from ..scenario import Scenario
 from ..sim.simulation import SimulationResult
 from . import plots
 from .actuation_metrics import actuation_metrics, effective_force_limit
 from .clinical_metrics import clinical_metrics
 from .figure_writer import FigureSource, figure_helper, write_figure
+from .file_record import RECORD_KEYS, FolderWrites, complete_or_nothing, has_file_record, record_problem
 from .metrics import compute_metrics
 from .timeseries import FORMATS, TIMESERIES_FILES, read_parquet_columns, write_timeseries
 
@@ -71,11 +80,15 @@ class RunResults:
         Time (s) and signals (each (N, 6)) from ``timeseries.csv``; ``mode``, ``step``,
         ``controller``, ``stable`` and ``failure`` from ``metrics.json``.
     metrics : dict
-        The content of ``metrics.json``.
+        The content of ``metrics.json`` without the record of the files
+        (:data:`pus6.results.file_record.RECORD_KEYS`).
     scenario_text : str
         The content of ``scenario.toml`` (``""`` if absent).
     figures : list of pathlib.Path
         The PNG files of the folder.
+    unverified : str
+        Why the files could not be verified against ``metrics.json`` (read with ``force``, or
+        a folder written before pus6 recorded its files); ``""`` when they match.
     """
 
     folder: Path
@@ -83,6 +96,7 @@ class RunResults:
     metrics: dict[str, Any]
     scenario_text: str
     figures: list[Path]
+    unverified: str = ""
 
     @property
     def time(self) -> np.ndarray:
@@ -102,8 +116,10 @@ def write_results(
     scenario_text: str,
     figures: Mapping[str, FigureSource] | None = None,
     format: str = "csv",
+    inputs: Mapping[str, bytes] | None = None,
 ) -> Path:
-    """Write a results folder (created if needed; files in it are overwritten).
+    """Write a results folder (created if needed; files in it are overwritten), complete or not
+    at all: ``metrics.json`` last, with the record of the other files (see the module docstring).
 
     Parameters
     ----------
@@ -122,34 +138,66 @@ def write_results(
     format : {"csv", "parquet"}
         Time series as ``timeseries.csv`` or ``timeseries.parquet`` (the other one, if the
         folder has it, is removed so that it cannot be read instead).
+    inputs : mapping of str to bytes, optional
+        Further files by name, written as they are (the scenario's copied input files).
 
     Returns
     -------
     pathlib.Path
         The folder.
+
+    Raises
+    ------
+    pus6.errors.OutputWriteError
+        If a file cannot be written (naming it and the free space); the files written are removed.
     """
     if format not in FORMATS:  # refused before anything is written
         raise InputError(f"time-series format must be one of {', '.join(FORMATS)}, got {format!r}")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    figures = figures or {}
+    with complete_or_nothing(folder, METRICS) as writes:
+        for other, name in TIMESERIES_FILES.items():
+            if other != format:
+                (folder / name).unlink(missing_ok=True)
+        _write_data(writes, result, scenario_text, figures, format, inputs or {})
+        for name in figures:  # written by this process or the helper: recorded once all are there
+            writes.add(name)
+        writes.finish(METRICS, metrics)
+    return folder
+
+
+def _write_data(
+    writes: FolderWrites,
+    result: SimulationResult,
+    scenario_text: str,
+    figures: Mapping[str, FigureSource],
+    format: str,
+    inputs: Mapping[str, bytes],
+) -> None:
+    """Every file of :func:`write_results` but ``metrics.json``."""
+    columns = result.columns()
+    folder = writes.folder
+    writes.expect(figures)
     # Every other figure is drawn by a forked helper process (pus6.results.figure_writer, started before
     # the thread below), the rest here while the time series is written on a thread (pyarrow's
     # writer releases the GIL). The table is always finished (and its error raised) before this
     # function returns, whatever happens to the figures.
-    figures = figures or {}
     with figure_helper(folder, figures) as mine, ThreadPoolExecutor(max_workers=1) as pool:
-        table = pool.submit(write_timeseries, folder / TIMESERIES_FILES[format], result.columns(), format)
+        table = pool.submit(
+            writes.write,
+            TIMESERIES_FILES[format],
+            lambda path: write_timeseries(path, columns, format),
+            result.time.size,
+        )
         try:
-            for other, name in TIMESERIES_FILES.items():
-                if other != format:
-                    (folder / name).unlink(missing_ok=True)
-            (folder / METRICS).write_text(json.dumps(_json_ready(metrics), indent=2, allow_nan=False) + "\n")
-            (folder / SCENARIO).write_text(scenario_text)
+            writes.write_bytes(SCENARIO, scenario_text.encode())
+            for name, content in inputs.items():
+                writes.write_bytes(name, content)
             for name in mine:
                 write_figure(folder, name, figures[name])
         finally:
             table.result()
-    return folder
 
 
 def save_run(
@@ -180,9 +228,8 @@ def save_run(
     if with_plots and result.time.size:
         title = f"{scenario.name}, {scenario.controller_kind}, {result.mode} h = {result.step:g} s"
         figures = plots.closed_loop_figure_makers(result, title, metrics["disturbance_steps_s"])
-    folder = write_results(folder, result, metrics, scenario.to_toml(inputs_beside=True), figures, format)
-    for name, content in scenario.input_files().items():
-        (folder / name).write_bytes(content)
+    scenario_text = scenario.to_toml(inputs_beside=True)
+    write_results(folder, result, metrics, scenario_text, figures, format, scenario.input_files())
     return metrics
 
 
@@ -211,19 +258,9 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     }
 
 
-def _json_ready(value: Any) -> Any:
-    """``value`` with NaN and infinite floats replaced by None (strict JSON has neither)."""
-    if isinstance(value, float):
-        return value if np.isfinite(value) else None
-    if isinstance(value, Mapping):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    return value
-
-
-def load_results(folder: str | Path, signals: Collection[str] | None = None) -> RunResults:
-    """Read a results folder written by :func:`write_results`.
+def load_results(folder: str | Path, signals: Collection[str] | None = None, force: bool = False) -> RunResults:
+    """Read a results folder written by :func:`write_results`, after checking its files against
+    the record in ``metrics.json`` (:func:`pus6.results.file_record.record_problem`).
 
     Parameters
     ----------
@@ -232,6 +269,9 @@ def load_results(folder: str | Path, signals: Collection[str] | None = None) -> 
     signals : collection of str, optional
         Read only these signals (e.g. ``{"x", "x_d"}``) besides ``time``: about three times
         faster for a few of them. Default: every signal of the file.
+    force : bool
+        Read a folder whose files do not match the record too (a run written incompletely or
+        changed since); :attr:`RunResults.unverified` says why it does not.
 
     Returns
     -------
@@ -241,19 +281,16 @@ def load_results(folder: str | Path, signals: Collection[str] | None = None) -> 
     ------
     InputError
         If ``timeseries.csv`` or ``metrics.json`` is missing or malformed, or a requested
-        signal is not in it.
+        signal is not in it; without ``force``, if a file is missing or differs from the record
+        (its rows, size or SHA-256) or the record says the folder is incomplete.
+
+    Warns
+    -----
+    UnverifiedResultsWarning
+        Without ``force``, for a folder written before pus6 recorded its files (read unverified).
     """
     folder = Path(folder)
-    if not (folder / TIMESERIES).is_file() and (folder / TIMESERIES_PARQUET).is_file():
-        time, signals = _read_parquet_timeseries(folder / TIMESERIES_PARQUET, signals)
-    else:
-        time, signals = _read_timeseries(folder / TIMESERIES, signals)
-    try:
-        metrics = json.loads((folder / METRICS).read_text())
-    except FileNotFoundError:
-        raise InputError(f"{folder}: not a results folder: {METRICS} is missing") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{folder / METRICS}: not valid JSON: {exc}") from None
+    time, signals, metrics, unverified = _read_checked(folder, signals, force)
     scenario = folder / SCENARIO
     result = SimulationResult(
         time=time,
@@ -267,10 +304,46 @@ def load_results(folder: str | Path, signals: Collection[str] | None = None) -> 
     return RunResults(
         folder=folder,
         result=result,
-        metrics=metrics,
+        metrics={key: value for key, value in metrics.items() if key not in RECORD_KEYS},
         scenario_text=scenario.read_text() if scenario.is_file() else "",
         figures=sorted(folder.glob("*.png")),
+        unverified=unverified,
     )
+
+
+def _read_checked(
+    folder: Path, wanted: Collection[str] | None, force: bool
+) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any], str]:
+    """Time, signals and ``metrics.json`` of a folder, and why it is unverified (``""``: it is not);
+    an InputError for a folder that does not match its record, unless ``force``."""
+    metrics_file = folder / METRICS
+    metrics: dict[str, Any] | None = None
+    if metrics_file.is_file():
+        try:
+            metrics = json.loads(metrics_file.read_text())
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{metrics_file}: not valid JSON: {exc}") from None
+        if not isinstance(metrics, dict):
+            raise InputError(f"{metrics_file}: expected a JSON object, got {type(metrics).__name__}")
+    unverified = "" if metrics is None else record_problem(folder, METRICS, metrics)
+    if unverified and not force:
+        if not has_file_record(metrics) and metrics.get("complete") is not False:
+            warnings.warn(f"{unverified}; reading it anyway", UnverifiedResultsWarning, stacklevel=3)
+        else:
+            raise InputError(
+                f"{unverified}: the run folder is incomplete or was changed; "
+                "pass force=True / --force to read it anyway"
+            )
+    parquet = not (folder / TIMESERIES).is_file() and (folder / TIMESERIES_PARQUET).is_file()
+    if not parquet and not (folder / TIMESERIES).is_file():
+        raise InputError(f"{folder}: not a results folder: {TIMESERIES} is missing")
+    if metrics is None:
+        raise InputError(f"{folder}: not a results folder: {METRICS} is missing")
+    if parquet:
+        time, signals = _read_parquet_timeseries(folder / TIMESERIES_PARQUET, wanted)
+    else:
+        time, signals = _read_timeseries(folder / TIMESERIES, wanted)
+    return time, signals, metrics, unverified
 
 
 def _wanted_signals(
@@ -301,6 +374,8 @@ def _read_timeseries(
             table = np.loadtxt(handle, delimiter=",", ndmin=2, usecols=None if wanted is None else columns)
     except FileNotFoundError:
         raise InputError(f"{path.parent}: not a results folder: {path.name} is missing") from None
+    except InputError:
+        raise
     except ValueError as exc:
         raise InputError(f"{path}: malformed table: {exc}") from None
     if table.size == 0:
@@ -332,6 +407,10 @@ def _read_parquet_timeseries(
     return columns["time"], signals
 
 
+#: Components of every recorded signal (:data:`pus6.sim.recording.SIGNALS`: each of shape (n, 6)).
+SIGNAL_WIDTH = 6
+
+
 def _column_groups(path: Path, header: list[str]) -> dict[str, list[int]]:
     """Column numbers of each indexed signal ``name[1..k]``, in index order."""
     groups: dict[str, list[tuple[int, int]]] = {}
@@ -342,7 +421,13 @@ def _column_groups(path: Path, header: list[str]) -> dict[str, list[int]]:
     out = {}
     for name, members in groups.items():
         members.sort()
-        if [j for j, _ in members] != list(range(1, len(members) + 1)):
-            raise InputError(f"{path}: columns of {name} are not {name}[1] ... {name}[{len(members)}]")
+        found = [j for j, _ in members]
+        if found != list(range(1, SIGNAL_WIDTH + 1)):
+            missing = [f"{name}[{j}]" for j in range(1, SIGNAL_WIDTH + 1) if j not in found]
+            extra = sorted({f"{name}[{j}]" for j in found if found.count(j) > 1 or not 1 <= j <= SIGNAL_WIDTH})
+            problem = (f"column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                       f"{'are' if len(missing) > 1 else 'is'} missing" if missing else
+                       f"unexpected or repeated column(s) {', '.join(extra)}")
+            raise InputError(f"{path}: {problem}; expected {name}[1] ... {name}[{SIGNAL_WIDTH}]")
         out[name] = [column for _, column in members]
     return out

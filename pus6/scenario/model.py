@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ import numpy as np
 
 from .._config import ConfigTable, dumps
 from ..control import Controller
-from ..errors import ScenarioError
+from ..errors import ScenarioError, ScenarioWarning
 from ..hardware.actuation import Actuation
 from ..hardware.sensing import SensingParameters
 from ..inputs.disturbances import Disturbance
@@ -35,7 +36,8 @@ from ..safety import Supervised, SupervisorLimits
 from ..sim.recording import Observer, Progress, SimulationResult
 from ..sim.simulation import simulate
 from ..tables import read_input_text
-from .reader import CONTROLLER_KINDS, Settings, input_copies, parse_toml, read_settings
+from ..validation import format_values
+from .reader import CONTROLLER_KINDS, DEFAULT_FORCE_LIMIT, Settings, input_copies, parse_toml, read_settings
 
 __all__ = ["Scenario", "CoSimulationSetup", "load_scenario", "builtin_scenarios", "BUILTIN_DIR"]
 
@@ -141,12 +143,14 @@ class Scenario:
         where = self.source
         if self.overrides:
             where += " with " + ", ".join(f"{k}={v}" for k, v in self.overrides.items())
-        object.__setattr__(self, "_s", read_settings(self.data, where, self.base_dir))
+        default_name = Path(self.source).stem if self.source.endswith(".toml") else "scenario"
+        object.__setattr__(self, "_s", read_settings(self.data, where, self.base_dir, default_name))
         self._check_consistency(ConfigTable(self.data, where))
 
     def _check_consistency(self, root: ConfigTable) -> None:
         """Checks across tables: whole steps, spans covering the run, buildable controllers,
-        a reachable start pose the actuators can hold."""
+        a reachable start pose the actuators can hold (a warning if only the default force limit
+        cannot)."""
         s = self._s
         n = round(s.duration / s.step)
         if s.step > s.duration * (1.0 + 1e-12):
@@ -181,27 +185,54 @@ class Scenario:
         if s.actuation is not None:
             with root.checking("actuation"):
                 s.actuation.check_stroke(start, self.plant().inverse_kinematics(start), f" at the start ({start_key})")
-        if s.force_limit is not None:
+        if s.force_limit_origin == "controller.force_limit":
             self._check_holding(root, start, s.force_limit, "controller.force_limit")
         if s.actuation is not None and np.isfinite(s.actuation.force_limit).any():
             self._check_holding(root, start, s.actuation.force_limit, "actuation.force_limit")
+        if s.force_limit_origin == DEFAULT_FORCE_LIMIT and not self.overrides:  # the overrides keep load and limit
+            self._warn_holding(start)
 
-    def _check_holding(self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str) -> None:
-        """Refuse a force limit (N, at ``key``) below the force that holds the plant (payload
-        included) still against gravity at ``pose``: such a run could only fall."""
+    def _holding_shortfall(
+        self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str
+    ) -> tuple[str, float] | None:
+        """The actuator whose force (N) to hold the plant (payload included) still against gravity
+        at ``pose`` exceeds its ``force_limit`` (N, at ``key``) the most: ``"actuator i must push F
+        N to hold the platform ... still at the start pose"`` and its limit (N); None if none does."""
         limit = np.broadcast_to(np.asarray(force_limit, dtype=float), (6,))
         with root.checking(key):
             hold = np.abs(self.plant().inverse_dynamics(pose, np.zeros(6), np.zeros(6)))
         short = np.flatnonzero(hold > limit)
-        if short.size:
-            i = int(short[np.argmax(hold[short] - limit[short])])
-            mass = self._s.plant_params.payload_mass
-            load = f"with the payload of {mass:g} kg " if mass > 0 else ""
-            raise root.error(
-                key,
-                f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose, "
-                f"more than its force limit {limit[i]:g} N: the actuators cannot carry this load",
+        if not short.size:
+            return None
+        i = int(short[np.argmax(hold[short] - limit[short])])
+        mass = self._s.plant_params.payload_mass
+        load = f"with the payload of {mass:g} kg " if mass > 0 else ""
+        what = f"actuator {i + 1} must push {hold[i]:.4g} N to hold the platform {load}still at the start pose"
+        return what, float(limit[i])
+
+    def _check_holding(self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str) -> None:
+        """Refuse a force limit (N, at ``key``) below the force that holds the plant (payload
+        included) still against gravity at ``pose``: such a run could only fall."""
+        shortfall = self._holding_shortfall(root, pose, force_limit, key)
+        if shortfall is not None:
+            what, limit = shortfall
+            raise root.error(key, f"{what}, more than its force limit {limit:g} N: the actuators cannot carry this load")
+
+    def _warn_holding(self, pose: np.ndarray) -> None:
+        """Warn (:class:`~pus6.errors.ScenarioWarning`) when the default force limit, the drives'
+        rating :data:`~pus6.hardware.actuation.RATED_FORCE` (N), cannot hold the plant still at
+        ``pose``: the run saturates and falls (a limit given in the file is refused instead). Once,
+        for the scenario as read: :meth:`with_overrides` changes neither the load nor the limit."""
+        root = ConfigTable(self.data, self.source)
+        shortfall = self._holding_shortfall(root, pose, self._s.force_limit, "controller.force_limit")
+        if shortfall is not None:
+            what, limit = shortfall
+            message = (
+                f"{what}, more than the default force limit {limit:g} N (the drives' rating pus6 assumes without "
+                "a force_limit in [controller] or [actuation], docs/actuation.md): the forces saturate and the "
+                "platform cannot be held; give the force limit of the real drives"
             )
+            warnings.warn(str(root.error("controller.force_limit", message)), ScenarioWarning, stacklevel=2)
 
     # ------------------------------------------------------------------ settings
     @property
@@ -345,8 +376,18 @@ class Scenario:
 
     @property
     def force_limit(self) -> float | np.ndarray | None:
-        """Actuator force limit (N), a number or 6 numbers; None when unlimited."""
+        """Actuator force limit (N) of the controller, a number or 6 numbers; None when unlimited.
+
+        ``[controller] force_limit``; without it, in a scenario with drives (``[actuation]``) or a
+        payload, the drives' rating: ``[actuation] force_limit``, else
+        :data:`~pus6.hardware.actuation.RATED_FORCE` (:attr:`force_limit_origin`)."""
         return self._s.force_limit
+
+    @property
+    def force_limit_origin(self) -> str | None:
+        """Where :attr:`force_limit` comes from: ``"controller.force_limit"``, ``"actuation.force_limit"``
+        (the drives' rating), ``"default"`` (:data:`~pus6.hardware.actuation.RATED_FORCE`) or None (no limit)."""
+        return self._s.force_limit_origin
 
     def trajectory(self) -> Trajectory:
         """The desired trajectory."""
@@ -444,6 +485,11 @@ class Scenario:
         header = [f"# pus6 scenario {self.name!r}, from {self.source}"]
         if self.overrides:
             header.append("# overrides: " + ", ".join(f"{k} = {v}" for k, v in self.overrides.items()))
+        if self.force_limit_origin in (DEFAULT_FORCE_LIMIT, "actuation.force_limit"):
+            limit = np.broadcast_to(np.asarray(self.force_limit, dtype=float), (6,))
+            shown = f"{limit[0]:g}" if np.all(limit == limit[0]) else format_values(limit)
+            rating = "[actuation] force_limit" if self.force_limit_origin != DEFAULT_FORCE_LIMIT else "RATED_FORCE"
+            header.append(f"# [controller] force_limit: {shown} N by default, the drives' rating ({rating})")
         data = copy.deepcopy(self._s.data)
         if inputs_beside:
             for name, (table, path) in input_copies(data).items():

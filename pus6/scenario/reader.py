@@ -52,7 +52,9 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
 
     [controller]
     kind = "digital-ade-nftsm"    # or "ade-nftsm", "nftsm", "computed-torque", "smc" (or a kind registered)
-    force_limit = 200.0           # N, a number or 6 numbers; default none
+    force_limit = 200.0           # N, a number or 6 numbers; default: the drives' rating with
+                                  # [actuation] or a payload ([actuation] force_limit, else
+                                  # RATED_FORCE = 300 N), else none
     [controller.digital-ade-nftsm]    # gains of one kind (any kinds may be given; the one
     bandwidth = 80.0                  # that runs uses its own table, else its defaults)
 
@@ -125,7 +127,7 @@ except ModuleNotFoundError:  # Python 3.10
 from .._config import ConfigTable
 from ..control.registry import CONTROLLER_KINDS
 from ..errors import ParameterError, ScenarioError
-from ..hardware.actuation import Actuation
+from ..hardware.actuation import RATED_FORCE, Actuation
 from ..hardware.sensing import SensingParameters
 from ..inputs.disturbances import (
     CsvDisturbance,
@@ -149,6 +151,7 @@ from ..safety import SupervisorLimits
 
 __all__ = [
     "Settings", "read_settings", "parse_toml", "input_copies", "CONTROLLER_KINDS", "MODES", "TRAJECTORY_COPY",
+    "DEFAULT_FORCE_LIMIT",
 ]
 
 #: Simulation modes of :func:`pus6.sim.simulation.simulate`.
@@ -398,6 +401,28 @@ def _read_actuation(table: ConfigTable | None) -> Actuation | None:
         return Actuation(**values)
 
 
+#: :attr:`Settings.force_limit_origin` of the default limit :data:`~pus6.hardware.actuation.RATED_FORCE`.
+DEFAULT_FORCE_LIMIT = "default"
+
+
+def _force_limit(
+    given: float | np.ndarray | None, actuation: Actuation | None, plant_params: MechanismParameters
+) -> tuple[float | np.ndarray | None, str | None]:
+    """The controller's force limit (N) and its :attr:`Settings.force_limit_origin`.
+
+    ``[controller] force_limit`` if given; else, for a scenario with drives (``[actuation]``) or a
+    payload, the drives' rating: ``[actuation] force_limit`` if given (the reader admits only
+    finite values), else :data:`~pus6.hardware.actuation.RATED_FORCE`; else none (ideal actuators,
+    the paper's setting)."""
+    if given is not None:
+        return given, "controller.force_limit"
+    if actuation is not None and np.isfinite(actuation.force_limit).all():
+        return actuation.force_limit, "actuation.force_limit"
+    if actuation is not None or plant_params.payload_mass > 0.0:
+        return RATED_FORCE, DEFAULT_FORCE_LIMIT
+    return None, None
+
+
 def _plain(value: Any) -> Any:
     """``value`` with numpy arrays and scalars turned into lists and floats (for TOML)."""
     if isinstance(value, np.ndarray):
@@ -436,6 +461,9 @@ class Settings:
     sensing: SensingParameters = SensingParameters()
     actuation: Actuation | None = None
     supervisor: dict[str, Any] | None = None
+    #: Where ``force_limit`` comes from: its key (``"controller.force_limit"``, or
+    #: ``"actuation.force_limit"``: the drives' rating), ``"default"`` (:data:`RATED_FORCE`) or None.
+    force_limit_origin: str | None = None
 
 
 #: Name of the copy of the trajectory CSV file in a results folder.
@@ -459,10 +487,13 @@ def input_copies(data: dict[str, Any]) -> dict[str, tuple[dict[str, Any], str]]:
     return found
 
 
-def read_settings(data: dict[str, Any], source: str, base_dir: Path) -> Settings:
-    """Read and check every table of a parsed scenario (unknown keys included)."""
+def read_settings(data: dict[str, Any], source: str, base_dir: Path, default_name: str = "scenario") -> Settings:
+    """Read and check every table of a parsed scenario (unknown keys included).
+
+    ``source`` names the scenario in messages; ``default_name`` is its name when the file sets
+    no ``name`` (the caller passes the file name without ``.toml``).
+    """
     root = ConfigTable(copy.deepcopy(data), source)
-    default_name = Path(source).stem if source.endswith(".toml") else "scenario"
     name = root.string("name", default_name)
     description = root.string("description", "")
     duration = root.number("duration", positive=True)
@@ -483,8 +514,9 @@ def read_settings(data: dict[str, Any], source: str, base_dir: Path) -> Settings
     controller.finish()
 
     sensing = _read_sensing(root.table("sensing", {}))
-    actuation = _read_actuation(root.table("actuation") if root.has("actuation") else None)
-    supervisor = _read_supervisor(root.table("supervisor") if root.has("supervisor") else None)
+    actuation = _read_actuation(root.optional_table("actuation"))
+    supervisor = _read_supervisor(root.optional_table("supervisor"))
+    force_limit, force_limit_origin = _force_limit(force_limit, actuation, plant_params)
     simulation = root.table("simulation", {})
     mode = simulation.string("mode", DEFAULT_MODE, choices=MODES)
     step = simulation.number("step", DEFAULT_STEP, positive=True)
@@ -523,6 +555,7 @@ def read_settings(data: dict[str, Any], source: str, base_dir: Path) -> Settings
         sensing=sensing,
         actuation=actuation,
         supervisor=supervisor,
+        force_limit_origin=force_limit_origin,
     )
 
 
