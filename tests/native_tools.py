@@ -200,3 +200,58 @@ def run_python(code: str, *args: str, env: dict[str, str] | None = None, timeout
         raise AssertionError(f"child still running after {timeout:g} s, killed:\n{out[-2000:]}{err[-2000:]}") from None
     assert child.returncode == 0, out[-2000:] + err[-2000:]
     return out
+
+
+NATIVE_FUZZ_SOURCE = Path(__file__).resolve().parent / "native_fuzz.c"
+
+_LAYOUT_SOURCE = r"""
+#include <stddef.h>
+#include <stdio.h>
+#include "fmi2_layer.h"
+#define AT(member) (sizeof(StateHeader) + offsetof(ModelData, member))
+#define INT_FIELD(f) printf("intfield %zu %s\n", AT(state.f), #f);
+#define DOUBLE_FIELD(f) printf("doublefield %zu %s\n", AT(state.f), #f);
+int main(void) {
+    printf("layout %zu %zu %zu %zu %zu %zu\n", sizeof(StateHeader) + sizeof(ModelData), sizeof(StateHeader), AT(time),
+           AT(initialised), AT(real), AT(integer));
+    printf("intfield %zu initialised\n", AT(initialised));
+    printf("doublefield %zu time\n", AT(time));
+    INT_FIELDS
+    DOUBLE_FIELDS
+    return 0;
+}
+"""
+
+
+def state_layout(fmu: Path, out_dir: Path, int_fields: tuple[str, ...] = (),
+                 double_fields: tuple[str, ...] = ()) -> dict[str, int]:
+    """Where the fields of a serialised FMU state of ``fmu`` are (byte offsets, from its own
+    ``sources/`` compiled with gcc): ``size``, ``header``, ``time``, ``initialised``, ``real``,
+    ``integer`` and each named ``ModelState`` member (``"head"``, ``"estimate[0]"``)."""
+    import fmpy
+
+    sources = unpack(fmu, out_dir / f"{fmu.stem}_fmu") / "sources"
+    program = out_dir / f"{fmu.stem}_layout.c"
+    program.write_text(_LAYOUT_SOURCE)
+    exe = out_dir / f"{fmu.stem}_layout"
+    subprocess.run(["gcc", "-std=c99", "-I", str(sources), "-I", str(Path(fmpy.__file__).parent / "c-code"),
+                    "-DINT_FIELDS=" + " ".join(f"INT_FIELD({f})" for f in int_fields),
+                    "-DDOUBLE_FIELDS=" + " ".join(f"DOUBLE_FIELD({f})" for f in double_fields),
+                    "-o", str(exe), str(program)], check=True, capture_output=True, text=True)
+    lines = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()
+    size, header, time, initialised, real, integer = (int(v) for v in lines[0].split()[1:])
+    layout = {"size": size, "header": header, "time": time, "initialised": initialised, "real": real,
+              "integer": integer}
+    layout.update({line.split()[2]: int(line.split()[1]) for line in lines[1:]})
+    return layout
+
+
+def build_native_fuzz(out_dir: Path) -> Path:
+    """Compile tests/native_fuzz.c (with fmpy's FMI 2.0 headers) into ``out_dir``."""
+    import fmpy
+
+    exe = out_dir / "native_fuzz"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o", str(exe),
+                    str(NATIVE_FUZZ_SOURCE), "-ldl", "-lm"], check=True)
+    return exe

@@ -250,7 +250,8 @@ def test_fmu_state_get_set_and_serialise_round_trip(instance):
         other.slave.doStep(k * 0.1, 0.1)
     assert other.all_values() == later
     assert other.call("deSerializeFMUstate", bytes(serialized[:-1])) == ERROR
-    assert "not a serialised state of this Pus6Integrator build" in other.errors()[-1]
+    assert (f"{len(serialized) - 1} bytes given for an FMU state of {len(serialized)} bytes (truncated"
+            in other.errors()[-1])
 
 
 def test_state_of_another_build_is_rejected(fmu, tmp_path, instance):

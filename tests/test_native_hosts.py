@@ -134,6 +134,24 @@ def test_binary_built_from_sources_with_cmake_and_fmpy_matches(fmu, tmp_path):
         np.testing.assert_allclose(_simulate_in_child(candidate), expected, rtol=1e-12)
 
 
+def test_cmake_lists_makes_the_static_msvc_runtime_real(fmu, tmp_path):
+    """Issue 20: sources/CMakeLists.txt asked for a static MSVC runtime (MSVC_RUNTIME_LIBRARY) but
+    its cmake_minimum_required(3.10) left policy CMP0091 unset, so CMake ignored the request. At the
+    project() call (where CMake reads the policy for the runtime) the policy is now NEW."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed")
+    folder = unpack(fmu, tmp_path / "fmu")
+    text = (folder / "sources" / "CMakeLists.txt").read_text()
+    minimum = re.search(r"cmake_minimum_required\(VERSION (\d+)\.(\d+)", text)
+    assert minimum and tuple(map(int, minimum.groups())) >= (3, 15), text
+    probe = tmp_path / "probe.cmake"
+    probe.write_text('cmake_policy(GET CMP0091 state)\nmessage(STATUS "CMP0091=${state}")\n')
+    done = subprocess.run(["cmake", "-S", str(folder / "sources"), "-B", str(tmp_path / "build"),
+                           f"-DCMAKE_PROJECT_INCLUDE={probe}"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "CMP0091=NEW" in done.stdout, done.stdout
+
+
 def _zip(folder: Path, target: Path) -> None:
     with zipfile.ZipFile(target, "w") as archive:
         for path in sorted(folder.rglob("*")):

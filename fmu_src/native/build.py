@@ -38,6 +38,7 @@ from pus6 import codegen
 __all__ = [
     "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
     "native_description", "config_header", "cmake_lists", "model_sources", "build_native_all", "WIN64_COMPILER",
+    "STATE_FORMAT_VERSION", "MAX_SUBSTEPS", "CMAKE_MINIMUM",
 ]
 
 HERE = Path(__file__).resolve().parent
@@ -60,6 +61,17 @@ NATIVE_CAPABILITIES = {
     "providesDirectionalDerivative": "false",
     "canNotUseMemoryManagementFunctions": "true",
 }
+#: Format of the FMU states the layer writes (fmi2GetFMUstate, fmi2SerializeFMUstate): the version in
+#: every state's header (``PUS6_STATE_VERSION`` of ``config.h``); a state of another version is refused.
+#: Version 1 was the untagged layout before the header (issue 20).
+STATE_FORMAT_VERSION = 2
+#: The most inner (RK4) steps a model may take in one ``fmi2DoStep`` (``PUS6_MAX_SUBSTEPS``): a longer
+#: communication step is refused before its count becomes an integer (at ~16 us per plant RK4 step, at
+#: most ~16 s of computing in one call).
+MAX_SUBSTEPS = 1_000_000
+#: The least CMake that ``sources/CMakeLists.txt`` accepts: 3.15 sets policy CMP0091 (MSVC runtime
+#: library selection) to NEW, without which its static MSVC runtime request is ignored.
+CMAKE_MINIMUM = "3.15"
 _GUID_NAMESPACE = uuid.UUID("6f1c1e52-31a4-4d1e-9a53-7075733666d0")
 
 _CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED_PARAMETER",
@@ -175,7 +187,9 @@ def config_header(description: Element, model_header: str) -> str:
         f'#define MODEL_IDENTIFIER_STRING "{identifier}"',
         f'#define MODEL_GUID "{description.get("guid")}"',
         f'#define MODEL_HEADER "{model_header}"',
-        f"#define N_VARIABLES {len(variables)}", "",
+        f"#define N_VARIABLES {len(variables)}",
+        f"#define PUS6_STATE_VERSION {STATE_FORMAT_VERSION}  /* fmu_src/native/build.py STATE_FORMAT_VERSION */",
+        f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* fmu_src/native/build.py MAX_SUBSTEPS */", "",
         "/* Value reference of each scalar / of the first element of each array (row-major), and sizes. */",
     ]
     for base, (first, count) in bases.items():
@@ -191,7 +205,9 @@ def cmake_lists(identifier: str, c_files: list[str]) -> str:
 # from sources"):   cmake -S sources -B build && cmake --build build --config Release
 # The library lands in build/ (or build/Release with Visual Studio); copy it into the FMU's
 # binaries/<platform>/ folder (linux64, win64, darwin64) as {identifier}.so / .dll / .dylib.
-cmake_minimum_required(VERSION 3.10)
+# CMake {CMAKE_MINIMUM} or later: policy CMP0091 NEW, so that MSVC_RUNTIME_LIBRARY below takes effect.
+cmake_minimum_required(VERSION {CMAKE_MINIMUM})
+cmake_policy(SET CMP0091 NEW)
 project({identifier} C)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release)

@@ -22,16 +22,24 @@
 
 static const VariableInfo VARIABLES[N_VARIABLES] = MODEL_VARIABLE_TABLE;
 
-/* Tag of an FMU state and of a serialised one: states from another FMU are rejected. */
-static const char STATE_MAGIC[8] = {'p', 'u', 's', '6', 'f', 'm', 'u', '1'};
+/* An FMU state, in memory (fmi2GetFMUstate) and serialised (fmi2SerializeFMUstate), is a StateHeader
+ * (fmi2_layer.h) followed by the ModelData bytes; it is used only if its header is this FMU's
+ * (bad_header) and its fields pass bad_data. In memory, the instance keeps the list of the states it
+ * handed out (own_state): a pointer not in it is refused without being read. */
+static const char STATE_MAGIC[8] = {'p', 'u', 's', '6', 'S', 'T', 'A', 'T'};
 
 typedef struct {
-    char magic[8];
+    StateHeader header;
     ModelData data;
 } StoredState;
 
-#define SERIAL_HEADER_SIZE (sizeof(STATE_MAGIC) + sizeof(MODEL_GUID))
-#define SERIAL_SIZE (SERIAL_HEADER_SIZE + sizeof(ModelData))
+#define STATE_SIZE (sizeof(StateHeader) + sizeof(ModelData))
+
+/* A state in memory is laid out as a serialised one; the identifier and the GUID fit their fields
+ * with a NUL to spare (else this does not compile). */
+typedef char layout_as_serialised[offsetof(StoredState, data) == sizeof(StateHeader) ? 1 : -1];
+typedef char identifier_fits[sizeof(MODEL_IDENTIFIER_STRING) < sizeof(((StateHeader *)0)->identifier) ? 1 : -1];
+typedef char guid_fits[sizeof(MODEL_GUID) < sizeof(((StateHeader *)0)->guid) ? 1 : -1];
 
 static const char *const PHASE_NAMES[] = {"instantiated", "initialisation mode", "step complete",
                                           "step failed", "terminated", "error"};
@@ -72,19 +80,36 @@ void log_message(ModelInstance *m, fmi2Status status, const char *category, cons
     va_end(args);
 }
 
-/* Log an error and put the instance in the error state; returns fmi2Error. */
-static fmi2Status fail(ModelInstance *m, const char *fmt, ...)
+/* Log an error and put the instance in the error state. */
+static void vfail(ModelInstance *m, const char *fmt, va_list args) {
+    vlog(m, fmi2Error, "logStatusError", fmt, args);
+    m->phase = PHASE_ERROR;
+}
+
 #if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
+#define PRINTF_LIKE __attribute__((format(printf, 2, 3)))
+#else
+#define PRINTF_LIKE
 #endif
-    ;
+
+/* vfail; returns fmi2Error. */
+static fmi2Status fail(ModelInstance *m, const char *fmt, ...) PRINTF_LIKE;
 static fmi2Status fail(ModelInstance *m, const char *fmt, ...) {
     va_list args;
     va_start(args, fmt);
-    vlog(m, fmi2Error, "logStatusError", fmt, args);
+    vfail(m, fmt, args);
     va_end(args);
-    m->phase = PHASE_ERROR;
     return fmi2Error;
+}
+
+/* vfail; returns 1: for the checks of an FMU state a host hands back. */
+static int refuse(ModelInstance *m, const char *fmt, ...) PRINTF_LIKE;
+static int refuse(ModelInstance *m, const char *fmt, ...) {
+    va_list args;
+    va_start(args, fmt);
+    vfail(m, fmt, args);
+    va_end(args);
+    return 1;
 }
 
 /* fmi2Error for a call the current state does not allow (the state is left as it is). */
@@ -158,7 +183,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c) {
     ModelInstance *m = (ModelInstance *)c;
+    size_t i;
     if (m == NULL) return;
+    for (i = 0; i < m->n_states; i++) free(m->states[i]);  /* the FMU states it handed out go with it */
+    free(m->states);
     free(m->instance_name);
     free(m);
 }
@@ -170,6 +198,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     ModelInstance *m = (ModelInstance *)c;
     size_t i, k;
     if (m == NULL) return fmi2Error;
+    if (nCategories > 0 && categories == NULL) {
+        log_message(m, fmi2Error, "logStatusError", "fmi2SetDebugLogging: categories is NULL for nCategories = %lu",
+                    (unsigned long)nCategories);
+        return fmi2Error;
+    }
     for (i = 0; i < nCategories; i++) {
         int found = 0;
         for (k = 0; k < sizeof known / sizeof known[0]; k++)
@@ -211,6 +244,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     fmi2Status status;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2ExitInitializationMode", S(PHASE_INITIALIZATION))) return fmi2Error;
+    /* The model sets its state up from zeros, whatever an FMU state restored before left there:
+     * so an initialised state holds only what the model wrote (model_check_state relies on it). */
+    memset(&m->data.state, 0, sizeof m->data.state);
     status = model_initialise(m);
     m->outputs_valid = 0;
     if (status > fmi2Warning) {
@@ -242,12 +278,13 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 /* ------------------------------------------------------------------------------ get / set */
 
-/* NULL-safe check of a value-reference array against the type; logs and returns 0 on error. */
+/* NULL-safe check of a value-reference array (and of the value array) against the type; logs and
+ * returns 0 on error. */
 static int check_references(ModelInstance *m, const char *function, const fmi2ValueReference vr[], size_t nvr,
-                            VariableType type) {
+                            const void *value, VariableType type) {
     size_t i;
-    if (nvr > 0 && vr == NULL) {
-        fail(m, "%s: vr is NULL for nvr = %lu", function, (unsigned long)nvr);
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        fail(m, "%s: %s is NULL for nvr = %lu", function, vr == NULL ? "vr" : "value", (unsigned long)nvr);
         return 0;
     }
     for (i = 0; i < nvr; i++) {
@@ -322,7 +359,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetReal", GET_STATES)) return fmi2Error;
-    if (!check_references(m, "fmi2GetReal", vr, nvr, VAR_REAL)) return fmi2Error;
+    if (!check_references(m, "fmi2GetReal", vr, nvr, value, VAR_REAL)) return fmi2Error;
     refresh_outputs(m, computed_groups(vr, nvr));
     for (i = 0; i < nvr; i++) value[i] = m->data.real[vr[i]];
     return fmi2OK;
@@ -333,7 +370,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2GetInteger", GET_STATES)) return fmi2Error;
-    if (!check_references(m, "fmi2GetInteger", vr, nvr, VAR_INTEGER)) return fmi2Error;
+    if (!check_references(m, "fmi2GetInteger", vr, nvr, value, VAR_INTEGER)) return fmi2Error;
     refresh_outputs(m, computed_groups(vr, nvr));
     for (i = 0; i < nvr; i++) value[i] = m->data.integer[vr[i]];
     return fmi2OK;
@@ -344,7 +381,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     size_t i;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2SetReal", SET_STATES)) return fmi2Error;
-    if (!check_references(m, "fmi2SetReal", vr, nvr, VAR_REAL)) return fmi2Error;
+    if (!check_references(m, "fmi2SetReal", vr, nvr, value, VAR_REAL)) return fmi2Error;
     for (i = 0; i < nvr; i++) {  /* check everything first: a rejected call changes nothing */
         if (!settable(m, "fmi2SetReal", vr[i])) return fmi2Error;
         if (!isfinite(value[i]))
@@ -362,7 +399,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2SetInteger", SET_STATES)) return fmi2Error;
-    if (!check_references(m, "fmi2SetInteger", vr, nvr, VAR_INTEGER)) return fmi2Error;
+    if (!check_references(m, "fmi2SetInteger", vr, nvr, value, VAR_INTEGER)) return fmi2Error;
     for (i = 0; i < nvr; i++)
         if (!settable(m, "fmi2SetInteger", vr[i])) return fmi2Error;
     for (i = 0; i < nvr; i++) m->data.integer[vr[i]] = value[i];
@@ -405,12 +442,123 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ------------------------------------------------------------------------------- FMU state */
 
-static StoredState *as_state(ModelInstance *m, const char *function, fmi2FMUstate s) {
-    StoredState *stored = (StoredState *)s;
-    if (stored == NULL || memcmp(stored->magic, STATE_MAGIC, sizeof STATE_MAGIC) != 0) {
-        fail(m, "%s: not an FMU state of %s", function, MODEL_IDENTIFIER_STRING);
+/* `field` (n bytes from a state's header, maybe not NUL-terminated) as printable text for a message. */
+static const char *header_text(char *text, size_t size, const char *field, size_t n) {
+    size_t i;
+    for (i = 0; i < n && i + 1 < size && field[i] != '\0'; i++)
+        text[i] = field[i] >= ' ' && field[i] <= '~' ? field[i] : '?';
+    text[i] = '\0';
+    return text;
+}
+
+static void write_header(StateHeader *header) {
+    memset(header, 0, sizeof *header);
+    memcpy(header->magic, STATE_MAGIC, sizeof STATE_MAGIC);
+    header->version = PUS6_STATE_VERSION;
+    header->header_size = (uint32_t)sizeof(StateHeader);
+    header->size = (uint64_t)STATE_SIZE;
+    memcpy(header->identifier, MODEL_IDENTIFIER_STRING, sizeof MODEL_IDENTIFIER_STRING);
+    memcpy(header->guid, MODEL_GUID, sizeof MODEL_GUID);
+}
+
+/* 1 (with a message, the instance in the error state) unless `header` is one this FMU writes: its
+ * tag, format version, model, build and size, checked in this order. */
+static int bad_header(ModelInstance *m, const char *function, const StateHeader *header) {
+    char identifier[sizeof header->identifier], guid[sizeof header->guid];
+    StateHeader own;
+    write_header(&own);
+    if (memcmp(header->magic, STATE_MAGIC, sizeof STATE_MAGIC) != 0)
+        return refuse(m, "%s: not an FMU state of a pus6 FMU (its first bytes are not the tag of one)", function);
+    if (header->version != PUS6_STATE_VERSION)
+        return refuse(m, "%s: an FMU state in format version %lu; this %s reads version %d", function,
+                      (unsigned long)header->version, MODEL_IDENTIFIER_STRING, PUS6_STATE_VERSION);
+    header_text(identifier, sizeof identifier, header->identifier, sizeof header->identifier);
+    header_text(guid, sizeof guid, header->guid, sizeof header->guid);
+    if (memcmp(header->identifier, own.identifier, sizeof own.identifier) != 0 ||
+        memcmp(header->guid, own.guid, sizeof own.guid) != 0)
+        return refuse(m, "%s: an FMU state of %s (GUID %s), not of this %s (GUID %s)", function, identifier, guid,
+                      MODEL_IDENTIFIER_STRING, MODEL_GUID);
+    if (header->header_size != own.header_size || header->size != own.size)
+        return refuse(m, "%s: the FMU state's header gives %llu bytes (header %lu); this %s's states are %lu (header %lu)",
+                      function, (unsigned long long)header->size, (unsigned long)header->header_size,
+                      MODEL_IDENTIFIER_STRING, (unsigned long)STATE_SIZE, (unsigned long)sizeof(StateHeader));
+    return 0;
+}
+
+/* 1 (with a message, the instance in the error state) unless `data` is a state this FMU can go on
+ * from: the layer's fields, every Real parameter and input finite (as the set rules keep them),
+ * then the model's own check (model_check_state). */
+static int bad_data(ModelInstance *m, const char *function, const ModelData *data) {
+    char why[512];
+    fmi2ValueReference vr;
+    if (data->initialised != 0 && data->initialised != 1)
+        return refuse(m, "%s: refused FMU state of %s: initialised = %d (0 or 1)", function, MODEL_IDENTIFIER_STRING,
+                      data->initialised);
+    if (!isfinite(data->time))
+        return refuse(m, "%s: refused FMU state of %s: its time is %g s", function, MODEL_IDENTIFIER_STRING,
+                      data->time);
+    for (vr = 0; vr < N_VARIABLES; vr++) {
+        Causality causality = VARIABLES[vr].causality;
+        if (VARIABLES[vr].type == VAR_REAL && (causality == CAUSALITY_PARAMETER || causality == CAUSALITY_INPUT) &&
+            !isfinite(data->real[vr]))
+            return refuse(m, "%s: refused FMU state of %s: %s %s = %g (values must be finite)", function,
+                          MODEL_IDENTIFIER_STRING, causality == CAUSALITY_INPUT ? "input" : "parameter",
+                          VARIABLES[vr].name, data->real[vr]);
+    }
+    if (model_check_state(data, why, sizeof why))
+        return refuse(m, "%s: refused FMU state of %s: %s", function, MODEL_IDENTIFIER_STRING, why);
+    return 0;
+}
+
+/* The state `s` if this instance handed it out and has not freed it, else NULL (with a message, the
+ * instance in the error state). A pointer is looked up, never read, before it is known to be one. */
+static StoredState *own_state(ModelInstance *m, const char *function, fmi2FMUstate s) {
+    size_t i;
+    if (s == NULL) {
+        fail(m, "%s: the FMU state is NULL", function);
         return NULL;
     }
+    for (i = 0; i < m->n_states; i++)
+        if (m->states[i] == s) return (StoredState *)s;
+    fail(m, "%s: %p is not an FMU state of this instance of %s (not returned by its fmi2GetFMUstate or "
+         "fmi2DeSerializeFMUstate, or freed since; move a state between instances with fmi2SerializeFMUstate)",
+         function, s, MODEL_IDENTIFIER_STRING);
+    return NULL;
+}
+
+/* An own state with an intact header (a host may have written over the memory it was given). */
+static StoredState *checked_state(ModelInstance *m, const char *function, fmi2FMUstate s) {
+    StoredState *stored = own_state(m, function, s);
+    return stored == NULL || bad_header(m, function, &stored->header) ? NULL : stored;
+}
+
+/* The state to write for fmi2GetFMUstate / fmi2DeSerializeFMUstate: *FMUstate itself if it is one of
+ * this instance's, a new one (added to the instance's list) if it is NULL. */
+static StoredState *target_state(ModelInstance *m, const char *function, fmi2FMUstate *FMUstate) {
+    StoredState *stored;
+    if (FMUstate == NULL) {
+        fail(m, "%s: FMUstate is NULL", function);
+        return NULL;
+    }
+    if (*FMUstate != NULL) return checked_state(m, function, *FMUstate);
+    if (m->n_states == m->states_capacity) {
+        size_t capacity = m->states_capacity ? 2 * m->states_capacity : 8;
+        void **grown = (void **)realloc(m->states, capacity * sizeof *grown);
+        if (grown == NULL) {
+            fail(m, "%s: out of memory", function);
+            return NULL;
+        }
+        m->states = grown;
+        m->states_capacity = capacity;
+    }
+    stored = (StoredState *)calloc(1, sizeof *stored);
+    if (stored == NULL) {
+        fail(m, "%s: out of memory", function);
+        return NULL;
+    }
+    write_header(&stored->header);
+    m->states[m->n_states++] = stored;
+    *FMUstate = stored;
     return stored;
 }
 
@@ -424,15 +572,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ModelInstance *m = (ModelInstance *)c;
     StoredState *stored;
     if (m == NULL) return fmi2Error;
-    if (FMUstate == NULL) return fail(m, "fmi2GetFMUstate: FMUstate is NULL");
-    if (*FMUstate == NULL) {
-        stored = (StoredState *)calloc(1, sizeof *stored);
-        if (stored == NULL) return fail(m, "fmi2GetFMUstate: out of memory");
-        memcpy(stored->magic, STATE_MAGIC, sizeof STATE_MAGIC);
-        *FMUstate = stored;
-    } else if ((stored = as_state(m, "fmi2GetFMUstate", *FMUstate)) == NULL) {
-        return fmi2Error;
-    }
+    if ((stored = target_state(m, "fmi2GetFMUstate", FMUstate)) == NULL) return fmi2Error;
     memcpy(&stored->data, &m->data, sizeof m->data);
     return fmi2OK;
 }
@@ -441,7 +581,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ModelInstance *m = (ModelInstance *)c;
     StoredState *stored;
     if (m == NULL) return fmi2Error;
-    if ((stored = as_state(m, "fmi2SetFMUstate", FMUstate)) == NULL) return fmi2Error;
+    if ((stored = checked_state(m, "fmi2SetFMUstate", FMUstate)) == NULL) return fmi2Error;
+    if (bad_data(m, "fmi2SetFMUstate", &stored->data)) return fmi2Error;
     memcpy(&m->data, &stored->data, sizeof m->data);
     restored(m);
     return fmi2OK;
@@ -449,9 +590,12 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ModelInstance *m = (ModelInstance *)c;
+    size_t i;
     if (m == NULL) return fmi2Error;
     if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
-    if (as_state(m, "fmi2FreeFMUstate", *FMUstate) == NULL) return fmi2Error;
+    if (own_state(m, "fmi2FreeFMUstate", *FMUstate) == NULL) return fmi2Error;
+    for (i = 0; m->states[i] != *FMUstate; i++) continue;
+    m->states[i] = m->states[--m->n_states];
     free(*FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
@@ -460,48 +604,48 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ModelInstance *m = (ModelInstance *)c;
     if (m == NULL) return fmi2Error;
-    if (as_state(m, "fmi2SerializedFMUstateSize", FMUstate) == NULL) return fmi2Error;
+    if (checked_state(m, "fmi2SerializedFMUstateSize", FMUstate) == NULL) return fmi2Error;
     if (size == NULL) return fail(m, "fmi2SerializedFMUstateSize: size is NULL");
-    *size = SERIAL_SIZE;
+    *size = STATE_SIZE;
     return fmi2OK;
 }
 
-/* Layout: STATE_MAGIC, MODEL_GUID with its terminating NUL, the ModelData bytes. */
+/* Layout: the StateHeader, then the ModelData bytes (STATE_SIZE bytes in all). */
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     ModelInstance *m = (ModelInstance *)c;
     StoredState *stored;
     if (m == NULL) return fmi2Error;
-    if ((stored = as_state(m, "fmi2SerializeFMUstate", FMUstate)) == NULL) return fmi2Error;
-    if (serializedState == NULL || size < SERIAL_SIZE)
-        return fail(m, "fmi2SerializeFMUstate: buffer of %lu bytes, %lu needed", (unsigned long)size,
-                    (unsigned long)SERIAL_SIZE);
-    memcpy(serializedState, STATE_MAGIC, sizeof STATE_MAGIC);
-    memcpy(serializedState + sizeof STATE_MAGIC, MODEL_GUID, sizeof(MODEL_GUID));
-    memcpy(serializedState + SERIAL_HEADER_SIZE, &stored->data, sizeof stored->data);
+    if ((stored = checked_state(m, "fmi2SerializeFMUstate", FMUstate)) == NULL) return fmi2Error;
+    if (serializedState == NULL || size < STATE_SIZE)
+        return fail(m, "fmi2SerializeFMUstate: buffer of %lu bytes%s, %lu needed", (unsigned long)size,
+                    serializedState == NULL ? " at NULL" : "", (unsigned long)STATE_SIZE);
+    memcpy(serializedState, &stored->header, sizeof stored->header);
+    memcpy(serializedState + sizeof stored->header, &stored->data, sizeof stored->data);
     return fmi2OK;
 }
 
+/* The bytes are read only as far as their length and the header allow; every field is checked before
+ * the state is written: a refused state leaves *FMUstate as it was. */
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     ModelInstance *m = (ModelInstance *)c;
+    StateHeader header;
     StoredState *stored;
+    ModelData data;
     if (m == NULL) return fmi2Error;
-    if (FMUstate == NULL) return fail(m, "fmi2DeSerializeFMUstate: FMUstate is NULL");
-    if (serializedState == NULL || size != SERIAL_SIZE ||
-        memcmp(serializedState, STATE_MAGIC, sizeof STATE_MAGIC) != 0 ||
-        memcmp(serializedState + sizeof STATE_MAGIC, MODEL_GUID, sizeof(MODEL_GUID)) != 0)
-        return fail(m, "fmi2DeSerializeFMUstate: the %lu bytes are not a serialised state of this %s build "
-                    "(GUID %s, %lu bytes)", (unsigned long)size, MODEL_IDENTIFIER_STRING, MODEL_GUID,
-                    (unsigned long)SERIAL_SIZE);
-    if (*FMUstate == NULL) {
-        stored = (StoredState *)calloc(1, sizeof *stored);
-        if (stored == NULL) return fail(m, "fmi2DeSerializeFMUstate: out of memory");
-        memcpy(stored->magic, STATE_MAGIC, sizeof STATE_MAGIC);
-        *FMUstate = stored;
-    } else if ((stored = as_state(m, "fmi2DeSerializeFMUstate", *FMUstate)) == NULL) {
-        return fmi2Error;
-    }
-    memcpy(&stored->data, serializedState + SERIAL_HEADER_SIZE, sizeof stored->data);
+    if (serializedState == NULL) return fail(m, "fmi2DeSerializeFMUstate: serializedState is NULL");
+    if (size < sizeof header)
+        return fail(m, "fmi2DeSerializeFMUstate: %lu bytes are too few for an FMU state of %s (%lu bytes, truncated?)",
+                    (unsigned long)size, MODEL_IDENTIFIER_STRING, (unsigned long)STATE_SIZE);
+    memcpy(&header, serializedState, sizeof header);
+    if (bad_header(m, "fmi2DeSerializeFMUstate", &header)) return fmi2Error;
+    if (size != STATE_SIZE)
+        return fail(m, "fmi2DeSerializeFMUstate: %lu bytes given for an FMU state of %lu bytes (truncated or padded)",
+                    (unsigned long)size, (unsigned long)STATE_SIZE);
+    memcpy(&data, serializedState + sizeof header, sizeof data);
+    if (bad_data(m, "fmi2DeSerializeFMUstate", &data)) return fmi2Error;
+    if ((stored = target_state(m, "fmi2DeSerializeFMUstate", FMUstate)) == NULL) return fmi2Error;
+    memcpy(&stored->data, &data, sizeof data);
     return fmi2OK;
 }
 
@@ -549,9 +693,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     (void)noSetFMUStatePriorToCurrentPoint;
     if (m == NULL) return fmi2Error;
     if (!allowed(m, "fmi2DoStep", S(PHASE_STEP_COMPLETE))) return fmi2Error;
-    if (!isfinite(t) || !isfinite(h) || !(h > 0))
+    if (!isfinite(t) || !isfinite(h) || !(h > 0) || !isfinite(t + h))
         return fail(m, "fmi2DoStep: currentCommunicationPoint = %g, communicationStepSize = %g (must be finite, "
-                    "the step > 0)", t, h);
+                    "the step > 0, their sum finite)", t, h);
     if (fabs(t - m->data.time) > 1e-9 * fmax(1.0, fabs(t)))
         return fail(m, "fmi2DoStep: currentCommunicationPoint = %.17g s but the instance is at t = %.17g s", t,
                     m->data.time);
@@ -569,6 +713,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     }
     m->phase = PHASE_ERROR;
     return fmi2Error;
+}
+
+long substep_count(ModelInstance *m, double t, double h, double max_step) {
+    double ratio = h / max_step - 1e-9;
+    if (!(ratio <= (double)PUS6_MAX_SUBSTEPS)) {  /* also NaN: checked before any conversion */
+        log_message(m, fmi2Error, "logStatusError",
+                    "%s step at t = %.9g s: communicationStepSize = %.9g s would need %.7g inner steps of at most "
+                    "max_step = %g s; at most %ld are allowed in one step (take shorter communication steps)",
+                    MODEL_IDENTIFIER_STRING, t, h, ceil(ratio), max_step, (long)PUS6_MAX_SUBSTEPS);
+        return 0;
+    }
+    return ratio > 1.0 ? (long)ceil(ratio) : 1;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -9,17 +9,23 @@
  *     MODEL_IDENTIFIER_STRING, MODEL_GUID, MODEL_HEADER ("model_<name>.h"), N_VARIABLES,
  *     VR_<name> (value reference of a scalar, or of the first element of an array),
  *     N_<name> (number of elements), MODEL_VARIABLE_TABLE (name, type, causality,
- *     variability, start value of every value reference 0 .. N_VARIABLES-1).
+ *     variability, start value of every value reference 0 .. N_VARIABLES-1),
+ *     PUS6_STATE_VERSION (format of the FMU states), PUS6_MAX_SUBSTEPS (the most inner steps a
+ *     model may take in one fmi2DoStep).
  *   model_<name>.h defines   typedef struct { ... } ModelState;   (plain data, memcpy-able)
- *   model_<name>.c defines the three hooks below and includes only "fmi2_layer.h".
+ *   model_<name>.c defines the four hooks below and includes only "fmi2_layer.h".
  *
  * The layer owns the FMI state machine, start values, the causality and variability rules on
- * set, NaN/inf rejection, FMU states (get/set/serialize) and logging. A model reads its
+ * set, NaN/inf rejection, FMU states (get/set/serialize, each with a StateHeader naming the FMU,
+ * its format version and size) and logging. A model reads its
  * parameters and inputs from m->data.real[VR_...] / m->data.integer[VR_...] and writes its
  * outputs there; its own state lives in m->data.state.
  */
 #ifndef PUS6_FMI2_LAYER_H
 #define PUS6_FMI2_LAYER_H
+
+#include <stddef.h>
+#include <stdint.h>
 
 #include "fmi2Functions.h"
 #include "config.h"
@@ -61,6 +67,18 @@ typedef struct {
     ModelState state;        /* the model's own state (model_<name>.h) */
 } ModelData;
 
+/* The first bytes of every FMU state, in memory and serialised (then followed by the ModelData
+ * bytes): what the bytes are, whose they are and how many. fmi2SetFMUstate and
+ * fmi2DeSerializeFMUstate refuse a state unless each field is this FMU's. */
+typedef struct {
+    char magic[8];           /* "pus6STAT" */
+    uint32_t version;        /* PUS6_STATE_VERSION of config.h */
+    uint32_t header_size;    /* sizeof(StateHeader) */
+    uint64_t size;           /* the whole state: sizeof(StateHeader) + sizeof(ModelData) bytes */
+    char identifier[64];     /* MODEL_IDENTIFIER_STRING, NUL-padded: which model */
+    char guid[64];           /* MODEL_GUID, NUL-padded: which build */
+} StateHeader;
+
 /* One FMU instance. Only `data` is part of an FMU state; the rest belongs to the instance. */
 typedef struct ModelInstance {
     ModelData data;
@@ -69,13 +87,16 @@ typedef struct ModelInstance {
     int logging_on;          /* fmi2SetDebugLogging / loggingOn: OK-level messages are sent */
     char *instance_name;
     fmi2CallbackFunctions callbacks;
+    void **states;           /* the FMU states this instance handed out and has not freed: a pointer */
+    size_t n_states;         /* a host passes back is looked up here before it is read */
+    size_t states_capacity;
 } ModelInstance;
 
 /* ---- hooks every model implements ---------------------------------------------------------- */
 
 /* Called by fmi2ExitInitializationMode: parameters and inputs are final. Validate the
  * parameters (fmi2Error with a message naming the parameter and its value), set up
- * m->data.state and the outputs. */
+ * m->data.state (zeroed by the layer just before) and the outputs. */
 fmi2Status model_initialise(ModelInstance *m);
 
 /* Advance from t by h > 0 (s) with the inputs in m->data. Return fmi2OK, fmi2Warning,
@@ -94,6 +115,16 @@ void model_update_outputs(ModelInstance *m);
  * model_update_outputs when a get reads an output of a group that is not up to date. */
 void model_update_output_groups(ModelInstance *m, unsigned groups);
 
+/* Whether `data`, the contents of an FMU state a host hands back (fmi2SetFMUstate,
+ * fmi2DeSerializeFMUstate), is one this model can go on from: 0 if so, otherwise 1 with the reason
+ * in `why` (e.g. "delay line head = 7, count = 3 outside 0..2 and 0..3"). Called before the state
+ * is used; the layer has checked its header, `time`, `initialised` and that every Real parameter
+ * and input is finite.
+ * Check every field of ModelState that the model uses as an index, a count or an enum, and the
+ * doubles through which a NaN would reach the host silently; every state the FMU itself makes must
+ * pass (a state that is not initialised needs no check: initialisation starts from zeros). */
+int model_check_state(const ModelData *data, char *why, size_t size);
+
 /* ---- services of the layer for models -------------------------------------------------------- */
 
 /* printf-style message to the host's logger. Messages with status fmi2Warning or worse are
@@ -104,6 +135,13 @@ void log_message(ModelInstance *m, fmi2Status status, const char *category, cons
     __attribute__((format(printf, 4, 5)))
 #endif
     ;
+
+/* The number of inner steps of at most max_step (s) that cover a communication step h (s):
+ * ceil(h / max_step - 1e-9), at least 1 (pus6.model.dynamics.rk4_substeps). 0, with an error message
+ * naming h, max_step and the bound, if that is not a number or more than PUS6_MAX_SUBSTEPS: checked
+ * on the double, before it becomes an integer (a host's step of 1e15 s would otherwise loop for
+ * years, and 1e20 s overflow the count). */
+long substep_count(ModelInstance *m, double t, double h, double max_step);
 
 /* The variable table row of value reference vr (vr < N_VARIABLES). */
 const VariableInfo *variable_info(fmi2ValueReference vr);

@@ -30,6 +30,9 @@
  * outputs x_d_used, x_d_dot_used, x_d_ddot_used (the reference inputs until a trip, then the
  * stop); after it the forces before the limit go into the status for the next step's force
  * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
+ *
+ * An FMU state a host hands back (model_check_state): its kind, flags, force limits and delay line
+ * must be those the parameters give, its indices within the line, its readings, pose and rate finite.
  */
 #include <math.h>
 #include <stdio.h>
@@ -560,6 +563,80 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     if (m->data.state.kind == PUS6_KIND_DIGITAL_ADE_NFTSM)
         for (i = 0; i < 6; i++) m->data.state.estimate[i] = q[i];
     return fmi2OK;
+}
+
+/* ---------------------------------------------------------------------- a state handed back */
+/* 1 with the reason unless the flag `value` is the one the parameter gives (`expected`). */
+static int flag_differs(char *why, size_t size, const char *field, int value, int expected, const char *parameter,
+                        int parameter_value) {
+    if (value == expected) return 0;
+    snprintf(why, size, "%s = %d but parameter %s = %d", field, value, parameter, parameter_value);
+    return 1;
+}
+
+/* 1 with the reason unless the n doubles of `v` are finite. */
+static int not_finite(char *why, size_t size, const char *field, const double *v, int n) {
+    int i;
+    for (i = 0; i < n; i++) {
+        if (isfinite(v[i])) continue;
+        snprintf(why, size, "%s[%d] = %g (must be finite)", field, i, v[i]);
+        return 1;
+    }
+    return 0;
+}
+
+/* The law's fields of an initialised state: the kind, the map and the force limits (a NaN limit would
+ * let any force through). */
+static int bad_law_state(const ModelData *data, char *why, size_t size) {
+    const ModelState *st = &data->state;
+    const int *integer = data->integer;
+    int i;
+    if (st->kind < 0 || st->kind >= PUS6_N_KINDS || st->kind != integer[VR_controller_kind]) {
+        snprintf(why, size, "kind = %d (0..%d, and parameter controller_kind = %d)", st->kind, PUS6_N_KINDS - 1,
+                 integer[VR_controller_kind]);
+        return 1;
+    }
+    if (flag_differs(why, size, "exact", st->exact, integer[VR_euler_rates] == 0, "euler_rates",
+                     integer[VR_euler_rates]) ||
+        flag_differs(why, size, "supervised", st->supervised, integer[VR_supervisor] == 1, "supervisor",
+                     integer[VR_supervisor]))
+        return 1;
+    for (i = 0; i < 6; i++) {
+        double limit = data->real[VR_force_limit + i];
+        if (st->limit[i] == (limit == PUS6_NO_FORCE_LIMIT ? INFINITY : limit)) continue;
+        snprintf(why, size, "limit[%d] = %g but parameter force_limit[%d] = %g", i, st->limit[i], i + 1, limit);
+        return 1;
+    }
+    return 0;
+}
+
+/* The fields of feedback 1 (the delay line): every index and count within the line and, with the
+ * encoders on, the readings, pose and rate finite (as every reading is, and every pose and rate a
+ * step keeps). */
+static int bad_encoder_state(const ModelData *data, char *why, size_t size) {
+    const ModelState *st = &data->state;
+    int feedback = data->integer[VR_feedback], delay = data->integer[VR_delay_samples];
+    if (flag_differs(why, size, "encoders", st->encoders, feedback == 1, "feedback", feedback) ||
+        flag_differs(why, size, "delay", st->delay, delay, "delay_samples", delay))
+        return 1;
+    if (st->delay < 0 || st->delay > PUS6_MAX_DELAY_SAMPLES || (st->started != 0 && st->started != 1)) {
+        snprintf(why, size, "delay = %d (0..%d), started = %d (0 or 1)", st->delay, PUS6_MAX_DELAY_SAMPLES,
+                 st->started);
+        return 1;
+    }
+    if (st->head < 0 || st->head > st->delay || st->count < 0 || st->count > st->delay + 1) {
+        snprintf(why, size, "delay line head = %d, count = %d outside 0..%d and 0..%d (delay = %d)", st->head,
+                 st->count, st->delay, st->delay + 1, st->delay);
+        return 1;
+    }
+    return st->encoders &&
+           (not_finite(why, size, "readings", &st->readings[0][0], 6 * (PUS6_MAX_DELAY_SAMPLES + 1)) ||
+            not_finite(why, size, "pose", st->pose, 6) || not_finite(why, size, "rate", st->rate, 6));
+}
+
+int model_check_state(const ModelData *data, char *why, size_t size) {
+    if (!data->initialised) return 0;  /* model_initialise sets the state up from the parameters */
+    return bad_law_state(data, why, size) || bad_encoder_state(data, why, size);
 }
 
 void model_update_outputs(ModelInstance *m) { (void)m; }

@@ -4,12 +4,13 @@
  * The same model as fmu_src/plant.py, with the physics in C generated from pus6's kernels
  * (plant_generated.c, see pus6/codegen/plant.py): between communication points the state is
  * advanced by ceil(h / max_step) steps of pus6.model.dynamics.rk4_step under the held tau and
- * wrench (Mechanism.integrate_held); the outputs d_dot, dq and jacobian_condition are
- * evaluated when read, each group only when one of its outputs is read (dq depends directly
- * on the inputs tau and wrench). What is written
- * here by hand is the FMU's bookkeeping: parameter checks with messages (those of
- * pus6.MechanismParameters from the generated mechanism_rules.h), the substep loop and the pose checks of
- * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke).
+ * wrench (Mechanism.integrate_held; a step that would need more than PUS6_MAX_SUBSTEPS of them
+ * is refused); the outputs d_dot, dq and jacobian_condition are evaluated when read, each group
+ * only when one of its outputs is read (dq depends directly on the inputs tau and wrench). What is
+ * written here by hand is the FMU's bookkeeping: parameter checks with messages (those of
+ * pus6.MechanismParameters from the generated mechanism_rules.h), the substep loop, the pose checks of
+ * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke) and the check of an
+ * FMU state a host hands back (model_check_state).
  */
 #include <math.h>
 #include <stdio.h>
@@ -73,10 +74,11 @@ fmi2Status model_initialise(ModelInstance *m) {
 
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     double x[6], v[6], x_next[6], v_next[6], eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
-    double ratio = h / *R(max_step) - 1e-9, dt;
-    long substeps = ratio > 1.0 ? (long)ceil(ratio) : 1, k;
+    long substeps = substep_count(m, t, h, *R(max_step)), k;
+    double dt;
     char why[512];
     int i;
+    if (substeps == 0) return fmi2Error;  /* more than PUS6_MAX_SUBSTEPS: refused with a message */
     dt = h / (double)substeps;
     for (i = 0; i < 6; i++) {
         x[i] = m->data.real[VR_x + i];
@@ -109,6 +111,29 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         m->data.real[VR_x_dot + i] = v[i];
     }
     return fmi2OK;
+}
+
+int model_check_state(const ModelData *data, char *why, size_t size) {
+    const double *r = data->real;
+    int i;
+    if (!data->initialised) return 0;  /* model_initialise sets the state up from the parameters */
+    if (data->state.exact != (data->integer[VR_euler_rates] == 0)) {
+        snprintf(why, size, "exact = %d but parameter euler_rates = %d", data->state.exact,
+                 data->integer[VR_euler_rates]);
+        return 1;
+    }
+    if (!(r[VR_max_step] > 0.0)) {
+        snprintf(why, size, "parameter max_step = %g (must be positive)", r[VR_max_step]);
+        return 1;
+    }
+    for (i = 0; i < 6; i++) {
+        if (!isfinite(r[VR_x + i]) || !isfinite(r[VR_x_dot + i])) {
+            snprintf(why, size, "the state is not finite: x[%d] = %g, x_dot[%d] = %g", i + 1, r[VR_x + i], i + 1,
+                     r[VR_x_dot + i]);
+            return 1;
+        }
+    }
+    return 0;
 }
 
 void model_update_output_groups(ModelInstance *m, unsigned groups) {

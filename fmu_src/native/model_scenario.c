@@ -8,6 +8,7 @@
  * simulator uses) when t + h is within 1e-9 h of it.
  */
 #include <math.h>
+#include <stdio.h>
 
 #include "fmi2_layer.h"
 #include "casadi_call.h"
@@ -54,6 +55,16 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         return fmi2Error;
     }
     return fmi2OK;
+}
+
+int model_check_state(const ModelData *data, char *why, size_t size) {
+    int which = data->state.initialised_case;
+    if (!data->initialised) return 0;  /* model_initialise sets the state up from the parameters */
+    if (which != data->integer[VR_case] || (which != 0 && which != 1 && which != 2)) {
+        snprintf(why, size, "case %d (0, 1 or 2) but parameter case = %d", which, data->integer[VR_case]);
+        return 1;
+    }
+    return 0;
 }
 
 void model_update_outputs(ModelInstance *m) { (void)m; }

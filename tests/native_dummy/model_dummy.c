@@ -1,5 +1,6 @@
 /* model_dummy.c -- test model of pus6's native FMI layer: x' = sign * gain * u, y = x + u. */
 #include <math.h>
+#include <stdio.h>
 
 #include "fmi2_layer.h"
 
@@ -29,6 +30,16 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     m->data.state.steps++;
     log_message(m, fmi2OK, "logAll", "step %ld done (100%% of it)", m->data.state.steps);
     return fmi2OK;
+}
+
+int model_check_state(const ModelData *data, char *why, size_t size) {
+    int sign = data->integer[VR_sign];
+    if (!data->initialised) return 0;
+    if ((sign != 1 && sign != -1) || data->state.steps < 0) {
+        snprintf(why, size, "parameter sign = %d (1 or -1), steps = %ld (>= 0)", sign, data->state.steps);
+        return 1;
+    }
+    return 0;
 }
 
 void model_update_outputs(ModelInstance *m) {

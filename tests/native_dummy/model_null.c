@@ -13,4 +13,11 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     return fmi2OK;
 }
 
+int model_check_state(const ModelData *data, char *why, size_t size) {
+    (void)data;
+    (void)why;
+    (void)size;
+    return 0;
+}
+
 void model_update_outputs(ModelInstance *m) { (void)m; }
