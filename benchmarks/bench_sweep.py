@@ -33,7 +33,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from pus6.sweeps import dispatch
-from pus6.sweeps.engine import local_cluster, run_sweep
+from pus6.sweeps.cluster import local_cluster
+from pus6.sweeps.engine import run_sweep
 from pus6.sweeps.spec import sweep_from_text
 
 

@@ -8,6 +8,8 @@ Start with :class:`Mechanism`::
     d = mech.inverse_kinematics([0, 0.42, 0, 0, 0, 0])
 """
 
+import importlib
+
 from .errors import (
     ConvergenceError,
     InputError,
@@ -15,13 +17,16 @@ from .errors import (
     ParameterError,
     Pus6Error,
     ScenarioError,
+    ScenarioWarning,
     SingularConfigurationError,
     UnreachablePoseError,
 )
-from .model.mechanism import ForwardKinematicsResult, Mechanism, ModelError
-from .model.parameters import MechanismParameters
 
 __version__ = "0.1.0"
+
+#: The modules of the model's classes, imported on first use (:func:`__getattr__`).
+_MODEL_CLASSES = {"Mechanism": ".model.mechanism", "ForwardKinematicsResult": ".model.mechanism",
+                  "ModelError": ".model.mechanism", "MechanismParameters": ".model.parameters"}
 
 __all__ = [
     "Mechanism",
@@ -36,4 +41,20 @@ __all__ = [
     "ConvergenceError",
     "ScenarioError",
     "NearSingularWarning",
+    "ScenarioWarning",
 ]
+
+
+def __getattr__(name: str) -> type:
+    """The model's classes, imported on first use (PEP 562): ``import pus6`` itself loads no
+    numpy or numba, so the ``pus6`` command guards its start-up against Ctrl+C from its first
+    moment (:mod:`pus6.__main__`)."""
+    if name not in _MODEL_CLASSES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_MODEL_CLASSES[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_MODEL_CLASSES})

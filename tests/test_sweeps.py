@@ -22,8 +22,9 @@ import pytest
 from pus6.cli import main
 from pus6.errors import InputError, ScenarioError
 from pus6.scenario import load_scenario
+from pus6.sweeps.cluster import local_cluster
 from pus6.sweeps.dispatch import BATCH_SECONDS, IN_FLIGHT_PER_THREAD, MAX_BATCH, batch_size, run_tasks
-from pus6.sweeps.engine import _tasks, local_cluster, run_sweep
+from pus6.sweeps.engine import _tasks, run_sweep
 from pus6.sweeps.keys import set_key
 from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve, resolved_points
 from pus6.sweeps.runner import Engine, PointTask, run_point
@@ -495,7 +496,7 @@ linspace = [-0.2, 0.2, 8]
     for point_hash, row in _by_hash(after).items():
         if point_hash in finished_before:
             assert row == finished_before[point_hash]
-    assert len(ResultsTable(out, ["model_error.eps_M"]).load().rows) == 8  # each point journalled once
+    assert len((out / JOURNAL).read_text().splitlines()) == 8  # each point journalled once
     assert [row["model_error.eps_M"] for row in after] == pytest.approx(list(np.linspace(-0.2, 0.2, 8)))
     assert not math.isnan(after[-1]["max_abs_position_error_m"])
 

@@ -68,9 +68,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         Exit status: 0 on success, 2 on an error in the input (message on stderr), 130 or
-        143 after Ctrl+C or SIGTERM.
+        143 after Ctrl+C or SIGTERM (also while the parser and the plugins load).
     """
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)  # loads the command plugins too
+    except KeyboardInterrupt:
+        print("pus6: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     try:
         status = args.handler(args)
     except (Pus6Error, OSError) as exc:

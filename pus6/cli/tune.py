@@ -4,7 +4,9 @@ Writes into the output folder one sweep folder per scenario (``<n>-<scenario>/``
 file and its table, as ``pus6 sweep`` writes them), ``designs.csv`` (every design: its
 parameters, feasibility, runs, failures and worst objectives) and ``pareto.csv`` (the Pareto
 front of the feasible designs), and prints the front. ``--resume`` continues an interrupted
-tuning in the same folder (the sweeps resume by point hash).
+tuning in the same folder (the sweeps resume by point hash; a tuning with other options is
+refused, :mod:`pus6.sweeps.record`). The folder is locked while the tuning runs. Exit status as
+``pus6 sweep``'s: 1 when a run failed in the engine (status ``error``), 130/143 when stopped.
 """
 
 from __future__ import annotations
@@ -17,11 +19,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import InputError
-from ..results.folders import prepare_folder
-from ..sim.interrupt import StopRequest
+from ..results.folders import exclusive_folder
+from ..sweeps.cluster import BlockingStopRequest
+from ..sweeps.engine import SweepOutcome
 from ..sweeps.tune import DESIGN_SPACES, OBJECTIVES, Design, pareto_front, tune
 from .common import positive_int
 from .progress import SweepProgress
+from .sweep import EXIT_FAILED_POINTS, add_cluster_options, cluster_options, report_bad_lines
 
 __all__ = ["add_tune_command", "TUNE_FILES"]
 
@@ -58,10 +62,9 @@ def add_tune_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the designs and plants (default 0)")
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder; default "
                         "results/tune-<controller>-<date>-<time>")
-    parser.add_argument("--resume", action="store_true", help="continue a tuning in --out (finished runs are kept)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", help="address of a running dask scheduler")
-    parser.add_argument("--workers", type=positive_int, metavar="N", help="LocalCluster worker processes "
-                        "(default: the number of CPUs)")
+    parser.add_argument("--resume", action="store_true", help="continue a tuning in --out (finished runs are kept; "
+                        "refused if --out holds a tuning with other options)")
+    add_cluster_options(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(handler=_run)
 
@@ -86,24 +89,10 @@ def _front_table(front: Sequence[Design], names: Sequence[str]) -> str:
     return "\n".join(lines)
 
 
-def _run(args: argparse.Namespace) -> int:
-    if args.out is None:
-        if args.resume:
-            raise InputError("--resume needs --out naming the folder of the tuning to continue")
-        args.out = Path("results") / f"tune-{args.controller}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
-    if args.plants < 0:
-        raise InputError(f"--plants must be >= 0, got {args.plants}")
-    out, _ = prepare_folder(args.out, () if args.resume else TUNE_FILES)
-    progress = None if args.quiet else SweepProgress()
-    with StopRequest() as stop:
-        try:
-            designs, outcomes = tune(args.scenarios, args.controller, out, trials=args.trials, plants=args.plants,
-                                     perturbation=args.perturbation, duration=args.duration, seed=args.seed,
-                                     scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                                     progress=progress, stop=stop)
-        finally:
-            if progress is not None:
-                progress.close()
+def _report(args: argparse.Namespace, out: Path, designs: Sequence[Design], outcomes: Sequence[SweepOutcome]) -> None:
+    """Write designs.csv and pareto.csv and print the front (after the sweeps' bad journal lines)."""
+    for outcome in outcomes:
+        report_bad_lines(outcome, "tune")
     names = [p.name for p in DESIGN_SPACES[args.controller]]
     front = pareto_front(designs)
     _write_designs(out / "designs.csv", designs, names)
@@ -115,7 +104,32 @@ def _run(args: argparse.Namespace) -> int:
     print("Pareto front (worst over plants and scenarios; error = max(position mm, angle mrad)):")
     print(_front_table(front, names) if front else "  (no feasible design)")
     print(f"results: {out / 'designs.csv'}, {out / 'pareto.csv'}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.out is None:
+        if args.resume:
+            raise InputError("--resume needs --out naming the folder of the tuning to continue")
+        args.out = Path("results") / f"tune-{args.controller}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+    if args.plants < 0:
+        raise InputError(f"--plants must be >= 0, got {args.plants}")
+    cluster = cluster_options(args)
+    progress = None if args.quiet else SweepProgress()
+    with BlockingStopRequest() as stop, exclusive_folder(args.out, () if args.resume else TUNE_FILES, "pus6 tune") as out:
+        try:
+            designs, outcomes = tune(args.scenarios, args.controller, out, trials=args.trials, plants=args.plants,
+                                     perturbation=args.perturbation, duration=args.duration, seed=args.seed,
+                                     resume=args.resume, progress=progress, stop=stop, **cluster)
+        finally:
+            if progress is not None:
+                progress.close()
+        _report(args, out, designs, outcomes)
     if any(o.interrupted for o in outcomes):
         print(f"pus6 tune: {stop.signal.name}: stopped; continue with --resume --out {out}", file=sys.stderr)
         return stop.exit_status
+    errors = sum(o.statuses["error"] for o in outcomes)
+    if errors:
+        print(f"pus6 tune: {errors} run(s) failed in the engine (status error: a worker died or the run raised); "
+              f"--resume --out {out} runs them again", file=sys.stderr)
+        return EXIT_FAILED_POINTS
     return 0

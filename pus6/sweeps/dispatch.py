@@ -44,8 +44,9 @@ IN_FLIGHT_PER_THREAD = 4
 POLL_INTERVAL = 0.1
 #: Rows whose median wall time sizes the batches.
 CLOCK_ROWS = 16
-#: Longest wait (s) after a stop request for the batches to return the points they finished.
-STOP_GRACE = 5.0
+#: Longest wait (s) after a stop request for the batches to return the points they finished
+#: (with the cluster's shutdown, a stop then takes at most about 5 s).
+STOP_GRACE = 3.0
 
 
 def batch_size(point_s: float | None, remaining: int, threads: int) -> int:
@@ -126,6 +127,8 @@ def run_tasks(
                 record(row)
 
     window = IN_FLIGHT_PER_THREAD * max(threads, 1)
+    if stop is not None and stop():  # asked while the cluster started: nothing to wait for
+        return True
     try:
         submit(window)
         while by_future:

@@ -1,62 +1,42 @@
 """Running a sweep on dask.distributed: points out to the workers, rows back into the table.
 
 :func:`run_sweep` resolves every point in the client (:func:`pus6.sweeps.points.resolve`,
-2-4 ms each), records the invalid ones as rows at once, skips the points already in the
-table with ``resume``, and sends the rest to the cluster (:func:`pus6.sweeps.dispatch.run_tasks`:
-short points in batches, at most a few tasks per worker thread outstanding, so a stop request
-ends the sweep quickly and a cluster's memory holds few tasks). Each row is journalled the
-moment its task completes, so killing the client loses no run whose row has come back. A
-task that fails (a worker that died, a task that could not be unpickled) gives its points
-rows with status ``error``.
+2-4 ms each; a stop request is seen between two), records the invalid ones as rows at once,
+skips the points already in the table with ``resume`` (but not those whose row is ``error``:
+the engine failed, they run again), and sends the rest to the cluster
+(:func:`pus6.sweeps.dispatch.run_tasks`: short points in batches, at most a few tasks per
+worker thread outstanding, so a stop request ends the sweep quickly and a cluster's memory
+holds few tasks). Each row is journalled the moment its task completes, so killing the client
+loses no run whose row has come back. A task that fails (a worker that died, a task that could
+not be unpickled) gives its points rows with status ``error``.
 
-The cluster is a :class:`distributed.LocalCluster` of worker processes (one thread each:
-pythonfmu FMUs share one interpreter per process) unless the address of a running scheduler
-is given; its workers must import the same pus6 and see the same files (scenario inputs,
-FMUs, ``--keep-runs`` folder).
+The cluster (:mod:`pus6.sweeps.cluster`) is a :class:`distributed.LocalCluster` of worker
+processes (one thread each: pythonfmu FMUs share one interpreter per process) unless the
+address of a running scheduler is given; its workers must import the same pus6 and see the
+same files (scenario inputs, FMUs, ``--keep-runs`` folder).
 """
 
 from __future__ import annotations
 
-import contextlib
+import collections
 import dataclasses
-import logging
-import os
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, ScenarioError
+from .cluster import DEFAULT_DASHBOARD, dask_client
 from .dispatch import run_tasks
-from .points import ResolvedPoint, resolved_points
+from .points import ResolvedPoint, expand, resolved_points
 from .runner import Engine, PointTask
 from .spec import SweepSpec
-from .table import ResultsTable, make_row
+from .table import STATUSES, ResultsTable, make_row
 
-__all__ = ["run_sweep", "SweepOutcome", "dask_client", "local_cluster", "LOCAL_CLUSTER_CONFIG", "RUNS_FOLDER"]
+__all__ = ["run_sweep", "SweepOutcome", "RUNS_FOLDER"]
 
 #: Subfolder of the kept results folders (``--keep-runs``): ``runs/<point hash>/``.
 RUNS_FOLDER = "runs"
-#: dask settings of the LocalCluster that pus6 starts: its workers share the machine's cores
-#: with the runs, and its scheduler and nannies the client's process, so their housekeeping is
-#: cut to what a sweep needs. Off: each worker's statistical profiler of its own threads (every
-#: 10 ms; the dashboard's profile page), which took 7 % of a worker's time from the runs.
-#: Rarer than dask's defaults: the event-loop health tick (20 ms; it only warns about a loop
-#: blocked for seconds), the CPU / memory / network sampling shown on the dashboard (0.5 s),
-#: the memory checks of the workers and nannies (0.1 s; a worker over its memory limit is still
-#: stopped within half a second) and the clients' refresh of the scheduler's description (2 s;
-#: each worker holds a client for the stop event). With them, 96 runs of 10 s on 2 workers went
-#: at 12.0 runs/s instead of 10.5-11.5, the client process using 0.66-0.70 s of CPU instead of
-#: 0.85-0.90 s (benchmarks/bench_sweep.py, alternating).
-LOCAL_CLUSTER_CONFIG = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "100ms",
-    "distributed.admin.system-monitor.interval": "2s",
-    "distributed.worker.memory.monitor-interval": "500ms",
-    "distributed.client.scheduler-info-interval": "10s",
-}
 
 #: Called with (rows finished in this session, of which failed, rows to run in this session).
 Progress = Callable[[int, int, int], None]
@@ -94,60 +74,22 @@ class SweepOutcome:
     workers: int
     table: ResultsTable
 
+    @property
+    def statuses(self) -> dict[str, int]:
+        """Rows of the table by status, every one of :data:`~pus6.sweeps.table.STATUSES` (0 included)."""
+        counted = collections.Counter(row["status"] for row in self.table.rows)
+        return {status: counted[status] for status in STATUSES}
 
-@contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
-    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a new
-    :func:`local_cluster` of ``workers`` processes (default: the CPU count); closed at the end."""
-    from distributed import Client  # distributed: loaded only by sweeps
-
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"cannot connect to the dask scheduler at {scheduler}: {exc}") from None
-        with client:
-            yield client
-        return
-    with local_cluster(workers) as cluster, Client(cluster) as client:
-        yield client
+    @property
+    def not_run(self) -> int:
+        """Points without a row in the table."""
+        return max(self.points - len(self.table.rows), 0)
 
 
-@contextlib.contextmanager
-def local_cluster(workers: int | None = None) -> Iterator[Any]:
-    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes (default:
-    the CPU count) with :data:`LOCAL_CLUSTER_CONFIG`, which ignore Ctrl+C (the client handles
-    it); closed at the end."""
-    import dask  # dask: loaded only by sweeps
-    from distributed import LocalCluster
-
-    count = workers or os.cpu_count() or 1
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):
-        with _children_ignore_sigint():
-            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                   silence_logs=logging.ERROR)
-        with cluster:
-            yield cluster
-
-
-@contextlib.contextmanager
-def _children_ignore_sigint() -> Iterator[None]:
-    """Ignore SIGINT while worker processes start, so that they inherit the ignored signal:
-    Ctrl+C in a terminal goes to the whole process group, and only the client should act on
-    it (stop submitting, keep the table) while the workers finish or are shut down cleanly.
-    A Ctrl+C during the cluster's start is therefore ignored."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[list[ResolvedPoint], list[PointTask]]:
-    """Every resolved point, and the tasks of the valid ones.
+def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None,
+           stop: Callable[[], bool] | None = None) -> tuple[list[ResolvedPoint], list[PointTask]] | None:
+    """Every resolved point, and the tasks of the valid ones; None if ``stop`` asked for a stop
+    meanwhile (resolving takes 2-4 ms a point: long for a large sweep).
 
     Raises
     ------
@@ -155,7 +97,11 @@ def _tasks(spec: SweepSpec, engine: Engine, keep_runs: Path | None) -> tuple[lis
         If a base scenario with the overrides is invalid, or no point is valid (a key the
         scenario rejects on every point): the first point's message, which names the key.
     """
-    resolved = list(resolved_points(spec, engine.name))
+    resolved = []
+    for point in resolved_points(spec, engine.name):
+        if stop is not None and stop():
+            return None
+        resolved.append(point)
     if all(point.error for point in resolved):
         raise ScenarioError(f"{spec.source}: no point of the sweep is a valid scenario; point 0: {resolved[0].error}")
     tasks = [
@@ -172,11 +118,13 @@ def run_sweep(
     *,
     scheduler: str | None = None,
     workers: int | None = None,
+    dashboard: str | None = DEFAULT_DASHBOARD,
     resume: bool = False,
     keep_runs: bool = False,
     engine: Engine = Engine(),
     progress: Progress | None = None,
     stop: Callable[[], bool] | None = None,
+    metrics: Sequence[str] = (),
 ) -> SweepOutcome:
     """Run every point of ``spec`` not yet in the table of folder ``out``.
 
@@ -188,10 +136,14 @@ def run_sweep(
     scheduler : str, optional
         Address of a running dask scheduler (``tcp://host:8786``); default a LocalCluster.
     workers : int, optional
-        Worker processes of the LocalCluster; default the CPU count.
+        Worker processes of the LocalCluster, at most one per CPU; default one per CPU
+        (:func:`pus6.sweeps.cluster.local_cluster`).
+    dashboard : str or None
+        ``HOST:PORT`` of the LocalCluster's HTTP server (dashboard); None: none. Default
+        :data:`~pus6.sweeps.cluster.DEFAULT_DASHBOARD` (this machine only).
     resume : bool
-        Keep the rows already in ``out`` and run only the other points; without it the
-        folder's table must be empty.
+        Keep the rows already in ``out`` and run only the other points and those whose row is
+        ``error`` (the engine failed: no result); without it the folder's table must be empty.
     keep_runs : bool
         Write each run's results folder to ``out/runs/<point hash>/`` (no figures).
     engine : Engine
@@ -199,20 +151,28 @@ def run_sweep(
     progress : callable, optional
         :data:`Progress`, after each row.
     stop : callable, optional
-        Polled while waiting; True stops submitting and returns after the runs in progress
-        are recorded or cancelled (:mod:`pus6.sweeps.dispatch`).
+        Polled while the points are resolved and while waiting for rows; True stops
+        submitting and returns after the runs in progress are recorded or cancelled
+        (:mod:`pus6.sweeps.dispatch`).
+    metrics : sequence of str
+        Metric columns the caller reads from the ``ok`` rows as numbers: a journal line without
+        them is skipped as bad (:func:`pus6.sweeps.table.row_problem`).
 
     Returns
     -------
     SweepOutcome
     """
     started = time.perf_counter()
-    table = ResultsTable(out, spec.axis_keys).load()
+    table = ResultsTable(out, spec.axis_keys, metrics).load()
     if table.rows and not resume:
         raise InputError(f"{out} already holds {len(table.rows)} rows of a sweep; pass --resume to continue it")
     runs = out / RUNS_FOLDER if keep_runs else None
-    resolved, tasks = _tasks(spec, engine, runs)
-    done = table.hashes
+    done = {row["point_hash"] for row in table.rows if row["status"] != "error"}
+    prepared = _tasks(spec, engine, runs, stop)
+    if prepared is None:  # stopped while the points were resolved
+        table.write()
+        return SweepOutcome(len(expand(spec)), len(done), 0, 0, True, time.perf_counter() - started, 0, table)
+    resolved, tasks = prepared
     new_invalid = [p for p in resolved if p.error and p.point_hash not in done]
     todo = [task for task in tasks if task.point_hash not in done]
     total = len(new_invalid) + len(todo)
@@ -233,7 +193,7 @@ def run_sweep(
     if todo:
         if runs is not None:
             runs.mkdir(exist_ok=True)
-        with dask_client(scheduler, workers) as client:
+        with dask_client(scheduler, workers, dashboard) as client:
             threads = sum(client.nthreads().values()) or 1
             interrupted = run_tasks(client, todo, threads, record, stop)
     table.write()

@@ -56,11 +56,12 @@ except ModuleNotFoundError:  # Python 3.10
 
 from .._config import ConfigTable
 from ..errors import InputError, ScenarioError
-from ..scenario import Scenario, load_scenario
+from ..scenario import Scenario, builtin_scenarios, load_scenario
 from ..tables import read_input_text
 from .keys import check_key, set_key
 
-__all__ = ["AxisSpec", "SweepSpec", "load_sweep", "sweep_from_text", "DISTRIBUTIONS", "FIXED_COLUMNS", "SCENARIO_AXIS"]
+__all__ = ["AxisSpec", "SweepSpec", "load_sweep", "sweep_from_text", "plain_name_problem", "DISTRIBUTIONS",
+           "FIXED_COLUMNS", "SCENARIO_AXIS"]
 
 #: Random distributions of an axis and their parameters.
 DISTRIBUTIONS: dict[str, tuple[str, str]] = {
@@ -190,6 +191,20 @@ def apply_values(scenario: Scenario, values: dict[str, Any]) -> Scenario:
     return Scenario(data, scenario.source, scenario.base_dir, scenario.text, {**scenario.overrides, **values})
 
 
+def plain_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a folder inside another (``results/sweep-<name>-...``), or None:
+    it must be non-empty, without path separators, ``..``, a leading dot or control characters."""
+    if not name:
+        return "it is empty"
+    if "/" in name or "\\" in name:
+        return "it holds a path separator"
+    if ".." in name or name.startswith("."):
+        return "it holds '..' or starts with a dot"
+    if not name.isprintable():
+        return "it holds control characters"
+    return None
+
+
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     """Dotted keys of the leaves of nested tables (arrays, tables of arrays included, are leaves)."""
     out: dict[str, Any] = {}
@@ -305,6 +320,9 @@ def sweep_from_text(text: str, source: str = "<text>", base_dir: str | Path | No
     root = ConfigTable(data, source)
     default_name = Path(source).stem if source.endswith(".toml") else "sweep"
     name = root.string("name", default_name)
+    problem = plain_name_problem(name)
+    if problem is not None:
+        raise root.error("name", f"the sweep's name {name!r} (default: the file name) must be a plain name: {problem}")
     root.string("description", "")
     overrides = _flatten(root.table("overrides", {}).data)
     for key in overrides:
@@ -329,12 +347,17 @@ def sweep_from_text(text: str, source: str = "<text>", base_dir: str | Path | No
 
 
 def _scenario_source(root: ConfigTable, key: str, scenario: str, base_dir: str | Path | None) -> str:
-    """A built-in name as it is, a scenario file as an absolute path (relative to ``base_dir``)."""
+    """A built-in name as it is, a scenario file as an absolute path (relative to ``base_dir``);
+    anything else a ScenarioError naming the sweep file and ``key``."""
     candidate = Path(base_dir or ".") / scenario
     if scenario.endswith(".toml") or candidate.is_file():
         if not candidate.is_file():
             raise root.error(key, f"no scenario file {candidate}")
         return str(candidate.resolve())
+    builtins = builtin_scenarios()
+    if scenario not in builtins:
+        raise root.error(key, f"{scenario!r} is not a built-in scenario (one of {', '.join(builtins)}) nor a scenario "
+                              f"file (no file {candidate})")
     return scenario
 
 
@@ -345,7 +368,8 @@ def _scenario_axis(root: ConfigTable, n: int, axis: AxisSpec, base_dir: str | Pa
     key = f"axis[{n}].values"
     if axis.kind != "values" or not all(isinstance(v, str) for v in axis.values):
         raise root.error(key, "the scenario axis takes values: built-in scenario names or scenario files")
-    return dataclasses.replace(axis, values=tuple(_scenario_source(root, key, v, base_dir) for v in axis.values))
+    values = (_scenario_source(root, f"{key}[{i}]", v, base_dir) for i, v in enumerate(axis.values, start=1))
+    return dataclasses.replace(axis, values=tuple(values))
 
 
 def load_sweep(path: str | Path) -> SweepSpec:

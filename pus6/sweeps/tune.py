@@ -39,10 +39,11 @@ from ..control.digital import DEFAULT_BANDWIDTH, DEFAULT_DAMPING
 from ..errors import InputError
 from ..scenario import load_scenario
 from .engine import SweepOutcome, run_sweep
+from .record import SWEEP_COPY, open_sweep_folder
 from .spec import sweep_from_text
 
 __all__ = ["Parameter", "DESIGN_SPACES", "Design", "design_points", "plant_points", "tune", "pareto_front",
-           "OBJECTIVES"]
+           "OBJECTIVES", "SCORED_METRICS"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +76,9 @@ DESIGN_SPACES: dict[str, tuple[Parameter, ...]] = {
 }
 #: Objectives of a design (module docstring), all minimised.
 OBJECTIVES = ("error", "force_variation", "saturation")
+#: Metrics of a run that score it (:meth:`Design.add`).
+SCORED_METRICS = ("max_abs_position_error_m", "max_abs_angle_error_rad", "force_total_variation_N", "duration_s",
+                  "saturated_fraction")
 #: Error scales: 1 mm and 1 mrad.
 _POSITION_SCALE, _ANGLE_SCALE = 1e-3, 1e-3
 
@@ -114,14 +118,14 @@ class Design:
         self.runs += 1
         if row["status"] != "ok":
             self.failed += 1
-            self.failures.append(f"{where}: {row['status']}: {row['stop_reason']}")
+            self.failures.append(f"{where}: {row['status']}: {row.get('stop_reason')}")
             return
-        duration = row["duration_s"] or math.nan
+        metric = {name: math.nan if row.get(name) is None else row[name] for name in SCORED_METRICS}
         score = {
-            "error": max(row["max_abs_position_error_m"] / _POSITION_SCALE,
-                         row["max_abs_angle_error_rad"] / _ANGLE_SCALE),
-            "force_variation": row["force_total_variation_N"] / duration,
-            "saturation": row["saturated_fraction"] or 0.0,
+            "error": max(metric["max_abs_position_error_m"] / _POSITION_SCALE,
+                         metric["max_abs_angle_error_rad"] / _ANGLE_SCALE),
+            "force_variation": metric["force_total_variation_N"] / (metric["duration_s"] or math.nan),
+            "saturation": row.get("saturated_fraction") or 0.0,
         }
         for name, value in score.items():
             self.scores[name] = max(self.scores[name], value)
@@ -266,8 +270,10 @@ def tune(
         text = _sweep_text(source, controller, duration, design_values, scenario_plants, defaults)
         folder = out / f"{n}-{scenario.name}"
         folder.mkdir(exist_ok=True)
-        (folder / "sweep.toml").write_text(text)
-        outcome = run_sweep(sweep_from_text(text, str(folder / "sweep.toml"), Path.cwd()), folder, **sweep_options)
+        spec = sweep_from_text(text, str(folder / SWEEP_COPY), Path.cwd())
+        open_sweep_folder(folder, spec, sweep_options.get("resume", False),
+                          remedy="resume with the options of that tuning (its designs.csv), or give another --out")
+        outcome = run_sweep(spec, folder, metrics=SCORED_METRICS, **sweep_options)
         outcomes.append(outcome)
         for row in outcome.table.rows:
             design, plant = divmod(row["point"], len(plant_values))
