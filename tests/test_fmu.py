@@ -227,6 +227,20 @@ def test_nan_input_is_refused_with_a_message_and_the_instance_survives(fmu_dir):
         unit.close()
 
 
+def test_absurd_steps_are_refused_at_once_and_the_instance_survives(fmu_dir):
+    """1e15 s took ~1e18 RK4 steps (the host hung) and 1e20 s the same: now refused before integrating."""
+    unit = _plant(fmu_dir)
+    try:
+        unit.initialise()
+        for step in (1e15, 1e20):
+            with pytest.raises(CoSimulationError, match=r"RK4 steps of at most 0.001 s; at most 1000000 are allowed"):
+                unit.step(0.0, step)
+        unit.step(0.0, 1e-3)  # a good step still works
+        assert _vector(unit, "x")[1] < HOME[1]
+    finally:
+        unit.close()
+
+
 @pytest.mark.parametrize(
     ("parameters", "message"),
     [

@@ -34,6 +34,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from pus6 import __version__ as pus6_version
 from pus6 import codegen
+from pus6.model.dynamics import MAX_SUBSTEPS
 
 __all__ = [
     "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
@@ -65,10 +66,6 @@ NATIVE_CAPABILITIES = {
 #: every state's header (``PUS6_STATE_VERSION`` of ``config.h``); a state of another version is refused.
 #: Version 1 was the untagged layout before the header (issue 20).
 STATE_FORMAT_VERSION = 2
-#: The most inner (RK4) steps a model may take in one ``fmi2DoStep`` (``PUS6_MAX_SUBSTEPS``): a longer
-#: communication step is refused before its count becomes an integer (at ~16 us per plant RK4 step, at
-#: most ~16 s of computing in one call).
-MAX_SUBSTEPS = 1_000_000
 #: The least CMake that ``sources/CMakeLists.txt`` accepts: 3.15 sets policy CMP0091 (MSVC runtime
 #: library selection) to NEW, without which its static MSVC runtime request is ignored.
 CMAKE_MINIMUM = "3.15"
@@ -189,7 +186,7 @@ def config_header(description: Element, model_header: str) -> str:
         f'#define MODEL_HEADER "{model_header}"',
         f"#define N_VARIABLES {len(variables)}",
         f"#define PUS6_STATE_VERSION {STATE_FORMAT_VERSION}  /* fmu_src/native/build.py STATE_FORMAT_VERSION */",
-        f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* fmu_src/native/build.py MAX_SUBSTEPS */", "",
+        f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* pus6.model.dynamics.MAX_SUBSTEPS */", "",
         "/* Value reference of each scalar / of the first element of each array (row-major), and sizes. */",
     ]
     for base, (first, count) in bases.items():

@@ -76,6 +76,7 @@ __all__ = [
     "inverse_dynamics_batch",
     "mass_matrix_batch",
     "MAX_RK4_STEP",
+    "MAX_SUBSTEPS",
     "rk4_substeps",
     "rk4_step",
     "rk4_step_from",
@@ -103,9 +104,28 @@ __all__ = [
 MAX_RK4_STEP = 1e-3
 
 
+#: The most RK4 steps one sample period may take (:func:`rk4_substeps`; the FMUs' ``fmi2DoStep``,
+#: ``PUS6_MAX_SUBSTEPS`` in the native FMUs' ``config.h``): a longer period is refused before its
+#: count becomes an integer (at ~16 us per plant RK4 step, at most ~16 s of computing in one call).
+MAX_SUBSTEPS = 1_000_000
+
+
 def rk4_substeps(step: float, max_step: float = MAX_RK4_STEP) -> int:
-    """RK4 steps per sample period ``step`` (s) so that each is at most ``max_step`` (s); at least 1."""
-    return max(1, math.ceil(step / max_step - 1e-9))
+    """RK4 steps per sample period ``step`` (s) so that each is at most ``max_step`` (s); at least 1.
+
+    Raises
+    ------
+    ValueError
+        If ``step`` or ``max_step`` is not a positive finite number, or the period needs more than
+        :data:`MAX_SUBSTEPS` steps.
+    """
+    if not (math.isfinite(step) and step > 0.0 and math.isfinite(max_step) and max_step > 0.0):
+        raise ValueError(f"a step of {step!r} s with RK4 steps of at most {max_step!r} s: both must be positive and finite")
+    ratio = step / max_step - 1e-9
+    if ratio > MAX_SUBSTEPS:
+        raise ValueError(f"a step of {step:g} s needs {math.ceil(ratio):g} RK4 steps of at most {max_step:g} s; "
+                         f"at most {MAX_SUBSTEPS} are allowed in one step")
+    return max(1, math.ceil(ratio))
 
 
 _G = _LAYOUT["gravity"][0]
