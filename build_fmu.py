@@ -17,7 +17,8 @@ code inside one interpreter (pythonfmu runs every FMU in the host's interpreter,
 After building, every FMU is checked with ``fmpy.validation.validate_fmu`` and the build
 fails if a problem is reported. The SSP ``pus6_loop.ssp`` (SSP 1.0: the three FMUs, their
 connections and the paper case 1 parameters as the parameter set ``paper-case1``) is written
-next to them when all three are built.
+next to them when all three are built, and with the plant ``plant-holding-forces.csv``: the
+plant's inputs that hold the platform at rest at home, for ``fmusim --input-file`` (docs/fmu.md).
 """
 
 from __future__ import annotations
@@ -33,9 +34,13 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+import numpy as np
+
 # Imported up front: a pus6 FMU loaded later in this process imports the copy of pythonfmu
 # it carries, which has no binaries to build with; the builder must be this installed one.
 from pythonfmu.builder import FmuBuilder  # noqa: E402
+
+from pus6 import Mechanism
 
 HERE = Path(__file__).resolve().parent
 
@@ -228,6 +233,35 @@ def write_variable_docs(path: Path, fmus: dict[str, Path]) -> Path:
     return path
 
 
+#: The fmusim input file written beside a built plant FMU (:func:`write_plant_inputs`).
+PLANT_INPUTS = "plant-holding-forces.csv"
+
+
+def write_plant_inputs(out: Path, plant_fmu: Path, stop: float = SSP_STOP) -> Path:
+    """Write ``out/plant-holding-forces.csv``: the plant's inputs that hold its platform at rest at home.
+
+    One column ``time`` (s), then one per input variable of ``plant_fmu``, named as in its
+    modelDescription.xml (``tau[1]`` .. ``tau[6]``: actuator forces, N; ``wrench[1]`` ..
+    ``wrench[6]``: external wrench, N and N m, zero), in fmusim's ``--input-file`` format; two
+    rows, at 0 and ``stop`` (s), with the same values. The forces are pus6's inverse dynamics of
+    the paper's mechanism (the plant's default parameters) at its home pose, at rest.
+    """
+    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
+
+    mechanism = Mechanism.paper()
+    tau = mechanism.inverse_dynamics(np.asarray(mechanism.params.home_pose, dtype=float), np.zeros(6), np.zeros(6))
+    values = {f"tau[{i + 1}]": float(force) for i, force in enumerate(tau)}
+    names = [v.name for v in read_model_description(str(plant_fmu)).modelVariables if v.causality == "input"]
+    unknown = set(values) - set(names)
+    if unknown:
+        raise SystemExit(f"{plant_fmu} has no input(s) {', '.join(sorted(unknown))}; its inputs: {', '.join(names)}")
+    rows = [",".join(repr(v) for v in (time_, *(values.get(name, 0.0) for name in names))) for time_ in (0.0, stop)]
+    path = out / PLANT_INPUTS
+    path.write_text("\n".join([",".join(["time", *names]), *rows]) + "\n")
+    print(f"wrote {path} (fmusim --input-file: the holding forces of the home pose)")
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -258,6 +292,8 @@ def main(argv: list[str] | None = None) -> int:
         built = build(args.out, names, validate=not args.no_validate)
     if set(FMUS) <= set(names):
         write_ssp(args.out, dict(zip(names, built)))
+    if "plant" in names:
+        write_plant_inputs(args.out, built[names.index("plant")])
     if args.docs is not None:
         write_variable_docs(args.docs, dict(zip(names, built)))
     return 0

@@ -1,6 +1,6 @@
 """Control study: the sampling, comparison and ablation tables behind docs/control.md.
 
-Run with ``./run study`` (or ``python studies/control_study.py``). It simulates the paper's
+Run with ``./run study control`` (or ``python studies/control_study.py``; ``./run study`` runs it first). It simulates the paper's
 Section 5.2 cases (``paper-case1``, ``paper-case2``) with the production code only
 (:mod:`pus6.scenario`, :mod:`pus6.sim.simulation` through ``Scenario.run``, :mod:`pus6.results.metrics`)
 and writes, into ``docs/`` by default:
@@ -181,7 +181,7 @@ def _json_ready(value: Any) -> Any:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="./run study",
+        prog="./run study control",
         description="Control study of pus6: simulate the paper's Section 5.2 cases and write docs/sampling.md "
         "(error and stability of the paper's ADE-NFTSM against the sampling period h), docs/comparison.md "
         "(all controllers x both cases x {continuous, 1 ms, 10 ms}) and docs/ablation.md (the digital design's "
@@ -246,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     runs = execute(plan, log)
     wall = time.perf_counter() - clock
     meta = {
-        "command": " ".join(["./run study", *(argv if argv is not None else sys.argv[1:])]).strip(),
+        "command": " ".join(["./run study control", *(argv if argv is not None else sys.argv[1:])]).strip(),
         "started": started.strftime("%Y-%m-%d %H:%M UTC"),
         "finished": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "wall_time_s": wall,

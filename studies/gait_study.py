@@ -7,7 +7,7 @@ scenario's ``[sensing]``, 1 µm encoders with one sample of delay) x 2 payload m
 (``known``: the controller's model holds the whole payload; ``unknown``: the scenario's 80 %,
 i.e. the payload unknown by 20 %), each for 10 s (the ramp and 8 whole strides of
 ``gait-td-7y``; ``--duration``), on a dask LocalCluster
-(:func:`pus6.sweeps.engine.dask_client`). Every finished run is cached at once in
+(:func:`pus6.sweeps.cluster.dask_client`). Every finished run is cached at once in
 ``--cache`` (one JSON file per run, named by the hash of its resolved scenario), so an
 interrupted study resumes where it stopped and a repeated one only redraws.
 
@@ -23,7 +23,8 @@ Writes into ``--docs`` (default ``docs/``):
   cycle against the drives' force limit, per preset.
 
 Run ``./run study gait`` (the wall time is in the generated section) or
-``python studies/gait_study.py [--duration S] [--workers N]``; ``--help`` lists the options.
+``python studies/gait_study.py [--duration S] [--workers N]``; ``--render-only`` redraws from the
+cache without simulating; ``--help`` lists the options.
 The runs are named in :mod:`gait_plan`; the tables, figures and the section are written by
 :mod:`gait_render`.
 """
@@ -51,7 +52,7 @@ from gait_render import error_figure, force_figure, replace_section, study_secti
 
 from pus6.results import run_metrics  # noqa: E402
 from pus6.scenario import Scenario  # noqa: E402
-from pus6.sweeps.engine import dask_client  # noqa: E402
+from pus6.sweeps.cluster import dask_client  # noqa: E402
 
 PHASE_POINTS = 101
 #: Simulated time per run (s): the two-stride ramp and 8 whole strides of gait-td-7y.
@@ -98,10 +99,16 @@ def run_key(scenario_toml: str) -> str:
     return hashlib.sha256(scenario_toml.encode()).hexdigest()[:16]
 
 
-def execute(runs: Sequence[RunSpec], duration: float, cache: Path, workers: int) -> tuple[dict[RunSpec, dict], int]:
+def execute(runs: Sequence[RunSpec], duration: float, cache: Path, workers: int,
+            simulate: bool = True) -> tuple[dict[RunSpec, dict], int]:
     """Every run's record, from the cache or simulated on a LocalCluster (cached as it finishes),
-    and how many were simulated."""
-    cache.mkdir(parents=True, exist_ok=True)
+    and how many were simulated.
+
+    Raises
+    ------
+    FileNotFoundError
+        With ``simulate=False`` (``--render-only``), when a run is not in the cache.
+    """
     tomls = {run: run.scenario(duration).to_toml() for run in runs}
     records: dict[RunSpec, dict] = {}
     todo: dict[str, RunSpec] = {}
@@ -111,6 +118,10 @@ def execute(runs: Sequence[RunSpec], duration: float, cache: Path, workers: int)
             records[run] = json.loads(path.read_text())
         else:
             todo[text] = run
+    if todo and not simulate:
+        raise FileNotFoundError(f"{len(todo)} of the {len(runs)} runs ({duration:g} s) are not in the cache {cache}; "
+                                "run the study first (./run study gait)")
+    cache.mkdir(parents=True, exist_ok=True)
     print(f"gait study: {len(runs)} runs, {len(records)} cached, {len(todo)} to simulate on {workers} worker(s)",
           file=sys.stderr)
     if not todo:
@@ -144,6 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cache", type=Path, default=ROOT / "build" / "gait-study",
                         help="folder of the cached runs (default build/gait-study)")
     parser.add_argument("--docs", type=Path, default=ROOT / "docs", help="where gait.md and the figures go")
+    parser.add_argument("--render-only", action="store_true",
+                        help="do not simulate: redraw from the cached runs (rc 2 if one is missing)")
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error(f"--duration must be > 0 s, got {args.duration}")
@@ -151,7 +164,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     started = time.perf_counter()
     runs = plan()
-    records, simulated = execute(runs, args.duration, args.cache, args.workers)
+    try:
+        records, simulated = execute(runs, args.duration, args.cache, args.workers, simulate=not args.render_only)
+    except FileNotFoundError as exc:
+        parser.exit(2, f"gait study: error: {exc}\n")
     wall = time.perf_counter() - started
     rows = {run: summary(records[run]) for run in runs}
     import matplotlib  # matplotlib: heavy, imported only to draw (after the runs)

@@ -20,7 +20,8 @@ Writes into ``--docs`` (default ``docs/``):
 * ``img/robustness-<sweep>-error.png``: the worst position and angle errors against the
   sweep's axis, one line per controller, one panel column per scenario.
 
-Run ``./run study robustness`` or ``python studies/robustness_study.py [--workers N]``. The
+Run ``./run study robustness`` or ``python studies/robustness_study.py [--workers N]``
+(``--render-only`` redraws from the cache without simulating). The
 reductions of the sweeps' rows are in :mod:`robustness_reduce`, the document and the figures in
 :mod:`robustness_render`.
 """
@@ -41,7 +42,8 @@ sys.path.insert(0, str(ROOT))
 from robustness_reduce import reduce_cache  # noqa: E402
 from robustness_render import document, sweep_section, write_csv  # noqa: E402
 
-from pus6.sweeps.engine import Progress, dask_client, run_sweep  # noqa: E402
+from pus6.sweeps.cluster import dask_client  # noqa: E402
+from pus6.sweeps.engine import Progress, run_sweep  # noqa: E402
 from pus6.sweeps.points import resolved_points  # noqa: E402
 from pus6.sweeps.runner import Engine  # noqa: E402
 from pus6.sweeps.spec import SweepSpec, load_sweep  # noqa: E402
@@ -81,9 +83,16 @@ def missing_points(spec: SweepSpec, out: Path) -> int:
     return sum(point.point_hash not in done for point in resolved_points(spec, Engine().name))
 
 
-def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int) -> dict[str, dict[str, float]]:
+def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int,
+            simulate: bool = True) -> dict[str, dict[str, float]]:
     """Run every sweep into ``cache/<name>`` (resumed), on one LocalCluster started only if
-    some point is still missing; the timing record (wall time summed over sessions, runs)."""
+    some point is still missing; the timing record (wall time summed over sessions, runs).
+
+    Raises
+    ------
+    FileNotFoundError
+        With ``simulate=False`` (``--render-only``), when a point has no row in the cache.
+    """
     cache.mkdir(parents=True, exist_ok=True)
     timing_path = cache / TIMING_FILE
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else {}
@@ -92,8 +101,13 @@ def execute(specs: Mapping[str, SweepSpec], cache: Path, workers: int) -> dict[s
         timing_path.with_suffix(".tmp").write_text(json.dumps(timing, indent=1))
         timing_path.with_suffix(".tmp").replace(timing_path)
 
-    if not any(missing_points(spec, cache / name) for name, spec in specs.items()):
+    missing = {name: count for name, spec in specs.items() if (count := missing_points(spec, cache / name))}
+    if not missing:
         return timing
+    if not simulate:
+        counts = ", ".join(f"{name} {count}" for name, count in missing.items())
+        raise FileNotFoundError(f"points missing from the cache {cache} ({counts}); "
+                                "run the study first (./run study robustness)")
     with dask_client(None, workers) as client:
         address = client.scheduler.address
         for name, spec in specs.items():
@@ -115,11 +129,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cache", type=Path, default=ROOT / "build" / "robustness-study",
                         help="folder of the sweeps' tables, resumed (default build/robustness-study)")
     parser.add_argument("--docs", type=Path, default=ROOT / "docs", help="where robustness.md and the figures go")
+    parser.add_argument("--render-only", action="store_true",
+                        help="do not simulate: redraw from the cached tables (rc 2 if a point is missing)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     specs = sweep_specs()
-    timing = execute(specs, args.cache, args.workers)
+    try:
+        timing = execute(specs, args.cache, args.workers, simulate=not args.render_only)
+    except FileNotFoundError as exc:
+        parser.exit(2, f"robustness study: error: {exc}\n")
     reduced = reduce_cache(specs, args.cache)
     import matplotlib  # matplotlib: heavy, imported only to draw (after the runs)
 

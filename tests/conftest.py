@@ -215,6 +215,17 @@ def pytest_sessionfinish(session, exitstatus):
     _EXIT_STATUS.append(int(exitstatus))
 
 
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """After a run that included tests/test_docs.py: the count of Markdown blocks run and marked,
+    with each mark's reason (issue 27)."""
+    reports = (report for reports in terminalreporter.stats.values() for report in reports)
+    if any("test_docs.py::" in getattr(report, "nodeid", "") for report in reports):
+        from test_docs import summary
+
+        for line in summary():
+            terminalreporter.write_line(line)
+
+
 def pytest_unconfigure(config):
     if _EXIT_STATUS and "fmpy" in __import__("sys").modules:  # FMUs are loaded in-process through fmpy
         import os

@@ -97,6 +97,42 @@ def test_fmusim(native_fmu_dir, identifier, tmp_path):
         np.testing.assert_allclose([float(rows[-1][f"x[{i}]"]) for i in range(1, 7)], HOME, atol=1e-6)
 
 
+def test_build_fmu_writes_the_plant_inputs_that_hold_it_still_in_fmusim(native_fmu_dir, tmp_path, monkeypatch):
+    """``build_fmu.py --kind native`` writes plant-holding-forces.csv beside the plant; docs/fmu.md's
+    fmusim command with it keeps the platform at rest at home (the build itself is replaced by a
+    copy of the FMU built once for the tests)."""
+    import build_fmu
+    import fmu_src.native.build as native_build
+
+    fmusim = _host("fmusim")
+
+    def copy_built(out: Path, names: list[str], validate: bool = True) -> list[Path]:
+        assert names == ["plant"]
+        out.mkdir(parents=True, exist_ok=True)
+        return [Path(shutil.copy2(native_fmu_dir / "Pus6Plant.fmu", out))]
+
+    monkeypatch.setattr(native_build, "build_native_all", copy_built)
+    out = tmp_path / "fmu-native"
+    assert build_fmu.main(["--kind", "native", "--fmus", "plant", "--out", str(out)]) == 0
+    with (out / "plant-holding-forces.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    inputs = [v.name for v in read_model_description(str(out / "Pus6Plant.fmu")).modelVariables
+              if v.causality == "input"]
+    assert list(rows[0]) == ["time", *inputs] and len(inputs) == 12
+    for row in rows:
+        assert np.array_equal([float(row[f"tau[{i}]"]) for i in range(1, 7)], _holding_forces())
+        assert [float(row[f"wrench[{i}]"]) for i in range(1, 7)] == [0.0] * 6
+    done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.001",
+                           "--input-file", "plant-holding-forces.csv", "--output-file", "out.csv", "--logging-on",
+                           "Pus6Plant.fmu"], capture_output=True, text=True, env={}, cwd=out, check=False)
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    with (out / "out.csv").open() as f:
+        last = list(csv.DictReader(f))[-1]
+    assert float(last["time"]) == pytest.approx(2.0)
+    np.testing.assert_allclose([float(last[f"x[{i}]"]) for i in range(1, 7)], HOME, atol=1e-6)
+    np.testing.assert_allclose([float(last[f"x_dot[{i}]"]) for i in range(1, 7)], np.zeros(6), atol=1e-6)
+
+
 @pytest.mark.parametrize("identifier", FMUS)
 def test_c_host_under_valgrind(native_fmu_dir, identifier, tmp_path):
     """Three instances side by side, an FMU state serialised and replayed: no invalid access, no leak."""

@@ -5,6 +5,7 @@ errors. The browser tests are in ``test_viewer_browser.py``.
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import time
@@ -406,6 +407,43 @@ def test_live_viewer_follows_the_run(capsys):
         np.testing.assert_allclose(live.recording.signal("dq_hat"), result.signals["dq_hat"])
     finally:
         live.app.close()
+
+
+def test_live_viewer_stops_waiting_for_a_tab_on_a_stop_request(capsys):
+    scenario = load_scenario("paper-case1").with_overrides(duration=0.05)
+    live = LiveViewer(scenario, DEFAULT_MANIFEST, port=0, wait=True)
+    try:
+        requests = iter([False, False, True])
+        started = time.perf_counter()
+        live.start(lambda: next(requests))  # no tab ever connects
+        assert time.perf_counter() - started < 5 * LiveViewer.POLL + 1.0
+        assert "stopped while waiting for a browser tab" in capsys.readouterr().out
+    finally:
+        live.app.close()
+
+
+def test_sigterm_while_waiting_for_a_tab_stops_the_run(tmp_path):
+    """``pus6 run --view --view-wait`` without a browser: SIGTERM ends the wait, exit 143, no traceback."""
+    out = tmp_path / "live"
+    command = [sys.executable, "-m", "pus6", "run", "paper-case1", "--duration", "0.5", "--out", str(out),
+               "--no-plots", "--quiet", "--view", "--view-port", "0", "--view-wait"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in process.stdout:
+            if "waiting for a browser tab" in line:
+                break
+        else:
+            pytest.fail(f"the run never waited for a tab: {process.stderr.read()}")
+        process.send_signal(signal.SIGTERM)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 143, stderr
+    assert "Traceback" not in stderr and "stopped while waiting for a browser tab" in stdout
+    assert "pus6 run: SIGTERM: interrupted before the first sample; nothing written" in stderr
+    assert not out.exists()  # nothing was simulated, so no results folder (and no lock left behind)
 
 
 def test_export_writes_one_standalone_html_file(synthetic, meshes, tmp_path):

@@ -7,13 +7,13 @@ simulation's thread), and, when the run is over and its results folder written, 
 serving the complete run until Ctrl+C. Each tab follows the newest sample until the user
 pauses, plays or scrubs ("Follow live run" returns to it). With ``wait``, the simulation
 starts only once a tab is ready (its panel built, its first frame shown and its camera
-reported), so the tab shows the run from its first sample. The rails are drawn for the
-desired trajectory of the scenario.
+reported; :meth:`LiveViewer.start`, until a stop request), so the tab shows the run from its
+first sample. The rails are drawn for the desired trajectory of the scenario.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +41,12 @@ class LiveViewer:
     host, port
         As for :class:`viewer.app.ViewerApp`.
     wait : bool
-        Return only once a browser tab is ready, so that it sees the run from its first sample.
+        :meth:`start` returns only once a browser tab is ready, so that it sees the run from its
+        first sample (or once a stop is requested).
     """
+
+    #: How often (s) :meth:`start` checks for a stop request while it waits for a tab.
+    POLL = 0.1
 
     def __init__(
         self, scenario: Scenario, manifest: str | Path, host: str = "127.0.0.1", port: int = 8080, wait: bool = False
@@ -57,11 +61,20 @@ class LiveViewer:
         self.app = ViewerApp(
             [self.run], meshes, host=host, port=port, step=scenario.step, live=True, rail_poses=desired
         )
+        self.wait = wait
         print(f"pus6 run --view: watch the run at {self.app.url}", flush=True)
-        if wait:
-            print("pus6 run --view: waiting for a browser tab to be ready", flush=True)
-            self.app.ready.wait()
-            print("pus6 run --view: a browser tab is ready; simulating", flush=True)
+
+    def start(self, stop: Callable[[], bool]) -> None:
+        """Before the run: with ``wait``, block until a browser tab is ready or ``stop()`` is True
+        (Ctrl+C or SIGTERM while waiting: the run then stops before its first sample)."""
+        if not self.wait:
+            return
+        print("pus6 run --view: waiting for a browser tab to be ready", flush=True)
+        while not self.app.ready.wait(self.POLL):
+            if stop():
+                print("pus6 run --view: stopped while waiting for a browser tab", flush=True)
+                return
+        print("pus6 run --view: a browser tab is ready; simulating", flush=True)
 
     def sample(self, t: float, values: Mapping[str, np.ndarray]) -> None:
         """Append one recorded sample (time in s; every signal given)."""

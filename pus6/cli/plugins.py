@@ -15,7 +15,10 @@ The object named is a function ``register(cli: CliExtension) -> None``. Through 
   the exit status);
 * add options to ``pus6 run``: ``cli.run_parser.add_argument(...)``;
 * watch runs: ``cli.add_run_observer(factory)``, where ``factory(args, scenario)`` returns a
-  :class:`RunObserver` for this run, or None to stay out of it.
+  :class:`RunObserver` for this run, or None to stay out of it. An observer with a method
+  ``start(stop)`` has it called before the simulation with the run's stop request (a callable,
+  True once Ctrl+C or SIGTERM arrived); it may block, e.g. until a browser tab is ready, and
+  returns once ``stop()`` is True.
 
 A plugin that fails to load is reported on stderr and skipped; pus6 itself keeps working.
 """

@@ -119,6 +119,9 @@ def _run(args: argparse.Namespace) -> int:
         progress = None if args.quiet else ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
         try:  # Ctrl+C / SIGTERM: stop between samples, then write what was recorded
             observers = [obs for factory in args.run_observers if (obs := factory(args, scenario)) is not None]
+            for observer in observers:
+                if (start := getattr(observer, "start", None)) is not None:  # optional (pus6.cli.plugins)
+                    start(stop)
             started = time.perf_counter()
             result = _simulate(args, scenario, progress, observers, stop)
             wall = time.perf_counter() - started
