@@ -394,7 +394,9 @@ def test_the_force_limit_warning_reaches_the_command_line(tmp_path):
     command = [sys.executable, "-m", "pus6", "run", str(path), "--duration", "0.2", "--out", str(tmp_path / "out")]
     done = subprocess.run([*command, "--quiet", "--no-plots"], capture_output=True, text=True, timeout=300, check=False)
     assert done.returncode == 1, done.stderr  # the platform falls: the run stops early
-    assert "ScenarioWarning: " in done.stderr and "more than the default force limit 300 N" in done.stderr
+    warning = next(line for line in done.stderr.splitlines() if "more than the default force limit 300 N" in line)
+    assert warning.startswith("pus6 run: warning: "), done.stderr  # the command's own form, no file:line
+    assert "ScenarioWarning" not in done.stderr
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["force_limit_N"] == [300.0] * 6
 
 

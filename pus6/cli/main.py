@@ -34,9 +34,11 @@ subcommands, and options and observers of ``run``: e.g. the browser viewer's ``v
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 
 from .. import __version__
 from ..errors import Pus6Error
@@ -76,7 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("pus6: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     try:
-        status = args.handler(args)
+        with _warnings_as_lines(args.command):
+            status = args.handler(args)
     except (Pus6Error, OSError) as exc:
         print(f"pus6 {args.command}: error: {exc}", file=sys.stderr)
         status = EXIT_USAGE
@@ -90,6 +93,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.flush()
         os._exit(status)
     return status
+
+
+@contextlib.contextmanager
+def _warnings_as_lines(command: str) -> Iterator[None]:
+    """Show pus6's own warnings (:mod:`pus6.errors`) as ``pus6 <command>: warning: ...`` lines on
+    stderr, as the command's other messages, instead of Python's ``file:line: Category:`` form."""
+    python_form = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):  # warnings.showwarning signature
+        if category.__module__ == Pus6Error.__module__:
+            print(f"pus6 {command}: warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            python_form(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = python_form
 
 
 def build_parser() -> argparse.ArgumentParser:
