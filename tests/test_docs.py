@@ -10,7 +10,9 @@ includes this file give the count run and the count marked, with the reasons
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -18,10 +20,11 @@ from docs_blocks import ROOT, Block, DocsError, markdown_files, read_blocks, run
 
 #: Blocks left to work in progress elsewhere, as (file, text in the block) -> reason: counted as
 #: marked, like a skip marker in the Markdown. Listed only while the block fails.
-PENDING: dict[tuple[str, str], str] = {
-    ("docs/fmu.md", "fmusim"): "docs/fmu.md: the fmusim input CSV of the plant is added by issue 27's fmusim item",
-    ("docs/sweeps.md", ""): "docs/sweeps.md: rewritten by issue 20 in progress",
-}
+PENDING: dict[tuple[str, str], str] = {}
+#: Pages whose commands use the native FMUs of ``./run fmu`` in ``build/fmu-native``.
+NATIVE_FMU_PAGES = frozenset({"docs/fmu.md", "docs/sweeps.md"})
+#: A block that runs fmusim (the FMI standard's reference simulator), a command on a user's ``PATH``.
+_FMUSIM = re.compile(r"^\s*fmusim\s", re.MULTILINE)
 
 
 def pending_reason(block: Block) -> str | None:
@@ -62,11 +65,61 @@ def run_page(blocks: list[Block], folder: Path) -> list[str]:
     return failures
 
 
+def provide_native_fmus(folder: Path, fmu_dir: Path) -> Path:
+    """``folder/build/fmu-native`` as ``./run fmu`` leaves it (``build_fmu.py --kind native``): the
+    FMUs and SSP built once for the test session (``fmu_dir``) and the plant's fmusim inputs."""
+    import build_fmu
+
+    target = shutil.copytree(fmu_dir, folder / "build" / "fmu-native")
+    build_fmu.write_plant_inputs(target, target / "Pus6Plant.fmu")
+    return target
+
+
+def fmusim_folder() -> Path | None:
+    """The folder holding fmusim (``../shared/tools/fmi-hosts`` of the repository), or None when absent."""
+    from native_tools import FMI_HOSTS  # fmpy: imported by native_tools
+
+    return FMI_HOSTS if (FMI_HOSTS / "fmusim").is_file() else None
+
+
 @pytest.mark.parametrize("page", markdown_files(), ids=lambda path: path.relative_to(ROOT).as_posix())
-def test_every_block_of_the_page_runs_as_written(page, tmp_path):
+def test_every_block_of_the_page_runs_as_written(page, tmp_path, request, monkeypatch):
+    """The page's blocks in order; pages using ``build/fmu-native`` get the session's native FMUs
+    there, fmusim's folder goes first on ``PATH``, and without it the fmusim blocks are skipped."""
+    name = page.relative_to(ROOT).as_posix()
     blocks = read_blocks(page)
-    failures = run_page(blocks, tmp_path / "work")
+    if name in NATIVE_FMU_PAGES:
+        provide_native_fmus(tmp_path / "work", request.getfixturevalue("native_fmu_dir"))
+    hosts = fmusim_folder()
+    if hosts is not None:
+        monkeypatch.setenv("PATH", f"{hosts}{os.pathsep}{os.environ.get('PATH', '')}")
+    fmusim_blocks = [block for block in blocks if block.runnable and _FMUSIM.search(block.code)]
+    failures = run_page([block for block in blocks if hosts is not None or block not in fmusim_blocks],
+                        tmp_path / "work")
     assert not failures, "\n\n".join(failures)
+    if fmusim_blocks and hosts is None:
+        pytest.skip(f"{name}: the other blocks ran; its fmusim blocks need ../shared/tools/fmi-hosts/fmusim")
+
+
+def test_the_sweep_page_shows_the_shipped_example_sweep_file():
+    """The sweep file of docs/sweeps.md is studies/sweeps/eps-vs-step.toml (after its header comments),
+    so the page's commands run the file it shows."""
+    shown = next(block for block in read_blocks(ROOT / "docs" / "sweeps.md") if block.language == "toml")
+    lines = (ROOT / "studies" / "sweeps" / "eps-vs-step.toml").read_text(encoding="utf-8").splitlines(keepends=True)
+    body = "".join(lines[next(n for n, line in enumerate(lines) if not line.startswith("#")):])
+    assert shown.code == body
+
+
+def test_the_sweep_page_names_the_figures_a_sweep_writes(tmp_path):
+    from pus6.sweeps.plots import save_summary_figures
+    from pus6.sweeps.spec import load_sweep
+
+    spec = load_sweep(ROOT / "studies" / "sweeps" / "eps-vs-step.toml")
+    rows = [{"model_error.eps_M": eps, "simulation.step": step, "point": n, "status": "ok", "max_abs_force_N": 60.0 + n}
+            for n, (eps, step) in enumerate([(0.0, 0.001), (0.0, 0.002), (0.1, 0.001), (0.1, 0.002)])]
+    written = [path.name for path in save_summary_figures(rows, spec, tmp_path)]
+    page = (ROOT / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    assert len(written) == 3 and [name for name in written if f"`{name}`" not in page] == []
 
 
 def test_the_markdown_files_hold_only_well_formed_blocks_and_some_run():

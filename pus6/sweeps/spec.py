@@ -7,7 +7,7 @@ Format (docs/sweeps.md)::
 
     [overrides]                    # fixed changes to the base scenario, dotted keys
     duration = 1.0
-    model_error.eps_G = 0.0        # TOML dotted keys; "disturbance[2].omega" = 1.0 indexes arrays
+    model_error.eps_G = 0.0        # TOML dotted keys; "disturbance.amplitude[4]" = 0.2 indexes an array
 
     [[axis]]                       # a grid axis
     key = "model_error.eps_M"
