@@ -18,7 +18,7 @@ and writes, into ``docs/`` by default:
 The runs and the linear analysis are in :mod:`control_plan`, the tables in :mod:`control_render`;
 this script simulates the plan and records the runs.
 
-The full study (60 runs) takes about 15 min on a 2-core machine (one process); ``--quick``
+The full study has 60 runs (the headers of the pages give the wall time of the last one); ``--quick``
 shortens every run to a smoke test and writes to ``results/study-quick/`` unless ``--out`` is
 given.
 """
@@ -186,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(error and stability of the paper's ADE-NFTSM against the sampling period h), docs/comparison.md "
         "(all controllers x both cases x {continuous, 1 ms, 10 ms}) and docs/ablation.md (the digital design's "
         f"ingredients and pole placement), with their CSV tables and the data file {DATA_FILE}. The full study "
-        "(60 runs) takes about 15 min on a 2-core machine.",
+        "has 60 runs; the headers of the pages give the wall time of the last one.",
     )
     parser.add_argument(
         "--quick",

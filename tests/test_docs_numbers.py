@@ -7,15 +7,21 @@ pages are rendered from) or by running the scenario the text describes.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pus6.results.metrics import compute_metrics
-from pus6.scenario import load_scenario
+from pus6 import Mechanism
+from pus6.hardware import SensingParameters
+from pus6.results.run_folder import run_metrics
+from pus6.scenario import Scenario, load_scenario
+from pus6.sim.recording import SimulationResult
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = json.loads((ROOT / "docs" / "control-study.json").read_text())
@@ -59,20 +65,237 @@ def test_the_readme_headline_table_is_the_control_studys():
             f"{1e3 * continuous['max_abs_angle_error_rad']:.2f} mrad)") in readme
 
 
+GaitRun = tuple[Scenario, SimulationResult]
+
+
+def gait_run(name: str, change: Callable[[dict], None] | None = None, duration: float | None = None) -> GaitRun:
+    """The built-in scenario ``name``, its TOML data changed in place by ``change``, with ``duration`` (s), and its run."""
+    scenario = load_scenario(name)
+    if change is not None:
+        data = copy.deepcopy(scenario.data)
+        change(data)
+        scenario = Scenario(data, scenario.source, scenario.base_dir, scenario.text)
+    scenario = scenario.with_overrides(duration=duration)
+    return scenario, scenario.run()
+
+
+def metrics(run: GaitRun, seconds: float | None = None) -> dict:
+    """The ``metrics.json`` of ``run``, of its first ``seconds`` (s) only when given.
+
+    The first samples of a run are those of a shorter run of the same scenario (the loop never
+    looks ahead; the trajectory's ramp counts strides, not the duration).
+    """
+    scenario, result = run
+    if seconds is not None:
+        n = round(seconds / result.step) + 1
+        result = dataclasses.replace(result, time=result.time[:n],
+                                     signals={key: value[:n] for key, value in result.signals.items()})
+    return run_metrics(scenario, result)
+
+
+def ideal_sensing(data: dict) -> None:
+    """``[sensing] ideal = true`` instead of the scenario's encoders."""
+    data["sensing"] = {"ideal": True}
+
+
+def errors(run: dict) -> tuple[list[str], list[str]]:
+    """A run's largest error per axis as the docs print them: positions in mm (2 decimals), angles in ° (3)."""
+    per_axis = run["max_abs_error_per_axis"]
+    return [f"{1e3 * value:.2f}" for value in per_axis[:3]], [f"{np.degrees(value):.3f}" for value in per_axis[3:]]
+
+
+def signed(value: float, digits: int) -> str:
+    """``value`` with ``digits`` decimals and the docs' minus sign (U+2212)."""
+    return f"{value:.{digits}f}".replace("-", "\u2212")
+
+
 @pytest.fixture(scope="module")
-def gait_td_7y() -> dict:
-    """The metrics of the whole 30-s run of the built-in gait-td-7y (the Python loop: about half a minute)."""
-    scenario = load_scenario("gait-td-7y")
-    return compute_metrics(scenario.run(), scenario.step_times, scenario.force_limit)
+def gait_td_7y() -> GaitRun:
+    """The whole 30-s run of the built-in gait-td-7y (the Python loop: about half a minute)."""
+    return gait_run("gait-td-7y")
+
+
+@pytest.fixture(scope="module")
+def gait_td_7y_ideal_sensing() -> GaitRun:
+    """gait-td-7y's 30 s with exact state feedback instead of its encoders (drives kept)."""
+    return gait_run("gait-td-7y", ideal_sensing)
+
+
+@pytest.fixture(scope="module")
+def gait_cp_7y() -> GaitRun:
+    """The whole 30-s run of the built-in gait-cp-7y."""
+    return gait_run("gait-cp-7y")
+
+
+@pytest.fixture(scope="module")
+def gait_fast_12y() -> GaitRun:
+    """The whole 30-s run of the built-in gait-fast-12y."""
+    return gait_run("gait-fast-12y")
 
 
 def test_the_gait_td_7y_errors_and_force_quoted_are_those_of_its_run(gait_td_7y):
-    position = [f"{1e3 * value:.2f}" for value in gait_td_7y["max_abs_error_per_axis"][:3]]
-    angle = [f"{np.degrees(value):.3f}" for value in gait_td_7y["max_abs_error_per_axis"][3:]]
-    force = gait_td_7y["max_abs_force_N"]
+    run = metrics(gait_td_7y)
+    position, angle = errors(run)
+    force = run["max_abs_force_N"]
     assert (f"the largest errors are {', '.join(position)} mm and {'°, '.join(angle)}° (max force {force:.1f} N)"
             in prose("docs/sensing.md"))
     scenarios = prose("docs/gait-scenarios.md")
     assert f"| max error lateral / vertical / anteroposterior (mm) | {' / '.join(position)} |" in scenarios
     assert f"| max error tilt / rotation / obliquity (°) | {' / '.join(angle)} |" in scenarios
     assert f"| max commanded force (N) | {force:.0f} |" in scenarios
+
+
+ANGLES = ("tilt", "rotation", "obliquity")
+
+
+def test_the_measured_table_of_the_gait_scenarios_is_that_of_their_runs(gait_td_7y, gait_cp_7y, gait_fast_12y):
+    runs = [metrics(run) for run in (gait_td_7y, gait_cp_7y, gait_fast_12y)]
+    slider = [run[1].signals["d"] for run in (gait_td_7y, gait_cp_7y, gait_fast_12y)]
+    cells = {
+        "max error lateral / vertical / anteroposterior (mm)": [" / ".join(errors(m)[0]) for m in runs],
+        "max error tilt / rotation / obliquity (°)": [" / ".join(errors(m)[1]) for m in runs],
+        "phase lag tilt / rotation / obliquity (% of the cycle; negative: leads)":
+            [" / ".join(signed(m[f"phase_lag_{a}_percent"], 2) for a in ANGLES) for m in runs],
+        "max commanded force (N)": [f"{m['max_abs_force_N']:.0f}" for m in runs],
+        "max slider speed (m/s)": [f"{m['max_slider_speed_m_s']:.2f}" for m in runs],
+        "slider positions (m)": [f"{d.min():.3f} … {d.max():.3f}" for d in slider],
+        "friction force rms (N); friction energy over 30 s (J)":
+            [f"{m['friction_force_rms_N']:.1f}; {m['friction_energy_J']:.0f}" for m in runs],
+    }
+    scenarios = prose("docs/gait-scenarios.md")
+    for row, values in cells.items():
+        assert f"| {row} | {' | '.join(values)} |" in scenarios, (row, values)
+    assert "| drive saturation, speed limiter | none | none | none |" in scenarios
+    assert all(m["drive_saturated_fraction"] == 0 and m["speed_limited_fraction"] == 0 for m in runs)
+    after = []  # the largest errors after the two ramp strides
+    for (_, result), m in zip((gait_td_7y, gait_cp_7y, gait_fast_12y), runs, strict=True):
+        steady = result.time >= m["gait_cycles_start_s"]
+        after.append({"max_abs_error_per_axis": np.abs(result.signals["x"] - result.signals["x_d"])[steady].max(axis=0)})
+    for unit, axes in (("mm", 0), ("°", 1)):
+        row = f"| the same after the two ramp strides ({unit}) | {' | '.join(' / '.join(errors(m)[axes]) for m in after)} |"
+        assert row in scenarios, row
+    # "except the obliquity of td-7y and cp-7y, ... every other maximum is within one unit of its last digit"
+    units = np.array([1e-5] * 3 + [np.radians(1e-3)] * 3)
+    excess = [(np.asarray(m["max_abs_error_per_axis"]) - a["max_abs_error_per_axis"]) / units for m, a in zip(runs, after, strict=True)]
+    assert [(run, axis) for run in range(3) for axis in range(6) if excess[run][axis] > 1] == [(0, 5), (1, 5)]
+    assert "except the obliquity of td-7y and cp-7y, whose largest errors fall in the ramp" in scenarios
+
+def test_the_gait_scenarios_against_the_targets_are_quoted_from_their_runs(gait_td_7y, gait_cp_7y, gait_fast_12y):
+    td, cp, fast = (metrics(run) for run in (gait_td_7y, gait_cp_7y, gait_fast_12y))
+    scenarios = prose("docs/gait-scenarios.md")
+    assert all(max(m["max_abs_error_per_axis"][:3]) < 1e-3 for m in (td, cp, fast))  # "within 1 mm"
+    assert [m for m in (td, fast) if np.degrees(max(m["max_abs_error_per_axis"][3:])) >= 0.2] == []
+    assert np.degrees(max(cp["max_abs_error_per_axis"][4:])) < 0.2
+    assert f"except the CP tilt ({np.degrees(cp['max_abs_error_per_axis'][3]):.2f}°;" in scenarios
+    tilt = sorted(-m["phase_lag_tilt_percent"] for m in (td, cp, fast))
+    assert min(-m["phase_lag_tilt_percent"] for m in (td, cp, fast)) > 0  # every tilt leads
+    assert f"leads by {tilt[0]:.2f}–{tilt[-1]:.2f} % of the cycle" in scenarios
+    assert -cp["phase_lag_tilt_percent"] > 1 > max(-td["phase_lag_tilt_percent"], -fast["phase_lag_tilt_percent"])
+    assert {m["gait_cycles"] for m in (td, cp, fast)} == {29} and "over the 29 whole strides after the ramp" in scenarios
+    others = max(abs(m[f"phase_lag_{a}_percent"]) for m in (td, cp, fast) for a in ANGLES[1:])
+    assert f"Rotation and obliquity stay within {others:.2f} %" in scenarios
+    _, result = gait_td_7y
+    start = td["gait_cycles_start_s"]
+    tilt_d = np.degrees(result.signals["x_d"][result.time >= start, 3])
+    assert f"moves by only ±{(tilt_d.max() - tilt_d.min()) / 2:.2f}° at twice the stride frequency" in scenarios
+
+
+def no_coulomb(data: dict) -> None:
+    """The drives without Coulomb friction."""
+    data["actuation"]["coulomb_friction"] = 0.0
+
+
+def no_friction(data: dict) -> None:
+    """The drives without friction."""
+    no_coulomb(data)
+    data["actuation"]["viscous_friction"] = 0.0
+
+
+def ideal_drives(data: dict) -> None:
+    """No ``[actuation]``: the commanded forces act at once."""
+    del data["actuation"]
+
+
+def no_current_loop_lag(data: dict) -> None:
+    """The drives without their current-loop lag."""
+    del data["actuation"]["current_loop_bandwidth"]
+
+
+def ideal_sensing_and_drives(data: dict) -> None:
+    """Exact state feedback and no ``[actuation]``."""
+    ideal_sensing(data)
+    ideal_drives(data)
+
+
+def test_what_the_gait_errors_come_from_is_quoted_from_the_runs(gait_td_7y, gait_td_7y_ideal_sensing):
+    first = 6.0  # s: the table's runs
+    runs = {
+        "as built": metrics(gait_td_7y, first),
+        "no Coulomb friction (viscous kept)": metrics(gait_run("gait-td-7y", no_coulomb, first)),
+        "no friction at all": metrics(gait_run("gait-td-7y", no_friction, first)),
+        "ideal drives (no `[actuation]`)": metrics(gait_run("gait-td-7y", ideal_drives, first)),
+        "no current-loop lag": metrics(gait_run("gait-td-7y", no_current_loop_lag, first)),
+        "ideal sensing (drives kept)": metrics(gait_td_7y_ideal_sensing, first),
+        "ideal sensing and ideal drives": metrics(gait_run("gait-td-7y", ideal_sensing_and_drives, first)),
+    }
+    scenarios = prose("docs/gait-scenarios.md")
+    for variant, m in runs.items():
+        position, angle = errors(m)
+        row = f"| {variant} | {' / '.join(position)} | {' / '.join(angle)} | {signed(m['phase_lag_tilt_percent'], 2)} |"
+        assert row in scenarios, row
+    built, frictionless = runs["as built"]["max_abs_error_per_axis"], runs["no friction at all"]["max_abs_error_per_axis"]
+    assert round(built[3] / frictionless[3]) == 6 and 2 < built[1] / frictionless[1] < 3  # "sixfold", "more than doubles"
+    vertical = {variant: errors(m)[0][1] for variant, m in runs.items()}
+    assert f"({vertical['ideal sensing and ideal drives']} mm vertical)" in scenarios
+    assert f"({vertical['ideal sensing (drives kept)']} against {vertical['as built']} mm)" in scenarios
+
+
+def test_gait_td_7y_with_ideal_sensing_is_quoted_from_its_run(gait_td_7y, gait_td_7y_ideal_sensing):
+    ideal, encoders = metrics(gait_td_7y_ideal_sensing), metrics(gait_td_7y)
+    position, angle = errors(ideal)
+    assert (f"with `[sensing] ideal = true` instead {', '.join(position)} mm and {'°, '.join(angle)}° "
+            f"({ideal['max_abs_force_N']:.1f} N)") in prose("docs/sensing.md")
+    # "the encoders change it by less than a third either way (the vertical error is even smaller with them)"
+    for a, b in zip(ideal["max_abs_error_per_axis"], encoders["max_abs_error_per_axis"], strict=True):
+        assert abs(a - b) < max(a, b) / 3
+    assert encoders["max_abs_error_per_axis"][1] < ideal["max_abs_error_per_axis"][1]
+
+
+def test_the_baselines_quoted_in_the_readme_are_the_control_studys():
+    baselines = [study_run(case, controller, mode, step) for case in ("paper-case1", "paper-case2")
+                 for controller in ("nftsm", "computed-torque", "smc")
+                 for mode, step in (("continuous", 1e-3), ("sampled", 1e-3), ("sampled", 1e-2))]
+    position = [1e3 * m["max_abs_position_error_m"] for m in baselines]
+    angle = [1e3 * m["max_abs_angle_error_rad"] for m in baselines]
+    assert (f"the baselines without a disturbance estimate track at {min(position):.1f}–{max(position):.1f} mm "
+            f"and {min(angle):.0f}–{max(angle):.0f} mrad") in prose("README.md")
+
+
+def test_the_sensing_closed_forms_quoted_are_those_of_the_model():
+    sensing = prose("docs/sensing.md")
+    h, res = 1e-3, 1e-6
+    mech = Mechanism.paper()
+    bound = res / 2 * np.abs(np.linalg.inv(mech.jacobian(np.asarray(mech.params.home_pose)))).sum(axis=1)
+    assert (f"At the home pose with 1-µm counts: {', '.join(f'{1e6 * b:.1f}' for b in bound[:3])} µm on `px, py, pz` "
+            f"and {', '.join(f'{1e6 * b:.1f}' for b in bound[3:])} µrad "
+            f"({', '.join(f'{1e3 * np.degrees(b):.1f}' for b in bound[3:])} mdeg)") in sensing
+    assert f"≤ {1e6 * bound[:3].max():.1f} µm, ≤ {1e3 * np.degrees(bound[3:].max()):.1f} mdeg" in sensing
+    default = SensingParameters.realistic()
+    g = default.filter_gain(h)
+    assert f"(h = 1 ms, 200 Hz, `g` = {g:.3f})" in sensing
+    lags = {(f, n): SensingParameters.realistic(delay_samples=n).rate_phase_lag(f, h) for f in (1.0, 2.0) for n in (0, 1)}
+    for f, label, period in ((1.0, "1 Hz (stride)", " of its period"), (2.0, "2 Hz (step)", "")):
+        rate0, rate1, pose = lags[f, 0], lags[f, 1], default.pose_phase_lag(f, h)
+        assert (f"| {label} | {np.degrees(rate0):.2f}° = {100 * rate0 / (2 * np.pi):.2f} %{period} "
+                f"| {np.degrees(rate1):.2f}° = {100 * rate1 / (2 * np.pi):.2f} % ({1e3 * rate1 / (2 * np.pi * f):.1f} ms) "
+                f"| {np.degrees(pose):.2f}° = {100 * pose / (2 * np.pi):.1f} % ({1e3 * pose / (2 * np.pi * f):.0f} ms) |") in sensing
+    # the cutoff table's closed-form columns: g, the white-noise gain (g/h) sqrt(2/(2 - g)) times res/sqrt(12), the lag at 1 Hz
+    noise_gain = g / h * np.sqrt(2 / (2 - g))
+    assert f"the white-noise gain of the estimator, {noise_gain:.0f} /s at 200 Hz" in sensing
+    for cutoff in (50, 100, 200, 400, 1000):
+        chosen = SensingParameters.realistic(cutoff=float(cutoff))
+        gain = chosen.filter_gain(h)
+        noise = 1e3 * gain / h * np.sqrt(2 / (2 - gain)) * res / np.sqrt(12)
+        lag = 100 * chosen.rate_phase_lag(1.0, h) / (2 * np.pi)
+        name = f"**{cutoff} Hz**" if cutoff == 200 else f"{cutoff} Hz"
+        assert f"| {name} | {gain:.2f} | {noise:.2f} mm/s | {lag:.2f} % |" in sensing, cutoff
