@@ -508,7 +508,8 @@ def test_the_sweep_files_of_the_repository_and_the_docs_read():
     blocks = re.findall(r"```toml\n(.*?)```", (REPO / "docs" / "sweeps.md").read_text(), flags=re.DOTALL)
     first = sweep_from_text(blocks[0])
     assert [len(axis_values(a)) for a in first.axes] == [2, 2] and first.overrides["duration"] == 1.0
-    assert first.overrides["disturbance[2].omega"] == 1.0  # a quoted dotted key with an index stays one key
+    assert first.overrides["disturbance.amplitude[4]"] == 0.2  # a quoted dotted key with an index stays one key
+    assert first.overrides["model_error.eps_G"] == 0.0  # TOML dotted keys, flattened
     more = sweep_from_text(blocks[1])  # its scenario axis stands for the top-level scenario
     assert more.scenarios == ("paper-case1", "paper-case2", "gait-td-7y")
     assert len(expand(more)) == 5 * 20 * 3
