@@ -280,6 +280,7 @@ def test_the_sensing_closed_forms_quoted_are_those_of_the_model():
             f"and {', '.join(f'{1e6 * b:.1f}' for b in bound[3:])} µrad "
             f"({', '.join(f'{1e3 * np.degrees(b):.1f}' for b in bound[3:])} mdeg)") in sensing
     assert f"≤ {1e6 * bound[:3].max():.1f} µm, ≤ {1e3 * np.degrees(bound[3:].max()):.1f} mdeg" in sensing
+    assert f"(quantisation ≈ {1e6 * res / np.sqrt(12):.2f} µm rms)" in sensing  # the rms of a uniform rounding error
     default = SensingParameters.realistic()
     g = default.filter_gain(h)
     assert f"(h = 1 ms, 200 Hz, `g` = {g:.3f})" in sensing

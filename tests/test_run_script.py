@@ -46,9 +46,10 @@ def _commands(run_script: Path, *args: str) -> list[str]:
     return completed.stdout.splitlines()
 
 
-def test_run_study_runs_the_three_studies_in_turn(run_script):
+def test_run_study_runs_the_four_studies_in_turn(run_script):
     assert _commands(run_script) == [
-        "python studies/control_study.py", "python studies/gait_study.py", "python studies/robustness_study.py"]
+        "python studies/control_study.py", "python studies/gait_study.py", "python studies/robustness_study.py",
+        "python studies/sensing_study.py"]
 
 
 def test_quick_runs_only_the_control_smoke_test(run_script):
@@ -58,7 +59,7 @@ def test_quick_runs_only_the_control_smoke_test(run_script):
 def test_render_only_reaches_every_study(run_script):
     assert _commands(run_script, "--render-only") == [
         "python studies/control_study.py --render-only", "python studies/gait_study.py --render-only",
-        "python studies/robustness_study.py --render-only"]
+        "python studies/robustness_study.py --render-only", "python studies/sensing_study.py --render-only"]
 
 
 def test_a_named_study_gets_every_option(run_script):
@@ -77,9 +78,9 @@ def test_help_says_which_study_takes_which_option(run_script):
     assert completed.returncode == 0, completed.stderr
     text = completed.stdout
     assert "only the control study's smoke test" in text and "--dry-run" in text
-    for study in ("control", "gait", "robustness"):
+    for study in ("control", "gait", "robustness", "sensing"):
         assert f"== ./run study {study} --help" in text
-    assert text.count("--render-only") >= 4  # the usage and each study's own options
+    assert text.count("--render-only") >= 5  # the usage and each study's own options
 
 
 @pytest.mark.parametrize("study", ["gait", "robustness"])
