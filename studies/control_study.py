@@ -46,6 +46,7 @@ from control_plan import CASES, DATA_FILE, FULL_DURATION, FULL_WINDOW, QUICK_DUR
 from control_render import mm, render
 
 import pus6
+from pus6.results.file_record import json_ready
 from pus6.results.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.sim.simulation import SimulationResult
@@ -168,17 +169,6 @@ def environment() -> dict[str, str]:
     }
 
 
-def _json_ready(value: Any) -> Any:
-    """NaN and infinite floats as None (strict JSON)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="./run study control",
@@ -256,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         **versions,
     }
     data = {"meta": meta, "runs": runs}
-    data_path.write_text(json.dumps(_json_ready(data), indent=1, allow_nan=False) + "\n")
+    data_path.write_text(json.dumps(json_ready(data), indent=1, allow_nan=False) + "\n")
     log(f"wrote {data_path}")
     render(folder, data, log)
     log(f"control study finished: {len(runs)} runs in {wall / 60:.1f} min ({wall:.0f} s)")

@@ -11,7 +11,7 @@ import pytest
 from pus6 import InputError
 from pus6.cli import main
 from pus6.results import RESULT_FILES
-from pus6.results.folders import new_default_folder, prepare_folder
+from pus6.results.folders import exclusive_folder, new_default_folder
 
 RUN = ["run", "paper-case2", "--controller", "computed-torque", "--duration", "0.02"]
 
@@ -45,8 +45,9 @@ def test_an_unwritable_folder_is_refused(tmp_path, monkeypatch):
 
     # The probe file is the check (root passes os.access on any folder); deny it as a read-only disc would.
     monkeypatch.setattr("pus6.results.folders.tempfile.TemporaryFile", denied)
-    with pytest.raises(InputError, match=r"output folder .* is not writable: permission denied"):
-        prepare_folder(tmp_path, RESULT_FILES)
+    with (pytest.raises(InputError, match=r"output folder .* is not writable: permission denied"),
+          exclusive_folder(tmp_path, RESULT_FILES, "pus6 run")):
+        pass
 
 
 def test_inverse_dynamics_checks_its_folder_before_computing(tmp_path, capsys):
@@ -91,8 +92,9 @@ def test_inverse_dynamics_refuses_its_own_old_results_and_overwrite_replaces_the
 
 def test_an_empty_or_foreign_folder_is_accepted(tmp_path):
     (tmp_path / "notes.txt").write_text("")
-    folder, created = prepare_folder(tmp_path, RESULT_FILES)
-    assert folder == tmp_path and not created
+    with exclusive_folder(tmp_path, RESULT_FILES, "pus6 run") as folder:
+        assert folder == tmp_path
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # not created here: kept, lock gone
 
 
 # ---------------------------------------------------------------------------- default names

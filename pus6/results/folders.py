@@ -1,7 +1,7 @@
 """Output folders of the ``pus6`` commands: checked before the work, never overwritten silently.
 
-:func:`prepare_folder` is called before a long computation with the folder the user named
-(``--out``): it refuses a path that is a file or a folder that cannot be created or written,
+:func:`exclusive_folder` holds the folder the user named (``--out``) for a command, from before
+its long computation to its end: it refuses a path that is a file or a folder that cannot be created or written,
 and a folder that already holds files of the same command unless ``overwrite`` is given, in
 which case it deletes those files first (so that no stale figure survives beside new
 results). :func:`new_default_folder` creates a fresh, unique folder for a run without
@@ -10,9 +10,8 @@ folder.
 
 "Files of the command" are the names matching the command's glob patterns (for ``pus6 run``
 :data:`pus6.results.RESULT_FILES`); files of other names in the folder (and its lock file
-``.pus6.lock``) are left alone. :func:`exclusive_folder` does what :func:`prepare_folder` does
-while holding the folder's lock (:mod:`pus6.results.folder_lock`) for the whole command, taken
-before anything is deleted. :func:`replace_atomically` writes one file complete or not at all,
+``.pus6.lock``) are left alone. The folder's lock (:mod:`pus6.results.folder_lock`) is taken
+before anything is deleted and held for the whole command. :func:`replace_atomically` writes one file complete or not at all,
 and names the file and the free space of its file system when writing fails.
 """
 
@@ -29,7 +28,7 @@ from pathlib import Path
 from ..errors import InputError, OutputWriteError
 from .folder_lock import locked_folder
 
-__all__ = ["prepare_folder", "exclusive_folder", "new_default_folder", "matching_files", "remove_if_empty",
+__all__ = ["exclusive_folder", "new_default_folder", "matching_files", "remove_if_empty",
            "replace_atomically", "write_failure"]
 
 
@@ -94,43 +93,11 @@ def _check_writable(folder: Path) -> None:
         raise InputError(f"output folder {folder} is not writable: {_reason(exc)}") from None
 
 
-def prepare_folder(folder: str | Path, patterns: Sequence[str], overwrite: bool = False) -> tuple[Path, bool]:
-    """Check (and create) an output folder before writing results into it.
-
-    Parameters
-    ----------
-    folder : str or pathlib.Path
-        The folder the user named.
-    patterns : sequence of str
-        Glob patterns of the files the command writes (e.g. ``"*.png"``).
-    overwrite : bool
-        Delete the matching files already in the folder instead of refusing it.
-
-    Returns
-    -------
-    folder : pathlib.Path
-        The folder, which now exists and is writable.
-    created : bool
-        Whether this call created it (see :func:`remove_if_empty`).
-
-    Raises
-    ------
-    InputError
-        If ``folder`` is an existing file, cannot be created or written, or already holds
-        matching files and ``overwrite`` is False.
-    """
-    folder = Path(folder)
-    created = _create(folder)
-    _check_writable(folder)
-    _clear(folder, patterns, overwrite)
-    return folder, created
-
-
 @contextlib.contextmanager
 def exclusive_folder(
     folder: str | Path, patterns: Sequence[str], command: str, overwrite: bool = False, created: bool = False
 ) -> Iterator[Path]:
-    """:func:`prepare_folder` under the folder's lock, held for the ``with`` block.
+    """Check (and create) an output folder and hold its lock for the ``with`` block.
 
     The folder is created and checked, then locked (:func:`pus6.results.folder_lock.locked_folder`),
     and only then are its old results refused or deleted: a second command into a folder being
@@ -158,7 +125,8 @@ def exclusive_folder(
     Raises
     ------
     InputError
-        As :func:`prepare_folder`, or if another process holds the folder.
+        If ``folder`` is an existing file, cannot be created or written, already holds matching
+        files and ``overwrite`` is False, or another process holds it.
     """
     folder = Path(folder)
     created = _create(folder) or created
