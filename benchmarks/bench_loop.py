@@ -316,11 +316,12 @@ def _drive_share(scenario, result, per_sample_s: float, repeats: int = 200) -> s
     sig = {name: np.ascontiguousarray(values[k]) for name, values in result.signals.items()}
     target = np.ascontiguousarray(actuation.saturate(sig["tau"]))
     args = (sig["x"], sig["x_dot"], sig["actuator_work"], sig["friction_loss"], target, target, sig["wrench"],
-            scenario.step, actuation.substeps(plant, scenario.step), actuation.kernel_arguments(),
+            scenario.step, actuation.substeps(plant, scenario.step, sig["x"]), actuation.kernel_arguments(),
             (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale)
     _repeat_drives(1, *args)
     best = min(timed(_repeat_drives, repeats, *args)[1] for _ in range(3)) / repeats
-    return (f"the drives' RK4 interval ({args[8]} substeps, {4 * args[8]} dynamics evaluations): {1e6 * best:.1f} us,"
+    return (f"the drives' RK4 interval ({args[8]} substeps at that sample's pose, {4 * args[8]} dynamics evaluations):"
+            f" {1e6 * best:.1f} us,"
             f" {100 * best / per_sample_s:.0f} % of the compiled sample")
 
 

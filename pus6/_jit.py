@@ -7,22 +7,83 @@ code as ordinary Python (for debugging or coverage); results are identical, only
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numba
 
+
+def digest_of(root: Path) -> str:
+    """The first 16 hex digits of the SHA-256 of every ``.py`` file under ``root`` (relative paths
+    and contents)."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+@functools.cache
+def source_digest() -> str:
+    """:func:`digest_of` this package: the version of the sources the compiled kernels are made from."""
+    return digest_of(Path(__file__).resolve().parent)
+
+
+def cache_dir() -> str:
+    """Where pus6's compiled kernels are cached: ``$NUMBA_CACHE_DIR`` (default
+    ``$XDG_CACHE_HOME/pus6-numba``, ``~/.cache/pus6-numba``) / ``pus6-<source digest>``.
+
+    numba checks a cached function against its own source file only, so a kernel edited in
+    another file would leave its callers' caches stale (the compiled loop running the old
+    kernel). One directory per version of the sources makes every change start a fresh cache.
+    """
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "pus6-numba"
+    )
+    return os.path.join(base, f"pus6-{source_digest()}")
+
+
+@contextlib.contextmanager
+def _pus6_cache() -> Iterator[None]:
+    """numba's cache directory set to :func:`cache_dir` while pus6 creates a dispatcher (numba
+    chooses a function's cache location then), and put back afterwards: other numba code in the
+    process keeps its own. Where that directory cannot be written numba falls back to its
+    default location next to the sources."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = cache_dir()
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = saved
+
+
+def _jit(**options) -> Callable:
+    """``numba.njit(**options)`` as a decorator whose dispatchers cache in :func:`cache_dir`."""
+    decorate = numba.njit(**options)
+
+    def apply(function: Callable) -> Callable:
+        with _pus6_cache():
+            return decorate(function)
+
+    return apply
+
+
 #: Decorator for compiled kernels. ``error_model="numpy"``: a division by zero gives inf or NaN
-#: (IEEE arithmetic, as in the C code generated from the same kernels) instead of raising. ``cache=True`` stores machine code next to the sources
-#: (or in ``NUMBA_CACHE_DIR``) so that only the first process pays the compile time.
-njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: (IEEE arithmetic, as in the C code generated from the same kernels) instead of raising. ``cache=True`` stores
+#: machine code in :func:`cache_dir` so that only the first process of a version of the sources pays the compile time.
+njit = _jit(cache=True, nogil=True, error_model="numpy")
 
 #: Decorator for glue code that compiled callers inline at numba's level (the compiled loop's
 #: stages, :mod:`pus6.sim.compiled`): not compiled on its own, so that LLVM optimises the kernels
 #: it calls once, in its caller, rather than once more at every level of calls (first-run compile time).
-njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+njit_inline = _jit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 #: Decorator for batch kernels that loop over many states with ``numba.prange``.
-njit_parallel = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+njit_parallel = _jit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 prange = numba.prange
 
@@ -33,4 +94,5 @@ def first_class(function, signature):
     ``signature`` (a numba signature): a value that compiled code takes as an argument and calls
     (numba's first-class functions), so one compiled caller serves every function of that
     signature. Compiled once per process (and cached on disk)."""
-    return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(getattr(function, "py_func", function))
+    with _pus6_cache():
+        return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(getattr(function, "py_func", function))

@@ -107,7 +107,7 @@ def simulate(group: str, case: str, variant: str, actuation: dict[str, Any] | No
         "duration_s": duration,
         "step_s": run.step,
         "controller": run.controller_kind,
-        "substeps": None if run.actuation is None else run.actuation.substeps(run.plant(), run.step),
+        "substeps": None if run.actuation is None else run.actuation.substeps(run.plant(), run.step, result.signals["x"][0]),
         "wall_time_s": wall,
         **{key: m.get(key) for key in METRICS},  # the drives' metrics are absent without drives
         "time_of_max_position_error_s": float(result.time[position.argmax()]),

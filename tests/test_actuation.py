@@ -19,7 +19,7 @@ from pus6.errors import (
     UnreachablePoseError,
 )
 from pus6.hardware import Actuation
-from pus6.hardware.actuation import ACTUATION_SIGNALS, DriveState, EndStopError, advance
+from pus6.hardware.actuation import ACTUATION_SIGNALS, Drives, DriveState, EndStopError, advance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.model.dynamics import rk4_substeps
 from pus6.model.mechanism import Mechanism
@@ -109,6 +109,47 @@ def test_substeps_resolve_the_fastest_drive_term():
     act = Actuation(coulomb_friction=8.0, friction_velocity=1e-3)
     tau = plant.params.slider_mass * 1e-3 / 8.0
     assert act.substeps(plant, 1e-3) == math.ceil(1e-3 / tau)
+
+
+def _lightest_slider_inertia(plant, x):
+    """The smallest eigenvalue of the slider-space mass matrix J^-T M J^-1 at x (kg), from the public methods."""
+    j_inv = np.linalg.inv(plant.jacobian(x))
+    return float(np.linalg.eigvalsh(j_inv.T @ plant.mass_matrix(x) @ j_inv)[0])
+
+
+@pytest.mark.parametrize("payload", [0.0, 10.0])
+def test_substeps_at_a_pose_resolve_the_friction_on_its_slider_space_mass(payload):
+    plant = load_scenario("gait-td-7y").plant() if payload else Mechanism.paper()  # gait-td-7y: 10 kg on the platform
+    act = Actuation(coulomb_friction=8.0, viscous_friction=30.0, friction_velocity=1e-3)
+    pose = HOME + np.array([0.01, -0.02, 0.005, 0.05, -0.03, 0.1])
+    mass = _lightest_slider_inertia(plant, pose)
+    assert mass > plant.params.slider_mass  # the platform and the legs add to the slider's own inertia
+    assert act.substeps(plant, 1e-3, pose) == math.ceil(1e-3 / (mass * 1e-3 / 8.0) - 1e-9)
+    assert act.substeps(plant, 1e-3, pose) < act.substeps(plant, 1e-3)  # the slider-mass bound is the worst case
+
+
+def test_substeps_by_the_pose_keep_the_interval_fourth_order_accurate():
+    """The count a sample takes by its pose (3 with a 10-kg payload) against 16 times as many substeps."""
+    plant = load_scenario("gait-td-7y").plant()  # 10 kg on the platform
+    act = Actuation(force_limit=300.0, current_loop_bandwidth=500.0, coulomb_friction=8.0, viscous_friction=30.0)
+    x_dot = np.array([0.02, -0.05, 0.01, 0.3, -0.2, 0.4])  # m/s, rad/s: every slider moving
+    hold = plant.inverse_dynamics(HOME, x_dot, np.zeros(6))
+    drive = DriveState.start(act, hold)
+    n = act.substeps(plant, 1e-3, HOME)
+    auto = advance(plant, act, HOME, x_dot, drive, hold * 1.2, np.zeros(6), 1e-3, 0)
+    fixed = advance(plant, act, HOME, x_dot, drive, hold * 1.2, np.zeros(6), 1e-3, n)
+    fine = advance(plant, act, HOME, x_dot, drive, hold * 1.2, np.zeros(6), 1e-3, 16 * n)
+    np.testing.assert_array_equal(auto[0], fixed[0])  # 0 asks for exactly the pose's count
+    assert n < act.substeps(plant, 1e-3)
+    # over one 1-ms sample: under 1 % of a 1-um encoder count (measured 0.5 nm) and 1 % of v_s (measured 0.24 um/s)
+    assert np.abs(auto[0] - fine[0]).max() < 1e-8  # m, rad
+    assert np.abs(auto[1] - fine[1]).max() < 1e-5  # m/s, rad/s
+    assert np.abs(auto[0] - fine[0]).max() > 1e-13  # a real difference: 16 x the substeps is a second computation
+
+
+def test_drives_refuse_a_substep_count_below_one():
+    with pytest.raises(ParameterError, match=r"substeps must be an integer >= 1 .* got 0"):
+        Drives(Mechanism.paper(), Actuation(), 1e-3, substeps=0)
 
 
 def _python_advance(plant, act, x, x_dot, start, target, wrench, h, substeps):

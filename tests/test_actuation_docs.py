@@ -113,12 +113,25 @@ def test_the_substep_rule_quoted_is_the_codes():
     assert f"well inside RK4's stability interval of {-edge:.2f})" in PAGE
     n = EXAMPLE.substeps(plant, 1e-3)
     assert mass * v_s / f_c < min(mass / EXAMPLE.speed_limit_gain, mass / EXAMPLE.viscous_friction.max())
-    assert (f"With the example values this is {n} substeps per 1-ms sample ({sci(mass * v_s / f_c)} s from "
-            f"`m_b v_s / F_c` = {mass:g} kg · {1e3 * v_s:g} mm/s / {f_c:g} N)") in PAGE
+    assert (f"With the example values this is {n} substeps per 1-ms sample on that bound ({sci(mass * v_s / f_c)} s "
+            f"from `m_b v_s / F_c` = {mass:g} kg · {1e3 * v_s:g} mm/s / {f_c:g} N)") in PAGE
+    # at a pose: the smallest eigenvalue of J^-T M J^-1, from the public methods
+    home = np.array(plant.params.home_pose)
+    gait = load_scenario("gait-td-7y")
+    start = gait.trajectory().evaluate(0.0).x
+    quoted = []
+    for mech, pose in ((plant, home), (gait.plant(), start)):
+        j_inv = np.linalg.inv(mech.jacobian(pose))
+        lightest = np.linalg.eigvalsh(j_inv.T @ mech.mass_matrix(pose) @ j_inv)[0]
+        assert EXAMPLE.substeps(mech, 1e-3, pose) == rk4_substeps(1e-3, lightest * v_s / f_c)
+        quoted.append((EXAMPLE.substeps(mech, 1e-3, pose), lightest))
+    (n_home, m_home), (n_gait, m_gait) = quoted
+    assert (f"{n_home} at the paper mechanism's home pose (`λ_min` = {m_home:.2f} kg) and {n_gait} at the start of "
+            f"`gait-td-7y` ({m_gait:.2f} kg with its {gait.plant().params.payload_mass:g}-kg payload)") in PAGE
     without = dataclasses.replace(EXAMPLE, coulomb_friction=0.0).substeps(plant, 1e-3)
     assert rk4_substeps(1e-3) == 1
-    assert (f"Cost: {n} substeps per sample with the example friction ({without} without the Coulomb term), "
-            "against one under ideal actuators.") in PAGE
+    assert (f"Cost: {n} substeps per sample with the example friction on the slider-mass bound ({without} without the "
+            "Coulomb term), against one under ideal actuators;") in PAGE
 
 
 @pytest.fixture(scope="module")

@@ -20,8 +20,8 @@ slider end stops ``stroke_min``, ``stroke_max`` are checked after every substep:
 stops the run (:class:`EndStopError`).
 
 Between samples the integrator uses substeps of at most :data:`pus6.model.dynamics.MAX_RK4_STEP` and at most
-the fastest time constant of the friction and speed-limiter terms on the lightest body a drive
-moves, the slider itself (:meth:`Actuation.substeps`).
+the fastest time constant of the friction and speed-limiter terms on the lightest inertia a drive
+moves at the sample's pose (:meth:`Actuation.substeps`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from ..control._validation import positive_scalar
 from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
 from ..model.dynamics import MAX_RK4_STEP, rk4_substeps
 from ..model.mechanism import Mechanism
-from ..validation import format_values
+from ..validation import check_vector, format_values
 from . import actuation_kernels as _kernels
 
 __all__ = [
@@ -160,20 +160,21 @@ class Actuation:
         """Whether any actuator has a finite speed limit."""
         return bool(np.isfinite(self.speed_limit).any())
 
-    def substeps(self, plant: Mechanism, h: float) -> int:
+    def substeps(self, plant: Mechanism, h: float, x: ArrayLike | None = None) -> int:
         """RK4 substeps per sample period ``h`` (s): each at most :data:`pus6.model.dynamics.MAX_RK4_STEP`
-        (as for ideal actuators) and at most the shortest time constant ``m_b v_s / F_c``, ``m_b / b``, ``m_b / K_v`` of the friction
-        and speed-limiter terms, with ``m_b`` the slider mass (the lightest body a drive moves:
-        every slider-space mass matrix is at least ``m_b I``)."""
-        mass = plant.params.slider_mass
-        dt = MAX_RK4_STEP
-        if self.coulomb_friction.max() > 0:
-            dt = min(dt, mass * self.friction_velocity / float(self.coulomb_friction.max()))
-        if self.viscous_friction.max() > 0:
-            dt = min(dt, mass / float(self.viscous_friction.max()))
-        if self.has_speed_limit:
-            dt = min(dt, mass / self.speed_limit_gain)
-        return rk4_substeps(h, dt)
+        (as for ideal actuators) and at most the shortest time constant ``m v_s / F_c``, ``m / b``,
+        ``m / K_v`` of the friction and speed-limiter terms on the lightest inertia ``m`` a drive moves
+        (:func:`~pus6.hardware.actuation_kernels.shortest_time_constant`). At a pose ``x`` (m, rad),
+        ``m`` is the smallest eigenvalue of the plant's slider-space mass matrix there, what a run
+        takes at every sample (:func:`~pus6.hardware.actuation_kernels.slider_space_mass`); without one,
+        the slider mass ``m_b``, the bound for every pose and payload (every slider-space mass matrix
+        is at least ``m_b I``)."""
+        if x is None:
+            mass = plant.params.slider_mass
+        else:
+            kernel = plant.kernel_data()
+            mass = _kernels.slider_space_mass(check_vector("x", x), kernel.packed, kernel.exact, kernel.scale)
+        return rk4_substeps(h, _kernels.shortest_time_constant(float(mass), self.kernel_arguments(), MAX_RK4_STEP))
 
     # ------------------------------------------------------------------ force chain
     def saturate(self, command: np.ndarray) -> np.ndarray:
@@ -301,7 +302,8 @@ def advance(
     duration : float
         The sample period (s).
     substeps : int
-        RK4 steps (see :meth:`Actuation.substeps`).
+        RK4 steps (see :meth:`Actuation.substeps`); :data:`~pus6.hardware.actuation_kernels.AUTO_SUBSTEPS`
+        (0): as many as the pose at the sample needs.
 
     Returns
     -------
@@ -319,13 +321,13 @@ def advance(
     """
     target = _array(actuation.saturate(np.asarray(command, dtype=float)))
     kernel = plant.kernel_data()
-    x_end, x_dot_end, work, loss, status, done = _kernels.advance(
+    x_end, x_dot_end, work, loss, status, elapsed = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
         int(substeps), actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max),
         kernel.packed, kernel.exact, kernel.scale,
     )
     if status == _kernels.STATUS_END_STOP:
-        when = f" {done * duration / substeps * 1e3:.4g} ms after the sample"
+        when = f" {elapsed * 1e3:.4g} ms after the sample"
         actuation.check_stroke(x_end, plant.inverse_kinematics(x_end), when)
     if status == _kernels.STATUS_POSE:
         plant.jacobian(x_end)  # raises for an unreachable or singular pose, naming it
@@ -353,7 +355,8 @@ class Drives:
     h : float
         Sample period (s).
     substeps : int, optional
-        RK4 steps per sample; default :meth:`Actuation.substeps`.
+        RK4 steps per sample, >= 1; default (None): at every sample, as many as its pose needs
+        (:meth:`Actuation.substeps` at that pose).
     """
 
     def __init__(self, plant: Mechanism, actuation: Actuation, h: float, substeps: int | None = None) -> None:
@@ -361,7 +364,9 @@ class Drives:
             raise ParameterError(f"actuation must be a pus6.hardware.Actuation, got {type(actuation).__name__}")
         self.plant = plant
         self.actuation = actuation
-        self.substeps = actuation.substeps(plant, h) if substeps is None else int(substeps)
+        if substeps is not None and not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+            raise ParameterError(f"substeps must be an integer >= 1 (or None: by the pose), got {substeps!r}")
+        self.substeps = _kernels.AUTO_SUBSTEPS if substeps is None else int(substeps)
         self.state: DriveState | None = None
 
     def at_sample(

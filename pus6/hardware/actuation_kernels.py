@@ -7,6 +7,8 @@ the force chain lives here once. Per actuator (arrays of 6):
 * :func:`drive_force`: the speed limiter and the peak force on the lagged force;
 * :func:`friction`: the regularised Coulomb plus viscous rail friction;
 * :func:`at_end_stop`: whether a slider is at or beyond an end stop;
+* :func:`slider_space_mass`, :func:`shortest_time_constant`, :func:`pose_substeps`: how many RK4
+  substeps a sample needs at the pose it starts from (docs/actuation.md, *Substeps*);
 * :func:`advance`: RK4 substeps of ``(x, x_dot)`` and of the two energy integrals under the
   drives, with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
   :func:`pus6.model.dynamics.forward_dynamics`).
@@ -23,11 +25,18 @@ from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
 from ..model.small_linalg import matvec
 
-__all__ = ["lagged", "drive_force", "friction", "at_end_stop", "advance", "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP"]
+__all__ = [
+    "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "shortest_time_constant", "pose_substeps",
+    "advance", "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
+]
 
 #: :func:`advance` outcomes: completed, a stage met an unreachable or singular pose, a slider
 #: reached an end stop.
 STATUS_OK, STATUS_POSE, STATUS_END_STOP = 0, 1, 2
+#: The ``substeps`` of :func:`advance` that asks for :func:`pose_substeps` at the sample's pose.
+AUTO_SUBSTEPS = 0
+#: Index of the slider mass ``m_b`` (kg) in the packed parameters (:func:`pus6.model.kinematics.pack_parameters`).
+_SLIDER_MASS = _kin._LAYOUT["slider_mass"][0]
 
 
 @njit
@@ -91,6 +100,49 @@ def at_end_stop(d, stroke) -> bool:
 
 
 @njit
+def slider_space_mass(x, packed, exact, scale):
+    """The smallest eigenvalue (kg) of the plant's slider-space mass matrix ``J^-T M J^-1`` at the pose
+    ``x`` (m, rad): the lightest inertia a drive moves there. Never below the slider mass ``m_b``
+    (the slider's own kinetic energy is part of the total); ``m_b`` where the pose is singular."""
+    floor = packed[_SLIDER_MASS]
+    M, _, _, J, _, _ = _dyn.dynamics_terms(x, np.zeros(6), packed, exact)
+    if not (np.isfinite(M).all() and np.isfinite(J).all()):
+        return floor
+    try:
+        J_inv = np.linalg.inv(J)
+    except Exception:  # noqa: BLE001 - numba raises a generic error for a singular J
+        return floor
+    slider_space = scale[0] * (J_inv.T @ M @ J_inv)
+    lightest = np.linalg.eigvalsh(0.5 * (slider_space + slider_space.T))[0]
+    return lightest if lightest > floor else floor  # noqa: FURB136 - a NaN eigenvalue gives the floor
+
+
+@njit
+def shortest_time_constant(mass, drive, max_step):
+    """The longest RK4 substep (s) for a body of ``mass`` (kg) under the drives: at most ``max_step``
+    (s) and at most the time constants ``m v_s / F_c``, ``m / b`` and ``m / K_v`` of the friction
+    (near zero speed a damper ``F_c / v_s``), the viscous term and the speed limiter (where any
+    actuator has a speed limit). ``drive`` as in :func:`advance`."""
+    _, _, speed_limit, gain, coulomb, viscous, velocity_scale = drive
+    step = max_step
+    if coulomb.max() > 0.0:
+        step = min(step, mass * velocity_scale / coulomb.max())
+    if viscous.max() > 0.0:
+        step = min(step, mass / viscous.max())
+    if np.isfinite(speed_limit).any():
+        step = min(step, mass / gain)
+    return step
+
+
+@njit
+def pose_substeps(x, duration, drive, packed, exact, scale):
+    """RK4 substeps of a sample period ``duration`` (s) that starts at the pose ``x``: each at most
+    :func:`shortest_time_constant` of :func:`slider_space_mass` there (and of 1 ms)."""
+    mass = slider_space_mass(x, packed, exact, scale)
+    return _dyn.substep_count(duration, shortest_time_constant(mass, drive, _dyn.MAX_RK4_STEP))
+
+
+@njit
 def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, drive, stroke, packed, exact, scale):
     """RK4 over one sample of the plant under the drives.
 
@@ -107,7 +159,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     duration : float
         The sample period (s).
     substeps : int
-        RK4 steps.
+        RK4 steps; :data:`AUTO_SUBSTEPS` (0): :func:`pose_substeps` at ``x``.
     drive : tuple
         ``(T, force_limit, speed_limit, K_v, F_c, b, v_s)`` (s, N, m/s, N s/m, N, N s/m, m/s).
     stroke : tuple of float
@@ -122,9 +174,12 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     status : int
         :data:`STATUS_OK`, :data:`STATUS_POSE` (``x`` is then the stage pose that failed) or
         :data:`STATUS_END_STOP` (``x`` is the pose at or beyond the end stop).
-    substep : int
-        Substeps completed (the one that reached the end stop included).
+    elapsed : float
+        Time (s) from the sample to the end of the last completed substep (the one that reached
+        the end stop included).
     """
+    if substeps == AUTO_SUBSTEPS:
+        substeps = pose_substeps(x, duration, drive, packed, exact, scale)
     dt = duration / substeps
     for n in range(substeps):
         t0 = n * dt
@@ -140,11 +195,11 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
         if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
             for stage in (x, x2, x3, x4):
                 if not np.isfinite(_kin.slider_positions(stage, packed)).all():
-                    return stage.copy(), x_dot, work, loss, STATUS_POSE, n
-            return x, x_dot, work, loss, STATUS_POSE, n
+                    return stage.copy(), x_dot, work, loss, STATUS_POSE, n * dt
+            return x, x_dot, work, loss, STATUS_POSE, n * dt
         work = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
         loss = loss + dt / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4)
         x, x_dot = x_next, v_next
         if at_end_stop(_kin.slider_positions(x, packed), stroke):
-            return x, x_dot, work, loss, STATUS_END_STOP, n + 1
-    return x, x_dot, work, loss, STATUS_OK, substeps
+            return x, x_dot, work, loss, STATUS_END_STOP, (n + 1) * dt
+    return x, x_dot, work, loss, STATUS_OK, duration

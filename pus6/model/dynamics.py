@@ -80,6 +80,7 @@ __all__ = [
     "MAX_RK4_STEP",
     "MAX_SUBSTEPS",
     "rk4_substeps",
+    "substep_count",
     "rk4_step",
     "rk4_step_from",
     "integrate_held",
@@ -124,11 +125,18 @@ def rk4_substeps(step: float, max_step: float = MAX_RK4_STEP) -> int:
     """
     if not (math.isfinite(step) and step > 0.0 and math.isfinite(max_step) and max_step > 0.0):
         raise ValueError(f"a step of {step!r} s with RK4 steps of at most {max_step!r} s: both must be positive and finite")
-    ratio = step / max_step - 1e-9
-    if ratio > MAX_SUBSTEPS:
-        raise ValueError(f"a step of {step:g} s needs {math.ceil(ratio):g} RK4 steps of at most {max_step:g} s; "
-                         f"at most {MAX_SUBSTEPS} are allowed in one step")
-    return max(1, math.ceil(ratio))
+    if step / max_step - 1e-9 > MAX_SUBSTEPS:
+        raise ValueError(f"a step of {step:g} s needs {math.ceil(step / max_step - 1e-9):g} RK4 steps of at most "
+                         f"{max_step:g} s; at most {MAX_SUBSTEPS} are allowed in one step")
+    return substep_count(step, max_step)
+
+
+@njit
+def substep_count(step, max_step):
+    """:func:`rk4_substeps` without its checks (``step``, ``max_step`` positive and finite, s): the
+    fewest steps of at most ``max_step`` that make up ``step`` (a step within 1e-9 of a whole
+    number of ``max_step`` counts as that number); at least 1."""
+    return max(1, math.ceil(step / max_step - 1e-9))
 
 
 _G = _LAYOUT["gravity"][0]
