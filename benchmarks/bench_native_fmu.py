@@ -19,14 +19,22 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    the FMU, timed as the fastest of ten runs stopped after one step, is subtracted and shown as
    setup.
 
+4. **compiler flags** – the three native FMUs recompiled from their own ``sources/`` with each of
+   :data:`FLAG_SETS` (the portable default of ``fmu_src/native/build.py`` first) and the C master
+   compiled with the same flags: µs per 1-ms step and real-time factor in the C master and in
+   pus6's fmpy master (rounds that run every flag set once, the fastest of each), and whether every recorded signal is bit for bit that of the default flags
+   (``-ffp-contract=fast`` lets gcc fuse multiply-adds under ``-march=native``: it shows what that
+   does to the bits).
+
 Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
 the load average at the start and the end: on a shared machine the wall-clock factors are
 pessimistic (the CPU-time ones are what the same run gets on a quiet machine, roughly).
 
-Targets of the native-FMU issue (item 8), printed with PASS/MISS at the end: >= 30x real time
-and >= 10x the pythonfmu FMUs in pus6's master; >= 100x real time in a C host. Run with
+Targets of the native-FMU issue (item 8), printed with PASS/MISS: >= 30x real time and >= 10x the
+pythonfmu FMUs in pus6's master; >= 100x real time in a C host; and of issue 26 (item 2), per flag
+set: the C master >= 200x real time (<= 5 µs per 1-ms step), pus6's fmpy master >= 60x. Run with
 ``./run bench`` or ``python benchmarks/bench_native_fmu.py [--duration 10] [--fmu-dir DIR]
-[--python-fmu-dir DIR] [--no-python]``.
+[--python-fmu-dir DIR] [--no-python] [--flags-only]``.
 """
 
 from __future__ import annotations
@@ -39,8 +47,9 @@ import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +62,7 @@ sys.path.insert(0, str(HERE))  # c_loop_master.py
 from c_loop_master import build_c_loop_master, run_c_loop  # noqa: E402
 
 import build_fmu  # noqa: E402
+from fmu_src.native.build import LINUX64_OPTIMISATION, compile_linux64  # noqa: E402
 from pus6 import Mechanism  # noqa: E402
 from pus6.fmi import FMU_FILES, FmuInstance, cosimulate, fmu_parameters  # noqa: E402
 from pus6.scenario import load_scenario  # noqa: E402
@@ -68,6 +78,13 @@ FMUSIM_DURATION = 3.0
 REPEATS = 3
 #: fmusim runs per setting (wall and CPU time summed over them).
 FMUSIM_REPEATS = 10
+#: Compiler flags of part 4, the portable default first (it is what every other part measures).
+FLAG_SETS = (LINUX64_OPTIMISATION, ("-O2",), ("-O3",), ("-O3", "-march=native"),
+             ("-O3", "-march=native", "-ffp-contract=fast"))
+#: Rounds of part 4 (each runs every flag set once in both masters).
+FLAG_ROUNDS = 5
+#: Targets of issue 26, item 2: the C master's real-time factor and µs per 1-ms step, the fmpy master's factor.
+C_MASTER_FACTOR, C_MASTER_US, FMPY_MASTER_FACTOR = 200.0, 5.0, 60.0
 
 
 def native_fmus(folder: Path | None, scratch: Path) -> Path:
@@ -142,6 +159,7 @@ class Run:
     wall: float
     cpu: float
     setup: float = 0.0
+    signals: dict[str, np.ndarray] | None = field(default=None, repr=False)  # what the run recorded
 
     @property
     def factor(self) -> float:
@@ -175,7 +193,7 @@ def _master_run(scenario, label: str, folder: Path, extra: dict | None, duration
                         progress=lambda _: marks.append((time.perf_counter(), time.process_time())) if not marks else None)
     end, cpu_end = time.perf_counter(), time.process_time()
     assert result.stable, (label, result.failure)
-    return Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start)
+    return Run(label, duration - H, end - marks[0][0], cpu_end - marks[0][1], marks[0][0] - start, result.signals)
 
 
 def _in_process_run(scenario, duration: float) -> Run:
@@ -194,16 +212,94 @@ def _best(measure: Callable[[], Run]) -> Run:
 def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
     """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step 0.25 ms."""
     exe = build_c_loop_master(scratch)
-    scenario = load_scenario("paper-case1")
-
-    def run(label: str, extra: dict | None) -> Run:
-        result = run_c_loop(exe, native, scenario, duration, H, parameters=extra)
-        assert not result.failure, (label, result.failure)
-        return Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds)
-
-    return [_best(lambda: run(label, extra)) for label, extra in
+    return [_best(lambda: _c_master_run(exe, native, label, extra, duration)) for label, extra in
             (("C master, native FMUs", None),
              ("C master, native FMUs, plant max_step 0.25 ms", {"plant": {"max_step": FINE_STEP}}))]
+
+
+def _c_master_run(exe: Path, folder: Path, label: str, extra: dict | None, duration: float) -> Run:
+    """One run of paper-case1 in the C master ``exe`` over the native FMUs in ``folder``."""
+    result = run_c_loop(exe, folder, load_scenario("paper-case1"), duration, H, parameters=extra)
+    assert not result.failure, (label, result.failure)
+    return Run(label, duration, result.loop_seconds, result.cpu_seconds, result.setup_seconds, result.signals)
+
+
+def recompiled(native: Path, optimisation: tuple[str, ...], out: Path) -> Path:
+    """Copies of the native FMUs of ``native`` in ``out`` whose linux64 binary is compiled from the FMU's own
+    ``sources/`` with ``optimisation`` instead of the default flags (the rest of each archive unchanged)."""
+    out.mkdir(parents=True)
+    for file in FMU_FILES.values():
+        work = Path(tempfile.mkdtemp(prefix="pus6_flags_", dir=out))
+        with zipfile.ZipFile(native / file) as archive:
+            archive.extractall(work)
+            names = archive.namelist()
+        sources = work / "sources"
+        compile_linux64(sources, sorted(p.name for p in sources.glob("*.c")),
+                        work / "binaries" / "linux64" / f"{Path(file).stem}.so", optimisation)
+        with zipfile.ZipFile(out / file, "w", zipfile.ZIP_DEFLATED) as archive:
+            for name in names:
+                archive.write(work / name, name)
+        shutil.rmtree(work)
+    return out
+
+
+@dataclass
+class FlagRow:
+    """Part 4, one flag set: the C master's and the fmpy master's best run, and whether both recorded the
+    default flags' signals bit for bit."""
+
+    flags: tuple[str, ...]
+    c_master: Run
+    fmpy_master: Run
+    same_bits: bool
+
+
+def compiler_flags(native: Path, duration: float, scratch: Path) -> list[FlagRow]:
+    """paper-case1 over ``duration`` s through the native FMUs compiled with each of :data:`FLAG_SETS`, in the
+    C master (compiled with the same flags) and in pus6's fmpy master: :data:`FLAG_ROUNDS` rounds, each running
+    every flag set once (so that a slow minute of the machine falls on all of them), the fastest run of each."""
+    scenario = load_scenario("paper-case1")
+    builds = []
+    for index, flags in enumerate(FLAG_SETS):
+        folder = native if flags == LINUX64_OPTIMISATION else recompiled(native, flags, scratch / f"flags{index}")
+        (scratch / f"master{index}").mkdir()
+        builds.append((flags, folder, build_c_loop_master(scratch / f"master{index}", flags)))
+    runs: dict[tuple[str, ...], list[tuple[Run, Run]]] = {flags: [] for flags in FLAG_SETS}
+    for _ in range(FLAG_ROUNDS):
+        for flags, folder, exe in builds:
+            label = " ".join(flags)
+            runs[flags].append((_c_master_run(exe, folder, label, None, duration),
+                                _master_run(scenario, label, folder, None, duration)))
+    rows: list[FlagRow] = []
+    for flags in FLAG_SETS:
+        c_run, fmpy_run = (min((pair[k] for pair in runs[flags]), key=lambda run: run.wall) for k in (0, 1))
+        same = not rows or all(_same(run.signals, default.signals) for run, default in
+                               ((c_run, rows[0].c_master), (fmpy_run, rows[0].fmpy_master)))
+        rows.append(FlagRow(flags, c_run, fmpy_run, same))
+    return rows
+
+
+def _same(signals: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> bool:
+    """Whether two records hold the same signals, bit for bit."""
+    return signals.keys() == reference.keys() and all(
+        np.array_equal(signals[name].view(np.uint64), reference[name].view(np.uint64)) for name in reference)
+
+
+def print_flags(rows: list[FlagRow]) -> None:
+    """Part 4 with PASS/MISS against the targets of issue 26, item 2."""
+    print(f"\n{'compiler flags (paper-case1, best of ' + str(FLAG_ROUNDS) + ')':<40} {'C master µs/step':>16} "
+          f"{'x RT':>7} {'x RT CPU':>8}  {'verdict':<9} {'fmpy µs/step':>12} {'x RT':>7}  {'verdict':<7} bits")
+    for row in rows:
+        c, f = row.c_master, row.fmpy_master
+        c_us = c.wall / (c.simulated / H) * 1e6
+        c_pass = c.factor >= C_MASTER_FACTOR and c_us <= C_MASTER_US
+        print(f"{' '.join(row.flags) + (' (default)' if row is rows[0] else ''):<40} {c_us:16.2f} {c.factor:7.1f} "
+              f"{c.cpu_factor:8.1f}  {'PASS' if c_pass else 'MISS':<9} {f.wall / (f.simulated / H) * 1e6:12.2f} "
+              f"{f.factor:7.1f}  {'PASS' if f.factor >= FMPY_MASTER_FACTOR else 'MISS':<7} "
+              f"{'reference' if row is rows[0] else 'same' if row.same_bits else 'DIFFERENT'}")
+    print(f"(targets of issue 26: C master >= {C_MASTER_FACTOR:g}x real time and <= {C_MASTER_US:g} µs per 1-ms step; "
+          f"fmpy master >= {FMPY_MASTER_FACTOR:g}x; bits: every recorded signal of both masters against the default "
+          "flags' run)")
 
 
 def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
@@ -261,37 +357,45 @@ def _load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
+def print_parts_1_to_3(native: Path, python: Path | None, duration: float, scratch: Path) -> None:
+    """Parts 1-3 (module docstring) with the targets of issue 8, item 8."""
+    print(f"\n{'per call (best of 3)':<52} {'µs':>8} {'µs CPU':>8}")
+    for label, us, cpu_us in per_call(native):
+        print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
+    loop = closed_loop(native, python, duration)
+    hosts = [*c_master(native, duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
+    print(f"\n{'closed loop (' + format(duration, 'g') + f' s, best of {REPEATS}; fmusim {FMUSIM_DURATION:g} s, best of {FMUSIM_REPEATS}, plant alone)':<52} "
+          f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
+    for run in [*loop, *hosts]:
+        print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
+              f"{run.cpu_factor:10.1f} {run.setup:8.2f}")
+    print(f"\n{'target (issue 8, item 8)':<60} {'wall':>8} {'CPU':>8} {'required':>9}  verdict (wall, CPU)")
+    for label, measured, cpu_measured, required in targets(loop, hosts):
+        verdicts = ", ".join("PASS" if value >= required else "MISS" for value in (measured, cpu_measured))
+        print(f"{label:<60} {measured:7.1f}x {cpu_measured:7.1f}x {'>= ' + format(required, 'g') + 'x':>9}  {verdicts}")
+    print("(the CPU column divides by the CPU time the run used: what the same run reaches on an idle machine, "
+          "roughly; the default max_step is 1 ms = h, the 0.25-ms rows show the former default of 4 substeps)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time per closed-loop run (s)")
     parser.add_argument("--fmu-dir", type=Path, help="folder with the native FMUs (default: build them)")
     parser.add_argument("--python-fmu-dir", type=Path, help="folder with the pythonfmu FMUs (default: build them)")
     parser.add_argument("--no-python", action="store_true", help="skip the pythonfmu FMUs")
+    parser.add_argument("--flags-only", action="store_true", help="run part 4 (compiler flags) alone")
     args = parser.parse_args()
     scratch = Path(tempfile.mkdtemp(prefix="pus6_bench_native_"))
     try:
         native = native_fmus(args.fmu_dir, scratch)
-        python = None if args.no_python else python_fmus(args.python_fmu_dir, scratch)
+        python = None if args.no_python or args.flags_only else python_fmus(args.python_fmu_dir, scratch)
         start_load = _load()
         print(f"Native FMUs ({native}); paper-case1, h = {H * 1e3:g} ms; load average {start_load} (2 cores)")
-        print(f"\n{'per call (best of 3)':<52} {'µs':>8} {'µs CPU':>8}")
-        for label, us, cpu_us in per_call(native):
-            print(f"{label:<52} {us:8.1f} {cpu_us:8.1f}")
-        loop = closed_loop(native, python, args.duration)
-        hosts = [*c_master(native, args.duration, scratch), *fmusim_plant(native, FMUSIM_DURATION, scratch)]
-        print(f"\n{'closed loop (' + format(args.duration, 'g') + f' s, best of {REPEATS}; fmusim {FMUSIM_DURATION:g} s, best of {FMUSIM_REPEATS}, plant alone)':<52} "
-              f"{'wall s':>7} {'x real time':>11} {'µs/step':>8} {'x RT (CPU)':>10} {'setup s':>8}")
-        for run in [*loop, *hosts]:
-            print(f"{run.label:<52} {run.wall:7.2f} {run.factor:11.1f} {run.wall / (run.simulated / H) * 1e6:8.1f} "
-                  f"{run.cpu_factor:10.1f} {run.setup:8.2f}")
+        if not args.flags_only:
+            print_parts_1_to_3(native, python, args.duration, scratch)
+        print_flags(compiler_flags(native, args.duration, scratch))
         print(f"\nload average at the end {_load()} (at the start {start_load}): above ~1 the wall-clock factors are "
               "pessimistic")
-        print(f"\n{'target (issue 8, item 8)':<60} {'wall':>8} {'CPU':>8} {'required':>9}  verdict (wall, CPU)")
-        for label, measured, cpu_measured, required in targets(loop, hosts):
-            verdicts = ", ".join("PASS" if value >= required else "MISS" for value in (measured, cpu_measured))
-            print(f"{label:<60} {measured:7.1f}x {cpu_measured:7.1f}x {'>= ' + format(required, 'g') + 'x':>9}  {verdicts}")
-        print("(the CPU column divides by the CPU time the run used: what the same run reaches on an idle machine, "
-              "roughly; the default max_step is 1 ms = h, the 0.25-ms rows show the former default of 4 substeps)")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     sys.stdout.flush()

@@ -49,14 +49,14 @@ class CLoopRun:
     failure: str
 
 
-def build_c_loop_master(out_dir: Path) -> Path:
-    """Compile the C master (gcc -O2, fmpy's FMI 2.0 headers) into ``out_dir``."""
+def build_c_loop_master(out_dir: Path, optimisation: tuple[str, ...] = ("-O2",)) -> Path:
+    """Compile the C master (gcc with ``optimisation``, fmpy's FMI 2.0 headers) into ``out_dir``."""
     import fmpy
 
     exe = Path(out_dir) / "c_loop_master"
     headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o", str(exe),
-                    str(SOURCE), "-ldl", "-lm"], check=True)
+    subprocess.run(["gcc", "-std=c99", *optimisation, "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o",
+                    str(exe), str(SOURCE), "-ldl", "-lm"], check=True)
     return exe
 
 

@@ -77,9 +77,13 @@ def test_generated_plant_equals_the_kernels(evaluate):
     eps = RNG.uniform(-0.1, 0.1, (N, 3))
     dt = RNG.uniform(1e-4, 1e-3, (N, 1))
     mech = np.tile(MECH, (N, 1))
+    first = {exact: np.array([dynamics.forward_dynamics(x[n], v[n], tau[n], wrench[n], PACKED, exact, 1 + eps[n])
+                              for n in range(N)]) for exact in (True, False)}
     out = evaluate({
         "plant_step_exact": np.hstack([x, v, tau, wrench, mech, eps, dt]),
         "plant_step_paper": np.hstack([x, v, tau, wrench, mech, eps, dt]),
+        "plant_step_from_exact": np.hstack([x, v, first[True], tau, wrench, mech, eps, dt]),
+        "plant_step_from_paper": np.hstack([x, v, first[False], tau, wrench, mech, eps, dt]),
         "pose_measures": np.hstack([x, mech]),
         "pose_condition": np.hstack([x, mech]),
         "pose_reach": np.hstack([x, mech]),
@@ -92,6 +96,8 @@ def test_generated_plant_equals_the_kernels(evaluate):
         ref = np.array([np.concatenate(dynamics.rk4_step(x[n], v[n], tau[n], wrench[n], PACKED, exact, 1 + eps[n],
                                                           dt[n, 0])[:2]) for n in range(N)])
         assert np.array_equal(out[name], ref), _relative(out[name], ref)  # bit for bit
+        # from the first stage the kernel's forward dynamics gives: the same step, bit for bit
+        assert np.array_equal(out[name.replace("step", "step_from")], ref)
     pose = np.array([np.concatenate([
         kinematics.slider_positions(x[n], PACKED), [condition_bound(kinematics.twist_jacobian(x[n], PACKED), length)],
         *kinematics.configuration_measures(x[n], PACKED)[:2]]) for n in range(N)])
@@ -108,7 +114,9 @@ def test_generated_plant_equals_the_kernels(evaluate):
             dq.append(dynamics.lumped_uncertainty(x[n], v[n], x_ddot, wrench[n], PACKED, scale, PACKED, np.ones(3),
                                                   exact))
             d_dot.append(kinematics.jacobian(x[n], PACKED, exact) @ v[n])
-        assert _relative(out[f"plant_dq_{tag}"], np.array(dq)) <= 1e-12, tag
+        assert _relative(out[f"plant_dq_{tag}"][:, :6], np.array(dq)) <= 1e-12, tag
+        # the acceleration dq is computed from, which the FMU's next step takes as its first stage: bit for bit
+        assert np.array_equal(out[f"plant_dq_{tag}"][:, 6:], first[exact]), tag
         assert _relative(out[f"plant_d_dot_{tag}"], np.array(d_dot)) <= 1e-12, tag
     condition = [condition_number(kinematics.twist_jacobian(x[n], PACKED)) for n in range(N)]
     assert _relative(out["plant_condition"][:, 0], np.array(condition)) <= 1e-12
@@ -193,6 +201,48 @@ def test_generated_scenarios_equal_the_trajectories(evaluate):
         trajectory, disturbance = scenario.trajectory(), scenario.disturbance()
         ref = np.array([np.concatenate([*trajectory.evaluate(t), disturbance(t)]) for t in times[:, 0]])
         assert _relative(out[f"scenario_case{case}"], ref) <= 1e-12
+
+
+#: Run with NUMBA_DISABLE_JIT=1: prints, per generated function of the plant and of the compiled loop, its
+#: name and how many of its operations compute again what an earlier one computed (a sum or a product
+#: of the same operands in the other order included).
+_REPEATED_OPERATIONS = """
+import itertools
+import casadi
+from pus6.codegen.loop import loop_functions
+from pus6.codegen.plant import plant_functions
+
+functions = {f.name(): f for f in [*plant_functions(), *loop_functions()]}
+functions.update({g.name(): g for f in list(functions.values()) for g in f.find_functions()})  # fd_<map>
+for f in functions.values():
+    value, seen, repeated, fresh = {}, {}, 0, itertools.count(-1, -1)
+    for k in range(f.n_instructions()):
+        op, inputs, outputs = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == casadi.OP_CALL:  # the call of a never-inlined function: its results are new values
+            value.update((o, next(fresh)) for o in outputs)
+            continue
+        if op == casadi.OP_OUTPUT:
+            continue
+        if op in (casadi.OP_INPUT, casadi.OP_CONST):
+            key = (op, k)
+        else:
+            operands = tuple(value[i] for i in inputs if i >= 0)
+            key = (op, tuple(sorted(operands)) if op in (casadi.OP_ADD, casadi.OP_MUL) else operands)
+            repeated += key in seen
+        value[outputs[0]] = seen.setdefault(key, len(seen))
+    print(f.name(), repeated)
+"""
+
+
+def test_no_generated_operation_computes_a_value_twice():
+    """The generated functions of the plant and of the compiled loop compute no value twice: the merge of
+    common subexpressions finds every repeat, ``b * a`` after ``a * b`` too (pus6.codegen.symbolic.Sym)."""
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", _REPEATED_OPERATIONS], check=True, env=env, cwd=ROOT,
+                          capture_output=True, text=True)
+    counts = dict(line.split() for line in done.stdout.splitlines())
+    assert {"fd_exact", "fd_paper", "plant_dq_exact", "loop_terms_paper", "loop_record_exact"} <= set(counts)
+    assert {name: n for name, n in counts.items() if n != "0"} == {}
 
 
 def test_newton_loops_converge_before_their_limits():

@@ -46,7 +46,7 @@ FOREIGN = {"plant": "controller", "controller": "plant", "scenario": "plant"}
 #: Members of each model's ModelState the fuzzer changes in serialised states (ints: indices, counts,
 #: flags, enums; doubles: values fed back into the next step), plus `initialised` and `time`.
 FIELDS = {
-    "Pus6Plant": (("exact",), ()),
+    "Pus6Plant": (("exact",), ("x_ddot[0]",)),
     "Pus6Controller": (("kind", "exact", "supervised", "encoders", "started", "head", "count", "delay"),
                        ("estimate[0]", "k3[0]", "limit[0]", "readings[0][0]", "pose[0]", "rate[0]", "gain")),
     "Pus6Scenario": (("initialised_case",), ()),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import subprocess
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -281,6 +282,113 @@ def test_fmu_state_rollback_repeats_a_step_exactly(plant):
     plant.slave.setFMUstate(plant.slave.deSerializeFMUstate(serialized))
     assert np.array_equal(_vector(plant, "x"), after)
     plant.slave.freeFMUstate(state)
+
+
+# ---------------------------------------------------------------- the acceleration dq computed, reused
+_MODEL_ERROR = {"eps_M": 0.05, "eps_C": -0.04, "eps_G": 0.03, "x_dot0[2]": 0.01, "x_dot0[4]": 0.02}
+
+
+def _forces(k: int) -> np.ndarray:
+    """Slider forces (N) of step ``k``: the holding forces of the nominal model and a ripple."""
+    hold = Mechanism.paper().inverse_dynamics(HOME, np.zeros(6), np.zeros(6))
+    return hold + 0.7 * np.sin(1.3 * k + np.arange(6))
+
+
+def _state(instance: Instance) -> np.ndarray:
+    return np.concatenate([_vector(instance, "x"), _vector(instance, "x_dot")])
+
+
+def _plant_run(plant: Instance, read_dq: bool, change: Callable[[Instance, int], None] | None = None,
+               steps: int = 5) -> np.ndarray:
+    """The state of the initialised ``plant`` after ``steps`` 1-ms steps under :func:`_forces`, reading
+    ``dq`` before every step if ``read_dq`` and then calling ``change(plant, k)`` when given."""
+    for k in range(steps):
+        _set_vector(plant, "tau", _forces(k))
+        _set_vector(plant, "wrench", [0.0, 0.3 * k, 0.0, 0.0, 0.01, 0.0])
+        if read_dq:
+            _vector(plant, "dq")
+        if change is not None:
+            change(plant, k)
+        assert plant.call("doStep", k * 1e-3, 1e-3) == OK
+    return _state(plant)
+
+
+def _plant_runs(native_fmu_dir, runs: list[tuple[bool, Callable | None]], parameters: dict | None = None):
+    """:func:`_plant_run` of ``(read_dq, change)`` each in a new instance: their states."""
+    states = []
+    for read_dq, change in runs:
+        plant = Instance(native_fmu_dir / "Pus6Plant.fmu", "plant")
+        try:
+            plant.initialise({**_MODEL_ERROR, **(parameters or {})})
+            states.append(_plant_run(plant, read_dq, change))
+        finally:
+            plant.close()
+    return states
+
+
+@pytest.mark.parametrize("max_step", [1e-3, 2.5e-4], ids=["1 RK4 step", "4 substeps"])
+def test_a_step_after_reading_dq_gives_the_same_bits_as_without(native_fmu_dir, max_step):
+    """Reading dq computes the acceleration at the state and the inputs; the step that follows starts
+    from it (its first RK4 stage): the states equal those of a plant whose dq is never read, bit for bit."""
+    plain, read = _plant_runs(native_fmu_dir, [(False, None), (True, None)], {"max_step": max_step})
+    assert np.array_equal(read, plain)
+    assert np.abs(plain[:6] - HOME).max() > 1e-7, "the test must move the platform"
+
+
+def _set_tau(plant: Instance, k: int) -> None:
+    _set_vector(plant, "tau", _forces(k) + 0.25)
+
+
+def _set_wrench(plant: Instance, k: int) -> None:
+    _set_vector(plant, "wrench", [0.5, 0.3 * k, 0.0, 0.02, 0.01, 0.0])
+
+
+@pytest.mark.parametrize("change", [_set_tau, _set_wrench], ids=["tau", "wrench"])
+def test_an_input_set_after_reading_dq_is_not_stepped_with_the_stale_acceleration(native_fmu_dir, change):
+    """dq read, then an input set: the step must use the new input's acceleration, as a plant that
+    got the new input without reading dq does (the acceleration computed for dq is stale)."""
+    changed, fresh, unchanged = _plant_runs(native_fmu_dir, [(True, change), (False, change), (True, None)])
+    assert np.array_equal(changed, fresh)
+    assert not np.array_equal(changed, unchanged), "the change must change the motion"
+
+
+def test_a_restored_fmu_state_is_not_stepped_with_the_acceleration_read_before(native_fmu_dir):
+    """dq read at one state, then an earlier FMU state restored (fmi2SetFMUstate): the step from the
+    restored state repeats the step first taken from it, bit for bit."""
+    plant = Instance(native_fmu_dir / "Pus6Plant.fmu", "plant")
+    try:
+        plant.initialise(_MODEL_ERROR)
+        _set_vector(plant, "tau", _forces(0))
+        start = plant.slave.getFMUstate()
+        assert plant.call("doStep", 0.0, 1e-3) == OK
+        first = _state(plant)
+        _vector(plant, "dq")  # the acceleration after the first step, at the same inputs
+        plant.slave.setFMUstate(start)
+        assert plant.call("doStep", 0.0, 1e-3) == OK
+        assert np.array_equal(_state(plant), first)
+        plant.slave.freeFMUstate(start)
+    finally:
+        plant.close()
+
+
+def test_a_reset_plant_is_not_stepped_with_the_acceleration_read_before(native_fmu_dir):
+    """dq read after a few steps, then fmi2Reset and a new initialisation with nothing set: the next
+    step (under the start values, tau = 0) equals a fresh instance's first step."""
+    plant = Instance(native_fmu_dir / "Pus6Plant.fmu", "plant")
+    fresh = Instance(native_fmu_dir / "Pus6Plant.fmu", "fresh")
+    try:
+        plant.initialise()
+        moved = _plant_run(plant, read_dq=True)
+        _vector(plant, "dq")
+        assert plant.call("reset") == OK
+        for unit in (plant, fresh):
+            unit.initialise()
+            assert unit.call("doStep", 0.0, 1e-3) == OK
+        assert np.array_equal(_state(plant), _state(fresh))
+        assert not np.array_equal(_state(plant), moved)
+    finally:
+        plant.close()
+        fresh.close()
 
 
 def test_controller_refuses_another_step_size(native_fmu_dir):

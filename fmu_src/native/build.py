@@ -27,6 +27,7 @@ import tempfile
 import time
 import uuid
 import zipfile
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from xml.dom.minidom import parseString
@@ -39,7 +40,7 @@ from pus6.model.dynamics import MAX_SUBSTEPS
 __all__ = [
     "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
     "native_description", "config_header", "cmake_lists", "model_sources", "build_native_all", "WIN64_COMPILER",
-    "STATE_FORMAT_VERSION", "MAX_SUBSTEPS", "CMAKE_MINIMUM",
+    "STATE_FORMAT_VERSION", "MAX_SUBSTEPS", "CMAKE_MINIMUM", "compile_linux64", "LINUX64_OPTIMISATION",
 ]
 
 HERE = Path(__file__).resolve().parent
@@ -50,6 +51,10 @@ LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h", "casadi_call.h", "mechanism_check
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: Cross compiler for binaries/win64 (Debian package gcc-mingw-w64-x86-64).
 WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
+#: Optimisation flags of the linux64 binary: portable (no -march). With -std=c99 gcc fuses no multiply-add
+#: (-ffp-contract=off is its default in ISO C), so every operation rounds as in pus6's kernels; faster flags
+#: are measured by benchmarks/bench_native_fmu.py (docs/fmu.md).
+LINUX64_OPTIMISATION = ("-O1",)
 #: Shared libraries a linux64 binary may need.
 ALLOWED_LINUX_NEEDED = {"libc.so.6", "libm.so.6"}
 #: DLLs a win64 binary may import (the C runtime and the kernel, present on every Windows).
@@ -232,9 +237,11 @@ def _run(command: list[str], what: str) -> str:
     return done.stdout
 
 
-def compile_linux64(sources: Path, c_files: list[str], target: Path) -> Path:
-    """gcc -O1 -fPIC -shared with only the fmi2* functions exported; checks NEEDED and the exports."""
-    _run(["gcc", "-std=c99", "-O1", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
+def compile_linux64(sources: Path, c_files: list[str], target: Path,
+                    optimisation: Sequence[str] = LINUX64_OPTIMISATION) -> Path:
+    """gcc -fPIC -shared with ``optimisation`` (default :data:`LINUX64_OPTIMISATION`) and only the fmi2*
+    functions exported; checks NEEDED and the exports."""
+    _run(["gcc", "-std=c99", *optimisation, "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
           "-o", str(target), *(str(sources / f) for f in c_files), "-lm"], f"compiling {target.name}")
     dynamic = _run(["readelf", "-d", str(target)], "readelf")
     needed = set(re.findall(r"\(NEEDED\).*\[(.+?)\]", dynamic))

@@ -6,7 +6,9 @@
  * advanced by ceil(h / max_step) steps of pus6.model.dynamics.rk4_step under the held tau and
  * wrench (Mechanism.integrate_held; a step that would need more than PUS6_MAX_SUBSTEPS of them
  * is refused); the outputs d_dot, dq and jacobian_condition are evaluated when read, each group
- * only when one of its outputs is read (dq depends directly on the inputs tau and wrench). What is
+ * only when one of its outputs is read (dq depends directly on the inputs tau and wrench). Computing dq
+ * computes the acceleration at the current state and inputs; a step that follows with nothing set in
+ * between takes it as its first RK4 stage (one dynamics evaluation of four saved, same bits). What is
  * written here by hand is the FMU's bookkeeping: parameter checks with messages (those of
  * pus6.MechanismParameters from the generated mechanism_rules.h), the substep loop, the pose checks of
  * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke) and the check of an
@@ -72,6 +74,21 @@ fmi2Status model_initialise(ModelInstance *m) {
     return check_pose(m, R(x), R(x_dot), m->data.state.exact, 1, why, sizeof why) ? fmi2Error : fmi2OK;
 }
 
+/* One RK4 step of length dt (s) from (x, v) under the held inputs into (x_next, v_next); from the stored
+ * first-stage acceleration m->data.state.x_ddot if `known`. Nonzero if the generated call failed. */
+static int plant_rk4_step(ModelInstance *m, const double *x, const double *v, int known, const double *eps, double dt,
+                    double *x_next, double *v_next) {
+    double *out[] = {x_next, v_next};
+    int exact = m->data.state.exact;
+    if (known) {
+        const double *in[] = {x, v, m->data.state.x_ddot, R(tau), R(wrench), R(rail_points), eps, &dt};
+        return exact ? PUS6_CALL(plant_step_from_exact, in, out) : PUS6_CALL(plant_step_from_paper, in, out);
+    } else {
+        const double *in[] = {x, v, R(tau), R(wrench), R(rail_points), eps, &dt};
+        return exact ? PUS6_CALL(plant_step_exact, in, out) : PUS6_CALL(plant_step_paper, in, out);
+    }
+}
+
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     double x[6], v[6], x_next[6], v_next[6], eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
     long substeps = substep_count(m, t, h, *R(max_step)), k;
@@ -85,9 +102,9 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
         v[i] = m->data.real[VR_x_dot + i];
     }
     for (k = 0; k < substeps; k++) {
-        const double *in[] = {x, v, R(tau), R(wrench), R(rail_points), eps, &dt};
-        double *out[] = {x_next, v_next};
-        int failed = m->data.state.exact ? PUS6_CALL(plant_step_exact, in, out) : PUS6_CALL(plant_step_paper, in, out);
+        /* The first step starts from the acceleration that reading dq computed at this state and these inputs,
+         * if that group is still up to date: the same function of the same values, so the same bits. */
+        int failed = plant_rk4_step(m, x, v, k == 0 && (m->outputs_valid & PLANT_DQ), eps, dt, x_next, v_next);
         for (i = 0; i < 6; i++) failed |= !isfinite(x_next[i]) || !isfinite(v_next[i]);
         if (failed) {
             char pose[200];
@@ -147,7 +164,7 @@ void model_update_output_groups(ModelInstance *m, unsigned groups) {
     }
     if (groups & PLANT_DQ) {
         const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
-        double *out[] = {R(dq)};
+        double *out[] = {R(dq), m->data.state.x_ddot};  /* the acceleration: the next step's first stage */
         if (exact) PUS6_CALL(plant_dq_exact, in, out);
         else PUS6_CALL(plant_dq_paper, in, out);
     }

@@ -4,6 +4,9 @@
 
 typedef struct {
     int exact;          /* 1: exact Euler-rate map (euler_rates = 0), 0: the paper's (1) */
+    double x_ddot[6];   /* the acceleration at the current state and inputs that computing dq gave (m/s^2, rad/s^2):
+                         * the first RK4 stage of the next step while the PLANT_DQ group is up to date (the layer's
+                         * outputs_valid, cleared by every set, step, FMU state restored, reset and initialisation) */
 } ModelState;
 
 /* The outputs computed when they are read (fmi2_layer.c), in three groups that are computed

@@ -106,6 +106,10 @@ def plant_functions() -> list[casadi.Function]:
         ``plant_step_<map>(x, x_dot, tau, wrench, mechanism, eps, dt) -> (x_next, x_dot_next)``:
         :func:`pus6.model.dynamics.rk4_step` (not finite when a stage fails), calling ``fd_<map>``
         (:func:`_forward_dynamics_function`) for its four stages;
+        ``plant_step_from_<map>(x, x_dot, x_ddot, tau, wrench, mechanism, eps, dt) -> (x_next,
+        x_dot_next)``: the same step from a known first-stage acceleration ``x_ddot`` (m/s^2,
+        rad/s^2; :func:`pus6.model.dynamics.rk4_step_from`, three calls of ``fd_<map>``), the one
+        ``plant_dq_<map>`` returns;
         ``pose_measures(x, mechanism) -> (d, kappa_bound, radicand, transmission)``: slider
         positions (m), the cheap upper bound of the homogenised condition number
         (:func:`pus6.model.conditioning.condition_bound`), ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s``
@@ -116,8 +120,9 @@ def plant_functions() -> list[casadi.Function]:
         without the limits);
         the outputs the FMU computes when they are read, one function per group:
         ``plant_d_dot_<map>(x, x_dot, mechanism) -> d_dot``, slider rates (m/s);
-        ``plant_dq_<map>(x, x_dot, tau, wrench, mechanism, eps) -> dq``, the lumped uncertainty
-        of Eq. 31 against the nominal model (m/s^2, rad/s^2); ``plant_condition(x, mechanism)
+        ``plant_dq_<map>(x, x_dot, tau, wrench, mechanism, eps) -> (dq, x_ddot)``, the lumped
+        uncertainty of Eq. 31 against the nominal model and the plant's acceleration it is computed
+        from (m/s^2, rad/s^2), which the next step takes as its first stage; ``plant_condition(x, mechanism)
         -> jacobian_condition``, cond(J_inv) (:func:`pus6.model.small_linalg.condition_number`).
     """
     return [*_map_functions(True), *_map_functions(False)]
@@ -137,6 +142,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
     mech_sym, mech = symbols("mechanism", mechanism_size())
     eps_sym, eps = symbols("eps", 3)
     dt_sym, dt = symbols("dt", 1)
+    a1_sym, a1 = symbols("x_ddot", 6)  # a known first-stage acceleration (plant_step_from)
     x, x_dot, tau, wrench = vals
     with symbolic_kernels():
         packed = symbolic_packed(mech)
@@ -144,6 +150,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         ones = numpy.array([1.0, 1.0, 1.0], dtype=object)
         with _called_forward_dynamics(_forward_dynamics_function(exact, len(packed)), exact):
             x_next, v_next, _ = dynamics.rk4_step(x, x_dot, tau, wrench, packed, exact, scale, dt[0])
+            x_from, v_from, _ = dynamics.rk4_step_from(x, x_dot, a1, tau, wrench, packed, exact, scale, dt[0])
         x_ddot = dynamics.forward_dynamics(x, x_dot, tau, wrench, packed, exact, scale)
         dq = dynamics.lumped_uncertainty(x, x_dot, x_ddot, wrench, packed, scale, packed, ones, exact)
         d = kinematics.slider_positions(x, packed)
@@ -159,6 +166,11 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         f"plant_step_{tag}", [*inputs, dt_sym], [vector(x_next), vector(v_next)], [*in_names, "dt"],
         ["x_next", "x_dot_next"],
     )
+    step_from = function(
+        f"plant_step_from_{tag}", [syms[0], syms[1], a1_sym, *syms[2:], mech_sym, eps_sym, dt_sym],
+        [vector(x_from), vector(v_from)], ["x", "x_dot", "x_ddot", *names[2:], "mechanism", "eps", "dt"],
+        ["x_next", "x_dot_next"],
+    )
     pose = function(
         "pose_measures", [syms[0], mech_sym], [vector(d), vector(bound), vector(radicand), vector(transmission)],
         ["x", "mechanism"], ["d", "kappa_bound", "radicand", "transmission"],
@@ -169,7 +181,9 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
     # The outputs computed when read, one function per group: reading one group computes nothing of the others.
     rates = function(f"plant_d_dot_{tag}", [syms[0], syms[1], mech_sym], [vector(d_dot)], ["x", "x_dot", "mechanism"],
                      ["d_dot"])
-    uncertainty = function(f"plant_dq_{tag}", inputs, [vector(dq)], in_names, ["dq"])
+    uncertainty = function(f"plant_dq_{tag}", inputs, [vector(dq), vector(x_ddot)], in_names, ["dq", "x_ddot"])
     jacobian_condition = function("plant_condition", [syms[0], mech_sym], [vector(condition)], ["x", "mechanism"],
                                   ["jacobian_condition"])
-    return [step, pose, pose_kappa, reach, rates, uncertainty, jacobian_condition] if exact else [step, rates, uncertainty]
+    if not exact:
+        return [step, step_from, rates, uncertainty]
+    return [step, step_from, pose, pose_kappa, reach, rates, uncertainty, jacobian_condition]

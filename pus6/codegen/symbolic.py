@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import itertools
 import os
 import types
 from collections.abc import Iterator, Sequence
@@ -47,20 +48,31 @@ def _elementwise(function):
     return apply
 
 
+#: Creation order of :class:`Sym` scalars (their ``rank``).
+_RANKS = itertools.count()
+
+
 class Sym:
     """A symbolic scalar (a CasADi ``SX``) that behaves like a float inside numpy arrays.
 
     A bare ``SX`` on the left of an operator takes a numpy array on the right over as a
     CasADi matrix; this wrapper declines (``NotImplemented``), so numpy broadcasts the scalar
     over the array element by element, exactly as it does for a float.
+
+    The two operands of a sum or a product of symbols are recorded in the order in which they
+    were made (``rank``), whichever order the kernel wrote: ``a * b`` and ``b * a`` become the
+    same expression, which the merge of common subexpressions (:func:`function`) computes once.
+    IEEE addition and multiplication are commutative to the last bit, so the values do not change.
     """
 
-    __slots__ = ("sx",)
+    __slots__ = ("rank", "sx")
 
     def __init__(self, sx) -> None:
         self.sx = sx
+        self.rank = next(_RANKS)
 
-    def _binary(function, reflected=False, identity=None):  # noqa: N805 - a factory used in the class body
+    # A factory used in the class body (its first argument is not self).
+    def _binary(function, reflected=False, identity=None, commutative=False):  # noqa: N805
         def method(self, other):
             if isinstance(other, numpy.ndarray):
                 return NotImplemented
@@ -68,6 +80,9 @@ class Sym:
                 shortcut = identity(float(other))
                 if shortcut is not None:
                     return self if shortcut == "self" else shortcut
+            if commutative and isinstance(other, Sym):
+                first, second = (self, other) if self.rank < other.rank else (other, self)
+                return Sym(function(first.sx, second.sx))
             other = other.sx if isinstance(other, Sym) else other
             return Sym(function(other, self.sx) if reflected else function(self.sx, other))
 
@@ -77,12 +92,14 @@ class Sym:
     # identity matrices bring are not recorded: x + 0, x - 0, x * 1, x / 1 are x and x * 0 is
     # 0 (for finite x; only the sign of a zero result can differ), so the generated code does
     # not spend instructions on them.
-    __add__ = _binary(lambda a, b: a + b, identity=lambda c: "self" if c == 0.0 else None)
-    __radd__ = _binary(lambda a, b: a + b, True, identity=lambda c: "self" if c == 0.0 else None)
+    __add__ = _binary(lambda a, b: a + b, identity=lambda c: "self" if c == 0.0 else None, commutative=True)
+    __radd__ = _binary(lambda a, b: a + b, True, identity=lambda c: "self" if c == 0.0 else None, commutative=True)
     __sub__ = _binary(lambda a, b: a - b, identity=lambda c: "self" if c == 0.0 else None)
     __rsub__ = _binary(lambda a, b: a - b, True)
-    __mul__ = _binary(lambda a, b: a * b, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None))
-    __rmul__ = _binary(lambda a, b: a * b, True, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None))
+    __mul__ = _binary(lambda a, b: a * b, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None),
+                      commutative=True)
+    __rmul__ = _binary(lambda a, b: a * b, True, identity=lambda c: "self" if c == 1.0 else (0.0 if c == 0.0 else None),
+                       commutative=True)
     __truediv__ = _binary(lambda a, b: a / b, identity=lambda c: "self" if c == 1.0 else None)
     __rtruediv__ = _binary(lambda a, b: a / b, True)
     __pow__ = _binary(lambda a, b: a**b)
@@ -240,7 +257,8 @@ def vector(values: Sequence | numpy.ndarray | float) -> casadi.SX:
 
 def function(name: str, inputs: Sequence, outputs: Sequence, input_names: Sequence[str],
              output_names: Sequence[str], options: dict | None = None) -> casadi.Function:
-    """A CasADi function of the recorded graph with common subexpressions merged.
+    """A CasADi function of the recorded graph with common subexpressions merged (with the operands of
+    sums and products in a fixed order, :class:`Sym`, a merge also finds ``b * a`` equal to ``a * b``).
 
     The merge (option ``cse``) rebuilds the graph; it runs with CasADi's on-the-fly
     simplification off, like the recording, because with it on the rebuilt graph rounds
