@@ -52,8 +52,8 @@ def cutoff_block(data: dict[str, Any]) -> list[str]:
     return [
         banner("sensing", DATA_FILE, data["meta"]),
         "",
-        'A gait check run (`kind = "gait"`, free speed, 7 years, 10 kg payload known, digital ADE-NFTSM at',
-        f"1 ms, 1-µm counts, one sample of delay, {duration:g} s) against the cutoff: the largest vertical error",
+        'A gait check run (`kind = "gait"`, the measured Free-class cycle at 7 years, 10 kg payload known, digital',
+        f"ADE-NFTSM at 1 ms, 1-µm counts, one sample of delay, {duration:g} s) against the cutoff: the largest vertical error",
         ("and, with 1 µm of added noise (seed 0), the largest force "
          f"({min(quiet):.1f}–{max(quiet):.1f} N without noise at every cutoff):"),
         "",
@@ -86,7 +86,7 @@ def effect_block(data: dict[str, Any]) -> list[str]:
         "",
         *_effect_table(data, "paper-case1", AXES[3:], 3),
         "",
-        f"**Gait check** (free speed, 7 years, 10 kg payload known, {gait['duration_s']:g} s):",
+        f"**Gait check** (the measured Free-class cycle at 7 years, 10 kg payload known, {gait['duration_s']:g} s):",
         "",
         *_effect_table(data, "gait-check", GAIT_ANGLES, 4),
         "",

@@ -41,11 +41,12 @@ from pus6.sim.simulation import SimulationResult
 #: mass known to the controller, ideal drives and no ``[sensing]`` table (each run adds its own).
 GAIT_CHECK = """\
 name = "gait-check"
-description = "Free-speed gait of a typically developing 7-year-old, 10 kg payload known, digital ADE-NFTSM at 1 ms"
+description = "Free-speed gait of a typically developing 7-year-old (the measured Free-class cycle), 10 kg payload known, digital ADE-NFTSM at 1 ms"
 duration = 30.0  # s
 
 [trajectory]
 kind = "gait"
+shape = "measured"
 population = "td"
 speed = "free"
 age = 7

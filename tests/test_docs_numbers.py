@@ -19,6 +19,7 @@ import pytest
 
 from pus6 import Mechanism
 from pus6.hardware import SensingParameters
+from pus6.inputs.gait_measured import CP_CHANGES
 from pus6.results.run_folder import run_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.sim.recording import SimulationResult
@@ -68,8 +69,9 @@ def test_the_readme_headline_table_is_the_control_studys():
 GaitRun = tuple[Scenario, SimulationResult]
 
 
-def gait_run(name: str, change: Callable[[dict], None] | None = None, duration: float | None = None) -> GaitRun:
-    """The built-in scenario ``name``, its TOML data changed in place by ``change``, with ``duration`` (s), and its run."""
+def gait_run(name: str | Path, change: Callable[[dict], None] | None = None, duration: float | None = None) -> GaitRun:
+    """The built-in scenario (or scenario file) ``name``, its TOML data changed in place by ``change``, with
+    ``duration`` (s), and its run."""
     scenario = load_scenario(name)
     if change is not None:
         data = copy.deepcopy(scenario.data)
@@ -133,6 +135,12 @@ def gait_fast_12y() -> GaitRun:
     return gait_run("gait-fast-12y")
 
 
+@pytest.fixture(scope="module")
+def gait_harmonic() -> tuple[GaitRun, GaitRun]:
+    """The whole 30-s runs of examples/gait-harmonic-td-7y.toml and gait-harmonic-cp-7y.toml."""
+    return tuple(gait_run(ROOT / "examples" / f"gait-harmonic-{name}-7y.toml") for name in ("td", "cp"))
+
+
 def test_the_gait_td_7y_errors_and_force_quoted_are_those_of_its_run(gait_td_7y):
     run = metrics(gait_td_7y)
     position, angle = errors(run)
@@ -177,8 +185,9 @@ def test_the_measured_table_of_the_gait_scenarios_is_that_of_their_runs(gait_td_
     # "except the obliquity of td-7y and cp-7y, ... every other maximum is within one unit of its last digit"
     units = np.array([1e-5] * 3 + [np.radians(1e-3)] * 3)
     excess = [(np.asarray(m["max_abs_error_per_axis"]) - a["max_abs_error_per_axis"]) / units for m, a in zip(runs, after, strict=True)]
-    assert [(run, axis) for run in range(3) for axis in range(6) if excess[run][axis] > 1] == [(0, 5), (1, 5)]
-    assert "except the obliquity of td-7y and cp-7y, whose largest errors fall in the ramp" in scenarios
+    assert [(run, axis) for run in range(3) for axis in range(6) if excess[run][axis] > 1] == [(0, 5), (2, 1)]
+    assert ("except the obliquity of td-7y and the vertical error of fast-12y, whose largest errors fall in the "
+            "ramp") in scenarios
 
 def test_the_gait_scenarios_against_the_targets_are_quoted_from_their_runs(gait_td_7y, gait_cp_7y, gait_fast_12y):
     td, cp, fast = (metrics(run) for run in (gait_td_7y, gait_cp_7y, gait_fast_12y))
@@ -186,18 +195,49 @@ def test_the_gait_scenarios_against_the_targets_are_quoted_from_their_runs(gait_
     assert all(max(m["max_abs_error_per_axis"][:3]) < 1e-3 for m in (td, cp, fast))  # "within 1 mm"
     assert [m for m in (td, fast) if np.degrees(max(m["max_abs_error_per_axis"][3:])) >= 0.2] == []
     assert np.degrees(max(cp["max_abs_error_per_axis"][4:])) < 0.2
-    assert f"except the CP tilt ({np.degrees(cp['max_abs_error_per_axis'][3]):.2f}°;" in scenarios
+    assert all(m["drive_saturated_fraction"] == 0 for m in (td, cp, fast))  # "no saturation"
+    lags = {id(m): max(abs(m[f"phase_lag_{a}_percent"]) for a in ANGLES) for m in (td, cp, fast)}
+    assert max(lags.values()) <= 1  # "within the 1 % target on all three"
+    # the PASS / MISS lines: the worst axis of each kind and the worst phase error
+    def worst(m: dict) -> tuple[str, str]:
+        return f"{1e3 * max(m['max_abs_error_per_axis'][:3]):.2f}", f"{np.degrees(max(m['max_abs_error_per_axis'][3:])):.3f}"
+    (mm, deg), axes = worst(td), np.asarray(td["max_abs_error_per_axis"])
+    assert axes[:3].argmax() == 1 and axes[3:].argmax() == 0 and lags[id(td)] == abs(td["phase_lag_tilt_percent"])
+    assert (f"PASS: `gait-td-7y` tracks within {mm} mm (vertical) and {deg}° (tilt) (targets 1 mm and 0.2°); its "
+            f"worst phase error is {lags[id(td)]:.2f} % of the cycle (tilt; target 1 %); no drive saturates.") in scenarios
+    mm, deg = worst(fast)
+    assert f"PASS: `gait-fast-12y` within {mm} mm and {deg}°, phase {lags[id(fast)]:.2f} %, no saturation." in scenarios
+    mm, _ = worst(cp)
+    tilt = np.degrees(cp["max_abs_error_per_axis"][3])
+    assert tilt > 0.2 and tilt == np.degrees(max(cp["max_abs_error_per_axis"][3:]))
+    assert (f"MISS: `gait-cp-7y` meets 1 mm ({mm} mm), the phase ({lags[id(cp)]:.2f} %) and no saturation, but its "
+            f"tilt error is {tilt:.3f}° > 0.2°.") in scenarios
     tilt = sorted(-m["phase_lag_tilt_percent"] for m in (td, cp, fast))
     assert min(-m["phase_lag_tilt_percent"] for m in (td, cp, fast)) > 0  # every tilt leads
     assert f"leads by {tilt[0]:.2f}–{tilt[-1]:.2f} % of the cycle" in scenarios
-    assert -cp["phase_lag_tilt_percent"] > 1 > max(-td["phase_lag_tilt_percent"], -fast["phase_lag_tilt_percent"])
-    assert {m["gait_cycles"] for m in (td, cp, fast)} == {29} and "over the 29 whole strides after the ramp" in scenarios
+    assert "within the 1 % target on all three, but td-7y only just" in scenarios and tilt[-1] == -td["phase_lag_tilt_percent"]
+    assert [m["gait_cycles"] for m in (td, cp, fast)] == [29, 23, 29]
+    assert "over the 29 whole strides after the ramp, 23 for cp-7y with its longer strides" in scenarios
     others = max(abs(m[f"phase_lag_{a}_percent"]) for m in (td, cp, fast) for a in ANGLES[1:])
     assert f"Rotation and obliquity stay within {others:.2f} %" in scenarios
     _, result = gait_td_7y
     start = td["gait_cycles_start_s"]
     tilt_d = np.degrees(result.signals["x_d"][result.time >= start, 3])
     assert f"moves by only ±{(tilt_d.max() - tilt_d.min()) / 2:.2f}° at twice the stride frequency" in scenarios
+
+
+def test_the_one_harmonic_examples_are_quoted_from_their_runs(gait_td_7y, gait_harmonic):
+    harmonic_td, harmonic_cp = (metrics(run) for run in gait_harmonic)
+    measured = metrics(gait_td_7y)
+    scenarios = prose("docs/gait-scenarios.md")
+    (p, a), (q, b) = errors(harmonic_td), errors(measured)
+    assert (f"the one-harmonic `gait-td-7y` tracks within {' / '.join(p)} mm and {' / '.join(a)}° "
+            f"(max force {harmonic_td['max_abs_force_N']:.0f} N), against {' / '.join(q)} mm and {' / '.join(b)}° "
+            f"({measured['max_abs_force_N']:.0f} N) with the measured cycle") in scenarios
+    assert harmonic_td["within_tolerance"] and not harmonic_cp["within_tolerance"]
+    assert harmonic_cp["tolerance_exceeded"] == [f"alpha {np.degrees(harmonic_cp['max_abs_error_per_axis'][3]):.3f} deg"]
+    assert (f"The harmonic CP preset misses the tilt tolerance too "
+            f"({np.degrees(harmonic_cp['max_abs_error_per_axis'][3]):.3f}°)") in scenarios
 
 
 def test_the_verdicts_of_the_gait_scenarios_are_quoted_from_their_runs(gait_td_7y, gait_cp_7y, gait_fast_12y):
@@ -235,27 +275,71 @@ def ideal_sensing_and_drives(data: dict) -> None:
     ideal_drives(data)
 
 
-def test_what_the_gait_errors_come_from_is_quoted_from_the_runs(gait_td_7y, gait_td_7y_ideal_sensing):
+def payload_known(data: dict) -> None:
+    """The controller's model holds the whole payload."""
+    data["payload"]["known_fraction"] = 1.0
+
+
+#: The variants of docs/gait-scenarios.md's table "What the errors come from" (None: as built).
+VARIANTS: dict[str, Callable[[dict], None] | None] = {
+    "as built": None,
+    "no Coulomb friction (viscous kept)": no_coulomb,
+    "no friction at all": no_friction,
+    "ideal drives (no `[actuation]`)": ideal_drives,
+    "no current-loop lag": no_current_loop_lag,
+    "ideal sensing (drives kept)": ideal_sensing,
+    "ideal sensing and ideal drives": ideal_sensing_and_drives,
+    "payload known to the controller": payload_known,
+}
+
+
+def test_what_the_gait_errors_come_from_is_quoted_from_the_runs(gait_td_7y, gait_td_7y_ideal_sensing, gait_cp_7y):
     first = 6.0  # s: the table's runs
-    runs = {
-        "as built": metrics(gait_td_7y, first),
-        "no Coulomb friction (viscous kept)": metrics(gait_run("gait-td-7y", no_coulomb, first)),
-        "no friction at all": metrics(gait_run("gait-td-7y", no_friction, first)),
-        "ideal drives (no `[actuation]`)": metrics(gait_run("gait-td-7y", ideal_drives, first)),
-        "no current-loop lag": metrics(gait_run("gait-td-7y", no_current_loop_lag, first)),
-        "ideal sensing (drives kept)": metrics(gait_td_7y_ideal_sensing, first),
-        "ideal sensing and ideal drives": metrics(gait_run("gait-td-7y", ideal_sensing_and_drives, first)),
-    }
+    given = {("as built", "gait-td-7y"): gait_td_7y, ("ideal sensing (drives kept)", "gait-td-7y"): gait_td_7y_ideal_sensing,
+             ("as built", "gait-cp-7y"): gait_cp_7y}
+    runs = {(variant, name): metrics(given[variant, name], first) if (variant, name) in given
+            else metrics(gait_run(name, change, first))
+            for variant, change in VARIANTS.items() for name in ("gait-td-7y", "gait-cp-7y")}
     scenarios = prose("docs/gait-scenarios.md")
-    for variant, m in runs.items():
-        position, angle = errors(m)
-        row = f"| {variant} | {' / '.join(position)} | {' / '.join(angle)} | {signed(m['phase_lag_tilt_percent'], 2)} |"
+    for variant in VARIANTS:
+        (position, angle), (_, cp_angle) = errors(runs[variant, "gait-td-7y"]), errors(runs[variant, "gait-cp-7y"])
+        phase = signed(runs[variant, "gait-td-7y"]["phase_lag_tilt_percent"], 2)
+        row = f"| {variant} | {' / '.join(position)} | {' / '.join(angle)} | {phase} | {' / '.join(cp_angle)} |"
         assert row in scenarios, row
-    built, frictionless = runs["as built"]["max_abs_error_per_axis"], runs["no friction at all"]["max_abs_error_per_axis"]
-    assert round(built[3] / frictionless[3]) == 6 and 2 < built[1] / frictionless[1] < 3  # "sixfold", "more than doubles"
-    vertical = {variant: errors(m)[0][1] for variant, m in runs.items()}
+    td = {variant: runs[variant, "gait-td-7y"]["max_abs_error_per_axis"] for variant in VARIANTS}
+    built, frictionless, viscous = td["as built"], td["no friction at all"], td["no Coulomb friction (viscous kept)"]
+    assert min(VARIANTS, key=lambda v: td[v][3]) == "ideal sensing and ideal drives"
+    assert round(built[3] / frictionless[3]) == 6  # "the tilt error grows sixfold"
+    assert f"the vertical error by {100 * (built[1] / frictionless[1] - 1):.0f} %" in scenarios
+    assert viscous[1] < frictionless[1] and viscous[3] > frictionless[3]  # "lowers the vertical error and raises the tilt's"
+    assert abs(td["no current-loop lag"][3] - built[3]) < 0.01 * built[3]  # "the 500-Hz lag ... no part"
+    assert abs(td["payload known to the controller"][3] - built[3]) < 0.05 * built[3]  # "nor, much, the unknown 20 %"
+    vertical = {variant: errors(runs[variant, "gait-td-7y"])[0][1] for variant in VARIANTS}
     assert f"({vertical['ideal sensing and ideal drives']} mm vertical)" in scenarios
     assert f"({vertical['ideal sensing (drives kept)']} against {vertical['as built']} mm)" in scenarios
+    # the cause of the CP tilt miss: the Coulomb friction; neither the encoders nor the unknown payload
+    cp = {variant: np.degrees(runs[variant, "gait-cp-7y"]["max_abs_error_per_axis"][3]) for variant in VARIANTS}
+    assert cp["as built"] > 0.2 > cp["no Coulomb friction (viscous kept)"]
+    assert cp["ideal sensing (drives kept)"] > 0.2 and cp["payload known to the controller"] > 0.2
+    assert (f"(without it {cp['no Coulomb friction (viscous kept)']:.3f}° in the first 6 s, table above)" in scenarios
+            and f"Neither the encoders (ideal sensing: {cp['ideal sensing (drives kept)']:.3f}°) nor the unknown payload "
+                f"(known: {cp['payload known to the controller']:.3f}°) is the cause." in scenarios)
+
+
+@pytest.mark.parametrize(("changes", "quoted"), [
+    ({"tilt_mean": "td"}, "with the typically developing mean tilt instead of 20° the tilt error is {:.3f}°"),
+    ({"tilt": 1.0}, "with the typically developing tilt range instead of twice it {:.3f}°"),
+    ({"tilt_mean": "td", "tilt": 1.0}, "with both {:.3f}° (first 6 s, the other CP changes kept)"),
+])
+def test_the_cp_changes_that_enlarge_its_tilt_error_are_quoted_from_their_runs(monkeypatch, changes, quoted):
+    td_mean = np.degrees(load_scenario("gait-td-7y").trajectory().mean[3])  # the typically developing mean tilt
+    for key, value in changes.items():
+        monkeypatch.setitem(CP_CHANGES, key, td_mean if value == "td" else value)
+    tilt = np.degrees(metrics(gait_run("gait-cp-7y", duration=6.0))["max_abs_error_per_axis"][3])
+    monkeypatch.undo()
+    as_built = np.degrees(metrics(gait_run("gait-cp-7y", duration=6.0))["max_abs_error_per_axis"][3])
+    assert 0.2 < tilt < as_built  # each change enlarges the error; even without both it stays above 0.2 deg
+    assert quoted.format(tilt) in prose("docs/gait-scenarios.md")
 
 
 def test_gait_td_7y_with_ideal_sensing_is_quoted_from_its_run(gait_td_7y, gait_td_7y_ideal_sensing):
@@ -263,10 +347,12 @@ def test_gait_td_7y_with_ideal_sensing_is_quoted_from_its_run(gait_td_7y, gait_t
     position, angle = errors(ideal)
     assert (f"with `[sensing] ideal = true` instead {', '.join(position)} mm and {'°, '.join(angle)}° "
             f"({ideal['max_abs_force_N']:.1f} N)") in prose("docs/sensing.md")
-    # "the encoders change it by less than a third either way (the vertical error is even smaller with them)"
+    # "the encoders change each axis by less than a factor of two either way (the vertical error is even smaller
+    # with them)"; "the largest (tilt) error"
     for a, b in zip(ideal["max_abs_error_per_axis"], encoders["max_abs_error_per_axis"], strict=True):
-        assert abs(a - b) < max(a, b) / 3
+        assert max(a, b) < 2 * min(a, b)
     assert encoders["max_abs_error_per_axis"][1] < ideal["max_abs_error_per_axis"][1]
+    assert np.argmax(np.degrees(encoders["max_abs_error_per_axis"][3:])) == 0
 
 
 def test_the_baselines_quoted_in_the_readme_are_the_control_studys():

@@ -1,6 +1,6 @@
 """The measured gait cycle (pus6.inputs.gait_measured and its parts): the fit of the normative table,
-its accelerations, the sd offset, the translations, stride-to-stride variability, the CP variant,
-the scenario keys and a short closed-loop run."""
+its accelerations, the sd offset, the translations, stride-to-stride variability, the CP variant and
+the scenario keys (the built-in gait scenarios run it in closed loop: tests/test_gait_scenarios.py)."""
 
 from __future__ import annotations
 
@@ -26,11 +26,9 @@ from pus6.inputs.gait_data import (
 from pus6.inputs.gait_measured import CP_CHANGES, MeasuredGaitTrajectory, measured_gait
 from pus6.inputs.gait_translations import pelvis_translations
 from pus6.inputs.gait_variability import timing_cv_for
-from pus6.results.run_folder import run_metrics
 from pus6.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-EXAMPLES = ROOT / "examples"
 SPEEDS = tuple(SPEED_CLASSES)
 TILT, ROTATION, OBLIQUITY = (AXES.index(a) for a in ("tilt", "rotation", "obliquity"))
 #: The table's angles (tilt, obliquity, rotation) as pose indices and signs (rotation: internal of the
@@ -291,21 +289,6 @@ def test_scenario_errors_name_the_key_and_the_value(tmp_path: Path, body: str, m
 def test_api_errors_name_the_bad_value(build, message: str):
     with pytest.raises(InputError, match=message):
         build()
-
-
-# ------------------------------------------------------------------ closed loop
-@pytest.mark.parametrize("name", ["gait-measured-td-7y", "gait-measured-cp-7y"])
-def test_a_measured_gait_example_runs_two_seconds_stably_without_saturation(name: str):
-    loaded = load_scenario(EXAMPLES / f"{name}.toml")
-    assert isinstance(loaded.trajectory(), MeasuredGaitTrajectory)
-    assert loaded.controller_kind == "digital-ade-nftsm" and not loaded.sensing.ideal
-    run = loaded.with_overrides(duration=2.0)
-    result = run.run()
-    metrics = run_metrics(run, result)
-    assert metrics["stable"] and result.time[-1] == pytest.approx(2.0)
-    assert metrics["drive_saturated_fraction"] == 0 and metrics["speed_limited_fraction"] == 0
-    errors = np.asarray(metrics["max_abs_error_per_axis"])
-    assert errors[:3].max() < 1e-3 and np.degrees(errors[3:]).max() < 0.3  # TD: 0.19 deg; CP: 0.26 deg (tilt)
 
 
 # ------------------------------------------------------------------ the docs' numbers
