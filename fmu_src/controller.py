@@ -61,15 +61,24 @@ SUPERVISOR_VECTORS = {
     "rate_max": ("", "largest |pose rate| (m/s, rad/s)"),
     "force_max": ("N", "largest |force demand| per actuator"),
     "deceleration": ("", "deceleration limits of the stop (m/s2, rad/s2)"),
+    "jerk_max": ("", "jerk limits of the stop (m/s3, rad/s3)"),
+    "tracking_max": ("", "largest |x_d - x| (m, rad)"),
+    "tracking_rate_max": ("", "largest |x_d_dot - x_dot| (m/s, rad/s)"),
+    "saturation_force": ("N", "force beyond which a demand saturates the drives"),
+    "jump_allowance": ("", "a measured pose may move h rate_max plus this per step (m, rad)"),
+    "estimator_max": ("", "largest |x_dot - finite difference of x| (m/s, rad/s)"),
 }
 SUPERVISOR_SCALARS = {
     "stroke_margin": ("m", "allowance kept inside the slider stroke"),
     "condition_max": ("", "largest condition number kappa"),
+    "saturation_time_max": ("s", "longest run of saturated force demands"),
+    "estimator_time_max": ("s", "longest run of estimator disagreement beyond estimator_max"),
 }
 #: Outputs of the supervisor (pus6.safety.kernels.supervisor_outputs), in that order.
 SUPERVISOR_OUTPUTS = {
     "supervisor_state": ("", "0 off, 1 monitoring, 2 braking, 3 holding at rest"),
-    "trip_reason": ("", "0 none, 1 e-stop, 2 workspace, 3 stroke, 4 rate, 5 force, 6 conditioning"),
+    "trip_reason": ("", ("0 none, 1 e-stop, 2 workspace, 3 stroke, 4 rate, 5 force, 6 conditioning, 7 tracking, "
+                         "8 rate tracking, 9 saturation, 10 sensor, 11 encoder jump, 12 estimator")),
     "trip_time": ("s", "sample time of the trip (0 before one)"),
     "trip_index": ("", "axis, leg or actuator (1-6) of the trip; 0 for e-stop and conditioning"),
     "trip_value": ("", "the value that tripped it (m, rad, m/s, rad/s, N or -)"),

@@ -64,7 +64,27 @@ def test_the_defaults_table_gives_the_codes_defaults(mechanism):
     assert tuple(limits.rate_max) == (0.5,) * 3 + (2.0,) * 3
     assert "| 0.5 m/s, 2 rad/s |" in table_row(PAGE, "`rate_max`")
     assert limits.force_max.tolist() == [sl.DEFAULT_FORCE_MAX] * 6 == [1000.0] * 6
-    assert "| 1000 N |" in table_row(PAGE, "`force_max`")
+    import test_supervisor_adversarial as adv
+
+    drives = adv._scenario(1.0, {}).supervisor_limits()  # gait-td-7y with a [supervisor] of defaults
+    assert drives.force_max.tolist() == [300.0] * 6
+    assert ("| 1000 N; a scenario with `[actuation]`: the drives' `force_limit` (300 N in the built-in gaits) |"
+            in table_row(PAGE, "`force_max`"))
+    assert np.allclose(limits.jerk_max, [50.0] * 3 + [500.0] * 3)
+    assert "| 50 m/s³, 500 rad/s³ |" in table_row(PAGE, "`jerk_max`")
+    assert np.allclose(limits.tracking_max, [3e-3] * 3 + [math.radians(0.6)] * 3)
+    assert sl.TRACKING_FACTOR == 3.0
+    assert "| 3 mm, 0.6° (3× the scenario's `[clinical]` tolerance, default 1 mm, 0.2°) |" in table_row(
+        PAGE, "`tracking_max`")
+    assert sl.TRACKING_RATE_TIME == 0.01 and np.allclose(limits.tracking_rate_max, [0.3] * 3 + [math.radians(60)] * 3)
+    assert "| 0.3 m/s, 60°/s (`tracking_max` / 10 ms) |" in table_row(PAGE, "`tracking_rate_max`")
+    assert limits.saturation_time_max == 0.05 and np.all(limits.saturation_force == limits.force_max)
+    assert "| `force_max`, or the controller's force limit of the scenario; 50 ms |" in table_row(
+        PAGE, "`saturation_force`, `saturation_time_max`")
+    assert np.allclose(limits.jump_allowance, limits.pose_margin)
+    assert "| 1 mm, 0.2° |" in table_row(PAGE, "`jump_allowance`")
+    assert tuple(limits.estimator_max) == (0.1,) * 3 + (0.5,) * 3 and limits.estimator_time_max == 0.005
+    assert "| 0.1 m/s, 0.5 rad/s; 5 ms |" in table_row(PAGE, "`estimator_max`, `estimator_time_max`")
     assert limits.stroke_margin == 1e-3 and "| 1 mm |" in table_row(PAGE, "`stroke_margin`")
     assert tuple(limits.deceleration) == (5.0,) * 3 + (10.0,) * 3
     assert "| 5 m/s², 10 rad/s² |" in table_row(PAGE, "`deceleration`")
@@ -76,36 +96,47 @@ def test_the_defaults_table_gives_the_codes_defaults(mechanism):
 
 
 @pytest.fixture(scope="module")
-def gait_peaks() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per built-in gait scenario the peak |rate| and |acceleration| per axis of its desired motion (SI)."""
+def gait_peaks() -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per built-in gait scenario the peak |rate|, |acceleration| and |jerk| per axis of its desired
+    motion (SI; the jerk by finite differences of the acceleration)."""
     peaks = {}
     for name in GAIT_SCENARIOS:
         scenario = load_scenario(name)
         sample = scenario.trajectory().evaluate(np.arange(0.0, scenario.duration, scenario.step))
-        peaks[name] = np.abs(sample.x_dot).max(axis=0), np.abs(sample.x_ddot).max(axis=0)
+        jerk = np.abs(np.diff(sample.x_ddot, axis=0)).max(axis=0) / scenario.step
+        peaks[name] = np.abs(sample.x_dot).max(axis=0), np.abs(sample.x_ddot).max(axis=0), jerk
     return peaks
 
 
-def test_the_rate_limits_are_quoted_against_the_fastest_built_in_gait(gait_peaks):
-    fastest = max(gait_peaks, key=lambda name: gait_peaks[name][0].max())
-    rate = gait_peaks[fastest][0]
-    vertical, rotation = rate[1], rate[4]
-    assert vertical == rate[:3].max() and rotation == rate[3:].max()  # the fastest translation and angle
+def test_the_rate_limits_are_quoted_against_the_fastest_built_in_gaits(gait_peaks):
+    linear = max(gait_peaks, key=lambda name: gait_peaks[name][0][:3].max())
+    angular = max(gait_peaks, key=lambda name: gait_peaks[name][0][3:].max())
+    vertical, rotation = gait_peaks[linear][0][1], gait_peaks[angular][0][4]
+    assert vertical == gait_peaks[linear][0][:3].max() and rotation == gait_peaks[angular][0][3:].max()
     row = table_row(PAGE, "`rate_max`")
-    assert (f"about {two(0.5 / vertical)}× and {two(2.0 / rotation)}× the fastest built-in gait scenario "
-            f"(`{fastest}`: {two(vertical)} m/s vertical, {two(rotation)} rad/s pelvic rotation)") in row, row
+    assert (f"about {two(0.5 / vertical)}× and {two(2.0 / rotation)}× the fastest built-in gait scenarios "
+            f"(`{linear}`: {two(vertical)} m/s vertical; `{angular}`: {two(rotation)} rad/s pelvic rotation)"
+            ) in row, row
 
 
 def test_the_deceleration_is_quoted_against_the_gait_accelerations_and_the_stop_from_the_peaks(gait_peaks):
     acceleration = np.max([peak[1] for peak in gait_peaks.values()], axis=0)
     linear, angular = acceleration[:3].max(), acceleration[3:].max()
     row = table_row(PAGE, "`deceleration`")
-    assert f"the built-in gait scenarios ask ({two(linear)} m/s², {two(angular)} rad/s²)" in row, row
-    assert 1.9 < 5.0 / linear < 2.6 and 1.9 < 10.0 / angular < 2.6  # "about twice"
+    assert f"the built-in gait scenarios ask of the child themselves ({two(linear)} m/s², {two(angular)} rad/s²)" in row
+    assert 5.0 <= linear * 1.01 and 10.0 <= angular  # "no more than"
     rate = gait_peaks["gait-fast-12y"][0]
-    stop = sk.stopping_time(rate, np.array(sl.DEFAULT_DECELERATION))
-    rotation = math.degrees(0.5 * rate[4] * stop)  # every axis covers v0 T / 2
-    assert f"Stopping from the peaks of `gait-fast-12y` takes {two(stop)} s and {two(rotation)}° of rotation" in row
+    stop = sk.stopping_time(rate, np.zeros(6), np.array(sl.DEFAULT_DECELERATION), np.array(sl.DEFAULT_JERK_MAX))
+    rotation = math.degrees(0.5 * rate[4] * stop[4])  # from a steady rate an axis covers v0 T / 2
+    assert (f"Stopping from the peak rates of `gait-fast-12y` takes {two(stop.max())} s and {two(rotation)}° of "
+            "rotation") in row, row
+
+
+def test_the_jerk_limit_is_quoted_against_the_gaits_own_jerk(gait_peaks):
+    jerk = np.max([peak[2] for peak in gait_peaks.values()], axis=0)
+    row = table_row(PAGE, "`jerk_max`")
+    assert f"(up to {jerk[:3].max():.0f} m/s³ and {jerk[3:].max():.0f} rad/s³;" in row, row
+    assert 0.5 < 50.0 / jerk[:3].max() < 2 and 0.5 < 500.0 / jerk[3:].max() < 2  # "the order of"
 
 
 def test_the_force_limit_is_quoted_against_the_forces_at_the_condition_warning(mechanism):
@@ -132,34 +163,54 @@ def test_the_force_limit_is_quoted_against_the_forces_at_the_condition_warning(m
 
 # ---------------------------------------------------------------------------- design and profile
 def test_the_status_and_the_reason_codes_are_the_kernels():
-    assert sk.STATUS_SIZE == 24 and "followed by a 24-value *status*" in prose(PAGE)
+    assert sk.STATUS_SIZE == 45 and "followed by a 45-value *status*" in prose(PAGE)
+    layout = (sk.ST_TRIPPED, sk.ST_REASON, sk.ST_INDEX, sk.ST_VALUE, sk.ST_TIME, sk.ST_PRIMED, sk.ST_POSE, sk.ST_RATE,
+              sk.ST_FORCE, sk.ST_ACCEL, sk.ST_DURATION, sk.ST_PREVIOUS, sk.ST_SATURATION, sk.ST_DIVERGENCE, sk.ST_STEP)
+    assert layout == (0, 1, 2, 3, 4, 5, 6, 12, 18, 24, 30, 36, 42, 43, 44)
+    for first in ("0–5", "6–11, 12–17", "18–23", "24–29, 30–35", "36–41", "42, 43, 44"):
+        table_row(PAGE, first)
     codes = [(code, name) for code, name in REASONS.items() if code]
-    assert codes == [(1, "estop"), (2, "workspace"), (3, "stroke"), (4, "rate"), (5, "force"), (6, "condition")]
-    for code, name in codes:
-        assert f"| {code} | `{name}` |" in (ROOT / PAGE).read_text(encoding="utf-8")
+    assert codes == [(1, "estop"), (2, "workspace"), (3, "stroke"), (4, "rate"), (5, "force"), (6, "condition"),
+                     (7, "tracking"), (8, "tracking_rate"), (9, "saturation"), (10, "sensor"), (11, "encoder"),
+                     (12, "estimator")]
+    page = (ROOT / PAGE).read_text(encoding="utf-8")
+    rows = [page.index(f"| {code} | `{REASONS[code]}` |") for code in sk.PRIORITY]
+    assert rows == sorted(rows) and len(sk.PRIORITY) == len(codes)  # the table in the order of priority
     assert (sk.MODE_OFF, sk.MODE_MONITORING, sk.MODE_BRAKING, sk.MODE_HOLDING) == (0, 1, 2, 3)
     assert "`supervisor_state` (0 off, 1 monitoring, 2 braking, 3 holding)" in prose(PAGE)
     assert sl.UNBOUNDED_POSE == 1e6 and "(±1e6 = no bound)" in prose(PAGE)
 
 
 def test_the_stopping_profile_has_the_quoted_closed_forms():
-    v0, decel = np.array([0.3, 0.0, -0.1, 0.0, 0.4, 0.0]), np.array(sl.DEFAULT_DECELERATION)
-    T = sk.stopping_time(v0, decel)
-    assert sk.PEAK_SLOPE == 1.5 and T == pytest.approx(1.5 * 0.3 / 5.0)
-    assert sk.stopping_time(np.zeros(6), decel) == sk.MIN_STOP_TIME == 1e-9
-    times = np.linspace(0.0, T, 20001)
-    x, v, a = (np.array(values) for values in zip(*(sk.stopping_reference(t, np.zeros(6), v0, T) for t in times)))
-    # |p'| <= 1.5 at u = 1/2: the limiting axis reaches its deceleration there.
-    assert np.abs(a[:, 0]).max() == pytest.approx(5.0, rel=1e-9) and np.argmax(np.abs(a[:, 0])) == 10000
-    jerk = np.abs(np.diff(a[:, 0])).max() / (times[1] - times[0])
-    assert jerk == pytest.approx(6 * 0.3 / T**2, rel=1e-3)
-    distance = x[-1, 0]
-    assert distance == pytest.approx(0.75 * 0.3**2 / 5.0, rel=1e-12)
-    assert distance / (0.3**2 / (2 * 5.0)) == pytest.approx(1.5)  # against a constant deceleration
-    assert not v[-1].any() and not a[-1].any()  # all axes at rest together at T
+    v0 = np.array([0.3, 0.0, -0.1, 0.0, 0.4, 1.0])
+    a0 = np.array([1.0, 2.0, 0.0, 0.0, -3.0, -30.0])
+    decel, jerk_max = np.array(sl.DEFAULT_DECELERATION), np.array(sl.DEFAULT_JERK_MAX)
+    T = sk.stopping_time(v0, a0, decel, jerk_max)
+    smooth = (2 * np.abs(a0) + np.sqrt(4 * a0**2 + 6 * np.abs(v0) * jerk_max)) / jerk_max
+    assert sk.PEAK_SLOPE == 1.5 and np.all(T == np.maximum(np.maximum(1.5 * np.abs(v0) / decel, smooth), 1e-9))
+    assert np.all(sk.stopping_time(np.zeros(6), np.zeros(6), decel, jerk_max) == sk.MIN_STOP_TIME)
+    assert sk.MIN_STOP_TIME == 1e-9
+    times = np.linspace(0.0, T.max(), 40001)
+    x, v, a = (np.array(values) for values in zip(*(sk.stopping_reference(t, np.zeros(6), v0, a0, T) for t in times)))
+    assert np.all(v[0] == v0) and np.all(a[0] == a0)  # no jump at the trip
+    jerk = np.abs(np.diff(a, axis=0)).max(axis=0) / (times[1] - times[0])
+    assert np.all(jerk <= jerk_max * (1 + 1e-3))
+    braking = np.abs(a - a0 * (1 - 4 * np.minimum(times[:, None] / T, 1) + 3 * np.minimum(times[:, None] / T, 1) ** 2))
+    assert np.all(braking.max(axis=0) <= decel * (1 + 1e-9))  # the part v0 p'/T
+    assert np.allclose(x[-1], v0 * T / 2 + a0 * T**2 / 12, rtol=1e-12, atol=1e-15)
+    assert not v[-1].any() and not a[-1].any()  # every axis at rest by the longest T
+    rest, turn = sk.stop_extremes(np.zeros(6), v0, a0, T)
+    assert np.all(np.minimum(0, np.minimum(rest, turn)) <= x.min(axis=0) + 1e-15)
+    assert np.all(x.max(axis=0) <= np.maximum(0, np.maximum(rest, turn)) + 1e-15)
+    speed = np.array([0.45, 0, 0, 0, 0, 0])
+    steady = sk.stopping_time(speed, np.zeros(6), decel, jerk_max)[0]
     text = prose(PAGE)
-    for quoted in ("T = 1.5 max_i |v0_i| / a_i (a_i = deceleration_i; at least 1e-9 s)", "the jerk is bounded (`6 |v0| / T²`)",
-                   "`|p'| ≤ 1.5` (at `u = 1/2`)", "the stopping distance is `0.75 v0²/a` on the limiting axis, 1.5 times"):
+    assert (f"e.g. {two(1e3 * 0.45 * steady / 2)} mm from 0.45 m/s in {two(steady)} s "
+            f"(peak {two(1.5 * 0.45 / steady)} m/s²)") in text
+    assert f"against {two(1e3 * 0.75 * 0.45**2 / 5.0)} mm for the deceleration limit alone" in text
+    for quoted in (("T = max(1.5 |v0| / a, (2 |a0| + sqrt(4 a0² + 6 |v0| j)) / j) (a = deceleration, j = jerk_max; "
+                    "at least 1e-9 s)"), "`|p''| ≤ 6` and `|q''| ≤ 4`", "`|p'| ≤ 1.5` (at `u = 1/2`)",
+                   "at `x0 + v0 T/2 + a0 T²/12`"):
         assert quoted in text, quoted
 
 
@@ -181,6 +232,13 @@ def _approach(mechanism: Mechanism, axis: int, speed: float, limit: float, durat
     return result, limits
 
 
+def rate_of(axis: int, speed: float) -> np.ndarray:
+    """The rate (6,) of ``speed`` along ``axis``."""
+    rate = np.zeros(6)
+    rate[axis] = speed
+    return rate
+
+
 def test_the_lookahead_trips_a_whole_stop_before_the_face_and_stays_at_its_rest_pose(mechanism):
     text = prose(PAGE)
     assert "heading straight for a face at 0.45 m/s and at 1.8 rad/s, 90 % of the rate limits" in text
@@ -189,7 +247,8 @@ def test_the_lookahead_trips_a_whole_stop_before_the_face_and_stays_at_its_rest_
     for axis, speed, limit, unit, scale in ((1, 0.45, 0.48, "mm", 1e3), (4, 1.8, 0.35, "rad", 1.0)):
         result, limits = _approach(mechanism, axis, speed, limit, 0.6)
         event = result.supervisor_event
-        stop = 0.75 * speed**2 / limits.deceleration[axis]
+        stop = 0.5 * speed * sk.stopping_time(rate_of(axis, speed), np.zeros(6), limits.deceleration,
+                                               limits.jerk_max)[axis]
         assert limit - event.pose[axis] >= stop  # a whole stopping distance before the face
         peak = result.x[:, axis].max()
         assert peak <= limit - limits.pose_margin[axis]
@@ -230,3 +289,55 @@ def test_the_cost_paragraph_names_its_benchmark_and_when_it_ran():
     assert ("`python benchmarks/bench_supervisor.py --duration 3` (paper case 1, 1 ms; measured December 17, 2026 "
             "on the project's shared 2-core machine") in prose(PAGE)
     assert (ROOT / "benchmarks" / "bench_supervisor.py").is_file()
+
+
+# ---------------------------------------------------------------------------- the adversarial set
+def _adversarial_cases() -> dict[str, object]:
+    """The runs of tests/test_supervisor_adversarial.py, by the first cell of their row."""
+    import test_supervisor_adversarial as adv
+
+    low, high = adv._gait_range(2.0)
+    step = {"kind": "step", "value": [200.0, 0, 0, 0, 0, 0], "start": 1.0}
+    return {
+        "vertical face three quarters up the gait's range": adv._scenario(
+            2.0, adv._box(2.0, pose_max={1: low[1] + 0.75 * (high[1] - low[1])})),
+        "e-stop mid-stride (1.234 s)": adv._scenario(2.0, {**adv._box(2.0), "estop_time": 1.234}),
+        "200 N lateral step at 1 s": adv._scenario(2.0, adv._box(2.0), disturbance=step),
+        "30 kg payload, unknown (0.5 s)": adv._scenario(0.5, adv._box(0.5), payload=30.0),
+        "10 µm encoder noise": adv._scenario(2.0, adv._box(2.0), noise=10e-6),
+        "100 µm encoder noise": adv._scenario(2.0, adv._box(2.0), noise=100e-6),
+    }
+
+
+def _three(value: float) -> str:
+    """``value`` with three significant digits, never in exponent form."""
+    return f"{value:.{max(0, 2 - math.floor(math.log10(abs(value))))}f}" if value else "0"
+
+
+def adversarial_row(scenario) -> tuple[str, object]:
+    """The cells after the first of the adversarial table's row of ``scenario``'s run, and the run."""
+    result = scenario.run()
+    limits = scenario.supervisor_limits()
+    inside = -np.maximum(limits.pose_min - result.x, result.x - limits.pose_max).max(axis=0)
+    event = result.supervisor_event
+    room = f"{1e3 * inside[:3].min():.2f} mm, {math.degrees(inside[3:].min()):.2f}°"
+    if event is None:
+        return f"| none | {room} | – |", result
+    after = result.time >= event.time - 1e-12
+    jerk = np.abs(np.diff(result.x_d_ddot[after], axis=0)).max(axis=0) / H
+    trip = f"`{event.reason}` at {event.time:.3f} s"
+    if event.reason == "workspace":
+        trip += f", at {two(abs(event.rate[event.index - 1]))} m/s"
+    return f"| {trip} | {room} | {_three(jerk[:3].max())} m/s³, {_three(jerk[3:].max())} rad/s³ |", result
+
+
+@pytest.mark.parametrize("case", list(_adversarial_cases()))
+def test_the_adversarial_table_is_the_runs(case):
+    cells, result = adversarial_row(_adversarial_cases()[case])
+    row = table_row(PAGE, case)
+    assert row == f"| {case} {cells}", row
+    if case.startswith("30 kg"):  # the limits of the argument quote its errors
+        error = np.abs(result.x_d - result.x).max(axis=0)
+        event = result.supervisor_event
+        assert (f"the law's errors reach {1e3 * error[:3].max():.1f} mm and {math.degrees(error[3:].max()):.1f}° after "
+                f"the trip (the trip comes at {event.time:.3f} s, on the tracking error;") in prose(PAGE)

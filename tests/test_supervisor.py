@@ -59,38 +59,52 @@ def _assert_rest_and_hold(result, event, settle=0.1):
 
 
 # ---------------------------------------------------------------------- the stopping profile
-def test_stopping_profile_is_smooth_bounded_and_straight():
+def test_stopping_profile_is_smooth_jerk_limited_and_bounded():
+    """Each axis brakes from the trip's pose, rate and reference acceleration (no jump) to rest,
+    within its jerk limit, the braking part within its deceleration; the stop stays between its
+    start, its rest pose and its turning pose (axis 3: the acceleration opposes the rate)."""
     x0 = np.array([0.01, 0.43, -0.02, 0.05, 0.1, -0.03])
-    v0 = np.array([0.2, -0.3, 0.05, 1.5, -0.4, 0.0])
+    v0 = np.array([0.2, -0.3, 0.01, 1.5, -0.4, 0.0])
+    a0 = np.array([1.0, 2.0, -3.0, -4.0, 0.0, 6.0])
     decel = np.array([5.0, 5.0, 5.0, 10.0, 10.0, 10.0])
-    T = sk.stopping_time(v0, decel)
-    assert T == pytest.approx(1.5 * 1.5 / 10.0)  # axis 4 limits: 1.5 rad/s at 10 rad/s^2
-    ts = np.linspace(0.0, 1.2 * T, 2401)
-    refs = [sk.stopping_reference(t, x0, v0, T) for t in ts]
+    jerk = np.array([50.0, 50.0, 50.0, 500.0, 500.0, 500.0])
+    T = sk.stopping_time(v0, a0, decel, jerk)
+    expected = np.maximum(np.maximum(1.5 * np.abs(v0) / decel,
+                                     (2 * np.abs(a0) + np.sqrt(4 * a0**2 + 6 * np.abs(v0) * jerk)) / jerk), 1e-9)
+    np.testing.assert_allclose(T, expected, rtol=1e-15)
+    ts = np.linspace(0.0, 1.2 * T.max(), 24001)
+    refs = [sk.stopping_reference(t, x0, v0, a0, T) for t in ts]
     xs, vs, accs = (np.array([r[k] for r in refs]) for k in range(3))
-    # Starts at the trip state with zero acceleration, ends at rest at x0 + v0 T / 2.
     np.testing.assert_array_equal(xs[0], x0)
     np.testing.assert_array_equal(vs[0], v0)
-    np.testing.assert_array_equal(accs[0], 0.0)
-    np.testing.assert_allclose(xs[-1], x0 + 0.5 * T * v0, rtol=0, atol=1e-15)
-    assert np.abs(vs[ts >= T]).max() == 0.0 and np.abs(accs[ts >= T]).max() == 0.0
-    # Rates and accelerations are the derivatives of the pose and the rate (central differences).
+    np.testing.assert_array_equal(accs[0], a0)  # the stop starts from the reference's acceleration
+    rest, turn = sk.stop_extremes(x0, v0, a0, T)
+    np.testing.assert_allclose(rest, x0 + T * v0 / 2 + a0 * T**2 / 12, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(xs[-1], rest)
+    assert np.abs(vs[ts >= T.max()]).max() == 0.0 and np.abs(accs[ts >= T.max()]).max() == 0.0
     dt = ts[1] - ts[0]
-    inner = slice(1, -1)
-    np.testing.assert_allclose((xs[2:] - xs[:-2]) / (2 * dt), vs[inner], atol=1e-6)
-    np.testing.assert_allclose((vs[2:] - vs[:-2]) / (2 * dt), accs[inner], atol=2e-3 * decel.max())
-    # Deceleration within its limit on every axis, reached on the limiting one at u = 1/2.
-    assert np.all(np.abs(accs) <= decel * (1 + 1e-12))
-    assert np.abs(accs[:, 3]).max() == pytest.approx(10.0, rel=1e-5)
-    # The path is the straight line x0 + v0 s, monotone per axis (never overshoots the rest pose).
-    s = (xs - x0)[:, 3] / v0[3]
-    np.testing.assert_allclose(xs - x0, np.outer(s, v0), atol=1e-15)
-    assert np.all(np.diff(s) >= 0)
+    np.testing.assert_allclose((xs[2:] - xs[:-2]) / (2 * dt), vs[1:-1], atol=1e-6)
+    np.testing.assert_allclose((vs[2:] - vs[:-2]) / (2 * dt), accs[1:-1], atol=1e-3)
+    # The jerk within its limit (equal on an axis the jerk bound sets); the acceleration continuous.
+    rate_of_acc = np.abs(np.diff(accs, axis=0)) / dt
+    assert np.all(rate_of_acc <= jerk * (1 + 1e-6))
+    assert np.any(rate_of_acc.max(axis=0) >= 0.99 * jerk)
+    # The braking part v0 p'(u) / T within the deceleration; the whole within |a0| + deceleration.
+    u = np.clip(ts[:, None] / T, 0.0, 1.0)
+    braking = accs - a0 * (1 - u) * (1 - 3 * u)
+    assert np.all(np.abs(braking) <= decel * (1 + 1e-12))
+    assert np.all(np.abs(accs) <= np.abs(a0) + decel)
+    # Bounded by the start, the rest and the turning pose; axis 3 turns (its rate changes sign).
+    ends = np.array([x0, rest, turn])
+    assert np.all(xs >= ends.min(axis=0) - 1e-15) and np.all(xs <= ends.max(axis=0) + 1e-15)
+    assert vs[:, 2].min() < 0 < vs[:, 2].max()
+    assert xs[:, 2].max() == pytest.approx(turn[2], abs=1e-9) and turn[2] > max(x0[2], rest[2])
 
 
 def test_stopping_profile_at_rest_holds_the_pose():
     x0 = HOME + 0.01
-    x, v, a = sk.stopping_reference(0.3, x0, np.zeros(6), sk.stopping_time(np.zeros(6), np.ones(6)))
+    zero = np.zeros(6)
+    x, v, a = sk.stopping_reference(0.3, x0, zero, zero, sk.stopping_time(zero, zero, np.ones(6), np.ones(6)))
     np.testing.assert_array_equal(x, x0)
     assert not v.any() and not a.any()
 
@@ -108,10 +122,10 @@ def test_workspace_trip_heading_for_the_limit_stays_inside(mechanism, axis, spee
     event = result.supervisor_event
     assert result.stable and event is not None
     assert (event.reason, event.index) == ("workspace", axis + 1)
-    margin, decel = limits.pose_margin[axis], limits.deceleration[axis]
+    margin = limits.pose_margin[axis]
     # Expected trip: the first sample at which the stop from one sample ahead would end beyond
-    # the margin (constant rate: x + v h + 0.75 v^2 / a).
-    stop = 0.75 * speed**2 / decel
+    # the margin (constant rate, no acceleration: x + v h + v T / 2).
+    stop = 0.5 * speed * sk.stopping_time(rate, np.zeros(6), limits.deceleration, limits.jerk_max)[axis]
     t_expected = (limit - margin - stop - speed * H - HOME[axis]) / speed
     assert abs(event.time - t_expected) <= 1.5 * H
     assert event.pose[axis] <= limit - margin - stop + 1e-6  # tripped a whole stop before the face
@@ -203,9 +217,11 @@ def test_condition_trip_keeps_the_stop_below_the_limit(mechanism):
     assert kappas[result.time < event.time].max() < kappa_max
     # Independently: at the sample before the trip the look-ahead stop was still acceptable.
     k = int(np.flatnonzero(result.time == event.time)[0])
-    _, x_stop = sk.lookahead_stop(result.x[k], result.x_dot[k], np.zeros(6), H, limits.deceleration)
+    _, x_stop, _ = sk.lookahead_stop(result.x[k], result.x_dot[k], np.zeros(6), H, limits.deceleration,
+                                     limits.jerk_max)
     assert pose_condition(x_stop, kernel.packed, kernel.length) > kappa_max
-    _, x_stop = sk.lookahead_stop(result.x[k - 1], result.x_dot[k - 1], np.zeros(6), H, limits.deceleration)
+    _, x_stop, _ = sk.lookahead_stop(result.x[k - 1], result.x_dot[k - 1], np.zeros(6), H, limits.deceleration,
+                                     limits.jerk_max)
     assert pose_condition(x_stop, kernel.packed, kernel.length) <= kappa_max
     _assert_rest_and_hold(result, event)
 
@@ -223,8 +239,8 @@ def test_stroke_trip(mechanism):
 
 @pytest.mark.parametrize("how", ["time", "callable"])
 def test_estop_trip_at_its_time(mechanism, how):
-    """The e-stop trips at the first sample at or after it is pressed, mid-motion, and the stop
-    obeys its deceleration limit."""
+    """The e-stop trips at the first sample at or after it is pressed, mid-motion; the stop starts
+    from the reference's acceleration (no jump) and obeys its deceleration and jerk limits."""
     moving = AffineSinusoidTrajectory(HOME, None, [Sinusoid([0.02, 0, 0, 0, 0.1, 0], 4.0)])
     if how == "time":
         limits, estop = SupervisorLimits.for_mechanism(mechanism, estop_time=0.3), None
@@ -235,9 +251,12 @@ def test_estop_trip_at_its_time(mechanism, how):
     assert event.reason == "estop" and event.time == pytest.approx(0.3, abs=1e-12)
     assert np.abs(event.rate).max() > 0.05  # it was moving
     after = result.time >= event.time
-    assert np.all(np.abs(result.x_d_ddot[after]) <= limits.deceleration * (1 + 1e-9))
+    a0 = moving.evaluate(event.time).x_ddot
+    np.testing.assert_array_equal(result.x_d_ddot[after][0], a0)
+    assert np.all(np.abs(result.x_d_ddot[after]) <= np.abs(a0) + limits.deceleration * (1 + 1e-9))
+    assert np.all(np.abs(np.diff(result.x_d_ddot[after], axis=0)) / H <= limits.jerk_max * (1 + 1e-9))
     np.testing.assert_array_equal(result.x_d[after][0], event.pose)
-    _assert_rest_and_hold(result, event, settle=0.2)  # the reference acceleration jumped to 0 at the trip
+    _assert_rest_and_hold(result, event, settle=0.2)
 
 
 def test_priority_and_latch(mechanism):

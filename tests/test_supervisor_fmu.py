@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +23,7 @@ from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the 
 from pus6 import Mechanism
 from pus6.control import DigitalAdeNftsm
 from pus6.fmi import FMU_FILES, CoSimulationError, FmuInstance
+from pus6.inputs.disturbances import StepDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.model import kinematics
 from pus6.model.conditioning import characteristic_length, pose_condition
@@ -46,14 +50,32 @@ def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
     status[tripped, sk.ST_TRIPPED] = 1.0
     status[tripped, sk.ST_REASON] = RNG.integers(1, 7, tripped.sum())
     status[tripped, sk.ST_TIME] = RNG.uniform(0.0, 0.2, tripped.sum())
-    status[tripped, sk.ST_DURATION] = RNG.uniform(0.01, 0.3, tripped.sum())
+    status[tripped, sk.ST_DURATION : sk.ST_DURATION + 6] = RNG.uniform(0.01, 0.3, (tripped.sum(), 6))
     status[:, sk.ST_POSE : sk.ST_RATE] = x + 0.01
     status[:, sk.ST_RATE : sk.ST_FORCE] = v
-    status[:, sk.ST_FORCE:] = RNG.normal(0.0, 40.0, (n, 6))
+    status[:, sk.ST_FORCE : sk.ST_FORCE + 6] = RNG.normal(0.0, 40.0, (n, 6))
+    status[:, sk.ST_ACCEL : sk.ST_ACCEL + 6] = RNG.normal(0.0, 2.0, (n, 6))
+    status[:, sk.ST_PRIMED] = RNG.random(n) < 0.8
+    status[:, sk.ST_PREVIOUS : sk.ST_PREVIOUS + 6] = x - H * v + RNG.normal(0.0, 2e-4, (n, 6))
+    status[:, sk.ST_SATURATION] = RNG.integers(0, 60, n)
+    status[:, sk.ST_DIVERGENCE] = RNG.integers(0, 4, n)
     t = RNG.uniform(0.2, 0.4, (n, 1))
     estop = (RNG.random((n, 1)) < 0.1).astype(float)
-    x_next, x_stop = zip(*(sk.lookahead_stop(x[k], v[k], a[k], H, decel[k]) for k in range(n)))
-    x_next, x_stop = np.array(x_next), np.array(x_stop)
+    jerk = RNG.uniform(20.0, 600.0, (n, 6))
+    ref = [x - RNG.normal(0.0, 0.003, (n, 6)), v * 0.9, a]
+    # A quarter of the rows quiet (slow, on the reference, small forces, plausible readings), so
+    # that some untripped rows stay untripped.
+    quiet = RNG.random(n) < 0.25
+    x[quiet] = HOME + RNG.uniform(-1, 1, (quiet.sum(), 6)) * [0.005, 0.005, 0.005, 0.02, 0.02, 0.02]
+    v[quiet] *= 0.01
+    a[quiet] *= 0.01
+    ref = [np.where(quiet[:, None], value, r) for value, r in zip((x, v * 0.9, a), ref)]
+    status[quiet, sk.ST_FORCE : sk.ST_FORCE + 6] *= 0.1
+    status[quiet, sk.ST_PREVIOUS : sk.ST_PREVIOUS + 6] = x[quiet] - H * v[quiet]
+    status[quiet, sk.ST_SATURATION] = status[quiet, sk.ST_DIVERGENCE] = 0.0
+    estop[quiet] = 0.0
+    lookahead = [sk.lookahead_stop(*(r[k] for r in ref), H, decel[k], jerk[k]) for k in range(n)]
+    x_next, x_stop, x_turn = (np.array(p) for p in zip(*lookahead))
     length = characteristic_length(PARAMS)
     d_stop = np.array([kinematics.slider_positions(p, PACKED) for p in x_stop])
     d_now = np.array([kinematics.slider_positions(p, PACKED) for p in x])
@@ -62,30 +84,52 @@ def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
     # Limits that some rows violate and some do not, on every check.
     pose_min, pose_max = HOME - [0.06, 0.06, 0.06, 0.3, 0.3, 0.3], HOME + [0.04, 0.05, 0.04, 0.2, 0.25, 0.2]
     margin, rate_max, force_max = np.full(6, 1e-3), np.full(6, 0.5), np.full(6, 80.0)
+    six = [np.tile(value, (n, 1)) for value in (
+        np.full(6, 0.004), np.full(6, 0.3), np.full(6, 60.0))]  # tracking, rate tracking, saturation force
     limits = [np.tile(pose_min, (n, 1)), np.tile(pose_max, (n, 1)), np.tile(margin, (n, 1)), np.tile(rate_max, (n, 1)),
               np.tile(force_max, (n, 1)), np.full((n, 1), 0.06), np.full((n, 1), 0.14), np.full((n, 1), 1e-3),
-              np.full((n, 1), 7.0), decel]
-    ref = [x - 0.001, v * 0.9, a]
+              np.full((n, 1), 7.0), decel, jerk, *six, np.full((n, 1), 0.02), np.full((n, 6), 2e-4),
+              np.full((n, 6), 0.3), np.full((n, 1), 0.002)]
     out = evaluate({
         "supervisor_pose": np.hstack([x, np.tile(MECH, (n, 1))]),
-        "lookahead_stop": np.hstack([x, v, a, h, decel]),
-        "supervise": np.hstack([status, t, x, v, *ref, estop, x_next, x_stop, d_now, d_stop, k_now, k_stop, *limits]),
+        "lookahead_stop": np.hstack([*ref, h, decel, jerk]),
+        "supervise": np.hstack([status, t, h, x, v, *ref, estop, x_next, x_stop, x_turn, d_now, d_stop, k_now, k_stop,
+                                *limits]),
         "supervisor_outputs": np.hstack([status, t]),
     })
-    np.testing.assert_array_equal(out["lookahead_stop"], np.hstack([x_next, x_stop]))
+    np.testing.assert_array_equal(out["lookahead_stop"], np.hstack([x_next, x_stop, x_turn]))
     pose = np.hstack([d_now, k_now])
     assert np.max(np.abs(out["supervisor_pose"] - pose) / np.maximum(np.abs(pose), 1.0)) <= 1e-12
     expected = []
     for k in range(n):
-        args = [status[k], t[k, 0], x[k], v[k], *(r[k] for r in ref), estop[k, 0], x_next[k], x_stop[k], d_now[k],
-                d_stop[k], k_now[k, 0], k_stop[k, 0]] + [lim[k] if lim.shape[1] == 6 else lim[k, 0] for lim in limits]
+        args = [status[k], t[k, 0], H, x[k], v[k], *(r[k] for r in ref), estop[k, 0], x_next[k], x_stop[k],
+                x_turn[k], d_now[k], d_stop[k], k_now[k, 0], k_stop[k, 0]] + [
+                    lim[k] if lim.shape[1] == 6 else lim[k, 0] for lim in limits]
         expected.append(np.concatenate(sk.supervise(*args)))
     expected = np.array(expected)
     np.testing.assert_array_equal(out["supervise"], expected)
     reasons = expected[:, sk.ST_REASON]
-    assert set(np.unique(reasons[~tripped]).astype(int)) >= {0, 1, 2, 4, 5}  # the rows exercise the checks
+    assert set(np.unique(reasons[~tripped]).astype(int)) >= {0, 1, 2, 4, 5, 7, 9, 11, 12}  # the rows exercise the checks
     outputs = np.array([sk.supervisor_outputs(status[k], t[k, 0]) for k in range(n)])
     np.testing.assert_array_equal(out["supervisor_outputs"], outputs)
+
+
+def test_generated_functions_fit_the_c_call():
+    """Every generated function of the controller FMU fits the argument, result and work arrays
+    of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every step it is called
+    in (``supervise`` has 34 arguments)."""
+    header = (ROOT / "fmu_src" / "native" / "casadi_call.h").read_text()
+    max_args, max_work = (int(re.search(rf"#define PUS6_MAX_{name} (\d+)", header).group(1))
+                          for name in ("ARGS", "WORK"))
+    script = ("from pus6.codegen.controller import controller_functions\n"
+              "for f in controller_functions(): print(f.name(), f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
+    lines = subprocess.run([sys.executable, "-c", script], check=True, env=env, cwd=ROOT, capture_output=True,
+                           text=True).stdout.split("\n")
+    sizes = {name: [int(v) for v in values] for name, *values in (line.split() for line in lines if line)}
+    assert "supervise" in sizes
+    for name, (n_arg, n_res, n_iw, n_w) in sizes.items():
+        assert max(n_arg, n_res) <= max_args and max(n_iw, n_w) <= max_work, (name, n_arg, n_res, n_iw, n_w)
 
 
 def test_c_model_uses_the_kernels_status_layout():
@@ -101,9 +145,27 @@ def test_c_model_uses_the_kernels_status_layout():
 
 
 # ---------------------------------------------------------------------- the FMUs replay a run
+#: The disturbance of the tracking and saturation cases (the replay feeds the states it caused).
+PUSH = StepDisturbance([0, -40.0, 0, 0, 0, 0], 0.2)
+
+
 def _case(kind: str):
     """(trajectory, limits, FMU parameters, estop time) of one trip case."""
     mech = Mechanism.paper()
+    if kind in ("tracking", "saturation"):
+        values = {"tracking_max": 1e-4} if kind == "tracking" else {
+            "saturation_force": 15.0, "saturation_time_max": 0.005}  # holding at home takes 11.6 N, the push 18-20
+        parameters = {f"supervisor_{key}[{i}]": value for key, value in values.items() if key != "saturation_time_max"
+                      for i in range(1, 7)}
+        parameters.update({f"supervisor_{k}": v for k, v in values.items() if k == "saturation_time_max"})
+        return AffineSinusoidTrajectory(HOME, None, []), SupervisorLimits.for_mechanism(mech, **values), parameters, None
+    if kind == "estimator":  # ideal sensing: the finite difference lags the rate by a h / 2
+        amp = np.array([0, 0, 0, 0, 0.2, 0])
+        values = {"estimator_max": 1e-3, "estimator_time_max": 0.01}
+        parameters = {**{f"supervisor_estimator_max[{i}]": 1e-3 for i in range(1, 7)},
+                      "supervisor_estimator_time_max": 0.01}
+        trajectory = AffineSinusoidTrajectory(HOME + amp, None, [Sinusoid(-amp, 5.0, math.pi / 2)])
+        return trajectory, SupervisorLimits.for_mechanism(mech, **values), parameters, None
     if kind == "workspace":
         box = np.full(6, np.inf)
         box[1] = 0.48
@@ -122,7 +184,8 @@ def _in_process(kind: str):
     mech = Mechanism.paper()
     sup = Supervised(DigitalAdeNftsm(mech, period=H), limits)
     duration = 0.8 if kind == "condition" else 0.4  # kappa rises slowly from 5.3 at home
-    return simulate(mech, sup, trajectory, duration, step=H, loop="python"), trajectory
+    extra = {"disturbance": PUSH} if kind in ("tracking", "saturation") else {}
+    return simulate(mech, sup, trajectory, duration, step=H, loop="python", **extra), trajectory
 
 
 def _replay(fmu: Path, kind: str, result, trajectory) -> dict[str, np.ndarray]:
@@ -161,7 +224,7 @@ def controller_fmus(request) -> dict[str, Path]:
 
 
 @pytest.mark.parametrize("fmu_kind", ["native", "python"])
-@pytest.mark.parametrize("case", ["workspace", "estop", "condition"])
+@pytest.mark.parametrize("case", ["workspace", "estop", "condition", "tracking", "saturation", "estimator"])
 def test_fmu_trips_as_in_process(controller_fmus, fmu_kind, case):
     result, trajectory = _in_process(case)
     event = result.supervisor_event

@@ -10,7 +10,7 @@
 #ifndef PUS6_CASADI_CALL_H
 #define PUS6_CASADI_CALL_H
 
-#define PUS6_MAX_ARGS 32
+#define PUS6_MAX_ARGS 48
 #define PUS6_MAX_WORK 1024
 
 typedef int (*pus6_generated)(const double **arg, double **res, long long *iw, double *w, int mem);

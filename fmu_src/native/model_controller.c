@@ -25,8 +25,9 @@
  * x_dot_meas.
  *
  * Safety supervisor (parameter supervisor = 1, pus6.safety.Supervised, docs/safety.md): before
- * the law, the generated lookahead_stop, pose_measures at the measured pose and at the stopping
- * pose, and supervise (the checks, the latched trip, the reference to track); the law tracks the
+ * the law, the generated lookahead_stop (from the reference inputs), supervisor_pose at the
+ * measured pose and at the stopping pose, and supervise (the checks, the latched trip, the
+ * reference to track; a stop starts from the reference's state at the trip); the law tracks the
  * outputs x_d_used, x_d_dot_used, x_d_ddot_used (the reference inputs until a trip, then the
  * stop); after it the forces before the limit go into the status for the next step's force
  * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
@@ -415,7 +416,7 @@ static int check_supervisor(ModelInstance *m) {
 /* pus6.safety.Supervised.supervise: the new status in `next` and the reference the law tracks in
  * the outputs x_d_used, x_d_dot_used, x_d_ddot_used (a copy of the reference inputs when off). */
 static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *next) {
-    double x_next[6], x_stop[6], estop, d_now[6], d_stop[6], kappa_now, kappa_stop;
+    double x_next[6], x_stop[6], x_turn[6], estop, d_now[6], d_stop[6], kappa_now, kappa_stop;
     int i;
     if (!m->data.state.supervised) {
         for (i = 0; i < 6; i++) {
@@ -426,8 +427,8 @@ static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *n
         return fmi2OK;
     }
     {
-        const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_ddot), &h, SUP_RV(deceleration)};
-        double *out[] = {x_next, x_stop};
+        const double *in[] = {R(x_d), R(x_d_dot), R(x_d_ddot), &h, SUP_RV(deceleration), SUP_RV(jerk_max)};
+        double *out[] = {x_next, x_stop, x_turn};
         if (PUS6_CALL(lookahead_stop, in, out)) return fmi2Error;
     }
     {
@@ -438,10 +439,13 @@ static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *n
     }
     estop = *R(estop) > 0.5 ? 1.0 : 0.0;
     {
-        const double *in[] = {m->data.state.supervisor, &t, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot), R(x_d_ddot),
-                              &estop, x_next, x_stop, d_now, d_stop, &kappa_now, &kappa_stop, SUP_RV(pose_min),
-                              SUP_RV(pose_max), SUP_RV(pose_margin), SUP_RV(rate_max), SUP_RV(force_max), R(stroke_min),
-                              R(stroke_max), SUP_RV(stroke_margin), SUP_RV(condition_max), SUP_RV(deceleration)};
+        const double *in[] = {m->data.state.supervisor, &t, &h, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot),
+                              R(x_d_ddot), &estop, x_next, x_stop, x_turn, d_now, d_stop, &kappa_now, &kappa_stop,
+                              SUP_RV(pose_min), SUP_RV(pose_max), SUP_RV(pose_margin), SUP_RV(rate_max),
+                              SUP_RV(force_max), R(stroke_min), R(stroke_max), SUP_RV(stroke_margin),
+                              SUP_RV(condition_max), SUP_RV(deceleration), SUP_RV(jerk_max), SUP_RV(tracking_max),
+                              SUP_RV(tracking_rate_max), SUP_RV(saturation_force), SUP_RV(saturation_time_max),
+                              SUP_RV(jump_allowance), SUP_RV(estimator_max), SUP_RV(estimator_time_max)};
         double *out[] = {next, R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used)};
         if (PUS6_CALL(supervise, in, out)) return fmi2Error;
     }

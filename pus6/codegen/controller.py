@@ -151,10 +151,12 @@ def _sensing_functions() -> list[casadi.Function]:
 
 #: Inputs of :func:`pus6.safety.kernels.supervise` (sizes), in its order.
 _SUPERVISE_INPUTS = {
-    "status": safety_kernels.STATUS_SIZE, "t": 1, "x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6,
-    "estop": 1, "x_next": 6, "x_stop": 6, "d_now": 6, "d_stop": 6, "kappa_now": 1, "kappa_stop": 1,
+    "status": safety_kernels.STATUS_SIZE, "t": 1, "h": 1, "x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6,
+    "estop": 1, "x_next": 6, "x_stop": 6, "x_turn": 6, "d_now": 6, "d_stop": 6, "kappa_now": 1, "kappa_stop": 1,
     "pose_min": 6, "pose_max": 6, "pose_margin": 6, "rate_max": 6, "force_max": 6, "stroke_min": 1, "stroke_max": 1,
-    "stroke_margin": 1, "condition_max": 1, "deceleration": 6,
+    "stroke_margin": 1, "condition_max": 1, "deceleration": 6, "jerk_max": 6, "tracking_max": 6,
+    "tracking_rate_max": 6, "saturation_force": 6, "saturation_time_max": 1, "jump_allowance": 6,
+    "estimator_max": 6, "estimator_time_max": 1,
 }
 
 
@@ -174,8 +176,9 @@ def _supervisor_functions() -> list[casadi.Function]:
     return [
         _function("supervisor_pose", {"x": six, "mechanism": mechanism_size()}, pose),
         _function(
-            "lookahead_stop", {"x": six, "x_dot": six, "x_d_ddot": six, "h": 1, "deceleration": six},
-            lambda *a: dict(zip(("x_next", "x_stop"), safety_kernels.lookahead_stop(*a))),
+            "lookahead_stop",
+            {"x_d": six, "x_d_dot": six, "x_d_ddot": six, "h": 1, "deceleration": six, "jerk_max": six},
+            lambda *a: dict(zip(("x_next", "x_stop", "x_turn"), safety_kernels.lookahead_stop(*a))),
         ),
         _function(
             "supervise", _SUPERVISE_INPUTS,

@@ -36,7 +36,6 @@ import numpy as np
 
 from ..control import Controller, lumped_uncertainty
 from ..errors import InputError
-from ..hardware.sensing import Encoders
 from ..model.mechanism import Mechanism
 from ..safety import Supervised, SupervisorEvent
 from ..safety import kernels as safety_kernels
@@ -362,7 +361,7 @@ class HardwareIO:
     outputs out: the master's work for ``[sensing] ideal = false`` and ``[supervisor]``.
 
     The encoders are the library's (:class:`pus6.hardware.Encoders` on the scenario's plant, its
-    resolution, noise and seed), fed with the plant FMU's slider positions ``d``: the same readings,
+    resolution, noise, seed and faults), fed with the plant FMU's slider positions ``d``: the same readings,
     noise sequence included, as the in-process run. The e-stop input is 1 from the scenario's
     ``estop_time`` on (:meth:`pus6.safety.Supervised.estop_pressed`).
 
@@ -379,8 +378,7 @@ class HardwareIO:
     def __init__(self, setup: CoSimulationSetup, controller: FmuInstance, n: int) -> None:
         sensing, limits = setup.sensing, setup.supervisor
         self.controller = controller
-        reading = (sensing.resolution, sensing.noise_std, sensing.seed)
-        self.encoders = None if sensing.ideal else Encoders(setup.plant, *reading)
+        self.encoders = None if sensing.ideal else sensing.encoders(setup.plant, setup.step)
         self.supervised = limits is not None
         self.estop_time = None if limits is None else limits.estop_time
         self._d_meas, self._reading = controller.references(indexed_names("d_meas")), (ctypes.c_double * 6)()
@@ -393,6 +391,10 @@ class HardwareIO:
         self._tracked_values = (ctypes.c_double * 18)()
         #: Per communication point: x_meas, x_dot_meas and the supervisor outputs.
         self.record = np.zeros((n + 1, len(_HARDWARE_OUTPUTS)))
+        #: Per communication point: the reference tracked, pose, rate and acceleration (a stop
+        #: starts from the reference's state at its trip sample).
+        self.tracked = np.zeros((n + 1, 18))
+        self.step = setup.step
 
     def before_step(self, t: float, row: np.ndarray) -> None:
         """Set ``d_meas`` (the encoders reading ``row``'s slider positions) and the e-stop at ``t`` (s)."""
@@ -411,6 +413,7 @@ class HardwareIO:
         if self.supervised:
             self.controller.get(self._tracked, self._tracked_values)
             row[18:36] = self._tracked_values
+            self.tracked[k] = row[18:36]
 
     def finish(self, result: SimulationResult, supervised: Controller) -> None:
         """Add the measured signals and the supervisor's trip to ``result`` (``supervised``: the
@@ -424,8 +427,9 @@ class HardwareIO:
 
     def event(self, supervised: Supervised, count: int) -> SupervisorEvent | None:
         """The trip in the first ``count`` rows from the FMU's outputs, as :meth:`Supervised.event`
-        gives it in-process: the reason, time, index and value are the FMU's; the pose and rate are
-        those the law used at the trip sample, and the stop time follows from that rate."""
+        gives it in-process: the reason, time, index and value are the FMU's; the pose, rate and
+        acceleration the stop starts from are those of the reference the law tracked at the trip
+        sample (the stop's first sample is the reference's state), and the stop times follow from them."""
         reasons = self.record[:count, 13]
         tripped = np.flatnonzero(reasons > 0.5)
         if tripped.size == 0:
@@ -435,7 +439,12 @@ class HardwareIO:
         status[safety_kernels.ST_TRIPPED] = 1.0
         status[[safety_kernels.ST_REASON, safety_kernels.ST_TIME, safety_kernels.ST_INDEX,
                 safety_kernels.ST_VALUE]] = row[13:17]
-        status[safety_kernels.ST_POSE : safety_kernels.ST_RATE] = row[0:6]
-        status[safety_kernels.ST_RATE : safety_kernels.ST_FORCE] = row[6:12]
-        status[safety_kernels.ST_DURATION] = safety_kernels.stopping_time(row[6:12], supervised.limits.deceleration)
+        pose, rate, accel = np.split(self.tracked[tripped[0]], 3)
+        status[safety_kernels.ST_POSE : safety_kernels.ST_POSE + 6] = pose
+        status[safety_kernels.ST_RATE : safety_kernels.ST_RATE + 6] = rate
+        status[safety_kernels.ST_ACCEL : safety_kernels.ST_ACCEL + 6] = accel
+        limits = supervised.limits
+        status[safety_kernels.ST_DURATION : safety_kernels.ST_DURATION + 6] = safety_kernels.stopping_time(
+            rate, accel, limits.deceleration, limits.jerk_max)
+        status[safety_kernels.ST_STEP] = self.step
         return supervised.event(np.concatenate((np.zeros(supervised.n_states - status.size), status)))

@@ -113,10 +113,11 @@ def _supervisor_parameters(name: str, limits: SupervisorLimits, model: Mechanism
     for key in ("pose_min", "pose_max"):
         bound = np.clip(getattr(limits, key), -UNBOUNDED_POSE, UNBOUNDED_POSE)
         values.update(_vector_parameters(f"supervisor_{key}", bound))
-    for key in ("pose_margin", "rate_max", "force_max", "deceleration"):
+    for key in ("pose_margin", "rate_max", "force_max", "deceleration", "jerk_max", "tracking_max",
+                "tracking_rate_max", "saturation_force", "jump_allowance", "estimator_max"):
         values.update(_vector_parameters(f"supervisor_{key}", getattr(limits, key)))
-    values["supervisor_stroke_margin"] = limits.stroke_margin
-    values["supervisor_condition_max"] = limits.condition_max
+    for key in ("stroke_margin", "condition_max", "saturation_time_max", "estimator_time_max"):
+        values[f"supervisor_{key}"] = getattr(limits, key)
     return values
 
 

@@ -15,6 +15,12 @@ modelled here (docs/sensing.md) is, per sample ``k`` of period ``h``:
    a first-order low-pass of corner ``cutoff`` (Hz), backward-Euler discretised, on
    ``(x_k - x_(k-1)) / h``.
 
+Faults of the encoders (step 1, after the rounding; :func:`sensing_kernels.faulty_reading`): a
+*stuck* encoder (``stuck_leg``, 1-6) gives, after the first sample at or after ``stuck_time``
+(s), the reading it gave there; a *jump* (``jump_leg``, ``jump_time``, ``jump_counts``) puts the
+reading of one encoder ``jump_counts`` counts off from the first sample at or after ``jump_time``
+on (lost or spurious counts of an incremental encoder, which stay).
+
 ``ideal = True`` (the default) is exact state feedback: the controller gets the true pose and
 rate, as in every run before sensing existed.
 """
@@ -46,6 +52,8 @@ __all__ = [
     "FK_TOLERANCE",
     "FK_ITERATIONS",
     "MAX_DELAY_SAMPLES",
+    "FAULT_COUNTS",
+    "FAULT_TIMES",
 ]
 
 #: Encoder resolution (m per count): 1 um, the issue's realistic sensing (a 1 um linear scale).
@@ -62,6 +70,9 @@ DEFAULT_CUTOFF = 200.0
 #: Forward-kinematics tolerance on ``max |IK(x) - d|`` (m) and most Newton steps per sample.
 FK_TOLERANCE = 1e-12
 FK_ITERATIONS = 50
+#: The fault fields of :class:`SensingParameters` (``[sensing]`` keys): legs and counts, then times (s).
+FAULT_COUNTS = ("stuck_leg", "jump_leg", "jump_counts")
+FAULT_TIMES = ("stuck_time", "jump_time")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +93,16 @@ class SensingParameters:
         Computation delay ``N`` (samples), >= 0.
     cutoff : float
         Corner frequency of the rate filter (Hz), > 0.
+    stuck_leg : int or None
+        The leg (1-6) whose encoder sticks at ``stuck_time``; None: none.
+    stuck_time : float
+        When it sticks (s), >= 0: from the first sample at or after it on, its reading stays.
+    jump_leg : int or None
+        The leg (1-6) whose reading jumps by ``jump_counts`` at ``jump_time``; None: none.
+    jump_time : float
+        When (s), >= 0: from the first sample at or after it on.
+    jump_counts : int
+        The jump (counts of ``resolution``, > 0 or < 0; needs a ``jump_leg`` and ``resolution > 0``).
     """
 
     ideal: bool = True
@@ -90,6 +111,11 @@ class SensingParameters:
     seed: int = 0
     delay_samples: int = DEFAULT_DELAY_SAMPLES
     cutoff: float = DEFAULT_CUTOFF
+    stuck_leg: int | None = None
+    stuck_time: float = 0.0
+    jump_leg: int | None = None
+    jump_time: float = 0.0
+    jump_counts: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.ideal, (bool, np.bool_)):
@@ -107,6 +133,51 @@ class SensingParameters:
             if not (_is_whole(value) and value >= 0):
                 raise ParameterError(f"sensing {name} must be a whole number >= 0, got {value!r}")
             object.__setattr__(self, name, int(value))
+        self._check_faults()
+
+    def _check_faults(self) -> None:
+        """The fault fields: legs 1-6 or None, times finite >= 0, a whole nonzero jump of counts;
+        a time or a jump without its leg, or a jump without counts to jump by, is refused."""
+        for name in ("stuck_leg", "jump_leg"):
+            value = getattr(self, name)
+            if value is not None:
+                if not (_is_whole(value) and 1 <= value <= 6):
+                    raise ParameterError(f"sensing {name} must be a leg 1 to 6, got {value!r}")
+                object.__setattr__(self, name, int(value))
+        for name in FAULT_TIMES:
+            value = getattr(self, name)
+            if not (_is_real(value) and math.isfinite(value) and value >= 0):
+                raise ParameterError(f"sensing {name} must be a finite number >= 0 (s), got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not _is_whole(self.jump_counts):
+            raise ParameterError(f"sensing jump_counts must be a whole number of counts, got {self.jump_counts!r}")
+        object.__setattr__(self, "jump_counts", int(self.jump_counts))
+        if self.stuck_leg is None and self.stuck_time != 0.0:
+            raise ParameterError(f"sensing stuck_time = {self.stuck_time:g} s needs stuck_leg (the encoder that sticks)")
+        if self.jump_leg is None and (self.jump_time != 0.0 or self.jump_counts != 0):
+            raise ParameterError("sensing jump_time and jump_counts need jump_leg (the encoder whose reading jumps)")
+        if self.jump_leg is not None and self.jump_counts == 0:
+            raise ParameterError(f"sensing jump_leg = {self.jump_leg} needs jump_counts, a whole number of counts != 0")
+        if self.jump_leg is not None and self.resolution == 0.0:
+            raise ParameterError("sensing jump_counts needs resolution > 0 (m per count), got resolution = 0")
+
+    @property
+    def has_faults(self) -> bool:
+        """Whether a stuck encoder or a jump is set."""
+        return self.stuck_leg is not None or self.jump_leg is not None
+
+    def fault_arguments(self, h: float) -> tuple[int, int, int, int, float]:
+        """The ``faults`` of :func:`sensing_kernels.faulty_reading` at the sampling period ``h`` (s):
+        0-based legs (-1: none), the samples of the fault times, the jump (m)."""
+        stuck = -1 if self.stuck_leg is None else self.stuck_leg - 1
+        jump = -1 if self.jump_leg is None else self.jump_leg - 1
+        return (stuck, _first_sample(self.stuck_time, h), jump, _first_sample(self.jump_time, h),
+                float(self.jump_counts * self.resolution))
+
+    def encoders(self, plant: Mechanism, h: float) -> Encoders:
+        """The encoders of a sampled run on ``plant``'s sliders at period ``h`` (s), faults included."""
+        faults = self.fault_arguments(h) if self.has_faults else _kernels.NO_FAULTS
+        return Encoders(plant, self.resolution, self.noise_std, self.seed, faults)
 
     @classmethod
     def realistic(cls, **changes) -> SensingParameters:
@@ -133,10 +204,7 @@ class SensingParameters:
         estimated with ``model`` (the controller's) at period ``h`` (s)."""
         if self.ideal:
             raise ParameterError("ideal sensing has no sensing chain: the controller gets the true state")
-        return Sensing(
-            Encoders(plant, self.resolution, self.noise_std, self.seed),
-            PoseEstimator(model, h, self.delay_samples, self.cutoff),
-        )
+        return Sensing(self.encoders(plant, h), PoseEstimator(model, h, self.delay_samples, self.cutoff))
 
 
 def rate_response(frequency: float, h: float, gain: float, delay_samples: int = 0) -> tuple[float, float]:
@@ -157,7 +225,7 @@ def rate_response(frequency: float, h: float, gain: float, delay_samples: int = 
 
 
 class Encoders:
-    """Slider encoders on a mechanism: true positions + noise, rounded to whole counts.
+    """Slider encoders on a mechanism: true positions + noise, rounded to whole counts, faults.
 
     Parameters
     ----------
@@ -168,13 +236,38 @@ class Encoders:
     noise_std : float
         Noise standard deviation (m), drawn from ``numpy.random.default_rng(seed)``.
     seed : int
+    faults : tuple, optional
+        A stuck encoder and a jump (:meth:`SensingParameters.fault_arguments`); default none.
+
+    Notes
+    -----
+    Each :meth:`read_positions` is the reading of the next sample (0 first, then 1, ...; what the
+    faults' times count); :meth:`restart` goes back to sample 0.
     """
 
-    def __init__(self, plant: Mechanism, resolution: float, noise_std: float, seed: int) -> None:
+    def __init__(self, plant: Mechanism, resolution: float, noise_std: float, seed: int,
+                 faults: tuple[int, int, int, int, float] = _kernels.NO_FAULTS) -> None:
         self.plant = plant
         self.resolution = float(resolution)
         self.noise_std = float(noise_std)
+        self.faults = tuple(faults)
         self._rng = np.random.default_rng(seed)
+        self.restart()
+
+    @property
+    def has_faults(self) -> bool:
+        """Whether a fault is set (a leg of :attr:`faults` is not -1)."""
+        return self.faults[0] >= 0 or self.faults[2] >= 0
+
+    def restart(self) -> None:
+        """The next reading is that of sample 0 (the noise generator goes on where it is)."""
+        self.resume(0, None)
+
+    def resume(self, sample: int, previous: ArrayLike | None) -> None:
+        """The next reading is that of ``sample``, the last one was ``previous`` (m; None before
+        sample 0): where the compiled loop hands a run over (:mod:`pus6.sim.compiled`)."""
+        self._sample = int(sample)
+        self._previous = None if previous is None else check_vector("previous", previous).copy()
 
     def quantise(self, d: ArrayLike) -> np.ndarray:
         """``d`` (m) rounded to the nearest count, halves up: ``floor(d / res + 1/2) res``."""
@@ -199,11 +292,17 @@ class Encoders:
         self._rng.bit_generator.state = state
 
     def read_positions(self, d: ArrayLike) -> np.ndarray:
-        """Reading (m) of true slider positions ``d`` (m): noise added, then quantised."""
+        """Reading (m) of true slider positions ``d`` (m) at the next sample: noise added,
+        quantised, then the faults (:func:`sensing_kernels.faulty_reading`)."""
         d = check_vector("d", d)
         if self.noise_std > 0.0:
             d = d + self._rng.normal(0.0, self.noise_std, 6)
-        return self.quantise(d)
+        reading = self.quantise(d)
+        if self.has_faults:
+            previous = reading if self._previous is None else self._previous
+            reading = _kernels.faulty_reading(reading, previous, self._sample, self.faults)
+        self._sample, self._previous = self._sample + 1, reading
+        return reading
 
     def read(self, x: ArrayLike) -> np.ndarray:
         """Reading (m) of the plant at pose ``x`` (m, rad)."""
@@ -322,12 +421,19 @@ class Sensing:
         self.estimator = estimator
 
     def start(self, x_dot0: ArrayLike | None = None) -> None:
-        """Reset the estimator; its first rate estimate is ``x_dot0`` (default zero)."""
+        """Reset the estimator (its first rate estimate is ``x_dot0``, default zero) and count the
+        encoders' readings from sample 0."""
         self.estimator.reset(x_dot0)
+        self.encoders.restart()
 
     def measure(self, x: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Read the encoders at the true pose ``x``; the pose and rate the controller uses."""
         return self.estimator.update(self.encoders.read(x))
+
+
+def _first_sample(time: float, h: float) -> int:
+    """The first sample ``k`` with ``k h >= time`` (s; ``h`` s), with 1e-9 of a sample for rounding."""
+    return max(0, math.ceil(time / h - 1e-9))
 
 
 def _is_real(value) -> bool:

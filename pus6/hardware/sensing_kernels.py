@@ -13,6 +13,8 @@ same functions on symbolic scalars for the native controller FMU (``controller_g
 * :func:`quantise`: an encoder reading rounded to whole counts (the encoders run in the FMUs'
   master, not in an FMU, so it is compiled by numba only: :class:`pus6.hardware.sensing.Encoders`
   and the compiled loop, :mod:`pus6.sim.compiled.stages`).
+* :func:`faulty_reading`: a stuck encoder and a jump of counts (docs/sensing.md, "Faults"), on
+  the rounded reading, for both loops in the same way.
 """
 
 from __future__ import annotations
@@ -26,7 +28,10 @@ from ..model import kinematics as _kin
 from ..model import scalar_ops
 from ..model.small_linalg import solve
 
-__all__ = ["fk_newton_step", "fk_newton", "filter_gain", "rate_filter_step", "quantise"]
+__all__ = ["fk_newton_step", "fk_newton", "filter_gain", "rate_filter_step", "quantise", "faulty_reading", "NO_FAULTS"]
+
+#: The fault arguments of :func:`faulty_reading` of encoders without faults (no leg: -1).
+NO_FAULTS = (-1, 0, -1, 0, 0.0)
 
 
 @njit
@@ -130,3 +135,35 @@ def quantise(d, resolution):
     if resolution == 0.0:
         return d.copy()
     return np.floor(d / resolution + 0.5) * resolution
+
+
+@njit
+def faulty_reading(reading, previous, k, faults):
+    """The reading of sample ``k`` with the encoders' faults: a jump of counts, then a stuck encoder.
+
+    Parameters
+    ----------
+    reading : numpy.ndarray, shape (6,)
+        The reading of sample ``k`` (m): true positions, noise, rounded to counts.
+    previous : numpy.ndarray, shape (6,)
+        The (faulty) reading of sample ``k - 1`` (m); not used at the stuck sample or before it.
+    k : int
+        The sample (0 at ``t = 0``).
+    faults : tuple
+        ``(stuck_leg, stuck_sample, jump_leg, jump_sample, jump_step)``: the 0-based leg whose
+        encoder gives, after sample ``stuck_sample``, the reading it gave there (-1: none); the
+        0-based leg whose reading is off by ``jump_step`` (m, a whole number of counts) from sample
+        ``jump_sample`` on (-1: none). :data:`NO_FAULTS` for none.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+        The reading the controller gets (m); a copy of ``reading`` where no fault acts.
+    """
+    stuck_leg, stuck_sample, jump_leg, jump_sample, jump_step = faults
+    out = reading.copy()
+    if jump_leg >= 0 and k >= jump_sample:
+        out[jump_leg] = out[jump_leg] + jump_step
+    if stuck_leg >= 0 and k > stuck_sample:
+        out[stuck_leg] = previous[stuck_leg]
+    return out

@@ -1,8 +1,10 @@
 """The limits of the safety supervisor and their defaults (docs/safety.md).
 
-:class:`SupervisorLimits` holds every bound the supervisor checks and the deceleration of its
-stop; :meth:`SupervisorLimits.for_mechanism` fills the mechanism-dependent defaults (the
-slider stroke and the conditioning warning threshold of the mechanism).
+:class:`SupervisorLimits` holds every bound the supervisor checks and the deceleration and
+jerk of its stop; :meth:`SupervisorLimits.for_mechanism` fills the mechanism-dependent defaults
+(the slider stroke and the conditioning warning threshold of the mechanism) and
+:func:`tracking_limits` the tracking-error limits of a clinical tolerance (a scenario's
+``[clinical]``, :meth:`pus6.scenario.Scenario.supervisor_limits`).
 """
 
 from __future__ import annotations
@@ -25,16 +27,55 @@ __all__ = [
     "DEFAULT_FORCE_MAX",
     "DEFAULT_DECELERATION",
     "DEFAULT_STROKE_MARGIN",
+    "DEFAULT_JERK_MAX",
+    "TRACKING_FACTOR",
+    "TRACKING_RATE_TIME",
+    "DEFAULT_TRACKING_MAX",
+    "DEFAULT_TRACKING_RATE_MAX",
+    "DEFAULT_SATURATION_TIME",
+    "DEFAULT_JUMP_ALLOWANCE",
+    "DEFAULT_ESTIMATOR_MAX",
+    "DEFAULT_ESTIMATOR_TIME",
+    "tracking_limits",
 ]
 
 #: Allowance kept inside the workspace box for the tracking error while braking: 1 mm, 0.2 deg.
 DEFAULT_POSE_MARGIN = (1e-3, 1e-3, 1e-3, math.radians(0.2), math.radians(0.2), math.radians(0.2))
 #: Pose-rate limits: 0.5 m/s and 2 rad/s (115 deg/s), about three times the fastest built-in gait scenario (docs/safety.md).
 DEFAULT_RATE_MAX = (0.5, 0.5, 0.5, 2.0, 2.0, 2.0)
-#: Actuator force limit (N): the rating of a compact linear actuator (docs/conventions.md).
+#: Actuator force limit (N) of runs without drives: the rating of a compact linear actuator
+#: (docs/conventions.md); a scenario with ``[actuation]`` takes its drives' ``force_limit``.
 DEFAULT_FORCE_MAX = 1000.0
-#: Deceleration limits of the stop: 5 m/s^2 and 10 rad/s^2, the accelerations gait already asks.
+#: Deceleration limits of the stop: 5 m/s^2 and 10 rad/s^2, no more than the accelerations a
+#: child's own gait asks (docs/safety.md).
 DEFAULT_DECELERATION = (5.0, 5.0, 5.0, 10.0, 10.0, 10.0)
+#: Jerk limits of the stop: 50 m/s^3 and 500 rad/s^3, the order of the jerk of a child's own
+#: gait (the built-in gait scenarios' desired motion, docs/safety.md).
+DEFAULT_JERK_MAX = (50.0, 50.0, 50.0, 500.0, 500.0, 500.0)
+#: The tracking-error limit is this many times the clinical tolerance: beyond the tolerance a
+#: run is out of tolerance (a verdict, :mod:`pus6.results.verdict`); three times it is an
+#: excursion the platform must not continue (a trip).
+TRACKING_FACTOR = 3.0
+#: The rate-error limit is the pose-error limit over this time (s): a rate error that would
+#: build up the whole pose-error limit within 10 ms.
+TRACKING_RATE_TIME = 0.01
+#: Tracking-error limits without a scenario: TRACKING_FACTOR times the default clinical tolerance
+#: (1 mm, 0.2 deg per axis, pus6.scenario.tolerance): 3 mm, 0.6 deg.
+DEFAULT_TRACKING_MAX = tuple(TRACKING_FACTOR * m for m in DEFAULT_POSE_MARGIN)
+#: Rate-error limits without a scenario: DEFAULT_TRACKING_MAX / TRACKING_RATE_TIME (0.3 m/s, 60 deg/s).
+DEFAULT_TRACKING_RATE_MAX = tuple(m / TRACKING_RATE_TIME for m in DEFAULT_TRACKING_MAX)
+#: Longest run of saturated force demands (s): 50 ms, a twentieth of a child's stride.
+DEFAULT_SATURATION_TIME = 0.05
+#: What a measured pose may move between samples beyond ``h rate_max`` (m, rad): the pose margin
+#: (1 mm, 0.2 deg), far above encoder quantisation and noise (micrometres) and far below a lost count.
+DEFAULT_JUMP_ALLOWANCE = DEFAULT_POSE_MARGIN
+#: Largest difference between the measured rate and the finite difference of the measured pose
+#: (m/s, rad/s) and how long it may last (s): the filter lag of gait (~0.02 rad/s) and 1 um
+#: encoders stay far below, 10 um of encoder noise reaches it now and then for one sample; an
+#: estimate that disagrees by this much for more than 5 ms (a delay line filling at the start lasts
+#: its delay, up to 3 samples) is implausible.
+DEFAULT_ESTIMATOR_MAX = (0.1, 0.1, 0.1, 0.5, 0.5, 0.5)
+DEFAULT_ESTIMATOR_TIME = 0.005
 #: Allowance kept inside the slider stroke (m).
 DEFAULT_STROKE_MARGIN = 1e-3
 #: The workspace bound (m, rad) that stands for "no bound" in the controller FMUs' ``supervisor_pose_min``
@@ -121,6 +162,14 @@ LIMIT_RULES: tuple[LimitRule, ...] = (
     LimitRule("rate_max", axes=True, lower=0.0, strict=True),
     LimitRule("force_max", axes=True, lower=0.0, strict=True),
     LimitRule("deceleration", axes=True, lower=0.0, strict=True),
+    LimitRule("jerk_max", axes=True, lower=0.0, strict=True),
+    LimitRule("tracking_max", axes=True, lower=0.0, strict=True),
+    LimitRule("tracking_rate_max", axes=True, lower=0.0, strict=True),
+    LimitRule("saturation_force", axes=True, lower=0.0, strict=True),
+    LimitRule("saturation_time_max", axes=False, lower=0.0),
+    LimitRule("jump_allowance", axes=True, lower=0.0),
+    LimitRule("estimator_max", axes=True, lower=0.0, strict=True),
+    LimitRule("estimator_time_max", axes=False, lower=0.0),
     LimitRule("stroke_min", axes=False, finite=False),
     LimitRule("stroke_max", axes=False, finite=False),
     LimitRule("stroke_margin", axes=False, lower=0.0),
@@ -143,7 +192,7 @@ class SupervisorLimits:
     rate_max : float or array_like, shape (6,)
         Largest pose rate ``|x_dot_i|`` (m/s, rad/s).
     force_max : float or array_like, shape (6,)
-        Largest actuator force demand ``|tau_i|`` (N).
+        Largest actuator force demand ``|tau_i|`` (N); a scenario with drives takes their rating.
     stroke_min, stroke_max : float
         Slider stroke (m); infinite for none. :meth:`for_mechanism` takes the mechanism's.
     stroke_margin : float
@@ -152,6 +201,23 @@ class SupervisorLimits:
         Largest homogenised condition number ``kappa`` (-) (:mod:`pus6.model.conditioning`).
     deceleration : float or array_like, shape (6,)
         Deceleration limits of the stop (m/s^2, rad/s^2), > 0.
+    jerk_max : float or array_like, shape (6,)
+        Jerk limits of the stop (m/s^3, rad/s^3), > 0.
+    tracking_max, tracking_rate_max : float or array_like, shape (6,)
+        Largest tracking error ``|x_d - x|`` (m, rad) and ``|x_d_dot - x_dot|`` (m/s, rad/s)
+        of the measured state against the reference the controller tracks.
+    saturation_force : float or array_like, shape (6,)
+        Force (N) beyond which a demand saturates the drives (their force limit).
+    saturation_time_max : float
+        Longest run of saturated demands (s) before a trip.
+    jump_allowance : float or array_like, shape (6,)
+        Encoder plausibility: a measured pose may move by ``h rate_max`` plus this (m, rad)
+        between samples.
+    estimator_max : float or array_like, shape (6,)
+        Estimator plausibility: largest difference (m/s, rad/s) of the measured rate from the
+        finite difference of the measured pose ...
+    estimator_time_max : float
+        ... for longer than this (s) in a row.
     estop_time : float or None
         Time (s) at which the e-stop is pressed; None: never (an e-stop callable may be given
         to :class:`~pus6.safety.Supervised` instead).
@@ -173,6 +239,14 @@ class SupervisorLimits:
     stroke_margin: float = DEFAULT_STROKE_MARGIN
     condition_max: float = 100.0
     deceleration: np.ndarray = DEFAULT_DECELERATION
+    jerk_max: np.ndarray = DEFAULT_JERK_MAX
+    tracking_max: np.ndarray = DEFAULT_TRACKING_MAX
+    tracking_rate_max: np.ndarray = DEFAULT_TRACKING_RATE_MAX
+    saturation_force: np.ndarray = DEFAULT_FORCE_MAX
+    saturation_time_max: float = DEFAULT_SATURATION_TIME
+    jump_allowance: np.ndarray = DEFAULT_JUMP_ALLOWANCE
+    estimator_max: np.ndarray = DEFAULT_ESTIMATOR_MAX
+    estimator_time_max: float = DEFAULT_ESTIMATOR_TIME
     estop_time: float | None = None
 
     def __post_init__(self) -> None:
@@ -212,3 +286,11 @@ class SupervisorLimits:
             value = getattr(self, field.name)
             out[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
         return out
+
+
+def tracking_limits(position: float, angle: float) -> dict[str, np.ndarray]:
+    """``tracking_max`` and ``tracking_rate_max`` of a clinical tolerance of ``position`` (m) per
+    position axis and ``angle`` (rad) per angle: :data:`TRACKING_FACTOR` times the tolerance,
+    and that over :data:`TRACKING_RATE_TIME`."""
+    pose = np.array([position] * 3 + [angle] * 3, dtype=float) * TRACKING_FACTOR
+    return {"tracking_max": pose, "tracking_rate_max": pose / TRACKING_RATE_TIME}

@@ -1,14 +1,18 @@
 """The safety supervisor: a layer around any controller that stops the platform safely.
 
 ``Supervised(controller, limits)`` is itself a :class:`~pus6.control.Controller`. At every
-sample it checks, in this order of priority, the e-stop, the workspace box of the pose, the
-slider stroke, the pose-rate limits, the actuator forces of the previous sample and the
-conditioning of the pose (:func:`pus6.safety.kernels.supervise`). The workspace, stroke and
-conditioning checks look at the pose now *and* at the pose where the platform would come to
-rest if the supervisor tripped one sample later (:func:`~pus6.safety.kernels.lookahead_stop`),
+sample it checks, in this order of priority (:data:`pus6.safety.kernels.PRIORITY`), the
+e-stop, the plausibility of the measured state (finite, no encoder jump, the rate estimate
+agreeing with the pose), the workspace box of the pose, the slider stroke, the pose-rate
+limits, the actuator forces of the previous sample, how long the drives have been saturated,
+the tracking errors of pose and rate and the conditioning of the pose
+(:func:`pus6.safety.kernels.supervise`). The workspace, stroke and conditioning checks look at
+the pose now *and* at the poses of the stop the supervisor would make if it tripped one sample
+later (:func:`~pus6.safety.kernels.lookahead_stop`; the workspace widened by the tracking gap),
 so a trip always leaves the room to stop (docs/safety.md). On a violation it latches, and from
-then on the wrapped controller tracks the stopping reference from the measured pose and rate
-to rest (:func:`~pus6.safety.kernels.stopping_reference`) and holds the final pose.
+then on the wrapped controller tracks the stopping reference from the state (pose, rate,
+acceleration) of the reference it was tracking at the trip to rest, with bounded jerk
+(:func:`~pus6.safety.kernels.stopping_reference`), and holds the final pose.
 
 Its internal state is the wrapped controller's followed by the supervisor's status
 (:data:`~pus6.safety.kernels.STATUS_SIZE` values), so a run is a pure function of the state as
@@ -45,6 +49,12 @@ REASONS: dict[int, str] = {
     _k.REASON_RATE: "rate",
     _k.REASON_FORCE: "force",
     _k.REASON_CONDITION: "condition",
+    _k.REASON_TRACKING: "tracking",
+    _k.REASON_TRACKING_RATE: "tracking_rate",
+    _k.REASON_SATURATION: "saturation",
+    _k.REASON_SENSOR: "sensor",
+    _k.REASON_ENCODER: "encoder",
+    _k.REASON_ESTIMATOR: "estimator",
 }
 _AXES = ("px", "py", "pz", "alpha", "beta", "gamma")
 
@@ -60,16 +70,16 @@ class SupervisorEvent:
     time : float
         Sample time of the trip (s).
     index : int
-        1-based axis (workspace, rate), leg (stroke) or actuator (force); 0 for the e-stop
-        and the conditioning.
+        1-based axis (workspace, rate, tracking, sensor checks), leg (stroke) or actuator
+        (force, saturation); 0 for the e-stop and the conditioning.
     value : float
         The offending value (m, rad, m/s, rad/s, N or -; the e-stop input for an e-stop).
     limit : float
-        The bound it crossed (the margin included), NaN for the e-stop.
+        The bound it crossed (the margin included), NaN for the e-stop and a non-finite sensor.
     pose, rate : tuple of float
-        Measured pose (m, rad) and rate (m/s, rad/s) at the trip.
+        Pose (m, rad) and rate (m/s, rad/s) of the reference at the trip: where the stop starts.
     stop_time : float
-        Duration ``T`` of the stop (s).
+        Duration of the stop (s): the longest stopping time of the axes.
     rest_pose : tuple of float
         Where the stopping reference comes to rest (m, rad).
     message : str
@@ -105,36 +115,56 @@ def supervisor_metrics(event: SupervisorEvent | None, supervised: bool) -> dict[
     }
 
 
-def _limit_of(limits: SupervisorLimits, reason: int, index: int, value: float) -> float:
-    """The bound that ``value`` crossed, margin included."""
-    i = index - 1
+def _bounds(limits: SupervisorLimits, reason: int, i: int, step: float) -> tuple[float, float]:
+    """``(low, high)`` of check ``reason`` on axis, leg or actuator ``i`` (0-based), margins
+    included; ``step`` is the sampling period (s) of the encoder-jump bound."""
     if reason == _k.REASON_WORKSPACE:
-        low, high = limits.pose_min[i] + limits.pose_margin[i], limits.pose_max[i] - limits.pose_margin[i]
-    elif reason == _k.REASON_STROKE:
-        low, high = limits.stroke_min + limits.stroke_margin, limits.stroke_max - limits.stroke_margin
-    elif reason == _k.REASON_RATE:
-        low, high = -limits.rate_max[i], limits.rate_max[i]
-    elif reason == _k.REASON_FORCE:
-        low, high = -limits.force_max[i], limits.force_max[i]
-    elif reason == _k.REASON_CONDITION:
+        return limits.pose_min[i] + limits.pose_margin[i], limits.pose_max[i] - limits.pose_margin[i]
+    if reason == _k.REASON_STROKE:
+        return limits.stroke_min + limits.stroke_margin, limits.stroke_max - limits.stroke_margin
+    if reason == _k.REASON_ENCODER:
+        bound = step * limits.rate_max[i] + limits.jump_allowance[i]
+        return -bound, bound
+    symmetric = {_k.REASON_RATE: limits.rate_max, _k.REASON_FORCE: limits.force_max,
+                 _k.REASON_SATURATION: limits.saturation_force, _k.REASON_TRACKING: limits.tracking_max,
+                 _k.REASON_TRACKING_RATE: limits.tracking_rate_max, _k.REASON_ESTIMATOR: limits.estimator_max}
+    return -symmetric[reason][i], symmetric[reason][i]
+
+
+def _limit_of(limits: SupervisorLimits, reason: int, index: int, value: float, step: float) -> float:
+    """The bound that ``value`` crossed, margin included."""
+    if reason == _k.REASON_CONDITION:
         return float(limits.condition_max)
-    else:
+    if reason in (_k.REASON_ESTOP, _k.REASON_SENSOR):
         return float("nan")
+    low, high = _bounds(limits, reason, index - 1, step)
     return float(low if value < low else high)
 
 
-def _describe(reason: int, index: int, value: float, limit: float, time: float) -> str:
+def _describe(reason: int, index: int, value: float, limit: float, time: float, held: float) -> str:
+    """The trip in words; ``held``: how long (s) a duration check had been violated."""
+    axis = f"axis {index} ({_AXES[index - 1] if index else '?'})"
     what = {
         _k.REASON_ESTOP: "e-stop pressed",
-        _k.REASON_WORKSPACE: f"pose axis {index} ({_AXES[index - 1] if index else '?'}) at {value:.6g} "
-        f"(now or where a stop would end) beyond the workspace limit {limit:.6g} (margin included)",
+        _k.REASON_WORKSPACE: f"pose {axis} at {value:.6g} (now or where a stop would end or turn) beyond the "
+        f"workspace limit {limit:.6g} (margin included)",
         _k.REASON_STROKE: f"slider {index} at {value:.6g} m (now or where a stop would end) beyond the stroke "
         f"limit {limit:.6g} m (margin included)",
-        _k.REASON_RATE: f"pose rate axis {index} ({_AXES[index - 1] if index else '?'}) {value:.6g} beyond the "
-        f"limit {limit:.6g}",
+        _k.REASON_RATE: f"pose rate {axis} {value:.6g} beyond the limit {limit:.6g}",
         _k.REASON_FORCE: f"actuator {index} force demand {value:.6g} N beyond the limit {limit:.6g} N",
         _k.REASON_CONDITION: f"condition number {value:.6g} (now or where a stop would end) beyond the limit "
         f"{limit:.6g}",
+        _k.REASON_TRACKING: f"tracking error x_d - x of {axis} {value:.6g} beyond the limit {limit:.6g} (tracking_max)",
+        _k.REASON_TRACKING_RATE: f"rate tracking error x_d_dot - x_dot of {axis} {value:.6g} beyond the limit "
+        f"{limit:.6g} (tracking_rate_max)",
+        _k.REASON_SATURATION: f"actuator {index} force demand {value:.6g} N beyond the drives' limit {limit:.6g} N "
+        f"for {held:.6g} s in a row (saturation_time_max)",
+        _k.REASON_SENSOR: f"sensor implausible: measured state of {axis} is {value:.6g} (forward kinematics failed)",
+        _k.REASON_ENCODER: f"sensor implausible: measured pose of {axis} jumped by {value:.6g} in one sample, beyond "
+        f"h rate_max + jump_allowance = {limit:.6g}",
+        _k.REASON_ESTIMATOR: f"sensor implausible: measured rate of {axis} differs from the pose's finite "
+        f"difference by {value:.6g}, beyond estimator_max {limit:.6g} for {held:.6g} s in a row "
+        "(beyond estimator_time_max, or at a trip of a check of the rate or the forces that the reading caused)",
     }[reason]
     return f"supervisor tripped at t = {time:.6g} s: {what}; braking to rest"
 
@@ -142,21 +172,29 @@ def _describe(reason: int, index: int, value: float, limit: float, time: float) 
 def kernel_limits(limits: SupervisorLimits) -> tuple:
     """The limits as the last arguments of :func:`supervise_sample`: ``(pose_min, pose_max,
     pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max,
-    deceleration)``, arrays (6,) and floats in the limits' units."""
-    arrays = tuple(np.ascontiguousarray(a, dtype=float) for a in (
-        limits.pose_min, limits.pose_max, limits.pose_margin, limits.rate_max, limits.force_max))
+    deceleration, jerk_max, tracking_max, tracking_rate_max, saturation_force,
+    saturation_time_max, jump_allowance, estimator_max, estimator_time_max)``, arrays (6,) and
+    floats in the limits' units."""
+    def array(a):
+        return np.ascontiguousarray(a, dtype=float)
+
     return (
-        *arrays, float(limits.stroke_min), float(limits.stroke_max), float(limits.stroke_margin),
-        float(limits.condition_max), np.ascontiguousarray(limits.deceleration, dtype=float),
+        *(array(a) for a in (limits.pose_min, limits.pose_max, limits.pose_margin, limits.rate_max, limits.force_max)),
+        float(limits.stroke_min), float(limits.stroke_max), float(limits.stroke_margin), float(limits.condition_max),
+        *(array(a) for a in (limits.deceleration, limits.jerk_max, limits.tracking_max, limits.tracking_rate_max,
+                             limits.saturation_force)),
+        float(limits.saturation_time_max), array(limits.jump_allowance), array(limits.estimator_max),
+        float(limits.estimator_time_max),
     )
 
 
 @njit
 def supervise_sample(
     status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, length, pose_min, pose_max, pose_margin,
-    rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max, deceleration,
+    rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max, deceleration, jerk_max, tracking_max,
+    tracking_rate_max, saturation_force, saturation_time_max, jump_allowance, estimator_max, estimator_time_max,
 ):
-    """One compiled call of a sample: :func:`~pus6.safety.kernels.lookahead_stop`, the slider
+    """One compiled call of a sample: :func:`~pus6.safety.kernels.lookahead_stop` of the reference, the slider
     positions and ``kappa`` at the pose and at the stopping pose (the model's kinematics), and
     :func:`~pus6.safety.kernels.supervise` (the native FMU calls the same steps in this order;
     :meth:`Supervised.supervise` and the compiled loop, :mod:`pus6.sim.compiled`, call this).
@@ -164,15 +202,16 @@ def supervise_sample(
     ``h`` is the sampling period (s), ``estop`` the e-stop input (pressed when > 0.5),
     ``packed, length`` the model's (:meth:`pus6.Mechanism.kernel_data`), the rest
     :func:`kernel_limits`; returns :func:`~pus6.safety.kernels.supervise`'s results."""
-    x_next, x_stop = _k.lookahead_stop(x, x_dot, x_d_ddot, h, deceleration)
+    x_next, x_stop, x_turn = _k.lookahead_stop(x_d, x_d_dot, x_d_ddot, h, deceleration, jerk_max)
     d_now = _kin.slider_positions(x, packed)
     d_stop = _kin.slider_positions(x_stop, packed)
     kappa_now = pose_condition(x, packed, length)
     kappa_stop = pose_condition(x_stop, packed, length)
     return _k.supervise(
-        status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, d_now, d_stop, kappa_now, kappa_stop,
-        pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max,
-        deceleration,
+        status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, kappa_now,
+        kappa_stop, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
+        condition_max, deceleration, jerk_max, tracking_max, tracking_rate_max, saturation_force,
+        saturation_time_max, jump_allowance, estimator_max, estimator_time_max,
     )
 
 
@@ -254,8 +293,8 @@ class Supervised(Controller):
         if status[_k.ST_TRIPPED] < 0.5:
             return ref
         x_d, x_d_dot, x_d_ddot = _k.stopping_reference(
-            float(t) - status[_k.ST_TIME], status[_k.ST_POSE : _k.ST_RATE].copy(),
-            status[_k.ST_RATE : _k.ST_FORCE].copy(), status[_k.ST_DURATION],
+            float(t) - status[_k.ST_TIME], *(status[a : a + 6].copy() for a in (
+                _k.ST_POSE, _k.ST_RATE, _k.ST_ACCEL, _k.ST_DURATION)),
         )
         return Reference(x_d, x_d_dot, x_d_ddot)
 
@@ -276,10 +315,13 @@ class Supervised(Controller):
         if status[_k.ST_TRIPPED] < 0.5:
             return None
         reason, index = int(round(status[_k.ST_REASON])), int(round(status[_k.ST_INDEX]))
-        value, time = float(status[_k.ST_VALUE]), float(status[_k.ST_TIME])
-        limit = _limit_of(self.limits, reason, index, value)
-        pose, rate = status[_k.ST_POSE : _k.ST_RATE], status[_k.ST_RATE : _k.ST_FORCE]
-        duration = float(status[_k.ST_DURATION])
+        value, time, step = float(status[_k.ST_VALUE]), float(status[_k.ST_TIME]), float(status[_k.ST_STEP])
+        limit = _limit_of(self.limits, reason, index, value, step)
+        pose, rate, accel, durations = (status[a : a + 6].copy() for a in (
+            _k.ST_POSE, _k.ST_RATE, _k.ST_ACCEL, _k.ST_DURATION))
+        count = {_k.REASON_SATURATION: _k.ST_SATURATION, _k.REASON_ESTIMATOR: _k.ST_DIVERGENCE}.get(reason)
+        held = 0.0 if count is None else float(status[count]) * step
+        rest, _ = _k.stop_extremes(pose, rate, accel, durations)
         return SupervisorEvent(
             reason=REASONS[reason],
             time=time,
@@ -288,9 +330,9 @@ class Supervised(Controller):
             limit=limit,
             pose=tuple(pose.tolist()),
             rate=tuple(rate.tolist()),
-            stop_time=duration,
-            rest_pose=tuple((pose + 0.5 * duration * rate).tolist()),
-            message=_describe(reason, index, value, limit, time),
+            stop_time=float(durations.max()),
+            rest_pose=tuple(rest.tolist()),
+            message=_describe(reason, index, value, limit, time, held),
         )
 
     def __repr__(self) -> str:

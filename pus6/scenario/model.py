@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +34,7 @@ from ..inputs.disturbances import Disturbance
 from ..inputs.trajectories import Trajectory
 from ..model.mechanism import Mechanism
 from ..safety import Supervised, SupervisorLimits
+from ..safety.limits import DEFAULT_FORCE_MAX, TRACKING_RATE_TIME, tracking_limits
 from ..sim.recording import Observer, Progress, SimulationResult
 from ..sim.simulation import simulate
 from ..tables import read_input_text
@@ -365,13 +367,27 @@ class Scenario:
         """The safety supervisor's limits (``[supervisor]``, :mod:`pus6.safety`); None without one.
 
         Limits not given take their defaults: the sliders' travel (:meth:`travel_limits`: the
-        mechanism's stroke narrowed to the drives' end stops of ``[actuation]``) and the model's
-        conditioning warning threshold."""
+        mechanism's stroke narrowed to the drives' end stops of ``[actuation]``), the model's
+        conditioning warning threshold, the force limit of the drives' rating (``[actuation]
+        force_limit``), the saturation at the controller's force limit (:attr:`force_limit`) and
+        the tracking-error limits of the clinical tolerance (``[clinical]``,
+        :func:`pus6.safety.limits.tracking_limits`; the rate limit from the pose limit in effect)."""
         if self._s.supervisor is None:
             return None
+        given = self._s.supervisor
         stroke_min, stroke_max = self.travel_limits()
-        values = {"stroke_min": stroke_min, "stroke_max": stroke_max, **self._s.supervisor}
-        return SupervisorLimits.for_mechanism(self.model(), **values)
+        values: dict[str, Any] = {"stroke_min": stroke_min, "stroke_max": stroke_max}
+        if self._s.actuation is not None:  # the drives' rating where they have one
+            rating = np.asarray(self._s.actuation.force_limit, dtype=float)
+            values["force_max"] = np.where(np.isfinite(rating), rating, DEFAULT_FORCE_MAX)
+        values["saturation_force"] = given.get("force_max", values.get("force_max", DEFAULT_FORCE_MAX))
+        if self._s.force_limit is not None:
+            values["saturation_force"] = self._s.force_limit
+        tolerance = self._s.tolerance
+        values.update(tracking_limits(1e-3 * tolerance.position_mm, math.radians(tolerance.angle_deg)))
+        if "tracking_max" in given:
+            values["tracking_rate_max"] = np.asarray(given["tracking_max"], dtype=float) / TRACKING_RATE_TIME
+        return SupervisorLimits.for_mechanism(self.model(), **{**values, **given})
 
     def travel_limits(self) -> tuple[float, float]:
         """``(stroke_min, stroke_max)`` (m): the sliders' travel, the mechanism's stroke

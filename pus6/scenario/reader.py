@@ -68,6 +68,8 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     delay_samples = 1             # the controller uses the reading N samples old
     cutoff = 200.0                # Hz, low-pass of the rate's backward difference
                                   # (needs mode = "sampled")
+    # stuck_leg = 3, stuck_time = 4.0     # faults (docs/sensing.md): encoder 3 sticks at 4 s;
+    # jump_leg = 2, jump_time = 5.0, jump_counts = -200   # encoder 2 is 200 counts off from 5 s on
 
     [actuation]                   # the drives (docs/actuation.md; needs mode = "sampled");
     force_limit = 300.0           # N, peak drive force (a number or 6); each key left out
@@ -83,11 +85,17 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     [supervisor]                  # safety supervisor (docs/safety.md; needs mode = "sampled"):
     pose_max = [inf, 0.50, inf, inf, inf, inf]   # m, rad: workspace box (default unbounded)
     rate_max = [0.5, 0.5, 0.5, 2.0, 2.0, 2.0]    # m/s, rad/s
-    force_max = 1000.0            # N, largest force demand (a number or 6)
+    force_max = 300.0             # N, largest force demand (a number or 6; default the drives'
+                                  # [actuation] force_limit, else 1000)
     condition_max = 100.0         # largest kappa (default the warning threshold)
     deceleration = [5, 5, 5, 10, 10, 10]         # m/s^2, rad/s^2 of the stop
+    jerk_max = [50, 50, 50, 500, 500, 500]       # m/s^3, rad/s^3 of the stop
+    tracking_max = [0.003, 0.003, 0.003, 0.0105, 0.0105, 0.0105]  # m, rad (default 3 x [clinical])
+    saturation_time_max = 0.05    # s, longest run of demands beyond saturation_force (default the
+                                  # controller's force limit)
     estop_time = 12.0             # s, the e-stop is pressed (default never)
-    # also pose_min, pose_margin, stroke_min, stroke_max, stroke_margin (docs/safety.md)
+    # also pose_min, pose_margin, stroke_min, stroke_max, stroke_margin, tracking_rate_max,
+    # jump_allowance, estimator_max, estimator_time_max (docs/safety.md)
 
     [clinical]                    # what counts as a run within tolerance (pus6.scenario.tolerance)
     tolerance_mm = 1.0            # mm, largest |x - x_d| of each position axis (default 1)
@@ -134,7 +142,7 @@ from .._config import ConfigTable
 from ..control.registry import CONTROLLER_KINDS
 from ..errors import ParameterError, ScenarioError
 from ..hardware.actuation import RATED_FORCE, Actuation
-from ..hardware.sensing import SensingParameters
+from ..hardware.sensing import FAULT_COUNTS, FAULT_TIMES, SensingParameters
 from ..inputs.disturbances import (
     CsvDisturbance,
     Disturbance,
@@ -327,9 +335,11 @@ def _read_mechanism(root: ConfigTable) -> tuple[MechanismParameters, MechanismPa
     return plant_params, model_params, euler_rates, model_error
 
 
-#: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`).
-_SENSING_NUMBERS = ("resolution", "noise_std", "cutoff")
-_SENSING_COUNTS = ("seed", "delay_samples")
+#: Keys of ``[sensing]`` besides ``ideal``, with their defaults (:class:`SensingParameters`); the
+#: faults' keys are checked together (a time needs its leg).
+_SENSING_NUMBERS = ("resolution", "noise_std", "cutoff", *FAULT_TIMES)
+_SENSING_COUNTS = ("seed", "delay_samples", *FAULT_COUNTS)
+_SENSING_FAULTS = (*FAULT_COUNTS, *FAULT_TIMES)
 
 
 def _read_sensing(table: ConfigTable) -> SensingParameters:
@@ -349,16 +359,21 @@ def _read_sensing(table: ConfigTable) -> SensingParameters:
     table.allow(*_SENSING_NUMBERS, *_SENSING_COUNTS)
     table.finish()
     for key, value in values.items():
-        with table.checking(key):
-            SensingParameters(ideal=False, **{key: value})
-    return SensingParameters(ideal=ideal, **values)
+        if key not in _SENSING_FAULTS:
+            with table.checking(key):
+                SensingParameters(ideal=False, **{key: value})
+    faults = [key for key in _SENSING_FAULTS if key in values]
+    with table.checking(faults[0] if faults else None):
+        return SensingParameters(ideal=ideal, **values)
 
 
 #: ``[supervisor]`` keys: the workspace box (numbers or 6, infinite allowed), the other
 #: per-axis limits (a number or 6) and single numbers; the fields of :class:`SupervisorLimits`.
 _SUPERVISOR_BOX = ("pose_min", "pose_max")
-_SUPERVISOR_GAINS = ("pose_margin", "rate_max", "force_max", "deceleration")
-_SUPERVISOR_NUMBERS = ("stroke_min", "stroke_max", "stroke_margin", "condition_max", "estop_time")
+_SUPERVISOR_GAINS = ("pose_margin", "rate_max", "force_max", "deceleration", "jerk_max", "tracking_max",
+                     "tracking_rate_max", "saturation_force", "jump_allowance", "estimator_max")
+_SUPERVISOR_NUMBERS = ("stroke_min", "stroke_max", "stroke_margin", "condition_max", "saturation_time_max",
+                       "estimator_time_max", "estop_time")
 
 
 def _read_supervisor(table: ConfigTable | None) -> dict[str, Any] | None:

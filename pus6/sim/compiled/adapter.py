@@ -41,6 +41,7 @@ from ...control.registry import CONTROLLER_KINDS
 from ...control.sampled import SAMPLE_SIGNATURE
 from ...hardware.actuation import Actuation, Drives
 from ...hardware.sensing import FK_ITERATIONS, FK_TOLERANCE, Sensing
+from ...hardware.sensing_kernels import NO_FAULTS
 from ...model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
 from ...safety import Supervised, SupervisorLimits
 from ...safety.supervisor import kernel_limits
@@ -80,15 +81,16 @@ class CompiledCase:
     n_states : int
         The length of the law's own state (6 or 0), the supervisor's status not included.
     sensing : tuple
-        ``(active, delay, resolution, noisy, gain, h, tol, max_iter)``: whether the controller sees
-        the encoder chain, its delay (samples), resolution (m per count), whether it has noise, the
-        rate filter's gain (-) and period (s), the forward kinematics' tolerance (m) and most Newton steps.
+        ``(active, delay, resolution, noisy, gain, h, tol, max_iter, faults)``: whether the controller
+        sees the encoder chain, its delay (samples), resolution (m per count), whether it has noise, the
+        rate filter's gain (-) and period (s), the forward kinematics' tolerance (m) and most Newton
+        steps, and the encoders' faults (:attr:`pus6.hardware.sensing.Encoders.faults`).
     home : numpy.ndarray, shape (6,)
         Where the estimator's first forward kinematics starts: the model's home pose (m, rad).
     drives : tuple
         ``(active, arguments, stroke, substeps)``: whether the drives act,
         :meth:`pus6.hardware.Actuation.kernel_arguments`, the end stops (m) and the RK4 steps per
-        sample of :func:`pus6.hardware.actuation_kernels.advance`.
+        sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs).
     supervisor : tuple
         ``(active, limits, length)``: whether the safety supervisor runs,
         :func:`pus6.safety.supervisor.kernel_limits` and the model's characteristic length (m).
@@ -205,11 +207,13 @@ def _sensing_arguments(sensing: Sensing | None) -> tuple:
     """``CompiledCase.sensing`` of an encoder chain; of inactive data of the same types for None."""
     newton = float(FK_TOLERANCE), int(FK_ITERATIONS)
     if sensing is None:
-        return False, 0, 0.0, False, 0.0, 1.0, *newton
+        return False, 0, 0.0, False, 0.0, 1.0, *newton, NO_FAULTS
     encoders, estimator = sensing.encoders, sensing.estimator
+    stuck, stuck_sample, jump, jump_sample, step = encoders.faults
     return (
         True, int(estimator.delay_samples), float(encoders.resolution), encoders.noise_std > 0.0,
         float(estimator.gain), float(estimator.h), *newton,
+        (int(stuck), int(stuck_sample), int(jump), int(jump_sample), float(step)),
     )
 
 

@@ -4,7 +4,8 @@
 (:data:`~pus6.sim.compiled.loop.CARRIED` and the estimator's delay line). Where the compiled loop
 hands a sample over (:mod:`pus6.sim.compiled.runner`), :meth:`Carry.hand_over` writes that state
 into the run's own Python objects, the encoder chain's estimator
-(:meth:`pus6.hardware.sensing.PoseEstimator.resume`) and the drives
+(:meth:`pus6.hardware.sensing.PoseEstimator.resume`), the encoders' sample count and last reading
+(:meth:`pus6.hardware.sensing.Encoders.resume`, for their faults) and the drives
 (:attr:`pus6.hardware.actuation.Drives.state`), and :class:`EncoderNoise` puts the encoders' noise
 generator back to where the Python loop would have left it, so the Python loop goes on exactly as
 if it had run every sample itself.
@@ -71,6 +72,7 @@ class Carry:
             readings = tuple(self.ring[i % (delay + 1)].copy() for i in range(max(0, k - delay - 1), k))
             pose = None if k == 0 else self["pose"].copy()
             sensing.estimator.resume(EstimatorState(readings, pose, self["rate"].copy()))
+            sensing.encoders.resume(k, None if k == 0 else self.ring[(k - 1) % (delay + 1)])
         if drives is not None:
             drives.state = None if k == 0 else DriveState(self["lag"].copy(), self["work"].copy(), self["loss"].copy())
 

@@ -5,7 +5,7 @@ kernels the Python loop (``pus6.sim.simulation._simulate_sampled``) reaches thro
 called in the same order with the same arguments, so both give the same bits:
 
 * :func:`measure`: :meth:`pus6.hardware.Sensing.measure` (:class:`~pus6.hardware.sensing.Encoders`:
-  noise added, rounded to whole counts; :class:`~pus6.hardware.sensing.PoseEstimator`: the delay
+  noise added, rounded to whole counts, the faults; :class:`~pus6.hardware.sensing.PoseEstimator`: the delay
   line, the forward kinematics by Newton's method from the previous estimate,
   :func:`pus6.model.kinematics.forward_kinematics_newton`, and the rate filter,
   :func:`pus6.hardware.sensing_kernels.rate_filter_step`);
@@ -27,7 +27,7 @@ import numpy as np
 from ..._jit import njit_inline
 from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
-from ...hardware.sensing_kernels import quantise, rate_filter_step
+from ...hardware.sensing_kernels import faulty_reading, quantise, rate_filter_step
 from ...model.kinematics import STATUS_OK, forward_kinematics_newton, jacobian, state_status
 from ...safety import kernels as safety
 from ...safety.supervisor import supervise_sample
@@ -45,10 +45,14 @@ def pose_ok(x, packed, exact, tolerances) -> bool:
 
 
 @njit_inline
-def _reading(d, noise, noisy, resolution):
-    """:meth:`pus6.hardware.sensing.Encoders.read_positions`: ``d`` (m) plus ``noise`` if ``noisy``,
-    rounded to whole counts of ``resolution`` (m; none for 0)."""
-    return quantise(d + noise if noisy else d, resolution)
+def _reading(k, d, noise, noisy, resolution, previous, faults):
+    """:meth:`pus6.hardware.sensing.Encoders.read_positions` at sample ``k``: ``d`` (m) plus ``noise``
+    if ``noisy``, rounded to whole counts of ``resolution`` (m; none for 0), then the ``faults``
+    given the reading of sample ``k - 1``, ``previous`` (m)."""
+    reading = quantise(d + noise if noisy else d, resolution)
+    if faults[0] < 0 and faults[2] < 0:
+        return reading
+    return faulty_reading(reading, previous, k, faults)
 
 
 @njit_inline
@@ -79,7 +83,8 @@ def measure(k, d, noise, pose, rate, ring, sensing, home, packed, exact, toleran
     pose, rate : numpy.ndarray, shape (6,)
         The estimates after sample ``k - 1`` (m, rad; m/s, rad/s); ``rate`` is the start rate at ``k = 0``.
     ring : numpy.ndarray, shape (delay + 1, 6)
-        The delay line: the reading of sample ``i`` in row ``i % (delay + 1)`` (m).
+        The delay line: the reading of sample ``i`` in row ``i % (delay + 1)`` (m); that of sample
+        ``k - 1`` is where a stuck encoder's reading comes from.
     sensing : tuple
         :attr:`pus6.sim.compiled.adapter.CompiledCase.sensing`.
     home : numpy.ndarray, shape (6,)
@@ -96,8 +101,8 @@ def measure(k, d, noise, pose, rate, ring, sensing, home, packed, exact, toleran
     reading : numpy.ndarray, shape (6,)
         This sample's reading (m), for row ``k % (delay + 1)`` of ``ring``.
     """
-    _, delay, resolution, noisy, gain, h, tol, max_iter = sensing
-    reading = _reading(d, noise, noisy, resolution)
+    _, delay, resolution, noisy, gain, h, tol, max_iter, faults = sensing
+    reading = _reading(k, d, noise, noisy, resolution, ring[(k - 1) % (delay + 1)], faults)
     current = pose
     if not np.isfinite(reading).all():
         return False, current, rate, reading
@@ -122,8 +127,8 @@ def tracked_pose(t, status, x_d, supervisor):
     if not supervisor[0] or status[safety.ST_TRIPPED] < 0.5:
         return x_d
     return safety.stopping_reference(
-        t - status[safety.ST_TIME], status[safety.ST_POSE : safety.ST_RATE], status[safety.ST_RATE : safety.ST_FORCE],
-        status[safety.ST_DURATION],
+        t - status[safety.ST_TIME], status[safety.ST_POSE : safety.ST_POSE + 6], status[safety.ST_RATE : safety.ST_RATE + 6],
+        status[safety.ST_ACCEL : safety.ST_ACCEL + 6], status[safety.ST_DURATION : safety.ST_DURATION + 6],
     )[0]
 
 
@@ -145,10 +150,8 @@ def control(t, h, state, status, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, law, g
     packed, scale = model
     next_status = status
     if supervisor[0]:
-        pose_min, pose_max, pose_margin, rate_max, force_max, low, high, margin, kappa_max, deceleration = supervisor[1]
         next_status, x_d, x_d_dot, x_d_ddot = supervise_sample(
-            status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, supervisor[2], pose_min, pose_max,
-            pose_margin, rate_max, force_max, low, high, margin, kappa_max, deceleration,
+            status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, supervisor[2], *supervisor[1]
         )
     tau, s, q, next_state = law[0](state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale, work)
     if supervisor[0]:
