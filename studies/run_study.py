@@ -6,8 +6,8 @@ passed to it. Without a name it runs them all in turn, and takes only these opti
 * ``--quick``: only the control study's smoke test (the other studies have no quick form, so
   they do not run);
 * ``--render-only``: every study rewrites its tables and figures from its saved data (the
-  control, sensing and actuation studies from ``docs/control-study.json``,
-  ``docs/sensing-study.json`` and ``docs/actuation-study.json``, the gait and robustness studies
+  control, sensing, actuation and risk studies from ``docs/control-study.json``,
+  ``docs/sensing-study.json``, ``docs/actuation-study.json`` and ``docs/risk-study.json``, the gait and robustness studies
   from their caches in ``build/``) and none simulates; a study whose data is missing stops with
   rc 2.
 
@@ -25,7 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The studies, in the order ``./run study`` runs them.
-STUDIES = ("control", "gait", "robustness", "sensing", "actuation")
+STUDIES = ("control", "gait", "robustness", "sensing", "actuation", "risk")
 #: The options ``./run study`` takes without a study name.
 ALL_OPTIONS = ("--quick", "--render-only")
 USAGE = """\
@@ -34,7 +34,7 @@ usage: ./run study [--dry-run] [{names}] [options]
   ./run study                   the studies in turn ({order}; full runs)
   ./run study --quick           only the control study's smoke test (1-s runs, results/study-quick/)
   ./run study --render-only     every study rewrites its tables and figures from its saved data, none
-                                simulates (control, sensing, actuation: docs/NAME-study.json;
+                                simulates (control, sensing, actuation, risk: docs/NAME-study.json;
                                 gait, robustness: their caches in build/, so only after they ran; missing
                                 data stops with rc 2)
   ./run study NAME [options]    one study with its own options (listed below)

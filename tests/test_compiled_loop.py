@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+from hand_over import FirstCallFails
 
 from pus6 import Mechanism
 from pus6.control import ComputedTorquePD, DigitalAdeNftsm, DigitalAdeNftsmParameters
@@ -382,21 +383,6 @@ def _record_hand_overs(monkeypatch) -> list[int]:
     return handed
 
 
-class _FirstCallFails:
-    """A disturbance whose first evaluation at ``t_fail`` raises: the compiled loop hands the sample
-    over and the Python loop, evaluating it again, goes on from there."""
-
-    def __init__(self, t_fail: float) -> None:
-        self.t_fail, self.failed = t_fail, 0
-        self.wrench = StepDisturbance([0, 5.0, 0, 0, 0.2, 0], 0.05, 0.3)
-
-    def __call__(self, t: float) -> np.ndarray:
-        if t == self.t_fail and not self.failed:
-            self.failed += 1
-            raise RuntimeError("not yet")
-        return self.wrench(t)
-
-
 def test_a_hand_over_mid_run_puts_estimator_noise_drives_and_supervisor_where_they_were(monkeypatch):
     """Encoders with noise and a delay of two samples, drives, a supervisor tripped by its e-stop:
     the compiled loop hands sample 250 over, and the Python loop continues from the state it
@@ -404,7 +390,7 @@ def test_a_hand_over_mid_run_puts_estimator_noise_drives_and_supervisor_where_th
     supervisor's status) to the same bits as a run in the Python loop alone."""
     scenario = _paper(0.5, _sensing(noise_std=2e-6, delay=2) + DRIVES + "[supervisor]\nestop_time = 0.1\n")
     handed = _record_hand_overs(monkeypatch)
-    flaky = _FirstCallFails(250 * 1e-3)
+    flaky = FirstCallFails(250 * 1e-3)
     x0, x_dot0 = scenario.initial_state
     runs = [
         simulate(scenario.plant(), scenario.controller(), scenario.trajectory(), 0.5, disturbance=disturbance, x0=x0,

@@ -330,8 +330,8 @@ def test_scenario_sensing_table_reads_writes_back_and_runs(case1):
         ("delay_samples = 1.5", "key 'sensing.delay_samples': expected a whole number, got 1.5"),
         ("cutoff = 0", "key 'sensing.cutoff': sensing cutoff must be a finite number > 0"),
         ("ideal = 1", "key 'sensing.ideal': expected true or false"),
-        ("delay = 1", "key 'sensing.delay': unknown key; expected one of: cutoff, delay_samples, ideal, noise_std, "
-                      "resolution, seed"),
+        ("delay = 1", "key 'sensing.delay': unknown key; expected one of: cutoff, delay_samples, ideal, jump_counts, "
+                      "jump_leg, jump_time, noise_std, resolution, seed, stuck_leg, stuck_time"),
     ],
 )
 def test_bad_sensing_tables_name_the_key_and_the_problem(case1, table, message):
