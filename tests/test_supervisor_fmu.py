@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_codegen import MECH, PACKED, PARAMS, RNG, evaluate  # noqa: F401 (the fixture)
+from test_codegen import MECH, PACKED, PARAMS, evaluate  # noqa: F401 (the fixture)
 
 from pus6 import Mechanism
 from pus6.control import DigitalAdeNftsm
@@ -39,34 +39,35 @@ CODES = {name: code for code, name in REASONS.items()}
 
 # ---------------------------------------------------------------------- generated C = kernels
 def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
+    rng = np.random.default_rng(20261215)  # its own draws: the same rows whatever ran before in this process
     n = 400
-    x = HOME + RNG.uniform(-1, 1, (n, 6)) * [0.05, 0.04, 0.05, 0.2, 0.2, 0.2]
-    v = RNG.normal(0.0, 0.3, (n, 6))
-    a = RNG.normal(0.0, 2.0, (n, 6))
-    decel = RNG.uniform(1.0, 10.0, (n, 6))
+    x = HOME + rng.uniform(-1, 1, (n, 6)) * [0.05, 0.04, 0.05, 0.2, 0.2, 0.2]
+    v = rng.normal(0.0, 0.3, (n, 6))
+    a = rng.normal(0.0, 2.0, (n, 6))
+    decel = rng.uniform(1.0, 10.0, (n, 6))
     h = np.full((n, 1), H)
     status = np.zeros((n, sk.STATUS_SIZE))
-    tripped = RNG.random(n) < 0.5  # half the rows already tripped, at earlier times
+    tripped = rng.random(n) < 0.5  # half the rows already tripped, at earlier times
     status[tripped, sk.ST_TRIPPED] = 1.0
-    status[tripped, sk.ST_REASON] = RNG.integers(1, 7, tripped.sum())
-    status[tripped, sk.ST_TIME] = RNG.uniform(0.0, 0.2, tripped.sum())
-    status[tripped, sk.ST_DURATION : sk.ST_DURATION + 6] = RNG.uniform(0.01, 0.3, (tripped.sum(), 6))
+    status[tripped, sk.ST_REASON] = rng.integers(1, 7, tripped.sum())
+    status[tripped, sk.ST_TIME] = rng.uniform(0.0, 0.2, tripped.sum())
+    status[tripped, sk.ST_DURATION : sk.ST_DURATION + 6] = rng.uniform(0.01, 0.3, (tripped.sum(), 6))
     status[:, sk.ST_POSE : sk.ST_RATE] = x + 0.01
     status[:, sk.ST_RATE : sk.ST_FORCE] = v
-    status[:, sk.ST_FORCE : sk.ST_FORCE + 6] = RNG.normal(0.0, 40.0, (n, 6))
-    status[:, sk.ST_ACCEL : sk.ST_ACCEL + 6] = RNG.normal(0.0, 2.0, (n, 6))
-    status[:, sk.ST_PRIMED] = RNG.random(n) < 0.8
-    status[:, sk.ST_PREVIOUS : sk.ST_PREVIOUS + 6] = x - H * v + RNG.normal(0.0, 2e-4, (n, 6))
-    status[:, sk.ST_SATURATION] = RNG.integers(0, 60, n)
-    status[:, sk.ST_DIVERGENCE] = RNG.integers(0, 4, n)
-    t = RNG.uniform(0.2, 0.4, (n, 1))
-    estop = (RNG.random((n, 1)) < 0.1).astype(float)
-    jerk = RNG.uniform(20.0, 600.0, (n, 6))
-    ref = [x - RNG.normal(0.0, 0.003, (n, 6)), v * 0.9, a]
+    status[:, sk.ST_FORCE : sk.ST_FORCE + 6] = rng.normal(0.0, 40.0, (n, 6))
+    status[:, sk.ST_ACCEL : sk.ST_ACCEL + 6] = rng.normal(0.0, 2.0, (n, 6))
+    status[:, sk.ST_PRIMED] = rng.random(n) < 0.8
+    status[:, sk.ST_PREVIOUS : sk.ST_PREVIOUS + 6] = x - H * v + rng.normal(0.0, 2e-4, (n, 6))
+    status[:, sk.ST_SATURATION] = rng.integers(0, 60, n)
+    status[:, sk.ST_DIVERGENCE] = rng.integers(0, 4, n)
+    t = rng.uniform(0.2, 0.4, (n, 1))
+    estop = (rng.random((n, 1)) < 0.1).astype(float)
+    jerk = rng.uniform(20.0, 600.0, (n, 6))
+    ref = [x - rng.normal(0.0, 0.003, (n, 6)), v * 0.9, a]
     # A quarter of the rows quiet (slow, on the reference, small forces, plausible readings), so
     # that some untripped rows stay untripped.
-    quiet = RNG.random(n) < 0.25
-    x[quiet] = HOME + RNG.uniform(-1, 1, (quiet.sum(), 6)) * [0.005, 0.005, 0.005, 0.02, 0.02, 0.02]
+    quiet = rng.random(n) < 0.25
+    x[quiet] = HOME + rng.uniform(-1, 1, (quiet.sum(), 6)) * [0.005, 0.005, 0.005, 0.02, 0.02, 0.02]
     v[quiet] *= 0.01
     a[quiet] *= 0.01
     ref = [np.where(quiet[:, None], value, r) for value, r in zip((x, v * 0.9, a), ref)]
