@@ -1,11 +1,13 @@
-"""A disturbance that fails once, for the tests of the compiled loop's hand-over to the Python loop
-(tests/test_compiled_loop.py, tests/test_sensing_faults.py)."""
+"""Helpers of the tests of the compiled loop's hand-over to the Python loop (tests/test_compiled_loop.py,
+tests/test_sensing_faults.py): a disturbance that fails once, and a record of the samples handed over."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from pus6.inputs.disturbances import StepDisturbance
+from pus6.sim.compiled import runner
 
 
 class FirstCallFails:
@@ -22,3 +24,17 @@ class FirstCallFails:
             self.failed += 1
             raise RuntimeError("not yet")
         return self.wrench(t)
+
+
+def record_hand_overs(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The samples the compiled loop hands over to the Python loop in this test, in order (filled as
+    they happen): ``runner._hand_over`` wrapped for the test's duration."""
+    handed: list[int] = []
+    hand_over = runner._hand_over
+
+    def recorded(handover, k, *args):
+        handed.append(k)
+        return hand_over(handover, k, *args)
+
+    monkeypatch.setattr(runner, "_hand_over", recorded)
+    return handed

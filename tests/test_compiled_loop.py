@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from hand_over import FirstCallFails
+from hand_over import FirstCallFails, record_hand_overs
 
 from pus6 import Mechanism
 from pus6.control import ComputedTorquePD, DigitalAdeNftsm, DigitalAdeNftsmParameters
@@ -18,7 +18,7 @@ from pus6.inputs.disturbances import CsvDisturbance, SinusoidDisturbance, StepDi
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.scenario import Scenario, builtin_scenarios, load_scenario
-from pus6.sim.compiled import choose_loop, compiled_case, runner
+from pus6.sim.compiled import choose_loop, compiled_case
 from pus6.sim.compiled import loop as compiled_loop
 from pus6.sim.compiled.runner import chunk_samples
 from pus6.sim.interrupt import StopRequest
@@ -361,7 +361,7 @@ def test_readings_without_a_pose_by_newton_hand_over_at_once(noise_std, seed, mo
     """The first reading's pose needs more than Newton's method from the home pose: with noise of
     0.3 m none exists (the run stops, worded by the estimator), with 0.03 m continuation finds it
     and the Python loop goes on; either way from the first sample."""
-    handed = _record_hand_overs(monkeypatch)
+    handed = record_hand_overs(monkeypatch)
     python, compiled = _both(_paper(0.1, _sensing(noise_std=noise_std, seed=seed)))
     assert handed == [0]
     if noise_std == 0.3:
@@ -371,25 +371,13 @@ def test_readings_without_a_pose_by_newton_hand_over_at_once(noise_std, seed, mo
     _assert_same(python, compiled)
 
 
-def _record_hand_overs(monkeypatch) -> list[int]:
-    handed: list[int] = []
-    hand_over = runner._hand_over
-
-    def recorded(handover, k, *args):
-        handed.append(k)
-        return hand_over(handover, k, *args)
-
-    monkeypatch.setattr(runner, "_hand_over", recorded)
-    return handed
-
-
 def test_a_hand_over_mid_run_puts_estimator_noise_drives_and_supervisor_where_they_were(monkeypatch):
     """Encoders with noise and a delay of two samples, drives, a supervisor tripped by its e-stop:
     the compiled loop hands sample 250 over, and the Python loop continues from the state it
     left (the delay line, the estimates, the noise generator, the drives' lag and energies, the
     supervisor's status) to the same bits as a run in the Python loop alone."""
     scenario = _paper(0.5, _sensing(noise_std=2e-6, delay=2) + DRIVES + "[supervisor]\nestop_time = 0.1\n")
-    handed = _record_hand_overs(monkeypatch)
+    handed = record_hand_overs(monkeypatch)
     flaky = FirstCallFails(250 * 1e-3)
     x0, x_dot0 = scenario.initial_state
     runs = [

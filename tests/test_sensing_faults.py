@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hand_over import FirstCallFails
+from hand_over import FirstCallFails, record_hand_overs
 
 from pus6 import Mechanism
 from pus6.errors import ParameterError, ScenarioError
 from pus6.hardware import SensingParameters
 from pus6.scenario import Scenario, load_scenario
-from pus6.sim.compiled import runner
 from pus6.sim.simulation import simulate
 
 H = 1e-3
@@ -122,14 +121,7 @@ def test_a_stuck_encoder_makes_the_true_pose_leave_the_measured_one():
 
 
 def test_a_hand_over_after_the_faults_began_keeps_the_stuck_reading_and_the_count(monkeypatch):
-    handed: list[int] = []
-    hand_over = runner._hand_over
-
-    def recorded(handover, k, *args):
-        handed.append(k)
-        return hand_over(handover, k, *args)
-
-    monkeypatch.setattr(runner, "_hand_over", recorded)
+    handed = record_hand_overs(monkeypatch)
     scenario = _paper(0.2, "delay_samples = 2\nnoise_std = 1e-6\nseed = 5\nstuck_leg = 3\nstuck_time = 0.05\n"
                       "jump_leg = 6\njump_time = 0.12\njump_counts = 25")
     flaky = FirstCallFails(80 * H)
