@@ -251,13 +251,14 @@ class Encoders:
         self.resolution = float(resolution)
         self.noise_std = float(noise_std)
         self.faults = tuple(faults)
+        self._faulty = bool(_kernels.has_faults(self.faults))
         self._rng = np.random.default_rng(seed)
         self.restart()
 
     @property
     def has_faults(self) -> bool:
         """Whether a fault is set (a leg of :attr:`faults` is not -1)."""
-        return self.faults[0] >= 0 or self.faults[2] >= 0
+        return self._faulty
 
     def restart(self) -> None:
         """The next reading is that of sample 0 (the noise generator goes on where it is)."""

@@ -28,7 +28,7 @@ from ..model import kinematics as _kin
 from ..model import scalar_ops
 from ..model.small_linalg import solve
 
-__all__ = ["fk_newton_step", "fk_newton", "filter_gain", "rate_filter_step", "quantise", "faulty_reading", "NO_FAULTS"]
+__all__ = ["fk_newton_step", "fk_newton", "filter_gain", "rate_filter_step", "quantise", "faulty_reading", "has_faults", "NO_FAULTS"]
 
 #: The fault arguments of :func:`faulty_reading` of encoders without faults (no leg: -1).
 NO_FAULTS = (-1, 0, -1, 0, 0.0)
@@ -135,6 +135,12 @@ def quantise(d, resolution):
     if resolution == 0.0:
         return d.copy()
     return np.floor(d / resolution + 0.5) * resolution
+
+
+@njit
+def has_faults(faults) -> bool:
+    """Whether the ``faults`` of :func:`faulty_reading` set a stuck encoder or a jump (a leg that is not -1)."""
+    return faults[0] >= 0 or faults[2] >= 0
 
 
 @njit

@@ -27,7 +27,7 @@ import numpy as np
 from ..._jit import njit_inline
 from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
-from ...hardware.sensing_kernels import faulty_reading, quantise, rate_filter_step
+from ...hardware.sensing_kernels import faulty_reading, has_faults, quantise, rate_filter_step
 from ...model.kinematics import STATUS_OK, forward_kinematics_newton, jacobian, state_status
 from ...safety import kernels as safety
 from ...safety.supervisor import supervise_sample
@@ -50,7 +50,7 @@ def _reading(k, d, noise, noisy, resolution, previous, faults):
     if ``noisy``, rounded to whole counts of ``resolution`` (m; none for 0), then the ``faults``
     given the reading of sample ``k - 1``, ``previous`` (m)."""
     reading = quantise(d + noise if noisy else d, resolution)
-    if faults[0] < 0 and faults[2] < 0:
+    if not has_faults(faults):
         return reading
     return faulty_reading(reading, previous, k, faults)
 
