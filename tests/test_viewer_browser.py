@@ -348,8 +348,10 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
         "run",
         "paper-case1",
         "--duration",
-        "20",
-        "--loop",  # the compiled loop runs 20 s in about a second: too fast to see it stream
+        "60",
+        # The compiled loop runs 60 s in a few seconds, the Python loop in about 13 s (4.5x real
+        # time): long enough for a tab that renders its first frame seconds late to see it stream.
+        "--loop",
         "python",
         "--out",
         str(tmp_path / "live"),
@@ -373,12 +375,12 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
         while not any("the run is over" in line for line in viewer.output):
             seen.append(readout_time(page))
             time.sleep(0.1)
-        progress = {t for t in seen if t is not None and t < 20.0}
+        progress = {t for t in seen if t is not None and t < 60.0}
         assert len(progress) >= 2, f"no progress seen during the run: {seen}"
-        assert wait_for_time(page, lambda t: t == 20.0) == 20.0
+        assert wait_for_time(page, lambda t: t == 60.0) == 60.0
         wait_for_pixels(page, lambda image: colour_mask(image, SLIDER_LOW, SLIDER_HIGH).sum() >= 100)
         page.close()
-    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 20.0
+    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 60.0
 
 
 def test_export_plays_offline_with_its_charts(browser, tmp_path):
