@@ -95,7 +95,9 @@ def _run_block(data: Mapping[str, Any]) -> str:
         f"Monte Carlo wall time {timing['wall_s'] / 60:.1f} min: **{timing['sessions_per_s']:.2f} sessions/s**, "
         f"{timing['realtime_factor']:.1f}× real time in all ({timing['realtime_factor'] / settings['workers']:.1f}× "
         f"per worker; simulated {timing['simulated_s'] / 60:.1f} min, counterfactuals included); "
-        f"{timing['session_wall_s'] / max(timing['sessions'], 1):.2f} s of worker time per session."),
+        f"{timing['session_wall_s'] / max(timing['sessions'], 1):.2f} s of worker time per session"
+        + (f"; {timing['resumed']} more sessions came from the journal of an earlier, interrupted run (--resume), "
+           "not in these figures." if timing.get("resumed") else ".")),
         (f"- **Target** (issue 21): ≥ {settings['target_sessions']:,} sessions of 10 s in ≤ "
         f"{settings['target_seconds'] / 60:.0f} min on 2 cores ({target_rate:.2f} sessions/s): **{verdict}**. "
         f"At the measured {timing['sessions_per_s']:.2f} sessions/s the {settings['target_sessions']:,} sessions "

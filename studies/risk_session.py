@@ -68,9 +68,9 @@ class SessionTask:
 
     @property
     def key(self) -> str:
-        """The session's key in the study's journal: hazard and hash (the same for the same draw
-        whatever the number of sessions)."""
-        return f"{self.hazard}/{self.point_hash}"
+        """The session's key in the study's journal and on the cluster: its identity in the study,
+        hazard and point number (``"delay/17"``; a point drawn twice is two sessions)."""
+        return f"{self.hazard}/{self.index}"
 
 
 def _first_time(time_s: np.ndarray, flags: np.ndarray) -> float | None:

@@ -10,8 +10,11 @@ run on a dask LocalCluster (:func:`pus6.sweeps.cluster.dask_client`, ``--workers
 as an in-process map of :func:`risk_session.run_session`: the classification needs each run's
 true pose over time and, for a tripped session, its counterfactual run, which a ``pus6 sweep``
 row does not carry (docs/risk.md, "How it runs", compares the two). Every finished session is
-journalled at once in ``--cache`` (default ``build/risk-study/sessions.jsonl``); ``--resume``
-runs only the sessions not in it.
+journalled at once in ``--cache`` (default ``build/risk-study/sessions.jsonl``, :mod:`risk_journal`:
+its first line the study's fingerprint, a session by hazard and point number); ``--resume`` runs
+only the sessions not in it and refuses the journal of another study (other sweep files,
+``--sessions``, duration, pus6 sources, ...), naming what differs. The report takes the sessions
+in the order of the plan, so a resumed study reports what an uninterrupted one does.
 
 Writes ``docs/risk-study.json`` (counts, intervals, timing, the nominal sessions, the worst cases),
 the generated blocks of ``docs/risk.md`` and one scenario file per hazard's worst session into
@@ -35,6 +38,7 @@ ROOT = STUDIES.parent
 sys.path.insert(0, str(ROOT))
 
 import page_study
+from risk_journal import ResumeRefused, fingerprint, open_journal
 from risk_render import BLOCKS, render, summarise
 from risk_session import OUTCOMES, SessionTask, outcomes, run_session
 
@@ -207,20 +211,18 @@ def measure(options: Options, duration: float | None, log: Callable[[str], None]
     specs = hazard_specs(options.sessions, duration)
     tasks = plan(specs)
     by_key = {task.key: task for task in tasks}
+    duration_s = specs[HAZARDS[0]].base(specs[HAZARDS[0]].scenarios[0]).duration
     options.cache.mkdir(parents=True, exist_ok=True)
     journal_path = options.cache / "sessions.jsonl"
-    if not options.resume and journal_path.exists():
-        journal_path.unlink()
-    journal = Journal(journal_path)
-    earlier, _ = journal.read(lambda row: None if row.get("key") in by_key and "error" not in row else "not a session")
-    earlier = list({row["key"]: row for row in earlier}.values())
+    journal, earlier = open_journal(journal_path, fingerprint(specs, tasks, options.sessions, duration_s), tasks,
+                                    options.resume, log)
     done = {row["key"] for row in earlier}
     log(f"risk study: {len(tasks)} sessions in {len(specs)} hazards, {len(done)} already in {journal_path}")
     nominal = baseline(specs)
     records, timing = execute([t for t in tasks if t.key not in done], journal, options.workers, log)
-    sessions = earlier + [r for r in records if "error" not in r]
+    order = {task.key: number for number, task in enumerate(tasks)}
+    sessions = sorted(earlier + [r for r in records if "error" not in r], key=lambda r: order[r["key"]])
     timing["resumed"] = len(earlier)
-    duration_s = specs[HAZARDS[0]].base(specs[HAZARDS[0]].scenarios[0]).duration
     return {
         "settings": {"command": options.command, "sessions_asked": options.sessions, "planned": len(tasks),
                      "workers": options.workers, "duration_s": duration_s, "hazards": list(HAZARDS),
@@ -252,7 +254,7 @@ def build_study(options: Options | None) -> page_study.PageStudy:
         render=render,
         description="Monte Carlo over faults and patients on the gait scenarios with the default supervisor: "
         "--sessions N (default 10,000; 21 per draw), --workers W (default 2), --resume (run only the sessions "
-        "not in the journal of --cache DIR, default build/risk-study).",
+        "not in the journal of --cache DIR, default build/risk-study; a journal of another study is refused).",
         duration_help="10 s (a session)",
     )
 
@@ -282,7 +284,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("\nrisk options: --sessions N, --workers W, --resume, --cache DIR (see the description)")
         return 0
     options, rest = _options(argv)
-    return page_study.main(build_study(options), rest)
+    try:
+        return page_study.main(build_study(options), rest)
+    except ResumeRefused as exc:
+        print(f"risk study: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ files that reproduce their outcome."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -130,7 +131,8 @@ def test_a_tiny_run_end_to_end_and_render_only(tmp_path, capsys):
     assert data["timing"]["sessions"] == 21 and data["timing"]["errors"] == 0
     assert data["summary"]["all"]["sessions"] == 21 and data["settings"]["duration_s"] == 0.2
     assert data["reasons"] == list(REASONS.values())
-    assert len((tmp_path / "cache" / "sessions.jsonl").read_text().splitlines()) == 21
+    journal = (tmp_path / "cache" / "sessions.jsonl").read_text().splitlines()
+    assert len(journal) == 22 and "fingerprint" in json.loads(journal[0])  # the study's fingerprint, 21 sessions
     rendered = page.read_text()
     assert "21 sessions of 0.2 s" in rendered and "**MISS**" in rendered and "(not yet measured)" not in rendered
     assert risk_study.main(["--out", str(tmp_path), "--render-only"]) == 0
@@ -162,3 +164,137 @@ def test_the_page_is_the_render_of_the_saved_data(tmp_path):
     study = risk_study.build_study(None)
     check_the_page_is_the_render_of_its_data(study, ("| hazard | sessions |", "| hazard | runs |"))
     check_render_only_without_data_stops(study, tmp_path)
+
+
+# A study of two tiny hazards on one gait, for the journal and --resume: the delay takes only the values 1 and 2
+# (its 4 sessions repeat points on purpose, each repeat a session of its own), the encoder jump trips early.
+_TINY_HEAD = """name = "risk-{name}"
+
+[overrides]
+duration = 0.2
+supervisor.pose_min = [-0.06, 0.32, -0.06, 0.01, -0.31, -0.31]
+supervisor.pose_max = [0.06, 0.52, 0.06, 0.56, 0.31, 0.31]
+{extra}
+[[axis]]
+key = "scenario"
+values = ["gait-td-7y"]
+"""
+_TINY_AXES = {
+    "delay": ("", [("sensing.delay_samples", "integers", 1, 2, 41)]),
+    "jump": ("", [("sensing.jump_leg", "integers", 1, 6, 31), ("sensing.jump_time", "uniform", 0.02, 0.1, 32),
+                  ("sensing.jump_counts", "integers", 500, 1000, 33)]),
+}
+#: 8 sessions: 4 draws of each hazard.
+_TINY_ARGS = ["--sessions", "8", "--duration", "0.2", "--workers", "1"]
+
+
+def _write_tiny_hazards(folder: Path, seed_shift: int = 0) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, (extra, axes) in _TINY_AXES.items():
+        text = _TINY_HEAD.format(name=name, extra=extra)
+        for key, distribution, low, high, seed in axes:
+            text += (f'\n[[axis]]\nkey = "{key}"\ndistribution = "{distribution}"\nlow = {low}\nhigh = {high}\n'
+                     f'samples = 4\nseed = {seed + seed_shift}\nzip = "sessions"\n')
+        (folder / f"{name}.toml").write_text(text)
+    return folder
+
+
+@contextlib.contextmanager
+def _tiny_study(folder: Path):
+    """The risk study with the hazards of ``folder`` (:func:`_write_tiny_hazards`) instead of studies/risk/."""
+    original = risk_study.hazard_specs
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(risk_study, "HAZARDS", tuple(_TINY_AXES))
+        patch.setattr(risk_study, "hazard_specs", lambda sessions, duration: original(sessions, duration, folder))
+        yield
+
+
+def _run_tiny(folder: Path, out: Path, cache: Path, *extra: str) -> int:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "risk.md").write_text((ROOT / "docs" / "risk.md").read_text())
+    with _tiny_study(folder):
+        return risk_study.main([*_TINY_ARGS, "--out", str(out), "--cache", str(cache), *extra])
+
+
+def _lines(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The tiny study run once without interruption: its hazards' folder, its data and its journal."""
+    root = tmp_path_factory.mktemp("risk-tiny")
+    folder = _write_tiny_hazards(root / "hazards")
+    assert _run_tiny(folder, root / "out", root / "cache") == 0
+    return folder, json.loads((root / "out" / "risk-study.json").read_text()), root / "cache" / "sessions.jsonl"
+
+
+def _resumed(tmp_path: Path, uninterrupted, lines: list[str], tail: str = "") -> tuple[dict, Path]:
+    """Resume the tiny study from a journal of ``lines`` (and ``tail``, a last line without its newline)."""
+    folder = uninterrupted[0]
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / "sessions.jsonl").write_text("".join(line + "\n" for line in lines) + tail)
+    assert _run_tiny(folder, tmp_path / "out", cache, "--resume") == 0
+    return json.loads((tmp_path / "out" / "risk-study.json").read_text()), cache / "sessions.jsonl"
+
+
+def test_a_resume_keeps_every_session_of_repeated_points(tmp_path, uninterrupted):
+    folder, data, journal = uninterrupted
+    with _tiny_study(folder):
+        tasks = risk_study.plan(risk_study.hazard_specs(8, 0.2))
+    delay = [t for t in tasks if t.hazard == "delay"]
+    assert len(delay) == 4 and len({t.point_hash for t in delay}) < 4  # the same point more than once
+    assert data["summary"]["hazards"]["delay"]["sessions"] == 4 and data["summary"]["all"]["sessions"] == 8
+    again, _ = _resumed(tmp_path, uninterrupted, journal.read_text().splitlines())
+    assert again["timing"]["sessions"] == 0 and again["timing"]["resumed"] == 8
+    assert json.dumps(again["summary"]) == json.dumps(data["summary"])
+
+
+def test_a_resume_after_a_kill_runs_only_the_missing_sessions(tmp_path, uninterrupted):
+    """The fingerprint and 3 sessions kept (jump/1 but not jump/0: the journal's order is not the plan's), the 4th
+    cut short by the kill: 5 sessions run, and the report is the uninterrupted one, in the same order."""
+    _, data, journal = uninterrupted
+    lines = journal.read_text().splitlines()
+    assert "fingerprint" in json.loads(lines[0]) and len(lines) == 9
+    assert data["worst"] and len(data["summary"]["hazards"]["jump"]["trip_reasons"]) > 1, "nothing to compare"
+    by_key = {json.loads(line)["key"]: line for line in lines[1:]}
+    kept = [lines[0], by_key["delay/0"], by_key["delay/1"], by_key["jump/1"]]
+    again, path = _resumed(tmp_path, uninterrupted, kept, tail=by_key["jump/2"][:40])
+    assert again["timing"]["sessions"] == 5 and again["timing"]["resumed"] == 3 and again["errors"] == []
+    assert json.dumps(again["summary"]) == json.dumps(data["summary"])
+    assert json.dumps(again["worst"]) == json.dumps(data["worst"])
+    rows = _lines(path)  # every line whole again: the cut-short one was cut off before the first new session
+    assert rows[0] == json.loads(lines[0]) and sorted(r["key"] for r in rows[1:]) == sorted(
+        r["key"] for r in _lines(journal)[1:])
+
+
+@pytest.mark.parametrize("change, named", [
+    ("sessions", "sessions: 8 in the journal, 10 now"),
+    ("seeds", "jump seeds: [31, 32, 33] in the journal, [32, 33, 34] now"),
+    ("sources", "pus6 sources: \"0000000000000000\" in the journal"),
+    ("old journal", "no fingerprint"),
+])
+def test_a_journal_of_another_study_is_refused(tmp_path, uninterrupted, capsys, change, named):
+    folder, _, journal = uninterrupted
+    lines = journal.read_text().splitlines()
+    args = ["--resume"]
+    if change == "sessions":
+        args += ["--sessions", "10"]
+    elif change == "seeds":
+        folder = _write_tiny_hazards(tmp_path / "hazards", seed_shift=1)
+    elif change == "sources":
+        header = json.loads(lines[0])
+        header["fingerprint"]["pus6 sources"] = "0" * 16
+        lines[0] = json.dumps(header)
+    else:  # written before the journal had its fingerprint
+        lines = lines[1:]
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / "sessions.jsonl").write_text("".join(line + "\n" for line in lines))
+    capsys.readouterr()
+    assert _run_tiny(folder, tmp_path / "out", cache, *args) == 2
+    message = capsys.readouterr().err
+    assert "risk study: error: --resume:" in message and named in message and "--cache" in message
+    assert (cache / "sessions.jsonl").read_text().splitlines() == lines  # untouched
+    assert not (tmp_path / "out" / "risk-study.json").exists()
