@@ -19,9 +19,10 @@ from pus6.errors import (
     UnreachablePoseError,
 )
 from pus6.hardware import Actuation
+from pus6.hardware import actuation_kernels as _kernels
 from pus6.hardware.actuation import ACTUATION_SIGNALS, Drives, DriveState, EndStopError, advance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
-from pus6.model.dynamics import rk4_substeps
+from pus6.model.dynamics import TWIST_TERMS_SIZE, rk4_substeps, twist_terms
 from pus6.model.mechanism import Mechanism
 from pus6.results import run_metrics
 from pus6.results.actuation_metrics import actuation_metrics, effective_force_limit
@@ -126,6 +127,28 @@ def test_substeps_at_a_pose_resolve_the_friction_on_its_slider_space_mass(payloa
     assert mass > plant.params.slider_mass  # the platform and the legs add to the slider's own inertia
     assert act.substeps(plant, 1e-3, pose) == math.ceil(1e-3 / (mass * 1e-3 / 8.0) - 1e-9)
     assert act.substeps(plant, 1e-3, pose) < act.substeps(plant, 1e-3)  # the slider-mass bound is the worst case
+
+
+def test_the_slider_space_mass_is_lapacks_smallest_eigenvalue_from_the_twist_terms():
+    """The kernel (Jacobi rotations on the twist-space terms) against LAPACK on the pose-coordinate matrices
+    of Mechanism's public methods, on random poses with and without a payload; and it reads only the
+    pose-dependent twist terms (the compiled loop takes them from its sample at the true rate)."""
+    rng = np.random.default_rng(7)
+    for plant in (Mechanism.paper(), load_scenario("gait-td-7y").plant()):
+        kernel = plant.kernel_data()
+        for x in HOME + rng.uniform(-1.0, 1.0, (50, 6)) * np.array([0.03, 0.03, 0.03, 0.1, 0.1, 0.1]):
+            ours = _kernels.slider_space_mass(x, kernel.packed, kernel.exact, kernel.scale)
+            np.testing.assert_allclose(ours, _lightest_slider_inertia(plant, x), rtol=1e-12)
+            at_rest, moving = np.empty(TWIST_TERMS_SIZE), np.empty(TWIST_TERMS_SIZE)
+            rest = twist_terms(x, np.zeros(6), kernel.packed, kernel.exact, at_rest)
+            move = twist_terms(x, rng.normal(0.0, 0.5, 6), kernel.packed, kernel.exact, moving)
+            for index in (0, 3):  # M_t and J_inv
+                np.testing.assert_array_equal(rest[index], move[index])
+    kernel = Mechanism.paper().kernel_data()
+    for broken in (HOME + np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0]), HOME + np.array([0.0, 0.0, 0.0, 0.0, np.inf, 0.0])):
+        # NaN terms: the slider mass, the bound for every pose
+        assert _kernels.slider_space_mass(broken, kernel.packed, kernel.exact, kernel.scale) == \
+            Mechanism.paper().params.slider_mass
 
 
 def test_substeps_by_the_pose_keep_the_interval_fourth_order_accurate():

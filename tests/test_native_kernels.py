@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from conftest import HOME, needs_system_package, random_poses, random_rates
 
-from pus6.model import dynamics
+from pus6.hardware import actuation_kernels
+from pus6.model import dynamics, kinematics
 from pus6.scenario import load_scenario
 from pus6.sim.compiled import c_call, native
 from pus6.sim.compiled.native import native_kernels, unavailable_reason
@@ -46,7 +47,7 @@ def _mechanisms():
 @pytest.mark.parametrize("index", range(3))
 def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
     (packed, scale), (model_packed, model_scale), exact = _mechanisms()[index]
-    terms_address, step_address, record_address = kernels.addresses(exact)
+    terms_address, step_address, record_address, _ = kernels.addresses(exact)
     rng = np.random.default_rng(index)
     buffers = c_call.call_buffers()
     ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
@@ -74,6 +75,40 @@ def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
         np.testing.assert_array_equal(x_dot_next, expected_x_dot)
 
 
+def _random_drive(rng):
+    """``(T, F_max, v_max, K_v, F_c, b, v_s)``: no lag or a lag, speed limits finite and infinite, friction."""
+    speed_limit = np.where(rng.random(6) < 0.5, np.inf, rng.uniform(0.01, 0.5, 6))
+    return (float(rng.choice([0.0, 3e-4])), rng.uniform(50.0, 400.0, 6), speed_limit, float(rng.uniform(500.0, 3000.0)),
+            rng.uniform(0.0, 10.0, 6), rng.uniform(0.0, 40.0, 6), float(rng.uniform(1e-3, 1e-2)))
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_the_generated_drive_substep_equals_the_numba_substep_bit_for_bit(kernels, index):
+    (packed, scale), _, exact = _mechanisms()[index]
+    address = kernels.addresses(exact)[3]
+    rng = np.random.default_rng(10 + index)
+    buffers = c_call.call_buffers()
+    limited = clipped = 0
+    for x, x_dot in zip(HOME + random_poses(rng, 200), random_rates(rng, 200)):
+        drive = _random_drive(rng)
+        work, loss, wrench = rng.normal(0.0, 1.0, 6), rng.uniform(0.0, 1.0, 6), rng.normal(0.0, 5.0, 6)
+        start, target = rng.normal(0.0, 300.0, 6), rng.normal(0.0, 300.0, 6)
+        dt = float(rng.choice([1e-3, 5e-4, 1e-3 / 3]))
+        lags = actuation_kernels.stage_lags(start, target, dt, dt, drive[0])
+        expected = actuation_kernels.drive_substep(x, x_dot, work, loss, *lags, wrench, dt,
+                                                   actuation_kernels.force_chain(drive), packed, exact, scale)
+        assert all(np.isfinite(value).all() for value in expected[:4])
+        ours = actuation_kernels._native_substep(address, x, x_dot, work, loss, lags, wrench, dt,
+                                                 actuation_kernels.chain_vector(drive), packed, scale, buffers)
+        for name, mine, theirs in zip(("x", "x_dot", "work", "loss"), ours, expected):
+            np.testing.assert_array_equal(mine, theirs, err_msg=name)
+        d_dot = kinematics.jacobian(x, packed, exact) @ x_dot  # the first stage's slider rates
+        force, acted = actuation_kernels.drive_force(lags[0], d_dot, drive[1], drive[2], drive[3])
+        limited += int(acted.any())
+        clipped += int((np.abs(force) == drive[1]).any())
+    assert limited > 20 and clipped > 20  # both of the chain's choices were taken in the states above
+
+
 def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
     (packed, scale), _, exact = _mechanisms()[0]
     x, x_dot = HOME.copy(), np.array([0.0, 0.0, 400.0, 0.0, 0.0, 0.0])  # 0.2 m in 0.5 ms
@@ -88,15 +123,19 @@ def test_a_stage_at_an_unreachable_pose_is_not_finite(kernels):
     {},  # shared plant and model terms
     {"payload.mass": 20.0, "payload.known": False, "simulation.step": 0.002},  # the plant's own terms, two RK4 steps
     {"mechanism.euler_rates": "paper"},
+    {"scenario": "gait-td-7y"},  # drives: their substeps by the generated C
 ])
 def test_the_loop_with_generated_kernels_equals_it_with_numba_kernels_bit_for_bit(kernels, monkeypatch, overrides):
-    scenario = apply_values(load_scenario("paper-case1").with_overrides(duration=2.0), overrides)
+    overrides = dict(overrides)
+    base = load_scenario(overrides.pop("scenario", "paper-case1")).with_overrides(duration=2.0)
+    scenario = apply_values(base, overrides)
     generated = scenario.run(loop="compiled")
     monkeypatch.setattr(native, "native_kernels", lambda: None)
     numba = scenario.run(loop="compiled")
     assert (generated.loop_kernels, numba.loop_kernels) == ("generated C", "numba")
     assert generated.stable and generated.time.size == numba.time.size > 900
-    for name in SIGNALS:
+    assert set(SIGNALS) <= set(generated.signals) == set(numba.signals)
+    for name in generated.signals:
         np.testing.assert_array_equal(generated.signals[name], numba.signals[name], err_msg=name)
 
 

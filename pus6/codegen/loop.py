@@ -12,7 +12,11 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
   acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages;
 * ``loop_record_<map>(plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale) ->
   (x_ddot, dq)``: :func:`pus6.model.dynamics.acceleration_from_terms` of the plant and
-  :func:`pus6.model.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors.
+  :func:`pus6.model.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors;
+* ``loop_drive_substep_<map>(x, x_dot, work, loss, lag1, lag2, lag4, wrench, chain, packed, scale, dt)
+  -> (x_next, x_dot_next, work_next, loss_next)``: :func:`pus6.hardware.actuation_kernels.drive_substep`,
+  one RK4 substep under the drives (``chain``: :func:`pus6.hardware.actuation_kernels.chain_vector`),
+  calling ``fd_<map>`` for its four stages.
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -23,6 +27,7 @@ from __future__ import annotations
 import casadi
 import numpy
 
+from ..hardware import actuation_kernels
 from ..model import dynamics
 from ..model.kinematics import pack_parameters
 from ..model.parameters import MechanismParameters
@@ -38,8 +43,8 @@ def packed_size() -> int:
 
 
 def loop_functions() -> list[casadi.Function]:
-    """``loop_terms_<map>``, ``loop_held_step_<map>`` and ``loop_record_<map>`` of both maps
-    (module docstring)."""
+    """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>`` and ``loop_drive_substep_<map>``
+    of both maps (module docstring)."""
     functions = []
     for exact in (True, False):
         functions += _map_functions(exact)
@@ -68,7 +73,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         f"loop_held_step_{tag}", [x_sym, v_sym, *syms, packed_sym, scale_sym, dt_sym], [vector(x_next), vector(v_next)],
         ["x", "x_dot", *names, "packed", "scale", "dt"], ["x_next", "x_dot_next"],
     )
-    return [terms, step, _record_function(exact, tag)]
+    return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag)]
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
@@ -93,4 +98,22 @@ def _record_function(exact: bool, tag: str) -> casadi.Function:
         f"loop_record_{tag}", [plant_sym, model_sym, *syms, plant_scale_sym, model_scale_sym],
         [vector(x_ddot), vector(dq)],
         ["plant_terms", "model_terms", *names, "plant_scale", "model_scale"], ["x_ddot", "dq"],
+    )
+
+
+def _drive_substep_function(exact: bool, tag: str) -> casadi.Function:
+    names = ("x", "x_dot", "work", "loss", "lag1", "lag2", "lag4", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    chain_sym, chain = symbols("chain", actuation_kernels.CHAIN_SIZE)
+    packed_sym, packed = symbols("packed", packed_size())
+    scale_sym, scale = symbols("scale", 3)
+    dt_sym, dt = symbols("dt", 1)
+    fd = _forward_dynamics_function(exact, packed.size)
+    with symbolic_kernels(), _called_forward_dynamics(fd, exact):
+        *results, _, _, _ = actuation_kernels.drive_substep(
+            *vals, dt[0], actuation_kernels.chain_from_vector(chain), packed, exact, scale
+        )
+    return function(
+        f"loop_drive_substep_{tag}", [*syms, chain_sym, packed_sym, scale_sym, dt_sym], [vector(r) for r in results],
+        [*names, "chain", "packed", "scale", "dt"], ["x_next", "x_dot_next", "work_next", "loss_next"],
     )

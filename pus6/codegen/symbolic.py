@@ -34,6 +34,7 @@ KERNEL_MODULES = (
     "pus6.control.kernels",
     "pus6.model.conditioning",
     "pus6.safety.kernels",
+    "pus6.hardware.actuation_kernels",
 )
 
 
@@ -151,6 +152,7 @@ class SymbolicNumpy(types.SimpleNamespace):
     sin = staticmethod(_elementwise(_lift(casadi.sin)))
     cos = staticmethod(_elementwise(_lift(casadi.cos)))
     exp = staticmethod(_elementwise(_lift(casadi.exp)))
+    tanh = staticmethod(_elementwise(_lift(casadi.tanh)))
     abs = staticmethod(_elementwise(abs))
 
     @staticmethod

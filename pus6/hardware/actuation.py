@@ -43,6 +43,10 @@ __all__ = [
     "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "RATED_FORCE",
 ]
 
+#: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` for its numba substeps (address 0),
+#: which never read them: empty arrays of the types of :func:`pus6._native_call.call_buffers`.
+_NO_BUFFERS = (np.zeros(0, dtype=np.int64), np.empty(0), np.empty(0))
+
 #: Peak force (N) of the example drive of docs/actuation.md (a compact ball-screw actuator with a
 #: servo drive, the built-in gait scenarios' ``[actuation] force_limit``): the drives' rating a
 #: scenario with drives or a payload but no force limit of its own is limited to
@@ -324,7 +328,7 @@ def advance(
     x_end, x_dot_end, work, loss, status, elapsed = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
         int(substeps), actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max),
-        kernel.packed, kernel.exact, kernel.scale,
+        kernel.packed, kernel.exact, kernel.scale, 0, _NO_BUFFERS,
     )
     if status == _kernels.STATUS_END_STOP:
         when = f" {elapsed * 1e3:.4g} ms after the sample"

@@ -7,11 +7,14 @@ the force chain lives here once. Per actuator (arrays of 6):
 * :func:`drive_force`: the speed limiter and the peak force on the lagged force;
 * :func:`friction`: the regularised Coulomb plus viscous rail friction;
 * :func:`at_end_stop`: whether a slider is at or beyond an end stop;
-* :func:`slider_space_mass`, :func:`shortest_time_constant`, :func:`pose_substeps`: how many RK4
+* :func:`slider_space_mass` (:func:`slider_space_mass_from_terms`), :func:`shortest_time_constant`,
+  :func:`pose_substeps` (:func:`substeps_for_mass`): how many RK4
   substeps a sample needs at the pose it starts from (docs/actuation.md, *Substeps*);
-* :func:`advance`: RK4 substeps of ``(x, x_dot)`` and of the two energy integrals under the
-  drives, with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
-  :func:`pus6.model.dynamics.forward_dynamics`).
+* :func:`drive_substep`: one RK4 substep of ``(x, x_dot)`` and of the two energy integrals under
+  the drives, with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
+  :func:`pus6.model.dynamics.forward_dynamics`), free of branches on values so that the code
+  generator writes it as C (``loop_drive_substep_<map>``, :mod:`pus6.codegen.loop`);
+* :func:`advance`: the substeps of one sample, each by :func:`drive_substep` or by that C.
 """
 
 from __future__ import annotations
@@ -20,14 +23,18 @@ import math
 
 import numpy as np
 
+from .. import _native_call
 from .._jit import njit
 from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
-from ..model.small_linalg import matvec
+from ..model import scalar_ops
+from ..model.small_linalg import CONDITION_SWEEPS, inverse, matmul, matvec, singular_values
 
 __all__ = [
-    "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "shortest_time_constant", "pose_substeps",
-    "advance", "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
+    "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
+    "substeps_for_mass", "shortest_time_constant", "pose_substeps",
+    "advance", "drive_substep", "stage_lags", "force_chain", "chain_vector", "chain_from_vector", "CHAIN_SIZE",
+    "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
 ]
 
 #: :func:`advance` outcomes: completed, a stage met an unreachable or singular pose, a slider
@@ -57,19 +64,22 @@ def drive_force(force, d_dot, force_limit, speed_limit, gain):
 
     The limiter keeps the force within ``[K_v (-v_max - d_dot), K_v (v_max - d_dot)]``; the
     result is clipped to the peak force ``+-F_max``. Infinite limits leave the force alone.
+    Written with :func:`~pus6.model.scalar_ops.select` (no branch on a value), so that the code
+    generator evaluates it on symbols (:func:`drive_substep` as generated C).
     """
     out = np.empty(6)
     limited = np.zeros(6)
     for i in range(6):
-        f = force[i]
-        if math.isfinite(speed_limit[i]):
-            upper = gain * (speed_limit[i] - d_dot[i])
-            lower = gain * (-speed_limit[i] - d_dot[i])
-            if f > upper:
-                f, limited[i] = upper, 1.0
-            elif f < lower:
-                f, limited[i] = lower, 1.0
-        out[i] = min(max(f, -force_limit[i]), force_limit[i])
+        f, limit = force[i], speed_limit[i]
+        upper = gain * (limit - d_dot[i])
+        lower = gain * (-limit - d_dot[i])
+        above = scalar_ops.both(scalar_ops.is_finite(limit), f > upper)
+        below = scalar_ops.both(scalar_ops.is_finite(limit), f < lower)
+        f = scalar_ops.select(above, upper, scalar_ops.select(below, lower, f))
+        limited[i] = scalar_ops.select(above, 1.0, scalar_ops.select(below, 1.0, 0.0))
+        # min(max(f, -F), F) as numba's max and min choose: the second value only where it is strictly beyond.
+        f = scalar_ops.select(-force_limit[i] > f, -force_limit[i], f)
+        out[i] = scalar_ops.select(force_limit[i] < f, force_limit[i], f)
     return out, limited
 
 
@@ -80,14 +90,69 @@ def friction(d_dot, coulomb, viscous, velocity_scale):
 
 
 @njit
-def _rates(x, x_dot, start, target, elapsed, wrench, drive, packed, exact, scale):
-    """Pose acceleration, drive power and friction loss (W) per actuator at one RK4 stage."""
-    time_constant, force_limit, speed_limit, gain, coulomb, viscous, velocity_scale = drive
+def _rates(x, x_dot, lag, wrench, chain, packed, exact, scale):
+    """Pose acceleration, drive power and friction loss (W) per actuator at one RK4 stage, the current
+    loop's output there being ``lag`` (N); ``chain`` as in :func:`drive_substep`."""
+    force_limit, speed_limit, gain, coulomb, viscous, velocity_scale = chain
     d_dot = matvec(_kin.jacobian(x, packed, exact), x_dot)
-    force = drive_force(lagged(start, target, elapsed, time_constant), d_dot, force_limit, speed_limit, gain)[0]
+    force = drive_force(lag, d_dot, force_limit, speed_limit, gain)[0]
     rail = friction(d_dot, coulomb, viscous, velocity_scale)
     x_ddot = _dyn.forward_dynamics(x, x_dot, force + rail, wrench, packed, exact, scale)
     return x_ddot, force * d_dot, -rail * d_dot
+
+
+@njit
+def force_chain(drive):
+    """``(F_max, v_max, K_v, F_c, b, v_s)`` of ``drive`` (as in :func:`advance`): the drive model without
+    the current loop's time constant, what :func:`drive_substep` takes."""
+    return drive[1], drive[2], drive[3], drive[4], drive[5], drive[6]
+
+
+#: Length of :func:`chain_vector`: ``F_max``, ``v_max`` (6 each), ``K_v``, ``F_c``, ``b`` (6 each), ``v_s``.
+CHAIN_SIZE = 26
+
+
+@njit
+def chain_vector(drive):
+    """:func:`force_chain` of ``drive`` as one vector of :data:`CHAIN_SIZE` (what the generated
+    ``drive_substep`` takes; :func:`chain_from_vector` reads it back)."""
+    out = np.empty(CHAIN_SIZE)
+    out[0:6], out[6:12], out[12], out[13:19], out[19:25], out[25] = drive[1], drive[2], drive[3], drive[4], drive[5], \
+        drive[6]
+    return out
+
+
+def chain_from_vector(vector):
+    """The tuple of :func:`force_chain` from a :func:`chain_vector` (floats or symbols)."""
+    return vector[0:6], vector[6:12], vector[12], vector[13:19], vector[19:25], vector[25]
+
+
+@njit
+def stage_lags(start, target, t0, dt, time_constant):
+    """The current loop's output (N) at the three stage times ``t0``, ``t0 + dt/2``, ``t0 + dt`` (s) of a
+    substep, :func:`lagged` from ``start`` at the sample."""
+    return (lagged(start, target, t0, time_constant), lagged(start, target, t0 + 0.5 * dt, time_constant),
+            lagged(start, target, t0 + dt, time_constant))
+
+
+@njit
+def drive_substep(x, x_dot, work, loss, lag1, lag2, lag4, wrench, dt, chain, packed, exact, scale):
+    """One RK4 substep of ``dt`` (s) of the plant, the drive work and the friction loss (J) under the drives,
+    the current loop's output being ``lag1``, ``lag2``, ``lag4`` (N) at the substep's start, middle and end
+    (:func:`stage_lags`); ``chain`` is :func:`force_chain`. Returns ``(x, x_dot, work, loss)`` at its end
+    (not finite where a stage failed) and the stage poses ``x2, x3, x4``."""
+    a1, p1, l1 = _rates(x, x_dot, lag1, wrench, chain, packed, exact, scale)
+    x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
+    a2, p2, l2 = _rates(x2, v2, lag2, wrench, chain, packed, exact, scale)
+    x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
+    a3, p3, l3 = _rates(x3, v3, lag2, wrench, chain, packed, exact, scale)
+    x4, v4 = x + dt * v3, x_dot + dt * a3
+    a4, p4, l4 = _rates(x4, v4, lag4, wrench, chain, packed, exact, scale)
+    x_next = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
+    v_next = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    work_next = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
+    loss_next = loss + dt / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4)
+    return x_next, v_next, work_next, loss_next, x2, x3, x4
 
 
 @njit
@@ -100,21 +165,34 @@ def at_end_stop(d, stroke) -> bool:
 
 
 @njit
-def slider_space_mass(x, packed, exact, scale):
-    """The smallest eigenvalue (kg) of the plant's slider-space mass matrix ``J^-T M J^-1`` at the pose
-    ``x`` (m, rad): the lightest inertia a drive moves there. Never below the slider mass ``m_b``
-    (the slider's own kinetic energy is part of the total); ``m_b`` where the pose is singular."""
+def slider_space_mass_from_terms(M_t, J_inv, packed, scale):
+    """The smallest eigenvalue (kg) of the slider-space mass matrix ``J_inv^-T M_t J_inv^-1`` from the
+    twist-space mass matrix ``M_t`` and the inverse Jacobian ``J_inv`` (slider rates per twist) of
+    :func:`pus6.model.dynamics.twist_terms` of the plant ``packed, scale`` (as in
+    :func:`pus6.model.dynamics.forward_dynamics`), the masses scaled by ``scale[0]``: the lightest inertia a
+    drive moves there, never below the slider mass ``m_b`` (the slider's own kinetic energy is part of the
+    total), and ``m_b`` where the pose is singular or not finite (a NaN eigenvalue).
+
+    The eigenvalues of the symmetric positive-definite matrix are its singular values
+    (:func:`pus6.model.small_linalg.singular_values`, no branch on a value: the code generator can
+    write it as C)."""
+    twist_per_rate = inverse(J_inv)
+    slider_space = matmul(matmul(twist_per_rate.T, M_t), twist_per_rate)
+    sigma = singular_values(scale[0] * slider_space, CONDITION_SWEEPS)
+    lightest = sigma[0]
+    for k in range(1, 6):
+        lightest = scalar_ops.select(sigma[k] < lightest, sigma[k], lightest)
     floor = packed[_SLIDER_MASS]
-    M, _, _, J, _, _ = _dyn.dynamics_terms(x, np.zeros(6), packed, exact)
-    if not (np.isfinite(M).all() and np.isfinite(J).all()):
-        return floor
-    try:
-        J_inv = np.linalg.inv(J)
-    except Exception:  # noqa: BLE001 - numba raises a generic error for a singular J
-        return floor
-    slider_space = scale[0] * (J_inv.T @ M @ J_inv)
-    lightest = np.linalg.eigvalsh(0.5 * (slider_space + slider_space.T))[0]
-    return lightest if lightest > floor else floor  # noqa: FURB136 - a NaN eigenvalue gives the floor
+    return scalar_ops.select(lightest > floor, lightest, floor)
+
+
+@njit
+def slider_space_mass(x, packed, exact, scale):
+    """:func:`slider_space_mass_from_terms` at the pose ``x`` (m, rad) of the plant ``packed, exact,
+    scale`` (as in :func:`pus6.model.dynamics.forward_dynamics`), in kg."""
+    work = np.empty(_dyn.TWIST_TERMS_SIZE)
+    M_t, _, _, J_inv, _, _, _ = _dyn.twist_terms(x, np.zeros(6), packed, exact, work)
+    return slider_space_mass_from_terms(M_t, J_inv, packed, scale)
 
 
 @njit
@@ -138,12 +216,40 @@ def shortest_time_constant(mass, drive, max_step):
 def pose_substeps(x, duration, drive, packed, exact, scale):
     """RK4 substeps of a sample period ``duration`` (s) that starts at the pose ``x``: each at most
     :func:`shortest_time_constant` of :func:`slider_space_mass` there (and of 1 ms)."""
-    mass = slider_space_mass(x, packed, exact, scale)
+    return substeps_for_mass(slider_space_mass(x, packed, exact, scale), duration, drive)
+
+
+@njit
+def substeps_for_mass(mass, duration, drive):
+    """RK4 substeps of a sample period ``duration`` (s) that starts where the lightest slider-space
+    inertia is ``mass`` (kg, :func:`slider_space_mass`): each at most :func:`shortest_time_constant`."""
     return _dyn.substep_count(duration, shortest_time_constant(mass, drive, _dyn.MAX_RK4_STEP))
 
 
 @njit
-def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, drive, stroke, packed, exact, scale):
+def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, packed, scale, buffers):
+    """:func:`drive_substep`'s ``(x, x_dot, work, loss)`` by the generated C at ``address``
+    (``drive_substep_<map>`` of :mod:`pus6.codegen.loop`; ``chain`` a :func:`chain_vector`)."""
+    pointers, _, scalar = buffers
+    scalar[0] = dt
+    pointers[0], pointers[1], pointers[2], pointers[3] = x.ctypes.data, x_dot.ctypes.data, work.ctypes.data, \
+        loss.ctypes.data
+    pointers[4], pointers[5], pointers[6] = lags[0].ctypes.data, lags[1].ctypes.data, lags[2].ctypes.data
+    pointers[7] = wrench.ctypes.data
+    pointers[8] = chain.ctypes.data
+    pointers[9] = packed.ctypes.data
+    pointers[10] = scale.ctypes.data
+    pointers[11] = scalar.ctypes.data
+    results = np.empty((4, 6))
+    for row in range(4):
+        pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
+    _native_call.run(address, buffers)
+    return results[0], results[1], results[2], results[3]
+
+
+@njit
+def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, drive, stroke, packed, exact, scale,
+            address, buffers):
     """RK4 over one sample of the plant under the drives.
 
     Parameters
@@ -166,6 +272,11 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
         ``(stroke_min, stroke_max)`` end stops (m).
     packed, exact, scale
         The plant, as in :func:`pus6.model.dynamics.forward_dynamics`.
+    address : int
+        Address of the generated ``drive_substep_<map>`` (:mod:`pus6.codegen.loop`, the same bits), or 0:
+        the substeps run in numba.
+    buffers : tuple
+        :func:`pus6._native_call.call_buffers`, used where ``address`` is not 0.
 
     Returns
     -------
@@ -181,25 +292,24 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     if substeps == AUTO_SUBSTEPS:
         substeps = pose_substeps(x, duration, drive, packed, exact, scale)
     dt = duration / substeps
+    chain = force_chain(drive)
+    vector = chain_vector(drive) if address != 0 else np.empty(0)
     for n in range(substeps):
-        t0 = n * dt
-        a1, p1, l1 = _rates(x, x_dot, start, target, t0, wrench, drive, packed, exact, scale)
-        x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
-        a2, p2, l2 = _rates(x2, v2, start, target, t0 + 0.5 * dt, wrench, drive, packed, exact, scale)
-        x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
-        a3, p3, l3 = _rates(x3, v3, start, target, t0 + 0.5 * dt, wrench, drive, packed, exact, scale)
-        x4, v4 = x + dt * v3, x_dot + dt * a3
-        a4, p4, l4 = _rates(x4, v4, start, target, t0 + dt, wrench, drive, packed, exact, scale)
-        x_next = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
-        v_next = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        lags = stage_lags(start, target, n * dt, dt, drive[0])
+        if address == 0:
+            x_next, v_next, work_next, loss_next, _, _, _ = drive_substep(
+                x, x_dot, work, loss, lags[0], lags[1], lags[2], wrench, dt, chain, packed, exact, scale)
+        else:
+            x_next, v_next, work_next, loss_next = _native_substep(address, x, x_dot, work, loss, lags, wrench, dt,
+                                                                   vector, packed, scale, buffers)
         if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
+            _, _, _, _, x2, x3, x4 = drive_substep(x, x_dot, work, loss, lags[0], lags[1], lags[2], wrench, dt, chain,
+                                                   packed, exact, scale)
             for stage in (x, x2, x3, x4):
                 if not np.isfinite(_kin.slider_positions(stage, packed)).all():
                     return stage.copy(), x_dot, work, loss, STATUS_POSE, n * dt
             return x, x_dot, work, loss, STATUS_POSE, n * dt
-        work = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
-        loss = loss + dt / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4)
-        x, x_dot = x_next, v_next
+        x, x_dot, work, loss = x_next, v_next, work_next, loss_next
         if at_end_stop(_kin.slider_positions(x, packed), stroke):
             return x, x_dot, work, loss, STATUS_END_STOP, (n + 1) * dt
     return x, x_dot, work, loss, STATUS_OK, duration

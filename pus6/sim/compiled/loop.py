@@ -208,24 +208,26 @@ def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
 
 
 @njit_inline
-def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives, plant, exact, tolerances, address,
-             buffers):
+def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives, plant, plant_work, exact, tolerances,
+             native, buffers):
     """``(ok, x, x_dot, drive_state)`` at the next sample (the state itself at the last one): the
     plant under the held forces (:func:`_integrate`) or under the drives (``drive_state``: their
-    lag, work and friction loss, rows (3, 6)), and the pose check at the end; ``ok`` False where
-    the Python loop must run the sample."""
+    lag, work and friction loss, rows (3, 6); their substeps by the pose from the plant's terms at the
+    sample, ``plant_work``), and the pose check at the end; ``ok`` False where the Python loop must
+    run the sample."""
     x, x_dot = carry[_X], carry[_X_DOT]
     drive_state = np.empty((3, 6))
     drive_state[0], drive_state[1], drive_state[2] = lag, carry[_WORK], carry[_LOSS]
     if k >= n_samples:
         return True, x, x_dot, drive_state
     if drives[0]:
+        count = stages.drive_substeps(plant_work, h, drives, plant)
         ok, x_next, x_dot_next, drive_state[0], drive_state[1], drive_state[2] = stages.drive_interval(
-            x, x_dot, tau, lag, carry[_WORK], carry[_LOSS], wrench, h, drives, plant, exact
+            x, x_dot, tau, lag, carry[_WORK], carry[_LOSS], wrench, h, count, drives, plant, exact, native[3], buffers
         )
     else:
         x_next, x_dot_next, failed = _integrate(
-            x, x_dot, x_ddot, tau, wrench, plant[0], exact, plant[1], h, substeps, address, buffers
+            x, x_dot, x_ddot, tau, wrench, plant[0], exact, plant[1], h, substeps, native[1], buffers
         )
         ok = not failed
     return ok and stages.pose_ok(x_next, plant[0], exact, tolerances), x_next, x_dot_next, drive_state
@@ -301,7 +303,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     if not (ok and all_finite(x_ddot)):
         return False
     ok, x_next, x_dot_next, drive_state = _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives,
-                                                   plant, exact, tolerances, native[1], buffers)
+                                                   plant, plant_work, exact, tolerances, native, buffers)
     if not ok:
         return False
     values = np.empty((_ACTUATED, 6))
@@ -377,9 +379,9 @@ def run_samples(
         Whether the controller clips its forces.
     sensing, home, drives, supervisor
         The stages of :class:`pus6.sim.compiled.adapter.CompiledCase` (``home``: the model's home pose).
-    native : numpy.ndarray of int64, shape (3,)
-        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step`` and
-        ``loop_record`` of the map ``exact`` (:meth:`pus6.sim.compiled.native.NativeKernels.addresses`), or zeros for the
+    native : numpy.ndarray of int64, shape (4,)
+        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step``, ``loop_record`` and
+        ``loop_drive_substep`` of the map ``exact`` (:meth:`pus6.sim.compiled.native.NativeKernels.addresses`), or zeros for the
         numba kernels (the same results).
 
     Returns

@@ -42,7 +42,7 @@ __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addr
 #: The library's file name in its cache folder.
 LIBRARY = "libpus6loop.so"
 #: Generated functions, per Euler-rate map, in the order of :meth:`NativeKernels.addresses`.
-KERNELS = ("loop_terms", "loop_held_step", "loop_record")
+KERNELS = ("loop_terms", "loop_held_step", "loop_record", "loop_drive_substep")
 #: ``addresses`` for the loop when the numba kernels run.
 NO_KERNELS = np.zeros(len(KERNELS), dtype=np.int64)
 

@@ -41,11 +41,15 @@ from .loop import HAND_OVER, INPUTS, RECORDED, run_samples
 # "experimental" on every run_samples call; the feature is what the loop is built on.
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=r"numba\b")
 
-__all__ = ["run_compiled", "chunk_samples", "Handover", "CHUNK_LIMIT"]
+__all__ = ["run_compiled", "chunk_samples", "Handover", "CHUNK_LIMIT", "CHUNK_MIN"]
 
 #: Most samples per compiled chunk: at about 50 us per sample a chunk lasts at most 0.1 s, the
 #: delay of a stop request.
 CHUNK_LIMIT = 2000
+#: Fewest samples per compiled chunk (unless the run is shorter): each chunk costs its evaluation of the
+#: trajectory and numba's typing of the call, about 0.5 ms, a tenth of a 10-s run's wall time in
+#: chunks of a hundredth of the run.
+CHUNK_MIN = 500
 
 #: ``handover(k, x, x_dot, state)``: the Python loop from sample ``k`` with the plant state and
 #: the controller's internal state there, recording into the same recorder.
@@ -54,8 +58,9 @@ Handover = Callable[[int, np.ndarray, np.ndarray, np.ndarray], SimulationResult]
 
 def chunk_samples(total: int) -> int:
     """Samples per chunk for a run of ``total`` samples: a hundredth of the run (the progress
-    granularity of the Python loop), at most :data:`CHUNK_LIMIT`."""
-    return max(1, min(CHUNK_LIMIT, total // 100))
+    granularity of the Python loop), at least :data:`CHUNK_MIN` (or the whole run) and at most
+    :data:`CHUNK_LIMIT`."""
+    return max(1, min(CHUNK_LIMIT, total, max(CHUNK_MIN, total // 100)))
 
 
 def run_compiled(

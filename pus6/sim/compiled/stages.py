@@ -28,12 +28,13 @@ from ..._jit import njit_inline
 from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
 from ...hardware.sensing_kernels import faulty_reading, has_faults, quantise, rate_filter_step
+from ...model.dynamics import twist_terms_views
 from ...model.kinematics import STATUS_OK, forward_kinematics_newton, jacobian, state_status
 from ...safety import kernels as safety
 from ...safety.supervisor import supervise_sample
 
 __all__ = [
-    "pose_ok", "measure", "tracked_pose", "control", "drive_start", "drive_forces", "drive_interval",
+    "pose_ok", "measure", "tracked_pose", "control", "drive_start", "drive_forces", "drive_interval", "drive_substeps",
 ]
 
 
@@ -184,15 +185,31 @@ def drive_forces(x, x_dot, command, lag, drives, packed, exact):
 
 
 @njit_inline
-def drive_interval(x, x_dot, command, lag, work, loss, wrench, h, drives, plant, exact):
-    """The plant and the drives over one sample (:func:`pus6.hardware.actuation.advance`):
-    ``(ok, x, x_dot, lag, work, loss)`` at its end; ``ok`` False where a substep met an end stop
-    or a failing pose (the Python loop words it)."""
-    _, arguments, stroke, substeps = drives
+def drive_substeps(plant_work, h, drives, plant):
+    """The drives' RK4 substeps over a sample of ``h`` (s): their fixed count, or with
+    :data:`~pus6.hardware.actuation_kernels.AUTO_SUBSTEPS` the count of the pose the sample starts from,
+    from the plant's terms there (``plant_work``, :func:`pus6.model.dynamics.twist_terms`), as
+    :func:`pus6.hardware.actuation_kernels.pose_substeps` computes it from the pose."""
+    substeps = drives[3]
+    if substeps != drives_kernels.AUTO_SUBSTEPS:
+        return substeps
+    M_t, _, _, J_inv, _, _, _ = twist_terms_views(plant_work)
+    packed, scale = plant
+    mass = drives_kernels.slider_space_mass_from_terms(M_t, J_inv, packed, scale)
+    return drives_kernels.substeps_for_mass(mass, h, drives[1])
+
+
+@njit_inline
+def drive_interval(x, x_dot, command, lag, work, loss, wrench, h, substeps, drives, plant, exact, address, buffers):
+    """The plant and the drives over one sample (:func:`pus6.hardware.actuation.advance`) in ``substeps``
+    RK4 steps: ``(ok, x, x_dot, lag, work, loss)`` at its end; ``ok`` False where a substep met an end stop
+    or a failing pose (the Python loop words it). Its substeps by the generated C at ``address``
+    (numba if it is 0)."""
+    _, arguments, stroke, _ = drives
     packed, scale = plant
     target = clip_forces(command, arguments[1])[0]
     x_end, x_dot_end, work_end, loss_end, status, _ = drives_kernels.advance(
-        x, x_dot, work, loss, lag, target, wrench, h, substeps, arguments, stroke, packed, exact, scale
+        x, x_dot, work, loss, lag, target, wrench, h, substeps, arguments, stroke, packed, exact, scale, address, buffers
     )
     lag_end = drives_kernels.lagged(lag, target, h, arguments[0])
     return status == drives_kernels.STATUS_OK, x_end, x_dot_end, lag_end, work_end, loss_end
