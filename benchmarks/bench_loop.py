@@ -48,6 +48,7 @@ sys.path.insert(0, str(HERE.parent))
 
 import numba  # noqa: E402
 
+from pus6._native_call import call_buffers  # noqa: E402
 from pus6.control import kernels  # noqa: E402
 from pus6.hardware import actuation_kernels  # noqa: E402
 from pus6.model.conditioning import homogenised_condition  # noqa: E402
@@ -300,29 +301,37 @@ def _verdict(factor: float, target: float) -> str:
 
 
 @numba.njit
-def _repeat_drives(n, x, v, work, loss, lag, target, w, h, substeps, drive, stroke, packed, exact, scale):
+def _repeat_drives(n, x, v, work, loss, lag, target, w, h, substeps, drive, stroke, packed, exact, scale, address,
+                   buffers):
     acc = 0.0
     for _ in range(n):
         acc += actuation_kernels.advance(x, v, work, loss, lag, target, w, h, substeps, drive, stroke, packed, exact,
-                                         scale)[0][0]
+                                         scale, address, buffers)[0][0]
     return acc
 
 
 def _drive_share(scenario, result, per_sample_s: float, repeats: int = 200) -> str:
     """The drives' RK4 interval (:func:`pus6.hardware.actuation_kernels.advance`) at a mid-run sample of
-    ``result``: microseconds per call and share of a compiled sample."""
+    ``result``, its substeps in numba and as the generated C side by side: microseconds per call and
+    share of a compiled sample."""
     actuation, plant = scenario.actuation, scenario.plant()
     kernel, k = plant.kernel_data(), result.time.size // 2
     sig = {name: np.ascontiguousarray(values[k]) for name, values in result.signals.items()}
     target = np.ascontiguousarray(actuation.saturate(sig["tau"]))
+    substeps = actuation.substeps(plant, scenario.step, sig["x"])
     args = (sig["x"], sig["x_dot"], sig["actuator_work"], sig["friction_loss"], target, target, sig["wrench"],
-            scenario.step, actuation.substeps(plant, scenario.step, sig["x"]), actuation.kernel_arguments(),
+            scenario.step, substeps, actuation.kernel_arguments(),
             (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale)
-    _repeat_drives(1, *args)
-    best = min(timed(_repeat_drives, repeats, *args)[1] for _ in range(3)) / repeats
-    return (f"the drives' RK4 interval ({args[8]} substeps at that sample's pose, {4 * args[8]} dynamics evaluations):"
-            f" {1e6 * best:.1f} us,"
-            f" {100 * best / per_sample_s:.0f} % of the compiled sample")
+    buffers = call_buffers()
+    times = {}
+    for name, address in (("numba", 0), ("generated C", native.kernel_addresses(kernel.exact)[3])):
+        if address == 0 and name != "numba":
+            continue  # no C compiler: the numba kernels only
+        _repeat_drives(1, *args, address, buffers)
+        times[name] = min(timed(_repeat_drives, repeats, *args, address, buffers)[1] for _ in range(3)) / repeats
+    shares = ", ".join(f"{name} {1e6 * t:.1f} us ({100 * t / per_sample_s:.0f} % of the compiled sample)"
+                       for name, t in times.items())
+    return f"the drives' RK4 interval ({substeps} substeps at that sample's pose, {4 * substeps} dynamics evaluations): {shares}"
 
 
 def clinical_table(duration: float, rounds: int = 2) -> None:

@@ -116,19 +116,22 @@ def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
 
 
 def test_generated_functions_fit_the_c_call():
-    """Every generated function of the controller FMU fits the argument, result and work arrays
-    of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every step it is called
-    in (``supervise`` has 34 arguments)."""
+    """Every generated function of the three native FMUs fits the argument, result and work arrays
+    of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every call (``supervise`` has
+    34 arguments; the plant's output groups do not check the call's result, so this is what keeps their
+    outputs from going stale). The compiled loop's kernels are checked when their library loads
+    (pus6.sim.compiled.native)."""
     header = (ROOT / "fmu_src" / "native" / "casadi_call.h").read_text()
     max_args, max_work = (int(re.search(rf"#define PUS6_MAX_{name} (\d+)", header).group(1))
                           for name in ("ARGS", "WORK"))
-    script = ("from pus6.codegen.controller import controller_functions\n"
-              "for f in controller_functions(): print(f.name(), f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())")
+    script = ("from pus6.codegen.writer import FUNCTIONS\n"
+              "for fmu in ('plant', 'controller', 'scenario'):\n"
+              "    for f in FUNCTIONS[fmu](): print(f.name(), f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())")
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
     lines = subprocess.run([sys.executable, "-c", script], check=True, env=env, cwd=ROOT, capture_output=True,
                            text=True).stdout.split("\n")
     sizes = {name: [int(v) for v in values] for name, *values in (line.split() for line in lines if line)}
-    assert "supervise" in sizes
+    assert {"supervise", "plant_step_exact", "plant_dq_paper"} <= set(sizes)
     for name, (n_arg, n_res, n_iw, n_w) in sizes.items():
         assert max(n_arg, n_res) <= max_args and max(n_iw, n_w) <= max_work, (name, n_arg, n_res, n_iw, n_w)
 
