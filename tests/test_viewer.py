@@ -22,6 +22,7 @@ from pus6.results import load_results
 from pus6.scenario import load_scenario
 from viewer.app import ViewerApp, title_html
 from viewer.bodies import BODIES, body_poses, rotation_between, static_poses
+from viewer.compare import common_samples, difference_summary, scale_note, shared_scale, timeline_run
 from viewer.decimate import envelope, evenly_spaced
 from viewer.demo import write_synthetic_results
 from viewer.errors import MeshError, ViewerError
@@ -40,11 +41,11 @@ from viewer.overlay import (
     format_length,
     nice_number,
 )
-from viewer.panels import FULL_RESOLUTION_POINTS, runs_table
+from viewer.panels import CAMERA_PRESETS, FULL_RESOLUTION_POINTS, readout, runs_table
 from viewer.player import Player
 from viewer.recording import Recording, Run, open_results, open_run
-from viewer.scene import RAIL_MARGIN, rail_top, trimmed_rail
-from viewer.signals import chart_signals, display_unit
+from viewer.scene import LABEL_OFFSET, RAIL_MARGIN, label_offset, rail_top, trimmed_rail
+from viewer.signals import axis_names, chart_signals, display_unit
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 
@@ -269,7 +270,12 @@ def test_units_and_the_runs_table(synthetic):
     paper = Run(run.recording, run.mechanism, metrics)
     table = runs_table([paper, run])
     assert "| metric | run 1 | run 2 | paper |" in table
-    assert "| max \\|position error\\| (m) | 0.0001 | – | 0.0045 |" in table  # bars escaped in a table cell
+    # bars escaped in a table cell; the per-axis maximum and the norm have distinct names
+    assert "| largest single-axis \\|position error\\| (m) | 0.0001 | – | 0.0045 |" in table
+    assert "| peak \\|e_p\\|, the norm (m) | 0.001 | 0.001 | – |" in table  # from every sample of the runs
+    assert "max \\|position error\\|" not in table
+    wide = runs_table([Run(run.recording, run.mechanism, {"rms_position_error_m": 6.406e-05})], nowrap=True)
+    assert '| rms position error (m) | <span style="white-space:nowrap">6.406e-05</span> |' in wide
     short = Run(run.recording, run.mechanism, {**paper.metrics, "duration_s": 7.0})
     assert "paper |" not in runs_table([short]) and "50-s runs only" in runs_table([short])
     assert "document.title='pus6: a \\'b\\''" in title_html("pus6: a 'b'").replace("&#x27;", "'")
@@ -366,7 +372,7 @@ def test_viewer_app_shows_samples(synthetic, meshes):
         time.sleep(0.3)
         np.testing.assert_allclose(layer.platform.position, sample.x_d[:3] + 7.0 * sample.position_error, atol=1e-6)
         session.add_bookmark()
-        assert session.bookmarks.options == ("0.500 s",)
+        assert session.bookmarks.options == ("–", "0.500 s") and session.bookmarks.value == "–"
         session.seek(app.peak_time)
         assert session.player.time == pytest.approx(app.peak_time)
     finally:
@@ -544,5 +550,80 @@ def test_gait_runs_show_the_phase_and_clinical_names(tmp_path, meshes):
         assert app.signals["angle error"].labels == ("tilt", "rotation", "obliquity")
         assert app.signals["position error"].labels == ("lateral", "vertical", "anteroposterior")
         assert "tilt" in session.charts._slots[1]["legend"].content  # the second chart: angle error
+    finally:
+        app.close()
+
+
+# ---------------------------------------------------------------------- compare view, labels, wording
+def test_labels_sit_beside_the_platform_for_every_camera_preset():
+    for preset, offset in CAMERA_PRESETS.items():
+        camera, look_at = np.asarray(offset, dtype=float), np.zeros(3)
+        label = label_offset(camera, look_at)
+        forward = (look_at - camera) / np.linalg.norm(camera - look_at)
+        right = np.cross(forward, (0.0, 1.0, 0.0))
+        right /= np.linalg.norm(right)
+        sideways = label - label[1] * np.array([0.0, 1.0, 0.0])
+        # beside the platform as the camera sees it: to the screen's right, beyond its 10-cm rim,
+        # never along the line of sight (in the side preset the old +x offset pointed at the camera)
+        assert abs(float(sideways @ forward)) < 1e-9, preset
+        assert float(sideways @ right) > 0.2 and np.linalg.norm(sideways) == pytest.approx(LABEL_OFFSET[0]), preset
+    np.testing.assert_allclose(label_offset(np.array([0.0, 2.0, 0.0]), np.zeros(3)), LABEL_OFFSET)  # straight down
+
+
+def test_gait_readout_names_the_axes_as_the_charts_do(synthetic):
+    sample = open_run(synthetic).recording.sample(10)
+    text = readout([sample], ["run 1"], 1.0, 12.0, axis_names(True)[0])
+    assert "(lateral 1 mm, vertical 0 m, anteroposterior 0 m)" in text and "(x " not in text
+    assert "(x 1 mm, y 0 m, z 0 m)" in readout([sample], ["run 1"], 1.0)
+
+
+def test_the_difference_exists_only_on_common_sample_times(tmp_path):
+    fine = open_run(write_synthetic_results(tmp_path / "fine", duration=1.0, step=0.01))
+    short = open_run(write_synthetic_results(tmp_path / "short", duration=0.5, step=0.01, error=2e-3))
+    coarse = open_run(write_synthetic_results(tmp_path / "coarse", duration=1.0, step=0.02))
+    assert common_samples(fine, short) == (51, "") and timeline_run([short, fine]) == 1
+    assert common_samples(fine, coarse) == (0, "the runs are sampled every 10 ms and 20 ms")
+    axes = axis_names(False)
+    summary = difference_summary([fine, short, coarse], axes)
+    assert "largest \\|run 2 − run 1\\| over their 51 common samples (0 s to 0.5 s): position error x 1 mm" in summary
+    assert "no difference signal run 3 − run 1: the runs are sampled every 10 ms and 20 ms" in summary
+    scale = shared_scale([fine, short])
+    assert scale.exaggeration == ErrorScale.for_max_error(2e-3, 2e-4).exaggeration
+    assert "for every run (from the largest errors of all runs) | colour: run" in scale.legend()
+    assert "peak \\|e_p\\| 2 mm (run 2)" in scale_note([fine, short]) and scale_note([fine]) == ""
+
+
+def test_compare_events_peaks_and_bookmarks_are_per_run(tmp_path, meshes):
+    one = open_run(write_synthetic_results(tmp_path / "one", duration=1.0, step=0.01))
+    two = open_run(write_synthetic_results(tmp_path / "two", duration=1.0, step=0.01, error=3e-3))
+    two.metrics["disturbance_steps_s"] = [0.2, 0.4]
+    app = ViewerApp([one, two], meshes, port=0, step=0.01)
+    try:
+        assert app.peak_run == 1 and app.peak_time == app.events[1].peak_time
+        session = app.open_session()
+        assert "run 2: disturbance 0.2 s to 0.4 s" in session.events.content
+        assert "run 1: disturbance" not in session.events.content
+        assert session.bookmarks.options[1:] == tuple(
+            sorted((f"{e.peak_time:.3f} s: run {k + 1} peak |e_p|" for k, e in enumerate(app.events)),
+                   key=lambda o: float(o.split()[0]))
+        )
+        session.jump_to_peak()
+        assert session.player.time == app.peak_time
+        assert session.peak_note.content.startswith("jumped to run 2 (synthetic demo): peak \\|e_p\\| 3 mm")
+    finally:
+        app.close()
+
+
+def test_the_difference_chart_says_why_it_is_missing(tmp_path, meshes):
+    fine = open_run(write_synthetic_results(tmp_path / "fine", duration=1.0, step=0.01))
+    coarse = open_run(write_synthetic_results(tmp_path / "coarse", duration=1.0, step=0.02, error=2e-3))
+    app = ViewerApp([fine, coarse], meshes, port=0, step=0.01)
+    try:
+        charts = app.open_session().charts
+        charts.mode.value = "run 2 − run 1"
+        charts._mode_changed()
+        legend = charts._slots[0]["legend"].content
+        assert "run 2 − run 1: no difference signal: the runs are sampled every 10 ms and 20 ms" in legend
+        assert charts._slots[0]["plot"].title.startswith("position error, run 2 − run 1")
     finally:
         app.close()

@@ -12,6 +12,8 @@ the reason) only when Chromium is not installed; ``./run setup`` installs it.
 
 from __future__ import annotations
 
+import io
+import re
 import subprocess
 import sys
 import time
@@ -19,6 +21,7 @@ import time
 import numpy as np
 import pytest
 from conftest import needs_system_package
+from PIL import Image
 from playwright.sync_api import sync_playwright
 from scipy import ndimage
 
@@ -405,3 +408,228 @@ def test_export_plays_offline_with_its_charts(browser, tmp_path):
     first = wait_for_pixels(page, lambda image: red(image).sum() >= MIN_PIXELS, panel_width=0)
     wait_for_pixels(page, lambda image: np.logical_xor(red(first), red(image)).sum() > MIN_PIXELS, panel_width=0)
     page.close()
+
+
+# ---------------------------------------------------------------------- exact numbers, compare view
+_PREFIX = {"": 1.0, "m": 1e-3, "µ": 1e-6, "n": 1e-9}
+#: "x -295.3 µm": a name, a number and a unit (m or rad with a prefix) as the readout and legends print them.
+_QUANTITY = re.compile(r"([A-Za-z]+) (-?\d+(?:\.\d+)?(?:e[-+]?\d+)?) ([mµn]?)(m|rad)\b")
+
+
+def quantities(text: str) -> dict[str, float]:
+    """``{"x": -2.953e-4, ...}``: the named lengths and angles of a readout or legend line, in SI units."""
+    return {name: float(value) * _PREFIX[prefix] for name, value, prefix, _ in _QUANTITY.findall(text)}
+
+
+def type_time(page, t: float) -> None:
+    """Type a time into the time slider's box."""
+    box = page.locator(".mantine-NumberInput-input").first
+    box.fill(f"{t:g}")
+    box.press("Enter")
+
+
+def legends(page, t: float, timeout: float = 20.0) -> list[str]:
+    """The charts' legend texts once they all show time ``t`` (s)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        texts = page.locator(".pus6-chart-legend").all_inner_texts()
+        if texts and all(text.startswith(f"at t = {t:.3f} s") for text in texts):
+            return texts
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the legends never showed t = {t:.3f} s: {texts}")
+        time.sleep(0.2)
+
+
+def readout_lines(page) -> list[str]:
+    """The lines of the Playback readout (time, then one per run, then the platform centre)."""
+    body = page.inner_text("body")
+    start = body.index("t = ", body.index("Show exaggerated"))
+    return body[start:].split("platform centre")[0].strip().splitlines()
+
+
+def errors_at(folder, t: float) -> tuple[float, np.ndarray]:
+    """The sample nearest to ``t`` of a results folder: its time (s) and ``x - x_d`` (m, rad), from the timeseries."""
+    results = load_results(folder, signals=("x", "x_d"))
+    index = int(np.argmin(np.abs(results.time - t)))
+    return float(results.time[index]), results.signals["x"][index] - results.signals["x_d"][index]
+
+
+def assert_shown(shown: dict[str, float], names, expected: np.ndarray, digits: int, where: str) -> None:
+    """Each named value as printed (``digits`` significant digits) equals ``expected``."""
+    for name, value in zip(names, expected):
+        assert name in shown, f"{where}: no {name} in {shown}"
+        assert shown[name] == pytest.approx(value, rel=0.6 * 10.0 ** (1 - digits), abs=1e-12), (
+            f"{where}: {name} shows {shown[name]}, the sample holds {value}"
+        )
+
+
+def check_exact_numbers(page, folder, times, positions, angles) -> None:
+    """At each time the readout (3 digits) and the position and angle error legends (4 digits)
+    show the timeseries sample at that time, not the decimated plot data."""
+    for t in times:
+        type_time(page, t)
+        at, error = errors_at(folder, t)
+        wait_for_time(page, lambda shown, at=at: shown == round(at, 3))
+        texts = legends(page, at)
+        assert_shown(quantities(texts[0]), positions, error[:3], 4, f"position legend at {at}")
+        assert_shown(quantities(texts[1]), angles, error[3:], 4, f"angle legend at {at}")
+        line = readout_lines(page)[1]
+        assert_shown(quantities(line.split("|e_ang|")[0].split("(", 1)[1]), positions, error[:3], 3, f"readout {at}")
+
+
+def test_readout_and_legends_show_the_exact_sample(page, case2):
+    run = open_run(case2)
+    peak = float(run.recording.snapshot().time[np.argmax(run.recording.snapshot().position_errors())])
+    # the peak (the thinned whole-run data gave -274 µm there for -295 µm) and four more times
+    check_exact_numbers(page, case2, (peak, 0.5, 2.345, 5.0, 5.5, 6.2), ("x", "y", "z"), ("alpha", "beta", "gamma"))
+    texts = legends(page, 6.2)
+    assert all("values: the sample at t" in text for text in texts)
+    press(page, "Home")
+
+
+def test_choosing_the_current_bookmark_again_jumps_again(page):
+    type_time(page, 1.234)
+    wait_for_time(page, lambda t: t == 1.234)
+    page.get_by_role("button", name="Bookmark this time").click()
+    for _ in range(2):
+        press(page, "End")
+        wait_for_time(page, lambda t: t == CASE2_SECONDS)
+        choose(page, "–", "1.234 s")
+        assert wait_for_time(page, lambda t: t == 1.234) == 1.234
+    press(page, "Home")
+
+
+@pytest.fixture(scope="module")
+def gait_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("viewer") / "gait"
+    command = [*PUS6, "run", "gait-td-7y", "--duration", "2", "--out", str(out), "--no-plots", "--quiet"]
+    subprocess.run(command, check=True, capture_output=True, timeout=300)
+    return out
+
+
+def test_gait_runs_name_their_axes_clinically_and_show_exact_numbers(browser, gait_run):
+    with ViewerProcess([*PUS6, "view", str(gait_run), "--port", "0"]) as viewer:
+        page = open_page(browser, viewer.url)
+        try:
+            wait_for_time(page, lambda t: t == 0.0)
+            positions, angles = ("lateral", "vertical", "anteroposterior"), ("tilt", "rotation", "obliquity")
+            check_exact_numbers(page, gait_run, (0.3, 0.777, 1.1, 1.5, 1.999), positions, angles)
+            line = readout_lines(page)[1]
+            assert all(f"{name} " in line for name in positions) and "(x " not in line, line
+        finally:
+            page.close()
+
+
+@pytest.fixture(scope="module")
+def case1(tmp_path_factory):
+    out = tmp_path_factory.mktemp("viewer") / "case1"
+    command = [*PUS6, "run", "paper-case1", "--duration", "2", "--out", str(out), "--no-plots", "--quiet"]
+    subprocess.run(command, check=True, capture_output=True, timeout=300)
+    return out
+
+
+@pytest.fixture(scope="module")
+def compare_page(browser, case1, case2):
+    """``pus6 view c1 c2`` with c1 = paper case 1 (2 s) and c2 = paper case 2 (6.5 s)."""
+    with ViewerProcess([*PUS6, "view", str(case1), str(case2), "--port", "0"]) as viewer:
+        page = open_page(browser, viewer.url)
+        wait_for_time(page, lambda t: t == 0.0)
+        yield page
+        page.close()
+
+
+def uplot_series(page) -> list[list[dict]]:
+    """Per chart, its series: label, stroke colour and dash (from the page's uPlot objects)."""
+    return page.evaluate(
+        """() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(({chart}) => chart.series.map(
+            (s, i) => ({label: s.label, stroke: typeof s.stroke === 'function' ? s.stroke(chart, i) : s.stroke,
+                        dash: s.dash ?? null, data: Array.from(chart.data[i] ?? [])})))"""
+    )
+
+
+def test_compare_view_jumps_to_the_largest_peak_and_says_whose(compare_page, case2):
+    run = open_run(case2)
+    snapshot = run.recording.snapshot()
+    peak = round(float(snapshot.time[np.argmax(snapshot.position_errors())]), 3)
+    compare_page.get_by_role("button", name="Jump to peak |e_p|").click()
+    assert wait_for_time(compare_page, lambda t: t == peak) == peak  # run 2's 428 µm, not run 1's 0.041 s
+    text = compare_page.inner_text("body")
+    assert f"jumped to run 2 (paper-case2 digital-ade-nftsm): peak |e_p| 428 µm at {peak:.3f} s" in text
+    assert "run 2: disturbance 5 s to 6 s" in text and "run 1: peak |e_p|" in text
+    assert "one error scale for every run (Error exaggeration k), from the largest errors of all runs: " in text
+    assert "peak |e_p| 428 µm (run 2)" in text
+    lines = readout_lines(compare_page)
+    assert lines[1].startswith("run 1: ") and "(its sample at 2.000 s)" in lines[1]  # run 1 ended at 2 s
+    _, error = errors_at(case2, peak)
+    assert_shown(quantities(lines[2].split("(", 1)[1]), ("x", "y", "z"), error[:3], 3, "run 2's readout")
+
+
+def test_compare_view_shades_each_runs_disturbance_and_colours_lines_by_run(compare_page):
+    for series in uplot_series(compare_page):
+        times = np.array(series[0]["data"])
+        bands = [s for s in series if s["label"].startswith("disturbance")]
+        assert [s["label"] for s in bands] == ["disturbance run 2"], [s["label"] for s in series]
+        band = np.array(bands[0]["data"])
+        assert (band[(times > 5.0) & (times < 6.0)] == 1).all() and (band[(times < 4.99) | (times > 6.01)] == 0).all()
+        colours = {k: {s["stroke"] for s in series if s["label"].startswith(f"run {k} ")} for k in (1, 2)}
+        assert len(colours[1]) == len(colours[2]) == 1 and colours[1] != colours[2], colours
+        dashes = [str(s["dash"]) for s in series if s["label"].startswith("run 1 ")]
+        assert len(set(dashes)) == len(dashes), f"the axes of a run share a dash: {dashes}"
+    chart = np.asarray(
+        Image.open(io.BytesIO(compare_page.locator(".u-wrap canvas").first.screenshot())).convert("RGB")
+    )
+    r, g, b = (chart[..., c].astype(int) for c in range(3))
+    assert ((r > 150) & (r - g > 70) & (r - b > 70)).sum() > 20, "no red (run 1) line in the chart"
+    assert ((b > 150) & (b - r > 70) & (b - g > 30)).sum() > 20, "no blue (run 2) line in the chart"
+
+
+def test_compare_view_difference_signal_equals_the_timeseries_difference(compare_page, case1, case2):
+    choose(compare_page, "each run", "run 2 − run 1")
+    choose(compare_page, "whole run", "2 s")
+    one, two = (load_results(folder, signals=("x", "x_d")) for folder in (case1, case2))
+    n = len(one.time)
+    np.testing.assert_array_equal(one.time, two.time[:n])
+    difference = (two.signals["x"][:n] - two.signals["x_d"][:n]) - (one.signals["x"] - one.signals["x_d"])
+    try:
+        for t in (0.041, 0.5, 0.777, 1.25, 1.9):
+            type_time(compare_page, t)
+            index = int(np.argmin(np.abs(one.time - t)))
+            wait_for_time(compare_page, lambda shown, t=t: shown == round(t, 3))
+            texts = legends(compare_page, t)
+            assert texts[0].startswith(f"at t = {t:.3f} s: run 2 − run 1: ")
+            shown, largest = texts[0].split("largest |difference|:")
+            assert_shown(quantities(shown), ("x", "y", "z"), difference[index, :3], 4, f"difference at {t}")
+            assert_shown(quantities(largest), ("x", "y", "z"), np.abs(difference[:, :3]).max(axis=0), 4, "largest")
+            assert_shown(quantities(texts[1].split("largest")[0]), ("alpha", "beta", "gamma"), difference[index, 3:],
+                         4, f"angle difference at {t}")
+        # the chart draws the difference at full resolution in a 2-s window: its samples are the timeseries'
+        series = uplot_series(compare_page)[0]
+        times, x = np.array(series[0]["data"]), np.array(series[1]["data"])
+        assert series[1]["label"] == "x"
+        unit = compare_page.locator(".pus6-chart-legend").first.inner_text().split("x ", 1)[1].split()[1]
+        factor = 1.0 / _PREFIX[unit[:-1]]
+        for index in (10, 400, 777, 1500, 2000):
+            where = int(np.flatnonzero(times == one.time[index])[0])
+            assert x[where] == pytest.approx(factor * difference[index, 0], rel=1e-9, abs=1e-12)
+        summary = compare_page.inner_text("body")
+        assert "largest |run 2 − run 1| over their 2,001 common samples (0 s to 2 s)" in summary
+    finally:
+        choose(compare_page, "2 s", "whole run")
+        choose(compare_page, "run 2 − run 1", "each run")
+
+
+def test_runs_table_numbers_never_wrap_and_peak_bookmarks_jump_again(compare_page):
+    cells = compare_page.evaluate(
+        """() => [...document.querySelectorAll('td span')].filter((s) => /\\d/.test(s.textContent)).map(
+            (s) => ({text: s.textContent, lines: s.getClientRects().length,
+                     white: getComputedStyle(s).whiteSpace}))"""
+    )
+    assert any(cell["text"] == "6.406e-05" for cell in cells), cells
+    assert all(cell["lines"] == 1 and cell["white"] == "nowrap" for cell in cells), cells
+    labels = compare_page.locator("td").all_inner_texts()
+    assert "peak |e_p|, the norm (m)" in labels and "largest single-axis |position error| (m)" in labels
+    for _ in range(2):  # choosing the same bookmark twice jumps twice
+        press(compare_page, "End")
+        wait_for_time(compare_page, lambda t: t == CASE2_SECONDS)
+        choose(compare_page, "–", "0.041 s: run 1 peak |e_p|")
+        assert wait_for_time(compare_page, lambda t: t == 0.041) == 0.041

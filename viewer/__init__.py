@@ -9,6 +9,8 @@ point group ``pus6.cli`` (:mod:`pus6.cli.plugins`); pus6 never imports it. Modul
 * :mod:`viewer.server` – starting and stopping a viser server quietly;
 * :mod:`viewer.scene` – the 3D scene: meshes, ghost of the desired pose, trails, error overlay;
 * :mod:`viewer.panels` – the GUI: timeline and readout, uPlot charts, camera presets;
+* :mod:`viewer.compare` – comparing runs: the timeline's run, common samples, one error scale,
+  the difference run k − run 1;
 * :mod:`viewer.player` – the playback clock (play/pause, seek, speed, loop) on its own thread;
 * :mod:`viewer.recording` – the samples shown (from a results folder, or growing in a live run);
 * :mod:`viewer.bodies` – body names and frames, and their poses from pus6's kinematics;

@@ -2,7 +2,8 @@
 
 :class:`ViewerApp` holds what every tab shares: the runs (the first sets the timeline; the
 others are compared with it), the meshes, the signals the charts offer, the events, the
-rail height of the run. Each browser tab that connects gets its own
+rail height of the run, and which run's samples the timeline steps through (the one ending
+last, :func:`viewer.compare.timeline_run`). Each browser tab that connects gets its own
 :class:`~viewer.session.Session` (scene, panel, clock and camera of its own); the main panel
 is docked to the right edge, so the 3D canvas is only the part of the window the panel
 does not cover, and the browser tab is titled with the run (a run read with ``--force`` whose
@@ -19,8 +20,9 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
+from .compare import timeline_run
 from .decimate import evenly_spaced
-from .events import disturbance_intervals, gait_stride_time, peak_error_time, supervisor_stops
+from .events import gait_stride_time, largest_peak, run_events
 from .manifest import BodyMesh
 from .panels import unverified_label
 from .recording import Recording, Run
@@ -53,7 +55,8 @@ class ViewerApp:
     Parameters
     ----------
     runs : sequence of Run
-        What to show; the first may be empty and grow (live runs).
+        What to show; the first draws the mechanism and the desired pose, and may be empty
+        and grow (live runs).
     meshes : dict of str to BodyMesh
         One per body.
     host : str
@@ -89,9 +92,10 @@ class ViewerApp:
             snapshot = primary.recording.snapshot()
             rail_poses = snapshot.x[evenly_spaced(len(snapshot), RAIL_POSES)]
         self.rail_height = None if rail_poses is None else rail_top(primary.mechanism, rail_poses)
-        self.intervals = disturbance_intervals(primary)
-        self.stops = supervisor_stops(primary.metrics)
-        self.peak_time = peak_error_time(primary)
+        self.clock = timeline_run(self.runs)
+        self.events = [run_events(run) for run in self.runs]
+        self.peak_run = largest_peak(self.events)
+        self.peak_time = self.events[self.peak_run].peak_time
         self.stride_time = gait_stride_time(primary)
         self.signals = chart_signals(primary, gait=self.stride_time is not None)
         title = "pus6: " + " vs ".join(run.name for run in self.runs)

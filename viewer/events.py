@@ -8,14 +8,17 @@
   (``supervisor_tripped`` with ``supervisor_time_s`` as :mod:`pus6.safety` writes them, or lists
   ``supervisor_stops_s`` / ``supervisor_events`` entries with a time ``t`` or ``time_s``); none otherwise;
 * :func:`peak_error_time` – the time of the largest position error;
+* :class:`RunEvents` / :func:`run_events` – all of these for one run (a compare view keeps
+  one per run), and :func:`largest_peak` – which run has the largest peak ``|e_p|``;
 * :func:`gait_stride_time` and :func:`gait_phase` – for a gait trajectory, its stride time and
   the phase (% of the cycle) at a time.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -25,7 +28,16 @@ from pus6.inputs.gait import GaitTrajectory
 from .manifest import tomllib
 from .recording import Run
 
-__all__ = ["disturbance_intervals", "supervisor_stops", "peak_error_time", "gait_stride_time", "gait_phase"]
+__all__ = [
+    "disturbance_intervals",
+    "supervisor_stops",
+    "peak_error_time",
+    "gait_stride_time",
+    "gait_phase",
+    "RunEvents",
+    "run_events",
+    "largest_peak",
+]
 
 
 def _number(value: Any) -> float | None:
@@ -71,6 +83,48 @@ def peak_error_time(run: Run) -> float:
     """Time (s) of the largest position error norm of the run."""
     snapshot = run.recording.snapshot()
     return float(snapshot.time[int(np.argmax(snapshot.position_errors()))]) if len(snapshot) else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RunEvents:
+    """The events of one run.
+
+    Attributes
+    ----------
+    intervals : list of (float, float)
+        Disturbance intervals (s), :func:`disturbance_intervals`.
+    stops : list of float
+        Supervisor stop times (s), :func:`supervisor_stops`.
+    peak_time : float
+        Time of the largest ``|e_p|`` (s).
+    peak_error : float
+        That largest ``|e_p|`` (m), from every sample.
+    reason : str
+        Why the supervisor stopped (``supervisor_reason`` of the metrics), or ``""``.
+    """
+
+    intervals: list[tuple[float, float]]
+    stops: list[float]
+    peak_time: float
+    peak_error: float
+    reason: str = ""
+
+
+def run_events(run: Run) -> RunEvents:
+    """The :class:`RunEvents` of ``run``."""
+    snapshot = run.recording.snapshot()
+    return RunEvents(
+        disturbance_intervals(run),
+        supervisor_stops(run.metrics),
+        peak_error_time(run),
+        snapshot.max_position_error(),
+        str(run.metrics.get("supervisor_reason") or ""),
+    )
+
+
+def largest_peak(events: Sequence[RunEvents]) -> int:
+    """Index of the run with the largest peak ``|e_p|`` (the first of equal ones)."""
+    return max(range(len(events)), key=lambda k: (events[k].peak_error, -k))
 
 
 def gait_stride_time(run: Run) -> float | None:

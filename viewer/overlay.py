@@ -74,10 +74,14 @@ class ErrorScale:
         the error trail use the same ``k``.
     colour_limit : float
         Position error norm (m) at which the platform is fully red.
+    shared : str
+        When several runs share these scales: which run's error sets them (their platforms are
+        then coloured by run, not by the error); ``""`` for one run.
     """
 
     exaggeration: float
     colour_limit: float
+    shared: str = ""
 
     @classmethod
     def for_max_error(cls, max_error: float, max_angle_error: float = 0.0) -> ErrorScale:
@@ -100,6 +104,8 @@ class ErrorScale:
 
     def legend(self) -> str:
         """One line explaining the overlay."""
+        if self.shared:
+            return f"error drawn x{self.exaggeration:g} for every run ({self.shared}) | colour: run"
         return (
             f"error drawn x{self.exaggeration:g} | colour |e_p| 0 (green) to "
             f"{format_length(self.colour_limit)} (red)"

@@ -6,11 +6,13 @@
   playback controls), the exaggeration ``k`` of the error, which layers to show, and a
   readout of the current time (and gait phase) and errors;
 * :class:`Charts` – uPlot charts, each with a signal chooser (:mod:`viewer.signals`), a
-  legend with the values and units at the current time, a time cursor, the disturbance
-  intervals and supervisor stops shaded, and a time window: the whole run (peak-preserving
-  decimation) or a window around the current time at full resolution;
-* :func:`runs_table` – the metrics of each run side by side, with the paper's numbers where
-  they apply; :func:`unverified_label` – the label of a run whose files do not match its
+  legend with the values and units of the exact sample at the current time, a time cursor,
+  each run's disturbance intervals and supervisor stops shaded, and a time window: the whole
+  run (peak-preserving decimation) or a window around the current time at full resolution;
+  runs compared are coloured by run, or drawn as their difference run k − run 1;
+* :func:`runs_table` – the metrics of each run side by side (``metrics.json``, and the peak
+  ``|e_p|`` from every sample), with the paper's numbers where they apply;
+  :func:`unverified_label` – the label of a run whose files do not match its
   ``metrics.json`` (shown with ``--force``).
 """
 
@@ -24,12 +26,14 @@ import viser
 
 from pus6.results.metrics import COMPARED, PAPER_REPORTED, paper_comparable
 
+from .compare import common_samples
 from .decimate import envelope
+from .events import RunEvents
 from .overlay import EXAGGERATIONS, format_angle, format_length
 from .player import SPEEDS
 from .recording import Run, Sample
 from .scene import LAYERS
-from .signals import ChartSignal, display_unit
+from .signals import POSITION_AXES, ChartSignal, display_unit
 
 __all__ = [
     "Timeline",
@@ -41,6 +45,8 @@ __all__ = [
     "WINDOWS",
     "RUN_COLOURS",
     "FULL_RESOLUTION_POINTS",
+    "EACH_RUN",
+    "TABLE_LABELS",
 ]
 
 #: Buckets of the whole-run decimation (each gives two points).
@@ -59,12 +65,32 @@ SERIES_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564
 LIMIT_COLOUR = "#888888"
 EVENT_FILL = "rgba(255, 150, 0, 0.18)"
 STOP_FILL = "rgba(200, 0, 0, 0.25)"
-#: Line styles of the runs in the charts (uPlot dash patterns, px).
-RUN_DASHES = ((), (6.0, 4.0), (2.0, 3.0), (10.0, 3.0, 2.0, 3.0), (1.0, 1.0))
+#: Line styles of a signal's axes when runs are compared (uPlot dash patterns, px): solid,
+#: dashed, dotted, dash-dot, dash-dot-dot, long dashes.
+AXIS_DASHES = ((), (6.0, 4.0), (2.0, 3.0), (10.0, 3.0, 2.0, 3.0), (10.0, 3.0, 2.0, 3.0, 2.0, 3.0), (14.0, 6.0))
+#: The *Compare* chooser's first choice: every run's own lines (the others: run k − run 1).
+EACH_RUN = "each run"
+#: Labels of the runs table (``pus6.results.metrics.COMPARED``) the viewer words differently:
+#: the per-axis maximum is not the norm the 3D label and *Jump to peak* show.
+TABLE_LABELS = {
+    "max_abs_position_error_m": "largest single-axis |position error| (m)",
+    "max_abs_angle_error_rad": "largest single-axis |angle error| (rad)",
+}
 STEP_OPTIONS = ("start", "-1 frame", "+1 frame", "end")
 _NO_POINTS = {"points": {"show": False}}
 #: A shaded band: an invisible line on the [0, 1] scale "band", filled below.
 _BAND = {"stroke": "rgba(0,0,0,0)", "scale": "band", **_NO_POINTS}
+
+
+def _difference_label(k: int) -> str:
+    """The *Compare* choice of the difference of run ``k + 1`` and run 1."""
+    return f"run {k + 1} − run 1"
+
+
+def _step(run: Run) -> float:
+    """Sampling period of a run (s); 1 ms if it has fewer than two samples."""
+    time = run.recording.snapshot().time
+    return float(time[1] - time[0]) if len(time) > 1 else 1e-3
 
 
 def _speed_label(speed: float) -> str:
@@ -154,17 +180,44 @@ class Timeline:
         self.readout.content = text
 
 
-def readout(samples: Sequence[Sample], names: Sequence[str], end: float, phase: float | None = None) -> str:
-    """Markdown readout: time (and gait phase), then per run its position and angle errors."""
-    t = samples[0].t
+def readout(
+    samples: Sequence[Sample],
+    names: Sequence[str],
+    end: float,
+    phase: float | None = None,
+    axes: Sequence[str] = POSITION_AXES,
+    t: float | None = None,
+) -> str:
+    """Markdown readout: time (and gait phase), then per run its position error (norm and per
+    axis, named ``axes``: x, y, z, or the clinical names of a gait run) and angle error, from
+    each run's exact sample.
+
+    Parameters
+    ----------
+    samples : sequence of Sample
+        One per run, its sample nearest to the time shown.
+    names : sequence of str
+        One per run.
+    end : float
+        End of the timeline (s).
+    phase : float, optional
+        Gait phase (%).
+    axes : sequence of str
+        Names of the three position axes.
+    t : float, optional
+        The time shown (s); default: that of the first sample. A run whose sample lies
+        elsewhere (it ended earlier) says where.
+    """
+    t = samples[0].t if t is None else t
     lines = [f"**t = {t:.3f} s** of {end:.3f} s" + (f", gait phase {phase:.0f} %" if phase is not None else "")]
     for sample, name in zip(samples, names):
         e_p, e_a = sample.position_error, sample.angle_error
         prefix = f"{name}: " if len(samples) > 1 else ""
+        where = f" (its sample at {sample.t:.3f} s)" if abs(sample.t - t) > 1e-9 else ""
+        per_axis = ", ".join(f"{axis} {format_length(value)}" for axis, value in zip(axes, e_p))
         lines.append(
-            f"{prefix}\\|e_p\\| = {format_length(float(np.linalg.norm(e_p)))} "
-            f"(x {format_length(e_p[0])}, y {format_length(e_p[1])}, z {format_length(e_p[2])}), "
-            f"\\|e_ang\\| = {format_angle(float(np.linalg.norm(e_a)))}"
+            f"{prefix}\\|e_p\\| = {format_length(float(np.linalg.norm(e_p)))} ({per_axis}), "
+            f"\\|e_ang\\| = {format_angle(float(np.linalg.norm(e_a)))}{where}"
         )
     lines.append(f"platform centre p = ({samples[0].x[0]:.4f}, {samples[0].x[1]:.4f}, {samples[0].x[2]:.4f}) m")
     return "  \n".join(lines)
@@ -185,20 +238,26 @@ def _interval_band(times: np.ndarray, intervals: Sequence[tuple[float, float]]) 
 class Charts:
     """uPlot charts of chosen signals, for one or several runs on one time axis.
 
+    Every number a legend shows is the exact sample of its run at the cursor (the nearest
+    sample), never the decimated plot data. Runs compared are drawn in their colours
+    (:data:`RUN_COLOURS`), the axes of a signal by dash (:data:`AXIS_DASHES`); the *Compare*
+    chooser draws the difference run k − run 1 instead, where the two runs have samples at
+    the same times (:func:`viewer.compare.common_samples`).
+
     Parameters
     ----------
     gui : viser.GuiApi
         Where to add the charts.
     runs : sequence of Run
-        The runs; the first one's samples set the time axis.
+        The runs.
     signals : dict of str to ChartSignal
         The signals offered (those of the first run).
     defaults : sequence of str
         The signal of each chart at the start (one chart per entry).
-    intervals : sequence of (float, float)
-        Disturbance intervals to shade (s).
-    stops : sequence of float
-        Supervisor stop times to mark (s).
+    events : sequence of RunEvents
+        Per run, its disturbance intervals and supervisor stops (shaded).
+    clock : int
+        Index of the run whose samples set the time axis (:func:`viewer.compare.timeline_run`).
     """
 
     def __init__(
@@ -207,19 +266,25 @@ class Charts:
         runs: Sequence[Run],
         signals: dict[str, ChartSignal],
         defaults: Sequence[str],
-        intervals: Sequence[tuple[float, float]] = (),
-        stops: Sequence[float] = (),
+        events: Sequence[RunEvents] = (),
+        clock: int = 0,
     ) -> None:
         self._runs = list(runs)
         self._signals = signals
-        self._intervals = list(intervals)
-        self._stops = list(stops)
+        self._events = list(events)
+        self._clock = clock
         self._cache: dict[tuple[int, str], object] = {}
         self._window: float | None = None
+        self._difference: int | None = None
         self._slots: list[dict] = []
-        self._t = runs[0].recording.start
+        self._t = runs[clock].recording.start
         with gui.add_folder("Charts"):
             self.window = gui.add_dropdown("Time window", options=list(WINDOWS), initial_value="whole run")
+            self.mode = None
+            if len(runs) > 1:
+                modes = [EACH_RUN, *(_difference_label(k) for k in range(1, len(runs)))]
+                self.mode = gui.add_dropdown("Compare", options=modes, initial_value=EACH_RUN)
+                self.mode.on_update(lambda _: self._mode_changed())
             self.run_legend = gui.add_html(self._run_legend()) if len(runs) > 1 else None
             for title in defaults:
                 chooser = gui.add_dropdown("Signal", options=list(signals), initial_value=title)
@@ -242,11 +307,15 @@ class Charts:
     def _run_legend(self) -> str:
         items = [
             f'<span style="color:{_rgb(RUN_COLOURS[k % len(RUN_COLOURS)])};font-weight:bold">'
-            f"{'━━' if not RUN_DASHES[k % len(RUN_DASHES)] else '╍╍' if k == 1 else '┅┅'} run {k + 1}: "
-            f"{html.escape(run.name)}</span>"
+            f"━━ run {k + 1}: {html.escape(run.name)}</span>"
             for k, run in enumerate(self._runs)
         ]
-        return '<div class="pus6-run-legend" style="font-size:0.85em">' + "<br>".join(items) + "</div>"
+        note = "lines coloured by run; the axes of a signal by dash (solid, dashed, dotted, ...)"
+        return (
+            '<div class="pus6-run-legend" style="font-size:0.85em">'
+            + "<br>".join(items)
+            + f'<br><span style="color:#888">{note}</span></div>'
+        )
 
     def values(self, k: int, title: str) -> np.ndarray:
         """Full-resolution values of signal ``title`` for run ``k`` (SI units), cached."""
@@ -266,21 +335,37 @@ class Charts:
         for slot in self._slots:
             self._rebuild(slot)
 
+    def _mode_changed(self) -> None:
+        value = self.mode.value
+        self._difference = None if value == EACH_RUN else int(value.split()[1]) - 1
+        self._cache = {key: value for key, value in self._cache.items() if key[0] >= 0}
+        for slot in self._slots:
+            self._rebuild(slot)
+
     def _rebuild(self, slot: dict) -> None:
         slot["title"] = None  # set_cursor redraws it
         self.set_cursor(self._t)
 
+    def _base_time(self) -> np.ndarray:
+        """The time axis: the clock run's samples, or the samples run 1 shares with the run
+        of the difference shown."""
+        if self._difference is None:
+            return self._runs[self._clock].recording.snapshot().time
+        n, _ = common_samples(self._runs[0], self._runs[self._difference])
+        return self._runs[0].recording.snapshot().time[:n]
+
     def _span(self) -> tuple[float, float]:
-        recording = self._runs[0].recording
+        base = self._base_time()
+        first, last = (float(base[0]), float(base[-1])) if len(base) else (0.0, 0.0)
         if self._window is None:
-            return recording.start, recording.end
-        latest = max(recording.end - self._window, recording.start)
-        start = min(max(self._t - self._window / 2, recording.start), latest)
-        return start, min(start + self._window, recording.end)
+            return first, last
+        latest = max(last - self._window, first)
+        start = min(max(self._t - self._window / 2, first), latest)
+        return start, min(start + self._window, last)
 
     def _series_data(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
-        """Times and per run its (M, k) values over ``span``; whether at full resolution (the
-        whole run's decimation is kept until :meth:`refresh`)."""
+        """Times and per run (or per difference) its (M, k) values over ``span``; whether at full
+        resolution (the whole run's decimation is kept until :meth:`refresh`)."""
         if self._window is None:
             key = (-1, f"whole run: {title}")
             if key not in self._cache:
@@ -288,26 +373,59 @@ class Charts:
             return self._cache[key]
         return self._slice(title, span)
 
+    def _on_base(self, k: int, title: str, base: np.ndarray, lo: int, hi: int) -> np.ndarray:
+        """Run ``k``'s values at the base times ``base[lo:hi]``: its own samples where it has
+        samples at those times, else interpolated for drawing (NaN outside its span)."""
+        values = self.values(k, title)
+        n, _ = common_samples(self._runs[self._clock], self._runs[k])
+        if n:
+            out = np.full((hi - lo, values.shape[1]), np.nan)
+            stop = min(hi, n)
+            out[: max(stop - lo, 0)] = values[lo:stop]
+            return out
+        own = self._runs[k].recording.snapshot().time
+        time = base[lo:hi]
+        return np.column_stack([np.interp(time, own, c, left=np.nan, right=np.nan) for c in values.T])
+
     def _slice(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
-        base = self._runs[0].recording.snapshot().time
+        base = self._base_time()
         lo, hi = np.searchsorted(base, span[0]), np.searchsorted(base, span[1], side="right")
         time = base[lo:hi]
         full = len(time) <= FULL_RESOLUTION_POINTS
-        columns = []
-        for k, run in enumerate(self._runs):
-            values = self.values(k, title)
-            if k == 0:
-                values = values[lo:hi]
-            else:
-                own = run.recording.snapshot().time
-                values = np.column_stack([np.interp(time, own, column) for column in values.T])
-            columns.append(values)
+        if self._difference is not None:
+            k = self._difference
+            columns = [self.values(k, title)[lo:hi] - self.values(0, title)[lo:hi]]
+        else:
+            columns = [self._on_base(k, title, base, lo, hi) for k in range(len(self._runs))]
         if not full:
             stacked = np.concatenate(columns, axis=1)
             time, stacked = envelope(time, stacked, PLOT_BUCKETS)
             widths = np.cumsum([0] + [c.shape[1] for c in columns])
             columns = [stacked[:, a:b] for a, b in zip(widths[:-1], widths[1:])]
         return time, columns, full
+
+    def exact_values(self, title: str, t: float) -> list[tuple[str, np.ndarray | None, str]]:
+        """What the legend of signal ``title`` shows at ``t`` (s): per run (or per difference)
+        its name, its values at its sample nearest to ``t`` (SI units, full resolution; None
+        where there is none) and a note (``""``, or where the sample is)."""
+        out = []
+        if self._difference is not None:
+            k = self._difference
+            n, why = common_samples(self._runs[0], self._runs[k])
+            name = _difference_label(k)
+            if not n:
+                return [(name, None, f"no difference signal: {why}")]
+            recording = self._runs[0].recording
+            index = recording.nearest_index(t)
+            if index >= n:
+                return [(name, None, f"no common sample at t; they share 0 to {recording.sample(n - 1).t:g} s")]
+            return [(name, self.values(k, title)[index] - self.values(0, title)[index], "")]
+        for k, run in enumerate(self._runs):
+            index = run.recording.nearest_index(t)
+            at = run.recording.sample(index).t
+            note = "" if abs(at - t) <= 0.5 * _step(run) else f"(its sample at {at:.3f} s)"
+            out.append((f"run {k + 1}", self.values(k, title)[index], note))
+        return out
 
     # ------------------------------------------------------------------ drawing
     def set_cursor(self, t: float) -> None:
@@ -316,18 +434,47 @@ class Charts:
         for slot in self._slots:
             self._draw(slot, t)
 
+    def _line(self, k: int, j: int, label: str, groups: int) -> dict:
+        """The uPlot series of axis ``j`` of group ``k``: coloured by axis for one group, by run
+        (dashed by axis) when runs are drawn side by side."""
+        if groups == 1:
+            return {"label": label, "stroke": SERIES_COLOURS[j % 6], "width": 1.25, **_NO_POINTS}
+        entry = {"label": f"run {k + 1} {label}", "stroke": _rgb(RUN_COLOURS[k % len(RUN_COLOURS)]), "width": 1.25}
+        if AXIS_DASHES[j % len(AXIS_DASHES)]:
+            entry["dash"] = list(AXIS_DASHES[j % len(AXIS_DASHES)])
+        return {**entry, **_NO_POINTS}
+
+    def _bands(self, times: np.ndarray, end: float) -> tuple[list[np.ndarray], list[dict]]:
+        """The shaded disturbance intervals and supervisor stops of every run."""
+        data, series = [], []
+        compare = len(self._runs) > 1
+        for k, events in enumerate(self._events):
+            name = f" run {k + 1}" if compare else ""
+            colour = RUN_COLOURS[k % len(RUN_COLOURS)]
+            if events.intervals:
+                data.append(_interval_band(times, events.intervals))
+                fill = f"rgba({colour[0]}, {colour[1]}, {colour[2]}, 0.15)" if compare else EVENT_FILL
+                series.append({"label": f"disturbance{name}", "fill": fill, **_BAND})
+            if events.stops:
+                data.append(_interval_band(times, [(stop, end) for stop in events.stops]))
+                series.append({"label": f"supervisor stop{name}", "fill": STOP_FILL, **_BAND})
+        return data, series
+
     def _draw(self, slot: dict, t: float) -> None:
         title = slot["chooser"].value
         signal = self._signals[title]
         span = self._span()
         time, columns, full = self._series_data(title, span)
-        if len(time) == 0:
-            return
-        largest = max(
-            [float(np.nanmax(np.abs(c))) if c.size else 0.0 for c in columns]
-            + [abs(value) for _, value in signal.limits]
-        )
+        exact = self.exact_values(title, t)
+        known = [float(np.nanmax(np.abs(c), initial=0.0)) for c in columns]
+        largest = max(known + [abs(value) for _, value in signal.limits])
         factor, unit = display_unit(signal.unit, largest)
+        if len(time) == 0:  # no difference signal: an empty chart, the legend says why
+            now = {"label": "now", "stroke": "#000000", "width": 1.5, "scale": "cursor", **_NO_POINTS}
+            self._configure(slot, title, unit, span, [{"label": "t (s)"}, now])
+            slot["plot"].data = (np.array([t, t]), np.array([-1.0, 1.0]))
+            slot["legend"].content = self._legend_html(signal, exact, t, factor, unit, full, columns)
+            return
         at = int(np.searchsorted(time, t))
         times = np.insert(time, at, [t] * 4)
         data: list[np.ndarray] = [times]
@@ -337,78 +484,112 @@ class Charts:
                 column = factor * values[:, j]
                 here = float(np.interp(t, time, column))
                 data.append(np.insert(column, at, [here] * 4))
-                entry = {"label": label, "stroke": SERIES_COLOURS[j % 6], "width": 1.25, **_NO_POINTS}
-                if RUN_DASHES[k % len(RUN_DASHES)]:
-                    entry["dash"] = list(RUN_DASHES[k % len(RUN_DASHES)])
-                series.append(entry)
+                series.append(self._line(k, j, label, len(columns)))
         for label, value in signal.limits:
             data.append(np.full(times.shape, factor * value))
             series.append({"label": label, "stroke": LIMIT_COLOUR, "width": 1.0, "dash": [4.0, 4.0], **_NO_POINTS})
-        if self._intervals:
-            data.append(_interval_band(times, self._intervals))
-            series.append({"label": "disturbance", "fill": EVENT_FILL, **_BAND})
-        if self._stops:
-            data.append(_interval_band(times, [(stop, span[1]) for stop in self._stops]))
-            series.append({"label": "supervisor stop", "fill": STOP_FILL, **_BAND})
+        bands, band_series = self._bands(times, span[1])
+        data += bands
+        series += band_series
         cursor = np.full(times.shape, -1.0)
         cursor[at : at + 4] = (-1.0, 1.0, 1.0, -1.0)
         data.append(cursor)
         series.append({"label": "now", "stroke": "#000000", "width": 1.5, "scale": "cursor", **_NO_POINTS})
+        self._configure(slot, title, unit, span, series)
+        slot["plot"].data = tuple(data)
+        slot["legend"].content = self._legend_html(signal, exact, t, factor, unit, full, columns)
+
+    def _configure(self, slot: dict, title: str, unit: str, span: tuple[float, float], series: list[dict]) -> None:
+        """Title, series, scales and axes of a chart, sent only when they change."""
+        key = (title, unit, span if self._window is not None else None, len(self._runs), self._difference)
+        if slot["title"] == key:
+            return
         plot = slot["plot"]
-        if slot["title"] != (title, unit, span if self._window is not None else None, len(self._runs)):
-            plot.title = f"{title} ({unit})" if unit else title
-            plot.series = tuple(series)
-            plot.scales = {
-                "x": {"time": False, "range": (float(span[0]), float(span[1]))},
-                "cursor": {"range": (0.0, 1.0)},
-                "band": {"range": (0.0, 1.0)},
-            }
-            plot.axes = ({"label": "t (s)", "space": 40}, {"label": unit, "size": 64, "space": 24})
-            slot["title"] = (title, unit, span if self._window is not None else None, len(self._runs))
-        plot.data = tuple(data)
-        slot["legend"].content = self._legend_html(signal, columns, time, t, factor, unit, full)
+        name = title if self._difference is None else f"{title}, {_difference_label(self._difference)}"
+        plot.title = f"{name} ({unit})" if unit else name
+        plot.series = tuple(series)
+        plot.scales = {
+            "x": {"time": False, "range": (float(span[0]), float(span[1]))},
+            "cursor": {"range": (0.0, 1.0)},
+            "band": {"range": (0.0, 1.0)},
+        }
+        plot.axes = ({"label": "t (s)", "space": 40}, {"label": unit, "size": 64, "space": 24})
+        slot["title"] = key
 
     def _legend_html(
         self,
         signal: ChartSignal,
-        columns: list[np.ndarray],
-        time: np.ndarray,
+        exact: list[tuple[str, np.ndarray | None, str]],
         t: float,
         factor: float,
         unit: str,
         full: bool,
+        columns: list[np.ndarray],
     ) -> str:
         parts = []
-        for k, values in enumerate(columns):
-            prefix = f"run {k + 1}: " if len(columns) > 1 else ""
-            items = [
-                f'<span style="color:{SERIES_COLOURS[j % 6]}">■</span> {html.escape(label)} '
-                f"{factor * float(np.interp(t, time, values[:, j])):.4g} {html.escape(unit)}"
+        for k, (name, values, note) in enumerate(exact):
+            prefix = f"{name}: " if len(exact) > 1 or self._difference is not None else ""
+            items = [] if values is None else [
+                f'<span style="color:{self._swatch(k, j, len(exact))}">■</span> {html.escape(label)} '
+                f"{factor * float(values[j]):.4g} {html.escape(unit)}"
                 for j, label in enumerate(signal.labels)
             ]
-            parts.append(prefix + " · ".join(items))
+            parts.append(prefix + " ".join(filter(None, (" · ".join(items), html.escape(note)))))
         limits = " · ".join(
             f"{html.escape(label)} {factor * value:.4g} {html.escape(unit)}" for label, value in signal.limits
         )
-        note = "full resolution" if full else f"{PLOT_BUCKETS} min/max buckets"
         body = "<br>".join(parts) + (f"<br>limits: {limits}" if limits else "")
+        if self._difference is not None and columns and exact[0][1] is not None:
+            largest = self._largest_difference(signal.title)
+            body += "<br>largest |difference|: " + " · ".join(
+                f"{html.escape(label)} {factor * value:.4g} {html.escape(unit)}"
+                for label, value in zip(signal.labels, largest)
+            )
+        note = "full resolution" if full else f"{PLOT_BUCKETS} min/max buckets"
         return (
             f'<div class="pus6-chart-legend" style="font-size:0.8em">at t = {t:.3f} s: {body}'
-            f'<br><span style="color:#888">{note}</span></div>'
+            f'<br><span style="color:#888">lines: {note}; values: the sample at t</span></div>'
         )
 
+    def _swatch(self, k: int, j: int, groups: int) -> str:
+        return SERIES_COLOURS[j % 6] if groups == 1 else _rgb(RUN_COLOURS[k % len(RUN_COLOURS)])
 
-def runs_table(runs: Sequence[Run]) -> str:
-    """Markdown table of each run's metrics side by side, and the paper's numbers where they apply."""
+    def _largest_difference(self, title: str) -> np.ndarray:
+        """Largest ``|run k − run 1|`` of signal ``title`` over their common samples (SI units)."""
+        k = self._difference
+        n, _ = common_samples(self._runs[0], self._runs[k])
+        return np.nanmax(np.abs(self.values(k, title)[:n] - self.values(0, title)[:n]), axis=0)
+
+
+def _cell(value: float | None) -> str:
+    """A number of the runs table that never wraps (``6.406e-05`` stays on one line)."""
+    return "–" if value is None else f'<span style="white-space:nowrap">{value:.4g}</span>'
+
+
+def runs_table(runs: Sequence[Run], nowrap: bool = False) -> str:
+    """Markdown table of each run's metrics side by side (those of ``metrics.json``, exact,
+    and the peak ``|e_p|``, the norm, from every sample), and the paper's numbers where they apply.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        The runs.
+    nowrap : bool
+        Put each number in an HTML span that does not wrap (the viewer's panel; the HTML
+        export shows the table as text).
+    """
     paper_runs = [run for run in runs if paper_comparable(run.metrics)]
     paper = PAPER_REPORTED.get(paper_runs[0].metrics.get("scenario"), {}) if paper_runs else {}
     header = ["metric", *(f"run {k + 1}" for k in range(len(runs)))] + (["paper"] if paper else [])
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for key, label in COMPARED:
-        values = [run.metrics.get(key) for run in runs]
+    cell = _cell if nowrap else (lambda v: "–" if v is None else f"{v:.4g}")
+    peaks = [run.recording.snapshot().max_position_error() if len(run.recording) else None for run in runs]
+    rows = [(None, "peak |e_p|, the norm (m)", peaks)]
+    rows += [(key, TABLE_LABELS.get(key, label), [run.metrics.get(key) for run in runs]) for key, label in COMPARED]
+    for key, label, values in rows:
         if all(value is None for value in values):
             continue
-        cells = [label.replace("|", "\\|"), *("–" if v is None else f"{v:.4g}" for v in values)]
+        cells = [label.replace("|", "\\|"), *(cell(v) for v in values)]
         if paper:
             cells.append(f"{paper[key]:g}" if key in paper else "–")
         lines.append("| " + " | ".join(cells) + " |")

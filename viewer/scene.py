@@ -16,7 +16,9 @@ What it shows (everything below one root node, ``/world``):
   trail of its centre over the run (the error trail, magnified by the same ``k``), and an
   arrow of ``k (p - p_d)`` from 10 cm above the desired centre, drawn only when it is at
   least :data:`~viewer.overlay.ARROW_MIN_LENGTH` long;
-* two labels beside the platform, outside it (time and errors; the scales);
+* two labels beside the platform, outside it (time and errors; the scales), to the screen's
+  right of it as the camera sees it (:func:`label_offset`), so that they never stand between
+  the camera and the platform;
 * a floor grid under the base.
 
 A scene can live on ``server.scene`` (every client, the HTML export) or on one client's
@@ -49,6 +51,7 @@ __all__ = [
     "ERROR_COLOUR",
     "rail_top",
     "trimmed_rail",
+    "label_offset",
     "LAYERS",
 ]
 
@@ -57,7 +60,8 @@ GHOST_OPACITY = 0.35
 ERROR_TRAIL_COLOUR = (30, 30, 30)
 ERROR_COLOUR = (220, 30, 30)
 #: Where the error arrow starts, above the desired platform centre (m), and where the labels
-#: sit: beside the platform, beyond its rim (m).
+#: sit: beside the platform, beyond its rim (m), for a camera in front (an export); a tab puts
+#: them to the right of the platform as its camera sees it (:func:`label_offset`).
 ARROW_ORIGIN = np.array([0.0, 0.10, 0.0])
 LABEL_OFFSET = np.array([0.24, 0.12, 0.0])
 #: Camera offset from the platform centre for the first view (m), and the point below the
@@ -79,6 +83,18 @@ ROOT = "/world"
 LAYERS = {"mechanism": True, "actual platform": False, "desired": True, "exaggerated": True}
 
 Atomic = Callable[[], AbstractContextManager]
+
+
+def label_offset(camera: np.ndarray, look_at: np.ndarray) -> np.ndarray:
+    """Where the labels sit from the platform centre (m) for a camera at ``camera`` looking at
+    ``look_at`` (m): :data:`LABEL_OFFSET`'s distances, sideways to the screen's right (at right
+    angles to the line of sight, so never in front of the platform) and up; for a camera
+    looking straight down, towards world ``+x``."""
+    forward = np.asarray(look_at, dtype=float) - np.asarray(camera, dtype=float)
+    right = np.cross(forward, (0.0, 1.0, 0.0))
+    norm = float(np.linalg.norm(right))
+    right = right / norm if norm > 1e-9 * max(float(np.linalg.norm(forward)), 1e-12) else np.array([1.0, 0.0, 0.0])
+    return LABEL_OFFSET[0] * right + np.array([0.0, LABEL_OFFSET[1], 0.0])
 
 
 def rail_top(mechanism: Mechanism, poses: np.ndarray) -> float:
@@ -317,6 +333,10 @@ class MechanismScene:
                 error_layer.set_visible(visible)
         else:
             raise ValueError(f"unknown layer {layer!r}; expected one of {', '.join(LAYERS)}")
+
+    def place_labels(self, offset: np.ndarray) -> None:
+        """Put the labels at ``offset`` (m) from the desired platform centre (:func:`label_offset`)."""
+        self._readout.position = self._legend.position = np.asarray(offset, dtype=float)
 
     def set_readout(self, text: str) -> None:
         """The text of the label beside the platform."""

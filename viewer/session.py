@@ -4,8 +4,12 @@ Each client that connects gets a :class:`Session` (per-tab playback): the scene 
 ``client.scene``, the panel on ``client.gui``, a :class:`~viewer.player.Player` of its own
 and the client's own camera, so two reviewers on one server do not move each other's view.
 Keyboard shortcuts (viser commands, per client): Space play/pause, ← → one sample back and
-forward, Home/End the first and last sample. The events folder jumps to the peak error,
-keeps bookmarks and lists the disturbance intervals and supervisor stops.
+forward, Home/End the first and last sample. The events folder jumps to the peak error (of
+the run with the largest one, and says which), keeps bookmarks (runs compared: each run's
+peak is one) and lists each run's disturbance intervals and supervisor stops. Runs compared
+share one timeline (that of the run ending last, :func:`viewer.compare.timeline_run`) and
+one error scale (:func:`viewer.compare.shared_scale`); each shows its sample nearest to the
+current time.
 """
 
 from __future__ import annotations
@@ -19,17 +23,29 @@ from typing import Protocol
 import numpy as np
 import viser
 
+from .compare import difference_summary, scale_note, shared_scale
 from .decimate import evenly_spaced
-from .events import gait_phase
+from .events import RunEvents, gait_phase
 from .manifest import BodyMesh
-from .overlay import ErrorScale, format_angle, format_length
+from .overlay import format_angle, format_length
 from .panels import CAMERA_PRESETS, RUN_COLOURS, Charts, Timeline, on_value, readout, runs_table
 from .player import Player
 from .recording import Run, Sample
-from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene
-from .signals import ChartSignal
+from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene, label_offset
+from .signals import ChartSignal, axis_names
 
-__all__ = ["Session", "SharedView", "label_text", "TRAIL_POINTS", "OVERVIEW_PERIOD", "CURSOR_PERIOD", "DEFAULT_CHARTS"]
+__all__ = [
+    "Session",
+    "SharedView",
+    "label_text",
+    "events_text",
+    "peak_note",
+    "TRAIL_POINTS",
+    "OVERVIEW_PERIOD",
+    "CURSOR_PERIOD",
+    "DEFAULT_CHARTS",
+    "NO_BOOKMARK",
+]
 
 #: Points of each trail.
 TRAIL_POINTS = 2000
@@ -39,6 +55,9 @@ OVERVIEW_PERIOD = 0.5
 CURSOR_PERIOD = 0.25
 #: The charts shown at the start.
 DEFAULT_CHARTS = ("position error", "angle error", "actuator forces")
+#: What the bookmarks list shows between jumps (so that choosing any bookmark, the last one
+#: too, jumps to it).
+NO_BOOKMARK = "–"
 
 
 class SharedView(Protocol):
@@ -47,7 +66,7 @@ class SharedView(Protocol):
     Attributes
     ----------
     runs : list of Run
-        The runs shown; the first sets the timeline.
+        The runs shown; the first draws the mechanism and the desired pose.
     meshes : dict of str to BodyMesh
         One per body.
     server : viser.ViserServer
@@ -60,12 +79,14 @@ class SharedView(Protocol):
         Home position of the platform (m), shape (3,).
     rail_height : float or None
         Height of the rails above their points ``B_i`` (m); None: the rail mesh as it is.
-    intervals : list of (float, float)
-        Disturbance intervals (s).
-    stops : list of float
-        Times of supervisor stops (s).
+    clock : int
+        Index of the run whose samples the timeline steps through.
+    events : list of RunEvents
+        Per run, its disturbance intervals, supervisor stops and peak ``|e_p|``.
+    peak_run : int
+        Index of the run with the largest peak ``|e_p|``.
     peak_time : float
-        Time of the peak position error (s).
+        Time of that peak (s).
     stride_time : float or None
         Gait stride time (s); None if the run is not a gait.
     signals : dict of str to ChartSignal
@@ -81,8 +102,9 @@ class SharedView(Protocol):
     live: bool
     home: np.ndarray
     rail_height: float | None
-    intervals: list[tuple[float, float]]
-    stops: list[float]
+    clock: int
+    events: list[RunEvents]
+    peak_run: int
     peak_time: float
     stride_time: float | None
     signals: dict[str, ChartSignal]
@@ -106,34 +128,30 @@ class Session:
         self.client = client
         target = client if client is not None else app.server
         runs = app.runs
-        primary = runs[0]
-        snapshot = primary.recording.snapshot()
-        self._scale = ErrorScale.for_max_error(snapshot.max_position_error(), snapshot.max_angle_error())
+        clock = runs[app.clock].recording
+        self._scale = shared_scale(runs)
         colours = RUN_COLOURS[: len(runs)] if len(runs) > 1 else ()
         self.scene = MechanismScene(
-            target.scene, target.atomic, primary.mechanism, app.meshes, self._scale, app.rail_height, colours
+            target.scene, target.atomic, runs[0].mechanism, app.meshes, self._scale, app.rail_height, colours
         )
         gui = target.gui
-        self.player = Player(primary.recording, self._show, follow_live=app.live)
-        marks = sorted({t for interval in app.intervals for t in interval} | set(app.stops))
+        self.player = Player(clock, self._show, follow_live=app.live)
+        marks = sorted({t for e in app.events for interval in e.intervals for t in interval} | _stops(app.events))
         self.timeline = Timeline(
-            gui,
-            primary.recording.start,
-            primary.recording.end,
-            app.step,
-            marks,
-            self._scale.exaggeration,
-            live=app.live,
-            follow_live=app.live,
+            gui, clock.start, clock.end, app.step, marks, self._scale.exaggeration, live=app.live, follow_live=app.live
         )
         with gui.add_folder("Events"):
             self.peak = gui.add_button("Jump to peak |e_p|", icon=viser.Icon.ARROW_BIG_UP_LINES)
+            self.peak_note = gui.add_markdown(peak_note(runs, app.events, app.peak_run))
             self.bookmark = gui.add_button("Bookmark this time", icon=viser.Icon.BOOKMARK)
-            self.bookmarks = gui.add_dropdown("Bookmarks", options=["–"], initial_value="–")
-            self.events = gui.add_markdown(self._events_text())
+            options = [NO_BOOKMARK, *_peak_bookmarks(app.events)] if len(runs) > 1 else [NO_BOOKMARK]
+            self.bookmarks = gui.add_dropdown("Bookmarks", options=options, initial_value=NO_BOOKMARK)
+            self.events = gui.add_markdown("  \n".join(filter(None, (scale_note(runs), events_text(runs, app.events)))))
         with gui.add_folder("Runs"):
-            self.runs = gui.add_markdown(runs_table(runs))
-        self.charts = Charts(gui, runs, app.signals, DEFAULT_CHARTS, app.intervals, app.stops)
+            self.runs = gui.add_markdown(runs_table(runs, nowrap=True))
+            if len(runs) > 1:
+                self.difference = gui.add_markdown(difference_summary(runs, axis_names(app.stride_time is not None)))
+        self.charts = Charts(gui, runs, app.signals, DEFAULT_CHARTS, app.events, app.clock)
         self._wire(gui)
         self._current = None
         self._overview = (-1, -math.inf)
@@ -142,6 +160,7 @@ class Session:
         self.refresh_overview()
         self.player.start()
         if client is not None:
+            client.camera.on_update(lambda camera: self.scene.place_labels(label_offset(camera.position, camera.look_at)))
             threading.Thread(target=self._await_camera, name="viewer-camera", daemon=True).start()
 
     def _await_camera(self, timeout: float = 120.0) -> None:
@@ -174,7 +193,7 @@ class Session:
         timeline.exaggeration.on_update(lambda _: self.set_exaggeration(timeline.k))
         for layer, box in timeline.layers.items():
             box.on_update(lambda _, layer=layer, box=box: self._show_layer(layer, box.value))
-        self.peak.on_click(lambda _: self.seek(self.app.peak_time))
+        self.peak.on_click(lambda _: self.jump_to_peak())
         self.bookmark.on_click(lambda _: self.add_bookmark())
         on_value(self.bookmarks, self._bookmark_chosen)
         keys = (
@@ -186,13 +205,6 @@ class Session:
         )
         for label, key, action in keys:
             gui.add_command(label, hotkey=key).on_trigger(lambda _, action=action: action())
-
-    def _events_text(self) -> str:
-        lines = [f"disturbance {a:g} s to {b:g} s" for a, b in self.app.intervals]
-        reason = self.app.runs[0].metrics.get("supervisor_reason")
-        lines += [f"supervisor stop at {t:g} s" + (f" ({reason})" if reason else "") for t in self.app.stops]
-        lines.append(f"peak \\|e_p\\| at {self.app.peak_time:.3f} s")
-        return "  \n".join(lines)
 
     # ------------------------------------------------------------------ actions
     def toggle(self) -> None:
@@ -210,16 +222,25 @@ class Session:
         self.scene.set_visible(layer, visible)
         self.player.redraw()  # the arrow comes back with the next frame
 
+    def jump_to_peak(self) -> None:
+        """Go to the largest peak ``|e_p|`` of the runs, and say whose it is."""
+        self.seek(self.app.peak_time)
+        self.peak_note.content = "jumped to " + peak_note(self.app.runs, self.app.events, self.app.peak_run)
+
     def add_bookmark(self) -> None:
         """Remember the current time in the bookmarks list."""
         label = f"{self.player.time:.3f} s"
-        options = [o for o in self.bookmarks.options if o != "–"]
-        self.bookmarks.options = sorted({*options, label}, key=lambda o: float(o.split()[0]))
-        self.bookmarks.value = label
+        options = [o for o in self.bookmarks.options if o != NO_BOOKMARK]
+        if not any(o.split()[0] == label.split()[0] for o in options):
+            options.append(label)
+        self.bookmarks.options = [NO_BOOKMARK, *sorted(options, key=lambda o: float(o.split()[0]))]
+        self.bookmarks.value = NO_BOOKMARK
 
     def _bookmark_chosen(self) -> None:
-        if self.bookmarks.value != "–":
-            self.seek(float(self.bookmarks.value.split()[0]))
+        chosen = self.bookmarks.value
+        if chosen != NO_BOOKMARK:
+            self.seek(float(chosen.split()[0]))
+            self.bookmarks.value = NO_BOOKMARK  # choosing it again jumps again
 
     def set_exaggeration(self, k: float) -> None:
         """Draw the error ``k`` times larger (exaggerated platform, trail, arrow)."""
@@ -252,35 +273,37 @@ class Session:
             other = recording.snapshot()
             actuals.append(np.column_stack([np.interp(times, other.time, other.x[:, j]) for j in range(3)]))
         self.scene.set_trails(snapshot.x_d[keep, :3], actuals)
-        largest = snapshot.max_position_error()
-        if not self._scale.covers(largest):
-            self._scale = ErrorScale.for_max_error(largest, snapshot.max_angle_error())
+        if not self._scale.covers(max(r.snapshot().max_position_error() for r in recordings)):
+            self._scale = shared_scale(self.app.runs)
             self.scene.scale = self._scale
-        if len(snapshot):
-            self.timeline.set_end(float(snapshot.time[-1]))
+        clock = self.player.recording
+        if len(clock):
+            self.timeline.set_end(clock.end)
             self.charts.refresh()
-        self._overview = (len(snapshot), time.perf_counter())
+        self._overview = (len(clock), time.perf_counter())
         self._cursor_at = -math.inf
         self.player.redraw()
 
     def _show(self, index: int) -> None:
-        runs = self.app.runs
-        recording = runs[0].recording
-        sample = recording.sample(index)
-        self._current = sample
+        clock = self.player.recording
+        t = clock.sample(index).t
         now = time.perf_counter()
-        if len(recording) != self._overview[0] and now - self._overview[1] >= OVERVIEW_PERIOD:
+        if len(clock) != self._overview[0] and now - self._overview[1] >= OVERVIEW_PERIOD:
             self.refresh_overview()
-        others = tuple(run.recording.sample(run.recording.nearest_index(sample.t)) for run in runs[1:])
+        samples = [run.recording.sample(run.recording.nearest_index(t)) for run in self.app.runs]
+        self._current = sample = samples[0]
+        others = tuple(samples[1:])
         self.scene.show(sample, others)
-        phase = gait_phase(sample.t, self.app.stride_time) if self.app.stride_time else None
-        text = readout((sample, *others), [f"run {k + 1}" for k in range(len(runs))], recording.end, phase)
-        self.scene.set_readout(label_text(sample, others, phase))
-        self.timeline.show(sample.t, text)
+        phase = gait_phase(t, self.app.stride_time) if self.app.stride_time else None
+        names = [f"run {k + 1}" for k in range(len(samples))]
+        axes = axis_names(self.app.stride_time is not None)[0]
+        text = readout(samples, names, clock.end, phase, axes, t)
+        self.scene.set_readout(label_text(sample, others, phase, t=t))
+        self.timeline.show(t, text)
         self.timeline.show_state(self.player.playing, self.player.follow_live)
         moving = self.player.playing or self.player.follow_live
         if not moving or now - self._cursor_at >= CURSOR_PERIOD:
-            self.charts.set_cursor(sample.t)
+            self.charts.set_cursor(t)
             self._cursor_at = now
         if self.client is not None:
             self._frame_camera(sample.x[:3])
@@ -309,10 +332,17 @@ class Session:
         self.player.stop()
 
 
-def label_text(sample: Sample, others: Sequence[Sample] = (), phase: float | None = None, decimals: int = 3) -> str:
-    """The 3D label beside the platform: time (``decimals`` after the point, and the gait
-    phase) and the errors of each run."""
-    lines = [f"t = {sample.t:.{decimals}f} s" + (f"  ({phase:.0f} % of the gait cycle)" if phase is not None else "")]
+def label_text(
+    sample: Sample,
+    others: Sequence[Sample] = (),
+    phase: float | None = None,
+    decimals: int = 3,
+    t: float | None = None,
+) -> str:
+    """The 3D label beside the platform: time ``t`` (default: the sample's; ``decimals`` after
+    the point, and the gait phase) and the errors (norms) of each run."""
+    t = sample.t if t is None else t
+    lines = [f"t = {t:.{decimals}f} s" + (f"  ({phase:.0f} % of the gait cycle)" if phase is not None else "")]
     for k, s in enumerate((sample, *others)):
         prefix = f"run {k + 1}: " if others else ""
         lines.append(
@@ -320,3 +350,32 @@ def label_text(sample: Sample, others: Sequence[Sample] = (), phase: float | Non
             f"|e_ang| = {format_angle(float(np.linalg.norm(s.angle_error)))}"
         )
     return "\n".join(lines)
+
+
+def _stops(events: Sequence[RunEvents]) -> set[float]:
+    return {t for e in events for t in e.stops}
+
+
+def _peak_bookmarks(events: Sequence[RunEvents]) -> list[str]:
+    """Bookmarks of each run's peak ``|e_p|`` (runs compared), in time order."""
+    marks = [f"{e.peak_time:.3f} s: run {k + 1} peak |e_p|" for k, e in enumerate(events)]
+    return sorted(marks, key=lambda o: float(o.split()[0]))
+
+
+def peak_note(runs: Sequence[Run], events: Sequence[RunEvents], k: int) -> str:
+    """Markdown: the largest peak ``|e_p|`` (run ``k``'s) and when; which run, when runs are compared."""
+    e = events[k]
+    whose = f"run {k + 1} ({runs[k].name}): " if len(runs) > 1 else ""
+    return f"{whose}peak \\|e_p\\| {format_length(e.peak_error)} at {e.peak_time:.3f} s"
+
+
+def events_text(runs: Sequence[Run], events: Sequence[RunEvents]) -> str:
+    """Markdown list of each run's disturbance intervals, supervisor stops and peak ``|e_p|``."""
+    lines = []
+    for k, e in enumerate(events):
+        prefix = f"run {k + 1}: " if len(runs) > 1 else ""
+        lines += [f"{prefix}disturbance {a:g} s to {b:g} s" for a, b in e.intervals]
+        reason = f" ({e.reason})" if e.reason else ""
+        lines += [f"{prefix}supervisor stop at {t:g} s{reason}" for t in e.stops]
+        lines.append(f"{prefix}peak \\|e_p\\| {format_length(e.peak_error)} at {e.peak_time:.3f} s")
+    return "  \n".join(lines)
