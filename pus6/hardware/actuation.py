@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..control._validation import positive_scalar
+from ..control.kernels import clip_forces
 from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
 from ..model.dynamics import MAX_RK4_STEP, rk4_substeps
 from ..model.mechanism import Mechanism
@@ -182,8 +183,9 @@ class Actuation:
 
     # ------------------------------------------------------------------ force chain
     def saturate(self, command: np.ndarray) -> np.ndarray:
-        """The command clipped to the peak force (N)."""
-        return np.clip(command, -self.force_limit, self.force_limit)
+        """The command clipped to the peak force (N): :func:`pus6.control.kernels.clip_forces`, as the
+        compiled loop clips it."""
+        return clip_forces(_array(command), self.force_limit)[0]
 
     def lagged(self, start: np.ndarray, target: np.ndarray, elapsed: float) -> np.ndarray:
         """Current-loop output ``elapsed`` (s) after a sample where it was ``start`` (N), under

@@ -29,6 +29,7 @@ from .rotations import (
 from .small_linalg import matmul, matvec, matvec_into, solve
 
 __all__ = [
+    "POSE_AXES",
     "pack_parameters",
     "leg_pose",
     "leg_rates",
@@ -101,6 +102,10 @@ _B = _LAYOUT["rail_points"][0]
 _AP = _LAYOUT["platform_joints"][0]
 _S = _LAYOUT["rail_axis"][0]
 _L = _LAYOUT["link_length"][0]
+
+#: Names of the pose coordinates ``x = [px, py, pz, alpha, beta, gamma]`` in messages and verdicts: the
+#: position x, y, z of P (m), then the Euler angles (rad).
+POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 
 #: Status codes of :func:`state_status`.
 STATUS_OK = 0

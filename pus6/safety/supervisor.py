@@ -56,7 +56,6 @@ REASONS: dict[int, str] = {
     _k.REASON_ENCODER: "encoder",
     _k.REASON_ESTIMATOR: "estimator",
 }
-_AXES = ("px", "py", "pz", "alpha", "beta", "gamma")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,7 +142,7 @@ def _limit_of(limits: SupervisorLimits, reason: int, index: int, value: float, s
 
 def _describe(reason: int, index: int, value: float, limit: float, time: float, held: float) -> str:
     """The trip in words; ``held``: how long (s) a duration check had been violated."""
-    axis = f"axis {index} ({_AXES[index - 1] if index else '?'})"
+    axis = f"axis {index} ({_kin.POSE_AXES[index - 1] if index else '?'})"
     what = {
         _k.REASON_ESTOP: "e-stop pressed",
         _k.REASON_WORKSPACE: f"pose {axis} at {value:.6g} (now or where a stop would end or turn) beyond the "

@@ -22,14 +22,13 @@ from collections.abc import Sequence
 
 from .._config import ConfigTable
 from ..errors import InputError
+from ..model.kinematics import POSE_AXES as AXIS_LABELS
 
 __all__ = ["ClinicalTolerance", "DEFAULT_TOLERANCE_MM", "DEFAULT_TOLERANCE_DEG", "AXIS_LABELS", "read_clinical"]
 
 #: Default tolerances: the clinical tracking targets (max error <= 1 mm, <= 0.2 deg per axis).
 DEFAULT_TOLERANCE_MM = 1.0
 DEFAULT_TOLERANCE_DEG = 0.2
-#: Names of the pose axes in verdicts: positions x, y, z of P, then the Euler angles alpha, beta, gamma.
-AXIS_LABELS = ("x", "y", "z", "alpha", "beta", "gamma")
 
 
 @dataclasses.dataclass(frozen=True)
