@@ -7,6 +7,13 @@ built from different pus6 versions never share code in one interpreter.
 pythonfmu knows only scalar variables. A vector or matrix quantity ``q`` of shape (6,) or
 (6, 3) is exposed element-wise as ``q[1]`` ... ``q[6]`` or ``q[1,1]`` ... ``q[6,3]``
 (1-based, FMI "structured" naming), bound to a numpy array attribute of the slave.
+
+Every Real is declared with its unit (per element: a pose 6-vector is m, m, m, rad, rad, rad),
+and these declarations are the one table of units both FMU kinds carry: the native build takes
+the model description from these classes. A dimensionless quantity has unit ``"1"``; a quantity
+whose dimension is not fixed (a gain raised to the law's exponents, a value whose unit depends on
+what tripped) is declared with ``unit=None`` and says so in its description. Bounded parameters
+and integers carry ``min``/``max`` (docs/fmu-variables.md lists them all).
 """
 
 from __future__ import annotations
@@ -22,9 +29,43 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variabili
 from pythonfmu.enums import Fmi2Status
 
 from pus6 import MechanismParameters
+from pus6 import __version__ as pus6_version
 from pus6.model.parameters import UNBOUNDED_STROKE
 
-__all__ = ["Pus6Slave", "element_names", "declare_mechanism_parameters", "mechanism_parameters_of"]
+__all__ = [
+    "AUTHOR",
+    "COPYRIGHT",
+    "LICENSE",
+    "POSE",
+    "POSE_ACCELERATION",
+    "POSE_JERK",
+    "POSE_RATE",
+    "WRENCH",
+    "Pus6Slave",
+    "declare_mechanism_parameters",
+    "element_names",
+    "mechanism_parameters_of",
+]
+
+#: Units of the elements of a pose 6-vector and of its derivatives: translation of P (axes 1-3),
+#: then the Euler angles (axes 4-6).
+POSE = ("m",) * 3 + ("rad",) * 3
+POSE_RATE = ("m/s",) * 3 + ("rad/s",) * 3
+POSE_ACCELERATION = ("m/s2",) * 3 + ("rad/s2",) * 3
+POSE_JERK = ("m/s3",) * 3 + ("rad/s3",) * 3
+#: Units of a wrench 6-vector: force at P, then moment.
+WRENCH = ("N",) * 3 + ("N.m",) * 3
+
+#: ``author``, ``license`` and ``copyright`` of every pus6 FMU's model description (the licence
+#: is the project's, pyproject.toml); ``version`` is pus6's version.
+AUTHOR = "the pus6 developers"
+LICENSE = "MIT"
+COPYRIGHT = "Copyright (c) 2026 the pus6 developers (MIT licence)"
+
+#: A unit: one for every element, one per element of the last axis, or None for no fixed unit.
+Unit = str | tuple[str, ...] | None
+#: ``(min, max)`` of a variable; None for no bound on that side.
+Limits = tuple[float | None, float | None]
 
 
 def element_names(name: str, shape: tuple[int, ...]) -> list[tuple[str, tuple[int, ...]]]:
@@ -57,7 +98,9 @@ class Pus6Slave(Fmi2Slave):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
+        self.version, self.author, self.license, self.copyright = pus6_version, AUTHOR, LICENSE, COPYRIGHT
         self._units: dict[str, str] = {}
+        self._limits: dict[str, Limits] = {}
         self._starts: dict[str, float] = {}
         self._depends_on: dict[str, tuple[str, ...]] = {}  # output element -> input arrays it feeds through
         self._arrays: list[str] = []
@@ -70,10 +113,11 @@ class Pus6Slave(Fmi2Slave):
         value,
         causality: Fmi2Causality,
         variability: Fmi2Variability,
-        unit: str = "",
+        unit: Unit,
         description: str = "",
         compute: Callable[[], np.ndarray] | None = None,
         depends_on: tuple[str, ...] = (),
+        limits: Limits = (None, None),
     ) -> None:
         """Create attribute ``name`` (a float array or a float) and register its elements.
 
@@ -84,8 +128,10 @@ class Pus6Slave(Fmi2Slave):
         value : float or array_like
             Start value; its shape fixes the variable's shape.
         causality, variability : pythonfmu enums
-        unit : str
-            SI unit written into ``modelDescription.xml`` (e.g. ``"m"``, ``"N"``).
+        unit : str, tuple of str or None
+            Unit written into ``modelDescription.xml`` (a key of ``_SI_UNITS``: ``"m"``, ``"N.m"``,
+            ``"1"`` for dimensionless): one for every element, a tuple with one per element of the
+            last axis (:data:`POSE`, :data:`WRENCH`), or None for a quantity with no fixed unit.
         description : str
             Text for the ``description`` attribute.
         compute : callable, optional
@@ -94,9 +140,18 @@ class Pus6Slave(Fmi2Slave):
         depends_on : tuple of str
             For an output: the input arrays it depends on directly (direct feedthrough); the
             ``dependencies`` written into ``ModelStructure/Outputs`` (default: none).
+        limits : (float or None, float or None)
+            ``min`` and ``max`` of every element (the variable's unit); None for no bound.
+
+        Raises
+        ------
+        ValueError
+            If a unit is unknown or a tuple of units does not fit the shape, or a start value
+            is outside ``limits``.
         """
         array = np.array(value, dtype=float)
         setattr(self, name, array if array.shape else float(array))
+        _check_unit(name, unit, array.shape)
         for element, index in element_names(name, array.shape):
             if compute is not None:
                 getter = lambda i=index: float(compute()[i])  # noqa: E731
@@ -111,23 +166,35 @@ class Pus6Slave(Fmi2Slave):
                 Real(element, causality=causality, variability=variability, description=description or None,
                      getter=getter, setter=setter)
             )
-            if unit:
-                self._units[element] = unit
+            element_unit = unit[index[-1]] if isinstance(unit, tuple) else unit
+            if element_unit is not None:
+                self._units[element] = element_unit
+            self._set_limits(element, limits, None if compute is not None else float(array[index]))
             if compute is None and causality != Fmi2Causality.output:
                 self._starts[element] = float(array[index])
             if causality == Fmi2Causality.output:
                 self._depends_on[element] = tuple(depends_on)
 
-    def declare_integer(self, name: str, value: int, description: str, variability=Fmi2Variability.fixed) -> None:
-        """A scalar Integer parameter ``name`` (an int attribute)."""
+    def declare_integer(self, name: str, value: int, description: str, limits: tuple[int, int],
+                        variability=Fmi2Variability.fixed) -> None:
+        """A scalar Integer parameter ``name`` (an int attribute) that takes ``limits[0]`` .. ``limits[1]``."""
         setattr(self, name, int(value))
         self.register_variable(
             Integer(name, causality=Fmi2Causality.parameter, variability=variability, description=description)
         )
+        self._set_limits(name, limits, value)
+
+    def _set_limits(self, element: str, limits: Limits, start: float | None) -> None:
+        """Record ``min``/``max`` of ``element``; a start value outside them is a declaration error."""
+        low, high = limits
+        if start is not None and ((low is not None and start < low) or (high is not None and start > high)):
+            raise ValueError(f"{element}: start value {start!r} is outside [{low}, {high}]")
+        if low is not None or high is not None:
+            self._limits[element] = limits
 
     # ------------------------------------------------------------------ XML
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
-        """pythonfmu's XML plus units, output ``dependencies`` and ``ModelStructure/InitialUnknowns``.
+        """pythonfmu's XML plus units, limits, output ``dependencies`` and ``ModelStructure/InitialUnknowns``.
 
         pythonfmu 0.7.0 writes no InitialUnknowns, which ``fmpy.validation`` rejects; every
         output of these FMUs is an initial unknown (computed in initialisation mode). Without
@@ -137,6 +204,7 @@ class Pus6Slave(Fmi2Slave):
         """
         root = super().to_xml(model_options)
         _add_units(root, self._units)
+        _add_limits(root, self._limits)
         # pythonfmu writes start values with limited precision (0.12827000000000002 became
         # 0.12827); write every Real start exactly (repr round-trips a double).
         for variable in root.iter("ScalarVariable"):
@@ -223,8 +291,33 @@ _SI_UNITS = {
     "kg.m2": {"kg": 1, "m": 2},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
+    "m/s3": {"m": 1, "s": -3},
+    "rad/s3": {"rad": 1, "s": -3},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "Hz": {"s": -1},
     "1": {},
 }
+
+
+def _check_unit(name: str, unit: Unit, shape: tuple[int, ...]) -> None:
+    """Raise ``ValueError`` if ``unit`` is not known or a tuple of units does not fit ``shape``."""
+    units = unit if isinstance(unit, tuple) else (unit,)
+    if isinstance(unit, tuple) and (not shape or len(unit) != shape[-1]):
+        raise ValueError(f"{name}: {len(unit)} units {unit} for a variable of shape {shape}")
+    unknown = [u for u in units if u is not None and u not in _SI_UNITS]
+    if unknown:
+        raise ValueError(f"{name}: unknown unit(s) {unknown}; known: {sorted(_SI_UNITS)} (or None for none)")
+
+
+def _add_limits(root: Element, limits: dict[str, Limits]) -> None:
+    """Write ``min``/``max`` of the variables that have them (the type's own notation)."""
+    for variable in root.iter("ScalarVariable"):
+        low, high = limits.get(variable.get("name"), (None, None))
+        typed = variable[0]
+        for attribute, bound in (("min", low), ("max", high)):
+            if bound is not None:
+                typed.set(attribute, str(int(bound)) if typed.tag == "Integer" else repr(float(bound)))
 
 
 def _add_units(root: Element, units: dict[str, str]) -> None:
@@ -248,36 +341,37 @@ def _add_units(root: Element, units: dict[str, str]) -> None:
             variable.find("Real").set("unit", unit)
 
 
-#: FMU parameters for the mechanism: field of MechanismParameters -> (unit, description).
-MECHANISM_FIELDS = {
-    "rail_points": ("m", "rail base point B_i of leg i (slider position 0), world frame"),
-    "platform_joints": ("m", "S-joint centre a_i^p of leg i relative to P, platform frame"),
-    "rail_axis": ("1", "unit rail direction s, world frame"),
-    "link_length": ("m", "link length l (U-joint to S-joint centre)"),
-    "platform_mass": ("kg", "platform mass m_p (centre of mass at P)"),
-    "platform_inertia": ("kg.m2", "platform inertia about P, platform frame"),
-    "slider_mass": ("kg", "slider mass m_b"),
-    "link_mass": ("kg", "link mass m_l (centre of mass at mid-link)"),
-    "link_inertia_transverse": ("kg.m2", "link inertia about its centre, across the link"),
-    "link_inertia_axial": ("kg.m2", "link inertia about its own axis (spin not modelled)"),
-    "gravity": ("m/s2", "gravitational acceleration, world frame"),
-    "home_pose": ("", "home pose [px, py, pz, alpha, beta, gamma] (m, rad), used to validate reach"),
-    "payload_mass": ("kg", "payload mass on the platform (0 = none)"),
-    "payload_inertia": ("kg.m2", "payload inertia about its centre of mass, platform frame"),
-    "payload_com": ("m", "payload centre of mass relative to P, platform frame"),
-    "stroke_min": ("m", "lower slider stroke limit (-1e3 = unbounded)"),
-    "stroke_max": ("m", "upper slider stroke limit (1e3 = unbounded)"),
+#: FMU parameters for the mechanism: field of MechanismParameters -> (unit, description, limits).
+MECHANISM_FIELDS: dict[str, tuple[Unit, str, Limits]] = {
+    "rail_points": ("m", "rail base point B_i of leg i (slider position 0), world frame", (None, None)),
+    "platform_joints": ("m", "S-joint centre a_i^p of leg i relative to P, platform frame", (None, None)),
+    "rail_axis": ("1", "unit rail direction s, world frame", (-1.0, 1.0)),
+    "link_length": ("m", "link length l (U-joint to S-joint centre)", (0.0, None)),
+    "platform_mass": ("kg", "platform mass m_p (centre of mass at P)", (0.0, None)),
+    "platform_inertia": ("kg.m2", "platform inertia about P, platform frame", (None, None)),
+    "slider_mass": ("kg", "slider mass m_b", (0.0, None)),
+    "link_mass": ("kg", "link mass m_l (centre of mass at mid-link)", (0.0, None)),
+    "link_inertia_transverse": ("kg.m2", "link inertia about its centre, across the link", (0.0, None)),
+    "link_inertia_axial": ("kg.m2", "link inertia about its own axis (spin not modelled)", (0.0, None)),
+    "gravity": ("m/s2", "gravitational acceleration, world frame", (None, None)),
+    "home_pose": (POSE, "home pose [px, py, pz, alpha, beta, gamma] (m, rad), used to validate reach",
+                  (None, None)),
+    "payload_mass": ("kg", "payload mass on the platform (0 = none)", (0.0, None)),
+    "payload_inertia": ("kg.m2", "payload inertia about its centre of mass, platform frame", (None, None)),
+    "payload_com": ("m", "payload centre of mass relative to P, platform frame", (None, None)),
+    "stroke_min": ("m", "lower slider stroke limit (-1e3 = unbounded)", (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
+    "stroke_max": ("m", "upper slider stroke limit (1e3 = unbounded)", (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
 }
 
 
 def declare_mechanism_parameters(slave: Pus6Slave) -> None:
     """Register every mechanism parameter on ``slave`` with the paper's values as start values."""
     paper = MechanismParameters.paper()
-    for name, (unit, description) in MECHANISM_FIELDS.items():
+    for name, (unit, description, limits) in MECHANISM_FIELDS.items():
         value = getattr(paper, name)
         if name in ("stroke_min", "stroke_max") and not math.isfinite(value):
             value = math.copysign(UNBOUNDED_STROKE, value)
-        slave.declare(name, value, Fmi2Causality.parameter, Fmi2Variability.fixed, unit, description)
+        slave.declare(name, value, Fmi2Causality.parameter, Fmi2Variability.fixed, unit, description, limits=limits)
 
 
 def mechanism_parameters_of(slave: Pus6Slave) -> MechanismParameters:

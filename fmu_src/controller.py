@@ -34,7 +34,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
+from common import (
+    POSE,
+    POSE_ACCELERATION,
+    POSE_JERK,
+    POSE_RATE,
+    Pus6Slave,
+    declare_mechanism_parameters,
+    mechanism_parameters_of,
+)
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism
@@ -44,7 +52,7 @@ from pus6.control.registry import CONTROLLER_KINDS
 from pus6.hardware import PoseEstimator
 from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES, MAX_DELAY_SAMPLES
 from pus6.safety import Supervised, SupervisorLimits
-from pus6.safety.kernels import STATUS_SIZE, supervisor_outputs
+from pus6.safety.kernels import N_REASONS, STATUS_SIZE, supervisor_outputs
 from pus6.safety.limits import UNBOUNDED_POSE
 
 #: ``feedback``: the state inputs or the encoder readings.
@@ -52,36 +60,47 @@ FEEDBACK_STATE, FEEDBACK_ENCODERS = 0, 1
 
 
 #: Supervisor parameters ``supervisor_<field>`` (fields of :class:`pus6.safety.SupervisorLimits`)
-#: -> (unit, description); 6-vectors, then scalars. The stroke is the mechanism's
+#: -> (unit, description, (min, max)); 6-vectors, then scalars. The stroke is the mechanism's
 #: (``stroke_min``, ``stroke_max``), as :meth:`SupervisorLimits.for_mechanism` takes it.
 SUPERVISOR_VECTORS = {
-    "pose_min": ("", "workspace box, lower bounds (m, rad; -1e6 = none)"),
-    "pose_max": ("", "workspace box, upper bounds (m, rad; 1e6 = none)"),
-    "pose_margin": ("", "allowance kept inside the box (m, rad)"),
-    "rate_max": ("", "largest |pose rate| (m/s, rad/s)"),
-    "force_max": ("N", "largest |force demand| per actuator"),
-    "deceleration": ("", "deceleration limits of the stop (m/s2, rad/s2)"),
-    "jerk_max": ("", "jerk limits of the stop (m/s3, rad/s3)"),
-    "tracking_max": ("", "largest |x_d - x| (m, rad)"),
-    "tracking_rate_max": ("", "largest |x_d_dot - x_dot| (m/s, rad/s)"),
-    "saturation_force": ("N", "force beyond which a demand saturates the drives"),
-    "jump_allowance": ("", "a measured pose may move h rate_max plus this per step (m, rad)"),
-    "estimator_max": ("", "largest |x_dot - finite difference of x| (m/s, rad/s)"),
+    "pose_min": (POSE, "workspace box, lower bounds (m, rad; -1e6 = none)", (-UNBOUNDED_POSE, UNBOUNDED_POSE)),
+    "pose_max": (POSE, "workspace box, upper bounds (m, rad; 1e6 = none)", (-UNBOUNDED_POSE, UNBOUNDED_POSE)),
+    "pose_margin": (POSE, "allowance kept inside the box (m, rad)", (0.0, None)),
+    "rate_max": (POSE_RATE, "largest |pose rate| (m/s, rad/s)", (0.0, None)),
+    "force_max": ("N", "largest |force demand| per actuator", (0.0, None)),
+    "deceleration": (POSE_ACCELERATION, "deceleration limits of the stop (m/s2, rad/s2)", (0.0, None)),
+    "jerk_max": (POSE_JERK, "jerk limits of the stop (m/s3, rad/s3)", (0.0, None)),
+    "tracking_max": (POSE, "largest |x_d - x| (m, rad)", (0.0, None)),
+    "tracking_rate_max": (POSE_RATE, "largest |x_d_dot - x_dot| (m/s, rad/s)", (0.0, None)),
+    "saturation_force": ("N", "force beyond which a demand saturates the drives", (0.0, None)),
+    "jump_allowance": (POSE, "a measured pose may move h rate_max plus this per step (m, rad)", (0.0, None)),
+    "estimator_max": (POSE_RATE, "largest |x_dot - finite difference of x| (m/s, rad/s)", (0.0, None)),
 }
 SUPERVISOR_SCALARS = {
-    "stroke_margin": ("m", "allowance kept inside the slider stroke"),
-    "condition_max": ("", "largest condition number kappa"),
-    "saturation_time_max": ("s", "longest run of saturated force demands"),
-    "estimator_time_max": ("s", "longest run of estimator disagreement beyond estimator_max"),
+    "stroke_margin": ("m", "allowance kept inside the slider stroke", (0.0, None)),
+    "condition_max": ("1", "largest condition number kappa", (1.0, None)),
+    "saturation_time_max": ("s", "longest run of saturated force demands", (0.0, None)),
+    "estimator_time_max": ("s", "longest run of estimator disagreement beyond estimator_max", (0.0, None)),
 }
-#: Outputs of the supervisor (pus6.safety.kernels.supervisor_outputs), in that order.
+#: Outputs of the supervisor (pus6.safety.kernels.supervisor_outputs), in that order, -> (unit,
+#: description, (min, max)). Integer-valued, but Real: they are the generated kernel's output vector,
+#: which the native FMU writes and pus6's master reads with one fmi2GetReal (docs/fmu.md).
 SUPERVISOR_OUTPUTS = {
-    "supervisor_state": ("", "0 off, 1 monitoring, 2 braking, 3 holding at rest"),
-    "trip_reason": ("", ("0 none, 1 e-stop, 2 workspace, 3 stroke, 4 rate, 5 force, 6 conditioning, 7 tracking, "
-                         "8 rate tracking, 9 saturation, 10 sensor, 11 encoder jump, 12 estimator")),
-    "trip_time": ("s", "sample time of the trip (0 before one)"),
-    "trip_index": ("", "axis, leg or actuator (1-6) of the trip; 0 for e-stop and conditioning"),
-    "trip_value": ("", "the value that tripped it (m, rad, m/s, rad/s, N or -)"),
+    "supervisor_state": ("1", "0 off, 1 monitoring, 2 braking, 3 holding at rest", (0.0, 3.0)),
+    "trip_reason": ("1", ("0 none, 1 e-stop, 2 workspace, 3 stroke, 4 rate, 5 force, 6 conditioning, 7 tracking, "
+                          "8 rate tracking, 9 saturation, 10 sensor, 11 encoder jump, 12 estimator"),
+                    (0.0, float(N_REASONS - 1))),
+    "trip_time": ("s", "sample time of the trip (0 before one)", (0.0, None)),
+    "trip_index": ("1", "axis, leg or actuator (1-6) of the trip; 0 for e-stop and conditioning", (0.0, 6.0)),
+    "trip_value": (None, "the value that tripped it (m, rad, m/s, rad/s, N or -: no fixed unit)", (None, None)),
+}
+#: Units of the FMU gains ``<prefix>_<gain>`` of pus6's controller kinds, by gain name (the laws in
+#: pus6.control.kernels). None (and any gain not named here, e.g. a registered plug-in kind's) for a
+#: gain with no fixed unit: r1, r2, k2 and k4 scale terms raised to the law's exponents phi1, phi2, k1.
+GAIN_UNITS = {
+    "r1": None, "r2": None, "phi1": "1", "phi2": "1", "k1": "1", "k2": None, "k3": "1/s2", "k4": None,
+    "delta": POSE, "bandwidth": "rad/s", "damping": "1",
+    "kp": "1/s2", "kd": "1/s", "lam": "1/s", "K": POSE_ACCELERATION, "phi": POSE_RATE, "eta": "1/s",
 }
 
 
@@ -105,49 +124,68 @@ class Pus6Controller(Pus6Slave):
         P, I, O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
         fixed, continuous = Fmi2Variability.fixed, Fmi2Variability.continuous
         kinds = ", ".join(f"{CONTROLLER_KINDS.law_id(name)} {name}" for name in CONTROLLER_KINDS)
-        self.declare_integer("controller_kind", 0, f"controller: {kinds}")
-        for kind in CONTROLLER_KINDS.values():
-            for gain, value in kind.fmu_defaults().items():
-                self.declare(f"{kind.prefix}_{gain}", value, P, fixed, "", f"{kind.name} gain {gain} per axis")
-        self.declare("period", 1e-3, P, fixed, "s", "sampling period of the digital design (= communication step)")
+        self.declare_integer("controller_kind", 0, f"controller: {kinds}", (0, len(CONTROLLER_KINDS) - 1))
+        self._declare_gains()
+        self.declare("period", 1e-3, P, fixed, "s", "sampling period of the digital design (= communication step)",
+                     limits=(0.0, None))
         self.declare("force_limit", np.full(6, NO_FORCE_LIMIT), P, fixed, "N",
-                     f"actuator force limits ({NO_FORCE_LIMIT:g} = no limit)")
+                     f"actuator force limits ({NO_FORCE_LIMIT:g} = no limit)", limits=(0.0, None))
         declare_mechanism_parameters(self)
-        self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates")
-        self.declare_integer("feedback", FEEDBACK_STATE, "feedback: 0 state inputs x, x_dot; 1 encoder readings d_meas")
+        self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates",
+                             (0, 1))
+        self.declare_integer("feedback", FEEDBACK_STATE, "feedback: 0 state inputs x, x_dot; 1 encoder readings d_meas",
+                             (FEEDBACK_STATE, FEEDBACK_ENCODERS))
         self.declare_integer("delay_samples", DEFAULT_DELAY_SAMPLES,
-                             f"feedback 1: the reading used is this many steps old (0..{MAX_DELAY_SAMPLES})")
-        self.declare("rate_cutoff", DEFAULT_CUTOFF, P, fixed, "", "feedback 1: corner of the rate filter (Hz)")
-        for name, text in (("x", "measured pose (m, rad)"), ("x_dot", "measured pose rate (m/s, rad/s)"),
-                           ("x_d", "desired pose (m, rad)"), ("x_d_dot", "desired pose rate (m/s, rad/s)"),
-                           ("x_d_ddot", "desired pose acceleration (m/s2, rad/s2)")):
-            self.declare(name, np.zeros(6), I, continuous, "", text)
+                             f"feedback 1: the reading used is this many steps old (0..{MAX_DELAY_SAMPLES})",
+                             (0, MAX_DELAY_SAMPLES))
+        self.declare("rate_cutoff", DEFAULT_CUTOFF, P, fixed, "Hz", "feedback 1: corner of the rate filter (Hz)",
+                     limits=(0.0, None))
+        for name, unit, text in (("x", POSE, "measured pose (m, rad)"),
+                                 ("x_dot", POSE_RATE, "measured pose rate (m/s, rad/s)"),
+                                 ("x_d", POSE, "desired pose (m, rad)"),
+                                 ("x_d_dot", POSE_RATE, "desired pose rate (m/s, rad/s)"),
+                                 ("x_d_ddot", POSE_ACCELERATION, "desired pose acceleration (m/s2, rad/s2)")):
+            self.declare(name, np.zeros(6), I, continuous, unit, text)
         self.declare("d_meas", np.zeros(6), I, continuous, "m", "encoder readings of the slider positions (feedback 1)")
         self.declare("tau", np.zeros(6), O, continuous, "N", "actuator forces, held until the next step")
-        self.declare("dq_hat", np.zeros(6), O, continuous, "", "estimated lumped uncertainty (m/s2, rad/s2)")
-        self.declare("s", np.zeros(6), O, continuous, "", "sliding variable (m, rad)")
+        self.declare("dq_hat", np.zeros(6), O, continuous, POSE_ACCELERATION,
+                     "estimated lumped uncertainty (m/s2, rad/s2)")
+        self.declare("s", np.zeros(6), O, continuous, POSE,
+                     "sliding variable (m, rad; m/s, rad/s for computed-torque and smc)")
         self._declare_supervisor()
-        self.declare("x_meas", np.zeros(6), O, continuous, "", "pose the law used (m, rad)")
-        self.declare("x_dot_meas", np.zeros(6), O, continuous, "", "pose rate the law used (m/s, rad/s)")
+        self.declare("x_meas", np.zeros(6), O, continuous, POSE, "pose the law used (m, rad)")
+        self.declare("x_dot_meas", np.zeros(6), O, continuous, POSE_RATE, "pose rate the law used (m/s, rad/s)")
         self.controller: Controller | None = None
         self.state = np.zeros(0)
         self.estimator: PoseEstimator | None = None
         self.started = False
 
+    def _declare_gains(self) -> None:
+        """The FMU gains of every controller kind, with their units (:data:`GAIN_UNITS`) and the
+        bounds of the kind's rules (an exclusive bound is written as the nearest inclusive one)."""
+        P, fixed = Fmi2Causality.parameter, Fmi2Variability.fixed
+        for kind in CONTROLLER_KINDS.values():
+            bounds = {rule.name: (rule.lower, rule.upper) for rule in kind.rules}
+            for gain, value in kind.fmu_defaults().items():
+                unit = GAIN_UNITS.get(gain)
+                text = f"{kind.name} gain {gain} per axis" + ("" if unit else " (no fixed unit)")
+                self.declare(f"{kind.prefix}_{gain}", value, P, fixed, unit, text,
+                             limits=bounds.get(gain, (None, None)))
+
     def _declare_supervisor(self) -> None:
         """The safety supervisor's switch, limits, e-stop input and outputs (docs/safety.md)."""
         P, fixed = Fmi2Causality.parameter, Fmi2Variability.fixed
-        self.declare_integer("supervisor", 0, "safety supervisor: 0 off, 1 on (docs/safety.md)")
+        self.declare_integer("supervisor", 0, "safety supervisor: 0 off, 1 on (docs/safety.md)", (0, 1))
         defaults = _supervisor_defaults()
-        for name, (unit, text) in {**SUPERVISOR_VECTORS, **SUPERVISOR_SCALARS}.items():
-            self.declare(f"supervisor_{name}", defaults[name], P, fixed, unit, f"supervisor: {text}")
-        self.declare("estop", 0.0, Fmi2Causality.input, Fmi2Variability.discrete, "",
+        for name, (unit, text, limits) in {**SUPERVISOR_VECTORS, **SUPERVISOR_SCALARS}.items():
+            self.declare(f"supervisor_{name}", defaults[name], P, fixed, unit, f"supervisor: {text}", limits=limits)
+        self.declare("estop", 0.0, Fmi2Causality.input, Fmi2Variability.discrete, "1",
                      "e-stop (supervisor 1): pressed when > 0.5; latches the supervisor")
-        for name, (unit, text) in SUPERVISOR_OUTPUTS.items():
-            self.declare(name, 0.0, Fmi2Causality.output, Fmi2Variability.discrete, unit, text)
-        for name, text in (("x_d_used", "pose (m, rad)"), ("x_d_dot_used", "rate (m/s, rad/s)"),
-                           ("x_d_ddot_used", "acceleration (m/s2, rad/s2)")):
-            self.declare(name, np.zeros(6), Fmi2Causality.output, Fmi2Variability.continuous, "",
+        for name, (unit, text, limits) in SUPERVISOR_OUTPUTS.items():
+            self.declare(name, 0.0, Fmi2Causality.output, Fmi2Variability.discrete, unit, text, limits=limits)
+        for name, unit, text in (("x_d_used", POSE, "pose (m, rad)"), ("x_d_dot_used", POSE_RATE, "rate (m/s, rad/s)"),
+                                 ("x_d_ddot_used", POSE_ACCELERATION, "acceleration (m/s2, rad/s2)")):
+            self.declare(name, np.zeros(6), Fmi2Causality.output, Fmi2Variability.continuous, unit,
                          f"reference {text} the law tracked: the input, or the supervisor's stop after a trip")
 
     def _supervised(self, controller: Controller, model: Mechanism) -> Controller:

@@ -14,7 +14,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from common import Pus6Slave, declare_mechanism_parameters, mechanism_parameters_of
+from common import (
+    POSE,
+    POSE_ACCELERATION,
+    POSE_RATE,
+    WRENCH,
+    Pus6Slave,
+    declare_mechanism_parameters,
+    mechanism_parameters_of,
+)
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
@@ -33,23 +41,26 @@ class Pus6Plant(Pus6Slave):
         declare_mechanism_parameters(self)
         for name, text in (("eps_M", "mass matrix"), ("eps_C", "velocity-product term"), ("eps_G", "gravity")):
             self.declare(name, 0.0, P, fixed, "1", f"relative modelling error of the {text} (Eq. 29)")
-        self.declare("x0", MechanismParameters.paper().home_pose, P, fixed, "", "initial pose (m, rad)")
-        self.declare("x_dot0", np.zeros(6), P, fixed, "", "initial pose rate (m/s, rad/s)")
-        self.declare("max_step", MAX_RK4_STEP, P, fixed, "s", "largest RK4 step inside a communication step")
-        self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates")
+        self.declare("x0", MechanismParameters.paper().home_pose, P, fixed, POSE, "initial pose (m, rad)")
+        self.declare("x_dot0", np.zeros(6), P, fixed, POSE_RATE, "initial pose rate (m/s, rad/s)")
+        self.declare("max_step", MAX_RK4_STEP, P, fixed, "s", "largest RK4 step inside a communication step",
+                     limits=(0.0, None))
+        self.declare_integer("euler_rates", 0, "Euler-rate map: 0 exact omega = E rates, 1 paper omega = rates",
+                             (0, 1))
         self.declare("tau", np.zeros(6), I, continuous, "N", "actuator forces along the rails")
-        self.declare("wrench", np.zeros(6), I, continuous, "", "external force (N) and moment (N m) at P")
-        self.declare("x", np.zeros(6), O, continuous, "", "pose (m, rad)")
-        self.declare("x_dot", np.zeros(6), O, continuous, "", "pose rate (m/s, rad/s)")
+        self.declare("wrench", np.zeros(6), I, continuous, WRENCH, "external force (N) and moment (N m) at P")
+        self.declare("x", np.zeros(6), O, continuous, POSE, "pose (m, rad)")
+        self.declare("x_dot", np.zeros(6), O, continuous, POSE_RATE, "pose rate (m/s, rad/s)")
         self.declare(
-            "dq", np.zeros(6), O, continuous, "",
+            "dq", np.zeros(6), O, continuous, POSE_ACCELERATION,
             "true lumped uncertainty, Eq. 31 (m/s2, rad/s2), at the current state and inputs",
             compute=self.lumped_uncertainty, depends_on=("tau", "wrench"),
         )
         self.declare("d", np.zeros(6), O, continuous, "m", "slider positions")
         self.declare("d_dot", np.zeros(6), O, continuous, "m/s", "slider rates", compute=self.slider_rates)
         self.declare(
-            "jacobian_condition", 0.0, O, continuous, "1", "condition number of J_inv", compute=self.condition_number
+            "jacobian_condition", 0.0, O, continuous, "1", "condition number of J_inv", compute=self.condition_number,
+            limits=(0.0, None),
         )
         self.plant: Mechanism | None = None
         self.model: Mechanism | None = None

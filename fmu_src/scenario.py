@@ -12,7 +12,7 @@ step_end``). Everything is evaluated by ``pus6.inputs.trajectories`` and ``pus6.
 from __future__ import annotations
 
 import numpy as np
-from common import Pus6Slave
+from common import POSE, POSE_ACCELERATION, POSE_RATE, WRENCH, Pus6Slave
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6.inputs.disturbances import SinusoidDisturbance, StepDisturbance, SumDisturbance
@@ -31,25 +31,26 @@ class Pus6Scenario(Pus6Slave):
         self.description = "Reference trajectory and disturbance of a pus6 scenario, FMI 2.0 CS"
         P, O = Fmi2Causality.parameter, Fmi2Causality.output
         fixed, continuous = Fmi2Variability.fixed, Fmi2Variability.continuous
-        self.declare_integer("case", 1, "1 paper case 1, 2 paper case 2, 0 the custom settings below")
+        self.declare_integer("case", 1, "1 paper case 1, 2 paper case 2, 0 the custom settings below", (0, max(CASES)))
         home = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
-        for name, value, text in (
-            ("offset", home, "custom trajectory: offset (m, rad)"),
-            ("rate", np.zeros(6), "custom trajectory: rate (m/s, rad/s)"),
-            ("amplitude", np.zeros(6), "custom trajectory: sinusoid amplitude (m, rad)"),
-            ("phase", np.zeros(6), "custom trajectory: sinusoid phase (rad)"),
-            ("wrench_amplitude", np.zeros(6), "custom disturbance: sinusoid amplitude (N, N m)"),
-            ("step_value", np.zeros(6), "custom disturbance: step value (N, N m)"),
+        for name, value, unit, text in (
+            ("offset", home, POSE, "custom trajectory: offset (m, rad)"),
+            ("rate", np.zeros(6), POSE_RATE, "custom trajectory: rate (m/s, rad/s)"),
+            ("amplitude", np.zeros(6), POSE, "custom trajectory: sinusoid amplitude (m, rad)"),
+            ("phase", np.zeros(6), "rad", "custom trajectory: sinusoid phase (rad)"),
+            ("wrench_amplitude", np.zeros(6), WRENCH, "custom disturbance: sinusoid amplitude (N, N m)"),
+            ("step_value", np.zeros(6), WRENCH, "custom disturbance: step value (N, N m)"),
         ):
-            self.declare(name, value, P, fixed, "", text)
+            self.declare(name, value, P, fixed, unit, text)
         self.declare("omega", 1.0, P, fixed, "rad/s", "custom trajectory: sinusoid angular frequency")
         self.declare("wrench_omega", 0.5, P, fixed, "rad/s", "custom disturbance: sinusoid angular frequency")
         self.declare("step_start", 5.0, P, fixed, "s", "custom disturbance: step start")
         self.declare("step_end", 6.0, P, fixed, "s", "custom disturbance: step end")
-        for name, text in (("x_d", "desired pose (m, rad)"), ("x_d_dot", "desired pose rate (m/s, rad/s)"),
-                           ("x_d_ddot", "desired pose acceleration (m/s2, rad/s2)"),
-                           ("wrench", "disturbance force (N) and moment (N m) at P, world frame")):
-            self.declare(name, np.zeros(6), O, continuous, "", text)
+        for name, unit, text in (("x_d", POSE, "desired pose (m, rad)"),
+                                 ("x_d_dot", POSE_RATE, "desired pose rate (m/s, rad/s)"),
+                                 ("x_d_ddot", POSE_ACCELERATION, "desired pose acceleration (m/s2, rad/s2)"),
+                                 ("wrench", WRENCH, "disturbance force (N) and moment (N m) at P, world frame")):
+            self.declare(name, np.zeros(6), O, continuous, unit, text)
         self.trajectory = None
         self.disturbance = None
 

@@ -63,12 +63,17 @@ def test_native_description_builds_and_passes_the_checkers(slave, tmp_path):
         native = ElementTree.fromstring(archive.read("modelDescription.xml"))
         config = archive.read("sources/config.h").decode()
     python = python_description(cls)
-    assert [(v.attrib, v[0].attrib) for v in native.find("ModelVariables")] == \
-        [(v.attrib, v[0].attrib) for v in python.find("ModelVariables")]
+    python_variables = list(python.find("ModelVariables"))
+    # Model Exchange (the plant): `derivative` attributes and the accelerations after the Python FMU's variables.
+    same = [(v.attrib, {k: x for k, x in v[0].attrib.items() if k != "derivative"})
+            for v in list(native.find("ModelVariables"))[: len(python_variables)]]
+    assert same == [(v.attrib, v[0].attrib) for v in python_variables]
+    added = [v.get("name") for v in list(native.find("ModelVariables"))[len(python_variables):]]
+    assert added == ([f"x_ddot[{i}]" for i in range(1, 7)] if native.find("ModelExchange") is not None else [])
     assert _feedthrough(native) == _feedthrough(python)
     assert native.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == \
         python.find("CoSimulation").get("canHandleVariableCommunicationStepSize")
-    assert int(re.search(r"#define N_VARIABLES (\d+)", config).group(1)) == len(python.find("ModelVariables"))
+    assert int(re.search(r"#define N_VARIABLES (\d+)", config).group(1)) == len(python_variables) + len(added)
     checker = FMI_HOSTS / "fmuCheck.linux64"
     if not checker.is_file():
         pytest.skip(f"{checker} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")

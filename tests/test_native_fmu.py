@@ -74,7 +74,11 @@ def test_same_variables_as_the_python_fmu(native_fmu_dir, python_fmu_dir, name):
         return [(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, v.description)
                 for v in description.modelVariables]
 
-    assert table(native) == table(python)
+    # The native plant adds the derivative of x_dot for Model Exchange (tests/test_native_model_exchange.py) after
+    # the variables of the Python FMU, which it keeps with their value references.
+    extra = [f"x_ddot[{i}]" for i in range(1, 7)] if name == "plant" else []
+    assert table(native)[: len(python.modelVariables)] == table(python)
+    assert [v.name for v in native.modelVariables[len(python.modelVariables):]] == extra
     assert native.coSimulation.needsExecutionTool is False
     assert native.coSimulation.canGetAndSetFMUstate and native.coSimulation.canSerializeFMUstate
     assert native.coSimulation.canHandleVariableCommunicationStepSize is (name != "controller")

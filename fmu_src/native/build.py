@@ -10,8 +10,9 @@ contract between the layer and a model.
 
 The archive holds ``modelDescription.xml``, ``binaries/linux64/<id>.so`` (its dynamic
 dependencies are checked to be only libc and libm), ``binaries/win64/<id>.dll`` when the
-MinGW-w64 cross compiler is installed, and ``sources/`` with every C file, the headers and a
-``CMakeLists.txt``.
+MinGW-w64 cross compiler is installed, ``sources/`` with every C file, the headers and a
+``CMakeLists.txt``, and ``documentation/`` (``fmu_src/documentation.py``: index.html and the
+reference result).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from fmu_src.documentation import add_documentation
 from pus6 import __version__ as pus6_version
 from pus6 import codegen
 from pus6.model.dynamics import MAX_SUBSTEPS
@@ -66,6 +68,20 @@ NATIVE_CAPABILITIES = {
     "canSerializeFMUstate": "true",
     "providesDirectionalDerivative": "false",
     "canNotUseMemoryManagementFunctions": "true",
+}
+#: Model Exchange of a native FMU (modelIdentifier -> what it offers besides co-simulation): the continuous
+#: states in the order of ``fmi2GetContinuousStates`` (``x`` then ``x_dot``: der(x) = x_dot), the local variable
+#: the native FMU adds for the derivative of the second (``x_ddot``: its unit, description), and the number
+#: of event indicators of the model's ``model_event_indicators`` (``config.h`` ``PUS6_N_EVENT_INDICATORS``).
+MODEL_EXCHANGE = {
+    "Pus6Plant": {
+        "states": ("x", "x_dot"),
+        "acceleration": "x_ddot",
+        "units": ("m/s2",) * 3 + ("rad/s2",) * 3,
+        "description": "pose acceleration, the derivative of x_dot (Model Exchange)",
+        "knowns": ("x", "x_dot", "tau", "wrench"),
+        "event_indicators": 26,
+    },
 }
 #: Format of the FMU states the layer writes (fmi2GetFMUstate, fmi2SerializeFMUstate): the version in
 #: every state's header (``PUS6_STATE_VERSION`` of ``config.h``); a state of another version is refused.
@@ -148,7 +164,48 @@ def native_description(python_xml: Element, source_files: list[str], guid: str) 
     files = SubElement(cosim, "SourceFiles")
     for name in source_files:
         SubElement(files, "File", {"name": name})
+    spec = MODEL_EXCHANGE.get(cosim.get("modelIdentifier"))
+    if spec is not None:
+        _add_model_exchange(root, spec, source_files)
     return root
+
+
+def _add_model_exchange(root: Element, spec: dict, source_files: list[str]) -> None:
+    """The ``<ModelExchange>`` interface of :data:`MODEL_EXCHANGE`'s ``spec`` in ``root``, in place: the element
+    (before ``<CoSimulation>``, as the schema orders them), the acceleration variables, the ``derivative``
+    attributes, ``numberOfEventIndicators`` and ``<ModelStructure><Derivatives>`` (FMI 2.0 section 3.3)."""
+    cosim = root.find("CoSimulation")
+    attributes = {"modelIdentifier": cosim.get("modelIdentifier"), **NATIVE_CAPABILITIES,
+                  "providesDirectionalDerivative": "true"}
+    exchange = Element("ModelExchange", attributes)
+    files = SubElement(exchange, "SourceFiles")
+    for name in source_files:
+        SubElement(files, "File", {"name": name})
+    root.insert(list(root).index(cosim), exchange)
+    root.set("numberOfEventIndicators", str(spec["event_indicators"]))
+    variables = root.find("ModelVariables")
+    index = {v.get("name"): k + 1 for k, v in enumerate(variables)}  # 1-based, as ModelStructure counts
+    position, rate = spec["states"]
+    for k, unit in enumerate(spec["units"], start=1):
+        index[f"{spec['acceleration']}[{k}]"] = len(variables) + 1
+        variable = SubElement(variables, "ScalarVariable", {
+            "name": f"{spec['acceleration']}[{k}]", "valueReference": str(len(variables)),
+            "description": spec["description"], "causality": "local", "variability": "continuous"})
+        SubElement(variable, "Real", {"unit": unit, "derivative": str(index[f"{rate}[{k}]"])})
+        list(variables)[index[f"{rate}[{k}]"] - 1].find("Real").set("derivative", str(index[f"{position}[{k}]"]))
+    knowns = " ".join(str(index[f"{name}[{k}]"]) for name in spec["knowns"] for k in range(1, 7))
+    structure = root.find("ModelStructure")
+    derivatives = Element("Derivatives")
+    for k in range(1, 7):
+        SubElement(derivatives, "Unknown", {"index": str(index[f"{rate}[{k}]"]),
+                                            "dependencies": str(index[f"{rate}[{k}]"])})
+    for k in range(1, 7):
+        SubElement(derivatives, "Unknown", {"index": str(index[f"{spec['acceleration']}[{k}]"]),
+                                            "dependencies": knowns})
+    structure.insert(1 if structure.find("Outputs") is not None else 0, derivatives)
+    initial = structure.find("InitialUnknowns")
+    for k in range(1, 7):
+        SubElement(initial, "Unknown", {"index": str(index[f"{spec['acceleration']}[{k}]"]), "dependencies": ""})
 
 
 def _c_identifier(name: str) -> str:
@@ -166,6 +223,7 @@ def config_header(description: Element, model_header: str) -> str:
     """
     identifier = description.find("CoSimulation").get("modelIdentifier")
     variables = list(description.find("ModelVariables"))
+    exchange = MODEL_EXCHANGE.get(identifier) if description.find("ModelExchange") is not None else None
     rows, bases = [], {}
     for index, variable in enumerate(variables):
         name, vr = variable.get("name"), int(variable.get("valueReference"))
@@ -192,6 +250,12 @@ def config_header(description: Element, model_header: str) -> str:
         f"#define N_VARIABLES {len(variables)}",
         f"#define PUS6_STATE_VERSION {STATE_FORMAT_VERSION}  /* fmu_src/native/build.py STATE_FORMAT_VERSION */",
         f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* pus6.model.dynamics.MAX_SUBSTEPS */", "",
+    ]
+    if exchange is not None:
+        lines += ["/* Model Exchange (fmu_src/native/build.py MODEL_EXCHANGE). */", "#define PUS6_MODEL_EXCHANGE 1",
+                  f"#define PUS6_N_STATES {6 * len(exchange['states'])}",
+                  f"#define PUS6_N_EVENT_INDICATORS {exchange['event_indicators']}", ""]
+    lines += [
         "/* Value reference of each scalar / of the first element of each array (row-major), and sizes. */",
     ]
     for base, (first, count) in bases.items():
@@ -360,6 +424,7 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
             archive.writestr("modelDescription.xml", xml)
             for path in sorted(p for p in root.rglob("*") if p.is_file()):
                 archive.write(path, path.relative_to(root).as_posix())
+    add_documentation(fmu)
     if validate:
         from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
 

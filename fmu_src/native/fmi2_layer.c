@@ -42,7 +42,8 @@ typedef char identifier_fits[sizeof(MODEL_IDENTIFIER_STRING) < sizeof(((StateHea
 typedef char guid_fits[sizeof(MODEL_GUID) < sizeof(((StateHeader *)0)->guid) ? 1 : -1];
 
 static const char *const PHASE_NAMES[] = {"instantiated", "initialisation mode", "step complete",
-                                          "step failed", "terminated", "error"};
+                                          "step failed", "terminated", "error", "event mode",
+                                          "continuous-time mode"};
 
 const VariableInfo *variable_info(fmi2ValueReference vr) { return &VARIABLES[vr]; }
 
@@ -121,11 +122,13 @@ static int allowed(ModelInstance *m, const char *function, unsigned mask) {
 }
 
 #define S(p) (1u << (p))
+/* The two states of Model Exchange after initialisation (never entered by a co-simulation instance). */
+#define ME_STATES (S(PHASE_EVENT_MODE) | S(PHASE_CONTINUOUS_TIME))
 #define ANY_STATE (S(PHASE_INSTANTIATED) | S(PHASE_INITIALIZATION) | S(PHASE_STEP_COMPLETE) | \
-                   S(PHASE_STEP_FAILED) | S(PHASE_TERMINATED) | S(PHASE_ERROR))
+                   S(PHASE_STEP_FAILED) | S(PHASE_TERMINATED) | S(PHASE_ERROR) | ME_STATES)
 #define GET_STATES (S(PHASE_INITIALIZATION) | S(PHASE_STEP_COMPLETE) | S(PHASE_STEP_FAILED) | \
-                    S(PHASE_TERMINATED) | S(PHASE_ERROR))
-#define SET_STATES (S(PHASE_INSTANTIATED) | S(PHASE_INITIALIZATION) | S(PHASE_STEP_COMPLETE))
+                    S(PHASE_TERMINATED) | S(PHASE_ERROR) | ME_STATES)
+#define SET_STATES (S(PHASE_INSTANTIATED) | S(PHASE_INITIALIZATION) | S(PHASE_STEP_COMPLETE) | ME_STATES)
 
 /* ------------------------------------------------------------------------- instance set-up */
 
@@ -164,16 +167,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     strcpy(m->instance_name, instanceName ? instanceName : "");
     if (instanceName == NULL || instanceName[0] == '\0') {
         log_message(m, fmi2Error, "logStatusError", "fmi2Instantiate: the instance name must not be empty");
+#ifdef PUS6_MODEL_EXCHANGE
+    } else if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        log_message(m, fmi2Error, "logStatusError",
+                    "fmi2Instantiate: fmuType = %d is neither fmi2ModelExchange nor fmi2CoSimulation", (int)fmuType);
+#else
     } else if (fmuType != fmi2CoSimulation) {
         log_message(m, fmi2Error, "logStatusError",
                     "fmi2Instantiate: %s supports co-simulation only (fmuType = %d, expected fmi2CoSimulation)",
                     MODEL_IDENTIFIER_STRING, (int)fmuType);
+#endif
     } else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
         log_message(m, fmi2Error, "logStatusError",
                     "fmi2Instantiate: GUID %s does not match this binary's %s (a modelDescription.xml from another "
                     "build?)", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
     } else {
         apply_start_values(m);
+        m->model_exchange = fmuType == fmi2ModelExchange;
         return m;
     }
     free(m->instance_name);
@@ -257,14 +267,14 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         return fmi2Error;
     }
     m->data.initialised = 1;
-    m->phase = PHASE_STEP_COMPLETE;
+    m->phase = m->model_exchange ? PHASE_EVENT_MODE : PHASE_STEP_COMPLETE;
     return status;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     ModelInstance *m = (ModelInstance *)c;
     if (m == NULL) return fmi2Error;
-    if (!allowed(m, "fmi2Terminate", S(PHASE_STEP_COMPLETE) | S(PHASE_STEP_FAILED))) return fmi2Error;
+    if (!allowed(m, "fmi2Terminate", S(PHASE_STEP_COMPLETE) | S(PHASE_STEP_FAILED) | ME_STATES)) return fmi2Error;
     m->phase = PHASE_TERMINATED;
     return fmi2OK;
 }
@@ -562,9 +572,10 @@ static StoredState *target_state(ModelInstance *m, const char *function, fmi2FMU
     return stored;
 }
 
-/* After restoring data: the state it describes (stepComplete if initialised, else instantiated). */
+/* After restoring data: the state it describes (stepComplete, or event mode for Model Exchange, if
+ * initialised, else instantiated). */
 static void restored(ModelInstance *m) {
-    m->phase = m->data.initialised ? PHASE_STEP_COMPLETE : PHASE_INSTANTIATED;
+    m->phase = !m->data.initialised ? PHASE_INSTANTIATED : m->model_exchange ? PHASE_EVENT_MODE : PHASE_STEP_COMPLETE;
     m->outputs_valid = 0;
 }
 
@@ -653,10 +664,20 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
     ModelInstance *m = (ModelInstance *)c;
-    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
     if (m == NULL) return fmi2Error;
+#ifdef PUS6_MODEL_EXCHANGE
+    if (m->model_exchange) {
+        if (!allowed(m, "fmi2GetDirectionalDerivative", S(PHASE_INITIALIZATION) | ME_STATES)) return fmi2Error;
+        if ((nUnknown > 0 && (vUnknown_ref == NULL || dvUnknown == NULL)) ||
+            (nKnown > 0 && (vKnown_ref == NULL || dvKnown == NULL)))
+            return fail(m, "fmi2GetDirectionalDerivative: a reference or value array is NULL (nUnknown = %lu, "
+                        "nKnown = %lu)", (unsigned long)nUnknown, (unsigned long)nKnown);
+        return model_directional_derivative(m, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown);
+    }
+#endif
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
     log_message(m, fmi2Error, "logStatusError", "fmi2GetDirectionalDerivative: %s provides no directional "
-                "derivatives (providesDirectionalDerivative=\"false\")", MODEL_IDENTIFIER_STRING);
+                "derivatives in co-simulation (providesDirectionalDerivative=\"false\")", MODEL_IDENTIFIER_STRING);
     return fmi2Error;
 }
 
@@ -781,3 +802,139 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     if (!allowed(m, "fmi2GetStringStatus", STATUS_STATES)) return fmi2Error;
     return fmi2Discard;
 }
+
+#ifdef PUS6_MODEL_EXCHANGE
+/* ------------------------------------------------------------------------- Model Exchange */
+/* FMI 2.0 section 3.2: the host's solver integrates the continuous states; the model gives their
+ * derivatives and event indicators, and stops the run where a state leaves the valid region. */
+
+/* An fmi2Error from a model hook puts the instance in the error state. */
+static fmi2Status settle(ModelInstance *m, fmi2Status status) {
+    if (status > fmi2Warning) m->phase = PHASE_ERROR;
+    return status;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2EnterEventMode", ME_STATES)) return fmi2Error;
+    m->phase = PHASE_EVENT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
+    ModelInstance *m = (ModelInstance *)c;
+    fmi2Status status;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2NewDiscreteStates", S(PHASE_EVENT_MODE))) return fmi2Error;
+    if (eventInfo == NULL) return fail(m, "fmi2NewDiscreteStates: eventInfo is NULL");
+    status = model_check_continuous_state(m);  /* no discrete states: an event is a boundary of the valid region */
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = status > fmi2Warning ? fmi2True : fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->nextEventTimeDefined = fmi2False;
+    eventInfo->nextEventTime = 0.0;
+    return settle(m, status);
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2EnterContinuousTimeMode", S(PHASE_EVENT_MODE))) return fmi2Error;
+    m->phase = PHASE_CONTINUOUS_TIME;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    ModelInstance *m = (ModelInstance *)c;
+    fmi2Status status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2CompletedIntegratorStep", S(PHASE_CONTINUOUS_TIME))) return fmi2Error;
+    if (enterEventMode == NULL || terminateSimulation == NULL)
+        return fail(m, "fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is NULL");
+    status = model_check_continuous_state(m);  /* a host without event indicators stops after the step */
+    *enterEventMode = fmi2False;
+    *terminateSimulation = status > fmi2Warning ? fmi2True : fmi2False;
+    return settle(m, status);
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2SetTime", ME_STATES)) return fmi2Error;
+    if (!isfinite(time)) return fail(m, "fmi2SetTime: time = %g (must be finite)", time);
+    m->data.time = time;
+    return fmi2OK;
+}
+
+/* n must be the number of continuous states. */
+static int state_count_ok(ModelInstance *m, const char *function, const void *values, size_t n) {
+    if (n != PUS6_N_STATES) {
+        fail(m, "%s: %lu values for the %d continuous states of %s", function, (unsigned long)n, PUS6_N_STATES,
+             MODEL_IDENTIFIER_STRING);
+        return 0;
+    }
+    if (values == NULL) {
+        fail(m, "%s: the value array is NULL", function);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    size_t i;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2SetContinuousStates", S(PHASE_CONTINUOUS_TIME))) return fmi2Error;
+    if (!state_count_ok(m, "fmi2SetContinuousStates", x, nx)) return fmi2Error;
+    for (i = 0; i < nx; i++)
+        if (!isfinite(x[i]))
+            return fail(m, "fmi2SetContinuousStates: state %lu = %g rejected (values must be finite)",
+                        (unsigned long)i + 1, x[i]);
+    model_set_states(m, x);
+    m->outputs_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2GetContinuousStates", ME_STATES | S(PHASE_TERMINATED) | S(PHASE_ERROR))) return fmi2Error;
+    if (!state_count_ok(m, "fmi2GetContinuousStates", x, nx)) return fmi2Error;
+    model_get_states(m, x);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    size_t i;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2GetNominalsOfContinuousStates", S(PHASE_INSTANTIATED) | ME_STATES | S(PHASE_TERMINATED) |
+                 S(PHASE_ERROR))) return fmi2Error;
+    if (!state_count_ok(m, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)) return fmi2Error;
+    for (i = 0; i < nx; i++) x_nominal[i] = 1.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2GetDerivatives", ME_STATES | S(PHASE_TERMINATED) | S(PHASE_ERROR))) return fmi2Error;
+    if (!state_count_ok(m, "fmi2GetDerivatives", derivatives, nx)) return fmi2Error;
+    return settle(m, model_derivatives(m, derivatives));
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    ModelInstance *m = (ModelInstance *)c;
+    if (m == NULL) return fmi2Error;
+    if (!allowed(m, "fmi2GetEventIndicators", ME_STATES | S(PHASE_TERMINATED) | S(PHASE_ERROR))) return fmi2Error;
+    if (ni != PUS6_N_EVENT_INDICATORS)
+        return fail(m, "fmi2GetEventIndicators: %lu values for the %d event indicators of %s", (unsigned long)ni,
+                    PUS6_N_EVENT_INDICATORS, MODEL_IDENTIFIER_STRING);
+    if (eventIndicators == NULL) return fail(m, "fmi2GetEventIndicators: the value array is NULL");
+    return settle(m, model_event_indicators(m, eventIndicators));
+}
+#endif

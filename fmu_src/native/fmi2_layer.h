@@ -51,10 +51,11 @@ typedef struct {
     double start;            /* start value (an Integer's start is exact in a double) */
 } VariableInfo;
 
-/* FMI 2.0 co-simulation states (FMI 2.0.x, section 4.2.4). */
+/* FMI 2.0 co-simulation states (FMI 2.0.x, section 4.2.4), then the two of Model Exchange after
+ * initialisation (section 3.2.3), with PHASE_TERMINATED and PHASE_ERROR shared. */
 typedef enum {
     PHASE_INSTANTIATED, PHASE_INITIALIZATION, PHASE_STEP_COMPLETE, PHASE_STEP_FAILED,
-    PHASE_TERMINATED, PHASE_ERROR
+    PHASE_TERMINATED, PHASE_ERROR, PHASE_EVENT_MODE, PHASE_CONTINUOUS_TIME
 } Phase;
 
 /* Everything an FMU state holds: plain data, copied with memcpy by fmi2Get/SetFMUstate and
@@ -84,6 +85,7 @@ typedef struct ModelInstance {
     ModelData data;
     unsigned outputs_valid;  /* groups of computed outputs that are up to date (0: none) */
     Phase phase;
+    int model_exchange;      /* instantiated as fmi2ModelExchange (only where config.h defines PUS6_MODEL_EXCHANGE) */
     int logging_on;          /* fmi2SetDebugLogging / loggingOn: OK-level messages are sent */
     char *instance_name;
     fmi2CallbackFunctions callbacks;
@@ -124,6 +126,31 @@ void model_update_output_groups(ModelInstance *m, unsigned groups);
  * doubles through which a NaN would reach the host silently; every state the FMU itself makes must
  * pass (a state that is not initialised needs no check: initialisation starts from zeros). */
 int model_check_state(const ModelData *data, char *why, size_t size);
+
+#ifdef PUS6_MODEL_EXCHANGE
+/* ---- hooks of a model that offers Model Exchange -------------------------------------------------
+ * config.h (from the <ModelExchange> element of modelDescription.xml) defines PUS6_MODEL_EXCHANGE,
+ * PUS6_N_STATES (continuous states) and PUS6_N_EVENT_INDICATORS. */
+
+/* The continuous states (PUS6_N_STATES values, in the order of the model description's <Derivatives>). */
+void model_get_states(ModelInstance *m, double *states);
+/* Set the continuous states (finite: the layer checks); the model updates what depends on them. */
+void model_set_states(ModelInstance *m, const double *states);
+/* The derivatives of the states at the current time, states and inputs; fmi2Error (with a message) if
+ * they cannot be computed (a pose out of reach or singular). */
+fmi2Status model_derivatives(ModelInstance *m, double *derivatives);
+/* The PUS6_N_EVENT_INDICATORS event indicators, positive while the state is valid; a zero crossing
+ * makes the host's solver locate the boundary and call fmi2EnterEventMode. */
+fmi2Status model_event_indicators(ModelInstance *m, double *indicators);
+/* At an event or after an integrator step: fmi2OK to go on, fmi2Error with a message to stop (the state has
+ * left the valid region: the host stops at the boundary instead of integrating through it). */
+fmi2Status model_check_continuous_state(ModelInstance *m);
+/* fmi2GetDirectionalDerivative: dv_unknown = (d unknown / d known) dv_known for the model's unknowns and
+ * knowns; fmi2Error with a message for a reference that is not one of them. */
+fmi2Status model_directional_derivative(ModelInstance *m, const fmi2ValueReference unknown[], size_t n_unknown,
+                                        const fmi2ValueReference known[], size_t n_known, const double dv_known[],
+                                        double dv_unknown[]);
+#endif
 
 /* ---- services of the layer for models -------------------------------------------------------- */
 

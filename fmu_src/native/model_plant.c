@@ -165,12 +165,140 @@ void model_update_output_groups(ModelInstance *m, unsigned groups) {
     if (groups & PLANT_DQ) {
         const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
         double *out[] = {R(dq), m->data.state.x_ddot};  /* the acceleration: the next step's first stage */
+        int i;
         if (exact) PUS6_CALL(plant_dq_exact, in, out);
         else PUS6_CALL(plant_dq_paper, in, out);
+        for (i = 0; i < 6; i++) m->data.real[VR_x_ddot + i] = m->data.state.x_ddot[i];
     }
     if (groups & PLANT_CONDITION) {
         const double *in[] = {R(x), R(rail_points)};
         double *out[] = {R(jacobian_condition)};
         PUS6_CALL(plant_condition, in, out);
     }
+}
+
+/* ---------------------------------------------------------------------- Model Exchange */
+/* The continuous states are (x, x_dot); their derivatives (x_dot, x_ddot), x_ddot from the generated
+ * forward dynamics (plant_dq_<map>, the CS step's first stage). */
+
+void model_get_states(ModelInstance *m, double *states) {
+    int i;
+    for (i = 0; i < 6; i++) {
+        states[i] = m->data.real[VR_x + i];
+        states[6 + i] = m->data.real[VR_x_dot + i];
+    }
+}
+
+void model_set_states(ModelInstance *m, const double *states) {
+    PoseMeasures o;
+    int i;
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_x + i] = states[i];
+        m->data.real[VR_x_dot + i] = states[6 + i];
+    }
+    /* d, stored by every CS step, follows the state here (NaN where a leg cannot reach) */
+    if (pus6_evaluate_pose(m, R(x), &o) == 0)
+        for (i = 0; i < 6; i++) m->data.real[VR_d + i] = o.d[i];
+}
+
+fmi2Status model_derivatives(ModelInstance *m, double *derivatives) {
+    int i, finite = 1;
+    if (!(m->outputs_valid & PLANT_DQ)) {
+        model_update_output_groups(m, PLANT_DQ);
+        m->outputs_valid |= PLANT_DQ;
+    }
+    for (i = 0; i < 6; i++) {
+        derivatives[i] = m->data.real[VR_x_dot + i];
+        derivatives[6 + i] = m->data.state.x_ddot[i];
+        finite &= isfinite(derivatives[6 + i]);
+    }
+    if (!finite) {
+        char pose[200];
+        pus6_format_pose(R(x), pose, sizeof pose);
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant at t = %.9g s: the dynamics is not finite at pose %s "
+                    "(unreachable or singular; %s Euler-rate map)", m->data.time, pose, map_name(m->data.state.exact));
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+/* A boundary at `limit` of an indicator `value - limit` (or `limit - value`): 1 (never crossed) where the limit is
+ * unbounded (|limit| >= PUS6_UNBOUNDED_STROKE), -1 (outside) where the value is not a number. */
+static double indicator(double margin, int bounded) {
+    if (!bounded) return 1.0;
+    return isfinite(margin) ? margin : -1.0;
+}
+
+/* model_event_indicators writes 26 indicators: build.py's MODEL_EXCHANGE must say so (else this does not compile). */
+typedef char event_indicators_counted[PUS6_N_EVENT_INDICATORS == 26 ? 1 : -1];
+
+fmi2Status model_event_indicators(ModelInstance *m, double *z) {
+    PoseMeasures o;
+    double kappa = NAN, lo = *R(stroke_min), hi = *R(stroke_max);
+    const double *in[] = {R(x), R(rail_points)};
+    double *out[] = {&kappa};
+    int i;
+    if (pus6_evaluate_pose(m, R(x), &o) != 0 || PUS6_CALL(pose_condition, in, out) != 0) {
+        log_message(m, fmi2Error, "logStatusError", "internal error: generated pose_measures or pose_condition failed");
+        return fmi2Error;
+    }
+    /* The checks of check_pose as margins, positive inside the valid region (docs/fmu.md, "Model Exchange"). */
+    for (i = 0; i < 6; i++) {
+        z[i] = indicator(o.radicand[i], 1);                                                   /* reach of leg i */
+        z[6 + i] = indicator(fabs(o.transmission[i]) - PUS6_TRANSMISSION_TOLERANCE, 1);      /* leg singularity */
+        z[14 + i] = indicator(o.d[i] - lo, fabs(lo) < PUS6_UNBOUNDED_STROKE);                /* lower end of stroke */
+        z[20 + i] = indicator(hi - o.d[i], fabs(hi) < PUS6_UNBOUNDED_STROKE);                /* upper end of stroke */
+    }
+    z[12] = indicator(fabs(cos(R(x)[4])) - PUS6_EULER_TOLERANCE, m->data.state.exact);       /* Euler-rate map */
+    z[13] = indicator(PUS6_CONDITION_LIMIT - kappa, 1);                                       /* conditioning */
+    return fmi2OK;
+}
+
+fmi2Status model_check_continuous_state(ModelInstance *m) {
+    char why[512];
+    if (check_pose(m, R(x), R(x_dot), m->data.state.exact, 1, why, sizeof why) == 0) return fmi2OK;
+    log_message(m, fmi2Error, "logStatusError", "Pus6Plant stopped at t = %.9g s: %s", m->data.time, why);
+    return fmi2Error;
+}
+
+/* Position of a known (x, x_dot, tau, wrench) in the seed of plant_jvp_<map>, or -1. */
+static int known_column(fmi2ValueReference vr) {
+    if (vr >= VR_x && vr < VR_x + 6) return (int)(vr - VR_x);
+    if (vr >= VR_x_dot && vr < VR_x_dot + 6) return 6 + (int)(vr - VR_x_dot);
+    if (vr >= VR_tau && vr < VR_tau + 6) return 12 + (int)(vr - VR_tau);
+    if (vr >= VR_wrench && vr < VR_wrench + 6) return 18 + (int)(vr - VR_wrench);
+    return -1;
+}
+
+fmi2Status model_directional_derivative(ModelInstance *m, const fmi2ValueReference unknown[], size_t n_unknown,
+                                        const fmi2ValueReference known[], size_t n_known, const double dv_known[],
+                                        double dv_unknown[]) {
+    double seed[24] = {0}, derivative[6], eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
+    const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps, seed};
+    double *out[] = {derivative};
+    size_t i, k;
+    for (k = 0; k < n_known; k++) {
+        int column = known_column(known[k]);
+        if (column < 0) {
+            log_message(m, fmi2Error, "logStatusError", "fmi2GetDirectionalDerivative: value reference %u is not a "
+                        "state or an input of Pus6Plant (knowns: x, x_dot, tau, wrench)", (unsigned)known[k]);
+            return fmi2Error;
+        }
+        seed[column] += dv_known[k];
+    }
+    for (i = 0; i < n_unknown; i++) {
+        if (!(unknown[i] >= VR_x_dot && unknown[i] < VR_x_dot + 6) && !(unknown[i] >= VR_x_ddot && unknown[i] < VR_x_ddot + 6)) {
+            log_message(m, fmi2Error, "logStatusError", "fmi2GetDirectionalDerivative: value reference %u is not a "
+                        "state derivative of Pus6Plant (unknowns: x_dot, x_ddot)", (unsigned)unknown[i]);
+            return fmi2Error;
+        }
+    }
+    if (m->data.state.exact ? PUS6_CALL(plant_jvp_exact, in, out) : PUS6_CALL(plant_jvp_paper, in, out)) {
+        log_message(m, fmi2Error, "logStatusError", "internal error: generated plant_jvp failed");
+        return fmi2Error;
+    }
+    for (i = 0; i < n_unknown; i++)  /* der(x[j]) = x_dot[j]: its derivative along the seed is the seed's x_dot[j] */
+        dv_unknown[i] = (unknown[i] >= VR_x_ddot && unknown[i] < VR_x_ddot + 6) ? derivative[unknown[i] - VR_x_ddot]
+                                                                                 : seed[6 + (unknown[i] - VR_x_dot)];
+    return fmi2OK;
 }

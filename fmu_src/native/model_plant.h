@@ -10,13 +10,14 @@ typedef struct {
 } ModelState;
 
 /* The outputs computed when they are read (fmi2_layer.c), in three groups that are computed
- * only when one of their outputs is read: d_dot, dq and jacobian_condition. The state outputs
- * x, x_dot and d are stored by every step. */
+ * only when one of their outputs is read: d_dot, dq (with the acceleration x_ddot, the derivative of
+ * x_dot in Model Exchange) and jacobian_condition. The state outputs x, x_dot and d are stored by every
+ * step (and by every fmi2SetContinuousStates in Model Exchange). */
 #define PUS6_IN(vr, name) ((vr) >= VR_##name && (vr) < VR_##name + N_##name)
 #define PLANT_D_DOT 1u
 #define PLANT_DQ 2u
 #define PLANT_CONDITION 4u
 #define MODEL_OUTPUT_GROUP(vr) \
-    (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : PUS6_IN(vr, dq) ? PLANT_DQ : (vr) == VR_jacobian_condition ? PLANT_CONDITION : 0u)
+    (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : (PUS6_IN(vr, dq) || PUS6_IN(vr, x_ddot)) ? PLANT_DQ : (vr) == VR_jacobian_condition ? PLANT_CONDITION : 0u)
 
 #endif

@@ -123,7 +123,10 @@ def plant_functions() -> list[casadi.Function]:
         ``plant_dq_<map>(x, x_dot, tau, wrench, mechanism, eps) -> (dq, x_ddot)``, the lumped
         uncertainty of Eq. 31 against the nominal model and the plant's acceleration it is computed
         from (m/s^2, rad/s^2), which the next step takes as its first stage; ``plant_condition(x, mechanism)
-        -> jacobian_condition``, cond(J_inv) (:func:`pus6.model.small_linalg.condition_number`).
+        -> jacobian_condition``, cond(J_inv) (:func:`pus6.model.small_linalg.condition_number`);
+        for Model Exchange, ``plant_jvp_<map>(x, x_dot, tau, wrench, mechanism, eps, seed) -> x_ddot_derivative``:
+        the derivative of ``x_ddot`` along ``seed`` (24 values: of ``x``, ``x_dot``, ``tau``, ``wrench``), by
+        CasADi's forward-mode algorithmic differentiation of the same expression (``fmi2GetDirectionalDerivative``).
     """
     return [*_map_functions(True), *_map_functions(False)]
 
@@ -182,8 +185,16 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
     rates = function(f"plant_d_dot_{tag}", [syms[0], syms[1], mech_sym], [vector(d_dot)], ["x", "x_dot", "mechanism"],
                      ["d_dot"])
     uncertainty = function(f"plant_dq_{tag}", inputs, [vector(dq), vector(x_ddot)], in_names, ["dq", "x_ddot"])
+    # Model Exchange: the directional derivative of the acceleration (the derivative of x_dot) along a seed of
+    # (x, x_dot, tau, wrench), by CasADi's forward-mode algorithmic differentiation of the same expression
+    # (one sweep: 7,088 operations against 28,546 for the whole 6 x 24 Jacobian, which compiles 4x slower).
+    seed_sym = casadi.SX.sym("seed", 24)
+    directional = casadi.jtimes(vector(x_ddot), casadi.vertcat(*syms), seed_sym)
+    acceleration_derivative = function(
+        f"plant_jvp_{tag}", [*inputs, seed_sym], [directional], [*in_names, "seed"], ["x_ddot_derivative"],
+    )
     jacobian_condition = function("plant_condition", [syms[0], mech_sym], [vector(condition)], ["x", "mechanism"],
                                   ["jacobian_condition"])
     if not exact:
-        return [step, step_from, rates, uncertainty]
-    return [step, step_from, pose, pose_kappa, reach, rates, uncertainty, jacobian_condition]
+        return [step, step_from, rates, uncertainty, acceleration_derivative]
+    return [step, step_from, pose, pose_kappa, reach, rates, uncertainty, jacobian_condition, acceleration_derivative]

@@ -24,7 +24,7 @@ class Pus6Integrator(Pus6Slave):
         self.declare("gain", 2.0, P, fixed, "1", "integrator gain")
         self.declare("x0", np.array([0.5, -0.25]), P, fixed, "m", "initial state")
         self.declare("limit", 10.0, P, fixed, "m", "a step that would leave |x| <= limit is discarded")
-        self.declare_integer("sign", 1, "+1 or -1: sign of the integration (other values are rejected)")
+        self.declare_integer("sign", 1, "+1 or -1: sign of the integration (other values are rejected)", (-1, 1))
         self.declare("u", np.zeros(2), I, continuous, "m/s", "rate input")
         self.declare("x", np.zeros(2), O, continuous, "m", "integrator state")
         self.declare("y", np.zeros(2), O, continuous, "m", "x + u (direct feedthrough)", depends_on=("u",))
