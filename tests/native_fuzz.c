@@ -63,6 +63,7 @@ typedef struct {
 
 typedef struct {
     char identifier[128], guid[128];
+    int model_exchange;  /* 1 if the FMU offers Model Exchange too: then only a type that is neither is wrong */
     int n_vars, n_steps, max_step_vr, n_int_fields, n_double_fields;
     Var vars[MAX_VARS];
     double steps[16];
@@ -809,8 +810,9 @@ static fmi2Component instantiate(Ctx *x, const Fmu *fmu, const char *name) {
     if (!x->benign && chance(x, 0.1)) {
         static const char *const guids[] = {"{00000000-0000-0000-0000-000000000000}", "", NULL};
         int which = below(x, 5);
+        fmi2Type wrong_type = fmu->desc.model_exchange ? (fmi2Type)7 : fmi2ModelExchange;
         begin(x);
-        c = fmu->api.instantiate(which == 0 ? "" : which == 1 ? NULL : name, which == 2 ? fmi2ModelExchange : fmi2CoSimulation,
+        c = fmu->api.instantiate(which == 0 ? "" : which == 1 ? NULL : name, which == 2 ? wrong_type : fmi2CoSimulation,
                                  which == 3 ? guids[below(x, 3)] : fmu->desc.guid, "file:///nonexistent",
                                  which == 4 ? NULL : &CALLBACKS, fmi2False, fmi2False);
         if (c != NULL) {
@@ -1002,6 +1004,7 @@ static int read_desc(const char *path, Desc *d) {
         line[strcspn(line, "\n")] = '\0';
         if (sscanf(line, "identifier %127s", d->identifier) == 1) continue;
         if (sscanf(line, "guid %127s", d->guid) == 1) continue;
+        if (sscanf(line, "modelexchange %d", &d->model_exchange) == 1) continue;
         if (strncmp(line, "var ", 4) == 0) parse_var(d, line);
         else if (strncmp(line, "hint ", 5) == 0) parse_hint(d, line);
         else if (sscanf(line, "step %lf", &d->steps[d->n_steps]) == 1 && d->n_steps < 15) d->n_steps++;

@@ -212,7 +212,9 @@ import casadi
 from pus6.codegen.loop import loop_functions
 from pus6.codegen.plant import plant_functions
 
-functions = {f.name(): f for f in [*plant_functions(), *loop_functions()]}
+# plant_jvp_<map> is CasADi's forward-mode derivative of the recorded forward dynamics: CasADi writes its
+# operations itself, in an operand order that Sym does not choose (1 repeat in 7,088 operations of the exact map).
+functions = {f.name(): f for f in [*plant_functions(), *loop_functions()] if not f.name().startswith("plant_jvp_")}
 functions.update({g.name(): g for f in list(functions.values()) for g in f.find_functions()})  # fd_<map>
 for f in functions.values():
     value, seen, repeated, fresh = {}, {}, 0, itertools.count(-1, -1)

@@ -130,7 +130,7 @@ def _description(fmu: Path, out: Path, hints: dict[str, list[float]], steps: lis
     ints, doubles = FIELDS[identifier]
     layout = state_layout(fmu, out, ints, doubles)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    lines = [f"identifier {identifier}", f"guid {md.guid}"]
+    lines = [f"identifier {identifier}", f"guid {md.guid}", f"modelexchange {int(md.modelExchange is not None)}"]
     for v in md.modelVariables:
         start = float(v.start) if v.start is not None else 0.0
         lines.append(f"var {v.valueReference} {'R' if v.type == 'Real' else 'I'} {_CAUSALITY[v.causality]} "

@@ -24,6 +24,7 @@ from test_fmu import fmu_dir  # noqa: F401 (fixture: the FMUs of the current sou
 
 from pus6.results import load_results
 from pus6.scenario import load_scenario
+from pus6.sim.compiled.runner import chunk_samples
 from pus6.sim.interrupt import StopRequest, exit_status, interrupted_reason
 
 REPO = Path(__file__).resolve().parent.parent
@@ -45,8 +46,10 @@ def test_a_signal_inside_the_block_only_sets_the_flag_and_a_second_one_raises():
     assert exit_status(signal.SIGINT) == 130
 
 
-def test_simulate_polls_the_stop_flag_between_samples():
-    scenario = load_scenario("paper-case2").with_overrides(duration=0.1, controller="computed-torque")
+def test_simulate_polls_the_stop_flag_between_chunks():
+    """A stop request during a chunk of the compiled loop ends the run when that chunk is done: after the
+    first chunk of a 2-s run (pus6.sim.compiled.runner.chunk_samples: 500 samples), not at its end."""
+    scenario = load_scenario("paper-case2").with_overrides(duration=2.0, controller="computed-torque")
     stop = StopRequest()
     calls = []
 
@@ -55,11 +58,12 @@ def test_simulate_polls_the_stop_flag_between_samples():
         if len(calls) == 40:
             stop.request()
 
+    chunk = chunk_samples(2001)
     result = scenario.run(observer=observe, stop=stop)
-    assert result.time.size == 40 and not result.stable
-    assert result.failure == interrupted_reason(result.time[-1]) == "interrupted at t = 0.039 s"
+    assert result.time.size == chunk == 500 and not result.stable
+    assert result.failure == interrupted_reason(result.time[-1]) == "interrupted at t = 0.499 s"
     full = scenario.run()
-    np.testing.assert_array_equal(result.signals["x"], full.signals["x"][:40])
+    np.testing.assert_array_equal(result.signals["x"], full.signals["x"][:chunk])
 
 
 def test_a_stop_before_the_first_sample_records_nothing():

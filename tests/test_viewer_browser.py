@@ -351,8 +351,8 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
         "run",
         "paper-case1",
         "--duration",
-        "60",
-        # The compiled loop runs 60 s in a few seconds, the Python loop in about 13 s (4.5x real
+        "30",
+        # The compiled loop runs 30 s in about a second, the Python loop in about 7 s (4.5x real
         # time): long enough for a tab that renders its first frame seconds late to see it stream.
         "--loop",
         "python",
@@ -378,12 +378,12 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
         while not any("the run is over" in line for line in viewer.output):
             seen.append(readout_time(page))
             time.sleep(0.1)
-        progress = {t for t in seen if t is not None and t < 60.0}
+        progress = {t for t in seen if t is not None and t < 30.0}
         assert len(progress) >= 2, f"no progress seen during the run: {seen}"
-        assert wait_for_time(page, lambda t: t == 60.0) == 60.0
+        assert wait_for_time(page, lambda t: t == 30.0) == 30.0
         wait_for_pixels(page, lambda image: colour_mask(image, SLIDER_LOW, SLIDER_HIGH).sum() >= 100)
         page.close()
-    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 60.0
+    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 30.0
 
 
 def test_export_plays_offline_with_its_charts(browser, tmp_path):
@@ -487,9 +487,21 @@ def test_readout_and_legends_show_the_exact_sample(page, case2):
     press(page, "Home")
 
 
+def seek(page, t: float, attempts: int = 3) -> None:
+    """Type ``t`` (s) into the time box until the readout shows it: on a loaded machine a value typed while
+    the server redraws the panel can be lost (one CI run's readout stayed at 0.0 for 20 s)."""
+    for attempt in range(attempts):
+        type_time(page, t)
+        try:
+            wait_for_time(page, lambda shown: shown == t, timeout=10.0)
+            return
+        except AssertionError:
+            if attempt == attempts - 1:
+                raise
+
+
 def test_choosing_the_current_bookmark_again_jumps_again(page):
-    type_time(page, 1.234)
-    wait_for_time(page, lambda t: t == 1.234)
+    seek(page, 1.234)
     page.get_by_role("button", name="Bookmark this time").click()
     for _ in range(2):
         press(page, "End")
