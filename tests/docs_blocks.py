@@ -39,6 +39,10 @@ PYTHON_LANGUAGES = frozenset({"python"})
 DATA_LANGUAGES = frozenset({"text", "toml", "json", "csv", "c", "xml", "yaml", "ini", "cmake"})
 #: Entries of the repository root not linked into a working folder: where commands write.
 OUTPUT_FOLDERS = frozenset({"results", "build", ".git"})
+#: Entries of the repository a block's folder does not link: the package, which blocks import from the
+#: installed (editable) pus6 at its real path. numba keys its on-disk cache by the path of each source
+#: file, so pus6 imported through a link compiled every kernel again in every page's blocks (90-100 s a page).
+NOT_LINKED = frozenset({"pus6"})
 #: A line of a ``text`` block that reads as a command to type (a synopsis with ``[...]`` does not).
 _COMMAND_LINE = re.compile(r"^\s*(\$ |\./run |\.venv/bin/|python3? \S+\.py|pus6 (run|view|sweep|tune|workspace|inverse-dynamics|meshes)\s(?!.*\[))")
 _FENCE = re.compile(r"^\s{0,3}(```+)\s*([^\s`]*)\s*$")
@@ -154,10 +158,11 @@ def read_blocks(path: Path) -> list[Block]:
 
 
 def shadow_tree(folder: Path, root: Path = ROOT) -> Path:
-    """Link every entry of ``root`` but :data:`OUTPUT_FOLDERS` into ``folder``; returns ``folder``."""
+    """Link every entry of ``root`` but :data:`OUTPUT_FOLDERS` and :data:`NOT_LINKED` into ``folder``; returns
+    ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
     for entry in root.iterdir():
-        if entry.name not in OUTPUT_FOLDERS and not (folder / entry.name).exists():
+        if entry.name not in OUTPUT_FOLDERS | NOT_LINKED and not (folder / entry.name).exists():
             (folder / entry.name).symlink_to(entry)
     return folder
 
