@@ -14,6 +14,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+import numpy as np
+import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
@@ -31,6 +33,30 @@ ROOT = Path(__file__).resolve().parent.parent
 #: The foreign FMI hosts of ../shared (fmusim, fmuCheck.linux64); absent on a plain clone.
 FMI_HOSTS = ROOT.parent / "shared" / "tools" / "fmi-hosts"
 NATIVE_HOST_SOURCE = Path(__file__).resolve().parent / "native_host.c"
+
+
+def foreign_host(name: str) -> Path:
+    """The FMI host ``name`` of ../shared/tools/fmi-hosts (fmusim, fmuCheck.linux64); skips the test without it."""
+    path = FMI_HOSTS / name
+    if not path.is_file():
+        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
+    return path
+
+
+def holding_forces() -> np.ndarray:
+    """The slider forces (N) that hold the paper's platform at rest at its home pose (the library's inverse dynamics)."""
+    from pus6 import Mechanism
+
+    plant = Mechanism.paper()
+    return plant.inverse_dynamics(plant.params.home_pose, np.zeros(6), np.zeros(6))
+
+
+def holding_inputs(path: Path, stop: float) -> Path:
+    """A host's input file (CSV, first column time) holding :func:`holding_forces` from 0 to ``stop`` (s)."""
+    header = "time," + ",".join(f"tau[{i}]" for i in range(1, 7))
+    rows = [",".join(repr(float(v)) for v in (t, *holding_forces())) for t in (0.0, stop)]
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 

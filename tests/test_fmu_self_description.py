@@ -13,7 +13,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from native_tools import FMI_HOSTS
+from native_tools import foreign_host
 
 import pus6
 from fmu_src.documentation import SIGNALS
@@ -120,9 +120,7 @@ def _fmusim_command(page: str) -> list[str]:
 def test_fmusim_reproduces_the_reference_result(native_fmu_dir, identifier, tmp_path):
     """fmusim, as index.html tells it (start values, input file), gives ``<id>_ref.csv``: 2 s of
     paper case 1 as pus6 records it in-process."""
-    fmusim = FMI_HOSTS / "fmusim"
-    if not fmusim.is_file():
-        pytest.skip(f"{fmusim} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
+    fmusim = foreign_host("fmusim")
     fmu = native_fmu_dir / f"{identifier}.fmu"
     with zipfile.ZipFile(fmu) as archive:
         archive.extractall(tmp_path, [n for n in archive.namelist() if n.startswith("documentation/")])

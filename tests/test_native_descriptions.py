@@ -15,7 +15,7 @@ from xml.etree import ElementTree
 
 import pytest
 from fmpy.validation import validate_fmu
-from native_tools import DUMMY, FMI_HOSTS
+from native_tools import DUMMY, foreign_host
 
 from fmu_src.native.build import FMU_SRC, build_native_fmu, python_description, slave_class
 
@@ -74,9 +74,7 @@ def test_native_description_builds_and_passes_the_checkers(slave, tmp_path):
     assert native.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == \
         python.find("CoSimulation").get("canHandleVariableCommunicationStepSize")
     assert int(re.search(r"#define N_VARIABLES (\d+)", config).group(1)) == len(python_variables) + len(added)
-    checker = FMI_HOSTS / "fmuCheck.linux64"
-    if not checker.is_file():
-        pytest.skip(f"{checker} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
+    checker = foreign_host("fmuCheck.linux64")
     done = subprocess.run([str(checker), "-k", "xml", str(fmu)], capture_output=True, text=True, env={})
     report = done.stdout + done.stderr
     assert done.returncode == 0 and re.search(r"0 Warning\(s\)\s+0 Error\(s\)", report), report[-3000:]

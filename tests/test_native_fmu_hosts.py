@@ -19,9 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from native_tools import FMI_HOSTS, build_native_host, run_linux_and_win64, unpack
-
-from pus6 import Mechanism
+from native_tools import (
+    build_native_host,
+    foreign_host,
+    holding_forces,
+    holding_inputs,
+    run_linux_and_win64,
+    unpack,
+)
 
 FMUS = ("Pus6Plant", "Pus6Controller", "Pus6Scenario")
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
@@ -32,34 +37,15 @@ FIXED_STEP_NOTICE = ("FMU does not support variable communication stepsize. "
                      "Stepsize may not be altered to reach stopTime exactly.")
 
 
-def _host(name: str) -> Path:
-    path = FMI_HOSTS / name
-    if not path.is_file():
-        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
-    return path
-
-
-def _holding_forces() -> np.ndarray:
-    return Mechanism.paper().inverse_dynamics(HOME, np.zeros(6), np.zeros(6))
-
-
-def _plant_inputs(path: Path, stop: float) -> Path:
-    tau = _holding_forces()
-    header = "time," + ",".join(f"tau[{i}]" for i in range(1, 7))
-    rows = [",".join(repr(float(v)) for v in (t, *tau)) for t in (0.0, stop)]
-    path.write_text("\n".join([header, *rows]) + "\n")
-    return path
-
-
 def _checker_warnings(report: str) -> list[str]:
     return re.findall(r"\[WARNING\]\[FMUCHK\] (.*)", report)
 
 
 @pytest.mark.parametrize("identifier", FMUS)
 def test_fmu_compliance_checker(native_fmu_dir, identifier, tmp_path):
-    checker = _host("fmuCheck.linux64")
+    checker = foreign_host("fmuCheck.linux64")
     fmu = native_fmu_dir / f"{identifier}.fmu"
-    inputs = ["-i", str(_plant_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
+    inputs = ["-i", str(holding_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
     for args in (["-k", "xml"], ["-k", "cs", "-s", "2", "-h", "0.001", *inputs, "-o", str(tmp_path / "out.csv")]):
         done = subprocess.run([str(checker), *args, str(fmu)], capture_output=True, text=True, env={}, cwd=tmp_path)
         report = done.stdout + done.stderr
@@ -80,9 +66,9 @@ def test_fmu_compliance_checker(native_fmu_dir, identifier, tmp_path):
 
 @pytest.mark.parametrize("identifier", FMUS)
 def test_fmusim(native_fmu_dir, identifier, tmp_path):
-    fmusim = _host("fmusim")
+    fmusim = foreign_host("fmusim")
     fmu = native_fmu_dir / f"{identifier}.fmu"
-    inputs = ["--input-file", str(_plant_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
+    inputs = ["--input-file", str(holding_inputs(tmp_path / "in.csv", 2.0))] if identifier == "Pus6Plant" else []
     out = tmp_path / "out.csv"
     done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.001",
                            *inputs, "--output-file", str(out), "--logging-on", str(fmu)],
@@ -104,7 +90,7 @@ def test_build_fmu_writes_the_plant_inputs_that_hold_it_still_in_fmusim(native_f
     import build_fmu
     import fmu_src.native.build as native_build
 
-    fmusim = _host("fmusim")
+    fmusim = foreign_host("fmusim")
 
     def copy_built(out: Path, names: list[str], validate: bool = True) -> list[Path]:
         assert names == ["plant"]
@@ -120,7 +106,7 @@ def test_build_fmu_writes_the_plant_inputs_that_hold_it_still_in_fmusim(native_f
               if v.causality == "input"]
     assert list(rows[0]) == ["time", *inputs] and len(inputs) == 12
     for row in rows:
-        assert np.array_equal([float(row[f"tau[{i}]"]) for i in range(1, 7)], _holding_forces())
+        assert np.array_equal([float(row[f"tau[{i}]"]) for i in range(1, 7)], holding_forces())
         assert [float(row[f"wrench[{i}]"]) for i in range(1, 7)] == [0.0] * 6
     done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.001",
                            "--input-file", "plant-holding-forces.csv", "--output-file", "out.csv", "--logging-on",
@@ -147,7 +133,7 @@ def test_c_host_under_valgrind(native_fmu_dir, identifier, tmp_path):
     outputs = [str(v.valueReference) for v in md.modelVariables if v.causality == "output"][:64]
     settings = []
     if identifier == "Pus6Plant":
-        settings = [f"{vr[f'tau[{i + 1}]']}={value!r}" for i, value in enumerate(map(float, _holding_forces()))]
+        settings = [f"{vr[f'tau[{i + 1}]']}={value!r}" for i, value in enumerate(map(float, holding_forces()))]
     done = subprocess.run([valgrind, "-q", "--leak-check=full", "--error-exitcode=1", str(host),
                            str(folder / "binaries" / "linux64" / f"{identifier}.so"), md.guid, "3", "100", "0.001",
                            *settings, *outputs], capture_output=True, text=True, timeout=900)
@@ -163,7 +149,7 @@ def test_plant_win64_dll_under_wine_matches_the_linux_binary(native_fmu_dir, tmp
     fmu = native_fmu_dir / "Pus6Plant.fmu"
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    tau = _holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])  # 1 N more on slider 1: the platform moves
+    tau = holding_forces() + np.array([1.0, 0, 0, 0, 0, 0])  # 1 N more on slider 1: the platform moves
     args = [md.guid, "2", "100", "0.001", *(f"{vr[f'tau[{i + 1}]']}={float(v)!r}" for i, v in enumerate(tau)),
             *(str(vr[f"{name}[{i}]"]) for name in ("x", "x_dot") for i in range(1, 7))]
     ours, theirs = run_linux_and_win64(fmu, args, tmp_path)

@@ -17,7 +17,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from native_tools import FMI_HOSTS, build_dummy, build_native_host, run_linux_and_win64, run_python, unpack
+from native_tools import (
+    build_dummy,
+    build_native_host,
+    foreign_host,
+    run_linux_and_win64,
+    run_python,
+    unpack,
+)
 
 X0 = np.array([0.5, -0.25])
 GAIN = 2.0
@@ -29,13 +36,6 @@ def fmu(tmp_path_factory):
     return build_dummy(tmp_path_factory.mktemp("native_dummy_hosts"))
 
 
-def _host(name: str) -> Path:
-    path = FMI_HOSTS / name
-    if not path.is_file():
-        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
-    return path
-
-
 def _analytic(t: np.ndarray) -> dict[str, np.ndarray]:
     out = {}
     for i in range(2):
@@ -45,7 +45,7 @@ def _analytic(t: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def test_fmu_compliance_checker_reports_nothing(fmu, tmp_path):
-    checker = _host("fmuCheck.linux64")
+    checker = foreign_host("fmuCheck.linux64")
     for args in (["-k", "xml"], ["-l", "3", "-k", "cs", "-s", "2", "-h", "0.001", "-o", str(tmp_path / "out.csv")]):
         done = subprocess.run([str(checker), *args, str(fmu)], capture_output=True, text=True, env={}, cwd=tmp_path)
         report = done.stdout + done.stderr
@@ -55,7 +55,7 @@ def test_fmu_compliance_checker_reports_nothing(fmu, tmp_path):
 
 
 def test_fmusim_runs_it_with_inputs_from_csv(fmu, tmp_path):
-    fmusim = _host("fmusim")
+    fmusim = foreign_host("fmusim")
     inputs = tmp_path / "in.csv"
     inputs.write_text(f"time,u[1],u[2]\n0,{U[0]},{U[1]}\n2,{U[0]},{U[1]}\n")
     out = tmp_path / "out.csv"

@@ -22,31 +22,13 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model
-from native_tools import FMI_HOSTS
+from native_tools import foreign_host, holding_forces, holding_inputs
 
 from pus6 import Mechanism
 
 HOME = np.array([0.0, 0.42, 0.0, 0.0, 0.0, 0.0])
 RATES = np.array([0.002, -0.001, 0.0015, 0.01, -0.008, 0.012])  # m/s, rad/s: every coordinate moving
 STOP = 0.5  # s
-
-
-def _host(name: str) -> Path:
-    path = FMI_HOSTS / name
-    if not path.is_file():
-        pytest.skip(f"{path} is absent (the foreign FMI hosts live in ../shared/tools/fmi-hosts)")
-    return path
-
-
-def _holding_forces() -> np.ndarray:
-    return Mechanism.paper().inverse_dynamics(HOME, np.zeros(6), np.zeros(6))
-
-
-def _inputs(path: Path, tau: np.ndarray) -> Path:
-    header = "time," + ",".join(f"tau[{i}]" for i in range(1, 7))
-    rows = [",".join(repr(float(v)) for v in (t, *tau)) for t in (0.0, STOP)]
-    path.write_text("\n".join([header, *rows]) + "\n")
-    return path
 
 
 def _start_values(rates: np.ndarray) -> list[str]:
@@ -56,8 +38,8 @@ def _start_values(rates: np.ndarray) -> list[str]:
 def _fmusim(fmu: Path, tmp_path: Path, solver: str, interval: float, extra: list[str] = ()) -> tuple[int, str, list]:
     out = tmp_path / f"{solver}.csv"
     done = subprocess.run(
-        [str(_host("fmusim")), "--interface-type", "me", "--solver", solver, "--stop-time", str(STOP),
-         "--output-interval", str(interval), "--input-file", str(_inputs(tmp_path / "in.csv", _holding_forces())),
+        [str(foreign_host("fmusim")), "--interface-type", "me", "--solver", solver, "--stop-time", str(STOP),
+         "--output-interval", str(interval), "--input-file", str(holding_inputs(tmp_path / "in.csv", STOP)),
          *_start_values(RATES), *extra, "--logging-on", "--log-level", "ok", "--output-file", str(out), str(fmu)],
         capture_output=True, text=True, env={}, cwd=tmp_path, timeout=300,
     )
@@ -72,7 +54,7 @@ def _poses(rows: list) -> tuple[np.ndarray, np.ndarray]:
 
 def _reference(times: np.ndarray) -> np.ndarray:
     """pus6's RK4 at 0.1 ms under the holding forces from home with RATES, at ``times`` (s, multiples of 1 ms)."""
-    plant, tau = Mechanism.paper(), _holding_forces()
+    plant, tau = Mechanism.paper(), holding_forces()
     samples = np.rint(times / 1e-3).astype(int)
     x, v, poses = HOME.copy(), RATES.copy(), [HOME.copy()]
     for _ in range(samples[-1]):
@@ -124,8 +106,8 @@ def test_fmusim_with_euler_converges_to_the_in_process_plant(plant_fmu, tmp_path
 
 
 def test_the_compliance_checker_runs_model_exchange_without_a_warning(plant_fmu, tmp_path):
-    checker = _host("fmuCheck.linux64")
-    inputs = _inputs(tmp_path / "in.csv", _holding_forces())
+    checker = foreign_host("fmuCheck.linux64")
+    inputs = holding_inputs(tmp_path / "in.csv", STOP)
     done = subprocess.run([str(checker), "-k", "me", "-s", str(STOP), "-h", "0.001", "-i", str(inputs), "-o",
                            str(tmp_path / "out.csv"), str(plant_fmu)], capture_output=True, text=True, env={},
                           cwd=tmp_path)
@@ -171,7 +153,7 @@ def test_directional_derivatives_equal_central_differences_of_the_derivatives(pl
     try:
         for _ in range(1000):
             state = np.concatenate([HOME, np.zeros(6)]) + scale * rng.uniform(-1.0, 1.0, 12)
-            tau = _holding_forces() + rng.normal(0.0, 20.0, 6)
+            tau = holding_forces() + rng.normal(0.0, 20.0, 6)
             direction = rng.normal(0.0, 1.0, 18)
             step = 1e-6
             ahead = _derivatives(model, tau_refs, state + step * direction[:12], tau + step * direction[12:])
@@ -195,7 +177,7 @@ def test_an_event_indicator_stops_the_run_at_the_end_of_the_stroke(plant_fmu, tm
     extra = ["--tolerance", "1e-10", "--start-value", "stroke_max", repr(stroke_max), *_start_values(rates)]
     code, log, rows = _fmusim(plant_fmu, tmp_path, "cvode", 0.01, extra)
     assert code != 0 and re.search(r"Pus6Plant stopped at t = [0-9.e-]+ s: slider \d leaves its stroke", log), log[-3000:]
-    x, v, t, tau = HOME.copy(), rates.copy(), 0.0, _holding_forces()
+    x, v, t, tau = HOME.copy(), rates.copy(), 0.0, holding_forces()
     while plant.inverse_kinematics(x).max() < stroke_max:
         x, v = plant.integrate_held(x, v, tau, None, 1e-5, 1)
         t += 1e-5
