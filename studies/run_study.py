@@ -25,7 +25,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The studies, in the order ``./run study`` runs them.
-STUDIES = ("control", "gait", "robustness", "sensing", "actuation", "risk")
+STUDIES = ("control", "gait", "robustness", "sensing", "actuation", "risk", "assistance")
 #: The options ``./run study`` takes without a study name.
 ALL_OPTIONS = ("--quick", "--render-only")
 USAGE = """\

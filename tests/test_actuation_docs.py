@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 TEXT = (ROOT / "docs" / "actuation.md").read_text(encoding="utf-8")
 PAGE = " ".join(TEXT.split())  # every run of white space one blank
 GAIT_PAGE = " ".join((ROOT / "docs" / "gait-scenarios.md").read_text(encoding="utf-8").split())
-GAIT = [name for name in builtin_scenarios() if name.startswith("gait-")]
+#: The gait presets (the built-in gait scenarios without the child in the loop, which have no drives: docs/assistance.md).
+GAIT = [name for name in builtin_scenarios() if name.startswith("gait-") and load_scenario(name).child is None]
 #: The example drives of the page: those of the built-in gait scenarios.
 EXAMPLE = load_scenario("gait-td-7y").actuation
 HOME = np.asarray(MechanismParameters.paper().home_pose)

@@ -257,16 +257,26 @@ def test_pus6_run_loop_and_format_options(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- every built-in, encoders, drives, supervisor
-@pytest.mark.parametrize("name", sorted(builtin_scenarios()))
+#: The built-ins with the child in the loop, which only the Python loop runs (docs/assistance.md).
+CHILD_BUILTINS = sorted(name for name in builtin_scenarios() if load_scenario(name).child is not None)
+
+
+@pytest.mark.parametrize("name", sorted(set(builtin_scenarios()) - set(CHILD_BUILTINS)))
 def test_every_builtin_scenario_runs_compiled_and_equals_the_python_loop(name):
-    """``loop = "auto"`` picks the compiled loop for every built-in (the gait presets: encoders,
-    drives and a payload), and it gives the Python loop's bits; the gait presets past their
+    """``loop = "auto"`` picks the compiled loop for every built-in without the child (the gait presets:
+    encoders, drives and a payload), and it gives the Python loop's bits; the gait presets past their
     two-stride ramp."""
     scenario = load_scenario(name)
     scenario = scenario.with_overrides(duration=2.0 if name.startswith("gait") else 1.0)
     python, compiled = scenario.run(loop="python"), scenario.run()
     assert python.stable and compiled.loop == "compiled"
     _assert_same(python, compiled)
+
+
+@pytest.mark.parametrize("name", CHILD_BUILTINS)
+def test_the_child_builtins_run_in_the_python_loop_under_auto(name):
+    result = load_scenario(name).run(duration=0.01)
+    assert result.stable and result.loop == "python"
 
 
 def _paper(duration: float, tables: str = "") -> Scenario:

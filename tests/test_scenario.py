@@ -395,6 +395,9 @@ def test_builtins_keep_their_force_limits_and_warn_nothing():
             if name.startswith("paper"):
                 assert s.force_limit is None and not isinstance(s.controller(), ForceLimited)
                 np.testing.assert_array_equal(s.cosimulation_setup().force_limit, np.full(6, np.inf))
+            elif s.child is not None:  # the child in the loop: ideal actuators at the default limit
+                assert s.actuation is None and s.force_limit_origin == "default"
+                np.testing.assert_array_equal(s.force_limit, np.full(6, 300.0))
             else:
                 np.testing.assert_array_equal(s.force_limit, s.actuation.force_limit)
                 np.testing.assert_array_equal(s.cosimulation_setup().force_limit, np.full(6, 300.0))

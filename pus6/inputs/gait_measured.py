@@ -59,6 +59,7 @@ __all__ = [
     "SHAPES",
     "MeasuredGaitTrajectory",
     "measured_gait",
+    "normative_band",
     "read_gait_trajectory",
 ]
 
@@ -102,6 +103,8 @@ class MeasuredGaitTrajectory(GaitTrajectory):
         As for :class:`~pus6.inputs.gait.GaitTrajectory`.
     name : str
         Short name for messages and plots.
+    speed : str, optional
+        The normative table's speed class the cycle comes from (its band, :func:`normative_band`).
     """
 
     def __init__(
@@ -113,6 +116,7 @@ class MeasuredGaitTrajectory(GaitTrajectory):
         variability: StrideVariability | None = None,
         ramp_strides: float = DEFAULT_RAMP_STRIDES,
         name: str = "gait measured",
+        speed: str | None = None,
     ) -> None:
         coefficients = np.asarray(coefficients, dtype=complex)
         if coefficients.ndim != 2 or coefficients.shape[1] != 6 or not np.isfinite(coefficients).all():
@@ -122,8 +126,22 @@ class MeasuredGaitTrajectory(GaitTrajectory):
         self.harmonics = ()
         self.coefficients = coefficients
         self.variability = variability
+        self.speed = speed
         self._cycle = np.concatenate([np.zeros((1, 6)), coefficients[1:]])
         self._deviation = self._cycle_deviation
+
+    @property
+    def cycle(self) -> np.ndarray:
+        """Fourier coefficients of the cycle about its mean (row 0 zero), shape (H + 1, 6), complex (m, rad)."""
+        return self._cycle
+
+    def with_clock(self, clock: Any) -> MeasuredGaitTrajectory:
+        """This gait with another clock in place of its variability: an object with the ``phase`` and
+        ``amplitude`` methods of :class:`~pus6.inputs.gait_variability.StrideVariability`, e.g.
+        :class:`~pus6.inputs.gait_cadence.CadenceChange`."""
+        centre = self.mean[:3] - self.coefficients[0].real[:3]
+        return MeasuredGaitTrajectory(self.stride_time, centre, self.coefficients, variability=clock,
+                                      ramp_strides=self.ramp_strides, name=self.name, speed=self.speed)
 
     def phase(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cycle phase ``phi`` (cycles; 0 at the first left heel strike), ``phi'`` (1/s), ``phi''`` (1/s^2)."""
@@ -139,6 +157,22 @@ class MeasuredGaitTrajectory(GaitTrajectory):
             return c, c1 * rate, c2 * rate**2
         a, a1, a2 = self.variability.amplitude(times)
         return a * c, a1 * c + a * c1 * rate, a2 * c + 2 * a1 * c1 * rate + a * (c2 * rate**2 + c1 * change)
+
+
+def normative_band(speed: str, phase: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The normative mean and SD (rad) of the pelvis angles at ``phase`` (cycles) in pus6's pose axes.
+
+    Linear between the table's points of the speed class (Schwartz et al. 2008, every 2 % of the cycle),
+    periodic in the phase; shape (N, 6) each, NaN on the translations (the table has none).
+    """
+    cycle = normative_cycle(speed)
+    phase = np.mod(np.asarray(phase, dtype=float), 1.0)
+    grid = np.linspace(0.0, 1.0, POINTS)
+    mean, sd = np.full((phase.size, 6), np.nan), np.full((phase.size, 6), np.nan)
+    for column, (sign, index) in enumerate(_ANGLE_MAP):
+        mean[:, index] = sign * np.radians(np.interp(phase, grid, cycle.mean[:, column]))
+        sd[:, index] = np.radians(np.interp(phase, grid, cycle.sd[:, column]))
+    return mean, sd
 
 
 def _cerebral_palsy(angles: np.ndarray, typical_tilt: float) -> np.ndarray:
@@ -233,7 +267,7 @@ def measured_gait(
     name = f"gait {population} {speed}" + ("" if age is None else f" {age:g}y") + " measured"
     return MeasuredGaitTrajectory(
         period, centre, coefficients, variability=variability, ramp_strides=ramp_strides,
-        name=name + ("" if sd == 0 else f" {sd:+g} SD"),
+        name=name + ("" if sd == 0 else f" {sd:+g} SD"), speed=speed,
     )
 
 

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 
-__all__ = ["DEFAULT_AMPLITUDE_CV", "DRAW_SCALE", "TIMING_CV_BY_AGE", "StrideVariability", "timing_cv_for"]
+__all__ = ["DEFAULT_AMPLITUDE_CV", "DRAW_SCALE", "TIMING_CV_BY_AGE", "StrideVariability", "step_blend", "timing_cv_for"]
 
 #: Stride-time CV by age (years, fraction): SD over mean stride interval of the PhysioNet Gait
 #: Maturation Database's 3-5, 6-8 and 10-14 year groups (0.058 / 0.904 s, 0.035 / 0.96 s, 0.027 / 1.059 s;
@@ -56,7 +56,7 @@ def timing_cv_for(age: float | None) -> float:
     return float(np.interp(age, ages, cvs))
 
 
-def _step(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def step_blend(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``S(u)`` (the integral of s), ``s(u)``, ``s'(u)``, ``s''(u)``."""
     return (
         u**4 * (2.5 - 3 * u + u**2),
@@ -126,7 +126,7 @@ class StrideVariability:
     def phase(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cycle phase ``phi`` (cycles), ``phi'`` (1/s) and ``phi''`` (1/s^2) at ``times`` (s)."""
         k, u = self._locate(times)
-        big, small, slope, _ = _step(u)
+        big, small, slope, _ = step_blend(u)
         now, later = self._delta[k], self._delta[k + 1]
         T = self.stride_time
         phi = self._start[k] + u * (1 + now) + (later - now) * big
@@ -135,7 +135,7 @@ class StrideVariability:
     def amplitude(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Amplitude factor per axis ``a`` (-), ``a'`` (1/s), ``a''`` (1/s^2) at ``times`` (s), shape (N, 6)."""
         k, u = self._locate(times)
-        _, small, slope, curve = (v[:, None] for v in _step(u))
+        _, small, slope, curve = (v[:, None] for v in step_blend(u))
         now, later = self._width[k], self._width[k + 1]
         T = self.stride_time
         return 1 + now + (later - now) * small, (later - now) * slope / T, (later - now) * curve / T**2

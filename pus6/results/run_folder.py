@@ -49,6 +49,7 @@ from .actuation_metrics import actuation_metrics, effective_force_limit
 from .clinical_metrics import clinical_metrics
 from .figure_writer import FigureSource, figure_helper, write_figure
 from .file_record import RECORD_KEYS, FolderWrites, complete_or_nothing, has_file_record, record_problem
+from .interaction_metrics import interaction_metrics
 from .metrics import compute_metrics
 from .timeseries import FORMATS, TIMESERIES_FILES, read_parquet_columns, write_timeseries
 from .verdict import tolerance_verdict
@@ -259,6 +260,7 @@ def run_metrics(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
         **tolerance_verdict(tracking, scenario.tolerance),
         **clinical_metrics(result, scenario.trajectory(), force_limit, speed_limit),
         **actuation_metrics(result, actuation),
+        **interaction_metrics(result, scenario.child),
     }
 
 

@@ -31,7 +31,10 @@ from ..errors import ScenarioError, ScenarioWarning
 from ..hardware.actuation import Actuation
 from ..hardware.sensing import SensingParameters
 from ..inputs.disturbances import Disturbance
+from ..inputs.gait_measured import MeasuredGaitTrajectory
 from ..inputs.trajectories import Trajectory
+from ..interaction import ChildCoupling
+from ..model.dynamics import MAX_RK4_STEP
 from ..model.mechanism import Mechanism
 from ..safety import Supervised, SupervisorLimits
 from ..safety.limits import DEFAULT_FORCE_MAX, TRACKING_RATE_TIME, tracking_limits
@@ -178,6 +181,8 @@ class Scenario:
         if s.supervisor is not None:
             with root.checking("supervisor"):
                 self.supervisor_limits()
+        if s.child is not None:
+            self._check_child(root)
         for kind in dict.fromkeys((s.controller_kind, *s.gains)):
             with root.table("controller", {}).checking(kind):
                 self.controller(kind)
@@ -194,6 +199,21 @@ class Scenario:
             self._check_holding(root, start, s.actuation.force_limit, "actuation.force_limit")
         if s.force_limit_origin == DEFAULT_FORCE_LIMIT and not self.overrides:  # the overrides keep load and limit
             self._warn_holding(start)
+
+    def _check_child(self, root: ConfigTable) -> None:
+        """What the child in the loop needs of the rest: sampled mode, no drives, steps of at most 1 ms, a
+        measured normative gait (:mod:`pus6.sim.child_loop`)."""
+        s = self._s
+        if s.mode != "sampled":
+            raise root.error("child", f"the child in the loop needs simulation mode 'sampled', not {s.mode!r}")
+        if s.actuation is not None:
+            raise root.error("actuation", "the child in the loop runs with ideal actuators: leave out [actuation]")
+        if s.step > MAX_RK4_STEP * (1 + 1e-12):
+            raise root.error("simulation", f"the child in the loop takes steps of at most {MAX_RK4_STEP:g} s, "
+                                           f"got {s.step:g} s")
+        if not isinstance(s.trajectory, MeasuredGaitTrajectory):
+            raise root.error("trajectory", 'the child in the loop needs a measured gait ([trajectory] kind = "gait", '
+                                           'shape = "measured"): the normative gait of the assistance')
 
     def _holding_shortfall(
         self, root: ConfigTable, pose: np.ndarray, force_limit: Any, key: str
@@ -276,6 +296,11 @@ class Scenario:
     def tolerance(self) -> ClinicalTolerance:
         """The clinical tolerance of the tracking error (``[clinical]``, :mod:`pus6.scenario.tolerance`)."""
         return self._s.tolerance
+
+    @property
+    def child(self) -> ChildCoupling | None:
+        """The child in the loop (``[child]`` and the tables beside it, :mod:`pus6.interaction`); None: none."""
+        return self._s.child
 
     @property
     def sensing(self) -> SensingParameters:
@@ -468,6 +493,7 @@ class Scenario:
             stop=stop,
             sensing=scenario.sensing,
             actuation=scenario.actuation,
+            child=scenario.child,
             loop=loop,
         )
 

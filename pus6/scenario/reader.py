@@ -159,9 +159,11 @@ from ..inputs.trajectories import (
     Trajectory,
     paper_section52,
 )
+from ..interaction import ChildCoupling
 from ..model.mechanism import ModelError
 from ..model.parameters import MechanismParameters
 from ..safety import SupervisorLimits
+from .child_reader import read_child
 from .tolerance import ClinicalTolerance, read_clinical
 
 __all__ = [
@@ -376,11 +378,13 @@ _SUPERVISOR_NUMBERS = ("stroke_min", "stroke_max", "stroke_margin", "condition_m
                        "estimator_time_max", "estop_time")
 
 
-def _read_supervisor(table: ConfigTable | None) -> dict[str, Any] | None:
+def _read_supervisor(table: ConfigTable | None) -> tuple[dict[str, Any] | None, float | None]:
     """``[supervisor]``: None when absent (no supervisor), else the limits given (the others
-    take their defaults, :meth:`~pus6.scenario.model.Scenario.supervisor_limits`)."""
+    take their defaults, :meth:`~pus6.scenario.model.Scenario.supervisor_limits`); and its
+    ``interaction_force_max`` (N, the child in the loop: :mod:`pus6.scenario.child_reader`) or None."""
     if table is None:
-        return None
+        return None, None
+    interaction = table.number("interaction_force_max", positive=True) if table.has("interaction_force_max") else None
     values: dict[str, Any] = {}
     for key in _SUPERVISOR_BOX:
         if table.has(key):
@@ -399,7 +403,7 @@ def _read_supervisor(table: ConfigTable | None) -> dict[str, Any] | None:
             SupervisorLimits(**{key: value})
     with table.checking():
         SupervisorLimits(**values)
-    return values
+    return values, interaction
 
 
 #: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
@@ -487,6 +491,7 @@ class Settings:
     #: ``"actuation.force_limit"``: the drives' rating), ``"default"`` (:data:`RATED_FORCE`) or None.
     force_limit_origin: str | None = None
     tolerance: ClinicalTolerance = ClinicalTolerance()
+    child: ChildCoupling | None = None
 
 
 #: Name of the copy of the trajectory CSV file in a results folder.
@@ -538,7 +543,8 @@ def read_settings(data: dict[str, Any], source: str, base_dir: Path, default_nam
 
     sensing = _read_sensing(root.table("sensing", {}))
     actuation = _read_actuation(root.optional_table("actuation"))
-    supervisor = _read_supervisor(root.optional_table("supervisor"))
+    supervisor, interaction_force_max = _read_supervisor(root.optional_table("supervisor"))
+    child = read_child(root, interaction_force_max)
     tolerance = read_clinical(root.optional_table("clinical"))
     force_limit, force_limit_origin = _force_limit(force_limit, actuation, plant_params)
     simulation = root.table("simulation", {})
@@ -581,6 +587,7 @@ def read_settings(data: dict[str, Any], source: str, base_dir: Path, default_nam
         supervisor=supervisor,
         force_limit_origin=force_limit_origin,
         tolerance=tolerance,
+        child=child,
     )
 
 

@@ -15,17 +15,18 @@ from typing import Literal
 
 import numpy as np
 
-from ..control import Controller
+from ..control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from ..errors import Pus6Error
-from ..hardware.actuation import ACTUATION_SIGNALS
-from ..model.mechanism import Conditioning
+from ..hardware.actuation import ACTUATION_SIGNALS, Drives
+from ..interaction.coupled import CHILD_SIGNALS
+from ..model.mechanism import Conditioning, Mechanism
 from ..safety import SupervisorEvent
 from ..tables import indexed_names
 from .interrupt import interrupted_reason
 
 __all__ = [
     "SimulationResult", "Recorder", "check_divergence", "Mode", "Loop", "Disturbance", "Progress", "Observer",
-    "SIGNALS", "MEASURED_SIGNALS", "DIVERGENCE_LIMIT",
+    "SIGNALS", "MEASURED_SIGNALS", "DIVERGENCE_LIMIT", "record_sample",
 ]
 
 Mode = Literal["continuous", "sampled"]
@@ -132,7 +133,8 @@ class SimulationResult:
     def columns(self) -> dict[str, np.ndarray]:
         """Columns for a CSV table: ``time``, then ``x[1]`` ... ``s[6]`` (see :mod:`pus6.tables`)."""
         out = {"time": self.time}
-        for name in (*SIGNALS, *(name for name in (*MEASURED_SIGNALS, *ACTUATION_SIGNALS) if name in self.signals)):
+        optional = (*MEASURED_SIGNALS, *ACTUATION_SIGNALS, *CHILD_SIGNALS)
+        for name in (*SIGNALS, *(name for name in optional if name in self.signals)):
             for j, column in enumerate(indexed_names(name)):
                 out[column] = self.signals[name][:, j]
         return out
@@ -149,8 +151,9 @@ class Recorder:
         Called with each sample added (:data:`Observer`).
     stop : callable, optional
         The stop request polled by :meth:`interrupted` (:mod:`pus6.sim.interrupt`).
-    measured, actuated : bool
-        Hold :data:`MEASURED_SIGNALS` and the drives' signals besides :data:`SIGNALS`.
+    measured, actuated, child : bool
+        Hold :data:`MEASURED_SIGNALS`, the drives' signals and the child's
+        (:data:`pus6.interaction.coupled.CHILD_SIGNALS`) besides :data:`SIGNALS`.
     storage : mapping of str to numpy.ndarray, optional
         Arrays of shape (n, 6) to record into instead of new ones, by signal name: the FMU
         master's views of the rows its FMUs write in place (:mod:`pus6.fmi.master`). Such a loop
@@ -173,10 +176,12 @@ class Recorder:
         measured: bool = False,
         actuated: bool = False,
         storage: Mapping[str, np.ndarray] | None = None,
+        child: bool = False,
     ) -> None:
         self.time = np.full(n, np.nan)
         if storage is None:
-            names = (*SIGNALS, *(MEASURED_SIGNALS if measured else ()), *(ACTUATION_SIGNALS if actuated else ()))
+            names = (*SIGNALS, *(MEASURED_SIGNALS if measured else ()), *(ACTUATION_SIGNALS if actuated else ()),
+                     *(CHILD_SIGNALS if child else ()))
             self.block: np.ndarray | None = np.full((len(names), n, 6), np.nan)
             self.signals = {name: self.block[i] for i, name in enumerate(names)}
         else:
@@ -242,3 +247,45 @@ def check_divergence(t: float, x: np.ndarray, x_d: np.ndarray, limit: float) -> 
         axis = int(np.argmax(error)) + 1
         return f"pose error {error.max():.3g} on axis {axis} exceeded the divergence limit {limit} at t = {t:.6g} s"
     return ""
+
+
+def record_sample(
+    recorder: Recorder,
+    plant: Mechanism,
+    controller: Controller,
+    t: float,
+    x: np.ndarray,
+    x_dot: np.ndarray,
+    ref: Reference,
+    out: ControllerOutput,
+    wrench: np.ndarray,
+    drives: Drives | None = None,
+    **measured: np.ndarray,
+) -> None:
+    """Record sample ``t`` (s) of a run: the condition number, the plant's acceleration under the held
+    forces (through the drives where there are some) and ``wrench``, the lumped uncertainty, and the
+    signals; ``measured`` holds further recorded signals by name."""
+    recorder.note_condition(t, plant.conditioning(x))
+    if drives is None:
+        x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
+        dq = lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench)
+    else:  # the plant feels the drives' net force; dq holds what the controller must compensate
+        applied, actuation_signals = drives.at_sample(x, x_dot, out.tau)
+        x_ddot = plant.forward_dynamics(x, x_dot, applied, wrench)
+        dq = x_ddot - controller.model.forward_dynamics(x, x_dot, out.tau)
+        measured = {**measured, **actuation_signals}
+    recorder.add(
+        t,
+        x=x,
+        x_dot=x_dot,
+        x_d=ref.x_d,
+        x_d_dot=ref.x_d_dot,
+        x_d_ddot=ref.x_d_ddot,
+        d=plant.inverse_kinematics(x),
+        tau=out.tau,
+        dq_hat=out.dq_hat,
+        dq=dq,
+        wrench=wrench,
+        s=out.s,
+        **measured,
+    )

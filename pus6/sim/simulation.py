@@ -31,15 +31,17 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..control import Controller, ControllerOutput, Reference, lumped_uncertainty
+from ..control import Controller, Reference
 from ..errors import InputError, NearSingularWarning, Pus6Error
 from ..hardware.actuation import Actuation, Drives
 from ..hardware.sensing import Sensing, SensingParameters
 from ..inputs.trajectories import Trajectory
+from ..interaction import ChildCoupling
 from ..model.dynamics import rk4_substeps
 from ..model.mechanism import Mechanism
 from ..safety import Supervised
 from ..validation import check_vector
+from .child_loop import simulate_child
 from .compiled import choose_loop, run_compiled
 from .compiled.native import kernels_name as native_kernels_name
 from .recording import (
@@ -54,10 +56,11 @@ from .recording import (
     Recorder,
     SimulationResult,
     check_divergence,
+    record_sample,
 )
 
 #: The recording's names, also importable from here (where :func:`simulate` is).
-__all__ = ["SimulationResult", "simulate", "Mode", "SIGNALS", "MEASURED_SIGNALS", "Observer", "Progress"]
+__all__ = ["MEASURED_SIGNALS", "SIGNALS", "Mode", "Observer", "Progress", "SimulationResult", "simulate"]
 
 def _reference(trajectory: Trajectory, t: float) -> Reference:
     sample = trajectory.evaluate(t)
@@ -91,6 +94,7 @@ def simulate(
     sensing: SensingParameters | None = None,
     actuation: Actuation | None = None,
     loop: Loop = "auto",
+    child: ChildCoupling | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop from ``t = 0`` to ``duration``.
 
@@ -151,6 +155,11 @@ def simulate(
         faster) and raises :class:`~pus6.errors.InputError` naming what a run has that it does not
         support; ``"python"`` the loop here; ``"auto"`` (default) the compiled loop when it
         supports the run (every built-in scenario), else this one.
+    child : pus6.interaction.ChildCoupling, optional
+        The child in the loop (docs/assistance.md; sampled mode, ideal actuators, one RK4 step per
+        sample): its pelvis coupled to the platform by the harness, the F/T sensor, the assistance mode;
+        recorded as :data:`pus6.interaction.coupled.CHILD_SIGNALS`. Only the Python loop
+        (:mod:`pus6.sim.child_loop`) runs it. Default None: no child.
 
     Returns
     -------
@@ -166,8 +175,11 @@ def simulate(
     x = ref0.x_d.copy() if x0 is None else _vector6("x0", x0)
     x_dot = ref0.x_d_dot.copy() if x_dot0 is None else _vector6("x_dot0", x_dot0)
     chain, drives = _hardware(plant, controller, mode, step, substeps, x_dot, sensing, actuation)
-    recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None)
-    compiled = choose_loop(loop, plant, controller, step, {"continuous mode": mode != "sampled"}, chain, drives)
+    _check_child(child, mode, step, substeps, drives)
+    recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
+                        child=child is not None)
+    python_only = {"continuous mode": mode != "sampled", "the child in the loop": child is not None}
+    compiled = choose_loop(loop, plant, controller, step, python_only, chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
@@ -181,7 +193,10 @@ def simulate(
                     divergence_limit, progress, recorder, chain, drives, start=start, state=state,
                 )
 
-            if compiled is None:
+            if child is not None:
+                result = simulate_child(plant, controller, trajectory, disturbance, x, x_dot, n_samples, step,
+                                        divergence_limit, progress, recorder, chain, child)
+            elif compiled is None:
                 result = python_loop()
             else:
                 result = run_compiled(
@@ -234,6 +249,23 @@ def _hardware(
     return chain, None if actuation is None else Drives(plant, actuation, step, substeps)
 
 
+def _check_child(child: ChildCoupling | None, mode: str, step: float, substeps: int | None,
+                 drives: Drives | None) -> None:
+    """What a run with the child in the loop needs: sampled mode, one RK4 step per sample, ideal actuators."""
+    if child is None:
+        return
+    if not isinstance(child, ChildCoupling):
+        raise InputError(f"child must be a pus6.interaction.ChildCoupling or None, got {type(child).__name__}")
+    if mode != "sampled":
+        raise InputError("the child in the loop needs mode = 'sampled': the assistance runs once per sample")
+    if drives is not None:
+        raise InputError("the child in the loop runs with ideal actuators: leave out [actuation] (the drives' "
+                         "substeps are not coupled with the harness yet)")
+    if (substeps if substeps is not None else rk4_substeps(step)) != 1:
+        raise InputError(f"the child in the loop takes one RK4 step per sample: use a step <= 1 ms and no substeps, "
+                         f"got step {step:g} s, substeps {substeps}")
+
+
 def _warn_near_singular(result: SimulationResult, plant: Mechanism) -> None:
     """One warning, at :func:`simulate`'s caller, for the run's samples beyond the warning threshold."""
     warnings.warn(
@@ -241,45 +273,6 @@ def _warn_near_singular(result: SimulationResult, plant: Mechanism) -> None:
         f"of the condition number (worst {result.max_condition:.4g} at t = {result.max_condition_time:.6g} s)",
         NearSingularWarning,
         stacklevel=3,
-    )
-
-
-def _record(
-    recorder: Recorder,
-    plant: Mechanism,
-    controller: Controller,
-    t: float,
-    x: np.ndarray,
-    x_dot: np.ndarray,
-    ref: Reference,
-    out: ControllerOutput,
-    wrench: np.ndarray,
-    drives: Drives | None = None,
-    **measured: np.ndarray,
-) -> None:
-    recorder.note_condition(t, plant.conditioning(x))
-    if drives is None:
-        x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
-        dq = lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench)
-    else:  # the plant feels the drives' net force; dq holds what the controller must compensate
-        applied, actuation_signals = drives.at_sample(x, x_dot, out.tau)
-        x_ddot = plant.forward_dynamics(x, x_dot, applied, wrench)
-        dq = x_ddot - controller.model.forward_dynamics(x, x_dot, out.tau)
-        measured = {**measured, **actuation_signals}
-    recorder.add(
-        t,
-        x=x,
-        x_dot=x_dot,
-        x_d=ref.x_d,
-        x_d_dot=ref.x_d_dot,
-        x_d_ddot=ref.x_d_ddot,
-        d=plant.inverse_kinematics(x),
-        tau=out.tau,
-        dq_hat=out.dq_hat,
-        dq=dq,
-        wrench=wrench,
-        s=out.s,
-        **measured,
     )
 
 
@@ -310,12 +303,12 @@ def _simulate_sampled(
             if sensing is None:
                 out, state = controller.sample(t, state, x, x_dot, ref, h)
                 tracked = controller.tracked_reference(t, state, ref)  # a supervisor's stop after a trip
-                _record(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives)
+                record_sample(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives)
             else:
                 x_meas, x_dot_meas = sensing.measure(x)
                 out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
                 tracked = controller.tracked_reference(t, state, ref)
-                _record(
+                record_sample(
                     recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives, x_meas=x_meas,
                     x_dot_meas=x_dot_meas,
                 )
@@ -371,7 +364,7 @@ def _simulate_continuous(
                 if failure:
                     break
                 out = controller.output(t, c, q, q_dot, ref)
-                _record(recorder, plant, controller, t, q, q_dot, ref, out, np.asarray(disturbance(t), dtype=float))
+                record_sample(recorder, plant, controller, t, q, q_dot, ref, out, np.asarray(disturbance(t), dtype=float))
             except Pus6Error as exc:
                 failure = f"stopped at t = {t:.6g} s: {exc}"
                 break

@@ -1,0 +1,193 @@
+"""Assistance modes on top of the inner position loop (docs/assistance.md, *Modes*).
+
+The inner loop (the digital ADE-NFTSM by default) always tracks a reference pose ``x_r``; the mode says
+where that reference comes from, once per sample of period ``h``:
+
+* ``position`` (default): the normative gait ``x_n`` (the scenario's ``[trajectory]``), on its clock or,
+  with ``sync``, at the phase the :class:`~pus6.interaction.phase.PhaseEstimator` reads off the child;
+* ``transparent``: an admittance. The reference moves as a light virtual body pushed by the interaction
+  force ``f`` the child exerts on the platform (generalised, pose coordinates)::
+
+      M_a xr_ddot + D_a xr_dot = f
+
+* ``assist-as-needed``: the same admittance with a force field of gain ``g`` toward the normative gait::
+
+      M_a xr_ddot + D_a xr_dot = f - g (K_f (x_r - x_n) + D_f (xr_dot - xn_dot))
+
+  and ``g`` learned from the child's error with a forgetting factor, in the manner of Emken, Bobrow and
+  Reinkensmeyer (IEEE TNSRE 2007, ``u_(i+1) = f u_i + g e_i`` per movement), here per sample::
+
+      g += h / T (-(1 - forgetting) g + learning e),   0 <= g <= gain_max
+      e  = rms over the axes of (y_est - x_n) / error_scale
+
+  with ``T`` the stride time, so that ``forgetting`` and ``learning`` are per stride.
+
+The admittance is integrated by semi-implicit Euler (``xr_dot`` first). ``f`` is either the F/T sensor's
+reading (``force_source = "sensor"``) or the inner law's disturbance estimate turned into a force,
+``M_0(x) dq_hat`` of the previous sample (``"estimate"``: sensorless, and biased by the model's errors).
+The child's pose is estimated as ``y_est = x_meas + K_h^-1 f`` (the harness's deflection).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..control import Reference
+from ..errors import ParameterError
+from ..validation import check_vector
+from .phase import PhaseEstimator
+
+__all__ = ["ASSISTANCE_MODES", "FORCE_SOURCES", "Assistance", "AssistanceParameters"]
+
+#: Values of ``[assistance] mode``.
+ASSISTANCE_MODES = ("position", "transparent", "assist-as-needed")
+#: Values of ``[assistance] force_source``.
+FORCE_SOURCES = ("sensor", "estimate")
+_DEG = math.pi / 180
+
+
+@dataclasses.dataclass(frozen=True)
+class AssistanceParameters:
+    """The mode and its parameters (module docstring); pose-axis vectors are (6,) in (m, rad) units.
+
+    Parameters
+    ----------
+    mode : {"position", "transparent", "assist-as-needed"}
+    admittance_mass : array_like, shape (6,)
+        ``M_a`` (kg, kg m^2), > 0.
+    admittance_damping : array_like, shape (6,)
+        ``D_a`` (N s/m, N m s/rad), >= 0.
+    field_stiffness, field_damping : array_like, shape (6,)
+        ``K_f`` (N/m, N m/rad) and ``D_f`` (N s/m, N m s/rad) at ``g = 1``, >= 0.
+    gain_initial, gain_max : float
+        ``g`` at the start and its bound (-), ``0 <= gain_initial <= gain_max``.
+    forgetting : float
+        Share of ``g`` kept per stride without error (-), in [0, 1].
+    learning : float
+        Gain added per stride per unit of normalised error (-), >= 0.
+    error_scale : array_like, shape (6,)
+        Error per axis that counts as one unit (m, rad), > 0, or 0 to leave the axis out.
+    force_source : {"sensor", "estimate"}
+    sync : bool
+        Whether the normative gait follows the child's phase (:mod:`pus6.interaction.phase`).
+    sync_bandwidth : float
+        The phase estimator's bandwidth (Hz), > 0.
+    """
+
+    mode: str = "position"
+    admittance_mass: tuple[float, ...] = (0.3, 0.3, 0.3, 0.003, 0.003, 0.003)
+    admittance_damping: tuple[float, ...] = (3.0, 3.0, 3.0, 0.03, 0.03, 0.03)
+    field_stiffness: tuple[float, ...] = (2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0)
+    field_damping: tuple[float, ...] = (40.0, 40.0, 40.0, 2.0, 2.0, 2.0)
+    gain_initial: float = 0.0
+    gain_max: float = 1.0
+    forgetting: float = 0.9
+    learning: float = 0.1
+    error_scale: tuple[float, ...] = (0.0, 0.0, 0.0, 3 * _DEG, 3 * _DEG, 3 * _DEG)
+    force_source: str = "sensor"
+    sync: bool = False
+    sync_bandwidth: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.mode not in ASSISTANCE_MODES:
+            raise ParameterError(f"assistance mode must be one of {', '.join(ASSISTANCE_MODES)}, got {self.mode!r}")
+        if self.force_source not in FORCE_SOURCES:
+            raise ParameterError(
+                f"assistance force_source must be one of {', '.join(FORCE_SOURCES)}, got {self.force_source!r}")
+        for name, low, strict in (("admittance_mass", 0.0, True), ("admittance_damping", 0.0, False),
+                                  ("field_stiffness", 0.0, False), ("field_damping", 0.0, False),
+                                  ("error_scale", 0.0, False)):
+            values = check_vector(f"assistance {name}", getattr(self, name))
+            if not ((values > low).all() if strict else (values >= low).all()):
+                raise ParameterError(f"assistance {name} must be {'>' if strict else '>='} 0 on every axis, "
+                                     f"got {getattr(self, name)!r}")
+            object.__setattr__(self, name, tuple(float(v) for v in values))
+        if not (0 <= self.gain_initial <= self.gain_max and math.isfinite(self.gain_max)):
+            raise ParameterError(f"assistance needs 0 <= gain_initial <= gain_max, got {self.gain_initial!r}, "
+                                 f"{self.gain_max!r}")
+        if not 0 <= self.forgetting <= 1:
+            raise ParameterError(f"assistance forgetting must be in [0, 1], got {self.forgetting!r}")
+        if not (self.learning >= 0 and math.isfinite(self.learning)):
+            raise ParameterError(f"assistance learning must be a finite number >= 0, got {self.learning!r}")
+        if not (self.sync_bandwidth > 0 and math.isfinite(self.sync_bandwidth)):
+            raise ParameterError(f"assistance sync_bandwidth must be > 0 (Hz), got {self.sync_bandwidth!r}")
+
+
+class Assistance:
+    """One run's assistance (module docstring): :meth:`normative` then :meth:`reference` once per sample.
+
+    Parameters
+    ----------
+    parameters : AssistanceParameters
+    normative : pus6.inputs.gait_measured.MeasuredGaitTrajectory
+        The normative gait ``x_n`` (its cycle is the phase estimator's template).
+    harness_stiffness : numpy.ndarray, shape (6,)
+        ``K_h`` (N/m, N m/rad), for the child's pose estimate.
+    step : float
+        Sampling period ``h`` (s).
+    x0, x_dot0 : numpy.ndarray, shape (6,)
+        The reference's start (m, rad; m/s, rad/s).
+    """
+
+    def __init__(self, parameters: AssistanceParameters, normative, harness_stiffness: np.ndarray, step: float,
+                 x0: np.ndarray, x_dot0: np.ndarray) -> None:
+        self.parameters = p = parameters
+        self.normative_gait = normative
+        self.step = step
+        self.stride_time = float(normative.stride_time)
+        self._compliance = 1.0 / np.asarray(harness_stiffness, dtype=float)
+        self._mass, self._damping = np.asarray(p.admittance_mass), np.asarray(p.admittance_damping)
+        self._k_field, self._d_field = np.asarray(p.field_stiffness), np.asarray(p.field_damping)
+        scale = np.asarray(p.error_scale)
+        self._error_weight = np.where(scale > 0, 1.0 / np.where(scale > 0, scale, 1.0), 0.0)
+        self._error_axes = max(1, int((scale > 0).sum()))
+        self.x_r, self.x_r_dot = np.array(x0, dtype=float), np.array(x_dot0, dtype=float)
+        self.gain = float(p.gain_initial)
+        self.estimator = (PhaseEstimator(normative.cycle, 1.0 / self.stride_time, p.sync_bandwidth)
+                          if p.sync else None)
+
+    @property
+    def phase(self) -> tuple[float, float]:
+        """The robot's gait phase (cycles) and cadence (cycles/s) at the last :meth:`normative`."""
+        return self._phase
+
+    def child_pose(self, x_meas: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """``y_est = x_meas + K_h^-1 f`` (m, rad)."""
+        return x_meas + self._compliance * force
+
+    def normative(self, t: float, clock: Reference, y_est: np.ndarray) -> Reference:
+        """``x_n`` at ``t`` (s): ``clock`` (the normative gait on its clock) or, with ``sync``, the gait at
+        the phase estimated from ``y_est`` (the oscillator advances by one sample)."""
+        gait = self.normative_gait
+        if self.estimator is None:
+            self._phase = (t / self.stride_time, 1.0 / self.stride_time)
+            return clock
+        (r,), (r1,), (r2,) = gait.ramp(np.array([t]))
+        est = self.estimator
+        c, c1, c2 = est.template(est.phase)
+        nu = est.frequency
+        self._phase = (est.phase, nu)
+        reference = Reference(gait.mean + r * c, r1 * c + r * c1 * nu, r2 * c + 2 * r1 * c1 * nu + r * c2 * nu**2)
+        est.update(y_est - gait.mean, r, self.step)
+        return reference
+
+    def reference(self, x_n: Reference, y_est: np.ndarray, force: np.ndarray) -> Reference:
+        """The inner loop's reference for this sample, from the normative ``x_n``, the child's estimated pose
+        ``y_est`` and the interaction force ``force`` (generalised, N, N m)."""
+        p = self.parameters
+        if p.mode == "position":
+            return x_n
+        push = np.asarray(force, dtype=float)
+        if p.mode == "assist-as-needed":
+            error = (y_est - x_n.x_d) * self._error_weight
+            size = math.sqrt(float(np.dot(error, error)) / self._error_axes)
+            rate = (-(1.0 - p.forgetting) * self.gain + p.learning * size) / self.stride_time
+            self.gain = min(p.gain_max, max(0.0, self.gain + self.step * rate))
+            push = push - self.gain * (self._k_field * (self.x_r - x_n.x_d) + self._d_field * (self.x_r_dot - x_n.x_d_dot))
+        acceleration = (push - self._damping * self.x_r_dot) / self._mass
+        self.x_r_dot = self.x_r_dot + self.step * acceleration
+        self.x_r = self.x_r + self.step * self.x_r_dot
+        return Reference(self.x_r.copy(), self.x_r_dot.copy(), acceleration)

@@ -1,0 +1,142 @@
+"""Platform and child integrated together: one RK4 step of the 24 coupled states (docs/assistance.md).
+
+Between two samples the actuator forces ``tau`` and the external wrench are held; the harness force is
+not: every RK4 stage evaluates it from that stage's poses and rates, so that platform, harness and child
+exchange energy as one system. The platform's acceleration is :meth:`pus6.Mechanism.forward_dynamics`
+under ``wrench + T(x)^-T phi`` (:mod:`.harness`), the child's ``M_c^-1 (f_own - phi)`` (:mod:`.child`)
+with the child's wanted gait and strength at the stage's time (``t``, ``t + h/2``, ``t + h``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..inputs.trajectories import Trajectory, TrajectorySample
+from ..model.mechanism import Mechanism
+from .assistance import AssistanceParameters
+from .child import ChildParameters
+from .force_sensor import ForceSensorParameters
+from .harness import HarnessParameters, platform_wrench
+
+__all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "WantedGait", "coupled_step", "free_child_step"]
+
+#: The entries of the ``assist`` signal, in order, with their units.
+ASSIST_FIELDS = {
+    "gain": "assist-as-needed field gain g (-)",
+    "child_phase": "the child's gait phase (cycles)",
+    "robot_phase": "the robot's gait phase: its clock or the estimate with sync (cycles)",
+    "robot_cadence": "the robot's cadence (cycles/s)",
+    "robot_power": "power of the harness on the child (W)",
+    "own_power": "power of the child's own effort (W)",
+}
+#: Recorded besides the platform's signals when the child is in the loop (each (N, 6)).
+CHILD_SIGNALS: dict[str, str] = {
+    "y": "the child's pelvis pose (m, rad)",
+    "y_dot": "the child's pelvis rate (m/s, rad/s)",
+    "y_free": "the same child's pelvis pose without robot or harness (m, rad)",
+    "f_int": "interaction wrench on the child's pelvis at P, world frame (N, N m)",
+    "f_meas": "the F/T sensor's reading: the harness's wrench on the platform at P, world frame (N, N m)",
+    "f_own": "the child's own effort, generalised (N, N m)",
+    "assist": ", ".join(f"{name}: {what}" for name, what in ASSIST_FIELDS.items()),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ChildCoupling:
+    """Everything a run with the child in the loop adds to a run (``[child]`` and the tables beside it).
+
+    Parameters
+    ----------
+    child : ChildParameters
+    gait : pus6.inputs.trajectories.Trajectory
+        The gait the child wants (``yw``), its own cadence and variability.
+    harness : HarnessParameters
+    sensor : ForceSensorParameters
+    assistance : AssistanceParameters
+    force_limit : float or None
+        Interaction-force limit (N) on the magnitude of the F/T sensor's force: beyond it the safety
+        supervisor stops the platform (reason ``interaction``); None: no limit.
+    """
+
+    child: ChildParameters
+    gait: Trajectory
+    harness: HarnessParameters = dataclasses.field(default_factory=HarnessParameters)
+    sensor: ForceSensorParameters = dataclasses.field(default_factory=ForceSensorParameters)
+    assistance: AssistanceParameters = dataclasses.field(default_factory=AssistanceParameters)
+    force_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, Trajectory):
+            raise ParameterError(f"the child's gait must be a pus6 Trajectory, got {type(self.gait).__name__}")
+        if self.force_limit is not None and not self.force_limit > 0:
+            raise ParameterError(f"interaction force_limit must be > 0 (N), got {self.force_limit!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class WantedGait:
+    """The child's wanted gait and strength at the sample times and half-way between them.
+
+    ``samples`` holds the trajectory at ``j h / 2``, ``j = 0 .. 2N``; ``strength`` the strength there.
+    """
+
+    samples: TrajectorySample
+    strength: np.ndarray
+
+    @classmethod
+    def over(cls, coupling: ChildCoupling, n_samples: int, step: float) -> WantedGait:
+        """Evaluated once for a run of ``n_samples`` steps of ``step`` (s)."""
+        times = np.arange(2 * n_samples + 1) * (step / 2)
+        return cls(coupling.gait.evaluate(times), coupling.child.strength_at(times))
+
+    def stage(self, j: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Strength and wanted pose, rate and acceleration at half-step ``j``."""
+        s = self.samples
+        return float(self.strength[j]), s.x[j], s.x_dot[j], s.x_ddot[j]
+
+
+def _child_acceleration(child: ChildParameters, wanted: tuple, y: np.ndarray, y_dot: np.ndarray,
+                        phi: np.ndarray) -> np.ndarray:
+    s, yw, yw_dot, yw_ddot = wanted
+    return (child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot) - phi) / child.mass_vector
+
+
+def coupled_step(
+    plant: Mechanism, coupling: ChildCoupling, wanted: WantedGait, k: int, x: np.ndarray, x_dot: np.ndarray,
+    y: np.ndarray, y_dot: np.ndarray, tau: np.ndarray, wrench: np.ndarray, h: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Platform ``(x, x_dot)`` and child ``(y, y_dot)`` one RK4 step of ``h`` (s) on from sample ``k``.
+
+    Raises what :meth:`pus6.Mechanism.forward_dynamics` raises at a stage (an unreachable or singular pose).
+    """
+    harness, child, exact = coupling.harness, coupling.child, plant.kernel_data().exact
+
+    def rates(j: int, xs, xds, ys, yds):
+        phi = harness.force_on_platform(xs, xds, ys, yds)
+        x_ddot = plant.forward_dynamics(xs, xds, tau, wrench + platform_wrench(xs, phi, exact))
+        return xds, x_ddot, yds, _child_acceleration(child, wanted.stage(j), ys, yds, phi)
+
+    return _rk4(rates, k, (x, x_dot, y, y_dot), h)
+
+
+def _rk4(rates, k: int, state: tuple, h: float) -> tuple:
+    """Classical RK4 over a tuple of arrays; ``rates(j, *state)`` at half-step ``j``."""
+    k1 = rates(2 * k, *state)
+    k2 = rates(2 * k + 1, *(s + 0.5 * h * d for s, d in zip(state, k1)))
+    k3 = rates(2 * k + 1, *(s + 0.5 * h * d for s, d in zip(state, k2)))
+    k4 = rates(2 * k + 2, *(s + h * d for s, d in zip(state, k3)))
+    return tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+
+
+def free_child_step(
+    child: ChildParameters, wanted: WantedGait, k: int, y: np.ndarray, y_dot: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The same child one RK4 step on without robot or harness (where its pelvis would be alone)."""
+    zero = np.zeros(6)
+
+    def rates(j: int, ys, yds):
+        return yds, _child_acceleration(child, wanted.stage(j), ys, yds, zero)
+
+    return _rk4(rates, k, (y, y_dot), h)

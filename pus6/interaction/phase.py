@@ -1,0 +1,84 @@
+"""Gait phase from the measured pelvis motion: an adaptive-frequency oscillator (docs/assistance.md, *Synchronisation*).
+
+The oscillator's phase ``phi`` (cycles) and frequency ``nu`` (cycles/s) lock onto a signal ``u(t)`` (the
+child's pelvis pose about its mean, estimated from the encoders and the F/T sensor) that follows a known
+cycle template ``c(phi)`` (the normative cycle, ramped by ``r(t)``), in the manner of the adaptive
+oscillators of Righetti, Buchli and Ijspeert (Physica D 2006) and Ronsse et al. (2011), here with the
+template known instead of learned. Per sample of period ``h``::
+
+    e     = u - r c(phi)                                  (per pose axis)
+    delta = sum_i w_i e_i r c'_i(phi) / sum_i w_i (r c'_i(phi))^2    (phase error, cycles; clipped to ±1/4)
+    phi  += h (nu + k_phi delta),   nu += h k_nu delta
+
+``w_i = 1 / a_i^2`` with ``a_i`` the template's amplitude on axis ``i`` (axes with none are left out), so
+that every axis weighs alike. Linearised, ``delta`` is the phase error itself and the loop is a
+second-order phase-locked loop: ``k_phi = 2 zeta omega_n``, ``k_nu = omega_n^2`` with
+``omega_n = 2 pi bandwidth`` and ``zeta = 0.7``; it follows a change of cadence with no lasting phase
+error. While the ramp is below one half the oscillator runs freely at its frequency.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..inputs.gait_data import fourier_series
+
+__all__ = ["DAMPING_RATIO", "PhaseEstimator"]
+
+#: Damping ratio of the phase-locked loop.
+DAMPING_RATIO = 0.7
+#: Largest phase correction per sample (cycles) taken from one reading.
+_MAX_DELTA = 0.25
+#: Ramp below which the oscillator runs freely.
+_LOCK_RAMP = 0.5
+
+
+class PhaseEstimator:
+    """The oscillator (module docstring).
+
+    Parameters
+    ----------
+    cycle : numpy.ndarray, shape (H + 1, 6), complex
+        Fourier coefficients of the template about its mean (row 0 zero), as
+        :attr:`pus6.inputs.gait_measured.MeasuredGaitTrajectory.cycle`.
+    frequency : float
+        Initial frequency ``nu`` (cycles/s), > 0: the normative cadence.
+    bandwidth : float
+        Natural frequency of the loop (Hz), > 0.
+    """
+
+    def __init__(self, cycle: np.ndarray, frequency: float, bandwidth: float) -> None:
+        if not (math.isfinite(frequency) and frequency > 0):
+            raise ParameterError(f"phase estimator frequency must be > 0 (cycles/s), got {frequency!r}")
+        if not (math.isfinite(bandwidth) and bandwidth > 0):
+            raise ParameterError(f"phase estimator bandwidth must be > 0 (Hz), got {bandwidth!r}")
+        self.cycle = np.asarray(cycle)
+        grid, _, _ = fourier_series(self.cycle, np.linspace(0.0, 1.0, 101))
+        amplitude = np.abs(grid).max(axis=0)
+        self.weights = np.where(amplitude > 1e-9 * max(amplitude.max(), 1e-300), 1.0 / np.maximum(amplitude, 1e-300) ** 2,
+                                0.0)
+        omega = 2 * math.pi * bandwidth
+        self.k_phase, self.k_frequency = 2 * DAMPING_RATIO * omega, omega**2
+        self.phase, self.frequency = 0.0, float(frequency)
+
+    def template(self, phase: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``c``, ``c'`` (per cycle) and ``c''`` (per cycle^2) of the template at ``phase`` (cycles), each (6,)."""
+        c, c1, c2 = fourier_series(self.cycle, np.array([phase]))
+        return c[0], c1[0], c2[0]
+
+    def update(self, signal: np.ndarray, ramp: float, step: float) -> float:
+        """Advance by one sample of ``step`` (s) with the reading ``signal`` (6,) about the mean and the
+        template's ramp ``ramp`` (-); returns the phase error ``delta`` (cycles) used."""
+        delta = 0.0
+        if ramp >= _LOCK_RAMP:
+            c, c1, _ = self.template(self.phase)
+            slope = ramp * c1
+            error = np.asarray(signal) - ramp * c
+            delta = float(np.dot(self.weights * error, slope) / np.dot(self.weights * slope, slope))
+            delta = min(_MAX_DELTA, max(-_MAX_DELTA, delta))
+        self.phase += step * (self.frequency + self.k_phase * delta)
+        self.frequency += step * self.k_frequency * delta
+        return delta
