@@ -34,11 +34,11 @@ def modes_block(data: dict[str, Any]) -> list[str]:
     for r in data["runs"]:
         trip = "none" if r["supervisor_reason"] is None else f"{r['supervisor_reason']} at {r['supervisor_time_s']:.3f} s"
         label = f"{r['scenario']}, {r['mode']}" + (f" ({r['variant']})" if r["variant"] else "")
-        rows.append([label, _number(r.get("interaction_force_rms_N")), _number(r.get("interaction_force_peak_N")),
+        rows.append([label, f"{r['duration_s']:g} s", _number(r.get("interaction_force_rms_N")), _number(r.get("interaction_force_peak_N")),
                      _number(r.get("interaction_moment_rms_Nm"), ".3f"), _number(r.get("child_deviation_max_mm")),
                      _number(r.get("child_deviation_max_deg")), _number(r.get("band_fraction")),
                      _number(r.get("assistance_ratio"), ".3f"), _number(r.get("phase_error_max_pct"), ".1f"), trip])
-    header = ["run", "force RMS (N)", "force peak (N)", "moment RMS (N m)", "child moved (mm)", "child moved (°)",
+    header = ["run", "length", "force RMS (N)", "force peak (N)", "moment RMS (N m)", "child moved (mm)", "child moved (°)",
               "in band", "assistance ratio", "phase error max (%)", "supervisor trip"]
     return [banner("assistance", DATA_FILE, data["meta"]), "", *table(header, rows)]
 

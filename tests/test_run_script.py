@@ -49,7 +49,8 @@ def _commands(run_script: Path, *args: str) -> list[str]:
 def test_run_study_runs_every_study_in_turn(run_script):
     assert _commands(run_script) == [
         "python studies/control_study.py", "python studies/gait_study.py", "python studies/robustness_study.py",
-        "python studies/sensing_study.py", "python studies/actuation_study.py", "python studies/risk_study.py"]
+        "python studies/sensing_study.py", "python studies/actuation_study.py", "python studies/risk_study.py",
+        "python studies/assistance_study.py"]
 
 
 def test_quick_runs_only_the_control_smoke_test(run_script):
@@ -60,7 +61,8 @@ def test_render_only_reaches_every_study(run_script):
     assert _commands(run_script, "--render-only") == [
         "python studies/control_study.py --render-only", "python studies/gait_study.py --render-only",
         "python studies/robustness_study.py --render-only", "python studies/sensing_study.py --render-only",
-        "python studies/actuation_study.py --render-only", "python studies/risk_study.py --render-only"]
+        "python studies/actuation_study.py --render-only", "python studies/risk_study.py --render-only",
+        "python studies/assistance_study.py --render-only"]
 
 
 def test_a_named_study_gets_every_option(run_script):
