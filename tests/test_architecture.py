@@ -20,7 +20,7 @@ LONG_LOOPS = {"pus6/fmi/master.py::_master_loop"}
 #: Optional or heavy dependencies that may be imported inside a function (the comment names which).
 LAZY_DEPENDENCIES = {
     "casadi", "dask", "distributed", "fmpy", "imageio", "matplotlib", "playwright", "pyarrow", "pythonfmu",
-    "scipy", "trimesh", "viser",
+    "rerun", "scipy", "trimesh", "viser",
 }
 
 

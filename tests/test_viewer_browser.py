@@ -13,6 +13,7 @@ the reason) only when Chromium is not installed; ``./run setup`` installs it.
 from __future__ import annotations
 
 import io
+import json
 import re
 import subprocess
 import sys
@@ -29,6 +30,7 @@ from pus6.results import load_results
 from viewer.browser import (
     ViewerProcess,
     canvas_box,
+    choose,
     colour_mask,
     launch,
     open_page,
@@ -36,6 +38,7 @@ from viewer.browser import (
     readout_time,
     scene_pixels,
     wait_for_pixels,
+    wait_for_time,
 )
 from viewer.demo import write_synthetic_results
 from viewer.export import frame_times
@@ -43,6 +46,7 @@ from viewer.overlay import ErrorScale
 from viewer.panels import CAMERA_PRESETS
 from viewer.recording import open_run
 from viewer.scene import LOOK_BELOW
+from viewer.video import video_frames
 
 pytestmark = needs_system_package("chromium")
 
@@ -87,17 +91,6 @@ def centroid(mask: np.ndarray) -> np.ndarray:
     return np.array([columns.mean(), rows.mean()])
 
 
-def wait_for_time(page, predicate, timeout: float = 20.0) -> float:
-    """Poll the readout until ``predicate(t)``; returns that time (s)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        t = readout_time(page)
-        if t is not None and predicate(t):
-            return t
-        time.sleep(0.2)
-    raise AssertionError(f"readout never satisfied the condition; last t = {readout_time(page)!r} ({t!r} before)")
-
-
 def press(page, key: str) -> None:
     """Press a shortcut key with no field focused (the shortcuts ignore keys typed into one)."""
     page.evaluate("document.activeElement?.blur()")
@@ -108,12 +101,6 @@ def set_checkbox(page, label: str, checked: bool) -> None:
     box = page.get_by_label(label, exact=True)
     if box.is_checked() != checked:
         box.click()
-
-
-def choose(page, current: str, option: str) -> None:
-    """Pick ``option`` in the dropdown that shows ``current``."""
-    page.locator(f'input:visible[value="{current}"]').first.click()
-    page.get_by_role("option", name=option, exact=True).click()
 
 
 @pytest.fixture(scope="module")
@@ -332,9 +319,19 @@ def test_video_decodes_with_the_expected_frame_count(case2, tmp_path):
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    expected = len(frame_times(open_run(case2), 4.0))
+    run = open_run(case2)
+    times, marked = video_frames([run], 4.0)
+    expected = len(times)
     frames = np.stack(list(iio.imiter(out)))
-    assert frames.shape[0] == expected == 27
+    assert frames.shape[0] == expected == 28  # 27 at 4 fps and the peak's, at 6.041 s between two of them
+    # the peak and the disturbance's start and end are frames, listed with their times
+    peak = float(run.recording.snapshot().time[np.argmax(run.recording.snapshot().position_errors())])
+    assert {peak, 5.0, 6.0} <= set(times.tolist()) and len(frame_times(run, 4.0)) == 27
+    for frame, t, what in marked:
+        assert times[frame] == t and f"pus6 view: frame {frame} at {t:.3f} s: {what}" in done.stdout
+    assert f"at {peak:.3f} s: peak |e_p|" in done.stdout and "at 5.000 s: disturbance starts" in done.stdout
+    bars = re.findall(r"video \[([#.]+)\] (\d+)/(\d+) frames, [\d.]+/s, about \d+ min \d\d s left", done.stderr)
+    assert bars and bars[-1] == ("#" * 30, "28", "28"), done.stderr[-300:]
     assert frames.shape[1] > 400 and frames.shape[2] > 400
     # The frames show the mechanism: orange sliders in the first and the last frame.
     for frame in (frames[0], frames[-1]):
@@ -386,7 +383,7 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
     assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 30.0
 
 
-def test_export_plays_offline_with_its_charts(browser, tmp_path):
+def test_export_plays_offline_with_its_charts_following_the_player(browser, tmp_path):
     folder = write_synthetic_results(tmp_path / "synthetic", duration=10.0, step=0.01, period=10.0)
     out = tmp_path / "run.html"
     done = subprocess.run(
@@ -400,13 +397,54 @@ def test_export_plays_offline_with_its_charts(browser, tmp_path):
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     page.goto(out.as_uri())  # no server: everything is in the file
     assert page.locator("#pus6-charts img").evaluate("(img) => img.naturalWidth") > 500
+    # the panel starts folded at the top-right corner: the scene is visible
+    assert page.locator("#pus6-charts").evaluate("(panel) => panel.open") is False
+    summary = page.locator("#pus6-charts summary").bounding_box()
+    assert summary["width"] < 0.4 * 1280 and summary["height"] < 40, summary
 
     def red(image):
         return colour_mask(image, RED_LOW, RED_HIGH)
 
-    page.locator("#pus6-charts summary").click()  # fold the charts away from the 3D view
     first = wait_for_pixels(page, lambda image: red(image).sum() >= MIN_PIXELS, panel_width=0)
     wait_for_pixels(page, lambda image: np.logical_xor(red(first), red(image)).sum() > MIN_PIXELS, panel_width=0)
+    # the charts follow the player: its time in the folded panel's title while playing ...
+    shown = {page.locator("#pus6-time").text_content()}
+    deadline = time.monotonic() + 20
+    while len(shown) < 3 and time.monotonic() < deadline:
+        time.sleep(0.3)
+        shown.add(page.locator("#pus6-time").text_content())
+    assert len(shown) >= 3, f"the charts' time did not follow the playing player: {shown}"
+    # ... and, paused at a typed time, the cursors and the values of that frame's sample
+    player = page.locator(".mantine-NumberInput-input").first
+    player.locator("xpath=preceding::button[1]").click()  # the player's pause button, left of its time
+    player.fill("6.52")
+    player.press("Enter")
+    times = frame_times(open_run(folder), 20.0)
+    frame = int(np.floor(6.52 * 20 + 1e-6))
+    expected = f"t = {times[frame]:.3f} s"
+    deadline = time.monotonic() + 10
+    while page.locator("#pus6-time").text_content() != expected and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert page.locator("#pus6-time").text_content() == expected
+    page.locator("#pus6-charts summary").click()  # unfold
+    data = json.loads(page.locator("#pus6-data").text_content())
+    image = page.locator("#pus6-chart-image").bounding_box()
+    a, b = data["xlim"]
+    for cursor, (left, top, right, bottom) in zip(page.locator(".pus6-cursor").all(), data["boxes"]):
+        box = cursor.bounding_box()
+        x = image["x"] + image["width"] * (left + (right - left) * (times[frame] - a) / (b - a))
+        assert box["x"] == pytest.approx(x, abs=1.5)
+        assert box["y"] == pytest.approx(image["y"] + top * image["height"], abs=1.5)
+    results = load_results(folder, signals=("tau",))
+    index = int(np.argmin(np.abs(results.time - times[frame])))
+    values = page.locator("#pus6-values").inner_text()
+    assert values.startswith(f"at {expected}:")
+    forces = re.search(r"actuator forces: (.*)", values).group(1)
+    shown_forces = [float(v) for v in re.findall(r"leg \d (-?[\d.e+-]+) N", forces)]
+    np.testing.assert_allclose(shown_forces, results.signals["tau"][index], rtol=5e-4, atol=1e-9)
+    # the metrics as a table, not Markdown
+    assert page.locator("table.pus6-metrics th").all_inner_texts()[:2] == ["metric", "run 1"]
+    assert "|---|" not in page.locator("#pus6-charts").inner_text()
     page.close()
 
 

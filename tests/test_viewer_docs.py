@@ -191,8 +191,8 @@ def test_the_browser_tests_are_described_as_they_are():
     seen = re.search(r"assert seen >= ([\d.]+) \* hidden", presets).group(1)
     assert f"are at least {100 * float(seen):g} % of those with the mechanism hidden" in PAGE
     fps = re.search(r'"--export-fps", "([\d.]+)"', presets).group(1)
-    frames = len(frame_times(synthetic_run(seconds), float(fps)))
-    assert f"== expected == {frames}" in presets and f"({frames} at {fps} fps)" in PAGE
+    frames = len(frame_times(synthetic_run(seconds), float(fps))) + 1  # and the peak's frame, between two
+    assert f"== expected == {frames}" in presets and f"({frames} at {fps} fps:" in PAGE
 
 
 def test_the_benchmark_is_described_with_its_run():

@@ -31,7 +31,7 @@ from .server import start_server, stop_server
 from .session import Session
 from .signals import chart_signals
 
-__all__ = ["ViewerApp", "sample_step", "title_html", "RAIL_POSES"]
+__all__ = ["RAIL_POSES", "ViewerApp", "sample_step", "title_html"]
 
 #: Poses sampled to find the rail height a run needs.
 RAIL_POSES = 200
@@ -98,6 +98,8 @@ class ViewerApp:
         self.peak_time = self.events[self.peak_run].peak_time
         self.stride_time = gait_stride_time(primary)
         self.signals = chart_signals(primary, gait=self.stride_time is not None)
+        #: Where the tabs save and read their view (:mod:`viewer.view_state`): the first run's folder.
+        self.view_folder = primary.folder
         title = "pus6: " + " vs ".join(run.name for run in self.runs)
         self.server = start_server(host, port, title)
         gui = self.server.gui

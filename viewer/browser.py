@@ -6,12 +6,13 @@ SwiftShader (software), so a first frame takes seconds: wait for pixels, not for
 
 * :class:`ViewerProcess` – a viewer command (``pus6 view ...``) as a subprocess, waited for
   until it prints its URL, stopped on exit;
-* :func:`launch`, :func:`open_page` – the browser and a page on the viewer, with viser's
-  "software WebGL" notification closed;
+* :func:`launch`, :func:`open_page`, :func:`close_notification` – the browser and a page on
+  the viewer, with viser's "software WebGL" notification closed;
 * :func:`canvas_box`, :func:`scene_pixels`, :func:`colour_mask`, :func:`wait_for_pixels` – the
   3D canvas's box (left of the docked GUI panel), its screenshots as arrays and colour tests;
-* :func:`readout_time`, :func:`plot_cursor_times` – the time the viewer's readout shows, and
-  where the cursors of its uPlot charts are (from the page's uPlot objects).
+* :func:`readout_time`, :func:`wait_for_time`, :func:`plot_cursor_times` – the time the viewer's
+  readout shows (now, or once it satisfies a test), and where the cursors of its uPlot charts
+  are (from the page's uPlot objects); :func:`choose` – pick an option of a dropdown.
 """
 
 from __future__ import annotations
@@ -35,10 +36,13 @@ __all__ = [
     "ViewerProcess",
     "launch",
     "open_page",
+    "close_notification",
     "scene_pixels",
     "colour_mask",
     "wait_for_pixels",
     "readout_time",
+    "wait_for_time",
+    "choose",
     "plot_cursor_times",
     "canvas_box",
     "PANEL_WIDTH",
@@ -141,12 +145,17 @@ def open_page(browser, url: str, width: int = 1280, height: int = 800):
     """A page on ``url`` once viser's GUI is there, its software-WebGL notification closed."""
     page = browser.new_page(viewport={"width": width, "height": height})
     page.goto(url)
+    close_notification(page)
+    return page
+
+
+def close_notification(page) -> None:
+    """Wait for viser's GUI and close its software-WebGL notification (after a load or a reload)."""
     page.get_by_text(re.compile("Playback|Software WebGL")).first.wait_for(timeout=60_000)
     try:
         page.locator(".mantine-Notification-closeButton").first.click(timeout=10_000)
     except PlaywrightTimeout:  # no notification (hardware WebGL): nothing to close
         pass
-    return page
 
 
 def canvas_box(page) -> dict[str, float]:
@@ -195,6 +204,24 @@ def readout_time(page) -> float | None:
     """The time (s) the readout of the Playback panel shows, or None if it is not there yet."""
     match = _TIME.search(page.inner_text("body"))
     return float(match.group(1)) if match else None
+
+
+def wait_for_time(page, predicate: Callable[[float], bool], timeout: float = 20.0) -> float:
+    """Poll the readout until ``predicate(t)``; returns that time (s), or raises AssertionError."""
+    deadline = time.monotonic() + timeout
+    t = None
+    while time.monotonic() < deadline:
+        t = readout_time(page)
+        if t is not None and predicate(t):
+            return t
+        time.sleep(0.2)
+    raise AssertionError(f"readout never satisfied the condition; last t = {readout_time(page)!r} ({t!r} before)")
+
+
+def choose(page, current: str, option: str) -> None:
+    """Pick ``option`` in the dropdown that shows ``current``."""
+    page.locator(f'input:visible[value="{current}"]').first.click()
+    page.get_by_role("option", name=option, exact=True).click()
 
 
 def plot_cursor_times(page) -> list[float]:

@@ -2,7 +2,7 @@
 
 * ``pus6 view RESULTS_DIR`` – serve a results folder in the browser viewer (also
   ``python -m viewer RESULTS_DIR``, :func:`main`); ``--export run.html`` writes a standalone
-  HTML recording instead;
+  HTML recording instead, ``--video run.mp4`` a video, ``--rerun run.rrd`` a Rerun recording;
 * ``pus6 meshes`` – generate the meshes and their manifest from the mechanism parameters;
 * ``pus6 run SCENARIO --view`` – stream the running simulation into the viewer.
 
@@ -25,7 +25,7 @@ from pus6.scenario import Scenario
 from .errors import ViewerError
 from .manifest import DEFAULT_MANIFEST
 
-__all__ = ["register", "main"]
+__all__ = ["main", "register"]
 
 VIEW_DESCRIPTION = (
     "Show a results folder of `pus6 run` in the browser: the mechanism moving as recorded (bodies posed by "
@@ -33,7 +33,8 @@ VIEW_DESCRIPTION = (
     "the error (k adjustable), the magnified error trail and arrow, a timeline per browser tab (play/pause, "
     "frame steps, scrub, speed, loop; Space, arrow keys, Home/End), charts of chosen signals, events and "
     "bookmarks, and camera presets. Prints the URL to open. With --export, "
-    "writes one standalone HTML recording that plays from file:// instead; with --video, an MP4 of the 3D view. "
+    "writes one standalone HTML recording that plays from file:// instead; with --video, an MP4 of the 3D view; with "
+    "--rerun, a Rerun recording (.rrd: meshes and transforms, signals, events). "
     "Several folders are compared on one timeline."
 )
 EXIT_USAGE = 2
@@ -117,6 +118,13 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
         help="write a video of the 3D view with the error overlay (rendered in headless Chromium) and exit",
     )
     parser.add_argument(
+        "--rerun",
+        type=Path,
+        metavar="FILE.rrd",
+        help="write a Rerun recording (meshes with their transforms, the desired and exaggerated platform, every "
+        "chart signal, the events) and exit; open it with the rerun viewer",
+    )
+    parser.add_argument(
         "--force",
         action="store_true",
         help="show a folder whose files do not match its metrics.json too (a run written incompletely or changed "
@@ -146,8 +154,9 @@ def run_view(args: argparse.Namespace) -> int:
         if folder.is_file():
             hint = f", here {folder.parent}" if folder.name in (TIMESERIES, METRICS, SCENARIO) else ""
             raise ViewerError(f"{folder} is a file, not a results folder (pass the folder pus6 run wrote{hint})")
-    if args.export is not None and args.video is not None:
-        raise ViewerError("--export and --video each write a file and exit: pass one of them")
+    outputs = [f"--{name}" for name in ("export", "video", "rerun") if getattr(args, name) is not None]
+    if len(outputs) > 1:
+        raise ViewerError(f"{' and '.join(outputs)} each write a file and exit: pass one of them")
     try:
         from .serve import serve_results  # viser, trimesh: optional (pus6[viewer])
     except ImportError as exc:
@@ -160,6 +169,7 @@ def run_view(args: argparse.Namespace) -> int:
         export=args.export,
         export_fps=args.export_fps,
         video=args.video,
+        rerun=args.rerun,
         force=args.force,
     )
     if app is not None:

@@ -10,6 +10,8 @@
 * :func:`peak_error_time` – the time of the largest position error;
 * :class:`RunEvents` / :func:`run_events` – all of these for one run (a compare view keeps
   one per run), and :func:`largest_peak` – which run has the largest peak ``|e_p|``;
+* :func:`moments` – the times an export must show, each named: the peak ``|e_p|``, the start
+  and end of each disturbance, each supervisor stop and each bookmark;
 * :func:`gait_stride_time` and :func:`gait_phase` – for a gait trajectory, its stride time and
   the phase (% of the cycle) at a time.
 """
@@ -29,14 +31,15 @@ from .manifest import tomllib
 from .recording import Run
 
 __all__ = [
-    "disturbance_intervals",
-    "supervisor_stops",
-    "peak_error_time",
-    "gait_stride_time",
-    "gait_phase",
     "RunEvents",
-    "run_events",
+    "disturbance_intervals",
+    "gait_phase",
+    "gait_stride_time",
     "largest_peak",
+    "moments",
+    "peak_error_time",
+    "run_events",
+    "supervisor_stops",
 ]
 
 
@@ -125,6 +128,18 @@ def run_events(run: Run) -> RunEvents:
 def largest_peak(events: Sequence[RunEvents]) -> int:
     """Index of the run with the largest peak ``|e_p|`` (the first of equal ones)."""
     return max(range(len(events)), key=lambda k: (events[k].peak_error, -k))
+
+
+def moments(events: RunEvents, bookmarks: Sequence[tuple[str, float]] = ()) -> list[tuple[float, str]]:
+    """The times (s) an export must show, each with what happens then, in time order: the
+    peak ``|e_p|``, each disturbance's start and end, each supervisor stop, each bookmark
+    (``(name, time)`` pairs)."""
+    found = [(events.peak_time, "peak |e_p|")]
+    for start, end in events.intervals:
+        found += [(start, "disturbance starts"), (end, "disturbance ends")]
+    found += [(t, "supervisor stop") for t in events.stops]
+    found += [(float(t), f"bookmark {name}") for name, t in bookmarks]
+    return sorted(found, key=lambda moment: moment[0])
 
 
 def gait_stride_time(run: Run) -> float | None:

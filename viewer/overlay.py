@@ -99,8 +99,9 @@ class ErrorScale:
         return dataclasses.replace(self, exaggeration=float(k))
 
     def covers(self, max_error: float) -> bool:
-        """Whether an error of ``max_error`` (m) still fits these scales (live runs rescale when not)."""
-        return max_error <= self.colour_limit
+        """Whether an error of ``max_error`` (m) still fits these scales (live runs rescale when not);
+        with the round-off :func:`nice_number` allows, so that a run's own scale always covers it."""
+        return max_error <= self.colour_limit * (1 + 1e-12)
 
     def legend(self) -> str:
         """One line explaining the overlay."""

@@ -36,17 +36,18 @@ from .scene import LAYERS
 from .signals import POSITION_AXES, ChartSignal, display_unit
 
 __all__ = [
-    "Timeline",
-    "Charts",
-    "runs_table",
-    "unverified_label",
-    "PLOT_BUCKETS",
     "CAMERA_PRESETS",
-    "WINDOWS",
-    "RUN_COLOURS",
-    "FULL_RESOLUTION_POINTS",
     "EACH_RUN",
+    "FULL_RESOLUTION_POINTS",
+    "PLOT_BUCKETS",
+    "RUN_COLOURS",
     "TABLE_LABELS",
+    "WINDOWS",
+    "Charts",
+    "Timeline",
+    "runs_table",
+    "runs_table_html",
+    "unverified_label",
 ]
 
 #: Buckets of the whole-run decimation (each gives two points).
@@ -324,6 +325,10 @@ class Charts:
             self._cache[key] = np.asarray(self._signals[title].values(self._runs[k]), dtype=float)
         return self._cache[key]
 
+    def titles(self) -> tuple[str, ...]:
+        """The signal each chart shows, in order."""
+        return tuple(str(slot["chooser"].value) for slot in self._slots)
+
     def refresh(self) -> None:
         """Forget cached values (the recording grew) and redraw every chart."""
         self._cache.clear()
@@ -566,6 +571,28 @@ def _cell(value: float | None) -> str:
     return "–" if value is None else f'<span style="white-space:nowrap">{value:.4g}</span>'
 
 
+def _table_rows(runs: Sequence[Run]) -> tuple[list[str], list[tuple[str, list[float | None], str | None]], str]:
+    """The runs table: its header, its rows (label, one value per run, the paper's number or
+    None when the paper column is not shown) and a note (``""`` or why the paper's numbers are missing)."""
+    paper_runs = [run for run in runs if paper_comparable(run.metrics)]
+    paper = PAPER_REPORTED.get(paper_runs[0].metrics.get("scenario"), {}) if paper_runs else {}
+    header = ["metric", *(f"run {k + 1}" for k in range(len(runs)))] + (["paper"] if paper else [])
+    peaks = [run.recording.snapshot().max_position_error() if len(run.recording) else None for run in runs]
+    candidates = [(None, "peak |e_p|, the norm (m)", peaks)]
+    candidates += [
+        (key, TABLE_LABELS.get(key, label), [run.metrics.get(key) for run in runs]) for key, label in COMPARED
+    ]
+    rows = [
+        (label, values, (f"{paper[key]:g}" if key in paper else "–") if paper else None)
+        for key, label, values in candidates
+        if not all(value is None for value in values)
+    ]
+    note = "" if paper or not any(run.metrics.get("scenario") in PAPER_REPORTED for run in runs) else (
+        "(the paper's numbers apply to complete 50-s runs only)"
+    )
+    return header, rows, note
+
+
 def runs_table(runs: Sequence[Run], nowrap: bool = False) -> str:
     """Markdown table of each run's metrics side by side (those of ``metrics.json``, exact,
     and the peak ``|e_p|``, the norm, from every sample), and the paper's numbers where they apply.
@@ -575,29 +602,33 @@ def runs_table(runs: Sequence[Run], nowrap: bool = False) -> str:
     runs : sequence of Run
         The runs.
     nowrap : bool
-        Put each number in an HTML span that does not wrap (the viewer's panel; the HTML
-        export shows the table as text).
+        Put each number in an HTML span that does not wrap (the viewer's panel).
     """
-    paper_runs = [run for run in runs if paper_comparable(run.metrics)]
-    paper = PAPER_REPORTED.get(paper_runs[0].metrics.get("scenario"), {}) if paper_runs else {}
-    header = ["metric", *(f"run {k + 1}" for k in range(len(runs)))] + (["paper"] if paper else [])
+    header, rows, note = _table_rows(runs)
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     cell = _cell if nowrap else (lambda v: "–" if v is None else f"{v:.4g}")
-    peaks = [run.recording.snapshot().max_position_error() if len(run.recording) else None for run in runs]
-    rows = [(None, "peak |e_p|, the norm (m)", peaks)]
-    rows += [(key, TABLE_LABELS.get(key, label), [run.metrics.get(key) for run in runs]) for key, label in COMPARED]
-    for key, label, values in rows:
-        if all(value is None for value in values):
-            continue
-        cells = [label.replace("|", "\\|"), *(cell(v) for v in values)]
-        if paper:
-            cells.append(f"{paper[key]:g}" if key in paper else "–")
+    for label, values, paper in rows:
+        cells = [label.replace("|", "\\|"), *(cell(v) for v in values)] + ([paper] if paper is not None else [])
         lines.append("| " + " | ".join(cells) + " |")
     names = "  \n".join(f"run {k + 1}: {run.name}" for k, run in enumerate(runs))
-    note = "" if paper or not any(run.metrics.get("scenario") in PAPER_REPORTED for run in runs) else (
-        "  \n(the paper's numbers apply to complete 50-s runs only)"
+    return names + "\n\n" + "\n".join(lines) + (f"  \n{note}" if note else "")
+
+
+def runs_table_html(runs: Sequence[Run]) -> str:
+    """The runs table of :func:`runs_table` as an HTML ``<table class="pus6-metrics">`` (the
+    HTML export), numbers that never wrap, with the runs' names above it."""
+    header, rows, note = _table_rows(runs)
+    names = "<br>".join(f"run {k + 1}: {html.escape(run.name)}" for k, run in enumerate(runs))
+    head = "".join(f"<th style=\"text-align:left;padding:1px 6px\">{html.escape(h)}</th>" for h in header)
+    body = []
+    for label, values, paper in rows:
+        cells = [html.escape(label), *(_cell(v) for v in values)] + ([html.escape(paper)] if paper is not None else [])
+        body.append("<tr>" + "".join(f'<td style="padding:1px 6px">{c}</td>' for c in cells) + "</tr>")
+    return (
+        f'<div class="pus6-runs">{names}</div><table class="pus6-metrics" style="border-collapse:collapse">'
+        f"<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+        + (f"<div>{html.escape(note)}</div>" if note else "")
     )
-    return names + "\n\n" + "\n".join(lines) + note
 
 
 def unverified_label(run: Run) -> str:

@@ -30,7 +30,7 @@ from pus6.scenario import Scenario
 
 from .errors import ViewerError
 
-__all__ = ["Recording", "Sample", "Snapshot", "Run", "open_run", "open_results", "SIGNALS"]
+__all__ = ["SIGNALS", "Recording", "Run", "Sample", "Snapshot", "open_results", "open_run"]
 
 #: Signals every recording holds.
 SIGNALS = ("x", "x_d", "tau")
@@ -256,6 +256,9 @@ class Run:
     unverified : str
         Why the folder's files could not be verified against its ``metrics.json``
         (:attr:`pus6.results.RunResults.unverified`), or ``""``; the viewer labels such a run.
+    folder : pathlib.Path or None
+        The results folder it was read from (None for a live run); its saved view
+        (:mod:`viewer.view_state`) lives there.
     """
 
     recording: Recording
@@ -264,6 +267,7 @@ class Run:
     scenario: Scenario | None = None
     note: str = ""
     unverified: str = ""
+    folder: Path | None = None
 
     @property
     def name(self) -> str:
@@ -333,7 +337,7 @@ def open_run(folder: str | Path, force: bool = False) -> Run:
             mechanism, note = scenario.plant(), ""
         except Pus6Error as exc:
             note = f"its scenario.toml cannot be rebuilt ({exc})"
-    return Run(recording, mechanism, dict(run.metrics), scenario, note, run.unverified)
+    return Run(recording, mechanism, dict(run.metrics), scenario, note, run.unverified, folder)
 
 
 def open_results(folder: str | Path) -> tuple[Recording, Mechanism, str]:

@@ -44,15 +44,16 @@ from .overlay import ErrorScale, arrow_shown, error_colour, exaggerated_pose
 from .recording import Sample
 
 __all__ = [
-    "MechanismScene",
-    "ErrorLayer",
-    "GHOST_COLOUR",
-    "ERROR_TRAIL_COLOUR",
     "ERROR_COLOUR",
+    "ERROR_TRAIL_COLOUR",
+    "GHOST_COLOUR",
+    "LAYERS",
+    "ErrorLayer",
+    "MechanismScene",
+    "euler_wxyz",
+    "label_offset",
     "rail_top",
     "trimmed_rail",
-    "label_offset",
-    "LAYERS",
 ]
 
 GHOST_COLOUR = (150, 80, 230)
@@ -145,7 +146,8 @@ def _segments(points: np.ndarray) -> np.ndarray:
     return np.stack([points[:-1], points[1:]], axis=1)
 
 
-def _wxyz(angles: np.ndarray) -> np.ndarray:
+def euler_wxyz(angles: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``wxyz`` of the platform orientation ``R = Rx Ry Rz`` of Euler angles (3,) (rad)."""
     return transforms.SO3.from_matrix(matrix_from_euler_xyz(angles)).wxyz
 
 
@@ -199,7 +201,7 @@ class ErrorLayer:
         error = sample.position_error
         norm = float(np.linalg.norm(error))
         self.platform.position = pose[:3]
-        self.platform.wxyz = _wxyz(pose[3:])
+        self.platform.wxyz = euler_wxyz(pose[3:])
         if self._colour is None:
             self.platform.color = error_colour(norm, scale.colour_limit)
         shown = self._visible and arrow_shown(norm, k)
@@ -351,7 +353,7 @@ class MechanismScene:
                 handle.position = poses.position[name]
                 handle.wxyz = poses.wxyz[name]
             self._ghost.position = sample.x_d[:3]
-            self._ghost.wxyz = _wxyz(sample.x_d[3:])
+            self._ghost.wxyz = euler_wxyz(sample.x_d[3:])
             self._labels.position = sample.x_d[:3]
             for layer, shown in zip(self.layers, (sample, *others)):
                 layer.show(shown, self._scale)

@@ -1,7 +1,8 @@
 """Opening results folders in the viewer (``pus6 view``): serve them, or write an export or a video.
 
 :func:`serve_results` reads the runs and the meshes, then starts a :class:`~viewer.app.ViewerApp`,
-or writes a standalone HTML recording (:mod:`viewer.export`) or a video (:mod:`viewer.video`).
+or writes a standalone HTML recording (:mod:`viewer.export`), a video (:mod:`viewer.video`) or a
+Rerun recording (:mod:`viewer.rerun_export`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from .export import export_html
 from .manifest import load_meshes, read_manifest
 from .recording import open_run
 from .video import write_video
+from .view_state import ViewState, read_view
 
 __all__ = ["serve_results"]
 
@@ -28,9 +30,13 @@ def serve_results(
     export: str | Path | None = None,
     export_fps: float = 25.0,
     video: str | Path | None = None,
+    rerun: str | Path | None = None,
     force: bool = False,
 ) -> ViewerApp | None:
     """Open results folders: serve them (returns the running app) or export them (returns None).
+
+    The exports use the view saved in the first folder (:mod:`viewer.view_state`): its
+    exaggeration and its bookmarks (a video's tab starts from the whole saved view).
 
     Parameters
     ----------
@@ -46,6 +52,8 @@ def serve_results(
         Frames per second of the exported recording or video.
     video : str or pathlib.Path, optional
         Write a video of the 3D view (of the first run) there instead of serving.
+    rerun : str or pathlib.Path, optional
+        Write a Rerun recording (``.rrd``, of the first run) there instead of serving.
     force : bool
         Show folders whose files do not match their ``metrics.json`` too, labelled unverified
         (:func:`viewer.recording.open_run`).
@@ -59,20 +67,35 @@ def serve_results(
         if run.note:
             print(f"pus6 view: note: {folder}: drawing the paper's mechanism: {run.note}")
     meshes = load_meshes(read_manifest(manifest))
+    saved = read_view(folders[0]) if any(out is not None for out in (export, video, rerun)) else ViewState()
     if export is not None:
-        summary = export_html(runs[0], meshes, export, fps=export_fps)
+        summary = export_html(
+            runs[0], meshes, export, fps=export_fps, exaggeration=saved.exaggeration, bookmarks=saved.bookmarks
+        )
         print(
             f"pus6 view: wrote {summary.path} ({summary.frames} frames at {export_fps:g} fps, "
             f"{summary.size / 1e6:.1f} MB) in {time.perf_counter() - started:.1f} s; it plays from file:// "
             "without a server"
         )
         return None
+    if rerun is not None:
+        from .rerun_export import export_rerun  # rerun-sdk: optional (pus6[viewer]), heavy to import
+
+        summary = export_rerun(runs[0], meshes, rerun, exaggeration=saved.exaggeration, bookmarks=saved.bookmarks)
+        decimated = "" if summary.poses == summary.samples else f", poses decimated to {summary.poses:,}"
+        print(
+            f"pus6 view: wrote {summary.path} ({summary.samples:,} samples{decimated}, {summary.size / 1e6:.1f} MB) in "
+            f"{time.perf_counter() - started:.1f} s; open it with `rerun {summary.path}`"
+        )
+        return None
     if video is not None:
-        summary = write_video(runs, meshes, video, fps=export_fps)
+        summary = write_video(runs, meshes, video, fps=export_fps, bookmarks=saved.bookmarks)
         print(
             f"pus6 view: wrote {summary.path} ({summary.frames} frames at {export_fps:g} fps, "
             f"{summary.size / 1e6:.1f} MB) in {time.perf_counter() - started:.1f} s"
         )
+        for frame, t, what in summary.moments:
+            print(f"pus6 view: frame {frame} at {t:.3f} s: {what}")
         return None
     app = ViewerApp(runs, meshes, host=host, port=port, step=sample_step(runs[0].recording))
     for run in runs:

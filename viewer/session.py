@@ -5,8 +5,10 @@ Each client that connects gets a :class:`Session` (per-tab playback): the scene 
 and the client's own camera, so two reviewers on one server do not move each other's view.
 Keyboard shortcuts (viser commands, per client): Space play/pause, ← → one sample back and
 forward, Home/End the first and last sample. The events folder jumps to the peak error (of
-the run with the largest one, and says which), keeps bookmarks (runs compared: each run's
-peak is one) and lists each run's disturbance intervals and supervisor stops. Runs compared
+the run with the largest one, and says which), keeps named bookmarks (runs compared: each
+run's peak is one), saves the tab's view (*Save view*: time, camera, ``k``, charts and
+bookmarks into ``view.toml`` of the results folder, :mod:`viewer.view_state`; a tab that
+opens later starts from it) and lists each run's disturbance intervals and supervisor stops. Runs compared
 share one timeline (that of the run ending last, :func:`viewer.compare.timeline_run`) and
 one error scale (:func:`viewer.compare.shared_scale`); each shows its sample nearest to the
 current time.
@@ -18,6 +20,7 @@ import math
 import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -25,26 +28,28 @@ import viser
 
 from .compare import difference_summary, scale_note, shared_scale
 from .decimate import evenly_spaced
+from .errors import ViewerError
 from .events import RunEvents, gait_phase
 from .manifest import BodyMesh
 from .overlay import format_angle, format_length
-from .panels import CAMERA_PRESETS, RUN_COLOURS, Charts, Timeline, on_value, readout, runs_table
+from .panels import CAMERA_PRESETS, RUN_COLOURS, WINDOWS, Charts, Timeline, on_value, readout, runs_table
 from .player import Player
 from .recording import Run, Sample
 from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene, label_offset
 from .signals import ChartSignal, axis_names
+from .view_state import VIEW_FILE, ViewState, read_view, write_view
 
 __all__ = [
-    "Session",
-    "SharedView",
-    "label_text",
-    "events_text",
-    "peak_note",
-    "TRAIL_POINTS",
-    "OVERVIEW_PERIOD",
     "CURSOR_PERIOD",
     "DEFAULT_CHARTS",
     "NO_BOOKMARK",
+    "OVERVIEW_PERIOD",
+    "TRAIL_POINTS",
+    "Session",
+    "SharedView",
+    "events_text",
+    "label_text",
+    "peak_note",
 ]
 
 #: Points of each trail.
@@ -53,8 +58,9 @@ TRAIL_POINTS = 2000
 OVERVIEW_PERIOD = 0.5
 #: While playing, the chart cursors are redrawn this often (s).
 CURSOR_PERIOD = 0.25
-#: The charts shown at the start.
+#: The charts shown at the start (unless a saved view chose others), and the most a saved view can ask for.
 DEFAULT_CHARTS = ("position error", "angle error", "actuator forces")
+MAX_CHARTS = 6
 #: What the bookmarks list shows between jumps (so that choosing any bookmark, the last one
 #: too, jumps to it).
 NO_BOOKMARK = "–"
@@ -93,6 +99,9 @@ class SharedView(Protocol):
         The signals the charts offer.
     ready : threading.Event
         Set once a tab has its panel, its first frame and its camera.
+    view_folder : pathlib.Path or None
+        Where the view is saved and read from (:mod:`viewer.view_state`): the first run's
+        results folder; None for a live run.
     """
 
     runs: list[Run]
@@ -109,6 +118,7 @@ class SharedView(Protocol):
     stride_time: float | None
     signals: dict[str, ChartSignal]
     ready: threading.Event
+    view_folder: Path | None
 
 
 class Session:
@@ -129,7 +139,10 @@ class Session:
         target = client if client is not None else app.server
         runs = app.runs
         clock = runs[app.clock].recording
+        self._saved, problem = _saved_view(app.view_folder)
         self._scale = shared_scale(runs)
+        if self._saved.exaggeration is not None:
+            self._scale = self._scale.with_exaggeration(self._saved.exaggeration)
         colours = RUN_COLOURS[: len(runs)] if len(runs) > 1 else ()
         self.scene = MechanismScene(
             target.scene, target.atomic, runs[0].mechanism, app.meshes, self._scale, app.rail_height, colours
@@ -140,25 +153,24 @@ class Session:
         self.timeline = Timeline(
             gui, clock.start, clock.end, app.step, marks, self._scale.exaggeration, live=app.live, follow_live=app.live
         )
-        with gui.add_folder("Events"):
-            self.peak = gui.add_button("Jump to peak |e_p|", icon=viser.Icon.ARROW_BIG_UP_LINES)
-            self.peak_note = gui.add_markdown(peak_note(runs, app.events, app.peak_run))
-            self.bookmark = gui.add_button("Bookmark this time", icon=viser.Icon.BOOKMARK)
-            options = [NO_BOOKMARK, *_peak_bookmarks(app.events)] if len(runs) > 1 else [NO_BOOKMARK]
-            self.bookmarks = gui.add_dropdown("Bookmarks", options=options, initial_value=NO_BOOKMARK)
-            self.events = gui.add_markdown("  \n".join(filter(None, (scale_note(runs), events_text(runs, app.events)))))
+        self._events_folder(gui, problem)
         with gui.add_folder("Runs"):
             self.runs = gui.add_markdown(runs_table(runs, nowrap=True))
             if len(runs) > 1:
                 self.difference = gui.add_markdown(difference_summary(runs, axis_names(app.stride_time is not None)))
-        self.charts = Charts(gui, runs, app.signals, DEFAULT_CHARTS, app.events, app.clock)
+        charts = [title for title in self._saved.charts if title in app.signals][:MAX_CHARTS] or DEFAULT_CHARTS
+        self.charts = Charts(gui, runs, app.signals, charts, app.events, app.clock)
         self._wire(gui)
+        if self._saved.window in WINDOWS:
+            self.charts.window.value = self._saved.window
         self._current = None
         self._overview = (-1, -math.inf)
         self._cursor_at = -math.inf
         self._camera_placed = False
         self.refresh_overview()
         self.player.start()
+        if self._saved.time is not None and len(clock):
+            self.seek(self._saved.time)
         if client is not None:
             client.camera.on_update(lambda camera: self.scene.place_labels(label_offset(camera.position, camera.look_at)))
             threading.Thread(target=self._await_camera, name="viewer-camera", daemon=True).start()
@@ -178,6 +190,27 @@ class Session:
                 self._frame_camera(self.app.home)
             return
 
+    def _events_folder(self, gui: viser.GuiApi, problem: str) -> None:
+        """The events folder: peak, bookmarks (the saved ones too), *Save view*, the events list."""
+        app, runs = self.app, self.app.runs
+        with gui.add_folder("Events"):
+            self.peak = gui.add_button("Jump to peak |e_p|", icon=viser.Icon.ARROW_BIG_UP_LINES)
+            self.peak_note = gui.add_markdown(peak_note(runs, app.events, app.peak_run))
+            self.bookmark_name = gui.add_text("Bookmark name", initial_value="", hint="optional; shown in exports")
+            self.bookmark = gui.add_button("Bookmark this time", icon=viser.Icon.BOOKMARK)
+            self._peaks = _peak_bookmarks(app.events) if len(runs) > 1 else []
+            self._bookmarks = list(self._saved.bookmarks)
+            self.bookmarks = gui.add_dropdown("Bookmarks", options=self._bookmark_options(), initial_value=NO_BOOKMARK)
+            self.save = gui.add_button(
+                "Save view",
+                icon=viser.Icon.DEVICE_FLOPPY,
+                disabled=app.view_folder is None,
+                hint=f"time, camera, k, charts and bookmarks to {VIEW_FILE} in the results folder",
+            )
+            self.save_note = gui.add_markdown(problem)
+            listed = filter(None, (scale_note(runs), events_text(runs, app.events)))
+            self.events = gui.add_markdown("  \n".join(listed))
+
     # ------------------------------------------------------------------ wiring
     def _wire(self, gui: viser.GuiApi) -> None:
         player, timeline = self.player, self.timeline
@@ -194,7 +227,8 @@ class Session:
         for layer, box in timeline.layers.items():
             box.on_update(lambda _, layer=layer, box=box: self._show_layer(layer, box.value))
         self.peak.on_click(lambda _: self.jump_to_peak())
-        self.bookmark.on_click(lambda _: self.add_bookmark())
+        self.bookmark.on_click(lambda _: self.add_bookmark(self.bookmark_name.value))
+        self.save.on_click(lambda _: self.save_view())
         on_value(self.bookmarks, self._bookmark_chosen)
         keys = (
             ("Play / pause", "space", self.toggle),
@@ -227,14 +261,46 @@ class Session:
         self.seek(self.app.peak_time)
         self.peak_note.content = "jumped to " + peak_note(self.app.runs, self.app.events, self.app.peak_run)
 
-    def add_bookmark(self) -> None:
-        """Remember the current time in the bookmarks list."""
-        label = f"{self.player.time:.3f} s"
-        options = [o for o in self.bookmarks.options if o != NO_BOOKMARK]
-        if not any(o.split()[0] == label.split()[0] for o in options):
-            options.append(label)
-        self.bookmarks.options = [NO_BOOKMARK, *sorted(options, key=lambda o: float(o.split()[0]))]
+    def _bookmark_options(self) -> list[str]:
+        labels = [f"{t:.3f} s" + (f": {name}" if name else "") for name, t in self._bookmarks]
+        return [NO_BOOKMARK, *sorted({*self._peaks, *labels}, key=lambda o: float(o.split()[0]))]
+
+    def add_bookmark(self, name: str = "") -> None:
+        """Remember the current time, named ``name``, in the bookmarks list (one per time; a
+        new name replaces the old one); *Save view* keeps it."""
+        t = round(self.player.time, 3)
+        self._bookmarks = [b for b in self._bookmarks if round(b[1], 3) != t] + [(name.strip(), t)]
+        self._bookmarks.sort(key=lambda b: b[1])
+        self.bookmarks.options = self._bookmark_options()
         self.bookmarks.value = NO_BOOKMARK
+
+    def view_state(self) -> ViewState:
+        """This tab's view: time, camera, ``k``, charts, window and bookmarks."""
+        position = look_at = None
+        if self.client is not None:
+            try:
+                position = tuple(map(float, self.client.camera.position))
+                look_at = tuple(map(float, self.client.camera.look_at))
+            except AssertionError:  # viser: the tab has not reported its camera yet
+                pass
+        return ViewState(
+            time=float(self.player.time),
+            exaggeration=self.timeline.k,
+            charts=self.charts.titles(),
+            window=str(self.charts.window.value),
+            camera_position=position,
+            camera_look_at=look_at,
+            bookmarks=tuple(self._bookmarks),
+        )
+
+    def save_view(self) -> None:
+        """Write this tab's view to ``view.toml`` in the (first) results folder, and say so."""
+        try:
+            path = write_view(self.app.view_folder, self.view_state())
+        except ViewerError as exc:
+            self.save_note.content = f"not saved: {exc}"
+            return
+        self.save_note.content = f"saved to {path} at t = {self.player.time:.3f} s"
 
     def _bookmark_chosen(self) -> None:
         chosen = self.bookmarks.value
@@ -315,11 +381,14 @@ class Session:
             offset = camera.position - camera.look_at
         except AssertionError:  # viser: the tab has not sent its camera yet
             return
+        saved = self._saved.camera_position, self._saved.camera_look_at
         if not self._camera_placed:
             offset = OVERVIEW_OFFSET + LOOK_BELOW
         if self._camera_placed and not self.timeline.follow.value:
             return
         look = centre - LOOK_BELOW
+        if not self._camera_placed and None not in saved:  # the saved camera, at the saved time
+            look, offset = np.asarray(saved[1]), np.asarray(saved[0]) - np.asarray(saved[1])
         with self.client.atomic():
             camera.position = look + offset
             camera.look_at = look
@@ -350,6 +419,16 @@ def label_text(
             f"|e_ang| = {format_angle(float(np.linalg.norm(s.angle_error)))}"
         )
     return "\n".join(lines)
+
+
+def _saved_view(folder: Path | None) -> tuple[ViewState, str]:
+    """The view saved in ``folder`` and ``""``; or an empty view and why the saved one cannot be read."""
+    if folder is None:
+        return ViewState(), ""
+    try:
+        return read_view(folder), ""
+    except ViewerError as exc:
+        return ViewState(), f"saved view not used: {exc}"
 
 
 def _stops(events: Sequence[RunEvents]) -> set[float]:
