@@ -202,7 +202,7 @@ def test_interaction_force_limit_trips_with_its_reason_when_the_harness_is_ten_t
     text = _variant(text, "stiffness = [5000.0, 5000.0, 5000.0, 150.0, 150.0, 150.0]",
                     "stiffness = [50000.0, 50000.0, 50000.0, 1500.0, 1500.0, 1500.0]")
     stiff = Scenario.from_text(text, "stiff.toml")
-    result = stiff.run(duration=6.0)
+    result = stiff.run(duration=2.5)
     event = result.supervisor_event
     assert event is not None and event.reason == "interaction"
     assert "interaction force" in event.message and event.value > 40.0 and event.limit == 40.0

@@ -53,10 +53,17 @@ def page(folder):
         browser.close()
 
 
-def settled(page, seconds: float = 2.0):
-    """The canvas once the software renderer has drawn the latest frame."""
-    time.sleep(seconds)
-    return scene_pixels(page)
+def settled(page, timeout: float = 60.0):
+    """The canvas once the software renderer has stopped changing it: two screenshots 0.5 s apart that
+    agree (a fixed wait is too short on a loaded machine, whose renderer lags)."""
+    deadline = time.monotonic() + timeout
+    image = scene_pixels(page)
+    while True:
+        time.sleep(0.5)
+        again = scene_pixels(page)
+        if np.array_equal(again, image) or time.monotonic() > deadline:
+            return again
+        image = again
 
 
 def test_a_saved_view_is_restored_by_a_reload(page, folder):

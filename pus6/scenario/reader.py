@@ -96,6 +96,15 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     estop_time = 12.0             # s, the e-stop is pressed (default never)
     # also pose_min, pose_margin, stroke_min, stroke_max, stroke_margin, tracking_rate_max,
     # jump_allowance, estimator_max, estimator_time_max (docs/safety.md)
+    interaction_force_max = 40.0  # N, the F/T sensor's force (needs [child]; docs/assistance.md)
+
+    [child]                       # the child in the loop (docs/assistance.md, pus6.scenario.child_reader)
+    strength = 0.5                # (0, 1]; also strength_after, strength_time, mass, inertia, frequency,
+    sag = [0, -0.01, 0, 0.14, 0, -0.05]  # damping_ratio, cadence_change_time, cadence_change_factor
+    [child.gait]                  # the gait the child wants: a measured gait's keys (speed, age, ...)
+    [harness]                     # stiffness, damping (6 each)
+    [force_sensor]                # force_noise_std, moment_noise_std, cutoff, seed
+    [assistance]                  # mode = "position" | "transparent" | "assist-as-needed", sync, ...
 
     [clinical]                    # what counts as a run within tolerance (pus6.scenario.tolerance)
     tolerance_mm = 1.0            # mm, largest |x - x_d| of each position axis (default 1)
