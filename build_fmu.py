@@ -1,344 +1,51 @@
-"""Build the pus6 FMUs (FMI 2.0 co-simulation) and the SSP that connects them.
+"""Build the pus6 FMUs (FMI 2.0 co-simulation) and the SSP that connects them, into the repository's build/.
 
 Usage::
 
-    python build_fmu.py [--kind python|native] [--out DIR] [--fmus plant,controller,scenario] [--no-validate]
+    python build_fmu.py [--kind python|native] [--fmi 2] [--out DIR] [--fmus plant,controller,scenario]
+                        [--no-validate] [--docs FILE]
 
-``--kind python`` (default, into ``build/fmu``) builds the pythonfmu FMUs described below;
-``--kind native`` (into ``build/fmu-native``) the compiled, Python-free FMUs of
-``fmu_src/native`` (same variables, see ``fmu_src/native/README.md``).
-
-Each FMU bundles a copy of the ``pus6`` package it was built from, renamed ``pus6_<tag>``
-where the tag is a hash of the sources, and its slave script and the shared adapter module
-under names carrying the same tag. FMUs from different pus6 versions therefore never share
-code inside one interpreter (pythonfmu runs every FMU in the host's interpreter, with one
-``sys.modules``), and an FMU never picks up a ``pus6`` the host imported.
-
-After building, every FMU is checked with ``fmpy.validation.validate_fmu`` and the build
-fails if a problem is reported. The SSP ``pus6_loop.ssp`` (SSP 1.0: the three FMUs, their
-connections and the paper case 1 parameters as the parameter set ``paper-case1``) is written
-next to them when all three are built, and with the plant ``plant-holding-forces.csv``: the
-plant's inputs that hold the platform at rest at home, for ``fmusim --input-file`` (docs/fmu.md).
+The same build as ``pus6 fmu build`` (the code is :mod:`fmu_src.build`, installed with pus6),
+with the default output folders in this repository rather than in the current folder:
+``--kind python`` (default) into ``build/fmu``, ``--kind native`` into ``build/fmu-native``.
+The names below are those of :mod:`fmu_src.build`, for the tests and benchmarks that use them.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import re
-import shutil
 import sys
-import tempfile
-import time
-import zipfile
 from pathlib import Path
-from xml.etree.ElementTree import Element, SubElement, tostring
 
-import numpy as np
+from fmu_src.build import (
+    FMUS,
+    LOOP_REFERENCE,
+    SSP_PARAMETER_SET,
+    SSP_PARAMETERS,
+    SSP_STEP,
+    build,
+    run_build,
+    source_tag,
+    stage,
+    write_plant_inputs,
+    write_ssp,
+    write_variable_docs,
+)
+from fmu_src.options import add_build_arguments
 
-# Imported up front: a pus6 FMU loaded later in this process imports the copy of pythonfmu
-# it carries, which has no binaries to build with; the builder must be this installed one.
-from pythonfmu.builder import FmuBuilder  # noqa: E402
-
-from fmu_src.documentation import CASE, DURATION, add_documentation, csv_text, reference_run
-from pus6 import Mechanism
+__all__ = [
+    "FMUS", "LOOP_REFERENCE", "SSP_PARAMETERS", "SSP_PARAMETER_SET", "SSP_STEP", "build", "main", "source_tag", "stage",
+    "write_plant_inputs", "write_ssp", "write_variable_docs",
+]
 
 HERE = Path(__file__).resolve().parent
-
-#: FMU name -> slave script in fmu_src/ (the class inside gives the model identifier).
-FMUS = {"plant": "plant.py", "controller": "controller.py", "scenario": "scenario.py"}
-
-#: pythonfmu model options written into modelDescription.xml (canHandleVariableCommunicationStepSize
-#: comes from each slave class's ``variable_step``).
-OPTIONS = {"needsExecutionTool": True, "canGetAndSetFMUstate": False}
-
-
-def source_tag(root: Path = HERE) -> str:
-    """Hash (10 hex digits) of every file that goes into an FMU: ``pus6/`` and ``fmu_src/`` under ``root``."""
-    digest = hashlib.sha256()
-    package, source = root / "pus6", root / "fmu_src"
-    files = sorted(p for p in [*package.rglob("*.py"), *package.rglob("*.toml"), *source.glob("*.py")])
-    for path in files:
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:10]
-
-
-def versioned_source(text: str, tag: str) -> str:
-    """Point the imports of a slave script at the versioned package and adapter module."""
-    text = re.sub(r"^from pus6(\.|\s)", rf"from pus6_{tag}\1", text, flags=re.MULTILINE)
-    text = re.sub(r"^import pus6\b", f"import pus6_{tag} as pus6", text, flags=re.MULTILINE)
-    return re.sub(r"^from common import", f"from pus6fmu_common_{tag} import", text, flags=re.MULTILINE)
-
-
-def stage(name: str, tag: str, folder: Path, root: Path = HERE) -> tuple[Path, list[Path]]:
-    """Write the versioned slave script and its project files (from ``root``) into ``folder``."""
-    source = root / "fmu_src"
-    package = folder / f"pus6_{tag}"
-    shutil.copytree(root / "pus6", package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
-    common = folder / f"pus6fmu_common_{tag}.py"
-    common.write_text(versioned_source((source / "common.py").read_text(), tag))
-    bootstrap = (source / "bootstrap.py").read_text().replace("__PUS6_PACKAGE__", f"pus6_{tag}")
-    slave = (source / FMUS[name]).read_text()
-    future = "from __future__ import annotations\n"
-    head_end = slave.index(future) + len(future)  # docstring and __future__ import stay first
-    script = folder / f"pus6fmu_{name}_{tag}.py"
-    script.write_text(slave[:head_end] + "\n" + bootstrap + "\n" + versioned_source(slave[head_end:], tag))
-    return script, [package, common]
-
-
-def build(out: Path, names: list[str] | None = None, validate: bool = True, root: Path = HERE) -> list[Path]:
-    """Build the named FMUs (default all) from the sources under ``root`` into ``out``; returns their paths."""
-    names = list(FMUS) if names is None else names
-    tag = source_tag(root)
-    out.mkdir(parents=True, exist_ok=True)
-    built = []
-    with tempfile.TemporaryDirectory(prefix="pus6fmu_") as tmp:
-        for name in names:
-            start = time.perf_counter()
-            folder = Path(tmp) / name
-            folder.mkdir()
-            script, project_files = stage(name, tag, folder, root)
-            fmu = FmuBuilder.build_FMU(script, dest=out, project_files=project_files, **OPTIONS)
-            with zipfile.ZipFile(fmu) as archive:
-                if not any(n.startswith("binaries/linux64/") for n in archive.namelist()):
-                    raise SystemExit(
-                        f"{fmu} has no binaries/linux64 library: the pythonfmu in use "
-                        f"({sys.modules['pythonfmu'].__file__}) is an FMU's bundled copy; build in a fresh process"
-                    )
-            built.append(add_documentation(Path(fmu)))
-            print(f"built {fmu} (pus6 tag {tag}) in {time.perf_counter() - start:.1f} s")
-    if validate:
-        from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
-
-        for fmu in built:
-            problems = validate_fmu(str(fmu))
-            if problems:
-                raise SystemExit(f"{fmu} failed validation:\n" + "\n".join(problems))
-            print(f"validated {fmu.name}: no problems")
-    return built
-
-
-#: Connections of the closed loop: (from component, output, to component, input), vectors of 6.
-CONNECTIONS = (
-    ("scenario", "x_d", "controller", "x_d"),
-    ("scenario", "x_d_dot", "controller", "x_d_dot"),
-    ("scenario", "x_d_ddot", "controller", "x_d_ddot"),
-    ("scenario", "wrench", "plant", "wrench"),
-    ("plant", "x", "controller", "x"),
-    ("plant", "x_dot", "controller", "x_dot"),
-    ("controller", "tau", "plant", "tau"),
-)
-
-#: SSP parameter values of the paper's case 1 at h = 1 ms (everything else keeps the FMU defaults).
-SSP_PARAMETERS = {
-    "plant": {"eps_M": 0.05, "eps_C": 0.05, "eps_G": 0.05, **{f"x_dot0[{i + 1}]": v for i, v in
-                                                              enumerate((0.0, 0.05, 0.0, 0.0, 0.15, 0.0))}},
-    "controller": {"controller_kind": 0, "period": 1e-3},
-    "scenario": {"case": 1},
-}
-SSP_PARAMETER_SET = "paper-case1"
-SSP_STEP = 1e-3
-SSP_STOP = 50.0
-
-_SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-_SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-_SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-#: The master step in the SSD, in the two annotations the SSP hosts read (SSP 1.0's schema has no
-#: SimulationInformation of its own): annotation type -> (prefix, namespace, element path).
-STEP_ANNOTATIONS = {
-    "org.openmodelica": ("oms", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
-                         ("Annotations", "SimulationInformation")),
-    "org.open-simulation-platform": ("osp", "http://opensimulationplatform.com/SSP/OSPAnnotations",
-                                     ("SimulationInformation",)),
-}
-#: The loop's reference result in the SSP (and beside it): plant.x and plant.x_dot of 2 s of paper
-#: case 1 in-process (pus6.fmi.check_loop_result compares a host's run with it).
-LOOP_REFERENCE = "pus6_loop_ref.csv"
-
-
-def _connectors(fmu: Path) -> list[tuple[str, str, str]]:
-    """(name, kind, type) of the inputs, outputs and parameters of an FMU."""
-    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
-
-    out = []
-    for v in read_model_description(str(fmu)).modelVariables:
-        if v.causality in ("input", "output", "parameter"):
-            out.append((v.name, v.causality, v.type))
-    return out
-
-
-def write_ssp(out: Path, fmus: dict[str, Path]) -> Path:
-    """Write ``pus6_loop.ssp``: the three FMUs, their connections and the case-1 parameters."""
-    root = Element("ssd:SystemStructureDescription", {
-        "xmlns:ssc": _SSC, "xmlns:ssd": _SSD, "xmlns:ssv": _SSV, "name": "pus6_loop", "version": "1.0",
-    })
-    system = SubElement(root, "ssd:System", {"name": "pus6_loop"})
-    elements = SubElement(system, "ssd:Elements")
-    parameter_files = {}
-    for role, fmu in fmus.items():
-        component = SubElement(elements, "ssd:Component", {
-            "name": role, "source": f"resources/{fmu.name}", "type": "application/x-fmu-sharedlibrary",
-        })
-        connectors = SubElement(component, "ssd:Connectors")
-        for name, kind, type_ in _connectors(fmu):
-            connector = SubElement(connectors, "ssd:Connector", {"name": name, "kind": kind})
-            SubElement(connector, f"ssc:{type_}")
-        if SSP_PARAMETERS.get(role):
-            bindings = SubElement(component, "ssd:ParameterBindings")
-            SubElement(bindings, "ssd:ParameterBinding", {"source": f"resources/{role}.ssv"})
-            parameter_files[f"resources/{role}.ssv"] = _ssv(SSP_PARAMETERS[role], fmu)
-    connections = SubElement(system, "ssd:Connections")
-    for start, output, end, input_ in CONNECTIONS:
-        for i in range(1, 7):
-            SubElement(connections, "ssd:Connection", {
-                "startElement": start, "startConnector": f"{output}[{i}]",
-                "endElement": end, "endConnector": f"{input_}[{i}]",
-            })
-    _step_annotations(system)
-    SubElement(root, "ssd:DefaultExperiment", {"startTime": "0", "stopTime": f"{SSP_STOP:g}"})
-    ssp = out / "pus6_loop.ssp"
-    time_, signals, _ = reference_run()
-    reference = csv_text(time_, {"plant.x": signals["x"], "plant.x_dot": signals["x_dot"]})
-    (out / LOOP_REFERENCE).write_text(reference)
-    with zipfile.ZipFile(ssp, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("SystemStructure.ssd", '<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, "unicode"))
-        for role, fmu in fmus.items():
-            archive.write(fmu, f"resources/{fmu.name}")
-        for name, text in parameter_files.items():
-            archive.writestr(name, text)
-        archive.writestr(f"resources/{LOOP_REFERENCE}", reference)
-    print(f"wrote {ssp} (parameter set {SSP_PARAMETER_SET!r}, communication step {SSP_STEP} s, reference result "
-          f"{LOOP_REFERENCE}: {DURATION:g} s of {CASE})")
-    return ssp
-
-
-def _step_annotations(system: Element) -> None:
-    """The master step :data:`SSP_STEP` as ``FixedStepMaster`` in each of :data:`STEP_ANNOTATIONS`."""
-    annotations = SubElement(system, "ssd:Annotations")
-    for kind, (prefix, namespace, path) in STEP_ANNOTATIONS.items():
-        node = SubElement(annotations, "ssc:Annotation", {"type": kind})
-        for index, name in enumerate(path):
-            node = SubElement(node, f"{prefix}:{name}", {f"xmlns:{prefix}": namespace} if index == 0 else {})
-        SubElement(node, f"{prefix}:FixedStepMaster", {"description": "pus6 fixed step (the controller's period)",
-                                                       "stepSize": f"{SSP_STEP:g}"})
-
-
-def _ssv(values: dict[str, float | int], fmu: Path) -> str:
-    types = {name: type_ for name, _, type_ in _connectors(fmu)}
-    root = Element("ssv:ParameterSet", {"xmlns:ssc": _SSC, "xmlns:ssv": _SSV, "version": "1.0",
-                                        "name": SSP_PARAMETER_SET})
-    parameters = SubElement(root, "ssv:Parameters")
-    for name, value in values.items():
-        parameter = SubElement(parameters, "ssv:Parameter", {"name": name})
-        SubElement(parameter, f"ssv:{types[name]}", {"value": repr(value)})
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, "unicode")
-
-
-def write_variable_docs(path: Path, fmus: dict[str, Path]) -> Path:
-    """Write a markdown table of every variable of every FMU (name, causality, type, unit, min, max,
-    start, text) and of the units they declare, from the FMUs' ``modelDescription.xml``."""
-    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
-
-    lines = [
-        "# FMU variables",
-        "",
-        "Generated by `python build_fmu.py --docs docs/fmu-variables.md` from the built FMUs' "
-        "`modelDescription.xml`; do not edit by hand. Array elements are 1-based (`x[1]` ... `x[6]`, "
-        "`rail_points[1,1]` ... `rail_points[6,3]`). Every Real has its unit per element (a pose: m, m, m, "
-        "rad, rad, rad); unit `1` is dimensionless, and a Real with no unit has none fixed (its description "
-        "says why). `min`/`max` are inclusive bounds (an exclusive one, such as a gain > 0, is given as "
-        "its nearest inclusive bound; the FMU's checks are stricter).",
-    ]
-    units: dict[str, str] = {}
-    for role, fmu in fmus.items():
-        md = read_model_description(str(fmu))
-        units.update({u.name: ", ".join(f"{k} {getattr(u.baseUnit, k)}" for k in _BASE_UNITS
-                                        if u.baseUnit is not None and getattr(u.baseUnit, k))
-                      for u in md.unitDefinitions})
-        lines += ["", f"## {md.coSimulation.modelIdentifier} (`{fmu.name}`, role `{role}`)", "",
-                  md.description or "", "", "| variable | causality | type | unit | min | max | start | description |",
-                  "|---|---|---|---|---|---|---|---|"]
-        for v in md.modelVariables:
-            cells = [v.unit, v.min, v.max, v.start]
-            lines.append(f"| `{v.name}` | {v.causality} | {v.type} | "
-                         + " | ".join("" if c is None else str(c) for c in cells) + f" | {v.description or ''} |")
-    lines += ["", "## Units", "", "The `UnitDefinitions` of the FMUs: each unit in SI base units (exponents).", "",
-              "| unit | base units |", "|---|---|", *(f"| `{name}` | {base or '(dimensionless)'} |"
-                                                  for name, base in sorted(units.items()))]
-    path.write_text("\n".join(lines) + "\n")
-    print(f"wrote {path}")
-    return path
-
-
-#: The base-unit exponents of FMI 2.0's ``BaseUnit`` (fmpy's attribute names).
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
-#: The fmusim input file written beside a built plant FMU (:func:`write_plant_inputs`).
-PLANT_INPUTS = "plant-holding-forces.csv"
-
-
-def write_plant_inputs(out: Path, plant_fmu: Path, stop: float = SSP_STOP) -> Path:
-    """Write ``out/plant-holding-forces.csv``: the plant's inputs that hold its platform at rest at home.
-
-    One column ``time`` (s), then one per input variable of ``plant_fmu``, named as in its
-    modelDescription.xml (``tau[1]`` .. ``tau[6]``: actuator forces, N; ``wrench[1]`` ..
-    ``wrench[6]``: external wrench, N and N m, zero), in fmusim's ``--input-file`` format; two
-    rows, at 0 and ``stop`` (s), with the same values. The forces are pus6's inverse dynamics of
-    the paper's mechanism (the plant's default parameters) at its home pose, at rest.
-    """
-    from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
-
-    mechanism = Mechanism.paper()
-    tau = mechanism.inverse_dynamics(np.asarray(mechanism.params.home_pose, dtype=float), np.zeros(6), np.zeros(6))
-    values = {f"tau[{i + 1}]": float(force) for i, force in enumerate(tau)}
-    names = [v.name for v in read_model_description(str(plant_fmu)).modelVariables if v.causality == "input"]
-    unknown = set(values) - set(names)
-    if unknown:
-        raise SystemExit(f"{plant_fmu} has no input(s) {', '.join(sorted(unknown))}; its inputs: {', '.join(names)}")
-    rows = [",".join(repr(v) for v in (time_, *(values.get(name, 0.0) for name in names))) for time_ in (0.0, stop)]
-    path = out / PLANT_INPUTS
-    path.write_text("\n".join([",".join(["time", *names]), *rows]) + "\n")
-    print(f"wrote {path} (fmusim --input-file: the holding forces of the home pose)")
-    return path
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--kind", choices=("python", "native"), default="python",
-                        help="pythonfmu FMUs (default) or native compiled ones")
-    parser.add_argument("--out", type=Path,
-                        help="output folder (default build/fmu; build/fmu-native with --kind native)")
-    parser.add_argument(
-        "--fmus", default=",".join(FMUS), help=f"comma-separated FMUs to build (default {','.join(FMUS)})"
-    )
-    parser.add_argument("--no-validate", action="store_true", help="skip fmpy validation")
-    parser.add_argument("--docs", type=Path, metavar="FILE", help="also write the variable table (markdown) to FILE")
-    args = parser.parse_args(argv)
-    names = [n.strip() for n in args.fmus.split(",") if n.strip()]
-    unknown = set(names) - set(FMUS)
-    if unknown:
-        parser.error(f"unknown FMU(s): {', '.join(sorted(unknown))}; choose from {', '.join(FMUS)}")
-    if args.kind == "native":
-        from fmu_src.native.build import NativeBuildError, build_native_all  # casadi: heavy, native kind only
-
-        args.out = args.out or HERE / "build" / "fmu-native"
-        try:
-            built = build_native_all(args.out, names, validate=not args.no_validate)
-        except NativeBuildError as exc:
-            raise SystemExit(f"native FMU build failed: {exc}") from None
-    else:
-        args.out = args.out or HERE / "build" / "fmu"
-        built = build(args.out, names, validate=not args.no_validate)
-    if set(FMUS) <= set(names):
-        write_ssp(args.out, dict(zip(names, built)))
-    if "plant" in names:
-        write_plant_inputs(args.out, built[names.index("plant")])
-    if args.docs is not None:
-        write_variable_docs(args.docs, dict(zip(names, built)))
-    return 0
+    add_build_arguments(parser, str(HERE))
+    return run_build(parser.parse_args(argv), HERE)
 
 
 if __name__ == "__main__":

@@ -51,8 +51,18 @@ __all__ = [
 
 #: File name of a manifest inside a mesh folder.
 MANIFEST_NAME = "manifest.toml"
-#: The manifest the viewer uses unless told otherwise: ``meshes/`` of the repository.
-DEFAULT_MANIFEST = Path(__file__).resolve().parents[1] / "meshes" / MANIFEST_NAME
+
+
+def _default_manifest() -> Path:
+    """``viewer/meshes/manifest.toml`` of an installed pus6 (the wheel carries the repository's
+    ``meshes/`` there), else ``meshes/manifest.toml`` of the repository this viewer runs from."""
+    here = Path(__file__).resolve().parent
+    installed = here / "meshes" / MANIFEST_NAME
+    return installed if installed.is_file() else here.parent / "meshes" / MANIFEST_NAME
+
+
+#: The manifest the viewer uses unless told otherwise (:func:`_default_manifest`).
+DEFAULT_MANIFEST = _default_manifest()
 #: Length of each unit (m).
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 _KEYS = {"body", "file", "unit", "color", "translation", "rotation_xyz_deg"}

@@ -39,6 +39,7 @@ import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from importlib.metadata import PackageNotFoundError, version
 
 from .. import __version__
 from ..errors import Pus6Error
@@ -114,6 +115,15 @@ def _warnings_as_lines(command: str) -> Iterator[None]:
         warnings.showwarning = python_form
 
 
+def installed_version() -> str:
+    """The version of the installed pus6 distribution (its metadata), or ``pus6.__version__`` marked
+    "not installed" when pus6 runs from a source tree that no installation describes."""
+    try:
+        return version("pus6")
+    except PackageNotFoundError:
+        return f"{__version__} (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pus6`` with every subcommand registered."""
     parser = argparse.ArgumentParser(
@@ -121,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulation and control toolkit for the 6-PUS pelvis-support parallel mechanism "
         "(Niu et al., Electronics 2025, 14, 1111). SI units throughout.",
     )
-    parser.add_argument("--version", action="version", version=f"pus6 {__version__}")
+    parser.add_argument("--version", action="version", version=f"pus6 {installed_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add_command in COMMANDS:
         add_command(commands)
