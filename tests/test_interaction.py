@@ -6,6 +6,7 @@ The clinical targets (transparency, assist-as-needed, synchronisation) are measu
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -27,8 +28,16 @@ from pus6.interaction import (
     PhaseEstimator,
 )
 from pus6.interaction.coupled import WantedGait, coupled_step, free_child_step
+from pus6.results import load_results, save_run
+from pus6.results.interaction_metrics import interaction_metrics
 from pus6.scenario import Scenario, load_scenario
-from tests.conftest import HOME, time_derivative, twist_map
+from pus6.sweeps.engine import run_sweep
+from pus6.sweeps.spec import sweep_from_text
+from tests.conftest import HOME, twist_map
+from viewer.app import ViewerApp
+from viewer.manifest import DEFAULT_MANIFEST, load_meshes, read_manifest
+from viewer.recording import open_run
+from viewer.scene import INTERACTION_SCALE
 
 BUILTIN = "gait-td-7y-transparent"
 
@@ -221,3 +230,45 @@ def test_child_runs_refuse_what_they_do_not_support():
         Scenario.from_text(scenario.text + "\n[actuation]\nforce_limit = 300.0\n")
     with pytest.raises(ScenarioError, match="assistance mode must be one of"):
         Scenario.from_text(_variant(scenario.text, 'mode = "transparent"', 'mode = "free"'))
+
+
+def test_results_folder_and_viewer_show_the_interaction(tmp_path, short_run):
+    """The results folder of a child run has the interaction figure and metrics; the viewer draws the
+    interaction force on the child as an arrow from the platform centre, the exact recorded sample."""
+    scenario, result = short_run
+    folder = tmp_path / "child"
+    metrics = save_run(folder, scenario.with_overrides(duration=1.0), result)
+    assert (folder / "interaction.png").stat().st_size > 10_000
+    assert metrics["interaction_force_peak_N"] == pytest.approx(np.linalg.norm(result.signals["f_int"][:, :3], axis=1).max())
+    back = load_results(folder)
+    np.testing.assert_array_equal(back.signals["f_int"], result.signals["f_int"])
+    app = ViewerApp([open_run(folder)], load_meshes(read_manifest(DEFAULT_MANIFEST)), port=0, step=1e-3)
+    try:
+        session = app.open_session()
+        session.seek(0.5)
+        k = int(np.argmin(np.abs(result.time - 0.5)))
+        arrow = session.scene.interaction_arrow
+        expected = [result.signals["x"][k, :3], result.signals["x"][k, :3] + INTERACTION_SCALE * result.signals["f_int"][k, :3]]
+        for _ in range(50):  # the player shows the sample from its own thread
+            if np.allclose(arrow.points[0], expected, atol=1e-6):
+                break
+            time.sleep(0.1)
+        np.testing.assert_allclose(arrow.points[0], expected, atol=1e-6)
+        assert arrow.visible
+    finally:
+        app.close()
+
+
+def test_a_sweep_over_an_assistance_key_records_the_interaction_metrics(tmp_path):
+    text = ('name = "child"\nscenario = "gait-cp-7y-aan"\n[overrides]\nduration = 0.1\n'
+            '[[axis]]\nkey = "harness.stiffness[1]"\nvalues = [2000.0, 8000.0]\n')
+    outcome = run_sweep(sweep_from_text(text, "child.toml"), tmp_path, workers=1)
+    rows = {row["harness.stiffness[1]"]: row for row in outcome.table.rows}
+    assert outcome.run == 2 and outcome.failed == 0
+    for stiffness, row in rows.items():
+        direct = load_scenario("gait-cp-7y-aan").with_overrides(duration=0.1)
+        data = {**direct.data, "harness": {**direct.data["harness"],
+                                           "stiffness": [stiffness, *direct.data["harness"]["stiffness"][1:]]}}
+        alone = interaction_metrics(Scenario(data).run(duration=0.1), Scenario(data).child)
+        assert row["status"] == "ok" and row["interaction_force_rms_N"] == alone["interaction_force_rms_N"]
+    assert rows[2000.0]["interaction_force_rms_N"] != rows[8000.0]["interaction_force_rms_N"]

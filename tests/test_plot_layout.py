@@ -67,6 +67,26 @@ def _text_boxes(figure):
     return boxes
 
 
+def _check_layout(name, figure):
+    """Every panel's labels and legend and the title inside the figure, none overlapping another."""
+    boxes = _text_boxes(figure)
+    frame = figure.bbox
+    for label, box in boxes.items():
+        assert box.x0 >= frame.x0 - 0.5 and box.x1 <= frame.x1 + 0.5, (name, label)
+        assert box.y0 >= frame.y0 - 0.5 and box.y1 <= frame.y1 + 0.5, (name, label)
+    labels = list(boxes)
+    for i, first in enumerate(labels):
+        for second in labels[i + 1 :]:
+            assert not boxes[first].overlaps(boxes[second]), (name, first, second)
+
+
+def test_the_interaction_figure_cuts_nothing_off_and_is_made_only_for_child_runs(runs):
+    child = load_scenario("gait-cp-7y-aan").run(duration=1.0)
+    figures = plots.closed_loop_figures(child, "gait-cp-7y-aan, digital-ade-nftsm, sampled h = 0.001 s")
+    assert "interaction.png" in figures and "interaction.png" not in plots.closed_loop_figures(runs["computed-torque"], "t")
+    _check_layout("interaction.png", figures["interaction.png"])
+
+
 @pytest.mark.parametrize("kind", ["digital-ade-nftsm", "computed-torque"])
 def test_the_fixed_margins_cut_nothing_off_and_nothing_overlaps(runs, kind):
     """The closed-loop figures are placed by fixed margins (no layout engine): every panel's
@@ -75,12 +95,4 @@ def test_the_fixed_margins_cut_nothing_off_and_nothing_overlaps(runs, kind):
     long_run = load_scenario("paper-case1").with_overrides(duration=5.0).run(loop="compiled")
     for result in (runs[kind], long_run):
         for name, figure in plots.closed_loop_figures(result, "paper-case1, digital-ade-nftsm, sampled h = 0.001 s").items():
-            boxes = _text_boxes(figure)
-            frame = figure.bbox
-            for label, box in boxes.items():
-                assert box.x0 >= frame.x0 - 0.5 and box.x1 <= frame.x1 + 0.5, (name, label)
-                assert box.y0 >= frame.y0 - 0.5 and box.y1 <= frame.y1 + 0.5, (name, label)
-            labels = list(boxes)
-            for i, first in enumerate(labels):
-                for second in labels[i + 1 :]:
-                    assert not boxes[first].overlaps(boxes[second]), (name, first, second)
+            _check_layout(name, figure)

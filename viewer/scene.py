@@ -47,6 +47,8 @@ __all__ = [
     "ERROR_COLOUR",
     "ERROR_TRAIL_COLOUR",
     "GHOST_COLOUR",
+    "INTERACTION_COLOUR",
+    "INTERACTION_SCALE",
     "LAYERS",
     "ErrorLayer",
     "MechanismScene",
@@ -64,6 +66,10 @@ ERROR_COLOUR = (220, 30, 30)
 #: sit: beside the platform, beyond its rim (m), for a camera in front (an export); a tab puts
 #: them to the right of the platform as its camera sees it (:func:`label_offset`).
 ARROW_ORIGIN = np.array([0.0, 0.10, 0.0])
+#: The interaction force on the child (docs/assistance.md): an arrow from the platform centre P,
+#: this long per newton (m/N; 10 N is 5 cm), in this colour.
+INTERACTION_SCALE = 0.005
+INTERACTION_COLOUR = (20, 140, 60)
 LABEL_OFFSET = np.array([0.24, 0.12, 0.0])
 #: Camera offset from the platform centre for the first view (m), and the point below the
 #: centre it looks at (m), so that platform, links and sliders are all in view.
@@ -291,6 +297,10 @@ class MechanismScene:
         self._legend = scene.add_label(
             f"{ROOT}/labels/legend", "", position=LABEL_OFFSET, anchor="top-left", font_screen_scale=0.8
         )
+        self._interaction = scene.add_arrows(
+            f"{ROOT}/interaction", np.zeros((1, 2, 3)), INTERACTION_COLOUR, shaft_radius=0.003, head_radius=0.008,
+            head_length=0.02, visible=False,
+        )
         self._trails: list[tuple[np.ndarray, np.ndarray]] = []
         self.scale = scale
 
@@ -335,6 +345,21 @@ class MechanismScene:
                 error_layer.set_visible(visible)
         else:
             raise ValueError(f"unknown layer {layer!r}; expected one of {', '.join(LAYERS)}")
+
+    @property
+    def interaction_arrow(self):
+        """The handle of the interaction-force arrow (:meth:`show_interaction`)."""
+        return self._interaction
+
+    def show_interaction(self, centre: np.ndarray, force: np.ndarray | None) -> None:
+        """The interaction force on the child (N, world frame) as an arrow from the platform centre
+        ``centre`` (m), :data:`INTERACTION_SCALE` long per newton; hidden for None (a run without the child)."""
+        if force is None:
+            self._interaction.visible = False
+            return
+        origin = np.asarray(centre, dtype=float)
+        self._interaction.points = np.array([[origin, origin + INTERACTION_SCALE * np.asarray(force)]], dtype=np.float32)
+        self._interaction.visible = True
 
     def place_labels(self, offset: np.ndarray) -> None:
         """Put the labels at ``offset`` (m) from the desired platform centre (:func:`label_offset`)."""

@@ -350,6 +350,13 @@ class Session:
         self._cursor_at = -math.inf
         self.player.redraw()
 
+    def _interaction_force(self, t: float) -> np.ndarray | None:
+        """The first run's interaction force on the child (N) at its sample nearest ``t``; None without the child."""
+        recording = self.app.runs[0].recording
+        if "f_int" not in recording.available:
+            return None
+        return recording.signal("f_int")[recording.nearest_index(t), :3]
+
     def _show(self, index: int) -> None:
         clock = self.player.recording
         t = clock.sample(index).t
@@ -360,6 +367,7 @@ class Session:
         self._current = sample = samples[0]
         others = tuple(samples[1:])
         self.scene.show(sample, others)
+        self.scene.show_interaction(sample.x[:3], self._interaction_force(t))
         phase = gait_phase(t, self.app.stride_time) if self.app.stride_time else None
         names = [f"run {k + 1}" for k in range(len(samples))]
         axes = axis_names(self.app.stride_time is not None)[0]

@@ -12,7 +12,8 @@ Available figures:
   :class:`~pus6.sim.simulation.SimulationResult`: :func:`disturbance_estimate_figure` (true
   lumped uncertainty ``dq`` and the estimate ``dq_hat``), :func:`tracking_figure` (desired
   and actual pose), :func:`tracking_error_figure` (position error in mm, angle error in
-  mrad), :func:`controller_force_figure`; :func:`closed_loop_figures` makes all four.
+  mrad), :func:`controller_force_figure`; :func:`closed_loop_figures` makes all four, and
+  :func:`interaction_figure` for a run with the child in the loop (:data:`SIGNAL_FIGURES`).
   Long runs are thinned for drawing only, keeping each bucket's minimum and maximum so
   that peaks survive (:data:`DRAW_POINTS`).
 
@@ -49,6 +50,8 @@ __all__ = [
     "closed_loop_figures",
     "closed_loop_figure_makers",
     "CLOSED_LOOP_FIGURES",
+    "SIGNAL_FIGURES",
+    "interaction_figure",
 ]
 
 #: Size of one panel (width, height) in inches.
@@ -360,6 +363,42 @@ def controller_force_figure(result: SimulationResult, title: str, step_times: Se
     return figure
 
 
+def interaction_figure(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> Figure:
+    """The child in the loop (docs/assistance.md): the interaction force on the child, the child's pelvis
+    against the same child alone (mm, deg), the assist-as-needed gain and the robot's phase error."""
+    figure, axes = _panel_grid((11.0, 7.0), 2, 2)
+    s, t = result.signals, result.time
+    force, moved = s["f_int"], s["y"] - s["y_free"]
+    ax = axes[0, 0]
+    for j, axis in enumerate("xyz"):
+        _plot(ax, t, force[:, j], label=f"f_{axis}", color=f"C{j}")
+    _plot(ax, t, np.linalg.norm(force[:, :3], axis=1), label="|f|", color="k")
+    ax.set_ylabel("interaction force on the child (N)")
+    ax = axes[0, 1]
+    for j, axis in enumerate(("tilt", "rotation", "obliquity")):
+        _plot(ax, t, force[:, 3 + j], label=axis, color=f"C{j}")
+    ax.set_ylabel("interaction moment (N m)")
+    ax = axes[1, 0]
+    for j, axis in enumerate("xyz"):
+        _plot(ax, t, 1e3 * moved[:, j], label=f"{axis} mm", color=f"C{j}")
+    for j, axis in enumerate(("tilt", "rot.", "obl.")):
+        _plot(ax, t, np.degrees(moved[:, 3 + j]), label=f"{axis} °", color=f"C{j}", linestyle="--")
+    ax.set_ylabel("pelvis minus the child alone")
+    ax = axes[1, 1]
+    _plot(ax, t, s["assist"][:, 0], label="assistance gain g", color="C3")
+    phase = (s["assist"][:, 2] - s["assist"][:, 1] + 0.5) % 1.0 - 0.5
+    _plot(ax, t, 100 * phase, label="robot - child phase (% of cycle)", color="C4")
+    ax.set_ylabel("gain (-), phase error (%)")
+    for ax in axes.ravel():
+        _mark_steps(ax, step_times)
+        ax.grid(True, alpha=0.3)
+        _legend_above(ax, 6)
+    for ax in axes[1]:
+        ax.set_xlabel("time t (s)")
+    _suptitle(figure, title)
+    return figure
+
+
 #: The closed-loop figures by PNG file name: the function that draws it and what it shows.
 CLOSED_LOOP_FIGURES: dict[str, tuple[Callable[..., Figure], str]] = {
     "disturbance-estimate.png": (disturbance_estimate_figure, "lumped uncertainty Δq and estimate Δq̂"),
@@ -367,19 +406,28 @@ CLOSED_LOOP_FIGURES: dict[str, tuple[Callable[..., Figure], str]] = {
     "tracking-error.png": (tracking_error_figure, "tracking error"),
     "forces.png": (controller_force_figure, "actuator forces"),
 }
+#: Figures of runs that record a signal: PNG file name to (the function, what it shows, the signal).
+SIGNAL_FIGURES: dict[str, tuple[Callable[..., Figure], str, str]] = {
+    "interaction.png": (interaction_figure, "the child in the loop", "f_int"),
+}
 
 
 def closed_loop_figure_makers(
     result: SimulationResult, title: str, step_times: Sequence[float] = ()
 ) -> dict[str, Callable[[], Figure]]:
-    """The four closed-loop figures (:data:`CLOSED_LOOP_FIGURES`) by PNG file name, titled
+    """The four closed-loop figures (:data:`CLOSED_LOOP_FIGURES`), and those of :data:`SIGNAL_FIGURES` whose
+    signal the run recorded, by PNG file name, titled
     ``"<title>: <what>"``, each as a function of no arguments that draws it (so that the
     process that writes a figure draws it, :mod:`pus6.results.figure_writer`): two six-panel figures,
     then the two-panel and the one-panel one, so that every other one makes an even split."""
-    return {
+    makers = {
         name: functools.partial(make, result, f"{title}: {what}", step_times)
         for name, (make, what) in CLOSED_LOOP_FIGURES.items()
     }
+    for name, (make, what, signal) in SIGNAL_FIGURES.items():
+        if signal in result.signals:
+            makers[name] = functools.partial(make, result, f"{title}: {what}", step_times)
+    return makers
 
 
 def closed_loop_figures(result: SimulationResult, title: str, step_times: Sequence[float] = ()) -> dict[str, Figure]:

@@ -65,7 +65,8 @@ TIMESERIES_PARQUET = TIMESERIES_FILES["parquet"]
 METRICS = "metrics.json"
 SCENARIO = "scenario.toml"
 #: Glob patterns of every file :func:`save_run` may write (copied inputs are ``input-*.csv``).
-RESULT_FILES = (TIMESERIES, TIMESERIES_PARQUET, METRICS, SCENARIO, "input-*.csv", *plots.CLOSED_LOOP_FIGURES)
+RESULT_FILES = (TIMESERIES, TIMESERIES_PARQUET, METRICS, SCENARIO, "input-*.csv", *plots.CLOSED_LOOP_FIGURES,
+                *plots.SIGNAL_FIGURES)
 
 _INDEXED = re.compile(r"(.+)\[(\d+)\]")
 
