@@ -20,12 +20,14 @@ a natural frequency ``f_c`` and a damping ratio ``zeta``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..validation import check_vector
+from .kernels import own_effort
 
 __all__ = ["HAT_FRACTION", "STRENGTH_BLEND", "ChildParameters"]
 
@@ -87,20 +89,29 @@ class ChildParameters:
         object.__setattr__(self, "inertia", tuple(float(v) for v in inertia))
         object.__setattr__(self, "sag", tuple(float(v) for v in check_vector("child sag", self.sag)))
 
-    @property
+    @functools.cached_property
     def mass_vector(self) -> np.ndarray:
         """The diagonal of ``M_c`` (kg, kg m^2), shape (6,)."""
         return np.array([self.mass] * 3 + list(self.inertia))
 
-    @property
+    @functools.cached_property
     def stiffness(self) -> np.ndarray:
         """``K_c`` (N/m, N m/rad), shape (6,)."""
         return self.mass_vector * (2 * math.pi * self.frequency) ** 2
 
-    @property
+    @functools.cached_property
     def damping(self) -> np.ndarray:
         """``D_c`` (N s/m, N m s/rad), shape (6,)."""
         return self.mass_vector * 2 * self.damping_ratio * 2 * math.pi * self.frequency
+
+    @functools.cached_property
+    def sag_vector(self) -> np.ndarray:
+        """``sag`` as an array (m, rad), shape (6,)."""
+        return np.array(self.sag)
+
+    def kernel_arguments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(M_c diagonal, K_c, D_c, sag)``: what :mod:`pus6.interaction.kernels` takes of the child."""
+        return self.mass_vector, self.stiffness, self.damping, self.sag_vector
 
     def strength_at(self, times: np.ndarray) -> np.ndarray:
         """``s`` (-) at ``times`` (s)."""
@@ -114,7 +125,4 @@ class ChildParameters:
         self, s: float, y: np.ndarray, y_dot: np.ndarray, yw: np.ndarray, yw_dot: np.ndarray, yw_ddot: np.ndarray
     ) -> np.ndarray:
         """``f_own`` (N, N m; generalised, pose coordinates) at strength ``s`` (module docstring)."""
-        k = self.stiffness
-        return s * (self.mass_vector * yw_ddot + k * (yw - y) + self.damping * (yw_dot - y_dot)) + (
-            1.0 - s
-        ) * k * np.asarray(self.sag)
+        return own_effort(float(s), y, y_dot, yw, yw_dot, yw_ddot, *self.kernel_arguments())

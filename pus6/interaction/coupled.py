@@ -2,9 +2,10 @@
 
 Between two samples the actuator forces ``tau`` and the external wrench are held; the harness force is
 not: every RK4 stage evaluates it from that stage's poses and rates, so that platform, harness and child
-exchange energy as one system. The platform's acceleration is :meth:`pus6.Mechanism.forward_dynamics`
+exchange energy as one system. The platform's acceleration is :func:`pus6.model.dynamics.forward_dynamics`
 under ``wrench + T(x)^-T phi`` (:mod:`.harness`), the child's ``M_c^-1 (f_own - phi)`` (:mod:`.child`)
-with the child's wanted gait and strength at the stage's time (``t``, ``t + h/2``, ``t + h``).
+with the child's wanted gait and strength at the stage's time (``t``, ``t + h/2``, ``t + h``); the step is
+one compiled call (:func:`pus6.interaction.kernels.coupled_rk4`).
 """
 
 from __future__ import annotations
@@ -13,13 +14,16 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SingularConfigurationError
 from ..inputs.trajectories import Trajectory, TrajectorySample
-from ..model.mechanism import Mechanism
+from ..model.kinematics import STATUS_OK, state_status
+from ..model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
+from ..validation import format_values
 from .assistance import AssistanceParameters
 from .child import ChildParameters
 from .force_sensor import ForceSensorParameters
-from .harness import HarnessParameters, platform_wrench
+from .harness import HarnessParameters
+from .kernels import coupled_rk4, free_child_rk4
 
 __all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "WantedGait", "coupled_step", "free_child_step"]
 
@@ -79,64 +83,66 @@ class ChildCoupling:
 class WantedGait:
     """The child's wanted gait and strength at the sample times and half-way between them.
 
-    ``samples`` holds the trajectory at ``j h / 2``, ``j = 0 .. 2N``; ``strength`` the strength there.
+    ``samples`` holds the trajectory at ``j h / 2``, ``j = 0 .. 2N``; ``strength`` the strength there;
+    ``stacked`` the same as one array (2N + 1, 3, 6) of pose, rate and acceleration.
     """
 
     samples: TrajectorySample
     strength: np.ndarray
+    stacked: np.ndarray
 
     @classmethod
     def over(cls, coupling: ChildCoupling, n_samples: int, step: float) -> WantedGait:
         """Evaluated once for a run of ``n_samples`` steps of ``step`` (s)."""
         times = np.arange(2 * n_samples + 1) * (step / 2)
-        return cls(coupling.gait.evaluate(times), coupling.child.strength_at(times))
+        samples = coupling.gait.evaluate(times)
+        stacked = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
+        return cls(samples, coupling.child.strength_at(times), stacked)
 
     def stage(self, j: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Strength and wanted pose, rate and acceleration at half-step ``j``."""
         s = self.samples
         return float(self.strength[j]), s.x[j], s.x_dot[j], s.x_ddot[j]
 
-
-def _child_acceleration(child: ChildParameters, wanted: tuple, y: np.ndarray, y_dot: np.ndarray,
-                        phi: np.ndarray) -> np.ndarray:
-    s, yw, yw_dot, yw_ddot = wanted
-    return (child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot) - phi) / child.mass_vector
+    def step(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The wanted gait (3, 3, 6) and the strength (3,) at ``t``, ``t + h/2`` and ``t + h`` of sample ``k``."""
+        return self.stacked[2 * k : 2 * k + 3], self.strength[2 * k : 2 * k + 3]
 
 
 def coupled_step(
     plant: Mechanism, coupling: ChildCoupling, wanted: WantedGait, k: int, x: np.ndarray, x_dot: np.ndarray,
     y: np.ndarray, y_dot: np.ndarray, tau: np.ndarray, wrench: np.ndarray, h: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Platform ``(x, x_dot)`` and child ``(y, y_dot)`` one RK4 step of ``h`` (s) on from sample ``k``.
+    """Platform ``(x, x_dot)`` and child ``(y, y_dot)`` one RK4 step of ``h`` (s) on from sample ``k``
+    (:func:`pus6.interaction.kernels.coupled_rk4`).
 
-    Raises what :meth:`pus6.Mechanism.forward_dynamics` raises at a stage (an unreachable or singular pose).
+    Raises
+    ------
+    UnreachablePoseError, SingularConfigurationError
+        If a stage met an unreachable or singular platform pose, or the end pose fails the checks of
+        :meth:`pus6.Mechanism.integrate_held` (the message gives that pose).
     """
-    harness, child, exact = coupling.harness, coupling.child, plant.kernel_data().exact
-
-    def rates(j: int, xs, xds, ys, yds):
-        phi = harness.force_on_platform(xs, xds, ys, yds)
-        x_ddot = plant.forward_dynamics(xs, xds, tau, wrench + platform_wrench(xs, phi, exact))
-        return xds, x_ddot, yds, _child_acceleration(child, wanted.stage(j), ys, yds, phi)
-
-    return _rk4(rates, k, (x, x_dot, y, y_dot), h)
-
-
-def _rk4(rates, k: int, state: tuple, h: float) -> tuple:
-    """Classical RK4 over a tuple of arrays; ``rates(j, *state)`` at half-step ``j``."""
-    k1 = rates(2 * k, *state)
-    k2 = rates(2 * k + 1, *(s + 0.5 * h * d for s, d in zip(state, k1)))
-    k3 = rates(2 * k + 1, *(s + 0.5 * h * d for s, d in zip(state, k2)))
-    k4 = rates(2 * k + 2, *(s + h * d for s, d in zip(state, k3)))
-    return tuple(s + h / 6.0 * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+    kernel = plant.kernel_data()
+    stages, strength = wanted.step(k)
+    x_end, v_end, y_end, w_end = coupled_rk4(
+        x, x_dot, y, y_dot, tau, wrench, stages, strength, float(h), kernel.packed, kernel.exact, kernel.scale,
+        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(),
+    )
+    if np.isfinite(x_end).all() and np.isfinite(v_end).all() and state_status(
+        x_end, kernel.packed, kernel.exact, TRANSMISSION_TOLERANCE, EULER_TOLERANCE
+    ) == STATUS_OK:
+        return x_end, v_end, y_end, w_end
+    plant.inverse_kinematics(x_end)  # raises for an unreachable end pose, naming it
+    plant.check_conditioning(x_end)
+    raise SingularConfigurationError(
+        f"the coupled dynamics failed between {format_values(x)} and {format_values(x_end)} (mass matrix or "
+        "Jacobian singular)", pose=x_end, reason="mass",
+    )
 
 
 def free_child_step(
     child: ChildParameters, wanted: WantedGait, k: int, y: np.ndarray, y_dot: np.ndarray, h: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """The same child one RK4 step on without robot or harness (where its pelvis would be alone)."""
-    zero = np.zeros(6)
-
-    def rates(j: int, ys, yds):
-        return yds, _child_acceleration(child, wanted.stage(j), ys, yds, zero)
-
-    return _rk4(rates, k, (y, y_dot), h)
+    stages, strength = wanted.step(k)
+    return free_child_rk4(y, y_dot, stages, strength, float(h), *child.kernel_arguments())

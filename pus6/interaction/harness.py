@@ -15,12 +15,13 @@ is ``T^T w``), the wrench the force/torque sensor between platform and harness m
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..model.kinematics import twist_map
 from ..validation import check_vector
+from . import kernels
 
 __all__ = ["DEFAULT_DAMPING", "DEFAULT_STIFFNESS", "HarnessParameters", "platform_wrench"]
 
@@ -56,9 +57,19 @@ class HarnessParameters:
         object.__setattr__(self, "stiffness", tuple(float(v) for v in k))
         object.__setattr__(self, "damping", tuple(float(v) for v in d))
 
+    @functools.cached_property
+    def k(self) -> np.ndarray:
+        """``K_h`` as an array (N/m, N m/rad), shape (6,)."""
+        return np.array(self.stiffness)
+
+    @functools.cached_property
+    def d(self) -> np.ndarray:
+        """``D_h`` as an array (N s/m, N m s/rad), shape (6,)."""
+        return np.array(self.damping)
+
     def force_on_platform(self, x: np.ndarray, x_dot: np.ndarray, y: np.ndarray, y_dot: np.ndarray) -> np.ndarray:
         """``phi`` (N, N m; generalised, pose coordinates): the harness's pull on the platform."""
-        return np.asarray(self.stiffness) * (y - x) + np.asarray(self.damping) * (y_dot - x_dot)
+        return kernels.harness_force(x, x_dot, y, y_dot, self.k, self.d)
 
     def energy(self, x: np.ndarray, y: np.ndarray) -> float:
         """Elastic energy (J)."""
@@ -82,4 +93,4 @@ def platform_wrench(x: np.ndarray, phi: np.ndarray, exact: bool) -> np.ndarray:
 
     ``exact`` is the platform's Euler-rate map (:attr:`pus6.model.mechanism.KernelData.exact`).
     """
-    return np.linalg.solve(twist_map(np.asarray(x, dtype=float), exact).T, phi)
+    return kernels.platform_wrench(np.asarray(x, dtype=float), np.asarray(phi, dtype=float), bool(exact))
