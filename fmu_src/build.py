@@ -283,18 +283,23 @@ def write_plant_inputs(out: Path, plant_fmu: Path, stop: float = SSP_STOP) -> Pa
     modelDescription.xml (``tau[1]`` .. ``tau[6]``: actuator forces, N; ``wrench[1]`` ..
     ``wrench[6]``: external wrench, N and N m, zero), in fmusim's ``--input-file`` format; two
     rows, at 0 and ``stop`` (s), with the same values. The forces are pus6's inverse dynamics of
-    the paper's mechanism (the plant's default parameters) at its home pose, at rest.
+    the paper's mechanism (the plant's default parameters) at its home pose, at rest. For an FMI 3.0 plant
+    the columns are the arrays ``tau`` and ``wrench``, their six values separated by spaces (fmusim's format).
     """
     from fmpy import read_model_description  # fmpy: optional (pus6[fmu])
 
     mechanism = Mechanism.paper()
     tau = mechanism.inverse_dynamics(np.asarray(mechanism.params.home_pose, dtype=float), np.zeros(6), np.zeros(6))
-    values = {f"tau[{i + 1}]": float(force) for i, force in enumerate(tau)}
-    names = [v.name for v in read_model_description(str(plant_fmu)).modelVariables if v.causality == "input"]
+    description = read_model_description(str(plant_fmu))
+    names = [v.name for v in description.modelVariables if v.causality == "input"]
+    if description.fmiVersion.startswith("3"):  # one column per array, its elements separated by spaces
+        values = {"tau": " ".join(repr(float(force)) for force in tau), "wrench": " ".join(["0.0"] * 6)}
+    else:
+        values = {f"tau[{i + 1}]": repr(float(force)) for i, force in enumerate(tau)}
     unknown = set(values) - set(names)
     if unknown:
         raise SystemExit(f"{plant_fmu} has no input(s) {', '.join(sorted(unknown))}; its inputs: {', '.join(names)}")
-    rows = [",".join(repr(v) for v in (time_, *(values.get(name, 0.0) for name in names))) for time_ in (0.0, stop)]
+    rows = [",".join([repr(time_), *(values.get(name, "0.0") for name in names)]) for time_ in (0.0, stop)]
     path = out / PLANT_INPUTS
     path.write_text("\n".join([",".join(["time", *names]), *rows]) + "\n")
     print(f"wrote {path} (fmusim --input-file: the holding forces of the home pose)")
@@ -305,18 +310,24 @@ def run_build(args: argparse.Namespace, base: Path) -> int:
     """Build the FMUs that ``args`` (:func:`fmu_src.options.add_build_arguments`) name, their SSP when
     all three are built and the plant's input file; the default output folder is :data:`DEFAULT_OUT`
     of the kind under ``base``. Returns the exit status, 0 (a failed build raises SystemExit)."""
+    fmi = getattr(args, "fmi", 2)
+    if fmi == 3 and args.kind != "native":
+        raise SystemExit("--fmi 3: FMI 3.0 FMUs are built of the native kind only (--kind native --fmi 3); "
+                         "the pythonfmu FMUs are FMI 2.0")
     out = args.out if args.out is not None else base / DEFAULT_OUT[args.kind]
     names = args.fmus
     if args.kind == "native":
         from fmu_src.native.build import NativeBuildError, build_native_all  # casadi: heavy, native kind only
 
-        try:
-            built = build_native_all(out, names, validate=not args.no_validate)
+        try:  # fmi only when 3: FMI 2.0 is build_native_all's default
+            built = build_native_all(out, names, validate=not args.no_validate, **({"fmi": 3} if fmi == 3 else {}))
         except NativeBuildError as exc:
             raise SystemExit(f"native FMU build failed: {exc}") from None
     else:
         built = build(out, names, validate=not args.no_validate)
-    if set(FMUS) <= set(names):
+    if set(FMUS) <= set(names) and fmi == 3:
+        print("no SSP for FMI 3.0 FMUs: pus6_loop.ssp connects the FMI 2.0 ones (build with --fmi 2)")
+    elif set(FMUS) <= set(names):
         write_ssp(out, dict(zip(names, built)))
     if "plant" in names:
         write_plant_inputs(out, built[names.index("plant")])

@@ -32,7 +32,7 @@ class FmuCommandError(Pus6Error):
 def register(cli: CliExtension) -> None:
     """Add ``fmu build`` and ``fmu check`` to ``pus6``."""
     fmu = cli.commands.add_parser(
-        "fmu", help="build the FMUs (FMI 2.0) and their SSP, or check FMUs with fmpy",
+        "fmu", help="build the FMUs (FMI 2.0, or 3.0 with --fmi 3) and their SSP, or check FMUs with fmpy",
         description="Build pus6's FMUs from the installed sources, or validate FMUs with fmpy.",
     )
     actions = fmu.add_subparsers(dest="fmu_command", required=True, metavar="ACTION")
@@ -42,7 +42,8 @@ def register(cli: CliExtension) -> None:
         "installed sources, validate each with fmpy, and write the SSP pus6_loop.ssp (when all three are "
         "built) and plant-holding-forces.csv (with the plant) beside them. --kind python: pythonfmu FMUs "
         "(need Python and pus6's dependencies where they run); --kind native: compiled C FMUs without Python "
-        "(need gcc to build). FMI 3.0 is not built yet (issue 22). Needs the fmu extra: pip install 'pus6[fmu]'.",
+        "(need gcc to build). --kind native --fmi 3: FMI 3.0 FMUs (co-simulation, and Model Exchange for the "
+        "plant; no SSP). Needs the fmu extra: pip install 'pus6[fmu]'.",
     )
     add_build_arguments(build, "the current folder")
     build.set_defaults(handler=run_fmu_build)

@@ -17,12 +17,10 @@ DEFAULT_OUT = {"python": Path("build", "fmu"), "native": Path("build", "fmu-nati
 
 
 def fmi_version(text: str) -> int:
-    """Parse ``--fmi``: the FMI major version of the FMUs to build; only 2 (FMI 3.0 is not built yet)."""
-    if text.strip() == "3":
-        raise argparse.ArgumentTypeError("FMI 3.0 FMUs are not built yet (issue 22); only --fmi 2 (FMI 2.0) is built")
-    if text.strip() != "2":
-        raise argparse.ArgumentTypeError(f"unknown FMI version {text!r}: only 2 (FMI 2.0) is built")
-    return 2
+    """Parse ``--fmi``: the FMI major version of the FMUs to build, 2 (FMI 2.0) or 3 (FMI 3.0, native kind only)."""
+    if text.strip() not in ("2", "3"):
+        raise argparse.ArgumentTypeError(f"unknown FMI version {text!r}: choose 2 (FMI 2.0) or 3 (FMI 3.0)")
+    return int(text)
 
 
 def fmu_names(text: str) -> list[str]:
@@ -41,8 +39,9 @@ def add_build_arguments(parser: argparse.ArgumentParser, base: str) -> None:
     default output folders are in (for the help)."""
     parser.add_argument("--kind", choices=("python", "native"), default="python",
                         help="pythonfmu FMUs (default) or native compiled ones (C, no Python inside; needs gcc)")
-    parser.add_argument("--fmi", type=fmi_version, default=2, metavar="2",
-                        help="FMI version of the FMUs: 2 (FMI 2.0, the default; FMI 3.0 is not built yet, issue 22)")
+    parser.add_argument("--fmi", type=fmi_version, default=2, metavar="{2,3}",
+                        help="FMI version of the FMUs: 2 (FMI 2.0, the default) or 3 (FMI 3.0: co-simulation, and "
+                             "Model Exchange for the plant; --kind native only)")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help=f"output folder (default {DEFAULT_OUT['python']} in {base}; "
                              f"{DEFAULT_OUT['native']} with --kind native)")

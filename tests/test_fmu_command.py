@@ -31,15 +31,15 @@ def test_fmu_is_a_pus6_command_with_build_and_check(capsys):
     with pytest.raises(SystemExit):
         main(["fmu", "build", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--kind {python,native}" in text and "--fmi 2" in text and "FMI 3.0 is not built yet (issue 22)" in text
+    assert "--kind {python,native}" in text and "--fmi {2,3}" in text and "--kind native --fmi 3: FMI 3.0" in text
 
 
 @pytest.mark.parametrize("command", [["fmu", "build"], None], ids=["pus6 fmu build", "build_fmu.py"])
 @pytest.mark.parametrize(("fmi", "message"), [
-    ("3", "argument --fmi: FMI 3.0 FMUs are not built yet (issue 22); only --fmi 2 (FMI 2.0) is built"),
-    ("1", "argument --fmi: unknown FMI version '1': only 2 (FMI 2.0) is built"),
+    ("1", "argument --fmi: unknown FMI version '1': choose 2 (FMI 2.0) or 3 (FMI 3.0)"),
+    ("3.0", "argument --fmi: unknown FMI version '3.0': choose 2 (FMI 2.0) or 3 (FMI 3.0)"),
 ])
-def test_only_fmi_2_is_built_and_fmi_3_is_refused_naming_the_issue(command, fmi, message, capsys, tmp_path):
+def test_an_unknown_fmi_version_is_refused(command, fmi, message, capsys, tmp_path):
     with pytest.raises(SystemExit) as exit_:
         if command is None:
             build_fmu.main(["--fmi", fmi, "--out", str(tmp_path / "out")])
@@ -47,6 +47,18 @@ def test_only_fmi_2_is_built_and_fmi_3_is_refused_naming_the_issue(command, fmi,
             main([*command, "--fmi", fmi, "--out", str(tmp_path / "out")])
     assert exit_.value.code == 2
     assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", [["fmu", "build"], None], ids=["pus6 fmu build", "build_fmu.py"])
+def test_fmi_3_of_the_python_kind_is_refused(command, tmp_path):
+    """FMI 3.0 is built of the native kind only; --kind python --fmi 3 stops before building anything."""
+    with pytest.raises(SystemExit) as exit_:
+        if command is None:
+            build_fmu.main(["--kind", "python", "--fmi", "3", "--out", str(tmp_path / "out")])
+        else:
+            main([*command, "--kind", "python", "--fmi", "3", "--out", str(tmp_path / "out")])
+    assert "FMI 3.0 FMUs are built of the native kind only (--kind native --fmi 3)" in str(exit_.value.code)
     assert not (tmp_path / "out").exists()
 
 

@@ -1,4 +1,4 @@
-"""Build a native (compiled, Python-free) FMI 2.0 co-simulation FMU of pus6.
+"""Build a native (compiled, Python-free) FMI 2.0 or FMI 3.0 FMU of pus6.
 
 An FMU is compiled from the shared layer ``fmi2_layer.c``/``fmi2_layer.h`` (this folder), a
 ``config.h`` generated here from the FMU's model description, one hand-written model
@@ -13,6 +13,11 @@ dependencies are checked to be only libc and libm), ``binaries/win64/<id>.dll`` 
 MinGW-w64 cross compiler is installed, ``sources/`` with every C file, the headers and a
 ``CMakeLists.txt``, and ``documentation/`` (``fmu_src/documentation.py``: index.html and the
 reference result).
+
+With ``fmi=3`` the FMU is an FMI 3.0 one from the same model and generated C files: the layer is
+``fmi3_layer.c`` (sharing ``layer_common.h`` with the FMI 2.0 layer), the model description is
+:func:`fmu_src.native.fmi3_description.fmi3_description` of the FMI 2.0 one (arrays with dimensions,
+Float64/Int32) and ``sources/buildDescription.xml`` lists the build.
 """
 
 from __future__ import annotations
@@ -30,27 +35,55 @@ import uuid
 import zipfile
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from fmu_src.documentation import add_documentation
+from fmu_src.documentation import add_documentation, documentation_files
+from fmu_src.native import fmi3_description as fmi3
 from pus6 import __version__ as pus6_version
 from pus6 import codegen
 from pus6.model.dynamics import MAX_SUBSTEPS
 
 __all__ = [
-    "NativeBuildError", "build_native", "build_native_fmu", "slave_class", "python_description",
-    "native_description", "config_header", "cmake_lists", "model_sources", "build_native_all", "WIN64_COMPILER",
-    "STATE_FORMAT_VERSION", "MAX_SUBSTEPS", "CMAKE_MINIMUM", "compile_linux64", "LINUX64_OPTIMISATION",
+    "CMAKE_MINIMUM",
+    "FMI_VERSIONS",
+    "LINUX64_OPTIMISATION",
+    "MAX_SUBSTEPS",
+    "STATE_FORMAT_VERSION",
+    "WIN64_COMPILER",
+    "NativeBuildError",
+    "build_native",
+    "build_native_all",
+    "build_native_fmu",
+    "cmake_lists",
+    "compile_linux64",
+    "config_header",
+    "model_sources",
+    "native_description",
+    "python_description",
+    "slave_class",
 ]
 
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE.parent
-#: The shared hand-written layer.
-LAYER_FILES = ("fmi2_layer.c", "fmi2_layer.h", "casadi_call.h", "mechanism_checks.h")
-#: The FMI 2.0 headers (2-clause BSD, Modelica Association), as shipped inside fmpy.
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The shared hand-written layer of each FMI version (fmi2_layer.h is the model's contract in both).
+LAYER_FILES = {
+    2: ("fmi2_layer.c", "fmi2_layer.h", "layer_common.h", "casadi_call.h", "mechanism_checks.h"),
+    3: ("fmi3_layer.c", "fmi3_layer.h", "fmi2_layer.h", "layer_common.h", "casadi_call.h", "mechanism_checks.h"),
+}
+#: The FMI headers (2-clause BSD, Modelica Association), as shipped inside fmpy: an FMI 3.0 build takes
+#: FMI 2.0's type headers too, for the types of the model hooks.
+FMI_HEADERS = {
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h", "fmi2FunctionTypes.h",
+        "fmi2TypesPlatform.h"),
+}
+#: The FMI versions a native FMU is built for.
+FMI_VERSIONS = (2, 3)
+#: The folders under binaries/ of the linux64 and win64 binaries, per FMI version (FMI 3.0: platform tuples).
+PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 #: Cross compiler for binaries/win64 (Debian package gcc-mingw-w64-x86-64).
 WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
 #: Optimisation flags of the linux64 binary: portable (no -march). With -std=c99 gcc fuses no multiply-add
@@ -212,8 +245,9 @@ def _c_identifier(name: str) -> str:
     return re.sub(r"\W", "_", name)
 
 
-def config_header(description: Element, model_header: str) -> str:
-    """Text of ``config.h`` for a model description (see ``fmi2_layer.h`` for what it defines).
+def config_header(description: Element, model_header: str, extra: Sequence[str] = ()) -> str:
+    """Text of ``config.h`` for a (per-scalar, FMI 2.0) model description (see ``fmi2_layer.h`` for what it
+    defines), with the lines ``extra`` (an FMI 3.0 build: :func:`fmu_src.native.fmi3_description.config_lines`).
 
     Raises
     ------
@@ -249,7 +283,7 @@ def config_header(description: Element, model_header: str) -> str:
         f'#define MODEL_HEADER "{model_header}"',
         f"#define N_VARIABLES {len(variables)}",
         f"#define PUS6_STATE_VERSION {STATE_FORMAT_VERSION}  /* fmu_src/native/build.py STATE_FORMAT_VERSION */",
-        f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* pus6.model.dynamics.MAX_SUBSTEPS */", "",
+        f"#define PUS6_MAX_SUBSTEPS {MAX_SUBSTEPS}L  /* pus6.model.dynamics.MAX_SUBSTEPS */", "", *extra,
     ]
     if exchange is not None:
         lines += ["/* Model Exchange (fmu_src/native/build.py MODEL_EXCHANGE). */", "#define PUS6_MODEL_EXCHANGE 1",
@@ -302,9 +336,9 @@ def _run(command: list[str], what: str) -> str:
 
 
 def compile_linux64(sources: Path, c_files: list[str], target: Path,
-                    optimisation: Sequence[str] = LINUX64_OPTIMISATION) -> Path:
-    """gcc -fPIC -shared with ``optimisation`` (default :data:`LINUX64_OPTIMISATION`) and only the fmi2*
-    functions exported; checks NEEDED and the exports."""
+                    optimisation: Sequence[str] = LINUX64_OPTIMISATION, fmi: int = 2) -> Path:
+    """gcc -fPIC -shared with ``optimisation`` (default :data:`LINUX64_OPTIMISATION`) and only the functions
+    of FMI version ``fmi`` exported (``fmi2*`` or ``fmi3*``); checks NEEDED and the exports."""
     _run(["gcc", "-std=c99", *optimisation, "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
           "-o", str(target), *(str(sources / f) for f in c_files), "-lm"], f"compiling {target.name}")
     dynamic = _run(["readelf", "-d", str(target)], "readelf")
@@ -313,9 +347,9 @@ def compile_linux64(sources: Path, c_files: list[str], target: Path,
         raise NativeBuildError(f"{target.name} needs {sorted(needed - ALLOWED_LINUX_NEEDED)}; only "
                                f"{sorted(ALLOWED_LINUX_NEEDED)} are allowed")
     symbols = _run(["nm", "-D", "--defined-only", str(target)], "nm").split()
-    foreign = [s for s in symbols[2::3] if not s.startswith("fmi2")]  # lines: address, type, name
+    foreign = [s for s in symbols[2::3] if not s.startswith(f"fmi{fmi}")]  # lines: address, type, name
     if foreign:
-        raise NativeBuildError(f"{target.name} exports symbols other than fmi2*: {foreign[:10]}")
+        raise NativeBuildError(f"{target.name} exports symbols other than fmi{fmi}*: {foreign[:10]}")
     return target
 
 
@@ -346,16 +380,54 @@ def _support_headers(models: list[Path], known: set[str]) -> list[Path]:
     return found
 
 
-def _fmi_headers() -> list[Path]:
+def _fmi_headers(fmi: int) -> list[Path]:
     import fmpy  # fmpy: optional (pus6[fmu]), the FMI headers it ships
 
     folder = Path(fmpy.__file__).parent / "c-code"
-    return [folder / name for name in FMI_HEADERS]
+    return [folder / name for name in FMI_HEADERS[fmi]]
 
 
 # -------------------------------------------------------------------------------- packaging
+def _source_files(model_c: Path, model_h: Path, generated: list[Path], fmi: int) -> list[Path]:
+    """Every file of ``sources/`` but ``config.h`` and ``CMakeLists.txt``, checked: present, names unique."""
+    files = [HERE / name for name in LAYER_FILES[fmi]] + _fmi_headers(fmi) + [Path(model_c), Path(model_h)]
+    files += [Path(p) for p in generated]
+    files += _support_headers([Path(model_c), Path(model_h)], {p.name for p in files})
+    names = [p.name for p in files]
+    reserved = {"config.h", "CMakeLists.txt", "buildDescription.xml"}
+    duplicates = sorted({n for n in names if names.count(n) > 1} | (reserved & set(names)))
+    if duplicates:
+        raise NativeBuildError(f"source file name(s) used twice in sources/: {duplicates}")
+    missing = [str(p) for p in files if not p.is_file()]
+    if missing:
+        raise NativeBuildError(f"missing source file(s): {missing}")
+    return files
+
+
+def _descriptions(cls: type, files: list[Path], c_files: list[str], fmi: int) -> tuple[Element, Element, list[str]]:
+    """The FMU's model description, the per-scalar one ``config.h`` is generated from, and the extra lines
+    of ``config.h``: for FMI 2.0 the one :func:`native_description`; for FMI 3.0 its conversion
+    (:func:`fmu_src.native.fmi3_description.fmi3_description`, the controller with its ``period`` as
+    ``fixedInternalStepSize``)."""
+    python_xml = python_description(cls)
+    digest = hashlib.sha256(tostring(python_xml.find("ModelVariables")))  # the FMI 3.0 layer's files differ
+    for path in files:
+        digest.update(path.name.encode() + path.read_bytes())
+    guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
+    description = native_description(python_xml, c_files, guid)
+    if fmi == 2:
+        return description, description, []
+    spec = MODEL_EXCHANGE.get(description.find("CoSimulation").get("modelIdentifier"))
+    flat = fmi3.fmi3_scalars(description, spec["event_indicators"] if spec else 0)
+    fixed_step = None
+    if description.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "false":
+        period = [v for v in description.iter("ScalarVariable") if v.get("name") == "period"]
+        fixed_step = float(period[0][0].get("start")) if period else None
+    return fmi3.fmi3_description(flat, fixed_step), flat, fmi3.config_lines(flat)
+
+
 def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path,
-                     win64: bool | None = None, validate: bool = True) -> Path:
+                     win64: bool | None = None, validate: bool = True, fmi: int = 2) -> Path:
     """Build ``<out_dir>/<Identifier>.fmu`` for the slave class ``cls`` from the given C files.
 
     Parameters
@@ -373,30 +445,20 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
         (default) builds it when :data:`WIN64_COMPILER` is installed.
     validate : bool
         Check the FMU with ``fmpy.validation.validate_fmu``.
+    fmi : int
+        FMI version, 2 (default) or 3 (:data:`FMI_VERSIONS`).
 
     Returns
     -------
     Path
         The ``.fmu`` file.
     """
-    files = [HERE / name for name in LAYER_FILES] + _fmi_headers() + [Path(model_c), Path(model_h)]
-    files += [Path(p) for p in generated]
-    files += _support_headers([Path(model_c), Path(model_h)], {p.name for p in files})
-    names = [p.name for p in files]
-    duplicates = sorted({n for n in names if names.count(n) > 1} | ({"config.h", "CMakeLists.txt"} & set(names)))
-    if duplicates:
-        raise NativeBuildError(f"source file name(s) used twice in sources/: {duplicates}")
-    missing = [str(p) for p in files if not p.is_file()]
-    if missing:
-        raise NativeBuildError(f"missing source file(s): {missing}")
+    if fmi not in FMI_VERSIONS:
+        raise NativeBuildError(f"FMI version {fmi!r} is not built; choose from {FMI_VERSIONS}")
+    files = _source_files(model_c, model_h, generated, fmi)
     c_files = [p.name for p in files if p.suffix == ".c"]
-    python_xml = python_description(cls)
-    identifier = python_xml.find("CoSimulation").get("modelIdentifier")
-    digest = hashlib.sha256(tostring(python_xml.find("ModelVariables")))
-    for path in files:
-        digest.update(path.name.encode() + path.read_bytes())
-    guid = "{" + str(uuid.uuid5(_GUID_NAMESPACE, digest.hexdigest())) + "}"
-    description = native_description(python_xml, c_files, guid)
+    description, flat, extra = _descriptions(cls, files, c_files, fmi)
+    identifier = flat.find("CoSimulation").get("modelIdentifier")
     if win64 is None:
         win64 = shutil.which(WIN64_COMPILER) is not None
     out_dir = Path(out_dir)
@@ -408,23 +470,22 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
         sources.mkdir()
         for path in files:
             shutil.copyfile(path, sources / path.name)
-        (sources / "config.h").write_text(config_header(description, Path(model_h).name))
+        (sources / "config.h").write_text(config_header(flat, Path(model_h).name, extra))
         (sources / "CMakeLists.txt").write_text(cmake_lists(identifier, c_files))
-        jobs = [(compile_linux64, "linux64", ".so")] + ([(compile_win64, "win64", ".dll")] if win64 else [])
-        with ThreadPoolExecutor(len(jobs)) as pool:  # the two compilers run side by side
-            futures = []
-            for compile_, platform, suffix in jobs:
-                (root / "binaries" / platform).mkdir(parents=True)
-                futures.append(pool.submit(compile_, sources, c_files, root / "binaries" / platform /
-                                           f"{identifier}{suffix}"))
-            for future in futures:
-                future.result()
+        if fmi == 3:
+            (sources / "buildDescription.xml").write_bytes(fmi3.build_description(identifier, c_files))
+        _compile_binaries(root, sources, c_files, identifier, win64, fmi)
         xml = parseString(tostring(description, "UTF-8")).toprettyxml(encoding="UTF-8")
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
             archive.writestr("modelDescription.xml", xml)
             for path in sorted(p for p in root.rglob("*") if p.is_file()):
                 archive.write(path, path.relative_to(root).as_posix())
-    add_documentation(fmu)
+    if fmi == 2:
+        add_documentation(fmu)
+    else:  # from the per-scalar description: documentation.py reads FMI 2.0 ScalarVariables
+        with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as archive:
+            for name, text in documentation_files(flat).items():
+                archive.writestr(name, text)
     if validate:
         from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
 
@@ -434,8 +495,23 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
     return fmu
 
 
+def _compile_binaries(root: Path, sources: Path, c_files: list[str], identifier: str, win64: bool, fmi: int) -> None:
+    """``root/binaries/linux64/<identifier>.so`` and, with ``win64``, ``binaries/win64/<identifier>.dll`` (FMI
+    3.0: ``x86_64-linux``, ``x86_64-windows``): the two compilers side by side."""
+    jobs = [(partial(compile_linux64, fmi=fmi), PLATFORMS[fmi][0], ".so")]
+    jobs += [(compile_win64, PLATFORMS[fmi][1], ".dll")] if win64 else []
+    with ThreadPoolExecutor(len(jobs)) as pool:
+        futures = []
+        for compile_, platform, suffix in jobs:
+            (root / "binaries" / platform).mkdir(parents=True)
+            futures.append(pool.submit(compile_, sources, c_files, root / "binaries" / platform /
+                                       f"{identifier}{suffix}"))
+        for future in futures:
+            future.result()
+
+
 def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path, model_h: Path,
-                 win64: bool | None = None, validate: bool = True) -> Path:
+                 win64: bool | None = None, validate: bool = True, fmi: int = 2) -> Path:
     """Build the native FMU ``name`` (``plant``, ``controller`` or ``scenario``) into ``out_dir``.
 
     The model description comes from the Python slave in ``fmu_src/<name>.py``; the other
@@ -444,7 +520,7 @@ def build_native(name: str, out_dir: Path, generated: list[Path], model_c: Path,
     script = FMU_SRC / f"{name}.py"
     if not script.is_file():
         raise NativeBuildError(f"no slave script {script} for FMU {name!r}")
-    return build_native_fmu(slave_class(script), out_dir, generated, model_c, model_h, win64, validate)
+    return build_native_fmu(slave_class(script), out_dir, generated, model_c, model_h, win64, validate, fmi)
 
 
 def model_sources(name: str) -> tuple[Path, Path]:
@@ -452,8 +528,8 @@ def model_sources(name: str) -> tuple[Path, Path]:
     return HERE / f"model_{name}.c", HERE / f"model_{name}.h"
 
 
-def build_native_all(out_dir: Path, names: list[str], validate: bool = True) -> list[Path]:
-    """Generate the C code (``pus6.codegen.generate``) and build the native FMUs ``names``.
+def build_native_all(out_dir: Path, names: list[str], validate: bool = True, fmi: int = 2) -> list[Path]:
+    """Generate the C code (``pus6.codegen.generate``) and build the native FMUs ``names`` (FMI version ``fmi``).
 
     ``pus6.codegen.generate(name, folder)`` writes the generated C files of FMU ``name``
     into ``folder`` and returns their paths; the model is :func:`model_sources`.
@@ -471,7 +547,7 @@ def build_native_all(out_dir: Path, names: list[str], validate: bool = True) -> 
             folder = Path(tmp) / name
             folder.mkdir()
             generated = [Path(p) for p in generate(name, folder)]
-            fmu = build_native(name, out_dir, generated, model_c, model_h, validate=validate)
+            fmu = build_native(name, out_dir, generated, model_c, model_h, validate=validate, fmi=fmi)
             with zipfile.ZipFile(fmu) as archive:
                 platforms = sorted({n.split("/")[1] for n in archive.namelist() if n.startswith("binaries/")})
             print(f"built {fmu} ({', '.join(platforms)}) in {time.perf_counter() - start:.1f} s")

@@ -1,5 +1,7 @@
 /*
- * fmi2_layer.h -- the hand-written FMI 2.0 co-simulation layer shared by pus6's native FMUs.
+ * fmi2_layer.h -- the hand-written FMI 2.0 co-simulation layer shared by pus6's native FMUs, and the
+ * contract of a model with it and with the FMI 3.0 layer (fmi3_layer.c: config.h then defines
+ * PUS6_FMI_VERSION 3, and the hooks below are called by FMI 3.0 functions; see README.md).
  *
  * One FMU = fmi2_layer.c + a generated config.h + one model (model_<name>.c, model_<name>.h)
  * + the model's generated CasADi C files. The full contract is in README.md next to this file;
@@ -27,8 +29,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "fmi2Functions.h"
 #include "config.h"
+#if defined(PUS6_FMI_VERSION) && PUS6_FMI_VERSION == 3
+/* An FMI 3.0 build (fmi3_layer.c): the hooks keep FMI 2.0's C types (fmi2Status has fmi3Status's values),
+ * from the FMI 2.0 type headers, which declare no functions. */
+#include "fmi2FunctionTypes.h"
+#include "fmi3Functions.h"
+#else
+#include "fmi2Functions.h"
+#endif
 #include MODEL_HEADER
 
 #ifdef __cplusplus
@@ -88,7 +97,13 @@ typedef struct ModelInstance {
     int model_exchange;      /* instantiated as fmi2ModelExchange (only where config.h defines PUS6_MODEL_EXCHANGE) */
     int logging_on;          /* fmi2SetDebugLogging / loggingOn: OK-level messages are sent */
     char *instance_name;
+#if defined(PUS6_FMI_VERSION) && PUS6_FMI_VERSION == 3
+    fmi3LogMessageCallback log_callback;     /* the host's logger and its first argument (FMI 3.0) */
+    fmi3InstanceEnvironment environment;
+    int event_mode_used;                     /* co-simulation: fmi3InstantiateCoSimulation's eventModeUsed */
+#else
     fmi2CallbackFunctions callbacks;
+#endif
     void **states;           /* the FMU states this instance handed out and has not freed: a pointer */
     size_t n_states;         /* a host passes back is looked up here before it is read */
     size_t states_capacity;
