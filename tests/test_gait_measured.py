@@ -65,8 +65,8 @@ def test_the_packaged_table_is_the_papers_excerpt_with_its_licence():
     assert DATA_FILE.is_file() and DATA_FILE.parent.parent.name == "inputs"
     readme = (DATA_FILE.parent / "README.md").read_text(encoding="utf-8")
     assert "CC BY-SA 4.0" in readme and "Schwartz" in readme and "J" in readme
-    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["pus6"]
-    assert "inputs/data/*.csv" in package_data and "inputs/data/*.md" in package_data
+    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    assert {"*.csv", "*.md"} <= set(package_data["pus6.inputs.data"])  # the wheel carries them (tests/test_wheel.py)
 
 
 def test_closing_moves_each_end_by_half_the_mismatch_and_mid_cycle_not_at_all():
