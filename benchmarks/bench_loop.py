@@ -350,11 +350,13 @@ def clinical_table(duration: float, rounds: int = 2) -> None:
           f"gait-td-7y compiled {duration / compiled[1]:.1f}x real time: {_verdict(duration / compiled[1], GAIT_TARGET)}")
     print("   " + _drive_share(gait, compiled[0], compiled[1] / samples))
     print(f"\n   every built-in through the compiled loop, {duration:g} s each, best of {rounds}")
-    print(f"   {'scenario':<16} {'wall (s)':>9} {'RT (x)':>7}  verdict")
+    print(f"   {'scenario':<24} {'wall (s)':>9} {'RT (x)':>7}  verdict")
     for name in sorted(builtin_scenarios()):
         scenario = load_scenario(name).with_overrides(duration=duration)
-        wall = min(timed(scenario.run, loop="compiled")[1] for _ in range(rounds))
-        print(f"   {name:<16} {wall:>9.3f} {duration / wall:>7.1f}  {_verdict(duration / wall, BUILTIN_TARGET)}")
+        loop = "python" if scenario.child is not None else "compiled"  # the compiled loop has no child yet
+        wall = min(timed(scenario.run, loop=loop)[1] for _ in range(rounds))
+        note = "  (the child in the loop: Python loop only)" if loop == "python" else ""
+        print(f"   {name:<24} {wall:>9.3f} {duration / wall:>7.1f}  {_verdict(duration / wall, BUILTIN_TARGET)}{note}")
 
 
 def main() -> None:
