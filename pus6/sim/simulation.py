@@ -154,7 +154,7 @@ def simulate(
         actuation and the safety supervisor included; the same results bit for bit, several times
         faster) and raises :class:`~pus6.errors.InputError` naming what a run has that it does not
         support; ``"python"`` the loop here; ``"auto"`` (default) the compiled loop when it
-        supports the run (every built-in scenario), else this one.
+        supports the run (every built-in scenario without the child), else this one.
     child : pus6.interaction.ChildCoupling, optional
         The child in the loop (docs/assistance.md; sampled mode, ideal actuators, one RK4 step per
         sample): its pelvis coupled to the platform by the harness, the F/T sensor, the assistance mode;
