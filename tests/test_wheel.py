@@ -166,12 +166,12 @@ def test_the_installed_pus6_runs_a_builtin_scenario_and_exports_its_view(install
     assert (installed["work"] / "r1.html").stat().st_size > 100_000  # the meshes and the recording inside
 
 
-def test_the_installed_fmu_command_says_fmi_3_is_not_built_yet(installed):
+def test_the_installed_fmu_command_builds_fmi_3_of_the_native_kind_only(installed):
     listing = _ok(_run(installed, installed["pus6"], "fmu", "--help"))
     assert "build" in listing and "check" in listing
-    refused = _run(installed, installed["pus6"], "fmu", "build", "--fmi", "3")
-    assert refused.returncode == 2
-    assert "FMI 3.0 FMUs are not built yet (issue 22)" in refused.stderr
+    refused = _run(installed, installed["pus6"], "fmu", "build", "--fmi", "3")  # the default kind is python
+    assert refused.returncode != 0
+    assert "FMI 3.0 FMUs are built of the native kind only (--kind native --fmi 3)" in refused.stderr
     assert not (installed["work"] / "build").exists()
 
 
