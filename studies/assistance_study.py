@@ -26,7 +26,14 @@ from assistance_render import BLOCKS, DATA_FILE, PAGE, blocks
 from page_study import PageStudy, main, simulate_each
 
 from pus6.interaction import ASSISTANCE_MODES
-from pus6.results.interaction_metrics import in_band, interaction_metrics, phase_error, stride_index
+from pus6.results.interaction_metrics import (
+    ASSIST_INDEX,
+    assistance_ratio,
+    in_band,
+    interaction_metrics,
+    phase_error,
+    stride_index,
+)
 from pus6.results.metrics import compute_metrics
 from pus6.scenario import Scenario, load_scenario
 
@@ -61,11 +68,10 @@ def strides(run: Scenario, result) -> list[dict[str, Any]]:
     out = []
     for stride in np.unique(index)[:-1]:
         rows = index == stride
-        own = np.abs(assist[rows, 5]).sum()
         out.append({"stride": int(stride) + 1, "start_s": float(result.time[rows][0]),
-                    "ratio": float(np.abs(assist[rows, 4]).sum() / own) if own > 0 else None,
+                    "ratio": assistance_ratio(assist[rows]),
                     "band_share": float(inside[rows].mean()), "phase_error_max_pct": float(error[rows].max()),
-                    "gain": float(assist[rows, 0].mean())})
+                    "gain": float(assist[rows, ASSIST_INDEX["gain"]].mean())})
     return out
 
 

@@ -74,18 +74,12 @@ class HarnessParameters:
     def energy(self, x: np.ndarray, y: np.ndarray) -> float:
         """Elastic energy (J)."""
         stretch = np.asarray(y) - np.asarray(x)
-        return 0.5 * float(np.dot(stretch * np.asarray(self.stiffness), stretch))
+        return 0.5 * float(np.dot(stretch * self.k, stretch))
 
     def dissipation(self, x_dot: np.ndarray, y_dot: np.ndarray) -> float:
         """Power dissipated (W), >= 0."""
         slip = np.asarray(y_dot) - np.asarray(x_dot)
-        return float(np.dot(slip * np.asarray(self.damping), slip))
-
-    def scaled(self, factor: float) -> HarnessParameters:
-        """This harness with stiffness and damping times ``factor`` (> 0)."""
-        if not factor > 0:
-            raise ParameterError(f"harness scale factor must be > 0, got {factor!r}")
-        return HarnessParameters(tuple(factor * np.asarray(self.stiffness)), tuple(factor * np.asarray(self.damping)))
+        return float(np.dot(slip * self.d, slip))
 
 
 def platform_wrench(x: np.ndarray, phi: np.ndarray, exact: bool) -> np.ndarray:

@@ -39,27 +39,35 @@ from ..interaction import ChildCoupling
 from ..interaction.coupled import ASSIST_FIELDS
 from ..sim.recording import SimulationResult
 
-__all__ = ["BAND_STRIDE_SHARE", "in_band", "interaction_metrics", "phase_error", "stride_index"]
+__all__ = ["ASSIST_INDEX", "BAND_STRIDE_SHARE", "assistance_ratio", "in_band", "interaction_metrics", "phase_error",
+           "stride_index"]
 
 #: Share of a stride's samples in the band for the stride to count as in the band.
 BAND_STRIDE_SHARE = 0.9
-_FIELD = {name: i for i, name in enumerate(ASSIST_FIELDS)}
+#: Column of each entry of :data:`~pus6.interaction.coupled.ASSIST_FIELDS` in the ``assist`` signal.
+ASSIST_INDEX = {name: i for i, name in enumerate(ASSIST_FIELDS)}
 
 
 def phase_error(assist: np.ndarray) -> np.ndarray:
     """Robot phase minus child phase (cycles), wrapped to [-1/2, 1/2), from the ``assist`` signal."""
-    difference = assist[:, _FIELD["robot_phase"]] - assist[:, _FIELD["child_phase"]]
+    difference = assist[:, ASSIST_INDEX["robot_phase"]] - assist[:, ASSIST_INDEX["child_phase"]]
     return (difference + 0.5) % 1.0 - 0.5
+
+
+def assistance_ratio(assist: np.ndarray) -> float | None:
+    """``int |P_robot| dt / int |P_own| dt`` over the rows of ``assist`` (module docstring); None without own work."""
+    own = np.abs(assist[:, ASSIST_INDEX["own_power"]]).sum()
+    return float(np.abs(assist[:, ASSIST_INDEX["robot_power"]]).sum() / own) if own > 0 else None
 
 
 def stride_index(assist: np.ndarray) -> np.ndarray:
     """The child's stride (0-based) of each sample, from its phase."""
-    return np.floor(assist[:, _FIELD["child_phase"]]).astype(int)
+    return np.floor(assist[:, ASSIST_INDEX["child_phase"]]).astype(int)
 
 
 def in_band(y: np.ndarray, assist: np.ndarray, speed: str) -> np.ndarray:
     """Whether each sample's three pelvis angles lie within the normative mean ± 1 SD at the child's phase."""
-    mean, sd = normative_band(speed, assist[:, _FIELD["child_phase"]])
+    mean, sd = normative_band(speed, assist[:, ASSIST_INDEX["child_phase"]])
     angles = slice(3, 6)
     return (np.abs(y[:, angles] - mean[:, angles]) <= sd[:, angles]).all(axis=1)
 
@@ -84,17 +92,16 @@ def interaction_metrics(result: SimulationResult, coupling: ChildCoupling | None
     gait = coupling.gait
     walking = result.time >= gait.ramp_strides * gait.stride_time
     error = phase_error(assist)[walking]
-    own = np.abs(assist[:, _FIELD["own_power"]]).sum()
     metrics: dict[str, Any] = {
         "interaction_force_rms_N": float(np.sqrt(np.mean(np.sum(f[:, :3] ** 2, axis=1)))),
         "interaction_force_peak_N": float(np.linalg.norm(f[:, :3], axis=1).max()),
         "interaction_moment_rms_Nm": float(np.sqrt(np.mean(np.sum(f[:, 3:] ** 2, axis=1)))),
         "child_deviation_max_mm": float(1e3 * deviation[:, :3].max()),
         "child_deviation_max_deg": float(math.degrees(deviation[:, 3:].max())),
-        "assistance_ratio": float(np.abs(assist[:, _FIELD["robot_power"]]).sum() / own) if own > 0 else None,
+        "assistance_ratio": assistance_ratio(assist),
         "phase_error_rms_pct": float(100 * np.sqrt(np.mean(error**2))) if error.size else None,
         "phase_error_max_pct": float(100 * np.abs(error).max()) if error.size else None,
-        "assistance_gain_final": float(assist[-1, _FIELD["gain"]]),
+        "assistance_gain_final": float(assist[-1, ASSIST_INDEX["gain"]]),
         "band_fraction": None,
         "band_entry_stride": None,
     }

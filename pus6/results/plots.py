@@ -36,6 +36,7 @@ from matplotlib.lines import Line2D
 from ..sim.section51 import MIRROR_MOTOR_PERMUTATION, InverseDynamicsResult
 from ..sim.simulation import SimulationResult
 from .folders import replace_atomically
+from .interaction_metrics import ASSIST_INDEX, phase_error
 
 __all__ = [
     "driving_force_figure",
@@ -385,9 +386,8 @@ def interaction_figure(result: SimulationResult, title: str, step_times: Sequenc
         _plot(ax, t, np.degrees(moved[:, 3 + j]), label=f"{axis} °", color=f"C{j}", linestyle="--")
     ax.set_ylabel("pelvis minus the child alone")
     ax = axes[1, 1]
-    _plot(ax, t, s["assist"][:, 0], label="assistance gain g", color="C3")
-    phase = (s["assist"][:, 2] - s["assist"][:, 1] + 0.5) % 1.0 - 0.5
-    _plot(ax, t, 100 * phase, label="robot - child phase (% of cycle)", color="C4")
+    _plot(ax, t, s["assist"][:, ASSIST_INDEX["gain"]], label="assistance gain g", color="C3")
+    _plot(ax, t, 100 * phase_error(s["assist"]), label="robot - child phase (% of cycle)", color="C4")
     ax.set_ylabel("gain (-), phase error (%)")
     for ax in axes.ravel():
         _mark_steps(ax, step_times)
