@@ -193,6 +193,20 @@ def test_unsupported_runs_are_named():
     assert compiled_case(plant, supervised, 1e-3).startswith("controller _OwnLaw")
 
 
+def test_with_numba_turned_off_auto_runs_python_and_compiled_says_why(monkeypatch):
+    """NUMBA_DISABLE_JIT=1 (numba's config flag, set here for the test): the compiled loop's C
+    calls cannot run as plain Python, so ``auto`` runs the Python loop and ``compiled`` refuses."""
+    from numba import config
+
+    plant = Mechanism.paper()
+    controller = DigitalAdeNftsm(plant, period=1e-3)
+    assert choose_loop("auto", plant, controller, 1e-3, {}) is not None
+    monkeypatch.setattr(config, "DISABLE_JIT", True)
+    assert choose_loop("auto", plant, controller, 1e-3, {}) is None
+    with pytest.raises(InputError, match=r"does not support numba turned off \(NUMBA_DISABLE_JIT=1\)"):
+        choose_loop("compiled", plant, controller, 1e-3, {})
+
+
 @pytest.mark.parametrize(
     "switches", [{"predict": False}, {"implicit_reaching": False}, {"predict": False, "implicit_reaching": False,
                                                                    "implicit_estimate": False}]

@@ -9,16 +9,18 @@ plain path (a plain path runs none of that folder's own ``.pth`` files, so the e
 of the repository stays out: every test checks that pus6 is imported from the venv). The
 commands run from an empty folder, with the numba and pus6 caches in temporary folders.
 
-The default run checks the wheel's contents and metadata, the sdist, ``pus6 --version``,
-``pus6 run`` (the python loop with numba off: a fresh install compiles every kernel, 90 s),
-``pus6 view --export`` and the ``pus6 fmu`` plugin's options. The ``slow`` test runs the
-compiled ``pus6 run``, ``pus6 fmu build --kind native``, ``pus6 fmu check`` and a 1-s closed
-loop of those FMUs with fmpy (about 3 minutes).
+The tests check the wheel's contents and metadata, the sdist, ``pus6 --version``, ``pus6 run``,
+``pus6 view --export``, the ``pus6 fmu`` plugin's options, ``pus6 fmu build --kind native``,
+``pus6 fmu check`` and a 1-s closed loop of those FMUs with fmpy (about 85 s in all). The commands
+that simulate in-process run with numba turned off (``NUMBA_DISABLE_JIT=1``, so ``loop = "auto"``
+runs the Python loop): a fresh install would otherwise compile every kernel first (90 s), which the
+rest of the suite covers from the repository.
 """
 
 from __future__ import annotations
 
 import email.parser
+import json
 import os
 import shutil
 import subprocess
@@ -155,12 +157,12 @@ def test_the_installed_package_is_the_venvs_own(installed):
 
 
 def test_the_installed_pus6_runs_a_builtin_scenario_and_exports_its_view(installed):
-    """Numba off and the python loop: the same commands, without the 90-s compile of a fresh install
-    (the compiled loop: the slow test)."""
-    _ok(_run(installed, installed["pus6"], "run", "paper-case1", "--duration", "1", "--loop", "python",
-             "--out", "r1", NUMBA_DISABLE_JIT="1"))
+    """Numba off: ``loop = "auto"`` runs the Python loop, without the 90-s compile of a fresh install."""
+    _ok(_run(installed, installed["pus6"], "run", "paper-case1", "--duration", "1", "--out", "r1",
+             NUMBA_DISABLE_JIT="1"))
     rows = (installed["work"] / "r1" / "timeseries.csv").read_text().splitlines()
     assert len(rows) == 1 + 1001
+    assert json.loads((installed["work"] / "r1" / "metrics.json").read_text())["loop"] == "python"
     out = _ok(_run(installed, installed["pus6"], "view", "r1", "--export", "r1.html"))
     assert "wrote r1.html" in out
     assert (installed["work"] / "r1.html").stat().st_size > 100_000  # the meshes and the recording inside
@@ -193,13 +195,12 @@ print(len(result), max(abs(v) for v in result["plant.x[5]"]))
 """
 
 
-@pytest.mark.slow
 def test_the_installed_wheel_builds_its_native_fmus_and_fmpy_runs_their_loop(installed):
-    """From the empty folder: the compiled ``pus6 run`` (the first compile of the fresh install), then
-    ``pus6 fmu build --kind native``, ``pus6 fmu check`` and 1 s of the SSP's loop in fmpy, checked
-    against the reference result the build wrote (the in-process run of the same case)."""
-    _ok(_run(installed, installed["pus6"], "run", "paper-case1", "--duration", "1", "--out", "r2"))
-    _ok(_run(installed, installed["pus6"], "fmu", "build", "--kind", "native", "--out", "fmus"))
+    """From the empty folder: ``pus6 fmu build --kind native``, ``pus6 fmu check`` and 1 s of the SSP's
+    loop in fmpy, checked against the reference result the build wrote (the in-process run of the
+    same case, here with numba off)."""
+    _ok(_run(installed, installed["pus6"], "fmu", "build", "--kind", "native", "--out", "fmus",
+             NUMBA_DISABLE_JIT="1"))
     folder = installed["work"] / "fmus"
     assert {"Pus6Plant.fmu", "Pus6Controller.fmu", "Pus6Scenario.fmu", "pus6_loop.ssp"} <= {
         p.name for p in folder.iterdir()}

@@ -29,12 +29,15 @@ every limit, the stop, the e-stop by time or by a callable), ideal sensing or th
 and any disturbance (evaluated by their own Python code at the sample times, one chunk at a
 time): every built-in scenario. Not supported, and so run by the Python loop under ``"auto"``:
 other controllers and wrappers, a step other than the digital law's design period, plant and
-model on different Euler-rate maps, continuous mode.
+model on different Euler-rate maps, continuous mode, numba turned off (``NUMBA_DISABLE_JIT=1``: the
+loop's C calls are numba intrinsics, which plain Python cannot run).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+
+from numba import config as numba_config
 
 from ...control import Controller
 from ...errors import InputError
@@ -48,6 +51,8 @@ __all__ = ["LOOPS", "choose_loop", "compiled_case", "run_compiled", "CompiledCas
 
 #: Values of ``simulate(loop=...)`` and ``pus6 run --loop``.
 LOOPS = ("auto", "python", "compiled")
+#: What the compiled loop needs that a run may lack: numba's compiler (off with ``NUMBA_DISABLE_JIT=1``).
+NO_JIT = "numba turned off (NUMBA_DISABLE_JIT=1)"
 
 
 def choose_loop(
@@ -81,6 +86,7 @@ def choose_loop(
         raise InputError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
     if loop == "python":
         return None
+    python_only = {**python_only, NO_JIT: bool(numba_config.DISABLE_JIT)}
     case = compiled_case(plant, controller, step, python_only, sensing, drives)
     if isinstance(case, str):
         if loop == "compiled":
