@@ -100,6 +100,8 @@ def test_the_wheel_holds_every_file_of_the_packages_the_meshes_and_the_licence(d
     assert metadata["License-Expression"] == "MIT" and metadata["License-File"] == "LICENSE"
     assert "FMU" in metadata["Keywords"].split(",")
     assert "Topic :: Scientific/Engineering" in metadata.get_all("Classifier")
+    assert metadata.get_all("Project-URL") == [
+        "Paper (Niu et al., Electronics 2025, 14, 1111), https://doi.org/10.3390/electronics14061111"]
     assert "fmu = fmu_src.cli:register" in entry_points and "viewer = viewer.cli:register" in entry_points
 
 
