@@ -47,6 +47,12 @@ def cache_dir() -> str:
     return os.path.join(base, f"pus6-{source_digest()}")
 
 
+def kernels_cached() -> bool:
+    """Whether :func:`cache_dir` holds compiled kernels (numba's ``.nbi`` indexes) or numba is turned off
+    (``NUMBA_DISABLE_JIT=1``): False before the first run of a version of the sources, which compiles them."""
+    return bool(numba.config.DISABLE_JIT) or next(Path(cache_dir()).rglob("*.nbi"), None) is not None
+
+
 @contextlib.contextmanager
 def _pus6_cache() -> Iterator[None]:
     """numba's cache directory set to :func:`cache_dir` while pus6 creates a dispatcher (numba

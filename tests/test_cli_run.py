@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,3 +135,24 @@ def test_help_describes_the_command(capsys):
     out = capsys.readouterr().out
     for word in ("SCENARIO", "paper-case1", "--controller", "--step", "--mode", "--duration", "--out", "metrics.json"):
         assert word in out
+
+
+def test_the_first_run_of_a_version_says_it_compiles_the_kernels(tmp_path, monkeypatch, capsys):
+    """An empty cache of this version of the sources (a fresh install): ``pus6 run`` says it compiles,
+    and where; with the cache filled it says nothing of it."""
+    from pus6 import _jit
+
+    args = ["run", "paper-case1", "--duration", "0.01", "--no-plots", "--out"]
+    monkeypatch.setattr("pus6.cli.run.kernels_cached", lambda: False)
+    assert main([*args, str(tmp_path / "a")]) == 0
+    assert f"compiles its kernels into {_jit.cache_dir()} (1-2 minutes, once)" in capsys.readouterr().err
+    monkeypatch.setattr("pus6.cli.run.kernels_cached", lambda: True)
+    assert main([*args, str(tmp_path / "b")]) == 0
+    assert "compiles its kernels" not in capsys.readouterr().err
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))  # last: no kernel is compiled from here on
+    assert not _jit.kernels_cached()
+    index = Path(_jit.cache_dir()) / "pus6" / "model" / "dynamics.forward_dynamics-10.py311.nbi"
+    index.parent.mkdir(parents=True)
+    index.write_bytes(b"")
+    assert _jit.kernels_cached()

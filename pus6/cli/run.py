@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jit import cache_dir, kernels_cached
 from ..errors import InputError
 from ..fmi import cosimulate
 from ..inputs.gait import ANGLE_AXES, AXES
@@ -114,6 +115,9 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError("--fmu runs a sampled co-simulation; drop --mode continuous")
     if args.fmu and args.loop != "auto":
         raise InputError(f"--loop {args.loop} chooses the in-process loop; drop it with --fmu")
+    if not (args.fmu or args.quiet or kernels_cached()):
+        print(f"pus6 run: the first run of this version of pus6 compiles its kernels into {cache_dir()} "
+              "(1-2 minutes, once)", file=sys.stderr)
     # The folder is locked from before the run until its results are written (a second run into it fails at once).
     with output_folder(args, f"{scenario.name}-{scenario.controller_kind}", RESULT_FILES) as out, StopRequest() as stop:
         progress = None if args.quiet else ProgressBar(f"{scenario.name} ({scenario.controller_kind})")
