@@ -41,7 +41,7 @@ from viewer.overlay import (
     format_length,
     nice_number,
 )
-from viewer.panels import CAMERA_PRESETS, FULL_RESOLUTION_POINTS, readout, runs_table
+from viewer.panels import CAMERA_PRESETS, FULL_RESOLUTION_POINTS, MAX_CHARTS, readout, runs_table
 from viewer.player import Player
 from viewer.recording import Recording, Run, open_results, open_run
 from viewer.scene import LABEL_OFFSET, RAIL_MARGIN, label_offset, rail_top, trimmed_rail
@@ -625,5 +625,75 @@ def test_the_difference_chart_says_why_it_is_missing(tmp_path, meshes):
         legend = charts._slots[0]["legend"].content
         assert "run 2 − run 1: no difference signal: the runs are sampled every 10 ms and 20 ms" in legend
         assert charts._slots[0]["plot"].title.startswith("position error, run 2 − run 1")
+    finally:
+        app.close()
+
+
+def test_a_parquet_run_is_read_for_only_the_columns_the_viewer_needs(tmp_path, monkeypatch):
+    folder = write_synthetic_results(tmp_path / "big", duration=3.0, step=1e-3, format="parquet", busy=True)
+    import pyarrow.parquet as pq  # pyarrow: the test spies on its Parquet reads
+
+    read = []  # the columns of every Parquet read, whichever of pyarrow's readers does it
+    real_read, real_read_table = pq.ParquetFile.read, pq.read_table
+
+    def spy(self, columns=None, *args, **kwargs):
+        read.append(tuple(columns) if columns is not None else ("every column",))
+        return real_read(self, columns, *args, **kwargs)
+
+    def spy_table(source, *args, columns=None, **kwargs):
+        read.append(tuple(columns) if columns is not None else ("every column",))
+        return real_read_table(source, *args, columns=columns, **kwargs)
+
+    monkeypatch.setattr(pq.ParquetFile, "read", spy)
+    monkeypatch.setattr(pq, "read_table", spy_table)
+    run = open_run(folder)
+    needed = {"time", *(f"{name}[{j}]" for name in ("x", "x_d", "tau") for j in range(1, 7))}
+    assert {column for columns in read for column in columns} == needed
+    assert {"dq", "s", "x_dot"} <= set(run.recording.available)  # offered to the charts, not read
+    back = load_results(folder)
+    np.testing.assert_array_equal(run.recording.snapshot().x, back.signals["x"])
+    np.testing.assert_array_equal(run.recording.snapshot().tau, back.signals["tau"])
+    read.clear()
+    np.testing.assert_array_equal(run.recording.signal("dq"), back.signals["dq"])  # read on demand
+    assert {column for columns in read for column in columns} == {f"dq[{j}]" for j in range(1, 7)}
+
+
+def test_charts_zoom_pan_show_up_to_six_and_give_the_visible_samples_as_csv(tmp_path, meshes):
+    folder = write_synthetic_results(tmp_path / "run", duration=20.0, step=1e-3)
+    run = open_run(folder)
+    app = ViewerApp([run], meshes, port=0, step=1e-3)
+    try:
+        session = app.open_session()
+        charts = session.charts
+        assert charts.titles() == ("position error", "angle error", "actuator forces")
+        charts.count.value = "6"
+        charts._count_changed()
+        assert len(charts.titles()) == MAX_CHARTS == 6 and all(slot["plot"].visible for slot in charts._slots)
+        session.seek(10.0)
+        charts.set_cursor(10.0)
+        assert charts.visible_range() == (0.0, 20.0)
+        charts.zoom_step("zoom in")
+        assert charts.visible_range() == pytest.approx((5.0, 15.0))
+        for _ in range(3):
+            charts.zoom_step("zoom in")
+        assert charts.visible_range() == pytest.approx((9.375, 10.625))
+        plot = charts._slots[0]["plot"]
+        assert len(plot.data[0]) == 1251 + 4  # every sample of the range (and the cursor's four points)
+        charts.zoom_step("pan ▶")
+        assert charts.visible_range() == pytest.approx((10.0, 11.25))
+        name, text = charts.visible_csv(0)
+        assert name == "position_error_10.000-11.250s.csv"
+        header, *rows = text.splitlines()
+        assert header == "time (s),x (m),y (m),z (m)"
+        table = np.array([[float(v) for v in row.split(",")] for row in rows])
+        back = load_results(folder)
+        inside = (back.time >= 10.0 - 1e-12) & (back.time <= 11.25 + 1e-12)
+        np.testing.assert_array_equal(table[:, 0], back.time[inside])  # every sample, exactly
+        np.testing.assert_array_equal(table[:, 1:], (back.signals["x"] - back.signals["x_d"])[inside, :3])
+        charts.zoom_step("zoom out")
+        charts.zoom_step("whole run")
+        assert charts.visible_range() == (0.0, 20.0) and charts.window.value == "whole run"
+        name, text = charts.visible_csv(2)
+        assert text.count("\n") == 1 + 20001 and text.startswith("time (s),leg 1 (N),")
     finally:
         app.close()

@@ -18,6 +18,7 @@ import re
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,6 +38,7 @@ from viewer.browser import (
     plot_cursor_times,
     readout_time,
     scene_pixels,
+    type_time,
     wait_for_pixels,
     wait_for_time,
 )
@@ -137,7 +139,11 @@ def page(browser, viewer):
 def test_platform_stays_in_the_free_canvas_with_the_default_camera(page):
     assert page.title() == "pus6: paper-case2 digital-ade-nftsm"
     box, width = canvas_box(page), page.viewport_size["width"]
-    assert box["x"] == 0 and box["width"] < width - 300, f"the panel covers the canvas: {box}"
+    # The charts' panel is docked at the left edge, the main panel at the right: the canvas lies between them.
+    left = page.get_by_role("tab", name="Charts").bounding_box()
+    assert box["x"] >= left["x"] + left["width"] - 1 and box["x"] + box["width"] < width - 300, (
+        f"a panel covers the canvas: {box}"
+    )
     set_checkbox(page, "Show mechanism", False)
     set_checkbox(page, "Show desired", False)
     try:
@@ -459,13 +465,6 @@ def quantities(text: str) -> dict[str, float]:
     return {name: float(value) * _PREFIX[prefix] for name, value, prefix, _ in _QUANTITY.findall(text)}
 
 
-def type_time(page, t: float) -> None:
-    """Type a time into the time slider's box."""
-    box = page.locator(".mantine-NumberInput-input").first
-    box.fill(f"{t:g}")
-    box.press("Enter")
-
-
 def legends(page, t: float, timeout: float = 20.0) -> list[str]:
     """The charts' legend texts once they all show time ``t`` (s)."""
     deadline = time.monotonic() + timeout
@@ -683,3 +682,52 @@ def test_runs_table_numbers_never_wrap_and_peak_bookmarks_jump_again(compare_pag
         wait_for_time(compare_page, lambda t: t == CASE2_SECONDS)
         choose(compare_page, "–", "0.041 s: run 1 peak |e_p|")
         assert wait_for_time(compare_page, lambda t: t == 0.041) == 0.041
+
+
+def uplot_widths(page) -> list[float]:
+    """Widths (px) of the uPlot charts on the page, in their order."""
+    return page.evaluate("() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(({chart}) => chart.width)")
+
+
+def test_a_charts_csv_gives_every_sample_of_its_zoomed_range(page, case2):
+    seek(page, 6.0)
+    for _ in range(3):
+        page.get_by_role("button", name="zoom in", exact=True).click()
+    page.wait_for_function(  # the first chart redrawn with every sample of the zoomed range (and the cursor's 4)
+        "() => { const c = Object.values(window.__viserTestpoints.uplots)[0].chart; return c.data[0].length < 1000; }"
+    )
+    try:
+        with page.expect_download(timeout=30_000) as download:
+            page.get_by_role("button", name="Download CSV").first.click()
+        assert re.fullmatch(r"position_error_\d+\.\d{3}-\d+\.\d{3}s\.csv", download.value.suggested_filename)
+        header, *rows = Path(download.value.path()).read_text().splitlines()
+        shown = page.evaluate("() => Object.values(window.__viserTestpoints.uplots)[0].chart.data[0].length")
+    finally:
+        page.get_by_role("button", name="whole run", exact=True).click()
+    assert header == "time (s),x (m),y (m),z (m)"
+    table = np.array([[float(v) for v in row.split(",")] for row in rows])
+    assert len(table) + 4 == shown  # what the chart draws: every sample of the range
+    back = load_results(case2)
+    first = int(np.searchsorted(back.time, table[0, 0]))
+    np.testing.assert_array_equal(table[:, 0], back.time[first : first + len(table)])  # the timeseries' samples
+    error = (back.signals["x"] - back.signals["x_d"])[first : first + len(table), :3]
+    np.testing.assert_array_equal(table[:, 1:], error)
+    assert table[0, 0] <= 6.0 <= table[-1, 0]
+
+
+def test_the_charts_panel_grows_with_the_window_and_shows_up_to_six(page):
+    page.set_viewport_size({"width": 1024, "height": 640})  # small windows: software WebGL redraws them fast
+    page.wait_for_function("() => Object.values(window.__viserTestpoints?.uplots ?? {}).length === 3")
+    page.wait_for_function("() => Object.values(window.__viserTestpoints.uplots)[0].chart.width < 320")
+    small = uplot_widths(page)[0]
+    try:
+        page.set_viewport_size({"width": 1440, "height": 900})
+        page.wait_for_function(
+            f"() => Object.values(window.__viserTestpoints.uplots)[0].chart.width > {small} + 100", timeout=30_000
+        )
+        choose(page, "3", "6")
+        page.wait_for_function("() => Object.values(window.__viserTestpoints.uplots).length === 6", timeout=30_000)
+        assert canvas_box(page)["width"] > 500, "the scene keeps the largest part of the window"
+    finally:
+        choose(page, "6", "3")
+        page.set_viewport_size({"width": 1280, "height": 800})

@@ -12,7 +12,8 @@ SwiftShader (software), so a first frame takes seconds: wait for pixels, not for
   3D canvas's box (left of the docked GUI panel), its screenshots as arrays and colour tests;
 * :func:`readout_time`, :func:`wait_for_time`, :func:`plot_cursor_times` – the time the viewer's
   readout shows (now, or once it satisfies a test), and where the cursors of its uPlot charts
-  are (from the page's uPlot objects); :func:`choose` – pick an option of a dropdown.
+  are (from the page's uPlot objects); :func:`type_time` – type a time into the time slider's
+  box; :func:`choose` – pick an option of a dropdown.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ __all__ = [
     "wait_for_pixels",
     "readout_time",
     "wait_for_time",
+    "type_time",
     "choose",
     "plot_cursor_times",
     "canvas_box",
@@ -117,6 +119,12 @@ class ViewerProcess:
                 break
             time.sleep(0.05)
         raise RuntimeError("viewer command did not print the expected line; output:\n" + "\n".join(self.output))
+
+    @property
+    def peak_memory(self) -> float:
+        """The command's peak resident memory so far (bytes, ``VmHWM`` of ``/proc``; Linux only)."""
+        status = Path(f"/proc/{self._process.pid}/status").read_text()
+        return 1024.0 * float(re.search(r"VmHWM:\s+(\d+) kB", status).group(1))
 
     def stop(self) -> None:
         """Interrupt the command (as Ctrl+C does), then kill it if it does not end."""
@@ -216,6 +224,13 @@ def wait_for_time(page, predicate: Callable[[float], bool], timeout: float = 20.
             return t
         time.sleep(0.2)
     raise AssertionError(f"readout never satisfied the condition; last t = {readout_time(page)!r} ({t!r} before)")
+
+
+def type_time(page, t: float) -> None:
+    """Type a time (s) into the time slider's box."""
+    box = page.locator(".mantine-NumberInput-input").first
+    box.fill(f"{t:g}")
+    box.press("Enter")
 
 
 def choose(page, current: str, option: str) -> None:

@@ -36,16 +36,25 @@ def envelope(time: np.ndarray, values: np.ndarray, buckets: int) -> tuple[np.nda
     if n <= 2 * buckets:
         return time, values
     size = -(-n // buckets)  # ceil: samples per bucket
-    padded = np.concatenate([values, np.repeat(values[-1:], buckets * size - n, axis=0)])
-    blocks = padded.reshape(buckets, size, values.shape[1])
-    low, high = blocks.argmin(axis=1), blocks.argmax(axis=1)
-    first, second = np.minimum(low, high), np.maximum(low, high)
-    columns = np.arange(values.shape[1])
-    rows = np.arange(buckets)[:, None]
-    pairs = np.stack([blocks[rows, first, columns], blocks[rows, second, columns]], axis=1)
+    full = n // size  # buckets of samples only: a view of ``values`` when it is contiguous (no copy)
+    rest = values[full * size :]  # the last buckets, padded with the last sample
+    padded = np.concatenate([rest, np.repeat(values[-1:], (buckets - full) * size - len(rest), axis=0)])
+    k = values.shape[1]
+    pairs = np.concatenate(
+        [_extremes(values[: full * size].reshape(full, size, k)), _extremes(padded.reshape(-1, size, k))]
+    )
     starts = np.arange(buckets) * size
     times = np.stack([time[np.minimum(starts, n - 1)], time[np.minimum(starts + size - 1, n - 1)]], axis=1)
-    return times.reshape(-1), pairs.reshape(2 * buckets, values.shape[1])
+    return times.reshape(-1), pairs.reshape(2 * buckets, k)
+
+
+def _extremes(blocks: np.ndarray) -> np.ndarray:
+    """Per block (B, size, k) and series, its minimum and maximum in the order they occur, (B, 2, k)."""
+    low, high = blocks.argmin(axis=1), blocks.argmax(axis=1)
+    first, second = np.minimum(low, high), np.maximum(low, high)
+    columns = np.arange(blocks.shape[2])
+    rows = np.arange(blocks.shape[0])[:, None]
+    return np.stack([blocks[rows, first, columns], blocks[rows, second, columns]], axis=1)
 
 
 def evenly_spaced(n: int, count: int) -> np.ndarray:

@@ -4,7 +4,9 @@ The desired pose sways around the home pose (±30 mm along ``x``, ±20 mm along 
 ±0.1 rad about ``y``, period ``period``); the actual pose is the desired one plus a constant
 position error along ``x`` (and a tenth of it, in rad, about ``y``). Folders are written
 with :func:`pus6.results.write_results`, exactly as ``pus6 run`` writes them, without a
-``scenario.toml`` (the viewer then draws the paper's mechanism).
+``scenario.toml`` (the viewer then draws the paper's mechanism). The other recorded signals
+are zero, or with ``busy`` slow sines (so that a Parquet file is about as large as a real run's:
+constant columns compress to almost nothing).
 """
 
 from __future__ import annotations
@@ -21,7 +23,13 @@ __all__ = ["write_synthetic_results"]
 
 
 def write_synthetic_results(
-    folder: str | Path, duration: float = 2.0, step: float = 0.01, error: float = 1e-3, period: float = 2.0
+    folder: str | Path,
+    duration: float = 2.0,
+    step: float = 0.01,
+    error: float = 1e-3,
+    period: float = 2.0,
+    format: str = "csv",
+    busy: bool = False,
 ) -> Path:
     """Write a synthetic results folder.
 
@@ -35,6 +43,11 @@ def write_synthetic_results(
         Constant position error along ``x`` (m); the angle error about ``y`` is ``error / 10`` rad.
     period : float
         Period of the sway (s).
+    format : {"csv", "parquet"}
+        Format of the time series (:func:`pus6.results.write_results`).
+    busy : bool
+        Fill the other recorded signals with sines (period ``period``, amplitude 0.01, each column
+        its own phase) instead of zeros.
 
     Returns
     -------
@@ -50,8 +63,11 @@ def write_synthetic_results(
     x = x_d.copy()
     x[:, 0] += error
     x[:, 4] += error / 10
-    signals = {name: np.zeros((len(time), 6)) for name in SIGNALS}
+    signals = {
+        name: 0.01 * np.sin(phase[:, None] + np.arange(k, k + 6)) if busy else np.zeros((len(time), 6))
+        for k, name in enumerate(SIGNALS)
+    }
     signals.update(x=x, x_d=x_d, tau=10.0 * np.sin(phase[:, None] + np.arange(6)))
     result = SimulationResult(time=time, signals=signals, mode="sampled", step=step, controller="synthetic")
     metrics = {"scenario": "synthetic", "controller_kind": "demo", "samples": len(time), "step_s": step}
-    return write_results(folder, result, metrics, scenario_text="")
+    return write_results(folder, result, metrics, scenario_text="", format=format)

@@ -19,6 +19,8 @@
 from __future__ import annotations
 
 import html
+import io
+import re
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -37,12 +39,17 @@ from .signals import POSITION_AXES, ChartSignal, display_unit
 
 __all__ = [
     "CAMERA_PRESETS",
+    "CHART_PANEL_WIDTH",
+    "CHART_SHARE",
+    "CHART_WIDTHS",
     "EACH_RUN",
     "FULL_RESOLUTION_POINTS",
+    "MAX_CHARTS",
     "PLOT_BUCKETS",
     "RUN_COLOURS",
     "TABLE_LABELS",
     "WINDOWS",
+    "ZOOM_OPTIONS",
     "Charts",
     "Timeline",
     "runs_table",
@@ -56,6 +63,17 @@ PLOT_BUCKETS = 600
 FULL_RESOLUTION_POINTS = 4000
 #: Chart time windows (s) around the current time; None: the whole run.
 WINDOWS = {"whole run": None, "10 s": 10.0, "2 s": 2.0, "0.5 s": 0.5}
+#: The most charts a tab shows.
+MAX_CHARTS = 6
+#: Width (px) of the charts' panel until the tab reports its size; then :data:`CHART_SHARE`
+#: times the window's height (400 px in a window 800 px high, 540 px at 1080), within :data:`CHART_WIDTHS`.
+CHART_PANEL_WIDTH = 400
+CHART_SHARE = 0.5
+CHART_WIDTHS = (320, 960)
+#: The zoom and pan buttons of the charts: each re-reads the visible range at full resolution.
+ZOOM_OPTIONS = ("zoom in", "zoom out", "◀ pan", "pan ▶", "whole run")
+#: Zooming in stops at this many samples across the charts.
+MIN_ZOOM_SAMPLES = 20
 #: Camera offsets (m) of the presets from the point they look at (12 cm below the platform
 #: centre, as "follow" does); world ``y`` is up, the front is ``+z``. Front and side look down
 #: at about 30°, so that the links (attached under the platform) do not hide it.
@@ -78,6 +96,7 @@ TABLE_LABELS = {
     "max_abs_angle_error_rad": "largest single-axis |angle error| (rad)",
 }
 STEP_OPTIONS = ("start", "-1 frame", "+1 frame", "end")
+CSV_HINT = "this chart's visible time range, every sample (not the decimated lines), SI units"
 _NO_POINTS = {"points": {"show": False}}
 #: A shaded band: an invisible line on the [0, 1] scale "band", filled below.
 _BAND = {"stroke": "rgba(0,0,0,0)", "scale": "band", **_NO_POINTS}
@@ -254,7 +273,8 @@ class Charts:
     signals : dict of str to ChartSignal
         The signals offered (those of the first run).
     defaults : sequence of str
-        The signal of each chart at the start (one chart per entry).
+        The signal of each chart shown at the start (one chart per entry, at most
+        :data:`MAX_CHARTS`); *Charts shown* shows up to :data:`MAX_CHARTS`.
     events : sequence of RunEvents
         Per run, its disturbance intervals and supervisor stops (shaded).
     clock : int
@@ -276,33 +296,53 @@ class Charts:
         self._clock = clock
         self._cache: dict[tuple[int, str], object] = {}
         self._window: float | None = None
+        self._range: tuple[float, float] | None = None  # zoomed in: the visible time range (s)
+        self._fitted = 0  # the canvas height (px) the panel's width was fitted to
         self._difference: int | None = None
         self._slots: list[dict] = []
         self._t = runs[clock].recording.start
-        with gui.add_folder("Charts"):
+        shown = list(defaults)[:MAX_CHARTS]
+        #: The charts' own panel, docked at the left edge, beside the scene (the main panel is at the right).
+        self.panel = gui.add_panel()
+        with self.panel.add_tab("Charts", viser.Icon.CHART_LINE):
+            self.count = gui.add_dropdown(
+                "Charts shown", options=[str(k) for k in range(1, MAX_CHARTS + 1)], initial_value=str(len(shown))
+            )
             self.window = gui.add_dropdown("Time window", options=list(WINDOWS), initial_value="whole run")
+            self.zoom = gui.add_button_group("Zoom", options=ZOOM_OPTIONS)
             self.mode = None
             if len(runs) > 1:
                 modes = [EACH_RUN, *(_difference_label(k) for k in range(1, len(runs)))]
                 self.mode = gui.add_dropdown("Compare", options=modes, initial_value=EACH_RUN)
                 self.mode.on_update(lambda _: self._mode_changed())
             self.run_legend = gui.add_html(self._run_legend()) if len(runs) > 1 else None
-            for title in defaults:
-                chooser = gui.add_dropdown("Signal", options=list(signals), initial_value=title)
+            spare = [title for title in signals if title not in shown] or list(signals)  # for charts shown later
+            for k in range(MAX_CHARTS):
+                title = shown[k] if k < len(shown) else spare[(k - len(shown)) % len(spare)]
+                visible = k < len(shown)
+                chooser = gui.add_dropdown("Signal", options=list(signals), initial_value=title, visible=visible)
                 plot = gui.add_uplot(
                     (np.zeros(2), np.zeros(2)),
                     ({"label": "t (s)"}, {"label": ""}),
                     title=title,
-                    aspect=2.0,
+                    aspect=3.0,
                     legend={"show": False},
                     scales={"x": {"time": False}, "cursor": {"range": (0.0, 1.0)}, "band": {"range": (0.0, 1.0)}},
                     axes=({"label": "t (s)", "space": 40}, {"label": "", "size": 64, "space": 24}),
+                    cursor={"drag": {"x": False, "y": False}},  # it would magnify the decimated lines: *Zoom* re-reads
+                    visible=visible,
                 )
-                legend = gui.add_html("")
-                slot = {"chooser": chooser, "plot": plot, "legend": legend, "title": None}
+                legend = gui.add_html("", visible=visible)
+                download = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD, visible=visible, hint=CSV_HINT)
+                slot = {"chooser": chooser, "plot": plot, "legend": legend, "download": download, "title": None}
                 self._slots.append(slot)
                 chooser.on_update(lambda _, slot=slot: self._rebuild(slot))
+                download.on_click(lambda event, k=k: self._send_csv(event.client, k))
+        self.panel.dock_left()
+        self.panel.set_width(CHART_PANEL_WIDTH)
         self.window.on_update(lambda _: self._window_changed())
+        self.count.on_update(lambda _: self._count_changed())
+        self.zoom.on_click(lambda _: self.zoom_step(str(self.zoom.value)))
 
     # ------------------------------------------------------------------ data
     def _run_legend(self) -> str:
@@ -325,30 +365,85 @@ class Charts:
             self._cache[key] = np.asarray(self._signals[title].values(self._runs[k]), dtype=float)
         return self._cache[key]
 
+    def fit(self, canvas_height: int) -> None:
+        """Size the charts' panel for the window: :data:`CHART_SHARE` of the height (px) of the
+        tab's 3D canvas, the window's height (the panels are full-height columns; viser reports
+        no window size, and the canvas's width depends on the panels' own widths), within
+        :data:`CHART_WIDTHS`. Only a new height changes it (the window was resized): a reviewer
+        who drags the panel's edge keeps that width until then."""
+        if canvas_height <= 0 or canvas_height == self._fitted:
+            return
+        self._fitted = canvas_height
+        self.panel.set_width(float(np.clip(round(CHART_SHARE * canvas_height), *CHART_WIDTHS)))
+
+    def _shown(self) -> list[dict]:
+        return self._slots[: int(self.count.value)]
+
     def titles(self) -> tuple[str, ...]:
-        """The signal each chart shows, in order."""
-        return tuple(str(slot["chooser"].value) for slot in self._slots)
+        """The signal each chart shown shows, in order."""
+        return tuple(str(slot["chooser"].value) for slot in self._shown())
 
     def refresh(self) -> None:
         """Forget cached values (the recording grew) and redraw every chart."""
         self._cache.clear()
-        for slot in self._slots:
-            self._rebuild(slot)
+        self._rebuild_all()
 
     def _window_changed(self) -> None:
         self._window = WINDOWS[self.window.value]
-        for slot in self._slots:
-            self._rebuild(slot)
+        self._range = None
+        self._rebuild_all()
+
+    def _count_changed(self) -> None:
+        """Show the first *Charts shown* charts, hide the others."""
+        count = int(self.count.value)
+        for k, slot in enumerate(self._slots):
+            for part in ("chooser", "plot", "legend", "download"):
+                slot[part].visible = k < count
+        self._rebuild_all()
+
+    def visible_range(self) -> tuple[float, float]:
+        """The time range (s) the charts show: zoomed, a window around the time shown, or the whole run."""
+        return self._span()
+
+    def zoom_step(self, step: str) -> None:
+        """Zoom in (half the range, around the time shown when it is in view), zoom out (twice),
+        pan by half the range, or show the whole run (:data:`ZOOM_OPTIONS`); the charts then draw
+        the range from the full-resolution samples (decimated only beyond
+        :data:`FULL_RESOLUTION_POINTS` samples)."""
+        base = self._base_time()
+        if len(base) < 2 or step == "whole run":
+            self._range = None
+            self.window.value = "whole run"
+            self._window = None
+        else:
+            first, last = float(base[0]), float(base[-1])
+            a, b = self._span()
+            width = b - a
+            if step == "zoom in":
+                centre = self._t if a <= self._t <= b else 0.5 * (a + b)
+                width = max(0.5 * width, MIN_ZOOM_SAMPLES * float(base[1] - base[0]))
+            elif step == "zoom out":
+                centre, width = 0.5 * (a + b), 2.0 * width
+            else:
+                centre = 0.5 * (a + b) + (0.5 if step == "pan ▶" else -0.5) * width
+            width = min(width, last - first)
+            start = min(max(centre - 0.5 * width, first), last - width)
+            self._range = None if width >= last - first else (start, start + width)
+        self._rebuild_all()
 
     def _mode_changed(self) -> None:
         value = self.mode.value
         self._difference = None if value == EACH_RUN else int(value.split()[1]) - 1
         self._cache = {key: value for key, value in self._cache.items() if key[0] >= 0}
-        for slot in self._slots:
-            self._rebuild(slot)
+        self._rebuild_all()
 
     def _rebuild(self, slot: dict) -> None:
         slot["title"] = None  # set_cursor redraws it
+        self.set_cursor(self._t)
+
+    def _rebuild_all(self) -> None:
+        for slot in self._slots:
+            slot["title"] = None
         self.set_cursor(self._t)
 
     def _base_time(self) -> np.ndarray:
@@ -362,6 +457,8 @@ class Charts:
     def _span(self) -> tuple[float, float]:
         base = self._base_time()
         first, last = (float(base[0]), float(base[-1])) if len(base) else (0.0, 0.0)
+        if self._range is not None:
+            return max(self._range[0], first), min(self._range[1], last)
         if self._window is None:
             return first, last
         latest = max(last - self._window, first)
@@ -371,7 +468,7 @@ class Charts:
     def _series_data(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
         """Times and per run (or per difference) its (M, k) values over ``span``; whether at full
         resolution (the whole run's decimation is kept until :meth:`refresh`)."""
-        if self._window is None:
+        if self._window is None and self._range is None:
             key = (-1, f"whole run: {title}")
             if key not in self._cache:
                 self._cache[key] = self._slice(title, span)
@@ -382,6 +479,8 @@ class Charts:
         """Run ``k``'s values at the base times ``base[lo:hi]``: its own samples where it has
         samples at those times, else interpolated for drawing (NaN outside its span)."""
         values = self.values(k, title)
+        if k == self._clock or hi <= len(values) and self._shares_samples(k):
+            return values[lo:hi]  # a view: the whole run of a 600-s run is not copied
         n, _ = common_samples(self._runs[self._clock], self._runs[k])
         if n:
             out = np.full((hi - lo, values.shape[1]), np.nan)
@@ -392,22 +491,67 @@ class Charts:
         time = base[lo:hi]
         return np.column_stack([np.interp(time, own, c, left=np.nan, right=np.nan) for c in values.T])
 
-    def _slice(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
+    def _shares_samples(self, k: int) -> bool:
+        """Whether run ``k`` has every sample of the clock run, at the same times."""
+        n, _ = common_samples(self._runs[self._clock], self._runs[k])
+        return n == len(self._runs[self._clock].recording)
+
+    def _full_resolution(
+        self, title: str, span: tuple[float, float], runs: Sequence[int] | None = None
+    ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Times of the time axis within ``span`` and per run (``runs``, default every run) or
+        per difference its (M, k) values there, every sample."""
         base = self._base_time()
         lo, hi = np.searchsorted(base, span[0]), np.searchsorted(base, span[1], side="right")
-        time = base[lo:hi]
-        full = len(time) <= FULL_RESOLUTION_POINTS
         if self._difference is not None:
             k = self._difference
-            columns = [self.values(k, title)[lo:hi] - self.values(0, title)[lo:hi]]
-        else:
-            columns = [self._on_base(k, title, base, lo, hi) for k in range(len(self._runs))]
+            return base[lo:hi], [self.values(k, title)[lo:hi] - self.values(0, title)[lo:hi]]
+        runs = range(len(self._runs)) if runs is None else runs
+        return base[lo:hi], [self._on_base(k, title, base, lo, hi) for k in runs]
+
+    def _slice(self, title: str, span: tuple[float, float]) -> tuple[np.ndarray, list[np.ndarray], bool]:
+        time, columns = self._full_resolution(title, span)
+        full = len(time) <= FULL_RESOLUTION_POINTS
         if not full:
-            stacked = np.concatenate(columns, axis=1)
+            stacked = columns[0] if len(columns) == 1 else np.concatenate(columns, axis=1)
             time, stacked = envelope(time, stacked, PLOT_BUCKETS)
             widths = np.cumsum([0] + [c.shape[1] for c in columns])
             columns = [stacked[:, a:b] for a, b in zip(widths[:-1], widths[1:])]
         return time, columns, full
+
+    def visible_csv(self, index: int) -> tuple[str, str]:
+        """File name and CSV text of chart ``index``'s visible time range: a header line, then
+        every sample in the range (never the decimated plot data), in SI units, each value as
+        ``%.17g`` (it reads back to the same double). Runs compared are columns side by side
+        where they have the time axis's samples; a run sampled on another time grid is left out,
+        said in a ``#`` line before the header."""
+        title = str(self._slots[index]["chooser"].value)
+        signal = self._signals[title]
+        span = self._span()
+        unit = f" ({signal.unit})" if signal.unit else ""
+        notes, runs = [], []
+        for k, run in enumerate(self._runs):
+            shared, why = common_samples(self._runs[self._clock], run)
+            if k == self._clock or shared:
+                runs.append(k)
+            elif self._difference is None:
+                notes.append(f"# run {k + 1} left out: {why}\n")
+        time, columns = self._full_resolution(title, span, runs)
+        if self._difference is not None:
+            groups = [f"{_difference_label(self._difference)} "]
+        else:
+            groups = [f"run {k + 1} " if len(self._runs) > 1 else "" for k in runs]
+        header = ["time (s)"] + [f"{group}{label}{unit}" for group in groups for label in signal.labels]
+        buffer = io.StringIO()
+        np.savetxt(buffer, np.column_stack([time, *columns]), delimiter=",", fmt="%.17g")
+        name = re.sub(r"[^\w.-]+", "_", title).strip("_") or "signal"
+        return f"{name}_{span[0]:.3f}-{span[1]:.3f}s.csv", "".join(notes) + ",".join(header) + "\n" + buffer.getvalue()
+
+    def _send_csv(self, client: viser.ClientHandle | None, index: int) -> None:
+        """Send chart ``index``'s visible data (:meth:`visible_csv`) to the tab that asked."""
+        if client is not None:
+            name, text = self.visible_csv(index)
+            client.send_file_download(name, text.encode(), save_immediately=True)
 
     def exact_values(self, title: str, t: float) -> list[tuple[str, np.ndarray | None, str]]:
         """What the legend of signal ``title`` shows at ``t`` (s): per run (or per difference)
@@ -436,7 +580,7 @@ class Charts:
     def set_cursor(self, t: float) -> None:
         """Redraw the charts with the time cursor at ``t`` (s) and the legends' values at ``t``."""
         self._t = t
-        for slot in self._slots:
+        for slot in self._shown():
             self._draw(slot, t)
 
     def _line(self, k: int, j: int, label: str, groups: int) -> dict:
@@ -506,7 +650,8 @@ class Charts:
 
     def _configure(self, slot: dict, title: str, unit: str, span: tuple[float, float], series: list[dict]) -> None:
         """Title, series, scales and axes of a chart, sent only when they change."""
-        key = (title, unit, span if self._window is not None else None, len(self._runs), self._difference)
+        moving = self._window is not None or self._range is not None
+        key = (title, unit, span if moving else None, len(self._runs), self._difference)
         if slot["title"] == key:
             return
         plot = slot["plot"]

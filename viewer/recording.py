@@ -10,6 +10,10 @@
 * :func:`open_run` / :func:`open_results` – read a results folder
   (:func:`pus6.results.load_results`, which checks its files against ``metrics.json``; with
   ``force`` a folder that does not match is read too, and its run is named "unverified").
+  Only the columns of ``x``, ``x_d`` and ``tau`` are read at first; a Parquet table
+  (``pus6 run --format parquet``) one column at a time into arrays allocated once, so that a
+  600-s run at 1 ms (600,001 rows, 67 columns) costs its 19 columns (91 MB) and pyarrow's
+  buffers (about 35 MB), not the whole table (1.2 GB more at the peak).
 """
 
 from __future__ import annotations
@@ -24,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from pus6 import Mechanism, Pus6Error
-from pus6.errors import UnverifiedResultsWarning
-from pus6.results import TIMESERIES, load_results
+from pus6.errors import InputError, UnverifiedResultsWarning
+from pus6.results import TIMESERIES, TIMESERIES_PARQUET, load_results
 from pus6.scenario import Scenario
 
 from .errors import ViewerError
@@ -275,14 +279,48 @@ class Run:
         return self.recording.name
 
 
-def _signal_names(folder: Path) -> tuple[str, ...] | None:
-    """Signal names in the header of ``timeseries.csv`` (None when there is no such file)."""
-    path = folder / TIMESERIES
-    if not path.is_file():
+def _signal_names(folder: Path) -> tuple[tuple[str, ...], Path | None] | None:
+    """Signal names in the header of ``timeseries.csv``, or in the schema of
+    ``timeseries.parquet`` (then also its path; read as :func:`pus6.results.load_results` does:
+    the CSV when there is one); None when there is neither."""
+    csv, parquet = folder / TIMESERIES, folder / TIMESERIES_PARQUET
+    if csv.is_file():
+        with csv.open() as handle:
+            header = handle.readline().strip().split(",")
+    elif parquet.is_file():
+        import pyarrow.parquet as pq  # pyarrow: only for Parquet tables
+
+        try:
+            header = pq.read_schema(parquet).names
+        except (OSError, ValueError):  # not Parquet: load_results says so
+            return None
+    else:
         return None
-    with path.open() as handle:
-        header = handle.readline().strip().split(",")
+    return _names(header), None if csv.is_file() else parquet
+
+
+def _names(header: list[str]) -> tuple[str, ...]:
+    """The signals of a table's column names (``x[1]`` ... ``x[6]`` is ``x``), in order."""
     return tuple(dict.fromkeys(column.split("[")[0] for column in header if "[" in column))
+
+
+def _parquet_signals(path: Path, names: tuple[str, ...], rows: int) -> dict[str, np.ndarray]:
+    """Signals ``names`` (each (rows, k), columns ``name[1]`` ... ``name[k]``) of a Parquet
+    table, read one column at a time into arrays allocated once (a table read whole, then
+    stacked, holds each value twice at the peak)."""
+    import pyarrow.parquet as pq  # pyarrow: only for Parquet tables
+
+    table = pq.ParquetFile(path)
+    columns = table.schema_arrow.names
+    out = {}
+    for name in names:
+        members = sorted((c for c in columns if c.split("[")[0] == name), key=lambda c: int(c[len(name) + 1 : -1]))
+        if not members:
+            raise InputError(f"{path}: no signal {name!r}; the file has {', '.join(_names(columns))}")
+        values = out[name] = np.empty((rows, len(members)))
+        for j, column in enumerate(members):
+            values[:, j] = table.read(columns=[column]).column(0).to_numpy()
+    return out
 
 
 def open_run(folder: str | Path, force: bool = False) -> Run:
@@ -305,10 +343,11 @@ def open_run(folder: str | Path, force: bool = False) -> Run:
     folder = Path(folder)
     if not folder.is_dir():
         raise ViewerError(f"results folder not found: {folder}")
-    names = _signal_names(folder)
+    names, parquet = _signal_names(folder) or (None, None)
     with warnings.catch_warnings():  # an old folder without a record of its files: labelled below instead
         warnings.simplefilter("ignore", UnverifiedResultsWarning)
-        run = load_results(folder, signals=SIGNALS if names is not None else None, force=force)
+        wanted = None if names is None else () if parquet is not None else SIGNALS
+        run = load_results(folder, signals=wanted, force=force)
     if len(run.time) == 0:
         raise ViewerError(f"{folder}: the results hold no samples")
     name = (
@@ -316,10 +355,15 @@ def open_run(folder: str | Path, force: bool = False) -> Run:
     )
     if run.unverified:
         name += " [unverified]"
-    signals = run.signals
+    rows = len(run.time)
+    signals = run.signals if parquet is None else _parquet_signals(parquet, SIGNALS, rows)
 
     def loader(signal: str) -> np.ndarray:  # the folder was checked (or accepted unverified) when opened
-        return signals[signal] if signal in signals else load_results(folder, (signal,), force=True).signals[signal]
+        if signal in signals:
+            return signals[signal]
+        if parquet is not None:
+            return _parquet_signals(parquet, (signal,), rows)[signal]
+        return load_results(folder, (signal,), force=True).signals[signal]
 
     recording = Recording.from_arrays(
         name,

@@ -32,7 +32,17 @@ from .errors import ViewerError
 from .events import RunEvents, gait_phase
 from .manifest import BodyMesh
 from .overlay import format_angle, format_length
-from .panels import CAMERA_PRESETS, RUN_COLOURS, WINDOWS, Charts, Timeline, on_value, readout, runs_table
+from .panels import (
+    CAMERA_PRESETS,
+    MAX_CHARTS,
+    RUN_COLOURS,
+    WINDOWS,
+    Charts,
+    Timeline,
+    on_value,
+    readout,
+    runs_table,
+)
 from .player import Player
 from .recording import Run, Sample
 from .scene import LOOK_BELOW, OVERVIEW_OFFSET, MechanismScene, label_offset
@@ -58,9 +68,8 @@ TRAIL_POINTS = 2000
 OVERVIEW_PERIOD = 0.5
 #: While playing, the chart cursors are redrawn this often (s).
 CURSOR_PERIOD = 0.25
-#: The charts shown at the start (unless a saved view chose others), and the most a saved view can ask for.
+#: The charts shown at the start (unless a saved view chose others, at most :data:`viewer.panels.MAX_CHARTS`).
 DEFAULT_CHARTS = ("position error", "angle error", "actuator forces")
-MAX_CHARTS = 6
 #: What the bookmarks list shows between jumps (so that choosing any bookmark, the last one
 #: too, jumps to it).
 NO_BOOKMARK = "–"
@@ -173,6 +182,7 @@ class Session:
             self.seek(self._saved.time)
         if client is not None:
             client.camera.on_update(lambda camera: self.scene.place_labels(label_offset(camera.position, camera.look_at)))
+            client.camera.on_update(lambda camera: self.charts.fit(camera.image_height))
             threading.Thread(target=self._await_camera, name="viewer-camera", daemon=True).start()
 
     def _await_camera(self, timeout: float = 120.0) -> None:

@@ -60,9 +60,11 @@ def axis_names(gait: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
     return (CLINICAL_POSITION_AXES, CLINICAL_ANGLE_AXES) if gait else (POSITION_AXES, ANGLE_AXES)
 
 
-def _error(run: Run) -> np.ndarray:
+def _error(run: Run, axes: slice = slice(None)) -> np.ndarray:
+    """``x - x_d`` of the pose components ``axes`` (m, rad), (N, k): only those are computed, so a
+    chart of the position error of a 600-s run holds 14 MB, not 29 MB."""
     snapshot = run.recording.snapshot()
-    return snapshot.x - snapshot.x_d
+    return snapshot.x[:, axes] - snapshot.x_d[:, axes]
 
 
 def _limit_pair(name: str, value: object) -> tuple[tuple[str, float], ...]:
@@ -90,9 +92,9 @@ def chart_signals(run: Run, gait: bool = False) -> dict[str, ChartSignal]:
     axes = (*positions, *angles)
     params = run.mechanism.params
     out = [
-        ChartSignal("position error", "m", positions, lambda r: _error(r)[:, :3]),
-        ChartSignal("angle error", "rad", angles, lambda r: _error(r)[:, 3:]),
-        ChartSignal("|e_p|", "m", ("|e_p|",), lambda r: np.linalg.norm(_error(r)[:, :3], axis=1)[:, None]),
+        ChartSignal("position error", "m", positions, lambda r: _error(r, slice(0, 3))),
+        ChartSignal("angle error", "rad", angles, lambda r: _error(r, slice(3, 6))),
+        ChartSignal("|e_p|", "m", ("|e_p|",), lambda r: np.linalg.norm(_error(r, slice(0, 3)), axis=1)[:, None]),
     ]
     if {"dq", "dq_hat"} <= available:
         for k, axis in enumerate(axes):
