@@ -27,7 +27,6 @@ import hashlib
 import importlib.util
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -42,6 +41,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from fmu_src.documentation import add_documentation, documentation_files
 from fmu_src.native import fmi3_description as fmi3
+from fmu_src.native.objects import CompileError, compile_objects, run_tool
 from pus6 import __version__ as pus6_version
 from pus6 import codegen
 from pus6.model.dynamics import MAX_SUBSTEPS
@@ -326,21 +326,22 @@ endif()
 
 # ----------------------------------------------------------------------------------- compiling
 def _run(command: list[str], what: str) -> str:
+    """:func:`fmu_src.native.objects.run_tool`, its failure as a :class:`NativeBuildError` saying ``what`` failed."""
     try:
-        done = subprocess.run(command, capture_output=True, text=True)
-    except FileNotFoundError as exc:
-        raise NativeBuildError(f"{what}: {exc.filename} not found") from None
-    if done.returncode != 0:
-        raise NativeBuildError(f"{what} failed (exit {done.returncode}): {' '.join(command)}\n{done.stderr}")
-    return done.stdout
+        return run_tool(command)
+    except CompileError as exc:
+        raise NativeBuildError(f"{what}: {exc}") from None
 
 
 def compile_linux64(sources: Path, c_files: list[str], target: Path,
                     optimisation: Sequence[str] = LINUX64_OPTIMISATION, fmi: int = 2) -> Path:
     """gcc -fPIC -shared with ``optimisation`` (default :data:`LINUX64_OPTIMISATION`) and only the functions
-    of FMI version ``fmi`` exported (``fmi2*`` or ``fmi3*``); checks NEEDED and the exports."""
-    _run(["gcc", "-std=c99", *optimisation, "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-I", str(sources),
-          "-o", str(target), *(str(sources / f) for f in c_files), "-lm"], f"compiling {target.name}")
+    of FMI version ``fmi`` exported (``fmi2*`` or ``fmi3*``); checks NEEDED and the exports. Each C file is
+    compiled on its own, or its object taken from the cache (:mod:`fmu_src.native.objects`)."""
+    flags = ["-std=c99", *optimisation, "-fPIC", "-fvisibility=hidden", "-Wall"]
+    with tempfile.TemporaryDirectory(prefix="pus6native_objects_") as work:
+        objects = _objects("gcc", flags, sources, c_files, Path(work), target)
+        _run(["gcc", "-shared", "-o", str(target), *map(str, objects), "-lm"], f"linking {target.name}")
     dynamic = _run(["readelf", "-d", str(target)], "readelf")
     needed = set(re.findall(r"\(NEEDED\).*\[(.+?)\]", dynamic))
     if not needed <= ALLOWED_LINUX_NEEDED:
@@ -355,14 +356,24 @@ def compile_linux64(sources: Path, c_files: list[str], target: Path,
 
 def compile_win64(sources: Path, c_files: list[str], target: Path) -> Path:
     """Cross-compile the win64 DLL with MinGW-w64 (static libgcc); checks the imported DLLs."""
-    _run([WIN64_COMPILER, "-std=c99", "-O1", "-shared", "-static-libgcc", "-Wall", "-I", str(sources),
-          "-o", str(target), *(str(sources / f) for f in c_files)], f"cross-compiling {target.name}")
+    with tempfile.TemporaryDirectory(prefix="pus6native_objects_") as work:
+        objects = _objects(WIN64_COMPILER, ["-std=c99", "-O1", "-Wall"], sources, c_files, Path(work), target)
+        _run([WIN64_COMPILER, "-shared", "-static-libgcc", "-o", str(target), *map(str, objects)],
+             f"linking {target.name}")
     dump = _run(["x86_64-w64-mingw32-objdump", "-p", str(target)], "objdump")
     imported = {name.lower() for name in re.findall(r"DLL Name: (\S+)", dump)}
     if not imported <= ALLOWED_WIN64_DLLS:
         raise NativeBuildError(f"{target.name} imports {sorted(imported - ALLOWED_WIN64_DLLS)}; only "
                                f"{sorted(ALLOWED_WIN64_DLLS)} are allowed")
     return target
+
+
+def _objects(compiler: str, flags: list[str], sources: Path, c_files: list[str], work: Path, target: Path) -> list[Path]:
+    """:func:`fmu_src.native.objects.compile_objects`, its failure as a :class:`NativeBuildError` naming ``target``."""
+    try:
+        return compile_objects(compiler, flags, sources, c_files, work)
+    except CompileError as exc:
+        raise NativeBuildError(f"compiling {target.name}: {exc}") from None
 
 
 def _support_headers(models: list[Path], known: set[str]) -> list[Path]:
@@ -484,7 +495,7 @@ def build_native_fmu(cls: type, out_dir: Path, generated: list[Path], model_c: P
         add_documentation(fmu)
     else:  # from the per-scalar description: documentation.py reads FMI 2.0 ScalarVariables
         with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as archive:
-            for name, text in documentation_files(flat).items():
+            for name, text in documentation_files(flat, fmi=3).items():
                 archive.writestr(name, text)
     if validate:
         from fmpy.validation import validate_fmu  # fmpy: optional (pus6[fmu])
