@@ -30,11 +30,14 @@ from pythonfmu.enums import Fmi2Status
 
 from pus6 import MechanismParameters
 from pus6 import __version__ as pus6_version
+from pus6.fmi.parameters import DRIVE_FIELDS, actuation_from_values, drive_values
+from pus6.hardware.actuation import Actuation
 from pus6.model.parameters import UNBOUNDED_STROKE
 
 __all__ = [
     "AUTHOR",
     "COPYRIGHT",
+    "DRIVE_UNITS",
     "LICENSE",
     "POSE",
     "POSE_ACCELERATION",
@@ -42,6 +45,8 @@ __all__ = [
     "POSE_RATE",
     "WRENCH",
     "Pus6Slave",
+    "actuation_of",
+    "declare_drive_parameters",
     "declare_mechanism_parameters",
     "element_names",
     "mechanism_parameters_of",
@@ -296,6 +301,8 @@ _SI_UNITS = {
     "1/s": {"s": -1},
     "1/s2": {"s": -2},
     "Hz": {"s": -1},
+    "N.s/m": {"kg": 1, "s": -1},
+    "J": {"kg": 1, "m": 2, "s": -2},
     "1": {},
 }
 
@@ -381,3 +388,42 @@ def mechanism_parameters_of(slave: Pus6Slave) -> MechanismParameters:
         if abs(values[name]) >= UNBOUNDED_STROKE:
             values[name] = math.copysign(math.inf, values[name])
     return MechanismParameters.paper().replace(**values)
+
+
+#: FMU parameters of the drive model (docs/actuation.md), used by the plant with ``drives = 1``: field of
+#: :class:`pus6.hardware.Actuation` (:data:`pus6.fmi.parameters.DRIVE_FIELDS`) -> (unit, description, limits); the
+#: parameter is ``drive_<field>``, of six elements where the field is per actuator. FMI start values are finite
+#: (:func:`pus6.fmi.parameters.drive_values`): a limit or bandwidth of ``NO_FORCE_LIMIT`` (0) is none (``inf`` in
+#: :class:`~pus6.hardware.Actuation`), an end stop at ``|value| >= UNBOUNDED_STROKE`` (1e3 m) is none.
+DRIVE_UNITS: dict[str, tuple[Unit, str, Limits]] = {
+    "force_limit": ("N", "peak drive force F_max: the command is clipped to it (0 = none)", (0.0, None)),
+    "speed_limit": ("m/s", "slider speed limit v_max of the drive's speed limiter (0 = none)", (0.0, None)),
+    "speed_limit_gain": ("N.s/m", "gain K_v of the speed limiter (> 0)", (0.0, None)),
+    "stroke_min": ("m", "lower end stop of the sliders: reaching it fails the step (-1e3 = none)",
+                   (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
+    "stroke_max": ("m", "upper end stop of the sliders: reaching it fails the step (1e3 = none)",
+                   (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
+    "current_loop_bandwidth": ("Hz", ("bandwidth f_bw of the current loop, a first-order lag of time constant "
+                                      "1 / (2 pi f_bw) (0 = no lag: the force follows the command at once)"),
+                               (0.0, None)),
+    "coulomb_friction": ("N", "Coulomb friction force F_c of each rail", (0.0, None)),
+    "viscous_friction": ("N.s/m", "viscous friction coefficient b of each rail", (0.0, None)),
+    "friction_velocity": ("m/s", "velocity scale v_s of the regularised sign tanh(d_dot / v_s) (> 0)", (0.0, None)),
+}
+
+
+def declare_drive_parameters(slave: Pus6Slave) -> None:
+    """Register ``drives`` (0 ideal actuators, 1 the drive model) and the ``drive_*`` parameters of
+    :data:`DRIVE_UNITS` on ``slave``, with the ideal drives of :class:`pus6.hardware.Actuation` as start values."""
+    slave.declare_integer("drives", 0, "drive model between tau and the sliders (docs/actuation.md): 0 ideal "
+                          "actuators (the sliders feel tau), 1 the drive_* parameters (co-simulation only)", (0, 1))
+    for name, value in drive_values(Actuation()).items():
+        unit, description, limits = DRIVE_UNITS[name]
+        slave.declare(f"drive_{name}", value, Fmi2Causality.parameter, Fmi2Variability.fixed, unit, description,
+                      limits=limits)
+
+
+def actuation_of(slave: Pus6Slave) -> Actuation:
+    """The validated :class:`pus6.hardware.Actuation` of the slave's ``drive_*`` parameter values (raises
+    :class:`pus6.errors.ParameterError` naming a bad one)."""
+    return actuation_from_values({name: getattr(slave, f"drive_{name}") for name in DRIVE_FIELDS})

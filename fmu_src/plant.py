@@ -5,8 +5,11 @@ over each communication step; outputs the state ``x``, ``x_dot``, the slider pos
 and rates ``d_dot``, the true lumped uncertainty ``dq`` (Eq. 31, at the current state and
 inputs) and ``jacobian_condition``. Parameters: every field of
 :class:`pus6.MechanismParameters`, the modelling error ``eps_M, eps_C, eps_G``, the initial
-state and the integrator's maximum step. All physics comes from ``pus6``:
-:meth:`pus6.Mechanism.integrate_held` (compiled RK4) between communication points.
+state, the integrator's maximum step and the drive model (``drives``, ``drive_*``). All physics
+comes from ``pus6``: :meth:`pus6.Mechanism.integrate_held` (compiled RK4) between communication
+points, or with ``drives = 1`` :func:`pus6.hardware.actuation.advance` (the drives of
+:class:`pus6.hardware.Actuation` between ``tau`` and the sliders, as the in-process loop runs them), whose
+recorded signals (:data:`pus6.hardware.actuation.ACTUATION_SIGNALS`) are outputs too.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from common import (
     POSE_RATE,
     WRENCH,
     Pus6Slave,
+    actuation_of,
+    declare_drive_parameters,
     declare_mechanism_parameters,
     mechanism_parameters_of,
 )
@@ -27,6 +32,8 @@ from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
+from pus6.hardware import actuation as drives
+from pus6.hardware import actuation_kernels
 from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
 
 
@@ -62,9 +69,30 @@ class Pus6Plant(Pus6Slave):
             "jacobian_condition", 0.0, O, continuous, "1", "condition number of J_inv", compute=self.condition_number,
             limits=(0.0, None),
         )
+        declare_drive_parameters(self)
+        self._declare_drive_outputs()
         self.plant: Mechanism | None = None
         self.model: Mechanism | None = None
+        self.actuation: drives.Actuation | None = None  # with drives = 1
+        self.drive_state: drives.DriveState | None = None  # from the first step on
         self._dq_cache: tuple[tuple[float, ...], np.ndarray] | None = None
+        self._drive_cache: tuple[tuple[float, ...], tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]] | None = None
+        self._steps = 0  # steps taken: the drives' state changes with each
+
+    def _declare_drive_outputs(self) -> None:
+        """The drives' signals (:data:`pus6.hardware.actuation.ACTUATION_SIGNALS` but ``d_dot``, already an
+        output) and their current-loop state ``drive_lag``; with ``drives = 0`` ``tau_applied`` and
+        ``drive_lag`` are ``tau``, the others 0."""
+        O, continuous = Fmi2Causality.output, Fmi2Variability.continuous
+        for name, unit in (("tau_applied", "N"), ("friction", "N"), ("speed_limited", "1")):
+            self.declare(name, np.zeros(6), O, continuous, unit, drives.ACTUATION_SIGNALS[name],
+                         compute=lambda n=name: self.drive_signals()[1][n], depends_on=("tau",))
+        for name in ("actuator_work", "friction_loss"):
+            self.declare(name, np.zeros(6), O, continuous, "J", drives.ACTUATION_SIGNALS[name])
+        self.declare("drive_lag", np.zeros(6), O, continuous, "N",
+                     "current-loop output at the communication point, before the speed limiter (the drives' state; "
+                     "before the first step the saturated tau)", compute=lambda: self.drive_signals()[0],
+                     depends_on=("tau",))
 
     def initialise(self) -> None:
         params = mechanism_parameters_of(self)
@@ -76,13 +104,41 @@ class Pus6Plant(Pus6Slave):
         self.plant = Mechanism(params, self.model.euler_rates, ModelError(self.eps_M, self.eps_C, self.eps_G))
         self.check_finite("x0", "x_dot0")
         self._set_state(np.array(self.x0), np.array(self.x_dot0))
+        self.actuation, self.drive_state, self._drive_cache = None, None, None
+        if self.drives not in (0, 1):
+            raise ValueError(f"parameter drives must be 0 (ideal actuators) or 1 (the drive model), got {self.drives}")
+        if self.drives:
+            self.actuation = actuation_of(self)
+            self.actuation.check_stroke(self.x, self.d.copy(), " at the start")
 
     def step(self, current_time: float, step_size: float) -> None:
         self.check_finite("tau", "wrench")
-        substeps = rk4_substeps(step_size, self.max_step)
-        x, x_dot = self.plant.integrate_held(self.x, self.x_dot, self.tau, self.wrench, step_size, substeps)
+        if self.actuation is None:
+            substeps = rk4_substeps(step_size, self.max_step)
+            x, x_dot = self.plant.integrate_held(self.x, self.x_dot, self.tau, self.wrench, step_size, substeps)
+        else:
+            x, x_dot, self.drive_state = drives.advance(
+                self.plant, self.actuation, self.x, self.x_dot, self._drive_state(), self.tau, self.wrench, step_size,
+                self._drive_substeps(step_size),
+            )
+            self.actuator_work[:], self.friction_loss[:] = self.drive_state.work, self.drive_state.loss
+            self._steps += 1
         self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)
+
+    def _drive_state(self) -> drives.DriveState:
+        """The drives' state at the current communication point: before the first step the current loop
+        delivers the saturated ``tau`` (:meth:`pus6.hardware.actuation.DriveState.start`)."""
+        return self.drive_state or drives.DriveState.start(self.actuation, np.array(self.tau))
+
+    def _drive_substeps(self, step_size: float) -> int:
+        """RK4 substeps of a step under the drives: each at most ``max_step`` and the shortest time constant
+        of the drives on the lightest slider-space inertia at the current pose, as in-process
+        (:func:`pus6.hardware.actuation_kernels.pose_substeps`, equal to it for ``max_step`` = 1 ms)."""
+        kernel = self.plant.kernel_data()
+        mass = actuation_kernels.slider_space_mass(self.x, kernel.packed, kernel.exact, kernel.scale)
+        return rk4_substeps(step_size, actuation_kernels.shortest_time_constant(
+            float(mass), self.actuation.kernel_arguments(), self.max_step))
 
     def _set_state(self, x: np.ndarray, x_dot: np.ndarray) -> None:
         """Store the state and update the outputs that depend on it (raises if unreachable)."""
@@ -102,9 +158,29 @@ class Pus6Plant(Pus6Slave):
         """``dq`` at the current state under the current inputs (recomputed only when they change)."""
         if self.plant is None:  # read before initialisation
             return np.zeros(6)
-        key = (*self.x, *self.x_dot, *self.tau, *self.wrench)
+        key = (*self.x, *self.x_dot, *self.tau, *self.wrench, self._steps)
         if self._dq_cache is None or self._dq_cache[0] != key:
-            x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, self.wrench)
-            dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, self.wrench)
+            if self.actuation is None:
+                x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, self.wrench)
+                dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, self.wrench)
+            else:  # what the controller must compensate, drives included, as recorded in-process
+                applied = self.drive_signals()[2]
+                dq = drives.sample_uncertainty(self.plant, self.model, self.x, self.x_dot, applied, self.tau,
+                                               self.wrench)[1]
             self._dq_cache = (key, dq)
         return self._dq_cache[1]
+
+    def drive_signals(self) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+        """The current-loop output ``drive_lag`` (N), the drives' signals at the current state and inputs
+        (:func:`pus6.hardware.actuation.at_sample`) and the net slider force (N), recomputed only when they
+        change; with ideal actuators ``tau`` and no drive effects."""
+        tau = np.array(self.tau)
+        if self.actuation is None:
+            zeros = np.zeros(6)
+            return tau, {"tau_applied": tau, "friction": zeros, "speed_limited": zeros}, tau
+        key = (*self.x, *self.x_dot, *self.tau, self._steps)
+        if self._drive_cache is None or self._drive_cache[0] != key:
+            state = self._drive_state()
+            applied, signals = drives.at_sample(self.plant, self.actuation, self.x, self.x_dot, state, tau)
+            self._drive_cache = (key, (state.lag, signals, applied))
+        return self._drive_cache[1]

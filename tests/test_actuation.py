@@ -4,6 +4,9 @@ its power balance, the limits, and the [actuation] table of a scenario."""
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -110,6 +113,29 @@ def test_substeps_resolve_the_fastest_drive_term():
     act = Actuation(coulomb_friction=8.0, friction_velocity=1e-3)
     tau = plant.params.slider_mass * 1e-3 / 8.0
     assert act.substeps(plant, 1e-3) == math.ceil(1e-3 / tau)
+
+
+def test_the_drive_kernels_run_as_plain_python_without_dividing_by_zero():
+    """With numba off (NUMBA_DISABLE_JIT=1, pus6/_jit.py: the same results) the kernels are Python, whose float
+    division by zero raises: no current loop (T = 0) and no friction (a bound m v_s / F_c of F_c = 0) must not
+    divide by zero, and give the compiled values."""
+    act = Actuation(speed_limit=0.5, viscous_friction=20.0)  # T = 0, no Coulomb friction
+    code = (
+        "import warnings, numpy as np\n"
+        "warnings.simplefilter('error')\n"
+        "from pus6.hardware import Actuation\n"
+        "from pus6.hardware import actuation_kernels as k\n"
+        "act = Actuation(speed_limit=0.5, viscous_friction=20.0)\n"
+        "print(k.lagged(np.zeros(6), np.full(6, 3.0), 2e-4, act.time_constant).tolist())\n"
+        "print(repr(k.shortest_time_constant(0.7, act.kernel_arguments(), 1e-3)))\n"
+    )
+    python = subprocess.run([sys.executable, "-c", code], check=False, env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+                            capture_output=True, text=True, timeout=120)
+    assert python.returncode == 0, python.stderr
+    lag, step = python.stdout.splitlines()
+    assert lag == repr(_kernels.lagged(np.zeros(6), np.full(6, 3.0), 2e-4, act.time_constant).tolist())
+    assert float(step) == _kernels.shortest_time_constant(0.7, act.kernel_arguments(), 1e-3) == min(
+        1e-3, 0.7 / 20.0, 0.7 / act.speed_limit_gain)
 
 
 def _lightest_slider_inertia(plant, x):

@@ -155,9 +155,19 @@ def test_the_force_limit_reads_straight_through_to_the_controller_fmu():
     assert [controller[f"force_limit[{i}]"] for i in range(1, 7)] == [NO_FORCE_LIMIT] * 6
 
 
-def test_the_master_refuses_the_drives_and_another_stroke(gait):
-    with pytest.raises(InputError, match=r"\[actuation\].*not in the FMUs"):
-        fmu_parameters(load_scenario("gait-td-7y"), 1e-3)
+def test_the_master_passes_the_drives_and_refuses_another_stroke(gait):
+    """The drives of [actuation] are the plant's drives = 1 and drive_* (an infinite limit as 0, an infinite end
+    stop as +-1e3; tests/test_fmu_drives.py runs them); without the table drives is left at 0."""
+    from pus6.fmi.parameters import NO_FORCE_LIMIT
+
+    plant = fmu_parameters(load_scenario("gait-td-7y"), 1e-3)["plant"]
+    assert plant["drives"] == 1 and plant["drive_current_loop_bandwidth"] == 500.0
+    assert [plant[f"drive_speed_limit[{i}]"] for i in range(1, 7)] == [0.5] * 6
+    assert (plant["drive_stroke_min"], plant["drive_stroke_max"], plant["drive_friction_velocity"]) == (-0.05, 0.35, 1e-3)
+    unlimited = fmu_parameters(_changed(load_scenario("gait-td-7y"), actuation={"coulomb_friction": 8.0}), 1e-3)
+    assert unlimited["plant"]["drive_force_limit[3]"] == NO_FORCE_LIMIT
+    assert unlimited["plant"]["drive_stroke_max"] == 1e3 and unlimited["plant"]["drive_current_loop_bandwidth"] == 0.0
+    assert "drives" not in fmu_parameters(gait, 1e-3)["plant"]
     narrowed = _changed(gait, supervisor={"stroke_min": 0.0, "stroke_max": 0.3})
     with pytest.raises(InputError, match=r"supervisor's stroke .* differs from the model's"):
         fmu_parameters(narrowed, 1e-3)

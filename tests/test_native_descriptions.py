@@ -39,13 +39,19 @@ def _feedthrough(root) -> dict[str, set[str]]:
     return out
 
 
-def test_only_the_plant_dq_has_direct_feedthrough(slave):
+def test_only_the_plant_dq_and_drive_outputs_have_direct_feedthrough(slave):
+    """dq on tau and wrench; the drives' force outputs and current loop on tau (before the first step the loop
+    delivers the saturated tau); nothing else."""
     name, cls = slave
     feedthrough = _feedthrough(python_description(cls))
     inputs = {f"{a}[{i}]" for a in ("tau", "wrench") for i in range(1, 7)}
+    forces = {f"tau[{i}]" for i in range(1, 7)}
     for output, deps in feedthrough.items():
-        expected = inputs if (name == "plant" and output.startswith("dq[")) else set()
+        drive = output.split("[")[0] in ("tau_applied", "friction", "speed_limited", "drive_lag")
+        expected = inputs if (name == "plant" and output.startswith("dq[")) else forces if (
+            name == "plant" and drive) else set()
         assert deps == expected, output
+    assert name != "plant" or sum(1 for deps in feedthrough.values() if deps == forces) == 24
 
 
 def test_only_the_controller_refuses_variable_steps(slave):

@@ -96,13 +96,16 @@ def test_start_values_are_the_library_values_exactly(native_fmu_dir):
         assert [float(start[n]) for n in names] == values.tolist(), field
 
 
-def test_only_the_plant_dq_has_direct_feedthrough(native_fmu_dir):
+def test_only_the_plant_dq_and_drive_outputs_have_direct_feedthrough(native_fmu_dir):
+    drive_outputs = ("tau_applied", "friction", "speed_limited", "drive_lag")
     for name, identifier in FMUS.items():
         description = read_model_description(str(native_fmu_dir / f"{identifier}.fmu"))
         for unknown in description.outputs:
             feedthrough = {v.name.split("[")[0] for v in unknown.dependencies}
             if name == "plant" and unknown.variable.name.startswith("dq["):
                 assert feedthrough == {"tau", "wrench"}, unknown.variable.name
+            elif name == "plant" and unknown.variable.name.split("[")[0] in drive_outputs:
+                assert feedthrough == {"tau"}, unknown.variable.name
             else:
                 assert feedthrough == set(), unknown.variable.name
 

@@ -13,15 +13,24 @@
  * pus6.MechanismParameters from the generated mechanism_rules.h), the substep loop, the pose checks of
  * pus6.Mechanism (reach, leg and Euler singularity, conditioning limit, stroke) and the check of an
  * FMU state a host hands back (model_check_state).
+ *
+ * With drives = 1 the plant runs the drive model of pus6.hardware.actuation (docs/actuation.md) between tau
+ * and the sliders, in co-simulation only: each step is pus6.hardware.actuation_kernels.advance, the substeps of
+ * the generated plant_drive_step_<map> (drive_substep) with the current loop's output from drive_stage_lags at
+ * the stage times, as many as drive_step_limit at the pose allows (pose_substeps), the end stops checked after
+ * each; the current loop starts at the first step's saturated tau (DriveState.start). The drive functions are
+ * generated from pus6's kernels (pus6/codegen/drives.py); what is written here is the loop around them.
  */
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "fmi2_layer.h"
 #include "casadi_call.h"
 #include "mechanism_constants.h"
 #include "mechanism_rules.h"
 #include "plant_generated.h"
+#include "drive_constants.h"
 /* check_pose stores the slider positions d of a valid pose (an output of the plant). */
 #define PUS6_STORE_SLIDER_POSITIONS(m, d) \
     do {                                   \
@@ -38,6 +47,225 @@ static double eps_vector(ModelInstance *m, int k) {
     return m->data.real[k == 0 ? VR_eps_M : k == 1 ? VR_eps_C : VR_eps_G];
 }
 
+/* ---------------------------------------------------------------------- drives */
+/* A drive_* limit, bandwidth or end stop as pus6.hardware.Actuation holds it: PUS6_NO_DRIVE_LIMIT and an end stop
+ * at |value| >= PUS6_UNBOUNDED_STROKE are none (infinite). */
+static double drive_limit(double value) { return value == PUS6_NO_DRIVE_LIMIT ? INFINITY : value; }
+static double drive_stop(double value) { return fabs(value) >= PUS6_UNBOUNDED_STROKE ? copysign(INFINITY, value) : value; }
+
+/* The drive model of the parameters `real` into `s` (chain, time constant, peak force, end stops): what
+ * model_initialise sets up and model_check_state compares. Nonzero if a generated call failed. */
+static int drive_setup(const double *real, ModelState *s) {
+    double speed_limit[6], bandwidth = drive_limit(real[VR_drive_current_loop_bandwidth]);
+    const double *chain_in[] = {s->drive_force_limit, speed_limit, real + VR_drive_speed_limit_gain,
+                                real + VR_drive_coulomb_friction, real + VR_drive_viscous_friction,
+                                real + VR_drive_friction_velocity};
+    const double *bandwidth_in[] = {&bandwidth};
+    double *chain_out[] = {s->drive_chain}, *time_out[] = {&s->drive_time_constant};
+    int i;
+    for (i = 0; i < 6; i++) {
+        s->drive_force_limit[i] = drive_limit(real[VR_drive_force_limit + i]);
+        speed_limit[i] = drive_limit(real[VR_drive_speed_limit + i]);
+    }
+    s->drive_stroke[0] = drive_stop(real[VR_drive_stroke_min]);
+    s->drive_stroke[1] = drive_stop(real[VR_drive_stroke_max]);
+    return PUS6_CALL(drive_chain, chain_in, chain_out) | PUS6_CALL(drive_time_constant, bandwidth_in, time_out);
+}
+
+/* The checks of pus6.hardware.Actuation, naming the parameter: limits, bandwidth and friction >= 0 (none:
+ * PUS6_NO_DRIVE_LIMIT),
+ * gain and friction velocity > 0, stroke_min < stroke_max; and the drives only in co-simulation. */
+static int check_drive_parameters(ModelInstance *m) {
+    static const char *const nonnegative[] = {"drive_force_limit", "drive_speed_limit", "drive_current_loop_bandwidth",
+                                              "drive_coulomb_friction", "drive_viscous_friction"};
+    const int first[] = {VR_drive_force_limit, VR_drive_speed_limit, VR_drive_current_loop_bandwidth,
+                         VR_drive_coulomb_friction, VR_drive_viscous_friction};
+    const int count[] = {N_drive_force_limit, N_drive_speed_limit, N_drive_current_loop_bandwidth,
+                         N_drive_coulomb_friction, N_drive_viscous_friction};
+    int drives = m->data.integer[VR_drives], k, i;
+    if (drives != 0 && drives != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter drives must be 0 (ideal actuators) or 1 (the drive "
+                    "model), got %d", drives);
+        return 1;
+    }
+    if (drives && m->model_exchange) {
+        log_message(m, fmi2Error, "logStatusError", "parameter drives = 1: the drive model (a current loop held over "
+                    "each communication step, end stops checked after each substep) runs in co-simulation only; "
+                    "instantiate Pus6Plant for co-simulation, or set drives = 0 (ideal actuators) for Model Exchange");
+        return 1;
+    }
+    for (k = 0; k < 5; k++)
+        for (i = 0; i < count[k]; i++)
+            if (!(m->data.real[first[k] + i] >= 0.0)) {
+                char element[16] = "";
+                if (count[k] > 1) snprintf(element, sizeof element, "[%d]", i + 1);
+                log_message(m, fmi2Error, "logStatusError", "parameter %s%s must be >= 0 (%g = none), got %.17g",
+                            nonnegative[k], element, PUS6_NO_DRIVE_LIMIT, m->data.real[first[k] + i]);
+                return 1;
+            }
+    if (!(*R(drive_speed_limit_gain) > 0.0) || !(*R(drive_friction_velocity) > 0.0)) {
+        int gain = !(*R(drive_speed_limit_gain) > 0.0);
+        log_message(m, fmi2Error, "logStatusError", "parameter %s must be > 0, got %.17g",
+                    gain ? "drive_speed_limit_gain" : "drive_friction_velocity",
+                    gain ? *R(drive_speed_limit_gain) : *R(drive_friction_velocity));
+        return 1;
+    }
+    if (!(drive_stop(*R(drive_stroke_min)) < drive_stop(*R(drive_stroke_max)))) {
+        log_message(m, fmi2Error, "logStatusError", "parameters drive_stroke_min = %.17g, drive_stroke_max = %.17g "
+                    "must satisfy drive_stroke_min < drive_stroke_max", *R(drive_stroke_min), *R(drive_stroke_max));
+        return 1;
+    }
+    return 0;
+}
+
+/* The first slider at or beyond an end stop (pus6.hardware.actuation_kernels.at_end_stop), its number 1..6 and
+ * the stop in *upper (1) or *upper = 0; 0 if none. */
+static int end_stop_reached(const ModelState *s, const double *d, int *upper) {
+    int i;
+    for (i = 0; i < 6; i++)
+        if (d[i] <= s->drive_stroke[0] || d[i] >= s->drive_stroke[1]) {
+            *upper = !(d[i] <= s->drive_stroke[0]);
+            return i + 1;
+        }
+    return 0;
+}
+
+static void log_end_stop(ModelInstance *m, const double *x, const double *d, int slider, int upper, const char *when) {
+    char pose[200];
+    pus6_format_pose(x, pose, sizeof pose);
+    log_message(m, fmi2Error, "logStatusError", "Pus6Plant: slider %d reached its %s end stop %g m (d = %.7g m)%s at "
+                "pose %s", slider, upper ? "upper" : "lower", m->data.state.drive_stroke[upper], d[slider - 1], when,
+                pose);
+}
+
+/* The current loop's output `elapsed` (s) after the communication point under the held saturated `target` (N). */
+static int drive_lag_at(const ModelState *s, const double *target, double elapsed, double *lag) {
+    const double *in[] = {s->drive_lag, target, &elapsed, &s->drive_time_constant};
+    double *out[] = {lag};
+    return PUS6_CALL(drive_lag, in, out);
+}
+
+/* The command saturated to the peak force (N) and the current loop's output at the communication point (before
+ * the first step: the saturated command, DriveState.start). */
+static int drive_sample(ModelInstance *m, double *target, double *lag) {
+    ModelState *s = &m->data.state;
+    const double *in[] = {R(tau), s->drive_force_limit};
+    double *out[] = {target};
+    int i, failed = PUS6_CALL(drive_saturate, in, out);
+    if (!s->drive_started) {
+        for (i = 0; i < 6; i++) lag[i] = target[i];
+        return failed;
+    }
+    return failed | drive_lag_at(s, target, 0.0, lag);
+}
+
+/* One substep of dt from (x, v, work, loss) under the current loop's output at its stage times (drive_stage_lags). */
+static int drive_substep(ModelInstance *m, const double *target, double t0, double dt, const double *eps, double *x,
+                         double *v, double *work, double *loss) {
+    const ModelState *s = &m->data.state;
+    double lag1[6], lag2[6], lag4[6];
+    const double *lag_in[] = {s->drive_lag, target, &t0, &dt, &s->drive_time_constant};
+    double *lag_out[] = {lag1, lag2, lag4};
+    const double *in[] = {x, v, work, loss, lag1, lag2, lag4, R(wrench), s->drive_chain, R(rail_points), eps, &dt};
+    double x_next[6], v_next[6], work_next[6], loss_next[6];
+    double *out[] = {x_next, v_next, work_next, loss_next};
+    int i, failed = PUS6_CALL(drive_stage_lags, lag_in, lag_out);
+    failed |= s->exact ? PUS6_CALL(plant_drive_step_exact, in, out) : PUS6_CALL(plant_drive_step_paper, in, out);
+    for (i = 0; i < 6; i++) failed |= !isfinite(x_next[i]) || !isfinite(v_next[i]);
+    if (failed) return 1;
+    for (i = 0; i < 6; i++) {
+        x[i] = x_next[i];
+        v[i] = v_next[i];
+        work[i] = work_next[i];
+        loss[i] = loss_next[i];
+    }
+    return 0;
+}
+
+/* A communication step under the drives (pus6.hardware.actuation.advance); the state and drive outputs are
+ * stored only if it succeeds. */
+static fmi2Status drive_step(ModelInstance *m, double t, double h, const double *eps) {
+    ModelState *s = &m->data.state;
+    double x[6], v[6], work[6], loss[6], target[6], start[6], limit = NAN, dt;
+    const double *limit_in[] = {R(x), R(rail_points), eps, s->drive_chain, R(max_step)};
+    double *limit_out[] = {&limit};
+    long substeps, n;
+    char why[512];
+    int i, upper, slider;
+    if (drive_sample(m, target, start) || PUS6_CALL(drive_step_limit, limit_in, limit_out) || !(limit > 0.0)) {
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: the drives' substep at the "
+                    "pose is %g s (generated drive functions)", t, limit);
+        return fmi2Error;
+    }
+    substeps = substep_count(m, t, h, limit);
+    if (substeps == 0) return fmi2Error;  /* more than PUS6_MAX_SUBSTEPS: refused with a message */
+    for (i = 0; i < 6; i++) {
+        x[i] = m->data.real[VR_x + i];
+        v[i] = m->data.real[VR_x_dot + i];
+        work[i] = m->data.real[VR_actuator_work + i];
+        loss[i] = m->data.real[VR_friction_loss + i];
+        s->drive_lag[i] = start[i];  /* the current loop at the communication point (started from the first step) */
+    }
+    s->drive_started = 1;
+    dt = h / (double)substeps;
+    for (n = 0; n < substeps; n++) {
+        PoseMeasures o;
+        char pose[200], when[96];
+        if (drive_substep(m, target, (double)n * dt, dt, eps, x, v, work, loss)) {  /* x unchanged: its start */
+            pus6_format_pose(x, pose, sizeof pose);
+            log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: the dynamics under the "
+                        "drives met an unreachable or singular pose within %.3g s of pose %s (%s Euler-rate map)", t, dt,
+                        pose, map_name(s->exact));
+            return fmi2Error;
+        }
+        if (pus6_evaluate_pose(m, x, &o) == 0 && (slider = end_stop_reached(s, o.d, &upper)) != 0) {
+            snprintf(when, sizeof when, " %.4g ms after the communication point t = %.9g s", (double)(n + 1) * dt * 1000.0,
+                     t);
+            log_end_stop(m, x, o.d, slider, upper, when);
+            return fmi2Error;
+        }
+    }
+    if (check_pose(m, x, v, s->exact, 1, why, sizeof why)) {
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: %s", t, why);
+        return fmi2Error;
+    }
+    if (drive_lag_at(s, target, h, s->drive_lag)) return fmi2Error;
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_x + i] = x[i];
+        m->data.real[VR_x_dot + i] = v[i];
+        m->data.real[VR_actuator_work + i] = work[i];
+        m->data.real[VR_friction_loss + i] = loss[i];
+    }
+    return fmi2OK;
+}
+
+/* The drive outputs (PLANT_DRIVES) and dq with the acceleration (PLANT_DQ) under the drives at the current state
+ * and inputs: pus6.hardware.actuation.at_sample and sample_uncertainty (against the nominal plant). */
+static void drive_outputs(ModelInstance *m, const double *eps) {
+    ModelState *s = &m->data.state;
+    double target[6], lag[6];
+    const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), lag, s->drive_chain, R(rail_points), eps};
+    double d_dot[6];  /* the output d_dot stays its group's (plant_d_dot_<map>) */
+    double *out[] = {R(dq), s->x_ddot, R(tau_applied), R(friction), R(speed_limited), d_dot};
+    int i;
+    drive_sample(m, target, lag);
+    if (s->exact) PUS6_CALL(plant_drive_outputs_exact, in, out);
+    else PUS6_CALL(plant_drive_outputs_paper, in, out);
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_drive_lag + i] = lag[i];
+        m->data.real[VR_x_ddot + i] = s->x_ddot[i];
+    }
+}
+
+/* The drive outputs of ideal actuators: the sliders feel tau. */
+static void ideal_drive_outputs(ModelInstance *m) {
+    int i;
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_tau_applied + i] = m->data.real[VR_drive_lag + i] = m->data.real[VR_tau + i];
+        m->data.real[VR_friction + i] = m->data.real[VR_speed_limited + i] = 0.0;
+    }
+}
+
 /* ---------------------------------------------------------------------- parameters */
 static int check_plant_parameters(ModelInstance *m) {
     int euler = m->data.integer[VR_euler_rates];
@@ -49,10 +277,28 @@ static int check_plant_parameters(ModelInstance *m) {
         log_message(m, fmi2Error, "logStatusError", "parameter max_step must be positive, got %.17g", *R(max_step));
         return 1;
     }
-    return 0;
+    return check_drive_parameters(m);
 }
 
 /* ---------------------------------------------------------------------- hooks */
+/* The drive model of the parameters, and the start pose within its end stops (Drives.at_sample at the start). */
+static fmi2Status initialise_drives(ModelInstance *m) {
+    ModelState *s = &m->data.state;
+    int slider, upper;
+    s->drives = m->data.integer[VR_drives];
+    s->drive_started = 0;
+    if (!s->drives) return fmi2OK;
+    if (drive_setup(m->data.real, s)) {
+        log_message(m, fmi2Error, "logStatusError", "internal error: generated drive_chain or drive_time_constant failed");
+        return fmi2Error;
+    }
+    if ((slider = end_stop_reached(s, R(d), &upper)) != 0) {
+        log_end_stop(m, R(x), R(d), slider, upper, " at the start");
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
 fmi2Status model_initialise(ModelInstance *m) {
     char why[512];
     double zero[6] = {0, 0, 0, 0, 0, 0};
@@ -70,8 +316,10 @@ fmi2Status model_initialise(ModelInstance *m) {
     for (i = 0; i < 6; i++) {
         m->data.real[VR_x + i] = m->data.real[VR_x0 + i];
         m->data.real[VR_x_dot + i] = m->data.real[VR_x_dot0 + i];
+        m->data.real[VR_actuator_work + i] = m->data.real[VR_friction_loss + i] = 0.0;
     }
-    return check_pose(m, R(x), R(x_dot), m->data.state.exact, 1, why, sizeof why) ? fmi2Error : fmi2OK;
+    if (check_pose(m, R(x), R(x_dot), m->data.state.exact, 1, why, sizeof why)) return fmi2Error;
+    return initialise_drives(m);
 }
 
 /* One RK4 step of length dt (s) from (x, v) under the held inputs into (x_next, v_next); from the stored
@@ -91,10 +339,12 @@ static int plant_rk4_step(ModelInstance *m, const double *x, const double *v, in
 
 fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     double x[6], v[6], x_next[6], v_next[6], eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
-    long substeps = substep_count(m, t, h, *R(max_step)), k;
+    long substeps, k;
     double dt;
     char why[512];
     int i;
+    if (m->data.state.drives) return drive_step(m, t, h, eps);
+    substeps = substep_count(m, t, h, *R(max_step));
     if (substeps == 0) return fmi2Error;  /* more than PUS6_MAX_SUBSTEPS: refused with a message */
     dt = h / (double)substeps;
     for (i = 0; i < 6; i++) {
@@ -130,6 +380,37 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     return fmi2OK;
 }
 
+/* The drives' part of a state handed back: the flags as the parameters set them, the drive model that of the
+ * parameters, the current loop and the energies finite. */
+static int check_drive_state(const ModelData *data, char *why, size_t size) {
+    const ModelState *s = &data->state;
+    ModelState expected = *s;
+    int i;
+    if (s->drives != data->integer[VR_drives] || (s->drive_started != 0 && s->drive_started != 1)) {
+        snprintf(why, size, "drives = %d, drive_started = %d but parameter drives = %d", s->drives, s->drive_started,
+                 data->integer[VR_drives]);
+        return 1;
+    }
+    if (!s->drives) return 0;
+    if (drive_setup(data->real, &expected) ||
+        memcmp(expected.drive_chain, s->drive_chain, sizeof s->drive_chain) != 0 ||
+        memcmp(expected.drive_force_limit, s->drive_force_limit, sizeof s->drive_force_limit) != 0 ||
+        memcmp(expected.drive_stroke, s->drive_stroke, sizeof s->drive_stroke) != 0 ||
+        memcmp(&expected.drive_time_constant, &s->drive_time_constant, sizeof s->drive_time_constant) != 0) {
+        snprintf(why, size, "the drive model differs from that of the drive_* parameters");
+        return 1;
+    }
+    for (i = 0; i < 6; i++)
+        if (!isfinite(s->drive_lag[i]) || !isfinite(data->real[VR_actuator_work + i]) ||
+            !isfinite(data->real[VR_friction_loss + i])) {
+            snprintf(why, size, "the drives' state is not finite: drive_lag[%d] = %g, actuator_work[%d] = %g, "
+                     "friction_loss[%d] = %g", i + 1, s->drive_lag[i], i + 1, data->real[VR_actuator_work + i], i + 1,
+                     data->real[VR_friction_loss + i]);
+            return 1;
+        }
+    return 0;
+}
+
 int model_check_state(const ModelData *data, char *why, size_t size) {
     const double *r = data->real;
     int i;
@@ -150,7 +431,7 @@ int model_check_state(const ModelData *data, char *why, size_t size) {
             return 1;
         }
     }
-    return 0;
+    return check_drive_state(data, why, size);
 }
 
 void model_update_output_groups(ModelInstance *m, unsigned groups) {
@@ -162,7 +443,13 @@ void model_update_output_groups(ModelInstance *m, unsigned groups) {
         if (exact) PUS6_CALL(plant_d_dot_exact, in, out);
         else PUS6_CALL(plant_d_dot_paper, in, out);
     }
-    if (groups & PLANT_DQ) {
+    if (m->data.state.drives && (groups & (PLANT_DQ | PLANT_DRIVES))) {
+        drive_outputs(m, eps);  /* one generated call gives both groups: both are up to date */
+        m->outputs_valid |= PLANT_DQ | PLANT_DRIVES;
+    } else if (groups & PLANT_DRIVES) {
+        ideal_drive_outputs(m);
+    }
+    if ((groups & PLANT_DQ) && !m->data.state.drives) {
         const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
         double *out[] = {R(dq), m->data.state.x_ddot};  /* the acceleration: the next step's first stage */
         int i;

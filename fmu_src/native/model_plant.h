@@ -2,22 +2,38 @@
 #ifndef MODEL_PLANT_H
 #define MODEL_PLANT_H
 
+#include "drive_constants.h"
+
 typedef struct {
     int exact;          /* 1: exact Euler-rate map (euler_rates = 0), 0: the paper's (1) */
     double x_ddot[6];   /* the acceleration at the current state and inputs that computing dq gave (m/s^2, rad/s^2):
                          * the first RK4 stage of the next step while the PLANT_DQ group is up to date (the layer's
-                         * outputs_valid, cleared by every set, step, FMU state restored, reset and initialisation) */
+                         * outputs_valid, cleared by every set, step, FMU state restored, reset and initialisation);
+                         * with the drives not a first stage (their steps compute their own) */
+    /* The drive model (parameter drives = 1; model_plant.c "drives"): */
+    int drives;                                  /* the parameter drives: 1 the drive model, 0 ideal actuators */
+    int drive_started;                           /* 1 once the first step started the current loop */
+    double drive_chain[PUS6_DRIVE_CHAIN_SIZE];   /* chain_vector of the drive_* parameters (an infinite limit: none) */
+    double drive_time_constant;                  /* current-loop time constant (s), 0: no lag */
+    double drive_force_limit[6];                 /* peak force (N), INFINITY: none */
+    double drive_stroke[2];                      /* end stops (m), -/+INFINITY: none */
+    double drive_lag[6];                         /* current-loop output at the communication point (N), once started */
 } ModelState;
 
-/* The outputs computed when they are read (fmi2_layer.c), in three groups that are computed
+/* The outputs computed when they are read (fmi2_layer.c), in four groups that are computed
  * only when one of their outputs is read: d_dot, dq (with the acceleration x_ddot, the derivative of
- * x_dot in Model Exchange) and jacobian_condition. The state outputs x, x_dot and d are stored by every
- * step (and by every fmi2SetContinuousStates in Model Exchange). */
+ * x_dot in Model Exchange), jacobian_condition and the drives' tau_applied, friction, speed_limited and
+ * drive_lag. The state outputs x, x_dot, d, actuator_work and friction_loss are stored by every step (x, x_dot
+ * and d also by every fmi2SetContinuousStates in Model Exchange). */
 #define PUS6_IN(vr, name) ((vr) >= VR_##name && (vr) < VR_##name + N_##name)
 #define PLANT_D_DOT 1u
 #define PLANT_DQ 2u
 #define PLANT_CONDITION 4u
+#define PLANT_DRIVES 8u
+#define PUS6_DRIVE_OUTPUT(vr) \
+    (PUS6_IN(vr, tau_applied) || PUS6_IN(vr, friction) || PUS6_IN(vr, speed_limited) || PUS6_IN(vr, drive_lag))
 #define MODEL_OUTPUT_GROUP(vr) \
-    (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : (PUS6_IN(vr, dq) || PUS6_IN(vr, x_ddot)) ? PLANT_DQ : (vr) == VR_jacobian_condition ? PLANT_CONDITION : 0u)
+    (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : (PUS6_IN(vr, dq) || PUS6_IN(vr, x_ddot)) ? PLANT_DQ : \
+     (vr) == VR_jacobian_condition ? PLANT_CONDITION : PUS6_DRIVE_OUTPUT(vr) ? PLANT_DRIVES : 0u)
 
 #endif

@@ -9,6 +9,9 @@
   as a table, with their tolerances and the FMU value of an unbounded stroke
   (:data:`~pus6.model.parameters.UNBOUNDED_STROKE`); ``fmu_src/native/mechanism_checks.h`` loops over
   it (the finiteness of every value the FMI layer checks when it is set).
+* ``drive_constants.h`` (plant FMU, included by ``model_plant.h`` for its state): the length of the drive
+  parameters' vector (:data:`pus6.hardware.actuation_kernels.CHAIN_SIZE`) and the ``drive_*`` limit that
+  means none (:data:`pus6.control.base.NO_FORCE_LIMIT`).
 * ``controller_constants.h`` (controller FMU, included by ``model_controller.h`` for its state): the
   longest delay line (:data:`pus6.hardware.sensing.MAX_DELAY_SAMPLES`), the supervisor's status layout
   (:data:`pus6.safety.kernels.STATUS_SIZE`, :data:`~pus6.safety.kernels.ST_FORCE`) and the force limit
@@ -35,6 +38,7 @@ from ..control import kernels
 from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
+from ..hardware.actuation_kernels import CHAIN_SIZE
 from ..model import conditioning, mechanism
 from ..model.parameters import (
     DEMANDS,
@@ -48,7 +52,7 @@ from ..safety import kernels as safety_kernels
 from ..safety.limits import LIMIT_RULES
 from .controller import continuous_laws
 
-__all__ = ["mechanism_constants_header", "mechanism_rules_header", "controller_config_header", "controller_constants_header", "kind_macro",
+__all__ = ["mechanism_constants_header", "mechanism_rules_header", "drive_constants_header", "controller_config_header", "controller_constants_header", "kind_macro",
            "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
 
 #: The kind whose law the C model writes itself around generated steps (it has no continuous law).
@@ -91,6 +95,18 @@ def mechanism_constants_header() -> str:
               ("BOUND_MARGIN", conditioning.BOUND_MARGIN))
     body = [f"#define PUS6_{name} {float(value)!r}" for name, value in limits]
     return _header("mechanism_constants.h", "MECHANISM_CONSTANTS_H", "pus6's limits of a pose", body)
+
+
+def drive_constants_header() -> str:
+    """Text of ``drive_constants.h`` (see the module docstring)."""
+    body = [
+        "/* pus6.hardware.actuation_kernels.CHAIN_SIZE: the drive parameters' vector (chain_vector). */",
+        f"#define PUS6_DRIVE_CHAIN_SIZE {CHAIN_SIZE}",
+        "/* pus6.control.base.NO_FORCE_LIMIT: a drive_force_limit, drive_speed_limit or drive_current_loop_bandwidth",
+        " * that means none. */",
+        f"#define PUS6_NO_DRIVE_LIMIT {NO_FORCE_LIMIT!r}",
+    ]
+    return _header("drive_constants.h", "DRIVE_CONSTANTS_H", "pus6's drive model", body)
 
 
 def mechanism_rules_header() -> str:

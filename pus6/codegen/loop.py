@@ -16,7 +16,8 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
 * ``loop_drive_substep_<map>(x, x_dot, work, loss, lag1, lag2, lag4, wrench, chain, packed, scale, dt)
   -> (x_next, x_dot_next, work_next, loss_next)``: :func:`pus6.hardware.actuation_kernels.drive_substep`,
   one RK4 substep under the drives (``chain``: :func:`pus6.hardware.actuation_kernels.chain_vector`),
-  calling ``fd_<map>`` for its four stages.
+  calling ``fd_<map>`` for its four stages (:func:`pus6.codegen.drives.drive_substep_function`, which builds the
+  native plant FMU's ``plant_drive_step_<map>`` too).
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -27,10 +28,10 @@ from __future__ import annotations
 import casadi
 import numpy
 
-from ..hardware import actuation_kernels
 from ..model import dynamics
 from ..model.kinematics import pack_parameters
 from ..model.parameters import MechanismParameters
+from .drives import drive_substep_function
 from .plant import _called_forward_dynamics, _forward_dynamics_function
 from .symbolic import function, symbolic_kernels, symbols, vector
 
@@ -102,18 +103,7 @@ def _record_function(exact: bool, tag: str) -> casadi.Function:
 
 
 def _drive_substep_function(exact: bool, tag: str) -> casadi.Function:
-    names = ("x", "x_dot", "work", "loss", "lag1", "lag2", "lag4", "wrench")
-    syms, vals = zip(*(symbols(n, 6) for n in names))
-    chain_sym, chain = symbols("chain", actuation_kernels.CHAIN_SIZE)
     packed_sym, packed = symbols("packed", packed_size())
     scale_sym, scale = symbols("scale", 3)
-    dt_sym, dt = symbols("dt", 1)
-    fd = _forward_dynamics_function(exact, packed.size)
-    with symbolic_kernels(), _called_forward_dynamics(fd, exact):
-        *results, _, _, _ = actuation_kernels.drive_substep(
-            *vals, dt[0], actuation_kernels.chain_from_vector(chain), packed, exact, scale
-        )
-    return function(
-        f"loop_drive_substep_{tag}", [*syms, chain_sym, packed_sym, scale_sym, dt_sym], [vector(r) for r in results],
-        [*names, "chain", "packed", "scale", "dt"], ["x_next", "x_dot_next", "work_next", "loss_next"],
-    )
+    return drive_substep_function(f"loop_drive_substep_{tag}", exact, ([packed_sym, scale_sym], ["packed", "scale"],
+                                                                       packed, scale))

@@ -10,16 +10,18 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
+import importlib
 from collections.abc import Iterator
 
 import casadi
 import numpy
 
-from ..model import dynamics, kinematics
+from ..model import dynamics, kinematics, small_linalg
 from ..model.conditioning import condition_bound, homogenised_condition
 from ..model.parameters import MechanismParameters
-from ..model.small_linalg import condition_number
-from .symbolic import Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
+from ..model.small_linalg import CONDITION_SWEEPS, condition_number
+from .symbolic import KERNEL_MODULES, Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
 __all__ = ["MECHANISM_FIELDS", "mechanism_size", "plant_functions", "pose_check_functions",
            "symbolic_packed"]
@@ -60,12 +62,14 @@ def _characteristic_length(packed: numpy.ndarray):
     return total / 6.0
 
 
+@functools.cache
 def _forward_dynamics_function(exact: bool, packed_size: int) -> casadi.Function:
     """:func:`pus6.model.dynamics.forward_dynamics` of one map as a function that callers do not inline.
 
     ``fd_<map>(x, x_dot, tau, wrench, packed, scale) -> x_ddot``. The RK4 step calls it four
     times: each call runs one small block of code (it stays in the instruction cache) instead of
-    four inlined copies, and computes exactly the same operations.
+    four inlined copies, and computes exactly the same operations. One function object per map
+    (cached), so that a C file holds one copy of it however many of its functions call it.
     """
     tag = "exact" if exact else "paper"
     syms, vals = zip(*(symbols(n, 6) for n in ("x", "x_dot", "tau", "wrench")))
@@ -95,6 +99,44 @@ def _called_forward_dynamics(fd: casadi.Function, exact: bool) -> Iterator[None]
         yield
     finally:
         dynamics.forward_dynamics = original
+
+
+@functools.cache
+def _singular_values_function() -> casadi.Function:
+    """:func:`pus6.model.small_linalg.singular_values` of a 6x6 matrix with :data:`CONDITION_SWEEPS` sweeps as
+    one function that callers do not inline: ``singular_values_6(A) -> sigma`` (``A`` row by row).
+
+    The plant's ``jacobian_condition``, the pose checks' ``kappa`` and the drives' slider-space mass
+    (:mod:`pus6.codegen.drives`) call it (:func:`called_singular_values`) instead of each holding an inlined
+    copy of the Jacobi sweeps (150 kB of C each), with the same operations.
+    """
+    a_sym, a = symbols("A", 36)
+    with symbolic_kernels():
+        sigma = small_linalg.singular_values(a.reshape(6, 6), CONDITION_SWEEPS)
+    return function("singular_values_6", [a_sym], [vector(sigma)], ["A"], ["sigma"], {"never_inline": True})
+
+
+@contextlib.contextmanager
+def called_singular_values() -> Iterator[None]:
+    """Within this context :func:`pus6.model.small_linalg.singular_values` (the name in every kernel module that
+    imports it) is a call of :func:`_singular_values_function`."""
+    original = small_linalg.singular_values
+    svd = _singular_values_function()
+
+    def call(A, sweeps):
+        if sweeps != CONDITION_SWEEPS:
+            raise ValueError(f"singular values with {sweeps} sweeps, generated for {CONDITION_SWEEPS}")
+        result = svd(vector(A))
+        return numpy.array([Sym(result[k]) for k in range(6)], dtype=object)
+
+    modules = [m for m in map(importlib.import_module, KERNEL_MODULES) if getattr(m, "singular_values", None) is original]
+    for module in modules:
+        module.singular_values = call
+    try:
+        yield
+    finally:
+        for module in modules:
+            module.singular_values = original
 
 
 def plant_functions() -> list[casadi.Function]:
@@ -127,6 +169,7 @@ def plant_functions() -> list[casadi.Function]:
         for Model Exchange, ``plant_jvp_<map>(x, x_dot, tau, wrench, mechanism, eps, seed) -> x_ddot_derivative``:
         the derivative of ``x_ddot`` along ``seed`` (24 values: of ``x``, ``x_dot``, ``tau``, ``wrench``), by
         CasADi's forward-mode algorithmic differentiation of the same expression (``fmi2GetDirectionalDerivative``).
+        The native plant has the drive model's functions too (:mod:`pus6.codegen.drives`).
     """
     return [*_map_functions(True), *_map_functions(False)]
 
@@ -147,7 +190,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
     dt_sym, dt = symbols("dt", 1)
     a1_sym, a1 = symbols("x_ddot", 6)  # a known first-stage acceleration (plant_step_from)
     x, x_dot, tau, wrench = vals
-    with symbolic_kernels():
+    with symbolic_kernels(), called_singular_values():
         packed = symbolic_packed(mech)
         scale = numpy.array([1.0 + eps[0], 1.0 + eps[1], 1.0 + eps[2]], dtype=object)
         ones = numpy.array([1.0, 1.0, 1.0], dtype=object)

@@ -26,9 +26,11 @@ import casadi
 
 from ..control.registry import CONTROLLER_KINDS
 from .controller import controller_functions
+from .drives import drive_functions
 from .headers import (
     controller_config_header,
     controller_constants_header,
+    drive_constants_header,
     mechanism_constants_header,
     mechanism_rules_header,
 )
@@ -43,18 +45,23 @@ def _controller() -> list:
     return [*controller_functions(), *pose_check_functions()]
 
 
+def _plant() -> list:
+    return [*plant_functions(), *drive_functions()]
+
+
 #: FMU name -> the headers written for its C model from pus6's Python definitions: file name ->
 #: its text. The models that check poses get pus6's limits and the mechanism's rules; the
 #: controller its kinds (:mod:`pus6.codegen.headers`).
 HEADERS: dict[str, dict[str, Callable[[], str]]] = {
-    "plant": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header},
+    "plant": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header,
+              "drive_constants.h": drive_constants_header},
     "controller": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header,
                    "controller_config.h": controller_config_header, "controller_constants.h": controller_constants_header},
 }
 
 #: FMU name -> the functions its C model calls; ``loop``: the compiled loop's (:mod:`pus6.codegen.loop`).
 FUNCTIONS: dict[str, Callable[[], list]] = {
-    "plant": plant_functions, "controller": _controller, "scenario": scenario_functions, "loop": loop_functions,
+    "plant": _plant, "controller": _controller, "scenario": scenario_functions, "loop": loop_functions,
 }
 
 

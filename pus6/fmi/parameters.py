@@ -4,8 +4,8 @@ A :class:`~pus6.scenario.Scenario` hands everything over in one call
 (:meth:`~pus6.scenario.Scenario.cosimulation_setup`); :func:`setup_parameters` maps that record
 to the parameters of the plant, controller and scenario FMUs by name (vectors and matrices as
 ``name[i]`` and ``name[i,j]``, 1-based, as the FMUs declare them; fmu_src/ and docs/fmu.md).
-What the FMUs cannot express (the drives of ``[actuation]``, a supervisor stroke other than the
-model's) is refused with :class:`~pus6.errors.InputError`.
+The drives of ``[actuation]`` are the plant's ``drives = 1`` and ``drive_*`` parameters. What the FMUs
+cannot express (a supervisor stroke other than the model's) is refused with :class:`~pus6.errors.InputError`.
 """
 
 from __future__ import annotations
@@ -15,12 +15,14 @@ import numpy as np
 from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS
 from ..errors import InputError
-from ..model.parameters import MechanismParameters
+from ..hardware.actuation import Actuation
+from ..model.parameters import UNBOUNDED_STROKE, MechanismParameters
 from ..safety import SupervisorLimits
 from ..safety.limits import UNBOUNDED_POSE
 from ..scenario import CoSimulationSetup, Scenario
 
-__all__ = ["fmu_parameters", "setup_parameters", "NO_FORCE_LIMIT", "SCENARIO_CASES"]
+__all__ = ["fmu_parameters", "setup_parameters", "drive_parameters", "drive_values", "actuation_from_values",
+           "DRIVE_FIELDS", "NO_FORCE_LIMIT", "SCENARIO_CASES"]
 
 #: Built-in scenario -> value of the scenario FMU's ``case`` parameter.
 SCENARIO_CASES = {"paper-case1": 1, "paper-case2": 2}
@@ -34,9 +36,9 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
     Raises
     ------
     InputError
-        If the scenario uses something the FMUs cannot express: ``[actuation]`` (the drives), or
-        a supervisor stroke other than the model's. (A trajectory other than the paper cases
-        gives no scenario parameters: :func:`pus6.fmi.master.cosimulate` then evaluates it itself.)
+        If the scenario uses something the FMUs cannot express: a supervisor stroke other than the
+        model's. (A trajectory other than the paper cases gives no scenario parameters:
+        :func:`pus6.fmi.master.cosimulate` then evaluates it itself.)
     """
     return setup_parameters(scenario.cosimulation_setup(step))
 
@@ -44,11 +46,6 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
 def setup_parameters(setup: CoSimulationSetup) -> dict[str, dict[str, float | int]]:
     """Parameters of the three FMUs for a scenario's co-simulation set-up, by role and name
     (raises as :func:`fmu_parameters`)."""
-    if setup.actuation is not None:
-        raise InputError(
-            f"scenario {setup.name!r} has an [actuation] table: the drives (current loop, speed limiter, friction, "
-            "end stops) are not in the FMUs; use the in-process simulator, or leave out [actuation] (ideal actuators)"
-        )
     case = SCENARIO_CASES.get(setup.name)
     return {
         "plant": _plant_parameters(setup),
@@ -58,7 +55,7 @@ def setup_parameters(setup: CoSimulationSetup) -> dict[str, dict[str, float | in
 
 
 def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
-    """The plant FMU's parameters: the true mechanism, its modelling error and the initial state."""
+    """The plant FMU's parameters: the true mechanism, its modelling error, the initial state and the drives."""
     plant = setup.plant
     error = plant.model_error
     return {
@@ -67,7 +64,54 @@ def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
         **_vector_parameters("x0", setup.x0),
         **_vector_parameters("x_dot0", setup.x_dot0),
         "euler_rates": int(plant.euler_rates == "paper"),
+        **({} if setup.actuation is None else drive_parameters(setup.actuation)),
     }
+
+
+#: The fields of :class:`~pus6.hardware.Actuation` that the plant FMU takes, as ``drive_<field>`` (per actuator
+#: where the field is; fmu_src/common.py declares them): :func:`drive_values` and :func:`actuation_from_values`.
+DRIVE_FIELDS = ("force_limit", "speed_limit", "speed_limit_gain", "stroke_min", "stroke_max",
+                "current_loop_bandwidth", "coulomb_friction", "viscous_friction", "friction_velocity")
+#: The fields of :data:`DRIVE_FIELDS` whose none (``inf``) is :data:`NO_FORCE_LIMIT` (0) in the FMU; the end stops'
+#: none is ``+-UNBOUNDED_STROKE`` (1e3 m, or beyond).
+_NO_LIMIT_IS_ZERO = ("force_limit", "speed_limit", "current_loop_bandwidth")
+
+
+def drive_values(actuation: Actuation) -> dict[str, np.ndarray]:
+    """The plant FMU's value of each field of :data:`DRIVE_FIELDS` of the drives ``actuation`` (finite: an
+    infinite limit or bandwidth is :data:`NO_FORCE_LIMIT`, an infinite end stop ``+-UNBOUNDED_STROKE``)."""
+    values = {}
+    for name in DRIVE_FIELDS:
+        value = np.asarray(getattr(actuation, name), dtype=float)
+        if name in _NO_LIMIT_IS_ZERO:
+            value = np.where(np.isinf(value), NO_FORCE_LIMIT, value)
+        else:
+            value = np.clip(value, -UNBOUNDED_STROKE, UNBOUNDED_STROKE) if name.startswith("stroke") else value
+        values[name] = value
+    return values
+
+
+def actuation_from_values(values: dict[str, float | np.ndarray]) -> Actuation:
+    """The :class:`~pus6.hardware.Actuation` of the plant FMU's values of :data:`DRIVE_FIELDS` (the inverse of
+    :func:`drive_values`; raises :class:`~pus6.errors.ParameterError` naming a bad value)."""
+    fields = {}
+    for name in DRIVE_FIELDS:
+        value = np.array(values[name], dtype=float)
+        if name in _NO_LIMIT_IS_ZERO:
+            value = np.where(value == NO_FORCE_LIMIT, np.inf, value)
+        elif name.startswith("stroke") and abs(float(value)) >= UNBOUNDED_STROKE:
+            value = np.array(np.copysign(np.inf, value))
+        fields[name] = value if value.shape else float(value)
+    return Actuation(**fields)
+
+
+def drive_parameters(actuation: Actuation) -> dict[str, float | int]:
+    """The plant FMU's parameters of the drives ``actuation``: ``drives = 1`` and the ``drive_*`` values
+    (:func:`drive_values`)."""
+    values: dict[str, float | int] = {"drives": 1}
+    for name, value in drive_values(actuation).items():
+        values.update(_vector_parameters(f"drive_{name}", value))
+    return values
 
 
 def _controller_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:

@@ -41,7 +41,8 @@ from ..validation import check_vector, format_values
 from . import actuation_kernels as _kernels
 
 __all__ = [
-    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "ACTUATION_SIGNALS", "RATED_FORCE",
+    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "sample_uncertainty", "ACTUATION_SIGNALS",
+    "RATED_FORCE",
 ]
 
 #: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` for its numba substeps (address 0),
@@ -157,8 +158,9 @@ class Actuation:
     # ------------------------------------------------------------------ derived
     @property
     def time_constant(self) -> float:
-        """Current-loop time constant ``T = 1 / (2 pi f_bw)`` (s); 0 without a lag."""
-        return 0.0 if math.isinf(self.current_loop_bandwidth) else 1.0 / (2.0 * math.pi * self.current_loop_bandwidth)
+        """Current-loop time constant ``T = 1 / (2 pi f_bw)`` (s); 0 without a lag
+        (:func:`~pus6.hardware.actuation_kernels.time_constant`)."""
+        return float(_kernels.time_constant(self.current_loop_bandwidth))
 
     @property
     def has_speed_limit(self) -> bool:
@@ -276,6 +278,18 @@ def at_sample(
         "friction_loss": drive.loss,
     }
     return force + friction, signals
+
+
+def sample_uncertainty(
+    plant: Mechanism, model: Mechanism, x: np.ndarray, x_dot: np.ndarray, applied: np.ndarray, command: np.ndarray,
+    wrench: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's acceleration under the net slider force ``applied`` (N, :func:`at_sample`) and ``wrench``
+    (N, N m), and the lumped uncertainty the controller must compensate, drives included:
+    ``x_ddot - model.forward_dynamics(x, x_dot, command)`` with the commanded force (m/s^2, rad/s^2;
+    docs/actuation.md, "What the controller must compensate")."""
+    x_ddot = plant.forward_dynamics(x, x_dot, applied, wrench)
+    return x_ddot, x_ddot - model.forward_dynamics(x, x_dot, command)
 
 
 def advance(

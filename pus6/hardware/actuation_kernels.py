@@ -11,7 +11,7 @@ the force chain lives here once. Per actuator (arrays of 6):
   :func:`pose_substeps` (:func:`substeps_for_mass`): how many RK4
   substeps a sample needs at the pose it starts from (docs/actuation.md, *Substeps*);
 * :func:`drive_substep`: one RK4 substep of ``(x, x_dot)`` and of the two energy integrals under
-  the drives, with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
+  the drives (:func:`stage_rates` at each stage), with the plant's own kernels (:func:`pus6.model.kinematics.jacobian`,
   :func:`pus6.model.dynamics.forward_dynamics`), free of branches on values so that the code
   generator writes it as C (``loop_drive_substep_<map>``, :mod:`pus6.codegen.loop`);
 * :func:`advance`: the substeps of one sample, each by :func:`drive_substep` or by that C.
@@ -31,9 +31,9 @@ from ..model import scalar_ops
 from ..model.small_linalg import CONDITION_SWEEPS, inverse, matmul, matvec, singular_values
 
 __all__ = [
-    "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
+    "time_constant", "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
     "substeps_for_mass", "shortest_time_constant", "pose_substeps",
-    "advance", "drive_substep", "stage_lags", "force_chain", "chain_vector", "chain_from_vector", "CHAIN_SIZE",
+    "advance", "drive_substep", "stage_lags", "stage_rates", "force_chain", "chain_vector", "chain_from_vector", "CHAIN_SIZE",
     "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
 ]
 
@@ -47,15 +47,25 @@ _SLIDER_MASS = _kin._LAYOUT["slider_mass"][0]
 
 
 @njit
+def time_constant(bandwidth):
+    """The current loop's time constant ``T = 1 / (2 pi f_bw)`` (s) of its bandwidth ``f_bw`` (Hz); 0 for an
+    infinite bandwidth (no lag). No branch on a value: the code generator writes it as C."""
+    return scalar_ops.select(scalar_ops.is_finite(bandwidth), 1.0 / (2.0 * math.pi * bandwidth), 0.0)
+
+
+@njit
 def lagged(start, target, elapsed, time_constant):
     """Current-loop output ``elapsed`` (s) after it was ``start`` (N) under the held ``target``
     (N): ``target + (start - target) exp(-elapsed / T)``; ``target`` for ``T = 0``, ``start``
-    at ``elapsed = 0``."""
-    if time_constant == 0.0:
-        return target.copy()
-    if elapsed == 0.0:
-        return start.copy()
-    return target + (start - target) * math.exp(-elapsed / time_constant)
+    at ``elapsed = 0``. Written with :func:`~pus6.model.scalar_ops.select` (no branch on a value), so that
+    the code generator writes it as C (for ``T = 0`` the exponential of ``-elapsed`` is computed and not used:
+    no division by zero, which plain Python, ``NUMBA_DISABLE_JIT=1``, would raise)."""
+    decay = np.exp(-elapsed / scalar_ops.select(time_constant == 0.0, 1.0, time_constant))
+    out = np.empty(6)
+    for i in range(6):
+        out[i] = scalar_ops.select(time_constant == 0.0, target[i], scalar_ops.select(
+            elapsed == 0.0, start[i], target[i] + (start[i] - target[i]) * decay))
+    return out
 
 
 @njit
@@ -90,7 +100,7 @@ def friction(d_dot, coulomb, viscous, velocity_scale):
 
 
 @njit
-def _rates(x, x_dot, lag, wrench, chain, packed, exact, scale):
+def stage_rates(x, x_dot, lag, wrench, chain, packed, exact, scale):
     """Pose acceleration, drive power and friction loss (W) per actuator at one RK4 stage, the current
     loop's output there being ``lag`` (N); ``chain`` as in :func:`drive_substep`."""
     force_limit, speed_limit, gain, coulomb, viscous, velocity_scale = chain
@@ -141,13 +151,13 @@ def drive_substep(x, x_dot, work, loss, lag1, lag2, lag4, wrench, dt, chain, pac
     the current loop's output being ``lag1``, ``lag2``, ``lag4`` (N) at the substep's start, middle and end
     (:func:`stage_lags`); ``chain`` is :func:`force_chain`. Returns ``(x, x_dot, work, loss)`` at its end
     (not finite where a stage failed) and the stage poses ``x2, x3, x4``."""
-    a1, p1, l1 = _rates(x, x_dot, lag1, wrench, chain, packed, exact, scale)
+    a1, p1, l1 = stage_rates(x, x_dot, lag1, wrench, chain, packed, exact, scale)
     x2, v2 = x + 0.5 * dt * x_dot, x_dot + 0.5 * dt * a1
-    a2, p2, l2 = _rates(x2, v2, lag2, wrench, chain, packed, exact, scale)
+    a2, p2, l2 = stage_rates(x2, v2, lag2, wrench, chain, packed, exact, scale)
     x3, v3 = x + 0.5 * dt * v2, x_dot + 0.5 * dt * a2
-    a3, p3, l3 = _rates(x3, v3, lag2, wrench, chain, packed, exact, scale)
+    a3, p3, l3 = stage_rates(x3, v3, lag2, wrench, chain, packed, exact, scale)
     x4, v4 = x + dt * v3, x_dot + dt * a3
-    a4, p4, l4 = _rates(x4, v4, lag4, wrench, chain, packed, exact, scale)
+    a4, p4, l4 = stage_rates(x4, v4, lag4, wrench, chain, packed, exact, scale)
     x_next = x + dt / 6.0 * (x_dot + 2.0 * v2 + 2.0 * v3 + v4)
     v_next = x_dot + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     work_next = work + dt / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
@@ -202,14 +212,23 @@ def shortest_time_constant(mass, drive, max_step):
     (near zero speed a damper ``F_c / v_s``), the viscous term and the speed limiter (where any
     actuator has a speed limit). ``drive`` as in :func:`advance`."""
     _, _, speed_limit, gain, coulomb, viscous, velocity_scale = drive
-    step = max_step
-    if coulomb.max() > 0.0:
-        step = min(step, mass * velocity_scale / coulomb.max())
-    if viscous.max() > 0.0:
-        step = min(step, mass / viscous.max())
-    if np.isfinite(speed_limit).any():
-        step = min(step, mass / gain)
-    return step
+    # No branch on a value (the code generator writes it as C): each bound counts only where its term is
+    # there (a friction > 0, a finite speed limit), and no bound divides by zero.
+    coulomb_max, viscous_max, limited = coulomb[0], viscous[0], 0.0
+    for i in range(6):
+        coulomb_max = scalar_ops.maximum(coulomb[i], coulomb_max)
+        viscous_max = scalar_ops.maximum(viscous[i], viscous_max)
+        limited = scalar_ops.select(scalar_ops.is_finite(speed_limit[i]), 1.0, limited)
+    step = _bounded(max_step, mass * velocity_scale, coulomb_max)
+    step = _bounded(step, mass, viscous_max)
+    return scalar_ops.select(limited > 0.0, scalar_ops.minimum(mass / gain, step), step)
+
+
+@njit
+def _bounded(step, numerator, denominator):
+    """``min(step, numerator / denominator)`` where ``denominator > 0``, else ``step`` (no division by zero)."""
+    bound = numerator / scalar_ops.select(denominator > 0.0, denominator, 1.0)
+    return scalar_ops.select(denominator > 0.0, scalar_ops.minimum(bound, step), step)
 
 
 @njit

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..control import Controller, ControllerOutput, Reference, lumped_uncertainty
 from ..errors import Pus6Error
-from ..hardware.actuation import ACTUATION_SIGNALS, Drives
+from ..hardware.actuation import ACTUATION_SIGNALS, Drives, sample_uncertainty
 from ..interaction.coupled import CHILD_SIGNALS
 from ..model.mechanism import Conditioning, Mechanism
 from ..safety import SupervisorEvent
@@ -271,8 +271,7 @@ def record_sample(
         dq = lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench)
     else:  # the plant feels the drives' net force; dq holds what the controller must compensate
         applied, actuation_signals = drives.at_sample(x, x_dot, out.tau)
-        x_ddot = plant.forward_dynamics(x, x_dot, applied, wrench)
-        dq = x_ddot - controller.model.forward_dynamics(x, x_dot, out.tau)
+        _, dq = sample_uncertainty(plant, controller.model, x, x_dot, applied, out.tau, wrench)
         measured = {**measured, **actuation_signals}
     recorder.add(
         t,
