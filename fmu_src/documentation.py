@@ -13,6 +13,9 @@ Both FMU kinds (``build_fmu.py``, ``fmu_src/native/build.py``) add, from the FMU
   fmusim's ``--input-file`` format, and in index.html the ``--start-value`` settings of paper
   case 1 that differ from the FMU's start values.
 
+An FMI 3.0 build (``documentation_files(..., fmi=3)``) has them in FMI 3.0's terms: one CSV column per
+array, its elements separated by spaces, and an array's start value given whole.
+
 The reference is pus6's, not a host's: ``tests/test_fmu_reference.py`` runs fmusim on each FMU
 with these files and compares.
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import html
+import shlex
 import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, fromstring
@@ -79,8 +83,13 @@ def reference_run() -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, dict[s
         fmu_parameters(scenario, STEP)
 
 
-def csv_text(time: np.ndarray, columns: dict[str, np.ndarray]) -> str:
-    """fmusim's CSV: a header ``time,name[1],...``, then one row per time, doubles written exactly."""
+def csv_text(time: np.ndarray, columns: dict[str, np.ndarray], fmi: int = 2) -> str:
+    """fmusim's CSV: a header ``time,name[1],...``, then one row per time, doubles written exactly; for an FMI 3.0
+    FMU (``fmi`` 3) one column ``name`` per array, its elements separated by spaces (fmusim's FMI 3.0 format)."""
+    if fmi == 3:
+        cells = [[" ".join(repr(float(v)) for v in row) for row in values] for values in columns.values()]
+        rows = [",".join([repr(float(t)), *(column[k] for column in cells)]) for k, t in enumerate(time)]
+        return "\n".join([",".join(["time", *columns]), *rows]) + "\n"
     names, blocks = ["time"], [time[:, None]]
     for name, values in columns.items():
         names += [f"{name}[{i + 1}]" for i in range(values.shape[1])]
@@ -89,18 +98,28 @@ def csv_text(time: np.ndarray, columns: dict[str, np.ndarray]) -> str:
     return "\n".join([",".join(names), *(",".join(repr(float(v)) for v in row) for row in table)]) + "\n"
 
 
-def _start_values(description: Element, role: str) -> dict[str, float | int]:
-    """The parameters of :data:`CASE` whose value differs from the FMU's start value."""
+def _start_values(description: Element, role: str, fmi: int = 2) -> dict[str, str]:
+    """The parameters of :data:`CASE` whose value differs from the FMU's start value, as fmusim's ``--start-value``
+    text; for an FMI 3.0 FMU (``fmi`` 3) an array with such an element by its whole value (``x_dot0`` "0.0 0.05 ...")."""
     starts = {v.get("name"): v[0].get("start") for v in description.iter("ScalarVariable")}
     wanted = reference_run()[2][role]
-    return {name: value for name, value in wanted.items()
-            if name in starts and starts[name] is not None and float(starts[name]) != float(value)}
+    changed = [name for name, value in wanted.items()
+               if name in starts and starts[name] is not None and float(starts[name]) != float(value)]
+    if fmi == 2:
+        return {name: repr(wanted[name]) for name in changed}
+    arrays = {name.split("[", 1)[0] for name in changed}
+    values: dict[str, list[str]] = {}
+    for name, start in starts.items():
+        base = name.split("[", 1)[0]
+        if base in arrays:
+            values.setdefault(base, []).append(repr(wanted[name]) if name in wanted else start)
+    return {base: " ".join(parts) for base, parts in values.items()}
 
 
-def _reference_section(identifier: str, role: str, starts: dict[str, float | int], has_inputs: bool) -> list[str]:
+def _reference_section(identifier: str, role: str, starts: dict[str, str], has_inputs: bool) -> list[str]:
     """The equations in brief and how fmusim reproduces the reference result (HTML lines)."""
     command = ["fmusim --interface-type cs --stop-time 2 --output-interval 0.001"]
-    command += [f"--start-value {name} {value!r}" for name, value in starts.items()]
+    command += [f"--start-value {name} {shlex.quote(value)}" for name, value in starts.items()]
     if has_inputs:
         command.append(f"--input-file documentation/{identifier}_in.csv")
     command.append(f"--output-file out.csv {identifier}.fmu")
@@ -139,9 +158,10 @@ def _index_html(description: Element, reference: list[str]) -> str:
     ])
 
 
-def documentation_files(description: Element) -> dict[str, str]:
-    """The ``documentation/`` files (archive name -> text) of the FMU described by ``description``:
-    for a model other than those of :data:`SIGNALS` (a test model), index.html only."""
+def documentation_files(description: Element, fmi: int = 2) -> dict[str, str]:
+    """The ``documentation/`` files (archive name -> text) of the FMU described by ``description`` (per scalar, as
+    FMI 2.0 declares it): for a model other than those of :data:`SIGNALS` (a test model), index.html only; for an
+    FMI 3.0 build (``fmi`` 3) the CSV files and fmusim's start values by whole arrays (:func:`csv_text`)."""
     identifier = description.get("modelName")
     if identifier not in SIGNALS:
         return {"documentation/index.html": _index_html(description, [])}
@@ -150,12 +170,12 @@ def documentation_files(description: Element) -> dict[str, str]:
     reference = {name: signals[name] for name in outputs}
     if role == "controller":  # read at t_k: the forces published by the step at t_(k-1); 0 before the first
         reference = {name: np.vstack([np.zeros((1, 6)), values[:-1]]) for name, values in reference.items()}
-    starts = _start_values(description, role)
+    starts = _start_values(description, role, fmi)
     files = {"documentation/index.html": _index_html(description, _reference_section(identifier, role, starts,
                                                                                       bool(inputs))),
-             f"documentation/{identifier}_ref.csv": csv_text(time, reference)}
+             f"documentation/{identifier}_ref.csv": csv_text(time, reference, fmi)}
     if inputs:
-        files[f"documentation/{identifier}_in.csv"] = csv_text(time, {name: signals[name] for name in inputs})
+        files[f"documentation/{identifier}_in.csv"] = csv_text(time, {name: signals[name] for name in inputs}, fmi)
     return files
 
 

@@ -134,35 +134,41 @@ class Instance:
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
-def build_native_host(out_dir: Path) -> Path:
-    """Compile tests/native_host.c (with fmpy's FMI 2.0 headers) into ``out_dir``."""
+#: Where a native FMU keeps its binaries, by FMI version: (linux, windows) folders under binaries/.
+PLATFORM_FOLDERS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
+
+
+def _host_flags(fmi: int) -> list[str]:
+    """Compiler flags of tests/native_host.c for FMI ``fmi`` (2 or 3), with fmpy's FMI headers."""
     import fmpy
 
-    exe = out_dir / "native_host"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["gcc", "-std=c99", "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-I", str(headers), "-o", str(exe),
+    return ["-std=c99", "-O1", "-I", str(Path(fmpy.__file__).parent / "c-code"), *(["-DPUS6_FMI3"] if fmi == 3 else [])]
+
+
+def build_native_host(out_dir: Path, fmi: int = 2) -> Path:
+    """Compile tests/native_host.c (FMI ``fmi``: 2.0 or 3.0) into ``out_dir``."""
+    exe = out_dir / f"native_host{fmi}"
+    subprocess.run(["gcc", *_host_flags(fmi), "-g", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
                     str(NATIVE_HOST_SOURCE), "-ldl"], check=True)
     return exe
 
 
-def build_native_host_win64(out_dir: Path) -> Path | None:
-    """tests/native_host.c cross-compiled for win64 (MinGW-w64) into ``out_dir``; None without the compiler."""
-    import fmpy
-
+def build_native_host_win64(out_dir: Path, fmi: int = 2) -> Path | None:
+    """tests/native_host.c (FMI ``fmi``) cross-compiled for win64 (MinGW-w64) into ``out_dir``; None without the
+    compiler."""
     compiler = shutil.which("x86_64-w64-mingw32-gcc")
     if compiler is None:
         return None
-    exe = out_dir / "native_host.exe"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run([compiler, "-std=c99", "-O1", "-D__USE_MINGW_ANSI_STDIO=1", "-I", str(headers), "-o", str(exe),
+    exe = out_dir / f"native_host{fmi}.exe"
+    subprocess.run([compiler, *_host_flags(fmi), "-D__USE_MINGW_ANSI_STDIO=1", "-o", str(exe),
                     str(NATIVE_HOST_SOURCE), "-static-libgcc"], check=True)
     return exe
 
 
-def run_linux_and_win64(fmu: Path, args: list[str], tmp_path: Path):
-    """The values printed by tests/native_host.c for ``fmu``'s linux64 binary and, under wine64, for
-    its win64 DLL (the host cross-compiled too), with the same ``args`` (GUID onwards). Skips with
-    a reason naming the Debian package when wine64 or MinGW-w64 is missing."""
+def run_linux_and_win64(fmu: Path, args: list[str], tmp_path: Path, fmi: int = 2):
+    """The values printed by tests/native_host.c for ``fmu``'s linux binary and, under wine64, for
+    its win64 DLL (the host cross-compiled too), with the same ``args`` (GUID onwards; ``fmi``: the FMU's
+    FMI version, 2 or 3). Skips with a reason naming the Debian package when wine64 or MinGW-w64 is missing."""
     import os
 
     import numpy as np
@@ -172,19 +178,21 @@ def run_linux_and_win64(fmu: Path, args: list[str], tmp_path: Path):
     if wine is None:
         pytest.skip("needs Debian package wine64 (./run setup installs it as root)")
     identifier = fmu.stem
+    linux_folder, windows_folder = PLATFORM_FOLDERS[fmi]
     with zipfile.ZipFile(fmu) as archive:
-        if f"binaries/win64/{identifier}.dll" not in archive.namelist():
+        if f"binaries/{windows_folder}/{identifier}.dll" not in archive.namelist():
             pytest.skip(f"{fmu.name} has no win64 DLL (x86_64-w64-mingw32-gcc was not installed at build time)")
-    windows_host = build_native_host_win64(tmp_path)
+    windows_host = build_native_host_win64(tmp_path, fmi)
     if windows_host is None:
         pytest.skip("needs Debian package gcc-mingw-w64-x86-64 for the win64 host")
     folder = unpack(fmu, tmp_path / "fmu")
-    linux = subprocess.run([str(build_native_host(tmp_path)), str(folder / "binaries" / "linux64" / f"{identifier}.so"),
-                            *args], capture_output=True, text=True, timeout=300)
+    linux = subprocess.run([str(build_native_host(tmp_path, fmi)),
+                            str(folder / "binaries" / linux_folder / f"{identifier}.so"), *args],
+                           capture_output=True, text=True, timeout=300, check=False)
     assert linux.returncode == 0, linux.stderr[-2000:]
     env = dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wineprefix"))
     windows = subprocess.run([wine, str(windows_host), f"{identifier}.dll", *args], capture_output=True, text=True,
-                             timeout=600, env=env, cwd=folder / "binaries" / "win64")
+                             timeout=600, env=env, cwd=folder / "binaries" / windows_folder, check=False)
     assert windows.returncode == 0, windows.stdout[-2000:] + windows.stderr[-2000:]
     return tuple(np.array([float(v) for v in run.stdout.split()]) for run in (linux, windows))
 

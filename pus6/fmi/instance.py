@@ -13,7 +13,9 @@ import ctypes
 import shutil
 import tempfile
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
+from typing import ClassVar
 
 from ..errors import Pus6Error
 
@@ -38,6 +40,7 @@ class RawFunctions:
     (``component`` a ``c_void_p``, ``refs`` and ``values`` arrays or ``c_void_p`` addresses,
     ``n`` a ``c_size_t``) and convert nothing: the fastest call ctypes has (measured in
     ``benchmarks/bench_native_fmu.py``). ``step(component, t, h, 1)`` takes Python numbers.
+    :meth:`bound` gives a ``get`` or ``set`` with its arguments bound, for the master's loop.
     """
 
     __slots__ = ("component", "get", "set", "step")
@@ -48,6 +51,13 @@ class RawFunctions:
         self.get, self.set = library.fmi2GetReal, library.fmi2SetReal
         self.get.restype = self.set.restype = ctypes.c_int
         self.step = _DO_STEP(ctypes.cast(dll.fmi2DoStep, ctypes.c_void_p).value)
+
+    def bound(self, name: str, refs: ctypes.Array, n: int, values: ctypes.c_void_p) -> Callable[[], int]:
+        """``get`` or ``set`` (``name``) of the ``n`` values of ``refs`` at ``values`` (an array, or a
+        ``c_void_p`` whose address the caller may move between calls), called without arguments: the FMU's
+        function with its arguments bound (:func:`functools.partial`), no Python in between. Returns the
+        FMI status."""
+        return partial(getattr(self, name), self.component, refs, ctypes.c_size_t(n), values)
 
 
 class FmuInstance:
@@ -63,6 +73,22 @@ class FmuInstance:
 
     def __init__(self, path: str | Path, instance_name: str) -> None:
         from fmpy import extract, read_model_description  # fmpy: optional (pip install -e .[fmu])
+
+        path = Path(path)
+        if not path.is_file():
+            raise CoSimulationError(f"FMU not found: {path} (build the FMUs with `python build_fmu.py`)")
+        self.name = instance_name
+        self.messages: list[str] = []
+        self.description = read_model_description(str(path))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self._unzipped = extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"pus6_{instance_name}_"))
+        self.slave = self._instantiate()
+        #: ``get``, ``set`` and ``step`` taking plain addresses (int) for the component, the value
+        #: references and the values: the master's loop passes addresses into its record.
+        self.raw = self._raw_functions()
+
+    def _instantiate(self):
+        """Load the FMI 2.0 co-simulation FMU with fmpy's FMU2Slave and instantiate it with the logger."""
         from fmpy.fmi2 import (  # fmpy
             FMU2Slave,
             calloc,
@@ -74,34 +100,28 @@ class FmuInstance:
         )
         from fmpy.logging import addLoggerProxy  # fmpy
 
-        path = Path(path)
-        if not path.is_file():
-            raise CoSimulationError(f"FMU not found: {path} (build the FMUs with `python build_fmu.py`)")
-        self.name = instance_name
-        self.messages: list[str] = []
-        self.description = read_model_description(str(path))
-        self.variables = {v.name: v for v in self.description.modelVariables}
-        self._unzipped = extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"pus6_{instance_name}_"))
         self._callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(self._log)  # keep a reference for the FMU's lifetime
         self._callbacks.logger = self._logger
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(self._callbacks))
-        self.slave = FMU2Slave(
+        slave = FMU2Slave(
             guid=self.description.guid,
             unzipDirectory=self._unzipped,
             modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=instance_name,
+            instanceName=self.name,
         )
-        self._call("fmi2Instantiate", lambda: self.slave.instantiate(loggingOn=True, callbacks=self._callbacks))
-        # The per-step calls go straight to the FMU's functions (fmpy set their ctypes signatures
-        # when it bound them), without fmpy's per-call Python wrapper: a few µs per call.
-        dll = self.slave.dll
-        self._get_real, self._set_real, self._do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
-        #: The same three functions taking plain addresses (int) for the component, the value
-        #: references and the values: the master's loop passes addresses into its record.
-        self.raw = RawFunctions(self.slave.component, dll)
+        self._call("fmi2Instantiate", lambda: slave.instantiate(loggingOn=True, callbacks=self._callbacks))
+        return slave
+
+    def _raw_functions(self) -> RawFunctions:
+        """The per-step calls straight to the FMU's functions, without fmpy's per-call Python wrapper (a few µs
+        per call)."""
+        return RawFunctions(self.slave.component, self.slave.dll)
+
+    #: The names of the calls in failure messages (:meth:`failure_message`), by their FMI 2.0 names.
+    _CALL_NAMES: ClassVar[dict[str, str]] = {}
 
     def _log(self, env, instance, status, category, message) -> None:
         label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status]
@@ -140,18 +160,18 @@ class FmuInstance:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
 
     def get(self, refs: ctypes.Array, out: ctypes.Array) -> None:
-        """Read reals into the preallocated ``out``."""
-        if self._get_real(self.slave.component, refs, len(refs), out) > FMI2_WARNING:
+        """Read reals into the preallocated ``out`` (as many values as ``out`` holds)."""
+        if self.raw.get(self.raw.component, refs, ctypes.c_size_t(len(out)), out) > FMI2_WARNING:
             self.fail("fmi2GetReal")
 
     def set(self, refs: ctypes.Array, values: ctypes.Array) -> None:
-        """Write reals from the preallocated ``values``."""
-        if self._set_real(self.slave.component, refs, len(refs), values) > FMI2_WARNING:
+        """Write reals from the preallocated ``values`` (as many values as it holds)."""
+        if self.raw.set(self.raw.component, refs, ctypes.c_size_t(len(values)), values) > FMI2_WARNING:
             self.fail("fmi2SetReal")
 
     def step(self, t: float, h: float) -> None:
-        """``fmi2DoStep`` from ``t`` (s) by ``h`` (s)."""
-        if self._do_step(self.slave.component, t, h, 1) > FMI2_WARNING:
+        """One co-simulation step from ``t`` (s) by ``h`` (s)."""
+        if self.raw.step(self.raw.component, t, h, 1) > FMI2_WARNING:
             self.fail(f"doStep at t = {t:.9g} s")
 
     def _log_detail(self) -> str:
@@ -160,8 +180,8 @@ class FmuInstance:
         return ("; FMU log: " + " | ".join(line.splitlines()[0] for line in errors)) if errors else ""
 
     def failure_message(self, what: str) -> str:
-        """Message for a failed call, with the last messages of the FMU's log."""
-        return f"{self.name}: {what} failed{self._log_detail()}"
+        """Message for a failed call (``what``: its FMI 2.0 name), with the last messages of the FMU's log."""
+        return f"{self.name}: {self._CALL_NAMES.get(what, what)} failed{self._log_detail()}"
 
     def fail(self, what: str) -> None:
         """Raise :class:`CoSimulationError` for a failed call (:meth:`failure_message`)."""
@@ -176,7 +196,11 @@ class FmuInstance:
         """
         try:
             self.slave.terminate()
-            self.slave.fmi2FreeInstance(self.slave.component)
+            self._free()
         except Exception:  # noqa: BLE001 - closing after a failure must not mask the failure
             pass
         shutil.rmtree(self._unzipped, ignore_errors=True)
+
+    def _free(self) -> None:
+        """Free the instance (``fmi2FreeInstance``), leaving the library loaded."""
+        self.slave.fmi2FreeInstance(self.slave.component)

@@ -8,7 +8,9 @@ a :class:`~pus6.sim.recording.Recorder`, as the in-process loops do, and gives t
 :class:`~pus6.sim.recording.SimulationResult`, so the same results folder, metrics and plots
 follow. Trajectories the scenario FMU does not know (gait) are evaluated by the master itself
 (:class:`ReferenceSource`); encoder feedback and the safety supervisor are passed to the
-controller FMU by the master (:class:`HardwareIO`; docs/fmu.md, "What pus6's master passes").
+controller FMU by the master (:class:`HardwareIO`; docs/fmu.md, "What pus6's master passes"); the drives of
+``[actuation]`` run in the plant FMU, whose state the master reads to record their signals
+(:class:`~pus6.fmi.drives.DriveIO`).
 
 Coupling schemes (``coupling=``):
 
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Literal
 
@@ -42,6 +45,8 @@ from ..safety import kernels as safety_kernels
 from ..scenario import CoSimulationSetup, Scenario
 from ..sim.recording import Recorder, SimulationResult, check_divergence
 from ..tables import indexed_names
+from .drives import DriveIO
+from .fmi3 import check_one_fmi_version, open_fmu
 from .instance import FMI2_WARNING, CoSimulationError, FmuInstance
 from .parameters import setup_parameters
 
@@ -74,13 +79,15 @@ def cosimulate(
         A paper case (``paper-case1`` or ``paper-case2``: the scenario FMU gives the reference)
         or any other trajectory (the master evaluates it, :class:`ReferenceSource`), with any
         controller kind, gains, modelling error, payload, ``[sensing]`` (the master passes the
-        encoder readings) and ``[supervisor]`` (:class:`HardwareIO`); not ``[actuation]``.
+        encoder readings), ``[supervisor]`` (:class:`HardwareIO`) and ``[actuation]`` (the plant FMU's drives,
+        :class:`~pus6.fmi.drives.DriveIO`).
     step : float, optional
         Communication step ``h`` (s); default the scenario's step.
     duration : float, optional
         End time (s); default the scenario's duration.
     fmu_dir : str or Path, optional
-        Folder holding the FMUs; default ``build/fmu`` of the repository.
+        Folder holding the FMUs (FMI 2.0 or 3.0 co-simulation, one version); default ``build/fmu`` of the
+        repository.
     coupling : {"gauss-seidel", "jacobi"}
         Master algorithm (module docstring).
     progress : callable, optional
@@ -119,10 +126,14 @@ def cosimulate(
         _open_units(units, setup, values, Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR)
         supervised = isinstance(setup.controller, Supervised)
         hardware = HardwareIO(setup, units["controller"], n) if not setup.sensing.ideal or supervised else None
-        result = _master_loop(units, h, n, coupling, progress, divergence_limit, setup.controller, stop, hardware)
+        drives = None if setup.actuation is None else DriveIO(setup, units["plant"], n)
+        result = _master_loop(units, h, n, coupling, progress, divergence_limit, setup.controller, stop, hardware,
+                              drives)
         if hardware is not None:
             hardware.finish(result, setup.controller)
-        if setup.plant.params != setup.model.params:
+        if drives is not None:
+            drives.finish(result)
+        elif setup.plant.params != setup.model.params:
             _uncertainty_against_the_model(result, setup.plant, setup.model)
         return result
     finally:
@@ -138,12 +149,14 @@ def _open_units(
 ) -> None:
     """Load, parametrise and initialise the FMUs of ``folder`` into ``units`` by role (filled as
     they open, so that the caller closes those opened before a failure); the scenario role is a
-    :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``)."""
+    :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``). The FMUs are
+    FMI 2.0 or FMI 3.0 builds, all of one version (:func:`~pus6.fmi.fmi3.check_one_fmi_version`)."""
+    check_one_fmi_version([folder / name for name in FMU_FILES.values()])
     for role in ("scenario", "controller", "plant"):
         if role == "scenario" and "case" not in values[role]:
             units[role] = ReferenceSource(setup)
             continue
-        unit = units[role] = FmuInstance(folder / FMU_FILES[role], role)
+        unit = units[role] = open_fmu(folder / FMU_FILES[role], role)
         unit.set_parameters(values[role])
         unit.initialise(0.0)
 
@@ -181,18 +194,23 @@ def _first_divergence(record: np.ndarray, start: int, stop: int, limit: float) -
     return start + int(bad[0]) if bad.size else None
 
 
-def _signal_references(plant: FmuInstance, controller: FmuInstance, scenario: FmuInstance | ReferenceSource) -> tuple:
-    """Value references of the signal groups the loop reads and writes, with their record columns."""
+def _signal_calls(units: Mapping[str, FmuInstance | ReferenceSource], at: Mapping[int, ctypes.c_void_p]) -> tuple:
+    """The gets and sets of the loop, called without arguments (``raw.bound``): each moves one signal group
+    between an FMU and the record's current row from column ``j`` on, at the address ``at[j]``."""
+    plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
+
+    def call(unit: FmuInstance | ReferenceSource, name: str, names: list[str], column: int) -> Callable[[], int]:
+        return unit.raw.bound(name, unit.references(names), len(names), at[column])
+
     return (
-        plant.references(indexed_names("x") + indexed_names("x_dot") + indexed_names("d")),  # -> columns 0:18
-        plant.references(indexed_names("wrench") + indexed_names("tau")),  # <- columns 36:48
-        plant.references(indexed_names("dq")),  # -> columns 60:66
-        scenario.references(
-            indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot") + indexed_names("wrench")
-        ),  # -> columns 18:42
-        controller.references(indexed_names("x") + indexed_names("x_dot")),  # <- columns 0:12
-        controller.references(indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot")),  # <- 18:36
-        controller.references(indexed_names("tau") + indexed_names("dq_hat") + indexed_names("s")),  # -> columns 42:60
+        call(plant, "get", indexed_names("x") + indexed_names("x_dot") + indexed_names("d"), 0),
+        call(scenario, "get", indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot")
+             + indexed_names("wrench"), 18),
+        call(controller, "set", indexed_names("x") + indexed_names("x_dot"), 0),
+        call(controller, "set", indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot"), 18),
+        call(controller, "get", indexed_names("tau") + indexed_names("dq_hat") + indexed_names("s"), 42),
+        call(plant, "set", indexed_names("wrench") + indexed_names("tau"), 36),
+        call(plant, "get", indexed_names("dq"), 60),
     )
 
 
@@ -206,6 +224,7 @@ def _master_loop(
     controller_used: Controller,
     stop: Callable[[], bool] | None = None,
     hardware: HardwareIO | None = None,
+    drives: DriveIO | None = None,
 ) -> SimulationResult:
     """The fixed-step loop: each FMU reads and writes the rows of the record in place.
 
@@ -217,13 +236,12 @@ def _master_loop(
     The divergence test runs on blocks of recorded rows; the first diverged row ends the result
     exactly where a test at every step would have ended it. With ``hardware`` (encoders,
     supervisor) the master also sets ``d_meas`` and ``estop`` before each controller step and
-    reads the measured pose and supervisor outputs after it.
+    reads the measured pose and supervisor outputs after it; with ``drives`` it reads the plant's drive
+    state once the forces are set.
     """
     plant, controller, scenario = units["plant"], units["controller"], units["scenario"]
     p, c, sc = plant.raw, controller.raw, scenario.raw
     pc, cc, scc = p.component, c.component, sc.component
-    r_state, r_inputs, r_dq, r_ref, r_c_state, r_c_ref, r_c_out = _signal_references(plant, controller, scenario)
-    n6, n12, n18, n24 = (ctypes.c_size_t(k) for k in (6, 12, 18, 24))
     record = np.empty((n + 1, _ROW))
     recorder = Recorder(n + 1, stop=stop, storage={s: record[:, j : j + 6] for s, j in RECORD_COLUMNS.items()})
     recorder.time[:] = np.arange(n + 1) * h
@@ -231,6 +249,8 @@ def _master_loop(
     # Addresses in the current row: columns 0 (x, x_dot, d), 18 (reference), 36 (wrench, tau), 42 (controller
     # outputs) and 60 (dq); moved to the next row at every step.
     at0, at18, at36, at42, at60 = (ctypes.c_void_p() for _ in range(5))
+    at = {0: at0, 18: at18, 36: at36, 42: at42, 60: at60}
+    get_state, get_ref, set_c_state, set_c_ref, get_c_out, set_inputs, get_dq = _signal_calls(units, at)
     held, fresh = np.zeros(6), np.empty(6)  # jacobi: the forces of the previous communication point
     failure = ""
     checked = read = 0  # rows checked for divergence, rows holding state and reference
@@ -243,21 +263,21 @@ def _master_loop(
             t = k * h
             row = base + k * _ROW_BYTES
             at0.value, at18.value, at36.value, at42.value, at60.value = row, row + 144, row + 288, row + 336, row + 480
-            if p.get(pc, r_state, n18, at0) > FMI2_WARNING:
+            if get_state() > FMI2_WARNING:
                 plant.fail("fmi2GetReal")
-            if sc.get(scc, r_ref, n24, at18) > FMI2_WARNING:
+            if get_ref() > FMI2_WARNING:
                 scenario.fail("fmi2GetReal")
             read = k + 1
-            if c.set(cc, r_c_state, n12, at0) > FMI2_WARNING:
+            if set_c_state() > FMI2_WARNING:
                 controller.fail("fmi2SetReal")
-            if c.set(cc, r_c_ref, n18, at18) > FMI2_WARNING:
+            if set_c_ref() > FMI2_WARNING:
                 controller.fail("fmi2SetReal")
             if hardware is not None:  # encoder readings and e-stop (HardwareIO)
                 hardware.before_step(t, record[k])
             if c.step(cc, t, h, 1) > FMI2_WARNING:
                 failure = controller.failure_message(f"doStep at t = {t:.9g} s")
                 break
-            if c.get(cc, r_c_out, n18, at42) > FMI2_WARNING:
+            if get_c_out() > FMI2_WARNING:
                 controller.fail("fmi2GetReal")
             if hardware is not None:
                 hardware.after_step(k, record[k])
@@ -265,9 +285,11 @@ def _master_loop(
                 fresh[:] = record[k, 42:48]
                 record[k, 42:48] = held
                 held[:] = fresh
-            if p.set(pc, r_inputs, n12, at36) > FMI2_WARNING:
+            if set_inputs() > FMI2_WARNING:
                 plant.fail("fmi2SetReal")
-            if p.get(pc, r_dq, n6, at60) > FMI2_WARNING:
+            if drives is not None:
+                drives.after_inputs(k)
+            if get_dq() > FMI2_WARNING:
                 plant.fail("fmi2GetReal")
             recorder.count = k + 1
             if k < n:
@@ -300,8 +322,8 @@ class ReferenceSource:
     ``t_k = k h``, exactly where the in-process simulation evaluates them.
 
     It offers what :func:`_master_loop` uses of an :class:`~pus6.fmi.instance.FmuInstance`:
-    ``raw.get`` writes the 24 values ``x_d, x_d_dot, x_d_ddot, wrench`` to the address given,
-    ``raw.step`` moves to the next communication point.
+    ``raw.get`` (and the same bound, ``raw.bound("get", ...)``) writes the 24 values ``x_d, x_d_dot,
+    x_d_ddot, wrench`` to the address given, ``raw.step`` moves to the next communication point.
 
     Parameters
     ----------
@@ -332,6 +354,10 @@ class ReferenceSource:
         values[18:24] = self._disturbance(t)
         ctypes.memmove(out.value, values.ctypes.data, 24 * 8)
         return 0
+
+    def bound(self, name: str, refs: None, n: int, out: ctypes.c_void_p) -> Callable[[], int]:
+        """:meth:`get` (``name``) called without arguments, writing to the address ``out`` holds then."""
+        return partial(self.get, None, refs, n, out)
 
     def step(self, component, t: float, h: float, no_set_fmu_state_prior: int) -> int:
         """Move to the next communication point."""
