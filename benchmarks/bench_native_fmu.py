@@ -179,12 +179,12 @@ def closed_loop(native: Path, python: Path | None, duration: float) -> list[Run]
             ("native FMUs, plant max_step 0.25 ms, pus6 master", native, {"plant": {"max_step": FINE_STEP}})]
     if python is not None:
         runs.append(("pythonfmu FMUs, pus6 master", python, None))
-    rows = [_best(lambda: _master_run(scenario, label, folder, extra, duration)) for label, folder, extra in runs]
+    rows = [_best(lambda: master_run(scenario, label, folder, extra, duration)) for label, folder, extra in runs]
     rows.append(_best(lambda: _in_process_run(scenario, duration)))
     return rows
 
 
-def _master_run(scenario, label: str, folder: Path, extra: dict | None, duration: float) -> Run:
+def master_run(scenario, label: str, folder: Path, extra: dict | None, duration: float) -> Run:
     """One run of pus6's fmpy master: the loop from its first report (after step 0) to the end;
     loading and initialising before it are the setup."""
     marks: list[tuple[float, float]] = []
@@ -212,12 +212,12 @@ def _best(measure: Callable[[], Run]) -> Run:
 def c_master(native: Path, duration: float, scratch: Path) -> list[Run]:
     """paper-case1 over ``duration`` s in pus6's C master (benchmarks/c_loop_master.c), default and max_step 0.25 ms."""
     exe = build_c_loop_master(scratch)
-    return [_best(lambda: _c_master_run(exe, native, label, extra, duration)) for label, extra in
+    return [_best(lambda: c_master_run(exe, native, label, extra, duration)) for label, extra in
             (("C master, native FMUs", None),
              ("C master, native FMUs, plant max_step 0.25 ms", {"plant": {"max_step": FINE_STEP}}))]
 
 
-def _c_master_run(exe: Path, folder: Path, label: str, extra: dict | None, duration: float) -> Run:
+def c_master_run(exe: Path, folder: Path, label: str, extra: dict | None, duration: float) -> Run:
     """One run of paper-case1 in the C master ``exe`` over the native FMUs in ``folder``."""
     result = run_c_loop(exe, folder, load_scenario("paper-case1"), duration, H, parameters=extra)
     assert not result.failure, (label, result.failure)
@@ -268,8 +268,8 @@ def compiler_flags(native: Path, duration: float, scratch: Path) -> list[FlagRow
     for _ in range(FLAG_ROUNDS):
         for flags, folder, exe in builds:
             label = " ".join(flags)
-            runs[flags].append((_c_master_run(exe, folder, label, None, duration),
-                                _master_run(scenario, label, folder, None, duration)))
+            runs[flags].append((c_master_run(exe, folder, label, None, duration),
+                                master_run(scenario, label, folder, None, duration)))
     rows: list[FlagRow] = []
     for flags in FLAG_SETS:
         c_run, fmpy_run = (min((pair[k] for pair in runs[flags]), key=lambda run: run.wall) for k in (0, 1))
@@ -320,12 +320,12 @@ def fmusim_plant(native: Path, duration: float, scratch: Path) -> list[Run]:
                     "--input-file", str(inputs), "--output-variable", "x[2]", "--output-file", str(scratch / "out.csv"),
                     *extra, str((native / "Pus6Plant.fmu").resolve())]
 
-        (wall, cpu), (setup_wall, setup_cpu) = (_fmusim_times(command(stop), scratch) for stop in (duration, H))
+        (wall, cpu), (setup_wall, setup_cpu) = (fmusim_times(command(stop), scratch) for stop in (duration, H))
         rows.append(Run(label, duration - H, wall - setup_wall, max(cpu - setup_cpu, 1e-9), setup_wall))
     return rows
 
 
-def _fmusim_times(command: list[str], scratch: Path) -> tuple[float, float]:
+def fmusim_times(command: list[str], scratch: Path) -> tuple[float, float]:
     """Wall time (s) of the fastest of :data:`FMUSIM_REPEATS` runs of an fmusim command (no environment
     set), and the mean CPU time of a run (the CPU time of children is counted in clock ticks of 10 ms)."""
     walls = []
@@ -353,7 +353,8 @@ def targets(loop: list[Run], hosts: list[Run]) -> list[tuple[str, float, float, 
     return rows
 
 
-def _load() -> str:
+def load_average() -> str:
+    """The load average of the last 1, 5 and 15 minutes, as text."""
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
@@ -389,12 +390,12 @@ def main() -> None:
     try:
         native = native_fmus(args.fmu_dir, scratch)
         python = None if args.no_python or args.flags_only else python_fmus(args.python_fmu_dir, scratch)
-        start_load = _load()
+        start_load = load_average()
         print(f"Native FMUs ({native}); paper-case1, h = {H * 1e3:g} ms; load average {start_load} (2 cores)")
         if not args.flags_only:
             print_parts_1_to_3(native, python, args.duration, scratch)
         print_flags(compiler_flags(native, args.duration, scratch))
-        print(f"\nload average at the end {_load()} (at the start {start_load}): above ~1 the wall-clock factors are "
+        print(f"\nload average at the end {load_average()} (at the start {start_load}): above ~1 the wall-clock factors are "
               "pessimistic")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)

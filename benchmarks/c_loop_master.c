@@ -1,15 +1,19 @@
 /*
  * c_loop_master.c -- pus6's closed loop (scenario -> controller -> plant) run by a small C master
  * over the three native FMUs: the loop of pus6.fmi.master._master_loop (Gauss-Seidel) without Python,
- * to measure the real-time factor the FMUs reach in a C host.
+ * to measure the real-time factor the FMUs reach in a C host. Compiled for FMI 2.0 co-simulation, or with
+ * -DPUS6_FMI3 for the FMI 3.0 builds (the same loop and record: an FMI 3.0 array is one value reference).
  *
  *   c_loop_master SETUP STEPS H LIMIT OUT.csv
  *
  * SETUP is a text file written by benchmarks/c_loop_master.py, one item a line:
- *   fmu ROLE LIBRARY GUID          ROLE is scenario, controller or plant (all three required)
- *   real ROLE VR VALUE             a Real parameter, set before initialisation
- *   integer ROLE VR VALUE          an Integer parameter
- *   refs GROUP N VR1 ... VRN       the value references of one signal group (names below)
+ *   fmu ROLE LIBRARY GUID          ROLE is scenario, controller or plant (all three required); GUID is the
+ *                                  instantiation token in FMI 3.0
+ *   real ROLE VR VALUE             a Real (Float64) parameter, set before initialisation
+ *   integer ROLE VR VALUE          an Integer (Int32) parameter
+ *   array ROLE VR N V1 ... VN      a Float64 array parameter of N values (FMI 3.0 only)
+ *   refs GROUP N VR1 ... VRN       the value references of one signal group (names below): one per value in
+ *                                  FMI 2.0, one per array of six in FMI 3.0
  * The groups and the columns of the record they fill or read (as pus6.fmi.master.RECORD_COLUMNS):
  *   plant_state (x, x_dot, d: 0-17), reference (x_d, x_d_dot, x_d_ddot, wrench: 18-41),
  *   ctrl_state (x, x_dot <- 0-11), ctrl_reference (<- 18-35), ctrl_outputs (tau, dq_hat, s: 42-59),
@@ -32,10 +36,23 @@
 #include <string.h>
 #include <time.h>
 
+#ifdef PUS6_FMI3
+#include "fmi3Functions.h"
+#define REFS_PER_VALUE 6 /* an FMI 3.0 array of six values has one value reference */
+typedef fmi3Status Status;
+typedef fmi3ValueReference Ref;
+#define STATUS_WARNING fmi3Warning
+#else
 #include "fmi2Functions.h"
+#define REFS_PER_VALUE 1
+typedef fmi2Status Status;
+typedef fmi2ValueReference Ref;
+#define STATUS_WARNING fmi2Warning
+#endif
 
 #define COLUMNS 66
 #define MAX_REFS 32
+#define MAX_ARRAY 64
 enum { SCENARIO, CONTROLLER, PLANT, N_ROLES };
 static const char *ROLES[N_ROLES] = {"scenario", "controller", "plant"};
 enum { PLANT_STATE, REFERENCE, CTRL_STATE, CTRL_REFERENCE, CTRL_OUTPUTS, PLANT_INPUTS, PLANT_DQ, N_GROUPS };
@@ -43,6 +60,61 @@ static const char *GROUPS[N_GROUPS] = {"plant_state", "reference", "ctrl_state",
                                        "ctrl_outputs", "plant_inputs", "plant_dq"};
 static const int GROUP_SIZE[N_GROUPS] = {18, 24, 12, 18, 18, 12, 6};
 
+/* The value references of one signal group and their count. */
+typedef struct {
+    Ref vr[MAX_REFS];
+    size_t n;
+} Group;
+
+#ifdef PUS6_FMI3
+typedef struct {
+    void *library;
+    fmi3Instance c;
+    fmi3InstantiateCoSimulationTYPE *instantiate;
+    fmi3EnterInitializationModeTYPE *enter;
+    fmi3ExitInitializationModeTYPE *exit_init;
+    fmi3SetFloat64TYPE *set_real;
+    fmi3SetInt32TYPE *set_integer;
+    fmi3GetFloat64TYPE *get_real;
+    fmi3DoStepTYPE *do_step;
+    fmi3TerminateTYPE *terminate;
+    fmi3FreeInstanceTYPE *free_instance;
+} Unit;
+
+/* Warnings and errors of the FMUs go to stderr (the FMUs are instantiated with logging off). */
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
+    (void)category;
+    if (status != fmi3OK) fprintf(stderr, "%s: %s\n", (const char *)env, message);
+}
+
+static Status get_values(Unit *u, const Group *g, double *values, size_t n) {
+    return u->get_real(u->c, g->vr, g->n, values, n);
+}
+
+static Status set_values(Unit *u, const Group *g, const double *values, size_t n) {
+    return u->set_real(u->c, g->vr, g->n, values, n);
+}
+
+static Status set_parameter(Unit *u, int real, Ref vr, double value) {
+    fmi3Int32 v = (fmi3Int32)value;
+    return real ? u->set_real(u->c, &vr, 1, &value, 1) : u->set_integer(u->c, &vr, 1, &v, 1);
+}
+
+static Status set_array(Unit *u, Ref vr, const double *values, size_t n) {
+    return u->set_real(u->c, &vr, 1, values, n);
+}
+
+static Status do_step(Unit *u, double t, double h) {
+    fmi3Boolean event = fmi3False, terminate = fmi3False, early = fmi3False;
+    fmi3Float64 last = t;
+    return u->do_step(u->c, t, h, fmi3True, &event, &terminate, &early, &last);
+}
+
+static Status initialise(Unit *u) {
+    Status status = u->enter(u->c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+    return status > STATUS_WARNING ? status : u->exit_init(u->c);
+}
+#else
 typedef struct {
     void *library;
     fmi2Component c;
@@ -72,6 +144,36 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     va_end(args);
 }
 
+static Status get_values(Unit *u, const Group *g, double *values, size_t n) {
+    (void)n; /* one reference per value */
+    return u->get_real(u->c, g->vr, g->n, values);
+}
+
+static Status set_values(Unit *u, const Group *g, const double *values, size_t n) {
+    (void)n;
+    return u->set_real(u->c, g->vr, g->n, values);
+}
+
+static Status set_parameter(Unit *u, int real, Ref vr, double value) {
+    fmi2Integer v = (fmi2Integer)value;
+    return real ? u->set_real(u->c, &vr, 1, &value) : u->set_integer(u->c, &vr, 1, &v);
+}
+
+static Status set_array(Unit *u, Ref vr, const double *values, size_t n) {
+    (void)u, (void)vr, (void)values, (void)n;
+    fprintf(stderr, "array parameters are FMI 3.0 only (compile with -DPUS6_FMI3)\n");
+    return fmi2Error;
+}
+
+static Status do_step(Unit *u, double t, double h) { return u->do_step(u->c, t, h, fmi2True); }
+
+static Status initialise(Unit *u) {
+    Status status = u->setup(u->c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    if (status <= STATUS_WARNING) status = u->enter(u->c);
+    return status > STATUS_WARNING ? status : u->exit_init(u->c);
+}
+#endif
+
 static double clock_seconds(clockid_t clock) {
     struct timespec t;
     clock_gettime(clock, &t);
@@ -97,7 +199,34 @@ static int role_index(const char *name) {
         }                                                                       \
     } while (0)
 
-static int load(Unit *u, const char *role, const char *path, const char *guid, const fmi2CallbackFunctions *callbacks) {
+#ifdef PUS6_FMI3
+static int load(Unit *u, const char *role, const char *path, const char *guid) {
+    u->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (u->library == NULL) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 1;
+    }
+    SYMBOL(instantiate, "fmi3InstantiateCoSimulation");
+    SYMBOL(enter, "fmi3EnterInitializationMode");
+    SYMBOL(exit_init, "fmi3ExitInitializationMode");
+    SYMBOL(set_real, "fmi3SetFloat64");
+    SYMBOL(set_integer, "fmi3SetInt32");
+    SYMBOL(get_real, "fmi3GetFloat64");
+    SYMBOL(do_step, "fmi3DoStep");
+    SYMBOL(terminate, "fmi3Terminate");
+    SYMBOL(free_instance, "fmi3FreeInstance");
+    u->c = u->instantiate(role, guid, NULL, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
+                          (fmi3InstanceEnvironment)ROLES[role_index(role)], logger, NULL);
+    if (u->c == NULL) {
+        fprintf(stderr, "fmi3InstantiateCoSimulation failed for %s\n", role);
+        return 1;
+    }
+    return 0;
+}
+#else
+static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
+
+static int load(Unit *u, const char *role, const char *path, const char *guid) {
     u->library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (u->library == NULL) {
         fprintf(stderr, "dlopen: %s\n", dlerror());
@@ -113,17 +242,17 @@ static int load(Unit *u, const char *role, const char *path, const char *guid, c
     SYMBOL(do_step, "fmi2DoStep");
     SYMBOL(terminate, "fmi2Terminate");
     SYMBOL(free_instance, "fmi2FreeInstance");
-    u->c = u->instantiate(role, fmi2CoSimulation, guid, "file:///nonexistent", callbacks, fmi2False, fmi2False);
+    u->c = u->instantiate(role, fmi2CoSimulation, guid, "file:///nonexistent", &CALLBACKS, fmi2False, fmi2False);
     if (u->c == NULL) {
         fprintf(stderr, "fmi2Instantiate failed for %s\n", role);
         return 1;
     }
     return 0;
 }
+#endif
 
 /* Reads SETUP: loads and instantiates the FMUs, sets the parameters, fills the groups. */
-static int read_setup(const char *file, Unit units[N_ROLES], fmi2ValueReference refs[N_GROUPS][MAX_REFS],
-                      const fmi2CallbackFunctions *callbacks) {
+static int read_setup(const char *file, Unit units[N_ROLES], Group refs[N_GROUPS]) {
     char kind[32], a[64], path[4096], guid[128];
     int have[N_GROUPS] = {0}, i, role;
     FILE *f = fopen(file, "r");
@@ -134,22 +263,27 @@ static int read_setup(const char *file, Unit units[N_ROLES], fmi2ValueReference 
     while (fscanf(f, "%31s", kind) == 1) {
         if (strcmp(kind, "fmu") == 0) {
             if (fscanf(f, "%63s %4095s %127s", a, path, guid) != 3 || (role = role_index(a)) < 0) goto bad;
-            if (load(&units[role], a, path, guid, callbacks)) goto bad;
+            if (load(&units[role], a, path, guid)) goto bad;
         } else if (strcmp(kind, "real") == 0 || strcmp(kind, "integer") == 0) {
             unsigned vr;
             double value;
-            fmi2Status status;
             if (fscanf(f, "%63s %u %lf", a, &vr, &value) != 3 || (role = role_index(a)) < 0 || units[role].c == NULL)
                 goto bad;
-            if (kind[0] == 'r') {
-                fmi2Real v = value;
-                status = units[role].set_real(units[role].c, &vr, 1, &v);
-            } else {
-                fmi2Integer v = (fmi2Integer)value;
-                status = units[role].set_integer(units[role].c, &vr, 1, &v);
-            }
-            if (status > fmi2Warning) {
+            if (set_parameter(&units[role], kind[0] == 'r', vr, value) > STATUS_WARNING) {
                 fprintf(stderr, "setting %s parameter %u = %g failed\n", a, vr, value);
+                goto bad;
+            }
+        } else if (strcmp(kind, "array") == 0) {
+            unsigned vr;
+            int n;
+            double values[MAX_ARRAY];
+            if (fscanf(f, "%63s %u %d", a, &vr, &n) != 3 || (role = role_index(a)) < 0 || units[role].c == NULL ||
+                n < 1 || n > MAX_ARRAY)
+                goto bad;
+            for (i = 0; i < n; i++)
+                if (fscanf(f, "%lf", &values[i]) != 1) goto bad;
+            if (set_array(&units[role], vr, values, (size_t)n) > STATUS_WARNING) {
+                fprintf(stderr, "setting %s array parameter %u (%d values) failed\n", a, vr, n);
                 goto bad;
             }
         } else if (strcmp(kind, "refs") == 0) {
@@ -157,12 +291,14 @@ static int read_setup(const char *file, Unit units[N_ROLES], fmi2ValueReference 
             if (fscanf(f, "%63s %d", a, &n) != 2) goto bad;
             for (i = 0; i < N_GROUPS; i++)
                 if (strcmp(a, GROUPS[i]) == 0) group = i;
-            if (group < 0 || n != GROUP_SIZE[group]) {
-                fprintf(stderr, "group %s: unknown, or not %d references\n", a, group < 0 ? 0 : GROUP_SIZE[group]);
+            if (group < 0 || n * REFS_PER_VALUE != GROUP_SIZE[group]) {
+                fprintf(stderr, "group %s: unknown, or not %d references\n", a,
+                        group < 0 ? 0 : GROUP_SIZE[group] / REFS_PER_VALUE);
                 goto bad;
             }
             for (i = 0; i < n; i++)
-                if (fscanf(f, "%u", &refs[group][i]) != 1) goto bad;
+                if (fscanf(f, "%u", &refs[group].vr[i]) != 1) goto bad;
+            refs[group].n = (size_t)n;
             have[group] = 1;
         } else {
             fprintf(stderr, "unknown setup item %s\n", kind);
@@ -189,8 +325,7 @@ bad:
 
 int main(int argc, char **argv) {
     Unit units[N_ROLES];
-    fmi2ValueReference refs[N_GROUPS][MAX_REFS];
-    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    Group refs[N_GROUPS];
     Unit *p = &units[PLANT], *c = &units[CONTROLLER], *s = &units[SCENARIO];
     double h, limit, start, loop_start, loop_end, cpu_start, cpu_end, *record;
     long steps, k, rows = 0;
@@ -216,14 +351,12 @@ int main(int argc, char **argv) {
     }
     memset(units, 0, sizeof units);
     start = now();
-    if (read_setup(argv[1], units, refs, &callbacks)) {
+    if (read_setup(argv[1], units, refs)) {
         rc = 2;
         goto done;
     }
     for (i = 0; i < N_ROLES; i++) {
-        Unit *u = &units[i];
-        if (u->setup(u->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning || u->enter(u->c) > fmi2Warning ||
-            u->exit_init(u->c) > fmi2Warning) {
+        if (initialise(&units[i]) > STATUS_WARNING) {
             snprintf(failure, sizeof failure, "%s: initialisation failed", ROLES[i]);
             rc = 1;
             goto done;
@@ -235,13 +368,13 @@ int main(int argc, char **argv) {
         double t = (double)k * h, *row = record + COLUMNS * k, error = 0.0;
         int diverged = 0;
 #define CALL(what, call)                                                                       \
-    if ((call) > fmi2Warning) {                                                                \
+    if ((call) > STATUS_WARNING) {                                                             \
         snprintf(failure, sizeof failure, "%s failed at t = %.9g s", what, t);                   \
         rc = 1;                                                                                \
         break;                                                                                 \
     }
-        CALL("plant fmi2GetReal", p->get_real(p->c, refs[PLANT_STATE], 18, row));
-        CALL("scenario fmi2GetReal", s->get_real(s->c, refs[REFERENCE], 24, row + 18));
+        CALL("plant get", get_values(p, &refs[PLANT_STATE], row, 18));
+        CALL("scenario get", get_values(s, &refs[REFERENCE], row + 18, 24));
         for (i = 0; i < 6; i++) {
             double e = fabs(row[i] - row[18 + i]);
             if (!(e <= limit)) { /* also NaN */
@@ -254,16 +387,16 @@ int main(int argc, char **argv) {
                      limit, t);
             break;
         }
-        CALL("controller fmi2SetReal", c->set_real(c->c, refs[CTRL_STATE], 12, row));
-        CALL("controller fmi2SetReal", c->set_real(c->c, refs[CTRL_REFERENCE], 18, row + 18));
-        CALL("controller doStep", c->do_step(c->c, t, h, fmi2True));
-        CALL("controller fmi2GetReal", c->get_real(c->c, refs[CTRL_OUTPUTS], 18, row + 42));
-        CALL("plant fmi2SetReal", p->set_real(p->c, refs[PLANT_INPUTS], 12, row + 36));
-        CALL("plant fmi2GetReal", p->get_real(p->c, refs[PLANT_DQ], 6, row + 60));
+        CALL("controller set", set_values(c, &refs[CTRL_STATE], row, 12));
+        CALL("controller set", set_values(c, &refs[CTRL_REFERENCE], row + 18, 18));
+        CALL("controller doStep", do_step(c, t, h));
+        CALL("controller get", get_values(c, &refs[CTRL_OUTPUTS], row + 42, 18));
+        CALL("plant set", set_values(p, &refs[PLANT_INPUTS], row + 36, 12));
+        CALL("plant get", get_values(p, &refs[PLANT_DQ], row + 60, 6));
         rows = k + 1;
         if (k < steps) {
-            CALL("plant doStep", p->do_step(p->c, t, h, fmi2True));
-            CALL("scenario doStep", s->do_step(s->c, t, h, fmi2True));
+            CALL("plant doStep", do_step(p, t, h));
+            CALL("scenario doStep", do_step(s, t, h));
         }
 #undef CALL
     }
