@@ -168,6 +168,27 @@ def test_directional_derivatives_equal_central_differences_of_the_derivatives(pl
     assert worst < 1e-6, worst
 
 
+def test_the_slider_positions_follow_the_continuous_states(plant_fmu, tmp_path):
+    """d after fmi2SetContinuousStates (computed when read, or when the event indicators evaluate the
+    pose) is pus6's inverse kinematics of the state's pose, bit for bit; NaN where a leg cannot reach."""
+    model, vr = _model(plant_fmu, tmp_path)
+    d_refs = [vr[f"d[{i}]"] for i in range(1, 7)]
+    plant = Mechanism.paper()
+    poses = [HOME + [0.01, 0.0, -0.005, 0.05, -0.03, 0.02], HOME + [-0.004, 0.01, 0.0, 0.0, 0.08, -0.05]]
+    try:
+        for pose in poses:
+            model.setContinuousStates((ctypes.c_double * 12)(*pose, *np.zeros(6)), 12)
+            np.testing.assert_array_equal(model.getReal(d_refs), plant.inverse_kinematics(pose))
+        model.setContinuousStates((ctypes.c_double * 12)(*poses[0], *np.zeros(6)), 12)
+        model.getEventIndicators((ctypes.c_double * 26)(), 26)  # evaluates the pose: d from there
+        np.testing.assert_array_equal(model.getReal(d_refs), plant.inverse_kinematics(poses[0]))
+        model.setContinuousStates((ctypes.c_double * 12)(*(HOME + [0.6, 0, 0, 0, 0, 0]), *np.zeros(6)), 12)
+        assert np.isnan(model.getReal(d_refs)).all()  # 0.6 m sideways: no leg reaches
+    finally:
+        model.terminate()
+        model.freeInstance()
+
+
 def test_an_event_indicator_stops_the_run_at_the_end_of_the_stroke(plant_fmu, tmp_path):
     """The platform coasts up at 20 mm/s; an upper end stop 1 mm above the largest slider position at home
     stops CVODE where a slider reaches it (the crossing that pus6's own slider positions give), with the

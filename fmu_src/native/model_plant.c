@@ -434,6 +434,13 @@ int model_check_state(const ModelData *data, char *why, size_t size) {
     return check_drive_state(data, why, size);
 }
 
+/* d of the current x where fmi2SetContinuousStates left it pending (NaN where a leg cannot reach). */
+static void store_pending_slider_positions(ModelInstance *m, const PoseMeasures *o) {
+    int i;
+    for (i = 0; i < 6; i++) m->data.real[VR_d + i] = o->d[i];
+    m->data.state.d_pending = 0;
+}
+
 void model_update_output_groups(ModelInstance *m, unsigned groups) {
     double eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
     int exact = m->data.state.exact;
@@ -462,6 +469,10 @@ void model_update_output_groups(ModelInstance *m, unsigned groups) {
         double *out[] = {R(jacobian_condition)};
         PUS6_CALL(plant_condition, in, out);
     }
+    if ((groups & PLANT_D) && m->data.state.d_pending) {
+        PoseMeasures o;
+        if (pus6_evaluate_pose(m, R(x), &o) == 0) store_pending_slider_positions(m, &o);
+    }
 }
 
 /* ---------------------------------------------------------------------- Model Exchange */
@@ -477,15 +488,14 @@ void model_get_states(ModelInstance *m, double *states) {
 }
 
 void model_set_states(ModelInstance *m, const double *states) {
-    PoseMeasures o;
     int i;
     for (i = 0; i < 6; i++) {
         m->data.real[VR_x + i] = states[i];
         m->data.real[VR_x_dot + i] = states[6 + i];
     }
-    /* d, stored by every CS step, follows the state here (NaN where a leg cannot reach) */
-    if (pus6_evaluate_pose(m, R(x), &o) == 0)
-        for (i = 0; i < 6; i++) m->data.real[VR_d + i] = o.d[i];
+    /* d, stored by every CS step, follows the state when it is read (the PLANT_D group): a solver sets the states
+     * far more often than a host reads d */
+    m->data.state.d_pending = 1;
 }
 
 fmi2Status model_derivatives(ModelInstance *m, double *derivatives) {
@@ -529,6 +539,7 @@ fmi2Status model_event_indicators(ModelInstance *m, double *z) {
         log_message(m, fmi2Error, "logStatusError", "internal error: generated pose_measures or pose_condition failed");
         return fmi2Error;
     }
+    if (m->data.state.d_pending) store_pending_slider_positions(m, &o);
     /* The checks of check_pose as margins, positive inside the valid region (docs/fmu.md, "Model Exchange"). */
     for (i = 0; i < 6; i++) {
         z[i] = indicator(o.radicand[i], 1);                                                   /* reach of leg i */

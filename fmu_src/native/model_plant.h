@@ -10,6 +10,8 @@ typedef struct {
                          * the first RK4 stage of the next step while the PLANT_DQ group is up to date (the layer's
                          * outputs_valid, cleared by every set, step, FMU state restored, reset and initialisation);
                          * with the drives not a first stage (their steps compute their own) */
+    int d_pending;      /* 1: fmi2SetContinuousStates moved x and d does not follow yet (computed when d is read or
+                         * the event indicators evaluate the pose: the PLANT_D group); 0: d is that of x */
     /* The drive model (parameter drives = 1; model_plant.c "drives"): */
     int drives;                                  /* the parameter drives: 1 the drive model, 0 ideal actuators */
     int drive_started;                           /* 1 once the first step started the current loop */
@@ -20,20 +22,22 @@ typedef struct {
     double drive_lag[6];                         /* current-loop output at the communication point (N), once started */
 } ModelState;
 
-/* The outputs computed when they are read (fmi2_layer.c), in four groups that are computed
+/* The outputs computed when they are read (fmi2_layer.c), in five groups that are computed
  * only when one of their outputs is read: d_dot, dq (with the acceleration x_ddot, the derivative of
- * x_dot in Model Exchange), jacobian_condition and the drives' tau_applied, friction, speed_limited and
- * drive_lag. The state outputs x, x_dot, d, actuator_work and friction_loss are stored by every step (x, x_dot
- * and d also by every fmi2SetContinuousStates in Model Exchange). */
+ * x_dot in Model Exchange), jacobian_condition, the drives' tau_applied, friction, speed_limited and
+ * drive_lag, and d after fmi2SetContinuousStates (d_pending). The state outputs x, x_dot, d, actuator_work and
+ * friction_loss are stored by every step (x and x_dot also by every fmi2SetContinuousStates in Model Exchange). */
 #define PUS6_IN(vr, name) ((vr) >= VR_##name && (vr) < VR_##name + N_##name)
 #define PLANT_D_DOT 1u
 #define PLANT_DQ 2u
 #define PLANT_CONDITION 4u
 #define PLANT_DRIVES 8u
+#define PLANT_D 16u
 #define PUS6_DRIVE_OUTPUT(vr) \
     (PUS6_IN(vr, tau_applied) || PUS6_IN(vr, friction) || PUS6_IN(vr, speed_limited) || PUS6_IN(vr, drive_lag))
 #define MODEL_OUTPUT_GROUP(vr) \
     (PUS6_IN(vr, d_dot) ? PLANT_D_DOT : (PUS6_IN(vr, dq) || PUS6_IN(vr, x_ddot)) ? PLANT_DQ : \
-     (vr) == VR_jacobian_condition ? PLANT_CONDITION : PUS6_DRIVE_OUTPUT(vr) ? PLANT_DRIVES : 0u)
+     (vr) == VR_jacobian_condition ? PLANT_CONDITION : PUS6_DRIVE_OUTPUT(vr) ? PLANT_DRIVES : \
+     PUS6_IN(vr, d) ? PLANT_D : 0u)
 
 #endif
