@@ -23,7 +23,7 @@ from xml.etree.ElementTree import fromstring
 
 import numpy as np
 
-from .instance import CoSimulationError, FmuInstance
+from .instance import CoSimulationError, FmuInstance, fixed_arguments
 
 __all__ = ["Fmi3Instance", "array_references", "check_one_fmi_version", "fmi_version", "open_fmu"]
 
@@ -104,7 +104,8 @@ class Fmi3RawFunctions:
     def bound(self, name: str, refs: ctypes.Array, n: int, values: ctypes.c_void_p) -> Callable[[], int]:
         """As :meth:`pus6.fmi.instance.RawFunctions.bound`: ``fmi3GetFloat64`` or ``fmi3SetFloat64`` of the
         ``n`` values of the arrays ``refs`` at ``values``, its five arguments bound."""
-        return partial(self._functions[name], self.component, refs, refs.nvr, values, ctypes.c_size_t(n))
+        component, references, count, values_count = fixed_arguments(self.component, refs, len(refs), n)
+        return partial(self._functions[name], component, references, count, values, values_count)
 
 
 class Fmi3Instance(FmuInstance):

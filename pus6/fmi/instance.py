@@ -19,7 +19,7 @@ from typing import ClassVar
 
 from ..errors import Pus6Error
 
-__all__ = ["CoSimulationError", "FmuInstance", "RawFunctions", "FMI2_WARNING"]
+__all__ = ["CoSimulationError", "FmuInstance", "RawFunctions", "FMI2_WARNING", "fixed_arguments"]
 
 
 class CoSimulationError(Pus6Error, RuntimeError):
@@ -55,9 +55,17 @@ class RawFunctions:
     def bound(self, name: str, refs: ctypes.Array, n: int, values: ctypes.c_void_p) -> Callable[[], int]:
         """``get`` or ``set`` (``name``) of the ``n`` values of ``refs`` at ``values`` (an array, or a
         ``c_void_p`` whose address the caller may move between calls), called without arguments: the FMU's
-        function with its arguments bound (:func:`functools.partial`), no Python in between. Returns the
-        FMI status."""
-        return partial(getattr(self, name), self.component, refs, ctypes.c_size_t(n), values)
+        function with its arguments bound (:func:`functools.partial`; :func:`fixed_arguments`), no Python in
+        between. Returns the FMI status."""
+        component, references, count = fixed_arguments(self.component, refs, n)
+        return partial(getattr(self, name), component, references, count, values)
+
+
+def fixed_arguments(component: ctypes.c_void_p, refs: ctypes.Array, *counts: int) -> tuple:
+    """The instance, the value references and the counts (``size_t``) of a get or set, converted once into the
+    objects that ctypes passes on as they are (``from_param``, ``byref``): a call bound to them then converts
+    only the address of its values (about 0.1 µs less per call)."""
+    return ctypes.c_void_p.from_param(component.value), ctypes.byref(refs), *map(ctypes.c_size_t.from_param, counts)
 
 
 class FmuInstance:
