@@ -624,12 +624,15 @@ def test_compare_view_shades_each_runs_disturbance_and_colours_lines_by_run(comp
         assert len(colours[1]) == len(colours[2]) == 1 and colours[1] != colours[2], colours
         dashes = [str(s["dash"]) for s in series if s["label"].startswith("run 1 ")]
         assert len(set(dashes)) == len(dashes), f"the axes of a run share a dash: {dashes}"
-    chart = np.asarray(
-        Image.open(io.BytesIO(compare_page.locator(".u-wrap canvas").first.screenshot())).convert("RGB")
-    )
-    r, g, b = (chart[..., c].astype(int) for c in range(3))
-    assert ((r > 150) & (r - g > 70) & (r - b > 70)).sum() > 20, "no red (run 1) line in the chart"
-    assert ((b > 150) & (b - r > 70) & (b - g > 30)).sum() > 20, "no blue (run 2) line in the chart"
+    # Every chart's pixels: where the runs' lines coincide (both errors near zero in the first 2 s) one hides
+    # the other, so each colour is looked for in all charts.
+    canvases = compare_page.locator(".u-wrap canvas")
+    charts = [np.asarray(Image.open(io.BytesIO(canvases.nth(i).screenshot())).convert("RGB")).astype(int)
+              for i in range(canvases.count())]
+    red = sum(((c[..., 0] > 150) & (c[..., 0] - c[..., 1] > 70) & (c[..., 0] - c[..., 2] > 70)).sum() for c in charts)
+    blue = sum(((c[..., 2] > 150) & (c[..., 2] - c[..., 0] > 70) & (c[..., 2] - c[..., 1] > 30)).sum() for c in charts)
+    assert red > 20, "no red (run 1) line in the charts"
+    assert blue > 20, "no blue (run 2) line in the charts"
 
 
 def test_compare_view_difference_signal_equals_the_timeseries_difference(compare_page, case1, case2):
@@ -721,7 +724,7 @@ def test_the_charts_panel_grows_with_the_window_and_shows_up_to_six(page):
     page.wait_for_function("() => Object.values(window.__viserTestpoints.uplots)[0].chart.width < 320")
     small = uplot_widths(page)[0]
     try:
-        page.set_viewport_size({"width": 1440, "height": 900})
+        page.set_viewport_size({"width": 1920, "height": 1080})
         page.wait_for_function(
             f"() => Object.values(window.__viserTestpoints.uplots)[0].chart.width > {small} + 100", timeout=30_000
         )

@@ -66,9 +66,11 @@ WINDOWS = {"whole run": None, "10 s": 10.0, "2 s": 2.0, "0.5 s": 0.5}
 #: The most charts a tab shows.
 MAX_CHARTS = 6
 #: Width (px) of the charts' panel until the tab reports its size; then :data:`CHART_SHARE`
-#: times the window's height (400 px in a window 800 px high, 540 px at 1080), within :data:`CHART_WIDTHS`.
-CHART_PANEL_WIDTH = 400
-CHART_SHARE = 0.5
+#: times the window's height (320 px in a window 800 px high, 432 px at 1080, 576 px at 1440), within
+#: :data:`CHART_WIDTHS`: at 1280 x 800 the scene keeps about half the window, wide enough for the
+#: default camera to keep the exaggerated platform in view (tests/test_viewer_browser.py).
+CHART_PANEL_WIDTH = 320
+CHART_SHARE = 0.4
 CHART_WIDTHS = (320, 960)
 #: The zoom and pan buttons of the charts: each re-reads the visible range at full resolution.
 ZOOM_OPTIONS = ("zoom in", "zoom out", "◀ pan", "pan ▶", "whole run")
