@@ -7,10 +7,11 @@ the same sample, naming the slider. The native plant's own drive outputs equal p
 state carries the current loop, and Model Exchange refuses the drives.
 
 The pythonfmu plant's drives are checked in this process, its slave class stepped as pus6's
-:func:`~pus6.hardware.actuation.advance` (bit for bit) and failing at an end stop: through a pythonfmu FMU the
-same code runs in the FMU's own copy of pus6, whose numba kernels compile anew in every test process (about
-60 s for the drives), so the runs through the pythonfmu FMUs (the master's loop with the drives, the
-limiter, an end stop) are marked slow (``-m slow``).
+:func:`~pus6.hardware.actuation.advance` (bit for bit) and failing at an end stop, and through the pythonfmu
+FMUs on one gait preset (0.3 s, bit for bit as the Python loop). Through a pythonfmu FMU the same code runs in
+the FMU's own copy of pus6, whose numba kernels compile anew in every test process (about 45-60 s for the
+drives), so the other runs through the pythonfmu FMUs (the limiter, an end stop) are marked slow
+(``-m slow``).
 """
 
 from __future__ import annotations
@@ -68,7 +69,6 @@ def test_gait_presets_through_the_native_fmus_equal_in_process_bit_for_bit(name,
     assert np.abs(fmu.signals["friction"]).max() > 1.0  # the Coulomb friction acted
 
 
-@pytest.mark.slow  # covered in the default run by test_the_python_plant_steps_the_drives_as_pus6 (module docstring)
 def test_a_gait_preset_through_the_pythonfmu_fmus_equals_the_python_loop_bit_for_bit(python_fmu_dir):
     scenario = load_scenario("gait-fast-12y").with_overrides(duration=0.3)
     reference = scenario.run(loop="python")
@@ -77,7 +77,8 @@ def test_a_gait_preset_through_the_pythonfmu_fmus_equals_the_python_loop_bit_for
     _assert_bit_for_bit(fmu, reference)
 
 
-#: The FMU kinds of a run through pus6's master: the pythonfmu one slow (module docstring).
+#: The FMU kinds of a run through pus6's master: the pythonfmu one slow (module docstring; the gait preset above
+#: runs through the pythonfmu FMUs by default).
 KINDS = ["native", pytest.param("python", marks=pytest.mark.slow)]
 
 
