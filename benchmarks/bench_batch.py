@@ -4,7 +4,8 @@ Run with ``python benchmarks/bench_batch.py``. For N = 1, 10, 100, 1,000 and 10,
 of the paper's mechanism near home it times :meth:`pus6.Mechanism.integrate_held_batch` advancing
 all of them by one 1-ms RK4 step per call (as a model-predictive or Monte Carlo loop calls it),
 and by ten 1-ms steps per call (``duration`` = 10 ms, ``substeps`` = 10), on numba's threads (all
-cores) and on one thread, against N single :meth:`pus6.Mechanism.integrate_held` calls. It prints
+cores) and on one thread, against N single :meth:`pus6.Mechanism.integrate_held` calls and against
+the same batch kernel taking numba's RK4 steps instead of the generated C's (address 0). It prints
 PASS/MISS for the target of issue 26: at most 2 µs per state per 1-ms step at N = 1,000. Each
 figure is the best of several repeats (the machine is shared).
 """
@@ -22,6 +23,8 @@ import numba
 import numpy as np
 
 from pus6 import Mechanism
+from pus6.model import dynamics
+from pus6.model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE
 
 #: Batch sizes of the table.
 SIZES = (1, 10, 100, 1_000, 10_000)
@@ -61,6 +64,21 @@ def per_state_step(mech: Mechanism, n: int, steps: int, threads: int, repeats: i
     return seconds / (n * steps) * 1e6
 
 
+def numba_steps(mech: Mechanism, n: int, threads: int, repeats: int) -> float:
+    """µs per state per 1-ms step of the batch kernel with numba's RK4 steps (one step per call)."""
+    xs, x_dots, taus = random_states(mech, n)
+    data = mech.kernel_data()
+    wrenches = np.zeros((n, 6))
+    numba.set_num_threads(threads)
+    try:
+        seconds = best_seconds(lambda: dynamics.integrate_held_batch(
+            xs, x_dots, taus, wrenches, data.packed, data.exact, data.scale, STEP, 1, TRANSMISSION_TOLERANCE,
+            EULER_TOLERANCE, 0, threads), repeats)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return seconds / n * 1e6
+
+
 def single_call(mech: Mechanism, n: int, repeats: int) -> float:
     """µs per :meth:`Mechanism.integrate_held` call (one 1-ms step), over ``n`` states."""
     xs, x_dots, taus = random_states(mech, n)
@@ -83,13 +101,13 @@ def main(argv: list[str] | None = None) -> None:
           f"{threads} numba threads, load {os.getloadavg()[0]:.1f}")
     print("µs per state per 1-ms step (paper mechanism, RK4, best of repeats)")
     head = ["N", "single calls", f"batch, 1 step/call, {threads} thr", "batch, 1 step/call, 1 thr",
-            f"batch, 10 steps/call, {threads} thr"]
+            f"batch, 10 steps/call, {threads} thr", f"numba steps, 1 step/call, {threads} thr"]
     print(" | ".join(f"{h:>28}" if i else f"{h:>6}" for i, h in enumerate(head)))
     at_target = np.nan
     for n in SIZES:
         single = single_call(mech, min(n, 1_000), args.repeats)
         row = [per_state_step(mech, n, 1, threads, args.repeats), per_state_step(mech, n, 1, 1, args.repeats),
-               per_state_step(mech, n, 10, threads, args.repeats)]
+               per_state_step(mech, n, 10, threads, args.repeats), numba_steps(mech, n, threads, args.repeats)]
         if n == TARGET_N:
             at_target = row[0]
         print(f"{n:>6} | {single:>28.2f} | " + " | ".join(f"{v:>28.2f}" for v in row))

@@ -3,7 +3,7 @@
 Prints, side by side in one run:
 
 1. **The loop**: ``paper-case1`` (50 s at h = 1 ms, 50,001 samples) through the Python loop and the
-   compiled loop (:mod:`pus6.sim.compiled`) with its generated C kernels (:mod:`pus6.sim.compiled.native`)
+   compiled loop (:mod:`pus6.sim.compiled`) with its generated C kernels (:mod:`pus6._native_kernels`)
    and with its numba kernels: wall time, CPU time of this process, real-time factor,
    microseconds per sample, the speed-ups, and the largest differences of the poses (m, rad).
 2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
@@ -48,6 +48,7 @@ sys.path.insert(0, str(HERE.parent))
 
 import numba  # noqa: E402
 
+from pus6 import _native_kernels as native  # noqa: E402
 from pus6._native_call import call_buffers  # noqa: E402
 from pus6.control import kernels  # noqa: E402
 from pus6.hardware import actuation_kernels  # noqa: E402
@@ -72,7 +73,7 @@ from pus6.results import (  # noqa: E402
 from pus6.results.figure_writer import figure_helper, write_figure  # noqa: E402
 from pus6.results.timeseries import write_timeseries  # noqa: E402
 from pus6.scenario import builtin_scenarios, load_scenario  # noqa: E402
-from pus6.sim.compiled import compiled_case, native  # noqa: E402
+from pus6.sim.compiled import compiled_case  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
 
 

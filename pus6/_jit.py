@@ -92,6 +92,8 @@ njit_inline = _jit(cache=True, nogil=True, error_model="numpy", inline="always")
 njit_parallel = _jit(cache=True, nogil=True, parallel=True, error_model="numpy")
 
 prange = numba.prange
+#: The threads a :data:`njit_parallel` kernel's ``prange`` runs on.
+get_num_threads = numba.get_num_threads
 
 
 @functools.cache

@@ -1,4 +1,4 @@
-"""The compiled loop's generated C kernels (pus6.sim.compiled.native, pus6.codegen.loop): the same bits
+"""The compiled loop's generated C kernels (pus6._native_kernels, pus6.codegen.loop): the same bits
 as the numba kernels they are generated from, the same runs, and the numba kernels where no C
 compiler is at hand."""
 
@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 from conftest import HOME, needs_system_package, random_poses, random_rates
 
+from pus6 import _native_kernels as native
+from pus6._native_kernels import native_kernels, unavailable_reason
 from pus6.hardware import actuation_kernels
 from pus6.model import dynamics, kinematics
 from pus6.scenario import load_scenario
-from pus6.sim.compiled import c_call, native
-from pus6.sim.compiled.native import native_kernels, unavailable_reason
+from pus6.sim.compiled import c_call
 from pus6.sim.simulation import SIGNALS
 from pus6.sweeps.spec import apply_values
 
@@ -47,7 +48,7 @@ def _mechanisms():
 @pytest.mark.parametrize("index", range(3))
 def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
     (packed, scale), (model_packed, model_scale), exact = _mechanisms()[index]
-    terms_address, step_address, record_address, _ = kernels.addresses(exact)
+    terms_address, step_address, record_address, _, rk4_address = kernels.addresses(exact)
     rng = np.random.default_rng(index)
     buffers = c_call.call_buffers()
     ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
@@ -73,6 +74,14 @@ def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
         assert not failed
         np.testing.assert_array_equal(x_next, expected_x)
         np.testing.assert_array_equal(x_dot_next, expected_x_dot)
+        # The batch integrator's whole RK4 steps (loop_rk4_step), two of them, against numba's.
+        by_c = dynamics.integrate_held_checked(x, x_dot, tau, wrench, packed, exact, scale, 2e-3, 2, 1e-6, 1e-6,
+                                               rk4_address, buffers)
+        by_numba = dynamics.integrate_held_checked(x, x_dot, tau, wrench, packed, exact, scale, 2e-3, 2, 1e-6, 1e-6,
+                                                   0, buffers)
+        assert by_c[2] and by_numba[2]
+        np.testing.assert_array_equal(by_c[0], by_numba[0])
+        np.testing.assert_array_equal(by_c[1], by_numba[1])
 
 
 def _random_drive(rng):
@@ -145,7 +154,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
     script = textwrap.dedent(f"""
         import json, logging, numpy as np
         logging.basicConfig()
-        from pus6.sim.compiled.native import native_kernels, unavailable_reason
+        from pus6._native_kernels import native_kernels, unavailable_reason
         from pus6.scenario import load_scenario
         from pus6.results import save_run
         assert native_kernels() is None
@@ -169,7 +178,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
 
 def test_the_library_is_built_once_per_source_version(tmp_path):
     """A second process loads the cached library instead of building it again."""
-    script = "from pus6.sim.compiled.native import native_kernels; print(native_kernels().path)"
+    script = "from pus6._native_kernels import native_kernels; print(native_kernels().path)"
     env = {**os.environ, "PUS6_CACHE_DIR": str(tmp_path)}
     first = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr

@@ -1,4 +1,4 @@
-"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6.sim.compiled.native`).
+"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6._native_kernels`).
 
 Built symbolically from the same kernels the loop otherwise calls in numba, with the operations
 in the same order, so the generated C gives the same bits (``tests/test_native_kernels.py``):
@@ -10,6 +10,9 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
 * ``loop_held_step_<map>(x, x_dot, x_ddot, tau, wrench, packed, scale, dt) -> (x_next,
   x_dot_next)``: :func:`pus6.model.dynamics.rk4_step_from`, one RK4 step from a known first-stage
   acceleration (not finite when a stage fails), calling ``fd_<map>`` for its other three stages;
+* ``loop_rk4_step_<map>(x, x_dot, tau, wrench, packed, scale, dt) -> (x_next, x_dot_next)``:
+  :func:`pus6.model.dynamics.rk4_step`, one whole RK4 step (its four stages call ``fd_<map>``), for the
+  batch integrator (:func:`pus6.model.dynamics.integrate_held_batch`);
 * ``loop_record_<map>(plant_terms, model_terms, x, tau, wrench, plant_scale, model_scale) ->
   (x_ddot, dq)``: :func:`pus6.model.dynamics.acceleration_from_terms` of the plant and
   :func:`pus6.model.dynamics.uncertainty_from_terms` (Eq. 31) from the two ``loop_terms`` vectors;
@@ -44,8 +47,9 @@ def packed_size() -> int:
 
 
 def loop_functions() -> list[casadi.Function]:
-    """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>`` and ``loop_drive_substep_<map>``
-    of both maps (module docstring)."""
+    """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>`` and
+    ``loop_rk4_step_<map>`` of both maps (module docstring), in the order of
+    :data:`pus6._native_kernels.KERNELS`."""
     functions = []
     for exact in (True, False):
         functions += _map_functions(exact)
@@ -70,11 +74,17 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
     dt_sym, dt = symbols("dt", 1)
     with symbolic_kernels(), _called_forward_dynamics(_forward_dynamics_function(exact, size), exact):
         x_next, v_next, _ = dynamics.rk4_step_from(x, v, *vals, packed, exact, scale, dt[0])
+        x_whole, v_whole, _ = dynamics.rk4_step(x, v, *vals[1:], packed, exact, scale, dt[0])
     step = function(
         f"loop_held_step_{tag}", [x_sym, v_sym, *syms, packed_sym, scale_sym, dt_sym], [vector(x_next), vector(v_next)],
         ["x", "x_dot", *names, "packed", "scale", "dt"], ["x_next", "x_dot_next"],
     )
-    return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag)]
+    whole_step = function(
+        f"loop_rk4_step_{tag}", [x_sym, v_sym, *syms[1:], packed_sym, scale_sym, dt_sym],
+        [vector(x_whole), vector(v_whole)], ["x", "x_dot", *names[1:], "packed", "scale", "dt"],
+        ["x_next", "x_dot_next"],
+    )
+    return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag), whole_step]
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:

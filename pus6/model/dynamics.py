@@ -39,6 +39,7 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
 from .._jit import njit, njit_parallel, prange
+from .._native_call import POINTER_SLOTS, call_buffers, run
 from . import vec3
 from .kinematics import (
     _LAYOUT,
@@ -483,7 +484,7 @@ TWIST_TERMS_RESULTS = 132
 @njit
 def twist_terms_views(work):
     """The results of :func:`twist_terms` as views of its work array, ``(M_t, b_t, g_t, J_inv, T,
-    bias, d)``: what the sampled loop takes when the generated C (:mod:`pus6.sim.compiled.native`)
+    bias, d)``: what the sampled loop takes when the generated C (:mod:`pus6._native_kernels`)
     wrote them there."""
     M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
     J_inv, T, bias, d = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS), _vector(work, _F_D)
@@ -760,11 +761,15 @@ def integrate_held_from(x, x_dot, x_ddot, tau, wrench, packed, exact, scale, dur
 
 @njit
 def integrate_held_checked(x, x_dot, tau, wrench, packed, exact, scale, duration, substeps, transmission_tol,
-                           euler_tol):
+                           euler_tol, address, buffers):
     """:func:`integrate_held` with the checks of :meth:`pus6.Mechanism.integrate_held` in the same
     compiled call: the arguments finite, the start pose and the end pose passing
     :func:`pus6.model.kinematics.state_status` with the tolerances ``transmission_tol`` and
     ``euler_tol`` (-).
+
+    ``address`` is that of the generated C ``loop_rk4_step_<map>`` (:mod:`pus6._native_kernels`), which
+    then takes the RK4 steps with ``buffers`` (:func:`pus6._native_call.call_buffers`; the same bits as
+    numba), or 0 for numba's steps.
 
     Returns
     -------
@@ -778,16 +783,47 @@ def integrate_held_checked(x, x_dot, tau, wrench, packed, exact, scale, duration
         return x, x_dot, False
     if state_status(x, packed, exact, transmission_tol, euler_tol) != STATUS_OK:
         return x, x_dot, False
-    x_end, v_end, failed = integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, substeps)
+    if address == 0:
+        x_end, v_end, failed = integrate_held(x, x_dot, tau, wrench, packed, exact, scale, duration, substeps)
+    else:
+        x_end, v_end, failed = _native_rk4_steps(address, x, x_dot, tau, wrench, packed, scale, duration, substeps,
+                                                 buffers)
     return x_end, v_end, not failed and state_status(x_end, packed, exact, transmission_tol, euler_tol) == STATUS_OK
+
+
+@njit
+def _native_rk4_steps(address, x, x_dot, tau, wrench, packed, scale, duration, substeps, buffers):
+    """:func:`integrate_held`'s ``(x, x_dot, failed)`` by the generated C :func:`rk4_step` at ``address``;
+    ``(x, x_dot)`` is the failed step's start state when ``failed``."""
+    pointers, _, scalar = buffers
+    scalar[0] = duration / substeps
+    x_next = np.empty(6)
+    v_next = np.empty(6)
+    pointers[2] = tau.ctypes.data
+    pointers[3] = wrench.ctypes.data
+    pointers[4] = packed.ctypes.data
+    pointers[5] = scale.ctypes.data
+    pointers[6] = scalar.ctypes.data
+    pointers[POINTER_SLOTS] = x_next.ctypes.data
+    pointers[POINTER_SLOTS + 1] = v_next.ctypes.data
+    for _ in range(substeps):
+        pointers[0] = x.ctypes.data
+        pointers[1] = x_dot.ctypes.data
+        run(address, buffers)
+        if not (all_finite(x_next) and all_finite(v_next)):
+            return x, x_dot, True
+        x, x_dot = x_next.copy(), v_next.copy()
+    return x, x_dot, False
 
 
 @njit_parallel
 def integrate_held_batch(xs, x_dots, taus, wrenches, packed, exact, scale, duration, substeps, transmission_tol,
-                         euler_tol):
-    """:func:`integrate_held_checked` for N states at once, in parallel over the states (``prange``).
+                         euler_tol, address, threads):
+    """:func:`integrate_held_checked` for N states at once, in parallel over the states (``prange``: the
+    rows in ``threads`` consecutive parts).
 
-    Each row runs exactly the single call's kernel, so a row's result is bit for bit that of
+    Each row runs the single call's kernel, with its RK4 steps by the generated C at ``address`` (as in
+    :func:`integrate_held_checked`, 0 for numba's), so a row's result is bit for bit that of
     :func:`integrate_held` on it (``tests/test_batch_integrator.py``).
 
     Parameters
@@ -805,6 +841,11 @@ def integrate_held_batch(xs, x_dots, taus, wrenches, packed, exact, scale, durat
     transmission_tol, euler_tol : float
         The tolerances of :func:`pus6.model.kinematics.state_status` (-) that the start and end
         poses must pass.
+    address : int
+        ``loop_rk4_step_<map>``'s address (:func:`pus6._native_kernels.kernel_addresses`) or 0.
+    threads : int
+        Numba's threads (``numba.get_num_threads()``; asked by the caller, so that this kernel stays
+        cacheable).
 
     Returns
     -------
@@ -817,16 +858,19 @@ def integrate_held_batch(xs, x_dots, taus, wrenches, packed, exact, scale, durat
     x_out = np.full((count, 6), np.nan)
     v_out = np.full((count, 6), np.nan)
     ok = np.zeros(count, dtype=np.bool_)
-    for n in prange(count):
-        x_end, v_end, good = integrate_held_checked(
-            xs[n], x_dots[n], taus[n], wrenches[n], packed, exact, scale, duration, substeps, transmission_tol,
-            euler_tol,
-        )
-        if good:
-            for k in range(6):
-                x_out[n, k] = x_end[k]
-                v_out[n, k] = v_end[k]
-            ok[n] = True
+    parts = max(1, min(count, threads))
+    for part in prange(parts):
+        buffers = call_buffers()  # one per thread: the C call's pointers and work
+        for n in range(part * count // parts, (part + 1) * count // parts):
+            x_end, v_end, good = integrate_held_checked(
+                xs[n], x_dots[n], taus[n], wrenches[n], packed, exact, scale, duration, substeps, transmission_tol,
+                euler_tol, address, buffers,
+            )
+            if good:
+                for k in range(6):
+                    x_out[n, k] = x_end[k]
+                    v_out[n, k] = v_end[k]
+                ok[n] = True
     return x_out, v_out, ok
 
 

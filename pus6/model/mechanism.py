@@ -22,6 +22,9 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._jit import get_num_threads
+from .._native_call import POINTER_SLOTS
+from .._native_kernels import KERNELS, kernel_addresses
 from ..errors import (
     ConvergenceError,
     InputError,
@@ -52,6 +55,10 @@ EULER_TOLERANCE = 1e-6
 
 #: The dtype of the arrays that :meth:`Mechanism.integrate_held` passes to its kernel unconverted.
 _FLOAT64 = np.dtype(np.float64)
+#: ``buffers`` of :func:`pus6.model.dynamics.integrate_held_checked` when numba takes the steps (unused then).
+_NUMBA_STEPS = (np.zeros(2 * POINTER_SLOTS, dtype=np.int64), np.empty(0), np.empty(1))
+#: Where the batch integrator's generated C RK4 step is among :data:`pus6._native_kernels.KERNELS`.
+_RK4_STEP = KERNELS.index("loop_rk4_step")
 
 
 def _plain_vector(value: object) -> bool:
@@ -738,7 +745,7 @@ class Mechanism:
         if _plain_held(x, x_dot, tau, wrench, duration, substeps):
             x_end, x_dot_end, ok = _dyn.integrate_held_checked(
                 x, x_dot, tau, np.zeros(6) if wrench is None else wrench, self._packed, self._exact, self._scale,
-                float(duration), int(substeps), TRANSMISSION_TOLERANCE, EULER_TOLERANCE,
+                float(duration), int(substeps), TRANSMISSION_TOLERANCE, EULER_TOLERANCE, 0, _NUMBA_STEPS,
             )
             if ok:
                 return x_end, x_dot_end
@@ -869,6 +876,13 @@ class Mechanism:
         InputError
             An array of the wrong shape or with NaN or inf (the message names it and the rows), a
             duration that is not a positive finite number, or substeps not an integer in range.
+
+        Notes
+        -----
+        The RK4 steps run as the C generated from :func:`pus6.model.dynamics.rk4_step`
+        (:mod:`pus6._native_kernels`: the same operations, so the same bits), written and compiled
+        with the system's C compiler on the first call of a pus6 version (about a minute, then
+        cached) and loaded; where that cannot be had, numba's steps (slower).
         """
         if wrenches is not None and np.ndim(wrenches) == 1:
             wrenches = np.tile(check_vector("wrenches", wrenches), (np.shape(xs)[0] if np.ndim(xs) == 2 else 1, 1))
@@ -886,5 +900,5 @@ class Mechanism:
             raise InputError(f"substeps must be an integer from 1 to {_dyn.MAX_SUBSTEPS}, got {substeps!r}")
         return HeldBatch(*_dyn.integrate_held_batch(
             xs, x_dots, taus, wrenches, self._packed, self._exact, self._scale, float(duration), int(substeps),
-            TRANSMISSION_TOLERANCE, EULER_TOLERANCE,
+            TRANSMISSION_TOLERANCE, EULER_TOLERANCE, int(kernel_addresses(self._exact)[_RK4_STEP]), get_num_threads(),
         ))

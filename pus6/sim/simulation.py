@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._native_kernels import kernels_name as native_kernels_name
 from ..control import Controller, Reference
 from ..errors import InputError, NearSingularWarning, Pus6Error
 from ..hardware.actuation import Actuation, Drives
@@ -43,7 +44,6 @@ from ..safety import Supervised
 from ..validation import check_vector
 from .child_loop import simulate_child
 from .compiled import choose_loop, run_compiled
-from .compiled.native import kernels_name as native_kernels_name
 from .recording import (
     DIVERGENCE_LIMIT,
     MEASURED_SIGNALS,

@@ -14,7 +14,7 @@ only avoids the Python work between the kernel calls. docs/performance.md gives 
 * :mod:`pus6.sim.compiled.runner` – chunks, their inputs (reference, wrench, e-stop, encoder noise),
   stop requests, progress;
 * :mod:`pus6.sim.compiled.carry` – the state carried between samples and its hand-over to the Python loop;
-* :mod:`pus6.sim.compiled.native` and :mod:`pus6.sim.compiled.c_call` – the plant's RK4 step and the
+* :mod:`pus6._native_kernels` and :mod:`pus6.sim.compiled.c_call` – the plant's RK4 step and the
   dynamics terms as C generated from the same kernels (:mod:`pus6.codegen.loop`), built once and
   called from the loop; same bits as the numba kernels, which run where no C compiler is at hand.
 

@@ -1,4 +1,4 @@
-"""The generated C kernels of the compiled loop (:mod:`pus6.sim.compiled.native`), called from numba by address.
+"""The generated C kernels of the compiled loop (:mod:`pus6._native_kernels`), called from numba by address.
 
 :func:`terms_into`, :func:`held_step` and :func:`record` fill the pointer table of ``buffers``
 (:func:`pus6._native_call.call_buffers`) with their arrays and call :func:`pus6._native_call.run`.

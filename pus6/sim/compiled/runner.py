@@ -24,6 +24,7 @@ from collections.abc import Callable
 import numpy as np
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
+from ... import _native_kernels as native
 from ...control import Controller
 from ...errors import Pus6Error
 from ...hardware.actuation import Drives
@@ -32,7 +33,6 @@ from ...inputs import disturbances
 from ...inputs.trajectories import Trajectory
 from ...safety import Supervised
 from ..recording import Disturbance, Progress, Recorder, SimulationResult
-from . import native
 from .adapter import CompiledCase
 from .carry import Carry, EncoderNoise
 from .loop import HAND_OVER, INPUTS, RECORDED, run_samples

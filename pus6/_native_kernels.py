@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .c_call import POINTER_SLOTS, WORK_SIZE
+from ._native_call import POINTER_SLOTS, WORK_SIZE
 
 __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "kernels_name", "NO_KERNELS",
            "LIBRARY"]
@@ -42,11 +42,12 @@ __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addr
 #: The library's file name in its cache folder.
 LIBRARY = "libpus6loop.so"
 #: Generated functions, per Euler-rate map, in the order of :meth:`NativeKernels.addresses`.
-KERNELS = ("loop_terms", "loop_held_step", "loop_record", "loop_drive_substep")
+#: ``loop_rk4_step`` is the batch integrator's (:func:`pus6.model.dynamics.integrate_held_batch`).
+KERNELS = ("loop_terms", "loop_held_step", "loop_record", "loop_drive_substep", "loop_rk4_step")
 #: ``addresses`` for the loop when the numba kernels run.
 NO_KERNELS = np.zeros(len(KERNELS), dtype=np.int64)
 
-_PACKAGE = Path(__file__).resolve().parents[2]  # pus6/
+_PACKAGE = Path(__file__).resolve().parent  # pus6/
 _log = logging.getLogger("pus6")
 
 
