@@ -154,8 +154,12 @@ def _generated_loop_source(folder: Path) -> Path:
     evaluates the kernels as plain Python: it runs as its own command in a child process, as it
     would for the FMUs, and this module depends on the C it writes, not on its code.
     """
-    command = [sys.executable, "-m", "pus6.codegen", "--out", str(folder), "--fmus", "loop"]
-    result = subprocess.run(command, env={**os.environ, "NUMBA_DISABLE_JIT": "1"}, capture_output=True, text=True)
+    # This package's own generator, found first on the path: a renamed copy of pus6 (the pythonfmu FMUs
+    # bundle one) must not run the generator of another pus6 installed beside it, whose kernels may differ.
+    command = [sys.executable, "-m", f"{__package__}.codegen", "--out", str(folder), "--fmus", "loop"]
+    path = os.pathsep.join(filter(None, (str(_PACKAGE.parent), os.environ.get("PYTHONPATH"))))
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": path}
+    result = subprocess.run(command, env=env, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"code generation failed:\n{result.stderr.strip()}")
     return folder / "loop_generated.c"

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,3 +189,28 @@ def test_the_library_is_built_once_per_source_version(tmp_path):
     second = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
     assert second.stdout.strip() == path and os.stat(path).st_mtime_ns == stamp
     assert [p.name for p in tmp_path.iterdir()] == [os.path.basename(os.path.dirname(path))]  # no staging left
+
+
+def test_a_renamed_copy_of_pus6_runs_its_own_code_generator(tmp_path):
+    """The pythonfmu FMUs bundle pus6 renamed: its loop kernels must come from its own generator, not from
+    the pus6 installed beside it (whose kernels may differ)."""
+    import pus6
+
+    copy = tmp_path / "lib" / "pus6_copy"
+    shutil.copytree(Path(pus6.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "codegen" / "__main__.py").write_text(
+        "import pathlib, sys\n"
+        "out = pathlib.Path(sys.argv[sys.argv.index('--out') + 1])\n"
+        "(out / 'loop_generated.c').write_text('/* the copy */')\n"
+    )
+    script = textwrap.dedent(f"""
+        import pathlib, sys
+        sys.path.insert(0, {str(tmp_path / "lib")!r})  # as an FMU host puts the bundle on its path
+        from pus6_copy import _native_kernels
+        print(_native_kernels._generated_loop_source(pathlib.Path({str(tmp_path)!r})).read_text())
+    """)
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "/* the copy */"
