@@ -29,6 +29,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,7 +38,7 @@ import numpy as np
 from ._native_call import POINTER_SLOTS, WORK_SIZE
 
 __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "kernels_name", "NO_KERNELS",
-           "LIBRARY"]
+           "LIBRARY", "writable_folder"]
 
 #: The library's file name in its cache folder.
 LIBRARY = "libpus6loop.so"
@@ -165,19 +166,27 @@ def _generated_loop_source(folder: Path) -> Path:
     return folder / "loop_generated.c"
 
 
+def writable_folder(candidates: Sequence[Path]) -> Path | None:
+    """The first of ``candidates`` that exists or can be made and that this process can write to, or None."""
+    for folder in candidates:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return folder
+    return None
+
+
 def _cache_root() -> Path:
     configured = os.environ.get("PUS6_CACHE_DIR")
     candidates = [Path(configured)] if configured else [
         Path(__file__).resolve().parent / "__pycache__", Path(tempfile.gettempdir()) / f"pus6-{getpass.getuser()}",
     ]
-    for root in candidates:
-        try:
-            root.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            continue
-        if os.access(root, os.W_OK):
-            return root
-    raise RuntimeError(f"no writable cache folder among {', '.join(map(str, candidates))} (set PUS6_CACHE_DIR)")
+    root = writable_folder(candidates)
+    if root is None:
+        raise RuntimeError(f"no writable cache folder among {', '.join(map(str, candidates))} (set PUS6_CACHE_DIR)")
+    return root
 
 
 def _check_sizes(library: ctypes.CDLL) -> None:

@@ -24,6 +24,8 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from pus6._native_kernels import writable_folder
+
 __all__ = ["OBJECT_CACHE_ENV", "CompileError", "cache_folder", "compile_objects", "run_tool"]
 
 #: Environment variable naming the object cache folder (``off``: no cache).
@@ -43,14 +45,7 @@ def cache_folder() -> Path | None:
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     candidates = [Path(configured)] if configured else [Path(base) / "pus6-objects",
                                                         Path(tempfile.gettempdir()) / "pus6-objects"]
-    for folder in candidates:
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            continue
-        if os.access(folder, os.W_OK):
-            return folder
-    return None
+    return writable_folder(candidates)
 
 
 def run_tool(command: Sequence[str]) -> str:
