@@ -22,7 +22,8 @@ Prints, side by side in one run:
    ``--clinical-duration`` seconds (default 10) through the compiled and the Python loop side by
    side (real-time factors, speed-up, whether the bits agree), the share of the drives' RK4
    interval in a compiled sample, and every built-in scenario's real-time factor through the
-   compiled loop, with PASS/MISS against the issue's targets.
+   compiled loop, with PASS/MISS against the issue's targets (the runs with the child in the loop,
+   :mod:`pus6.sim.compiled.child`, also through the Python loop, with the speed-up and the bits' check).
 
 Targets (issue 11): the 50-s run in at most 1 s (50x real time), and writing the folder faster
 than simulating; (issue 26) gait-td-7y in-process at >= 50x real time, every built-in >= 30x.
@@ -338,7 +339,8 @@ def _drive_share(scenario, result, per_sample_s: float, repeats: int = 200) -> s
 def clinical_table(duration: float, rounds: int = 2) -> None:
     """gait-td-7y through both loops side by side, then every built-in through the compiled loop."""
     gait = load_scenario("gait-td-7y").with_overrides(duration=duration)
-    gait.run(loop="compiled", duration=0.01)  # compile or load from cache first
+    for loop in ("compiled", "python"):
+        gait.run(loop=loop, duration=0.01)  # compile or load from cache first
     python = timed(gait.run, loop="python")
     compiled = min((timed(gait.run, loop="compiled") for _ in range(rounds)), key=lambda r: r[1])
     same = all(np.array_equal(python[0].signals[n], compiled[0].signals[n]) for n in python[0].signals)
@@ -350,14 +352,26 @@ def clinical_table(duration: float, rounds: int = 2) -> None:
     print(f"speed-up {python[1] / compiled[1]:.1f}x; every signal bit for bit equal: {same}; "
           f"gait-td-7y compiled {duration / compiled[1]:.1f}x real time: {_verdict(duration / compiled[1], GAIT_TARGET)}")
     print("   " + _drive_share(gait, compiled[0], compiled[1] / samples))
-    print(f"\n   every built-in through the compiled loop, {duration:g} s each, best of {rounds}")
+    print(f"\n   every built-in through the compiled loop, {duration:g} s each, best of {rounds}; with the child in")
+    print("   the loop also through the Python loop (once) and whether the bits agree")
     print(f"   {'scenario':<24} {'wall (s)':>9} {'RT (x)':>7}  verdict")
     for name in sorted(builtin_scenarios()):
         scenario = load_scenario(name).with_overrides(duration=duration)
-        loop = "python" if scenario.child is not None else "compiled"  # the compiled loop has no child yet
-        wall = min(timed(scenario.run, loop=loop)[1] for _ in range(rounds))
-        note = "  (the child in the loop: Python loop only)" if loop == "python" else ""
+        run = min((timed(scenario.run, loop="compiled") for _ in range(rounds)), key=lambda r: r[1])
+        assert run[0].loop == "compiled", name
+        wall = run[1]
+        note = "" if scenario.child is None else "  " + _child_note(scenario, run[0], wall)
         print(f"   {name:<24} {wall:>9.3f} {duration / wall:>7.1f}  {_verdict(duration / wall, BUILTIN_TARGET)}{note}")
+
+
+def _child_note(scenario, compiled, wall: float) -> str:
+    """A child run through the Python loop beside its compiled run: the Python loop's real-time factor, the
+    speed-up and whether every signal is the same bits."""
+    scenario.run(loop="python", duration=0.01)  # its kernels compiled or loaded from cache first
+    python, python_wall, _ = timed(scenario.run, loop="python")
+    same = all(np.array_equal(values, compiled.signals[n], equal_nan=True) for n, values in python.signals.items())
+    return (f"(child; Python loop {scenario.duration / python_wall:.1f}x, speed-up {python_wall / wall:.1f}x, "
+            f"bits equal: {same})")
 
 
 def main() -> None:

@@ -26,15 +26,16 @@ class FirstCallFails:
         return self.wrench(t)
 
 
-def record_hand_overs(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+def record_hand_overs(monkeypatch: pytest.MonkeyPatch, module=runner) -> list[int]:
     """The samples the compiled loop hands over to the Python loop in this test, in order (filled as
-    they happen): ``runner._hand_over`` wrapped for the test's duration."""
+    they happen): ``module._hand_over`` wrapped for the test's duration (``module``: the runner,
+    :mod:`pus6.sim.compiled.runner`, or that of the child in the loop, :mod:`pus6.sim.compiled.child_runner`)."""
     handed: list[int] = []
-    hand_over = runner._hand_over
+    hand_over = module._hand_over
 
     def recorded(handover, k, *args):
         handed.append(k)
         return hand_over(handover, k, *args)
 
-    monkeypatch.setattr(runner, "_hand_over", recorded)
+    monkeypatch.setattr(module, "_hand_over", recorded)
     return handed

@@ -271,7 +271,7 @@ def test_pus6_run_loop_and_format_options(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- every built-in, encoders, drives, supervisor
-#: The built-ins with the child in the loop, which only the Python loop runs (docs/assistance.md).
+#: The built-ins with the child in the loop (docs/assistance.md; compiled: tests/test_compiled_child.py).
 CHILD_BUILTINS = sorted(name for name in builtin_scenarios() if load_scenario(name).child is not None)
 
 
@@ -288,9 +288,9 @@ def test_every_builtin_scenario_runs_compiled_and_equals_the_python_loop(name):
 
 
 @pytest.mark.parametrize("name", CHILD_BUILTINS)
-def test_the_child_builtins_run_in_the_python_loop_under_auto(name):
+def test_the_child_builtins_run_compiled_under_auto(name):
     result = load_scenario(name).run(duration=0.01)
-    assert result.stable and result.loop == "python"
+    assert result.stable and result.loop == "compiled"
 
 
 def _paper(duration: float, tables: str = "") -> Scenario:

@@ -61,7 +61,7 @@ class Still(Trajectory):
 def short_run():
     """One second of the transparent built-in, Python loop."""
     scenario = load_scenario(BUILTIN)
-    return scenario, scenario.run(duration=1.0)
+    return scenario, scenario.run(duration=1.0, loop="python")
 
 
 def test_recorded_interaction_wrench_is_the_harness_law_of_the_recorded_poses(short_run):
@@ -222,8 +222,9 @@ def test_interaction_force_limit_trips_with_its_reason_when_the_harness_is_ten_t
 
 def test_child_runs_refuse_what_they_do_not_support():
     scenario = load_scenario(BUILTIN)
-    with pytest.raises(InputError, match="the child in the loop"):
-        scenario.run(duration=0.01, loop="compiled")
+    estimate = _variant(scenario.text, 'mode = "transparent"', 'mode = "transparent"\nforce_source = "estimate"')
+    with pytest.raises(InputError, match="the child's interaction force from the disturbance estimate"):
+        Scenario.from_text(estimate).run(duration=0.01, loop="compiled")
     with pytest.raises(ScenarioError, match=r"'assistance'.*needs a \[child\]"):
         Scenario.from_text('duration = 1.0\n[trajectory]\nkind = "gait"\n[assistance]\nmode = "transparent"\n')
     with pytest.raises(ScenarioError, match="ideal actuators"):

@@ -38,6 +38,7 @@ import numpy as np
 from ..control import Reference
 from ..errors import ParameterError
 from ..validation import check_vector
+from .assistance_kernels import MODE_CODES, normative_at_phase, reference_step
 from .phase import PhaseEstimator
 
 __all__ = ["ASSISTANCE_MODES", "FORCE_SOURCES", "Assistance", "AssistanceParameters"]
@@ -47,6 +48,8 @@ ASSISTANCE_MODES = ("position", "transparent", "assist-as-needed")
 #: Values of ``[assistance] force_source``.
 FORCE_SOURCES = ("sensor", "estimate")
 _DEG = math.pi / 180
+#: The exponent of ``nu**2`` in the synchronised normative acceleration, passed at run time (libm's ``pow``).
+SQUARE = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,12 +141,15 @@ class Assistance:
         self.normative_gait = normative
         self.step = step
         self.stride_time = float(normative.stride_time)
-        self._compliance = 1.0 / np.asarray(harness_stiffness, dtype=float)
-        self._mass, self._damping = np.asarray(p.admittance_mass), np.asarray(p.admittance_damping)
-        self._k_field, self._d_field = np.asarray(p.field_stiffness), np.asarray(p.field_damping)
+        self.compliance = 1.0 / np.asarray(harness_stiffness, dtype=float)
         scale = np.asarray(p.error_scale)
-        self._error_weight = np.where(scale > 0, 1.0 / np.where(scale > 0, scale, 1.0), 0.0)
-        self._error_axes = max(1, int((scale > 0).sum()))
+        error_weight = np.where(scale > 0, 1.0 / np.where(scale > 0, scale, 1.0), 0.0)
+        #: ``vectors`` and ``law`` of :func:`pus6.interaction.assistance_kernels.reference_step`.
+        self.vectors = np.array([p.admittance_mass, p.admittance_damping, p.field_stiffness, p.field_damping,
+                                 error_weight])
+        self.law = np.array([max(1, int((scale > 0).sum())), p.forgetting, p.learning, self.stride_time, p.gain_max,
+                             step], dtype=float)
+        self.mode_code = MODE_CODES[p.mode]
         self.x_r, self.x_r_dot = np.array(x0, dtype=float), np.array(x_dot0, dtype=float)
         self.gain = float(p.gain_initial)
         self.estimator = (PhaseEstimator(normative.cycle, 1.0 / self.stride_time, p.sync_bandwidth)
@@ -156,7 +162,7 @@ class Assistance:
 
     def child_pose(self, x_meas: np.ndarray, force: np.ndarray) -> np.ndarray:
         """``y_est = x_meas + K_h^-1 f`` (m, rad)."""
-        return x_meas + self._compliance * force
+        return x_meas + self.compliance * force
 
     def normative(self, t: float, clock: Reference, y_est: np.ndarray) -> Reference:
         """``x_n`` at ``t`` (s): ``clock`` (the normative gait on its clock) or, with ``sync``, the gait at
@@ -170,24 +176,20 @@ class Assistance:
         c, c1, c2 = est.template(est.phase)
         nu = est.frequency
         self._phase = (est.phase, nu)
-        reference = Reference(gait.mean + r * c, r1 * c + r * c1 * nu, r2 * c + 2 * r1 * c1 * nu + r * c2 * nu**2)
+        reference = Reference(*normative_at_phase(gait.mean, r, r1, r2, c, c1, c2, nu, SQUARE))
         est.update(y_est - gait.mean, r, self.step)
         return reference
 
     def reference(self, x_n: Reference, y_est: np.ndarray, force: np.ndarray) -> Reference:
         """The inner loop's reference for this sample, from the normative ``x_n``, the child's estimated pose
         ``y_est`` and the interaction force ``force`` (generalised, N, N m)."""
-        p = self.parameters
-        if p.mode == "position":
+        if self.mode_code == MODE_CODES["position"]:
             return x_n
-        push = np.asarray(force, dtype=float)
-        if p.mode == "assist-as-needed":
-            error = (y_est - x_n.x_d) * self._error_weight
-            size = math.sqrt(float(np.dot(error, error)) / self._error_axes)
-            rate = (-(1.0 - p.forgetting) * self.gain + p.learning * size) / self.stride_time
-            self.gain = min(p.gain_max, max(0.0, self.gain + self.step * rate))
-            push = push - self.gain * (self._k_field * (self.x_r - x_n.x_d) + self._d_field * (self.x_r_dot - x_n.x_d_dot))
-        acceleration = (push - self._damping * self.x_r_dot) / self._mass
-        self.x_r_dot = self.x_r_dot + self.step * acceleration
-        self.x_r = self.x_r + self.step * self.x_r_dot
+        # the field's centre: x_n (the transparent mode reads none, and may be given None)
+        x_d, x_d_dot = ((x_n.x_d, x_n.x_d_dot) if self.mode_code == MODE_CODES["assist-as-needed"]
+                        else (self.x_r, self.x_r_dot))
+        self.x_r, self.x_r_dot, acceleration, self.gain = reference_step(
+            self.mode_code, self.gain, self.x_r, self.x_r_dot, x_d, x_d_dot, y_est,
+            np.asarray(force, dtype=float), self.vectors, self.law,
+        )
         return Reference(self.x_r.copy(), self.x_r_dot.copy(), acceleration)

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
+from .assistance_kernels import sensor_step
 
 __all__ = ["ForceSensor", "ForceSensorParameters"]
 
@@ -51,20 +52,46 @@ class ForceSensorParameters:
 
 
 class ForceSensor:
-    """The sensor at sampling period ``step`` (s): :meth:`measure` once per sample."""
+    """The sensor at sampling period ``step`` (s): :meth:`measure` once per sample.
+
+    The compiled child loop (:mod:`pus6.sim.compiled.child`) draws the noise of many samples at once
+    (:meth:`noise`, the same values as one draw per sample), and hands the sensor back with
+    :attr:`generator_state` and :meth:`resume`.
+    """
 
     def __init__(self, parameters: ForceSensorParameters, step: float) -> None:
         self.parameters = parameters
         self.gain = 1.0 - math.exp(-2 * math.pi * parameters.cutoff * step)
-        self._std = np.array([parameters.force_noise_std] * 3 + [parameters.moment_noise_std] * 3)
+        self.std = np.array([parameters.force_noise_std] * 3 + [parameters.moment_noise_std] * 3)
         self._rng = np.random.default_rng(parameters.seed)
         self._reading: np.ndarray | None = None
 
+    @property
+    def reading(self) -> np.ndarray | None:
+        """The last reading (N, N m), None before the first."""
+        return None if self._reading is None else self._reading.copy()
+
+    @property
+    def generator_state(self) -> dict:
+        """The noise generator's state (:attr:`numpy.random.BitGenerator.state`)."""
+        return self._rng.bit_generator.state
+
+    @generator_state.setter
+    def generator_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
+
+    def noise(self, n: int) -> np.ndarray:
+        """The standard normal noise (-) of the next ``n`` readings, shape (n, 6)."""
+        return self._rng.standard_normal((n, 6))
+
+    def resume(self, reading: np.ndarray | None) -> None:
+        """Go on from ``reading`` (N, N m; None: before the first sample), the generator left as it is."""
+        self._reading = None if reading is None else np.array(reading, dtype=float)
+
     def measure(self, wrench: np.ndarray) -> np.ndarray:
         """The reading (N, N m) of this sample for the true wrench ``wrench`` on the platform."""
-        noisy = np.asarray(wrench, dtype=float) + self._std * self._rng.standard_normal(6)
-        if self._reading is None:
-            self._reading = noisy
-        else:
-            self._reading = self._reading + self.gain * (noisy - self._reading)
+        first = self._reading is None
+        previous = np.zeros(6) if first else self._reading
+        self._reading = sensor_step(previous, first, np.asarray(wrench, dtype=float), self.noise(1)[0], self.std,
+                                    self.gain)
         return self._reading.copy()

@@ -15,7 +15,7 @@ from ..model.dynamics import forward_dynamics
 from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
-__all__ = ["child_acceleration", "coupled_rk4", "free_child_rk4", "harness_force", "own_effort", "platform_wrench"]
+__all__ = ["child_acceleration", "coupled_rk4", "coupled_rk4_from", "free_child_rk4", "harness_force", "own_effort", "platform_wrench"]
 
 
 @njit
@@ -51,6 +51,17 @@ def coupled_rk4(x, x_dot, y, y_dot, tau, wrench, wanted, strength, h, packed, ex
     ``strength`` (3,) the strength there. Returns ``x, x', y, y'`` at ``t + h``; NaN where a stage met an
     unreachable or singular platform pose.
     """
+    phi = harness_force(x, x_dot, y, y_dot, harness_k, harness_d)
+    x_ddot = forward_dynamics(x, x_dot, tau, wrench + platform_wrench(x, phi, exact), packed, exact, scale)
+    return coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, exact, scale,
+                            harness_k, harness_d, mass, stiffness, damping, sag)
+
+
+@njit
+def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, exact, scale, harness_k,
+                     harness_d, mass, stiffness, damping, sag):
+    """:func:`coupled_rk4` from the platform's acceleration at its start, ``x_ddot`` (m/s^2, rad/s^2: the forward
+    dynamics under ``tau`` and ``wrench`` plus the harness's wrench, as the compiled loop records it)."""
     kx = np.empty((4, 6))
     kv = np.empty((4, 6))
     ky = np.empty((4, 6))
@@ -66,7 +77,8 @@ def coupled_rk4(x, x_dot, y, y_dot, tau, wrench, wanted, strength, h, packed, ex
         j = stage_of[i]
         phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
         kx[i] = vs
-        kv[i] = forward_dynamics(xs, vs, tau, wrench + platform_wrench(xs, phi, exact), packed, exact, scale)
+        kv[i] = x_ddot if i == 0 else forward_dynamics(xs, vs, tau, wrench + platform_wrench(xs, phi, exact), packed,
+                                                       exact, scale)
         ky[i] = ws
         kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
                                    stiffness, damping, sag)

@@ -25,15 +25,12 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..inputs.gait_data import fourier_series
+from .assistance_kernels import phase_step, template
 
 __all__ = ["DAMPING_RATIO", "PhaseEstimator"]
 
 #: Damping ratio of the phase-locked loop.
 DAMPING_RATIO = 0.7
-#: Largest phase correction per sample (cycles) taken from one reading.
-_MAX_DELTA = 0.25
-#: Ramp below which the oscillator runs freely.
-_LOCK_RAMP = 0.5
 
 
 class PhaseEstimator:
@@ -63,22 +60,22 @@ class PhaseEstimator:
         omega = 2 * math.pi * bandwidth
         self.k_phase, self.k_frequency = 2 * DAMPING_RATIO * omega, omega**2
         self.phase, self.frequency = 0.0, float(frequency)
+        omegas = [2 * np.pi * n for n in range(self.cycle.shape[0])]
+        #: The template as :func:`pus6.interaction.assistance_kernels.template` takes it: the coefficients'
+        #: real and imaginary parts, ``2 pi n`` and ``-(2 pi n)^2``.
+        self.series = (np.ascontiguousarray(self.cycle.real), np.ascontiguousarray(self.cycle.imag),
+                       np.array(omegas), np.array([-(omega**2) for omega in omegas]))
 
     def template(self, phase: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``c``, ``c'`` (per cycle) and ``c''`` (per cycle^2) of the template at ``phase`` (cycles), each (6,)."""
-        c, c1, c2 = fourier_series(self.cycle, np.array([phase]))
-        return c[0], c1[0], c2[0]
+        return template(*self.series, float(phase))
 
     def update(self, signal: np.ndarray, ramp: float, step: float) -> float:
         """Advance by one sample of ``step`` (s) with the reading ``signal`` (6,) about the mean and the
         template's ramp ``ramp`` (-); returns the phase error ``delta`` (cycles) used."""
-        delta = 0.0
-        if ramp >= _LOCK_RAMP:
-            c, c1, _ = self.template(self.phase)
-            slope = ramp * c1
-            error = np.asarray(signal) - ramp * c
-            delta = float(np.dot(self.weights * error, slope) / np.dot(self.weights * slope, slope))
-            delta = min(_MAX_DELTA, max(-_MAX_DELTA, delta))
-        self.phase += step * (self.frequency + self.k_phase * delta)
-        self.frequency += step * self.k_frequency * delta
+        c, c1, _ = self.template(self.phase)
+        self.phase, self.frequency, delta = phase_step(
+            self.phase, self.frequency, np.asarray(signal, dtype=float), float(ramp), c, c1, self.weights,
+            self.k_phase, self.k_frequency, float(step),
+        )
         return delta

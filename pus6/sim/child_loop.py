@@ -8,6 +8,11 @@ modes); the controller (under the supervisor, with the interaction-force limit a
 samples; the sample is recorded (the platform's signals with the harness in ``wrench``, and
 :data:`~pus6.interaction.coupled.CHILD_SIGNALS`); platform and child advance together by one RK4 step,
 and the same child without the robot beside them.
+
+:func:`simulate_child` runs these samples in the compiled loop (:mod:`pus6.sim.compiled.child_runner`,
+the same kernels in the same order, the same bits) when it is given a compiled case, and
+:func:`python_child_loop` here from the first sample the compiled loop hands over (one that fails,
+stops or trips the interaction-force limit, worded here as always) or from the start.
 """
 
 from __future__ import annotations
@@ -17,49 +22,46 @@ import math
 import numpy as np
 
 from ..control import Controller, Reference
-from ..errors import InputError, Pus6Error
+from ..errors import Pus6Error
 from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory
-from ..interaction import Assistance, ChildCoupling, ForceSensor
-from ..interaction.coupled import WantedGait, coupled_step, free_child_step
+from ..interaction import ChildCoupling
+from ..interaction.coupled import coupled_step, free_child_step
 from ..interaction.harness import platform_wrench
-from ..interaction.limit import InteractionLimit
 from ..model.mechanism import Mechanism
-from ..safety import Supervised
+from .child_run import ChildRun, ChildState
+from .compiled import CompiledCase
+from .compiled.child_runner import run_compiled_child
 from .recording import Recorder, SimulationResult, check_divergence, record_sample
 
-__all__ = ["simulate_child"]
-
-
-def _supervised(controller: Controller, coupling: ChildCoupling) -> tuple[Controller, InteractionLimit | None]:
-    """The controller with the interaction-force limit among its supervisor's e-stops."""
-    if coupling.force_limit is None:
-        return controller, None
-    if not isinstance(controller, Supervised):
-        raise InputError("an interaction force_limit needs the safety supervisor ([supervisor] in a scenario)")
-    limit = InteractionLimit(coupling.force_limit, controller.estop)
-    return Supervised(controller.inner, controller.limits, limit), limit
+__all__ = ["python_child_loop", "simulate_child"]
 
 
 def simulate_child(
     plant: Mechanism, controller: Controller, trajectory: Trajectory, disturbance, x: np.ndarray, x_dot: np.ndarray,
     n_samples: int, h: float, limit: float, progress, recorder: Recorder, sensing: Sensing | None,
-    coupling: ChildCoupling,
+    coupling: ChildCoupling, compiled: CompiledCase | None = None,
 ) -> SimulationResult:
     """The loop (module docstring) from ``t = 0`` with the platform at ``(x, x_dot)`` and the child at its
-    wanted gait; arguments as :func:`pus6.sim.simulation.simulate`'s sampled loop."""
-    controller, interaction = _supervised(controller, coupling)
-    wanted = WantedGait.over(coupling, n_samples, h)
-    clock = trajectory.evaluate(np.arange(n_samples + 1) * h)
-    child_phase = coupling.gait.phase(np.arange(n_samples + 1) * h)[0] if hasattr(coupling.gait, "phase") else None
-    y, y_dot = wanted.samples.x[0].copy(), wanted.samples.x_dot[0].copy()
-    y_free, y_free_dot = y.copy(), y_dot.copy()
-    sensor = ForceSensor(coupling.sensor, h)
-    assistance = Assistance(coupling.assistance, trajectory, np.asarray(coupling.harness.stiffness), h, x, x_dot)
+    wanted gait; arguments as :func:`pus6.sim.simulation.simulate`'s sampled loop, ``compiled`` the run's
+    compiled case (:func:`pus6.sim.compiled.choose_loop`) or None for the Python loop."""
+    run = ChildRun.build(plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, limit, progress, recorder,
+                         sensing, coupling)
+    start = ChildState.start(run, x, x_dot)
+    if compiled is None:
+        return python_child_loop(run, 0, start)
+    return run_compiled_child(compiled, run, start, lambda k, state: python_child_loop(run, k, state))
+
+
+def python_child_loop(run: ChildRun, start: int, state: ChildState) -> SimulationResult:
+    """The Python loop from sample ``start`` with the state ``state`` at its start to the end."""
+    plant, controller, coupling, sensing, recorder = run.plant, run.controller, run.coupling, run.sensing, run.recorder
+    sensor, assistance, wanted, clock, h = run.sensor, run.assistance, run.wanted, run.clock, run.h
     exact, model = plant.kernel_data().exact, controller.model
-    state, dq_hat = controller.initial_state(), np.zeros(6)
-    failure, report_every = "", max(1, n_samples // 100)
-    for k in range(n_samples + 1):
+    x, x_dot, y, y_dot, y_free, y_free_dot = state.x, state.x_dot, state.y, state.y_dot, state.y_free, state.y_free_dot
+    controller_state, dq_hat = state.controller, state.dq_hat
+    failure, report_every = "", max(1, run.n_samples // 100)
+    for k in range(start, run.n_samples + 1):
         failure = recorder.interrupted()
         if failure:
             break
@@ -74,36 +76,31 @@ def simulate_child(
             y_est = assistance.child_pose(x_meas, force)
             normative = assistance.normative(t, Reference(clock.x[k], clock.x_dot[k], clock.x_ddot[k]), y_est)
             ref = assistance.reference(normative, y_est, force)
-            failure = check_divergence(t, x, controller.tracked_reference(t, state, ref).x_d, limit)
+            failure = check_divergence(t, x, controller.tracked_reference(t, controller_state, ref).x_d, run.limit)
             if failure:
                 break
-            if interaction is not None:
-                interaction.note(t, float(np.linalg.norm(reading[:3])))
-            wrench = np.asarray(disturbance(t), dtype=float)
-            out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
+            if run.interaction is not None:
+                run.interaction.note(t, float(np.linalg.norm(reading[:3])))
+            wrench = np.asarray(run.disturbance(t), dtype=float)
+            out, controller_state = controller.sample(t, controller_state, x_meas, x_dot_meas, ref, h)
             dq_hat = out.dq_hat
             s, yw, yw_dot, yw_ddot = wanted.stage(2 * k)
             own = coupling.child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot)
             phase, cadence = assistance.phase
-            assist = [assistance.gain, math.nan if child_phase is None else child_phase[k], phase, cadence,
+            assist = [assistance.gain, math.nan if run.child_phase is None else run.child_phase[k], phase, cadence,
                       -float(np.dot(phi, y_dot)), float(np.dot(own, y_dot))]
             measured = {"x_meas": x_meas, "x_dot_meas": x_dot_meas} if sensing is not None else {}
             record_sample(
-                recorder, plant, controller, t, x, x_dot, controller.tracked_reference(t, state, ref), out,
+                recorder, plant, controller, t, x, x_dot, controller.tracked_reference(t, controller_state, ref), out,
                 wrench + harness_wrench, y=y, y_dot=y_dot, y_free=y_free, f_int=-harness_wrench, f_meas=reading,
                 f_own=own, assist=np.array(assist), **measured,
             )
-            if k < n_samples:
+            if k < run.n_samples:
                 x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, out.tau, wrench, h)
                 y_free, y_free_dot = free_child_step(coupling.child, wanted, k, y_free, y_free_dot, h)
         except Pus6Error as exc:
             failure = f"stopped at t = {t:.6g} s: {exc}"
             break
-        if progress is not None and k % report_every == 0:
-            progress(k / n_samples)
-    result = recorder.result("sampled", h, controller, failure)
-    if isinstance(controller, Supervised):
-        event = controller.event(state)
-        result.supervised = True
-        result.supervisor_event = event if interaction is None else interaction.explain(event)
-    return result
+        if run.progress is not None and k % report_every == 0:
+            run.progress(k / run.n_samples)
+    return run.result(failure, controller_state)

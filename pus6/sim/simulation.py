@@ -44,6 +44,7 @@ from ..safety import Supervised
 from ..validation import check_vector
 from .child_loop import simulate_child
 from .compiled import choose_loop, run_compiled
+from .compiled.child_runner import child_python_only
 from .recording import (
     DIVERGENCE_LIMIT,
     MEASURED_SIGNALS,
@@ -154,12 +155,13 @@ def simulate(
         actuation and the safety supervisor included; the same results bit for bit, several times
         faster) and raises :class:`~pus6.errors.InputError` naming what a run has that it does not
         support; ``"python"`` the loop here; ``"auto"`` (default) the compiled loop when it
-        supports the run (every built-in scenario without the child), else this one.
+        supports the run (every built-in scenario, those with the child included), else this one.
     child : pus6.interaction.ChildCoupling, optional
         The child in the loop (docs/assistance.md; sampled mode, ideal actuators, one RK4 step per
         sample): its pelvis coupled to the platform by the harness, the F/T sensor, the assistance mode;
-        recorded as :data:`pus6.interaction.coupled.CHILD_SIGNALS`. Only the Python loop
-        (:mod:`pus6.sim.child_loop`) runs it. Default None: no child.
+        recorded as :data:`pus6.interaction.coupled.CHILD_SIGNALS`. The Python loop is
+        :mod:`pus6.sim.child_loop`, the compiled one :mod:`pus6.sim.compiled.child` (every mode; not the
+        ``force_source = "estimate"`` of the assistance). Default None: no child.
 
     Returns
     -------
@@ -178,7 +180,7 @@ def simulate(
     _check_child(child, mode, step, substeps, drives)
     recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
                         child=child is not None)
-    python_only = {"continuous mode": mode != "sampled", "the child in the loop": child is not None}
+    python_only = {"continuous mode": mode != "sampled", **({} if child is None else child_python_only(child))}
     compiled = choose_loop(loop, plant, controller, step, python_only, chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
@@ -195,7 +197,7 @@ def simulate(
 
             if child is not None:
                 result = simulate_child(plant, controller, trajectory, disturbance, x, x_dot, n_samples, step,
-                                        divergence_limit, progress, recorder, chain, child)
+                                        divergence_limit, progress, recorder, chain, child, compiled)
             elif compiled is None:
                 result = python_loop()
             else:

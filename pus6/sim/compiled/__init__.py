@@ -14,6 +14,8 @@ only avoids the Python work between the kernel calls. docs/performance.md gives 
 * :mod:`pus6.sim.compiled.runner` – chunks, their inputs (reference, wrench, e-stop, encoder noise),
   stop requests, progress;
 * :mod:`pus6.sim.compiled.carry` – the state carried between samples and its hand-over to the Python loop;
+* :mod:`pus6.sim.compiled.child` and :mod:`pus6.sim.compiled.child_runner` – the same for a run with the
+  child in the loop (:mod:`pus6.sim.child_loop`'s samples, its hand-over to that loop);
 * :mod:`pus6._native_kernels` and :mod:`pus6.sim.compiled.c_call` – the plant's RK4 step and the
   dynamics terms as C generated from the same kernels (:mod:`pus6.codegen.loop`), built once and
   called from the loop; same bits as the numba kernels, which run where no C compiler is at hand.
@@ -27,7 +29,9 @@ every limit, the stop, the e-stop by time or by a callable), ideal sensing or th
 (quantisation, noise, delay, forward kinematics, rate filter), ideal actuators or the drives
 (saturation, current-loop lag, speed limiter, friction, end stops, their substeps), any trajectory
 and any disturbance (evaluated by their own Python code at the sample times, one chunk at a
-time): every built-in scenario. Not supported, and so run by the Python loop under ``"auto"``:
+time), with or without the child in the loop (every assistance mode, the F/T sensor, the
+interaction-force limit; :func:`~pus6.sim.compiled.child_runner.child_python_only` says what not):
+every built-in scenario. Not supported, and so run by the Python loop under ``"auto"``:
 other controllers and wrappers, a step other than the digital law's design period, plant and
 model on different Euler-rate maps, continuous mode, numba turned off (``NUMBA_DISABLE_JIT=1``: the
 loop's C calls are numba intrinsics, which plain Python cannot run).

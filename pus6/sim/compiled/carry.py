@@ -7,7 +7,8 @@ into the run's own Python objects, the encoder chain's estimator
 (:meth:`pus6.hardware.sensing.PoseEstimator.resume`), the encoders' sample count and last reading
 (:meth:`pus6.hardware.sensing.Encoders.resume`, for their faults) and the drives
 (:attr:`pus6.hardware.actuation.Drives.state`), and :class:`EncoderNoise` puts the encoders' noise
-generator back to where the Python loop would have left it, so the Python loop goes on exactly as
+generator back to where the Python loop would have left it (:class:`GeneratorNoise` does the same
+for the F/T sensor of the child in the loop), so the Python loop goes on exactly as
 if it had run every sample itself.
 """
 
@@ -23,7 +24,7 @@ from ...safety.kernels import STATUS_SIZE
 from .adapter import CompiledCase
 from .loop import CARRIED
 
-__all__ = ["Carry", "EncoderNoise"]
+__all__ = ["Carry", "EncoderNoise", "GeneratorNoise"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,23 +78,32 @@ class Carry:
             drives.state = None if k == 0 else DriveState(self["lag"].copy(), self["work"].copy(), self["loss"].copy())
 
 
-class EncoderNoise:
-    """The encoders' noise of a chunk of samples, drawn from their generator in one call
-    (:meth:`pus6.hardware.sensing.Encoders.noise`), and put back for the Python loop."""
+class GeneratorNoise:
+    """The noise of a chunk of samples, drawn from a sensor's generator in one call, and put back for the
+    Python loop. ``source`` has ``noise(n)`` (the next ``n`` readings' noise, (n, 6)) and a settable
+    ``generator_state``: the encoders (:class:`pus6.hardware.sensing.Encoders`) or the F/T sensor
+    (:class:`pus6.interaction.ForceSensor`); None gives zeros."""
 
-    def __init__(self, sensing: Sensing | None) -> None:
-        self._encoders = None if sensing is None else sensing.encoders
+    def __init__(self, source) -> None:
+        self._source = source
         self._state: dict | None = None
 
     def draw(self, n: int) -> np.ndarray:
-        """The noise (m) of the next ``n`` readings, shape (n, 6) (zeros without encoders)."""
-        if self._encoders is None:
+        """The noise of the next ``n`` readings, shape (n, 6) (zeros without a source)."""
+        if self._source is None:
             return np.zeros((n, 6))
-        self._state = self._encoders.generator_state
-        return self._encoders.noise(n)
+        self._state = self._source.generator_state
+        return self._source.noise(n)
 
     def rewind(self, used: int) -> None:
         """Leave the generator as if only the first ``used`` readings of the last draw were made."""
-        if self._encoders is not None and self._state is not None:
-            self._encoders.generator_state = self._state
-            self._encoders.noise(used)
+        if self._source is not None and self._state is not None:
+            self._source.generator_state = self._state
+            self._source.noise(used)
+
+
+class EncoderNoise(GeneratorNoise):
+    """The encoders' noise (m) of a chunk of samples (:meth:`pus6.hardware.sensing.Encoders.noise`)."""
+
+    def __init__(self, sensing: Sensing | None) -> None:
+        super().__init__(None if sensing is None else sensing.encoders)

@@ -52,7 +52,7 @@ from ...model.dynamics import (
 from ..recording import MEASURED_SIGNALS, SIGNALS
 from . import c_call, stages
 
-__all__ = ["run_samples", "RAN_THROUGH", "HAND_OVER", "RECORDED", "CARRIED", "INPUTS"]
+__all__ = ["run_samples", "sample_start", "measured", "RAN_THROUGH", "HAND_OVER", "RECORDED", "CARRIED", "INPUTS"]
 
 #: :func:`run_samples` results: all samples of the chunk done, or stopped before a sample
 #: that the Python loop must run (it fails or stops there).
@@ -169,6 +169,27 @@ def _conditioning_ok(plant_work, model_work, driven, tolerances):
 
 
 @njit_inline
+def sample_start(carry, works, plant, exact, tolerances, native, buffers):
+    """``(ok, x, x_dot, plant_work, d)`` at a sample's start: the plant's state (copies), its twist terms
+    (in ``works[0]``) and slider positions; ``ok`` False for a slider outside its stroke."""
+    x, x_dot = carry[_X].copy(), carry[_X_DOT].copy()
+    plant_work = _terms(x, x_dot, plant[0], exact, works[0], native[0], buffers)
+    d = twist_terms_views(plant_work)[6]
+    return not _outside(d, tolerances[4], tolerances[5]), x, x_dot, plant_work, d
+
+
+@njit_inline
+def measured(k, j, d, x, x_dot, inputs, carry, ring, sensing, home, model, exact, tolerances):
+    """``(ok, x_meas, x_dot_meas, reading)`` at sample ``k`` (row ``j`` of ``inputs``): the encoder chain
+    (:func:`pus6.sim.compiled.stages.measure`, from the slider positions ``d``), or the true state with
+    ideal sensing."""
+    if not sensing[0]:
+        return True, x, x_dot, x
+    return stages.measure(k, d, inputs[_NOISE, j], carry[_POSE], carry[_RATE], ring, sensing, home, model[0], exact,
+                          tolerances)
+
+
+@njit_inline
 def _ready(k, first, t, carry, status, inputs, j, limit, plant_packed, model_packed, exact, tolerances, same,
            supervisor):
     """Whether sample ``k`` (row ``j`` of the chunk) starts where the Python loop would not stop:
@@ -273,17 +294,14 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     if not _ready(k, first, t, carry, status, inputs, j, limit, plant[0], model[0], exact, tolerances, same,
                   supervisor):
         return False
-    x, x_dot, wrench = carry[_X].copy(), carry[_X_DOT].copy(), inputs[_WRENCH, j]
-    plant_work = _terms(x, x_dot, plant[0], exact, works[0], native[0], buffers)
-    d = twist_terms_views(plant_work)[6]
-    if _outside(d, tolerances[4], tolerances[5]):
+    wrench = inputs[_WRENCH, j]
+    ok, x, x_dot, plant_work, d = sample_start(carry, works, plant, exact, tolerances, native, buffers)
+    if not ok:
         return False
-    x_meas, x_dot_meas, reading = x, x_dot, x
-    if sensing[0]:
-        ok, x_meas, x_dot_meas, reading = stages.measure(k, d, inputs[_NOISE, j], carry[_POSE], carry[_RATE], ring,
-                                                         sensing, home, model[0], exact, tolerances)
-        if not ok:
-            return False
+    ok, x_meas, x_dot_meas, reading = measured(k, j, d, x, x_dot, inputs, carry, ring, sensing, home, model, exact,
+                                               tolerances)
+    if not ok:
+        return False
     law_work, true_work = _model_works(x, x_dot, x_meas, x_dot_meas, model[0], exact, same, sensing[0], works,
                                        native[0], buffers)
     tau, s, q, next_state, next_status, r_x, r_v, r_a = stages.control(

@@ -41,7 +41,9 @@ from .loop import HAND_OVER, INPUTS, RECORDED, run_samples
 # "experimental" on every run_samples call; the feature is what the loop is built on.
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning, module=r"numba\b")
 
-__all__ = ["run_compiled", "chunk_samples", "Handover", "CHUNK_LIMIT", "CHUNK_MIN"]
+__all__ = [
+    "run_compiled", "chunk_samples", "chunk_wrenches", "note_samples", "record_rows", "Handover", "CHUNK_LIMIT", "CHUNK_MIN",
+]
 
 #: Most samples per compiled chunk: at about 50 us per sample a chunk lasts at most 0.1 s, the
 #: delay of a stop request.
@@ -118,8 +120,7 @@ def run_compiled(
     SimulationResult
     """
     total = n_samples + 1
-    recorded = list(recorder.signals)
-    rows = np.array([recorded.index(name) if name in recorded else -1 for name in RECORDED], dtype=np.int64)
+    rows = record_rows(recorder, RECORDED)
     kappas = np.full(total, np.nan)
     warning = float(case.tolerances[2])
     carry = Carry.start(case, x, x_dot, sensing)
@@ -144,7 +145,7 @@ def run_compiled(
             case.law, case.gains, case.flag, case.force_limit, case.limited, case.sensing, case.home, case.drives,
             case.supervisor, kernels,
         )
-        _note_samples(recorder, kappas, k, reached, warning)
+        note_samples(recorder, kappas, k, reached, warning)
         if progress is not None:
             progress(max(0, reached - 1) / max(1, n_samples))
         if status == HAND_OVER or reached < end:
@@ -152,6 +153,12 @@ def run_compiled(
             return _hand_over(handover, reached, carry, case, sensing, drives)
         k = reached
     return _result(recorder, h, controller, "", case, carry)
+
+
+def record_rows(recorder: Recorder, names) -> np.ndarray:
+    """The row of :attr:`Recorder.block` of each signal of ``names`` (-1 for one not recorded), int64."""
+    recorded = list(recorder.signals)
+    return np.array([recorded.index(name) if name in recorded else -1 for name in names], dtype=np.int64)
 
 
 def _hand_over(handover: Handover, k: int, carry: Carry, case: CompiledCase, sensing: Sensing | None,
@@ -181,12 +188,21 @@ def _chunk_inputs(
         sample = trajectory.evaluate(np.arange(k0, k1) * h)
     except Pus6Error:
         return None
-    wrenches = _wrenches(disturbance, k0, k1, h)
-    estops = _estops(supervised, k0, k0 + wrenches.shape[0], h)
+    wrenches, estops = chunk_wrenches(disturbance, supervised, k0, k1, h)
     n = estops.shape[0]
     signals = np.empty((len(INPUTS), n, 6))
     signals[0], signals[1], signals[2], signals[3] = sample.x[:n], sample.x_dot[:n], sample.x_ddot[:n], wrenches[:n]
     return signals, estops
+
+
+def chunk_wrenches(
+    disturbance: Disturbance, supervised: Supervised | None, k0: int, k1: int, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(wrenches, estops)`` at samples ``k0 .. k1 - 1``: the disturbance's wrench (N, N m), shape (n, 6)
+    or longer, and the e-stop input (1.0 pressed), shape (n,), with ``n`` cut short before the first
+    sample whose wrench or e-stop cannot be evaluated (the Python loop meets it there)."""
+    wrenches = _wrenches(disturbance, k0, k1, h)
+    return wrenches, _estops(supervised, k0, k0 + wrenches.shape[0], h)
 
 
 def _estops(supervised: Supervised | None, k0: int, k1: int, h: float) -> np.ndarray:
@@ -229,7 +245,7 @@ def _wrenches(disturbance: Disturbance, k0: int, k1: int, h: float) -> np.ndarra
     return out
 
 
-def _note_samples(recorder: Recorder, kappas: np.ndarray, k0: int, k1: int, warning: float) -> None:
+def note_samples(recorder: Recorder, kappas: np.ndarray, k0: int, k1: int, warning: float) -> None:
     """Samples ``k0 .. k1 - 1`` were recorded: the recorder's count, worst condition number and
     near-singular count as :meth:`Recorder.note_condition` keeps them, and the observer."""
     recorder.count = k1

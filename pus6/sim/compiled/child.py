@@ -1,0 +1,269 @@
+"""The sampled loop with the child in the loop (:mod:`pus6.sim.child_loop`) as one compiled function.
+
+:func:`run_child_samples` runs samples ``k0 .. k1 - 1`` of such a run in numba, in the order of the
+Python loop: the harness's wrench on the platform (:mod:`pus6.interaction.kernels`) and the F/T
+sensor's reading (its noise drawn beforehand by the sensor's own generator), the encoder chain
+(:func:`pus6.sim.compiled.stages.measure`), the interaction force from the reading and the child's
+estimated pose, the assistance (:mod:`pus6.interaction.assistance_kernels`: the normative gait on its
+clock or at the phase of the oscillator, the admittance, the assist-as-needed gain), the divergence
+check, the controller's sample under the supervisor (:func:`~pus6.sim.compiled.stages.control`), the
+record of the platform's signals (with the harness in ``wrench``) and of
+:data:`~pus6.interaction.coupled.CHILD_SIGNALS`, then the coupled RK4 step of platform and child and
+the step of the child without robot. The pieces around the plant are those of
+:func:`pus6.sim.compiled.loop.run_samples`.
+
+Where the Python loop would fail or stop, and at the first sample whose measured interaction force is
+beyond the limit (the supervisor's ``interaction`` trip, worded by
+:class:`pus6.interaction.limit.InteractionLimit`), :func:`run_child_samples` stops *before* that
+sample and returns its index, the carried state as it was at its start; the Python loop goes on from
+there (:mod:`pus6.sim.compiled.child_runner`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._jit import njit, njit_inline
+from ...interaction import assistance_kernels as assist
+from ...interaction.kernels import coupled_rk4_from, free_child_rk4, harness_force, own_effort, platform_wrench
+from ...model.dynamics import TWIST_TERMS_SIZE, all_finite
+from ...model.kinematics import twist_map
+from . import c_call, stages
+from .loop import (
+    CARRIED,
+    HAND_OVER,
+    INPUTS,
+    RAN_THROUGH,
+    _acceleration_and_uncertainty,
+    _commit,
+    _conditioning_ok,
+    _exceeds,
+    _model_works,
+    _record,
+    measured,
+    sample_start,
+)
+
+__all__ = ["CHILD_CARRIED", "CHILD_INPUTS", "CHILD_RULES", "CHILD_SCALARS", "CHILD_VECTORS", "run_child_samples"]
+
+#: The rows of the child's carried state: child, child without robot, the admittance's reference, the
+#: law's estimate of the previous sample, the F/T sensor's reading.
+CHILD_CARRIED = ("y", "y_dot", "y_free", "y_free_dot", "x_r", "x_r_dot", "dq_hat", "reading")
+#: The carried scalars: the assist-as-needed gain (-), the oscillator's phase (cycles) and cadence (cycles/s).
+CHILD_SCALARS = ("gain", "phase", "frequency")
+#: The rows of ``inputs``: those of :data:`pus6.sim.compiled.loop.INPUTS`, then the F/T sensor's noise (-).
+CHILD_INPUTS = (*INPUTS, "force_noise")
+#: The rows of the child's parameter vectors, each (6,).
+CHILD_VECTORS = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag", "sensor_std", "compliance", "mean",
+                 "weights")
+#: The child's scalar parameters: mode code, sync (1.0), the sensor's low-pass gain, the interaction-force
+#: limit (N, inf without), the stride time (s), the oscillator's gains, the exponent 2.0 of ``nu**2``.
+CHILD_RULES = ("mode", "sync", "sensor_gain", "force_limit", "stride_time", "k_phase", "k_frequency", "square")
+
+_X, _X_DOT, _STATE, _POSE, _RATE = (CARRIED.index(name) for name in ("x", "x_dot", "state", "pose", "rate"))
+_X_D, _X_D_DOT, _X_D_DDOT, _WRENCH, _NOISE, _FORCE_NOISE = range(len(CHILD_INPUTS))
+_Y, _Y_DOT, _Y_FREE, _Y_FREE_DOT, _XR, _XR_DOT, _DQ_HAT, _READING = range(len(CHILD_CARRIED))
+_GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
+_HK, _HD, _MASS, _STIFFNESS, _DAMPING, _SAG, _STD, _COMPLIANCE, _MEAN, _WEIGHTS = range(len(CHILD_VECTORS))
+_MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE = range(len(CHILD_RULES))
+_POSITION = assist.MODE_CODES["position"]
+
+
+@njit_inline
+def _ready(k, first, carry, status, inputs, j, child, scalars, plant_packed, model_packed, exact, tolerances, same):
+    """Whether sample ``k`` (row ``j`` of the chunk) starts from finite inputs and state and a pose that
+    passes the checks (the plant's at the chunk's ``first`` sample, the previous step's end check otherwise;
+    the model's if its geometry differs)."""
+    if not (all_finite(carry[_X]) and all_finite(carry[_X_DOT]) and all_finite(carry[_STATE])
+            and all_finite(status) and all_finite(scalars)):
+        return False
+    for i in range(child.shape[0]):
+        if not all_finite(child[i]):
+            return False
+    for i in range(_WRENCH + 1):
+        if not all_finite(inputs[i, j]):
+            return False
+    x = carry[_X]
+    if k == first and not stages.pose_ok(x, plant_packed, exact, tolerances):
+        return False
+    return same or stages.pose_ok(x, model_packed, exact, tolerances)
+
+
+@njit_inline
+def _normative(k, t, j, inputs, y_est, scalars, vectors, rules, series, per_sample, h):
+    """The normative reference at sample ``k`` (:meth:`pus6.interaction.Assistance.normative`): the clock's
+    (``inputs``) or, with sync, the gait at the oscillator's phase, which then advances. Returns
+    ``(x_n, x_n_dot, x_n_ddot, robot_phase, cadence, phase, frequency)``: the phase and cadence recorded,
+    the oscillator's after the sample."""
+    phase, nu = scalars[_PHASE], scalars[_FREQUENCY]
+    if rules[_SYNC] < 0.5:
+        stride = rules[_STRIDE]
+        return inputs[_X_D, j], inputs[_X_D_DOT, j], inputs[_X_D_DDOT, j], t / stride, 1.0 / stride, phase, nu
+    r, r1, r2 = per_sample[k, 1], per_sample[k, 2], per_sample[k, 3]
+    c, c1, c2 = assist.template(series[0], series[1], series[2], series[3], phase)
+    x_n, x_n_dot, x_n_ddot = assist.normative_at_phase(vectors[_MEAN], r, r1, r2, c, c1, c2, nu, rules[_SQUARE])
+    next_phase, next_nu, _ = assist.phase_step(phase, nu, y_est - vectors[_MEAN], r, c, c1, vectors[_WEIGHTS],
+                                               rules[_K_PHASE], rules[_K_FREQUENCY], h)
+    return x_n, x_n_dot, x_n_ddot, phase, nu, next_phase, next_nu
+
+
+@njit_inline
+def _reference(x_n, x_n_dot, x_n_ddot, y_est, force, child, scalars, rules, admittance, law):
+    """The inner loop's reference (:meth:`pus6.interaction.Assistance.reference`) and the mode's state after
+    the sample: ``(x_r, x_r_dot, x_r_ddot, next_x_r, next_x_r_dot, gain)``."""
+    mode = int(rules[_MODE])
+    if mode == _POSITION:
+        return x_n, x_n_dot, x_n_ddot, child[_XR], child[_XR_DOT], scalars[_GAIN]
+    x_r, x_r_dot, x_r_ddot, gain = assist.reference_step(mode, scalars[_GAIN], child[_XR], child[_XR_DOT], x_n,
+                                                         x_n_dot, y_est, force, admittance, law)
+    return x_r, x_r_dot, x_r_ddot, x_r, x_r_dot, gain
+
+
+@njit_inline
+def _within_limit(reading, limit) -> bool:
+    """Whether the measured force's magnitude (N, as ``numpy.linalg.norm``) is not beyond ``limit``."""
+    force = reading[:3]
+    return not math.sqrt(np.dot(force, force)) > limit
+
+
+@njit_inline
+def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength, vectors, plant, exact, tolerances):
+    """``(ok, x, x_dot, y, y_dot, y_free, y_free_dot)`` at the next sample: the coupled RK4 step
+    (:func:`pus6.interaction.coupled.coupled_step`, ``ok`` False where it fails; its first stage from the
+    recorded acceleration ``x_ddot``) and the free child's; the state itself after the last sample."""
+    y, y_dot, y_free, y_free_dot = child[_Y], child[_Y_DOT], child[_Y_FREE], child[_Y_FREE_DOT]
+    if k >= n_samples:
+        return True, x, x_dot, y, y_dot, y_free, y_free_dot
+    stage, s = wanted[2 * k : 2 * k + 3], strength[2 * k : 2 * k + 3]
+    body = (vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+    x_end, v_end, y_end, w_end = coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, stage, s, h, plant[0],
+                                                  exact, plant[1], vectors[_HK], vectors[_HD], *body)
+    ok = all_finite(x_end) and all_finite(v_end) and stages.pose_ok(x_end, plant[0], exact, tolerances)
+    free, free_dot = free_child_rk4(y_free, y_free_dot, stage, s, h, *body)
+    return ok, x_end, v_end, y_end, w_end, free, free_dot
+
+
+@njit_inline
+def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case, child, works,
+            native, buffers) -> bool:
+    """Sample ``k`` (row ``j`` of the chunk), recorded and committed; False (nothing changed) where the
+    Python loop must run it. Arguments as :func:`run_child_samples`, ``case`` and ``child`` its tuples."""
+    n_samples, h, limit = run
+    plant, model, exact, tolerances, controller, sensing, home, supervisor, same = case
+    law, gains, flag, force_limit, limited = controller
+    state, scalars, vectors, rules, admittance, rule, series, wanted, strength, per_sample, child_rows = child
+    t = k * h
+    if not _ready(k, first, carry, status, inputs, j, state, scalars, plant[0], model[0], exact, tolerances, same):
+        return False
+    wrench = inputs[_WRENCH, j]
+    ok, x, x_dot, plant_work, d = sample_start(carry, works, plant, exact, tolerances, native, buffers)
+    if not ok:
+        return False
+    y, y_dot = state[_Y], state[_Y_DOT]
+    phi = harness_force(x, x_dot, y, y_dot, vectors[_HK], vectors[_HD])
+    harness = platform_wrench(x, phi, exact)
+    reading = assist.sensor_step(state[_READING], k == 0, harness, inputs[_FORCE_NOISE, j], vectors[_STD],
+                                 rules[_SENSOR_GAIN])
+    ok, x_meas, x_dot_meas, encoders = measured(k, j, d, x, x_dot, inputs, carry, ring, sensing, home, model, exact,
+                                                tolerances)
+    if not ok:
+        return False
+    force = np.dot(twist_map(x_meas, exact).T, reading)  # BLAS, as numpy's T^T @ reading
+    y_est = x_meas + vectors[_COMPLIANCE] * force
+    x_n, x_n_dot, x_n_ddot, robot_phase, cadence, phase, nu = _normative(k, t, j, inputs, y_est, scalars, vectors,
+                                                                         rules, series, per_sample, h)
+    ref_x, ref_v, ref_a, x_r, x_r_dot, gain = _reference(x_n, x_n_dot, x_n_ddot, y_est, force, state, scalars, rules,
+                                                         admittance, rule)
+    tracked = stages.tracked_pose(t, status, ref_x, supervisor)
+    if not (all_finite(reading) and all_finite(tracked)) or _exceeds(x, tracked, limit) or not _within_limit(
+            reading, rules[_LIMIT]):
+        return False
+    law_work, true_work = _model_works(x, x_dot, x_meas, x_dot_meas, model[0], exact, same, sensing[0], works,
+                                       native[0], buffers)
+    tau, s, q, next_state, next_status, r_x, r_v, r_a = stages.control(
+        t, h, carry[_STATE], status, x_meas, x_dot_meas, ref_x, ref_v, ref_a, estops[j], law, gains, flag,
+        force_limit, limited, model, exact, law_work, supervisor,
+    )
+    if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
+        return False
+    ok, kappa = _conditioning_ok(plant_work, true_work, False, tolerances)
+    applied = wrench + harness
+    x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, tau, applied, False, exact, plant[1],
+                                               model[1], native[2], buffers)
+    if not (ok and all_finite(x_ddot)):
+        return False
+    own = own_effort(strength[2 * k], y, y_dot, wanted[2 * k, 0], wanted[2 * k, 1], wanted[2 * k, 2], vectors[_MASS],
+                     vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+    ok, x_next, x_dot_next, y_next, y_dot_next, free, free_dot = _steps(
+        k, n_samples, h, x, x_dot, x_ddot, state, tau, wrench, wanted, strength, vectors, plant, exact, tolerances
+    )
+    if not ok:
+        return False
+    values = np.empty((13, 6))
+    values[0], values[1], values[2], values[3], values[4], values[5] = x, x_dot, r_x, r_v, r_a, d
+    values[6], values[7], values[8], values[9], values[10] = tau, q, dq, applied, s
+    values[11], values[12] = x_meas, x_dot_meas
+    times[k], kappas[k] = t, kappa
+    _record(record, rows, k, values, sensing[0], False, values)
+    record[child_rows[0], k], record[child_rows[1], k], record[child_rows[2], k] = y, y_dot, state[_Y_FREE]
+    record[child_rows[3], k], record[child_rows[4], k], record[child_rows[5], k] = -harness, reading, own
+    assisted = record[child_rows[6], k]
+    assisted[0], assisted[1], assisted[2], assisted[3] = gain, per_sample[k, 0], robot_phase, cadence
+    assisted[4], assisted[5] = -np.dot(phi, y_dot), np.dot(own, y_dot)
+    _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, encoders,
+            values, sensing, False)
+    state[_Y], state[_Y_DOT], state[_Y_FREE], state[_Y_FREE_DOT] = y_next, y_dot_next, free, free_dot
+    state[_XR], state[_XR_DOT], state[_DQ_HAT], state[_READING] = x_r, x_r_dot, q, reading
+    scalars[_GAIN], scalars[_PHASE], scalars[_FREQUENCY] = gain, phase, nu
+    return True
+
+
+@njit
+def run_child_samples(k0, k1, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case, child,
+                      native):
+    """Run samples ``k0 .. k1 - 1`` of a run with the child in the loop (see the module docstring).
+
+    Parameters
+    ----------
+    k0, k1 : int
+        First sample and one past the last one of this chunk; ``k1 <= n_samples + 1``.
+    run : tuple
+        ``(n_samples, h, divergence_limit)``: hold intervals of the run, sampling period (s), largest pose
+        error (m or rad).
+    inputs : numpy.ndarray, shape (6, k1 - k0, 6)
+        :data:`CHILD_INPUTS` at the chunk's samples: the normative gait on its clock, the external wrench
+        (N, N m), the encoders' noise (m) and the F/T sensor's standard normal noise.
+    estops, carry, status, ring, times, record, rows, kappas
+        As :func:`pus6.sim.compiled.loop.run_samples` (``record`` also holds the child's signals).
+    case : tuple
+        ``(plant, model, exact, tolerances, controller, sensing, home, supervisor, same)``: those of
+        :class:`~pus6.sim.compiled.adapter.CompiledCase`, ``controller`` its ``(law, gains, flag,
+        force_limit, limited)``, ``same`` whether plant and model share their geometry and inertia.
+    child : tuple
+        ``(state, scalars, vectors, rules, admittance, law, series, wanted, strength, per_sample, rows)``:
+        :data:`CHILD_CARRIED` (8, 6) and :data:`CHILD_SCALARS` (3,), updated in place; :data:`CHILD_VECTORS`
+        (10, 6); :data:`CHILD_RULES` (8,); the admittance's ``vectors`` and ``law`` of
+        :func:`pus6.interaction.assistance_kernels.reference_step`; the template of
+        :func:`~pus6.interaction.assistance_kernels.template`; the wanted gait (2N + 1, 3, 6) and strength
+        (2N + 1,) at the half samples; per sample (N + 1, 4) the child's phase (cycles, NaN for none) and
+        the normative gait's ramp ``r, r', r''``; the rows of ``record`` of
+        :data:`~pus6.interaction.coupled.CHILD_SIGNALS`.
+    native : numpy.ndarray of int64, shape (4,)
+        The generated C kernels' addresses, or zeros (:func:`~pus6.sim.compiled.loop.run_samples`).
+
+    Returns
+    -------
+    k : int
+        ``k1`` or the sample to hand over (the carried state is that at its start).
+    status : int
+        :data:`~pus6.sim.compiled.loop.RAN_THROUGH` or :data:`~pus6.sim.compiled.loop.HAND_OVER`.
+    """
+    works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
+    buffers = c_call.call_buffers()
+    for k in range(k0, k1):
+        if not _sample(k, k - k0, k0, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case,
+                       child, works, native, buffers):
+            return k, HAND_OVER
+    return k1, RAN_THROUGH
