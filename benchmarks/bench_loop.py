@@ -3,7 +3,7 @@
 Prints, side by side in one run:
 
 1. **The loop**: ``paper-case1`` (50 s at h = 1 ms, 50,001 samples) through the Python loop and the
-   compiled loop (:mod:`pus6.sim.compiled`) with its generated C kernels (:mod:`pus6._native_kernels`)
+   compiled loop (:mod:`pus6.sim.compiled`) with its generated C kernels (:mod:`pus6._native.kernels`)
    and with its numba kernels: wall time, CPU time of this process, real-time factor,
    microseconds per sample, the speed-ups, and the largest differences of the poses (m, rad).
 2. **Where a compiled sample goes**: the kernels one sample calls, each timed in a compiled loop
@@ -49,8 +49,8 @@ sys.path.insert(0, str(HERE.parent))
 
 import numba  # noqa: E402
 
-from pus6 import _native_kernels as native  # noqa: E402
-from pus6._native_call import call_buffers  # noqa: E402
+from pus6._native import kernels as native  # noqa: E402
+from pus6._native.call import call_buffers  # noqa: E402
 from pus6.control import kernels  # noqa: E402
 from pus6.hardware import actuation_kernels  # noqa: E402
 from pus6.model.conditioning import homogenised_condition  # noqa: E402

@@ -1,4 +1,4 @@
-"""The compiled loop's generated C kernels (pus6._native_kernels, pus6.codegen.loop): the same bits
+"""The compiled loop's generated C kernels (pus6._native.kernels, pus6.codegen.loop): the same bits
 as the numba kernels they are generated from, the same runs, and the numba kernels where no C
 compiler is at hand."""
 
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from conftest import HOME, needs_system_package, random_poses, random_rates
 
-from pus6 import _native_kernels as native
-from pus6._native_kernels import native_kernels, unavailable_reason
+from pus6._native import kernels as native
+from pus6._native.kernels import native_kernels, unavailable_reason
 from pus6.hardware import actuation_kernels
 from pus6.model import dynamics, kinematics
 from pus6.scenario import load_scenario
@@ -156,7 +156,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
     script = textwrap.dedent(f"""
         import json, logging, numpy as np
         logging.basicConfig()
-        from pus6._native_kernels import native_kernels, unavailable_reason
+        from pus6._native.kernels import native_kernels, unavailable_reason
         from pus6.scenario import load_scenario
         from pus6.results import save_run
         assert native_kernels() is None
@@ -180,7 +180,7 @@ def test_without_a_compiler_the_loop_runs_its_numba_kernels_and_says_so(tmp_path
 
 def test_the_library_is_built_once_per_source_version(tmp_path):
     """A second process loads the cached library instead of building it again."""
-    script = "from pus6._native_kernels import native_kernels; print(native_kernels().path)"
+    script = "from pus6._native.kernels import native_kernels; print(native_kernels().path)"
     env = {**os.environ, "PUS6_CACHE_DIR": str(tmp_path)}
     first = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr
@@ -206,7 +206,7 @@ def test_a_renamed_copy_of_pus6_runs_its_own_code_generator(tmp_path):
     script = textwrap.dedent(f"""
         import pathlib, sys
         sys.path.insert(0, {str(tmp_path / "lib")!r})  # as an FMU host puts the bundle on its path
-        from pus6_copy import _native_kernels
+        from pus6_copy._native import kernels as _native_kernels
         print(_native_kernels._generated_loop_source(pathlib.Path({str(tmp_path)!r})).read_text())
     """)
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}

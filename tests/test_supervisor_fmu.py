@@ -120,7 +120,7 @@ def test_generated_functions_fit_the_c_call():
     of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every call (``supervise`` has
     34 arguments; the plant's output groups do not check the call's result, so this is what keeps their
     outputs from going stale). The compiled loop's kernels are checked when their library loads
-    (pus6._native_kernels)."""
+    (pus6._native.kernels)."""
     header = (ROOT / "fmu_src" / "native" / "casadi_call.h").read_text()
     max_args, max_work = (int(re.search(rf"#define PUS6_MAX_{name} (\d+)", header).group(1))
                           for name in ("ARGS", "WORK"))

@@ -24,7 +24,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from pus6._native_kernels import writable_folder
+from pus6._native.kernels import writable_folder
 
 __all__ = ["OBJECT_CACHE_ENV", "CompileError", "cache_folder", "compile_objects", "run_tool"]
 

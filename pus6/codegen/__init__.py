@@ -4,7 +4,7 @@ The kernels of :mod:`pus6.model.kinematics`, :mod:`pus6.model.dynamics`, :mod:`p
 :mod:`pus6.control.kernels` are evaluated on CasADi symbols
 (:mod:`pus6.codegen.symbolic`); CasADi writes the recorded expression graphs as
 dependency-free C99. Nothing here knows about FMI: ``fmu_src/native`` wraps the generated
-functions into FMUs, and :mod:`pus6._native_kernels` compiles :mod:`pus6.codegen.loop` for
+functions into FMUs, and :mod:`pus6._native.kernels` compiles :mod:`pus6.codegen.loop` for
 the compiled in-process loop. Run ``python -m pus6.codegen --help``.
 """
 

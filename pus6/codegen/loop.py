@@ -1,4 +1,4 @@
-"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6._native_kernels`).
+"""The kernels of the compiled in-process loop that run as generated C (:mod:`pus6._native.kernels`).
 
 Built symbolically from the same kernels the loop otherwise calls in numba, with the operations
 in the same order, so the generated C gives the same bits (``tests/test_native_kernels.py``):
@@ -49,7 +49,7 @@ def packed_size() -> int:
 def loop_functions() -> list[casadi.Function]:
     """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>`` and
     ``loop_rk4_step_<map>`` of both maps (module docstring), in the order of
-    :data:`pus6._native_kernels.KERNELS`."""
+    :data:`pus6._native.kernels.KERNELS`."""
     functions = []
     for exact in (True, False):
         functions += _map_functions(exact)

@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` for its numba substeps (address 0),
-#: which never read them: empty arrays of the types of :func:`pus6._native_call.call_buffers`.
+#: which never read them: empty arrays of the types of :func:`pus6._native.call.call_buffers`.
 _NO_BUFFERS = (np.zeros(0, dtype=np.int64), np.empty(0), np.empty(0))
 
 #: Peak force (N) of the example drive of docs/actuation.md (a compact ball-screw actuator with a

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from .. import _native_call
 from .._jit import njit
+from .._native import call as _native_call
 from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
 from ..model import scalar_ops
@@ -295,7 +295,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
         Address of the generated ``drive_substep_<map>`` (:mod:`pus6.codegen.loop`, the same bits), or 0:
         the substeps run in numba.
     buffers : tuple
-        :func:`pus6._native_call.call_buffers`, used where ``address`` is not 0.
+        :func:`pus6._native.call.call_buffers`, used where ``address`` is not 0.
 
     Returns
     -------

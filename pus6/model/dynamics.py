@@ -39,7 +39,7 @@ import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
 from .._jit import njit, njit_parallel, prange
-from .._native_call import POINTER_SLOTS, call_buffers, run
+from .._native.call import POINTER_SLOTS, call_buffers, run
 from . import vec3
 from .kinematics import (
     _LAYOUT,
@@ -484,7 +484,7 @@ TWIST_TERMS_RESULTS = 132
 @njit
 def twist_terms_views(work):
     """The results of :func:`twist_terms` as views of its work array, ``(M_t, b_t, g_t, J_inv, T,
-    bias, d)``: what the sampled loop takes when the generated C (:mod:`pus6._native_kernels`)
+    bias, d)``: what the sampled loop takes when the generated C (:mod:`pus6._native.kernels`)
     wrote them there."""
     M_t, b_t, g_t = _matrix(work, _F_MT), _vector(work, _F_BT), _vector(work, _F_GT)
     J_inv, T, bias, d = _matrix(work, _F_JINV), _matrix(work, _F_T), _vector(work, _F_BIAS), _vector(work, _F_D)
@@ -767,8 +767,8 @@ def integrate_held_checked(x, x_dot, tau, wrench, packed, exact, scale, duration
     :func:`pus6.model.kinematics.state_status` with the tolerances ``transmission_tol`` and
     ``euler_tol`` (-).
 
-    ``address`` is that of the generated C ``loop_rk4_step_<map>`` (:mod:`pus6._native_kernels`), which
-    then takes the RK4 steps with ``buffers`` (:func:`pus6._native_call.call_buffers`; the same bits as
+    ``address`` is that of the generated C ``loop_rk4_step_<map>`` (:mod:`pus6._native.kernels`), which
+    then takes the RK4 steps with ``buffers`` (:func:`pus6._native.call.call_buffers`; the same bits as
     numba), or 0 for numba's steps.
 
     Returns
@@ -842,7 +842,7 @@ def integrate_held_batch(xs, x_dots, taus, wrenches, packed, exact, scale, durat
         The tolerances of :func:`pus6.model.kinematics.state_status` (-) that the start and end
         poses must pass.
     address : int
-        ``loop_rk4_step_<map>``'s address (:func:`pus6._native_kernels.kernel_addresses`) or 0.
+        ``loop_rk4_step_<map>``'s address (:func:`pus6._native.kernels.kernel_addresses`) or 0.
     threads : int
         Numba's threads (``numba.get_num_threads()``; asked by the caller, so that this kernel stays
         cacheable).

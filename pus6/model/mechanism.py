@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._jit import get_num_threads
-from .._native_call import POINTER_SLOTS
-from .._native_kernels import KERNELS, kernel_addresses
+from .._native.call import POINTER_SLOTS
+from .._native.kernels import KERNELS, kernel_addresses
 from ..errors import (
     ConvergenceError,
     InputError,
@@ -57,7 +57,7 @@ EULER_TOLERANCE = 1e-6
 _FLOAT64 = np.dtype(np.float64)
 #: ``buffers`` of :func:`pus6.model.dynamics.integrate_held_checked` when numba takes the steps (unused then).
 _NUMBA_STEPS = (np.zeros(2 * POINTER_SLOTS, dtype=np.int64), np.empty(0), np.empty(1))
-#: Where the batch integrator's generated C RK4 step is among :data:`pus6._native_kernels.KERNELS`.
+#: Where the batch integrator's generated C RK4 step is among :data:`pus6._native.kernels.KERNELS`.
 _RK4_STEP = KERNELS.index("loop_rk4_step")
 
 
@@ -880,7 +880,7 @@ class Mechanism:
         Notes
         -----
         The RK4 steps run as the C generated from :func:`pus6.model.dynamics.rk4_step`
-        (:mod:`pus6._native_kernels`: the same operations, so the same bits), written and compiled
+        (:mod:`pus6._native.kernels`: the same operations, so the same bits), written and compiled
         with the system's C compiler on the first call of a pus6 version (about a minute, then
         cached) and loaded; where that cannot be had, numba's steps (slower).
         """

@@ -102,7 +102,7 @@ class SimulationResult:
         ``"python"`` or ``"compiled"``: the loop that ran (:func:`simulate`'s ``loop``); empty
         when not known (e.g. a co-simulation master or a results folder read back).
     loop_kernels : str
-        The compiled loop's dynamics: ``"generated C"`` (:mod:`pus6._native_kernels`) or
+        The compiled loop's dynamics: ``"generated C"`` (:mod:`pus6._native.kernels`) or
         ``"numba"`` (where no C compiler is at hand); empty for the Python loop.
     wall_time_s : float or None
         Wall-clock time (s) of the simulation itself (no writing, no metrics).

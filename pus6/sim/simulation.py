@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._native_kernels import kernels_name as native_kernels_name
+from .._native.kernels import kernels_name as native_kernels_name
 from ..control import Controller, Reference
 from ..errors import InputError, NearSingularWarning, Pus6Error
 from ..hardware.actuation import Actuation, Drives

@@ -16,7 +16,7 @@ only avoids the Python work between the kernel calls. docs/performance.md gives 
 * :mod:`pus6.sim.compiled.carry` – the state carried between samples and its hand-over to the Python loop;
 * :mod:`pus6.sim.compiled.child` and :mod:`pus6.sim.compiled.child_runner` – the same for a run with the
   child in the loop (:mod:`pus6.sim.child_loop`'s samples, its hand-over to that loop);
-* :mod:`pus6._native_kernels` and :mod:`pus6.sim.compiled.c_call` – the plant's RK4 step and the
+* :mod:`pus6._native.kernels` and :mod:`pus6.sim.compiled.c_call` – the plant's RK4 step and the
   dynamics terms as C generated from the same kernels (:mod:`pus6.codegen.loop`), built once and
   called from the loop; same bits as the numba kernels, which run where no C compiler is at hand.
 

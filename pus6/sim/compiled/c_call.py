@@ -1,7 +1,7 @@
-"""The generated C kernels of the compiled loop (:mod:`pus6._native_kernels`), called from numba by address.
+"""The generated C kernels of the compiled loop (:mod:`pus6._native.kernels`), called from numba by address.
 
 :func:`terms_into`, :func:`held_step` and :func:`record` fill the pointer table of ``buffers``
-(:func:`pus6._native_call.call_buffers`) with their arrays and call :func:`pus6._native_call.run`.
+(:func:`pus6._native.call.call_buffers`) with their arrays and call :func:`pus6._native.call.run`.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..._jit import njit
-from ..._native_call import POINTER_SLOTS, WORK_SIZE, call_buffers, run
+from ..._native.call import POINTER_SLOTS, WORK_SIZE, call_buffers, run
 
 __all__ = ["POINTER_SLOTS", "WORK_SIZE", "call_buffers", "terms_into", "held_step", "record"]
 

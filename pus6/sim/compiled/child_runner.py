@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ... import _native_kernels as native
+from ..._native import kernels as native
 from ...interaction import ChildCoupling
 from ...interaction.assistance import SQUARE
 from ...interaction.coupled import CHILD_SIGNALS

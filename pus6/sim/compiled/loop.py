@@ -13,7 +13,7 @@ and the uncertainty the controller faces) and the plant between samples
 (:func:`pus6.model.dynamics.integrate_held`, or with drives :func:`~pus6.sim.compiled.stages.drive_interval`).
 Every formula is one of those kernels; this module only calls them in the order of the Python
 loop. The twist-coordinate terms, the RK4 step, the plant's acceleration and the lumped
-uncertainty run as the C generated from them (:mod:`pus6._native_kernels`, the same
+uncertainty run as the C generated from them (:mod:`pus6._native.kernels`, the same
 operations and bits) when the caller passes their addresses.
 
 The reference, the disturbance wrench, the encoder noise and the e-stop input at the sample
@@ -399,7 +399,7 @@ def run_samples(
         The stages of :class:`pus6.sim.compiled.adapter.CompiledCase` (``home``: the model's home pose).
     native : numpy.ndarray of int64, shape (4,)
         Addresses of the generated C kernels ``loop_terms``, ``loop_held_step``, ``loop_record`` and
-        ``loop_drive_substep`` of the map ``exact`` (:meth:`pus6._native_kernels.NativeKernels.addresses`), or zeros for the
+        ``loop_drive_substep`` of the map ``exact`` (:meth:`pus6._native.kernels.NativeKernels.addresses`), or zeros for the
         numba kernels (the same results).
 
     Returns

@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
-from ... import _native_kernels as native
+from ..._native import kernels as native
 from ...control import Controller
 from ...errors import Pus6Error
 from ...hardware.actuation import Drives

@@ -16,7 +16,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from ._jit import njit
+from .._jit import njit
 
 __all__ = ["POINTER_SLOTS", "WORK_SIZE", "call_buffers", "run"]
 

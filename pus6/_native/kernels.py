@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._native_call import POINTER_SLOTS, WORK_SIZE
+from .call import POINTER_SLOTS, WORK_SIZE
 
 __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "kernels_name", "NO_KERNELS",
            "LIBRARY", "writable_folder"]
@@ -48,7 +48,7 @@ KERNELS = ("loop_terms", "loop_held_step", "loop_record", "loop_drive_substep", 
 #: ``addresses`` for the loop when the numba kernels run.
 NO_KERNELS = np.zeros(len(KERNELS), dtype=np.int64)
 
-_PACKAGE = Path(__file__).resolve().parent  # pus6/
+_PACKAGE = Path(__file__).resolve().parents[1]  # pus6/ (or a renamed copy of it)
 _log = logging.getLogger("pus6")
 
 
@@ -157,7 +157,7 @@ def _generated_loop_source(folder: Path) -> Path:
     """
     # This package's own generator, found first on the path: a renamed copy of pus6 (the pythonfmu FMUs
     # bundle one) must not run the generator of another pus6 installed beside it, whose kernels may differ.
-    command = [sys.executable, "-m", f"{__package__}.codegen", "--out", str(folder), "--fmus", "loop"]
+    command = [sys.executable, "-m", f"{_PACKAGE.name}.codegen", "--out", str(folder), "--fmus", "loop"]
     path = os.pathsep.join(filter(None, (str(_PACKAGE.parent), os.environ.get("PYTHONPATH"))))
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": path}
     result = subprocess.run(command, env=env, capture_output=True, text=True)
