@@ -24,7 +24,8 @@ Measured in one run, on the same machine, with the same scenario (paper-case1, h
    compiled with the same flags: µs per 1-ms step and real-time factor in the C master and in
    pus6's fmpy master (rounds that run every flag set once, the fastest of each), and whether every recorded signal is bit for bit that of the default flags
    (``-ffp-contract=fast`` lets gcc fuse multiply-adds under ``-march=native``: it shows what that
-   does to the bits).
+   does to the bits); with ``--before-dir DIR`` also the native FMUs in ``DIR`` (e.g. built from the
+   sources before a change) in the same rounds, with the default flags: before and after side by side.
 
 Every real-time factor is wall-clock; the CPU time of the process is printed next to it, and
 the load average at the start and the end: on a shared machine the wall-clock factors are
@@ -34,7 +35,7 @@ Targets of the native-FMU issue (item 8), printed with PASS/MISS: >= 30x real ti
 pythonfmu FMUs in pus6's master; >= 100x real time in a C host; and of issue 26 (item 2), per flag
 set: the C master >= 200x real time (<= 5 µs per 1-ms step), pus6's fmpy master >= 60x. Run with
 ``./run bench`` or ``python benchmarks/bench_native_fmu.py [--duration 10] [--fmu-dir DIR]
-[--python-fmu-dir DIR] [--no-python] [--flags-only]``.
+[--python-fmu-dir DIR] [--no-python] [--flags-only] [--before-dir DIR]``.
 """
 
 from __future__ import annotations
@@ -245,37 +246,40 @@ def recompiled(native: Path, optimisation: tuple[str, ...], out: Path) -> Path:
 
 @dataclass
 class FlagRow:
-    """Part 4, one flag set: the C master's and the fmpy master's best run, and whether both recorded the
-    default flags' signals bit for bit."""
+    """Part 4, one flag set (``label``: its flags, or the FMUs of ``--before-dir``): the C master's and the fmpy
+    master's best run, and whether both recorded the default flags' signals bit for bit."""
 
-    flags: tuple[str, ...]
+    label: str
     c_master: Run
     fmpy_master: Run
     same_bits: bool
 
 
-def compiler_flags(native: Path, duration: float, scratch: Path) -> list[FlagRow]:
+def compiler_flags(native: Path, duration: float, scratch: Path, before: Path | None = None) -> list[FlagRow]:
     """paper-case1 over ``duration`` s through the native FMUs compiled with each of :data:`FLAG_SETS`, in the
-    C master (compiled with the same flags) and in pus6's fmpy master: :data:`FLAG_ROUNDS` rounds, each running
-    every flag set once (so that a slow minute of the machine falls on all of them), the fastest run of each."""
+    C master (compiled with the same flags) and in pus6's fmpy master, and through the FMUs in ``before`` (if
+    given; default flags): :data:`FLAG_ROUNDS` rounds, each running every build once (so that a slow minute of
+    the machine falls on all of them), the fastest run of each."""
     scenario = load_scenario("paper-case1")
     builds = []
     for index, flags in enumerate(FLAG_SETS):
         folder = native if flags == LINUX64_OPTIMISATION else recompiled(native, flags, scratch / f"flags{index}")
         (scratch / f"master{index}").mkdir()
-        builds.append((flags, folder, build_c_loop_master(scratch / f"master{index}", flags)))
-    runs: dict[tuple[str, ...], list[tuple[Run, Run]]] = {flags: [] for flags in FLAG_SETS}
+        label = " ".join(flags) + (" (default)" if index == 0 else "")
+        builds.append((label, folder, build_c_loop_master(scratch / f"master{index}", flags)))
+    if before is not None:
+        builds.append((f"before: {before} ({' '.join(LINUX64_OPTIMISATION)})", before, builds[0][2]))
+    runs: dict[str, list[tuple[Run, Run]]] = {label: [] for label, _, _ in builds}
     for _ in range(FLAG_ROUNDS):
-        for flags, folder, exe in builds:
-            label = " ".join(flags)
-            runs[flags].append((c_master_run(exe, folder, label, None, duration),
+        for label, folder, exe in builds:
+            runs[label].append((c_master_run(exe, folder, label, None, duration),
                                 master_run(scenario, label, folder, None, duration)))
     rows: list[FlagRow] = []
-    for flags in FLAG_SETS:
-        c_run, fmpy_run = (min((pair[k] for pair in runs[flags]), key=lambda run: run.wall) for k in (0, 1))
+    for label, pairs in runs.items():
+        c_run, fmpy_run = (min((pair[k] for pair in pairs), key=lambda run: run.wall) for k in (0, 1))
         same = not rows or all(_same(run.signals, default.signals) for run, default in
                                ((c_run, rows[0].c_master), (fmpy_run, rows[0].fmpy_master)))
-        rows.append(FlagRow(flags, c_run, fmpy_run, same))
+        rows.append(FlagRow(label, c_run, fmpy_run, same))
     return rows
 
 
@@ -287,13 +291,14 @@ def _same(signals: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> b
 
 def print_flags(rows: list[FlagRow]) -> None:
     """Part 4 with PASS/MISS against the targets of issue 26, item 2."""
-    print(f"\n{'compiler flags (paper-case1, best of ' + str(FLAG_ROUNDS) + ')':<40} {'C master µs/step':>16} "
+    width = max(40, *(len(row.label) for row in rows))
+    print(f"\n{'compiler flags (paper-case1, best of ' + str(FLAG_ROUNDS) + ')':<{width}} {'C master µs/step':>16} "
           f"{'x RT':>7} {'x RT CPU':>8}  {'verdict':<9} {'fmpy µs/step':>12} {'x RT':>7}  {'verdict':<7} bits")
     for row in rows:
         c, f = row.c_master, row.fmpy_master
         c_us = c.wall / (c.simulated / H) * 1e6
         c_pass = c.factor >= C_MASTER_FACTOR and c_us <= C_MASTER_US
-        print(f"{' '.join(row.flags) + (' (default)' if row is rows[0] else ''):<40} {c_us:16.2f} {c.factor:7.1f} "
+        print(f"{row.label:<{width}} {c_us:16.2f} {c.factor:7.1f} "
               f"{c.cpu_factor:8.1f}  {'PASS' if c_pass else 'MISS':<9} {f.wall / (f.simulated / H) * 1e6:12.2f} "
               f"{f.factor:7.1f}  {'PASS' if f.factor >= FMPY_MASTER_FACTOR else 'MISS':<7} "
               f"{'reference' if row is rows[0] else 'same' if row.same_bits else 'DIFFERENT'}")
@@ -385,6 +390,8 @@ def main() -> None:
     parser.add_argument("--python-fmu-dir", type=Path, help="folder with the pythonfmu FMUs (default: build them)")
     parser.add_argument("--no-python", action="store_true", help="skip the pythonfmu FMUs")
     parser.add_argument("--flags-only", action="store_true", help="run part 4 (compiler flags) alone")
+    parser.add_argument("--before-dir", type=Path, help="part 4 also runs the native FMUs in this folder (default "
+                        "flags), e.g. built from the sources before a change: before and after side by side")
     args = parser.parse_args()
     scratch = Path(tempfile.mkdtemp(prefix="pus6_bench_native_"))
     try:
@@ -394,7 +401,7 @@ def main() -> None:
         print(f"Native FMUs ({native}); paper-case1, h = {H * 1e3:g} ms; load average {start_load} (2 cores)")
         if not args.flags_only:
             print_parts_1_to_3(native, python, args.duration, scratch)
-        print_flags(compiler_flags(native, args.duration, scratch))
+        print_flags(compiler_flags(native, args.duration, scratch, args.before_dir))
         print(f"\nload average at the end {load_average()} (at the start {start_load}): above ~1 the wall-clock factors are "
               "pessimistic")
     finally:

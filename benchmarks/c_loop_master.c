@@ -15,8 +15,8 @@
  *   refs GROUP N VR1 ... VRN       the value references of one signal group (names below): one per value in
  *                                  FMI 2.0, one per array of six in FMI 3.0
  * The groups and the columns of the record they fill or read (as pus6.fmi.master.RECORD_COLUMNS):
- *   plant_state (x, x_dot, d: 0-17), reference (x_d, x_d_dot, x_d_ddot, wrench: 18-41),
- *   ctrl_state (x, x_dot <- 0-11), ctrl_reference (<- 18-35), ctrl_outputs (tau, dq_hat, s: 42-59),
+ *   plant_state (d, x, x_dot: 0-17), reference (x_d, x_d_dot, x_d_ddot, wrench: 18-41),
+ *   ctrl_inputs (x, x_dot, x_d, x_d_dot, x_d_ddot <- 6-35), ctrl_outputs (tau, dq_hat, s: 42-59),
  *   plant_inputs (wrench, tau <- 36-47), plant_dq (dq: 60-65).
  * Per communication point k: plant state and reference are read; the loop stops if the pose
  * error exceeds LIMIT (m or rad; also NaN), as pus6's master does; the controller reads the
@@ -24,7 +24,7 @@
  * plant and scenario step (not after the last point). STEPS + 1 rows are recorded in memory and
  * written to OUT.csv at the end (time, then the 66 columns, %.17g: exact).
  * Prints "rows R loop_s W setup_s S cpu_s C" (wall time of the loop and of the setup, CPU time of
- * the loop) and, if the run failed, a line "failure ...". Exit code 0
+ * the loop; the record's memory is touched before the loop, so its page faults are not counted) and, if the run failed, a line "failure ...". Exit code 0
  * if the run completed or stopped by the divergence test, 1 if an FMU call failed, 2 on bad use.
  */
 #define _POSIX_C_SOURCE 199309L
@@ -55,10 +55,10 @@ typedef fmi2ValueReference Ref;
 #define MAX_ARRAY 64
 enum { SCENARIO, CONTROLLER, PLANT, N_ROLES };
 static const char *ROLES[N_ROLES] = {"scenario", "controller", "plant"};
-enum { PLANT_STATE, REFERENCE, CTRL_STATE, CTRL_REFERENCE, CTRL_OUTPUTS, PLANT_INPUTS, PLANT_DQ, N_GROUPS };
-static const char *GROUPS[N_GROUPS] = {"plant_state", "reference", "ctrl_state", "ctrl_reference",
-                                       "ctrl_outputs", "plant_inputs", "plant_dq"};
-static const int GROUP_SIZE[N_GROUPS] = {18, 24, 12, 18, 18, 12, 6};
+enum { PLANT_STATE, REFERENCE, CTRL_INPUTS, CTRL_OUTPUTS, PLANT_INPUTS, PLANT_DQ, N_GROUPS };
+static const char *GROUPS[N_GROUPS] = {"plant_state", "reference", "ctrl_inputs", "ctrl_outputs", "plant_inputs",
+                                       "plant_dq"};
+static const int GROUP_SIZE[N_GROUPS] = {18, 24, 30, 18, 12, 6};
 
 /* The value references of one signal group and their count. */
 typedef struct {
@@ -349,6 +349,9 @@ int main(int argc, char **argv) {
         fprintf(stderr, "out of memory for %ld rows\n", steps + 1);
         return 2;
     }
+    /* Touched here, before the timed loop: the first write of each page (a page fault, about 0.5 us per 1-ms step
+     * spread over the loop) is the master's own cost, not the FMUs'. */
+    memset(record, 0, sizeof(double) * COLUMNS * (size_t)(steps + 1));
     memset(units, 0, sizeof units);
     start = now();
     if (read_setup(argv[1], units, refs)) {
@@ -376,7 +379,7 @@ int main(int argc, char **argv) {
         CALL("plant get", get_values(p, &refs[PLANT_STATE], row, 18));
         CALL("scenario get", get_values(s, &refs[REFERENCE], row + 18, 24));
         for (i = 0; i < 6; i++) {
-            double e = fabs(row[i] - row[18 + i]);
+            double e = fabs(row[6 + i] - row[18 + i]);
             if (!(e <= limit)) { /* also NaN */
                 diverged = 1;
                 error = e;
@@ -387,8 +390,7 @@ int main(int argc, char **argv) {
                      limit, t);
             break;
         }
-        CALL("controller set", set_values(c, &refs[CTRL_STATE], row, 12));
-        CALL("controller set", set_values(c, &refs[CTRL_REFERENCE], row + 18, 18));
+        CALL("controller set", set_values(c, &refs[CTRL_INPUTS], row + 6, 30));
         CALL("controller doStep", do_step(c, t, h));
         CALL("controller get", get_values(c, &refs[CTRL_OUTPUTS], row + 42, 18));
         CALL("plant set", set_values(p, &refs[PLANT_INPUTS], row + 36, 12));

@@ -29,10 +29,9 @@ SOURCE = Path(__file__).resolve().parent / "c_loop_master.c"
 
 #: Signal groups of the C master: (role, variable prefixes), in the order of its record columns.
 GROUPS = {
-    "plant_state": ("plant", ("x", "x_dot", "d")),
+    "plant_state": ("plant", ("d", "x", "x_dot")),
     "reference": ("scenario", ("x_d", "x_d_dot", "x_d_ddot", "wrench")),
-    "ctrl_state": ("controller", ("x", "x_dot")),
-    "ctrl_reference": ("controller", ("x_d", "x_d_dot", "x_d_ddot")),
+    "ctrl_inputs": ("controller", ("x", "x_dot", "x_d", "x_d_dot", "x_d_ddot")),
     "ctrl_outputs": ("controller", ("tau", "dq_hat", "s")),
     "plant_inputs": ("plant", ("wrench", "tau")),
     "plant_dq": ("plant", ("dq",)),

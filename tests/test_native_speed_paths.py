@@ -1,13 +1,18 @@
 """The faster paths of the native FMUs give the same results: pus6's C loop master
-(benchmarks/c_loop_master.c) equals pus6's fmpy master bit for bit, and the plant's outputs
-computed per group when read are never stale.
+(benchmarks/c_loop_master.c) equals pus6's fmpy master bit for bit, the plant's outputs
+computed per group when read are never stale, and the generated functions that do less work
+(the pose checks' condition bound from the Gram matrix, both acceleration starts from one
+surface) give what the kernels give.
 
 The speed itself is measured in benchmarks/bench_native_fmu.py, not here.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -23,6 +28,48 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from c_loop_master import build_c_loop_master, run_c_loop  # noqa: E402
 
 HOME = [0.0, 0.42, 0.0, 0.0, 0.0, 0.0]
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Run with NUMBA_DISABLE_JIT=1 (the symbolic kernels): the two lighter generated functions against the kernels.
+_LIGHTER_FUNCTIONS = """
+import json
+import casadi
+import numpy as np
+from pus6.codegen.controller import _acceleration_starts, _function
+from pus6.codegen.plant import _gram_condition_bound
+from pus6.codegen.symbolic import function, symbolic_kernels, symbols, vector
+from pus6.control import kernels
+from pus6.model.small_linalg import frobenius_norm, inverse
+
+rng = np.random.default_rng(26)
+a_sym, a = symbols("A", 36)
+with symbolic_kernels():
+    bound = _gram_condition_bound(a.reshape(6, 6))
+    by_inverse = frobenius_norm(a.reshape(6, 6)) * frobenius_norm(inverse(a.reshape(6, 6)))
+gram = function("gram_bound", [a_sym], [vector(bound)], ["A"], ["bound"])
+eliminated = function("inverse_bound", [a_sym], [vector(by_inverse)], ["A"], ["bound"])
+worst = 0.0
+for _ in range(300):
+    u, _r = np.linalg.qr(rng.normal(size=(6, 6)))
+    v, _r = np.linalg.qr(rng.normal(size=(6, 6)))
+    A = u @ np.diag(np.geomspace(1.0, 10.0 ** rng.uniform(0, 2.7), 6)) @ v.T
+    expected = frobenius_norm(A) * frobenius_norm(inverse(A))
+    worst = max(worst, abs(float(gram(A.ravel())) - expected) / expected)
+singular = np.outer(np.arange(1.0, 7.0), np.ones(6))
+starts = _function("acceleration_starts", dict.fromkeys(("e1", "e2", "h", "target", "target2", "r1", "r2", "phi1",
+                                                          "phi2"), 1), _acceleration_starts)
+equal = True
+for _ in range(300):
+    e1, e2, t1, t2 = rng.normal(0.0, 1e-3, 4)
+    gains = (rng.uniform(0.5, 3.0), rng.uniform(0.02, 0.2), rng.uniform(1.6, 2.5), rng.uniform(1.001, 1.5))
+    got = [float(value) for value in starts(e1, e2, 1e-3, t1, t2, *gains)]
+    want = [*kernels.acceleration_start(e1, e2, 1e-3, t1, *gains), *kernels.acceleration_start(e1, e2, 1e-3, t2, *gains)]
+    equal &= np.array_equal(np.array(got), np.array(want, dtype=float))
+ops = [starts.instruction_id(k) for k in range(starts.n_instructions())]
+print(json.dumps({"worst": worst, "singular": float(gram(singular.ravel())), "gram_operations": gram.n_instructions(),
+                  "inverse_operations": eliminated.n_instructions(),
+                  "starts_equal": bool(equal), "starts_powers": ops.count(casadi.OP_POW)}))
+"""
 
 
 def _names(name: str) -> list[str]:
@@ -84,3 +131,29 @@ def test_plant_output_groups_follow_every_new_input(native_fmu_dir):
     finally:
         first.close()
         second.close()
+
+
+@pytest.fixture(scope="module")
+def lighter_functions() -> dict:
+    """What :data:`_LIGHTER_FUNCTIONS` finds (a subprocess: the symbolic kernels need numba's JIT off)."""
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", _LIGHTER_FUNCTIONS], check=True, env=env, cwd=ROOT,
+                          capture_output=True, text=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_pose_check_bound_from_the_gram_matrix_is_the_condition_bound(lighter_functions):
+    """The plant's pose checks take ||J~||_F ||J~^-1||_F from one Cholesky factorisation of J~^T J~
+    (pus6.codegen.plant._gram_condition_bound), not from the inverse by elimination: the same bound as
+    pus6.model.conditioning.condition_bound up to rounding for condition numbers up to 500 (the checks trust it
+    alone below half the limit of 1000), NaN for a singular matrix, in a fraction of the operations."""
+    assert lighter_functions["worst"] <= 1e-10
+    assert lighter_functions["singular"] != lighter_functions["singular"]  # NaN: kappa itself decides
+    assert lighter_functions["gram_operations"] < 0.5 * lighter_functions["inverse_operations"]
+
+
+def test_both_acceleration_starts_share_one_surface(lighter_functions):
+    """The controller's acceleration_starts gives pus6.control.kernels.acceleration_start for both targets bit
+    for bit, with the two powers of the surface at w = 0 computed once (not four)."""
+    assert lighter_functions["starts_equal"]
+    assert lighter_functions["starts_powers"] == 2

@@ -12,6 +12,9 @@
 
 #define PUS6_MAX_ARGS 48
 #define PUS6_MAX_WORK 1024
+/* pus6's generated functions need no integer work (sz_iw = 0); a few slots are kept for one that would. A smaller
+ * frame than PUS6_MAX_WORK's keeps the stack of a call within fewer cache lines and pages. */
+#define PUS6_MAX_IWORK 16
 
 typedef int (*pus6_generated)(const double **arg, double **res, long long *iw, double *w, int mem);
 typedef int (*pus6_generated_work)(long long *sz_arg, long long *sz_res, long long *sz_iw, long long *sz_w);
@@ -20,12 +23,12 @@ static int pus6_call(pus6_generated f, pus6_generated_work work, const double *c
                      double *const *out, int n_out) {
     const double *arg[PUS6_MAX_ARGS];
     double *res[PUS6_MAX_ARGS];
-    long long iw[PUS6_MAX_WORK];
+    long long iw[PUS6_MAX_IWORK];
     double w[PUS6_MAX_WORK];
     long long sz_arg, sz_res, sz_iw, sz_w;
     int k;
     work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    if (sz_arg > PUS6_MAX_ARGS || sz_res > PUS6_MAX_ARGS || sz_iw > PUS6_MAX_WORK || sz_w > PUS6_MAX_WORK ||
+    if (sz_arg > PUS6_MAX_ARGS || sz_res > PUS6_MAX_ARGS || sz_iw > PUS6_MAX_IWORK || sz_w > PUS6_MAX_WORK ||
         n_in > sz_arg || n_out > sz_res)
         return -1;
     /* Slots beyond the function's own inputs and outputs are scratch space of the generated code

@@ -466,11 +466,19 @@ static fmi2Status state_deserialize(ModelInstance *m, const char *function, cons
 
 /* ------------------------------------------------------------------------------- stepping */
 
+/* A model whose header defines MODEL_STEP_KEEPS_DATA_ON_FAILURE(m), nonzero where its model_do_step writes
+ * nothing of m->data before it knows it succeeds, is stepped without the copy of m->data that a failed step
+ * would be undone from (sizeof(ModelData), kilobytes, at every step). */
+#ifndef MODEL_STEP_KEEPS_DATA_ON_FAILURE
+#define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) 0
+#endif
+
 /* A co-simulation step from t by h (s), checked (finite, h > 0, t the instance's time); the model's data
  * as before the call after fmi2Discard (the instance then in "step failed") or fmi2Error. */
 static fmi2Status checked_step(ModelInstance *m, const char *function, double t, double h) {
     ModelData before;
     fmi2Status status;
+    int keeps = MODEL_STEP_KEEPS_DATA_ON_FAILURE(m);
     if (!allowed(m, function, S(PHASE_STEP_COMPLETE))) return fmi2Error;
     if (!isfinite(t) || !isfinite(h) || !(h > 0) || !isfinite(t + h))
         return fail(m, "%s: currentCommunicationPoint = %g, communicationStepSize = %g (must be finite, "
@@ -478,14 +486,14 @@ static fmi2Status checked_step(ModelInstance *m, const char *function, double t,
     if (fabs(t - m->data.time) > 1e-9 * fmax(1.0, fabs(t)))
         return fail(m, "%s: currentCommunicationPoint = %.17g s but the instance is at t = %.17g s", function, t,
                     m->data.time);
-    memcpy(&before, &m->data, sizeof before);
+    if (!keeps) memcpy(&before, &m->data, sizeof before);
     status = model_do_step(m, t, h);
     m->outputs_valid = 0;
     if (status == fmi2OK || status == fmi2Warning) {
         m->data.time = t + h;
         return status;
     }
-    memcpy(&m->data, &before, sizeof before);  /* the state is unchanged after a failed step */
+    if (!keeps) memcpy(&m->data, &before, sizeof before);  /* the state is unchanged after a failed step */
     if (status == fmi2Discard) {
         m->phase = PHASE_STEP_FAILED;
         return fmi2Discard;

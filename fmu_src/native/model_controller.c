@@ -149,25 +149,41 @@ static int reaching(ModelInstance *m, const double *s, const double *hg, double 
     return 0;
 }
 
-static int acceleration(ModelInstance *m, const double *e1, const double *e2, double h, const double *target, double *w_out) {
-    int i, it;
+/* The safeguarded Newton loop of pus6.control.kernels.acceleration_for on axis i from its start (w, tol, lo, hi). */
+static int acceleration_newton(ModelInstance *m, int i, const double *e1, const double *e2, double h,
+                               const double *target, double w, double tol, double lo, double hi, double *w_out) {
+    const double *gains[] = {&R(digital_r1)[i], &R(digital_r2)[i], &R(digital_phi1)[i], &R(digital_phi2)[i]};
+    double converged = 0.0;
+    int it;
+    for (it = 0; it < PUS6_ACCELERATION_ITERATIONS; it++) {
+        double w_next, lo_next, hi_next;
+        const double *in[] = {&w, &lo, &hi, &e1[i], &e2[i], &h, target, &tol, gains[0], gains[1], gains[2], gains[3]};
+        double *out[] = {&w_next, &lo_next, &hi_next, &converged};
+        if (PUS6_CALL(acceleration_newton_step, in, out)) return 1;
+        w = w_next;
+        lo = lo_next;
+        hi = hi_next;
+        if (converged != 0.0) break;
+    }
+    *w_out = w;
+    return 0;
+}
+
+/* pus6.control.kernels.acceleration_for for the targets s (into w_eq) and sigma (into w) on each axis: both
+ * start from the surface at w = 0, which the generated acceleration_starts computes once for both. */
+static int accelerations(ModelInstance *m, const double *e1, const double *e2, double h, const double *s,
+                         const double *sigma, double *w_eq, double *w) {
+    int i;
     for (i = 0; i < 6; i++) {
-        double w, tol, lo, hi, converged = 0.0;
-        const double *gains[] = {&R(digital_r1)[i], &R(digital_r2)[i], &R(digital_phi1)[i], &R(digital_phi2)[i]};
-        const double *in_start[] = {&e1[i], &e2[i], &h, &target[i], gains[0], gains[1], gains[2], gains[3]};
-        double *out_start[] = {&w, &tol, &lo, &hi};
-        if (PUS6_CALL(acceleration_start, in_start, out_start)) return 1;
-        for (it = 0; it < PUS6_ACCELERATION_ITERATIONS; it++) {
-            double w_next, lo_next, hi_next;
-            const double *in[] = {&w, &lo, &hi, &e1[i], &e2[i], &h, &target[i], &tol, gains[0], gains[1], gains[2], gains[3]};
-            double *out[] = {&w_next, &lo_next, &hi_next, &converged};
-            if (PUS6_CALL(acceleration_newton_step, in, out)) return 1;
-            w = w_next;
-            lo = lo_next;
-            hi = hi_next;
-            if (converged != 0.0) break;
-        }
-        w_out[i] = w;
+        double start[2][4];
+        const double *in[] = {&e1[i], &e2[i], &h, &s[i], &sigma[i], &R(digital_r1)[i], &R(digital_r2)[i],
+                              &R(digital_phi1)[i], &R(digital_phi2)[i]};
+        double *out[] = {&start[0][0], &start[0][1], &start[0][2], &start[0][3],
+                         &start[1][0], &start[1][1], &start[1][2], &start[1][3]};
+        if (PUS6_CALL(acceleration_starts, in, out) ||
+            acceleration_newton(m, i, e1, e2, h, &s[i], start[0][0], start[0][1], start[0][2], start[0][3], &w_eq[i]) ||
+            acceleration_newton(m, i, e1, e2, h, &sigma[i], start[1][0], start[1][1], start[1][2], start[1][3], &w[i]))
+            return 1;
     }
     return 0;
 }
@@ -218,7 +234,7 @@ static fmi2Status digital_step(ModelInstance *m, double t, double h, double *tau
         double *out[] = {e1, e2, s, rho, gamma, hg, q};
         if (PUS6_CALL(digital_errors, in, out)) return fmi2Error;
     }
-    if (reaching(m, s, hg, sigma) || acceleration(m, e1, e2, h, s, w_eq) || acceleration(m, e1, e2, h, sigma, w))
+    if (reaching(m, s, hg, sigma) || accelerations(m, e1, e2, h, s, sigma, w_eq, w))
         return fmi2Error;
     {
         const double *in[] = {R(x_meas), R(x_dot_meas), R(x_d_ddot_used), w_eq, w, q, R(rail_points)};
@@ -524,7 +540,8 @@ fmi2Status model_initialise(ModelInstance *m) {
     return fmi2OK;
 }
 
-fmi2Status model_do_step(ModelInstance *m, double t, double h) {
+/* One sample: the measured state, the supervisor, the law, the force limit, the outputs. */
+static fmi2Status sample(ModelInstance *m, double t, double h) {
     double tau[6], s[6], q[6], limited[6], clipped[6], next[PUS6_SUPERVISOR_STATUS_SIZE];
     int i, failed = 0;
     char why[512];
@@ -567,6 +584,28 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     if (m->data.state.kind == PUS6_KIND_DIGITAL_ADE_NFTSM)
         for (i = 0; i < 6; i++) m->data.state.estimate[i] = q[i];
     return fmi2OK;
+}
+
+/* What a sample without encoders and supervisor writes before it can still fail: the measured state and the
+ * reference used (copies of the inputs), and an adaptive law's estimate. model_do_step puts them back after a
+ * failure itself, so the layer needs no copy of the whole ModelData (MODEL_STEP_KEEPS_DATA_ON_FAILURE). */
+static const int WRITTEN_BEFORE_FAILURE[] = {VR_x_meas, VR_x_dot_meas, VR_x_d_used, VR_x_d_dot_used, VR_x_d_ddot_used};
+#define N_WRITTEN_BEFORE_FAILURE ((int)(sizeof WRITTEN_BEFORE_FAILURE / sizeof WRITTEN_BEFORE_FAILURE[0]))
+
+fmi2Status model_do_step(ModelInstance *m, double t, double h) {
+    double saved[N_WRITTEN_BEFORE_FAILURE][6], estimate[6];
+    fmi2Status status;
+    int k, i;
+    if (!MODEL_STEP_KEEPS_DATA_ON_FAILURE(m)) return sample(m, t, h);  /* the layer restores m->data */
+    for (k = 0; k < N_WRITTEN_BEFORE_FAILURE; k++)
+        for (i = 0; i < 6; i++) saved[k][i] = m->data.real[WRITTEN_BEFORE_FAILURE[k] + i];
+    for (i = 0; i < 6; i++) estimate[i] = m->data.state.estimate[i];
+    status = sample(m, t, h);
+    if (status == fmi2OK || status == fmi2Warning) return status;
+    for (k = 0; k < N_WRITTEN_BEFORE_FAILURE; k++)
+        for (i = 0; i < 6; i++) m->data.real[WRITTEN_BEFORE_FAILURE[k] + i] = saved[k][i];
+    for (i = 0; i < 6; i++) m->data.state.estimate[i] = estimate[i];
+    return status;
 }
 
 /* ---------------------------------------------------------------------- a state handed back */

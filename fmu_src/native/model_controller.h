@@ -23,4 +23,9 @@ typedef struct {
     double pose[6], rate[6], gain;
 } ModelState;
 
+/* Without encoders and supervisor a sample writes only copies of its inputs and an adaptive law's estimate before
+ * it can fail, and model_do_step puts those back itself: the layer then needs no copy of m->data per step. With
+ * either, the delay line and the supervisor's status change first (the layer restores everything). */
+#define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) (!(m)->data.state.encoders && !(m)->data.state.supervised)
+
 #endif

@@ -22,6 +22,10 @@ typedef struct {
     double drive_lag[6];                         /* current-loop output at the communication point (N), once started */
 } ModelState;
 
+/* Without the drives, model_do_step writes x, x_dot and d only once the step and its pose check have succeeded
+ * (the layer then needs no copy to undo a failed step); the drives' step writes its current loop before. */
+#define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) (!(m)->data.state.drives)
+
 /* The outputs computed when they are read (fmi2_layer.c), in five groups that are computed
  * only when one of their outputs is read: d_dot, dq (with the acceleration x_ddot, the derivative of
  * x_dot in Model Exchange), jacobian_condition, the drives' tau_applied, friction, speed_limited and

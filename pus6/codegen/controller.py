@@ -6,8 +6,8 @@ design): ``digital_design`` once at initialisation
 (:func:`pus6.control.design_gains`), then per sample ``digital_errors``, per axis the
 implicit reaching law (``reaching_start``, up to :data:`~pus6.control.kernels.REACHING_ITERATIONS`
 ``reaching_newton_step`` calls while not converged, ``reaching_finish``), per axis the two
-one-step-ahead accelerations (``acceleration_start`` and up to
-:data:`~pus6.control.kernels.ACCELERATION_ITERATIONS` ``acceleration_newton_step`` calls),
+one-step-ahead accelerations (``acceleration_starts``, the starts of both from one surface at ``w = 0``, and
+up to :data:`~pus6.control.kernels.ACCELERATION_ITERATIONS` ``acceleration_newton_step`` calls for each),
 ``digital_forces_<map>`` and ``clip_forces``: the loops of
 :func:`pus6.control.kernels.reaching_target` and :func:`~pus6.control.kernels.acceleration_for`
 with the same exits, around generated steps.
@@ -59,6 +59,15 @@ def _per_axis(scalar_function, *arrays):
     return tuple(numpy.array([r[k] for r in results], dtype=object) for k in range(len(results[0])))
 
 
+def _acceleration_starts(e1, e2, h, target, target2, r1, r2, phi1, phi2) -> dict:
+    """One axis: :func:`pus6.control.kernels.acceleration_start` for ``target`` (``w, tol, lo, hi``) and for
+    ``target2`` (``w2, tol2, lo2, hi2``). Both start from the surface at ``w = 0``, which does not depend on the
+    target: the merge of common subexpressions computes it, and its two powers, once for both."""
+    first = kernels.acceleration_start(e1, e2, h, target, r1, r2, phi1, phi2)
+    second = kernels.acceleration_start(e1, e2, h, target2, r1, r2, phi1, phi2)
+    return dict(zip(("w", "tol", "lo", "hi", "w2", "tol2", "lo2", "hi2"), (*first, *second)))
+
+
 def controller_functions() -> list[casadi.Function]:
     """The generated functions of the digital ADE-NFTSM (see the module docstring)."""
     six = 6
@@ -89,9 +98,9 @@ def controller_functions() -> list[casadi.Function]:
             lambda value, u, s, outside: {"sigma": kernels.reaching_finish(value, u, s, outside != 0.0)},
         ),
         _function(
-            "acceleration_start",
-            {"e1": 1, "e2": 1, "h": 1, "target": 1, "r1": 1, "r2": 1, "phi1": 1, "phi2": 1},
-            lambda *a: dict(zip(("w", "tol", "lo", "hi"), kernels.acceleration_start(*a))),
+            "acceleration_starts",
+            {"e1": 1, "e2": 1, "h": 1, "target": 1, "target2": 1, "r1": 1, "r2": 1, "phi1": 1, "phi2": 1},
+            _acceleration_starts,
         ),
         _function(
             "acceleration_newton_step",

@@ -175,10 +175,11 @@ def _uncertainty_against_the_model(result: SimulationResult, plant: Mechanism, m
         dq[k] = lumped_uncertainty(plant, model, x[k], x_dot[k], x_ddot, wrench[k])
 
 
-#: Where each recorded signal sits in a row of the master's record (first column of 6). The
-#: groups are the plant state (x, x_dot, d), the reference (x_d, x_d_dot, x_d_ddot, wrench), the
-#: plant inputs (tau, wrench), the controller outputs (tau, dq_hat, s) and dq.
-RECORD_COLUMNS = {"x": 0, "x_dot": 6, "d": 12, "x_d": 18, "x_d_dot": 24, "x_d_ddot": 30, "wrench": 36, "tau": 42,
+#: Where each recorded signal sits in a row of the master's record (first column of 6; the signals in the order
+#: of a result). Each FMI call of the loop moves one run of columns: the plant state (d, x, x_dot), the
+#: reference (x_d, x_d_dot, x_d_ddot, wrench), the controller's inputs (x, x_dot, x_d, x_d_dot, x_d_ddot: one
+#: set), the plant inputs (wrench, tau), the controller outputs (tau, dq_hat, s) and dq.
+RECORD_COLUMNS = {"x": 6, "x_dot": 12, "d": 0, "x_d": 18, "x_d_dot": 24, "x_d_ddot": 30, "wrench": 36, "tau": 42,
                   "dq_hat": 48, "s": 54, "dq": 60}
 #: Values in a row of the record.
 _ROW = 66
@@ -189,7 +190,7 @@ _CHECK_EVERY = 128
 
 def _first_divergence(record: np.ndarray, start: int, stop: int, limit: float) -> int | None:
     """First row in ``record[start:stop]`` whose pose error exceeds ``limit`` (or is NaN), else None."""
-    error = np.abs(record[start:stop, 0:6] - record[start:stop, 18:24]).max(axis=1)
+    error = np.abs(record[start:stop, 6:12] - record[start:stop, 18:24]).max(axis=1)
     bad = np.flatnonzero(~(error <= limit))
     return start + int(bad[0]) if bad.size else None
 
@@ -203,11 +204,11 @@ def _signal_calls(units: Mapping[str, FmuInstance | ReferenceSource], at: Mappin
         return unit.raw.bound(name, unit.references(names), len(names), at[column])
 
     return (
-        call(plant, "get", indexed_names("x") + indexed_names("x_dot") + indexed_names("d"), 0),
+        call(plant, "get", indexed_names("d") + indexed_names("x") + indexed_names("x_dot"), 0),
         call(scenario, "get", indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot")
              + indexed_names("wrench"), 18),
-        call(controller, "set", indexed_names("x") + indexed_names("x_dot"), 0),
-        call(controller, "set", indexed_names("x_d") + indexed_names("x_d_dot") + indexed_names("x_d_ddot"), 18),
+        call(controller, "set", indexed_names("x") + indexed_names("x_dot") + indexed_names("x_d")
+             + indexed_names("x_d_dot") + indexed_names("x_d_ddot"), 6),
         call(controller, "get", indexed_names("tau") + indexed_names("dq_hat") + indexed_names("s"), 42),
         call(plant, "set", indexed_names("wrench") + indexed_names("tau"), 36),
         call(plant, "get", indexed_names("dq"), 60),
@@ -229,7 +230,7 @@ def _master_loop(
     """The fixed-step loop: each FMU reads and writes the rows of the record in place.
 
     Per communication point ``t_k`` the FMUs write straight into row ``k`` of the record (plant
-    state, reference, controller outputs, dq) and read their inputs from it: ten FMI calls, no
+    state, reference, controller outputs, dq) and read their inputs from it: nine FMI calls, no
     copies and no allocation. The record's columns are the storage of a
     :class:`~pus6.sim.recording.Recorder`, which counts the rows recorded, answers the stop
     request as the in-process loops do and gives the result (``controller_used``: its ``repr``).
@@ -246,11 +247,11 @@ def _master_loop(
     recorder = Recorder(n + 1, stop=stop, storage={s: record[:, j : j + 6] for s, j in RECORD_COLUMNS.items()})
     recorder.time[:] = np.arange(n + 1) * h
     base = record.ctypes.data
-    # Addresses in the current row: columns 0 (x, x_dot, d), 18 (reference), 36 (wrench, tau), 42 (controller
-    # outputs) and 60 (dq); moved to the next row at every step.
-    at0, at18, at36, at42, at60 = (ctypes.c_void_p() for _ in range(5))
-    at = {0: at0, 18: at18, 36: at36, 42: at42, 60: at60}
-    get_state, get_ref, set_c_state, set_c_ref, get_c_out, set_inputs, get_dq = _signal_calls(units, at)
+    # Addresses in the current row: columns 0 (d, x, x_dot), 6 (the controller's inputs), 18 (reference), 36
+    # (wrench, tau), 42 (controller outputs) and 60 (dq); moved to the next row at every step.
+    at0, at6, at18, at36, at42, at60 = (ctypes.c_void_p() for _ in range(6))
+    at = {0: at0, 6: at6, 18: at18, 36: at36, 42: at42, 60: at60}
+    get_state, get_ref, set_c_inputs, get_c_out, set_inputs, get_dq = _signal_calls(units, at)
     held, fresh = np.zeros(6), np.empty(6)  # jacobi: the forces of the previous communication point
     failure = ""
     checked = read = 0  # rows checked for divergence, rows holding state and reference
@@ -262,15 +263,14 @@ def _master_loop(
                 break
             t = k * h
             row = base + k * _ROW_BYTES
-            at0.value, at18.value, at36.value, at42.value, at60.value = row, row + 144, row + 288, row + 336, row + 480
+            at0.value, at6.value, at18.value = row, row + 48, row + 144
+            at36.value, at42.value, at60.value = row + 288, row + 336, row + 480
             if get_state() > FMI2_WARNING:
                 plant.fail("fmi2GetReal")
             if get_ref() > FMI2_WARNING:
                 scenario.fail("fmi2GetReal")
             read = k + 1
-            if set_c_state() > FMI2_WARNING:
-                controller.fail("fmi2SetReal")
-            if set_c_ref() > FMI2_WARNING:
+            if set_c_inputs() > FMI2_WARNING:
                 controller.fail("fmi2SetReal")
             if hardware is not None:  # encoder readings and e-stop (HardwareIO)
                 hardware.before_step(t, record[k])
@@ -312,7 +312,7 @@ def _master_loop(
     diverged = _first_divergence(record, checked, read, limit) if read > checked else None
     if diverged is not None:
         recorder.count = diverged
-        failure = check_divergence(diverged * h, record[diverged, 0:6], record[diverged, 18:24], limit)
+        failure = check_divergence(diverged * h, record[diverged, 6:12], record[diverged, 18:24], limit)
     return recorder.result(f"fmu-{coupling}", h, controller_used, failure)
 
 
@@ -425,7 +425,7 @@ class HardwareIO:
     def before_step(self, t: float, row: np.ndarray) -> None:
         """Set ``d_meas`` (the encoders reading ``row``'s slider positions) and the e-stop at ``t`` (s)."""
         if self.encoders is not None:
-            self._reading[:] = self.encoders.read_positions(row[12:18]).tolist()
+            self._reading[:] = self.encoders.read_positions(row[0:6]).tolist()
             self.controller.set(self._d_meas, self._reading)
         if self.supervised:
             self._pressed[0] = 1.0 if self.estop_time is not None and t >= self.estop_time - 1e-12 else 0.0
