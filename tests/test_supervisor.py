@@ -13,9 +13,11 @@ from pus6.control import DigitalAdeNftsm, Reference
 from pus6.errors import InputError, ParameterError, ScenarioError
 from pus6.inputs.disturbances import StepDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
+from pus6.model import kinematics
 from pus6.model.conditioning import pose_condition
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety import kernels as sk
+from pus6.safety.supervisor import kernel_limits, supervise_sample
 from pus6.scenario import Scenario
 from pus6.sim.simulation import simulate
 
@@ -235,6 +237,58 @@ def test_stroke_trip(mechanism):
     assert event.reason == "stroke" and 1 <= event.index <= 6
     assert result.d.max() <= 0.13 - limits.stroke_margin + 1e-5
     _assert_rest_and_hold(result, event)
+
+
+def _sample(mechanism, limits, x, x_d, x_d_dot):
+    """One supervised sample from a fresh status at t = 0.5 s, the platform at ``x`` with the reference's
+    rate: the new status."""
+    kernel = mechanism.kernel_data()
+    status, *_ = supervise_sample(np.zeros(sk.STATUS_SIZE), 0.5, x, x_d_dot.copy(), x_d, x_d_dot, np.zeros(6), H, 0.0,
+                                  kernel.packed, kernel.length, *kernel_limits(limits))
+    return status
+
+
+def test_the_stroke_at_the_stop_allows_for_the_tracking_gap(mechanism):
+    """Climbing at 0.2 m/s with the sliders at the stop 0.5 mm inside the stroke: on the reference it passes;
+    2 mm ahead of it (within the tracking limit) it trips on the stroke, the value the slider at the stop
+    widened by the gap's share of it, and that is where the platform would indeed rest (the stop shifted by
+    the gap, computed independently), past the stroke."""
+    kernel = mechanism.kernel_data()
+    x_d, x_d_dot = HOME + [0, 0.01, 0, 0, 0, 0], np.array([0, 0.2, 0, 0, 0, 0.0])
+    defaults = SupervisorLimits.for_mechanism(mechanism)
+    _, x_stop, _ = sk.lookahead_stop(x_d, x_d_dot, np.zeros(6), H, np.asarray(defaults.deceleration, float),
+                                     np.asarray(defaults.jerk_max, float))
+    d_stop = kinematics.slider_positions(x_stop, kernel.packed)
+    limits = SupervisorLimits.for_mechanism(mechanism, stroke_max=d_stop.max() + defaults.stroke_margin + 5e-4)
+    assert _sample(mechanism, limits, x_d, x_d, x_d_dot)[sk.ST_TRIPPED] == 0.0
+    ahead = x_d + [0, 0.002, 0, 0, 0, 0]
+    assert kinematics.slider_positions(ahead, kernel.packed).max() < limits.stroke_max - limits.stroke_margin
+    status = _sample(mechanism, limits, ahead, x_d, x_d_dot)
+    assert status[sk.ST_TRIPPED] == 1.0 and status[sk.ST_REASON] == sk.REASON_STROKE
+    leg = int(status[sk.ST_INDEX]) - 1
+    resting = kinematics.slider_positions(x_stop + (ahead - x_d), kernel.packed)
+    assert resting[leg] > limits.stroke_max - limits.stroke_margin
+    assert status[sk.ST_VALUE] == pytest.approx(resting[leg], abs=1e-6)  # first order against the exact shift
+
+
+def test_the_condition_at_the_stop_is_where_the_platform_would_rest(mechanism):
+    """Moving laterally at 0.3 m/s: the conditioning check takes kappa where the platform rests if it keeps its
+    tracking error (the reference's stop shifted by it), so 2 mm ahead of the reference it trips where on the
+    reference it does not, with that pose's kappa (computed independently) as its value."""
+    kernel = mechanism.kernel_data()
+    x_d, x_d_dot = HOME + [0.02, 0, 0, 0, 0, 0], np.array([0.3, 0, 0, 0, 0, 0.0])
+    defaults = SupervisorLimits.for_mechanism(mechanism)
+    _, x_stop, _ = sk.lookahead_stop(x_d, x_d_dot, np.zeros(6), H, np.asarray(defaults.deceleration, float),
+                                     np.asarray(defaults.jerk_max, float))
+    ahead = x_d + [0.002, 0, 0, 0, 0, 0]
+    kappa_stop = pose_condition(x_stop, kernel.packed, kernel.length)
+    kappa_rest = pose_condition(x_stop + (ahead - x_d), kernel.packed, kernel.length)
+    assert kappa_rest > kappa_stop > pose_condition(ahead, kernel.packed, kernel.length)
+    limits = SupervisorLimits.for_mechanism(mechanism, condition_max=0.5 * (kappa_stop + kappa_rest))
+    assert _sample(mechanism, limits, x_d, x_d, x_d_dot)[sk.ST_TRIPPED] == 0.0
+    status = _sample(mechanism, limits, ahead, x_d, x_d_dot)
+    assert status[sk.ST_TRIPPED] == 1.0 and status[sk.ST_REASON] == sk.REASON_CONDITION
+    assert status[sk.ST_VALUE] == kappa_rest
 
 
 @pytest.mark.parametrize("how", ["time", "callable"])

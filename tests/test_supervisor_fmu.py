@@ -25,10 +25,10 @@ from pus6.control import DigitalAdeNftsm
 from pus6.fmi import FMU_FILES, CoSimulationError, FmuInstance
 from pus6.inputs.disturbances import StepDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
-from pus6.model import kinematics
-from pus6.model.conditioning import characteristic_length, pose_condition
+from pus6.model.conditioning import characteristic_length
 from pus6.safety import REASONS, Supervised, SupervisorLimits
 from pus6.safety import kernels as sk
+from pus6.safety.supervisor import supervise_sample
 from pus6.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -75,50 +75,39 @@ def test_generated_supervisor_equals_the_kernels(evaluate):  # noqa: F811
     status[quiet, sk.ST_PREVIOUS : sk.ST_PREVIOUS + 6] = x[quiet] - H * v[quiet]
     status[quiet, sk.ST_SATURATION] = status[quiet, sk.ST_DIVERGENCE] = 0.0
     estop[quiet] = 0.0
-    lookahead = [sk.lookahead_stop(*(r[k] for r in ref), H, decel[k], jerk[k]) for k in range(n)]
-    x_next, x_stop, x_turn = (np.array(p) for p in zip(*lookahead))
     length = characteristic_length(PARAMS)
-    d_stop = np.array([kinematics.slider_positions(p, PACKED) for p in x_stop])
-    d_now = np.array([kinematics.slider_positions(p, PACKED) for p in x])
-    k_now = np.array([[pose_condition(p, PACKED, length)] for p in x])
-    k_stop = np.array([[pose_condition(p, PACKED, length)] for p in x_stop])
     # Limits that some rows violate and some do not, on every check.
     pose_min, pose_max = HOME - [0.06, 0.06, 0.06, 0.3, 0.3, 0.3], HOME + [0.04, 0.05, 0.04, 0.2, 0.25, 0.2]
     margin, rate_max, force_max = np.full(6, 1e-3), np.full(6, 0.5), np.full(6, 80.0)
     six = [np.tile(value, (n, 1)) for value in (
         np.full(6, 0.004), np.full(6, 0.3), np.full(6, 60.0))]  # tracking, rate tracking, saturation force
     limits = [np.tile(pose_min, (n, 1)), np.tile(pose_max, (n, 1)), np.tile(margin, (n, 1)), np.tile(rate_max, (n, 1)),
-              np.tile(force_max, (n, 1)), np.full((n, 1), 0.06), np.full((n, 1), 0.14), np.full((n, 1), 1e-3),
+              np.tile(force_max, (n, 1)), np.full((n, 1), 0.05), np.full((n, 1), 0.15), np.full((n, 1), 1e-3),
               np.full((n, 1), 7.0), decel, jerk, *six, np.full((n, 1), 0.02), np.full((n, 6), 2e-4),
               np.full((n, 6), 0.3), np.full((n, 1), 0.002)]
     out = evaluate({
-        "supervisor_pose": np.hstack([x, np.tile(MECH, (n, 1))]),
-        "lookahead_stop": np.hstack([*ref, h, decel, jerk]),
-        "supervise": np.hstack([status, t, h, x, v, *ref, estop, x_next, x_stop, x_turn, d_now, d_stop, k_now, k_stop,
-                                *limits]),
+        "supervise_sample": np.hstack([status, t, x, v, *ref, h, estop, np.tile(MECH, (n, 1)), *limits]),
         "supervisor_outputs": np.hstack([status, t]),
     })
-    np.testing.assert_array_equal(out["lookahead_stop"], np.hstack([x_next, x_stop, x_turn]))
-    pose = np.hstack([d_now, k_now])
-    assert np.max(np.abs(out["supervisor_pose"] - pose) / np.maximum(np.abs(pose), 1.0)) <= 1e-12
-    expected = []
-    for k in range(n):
-        args = [status[k], t[k, 0], H, x[k], v[k], *(r[k] for r in ref), estop[k, 0], x_next[k], x_stop[k],
-                x_turn[k], d_now[k], d_stop[k], k_now[k, 0], k_stop[k, 0]] + [
-                    lim[k] if lim.shape[1] == 6 else lim[k, 0] for lim in limits]
-        expected.append(np.concatenate(sk.supervise(*args)))
-    expected = np.array(expected)
-    np.testing.assert_array_equal(out["supervise"], expected)
+    expected = np.array([np.concatenate(supervise_sample(
+        status[k], t[k, 0], x[k], v[k], *(r[k] for r in ref), H, estop[k, 0], PACKED, length,
+        *(lim[k] if lim.shape[1] == 6 else lim[k, 0] for lim in limits))) for k in range(n)])
+    # kappa is evaluated by CasADi there, to 1e-12 of numba's: the value of a conditioning trip is compared so.
+    condition = (expected[:, sk.ST_REASON] == sk.REASON_CONDITION) & (status[:, sk.ST_TRIPPED] == 0.0)
+    np.testing.assert_allclose(out["supervise_sample"][condition, sk.ST_VALUE], expected[condition, sk.ST_VALUE],
+                               rtol=1e-12)
+    out["supervise_sample"][condition, sk.ST_VALUE] = expected[condition, sk.ST_VALUE]
+    np.testing.assert_array_equal(out["supervise_sample"], expected)
     reasons = expected[:, sk.ST_REASON]
-    assert set(np.unique(reasons[~tripped]).astype(int)) >= {0, 1, 2, 4, 5, 7, 9, 11, 12}  # the rows exercise the checks
+    assert set(np.unique(reasons[~tripped]).astype(int)) >= {0, 1, 2, 3, 4, 5, 7, 9, 11, 12}  # the rows exercise the checks
     outputs = np.array([sk.supervisor_outputs(status[k], t[k, 0]) for k in range(n)])
     np.testing.assert_array_equal(out["supervisor_outputs"], outputs)
 
 
 def test_generated_functions_fit_the_c_call():
     """Every generated function of the three native FMUs fits the argument, result and work arrays
-    of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every call (``supervise`` has
-    34 arguments; the plant's output groups do not check the call's result, so this is what keeps their
+    of pus6_call (fmu_src/native/casadi_call.h): one that does not fails every call (``supervise_sample`` has
+    28 arguments; the plant's output groups do not check the call's result, so this is what keeps their
     outputs from going stale). The compiled loop's kernels are checked when their library loads
     (pus6._native_kernels)."""
     header = (ROOT / "fmu_src" / "native" / "casadi_call.h").read_text()
@@ -131,7 +120,7 @@ def test_generated_functions_fit_the_c_call():
     lines = subprocess.run([sys.executable, "-c", script], check=True, env=env, cwd=ROOT, capture_output=True,
                            text=True).stdout.split("\n")
     sizes = {name: [int(v) for v in values] for name, *values in (line.split() for line in lines if line)}
-    assert {"supervise", "plant_step_exact", "plant_dq_paper"} <= set(sizes)
+    assert {"supervise_sample", "plant_step_exact", "plant_dq_paper"} <= set(sizes)
     for name, (n_arg, n_res, n_iw, n_w) in sizes.items():
         assert max(n_arg, n_res) <= max_args and max(n_iw, n_w) <= max_work, (name, n_arg, n_res, n_iw, n_w)
 

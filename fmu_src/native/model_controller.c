@@ -25,9 +25,10 @@
  * x_dot_meas.
  *
  * Safety supervisor (parameter supervisor = 1, pus6.safety.Supervised, docs/safety.md): before
- * the law, the generated lookahead_stop (from the reference inputs), supervisor_pose at the
- * measured pose and at the stopping pose, and supervise (the checks, the latched trip, the
- * reference to track; a stop starts from the reference's state at the trip); the law tracks the
+ * the law, the generated supervise_sample (pus6.safety.supervisor.supervise_sample: the look-ahead
+ * stop from the reference inputs, the sliders and kappa at the measured pose and at the stop, the
+ * checks, the latched trip, the reference to track; a stop starts from the reference's state at
+ * the trip); the law tracks the
  * outputs x_d_used, x_d_dot_used, x_d_ddot_used (the reference inputs until a trip, then the
  * stop); after it the forces before the limit go into the status for the next step's force
  * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
@@ -416,7 +417,7 @@ static int check_supervisor(ModelInstance *m) {
 /* pus6.safety.Supervised.supervise: the new status in `next` and the reference the law tracks in
  * the outputs x_d_used, x_d_dot_used, x_d_ddot_used (a copy of the reference inputs when off). */
 static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *next) {
-    double x_next[6], x_stop[6], x_turn[6], estop, d_now[6], d_stop[6], kappa_now, kappa_stop;
+    double estop;
     int i;
     if (!m->data.state.supervised) {
         for (i = 0; i < 6; i++) {
@@ -426,28 +427,17 @@ static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *n
         }
         return fmi2OK;
     }
-    {
-        const double *in[] = {R(x_d), R(x_d_dot), R(x_d_ddot), &h, SUP_RV(deceleration), SUP_RV(jerk_max)};
-        double *out[] = {x_next, x_stop, x_turn};
-        if (PUS6_CALL(lookahead_stop, in, out)) return fmi2Error;
-    }
-    {
-        const double *in_now[] = {R(x_meas), R(rail_points)}, *in_stop[] = {x_stop, R(rail_points)};
-        double *out_now[] = {d_now, &kappa_now}, *out_stop[] = {d_stop, &kappa_stop};
-        if (PUS6_CALL(supervisor_pose, in_now, out_now) || PUS6_CALL(supervisor_pose, in_stop, out_stop))
-            return fmi2Error;
-    }
     estop = *R(estop) > 0.5 ? 1.0 : 0.0;
     {
-        const double *in[] = {m->data.state.supervisor, &t, &h, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot),
-                              R(x_d_ddot), &estop, x_next, x_stop, x_turn, d_now, d_stop, &kappa_now, &kappa_stop,
-                              SUP_RV(pose_min), SUP_RV(pose_max), SUP_RV(pose_margin), SUP_RV(rate_max),
-                              SUP_RV(force_max), R(stroke_min), R(stroke_max), SUP_RV(stroke_margin),
-                              SUP_RV(condition_max), SUP_RV(deceleration), SUP_RV(jerk_max), SUP_RV(tracking_max),
-                              SUP_RV(tracking_rate_max), SUP_RV(saturation_force), SUP_RV(saturation_time_max),
-                              SUP_RV(jump_allowance), SUP_RV(estimator_max), SUP_RV(estimator_time_max)};
+        const double *in[] = {m->data.state.supervisor, &t, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot),
+                              R(x_d_ddot), &h, &estop, R(rail_points), SUP_RV(pose_min), SUP_RV(pose_max),
+                              SUP_RV(pose_margin), SUP_RV(rate_max), SUP_RV(force_max), R(stroke_min), R(stroke_max),
+                              SUP_RV(stroke_margin), SUP_RV(condition_max), SUP_RV(deceleration), SUP_RV(jerk_max),
+                              SUP_RV(tracking_max), SUP_RV(tracking_rate_max), SUP_RV(saturation_force),
+                              SUP_RV(saturation_time_max), SUP_RV(jump_allowance), SUP_RV(estimator_max),
+                              SUP_RV(estimator_time_max)};
         double *out[] = {next, R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used)};
-        if (PUS6_CALL(supervise, in, out)) return fmi2Error;
+        if (PUS6_CALL(supervise_sample, in, out)) return fmi2Error;
     }
     return fmi2OK;
 }

@@ -34,9 +34,8 @@ import numpy
 from ..control import kernels
 from ..control.registry import CONTROLLER_KINDS, ContinuousLaw
 from ..hardware import sensing_kernels
-from ..model import kinematics
-from ..model.conditioning import homogenised_condition
 from ..safety import kernels as safety_kernels
+from ..safety.supervisor import supervise_sample
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
 
@@ -149,41 +148,31 @@ def _sensing_functions() -> list[casadi.Function]:
     ]
 
 
-#: Inputs of :func:`pus6.safety.kernels.supervise` (sizes), in its order.
+#: Inputs of :func:`pus6.safety.supervisor.supervise_sample` (sizes), in its order, the model's ``packed, length``
+#: given as its mechanism vector.
 _SUPERVISE_INPUTS = {
-    "status": safety_kernels.STATUS_SIZE, "t": 1, "h": 1, "x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6,
-    "estop": 1, "x_next": 6, "x_stop": 6, "x_turn": 6, "d_now": 6, "d_stop": 6, "kappa_now": 1, "kappa_stop": 1,
-    "pose_min": 6, "pose_max": 6, "pose_margin": 6, "rate_max": 6, "force_max": 6, "stroke_min": 1, "stroke_max": 1,
-    "stroke_margin": 1, "condition_max": 1, "deceleration": 6, "jerk_max": 6, "tracking_max": 6,
-    "tracking_rate_max": 6, "saturation_force": 6, "saturation_time_max": 1, "jump_allowance": 6,
-    "estimator_max": 6, "estimator_time_max": 1,
+    "status": safety_kernels.STATUS_SIZE, "t": 1, "x": 6, "x_dot": 6, "x_d": 6, "x_d_dot": 6, "x_d_ddot": 6, "h": 1,
+    "estop": 1, "mechanism": mechanism_size(), "pose_min": 6, "pose_max": 6, "pose_margin": 6, "rate_max": 6,
+    "force_max": 6, "stroke_min": 1, "stroke_max": 1, "stroke_margin": 1, "condition_max": 1, "deceleration": 6,
+    "jerk_max": 6, "tracking_max": 6, "tracking_rate_max": 6, "saturation_force": 6, "saturation_time_max": 1,
+    "jump_allowance": 6, "estimator_max": 6, "estimator_time_max": 1,
 }
 
 
 def _supervisor_functions() -> list[casadi.Function]:
-    """The safety supervisor (:mod:`pus6.safety.kernels`): ``supervisor_pose`` (slider positions
-    and ``kappa`` of a pose, :func:`pus6.model.kinematics.slider_positions` and
-    :func:`pus6.model.conditioning.homogenised_condition`), ``lookahead_stop``, ``supervise`` and
-    ``supervisor_outputs``; the C model calls them in the order of :class:`pus6.safety.Supervised`
-    (``supervisor_pose`` at the measured pose and at the stopping pose)."""
-    six = 6
+    """The safety supervisor: ``supervise_sample`` (:func:`pus6.safety.supervisor.supervise_sample`, the whole
+    sample: the look-ahead stop, the slider positions and ``kappa`` at the pose and at the stop, and the
+    checks, latch and reference of :func:`pus6.safety.kernels.supervise`) and ``supervisor_outputs``; the C
+    model calls the first at every sample and the second after it, as :class:`pus6.safety.Supervised` does."""
 
-    def pose(x, mech):
+    def sample(status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, mech, *limits):
         packed = symbolic_packed(mech)
-        kappa = homogenised_condition(kinematics.twist_jacobian(x, packed), _characteristic_length(packed))
-        return {"d": kinematics.slider_positions(x, packed), "kappa": kappa}
+        results = supervise_sample(status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed,
+                                   _characteristic_length(packed), *limits)
+        return dict(zip(("status_next", "ref_x", "ref_x_dot", "ref_x_ddot"), results))
 
     return [
-        _function("supervisor_pose", {"x": six, "mechanism": mechanism_size()}, pose),
-        _function(
-            "lookahead_stop",
-            {"x_d": six, "x_d_dot": six, "x_d_ddot": six, "h": 1, "deceleration": six, "jerk_max": six},
-            lambda *a: dict(zip(("x_next", "x_stop", "x_turn"), safety_kernels.lookahead_stop(*a))),
-        ),
-        _function(
-            "supervise", _SUPERVISE_INPUTS,
-            lambda *a: dict(zip(("status_next", "ref_x", "ref_x_dot", "ref_x_ddot"), safety_kernels.supervise(*a))),
-        ),
+        _function("supervise_sample", _SUPERVISE_INPUTS, sample, "pus6.safety.supervisor"),
         _function(
             "supervisor_outputs", {"status": safety_kernels.STATUS_SIZE, "t": 1},
             lambda *a: dict(zip(("mode", "reason", "time", "index", "value"), safety_kernels.supervisor_outputs(*a))),

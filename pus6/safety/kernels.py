@@ -69,6 +69,8 @@ __all__ = [
     "stopping_reference",
     "stop_extremes",
     "lookahead_stop",
+    "stroke_spread",
+    "platform_stop",
     "supervise",
     "supervisor_outputs",
     "MODE_OFF",
@@ -233,6 +235,31 @@ def lookahead_stop(x_d, x_d_dot, x_d_ddot, h, deceleration, jerk_max):
 
 
 @njit
+def stroke_spread(sensitivity, x, x_d):
+    """How far (m) the tracking gap ``|x - x_d|`` (m, rad) can move each slider, to first order: row ``i``
+    of ``|sensitivity| |x - x_d|``, with ``sensitivity`` the sliders' rates per pose rate (6, 6) at the
+    stopping pose (:func:`pus6.model.kinematics.jacobian`, exact Euler-rate map: the pose's true
+    derivative). NaN where the pose or the Jacobian is not finite."""
+    spread = np.empty(6)
+    for i in range(6):
+        total = 0.0
+        for k in range(6):
+            total = total + abs(sensitivity[i, k]) * abs(x[k] - x_d[k])
+        spread[i] = total
+    return spread
+
+
+@njit
+def platform_stop(x_stop, x, x_d):
+    """Where the platform comes to rest (m, rad) if it keeps its tracking error ``x - x_d``: the reference's
+    stopping pose ``x_stop`` shifted by it."""
+    out = np.empty(6)
+    for i in range(6):
+        out[i] = x_stop[i] + (x[i] - x_d[i])
+    return out
+
+
+@njit
 def _outside(value, lower, upper):
     """1.0 unless ``lower <= value <= upper`` (NaN is outside), else 0.0."""
     return scalar_ops.select(scalar_ops.both(lower <= value, value <= upper), 0.0, 1.0)
@@ -257,12 +284,14 @@ def _note(flags, indices, values, code, flag, index, value):
 
 @njit
 def _scan_axes(flags, indices, values, status, h, x, x_dot, x_d, x_d_dot, x_next, x_stop, x_turn, d_now, d_stop,
-               pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
+               d_spread, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
                tracking_max, tracking_rate_max, saturation_force, jump_allowance, estimator_max):
     """The per-axis checks of :func:`supervise` into the scan arrays (the saturation and the
     estimator entries flag this sample only; :func:`_duration` applies their times). The
     workspace check widens each of the reference's poses (``x_d`` and the look-ahead's) by the
-    tracking gap ``|x - x_d|`` on both sides: the platform is that far from the reference now."""
+    tracking gap ``|x - x_d|`` on both sides: the platform is that far from the reference now; the
+    stroke check widens the sliders at the stopping pose by that gap's share of each
+    (``d_spread``, :func:`stroke_spread`)."""
     primed = status[ST_PRIMED] > 0.5
     for i in range(6):
         low = pose_min[i] + pose_margin[i]
@@ -272,9 +301,9 @@ def _scan_axes(flags, indices, values, status, h, x, x_dot, x_d, x_d_dot, x_next
         for pose in (x_d[i], x_next[i], x_stop[i], x_turn[i]):
             for widened in (pose - gap, pose + gap):
                 _note(flags, indices, values, REASON_WORKSPACE, _outside(widened, low, high), axis, widened)
-        for d in (d_now, d_stop):
-            _note(flags, indices, values, REASON_STROKE, _outside(d[i], stroke_min + stroke_margin,
-                                                                 stroke_max - stroke_margin), axis, d[i])
+        for d in (d_now[i], d_stop[i] - d_spread[i], d_stop[i] + d_spread[i]):
+            _note(flags, indices, values, REASON_STROKE, _outside(d, stroke_min + stroke_margin,
+                                                                 stroke_max - stroke_margin), axis, d)
         _note(flags, indices, values, REASON_RATE, _outside(x_dot[i], -rate_max[i], rate_max[i]), axis, x_dot[i])
         tau = status[ST_FORCE + i]
         _note(flags, indices, values, REASON_FORCE, _outside(tau, -force_max[i], force_max[i]), axis, tau)
@@ -347,7 +376,7 @@ def _reported(flags, indices, values):
 
 @njit
 def supervise(
-    status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, kappa_now,
+    status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, d_spread, kappa_now,
     kappa_stop, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
     condition_max, deceleration, jerk_max, tracking_max, tracking_rate_max, saturation_force, saturation_time_max,
     jump_allowance, estimator_max, estimator_time_max,
@@ -370,8 +399,11 @@ def supervise(
         :func:`lookahead_stop` of the reference (m, rad).
     d_now, d_stop : numpy.ndarray, shape (6,)
         Slider positions (m) at the measured ``x`` and at ``x_stop`` (NaN where a leg cannot reach).
+    d_spread : numpy.ndarray, shape (6,)
+        How far (m) the tracking gap moves each slider at ``x_stop``, to either side (:func:`stroke_spread`).
     kappa_now, kappa_stop : float
-        Homogenised condition numbers (-) at ``x`` and ``x_stop`` (NaN if unreachable).
+        Homogenised condition numbers (-) at ``x`` and at the platform's stopping pose
+        (:func:`platform_stop`; NaN if unreachable).
     pose_min, pose_max, pose_margin, rate_max, force_max : numpy.ndarray, shape (6,)
         Workspace box (m, rad; infinite = no bound), the allowance kept inside it, the largest
         ``|x_dot_i|`` (m/s, rad/s) and the largest previous force demand ``|tau_i|`` (N).
@@ -403,7 +435,7 @@ def supervise(
     A check is violated when a value is outside its bound or NaN (docs/safety.md lists them):
     the e-stop; the workspace (``x_d``, ``x_next``, ``x_stop`` or ``x_turn`` widened by the
     tracking gap ``|x - x_d|`` to either side, value the widened coordinate);
-    the stroke (``d_now`` or ``d_stop``); the rate; the force; the saturation (the previous
+    the stroke (``d_now``, or ``d_stop`` widened by ``d_spread`` to either side); the rate; the force; the saturation (the previous
     demands beyond ``saturation_force`` for more than ``saturation_time_max``, value the demand);
     the tracking errors of pose and rate (value ``x_d - x``, ``x_d_dot - x_dot``); the sensor
     (``x`` or ``x_dot`` not finite); the encoder jump (value ``x - x_prev``) and the estimator
@@ -416,7 +448,7 @@ def supervise(
     flags[REASON_ESTOP] = scalar_ops.select(estop > 0.5, 1.0, 0.0)
     values[REASON_ESTOP] = estop
     _scan_axes(flags, indices, values, status, h, x, x_dot, x_d, x_d_dot, x_next, x_stop, x_turn, d_now, d_stop,
-               pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
+               d_spread, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
                tracking_max, tracking_rate_max, saturation_force, jump_allowance, estimator_max)
     for kappa in (kappa_now, kappa_stop):
         _note(flags, indices, values, REASON_CONDITION, _outside(kappa, 0.0, condition_max), 0.0, kappa)

@@ -8,8 +8,11 @@ limits, the actuator forces of the previous sample, how long the drives have bee
 the tracking errors of pose and rate and the conditioning of the pose
 (:func:`pus6.safety.kernels.supervise`). The workspace, stroke and conditioning checks look at
 the pose now *and* at the poses of the stop the supervisor would make if it tripped one sample
-later (:func:`~pus6.safety.kernels.lookahead_stop`; the workspace widened by the tracking gap),
-so a trip always leaves the room to stop (docs/safety.md). On a violation it latches, and from
+later (:func:`~pus6.safety.kernels.lookahead_stop`), each widened by the tracking gap ``|x - x_d|``
+(the workspace on both sides, the sliders at the stopping pose by that gap's first-order share of each,
+:func:`~pus6.safety.kernels.stroke_spread`; the conditioning at the stopping pose shifted by the
+tracking error, :func:`~pus6.safety.kernels.platform_stop`), so a trip always leaves the room to stop
+(docs/safety.md). On a violation it latches, and from
 then on the wrapped controller tracks the stopping reference from the state (pose, rate,
 acceleration) of the reference it was tracking at the trip to rest, with bounded jerk
 (:func:`~pus6.safety.kernels.stopping_reference`), and holds the final pose.
@@ -194,7 +197,8 @@ def supervise_sample(
     tracking_rate_max, saturation_force, saturation_time_max, jump_allowance, estimator_max, estimator_time_max,
 ):
     """One compiled call of a sample: :func:`~pus6.safety.kernels.lookahead_stop` of the reference, the slider
-    positions and ``kappa`` at the pose and at the stopping pose (the model's kinematics), and
+    positions at the pose and at the stopping pose with the tracking gap's spread of the latter, ``kappa`` at
+    the pose and at the platform's stopping pose (the model's kinematics), and
     :func:`~pus6.safety.kernels.supervise` (the native FMU calls the same steps in this order;
     :meth:`Supervised.supervise` and the compiled loop, :mod:`pus6.sim.compiled`, call this).
 
@@ -204,11 +208,12 @@ def supervise_sample(
     x_next, x_stop, x_turn = _k.lookahead_stop(x_d, x_d_dot, x_d_ddot, h, deceleration, jerk_max)
     d_now = _kin.slider_positions(x, packed)
     d_stop = _kin.slider_positions(x_stop, packed)
+    d_spread = _k.stroke_spread(_kin.jacobian(x_stop, packed, True), x, x_d)
     kappa_now = pose_condition(x, packed, length)
-    kappa_stop = pose_condition(x_stop, packed, length)
+    kappa_stop = pose_condition(_k.platform_stop(x_stop, x, x_d), packed, length)
     return _k.supervise(
-        status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, kappa_now,
-        kappa_stop, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
+        status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, d_spread,
+        kappa_now, kappa_stop, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,
         condition_max, deceleration, jerk_max, tracking_max, tracking_rate_max, saturation_force,
         saturation_time_max, jump_allowance, estimator_max, estimator_time_max,
     )
