@@ -205,9 +205,11 @@ def test_condition_bound_brackets_kappa_on_poses_up_to_singular():
 
 
 def test_condition_bound_on_matrices_of_any_condition():
-    """The bound on random 6x6 matrices U diag(s) V^T with kappa from 1 to 1e10, and NaN when singular;
-    the inverse it is built on against LAPACK's."""
-    from pus6.model.conditioning import condition_bound
+    """The bound on random 6x6 matrices U diag(s) V^T with kappa from 1 to 1e10: between kappa and 6 kappa up
+    to the Gram matrix's rounding (relative kappa^2 1e-16) while kappa <= 1e6, a million times every threshold;
+    beyond, NaN or still far above every threshold (then kappa itself decides, condition_within); NaN when
+    singular. The elimination's inverse (the slider-space mass's) against LAPACK's."""
+    from pus6.model.conditioning import CONDITION_LIMIT, condition_bound
     from pus6.model.small_linalg import inverse
 
     rng = np.random.default_rng(5)
@@ -218,7 +220,11 @@ def test_condition_bound_on_matrices_of_any_condition():
         s[:2] = [1.0, target]
         A = U @ np.diag(s) @ V.T
         kappa, bound = np.linalg.cond(A), condition_bound(A, 1.0)
-        assert kappa * (1 - 1e-6) <= bound <= 6 * kappa * (1 + 1e-6), (target, kappa, bound)
+        if kappa <= 1e6:
+            tol = 1e-12 + 1e-15 * kappa**2
+            assert kappa * (1 - tol) <= bound <= 6 * kappa * (1 + tol), (target, kappa, bound)
+        else:
+            assert np.isnan(bound) or bound > 100 * CONDITION_LIMIT, (target, kappa, bound)
         if target <= 1e6:  # the elimination's inverse, against LAPACK's, to a few ulps times kappa
             np.testing.assert_allclose(inverse(A), np.linalg.inv(A), rtol=0, atol=1e-13 * kappa * np.abs(np.linalg.inv(A)).max())
     assert np.isnan(condition_bound(np.ones((6, 6)), 1.0))

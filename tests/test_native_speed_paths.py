@@ -36,15 +36,15 @@ import json
 import casadi
 import numpy as np
 from pus6.codegen.controller import _acceleration_starts, _function
-from pus6.codegen.plant import _gram_condition_bound
 from pus6.codegen.symbolic import function, symbolic_kernels, symbols, vector
 from pus6.control import kernels
+from pus6.model.conditioning import condition_bound
 from pus6.model.small_linalg import frobenius_norm, inverse
 
 rng = np.random.default_rng(26)
 a_sym, a = symbols("A", 36)
 with symbolic_kernels():
-    bound = _gram_condition_bound(a.reshape(6, 6))
+    bound = condition_bound(a.reshape(6, 6), 1.0)
     by_inverse = frobenius_norm(a.reshape(6, 6)) * frobenius_norm(inverse(a.reshape(6, 6)))
 gram = function("gram_bound", [a_sym], [vector(bound)], ["A"], ["bound"])
 eliminated = function("inverse_bound", [a_sym], [vector(by_inverse)], ["A"], ["bound"])
@@ -53,7 +53,7 @@ for _ in range(300):
     u, _r = np.linalg.qr(rng.normal(size=(6, 6)))
     v, _r = np.linalg.qr(rng.normal(size=(6, 6)))
     A = u @ np.diag(np.geomspace(1.0, 10.0 ** rng.uniform(0, 2.7), 6)) @ v.T
-    expected = frobenius_norm(A) * frobenius_norm(inverse(A))
+    expected = np.linalg.norm(A) * np.linalg.norm(np.linalg.inv(A))  # numpy's, not pus6's
     worst = max(worst, abs(float(gram(A.ravel())) - expected) / expected)
 singular = np.outer(np.arange(1.0, 7.0), np.ones(6))
 starts = _function("acceleration_starts", dict.fromkeys(("e1", "e2", "h", "target", "target2", "r1", "r2", "phi1",
@@ -144,8 +144,8 @@ def lighter_functions() -> dict:
 
 def test_pose_check_bound_from_the_gram_matrix_is_the_condition_bound(lighter_functions):
     """The plant's pose checks take ||J~||_F ||J~^-1||_F from one Cholesky factorisation of J~^T J~
-    (pus6.codegen.plant._gram_condition_bound), not from the inverse by elimination: the same bound as
-    pus6.model.conditioning.condition_bound up to rounding for condition numbers up to 500 (the checks trust it
+    (pus6.model.conditioning.condition_bound), not from the inverse by elimination: the same bound as numpy's
+    norms of the matrix and of its inverse up to rounding for condition numbers up to 500 (the checks trust it
     alone below half the limit of 1000), NaN for a singular matrix, in a fraction of the operations."""
     assert lighter_functions["worst"] <= 1e-10
     assert lighter_functions["singular"] != lighter_functions["singular"]  # NaN: kappa itself decides

@@ -18,7 +18,7 @@ import casadi
 import numpy
 
 from ..model import dynamics, kinematics, small_linalg
-from ..model.conditioning import homogenised_condition, homogenised_jacobian
+from ..model.conditioning import condition_bound, homogenised_condition
 from ..model.parameters import MechanismParameters
 from ..model.small_linalg import CONDITION_SWEEPS, condition_number
 from .symbolic import KERNEL_MODULES, Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
@@ -60,33 +60,6 @@ def _characteristic_length(packed: numpy.ndarray):
         joint = kinematics.packed_row(packed, kinematics._AP, i)
         total = total + SymbolicNumpy.sqrt(joint[0] * joint[0] + joint[1] * joint[1] + joint[2] * joint[2])
     return total / 6.0
-
-
-def _gram_condition_bound(scaled: numpy.ndarray):
-    """``||J~||_F ||J~^-1||_F`` (-) of the homogenised Jacobian ``scaled`` (6, 6): the bound of
-    :func:`pus6.model.conditioning.condition_bound`, with ``||J~^-1||_F^2 = trace((J~^T J~)^-1)`` from one
-    Cholesky factorisation of the Gram matrix (:func:`pus6.model.small_linalg.cholesky_solve_in_place` on the six
-    unit vectors: the merge of common subexpressions computes the factor once) instead of the inverse by
-    elimination with pivoting (every pivot's branch evaluated): 1,131 operations for the pose measures instead of
-    2,208. The same quantity up to rounding (relative ``~kappa^2 1e-16``, far below ``BOUND_MARGIN``); NaN where
-    the Gram matrix is not positive definite, so that the pose checks then compute ``kappa`` itself.
-    """
-    gram = numpy.empty((6, 6), dtype=object)
-    for i in range(6):
-        for j in range(6):
-            acc = scaled[0, i] * scaled[0, j]
-            for k in range(1, 6):
-                acc = acc + scaled[k, i] * scaled[k, j]
-            gram[i, j] = acc
-    diagonal = []
-    for k in range(6):
-        column = numpy.array([1.0 if i == k else 0.0 for i in range(6)], dtype=object)
-        small_linalg.cholesky_solve_in_place(gram.copy(), column)
-        diagonal.append(column[k])
-    trace = diagonal[0]
-    for value in diagonal[1:]:
-        trace = trace + value
-    return small_linalg.frobenius_norm(scaled) * SymbolicNumpy.sqrt(trace)
 
 
 @functools.cache
@@ -181,7 +154,7 @@ def plant_functions() -> list[casadi.Function]:
         ``plant_dq_<map>`` returns;
         ``pose_measures(x, mechanism) -> (d, kappa_bound, radicand, transmission)``: slider
         positions (m), the cheap upper bound of the homogenised condition number
-        (:func:`pus6.model.conditioning.condition_bound`, by :func:`_gram_condition_bound`), ``l^2 - |r_perp|^2``
+        (:func:`pus6.model.conditioning.condition_bound`), ``l^2 - |r_perp|^2``
         (m^2) and ``e_i . s``
         per leg (the pose checks); ``pose_condition(x, mechanism) -> kappa``, the homogenised
         condition number itself, which the checks need only when the bound is not clearly
@@ -232,7 +205,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         J_inv = kinematics.twist_jacobian(x, packed)
         condition = condition_number(J_inv)
         length = _characteristic_length(packed)
-        kappa, bound = homogenised_condition(J_inv, length), _gram_condition_bound(homogenised_jacobian(J_inv, length))
+        kappa, bound = homogenised_condition(J_inv, length), condition_bound(J_inv, length)
         radicand, transmission, _ = kinematics.configuration_measures(x, packed)
     inputs = [*syms, mech_sym, eps_sym]
     in_names = [*names, "mechanism", "eps"]

@@ -24,7 +24,7 @@ import numpy as np
 from .._jit import njit, njit_parallel, prange
 from . import kinematics as _kin
 from .parameters import MechanismParameters
-from .small_linalg import condition_number, frobenius_norm, inverse
+from .small_linalg import cholesky_solve_in_place, condition_number, frobenius_norm
 
 __all__ = [
     "CONDITION_WARNING",
@@ -51,7 +51,7 @@ CONDITION_WARNING = 100.0
 CONDITION_LIMIT = 1000.0
 
 #: :func:`condition_within` trusts the cheap bound alone when it is at most this fraction of the
-#: threshold: far more than the rounding of the bound (relative ~kappa * 1e-16), so the decision
+#: threshold: far more than the rounding of the bound (relative ~kappa^2 * 1e-16), so the decision
 #: is that of ``kappa`` itself.
 BOUND_MARGIN = 0.5
 
@@ -95,15 +95,35 @@ def homogenised_condition(J_inv: np.ndarray, length: float) -> float:
 
 @njit
 def condition_bound(J_inv: np.ndarray, length: float) -> float:
-    """``||J~||_F ||J~^-1||_F`` (-): an upper bound of ``kappa`` at a tenth of its cost.
+    """``||J~||_F ||J~^-1||_F`` (-): an upper bound of ``kappa`` at a fraction of its cost.
 
     ``sigma_max <= ||J~||_F`` and ``1 / sigma_min = ||J~^-1||_2 <= ||J~^-1||_F``, so
-    ``kappa <= bound``; and ``||A||_F <= sqrt(6) ||A||_2`` gives ``bound <= 6 kappa``. One
-    elimination (:func:`pus6.model.small_linalg.inverse`) instead of the Jacobi sweeps of
-    :func:`homogenised_condition`. NaN if ``J~`` is exactly singular.
+    ``kappa <= bound``; and ``||A||_F <= sqrt(6) ||A||_2`` gives ``bound <= 6 kappa``, both up to the
+    Gram matrix's rounding, relative ``kappa^2 1e-16`` (1e-10 at the limit :data:`CONDITION_LIMIT`; above
+    ``kappa`` ~ 1e6 the value is NaN or merely far above every threshold). The second
+    factor is ``||J~^-1||_F^2 = trace((J~^T J~)^-1)``, from Cholesky solves with the Gram matrix
+    ``J~^T J~`` (:func:`pus6.model.small_linalg.cholesky_solve_in_place`, one per unit vector: in the
+    generated C the merge of common subexpressions factors it once) instead of the Jacobi sweeps of
+    :func:`homogenised_condition` or an inverse by elimination, whose every pivot's branch the
+    generated code would evaluate (the native plant's pose check: 1,131 operations instead of 2,208).
+    NaN where the Gram matrix is not positive definite (``J~`` singular or nearly so), so that
+    :func:`condition_within` then takes ``kappa`` itself.
     """
     scaled = homogenised_jacobian(J_inv, length)
-    return frobenius_norm(scaled) * frobenius_norm(inverse(scaled))
+    gram = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            acc = scaled[0, i] * scaled[0, j]
+            for k in range(1, 6):
+                acc = acc + scaled[k, i] * scaled[k, j]
+            gram[i, j] = acc
+    trace = 0.0
+    for k in range(6):
+        column = np.zeros(6)
+        column[k] = 1.0
+        cholesky_solve_in_place(gram.copy(), column)
+        trace = column[k] if k == 0 else trace + column[k]
+    return frobenius_norm(scaled) * np.sqrt(trace)
 
 
 @njit
