@@ -154,8 +154,7 @@ def plant_functions() -> list[casadi.Function]:
         ``plant_dq_<map>`` returns;
         ``pose_measures(x, mechanism) -> (d, kappa_bound, radicand, transmission)``: slider
         positions (m), the cheap upper bound of the homogenised condition number
-        (:func:`pus6.model.conditioning.condition_bound`), ``l^2 - |r_perp|^2``
-        (m^2) and ``e_i . s``
+        (:func:`pus6.model.conditioning.condition_bound`), ``l^2 - |r_perp|^2`` (m^2) and ``e_i . s``
         per leg (the pose checks); ``pose_condition(x, mechanism) -> kappa``, the homogenised
         condition number itself, which the checks need only when the bound is not clearly
         below the limit (:func:`pus6.model.conditioning.condition_within`); ``pose_reach(x,

@@ -250,7 +250,7 @@ def run_child_samples(k0, k1, run, inputs, estops, carry, status, ring, times, r
         (2N + 1,) at the half samples; per sample (N + 1, 4) the child's phase (cycles, NaN for none) and
         the normative gait's ramp ``r, r', r''``; the rows of ``record`` of
         :data:`~pus6.interaction.coupled.CHILD_SIGNALS`.
-    native : numpy.ndarray of int64, shape (4,)
+    native : numpy.ndarray of int64, shape (len(pus6._native.kernels.KERNELS),)
         The generated C kernels' addresses, or zeros (:func:`~pus6.sim.compiled.loop.run_samples`).
 
     Returns

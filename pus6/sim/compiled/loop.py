@@ -397,10 +397,10 @@ def run_samples(
         Whether the controller clips its forces.
     sensing, home, drives, supervisor
         The stages of :class:`pus6.sim.compiled.adapter.CompiledCase` (``home``: the model's home pose).
-    native : numpy.ndarray of int64, shape (4,)
-        Addresses of the generated C kernels ``loop_terms``, ``loop_held_step``, ``loop_record`` and
-        ``loop_drive_substep`` of the map ``exact`` (:meth:`pus6._native.kernels.NativeKernels.addresses`), or zeros for the
-        numba kernels (the same results).
+    native : numpy.ndarray of int64, shape (len(pus6._native.kernels.KERNELS),)
+        Addresses of the generated C kernels of the map ``exact``
+        (:meth:`pus6._native.kernels.NativeKernels.addresses`; the loop calls ``loop_terms``, ``loop_held_step``,
+        ``loop_record`` and ``loop_drive_substep``), or zeros for the numba kernels (the same results).
 
     Returns
     -------
