@@ -1,15 +1,19 @@
 """The batch integrator :meth:`Mechanism.integrate_held_batch` (issue 26, item 3): N states at once,
 bit for bit equal to N single :meth:`Mechanism.integrate_held` calls; a failing row is flagged
 (``ok`` False, NaN rows) without stopping the batch; every bad argument is an ``InputError``.
-The single call's one compiled call (the kernel both share) equals its step-by-step checks."""
+The single call's one compiled call (the kernel both share) equals its step-by-step checks, and its
+generated C steps (once the library is at hand; it never builds it) equal numba's."""
 
 from __future__ import annotations
+
+import types
 
 import numpy as np
 import pytest
 from conftest import random_poses, random_rates
 
 from pus6 import InputError, SingularConfigurationError, UnreachablePoseError
+from pus6._native import kernels as native
 from pus6.model import mechanism as mechanism_module
 from pus6.model.dynamics import MAX_SUBSTEPS
 
@@ -167,3 +171,43 @@ def test_single_call_errors_are_those_of_the_checked_path(mech, monkeypatch):
     assert [f[0] for f in fast] == [UnreachablePoseError, SingularConfigurationError, UnreachablePoseError,
                                     InputError, InputError, InputError]
     assert fast == slow
+
+
+def test_single_call_takes_the_generated_steps_once_at_hand_with_numbas_bits(mech_payload, monkeypatch):
+    """With the generated C library at hand, the single call's RK4 steps are its ``loop_rk4_step`` (the
+    address is then known), and every result equals numba's steps (address 0) bit for bit."""
+    exact = mech_payload.kernel_data().exact
+    if not native.kernel_addresses(exact).all():
+        pytest.skip(f"no generated C kernels here: {native.unavailable_reason()}")
+    mech = mech_payload.with_model_error(0.05, -0.03, 0.1)
+    xs, x_dots, taus, wrenches = _states(mech)
+    monkeypatch.setattr(mechanism_module, "_RK4_STEP_ADDRESSES", {})
+    generated = [mech.integrate_held(xs[n], x_dots[n], taus[n], wrenches[n], 3e-3, 3) for n in range(N)]
+    assert mechanism_module._RK4_STEP_ADDRESSES[exact] == native.kernel_addresses(exact)[mechanism_module._RK4_STEP]
+    monkeypatch.setattr(mechanism_module, "_rk4_step_address", lambda exact: 0)
+    for n in range(N):
+        x, x_dot = mech.integrate_held(xs[n], x_dots[n], taus[n], wrenches[n], 3e-3, 3)
+        np.testing.assert_array_equal(generated[n][0], x)
+        np.testing.assert_array_equal(generated[n][1], x_dot)
+
+
+class _NeverLoaded:
+    """Stands in for the library's loader: never loaded in this process, and fails the test if called."""
+
+    def cache_info(self):
+        return types.SimpleNamespace(currsize=0)
+
+    def __call__(self):
+        raise AssertionError("the single call tried to build or load the generated C library")
+
+
+def test_single_call_never_builds_the_library(mech, monkeypatch):
+    """Without the library at hand (not loaded, not in the cache folder) the single call takes numba's
+    steps and neither builds nor loads it; it asks again on a later call."""
+    monkeypatch.setattr(native, "_load", _NeverLoaded())
+    monkeypatch.setattr(native, "_library_ready", lambda: False)
+    monkeypatch.setattr(mechanism_module, "_RK4_STEP_ADDRESSES", {})
+    xs, x_dots, taus, _wrenches = _states(mech)
+    x, _x_dot = mech.integrate_held(xs[0], x_dots[0], taus[0], None, 1e-3, 1)
+    assert np.isfinite(x).all() and not np.array_equal(x, xs[0])
+    assert mechanism_module._RK4_STEP_ADDRESSES == {}

@@ -37,8 +37,8 @@ import numpy as np
 
 from .call import POINTER_SLOTS, WORK_SIZE
 
-__all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "kernels_name", "NO_KERNELS",
-           "LIBRARY", "writable_folder"]
+__all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addresses", "ready_kernel_addresses",
+           "kernels_name", "NO_KERNELS", "LIBRARY", "writable_folder"]
 
 #: The library's file name in its cache folder.
 LIBRARY = "libpus6loop.so"
@@ -109,8 +109,28 @@ def _load() -> tuple[NativeKernels | None, str]:
         return None, reason
 
 
-def _built_library() -> Path:
-    """The cached library of this source version, compiled into the cache folder if missing."""
+def ready_kernel_addresses(exact: bool) -> np.ndarray:
+    """:func:`kernel_addresses` if the library is already at hand (loaded in this process, or built
+    for this source version in the cache folder), else :data:`NO_KERNELS`: never builds it, so a
+    caller that would only gain speed (the single :meth:`pus6.Mechanism.integrate_held`) never waits
+    a minute for the compiler, nor runs it inside a foreign FMU host."""
+    if _load.cache_info().currsize or _library_ready():
+        return kernel_addresses(exact)
+    return NO_KERNELS
+
+
+@functools.cache
+def _library_ready() -> bool:
+    """Whether this source version's library is in the cache folder (checked once per process)."""
+    try:
+        return _library_path().is_file()
+    except (OSError, RuntimeError, ImportError):
+        return False
+
+
+def _library_path() -> Path:
+    """Where this source version's library lies in the cache folder (built or not): a folder named by a
+    hash of pus6's sources and the installed CasADi."""
     casadi = importlib.util.find_spec("casadi")  # not imported: 0.2 s, only needed to build
     if casadi is None or casadi.origin is None:
         raise ImportError("CasADi is not installed")
@@ -118,10 +138,15 @@ def _built_library() -> Path:
     digest = hashlib.sha256(f"{casadi.origin} {installed.st_size} {installed.st_mtime_ns}".encode())
     for source in sorted(_PACKAGE.rglob("*.py")):
         digest.update(str(source.relative_to(_PACKAGE)).encode() + source.read_bytes())
-    root = _cache_root()
-    folder = root / f"loop-kernels-{digest.hexdigest()[:16]}"
-    if (folder / LIBRARY).is_file():
-        return folder / LIBRARY
+    return _cache_root() / f"loop-kernels-{digest.hexdigest()[:16]}" / LIBRARY
+
+
+def _built_library() -> Path:
+    """The cached library of this source version, compiled into the cache folder if missing."""
+    path = _library_path()
+    if path.is_file():
+        return path
+    folder, root = path.parent, path.parent.parent
     compiler = os.environ.get("CC", "cc")
     if shutil.which(compiler) is None:
         raise RuntimeError(f"no C compiler {compiler!r} found (set CC)")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import warnings
 from typing import Literal, NamedTuple
 
@@ -23,8 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._jit import get_num_threads
-from .._native.call import POINTER_SLOTS
-from .._native.kernels import KERNELS, kernel_addresses
+from .._native.call import POINTER_SLOTS, call_buffers
+from .._native.kernels import KERNELS, kernel_addresses, ready_kernel_addresses
 from ..errors import (
     ConvergenceError,
     InputError,
@@ -57,8 +58,34 @@ EULER_TOLERANCE = 1e-6
 _FLOAT64 = np.dtype(np.float64)
 #: ``buffers`` of :func:`pus6.model.dynamics.integrate_held_checked` when numba takes the steps (unused then).
 _NUMBA_STEPS = (np.zeros(2 * POINTER_SLOTS, dtype=np.int64), np.empty(0), np.empty(1))
-#: Where the batch integrator's generated C RK4 step is among :data:`pus6._native.kernels.KERNELS`.
+#: Where the generated C RK4 step (of the single and the batch integrator) is among
+#: :data:`pus6._native.kernels.KERNELS`.
 _RK4_STEP = KERNELS.index("loop_rk4_step")
+#: Each thread's ``buffers`` for the single call's generated C steps (a call fills their pointer table).
+_THREAD_BUFFERS = threading.local()
+
+
+#: The generated C RK4 step's address by Euler-rate map (``exact``), once known in this process.
+_RK4_STEP_ADDRESSES: dict[bool, int] = {}
+
+
+def _rk4_step_address(exact: bool) -> int:
+    """The address of this process's generated C ``loop_rk4_step`` for the map ``exact`` if its library is
+    at hand (:func:`pus6._native.kernels.ready_kernel_addresses`: never built here), else 0 (numba's steps)."""
+    address = _RK4_STEP_ADDRESSES.get(exact, 0)
+    if not address:
+        address = int(ready_kernel_addresses(exact)[_RK4_STEP])
+        if address:
+            _RK4_STEP_ADDRESSES[exact] = address
+    return address
+
+
+def _step_buffers() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """This thread's :func:`pus6._native.call.call_buffers`, made on its first call."""
+    buffers = getattr(_THREAD_BUFFERS, "buffers", None)
+    if buffers is None:
+        buffers = _THREAD_BUFFERS.buffers = call_buffers()
+    return buffers
 
 
 def _plain_vector(value: object) -> bool:
@@ -740,12 +767,18 @@ class Mechanism:
         Arguments that are float arrays of shape (6,) with a float duration and an integer
         ``substeps`` take one compiled call that checks and integrates
         (:func:`pus6.model.dynamics.integrate_held_checked`); when that call reports a problem,
-        or for other arguments, every check runs again one by one and words the error.
+        or for other arguments, every check runs again one by one and words the error. Its RK4
+        steps run as the generated C of the batch integrator (the same bits, about twice as fast)
+        once that library is at hand in this process (built by the compiled loop or the batch
+        integrator, or cached from an earlier process of this pus6 version); this call never
+        builds it, so until then numba takes the steps.
         """
         if _plain_held(x, x_dot, tau, wrench, duration, substeps):
+            address = _rk4_step_address(self._exact)
             x_end, x_dot_end, ok = _dyn.integrate_held_checked(
                 x, x_dot, tau, np.zeros(6) if wrench is None else wrench, self._packed, self._exact, self._scale,
-                float(duration), int(substeps), TRANSMISSION_TOLERANCE, EULER_TOLERANCE, 0, _NUMBA_STEPS,
+                float(duration), int(substeps), TRANSMISSION_TOLERANCE, EULER_TOLERANCE, address,
+                _step_buffers() if address else _NUMBA_STEPS,
             )
             if ok:
                 return x_end, x_dot_end
