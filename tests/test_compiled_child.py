@@ -1,6 +1,6 @@
 """The child in the compiled loop (pus6.sim.compiled.child, docs/assistance.md, docs/performance.md): the same
 bits as the Python loop (pus6.sim.child_loop) on every recorded signal of the three child built-ins and of
-variations, the interaction-force trip handed over to the Python loop at its sample, and loop = "auto"
+variations (the interaction force from the F/T sensor and from the law's estimate), the interaction-force trip handed over to the Python loop at its sample, and loop = "auto"
 choosing the compiled loop for the built-ins."""
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from hand_over import FirstCallFails, record_hand_overs
 
-from pus6.errors import InputError
 from pus6.interaction.coupled import CHILD_SIGNALS
 from pus6.scenario import Scenario, load_scenario
 from pus6.sim.compiled import child_runner
@@ -17,6 +16,7 @@ from pus6.sim.simulation import SIGNALS, simulate
 
 STIFF_HARNESS = ("stiffness = [5000.0, 5000.0, 5000.0, 150.0, 150.0, 150.0]",
                  "stiffness = [50000.0, 50000.0, 50000.0, 1500.0, 1500.0, 1500.0]")
+ESTIMATE_AAN = 'mode = "assist-as-needed"\nforce_source = "estimate"'
 ENCODERS = ("ideal = false\nresolution = 1e-6  # m per count\ndelay_samples = 1\ncutoff = 200.0     # Hz",
             "ideal = true")
 
@@ -70,6 +70,20 @@ def test_compiled_child_loop_is_the_python_loop_bit_for_bit(case, handed):
     _same_bits(python, compiled)
 
 
+def test_the_sensorless_force_runs_compiled_to_its_trip_and_divergence_with_the_same_bits():
+    """The interaction force from the law's disturbance estimate (``force_source = "estimate"``, the
+    assistance study's sensorless transparent run): the platform tilts away, the supervisor trips on the
+    condition number at 0.222 s and the run diverges at 0.362 s; the compiled loop gives every signal,
+    the event and the failure of the Python loop."""
+    sensorless = _variant("gait-td-7y-transparent", ('mode = "transparent"', 'mode = "transparent"\n'
+                                                                                  'force_source = "estimate"'))
+    python, compiled = (sensorless.run(duration=0.5, loop=loop) for loop in ("python", "compiled"))
+    event = python.supervisor_event
+    assert event is not None and event.reason == "condition" and event.time == pytest.approx(0.222)
+    assert "divergence limit" in python.failure and python.time[-1] == pytest.approx(0.361)
+    _same_bits(python, compiled)
+
+
 def test_interaction_trip_is_handed_over_at_its_sample_and_worded_as_in_the_python_loop(handed):
     """The harness 10x stiffer in position mode trips the interaction-force limit: the compiled loop hands
     that sample to the Python loop, which latches the limit, words the trip and brakes to rest."""
@@ -94,10 +108,8 @@ def test_a_hand_over_mid_run_puts_sensor_assistance_and_oscillator_where_they_we
     _same_bits(*runs)
 
 
-def test_auto_runs_the_child_built_ins_compiled_and_says_what_it_cannot():
+def test_auto_runs_the_child_built_ins_and_the_estimate_route_compiled():
     for name in ("gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup"):
         assert load_scenario(name).run(duration=0.01).loop == "compiled"
-    estimate = _variant("gait-cp-7y-aan", ('mode = "assist-as-needed"', 'mode = "assist-as-needed"\nforce_source = "estimate"'))
-    assert estimate.run(duration=0.01).loop == "python"
-    with pytest.raises(InputError, match="force_source = 'estimate'"):
-        estimate.run(duration=0.01, loop="compiled")
+    estimate = _variant("gait-cp-7y-aan", ('mode = "assist-as-needed"', ESTIMATE_AAN))
+    assert estimate.run(duration=0.01).loop == "compiled"

@@ -44,7 +44,6 @@ from ..safety import Supervised
 from ..validation import check_vector
 from .child_loop import simulate_child
 from .compiled import choose_loop, run_compiled
-from .compiled.child_runner import child_python_only
 from .recording import (
     DIVERGENCE_LIMIT,
     MEASURED_SIGNALS,
@@ -160,8 +159,8 @@ def simulate(
         The child in the loop (docs/assistance.md; sampled mode, ideal actuators, one RK4 step per
         sample): its pelvis coupled to the platform by the harness, the F/T sensor, the assistance mode;
         recorded as :data:`pus6.interaction.coupled.CHILD_SIGNALS`. The Python loop is
-        :mod:`pus6.sim.child_loop`, the compiled one :mod:`pus6.sim.compiled.child` (every mode; not the
-        ``force_source = "estimate"`` of the assistance). Default None: no child.
+        :mod:`pus6.sim.child_loop`, the compiled one :mod:`pus6.sim.compiled.child` (every mode, both
+        force sources). Default None: no child.
 
     Returns
     -------
@@ -180,7 +179,7 @@ def simulate(
     _check_child(child, mode, step, substeps, drives)
     recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
                         child=child is not None)
-    python_only = {"continuous mode": mode != "sampled", **({} if child is None else child_python_only(child))}
+    python_only = {"continuous mode": mode != "sampled"}
     compiled = choose_loop(loop, plant, controller, step, python_only, chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call

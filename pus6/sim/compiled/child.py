@@ -3,8 +3,8 @@
 :func:`run_child_samples` runs samples ``k0 .. k1 - 1`` of such a run in numba, in the order of the
 Python loop: the harness's wrench on the platform (:mod:`pus6.interaction.kernels`) and the F/T
 sensor's reading (its noise drawn beforehand by the sensor's own generator), the encoder chain
-(:func:`pus6.sim.compiled.stages.measure`), the interaction force from the reading and the child's
-estimated pose, the assistance (:mod:`pus6.interaction.assistance_kernels`: the normative gait on its
+(:func:`pus6.sim.compiled.stages.measure`), the interaction force (from the reading, or from the law's
+disturbance estimate with ``force_source = "estimate"``) and the child's estimated pose, the assistance (:mod:`pus6.interaction.assistance_kernels`: the normative gait on its
 clock or at the phase of the oscillator, the admittance, the assist-as-needed gain), the divergence
 check, the controller's sample under the supervisor (:func:`~pus6.sim.compiled.stages.control`), the
 record of the platform's signals (with the harness in ``wrench``) and of
@@ -28,7 +28,7 @@ import numpy as np
 from ..._jit import njit, njit_inline
 from ...interaction import assistance_kernels as assist
 from ...interaction.kernels import coupled_rk4_from, free_child_rk4, harness_force, own_effort, platform_wrench
-from ...model.dynamics import TWIST_TERMS_SIZE, all_finite
+from ...model.dynamics import TWIST_TERMS_SIZE, all_finite, dynamics_terms
 from ...model.kinematics import twist_map
 from . import c_call, stages
 from .loop import (
@@ -59,15 +59,17 @@ CHILD_INPUTS = (*INPUTS, "force_noise")
 CHILD_VECTORS = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag", "sensor_std", "compliance", "mean",
                  "weights")
 #: The child's scalar parameters: mode code, sync (1.0), the sensor's low-pass gain, the interaction-force
-#: limit (N, inf without), the stride time (s), the oscillator's gains, the exponent 2.0 of ``nu**2``.
-CHILD_RULES = ("mode", "sync", "sensor_gain", "force_limit", "stride_time", "k_phase", "k_frequency", "square")
+#: limit (N, inf without), the stride time (s), the oscillator's gains, the exponent 2.0 of ``nu**2``, the
+#: interaction force's source (1.0: the law's disturbance estimate, 0.0: the F/T sensor).
+CHILD_RULES = ("mode", "sync", "sensor_gain", "force_limit", "stride_time", "k_phase", "k_frequency", "square",
+               "estimate")
 
 _X, _X_DOT, _STATE, _POSE, _RATE = (CARRIED.index(name) for name in ("x", "x_dot", "state", "pose", "rate"))
 _X_D, _X_D_DOT, _X_D_DDOT, _WRENCH, _NOISE, _FORCE_NOISE = range(len(CHILD_INPUTS))
 _Y, _Y_DOT, _Y_FREE, _Y_FREE_DOT, _XR, _XR_DOT, _DQ_HAT, _READING = range(len(CHILD_CARRIED))
 _GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
 _HK, _HD, _MASS, _STIFFNESS, _DAMPING, _SAG, _STD, _COMPLIANCE, _MEAN, _WEIGHTS = range(len(CHILD_VECTORS))
-_MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE = range(len(CHILD_RULES))
+_MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE, _ESTIMATE = range(len(CHILD_RULES))
 _POSITION = assist.MODE_CODES["position"]
 
 
@@ -122,6 +124,17 @@ def _reference(x_n, x_n_dot, x_n_ddot, y_est, force, child, scalars, rules, admi
 
 
 @njit_inline
+def _interaction_force(x_meas, reading, dq_hat, model, exact, estimate):
+    """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``:
+    the F/T sensor's ``T(x)^T reading`` or, with ``estimate``, the model's ``M(x) dq_hat`` from the law's
+    disturbance estimate of the previous sample (:meth:`pus6.Mechanism.external_force`,
+    :meth:`~pus6.Mechanism.mass_matrix`; BLAS, as numpy's ``@``)."""
+    if estimate:
+        return np.dot(model[1][0] * dynamics_terms(x_meas, np.zeros(6), model[0], exact)[0], dq_hat)
+    return np.dot(twist_map(x_meas, exact).T, reading)
+
+
+@njit_inline
 def _within_limit(reading, limit) -> bool:
     """Whether the measured force's magnitude (N, as ``numpy.linalg.norm``) is not beyond ``limit``."""
     force = reading[:3]
@@ -170,7 +183,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
                                                 tolerances)
     if not ok:
         return False
-    force = np.dot(twist_map(x_meas, exact).T, reading)  # BLAS, as numpy's T^T @ reading
+    force = _interaction_force(x_meas, reading, state[_DQ_HAT], model, exact, rules[_ESTIMATE] > 0.5)
     y_est = x_meas + vectors[_COMPLIANCE] * force
     x_n, x_n_dot, x_n_ddot, robot_phase, cadence, phase, nu = _normative(k, t, j, inputs, y_est, scalars, vectors,
                                                                          rules, series, per_sample, h)

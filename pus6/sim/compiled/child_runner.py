@@ -21,7 +21,6 @@ from collections.abc import Callable
 import numpy as np
 
 from ..._native import kernels as native
-from ...interaction import ChildCoupling
 from ...interaction.assistance import SQUARE
 from ...interaction.coupled import CHILD_SIGNALS
 from ..child_run import ChildRun, ChildState
@@ -32,17 +31,10 @@ from .child import CHILD_CARRIED, CHILD_INPUTS, CHILD_SCALARS, run_child_samples
 from .loop import HAND_OVER, RECORDED
 from .runner import chunk_samples, chunk_wrenches, note_samples, record_rows
 
-__all__ = ["ChildHandover", "child_python_only", "run_compiled_child"]
+__all__ = ["ChildHandover", "run_compiled_child"]
 
 #: ``handover(k, state)``: the Python loop from sample ``k`` with the state there (:mod:`pus6.sim.child_loop`).
 ChildHandover = Callable[[int, ChildState], SimulationResult]
-
-
-def child_python_only(coupling: ChildCoupling) -> dict[str, bool]:
-    """What a run with the child in the loop may have that only the Python loop runs, by name
-    (:func:`pus6.sim.compiled.choose_loop`'s ``python_only``)."""
-    return {"the child's interaction force from the disturbance estimate (force_source = 'estimate')":
-            coupling.assistance.force_source != "sensor"}
 
 
 def _parameters(run: ChildRun) -> tuple:
@@ -59,7 +51,8 @@ def _parameters(run: ChildRun) -> tuple:
     limit = math.inf if coupling.force_limit is None else float(coupling.force_limit)
     rules = np.array([assistance.mode_code, float(estimator is not None), sensor.gain, limit, assistance.stride_time,
                       estimator.k_phase if estimator is not None else 0.0,
-                      estimator.k_frequency if estimator is not None else 0.0, SQUARE])
+                      estimator.k_frequency if estimator is not None else 0.0, SQUARE,
+                      float(coupling.assistance.force_source == "estimate")])
     series = estimator.series if estimator is not None else (np.zeros((1, 6)), np.zeros((1, 6)), np.zeros(1),
                                                               np.zeros(1))
     times = np.arange(run.n_samples + 1) * run.h
