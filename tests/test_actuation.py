@@ -177,6 +177,47 @@ def test_the_slider_space_mass_is_lapacks_smallest_eigenvalue_from_the_twist_ter
             Mechanism.paper().params.slider_mass
 
 
+def _exact_substeps(M_t, J_inv, kernel, duration, drive):
+    """The substep count from the Jacobi rotations' smallest eigenvalue (the rule's own computation)."""
+    mass = _kernels.slider_space_mass_from_terms(M_t, J_inv, kernel.packed, kernel.scale)
+    return _kernels.substeps_for_mass(mass, duration, drive)
+
+
+def test_the_substep_count_by_cholesky_bounds_is_that_of_the_eigenvalue():
+    """substeps_from_terms (bounds certified by Cholesky, the eigenvalue only where they do not decide) gives
+    the integer of substeps_for_mass(slider_space_mass_from_terms): 2,000 random poses of two plants, at
+    sample periods from 0.1 to 3 ms (counts 1-40), with and without a speed limiter; at sample periods that
+    put the mass exactly on a threshold of the count (the fallback), and at poses that are not finite."""
+    rng = np.random.default_rng(26)
+    drives = [Actuation(coulomb_friction=8.0, viscous_friction=30.0, friction_velocity=1e-3),
+              Actuation(coulomb_friction=2.0, viscous_friction=200.0, speed_limit=0.5, speed_limit_gain=3000.0)]
+    work = np.empty(TWIST_TERMS_SIZE)
+    compared = thresholds = 0
+    for plant in (Mechanism.paper(), load_scenario("gait-td-7y").plant()):
+        kernel = plant.kernel_data()
+        for x in HOME + rng.uniform(-1.0, 1.0, (1000, 6)) * np.array([0.04, 0.04, 0.04, 0.2, 0.2, 0.2]):
+            M_t, _, _, J_inv, _, _, _ = twist_terms(x, np.zeros(6), kernel.packed, kernel.exact, work)
+            drive = drives[int(rng.integers(2))].kernel_arguments()
+            duration = float(rng.uniform(1e-4, 3e-3))
+            expected = _exact_substeps(M_t, J_inv, kernel, duration, drive)
+            assert _kernels.substeps_from_terms(M_t, J_inv, kernel.packed, kernel.scale, duration, drive) == expected
+            compared += 1
+            mass = _kernels.slider_space_mass_from_terms(M_t, J_inv, kernel.packed, kernel.scale)
+            step = _kernels.shortest_time_constant(mass, drive, 1.0)
+            for whole in (1, 3, 7):  # the mass on (or within rounding of) the threshold of a count
+                at = whole * step
+                assert _kernels.substeps_from_terms(M_t, J_inv, kernel.packed, kernel.scale, at, drive) == \
+                    _exact_substeps(M_t, J_inv, kernel, at, drive)
+                thresholds += 1
+    assert (compared, thresholds) == (2000, 6000)
+    kernel = Mechanism.paper().kernel_data()
+    drive = drives[0].kernel_arguments()
+    for broken in (HOME + np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0]), HOME + np.array([0.0, 0.0, 0.0, 0.0, np.inf, 0.0])):
+        M_t, _, _, J_inv, _, _, _ = twist_terms(broken, np.zeros(6), kernel.packed, kernel.exact, work)
+        count = _kernels.substeps_from_terms(M_t, J_inv, kernel.packed, kernel.scale, 1e-3, drive)
+        assert count == _exact_substeps(M_t, J_inv, kernel, 1e-3, drive) == drives[0].substeps(Mechanism.paper(), 1e-3)
+
+
 def test_substeps_by_the_pose_keep_the_interval_fourth_order_accurate():
     """The count a sample takes by its pose (3 with a 10-kg payload) against 16 times as many substeps."""
     plant = load_scenario("gait-td-7y").plant()  # 10 kg on the platform

@@ -28,11 +28,11 @@ from .._native import call as _native_call
 from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
 from ..model import scalar_ops
-from ..model.small_linalg import CONDITION_SWEEPS, inverse, matmul, matvec, singular_values
+from ..model.small_linalg import CONDITION_SWEEPS, cholesky_solve_in_place, inverse, matmul, matvec, singular_values
 
 __all__ = [
     "time_constant", "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
-    "substeps_for_mass", "shortest_time_constant", "pose_substeps",
+    "substeps_for_mass", "substeps_from_terms", "shortest_time_constant", "pose_substeps", "CERTIFY_MARGIN",
     "advance", "drive_substep", "stage_lags", "stage_rates", "force_chain", "chain_vector", "chain_from_vector", "CHAIN_SIZE",
     "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
 ]
@@ -186,14 +186,92 @@ def slider_space_mass_from_terms(M_t, J_inv, packed, scale):
     The eigenvalues of the symmetric positive-definite matrix are its singular values
     (:func:`pus6.model.small_linalg.singular_values`, no branch on a value: the code generator can
     write it as C)."""
-    twist_per_rate = inverse(J_inv)
-    slider_space = matmul(matmul(twist_per_rate.T, M_t), twist_per_rate)
-    sigma = singular_values(scale[0] * slider_space, CONDITION_SWEEPS)
+    return _smallest_eigenvalue(_slider_space_matrix(M_t, J_inv, scale), packed[_SLIDER_MASS])
+
+
+@njit
+def _smallest_eigenvalue(matrix, floor):
+    """The smallest singular value of a slider-space mass ``matrix`` (kg; its eigenvalues), never below
+    ``floor`` (kg), and ``floor`` where it is NaN (no branch on a value)."""
+    sigma = singular_values(matrix, CONDITION_SWEEPS)
     lightest = sigma[0]
     for k in range(1, 6):
         lightest = scalar_ops.select(sigma[k] < lightest, sigma[k], lightest)
-    floor = packed[_SLIDER_MASS]
     return scalar_ops.select(lightest > floor, lightest, floor)
+
+
+@njit
+def _slider_space_matrix(M_t, J_inv, scale):
+    """The slider-space mass matrix ``scale[0] J_inv^-T M_t J_inv^-1`` (kg) of
+    :func:`slider_space_mass_from_terms`."""
+    twist_per_rate = inverse(J_inv)
+    return scale[0] * matmul(matmul(twist_per_rate.T, M_t), twist_per_rate)
+
+
+#: Margin of :func:`substeps_from_terms`, relative to the trace of the slider-space mass matrix: far
+#: above the rounding of the Jacobi rotations' smallest eigenvalue (a few ulps of the largest one), of a
+#: Cholesky factorisation (about ``(n + 1) eps`` of the trace) and of a Rayleigh quotient, so that a
+#: bound certified with it holds for the value :func:`slider_space_mass_from_terms` computes.
+CERTIFY_MARGIN = 1e-10
+#: Inverse iterations of :func:`_rayleigh_bound`.
+_INVERSE_ITERATIONS = 3
+
+
+@njit
+def _exceeds(matrix, level) -> bool:
+    """Whether ``matrix - level I`` (6, 6) is positive definite by a Cholesky factorisation
+    (:func:`pus6.model.small_linalg.cholesky_solve_in_place`): every eigenvalue of ``matrix`` above ``level``
+    up to the factorisation's rounding."""
+    shifted = matrix.copy()
+    for i in range(6):
+        shifted[i, i] -= level
+    probe = np.ones(6)
+    cholesky_solve_in_place(shifted, probe)
+    return bool(np.isfinite(probe[0]))
+
+
+@njit
+def _rayleigh_bound(matrix):
+    """An upper bound of the smallest eigenvalue of a symmetric ``matrix`` (6, 6), up to rounding: the
+    Rayleigh quotient ``v^T A v / v^T v`` of the vector that :data:`_INVERSE_ITERATIONS` inverse
+    iterations from ``(1, ..., 1)`` give (Cholesky solves); NaN where ``matrix`` is not positive definite."""
+    v = np.ones(6)
+    for _ in range(_INVERSE_ITERATIONS):
+        cholesky_solve_in_place(matrix.copy(), v)
+        v /= np.max(np.abs(v))
+    return np.dot(v, matvec(matrix, v)) / np.dot(v, v)
+
+
+@njit
+def substeps_from_terms(M_t, J_inv, packed, scale, duration, drive):
+    """:func:`substeps_for_mass` of :func:`slider_space_mass_from_terms` (the same integer), mostly without
+    its Jacobi rotations.
+
+    The count falls with the mass (every operation of :func:`substeps_for_mass` is monotone), so it is
+    decided once two masses that bracket the computed one give the same count: above, a Rayleigh quotient
+    of the slider-space mass matrix (:func:`_rayleigh_bound`, never below its smallest eigenvalue); below,
+    the mass at which the count that upper bound gives begins (the friction's substep being proportional
+    to the mass), certified by a Cholesky factorisation of the matrix shifted by it. Both bounds carry
+    the margin :data:`CERTIFY_MARGIN` of the trace. Where they do not decide the count (a mass near a
+    threshold, a matrix that is not finite or not positive definite), the Jacobi rotations do.
+    """
+    matrix = _slider_space_matrix(M_t, J_inv, scale)
+    floor = packed[_SLIDER_MASS]
+    margin = 0.0
+    for i in range(6):
+        margin += CERTIFY_MARGIN * matrix[i, i]
+    rayleigh = _rayleigh_bound(matrix)
+    if np.isfinite(margin) and rayleigh > 0.0:
+        upper = max(rayleigh + margin, floor)
+        count = substeps_for_mass(upper, duration, drive)
+        if substeps_for_mass(floor, duration, drive) == count:
+            return count
+        # the friction's substep is (mass * slope): the count `count` begins at duration / (count * slope)
+        start = upper * duration / (count * shortest_time_constant(upper, drive, np.inf)) * (1.0 + 1e-6)
+        if floor < start < upper and substeps_for_mass(start, duration, drive) == count and \
+                _exceeds(matrix, start + margin):
+            return count
+    return substeps_for_mass(_smallest_eigenvalue(matrix, floor), duration, drive)
 
 
 @njit

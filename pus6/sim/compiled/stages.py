@@ -189,14 +189,14 @@ def drive_substeps(plant_work, h, drives, plant):
     """The drives' RK4 substeps over a sample of ``h`` (s): their fixed count, or with
     :data:`~pus6.hardware.actuation_kernels.AUTO_SUBSTEPS` the count of the pose the sample starts from,
     from the plant's terms there (``plant_work``, :func:`pus6.model.dynamics.twist_terms`), as
-    :func:`pus6.hardware.actuation_kernels.pose_substeps` computes it from the pose."""
+    :func:`pus6.hardware.actuation_kernels.pose_substeps` computes it from the pose (the same integer by
+    :func:`~pus6.hardware.actuation_kernels.substeps_from_terms`, mostly without an eigenvalue)."""
     substeps = drives[3]
     if substeps != drives_kernels.AUTO_SUBSTEPS:
         return substeps
     M_t, _, _, J_inv, _, _, _ = twist_terms_views(plant_work)
     packed, scale = plant
-    mass = drives_kernels.slider_space_mass_from_terms(M_t, J_inv, packed, scale)
-    return drives_kernels.substeps_for_mass(mass, h, drives[1])
+    return drives_kernels.substeps_from_terms(M_t, J_inv, packed, scale, h, drives[1])
 
 
 @njit_inline
