@@ -101,6 +101,10 @@ def first_class(function, signature):
     """``function`` (a function decorated with :data:`njit`, or a plain one) compiled for exactly
     ``signature`` (a numba signature): a value that compiled code takes as an argument and calls
     (numba's first-class functions), so one compiled caller serves every function of that
-    signature. Compiled once per process (and cached on disk)."""
+    signature. Compiled once per process (and cached on disk).
+
+    It is a C callback (``numba.cfunc``), whose address a compiled caller's argument takes as it is; a
+    dispatcher (``numba.njit``) would be the same compiled code, but numba looks its address up in LLVM at
+    every call of the caller that takes it (about 0.9 ms per call of the compiled loop's ``run_samples``)."""
     with _pus6_cache():
-        return numba.njit(signature, cache=True, nogil=True, error_model="numpy")(getattr(function, "py_func", function))
+        return numba.cfunc(signature, cache=True, nogil=True, error_model="numpy")(getattr(function, "py_func", function))
