@@ -13,6 +13,7 @@ only avoids the Python work between the kernel calls. docs/performance.md gives 
 * :mod:`pus6.sim.compiled.stages` – their encoder chain, controller with supervisor and drives;
 * :mod:`pus6.sim.compiled.runner` – chunks, their inputs (reference, wrench, e-stop, encoder noise),
   stop requests, progress;
+* :mod:`pus6.sim.compiled.entry` – the compiled chunk called with its arguments typed once per run;
 * :mod:`pus6.sim.compiled.carry` – the state carried between samples and its hand-over to the Python loop;
 * :mod:`pus6.sim.compiled.child` and :mod:`pus6.sim.compiled.child_runner` – the same for a run with the
   child in the loop (:mod:`pus6.sim.child_loop`'s samples, its hand-over to that loop);

@@ -1,9 +1,9 @@
 """Driving the compiled loop of a run with the child in the loop: chunks, inputs, hand-over.
 
 :func:`run_compiled_child` runs the samples of a :class:`pus6.sim.child_run.ChildRun` in chunks through
-:func:`pus6.sim.compiled.child.run_child_samples`, as :func:`pus6.sim.compiled.runner.run_compiled` runs a
-run without the child: per chunk the stop request, the disturbance and the e-stop at the sample times
-(evaluated by their own code), the noise of the encoders and of the F/T sensor (drawn from their own
+:func:`pus6.sim.compiled.child.run_child_samples` (through :class:`~pus6.sim.compiled.entry.TypedCall`),
+as :func:`pus6.sim.compiled.runner.run_compiled` runs a run without the child: per chunk the stop request,
+the disturbance and the e-stop at the sample times (evaluated by their own code), the noise of the encoders and of the F/T sensor (drawn from their own
 generators, :class:`~pus6.sim.compiled.carry.GeneratorNoise`); afterwards the recorder's count, the
 observer and progress. The normative gait on its clock, the child's wanted gait and strength, its phase
 and the normative gait's ramp are those the run evaluated once for the whole run.
@@ -29,6 +29,7 @@ from ..recording import SimulationResult
 from .adapter import CompiledCase
 from .carry import Carry, EncoderNoise, GeneratorNoise
 from .child import CHILD_CARRIED, CHILD_INPUTS, CHILD_SCALARS, run_child_samples
+from .entry import TypedCall
 from .loop import HAND_OVER, RECORDED
 from .runner import chunk_samples, chunk_wrenches, note_samples, record_rows
 
@@ -111,6 +112,7 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
                  case.supervisor, same)
     encoder_noise, force_noise = EncoderNoise(run.sensing), GeneratorNoise(run.sensor)
     clock, chunk, kernels = run.clock, chunk_samples(total), native.kernel_addresses(case.exact)
+    samples, timing = TypedCall(run_child_samples), (run.n_samples, h, run.limit)
     k = 0
     while k < total:
         failure = recorder.interrupted()
@@ -122,8 +124,8 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
         inputs = np.empty((len(CHILD_INPUTS), stop - k, 6))
         inputs[0], inputs[1], inputs[2] = clock.x[k:stop], clock.x_dot[k:stop], clock.x_ddot[k:stop]
         inputs[3], inputs[4], inputs[5] = wrenches[: stop - k], encoder_noise.draw(stop - k), force_noise.draw(stop - k)
-        reached, status = run_child_samples(
-            k, stop, (run.n_samples, h, run.limit), inputs, estops, carry.rows, carry.status, carry.ring,
+        reached, status = samples(
+            k, stop, timing, inputs, estops, carry.rows, carry.status, carry.ring,
             recorder.time, recorder.block, rows, kappas, arguments, child, kernels,
         )
         note_samples(recorder, kappas, k, reached, float(case.tolerances[2]))
