@@ -14,7 +14,7 @@ from pus6.errors import InputError, ParameterError, ScenarioError
 from pus6.inputs.disturbances import StepDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
 from pus6.model import kinematics
-from pus6.model.conditioning import pose_condition
+from pus6.model.conditioning import BOUND_MARGIN, condition_bound, pose_condition
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety import kernels as sk
 from pus6.safety.supervisor import kernel_limits, supervise_sample
@@ -481,3 +481,34 @@ def test_pus6_run_reports_the_trip(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["supervisor_tripped"] is True and metrics["supervisor_reason"] == "workspace"
     assert metrics["stable"] is True
+
+
+def test_the_screened_conditioning_gives_the_same_supervised_sample(mechanism):
+    """supervise_sample with ``screened`` (the compiled loop's: the condition bound where it is far within
+    condition_max) and without (kappa itself) give the same status and reference, bit for bit: on 400 random
+    poses and references, with condition_max from 1.5 to 1000 so that the bound decides, kappa decides, and
+    the check trips (its value then kappa itself) all occur; and poses that are not finite."""
+    kernel = mechanism.kernel_data()
+    rng = np.random.default_rng(11)
+    decided = {"bound": 0, "kappa": 0, "trip": 0}
+    for n in range(400):
+        x = HOME + rng.uniform(-1.0, 1.0, 6) * np.array([0.03, 0.03, 0.03, 0.15, 0.15, 0.15])
+        if n % 50 == 0:
+            x[n % 6] = np.nan
+        x_d = x + rng.normal(0.0, 1e-3, 6)
+        x_d_dot, x_d_ddot = rng.normal(0.0, 0.05, 6), rng.normal(0.0, 0.2, 6)
+        condition_max = float(rng.choice([1.5, 3.0, 8.0, 20.0, 100.0, 1000.0]))
+        limits = kernel_limits(SupervisorLimits.for_mechanism(mechanism, condition_max=condition_max))
+        status = np.zeros(sk.STATUS_SIZE)
+        status[sk.ST_PRIMED] = float(n % 2)
+        arguments = (status, 0.5, x, x_d_dot.copy(), x_d, x_d_dot, x_d_ddot, H, 0.0, kernel.packed, kernel.length,
+                     *limits)
+        plain, screened = supervise_sample(*arguments), supervise_sample(*arguments, True)
+        for ours, theirs in zip(screened, plain, strict=True):
+            np.testing.assert_array_equal(ours, theirs)
+        bound = condition_bound(kinematics.twist_jacobian(x, kernel.packed), kernel.length)
+        if plain[0][sk.ST_REASON] == sk.REASON_CONDITION:
+            decided["trip"] += 1
+        else:
+            decided["bound" if bound <= BOUND_MARGIN * condition_max else "kappa"] += 1
+    assert min(decided.values()) >= 10, decided

@@ -28,7 +28,15 @@ from .._native import call as _native_call
 from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
 from ..model import scalar_ops
-from ..model.small_linalg import CONDITION_SWEEPS, cholesky_solve_in_place, inverse, matmul, matvec, singular_values
+from ..model.small_linalg import (
+    CONDITION_SWEEPS,
+    cholesky_factor_in_place,
+    cholesky_substitute_in_place,
+    inverse,
+    matmul,
+    matvec,
+    singular_values,
+)
 
 __all__ = [
     "time_constant", "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
@@ -220,24 +228,26 @@ _INVERSE_ITERATIONS = 3
 @njit
 def _exceeds(matrix, level) -> bool:
     """Whether ``matrix - level I`` (6, 6) is positive definite by a Cholesky factorisation
-    (:func:`pus6.model.small_linalg.cholesky_solve_in_place`): every eigenvalue of ``matrix`` above ``level``
+    (:func:`pus6.model.small_linalg.cholesky_factor_in_place`): every eigenvalue of ``matrix`` above ``level``
     up to the factorisation's rounding."""
     shifted = matrix.copy()
     for i in range(6):
         shifted[i, i] -= level
-    probe = np.ones(6)
-    cholesky_solve_in_place(shifted, probe)
-    return bool(np.isfinite(probe[0]))
+    return cholesky_factor_in_place(shifted) > 0.0
 
 
 @njit
 def _rayleigh_bound(matrix):
     """An upper bound of the smallest eigenvalue of a symmetric ``matrix`` (6, 6), up to rounding: the
     Rayleigh quotient ``v^T A v / v^T v`` of the vector that :data:`_INVERSE_ITERATIONS` inverse
-    iterations from ``(1, ..., 1)`` give (Cholesky solves); NaN where ``matrix`` is not positive definite."""
+    iterations from ``(1, ..., 1)`` give (one Cholesky factorisation); NaN where ``matrix`` is not positive
+    definite."""
+    factor = matrix.copy()
+    if not cholesky_factor_in_place(factor) > 0.0:
+        return np.nan
     v = np.ones(6)
     for _ in range(_INVERSE_ITERATIONS):
-        cholesky_solve_in_place(matrix.copy(), v)
+        cholesky_substitute_in_place(factor, v)
         v /= np.max(np.abs(v))
     return np.dot(v, matvec(matrix, v)) / np.dot(v, v)
 

@@ -23,8 +23,9 @@ import numpy as np
 
 from .._jit import njit, njit_parallel, prange
 from . import kinematics as _kin
+from . import scalar_ops
 from .parameters import MechanismParameters
-from .small_linalg import cholesky_solve_in_place, condition_number, frobenius_norm
+from .small_linalg import cholesky_factor_in_place, cholesky_substitute_in_place, condition_number, frobenius_norm
 
 __all__ = [
     "CONDITION_WARNING",
@@ -37,6 +38,7 @@ __all__ = [
     "classify_condition",
     "condition_bound",
     "condition_within",
+    "screened_condition",
     "homogenised_condition",
     "homogenised_jacobian",
     "pose_condition",
@@ -102,8 +104,8 @@ def condition_bound(J_inv: np.ndarray, length: float) -> float:
     Gram matrix's rounding, relative ``kappa^2 1e-16`` (1e-10 at the limit :data:`CONDITION_LIMIT`; above
     ``kappa`` ~ 1e6 the value is NaN or merely far above every threshold). The second
     factor is ``||J~^-1||_F^2 = trace((J~^T J~)^-1)``, from Cholesky solves with the Gram matrix
-    ``J~^T J~`` (:func:`pus6.model.small_linalg.cholesky_solve_in_place`, one per unit vector: in the
-    generated C the merge of common subexpressions factors it once) instead of the Jacobi sweeps of
+    ``J~^T J~`` (:func:`pus6.model.small_linalg.cholesky_solve_in_place`'s factorisation once, its
+    substitutions once per unit vector) instead of the Jacobi sweeps of
     :func:`homogenised_condition` or an inverse by elimination, whose every pivot's branch the
     generated code would evaluate (the native plant's pose check: 1,131 operations instead of 2,208).
     NaN where the Gram matrix is not positive definite (``J~`` singular or nearly so), so that
@@ -117,12 +119,14 @@ def condition_bound(J_inv: np.ndarray, length: float) -> float:
             for k in range(1, 6):
                 acc = acc + scaled[k, i] * scaled[k, j]
             gram[i, j] = acc
+    positive = cholesky_factor_in_place(gram) > 0.0
     trace = 0.0
     for k in range(6):
         column = np.zeros(6)
         column[k] = 1.0
-        cholesky_solve_in_place(gram.copy(), column)
-        trace = column[k] if k == 0 else trace + column[k]
+        cholesky_substitute_in_place(gram, column)  # column k of the inverse, as cholesky_solve_in_place solves it
+        entry = scalar_ops.select(positive, column[k], np.nan)
+        trace = entry if k == 0 else trace + entry
     return frobenius_norm(scaled) * np.sqrt(trace)
 
 
@@ -132,9 +136,19 @@ def condition_within(J_inv: np.ndarray, length: float, threshold: float) -> bool
     at most ``BOUND_MARGIN * threshold``, else from ``kappa`` (:func:`homogenised_condition`).
     The answer is always that of ``kappa``; the bound only spares the singular values far from
     the threshold (the native plant FMU checks every step this way)."""
-    if condition_bound(J_inv, length) <= BOUND_MARGIN * threshold:
-        return True
-    return homogenised_condition(J_inv, length) <= threshold
+    return screened_condition(J_inv, length, threshold) <= threshold
+
+
+@njit
+def screened_condition(J_inv: np.ndarray, length: float, threshold: float) -> float:
+    """A value ``v`` with the same answer as ``kappa`` to ``0 <= v <= threshold`` (False for NaN):
+    :func:`condition_bound` where that is at most ``BOUND_MARGIN * threshold`` (then ``0 <= kappa <= bound``
+    is within the threshold too), else ``kappa`` itself (:func:`homogenised_condition`), for a check that
+    needs the value only where it fails (the safety supervisor's)."""
+    bound = condition_bound(J_inv, length)
+    if bound <= BOUND_MARGIN * threshold:
+        return bound
+    return homogenised_condition(J_inv, length)
 
 
 @njit

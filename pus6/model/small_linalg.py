@@ -13,7 +13,8 @@ import numpy as np
 from .._jit import njit
 from . import scalar_ops
 
-__all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "inverse", "frobenius_norm",
+__all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "cholesky_factor_in_place",
+           "cholesky_substitute_in_place", "inverse", "frobenius_norm",
            "singular_values", "condition_number", "matmul", "matmul_into", "matvec", "matvec_into", "matvec_transposed",
            "matvec_transposed_into"]
 
@@ -121,6 +122,18 @@ def cholesky_solve_in_place(A: np.ndarray, x: np.ndarray) -> None:
         Right-hand side on entry, the solution on return; all NaN if ``A`` is not positive
         definite (a pivot that is not positive, or NaN).
     """
+    positive = cholesky_factor_in_place(A) > 0.0
+    cholesky_substitute_in_place(A, x)
+    for k in range(A.shape[0]):
+        x[k] = scalar_ops.select(positive, x[k], np.nan)
+
+
+@njit
+def cholesky_factor_in_place(A: np.ndarray) -> float:
+    """The Cholesky factor ``L`` (``A = L L^T``) of a symmetric matrix written over the lower triangle of
+    ``A`` (the upper one left as it was), no pivoting, no branch on a computed value; returns the smallest
+    pivot before its square root: ``A`` is positive definite (up to rounding) where it is > 0 (NaN or
+    not positive otherwise, ``L`` then meaningless). The factorisation of :func:`cholesky_solve_in_place`."""
     n = A.shape[0]
     smallest_pivot = np.inf
     for k in range(n):
@@ -135,19 +148,24 @@ def cholesky_solve_in_place(A: np.ndarray, x: np.ndarray) -> None:
             for j in range(k):
                 acc -= A[i, j] * A[k, j]
             A[i, k] = acc / pivot
+    return smallest_pivot
+
+
+@njit
+def cholesky_substitute_in_place(L: np.ndarray, x: np.ndarray) -> None:
+    """Solve ``L L^T y = x`` in place for the factor of :func:`cholesky_factor_in_place` (its lower
+    triangle read): the substitutions of :func:`cholesky_solve_in_place`."""
+    n = L.shape[0]
     for k in range(n):  # L z = x
         acc = x[k]
         for j in range(k):
-            acc -= A[k, j] * x[j]
-        x[k] = acc / A[k, k]
+            acc -= L[k, j] * x[j]
+        x[k] = acc / L[k, k]
     for k in range(n - 1, -1, -1):  # L^T y = z
         acc = x[k]
         for j in range(k + 1, n):
-            acc -= A[j, k] * x[j]
-        x[k] = acc / A[k, k]
-    positive = smallest_pivot > 0.0
-    for k in range(n):
-        x[k] = scalar_ops.select(positive, x[k], np.nan)
+            acc -= L[j, k] * x[j]
+        x[k] = acc / L[k, k]
 
 
 @njit

@@ -38,7 +38,7 @@ from .._jit import njit
 from ..control import Controller, Reference
 from ..errors import InputError, ParameterError
 from ..model import kinematics as _kin
-from ..model.conditioning import pose_condition
+from ..model.conditioning import pose_condition, screened_condition
 from . import kernels as _k
 from .limits import SupervisorLimits
 
@@ -191,10 +191,20 @@ def kernel_limits(limits: SupervisorLimits) -> tuple:
 
 
 @njit
+def _condition(x, packed, length, condition_max, screened):
+    """``kappa`` at ``x`` (:func:`pus6.model.conditioning.pose_condition`), or with ``screened`` a value that
+    decides ``kappa <= condition_max`` the same (:func:`~pus6.model.conditioning.screened_condition`)."""
+    if screened:
+        return screened_condition(_kin.twist_jacobian(x, packed), length, condition_max)
+    return pose_condition(x, packed, length)
+
+
+@njit
 def supervise_sample(
     status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, length, pose_min, pose_max, pose_margin,
     rate_max, force_max, stroke_min, stroke_max, stroke_margin, condition_max, deceleration, jerk_max, tracking_max,
     tracking_rate_max, saturation_force, saturation_time_max, jump_allowance, estimator_max, estimator_time_max,
+    screened=False,
 ):
     """One compiled call of a sample: :func:`~pus6.safety.kernels.lookahead_stop` of the reference, the slider
     positions at the pose and at the stopping pose with the tracking gap's spread of the latter, ``kappa`` at
@@ -204,13 +214,16 @@ def supervise_sample(
 
     ``h`` is the sampling period (s), ``estop`` the e-stop input (pressed when > 0.5),
     ``packed, length`` the model's (:meth:`pus6.Mechanism.kernel_data`), the rest
-    :func:`kernel_limits`; returns :func:`~pus6.safety.kernels.supervise`'s results."""
+    :func:`kernel_limits`; returns :func:`~pus6.safety.kernels.supervise`'s results. With ``screened`` each
+    ``kappa`` is :func:`pus6.model.conditioning.screened_condition`'s value, the cheap bound where it is far
+    within ``condition_max``: :func:`~pus6.safety.kernels.supervise` uses a value that passes its check
+    nowhere, so the results are the same (the compiled loop; the generated C and the Python loop take ``kappa``)."""
     x_next, x_stop, x_turn = _k.lookahead_stop(x_d, x_d_dot, x_d_ddot, h, deceleration, jerk_max)
     d_now = _kin.slider_positions(x, packed)
     d_stop = _kin.slider_positions(x_stop, packed)
     d_spread = _k.stroke_spread(_kin.jacobian(x_stop, packed, True), x, x_d)
-    kappa_now = pose_condition(x, packed, length)
-    kappa_stop = pose_condition(_k.platform_stop(x_stop, x, x_d), packed, length)
+    kappa_now = _condition(x, packed, length, condition_max, screened)
+    kappa_stop = _condition(_k.platform_stop(x_stop, x, x_d), packed, length, condition_max, screened)
     return _k.supervise(
         status, t, h, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, x_next, x_stop, x_turn, d_now, d_stop, d_spread,
         kappa_now, kappa_stop, pose_min, pose_max, pose_margin, rate_max, force_max, stroke_min, stroke_max, stroke_margin,

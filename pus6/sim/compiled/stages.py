@@ -152,8 +152,8 @@ def control(t, h, state, status, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, law, g
     next_status = status
     if supervisor[0]:
         next_status, x_d, x_d_dot, x_d_ddot = supervise_sample(
-            status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, supervisor[2], *supervisor[1]
-        )
+            status, t, x, x_dot, x_d, x_d_dot, x_d_ddot, h, estop, packed, supervisor[2], *supervisor[1], True
+        )  # screened: the same results, the cheap bound where it decides the conditioning check
     tau, s, q, next_state = law[0](state, x, x_dot, x_d, x_d_dot, x_d_ddot, h, gains, flag, packed, exact, scale, work)
     if supervisor[0]:
         next_status[safety.ST_FORCE : safety.ST_FORCE + 6] = tau  # the demand before the limit
