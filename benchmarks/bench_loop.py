@@ -21,7 +21,8 @@ Prints, side by side in one run:
 5. **The clinical runs** (issue 26): ``gait-td-7y`` (encoders, drives, payload) over
    ``--clinical-duration`` seconds (default 10) through the compiled and the Python loop side by
    side (real-time factors, speed-up, whether the bits agree), the share of the drives' RK4
-   interval in a compiled sample, and every built-in scenario's real-time factor through the
+   interval in a compiled sample, the substep count and the supervisor's sample with and without their
+   cheap bounds, and every built-in scenario's real-time factor through the
    compiled loop, with PASS/MISS against the issue's targets (the runs with the child in the loop,
    :mod:`pus6.sim.compiled.child`, also through the Python loop, with the speed-up and the bits' check).
 
@@ -73,6 +74,9 @@ from pus6.results import (  # noqa: E402
 )
 from pus6.results.figure_writer import figure_helper, write_figure  # noqa: E402
 from pus6.results.timeseries import write_timeseries  # noqa: E402
+from pus6.safety import SupervisorLimits  # noqa: E402
+from pus6.safety.kernels import STATUS_SIZE  # noqa: E402
+from pus6.safety.supervisor import kernel_limits, supervise_sample  # noqa: E402
 from pus6.scenario import builtin_scenarios, load_scenario  # noqa: E402
 from pus6.sim.compiled import compiled_case  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
@@ -336,6 +340,53 @@ def _drive_share(scenario, result, per_sample_s: float, repeats: int = 200) -> s
     return f"the drives' RK4 interval ({substeps} substeps at that sample's pose, {4 * substeps} dynamics evaluations): {shares}"
 
 
+@numba.njit
+def _repeat_count(n, M_t, J_inv, packed, scale, h, drive, certified):
+    acc = 0
+    for _ in range(n):
+        if certified:
+            acc += actuation_kernels.substeps_from_terms(M_t, J_inv, packed, scale, h, drive)
+        else:
+            acc += actuation_kernels.substeps_for_mass(
+                actuation_kernels.slider_space_mass_from_terms(M_t, J_inv, packed, scale), h, drive)
+    return acc
+
+
+@numba.njit
+def _repeat_supervise(n, status, x, x_dot, x_d, x_d_dot, x_d_ddot, h, packed, length, limits, screened):
+    acc = 0.0
+    for _ in range(n):
+        acc += supervise_sample(status, 0.5, x, x_dot, x_d, x_d_dot, x_d_ddot, h, 0.0, packed, length, *limits,
+                                screened)[0][0]
+    return acc
+
+
+def _best_us(function, repeats: int, *args) -> float:
+    """Microseconds per call of ``function(repeats, *args)``'s loop, best of 3."""
+    function(1, *args)
+    return 1e6 * min(timed(function, repeats, *args)[1] for _ in range(3)) / repeats
+
+
+def _screening_note(scenario, result, repeats: int = 5000) -> str:
+    """The substep count (the Jacobi rotations' eigenvalue against the certified bounds) and the supervisor's
+    sample (``kappa`` against the screened bound) at a mid-run sample of ``result``, side by side."""
+    plant, k = scenario.plant(), result.time.size // 2
+    kernel, sig = plant.kernel_data(), {name: np.ascontiguousarray(values[k]) for name, values in result.signals.items()}
+    M_t, _, _, J_inv, _, _, _ = twist_terms(sig["x"], sig["x_dot"], kernel.packed, kernel.exact,
+                                            np.empty(TWIST_TERMS_SIZE))
+    count = (M_t.copy(), J_inv.copy(), kernel.packed, kernel.scale, scenario.step, scenario.actuation.kernel_arguments())
+    limits, model = scenario.supervisor_limits(), scenario.model()
+    which = "its limits" if limits is not None else "the default limits: the run has no supervisor"
+    model_kernel = model.kernel_data()
+    supervise = (np.zeros(STATUS_SIZE), sig["x_meas"], sig["x_dot_meas"], sig["x_d"], sig["x_d_dot"], sig["x_d_ddot"],
+                 scenario.step, model_kernel.packed, model_kernel.length,
+                 kernel_limits(limits or SupervisorLimits.for_mechanism(model)))
+    times = [_best_us(_repeat_count, repeats, *count, certified) for certified in (False, True)]
+    times += [_best_us(_repeat_supervise, repeats, *supervise, screened) for screened in (False, True)]
+    return (f"the substep count: eigenvalue {times[0]:.2f} us, certified bounds {times[1]:.2f} us; "
+            f"the supervisor's sample ({which}): kappa {times[2]:.2f} us, screened {times[3]:.2f} us")
+
+
 def clinical_table(duration: float, rounds: int = 2) -> None:
     """gait-td-7y through both loops side by side, then every built-in through the compiled loop."""
     gait = load_scenario("gait-td-7y").with_overrides(duration=duration)
@@ -352,6 +403,7 @@ def clinical_table(duration: float, rounds: int = 2) -> None:
     print(f"speed-up {python[1] / compiled[1]:.1f}x; every signal bit for bit equal: {same}; "
           f"gait-td-7y compiled {duration / compiled[1]:.1f}x real time: {_verdict(duration / compiled[1], GAIT_TARGET)}")
     print("   " + _drive_share(gait, compiled[0], compiled[1] / samples))
+    print("   " + _screening_note(gait, compiled[0]))
     print(f"\n   every built-in through the compiled loop, {duration:g} s each, best of {rounds}; with the child in")
     print("   the loop also through the Python loop (once) and whether the bits agree")
     print(f"   {'scenario':<24} {'wall (s)':>9} {'RT (x)':>7}  verdict")
