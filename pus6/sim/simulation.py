@@ -43,7 +43,7 @@ from ..model.mechanism import Mechanism
 from ..safety import Supervised
 from ..validation import check_vector
 from .child_loop import simulate_child
-from .compiled import choose_loop, run_compiled
+from .compiled import CompiledCase, choose_loop, run_compiled, supported_case
 from .compiled.child_runner import child_python_only
 from .recording import (
     DIVERGENCE_LIMIT,
@@ -61,7 +61,10 @@ from .recording import (
 )
 
 #: The recording's names, also importable from here (where :func:`simulate` is).
-__all__ = ["MEASURED_SIGNALS", "SIGNALS", "Mode", "Observer", "Progress", "SimulationResult", "simulate"]
+__all__ = [
+    "MEASURED_SIGNALS", "SIGNALS", "Mode", "Observer", "Progress", "SimulationResult", "simulate", "loop_case",
+    "warn_near_singular",
+]
 
 def _reference(trajectory: Trajectory, t: float) -> Reference:
     sample = trajectory.evaluate(t)
@@ -180,8 +183,7 @@ def simulate(
     _check_child(child, mode, step, substeps, drives)
     recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
                         child=child is not None)
-    python_only = {"continuous mode": mode != "sampled", **({} if child is None else child_python_only(child))}
-    compiled = choose_loop(loop, plant, controller, step, python_only, chain, drives)
+    compiled = choose_loop(loop, plant, controller, step, _python_only(mode, child), chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
@@ -214,8 +216,44 @@ def simulate(
     result.loop_kernels = "" if compiled is None else native_kernels_name()
     result.wall_time_s = time.perf_counter() - started
     if result.near_singular_samples:
-        _warn_near_singular(result, plant)
+        warn_near_singular(result, plant, stacklevel=3)
     return result
+
+
+def loop_case(
+    plant: Mechanism,
+    controller: Controller,
+    x_dot: np.ndarray,
+    *,
+    mode: Mode,
+    step: float,
+    sensing: SensingParameters | None = None,
+    actuation: Actuation | None = None,
+    child: ChildCoupling | None = None,
+) -> CompiledCase | str:
+    """The compiled case that :func:`simulate` (``loop="auto"``) runs for these arguments, or the
+    phrase naming why it runs the Python loop, without running anything.
+
+    Parameters
+    ----------
+    plant, controller, mode, step, sensing, actuation, child
+        As in :func:`simulate` (default substeps).
+    x_dot : numpy.ndarray, shape (6,)
+        The initial rate (m/s, rad/s), where the encoder chain starts.
+
+    Raises
+    ------
+    InputError
+        For the arguments :func:`simulate` refuses (sensing or drives in continuous mode, a child it cannot couple).
+    """
+    chain, drives = _hardware(plant, controller, mode, step, None, x_dot, sensing, actuation)
+    _check_child(child, mode, step, None, drives)
+    return supported_case(plant, controller, step, _python_only(mode, child), chain, drives)
+
+
+def _python_only(mode: str, child: ChildCoupling | None) -> dict[str, bool]:
+    """The features of a run that only the Python loop has, by name (:func:`pus6.sim.compiled.choose_loop`)."""
+    return {"continuous mode": mode != "sampled", **({} if child is None else child_python_only(child))}
 
 
 def _sample_grid(duration: float, step: float) -> tuple[float, float, int]:
@@ -268,13 +306,15 @@ def _check_child(child: ChildCoupling | None, mode: str, step: float, substeps: 
                          f"got step {step:g} s, substeps {substeps}")
 
 
-def _warn_near_singular(result: SimulationResult, plant: Mechanism) -> None:
-    """One warning, at :func:`simulate`'s caller, for the run's samples beyond the warning threshold."""
+def warn_near_singular(result: SimulationResult, plant: Mechanism, stacklevel: int = 2) -> None:
+    """One warning (:class:`~pus6.errors.NearSingularWarning`) for the run's samples beyond the warning
+    threshold of ``plant``'s condition number, attributed ``stacklevel`` frames up (:func:`warnings.warn`;
+    2: this function's caller)."""
     warnings.warn(
         f"{result.near_singular_samples} sample(s) beyond the warning threshold kappa > {plant.condition_warning:g} "
         f"of the condition number (worst {result.max_condition:.4g} at t = {result.max_condition_time:.6g} s)",
         NearSingularWarning,
-        stacklevel=3,
+        stacklevel=stacklevel,
     )
 
 

@@ -51,7 +51,7 @@ from ...model.mechanism import Mechanism
 from .adapter import CompiledCase, compiled_case
 from .runner import run_compiled
 
-__all__ = ["LOOPS", "choose_loop", "compiled_case", "run_compiled", "CompiledCase"]
+__all__ = ["LOOPS", "choose_loop", "supported_case", "compiled_case", "run_compiled", "CompiledCase"]
 
 #: Values of ``simulate(loop=...)`` and ``pus6 run --loop``.
 LOOPS = ("auto", "python", "compiled")
@@ -90,10 +90,29 @@ def choose_loop(
         raise InputError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
     if loop == "python":
         return None
-    python_only = {**python_only, NO_JIT: bool(numba_config.DISABLE_JIT)}
-    case = compiled_case(plant, controller, step, python_only, sensing, drives)
+    case = supported_case(plant, controller, step, python_only, sensing, drives)
     if isinstance(case, str):
         if loop == "compiled":
             raise InputError(f"loop='compiled' does not support {case}; use loop='auto' or 'python'")
         return None
     return case
+
+
+def supported_case(
+    plant: Mechanism,
+    controller: Controller,
+    step: float,
+    python_only: Mapping[str, bool],
+    sensing: Sensing | None = None,
+    drives: Drives | None = None,
+) -> CompiledCase | str:
+    """:func:`compiled_case` in this process: the case ``loop="auto"`` runs, or the phrase naming why
+    the run needs the Python loop (numba turned off, :data:`NO_JIT`, among the reasons).
+
+    Parameters
+    ----------
+    plant, controller, step, python_only, sensing, drives
+        As in :func:`choose_loop`.
+    """
+    return compiled_case(plant, controller, step, {**python_only, NO_JIT: bool(numba_config.DISABLE_JIT)}, sensing,
+                         drives)
