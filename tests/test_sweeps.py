@@ -27,7 +27,8 @@ from pus6.sweeps.dispatch import BATCH_SECONDS, IN_FLIGHT_PER_THREAD, MAX_BATCH,
 from pus6.sweeps.engine import _tasks, run_sweep
 from pus6.sweeps.keys import set_key
 from pus6.sweeps.points import Point, axis_values, base_data, expand, resolve, resolved_points
-from pus6.sweeps.runner import Engine, PointTask, run_point
+from pus6.sweeps import runner
+from pus6.sweeps.runner import Engine, PointTask, run_point, run_points
 from pus6.sweeps.spec import apply_values, sweep_from_text
 from pus6.sweeps.table import CSV, JOURNAL, PARQUET, ResultsTable, read_table
 
@@ -210,6 +211,66 @@ def test_a_point_the_worker_cannot_read_is_an_invalid_row():
     task = PointTask(3, {"a": 1}, "h", "duration = [", None, Engine())
     row = run_point(task)
     assert row["status"] == "invalid" and "not valid TOML" in row["stop_reason"] and row["point"] == 3
+
+
+#: A task's points: three of one structure with a run that diverges among them (one batch), one of
+#: another duration and one in continuous mode (one by one), one the worker cannot read, one more of the batch's.
+_MIXED_POINTS = (
+    {"model_error.eps_M": 0.1},
+    {"model_error.eps_M": -0.1},
+    {"controller.kind": "computed-torque", "controller.computed-torque.kp": 1e8},
+    {"duration": 0.3},
+    {"simulation.mode": "continuous", "controller.kind": "ade-nftsm"},
+    None,
+    {"model_error.eps_M": 0.2},
+)
+
+
+def _mixed_tasks() -> list[PointTask]:
+    return [PointTask(index, {"a": 1}, "h", "duration = [", None, Engine()) if values is None else _task(values, index)
+            for index, values in enumerate(_MIXED_POINTS)]
+
+
+def _without_wall_times(rows: list[dict]) -> list[dict]:
+    """The rows without the point's and the loop's wall times (s)."""
+    return [{key: value for key, value in row.items() if key not in ("point_wall_time_s", "wall_time_s")} for row in rows]
+
+
+def test_points_of_one_structure_run_as_a_batch_with_the_rows_of_single_points(monkeypatch):
+    """run_points runs the task's points of one structure as one batch (pus6.scenario.batch) and the others
+    one by one; the rows equal those of run_point point by point, but for their wall times."""
+    batches = []
+
+    def spy(scenarios, **options):
+        batches.append(len(scenarios))
+        return simulate_batch(scenarios, **options)
+
+    from pus6.scenario.batch import simulate_batch
+
+    monkeypatch.setattr(runner, "simulate_batch", spy)
+    tasks = _mixed_tasks()
+    rows = run_points(tasks)
+    assert batches == [4]
+    assert [row["point"] for row in rows] == [0, 1, 2, 6, 3, 4, 5]  # the batch at the place of its first point
+    single = {row["point"]: row for row in _without_wall_times([run_point(task) for task in tasks])}
+    assert _without_wall_times(rows) == [single[row["point"]] for row in rows]
+    statuses = {row["point"]: row["status"] for row in rows}
+    assert statuses == {0: "ok", 1: "ok", 2: "unstable", 3: "ok", 4: "ok", 5: "invalid", 6: "ok"}
+    assert all(row["point_wall_time_s"] > 0 for row in rows)
+
+
+def test_a_stop_request_ends_a_batch_between_its_points(monkeypatch):
+    """Polled before each point of a batch too: the rows of the points run so far come back, no other."""
+    polls = []
+
+    def stop_is_set(name: str) -> bool:
+        polls.append(name)
+        return len(polls) > 3
+
+    monkeypatch.setattr(runner, "_stop_is_set", stop_is_set)
+    rows = run_points(_mixed_tasks(), "stop-event")
+    assert [row["point"] for row in rows] == [0, 1]
+    assert set(polls) == {"stop-event"}
 
 
 # ---------------------------------------------------------------------- the table

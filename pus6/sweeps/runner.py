@@ -9,13 +9,20 @@ the row of :func:`pus6.sweeps.table.make_row` with the metrics of ``metrics.json
 ``unstable`` and its failure; a scenario the reader rejects is ``invalid``; any other
 exception is ``error`` with its type and message. Nothing is written unless the task names
 a folder for the run (``--keep-runs``).
+
+:func:`run_points` runs the in-process points of a task that share a structure
+(:func:`pus6.scenario.batch.run_structure`) as one batch (:func:`pus6.scenario.batch.simulate_batch`,
+on the worker's one thread: a LocalCluster's workers are single-threaded processes, one per core, so
+more threads would only compete with the other workers); each row is the one :func:`run_point` makes
+(the same values; the wall time that of the point's own reading, run and metrics). The other points
+(through the FMUs, in the Python loop, of a structure no other point of the task has) run one by one.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +30,7 @@ from ..errors import ScenarioError
 from ..fmi import cosimulate
 from ..results import run_metrics, save_run
 from ..scenario import Scenario
+from ..scenario.batch import RunStructure, run_structure, simulate_batch
 from .table import make_row
 
 __all__ = ["Engine", "PointTask", "run_point", "run_points", "worker_name"]
@@ -96,23 +104,50 @@ def _simulate(scenario: Any, engine: Engine) -> Any:
 def run_point(task: PointTask) -> dict[str, Any]:
     """Simulate one point and return its row (module docstring); never raises an Exception."""
     started = time.perf_counter()
-    row = dict(values=task.values, point=task.index, point_hash=task.point_hash, worker=worker_name(),
-               seed=task.seed)
+    scenario = _read(task, started)
+    if isinstance(scenario, dict):
+        return scenario
     try:
-        scenario = Scenario.from_text(task.scenario_toml, source=f"sweep point {task.index}")
         result = _simulate(scenario, task.engine)
+    except Exception as exc:  # noqa: BLE001 - a failed run is a row, never the end of the sweep
+        return _failed_row(task, exc, started)
+    return _row(task, scenario, result, started)
+
+
+def _read(task: PointTask, started: float) -> Scenario | dict[str, Any]:
+    """The point's scenario, or its row if it cannot be read."""
+    try:
+        return Scenario.from_text(task.scenario_toml, source=f"sweep point {task.index}")
+    except Exception as exc:  # noqa: BLE001 - a failed run is a row, never the end of the sweep
+        return _failed_row(task, exc, started)
+
+
+def _fields(task: PointTask) -> dict[str, Any]:
+    """The columns of a point's row that name it."""
+    return {"values": task.values, "point": task.index, "point_hash": task.point_hash, "worker": worker_name(),
+            "seed": task.seed}
+
+
+def _failed_row(task: PointTask, exc: Exception, started: float) -> dict[str, Any]:
+    """The row of a point whose scenario the reader rejects (``invalid``) or that raised (``error``)."""
+    if isinstance(exc, ScenarioError):
+        return make_row(**_fields(task), status="invalid", stop_reason=str(exc), wall_time=time.perf_counter() - started)
+    return make_row(**_fields(task), status="error", stop_reason=f"{type(exc).__name__}: {exc}",
+                    wall_time=time.perf_counter() - started)
+
+
+def _row(task: PointTask, scenario: Scenario, result: Any, started: float) -> dict[str, Any]:
+    """The row of a point that ran (its metrics; its results folder written if the task names one)."""
+    try:
         if task.keep_dir:
             metrics = save_run(Path(task.keep_dir), scenario, result, with_plots=False)
         else:
             metrics = run_metrics(scenario, result)
-    except ScenarioError as exc:
-        return make_row(**row, status="invalid", stop_reason=str(exc), wall_time=time.perf_counter() - started)
     except Exception as exc:  # noqa: BLE001 - a failed run is a row, never the end of the sweep
-        reason = f"{type(exc).__name__}: {exc}"
-        return make_row(**row, status="error", stop_reason=reason, wall_time=time.perf_counter() - started)
+        return _failed_row(task, exc, started)
     status = "ok" if metrics["stable"] else "unstable"
-    return make_row(**row, status=status, stop_reason=metrics["failure"], wall_time=time.perf_counter() - started,
-                    metrics=metrics)
+    return make_row(**_fields(task), status=status, stop_reason=metrics["failure"],
+                    wall_time=time.perf_counter() - started, metrics=metrics)
 
 
 def _stop_is_set(event_name: str) -> bool:
@@ -129,12 +164,76 @@ def _stop_is_set(event_name: str) -> bool:
 
 
 def run_points(tasks: Sequence[PointTask], stop_event: str = "") -> list[dict[str, Any]]:
-    """The rows of ``tasks`` simulated one after the other (:func:`run_point`); before each
-    point, a set ``distributed.Event`` named ``stop_event`` (the client's stop request) ends
-    the batch: the rows of the points run so far come back, the other points have none."""
-    rows = []
-    for task in tasks:
-        if _stop_is_set(stop_event):
+    """The rows of ``tasks``: the in-process points of a structure that several of them share as one
+    batch (at the place of the first), the others one after the other (module docstring). Before each
+    point, a set ``distributed.Event`` named ``stop_event`` (the client's stop request) ends the task:
+    the rows of the points run so far come back, the other points have none."""
+
+    def stop() -> bool:
+        return _stop_is_set(stop_event)
+
+    rows: list[dict[str, Any]] = []
+    for unit in _units(tasks):
+        if stop():
             break
-        rows.append(run_point(task))
+        if isinstance(unit, PointTask):
+            rows.append(run_point(unit))
+            continue
+        done = _run_batch(unit, stop)
+        rows.extend(done)
+        if len(done) < len(unit):  # stopped within the batch
+            break
+    return rows
+
+
+#: Points of one task run as one batch: each with its scenario and the time (s) its reading took.
+_Batch = list[tuple[PointTask, Scenario, float]]
+
+
+def _units(tasks: Sequence[PointTask]) -> list[PointTask | _Batch]:
+    """``tasks`` in their order, the in-process points of a structure that several share gathered into one
+    batch at the place of the first of them."""
+    batches: dict[RunStructure, _Batch] = {}
+    order: list[PointTask | RunStructure] = []
+    for task in tasks:
+        started = time.perf_counter()
+        read = _read(task, started) if task.engine.fmu is None else None
+        structure = _structure(read) if isinstance(read, Scenario) else None
+        if structure is None:
+            order.append(task)
+            continue
+        if structure not in batches:
+            batches[structure] = []
+            order.append(structure)
+        batches[structure].append((task, read, time.perf_counter() - started))
+    units: list[PointTask | _Batch] = []
+    for unit in order:
+        if isinstance(unit, PointTask):
+            units.append(unit)
+        else:
+            batch = batches[unit]
+            units.append(batch if len(batch) > 1 else batch[0][0])
+    return units
+
+
+def _structure(scenario: Scenario) -> RunStructure | None:
+    """The scenario's :class:`~pus6.scenario.batch.RunStructure`; None for one that runs in the Python loop or
+    cannot be set up (:func:`run_point` then runs it and reports what it raises)."""
+    try:
+        return run_structure(scenario)
+    except Exception:  # noqa: BLE001 - run one by one: run_point turns the error into the point's row
+        return None
+
+
+def _run_batch(batch: _Batch, stop: Callable[[], bool]) -> list[dict[str, Any]]:
+    """The rows of a batch (:func:`pus6.scenario.batch.simulate_batch` on one thread) up to a stop request."""
+    outcomes = simulate_batch([scenario for _, scenario, _ in batch], threads=1, stop=stop, return_exceptions=True)
+    rows = []
+    for (task, scenario, spent), outcome in zip(batch, outcomes):
+        if outcome is None:  # not started: stopped
+            break
+        if isinstance(outcome, Exception):
+            rows.append(_failed_row(task, outcome, time.perf_counter() - spent))
+        else:
+            rows.append(_row(task, scenario, outcome, time.perf_counter() - spent - (outcome.wall_time_s or 0.0)))
     return rows
