@@ -8,6 +8,15 @@ cores) and on one thread, against N single :meth:`pus6.Mechanism.integrate_held`
 the same batch kernel taking numba's RK4 steps instead of the generated C's (address 0). It prints
 PASS/MISS for the target of issue 26: at most 2 µs per state per 1-ms step at N = 1,000. Each
 figure is the best of several repeats (the machine is shared).
+
+``--part sessions`` (or ``both``, the default) times the closed loop over a batch of scenarios
+(:func:`pus6.scenario.batch.simulate_batch`): ``--sessions`` variants of gait-td-7y cut to
+``--duration`` s (payload mass and encoder-noise seed varied), one by one (:meth:`Scenario.run` each)
+against batched on one and on two threads, alternately ``--pairs`` times, side by side in one run: sessions
+per second, the real-time factor per core used (simulated seconds / wall seconds / threads) and per second of
+the process's CPU time (below the one per core when other work takes the cores). It also
+prints the share of a session's wall time outside the compiled loop's calls (``run_samples``): the most
+that advancing all N sessions in one compiled call per chunk could save on one core.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import time
 from collections.abc import Callable
 from datetime import date
@@ -25,6 +35,10 @@ import numpy as np
 from pus6 import Mechanism
 from pus6.model import dynamics
 from pus6.model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE
+from pus6.scenario import Scenario, load_scenario
+from pus6.scenario.batch import simulate_batch
+from pus6.sim.compiled import runner
+from pus6.sweeps.spec import apply_values
 
 #: Batch sizes of the table.
 SIZES = (1, 10, 100, 1_000, 10_000)
@@ -90,24 +104,95 @@ def single_call(mech: Mechanism, n: int, repeats: int) -> float:
     return best_seconds(run, repeats) / n * 1e6
 
 
+def session_variants(count: int, duration: float) -> list[Scenario]:
+    """``count`` gait-td-7y variants of ``duration`` s: payload 8-12 kg, encoder noise 1 um with seeds 0..count-1."""
+    base = load_scenario("gait-td-7y").with_overrides(duration=duration)
+    return [apply_values(base, {"payload.mass": 8.0 + 4.0 * n / max(1, count - 1), "sensing.noise_std": 1e-6,
+                                "sensing.seed": n}) for n in range(count)]
+
+
+def compiled_share(scenario: Scenario) -> float:
+    """The fraction of one session's wall time inside the compiled loop's calls (``run_samples``)."""
+    inner = runner.run_samples
+    spent = [0.0]
+
+    def timed(*args):
+        start = time.perf_counter()
+        try:
+            return inner(*args)
+        finally:
+            spent[0] += time.perf_counter() - start
+
+    runner.run_samples = timed
+    try:
+        start = time.perf_counter()
+        scenario.run()
+        total = time.perf_counter() - start
+    finally:
+        runner.run_samples = inner
+    return spent[0] / total
+
+
+def sessions(count: int, duration: float, pairs: int) -> None:
+    """Print sessions per second one by one and batched (1 and 2 threads), alternately ``pairs`` times."""
+    scenarios = session_variants(count, duration)
+    simulate_batch(scenarios[:2], threads=2)  # compiled and cached before any timing
+    ways = {"one by one": (lambda: [scenario.run() for scenario in scenarios], 1),
+            "batch, 1 thread": (lambda: simulate_batch(scenarios, threads=1), 1),
+            "batch, 2 threads": (lambda: simulate_batch(scenarios, threads=2), 2)}
+    walls: dict[str, list[float]] = {name: [] for name in ways}
+    cpus: dict[str, list[float]] = {name: [] for name in ways}
+    print(f"\n{count} gait-td-7y sessions of {duration:g} s (payload 8-12 kg, noise seeds), {pairs} rounds:")
+    for round_ in range(pairs):
+        for name, (run, _) in ways.items():
+            start, cpu = time.perf_counter(), time.process_time()
+            run()
+            walls[name].append(time.perf_counter() - start)
+            cpus[name].append(time.process_time() - cpu)
+            print(f"  round {round_ + 1}: {name:>17}: {walls[name][-1]:6.2f} s wall, {cpus[name][-1]:6.2f} s CPU "
+                  f"(load {os.getloadavg()[0]:.1f})")
+    print(f"{'':>17} | {'median wall s':>13} | {'sessions/s':>10} | {'RTF per core':>12} | {'RTF per CPU s':>13} | "
+          "vs one by one")
+    single = statistics.median(walls["one by one"])
+    for name, (_, threads) in ways.items():
+        wall, cpu = statistics.median(walls[name]), statistics.median(cpus[name])
+        print(f"{name:>17} | {wall:>13.2f} | {count / wall:>10.2f} | {count * duration / wall / threads:>12.1f} | "
+              f"{count * duration / cpu:>13.1f} | {single / wall:.2f}x")
+    share = compiled_share(scenarios[0])
+    print(f"one session: {100 * share:.1f} % of its wall time in run_samples, {100 * (1 - share):.1f} % outside "
+          f"(load {os.getloadavg()[0]:.1f})")
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Print the table and the verdict on the target."""
+    """Print the tables (and the verdict on the integrator's target)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="repeats per figure; the best is kept (default 5)")
+    parser.add_argument("--part", choices=("integrator", "sessions", "both"), default="both")
+    parser.add_argument("--sessions", type=int, default=32, help="gait-td-7y sessions of the batch (default 32)")
+    parser.add_argument("--duration", type=float, default=10.0, help="s per session (default 10)")
+    parser.add_argument("--pairs", type=int, default=2, help="rounds of the three ways (default 2)")
     args = parser.parse_args(argv)
-    mech = Mechanism.paper()
     threads = numba.config.NUMBA_NUM_THREADS
     print(f"{date.today()}, {platform.machine()}, {os.cpu_count()} CPUs, numba {numba.__version__}, "
           f"{threads} numba threads, load {os.getloadavg()[0]:.1f}")
+    if args.part != "sessions":
+        integrator(args.repeats, threads)
+    if args.part != "integrator":
+        sessions(args.sessions, args.duration, args.pairs)
+
+
+def integrator(repeats: int, threads: int) -> None:
+    """Print the integrator's table and the verdict on the target."""
+    mech = Mechanism.paper()
     print("µs per state per 1-ms step (paper mechanism, RK4, best of repeats)")
     head = ["N", "single calls", f"batch, 1 step/call, {threads} thr", "batch, 1 step/call, 1 thr",
             f"batch, 10 steps/call, {threads} thr", f"numba steps, 1 step/call, {threads} thr"]
     print(" | ".join(f"{h:>28}" if i else f"{h:>6}" for i, h in enumerate(head)))
     at_target = np.nan
     for n in SIZES:
-        single = single_call(mech, min(n, 1_000), args.repeats)
-        row = [per_state_step(mech, n, 1, threads, args.repeats), per_state_step(mech, n, 1, 1, args.repeats),
-               per_state_step(mech, n, 10, threads, args.repeats), numba_steps(mech, n, threads, args.repeats)]
+        single = single_call(mech, min(n, 1_000), repeats)
+        row = [per_state_step(mech, n, 1, threads, repeats), per_state_step(mech, n, 1, 1, repeats),
+               per_state_step(mech, n, 10, threads, repeats), numba_steps(mech, n, threads, repeats)]
         if n == TARGET_N:
             at_target = row[0]
         print(f"{n:>6} | {single:>28.2f} | " + " | ".join(f"{v:>28.2f}" for v in row))
