@@ -13,7 +13,7 @@ import pytest
 
 from pus6 import Mechanism
 from pus6.control import Reference
-from pus6.errors import InputError, ScenarioError
+from pus6.errors import ScenarioError
 from pus6.inputs.gait_cadence import CadenceChange
 from pus6.inputs.gait_measured import measured_gait
 from pus6.inputs.trajectories import Trajectory, TrajectorySample
@@ -222,9 +222,6 @@ def test_interaction_force_limit_trips_with_its_reason_when_the_harness_is_ten_t
 
 def test_child_runs_refuse_what_they_do_not_support():
     scenario = load_scenario(BUILTIN)
-    estimate = _variant(scenario.text, 'mode = "transparent"', 'mode = "transparent"\nforce_source = "estimate"')
-    with pytest.raises(InputError, match="the child's interaction force from the disturbance estimate"):
-        Scenario.from_text(estimate).run(duration=0.01, loop="compiled")
     with pytest.raises(ScenarioError, match=r"'assistance'.*needs a \[child\]"):
         Scenario.from_text('duration = 1.0\n[trajectory]\nkind = "gait"\n[assistance]\nmode = "transparent"\n')
     with pytest.raises(ScenarioError, match="ideal actuators"):

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import libm
 from .._config import ConfigTable
 from ..errors import InputError, ScenarioError
 from ..tables import read_csv
@@ -325,7 +326,7 @@ class GaitTrajectory(Trajectory):
             return np.ones_like(times), np.zeros_like(times), np.zeros_like(times)
         u = np.clip(times / duration, 0.0, 1.0)
         inside = (times > 0) & (times < duration)
-        r = u**3 * (10 - 15 * u + 6 * u**2)
+        r = libm.power(u, 3.0) * (10 - 15 * u + 6 * u**2)  # C pow, as numpy without AVX-512 (pus6.libm)
         r1 = np.where(inside, 30 * u**2 * (1 - u) ** 2 / duration, 0.0)
         r2 = np.where(inside, 60 * u * (1 - u) * (1 - 2 * u) / duration**2, 0.0)
         return r, r1, r2

@@ -14,11 +14,13 @@ import copy
 import dataclasses
 import hashlib
 import itertools
+import math
 from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
+from .. import libm
 from .._config import dumps
 from ..errors import Pus6Error
 from ..scenario import Scenario
@@ -30,8 +32,16 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-__all__ = ["Point", "ResolvedPoint", "axis_values", "expand", "resolve", "resolved_points", "point_hash",
-           "scenario_seed"]
+__all__ = [
+    "Point",
+    "ResolvedPoint",
+    "axis_values",
+    "expand",
+    "point_hash",
+    "resolve",
+    "resolved_points",
+    "scenario_seed",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,7 +96,7 @@ def axis_values(axis: AxisSpec) -> list[Any]:
     if axis.distribution == "uniform":
         draws = rng.uniform(first, second, axis.samples)
     elif axis.distribution == "loguniform":
-        draws = np.exp(rng.uniform(np.log(first), np.log(second), axis.samples))
+        draws = libm.exp(rng.uniform(math.log(first), math.log(second), axis.samples))  # the same bits on every CPU
     elif axis.distribution == "normal":
         draws = rng.normal(first, second, axis.samples)
     else:
