@@ -113,23 +113,24 @@ def session_variants(count: int, duration: float) -> list[Scenario]:
 
 def compiled_share(scenario: Scenario) -> float:
     """The fraction of one session's wall time inside the compiled loop's calls (``run_samples``)."""
-    inner = runner.run_samples
+    plain = runner.TypedCall
     spent = [0.0]
 
-    def timed(*args):
-        start = time.perf_counter()
-        try:
-            return inner(*args)
-        finally:
-            spent[0] += time.perf_counter() - start
+    class Timed(plain):
+        def __call__(self, *args):
+            start = time.perf_counter()
+            try:
+                return super().__call__(*args)
+            finally:
+                spent[0] += time.perf_counter() - start
 
-    runner.run_samples = timed
+    runner.TypedCall = Timed
     try:
         start = time.perf_counter()
         scenario.run()
         total = time.perf_counter() - start
     finally:
-        runner.run_samples = inner
+        runner.TypedCall = plain
     return spent[0] / total
 
 
