@@ -21,47 +21,40 @@ from ._jit import njit
 
 __all__ = ["exp", "log", "power"]
 
-
-@njit
-def _power(base: np.ndarray, exponent: float) -> np.ndarray:
-    out = np.empty(base.size)
-    for i in range(base.size):
-        out[i] = math.pow(base[i], exponent)
-    return out
+#: The functions of :func:`_each`, by number.
+_POWER, _EXP, _LOG = 0, 1, 2
 
 
 @njit
-def _exp(values: np.ndarray) -> np.ndarray:
+def _each(values: np.ndarray, function: int, exponent: float) -> np.ndarray:
+    """``function`` (:data:`_POWER` with ``exponent``, :data:`_EXP`, :data:`_LOG`) of each of ``values``."""
     out = np.empty(values.size)
     for i in range(values.size):
-        out[i] = math.exp(values[i])
+        if function == _POWER:
+            out[i] = math.pow(values[i], exponent)
+        elif function == _EXP:
+            out[i] = math.exp(values[i])
+        else:
+            out[i] = math.log(values[i])
     return out
 
 
-@njit
-def _log(values: np.ndarray) -> np.ndarray:
-    out = np.empty(values.size)
-    for i in range(values.size):
-        out[i] = math.log(values[i])
-    return out
-
-
-def _elementwise(kernel, values: ArrayLike, *arguments: float) -> np.ndarray:
-    """``kernel`` over the flattened float64 ``values``, in their shape."""
+def _elementwise(values: ArrayLike, function: int, exponent: float = 1.0) -> np.ndarray:
+    """:func:`_each` over the flattened float64 ``values``, in their shape."""
     floats = np.asarray(values, dtype=np.float64)
-    return kernel(np.ascontiguousarray(floats.ravel()), *arguments).reshape(floats.shape)
+    return _each(np.ascontiguousarray(floats.ravel()), function, exponent).reshape(floats.shape)
 
 
 def power(base: ArrayLike, exponent: float) -> np.ndarray:
     """``base ** exponent`` element by element (C ``pow``), of the shape of ``base``."""
-    return _elementwise(_power, base, float(exponent))
+    return _elementwise(base, _POWER, float(exponent))
 
 
 def exp(values: ArrayLike) -> np.ndarray:
     """``e ** values`` element by element (C ``exp``), of the shape of ``values``."""
-    return _elementwise(_exp, values)
+    return _elementwise(values, _EXP)
 
 
 def log(values: ArrayLike) -> np.ndarray:
     """The natural logarithm of positive ``values`` element by element (C ``log``), of their shape."""
-    return _elementwise(_log, values)
+    return _elementwise(values, _LOG)

@@ -102,7 +102,8 @@ def _run_block(data: Mapping[str, Any]) -> str:
         f"{settings['target_seconds'] / 60:.0f} min on 2 cores ({target_rate:.2f} sessions/s): **{verdict}**. "
         f"At the measured {timing['sessions_per_s']:.2f} sessions/s the {settings['target_sessions']:,} sessions "
         f"would take {projected:.0f} min; this run is {timing['sessions'] / settings['target_sessions']:.1%} "
-        "of the target size, and its intervals are that much wider."),
+        "of the target size" + (", and its intervals are that much wider." if timing["sessions"] < settings["target_sessions"]
+                                else ".")),
     ]
     return "\n".join(lines)
 
