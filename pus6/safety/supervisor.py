@@ -216,8 +216,8 @@ def supervise_sample(
     ``packed, length`` the model's (:meth:`pus6.Mechanism.kernel_data`), the rest
     :func:`kernel_limits`; returns :func:`~pus6.safety.kernels.supervise`'s results. With ``screened`` each
     ``kappa`` is :func:`pus6.model.conditioning.screened_condition`'s value, the cheap bound where it is far
-    within ``condition_max``: :func:`~pus6.safety.kernels.supervise` uses a value that passes its check
-    nowhere, so the results are the same (the compiled loop; the generated C and the Python loop take ``kappa``)."""
+    within ``condition_max``, where the check passes either way; a value that fails the check is ``kappa``
+    itself, so the results are the same (the compiled loop; the generated C and the Python loop take ``kappa``)."""
     x_next, x_stop, x_turn = _k.lookahead_stop(x_d, x_d_dot, x_d_ddot, h, deceleration, jerk_max)
     d_now = _kin.slider_positions(x, packed)
     d_stop = _kin.slider_positions(x_stop, packed)

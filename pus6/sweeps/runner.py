@@ -104,7 +104,12 @@ def _simulate(scenario: Any, engine: Engine) -> Any:
 def run_point(task: PointTask) -> dict[str, Any]:
     """Simulate one point and return its row (module docstring); never raises an Exception."""
     started = time.perf_counter()
-    scenario = _read(task, started)
+    return _run_read(task, _read(task, started), started)
+
+
+def _run_read(task: PointTask, scenario: Scenario | dict[str, Any], started: float) -> dict[str, Any]:
+    """The row of a point whose scenario :func:`_read` gave (its row already if it could not be read),
+    timed from ``started`` (s, ``time.perf_counter``)."""
     if isinstance(scenario, dict):
         return scenario
     try:
@@ -179,6 +184,10 @@ def run_points(tasks: Sequence[PointTask], stop_event: str = "") -> list[dict[st
         if isinstance(unit, PointTask):
             rows.append(run_point(unit))
             continue
+        if isinstance(unit, tuple):
+            task, read, spent = unit
+            rows.append(_run_read(task, read, time.perf_counter() - spent))
+            continue
         done = _run_batch(unit, stop)
         rows.extend(done)
         if len(done) < len(unit):  # stopped within the batch
@@ -186,33 +195,40 @@ def run_points(tasks: Sequence[PointTask], stop_event: str = "") -> list[dict[st
     return rows
 
 
-#: Points of one task run as one batch: each with its scenario and the time (s) its reading took.
+#: An in-process point read: its task, its scenario (or its row if it could not be read), the time (s)
+#: the reading took.
+_Read = tuple[PointTask, Scenario | dict[str, Any], float]
+#: Points of one task run as one batch (each read, with its scenario).
 _Batch = list[tuple[PointTask, Scenario, float]]
 
 
-def _units(tasks: Sequence[PointTask]) -> list[PointTask | _Batch]:
-    """``tasks`` in their order, the in-process points of a structure that several share gathered into one
-    batch at the place of the first of them."""
+def _units(tasks: Sequence[PointTask]) -> list[PointTask | _Read | _Batch]:
+    """``tasks`` in their order: the in-process points of a structure that several share gathered into one
+    batch at the place of the first of them, the other in-process points as read (never read again), the
+    points through the FMUs as they are."""
     batches: dict[RunStructure, _Batch] = {}
-    order: list[PointTask | RunStructure] = []
+    order: list[PointTask | _Read | RunStructure] = []
     for task in tasks:
+        if task.engine.fmu is not None:
+            order.append(task)
+            continue
         started = time.perf_counter()
-        read = _read(task, started) if task.engine.fmu is None else None
+        read = _read(task, started)
         structure = _structure(read) if isinstance(read, Scenario) else None
         if structure is None:
-            order.append(task)
+            order.append((task, read, time.perf_counter() - started))
             continue
         if structure not in batches:
             batches[structure] = []
             order.append(structure)
         batches[structure].append((task, read, time.perf_counter() - started))
-    units: list[PointTask | _Batch] = []
+    units: list[PointTask | _Read | _Batch] = []
     for unit in order:
-        if isinstance(unit, PointTask):
-            units.append(unit)
-        else:
+        if isinstance(unit, RunStructure):
             batch = batches[unit]
-            units.append(batch if len(batch) > 1 else batch[0][0])
+            units.append(batch if len(batch) > 1 else batch[0])
+        else:
+            units.append(unit)
     return units
 
 
