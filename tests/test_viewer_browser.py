@@ -348,15 +348,19 @@ def test_video_decodes_with_the_expected_frame_count(case2, tmp_path):
     assert (changes > 40).mean() > 0.9, f"frames repeat: {changes}"
 
 
+# The compiled loop runs 90 s in about 3 s, the Python loop in about 20 s (4.5x real time) on a quiet
+# machine: long enough for a tab that shows its first frame seconds late on a loaded one (7 s in a CI
+# run, when 30 s were simulated in about 7 s and the tab saw only one time) to see the run stream.
+LIVE_DURATION = 90.0
+
+
 def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
     command = [
         *PUS6,
         "run",
         "paper-case1",
         "--duration",
-        "30",
-        # The compiled loop runs 30 s in about a second, the Python loop in about 7 s (4.5x real
-        # time): long enough for a tab that renders its first frame seconds late to see it stream.
+        str(LIVE_DURATION),
         "--loop",
         "python",
         "--out",
@@ -381,12 +385,12 @@ def test_live_run_waits_for_a_ready_tab_and_streams_into_it(browser, tmp_path):
         while not any("the run is over" in line for line in viewer.output):
             seen.append(readout_time(page))
             time.sleep(0.1)
-        progress = {t for t in seen if t is not None and t < 30.0}
+        progress = {t for t in seen if t is not None and t < LIVE_DURATION}
         assert len(progress) >= 2, f"no progress seen during the run: {seen}"
-        assert wait_for_time(page, lambda t: t == 30.0) == 30.0
+        assert wait_for_time(page, lambda t: t == LIVE_DURATION) == LIVE_DURATION
         wait_for_pixels(page, lambda image: colour_mask(image, SLIDER_LOW, SLIDER_HIGH).sum() >= 100)
         page.close()
-    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == 30.0
+    assert load_results(tmp_path / "live", signals=("x",)).time[-1] == LIVE_DURATION
 
 
 def test_export_plays_offline_with_its_charts_following_the_player(browser, tmp_path):
