@@ -537,7 +537,7 @@ def test_scenario_table_reads_writes_back_and_runs():
 @pytest.mark.parametrize(
     "line, message",
     [
-        ("frictions = 1.0", "key 'actuation.frictions': unknown key; expected one of: coulomb_friction"),
+        ("frictions = 1.0", "key 'actuation.frictions': unknown key; expected one of: .*coulomb_friction"),
         ("coulomb_friction = -1.0", "key 'actuation.coulomb_friction': .*>= 0"),
         ("speed_limit = [0.5, 0.5]", "key 'actuation.speed_limit': expected an array of 6 numbers"),
         ("current_loop_bandwidth = 'fast'", "key 'actuation.current_loop_bandwidth'"),

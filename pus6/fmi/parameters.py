@@ -108,6 +108,12 @@ def actuation_from_values(values: dict[str, float | np.ndarray]) -> Actuation:
 def drive_parameters(actuation: Actuation) -> dict[str, float | int]:
     """The plant FMU's parameters of the drives ``actuation``: ``drives = 1`` and the ``drive_*`` values
     (:func:`drive_values`)."""
+    if actuation.safe_stop != "off":
+        raise InputError(
+            f"[actuation] safe_stop = {actuation.safe_stop!r} is not supported through the FMUs: the drives' own stop after a sensor "
+            "fault needs the supervisor's trip, which the plant FMU does not get; run the scenario in-process "
+            "(pus6 run), or without safe_stop"
+        )
     values: dict[str, float | int] = {"drives": 1}
     for name, value in drive_values(actuation).items():
         values.update(_vector_parameters(f"drive_{name}", value))

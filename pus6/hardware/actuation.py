@@ -34,15 +34,16 @@ from numpy.typing import ArrayLike
 
 from ..control._validation import positive_scalar
 from ..control.kernels import clip_forces
-from ..errors import ParameterError, SingularConfigurationError, UnreachablePoseError
+from ..errors import ParameterError, Pus6Error, SingularConfigurationError, UnreachablePoseError
 from ..model.dynamics import MAX_RK4_STEP, rk4_substeps
 from ..model.mechanism import Mechanism
 from ..validation import check_vector, format_values
 from . import actuation_kernels as _kernels
+from . import safe_stop as _stop
 
 __all__ = [
-    "Actuation", "Drives", "DriveState", "EndStopError", "advance", "at_sample", "sample_uncertainty", "ACTUATION_SIGNALS",
-    "RATED_FORCE",
+    "Actuation", "Drives", "DriveState", "SafeStopState", "EndStopError", "BrakeSlipError", "advance", "at_sample",
+    "sample_uncertainty", "ACTUATION_SIGNALS", "RATED_FORCE",
 ]
 
 #: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` for its numba substeps (address 0),
@@ -59,7 +60,8 @@ RATED_FORCE = 300.0
 #: :data:`pus6.sim.simulation.SIGNALS`, with their units.
 ACTUATION_SIGNALS: dict[str, str] = {
     "tau_applied": "drive force on the slider after saturation, current-loop lag and speed limiter (N)",
-    "friction": "rail friction force on the slider, opposing its motion (N)",
+    "friction": "rail friction force on the slider, opposing its motion; while the holding brakes clamp the slider "
+                "(after a safe stop), the brake's reaction (N)",
     "d_dot": "slider velocities (m/s)",
     "speed_limited": "1 where the speed limiter reduced the drive force at the sample, else 0 (-)",
     "actuator_work": "work of the drive force on the slider since t = 0 (J)",
@@ -69,6 +71,10 @@ ACTUATION_SIGNALS: dict[str, str] = {
 
 class EndStopError(UnreachablePoseError):
     """A slider reached one of its end stops (``stroke_min``, ``stroke_max``)."""
+
+
+class BrakeSlipError(Pus6Error, RuntimeError):
+    """A slider held by its brake after a safe stop needs more than the brake's holding force."""
 
 
 def _per_actuator(name: str, value: ArrayLike, *, positive: bool, allow_inf: bool) -> np.ndarray:
@@ -122,6 +128,18 @@ class Actuation:
     friction_velocity : float
         Velocity scale ``v_s`` (m/s) of the regularised sign ``tanh(d_dot / v_s)`` of the
         Coulomb term, > 0.
+    safe_stop : {"off", "sensor", "always"}
+        When the drives stop on their own, a speed ramp to rest on their own motor feedback and then
+        the holding brakes (:mod:`pus6.hardware.safe_stop`): ``"sensor"`` when the safety supervisor
+        trips for a sensor fault (reasons ``sensor``, ``encoder``, ``estimator``), ``"always"`` at every
+        trip. Default ``"off"``: the supervisor's stop, tracked by the controller on the reading.
+    stop_deceleration : float
+        Deceleration ``a`` (m/s^2) of that ramp on every slider, > 0.
+    brake_delay : float
+        Time ``t_b`` (s) from the end of the ramp until the holding brakes clamp the sliders, >= 0.
+    brake_force : float or array_like, shape (6,), optional
+        Holding force of each slider's brake (N), > 0 (``inf``: holds any load); default the peak
+        force ``force_limit``. A held slider that needs more stops the run.
 
     Raises
     ------
@@ -138,6 +156,10 @@ class Actuation:
     coulomb_friction: float | np.ndarray = 0.0
     viscous_friction: float | np.ndarray = 0.0
     friction_velocity: float = 1e-3
+    safe_stop: str = "off"
+    stop_deceleration: float = 5.0
+    brake_delay: float = 0.03
+    brake_force: float | np.ndarray | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -154,6 +176,15 @@ class Actuation:
             raise ParameterError(f"actuation stroke limits must satisfy stroke_min < stroke_max, got {lo}, {hi}")
         set_(self, "stroke_min", lo)
         set_(self, "stroke_max", hi)
+        if self.safe_stop not in _stop.MODES:
+            raise ParameterError(f"actuation safe_stop must be one of {', '.join(_stop.MODES)}, got {self.safe_stop!r}")
+        set_(self, "stop_deceleration", positive_scalar("actuation stop_deceleration", self.stop_deceleration))
+        delay = float(self.brake_delay)
+        if not (math.isfinite(delay) and delay >= 0.0):
+            raise ParameterError(f"actuation brake_delay must be >= 0 and finite (s), got {self.brake_delay!r}")
+        set_(self, "brake_delay", delay)
+        brake = self.force_limit if self.brake_force is None else self.brake_force
+        set_(self, "brake_force", _per_actuator("brake_force", brake, positive=True, allow_inf=True))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -212,6 +243,12 @@ class Actuation:
             self.viscous_friction, self.friction_velocity,
         )
 
+    def stop_arguments(self) -> tuple:
+        """``(active, sensor_only, a, t_b, brake_force)``: whether the drives stop on their own and only for
+        a sensor fault (``safe_stop``), and the parameters of :mod:`pus6.hardware.safe_stop`'s kernels."""
+        mode = self.safe_stop
+        return mode != "off", mode == "sensor", self.stop_deceleration, self.brake_delay, self.brake_force
+
     def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
         """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
         low = np.flatnonzero(d <= self.stroke_min)
@@ -227,10 +264,9 @@ class Actuation:
     def __repr__(self) -> str:
         fields = []
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                value = float(value[0]) if np.all(value == value[0]) else value.tolist()
-            if value != f.default:
+            value = _plain(getattr(self, f.name))
+            default = _plain(self.force_limit) if f.name == "brake_force" else f.default
+            if value != default:
                 fields.append(f"{f.name}={value}")
         return f"Actuation({', '.join(fields)})"
 
@@ -258,6 +294,22 @@ class DriveState:
         """The state at ``t = 0``: the current loop already delivers the first (saturated)
         command (the drives held the platform before the run started)."""
         return cls(actuation.saturate(np.asarray(command, dtype=float)), np.zeros(6), np.zeros(6))
+
+
+@dataclasses.dataclass(frozen=True)
+class SafeStopState:
+    """The drives' own stop under way (:mod:`pus6.hardware.safe_stop`).
+
+    Attributes
+    ----------
+    start : float
+        When it began: the supervisor's trip time (s).
+    v0 : numpy.ndarray, shape (6,)
+        The slider rates then (m/s), where the speed ramp starts.
+    """
+
+    start: float
+    v0: np.ndarray
 
 
 def at_sample(
@@ -358,6 +410,13 @@ def advance(
     return x_end, x_dot_end, DriveState(actuation.lagged(drive.lag, target, duration), work, loss)
 
 
+def _plain(value: object) -> object:
+    """A per-actuator array as one float where its six values are equal, else as a list (for reprs)."""
+    if isinstance(value, np.ndarray):
+        return float(value[0]) if np.all(value == value[0]) else value.tolist()
+    return value
+
+
 def _array(value: ArrayLike) -> np.ndarray:
     """A contiguous float array (what the kernels take)."""
     return np.ascontiguousarray(value, dtype=float)
@@ -377,6 +436,13 @@ class Drives:
     substeps : int, optional
         RK4 steps per sample, >= 1; default (None): at every sample, as many as its pose needs
         (:meth:`Actuation.substeps` at that pose).
+
+    Notes
+    -----
+    With ``actuation.safe_stop`` a run's loop calls, at every sample, :meth:`hold` at its start and
+    :meth:`command` once the controller has given its forces: from the supervisor's trip on (for a
+    sensor fault, or any), the drives take their own command and then their brakes hold
+    (:mod:`pus6.hardware.safe_stop`).
     """
 
     def __init__(self, plant: Mechanism, actuation: Actuation, h: float, substeps: int | None = None) -> None:
@@ -388,23 +454,89 @@ class Drives:
             raise ParameterError(f"substeps must be an integer >= 1 (or None: by the pose), got {substeps!r}")
         self.substeps = _kernels.AUTO_SUBSTEPS if substeps is None else int(substeps)
         self.state: DriveState | None = None
+        #: The drives' own stop once it began, else None.
+        self.stop: SafeStopState | None = None
+        #: Whether the brakes clamp the sliders at the current sample (:meth:`hold`).
+        self.held = False
+
+    def hold(self, t: float, x_dot: np.ndarray) -> np.ndarray:
+        """At the start of the sample at ``t`` (s): whether the brakes clamp the sliders from now on
+        (:func:`~pus6.hardware.safe_stop.brakes_hold`), and the plant's rate then, 0 where they do."""
+        stop, actuation = self.stop, self.actuation
+        self.held = stop is not None and bool(_stop.brakes_hold(
+            float(t) - stop.start, stop.v0, actuation.stop_deceleration, actuation.brake_delay))
+        return np.zeros(6) if self.held else x_dot
+
+    def command(self, t: float, trip_time: float | None, x: np.ndarray, x_dot: np.ndarray,
+                tau: np.ndarray) -> np.ndarray:
+        """The command (N) the drives take at ``t`` (s): the controller's ``tau``, or once the supervisor has
+        tripped for a reason ``actuation.safe_stop`` stops for (at ``trip_time``, s; None: it has not), their
+        own (:func:`~pus6.hardware.safe_stop.stop_command` from the slider rates of the true state ``x``,
+        ``x_dot``; 0 while the brakes hold)."""
+        actuation = self.actuation
+        if actuation.safe_stop == "off" or trip_time is None:
+            return tau
+        if self.stop is None:
+            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot))
+        if self.held:
+            return np.zeros(6)
+        return _stop.stop_command(float(t) - self.stop.start, self.stop.v0, self._slider_rates(x, x_dot),
+                                  actuation.speed_limit_gain, actuation.stop_deceleration)
+
+    def _slider_rates(self, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
+        """``d_dot = J x_dot`` (m/s), as :func:`at_sample` computes it."""
+        return self.plant.jacobian(x) @ x_dot
 
     def at_sample(
-        self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray
+        self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray | None = None
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Net slider force (N) and :data:`ACTUATION_SIGNALS` at a sample with this command
-        (the first call starts the drives, :meth:`DriveState.start`)."""
+        (the first call starts the drives, :meth:`DriveState.start`); while the brakes hold, their
+        reaction to ``wrench`` (N, N m) and gravity (:meth:`holding`)."""
         if self.state is None:
             self.actuation.check_stroke(x, self.plant.inverse_kinematics(x), " at the start")
             self.state = DriveState.start(self.actuation, command)
+        if self.held:
+            return self.holding(x, np.zeros(6) if wrench is None else wrench)
         return at_sample(self.plant, self.actuation, x, x_dot, self.state, command)
+
+    def holding(self, x: np.ndarray, wrench: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The brakes' reaction (N) holding the pose ``x`` at rest against ``wrench`` (N, N m) and gravity
+        (:func:`~pus6.hardware.safe_stop.holding_forces`) and the signals of a held sample: no drive force,
+        the reaction as ``friction``, no slider rate.
+
+        Raises
+        ------
+        BrakeSlipError
+            Where a slider needs more than its brake's holding force, naming it.
+        """
+        kernel = self.plant.kernel_data()
+        forces = _stop.holding_forces(_array(x), _array(wrench), kernel.packed, kernel.exact, kernel.scale)
+        leg = int(_stop.slipping_leg(forces, self.actuation.brake_force))
+        if leg:
+            raise BrakeSlipError(
+                f"the holding brake of slider {leg} slips: it must hold {forces[leg - 1]:.6g} N at pose "
+                f"{format_values(x)}, its holding force is {self.actuation.brake_force[leg - 1]:.6g} N"
+            )
+        state = self.state
+        zero = np.zeros(6)
+        signals = {
+            "tau_applied": zero, "friction": forces, "d_dot": zero, "speed_limited": zero,
+            "actuator_work": state.work, "friction_loss": state.loss,
+        }
+        return forces, signals
 
     def advance(
         self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray, h: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The state one sample period ``h`` (s) later under the held command (:func:`advance`)."""
+        """The state one sample period ``h`` (s) later under the held command (:func:`advance`); the same
+        pose at rest while the brakes hold."""
         if self.state is None:
             raise RuntimeError("Drives.at_sample must be called at a sample before advance")
+        if self.held:
+            state, target = self.state, self.actuation.saturate(np.asarray(command, dtype=float))
+            self.state = DriveState(self.actuation.lagged(state.lag, target, h), state.work, state.loss)
+            return x, np.zeros(6)
         x, x_dot, self.state = advance(
             self.plant, self.actuation, x, x_dot, self.state, command, wrench, h, self.substeps
         )

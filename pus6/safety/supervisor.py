@@ -42,7 +42,10 @@ from ..model.conditioning import pose_condition, screened_condition
 from . import kernels as _k
 from .limits import SupervisorLimits
 
-__all__ = ["Supervised", "SupervisorEvent", "REASONS", "supervisor_metrics", "supervise_sample", "kernel_limits"]
+__all__ = [
+    "Supervised", "SupervisorEvent", "REASONS", "SENSOR_FAULTS", "supervisor_metrics", "supervise_sample", "kernel_limits",
+    "drive_stop_due",
+]
 
 #: Reason code -> name (:mod:`pus6.safety.kernels`).
 REASONS: dict[int, str] = {
@@ -59,6 +62,24 @@ REASONS: dict[int, str] = {
     _k.REASON_ENCODER: "encoder",
     _k.REASON_ESTIMATOR: "estimator",
 }
+
+#: The reasons that say the position reading cannot be trusted: a stop tracked on it can go anywhere
+#: (what ``[actuation] safe_stop = "sensor"`` stops the drives on their own for, :mod:`pus6.hardware.safe_stop`).
+SENSOR_FAULTS = (_k.REASON_SENSOR, _k.REASON_ENCODER, _k.REASON_ESTIMATOR)
+
+
+@njit
+def drive_stop_due(status, sensor_only) -> bool:
+    """Whether the supervisor's ``status`` has tripped, for one of :data:`SENSOR_FAULTS` if ``sensor_only``:
+    whether the drives' own stop (:mod:`pus6.hardware.safe_stop`) is under way."""
+    if status[_k.ST_TRIPPED] < 0.5:
+        return False
+    if not sensor_only:
+        return True
+    for reason in SENSOR_FAULTS:
+        if status[_k.ST_REASON] == reason:
+            return True
+    return False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -314,6 +335,12 @@ class Supervised(Controller):
                 _k.ST_POSE, _k.ST_RATE, _k.ST_ACCEL, _k.ST_DURATION)),
         )
         return Reference(x_d, x_d_dot, x_d_ddot)
+
+    def drive_stop_time(self, state: np.ndarray, sensor_only: bool) -> float | None:
+        """The time (s) of the trip recorded in ``state`` if the drives stop on their own for it
+        (:func:`drive_stop_due`), else None."""
+        status = np.ascontiguousarray(np.asarray(state, dtype=float)[self._n_inner :])
+        return float(status[_k.ST_TIME]) if drive_stop_due(status, sensor_only) else None
 
     def with_force_limit(self, limit):
         """Refused: the supervisor is the outermost layer (the simulation reads its trip and its

@@ -81,6 +81,11 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     coulomb_friction = 8.0        # N (a number or 6)
     viscous_friction = 30.0       # N s/m (a number or 6)
     friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
+    safe_stop = "always"          # at a supervisor trip ("sensor": for a sensor fault) the drives
+                                  # stop on their own, then brake (docs/actuation.md; default "off")
+    stop_deceleration = 5.0       # m/s^2, their speed ramp to rest (default 5)
+    brake_delay = 0.03            # s, until the holding brakes clamp (default 0.03)
+    brake_force = 300.0           # N, holding force (a number or 6; default force_limit)
 
     [supervisor]                  # safety supervisor (docs/safety.md; needs mode = "sampled"):
     pose_max = [inf, 0.50, inf, inf, inf, inf]   # m, rad: workspace box (default unbounded)
@@ -151,6 +156,7 @@ from .._config import ConfigTable
 from ..control.registry import CONTROLLER_KINDS
 from ..errors import ParameterError, ScenarioError
 from ..hardware.actuation import RATED_FORCE, Actuation
+from ..hardware.safe_stop import MODES as SAFE_STOP_MODES
 from ..hardware.sensing import FAULT_COUNTS, FAULT_TIMES, SensingParameters
 from ..inputs.disturbances import (
     CsvDisturbance,
@@ -416,8 +422,9 @@ def _read_supervisor(table: ConfigTable | None) -> tuple[dict[str, Any] | None, 
 
 
 #: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
-_ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction")
-_ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity")
+_ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction", "brake_force")
+_ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity",
+                      "stop_deceleration", "brake_delay")
 
 
 def _read_actuation(table: ConfigTable | None) -> Actuation | None:
@@ -426,7 +433,9 @@ def _read_actuation(table: ConfigTable | None) -> Actuation | None:
         return None
     values: dict[str, Any] = {key: table.gain(key) for key in _ACTUATION_GAINS if table.has(key)}
     values.update({key: table.number(key) for key in _ACTUATION_NUMBERS if table.has(key)})
-    table.allow(*_ACTUATION_GAINS, *_ACTUATION_NUMBERS)
+    if table.has("safe_stop"):
+        values["safe_stop"] = table.string("safe_stop", choices=SAFE_STOP_MODES)
+    table.allow(*_ACTUATION_GAINS, *_ACTUATION_NUMBERS, "safe_stop")
     table.finish()
     for key, value in values.items():
         if key not in ("stroke_min", "stroke_max"):

@@ -270,7 +270,7 @@ def record_sample(
         x_ddot = plant.forward_dynamics(x, x_dot, out.tau, wrench)
         dq = lumped_uncertainty(plant, controller.model, x, x_dot, x_ddot, wrench)
     else:  # the plant feels the drives' net force; dq holds what the controller must compensate
-        applied, actuation_signals = drives.at_sample(x, x_dot, out.tau)
+        applied, actuation_signals = drives.at_sample(x, x_dot, out.tau, wrench)
         _, dq = sample_uncertainty(plant, controller.model, x, x_dot, applied, out.tau, wrench)
         measured = {**measured, **actuation_signals}
     recorder.add(

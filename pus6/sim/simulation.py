@@ -23,6 +23,7 @@ reason in ``result.failure``; the samples up to that point are kept.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -32,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._native.kernels import kernels_name as native_kernels_name
-from ..control import Controller, Reference
+from ..control import Controller, ControllerOutput, Reference
 from ..errors import InputError, NearSingularWarning, Pus6Error
 from ..hardware.actuation import Actuation, Drives
 from ..hardware.sensing import Sensing, SensingParameters
@@ -341,13 +342,17 @@ def _simulate_sampled(
             if failure:
                 break
             wrench = np.asarray(disturbance(t), dtype=float)
+            if drives is not None:
+                x_dot = drives.hold(t, x_dot)  # at rest from the sample the brakes clamp on
             if sensing is None:
                 out, state = controller.sample(t, state, x, x_dot, ref, h)
+                out = _drives_command(drives, controller, t, state, x, x_dot, out)
                 tracked = controller.tracked_reference(t, state, ref)  # a supervisor's stop after a trip
                 record_sample(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives)
             else:
                 x_meas, x_dot_meas = sensing.measure(x)
                 out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
+                out = _drives_command(drives, controller, t, state, x, x_dot, out)
                 tracked = controller.tracked_reference(t, state, ref)
                 record_sample(
                     recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives, x_meas=x_meas,
@@ -367,6 +372,21 @@ def _simulate_sampled(
     if isinstance(controller, Supervised):
         result.supervised, result.supervisor_event = True, controller.event(state)
     return result
+
+
+def _drives_command(
+    drives: Drives | None, controller: Controller, t: float, state: np.ndarray, x: np.ndarray, x_dot: np.ndarray,
+    out: ControllerOutput,
+) -> ControllerOutput:
+    """``out`` with the command the drives take at ``t`` (s) as its ``tau``: the controller's, or after a
+    supervisor's trip that ``[actuation] safe_stop`` stops for their own
+    (:meth:`pus6.hardware.actuation.Drives.command`, from the true state ``x``, ``x_dot``)."""
+    mode = "off" if drives is None else drives.actuation.safe_stop
+    if mode == "off":
+        return out
+    trip = controller.drive_stop_time(state, mode == "sensor") if isinstance(controller, Supervised) else None
+    tau = drives.command(t, trip, x, x_dot, out.tau)
+    return out if tau is out.tau else dataclasses.replace(out, tau=tau)
 
 
 def _simulate_continuous(

@@ -88,9 +88,11 @@ class CompiledCase:
     home : numpy.ndarray, shape (6,)
         Where the estimator's first forward kinematics starts: the model's home pose (m, rad).
     drives : tuple
-        ``(active, arguments, stroke, substeps)``: whether the drives act,
-        :meth:`pus6.hardware.Actuation.kernel_arguments`, the end stops (m) and the RK4 steps per
-        sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs).
+        ``(active, arguments, stroke, substeps, stop)``: whether the drives act,
+        :meth:`pus6.hardware.Actuation.kernel_arguments`, the end stops (m), the RK4 steps per
+        sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs)
+        and :meth:`pus6.hardware.Actuation.stop_arguments` (their own stop after a sensor fault,
+        :mod:`pus6.hardware.safe_stop`).
     supervisor : tuple
         ``(active, limits, length)``: whether the safety supervisor runs,
         :func:`pus6.safety.supervisor.kernel_limits` and the model's characteristic length (m).
@@ -221,7 +223,8 @@ def _drive_arguments(drives: Drives | None) -> tuple:
     """``CompiledCase.drives`` of the drives; of ideal actuators (inactive, the same types) for None."""
     actuation = Actuation() if drives is None else drives.actuation
     substeps = 1 if drives is None else int(drives.substeps)
-    return drives is not None, actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max), substeps
+    stroke = (actuation.stroke_min, actuation.stroke_max)
+    return drives is not None, actuation.kernel_arguments(), stroke, substeps, actuation.stop_arguments()
 
 
 def _supervisor_arguments(controller: Supervised | None, length: float) -> tuple:

@@ -18,9 +18,10 @@ import dataclasses
 
 import numpy as np
 
-from ...hardware.actuation import Drives, DriveState
+from ...hardware.actuation import Drives, DriveState, SafeStopState
 from ...hardware.sensing import EstimatorState, Sensing
-from ...safety.kernels import STATUS_SIZE
+from ...safety.kernels import ST_TIME, STATUS_SIZE
+from ...safety.supervisor import drive_stop_due
 from .adapter import CompiledCase
 from .loop import CARRIED
 
@@ -33,9 +34,10 @@ class Carry:
 
     Attributes
     ----------
-    rows : numpy.ndarray, shape (8, 6)
+    rows : numpy.ndarray, shape (9, 6)
         ``x`` (m, rad), ``x_dot`` (m/s, rad/s), the law's ``state``, the estimator's ``pose`` and
-        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J).
+        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates where their own
+        stop after a sensor fault began, ``stop`` (m/s).
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`).
     ring : numpy.ndarray, shape (delay + 1, 6)
@@ -76,6 +78,9 @@ class Carry:
             sensing.encoders.resume(k, None if k == 0 else self.ring[(k - 1) % (delay + 1)])
         if drives is not None:
             drives.state = None if k == 0 else DriveState(self["lag"].copy(), self["work"].copy(), self["loss"].copy())
+            mode = drives.actuation.safe_stop
+            stopping = mode != "off" and drive_stop_due(self.status, mode == "sensor")
+            drives.stop = SafeStopState(float(self.status[ST_TIME]), self["stop"].copy()) if stopping else None
 
 
 class GeneratorNoise:

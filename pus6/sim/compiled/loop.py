@@ -36,7 +36,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..._jit import njit, njit_inline
+from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
+from ...hardware import safe_stop
 from ...hardware.actuation import ACTUATION_SIGNALS
 from ...model.conditioning import CONDITION_SINGULAR, classify_condition, homogenised_condition
 from ...model.dynamics import (
@@ -49,6 +51,9 @@ from ...model.dynamics import (
     twist_terms_views,
     uncertainty_from_terms,
 )
+from ...model.kinematics import jacobian
+from ...safety import kernels as safety
+from ...safety.supervisor import drive_stop_due
 from ..recording import MEASURED_SIGNALS, SIGNALS
 from . import c_call, stages
 
@@ -61,12 +66,13 @@ HAND_OVER = 1
 
 #: The signals :func:`run_samples` records, in the order of its ``rows``.
 RECORDED = (*SIGNALS, *MEASURED_SIGNALS, *ACTUATION_SIGNALS)
-#: The rows of ``carry``: plant state, the law's state, the estimates, the drives' state.
-CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss")
+#: The rows of ``carry``: plant state, the law's state, the estimates, the drives' state and the slider
+#: rates where their own stop after a sensor fault began (:mod:`pus6.hardware.safe_stop`).
+CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop")
 #: The rows of ``inputs``, each (chunk, 6): reference, wrench and encoder noise at the samples.
 INPUTS = ("x_d", "x_d_dot", "x_d_ddot", "wrench", "noise")
 
-_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS = range(len(CARRIED))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP = range(len(CARRIED))
 #: Rows of :data:`SIGNALS`, then of the measured state and of the drives' signals, in :data:`RECORDED`.
 _N_SIGNALS = len(SIGNALS)
 _MEASURED, _ACTUATED = _N_SIGNALS, _N_SIGNALS + len(MEASURED_SIGNALS)
@@ -229,8 +235,46 @@ def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
 
 
 @njit_inline
+def _braked(t, status, carry, drives) -> bool:
+    """Whether the drives' brakes clamp the sliders from the sample at ``t`` (s) on
+    (:meth:`pus6.hardware.actuation.Drives.hold`): their own stop after a trip (in ``status``, the
+    supervisor's after the previous sample) has run its ramp and the brakes' delay."""
+    stop = drives[4]
+    if not (drives[0] and stop[0] and drive_stop_due(status, stop[1])):
+        return False
+    return safe_stop.brakes_hold(t - status[safety.ST_TIME], carry[_STOP], stop[2], stop[3])
+
+
+@njit_inline
+def _drives_command(t, x, x_dot, tau, status, next_status, held, carry, drives, plant_packed, exact):
+    """``(command, v0)``: the command (N) the drives take at ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`),
+    the controller's ``tau`` or after a trip it stops for (in ``next_status``) their own stop from the
+    true state ``x``, ``x_dot`` (0 while ``held``), and the slider rates (m/s) where that stop began (the
+    rates now at the trip's sample, ``status`` being the supervisor's before it)."""
+    stop = drives[4]
+    if not (drives[0] and stop[0] and drive_stop_due(next_status, stop[1])):
+        return tau, carry[_STOP]
+    d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
+    v0 = carry[_STOP] if drive_stop_due(status, stop[1]) else d_dot
+    if held:
+        return np.zeros(6), v0
+    return safe_stop.stop_command(t - next_status[safety.ST_TIME], v0, d_dot, drives[1][3], stop[2]), v0
+
+
+@njit_inline
+def _held_at_sample(x, wrench, carry, drives, plant, exact):
+    """``(ok, applied, signals)`` of a sample the brakes hold (:meth:`pus6.hardware.actuation.Drives.holding`):
+    their reaction (N) and the rows of :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS`; ``ok`` False where
+    a brake slips (the Python loop words it)."""
+    forces = safe_stop.holding_forces(x, wrench, plant[0], exact, plant[1])
+    signals = np.zeros((6, 6))
+    signals[1], signals[4], signals[5] = forces, carry[_WORK], carry[_LOSS]
+    return safe_stop.slipping_leg(forces, drives[4][4]) == 0, forces, signals
+
+
+@njit_inline
 def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives, plant, plant_work, exact, tolerances,
-             native, buffers):
+             native, buffers, held):
     """``(ok, x, x_dot, drive_state)`` at the next sample (the state itself at the last one): the
     plant under the held forces (:func:`_integrate`) or under the drives (``drive_state``: their
     lag, work and friction loss, rows (3, 6); their substeps by the pose from the plant's terms at the
@@ -241,6 +285,9 @@ def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives,
     drive_state[0], drive_state[1], drive_state[2] = lag, carry[_WORK], carry[_LOSS]
     if k >= n_samples:
         return True, x, x_dot, drive_state
+    if held:  # the same pose at rest, the current loop toward the command 0 (Drives.advance)
+        drive_state[0] = drives_kernels.lagged(lag, clip_forces(tau, drives[1][1])[0], h, drives[1][0])
+        return True, x.copy(), np.zeros(6), drive_state
     if drives[0]:
         count = stages.drive_substeps(plant_work, h, drives, plant)
         ok, x_next, x_dot_next, drive_state[0], drive_state[1], drive_state[2] = stages.drive_interval(
@@ -294,6 +341,9 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     if not _ready(k, first, t, carry, status, inputs, j, limit, plant[0], model[0], exact, tolerances, same,
                   supervisor):
         return False
+    held = _braked(t, status, carry, drives)
+    if held:
+        carry[_X_DOT, :] = 0.0  # at rest from the sample the brakes clamp on (the Python loop's too)
     wrench = inputs[_WRENCH, j]
     ok, x, x_dot, plant_work, d = sample_start(carry, works, plant, exact, tolerances, native, buffers)
     if not ok:
@@ -310,18 +360,21 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
         return False
+    tau, v0 = _drives_command(t, x, x_dot, tau, status, next_status, held, carry, drives, plant[0], exact)
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     if not ok:
         return False
     applied, drive_signals, lag = tau, np.empty((6, 6)), carry[_LAG]
-    if drives[0]:
+    if held:
+        ok, applied, drive_signals = _held_at_sample(x, wrench, carry, drives, plant, exact)
+    elif drives[0]:
         ok, applied, drive_signals, lag = _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant[0], exact)
     x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, applied, wrench, drives[0], exact,
                                                plant[1], model[1], native[2], buffers)
     if not (ok and all_finite(x_ddot)):
         return False
     ok, x_next, x_dot_next, drive_state = _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives,
-                                                   plant, plant_work, exact, tolerances, native, buffers)
+                                                   plant, plant_work, exact, tolerances, native, buffers, held)
     if not ok:
         return False
     values = np.empty((_ACTUATED, 6))
@@ -332,6 +385,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     _record(record, rows, k, values, sensing[0], drives[0], drive_signals)
     _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, reading,
             drive_state, sensing, drives[0])
+    carry[_STOP] = v0
     return True
 
 
@@ -359,10 +413,11 @@ def run_samples(
         encoder noise (m; read only with noise).
     estops : numpy.ndarray, shape (k1 - k0,)
         The e-stop input (1.0 pressed, else 0.0).
-    carry : numpy.ndarray, shape (8, 6)
+    carry : numpy.ndarray, shape (9, 6)
         :data:`CARRIED` at sample ``k0``, updated in place to sample ``k``: the plant's state (m, rad;
         m/s, rad/s), the law's state (zeros without one), the estimator's pose and rate, the
-        drives' current-loop output (N), work and friction loss (J).
+        drives' current-loop output (N), work and friction loss (J) and the slider rates where their
+        own stop began (m/s).
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`), updated in place.
     ring : numpy.ndarray, shape (delay + 1, 6)

@@ -174,7 +174,7 @@ def drive_forces(x, x_dot, command, lag, drives, packed, exact):
     """The drives just after a sample (:func:`pus6.hardware.actuation.at_sample`): the net slider
     force (N) and the drive force, the friction (N), the slider rates (m/s) and where the speed
     limiter acted (1.0), for the held ``command`` (N) and the current loop's output ``lag`` (N)."""
-    _, arguments, _, _ = drives
+    arguments = drives[1]
     time_constant, force_limit, speed_limit, gain, coulomb, viscous, velocity_scale = arguments
     d_dot = np.dot(jacobian(x, packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
     target = clip_forces(command, force_limit)[0]
@@ -205,7 +205,7 @@ def drive_interval(x, x_dot, command, lag, work, loss, wrench, h, substeps, driv
     RK4 steps: ``(ok, x, x_dot, lag, work, loss)`` at its end; ``ok`` False where a substep met an end stop
     or a failing pose (the Python loop words it). Its substeps by the generated C at ``address``
     (numba if it is 0)."""
-    _, arguments, stroke, _ = drives
+    arguments, stroke = drives[1], drives[2]
     packed, scale = plant
     target = clip_forces(command, arguments[1])[0]
     x_end, x_dot_end, work_end, loss_end, status, _ = drives_kernels.advance(

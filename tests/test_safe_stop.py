@@ -1,0 +1,162 @@
+"""The drives' own stop at a supervisor's trip: ``[actuation] safe_stop`` (pus6.hardware.safe_stop).
+
+A stuck encoder on the measured gait: without the safe stop the supervisor trips (its force check, set
+off by the wrong reading) and its stop, tracked on the stuck reading, diverges (docs/risk.md: every
+stuck-encoder session); with it the drives ramp their sliders to rest on their own rates and the
+brakes hold the pose. Checked by physics (the
+brakes' reaction holds the pose by the forward dynamics; the sliders follow the ramp), both loops
+giving the same bits, and the hand-over of a slipping brake to the Python loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pus6 import Mechanism
+from pus6.errors import InputError, ParameterError, ScenarioError
+from pus6.fmi.parameters import drive_parameters
+from pus6.hardware import Actuation
+from pus6.hardware import safe_stop as kernels
+from pus6.scenario import Scenario, load_scenario
+from pus6.sweeps.spec import apply_values
+
+#: The risk study's workspace box (studies/risk/*.toml): with it the gait scenario runs supervised.
+BOX = {"supervisor.pose_min": [-0.06, 0.32, -0.06, 0.01, -0.31, -0.31],
+       "supervisor.pose_max": [0.06, 0.52, 0.06, 0.56, 0.31, 0.31]}
+#: Encoder 3 stuck from 1.5 s on, on the measured free-speed gait with its drives and supervisor.
+STUCK = {"sensing.stuck_leg": 3, "sensing.stuck_time": 1.5, "duration": 3.0, **BOX}
+
+
+def stuck_run(loop: str = "auto", **values):
+    scenario = apply_values(load_scenario("gait-td-7y"), {**STUCK, "actuation.safe_stop": "always", **values})
+    return scenario, scenario.run(loop=loop)
+
+
+@pytest.fixture(scope="module")
+def stopped():
+    return stuck_run()
+
+
+def test_without_the_safe_stop_the_stuck_encoder_run_diverges():
+    for mode in ("off", "sensor"):  # the force check trips first: "sensor" does not stop the drives for it
+        result = apply_values(load_scenario("gait-td-7y"), {**STUCK, "actuation.safe_stop": mode}).run()
+        assert result.supervisor_event is not None and result.supervisor_event.reason == "force"
+        assert not result.stable and "divergence limit" in result.failure, result.failure
+
+
+def test_the_drives_ramp_to_rest_and_the_brakes_hold_the_pose(stopped):
+    scenario, result = stopped
+    event = result.supervisor_event
+    assert event is not None and event.reason == "force", event
+    assert result.stable and not result.failure, result.failure
+    signals, time = result.signals, result.time
+    actuation = scenario.actuation
+    trip = int(np.flatnonzero(time >= event.time - 1e-12)[0])
+    v0 = signals["d_dot"][trip]
+    ramp = kernels.ramp_time(v0, actuation.stop_deceleration)
+    held = time >= event.time + ramp + actuation.brake_delay - 1e-12
+    first = int(np.flatnonzero(held)[0])
+    # held: the very same pose and no motion from the clamp on
+    assert np.array_equal(signals["x"][first:], np.broadcast_to(signals["x"][first], signals["x"][first:].shape))
+    assert not signals["x_dot"][first:].any() and not signals["tau_applied"][first:].any()
+    # the ramp: every slider's rate within its falling reference plus the creep a 100-N load gives (F / K_v)
+    creep = 100.0 / actuation.speed_limit_gain
+    elapsed = time[trip:first] - event.time
+    reference = np.abs(v0) * np.clip(1.0 - elapsed / ramp, 0.0, None)[:, None]
+    assert (np.abs(signals["d_dot"][trip:first]) <= reference + creep).all()
+    # the stop is short and near: the true pose moved about half the ramp's travel at the trip's rates
+    travel = np.abs(signals["d"][first] - signals["d"][trip])
+    assert (travel <= np.abs(v0) * ramp / 2 + creep * (ramp + actuation.brake_delay)).all(), travel
+
+
+def test_the_brakes_reaction_holds_the_pose_by_the_forward_dynamics(stopped):
+    scenario, result = stopped
+    plant: Mechanism = scenario.plant()
+    signals = result.signals
+    held = np.flatnonzero(~signals["x_dot"].any(axis=1) & (result.time > result.supervisor_event.time))
+    assert held.size > 100
+    for k in held[:: max(1, held.size // 20)]:
+        x, reaction, wrench = signals["x"][k], signals["friction"][k], signals["wrench"][k]
+        acceleration = plant.forward_dynamics(x, np.zeros(6), reaction, wrench)
+        assert np.abs(acceleration).max() < 1e-9, acceleration  # inverse dynamics at rest, undone
+        assert (np.abs(reaction) <= scenario.actuation.brake_force).all()
+
+
+def test_the_compiled_loop_gives_the_python_loops_bits(stopped):
+    _, compiled = stopped
+    _, python = stuck_run("python")
+    assert compiled.loop == "compiled" and python.loop == "python"
+    assert np.array_equal(compiled.time, python.time)
+    for name, values in python.signals.items():
+        assert np.array_equal(compiled.signals[name], values), name
+    assert compiled.supervisor_event == python.supervisor_event
+
+
+def test_a_brake_that_cannot_hold_stops_the_run_naming_its_slider():
+    failures = []
+    for loop in ("auto", "python"):
+        _, result = stuck_run(loop, **{"actuation.brake_force": 20.0})
+        assert not result.stable
+        failures.append(result.failure)
+    assert "holding brake of slider" in failures[0] and "its holding force is 20 N" in failures[0], failures[0]
+    assert failures[0] == failures[1]  # the compiled loop hands the sample to the Python loop, which words it
+
+
+def test_runs_without_a_sensor_fault_are_not_touched():
+    estop = {"supervisor.estop_time": 1.0, "duration": 2.0, **BOX}
+    plain = apply_values(load_scenario("gait-td-7y"), estop).run()
+    sensor = apply_values(load_scenario("gait-td-7y"), {**estop, "actuation.safe_stop": "sensor"}).run()
+    assert plain.supervisor_event.reason == "estop"
+    for name, values in plain.signals.items():
+        assert np.array_equal(sensor.signals[name], values), name
+
+
+def test_sensor_mode_stops_the_drives_for_an_encoder_fault():
+    jump = {**BOX, "duration": 2.5, "sensing.jump_leg": 2, "sensing.jump_time": 1.5, "sensing.jump_counts": -500}
+    result = apply_values(load_scenario("gait-td-7y"), {**jump, "actuation.safe_stop": "sensor"}).run()
+    assert result.supervisor_event.reason in ("sensor", "encoder", "estimator"), result.supervisor_event
+    assert result.stable, result.failure
+    assert not result.signals["x_dot"][-100:].any()  # held at the end
+
+
+def test_the_stop_kernels():
+    v0 = np.array([0.2, -0.1, 0.0, 0.05, -0.3, 0.1])
+    d_dot = np.full(6, 0.01)
+    assert kernels.ramp_time(v0, 5.0) == pytest.approx(0.06)
+    assert np.allclose(kernels.stop_command(0.0, v0, d_dot, 2000.0, 5.0), 2000.0 * (v0 - d_dot))
+    assert np.allclose(kernels.stop_command(0.03, v0, d_dot, 2000.0, 5.0), 2000.0 * (0.5 * v0 - d_dot))
+    assert np.allclose(kernels.stop_command(0.07, v0, d_dot, 2000.0, 5.0), -2000.0 * d_dot)
+    assert kernels.ramp_time(np.zeros(6), 5.0) == 0.0 and kernels.brakes_hold(0.0, np.zeros(6), 5.0, 0.0)
+    assert not kernels.brakes_hold(0.089, v0, 5.0, 0.03) and kernels.brakes_hold(0.09, v0, 5.0, 0.03)
+    forces = np.array([10.0, -20.0, 30.0, -40.0, 50.0, np.nan])
+    assert kernels.slipping_leg(forces, np.full(6, 60.0)) == 6
+    assert kernels.slipping_leg(forces, np.array([60.0, 60.0, 60.0, 39.0, 60.0, 60.0])) == 4
+
+
+@pytest.mark.parametrize(("field", "value", "words"), [
+    ("stop_deceleration", 0.0, "stop_deceleration"),
+    ("brake_delay", -0.01, "brake_delay"),
+    ("brake_force", [300.0, 300.0, -1.0, 300.0, 300.0, 300.0], "brake_force"),
+    ("safe_stop", "yes", "safe_stop"),
+    ("safe_stop", True, "safe_stop"),
+])
+def test_bad_values_are_refused_naming_them(field, value, words):
+    with pytest.raises(ParameterError, match=words):
+        Actuation(**{field: value})
+
+
+def test_the_scenario_reads_the_keys_and_refuses_a_bad_one():
+    text = load_scenario("gait-td-7y").text
+    scenario = Scenario.from_text(text.replace("[actuation]", '[actuation]\nsafe_stop = "sensor"\nbrake_force = 250.0', 1))
+    assert scenario.actuation.safe_stop == "sensor" and (scenario.actuation.brake_force == 250.0).all()
+    assert (load_scenario("gait-td-7y").actuation.brake_force == 300.0).all()  # default: the peak force
+    with pytest.raises(ScenarioError, match="brake_delay"):
+        Scenario.from_text(text.replace("[actuation]", "[actuation]\nbrake_delay = -1.0", 1))
+    with pytest.raises(ScenarioError, match="safe_stop"):
+        Scenario.from_text(text.replace("[actuation]", '[actuation]\nsafe_stop = "sometimes"', 1))
+
+
+def test_the_fmus_refuse_the_safe_stop_with_the_reason():
+    with pytest.raises(InputError, match="safe_stop"):
+        drive_parameters(Actuation(force_limit=300.0, safe_stop="always"))
