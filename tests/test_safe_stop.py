@@ -10,12 +10,14 @@ giving the same bits, and the hand-over of a slipping brake to the Python loop.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from pus6 import Mechanism
 from pus6.errors import InputError, ParameterError, ScenarioError
-from pus6.fmi.parameters import drive_parameters
+from pus6.fmi.parameters import drive_parameters, fmu_parameters
 from pus6.hardware import Actuation
 from pus6.hardware import safe_stop as kernels
 from pus6.scenario import Scenario, load_scenario
@@ -123,10 +125,25 @@ def test_sensor_mode_stops_the_drives_for_an_encoder_fault():
 def test_the_stop_kernels():
     v0 = np.array([0.2, -0.1, 0.0, 0.05, -0.3, 0.1])
     d_dot = np.full(6, 0.01)
+    travel = np.full(6, 0.002)
     assert kernels.ramp_time(v0, 5.0) == pytest.approx(0.06)
-    assert np.allclose(kernels.stop_command(0.0, v0, d_dot, 2000.0, 5.0), 2000.0 * (v0 - d_dot))
-    assert np.allclose(kernels.stop_command(0.03, v0, d_dot, 2000.0, 5.0), 2000.0 * (0.5 * v0 - d_dot))
-    assert np.allclose(kernels.stop_command(0.07, v0, d_dot, 2000.0, 5.0), -2000.0 * d_dot)
+
+    def command(elapsed):
+        return kernels.stop_command(elapsed, v0, travel, d_dot, 1e5, 2000.0, 5.0)
+
+    # at the trip: the rate reference is v0, the travel reference 0; half-way 0.5 v0 and 3/8 v0 T;
+    # after the ramp rest and v0 T / 2
+    assert np.allclose(command(0.0), 1e5 * -travel + 2000.0 * (v0 - d_dot))
+    assert np.allclose(command(0.03), 1e5 * (0.375 * 0.06 * v0 - travel) + 2000.0 * (0.5 * v0 - d_dot))
+    assert np.allclose(command(0.07), 1e5 * (0.03 * v0 - travel) - 2000.0 * d_dot)
+    # the travel reference is the integral of the rate reference (trapezoidal rule, fine steps)
+    times = np.linspace(0.0, 0.08, 8001)
+    rate = v0 * np.clip(1.0 - times / 0.06, 0.0, None)[:, None]
+    integral = np.concatenate((np.zeros((1, 6)), np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(times)[:, None], axis=0)))
+    zero = np.zeros(6)
+    for k in range(0, times.size, 500):
+        reference = kernels.stop_command(times[k], v0, zero, zero, 1.0, 0.0, 5.0)
+        assert np.allclose(reference, integral[k], atol=1e-9)
     assert kernels.ramp_time(np.zeros(6), 5.0) == 0.0 and kernels.brakes_hold(0.0, np.zeros(6), 5.0, 0.0)
     assert not kernels.brakes_hold(0.089, v0, 5.0, 0.03) and kernels.brakes_hold(0.09, v0, 5.0, 0.03)
     forces = np.array([10.0, -20.0, 30.0, -40.0, 50.0, np.nan])
@@ -160,3 +177,26 @@ def test_the_scenario_reads_the_keys_and_refuses_a_bad_one():
 def test_the_fmus_refuse_the_safe_stop_with_the_reason():
     with pytest.raises(InputError, match="safe_stop"):
         drive_parameters(Actuation(force_limit=300.0, safe_stop="always"))
+    scenario = apply_values(load_scenario("gait-td-7y"), {"actuation.safe_stop": "sensor"})
+    with pytest.raises(InputError, match="safe_stop = 'sensor' is not supported through the FMUs"):
+        fmu_parameters(scenario, scenario.step)
+
+
+def test_the_numbers_on_the_actuation_page():
+    """docs/actuation.md, "The drives' own stop": its example's trip, failure, hold and travel."""
+    stuck = {**BOX, "duration": 4.0, "sensing.stuck_leg": 3, "sensing.stuck_time": 2.0}
+    off = apply_values(load_scenario("gait-td-7y"), {**stuck, "actuation.safe_stop": "off"}).run()
+    scenario = apply_values(load_scenario("gait-td-7y"), {**stuck, "actuation.safe_stop": "always"})
+    on = scenario.run()
+    page = (Path(__file__).resolve().parents[1] / "docs" / "actuation.md").read_text()
+    for result in (off, on):
+        assert f"tripped ({result.supervisor_event.reason}) at {result.supervisor_event.time:.3f} s" in page
+    assert f"off: tripped (estimator) at 2.002 s; {off.failure}" in page
+    time, x = on.time, on.signals["x"]
+    held = ~on.signals["x_dot"].any(axis=1) & (time > on.supervisor_event.time)
+    assert f"held on the brakes from {time[held][0]:.3f} s" in page
+    trip = int(np.searchsorted(time, on.supervisor_event.time - 1e-12))
+    travel = np.abs(x[trip:] - x[trip]).max(axis=0)
+    words = (f"at most {travel[:3].max() * 1e3:.1f} mm and {np.degrees(travel[3:].max()):.2f}° from its pose at the trip"
+             f" until the brakes held it; they\nreact with at most {np.abs(on.signals['friction'][held]).max():.1f} N")
+    assert words in page, words

@@ -135,6 +135,9 @@ class Actuation:
         trip. Default ``"off"``: the supervisor's stop, tracked by the controller on the reading.
     stop_deceleration : float
         Deceleration ``a`` (m/s^2) of that ramp on every slider, > 0.
+    stop_stiffness : float
+        Stiffness ``K_p`` (N/m) with which each drive holds its slider on the ramp's travel during that
+        stop (its rate with the speed-limiter gain ``K_v``), > 0.
     brake_delay : float
         Time ``t_b`` (s) from the end of the ramp until the holding brakes clamp the sliders, >= 0.
     brake_force : float or array_like, shape (6,), optional
@@ -158,6 +161,7 @@ class Actuation:
     friction_velocity: float = 1e-3
     safe_stop: str = "off"
     stop_deceleration: float = 5.0
+    stop_stiffness: float = 2.0e5
     brake_delay: float = 0.03
     brake_force: float | np.ndarray | None = None
 
@@ -179,6 +183,7 @@ class Actuation:
         if self.safe_stop not in _stop.MODES:
             raise ParameterError(f"actuation safe_stop must be one of {', '.join(_stop.MODES)}, got {self.safe_stop!r}")
         set_(self, "stop_deceleration", positive_scalar("actuation stop_deceleration", self.stop_deceleration))
+        set_(self, "stop_stiffness", positive_scalar("actuation stop_stiffness", self.stop_stiffness))
         delay = float(self.brake_delay)
         if not (math.isfinite(delay) and delay >= 0.0):
             raise ParameterError(f"actuation brake_delay must be >= 0 and finite (s), got {self.brake_delay!r}")
@@ -244,10 +249,11 @@ class Actuation:
         )
 
     def stop_arguments(self) -> tuple:
-        """``(active, sensor_only, a, t_b, brake_force)``: whether the drives stop on their own and only for
-        a sensor fault (``safe_stop``), and the parameters of :mod:`pus6.hardware.safe_stop`'s kernels."""
+        """``(active, sensor_only, a, t_b, brake_force, K_p)``: whether the drives stop on their own and only
+        for a sensor fault (``safe_stop``), and the parameters of :mod:`pus6.hardware.safe_stop`'s kernels."""
         mode = self.safe_stop
-        return mode != "off", mode == "sensor", self.stop_deceleration, self.brake_delay, self.brake_force
+        return (mode != "off", mode == "sensor", self.stop_deceleration, self.brake_delay, self.brake_force,
+                self.stop_stiffness)
 
     def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
         """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
@@ -306,10 +312,13 @@ class SafeStopState:
         When it began: the supervisor's trip time (s).
     v0 : numpy.ndarray, shape (6,)
         The slider rates then (m/s), where the speed ramp starts.
+    d0 : numpy.ndarray, shape (6,)
+        The slider positions then (m), where the ramp's travel is counted from.
     """
 
     start: float
     v0: np.ndarray
+    d0: np.ndarray
 
 
 def at_sample(
@@ -471,17 +480,19 @@ class Drives:
                 tau: np.ndarray) -> np.ndarray:
         """The command (N) the drives take at ``t`` (s): the controller's ``tau``, or once the supervisor has
         tripped for a reason ``actuation.safe_stop`` stops for (at ``trip_time``, s; None: it has not), their
-        own (:func:`~pus6.hardware.safe_stop.stop_command` from the slider rates of the true state ``x``,
-        ``x_dot``; 0 while the brakes hold)."""
+        own (:func:`~pus6.hardware.safe_stop.stop_command` from the slider positions and rates of the true
+        state ``x``, ``x_dot``; 0 while the brakes hold)."""
         actuation = self.actuation
         if actuation.safe_stop == "off" or trip_time is None:
             return tau
+        d = self.plant.inverse_kinematics(x)
         if self.stop is None:
-            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot))
+            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot), d)
         if self.held:
             return np.zeros(6)
-        return _stop.stop_command(float(t) - self.stop.start, self.stop.v0, self._slider_rates(x, x_dot),
-                                  actuation.speed_limit_gain, actuation.stop_deceleration)
+        stop = self.stop
+        return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, self._slider_rates(x, x_dot),
+                                  actuation.stop_stiffness, actuation.speed_limit_gain, actuation.stop_deceleration)
 
     def _slider_rates(self, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
         """``d_dot = J x_dot`` (m/s), as :func:`at_sample` computes it."""

@@ -7,16 +7,19 @@ set off before a sensor check did). With ``[actuation] safe_stop = "always"`` (a
 ``"sensor"`` (at a trip for a sensor fault, reasons ``sensor``, ``encoder``, ``estimator``:
 :func:`pus6.safety.supervisor.drive_stop_due`) the drives stop on their own instead, as a servo
 drive's *safe stop 1* does (IEC 61800-5-2, SS1: a monitored deceleration, then the brake), with the
-slider rates ``d_dot`` of their own motor feedback, which a fault of the position encoders does not touch:
+slider travel and rate of their own motor feedback (the motor's encoder, which a fault of the
+controller's position encoders does not touch):
 
-1. **ramp** (``0 <= e < T``, ``e`` the time since the trip): each drive's speed regulator follows a
-   speed reference that falls linearly from the slider's rate at the trip, ``v0_i``, to rest,
-   ``v_i(e) = v0_i max(0, 1 - e / T)``, all sliders together in ``T = max_i |v0_i| / a`` (s) at the
-   deceleration ``a`` (``stop_deceleration``, m/s^2): the command is ``K_v (v_i(e) - d_dot_i)`` (N,
-   :func:`stop_command`), with the speed-limiter gain ``K_v``, held over each sample and passed
-   through the drive chain (peak force, current loop) as any command;
-2. **brake delay** (``T <= e < T + t_b``): the reference is 0, the regulator holds the sliders near rest
-   (a load ``F`` lets a slider creep at ``F / K_v``) while the spring-applied holding brakes engage
+1. **ramp** (``0 <= e < T``, ``e`` the time since the trip): each drive follows a rate that falls
+   linearly from the slider's rate at the trip, ``v0_i``, to rest, ``v_i(e) = v0_i max(0, 1 - e / T)``,
+   all sliders together in ``T = max_i |v0_i| / a`` (s) at the deceleration ``a``
+   (``stop_deceleration``, m/s^2), and the travel that rate makes, ``p_i(e) = v0_i (u - u^2 / (2 T))``
+   with ``u = min(e, T)``: the command is ``K_p (p_i(e) - (d_i - d0_i)) + K_v (v_i(e) - d_dot_i)`` (N,
+   :func:`stop_command`), with the stop's stiffness ``K_p`` (``stop_stiffness``) and the speed-limiter
+   gain ``K_v``, held over each sample and passed through the drive chain (peak force, current loop)
+   as any command;
+2. **brake delay** (``T <= e < T + t_b``): the references stay at rest, the drives hold the sliders
+   there (a load ``F`` leaves them ``F / K_p`` off) while the spring-applied holding brakes engage
    (``brake_delay`` ``t_b``, s);
 3. **held** (``e >= T + t_b``, :func:`brakes_hold`): the brakes clamp the sliders, so the platform stands
    still at the pose it has (its rate set to 0 at that sample; the remaining creep speed, a few mm/s,
@@ -54,15 +57,19 @@ def ramp_time(v0, deceleration):
 
 
 @njit
-def stop_command(elapsed, v0, d_dot, gain, deceleration):
-    """The drives' command (N, (6,)) ``elapsed`` (s) after the trip: ``K_v (v0_i max(0, 1 - e / T) -
-    d_dot_i)`` for the slider rates at the trip ``v0`` and now ``d_dot`` (m/s), the speed regulator's
-    gain ``K_v`` (N s/m) and the ramp's deceleration (m/s^2)."""
+def stop_command(elapsed, v0, travel, d_dot, stiffness, gain, deceleration):
+    """The drives' command (N, (6,)) ``elapsed`` (s) after the trip: ``K_p (p_i(e) - travel_i) + K_v (v_i(e)
+    - d_dot_i)`` (module docstring) for the slider rates at the trip ``v0``, the sliders' travel since
+    then ``travel`` (m) and their rates now ``d_dot`` (m/s), the stop's stiffness ``K_p`` (N/m), the
+    speed regulator's gain ``K_v`` (N s/m) and the ramp's deceleration (m/s^2)."""
     duration = ramp_time(v0, deceleration)
+    ramped = min(elapsed, duration)
     left = 0.0 if elapsed >= duration else 1.0 - elapsed / duration
+    # ``u - u^2 / (2 T)``: ``u (1 - u / (2 T))``, 0 when every slider was at rest (T = 0, u = 0)
+    share = 0.0 if duration == 0.0 else ramped * (1.0 - 0.5 * ramped / duration)
     out = np.empty(6)
     for i in range(6):
-        out[i] = gain * (v0[i] * left - d_dot[i])
+        out[i] = stiffness * (v0[i] * share - travel[i]) + gain * (v0[i] * left - d_dot[i])
     return out
 
 

@@ -34,10 +34,10 @@ class Carry:
 
     Attributes
     ----------
-    rows : numpy.ndarray, shape (9, 6)
+    rows : numpy.ndarray, shape (10, 6)
         ``x`` (m, rad), ``x_dot`` (m/s, rad/s), the law's ``state``, the estimator's ``pose`` and
-        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates where their own
-        stop after a sensor fault began, ``stop`` (m/s).
+        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates (m/s) and
+        positions (m) where their own stop began, ``stop_rate`` and ``stop_position``.
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`).
     ring : numpy.ndarray, shape (delay + 1, 6)
@@ -80,7 +80,9 @@ class Carry:
             drives.state = None if k == 0 else DriveState(self["lag"].copy(), self["work"].copy(), self["loss"].copy())
             mode = drives.actuation.safe_stop
             stopping = mode != "off" and drive_stop_due(self.status, mode == "sensor")
-            drives.stop = SafeStopState(float(self.status[ST_TIME]), self["stop"].copy()) if stopping else None
+            drives.stop = SafeStopState(
+                float(self.status[ST_TIME]), self["stop_rate"].copy(), self["stop_position"].copy()
+            ) if stopping else None
 
 
 class GeneratorNoise:

@@ -67,12 +67,12 @@ HAND_OVER = 1
 #: The signals :func:`run_samples` records, in the order of its ``rows``.
 RECORDED = (*SIGNALS, *MEASURED_SIGNALS, *ACTUATION_SIGNALS)
 #: The rows of ``carry``: plant state, the law's state, the estimates, the drives' state and the slider
-#: rates where their own stop after a sensor fault began (:mod:`pus6.hardware.safe_stop`).
-CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop")
+#: rates and positions where their own stop began (:mod:`pus6.hardware.safe_stop`).
+CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_rate", "stop_position")
 #: The rows of ``inputs``, each (chunk, 6): reference, wrench and encoder noise at the samples.
 INPUTS = ("x_d", "x_d_dot", "x_d_ddot", "wrench", "noise")
 
-_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP = range(len(CARRIED))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP, _STOP_D = range(len(CARRIED))
 #: Rows of :data:`SIGNALS`, then of the measured state and of the drives' signals, in :data:`RECORDED`.
 _N_SIGNALS = len(SIGNALS)
 _MEASURED, _ACTUATED = _N_SIGNALS, _N_SIGNALS + len(MEASURED_SIGNALS)
@@ -246,19 +246,23 @@ def _braked(t, status, carry, drives) -> bool:
 
 
 @njit_inline
-def _drives_command(t, x, x_dot, tau, status, next_status, held, carry, drives, plant_packed, exact):
-    """``(command, v0)``: the command (N) the drives take at ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`),
-    the controller's ``tau`` or after a trip it stops for (in ``next_status``) their own stop from the
-    true state ``x``, ``x_dot`` (0 while ``held``), and the slider rates (m/s) where that stop began (the
-    rates now at the trip's sample, ``status`` being the supervisor's before it)."""
+def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
+    """``(command, v0, d0)``: the command (N) the drives take at ``t`` (s)
+    (:meth:`pus6.hardware.actuation.Drives.command`), the controller's ``tau`` or after a trip it stops for
+    (in ``next_status``) their own stop from the true state ``x``, ``x_dot`` and slider positions ``d``
+    (m; 0 while ``held``), and the slider rates (m/s) and positions (m) where that stop began (those now
+    at the trip's sample, ``status`` being the supervisor's before it)."""
     stop = drives[4]
     if not (drives[0] and stop[0] and drive_stop_due(next_status, stop[1])):
-        return tau, carry[_STOP]
+        return tau, carry[_STOP], carry[_STOP_D]
     d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
-    v0 = carry[_STOP] if drive_stop_due(status, stop[1]) else d_dot
+    began = drive_stop_due(status, stop[1])
+    v0 = carry[_STOP] if began else d_dot
+    d0 = carry[_STOP_D] if began else d.copy()
     if held:
-        return np.zeros(6), v0
-    return safe_stop.stop_command(t - next_status[safety.ST_TIME], v0, d_dot, drives[1][3], stop[2]), v0
+        return np.zeros(6), v0, d0
+    command = safe_stop.stop_command(t - next_status[safety.ST_TIME], v0, d - d0, d_dot, stop[5], drives[1][3], stop[2])
+    return command, v0, d0
 
 
 @njit_inline
@@ -360,7 +364,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
         return False
-    tau, v0 = _drives_command(t, x, x_dot, tau, status, next_status, held, carry, drives, plant[0], exact)
+    tau, v0, d0 = _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     if not ok:
         return False
@@ -385,7 +389,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     _record(record, rows, k, values, sensing[0], drives[0], drive_signals)
     _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, reading,
             drive_state, sensing, drives[0])
-    carry[_STOP] = v0
+    carry[_STOP], carry[_STOP_D] = v0, d0
     return True
 
 
@@ -413,11 +417,11 @@ def run_samples(
         encoder noise (m; read only with noise).
     estops : numpy.ndarray, shape (k1 - k0,)
         The e-stop input (1.0 pressed, else 0.0).
-    carry : numpy.ndarray, shape (9, 6)
+    carry : numpy.ndarray, shape (10, 6)
         :data:`CARRIED` at sample ``k0``, updated in place to sample ``k``: the plant's state (m, rad;
         m/s, rad/s), the law's state (zeros without one), the estimator's pose and rate, the
-        drives' current-loop output (N), work and friction loss (J) and the slider rates where their
-        own stop began (m/s).
+        drives' current-loop output (N), work and friction loss (J) and the slider rates (m/s) and
+        positions (m) where their own stop began.
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`), updated in place.
     ring : numpy.ndarray, shape (delay + 1, 6)
