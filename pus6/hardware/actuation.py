@@ -314,11 +314,14 @@ class SafeStopState:
         The slider rates then (m/s), where the speed ramp starts.
     d0 : numpy.ndarray, shape (6,)
         The slider positions then (m), where the ramp's travel is counted from.
+    x0 : numpy.ndarray, shape (6,)
+        The pose then (m, rad), what a run's divergence check compares with from then on.
     """
 
     start: float
     v0: np.ndarray
     d0: np.ndarray
+    x0: np.ndarray
 
 
 def at_sample(
@@ -487,12 +490,17 @@ class Drives:
             return tau
         d = self.plant.inverse_kinematics(x)
         if self.stop is None:
-            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot), d)
+            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot), d, np.array(x, dtype=float))
         if self.held:
             return np.zeros(6)
         stop = self.stop
         return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, self._slider_rates(x, x_dot),
                                   actuation.stop_stiffness, actuation.speed_limit_gain, actuation.stop_deceleration)
+
+    def divergence_reference(self, x_d: np.ndarray) -> np.ndarray:
+        """The pose (m, rad) a run's divergence check compares the plant's with: the reference ``x_d`` the
+        controller tracks, or once the drives' own stop began (which tracks no pose) the pose there."""
+        return x_d if self.stop is None else self.stop.x0
 
     def _slider_rates(self, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
         """``d_dot = J x_dot`` (m/s), as :func:`at_sample` computes it."""

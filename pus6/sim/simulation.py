@@ -338,7 +338,8 @@ def _simulate_sampled(
         t = k * h
         ref = _reference(trajectory, t)
         try:
-            failure = check_divergence(t, x, controller.tracked_reference(t, state, ref).x_d, limit)
+            tracked = controller.tracked_reference(t, state, ref).x_d
+            failure = check_divergence(t, x, tracked if drives is None else drives.divergence_reference(tracked), limit)
             if failure:
                 break
             wrench = np.asarray(disturbance(t), dtype=float)

@@ -34,10 +34,11 @@ class Carry:
 
     Attributes
     ----------
-    rows : numpy.ndarray, shape (10, 6)
+    rows : numpy.ndarray, shape (11, 6)
         ``x`` (m, rad), ``x_dot`` (m/s, rad/s), the law's ``state``, the estimator's ``pose`` and
-        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates (m/s) and
-        positions (m) where their own stop began, ``stop_rate`` and ``stop_position``.
+        ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates (m/s),
+        positions (m) and the pose (m, rad) where their own stop began, ``stop_rate``, ``stop_position``
+        and ``stop_pose``.
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`).
     ring : numpy.ndarray, shape (delay + 1, 6)
@@ -81,7 +82,8 @@ class Carry:
             mode = drives.actuation.safe_stop
             stopping = mode != "off" and drive_stop_due(self.status, mode == "sensor")
             drives.stop = SafeStopState(
-                float(self.status[ST_TIME]), self["stop_rate"].copy(), self["stop_position"].copy()
+                float(self.status[ST_TIME]), self["stop_rate"].copy(), self["stop_position"].copy(),
+                self["stop_pose"].copy(),
             ) if stopping else None
 
 

@@ -68,11 +68,11 @@ HAND_OVER = 1
 RECORDED = (*SIGNALS, *MEASURED_SIGNALS, *ACTUATION_SIGNALS)
 #: The rows of ``carry``: plant state, the law's state, the estimates, the drives' state and the slider
 #: rates and positions where their own stop began (:mod:`pus6.hardware.safe_stop`).
-CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_rate", "stop_position")
+CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_rate", "stop_position", "stop_pose")
 #: The rows of ``inputs``, each (chunk, 6): reference, wrench and encoder noise at the samples.
 INPUTS = ("x_d", "x_d_dot", "x_d_ddot", "wrench", "noise")
 
-_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP, _STOP_D = range(len(CARRIED))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP, _STOP_D, _STOP_X = range(len(CARRIED))
 #: Rows of :data:`SIGNALS`, then of the measured state and of the drives' signals, in :data:`RECORDED`.
 _N_SIGNALS = len(SIGNALS)
 _MEASURED, _ACTUATED = _N_SIGNALS, _N_SIGNALS + len(MEASURED_SIGNALS)
@@ -197,9 +197,10 @@ def measured(k, j, d, x, x_dot, inputs, carry, ring, sensing, home, model, exact
 
 @njit_inline
 def _ready(k, first, t, carry, status, inputs, j, limit, plant_packed, model_packed, exact, tolerances, same,
-           supervisor):
+           supervisor, drives):
     """Whether sample ``k`` (row ``j`` of the chunk) starts where the Python loop would not stop:
-    finite inputs and state, the pose within ``limit`` of the tracked reference, the pose checks
+    finite inputs and state, the pose within ``limit`` of the tracked reference (during the drives' own
+    stop: of the pose where it began, :meth:`pus6.hardware.actuation.Drives.divergence_reference`), the pose checks
     (the plant's at the chunk's ``first`` sample, the previous step's end check otherwise; the
     model's if its geometry differs)."""
     x = carry[_X]
@@ -208,7 +209,8 @@ def _ready(k, first, t, carry, status, inputs, j, limit, plant_packed, model_pac
     for i in range(_WRENCH + 1):
         if not all_finite(inputs[i, j]):
             return False
-    tracked = stages.tracked_pose(t, status, inputs[_X_D, j], supervisor)
+    tracked = carry[_STOP_X] if _drive_stop(status, drives) else stages.tracked_pose(t, status, inputs[_X_D, j],
+                                                                                      supervisor)
     if not all_finite(tracked) or _exceeds(x, tracked, limit):
         return False
     if k == first and not stages.pose_ok(x, plant_packed, exact, tolerances):
@@ -239,30 +241,37 @@ def _braked(t, status, carry, drives) -> bool:
     """Whether the drives' brakes clamp the sliders from the sample at ``t`` (s) on
     (:meth:`pus6.hardware.actuation.Drives.hold`): their own stop after a trip (in ``status``, the
     supervisor's after the previous sample) has run its ramp and the brakes' delay."""
-    stop = drives[4]
-    if not (drives[0] and stop[0] and drive_stop_due(status, stop[1])):
+    if not _drive_stop(status, drives):
         return False
+    stop = drives[4]
     return safe_stop.brakes_hold(t - status[safety.ST_TIME], carry[_STOP], stop[2], stop[3])
 
 
 @njit_inline
-def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
-    """``(command, v0, d0)``: the command (N) the drives take at ``t`` (s)
-    (:meth:`pus6.hardware.actuation.Drives.command`), the controller's ``tau`` or after a trip it stops for
-    (in ``next_status``) their own stop from the true state ``x``, ``x_dot`` and slider positions ``d``
-    (m; 0 while ``held``), and the slider rates (m/s) and positions (m) where that stop began (those now
-    at the trip's sample, ``status`` being the supervisor's before it)."""
+def _drive_stop(status, drives) -> bool:
+    """Whether the drives' own stop is under way after the sample whose supervisor's status is ``status``."""
     stop = drives[4]
-    if not (drives[0] and stop[0] and drive_stop_due(next_status, stop[1])):
-        return tau, carry[_STOP], carry[_STOP_D]
+    return drives[0] and stop[0] and drive_stop_due(status, stop[1])
+
+
+@njit_inline
+def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
+    """The command (N) the drives take at ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`): the
+    controller's ``tau``, or after a trip they stop for (in ``next_status``) their own stop from the true
+    state ``x``, ``x_dot`` and slider positions ``d`` (m; 0 while ``held``). At the trip's sample (``status``,
+    the supervisor's before it, not tripped) it writes where the stop began into ``carry``: the slider rates,
+    positions and the pose there (read only once a committed status shows the trip, so a sample handed
+    over after this leaves nothing the Python loop reads)."""
+    if not _drive_stop(next_status, drives):
+        return tau
     d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
-    began = drive_stop_due(status, stop[1])
-    v0 = carry[_STOP] if began else d_dot
-    d0 = carry[_STOP_D] if began else d.copy()
+    if not _drive_stop(status, drives):
+        carry[_STOP], carry[_STOP_D], carry[_STOP_X] = d_dot, d, x
     if held:
-        return np.zeros(6), v0, d0
-    command = safe_stop.stop_command(t - next_status[safety.ST_TIME], v0, d - d0, d_dot, stop[5], drives[1][3], stop[2])
-    return command, v0, d0
+        return np.zeros(6)
+    stop = drives[4]
+    return safe_stop.stop_command(t - next_status[safety.ST_TIME], carry[_STOP], d - carry[_STOP_D], d_dot, stop[5],
+                                  drives[1][3], stop[2])
 
 
 @njit_inline
@@ -343,7 +352,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     law, gains, flag, force_limit, limited = controller
     t = k * h
     if not _ready(k, first, t, carry, status, inputs, j, limit, plant[0], model[0], exact, tolerances, same,
-                  supervisor):
+                  supervisor, drives):
         return False
     held = _braked(t, status, carry, drives)
     if held:
@@ -364,7 +373,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
         return False
-    tau, v0, d0 = _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
+    tau = _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     if not ok:
         return False
@@ -389,7 +398,6 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     _record(record, rows, k, values, sensing[0], drives[0], drive_signals)
     _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, reading,
             drive_state, sensing, drives[0])
-    carry[_STOP], carry[_STOP_D] = v0, d0
     return True
 
 
@@ -417,11 +425,11 @@ def run_samples(
         encoder noise (m; read only with noise).
     estops : numpy.ndarray, shape (k1 - k0,)
         The e-stop input (1.0 pressed, else 0.0).
-    carry : numpy.ndarray, shape (10, 6)
+    carry : numpy.ndarray, shape (11, 6)
         :data:`CARRIED` at sample ``k0``, updated in place to sample ``k``: the plant's state (m, rad;
         m/s, rad/s), the law's state (zeros without one), the estimator's pose and rate, the
-        drives' current-loop output (N), work and friction loss (J) and the slider rates (m/s) and
-        positions (m) where their own stop began.
+        drives' current-loop output (N), work and friction loss (J) and the slider rates (m/s),
+        positions (m) and the pose (m, rad) where their own stop began.
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`), updated in place.
     ring : numpy.ndarray, shape (delay + 1, 6)
