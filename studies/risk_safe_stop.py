@@ -31,12 +31,12 @@ STUDIES = Path(__file__).resolve().parent
 sys.path.insert(0, str(STUDIES.parent))
 sys.path.insert(0, str(STUDIES))
 
-from risk_session import _UNITS, SessionTask  # noqa: E402
-from risk_study import HAZARDS, hazard_specs, plan  # noqa: E402
+from risk_session import _UNITS, SessionTask
+from risk_study import HAZARDS, hazard_specs, plan
 
-from pus6.hardware.safe_stop import MODES  # noqa: E402
-from pus6.scenario import Scenario  # noqa: E402
-from pus6.sweeps.spec import apply_values  # noqa: E402
+from pus6.hardware.safe_stop import MODES
+from pus6.scenario import Scenario
+from pus6.sweeps.spec import apply_values
 
 
 def run(task: SessionTask, mode: str) -> dict:

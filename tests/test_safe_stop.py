@@ -10,6 +10,8 @@ giving the same bits, and the hand-over of a slipping brake to the Python loop.
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +22,7 @@ from pus6.errors import InputError, ParameterError, ScenarioError
 from pus6.fmi.parameters import drive_parameters, fmu_parameters
 from pus6.hardware import Actuation
 from pus6.hardware import safe_stop as kernels
+from pus6.results import run_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.sweeps.spec import apply_values
 
@@ -200,3 +203,20 @@ def test_the_numbers_on_the_actuation_page():
     words = (f"at most {travel[:3].max() * 1e3:.1f} mm and {np.degrees(travel[3:].max()):.2f}° from its pose at the trip"
              f" until the brakes held it; they\nreact with at most {np.abs(on.signals['friction'][held]).max():.1f} N")
     assert words in page, words
+
+
+def test_the_metrics_and_the_summary_say_when_the_drives_stopped_and_the_brakes_held(stopped, tmp_path):
+    scenario, result = stopped
+    metrics = run_metrics(scenario, result)
+    held = result.time[~result.signals["x_dot"].any(axis=1) & (result.time > result.supervisor_event.time)]
+    assert metrics["safe_stop"] == "always"
+    assert metrics["drive_stop_time_s"] == result.supervisor_event.time
+    assert metrics["brakes_hold_time_s"] == held[0]  # the stop's rule agrees with the recorded rest
+    plain = run_metrics(*stuck_run(**{"actuation.safe_stop": "off"}))
+    assert plain["safe_stop"] == "off" and plain["drive_stop_time_s"] is None and plain["brakes_hold_time_s"] is None
+    text = tmp_path / "stuck.toml"
+    text.write_text(apply_values(scenario, {}).to_toml())
+    done = subprocess.run([sys.executable, "-m", "pus6", "run", str(text), "--out", str(tmp_path / "out"), "--no-plots"],
+                          capture_output=True, text=True, timeout=300)
+    assert f"drives: stopped on their own from t = {result.supervisor_event.time:g} s (safe_stop = 'always'); " \
+           f"brakes holding from t = {held[0]:g} s" in done.stdout, done.stdout + done.stderr

@@ -208,6 +208,11 @@ def _metrics_table(metrics: Mapping[str, Any]) -> str:
     ]
     if "supervisor_tripped" in metrics:  # a run under the safety supervisor (docs/safety.md)
         lines.insert(1, f"supervisor: {metrics['supervisor_message'] if metrics['supervisor_tripped'] else 'no trip'}")
+    if metrics.get("drive_stop_time_s") is not None:  # the drives' own stop (docs/actuation.md)
+        held = metrics["brakes_hold_time_s"]
+        lines.insert(2, f"drives: stopped on their own from t = {metrics['drive_stop_time_s']:g} s (safe_stop = "
+                        f"{metrics['safe_stop']!r}); " + (f"brakes holding from t = {held:g} s" if held is not None
+                                                          else "the run ended before the brakes held"))
     for label, value, paper in comparison_rows(dict(metrics), scenario_name):
         lines.append(f"{label:<30} {cell(value):>12}" + (f" {cell(paper):>12}" if with_paper else ""))
     lines += [f"{label:<34} {cell(value):>8}" for label, value in _clinical_rows(metrics)]

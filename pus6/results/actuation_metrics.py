@@ -29,6 +29,14 @@ Over the ``N`` recorded samples ``k`` and the actuators ``i``:
     not from the samples.
 ``actuator_work_J``
     Work of the drive forces on the sliders over the run (J), summed over the actuators.
+``safe_stop``
+    The drives' own stop at a supervisor's trip, ``[actuation] safe_stop`` (``"off"``, ``"sensor"``,
+    ``"always"``; :mod:`pus6.hardware.safe_stop`).
+``drive_stop_time_s``, ``brakes_hold_time_s``
+    When the drives' own stop began (the time of the supervisor's trip it stops for, s) and the first
+    sample from which the brakes held the pose (s, by the stop's own rule,
+    :func:`~pus6.hardware.safe_stop.brakes_hold`, on the slider rates recorded at the trip); ``null`` when it
+    did not begin, or the run ended before the brakes held.
 """
 
 from __future__ import annotations
@@ -39,6 +47,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..hardware.actuation import Actuation
+from ..hardware.safe_stop import brakes_hold
+from ..safety.supervisor import REASONS, SENSOR_FAULTS
 from ..sim.simulation import SimulationResult
 
 __all__ = ["actuation_metrics", "effective_force_limit"]
@@ -55,6 +65,19 @@ def effective_force_limit(controller_limit: ArrayLike | None, actuation: Actuati
 
 def _limits(values: np.ndarray) -> list[float | None]:
     return [float(v) if np.isfinite(v) else None for v in values]
+
+
+def _drive_stop_times(result: SimulationResult, actuation: Actuation) -> dict[str, float | None]:
+    """``drive_stop_time_s`` and ``brakes_hold_time_s`` (module docstring) of ``result``."""
+    event, mode = result.supervisor_event, actuation.safe_stop
+    sensor = {REASONS[code] for code in SENSOR_FAULTS}
+    trip = np.flatnonzero(result.time == event.time) if event is not None else np.zeros(0, dtype=int)
+    if mode == "off" or trip.size == 0 or (mode == "sensor" and event.reason not in sensor):
+        return {"drive_stop_time_s": None, "brakes_hold_time_s": None}
+    v0 = result.signals["d_dot"][trip[0]]
+    later = result.time[trip[0] + 1 :]
+    held = [t for t in later if brakes_hold(float(t) - event.time, v0, actuation.stop_deceleration, actuation.brake_delay)]
+    return {"drive_stop_time_s": float(event.time), "brakes_hold_time_s": float(held[0]) if held else None}
 
 
 def actuation_metrics(result: SimulationResult, actuation: Actuation | None) -> dict[str, Any]:
@@ -74,6 +97,8 @@ def actuation_metrics(result: SimulationResult, actuation: Actuation | None) -> 
     out: dict[str, Any] = {
         "drive_force_limit_N": _limits(actuation.force_limit),
         "speed_limit_m_s": _limits(actuation.speed_limit),
+        "safe_stop": actuation.safe_stop,
+        **_drive_stop_times(result, actuation),
     }
     if n == 0:
         keys = (
