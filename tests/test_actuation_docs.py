@@ -165,7 +165,7 @@ def test_the_recorded_signals_and_metrics_named_exist(end_stop_run):
     named = re.findall(r"`(\w+)`", paragraph)
     per_actuator = [re.sub(r"(_J)?$", r"_per_actuator\1", name, count=1)  # friction_energy_per_actuator_J
                     for name in re.findall(r"`(\w+)` \(\+ per actuator\)", paragraph)]
-    assert len(named) == 12 and len(per_actuator) == 3
+    assert len(named) == 15 and len(per_actuator) == 3
     assert set(named + per_actuator) <= set(actuation_metrics(result, scenario.actuation)), named
 
 
