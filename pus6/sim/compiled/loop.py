@@ -236,7 +236,7 @@ def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
     return all_finite(applied), applied, signals, lag
 
 
-@njit_inline
+@njit
 def _braked(t, status, carry, drives) -> bool:
     """Whether the drives' brakes clamp the sliders from the sample at ``t`` (s) on
     (:meth:`pus6.hardware.actuation.Drives.hold`): their own stop after a trip (in ``status``, the
@@ -247,14 +247,14 @@ def _braked(t, status, carry, drives) -> bool:
     return safe_stop.brakes_hold(t - status[safety.ST_TIME], carry[_STOP], stop[2], stop[3])
 
 
-@njit_inline
+@njit
 def _drive_stop(status, drives) -> bool:
     """Whether the drives' own stop is under way after the sample whose supervisor's status is ``status``."""
     stop = drives[4]
     return drives[0] and stop[0] and drive_stop_due(status, stop[1])
 
 
-@njit_inline
+@njit
 def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
     """The command (N) the drives take at ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`): the
     controller's ``tau``, or after a trip they stop for (in ``next_status``) their own stop from the true
@@ -274,7 +274,7 @@ def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drive
                                   drives[1][3], stop[2])
 
 
-@njit_inline
+@njit
 def _held_at_sample(x, wrench, carry, drives, plant, exact):
     """``(ok, applied, signals)`` of a sample the brakes hold (:meth:`pus6.hardware.actuation.Drives.holding`):
     their reaction (N) and the rows of :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS`; ``ok`` False where
