@@ -15,7 +15,9 @@ over each 1-ms sample: the forces that hold the home pose plus 2 N at 2 Hz on ev
     step that reaches pus6's accuracy at 1 ms (position and angles both);
 (c) the cost per simulated millisecond, each simulator driven once per millisecond from Python
     (``Mechanism.integrate_held``; ``mj_step`` with ``nstep``) and in compiled loops (the
-    numba kernel ``integrate_held`` in a numba loop; ``mujoco.rollout``), side by side in one run
+    numba kernel ``integrate_held`` in a numba loop, and the checked step that the batch integrator
+    and the single call take, ``integrate_held_checked``, with its RK4 steps as the generated C, in a
+    numba loop; ``mujoco.rollout``), side by side in one run
     with the ratios and PASS/MISS for the targets of issue 26: at least 3x faster than MuJoCo's
     RK4 at equal accuracy (in position and angles; the ratio at equal accuracy in position alone
     is printed too where it differs), at least 1.5x faster than MuJoCo's Euler at 1 ms while
@@ -38,7 +40,10 @@ import numba
 import numpy as np
 
 from pus6 import Mechanism, MechanismParameters
-from pus6.model.dynamics import integrate_held
+from pus6._native.call import call_buffers
+from pus6._native.kernels import KERNELS, kernel_addresses
+from pus6.model.dynamics import integrate_held, integrate_held_checked
+from pus6.model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE
 
 try:
     import mujoco
@@ -60,6 +65,8 @@ SOFTER = 0.999
 #: Targets of issue 26: speed-up over MuJoCo's RK4 at equal accuracy and over its Euler at 1 ms;
 #: the order of accuracy counted as fourth.
 TARGET_RK4, TARGET_EULER, FOURTH_ORDER = 3.0, 1.5, 3.5
+#: The driver of pus6's checked step with the generated C RK4 step in a compiled loop (against ``mujoco.rollout``).
+COMPILED_C = "compiled, C"
 
 
 def excitation(mech: Mechanism) -> np.ndarray:
@@ -175,6 +182,18 @@ def _kernel_loop(x, x_dot, forces, packed, exact, scale):
     return x, x_dot
 
 
+@numba.njit(cache=False)
+def _checked_loop(x, x_dot, forces, packed, exact, scale, address, buffers):
+    """pus6's checked step (:func:`pus6.model.dynamics.integrate_held_checked`: finite arguments, the start
+    and the end pose checked), one 1-ms RK4 step per sample by the generated C at ``address``, in a
+    compiled loop."""
+    wrench = np.zeros(6)
+    for k in range(forces.shape[0]):
+        x, x_dot, _ = integrate_held_checked(x, x_dot, forces[k], wrench, packed, exact, scale, 1e-3, 1,
+                                             TRANSMISSION_TOLERANCE, EULER_TOLERANCE, address, buffers)
+    return x, x_dot
+
+
 def _mujoco_python(peer, forces: np.ndarray, nstep: int) -> Callable[[], None]:
     def run() -> None:
         peer.set_state(peer.mech.params.home_pose, np.zeros(6))
@@ -197,18 +216,24 @@ def costs(mech: Mechanism, forces: np.ndarray, rk4_steps: list[int], repeats: in
     and its Euler at 1 ms, keyed by (simulator, driver), the driver "Python" or "compiled"."""
     params, home, zero = mech.params, mech.params.home_pose, np.zeros(6)
     kernel = mech.kernel_data()
+    address = int(kernel_addresses(kernel.exact)[KERNELS.index("loop_rk4_step")])
+    buffers = call_buffers()
     runs = {
         ("pus6", "Python"): lambda: pus6_run(mech, forces, 1),
         ("pus6", "compiled"): lambda: _kernel_loop(home.copy(), zero.copy(), forces, kernel.packed, kernel.exact,
                                                    kernel.scale),
     }
+    if address:  # the generated C (CasADi and a C compiler) is at hand
+        runs[("pus6", COMPILED_C)] = lambda: _checked_loop(home.copy(), zero.copy(), forces, kernel.packed,
+                                                           kernel.exact, kernel.scale, address, buffers)
     for name, integrator, nstep in [*((f"RK4 x{n}", "RK4", n) for n in rk4_steps), ("Euler x1", "Euler", 1)]:
         peer = MujocoPeer(params, SAMPLE / nstep, integrator)
         runs[(name, "Python")] = _mujoco_python(peer, forces, nstep)
         runs[(name, "compiled")] = _mujoco_rollout(peer, forces, nstep)
     per_ms = {key: seconds / SAMPLES * 1e6 for key, seconds in best_of(runs, repeats).items()}
     print("(c) cost per simulated millisecond (µs), best of alternating repeats; Python: one call per ms "
-          "(integrate_held, mj_step with nstep), compiled: numba loop over the kernel, mujoco.rollout")
+          "(integrate_held, mj_step with nstep), compiled: numba loop over the kernel, mujoco.rollout; "
+          f"{COMPILED_C}: numba loop over integrate_held_checked with the generated C RK4 step")
     for (name, driver), value in per_ms.items():
         label = "pus6, 1 ms RK4" if name == "pus6" else f"MuJoCo {name} per ms"
         print(f"    {label:<24} {driver:<9} {value:8.2f}")
@@ -218,20 +243,23 @@ def costs(mech: Mechanism, forces: np.ndarray, rk4_steps: list[int], repeats: in
 def verdicts(per_ms: dict[tuple[str, str], float], equal: int, equal_position: int, order: float) -> None:
     """The targets, each with its ratio and PASS/MISS, for both ways of driving the simulators."""
     print("targets (issue 26):")
-    for driver in ("Python", "compiled"):
+    for driver, peer in (("Python", "Python"), ("compiled", "compiled"), (COMPILED_C, "compiled")):
+        if ("pus6", driver) not in per_ms:
+            print(f"    {driver}: not measured (the generated C could not be built here)")
+            continue
         ours = per_ms[("pus6", driver)]
         if equal:
-            ratio = per_ms[(f"RK4 x{equal}", driver)] / ours
+            ratio = per_ms[(f"RK4 x{equal}", peer)] / ours
             print(f"    {driver} loops: >= {TARGET_RK4:g}x faster than MuJoCo's RK4 at equal accuracy "
                   f"(its step {SAMPLE / equal * 1e6:.1f} µs): {ratio:.2f}x -> {'PASS' if ratio >= TARGET_RK4 else 'MISS'}")
         else:
             print(f"    {driver} loops: >= {TARGET_RK4:g}x faster than MuJoCo's RK4 at equal accuracy: MuJoCo reached "
                   f"pus6's accuracy at none of {RK4_STEPS} steps per ms -> MISS (not measured)")
         if equal_position and equal_position != equal:
-            ratio = per_ms[(f"RK4 x{equal_position}", driver)] / ours
+            ratio = per_ms[(f"RK4 x{equal_position}", peer)] / ours
             print(f"        (equal accuracy in position alone: its step {SAMPLE / equal_position * 1e6:.1f} µs, "
                   f"{ratio:.2f}x)")
-        ratio = per_ms[("Euler x1", driver)] / ours
+        ratio = per_ms[("Euler x1", peer)] / ours
         passed = ratio >= TARGET_EULER and order >= FOURTH_ORDER
         print(f"    {driver} loops: >= {TARGET_EULER:g}x faster than MuJoCo's Euler at 1 ms while 4th-order accurate "
               f"(order {order:.2f}): {ratio:.2f}x -> {'PASS' if passed else 'MISS'}")
