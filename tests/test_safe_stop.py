@@ -157,6 +157,7 @@ def test_the_stop_kernels():
 @pytest.mark.parametrize(("field", "value", "words"), [
     ("stop_deceleration", 0.0, "stop_deceleration"),
     ("brake_delay", -0.01, "brake_delay"),
+    ("brake_delay", "soon", "brake_delay"),
     ("brake_force", [300.0, 300.0, -1.0, 300.0, 300.0, 300.0], "brake_force"),
     ("safe_stop", "yes", "safe_stop"),
     ("safe_stop", True, "safe_stop"),

@@ -108,10 +108,10 @@ def actuation_from_values(values: dict[str, float | np.ndarray]) -> Actuation:
 def drive_parameters(actuation: Actuation) -> dict[str, float | int]:
     """The plant FMU's parameters of the drives ``actuation``: ``drives = 1`` and the ``drive_*`` values
     (:func:`drive_values`)."""
-    if actuation.safe_stop != "off":
+    if actuation.stop_trigger[0]:
         raise InputError(
-            f"[actuation] safe_stop = {actuation.safe_stop!r} is not supported through the FMUs: the drives' own stop after a sensor "
-            "fault needs the supervisor's trip, which the plant FMU does not get; run the scenario in-process "
+            f"[actuation] safe_stop = {actuation.safe_stop!r} is not supported through the FMUs: the drives' own "
+            "stop starts at the supervisor's trip, which the plant FMU does not get; run the scenario in-process "
             "(pus6 run), or without safe_stop"
         )
     values: dict[str, float | int] = {"drives": 1}

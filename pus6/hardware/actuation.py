@@ -184,7 +184,10 @@ class Actuation:
             raise ParameterError(f"actuation safe_stop must be one of {', '.join(_stop.MODES)}, got {self.safe_stop!r}")
         set_(self, "stop_deceleration", positive_scalar("actuation stop_deceleration", self.stop_deceleration))
         set_(self, "stop_stiffness", positive_scalar("actuation stop_stiffness", self.stop_stiffness))
-        delay = float(self.brake_delay)
+        try:
+            delay = float(self.brake_delay)
+        except (TypeError, ValueError):
+            delay = math.nan
         if not (math.isfinite(delay) and delay >= 0.0):
             raise ParameterError(f"actuation brake_delay must be >= 0 and finite (s), got {self.brake_delay!r}")
         set_(self, "brake_delay", delay)
@@ -248,12 +251,16 @@ class Actuation:
             self.viscous_friction, self.friction_velocity,
         )
 
+    @property
+    def stop_trigger(self) -> tuple[bool, bool]:
+        """``(active, sensor_only)`` of ``safe_stop``: whether the drives stop on their own at a trip, and only
+        at a trip for a sensor fault (:func:`pus6.safety.supervisor.drive_stop_due` takes ``sensor_only``)."""
+        return self.safe_stop != "off", self.safe_stop == "sensor"
+
     def stop_arguments(self) -> tuple:
-        """``(active, sensor_only, a, t_b, brake_force, K_p)``: whether the drives stop on their own and only
-        for a sensor fault (``safe_stop``), and the parameters of :mod:`pus6.hardware.safe_stop`'s kernels."""
-        mode = self.safe_stop
-        return (mode != "off", mode == "sensor", self.stop_deceleration, self.brake_delay, self.brake_force,
-                self.stop_stiffness)
+        """``(active, sensor_only, a, t_b, brake_force, K_p)``: :attr:`stop_trigger` and the parameters of
+        :mod:`pus6.hardware.safe_stop`'s kernels."""
+        return (*self.stop_trigger, self.stop_deceleration, self.brake_delay, self.brake_force, self.stop_stiffness)
 
     def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
         """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
@@ -486,25 +493,21 @@ class Drives:
         own (:func:`~pus6.hardware.safe_stop.stop_command` from the slider positions and rates of the true
         state ``x``, ``x_dot``; 0 while the brakes hold)."""
         actuation = self.actuation
-        if actuation.safe_stop == "off" or trip_time is None:
+        if not actuation.stop_trigger[0] or trip_time is None:
             return tau
-        d = self.plant.inverse_kinematics(x)
+        d, d_dot = self.plant.inverse_kinematics(x), self.plant.jacobian(x) @ x_dot  # as at_sample's d_dot
         if self.stop is None:
-            self.stop = SafeStopState(float(trip_time), self._slider_rates(x, x_dot), d, np.array(x, dtype=float))
+            self.stop = SafeStopState(float(trip_time), d_dot, d, np.array(x, dtype=float))
         if self.held:
             return np.zeros(6)
         stop = self.stop
-        return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, self._slider_rates(x, x_dot),
-                                  actuation.stop_stiffness, actuation.speed_limit_gain, actuation.stop_deceleration)
+        return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, d_dot, actuation.stop_stiffness,
+                                  actuation.speed_limit_gain, actuation.stop_deceleration)
 
     def divergence_reference(self, x_d: np.ndarray) -> np.ndarray:
         """The pose (m, rad) a run's divergence check compares the plant's with: the reference ``x_d`` the
         controller tracks, or once the drives' own stop began (which tracks no pose) the pose there."""
         return x_d if self.stop is None else self.stop.x0
-
-    def _slider_rates(self, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
-        """``d_dot = J x_dot`` (m/s), as :func:`at_sample` computes it."""
-        return self.plant.jacobian(x) @ x_dot
 
     def at_sample(
         self, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray | None = None

@@ -1,4 +1,4 @@
-"""The drives' own stop after a sensor fault: a speed ramp to rest, then the holding brakes (numba).
+"""The drives' own stop at a supervisor's trip: a ramp to rest, then the holding brakes (numba).
 
 The safety supervisor's stop is tracked by the controller on the position reading; where the reading
 is wrong (a stuck encoder), that stop can drive the platform anywhere (docs/risk.md: every

@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike
 
 from ..hardware.actuation import Actuation
 from ..hardware.safe_stop import brakes_hold
-from ..safety.supervisor import REASONS, SENSOR_FAULTS
+from ..safety.supervisor import SENSOR_FAULT_NAMES
 from ..sim.simulation import SimulationResult
 
 __all__ = ["actuation_metrics", "effective_force_limit"]
@@ -69,15 +69,14 @@ def _limits(values: np.ndarray) -> list[float | None]:
 
 def _drive_stop_times(result: SimulationResult, actuation: Actuation) -> dict[str, float | None]:
     """``drive_stop_time_s`` and ``brakes_hold_time_s`` (module docstring) of ``result``."""
-    event, mode = result.supervisor_event, actuation.safe_stop
-    sensor = {REASONS[code] for code in SENSOR_FAULTS}
+    event, (active, sensor_only) = result.supervisor_event, actuation.stop_trigger
     trip = np.flatnonzero(result.time == event.time) if event is not None else np.zeros(0, dtype=int)
-    if mode == "off" or trip.size == 0 or (mode == "sensor" and event.reason not in sensor):
+    if not active or trip.size == 0 or (sensor_only and event.reason not in SENSOR_FAULT_NAMES):
         return {"drive_stop_time_s": None, "brakes_hold_time_s": None}
     v0 = result.signals["d_dot"][trip[0]]
-    later = result.time[trip[0] + 1 :]
-    held = [t for t in later if brakes_hold(float(t) - event.time, v0, actuation.stop_deceleration, actuation.brake_delay)]
-    return {"drive_stop_time_s": float(event.time), "brakes_hold_time_s": float(held[0]) if held else None}
+    held = next((float(t) for t in result.time[trip[0] + 1 :]
+                 if brakes_hold(float(t) - event.time, v0, actuation.stop_deceleration, actuation.brake_delay)), None)
+    return {"drive_stop_time_s": float(event.time), "brakes_hold_time_s": held}
 
 
 def actuation_metrics(result: SimulationResult, actuation: Actuation | None) -> dict[str, Any]:

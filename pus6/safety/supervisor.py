@@ -43,7 +43,7 @@ from . import kernels as _k
 from .limits import SupervisorLimits
 
 __all__ = [
-    "Supervised", "SupervisorEvent", "REASONS", "SENSOR_FAULTS", "supervisor_metrics", "supervise_sample", "kernel_limits",
+    "Supervised", "SupervisorEvent", "REASONS", "SENSOR_FAULTS", "SENSOR_FAULT_NAMES", "supervisor_metrics", "supervise_sample", "kernel_limits",
     "drive_stop_due",
 ]
 
@@ -66,6 +66,8 @@ REASONS: dict[int, str] = {
 #: The reasons that say the position reading cannot be trusted: a stop tracked on it can go anywhere
 #: (what ``[actuation] safe_stop = "sensor"`` stops the drives on their own for, :mod:`pus6.hardware.safe_stop`).
 SENSOR_FAULTS = (_k.REASON_SENSOR, _k.REASON_ENCODER, _k.REASON_ESTIMATOR)
+#: Their names (:data:`REASONS`), as a :class:`SupervisorEvent` gives its ``reason``.
+SENSOR_FAULT_NAMES = frozenset(REASONS[code] for code in SENSOR_FAULTS)
 
 
 @njit

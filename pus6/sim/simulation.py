@@ -382,10 +382,10 @@ def _drives_command(
     """``out`` with the command the drives take at ``t`` (s) as its ``tau``: the controller's, or after a
     supervisor's trip that ``[actuation] safe_stop`` stops for their own
     (:meth:`pus6.hardware.actuation.Drives.command`, from the true state ``x``, ``x_dot``)."""
-    mode = "off" if drives is None else drives.actuation.safe_stop
-    if mode == "off":
+    active, sensor_only = (False, False) if drives is None else drives.actuation.stop_trigger
+    if not active:
         return out
-    trip = controller.drive_stop_time(state, mode == "sensor") if isinstance(controller, Supervised) else None
+    trip = controller.drive_stop_time(state, sensor_only) if isinstance(controller, Supervised) else None
     tau = drives.command(t, trip, x, x_dot, out.tau)
     return out if tau is out.tau else dataclasses.replace(out, tau=tau)
 

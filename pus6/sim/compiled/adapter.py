@@ -91,7 +91,7 @@ class CompiledCase:
         ``(active, arguments, stroke, substeps, stop)``: whether the drives act,
         :meth:`pus6.hardware.Actuation.kernel_arguments`, the end stops (m), the RK4 steps per
         sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs)
-        and :meth:`pus6.hardware.Actuation.stop_arguments` (their own stop after a sensor fault,
+        and :meth:`pus6.hardware.Actuation.stop_arguments` (their own stop at a supervisor's trip,
         :mod:`pus6.hardware.safe_stop`).
     supervisor : tuple
         ``(active, limits, length)``: whether the safety supervisor runs,

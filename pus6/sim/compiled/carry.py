@@ -79,8 +79,8 @@ class Carry:
             sensing.encoders.resume(k, None if k == 0 else self.ring[(k - 1) % (delay + 1)])
         if drives is not None:
             drives.state = None if k == 0 else DriveState(self["lag"].copy(), self["work"].copy(), self["loss"].copy())
-            mode = drives.actuation.safe_stop
-            stopping = mode != "off" and drive_stop_due(self.status, mode == "sensor")
+            active, sensor_only = drives.actuation.stop_trigger
+            stopping = active and drive_stop_due(self.status, sensor_only)
             drives.stop = SafeStopState(
                 float(self.status[ST_TIME]), self["stop_rate"].copy(), self["stop_position"].copy(),
                 self["stop_pose"].copy(),
