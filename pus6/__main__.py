@@ -9,6 +9,13 @@ take a SIGINT meant for the main thread: :mod:`pus6.sweeps.cluster` relies on th
 Ctrl+C that comes while a LocalCluster starts. From :func:`run` on, the command's own
 handling applies (:mod:`pus6.cli.main`). ``import pus6`` loads none of this
 (:func:`pus6.__getattr__`), so the guard is in place a few milliseconds after Python starts.
+
+Under ``python -m pus6`` CPython (3.11, 3.12) ends the process by SIGINT (status -2 to a
+parent) instead of with the command's 130 if a KeyboardInterrupt once left code run by a string
+``exec``/``eval`` (``run_eval_code_obj`` flags it as unhandled even when a caller catches it;
+``Py_RunMain`` checks the flag after the module returned). Imports meet such code all the time
+(every dataclass's methods are made by ``exec``), so a Ctrl+C while the subcommands load could
+end that way; :func:`run` clears the flag once the command has returned its status.
 """
 
 import signal
@@ -44,9 +51,17 @@ from .cli.main import main  # after the guard: the slow part of start-up
 _release(_previous)
 
 
+def _forget_caught_keyboard_interrupts() -> None:
+    """Clear CPython's "unhandled KeyboardInterrupt" flag (module docstring): every string
+    ``exec`` resets it when it starts. Harmless where the flag does not exist."""
+    exec("pass", {})  # noqa: S102 (a constant string, for its side effect on the flag)
+
+
 def run() -> int:
     """Run the ``pus6`` command (module docstring); its exit status."""
-    return main()
+    status = main()
+    _forget_caught_keyboard_interrupts()  # main returned: any KeyboardInterrupt was caught
+    return status
 
 
 if __name__ == "__main__":

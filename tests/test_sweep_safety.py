@@ -339,6 +339,30 @@ def test_ctrl_c_while_pus6_starts_exits_130_without_a_traceback(delay, tmp_path)
     assert process.returncode == 130 and "Traceback" not in err, err
 
 
+#: A ``python -m`` module that runs the pus6 command with its parser interrupted inside a string
+#: ``exec``, as a Ctrl+C that lands in a dataclass's generated method while the subcommands load.
+INTERRUPTED_IN_EXEC = """
+import importlib
+from pus6.__main__ import run
+
+def build_parser():
+    exec("raise KeyboardInterrupt", {})
+
+importlib.import_module("pus6.cli.main").build_parser = build_parser
+raise SystemExit(run())
+"""
+
+
+def test_ctrl_c_that_left_a_string_exec_still_exits_130(tmp_path):
+    # CPython marks such a KeyboardInterrupt unhandled and ends a ``-m`` run by SIGINT (-2).
+    (tmp_path / "interrupted_in_exec").mkdir()
+    (tmp_path / "interrupted_in_exec" / "__main__.py").write_text(INTERRUPTED_IN_EXEC)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-m", "interrupted_in_exec"], check=False, cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert (done.returncode, done.stderr) == (130, "pus6: interrupted\n")
+
+
 def test_the_pus6_command_is_the_guarded_entry_point():
     import tomllib
 
