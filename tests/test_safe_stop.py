@@ -59,20 +59,60 @@ def test_the_drives_ramp_to_rest_and_the_brakes_hold_the_pose(stopped):
     actuation = scenario.actuation
     trip = int(np.flatnonzero(time >= event.time - 1e-12)[0])
     v0 = signals["d_dot"][trip]
-    ramp = kernels.ramp_time(v0, actuation.stop_deceleration)
+    ramp = kernels.ramp_time(v0, actuation.stop_deceleration, actuation.stop_jerk)
     held = time >= event.time + ramp + actuation.brake_delay - 1e-12
     first = int(np.flatnonzero(held)[0])
     # held: the very same pose and no motion from the clamp on
     assert np.array_equal(signals["x"][first:], np.broadcast_to(signals["x"][first], signals["x"][first:].shape))
     assert not signals["x_dot"][first:].any() and not signals["tau_applied"][first:].any()
-    # the ramp: every slider's rate within its falling reference plus the creep a 100-N load gives (F / K_v)
+    # the ramp: every slider's rate within its falling reference plus the creep a load F gives (F / K_v): at
+    # first up to the peak force the drives delivered at the trip (here the wrong reading's, which the ramp
+    # starts from), after 30 ms, once the stop's own hold has taken over, 100 N
     creep = 100.0 / actuation.speed_limit_gain
     elapsed = time[trip:first] - event.time
-    reference = np.abs(v0) * np.clip(1.0 - elapsed / ramp, 0.0, None)[:, None]
-    assert (np.abs(signals["d_dot"][trip:first]) <= reference + creep).all()
+    reference = np.abs(v0) * _ramp(v0, elapsed, actuation.stop_deceleration, actuation.stop_jerk)[0][:, None]
+    excess = np.abs(signals["d_dot"][trip:first]) - reference
+    assert (excess <= actuation.force_limit / actuation.speed_limit_gain).all()
+    assert (excess[elapsed >= 0.03] <= creep).all(), excess[elapsed >= 0.03].max()
     # the stop is short and near: the true pose moved about half the ramp's travel at the trip's rates
     travel = np.abs(signals["d"][first] - signals["d"][trip])
     assert (travel <= np.abs(v0) * ramp / 2 + creep * (ramp + actuation.brake_delay)).all(), travel
+
+
+def test_an_estop_mid_stride_stops_within_the_ramps_limits():
+    # the platform's acceleration by second differences of the true pose (m/s^2), its jerk by third (m/s^3)
+    scenario = apply_values(load_scenario("gait-td-7y"), {"supervisor.estop_time": 1.5, "duration": 2.0, **BOX,
+                                                          "actuation.safe_stop": "always"})
+    result = scenario.run()
+    assert result.supervisor_event.reason == "estop" and result.stable, result.failure
+    x, h = result.signals["x"][:, :3], scenario.step
+    acceleration = np.linalg.norm(np.diff(x, 2, axis=0), axis=1) / h**2
+    jerk = np.linalg.norm(np.diff(x, 3, axis=0), axis=1) / h**3
+    trip = int(round(1.5 / h))
+    actuation = scenario.actuation
+    ramp = kernels.ramp_time(result.signals["d_dot"][trip], actuation.stop_deceleration, actuation.stop_jerk)
+    end = trip + int(np.ceil(ramp / h - 1e-9))
+    held = trip + int(np.ceil((ramp + actuation.brake_delay) / h - 1e-9))
+    assert not result.signals["x_dot"][held:].any()
+    # on the ramp the platform decelerates by about the sliders' a: the drives follow the ramp through their
+    # stiffness, speed regulator and current loop, and the platform's translation is not one slider's
+    on_ramp = acceleration[trip - 1 : end].max()
+    assert on_ramp <= 1.1 * actuation.stop_deceleration, on_ramp
+    # its jerk on the ramp, past the first samples (docs/actuation.md: the gait's own acceleration falls off
+    # there), is of the order of the sliders' j, not of a step in acceleration
+    ramp_jerk = jerk[trip + 10 : end].max()
+    assert ramp_jerk <= 3.0 * actuation.stop_jerk, ramp_jerk
+    # the clamp stops what the drives' hold left of the motion: a creep of millimetres per second
+    creep = np.linalg.norm(result.signals["x_dot"][held - 1, :3])
+    assert creep <= 0.02, creep
+    walking, first = jerk[trip - 500 : trip - 3].max(), jerk[trip - 3 : trip + 10].max()
+    clamp = acceleration[held - 2 : held + 10].max()
+    travel = np.abs(x[trip : held + 1] - x[trip]).max()
+    page = (Path(__file__).resolve().parents[1] / "docs" / "actuation.md").read_text()
+    row = (f"| the drives' own stop, `stop_jerk` = {actuation.stop_jerk:g} m/s³ | {on_ramp:.2f} m/s² | {first:,.0f} m/s³ | "
+           f"{ramp_jerk:,.0f} m/s³ | {creep * 1e3:.1f} mm/s, {clamp:.1f} m/s² in one sample | {travel * 1e3:.1f} mm |")
+    assert row in page, row
+    assert f"| walking, the 0.5 s before the trip | | {walking:,.0f} m/s³ | | | |" in page
 
 
 def test_the_brakes_reaction_holds_the_pose_by_the_forward_dynamics(stopped):
@@ -125,30 +165,54 @@ def test_sensor_mode_stops_the_drives_for_an_encoder_fault():
     assert not result.signals["x_dot"][-100:].any()  # held at the end
 
 
-def test_the_stop_kernels():
+def _ramp(v0, elapsed, deceleration, jerk):
+    """The ramp's rate share r and travel share q at each of ``elapsed`` (s)."""
+    return np.array([kernels.ramp_shares(e, v0, deceleration, jerk) for e in elapsed]).T
+
+
+@pytest.mark.parametrize(("jerk", "duration"), [(50.0, 2.0 * np.sqrt(0.3 / 50.0)), (500.0, 0.3 / 5.0 + 5.0 / 500.0)])
+def test_the_ramp_keeps_its_deceleration_and_jerk_and_its_travel_is_the_rates_integral(jerk, duration):
+    # fastest slider 0.3 m/s at 5 m/s^2: with 50 m/s^3 the deceleration peaks at sqrt(0.3 * 50) < 5 (a triangle),
+    # with 500 m/s^3 it is held at 5 (a trapezoid)
     v0 = np.array([0.2, -0.1, 0.0, 0.05, -0.3, 0.1])
-    d_dot = np.full(6, 0.01)
-    travel = np.full(6, 0.002)
-    assert kernels.ramp_time(v0, 5.0) == pytest.approx(0.06)
+    assert kernels.ramp_time(v0, 5.0, jerk) == pytest.approx(duration, rel=1e-12)
+    step = 1e-5
+    times = np.arange(0.0, duration + 0.02, step)
+    share, travel = _ramp(v0, times, 5.0, jerk)
+    assert share[0] == 1.0 and travel[0] == 0.0
+    after = times >= duration
+    assert (share[after] == 0.0).all() and np.allclose(travel[after], duration / 2, rtol=1e-12)
+    # the fastest slider's speed 0.3 r: its deceleration within 5 m/s^2 and its jerk within j
+    speed = 0.3 * share
+    deceleration = -np.diff(speed) / step
+    assert (deceleration >= -1e-9).all() and deceleration.max() <= 5.0 + 1e-6
+    assert deceleration.max() == pytest.approx(min(5.0, np.sqrt(0.3 * jerk)), rel=1e-3)
+    assert np.abs(np.diff(deceleration) / step).max() <= jerk * (1 + 1e-6)
+    # the travel share is the integral of the rate share (trapezoidal rule)
+    integral = np.concatenate(([0.0], np.cumsum(0.5 * (share[1:] + share[:-1]) * step)))
+    assert np.allclose(travel, integral, atol=1e-10)
+
+
+def test_the_stop_command_starts_from_the_delivered_force():
+    v0 = np.array([0.2, -0.1, 0.0, 0.05, -0.3, 0.1])
+    d_dot, travel = np.full(6, 0.01), np.full(6, 0.002)
+    preload = np.array([80.0, 75.0, 30.0, 70.0, 65.0, 40.0])
 
     def command(elapsed):
-        return kernels.stop_command(elapsed, v0, travel, d_dot, 1e5, 2000.0, 5.0)
+        return kernels.stop_command(elapsed, v0, travel, d_dot, preload, 1e5, 2000.0, 5.0, 50.0)
 
-    # at the trip: the rate reference is v0, the travel reference 0; half-way 0.5 v0 and 3/8 v0 T;
-    # after the ramp rest and v0 T / 2
-    assert np.allclose(command(0.0), 1e5 * -travel + 2000.0 * (v0 - d_dot))
-    assert np.allclose(command(0.03), 1e5 * (0.375 * 0.06 * v0 - travel) + 2000.0 * (0.5 * v0 - d_dot))
-    assert np.allclose(command(0.07), 1e5 * (0.03 * v0 - travel) - 2000.0 * d_dot)
-    # the travel reference is the integral of the rate reference (trapezoidal rule, fine steps)
-    times = np.linspace(0.0, 0.08, 8001)
-    rate = v0 * np.clip(1.0 - times / 0.06, 0.0, None)[:, None]
-    integral = np.concatenate((np.zeros((1, 6)), np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(times)[:, None], axis=0)))
-    zero = np.zeros(6)
-    for k in range(0, times.size, 500):
-        reference = kernels.stop_command(times[k], v0, zero, zero, 1.0, 0.0, 5.0)
-        assert np.allclose(reference, integral[k], atol=1e-9)
-    assert kernels.ramp_time(np.zeros(6), 5.0) == 0.0 and kernels.brakes_hold(0.0, np.zeros(6), 5.0, 0.0)
-    assert not kernels.brakes_hold(0.089, v0, 5.0, 0.03) and kernels.brakes_hold(0.09, v0, 5.0, 0.03)
+    assert np.array_equal(command(0.0), preload + 1e5 * (v0 * 0.0 - travel) + 2000.0 * (v0 * 1.0 - d_dot))
+    left, share = kernels.ramp_shares(0.05, v0, 5.0, 50.0)
+    assert np.allclose(command(0.05), preload + 1e5 * (v0 * share - travel) + 2000.0 * (v0 * left - d_dot))
+    end = kernels.ramp_time(v0, 5.0, 50.0)
+    assert np.allclose(command(end + 0.01), preload + 1e5 * (v0 * end / 2 - travel) - 2000.0 * d_dot)
+    assert kernels.ramp_time(np.zeros(6), 5.0, 50.0) == 0.0 and kernels.brakes_hold(0.0, np.zeros(6), 5.0, 50.0, 0.0)
+    assert kernels.ramp_shares(0.01, np.zeros(6), 5.0, 50.0) == (0.0, 0.0)
+    assert not kernels.brakes_hold(end + 0.0299, v0, 5.0, 50.0, 0.03)
+    assert kernels.brakes_hold(end + 0.0301, v0, 5.0, 50.0, 0.03)
+
+
+def test_the_brakes_slip_where_a_holding_force_exceeds_them():
     forces = np.array([10.0, -20.0, 30.0, -40.0, 50.0, np.nan])
     assert kernels.slipping_leg(forces, np.full(6, 60.0)) == 6
     assert kernels.slipping_leg(forces, np.array([60.0, 60.0, 60.0, 39.0, 60.0, 60.0])) == 4
@@ -156,6 +220,7 @@ def test_the_stop_kernels():
 
 @pytest.mark.parametrize(("field", "value", "words"), [
     ("stop_deceleration", 0.0, "stop_deceleration"),
+    ("stop_jerk", -50.0, "stop_jerk"),
     ("brake_delay", -0.01, "brake_delay"),
     ("brake_delay", "soon", "brake_delay"),
     ("brake_force", [300.0, 300.0, -1.0, 300.0, 300.0, 300.0], "brake_force"),

@@ -134,7 +134,10 @@ class Actuation:
         trips for a sensor fault (reasons ``sensor``, ``encoder``, ``estimator``), ``"always"`` at every
         trip. Default ``"off"``: the supervisor's stop, tracked by the controller on the reading.
     stop_deceleration : float
-        Deceleration ``a`` (m/s^2) of that ramp on every slider, > 0.
+        Largest deceleration ``a`` (m/s^2) of that ramp on any slider, > 0.
+    stop_jerk : float
+        Largest jerk ``j`` (m/s^3) of that ramp on any slider, > 0; default 500: the deceleration
+        reaches 5 m/s^2 in 10 ms (docs/actuation.md says why not the supervisor's 50).
     stop_stiffness : float
         Stiffness ``K_p`` (N/m) with which each drive holds its slider on the ramp's travel during that
         stop (its rate with the speed-limiter gain ``K_v``), > 0.
@@ -161,6 +164,7 @@ class Actuation:
     friction_velocity: float = 1e-3
     safe_stop: str = "off"
     stop_deceleration: float = 5.0
+    stop_jerk: float = 500.0
     stop_stiffness: float = 2.0e5
     brake_delay: float = 0.03
     brake_force: float | np.ndarray | None = None
@@ -183,6 +187,7 @@ class Actuation:
         if self.safe_stop not in _stop.MODES:
             raise ParameterError(f"actuation safe_stop must be one of {', '.join(_stop.MODES)}, got {self.safe_stop!r}")
         set_(self, "stop_deceleration", positive_scalar("actuation stop_deceleration", self.stop_deceleration))
+        set_(self, "stop_jerk", positive_scalar("actuation stop_jerk", self.stop_jerk))
         set_(self, "stop_stiffness", positive_scalar("actuation stop_stiffness", self.stop_stiffness))
         try:
             delay = float(self.brake_delay)
@@ -258,9 +263,10 @@ class Actuation:
         return self.safe_stop != "off", self.safe_stop == "sensor"
 
     def stop_arguments(self) -> tuple:
-        """``(active, sensor_only, a, t_b, brake_force, K_p)``: :attr:`stop_trigger` and the parameters of
+        """``(active, sensor_only, a, t_b, brake_force, K_p, j)``: :attr:`stop_trigger` and the parameters of
         :mod:`pus6.hardware.safe_stop`'s kernels."""
-        return (*self.stop_trigger, self.stop_deceleration, self.brake_delay, self.brake_force, self.stop_stiffness)
+        return (*self.stop_trigger, self.stop_deceleration, self.brake_delay, self.brake_force, self.stop_stiffness,
+                self.stop_jerk)
 
     def check_stroke(self, x: np.ndarray, d: np.ndarray, when: str = "") -> None:
         """Raise :class:`EndStopError` if a slider position ``d`` (m) is at or beyond an end stop."""
@@ -323,12 +329,15 @@ class SafeStopState:
         The slider positions then (m), where the ramp's travel is counted from.
     x0 : numpy.ndarray, shape (6,)
         The pose then (m, rad), what a run's divergence check compares with from then on.
+    f0 : numpy.ndarray, shape (6,)
+        The force the current loop delivered then (N), where the drives' command starts.
     """
 
     start: float
     v0: np.ndarray
     d0: np.ndarray
     x0: np.ndarray
+    f0: np.ndarray
 
 
 def at_sample(
@@ -483,7 +492,7 @@ class Drives:
         (:func:`~pus6.hardware.safe_stop.brakes_hold`), and the plant's rate then, 0 where they do."""
         stop, actuation = self.stop, self.actuation
         self.held = stop is not None and bool(_stop.brakes_hold(
-            float(t) - stop.start, stop.v0, actuation.stop_deceleration, actuation.brake_delay))
+            float(t) - stop.start, stop.v0, actuation.stop_deceleration, actuation.stop_jerk, actuation.brake_delay))
         return np.zeros(6) if self.held else x_dot
 
     def command(self, t: float, trip_time: float | None, x: np.ndarray, x_dot: np.ndarray,
@@ -496,13 +505,14 @@ class Drives:
         if not actuation.stop_trigger[0] or trip_time is None:
             return tau
         d, d_dot = self.plant.inverse_kinematics(x), self.plant.jacobian(x) @ x_dot  # as at_sample's d_dot
-        if self.stop is None:
-            self.stop = SafeStopState(float(trip_time), d_dot, d, np.array(x, dtype=float))
+        if self.stop is None:  # the current loop's output at the trip (at t = 0 where it starts, DriveState.start)
+            delivered = actuation.saturate(tau) if self.state is None else self.state.lag
+            self.stop = SafeStopState(float(trip_time), d_dot, d, np.array(x, dtype=float), delivered.copy())
         if self.held:
             return np.zeros(6)
         stop = self.stop
-        return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, d_dot, actuation.stop_stiffness,
-                                  actuation.speed_limit_gain, actuation.stop_deceleration)
+        return _stop.stop_command(float(t) - stop.start, stop.v0, d - stop.d0, d_dot, stop.f0, actuation.stop_stiffness,
+                                  actuation.speed_limit_gain, actuation.stop_deceleration, actuation.stop_jerk)
 
     def divergence_reference(self, x_d: np.ndarray) -> np.ndarray:
         """The pose (m, rad) a run's divergence check compares the plant's with: the reference ``x_d`` the

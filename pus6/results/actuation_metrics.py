@@ -75,7 +75,8 @@ def _drive_stop_times(result: SimulationResult, actuation: Actuation) -> dict[st
         return {"drive_stop_time_s": None, "brakes_hold_time_s": None}
     v0 = result.signals["d_dot"][trip[0]]
     held = next((float(t) for t in result.time[trip[0] + 1 :]
-                 if brakes_hold(float(t) - event.time, v0, actuation.stop_deceleration, actuation.brake_delay)), None)
+                 if brakes_hold(float(t) - event.time, v0, actuation.stop_deceleration, actuation.stop_jerk,
+                                 actuation.brake_delay)), None)
     return {"drive_stop_time_s": float(event.time), "brakes_hold_time_s": held}
 
 

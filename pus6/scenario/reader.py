@@ -83,7 +83,8 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
     safe_stop = "always"          # at a supervisor trip ("sensor": for a sensor fault) the drives
                                   # stop on their own, then brake (docs/actuation.md; default "off")
-    stop_deceleration = 5.0       # m/s^2, their speed ramp to rest (default 5)
+    stop_deceleration = 5.0       # m/s^2, their speed ramp to rest: largest deceleration (default 5)
+    stop_jerk = 500.0             # m/s^3, and its largest jerk (default 500)
     stop_stiffness = 2.0e5        # N/m, their hold on the ramp's travel (default 2e5)
     brake_delay = 0.03            # s, until the holding brakes clamp (default 0.03)
     brake_force = 300.0           # N, holding force (a number or 6; default force_limit)
@@ -425,7 +426,7 @@ def _read_supervisor(table: ConfigTable | None) -> tuple[dict[str, Any] | None, 
 #: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
 _ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction", "brake_force")
 _ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity",
-                      "stop_deceleration", "stop_stiffness", "brake_delay")
+                      "stop_deceleration", "stop_jerk", "stop_stiffness", "brake_delay")
 
 
 def _read_actuation(table: ConfigTable | None) -> Actuation | None:

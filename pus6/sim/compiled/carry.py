@@ -34,11 +34,11 @@ class Carry:
 
     Attributes
     ----------
-    rows : numpy.ndarray, shape (11, 6)
+    rows : numpy.ndarray, shape (12, 6)
         ``x`` (m, rad), ``x_dot`` (m/s, rad/s), the law's ``state``, the estimator's ``pose`` and
         ``rate``, the drives' ``lag`` (N), ``work`` and ``loss`` (J) and the slider rates (m/s),
-        positions (m) and the pose (m, rad) where their own stop began, ``stop_rate``, ``stop_position``
-        and ``stop_pose``.
+        positions (m), the pose (m, rad) and the current loop's output (N) where their own stop began,
+        ``stop_rate``, ``stop_position``, ``stop_pose`` and ``stop_force``.
     status : numpy.ndarray, shape (24,)
         The supervisor's status (:mod:`pus6.safety.kernels`).
     ring : numpy.ndarray, shape (delay + 1, 6)
@@ -83,7 +83,7 @@ class Carry:
             stopping = active and drive_stop_due(self.status, sensor_only)
             drives.stop = SafeStopState(
                 float(self.status[ST_TIME]), self["stop_rate"].copy(), self["stop_position"].copy(),
-                self["stop_pose"].copy(),
+                self["stop_pose"].copy(), self["stop_force"].copy(),
             ) if stopping else None
 
 

@@ -67,12 +67,13 @@ HAND_OVER = 1
 #: The signals :func:`run_samples` records, in the order of its ``rows``.
 RECORDED = (*SIGNALS, *MEASURED_SIGNALS, *ACTUATION_SIGNALS)
 #: The rows of ``carry``: plant state, the law's state, the estimates, the drives' state and the slider
-#: rates and positions where their own stop began (:mod:`pus6.hardware.safe_stop`).
-CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_rate", "stop_position", "stop_pose")
+#: rates, positions, the pose and the current loop's output where their own stop began (:mod:`pus6.hardware.safe_stop`).
+CARRIED = ("x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_rate", "stop_position", "stop_pose",
+           "stop_force")
 #: The rows of ``inputs``, each (chunk, 6): reference, wrench and encoder noise at the samples.
 INPUTS = ("x_d", "x_d_dot", "x_d_ddot", "wrench", "noise")
 
-_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP, _STOP_D, _STOP_X = range(len(CARRIED))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP, _STOP_D, _STOP_X, _STOP_F = range(len(CARRIED))
 #: Rows of :data:`SIGNALS`, then of the measured state and of the drives' signals, in :data:`RECORDED`.
 _N_SIGNALS = len(SIGNALS)
 _MEASURED, _ACTUATED = _N_SIGNALS, _N_SIGNALS + len(MEASURED_SIGNALS)
@@ -244,7 +245,7 @@ def _braked(t, status, carry, drives) -> bool:
     if not _drive_stop(status, drives):
         return False
     stop = drives[4]
-    return safe_stop.brakes_hold(t - status[safety.ST_TIME], carry[_STOP], stop[2], stop[3])
+    return safe_stop.brakes_hold(t - status[safety.ST_TIME], carry[_STOP], stop[2], stop[6], stop[3])
 
 
 @njit
@@ -255,23 +256,24 @@ def _drive_stop(status, drives) -> bool:
 
 
 @njit
-def _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
-    """The command (N) the drives take at ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`): the
-    controller's ``tau``, or after a trip they stop for (in ``next_status``) their own stop from the true
+def _drives_command(k, t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant_packed, exact):
+    """The command (N) the drives take at sample ``k``, ``t`` (s) (:meth:`pus6.hardware.actuation.Drives.command`):
+    the controller's ``tau``, or after a trip they stop for (in ``next_status``) their own stop from the true
     state ``x``, ``x_dot`` and slider positions ``d`` (m; 0 while ``held``). At the trip's sample (``status``,
     the supervisor's before it, not tripped) it writes where the stop began into ``carry``: the slider rates,
-    positions and the pose there (read only once a committed status shows the trip, so a sample handed
-    over after this leaves nothing the Python loop reads)."""
+    positions, the pose and the current loop's output there (read only once a committed status shows the
+    trip, so a sample handed over after this leaves nothing the Python loop reads)."""
     if not _drive_stop(next_status, drives):
         return tau
     d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
     if not _drive_stop(status, drives):
         carry[_STOP], carry[_STOP_D], carry[_STOP_X] = d_dot, d, x
+        carry[_STOP_F] = stages.drive_start(tau, drives) if k == 0 else carry[_LAG]  # as Drives.command
     if held:
         return np.zeros(6)
     stop = drives[4]
-    return safe_stop.stop_command(t - next_status[safety.ST_TIME], carry[_STOP], d - carry[_STOP_D], d_dot, stop[5],
-                                  drives[1][3], stop[2])
+    return safe_stop.stop_command(t - next_status[safety.ST_TIME], carry[_STOP], d - carry[_STOP_D], d_dot,
+                                  carry[_STOP_F], stop[5], drives[1][3], stop[2], stop[6])
 
 
 @njit
@@ -373,7 +375,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
         return False
-    tau = _drives_command(t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
+    tau = _drives_command(k, t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     if not ok:
         return False
@@ -425,7 +427,7 @@ def run_samples(
         encoder noise (m; read only with noise).
     estops : numpy.ndarray, shape (k1 - k0,)
         The e-stop input (1.0 pressed, else 0.0).
-    carry : numpy.ndarray, shape (11, 6)
+    carry : numpy.ndarray, shape (12, 6)
         :data:`CARRIED` at sample ``k0``, updated in place to sample ``k``: the plant's state (m, rad;
         m/s, rad/s), the law's state (zeros without one), the estimator's pose and rate, the
         drives' current-loop output (N), work and friction loss (J) and the slider rates (m/s),
