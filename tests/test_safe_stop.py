@@ -138,6 +138,21 @@ def test_the_compiled_loop_gives_the_python_loops_bits(stopped):
     assert compiled.supervisor_event == python.supervisor_event
 
 
+def test_a_trip_at_the_first_sample_starts_from_the_saturated_command_in_both_loops():
+    # at t = 0 the current loop has delivered nothing yet: the stop starts from the saturated command
+    # (Drives.command, DriveState.start); the slider rates at the trip are the rates then, so the first
+    # command is that force exactly
+    overrides = {"supervisor.estop_time": 0.0, "duration": 0.3, **BOX, "actuation.safe_stop": "always"}
+    runs = [apply_values(load_scenario("gait-td-7y"), overrides).run(loop=loop) for loop in ("compiled", "python")]
+    compiled, python = runs
+    assert compiled.loop == "compiled" and compiled.supervisor_event.time == 0.0 and compiled.stable
+    for name, values in python.signals.items():
+        assert np.array_equal(compiled.signals[name], values), name
+    off = apply_values(load_scenario("gait-td-7y"), {**overrides, "actuation.safe_stop": "off"}).run()
+    limit = load_scenario("gait-td-7y").actuation.force_limit
+    assert np.array_equal(compiled.signals["tau"][0], np.clip(off.signals["tau"][0], -limit, limit))
+    assert not compiled.signals["x_dot"][-1].any()  # held on the brakes by the end
+
 def test_a_brake_that_cannot_hold_stops_the_run_naming_its_slider():
     failures = []
     for loop in ("auto", "python"):
