@@ -224,8 +224,8 @@ def test_child_runs_refuse_what_they_do_not_support():
     scenario = load_scenario(BUILTIN)
     with pytest.raises(ScenarioError, match=r"'assistance'.*needs a \[child\]"):
         Scenario.from_text('duration = 1.0\n[trajectory]\nkind = "gait"\n[assistance]\nmode = "transparent"\n')
-    with pytest.raises(ScenarioError, match="ideal actuators"):
-        Scenario.from_text(scenario.text + "\n[actuation]\nforce_limit = 300.0\n")
+    with pytest.raises(ScenarioError, match="does not run the drives' own stop"):
+        Scenario.from_text(scenario.text + '\n[actuation]\nforce_limit = 300.0\nsafe_stop = "always"\n')
     with pytest.raises(ScenarioError, match="assistance mode must be one of"):
         Scenario.from_text(_variant(scenario.text, 'mode = "transparent"', 'mode = "free"'))
 

@@ -15,6 +15,8 @@ import dataclasses
 import numpy as np
 
 from ..errors import ParameterError, SingularConfigurationError
+from ..hardware import actuation_kernels as _drive_kernels
+from ..hardware.actuation import Drives, DriveState
 from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..model.kinematics import STATUS_OK, state_status
 from ..model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
@@ -23,9 +25,10 @@ from .assistance import AssistanceParameters
 from .child import ChildParameters
 from .force_sensor import ForceSensorParameters
 from .harness import HarnessParameters
-from .kernels import coupled_rk4, free_child_rk4
+from .kernels import coupled_drive_rk4, coupled_rk4, free_child_rk4
 
-__all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "WantedGait", "coupled_step", "free_child_step"]
+__all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "WantedGait", "coupled_drive_step", "coupled_step",
+           "free_child_step"]
 
 #: The entries of the ``assist`` signal, in order, with their units.
 ASSIST_FIELDS = {
@@ -137,6 +140,52 @@ def coupled_step(
     raise SingularConfigurationError(
         f"the coupled dynamics failed between {format_values(x)} and {format_values(x_end)} (mass matrix or "
         "Jacobian singular)", pose=x_end, reason="mass",
+    )
+
+
+def coupled_drive_step(
+    plant: Mechanism, coupling: ChildCoupling, drives: Drives, k: int, h: float, x: np.ndarray, x_dot: np.ndarray,
+    y: np.ndarray, y_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Platform ``(x, x_dot)`` under the drives and child ``(y, y_dot)`` one sample of ``h`` (s) on from sample
+    ``k`` under the held ``command`` (N) and ``wrench`` (:func:`pus6.interaction.kernels.coupled_drive_rk4`),
+    in as many RK4 substeps as the drives take at the sample's pose (or their fixed ``substeps``), the
+    child's wanted gait evaluated at every stage; ``drives.state`` is advanced with it.
+
+    Raises
+    ------
+    EndStopError
+        A slider reached an end stop at the end of a substep.
+    UnreachablePoseError, SingularConfigurationError
+        A stage met an unreachable or singular platform pose, or the end pose fails the checks of
+        :meth:`pus6.Mechanism.integrate_held` (the message gives that pose).
+    """
+    actuation, state, kernel = drives.actuation, drives.state, plant.kernel_data()
+    x, x_dot = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(x_dot, dtype=float)
+    n = drives.substeps or int(_drive_kernels.pose_substeps(x, float(h), actuation.kernel_arguments(), kernel.packed,
+                                                            kernel.exact, kernel.scale))
+    times = (2 * n * k + np.arange(2 * n + 1)) * (h / (2 * n))  # for n = 1 the times of WantedGait.over
+    samples = coupling.gait.evaluate(times)
+    wanted = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
+    target = actuation.saturate(np.asarray(command, dtype=float))
+    x_end, v_end, y_end, w_end, work, loss, status, elapsed = coupled_drive_rk4(
+        x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted,
+        coupling.child.strength_at(times), float(h), actuation.kernel_arguments(),
+        (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale,
+        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(),
+    )
+    if status == _drive_kernels.STATUS_END_STOP:
+        actuation.check_stroke(x_end, plant.inverse_kinematics(x_end), f" {elapsed * 1e3:.4g} ms after the sample")
+    if status == _drive_kernels.STATUS_OK and state_status(
+        x_end, kernel.packed, kernel.exact, TRANSMISSION_TOLERANCE, EULER_TOLERANCE
+    ) == STATUS_OK:
+        drives.state = DriveState(actuation.lagged(state.lag, target, h), work, loss)
+        return x_end, v_end, y_end, w_end
+    plant.inverse_kinematics(x_end)  # raises for an unreachable pose, naming it
+    plant.check_conditioning(x_end)
+    raise SingularConfigurationError(
+        f"the coupled dynamics under the drives failed between {format_values(x)} and {format_values(x_end)} "
+        "(mass matrix or Jacobian singular)", pose=x_end, reason="mass",
     )
 
 

@@ -3,7 +3,9 @@
 
 The formulas are those of the modules' docstrings: the child's own effort, the harness's generalised force
 and its wrench on the platform, the child's acceleration, and one RK4 step of platform and child together
-(the platform's forward dynamics is :func:`pus6.model.dynamics.forward_dynamics`).
+(the platform's forward dynamics is :func:`pus6.model.dynamics.forward_dynamics`); under the drives
+(:func:`coupled_drive_rk4`) the RK4 substeps of one sample, the platform's stage rates those of the drives'
+own interval (:func:`pus6.hardware.actuation_kernels.stage_rates`) with the harness's wrench added.
 """
 
 from __future__ import annotations
@@ -11,11 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
+from ..hardware import actuation_kernels as _drives
+from ..model import kinematics as _kin
 from ..model.dynamics import forward_dynamics
 from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
-__all__ = ["child_acceleration", "coupled_rk4", "coupled_rk4_from", "free_child_rk4", "harness_force", "own_effort", "platform_wrench"]
+__all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_rk4", "coupled_rk4_from", "free_child_rk4", "harness_force",
+           "own_effort", "platform_wrench"]
 
 
 @njit
@@ -42,6 +47,27 @@ def child_acceleration(s, y, y_dot, yw, yw_dot, yw_ddot, phi, mass, stiffness, d
     return (own_effort(s, y, y_dot, yw, yw_dot, yw_ddot, mass, stiffness, damping, sag) - phi) / mass
 
 
+#: The RK4 stages: which of the three stage times (start, middle, end) each takes, and its step fraction.
+_STAGE_TIME = (0, 1, 1, 2)
+_STAGE_WEIGHT = (0.0, 0.5, 0.5, 1.0)
+
+
+@njit
+def _stage_start(i, step, x, x_dot, y, y_dot, kx, kv, ky, kw):
+    """The platform's and the child's state at RK4 stage ``i`` of a step ``step`` (s) from ``(x, x', y, y')``,
+    with the rates ``kx, kv, ky, kw`` (4, 6) of the stages before it."""
+    if i == 0:
+        return x, x_dot, y, y_dot
+    a = _STAGE_WEIGHT[i] * step
+    return x + a * kx[i - 1], x_dot + a * kv[i - 1], y + a * ky[i - 1], y_dot + a * kw[i - 1]
+
+
+@njit
+def _rk4_end(z, k, step):
+    """``z + step/6 (k_1 + 2 k_2 + 2 k_3 + k_4)``: the end of an RK4 step from ``z`` with the stage rates ``k`` (4, 6)."""
+    return z + step / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
+
+
 @njit
 def coupled_rk4(x, x_dot, y, y_dot, tau, wrench, wanted, strength, h, packed, exact, scale, harness_k, harness_d,
                 mass, stiffness, damping, sag):
@@ -66,15 +92,9 @@ def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, 
     kv = np.empty((4, 6))
     ky = np.empty((4, 6))
     kw = np.empty((4, 6))
-    stage_of = (0, 1, 1, 2)
-    weight = (0.0, 0.5, 0.5, 1.0)
     for i in range(4):
-        if i == 0:
-            xs, vs, ys, ws = x, x_dot, y, y_dot
-        else:
-            a = weight[i] * h
-            xs, vs, ys, ws = x + a * kx[i - 1], x_dot + a * kv[i - 1], y + a * ky[i - 1], y_dot + a * kw[i - 1]
-        j = stage_of[i]
+        xs, vs, ys, ws = _stage_start(i, h, x, x_dot, y, y_dot, kx, kv, ky, kw)
+        j = _STAGE_TIME[i]
         phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
         kx[i] = vs
         kv[i] = x_ddot if i == 0 else forward_dynamics(xs, vs, tau, wrench + platform_wrench(xs, phi, exact), packed,
@@ -82,11 +102,62 @@ def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, 
         ky[i] = ws
         kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
                                    stiffness, damping, sag)
-    sixth = h / 6.0
-    return (x + sixth * (kx[0] + 2.0 * kx[1] + 2.0 * kx[2] + kx[3]),
-            x_dot + sixth * (kv[0] + 2.0 * kv[1] + 2.0 * kv[2] + kv[3]),
-            y + sixth * (ky[0] + 2.0 * ky[1] + 2.0 * ky[2] + ky[3]),
-            y_dot + sixth * (kw[0] + 2.0 * kw[1] + 2.0 * kw[2] + kw[3]))
+    return _rk4_end(x, kx, h), _rk4_end(x_dot, kv, h), _rk4_end(y, ky, h), _rk4_end(y_dot, kw, h)
+
+
+@njit
+def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wanted, strength, h, drive, stroke, packed,
+                      exact, scale, harness_k, harness_d, mass, stiffness, damping, sag):
+    """The RK4 substeps of one sample of ``h`` (s) of platform ``(x, x')`` and child ``(y, y')`` coupled by the
+    harness, the platform under the drives (docs/assistance.md, "Drives with the child").
+
+    ``wanted`` (2n + 1, 3, 6) holds the child's wanted pose, rate and acceleration and ``strength`` (2n + 1,)
+    its strength at ``t + j dt / 2``, ``j = 0 .. 2n``, for ``n`` substeps of ``dt = h / n``; ``work``,
+    ``loss`` (J), ``start`` (the current loop's output at the sample, N), ``target`` (the held saturated
+    command, N), ``drive`` and ``stroke`` as in :func:`pus6.hardware.actuation_kernels.advance`. Each substep
+    is :func:`pus6.hardware.actuation_kernels.drive_substep`'s under the wrench ``wrench + T^-T phi`` of the
+    harness at every stage, with the child's :func:`coupled_rk4` stage beside it.
+
+    Returns
+    -------
+    x, x_dot, y, y_dot, work, loss : numpy.ndarray
+        At the end of the sample, or of the last completed substep.
+    status : int
+        ``STATUS_OK``, ``STATUS_POSE`` (``x`` the pose at the start of the substep that failed) or
+        ``STATUS_END_STOP`` (``x`` at or beyond the end stop) of :mod:`pus6.hardware.actuation_kernels`.
+    elapsed : float
+        Time (s) from the sample to the end of the last completed substep.
+    """
+    n = (wanted.shape[0] - 1) // 2
+    dt = h / n
+    chain = _drives.force_chain(drive)
+    kx = np.empty((4, 6))
+    kv = np.empty((4, 6))
+    ky = np.empty((4, 6))
+    kw = np.empty((4, 6))
+    kp = np.empty((4, 6))
+    kl = np.empty((4, 6))
+    for m in range(n):
+        lags = _drives.stage_lags(start, target, m * dt, dt, drive[0])
+        for i in range(4):
+            xs, vs, ys, ws = _stage_start(i, dt, x, x_dot, y, y_dot, kx, kv, ky, kw)
+            j = 2 * m + _STAGE_TIME[i]
+            phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
+            kx[i] = vs
+            kv[i], kp[i], kl[i] = _drives.stage_rates(xs, vs, lags[_STAGE_TIME[i]],
+                                                       wrench + platform_wrench(xs, phi, exact), chain, packed, exact,
+                                                       scale)
+            ky[i] = ws
+            kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
+                                       stiffness, damping, sag)
+        x_next, v_next = _rk4_end(x, kx, dt), _rk4_end(x_dot, kv, dt)
+        if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
+            return x, x_dot, y, y_dot, work, loss, _drives.STATUS_POSE, m * dt
+        y, y_dot, work, loss = _rk4_end(y, ky, dt), _rk4_end(y_dot, kw, dt), _rk4_end(work, kp, dt), _rk4_end(loss, kl, dt)
+        x, x_dot = x_next, v_next
+        if _drives.at_end_stop(_kin.slider_positions(x, packed), stroke):
+            return x, x_dot, y, y_dot, work, loss, _drives.STATUS_END_STOP, (m + 1) * dt
+    return x, x_dot, y, y_dot, work, loss, _drives.STATUS_OK, h
 
 
 @njit
@@ -95,16 +166,12 @@ def free_child_rk4(y, y_dot, wanted, strength, h, mass, stiffness, damping, sag)
     zero = np.zeros(6)
     ky = np.empty((4, 6))
     kw = np.empty((4, 6))
-    stage_of = (0, 1, 1, 2)
-    weight = (0.0, 0.5, 0.5, 1.0)
     for i in range(4):
-        a = weight[i] * h
+        a = _STAGE_WEIGHT[i] * h
         ys = y + a * ky[i - 1] if i else y
         ws = y_dot + a * kw[i - 1] if i else y_dot
-        j = stage_of[i]
+        j = _STAGE_TIME[i]
         ky[i] = ws
         kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], zero, mass,
                                    stiffness, damping, sag)
-    sixth = h / 6.0
-    return (y + sixth * (ky[0] + 2.0 * ky[1] + 2.0 * ky[2] + ky[3]),
-            y_dot + sixth * (kw[0] + 2.0 * kw[1] + 2.0 * kw[2] + kw[3]))
+    return _rk4_end(y, ky, h), _rk4_end(y_dot, kw, h)

@@ -6,8 +6,9 @@ encoders the platform's pose; the assistance turns them into the inner loop's re
 gait on its clock or at the estimated phase, or the admittance of the transparent and assist-as-needed
 modes); the controller (under the supervisor, with the interaction-force limit as one of its e-stops)
 samples; the sample is recorded (the platform's signals with the harness in ``wrench``, and
-:data:`~pus6.interaction.coupled.CHILD_SIGNALS`); platform and child advance together by one RK4 step,
-and the same child without the robot beside them.
+:data:`~pus6.interaction.coupled.CHILD_SIGNALS`; under drives their signals too); platform and child
+advance together by one RK4 step (under drives, by the drives' substeps,
+:func:`~pus6.interaction.coupled.coupled_drive_step`), and the same child without the robot beside them.
 
 :func:`simulate_child` runs these samples in the compiled loop (:mod:`pus6.sim.compiled.child_runner`,
 the same kernels in the same order, the same bits) when it is given a compiled case, and
@@ -23,10 +24,11 @@ import numpy as np
 
 from ..control import Controller, Reference
 from ..errors import Pus6Error
+from ..hardware.actuation import Drives
 from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory
 from ..interaction import ChildCoupling
-from ..interaction.coupled import coupled_step, free_child_step
+from ..interaction.coupled import coupled_drive_step, coupled_step, free_child_step
 from ..interaction.harness import platform_wrench
 from ..model.mechanism import Mechanism
 from .child_run import ChildRun, ChildState
@@ -40,13 +42,14 @@ __all__ = ["python_child_loop", "simulate_child"]
 def simulate_child(
     plant: Mechanism, controller: Controller, trajectory: Trajectory, disturbance, x: np.ndarray, x_dot: np.ndarray,
     n_samples: int, h: float, limit: float, progress, recorder: Recorder, sensing: Sensing | None,
-    coupling: ChildCoupling, compiled: CompiledCase | None = None,
+    coupling: ChildCoupling, compiled: CompiledCase | None = None, drives: Drives | None = None,
 ) -> SimulationResult:
     """The loop (module docstring) from ``t = 0`` with the platform at ``(x, x_dot)`` and the child at its
     wanted gait; arguments as :func:`pus6.sim.simulation.simulate`'s sampled loop, ``compiled`` the run's
-    compiled case (:func:`pus6.sim.compiled.choose_loop`) or None for the Python loop."""
+    compiled case (:func:`pus6.sim.compiled.choose_loop`) or None for the Python loop (the one that runs
+    the drives with the child)."""
     run = ChildRun.build(plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, limit, progress, recorder,
-                         sensing, coupling)
+                         sensing, coupling, drives)
     start = ChildState.start(run, x, x_dot)
     if compiled is None:
         return python_child_loop(run, 0, start)
@@ -56,7 +59,7 @@ def simulate_child(
 def python_child_loop(run: ChildRun, start: int, state: ChildState) -> SimulationResult:
     """The Python loop from sample ``start`` with the state ``state`` at its start to the end."""
     plant, controller, coupling, sensing, recorder = run.plant, run.controller, run.coupling, run.sensing, run.recorder
-    sensor, assistance, wanted, clock, h = run.sensor, run.assistance, run.wanted, run.clock, run.h
+    sensor, assistance, wanted, clock, h, drives = run.sensor, run.assistance, run.wanted, run.clock, run.h, run.drives
     exact, model = plant.kernel_data().exact, controller.model
     x, x_dot, y, y_dot, y_free, y_free_dot = state.x, state.x_dot, state.y, state.y_dot, state.y_free, state.y_free_dot
     controller_state, dq_hat = state.controller, state.dq_hat
@@ -92,11 +95,15 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
             measured = {"x_meas": x_meas, "x_dot_meas": x_dot_meas} if sensing is not None else {}
             record_sample(
                 recorder, plant, controller, t, x, x_dot, controller.tracked_reference(t, controller_state, ref), out,
-                wrench + harness_wrench, y=y, y_dot=y_dot, y_free=y_free, f_int=-harness_wrench, f_meas=reading,
+                wrench + harness_wrench, drives, y=y, y_dot=y_dot, y_free=y_free, f_int=-harness_wrench, f_meas=reading,
                 f_own=own, assist=np.array(assist), **measured,
             )
             if k < run.n_samples:
-                x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, out.tau, wrench, h)
+                if drives is None:
+                    x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, out.tau, wrench, h)
+                else:
+                    x, x_dot, y, y_dot = coupled_drive_step(plant, coupling, drives, k, h, x, x_dot, y, y_dot, out.tau,
+                                                            wrench)
                 y_free, y_free_dot = free_child_step(coupling.child, wanted, k, y_free, y_free_dot, h)
         except Pus6Error as exc:
             failure = f"stopped at t = {t:.6g} s: {exc}"

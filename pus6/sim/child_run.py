@@ -14,6 +14,7 @@ import numpy as np
 
 from ..control import Controller
 from ..errors import InputError
+from ..hardware.actuation import Drives
 from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..interaction import Assistance, ChildCoupling, ForceSensor
@@ -54,6 +55,8 @@ class ChildRun:
         The child's gait phase (cycles) at the sample times, None where its gait has none.
     sensor, assistance
         The F/T sensor and the assistance, with their state.
+    drives : Drives or None
+        The drives, with their state (None: ideal actuators).
     """
 
     plant: Mechanism
@@ -72,12 +75,13 @@ class ChildRun:
     h: float
     limit: float
     progress: Progress | None
+    drives: Drives | None = None
 
     @classmethod
     def build(
         cls, plant: Mechanism, controller: Controller, trajectory: Trajectory, disturbance: Disturbance,
         x: np.ndarray, x_dot: np.ndarray, n_samples: int, h: float, limit: float, progress: Progress | None,
-        recorder: Recorder, sensing: Sensing | None, coupling: ChildCoupling,
+        recorder: Recorder, sensing: Sensing | None, coupling: ChildCoupling, drives: Drives | None = None,
     ) -> ChildRun:
         """The run's objects from ``t = 0`` with the platform at ``(x, x_dot)``; arguments as
         :func:`pus6.sim.simulation.simulate`'s sampled loop (``limit``: the divergence limit, m or rad)."""
@@ -89,7 +93,7 @@ class ChildRun:
             coupling.gait.phase(times)[0] if hasattr(coupling.gait, "phase") else None,
             ForceSensor(coupling.sensor, h),
             Assistance(coupling.assistance, trajectory, np.asarray(coupling.harness.stiffness), h, x, x_dot),
-            n_samples, h, limit, progress,
+            n_samples, h, limit, progress, drives,
         )
 
     def result(self, failure: str, state: np.ndarray) -> SimulationResult:

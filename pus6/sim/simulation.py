@@ -39,7 +39,7 @@ from ..hardware.actuation import Actuation, Drives
 from ..hardware.sensing import Sensing, SensingParameters
 from ..inputs.trajectories import Trajectory
 from ..interaction import ChildCoupling
-from ..model.dynamics import rk4_substeps
+from ..model.dynamics import MAX_RK4_STEP, rk4_substeps
 from ..model.mechanism import Mechanism
 from ..safety import Supervised
 from ..validation import check_vector
@@ -183,7 +183,7 @@ def simulate(
     _check_child(child, mode, step, substeps, drives)
     recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
                         child=child is not None)
-    compiled = choose_loop(loop, plant, controller, step, _python_only(mode), chain, drives)
+    compiled = choose_loop(loop, plant, controller, step, _python_only(mode, child, drives), chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
@@ -199,7 +199,7 @@ def simulate(
 
             if child is not None:
                 result = simulate_child(plant, controller, trajectory, disturbance, x, x_dot, n_samples, step,
-                                        divergence_limit, progress, recorder, chain, child, compiled)
+                                        divergence_limit, progress, recorder, chain, child, compiled, drives)
             elif compiled is None:
                 result = python_loop()
             else:
@@ -248,12 +248,13 @@ def loop_case(
     """
     chain, drives = _hardware(plant, controller, mode, step, None, x_dot, sensing, actuation)
     _check_child(child, mode, step, None, drives)
-    return supported_case(plant, controller, step, _python_only(mode), chain, drives)
+    return supported_case(plant, controller, step, _python_only(mode, child, drives), chain, drives)
 
 
-def _python_only(mode: str) -> dict[str, bool]:
+def _python_only(mode: str, child: ChildCoupling | None = None, drives: Drives | None = None) -> dict[str, bool]:
     """The features of a run that only the Python loop has, by name (:func:`pus6.sim.compiled.choose_loop`)."""
-    return {"continuous mode": mode != "sampled"}
+    return {"continuous mode": mode != "sampled", "drives with the child in the loop": child is not None
+            and drives is not None}
 
 
 def _sample_grid(duration: float, step: float) -> tuple[float, float, int]:
@@ -291,17 +292,20 @@ def _hardware(
 
 def _check_child(child: ChildCoupling | None, mode: str, step: float, substeps: int | None,
                  drives: Drives | None) -> None:
-    """What a run with the child in the loop needs: sampled mode, one RK4 step per sample, ideal actuators."""
+    """What a run with the child in the loop needs: sampled mode, steps of at most 1 ms (one RK4 step per sample
+    under ideal actuators; the drives' substeps under drives), no drives' own stop."""
     if child is None:
         return
     if not isinstance(child, ChildCoupling):
         raise InputError(f"child must be a pus6.interaction.ChildCoupling or None, got {type(child).__name__}")
     if mode != "sampled":
         raise InputError("the child in the loop needs mode = 'sampled': the assistance runs once per sample")
-    if drives is not None:
-        raise InputError("the child in the loop runs with ideal actuators: leave out [actuation] (the drives' "
-                         "substeps are not coupled with the harness yet)")
-    if (substeps if substeps is not None else rk4_substeps(step)) != 1:
+    if drives is not None and drives.actuation.stop_trigger[0]:
+        raise InputError(f"the child in the loop does not run the drives' own stop yet: leave out [actuation] "
+                         f"safe_stop (got {drives.actuation.safe_stop!r})")
+    if drives is not None and rk4_substeps(step) != 1:
+        raise InputError(f"the child in the loop takes steps of at most {MAX_RK4_STEP:g} s, got step {step:g} s")
+    if drives is None and (substeps if substeps is not None else rk4_substeps(step)) != 1:
         raise InputError(f"the child in the loop takes one RK4 step per sample: use a step <= 1 ms and no substeps, "
                          f"got step {step:g} s, substeps {substeps}")
 

@@ -1,0 +1,107 @@
+"""The child in the loop under the drives: the three child built-ins with ideal actuators and with drives.
+
+Runs each of ``gait-td-7y-transparent``, ``gait-cp-7y-aan`` and ``gait-td-7y-speedup`` as built (ideal
+actuators), with the example drives of ``gait-td-7y`` (its ``[actuation]`` table: docs/actuation.md) and,
+with ``--friction-velocity V``, with those drives at another velocity scale of their Coulomb friction,
+with ``--admittance-scale F``, with those drives and the assistance's admittance mass and damping F times
+the scenario's (the admittance modes), and prints one Markdown table row per run (docs/assistance.md, "Drives with the child"): how far it ran, the
+interaction force and moment the child feels (RMS, peak), how far the child moved from where it would be
+without the robot, the platform's largest tracking error and the friction's dissipated energy.
+
+``python studies/child_drives.py`` (one process; the runs with drives take the Python loop, a few
+minutes in all); ``--duration S`` shortens every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import tomllib
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from pus6.results.interaction_metrics import interaction_metrics
+from pus6.scenario import BUILTIN_DIR, load_scenario
+from pus6.sweeps.spec import apply_values
+
+#: The child built-ins, in the order of the table.
+BUILTINS = ("gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup")
+
+
+def example_drives() -> dict[str, object]:
+    """``gait-td-7y``'s ``[actuation]`` table as overrides (``actuation.<key>``): the example drives."""
+    table = tomllib.loads((BUILTIN_DIR / "gait-td-7y.toml").read_text(encoding="utf-8"))["actuation"]
+    return {f"actuation.{key}": value for key, value in table.items()}
+
+
+def scaled_admittance(name: str, scale: float) -> dict[str, object]:
+    """The overrides that make the admittance's mass and damping of scenario ``name`` ``scale`` times its own."""
+    assistance = load_scenario(name).child.assistance
+    return {"assistance.admittance_mass": [scale * v for v in assistance.admittance_mass],
+            "assistance.admittance_damping": [scale * v for v in assistance.admittance_damping]}
+
+
+def row(name: str, label: str, overrides: dict[str, object]) -> str | None:
+    """One table row: scenario ``name`` with ``overrides`` (``scale``: :func:`scaled_admittance`), labelled
+    ``label``; None for a scaled admittance on a scenario in position mode."""
+    overrides = dict(overrides)
+    scale = overrides.pop("scale", None)
+    if scale is not None:
+        if load_scenario(name).child.assistance.mode == "position":
+            return None
+        overrides.update(scaled_admittance(name, scale))
+    scenario = apply_values(load_scenario(name), overrides)
+    result = scenario.run()
+    metrics = interaction_metrics(result, scenario.child)
+    error = np.abs(result.signals["x"] - result.signals["x_d"])
+    ran = (f"{result.time[-1]:g} s" if result.stable
+           else f"stopped at {result.time[-1]:.3f} s ({result.failure.split(' at t =')[0]})")
+    loss = result.signals["friction_loss"][-1].sum() if "friction_loss" in result.signals else 0.0
+    cells = [
+        f"`{name}`", label, result.loop, ran,
+        f"{metrics['interaction_force_rms_N']:.2f}", f"{metrics['interaction_force_peak_N']:.2f}",
+        f"{metrics['interaction_moment_rms_Nm']:.3f}",
+        f"{metrics['child_deviation_max_mm']:.2f} mm, {metrics['child_deviation_max_deg']:.2f}°",
+        f"{error[:, :3].max() * 1e3:.2f} mm, {np.degrees(error[:, 3:].max()):.2f}°", f"{loss:.2f}",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=None, help="seconds per run (default: each built-in's)")
+    parser.add_argument("--friction-velocity", type=float, action="append", default=[], metavar="V",
+                        help="also run the drives with this velocity scale of their Coulomb friction (m/s; repeatable)")
+    parser.add_argument("--admittance-scale", type=float, action="append", default=[], metavar="F",
+                        help="also run the drives with the admittance's mass and damping F times the scenario's "
+                             "(repeatable)")
+    args = parser.parse_args(argv)
+    if args.duration is not None and not args.duration > 0:
+        parser.error(f"--duration must be > 0 s, got {args.duration}")
+    for option, values in (("--friction-velocity", args.friction_velocity), ("--admittance-scale", args.admittance_scale)):
+        for value in values:
+            if not value > 0:
+                parser.error(f"{option} must be > 0, got {value}")
+    base = {} if args.duration is None else {"duration": args.duration}
+    drives = example_drives()
+    variants = [("ideal actuators", {}), ("example drives", drives)]
+    variants += [(f"example drives, v_s = {value * 1e3:g} mm/s", {**drives, "actuation.friction_velocity": value})
+                 for value in args.friction_velocity]
+    variants += [(f"example drives, admittance x{value:g}", {**drives, "scale": value}) for value in args.admittance_scale]
+    print("| run | actuators | loop | ran | force RMS (N) | force peak (N) | moment RMS (N m) | child moved | "
+          "platform error | friction loss (J) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name in BUILTINS:
+        for label, overrides in variants:
+            line = row(name, label, {**base, **overrides})
+            if line is not None:
+                print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
