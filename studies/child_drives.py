@@ -4,7 +4,8 @@ Runs each of ``gait-td-7y-transparent``, ``gait-cp-7y-aan`` and ``gait-td-7y-spe
 actuators), with the example drives of ``gait-td-7y`` (its ``[actuation]`` table: docs/actuation.md) and,
 with ``--friction-velocity V``, with those drives at another velocity scale of their Coulomb friction,
 with ``--admittance-scale F``, with those drives and the assistance's admittance mass and damping F times
-the scenario's (the admittance modes), and prints one Markdown table row per run (docs/assistance.md, "Drives with the child"): how far it ran, the
+the scenario's (the admittance modes), with ``--friction-compensation C``, with those drives feeding
+forward the share C of their friction (``[actuation] friction_compensation``), and prints one Markdown table row per run (docs/assistance.md, "Drives with the child"): how far it ran, the
 interaction force and moment the child feels (RMS, peak), how far the child moved from where it would be
 without the robot, the platform's largest tracking error and the friction's dissipated energy.
 
@@ -79,6 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--admittance-scale", type=float, action="append", default=[], metavar="F",
                         help="also run the drives with the admittance's mass and damping F times the scenario's "
                              "(repeatable)")
+    parser.add_argument("--friction-compensation", type=float, action="append", default=[], metavar="C",
+                        help="also run the drives feeding forward this share of their friction (0 to 1; repeatable)")
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0 s, got {args.duration}")
@@ -86,12 +89,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         for value in values:
             if not value > 0:
                 parser.error(f"{option} must be > 0, got {value}")
+    for value in args.friction_compensation:
+        if not 0 < value <= 1:
+            parser.error(f"--friction-compensation must be a share in (0, 1], got {value}")
     base = {} if args.duration is None else {"duration": args.duration}
     drives = example_drives()
     variants = [("ideal actuators", {}), ("example drives", drives)]
     variants += [(f"example drives, v_s = {value * 1e3:g} mm/s", {**drives, "actuation.friction_velocity": value})
                  for value in args.friction_velocity]
     variants += [(f"example drives, admittance x{value:g}", {**drives, "scale": value}) for value in args.admittance_scale]
+    variants += [(f"example drives, friction feed-forward {value:g}", {**drives, "actuation.friction_compensation": value})
+                 for value in args.friction_compensation]
     print("| run | actuators | loop | ran | force RMS (N) | force peak (N) | moment RMS (N m) | child moved | "
           "platform error | friction loss (J) |")
     print("|---|---|---|---|---|---|---|---|---|---|")

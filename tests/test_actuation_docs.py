@@ -56,7 +56,8 @@ def table_row(page: str, label: str) -> list[str]:
 
 def test_the_model_table_gives_the_codes_defaults():
     ideal = Actuation()
-    assert np.isinf(ideal.force_limit).all() and "| `force_limit` (N, 1 or 6 numbers) | none |" in PAGE
+    assert np.isinf(ideal.force_limit).all() and ideal.friction_compensation == 0.0
+    assert "| `force_limit` (N, 1 or 6 numbers), `friction_compensation` `c` (0 to 1) | none; 0 |" in PAGE
     assert ideal.time_constant == 0.0 and "| `current_loop_bandwidth` (Hz) | none (`f = u_s`) |" in PAGE
     assert np.isinf(ideal.speed_limit).all() and f"(N s/m) | none; {ideal.speed_limit_gain:g} N s/m |" in PAGE
     assert (f"| {ideal.coulomb_friction.max():g}; {ideal.viscous_friction.max():g}; "

@@ -114,6 +114,12 @@ def drive_parameters(actuation: Actuation) -> dict[str, float | int]:
             "stop starts at the supervisor's trip, which the plant FMU does not get; run the scenario in-process "
             "(pus6 run), or without safe_stop"
         )
+    if actuation.friction_compensation:
+        raise InputError(
+            f"[actuation] friction_compensation = {actuation.friction_compensation:g} is not supported through the "
+            "FMUs: the plant FMU's drives have no friction feed-forward; run the scenario in-process (pus6 run), "
+            "or without it"
+        )
     values: dict[str, float | int] = {"drives": 1}
     for name, value in drive_values(actuation).items():
         values.update(_vector_parameters(f"drive_{name}", value))

@@ -128,6 +128,11 @@ class Actuation:
     friction_velocity : float
         Velocity scale ``v_s`` (m/s) of the regularised sign ``tanh(d_dot / v_s)`` of the
         Coulomb term, > 0.
+    friction_compensation : float
+        The share ``c`` (0 to 1) of that rail friction each drive adds to its command as a feed-forward,
+        from the slider rate its motor's feedback gives at the sample (``c (F_c tanh(d_dot / v_s) + b d_dot)``,
+        held over the sample with the command, clipped to the peak force with it,
+        :func:`~pus6.hardware.actuation_kernels.drive_target`); default 0: none.
     safe_stop : {"off", "sensor", "always"}
         When the drives stop on their own, a speed ramp to rest on their own motor feedback and then
         the holding brakes (:mod:`pus6.hardware.safe_stop`): ``"sensor"`` when the safety supervisor
@@ -162,6 +167,7 @@ class Actuation:
     coulomb_friction: float | np.ndarray = 0.0
     viscous_friction: float | np.ndarray = 0.0
     friction_velocity: float = 1e-3
+    friction_compensation: float = 0.0
     safe_stop: str = "off"
     stop_deceleration: float = 5.0
     stop_jerk: float = 500.0
@@ -184,6 +190,14 @@ class Actuation:
             raise ParameterError(f"actuation stroke limits must satisfy stroke_min < stroke_max, got {lo}, {hi}")
         set_(self, "stroke_min", lo)
         set_(self, "stroke_max", hi)
+        try:
+            share = float(self.friction_compensation)
+        except (TypeError, ValueError):
+            share = math.nan
+        if not 0.0 <= share <= 1.0:
+            raise ParameterError(f"actuation friction_compensation must be a share from 0 to 1, got "
+                                 f"{self.friction_compensation!r}")
+        set_(self, "friction_compensation", share)
         if self.safe_stop not in _stop.MODES:
             raise ParameterError(f"actuation safe_stop must be one of {', '.join(_stop.MODES)}, got {self.safe_stop!r}")
         set_(self, "stop_deceleration", positive_scalar("actuation stop_deceleration", self.stop_deceleration))
@@ -249,6 +263,13 @@ class Actuation:
         """Rail friction force on the sliders (N): ``-(F_c tanh(d_dot / v_s) + b d_dot)``."""
         return _kernels.friction(_array(d_dot), self.coulomb_friction, self.viscous_friction, self.friction_velocity)
 
+    def target(self, command: np.ndarray, d_dot: np.ndarray) -> np.ndarray:
+        """The current loop's held target (N) for the ``command`` (N) at the slider rates ``d_dot`` (m/s) of the
+        sample: with the friction feed-forward, clipped to the peak force
+        (:func:`~pus6.hardware.actuation_kernels.drive_target`; :meth:`saturate` without a feed-forward)."""
+        return _kernels.drive_target(_array(command), _array(d_dot), self.force_limit, self.coulomb_friction,
+                                     self.viscous_friction, self.friction_velocity, self.friction_compensation)
+
     def kernel_arguments(self) -> tuple:
         """``(T, F_max, v_max, K_v, F_c, b, v_s)`` for :func:`pus6.hardware.actuation_kernels.advance`."""
         return (
@@ -309,10 +330,12 @@ class DriveState:
     loss: np.ndarray
 
     @classmethod
-    def start(cls, actuation: Actuation, command: np.ndarray) -> DriveState:
-        """The state at ``t = 0``: the current loop already delivers the first (saturated)
-        command (the drives held the platform before the run started)."""
-        return cls(actuation.saturate(np.asarray(command, dtype=float)), np.zeros(6), np.zeros(6))
+    def start(cls, actuation: Actuation, command: np.ndarray, d_dot: np.ndarray | None = None) -> DriveState:
+        """The state at ``t = 0``: the current loop already delivers the first command's target at the slider
+        rates ``d_dot`` (m/s; default at rest; :meth:`Actuation.target`; the drives held the platform before
+        the run started)."""
+        rates = np.zeros(6) if d_dot is None else d_dot
+        return cls(actuation.target(np.asarray(command, dtype=float), rates), np.zeros(6), np.zeros(6))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -346,7 +369,7 @@ def at_sample(
     """The net slider force (N) just after a sample instant, when the new ``command`` (N) is held,
     and the :data:`ACTUATION_SIGNALS` there (the values that start the interval)."""
     d_dot = plant.jacobian(x) @ x_dot
-    lagged = actuation.lagged(drive.lag, actuation.saturate(np.asarray(command, dtype=float)), 0.0)
+    lagged = actuation.lagged(drive.lag, actuation.target(np.asarray(command, dtype=float), d_dot), 0.0)
     force, limited = actuation.drive_force(lagged, d_dot)
     friction = actuation.friction(d_dot)
     signals = {
@@ -419,7 +442,7 @@ def advance(
     UnreachablePoseError, SingularConfigurationError
         From the mechanism, for a stage pose out of reach or beyond the conditioning limit.
     """
-    target = _array(actuation.saturate(np.asarray(command, dtype=float)))
+    target = _array(actuation.target(np.asarray(command, dtype=float), plant.jacobian(x) @ x_dot))  # as at_sample
     kernel = plant.kernel_data()
     x_end, x_dot_end, work, loss, status, elapsed = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
@@ -506,7 +529,7 @@ class Drives:
             return tau
         d, d_dot = self.plant.inverse_kinematics(x), self.plant.jacobian(x) @ x_dot  # as at_sample's d_dot
         if self.stop is None:  # the current loop's output at the trip (at t = 0 where it starts, DriveState.start)
-            delivered = actuation.saturate(tau) if self.state is None else self.state.lag
+            delivered = actuation.target(tau, d_dot) if self.state is None else self.state.lag
             self.stop = SafeStopState(float(trip_time), d_dot, d, np.array(x, dtype=float), delivered.copy())
         if self.held:
             return np.zeros(6)
@@ -527,7 +550,7 @@ class Drives:
         reaction to ``wrench`` (N, N m) and gravity (:meth:`holding`)."""
         if self.state is None:
             self.actuation.check_stroke(x, self.plant.inverse_kinematics(x), " at the start")
-            self.state = DriveState.start(self.actuation, command)
+            self.state = DriveState.start(self.actuation, command, self.plant.jacobian(x) @ x_dot)
         if self.held:
             return self.holding(x, np.zeros(6) if wrench is None else wrench)
         return at_sample(self.plant, self.actuation, x, x_dot, self.state, command)

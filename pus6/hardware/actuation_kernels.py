@@ -6,6 +6,8 @@ the force chain lives here once. Per actuator (arrays of 6):
 * :func:`lagged`: the current loop's first-order lag, exact for a held target;
 * :func:`drive_force`: the speed limiter and the peak force on the lagged force;
 * :func:`friction`: the regularised Coulomb plus viscous rail friction;
+* :func:`drive_target`: the held target of the current loop, the command with the drive's friction
+  feed-forward, clipped to the peak force;
 * :func:`at_end_stop`: whether a slider is at or beyond an end stop;
 * :func:`slider_space_mass` (:func:`slider_space_mass_from_terms`), :func:`shortest_time_constant`,
   :func:`pose_substeps` (:func:`substeps_for_mass`): how many RK4
@@ -25,6 +27,7 @@ import numpy as np
 
 from .._jit import njit
 from .._native import call as _native_call
+from ..control.kernels import clip_forces
 from ..model import dynamics as _dyn
 from ..model import kinematics as _kin
 from ..model import scalar_ops
@@ -39,7 +42,7 @@ from ..model.small_linalg import (
 )
 
 __all__ = [
-    "time_constant", "lagged", "drive_force", "friction", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
+    "time_constant", "lagged", "drive_force", "friction", "drive_target", "at_end_stop", "slider_space_mass", "slider_space_mass_from_terms",
     "substeps_for_mass", "substeps_from_terms", "shortest_time_constant", "pose_substeps", "CERTIFY_MARGIN",
     "advance", "drive_substep", "stage_lags", "stage_rates", "force_chain", "chain_vector", "chain_from_vector", "CHAIN_SIZE",
     "STATUS_OK", "STATUS_POSE", "STATUS_END_STOP", "AUTO_SUBSTEPS",
@@ -105,6 +108,17 @@ def drive_force(force, d_dot, force_limit, speed_limit, gain):
 def friction(d_dot, coulomb, viscous, velocity_scale):
     """Rail friction force on the sliders (N): ``-(F_c tanh(d_dot / v_s) + b d_dot)``."""
     return -(coulomb * np.tanh(d_dot / velocity_scale) + viscous * d_dot)
+
+
+@njit
+def drive_target(command, d_dot, force_limit, coulomb, viscous, velocity_scale, share):
+    """The current loop's held target (N): the ``command`` (N) plus the share ``share`` (0..1) of the rail friction
+    the drive expects at the slider rates ``d_dot`` (m/s) its motor's feedback gives at the sample (a friction
+    feed-forward: ``-share`` times :func:`friction`), clipped to the peak force ``force_limit``; with
+    ``share = 0`` the command clipped, to the bit."""
+    if share == 0.0:
+        return clip_forces(command, force_limit)[0]
+    return clip_forces(command - share * friction(d_dot, coulomb, viscous, velocity_scale), force_limit)[0]
 
 
 @njit

@@ -81,6 +81,7 @@ TOML schema (SI units; every table but ``[trajectory]`` is optional)::
     coulomb_friction = 8.0        # N (a number or 6)
     viscous_friction = 30.0       # N s/m (a number or 6)
     friction_velocity = 0.001     # m/s, velocity scale of the regularised sign
+    friction_compensation = 0.8   # share of that friction each drive feeds forward (0 to 1; default 0)
     safe_stop = "always"          # at a supervisor trip ("sensor": for a sensor fault) the drives
                                   # stop on their own, then brake (docs/actuation.md; default "off")
     stop_deceleration = 5.0       # m/s^2, their speed ramp to rest: largest deceleration (default 5)
@@ -426,7 +427,7 @@ def _read_supervisor(table: ConfigTable | None) -> tuple[dict[str, Any] | None, 
 #: ``[actuation]`` keys: per-actuator values (a number or 6) and single numbers.
 _ACTUATION_GAINS = ("force_limit", "speed_limit", "coulomb_friction", "viscous_friction", "brake_force")
 _ACTUATION_NUMBERS = ("speed_limit_gain", "stroke_min", "stroke_max", "current_loop_bandwidth", "friction_velocity",
-                      "stop_deceleration", "stop_jerk", "stop_stiffness", "brake_delay")
+                      "friction_compensation", "stop_deceleration", "stop_jerk", "stop_stiffness", "brake_delay")
 
 
 def _read_actuation(table: ConfigTable | None) -> Actuation | None:

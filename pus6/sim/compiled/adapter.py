@@ -88,11 +88,12 @@ class CompiledCase:
     home : numpy.ndarray, shape (6,)
         Where the estimator's first forward kinematics starts: the model's home pose (m, rad).
     drives : tuple
-        ``(active, arguments, stroke, substeps, stop)``: whether the drives act,
+        ``(active, arguments, stroke, substeps, stop, compensation)``: whether the drives act,
         :meth:`pus6.hardware.Actuation.kernel_arguments`, the end stops (m), the RK4 steps per
-        sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs)
-        and :meth:`pus6.hardware.Actuation.stop_arguments` (their own stop at a supervisor's trip,
-        :mod:`pus6.hardware.safe_stop`).
+        sample of :func:`pus6.hardware.actuation_kernels.advance` (0: as many as each sample's pose needs),
+        :meth:`pus6.hardware.Actuation.stop_arguments` (their own stop at a supervisor's trip,
+        :mod:`pus6.hardware.safe_stop`) and their friction feed-forward's share
+        (:attr:`pus6.hardware.Actuation.friction_compensation`).
     supervisor : tuple
         ``(active, limits, length)``: whether the safety supervisor runs,
         :func:`pus6.safety.supervisor.kernel_limits` and the model's characteristic length (m).
@@ -224,7 +225,8 @@ def _drive_arguments(drives: Drives | None) -> tuple:
     actuation = Actuation() if drives is None else drives.actuation
     substeps = 1 if drives is None else int(drives.substeps)
     stroke = (actuation.stroke_min, actuation.stroke_max)
-    return drives is not None, actuation.kernel_arguments(), stroke, substeps, actuation.stop_arguments()
+    return (drives is not None, actuation.kernel_arguments(), stroke, substeps, actuation.stop_arguments(),
+            actuation.friction_compensation)
 
 
 def _supervisor_arguments(controller: Supervised | None, length: float) -> tuple:

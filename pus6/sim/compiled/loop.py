@@ -221,20 +221,22 @@ def _ready(k, first, t, carry, status, inputs, j, limit, plant_packed, model_pac
 
 @njit_inline
 def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
-    """``(ok, applied, signals, lag)`` of the drives at sample ``k`` (:meth:`pus6.hardware.actuation.Drives.at_sample`;
-    at ``k = 0`` the end-stop check at the start and the current loop already delivering the first
-    command, ``DriveState.start``): the net slider forces (N), the rows of
-    :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS` (6, 6) and the current loop's output (N)."""
+    """``(ok, applied, signals, lag, target)`` of the drives at sample ``k``
+    (:meth:`pus6.hardware.actuation.Drives.at_sample`; at ``k = 0`` the end-stop check at the start and the
+    current loop already delivering the first command's target, ``DriveState.start``): the net slider forces
+    (N), the rows of :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS` (6, 6), the current loop's output (N)
+    and its held target over the sample (N, :func:`~pus6.sim.compiled.stages.drive_target`)."""
     lag = carry[_LAG]
     signals = np.empty((6, 6))
     signals[4], signals[5] = carry[_WORK], carry[_LOSS]
+    d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
+    target = stages.drive_target(tau, d_dot, drives)
     if k == 0:
-        lag = stages.drive_start(tau, drives)
+        lag = target
         if drives_kernels.at_end_stop(d, drives[2]):
-            return False, tau, signals, lag
-    applied, signals[0], signals[1], signals[2], signals[3] = stages.drive_forces(x, x_dot, tau, lag, drives,
-                                                                                  plant_packed, exact)
-    return all_finite(applied), applied, signals, lag
+            return False, tau, signals, lag, target
+    applied, signals[0], signals[1], signals[2], signals[3] = stages.drive_forces(d_dot, target, lag, drives)
+    return all_finite(applied), applied, signals, lag, target
 
 
 @njit
@@ -268,7 +270,7 @@ def _drives_command(k, t, x, x_dot, d, tau, status, next_status, held, carry, dr
     d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
     if not _drive_stop(status, drives):
         carry[_STOP], carry[_STOP_D], carry[_STOP_X] = d_dot, d, x
-        carry[_STOP_F] = stages.drive_start(tau, drives) if k == 0 else carry[_LAG]  # as Drives.command
+        carry[_STOP_F] = stages.drive_target(tau, d_dot, drives) if k == 0 else carry[_LAG]  # as Drives.command
     if held:
         return np.zeros(6)
     stop = drives[4]
@@ -288,10 +290,11 @@ def _held_at_sample(x, wrench, carry, drives, plant, exact):
 
 
 @njit_inline
-def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives, plant, plant_work, exact, tolerances,
-             native, buffers, held):
+def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, target, wrench, lag, drives, plant, plant_work, exact,
+             tolerances, native, buffers, held):
     """``(ok, x, x_dot, drive_state)`` at the next sample (the state itself at the last one): the
-    plant under the held forces (:func:`_integrate`) or under the drives (``drive_state``: their
+    plant under the held forces ``tau`` (:func:`_integrate`) or under the drives toward the held ``target``
+    (:func:`~pus6.sim.compiled.stages.drive_target`; ``drive_state``: their
     lag, work and friction loss, rows (3, 6); their substeps by the pose from the plant's terms at the
     sample, ``plant_work``), and the pose check at the end; ``ok`` False where the Python loop must
     run the sample."""
@@ -306,7 +309,7 @@ def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives,
     if drives[0]:
         count = stages.drive_substeps(plant_work, h, drives, plant)
         ok, x_next, x_dot_next, drive_state[0], drive_state[1], drive_state[2] = stages.drive_interval(
-            x, x_dot, tau, lag, carry[_WORK], carry[_LOSS], wrench, h, count, drives, plant, exact, native[3], buffers
+            x, x_dot, target, lag, carry[_WORK], carry[_LOSS], wrench, h, count, drives, plant, exact, native[3], buffers
         )
     else:
         x_next, x_dot_next, failed = _integrate(
@@ -379,17 +382,18 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     if not ok:
         return False
-    applied, drive_signals, lag = tau, np.empty((6, 6)), carry[_LAG]
+    applied, drive_signals, lag, target = tau, np.empty((6, 6)), carry[_LAG], tau
     if held:
         ok, applied, drive_signals = _held_at_sample(x, wrench, carry, drives, plant, exact)
     elif drives[0]:
-        ok, applied, drive_signals, lag = _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant[0], exact)
+        ok, applied, drive_signals, lag, target = _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant[0],
+                                                                    exact)
     x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, applied, wrench, drives[0], exact,
                                                plant[1], model[1], native[2], buffers)
     if not (ok and all_finite(x_ddot)):
         return False
-    ok, x_next, x_dot_next, drive_state = _advance(k, n_samples, h, substeps, carry, x_ddot, tau, wrench, lag, drives,
-                                                   plant, plant_work, exact, tolerances, native, buffers, held)
+    ok, x_next, x_dot_next, drive_state = _advance(k, n_samples, h, substeps, carry, x_ddot, tau, target, wrench, lag,
+                                                   drives, plant, plant_work, exact, tolerances, native, buffers, held)
     if not ok:
         return False
     values = np.empty((_ACTUATED, 6))

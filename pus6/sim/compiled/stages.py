@@ -29,12 +29,12 @@ from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
 from ...hardware.sensing_kernels import faulty_reading, has_faults, quantise, rate_filter_step
 from ...model.dynamics import twist_terms_views
-from ...model.kinematics import STATUS_OK, forward_kinematics_newton, jacobian, state_status
+from ...model.kinematics import STATUS_OK, forward_kinematics_newton, state_status
 from ...safety import kernels as safety
 from ...safety.supervisor import supervise_sample
 
 __all__ = [
-    "pose_ok", "measure", "tracked_pose", "control", "drive_start", "drive_forces", "drive_interval", "drive_substeps",
+    "pose_ok", "measure", "tracked_pose", "control", "drive_target", "drive_forces", "drive_interval", "drive_substeps",
 ]
 
 
@@ -163,21 +163,22 @@ def control(t, h, state, status, x, x_dot, x_d, x_d_dot, x_d_ddot, estop, law, g
 
 
 @njit_inline
-def drive_start(command, drives):
-    """The current loop's output (N) at ``t = 0``: the first command saturated, already delivered
-    (:meth:`pus6.hardware.actuation.DriveState.start`)."""
-    return clip_forces(command, drives[1][1])[0]
+def drive_target(command, d_dot, drives):
+    """The current loop's held target (N) for ``command`` (N) at the slider rates ``d_dot`` (m/s) of the sample
+    (:meth:`pus6.hardware.actuation.Actuation.target`: the friction feed-forward, the peak force); at ``t = 0``
+    also its output, already delivered (:meth:`pus6.hardware.actuation.DriveState.start`)."""
+    _, force_limit, _, _, coulomb, viscous, velocity_scale = drives[1]
+    return drives_kernels.drive_target(command, d_dot, force_limit, coulomb, viscous, velocity_scale, drives[5])
 
 
 @njit_inline
-def drive_forces(x, x_dot, command, lag, drives, packed, exact):
+def drive_forces(d_dot, target, lag, drives):
     """The drives just after a sample (:func:`pus6.hardware.actuation.at_sample`): the net slider
     force (N) and the drive force, the friction (N), the slider rates (m/s) and where the speed
-    limiter acted (1.0), for the held ``command`` (N) and the current loop's output ``lag`` (N)."""
+    limiter acted (1.0), at the slider rates ``d_dot`` (m/s), for the held ``target`` (N,
+    :func:`drive_target`) and the current loop's output ``lag`` (N)."""
     arguments = drives[1]
     time_constant, force_limit, speed_limit, gain, coulomb, viscous, velocity_scale = arguments
-    d_dot = np.dot(jacobian(x, packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
-    target = clip_forces(command, force_limit)[0]
     lagged = drives_kernels.lagged(lag, target, 0.0, time_constant)
     force, limited = drives_kernels.drive_force(lagged, d_dot, force_limit, speed_limit, gain)
     rail = drives_kernels.friction(d_dot, coulomb, viscous, velocity_scale)
@@ -200,14 +201,13 @@ def drive_substeps(plant_work, h, drives, plant):
 
 
 @njit_inline
-def drive_interval(x, x_dot, command, lag, work, loss, wrench, h, substeps, drives, plant, exact, address, buffers):
+def drive_interval(x, x_dot, target, lag, work, loss, wrench, h, substeps, drives, plant, exact, address, buffers):
     """The plant and the drives over one sample (:func:`pus6.hardware.actuation.advance`) in ``substeps``
-    RK4 steps: ``(ok, x, x_dot, lag, work, loss)`` at its end; ``ok`` False where a substep met an end stop
-    or a failing pose (the Python loop words it). Its substeps by the generated C at ``address``
-    (numba if it is 0)."""
+    RK4 steps under the held ``target`` (N, :func:`drive_target`): ``(ok, x, x_dot, lag, work, loss)`` at its
+    end; ``ok`` False where a substep met an end stop or a failing pose (the Python loop words it). Its
+    substeps by the generated C at ``address`` (numba if it is 0)."""
     arguments, stroke = drives[1], drives[2]
     packed, scale = plant
-    target = clip_forces(command, arguments[1])[0]
     x_end, x_dot_end, work_end, loss_end, status, _ = drives_kernels.advance(
         x, x_dot, work, loss, lag, target, wrench, h, substeps, arguments, stroke, packed, exact, scale, address, buffers
     )
