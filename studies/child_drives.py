@@ -39,9 +39,9 @@ def example_drives() -> dict[str, object]:
     return {f"actuation.{key}": value for key, value in table.items()}
 
 
-def scaled_admittance(name: str, scale: float) -> dict[str, object]:
-    """The overrides that make the admittance's mass and damping of scenario ``name`` ``scale`` times its own."""
-    assistance = load_scenario(name).child.assistance
+def scaled_admittance(assistance, scale: float) -> dict[str, object]:
+    """The overrides that make the admittance's mass and damping of ``assistance`` (a scenario's
+    :class:`pus6.interaction.AssistanceParameters`) ``scale`` times its own."""
     return {"assistance.admittance_mass": [scale * v for v in assistance.admittance_mass],
             "assistance.admittance_damping": [scale * v for v in assistance.admittance_damping]}
 
@@ -51,11 +51,13 @@ def row(name: str, label: str, overrides: dict[str, object]) -> str | None:
     ``label``; None for a scaled admittance on a scenario in position mode."""
     overrides = dict(overrides)
     scale = overrides.pop("scale", None)
+    built = load_scenario(name)
     if scale is not None:
-        if load_scenario(name).child.assistance.mode == "position":
+        assistance = built.child.assistance
+        if assistance.mode == "position":
             return None
-        overrides.update(scaled_admittance(name, scale))
-    scenario = apply_values(load_scenario(name), overrides)
+        overrides.update(scaled_admittance(assistance, scale))
+    scenario = apply_values(built, overrides)
     result = scenario.run()
     metrics = interaction_metrics(result, scenario.child)
     error = np.abs(result.signals["x"] - result.signals["x_d"])

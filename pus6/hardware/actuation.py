@@ -42,7 +42,7 @@ from . import actuation_kernels as _kernels
 from . import safe_stop as _stop
 
 __all__ = [
-    "Actuation", "Drives", "DriveState", "SafeStopState", "EndStopError", "BrakeSlipError", "advance", "at_sample",
+    "Actuation", "Drives", "DriveState", "SafeStopState", "EndStopError", "BrakeSlipError", "advance", "at_sample", "sample_target",
     "sample_uncertainty", "ACTUATION_SIGNALS", "RATED_FORCE",
 ]
 
@@ -395,6 +395,16 @@ def sample_uncertainty(
     return x_ddot, x_ddot - model.forward_dynamics(x, x_dot, command)
 
 
+def sample_target(
+    plant: Mechanism, actuation: Actuation, x: np.ndarray, x_dot: np.ndarray, command: np.ndarray
+) -> np.ndarray:
+    """The current loop's held target (N) over the sample that starts at ``(x, x_dot)`` under ``command`` (N):
+    :meth:`Actuation.target` at the slider rates ``J x_dot`` there, as :func:`at_sample` computes them (not
+    computed without a friction feed-forward, which alone reads them)."""
+    d_dot = plant.jacobian(x) @ x_dot if actuation.friction_compensation else np.zeros(6)
+    return actuation.target(np.asarray(command, dtype=float), d_dot)
+
+
 def advance(
     plant: Mechanism,
     actuation: Actuation,
@@ -442,7 +452,7 @@ def advance(
     UnreachablePoseError, SingularConfigurationError
         From the mechanism, for a stage pose out of reach or beyond the conditioning limit.
     """
-    target = _array(actuation.target(np.asarray(command, dtype=float), plant.jacobian(x) @ x_dot))  # as at_sample
+    target = _array(sample_target(plant, actuation, x, x_dot, command))
     kernel = plant.kernel_data()
     x_end, x_dot_end, work, loss, status, elapsed = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),

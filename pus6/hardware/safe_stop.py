@@ -51,15 +51,27 @@ MODES = ("off", "sensor", "always")
 
 
 @njit
+def _ramp_profile(v0, deceleration, jerk):
+    """``(V, a_p, t_1, T)`` of the ramp (module docstring): the fastest slider's rate at the trip (m/s), the
+    peak deceleration (m/s^2), the time it takes to reach it and the ramp's duration (s), from the slider
+    rates ``v0`` (6, m/s), the deceleration ``a`` (m/s^2) and the jerk ``j`` (m/s^3); zeros when every slider
+    is at rest."""
+    fastest = 0.0
+    for i in range(6):
+        fastest = max(fastest, abs(v0[i]))
+    if fastest == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    peak = min(deceleration, np.sqrt(fastest * jerk))
+    rise = peak / jerk
+    return fastest, peak, rise, fastest / peak + rise
+
+
+@njit
 def ramp_time(v0, deceleration, jerk):
     """The ramp's duration ``T = V / a_p + a_p / j`` (s, module docstring) from the slider rates at the trip
     ``v0`` (6, m/s) at the deceleration ``a`` (m/s^2) and the jerk ``j`` (m/s^3); 0 when every slider is at
     rest."""
-    fastest = 0.0
-    for i in range(6):
-        fastest = max(fastest, abs(v0[i]))
-    peak = min(deceleration, np.sqrt(fastest * jerk))
-    return 0.0 if fastest == 0.0 else fastest / peak + peak / jerk
+    return _ramp_profile(v0, deceleration, jerk)[3]
 
 
 @njit
@@ -68,14 +80,9 @@ def ramp_shares(elapsed, v0, deceleration, jerk):
     travel the ramp made per unit of that rate, ``q(e)`` (s), so that slider ``i`` is at ``v0_i r`` and
     ``v0_i q`` (module docstring; ``v0`` (6, m/s), ``deceleration`` m/s^2, ``jerk`` m/s^3). ``(0, 0)`` when
     every slider is at rest; ``(0, T / 2)`` from the end of the ramp on."""
-    fastest = 0.0
-    for i in range(6):
-        fastest = max(fastest, abs(v0[i]))
+    fastest, peak, rise, duration = _ramp_profile(v0, deceleration, jerk)
     if fastest == 0.0:
         return 0.0, 0.0
-    peak = min(deceleration, np.sqrt(fastest * jerk))
-    rise = peak / jerk
-    duration = fastest / peak + rise
     e = min(max(elapsed, 0.0), duration)
     if e <= rise:  # the deceleration rises: speed V - j e^2 / 2
         return 1.0 - jerk * e * e / (2.0 * fastest), e - jerk * e * e * e / (6.0 * fastest)

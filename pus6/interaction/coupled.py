@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import ParameterError, SingularConfigurationError
 from ..hardware import actuation_kernels as _drive_kernels
-from ..hardware.actuation import Drives, DriveState
+from ..hardware.actuation import Drives, DriveState, sample_target
 from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..model.kinematics import STATUS_OK, state_status
 from ..model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
@@ -167,7 +167,7 @@ def coupled_drive_step(
     times = (2 * n * k + np.arange(2 * n + 1)) * (h / (2 * n))  # for n = 1 the times of WantedGait.over
     samples = coupling.gait.evaluate(times)
     wanted = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
-    target = actuation.target(np.asarray(command, dtype=float), plant.jacobian(x) @ x_dot)  # as at_sample
+    target = sample_target(plant, actuation, x, x_dot, command)
     x_end, v_end, y_end, w_end, work, loss, status, elapsed = coupled_drive_rk4(
         x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted,
         coupling.child.strength_at(times), float(h), actuation.kernel_arguments(),
