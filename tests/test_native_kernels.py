@@ -110,7 +110,8 @@ def test_the_generated_drive_substep_equals_the_numba_substep_bit_for_bit(kernel
                                                    actuation_kernels.force_chain(drive), packed, exact, scale)
         assert all(np.isfinite(value).all() for value in expected[:4])
         ours = actuation_kernels._native_substep(address, x, x_dot, work, loss, lags, wrench, dt,
-                                                 actuation_kernels.chain_vector(drive), packed, scale, buffers)
+                                                 actuation_kernels.chain_vector(drive), packed, scale, buffers,
+                                                 np.empty(24))
         for name, mine, theirs in zip(("x", "x_dot", "work", "loss"), ours, expected):
             np.testing.assert_array_equal(mine, theirs, err_msg=name)
         d_dot = kinematics.jacobian(x, packed, exact) @ x_dot  # the first stage's slider rates

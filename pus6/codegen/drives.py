@@ -32,8 +32,10 @@ checks and the current loop's state are the FMU's bookkeeping). ``chain`` is
   (``lag``: the current loop's output there, ``dq`` against the nominal plant without modelling error; the
   slider rates summed in the kernel's order, where numpy's ``J @ x_dot`` may round differently).
 
-The substeps and outputs call the plant's ``fd_<map>`` and the step limit its ``singular_values_6``
-(:mod:`pus6.codegen.plant`) rather than inlining copies of them: the same operations in less C.
+The outputs call the plant's ``fd_<map>`` and the step limit its ``singular_values_6``
+(:mod:`pus6.codegen.plant`) rather than inlining copies of them: the same operations in less C. The
+substeps' ``drive_rates_<map>`` holds its own copy of the forward dynamics, merged with the slider rates'
+Jacobian (:func:`_stage_rates_function`).
 """
 
 from __future__ import annotations
@@ -84,7 +86,7 @@ def _plant_inputs() -> tuple:
 def drive_substep_function(name: str, exact: bool, plant: tuple) -> casadi.Function:
     """:func:`pus6.hardware.actuation_kernels.drive_substep` of map ``exact`` as the function ``name``:
     ``(x, x_dot, work, loss, lag1, lag2, lag4, wrench, chain, <plant inputs>, dt) -> (x_next, x_dot_next,
-    work_next, loss_next)``, calling ``fd_<map>`` for its four stages. ``plant`` is ``(input symbols, their
+    work_next, loss_next)``, calling ``drive_rates_<map>`` for its four stages. ``plant`` is ``(input symbols, their
     names, packed, scale)``: the native plant's ``mechanism, eps`` (:func:`_plant_inputs`) or the compiled
     loop's ``packed, scale`` (:mod:`pus6.codegen.loop`)."""
     plant_syms, plant_names, packed, scale = plant
@@ -104,15 +106,17 @@ def drive_substep_function(name: str, exact: bool, plant: tuple) -> casadi.Funct
 @functools.cache
 def _stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
     """:func:`pus6.hardware.actuation_kernels.stage_rates` of one map as one function that callers do not inline:
-    ``drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``, calling
-    ``fd_<map>``. A substep calls it for its four stages instead of holding four inlined copies of the slider
-    rates, the drive force and the friction, with the same operations."""
+    ``drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``. A substep calls
+    it for its four stages instead of holding four inlined copies, with the same operations. The forward
+    dynamics is inlined in it (not a call of ``fd_<map>``), so that the merge of common subexpressions
+    computes the legs once for the slider rates' Jacobian and the dynamics: 3,056 operations per stage
+    against 778 + 2,708 as two functions (the same values: a merged expression is the same operations)."""
     names = ("x", "x_dot", "lag", "wrench")
     syms, vals = zip(*(symbols(n, 6) for n in names))
     chain_sym, chain = symbols("chain", actuation_kernels.CHAIN_SIZE)
     packed_sym, packed = symbols("packed", packed_size)
     scale_sym, scale = symbols("scale", 3)
-    with symbolic_kernels(), _called_forward_dynamics(_forward_dynamics_function(exact, packed_size), exact):
+    with symbolic_kernels():  # the forward dynamics inlined: its legs and the slider rates' Jacobian computed once
         results = actuation_kernels.stage_rates(*vals, actuation_kernels.chain_from_vector(chain), packed, exact,
                                                 scale)
     return function(

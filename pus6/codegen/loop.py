@@ -19,7 +19,7 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
 * ``loop_drive_substep_<map>(x, x_dot, work, loss, lag1, lag2, lag4, wrench, chain, packed, scale, dt)
   -> (x_next, x_dot_next, work_next, loss_next)``: :func:`pus6.hardware.actuation_kernels.drive_substep`,
   one RK4 substep under the drives (``chain``: :func:`pus6.hardware.actuation_kernels.chain_vector`),
-  calling ``fd_<map>`` for its four stages (:func:`pus6.codegen.drives.drive_substep_function`, which builds the
+  calling ``drive_rates_<map>`` (the slider rates and the forward dynamics) for its four stages (:func:`pus6.codegen.drives.drive_substep_function`, which builds the
   native plant FMU's ``plant_drive_step_<map>`` too).
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:

@@ -33,6 +33,7 @@ from ..model import kinematics as _kin
 from ..model import scalar_ops
 from ..model.small_linalg import (
     CONDITION_SWEEPS,
+    block_view,
     cholesky_factor_in_place,
     cholesky_substitute_in_place,
     inverse,
@@ -71,12 +72,18 @@ def lagged(start, target, elapsed, time_constant):
     at ``elapsed = 0``. Written with :func:`~pus6.model.scalar_ops.select` (no branch on a value), so that
     the code generator writes it as C (for ``T = 0`` the exponential of ``-elapsed`` is computed and not used:
     no division by zero, which plain Python, ``NUMBA_DISABLE_JIT=1``, would raise)."""
-    decay = np.exp(-elapsed / scalar_ops.select(time_constant == 0.0, 1.0, time_constant))
     out = np.empty(6)
+    lagged_into(start, target, elapsed, time_constant, out)
+    return out
+
+
+@njit
+def lagged_into(start, target, elapsed, time_constant, out) -> None:
+    """:func:`lagged` written into ``out`` (6,) (no allocation)."""
+    decay = np.exp(-elapsed / scalar_ops.select(time_constant == 0.0, 1.0, time_constant))
     for i in range(6):
         out[i] = scalar_ops.select(time_constant == 0.0, target[i], scalar_ops.select(
             elapsed == 0.0, start[i], target[i] + (start[i] - target[i]) * decay))
-    return out
 
 
 @njit
@@ -163,8 +170,17 @@ def chain_from_vector(vector):
 def stage_lags(start, target, t0, dt, time_constant):
     """The current loop's output (N) at the three stage times ``t0``, ``t0 + dt/2``, ``t0 + dt`` (s) of a
     substep, :func:`lagged` from ``start`` at the sample."""
-    return (lagged(start, target, t0, time_constant), lagged(start, target, t0 + 0.5 * dt, time_constant),
-            lagged(start, target, t0 + dt, time_constant))
+    lags = np.empty((3, 6))
+    stage_lags_into(start, target, t0, dt, time_constant, lags)
+    return lags[0], lags[1], lags[2]
+
+
+@njit
+def stage_lags_into(start, target, t0, dt, time_constant, lags) -> None:
+    """:func:`stage_lags` written into the rows of ``lags`` (3, 6) (no allocation)."""
+    lagged_into(start, target, t0, time_constant, lags[0])
+    lagged_into(start, target, t0 + 0.5 * dt, time_constant, lags[1])
+    lagged_into(start, target, t0 + dt, time_constant, lags[2])
 
 
 @njit
@@ -348,9 +364,10 @@ def substeps_for_mass(mass, duration, drive):
 
 
 @njit
-def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, packed, scale, buffers):
+def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, packed, scale, buffers, results):
     """:func:`drive_substep`'s ``(x, x_dot, work, loss)`` by the generated C at ``address``
-    (``drive_substep_<map>`` of :mod:`pus6.codegen.loop`; ``chain`` a :func:`chain_vector`)."""
+    (``drive_substep_<map>`` of :mod:`pus6.codegen.loop`; ``chain`` a :func:`chain_vector`), written into the
+    four parts of ``results`` (24,), which must not hold any of the inputs."""
     pointers, _, scalar = buffers
     scalar[0] = dt
     pointers[0], pointers[1], pointers[2], pointers[3] = x.ctypes.data, x_dot.ctypes.data, work.ctypes.data, \
@@ -361,11 +378,14 @@ def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, pack
     pointers[9] = packed.ctypes.data
     pointers[10] = scale.ctypes.data
     pointers[11] = scalar.ctypes.data
-    results = np.empty((4, 6))
     for row in range(4):
-        pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
+        pointers[_native_call.POINTER_SLOTS + row] = results[6 * row :].ctypes.data
     _native_call.run(address, buffers)
-    return results[0], results[1], results[2], results[3]
+    return results[0:6], results[6:12], results[12:18], results[18:24]
+
+
+#: Length of :func:`advance`'s work array (its stage lags, two sets of substep results, ``d`` and ``R``).
+_ADVANCE_SCRATCH = 3 * 6 + 2 * 4 * 6 + 6 + 9
 
 
 @njit
@@ -415,15 +435,21 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     dt = duration / substeps
     chain = force_chain(drive)
     vector = chain_vector(drive) if address != 0 else np.empty(0)
+    # Work of the interval in one array: the stage lags, two sets of results used in turn (a substep's
+    # inputs are the results of the one before), the slider positions and a rotation.
+    scratch = np.empty(_ADVANCE_SCRATCH)
+    lags = block_view(scratch, 0, 3, 6)
+    d = scratch[66:72]
     for n in range(substeps):
-        lags = stage_lags(start, target, n * dt, dt, drive[0])
+        stage_lags_into(start, target, n * dt, dt, drive[0], lags)
         if address == 0:
             x_next, v_next, work_next, loss_next, _, _, _ = drive_substep(
                 x, x_dot, work, loss, lags[0], lags[1], lags[2], wrench, dt, chain, packed, exact, scale)
         else:
             x_next, v_next, work_next, loss_next = _native_substep(address, x, x_dot, work, loss, lags, wrench, dt,
-                                                                   vector, packed, scale, buffers)
-        if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
+                                                                   vector, packed, scale, buffers,
+                                                                   scratch[18 + 24 * (n % 2) : 42 + 24 * (n % 2)])
+        if not (_dyn.all_finite(x_next) and _dyn.all_finite(v_next)):
             _, _, _, _, x2, x3, x4 = drive_substep(x, x_dot, work, loss, lags[0], lags[1], lags[2], wrench, dt, chain,
                                                    packed, exact, scale)
             for stage in (x, x2, x3, x4):
@@ -431,6 +457,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
                     return stage.copy(), x_dot, work, loss, STATUS_POSE, n * dt
             return x, x_dot, work, loss, STATUS_POSE, n * dt
         x, x_dot, work, loss = x_next, v_next, work_next, loss_next
-        if at_end_stop(_kin.slider_positions(x, packed), stroke):
+        _kin.slider_positions_into(x, packed, d, block_view(scratch, 72, 3, 3))
+        if at_end_stop(d, stroke):
             return x, x_dot, work, loss, STATUS_END_STOP, (n + 1) * dt
     return x, x_dot, work, loss, STATUS_OK, duration

@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 from .._jit import njit, njit_parallel, prange
 from .._native.call import POINTER_SLOTS, call_buffers, run
@@ -58,6 +57,7 @@ from .kinematics import (
 )
 from .rotations import matrix_from_euler_xyz, matrix_from_euler_xyz_into
 from .small_linalg import (
+    block_view,
     cholesky_solve_in_place,
     matmul_into,
     matvec,
@@ -262,13 +262,10 @@ TERMS_WORK_SIZE = 141 + TWIST_WORK_SIZE
 
 @njit
 def _matrix(work, part):
-    """The ``(offset, rows, columns)`` part of a flat work array as a (rows, columns) view.
-
-    By strides (``as_strided``, about 1 ns) rather than ``reshape``, which numba delegates to a
-    C helper (about 35 ns; some 40 views per closed-loop sample)."""
+    """The ``(offset, rows, columns)`` part of a flat work array as a (rows, columns) view
+    (:func:`pus6.model.small_linalg.block_view`)."""
     start, rows, columns = part
-    item = work.strides[0]
-    return as_strided(work[start : start + rows * columns], shape=(rows, columns), strides=(columns * item, item))
+    return block_view(work, start, rows, columns)
 
 
 @njit

@@ -15,6 +15,8 @@ of P and the world-frame angular velocity of the platform.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._jit import njit, njit_parallel, prange
@@ -25,8 +27,9 @@ from .rotations import (
     euler_rate_matrix_into,
     euler_rates_from_angular_into,
     matrix_from_euler_xyz,
+    matrix_from_euler_xyz_into,
 )
-from .small_linalg import matmul, matvec, matvec_into, solve
+from .small_linalg import block_view, matmul, matmul_into, matvec, matvec_into, solve_in_place
 
 __all__ = [
     "POSE_AXES",
@@ -37,7 +40,9 @@ __all__ = [
     "leg_jacobian_row",
     "leg_geometry",
     "slider_positions",
+    "slider_positions_into",
     "twist_jacobian",
+    "twist_jacobian_into",
     "twist_map",
     "twist_map_into",
     "twist_map_bias",
@@ -46,6 +51,7 @@ __all__ = [
     "jacobian",
     "slider_accelerations",
     "configuration_measures",
+    "configuration_measures_into",
     "state_status",
     "state_status_batch",
     "slider_positions_batch",
@@ -257,27 +263,39 @@ def leg_geometry(x: np.ndarray, packed: np.ndarray):
 @njit
 def slider_positions(x: np.ndarray, packed: np.ndarray) -> np.ndarray:
     """Slider positions ``d`` (m) of one pose; NaN marks an unreachable leg."""
-    R = matrix_from_euler_xyz(x[3:6])
-    position = (x[0], x[1], x[2])
     d = np.empty(6)
+    slider_positions_into(x, packed, d, np.empty((3, 3)))
+    return d
+
+
+@njit
+def slider_positions_into(x, packed, d, R) -> None:
+    """:func:`slider_positions` written into ``d`` (6,), the rotation into ``R`` (3, 3) (no allocation)."""
+    matrix_from_euler_xyz_into(x[3:6], R)
+    position = (x[0], x[1], x[2])
     for i in range(6):
         d[i] = leg_pose(R, position, packed, i)[1]
-    return d
 
 
 @njit
 def twist_jacobian(x: np.ndarray, packed: np.ndarray) -> np.ndarray:
     """``J_inv`` (6, 6) of Eq. 18: ``d_dot = J_inv @ [v_p; omega]``."""
-    R = matrix_from_euler_xyz(x[3:6])
-    position = (x[0], x[1], x[2])
     J_inv = np.empty((6, 6))
+    twist_jacobian_into(x, packed, J_inv, np.empty((3, 3)))
+    return J_inv
+
+
+@njit
+def twist_jacobian_into(x, packed, J_inv, R) -> None:
+    """:func:`twist_jacobian` written into ``J_inv`` (6, 6), the rotation into ``R`` (3, 3) (no allocation)."""
+    matrix_from_euler_xyz_into(x[3:6], R)
+    position = (x[0], x[1], x[2])
     for i in range(6):
         a, _, e, _ = leg_pose(R, position, packed, i)
         linear, angular = leg_jacobian_row(a, e, packed)
         for k in range(3):
             J_inv[i, k] = linear[k]
             J_inv[i, 3 + k] = angular[k]
-    return J_inv
 
 
 @njit
@@ -369,16 +387,24 @@ def configuration_measures(x, packed):
     cos_beta : float
         ``cos(beta)``; 0 is the Euler-angle singularity.
     """
-    R = matrix_from_euler_xyz(x[3:6])
-    position = (x[0], x[1], x[2])
-    s = rail_axis(packed)
     radicand = np.empty(6)
     transmission = np.empty(6)
+    cos_beta = configuration_measures_into(x, packed, radicand, transmission, np.empty((3, 3)))
+    return radicand, transmission, cos_beta
+
+
+@njit
+def configuration_measures_into(x, packed, radicand, transmission, R):
+    """:func:`configuration_measures` with ``radicand`` and ``transmission`` (6,) written into the given
+    arrays and the rotation into ``R`` (3, 3); returns ``cos(beta)``."""
+    matrix_from_euler_xyz_into(x[3:6], R)
+    position = (x[0], x[1], x[2])
+    s = rail_axis(packed)
     for i in range(6):
         _, _, e, radicand_i = leg_pose(R, position, packed, i)
         radicand[i] = radicand_i
         transmission[i] = vec3.dot(e, s)
-    return radicand, transmission, np.cos(x[4])
+    return np.cos(x[4])
 
 
 @njit
@@ -399,7 +425,9 @@ def state_status(x, packed, exact, transmission_tol, euler_tol):
     for k in range(6):
         if not np.isfinite(x[k]):
             return STATUS_NOT_FINITE
-    radicand, transmission, cos_beta = configuration_measures(x, packed)
+    work = np.empty(21)  # the radicands, the transmissions and the rotation: one allocation
+    radicand, transmission = work[0:6], work[6:12]
+    cos_beta = configuration_measures_into(x, packed, radicand, transmission, block_view(work, 12, 3, 3))
     for k in range(6):
         if not radicand[k] >= 0.0:
             return STATUS_UNREACHABLE
@@ -457,14 +485,38 @@ def forward_kinematics_newton(d: np.ndarray, guess: np.ndarray, packed: np.ndarr
         ``max |d(x) - d|`` at ``x`` (m); NaN if an iterate left the workspace.
     """
     x = guess.copy()
+    # The iteration's arrays in one allocation: the error (then the step), J, J_inv, T and R. The same
+    # operations as ``x - solve(jacobian(x), slider_positions(x) - d)``.
+    work = np.empty(6 + 3 * 36 + 9)
+    error = work[0:6]
+    J, J_inv, T = block_view(work, 6, 6, 6), block_view(work, 42, 6, 6), block_view(work, 78, 6, 6)
+    R = block_view(work, 114, 3, 3)
     residual = np.inf
     for it in range(max_iter + 1):
-        error = slider_positions(x, packed) - d
-        residual = np.max(np.abs(error))
+        slider_positions_into(x, packed, error, R)
+        for i in range(6):
+            error[i] = error[i] - d[i]
+        residual = _largest_magnitude(error)
         if not np.isfinite(residual) or residual <= tol or it == max_iter:
             return x, it, residual
-        x = x - solve(jacobian(x, packed, True), error)
+        twist_jacobian_into(x, packed, J_inv, R)
+        twist_map_into(x, True, T)
+        matmul_into(J_inv, T, J)
+        solve_in_place(J, error)
+        for i in range(6):
+            x[i] = x[i] - error[i]
     return x, max_iter, residual
+
+
+@njit
+def _largest_magnitude(v) -> float:
+    """``max |v_i|`` as ``np.max(np.abs(v))`` gives it, NaN if an entry is NaN (without temporary arrays)."""
+    largest = abs(v[0])
+    for i in range(1, v.shape[0]):
+        magnitude = abs(v[i])
+        if magnitude > largest or math.isnan(magnitude):
+            largest = magnitude
+    return largest
 
 
 @njit_parallel

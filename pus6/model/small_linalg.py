@@ -9,6 +9,7 @@ checks it against ``numpy.linalg.solve``.
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .._jit import njit
 from . import scalar_ops
@@ -16,7 +17,17 @@ from . import scalar_ops
 __all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "cholesky_factor_in_place",
            "cholesky_substitute_in_place", "inverse", "frobenius_norm",
            "singular_values", "condition_number", "matmul", "matmul_into", "matvec", "matvec_into", "matvec_transposed",
-           "matvec_transposed_into"]
+           "matvec_transposed_into", "block_view"]
+
+@njit
+def block_view(work, start, rows, columns):
+    """The ``rows * columns`` entries of the flat array ``work`` from ``start`` as a (rows, columns) view.
+
+    By strides (``as_strided``, about 1 ns) rather than ``reshape``, which numba delegates to a
+    C helper (about 35 ns; some 40 views per closed-loop sample)."""
+    item = work.strides[0]
+    return as_strided(work[start : start + rows * columns], shape=(rows, columns), strides=(columns * item, item))
+
 
 #: Jacobi sweeps of :func:`condition_number`.
 CONDITION_SWEEPS = 6

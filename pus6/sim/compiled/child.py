@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..._borrow import borrowed
 from ..._jit import njit, njit_inline
 from ...interaction import assistance_kernels as assist
 from ...interaction.kernels import coupled_rk4_from, free_child_rk4, harness_force, own_effort, platform_wrench
@@ -275,6 +276,15 @@ def run_child_samples(k0, k1, run, inputs, estops, carry, status, ring, times, r
     """
     works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
     buffers = c_call.call_buffers()
+    # Every array below as a view without reference counts (pus6._borrow): this frame owns them, or its caller.
+    return _run_borrowed(k0, k1, borrowed((run, inputs, estops, carry, status, ring, times, record, rows, kappas, case,
+                                           child, native, works, buffers)))
+
+
+@njit
+def _run_borrowed(k0, k1, arguments):
+    """:func:`run_child_samples` with its arguments (and its work arrays) in one tuple of borrowed views."""
+    run, inputs, estops, carry, status, ring, times, record, rows, kappas, case, child, native, works, buffers = arguments
     for k in range(k0, k1):
         if not _sample(k, k - k0, k0, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case,
                        child, works, native, buffers):

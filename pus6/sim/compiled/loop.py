@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._borrow import borrowed
 from ..._jit import njit, njit_inline
 from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
@@ -52,6 +53,7 @@ from ...model.dynamics import (
     uncertainty_from_terms,
 )
 from ...model.kinematics import jacobian
+from ...model.small_linalg import matmul
 from ...safety import kernels as safety
 from ...safety.supervisor import drive_stop_due
 from ..recording import MEASURED_SIGNALS, SIGNALS
@@ -220,7 +222,7 @@ def _ready(k, first, t, carry, status, inputs, j, limit, plant_packed, model_pac
 
 
 @njit_inline
-def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
+def _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work):
     """``(ok, applied, signals, lag, target)`` of the drives at sample ``k``
     (:meth:`pus6.hardware.actuation.Drives.at_sample`; at ``k = 0`` the end-stop check at the start and the
     current loop already delivering the first command's target, ``DriveState.start``): the net slider forces
@@ -229,7 +231,10 @@ def _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant_packed, exact):
     lag = carry[_LAG]
     signals = np.empty((6, 6))
     signals[4], signals[5] = carry[_WORK], carry[_LOSS]
-    d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
+    # J = J_inv T from the plant's terms: Mechanism.jacobian's operations (kinematics.jacobian), not repeated;
+    # then BLAS, as numpy's J @ x_dot.
+    _, _, _, J_inv, T, _, _ = twist_terms_views(plant_work)
+    d_dot = np.dot(matmul(J_inv, T), x_dot)
     target = stages.drive_target(tau, d_dot, drives)
     if k == 0:
         lag = target
@@ -386,8 +391,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     if held:
         ok, applied, drive_signals = _held_at_sample(x, wrench, carry, drives, plant, exact)
     elif drives[0]:
-        ok, applied, drive_signals, lag, target = _drives_at_sample(k, d, x, x_dot, tau, carry, drives, plant[0],
-                                                                    exact)
+        ok, applied, drive_signals, lag, target = _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work)
     x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, applied, wrench, drives[0], exact,
                                                plant[1], model[1], native[2], buffers)
     if not (ok and all_finite(x_ddot)):
@@ -482,11 +486,24 @@ def run_samples(
     status : int
         :data:`RAN_THROUGH` or :data:`HAND_OVER`.
     """
+    works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
+    buffers = c_call.call_buffers()
+    # Every array below as a view without reference counts (pus6._borrow): this frame owns them, or its caller.
+    return _run_borrowed(k0, k1, borrowed((
+        n_samples, h, substeps, divergence_limit, inputs, estops, carry, status, ring, times, record, rows, kappas, plant,
+        model, exact, tolerances, law, gains, flag, force_limit, limited, sensing, home, drives, supervisor, native,
+        works, buffers)))
+
+
+@njit
+def _run_borrowed(k0, k1, arguments):
+    """:func:`run_samples` with its arguments (and its work arrays) in one tuple of borrowed views."""
+    (n_samples, h, substeps, divergence_limit, inputs, estops, carry, status, ring, times, record, rows, kappas, plant,
+     model, exact, tolerances, law, gains, flag, force_limit, limited, sensing, home, drives, supervisor, native, works,
+     buffers) = arguments
     # The terms depend on the geometry and inertia (``packed``) alone, not on ``scale``: the plant's
     # serve as the model's when they are equal.
     same = np.array_equal(model[0], plant[0])
-    works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
-    buffers = c_call.call_buffers()
     run = (n_samples, h, substeps, divergence_limit)
     controller = (law, gains, flag, force_limit, limited)
     for k in range(k0, k1):
