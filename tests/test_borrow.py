@@ -1,9 +1,8 @@
-"""pus6._borrow.borrowed: views without reference counts that see and change the very arrays they came from."""
+"""pus6._jit.borrowed: views without reference counts that see and change the very arrays they came from."""
 
 import numpy as np
 
-from pus6._borrow import borrowed
-from pus6._jit import njit
+from pus6._jit import borrowed, njit
 from pus6.model.kinematics import _largest_magnitude
 
 
@@ -46,3 +45,15 @@ def test_largest_magnitude_is_numpys_max_of_abs_and_nan_where_an_entry_is():
         assert np.isnan(_largest_magnitude(v))
         v[k] = -np.inf
         assert _largest_magnitude(v) == np.inf
+
+
+def test_with_numba_off_borrowed_is_the_value_itself():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from pus6._jit import borrowed; a = np.ones(3); t = (a, (a, 2.0));"
+            "assert borrowed(a) is a and borrowed(t) is t; print('ok')")
+    done = subprocess.run([sys.executable, "-c", code], env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr

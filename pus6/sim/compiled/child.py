@@ -25,8 +25,7 @@ import math
 
 import numpy as np
 
-from ..._borrow import borrowed
-from ..._jit import njit, njit_inline
+from ..._jit import borrowed, njit, njit_inline
 from ...interaction import assistance_kernels as assist
 from ...interaction.kernels import coupled_rk4_from, free_child_rk4, harness_force, own_effort, platform_wrench
 from ...model.dynamics import TWIST_TERMS_SIZE, all_finite, dynamics_terms
@@ -276,7 +275,7 @@ def run_child_samples(k0, k1, run, inputs, estops, carry, status, ring, times, r
     """
     works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
     buffers = c_call.call_buffers()
-    # Every array below as a view without reference counts (pus6._borrow): this frame owns them, or its caller.
+    # Every array below as a view without reference counts (pus6._jit.borrowed): this frame owns them, or its caller.
     return _run_borrowed(k0, k1, borrowed((run, inputs, estops, carry, status, ring, times, record, rows, kappas, case,
                                            child, native, works, buffers)))
 

@@ -35,8 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..._borrow import borrowed
-from ..._jit import njit, njit_inline
+from ..._jit import borrowed, njit, njit_inline
 from ...control.kernels import clip_forces
 from ...hardware import actuation_kernels as drives_kernels
 from ...hardware import safe_stop
@@ -488,7 +487,7 @@ def run_samples(
     """
     works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
     buffers = c_call.call_buffers()
-    # Every array below as a view without reference counts (pus6._borrow): this frame owns them, or its caller.
+    # Every array below as a view without reference counts (pus6._jit.borrowed): this frame owns them, or its caller.
     return _run_borrowed(k0, k1, borrowed((
         n_samples, h, substeps, divergence_limit, inputs, estops, carry, status, ring, times, record, rows, kappas, plant,
         model, exact, tolerances, law, gains, flag, force_limit, limited, sensing, home, drives, supervisor, native,
