@@ -384,8 +384,10 @@ def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, pack
     return results[0:6], results[6:12], results[12:18], results[18:24]
 
 
-#: Length of :func:`advance`'s work array (its stage lags, two sets of substep results, ``d`` and ``R``).
-_ADVANCE_SCRATCH = 3 * 6 + 2 * 4 * 6 + 6 + 9
+#: Offsets in :func:`advance`'s work array: its stage lags (3, 6), two sets of substep results (4 x 6 each,
+#: used in turn), the slider positions ``d`` (6) and a rotation ``R`` (3, 3); then its length.
+_LAGS, _RESULTS, _D, _R = 0, 18, 66, 72
+_ADVANCE_SCRATCH = _R + 9
 
 
 @njit
@@ -438,8 +440,8 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
     # Work of the interval in one array: the stage lags, two sets of results used in turn (a substep's
     # inputs are the results of the one before), the slider positions and a rotation.
     scratch = np.empty(_ADVANCE_SCRATCH)
-    lags = block_view(scratch, 0, 3, 6)
-    d = scratch[66:72]
+    lags = block_view(scratch, _LAGS, 3, 6)
+    d = scratch[_D:_R]
     for n in range(substeps):
         stage_lags_into(start, target, n * dt, dt, drive[0], lags)
         if address == 0:
@@ -448,7 +450,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
         else:
             x_next, v_next, work_next, loss_next = _native_substep(address, x, x_dot, work, loss, lags, wrench, dt,
                                                                    vector, packed, scale, buffers,
-                                                                   scratch[18 + 24 * (n % 2) : 42 + 24 * (n % 2)])
+                                                                   scratch[_RESULTS + 24 * (n % 2) : _RESULTS + 24 * (n % 2 + 1)])
         if not (_dyn.all_finite(x_next) and _dyn.all_finite(v_next)):
             _, _, _, _, x2, x3, x4 = drive_substep(x, x_dot, work, loss, lags[0], lags[1], lags[2], wrench, dt, chain,
                                                    packed, exact, scale)
@@ -457,7 +459,7 @@ def advance(x, x_dot, work, loss, start, target, wrench, duration, substeps, dri
                     return stage.copy(), x_dot, work, loss, STATUS_POSE, n * dt
             return x, x_dot, work, loss, STATUS_POSE, n * dt
         x, x_dot, work, loss = x_next, v_next, work_next, loss_next
-        _kin.slider_positions_into(x, packed, d, block_view(scratch, 72, 3, 3))
+        _kin.slider_positions_into(x, packed, d, block_view(scratch, _R, 3, 3))
         if at_end_stop(d, stroke):
             return x, x_dot, work, loss, STATUS_END_STOP, (n + 1) * dt
     return x, x_dot, work, loss, STATUS_OK, duration

@@ -29,7 +29,7 @@ from .rotations import (
     matrix_from_euler_xyz,
     matrix_from_euler_xyz_into,
 )
-from .small_linalg import block_view, matmul, matmul_into, matvec, matvec_into, solve_in_place
+from .small_linalg import block_view, matmul_into, matvec, matvec_into, solve_in_place
 
 __all__ = [
     "POSE_AXES",
@@ -49,6 +49,7 @@ __all__ = [
     "twist_map_bias_into",
     "twist_map_solve_into",
     "jacobian",
+    "jacobian_into",
     "slider_accelerations",
     "configuration_measures",
     "configuration_measures_into",
@@ -353,7 +354,18 @@ def twist_map_bias_into(x: np.ndarray, x_dot: np.ndarray, exact: bool, out: np.n
 @njit
 def jacobian(x: np.ndarray, packed: np.ndarray, exact: bool) -> np.ndarray:
     """Jacobian ``J(x) = J_inv T(x)`` with ``d_dot = J(x) @ x_dot``."""
-    return matmul(twist_jacobian(x, packed), twist_map(x, exact))
+    J = np.empty((6, 6))
+    jacobian_into(x, packed, exact, J, np.empty((6, 6)), np.empty((6, 6)), np.empty((3, 3)))
+    return J
+
+
+@njit
+def jacobian_into(x, packed, exact, J, J_inv, T, R) -> None:
+    """:func:`jacobian` written into ``J`` (6, 6), with ``J_inv``, ``T`` (6, 6) and ``R`` (3, 3) as its work
+    (no allocation)."""
+    twist_jacobian_into(x, packed, J_inv, R)
+    twist_map_into(x, exact, T)
+    matmul_into(J_inv, T, J)
 
 
 @njit
@@ -499,9 +511,7 @@ def forward_kinematics_newton(d: np.ndarray, guess: np.ndarray, packed: np.ndarr
         residual = _largest_magnitude(error)
         if not np.isfinite(residual) or residual <= tol or it == max_iter:
             return x, it, residual
-        twist_jacobian_into(x, packed, J_inv, R)
-        twist_map_into(x, True, T)
-        matmul_into(J_inv, T, J)
+        jacobian_into(x, packed, True, J, J_inv, T, R)
         solve_in_place(J, error)
         for i in range(6):
             x[i] = x[i] - error[i]

@@ -19,6 +19,7 @@ __all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_
            "singular_values", "condition_number", "matmul", "matmul_into", "matvec", "matvec_into", "matvec_transposed",
            "matvec_transposed_into", "block_view"]
 
+
 @njit
 def block_view(work, start, rows, columns):
     """The ``rows * columns`` entries of the flat array ``work`` from ``start`` as a (rows, columns) view.
