@@ -27,8 +27,8 @@ from .force_sensor import ForceSensorParameters
 from .harness import HarnessParameters
 from .kernels import coupled_drive_rk4, coupled_rk4, free_child_rk4
 
-__all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "WantedGait", "coupled_drive_step", "coupled_step",
-           "free_child_step"]
+__all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "SubstepGait", "WantedGait", "coupled_drive_step",
+           "coupled_step", "free_child_step"]
 
 #: The entries of the ``assist`` signal, in order, with their units.
 ASSIST_FIELDS = {
@@ -112,6 +112,68 @@ class WantedGait:
         return self.stacked[2 * k : 2 * k + 3], self.strength[2 * k : 2 * k + 3]
 
 
+class SubstepGait:
+    """The child's wanted gait and strength on the drives' substep grid, for the samples of a run.
+
+    With ``n`` RK4 substeps per sample of ``h`` (s), sample ``k`` needs the wanted gait at the global
+    points ``g = 2 n k + j``, ``j = 0 .. 2n``, the times ``g h / (2 n)`` (for ``n = 1`` those of
+    :class:`WantedGait`). The points are evaluated by the gait's own code in blocks of :attr:`BLOCK` samples,
+    each point by exactly one block (block ``b`` holds ``g`` in ``[2 n b B, 2 n (b + 1) B)``, the last one
+    the run's end point too), so that every reader (the Python loop one sample at a time, the compiled loop a
+    chunk at a time) gets the same values to the bit. The latest blocks are kept.
+
+    Parameters
+    ----------
+    coupling : ChildCoupling
+        The child and its gait.
+    n_samples : int
+        Samples of the run (the last point is ``2 n n_samples``).
+    step : float
+        Sampling period ``h`` (s).
+    """
+
+    #: Samples per block.
+    BLOCK = 500
+    #: Blocks kept.
+    KEPT = 4
+
+    def __init__(self, coupling: ChildCoupling, n_samples: int, step: float) -> None:
+        self.coupling, self.n_samples, self.step = coupling, int(n_samples), float(step)
+        self._blocks: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+    def span(self, n: int, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+        """The wanted pose, rate and acceleration (2 n (k1 - k0) + 1, 3, 6) and strength (2 n (k1 - k0) + 1,) of
+        samples ``k0 .. k1 - 1`` (``0 <= k0 < k1 <= n_samples``) under ``n`` substeps: the points
+        ``2 n k0 .. 2 n k1``."""
+        per_block = 2 * n * self.BLOCK
+        first, last = 2 * n * k0, 2 * n * k1
+        pieces = []
+        for b in range(first // per_block, last // per_block + 1):
+            start = b * per_block
+            wanted, strength = self._block(n, b)
+            lo, hi = max(first, start) - start, min(last + 1, start + wanted.shape[0]) - start
+            if hi > lo:
+                pieces.append((wanted[lo:hi], strength[lo:hi]))
+        if len(pieces) == 1:
+            return pieces[0]
+        return (np.ascontiguousarray(np.concatenate([p[0] for p in pieces])),
+                np.concatenate([p[1] for p in pieces]))
+
+    def _block(self, n: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """Block ``b`` of the points under ``n`` substeps (module docstring), evaluated once."""
+        key = (n, b)
+        if key not in self._blocks:
+            per_block, end = 2 * n * self.BLOCK, 2 * n * self.n_samples
+            points = np.arange(b * per_block, min((b + 1) * per_block, end + 1))
+            times = points * (self.step / (2 * n))
+            samples = self.coupling.gait.evaluate(times)
+            stacked = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
+            if len(self._blocks) >= self.KEPT:
+                del self._blocks[next(iter(self._blocks))]
+            self._blocks[key] = (stacked, self.coupling.child.strength_at(times))
+        return self._blocks[key]
+
+
 def coupled_step(
     plant: Mechanism, coupling: ChildCoupling, wanted: WantedGait, k: int, x: np.ndarray, x_dot: np.ndarray,
     y: np.ndarray, y_dot: np.ndarray, tau: np.ndarray, wrench: np.ndarray, h: float,
@@ -144,13 +206,14 @@ def coupled_step(
 
 
 def coupled_drive_step(
-    plant: Mechanism, coupling: ChildCoupling, drives: Drives, k: int, h: float, x: np.ndarray, x_dot: np.ndarray,
-    y: np.ndarray, y_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray,
+    plant: Mechanism, coupling: ChildCoupling, drives: Drives, gait: SubstepGait, k: int, h: float, x: np.ndarray,
+    x_dot: np.ndarray, y: np.ndarray, y_dot: np.ndarray, command: np.ndarray, wrench: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Platform ``(x, x_dot)`` under the drives and child ``(y, y_dot)`` one sample of ``h`` (s) on from sample
     ``k`` under the held ``command`` (N) and ``wrench`` (:func:`pus6.interaction.kernels.coupled_drive_rk4`),
     in as many RK4 substeps as the drives take at the sample's pose (or their fixed ``substeps``), the
-    child's wanted gait evaluated at every stage; ``drives.state`` is advanced with it.
+    child's wanted gait at every stage from ``gait`` (the run's, of ``coupling``); ``drives.state`` is advanced
+    with it.
 
     Raises
     ------
@@ -164,14 +227,11 @@ def coupled_drive_step(
     x, x_dot = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(x_dot, dtype=float)
     n = drives.substeps or int(_drive_kernels.pose_substeps(x, float(h), actuation.kernel_arguments(), kernel.packed,
                                                             kernel.exact, kernel.scale))
-    times = (2 * n * k + np.arange(2 * n + 1)) * (h / (2 * n))  # for n = 1 the times of WantedGait.over
-    samples = coupling.gait.evaluate(times)
-    wanted = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
+    wanted, strength = gait.span(n, k, k + 1)
     target = sample_target(plant, actuation, x, x_dot, command)
     x_end, v_end, y_end, w_end, work, loss, status, elapsed = coupled_drive_rk4(
-        x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted,
-        coupling.child.strength_at(times), float(h), actuation.kernel_arguments(),
-        (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale,
+        x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted, strength, float(h),
+        actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale,
         coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(),
     )
     if status == _drive_kernels.STATUS_END_STOP:

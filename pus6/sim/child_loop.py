@@ -46,8 +46,7 @@ def simulate_child(
 ) -> SimulationResult:
     """The loop (module docstring) from ``t = 0`` with the platform at ``(x, x_dot)`` and the child at its
     wanted gait; arguments as :func:`pus6.sim.simulation.simulate`'s sampled loop, ``compiled`` the run's
-    compiled case (:func:`pus6.sim.compiled.choose_loop`) or None for the Python loop (the one that runs
-    the drives with the child)."""
+    compiled case (:func:`pus6.sim.compiled.choose_loop`) or None for the Python loop."""
     run = ChildRun.build(plant, controller, trajectory, disturbance, x, x_dot, n_samples, h, limit, progress, recorder,
                          sensing, coupling, drives)
     start = ChildState.start(run, x, x_dot)
@@ -102,8 +101,8 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
                 if drives is None:
                     x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, out.tau, wrench, h)
                 else:
-                    x, x_dot, y, y_dot = coupled_drive_step(plant, coupling, drives, k, h, x, x_dot, y, y_dot, out.tau,
-                                                            wrench)
+                    x, x_dot, y, y_dot = coupled_drive_step(plant, coupling, drives, run.substep_gait, k, h, x, x_dot,
+                                                            y, y_dot, out.tau, wrench)
                 y_free, y_free_dot = free_child_step(coupling.child, wanted, k, y_free, y_free_dot, h)
         except Pus6Error as exc:
             failure = f"stopped at t = {t:.6g} s: {exc}"

@@ -18,7 +18,7 @@ from ..hardware.actuation import Drives
 from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..interaction import Assistance, ChildCoupling, ForceSensor
-from ..interaction.coupled import WantedGait
+from ..interaction.coupled import SubstepGait, WantedGait
 from ..interaction.limit import InteractionLimit
 from ..model.mechanism import Mechanism
 from ..safety import Supervised
@@ -57,6 +57,8 @@ class ChildRun:
         The F/T sensor and the assistance, with their state.
     drives : Drives or None
         The drives, with their state (None: ideal actuators).
+    substep_gait : SubstepGait or None
+        With drives, the child's wanted gait on their substep grid (None without).
     """
 
     plant: Mechanism
@@ -76,6 +78,7 @@ class ChildRun:
     limit: float
     progress: Progress | None
     drives: Drives | None = None
+    substep_gait: SubstepGait | None = None
 
     @classmethod
     def build(
@@ -93,7 +96,7 @@ class ChildRun:
             coupling.gait.phase(times)[0] if hasattr(coupling.gait, "phase") else None,
             ForceSensor(coupling.sensor, h),
             Assistance(coupling.assistance, trajectory, np.asarray(coupling.harness.stiffness), h, x, x_dot),
-            n_samples, h, limit, progress, drives,
+            n_samples, h, limit, progress, drives, None if drives is None else SubstepGait(coupling, n_samples, h),
         )
 
     def result(self, failure: str, state: np.ndarray) -> SimulationResult:

@@ -160,11 +160,12 @@ def simulate(
         support; ``"python"`` the loop here; ``"auto"`` (default) the compiled loop when it
         supports the run (every built-in scenario, those with the child included), else this one.
     child : pus6.interaction.ChildCoupling, optional
-        The child in the loop (docs/assistance.md; sampled mode, ideal actuators, one RK4 step per
-        sample): its pelvis coupled to the platform by the harness, the F/T sensor, the assistance mode;
-        recorded as :data:`pus6.interaction.coupled.CHILD_SIGNALS`. The Python loop is
-        :mod:`pus6.sim.child_loop`, the compiled one :mod:`pus6.sim.compiled.child` (every mode, both
-        force sources). Default None: no child.
+        The child in the loop (docs/assistance.md; sampled mode, steps of at most 1 ms; one RK4 step per
+        sample under ideal actuators, the drives' substeps under drives, without their own stop): its pelvis
+        coupled to the platform by the harness, the F/T sensor, the assistance mode; recorded as
+        :data:`pus6.interaction.coupled.CHILD_SIGNALS`. The Python loop is :mod:`pus6.sim.child_loop`, the
+        compiled one :mod:`pus6.sim.compiled.child` (every mode, both force sources, ideal actuators or
+        drives). Default None: no child.
 
     Returns
     -------
@@ -183,7 +184,7 @@ def simulate(
     _check_child(child, mode, step, substeps, drives)
     recorder = Recorder(n_samples + 1, observer, stop, measured=chain is not None, actuated=drives is not None,
                         child=child is not None)
-    compiled = choose_loop(loop, plant, controller, step, _python_only(mode, child, drives), chain, drives)
+    compiled = choose_loop(loop, plant, controller, step, _python_only(mode), chain, drives)
     started = time.perf_counter()
     with warnings.catch_warnings():  # one summary warning below instead of one per near-singular call
         warnings.simplefilter("ignore", NearSingularWarning)
@@ -248,13 +249,12 @@ def loop_case(
     """
     chain, drives = _hardware(plant, controller, mode, step, None, x_dot, sensing, actuation)
     _check_child(child, mode, step, None, drives)
-    return supported_case(plant, controller, step, _python_only(mode, child, drives), chain, drives)
+    return supported_case(plant, controller, step, _python_only(mode), chain, drives)
 
 
-def _python_only(mode: str, child: ChildCoupling | None = None, drives: Drives | None = None) -> dict[str, bool]:
+def _python_only(mode: str) -> dict[str, bool]:
     """The features of a run that only the Python loop has, by name (:func:`pus6.sim.compiled.choose_loop`)."""
-    return {"continuous mode": mode != "sampled", "drives with the child in the loop": child is not None
-            and drives is not None}
+    return {"continuous mode": mode != "sampled"}
 
 
 def _sample_grid(duration: float, step: float) -> tuple[float, float, int]:

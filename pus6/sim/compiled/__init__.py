@@ -31,7 +31,8 @@ every limit, the stop, the e-stop by time or by a callable), ideal sensing or th
 (saturation, current-loop lag, speed limiter, friction, end stops, their substeps), any trajectory
 and any disturbance (evaluated by their own Python code at the sample times, one chunk at a
 time), with or without the child in the loop (every assistance mode, the F/T sensor, the
-interaction-force limit, the interaction force from the F/T sensor or from the law's estimate):
+interaction-force limit, the interaction force from the F/T sensor or from the law's estimate, ideal
+actuators or the drives):
 every built-in scenario. Not supported, and so run by the Python loop under ``"auto"``:
 other controllers and wrappers, a step other than the digital law's design period, plant and
 model on different Euler-rate maps, continuous mode, numba turned off (``NUMBA_DISABLE_JIT=1``: the

@@ -7,16 +7,19 @@ sensor's reading (its noise drawn beforehand by the sensor's own generator), the
 disturbance estimate with ``force_source = "estimate"``) and the child's estimated pose, the assistance (:mod:`pus6.interaction.assistance_kernels`: the normative gait on its
 clock or at the phase of the oscillator, the admittance, the assist-as-needed gain), the divergence
 check, the controller's sample under the supervisor (:func:`~pus6.sim.compiled.stages.control`), the
-record of the platform's signals (with the harness in ``wrench``) and of
-:data:`~pus6.interaction.coupled.CHILD_SIGNALS`, then the coupled RK4 step of platform and child and
-the step of the child without robot. The pieces around the plant are those of
-:func:`pus6.sim.compiled.loop.run_samples`.
+record of the platform's signals (with the harness in ``wrench``; under drives theirs too) and of
+:data:`~pus6.interaction.coupled.CHILD_SIGNALS`, then the coupled RK4 step of platform and child (under
+drives their substeps, :func:`pus6.interaction.kernels.coupled_drive_rk4`, the child's wanted gait on their
+grid from :class:`pus6.interaction.coupled.SubstepGait`) and the step of the child without robot. The
+pieces around the plant are those of :func:`pus6.sim.compiled.loop.run_samples`.
 
 Where the Python loop would fail or stop, and at the first sample whose measured interaction force is
 beyond the limit (the supervisor's ``interaction`` trip, worded by
 :class:`pus6.interaction.limit.InteractionLimit`), :func:`run_child_samples` stops *before* that
 sample and returns its index, the carried state as it was at its start; the Python loop goes on from
-there (:mod:`pus6.sim.compiled.child_runner`).
+there (:mod:`pus6.sim.compiled.child_runner`). Under drives, a sample whose substep count is not that of
+the chunk's grid of the wanted gait stops the chunk before it too (:data:`REGRID`, with the count it
+needs), and the runner goes on from there with that grid.
 """
 
 from __future__ import annotations
@@ -26,8 +29,16 @@ import math
 import numpy as np
 
 from ..._jit import borrowed, njit, njit_inline
+from ...hardware import actuation_kernels as drives_kernels
 from ...interaction import assistance_kernels as assist
-from ...interaction.kernels import coupled_rk4_from, free_child_rk4, harness_force, own_effort, platform_wrench
+from ...interaction.kernels import (
+    coupled_drive_rk4,
+    coupled_rk4_from,
+    free_child_rk4,
+    harness_force,
+    own_effort,
+    platform_wrench,
+)
 from ...model.dynamics import TWIST_TERMS_SIZE, all_finite, dynamics_terms
 from ...model.kinematics import twist_map
 from . import c_call, stages
@@ -39,6 +50,7 @@ from .loop import (
     _acceleration_and_uncertainty,
     _commit,
     _conditioning_ok,
+    _drives_at_sample,
     _exceeds,
     _model_works,
     _record,
@@ -46,7 +58,12 @@ from .loop import (
     sample_start,
 )
 
-__all__ = ["CHILD_CARRIED", "CHILD_INPUTS", "CHILD_RULES", "CHILD_SCALARS", "CHILD_VECTORS", "run_child_samples"]
+__all__ = ["CHILD_CARRIED", "CHILD_INPUTS", "CHILD_RULES", "CHILD_SCALARS", "CHILD_VECTORS", "REGRID",
+           "run_child_samples"]
+
+#: :func:`run_child_samples` stopped before a sample whose drives take another substep count than the
+#: chunk's grid of the wanted gait (the count it needs is returned beside it).
+REGRID = 2
 
 #: The rows of the child's carried state: child, child without robot, the admittance's reference, the
 #: law's estimate of the previous sample, the F/T sensor's reading.
@@ -64,7 +81,8 @@ CHILD_VECTORS = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag"
 CHILD_RULES = ("mode", "sync", "sensor_gain", "force_limit", "stride_time", "k_phase", "k_frequency", "square",
                "estimate")
 
-_X, _X_DOT, _STATE, _POSE, _RATE = (CARRIED.index(name) for name in ("x", "x_dot", "state", "pose", "rate"))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS = (CARRIED.index(name) for name in (
+    "x", "x_dot", "state", "pose", "rate", "lag", "work", "loss"))
 _X_D, _X_D_DOT, _X_D_DDOT, _WRENCH, _NOISE, _FORCE_NOISE = range(len(CHILD_INPUTS))
 _Y, _Y_DOT, _Y_FREE, _Y_FREE_DOT, _XR, _XR_DOT, _DQ_HAT, _READING = range(len(CHILD_CARRIED))
 _GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
@@ -143,37 +161,88 @@ def _within_limit(reading, limit) -> bool:
 
 @njit_inline
 def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength, vectors, plant, exact, tolerances):
-    """``(ok, x, x_dot, y, y_dot, y_free, y_free_dot)`` at the next sample: the coupled RK4 step
+    """``(ok, x, x_dot, y, y_dot)`` at the next sample: the coupled RK4 step
     (:func:`pus6.interaction.coupled.coupled_step`, ``ok`` False where it fails; its first stage from the
-    recorded acceleration ``x_ddot``) and the free child's; the state itself after the last sample."""
-    y, y_dot, y_free, y_free_dot = child[_Y], child[_Y_DOT], child[_Y_FREE], child[_Y_FREE_DOT]
+    recorded acceleration ``x_ddot``); the state itself after the last sample."""
+    y, y_dot = child[_Y], child[_Y_DOT]
     if k >= n_samples:
-        return True, x, x_dot, y, y_dot, y_free, y_free_dot
+        return True, x, x_dot, y, y_dot
     stage, s = wanted[2 * k : 2 * k + 3], strength[2 * k : 2 * k + 3]
-    body = (vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
     x_end, v_end, y_end, w_end = coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, stage, s, h, plant[0],
-                                                  exact, plant[1], vectors[_HK], vectors[_HD], *body)
+                                                  exact, plant[1], vectors[_HK], vectors[_HD], vectors[_MASS],
+                                                  vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
     ok = all_finite(x_end) and all_finite(v_end) and stages.pose_ok(x_end, plant[0], exact, tolerances)
-    free, free_dot = free_child_rk4(y_free, y_free_dot, stage, s, h, *body)
-    return ok, x_end, v_end, y_end, w_end, free, free_dot
+    return ok, x_end, v_end, y_end, w_end
+
+
+@njit_inline
+def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n, substep, vectors, plant, exact,
+                 tolerances, drives):
+    """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample under the drives: their ``n`` RK4 substeps
+    with the child (:func:`pus6.interaction.coupled.coupled_drive_step`, the wanted gait from the chunk's grid
+    ``substep``, ``ok`` False where a substep met an end stop or a failing pose) toward the held ``target``
+    (N) from the current loop's output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6).
+    The state itself after the last sample."""
+    y, y_dot = child[_Y], child[_Y_DOT]
+    drive_state = np.empty((3, 6))
+    drive_state[0], drive_state[1], drive_state[2] = lag, carry[_WORK], carry[_LOSS]
+    if k >= n_samples:
+        return True, x, x_dot, y, y_dot, drive_state
+    _, first, grid, grid_strength = substep
+    row = 2 * n * (k - first)
+    stage, s = grid[row : row + 2 * n + 1], grid_strength[row : row + 2 * n + 1]
+    x_end, v_end, y_end, w_end, work, loss, status, _ = coupled_drive_rk4(
+        x, x_dot, y, y_dot, carry[_WORK], carry[_LOSS], lag, target, wrench, stage, s, h, drives[1], drives[2],
+        plant[0], exact, plant[1], vectors[_HK], vectors[_HD], vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING],
+        vectors[_SAG],
+    )
+    ok = status == drives_kernels.STATUS_OK and stages.pose_ok(x_end, plant[0], exact, tolerances)
+    drive_state[0], drive_state[1], drive_state[2] = drives_kernels.lagged(lag, target, h, drives[1][0]), work, loss
+    return ok, x_end, v_end, y_end, w_end, drive_state
+
+
+@njit_inline
+def _free_step(k, n_samples, h, child, wanted, strength, vectors):
+    """The child without robot or harness at the next sample (:func:`pus6.interaction.coupled.free_child_step`);
+    itself after the last sample."""
+    if k >= n_samples:
+        return child[_Y_FREE], child[_Y_FREE_DOT]
+    return free_child_rk4(child[_Y_FREE], child[_Y_FREE_DOT], wanted[2 * k : 2 * k + 3], strength[2 * k : 2 * k + 3], h,
+                          vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+
+
+@njit_inline
+def _substeps_due(k, n_samples, h, plant_work, drives, plant, substep) -> int:
+    """0 where sample ``k`` can run on the chunk's grid of the wanted gait (``substep``; no drives, the last
+    sample, or the drives' substep count there that of the grid), else the count it needs."""
+    if not drives[0] or k >= n_samples:
+        return 0
+    n = stages.drive_substeps(plant_work, h, drives, plant)
+    return 0 if n == substep[0] else n
 
 
 @njit_inline
 def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case, child, works,
-            native, buffers) -> bool:
-    """Sample ``k`` (row ``j`` of the chunk), recorded and committed; False (nothing changed) where the
-    Python loop must run it. Arguments as :func:`run_child_samples`, ``case`` and ``child`` its tuples."""
+            native, buffers):
+    """Sample ``k`` (row ``j`` of the chunk), recorded and committed: ``(RAN_THROUGH, 0)``; ``(HAND_OVER, 0)``
+    (nothing changed) where the Python loop must run it; ``(REGRID, n)`` (nothing changed) where the drives
+    take ``n`` substeps there, not the grid's. Arguments as :func:`run_child_samples`, ``case`` and ``child``
+    its tuples."""
     n_samples, h, limit = run
-    plant, model, exact, tolerances, controller, sensing, home, supervisor, same = case
+    plant, model, exact, tolerances, controller, sensing, home, supervisor, same, drives = case
     law, gains, flag, force_limit, limited = controller
-    state, scalars, vectors, rules, admittance, rule, series, wanted, strength, per_sample, child_rows = child
+    state, scalars, vectors, rules, admittance, rule, series, wanted, strength, per_sample, child_rows, substep = child
     t = k * h
     if not _ready(k, first, carry, status, inputs, j, state, scalars, plant[0], model[0], exact, tolerances, same):
-        return False
+        return HAND_OVER, 0
     wrench = inputs[_WRENCH, j]
     ok, x, x_dot, plant_work, d = sample_start(carry, works, plant, exact, tolerances, native, buffers)
     if not ok:
-        return False
+        return HAND_OVER, 0
+    n_substeps = substep[0]
+    due = _substeps_due(k, n_samples, h, plant_work, drives, plant, substep)
+    if due:
+        return REGRID, due
     y, y_dot = state[_Y], state[_Y_DOT]
     phi = harness_force(x, x_dot, y, y_dot, vectors[_HK], vectors[_HD])
     harness = platform_wrench(x, phi, exact)
@@ -182,7 +251,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     ok, x_meas, x_dot_meas, encoders = measured(k, j, d, x, x_dot, inputs, carry, ring, sensing, home, model, exact,
                                                 tolerances)
     if not ok:
-        return False
+        return HAND_OVER, 0
     force = _interaction_force(x_meas, reading, state[_DQ_HAT], model, exact, rules[_ESTIMATE] > 0.5)
     y_est = x_meas + vectors[_COMPLIANCE] * force
     x_n, x_n_dot, x_n_ddot, robot_phase, cadence, phase, nu = _normative(k, t, j, inputs, y_est, scalars, vectors,
@@ -192,7 +261,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     tracked = stages.tracked_pose(t, status, ref_x, supervisor)
     if not (all_finite(reading) and all_finite(tracked)) or _exceeds(x, tracked, limit) or not _within_limit(
             reading, rules[_LIMIT]):
-        return False
+        return HAND_OVER, 0
     law_work, true_work = _model_works(x, x_dot, x_meas, x_dot_meas, model[0], exact, same, sensing[0], works,
                                        native[0], buffers)
     tau, s, q, next_state, next_status, r_x, r_v, r_a = stages.control(
@@ -200,37 +269,48 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
         force_limit, limited, model, exact, law_work, supervisor,
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
-        return False
-    ok, kappa = _conditioning_ok(plant_work, true_work, False, tolerances)
+        return HAND_OVER, 0
+    ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     applied = wrench + harness
-    x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, tau, applied, False, exact, plant[1],
-                                               model[1], native[2], buffers)
+    forces, drive_signals, lag, target = tau, np.empty((6, 6)), carry[_LAG], tau
+    if drives[0]:
+        driven, forces, drive_signals, lag, target = _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work)
+        ok = ok and driven
+    x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, forces, applied, drives[0], exact,
+                                               plant[1], model[1], native[2], buffers)
     if not (ok and all_finite(x_ddot)):
-        return False
+        return HAND_OVER, 0
     own = own_effort(strength[2 * k], y, y_dot, wanted[2 * k, 0], wanted[2 * k, 1], wanted[2 * k, 2], vectors[_MASS],
                      vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
-    ok, x_next, x_dot_next, y_next, y_dot_next, free, free_dot = _steps(
-        k, n_samples, h, x, x_dot, x_ddot, state, tau, wrench, wanted, strength, vectors, plant, exact, tolerances
-    )
+    drive_state = np.empty((3, 6))
+    if drives[0]:
+        ok, x_next, x_dot_next, y_next, y_dot_next, drive_state = _drive_steps(
+            k, n_samples, h, x, x_dot, state, carry, lag, target, wrench, n_substeps, substep, vectors, plant, exact,
+            tolerances, drives,
+        )
+    else:
+        ok, x_next, x_dot_next, y_next, y_dot_next = _steps(k, n_samples, h, x, x_dot, x_ddot, state, tau, wrench,
+                                                            wanted, strength, vectors, plant, exact, tolerances)
     if not ok:
-        return False
+        return HAND_OVER, 0
+    free, free_dot = _free_step(k, n_samples, h, state, wanted, strength, vectors)
     values = np.empty((13, 6))
     values[0], values[1], values[2], values[3], values[4], values[5] = x, x_dot, r_x, r_v, r_a, d
     values[6], values[7], values[8], values[9], values[10] = tau, q, dq, applied, s
     values[11], values[12] = x_meas, x_dot_meas
     times[k], kappas[k] = t, kappa
-    _record(record, rows, k, values, sensing[0], False, values)
+    _record(record, rows, k, values, sensing[0], drives[0], drive_signals)
     record[child_rows[0], k], record[child_rows[1], k], record[child_rows[2], k] = y, y_dot, state[_Y_FREE]
     record[child_rows[3], k], record[child_rows[4], k], record[child_rows[5], k] = -harness, reading, own
     assisted = record[child_rows[6], k]
     assisted[0], assisted[1], assisted[2], assisted[3] = gain, per_sample[k, 0], robot_phase, cadence
     assisted[4], assisted[5] = -np.dot(phi, y_dot), np.dot(own, y_dot)
     _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, encoders,
-            values, sensing, False)
+            drive_state, sensing, drives[0])
     state[_Y], state[_Y_DOT], state[_Y_FREE], state[_Y_FREE_DOT] = y_next, y_dot_next, free, free_dot
     state[_XR], state[_XR_DOT], state[_DQ_HAT], state[_READING] = x_r, x_r_dot, q, reading
     scalars[_GAIN], scalars[_PHASE], scalars[_FREQUENCY] = gain, phase, nu
-    return True
+    return RAN_THROUGH, 0
 
 
 @njit
@@ -251,27 +331,31 @@ def run_child_samples(k0, k1, run, inputs, estops, carry, status, ring, times, r
     estops, carry, status, ring, times, record, rows, kappas
         As :func:`pus6.sim.compiled.loop.run_samples` (``record`` also holds the child's signals).
     case : tuple
-        ``(plant, model, exact, tolerances, controller, sensing, home, supervisor, same)``: those of
+        ``(plant, model, exact, tolerances, controller, sensing, home, supervisor, same, drives)``: those of
         :class:`~pus6.sim.compiled.adapter.CompiledCase`, ``controller`` its ``(law, gains, flag,
         force_limit, limited)``, ``same`` whether plant and model share their geometry and inertia.
     child : tuple
-        ``(state, scalars, vectors, rules, admittance, law, series, wanted, strength, per_sample, rows)``:
+        ``(state, scalars, vectors, rules, admittance, law, series, wanted, strength, per_sample, rows, substep)``:
         :data:`CHILD_CARRIED` (8, 6) and :data:`CHILD_SCALARS` (3,), updated in place; :data:`CHILD_VECTORS`
         (10, 6); :data:`CHILD_RULES` (8,); the admittance's ``vectors`` and ``law`` of
         :func:`pus6.interaction.assistance_kernels.reference_step`; the template of
         :func:`~pus6.interaction.assistance_kernels.template`; the wanted gait (2N + 1, 3, 6) and strength
         (2N + 1,) at the half samples; per sample (N + 1, 4) the child's phase (cycles, NaN for none) and
         the normative gait's ramp ``r, r', r''``; the rows of ``record`` of
-        :data:`~pus6.interaction.coupled.CHILD_SIGNALS`.
+        :data:`~pus6.interaction.coupled.CHILD_SIGNALS`; under drives ``substep = (n, k, wanted, strength)``,
+        the wanted gait (2 n (k1 - k) + 1, 3, 6) and strength on the grid of ``n`` substeps from sample ``k <= k0``
+        on (:meth:`pus6.interaction.coupled.SubstepGait.span`; without drives ``n = 0`` and any arrays).
     native : numpy.ndarray of int64, shape (len(pus6._native.kernels.KERNELS),)
         The generated C kernels' addresses, or zeros (:func:`~pus6.sim.compiled.loop.run_samples`).
 
     Returns
     -------
     k : int
-        ``k1`` or the sample to hand over (the carried state is that at its start).
+        ``k1`` or the sample the chunk stopped before (the carried state is that at its start).
     status : int
-        :data:`~pus6.sim.compiled.loop.RAN_THROUGH` or :data:`~pus6.sim.compiled.loop.HAND_OVER`.
+        :data:`~pus6.sim.compiled.loop.RAN_THROUGH`, :data:`~pus6.sim.compiled.loop.HAND_OVER` or :data:`REGRID`.
+    substeps : int
+        With :data:`REGRID`, the drives' substep count at sample ``k``; else 0.
     """
     works = np.empty((3, TWIST_TERMS_SIZE))  # the plant's terms, the model's at the measured and the true state
     buffers = c_call.call_buffers()
@@ -285,7 +369,8 @@ def _run_borrowed(k0, k1, arguments):
     """:func:`run_child_samples` with its arguments (and its work arrays) in one tuple of borrowed views."""
     run, inputs, estops, carry, status, ring, times, record, rows, kappas, case, child, native, works, buffers = arguments
     for k in range(k0, k1):
-        if not _sample(k, k - k0, k0, run, inputs, estops, carry, status, ring, times, record, rows, kappas, case,
-                       child, works, native, buffers):
-            return k, HAND_OVER
-    return k1, RAN_THROUGH
+        outcome, substeps = _sample(k, k - k0, k0, run, inputs, estops, carry, status, ring, times, record, rows,
+                                    kappas, case, child, works, native, buffers)
+        if outcome != RAN_THROUGH:
+            return k, outcome, substeps
+    return k1, RAN_THROUGH, 0

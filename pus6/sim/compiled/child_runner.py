@@ -27,7 +27,7 @@ from ..child_run import ChildRun, ChildState
 from ..recording import SimulationResult
 from .adapter import CompiledCase
 from .carry import Carry, EncoderNoise, GeneratorNoise
-from .child import CHILD_CARRIED, CHILD_INPUTS, CHILD_SCALARS, run_child_samples
+from .child import CHILD_CARRIED, CHILD_INPUTS, CHILD_SCALARS, REGRID, run_child_samples
 from .entry import TypedCall
 from .loop import HAND_OVER, RECORDED
 from .runner import chunk_samples, chunk_wrenches, note_samples, record_rows
@@ -102,7 +102,8 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
     same = bool(np.array_equal(case.model[0], case.plant[0]))
     arguments = (case.plant, case.model, case.exact, case.tolerances,
                  (case.law, case.gains, case.flag, case.force_limit, case.limited), case.sensing, case.home,
-                 case.supervisor, same)
+                 case.supervisor, same, case.drives)
+    substeps = 0  # the drives' substep count of the grid of the wanted gait; 0 until the loop names it
     encoder_noise, force_noise = EncoderNoise(run.sensing), GeneratorNoise(run.sensor)
     clock, chunk, kernels = run.clock, chunk_samples(total), native.kernel_addresses(case.exact)
     samples, timing = TypedCall(run_child_samples), (run.n_samples, h, run.limit)
@@ -117,9 +118,9 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
         inputs = np.empty((len(CHILD_INPUTS), stop - k, 6))
         inputs[0], inputs[1], inputs[2] = clock.x[k:stop], clock.x_dot[k:stop], clock.x_ddot[k:stop]
         inputs[3], inputs[4], inputs[5] = wrenches[: stop - k], encoder_noise.draw(stop - k), force_noise.draw(stop - k)
-        reached, status = samples(
+        reached, status, needed = samples(
             k, stop, timing, inputs, estops, carry.rows, carry.status, carry.ring,
-            recorder.time, recorder.block, rows, kappas, arguments, child, kernels,
+            recorder.time, recorder.block, rows, kappas, arguments, (*child, _grid(run, substeps, k, stop)), kernels,
         )
         note_samples(recorder, kappas, k, reached, float(case.tolerances[2]))
         if run.progress is not None:
@@ -127,15 +128,28 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
         if status == HAND_OVER or reached < end:
             encoder_noise.rewind(reached - k)
             force_noise.rewind(reached - k)
+        if status == REGRID:
+            substeps = needed
+        elif status == HAND_OVER or reached < end:
             return _hand_over(handover, reached, run, case, carry, state, scalars)
         k = reached
     return run.result("", carry.controller_state(case))
 
 
+def _grid(run: ChildRun, substeps: int, k: int, stop: int) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """The ``substep`` entry of :func:`~pus6.sim.compiled.child.run_child_samples`' ``child``: the wanted gait on the
+    grid of ``substeps`` of the drives for samples ``k .. stop - 1`` (those before the run's last), or an
+    empty grid (without drives, or before the loop named the count: it then stops at once with :data:`REGRID`)."""
+    last = min(stop, run.n_samples)
+    if run.substep_gait is None or substeps == 0 or last <= k:
+        return 0, k, np.zeros((1, 3, 6)), np.zeros(1)
+    return (substeps, k, *run.substep_gait.span(substeps, k, last))
+
+
 def _hand_over(handover: ChildHandover, k: int, run: ChildRun, case: CompiledCase, carry: Carry, state: np.ndarray,
                scalars: np.ndarray) -> SimulationResult:
     """The Python loop from sample ``k``, the run's objects put where the compiled loop left them."""
-    carry.hand_over(k, run.sensing, None)
+    carry.hand_over(k, run.sensing, run.drives)
     row = dict(zip(CHILD_CARRIED, state.copy(), strict=True))
     value = dict(zip(CHILD_SCALARS, scalars.tolist(), strict=True))
     run.sensor.resume(None if k == 0 else row["reading"])
