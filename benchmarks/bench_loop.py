@@ -24,7 +24,8 @@ Prints, side by side in one run:
    interval in a compiled sample, the substep count and the supervisor's sample with and without their
    cheap bounds, and every built-in scenario's real-time factor through the
    compiled loop, with PASS/MISS against the issue's targets (the runs with the child in the loop,
-   :mod:`pus6.sim.compiled.child`, also through the Python loop, with the speed-up and the bits' check).
+   :mod:`pus6.sim.compiled.child`, also through the Python loop, with the speed-up and the bits' check);
+   then the three child built-ins under the example drives through both loops.
 
 Targets (issue 11): the 50-s run in at most 1 s (50x real time), and writing the folder faster
 than simulating; (issue 26) gait-td-7y in-process at >= 50x real time, every built-in >= 30x.
@@ -79,7 +80,12 @@ from pus6.safety.kernels import STATUS_SIZE  # noqa: E402
 from pus6.safety.supervisor import kernel_limits, supervise_sample  # noqa: E402
 from pus6.scenario import builtin_scenarios, load_scenario  # noqa: E402
 from pus6.sim.compiled import compiled_case  # noqa: E402
+from pus6.sweeps.spec import apply_values  # noqa: E402
 from pus6.tables import write_csv  # noqa: E402
+
+sys.path.insert(0, str(HERE.parent / "studies"))
+from child_drives import BUILTINS as CHILD_BUILTINS  # noqa: E402
+from child_drives import example_drives  # noqa: E402
 
 
 def timed(function, *args, **kwargs):
@@ -414,6 +420,16 @@ def clinical_table(duration: float, rounds: int = 2) -> None:
         wall = run[1]
         note = "" if scenario.child is None else "  " + _child_note(scenario, run[0], wall)
         print(f"   {name:<24} {wall:>9.3f} {duration / wall:>7.1f}  {_verdict(duration / wall, BUILTIN_TARGET)}{note}")
+    print("\n   the child built-ins under the example drives (gait-td-7y's [actuation], friction feed-forward 0.8:")
+    print(f"   studies/child_drives.py), compiled (best of {rounds}) beside the Python loop; not built-ins, no target")
+    print(f"   {'scenario':<24} {'wall (s)':>9} {'RT (x)':>7}")
+    for name in CHILD_BUILTINS:
+        scenario = apply_values(load_scenario(name), {**example_drives(), "actuation.friction_compensation": 0.8,
+                                                      "duration": duration})
+        scenario.run(loop="compiled", duration=0.01)
+        run = min((timed(scenario.run, loop="compiled") for _ in range(rounds)), key=lambda r: r[1])
+        assert run[0].loop == "compiled" and run[0].stable, (name, run[0].failure)
+        print(f"   {name:<24} {run[1]:>9.3f} {duration / run[1]:>7.1f}  {_child_note(scenario, run[0], run[1])}")
 
 
 def _child_note(scenario, compiled, wall: float) -> str:

@@ -50,7 +50,7 @@ def _mechanisms():
 @pytest.mark.parametrize("index", range(3))
 def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
     (packed, scale), (model_packed, model_scale), exact = _mechanisms()[index]
-    terms_address, step_address, record_address, _, rk4_address = kernels.addresses(exact)
+    terms_address, step_address, record_address, _, rk4_address, _ = kernels.addresses(exact)
     rng = np.random.default_rng(index)
     buffers = c_call.call_buffers()
     ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
@@ -94,9 +94,9 @@ def _random_drive(rng):
 
 
 @pytest.mark.parametrize("index", range(3))
-def test_the_generated_drive_substep_equals_the_numba_substep_bit_for_bit(kernels, index):
+def test_the_generated_drive_substep_and_stage_rates_equal_the_numba_ones_bit_for_bit(kernels, index):
     (packed, scale), _, exact = _mechanisms()[index]
-    address = kernels.addresses(exact)[3]
+    address, rates_address = kernels.addresses(exact)[[3, 5]]
     rng = np.random.default_rng(10 + index)
     buffers = c_call.call_buffers()
     limited = clipped = 0
@@ -113,6 +113,14 @@ def test_the_generated_drive_substep_equals_the_numba_substep_bit_for_bit(kernel
                                                  actuation_kernels.chain_vector(drive), packed, scale, buffers,
                                                  np.empty(24))
         for name, mine, theirs in zip(("x", "x_dot", "work", "loss"), ours, expected):
+            np.testing.assert_array_equal(mine, theirs, err_msg=name)
+        # one stage alone (loop_drive_rates, what the child's substeps call under a wrench of each stage)
+        rates = actuation_kernels.stage_rates(x, x_dot, lags[1], wrench, actuation_kernels.force_chain(drive), packed,
+                                              exact, scale)
+        generated = actuation_kernels.native_stage_rates(rates_address, x, x_dot, lags[1], wrench,
+                                                         actuation_kernels.chain_vector(drive), packed, scale, buffers,
+                                                         np.empty(18))
+        for name, mine, theirs in zip(("x_ddot", "power", "loss"), generated, rates):
             np.testing.assert_array_equal(mine, theirs, err_msg=name)
         d_dot = kinematics.jacobian(x, packed, exact) @ x_dot  # the first stage's slider rates
         force, acted = actuation_kernels.drive_force(lags[0], d_dot, drive[1], drive[2], drive[3])

@@ -35,7 +35,7 @@ checks and the current loop's state are the FMU's bookkeeping). ``chain`` is
 The outputs call the plant's ``fd_<map>`` and the step limit its ``singular_values_6``
 (:mod:`pus6.codegen.plant`) rather than inlining copies of them: the same operations in less C. The
 substeps' ``drive_rates_<map>`` holds its own copy of the forward dynamics, merged with the slider rates'
-Jacobian (:func:`_stage_rates_function`).
+Jacobian (:func:`drive_stage_rates_function`).
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from .plant import (
 )
 from .symbolic import Sym, function, symbolic_kernels, symbols, vector
 
-__all__ = ["drive_functions", "drive_substep_function"]
+__all__ = ["drive_functions", "drive_stage_rates_function", "drive_substep_function"]
 
 
 def drive_functions() -> list[casadi.Function]:
@@ -104,7 +104,7 @@ def drive_substep_function(name: str, exact: bool, plant: tuple) -> casadi.Funct
 
 
 @functools.cache
-def _stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
+def drive_stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
     """:func:`pus6.hardware.actuation_kernels.stage_rates` of one map as one function that callers do not inline:
     ``drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``. A substep calls
     it for its four stages instead of holding four inlined copies, with the same operations. The forward
@@ -129,9 +129,9 @@ def _stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
 @contextlib.contextmanager
 def _called_stage_rates(exact: bool, packed_size: int) -> Iterator[None]:
     """Within this context :func:`pus6.hardware.actuation_kernels.stage_rates` (of map ``exact``) is a call of
-    :func:`_stage_rates_function`."""
+    :func:`drive_stage_rates_function`."""
     original = actuation_kernels.stage_rates
-    rates = _stage_rates_function(exact, packed_size)
+    rates = drive_stage_rates_function(exact, packed_size)
 
     def call(x, x_dot, lag, wrench, chain, packed, exact_, scale):
         if exact_ != exact:

@@ -20,7 +20,11 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
   -> (x_next, x_dot_next, work_next, loss_next)``: :func:`pus6.hardware.actuation_kernels.drive_substep`,
   one RK4 substep under the drives (``chain``: :func:`pus6.hardware.actuation_kernels.chain_vector`),
   calling ``drive_rates_<map>`` (the slider rates and the forward dynamics) for its four stages (:func:`pus6.codegen.drives.drive_substep_function`, which builds the
-  native plant FMU's ``plant_drive_step_<map>`` too).
+  native plant FMU's ``plant_drive_step_<map>`` too);
+* ``loop_drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``:
+  :func:`pus6.hardware.actuation_kernels.stage_rates`, one stage under the drives (a call of
+  ``drive_rates_<map>``), for the substeps of the child in the loop, whose wrench changes from stage to stage
+  (:func:`pus6.interaction.kernels.coupled_drive_rk4`).
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -31,10 +35,11 @@ from __future__ import annotations
 import casadi
 import numpy
 
+from ..hardware.actuation_kernels import CHAIN_SIZE
 from ..model import dynamics
 from ..model.kinematics import pack_parameters
 from ..model.parameters import MechanismParameters
-from .drives import drive_substep_function
+from .drives import drive_stage_rates_function, drive_substep_function
 from .plant import _called_forward_dynamics, _forward_dynamics_function
 from .symbolic import function, symbolic_kernels, symbols, vector
 
@@ -47,8 +52,8 @@ def packed_size() -> int:
 
 
 def loop_functions() -> list[casadi.Function]:
-    """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>`` and
-    ``loop_rk4_step_<map>`` of both maps (module docstring), in the order of
+    """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>``,
+    ``loop_rk4_step_<map>`` and ``loop_drive_rates_<map>`` of both maps (module docstring), in the order of
     :data:`pus6._native.kernels.KERNELS`."""
     functions = []
     for exact in (True, False):
@@ -84,7 +89,8 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         [vector(x_whole), vector(v_whole)], ["x", "x_dot", *names[1:], "packed", "scale", "dt"],
         ["x_next", "x_dot_next"],
     )
-    return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag), whole_step]
+    return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag), whole_step,
+            _drive_rates_function(exact, tag)]
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
@@ -117,3 +123,12 @@ def _drive_substep_function(exact: bool, tag: str) -> casadi.Function:
     scale_sym, scale = symbols("scale", 3)
     return drive_substep_function(f"loop_drive_substep_{tag}", exact, ([packed_sym, scale_sym], ["packed", "scale"],
                                                                        packed, scale))
+
+
+def _drive_rates_function(exact: bool, tag: str) -> casadi.Function:
+    names = ("x", "x_dot", "lag", "wrench")
+    syms = [symbols(n, 6)[0] for n in names]
+    inputs = [*syms, symbols("chain", CHAIN_SIZE)[0], symbols("packed", packed_size())[0], symbols("scale", 3)[0]]
+    rates = drive_stage_rates_function(exact, packed_size())
+    return function(f"loop_drive_rates_{tag}", inputs, rates(*inputs), [*names, "chain", "packed", "scale"],
+                    ["x_ddot", "power", "loss"])

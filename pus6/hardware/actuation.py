@@ -43,12 +43,13 @@ from . import safe_stop as _stop
 
 __all__ = [
     "Actuation", "Drives", "DriveState", "SafeStopState", "EndStopError", "BrakeSlipError", "advance", "at_sample", "sample_target",
-    "sample_uncertainty", "ACTUATION_SIGNALS", "RATED_FORCE",
+    "sample_uncertainty", "ACTUATION_SIGNALS", "NO_CALL_BUFFERS", "RATED_FORCE",
 ]
 
-#: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` for its numba substeps (address 0),
-#: which never read them: empty arrays of the types of :func:`pus6._native.call.call_buffers`.
-_NO_BUFFERS = (np.zeros(0, dtype=np.int64), np.empty(0), np.empty(0))
+#: The call buffers of :func:`~pus6.hardware.actuation_kernels.advance` (and of the child's substeps,
+#: :func:`pus6.interaction.kernels.coupled_drive_rk4`) in numba (address 0), which never read them: empty
+#: arrays of the types of :func:`pus6._native.call.call_buffers`.
+NO_CALL_BUFFERS = (np.zeros(0, dtype=np.int64), np.empty(0), np.empty(0))
 
 #: Peak force (N) of the example drive of docs/actuation.md (a compact ball-screw actuator with a
 #: servo drive, the built-in gait scenarios' ``[actuation] force_limit``): the drives' rating a
@@ -457,7 +458,7 @@ def advance(
     x_end, x_dot_end, work, loss, status, elapsed = _kernels.advance(
         _array(x), _array(x_dot), drive.work, drive.loss, drive.lag, target, _array(wrench), float(duration),
         int(substeps), actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max),
-        kernel.packed, kernel.exact, kernel.scale, 0, _NO_BUFFERS,
+        kernel.packed, kernel.exact, kernel.scale, 0, NO_CALL_BUFFERS,
     )
     if status == _kernels.STATUS_END_STOP:
         when = f" {elapsed * 1e3:.4g} ms after the sample"

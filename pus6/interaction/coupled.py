@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import ParameterError, SingularConfigurationError
 from ..hardware import actuation_kernels as _drive_kernels
-from ..hardware.actuation import Drives, DriveState, sample_target
+from ..hardware.actuation import NO_CALL_BUFFERS, Drives, DriveState, sample_target
 from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..model.kinematics import STATUS_OK, state_status
 from ..model.mechanism import EULER_TOLERANCE, TRANSMISSION_TOLERANCE, Mechanism
@@ -232,7 +232,7 @@ def coupled_drive_step(
     x_end, v_end, y_end, w_end, work, loss, status, elapsed = coupled_drive_rk4(
         x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted, strength, float(h),
         actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale,
-        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(),
+        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(), 0, NO_CALL_BUFFERS,
     )
     if status == _drive_kernels.STATUS_END_STOP:
         actuation.check_stroke(x_end, plant.inverse_kinematics(x_end), f" {elapsed * 1e3:.4g} ms after the sample")

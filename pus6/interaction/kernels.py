@@ -107,7 +107,7 @@ def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, 
 
 @njit
 def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wanted, strength, h, drive, stroke, packed,
-                      exact, scale, harness_k, harness_d, mass, stiffness, damping, sag):
+                      exact, scale, harness_k, harness_d, mass, stiffness, damping, sag, address, buffers):
     """The RK4 substeps of one sample of ``h`` (s) of platform ``(x, x')`` and child ``(y, y')`` coupled by the
     harness, the platform under the drives (docs/assistance.md, "Drives with the child").
 
@@ -116,7 +116,9 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
     ``loss`` (J), ``start`` (the current loop's output at the sample, N), ``target`` (the held saturated
     command, N), ``drive`` and ``stroke`` as in :func:`pus6.hardware.actuation_kernels.advance`. Each substep
     is :func:`pus6.hardware.actuation_kernels.drive_substep`'s under the wrench ``wrench + T^-T phi`` of the
-    harness at every stage, with the child's :func:`coupled_rk4` stage beside it.
+    harness at every stage, with the child's :func:`coupled_rk4` stage beside it. ``address``: the generated
+    ``loop_drive_rates_<map>`` that computes the platform's stage rates (the same bits,
+    :func:`pus6.hardware.actuation_kernels.native_stage_rates`, with the call ``buffers``), or 0 for numba.
 
     Returns
     -------
@@ -131,6 +133,8 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
     n = (wanted.shape[0] - 1) // 2
     dt = h / n
     chain = _drives.force_chain(drive)
+    vector = _drives.chain_vector(drive) if address != 0 else np.empty(0)
+    results = np.empty(18)
     kx = np.empty((4, 6))
     kv = np.empty((4, 6))
     ky = np.empty((4, 6))
@@ -144,9 +148,13 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
             j = 2 * m + _STAGE_TIME[i]
             phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
             kx[i] = vs
-            kv[i], kp[i], kl[i] = _drives.stage_rates(xs, vs, lags[_STAGE_TIME[i]],
-                                                       wrench + platform_wrench(xs, phi, exact), chain, packed, exact,
-                                                       scale)
+            stage_wrench = wrench + platform_wrench(xs, phi, exact)
+            if address == 0:
+                kv[i], kp[i], kl[i] = _drives.stage_rates(xs, vs, lags[_STAGE_TIME[i]], stage_wrench, chain, packed,
+                                                           exact, scale)
+            else:
+                kv[i], kp[i], kl[i] = _drives.native_stage_rates(address, xs, vs, lags[_STAGE_TIME[i]], stage_wrench,
+                                                                  vector, packed, scale, buffers, results)
             ky[i] = ws
             kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
                                        stiffness, damping, sag)

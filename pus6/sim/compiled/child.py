@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from ..._jit import borrowed, njit, njit_inline
+from ..._native.kernels import KERNELS
 from ...hardware import actuation_kernels as drives_kernels
 from ...interaction import assistance_kernels as assist
 from ...interaction.kernels import (
@@ -89,6 +90,7 @@ _GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
 _HK, _HD, _MASS, _STIFFNESS, _DAMPING, _SAG, _STD, _COMPLIANCE, _MEAN, _WEIGHTS = range(len(CHILD_VECTORS))
 _MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE, _ESTIMATE = range(len(CHILD_RULES))
 _POSITION = assist.MODE_CODES["position"]
+_DRIVE_RATES = KERNELS.index("loop_drive_rates")
 
 
 @njit_inline
@@ -177,12 +179,13 @@ def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, streng
 
 @njit_inline
 def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n, substep, vectors, plant, exact,
-                 tolerances, drives):
+                 tolerances, drives, native, buffers):
     """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample under the drives: their ``n`` RK4 substeps
     with the child (:func:`pus6.interaction.coupled.coupled_drive_step`, the wanted gait from the chunk's grid
-    ``substep``, ``ok`` False where a substep met an end stop or a failing pose) toward the held ``target``
-    (N) from the current loop's output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6).
-    The state itself after the last sample."""
+    ``substep``, ``ok`` False where a substep met an end stop or a failing pose; the platform's stage rates by
+    the generated C of ``native`` where there is some) toward the held ``target`` (N) from the current loop's
+    output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6). The state itself after the
+    last sample."""
     y, y_dot = child[_Y], child[_Y_DOT]
     drive_state = np.empty((3, 6))
     drive_state[0], drive_state[1], drive_state[2] = lag, carry[_WORK], carry[_LOSS]
@@ -194,7 +197,7 @@ def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n
     x_end, v_end, y_end, w_end, work, loss, status, _ = coupled_drive_rk4(
         x, x_dot, y, y_dot, carry[_WORK], carry[_LOSS], lag, target, wrench, stage, s, h, drives[1], drives[2],
         plant[0], exact, plant[1], vectors[_HK], vectors[_HD], vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING],
-        vectors[_SAG],
+        vectors[_SAG], native[_DRIVE_RATES], buffers,
     )
     ok = status == drives_kernels.STATUS_OK and stages.pose_ok(x_end, plant[0], exact, tolerances)
     drive_state[0], drive_state[1], drive_state[2] = drives_kernels.lagged(lag, target, h, drives[1][0]), work, loss
@@ -286,7 +289,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     if drives[0]:
         ok, x_next, x_dot_next, y_next, y_dot_next, drive_state = _drive_steps(
             k, n_samples, h, x, x_dot, state, carry, lag, target, wrench, n_substeps, substep, vectors, plant, exact,
-            tolerances, drives,
+            tolerances, drives, native, buffers,
         )
     else:
         ok, x_next, x_dot_next, y_next, y_dot_next = _steps(k, n_samples, h, x, x_dot, x_ddot, state, tau, wrench,
