@@ -7,7 +7,12 @@ with ``--admittance-scale F``, with those drives and the assistance's admittance
 the scenario's (the admittance modes), with ``--friction-compensation C``, with those drives feeding
 forward the share C of their friction (``[actuation] friction_compensation``), and prints one Markdown table row per run (docs/assistance.md, "Drives with the child"): how far it ran, the
 interaction force and moment the child feels (RMS, peak), how far the child moved from where it would be
-without the robot, the platform's largest tracking error and the friction's dissipated energy.
+without the robot, the platform's largest tracking error and the friction's dissipated energy. With
+``--estop T`` it then runs each built-in under the example drives with a feed-forward of 0.8 and their own
+stop (``safe_stop = "always"``) after an e-stop at ``T`` s, and prints a second table: when the brakes
+clamped, how far the platform moved from the trip to rest, the interaction force before and after the trip,
+the brakes' largest reaction against their holding force and how far the child was from where it would be
+alone after the trip.
 
 ``python studies/child_drives.py`` (one process; the runs with drives take the Python loop, a few
 minutes in all); ``--duration S`` shortens every run.
@@ -74,6 +79,35 @@ def row(name: str, label: str, overrides: dict[str, object]) -> str | None:
     return "| " + " | ".join(cells) + " |"
 
 
+def stop_row(name: str, overrides: dict[str, object], estop: float) -> str:
+    """One row of the e-stop table (module docstring): scenario ``name`` with ``overrides`` and an e-stop at
+    ``estop`` (s), the drives stopping on their own."""
+    scenario = apply_values(load_scenario(name), {**overrides, **STOPPING, "supervisor.estop_time": estop})
+    result = scenario.run()
+    signals, event = result.signals, result.supervisor_event
+    if event is None:
+        return f"| `{name}` | {result.loop} | no trip ({result.failure or 'ran to the end'}) | | | | | |"
+    held = (signals["d_dot"] == 0.0).all(axis=1) & (signals["tau_applied"] == 0.0).all(axis=1)
+    after = result.time >= event.time
+    clamped = result.time[np.argmax(held)] if held.any() else float("nan")
+    travel = np.abs(signals["x"][after] - signals["x"][after][0]).max(axis=0)
+    force = np.linalg.norm(signals["f_int"][:, :3], axis=1)
+    reaction = np.abs(signals["friction"][held]).max() if held.any() else float("nan")
+    apart = np.abs(signals["y"][after] - signals["y_free"][after]).max(axis=0)
+    cells = [
+        f"`{name}`", result.loop, f"{event.time:.3f} s ({event.reason})",
+        f"{clamped:.3f} s" if held.any() else "never", f"{travel[:3].max() * 1e3:.2f} mm, {np.degrees(travel[3:].max()):.2f}°",
+        f"{force[~after].max():.2f} / {force[after].max():.2f}",
+        f"{reaction:.1f} of {scenario.actuation.brake_force.min():.0f}",
+        f"{apart[:3].max() * 1e3:.2f} mm, {np.degrees(apart[3:].max()):.2f}°",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+#: The drives of the e-stop table: the example drives with a feed-forward of 0.8, stopping on their own.
+STOPPING = {"actuation.friction_compensation": 0.8, "actuation.safe_stop": "always"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=None, help="seconds per run (default: each built-in's)")
@@ -84,6 +118,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "(repeatable)")
     parser.add_argument("--friction-compensation", type=float, action="append", default=[], metavar="C",
                         help="also run the drives feeding forward this share of their friction (0 to 1; repeatable)")
+    parser.add_argument("--estop", type=float, default=None, metavar="T",
+                        help="then the e-stop table: an e-stop at T s (> 0), the drives stopping on their own")
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0 s, got {args.duration}")
@@ -94,6 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for value in args.friction_compensation:
         if not 0 < value <= 1:
             parser.error(f"--friction-compensation must be a share in (0, 1], got {value}")
+    if args.estop is not None and not args.estop > 0:
+        parser.error(f"--estop must be a time > 0 s, got {args.estop}")
     base = {} if args.duration is None else {"duration": args.duration}
     drives = example_drives()
     variants = [("ideal actuators", {}), ("example drives", drives)]
@@ -110,6 +148,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             line = row(name, label, {**base, **overrides})
             if line is not None:
                 print(line, flush=True)
+    if args.estop is not None:
+        print("\n| run | loop | trip | brakes clamp | platform moved after the trip | interaction force before / "
+              "after the trip, peak (N) | brakes' largest reaction (N) of their holding force | child from where it "
+              "would be alone, after the trip |")
+        print("|---|---|---|---|---|---|---|---|")
+        for name in BUILTINS:
+            print(stop_row(name, {**base, **drives}, args.estop), flush=True)
     return 0
 
 

@@ -1,10 +1,11 @@
 """The drives with the child in the loop (pus6.interaction.coupled.coupled_drive_step, pus6.sim.child_loop;
 docs/assistance.md, "Drives with the child"): ideal drives give the run without drives to the bit, the
 coupled bodies under the drives balance their energy at RK4's order, the compiled loop runs them bit for bit as the
-Python loop, and what is not supported is refused."""
+Python loop, and the drives' own stop brakes the platform while the child walks on."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -14,7 +15,6 @@ import tomllib
 
 from pus6 import Mechanism
 from pus6._config import dumps
-from pus6.errors import ScenarioError
 from pus6.hardware import Actuation
 from pus6.hardware import actuation_kernels as drive_kernels
 from pus6.hardware.actuation import Drives
@@ -139,7 +139,12 @@ def _same_run(compiled, python) -> None:
     """The two results of one scenario are the same run: outcome, supervisor's event, every signal to the bit."""
     assert compiled.loop == "compiled" and python.loop == "python"
     assert (compiled.stable, compiled.failure) == (python.stable, python.failure)
-    assert compiled.supervisor_event == python.supervisor_event
+    events = (compiled.supervisor_event, python.supervisor_event)
+    assert (events[0] is None) == (events[1] is None)
+    if events[0] is not None:  # field by field: a limit may be NaN (an e-stop has none)
+        for field in dataclasses.fields(events[0]):
+            mine, theirs = (getattr(event, field.name) for event in events)
+            assert mine == theirs or np.array_equal(mine, theirs, equal_nan=True), field.name
     assert np.array_equal(compiled.time, python.time)
     assert compiled.signals.keys() == python.signals.keys()
     for name, values in python.signals.items():
@@ -213,6 +218,25 @@ def test_the_wanted_gait_on_the_substep_grid_is_the_gait_at_the_grid_times_whoev
         assert np.array_equal(part_strength, strength[2 * n * k0 : 2 * n * k1 + 1])
 
 
-def test_the_drives_own_stop_is_refused_with_the_child_naming_why():
-    with pytest.raises(ScenarioError, match="safe_stop"):
-        apply_values(load_scenario("gait-td-7y-transparent"), {**SHORT, **DRIVES, "actuation.safe_stop": "always"})
+@pytest.mark.parametrize("name", ["gait-td-7y-transparent", "gait-cp-7y-aan"])
+def test_the_drives_own_stop_with_the_child_brakes_the_platform_while_the_child_walks_on_against_it(name):
+    # an e-stop at 0.3 s with safe_stop = "always": the drives ramp the sliders to rest, then the brakes clamp them
+    scenario = apply_values(load_scenario(name), {**LONGER, **DRIVES, "actuation.friction_compensation": 0.8,
+                                                  "actuation.safe_stop": "always", "supervisor.estop_time": 0.3})
+    compiled, python = scenario.run(loop="compiled"), scenario.run(loop="python")
+    _same_run(compiled, python)
+    assert compiled.stable and compiled.supervisor_event.reason == "estop", compiled.supervisor_event
+    signals = compiled.signals
+    held = np.flatnonzero((signals["d_dot"] == 0.0).all(axis=1) & (signals["tau_applied"] == 0.0).all(axis=1))
+    assert held.size > 100 and np.array_equal(held, np.arange(held[0], compiled.time.size)), held  # to the end
+    assert compiled.time[held[0]] > 0.3
+    x = signals["x"][held]
+    assert (x == x[0]).all() and (signals["x_dot"][held] == 0.0).all()  # the platform at rest, where it stopped
+    assert np.ptp(signals["y"][held], axis=0).max() > 1e-4  # the child walks on, pulling on the harness
+    # the brakes' reaction (recorded as the friction) holds the platform in static equilibrium against gravity and
+    # the harness's wrench: its forward dynamics under them gives no acceleration (computed here, not by the loop)
+    plant = scenario.plant()
+    for k in held[:: max(1, held.size // 10)]:
+        np.testing.assert_allclose(signals["wrench"][k], -signals["f_int"][k], rtol=1e-12, atol=1e-12)
+        x_ddot = plant.forward_dynamics(signals["x"][k], np.zeros(6), signals["friction"][k], signals["wrench"][k])
+        assert np.abs(x_ddot).max() < 1e-9, x_ddot

@@ -32,7 +32,7 @@ from pus6.results import load_results, save_run
 from pus6.results.interaction_metrics import interaction_metrics
 from pus6.scenario import Scenario, load_scenario
 from pus6.sweeps.engine import run_sweep
-from pus6.sweeps.spec import sweep_from_text
+from pus6.sweeps.spec import apply_values, sweep_from_text
 from tests.conftest import HOME, twist_map
 from viewer.app import ViewerApp
 from viewer.manifest import DEFAULT_MANIFEST, load_meshes, read_manifest
@@ -224,8 +224,8 @@ def test_child_runs_refuse_what_they_do_not_support():
     scenario = load_scenario(BUILTIN)
     with pytest.raises(ScenarioError, match=r"'assistance'.*needs a \[child\]"):
         Scenario.from_text('duration = 1.0\n[trajectory]\nkind = "gait"\n[assistance]\nmode = "transparent"\n')
-    with pytest.raises(ScenarioError, match="does not run the drives' own stop"):
-        Scenario.from_text(scenario.text + '\n[actuation]\nforce_limit = 300.0\nsafe_stop = "always"\n')
+    with pytest.raises(ScenarioError, match="takes steps of at most 0.001 s, got 0.002 s"):
+        apply_values(scenario, {"simulation.step": 0.002})
     with pytest.raises(ScenarioError, match="assistance mode must be one of"):
         Scenario.from_text(_variant(scenario.text, 'mode = "transparent"', 'mode = "free"'))
 

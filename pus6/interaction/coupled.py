@@ -25,10 +25,10 @@ from .assistance import AssistanceParameters
 from .child import ChildParameters
 from .force_sensor import ForceSensorParameters
 from .harness import HarnessParameters
-from .kernels import coupled_drive_rk4, coupled_rk4, free_child_rk4
+from .kernels import coupled_drive_rk4, coupled_rk4, free_child_rk4, held_child_rk4
 
 __all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "SubstepGait", "WantedGait", "coupled_drive_step",
-           "coupled_step", "free_child_step"]
+           "coupled_step", "free_child_step", "held_child_step"]
 
 #: The entries of the ``assist`` signal, in order, with their units.
 ASSIST_FIELDS = {
@@ -247,6 +247,21 @@ def coupled_drive_step(
         f"the coupled dynamics under the drives failed between {format_values(x)} and {format_values(x_end)} "
         "(mass matrix or Jacobian singular)", pose=x_end, reason="mass",
     )
+
+
+def held_child_step(
+    coupling: ChildCoupling, drives: Drives, wanted: WantedGait, k: int, x: np.ndarray, y: np.ndarray,
+    y_dot: np.ndarray, command: np.ndarray, h: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One sample of ``h`` (s) from sample ``k`` while the drives' brakes hold the platform at rest at ``x``
+    (:mod:`pus6.hardware.safe_stop`): the platform stays, the current loop follows ``command`` (N,
+    :meth:`pus6.hardware.actuation.Drives.advance`) and the child takes one RK4 step against the held
+    platform (:func:`pus6.interaction.kernels.held_child_rk4`)."""
+    x_end, x_dot_end = drives.advance(x, np.zeros(6), command, np.zeros(6), h)
+    stages, strength = wanted.step(k)
+    y_end, w_end = held_child_rk4(x, y, y_dot, stages, strength, float(h), coupling.harness.k, coupling.harness.d,
+                                  *coupling.child.kernel_arguments())
+    return x_end, x_dot_end, y_end, w_end
 
 
 def free_child_step(

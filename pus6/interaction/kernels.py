@@ -20,7 +20,7 @@ from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
 __all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_rk4", "coupled_rk4_from", "free_child_rk4", "harness_force",
-           "own_effort", "platform_wrench"]
+           "held_child_rk4", "own_effort", "platform_wrench"]
 
 
 @njit
@@ -172,6 +172,22 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
 def free_child_rk4(y, y_dot, wanted, strength, h, mass, stiffness, damping, sag):
     """The child alone (no harness) one RK4 step of ``h`` (s) on; arguments as :func:`coupled_rk4`."""
     zero = np.zeros(6)
+    return _child_rk4(y, y_dot, wanted, strength, h, zero, zero, zero, False, mass, stiffness, damping, sag)
+
+
+@njit
+def held_child_rk4(x, y, y_dot, wanted, strength, h, harness_k, harness_d, mass, stiffness, damping, sag):
+    """The child one RK4 step of ``h`` (s) on against the platform held at rest at ``x`` (its brakes clamp it,
+    :mod:`pus6.hardware.safe_stop`): the harness's pull from that pose at zero rate at every stage; arguments as
+    :func:`coupled_rk4`."""
+    return _child_rk4(y, y_dot, wanted, strength, h, x, harness_k, harness_d, True, mass, stiffness, damping, sag)
+
+
+@njit
+def _child_rk4(y, y_dot, wanted, strength, h, x, harness_k, harness_d, harnessed, mass, stiffness, damping, sag):
+    """The child one RK4 step on, pulled by the harness from the platform at rest at ``x`` where ``harnessed``,
+    else alone."""
+    zero = np.zeros(6)
     ky = np.empty((4, 6))
     kw = np.empty((4, 6))
     for i in range(4):
@@ -179,7 +195,8 @@ def free_child_rk4(y, y_dot, wanted, strength, h, mass, stiffness, damping, sag)
         ys = y + a * ky[i - 1] if i else y
         ws = y_dot + a * kw[i - 1] if i else y_dot
         j = _STAGE_TIME[i]
+        phi = harness_force(x, zero, ys, ws, harness_k, harness_d) if harnessed else zero
         ky[i] = ws
-        kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], zero, mass,
+        kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
                                    stiffness, damping, sag)
     return _rk4_end(y, ky, h), _rk4_end(y_dot, kw, h)

@@ -201,14 +201,11 @@ class Scenario:
             self._warn_holding(start)
 
     def _check_child(self, root: ConfigTable) -> None:
-        """What the child in the loop needs of the rest: sampled mode, not the drives' own stop, steps of at
-        most 1 ms, a measured normative gait (:mod:`pus6.sim.child_loop`)."""
+        """What the child in the loop needs of the rest: sampled mode, steps of at most 1 ms, a measured
+        normative gait (:mod:`pus6.sim.child_loop`)."""
         s = self._s
         if s.mode != "sampled":
             raise root.error("child", f"the child in the loop needs simulation mode 'sampled', not {s.mode!r}")
-        if s.actuation is not None and s.actuation.stop_trigger[0]:
-            raise root.error("actuation", "the child in the loop does not run the drives' own stop yet: leave out "
-                                          f"safe_stop (got {s.actuation.safe_stop!r})")
         if s.step > MAX_RK4_STEP * (1 + 1e-12):
             raise root.error("simulation", f"the child in the loop takes steps of at most {MAX_RK4_STEP:g} s, "
                                            f"got {s.step:g} s")

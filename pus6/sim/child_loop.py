@@ -28,12 +28,13 @@ from ..hardware.actuation import Drives
 from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory
 from ..interaction import ChildCoupling
-from ..interaction.coupled import coupled_drive_step, coupled_step, free_child_step
+from ..interaction.coupled import coupled_drive_step, coupled_step, free_child_step, held_child_step
 from ..interaction.harness import platform_wrench
 from ..model.mechanism import Mechanism
 from .child_run import ChildRun, ChildState
 from .compiled import CompiledCase
 from .compiled.child_runner import run_compiled_child
+from .drive_command import drives_command
 from .recording import Recorder, SimulationResult, check_divergence, record_sample
 
 __all__ = ["python_child_loop", "simulate_child"]
@@ -69,6 +70,8 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
             break
         t = k * h
         try:
+            if drives is not None:
+                x_dot = drives.hold(t, x_dot)  # at rest from the sample the brakes clamp on
             phi = coupling.harness.force_on_platform(x, x_dot, y, y_dot)
             harness_wrench = platform_wrench(x, phi, exact)
             reading = sensor.measure(harness_wrench)
@@ -78,13 +81,16 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
             y_est = assistance.child_pose(x_meas, force)
             normative = assistance.normative(t, Reference(clock.x[k], clock.x_dot[k], clock.x_ddot[k]), y_est)
             ref = assistance.reference(normative, y_est, force)
-            failure = check_divergence(t, x, controller.tracked_reference(t, controller_state, ref).x_d, run.limit)
+            tracked = controller.tracked_reference(t, controller_state, ref).x_d
+            failure = check_divergence(t, x, tracked if drives is None else drives.divergence_reference(tracked),
+                                       run.limit)
             if failure:
                 break
             if run.interaction is not None:
                 run.interaction.note(t, float(np.linalg.norm(reading[:3])))
             wrench = np.asarray(run.disturbance(t), dtype=float)
             out, controller_state = controller.sample(t, controller_state, x_meas, x_dot_meas, ref, h)
+            out = drives_command(drives, controller, t, controller_state, x, x_dot, out)
             dq_hat = out.dq_hat
             s, yw, yw_dot, yw_ddot = wanted.stage(2 * k)
             own = coupling.child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot)
@@ -100,6 +106,8 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
             if k < run.n_samples:
                 if drives is None:
                     x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, out.tau, wrench, h)
+                elif drives.held:
+                    x, x_dot, y, y_dot = held_child_step(coupling, drives, wanted, k, x, y, y_dot, out.tau, h)
                 else:
                     x, x_dot, y, y_dot = coupled_drive_step(plant, coupling, drives, run.substep_gait, k, h, x, x_dot,
                                                             y, y_dot, out.tau, wrench)

@@ -23,7 +23,6 @@ reason in ``result.failure``; the samples up to that point are kept.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -33,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._native.kernels import kernels_name as native_kernels_name
-from ..control import Controller, ControllerOutput, Reference
+from ..control import Controller, Reference
 from ..errors import InputError, NearSingularWarning, Pus6Error
 from ..hardware.actuation import Actuation, Drives
 from ..hardware.sensing import Sensing, SensingParameters
@@ -45,6 +44,7 @@ from ..safety import Supervised
 from ..validation import check_vector
 from .child_loop import simulate_child
 from .compiled import CompiledCase, choose_loop, run_compiled, supported_case
+from .drive_command import drives_command
 from .recording import (
     DIVERGENCE_LIMIT,
     MEASURED_SIGNALS,
@@ -161,7 +161,7 @@ def simulate(
         supports the run (every built-in scenario, those with the child included), else this one.
     child : pus6.interaction.ChildCoupling, optional
         The child in the loop (docs/assistance.md; sampled mode, steps of at most 1 ms; one RK4 step per
-        sample under ideal actuators, the drives' substeps under drives, without their own stop): its pelvis
+        sample under ideal actuators, the drives' substeps under drives, their own stop included): its pelvis
         coupled to the platform by the harness, the F/T sensor, the assistance mode; recorded as
         :data:`pus6.interaction.coupled.CHILD_SIGNALS`. The Python loop is :mod:`pus6.sim.child_loop`, the
         compiled one :mod:`pus6.sim.compiled.child` (every mode, both force sources, ideal actuators or
@@ -293,16 +293,13 @@ def _hardware(
 def _check_child(child: ChildCoupling | None, mode: str, step: float, substeps: int | None,
                  drives: Drives | None) -> None:
     """What a run with the child in the loop needs: sampled mode, steps of at most 1 ms (one RK4 step per sample
-    under ideal actuators; the drives' substeps under drives), no drives' own stop."""
+    under ideal actuators; the drives' substeps under drives)."""
     if child is None:
         return
     if not isinstance(child, ChildCoupling):
         raise InputError(f"child must be a pus6.interaction.ChildCoupling or None, got {type(child).__name__}")
     if mode != "sampled":
         raise InputError("the child in the loop needs mode = 'sampled': the assistance runs once per sample")
-    if drives is not None and drives.actuation.stop_trigger[0]:
-        raise InputError(f"the child in the loop does not run the drives' own stop yet: leave out [actuation] "
-                         f"safe_stop (got {drives.actuation.safe_stop!r})")
     if drives is not None and rk4_substeps(step) != 1:
         raise InputError(f"the child in the loop takes steps of at most {MAX_RK4_STEP:g} s, got step {step:g} s")
     if drives is None and (substeps if substeps is not None else rk4_substeps(step)) != 1:
@@ -351,13 +348,13 @@ def _simulate_sampled(
                 x_dot = drives.hold(t, x_dot)  # at rest from the sample the brakes clamp on
             if sensing is None:
                 out, state = controller.sample(t, state, x, x_dot, ref, h)
-                out = _drives_command(drives, controller, t, state, x, x_dot, out)
+                out = drives_command(drives, controller, t, state, x, x_dot, out)
                 tracked = controller.tracked_reference(t, state, ref)  # a supervisor's stop after a trip
                 record_sample(recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives)
             else:
                 x_meas, x_dot_meas = sensing.measure(x)
                 out, state = controller.sample(t, state, x_meas, x_dot_meas, ref, h)
-                out = _drives_command(drives, controller, t, state, x, x_dot, out)
+                out = drives_command(drives, controller, t, state, x, x_dot, out)
                 tracked = controller.tracked_reference(t, state, ref)
                 record_sample(
                     recorder, plant, controller, t, x, x_dot, tracked, out, wrench, drives, x_meas=x_meas,
@@ -377,21 +374,6 @@ def _simulate_sampled(
     if isinstance(controller, Supervised):
         result.supervised, result.supervisor_event = True, controller.event(state)
     return result
-
-
-def _drives_command(
-    drives: Drives | None, controller: Controller, t: float, state: np.ndarray, x: np.ndarray, x_dot: np.ndarray,
-    out: ControllerOutput,
-) -> ControllerOutput:
-    """``out`` with the command the drives take at ``t`` (s) as its ``tau``: the controller's, or after a
-    supervisor's trip that ``[actuation] safe_stop`` stops for their own
-    (:meth:`pus6.hardware.actuation.Drives.command`, from the true state ``x``, ``x_dot``)."""
-    active, sensor_only = (False, False) if drives is None else drives.actuation.stop_trigger
-    if not active:
-        return out
-    trip = controller.drive_stop_time(state, sensor_only) if isinstance(controller, Supervised) else None
-    tau = drives.command(t, trip, x, x_dot, out.tau)
-    return out if tau is out.tau else dataclasses.replace(out, tau=tau)
 
 
 def _simulate_continuous(

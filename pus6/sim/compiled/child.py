@@ -37,6 +37,7 @@ from ...interaction.kernels import (
     coupled_rk4_from,
     free_child_rk4,
     harness_force,
+    held_child_rk4,
     own_effort,
     platform_wrench,
 )
@@ -49,12 +50,17 @@ from .loop import (
     INPUTS,
     RAN_THROUGH,
     _acceleration_and_uncertainty,
+    _braked,
     _commit,
     _conditioning_ok,
+    _drive_stop,
     _drives_at_sample,
+    _drives_command,
     _exceeds,
+    _held_at_sample,
     _model_works,
     _record,
+    held_lag,
     measured,
     sample_start,
 )
@@ -82,8 +88,8 @@ CHILD_VECTORS = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag"
 CHILD_RULES = ("mode", "sync", "sensor_gain", "force_limit", "stride_time", "k_phase", "k_frequency", "square",
                "estimate")
 
-_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS = (CARRIED.index(name) for name in (
-    "x", "x_dot", "state", "pose", "rate", "lag", "work", "loss"))
+_X, _X_DOT, _STATE, _POSE, _RATE, _LAG, _WORK, _LOSS, _STOP_X = (CARRIED.index(name) for name in (
+    "x", "x_dot", "state", "pose", "rate", "lag", "work", "loss", "stop_pose"))
 _X_D, _X_D_DOT, _X_D_DDOT, _WRENCH, _NOISE, _FORCE_NOISE = range(len(CHILD_INPUTS))
 _Y, _Y_DOT, _Y_FREE, _Y_FREE_DOT, _XR, _XR_DOT, _DQ_HAT, _READING = range(len(CHILD_CARRIED))
 _GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
@@ -179,29 +185,78 @@ def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, streng
 
 @njit_inline
 def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n, substep, vectors, plant, exact,
-                 tolerances, drives, native, buffers):
+                 tolerances, drives, native, buffers, held, tau, wanted, strength):
     """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample under the drives: their ``n`` RK4 substeps
     with the child (:func:`pus6.interaction.coupled.coupled_drive_step`, the wanted gait from the chunk's grid
     ``substep``, ``ok`` False where a substep met an end stop or a failing pose; the platform's stage rates by
     the generated C of ``native`` where there is some) toward the held ``target`` (N) from the current loop's
-    output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6). The state itself after the
-    last sample."""
+    output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6). While the brakes hold
+    (``held``), the platform stays at rest, the current loop follows ``tau`` and the child takes one RK4 step
+    against the platform (:func:`pus6.interaction.coupled.held_child_step`, the wanted gait at the half
+    samples, ``wanted``). The state itself after the last sample."""
     y, y_dot = child[_Y], child[_Y_DOT]
     drive_state = np.empty((3, 6))
     drive_state[0], drive_state[1], drive_state[2] = lag, carry[_WORK], carry[_LOSS]
     if k >= n_samples:
         return True, x, x_dot, y, y_dot, drive_state
+    body = (vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+    if held:
+        drive_state[0] = held_lag(lag, tau, h, drives)
+        y_end, w_end = held_child_rk4(x, y, y_dot, wanted[2 * k : 2 * k + 3], strength[2 * k : 2 * k + 3], h,
+                                      vectors[_HK], vectors[_HD], *body)
+        return True, x.copy(), np.zeros(6), y_end, w_end, drive_state
     _, first, grid, grid_strength = substep
     row = 2 * n * (k - first)
     stage, s = grid[row : row + 2 * n + 1], grid_strength[row : row + 2 * n + 1]
     x_end, v_end, y_end, w_end, work, loss, status, _ = coupled_drive_rk4(
         x, x_dot, y, y_dot, carry[_WORK], carry[_LOSS], lag, target, wrench, stage, s, h, drives[1], drives[2],
-        plant[0], exact, plant[1], vectors[_HK], vectors[_HD], vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING],
-        vectors[_SAG], native[_DRIVE_RATES], buffers,
+        plant[0], exact, plant[1], vectors[_HK], vectors[_HD], *body, native[_DRIVE_RATES], buffers,
     )
     ok = status == drives_kernels.STATUS_OK and stages.pose_ok(x_end, plant[0], exact, tolerances)
     drive_state[0], drive_state[1], drive_state[2] = drives_kernels.lagged(lag, target, h, drives[1][0]), work, loss
     return ok, x_end, v_end, y_end, w_end, drive_state
+
+
+@njit_inline
+def _slider_forces(k, x, x_dot, d, tau, applied, held, carry, drives, plant, exact, plant_work):
+    """``(ok, forces, drive_signals, lag, target)`` at sample ``k``: the net slider forces (N) and the rows of
+    :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS` (6, 6): the command ``tau`` itself (ideal actuators), the
+    brakes' reaction to the wrench ``applied`` (N, N m; external and the harness's) while they hold, or the
+    drives' (:func:`pus6.sim.compiled.loop._drives_at_sample`); ``ok`` False where a brake slips or the drives
+    fail; the current loop's output and held target (N)."""
+    if held:
+        braked, forces, signals = _held_at_sample(x, applied, carry, drives, plant, exact)
+        return braked, forces, signals, carry[_LAG], tau
+    if drives[0]:
+        return _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work)
+    return True, tau, np.empty((6, 6)), carry[_LAG], tau
+
+
+@njit_inline
+def _step(k, n_samples, h, x, x_dot, x_ddot, child, carry, lag, tau, target, wrench, substep, vectors, plant, exact,
+          tolerances, drives, native, buffers, held, wanted, strength):
+    """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample: :func:`_drive_steps` under drives, else
+    :func:`_steps` (``drive_state`` then unset)."""
+    if drives[0]:
+        return _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, substep[0], substep, vectors,
+                            plant, exact, tolerances, drives, native, buffers, held, tau, wanted, strength)
+    ok, x_end, v_end, y_end, w_end = _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength,
+                                            vectors, plant, exact, tolerances)
+    return ok, x_end, v_end, y_end, w_end, np.empty((3, 6))
+
+
+@njit_inline
+def _record_child(record, rows, k, child, harness, reading, own, phi, assisted):
+    """Row ``k`` of :data:`~pus6.interaction.coupled.CHILD_SIGNALS` (``record`` rows ``rows``): the child's state
+    (``child``), the interaction wrench on it (the harness's on the platform negated), the F/T reading, its
+    own effort and ``assist`` (``assisted``: gain, child's phase, robot's phase and cadence, then the powers of
+    the harness ``phi`` and of the own effort on the child)."""
+    y_dot = child[_Y_DOT]
+    record[rows[0], k], record[rows[1], k], record[rows[2], k] = child[_Y], y_dot, child[_Y_FREE]
+    record[rows[3], k], record[rows[4], k], record[rows[5], k] = -harness, reading, own
+    row = record[rows[6], k]
+    row[0], row[1], row[2], row[3] = assisted
+    row[4], row[5] = -np.dot(phi, y_dot), np.dot(own, y_dot)
 
 
 @njit_inline
@@ -238,12 +293,14 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     t = k * h
     if not _ready(k, first, carry, status, inputs, j, state, scalars, plant[0], model[0], exact, tolerances, same):
         return HAND_OVER, 0
+    held = _braked(t, status, carry, drives)
+    if held:
+        carry[_X_DOT, :] = 0.0  # at rest from the sample the brakes clamp on (the Python loop's too)
     wrench = inputs[_WRENCH, j]
     ok, x, x_dot, plant_work, d = sample_start(carry, works, plant, exact, tolerances, native, buffers)
     if not ok:
         return HAND_OVER, 0
-    n_substeps = substep[0]
-    due = _substeps_due(k, n_samples, h, plant_work, drives, plant, substep)
+    due = 0 if held else _substeps_due(k, n_samples, h, plant_work, drives, plant, substep)
     if due:
         return REGRID, due
     y, y_dot = state[_Y], state[_Y_DOT]
@@ -261,7 +318,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
                                                                          rules, series, per_sample, h)
     ref_x, ref_v, ref_a, x_r, x_r_dot, gain = _reference(x_n, x_n_dot, x_n_ddot, y_est, force, state, scalars, rules,
                                                          admittance, rule)
-    tracked = stages.tracked_pose(t, status, ref_x, supervisor)
+    tracked = carry[_STOP_X] if _drive_stop(status, drives) else stages.tracked_pose(t, status, ref_x, supervisor)
     if not (all_finite(reading) and all_finite(tracked)) or _exceeds(x, tracked, limit) or not _within_limit(
             reading, rules[_LIMIT]):
         return HAND_OVER, 0
@@ -273,27 +330,22 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     )
     if not (all_finite(tau) and all_finite(r_x) and all_finite(r_v) and all_finite(r_a)):
         return HAND_OVER, 0
+    tau = _drives_command(k, t, x, x_dot, d, tau, status, next_status, held, carry, drives, plant[0], exact)
     ok, kappa = _conditioning_ok(plant_work, true_work, drives[0], tolerances)
     applied = wrench + harness
-    forces, drive_signals, lag, target = tau, np.empty((6, 6)), carry[_LAG], tau
-    if drives[0]:
-        driven, forces, drive_signals, lag, target = _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work)
-        ok = ok and driven
+    driven, forces, drive_signals, lag, target = _slider_forces(k, x, x_dot, d, tau, applied, held, carry, drives,
+                                                                plant, exact, plant_work)
+    ok = ok and driven
     x_ddot, dq = _acceleration_and_uncertainty(plant_work, true_work, x, tau, forces, applied, drives[0], exact,
                                                plant[1], model[1], native[2], buffers)
     if not (ok and all_finite(x_ddot)):
         return HAND_OVER, 0
     own = own_effort(strength[2 * k], y, y_dot, wanted[2 * k, 0], wanted[2 * k, 1], wanted[2 * k, 2], vectors[_MASS],
                      vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
-    drive_state = np.empty((3, 6))
-    if drives[0]:
-        ok, x_next, x_dot_next, y_next, y_dot_next, drive_state = _drive_steps(
-            k, n_samples, h, x, x_dot, state, carry, lag, target, wrench, n_substeps, substep, vectors, plant, exact,
-            tolerances, drives, native, buffers,
-        )
-    else:
-        ok, x_next, x_dot_next, y_next, y_dot_next = _steps(k, n_samples, h, x, x_dot, x_ddot, state, tau, wrench,
-                                                            wanted, strength, vectors, plant, exact, tolerances)
+    ok, x_next, x_dot_next, y_next, y_dot_next, drive_state = _step(
+        k, n_samples, h, x, x_dot, x_ddot, state, carry, lag, tau, target, wrench, substep, vectors, plant, exact,
+        tolerances, drives, native, buffers, held, wanted, strength,
+    )
     if not ok:
         return HAND_OVER, 0
     free, free_dot = _free_step(k, n_samples, h, state, wanted, strength, vectors)
@@ -303,11 +355,8 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
     values[11], values[12] = x_meas, x_dot_meas
     times[k], kappas[k] = t, kappa
     _record(record, rows, k, values, sensing[0], drives[0], drive_signals)
-    record[child_rows[0], k], record[child_rows[1], k], record[child_rows[2], k] = y, y_dot, state[_Y_FREE]
-    record[child_rows[3], k], record[child_rows[4], k], record[child_rows[5], k] = -harness, reading, own
-    assisted = record[child_rows[6], k]
-    assisted[0], assisted[1], assisted[2], assisted[3] = gain, per_sample[k, 0], robot_phase, cadence
-    assisted[4], assisted[5] = -np.dot(phi, y_dot), np.dot(own, y_dot)
+    _record_child(record, child_rows, k, state, harness, reading, own, phi,
+                  (gain, per_sample[k, 0], robot_phase, cadence))
     _commit(k, carry, status, ring, x_next, x_dot_next, next_state, next_status, x_meas, x_dot_meas, encoders,
             drive_state, sensing, drives[0])
     state[_Y], state[_Y_DOT], state[_Y_FREE], state[_Y_FREE_DOT] = y_next, y_dot_next, free, free_dot

@@ -294,6 +294,13 @@ def _held_at_sample(x, wrench, carry, drives, plant, exact):
 
 
 @njit_inline
+def held_lag(lag, tau, h, drives):
+    """The current loop's output (N) a sample of ``h`` (s) on while the brakes hold: from ``lag`` toward the
+    command ``tau`` (N) within the peak force (:meth:`pus6.hardware.actuation.Drives.advance`)."""
+    return drives_kernels.lagged(lag, clip_forces(tau, drives[1][1])[0], h, drives[1][0])
+
+
+@njit_inline
 def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, target, wrench, lag, drives, plant, plant_work, exact,
              tolerances, native, buffers, held):
     """``(ok, x, x_dot, drive_state)`` at the next sample (the state itself at the last one): the
@@ -308,7 +315,7 @@ def _advance(k, n_samples, h, substeps, carry, x_ddot, tau, target, wrench, lag,
     if k >= n_samples:
         return True, x, x_dot, drive_state
     if held:  # the same pose at rest, the current loop toward the command 0 (Drives.advance)
-        drive_state[0] = drives_kernels.lagged(lag, clip_forces(tau, drives[1][1])[0], h, drives[1][0])
+        drive_state[0] = held_lag(lag, tau, h, drives)
         return True, x.copy(), np.zeros(6), drive_state
     if drives[0]:
         count = stages.drive_substeps(plant_work, h, drives, plant)
