@@ -19,6 +19,7 @@ from conftest import HOME, needs_system_package, random_poses, random_rates
 from pus6._native import kernels as native
 from pus6._native.kernels import native_kernels, unavailable_reason
 from pus6.hardware import actuation_kernels
+from pus6.interaction import kernels as interaction_kernels
 from pus6.model import dynamics, kinematics
 from pus6.scenario import load_scenario
 from pus6.sim.compiled import c_call
@@ -94,9 +95,10 @@ def _random_drive(rng):
 
 
 @pytest.mark.parametrize("index", range(3))
-def test_the_generated_drive_substep_and_stage_rates_equal_the_numba_ones_bit_for_bit(kernels, index):
+def test_the_generated_drive_substeps_equal_the_numba_ones_bit_for_bit(kernels, index):
+    # the drives' substep alone and with the child in the harness
     (packed, scale), _, exact = _mechanisms()[index]
-    address, rates_address = kernels.addresses(exact)[[3, 5]]
+    address, coupled_address = kernels.addresses(exact)[[3, 5]]
     rng = np.random.default_rng(10 + index)
     buffers = c_call.call_buffers()
     limited = clipped = 0
@@ -114,13 +116,21 @@ def test_the_generated_drive_substep_and_stage_rates_equal_the_numba_ones_bit_fo
                                                  np.empty(24))
         for name, mine, theirs in zip(("x", "x_dot", "work", "loss"), ours, expected):
             np.testing.assert_array_equal(mine, theirs, err_msg=name)
-        # one stage alone (loop_drive_rates, what the child's substeps call under a wrench of each stage)
-        rates = actuation_kernels.stage_rates(x, x_dot, lags[1], wrench, actuation_kernels.force_chain(drive), packed,
-                                              exact, scale)
-        generated = actuation_kernels.native_stage_rates(rates_address, x, x_dot, lags[1], wrench,
-                                                         actuation_kernels.chain_vector(drive), packed, scale, buffers,
-                                                         np.empty(18))
-        for name, mine, theirs in zip(("x_ddot", "power", "loss"), generated, rates):
+        # the same substep with the child in the harness (loop_coupled_drive_substep)
+        y, y_dot = x + rng.normal(0.0, 2e-3, 6), x_dot + rng.normal(0.0, 2e-2, 6)
+        wanted = np.ascontiguousarray(np.stack([y, y_dot, rng.normal(0.0, 1.0, 6)])[None] + rng.normal(0.0, 1e-3,
+                                                                                                     (3, 3, 6)))
+        strength = rng.uniform(0.3, 1.0, 3)
+        body = (rng.uniform(1e3, 8e3, 6), rng.uniform(10.0, 60.0, 6), rng.uniform(0.1, 20.0, 6),
+                rng.uniform(10.0, 5e3, 6), rng.uniform(1.0, 50.0, 6), rng.normal(0.0, 1e-3, 6))
+        coupled = interaction_kernels.coupled_drive_substep(x, x_dot, y, y_dot, work, loss, *lags, wrench, wanted,
+                                                            strength, dt, actuation_kernels.force_chain(drive), packed,
+                                                            exact, scale, *body)
+        assert all(np.isfinite(value).all() for value in coupled)
+        generated = interaction_kernels._native_coupled_substep(
+            coupled_address, (x, x_dot, y, y_dot, work, loss, *lags, wrench, wanted, strength), dt,
+            actuation_kernels.chain_vector(drive), packed, scale, body, buffers)
+        for name, mine, theirs in zip(("x", "x_dot", "y", "y_dot", "work", "loss"), generated, coupled):
             np.testing.assert_array_equal(mine, theirs, err_msg=name)
         d_dot = kinematics.jacobian(x, packed, exact) @ x_dot  # the first stage's slider rates
         force, acted = actuation_kernels.drive_force(lags[0], d_dot, drive[1], drive[2], drive[3])

@@ -35,7 +35,7 @@ checks and the current loop's state are the FMU's bookkeeping). ``chain`` is
 The outputs call the plant's ``fd_<map>`` and the step limit its ``singular_values_6``
 (:mod:`pus6.codegen.plant`) rather than inlining copies of them: the same operations in less C. The
 substeps' ``drive_rates_<map>`` holds its own copy of the forward dynamics, merged with the slider rates'
-Jacobian (:func:`drive_stage_rates_function`).
+Jacobian (:func:`_stage_rates_function`).
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from .plant import (
 )
 from .symbolic import Sym, function, symbolic_kernels, symbols, vector
 
-__all__ = ["drive_functions", "drive_stage_rates_function", "drive_substep_function"]
+__all__ = ["called_stage_rates", "drive_functions", "drive_substep_function"]
 
 
 def drive_functions() -> list[casadi.Function]:
@@ -94,7 +94,7 @@ def drive_substep_function(name: str, exact: bool, plant: tuple) -> casadi.Funct
     syms, vals = zip(*(symbols(n, 6) for n in names))
     chain_sym, chain = symbols("chain", actuation_kernels.CHAIN_SIZE)
     dt_sym, dt = symbols("dt", 1)
-    with symbolic_kernels(), _called_stage_rates(exact, packed.size):
+    with symbolic_kernels(), called_stage_rates(exact, packed.size):
         *results, _, _, _ = actuation_kernels.drive_substep(
             *vals, dt[0], actuation_kernels.chain_from_vector(chain), packed, exact, scale)
     return function(
@@ -104,7 +104,7 @@ def drive_substep_function(name: str, exact: bool, plant: tuple) -> casadi.Funct
 
 
 @functools.cache
-def drive_stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
+def _stage_rates_function(exact: bool, packed_size: int) -> casadi.Function:
     """:func:`pus6.hardware.actuation_kernels.stage_rates` of one map as one function that callers do not inline:
     ``drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``. A substep calls
     it for its four stages instead of holding four inlined copies, with the same operations. The forward
@@ -127,11 +127,11 @@ def drive_stage_rates_function(exact: bool, packed_size: int) -> casadi.Function
 
 
 @contextlib.contextmanager
-def _called_stage_rates(exact: bool, packed_size: int) -> Iterator[None]:
+def called_stage_rates(exact: bool, packed_size: int) -> Iterator[None]:
     """Within this context :func:`pus6.hardware.actuation_kernels.stage_rates` (of map ``exact``) is a call of
-    :func:`drive_stage_rates_function`."""
+    :func:`_stage_rates_function`."""
     original = actuation_kernels.stage_rates
-    rates = drive_stage_rates_function(exact, packed_size)
+    rates = _stage_rates_function(exact, packed_size)
 
     def call(x, x_dot, lag, wrench, chain, packed, exact_, scale):
         if exact_ != exact:

@@ -21,10 +21,10 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
   one RK4 substep under the drives (``chain``: :func:`pus6.hardware.actuation_kernels.chain_vector`),
   calling ``drive_rates_<map>`` (the slider rates and the forward dynamics) for its four stages (:func:`pus6.codegen.drives.drive_substep_function`, which builds the
   native plant FMU's ``plant_drive_step_<map>`` too);
-* ``loop_drive_rates_<map>(x, x_dot, lag, wrench, chain, packed, scale) -> (x_ddot, power, loss)``:
-  :func:`pus6.hardware.actuation_kernels.stage_rates`, one stage under the drives (a call of
-  ``drive_rates_<map>``), for the substeps of the child in the loop, whose wrench changes from stage to stage
-  (:func:`pus6.interaction.kernels.coupled_drive_rk4`).
+* ``loop_coupled_drive_substep_<map>(x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, wanted, strength,
+  dt, chain, packed, scale, harness_k, harness_d, mass, stiffness, damping, sag) -> (x_next, x_dot_next, y_next,
+  y_dot_next, work_next, loss_next)``: :func:`pus6.interaction.kernels.coupled_drive_substep`, one RK4 substep
+  of the platform under the drives and the child in the harness (its platform stages call ``drive_rates_<map>``).
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -35,11 +35,12 @@ from __future__ import annotations
 import casadi
 import numpy
 
-from ..hardware.actuation_kernels import CHAIN_SIZE
+from ..hardware.actuation_kernels import CHAIN_SIZE, chain_from_vector
+from ..interaction import kernels as interaction_kernels
 from ..model import dynamics
 from ..model.kinematics import pack_parameters
 from ..model.parameters import MechanismParameters
-from .drives import drive_stage_rates_function, drive_substep_function
+from .drives import called_stage_rates, drive_substep_function
 from .plant import _called_forward_dynamics, _forward_dynamics_function
 from .symbolic import function, symbolic_kernels, symbols, vector
 
@@ -53,7 +54,7 @@ def packed_size() -> int:
 
 def loop_functions() -> list[casadi.Function]:
     """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>``,
-    ``loop_rk4_step_<map>`` and ``loop_drive_rates_<map>`` of both maps (module docstring), in the order of
+    ``loop_rk4_step_<map>`` and ``loop_coupled_drive_substep_<map>`` of both maps (module docstring), in the order of
     :data:`pus6._native.kernels.KERNELS`."""
     functions = []
     for exact in (True, False):
@@ -90,7 +91,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         ["x_next", "x_dot_next"],
     )
     return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag), whole_step,
-            _drive_rates_function(exact, tag)]
+            _coupled_drive_substep_function(exact, tag)]
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
@@ -125,10 +126,21 @@ def _drive_substep_function(exact: bool, tag: str) -> casadi.Function:
                                                                        packed, scale))
 
 
-def _drive_rates_function(exact: bool, tag: str) -> casadi.Function:
-    names = ("x", "x_dot", "lag", "wrench")
-    syms = [symbols(n, 6)[0] for n in names]
-    inputs = [*syms, symbols("chain", CHAIN_SIZE)[0], symbols("packed", packed_size())[0], symbols("scale", 3)[0]]
-    rates = drive_stage_rates_function(exact, packed_size())
-    return function(f"loop_drive_rates_{tag}", inputs, rates(*inputs), [*names, "chain", "packed", "scale"],
-                    ["x_ddot", "power", "loss"])
+def _coupled_drive_substep_function(exact: bool, tag: str) -> casadi.Function:
+    names = ("x", "x_dot", "y", "y_dot", "work", "loss", "lag1", "lag2", "lag4", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    (wanted_sym, wanted), (strength_sym, strength) = symbols("wanted", 3 * 3 * 6), symbols("strength", 3)
+    (dt_sym, dt), (chain_sym, chain) = symbols("dt", 1), symbols("chain", CHAIN_SIZE)
+    (packed_sym, packed), (scale_sym, scale) = symbols("packed", packed_size()), symbols("scale", 3)
+    body_names = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag")
+    body_syms, body = zip(*(symbols(n, 6) for n in body_names))
+    with symbolic_kernels(("pus6.interaction.kernels",)), called_stage_rates(exact, packed.size):
+        results = interaction_kernels.coupled_drive_substep(
+            *vals, wanted.reshape((3, 3, 6)), strength, dt[0], chain_from_vector(chain), packed, exact, scale, *body)
+    return function(
+        f"loop_coupled_drive_substep_{tag}",
+        [*syms, wanted_sym, strength_sym, dt_sym, chain_sym, packed_sym, scale_sym, *body_syms],
+        [vector(r) for r in results],
+        [*names, "wanted", "strength", "dt", "chain", "packed", "scale", *body_names],
+        ["x_next", "x_dot_next", "y_next", "y_dot_next", "work_next", "loss_next"],
+    )

@@ -384,21 +384,6 @@ def _native_substep(address, x, x_dot, work, loss, lags, wrench, dt, chain, pack
     return results[0:6], results[6:12], results[12:18], results[18:24]
 
 
-@njit
-def native_stage_rates(address, x, x_dot, lag, wrench, chain, packed, scale, buffers, results):
-    """:func:`stage_rates`' ``(x_ddot, power, loss)`` by the generated C at ``address``
-    (``loop_drive_rates_<map>`` of :mod:`pus6.codegen.loop`, the same bits; ``chain`` a :func:`chain_vector`),
-    written into the three parts of ``results`` (18,), which must not hold any of the inputs."""
-    pointers = buffers[0]
-    pointers[0], pointers[1], pointers[2], pointers[3] = x.ctypes.data, x_dot.ctypes.data, lag.ctypes.data, \
-        wrench.ctypes.data
-    pointers[4], pointers[5], pointers[6] = chain.ctypes.data, packed.ctypes.data, scale.ctypes.data
-    for row in range(3):
-        pointers[_native_call.POINTER_SLOTS + row] = results[6 * row :].ctypes.data
-    _native_call.run(address, buffers)
-    return results[0:6], results[6:12], results[12:18]
-
-
 #: Offsets in :func:`advance`'s work array: its stage lags (3, 6), two sets of substep results (4 x 6 each,
 #: used in turn), the slider positions ``d`` (6) and a rotation ``R`` (3, 3); then its length.
 _LAGS, _RESULTS, _D, _R = 0, 18, 66, 72

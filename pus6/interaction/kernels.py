@@ -13,14 +13,15 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
+from .._native import call as _native_call
 from ..hardware import actuation_kernels as _drives
 from ..model import kinematics as _kin
 from ..model.dynamics import forward_dynamics
 from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
-__all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_rk4", "coupled_rk4_from", "free_child_rk4", "harness_force",
-           "held_child_rk4", "own_effort", "platform_wrench"]
+__all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_drive_substep", "coupled_rk4", "coupled_rk4_from",
+           "free_child_rk4", "harness_force", "held_child_rk4", "own_effort", "platform_wrench"]
 
 
 @njit
@@ -106,6 +107,44 @@ def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, 
 
 
 @njit
+def _coupled_stage(x, x_dot, y, y_dot, lag, wrench, wanted, s, chain, packed, exact, scale, harness_k, harness_d, mass,
+                   stiffness, damping, sag):
+    """The rates at one RK4 stage of the platform under the drives and the child: the platform's acceleration,
+    drive power and friction loss (:func:`pus6.hardware.actuation_kernels.stage_rates` under ``wrench`` and the
+    harness's wrench of the stage) and the child's acceleration (its wanted pose, rate and acceleration
+    ``wanted`` (3, 6) and strength ``s`` at the stage's time)."""
+    phi = harness_force(x, x_dot, y, y_dot, harness_k, harness_d)
+    a, p, l = _drives.stage_rates(x, x_dot, lag, wrench + platform_wrench(x, phi, exact), chain, packed, exact, scale)
+    b = child_acceleration(s, y, y_dot, wanted[0], wanted[1], wanted[2], phi, mass, stiffness, damping, sag)
+    return a, p, l, b
+
+
+@njit
+def coupled_drive_substep(x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, wanted, strength, dt, chain, packed,
+                          exact, scale, harness_k, harness_d, mass, stiffness, damping, sag):
+    """One RK4 substep of ``dt`` (s) of platform ``(x, x')`` under the drives and child ``(y, y')`` coupled by the
+    harness (:func:`pus6.hardware.actuation_kernels.drive_substep` with the harness's wrench at every stage and
+    the child's stage beside it): the current loop's output ``lag1``, ``lag2``, ``lag4`` (N) and the child's
+    wanted gait ``wanted`` (3, 3, 6) and strength ``strength`` (3,) at the substep's start, middle and end;
+    ``chain`` is :func:`~pus6.hardware.actuation_kernels.force_chain`. Returns ``(x, x_dot, y, y_dot, work,
+    loss)`` at its end (not finite where a stage failed). No branch on a value: the code generator writes it
+    as C (``loop_coupled_drive_substep_<map>``, :mod:`pus6.codegen.loop`)."""
+    rest = (chain, packed, exact, scale, harness_k, harness_d, mass, stiffness, damping, sag)
+    half = 0.5 * dt
+    a1, p1, l1, b1 = _coupled_stage(x, x_dot, y, y_dot, lag1, wrench, wanted[0], strength[0], *rest)
+    x2, v2, y2, w2 = x + half * x_dot, x_dot + half * a1, y + half * y_dot, y_dot + half * b1
+    a2, p2, l2, b2 = _coupled_stage(x2, v2, y2, w2, lag2, wrench, wanted[1], strength[1], *rest)
+    x3, v3, y3, w3 = x + half * v2, x_dot + half * a2, y + half * w2, y_dot + half * b2
+    a3, p3, l3, b3 = _coupled_stage(x3, v3, y3, w3, lag2, wrench, wanted[1], strength[1], *rest)
+    x4, v4, y4, w4 = x + dt * v3, x_dot + dt * a3, y + dt * w3, y_dot + dt * b3
+    a4, p4, l4, b4 = _coupled_stage(x4, v4, y4, w4, lag4, wrench, wanted[2], strength[2], *rest)
+    sixth = dt / 6.0
+    return (x + sixth * (x_dot + 2.0 * v2 + 2.0 * v3 + v4), x_dot + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+            y + sixth * (y_dot + 2.0 * w2 + 2.0 * w3 + w4), y_dot + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            work + sixth * (p1 + 2.0 * p2 + 2.0 * p3 + p4), loss + sixth * (l1 + 2.0 * l2 + 2.0 * l3 + l4))
+
+
+@njit
 def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wanted, strength, h, drive, stroke, packed,
                       exact, scale, harness_k, harness_d, mass, stiffness, damping, sag, address, buffers):
     """The RK4 substeps of one sample of ``h`` (s) of platform ``(x, x')`` and child ``(y, y')`` coupled by the
@@ -115,10 +154,8 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
     its strength at ``t + j dt / 2``, ``j = 0 .. 2n``, for ``n`` substeps of ``dt = h / n``; ``work``,
     ``loss`` (J), ``start`` (the current loop's output at the sample, N), ``target`` (the held saturated
     command, N), ``drive`` and ``stroke`` as in :func:`pus6.hardware.actuation_kernels.advance`. Each substep
-    is :func:`pus6.hardware.actuation_kernels.drive_substep`'s under the wrench ``wrench + T^-T phi`` of the
-    harness at every stage, with the child's :func:`coupled_rk4` stage beside it. ``address``: the generated
-    ``loop_drive_rates_<map>`` that computes the platform's stage rates (the same bits,
-    :func:`pus6.hardware.actuation_kernels.native_stage_rates`, with the call ``buffers``), or 0 for numba.
+    is :func:`coupled_drive_substep`, by the generated C at ``address`` (``loop_coupled_drive_substep_<map>``,
+    the same bits, with the call ``buffers``) or in numba where it is 0.
 
     Returns
     -------
@@ -134,38 +171,46 @@ def coupled_drive_rk4(x, x_dot, y, y_dot, work, loss, start, target, wrench, wan
     dt = h / n
     chain = _drives.force_chain(drive)
     vector = _drives.chain_vector(drive) if address != 0 else np.empty(0)
-    results = np.empty(18)
-    kx = np.empty((4, 6))
-    kv = np.empty((4, 6))
-    ky = np.empty((4, 6))
-    kw = np.empty((4, 6))
-    kp = np.empty((4, 6))
-    kl = np.empty((4, 6))
+    body = (harness_k, harness_d, mass, stiffness, damping, sag)
     for m in range(n):
-        lags = _drives.stage_lags(start, target, m * dt, dt, drive[0])
-        for i in range(4):
-            xs, vs, ys, ws = _stage_start(i, dt, x, x_dot, y, y_dot, kx, kv, ky, kw)
-            j = 2 * m + _STAGE_TIME[i]
-            phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
-            kx[i] = vs
-            stage_wrench = wrench + platform_wrench(xs, phi, exact)
-            if address == 0:
-                kv[i], kp[i], kl[i] = _drives.stage_rates(xs, vs, lags[_STAGE_TIME[i]], stage_wrench, chain, packed,
-                                                           exact, scale)
-            else:
-                kv[i], kp[i], kl[i] = _drives.native_stage_rates(address, xs, vs, lags[_STAGE_TIME[i]], stage_wrench,
-                                                                  vector, packed, scale, buffers, results)
-            ky[i] = ws
-            kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
-                                       stiffness, damping, sag)
-        x_next, v_next = _rk4_end(x, kx, dt), _rk4_end(x_dot, kv, dt)
+        lag1, lag2, lag4 = _drives.stage_lags(start, target, m * dt, dt, drive[0])
+        stage, s = wanted[2 * m : 2 * m + 3], strength[2 * m : 2 * m + 3]
+        if address == 0:
+            x_next, v_next, y_next, w_next, work_next, loss_next = coupled_drive_substep(
+                x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, stage, s, dt, chain, packed, exact, scale,
+                *body)
+        else:
+            x_next, v_next, y_next, w_next, work_next, loss_next = _native_coupled_substep(
+                address, (x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, stage, s), dt, vector, packed,
+                scale, body, buffers)
         if not (np.isfinite(x_next).all() and np.isfinite(v_next).all()):
             return x, x_dot, y, y_dot, work, loss, _drives.STATUS_POSE, m * dt
-        y, y_dot, work, loss = _rk4_end(y, ky, dt), _rk4_end(y_dot, kw, dt), _rk4_end(work, kp, dt), _rk4_end(loss, kl, dt)
-        x, x_dot = x_next, v_next
+        x, x_dot, y, y_dot, work, loss = x_next, v_next, y_next, w_next, work_next, loss_next
         if _drives.at_end_stop(_kin.slider_positions(x, packed), stroke):
             return x, x_dot, y, y_dot, work, loss, _drives.STATUS_END_STOP, (m + 1) * dt
     return x, x_dot, y, y_dot, work, loss, _drives.STATUS_OK, h
+
+
+@njit
+def _native_coupled_substep(address, state, dt, chain, packed, scale, body, buffers):
+    """:func:`coupled_drive_substep`'s results by the generated C at ``address``: ``state`` its arrays from
+    ``x`` to ``strength`` (each C-contiguous), ``chain`` a :func:`~pus6.hardware.actuation_kernels.chain_vector`,
+    ``body`` the harness's and the child's six vectors."""
+    pointers, _, scalar = buffers
+    x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, wanted, strength = state
+    for slot, array in enumerate((x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench)):
+        pointers[slot] = array.ctypes.data
+    pointers[10], pointers[11] = wanted.ctypes.data, strength.ctypes.data
+    scalar[0] = dt
+    pointers[12], pointers[13], pointers[14], pointers[15] = scalar.ctypes.data, chain.ctypes.data, \
+        packed.ctypes.data, scale.ctypes.data
+    for slot, array in enumerate(body):
+        pointers[16 + slot] = array.ctypes.data
+    results = np.empty((6, 6))
+    for row in range(6):
+        pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
+    _native_call.run(address, buffers)
+    return results[0], results[1], results[2], results[3], results[4], results[5]
 
 
 @njit

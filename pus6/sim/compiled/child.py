@@ -96,7 +96,7 @@ _GAIN, _PHASE, _FREQUENCY = range(len(CHILD_SCALARS))
 _HK, _HD, _MASS, _STIFFNESS, _DAMPING, _SAG, _STD, _COMPLIANCE, _MEAN, _WEIGHTS = range(len(CHILD_VECTORS))
 _MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE, _ESTIMATE = range(len(CHILD_RULES))
 _POSITION = assist.MODE_CODES["position"]
-_DRIVE_RATES = KERNELS.index("loop_drive_rates")
+_COUPLED_SUBSTEP = KERNELS.index("loop_coupled_drive_substep")
 
 
 @njit_inline
@@ -188,8 +188,8 @@ def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n
                  tolerances, drives, native, buffers, held, tau, wanted, strength):
     """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample under the drives: their ``n`` RK4 substeps
     with the child (:func:`pus6.interaction.coupled.coupled_drive_step`, the wanted gait from the chunk's grid
-    ``substep``, ``ok`` False where a substep met an end stop or a failing pose; the platform's stage rates by
-    the generated C of ``native`` where there is some) toward the held ``target`` (N) from the current loop's
+    ``substep``, ``ok`` False where a substep met an end stop or a failing pose; the substeps by the generated
+    C of ``native`` where there is some) toward the held ``target`` (N) from the current loop's
     output ``lag`` (N); ``drive_state`` their lag, work and friction loss (3, 6). While the brakes hold
     (``held``), the platform stays at rest, the current loop follows ``tau`` and the child takes one RK4 step
     against the platform (:func:`pus6.interaction.coupled.held_child_step`, the wanted gait at the half
@@ -210,7 +210,7 @@ def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n
     stage, s = grid[row : row + 2 * n + 1], grid_strength[row : row + 2 * n + 1]
     x_end, v_end, y_end, w_end, work, loss, status, _ = coupled_drive_rk4(
         x, x_dot, y, y_dot, carry[_WORK], carry[_LOSS], lag, target, wrench, stage, s, h, drives[1], drives[2],
-        plant[0], exact, plant[1], vectors[_HK], vectors[_HD], *body, native[_DRIVE_RATES], buffers,
+        plant[0], exact, plant[1], vectors[_HK], vectors[_HD], *body, native[_COUPLED_SUBSTEP], buffers,
     )
     ok = status == drives_kernels.STATUS_OK and stages.pose_ok(x_end, plant[0], exact, tolerances)
     drive_state[0], drive_state[1], drive_state[2] = drives_kernels.lagged(lag, target, h, drives[1][0]), work, loss
