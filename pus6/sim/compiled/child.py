@@ -183,7 +183,7 @@ def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, streng
     return ok, x_end, v_end, y_end, w_end
 
 
-@njit_inline
+@njit
 def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n, substep, vectors, plant, exact,
                  tolerances, drives, native, buffers, held, tau, wanted, strength):
     """``(ok, x, x_dot, y, y_dot, drive_state)`` at the next sample under the drives: their ``n`` RK4 substeps
@@ -217,7 +217,7 @@ def _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, n
     return ok, x_end, v_end, y_end, w_end, drive_state
 
 
-@njit_inline
+@njit
 def _slider_forces(k, x, x_dot, d, tau, applied, held, carry, drives, plant, exact, plant_work):
     """``(ok, forces, drive_signals, lag, target)`` at sample ``k``: the net slider forces (N) and the rows of
     :data:`~pus6.hardware.actuation.ACTUATION_SIGNALS` (6, 6): the command ``tau`` itself (ideal actuators), the
