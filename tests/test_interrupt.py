@@ -99,7 +99,7 @@ def _interrupt_run(args: list[str], signum: int, cwd: Path, wait_after_start: fl
     return status, out, "".join(lines)
 
 
-def _check_interrupted_results(folder: Path, status: int, out: str, err: str, signum: int) -> None:
+def _check_interrupted_results(folder: Path, status: int, out: str, err: str, signum: int, duration: float) -> None:
     assert status == 128 + signum, err
     assert "Traceback" not in err and "Fatal" not in err and "fmi2" not in err, err
     last = err.strip().splitlines()[-1]
@@ -112,7 +112,7 @@ def _check_interrupted_results(folder: Path, status: int, out: str, err: str, si
     run = load_results(folder)
     assert run.time.size == metrics["samples"] > 0
     assert run.time[-1] == pytest.approx(float(match.group(1)), abs=1e-9)  # the last sample written
-    assert 0.0 < run.time[-1] < 49.0  # stopped well before the end of the 50 s run
+    assert 0.0 < run.time[-1] < duration - 1.0  # stopped well before the end of the run
     assert FIGURES <= {p.name for p in folder.iterdir()}
     assert f"STOPPED EARLY after the sample at t = {match.group(1)} s" in out
 
@@ -120,8 +120,10 @@ def _check_interrupted_results(folder: Path, status: int, out: str, err: str, si
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_during_an_in_process_run_keeps_the_results(tmp_path, signum):
     folder = tmp_path / "stopped"
-    status, out, err = _interrupt_run(["paper-case1", "--out", str(folder)], signum, tmp_path)
-    _check_interrupted_results(folder, status, out, err, signum)
+    # 500 s (several seconds of the compiled loop): the signal, sent 0.5 s after the first progress report,
+    # lands before the end even on a fast, quiet machine (a 50-s run once ended first)
+    status, out, err = _interrupt_run(["paper-case1", "--duration", "500", "--out", str(folder)], signum, tmp_path)
+    _check_interrupted_results(folder, status, out, err, signum, 500.0)
 
 
 def test_sigint_during_a_run_through_the_fmus_keeps_the_results(tmp_path, fmu_dir):
@@ -129,6 +131,7 @@ def test_sigint_during_a_run_through_the_fmus_keeps_the_results(tmp_path, fmu_di
     exception, nothing written); the master now stops between communication steps."""
     folder = tmp_path / "stopped-fmu"
     status, out, err = _interrupt_run(
-        ["paper-case1", "--fmu", "--fmu-dir", str(fmu_dir), "--out", str(folder)], signal.SIGINT, tmp_path
+        ["paper-case1", "--duration", "200", "--fmu", "--fmu-dir", str(fmu_dir), "--out", str(folder)], signal.SIGINT,
+        tmp_path,
     )
-    _check_interrupted_results(folder, status, out, err, signal.SIGINT)
+    _check_interrupted_results(folder, status, out, err, signal.SIGINT, 200.0)
