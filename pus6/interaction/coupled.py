@@ -97,7 +97,12 @@ class WantedGait:
     @classmethod
     def over(cls, coupling: ChildCoupling, n_samples: int, step: float) -> WantedGait:
         """Evaluated once for a run of ``n_samples`` steps of ``step`` (s)."""
-        times = np.arange(2 * n_samples + 1) * (step / 2)
+        return cls.at(coupling, np.arange(2 * n_samples + 1) * (step / 2))
+
+    @classmethod
+    def at(cls, coupling: ChildCoupling, times: np.ndarray) -> WantedGait:
+        """The gait and strength of ``coupling``'s child at ``times`` (s) (``samples`` and ``strength`` then
+        hold those times, not the half samples)."""
         samples = coupling.gait.evaluate(times)
         stacked = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
         return cls(samples, coupling.child.strength_at(times), stacked)
@@ -165,12 +170,10 @@ class SubstepGait:
         if key not in self._blocks:
             per_block, end = 2 * n * self.BLOCK, 2 * n * self.n_samples
             points = np.arange(b * per_block, min((b + 1) * per_block, end + 1))
-            times = points * (self.step / (2 * n))
-            samples = self.coupling.gait.evaluate(times)
-            stacked = np.ascontiguousarray(np.stack([samples.x, samples.x_dot, samples.x_ddot], axis=1))
+            block = WantedGait.at(self.coupling, points * (self.step / (2 * n)))
             if len(self._blocks) >= self.KEPT:
                 del self._blocks[next(iter(self._blocks))]
-            self._blocks[key] = (stacked, self.coupling.child.strength_at(times))
+            self._blocks[key] = (block.stacked, block.strength)
         return self._blocks[key]
 
 

@@ -128,10 +128,9 @@ def run_compiled_child(case: CompiledCase, run: ChildRun, start: ChildState,
         if status == HAND_OVER or reached < end:
             encoder_noise.rewind(reached - k)
             force_noise.rewind(reached - k)
-        if status == REGRID:
-            substeps = needed
-        elif status == HAND_OVER or reached < end:
-            return _hand_over(handover, reached, run, case, carry, state, scalars)
+            if status != REGRID:
+                return _hand_over(handover, reached, run, case, carry, state, scalars)
+            substeps = needed  # the chunk stopped at a new substep count: go on with its grid
         k = reached
     return run.result("", carry.controller_state(case))
 
