@@ -25,7 +25,7 @@ from collections.abc import Callable
 from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from pus6 import MechanismParameters
@@ -109,6 +109,7 @@ class Pus6Slave(Fmi2Slave):
         self._starts: dict[str, float] = {}
         self._depends_on: dict[str, tuple[str, ...]] = {}  # output element -> input arrays it feeds through
         self._arrays: list[str] = []
+        self._python_only: set[str] = set()  # elements the native kind does not carry (:meth:`native_xml`)
         self._ready = False
 
     # ------------------------------------------------------------------ variables
@@ -123,6 +124,7 @@ class Pus6Slave(Fmi2Slave):
         compute: Callable[[], np.ndarray] | None = None,
         depends_on: tuple[str, ...] = (),
         limits: Limits = (None, None),
+        python_only: bool = False,
     ) -> None:
         """Create attribute ``name`` (a float array or a float) and register its elements.
 
@@ -147,6 +149,8 @@ class Pus6Slave(Fmi2Slave):
             ``dependencies`` written into ``ModelStructure/Outputs`` (default: none).
         limits : (float or None, float or None)
             ``min`` and ``max`` of every element (the variable's unit); None for no bound.
+        python_only : bool
+            Only the Python kind carries it (declared after every other variable; :meth:`native_xml`).
 
         Raises
         ------
@@ -179,6 +183,8 @@ class Pus6Slave(Fmi2Slave):
                 self._starts[element] = float(array[index])
             if causality == Fmi2Causality.output:
                 self._depends_on[element] = tuple(depends_on)
+            if python_only:
+                self._python_only.add(element)
 
     def declare_integer(self, name: str, value: int, description: str, limits: tuple[int, int],
                         variability=Fmi2Variability.fixed) -> None:
@@ -188,6 +194,14 @@ class Pus6Slave(Fmi2Slave):
             Integer(name, causality=Fmi2Causality.parameter, variability=variability, description=description)
         )
         self._set_limits(name, limits, value)
+
+    def declare_string(self, name: str, value: str, description: str) -> None:
+        """A fixed String parameter ``name`` (a str attribute), which only the Python kind carries."""
+        setattr(self, name, str(value))
+        self.register_variable(
+            String(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed, description=description)
+        )
+        self._python_only.add(name)
 
     def _set_limits(self, element: str, limits: Limits, start: float | None) -> None:
         """Record ``min``/``max`` of ``element``; a start value outside them is a declaration error."""
@@ -231,6 +245,33 @@ class Pus6Slave(Fmi2Slave):
             unknowns = SubElement(structure, "InitialUnknowns")
             for unknown in outputs.findall("Unknown"):
                 SubElement(unknowns, "Unknown", attrib={"index": unknown.get("index")})
+        return root
+
+    def native_xml(self) -> Element:
+        """:meth:`to_xml` without the variables only the Python kind carries (``python_only``), the native
+        kind's variables; they come last, so the indices of the others stay.
+
+        Raises
+        ------
+        ValueError
+            If a Python-only variable was declared before another.
+        """
+        root = self.to_xml()
+        variables = root.find("ModelVariables")
+        names = [v.get("name") for v in variables]
+        kept = len(names) - len(self._python_only)
+        if set(names[kept:]) != self._python_only:
+            raise ValueError(f"{type(self).__name__}: the Python-only variables {sorted(self._python_only)} must be "
+                             "declared after every other")
+        for variable in list(variables)[kept:]:
+            variables.remove(variable)
+        for group in root.find("ModelStructure"):
+            for unknown in list(group):
+                if int(unknown.get("index")) > kept:
+                    group.remove(unknown)
+                elif unknown.get("dependencies"):
+                    unknown.set("dependencies", " ".join(i for i in unknown.get("dependencies").split()
+                                                         if int(i) <= kept))
         return root
 
     # ------------------------------------------------------------------ FMI calls
@@ -303,6 +344,7 @@ _SI_UNITS = {
     "Hz": {"s": -1},
     "N.s/m": {"kg": 1, "s": -1},
     "J": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
     "1": {},
 }
 

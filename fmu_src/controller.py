@@ -51,9 +51,14 @@ from pus6.control.base import NO_FORCE_LIMIT
 from pus6.control.registry import CONTROLLER_KINDS
 from pus6.hardware import PoseEstimator
 from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES, MAX_DELAY_SAMPLES
+from pus6.interaction import Assistance
+from pus6.interaction.coupled import ASSIST_FIELDS
+from pus6.interaction.limit import InteractionLimit
+from pus6.interaction.sample import assisted_reference
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import N_REASONS, STATUS_SIZE, supervisor_outputs
 from pus6.safety.limits import UNBOUNDED_POSE
+from pus6.scenario import Scenario
 
 #: ``feedback``: the state inputs or the encoder readings.
 FEEDBACK_STATE, FEEDBACK_ENCODERS = 0, 1
@@ -155,6 +160,7 @@ class Pus6Controller(Pus6Slave):
         self._declare_supervisor()
         self.declare("x_meas", np.zeros(6), O, continuous, POSE, "pose the law used (m, rad)")
         self.declare("x_dot_meas", np.zeros(6), O, continuous, POSE_RATE, "pose rate the law used (m/s, rad/s)")
+        self._declare_child()
         self.controller: Controller | None = None
         self.state = np.zeros(0)
         self.estimator: PoseEstimator | None = None
@@ -188,8 +194,34 @@ class Pus6Controller(Pus6Slave):
             self.declare(name, np.zeros(6), Fmi2Causality.output, Fmi2Variability.continuous, unit,
                          f"reference {text} the law tracked: the input, or the supervisor's stop after a trip")
 
+    def _declare_child(self) -> None:
+        """``child_scenario``, the F/T reading ``f_meas`` in and the assistance's state out (docs/fmu.md)."""
+        O, continuous = Fmi2Causality.output, Fmi2Variability.continuous
+        self.declare_string("child_scenario", "", CHILD_TEXT)
+        self.declare("f_meas", np.zeros(6), Fmi2Causality.input, continuous, ("N",) * 3 + ("N.m",) * 3,
+                     "child_scenario: the F/T sensor's reading, the harness's wrench on the platform at P (N, N m)",
+                     python_only=True)
+        for name, field, unit in (("assist_gain", "gain", "1"), ("robot_phase", "robot_phase", "1"),
+                                  ("robot_cadence", "robot_cadence", "Hz")):
+            self.declare(name, 0.0, O, continuous, unit, f"child_scenario: {ASSIST_FIELDS[field]}", python_only=True)
+
+    def _child(self) -> Scenario | None:
+        """The scenario of ``child_scenario`` (None if empty); its step must be the ``period``."""
+        if not self.child_scenario:
+            return None
+        scenario = Scenario.from_text(self.child_scenario, "parameter child_scenario")
+        if scenario.child is None:
+            raise ValueError("parameter child_scenario: the scenario has no [child] table")
+        if abs(scenario.step - self.period) > 1e-9 * self.period:
+            raise ValueError(f"parameter child_scenario: its step {scenario.step:g} s is not the period "
+                             f"{self.period:g} s")
+        if scenario.child.force_limit is not None and self.supervisor != 1:
+            raise ValueError("parameter child_scenario: its interaction_force_max needs the supervisor (supervisor = 1)")
+        return scenario
+
     def _supervised(self, controller: Controller, model: Mechanism) -> Controller:
-        """``controller`` under the supervisor with the FMU's limits (``supervisor = 1``)."""
+        """``controller`` under the supervisor with the FMU's limits (``supervisor = 1``); the child scenario's
+        interaction-force limit is one of its e-stops (:class:`pus6.interaction.limit.InteractionLimit`)."""
         if self.supervisor not in (0, 1):
             raise ValueError(f"parameter supervisor must be 0 (off) or 1 (on), got {self.supervisor}")
         if self.supervisor == 0:
@@ -200,7 +232,9 @@ class Pus6Controller(Pus6Slave):
             limits = SupervisorLimits.for_mechanism(model, **values)
         except ValueError as exc:
             raise ValueError(f"supervisor parameters: {exc}") from None
-        return Supervised(controller, limits, estop=self._estop_pressed)
+        limit = None if self.scenario is None else self.scenario.child.force_limit
+        self.interaction = None if limit is None else InteractionLimit(limit, self._estop_pressed)
+        return Supervised(controller, limits, estop=self.interaction or self._estop_pressed)
 
     def _estop_pressed(self, t: float) -> bool:
         """The e-stop input at this step (a NaN is refused, as the native FMU refuses it)."""
@@ -235,7 +269,9 @@ class Pus6Controller(Pus6Slave):
         unlimited = limit == NO_FORCE_LIMIT
         if not unlimited.all():
             controller = controller.with_force_limit(np.where(unlimited, np.inf, limit))
+        self.scenario, self.interaction, self.assistance = self._child(), None, None
         controller = self._supervised(controller, model)
+        self.dq_hat[:] = 0.0
         self.controller = controller
         for name in SUPERVISOR_OUTPUTS:
             setattr(self, name, 0.0)
@@ -272,6 +308,8 @@ class Pus6Controller(Pus6Slave):
         self.check_finite(*measured, "x_d", "x_d_dot", "x_d_ddot")
         reference = Reference(np.array(self.x_d), np.array(self.x_d_dot), np.array(self.x_d_ddot))
         x, x_dot = self._feedback(step_size)
+        if self.scenario is not None:
+            reference = self._assisted(current_time, step_size, reference, x)
         out, self.state = self.controller.sample(current_time, self.state, x, x_dot, reference, step_size)
         self.x_meas[:] = x
         self.x_dot_meas[:] = x_dot
@@ -279,3 +317,28 @@ class Pus6Controller(Pus6Slave):
         self.dq_hat[:] = out.dq_hat
         self.s[:] = out.s
         self._report_supervisor(current_time, reference)
+        if self.assistance is not None:
+            self.assist_gain = self.assistance.gain
+            self.robot_phase, self.robot_cadence = self.assistance.phase
+
+    def _assisted(self, t: float, h: float, clock: Reference, x_meas: np.ndarray) -> Reference:
+        """The assistance's reference at ``t`` (s) from the normative ``clock`` reference, the F/T reading
+        and the pose the law uses (:func:`pus6.interaction.sample.assisted_reference`); the assistance starts
+        at the first step from the state inputs ``x``, ``x_dot``."""
+        self.check_finite("f_meas")
+        if self.assistance is None:
+            self.check_finite("x", "x_dot")
+            child = self.scenario.child
+            self.assistance = Assistance(child.assistance, self.scenario.trajectory(),
+                                         np.asarray(child.harness.stiffness), h, np.array(self.x), np.array(self.x_dot))
+        reading = np.array(self.f_meas)
+        if self.interaction is not None:
+            self.interaction.note(t, float(np.linalg.norm(reading[:3])))
+        return assisted_reference(self.assistance, self.controller.model, t, clock, x_meas, reading,
+                                  np.array(self.dq_hat))
+
+
+#: ``child_scenario``'s description.
+CHILD_TEXT = ("the child in the loop (docs/fmu.md): a pus6 scenario as TOML text; the controller takes its "
+              "[assistance] mode on the inputs x_d (the normative gait), its trajectory (the normative gait at the "
+              "estimated phase) and its interaction_force_max (an e-stop of the supervisor); empty: no child")

@@ -34,7 +34,11 @@ from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
 from pus6.hardware import actuation as drives
 from pus6.hardware import actuation_kernels
+from pus6.interaction import ForceSensor
+from pus6.interaction.coupled import ASSIST_FIELDS, CHILD_SIGNALS, WantedGait, coupled_step, free_child_step
+from pus6.interaction.sample import child_effort, child_phase, harness_reading
 from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
+from pus6.scenario import Scenario
 
 
 class Pus6Plant(Pus6Slave):
@@ -71,6 +75,8 @@ class Pus6Plant(Pus6Slave):
         )
         declare_drive_parameters(self)
         self._declare_drive_outputs()
+        self._declare_child()
+        self.child: PlantChild | None = None  # with child_scenario
         self.plant: Mechanism | None = None
         self.model: Mechanism | None = None
         self.actuation: drives.Actuation | None = None  # with drives = 1
@@ -78,6 +84,16 @@ class Pus6Plant(Pus6Slave):
         self._dq_cache: tuple[tuple[float, ...], np.ndarray] | None = None
         self._drive_cache: tuple[tuple[float, ...], tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]] | None = None
         self._steps = 0  # steps taken: the drives' state changes with each
+
+    def _declare_child(self) -> None:
+        """``child_scenario`` and the child's outputs (:data:`pus6.interaction.coupled.CHILD_SIGNALS`; 0 without)."""
+        O, continuous = Fmi2Causality.output, Fmi2Variability.continuous
+        self.declare_string("child_scenario", "", CHILD_TEXT)
+        for name, unit in (("y", POSE), ("y_dot", POSE_RATE), ("y_free", POSE), ("f_int", WRENCH), ("f_meas", WRENCH),
+                           ("f_own", WRENCH)):
+            self.declare(name, np.zeros(6), O, continuous, unit, CHILD_SIGNALS[name], python_only=True)
+        for name, unit in (("child_phase", "1"), ("robot_power", "W"), ("own_power", "W")):
+            self.declare(name, 0.0, O, continuous, unit, ASSIST_FIELDS[name], python_only=True)
 
     def _declare_drive_outputs(self) -> None:
         """The drives' signals (:data:`pus6.hardware.actuation.ACTUATION_SIGNALS` but ``d_dot``, already an
@@ -110,10 +126,19 @@ class Pus6Plant(Pus6Slave):
         if self.drives:
             self.actuation = actuation_of(self)
             self.actuation.check_stroke(self.x, self.d.copy(), " at the start")
+        self.child = None
+        if self.child_scenario:
+            if self.drives:
+                raise ValueError("the child in the loop (child_scenario) under the drive model (drives = 1) is not "
+                                 "supported by the plant FMU yet; run it in-process (pus6 run)")
+            self.child = PlantChild(self.child_scenario, self.plant)
+            self.child.publish(self, self.x, self.x_dot)
 
     def step(self, current_time: float, step_size: float) -> None:
         self.check_finite("tau", "wrench")
-        if self.actuation is None:
+        if self.child is not None:
+            x, x_dot = self.child.step(self, current_time, step_size)
+        elif self.actuation is None:
             substeps = rk4_substeps(step_size, self.max_step)
             x, x_dot = self.plant.integrate_held(self.x, self.x_dot, self.tau, self.wrench, step_size, substeps)
         else:
@@ -125,6 +150,9 @@ class Pus6Plant(Pus6Slave):
             self._steps += 1
         self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)
+        if self.child is not None:
+            self.child.advance()
+            self.child.publish(self, x, x_dot)
 
     def _drive_state(self) -> drives.DriveState:
         """The drives' state at the current communication point: before the first step the current loop
@@ -160,9 +188,10 @@ class Pus6Plant(Pus6Slave):
             return np.zeros(6)
         key = (*self.x, *self.x_dot, *self.tau, *self.wrench, self._steps)
         if self._dq_cache is None or self._dq_cache[0] != key:
-            if self.actuation is None:
-                x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, self.wrench)
-                dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, self.wrench)
+            if self.actuation is None:  # the harness's wrench is part of the external wrench
+                wrench = np.array(self.wrench) if self.child is None else self.wrench + self.child.harness_wrench
+                x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, wrench)
+                dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, wrench)
             else:  # what the controller must compensate, drives included, as recorded in-process
                 applied = self.drive_signals()[2]
                 dq = drives.sample_uncertainty(self.plant, self.model, self.x, self.x_dot, applied, self.tau,
@@ -184,3 +213,60 @@ class Pus6Plant(Pus6Slave):
             applied, signals = drives.at_sample(self.plant, self.actuation, self.x, self.x_dot, state, tau)
             self._drive_cache = (key, (state.lag, signals, applied))
         return self._drive_cache[1]
+
+
+#: ``child_scenario``'s description.
+CHILD_TEXT = ("the child in the loop (docs/fmu.md): a pus6 scenario as TOML text; the plant takes its [child], "
+              "[harness] and [force_sensor] tables, its step (the only communication step then) and its duration "
+              "(the last communication point); empty: no child")
+
+
+class PlantChild:
+    """The child's side of the plant FMU with ``child_scenario``: the child's state, with and without the robot,
+    and its outputs at the current communication point, from the functions the in-process loop calls
+    (:mod:`pus6.interaction.sample`, :func:`pus6.interaction.coupled.coupled_step`)."""
+
+    def __init__(self, text: str, plant: Mechanism) -> None:
+        scenario = Scenario.from_text(text, "parameter child_scenario")
+        if scenario.child is None:
+            raise ValueError("parameter child_scenario: the scenario has no [child] table")
+        self.coupling, self.h, self.exact = scenario.child, scenario.step, plant.kernel_data().exact
+        self.n = round(scenario.duration / self.h)
+        self.wanted = WantedGait.over(self.coupling, self.n, self.h)
+        self.phase = child_phase(self.coupling, np.arange(self.n + 1) * self.h)
+        self.sensor = ForceSensor(self.coupling.sensor, self.h)
+        self.k = 0
+        self.y, self.y_dot = self.wanted.samples.x[0].copy(), self.wanted.samples.x_dot[0].copy()
+        self.y_free, self.y_free_dot = self.y.copy(), self.y_dot.copy()
+        self.harness_wrench = np.zeros(6)
+        self._next: tuple[np.ndarray, ...] = ()
+
+    def publish(self, slave: Pus6Plant, x: np.ndarray, x_dot: np.ndarray) -> None:
+        """Write the outputs at the current point with the platform at ``(x, x_dot)`` (the F/T sensor reads once)."""
+        phi, self.harness_wrench, reading = harness_reading(self.coupling, self.sensor, self.exact, x, x_dot, self.y,
+                                                            self.y_dot)
+        own, robot_power, own_power = child_effort(self.coupling, self.wanted, self.k, self.y, self.y_dot, phi)
+        for name, value in (("y", self.y), ("y_dot", self.y_dot), ("y_free", self.y_free),
+                            ("f_int", -self.harness_wrench), ("f_meas", reading), ("f_own", own)):
+            getattr(slave, name)[:] = value
+        slave.child_phase = math.nan if self.phase is None else float(self.phase[self.k])
+        slave.robot_power, slave.own_power = robot_power, own_power
+
+    def step(self, slave: Pus6Plant, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The platform's state one step of ``h`` (s) after the point ``t`` (s); the child's is kept for
+        :meth:`advance` (once the step has succeeded)."""
+        if abs(h - self.h) > 1e-9 * self.h or abs(t - self.k * self.h) > 1e-9 * max(t, self.h):
+            raise ValueError(f"with child_scenario the plant steps by its scenario's step {self.h:g} s from "
+                             f"t = {self.k * self.h:.9g} s, asked to step by {h:g} s from t = {t:.9g} s")
+        if self.k >= self.n:
+            raise ValueError(f"with child_scenario the plant ends at the scenario's duration {self.n * self.h:g} s")
+        c, w, k = self.coupling, self.wanted, self.k
+        x, x_dot, y, y_dot = coupled_step(slave.plant, c, w, k, slave.x, slave.x_dot, self.y, self.y_dot,
+                                          np.array(slave.tau), np.array(slave.wrench), h)
+        self._next = (y, y_dot, *free_child_step(c.child, w, k, self.y_free, self.y_free_dot, h))
+        return x, x_dot
+
+    def advance(self) -> None:
+        """Take the child's state of the step just made."""
+        self.y, self.y_dot, self.y_free, self.y_free_dot = self._next
+        self.k += 1

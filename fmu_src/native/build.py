@@ -164,9 +164,11 @@ def slave_class(script: Path) -> type:
     return classes[0]
 
 
-def python_description(cls: type) -> Element:
-    """The ``modelDescription.xml`` root the Python (pythonfmu) FMU of ``cls`` carries."""
-    return cls(instance_name="description", resources=None).to_xml()
+def python_description(cls: type, native: bool = False) -> Element:
+    """The ``modelDescription.xml`` root the Python (pythonfmu) FMU of ``cls`` carries; with ``native``, without
+    the variables only the Python kind carries (``Pus6Slave.native_xml``: the child in the loop)."""
+    slave = cls(instance_name="description", resources=None)
+    return slave.native_xml() if native else slave.to_xml()
 
 
 def native_description(python_xml: Element, source_files: list[str], guid: str) -> Element:
@@ -420,7 +422,7 @@ def _descriptions(cls: type, files: list[Path], c_files: list[str], fmi: int) ->
     of ``config.h``: for FMI 2.0 the one :func:`native_description`; for FMI 3.0 its conversion
     (:func:`fmu_src.native.fmi3_description.fmi3_description`, the controller with its ``period`` as
     ``fixedInternalStepSize``)."""
-    python_xml = python_description(cls)
+    python_xml = python_description(cls, native=True)
     digest = hashlib.sha256(tostring(python_xml.find("ModelVariables")))  # the FMI 3.0 layer's files differ
     for path in files:
         digest.update(path.name.encode() + path.read_bytes())

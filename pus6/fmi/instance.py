@@ -150,13 +150,15 @@ class FmuInstance:
             raise CoSimulationError(f"{self.name}: no variable(s) {', '.join(missing)}")
         return (ctypes.c_uint * len(names))(*(self.variables[n].valueReference for n in names))
 
-    def set_parameters(self, values: dict[str, float | int]) -> None:
-        """Set parameters by name (Real or Integer, by the variable's type)."""
+    def set_parameters(self, values: dict[str, float | int | str]) -> None:
+        """Set parameters by name (Real, Integer or String, by the variable's type)."""
         for name, value in values.items():
             variable = self.variables.get(name)
             if variable is None:
                 raise CoSimulationError(f"{self.name}: no parameter {name!r}")
-            if variable.type == "Integer":
+            if variable.type == "String":
+                self._call(f"setString {name}", lambda: self.slave.setString([variable.valueReference], [str(value)]))
+            elif variable.type == "Integer":
                 self._call(f"setInteger {name}", lambda: self.slave.setInteger([variable.valueReference], [int(value)]))
             else:
                 self._call(f"setReal {name}", lambda: self.slave.setReal([variable.valueReference], [float(value)]))

@@ -45,6 +45,7 @@ from ..safety import kernels as safety_kernels
 from ..scenario import CoSimulationSetup, Scenario
 from ..sim.recording import Recorder, SimulationResult, check_divergence
 from ..tables import indexed_names
+from .child import ChildIO
 from .drives import DriveIO
 from .fmi3 import check_one_fmi_version, open_fmu
 from .instance import FMI2_WARNING, CoSimulationError, FmuInstance
@@ -117,23 +118,27 @@ def cosimulate(
     unknown = sorted(set(extra) - set(FMU_FILES))
     if unknown:
         raise InputError(f"parameters for unknown FMU role(s) {unknown}; the roles are {sorted(FMU_FILES)}")
-    setup = scenario.cosimulation_setup(h)
+    setup = (scenario if scenario.child is None else scenario.with_overrides(duration=end)).cosimulation_setup(h)
     values = {role: {**given, **extra.get(role, {})} for role, given in setup_parameters(setup).items()}
     if "case" not in values["scenario"] and extra.get("scenario"):
         raise InputError(f"scenario {setup.name!r} runs without the scenario FMU: no parameters for it")
     units: dict[str, FmuInstance | ReferenceSource] = {}
     try:
-        _open_units(units, setup, values, Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR)
+        _open_units(units, setup, values, Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR, n)
         supervised = isinstance(setup.controller, Supervised)
-        hardware = HardwareIO(setup, units["controller"], n) if not setup.sensing.ideal or supervised else None
+        child = None if setup.child is None else ChildIO(setup, units["plant"], units["controller"], n)
+        hardware = (HardwareIO(setup, units["controller"], n)
+                    if not setup.sensing.ideal or supervised or child is not None else None)
         drives = None if setup.actuation is None else DriveIO(setup, units["plant"], n)
         result = _master_loop(units, h, n, coupling, progress, divergence_limit, setup.controller, stop, hardware,
-                              drives)
+                              drives, child)
         if hardware is not None:
             hardware.finish(result, setup.controller)
+        if child is not None:
+            child.finish(result)
         if drives is not None:
             drives.finish(result)
-        elif setup.plant.params != setup.model.params:
+        elif setup.plant.params != setup.model.params and child is None:
             _uncertainty_against_the_model(result, setup.plant, setup.model)
         return result
     finally:
@@ -144,19 +149,24 @@ def cosimulate(
 def _open_units(
     units: dict[str, FmuInstance | ReferenceSource],
     setup: CoSimulationSetup,
-    values: Mapping[str, Mapping[str, float | int]],
+    values: Mapping[str, Mapping[str, float | int | str]],
     folder: Path,
+    n: int,
 ) -> None:
     """Load, parametrise and initialise the FMUs of ``folder`` into ``units`` by role (filled as
     they open, so that the caller closes those opened before a failure); the scenario role is a
-    :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``). The FMUs are
+    :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``) over ``n`` steps. The FMUs are
     FMI 2.0 or FMI 3.0 builds, all of one version (:func:`~pus6.fmi.fmi3.check_one_fmi_version`)."""
     check_one_fmi_version([folder / name for name in FMU_FILES.values()])
     for role in ("scenario", "controller", "plant"):
         if role == "scenario" and "case" not in values[role]:
-            units[role] = ReferenceSource(setup)
+            units[role] = ReferenceSource(setup, n)
             continue
         unit = units[role] = open_fmu(folder / FMU_FILES[role], role)
+        if "child_scenario" in values[role] and "child_scenario" not in unit.variables:
+            raise InputError(f"scenario {setup.name!r} has the child in the loop, which the {role} FMU in {folder} "
+                             "does not carry (no child_scenario parameter; the native kind does not yet): build the "
+                             "Python kind (python build_fmu.py) or run it in-process (pus6 run)")
         unit.set_parameters(values[role])
         unit.initialise(0.0)
 
@@ -226,6 +236,7 @@ def _master_loop(
     stop: Callable[[], bool] | None = None,
     hardware: HardwareIO | None = None,
     drives: DriveIO | None = None,
+    child: ChildIO | None = None,
 ) -> SimulationResult:
     """The fixed-step loop: each FMU reads and writes the rows of the record in place.
 
@@ -274,6 +285,8 @@ def _master_loop(
                 controller.fail("fmi2SetReal")
             if hardware is not None:  # encoder readings and e-stop (HardwareIO)
                 hardware.before_step(t, record[k])
+            if child is not None:  # the F/T reading (ChildIO)
+                child.before_step(k)
             if c.step(cc, t, h, 1) > FMI2_WARNING:
                 failure = controller.failure_message(f"doStep at t = {t:.9g} s")
                 break
@@ -281,6 +294,8 @@ def _master_loop(
                 controller.fail("fmi2GetReal")
             if hardware is not None:
                 hardware.after_step(k, record[k])
+            if child is not None:
+                child.after_step(k)
             if coupling == "jacobi":
                 fresh[:] = record[k, 42:48]
                 record[k, 42:48] = held
@@ -330,12 +345,16 @@ class ReferenceSource:
     setup : CoSimulationSetup
         The scenario's set-up (:meth:`Scenario.cosimulation_setup`): its trajectory, disturbance
         and communication step.
+    n : int
+        Communication steps of the run: with the child in the loop the trajectory (the normative gait's clock)
+        is evaluated at all ``n + 1`` points at once, as the in-process loop evaluates it.
     """
 
-    def __init__(self, setup: CoSimulationSetup) -> None:
+    def __init__(self, setup: CoSimulationSetup, n: int) -> None:
         self.name = "scenario (pus6's trajectory, evaluated by the master)"
         self.messages: list[str] = []
         self._trajectory, self._disturbance, self._h = setup.trajectory, setup.disturbance, setup.step
+        self._clock = None if setup.child is None else setup.trajectory.evaluate(np.arange(n + 1) * setup.step)
         self._k = 0
         self._values = np.empty(24)
         self.raw = self
@@ -347,10 +366,13 @@ class ReferenceSource:
 
     def get(self, component, refs, n, out: ctypes.c_void_p) -> int:
         """Write the reference and the wrench at the current communication point to ``out``."""
-        t = self._k * self._h
-        sample = self._trajectory.evaluate(t)
+        t, k = self._k * self._h, self._k
         values = self._values
-        values[0:6], values[6:12], values[12:18] = sample.x, sample.x_dot, sample.x_ddot
+        if self._clock is None:
+            sample = self._trajectory.evaluate(t)
+            values[0:6], values[6:12], values[12:18] = sample.x, sample.x_dot, sample.x_ddot
+        else:
+            values[0:6], values[6:12], values[12:18] = self._clock.x[k], self._clock.x_dot[k], self._clock.x_ddot[k]
         values[18:24] = self._disturbance(t)
         ctypes.memmove(out.value, values.ctypes.data, 24 * 8)
         return 0
@@ -406,6 +428,7 @@ class HardwareIO:
         self.controller = controller
         self.encoders = None if sensing.ideal else sensing.encoders(setup.plant, setup.step)
         self.supervised = limits is not None
+        self.tracks = self.supervised or setup.child is not None  # the law may track another reference
         self.estop_time = None if limits is None else limits.estop_time
         self._d_meas, self._reading = controller.references(indexed_names("d_meas")), (ctypes.c_double * 6)()
         self._estop, self._pressed = controller.references(["estop"]), (ctypes.c_double * 1)()
@@ -432,11 +455,12 @@ class HardwareIO:
             self.controller.set(self._estop, self._pressed)
 
     def after_step(self, k: int, row: np.ndarray) -> None:
-        """Record the controller's outputs of step ``k``; with the supervisor, the reference it
-        tracked replaces the reference in ``row`` (the stop after a trip, as recorded in-process)."""
+        """Record the controller's outputs of step ``k``; with the supervisor or the child, the reference it
+        tracked replaces the reference in ``row`` (the stop after a trip, the assistance's reference, as recorded
+        in-process)."""
         self.controller.get(self._outputs, self._got)
         self.record[k] = self._got
-        if self.supervised:
+        if self.tracks:
             self.controller.get(self._tracked, self._tracked_values)
             row[18:36] = self._tracked_values
             self.tracked[k] = row[18:36]

@@ -28,7 +28,7 @@ __all__ = ["fmu_parameters", "setup_parameters", "drive_parameters", "drive_valu
 SCENARIO_CASES = {"paper-case1": 1, "paper-case2": 2}
 
 
-def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float | int]]:
+def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float | int | str]]:
     """Parameters of the three FMUs that reproduce ``scenario`` at communication step ``step`` (s),
     by role (``"plant"``, ``"controller"``, ``"scenario"``) and name: :func:`setup_parameters` of
     :meth:`Scenario.cosimulation_setup`.
@@ -43,7 +43,7 @@ def fmu_parameters(scenario: Scenario, step: float) -> dict[str, dict[str, float
     return setup_parameters(scenario.cosimulation_setup(step))
 
 
-def setup_parameters(setup: CoSimulationSetup) -> dict[str, dict[str, float | int]]:
+def setup_parameters(setup: CoSimulationSetup) -> dict[str, dict[str, float | int | str]]:
     """Parameters of the three FMUs for a scenario's co-simulation set-up, by role and name
     (raises as :func:`fmu_parameters`)."""
     case = SCENARIO_CASES.get(setup.name)
@@ -54,7 +54,7 @@ def setup_parameters(setup: CoSimulationSetup) -> dict[str, dict[str, float | in
     }
 
 
-def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
+def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int | str]:
     """The plant FMU's parameters: the true mechanism, its modelling error, the initial state and the drives."""
     plant = setup.plant
     error = plant.model_error
@@ -65,7 +65,20 @@ def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
         **_vector_parameters("x_dot0", setup.x_dot0),
         "euler_rates": int(plant.euler_rates == "paper"),
         **({} if setup.actuation is None else drive_parameters(setup.actuation)),
+        **_child_parameters(setup),
     }
+
+
+def _child_parameters(setup: CoSimulationSetup) -> dict[str, str]:
+    """The plant and controller FMUs' ``child_scenario``: the scenario's text with the child (nothing without)."""
+    if setup.child is None:
+        return {}
+    if setup.actuation is not None:
+        raise InputError(
+            f"scenario {setup.name!r}: the child in the loop under [actuation] is not supported through the FMUs yet "
+            "(the plant FMU's drives do not take the child's harness); run it in-process (pus6 run)"
+        )
+    return {"child_scenario": setup.child_scenario}
 
 
 #: The fields of :class:`~pus6.hardware.Actuation` that the plant FMU takes, as ``drive_<field>`` (per actuator
@@ -126,11 +139,11 @@ def drive_parameters(actuation: Actuation) -> dict[str, float | int]:
     return values
 
 
-def _controller_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
+def _controller_parameters(setup: CoSimulationSetup) -> dict[str, float | int | str]:
     """The controller FMU's parameters: the nominal model, the kind and its gains, the force
     limits (:data:`NO_FORCE_LIMIT` for none), the encoders and the supervisor."""
     model, kind = setup.model, setup.controller_kind
-    values: dict[str, float | int] = {
+    values: dict[str, float | int | str] = {
         **_mechanism_parameters(model.params),
         "controller_kind": CONTROLLER_KINDS.law_id(kind),
         "period": setup.step,
@@ -142,6 +155,7 @@ def _controller_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
     limit = setup.force_limit
     values.update(_vector_parameters("force_limit", np.where(np.isfinite(limit), limit, NO_FORCE_LIMIT)))
     values.update(_sensing_parameters(setup))
+    values.update(_child_parameters(setup))
     if setup.supervisor is not None:
         values.update(_supervisor_parameters(setup.name, setup.supervisor, model.params))
     return values

@@ -91,6 +91,11 @@ class CoSimulationSetup:
         The desired trajectory.
     disturbance : Disturbance
         The external wrench (N, N m).
+    child : ChildCoupling or None
+        The child in the loop (``[child]``); None without.
+    child_scenario : str
+        With the child, the scenario as TOML text at this step (the plant and controller FMUs' ``child_scenario``
+        parameter); ``""`` without.
     """
 
     name: str
@@ -108,6 +113,8 @@ class CoSimulationSetup:
     actuation: Actuation | None
     trajectory: Trajectory
     disturbance: Disturbance
+    child: ChildCoupling | None = None
+    child_scenario: str = ""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -499,6 +506,7 @@ class Scenario:
         """Everything a co-simulation master needs of the scenario at communication step ``step``
         (s; default the scenario's step), in one record (:class:`CoSimulationSetup`)."""
         h = self.step if step is None else float(step)
+        child_scenario = self.with_overrides(step=h).to_toml() if self.child is not None else ""
         x0, x_dot0 = self.initial_state
         start = self.trajectory().evaluate(0.0)
         limit = np.inf if self.force_limit is None else self.force_limit
@@ -518,6 +526,8 @@ class Scenario:
             actuation=self.actuation,
             trajectory=self.trajectory(),
             disturbance=self.disturbance(),
+            child=self.child,
+            child_scenario=child_scenario,
         )
 
     # ------------------------------------------------------------------ output

@@ -29,7 +29,7 @@ from ..hardware.sensing import Sensing
 from ..inputs.trajectories import Trajectory
 from ..interaction import ChildCoupling
 from ..interaction.coupled import coupled_drive_step, coupled_step, free_child_step, held_child_step
-from ..interaction.harness import platform_wrench
+from ..interaction.sample import assisted_reference, child_effort, harness_reading
 from ..model.mechanism import Mechanism
 from .child_run import ChildRun, ChildState
 from .compiled import CompiledCase
@@ -72,15 +72,10 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
         try:
             if drives is not None:
                 x_dot = drives.hold(t, x_dot)  # at rest from the sample the brakes clamp on
-            phi = coupling.harness.force_on_platform(x, x_dot, y, y_dot)
-            harness_wrench = platform_wrench(x, phi, exact)
-            reading = sensor.measure(harness_wrench)
+            phi, harness_wrench, reading = harness_reading(coupling, sensor, exact, x, x_dot, y, y_dot)
             x_meas, x_dot_meas = (x, x_dot) if sensing is None else sensing.measure(x)
-            force = (model.external_force(x_meas, reading) if coupling.assistance.force_source == "sensor"
-                     else model.mass_matrix(x_meas) @ dq_hat)
-            y_est = assistance.child_pose(x_meas, force)
-            normative = assistance.normative(t, Reference(clock.x[k], clock.x_dot[k], clock.x_ddot[k]), y_est)
-            ref = assistance.reference(normative, y_est, force)
+            ref = assisted_reference(assistance, model, t, Reference(clock.x[k], clock.x_dot[k], clock.x_ddot[k]),
+                                     x_meas, reading, dq_hat)
             tracked = controller.tracked_reference(t, controller_state, ref).x_d
             failure = check_divergence(t, x, tracked if drives is None else drives.divergence_reference(tracked),
                                        run.limit)
@@ -92,11 +87,10 @@ def python_child_loop(run: ChildRun, start: int, state: ChildState) -> Simulatio
             out, controller_state = controller.sample(t, controller_state, x_meas, x_dot_meas, ref, h)
             out = drives_command(drives, controller, t, controller_state, x, x_dot, out)
             dq_hat = out.dq_hat
-            s, yw, yw_dot, yw_ddot = wanted.stage(2 * k)
-            own = coupling.child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot)
+            own, robot_power, own_power = child_effort(coupling, wanted, k, y, y_dot, phi)
             phase, cadence = assistance.phase
             assist = [assistance.gain, math.nan if run.child_phase is None else run.child_phase[k], phase, cadence,
-                      -float(np.dot(phi, y_dot)), float(np.dot(own, y_dot))]
+                      robot_power, own_power]
             measured = {"x_meas": x_meas, "x_dot_meas": x_dot_meas} if sensing is not None else {}
             record_sample(
                 recorder, plant, controller, t, x, x_dot, controller.tracked_reference(t, controller_state, ref), out,

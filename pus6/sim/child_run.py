@@ -20,6 +20,7 @@ from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..interaction import Assistance, ChildCoupling, ForceSensor
 from ..interaction.coupled import SubstepGait, WantedGait
 from ..interaction.limit import InteractionLimit
+from ..interaction.sample import child_phase
 from ..model.mechanism import Mechanism
 from ..safety import Supervised
 from .recording import Disturbance, Progress, Recorder, SimulationResult
@@ -93,7 +94,7 @@ class ChildRun:
         return cls(
             plant, controller, interaction, coupling, disturbance, sensing, recorder,
             WantedGait.over(coupling, n_samples, h), trajectory.evaluate(times),
-            coupling.gait.phase(times)[0] if hasattr(coupling.gait, "phase") else None,
+            child_phase(coupling, times),
             ForceSensor(coupling.sensor, h),
             Assistance(coupling.assistance, trajectory, np.asarray(coupling.harness.stiffness), h, x, x_dot),
             n_samples, h, limit, progress, drives, None if drives is None else SubstepGait(coupling, n_samples, h),

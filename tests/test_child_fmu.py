@@ -1,0 +1,88 @@
+"""The child in the loop through the FMUs (issue 23, item 5; docs/fmu.md "The child in the loop").
+
+With ``child_scenario`` the pythonfmu plant FMU integrates platform, harness and child and outputs the
+F/T sensor's reading; the pythonfmu controller FMU turns the reading into the assistance's reference
+(position, transparent, assist-as-needed, gait synchronisation) and presses its e-stop at the
+interaction-force limit. Through pus6's master every signal of the child built-ins equals the in-process
+Python loop's bit for bit, and so does the interaction-force trip. What the FMUs do not carry yet (the
+native kind, the child under the drives) is refused naming why, and the plant refuses steps its child's
+gait was not evaluated for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pus6.errors import InputError
+from pus6.fmi import cosimulate
+from pus6.fmi.fmi3 import open_fmu
+from pus6.fmi.instance import CoSimulationError
+from pus6.fmi.master import FMU_FILES
+from pus6.fmi.parameters import fmu_parameters
+from pus6.scenario import Scenario, load_scenario
+
+CHILD_BUILTINS = ["gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup"]
+
+
+def _assert_same_run(fmu, in_process) -> None:
+    assert sorted(fmu.signals) == sorted(in_process.signals)
+    for name, values in in_process.signals.items():
+        np.testing.assert_array_equal(fmu.signals[name], values, err_msg=name)
+    assert fmu.failure == in_process.failure
+    assert fmu.supervisor_event == in_process.supervisor_event
+
+
+@pytest.mark.parametrize("name", CHILD_BUILTINS)
+def test_the_child_builtins_through_the_python_fmus_equal_the_python_loop_bit_for_bit(name, python_fmu_dir):
+    scenario = load_scenario(name)
+    in_process = scenario.run(duration=0.4, loop="python")
+    fmu = cosimulate(scenario, duration=0.4, fmu_dir=python_fmu_dir)
+    _assert_same_run(fmu, in_process)
+    assert np.abs(fmu.signals["f_meas"]).max() > 0.1  # the harness pulls: the check compares forces, not zeros
+    assert not np.array_equal(fmu.signals["y"], fmu.signals["y_free"])
+
+
+def test_the_interaction_force_limit_trips_through_the_fmus_as_in_process(python_fmu_dir):
+    """Position mode with a 10x stiffer harness: the controller FMU's e-stop at the limit, worded as in-process."""
+    text = load_scenario("gait-td-7y-transparent").text
+    for old, new in (('mode = "transparent"', 'mode = "position"'),
+                     ("stiffness = [5000.0, 5000.0, 5000.0, 150.0, 150.0, 150.0]",
+                      "stiffness = [50000.0, 50000.0, 50000.0, 1500.0, 1500.0, 1500.0]")):
+        assert old in text
+        text = text.replace(old, new)
+    stiff = Scenario.from_text(text, "stiff.toml")
+    in_process = stiff.run(duration=1.6, loop="python")
+    fmu = cosimulate(stiff, duration=1.6, fmu_dir=python_fmu_dir)
+    assert fmu.supervisor_event is not None and fmu.supervisor_event.reason == "interaction"
+    assert fmu.supervisor_event.value > fmu.supervisor_event.limit == 40.0
+    _assert_same_run(fmu, in_process)
+
+
+def test_the_plant_fmu_refuses_steps_its_childs_gait_was_not_evaluated_for(python_fmu_dir):
+    scenario = load_scenario("gait-td-7y-transparent").with_overrides(duration=0.002)
+    values = fmu_parameters(scenario, scenario.step)["plant"]
+    plant = open_fmu(python_fmu_dir / FMU_FILES["plant"], "plant")
+    try:
+        plant.set_parameters(values)
+        plant.initialise(0.0)
+        with pytest.raises(CoSimulationError, match=r"steps by its scenario's step 0.001 s .* by 0.002 s"):
+            plant.step(0.0, 0.002)
+        plant.step(0.0, 0.001)
+        plant.step(0.001, 0.001)
+        with pytest.raises(CoSimulationError, match="ends at the scenario's duration 0.002 s"):
+            plant.step(0.002, 0.001)
+    finally:
+        plant.close()
+
+
+def test_the_native_fmus_refuse_the_child_naming_why(native_fmu_dir):
+    with pytest.raises(InputError, match="has the child in the loop, which the .* FMU .* does not carry"):
+        cosimulate(load_scenario("gait-td-7y-transparent"), duration=0.01, fmu_dir=native_fmu_dir)
+
+
+def test_the_child_under_the_drives_is_refused_by_the_fmus_naming_why():
+    scenario = load_scenario("gait-td-7y-transparent")
+    drives = Scenario.from_text(scenario.text + "\n[actuation]\nforce_limit = 300.0\n", "drives.toml")
+    with pytest.raises(InputError, match=r"child in the loop under \[actuation\] is not supported through the FMUs"):
+        fmu_parameters(drives, drives.step)
