@@ -35,7 +35,15 @@ from pus6.control import lumped_uncertainty
 from pus6.hardware import actuation as drives
 from pus6.hardware import actuation_kernels
 from pus6.interaction import ForceSensor
-from pus6.interaction.coupled import ASSIST_FIELDS, CHILD_SIGNALS, WantedGait, coupled_step, free_child_step
+from pus6.interaction.coupled import (
+    ASSIST_FIELDS,
+    CHILD_SIGNALS,
+    SubstepGait,
+    WantedGait,
+    coupled_drive_step,
+    coupled_step,
+    free_child_step,
+)
 from pus6.interaction.sample import child_effort, child_phase, harness_reading
 from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
 from pus6.scenario import Scenario
@@ -128,10 +136,10 @@ class Pus6Plant(Pus6Slave):
             self.actuation.check_stroke(self.x, self.d.copy(), " at the start")
         self.child = None
         if self.child_scenario:
-            if self.drives:
-                raise ValueError("the child in the loop (child_scenario) under the drive model (drives = 1) is not "
-                                 "supported by the plant FMU yet; run it in-process (pus6 run)")
-            self.child = PlantChild(self.child_scenario, self.plant)
+            if self.max_step != MAX_RK4_STEP:
+                raise ValueError(f"parameter max_step must stay {MAX_RK4_STEP:g} s with child_scenario (the child's "
+                                 f"steps are the in-process loop's), got {self.max_step:g} s")
+            self.child = PlantChild(self.child_scenario, self.plant, self.actuation)
             self.child.publish(self, self.x, self.x_dot)
 
     def step(self, current_time: float, step_size: float) -> None:
@@ -151,7 +159,7 @@ class Pus6Plant(Pus6Slave):
         self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)
         if self.child is not None:
-            self.child.advance()
+            self.child.advance(self)
             self.child.publish(self, x, x_dot)
 
     def _drive_state(self) -> drives.DriveState:
@@ -188,14 +196,15 @@ class Pus6Plant(Pus6Slave):
             return np.zeros(6)
         key = (*self.x, *self.x_dot, *self.tau, *self.wrench, self._steps)
         if self._dq_cache is None or self._dq_cache[0] != key:
-            if self.actuation is None:  # the harness's wrench is part of the external wrench
-                wrench = np.array(self.wrench) if self.child is None else self.wrench + self.child.harness_wrench
+            # the harness's wrench is part of the external wrench
+            wrench = np.array(self.wrench) if self.child is None else self.wrench + self.child.harness_wrench
+            if self.actuation is None:
                 x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, wrench)
                 dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, wrench)
             else:  # what the controller must compensate, drives included, as recorded in-process
                 applied = self.drive_signals()[2]
                 dq = drives.sample_uncertainty(self.plant, self.model, self.x, self.x_dot, applied, self.tau,
-                                               self.wrench)[1]
+                                               wrench)[1]
             self._dq_cache = (key, dq)
         return self._dq_cache[1]
 
@@ -226,13 +235,16 @@ class PlantChild:
     and its outputs at the current communication point, from the functions the in-process loop calls
     (:mod:`pus6.interaction.sample`, :func:`pus6.interaction.coupled.coupled_step`)."""
 
-    def __init__(self, text: str, plant: Mechanism) -> None:
+    def __init__(self, text: str, plant: Mechanism, actuation: drives.Actuation | None) -> None:
         scenario = Scenario.from_text(text, "parameter child_scenario")
         if scenario.child is None:
             raise ValueError("parameter child_scenario: the scenario has no [child] table")
         self.coupling, self.h, self.exact = scenario.child, scenario.step, plant.kernel_data().exact
         self.n = round(scenario.duration / self.h)
         self.wanted = WantedGait.over(self.coupling, self.n, self.h)
+        # under the drives (drives = 1): their substeps, and the wanted gait on their grid
+        self.drives = None if actuation is None else drives.Drives(plant, actuation, self.h)
+        self.substep_gait = None if actuation is None else SubstepGait(self.coupling, self.n, self.h)
         self.phase = child_phase(self.coupling, np.arange(self.n + 1) * self.h)
         self.sensor = ForceSensor(self.coupling.sensor, self.h)
         self.k = 0
@@ -261,12 +273,22 @@ class PlantChild:
         if self.k >= self.n:
             raise ValueError(f"with child_scenario the plant ends at the scenario's duration {self.n * self.h:g} s")
         c, w, k = self.coupling, self.wanted, self.k
-        x, x_dot, y, y_dot = coupled_step(slave.plant, c, w, k, slave.x, slave.x_dot, self.y, self.y_dot,
-                                          np.array(slave.tau), np.array(slave.wrench), h)
+        tau, wrench = np.array(slave.tau), np.array(slave.wrench)
+        if self.drives is None:
+            x, x_dot, y, y_dot = coupled_step(slave.plant, c, w, k, slave.x, slave.x_dot, self.y, self.y_dot, tau,
+                                              wrench, h)
+        else:
+            self.drives.state = slave._drive_state()
+            x, x_dot, y, y_dot = coupled_drive_step(slave.plant, c, self.drives, self.substep_gait, k, h, slave.x,
+                                                    slave.x_dot, self.y, self.y_dot, tau, wrench)
         self._next = (y, y_dot, *free_child_step(c.child, w, k, self.y_free, self.y_free_dot, h))
         return x, x_dot
 
-    def advance(self) -> None:
-        """Take the child's state of the step just made."""
+    def advance(self, slave: Pus6Plant) -> None:
+        """Take the child's state of the step just made (and the drives' into ``slave``)."""
         self.y, self.y_dot, self.y_free, self.y_free_dot = self._next
         self.k += 1
+        if self.drives is not None:
+            slave.drive_state = self.drives.state
+            slave.actuator_work[:], slave.friction_loss[:] = slave.drive_state.work, slave.drive_state.loss
+            slave._steps += 1

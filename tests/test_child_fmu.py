@@ -4,12 +4,15 @@ With ``child_scenario`` the pythonfmu plant FMU integrates platform, harness and
 F/T sensor's reading; the pythonfmu controller FMU turns the reading into the assistance's reference
 (position, transparent, assist-as-needed, gait synchronisation) and presses its e-stop at the
 interaction-force limit. Through pus6's master every signal of the child built-ins equals the in-process
-Python loop's bit for bit, and so does the interaction-force trip. What the FMUs do not carry yet (the
-native kind, the child under the drives) is refused naming why, and the plant refuses steps its child's
-gait was not evaluated for.
+Python loop's bit for bit, and so do the interaction-force trip and the child under the drives. What the
+FMUs do not carry yet (the native kind) is refused naming why, and the plant refuses steps its child's gait
+was not evaluated for.
 """
 
 from __future__ import annotations
+
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +24,10 @@ from pus6.fmi.instance import CoSimulationError
 from pus6.fmi.master import FMU_FILES
 from pus6.fmi.parameters import fmu_parameters
 from pus6.scenario import Scenario, load_scenario
+from pus6.sweeps.spec import apply_values
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
+from child_drives import example_drives
 
 CHILD_BUILTINS = ["gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup"]
 
@@ -81,8 +88,18 @@ def test_the_native_fmus_refuse_the_child_naming_why(native_fmu_dir):
         cosimulate(load_scenario("gait-td-7y-transparent"), duration=0.01, fmu_dir=native_fmu_dir)
 
 
-def test_the_child_under_the_drives_is_refused_by_the_fmus_naming_why():
+def test_the_child_under_the_drives_through_the_fmus_equals_the_python_loop_to_its_divergence(python_fmu_dir):
+    """The example drives (without their end stops: the controller FMU supervises its mechanism's stroke) under
+    gait-cp-7y-aan: the drives' substeps with the child in the plant FMU, the run diverging at the same sample."""
+    drives = {key: value for key, value in example_drives().items() if "stroke" not in key}
+    scenario = apply_values(load_scenario("gait-cp-7y-aan"), {"duration": 0.3, **drives})
+    in_process = scenario.run(loop="python")
+    assert in_process.failure.startswith("pose error") and "at t = 0.134 s" in in_process.failure
+    _assert_same_run(cosimulate(scenario, fmu_dir=python_fmu_dir), in_process)
+    assert np.abs(in_process.signals["friction"]).max() > 1.0  # the drives' friction acts
+
+
+def test_the_plant_fmu_refuses_a_max_step_its_child_does_not_take(python_fmu_dir):
     scenario = load_scenario("gait-td-7y-transparent")
-    drives = Scenario.from_text(scenario.text + "\n[actuation]\nforce_limit = 300.0\n", "drives.toml")
-    with pytest.raises(InputError, match=r"child in the loop under \[actuation\] is not supported through the FMUs"):
-        fmu_parameters(drives, drives.step)
+    with pytest.raises(CoSimulationError, match=r"max_step must stay 0.001 s with child_scenario .* got 0.0005 s"):
+        cosimulate(scenario, duration=0.01, fmu_dir=python_fmu_dir, parameters={"plant": {"max_step": 5e-4}})

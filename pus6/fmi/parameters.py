@@ -71,14 +71,7 @@ def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int | str]:
 
 def _child_parameters(setup: CoSimulationSetup) -> dict[str, str]:
     """The plant and controller FMUs' ``child_scenario``: the scenario's text with the child (nothing without)."""
-    if setup.child is None:
-        return {}
-    if setup.actuation is not None:
-        raise InputError(
-            f"scenario {setup.name!r}: the child in the loop under [actuation] is not supported through the FMUs yet "
-            "(the plant FMU's drives do not take the child's harness); run it in-process (pus6 run)"
-        )
-    return {"child_scenario": setup.child_scenario}
+    return {} if setup.child is None else {"child_scenario": setup.child_scenario}
 
 
 #: The fields of :class:`~pus6.hardware.Actuation` that the plant FMU takes, as ``drive_<field>`` (per actuator
