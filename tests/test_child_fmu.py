@@ -24,7 +24,9 @@ from pus6.fmi.instance import CoSimulationError
 from pus6.fmi.master import FMU_FILES
 from pus6.fmi.parameters import fmu_parameters
 from pus6.scenario import Scenario, load_scenario
-from pus6.sweeps.spec import apply_values
+from pus6.sweeps.engine import run_sweep
+from pus6.sweeps.runner import Engine
+from pus6.sweeps.spec import apply_values, sweep_from_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
 from child_drives import example_drives
@@ -103,3 +105,19 @@ def test_the_plant_fmu_refuses_a_max_step_its_child_does_not_take(python_fmu_dir
     scenario = load_scenario("gait-td-7y-transparent")
     with pytest.raises(CoSimulationError, match=r"max_step must stay 0.001 s with child_scenario .* got 0.0005 s"):
         cosimulate(scenario, duration=0.01, fmu_dir=python_fmu_dir, parameters={"plant": {"max_step": 5e-4}})
+
+
+def test_a_sweep_over_the_harness_through_the_fmus_records_the_in_process_metrics(tmp_path, python_fmu_dir):
+    text = ('name = "child"\nscenario = "gait-cp-7y-aan"\n[overrides]\nduration = 0.1\n'
+            '[[axis]]\nkey = "harness.stiffness[1]"\nvalues = [2000.0, 8000.0]\n')
+    spec = sweep_from_text(text, "child.toml")
+    with pytest.raises(InputError, match="output folder .*fmu does not exist"):  # not a write error at the end
+        run_sweep(spec, tmp_path / "fmu", workers=1)
+    (tmp_path / "fmu").mkdir()
+    (tmp_path / "in-process").mkdir()
+    through = run_sweep(spec, tmp_path / "fmu", workers=1, engine=Engine(fmu="python", fmu_dir=str(python_fmu_dir)))
+    in_process = run_sweep(spec, tmp_path / "in-process", workers=1)
+    assert through.failed == in_process.failed == 0
+    fmu_rows, rows = through.table.rows, in_process.table.rows
+    assert [r["interaction_force_rms_N"] for r in fmu_rows] == [r["interaction_force_rms_N"] for r in rows]
+    assert fmu_rows[0]["interaction_force_rms_N"] != fmu_rows[1]["interaction_force_rms_N"]

@@ -163,6 +163,8 @@ def run_sweep(
     SweepOutcome
     """
     started = time.perf_counter()
+    if not Path(out).is_dir():  # else the run would end on a write error that asks for room
+        raise InputError(f"the sweep's output folder {out} does not exist (or is not a folder); make it first")
     table = ResultsTable(out, spec.axis_keys, metrics).load()
     if table.rows and not resume:
         raise InputError(f"{out} already holds {len(table.rows)} rows of a sweep; pass --resume to continue it")
