@@ -309,7 +309,7 @@ class Pus6Controller(Pus6Slave):
         reference = Reference(np.array(self.x_d), np.array(self.x_d_dot), np.array(self.x_d_ddot))
         x, x_dot = self._feedback(step_size)
         if self.scenario is not None:
-            reference = self._assisted(current_time, step_size, reference, x)
+            reference = self._assisted(current_time, reference, x)
         out, self.state = self.controller.sample(current_time, self.state, x, x_dot, reference, step_size)
         self.x_meas[:] = x
         self.x_dot_meas[:] = x_dot
@@ -321,16 +321,17 @@ class Pus6Controller(Pus6Slave):
             self.assist_gain = self.assistance.gain
             self.robot_phase, self.robot_cadence = self.assistance.phase
 
-    def _assisted(self, t: float, h: float, clock: Reference, x_meas: np.ndarray) -> Reference:
+    def _assisted(self, t: float, clock: Reference, x_meas: np.ndarray) -> Reference:
         """The assistance's reference at ``t`` (s) from the normative ``clock`` reference, the F/T reading
         and the pose the law uses (:func:`pus6.interaction.sample.assisted_reference`); the assistance starts
-        at the first step from the state inputs ``x``, ``x_dot``."""
+        at the first step from the state inputs ``x``, ``x_dot``, at the ``period``."""
         self.check_finite("f_meas")
         if self.assistance is None:
             self.check_finite("x", "x_dot")
             child = self.scenario.child
             self.assistance = Assistance(child.assistance, self.scenario.trajectory(),
-                                         np.asarray(child.harness.stiffness), h, np.array(self.x), np.array(self.x_dot))
+                                         np.asarray(child.harness.stiffness), self.period, np.array(self.x),
+                                         np.array(self.x_dot))
         reading = np.array(self.f_meas)
         if self.interaction is not None:
             self.interaction.note(t, float(np.linalg.norm(reading[:3])))

@@ -265,14 +265,16 @@ class PlantChild:
         slave.robot_power, slave.own_power = robot_power, own_power
 
     def step(self, slave: Pus6Plant, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """The platform's state one step of ``h`` (s) after the point ``t`` (s); the child's is kept for
-        :meth:`advance` (once the step has succeeded)."""
+        """The platform's state one step after the point ``t`` (s): the host's ``h`` (s) must be the scenario's
+        step to 1e-9 of it, and the step taken is the scenario's (the in-process loop's). The child's state is kept
+        for :meth:`advance` (once the step has succeeded)."""
         if abs(h - self.h) > 1e-9 * self.h or abs(t - self.k * self.h) > 1e-9 * max(t, self.h):
             raise ValueError(f"with child_scenario the plant steps by its scenario's step {self.h:g} s from "
                              f"t = {self.k * self.h:.9g} s, asked to step by {h:g} s from t = {t:.9g} s")
         if self.k >= self.n:
             raise ValueError(f"with child_scenario the plant ends at the scenario's duration {self.n * self.h:g} s")
-        c, w, k = self.coupling, self.wanted, self.k
+        # the step the child's gait was evaluated for, not the host's rounding of it (the in-process loop's bits)
+        c, w, k, h = self.coupling, self.wanted, self.k, self.h
         tau, wrench = np.array(slave.tau), np.array(slave.wrench)
         if self.drives is None:
             x, x_dot, y, y_dot = coupled_step(slave.plant, c, w, k, slave.x, slave.x_dot, self.y, self.y_dot, tau,

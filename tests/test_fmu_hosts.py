@@ -153,3 +153,49 @@ def test_scipy_is_not_needed(plant_fmu, tmp_path):
     without = _fmusim(plant_fmu, tmp_path / "without.csv", _host_env(("scipy",), tmp_path / "blocked"))
     assert with_scipy.returncode == 0 and without.returncode == 0, without.stderr[-2000:]
     np.testing.assert_array_equal(_pose_height(tmp_path / "without.csv"), _pose_height(tmp_path / "with.csv"))
+
+
+@needs_hosts
+def test_fmusim_steps_the_plant_with_the_child_as_pus6_does(plant_fmu, tmp_path):
+    """A host pus6 did not write sets the String ``child_scenario`` (a whole scenario file) and steps the plant
+    with child, harness and F/T sensor in it: every sample of its pose, the child's and the reading equals
+    pus6's own coupled steps under the same (zero) inputs, to the 16 digits fmusim prints."""
+    from pus6 import Mechanism, MechanismParameters
+    from pus6.interaction import ForceSensor
+    from pus6.interaction.coupled import WantedGait, coupled_step
+    from pus6.interaction.sample import harness_reading
+    from pus6.scenario import load_scenario
+
+    setup = load_scenario("gait-td-7y-transparent").with_overrides(duration=STOP).cosimulation_setup(STEP)
+    starts = [arg for i, v in enumerate(setup.x0) for arg in ("--start-value", f"x0[{i + 1}]", repr(float(v)))]
+    out = tmp_path / "child.csv"
+    done = subprocess.run(
+        [str(HOSTS / "fmusim"), "--interface-type", "cs", "--stop-time", str(STOP), "--output-interval", str(STEP),
+         *starts, "--start-value", "child_scenario", setup.child_scenario, "--output-file", str(out), str(plant_fmu)],
+        cwd=tmp_path, env=_host_env(), capture_output=True, text=True, timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    n = round(STOP / STEP)
+    assert len(rows) == n + 1
+
+    def columns(name: str) -> np.ndarray:
+        return np.array([[float(row[f"{name}[{i}]"]) for i in range(1, 7)] for row in rows])
+
+    # pus6's steps: the plant FMU's default mechanism (the paper's), the scenario's child, tau = wrench = 0
+    plant, coupling, zeros = Mechanism(MechanismParameters.paper()), setup.child, np.zeros(6)
+    wanted, sensor = WantedGait.over(coupling, n, STEP), ForceSensor(coupling.sensor, STEP)
+    x, x_dot = np.array(setup.x0, dtype=float), np.zeros(6)
+    y, y_dot = wanted.samples.x[0].copy(), wanted.samples.x_dot[0].copy()
+    expected = {"x": [], "y": [], "f_meas": []}
+    for k in range(n + 1):
+        reading = harness_reading(coupling, sensor, plant.kernel_data().exact, x, x_dot, y, y_dot)[2]
+        for name, value in (("x", x), ("y", y), ("f_meas", reading)):
+            expected[name].append(value)
+        if k < n:
+            x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, zeros, zeros, STEP)
+    for name, values in expected.items():
+        np.testing.assert_allclose(columns(name), np.array(values), rtol=1e-14, atol=1e-13, err_msg=name)
+    assert columns("x")[-1, 1] < setup.x0[1] - 0.01  # unpowered, the platform sinks, held by the harness
+    assert np.abs(columns("f_meas")).max() > 10.0
