@@ -51,7 +51,7 @@ def _mechanisms():
 @pytest.mark.parametrize("index", range(3))
 def test_generated_kernels_equal_the_numba_kernels_bit_for_bit(kernels, index):
     (packed, scale), (model_packed, model_scale), exact = _mechanisms()[index]
-    terms_address, step_address, record_address, _, rk4_address, _ = kernels.addresses(exact)
+    terms_address, step_address, record_address, _, rk4_address, _, _ = kernels.addresses(exact)
     rng = np.random.default_rng(index)
     buffers = c_call.call_buffers()
     ours, theirs = np.empty(dynamics.TWIST_TERMS_SIZE), np.empty(dynamics.TWIST_TERMS_SIZE)
@@ -96,9 +96,9 @@ def _random_drive(rng):
 
 @pytest.mark.parametrize("index", range(3))
 def test_the_generated_drive_substeps_equal_the_numba_ones_bit_for_bit(kernels, index):
-    # the drives' substep alone and with the child in the harness
+    # the drives' substep alone and with the child in the harness; the child's step without the drives
     (packed, scale), _, exact = _mechanisms()[index]
-    address, coupled_address = kernels.addresses(exact)[[3, 5]]
+    address, coupled_address, step_address = kernels.addresses(exact)[[3, 5, 6]]
     rng = np.random.default_rng(10 + index)
     buffers = c_call.call_buffers()
     limited = clipped = 0
@@ -132,6 +132,18 @@ def test_the_generated_drive_substeps_equal_the_numba_ones_bit_for_bit(kernels, 
             actuation_kernels.chain_vector(drive), packed, scale, body, buffers)
         for name, mine, theirs in zip(("x", "x_dot", "y", "y_dot", "work", "loss"), generated, coupled):
             np.testing.assert_array_equal(mine, theirs, err_msg=name)
+        # one RK4 step of platform and child under held forces, from the recorded acceleration (loop_coupled_step)
+        tau = rng.normal(0.0, 200.0, 6)
+        phi = interaction_kernels.harness_force(x, x_dot, y, y_dot, body[0], body[1])
+        x_ddot = dynamics.forward_dynamics(x, x_dot, tau, wrench + interaction_kernels.platform_wrench(x, phi, exact),
+                                           packed, exact, scale)
+        stepped = interaction_kernels.coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, dt,
+                                                       packed, exact, scale, *body)
+        assert all(np.isfinite(value).all() for value in stepped)
+        generated = interaction_kernels.coupled_rk4_native(step_address, x, x_dot, x_ddot, y, y_dot, tau, wrench,
+                                                           wanted, strength, dt, packed, scale, body, buffers)
+        for name, mine, theirs in zip(("x", "x_dot", "y", "y_dot"), generated, stepped):
+            np.testing.assert_array_equal(mine, theirs, err_msg=f"coupled step {name}")
         d_dot = kinematics.jacobian(x, packed, exact) @ x_dot  # the first stage's slider rates
         force, acted = actuation_kernels.drive_force(lags[0], d_dot, drive[1], drive[2], drive[3])
         limited += int(acted.any())

@@ -44,9 +44,10 @@ __all__ = ["NativeKernels", "native_kernels", "unavailable_reason", "kernel_addr
 LIBRARY = "libpus6loop.so"
 #: Generated functions, per Euler-rate map, in the order of :meth:`NativeKernels.addresses`.
 #: ``loop_rk4_step`` is the batch integrator's (:func:`pus6.model.dynamics.integrate_held_batch`),
-#: ``loop_coupled_drive_substep`` the child's under drives (:func:`pus6.interaction.kernels.coupled_drive_rk4`).
+#: ``loop_coupled_drive_substep`` the child's under drives (:func:`pus6.interaction.kernels.coupled_drive_rk4`),
+#: ``loop_coupled_step`` the child's without (:func:`pus6.interaction.kernels.coupled_rk4_from`).
 KERNELS = ("loop_terms", "loop_held_step", "loop_record", "loop_drive_substep", "loop_rk4_step",
-           "loop_coupled_drive_substep")
+           "loop_coupled_drive_substep", "loop_coupled_step")
 #: ``addresses`` for the loop when the numba kernels run.
 NO_KERNELS = np.zeros(len(KERNELS), dtype=np.int64)
 

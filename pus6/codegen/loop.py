@@ -24,7 +24,11 @@ in the same order, so the generated C gives the same bits (``tests/test_native_k
 * ``loop_coupled_drive_substep_<map>(x, x_dot, y, y_dot, work, loss, lag1, lag2, lag4, wrench, wanted, strength,
   dt, chain, packed, scale, harness_k, harness_d, mass, stiffness, damping, sag) -> (x_next, x_dot_next, y_next,
   y_dot_next, work_next, loss_next)``: :func:`pus6.interaction.kernels.coupled_drive_substep`, one RK4 substep
-  of the platform under the drives and the child in the harness (its platform stages call ``drive_rates_<map>``).
+  of the platform under the drives and the child in the harness (its platform stages call ``drive_rates_<map>``);
+* ``loop_coupled_step_<map>(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, scale,
+  harness_k, harness_d, mass, stiffness, damping, sag) -> (x_next, x_dot_next, y_next, y_dot_next)``:
+  :func:`pus6.interaction.kernels.coupled_rk4_from`, one RK4 step of the platform under held forces and the
+  child in the harness, from the recorded acceleration (its three later platform stages call ``fd_<map>``).
 
 ``<map>`` is ``exact`` or ``paper`` (the Euler-rate map). The condition number stays in numba:
 its Jacobi rounds run faster as numba's loop than as generated straight-line code.
@@ -54,8 +58,8 @@ def packed_size() -> int:
 
 def loop_functions() -> list[casadi.Function]:
     """``loop_terms_<map>``, ``loop_held_step_<map>``, ``loop_record_<map>``, ``loop_drive_substep_<map>``,
-    ``loop_rk4_step_<map>`` and ``loop_coupled_drive_substep_<map>`` of both maps (module docstring), in the order of
-    :data:`pus6._native.kernels.KERNELS`."""
+    ``loop_rk4_step_<map>``, ``loop_coupled_drive_substep_<map>`` and ``loop_coupled_step_<map>`` of both maps
+    (module docstring), in the order of :data:`pus6._native.kernels.KERNELS`."""
     functions = []
     for exact in (True, False):
         functions += _map_functions(exact)
@@ -91,7 +95,7 @@ def _map_functions(exact: bool) -> list[casadi.Function]:
         ["x_next", "x_dot_next"],
     )
     return [terms, step, _record_function(exact, tag), _drive_substep_function(exact, tag), whole_step,
-            _coupled_drive_substep_function(exact, tag)]
+            _coupled_drive_substep_function(exact, tag), _coupled_step_function(exact, tag)]
 
 
 def _terms_input(name: str) -> tuple[casadi.SX, tuple]:
@@ -143,4 +147,25 @@ def _coupled_drive_substep_function(exact: bool, tag: str) -> casadi.Function:
         [vector(r) for r in results],
         [*names, "wanted", "strength", "dt", "chain", "packed", "scale", *body_names],
         ["x_next", "x_dot_next", "y_next", "y_dot_next", "work_next", "loss_next"],
+    )
+
+
+def _coupled_step_function(exact: bool, tag: str) -> casadi.Function:
+    names = ("x", "x_dot", "x_ddot", "y", "y_dot", "tau", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    (wanted_sym, wanted), (strength_sym, strength) = symbols("wanted", 3 * 3 * 6), symbols("strength", 3)
+    (h_sym, h), (packed_sym, packed), (scale_sym, scale) = symbols("h", 1), symbols("packed", packed_size()), \
+        symbols("scale", 3)
+    body_names = ("harness_k", "harness_d", "mass", "stiffness", "damping", "sag")
+    body_syms, body = zip(*(symbols(n, 6) for n in body_names))
+    with symbolic_kernels(("pus6.interaction.kernels",)), _called_forward_dynamics(
+            _forward_dynamics_function(exact, packed.size), exact):
+        results = interaction_kernels.coupled_rk4_from(*vals, wanted.reshape((3, 3, 6)), strength, h[0], packed, exact,
+                                                       scale, *body)
+    return function(
+        f"loop_coupled_step_{tag}",
+        [*syms, wanted_sym, strength_sym, h_sym, packed_sym, scale_sym, *body_syms],
+        [vector(r) for r in results],
+        [*names, "wanted", "strength", "h", "packed", "scale", *body_names],
+        ["x_next", "x_dot_next", "y_next", "y_dot_next"],
     )

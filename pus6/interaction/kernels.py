@@ -15,12 +15,14 @@ import numpy as np
 from .._jit import njit
 from .._native import call as _native_call
 from ..hardware import actuation_kernels as _drives
+from ..model import dynamics as _dynamics
 from ..model import kinematics as _kin
 from ..model.dynamics import forward_dynamics
 from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
 __all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_drive_substep", "coupled_rk4", "coupled_rk4_from",
+           "coupled_rk4_native",
            "free_child_rk4", "harness_force", "held_child_rk4", "own_effort", "platform_wrench"]
 
 
@@ -54,16 +56,6 @@ _STAGE_WEIGHT = (0.0, 0.5, 0.5, 1.0)
 
 
 @njit
-def _stage_start(i, step, x, x_dot, y, y_dot, kx, kv, ky, kw):
-    """The platform's and the child's state at RK4 stage ``i`` of a step ``step`` (s) from ``(x, x', y, y')``,
-    with the rates ``kx, kv, ky, kw`` (4, 6) of the stages before it."""
-    if i == 0:
-        return x, x_dot, y, y_dot
-    a = _STAGE_WEIGHT[i] * step
-    return x + a * kx[i - 1], x_dot + a * kv[i - 1], y + a * ky[i - 1], y_dot + a * kw[i - 1]
-
-
-@njit
 def _rk4_end(z, k, step):
     """``z + step/6 (k_1 + 2 k_2 + 2 k_3 + k_4)``: the end of an RK4 step from ``z`` with the stage rates ``k`` (4, 6)."""
     return z + step / 6.0 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3])
@@ -88,22 +80,61 @@ def coupled_rk4(x, x_dot, y, y_dot, tau, wrench, wanted, strength, h, packed, ex
 def coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, exact, scale, harness_k,
                      harness_d, mass, stiffness, damping, sag):
     """:func:`coupled_rk4` from the platform's acceleration at its start, ``x_ddot`` (m/s^2, rad/s^2: the forward
-    dynamics under ``tau`` and ``wrench`` plus the harness's wrench, as the compiled loop records it)."""
-    kx = np.empty((4, 6))
-    kv = np.empty((4, 6))
-    ky = np.empty((4, 6))
-    kw = np.empty((4, 6))
-    for i in range(4):
-        xs, vs, ys, ws = _stage_start(i, h, x, x_dot, y, y_dot, kx, kv, ky, kw)
-        j = _STAGE_TIME[i]
-        phi = harness_force(xs, vs, ys, ws, harness_k, harness_d)
-        kx[i] = vs
-        kv[i] = x_ddot if i == 0 else forward_dynamics(xs, vs, tau, wrench + platform_wrench(xs, phi, exact), packed,
-                                                       exact, scale)
-        ky[i] = ws
-        kw[i] = child_acceleration(strength[j], ys, ws, wanted[j, 0], wanted[j, 1], wanted[j, 2], phi, mass,
-                                   stiffness, damping, sag)
-    return _rk4_end(x, kx, h), _rk4_end(x_dot, kv, h), _rk4_end(y, ky, h), _rk4_end(y_dot, kw, h)
+    dynamics under ``tau`` and ``wrench`` plus the harness's wrench, as the compiled loop records it). No branch
+    on a value: the code generator writes it as C (``loop_coupled_step_<map>``, :mod:`pus6.codegen.loop`)."""
+    body = (harness_k, harness_d, mass, stiffness, damping, sag)
+    half = 0.5 * h
+    b1 = _child_stage(x, x_dot, y, y_dot, wanted[0], strength[0], body)
+    x2, v2, y2, w2 = x + half * x_dot, x_dot + half * x_ddot, y + half * y_dot, y_dot + half * b1
+    a2, b2 = _platform_and_child_stage(x2, v2, y2, w2, tau, wrench, wanted[1], strength[1], packed, exact, scale, body)
+    x3, v3, y3, w3 = x + half * v2, x_dot + half * a2, y + half * w2, y_dot + half * b2
+    a3, b3 = _platform_and_child_stage(x3, v3, y3, w3, tau, wrench, wanted[1], strength[1], packed, exact, scale, body)
+    x4, v4, y4, w4 = x + h * v3, x_dot + h * a3, y + h * w3, y_dot + h * b3
+    a4, b4 = _platform_and_child_stage(x4, v4, y4, w4, tau, wrench, wanted[2], strength[2], packed, exact, scale, body)
+    sixth = h / 6.0
+    return (x + sixth * (x_dot + 2.0 * v2 + 2.0 * v3 + v4), x_dot + sixth * (x_ddot + 2.0 * a2 + 2.0 * a3 + a4),
+            y + sixth * (y_dot + 2.0 * w2 + 2.0 * w3 + w4), y_dot + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
+
+
+@njit
+def _child_stage(x, x_dot, y, y_dot, wanted, s, body):
+    """The child's acceleration at an RK4 stage (its wanted pose, rate and acceleration ``wanted`` (3, 6) and
+    strength ``s`` at the stage's time; ``body`` the harness's and the child's six vectors)."""
+    harness_k, harness_d, mass, stiffness, damping, sag = body
+    phi = harness_force(x, x_dot, y, y_dot, harness_k, harness_d)
+    return child_acceleration(s, y, y_dot, wanted[0], wanted[1], wanted[2], phi, mass, stiffness, damping, sag)
+
+
+@njit
+def _platform_and_child_stage(x, x_dot, y, y_dot, tau, wrench, wanted, s, packed, exact, scale, body):
+    """The platform's acceleration (forward dynamics under ``tau`` and ``wrench`` plus the harness's wrench) and
+    the child's at an RK4 stage; arguments as :func:`_child_stage`."""
+    harness_k, harness_d, mass, stiffness, damping, sag = body
+    phi = harness_force(x, x_dot, y, y_dot, harness_k, harness_d)
+    a = _dynamics.forward_dynamics(x, x_dot, tau, wrench + platform_wrench(x, phi, exact), packed, exact, scale)
+    b = child_acceleration(s, y, y_dot, wanted[0], wanted[1], wanted[2], phi, mass, stiffness, damping, sag)
+    return a, b
+
+
+@njit
+def coupled_rk4_native(address, x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, scale, body,
+                       buffers):
+    """:func:`coupled_rk4_from`'s results by the generated C at ``address`` (``loop_coupled_step_<map>``, the
+    same bits, with the call ``buffers``): every array C-contiguous, ``wanted`` (3, 3, 6), ``body`` the harness's
+    and the child's six vectors."""
+    pointers, _, scalar = buffers
+    for slot, array in enumerate((x, x_dot, x_ddot, y, y_dot, tau, wrench)):
+        pointers[slot] = array.ctypes.data
+    pointers[7], pointers[8] = wanted.ctypes.data, strength.ctypes.data
+    scalar[0] = h
+    pointers[9], pointers[10], pointers[11] = scalar.ctypes.data, packed.ctypes.data, scale.ctypes.data
+    for slot, array in enumerate(body):
+        pointers[12 + slot] = array.ctypes.data
+    results = np.empty((4, 6))
+    for row in range(4):
+        pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
+    _native_call.run(address, buffers)
+    return results[0], results[1], results[2], results[3]
 
 
 @njit

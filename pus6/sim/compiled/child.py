@@ -35,6 +35,7 @@ from ...interaction import assistance_kernels as assist
 from ...interaction.kernels import (
     coupled_drive_rk4,
     coupled_rk4_from,
+    coupled_rk4_native,
     free_child_rk4,
     harness_force,
     held_child_rk4,
@@ -97,6 +98,7 @@ _HK, _HD, _MASS, _STIFFNESS, _DAMPING, _SAG, _STD, _COMPLIANCE, _MEAN, _WEIGHTS 
 _MODE, _SYNC, _SENSOR_GAIN, _LIMIT, _STRIDE, _K_PHASE, _K_FREQUENCY, _SQUARE, _ESTIMATE = range(len(CHILD_RULES))
 _POSITION = assist.MODE_CODES["position"]
 _COUPLED_SUBSTEP = KERNELS.index("loop_coupled_drive_substep")
+_COUPLED_STEP = KERNELS.index("loop_coupled_step")
 
 
 @njit_inline
@@ -168,17 +170,23 @@ def _within_limit(reading, limit) -> bool:
 
 
 @njit_inline
-def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength, vectors, plant, exact, tolerances):
+def _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength, vectors, plant, exact, tolerances,
+           native, buffers):
     """``(ok, x, x_dot, y, y_dot)`` at the next sample: the coupled RK4 step
     (:func:`pus6.interaction.coupled.coupled_step`, ``ok`` False where it fails; its first stage from the
-    recorded acceleration ``x_ddot``); the state itself after the last sample."""
+    recorded acceleration ``x_ddot``; by the generated C of ``native`` where there is some); the state itself
+    after the last sample."""
     y, y_dot = child[_Y], child[_Y_DOT]
     if k >= n_samples:
         return True, x, x_dot, y, y_dot
     stage, s = wanted[2 * k : 2 * k + 3], strength[2 * k : 2 * k + 3]
-    x_end, v_end, y_end, w_end = coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, stage, s, h, plant[0],
-                                                  exact, plant[1], vectors[_HK], vectors[_HD], vectors[_MASS],
-                                                  vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+    body = (vectors[_HK], vectors[_HD], vectors[_MASS], vectors[_STIFFNESS], vectors[_DAMPING], vectors[_SAG])
+    if native[_COUPLED_STEP] != 0:
+        x_end, v_end, y_end, w_end = coupled_rk4_native(native[_COUPLED_STEP], x, x_dot, x_ddot, y, y_dot, tau, wrench,
+                                                        stage, s, h, plant[0], plant[1], body, buffers)
+    else:
+        x_end, v_end, y_end, w_end = coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, stage, s, h, plant[0],
+                                                      exact, plant[1], *body)
     ok = all_finite(x_end) and all_finite(v_end) and stages.pose_ok(x_end, plant[0], exact, tolerances)
     return ok, x_end, v_end, y_end, w_end
 
@@ -241,7 +249,7 @@ def _step(k, n_samples, h, x, x_dot, x_ddot, child, carry, lag, tau, target, wre
         return _drive_steps(k, n_samples, h, x, x_dot, child, carry, lag, target, wrench, substep[0], substep, vectors,
                             plant, exact, tolerances, drives, native, buffers, held, tau, wanted, strength)
     ok, x_end, v_end, y_end, w_end = _steps(k, n_samples, h, x, x_dot, x_ddot, child, tau, wrench, wanted, strength,
-                                            vectors, plant, exact, tolerances)
+                                            vectors, plant, exact, tolerances, native, buffers)
     return ok, x_end, v_end, y_end, w_end, np.empty((3, 6))
 
 
