@@ -128,13 +128,22 @@ def coupled_rk4_native(address, x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted,
     pointers[7], pointers[8] = wanted.ctypes.data, strength.ctypes.data
     scalar[0] = h
     pointers[9], pointers[10], pointers[11] = scalar.ctypes.data, packed.ctypes.data, scale.ctypes.data
+    results = _run_with_body(address, buffers, body, 12, 4)
+    return results[0], results[1], results[2], results[3]
+
+
+@njit
+def _run_with_body(address, buffers, body, first, count):
+    """Call the generated C at ``address`` with the harness's and the child's six vectors ``body`` as its
+    inputs from slot ``first`` on (the slots before set by the caller); its ``count`` results (count, 6)."""
+    pointers = buffers[0]
     for slot, array in enumerate(body):
-        pointers[12 + slot] = array.ctypes.data
-    results = np.empty((4, 6))
-    for row in range(4):
+        pointers[first + slot] = array.ctypes.data
+    results = np.empty((count, 6))
+    for row in range(count):
         pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
     _native_call.run(address, buffers)
-    return results[0], results[1], results[2], results[3]
+    return results
 
 
 @njit
@@ -235,12 +244,7 @@ def _native_coupled_substep(address, state, dt, chain, packed, scale, body, buff
     scalar[0] = dt
     pointers[12], pointers[13], pointers[14], pointers[15] = scalar.ctypes.data, chain.ctypes.data, \
         packed.ctypes.data, scale.ctypes.data
-    for slot, array in enumerate(body):
-        pointers[16 + slot] = array.ctypes.data
-    results = np.empty((6, 6))
-    for row in range(6):
-        pointers[_native_call.POINTER_SLOTS + row] = results[row].ctypes.data
-    _native_call.run(address, buffers)
+    results = _run_with_body(address, buffers, body, 16, 6)
     return results[0], results[1], results[2], results[3], results[4], results[5]
 
 
