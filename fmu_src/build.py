@@ -246,9 +246,10 @@ def write_variable_docs(path: Path, fmus: dict[str, Path]) -> Path:
          "rad, rad, rad); unit `1` is dimensionless, and a Real with no unit has none fixed (its description "
          "says why). `min`/`max` are inclusive bounds (an exclusive one, such as a gain > 0, is given as "
          "its nearest inclusive bound; the FMU's checks are stricter). These are the pythonfmu FMUs; the native "
-         "FMUs have the same variables with the same value references up to `child_scenario`, not the child's "
-         "(`child_scenario` and every variable after it, docs/fmu.md \"The child in the loop\"), and the native "
-         "plant adds `x_ddot[1]` ... `x_ddot[6]` (Model Exchange) in their place."),
+         "FMUs have the same variables with the same value references up to the String parameters `child_scenario` "
+         "and `scenario_text`, not those or any variable after them (the child in the loop and any scenario's "
+         "reference, docs/fmu.md), and the native plant adds `x_ddot[1]` ... `x_ddot[6]` (Model Exchange) in their "
+         "place."),
     ]
     units: dict[str, str] = {}
     for role, fmu in fmus.items():

@@ -32,6 +32,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6 import Mechanism, MechanismParameters, ModelError
 from pus6.control import lumped_uncertainty
+from pus6.fmi.parameters import child_samples
 from pus6.hardware import actuation as drives
 from pus6.hardware import actuation_kernels
 from pus6.interaction import ForceSensor
@@ -240,7 +241,7 @@ class PlantChild:
         if scenario.child is None:
             raise ValueError("parameter child_scenario: the scenario has no [child] table")
         self.coupling, self.h, self.exact = scenario.child, scenario.step, plant.kernel_data().exact
-        self.n = round(scenario.duration / self.h)
+        self.n = child_samples(scenario)
         self.wanted = WantedGait.over(self.coupling, self.n, self.h)
         # under the drives (drives = 1): their substeps, and the wanted gait on their grid
         self.drives = None if actuation is None else drives.Drives(plant, actuation, self.h)

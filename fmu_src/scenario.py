@@ -6,7 +6,9 @@ tools without signal blocks. ``case`` selects the paper's Section 5.2 case 1 or 
 trajectory and wrench of ``pus6/scenario/builtin/paper-case*.toml``) or, with ``case = 0``, a
 trajectory ``offset + rate t + amplitude sin(omega t + phase)`` per axis and a wrench
 ``wrench_amplitude sin(wrench_omega t) + step_value`` (the step on ``step_start < t <
-step_end``). Everything is evaluated by ``pus6.inputs.trajectories`` and ``pus6.inputs.disturbances``.
+step_end``). With the String ``scenario_text`` (a whole scenario file's text) the trajectory and
+disturbance are that scenario's, e.g. a child's gait (``case`` is then not used). Everything is evaluated
+by ``pus6.inputs.trajectories`` and ``pus6.inputs.disturbances``.
 """
 
 from __future__ import annotations
@@ -15,9 +17,14 @@ import numpy as np
 from common import POSE, POSE_ACCELERATION, POSE_RATE, WRENCH, Pus6Slave
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
+from pus6.fmi.parameters import child_samples
 from pus6.inputs.disturbances import SinusoidDisturbance, StepDisturbance, SumDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
-from pus6.scenario import load_scenario
+from pus6.scenario import Scenario, load_scenario
+
+#: ``scenario_text``'s description.
+SCENARIO_TEXT = ("any pus6 scenario as TOML text (docs/fmu.md): its trajectory and disturbance instead of case's; "
+                 "with a child in it ([child]) the FMU steps by the scenario's step up to its duration; empty: case")
 
 #: case parameter -> built-in scenario.
 CASES = {1: "paper-case1", 2: "paper-case2"}
@@ -51,11 +58,21 @@ class Pus6Scenario(Pus6Slave):
                                  ("x_d_ddot", POSE_ACCELERATION, "desired pose acceleration (m/s2, rad/s2)"),
                                  ("wrench", WRENCH, "disturbance force (N) and moment (N m) at P, world frame")):
             self.declare(name, np.zeros(6), O, continuous, unit, text)
+        self.declare_string("scenario_text", "", SCENARIO_TEXT)
         self.trajectory = None
         self.disturbance = None
+        self.clock = None  # with a child scenario: the trajectory at every point of the run
+        self.clock_step = 0.0
 
     def initialise(self) -> None:
-        if self.case in CASES:
+        self.clock = None
+        if self.scenario_text:
+            scenario = Scenario.from_text(self.scenario_text, "parameter scenario_text")
+            self.trajectory, self.disturbance = scenario.trajectory(), scenario.disturbance()
+            if scenario.child is not None:  # evaluated at once, as the in-process loop evaluates the gait's clock
+                self.clock_step, n = scenario.step, child_samples(scenario)
+                self.clock = self.trajectory.evaluate(np.arange(n + 1) * scenario.step)
+        elif self.case in CASES:
             scenario = load_scenario(CASES[self.case])
             self.trajectory, self.disturbance = scenario.trajectory(), scenario.disturbance()
         elif self.case == 0:
@@ -82,8 +99,14 @@ class Pus6Scenario(Pus6Slave):
         self._publish(k * step_size if abs(k * step_size - t) <= 1e-9 * step_size else t)
 
     def _publish(self, t: float) -> None:
-        sample = self.trajectory.evaluate(t)
-        self.x_d[:] = sample.x
-        self.x_d_dot[:] = sample.x_dot
-        self.x_d_ddot[:] = sample.x_ddot
+        if self.clock is None:
+            sample = self.trajectory.evaluate(t)
+            self.x_d[:], self.x_d_dot[:], self.x_d_ddot[:] = sample.x, sample.x_dot, sample.x_ddot
+        else:
+            k = round(t / self.clock_step)
+            if abs(k * self.clock_step - t) > 1e-9 * self.clock_step or k >= len(self.clock.x):
+                raise ValueError(f"with a child scenario in scenario_text the FMU steps by its step "
+                                 f"{self.clock_step:g} s up to its duration, asked for t = {t:.9g} s")
+            self.x_d[:], self.x_d_dot[:], self.x_d_ddot[:] = self.clock.x[k], self.clock.x_dot[k], self.clock.x_ddot[k]
+            t = k * self.clock_step
         self.wrench[:] = self.disturbance(t)

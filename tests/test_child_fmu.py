@@ -11,6 +11,7 @@ was not evaluated for.
 
 from __future__ import annotations
 
+import ctypes
 import sys
 from pathlib import Path
 
@@ -121,3 +122,53 @@ def test_a_sweep_over_the_harness_through_the_fmus_records_the_in_process_metric
     fmu_rows, rows = through.table.rows, in_process.table.rows
     assert [r["interaction_force_rms_N"] for r in fmu_rows] == [r["interaction_force_rms_N"] for r in rows]
     assert fmu_rows[0]["interaction_force_rms_N"] != fmu_rows[1]["interaction_force_rms_N"]
+
+
+@pytest.mark.parametrize("name", ["gait-td-7y-transparent", "gait-td-7y"])
+def test_the_scenario_fmu_gives_any_scenarios_reference_as_pus6_evaluates_it(name, python_fmu_dir):
+    """``scenario_text``: a gait scenario's reference and disturbance out of the scenario FMU, for hosts without
+    pus6's master; with the child the gait's clock at all points at once (as in-process), else at each point."""
+    scenario = load_scenario(name).with_overrides(duration=0.05)
+    h, n = scenario.step, 50
+    unit = open_fmu(python_fmu_dir / FMU_FILES["scenario"], "scenario")
+    try:
+        unit.set_parameters({"scenario_text": scenario.to_toml()})
+        unit.initialise(0.0)
+        refs = unit.references([f"{v}[{i}]" for v in ("x_d", "x_d_dot", "x_d_ddot", "wrench") for i in range(1, 7)])
+        got = np.empty((n + 1, 24))
+        values = (ctypes.c_double * 24)()
+        for k in range(n + 1):
+            unit.get(refs, values)
+            got[k] = values
+            if k < n:
+                unit.step(k * h, h)
+        if name == "gait-td-7y":
+            with pytest.raises(CoSimulationError):  # no child: not bound to the scenario's points; a bad step fails
+                unit.step(n * h, -1.0)
+    finally:
+        unit.close()
+    times = np.arange(n + 1) * h
+    trajectory = scenario.trajectory()
+    if scenario.child is not None:
+        clock = trajectory.evaluate(times)
+        expected = [clock.x, clock.x_dot, clock.x_ddot]
+    else:
+        samples = [trajectory.evaluate(t) for t in times]
+        expected = [np.array([getattr(s, field) for s in samples]) for field in ("x", "x_dot", "x_ddot")]
+    expected.append(np.array([scenario.disturbance()(t) for t in times]))
+    np.testing.assert_array_equal(got, np.hstack(expected))
+    assert np.ptp(got[:, 1]) > 1e-6  # the gait moves (its ramp: a few µm in the first 50 ms)
+
+
+def test_a_child_scenario_too_long_for_the_fmus_is_refused_before_it_fills_the_memory(python_fmu_dir):
+    """A wrong duration must not make an FMU evaluate the child's gait for 10^10 points inside its host."""
+    text = load_scenario("gait-td-7y-transparent").to_toml().replace("duration = 30.0", "duration = 1e7")
+    assert "duration = 1e7" in text
+    for role, name in (("plant", "child_scenario"), ("scenario", "scenario_text")):
+        unit = open_fmu(python_fmu_dir / FMU_FILES[role], role)
+        try:
+            unit.set_parameters({name: text})
+            with pytest.raises(CoSimulationError, match=r"duration 1e\+07 s .* 10000000000 steps, more than the FMUs"):
+                unit.initialise(0.0)
+        finally:
+            unit.close()

@@ -74,15 +74,15 @@ def test_same_variables_as_the_python_fmu(native_fmu_dir, python_fmu_dir, name):
         return [(v.name, v.valueReference, v.type, v.causality, v.variability, v.unit, v.start, v.description)
                 for v in description.modelVariables]
 
-    # The native FMUs keep the Python FMU's variables with their value references up to the child's, which only
-    # the Python kind carries (child_scenario and every variable after it); the native plant adds the derivative
-    # of x_dot for Model Exchange (tests/test_native_model_exchange.py) after them.
+    # The native FMUs keep the Python FMU's variables with their value references up to the String parameter
+    # only the Python kind carries (child_scenario, scenario_text) and every variable after it; the native plant
+    # adds the derivative of x_dot for Model Exchange (tests/test_native_model_exchange.py) after them.
     names = [v.name for v in python.modelVariables]
-    kept = names.index("child_scenario") if "child_scenario" in names else len(names)
+    kept = names.index({"plant": "child_scenario", "controller": "child_scenario", "scenario": "scenario_text"}[name])
     extra = [f"x_ddot[{i}]" for i in range(1, 7)] if name == "plant" else []
     assert table(native)[:kept] == table(python)[:kept]
     assert [v.name for v in native.modelVariables[kept:]] == extra
-    assert (name == "scenario") == (kept == len(names))
+    assert python.modelVariables[kept].type == "String"
     assert native.coSimulation.needsExecutionTool is False
     assert native.coSimulation.canGetAndSetFMUstate and native.coSimulation.canSerializeFMUstate
     assert native.coSimulation.canHandleVariableCommunicationStepSize is (name != "controller")

@@ -22,7 +22,7 @@ from ..safety.limits import UNBOUNDED_POSE
 from ..scenario import CoSimulationSetup, Scenario
 
 __all__ = ["fmu_parameters", "setup_parameters", "drive_parameters", "drive_values", "actuation_from_values",
-           "DRIVE_FIELDS", "NO_FORCE_LIMIT", "SCENARIO_CASES"]
+           "child_samples", "DRIVE_FIELDS", "MAX_CHILD_SAMPLES", "NO_FORCE_LIMIT", "SCENARIO_CASES"]
 
 #: Built-in scenario -> value of the scenario FMU's ``case`` parameter.
 SCENARIO_CASES = {"paper-case1": 1, "paper-case2": 2}
@@ -67,6 +67,23 @@ def _plant_parameters(setup: CoSimulationSetup) -> dict[str, float | int | str]:
         **({} if setup.actuation is None else drive_parameters(setup.actuation)),
         **_child_parameters(setup),
     }
+
+
+#: The most communication points a scenario with the child may take through the FMUs (1000 s at 1 ms): its plant
+#: and scenario FMUs evaluate the child's gait and the clock for every point at the start, about 0.5 kB each.
+MAX_CHILD_SAMPLES = 1_000_000
+
+
+def child_samples(scenario: Scenario) -> int:
+    """The communication steps of a scenario with the child (its duration over its step) that an FMU evaluates the
+    gait for; raises ``ValueError`` naming them beyond :data:`MAX_CHILD_SAMPLES` (a host is not to run out of
+    memory for a wrong duration)."""
+    n = round(scenario.duration / scenario.step)
+    if n > MAX_CHILD_SAMPLES:
+        raise ValueError(f"the child scenario's duration {scenario.duration:g} s at its step {scenario.step:g} s is "
+                         f"{n} steps, more than the FMUs take with the child ({MAX_CHILD_SAMPLES}); run it in parts "
+                         "or in-process (pus6 run)")
+    return n
 
 
 def _child_parameters(setup: CoSimulationSetup) -> dict[str, str]:
