@@ -33,6 +33,7 @@ from pus6 import __version__ as pus6_version
 from pus6.fmi.parameters import DRIVE_FIELDS, actuation_from_values, drive_values
 from pus6.hardware.actuation import Actuation
 from pus6.model.parameters import UNBOUNDED_STROKE
+from pus6.scenario import Scenario
 
 __all__ = [
     "AUTHOR",
@@ -50,6 +51,7 @@ __all__ = [
     "declare_mechanism_parameters",
     "element_names",
     "mechanism_parameters_of",
+    "scenario_parameter",
 ]
 
 #: Units of the elements of a pose 6-vector and of its derivatives: translation of P (axes 1-3),
@@ -411,6 +413,15 @@ MECHANISM_FIELDS: dict[str, tuple[Unit, str, Limits]] = {
     "stroke_min": ("m", "lower slider stroke limit (-1e3 = unbounded)", (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
     "stroke_max": ("m", "upper slider stroke limit (1e3 = unbounded)", (-UNBOUNDED_STROKE, UNBOUNDED_STROKE)),
 }
+
+
+def scenario_parameter(slave: Pus6Slave, name: str, needs_child: bool) -> Scenario:
+    """The scenario of ``slave``'s String parameter ``name`` (a scenario file's TOML text); with ``needs_child``
+    it must have a ``[child]`` table (raises ``ValueError`` naming the parameter)."""
+    scenario = Scenario.from_text(getattr(slave, name), f"parameter {name}")
+    if needs_child and scenario.child is None:
+        raise ValueError(f"parameter {name}: the scenario has no [child] table")
+    return scenario
 
 
 def declare_mechanism_parameters(slave: Pus6Slave) -> None:

@@ -42,6 +42,7 @@ from common import (
     Pus6Slave,
     declare_mechanism_parameters,
     mechanism_parameters_of,
+    scenario_parameter,
 )
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
@@ -209,9 +210,7 @@ class Pus6Controller(Pus6Slave):
         """The scenario of ``child_scenario`` (None if empty); its step must be the ``period``."""
         if not self.child_scenario:
             return None
-        scenario = Scenario.from_text(self.child_scenario, "parameter child_scenario")
-        if scenario.child is None:
-            raise ValueError("parameter child_scenario: the scenario has no [child] table")
+        scenario = scenario_parameter(self, "child_scenario", True)
         if abs(scenario.step - self.period) > 1e-9 * self.period:
             raise ValueError(f"parameter child_scenario: its step {scenario.step:g} s is not the period "
                              f"{self.period:g} s")

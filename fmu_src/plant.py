@@ -27,6 +27,7 @@ from common import (
     declare_drive_parameters,
     declare_mechanism_parameters,
     mechanism_parameters_of,
+    scenario_parameter,
 )
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
@@ -45,7 +46,7 @@ from pus6.interaction.coupled import (
     coupled_step,
     free_child_step,
 )
-from pus6.interaction.sample import child_effort, child_phase, harness_reading
+from pus6.interaction.sample import child_effort, child_phase, harness_reading, sample_times
 from pus6.model.dynamics import MAX_RK4_STEP, rk4_substeps
 from pus6.scenario import Scenario
 
@@ -140,7 +141,7 @@ class Pus6Plant(Pus6Slave):
             if self.max_step != MAX_RK4_STEP:
                 raise ValueError(f"parameter max_step must stay {MAX_RK4_STEP:g} s with child_scenario (the child's "
                                  f"steps are the in-process loop's), got {self.max_step:g} s")
-            self.child = PlantChild(self.child_scenario, self.plant, self.actuation)
+            self.child = PlantChild(scenario_parameter(self, "child_scenario", True), self.plant, self.actuation)
             self.child.publish(self, self.x, self.x_dot)
 
     def step(self, current_time: float, step_size: float) -> None:
@@ -236,17 +237,14 @@ class PlantChild:
     and its outputs at the current communication point, from the functions the in-process loop calls
     (:mod:`pus6.interaction.sample`, :func:`pus6.interaction.coupled.coupled_step`)."""
 
-    def __init__(self, text: str, plant: Mechanism, actuation: drives.Actuation | None) -> None:
-        scenario = Scenario.from_text(text, "parameter child_scenario")
-        if scenario.child is None:
-            raise ValueError("parameter child_scenario: the scenario has no [child] table")
+    def __init__(self, scenario: Scenario, plant: Mechanism, actuation: drives.Actuation | None) -> None:
         self.coupling, self.h, self.exact = scenario.child, scenario.step, plant.kernel_data().exact
         self.n = child_samples(scenario)
         self.wanted = WantedGait.over(self.coupling, self.n, self.h)
         # under the drives (drives = 1): their substeps, and the wanted gait on their grid
         self.drives = None if actuation is None else drives.Drives(plant, actuation, self.h)
         self.substep_gait = None if actuation is None else SubstepGait(self.coupling, self.n, self.h)
-        self.phase = child_phase(self.coupling, np.arange(self.n + 1) * self.h)
+        self.phase = child_phase(self.coupling, sample_times(self.n, self.h))
         self.sensor = ForceSensor(self.coupling.sensor, self.h)
         self.k = 0
         self.y, self.y_dot = self.wanted.samples.x[0].copy(), self.wanted.samples.x_dot[0].copy()

@@ -14,13 +14,14 @@ by ``pus6.inputs.trajectories`` and ``pus6.inputs.disturbances``.
 from __future__ import annotations
 
 import numpy as np
-from common import POSE, POSE_ACCELERATION, POSE_RATE, WRENCH, Pus6Slave
+from common import POSE, POSE_ACCELERATION, POSE_RATE, WRENCH, Pus6Slave, scenario_parameter
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
 from pus6.fmi.parameters import child_samples
 from pus6.inputs.disturbances import SinusoidDisturbance, StepDisturbance, SumDisturbance
 from pus6.inputs.trajectories import AffineSinusoidTrajectory, Sinusoid
-from pus6.scenario import Scenario, load_scenario
+from pus6.interaction.sample import sample_times
+from pus6.scenario import load_scenario
 
 #: ``scenario_text``'s description.
 SCENARIO_TEXT = ("any pus6 scenario as TOML text (docs/fmu.md): its trajectory and disturbance instead of case's; "
@@ -67,11 +68,11 @@ class Pus6Scenario(Pus6Slave):
     def initialise(self) -> None:
         self.clock = None
         if self.scenario_text:
-            scenario = Scenario.from_text(self.scenario_text, "parameter scenario_text")
+            scenario = scenario_parameter(self, "scenario_text", False)
             self.trajectory, self.disturbance = scenario.trajectory(), scenario.disturbance()
             if scenario.child is not None:  # evaluated at once, as the in-process loop evaluates the gait's clock
                 self.clock_step, n = scenario.step, child_samples(scenario)
-                self.clock = self.trajectory.evaluate(np.arange(n + 1) * scenario.step)
+                self.clock = self.trajectory.evaluate(sample_times(n, scenario.step))
         elif self.case in CASES:
             scenario = load_scenario(CASES[self.case])
             self.trajectory, self.disturbance = scenario.trajectory(), scenario.disturbance()

@@ -6,7 +6,7 @@ at every communication point, the controller FMU turns the reading into the assi
 (both with ``child_scenario``, :mod:`pus6.fmi.parameters`). Before each controller step the master reads
 the plant's child outputs and passes ``f_meas`` on; after it, it reads the assistance's state. After the
 run it records :data:`~pus6.interaction.coupled.CHILD_SIGNALS`, adds the harness's wrench to the recorded
-``wrench`` and takes ``dq`` under it, and words an e-stop the interaction-force limit pressed as the
+``wrench`` (under which the master takes ``dq``), and words an e-stop the interaction-force limit pressed as the
 in-process loop words it (:class:`~pus6.interaction.limit.InteractionLimit`): the same bits and the same
 event as the Python loop.
 """
@@ -17,7 +17,6 @@ import ctypes
 
 import numpy as np
 
-from ..control import lumped_uncertainty
 from ..interaction.limit import InteractionLimit
 from ..safety import SupervisorEvent
 from ..scenario import CoSimulationSetup
@@ -72,22 +71,16 @@ class ChildIO:
         self.record[k, self._plant_width :] = self._assist_got
 
     def finish(self, result: SimulationResult) -> None:
-        """Add the child's signals to ``result``, the harness's wrench to its ``wrench`` and, without drives,
-        take its ``dq`` under that wrench (as :func:`pus6.sim.recording.record_sample`); the trip worded."""
-        count, signals, setup = result.time.size, result.signals, self.setup
+        """Add the child's signals to ``result`` and the harness's wrench to its ``wrench`` (the master then takes
+        ``dq`` under it, as :func:`pus6.sim.recording.record_sample`); the trip worded."""
+        count, signals = result.time.size, result.signals
         record = self.record[:count]
         for i, name in enumerate(CHILD_PLANT_OUTPUTS):
             signals[name] = record[:, 6 * i : 6 * i + 6].copy()
         gain, phase, cadence = (record[:, self._plant_width + i] for i in range(3))
         child_phase, robot_power, own_power = (record[:, 36 + i] for i in range(3))
         signals["assist"] = np.column_stack([gain, child_phase, phase, cadence, robot_power, own_power])
-        wrench = signals["wrench"]
-        wrench += -signals["f_int"]  # the harness's wrench on the platform
-        if setup.actuation is None:
-            x, x_dot, tau, dq = signals["x"], signals["x_dot"], signals["tau"], signals["dq"]
-            for k in range(count):
-                x_ddot = setup.plant.forward_dynamics(x[k], x_dot[k], tau[k], wrench[k])
-                dq[k] = lumped_uncertainty(setup.plant, setup.model, x[k], x_dot[k], x_ddot, wrench[k])
+        signals["wrench"] += -signals["f_int"]  # the harness's wrench on the platform
         if result.supervisor_event is not None:
             result.supervisor_event = self.explain(result.supervisor_event, result.time, signals["f_meas"])
 

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..control import Controller, lumped_uncertainty
 from ..errors import InputError
+from ..interaction.sample import sample_times
 from ..model.mechanism import Mechanism
 from ..safety import Supervised, SupervisorEvent
 from ..safety import kernels as safety_kernels
@@ -138,7 +139,7 @@ def cosimulate(
             child.finish(result)
         if drives is not None:
             drives.finish(result)
-        elif setup.plant.params != setup.model.params and child is None:
+        elif setup.plant.params != setup.model.params or child is not None:  # with the child: as recorded in-process
             _uncertainty_against_the_model(result, setup.plant, setup.model)
         return result
     finally:
@@ -176,8 +177,9 @@ def _uncertainty_against_the_model(result: SimulationResult, plant: Mechanism, m
 
     The plant FMU's ``dq`` output is taken against the plant's own parameters (it only knows the
     modelling error ``eps_*``); when the controller's model has other parameters (e.g. a payload it
-    knows in part), the master computes ``dq`` from the recorded state, forces and wrench as the
-    in-process simulation does (:func:`pus6.control.lumped_uncertainty`).
+    knows in part), and with the child in the loop (under the recorded wrench, the harness's in it), the master
+    computes ``dq`` from the recorded state, forces and wrench as the in-process simulation does
+    (:func:`pus6.control.lumped_uncertainty`).
     """
     x, x_dot, tau, wrench, dq = (result.signals[name] for name in ("x", "x_dot", "tau", "wrench", "dq"))
     for k in range(result.time.size):
@@ -354,7 +356,7 @@ class ReferenceSource:
         self.name = "scenario (pus6's trajectory, evaluated by the master)"
         self.messages: list[str] = []
         self._trajectory, self._disturbance, self._h = setup.trajectory, setup.disturbance, setup.step
-        self._clock = None if setup.child is None else setup.trajectory.evaluate(np.arange(n + 1) * setup.step)
+        self._clock = None if setup.child is None else setup.trajectory.evaluate(sample_times(n, setup.step))
         self._k = 0
         self._values = np.empty(24)
         self.raw = self

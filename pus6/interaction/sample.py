@@ -18,7 +18,14 @@ from .coupled import ChildCoupling, WantedGait
 from .force_sensor import ForceSensor
 from .harness import platform_wrench
 
-__all__ = ["assisted_reference", "child_effort", "child_phase", "harness_reading"]
+__all__ = ["assisted_reference", "child_effort", "child_phase", "harness_reading", "sample_times"]
+
+
+def sample_times(n_samples: int, h: float) -> np.ndarray:
+    """The sample times ``k h`` (s), ``k = 0 .. n_samples``, at which every route of a run with the child (the
+    loops, the FMUs, pus6's master) evaluates the normative gait's clock and the child's phase, all at once, so
+    that each gets the same values to the bit."""
+    return np.arange(n_samples + 1) * h
 
 
 def child_phase(coupling: ChildCoupling, times: np.ndarray) -> np.ndarray | None:

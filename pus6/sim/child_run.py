@@ -20,7 +20,7 @@ from ..inputs.trajectories import Trajectory, TrajectorySample
 from ..interaction import Assistance, ChildCoupling, ForceSensor
 from ..interaction.coupled import SubstepGait, WantedGait
 from ..interaction.limit import InteractionLimit
-from ..interaction.sample import child_phase
+from ..interaction.sample import child_phase, sample_times
 from ..model.mechanism import Mechanism
 from ..safety import Supervised
 from .recording import Disturbance, Progress, Recorder, SimulationResult
@@ -90,7 +90,7 @@ class ChildRun:
         """The run's objects from ``t = 0`` with the platform at ``(x, x_dot)``; arguments as
         :func:`pus6.sim.simulation.simulate`'s sampled loop (``limit``: the divergence limit, m or rad)."""
         controller, interaction = _supervised(controller, coupling)
-        times = np.arange(n_samples + 1) * h
+        times = sample_times(n_samples, h)
         return cls(
             plant, controller, interaction, coupling, disturbance, sensing, recorder,
             WantedGait.over(coupling, n_samples, h), trajectory.evaluate(times),
