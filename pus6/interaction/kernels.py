@@ -15,9 +15,8 @@ import numpy as np
 from .._jit import njit
 from .._native import call as _native_call
 from ..hardware import actuation_kernels as _drives
-from ..model import dynamics as _dynamics
+from ..model import dynamics as _dynamics  # by attribute: the code generator calls fd_<map> there
 from ..model import kinematics as _kin
-from ..model.dynamics import forward_dynamics
 from ..model.kinematics import twist_map
 from ..model.small_linalg import solve
 
@@ -71,7 +70,8 @@ def coupled_rk4(x, x_dot, y, y_dot, tau, wrench, wanted, strength, h, packed, ex
     unreachable or singular platform pose.
     """
     phi = harness_force(x, x_dot, y, y_dot, harness_k, harness_d)
-    x_ddot = forward_dynamics(x, x_dot, tau, wrench + platform_wrench(x, phi, exact), packed, exact, scale)
+    x_ddot = _dynamics.forward_dynamics(x, x_dot, tau, wrench + platform_wrench(x, phi, exact), packed, exact,
+                                        scale)
     return coupled_rk4_from(x, x_dot, x_ddot, y, y_dot, tau, wrench, wanted, strength, h, packed, exact, scale,
                             harness_k, harness_d, mass, stiffness, damping, sag)
 
