@@ -6,7 +6,6 @@ The clinical targets (transparency, assist-as-needed, synchronisation) are measu
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -244,13 +243,10 @@ def test_results_folder_and_viewer_show_the_interaction(tmp_path, short_run):
     try:
         session = app.open_session()
         session.seek(0.5)
+        session.player.settle()  # the player shows the sample from its own thread
         k = int(np.argmin(np.abs(result.time - 0.5)))
         arrow = session.scene.interaction_arrow
         expected = [result.signals["x"][k, :3], result.signals["x"][k, :3] + INTERACTION_SCALE * result.signals["f_int"][k, :3]]
-        for _ in range(50):  # the player shows the sample from its own thread
-            if np.allclose(arrow.points[0], expected, atol=1e-6):
-                break
-            time.sleep(0.1)
         np.testing.assert_allclose(arrow.points[0], expected, atol=1e-6)
         assert arrow.visible
     finally:

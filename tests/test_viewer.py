@@ -330,8 +330,11 @@ def test_player_plays_pauses_seeks_and_loops():
     recording = Recording.from_arrays("r", time_, np.tile(HOME, (201, 1)), np.tile(HOME, (201, 1)), np.zeros((201, 6)))
     shown = []
     player = Player(recording, shown.append)
+    with pytest.raises(TimeoutError, match="within 0.05 s"):
+        player.settle(timeout=0.05)  # not started: nothing is drawn
     player.start()
     try:
+        player.settle()
         time.sleep(0.2)
         assert shown == [0]  # the first frame, then nothing while paused
         player.speed = 5.0
@@ -344,7 +347,7 @@ def test_player_plays_pauses_seeks_and_loops():
         time.sleep(0.2)
         assert len(shown) == count
         player.seek(1.5)
-        time.sleep(0.1)
+        player.settle()
         assert shown[-1] == 150
         player.play()
         time.sleep(0.2)  # 1 s at speed 5: past the end of the 2-s recording, wrapped to the start
@@ -361,7 +364,7 @@ def test_viewer_app_shows_samples(synthetic, meshes):
         assert app.url.startswith("http://127.0.0.1:")
         session = app.open_session()
         session.seek(0.5)
-        time.sleep(0.3)
+        session.player.settle()
         np.testing.assert_allclose(session.platform_centre(), run.recording.sample(50).x[:3])
         assert session.timeline.readout.content.startswith("**t = 0.500 s** of 1.000 s")
         layer = session.scene.layers[0]
@@ -369,7 +372,7 @@ def test_viewer_app_shows_samples(synthetic, meshes):
         k = session.scene.scale.exaggeration
         np.testing.assert_allclose(layer.platform.position, sample.x_d[:3] + k * sample.position_error, atol=1e-6)
         session.set_exaggeration(7.0)
-        time.sleep(0.3)
+        session.player.settle()
         np.testing.assert_allclose(layer.platform.position, sample.x_d[:3] + 7.0 * sample.position_error, atol=1e-6)
         session.add_bookmark()
         assert session.bookmarks.options == ("–", "0.500 s") and session.bookmarks.value == "–"
@@ -544,7 +547,7 @@ def test_gait_runs_show_the_phase_and_clinical_names(tmp_path, meshes):
         assert stride == pytest.approx(run.scenario.trajectory().stride_time) and stride > 0.5
         session = app.open_session()
         session.seek(0.25)
-        time.sleep(0.3)
+        session.player.settle()
         phase = 100.0 * 0.25 / stride
         assert f"gait phase {phase:.0f} %" in session.timeline.readout.content
         assert app.signals["angle error"].labels == ("tilt", "rotation", "obliquity")
@@ -670,7 +673,7 @@ def test_charts_zoom_pan_show_up_to_six_and_give_the_visible_samples_as_csv(tmp_
         charts._count_changed()
         assert len(charts.titles()) == MAX_CHARTS == 6 and all(slot["plot"].visible for slot in charts._slots)
         session.seek(10.0)
-        charts.set_cursor(10.0)
+        session.player.settle()  # the player thread has drawn t = 10 s: its cursor is the one zoom centres on
         assert charts.visible_range() == (0.0, 20.0)
         charts.zoom_step("zoom in")
         assert charts.visible_range() == pytest.approx((5.0, 15.0))

@@ -8,7 +8,6 @@ and exaggeration. tests/test_viewer_state_browser.py reloads a real tab.
 from __future__ import annotations
 
 import shutil
-import time
 
 import pytest
 
@@ -59,7 +58,7 @@ def test_a_tab_starts_from_the_saved_view_and_saves_what_it_shows(folder, meshes
     app = ViewerApp([open_run(folder)], meshes, port=0, step=0.01)
     try:
         session = app.open_session()
-        time.sleep(0.3)
+        session.player.settle()
         assert session.player.time == pytest.approx(1.25)
         assert session.timeline.k == 200.0 and session.scene.scale.exaggeration == 200.0
         assert session.charts.titles() == SAVED.charts and session.charts.window.value == "0.5 s"

@@ -4,7 +4,8 @@ Each tick (at :data:`FRAME_RATE` per second) advances the playback time by the w
 elapsed times the speed, wraps or stops at the end, and calls ``show(index)`` with the
 recording's sample at that time whenever it changed (or a redraw was asked for). While
 following a live run, the time stays on the newest sample. :attr:`Player.frames` counts the
-frames shown (the benchmark reads it).
+frames shown (the benchmark reads it); :meth:`Player.settle` waits until what was asked for
+(a seek, a redraw) is on screen, for scripts and tests that read the scene after a seek.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ class Player:
         self.recording = recording
         self._show = show
         self._lock = threading.Lock()
+        self._drawn = threading.Condition()
+        self._asked = 1  # the first frame, seeks and redraws asked for (under _lock)
+        self._done = 0  # how many of them are on screen (under _drawn)
         self._time = recording.start
         self._playing = False
         self._redraw = True
@@ -91,6 +95,7 @@ class Player:
             self._time = self.recording.sample(index).t
             self.follow_live = False
             self._redraw = True
+            self._asked += 1
 
     def step(self, frames: int) -> None:
         """Pause and move ``frames`` samples forward (negative: back), clipped to the recording."""
@@ -102,7 +107,28 @@ class Player:
 
     def redraw(self) -> None:
         """Show the current sample again at the next tick (e.g. after the scales changed)."""
-        self._redraw = True
+        with self._lock:
+            self._redraw = True
+            self._asked += 1
+
+    def settle(self, timeout: float = 30.0) -> None:
+        """Wait until every seek and redraw asked for so far has been drawn (its ``show`` returned).
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait (s).
+
+        Raises
+        ------
+        TimeoutError
+            When the player thread has not drawn them within ``timeout`` (e.g. it is not started).
+        """
+        with self._lock:
+            asked = self._asked
+        with self._drawn:
+            if not self._drawn.wait_for(lambda: self._done >= asked, timeout):
+                raise TimeoutError(f"the player did not draw the asked-for sample within {timeout} s")
 
     # ------------------------------------------------------------------ thread
     def start(self) -> None:
@@ -138,12 +164,18 @@ class Player:
             last = now
             if not len(self.recording):
                 continue
-            index = self.recording.index_at(self._time)
-            if index != self._shown or self._redraw:
+            with self._lock:
+                index = self.recording.index_at(self._time)
+                if index == self._shown and not self._redraw:
+                    continue
                 self._redraw = False
                 self._shown = index
-                try:
-                    self._show(index)
-                except Exception:  # keep playing; the traceback tells what went wrong
-                    traceback.print_exc()
-                self.frames += 1
+                asked = self._asked
+            try:
+                self._show(index)
+            except Exception:  # keep playing; the traceback tells what went wrong
+                traceback.print_exc()
+            self.frames += 1
+            with self._drawn:
+                self._done = asked
+                self._drawn.notify_all()
