@@ -285,7 +285,8 @@ def write_plant_inputs(out: Path, plant_fmu: Path, stop: float = SSP_STOP) -> Pa
 
     One column ``time`` (s), then one per input variable of ``plant_fmu``, named as in its
     modelDescription.xml (``tau[1]`` .. ``tau[6]``: actuator forces, N; ``wrench[1]`` ..
-    ``wrench[6]``: external wrench, N and N m, zero), in fmusim's ``--input-file`` format; two
+    ``wrench[6]``: external wrench, N and N m, zero; the other inputs keep their start values), in fmusim's
+    ``--input-file`` format; two
     rows, at 0 and ``stop`` (s), with the same values. The forces are pus6's inverse dynamics of
     the paper's mechanism (the plant's default parameters) at its home pose, at rest. For an FMI 3.0 plant
     the columns are the arrays ``tau`` and ``wrench``, their six values separated by spaces (fmusim's format).
@@ -295,7 +296,8 @@ def write_plant_inputs(out: Path, plant_fmu: Path, stop: float = SSP_STOP) -> Pa
     mechanism = Mechanism.paper()
     tau = mechanism.inverse_dynamics(np.asarray(mechanism.params.home_pose, dtype=float), np.zeros(6), np.zeros(6))
     description = read_model_description(str(plant_fmu))
-    names = [v.name for v in description.modelVariables if v.causality == "input"]
+    names = [v.name for v in description.modelVariables if v.causality == "input"
+             and v.name.split("[", 1)[0] in ("tau", "wrench")]  # the others (the child's) keep their start values
     if description.fmiVersion.startswith("3"):  # one column per array, its elements separated by spaces
         values = {"tau": " ".join(repr(float(force)) for force in tau), "wrench": " ".join(["0.0"] * 6)}
     else:

@@ -36,14 +36,18 @@ from pus6.control import lumped_uncertainty
 from pus6.fmi.parameters import child_samples
 from pus6.hardware import actuation as drives
 from pus6.hardware import actuation_kernels
-from pus6.interaction import ForceSensor
+from pus6.interaction import ChildParameters, ForceSensor, HarnessParameters
+from pus6.interaction import kernels as interaction_kernels
 from pus6.interaction.coupled import (
     ASSIST_FIELDS,
+    BODY_ARRAYS,
     CHILD_SIGNALS,
     SubstepGait,
     WantedGait,
+    check_body,
     coupled_drive_step,
     coupled_step,
+    coupled_step_with,
     free_child_step,
 )
 from pus6.interaction.sample import child_effort, child_phase, harness_reading, sample_times
@@ -85,8 +89,11 @@ class Pus6Plant(Pus6Slave):
         )
         declare_drive_parameters(self)
         self._declare_drive_outputs()
+        self._declare_child_body()
         self._declare_child()
         self.child: PlantChild | None = None  # with child_scenario
+        self.body: tuple[np.ndarray, ...] | None = None  # with child_body = 1: the arrays of BODY_ARRAYS
+        self._next_body: tuple[np.ndarray, np.ndarray] = (np.zeros(6), np.zeros(6))  # the child after the step
         self.plant: Mechanism | None = None
         self.model: Mechanism | None = None
         self.actuation: drives.Actuation | None = None  # with drives = 1
@@ -95,12 +102,32 @@ class Pus6Plant(Pus6Slave):
         self._drive_cache: tuple[tuple[float, ...], tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]] | None = None
         self._steps = 0  # steps taken: the drives' state changes with each
 
+    def _declare_child_body(self) -> None:
+        """``child_body`` and its parameters and inputs (both kinds, docs/fmu.md), and the child's state ``y``,
+        ``y_dot`` (with ``child_body = 1`` or ``child_scenario``; 0 without)."""
+        P, I, O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+        fixed, continuous = Fmi2Variability.fixed, Fmi2Variability.continuous
+        self.declare_integer("child_body", 0, CHILD_BODY_TEXT, (0, 1))
+        harness = HarnessParameters()
+        defaults = (harness.k, harness.d, *ChildParameters().kernel_arguments())  # ChildCoupling's order
+        for (name, demand), value in zip(BODY_ARRAYS.items(), defaults):
+            unit, what = _BODY_UNITS[name]
+            self.declare(name, value, P, fixed, unit, f"{what} ({demand}; with child_body = 1)")
+        for name, unit, what in (("pose", POSE, "pose (m, rad)"), ("rate", POSE_RATE, "rate (m/s, rad/s)"),
+                                 ("acceleration", POSE_ACCELERATION, "acceleration (m/s2, rad/s2)")):
+            self.declare(f"child_wanted_{name}", np.zeros((3, 6)), I, continuous, unit,
+                         f"the child's wanted {what} at t, t + h/2 and t + h of the coming step (rows; with "
+                         "child_body = 1; in initialisation: row 1 is the child's start)")
+        self.declare("child_strength", np.ones(3), I, continuous, "1",
+                     "the child's strength at t, t + h/2 and t + h of the coming step (with child_body = 1)")
+        for name, unit in (("y", POSE), ("y_dot", POSE_RATE)):
+            self.declare(name, np.zeros(6), O, continuous, unit, CHILD_SIGNALS[name])
+
     def _declare_child(self) -> None:
         """``child_scenario`` and the child's outputs (:data:`pus6.interaction.coupled.CHILD_SIGNALS`; 0 without)."""
         O, continuous = Fmi2Causality.output, Fmi2Variability.continuous
         self.declare_string("child_scenario", "", CHILD_TEXT)
-        for name, unit in (("y", POSE), ("y_dot", POSE_RATE), ("y_free", POSE), ("f_int", WRENCH), ("f_meas", WRENCH),
-                           ("f_own", WRENCH)):
+        for name, unit in (("y_free", POSE), ("f_int", WRENCH), ("f_meas", WRENCH), ("f_own", WRENCH)):
             self.declare(name, np.zeros(6), O, continuous, unit, CHILD_SIGNALS[name], python_only=True)
         for name, unit in (("child_phase", "1"), ("robot_power", "W"), ("own_power", "W")):
             self.declare(name, 0.0, O, continuous, unit, ASSIST_FIELDS[name], python_only=True)
@@ -136,7 +163,11 @@ class Pus6Plant(Pus6Slave):
         if self.drives:
             self.actuation = actuation_of(self)
             self.actuation.check_stroke(self.x, self.d.copy(), " at the start")
-        self.child = None
+        self.child, self.body = None, None
+        if self.child_body not in (0, 1):
+            raise ValueError(f"parameter child_body must be 0 (no child) or 1 (the child's body), got {self.child_body}")
+        if self.child_body:
+            self._start_child_body()
         if self.child_scenario:
             if self.max_step != MAX_RK4_STEP:
                 raise ValueError(f"parameter max_step must stay {MAX_RK4_STEP:g} s with child_scenario (the child's "
@@ -144,9 +175,35 @@ class Pus6Plant(Pus6Slave):
             self.child = PlantChild(scenario_parameter(self, "child_scenario", True), self.plant, self.actuation)
             self.child.publish(self, self.x, self.x_dot)
 
+    def _start_child_body(self) -> None:
+        """With ``child_body = 1``: check its parameters, start the child at ``child_wanted_*`` row 1."""
+        if self.child_scenario or self.drives:
+            raise ValueError("parameter child_body = 1 goes with drives = 0 and no child_scenario (child_scenario "
+                             f"{'is set' if self.child_scenario else 'is empty'}, drives = {self.drives})")
+        self.body = check_body({name: getattr(self, name) for name in BODY_ARRAYS})
+        self.check_finite("child_wanted_pose", "child_wanted_rate")
+        self.y[:], self.y_dot[:] = self.child_wanted_pose[0], self.child_wanted_rate[0]
+
+    def _child_body_step(self, step_size: float) -> tuple[np.ndarray, np.ndarray]:
+        """Platform and child one coupled RK4 step of ``step_size`` (s) (:func:`coupled_step_with`); the child's
+        state is stored by :meth:`step` with the platform's."""
+        if step_size > self.max_step:
+            raise ValueError(f"with child_body = 1 the plant takes one coupled RK4 step per communication step: "
+                             f"the step {step_size:g} s must be <= max_step = {self.max_step:g} s")
+        self.check_finite("child_wanted_pose", "child_wanted_rate", "child_wanted_acceleration", "child_strength")
+        stages = np.ascontiguousarray(np.stack([self.child_wanted_pose, self.child_wanted_rate,
+                                                self.child_wanted_acceleration], axis=1))
+        x, x_dot, y, y_dot = coupled_step_with(self.plant, self.body, stages, np.array(self.child_strength), self.x,
+                                               self.x_dot, self.y, self.y_dot, np.array(self.tau),
+                                               np.array(self.wrench), step_size)
+        self._next_body = (y, y_dot)
+        return x, x_dot
+
     def step(self, current_time: float, step_size: float) -> None:
         self.check_finite("tau", "wrench")
-        if self.child is not None:
+        if self.body is not None:
+            x, x_dot = self._child_body_step(step_size)
+        elif self.child is not None:
             x, x_dot = self.child.step(self, current_time, step_size)
         elif self.actuation is None:
             substeps = rk4_substeps(step_size, self.max_step)
@@ -160,6 +217,8 @@ class Pus6Plant(Pus6Slave):
             self._steps += 1
         self.plant.check_conditioning(x)  # beyond the condition limit: an error, the step fails
         self._set_state(x, x_dot)
+        if self.body is not None:
+            self.y[:], self.y_dot[:] = self._next_body
         if self.child is not None:
             self.child.advance(self)
             self.child.publish(self, x, x_dot)
@@ -196,10 +255,13 @@ class Pus6Plant(Pus6Slave):
         """``dq`` at the current state under the current inputs (recomputed only when they change)."""
         if self.plant is None:  # read before initialisation
             return np.zeros(6)
-        key = (*self.x, *self.x_dot, *self.tau, *self.wrench, self._steps)
+        key = (*self.x, *self.x_dot, *self.tau, *self.wrench, *self.y, *self.y_dot, self._steps)
         if self._dq_cache is None or self._dq_cache[0] != key:
             # the harness's wrench is part of the external wrench
             wrench = np.array(self.wrench) if self.child is None else self.wrench + self.child.harness_wrench
+            if self.body is not None:
+                phi = interaction_kernels.harness_force(self.x, self.x_dot, self.y, self.y_dot, *self.body[:2])
+                wrench = self.wrench + interaction_kernels.platform_wrench(self.x, phi, self.plant.kernel_data().exact)
             if self.actuation is None:
                 x_ddot = self.plant.forward_dynamics(self.x, self.x_dot, self.tau, wrench)
                 dq = lumped_uncertainty(self.plant, self.model, self.x, self.x_dot, x_ddot, wrench)
@@ -225,6 +287,21 @@ class Pus6Plant(Pus6Slave):
             self._drive_cache = (key, (state.lag, signals, applied))
         return self._drive_cache[1]
 
+
+#: ``child_body``'s description.
+CHILD_BODY_TEXT = ("1: a child's pelvis coupled to the platform by the harness (docs/fmu.md): parameters harness_* and "
+                   "child_*, inputs child_wanted_* and child_strength, outputs y and y_dot; one coupled RK4 step per "
+                   "communication step (<= max_step); drives = 0 only. 0: no child")
+#: Units and meaning of the arrays of :data:`pus6.interaction.coupled.BODY_ARRAYS`.
+_STIFFNESS, _DAMPING = ("N/m",) * 3 + ("N.m/rad",) * 3, ("N.s/m",) * 3 + ("N.m.s/rad",) * 3
+_BODY_UNITS = {
+    "harness_stiffness": (_STIFFNESS, "harness stiffness K_h per pose axis"),
+    "harness_damping": (_DAMPING, "harness damping D_h per pose axis"),
+    "child_mass": (("kg",) * 3 + ("kg.m2",) * 3, "the child's pelvis mass and inertia M_c per pose axis"),
+    "child_stiffness": (_STIFFNESS, "the child's own stiffness K_c toward its wanted pose"),
+    "child_damping": (_DAMPING, "the child's own damping D_c"),
+    "child_sag": (POSE, "the pose deviation the child's weakness lets through at half strength"),
+}
 
 #: ``child_scenario``'s description.
 CHILD_TEXT = ("the child in the loop (docs/fmu.md): a pus6 scenario as TOML text; the plant takes its [child], "

@@ -72,7 +72,7 @@ def test_native_description_builds_and_passes_the_checkers(slave, tmp_path):
     python_variables = list(python.find("ModelVariables"))
     only_python = {v.get("name").split("[")[0] for v in list(python_description(cls).find("ModelVariables"))
                    [len(python_variables):]}
-    assert only_python == {"plant": {"child_scenario", "y", "y_dot", "y_free", "f_int", "f_meas", "f_own",
+    assert only_python == {"plant": {"child_scenario", "y_free", "f_int", "f_meas", "f_own",
                                      "child_phase", "robot_power", "own_power"},
                            "controller": {"child_scenario", "f_meas", "assist_gain", "robot_phase", "robot_cadence"},
                            "scenario": {"scenario_text"}}[name]

@@ -103,7 +103,7 @@ def test_build_fmu_writes_the_plant_inputs_that_hold_it_still_in_fmusim(native_f
     with (out / "plant-holding-forces.csv").open() as f:
         rows = list(csv.DictReader(f))
     inputs = [v.name for v in read_model_description(str(out / "Pus6Plant.fmu")).modelVariables
-              if v.causality == "input"]
+              if v.causality == "input" and v.name.startswith(("tau[", "wrench["))]  # the child's keep their starts
     assert list(rows[0]) == ["time", *inputs] and len(inputs) == 12
     for row in rows:
         assert np.array_equal([float(row[f"tau[{i}]"]) for i in range(1, 7)], holding_forces())

@@ -20,6 +20,11 @@
  * the stage times, as many as drive_step_limit at the pose allows (pose_substeps), the end stops checked after
  * each; the current loop starts at the first step's saturated tau (DriveState.start). The drive functions are
  * generated from pus6's kernels (pus6/codegen/drives.py); what is written here is the loop around them.
+ *
+ * With child_body = 1 a child's pelvis (state: the outputs y, y_dot) is coupled to the platform by the harness
+ * (docs/fmu.md): each communication step is one RK4 step of the generated plant_child_step_<map>
+ * (pus6.interaction.kernels.coupled_rk4) under the inputs child_wanted_* and child_strength, and dq takes the
+ * harness's wrench (plant_harness_wrench_<map>) as part of the external wrench. Co-simulation, drives = 0 only.
  */
 #include <math.h>
 #include <stdio.h>
@@ -31,6 +36,7 @@
 #include "mechanism_rules.h"
 #include "plant_generated.h"
 #include "drive_constants.h"
+#include "child_rules.h"
 /* check_pose stores the slider positions d of a valid pose (an output of the plant). */
 #define PUS6_STORE_SLIDER_POSITIONS(m, d) \
     do {                                   \
@@ -266,6 +272,102 @@ static void ideal_drive_outputs(ModelInstance *m) {
     }
 }
 
+/* ---------------------------------------------------------------------- the child's body */
+/* The checks of the child_body parameters: 0 or 1, with drives = 0 in co-simulation only, and every element of the
+ * harness_* and child_* arrays as child_rules.h (pus6.interaction.coupled.BODY_ARRAYS) demands. */
+static int check_child_parameters(ModelInstance *m) {
+    int body = m->data.integer[VR_child_body], k, i;
+    if (body != 0 && body != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter child_body must be 0 (no child) or 1 (the child's "
+                    "body), got %d", body);
+        return 1;
+    }
+    if (!body) return 0;
+    if (m->data.integer[VR_drives] || m->model_exchange) {
+        log_message(m, fmi2Error, "logStatusError", "parameter child_body = 1 goes with drives = 0 in co-simulation "
+                    "(drives = %d, %s)", m->data.integer[VR_drives], m->model_exchange ? "Model Exchange" :
+                    "co-simulation");
+        return 1;
+    }
+    for (k = 0; k < PUS6_N_BODY_RULES; k++) {
+        const Pus6BodyRule *rule = &PUS6_BODY_RULES[k];
+        for (i = 0; i < rule->size; i++) {
+            double v = m->data.real[rule->vr + i];
+            int ok = isfinite(v) && (rule->demand == PUS6_BODY_FINITE || v > 0.0 ||
+                                     (rule->demand == PUS6_BODY_NON_NEGATIVE && v == 0.0));
+            if (!ok) {
+                log_message(m, fmi2Error, "logStatusError", "parameter %s[%d] must be %s and finite, got %.17g",
+                            rule->name, i + 1, rule->words, v);
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* The harness's wrench on the platform at the current state (N, N m; plant_harness_wrench_<map>). */
+static int harness_wrench(ModelInstance *m, double *wrench) {
+    const double *in[] = {R(x), R(x_dot), R(y), R(y_dot), R(harness_stiffness), R(harness_damping)};
+    double *out[] = {wrench};
+    return m->data.state.exact ? PUS6_CALL(plant_harness_wrench_exact, in, out)
+                               : PUS6_CALL(plant_harness_wrench_paper, in, out);
+}
+
+/* The end of a step without the drives: the pose checks at (x, v), then x and x_dot stored (fmi2OK), or the
+ * reason logged and nothing stored (fmi2Error). */
+static fmi2Status store_checked_state(ModelInstance *m, double t, const double *x, const double *v) {
+    char why[512];
+    int i;
+    if (check_pose(m, x, v, m->data.state.exact, 1, why, sizeof why)) {
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: %s", t, why);
+        return fmi2Error;
+    }
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_x + i] = x[i];
+        m->data.real[VR_x_dot + i] = v[i];
+    }
+    return fmi2OK;
+}
+
+/* One communication step of platform and child: one RK4 step of h (<= max_step) of plant_child_step_<map>; the
+ * state (x, x_dot, y, y_dot) is stored only if it succeeds. */
+static fmi2Status child_step(ModelInstance *m, double t, double h, const double *eps) {
+    double wanted[54], x[6], v[6], y[6], w[6];
+    const double *in[] = {R(x), R(x_dot), R(y), R(y_dot), R(tau), R(wrench), wanted, R(child_strength),
+                          R(rail_points), eps, &h, R(harness_stiffness), R(harness_damping), R(child_mass),
+                          R(child_stiffness), R(child_damping), R(child_sag)};
+    double *out[] = {x, v, y, w};
+    int i, j, failed;
+    if (!(h <= *R(max_step))) {
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s refused: with child_body = 1 the "
+                    "plant takes one coupled RK4 step per communication step: the step %g s must be <= max_step = %g s",
+                    t, h, *R(max_step));
+        return fmi2Error;
+    }
+    for (j = 0; j < 3; j++)  /* (stage, pose/rate/acceleration, axis), as pus6.interaction.coupled.WantedGait.step */
+        for (i = 0; i < 6; i++) {
+            wanted[18 * j + i] = R(child_wanted_pose)[6 * j + i];
+            wanted[18 * j + 6 + i] = R(child_wanted_rate)[6 * j + i];
+            wanted[18 * j + 12 + i] = R(child_wanted_acceleration)[6 * j + i];
+        }
+    failed = m->data.state.exact ? PUS6_CALL(plant_child_step_exact, in, out) : PUS6_CALL(plant_child_step_paper, in, out);
+    for (i = 0; i < 6; i++) failed |= !isfinite(x[i]) || !isfinite(v[i]) || !isfinite(y[i]) || !isfinite(w[i]);
+    if (failed) {
+        char pose[200];
+        pus6_format_pose(R(x), pose, sizeof pose);
+        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: the coupled dynamics met an "
+                    "unreachable or singular pose within %.3g s of pose %s (%s Euler-rate map)", t, h, pose,
+                    map_name(m->data.state.exact));
+        return fmi2Error;
+    }
+    if (store_checked_state(m, t, x, v) != fmi2OK) return fmi2Error;
+    for (i = 0; i < 6; i++) {
+        m->data.real[VR_y + i] = y[i];
+        m->data.real[VR_y_dot + i] = w[i];
+    }
+    return fmi2OK;
+}
+
 /* ---------------------------------------------------------------------- parameters */
 static int check_plant_parameters(ModelInstance *m) {
     int euler = m->data.integer[VR_euler_rates];
@@ -277,7 +379,7 @@ static int check_plant_parameters(ModelInstance *m) {
         log_message(m, fmi2Error, "logStatusError", "parameter max_step must be positive, got %.17g", *R(max_step));
         return 1;
     }
-    return check_drive_parameters(m);
+    return check_drive_parameters(m) || check_child_parameters(m);
 }
 
 /* ---------------------------------------------------------------------- hooks */
@@ -319,6 +421,11 @@ fmi2Status model_initialise(ModelInstance *m) {
         m->data.real[VR_actuator_work + i] = m->data.real[VR_friction_loss + i] = 0.0;
     }
     if (check_pose(m, R(x), R(x_dot), m->data.state.exact, 1, why, sizeof why)) return fmi2Error;
+    m->data.state.child_body = m->data.integer[VR_child_body];
+    for (i = 0; i < 6; i++) {  /* the child starts at its wanted pose and rate (row 1 of the inputs) */
+        m->data.real[VR_y + i] = m->data.state.child_body ? R(child_wanted_pose)[i] : 0.0;
+        m->data.real[VR_y_dot + i] = m->data.state.child_body ? R(child_wanted_rate)[i] : 0.0;
+    }
     return initialise_drives(m);
 }
 
@@ -341,9 +448,9 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
     double x[6], v[6], x_next[6], v_next[6], eps[3] = {eps_vector(m, 0), eps_vector(m, 1), eps_vector(m, 2)};
     long substeps, k;
     double dt;
-    char why[512];
     int i;
     if (m->data.state.drives) return drive_step(m, t, h, eps);
+    if (m->data.state.child_body) return child_step(m, t, h, eps);
     substeps = substep_count(m, t, h, *R(max_step));
     if (substeps == 0) return fmi2Error;  /* more than PUS6_MAX_SUBSTEPS: refused with a message */
     dt = h / (double)substeps;
@@ -369,15 +476,7 @@ fmi2Status model_do_step(ModelInstance *m, double t, double h) {
             v[i] = v_next[i];
         }
     }
-    if (check_pose(m, x, v, m->data.state.exact, 1, why, sizeof why)) {
-        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s failed: %s", t, why);
-        return fmi2Error;
-    }
-    for (i = 0; i < 6; i++) {
-        m->data.real[VR_x + i] = x[i];
-        m->data.real[VR_x_dot + i] = v[i];
-    }
-    return fmi2OK;
+    return store_checked_state(m, t, x, v);
 }
 
 /* The drives' part of a state handed back: the flags as the parameters set them, the drive model that of the
@@ -430,6 +529,16 @@ int model_check_state(const ModelData *data, char *why, size_t size) {
                      r[VR_x_dot + i]);
             return 1;
         }
+        if (!isfinite(r[VR_y + i]) || !isfinite(r[VR_y_dot + i])) {
+            snprintf(why, size, "the child's state is not finite: y[%d] = %g, y_dot[%d] = %g", i + 1, r[VR_y + i], i + 1,
+                     r[VR_y_dot + i]);
+            return 1;
+        }
+    }
+    if (data->state.child_body != data->integer[VR_child_body]) {
+        snprintf(why, size, "child_body = %d but parameter child_body = %d", data->state.child_body,
+                 data->integer[VR_child_body]);
+        return 1;
     }
     return check_drive_state(data, why, size);
 }
@@ -457,9 +566,12 @@ void model_update_output_groups(ModelInstance *m, unsigned groups) {
         ideal_drive_outputs(m);
     }
     if ((groups & PLANT_DQ) && !m->data.state.drives) {
-        const double *in[] = {R(x), R(x_dot), R(tau), R(wrench), R(rail_points), eps};
+        double wrench[6];  /* the input, plus the harness's wrench with the child's body */
+        const double *in[] = {R(x), R(x_dot), R(tau), wrench, R(rail_points), eps};
         double *out[] = {R(dq), m->data.state.x_ddot};  /* the acceleration: the next step's first stage */
         int i;
+        if (m->data.state.child_body) harness_wrench(m, wrench);
+        for (i = 0; i < 6; i++) wrench[i] = m->data.state.child_body ? R(wrench)[i] + wrench[i] : R(wrench)[i];
         if (exact) PUS6_CALL(plant_dq_exact, in, out);
         else PUS6_CALL(plant_dq_paper, in, out);
         for (i = 0; i < 6; i++) m->data.real[VR_x_ddot + i] = m->data.state.x_ddot[i];

@@ -12,6 +12,7 @@ typedef struct {
                          * with the drives not a first stage (their steps compute their own) */
     int d_pending;      /* 1: fmi2SetContinuousStates moved x and d does not follow yet (computed when d is read or
                          * the event indicators evaluate the pose: the PLANT_D group); 0: d is that of x */
+    int child_body;     /* the parameter child_body: 1 the child's pelvis coupled by the harness (y, y_dot outputs) */
     /* The drive model (parameter drives = 1; model_plant.c "drives"): */
     int drives;                                  /* the parameter drives: 1 the drive model, 0 ideal actuators */
     int drive_started;                           /* 1 once the first step started the current loop */

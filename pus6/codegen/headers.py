@@ -12,6 +12,8 @@
 * ``drive_constants.h`` (plant FMU, included by ``model_plant.h`` for its state): the length of the drive
   parameters' vector (:data:`pus6.hardware.actuation_kernels.CHAIN_SIZE`) and the ``drive_*`` limit that
   means none (:data:`pus6.control.base.NO_FORCE_LIMIT`).
+* ``child_rules.h`` (plant FMU): what every element of the arrays of its ``child_body = 1`` parameters must be
+  (:data:`pus6.interaction.coupled.BODY_ARRAYS`), as a table ``model_plant.c`` loops over.
 * ``controller_constants.h`` (controller FMU, included by ``model_controller.h`` for its state): the
   longest delay line (:data:`pus6.hardware.sensing.MAX_DELAY_SAMPLES`), the supervisor's status layout
   (:data:`pus6.safety.kernels.STATUS_SIZE`, :data:`~pus6.safety.kernels.ST_FORCE`) and the force limit
@@ -39,6 +41,7 @@ from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
 from ..hardware.actuation_kernels import CHAIN_SIZE
+from ..interaction.coupled import BODY_ARRAYS
 from ..model import conditioning, mechanism
 from ..model.parameters import (
     DEMANDS,
@@ -52,7 +55,7 @@ from ..safety import kernels as safety_kernels
 from ..safety.limits import LIMIT_RULES
 from .controller import continuous_laws
 
-__all__ = ["mechanism_constants_header", "mechanism_rules_header", "drive_constants_header", "controller_config_header", "controller_constants_header", "kind_macro",
+__all__ = ["child_rules_header", "mechanism_constants_header", "mechanism_rules_header", "drive_constants_header", "controller_config_header", "controller_constants_header", "kind_macro",
            "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
 
 #: The kind whose law the C model writes itself around generated steps (it has no continuous law).
@@ -144,6 +147,30 @@ def mechanism_rules_header() -> str:
         f"#define PUS6_N_MECHANISM_RULES {len(rows)}",
     ]
     return _header("mechanism_rules.h", "PUS6_MECHANISM_RULES_H", "pus6.model.parameters", body)
+
+
+def child_rules_header() -> str:
+    """Text of ``child_rules.h`` (plant FMU): :data:`pus6.interaction.coupled.BODY_ARRAYS` as a C table, the
+    checks of the plant's ``child_body = 1`` parameters (every element)."""
+    demands = {"positive": "PUS6_BODY_POSITIVE", "non-negative": "PUS6_BODY_NON_NEGATIVE", "finite": "PUS6_BODY_FINITE"}
+    rows = [f'    {{"{name}", VR_{name}, N_{name}, {demands[demand]}, "{demand}"}}' for name, demand in BODY_ARRAYS.items()]
+    body = [
+        "/* What every element of a child_body array must be (pus6.interaction.coupled.BODY_ARRAYS). */",
+        "enum { " + ", ".join(demands.values()) + " };",
+        "",
+        "typedef struct {",
+        "    const char *name;",
+        "    int vr, size, demand;",
+        "    const char *words;",
+        "} Pus6BodyRule;",
+        "",
+        "/* In the order of the arrays the generated plant_child_step_<map> takes after dt. */",
+        "static const Pus6BodyRule PUS6_BODY_RULES[] = {",
+        ",\n".join(rows),
+        "};",
+        f"#define PUS6_N_BODY_RULES {len(rows)}",
+    ]
+    return _header("child_rules.h", "PUS6_CHILD_RULES_H", "pus6.interaction.coupled", body)
 
 
 def kind_macro(kind: ControllerKind) -> str:

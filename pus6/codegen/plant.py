@@ -17,13 +17,15 @@ from collections.abc import Iterator
 import casadi
 import numpy
 
+from ..interaction import kernels as interaction_kernels
+from ..interaction.coupled import BODY_ARRAYS
 from ..model import dynamics, kinematics, small_linalg
 from ..model.conditioning import condition_bound, homogenised_condition
 from ..model.parameters import MechanismParameters
 from ..model.small_linalg import CONDITION_SWEEPS, condition_number
 from .symbolic import KERNEL_MODULES, Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
-__all__ = ["MECHANISM_FIELDS", "mechanism_size", "plant_functions", "pose_check_functions",
+__all__ = ["CHILD_BODY", "MECHANISM_FIELDS", "child_functions", "mechanism_size", "plant_functions", "pose_check_functions",
            "symbolic_packed"]
 
 #: Mechanism parameters in the order of the dataclass fields, the order in which the FMUs
@@ -169,9 +171,53 @@ def plant_functions() -> list[casadi.Function]:
         for Model Exchange, ``plant_jvp_<map>(x, x_dot, tau, wrench, mechanism, eps, seed) -> x_ddot_derivative``:
         the derivative of ``x_ddot`` along ``seed`` (24 values: of ``x``, ``x_dot``, ``tau``, ``wrench``), by
         CasADi's forward-mode algorithmic differentiation of the same expression (``fmi2GetDirectionalDerivative``).
-        The native plant has the drive model's functions too (:mod:`pus6.codegen.drives`).
+        The native plant has the drive model's functions too (:mod:`pus6.codegen.drives`), and the child's
+        (:func:`child_functions`).
     """
-    return [*_map_functions(True), *_map_functions(False)]
+    return [*_map_functions(True), *_map_functions(False), *child_functions(True), *child_functions(False)]
+
+
+#: The child's arrays the plant's child step takes (the plant FMU's parameters ``harness_stiffness`` ..
+#: ``child_sag``, :meth:`pus6.interaction.coupled.ChildCoupling.kernel_arguments`' order).
+CHILD_BODY = tuple(BODY_ARRAYS)
+
+
+def child_functions(exact: bool) -> list[casadi.Function]:
+    """The plant's functions of the child's body (parameter ``child_body = 1``) for one map:
+
+    ``plant_child_step_<map>(x, x_dot, y, y_dot, tau, wrench, wanted, strength, mechanism, eps, dt,
+    harness_stiffness, harness_damping, child_mass, child_stiffness, child_damping, child_sag) -> (x_next,
+    x_dot_next, y_next, y_dot_next)``: one RK4 step of ``dt`` (s) of platform and child coupled by the harness,
+    :func:`pus6.interaction.kernels.coupled_rk4` (``wanted`` (54,): the child's wanted pose, rate and
+    acceleration at ``t``, ``t + dt/2`` and ``t + dt``, ``strength`` (3,) there), calling ``fd_<map>`` for
+    its four platform stages; not finite where a stage failed;
+    ``plant_harness_wrench_<map>(x, x_dot, y, y_dot, harness_stiffness, harness_damping) -> wrench``: the harness's
+    world-frame wrench at P (N, N m) on the platform (:func:`pus6.interaction.kernels.platform_wrench` of
+    :func:`pus6.interaction.kernels.harness_force`), part of the external wrench of the plant's ``dq``.
+    """
+    tag = "exact" if exact else "paper"
+    names = ("x", "x_dot", "y", "y_dot", "tau", "wrench")
+    syms, vals = zip(*(symbols(n, 6) for n in names))
+    (wanted_sym, wanted), (strength_sym, strength) = symbols("wanted", 3 * 3 * 6), symbols("strength", 3)
+    (mech_sym, mech), (eps_sym, eps), (dt_sym, dt) = symbols("mechanism", mechanism_size()), symbols("eps", 3), \
+        symbols("dt", 1)
+    body_syms, body = zip(*(symbols(n, 6) for n in CHILD_BODY))
+    with symbolic_kernels(("pus6.interaction.kernels",)):
+        packed = symbolic_packed(mech)
+        scale = numpy.array([1.0 + eps[0], 1.0 + eps[1], 1.0 + eps[2]], dtype=object)
+        with _called_forward_dynamics(_forward_dynamics_function(exact, len(packed)), exact):
+            results = interaction_kernels.coupled_rk4(*vals, wanted.reshape((3, 3, 6)), strength, dt[0], packed,
+                                                      exact, scale, *body)
+        phi = interaction_kernels.harness_force(*vals[:4], *body[:2])
+        wrench = interaction_kernels.platform_wrench(vals[0], phi, exact)
+    step = function(
+        f"plant_child_step_{tag}", [*syms, wanted_sym, strength_sym, mech_sym, eps_sym, dt_sym, *body_syms],
+        [vector(r) for r in results], [*names, "wanted", "strength", "mechanism", "eps", "dt", *CHILD_BODY],
+        ["x_next", "x_dot_next", "y_next", "y_dot_next"],
+    )
+    harness = function(f"plant_harness_wrench_{tag}", [*syms[:4], *body_syms[:2]], [vector(wrench)],
+                       [*names[:4], *CHILD_BODY[:2]], ["wrench"])
+    return [step, harness]
 
 
 def pose_check_functions() -> list[casadi.Function]:

@@ -28,6 +28,7 @@ from ..control.registry import CONTROLLER_KINDS
 from .controller import controller_functions
 from .drives import drive_functions
 from .headers import (
+    child_rules_header,
     controller_config_header,
     controller_constants_header,
     drive_constants_header,
@@ -54,7 +55,7 @@ def _plant() -> list:
 #: controller its kinds (:mod:`pus6.codegen.headers`).
 HEADERS: dict[str, dict[str, Callable[[], str]]] = {
     "plant": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header,
-              "drive_constants.h": drive_constants_header},
+              "drive_constants.h": drive_constants_header, "child_rules.h": child_rules_header},
     "controller": {"mechanism_constants.h": mechanism_constants_header, "mechanism_rules.h": mechanism_rules_header,
                    "controller_config.h": controller_config_header, "controller_constants.h": controller_constants_header},
 }

@@ -11,6 +11,7 @@ one compiled call (:func:`pus6.interaction.kernels.coupled_rk4`).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from .harness import HarnessParameters
 from .kernels import coupled_drive_rk4, coupled_rk4, free_child_rk4, held_child_rk4
 
 __all__ = ["ASSIST_FIELDS", "CHILD_SIGNALS", "ChildCoupling", "SubstepGait", "WantedGait", "coupled_drive_step",
-           "coupled_step", "free_child_step", "held_child_step"]
+           "coupled_step", "coupled_step_with", "free_child_step", "held_child_step", "BODY_ARRAYS", "check_body"]
 
 #: The entries of the ``assist`` signal, in order, with their units.
 ASSIST_FIELDS = {
@@ -80,6 +81,40 @@ class ChildCoupling:
             raise ParameterError(f"the child's gait must be a pus6 Trajectory, got {type(self.gait).__name__}")
         if self.force_limit is not None and not self.force_limit > 0:
             raise ParameterError(f"interaction force_limit must be > 0 (N), got {self.force_limit!r}")
+
+    def kernel_arguments(self) -> tuple[np.ndarray, ...]:
+        """``(K_h, D_h, M_c diagonal, K_c, D_c, sag)``: the harness's and the child's arrays the coupled kernels
+        take (:mod:`pus6.interaction.kernels`), each (6,)."""
+        return (self.harness.k, self.harness.d, *self.child.kernel_arguments())
+
+
+#: The arrays of :meth:`ChildCoupling.kernel_arguments` by name, in its order (the plant FMU's parameters of
+#: ``child_body = 1``), each (6,), with what every element must be: ``"positive"`` (finite, > 0),
+#: ``"non-negative"`` (finite, >= 0) or ``"finite"``. The native plant checks them by the C table generated from
+#: this one (:mod:`pus6.codegen.headers`).
+BODY_ARRAYS = {
+    "harness_stiffness": "positive", "harness_damping": "non-negative", "child_mass": "positive",
+    "child_stiffness": "positive", "child_damping": "positive", "child_sag": "finite",
+}
+
+
+def check_body(arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """The arrays of :data:`BODY_ARRAYS` from ``arrays`` (by name), in its order, each checked.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first element that is not as :data:`BODY_ARRAYS` demands, and its value.
+    """
+    out = []
+    for name, demand in BODY_ARRAYS.items():
+        values = np.asarray(arrays[name], dtype=float).reshape(6)
+        for i, value in enumerate(values):
+            if not (math.isfinite(value) and (demand == "finite" or value > 0 or (demand == "non-negative"
+                                                                                   and value == 0))):
+                raise ParameterError(f"parameter {name}[{i + 1}] must be {demand} and finite, got {float(value)!r}")
+        out.append(values.copy())
+    return tuple(out)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,7 +217,19 @@ def coupled_step(
     y: np.ndarray, y_dot: np.ndarray, tau: np.ndarray, wrench: np.ndarray, h: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Platform ``(x, x_dot)`` and child ``(y, y_dot)`` one RK4 step of ``h`` (s) on from sample ``k``
-    (:func:`pus6.interaction.kernels.coupled_rk4`).
+    (:func:`coupled_step_with` with ``coupling``'s harness and child and ``wanted``'s gait of the step)."""
+    stages, strength = wanted.step(k)
+    return coupled_step_with(plant, coupling.kernel_arguments(), stages, strength, x, x_dot, y, y_dot, tau, wrench, h)
+
+
+def coupled_step_with(
+    plant: Mechanism, body: tuple[np.ndarray, ...], stages: np.ndarray, strength: np.ndarray, x: np.ndarray,
+    x_dot: np.ndarray, y: np.ndarray, y_dot: np.ndarray, tau: np.ndarray, wrench: np.ndarray, h: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Platform ``(x, x_dot)`` and child ``(y, y_dot)`` one RK4 step of ``h`` (s)
+    (:func:`pus6.interaction.kernels.coupled_rk4`): ``body`` the harness's and the child's arrays
+    (:meth:`ChildCoupling.kernel_arguments`), ``stages`` (3, 3, 6) the child's wanted pose, rate and acceleration
+    at ``t``, ``t + h/2``, ``t + h``, ``strength`` (3,) there.
 
     Raises
     ------
@@ -191,10 +238,8 @@ def coupled_step(
         :meth:`pus6.Mechanism.integrate_held` (the message gives that pose).
     """
     kernel = plant.kernel_data()
-    stages, strength = wanted.step(k)
     x_end, v_end, y_end, w_end = coupled_rk4(
-        x, x_dot, y, y_dot, tau, wrench, stages, strength, float(h), kernel.packed, kernel.exact, kernel.scale,
-        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(),
+        x, x_dot, y, y_dot, tau, wrench, stages, strength, float(h), kernel.packed, kernel.exact, kernel.scale, *body,
     )
     if np.isfinite(x_end).all() and np.isfinite(v_end).all() and state_status(
         x_end, kernel.packed, kernel.exact, TRANSMISSION_TOLERANCE, EULER_TOLERANCE
@@ -235,7 +280,7 @@ def coupled_drive_step(
     x_end, v_end, y_end, w_end, work, loss, status, elapsed = coupled_drive_rk4(
         x, x_dot, y, y_dot, state.work, state.loss, state.lag, target, wrench, wanted, strength, float(h),
         actuation.kernel_arguments(), (actuation.stroke_min, actuation.stroke_max), kernel.packed, kernel.exact, kernel.scale,
-        coupling.harness.k, coupling.harness.d, *coupling.child.kernel_arguments(), 0, NO_CALL_BUFFERS,
+        *coupling.kernel_arguments(), 0, NO_CALL_BUFFERS,
     )
     if status == _drive_kernels.STATUS_END_STOP:
         actuation.check_stroke(x_end, plant.inverse_kinematics(x_end), f" {elapsed * 1e3:.4g} ms after the sample")
