@@ -4,14 +4,16 @@ With ``child_scenario`` the pythonfmu plant FMU integrates platform, harness and
 F/T sensor's reading; the pythonfmu controller FMU turns the reading into the assistance's reference
 (position, transparent, assist-as-needed, gait synchronisation) and presses its e-stop at the
 interaction-force limit. Through pus6's master every signal of the child built-ins equals the in-process
-Python loop's bit for bit, and so do the interaction-force trip and the child under the drives. What the
-FMUs do not carry yet (the native kind) is refused naming why, and the plant refuses steps its child's gait
-was not evaluated for.
+Python loop's bit for bit, and so do the interaction-force trip and the child under the drives; so do the
+child built-ins with the native plant, which takes the child's body by ``child_body``. What the FMUs do not
+carry yet (the native controller's assistance, the native plant's child under the drives) is refused naming
+why, and the plant refuses steps its child's gait was not evaluated for.
 """
 
 from __future__ import annotations
 
 import ctypes
+import shutil
 import sys
 from pathlib import Path
 
@@ -86,9 +88,34 @@ def test_the_plant_fmu_refuses_steps_its_childs_gait_was_not_evaluated_for(pytho
         plant.close()
 
 
-def test_the_native_fmus_refuse_the_child_naming_why(native_fmu_dir):
-    with pytest.raises(InputError, match="has the child in the loop, which the .* FMU .* does not carry"):
+def test_the_native_controller_refuses_the_child_naming_why(native_fmu_dir):
+    with pytest.raises(InputError, match="has the child in the loop, whose assistance the controller FMU .* does "
+                                         "not carry"):
         cosimulate(load_scenario("gait-td-7y-transparent"), duration=0.01, fmu_dir=native_fmu_dir)
+
+
+@pytest.fixture
+def native_plant_dir(tmp_path, native_fmu_dir, python_fmu_dir):
+    """The native plant FMU beside the pythonfmu controller and scenario FMUs."""
+    for role, name in FMU_FILES.items():
+        shutil.copy2((native_fmu_dir if role == "plant" else python_fmu_dir) / name, tmp_path / name)
+    return tmp_path
+
+
+@pytest.mark.parametrize("name", CHILD_BUILTINS)
+def test_the_child_builtins_with_the_native_plant_equal_the_python_loop_bit_for_bit(name, native_plant_dir):
+    """The native plant takes the child's body by child_body (docs/fmu.md): pus6's master sets the wanted gait
+    of each step and reads the F/T sensor, the child alone and the powers from the plant's state."""
+    scenario = load_scenario(name)
+    in_process = scenario.run(duration=0.4, loop="python")
+    _assert_same_run(cosimulate(scenario, duration=0.4, fmu_dir=native_plant_dir), in_process)
+
+
+def test_the_native_plant_refuses_the_child_under_the_drives(native_plant_dir):
+    drives = {key: value for key, value in example_drives().items() if "stroke" not in key}
+    scenario = apply_values(load_scenario("gait-cp-7y-aan"), {"duration": 0.01, **drives})
+    with pytest.raises(CoSimulationError, match="child_body = 1 goes with drives = 0"):
+        cosimulate(scenario, fmu_dir=native_plant_dir)
 
 
 def test_the_child_under_the_drives_through_the_fmus_equals_the_python_loop_to_its_divergence(python_fmu_dir):

@@ -4,7 +4,11 @@ child's signals recorded.
 With ``[child]`` the plant FMU integrates platform, harness and child together and reads the F/T sensor
 at every communication point, the controller FMU turns the reading into the assistance's reference
 (both with ``child_scenario``, :mod:`pus6.fmi.parameters`). Before each controller step the master reads
-the plant's child outputs and passes ``f_meas`` on; after it, it reads the assistance's state. After the
+the plant's child outputs and passes ``f_meas`` on; after it, it reads the assistance's state. A plant FMU
+without ``child_scenario`` (the native kind) takes the child's body by parameters instead (``child_body = 1``,
+:func:`body_parameters`): the master then sets the child's wanted gait of each step as the plant's inputs and
+reads the F/T sensor, the child alone and the powers itself from the plant's ``x``, ``x_dot``, ``y``, ``y_dot``
+(:mod:`pus6.interaction.sample`), with the functions the plant FMU with ``child_scenario`` calls. After the
 run it records :data:`~pus6.interaction.coupled.CHILD_SIGNALS`, adds the harness's wrench to the recorded
 ``wrench`` (under which the master takes ``dq``), and words an e-stop the interaction-force limit pressed as the
 in-process loop words it (:class:`~pus6.interaction.limit.InteractionLimit`): the same bits and the same
@@ -14,17 +18,21 @@ event as the Python loop.
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 
+from ..interaction import ForceSensor
+from ..interaction.coupled import BODY_ARRAYS, WantedGait, free_child_step
 from ..interaction.limit import InteractionLimit
+from ..interaction.sample import child_effort, child_phase, harness_reading, sample_times
 from ..safety import SupervisorEvent
 from ..scenario import CoSimulationSetup
 from ..sim.recording import SimulationResult
 from ..tables import indexed_names
 from .instance import FmuInstance
 
-__all__ = ["CHILD_PLANT_OUTPUTS", "ChildIO"]
+__all__ = ["CHILD_PLANT_OUTPUTS", "ChildIO", "body_parameters", "carries_child_scenario"]
 
 #: The plant FMU's outputs of the child, in the order the master reads them (6-vectors, then scalars).
 CHILD_PLANT_OUTPUTS = ("y", "y_dot", "y_free", "f_int", "f_meas", "f_own")
@@ -32,6 +40,36 @@ _PLANT_SCALARS = ["child_phase", "robot_power", "own_power"]
 #: The controller FMU's outputs of the assistance, in that order.
 _CONTROLLER_OUTPUTS = ["assist_gain", "robot_phase", "robot_cadence"]
 _F_MEAS = slice(24, 30)
+#: The plant's inputs of the child's wanted gait (``child_body = 1``), each (3, 6): stage rows, axis columns.
+_WANTED_INPUTS = ("child_wanted_pose", "child_wanted_rate", "child_wanted_acceleration")
+
+
+def carries_child_scenario(plant: FmuInstance) -> bool:
+    """Whether the plant FMU takes the child as ``child_scenario`` (the pythonfmu kind) rather than by
+    ``child_body`` (every kind)."""
+    return "child_scenario" in plant.variables
+
+
+def _wanted_names() -> list[str]:
+    return [f"{name}[{j + 1},{i + 1}]" for name in _WANTED_INPUTS for j in range(3) for i in range(6)] + \
+        indexed_names("child_strength", 3)
+
+
+def _wanted_values(wanted: WantedGait, k: int) -> np.ndarray:
+    """The plant's child inputs of step ``k`` in the order of :func:`_wanted_names`."""
+    stages, strength = wanted.step(k)
+    return np.concatenate([stages[:, q, :].ravel() for q in range(3)] + [strength])
+
+
+def body_parameters(setup: CoSimulationSetup, n: int) -> dict[str, float | int]:
+    """The plant FMU's ``child_body`` parameters of ``setup``'s child and its inputs of the first of ``n`` steps
+    (in initialisation the child starts at their first row), by name. The wanted gait is evaluated as
+    :class:`_BodyRoute` evaluates it (the same points at once: the same bits)."""
+    wanted = WantedGait.over(setup.child, n, setup.step)
+    values: dict[str, float | int] = {"child_body": 1}
+    for name, array in zip(BODY_ARRAYS, setup.child.kernel_arguments()):
+        values |= dict(zip(indexed_names(name), map(float, array)))
+    return values | dict(zip(_wanted_names(), map(float, _wanted_values(wanted, 0))))
 
 
 class ChildIO:
@@ -50,7 +88,9 @@ class ChildIO:
     def __init__(self, setup: CoSimulationSetup, plant: FmuInstance, controller: FmuInstance, n: int) -> None:
         self.setup, self.plant, self.controller = setup, plant, controller
         names = [name for output in CHILD_PLANT_OUTPUTS for name in indexed_names(output)] + _PLANT_SCALARS
-        self._plant_refs, self._plant_got = plant.references(names), (ctypes.c_double * len(names))()
+        self.body = None if carries_child_scenario(plant) else _BodyRoute(setup, plant, n)
+        if self.body is None:
+            self._plant_refs, self._plant_got = plant.references(names), (ctypes.c_double * len(names))()
         self._f_meas, self._reading = controller.references(indexed_names("f_meas")), (ctypes.c_double * 6)()
         self._assist_refs = controller.references(_CONTROLLER_OUTPUTS)
         self._assist_got = (ctypes.c_double * len(_CONTROLLER_OUTPUTS))()
@@ -58,11 +98,16 @@ class ChildIO:
         self.record = np.zeros((n + 1, len(names) + len(_CONTROLLER_OUTPUTS)))
         self._plant_width = len(names)
 
-    def before_step(self, k: int) -> None:
-        """Read the plant's child outputs at point ``k`` and set the controller's ``f_meas``."""
-        self.plant.get(self._plant_refs, self._plant_got)
-        self.record[k, : self._plant_width] = self._plant_got
-        self._reading[:] = self._plant_got[_F_MEAS]
+    def before_step(self, k: int, row: np.ndarray) -> None:
+        """Read the plant's child outputs at point ``k`` (or, by ``child_body``, compute them from the plant's
+        state in the master's record ``row`` and set the plant's wanted gait of step ``k``) and set the
+        controller's ``f_meas``."""
+        if self.body is None:
+            self.plant.get(self._plant_refs, self._plant_got)
+            self.record[k, : self._plant_width] = self._plant_got
+        else:
+            self.record[k, : self._plant_width] = self.body.point(k, row[6:12], row[12:18])
+        self._reading[:] = self.record[k, _F_MEAS]
         self.controller.set(self._f_meas, self._reading)
 
     def after_step(self, k: int) -> None:
@@ -94,3 +139,37 @@ class ChildIO:
         for t, reading in zip(time, f_meas):
             interaction.note(float(t), float(np.linalg.norm(reading[:3])))
         return interaction.explain(event)
+
+
+class _BodyRoute:
+    """The child's side of a run whose plant FMU has the child's body by ``child_body`` (module docstring): the
+    wanted gait set as the plant's inputs, the F/T sensor, the child alone, its effort and phase computed here."""
+
+    def __init__(self, setup: CoSimulationSetup, plant: FmuInstance, n: int) -> None:
+        self.coupling, self.h, self.n, self.plant = setup.child, setup.step, n, plant
+        self.exact = setup.plant.kernel_data().exact
+        self.wanted = WantedGait.over(self.coupling, n, self.h)
+        self.sensor = ForceSensor(self.coupling.sensor, self.h)
+        self.phase = child_phase(self.coupling, sample_times(n, self.h))
+        self.y_free, self.y_free_dot = self.wanted.samples.x[0].copy(), self.wanted.samples.x_dot[0].copy()
+        self._state_refs, self._state = plant.references(indexed_names("y") + indexed_names("y_dot")), \
+            (ctypes.c_double * 12)()
+        self._wanted_refs, self._wanted = plant.references(_wanted_names()), (ctypes.c_double * 57)()
+
+    def point(self, k: int, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
+        """The child's outputs at point ``k`` (as the plant FMU with ``child_scenario`` gives them, in the
+        order of :data:`CHILD_PLANT_OUTPUTS` and the scalars) with the platform at ``(x, x_dot)``; the plant's
+        wanted gait of step ``k`` set and the child alone advanced by it."""
+        self.plant.get(self._state_refs, self._state)
+        y, y_dot = np.array(self._state[:6]), np.array(self._state[6:])
+        phi, harness_wrench, reading = harness_reading(self.coupling, self.sensor, self.exact, np.array(x),
+                                                       np.array(x_dot), y, y_dot)
+        own, robot_power, own_power = child_effort(self.coupling, self.wanted, k, y, y_dot, phi)
+        phase = math.nan if self.phase is None else float(self.phase[k])
+        out = np.concatenate([y, y_dot, self.y_free, -harness_wrench, reading, own, [phase, robot_power, own_power]])
+        if k < self.n:
+            self._wanted[:] = _wanted_values(self.wanted, k)
+            self.plant.set(self._wanted_refs, self._wanted)
+            self.y_free, self.y_free_dot = free_child_step(self.coupling.child, self.wanted, k, self.y_free,
+                                                           self.y_free_dot, self.h)
+        return out

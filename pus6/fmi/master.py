@@ -46,7 +46,7 @@ from ..safety import kernels as safety_kernels
 from ..scenario import CoSimulationSetup, Scenario
 from ..sim.recording import Recorder, SimulationResult, check_divergence
 from ..tables import indexed_names
-from .child import ChildIO
+from .child import ChildIO, body_parameters, carries_child_scenario
 from .drives import DriveIO
 from .fmi3 import check_one_fmi_version, open_fmu
 from .instance import FMI2_WARNING, CoSimulationError, FmuInstance
@@ -164,11 +164,17 @@ def _open_units(
             units[role] = ReferenceSource(setup, n)
             continue
         unit = units[role] = open_fmu(folder / FMU_FILES[role], role)
-        if "child_scenario" in values[role] and "child_scenario" not in unit.variables:
-            raise InputError(f"scenario {setup.name!r} has the child in the loop, which the {role} FMU in {folder} "
-                             "does not carry (no child_scenario parameter; the native kind does not yet): build the "
-                             "Python kind (python build_fmu.py) or run it in-process (pus6 run)")
-        unit.set_parameters(values[role])
+        given = values[role]
+        if role == "plant" and "child_scenario" in given and not carries_child_scenario(unit):  # by child_body
+            if "child_body" not in unit.variables:
+                raise InputError(f"scenario {setup.name!r} has the child in the loop, which the plant FMU in {folder} "
+                                 "does not carry (neither child_scenario nor child_body): rebuild it (build_fmu.py)")
+            given = {**{k: v for k, v in given.items() if k != "child_scenario"}, **body_parameters(setup, n)}
+        if role == "controller" and "child_scenario" in given and "child_scenario" not in unit.variables:
+            raise InputError(f"scenario {setup.name!r} has the child in the loop, whose assistance the controller FMU "
+                             f"in {folder} does not carry (no child_scenario parameter; the native kind does not yet): "
+                             "build the Python kind (python build_fmu.py) or run it in-process (pus6 run)")
+        unit.set_parameters(given)
         unit.initialise(0.0)
 
 
@@ -288,7 +294,7 @@ def _master_loop(
             if hardware is not None:  # encoder readings and e-stop (HardwareIO)
                 hardware.before_step(t, record[k])
             if child is not None:  # the F/T reading (ChildIO)
-                child.before_step(k)
+                child.before_step(k, record[k])
             if c.step(cc, t, h, 1) > FMI2_WARNING:
                 failure = controller.failure_message(f"doStep at t = {t:.9g} s")
                 break
