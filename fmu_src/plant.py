@@ -187,9 +187,9 @@ class Pus6Plant(Pus6Slave):
     def _child_body_step(self, step_size: float) -> tuple[np.ndarray, np.ndarray]:
         """Platform and child one coupled RK4 step of ``step_size`` (s) (:func:`coupled_step_with`); the child's
         state is stored by :meth:`step` with the platform's."""
-        if step_size > self.max_step:
+        if rk4_substeps(step_size, self.max_step) != 1:  # the substeps' rule, with its tolerance
             raise ValueError(f"with child_body = 1 the plant takes one coupled RK4 step per communication step: "
-                             f"the step {step_size:g} s must be <= max_step = {self.max_step:g} s")
+                             f"the step {step_size!r} s must be <= max_step = {self.max_step:g} s")
         self.check_finite("child_wanted_pose", "child_wanted_rate", "child_wanted_acceleration", "child_strength")
         stages = np.ascontiguousarray(np.stack([self.child_wanted_pose, self.child_wanted_rate,
                                                 self.child_wanted_acceleration], axis=1))

@@ -119,6 +119,53 @@ def test_build_fmu_writes_the_plant_inputs_that_hold_it_still_in_fmusim(native_f
     np.testing.assert_allclose([float(last[f"x_dot[{i}]"]) for i in range(1, 7)], np.zeros(6), atol=1e-6)
 
 
+def test_fmusim_steps_the_native_plant_with_the_childs_body_as_pus6_does(native_fmu_dir, tmp_path):
+    """fmusim sets ``child_body = 1`` and a child who wants to stand 2 cm to the side and 2 degrees tilted of the
+    platform held at home; every sample of the platform's and the child's pose equals pus6's coupled steps under
+    the same inputs to the 16 digits fmusim prints (docs/fmu.md, "The child's body by parameters")."""
+    import build_fmu
+    from pus6 import Mechanism
+    from pus6.interaction import ChildParameters, HarnessParameters
+    from pus6.interaction.coupled import BODY_ARRAYS, coupled_step_with
+
+    fmusim, step, n = foreign_host("fmusim"), 1e-3, 300
+    shutil.copy2(native_fmu_dir / "Pus6Plant.fmu", tmp_path)
+    build_fmu.write_plant_inputs(tmp_path, tmp_path / "Pus6Plant.fmu", stop=n * step)
+    wanted = HOME + np.array([0.02, 0.0, 0.0, np.radians(2.0), 0.0, 0.0])
+    starts = ["--start-value", "child_body", "1"]
+    for j in range(3):
+        starts += [arg for i in range(6) for arg in ("--start-value", f"child_wanted_pose[{j + 1},{i + 1}]",
+                                                        repr(float(wanted[i])))]
+    done = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", repr(n * step), "--output-interval",
+                           repr(step), *starts, "--input-file", "plant-holding-forces.csv", "--output-file", "out.csv",
+                           "Pus6Plant.fmu"], capture_output=True, text=True, env={}, cwd=tmp_path, check=False)
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    with (tmp_path / "out.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == n + 1
+
+    def columns(name: str) -> np.ndarray:
+        return np.array([[float(row[f"{name}[{i}]"]) for i in range(1, 7)] for row in rows])
+
+    harness = HarnessParameters()
+    body = (harness.k, harness.d, *ChildParameters().kernel_arguments())  # the FMU's start values
+    assert list(BODY_ARRAYS) == ["harness_stiffness", "harness_damping", "child_mass", "child_stiffness",
+                                 "child_damping", "child_sag"]
+    stages = np.zeros((3, 3, 6))
+    stages[:, 0, :] = wanted
+    plant, zeros = Mechanism.paper(), np.zeros(6)
+    x, x_dot, y, y_dot = HOME.copy(), zeros, wanted.copy(), zeros
+    expected_x, expected_y = [x], [y]
+    for _ in range(n):
+        x, x_dot, y, y_dot = coupled_step_with(plant, body, stages, np.ones(3), x, x_dot, y, y_dot, holding_forces(),
+                                               zeros, step)
+        expected_x.append(x)
+        expected_y.append(y)
+    np.testing.assert_allclose(columns("x"), np.array(expected_x), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(columns("y"), np.array(expected_y), rtol=1e-14, atol=1e-15)
+    assert columns("x")[-1, 0] > HOME[0] + 1e-4  # the child pulls the platform aside through the harness
+
+
 @pytest.mark.parametrize("identifier", FMUS)
 def test_c_host_under_valgrind(native_fmu_dir, identifier, tmp_path):
     """Three instances side by side, an FMU state serialised and replayed: no invalid access, no leak."""

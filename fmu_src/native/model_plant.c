@@ -338,10 +338,12 @@ static fmi2Status child_step(ModelInstance *m, double t, double h, const double 
                           R(child_stiffness), R(child_damping), R(child_sag)};
     double *out[] = {x, v, y, w};
     int i, j, failed;
-    if (!(h <= *R(max_step))) {
-        log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s refused: with child_body = 1 the "
-                    "plant takes one coupled RK4 step per communication step: the step %g s must be <= max_step = %g s",
-                    t, h, *R(max_step));
+    long substeps = substep_count(m, t, h, *R(max_step));
+    if (substeps != 1) {  /* 0: more than PUS6_MAX_SUBSTEPS, refused with a message */
+        if (substeps > 1)
+            log_message(m, fmi2Error, "logStatusError", "Pus6Plant step at t = %.9g s refused: with child_body = 1 "
+                        "the plant takes one coupled RK4 step per communication step: the step %.17g s must be <= "
+                        "max_step = %g s", t, h, *R(max_step));
         return fmi2Error;
     }
     for (j = 0; j < 3; j++)  /* (stage, pose/rate/acceleration, axis), as pus6.interaction.coupled.WantedGait.step */
