@@ -369,7 +369,7 @@ def at_sample(
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The net slider force (N) just after a sample instant, when the new ``command`` (N) is held,
     and the :data:`ACTUATION_SIGNALS` there (the values that start the interval)."""
-    d_dot = plant.jacobian(x) @ x_dot
+    d_dot = plant.slider_velocities(x, x_dot)
     lagged = actuation.lagged(drive.lag, actuation.target(np.asarray(command, dtype=float), d_dot), 0.0)
     force, limited = actuation.drive_force(lagged, d_dot)
     friction = actuation.friction(d_dot)
@@ -402,7 +402,7 @@ def sample_target(
     """The current loop's held target (N) over the sample that starts at ``(x, x_dot)`` under ``command`` (N):
     :meth:`Actuation.target` at the slider rates ``J x_dot`` there, as :func:`at_sample` computes them (not
     computed without a friction feed-forward, which alone reads them)."""
-    d_dot = plant.jacobian(x) @ x_dot if actuation.friction_compensation else np.zeros(6)
+    d_dot = plant.slider_velocities(x, x_dot) if actuation.friction_compensation else np.zeros(6)
     return actuation.target(np.asarray(command, dtype=float), d_dot)
 
 
@@ -538,7 +538,7 @@ class Drives:
         actuation = self.actuation
         if not actuation.stop_trigger[0] or trip_time is None:
             return tau
-        d, d_dot = self.plant.inverse_kinematics(x), self.plant.jacobian(x) @ x_dot  # as at_sample's d_dot
+        d, d_dot = self.plant.inverse_kinematics(x), self.plant.slider_velocities(x, x_dot)  # as at_sample's d_dot
         if self.stop is None:  # the current loop's output at the trip (at t = 0 where it starts, DriveState.start)
             delivered = actuation.target(tau, d_dot) if self.state is None else self.state.lag
             self.stop = SafeStopState(float(trip_time), d_dot, d, np.array(x, dtype=float), delivered.copy())
@@ -561,7 +561,7 @@ class Drives:
         reaction to ``wrench`` (N, N m) and gravity (:meth:`holding`)."""
         if self.state is None:
             self.actuation.check_stroke(x, self.plant.inverse_kinematics(x), " at the start")
-            self.state = DriveState.start(self.actuation, command, self.plant.jacobian(x) @ x_dot)
+            self.state = DriveState.start(self.actuation, command, self.plant.slider_velocities(x, x_dot))
         if self.held:
             return self.holding(x, np.zeros(6) if wrench is None else wrench)
         return at_sample(self.plant, self.actuation, x, x_dot, self.state, command)

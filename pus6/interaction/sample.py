@@ -12,13 +12,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import Reference
+from ..model.kinematics import twist_map
 from ..model.mechanism import Mechanism
+from ..model.small_linalg import inner, matvec, matvec_transposed
 from .assistance import Assistance
 from .coupled import ChildCoupling, WantedGait
 from .force_sensor import ForceSensor
 from .harness import platform_wrench
 
-__all__ = ["assisted_reference", "child_effort", "child_phase", "harness_reading", "sample_times"]
+__all__ = ["assisted_reference", "child_effort", "child_phase", "harness_reading", "interaction_force", "sample_times"]
 
 
 def sample_times(n_samples: int, h: float) -> np.ndarray:
@@ -52,7 +54,21 @@ def child_effort(
     that of its own effort (W)."""
     s, yw, yw_dot, yw_ddot = wanted.stage(2 * k)
     own = coupling.child.own_force(s, y, y_dot, yw, yw_dot, yw_ddot)
-    return own, -float(np.dot(phi, y_dot)), float(np.dot(own, y_dot))
+    return own, -float(inner(phi, y_dot)), float(inner(own, y_dot))  # in index order (interaction_force)
+
+
+def interaction_force(model: Mechanism, x_meas: np.ndarray, reading: np.ndarray, dq_hat: np.ndarray,
+                      estimate: bool) -> np.ndarray:
+    """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``: the F/T
+    ``reading``'s ``T(x)^T reading`` (:meth:`pus6.Mechanism.external_force`) or, with ``estimate``, ``M(x) dq_hat``
+    of the law's disturbance estimate. Both products are summed in index order
+    (:func:`pus6.model.small_linalg.matvec`), not by numpy's ``@``: BLAS's matrix-vector kernel depends on the
+    CPU (an AVX-512 machine and an AVX2 one gave other last bits), these sums do not, and C generated from them
+    gives the same bits."""
+    if estimate:
+        return matvec(model.mass_matrix(x_meas), np.asarray(dq_hat, dtype=float))
+    return matvec_transposed(twist_map(np.asarray(x_meas, dtype=float), model.kernel_data().exact),
+                             np.asarray(reading, dtype=float))
 
 
 def assisted_reference(
@@ -63,8 +79,7 @@ def assisted_reference(
     (or, with ``force_source = "estimate"``, ``M(x_meas) dq_hat`` of the previous sample), the
     child's pose it implies, the normative gait (``clock``, or at the estimated phase) and the assistance's
     reference from them (:class:`~pus6.interaction.Assistance`, advanced by one sample)."""
-    force = (model.external_force(x_meas, reading) if assistance.parameters.force_source == "sensor"
-             else model.mass_matrix(x_meas) @ dq_hat)
+    force = interaction_force(model, x_meas, reading, dq_hat, assistance.parameters.force_source == "estimate")
     y_est = assistance.child_pose(x_meas, force)
     normative = assistance.normative(t, clock, y_est)
     return assistance.reference(normative, y_est, force)

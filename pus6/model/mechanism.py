@@ -40,6 +40,7 @@ from . import dynamics as _dyn
 from . import forward_kinematics as _fk
 from . import kinematics as _kin
 from .parameters import MechanismParameters
+from .small_linalg import matvec, matvec_transposed
 
 __all__ = [
     "Mechanism", "ModelError", "ForwardKinematicsResult", "DynamicsTerms", "EulerRates", "Conditioning", "KernelData",
@@ -519,7 +520,7 @@ class Mechanism:
 
     def slider_velocities(self, x: ArrayLike, x_dot: ArrayLike) -> np.ndarray:
         """Slider rates ``d_dot = J(x) x_dot`` (m/s)."""
-        return self.jacobian(x) @ check_vector("x_dot", x_dot)
+        return matvec(self.jacobian(x), check_vector("x_dot", x_dot))  # in index order, not the CPU's BLAS kernel
 
     def slider_accelerations(self, x: ArrayLike, x_dot: ArrayLike, x_ddot: ArrayLike) -> np.ndarray:
         """Slider accelerations ``d_ddot`` (m/s^2) (Eq. 13 with the velocity-product terms)."""
@@ -677,7 +678,7 @@ class Mechanism:
         """Generalised force ``F_ext = T(x)^T [f; n]`` of a wrench at P (world frame)."""
         x = self._pose(x)
         w = np.zeros(6) if wrench is None else check_vector("wrench", wrench)
-        return _kin.twist_map(x, self._exact).T @ w
+        return matvec_transposed(_kin.twist_map(x, self._exact), w)  # in index order, not the CPU's BLAS kernel
 
     def inverse_dynamics(
         self, x: ArrayLike, x_dot: ArrayLike, x_ddot: ArrayLike, wrench: ArrayLike | None = None

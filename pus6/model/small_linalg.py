@@ -17,7 +17,7 @@ from . import scalar_ops
 __all__ = ["solve", "solve_in_place", "solve_columns_in_place", "cholesky_solve_in_place", "cholesky_factor_in_place",
            "cholesky_substitute_in_place", "inverse", "frobenius_norm",
            "singular_values", "condition_number", "matmul", "matmul_into", "matvec", "matvec_into", "matvec_transposed",
-           "matvec_transposed_into", "block_view"]
+           "matvec_transposed_into", "block_view", "inner"]
 
 
 @njit
@@ -341,6 +341,15 @@ def matmul_into(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
             a = A[i, k]
             for j in range(p):
                 C[i, j] += a * B[k, j]
+
+
+@njit
+def inner(a: np.ndarray, b: np.ndarray) -> float:
+    """``a . b`` summed in index order (numpy's ``dot`` leaves the order to the CPU's BLAS kernel)."""
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += a[i] * b[i]
+    return acc
 
 
 @njit

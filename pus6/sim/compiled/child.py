@@ -44,6 +44,7 @@ from ...interaction.kernels import (
 )
 from ...model.dynamics import TWIST_TERMS_SIZE, all_finite, dynamics_terms
 from ...model.kinematics import twist_map
+from ...model.small_linalg import inner, matvec, matvec_transposed
 from . import c_call, stages
 from .loop import (
     CARRIED,
@@ -155,18 +156,18 @@ def _reference(x_n, x_n_dot, x_n_ddot, y_est, force, child, scalars, rules, admi
 def _interaction_force(x_meas, reading, dq_hat, model, exact, estimate):
     """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``:
     the F/T sensor's ``T(x)^T reading`` or, with ``estimate``, the model's ``M(x) dq_hat`` from the law's
-    disturbance estimate of the previous sample (:meth:`pus6.Mechanism.external_force`,
-    :meth:`~pus6.Mechanism.mass_matrix`; BLAS, as numpy's ``@``)."""
+    disturbance estimate of the previous sample (:func:`pus6.interaction.sample.interaction_force`: summed in
+    index order, not by the CPU's BLAS kernel)."""
     if estimate:
-        return np.dot(model[1][0] * dynamics_terms(x_meas, np.zeros(6), model[0], exact)[0], dq_hat)
-    return np.dot(twist_map(x_meas, exact).T, reading)
+        return matvec(model[1][0] * dynamics_terms(x_meas, np.zeros(6), model[0], exact)[0], dq_hat)
+    return matvec_transposed(twist_map(x_meas, exact), reading)
 
 
 @njit_inline
 def _within_limit(reading, limit) -> bool:
     """Whether the measured force's magnitude (N, as ``numpy.linalg.norm``) is not beyond ``limit``."""
     force = reading[:3]
-    return not math.sqrt(np.dot(force, force)) > limit
+    return not math.sqrt(inner(force, force)) > limit
 
 
 @njit_inline
@@ -264,7 +265,7 @@ def _record_child(record, rows, k, child, harness, reading, own, phi, assisted):
     record[rows[3], k], record[rows[4], k], record[rows[5], k] = -harness, reading, own
     row = record[rows[6], k]
     row[0], row[1], row[2], row[3] = assisted
-    row[4], row[5] = -np.dot(phi, y_dot), np.dot(own, y_dot)
+    row[4], row[5] = -inner(phi, y_dot), inner(own, y_dot)
 
 
 @njit_inline

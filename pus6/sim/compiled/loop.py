@@ -52,7 +52,7 @@ from ...model.dynamics import (
     uncertainty_from_terms,
 )
 from ...model.kinematics import jacobian
-from ...model.small_linalg import matmul
+from ...model.small_linalg import matmul, matvec
 from ...safety import kernels as safety
 from ...safety.supervisor import drive_stop_due
 from ..recording import MEASURED_SIGNALS, SIGNALS
@@ -231,9 +231,9 @@ def _drives_at_sample(k, d, x_dot, tau, carry, drives, plant_work):
     signals = np.empty((6, 6))
     signals[4], signals[5] = carry[_WORK], carry[_LOSS]
     # J = J_inv T from the plant's terms: Mechanism.jacobian's operations (kinematics.jacobian), not repeated;
-    # then BLAS, as numpy's J @ x_dot.
+    # then summed in index order (matvec), as the Python loop does.
     _, _, _, J_inv, T, _, _ = twist_terms_views(plant_work)
-    d_dot = np.dot(matmul(J_inv, T), x_dot)
+    d_dot = matvec(matmul(J_inv, T), x_dot)
     target = stages.drive_target(tau, d_dot, drives)
     if k == 0:
         lag = target
@@ -271,7 +271,7 @@ def _drives_command(k, t, x, x_dot, d, tau, status, next_status, held, carry, dr
     trip, so a sample handed over after this leaves nothing the Python loop reads)."""
     if not _drive_stop(next_status, drives):
         return tau
-    d_dot = np.dot(jacobian(x, plant_packed, exact), x_dot)  # BLAS, as numpy's J @ x_dot
+    d_dot = matvec(jacobian(x, plant_packed, exact), x_dot)  # as the Python loop's slider_rates
     if not _drive_stop(status, drives):
         carry[_STOP], carry[_STOP_D], carry[_STOP_X] = d_dot, d, x
         carry[_STOP_F] = stages.drive_target(tau, d_dot, drives) if k == 0 else carry[_LAG]  # as Drives.command
