@@ -20,7 +20,7 @@ SCRIPT = textwrap.dedent("""
     import hashlib, sys
     import numpy as np
     from pus6.scenario import load_scenario
-    for name in ("gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup", "gait-td-7y"):
+    for name in ("gait-td-7y-transparent", "gait-cp-7y-aan", "gait-td-7y-speedup", "gait-td-7y", "paper-case1"):
         for loop in ("python", "compiled"):
             result = load_scenario(name).run(duration=0.25, loop=loop)
             digest = hashlib.sha256()
@@ -44,10 +44,10 @@ def _fingerprints(core: str) -> list[str]:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="OPENBLAS_CORETYPE: x86-64 Linux builds")
 def test_every_signal_is_the_same_under_each_blas_kernel():
     runs = {core: _fingerprints(core) for core in CORE_TYPES}
-    assert len(runs[""]) == 8
+    assert len(runs[""]) == 10
     for core, lines in runs.items():
         assert lines == runs[""], f"OPENBLAS_CORETYPE={core!r} changed: " + ", ".join(
             a.rsplit(" ", 1)[0] for a, b in zip(lines, runs[""]) if a != b)
     # the two loops agree too
-    for k in range(0, 8, 2):
+    for k in range(0, 10, 2):
         assert runs[""][k].split()[2] == runs[""][k + 1].split()[2]

@@ -36,6 +36,7 @@ from ..model.small_linalg import (
     block_view,
     cholesky_factor_in_place,
     cholesky_substitute_in_place,
+    inner,
     inverse,
     matmul,
     matvec,
@@ -279,7 +280,7 @@ def _rayleigh_bound(matrix):
     for _ in range(_INVERSE_ITERATIONS):
         cholesky_substitute_in_place(factor, v)
         v /= np.max(np.abs(v))
-    return np.dot(v, matvec(matrix, v)) / np.dot(v, v)
+    return inner(v, matvec(matrix, v)) / inner(v, v)
 
 
 @njit

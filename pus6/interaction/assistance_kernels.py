@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .._jit import njit
+from ..model.small_linalg import inner
 
 __all__ = [
     "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "normative_at_phase", "phase_step", "python_clip", "reference_step",
@@ -83,7 +84,7 @@ def phase_step(phase, nu, signal, ramp, c, c1, weights, k_phase, k_frequency, st
     if ramp >= LOCK_RAMP:
         slope = ramp * c1
         error = signal - ramp * c
-        delta = python_clip(np.dot(weights * error, slope) / np.dot(weights * slope, slope), -MAX_DELTA, MAX_DELTA)
+        delta = python_clip(inner(weights * error, slope) / inner(weights * slope, slope), -MAX_DELTA, MAX_DELTA)
     return phase + step * (nu + k_phase * delta), nu + step * k_frequency * delta, delta
 
 
@@ -99,7 +100,7 @@ def reference_step(mode, gain, x_r, x_r_dot, x_n, x_n_dot, y_est, force, vectors
     push = force
     if mode == _ASSIST_AS_NEEDED:
         error = (y_est - x_n) * vectors[4]
-        size = math.sqrt(np.dot(error, error) / law[0])
+        size = math.sqrt(inner(error, error) / law[0])
         rate = (-(1.0 - law[1]) * gain + law[2] * size) / law[3]
         gain = python_clip(gain + step * rate, 0.0, law[4])
         push = push - gain * (vectors[2] * (x_r - x_n) + vectors[3] * (x_r_dot - x_n_dot))

@@ -20,6 +20,7 @@ import functools
 import numpy as np
 
 from ..errors import ParameterError
+from ..model.small_linalg import inner
 from ..validation import check_vector
 from . import kernels
 
@@ -74,12 +75,12 @@ class HarnessParameters:
     def energy(self, x: np.ndarray, y: np.ndarray) -> float:
         """Elastic energy (J)."""
         stretch = np.asarray(y) - np.asarray(x)
-        return 0.5 * float(np.dot(stretch * self.k, stretch))
+        return 0.5 * float(inner(stretch * self.k, stretch))
 
     def dissipation(self, x_dot: np.ndarray, y_dot: np.ndarray) -> float:
         """Power dissipated (W), >= 0."""
         slip = np.asarray(y_dot) - np.asarray(x_dot)
-        return float(np.dot(slip * self.d, slip))
+        return float(inner(slip * self.d, slip))
 
 
 def platform_wrench(x: np.ndarray, phi: np.ndarray, exact: bool) -> np.ndarray:
