@@ -57,13 +57,7 @@ def test_the_child_builtins_through_the_python_fmus_equal_the_python_loop_bit_fo
 
 def test_the_interaction_force_limit_trips_through_the_fmus_as_in_process(python_fmu_dir):
     """Position mode with a 10x stiffer harness: the controller FMU's e-stop at the limit, worded as in-process."""
-    text = load_scenario("gait-td-7y-transparent").text
-    for old, new in (('mode = "transparent"', 'mode = "position"'),
-                     ("stiffness = [5000.0, 5000.0, 5000.0, 150.0, 150.0, 150.0]",
-                      "stiffness = [50000.0, 50000.0, 50000.0, 1500.0, 1500.0, 1500.0]")):
-        assert old in text
-        text = text.replace(old, new)
-    stiff = Scenario.from_text(text, "stiff.toml")
+    stiff = _stiff_position_mode()
     in_process = stiff.run(duration=1.6, loop="python")
     fmu = cosimulate(stiff, duration=1.6, fmu_dir=python_fmu_dir)
     assert fmu.supervisor_event is not None and fmu.supervisor_event.reason == "interaction"
@@ -88,10 +82,31 @@ def test_the_plant_fmu_refuses_steps_its_childs_gait_was_not_evaluated_for(pytho
         plant.close()
 
 
-def test_the_native_controller_refuses_the_child_naming_why(native_fmu_dir):
-    with pytest.raises(InputError, match="has the child in the loop, whose assistance the controller FMU .* does "
-                                         "not carry"):
+def test_the_native_controller_refuses_an_assistance_it_does_not_carry_naming_why(native_fmu_dir):
+    with pytest.raises(InputError, match=r"\[assistance\] mode = 'transparent' needs the assistance of the "
+                                         r"pythonfmu controller FMU \(child_scenario\), which controller does not carry"):
         cosimulate(load_scenario("gait-td-7y-transparent"), duration=0.01, fmu_dir=native_fmu_dir)
+
+
+def _stiff_position_mode() -> Scenario:
+    """gait-td-7y-transparent in position mode with a 10x stiffer harness: the interaction-force limit trips."""
+    text = load_scenario("gait-td-7y-transparent").text
+    for old, new in (('mode = "transparent"', 'mode = "position"'),
+                     ("stiffness = [5000.0, 5000.0, 5000.0, 150.0, 150.0, 150.0]",
+                      "stiffness = [50000.0, 50000.0, 50000.0, 1500.0, 1500.0, 1500.0]")):
+        assert old in text
+        text = text.replace(old, new)
+    return Scenario.from_text(text, "stiff.toml")
+
+
+def test_the_native_fmus_run_the_child_in_position_mode_to_the_interaction_trip_as_in_process(native_fmu_dir):
+    """Native plant (the child's body by child_body) and native controller (no assistance: position mode, the
+    master pressing its e-stop at the interaction-force limit): every signal and the trip as the Python loop."""
+    stiff = _stiff_position_mode()
+    in_process = stiff.run(duration=1.6, loop="python")
+    fmu = cosimulate(stiff, duration=1.6, fmu_dir=native_fmu_dir)
+    assert fmu.supervisor_event is not None and fmu.supervisor_event.reason == "interaction"
+    _assert_same_run(fmu, in_process)
 
 
 @pytest.fixture

@@ -22,11 +22,12 @@ import math
 
 import numpy as np
 
-from ..interaction import ForceSensor
+from ..errors import InputError
+from ..interaction import Assistance, ForceSensor
 from ..interaction.coupled import BODY_ARRAYS, WantedGait, free_child_step
 from ..interaction.limit import InteractionLimit
 from ..interaction.sample import child_effort, child_phase, harness_reading, sample_times
-from ..safety import SupervisorEvent
+from ..safety import Supervised, SupervisorEvent
 from ..scenario import CoSimulationSetup
 from ..sim.recording import SimulationResult
 from ..tables import indexed_names
@@ -91,9 +92,12 @@ class ChildIO:
         self.body = None if carries_child_scenario(plant) else _BodyRoute(setup, plant, n)
         if self.body is None:
             self._plant_refs, self._plant_got = plant.references(names), (ctypes.c_double * len(names))()
-        self._f_meas, self._reading = controller.references(indexed_names("f_meas")), (ctypes.c_double * 6)()
-        self._assist_refs = controller.references(_CONTROLLER_OUTPUTS)
-        self._assist_got = (ctypes.c_double * len(_CONTROLLER_OUTPUTS))()
+        self._reading = (ctypes.c_double * 6)()
+        self.position = None if "child_scenario" in controller.variables else _PositionMode(setup, controller)
+        if self.position is None:
+            self._f_meas = controller.references(indexed_names("f_meas"))
+            self._assist_refs = controller.references(_CONTROLLER_OUTPUTS)
+            self._assist_got = (ctypes.c_double * len(_CONTROLLER_OUTPUTS))()
         #: Per communication point: the plant's child outputs, then the assistance's state.
         self.record = np.zeros((n + 1, len(names) + len(_CONTROLLER_OUTPUTS)))
         self._plant_width = len(names)
@@ -107,11 +111,17 @@ class ChildIO:
             self.record[k, : self._plant_width] = self._plant_got
         else:
             self.record[k, : self._plant_width] = self.body.point(k, row[6:12], row[12:18])
+        if self.position is not None:
+            self.position.before_step(k * self.setup.step, self.record[k, _F_MEAS])
+            return
         self._reading[:] = self.record[k, _F_MEAS]
         self.controller.set(self._f_meas, self._reading)
 
     def after_step(self, k: int) -> None:
         """Read the assistance's state after the controller's step ``k``."""
+        if self.position is not None:
+            self.record[k, self._plant_width :] = self.position.state()
+            return
         self.controller.get(self._assist_refs, self._assist_got)
         self.record[k, self._plant_width :] = self._assist_got
 
@@ -173,3 +183,43 @@ class _BodyRoute:
             self.y_free, self.y_free_dot = free_child_step(self.coupling.child, self.wanted, k, self.y_free,
                                                            self.y_free_dot, self.h)
         return out
+
+
+class _PositionMode:
+    """The child's side of a run whose controller FMU has no assistance (the native kind): position mode only,
+    which replays the normative gait on its clock (the controller's reference inputs). The master keeps the
+    assistance's state (:class:`~pus6.interaction.Assistance`: its gain, the robot's phase and cadence, as the
+    pythonfmu controller reports them) and presses the controller's e-stop input at the interaction-force limit
+    (:class:`~pus6.interaction.limit.InteractionLimit`, as the pythonfmu controller's supervisor presses it)."""
+
+    def __init__(self, setup: CoSimulationSetup, controller: FmuInstance) -> None:
+        child, why = setup.child, None
+        if child.assistance.mode != "position" or child.assistance.sync:
+            why = f"[assistance] mode = {child.assistance.mode!r}{', sync = true' if child.assistance.sync else ''}"
+        elif child.force_limit is not None and not isinstance(setup.controller, Supervised):
+            why = "interaction_force_max without [supervisor]"
+        if why is not None:
+            raise InputError(f"scenario {setup.name!r}: {why} needs the assistance of the pythonfmu controller FMU "
+                             f"(child_scenario), which {controller.name} does not carry: build the Python kind "
+                             "(python build_fmu.py), or run it in-process (pus6 run); this controller runs the child "
+                             "in position mode without sync")
+        self.assistance = Assistance(child.assistance, setup.trajectory, np.asarray(child.harness.stiffness),
+                                     setup.step, setup.x0, np.zeros(6))
+        self.limit = None if child.force_limit is None else InteractionLimit(child.force_limit)
+        self.controller = controller
+        if self.limit is not None:
+            self._estop, self._pressed = controller.references(["estop"]), (ctypes.c_double * 1)(1.0)
+
+    def before_step(self, t: float, reading: np.ndarray) -> None:
+        """The assistance at sample time ``t`` (s) and the F/T ``reading``: the robot's phase, and the e-stop
+        pressed (after the master's own e-stop input was set) once the reading's force is beyond the limit."""
+        self.assistance.normative(t, None, None)
+        if self.limit is None:
+            return
+        self.limit.note(t, float(np.linalg.norm(reading[:3])))
+        if self.limit(t):
+            self.controller.set(self._estop, self._pressed)
+
+    def state(self) -> list[float]:
+        """Gain, robot's phase and cadence after the sample, in the order of the controller outputs."""
+        return [self.assistance.gain, *self.assistance.phase]

@@ -171,9 +171,7 @@ def _open_units(
                                  "does not carry (neither child_scenario nor child_body): rebuild it (build_fmu.py)")
             given = {**{k: v for k, v in given.items() if k != "child_scenario"}, **body_parameters(setup, n)}
         if role == "controller" and "child_scenario" in given and "child_scenario" not in unit.variables:
-            raise InputError(f"scenario {setup.name!r} has the child in the loop, whose assistance the controller FMU "
-                             f"in {folder} does not carry (no child_scenario parameter; the native kind does not yet): "
-                             "build the Python kind (python build_fmu.py) or run it in-process (pus6 run)")
+            given = {k: v for k, v in given.items() if k != "child_scenario"}  # position mode only (ChildIO)
         unit.set_parameters(given)
         unit.initialise(0.0)
 
