@@ -131,6 +131,52 @@ def test_forged_controller_state_is_refused_not_a_crash(native_fmu_dir, tmp_path
     assert found["replay"], "after the refused states, a good one does not step as before"
 
 
+def forged_child_states(fmu_dir: str, layout_json: str) -> dict:
+    """Serialised plant states with the child's body (``child_body = 1``, stepped 3 times) whose child's state or
+    flag was altered: each answer and whether the instance was left as it was (run in a child)."""
+    layout = json.loads(layout_json)
+    x, _ = _home(Path(fmu_dir))
+    unit = Instance(Path(fmu_dir) / "Pus6Plant.fmu", "child")
+    wanted = {f"child_wanted_pose[{j},{i + 1}]": x[i] + (0.01 if i == 0 else 0.0) for j in (1, 2, 3) for i in range(6)}
+    unit.initialise({"child_body": 1, **wanted})
+    for k in range(3):
+        unit.slave.doStep(k * 1e-3, 1e-3)
+    state = unit.slave.getFMUstate()
+    good = bytes(unit.slave.serializeFMUstate(state))
+    real, integer = layout["real"], layout["integer"]
+    cases = {"y[2] = nan": (real + 8 * unit.vr["y[2]"], "<d", float("nan")),
+             "y_dot[6] = inf": (real + 8 * unit.vr["y_dot[6]"], "<d", float("inf")),
+             "state child_body = 0": (layout["child_body"], "<i", 0),
+             "parameter child_body = 0": (integer + 4 * unit.vr["child_body"], "<i", 0)}
+    answers, unchanged = {}, True
+    for case, (offset, form, value) in cases.items():
+        before = unit.all_values()
+        forged = bytearray(good)
+        struct.pack_into(form, forged, offset, value)
+        answers[case] = _result(unit, unit.call("deSerializeFMUstate", bytes(forged)))
+        unchanged &= unit.all_values() == before
+    unit.slave.freeFMUstate(state)
+    unit.close()
+    return {"answers": answers, "unchanged": unchanged}
+
+
+def test_forged_plant_state_with_the_child_is_refused_naming_what(native_fmu_dir, tmp_path):
+    """A plant state with the child's body whose child's state is not finite, or whose flag differs from the
+    parameter, is refused before it is used (model_check_state), naming the field."""
+    layout = state_layout(native_fmu_dir / "Pus6Plant.fmu", tmp_path, ("child_body",))
+    found = _in_child("forged_child_states", str(native_fmu_dir), json.dumps(layout))
+    expected = {"y[2] = nan": "the child's state is not finite: y[2] = nan",
+                "y_dot[6] = inf": "the child's state is not finite: y[6] = ",
+                "state child_body = 0": "child_body = 0 but parameter child_body = 1",
+                "parameter child_body = 0": "child_body = 1 but parameter child_body = 0"}
+    for case, words in expected.items():
+        status, message = found["answers"][case]
+        assert status == ERROR, case
+        assert message.startswith("fmi2DeSerializeFMUstate: refused FMU state of Pus6Plant: "), message
+        assert words in message, (case, message)
+    assert found["unchanged"], "a refused state changed the instance's variables"
+
+
 # ---------------------------------------------------------------------------- foreign states
 def foreign_states(fmu_dir: str) -> dict:
     """States that are not the controller instance's own, handed to it (run in a child)."""
