@@ -25,7 +25,7 @@ from ..model.parameters import MechanismParameters
 from ..model.small_linalg import CONDITION_SWEEPS, condition_number
 from .symbolic import KERNEL_MODULES, Sym, SymbolicNumpy, function, symbolic_kernels, symbols, vector
 
-__all__ = ["CHILD_BODY", "MECHANISM_FIELDS", "child_functions", "mechanism_size", "plant_functions", "pose_check_functions",
+__all__ = ["MECHANISM_FIELDS", "child_functions", "mechanism_size", "plant_functions", "pose_check_functions",
            "symbolic_packed"]
 
 #: Mechanism parameters in the order of the dataclass fields, the order in which the FMUs
@@ -177,11 +177,6 @@ def plant_functions() -> list[casadi.Function]:
     return [*_map_functions(True), *_map_functions(False), *child_functions(True), *child_functions(False)]
 
 
-#: The child's arrays the plant's child step takes (the plant FMU's parameters ``harness_stiffness`` ..
-#: ``child_sag``, :meth:`pus6.interaction.coupled.ChildCoupling.kernel_arguments`' order).
-CHILD_BODY = tuple(BODY_ARRAYS)
-
-
 def child_functions(exact: bool) -> list[casadi.Function]:
     """The plant's functions of the child's body (parameter ``child_body = 1``) for one map:
 
@@ -201,7 +196,8 @@ def child_functions(exact: bool) -> list[casadi.Function]:
     (wanted_sym, wanted), (strength_sym, strength) = symbols("wanted", 3 * 3 * 6), symbols("strength", 3)
     (mech_sym, mech), (eps_sym, eps), (dt_sym, dt) = symbols("mechanism", mechanism_size()), symbols("eps", 3), \
         symbols("dt", 1)
-    body_syms, body = zip(*(symbols(n, 6) for n in CHILD_BODY))
+    body_names = tuple(BODY_ARRAYS)  # the plant FMU's parameters, in ChildCoupling.kernel_arguments' order
+    body_syms, body = zip(*(symbols(n, 6) for n in body_names))
     with symbolic_kernels(("pus6.interaction.kernels",)):
         packed = symbolic_packed(mech)
         scale = numpy.array([1.0 + eps[0], 1.0 + eps[1], 1.0 + eps[2]], dtype=object)
@@ -212,11 +208,11 @@ def child_functions(exact: bool) -> list[casadi.Function]:
         wrench = interaction_kernels.platform_wrench(vals[0], phi, exact)
     step = function(
         f"plant_child_step_{tag}", [*syms, wanted_sym, strength_sym, mech_sym, eps_sym, dt_sym, *body_syms],
-        [vector(r) for r in results], [*names, "wanted", "strength", "mechanism", "eps", "dt", *CHILD_BODY],
+        [vector(r) for r in results], [*names, "wanted", "strength", "mechanism", "eps", "dt", *body_names],
         ["x_next", "x_dot_next", "y_next", "y_dot_next"],
     )
     harness = function(f"plant_harness_wrench_{tag}", [*syms[:4], *body_syms[:2]], [vector(wrench)],
-                       [*names[:4], *CHILD_BODY[:2]], ["wrench"])
+                       [*names[:4], *body_names[:2]], ["wrench"])
     return [step, harness]
 
 

@@ -6,7 +6,7 @@ at every communication point, the controller FMU turns the reading into the assi
 (both with ``child_scenario``, :mod:`pus6.fmi.parameters`). Before each controller step the master reads
 the plant's child outputs and passes ``f_meas`` on; after it, it reads the assistance's state. A plant FMU
 without ``child_scenario`` (the native kind) takes the child's body by parameters instead (``child_body = 1``,
-:func:`body_parameters`): the master then sets the child's wanted gait of each step as the plant's inputs and
+:class:`BodyRoute`): the master then sets the child's wanted gait of each step as the plant's inputs and
 reads the F/T sensor, the child alone and the powers itself from the plant's ``x``, ``x_dot``, ``y``, ``y_dot``
 (:mod:`pus6.interaction.sample`), with the functions the plant FMU with ``child_scenario`` calls. After the
 run it records :data:`~pus6.interaction.coupled.CHILD_SIGNALS`, adds the harness's wrench to the recorded
@@ -33,7 +33,7 @@ from ..sim.recording import SimulationResult
 from ..tables import indexed_names
 from .instance import FmuInstance
 
-__all__ = ["CHILD_PLANT_OUTPUTS", "ChildIO", "body_parameters", "carries_child_scenario"]
+__all__ = ["CHILD_PLANT_OUTPUTS", "BodyRoute", "ChildIO", "carries_child_scenario"]
 
 #: The plant FMU's outputs of the child, in the order the master reads them (6-vectors, then scalars).
 CHILD_PLANT_OUTPUTS = ("y", "y_dot", "y_free", "f_int", "f_meas", "f_own")
@@ -45,10 +45,11 @@ _F_MEAS = slice(24, 30)
 _WANTED_INPUTS = ("child_wanted_pose", "child_wanted_rate", "child_wanted_acceleration")
 
 
-def carries_child_scenario(plant: FmuInstance) -> bool:
-    """Whether the plant FMU takes the child as ``child_scenario`` (the pythonfmu kind) rather than by
-    ``child_body`` (every kind)."""
-    return "child_scenario" in plant.variables
+def carries_child_scenario(unit: FmuInstance) -> bool:
+    """Whether the plant or controller FMU takes the child as ``child_scenario`` (the pythonfmu kind): else the
+    plant takes the child's body by ``child_body`` (:class:`BodyRoute`) and the controller runs position mode
+    only (:class:`_PositionMode`)."""
+    return "child_scenario" in unit.variables
 
 
 def _wanted_names() -> list[str]:
@@ -62,17 +63,6 @@ def _wanted_values(wanted: WantedGait, k: int) -> np.ndarray:
     return np.concatenate([stages[:, q, :].ravel() for q in range(3)] + [strength])
 
 
-def body_parameters(setup: CoSimulationSetup, n: int) -> dict[str, float | int]:
-    """The plant FMU's ``child_body`` parameters of ``setup``'s child and its inputs of the first of ``n`` steps
-    (in initialisation the child starts at their first row), by name. The wanted gait is evaluated as
-    :class:`_BodyRoute` evaluates it (the same points at once: the same bits)."""
-    wanted = WantedGait.over(setup.child, n, setup.step)
-    values: dict[str, float | int] = {"child_body": 1}
-    for name, array in zip(BODY_ARRAYS, setup.child.kernel_arguments()):
-        values |= dict(zip(indexed_names(name), map(float, array)))
-    return values | dict(zip(_wanted_names(), map(float, _wanted_values(wanted, 0))))
-
-
 class ChildIO:
     """The child's signals between the FMUs at every communication point, and recorded after the run.
 
@@ -81,19 +71,20 @@ class ChildIO:
     setup : CoSimulationSetup
         The scenario's set-up with its child (``setup.child``).
     plant, controller : FmuInstance
-        The plant and controller FMUs, initialised with ``child_scenario``.
+        The plant and controller FMUs, initialised with ``child_scenario`` (or the plant with ``body``'s
+        parameters, the controller without it).
     n : int
         Communication steps of the run.
     """
 
-    def __init__(self, setup: CoSimulationSetup, plant: FmuInstance, controller: FmuInstance, n: int) -> None:
-        self.setup, self.plant, self.controller = setup, plant, controller
+    def __init__(self, setup: CoSimulationSetup, plant: FmuInstance, controller: FmuInstance, n: int,
+                 body: BodyRoute | None = None) -> None:
+        self.setup, self.plant, self.controller, self.body = setup, plant, controller, body
         names = [name for output in CHILD_PLANT_OUTPUTS for name in indexed_names(output)] + _PLANT_SCALARS
-        self.body = None if carries_child_scenario(plant) else _BodyRoute(setup, plant, n)
-        if self.body is None:
+        if body is None:
             self._plant_refs, self._plant_got = plant.references(names), (ctypes.c_double * len(names))()
         self._reading = (ctypes.c_double * 6)()
-        self.position = None if "child_scenario" in controller.variables else _PositionMode(setup, controller)
+        self.position = None if carries_child_scenario(controller) else _PositionMode(setup, controller)
         if self.position is None:
             self._f_meas = controller.references(indexed_names("f_meas"))
             self._assist_refs = controller.references(_CONTROLLER_OUTPUTS)
@@ -151,9 +142,10 @@ class ChildIO:
         return interaction.explain(event)
 
 
-class _BodyRoute:
+class BodyRoute:
     """The child's side of a run whose plant FMU has the child's body by ``child_body`` (module docstring): the
-    wanted gait set as the plant's inputs, the F/T sensor, the child alone, its effort and phase computed here."""
+    wanted gait set as the plant's inputs, the F/T sensor, the child alone, its effort and phase computed here.
+    Made before the plant is initialised, which needs :meth:`parameters`; ``n``: the run's steps."""
 
     def __init__(self, setup: CoSimulationSetup, plant: FmuInstance, n: int) -> None:
         self.coupling, self.h, self.n, self.plant = setup.child, setup.step, n, plant
@@ -165,6 +157,14 @@ class _BodyRoute:
         self._state_refs, self._state = plant.references(indexed_names("y") + indexed_names("y_dot")), \
             (ctypes.c_double * 12)()
         self._wanted_refs, self._wanted = plant.references(_wanted_names()), (ctypes.c_double * 57)()
+
+    def parameters(self) -> dict[str, float | int]:
+        """The plant FMU's ``child_body`` parameters of the child and its inputs of the first step (in
+        initialisation the child starts at their first row), by name."""
+        values: dict[str, float | int] = {"child_body": 1}
+        for name, array in zip(BODY_ARRAYS, self.coupling.kernel_arguments()):
+            values |= dict(zip(indexed_names(name), map(float, array)))
+        return values | dict(zip(_wanted_names(), map(float, _wanted_values(self.wanted, 0))))
 
     def point(self, k: int, x: np.ndarray, x_dot: np.ndarray) -> np.ndarray:
         """The child's outputs at point ``k`` (as the plant FMU with ``child_scenario`` gives them, in the

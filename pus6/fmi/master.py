@@ -46,7 +46,7 @@ from ..safety import kernels as safety_kernels
 from ..scenario import CoSimulationSetup, Scenario
 from ..sim.recording import Recorder, SimulationResult, check_divergence
 from ..tables import indexed_names
-from .child import ChildIO, body_parameters, carries_child_scenario
+from .child import BodyRoute, ChildIO, carries_child_scenario
 from .drives import DriveIO
 from .fmi3 import check_one_fmi_version, open_fmu
 from .instance import FMI2_WARNING, CoSimulationError, FmuInstance
@@ -125,9 +125,9 @@ def cosimulate(
         raise InputError(f"scenario {setup.name!r} runs without the scenario FMU: no parameters for it")
     units: dict[str, FmuInstance | ReferenceSource] = {}
     try:
-        _open_units(units, setup, values, Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR, n)
+        body = _open_units(units, setup, values, Path(fmu_dir) if fmu_dir is not None else DEFAULT_FMU_DIR, n)
         supervised = isinstance(setup.controller, Supervised)
-        child = None if setup.child is None else ChildIO(setup, units["plant"], units["controller"], n)
+        child = None if setup.child is None else ChildIO(setup, units["plant"], units["controller"], n, body)
         hardware = (HardwareIO(setup, units["controller"], n)
                     if not setup.sensing.ideal or supervised or child is not None else None)
         drives = None if setup.actuation is None else DriveIO(setup, units["plant"], n)
@@ -153,27 +153,33 @@ def _open_units(
     values: Mapping[str, Mapping[str, float | int | str]],
     folder: Path,
     n: int,
-) -> None:
+) -> BodyRoute | None:
     """Load, parametrise and initialise the FMUs of ``folder`` into ``units`` by role (filled as
     they open, so that the caller closes those opened before a failure); the scenario role is a
     :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``) over ``n`` steps. The FMUs are
-    FMI 2.0 or FMI 3.0 builds, all of one version (:func:`~pus6.fmi.fmi3.check_one_fmi_version`)."""
+    FMI 2.0 or FMI 3.0 builds, all of one version (:func:`~pus6.fmi.fmi3.check_one_fmi_version`). A child scenario's
+    ``child_scenario`` goes to the FMUs that carry it; a plant that does not takes the child's body instead: the
+    :class:`BodyRoute` returned (None otherwise)."""
     check_one_fmi_version([folder / name for name in FMU_FILES.values()])
+    body = None
     for role in ("scenario", "controller", "plant"):
         if role == "scenario" and "case" not in values[role]:
             units[role] = ReferenceSource(setup, n)
             continue
         unit = units[role] = open_fmu(folder / FMU_FILES[role], role)
         given = values[role]
-        if role == "plant" and "child_scenario" in given and not carries_child_scenario(unit):  # by child_body
-            if "child_body" not in unit.variables:
-                raise InputError(f"scenario {setup.name!r} has the child in the loop, which the plant FMU in {folder} "
-                                 "does not carry (neither child_scenario nor child_body): rebuild it (build_fmu.py)")
-            given = {**{k: v for k, v in given.items() if k != "child_scenario"}, **body_parameters(setup, n)}
-        if role == "controller" and "child_scenario" in given and "child_scenario" not in unit.variables:
-            given = {k: v for k, v in given.items() if k != "child_scenario"}  # position mode only (ChildIO)
+        if "child_scenario" in given and not carries_child_scenario(unit):
+            given = {k: v for k, v in given.items() if k != "child_scenario"}  # the controller: position mode only
+            if role == "plant":
+                if "child_body" not in unit.variables:
+                    raise InputError(f"scenario {setup.name!r} has the child in the loop, which the plant FMU in "
+                                     f"{folder} does not carry (neither child_scenario nor child_body): rebuild it "
+                                     "(build_fmu.py)")
+                body = BodyRoute(setup, unit, n)
+                given |= body.parameters()
         unit.set_parameters(given)
         unit.initialise(0.0)
+    return body
 
 
 def _uncertainty_against_the_model(result: SimulationResult, plant: Mechanism, model: Mechanism) -> None:

@@ -18,11 +18,11 @@ from ..hardware import actuation_kernels as _drives
 from ..model import dynamics as _dynamics  # by attribute: the code generator calls fd_<map> there
 from ..model import kinematics as _kin
 from ..model.kinematics import twist_map
-from ..model.small_linalg import solve
+from ..model.small_linalg import matvec, matvec_transposed, solve
 
 __all__ = ["child_acceleration", "coupled_drive_rk4", "coupled_drive_substep", "coupled_rk4", "coupled_rk4_from",
            "coupled_rk4_native",
-           "free_child_rk4", "harness_force", "held_child_rk4", "own_effort", "platform_wrench"]
+           "free_child_rk4", "harness_force", "held_child_rk4", "interaction_force", "own_effort", "platform_wrench"]
 
 
 @njit
@@ -41,6 +41,19 @@ def harness_force(x, x_dot, y, y_dot, stiffness, damping):
 def platform_wrench(x, phi, exact):
     """The world-frame wrench at P (N, N m) whose generalised force at pose ``x`` is ``phi``: ``T(x)^-T phi``."""
     return solve(np.ascontiguousarray(twist_map(x, exact).T), phi)
+
+
+@njit
+def interaction_force(x_meas, reading, dq_hat, packed, exact, mass_scale, estimate):
+    """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``: the F/T
+    ``reading``'s ``T(x)^T reading`` or, with ``estimate``, the model's ``M(x) dq_hat`` (``mass_scale`` its
+    ``1 + eps_M``) from the law's disturbance estimate of the previous sample. Both products are summed in index
+    order (:func:`pus6.model.small_linalg.matvec`), not by numpy's ``@``: BLAS's matrix-vector kernel depends on
+    the CPU (an AVX-512 machine and an AVX2 one gave other last bits), these sums do not, and C generated from
+    them gives the same bits."""
+    if estimate:
+        return matvec(mass_scale * _dynamics.dynamics_terms(x_meas, np.zeros(6), packed, exact)[0], dq_hat)
+    return matvec_transposed(twist_map(x_meas, exact), reading)
 
 
 @njit

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import Reference
-from ..model.kinematics import twist_map
 from ..model.mechanism import Mechanism
-from ..model.small_linalg import inner, matvec, matvec_transposed
+from ..model.small_linalg import inner
+from . import kernels
 from .assistance import Assistance
 from .coupled import ChildCoupling, WantedGait
 from .force_sensor import ForceSensor
@@ -59,16 +59,10 @@ def child_effort(
 
 def interaction_force(model: Mechanism, x_meas: np.ndarray, reading: np.ndarray, dq_hat: np.ndarray,
                       estimate: bool) -> np.ndarray:
-    """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``: the F/T
-    ``reading``'s ``T(x)^T reading`` (:meth:`pus6.Mechanism.external_force`) or, with ``estimate``, ``M(x) dq_hat``
-    of the law's disturbance estimate. Both products are summed in index order
-    (:func:`pus6.model.small_linalg.matvec`), not by numpy's ``@``: BLAS's matrix-vector kernel depends on the
-    CPU (an AVX-512 machine and an AVX2 one gave other last bits), these sums do not, and C generated from them
-    gives the same bits."""
-    if estimate:
-        return matvec(model.mass_matrix(x_meas), np.asarray(dq_hat, dtype=float))
-    return matvec_transposed(twist_map(np.asarray(x_meas, dtype=float), model.kernel_data().exact),
-                             np.asarray(reading, dtype=float))
+    """:func:`pus6.interaction.kernels.interaction_force` with ``model``'s parameters and model error."""
+    kernel = model.kernel_data()
+    return kernels.interaction_force(*(np.asarray(v, dtype=float) for v in (x_meas, reading, dq_hat)), kernel.packed,
+                                     kernel.exact, float(kernel.scale[0]), bool(estimate))
 
 
 def assisted_reference(

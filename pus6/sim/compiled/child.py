@@ -39,12 +39,12 @@ from ...interaction.kernels import (
     free_child_rk4,
     harness_force,
     held_child_rk4,
+    interaction_force,
     own_effort,
     platform_wrench,
 )
-from ...model.dynamics import TWIST_TERMS_SIZE, all_finite, dynamics_terms
-from ...model.kinematics import twist_map
-from ...model.small_linalg import inner, matvec, matvec_transposed
+from ...model.dynamics import TWIST_TERMS_SIZE, all_finite
+from ...model.small_linalg import inner
 from . import c_call, stages
 from .loop import (
     CARRIED,
@@ -150,17 +150,6 @@ def _reference(x_n, x_n_dot, x_n_ddot, y_est, force, child, scalars, rules, admi
     x_r, x_r_dot, x_r_ddot, gain = assist.reference_step(mode, scalars[_GAIN], child[_XR], child[_XR_DOT], x_n,
                                                          x_n_dot, y_est, force, admittance, law)
     return x_r, x_r_dot, x_r_ddot, x_r, x_r_dot, gain
-
-
-@njit_inline
-def _interaction_force(x_meas, reading, dq_hat, model, exact, estimate):
-    """The generalised interaction force (N, N m) the assistance reads at the measured pose ``x_meas``:
-    the F/T sensor's ``T(x)^T reading`` or, with ``estimate``, the model's ``M(x) dq_hat`` from the law's
-    disturbance estimate of the previous sample (:func:`pus6.interaction.sample.interaction_force`: summed in
-    index order, not by the CPU's BLAS kernel)."""
-    if estimate:
-        return matvec(model[1][0] * dynamics_terms(x_meas, np.zeros(6), model[0], exact)[0], dq_hat)
-    return matvec_transposed(twist_map(x_meas, exact), reading)
 
 
 @njit_inline
@@ -321,7 +310,7 @@ def _sample(k, j, first, run, inputs, estops, carry, status, ring, times, record
                                                 tolerances)
     if not ok:
         return HAND_OVER, 0
-    force = _interaction_force(x_meas, reading, state[_DQ_HAT], model, exact, rules[_ESTIMATE] > 0.5)
+    force = interaction_force(x_meas, reading, state[_DQ_HAT], model[0], exact, model[1][0], rules[_ESTIMATE] > 0.5)
     y_est = x_meas + vectors[_COMPLIANCE] * force
     x_n, x_n_dot, x_n_ddot, robot_phase, cadence, phase, nu = _normative(k, t, j, inputs, y_est, scalars, vectors,
                                                                          rules, series, per_sample, h)
