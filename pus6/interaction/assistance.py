@@ -37,11 +37,12 @@ import numpy as np
 
 from ..control import Reference
 from ..errors import ParameterError
-from ..validation import check_vector
-from .assistance_kernels import MODE_CODES, normative_at_phase, reference_step
+from ..safety.limits import LimitRule
+from .assistance_kernels import MODE_CODES, assistance_law, normative_at_phase, reference_step
 from .phase import PhaseEstimator
 
-__all__ = ["ASSISTANCE_MODES", "FORCE_SOURCES", "Assistance", "AssistanceParameters"]
+__all__ = ["ASSISTANCE_MODES", "ASSISTANCE_RULES", "FMU_RULES", "FORCE_SOURCES", "RUN_RULES", "Assistance",
+           "AssistanceParameters", "check_rules"]
 
 #: Values of ``[assistance] mode``.
 ASSISTANCE_MODES = ("position", "transparent", "assist-as-needed")
@@ -100,23 +101,52 @@ class AssistanceParameters:
         if self.force_source not in FORCE_SOURCES:
             raise ParameterError(
                 f"assistance force_source must be one of {', '.join(FORCE_SOURCES)}, got {self.force_source!r}")
-        for name, low, strict in (("admittance_mass", 0.0, True), ("admittance_damping", 0.0, False),
-                                  ("field_stiffness", 0.0, False), ("field_damping", 0.0, False),
-                                  ("error_scale", 0.0, False)):
-            values = check_vector(f"assistance {name}", getattr(self, name))
-            if not ((values > low).all() if strict else (values >= low).all()):
-                raise ParameterError(f"assistance {name} must be {'>' if strict else '>='} 0 on every axis, "
-                                     f"got {getattr(self, name)!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in values))
-        if not (0 <= self.gain_initial <= self.gain_max and math.isfinite(self.gain_max)):
-            raise ParameterError(f"assistance needs 0 <= gain_initial <= gain_max, got {self.gain_initial!r}, "
-                                 f"{self.gain_max!r}")
-        if not 0 <= self.forgetting <= 1:
-            raise ParameterError(f"assistance forgetting must be in [0, 1], got {self.forgetting!r}")
-        if not (self.learning >= 0 and math.isfinite(self.learning)):
-            raise ParameterError(f"assistance learning must be a finite number >= 0, got {self.learning!r}")
-        if not (self.sync_bandwidth > 0 and math.isfinite(self.sync_bandwidth)):
-            raise ParameterError(f"assistance sync_bandwidth must be > 0 (Hz), got {self.sync_bandwidth!r}")
+        checked = check_rules(ASSISTANCE_RULES, {rule.field: getattr(self, rule.field) for rule in ASSISTANCE_RULES})
+        for name, value in checked.items():
+            object.__setattr__(self, name, tuple(float(v) for v in value) if np.ndim(value) else value)
+
+
+def check_rules(rules: tuple[LimitRule, ...], values: dict) -> dict:
+    """``values`` (by field) checked by ``rules``, in their order: each as :meth:`LimitRule.checked` gives it.
+
+    Raises
+    ------
+    ParameterError
+        ``assistance `` and the message of the first rule broken (naming the field, element and value).
+    """
+    checked = {}
+    try:
+        for rule in rules:
+            checked[rule.field] = rule.checked(values[rule.field])
+        for rule in rules:
+            if rule.at_most is not None:
+                rule.check_at_most(checked[rule.field], checked[rule.at_most])
+    except ParameterError as error:
+        raise ParameterError(f"assistance {error}") from None
+    return checked
+
+
+#: The rules of :class:`AssistanceParameters`' numbers, in its order; the native controller FMU checks its
+#: ``assistance_<field>`` parameters with them (:data:`FMU_RULES`, pus6.codegen.headers).
+ASSISTANCE_RULES: tuple[LimitRule, ...] = (
+    LimitRule("admittance_mass", axes=True, lower=0.0, strict=True),
+    LimitRule("admittance_damping", axes=True, lower=0.0),
+    LimitRule("field_stiffness", axes=True, lower=0.0),
+    LimitRule("field_damping", axes=True, lower=0.0),
+    LimitRule("gain_initial", axes=False, lower=0.0, at_most="gain_max"),
+    LimitRule("gain_max", axes=False, lower=0.0),
+    LimitRule("forgetting", axes=False, lower=0.0, upper=1.0),
+    LimitRule("learning", axes=False, lower=0.0),
+    LimitRule("error_scale", axes=True, lower=0.0),
+    LimitRule("sync_bandwidth", axes=False, lower=0.0, strict=True),
+)
+#: What else the assistance takes (:class:`Assistance`): the stride time (s) and the harness's stiffness ``K_h``.
+RUN_RULES: tuple[LimitRule, ...] = (
+    LimitRule("stride_time", axes=False, lower=0.0, strict=True),
+    LimitRule("harness_stiffness", axes=True, lower=0.0, strict=True),
+)
+#: The rules of the native controller FMU's ``assistance_<field>`` parameters (no ``sync``: the FMU has none).
+FMU_RULES: tuple[LimitRule, ...] = tuple(r for r in ASSISTANCE_RULES if r.field != "sync_bandwidth") + RUN_RULES
 
 
 class Assistance:
@@ -125,30 +155,41 @@ class Assistance:
     Parameters
     ----------
     parameters : AssistanceParameters
-    normative : pus6.inputs.gait_measured.MeasuredGaitTrajectory
-        The normative gait ``x_n`` (its cycle is the phase estimator's template).
+    normative : pus6.inputs.gait_measured.MeasuredGaitTrajectory or None
+        The normative gait ``x_n`` (its cycle is the phase estimator's template); None without ``sync``
+        (then ``stride_time`` is needed).
     harness_stiffness : numpy.ndarray, shape (6,)
         ``K_h`` (N/m, N m/rad), for the child's pose estimate.
     step : float
         Sampling period ``h`` (s).
     x0, x_dot0 : numpy.ndarray, shape (6,)
         The reference's start (m, rad; m/s, rad/s).
+    stride_time : float, optional
+        The stride time (s); the normative gait's by default.
+
+    Raises
+    ------
+    ParameterError
+        For a ``stride_time`` or ``harness_stiffness`` not as :data:`RUN_RULES` demands, or ``sync`` without a
+        normative gait.
     """
 
     def __init__(self, parameters: AssistanceParameters, normative, harness_stiffness: np.ndarray, step: float,
-                 x0: np.ndarray, x_dot0: np.ndarray) -> None:
+                 x0: np.ndarray, x_dot0: np.ndarray, stride_time: float | None = None) -> None:
         self.parameters = p = parameters
         self.normative_gait = normative
         self.step = step
-        self.stride_time = float(normative.stride_time)
-        self.compliance = 1.0 / np.asarray(harness_stiffness, dtype=float)
-        scale = np.asarray(p.error_scale)
-        error_weight = np.where(scale > 0, 1.0 / np.where(scale > 0, scale, 1.0), 0.0)
+        if normative is None and (p.sync or stride_time is None):
+            raise ParameterError("the assistance needs its normative gait with sync, or else its stride_time")
+        run = check_rules(RUN_RULES, {"stride_time": normative.stride_time if stride_time is None else stride_time,
+                                      "harness_stiffness": harness_stiffness})
+        self.stride_time = run["stride_time"]
+        self.compliance = 1.0 / run["harness_stiffness"]
+        weights, self.law = assistance_law(np.asarray(p.error_scale), p.forgetting, p.learning, self.stride_time,
+                                           p.gain_max, float(step))
         #: ``vectors`` and ``law`` of :func:`pus6.interaction.assistance_kernels.reference_step`.
         self.vectors = np.array([p.admittance_mass, p.admittance_damping, p.field_stiffness, p.field_damping,
-                                 error_weight])
-        self.law = np.array([max(1, int((scale > 0).sum())), p.forgetting, p.learning, self.stride_time, p.gain_max,
-                             step], dtype=float)
+                                 weights])
         self.mode_code = MODE_CODES[p.mode]
         self.x_r, self.x_r_dot = np.array(x0, dtype=float), np.array(x_dot0, dtype=float)
         self.gain = float(p.gain_initial)

@@ -14,10 +14,11 @@ import math
 import numpy as np
 
 from .._jit import njit
+from ..model import scalar_ops
 from ..model.small_linalg import inner
 
 __all__ = [
-    "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "normative_at_phase", "phase_step", "python_clip", "reference_step",
+    "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "assistance_law", "normative_at_phase", "phase_step", "python_clip", "reference_step",
     "sensor_step", "template",
 ]
 
@@ -33,8 +34,7 @@ LOCK_RAMP = 0.5
 @njit
 def python_clip(value, low, high):
     """``min(high, max(low, value))`` with Python's rules (a NaN ``value`` gives ``low``)."""
-    bounded = value if value > low else low  # noqa: FURB136 - Python's rule for NaN, spelled out for numba
-    return bounded if bounded < high else high  # noqa: FURB136
+    return scalar_ops.minimum(scalar_ops.maximum(value, low), high)  # Python's rules (NaN: low); C generated too
 
 
 @njit
@@ -89,6 +89,23 @@ def phase_step(phase, nu, signal, ramp, c, c1, weights, k_phase, k_frequency, st
 
 
 @njit
+def assistance_law(error_scale, forgetting, learning, stride_time, gain_max, step):
+    """The error weights (1/m, 1/rad) and the ``law`` (6,) of :func:`reference_step` from the assistance's
+    parameters: ``1 / error_scale`` on the axes counted (``error_scale > 0``), 0 on the others; the number of
+    axes counted (at least 1), ``forgetting``, ``learning``, ``stride_time`` (s), ``gain_max`` and the step (s)."""
+    weights = np.zeros(6)
+    counted = 0.0
+    for i in range(6):
+        counts = error_scale[i] > 0.0
+        weights[i] = scalar_ops.select(counts, 1.0 / scalar_ops.select(counts, error_scale[i], 1.0), 0.0)
+        counted = counted + scalar_ops.select(counts, 1.0, 0.0)
+    law = np.zeros(6)
+    law[0] = scalar_ops.maximum(counted, 1.0)
+    law[1], law[2], law[3], law[4], law[5] = forgetting, learning, stride_time, gain_max, step
+    return weights, law
+
+
+@njit
 def reference_step(mode, gain, x_r, x_r_dot, x_n, x_n_dot, y_est, force, vectors, law):
     """The admittance of the transparent and assist-as-needed modes one sample on (:mod:`.assistance`).
 
@@ -100,7 +117,7 @@ def reference_step(mode, gain, x_r, x_r_dot, x_n, x_n_dot, y_est, force, vectors
     push = force
     if mode == _ASSIST_AS_NEEDED:
         error = (y_est - x_n) * vectors[4]
-        size = math.sqrt(inner(error, error) / law[0])
+        size = np.sqrt(inner(error, error) / law[0])  # np: the code generator evaluates it on symbols
         rate = (-(1.0 - law[1]) * gain + law[2] * size) / law[3]
         gain = python_clip(gain + step * rate, 0.0, law[4])
         push = push - gain * (vectors[2] * (x_r - x_n) + vectors[3] * (x_r_dot - x_n_dot))

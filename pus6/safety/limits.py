@@ -85,8 +85,10 @@ UNBOUNDED_POSE = 1e6
 
 @dataclasses.dataclass(frozen=True)
 class LimitRule:
-    """The check of one field of :class:`SupervisorLimits`: every element a number (not NaN),
-    ``>= lower`` (``> lower`` when ``strict``) and finite when ``finite``.
+    """The check of one field of :class:`SupervisorLimits` (or of another parameter set's, such as
+    :data:`pus6.interaction.assistance.ASSISTANCE_RULES`): every element a number (not NaN),
+    ``>= lower`` (``> lower`` when ``strict``), ``<= upper``, finite when ``finite``, and with ``at_most``
+    no greater than that field's value (:meth:`check_at_most`).
 
     Parameters
     ----------
@@ -102,6 +104,10 @@ class LimitRule:
         Infinite values are refused.
     optional : bool
         None is allowed (and kept).
+    upper : float
+        The upper bound, itself allowed; ``inf`` for none.
+    at_most : str or None
+        Another field of the same set whose value (a scalar's) bounds this one from above.
     """
 
     field: str
@@ -110,11 +116,15 @@ class LimitRule:
     strict: bool = False
     finite: bool = True
     optional: bool = False
+    upper: float = math.inf
+    at_most: str | None = None
 
     @property
     def need(self) -> str:
         """What the error message says the value must be, e.g. ``"a finite number >= 0"``
         (a scalar's message names its bound even when it is ``-inf``)."""
+        if self.upper < math.inf:
+            return f"a number in {'(' if self.strict else '['}{self.lower:g}, {self.upper:g}]"
         if self.strict and self.lower == 0.0 and self.finite:
             return "a positive finite number"
         shown = not (self.axes and self.lower == -math.inf)
@@ -123,8 +133,19 @@ class LimitRule:
 
     def refuses(self, value: float) -> bool:
         """Whether one element ``value`` breaks the rule."""
-        within = value > self.lower if self.strict else value >= self.lower
+        within = (value > self.lower if self.strict else value >= self.lower) and value <= self.upper
         return math.isnan(value) or (self.finite and not math.isfinite(value)) or not within
+
+    def check_at_most(self, value: float, bound: float) -> None:
+        """Refuse a scalar ``value`` greater than ``bound``, the value of the field ``at_most``.
+
+        Raises
+        ------
+        ParameterError
+            Naming both fields and their values.
+        """
+        if value > bound:
+            raise ParameterError(f"{self.field} must be <= {self.at_most}, got {value} > {bound}")
 
     def checked(self, value: ArrayLike) -> np.ndarray | float:
         """``value`` as a read-only (6,) float array (``axes``) or a float, checked.
