@@ -53,7 +53,10 @@ from pus6.control.registry import CONTROLLER_KINDS
 from pus6.hardware import PoseEstimator
 from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES, MAX_DELAY_SAMPLES
 from pus6.interaction import Assistance
+from pus6.interaction.assistance import ASSISTANCE_MODES, FMU_RULES, FORCE_SOURCES, AssistanceParameters
+from pus6.interaction.assistance_kernels import MODE_CODES
 from pus6.interaction.coupled import ASSIST_FIELDS
+from pus6.interaction.harness import DEFAULT_STIFFNESS
 from pus6.interaction.limit import InteractionLimit
 from pus6.interaction.sample import assisted_reference
 from pus6.safety import Supervised, SupervisorLimits
@@ -108,6 +111,37 @@ GAIN_UNITS = {
     "delta": POSE, "bandwidth": "rad/s", "damping": "1",
     "kp": "1/s2", "kd": "1/s", "lam": "1/s", "K": POSE_ACCELERATION, "phi": POSE_RATE, "eta": "1/s",
 }
+
+
+_STIFFNESS, _DAMPING = ("N/m",) * 3 + ("N.m/rad",) * 3, ("N.s/m",) * 3 + ("N.m.s/rad",) * 3
+#: Units and meaning of the assistance parameters ``assistance_<field>``, one per rule of
+#: :data:`pus6.interaction.assistance.FMU_RULES` (docs/assistance.md).
+ASSISTANCE_UNITS = {
+    "admittance_mass": (("kg",) * 3 + ("kg.m2",) * 3, "admittance's virtual mass M_a per pose axis"),
+    "admittance_damping": (_DAMPING, "admittance's damping D_a per pose axis"),
+    "field_stiffness": (_STIFFNESS, "assist-as-needed: the force field's stiffness K_f at gain 1"),
+    "field_damping": (_DAMPING, "assist-as-needed: the force field's damping D_f at gain 1"),
+    "gain_initial": ("1", "assist-as-needed: the field's gain g at the start"),
+    "gain_max": ("1", "assist-as-needed: the gain's bound"),
+    "forgetting": ("1", "assist-as-needed: share of g kept per stride without error"),
+    "learning": ("1", "assist-as-needed: gain added per stride per unit of normalised error"),
+    "error_scale": (POSE, "assist-as-needed: the error per axis that counts as one unit (0: axis left out)"),
+    "stride_time": ("s", "the normative stride time T: the learning's time unit, robot_phase = t / T"),
+    "harness_stiffness": (_STIFFNESS, "the harness stiffness K_h of the child's pose estimate x_meas + f / K_h"),
+}
+#: ``assistance_mode``'s description.
+ASSISTANCE_MODE_TEXT = ("the assistance without child_scenario (docs/assistance.md): "
+                        + ", ".join(f"{code} {mode}" for mode, code in MODE_CODES.items())
+                        + " (0: the reference inputs as they are); the reference from the F/T reading f_meas (or the "
+                        "disturbance estimate) and the normative gait on the inputs x_d, x_d_dot")
+
+
+def _assistance_defaults() -> dict[str, np.ndarray | float]:
+    """Start values of the assistance parameters: pus6's defaults, a 1-s stride and the default harness."""
+    defaults = AssistanceParameters()
+    values = {rule.field: getattr(defaults, rule.field, None) for rule in FMU_RULES}
+    values |= {"stride_time": 1.0, "harness_stiffness": DEFAULT_STIFFNESS}
+    return {name: np.array(value, dtype=float) if np.ndim(value) else float(value) for name, value in values.items()}
 
 
 def _supervisor_defaults() -> dict[str, np.ndarray | float]:
@@ -196,15 +230,51 @@ class Pus6Controller(Pus6Slave):
                          f"reference {text} the law tracked: the input, or the supervisor's stop after a trip")
 
     def _declare_child(self) -> None:
-        """``child_scenario``, the F/T reading ``f_meas`` in and the assistance's state out (docs/fmu.md)."""
-        O, continuous = Fmi2Causality.output, Fmi2Variability.continuous
-        self.declare_string("child_scenario", "", CHILD_TEXT)
+        """The assistance by ``assistance_*`` parameters or ``child_scenario``, the F/T reading ``f_meas`` in and
+        the assistance's state out (docs/fmu.md)."""
+        P, O, fixed, continuous = Fmi2Causality.parameter, Fmi2Causality.output, Fmi2Variability.fixed, \
+            Fmi2Variability.continuous
+        self.declare_integer("assistance_mode", 0, ASSISTANCE_MODE_TEXT, (0, len(ASSISTANCE_MODES) - 1))
+        self.declare_integer("assistance_force_source", 0, "assistance_mode 1, 2: the interaction force from "
+                             + ", ".join(f"{code} the {source}" for code, source in enumerate(FORCE_SOURCES))
+                             + " (the F/T reading f_meas, or M(x) dq_hat of the previous sample)",
+                             (0, len(FORCE_SOURCES) - 1))
+        defaults = _assistance_defaults()
+        for rule in FMU_RULES:
+            unit, text = ASSISTANCE_UNITS[rule.field]
+            self.declare(f"assistance_{rule.field}", defaults[rule.field], P, fixed, unit, text,
+                         limits=(rule.lower, None if rule.upper == math.inf else rule.upper))
         self.declare("f_meas", np.zeros(6), Fmi2Causality.input, continuous, ("N",) * 3 + ("N.m",) * 3,
-                     "child_scenario: the F/T sensor's reading, the harness's wrench on the platform at P (N, N m)",
-                     python_only=True)
+                     "the F/T sensor's reading, the harness's wrench on the platform at P (N, N m)")
         for name, field, unit in (("assist_gain", "gain", "1"), ("robot_phase", "robot_phase", "1"),
                                   ("robot_cadence", "robot_cadence", "Hz")):
-            self.declare(name, 0.0, O, continuous, unit, f"child_scenario: {ASSIST_FIELDS[field]}", python_only=True)
+            self.declare(name, 0.0, O, continuous, unit, ASSIST_FIELDS[field])
+        self.declare_string("child_scenario", "", CHILD_TEXT)  # the Python kind's only: last
+
+    def _assistance(self) -> Assistance | None:
+        """The assistance of ``child_scenario`` or of the ``assistance_*`` parameters (None for neither), its
+        reference started at the first step (:meth:`_assisted`)."""
+        if self.scenario is not None:
+            if self.assistance_mode != 0:
+                raise ValueError(f"parameter assistance_mode = {self.assistance_mode} with a child_scenario, whose "
+                                 "[assistance] is the assistance: give one of them")
+            child = self.scenario.child
+            return Assistance(child.assistance, self.scenario.trajectory(), np.asarray(child.harness.stiffness),
+                              self.period, np.zeros(6), np.zeros(6))
+        modes = {code: mode for mode, code in MODE_CODES.items()}
+        if self.assistance_mode not in modes:
+            raise ValueError(f"parameter assistance_mode must be 0..{len(modes) - 1}, got {self.assistance_mode}")
+        if not 0 <= self.assistance_force_source < len(FORCE_SOURCES):
+            raise ValueError(f"parameter assistance_force_source must be 0..{len(FORCE_SOURCES) - 1}, got "
+                             f"{self.assistance_force_source}")
+        if self.assistance_mode == 0:
+            return None
+        values = {rule.field: getattr(self, f"assistance_{rule.field}") for rule in FMU_RULES}
+        stride_time, stiffness = values.pop("stride_time"), np.array(values.pop("harness_stiffness"))
+        parameters = AssistanceParameters(mode=modes[self.assistance_mode],
+                                          force_source=FORCE_SOURCES[self.assistance_force_source],
+                                          **{name: np.array(v) if np.ndim(v) else v for name, v in values.items()})
+        return Assistance(parameters, None, stiffness, self.period, np.zeros(6), np.zeros(6), stride_time=stride_time)
 
     def _child(self) -> Scenario | None:
         """The scenario of ``child_scenario`` (None if empty); its step must be the ``period``."""
@@ -268,7 +338,8 @@ class Pus6Controller(Pus6Slave):
         unlimited = limit == NO_FORCE_LIMIT
         if not unlimited.all():
             controller = controller.with_force_limit(np.where(unlimited, np.inf, limit))
-        self.scenario, self.interaction, self.assistance = self._child(), None, None
+        self.scenario, self.interaction = self._child(), None
+        self.assistance, self.assistance_started = self._assistance(), False
         controller = self._supervised(controller, model)
         self.dq_hat[:] = 0.0
         self.controller = controller
@@ -307,7 +378,7 @@ class Pus6Controller(Pus6Slave):
         self.check_finite(*measured, "x_d", "x_d_dot", "x_d_ddot")
         reference = Reference(np.array(self.x_d), np.array(self.x_d_dot), np.array(self.x_d_ddot))
         x, x_dot = self._feedback(step_size)
-        if self.scenario is not None:
+        if self.assistance is not None:
             reference = self._assisted(current_time, reference, x)
         out, self.state = self.controller.sample(current_time, self.state, x, x_dot, reference, step_size)
         self.x_meas[:] = x
@@ -323,14 +394,12 @@ class Pus6Controller(Pus6Slave):
     def _assisted(self, t: float, clock: Reference, x_meas: np.ndarray) -> Reference:
         """The assistance's reference at ``t`` (s) from the normative ``clock`` reference, the F/T reading
         and the pose the law uses (:func:`pus6.interaction.sample.assisted_reference`); the assistance starts
-        at the first step from the state inputs ``x``, ``x_dot``, at the ``period``."""
+        at the first step from the state inputs ``x``, ``x_dot``."""
         self.check_finite("f_meas")
-        if self.assistance is None:
+        if not self.assistance_started:
             self.check_finite("x", "x_dot")
-            child = self.scenario.child
-            self.assistance = Assistance(child.assistance, self.scenario.trajectory(),
-                                         np.asarray(child.harness.stiffness), self.period, np.array(self.x),
-                                         np.array(self.x_dot))
+            self.assistance.start(np.array(self.x), np.array(self.x_dot))
+            self.assistance_started = True
         reading = np.array(self.f_meas)
         if self.interaction is not None:
             self.interaction.note(t, float(np.linalg.norm(reading[:3])))

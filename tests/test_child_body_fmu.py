@@ -4,11 +4,11 @@ they cannot do, naming it."""
 
 from __future__ import annotations
 
-import ctypes
 import re
 
 import numpy as np
 import pytest
+from instance_io import get_values, open_instance, set_values
 
 from pus6 import Mechanism, MechanismParameters
 from pus6.control import lumped_uncertainty
@@ -42,21 +42,11 @@ def _wanted_inputs(wanted: WantedGait, k: int) -> dict[str, float]:
 
 
 def _open(path, parameters: dict) -> FmuInstance:
-    unit = FmuInstance(path, "plant")
-    unit.set_parameters(parameters)
-    return unit
-
-
-def _set(unit: FmuInstance, values: dict[str, float]) -> None:
-    refs = unit.references(list(values))
-    unit.set(refs, (ctypes.c_double * len(values))(*values.values()))
+    return open_instance(path, "plant", parameters)
 
 
 def _get(unit: FmuInstance, name: str) -> np.ndarray:
-    names = indexed_names(name)
-    out = (ctypes.c_double * len(names))()
-    unit.get(unit.references(names), out)
-    return np.array(out)
+    return get_values(unit, indexed_names(name))
 
 
 def test_the_plant_steps_platform_and_child_as_pus6s_coupled_step(plant_path):
@@ -76,13 +66,13 @@ def test_the_plant_steps_platform_and_child_as_pus6s_coupled_step(plant_path):
         x, x_dot = np.array(setup.x0, dtype=float), np.zeros(6)
         y, y_dot = wanted.samples.x[0].copy(), wanted.samples.x_dot[0].copy()
         for k in range(STEPS):
-            _set(unit, {**dict(zip(indexed_names("tau"), taus[k])), **dict(zip(indexed_names("wrench"), wrenches[k]))})
+            set_values(unit, {**dict(zip(indexed_names("tau"), taus[k])), **dict(zip(indexed_names("wrench"), wrenches[k]))})
             # dq under the inputs: the harness's wrench is part of the external wrench
             phi = interaction_kernels.harness_force(x, x_dot, y, y_dot, coupling.harness.k, coupling.harness.d)
             total = wrenches[k] + interaction_kernels.platform_wrench(x, phi, exact)
             x_ddot = plant.forward_dynamics(x, x_dot, taus[k], total)
             np.testing.assert_array_equal(_get(unit, "dq"), lumped_uncertainty(plant, plant, x, x_dot, x_ddot, total))
-            _set(unit, _wanted_inputs(wanted, k))
+            set_values(unit, _wanted_inputs(wanted, k))
             unit.step(k * STEP, STEP)
             x, x_dot, y, y_dot = coupled_step(plant, coupling, wanted, k, x, x_dot, y, y_dot, taus[k], wrenches[k], STEP)
             for name, value in (("x", x), ("x_dot", x_dot), ("y", y), ("y_dot", y_dot)):

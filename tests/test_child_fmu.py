@@ -82,12 +82,6 @@ def test_the_plant_fmu_refuses_steps_its_childs_gait_was_not_evaluated_for(pytho
         plant.close()
 
 
-def test_the_native_controller_refuses_an_assistance_it_does_not_carry_naming_why(native_fmu_dir):
-    with pytest.raises(InputError, match=r"\[assistance\] mode = 'transparent' needs the assistance of the "
-                                         r"pythonfmu controller FMU \(child_scenario\), which controller does not carry"):
-        cosimulate(load_scenario("gait-td-7y-transparent"), duration=0.01, fmu_dir=native_fmu_dir)
-
-
 def _stiff_position_mode() -> Scenario:
     """gait-td-7y-transparent in position mode with a 10x stiffer harness: the interaction-force limit trips."""
     text = load_scenario("gait-td-7y-transparent").text

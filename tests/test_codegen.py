@@ -296,10 +296,15 @@ def test_the_c_models_use_the_kernels_constants_and_the_fmu_parameter_order():
 def test_the_controller_c_copies_no_python_constant_or_supervisor_rule():
     """The native controller's C holds none of pus6's constants or supervisor rules by hand: the
     generated headers hold them, from their single definition in pus6."""
-    from pus6.codegen.headers import (SUPERVISOR_PARAMETERS, controller_config_header, controller_constants_header,
-                                      mechanism_rules_header)
+    from pus6.codegen.headers import (
+        SUPERVISOR_PARAMETERS,
+        controller_config_header,
+        controller_constants_header,
+        mechanism_rules_header,
+    )
     from pus6.control.base import NO_FORCE_LIMIT
     from pus6.hardware.sensing import MAX_DELAY_SAMPLES
+    from pus6.interaction.assistance import FMU_RULES
     from pus6.model.parameters import UNBOUNDED_STROKE
     from pus6.safety import kernels as safety_kernels
     from pus6.safety.limits import LIMIT_RULES
@@ -314,7 +319,8 @@ def test_the_controller_c_copies_no_python_constant_or_supervisor_rule():
         assert not re.search(r"must be (a positive finite number|a finite number >= [01]|a number)", text), name
     controller = c_text["model_controller.c"]
     assert "limit > 0.0 ? limit : INFINITY" not in controller and "PUS6_NO_FORCE_LIMIT" in controller
-    assert "PUS6_SUPERVISOR_RULES[k]" in controller and "PUS6_UNBOUNDED_STROKE" in c_text["mechanism_checks.h"]
+    assert "PUS6_SUPERVISOR_RULES, PUS6_N_SUPERVISOR_RULES" in controller and \
+        "PUS6_ASSISTANCE_RULES, PUS6_N_ASSISTANCE_RULES" in controller and "PUS6_UNBOUNDED_STROKE" in c_text["mechanism_checks.h"]
     constants = controller_constants_header()
     for macro, value in (("MAX_DELAY_SAMPLES", MAX_DELAY_SAMPLES), ("SUPERVISOR_STATUS_SIZE", safety_kernels.STATUS_SIZE),
                          ("SUPERVISOR_FORCE", safety_kernels.ST_FORCE), ("NO_FORCE_LIMIT", NO_FORCE_LIMIT)):
@@ -325,15 +331,19 @@ def test_the_controller_c_copies_no_python_constant_or_supervisor_rule():
 
     slave = slave_class(ROOT / "fmu_src" / "controller.py").__init__.__globals__  # the slave script's names
     assert set(SUPERVISOR_PARAMETERS) == {*slave["SUPERVISOR_VECTORS"], *slave["SUPERVISOR_SCALARS"]}
+    assert [rule.field for rule in FMU_RULES] == list(slave["ASSISTANCE_UNITS"])
     config = controller_config_header()
-    rows = re.findall(r'^    \{"(\w+)", VR_supervisor_\1, N_supervisor_\1, ([01]), (\S+), ([01]), ([01]), "([^"]+)"\}',
-                      config, re.MULTILINE)
-    rules = {rule.field: rule for rule in LIMIT_RULES}
-    assert [r[0] for r in rows] == list(SUPERVISOR_PARAMETERS)
-    for field, axes, lower, strict, finite, need in rows:
-        rule = rules[field]
-        assert (int(axes), int(strict), int(finite), need) == (rule.axes, rule.strict, rule.finite, rule.need)
-        assert (float(lower) if lower != "-INFINITY" else -np.inf) == rule.lower
+    for prefix, rules in (("supervisor", [r for r in LIMIT_RULES if r.field in SUPERVISOR_PARAMETERS]),
+                          ("assistance", FMU_RULES)):
+        rows = re.findall(rf'^    \{{"(\w+)", VR_{prefix}_\1, N_{prefix}_\1, ([01]), (\S+), ([01]), ([01]), "([^"]+)", '
+                          r'(\S+), (-1|VR_\w+), (NULL|"\w+")\}', config, re.MULTILINE)
+        assert [r[0] for r in rows] == [rule.field for rule in rules]
+        for (field, axes, lower, strict, finite, need, upper, at_most_vr, at_most), rule in zip(rows, rules):
+            assert (int(axes), int(strict), int(finite), need) == (rule.axes, rule.strict, rule.finite, rule.need)
+            assert (float(lower) if lower != "-INFINITY" else -np.inf) == rule.lower
+            assert (float(upper) if upper != "INFINITY" else np.inf) == rule.upper
+            assert (at_most_vr, at_most) == ((f"VR_{prefix}_{rule.at_most}", f'"{rule.at_most}"') if rule.at_most
+                                             else ("-1", "NULL"))
 
 
 def test_symbolic_evaluation_refuses_compiled_kernels():

@@ -131,6 +131,19 @@ def test_forged_controller_state_is_refused_not_a_crash(native_fmu_dir, tmp_path
     assert found["replay"], "after the refused states, a good one does not step as before"
 
 
+def _forged_answers(unit: Instance, good: bytes, cases: dict) -> tuple[dict, bool]:
+    """The answers to ``good`` (a serialised state) with each case's ``(offset, form, value)`` packed in, and whether
+    every refused state left the instance's variables as they were."""
+    answers, unchanged = {}, True
+    for case, (offset, form, value) in cases.items():
+        before = unit.all_values()
+        forged = bytearray(good)
+        struct.pack_into(form, forged, offset, value)
+        answers[case] = _result(unit, unit.call("deSerializeFMUstate", bytes(forged)))
+        unchanged &= unit.all_values() == before
+    return answers, unchanged
+
+
 def forged_child_states(fmu_dir: str, layout_json: str) -> dict:
     """Serialised plant states with the child's body (``child_body = 1``, stepped 3 times) whose child's state or
     flag was altered: each answer and whether the instance was left as it was (run in a child)."""
@@ -148,13 +161,7 @@ def forged_child_states(fmu_dir: str, layout_json: str) -> dict:
              "y_dot[6] = inf": (real + 8 * unit.vr["y_dot[6]"], "<d", float("inf")),
              "state child_body = 0": (layout["child_body"], "<i", 0),
              "parameter child_body = 0": (integer + 4 * unit.vr["child_body"], "<i", 0)}
-    answers, unchanged = {}, True
-    for case, (offset, form, value) in cases.items():
-        before = unit.all_values()
-        forged = bytearray(good)
-        struct.pack_into(form, forged, offset, value)
-        answers[case] = _result(unit, unit.call("deSerializeFMUstate", bytes(forged)))
-        unchanged &= unit.all_values() == before
+    answers, unchanged = _forged_answers(unit, good, cases)
     unit.slave.freeFMUstate(state)
     unit.close()
     return {"answers": answers, "unchanged": unchanged}
@@ -173,6 +180,46 @@ def test_forged_plant_state_with_the_child_is_refused_naming_what(native_fmu_dir
         status, message = found["answers"][case]
         assert status == ERROR, case
         assert message.startswith("fmi2DeSerializeFMUstate: refused FMU state of Pus6Plant: "), message
+        assert words in message, (case, message)
+    assert found["unchanged"], "a refused state changed the instance's variables"
+
+
+def forged_assistance_states(fmu_dir: str, layout_json: str) -> dict:
+    """Serialised controller states with the assistance (``assistance_mode = 1``, stepped 3 times at the plant's
+    initial pose) whose reference is not finite or whose mode differs from the parameter: each answer and whether
+    the instance was left as it was (run in a child)."""
+    layout = json.loads(layout_json)
+    x, _ = _home(Path(fmu_dir))
+    unit = Instance(Path(fmu_dir) / "Pus6Controller.fmu", "assisting")
+    inputs = {f"{v}[{i + 1}]": x[i] for i in range(6) for v in ("x", "x_d")}
+    unit.initialise({"assistance_mode": 1, "f_meas[1]": 2.0, **inputs})
+    for k in range(3):
+        unit.slave.doStep(k * 1e-3, 1e-3)
+    state = unit.slave.getFMUstate()
+    good = bytes(unit.slave.serializeFMUstate(state))
+    cases = {"x_r[3] = nan": (layout["x_r[3]"], "<d", float("nan")),
+             "assist_gain = inf": (layout["assist_gain"], "<d", float("inf")),
+             "state assist_mode = 2": (layout["assist_mode"], "<i", 2),
+             "parameter assistance_mode = 0": (layout["integer"] + 4 * unit.vr["assistance_mode"], "<i", 0)}
+    answers, unchanged = _forged_answers(unit, good, cases)
+    unit.slave.freeFMUstate(state)
+    unit.close()
+    return {"answers": answers, "unchanged": unchanged}
+
+
+def test_forged_controller_state_with_the_assistance_is_refused_naming_what(native_fmu_dir, tmp_path):
+    """A controller state whose assistance's reference or gain is not finite, or whose mode differs from the
+    parameter, is refused before it is used (model_check_state), naming the field."""
+    layout = state_layout(native_fmu_dir / "Pus6Controller.fmu", tmp_path, ("assist_mode",),
+                          ("x_r[3]", "assist_gain"))
+    found = _in_child("forged_assistance_states", str(native_fmu_dir), json.dumps(layout))
+    expected = {"x_r[3] = nan": "x_r[3] = nan (must be finite)", "assist_gain = inf": "assist_gain[0] = inf",
+                "state assist_mode = 2": "assist_mode = 2 but parameter assistance_mode = 1",
+                "parameter assistance_mode = 0": "assist_mode = 1 but parameter assistance_mode = 0"}
+    for case, words in expected.items():
+        status, message = found["answers"][case]
+        assert status == ERROR, case
+        assert message.startswith("fmi2DeSerializeFMUstate: refused FMU state of Pus6Controller: "), message
         assert words in message, (case, message)
     assert found["unchanged"], "a refused state changed the instance's variables"
 

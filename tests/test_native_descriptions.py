@@ -74,7 +74,7 @@ def test_native_description_builds_and_passes_the_checkers(slave, tmp_path):
                    [len(python_variables):]}
     assert only_python == {"plant": {"child_scenario", "y_free", "f_int", "f_meas", "f_own",
                                      "child_phase", "robot_power", "own_power"},
-                           "controller": {"child_scenario", "f_meas", "assist_gain", "robot_phase", "robot_cadence"},
+                           "controller": {"child_scenario"},
                            "scenario": {"scenario_text"}}[name]
     # Model Exchange (the plant): `derivative` attributes and the accelerations after the Python FMU's variables.
     same = [(v.attrib, {k: x for k, x in v[0].attrib.items() if k != "derivative"})

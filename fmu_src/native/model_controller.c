@@ -33,8 +33,16 @@
  * stop); after it the forces before the limit go into the status for the next step's force
  * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
  *
+ * Assistance (parameter assistance_mode 1 transparent, 2 assist-as-needed; docs/assistance.md): before the
+ * supervisor, the generated assistance_<mode>_<source>_<map> (pus6.interaction.sample.assisted_reference
+ * without sync: the interaction force from the F/T reading f_meas or the previous dq_hat, the child's pose, the
+ * admittance's step from the normative gait on the reference inputs) gives the reference the supervisor and the
+ * law take; assistance_clock the outputs robot_phase, robot_cadence; its parameters checked by the generated
+ * PUS6_ASSISTANCE_RULES, its arrays from the generated assistance_law.
+ *
  * An FMU state a host hands back (model_check_state): its kind, flags, force limits and delay line
- * must be those the parameters give, its indices within the line, its readings, pose and rate finite.
+ * must be those the parameters give, its indices within the line, its readings, pose and rate finite; the
+ * assistance's mode and source those of the parameters, its reference and gain finite.
  */
 #include <math.h>
 #include <stdio.h>
@@ -395,15 +403,17 @@ static fmi2Status estimate(ModelInstance *m, double t, double h) {
 /* The checks of pus6.safety.SupervisorLimits, in its order and with its messages (prefixed as
  * the Python FMU prefixes them): its LIMIT_RULES (the generated PUS6_SUPERVISOR_RULES of
  * controller_config.h), then the empty box and the empty stroke (the mechanism's). 0 if valid. */
-static int check_supervisor(ModelInstance *m) {
-    const char *prefix = "supervisor parameters: ";
-    char text[40], index[16];
+/* The n rules of a table of pus6.safety.limits.LimitRule (Pus6LimitRule of controller_config.h), in order, with
+ * its messages after `prefix`: every element's bounds, then each at_most relation. 0 if all hold. */
+static int check_limit_rules(ModelInstance *m, const Pus6LimitRule *rules, int n, const char *prefix) {
+    char text[40], other[40], index[16];
     int i, k;
-    for (k = 0; k < PUS6_N_SUPERVISOR_RULES; k++) {
-        const Pus6LimitRule *rule = &PUS6_SUPERVISOR_RULES[k];
+    for (k = 0; k < n; k++) {
+        const Pus6LimitRule *rule = &rules[k];
         for (i = 0; i < rule->size; i++) {
             double v = m->data.real[rule->vr + i];
-            if (!isnan(v) && (!rule->finite || isfinite(v)) && (rule->strict ? v > rule->lower : v >= rule->lower))
+            if (!isnan(v) && (!rule->finite || isfinite(v)) && (rule->strict ? v > rule->lower : v >= rule->lower) &&
+                v <= rule->upper)
                 continue;
             if (rule->axes) snprintf(index, sizeof index, "[%d]", i + 1);
             else index[0] = '\0';
@@ -412,6 +422,23 @@ static int check_supervisor(ModelInstance *m) {
             return 1;
         }
     }
+    for (k = 0; k < n; k++) {
+        const Pus6LimitRule *rule = &rules[k];
+        double v = m->data.real[rule->vr], bound;
+        if (rule->at_most_vr < 0) continue;
+        bound = m->data.real[rule->at_most_vr];
+        if (!(v > bound)) continue;
+        log_message(m, fmi2Error, "logStatusError", "%s%s must be <= %s, got %s > %s", prefix, rule->name,
+                    rule->at_most, float_text(text, sizeof text, v), float_text(other, sizeof other, bound));
+        return 1;
+    }
+    return 0;
+}
+
+static int check_supervisor(ModelInstance *m) {
+    const char *prefix = "supervisor parameters: ";
+    int i;
+    if (check_limit_rules(m, PUS6_SUPERVISOR_RULES, PUS6_N_SUPERVISOR_RULES, prefix)) return 1;
     for (i = 0; i < 6; i++) {
         double margin = SUP_RV(pose_margin)[i];
         if (SUP_RV(pose_max)[i] - margin - (SUP_RV(pose_min)[i] + margin) > 0.0) continue;
@@ -430,23 +457,24 @@ static int check_supervisor(ModelInstance *m) {
     return 0;
 }
 
-/* pus6.safety.Supervised.supervise: the new status in `next` and the reference the law tracks in
- * the outputs x_d_used, x_d_dot_used, x_d_ddot_used (a copy of the reference inputs when off). */
-static fmi2Status supervise_step(ModelInstance *m, double t, double h, double *next) {
+/* pus6.safety.Supervised.supervise of the `reference` (pose, rate, acceleration: the reference inputs or the
+ * assistance's): the new status in `next` and the reference the law tracks in the outputs x_d_used,
+ * x_d_dot_used, x_d_ddot_used (a copy of `reference` when off). */
+static fmi2Status supervise_step(ModelInstance *m, double t, double h, double reference[3][6], double *next) {
     double estop;
     int i;
     if (!m->data.state.supervised) {
         for (i = 0; i < 6; i++) {
-            R(x_d_used)[i] = R(x_d)[i];
-            R(x_d_dot_used)[i] = R(x_d_dot)[i];
-            R(x_d_ddot_used)[i] = R(x_d_ddot)[i];
+            R(x_d_used)[i] = reference[0][i];
+            R(x_d_dot_used)[i] = reference[1][i];
+            R(x_d_ddot_used)[i] = reference[2][i];
         }
         return fmi2OK;
     }
     estop = *R(estop) > 0.5 ? 1.0 : 0.0;
     {
-        const double *in[] = {m->data.state.supervisor, &t, R(x_meas), R(x_dot_meas), R(x_d), R(x_d_dot),
-                              R(x_d_ddot), &h, &estop, R(rail_points), SUP_RV(pose_min), SUP_RV(pose_max),
+        const double *in[] = {m->data.state.supervisor, &t, R(x_meas), R(x_dot_meas), reference[0], reference[1],
+                              reference[2], &h, &estop, R(rail_points), SUP_RV(pose_min), SUP_RV(pose_max),
                               SUP_RV(pose_margin), SUP_RV(rate_max), SUP_RV(force_max), R(stroke_min), R(stroke_max),
                               SUP_RV(stroke_margin), SUP_RV(condition_max), SUP_RV(deceleration), SUP_RV(jerk_max),
                               SUP_RV(tracking_max), SUP_RV(tracking_rate_max), SUP_RV(saturation_force),
@@ -488,6 +516,105 @@ static fmi2Status supervisor_initialise(ModelInstance *m) {
     return fmi2OK;
 }
 
+/* ---------------------------------------------------------------------- the assistance */
+/* Parameters assistance_mode, assistance_force_source and, with a mode, the assistance_* rules
+ * (pus6.interaction.assistance.FMU_RULES, as fmu_src/controller.py checks them); the generated assistance_law. */
+static fmi2Status assistance_initialise(ModelInstance *m) {
+    ModelState *st = &m->data.state;
+    int mode = m->data.integer[VR_assistance_mode], source = m->data.integer[VR_assistance_force_source], i;
+    if (mode < 0 || mode > PUS6_N_ASSISTANCE_MODES) {
+        log_message(m, fmi2Error, "logStatusError", "parameter assistance_mode must be 0..%d, got %d",
+                    PUS6_N_ASSISTANCE_MODES, mode);
+        return fmi2Error;
+    }
+    if (source < 0 || source >= PUS6_N_FORCE_SOURCES) {
+        log_message(m, fmi2Error, "logStatusError", "parameter assistance_force_source must be 0..%d, got %d",
+                    PUS6_N_FORCE_SOURCES - 1, source);
+        return fmi2Error;
+    }
+    st->assist_mode = mode;
+    st->assist_source = source;
+    st->assist_started = 0;
+    st->assist_gain = 0.0;
+    for (i = 0; i < 6; i++)
+        st->x_r[i] = st->x_r_dot[i] = st->assist_weights[i] = st->compliance[i] = st->assist_law[i] = 0.0;
+    *R(assist_gain) = *R(robot_phase) = *R(robot_cadence) = 0.0;
+    if (mode == 0) return fmi2OK;
+    if (check_limit_rules(m, PUS6_ASSISTANCE_RULES, PUS6_N_ASSISTANCE_RULES, "assistance ")) return fmi2Error;
+    {
+        const double *in[] = {R(assistance_error_scale), R(assistance_harness_stiffness), R(assistance_forgetting),
+                              R(assistance_learning), R(assistance_stride_time), R(assistance_gain_max), R(period)};
+        double *out[] = {st->assist_weights, st->compliance, st->assist_law};
+        if (PUS6_CALL(assistance_law, in, out)) return fmi2Error;
+    }
+    st->assist_gain = *R(assistance_gain_initial);
+    return fmi2OK;
+}
+
+/* pus6.interaction.sample.assisted_reference without sync at sample time t: the reference the supervisor and the
+ * law take (pose, rate, acceleration), from the F/T reading f_meas (or the previous step's dq_hat), the
+ * measured pose and the normative gait on the reference inputs; the assistance's state and outputs after it.
+ * Without a mode, the reference inputs. */
+static fmi2Status assisted_reference(ModelInstance *m, double t, double reference[3][6]) {
+    ModelState *st = &m->data.state;
+    double vectors[30], x_r[6], x_r_dot[6], gain;
+    int i;
+    if (!st->assist_mode) {
+        for (i = 0; i < 6; i++) {
+            reference[0][i] = R(x_d)[i];
+            reference[1][i] = R(x_d_dot)[i];
+            reference[2][i] = R(x_d_ddot)[i];
+        }
+        return fmi2OK;
+    }
+    for (i = 0; i < 6; i++) {
+        if (isfinite(R(f_meas)[i])) continue;
+        log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: input f_meas[%d] is %g", t,
+                    i + 1, R(f_meas)[i]);
+        return fmi2Error;
+    }
+    if (!st->assist_started) {  /* the reference starts at the state inputs */
+        for (i = 0; i < 12; i++) {
+            const char *name = i < 6 ? "x" : "x_dot";
+            double v = i < 6 ? R(x)[i] : R(x_dot)[i - 6];
+            if (isfinite(v)) continue;
+            log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: input %s[%d] is %g", t,
+                        name, i % 6 + 1, v);
+            return fmi2Error;
+        }
+        for (i = 0; i < 6; i++) {
+            st->x_r[i] = R(x)[i];
+            st->x_r_dot[i] = R(x_dot)[i];
+        }
+        st->assist_started = 1;
+    }
+    {
+        const double *in[] = {&t, R(assistance_stride_time)};
+        double *out[] = {R(robot_phase), R(robot_cadence)};
+        if (PUS6_CALL(assistance_clock, in, out)) return fmi2Error;
+    }
+    for (i = 0; i < 6; i++) {
+        vectors[i] = R(assistance_admittance_mass)[i];
+        vectors[6 + i] = R(assistance_admittance_damping)[i];
+        vectors[12 + i] = R(assistance_field_stiffness)[i];
+        vectors[18 + i] = R(assistance_field_damping)[i];
+        vectors[24 + i] = st->assist_weights[i];
+    }
+    {
+        const Pus6Generated *step = &PUS6_ASSISTANCE_STEPS[st->assist_mode - 1][st->assist_source][st->exact];
+        const double *in[] = {R(x_meas), R(f_meas), R(dq_hat), st->x_r, st->x_r_dot, R(x_d), R(x_d_dot), &st->assist_gain,
+                              st->compliance, vectors, st->assist_law, R(rail_points)};
+        double *out[] = {x_r, x_r_dot, reference[2], &gain};
+        if (pus6_call(step->f, step->work, in, 12, out, 4)) return fmi2Error;
+    }
+    for (i = 0; i < 6; i++) {
+        st->x_r[i] = reference[0][i] = x_r[i];
+        st->x_r_dot[i] = reference[1][i] = x_r_dot[i];
+    }
+    st->assist_gain = *R(assist_gain) = gain;
+    return fmi2OK;
+}
+
 /* ---------------------------------------------------------------------- hooks */
 fmi2Status model_initialise(ModelInstance *m) {
     int kind = m->data.integer[VR_controller_kind], euler = m->data.integer[VR_euler_rates], i;
@@ -525,14 +652,16 @@ fmi2Status model_initialise(ModelInstance *m) {
     }
     if (supervisor_initialise(m) != fmi2OK) return fmi2Error;
     if (encoders_initialise(m) != fmi2OK) return fmi2Error;
+    if (assistance_initialise(m) != fmi2OK) return fmi2Error;
     m->data.state.exact = euler == 0;
     m->data.state.kind = kind;
     return fmi2OK;
 }
 
-/* One sample: the measured state, the supervisor, the law, the force limit, the outputs. */
+/* One sample: the measured state, the assistance's reference, the supervisor, the law, the force limit, the
+ * outputs. */
 static fmi2Status sample(ModelInstance *m, double t, double h) {
-    double tau[6], s[6], q[6], limited[6], clipped[6], next[PUS6_SUPERVISOR_STATUS_SIZE];
+    double tau[6], s[6], q[6], limited[6], clipped[6], next[PUS6_SUPERVISOR_STATUS_SIZE], reference[3][6];
     int i, failed = 0;
     char why[512];
     fmi2Status status;
@@ -548,7 +677,8 @@ static fmi2Status sample(ModelInstance *m, double t, double h) {
         log_message(m, fmi2Error, "logStatusError", "Pus6Controller step at t = %.9g s: measured state: %s", t, why);
         return fmi2Error;
     }
-    if (supervise_step(m, t, h, next) != fmi2OK) return fmi2Error;
+    if (assisted_reference(m, t, reference) != fmi2OK || supervise_step(m, t, h, reference, next) != fmi2OK)
+        return fmi2Error;
     status =
         m->data.state.kind == PUS6_KIND_DIGITAL_ADE_NFTSM ? digital_step(m, t, h, tau, s, q) : continuous_step(m, h, tau, s, q);
     if (status != fmi2OK) return status;
@@ -667,9 +797,29 @@ static int bad_encoder_state(const ModelData *data, char *why, size_t size) {
             not_finite(why, size, "pose", st->pose, 6) || not_finite(why, size, "rate", st->rate, 6));
 }
 
+/* The fields of the assistance: its mode and source those the parameters give, the started flag 0 or 1 and,
+ * with a mode, the reference, gain and initialisation's arrays finite (as every step keeps them). */
+static int bad_assistance_state(const ModelData *data, char *why, size_t size) {
+    const ModelState *st = &data->state;
+    int mode = data->integer[VR_assistance_mode], source = data->integer[VR_assistance_force_source];
+    if (flag_differs(why, size, "assist_mode", st->assist_mode, mode, "assistance_mode", mode) ||
+        flag_differs(why, size, "assist_source", st->assist_source, source, "assistance_force_source", source))
+        return 1;
+    if (st->assist_started != 0 && st->assist_started != 1) {
+        snprintf(why, size, "assist_started = %d (0 or 1)", st->assist_started);
+        return 1;
+    }
+    return st->assist_mode &&
+           (not_finite(why, size, "x_r", st->x_r, 6) || not_finite(why, size, "x_r_dot", st->x_r_dot, 6) ||
+            not_finite(why, size, "assist_gain", &st->assist_gain, 1) ||
+            not_finite(why, size, "assist_weights", st->assist_weights, 6) ||
+            not_finite(why, size, "compliance", st->compliance, 6) || not_finite(why, size, "assist_law", st->assist_law, 6));
+}
+
 int model_check_state(const ModelData *data, char *why, size_t size) {
     if (!data->initialised) return 0;  /* model_initialise sets the state up from the parameters */
-    return bad_law_state(data, why, size) || bad_encoder_state(data, why, size);
+    return bad_law_state(data, why, size) || bad_encoder_state(data, why, size) ||
+           bad_assistance_state(data, why, size);
 }
 
 void model_update_outputs(ModelInstance *m) { (void)m; }

@@ -21,11 +21,19 @@ typedef struct {
     int encoders, started, head, count, delay;
     double readings[PUS6_MAX_DELAY_SAMPLES + 1][6];
     double pose[6], rate[6], gain;
+    /* the assistance (parameter assistance_mode, pus6.interaction.Assistance without sync): its mode and force
+     * source, whether its reference has started (at the first step, from the state inputs x, x_dot); the
+     * reference x_r (m, rad) and x_r_dot (m/s, rad/s) and the field's gain after the last step; from
+     * assistance_law at initialisation the error weights, the harness's compliance and the law. */
+    int assist_mode, assist_source, assist_started;
+    double x_r[6], x_r_dot[6], assist_gain;
+    double assist_weights[6], compliance[6], assist_law[6];
 } ModelState;
 
-/* Without encoders and supervisor a sample writes only copies of its inputs and an adaptive law's estimate before
+/* Without encoders, supervisor and assistance a sample writes only copies of its inputs and an adaptive law's estimate before
  * it can fail, and model_do_step puts those back itself: the layer then needs no copy of m->data per step. With
- * either, the delay line and the supervisor's status change first (the layer restores everything). */
-#define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) (!(m)->data.state.encoders && !(m)->data.state.supervised)
+ * any, the delay line, the supervisor's status or the assistance's reference change first (the layer restores everything). */
+#define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) \
+    (!(m)->data.state.encoders && !(m)->data.state.supervised && !(m)->data.state.assist_mode)
 
 #endif

@@ -21,6 +21,12 @@ followed by ``clip_forces``; an adaptive law (kind 1) advances its estimate with
 (:meth:`pus6.control.Controller.sample`). ``controller_config.h`` (:mod:`pus6.codegen.headers`)
 tells the C model which law each kind calls with which gains.
 
+The assistance (``assistance_mode`` 1 transparent, 2 assist-as-needed, :mod:`pus6.interaction.assistance`,
+:func:`assistance_functions`): ``assistance_law`` once at initialisation, then per sample, before the
+supervisor, ``assistance_<mode>_<source>_<map>``: the interaction force from the F/T reading or the
+disturbance estimate, the child's pose it implies and the admittance's step
+(:func:`pus6.interaction.sample.assisted_reference` without ``sync``).
+
 Encoder feedback (``feedback`` 1, :mod:`pus6.hardware.sensing_kernels`): ``fk_newton_step``
 (the C loop repeats it with the exits of :func:`pus6.model.kinematics.forward_kinematics_newton`),
 ``filter_gain`` once at initialisation and ``rate_filter_step`` per sample.
@@ -34,12 +40,20 @@ import numpy
 from ..control import kernels
 from ..control.registry import CONTROLLER_KINDS, ContinuousLaw
 from ..hardware import sensing_kernels
+from ..interaction import assistance_kernels
+from ..interaction import kernels as interaction_kernels
+from ..interaction.assistance import FORCE_SOURCES
 from ..safety import kernels as safety_kernels
 from ..safety.supervisor import supervise_sample
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
 
-__all__ = ["controller_functions", "continuous_laws"]
+__all__ = ["ASSISTANCE_MODES", "assistance_function_name", "assistance_functions", "controller_functions",
+           "continuous_laws"]
+
+#: The modes of ``assistance_mode`` with a generated step, by code, and their short names in C.
+ASSISTANCE_MODES = {assistance_kernels.MODE_CODES["transparent"]: "transparent",
+                    assistance_kernels.MODE_CODES["assist-as-needed"]: "aan"}
 
 
 def _function(name: str, inputs: dict[str, int], body, *modules: str) -> casadi.Function:
@@ -114,6 +128,7 @@ def controller_functions() -> list[casadi.Function]:
     ]
     functions += _sensing_functions()
     functions += _supervisor_functions()
+    functions += assistance_functions()
     functions.append(
         _function(
             "euler_step", {"state": six, "derivative": six, "h": 1},
@@ -222,4 +237,51 @@ def _continuous_laws(exact: bool) -> list[casadi.Function]:
 
         inputs = {**dict.fromkeys(law.inputs, 6), "mechanism": mechanism_size()}
         functions.append(_function(f"{name}_{'exact' if exact else 'paper'}", inputs, body, law.kernel.__module__))
+    return functions
+
+
+def assistance_function_name(mode: int, source: str, exact: bool) -> str:
+    """The generated step of the assistance of ``mode`` (code), force ``source`` and map."""
+    return f"assistance_{ASSISTANCE_MODES[mode]}_{source}_{'exact' if exact else 'paper'}"
+
+
+#: Inputs of the generated assistance step (sizes), in its order.
+_ASSISTANCE_INPUTS = {"x_meas": 6, "reading": 6, "dq_hat": 6, "x_r": 6, "x_r_dot": 6, "x_n": 6, "x_n_dot": 6,
+                      "gain": 1, "compliance": 6, "vectors": 30, "law": 6}
+
+
+def assistance_functions() -> list[casadi.Function]:
+    """``assistance_law(error_scale, harness_stiffness, forgetting, learning, stride_time, gain_max, h) -> (weights,
+    compliance, law)`` (:func:`pus6.interaction.assistance_kernels.assistance_law`), ``assistance_clock(t,
+    stride_time) -> (phase, cadence)`` (:func:`~pus6.interaction.assistance_kernels.clock_phase`) and, for every mode of :data:`ASSISTANCE_MODES`,
+    force source and map, ``assistance_<mode>_<source>_<map>(x_meas, reading, dq_hat, x_r, x_r_dot, x_n, x_n_dot,
+    gain, compliance, vectors, law, mechanism) -> (x_r_next, x_r_dot_next, x_r_ddot, gain_next)``: the interaction
+    force (:func:`pus6.interaction.kernels.interaction_force`), the child's pose ``x_meas + compliance force``
+    (:meth:`pus6.interaction.Assistance.child_pose`) and :func:`~pus6.interaction.assistance_kernels.reference_step`
+    from the normative ``x_n`` (the field's centre; the transparent mode's is its own reference)."""
+    modules = ("pus6.interaction.assistance_kernels", "pus6.interaction.kernels")
+    functions = [
+        _function("assistance_law", {"error_scale": 6, "harness_stiffness": 6, "forgetting": 1, "learning": 1,
+                                     "stride_time": 1, "gain_max": 1, "h": 1},
+                  lambda *a: dict(zip(("weights", "compliance", "law"), assistance_kernels.assistance_law(*a))),
+                  *modules),
+        _function("assistance_clock", {"t": 1, "stride_time": 1},
+                  lambda *a: dict(zip(("phase", "cadence"), assistance_kernels.clock_phase(*a))), *modules),
+    ]
+    for mode in ASSISTANCE_MODES:
+        for source in FORCE_SOURCES:
+            for exact in (True, False):
+
+                def body(x_meas, reading, dq_hat, x_r, x_r_dot, x_n, x_n_dot, gain, compliance, vectors, law, mech,
+                         mode=mode, estimate=source == "estimate", exact=exact):
+                    force = interaction_kernels.interaction_force(x_meas, reading, dq_hat, symbolic_packed(mech), exact,
+                                                                  1.0, estimate)  # the nominal model's mass
+                    y_est = x_meas + compliance * force
+                    centre = (x_n, x_n_dot) if mode == assistance_kernels.MODE_CODES["assist-as-needed"] else (x_r, x_r_dot)
+                    results = assistance_kernels.reference_step(mode, gain, x_r, x_r_dot, *centre, y_est, force,
+                                                                vectors.reshape((5, 6)), law)
+                    return dict(zip(("x_r_next", "x_r_dot_next", "x_r_ddot", "gain_next"), results))
+
+                functions.append(_function(assistance_function_name(mode, source, exact),
+                                           {**_ASSISTANCE_INPUTS, "mechanism": mechanism_size()}, body, *modules))
     return functions

@@ -26,7 +26,9 @@
   their FMU gains (:class:`~pus6.control.registry.GainRule`) and, for a kind with a continuous law,
   its generated functions and where each of its gains comes from; and the rules of the supervisor
   parameters ``supervisor_<field>`` (:data:`pus6.safety.limits.LIMIT_RULES` of the limits the FMU takes
-  as parameters). ``fmu_src/native/model_controller.c`` loops over these tables.
+  as parameters), of the assistance parameters ``assistance_<field>``
+  (:data:`pus6.interaction.assistance.FMU_RULES`) and the generated assistance step of each mode, force
+  source and map. ``fmu_src/native/model_controller.c`` loops over these tables.
 
 ``mechanism_rules.h`` and ``controller_config.h`` refer to the FMU's value references (``VR_<name>`` and ``N_<name>`` of the ``config.h`` that
 ``fmu_src/native/build.py`` writes from the model description) and are included after it.
@@ -41,6 +43,7 @@ from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
 from ..hardware.actuation_kernels import CHAIN_SIZE
+from ..interaction.assistance import FMU_RULES, FORCE_SOURCES
 from ..interaction.coupled import BODY_ARRAYS
 from ..model import conditioning, mechanism
 from ..model.parameters import (
@@ -53,7 +56,7 @@ from ..model.parameters import (
 )
 from ..safety import kernels as safety_kernels
 from ..safety.limits import LIMIT_RULES
-from .controller import continuous_laws
+from .controller import ASSISTANCE_MODES, assistance_function_name, continuous_laws
 
 __all__ = ["child_rules_header", "mechanism_constants_header", "mechanism_rules_header", "drive_constants_header", "controller_config_header", "controller_constants_header", "kind_macro",
            "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
@@ -234,15 +237,19 @@ _CONTROLLER_TYPES = (
     "    Pus6LawGain gains[PUS6_MAX_LAW_GAINS];",
     "} Pus6Law;",
     "",
-    "/* A rule of pus6.safety.limits.LIMIT_RULES on the FMU parameter `name` (`size` elements from value",
+    "/* A pus6.safety.limits.LimitRule on the FMU parameter of field `name` (`size` elements from value",
     " * reference vr; `axes`: a 6-vector, named [i] in messages): every element a number, finite when `finite`,",
-    " * >= lower (> lower when `strict`); else the message says it must be `need`. */",
+    " * >= lower (> lower when `strict`), <= upper; else the message says it must be `need`. With at_most_vr >= 0",
+    " * (a scalar): no greater than the value there, the field `at_most`'s. */",
     "typedef struct {",
     "    const char *name;",
     "    int vr, size, axes;",
     "    double lower;",
     "    int strict, finite;",
     "    const char *need;",
+    "    double upper;",
+    "    int at_most_vr;",
+    "    const char *at_most;",
     "} Pus6LimitRule;",
     "",
     "/* A kind: the rules of its FMU gains in pus6's order, and its continuous law (NULL: the digital ADE-NFTSM). */",
@@ -254,15 +261,40 @@ _CONTROLLER_TYPES = (
 )
 
 
-def _limit_rows() -> list[str]:
-    """The ``Pus6LimitRule`` initialisers of the supervisor parameters ``supervisor_<field>``."""
-    rules = {rule.field: rule for rule in LIMIT_RULES}
+def _limit_rows(rules, prefix: str) -> list[str]:
+    """The ``Pus6LimitRule`` initialisers of ``rules`` (:class:`pus6.safety.limits.LimitRule`) on the FMU
+    parameters ``<prefix>_<field>``."""
     rows = []
-    for field in SUPERVISOR_PARAMETERS:
-        rule, name = rules[field], f"supervisor_{field}"
-        rows.append(f'    {{"{field}", VR_{name}, N_{name}, {int(rule.axes)}, {_c_number(rule.lower, -math.inf)}, '
-                    f'{int(rule.strict)}, {int(rule.finite)}, {_c_string(rule.need)}}}')
+    for rule in rules:
+        name = f"{prefix}_{rule.field}"
+        at_most = f"VR_{prefix}_{rule.at_most}" if rule.at_most is not None else "-1"
+        rows.append(f'    {{"{rule.field}", VR_{name}, N_{name}, {int(rule.axes)}, {_c_number(rule.lower, -math.inf)}, '
+                    f'{int(rule.strict)}, {int(rule.finite)}, {_c_string(rule.need)}, '
+                    f'{_c_number(rule.upper, math.inf)}, {at_most}, {_c_string(rule.at_most)}}}')
     return rows
+
+
+def _assistance_steps() -> list[str]:
+    """The generated assistance steps as ``PUS6_ASSISTANCE_STEPS[mode - 1][source][exact]`` and the mode codes."""
+    def entry(mode: int, source: str, exact: bool) -> str:
+        name = assistance_function_name(mode, source, exact)
+        return f"{{{name}, {name}_work}}"
+
+    modes = sorted(ASSISTANCE_MODES)
+    if modes != list(range(1, len(modes) + 1)):
+        raise ValueError(f"the assistance modes with a generated step must be coded 1..n, got {modes}")
+    rows = [f"    {{{', '.join('{' + entry(mode, source, False) + ', ' + entry(mode, source, True) + '}' for source in FORCE_SOURCES)}}}"
+            for mode in modes]
+    return [
+        "", "/* pus6.interaction.assistance_kernels.MODE_CODES of the modes with a generated assistance step. */",
+        *[f"#define PUS6_ASSISTANCE_{ASSISTANCE_MODES[code].upper()} {code}" for code in modes],
+        f"#define PUS6_N_ASSISTANCE_MODES {len(modes)}",
+        f"#define PUS6_N_FORCE_SOURCES {len(FORCE_SOURCES)}  /* pus6.interaction.assistance.FORCE_SOURCES */",
+        "typedef struct {", "    pus6_generated f;", "    pus6_generated_work work;", "} Pus6Generated;",
+        "/* [mode - 1][assistance_force_source][exact]: assistance_<mode>_<source>_<map> (pus6.codegen.controller). */",
+        "static const Pus6Generated PUS6_ASSISTANCE_STEPS[PUS6_N_ASSISTANCE_MODES][PUS6_N_FORCE_SOURCES][2] = {",
+        ",\n".join(rows), "};",
+    ]
 
 
 def controller_config_header() -> str:
@@ -308,9 +340,15 @@ def controller_config_header() -> str:
         law = f"&PUS6_LAW_{_c_name(kind.name)}" if kind.law is not None else "NULL"
         entries.append(f"    {{{rules}, {len(kind.rules)}, {law}}}")
     body += ["", "static const Pus6Kind PUS6_KINDS[PUS6_N_KINDS] = {", ",\n".join(entries), "};"]
+    rules = {rule.field: rule for rule in LIMIT_RULES}
     body += ["", "/* pus6.safety.limits.LIMIT_RULES of the supervisor parameters (SUPERVISOR_PARAMETERS), in order. */",
-             "static const Pus6LimitRule PUS6_SUPERVISOR_RULES[] = {", ",\n".join(_limit_rows()), "};",
+             "static const Pus6LimitRule PUS6_SUPERVISOR_RULES[] = {",
+             ",\n".join(_limit_rows([rules[f] for f in SUPERVISOR_PARAMETERS], "supervisor")), "};",
              f"#define PUS6_N_SUPERVISOR_RULES {len(SUPERVISOR_PARAMETERS)}"]
+    body += ["", "/* pus6.interaction.assistance.FMU_RULES of the assistance parameters assistance_<field>, in order. */",
+             "static const Pus6LimitRule PUS6_ASSISTANCE_RULES[] = {", ",\n".join(_limit_rows(FMU_RULES, "assistance")),
+             "};", f"#define PUS6_N_ASSISTANCE_RULES {len(FMU_RULES)}"]
+    body += _assistance_steps()
     return _header("controller_config.h", "PUS6_CONTROLLER_CONFIG_H", "pus6.control.registry and its constants", body)
 
 

@@ -24,6 +24,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..interaction import Assistance, ForceSensor
+from ..interaction.assistance import FMU_RULES, FORCE_SOURCES
+from ..interaction.assistance_kernels import MODE_CODES
 from ..interaction.coupled import BODY_ARRAYS, WantedGait, free_child_step
 from ..interaction.limit import InteractionLimit
 from ..interaction.sample import child_effort, child_phase, harness_reading, sample_times
@@ -33,7 +35,8 @@ from ..sim.recording import SimulationResult
 from ..tables import indexed_names
 from .instance import FmuInstance
 
-__all__ = ["CHILD_PLANT_OUTPUTS", "BodyRoute", "ChildIO", "carries_child_scenario"]
+__all__ = ["CHILD_PLANT_OUTPUTS", "BodyRoute", "ChildIO", "assistance_parameters", "carries_child_scenario",
+           "takes_assistance"]
 
 #: The plant FMU's outputs of the child, in the order the master reads them (6-vectors, then scalars).
 CHILD_PLANT_OUTPUTS = ("y", "y_dot", "y_free", "f_int", "f_meas", "f_own")
@@ -84,7 +87,11 @@ class ChildIO:
         if body is None:
             self._plant_refs, self._plant_got = plant.references(names), (ctypes.c_double * len(names))()
         self._reading = (ctypes.c_double * 6)()
-        self.position = None if carries_child_scenario(controller) else _PositionMode(setup, controller)
+        self.position = self.estop = None
+        if not carries_child_scenario(controller):
+            self.estop = _InteractionEstop.of(setup, controller)
+            if not takes_assistance(controller, setup):
+                self.position = _PositionMode(setup)
         if self.position is None:
             self._f_meas = controller.references(indexed_names("f_meas"))
             self._assist_refs = controller.references(_CONTROLLER_OUTPUTS)
@@ -102,8 +109,10 @@ class ChildIO:
             self.record[k, : self._plant_width] = self._plant_got
         else:
             self.record[k, : self._plant_width] = self.body.point(k, row[6:12], row[12:18])
+        if self.estop is not None:
+            self.estop.before_step(k * self.setup.step, self.record[k, _F_MEAS])
         if self.position is not None:
-            self.position.before_step(k * self.setup.step, self.record[k, _F_MEAS])
+            self.position.before_step(k * self.setup.step)
             return
         self._reading[:] = self.record[k, _F_MEAS]
         self.controller.set(self._f_meas, self._reading)
@@ -185,40 +194,82 @@ class BodyRoute:
         return out
 
 
-class _PositionMode:
-    """The child's side of a run whose controller FMU has no assistance (the native kind): position mode only,
-    which replays the normative gait on its clock (the controller's reference inputs). The master keeps the
-    assistance's state (:class:`~pus6.interaction.Assistance`: its gain, the robot's phase and cadence, as the
-    pythonfmu controller reports them) and presses the controller's e-stop input at the interaction-force limit
+def takes_assistance(controller: FmuInstance, setup: CoSimulationSetup) -> bool:
+    """Whether the master gives a controller FMU without ``child_scenario`` the assistance of ``setup``'s child by
+    its ``assistance_*`` parameters (:func:`assistance_parameters`): a mode other than position, which it carries.
+
+    Raises
+    ------
+    InputError
+        For ``sync`` (no FMU kind but the pythonfmu one with ``child_scenario`` estimates the phase), or a mode
+        the controller does not carry (an FMU built before it had ``assistance_mode``).
+    """
+    assistance, why = setup.child.assistance, None
+    if assistance.sync:
+        why = "[assistance] sync = true"
+    elif assistance.mode != "position" and "assistance_mode" not in controller.variables:
+        why = f"[assistance] mode = {assistance.mode!r}"
+    if why is not None:
+        raise InputError(f"scenario {setup.name!r}: {why} needs the assistance of the pythonfmu controller FMU "
+                         f"(child_scenario), which {controller.name} does not carry: build the Python kind "
+                         "(python build_fmu.py), or run it in-process (pus6 run); this controller runs the child's "
+                         "assistance without sync")
+    return assistance.mode != "position"
+
+
+def assistance_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
+    """The controller FMU's ``assistance_*`` parameters of ``setup``'s child by name: its ``[assistance]``, the
+    normative gait's stride time and the harness's stiffness, as :class:`~pus6.interaction.Assistance` takes them
+    in-process."""
+    assistance = setup.child.assistance
+    values: dict[str, float | int] = {"assistance_mode": MODE_CODES[assistance.mode],
+                                      "assistance_force_source": FORCE_SOURCES.index(assistance.force_source)}
+    run = {"stride_time": float(setup.trajectory.stride_time), "harness_stiffness": setup.child.harness.stiffness}
+    for rule in FMU_RULES:
+        value, name = run.get(rule.field, getattr(assistance, rule.field, None)), f"assistance_{rule.field}"
+        values |= dict(zip(indexed_names(name), map(float, value))) if rule.axes else {name: float(value)}
+    return values
+
+
+class _InteractionEstop:
+    """The interaction-force limit of a controller FMU without ``child_scenario``, pressed by the master: the
+    controller's ``estop`` input set once the F/T reading's force is beyond the limit
     (:class:`~pus6.interaction.limit.InteractionLimit`, as the pythonfmu controller's supervisor presses it)."""
 
     def __init__(self, setup: CoSimulationSetup, controller: FmuInstance) -> None:
-        child, why = setup.child, None
-        if child.assistance.mode != "position" or child.assistance.sync:
-            why = f"[assistance] mode = {child.assistance.mode!r}{', sync = true' if child.assistance.sync else ''}"
-        elif child.force_limit is not None and not isinstance(setup.controller, Supervised):
-            why = "interaction_force_max without [supervisor]"
-        if why is not None:
-            raise InputError(f"scenario {setup.name!r}: {why} needs the assistance of the pythonfmu controller FMU "
-                             f"(child_scenario), which {controller.name} does not carry: build the Python kind "
-                             "(python build_fmu.py), or run it in-process (pus6 run); this controller runs the child "
-                             "in position mode without sync")
-        self.assistance = Assistance(child.assistance, setup.trajectory, np.asarray(child.harness.stiffness),
-                                     setup.step, setup.x0, np.zeros(6))
-        self.limit = None if child.force_limit is None else InteractionLimit(child.force_limit)
-        self.controller = controller
-        if self.limit is not None:
-            self._estop, self._pressed = controller.references(["estop"]), (ctypes.c_double * 1)(1.0)
+        if not isinstance(setup.controller, Supervised):
+            raise InputError(f"scenario {setup.name!r}: interaction_force_max without [supervisor] needs the "
+                             "supervisor, whose e-stop it presses (add [supervisor])")
+        self.limit, self.controller = InteractionLimit(setup.child.force_limit), controller
+        self._estop, self._pressed = controller.references(["estop"]), (ctypes.c_double * 1)(1.0)
+
+    @classmethod
+    def of(cls, setup: CoSimulationSetup, controller: FmuInstance) -> _InteractionEstop | None:
+        """The limit of ``setup``'s child, or None without one."""
+        return None if setup.child.force_limit is None else cls(setup, controller)
 
     def before_step(self, t: float, reading: np.ndarray) -> None:
-        """The assistance at sample time ``t`` (s) and the F/T ``reading``: the robot's phase, and the e-stop
-        pressed (after the master's own e-stop input was set) once the reading's force is beyond the limit."""
-        self.assistance.normative(t, None, None)
-        if self.limit is None:
-            return
+        """Note the F/T ``reading`` at sample time ``t`` (s); press the e-stop (after the master's own e-stop input
+        was set) once its force is beyond the limit."""
         self.limit.note(t, float(np.linalg.norm(reading[:3])))
         if self.limit(t):
             self.controller.set(self._estop, self._pressed)
+
+
+class _PositionMode:
+    """The child's side of a run in position mode whose controller FMU has no ``child_scenario`` (the native kind):
+    the normative gait replayed on its clock (the controller's reference inputs). The master keeps the
+    assistance's state (:class:`~pus6.interaction.Assistance`: its gain, the robot's phase and cadence, as the
+    pythonfmu controller reports them)."""
+
+    def __init__(self, setup: CoSimulationSetup) -> None:
+        child = setup.child
+        self.assistance = Assistance(child.assistance, setup.trajectory, np.asarray(child.harness.stiffness),
+                                     setup.step, setup.x0, np.zeros(6))
+
+    def before_step(self, t: float) -> None:
+        """The assistance at sample time ``t`` (s): the robot's phase."""
+        self.assistance.normative(t, None, None)
 
     def state(self) -> list[float]:
         """Gain, robot's phase and cadence after the sample, in the order of the controller outputs."""

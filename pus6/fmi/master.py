@@ -46,7 +46,7 @@ from ..safety import kernels as safety_kernels
 from ..scenario import CoSimulationSetup, Scenario
 from ..sim.recording import Recorder, SimulationResult, check_divergence
 from ..tables import indexed_names
-from .child import BodyRoute, ChildIO, carries_child_scenario
+from .child import BodyRoute, ChildIO, assistance_parameters, carries_child_scenario, takes_assistance
 from .drives import DriveIO
 from .fmi3 import check_one_fmi_version, open_fmu
 from .instance import FMI2_WARNING, CoSimulationError, FmuInstance
@@ -158,8 +158,9 @@ def _open_units(
     they open, so that the caller closes those opened before a failure); the scenario role is a
     :class:`ReferenceSource` for a trajectory the scenario FMU does not know (no ``case``) over ``n`` steps. The FMUs are
     FMI 2.0 or FMI 3.0 builds, all of one version (:func:`~pus6.fmi.fmi3.check_one_fmi_version`). A child scenario's
-    ``child_scenario`` goes to the FMUs that carry it; a plant that does not takes the child's body instead: the
-    :class:`BodyRoute` returned (None otherwise)."""
+    ``child_scenario`` goes to the FMUs that carry it; a plant that does not takes the child's body instead (the
+    :class:`BodyRoute` returned, None otherwise), a controller that does not its assistance by parameters
+    (:func:`~pus6.fmi.child.assistance_parameters`) or, in position mode, none."""
     check_one_fmi_version([folder / name for name in FMU_FILES.values()])
     body = None
     for role in ("scenario", "controller", "plant"):
@@ -169,7 +170,9 @@ def _open_units(
         unit = units[role] = open_fmu(folder / FMU_FILES[role], role)
         given = values[role]
         if "child_scenario" in given and not carries_child_scenario(unit):
-            given = {k: v for k, v in given.items() if k != "child_scenario"}  # the controller: position mode only
+            given = {k: v for k, v in given.items() if k != "child_scenario"}
+            if role == "controller" and takes_assistance(unit, setup):
+                given |= assistance_parameters(setup)
             if role == "plant":
                 if "child_body" not in unit.variables:
                     raise InputError(f"scenario {setup.name!r} has the child in the loop, which the plant FMU in "

@@ -38,7 +38,7 @@ import numpy as np
 from ..control import Reference
 from ..errors import ParameterError
 from ..safety.limits import LimitRule
-from .assistance_kernels import MODE_CODES, assistance_law, normative_at_phase, reference_step
+from .assistance_kernels import MODE_CODES, assistance_law, clock_phase, normative_at_phase, reference_step
 from .phase import PhaseEstimator
 
 __all__ = ["ASSISTANCE_MODES", "ASSISTANCE_RULES", "FMU_RULES", "FORCE_SOURCES", "RUN_RULES", "Assistance",
@@ -184,9 +184,9 @@ class Assistance:
         run = check_rules(RUN_RULES, {"stride_time": normative.stride_time if stride_time is None else stride_time,
                                       "harness_stiffness": harness_stiffness})
         self.stride_time = run["stride_time"]
-        self.compliance = 1.0 / run["harness_stiffness"]
-        weights, self.law = assistance_law(np.asarray(p.error_scale), p.forgetting, p.learning, self.stride_time,
-                                           p.gain_max, float(step))
+        weights, self.compliance, self.law = assistance_law(np.asarray(p.error_scale), run["harness_stiffness"],
+                                                            p.forgetting, p.learning, self.stride_time, p.gain_max,
+                                                            float(step))
         #: ``vectors`` and ``law`` of :func:`pus6.interaction.assistance_kernels.reference_step`.
         self.vectors = np.array([p.admittance_mass, p.admittance_damping, p.field_stiffness, p.field_damping,
                                  weights])
@@ -195,6 +195,10 @@ class Assistance:
         self.gain = float(p.gain_initial)
         self.estimator = (PhaseEstimator(normative.cycle, 1.0 / self.stride_time, p.sync_bandwidth)
                           if p.sync else None)
+
+    def start(self, x0: np.ndarray, x_dot0: np.ndarray) -> None:
+        """Start the reference at ``x0`` (m, rad) and ``x_dot0`` (m/s, rad/s)."""
+        self.x_r, self.x_r_dot = np.array(x0, dtype=float), np.array(x_dot0, dtype=float)
 
     @property
     def phase(self) -> tuple[float, float]:
@@ -210,7 +214,7 @@ class Assistance:
         the phase estimated from ``y_est`` (the oscillator advances by one sample)."""
         gait = self.normative_gait
         if self.estimator is None:
-            self._phase = (t / self.stride_time, 1.0 / self.stride_time)
+            self._phase = clock_phase(t, self.stride_time)
             return clock
         (r,), (r1,), (r2,) = gait.ramp(np.array([t]))
         est = self.estimator

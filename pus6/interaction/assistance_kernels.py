@@ -18,7 +18,7 @@ from ..model import scalar_ops
 from ..model.small_linalg import inner
 
 __all__ = [
-    "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "assistance_law", "normative_at_phase", "phase_step", "python_clip", "reference_step",
+    "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "assistance_law", "clock_phase", "normative_at_phase", "phase_step", "python_clip", "reference_step",
     "sensor_step", "template",
 ]
 
@@ -89,10 +89,11 @@ def phase_step(phase, nu, signal, ramp, c, c1, weights, k_phase, k_frequency, st
 
 
 @njit
-def assistance_law(error_scale, forgetting, learning, stride_time, gain_max, step):
-    """The error weights (1/m, 1/rad) and the ``law`` (6,) of :func:`reference_step` from the assistance's
-    parameters: ``1 / error_scale`` on the axes counted (``error_scale > 0``), 0 on the others; the number of
-    axes counted (at least 1), ``forgetting``, ``learning``, ``stride_time`` (s), ``gain_max`` and the step (s)."""
+def assistance_law(error_scale, harness_stiffness, forgetting, learning, stride_time, gain_max, step):
+    """The error weights (1/m, 1/rad), the harness's compliance ``1 / K_h`` (m/N, rad/(N m)) and the ``law`` (6,) of
+    :func:`reference_step` from the assistance's parameters: ``1 / error_scale`` on the axes counted
+    (``error_scale > 0``), 0 on the others; the number of axes counted (at least 1), ``forgetting``, ``learning``,
+    ``stride_time`` (s), ``gain_max`` and the step (s)."""
     weights = np.zeros(6)
     counted = 0.0
     for i in range(6):
@@ -102,7 +103,13 @@ def assistance_law(error_scale, forgetting, learning, stride_time, gain_max, ste
     law = np.zeros(6)
     law[0] = scalar_ops.maximum(counted, 1.0)
     law[1], law[2], law[3], law[4], law[5] = forgetting, learning, stride_time, gain_max, step
-    return weights, law
+    return weights, 1.0 / harness_stiffness, law
+
+
+@njit
+def clock_phase(t, stride_time):
+    """The robot's gait phase (cycles) and cadence (cycles/s) at ``t`` (s) on the normative clock."""
+    return t / stride_time, 1.0 / stride_time
 
 
 @njit

@@ -130,8 +130,8 @@ def _normative(k, t, j, inputs, y_est, scalars, vectors, rules, series, per_samp
     the oscillator's after the sample."""
     phase, nu = scalars[_PHASE], scalars[_FREQUENCY]
     if rules[_SYNC] < 0.5:
-        stride = rules[_STRIDE]
-        return inputs[_X_D, j], inputs[_X_D_DOT, j], inputs[_X_D_DDOT, j], t / stride, 1.0 / stride, phase, nu
+        robot_phase, cadence = assist.clock_phase(t, rules[_STRIDE])
+        return inputs[_X_D, j], inputs[_X_D_DOT, j], inputs[_X_D_DDOT, j], robot_phase, cadence, phase, nu
     r, r1, r2 = per_sample[k, 1], per_sample[k, 2], per_sample[k, 3]
     c, c1, c2 = assist.template(series[0], series[1], series[2], series[3], phase)
     x_n, x_n_dot, x_n_ddot = assist.normative_at_phase(vectors[_MEAN], r, r1, r2, c, c1, c2, nu, rules[_SQUARE])
