@@ -53,11 +53,20 @@ from pus6.control.registry import CONTROLLER_KINDS
 from pus6.hardware import PoseEstimator
 from pus6.hardware.sensing import DEFAULT_CUTOFF, DEFAULT_DELAY_SAMPLES, MAX_DELAY_SAMPLES
 from pus6.interaction import Assistance
-from pus6.interaction.assistance import ASSISTANCE_MODES, FMU_RULES, FORCE_SOURCES, AssistanceParameters
+from pus6.interaction.assistance import (
+    ASSISTANCE_MODES,
+    ASSISTANCE_RULES,
+    FMU_RULES,
+    FORCE_SOURCES,
+    AssistanceParameters,
+    NormativeCycle,
+    check_rules,
+)
 from pus6.interaction.assistance_kernels import MODE_CODES
 from pus6.interaction.coupled import ASSIST_FIELDS
 from pus6.interaction.harness import DEFAULT_STIFFNESS
 from pus6.interaction.limit import InteractionLimit
+from pus6.interaction.phase import SYNC_ROWS
 from pus6.interaction.sample import assisted_reference
 from pus6.safety import Supervised, SupervisorLimits
 from pus6.safety.kernels import N_REASONS, STATUS_SIZE, supervisor_outputs
@@ -126,21 +135,32 @@ ASSISTANCE_UNITS = {
     "forgetting": ("1", "assist-as-needed: share of g kept per stride without error"),
     "learning": ("1", "assist-as-needed: gain added per stride per unit of normalised error"),
     "error_scale": (POSE, "assist-as-needed: the error per axis that counts as one unit (0: axis left out)"),
+    "sync_bandwidth": ("Hz", "assistance_sync 1: the phase estimator's bandwidth"),
     "stride_time": ("s", "the normative stride time T: the learning's time unit, robot_phase = t / T"),
     "harness_stiffness": (_STIFFNESS, "the harness stiffness K_h of the child's pose estimate x_meas + f / K_h"),
+    "gait_mean": (POSE, "assistance_sync 1: the normative gait's mean pose"),
+    "cycle_real": (POSE, (f"assistance_sync 1: the normative cycle's Fourier coefficients about the mean, real parts "
+                          f"(rows: harmonics 0..{SYNC_ROWS - 1}, row 1 zero; columns: pose axes)")),
+    "cycle_imag": (POSE, "assistance_sync 1: the normative cycle's Fourier coefficients, imaginary parts"),
+    "ramp_duration": ("s", "assistance_sync 1: how long the normative gait's ramp-in lasts (0: none)"),
+    "sync_weights": (None, ("assistance_sync 1: the phase error's axis weights, 1 / amplitude^2 of the cycle "
+                            "(1/m2, 1/rad2; 0 leaves an axis out)")),
 }
 #: ``assistance_mode``'s description.
 ASSISTANCE_MODE_TEXT = ("the assistance without child_scenario (docs/assistance.md): "
                         + ", ".join(f"{code} {mode}" for mode, code in MODE_CODES.items())
-                        + " (0: the reference inputs as they are); the reference from the F/T reading f_meas (or the "
+                        + " (0 without assistance_sync: the reference inputs as they are); the reference from the F/T reading f_meas (or the "
                         "disturbance estimate) and the normative gait on the inputs x_d, x_d_dot")
 
 
 def _assistance_defaults() -> dict[str, np.ndarray | float]:
-    """Start values of the assistance parameters: pus6's defaults, a 1-s stride and the default harness."""
+    """Start values of the assistance parameters: pus6's defaults, a 1-s stride, the default harness and no
+    normative cycle (a flat gait)."""
     defaults = AssistanceParameters()
     values = {rule.field: getattr(defaults, rule.field, None) for rule in FMU_RULES}
-    values |= {"stride_time": 1.0, "harness_stiffness": DEFAULT_STIFFNESS}
+    values |= {"stride_time": 1.0, "harness_stiffness": DEFAULT_STIFFNESS, "gait_mean": np.zeros(6),
+               "cycle_real": np.zeros((SYNC_ROWS, 6)), "cycle_imag": np.zeros((SYNC_ROWS, 6)), "ramp_duration": 0.0,
+               "sync_weights": np.zeros(6)}
     return {name: np.array(value, dtype=float) if np.ndim(value) else float(value) for name, value in values.items()}
 
 
@@ -239,11 +259,16 @@ class Pus6Controller(Pus6Slave):
                              + ", ".join(f"{code} the {source}" for code, source in enumerate(FORCE_SOURCES))
                              + " (the F/T reading f_meas, or M(x) dq_hat of the previous sample)",
                              (0, len(FORCE_SOURCES) - 1))
+        self.declare_integer("assistance_sync", 0, "the assistance's normative gait at the child's phase, estimated "
+                             "from the child's pose (1), or on its clock, the inputs x_d ... (0): the assistance_gait_*, "
+                             "assistance_cycle_* and assistance_sync_* parameters give the gait; with assistance_mode 0 "
+                             "too (position mode, synchronised)", (0, 1))
         defaults = _assistance_defaults()
         for rule in FMU_RULES:
             unit, text = ASSISTANCE_UNITS[rule.field]
             self.declare(f"assistance_{rule.field}", defaults[rule.field], P, fixed, unit, text,
-                         limits=(rule.lower, None if rule.upper == math.inf else rule.upper))
+                         limits=(None if rule.lower == -math.inf else rule.lower,
+                                 None if rule.upper == math.inf else rule.upper))
         self.declare("f_meas", np.zeros(6), Fmi2Causality.input, continuous, ("N",) * 3 + ("N.m",) * 3,
                      "the F/T sensor's reading, the harness's wrench on the platform at P (N, N m)")
         for name, field, unit in (("assist_gain", "gain", "1"), ("robot_phase", "robot_phase", "1"),
@@ -267,14 +292,22 @@ class Pus6Controller(Pus6Slave):
         if not 0 <= self.assistance_force_source < len(FORCE_SOURCES):
             raise ValueError(f"parameter assistance_force_source must be 0..{len(FORCE_SOURCES) - 1}, got "
                              f"{self.assistance_force_source}")
-        if self.assistance_mode == 0:
+        if self.assistance_sync not in (0, 1):
+            raise ValueError(f"parameter assistance_sync must be 0 (off) or 1 (on), got {self.assistance_sync}")
+        if self.assistance_mode == 0 and not self.assistance_sync:
             return None
-        values = {rule.field: getattr(self, f"assistance_{rule.field}") for rule in FMU_RULES}
-        stride_time, stiffness = values.pop("stride_time"), np.array(values.pop("harness_stiffness"))
+        values = check_rules(FMU_RULES, {rule.field: getattr(self, f"assistance_{rule.field}") for rule in FMU_RULES})
         parameters = AssistanceParameters(mode=modes[self.assistance_mode],
                                           force_source=FORCE_SOURCES[self.assistance_force_source],
-                                          **{name: np.array(v) if np.ndim(v) else v for name, v in values.items()})
-        return Assistance(parameters, None, stiffness, self.period, np.zeros(6), np.zeros(6), stride_time=stride_time)
+                                          sync=bool(self.assistance_sync),
+                                          **{rule.field: values[rule.field] for rule in ASSISTANCE_RULES})
+        normative = weights = None
+        if self.assistance_sync:
+            normative = NormativeCycle(values["stride_time"], values["gait_mean"],
+                                       values["cycle_real"] + 1j * values["cycle_imag"], values["ramp_duration"])
+            weights = values["sync_weights"]
+        return Assistance(parameters, normative, values["harness_stiffness"], self.period, np.zeros(6), np.zeros(6),
+                          stride_time=values["stride_time"], sync_weights=weights)
 
     def _child(self) -> Scenario | None:
         """The scenario of ``child_scenario`` (None if empty); its step must be the ``period``."""

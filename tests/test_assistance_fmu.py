@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 from instance_io import get_values, open_instance, set_values
 
-from pus6.errors import InputError
 from pus6.fmi.child import assistance_parameters
-from pus6.fmi.instance import CoSimulationError
+from pus6.fmi.instance import CoSimulationError, FmuInstance
 from pus6.fmi.master import cosimulate
-from pus6.interaction.assistance import FMU_RULES
+from pus6.interaction.assistance import FMU_RULES, SYNC_RULES
 from pus6.scenario import Scenario, load_scenario
 from pus6.tables import indexed_names
 
@@ -46,21 +45,20 @@ def _assert_same_run(fmu, in_process) -> None:
         np.testing.assert_array_equal(fmu.signals[name], values, err_msg=name, strict=True)
 
 
-@pytest.mark.parametrize("scenario", ["gait-td-7y-transparent", "gait-cp-7y-aan", "estimate-paper"])
+@pytest.mark.parametrize("scenario", ["gait-td-7y-transparent", "gait-cp-7y-aan", "estimate-paper",
+                                      "gait-td-7y-speedup"])
 def test_the_native_fmus_assist_the_child_as_the_python_loop_bit_for_bit(scenario, native_fmu_dir):
-    """Native plant (the child's body by child_body) and native controller (the assistance by assistance_*; the
-    master presses its e-stop at gait-cp-7y-aan's interaction-force limit): every signal as the Python loop."""
+    """Native plant (the child's body by child_body) and native controller (the assistance by assistance_*, the
+    speed-up's gait synchronised; the master presses its e-stop at gait-cp-7y-aan's interaction-force limit):
+    every signal as the Python loop."""
     chosen = _estimate_aan() if scenario == "estimate-paper" else load_scenario(scenario)
-    in_process = chosen.run(duration=0.4, loop="python")
-    fmu = cosimulate(chosen, duration=0.4, fmu_dir=native_fmu_dir)
+    duration = 1.5 if chosen.child.assistance.sync else 0.4  # past the ramp's half (0.96 s), where the estimator locks
+    in_process = chosen.run(duration=duration, loop="python")
+    fmu = cosimulate(chosen, duration=duration, fmu_dir=native_fmu_dir)
     assert np.ptp(fmu.signals["x_d"][:, 0]) > 0  # the reference moved: the admittance followed the child
+    if chosen.child.assistance.sync:  # the estimator locked and moved the robot's cadence
+        assert np.ptp(fmu.signals["assist"][:, 3]) > 0
     _assert_same_run(fmu, in_process)
-
-
-def test_the_native_controller_refuses_sync_naming_why(native_fmu_dir):
-    with pytest.raises(InputError, match=r"\[assistance\] sync = true needs the assistance of the pythonfmu "
-                                         r"controller FMU \(child_scenario\)"):
-        cosimulate(load_scenario("gait-td-7y-speedup"), duration=0.01, fmu_dir=native_fmu_dir)
 
 
 @pytest.fixture(params=["native", "python"])
@@ -98,19 +96,23 @@ def _run_controller(path, parameters: dict, steps: int = STEPS) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.mark.parametrize(("mode", "source"), [(1, 0), (2, 0), (2, 1)])
-def test_both_controller_kinds_assist_alike_bit_for_bit(mode, source, native_fmu_dir, python_fmu_dir):
+@pytest.mark.parametrize(("mode", "source", "sync"), [(1, 0, 0), (2, 0, 0), (2, 1, 0), (0, 0, 1), (2, 0, 1)])
+def test_both_controller_kinds_assist_alike_bit_for_bit(mode, source, sync, native_fmu_dir, python_fmu_dir):
     """The same readings give the same reference, forces, gain and phase in the native and the pythonfmu kind, and
     the assistance does move the reference off the inputs (the reference used is not x_d)."""
-    setup = load_scenario("gait-cp-7y-aan").cosimulation_setup(STEP)
+    setup = load_scenario("gait-td-7y-speedup" if sync else "gait-cp-7y-aan").cosimulation_setup(STEP)
     parameters = assistance_parameters(setup) | {"assistance_mode": mode, "assistance_force_source": source,
-                                                 "assistance_gain_initial": 0.5}
+                                                 "assistance_gain_initial": 0.5, "assistance_ramp_duration": 0.05}
     native = _run_controller(native_fmu_dir / "Pus6Controller.fmu", parameters)
     python = _run_controller(python_fmu_dir / "Pus6Controller.fmu", parameters)
     np.testing.assert_array_equal(native, python, strict=True)
     reference = setup.trajectory.evaluate(np.arange(STEPS) * STEP)
     assert np.abs(native[:, :6] - reference.x).max() > 1e-6  # the admittance moved it
-    assert native[-1, -1] == pytest.approx(1.0 / setup.trajectory.stride_time)  # robot_cadence
+    cadence = native[:, -1]
+    if sync:  # the estimator moves the cadence off the normative one
+        assert cadence[0] == 1.0 / setup.trajectory.stride_time and np.ptp(cadence) > 0
+    else:
+        assert (cadence == 1.0 / setup.trajectory.stride_time).all()
     if mode == 2:
         assert native[-1, -3] != 0.5  # the gain learned
 
@@ -125,11 +127,17 @@ def test_both_controller_kinds_assist_alike_bit_for_bit(mode, source, native_fmu
      "assistance harness_stiffness[6] must be a positive finite number, got -1.0"),
     ({"assistance_mode": 3}, "parameter assistance_mode must be 0..2, got 3"),
     ({"assistance_force_source": 2}, "parameter assistance_force_source must be 0..1, got 2"),
+    ({"assistance_sync": 2}, "parameter assistance_sync must be 0 (off) or 1 (on), got 2"),
+    ({"assistance_cycle_imag[3,4]": float("inf")},  # the native layer refuses it when it is set
+     ("assistance cycle_imag[3,4] must be a finite number, got inf", "assistance_cycle_imag[3,4] = inf rejected")),
+    ({"assistance_ramp_duration": -1.0}, "assistance ramp_duration must be a finite number >= 0, got -1.0"),
 ])
 def test_both_controller_kinds_refuse_bad_assistance_parameters_naming_them(change, message, controller_path):
-    unit = open_instance(controller_path, "controller", {"assistance_mode": 2} | change)
+    words = message if isinstance(message, tuple) else (message,)
+    unit = FmuInstance(controller_path, "controller")
     try:
-        with pytest.raises(CoSimulationError, match=re.escape(message)):
+        with pytest.raises(CoSimulationError, match="|".join(map(re.escape, words))):
+            unit.set_parameters({"assistance_mode": 2} | change)
             unit.initialise(0.0)
     finally:
         unit.close()
@@ -148,11 +156,18 @@ def test_both_controller_kinds_refuse_a_reading_that_is_not_finite(controller_pa
 
 
 def test_the_fmu_parameters_are_the_assistance_rules():
-    """Every rule of FMU_RULES is a parameter the master sets, with the value in-process runs take."""
+    """Every rule of FMU_RULES is a parameter the master sets (those of sync with sync only), with the value
+    in-process runs take."""
     setup = load_scenario("gait-cp-7y-aan").cosimulation_setup(STEP)
     values = assistance_parameters(setup)
-    assert values["assistance_mode"] == 2 and values["assistance_force_source"] == 0
+    assert values["assistance_mode"] == 2 and values["assistance_force_source"] == 0 and values["assistance_sync"] == 0
     assert values["assistance_stride_time"] == setup.trajectory.stride_time
     assert [values[f"assistance_error_scale[{i}]"] for i in range(1, 7)] == list(setup.child.assistance.error_scale)
-    assert {name.split("[")[0].removeprefix("assistance_") for name in values} == \
-        {rule.field for rule in FMU_RULES} | {"mode", "force_source"}
+    named = {name.split("[")[0].removeprefix("assistance_") for name in values}
+    assert named == {rule.field for rule in FMU_RULES if rule not in SYNC_RULES} | {"mode", "force_source", "sync"}
+    synchronised = load_scenario("gait-td-7y-speedup").cosimulation_setup(STEP)
+    values = assistance_parameters(synchronised)
+    assert {name.split("[")[0].removeprefix("assistance_") for name in values} >= {rule.field for rule in SYNC_RULES}
+    gait = synchronised.trajectory
+    assert values["assistance_ramp_duration"] == gait.ramp_duration
+    assert [values[f"assistance_cycle_imag[{j + 1},3]"] for j in range(gait.cycle.shape[0])] == list(gait.cycle.imag[:, 2])

@@ -104,7 +104,7 @@ def test_sampled_mode_approaches_continuous_mode_as_h_decreases(case1):
     changes) differs from the continuous loop by O(h)."""
     controller = AdeNftsm(case1.model(), design_gains(1e-3))
     continuous = run(case1, controller, mode="continuous", step=4e-3)
-    steps = (4e-3, 2e-3, 1e-3, 5e-4)
+    steps = (4e-3, 2e-3, 1e-3)  # halving h halves the difference: two ratios (a 0.5-ms run would cost as much again)
     errors = []
     for h in steps:
         sampled = run(case1, controller, mode="sampled", step=h)

@@ -185,20 +185,23 @@ def test_forged_plant_state_with_the_child_is_refused_naming_what(native_fmu_dir
 
 
 def forged_assistance_states(fmu_dir: str, layout_json: str) -> dict:
-    """Serialised controller states with the assistance (``assistance_mode = 1``, stepped 3 times at the plant's
-    initial pose) whose reference is not finite or whose mode differs from the parameter: each answer and whether
+    """Serialised controller states with the assistance (``assistance_mode = 1``, ``assistance_sync = 1``, stepped 3
+    times at the plant's initial pose) whose reference or phase is not finite or whose mode or sync differs from the
+    parameter: each answer and whether
     the instance was left as it was (run in a child)."""
     layout = json.loads(layout_json)
     x, _ = _home(Path(fmu_dir))
     unit = Instance(Path(fmu_dir) / "Pus6Controller.fmu", "assisting")
     inputs = {f"{v}[{i + 1}]": x[i] for i in range(6) for v in ("x", "x_d")}
-    unit.initialise({"assistance_mode": 1, "f_meas[1]": 2.0, **inputs})
+    unit.initialise({"assistance_mode": 1, "assistance_sync": 1, "f_meas[1]": 2.0, **inputs})
     for k in range(3):
         unit.slave.doStep(k * 1e-3, 1e-3)
     state = unit.slave.getFMUstate()
     good = bytes(unit.slave.serializeFMUstate(state))
     cases = {"x_r[3] = nan": (layout["x_r[3]"], "<d", float("nan")),
              "assist_gain = inf": (layout["assist_gain"], "<d", float("inf")),
+             "phase = nan": (layout["phase"], "<d", float("nan")),
+             "state assist_sync = 0": (layout["assist_sync"], "<i", 0),
              "state assist_mode = 2": (layout["assist_mode"], "<i", 2),
              "parameter assistance_mode = 0": (layout["integer"] + 4 * unit.vr["assistance_mode"], "<i", 0)}
     answers, unchanged = _forged_answers(unit, good, cases)
@@ -208,12 +211,13 @@ def forged_assistance_states(fmu_dir: str, layout_json: str) -> dict:
 
 
 def test_forged_controller_state_with_the_assistance_is_refused_naming_what(native_fmu_dir, tmp_path):
-    """A controller state whose assistance's reference or gain is not finite, or whose mode differs from the
-    parameter, is refused before it is used (model_check_state), naming the field."""
-    layout = state_layout(native_fmu_dir / "Pus6Controller.fmu", tmp_path, ("assist_mode",),
-                          ("x_r[3]", "assist_gain"))
+    """A controller state whose assistance's reference, gain or phase is not finite, or whose mode or sync differs
+    from the parameter, is refused before it is used (model_check_state), naming the field."""
+    layout = state_layout(native_fmu_dir / "Pus6Controller.fmu", tmp_path, ("assist_mode", "assist_sync"),
+                          ("x_r[3]", "assist_gain", "phase"))
     found = _in_child("forged_assistance_states", str(native_fmu_dir), json.dumps(layout))
     expected = {"x_r[3] = nan": "x_r[3] = nan (must be finite)", "assist_gain = inf": "assist_gain[0] = inf",
+                "phase = nan": "phase[0] = nan", "state assist_sync = 0": "assist_sync = 0 but parameter assistance_sync = 1",
                 "state assist_mode = 2": "assist_mode = 2 but parameter assistance_mode = 1",
                 "parameter assistance_mode = 0": "assist_mode = 1 but parameter assistance_mode = 0"}
     for case, words in expected.items():

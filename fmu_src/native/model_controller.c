@@ -33,12 +33,13 @@
  * stop); after it the forces before the limit go into the status for the next step's force
  * check, and the generated supervisor_outputs give supervisor_state ... trip_value.
  *
- * Assistance (parameter assistance_mode 1 transparent, 2 assist-as-needed; docs/assistance.md): before the
- * supervisor, the generated assistance_<mode>_<source>_<map> (pus6.interaction.sample.assisted_reference
- * without sync: the interaction force from the F/T reading f_meas or the previous dq_hat, the child's pose, the
- * admittance's step from the normative gait on the reference inputs) gives the reference the supervisor and the
- * law take; assistance_clock the outputs robot_phase, robot_cadence; its parameters checked by the generated
- * PUS6_ASSISTANCE_RULES, its arrays from the generated assistance_law.
+ * Assistance (parameter assistance_mode 1 transparent, 2 assist-as-needed, and assistance_sync; docs/assistance.md):
+ * before the supervisor, pus6.interaction.sample.assisted_reference by generated steps: the interaction force
+ * from the F/T reading f_meas or the previous dq_hat and the child's pose (assistance_force_<source>_<map>), the
+ * normative gait on the reference inputs (assistance_clock) or, with sync, at the phase the estimator reads off
+ * the child's pose (assistance_ramp, assistance_sync), and the admittance's step (assistance_<mode>; position
+ * mode: the normative gait itself) give the reference the supervisor and the law take; its parameters checked
+ * by the generated PUS6_ASSISTANCE_RULES, its arrays from the generated assistance_law.
  *
  * An FMU state a host hands back (model_check_state): its kind, flags, force limits and delay line
  * must be those the parameters give, its indices within the line, its readings, pose and rate finite; the
@@ -415,7 +416,8 @@ static int check_limit_rules(ModelInstance *m, const Pus6LimitRule *rules, int n
             if (!isnan(v) && (!rule->finite || isfinite(v)) && (rule->strict ? v > rule->lower : v >= rule->lower) &&
                 v <= rule->upper)
                 continue;
-            if (rule->axes) snprintf(index, sizeof index, "[%d]", i + 1);
+            if (rule->axes && rule->size > 6) snprintf(index, sizeof index, "[%d,%d]", i / 6 + 1, i % 6 + 1);
+            else if (rule->axes) snprintf(index, sizeof index, "[%d]", i + 1);
             else index[0] = '\0';
             log_message(m, fmi2Error, "logStatusError", "%s%s%s must be %s, got %s", prefix, rule->name, index,
                         rule->need, float_text(text, sizeof text, v));
@@ -517,11 +519,13 @@ static fmi2Status supervisor_initialise(ModelInstance *m) {
 }
 
 /* ---------------------------------------------------------------------- the assistance */
-/* Parameters assistance_mode, assistance_force_source and, with a mode, the assistance_* rules
- * (pus6.interaction.assistance.FMU_RULES, as fmu_src/controller.py checks them); the generated assistance_law. */
+/* Parameters assistance_mode, assistance_force_source, assistance_sync and, with a mode or sync, the assistance_*
+ * rules (pus6.interaction.assistance.FMU_RULES, as fmu_src/controller.py checks them); the generated
+ * assistance_law and, with sync, the phase estimator's gains and start (phase 0 at the normative cadence). */
 static fmi2Status assistance_initialise(ModelInstance *m) {
     ModelState *st = &m->data.state;
-    int mode = m->data.integer[VR_assistance_mode], source = m->data.integer[VR_assistance_force_source], i;
+    int mode = m->data.integer[VR_assistance_mode], source = m->data.integer[VR_assistance_force_source];
+    int sync = m->data.integer[VR_assistance_sync], i;
     if (mode < 0 || mode > PUS6_N_ASSISTANCE_MODES) {
         log_message(m, fmi2Error, "logStatusError", "parameter assistance_mode must be 0..%d, got %d",
                     PUS6_N_ASSISTANCE_MODES, mode);
@@ -532,14 +536,19 @@ static fmi2Status assistance_initialise(ModelInstance *m) {
                     PUS6_N_FORCE_SOURCES - 1, source);
         return fmi2Error;
     }
+    if (sync != 0 && sync != 1) {
+        log_message(m, fmi2Error, "logStatusError", "parameter assistance_sync must be 0 (off) or 1 (on), got %d", sync);
+        return fmi2Error;
+    }
     st->assist_mode = mode;
     st->assist_source = source;
+    st->assist_sync = sync;
     st->assist_started = 0;
-    st->assist_gain = 0.0;
+    st->assist_gain = st->phase = st->nu = st->k_phase = st->k_frequency = 0.0;
     for (i = 0; i < 6; i++)
         st->x_r[i] = st->x_r_dot[i] = st->assist_weights[i] = st->compliance[i] = st->assist_law[i] = 0.0;
     *R(assist_gain) = *R(robot_phase) = *R(robot_cadence) = 0.0;
-    if (mode == 0) return fmi2OK;
+    if (!mode && !sync) return fmi2OK;
     if (check_limit_rules(m, PUS6_ASSISTANCE_RULES, PUS6_N_ASSISTANCE_RULES, "assistance ")) return fmi2Error;
     {
         const double *in[] = {R(assistance_error_scale), R(assistance_harness_stiffness), R(assistance_forgetting),
@@ -548,18 +557,59 @@ static fmi2Status assistance_initialise(ModelInstance *m) {
         if (PUS6_CALL(assistance_law, in, out)) return fmi2Error;
     }
     st->assist_gain = *R(assistance_gain_initial);
+    if (sync) {
+        const double zero = 0.0;
+        const double *in_gains[] = {R(assistance_sync_bandwidth)}, *in_clock[] = {&zero, R(assistance_stride_time)};
+        double *out_gains[] = {&st->k_phase, &st->k_frequency}, *out_clock[] = {&st->phase, &st->nu};
+        if (PUS6_CALL(assistance_phase_gains, in_gains, out_gains) || PUS6_CALL(assistance_clock, in_clock, out_clock))
+            return fmi2Error;
+    }
     return fmi2OK;
 }
 
-/* pus6.interaction.sample.assisted_reference without sync at sample time t: the reference the supervisor and the
- * law take (pose, rate, acceleration), from the F/T reading f_meas (or the previous step's dq_hat), the
- * measured pose and the normative gait on the reference inputs; the assistance's state and outputs after it.
- * Without a mode, the reference inputs. */
+/* The normative gait of this step (pose, rate, acceleration) into x_n and the robot's phase and cadence outputs:
+ * with sync, the gait at the estimator's phase (generated assistance_ramp and assistance_sync, the estimator
+ * advanced), else the reference inputs on the clock (assistance_clock). */
+static fmi2Status normative_gait(ModelInstance *m, double t, const double *y_est, double x_n[3][6]) {
+    ModelState *st = &m->data.state;
+    int i;
+    if (!st->assist_sync) {
+        const double *in[] = {&t, R(assistance_stride_time)};
+        double *out[] = {R(robot_phase), R(robot_cadence)};
+        for (i = 0; i < 6; i++) {
+            x_n[0][i] = R(x_d)[i];
+            x_n[1][i] = R(x_d_dot)[i];
+            x_n[2][i] = R(x_d_ddot)[i];
+        }
+        return PUS6_CALL(assistance_clock, in, out) ? fmi2Error : fmi2OK;
+    }
+    {
+        const double cube = PUS6_RAMP_CUBE, square = PUS6_SQUARE;
+        double r, r1, r2, phase, nu;
+        const double *in_ramp[] = {&t, R(assistance_ramp_duration), &cube};
+        double *out_ramp[] = {&r, &r1, &r2};
+        const double *in[] = {&st->phase, &st->nu, y_est, R(assistance_gait_mean), &r, &r1, &r2,
+                              R(assistance_cycle_real), R(assistance_cycle_imag), R(assistance_sync_weights),
+                              &st->k_phase, &st->k_frequency, &square, R(period)};
+        double *out[] = {x_n[0], x_n[1], x_n[2], &phase, &nu};
+        if (PUS6_CALL(assistance_ramp, in_ramp, out_ramp) || PUS6_CALL(assistance_sync, in, out)) return fmi2Error;
+        *R(robot_phase) = st->phase;
+        *R(robot_cadence) = st->nu;
+        st->phase = phase;
+        st->nu = nu;
+    }
+    return fmi2OK;
+}
+
+/* pus6.interaction.sample.assisted_reference at sample time t: the reference the supervisor and the law take
+ * (pose, rate, acceleration), from the F/T reading f_meas (or the previous step's dq_hat), the measured pose and
+ * the normative gait (normative_gait); the assistance's state and outputs after it. Without a mode or sync, the
+ * reference inputs. */
 static fmi2Status assisted_reference(ModelInstance *m, double t, double reference[3][6]) {
     ModelState *st = &m->data.state;
-    double vectors[30], x_r[6], x_r_dot[6], gain;
+    double vectors[30], force[6], y_est[6], x_n[3][6], x_r[6], x_r_dot[6], gain;
     int i;
-    if (!st->assist_mode) {
+    if (!st->assist_mode && !st->assist_sync) {
         for (i = 0; i < 6; i++) {
             reference[0][i] = R(x_d)[i];
             reference[1][i] = R(x_d_dot)[i];
@@ -589,9 +639,20 @@ static fmi2Status assisted_reference(ModelInstance *m, double t, double referenc
         st->assist_started = 1;
     }
     {
-        const double *in[] = {&t, R(assistance_stride_time)};
-        double *out[] = {R(robot_phase), R(robot_cadence)};
-        if (PUS6_CALL(assistance_clock, in, out)) return fmi2Error;
+        const Pus6Generated *f = &PUS6_ASSISTANCE_FORCES[st->assist_source][st->exact];
+        const double *in[] = {R(x_meas), R(f_meas), R(dq_hat), st->compliance, R(rail_points)};
+        double *out[] = {force, y_est};
+        if (pus6_call(f->f, f->work, in, 5, out, 2)) return fmi2Error;
+    }
+    if (normative_gait(m, t, y_est, x_n) != fmi2OK) return fmi2Error;
+    if (!st->assist_mode) {  /* position mode, synchronised: the normative gait at the child's phase */
+        for (i = 0; i < 6; i++) {
+            reference[0][i] = x_n[0][i];
+            reference[1][i] = x_n[1][i];
+            reference[2][i] = x_n[2][i];
+        }
+        *R(assist_gain) = st->assist_gain;
+        return fmi2OK;
     }
     for (i = 0; i < 6; i++) {
         vectors[i] = R(assistance_admittance_mass)[i];
@@ -601,11 +662,11 @@ static fmi2Status assisted_reference(ModelInstance *m, double t, double referenc
         vectors[24 + i] = st->assist_weights[i];
     }
     {
-        const Pus6Generated *step = &PUS6_ASSISTANCE_STEPS[st->assist_mode - 1][st->assist_source][st->exact];
-        const double *in[] = {R(x_meas), R(f_meas), R(dq_hat), st->x_r, st->x_r_dot, R(x_d), R(x_d_dot), &st->assist_gain,
-                              st->compliance, vectors, st->assist_law, R(rail_points)};
+        const Pus6Generated *step = &PUS6_ASSISTANCE_STEPS[st->assist_mode - 1];
+        const double *in[] = {&st->assist_gain, st->x_r, st->x_r_dot, x_n[0], x_n[1], y_est, force, vectors,
+                              st->assist_law};
         double *out[] = {x_r, x_r_dot, reference[2], &gain};
-        if (pus6_call(step->f, step->work, in, 12, out, 4)) return fmi2Error;
+        if (pus6_call(step->f, step->work, in, 9, out, 4)) return fmi2Error;
     }
     for (i = 0; i < 6; i++) {
         st->x_r[i] = reference[0][i] = x_r[i];
@@ -802,14 +863,20 @@ static int bad_encoder_state(const ModelData *data, char *why, size_t size) {
 static int bad_assistance_state(const ModelData *data, char *why, size_t size) {
     const ModelState *st = &data->state;
     int mode = data->integer[VR_assistance_mode], source = data->integer[VR_assistance_force_source];
+    int sync = data->integer[VR_assistance_sync];
     if (flag_differs(why, size, "assist_mode", st->assist_mode, mode, "assistance_mode", mode) ||
-        flag_differs(why, size, "assist_source", st->assist_source, source, "assistance_force_source", source))
+        flag_differs(why, size, "assist_source", st->assist_source, source, "assistance_force_source", source) ||
+        flag_differs(why, size, "assist_sync", st->assist_sync, sync, "assistance_sync", sync))
         return 1;
     if (st->assist_started != 0 && st->assist_started != 1) {
         snprintf(why, size, "assist_started = %d (0 or 1)", st->assist_started);
         return 1;
     }
-    return st->assist_mode &&
+    if (st->assist_sync && (not_finite(why, size, "phase", &st->phase, 1) || not_finite(why, size, "nu", &st->nu, 1) ||
+                            not_finite(why, size, "k_phase", &st->k_phase, 1) ||
+                            not_finite(why, size, "k_frequency", &st->k_frequency, 1)))
+        return 1;
+    return (st->assist_mode || st->assist_sync) &&
            (not_finite(why, size, "x_r", st->x_r, 6) || not_finite(why, size, "x_r_dot", st->x_r_dot, 6) ||
             not_finite(why, size, "assist_gain", &st->assist_gain, 1) ||
             not_finite(why, size, "assist_weights", st->assist_weights, 6) ||

@@ -25,15 +25,19 @@ typedef struct {
      * source, whether its reference has started (at the first step, from the state inputs x, x_dot); the
      * reference x_r (m, rad) and x_r_dot (m/s, rad/s) and the field's gain after the last step; from
      * assistance_law at initialisation the error weights, the harness's compliance and the law. */
-    int assist_mode, assist_source, assist_started;
+    int assist_mode, assist_source, assist_sync, assist_started;
     double x_r[6], x_r_dot[6], assist_gain;
     double assist_weights[6], compliance[6], assist_law[6];
+    /* with assistance_sync: the phase estimator's phase (cycles) and frequency (cycles/s) after the last step, and
+     * its gains from assistance_phase_gains at initialisation */
+    double phase, nu, k_phase, k_frequency;
 } ModelState;
 
 /* Without encoders, supervisor and assistance a sample writes only copies of its inputs and an adaptive law's estimate before
  * it can fail, and model_do_step puts those back itself: the layer then needs no copy of m->data per step. With
  * any, the delay line, the supervisor's status or the assistance's reference change first (the layer restores everything). */
 #define MODEL_STEP_KEEPS_DATA_ON_FAILURE(m) \
-    (!(m)->data.state.encoders && !(m)->data.state.supervised && !(m)->data.state.assist_mode)
+    (!(m)->data.state.encoders && !(m)->data.state.supervised && !(m)->data.state.assist_mode && \
+     !(m)->data.state.assist_sync)
 
 #endif

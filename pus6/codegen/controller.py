@@ -40,16 +40,18 @@ import numpy
 from ..control import kernels
 from ..control.registry import CONTROLLER_KINDS, ContinuousLaw
 from ..hardware import sensing_kernels
+from ..inputs import gait_ramp
 from ..interaction import assistance_kernels
 from ..interaction import kernels as interaction_kernels
 from ..interaction.assistance import FORCE_SOURCES
+from ..interaction.phase import SYNC_ROWS, template_frequencies
 from ..safety import kernels as safety_kernels
 from ..safety.supervisor import supervise_sample
 from .plant import _characteristic_length, mechanism_size, symbolic_packed
 from .symbolic import function, symbolic_kernels, symbols, vector
 
 __all__ = ["ASSISTANCE_MODES", "assistance_function_name", "assistance_functions", "controller_functions",
-           "continuous_laws"]
+           "continuous_laws", "force_function_name"]
 
 #: The modes of ``assistance_mode`` with a generated step, by code, and their short names in C.
 ASSISTANCE_MODES = {assistance_kernels.MODE_CODES["transparent"]: "transparent",
@@ -240,48 +242,82 @@ def _continuous_laws(exact: bool) -> list[casadi.Function]:
     return functions
 
 
-def assistance_function_name(mode: int, source: str, exact: bool) -> str:
-    """The generated step of the assistance of ``mode`` (code), force ``source`` and map."""
-    return f"assistance_{ASSISTANCE_MODES[mode]}_{source}_{'exact' if exact else 'paper'}"
+def assistance_function_name(mode: int) -> str:
+    """The generated admittance step of the assistance of ``mode`` (code)."""
+    return f"assistance_{ASSISTANCE_MODES[mode]}"
 
 
-#: Inputs of the generated assistance step (sizes), in its order.
-_ASSISTANCE_INPUTS = {"x_meas": 6, "reading": 6, "dq_hat": 6, "x_r": 6, "x_r_dot": 6, "x_n": 6, "x_n_dot": 6,
-                      "gain": 1, "compliance": 6, "vectors": 30, "law": 6}
+def force_function_name(source: str, exact: bool) -> str:
+    """The generated interaction force of the force ``source`` and map."""
+    return f"assistance_force_{source}_{'exact' if exact else 'paper'}"
 
 
 def assistance_functions() -> list[casadi.Function]:
-    """``assistance_law(error_scale, harness_stiffness, forgetting, learning, stride_time, gain_max, h) -> (weights,
-    compliance, law)`` (:func:`pus6.interaction.assistance_kernels.assistance_law`), ``assistance_clock(t,
-    stride_time) -> (phase, cadence)`` (:func:`~pus6.interaction.assistance_kernels.clock_phase`) and, for every mode of :data:`ASSISTANCE_MODES`,
-    force source and map, ``assistance_<mode>_<source>_<map>(x_meas, reading, dq_hat, x_r, x_r_dot, x_n, x_n_dot,
-    gain, compliance, vectors, law, mechanism) -> (x_r_next, x_r_dot_next, x_r_ddot, gain_next)``: the interaction
-    force (:func:`pus6.interaction.kernels.interaction_force`), the child's pose ``x_meas + compliance force``
-    (:meth:`pus6.interaction.Assistance.child_pose`) and :func:`~pus6.interaction.assistance_kernels.reference_step`
-    from the normative ``x_n`` (the field's centre; the transparent mode's is its own reference)."""
-    modules = ("pus6.interaction.assistance_kernels", "pus6.interaction.kernels")
+    """The generated functions of the assistance (:mod:`pus6.interaction.assistance`), in the order the C model
+    calls them:
+
+    once at initialisation, ``assistance_law(error_scale, harness_stiffness, forgetting, learning, stride_time,
+    gain_max, h) -> (weights, compliance, law)`` (:func:`pus6.interaction.assistance_kernels.assistance_law`) and,
+    with ``sync``, ``assistance_phase_gains(bandwidth) -> (k_phase, k_frequency)``
+    (:func:`~pus6.interaction.assistance_kernels.phase_gains`); per step
+    ``assistance_force_<source>_<map>(x_meas, reading, dq_hat, compliance, mechanism) -> (force, y_est)`` (the
+    interaction force, :func:`pus6.interaction.kernels.interaction_force`, and the child's pose
+    ``x_meas + compliance force``, :meth:`pus6.interaction.Assistance.child_pose`); then either
+    ``assistance_clock(t, stride_time) -> (phase, cadence)`` (:func:`~pus6.interaction.assistance_kernels.clock_phase`)
+    or, with ``sync``, ``assistance_ramp(t, duration, cube) -> (r, r1, r2)`` (:func:`pus6.inputs.gait_ramp.ramp_at`)
+    and ``assistance_sync(phase, nu, y_est, mean, r, r1, r2, even, odd, weights, k_phase, k_frequency, square, h) ->
+    (x_n, x_n_dot, x_n_ddot, phase_next, nu_next)`` (:func:`~pus6.interaction.assistance_kernels.synchronised_normative`
+    on :data:`~pus6.interaction.phase.SYNC_ROWS` rows of the template, its frequencies those of
+    :func:`~pus6.interaction.phase.template_frequencies`); and for every mode of :data:`ASSISTANCE_MODES`
+    ``assistance_<mode>(gain, x_r, x_r_dot, x_n, x_n_dot, y_est, force, vectors, law) -> (x_r_next, x_r_dot_next,
+    x_r_ddot, gain_next)`` (:func:`~pus6.interaction.assistance_kernels.reference_step`; the transparent mode's field
+    centre is its own reference)."""
+    modules = ("pus6.interaction.assistance_kernels", "pus6.interaction.kernels", "pus6.inputs.gait_ramp")
+    omegas, curvatures = template_frequencies(SYNC_ROWS)
+    cells = SYNC_ROWS * 6
+
+    def sync(phase, nu, y_est, mean, r, r1, r2, even, odd, weights, k_phase, k_frequency, square, h):
+        results = assistance_kernels.synchronised_normative(
+            phase, nu, y_est, mean, r, r1, r2, even.reshape((SYNC_ROWS, 6)), odd.reshape((SYNC_ROWS, 6)), omegas,
+            curvatures, weights, k_phase, k_frequency, square, h)
+        return dict(zip(("x_n", "x_n_dot", "x_n_ddot", "phase_next", "nu_next"), results))
+
     functions = [
         _function("assistance_law", {"error_scale": 6, "harness_stiffness": 6, "forgetting": 1, "learning": 1,
                                      "stride_time": 1, "gain_max": 1, "h": 1},
                   lambda *a: dict(zip(("weights", "compliance", "law"), assistance_kernels.assistance_law(*a))),
                   *modules),
+        _function("assistance_phase_gains", {"bandwidth": 1},
+                  lambda b: dict(zip(("k_phase", "k_frequency"), assistance_kernels.phase_gains(b))), *modules),
         _function("assistance_clock", {"t": 1, "stride_time": 1},
                   lambda *a: dict(zip(("phase", "cadence"), assistance_kernels.clock_phase(*a))), *modules),
+        _function("assistance_ramp", {"t": 1, "duration": 1, "cube": 1},
+                  lambda *a: dict(zip(("r", "r1", "r2"), gait_ramp.ramp_at(*a))), *modules),
+        _function("assistance_sync", {"phase": 1, "nu": 1, "y_est": 6, "mean": 6, "r": 1, "r1": 1, "r2": 1,
+                                      "even": cells, "odd": cells, "weights": 6, "k_phase": 1, "k_frequency": 1,
+                                      "square": 1, "h": 1}, sync, *modules),
     ]
+    for source in FORCE_SOURCES:
+        for exact in (True, False):
+
+            def force(x_meas, reading, dq_hat, compliance, mech, estimate=source == "estimate", exact=exact):
+                value = interaction_kernels.interaction_force(x_meas, reading, dq_hat, symbolic_packed(mech), exact,
+                                                              1.0, estimate)  # the nominal model's mass
+                return {"force": value, "y_est": x_meas + compliance * value}
+
+            functions.append(_function(force_function_name(source, exact),
+                                       {"x_meas": 6, "reading": 6, "dq_hat": 6, "compliance": 6,
+                                        "mechanism": mechanism_size()}, force, *modules))
     for mode in ASSISTANCE_MODES:
-        for source in FORCE_SOURCES:
-            for exact in (True, False):
 
-                def body(x_meas, reading, dq_hat, x_r, x_r_dot, x_n, x_n_dot, gain, compliance, vectors, law, mech,
-                         mode=mode, estimate=source == "estimate", exact=exact):
-                    force = interaction_kernels.interaction_force(x_meas, reading, dq_hat, symbolic_packed(mech), exact,
-                                                                  1.0, estimate)  # the nominal model's mass
-                    y_est = x_meas + compliance * force
-                    centre = (x_n, x_n_dot) if mode == assistance_kernels.MODE_CODES["assist-as-needed"] else (x_r, x_r_dot)
-                    results = assistance_kernels.reference_step(mode, gain, x_r, x_r_dot, *centre, y_est, force,
-                                                                vectors.reshape((5, 6)), law)
-                    return dict(zip(("x_r_next", "x_r_dot_next", "x_r_ddot", "gain_next"), results))
+        def step(gain, x_r, x_r_dot, x_n, x_n_dot, y_est, force, vectors, law, mode=mode):
+            aan = mode == assistance_kernels.MODE_CODES["assist-as-needed"]
+            centre = (x_n, x_n_dot) if aan else (x_r, x_r_dot)
+            results = assistance_kernels.reference_step(mode, gain, x_r, x_r_dot, *centre, y_est, force,
+                                                        vectors.reshape((5, 6)), law)
+            return dict(zip(("x_r_next", "x_r_dot_next", "x_r_ddot", "gain_next"), results))
 
-                functions.append(_function(assistance_function_name(mode, source, exact),
-                                           {**_ASSISTANCE_INPUTS, "mechanism": mechanism_size()}, body, *modules))
+        functions.append(_function(assistance_function_name(mode),
+                                   {"gain": 1, "x_r": 6, "x_r_dot": 6, "x_n": 6, "x_n_dot": 6, "y_est": 6, "force": 6,
+                                    "vectors": 30, "law": 6}, step, *modules))
     return functions

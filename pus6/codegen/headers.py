@@ -43,7 +43,8 @@ from ..control.base import NO_FORCE_LIMIT
 from ..control.registry import CONTROLLER_KINDS, ControllerKind, GainRule
 from ..hardware import sensing
 from ..hardware.actuation_kernels import CHAIN_SIZE
-from ..interaction.assistance import FMU_RULES, FORCE_SOURCES
+from ..inputs.gait_ramp import CUBE
+from ..interaction.assistance import FMU_RULES, FORCE_SOURCES, SQUARE
 from ..interaction.coupled import BODY_ARRAYS
 from ..model import conditioning, mechanism
 from ..model.parameters import (
@@ -56,7 +57,7 @@ from ..model.parameters import (
 )
 from ..safety import kernels as safety_kernels
 from ..safety.limits import LIMIT_RULES
-from .controller import ASSISTANCE_MODES, assistance_function_name, continuous_laws
+from .controller import ASSISTANCE_MODES, assistance_function_name, continuous_laws, force_function_name
 
 __all__ = ["child_rules_header", "mechanism_constants_header", "mechanism_rules_header", "drive_constants_header", "controller_config_header", "controller_constants_header", "kind_macro",
            "DIGITAL_KIND", "SUPERVISOR_PARAMETERS"]
@@ -275,25 +276,29 @@ def _limit_rows(rules, prefix: str) -> list[str]:
 
 
 def _assistance_steps() -> list[str]:
-    """The generated assistance steps as ``PUS6_ASSISTANCE_STEPS[mode - 1][source][exact]`` and the mode codes."""
-    def entry(mode: int, source: str, exact: bool) -> str:
-        name = assistance_function_name(mode, source, exact)
+    """The generated assistance steps: ``PUS6_ASSISTANCE_STEPS[mode - 1]``, ``PUS6_ASSISTANCE_FORCES[source][exact]``,
+    the mode codes and the exponents the kernels take at run time."""
+    def entry(name: str) -> str:
         return f"{{{name}, {name}_work}}"
 
     modes = sorted(ASSISTANCE_MODES)
     if modes != list(range(1, len(modes) + 1)):
         raise ValueError(f"the assistance modes with a generated step must be coded 1..n, got {modes}")
-    rows = [f"    {{{', '.join('{' + entry(mode, source, False) + ', ' + entry(mode, source, True) + '}' for source in FORCE_SOURCES)}}}"
-            for mode in modes]
+    forces = [f"    {{{entry(force_function_name(source, False))}, {entry(force_function_name(source, True))}}}"
+              for source in FORCE_SOURCES]
     return [
         "", "/* pus6.interaction.assistance_kernels.MODE_CODES of the modes with a generated assistance step. */",
         *[f"#define PUS6_ASSISTANCE_{ASSISTANCE_MODES[code].upper()} {code}" for code in modes],
         f"#define PUS6_N_ASSISTANCE_MODES {len(modes)}",
         f"#define PUS6_N_FORCE_SOURCES {len(FORCE_SOURCES)}  /* pus6.interaction.assistance.FORCE_SOURCES */",
+        f"#define PUS6_RAMP_CUBE {CUBE!r}  /* pus6.inputs.gait_ramp.CUBE */",
+        f"#define PUS6_SQUARE {SQUARE!r}  /* pus6.interaction.assistance.SQUARE */",
         "typedef struct {", "    pus6_generated f;", "    pus6_generated_work work;", "} Pus6Generated;",
-        "/* [mode - 1][assistance_force_source][exact]: assistance_<mode>_<source>_<map> (pus6.codegen.controller). */",
-        "static const Pus6Generated PUS6_ASSISTANCE_STEPS[PUS6_N_ASSISTANCE_MODES][PUS6_N_FORCE_SOURCES][2] = {",
-        ",\n".join(rows), "};",
+        "/* [mode - 1]: assistance_<mode> (pus6.codegen.controller). */",
+        "static const Pus6Generated PUS6_ASSISTANCE_STEPS[PUS6_N_ASSISTANCE_MODES] = {",
+        ",\n".join(f"    {entry(assistance_function_name(code))}" for code in modes), "};",
+        "/* [assistance_force_source][exact]: assistance_force_<source>_<map> (pus6.codegen.controller). */",
+        "static const Pus6Generated PUS6_ASSISTANCE_FORCES[PUS6_N_FORCE_SOURCES][2] = {", ",\n".join(forces), "};",
     ]
 
 

@@ -28,6 +28,7 @@ from ..interaction.assistance import FMU_RULES, FORCE_SOURCES
 from ..interaction.assistance_kernels import MODE_CODES
 from ..interaction.coupled import BODY_ARRAYS, WantedGait, free_child_step
 from ..interaction.limit import InteractionLimit
+from ..interaction.phase import SYNC_ROWS, template_weights
 from ..interaction.sample import child_effort, child_phase, harness_reading, sample_times
 from ..safety import Supervised, SupervisorEvent
 from ..scenario import CoSimulationSetup
@@ -196,38 +197,58 @@ class BodyRoute:
 
 def takes_assistance(controller: FmuInstance, setup: CoSimulationSetup) -> bool:
     """Whether the master gives a controller FMU without ``child_scenario`` the assistance of ``setup``'s child by
-    its ``assistance_*`` parameters (:func:`assistance_parameters`): a mode other than position, which it carries.
+    its ``assistance_*`` parameters (:func:`assistance_parameters`): a mode other than position, or ``sync``.
 
     Raises
     ------
     InputError
-        For ``sync`` (no FMU kind but the pythonfmu one with ``child_scenario`` estimates the phase), or a mode
-        the controller does not carry (an FMU built before it had ``assistance_mode``).
+        For an assistance the controller does not carry (an FMU built before it had ``assistance_mode`` or
+        ``assistance_sync``).
     """
-    assistance, why = setup.child.assistance, None
-    if assistance.sync:
-        why = "[assistance] sync = true"
-    elif assistance.mode != "position" and "assistance_mode" not in controller.variables:
-        why = f"[assistance] mode = {assistance.mode!r}"
-    if why is not None:
-        raise InputError(f"scenario {setup.name!r}: {why} needs the assistance of the pythonfmu controller FMU "
-                         f"(child_scenario), which {controller.name} does not carry: build the Python kind "
-                         "(python build_fmu.py), or run it in-process (pus6 run); this controller runs the child's "
-                         "assistance without sync")
-    return assistance.mode != "position"
+    assistance = setup.child.assistance
+    needs = [name for name, wanted in (("assistance_mode", assistance.mode != "position"),
+                                       ("assistance_sync", assistance.sync)) if wanted]
+    missing = [name for name in needs if name not in controller.variables]
+    if missing:
+        what = f"[assistance] mode = {assistance.mode!r}{', sync = true' if assistance.sync else ''}"
+        raise InputError(f"scenario {setup.name!r}: {what} needs a controller FMU with {' and '.join(missing)}, which "
+                         f"{controller.name} has not: rebuild it (build_fmu.py), or run it in-process (pus6 run)")
+    return bool(needs)
 
 
 def assistance_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
     """The controller FMU's ``assistance_*`` parameters of ``setup``'s child by name: its ``[assistance]``, the
-    normative gait's stride time and the harness's stiffness, as :class:`~pus6.interaction.Assistance` takes them
-    in-process."""
-    assistance = setup.child.assistance
+    normative gait's stride time and the harness's stiffness and, with ``sync``, the normative gait's mean, cycle
+    (zero rows after its own up to :data:`~pus6.interaction.phase.SYNC_ROWS`), ramp-in and the phase estimator's
+    weights, as :class:`~pus6.interaction.Assistance` takes them in-process.
+
+    Raises
+    ------
+    InputError
+        With ``sync``, for a normative gait of more harmonics than the FMUs carry.
+    """
+    assistance, gait = setup.child.assistance, setup.trajectory
     values: dict[str, float | int] = {"assistance_mode": MODE_CODES[assistance.mode],
-                                      "assistance_force_source": FORCE_SOURCES.index(assistance.force_source)}
-    run = {"stride_time": float(setup.trajectory.stride_time), "harness_stiffness": setup.child.harness.stiffness}
+                                      "assistance_force_source": FORCE_SOURCES.index(assistance.force_source),
+                                      "assistance_sync": int(assistance.sync)}
+    run = {"stride_time": float(gait.stride_time), "harness_stiffness": setup.child.harness.stiffness}
+    if assistance.sync:
+        rows = gait.cycle.shape[0]
+        if rows > SYNC_ROWS:
+            raise InputError(f"scenario {setup.name!r}: its normative gait has {rows - 1} harmonics, the controller "
+                             f"FMUs' sync carries {SYNC_ROWS - 1}")
+        cycle = np.zeros((SYNC_ROWS, 6), dtype=complex)
+        cycle[:rows] = gait.cycle
+        run |= {"gait_mean": gait.mean, "cycle_real": cycle.real, "cycle_imag": cycle.imag,
+                "ramp_duration": gait.ramp_duration, "sync_weights": template_weights(gait.cycle)}
     for rule in FMU_RULES:
         value, name = run.get(rule.field, getattr(assistance, rule.field, None)), f"assistance_{rule.field}"
-        values |= dict(zip(indexed_names(name), map(float, value))) if rule.axes else {name: float(value)}
+        if value is None:
+            continue  # a sync field without sync: the FMU's start value
+        if rule.rows > 1:
+            values |= {f"{name}[{j + 1},{i + 1}]": float(value[j, i]) for j in range(rule.rows) for i in range(6)}
+        else:
+            values |= dict(zip(indexed_names(name), map(float, value))) if rule.axes else {name: float(value)}
     return values
 
 

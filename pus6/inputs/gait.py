@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import libm
 from .._config import ConfigTable
 from ..errors import InputError, ScenarioError
 from ..tables import read_csv
 from ..validation import check_vector
+from .gait_ramp import CUBE, ramp_values
 from .trajectories import Trajectory, TrajectorySample
 
 __all__ = [
@@ -321,15 +321,13 @@ class GaitTrajectory(Trajectory):
     def ramp(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The ramp ``r`` (-), ``r'`` (1/s) and ``r''`` (1/s^2) at ``times`` (s)."""
         times = np.asarray(times, dtype=float)
-        duration = self.ramp_strides * self.stride_time
-        if duration == 0:
-            return np.ones_like(times), np.zeros_like(times), np.zeros_like(times)
-        u = np.clip(times / duration, 0.0, 1.0)
-        inside = (times > 0) & (times < duration)
-        r = libm.power(u, 3.0) * (10 - 15 * u + 6 * u**2)  # C pow, as numpy without AVX-512 (pus6.libm)
-        r1 = np.where(inside, 30 * u**2 * (1 - u) ** 2 / duration, 0.0)
-        r2 = np.where(inside, 60 * u * (1 - u) * (1 - 2 * u) / duration**2, 0.0)
-        return r, r1, r2
+        r, r1, r2 = ramp_values(np.ascontiguousarray(times.ravel()), self.ramp_duration, CUBE)
+        return r.reshape(times.shape), r1.reshape(times.shape), r2.reshape(times.shape)
+
+    @property
+    def ramp_duration(self) -> float:
+        """How long the ramp-in lasts (s): ``ramp_strides`` strides (:mod:`pus6.inputs.gait_ramp`)."""
+        return self.ramp_strides * self.stride_time
 
     def _evaluate_array(self, times: np.ndarray) -> TrajectorySample:
         d, d1, d2 = self._deviation(times)

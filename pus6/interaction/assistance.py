@@ -37,11 +37,12 @@ import numpy as np
 
 from ..control import Reference
 from ..errors import ParameterError
+from ..inputs.gait_ramp import CUBE, ramp_at
 from ..safety.limits import LimitRule
-from .assistance_kernels import MODE_CODES, assistance_law, clock_phase, normative_at_phase, reference_step
-from .phase import PhaseEstimator
+from .assistance_kernels import MODE_CODES, assistance_law, clock_phase, reference_step, synchronised_normative
+from .phase import SYNC_ROWS, PhaseEstimator
 
-__all__ = ["ASSISTANCE_MODES", "ASSISTANCE_RULES", "FMU_RULES", "FORCE_SOURCES", "RUN_RULES", "Assistance",
+__all__ = ["ASSISTANCE_MODES", "ASSISTANCE_RULES", "FMU_RULES", "FORCE_SOURCES", "RUN_RULES", "SYNC_RULES", "Assistance", "NormativeCycle",
            "AssistanceParameters", "check_rules"]
 
 #: Values of ``[assistance] mode``.
@@ -145,8 +146,31 @@ RUN_RULES: tuple[LimitRule, ...] = (
     LimitRule("stride_time", axes=False, lower=0.0, strict=True),
     LimitRule("harness_stiffness", axes=True, lower=0.0, strict=True),
 )
-#: The rules of the native controller FMU's ``assistance_<field>`` parameters (no ``sync``: the FMU has none).
-FMU_RULES: tuple[LimitRule, ...] = tuple(r for r in ASSISTANCE_RULES if r.field != "sync_bandwidth") + RUN_RULES
+#: With ``sync`` and without the normative gait's object (the controller FMUs): the gait's mean (m, rad), its
+#: cycle's Fourier coefficients (real and imaginary parts, :data:`pus6.interaction.phase.SYNC_ROWS` rows of the
+#: six axes, row 0 zero), how long its ramp-in lasts (s) and the phase estimator's axis weights.
+SYNC_RULES: tuple[LimitRule, ...] = (
+    LimitRule("gait_mean", axes=True),
+    LimitRule("cycle_real", axes=True, rows=SYNC_ROWS),
+    LimitRule("cycle_imag", axes=True, rows=SYNC_ROWS),
+    LimitRule("ramp_duration", axes=False, lower=0.0),
+    LimitRule("sync_weights", axes=True, lower=0.0),
+)
+#: The rules of the controller FMUs' ``assistance_<field>`` parameters.
+FMU_RULES: tuple[LimitRule, ...] = ASSISTANCE_RULES + RUN_RULES + SYNC_RULES
+
+
+@dataclasses.dataclass(frozen=True)
+class NormativeCycle:
+    """What the synchronised assistance reads of the normative gait (as of a
+    :class:`~pus6.inputs.gait_measured.MeasuredGaitTrajectory`), given by its numbers (the controller FMUs'
+    parameters): ``stride_time`` (s), ``mean`` (6,) (m, rad), ``cycle`` (H + 1, 6) complex Fourier coefficients
+    about the mean (row 0 zero; m, rad) and ``ramp_duration`` (s)."""
+
+    stride_time: float
+    mean: np.ndarray
+    cycle: np.ndarray
+    ramp_duration: float
 
 
 class Assistance:
@@ -155,7 +179,7 @@ class Assistance:
     Parameters
     ----------
     parameters : AssistanceParameters
-    normative : pus6.inputs.gait_measured.MeasuredGaitTrajectory or None
+    normative : pus6.inputs.gait_measured.MeasuredGaitTrajectory, NormativeCycle or None
         The normative gait ``x_n`` (its cycle is the phase estimator's template); None without ``sync``
         (then ``stride_time`` is needed).
     harness_stiffness : numpy.ndarray, shape (6,)
@@ -166,6 +190,9 @@ class Assistance:
         The reference's start (m, rad; m/s, rad/s).
     stride_time : float, optional
         The stride time (s); the normative gait's by default.
+    sync_weights : numpy.ndarray, shape (6,), optional
+        With ``sync``: the phase estimator's axis weights; those of the normative cycle by default
+        (:func:`pus6.interaction.phase.template_weights`).
 
     Raises
     ------
@@ -175,7 +202,8 @@ class Assistance:
     """
 
     def __init__(self, parameters: AssistanceParameters, normative, harness_stiffness: np.ndarray, step: float,
-                 x0: np.ndarray, x_dot0: np.ndarray, stride_time: float | None = None) -> None:
+                 x0: np.ndarray, x_dot0: np.ndarray, stride_time: float | None = None,
+                 sync_weights: np.ndarray | None = None) -> None:
         self.parameters = p = parameters
         self.normative_gait = normative
         self.step = step
@@ -193,7 +221,7 @@ class Assistance:
         self.mode_code = MODE_CODES[p.mode]
         self.x_r, self.x_r_dot = np.array(x0, dtype=float), np.array(x_dot0, dtype=float)
         self.gain = float(p.gain_initial)
-        self.estimator = (PhaseEstimator(normative.cycle, 1.0 / self.stride_time, p.sync_bandwidth)
+        self.estimator = (PhaseEstimator(normative.cycle, 1.0 / self.stride_time, p.sync_bandwidth, sync_weights)
                           if p.sync else None)
 
     def start(self, x0: np.ndarray, x_dot0: np.ndarray) -> None:
@@ -216,14 +244,12 @@ class Assistance:
         if self.estimator is None:
             self._phase = clock_phase(t, self.stride_time)
             return clock
-        (r,), (r1,), (r2,) = gait.ramp(np.array([t]))
         est = self.estimator
-        c, c1, c2 = est.template(est.phase)
-        nu = est.frequency
-        self._phase = (est.phase, nu)
-        reference = Reference(*normative_at_phase(gait.mean, r, r1, r2, c, c1, c2, nu, SQUARE))
-        est.update(y_est - gait.mean, r, self.step)
-        return reference
+        self._phase = (est.phase, est.frequency)
+        *reference, est.phase, est.frequency = synchronised_normative(
+            est.phase, est.frequency, np.asarray(y_est, dtype=float), gait.mean, *ramp_at(t, gait.ramp_duration, CUBE),
+            *est.series, est.weights, est.k_phase, est.k_frequency, SQUARE, self.step)
+        return Reference(*reference)
 
     def reference(self, x_n: Reference, y_est: np.ndarray, force: np.ndarray) -> Reference:
         """The inner loop's reference for this sample, from the normative ``x_n``, the child's estimated pose

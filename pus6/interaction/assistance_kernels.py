@@ -18,7 +18,7 @@ from ..model import scalar_ops
 from ..model.small_linalg import inner
 
 __all__ = [
-    "LOCK_RAMP", "MAX_DELTA", "MODE_CODES", "assistance_law", "clock_phase", "normative_at_phase", "phase_step", "python_clip", "reference_step",
+    "DAMPING_RATIO", "LOCK_RAMP", "MAX_DELTA", "phase_gains", "MODE_CODES", "assistance_law", "clock_phase", "normative_at_phase", "phase_step", "python_clip", "reference_step", "synchronised_normative",
     "sensor_step", "template",
 ]
 
@@ -29,6 +29,16 @@ _ASSIST_AS_NEEDED = MODE_CODES["assist-as-needed"]
 MAX_DELTA = 0.25
 #: Ramp below which the oscillator runs freely.
 LOCK_RAMP = 0.5
+#: Damping ratio of the phase-locked loop (:mod:`.phase`).
+DAMPING_RATIO = 0.7
+
+
+@njit
+def phase_gains(bandwidth):
+    """The oscillator's ``k_phi = 2 zeta omega_n`` (1/s) and ``k_nu = omega_n^2`` (1/s^2) for ``omega_n = 2 pi
+    bandwidth`` (Hz) and ``zeta`` :data:`DAMPING_RATIO` (:mod:`.phase`)."""
+    omega = 2 * math.pi * bandwidth
+    return 2 * DAMPING_RATIO * omega, omega * omega
 
 
 @njit
@@ -56,7 +66,7 @@ def template(even, odd, omegas, curvatures, phase):
     value, rate, curvature = even[0].copy(), np.zeros(m), np.zeros(m)
     for n in range(1, even.shape[0]):
         angle = omegas[n] * phase
-        cos, sin = math.cos(angle), math.sin(angle)
+        cos, sin = np.cos(angle), np.sin(angle)  # np: the code generator evaluates them on symbols
         for i in range(m):
             wave = cos * even[n, i] - sin * odd[n, i]
             value[i] += wave
@@ -80,11 +90,11 @@ def normative_at_phase(mean, r, r1, r2, c, c1, c2, nu, power):
 def phase_step(phase, nu, signal, ramp, c, c1, weights, k_phase, k_frequency, step):
     """The oscillator one sample of ``step`` (s) on (:mod:`.phase`): ``(phase, nu, delta)`` after it, for the
     reading ``signal`` about the mean, the ramp ``ramp`` and the template ``c, c'`` at ``phase``."""
-    delta = 0.0
-    if ramp >= LOCK_RAMP:
-        slope = ramp * c1
-        error = signal - ramp * c
-        delta = python_clip(inner(weights * error, slope) / inner(weights * slope, slope), -MAX_DELTA, MAX_DELTA)
+    locked = ramp >= LOCK_RAMP
+    slope = ramp * c1
+    error = signal - ramp * c
+    size = scalar_ops.select(locked, inner(weights * slope, slope), 1.0)  # unlocked: no division by a zero ramp
+    delta = scalar_ops.select(locked, python_clip(inner(weights * error, slope) / size, -MAX_DELTA, MAX_DELTA), 0.0)
     return phase + step * (nu + k_phase * delta), nu + step * k_frequency * delta, delta
 
 
@@ -110,6 +120,20 @@ def assistance_law(error_scale, harness_stiffness, forgetting, learning, stride_
 def clock_phase(t, stride_time):
     """The robot's gait phase (cycles) and cadence (cycles/s) at ``t`` (s) on the normative clock."""
     return t / stride_time, 1.0 / stride_time
+
+
+@njit
+def synchronised_normative(phase, nu, y_est, mean, r, r1, r2, even, odd, omegas, curvatures, weights, k_phase,
+                           k_frequency, square, step):
+    """The normative gait at the oscillator's phase, and the oscillator one sample of ``step`` (s) on
+    (:meth:`pus6.interaction.Assistance.normative` with ``sync``): ``(x_n, x_n', x_n'', phase, nu)``, the last two
+    after the sample. ``phase`` (cycles), ``nu`` (cycles/s): the oscillator's; ``y_est`` the child's pose (m, rad);
+    ``mean`` the gait's; ``r, r1, r2`` its ramp now; ``even .. curvatures`` the template (:func:`template`);
+    ``weights``, ``k_phase``, ``k_frequency`` the oscillator's (:mod:`.phase`); ``square`` 2.0."""
+    c, c1, c2 = template(even, odd, omegas, curvatures, phase)
+    x, v, a = normative_at_phase(mean, r, r1, r2, c, c1, c2, nu, square)
+    next_phase, next_nu, _ = phase_step(phase, nu, y_est - mean, r, c, c1, weights, k_phase, k_frequency, step)
+    return x, v, a, next_phase, next_nu
 
 
 @njit

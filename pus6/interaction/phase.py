@@ -24,13 +24,29 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..inputs.gait_data import fourier_series
-from .assistance_kernels import phase_step, template
+from ..inputs.gait_data import HARMONICS, fourier_series
+from .assistance_kernels import DAMPING_RATIO, phase_gains, phase_step, template
 
-__all__ = ["DAMPING_RATIO", "PhaseEstimator"]
+__all__ = ["DAMPING_RATIO", "SYNC_ROWS", "PhaseEstimator", "template_frequencies", "template_weights"]
 
-#: Damping ratio of the phase-locked loop.
-DAMPING_RATIO = 0.7
+#: The rows of the template the controller FMUs take by parameters (``assistance_cycle_real`` and
+#: ``_imag``): the measured gait's, :data:`pus6.inputs.gait_data.HARMONICS` harmonics and the mean's row.
+SYNC_ROWS = HARMONICS + 1
+
+
+def template_frequencies(rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """``2 pi n`` and ``-(2 pi n)^2`` for the template's ``rows`` Fourier rows ``n = 0 .. rows - 1``, as
+    :func:`pus6.interaction.assistance_kernels.template` takes them."""
+    omegas = [2 * np.pi * n for n in range(rows)]
+    return np.array(omegas), np.array([-(omega**2) for omega in omegas])
+
+
+def template_weights(cycle: np.ndarray) -> np.ndarray:
+    """The phase error's axis weights ``1 / a_i^2`` (module docstring), ``a_i`` the template's amplitude on axis
+    ``i`` over 101 phases; 0 on an axis without one."""
+    grid, _, _ = fourier_series(np.asarray(cycle), np.linspace(0.0, 1.0, 101))
+    amplitude = np.abs(grid).max(axis=0)
+    return np.where(amplitude > 1e-9 * max(amplitude.max(), 1e-300), 1.0 / np.maximum(amplitude, 1e-300) ** 2, 0.0)
 
 
 class PhaseEstimator:
@@ -45,26 +61,24 @@ class PhaseEstimator:
         Initial frequency ``nu`` (cycles/s), > 0: the normative cadence.
     bandwidth : float
         Natural frequency of the loop (Hz), > 0.
+    weights : numpy.ndarray, shape (6,), optional
+        The axis weights (1/m^2, 1/rad^2); :func:`template_weights` of ``cycle`` by default.
     """
 
-    def __init__(self, cycle: np.ndarray, frequency: float, bandwidth: float) -> None:
+    def __init__(self, cycle: np.ndarray, frequency: float, bandwidth: float,
+                 weights: np.ndarray | None = None) -> None:
         if not (math.isfinite(frequency) and frequency > 0):
             raise ParameterError(f"phase estimator frequency must be > 0 (cycles/s), got {frequency!r}")
         if not (math.isfinite(bandwidth) and bandwidth > 0):
             raise ParameterError(f"phase estimator bandwidth must be > 0 (Hz), got {bandwidth!r}")
         self.cycle = np.asarray(cycle)
-        grid, _, _ = fourier_series(self.cycle, np.linspace(0.0, 1.0, 101))
-        amplitude = np.abs(grid).max(axis=0)
-        self.weights = np.where(amplitude > 1e-9 * max(amplitude.max(), 1e-300), 1.0 / np.maximum(amplitude, 1e-300) ** 2,
-                                0.0)
-        omega = 2 * math.pi * bandwidth
-        self.k_phase, self.k_frequency = 2 * DAMPING_RATIO * omega, omega**2
+        self.weights = template_weights(self.cycle) if weights is None else np.array(weights, dtype=float)
+        self.k_phase, self.k_frequency = phase_gains(float(bandwidth))
         self.phase, self.frequency = 0.0, float(frequency)
-        omegas = [2 * np.pi * n for n in range(self.cycle.shape[0])]
         #: The template as :func:`pus6.interaction.assistance_kernels.template` takes it: the coefficients'
         #: real and imaginary parts, ``2 pi n`` and ``-(2 pi n)^2``.
         self.series = (np.ascontiguousarray(self.cycle.real), np.ascontiguousarray(self.cycle.imag),
-                       np.array(omegas), np.array([-(omega**2) for omega in omegas]))
+                       *template_frequencies(self.cycle.shape[0]))
 
     def template(self, phase: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``c``, ``c'`` (per cycle) and ``c''`` (per cycle^2) of the template at ``phase`` (cycles), each (6,)."""

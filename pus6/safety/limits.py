@@ -108,6 +108,8 @@ class LimitRule:
         The upper bound, itself allowed; ``inf`` for none.
     at_most : str or None
         Another field of the same set whose value (a scalar's) bounds this one from above.
+    rows : int
+        With ``axes``: a (rows, 6) array (named ``[j, i]`` in messages) instead of a 6-vector.
     """
 
     field: str
@@ -118,6 +120,7 @@ class LimitRule:
     optional: bool = False
     upper: float = math.inf
     at_most: str | None = None
+    rows: int = 1
 
     @property
     def need(self) -> str:
@@ -163,13 +166,15 @@ class LimitRule:
             if self.refuses(v):
                 raise ParameterError(f"{self.field} must be {self.need}, got {v}")
             return v
+        shape = (6,) if self.rows == 1 else (self.rows, 6)
         try:
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+            arr = np.broadcast_to(np.asarray(value, dtype=float), shape).copy()
         except (TypeError, ValueError):
-            raise ParameterError(f"{self.field} must be a number or 6 numbers, got {value!r}") from None
-        for i, v in enumerate(arr):
+            raise ParameterError(f"{self.field} must be a number or {' x '.join(map(str, shape))} numbers, "
+                                 f"got {value!r}") from None
+        for index, v in np.ndenumerate(arr):
             if self.refuses(v):
-                raise ParameterError(f"{self.field}[{i + 1}] must be {self.need}, got {v}")
+                raise ParameterError(f"{self.field}[{','.join(str(i + 1) for i in index)}] must be {self.need}, got {v}")
         arr.setflags(write=False)
         return arr
 

@@ -132,11 +132,9 @@ def _normative(k, t, j, inputs, y_est, scalars, vectors, rules, series, per_samp
     if rules[_SYNC] < 0.5:
         robot_phase, cadence = assist.clock_phase(t, rules[_STRIDE])
         return inputs[_X_D, j], inputs[_X_D_DOT, j], inputs[_X_D_DDOT, j], robot_phase, cadence, phase, nu
-    r, r1, r2 = per_sample[k, 1], per_sample[k, 2], per_sample[k, 3]
-    c, c1, c2 = assist.template(series[0], series[1], series[2], series[3], phase)
-    x_n, x_n_dot, x_n_ddot = assist.normative_at_phase(vectors[_MEAN], r, r1, r2, c, c1, c2, nu, rules[_SQUARE])
-    next_phase, next_nu, _ = assist.phase_step(phase, nu, y_est - vectors[_MEAN], r, c, c1, vectors[_WEIGHTS],
-                                               rules[_K_PHASE], rules[_K_FREQUENCY], h)
+    x_n, x_n_dot, x_n_ddot, next_phase, next_nu = assist.synchronised_normative(
+        phase, nu, y_est, vectors[_MEAN], per_sample[k, 1], per_sample[k, 2], per_sample[k, 3], series[0], series[1],
+        series[2], series[3], vectors[_WEIGHTS], rules[_K_PHASE], rules[_K_FREQUENCY], rules[_SQUARE], h)
     return x_n, x_n_dot, x_n_ddot, phase, nu, next_phase, next_nu
 
 
