@@ -143,8 +143,8 @@ ASSISTANCE_UNITS = {
                           f"(rows: harmonics 0..{SYNC_ROWS - 1}, row 1 zero; columns: pose axes)")),
     "cycle_imag": (POSE, "assistance_sync 1: the normative cycle's Fourier coefficients, imaginary parts"),
     "ramp_duration": ("s", "assistance_sync 1: how long the normative gait's ramp-in lasts (0: none)"),
-    "sync_weights": (None, ("assistance_sync 1: the phase error's axis weights, 1 / amplitude^2 of the cycle "
-                            "(1/m2, 1/rad2; 0 leaves an axis out)")),
+    "sync_weights": (("1/m2",) * 3 + ("1/rad2",) * 3, ("assistance_sync 1: the phase error's axis weights, "
+                                                       "1 / amplitude^2 of the cycle (0 leaves an axis out)")),
 }
 #: ``assistance_mode``'s description.
 ASSISTANCE_MODE_TEXT = ("the assistance without child_scenario (docs/assistance.md): "
