@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import ScenarioError
 
-__all__ = ["indexed_names", "write_csv", "read_csv", "read_input_text"]
+__all__ = ["indexed_names", "matrix_names", "write_csv", "read_csv", "read_input_text"]
 
 
 def indexed_names(prefix: str, count: int = 6) -> list[str]:
@@ -37,6 +37,15 @@ def indexed_names(prefix: str, count: int = 6) -> list[str]:
         For example ``["x[1]", ..., "x[6]"]``.
     """
     return [f"{prefix}[{j}]" for j in range(1, count + 1)]
+
+
+def matrix_names(prefix: str, rows: int, columns: int = 6) -> list[str]:
+    """Names ``prefix[j,i]`` (1-based) of a (rows, columns) quantity, row by row (as an FMU names the elements
+    of an array variable).
+
+    For example ``matrix_names("c", 2, 2)`` is ``["c[1,1]", "c[1,2]", "c[2,1]", "c[2,2]"]``.
+    """
+    return [f"{prefix}[{j},{i}]" for j in range(1, rows + 1) for i in range(1, columns + 1)]
 
 
 def write_csv(path: str | Path, columns: Mapping[str, np.ndarray]) -> Path:

@@ -144,6 +144,17 @@ def _forged_answers(unit: Instance, good: bytes, cases: dict) -> tuple[dict, boo
     return answers, unchanged
 
 
+def _assert_refused(found: dict, expected: dict[str, str], model: str) -> None:
+    """Each forged case of ``found`` (:func:`_forged_answers`) refused by deserialisation with the words of
+    ``expected``, and the instance left as it was."""
+    for case, words in expected.items():
+        status, message = found["answers"][case]
+        assert status == ERROR, case
+        assert message.startswith(f"fmi2DeSerializeFMUstate: refused FMU state of {model}: "), message
+        assert words in message, (case, message)
+    assert found["unchanged"], "a refused state changed the instance's variables"
+
+
 def forged_child_states(fmu_dir: str, layout_json: str) -> dict:
     """Serialised plant states with the child's body (``child_body = 1``, stepped 3 times) whose child's state or
     flag was altered: each answer and whether the instance was left as it was (run in a child)."""
@@ -176,19 +187,13 @@ def test_forged_plant_state_with_the_child_is_refused_naming_what(native_fmu_dir
                 "y_dot[6] = inf": "the child's state is not finite: y[6] = ",
                 "state child_body = 0": "child_body = 0 but parameter child_body = 1",
                 "parameter child_body = 0": "child_body = 1 but parameter child_body = 0"}
-    for case, words in expected.items():
-        status, message = found["answers"][case]
-        assert status == ERROR, case
-        assert message.startswith("fmi2DeSerializeFMUstate: refused FMU state of Pus6Plant: "), message
-        assert words in message, (case, message)
-    assert found["unchanged"], "a refused state changed the instance's variables"
+    _assert_refused(found, expected, "Pus6Plant")
 
 
 def forged_assistance_states(fmu_dir: str, layout_json: str) -> dict:
     """Serialised controller states with the assistance (``assistance_mode = 1``, ``assistance_sync = 1``, stepped 3
     times at the plant's initial pose) whose reference or phase is not finite or whose mode or sync differs from the
-    parameter: each answer and whether
-    the instance was left as it was (run in a child)."""
+    parameter: each answer and whether the instance was left as it was (run in a child)."""
     layout = json.loads(layout_json)
     x, _ = _home(Path(fmu_dir))
     unit = Instance(Path(fmu_dir) / "Pus6Controller.fmu", "assisting")
@@ -220,12 +225,7 @@ def test_forged_controller_state_with_the_assistance_is_refused_naming_what(nati
                 "phase = nan": "phase[0] = nan", "state assist_sync = 0": "assist_sync = 0 but parameter assistance_sync = 1",
                 "state assist_mode = 2": "assist_mode = 2 but parameter assistance_mode = 1",
                 "parameter assistance_mode = 0": "assist_mode = 1 but parameter assistance_mode = 0"}
-    for case, words in expected.items():
-        status, message = found["answers"][case]
-        assert status == ERROR, case
-        assert message.startswith("fmi2DeSerializeFMUstate: refused FMU state of Pus6Controller: "), message
-        assert words in message, (case, message)
-    assert found["unchanged"], "a refused state changed the instance's variables"
+    _assert_refused(found, expected, "Pus6Controller")
 
 
 # ---------------------------------------------------------------------------- foreign states

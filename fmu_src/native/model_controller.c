@@ -399,6 +399,13 @@ static fmi2Status estimate(ModelInstance *m, double t, double h) {
     return fmi2OK;
 }
 
+/* A reference's pose, rate and acceleration (three 6-vectors) copied from `from` to `to`. */
+static void copy_reference(double *const to[3], const double *const from[3]) {
+    int k, i;
+    for (k = 0; k < 3; k++)
+        for (i = 0; i < 6; i++) to[k][i] = from[k][i];
+}
+
 /* ---------------------------------------------------------------------- safety supervisor */
 #define SUP_RV(name) R(supervisor_##name)
 /* The checks of pus6.safety.SupervisorLimits, in its order and with its messages (prefixed as
@@ -464,13 +471,10 @@ static int check_supervisor(ModelInstance *m) {
  * x_d_dot_used, x_d_ddot_used (a copy of `reference` when off). */
 static fmi2Status supervise_step(ModelInstance *m, double t, double h, double reference[3][6], double *next) {
     double estop;
-    int i;
     if (!m->data.state.supervised) {
-        for (i = 0; i < 6; i++) {
-            R(x_d_used)[i] = reference[0][i];
-            R(x_d_dot_used)[i] = reference[1][i];
-            R(x_d_ddot_used)[i] = reference[2][i];
-        }
+        double *const used[3] = {R(x_d_used), R(x_d_dot_used), R(x_d_ddot_used)};
+        const double *const from[3] = {reference[0], reference[1], reference[2]};
+        copy_reference(used, from);
         return fmi2OK;
     }
     estop = *R(estop) > 0.5 ? 1.0 : 0.0;
@@ -572,15 +576,12 @@ static fmi2Status assistance_initialise(ModelInstance *m) {
  * advanced), else the reference inputs on the clock (assistance_clock). */
 static fmi2Status normative_gait(ModelInstance *m, double t, const double *y_est, double x_n[3][6]) {
     ModelState *st = &m->data.state;
-    int i;
     if (!st->assist_sync) {
         const double *in[] = {&t, R(assistance_stride_time)};
         double *out[] = {R(robot_phase), R(robot_cadence)};
-        for (i = 0; i < 6; i++) {
-            x_n[0][i] = R(x_d)[i];
-            x_n[1][i] = R(x_d_dot)[i];
-            x_n[2][i] = R(x_d_ddot)[i];
-        }
+        double *const to[3] = {x_n[0], x_n[1], x_n[2]};
+        const double *const inputs[3] = {R(x_d), R(x_d_dot), R(x_d_ddot)};
+        copy_reference(to, inputs);
         return PUS6_CALL(assistance_clock, in, out) ? fmi2Error : fmi2OK;
     }
     {
@@ -608,13 +609,11 @@ static fmi2Status normative_gait(ModelInstance *m, double t, const double *y_est
 static fmi2Status assisted_reference(ModelInstance *m, double t, double reference[3][6]) {
     ModelState *st = &m->data.state;
     double vectors[30], force[6], y_est[6], x_n[3][6], x_r[6], x_r_dot[6], gain;
+    double *const to[3] = {reference[0], reference[1], reference[2]};
     int i;
     if (!st->assist_mode && !st->assist_sync) {
-        for (i = 0; i < 6; i++) {
-            reference[0][i] = R(x_d)[i];
-            reference[1][i] = R(x_d_dot)[i];
-            reference[2][i] = R(x_d_ddot)[i];
-        }
+        const double *const inputs[3] = {R(x_d), R(x_d_dot), R(x_d_ddot)};
+        copy_reference(to, inputs);
         return fmi2OK;
     }
     for (i = 0; i < 6; i++) {
@@ -646,11 +645,8 @@ static fmi2Status assisted_reference(ModelInstance *m, double t, double referenc
     }
     if (normative_gait(m, t, y_est, x_n) != fmi2OK) return fmi2Error;
     if (!st->assist_mode) {  /* position mode, synchronised: the normative gait at the child's phase */
-        for (i = 0; i < 6; i++) {
-            reference[0][i] = x_n[0][i];
-            reference[1][i] = x_n[1][i];
-            reference[2][i] = x_n[2][i];
-        }
+        const double *const normative[3] = {x_n[0], x_n[1], x_n[2]};
+        copy_reference(to, normative);
         *R(assist_gain) = st->assist_gain;
         return fmi2OK;
     }

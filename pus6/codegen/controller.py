@@ -21,11 +21,9 @@ followed by ``clip_forces``; an adaptive law (kind 1) advances its estimate with
 (:meth:`pus6.control.Controller.sample`). ``controller_config.h`` (:mod:`pus6.codegen.headers`)
 tells the C model which law each kind calls with which gains.
 
-The assistance (``assistance_mode`` 1 transparent, 2 assist-as-needed, :mod:`pus6.interaction.assistance`,
-:func:`assistance_functions`): ``assistance_law`` once at initialisation, then per sample, before the
-supervisor, ``assistance_<mode>_<source>_<map>``: the interaction force from the F/T reading or the
-disturbance estimate, the child's pose it implies and the admittance's step
-(:func:`pus6.interaction.sample.assisted_reference` without ``sync``).
+The assistance (``assistance_mode`` 1 transparent, 2 assist-as-needed, and ``assistance_sync``,
+:mod:`pus6.interaction.assistance`): the steps of :func:`assistance_functions`, which the C model calls before
+the supervisor in the order of :func:`pus6.interaction.sample.assisted_reference`.
 
 Encoder feedback (``feedback`` 1, :mod:`pus6.hardware.sensing_kernels`): ``fk_newton_step``
 (the C loop repeats it with the exits of :func:`pus6.model.kinematics.forward_kinematics_newton`),

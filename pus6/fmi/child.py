@@ -33,7 +33,7 @@ from ..interaction.sample import child_effort, child_phase, harness_reading, sam
 from ..safety import Supervised, SupervisorEvent
 from ..scenario import CoSimulationSetup
 from ..sim.recording import SimulationResult
-from ..tables import indexed_names
+from ..tables import indexed_names, matrix_names
 from .instance import FmuInstance
 
 __all__ = ["CHILD_PLANT_OUTPUTS", "BodyRoute", "ChildIO", "assistance_parameters", "carries_child_scenario",
@@ -51,14 +51,14 @@ _WANTED_INPUTS = ("child_wanted_pose", "child_wanted_rate", "child_wanted_accele
 
 def carries_child_scenario(unit: FmuInstance) -> bool:
     """Whether the plant or controller FMU takes the child as ``child_scenario`` (the pythonfmu kind): else the
-    plant takes the child's body by ``child_body`` (:class:`BodyRoute`) and the controller runs position mode
-    only (:class:`_PositionMode`)."""
+    plant takes the child's body by ``child_body`` (:class:`BodyRoute`) and the controller its assistance by
+    ``assistance_*`` parameters (:func:`assistance_parameters`) or, in position mode without sync, none
+    (:class:`_PositionMode`)."""
     return "child_scenario" in unit.variables
 
 
 def _wanted_names() -> list[str]:
-    return [f"{name}[{j + 1},{i + 1}]" for name in _WANTED_INPUTS for j in range(3) for i in range(6)] + \
-        indexed_names("child_strength", 3)
+    return [n for name in _WANTED_INPUTS for n in matrix_names(name, 3)] + indexed_names("child_strength", 3)
 
 
 def _wanted_values(wanted: WantedGait, k: int) -> np.ndarray:
@@ -245,10 +245,11 @@ def assistance_parameters(setup: CoSimulationSetup) -> dict[str, float | int]:
         value, name = run.get(rule.field, getattr(assistance, rule.field, None)), f"assistance_{rule.field}"
         if value is None:
             continue  # a sync field without sync: the FMU's start value
-        if rule.rows > 1:
-            values |= {f"{name}[{j + 1},{i + 1}]": float(value[j, i]) for j in range(rule.rows) for i in range(6)}
+        if rule.axes:
+            names = matrix_names(name, rule.rows) if rule.rows > 1 else indexed_names(name)
+            values |= dict(zip(names, map(float, np.ravel(value))))
         else:
-            values |= dict(zip(indexed_names(name), map(float, value))) if rule.axes else {name: float(value)}
+            values[name] = float(value)
     return values
 
 

@@ -39,6 +39,7 @@ from ..control import Reference
 from ..errors import ParameterError
 from ..inputs.gait_ramp import CUBE, ramp_at
 from ..safety.limits import LimitRule
+from ..safety.limits import check_rules as check_limit_rules
 from .assistance_kernels import MODE_CODES, assistance_law, clock_phase, reference_step, synchronised_normative
 from .phase import SYNC_ROWS, PhaseEstimator
 
@@ -108,23 +109,17 @@ class AssistanceParameters:
 
 
 def check_rules(rules: tuple[LimitRule, ...], values: dict) -> dict:
-    """``values`` (by field) checked by ``rules``, in their order: each as :meth:`LimitRule.checked` gives it.
+    """:func:`pus6.safety.limits.check_rules` of the assistance's ``rules``.
 
     Raises
     ------
     ParameterError
         ``assistance `` and the message of the first rule broken (naming the field, element and value).
     """
-    checked = {}
     try:
-        for rule in rules:
-            checked[rule.field] = rule.checked(values[rule.field])
-        for rule in rules:
-            if rule.at_most is not None:
-                rule.check_at_most(checked[rule.field], checked[rule.at_most])
+        return check_limit_rules(rules, values)
     except ParameterError as error:
         raise ParameterError(f"assistance {error}") from None
-    return checked
 
 
 #: The rules of :class:`AssistanceParameters`' numbers, in its order; the native controller FMU checks its

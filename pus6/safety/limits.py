@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,6 +23,7 @@ __all__ = [
     "SupervisorLimits",
     "LimitRule",
     "LIMIT_RULES",
+    "check_rules",
     "DEFAULT_POSE_MARGIN",
     "DEFAULT_RATE_MAX",
     "DEFAULT_FORCE_MAX",
@@ -179,6 +181,25 @@ class LimitRule:
         return arr
 
 
+def check_rules(rules: tuple[LimitRule, ...], values: Mapping[str, object]) -> dict[str, object]:
+    """``values`` (by field) checked by ``rules``, in their order: each as :meth:`LimitRule.checked` gives it (an
+    optional field's None kept), then each ``at_most`` relation.
+
+    Raises
+    ------
+    ParameterError
+        The message of the first rule broken (naming the field, element and value).
+    """
+    checked = {}
+    for rule in rules:
+        value = values[rule.field]
+        checked[rule.field] = value if rule.optional and value is None else rule.checked(value)
+    for rule in rules:
+        if rule.at_most is not None:
+            rule.check_at_most(checked[rule.field], checked[rule.at_most])
+    return checked
+
+
 #: The rules of the fields of :class:`SupervisorLimits`, in their order;
 #: the native controller FMU checks its ``supervisor_<field>`` parameters with them (pus6.codegen.headers).
 LIMIT_RULES: tuple[LimitRule, ...] = (
@@ -276,9 +297,8 @@ class SupervisorLimits:
     estop_time: float | None = None
 
     def __post_init__(self) -> None:
-        for rule in LIMIT_RULES:
-            if not (rule.optional and getattr(self, rule.field) is None):
-                object.__setattr__(self, rule.field, rule.checked(getattr(self, rule.field)))
+        for field, value in check_rules(LIMIT_RULES, {r.field: getattr(self, r.field) for r in LIMIT_RULES}).items():
+            object.__setattr__(self, field, value)
         inner = self.pose_max - self.pose_margin - (self.pose_min + self.pose_margin)
         for i in np.flatnonzero(~(inner > 0)):
             raise ParameterError(
